@@ -1,0 +1,39 @@
+"""Small helpers for batched posture arrays (internal)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ShapeError, ValueDomainError
+
+
+def as_postures(q, n: int, name: str = "q") -> tuple[np.ndarray, bool]:
+    """Return ``q`` as a float array of shape ``(N, n)`` and whether a single posture ``(n,)`` was given."""
+    arr = np.asarray(q, dtype=float)
+    single = arr.ndim == 1
+    if single:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != n:
+        raise ShapeError(f"{name} must have shape (N, {n}) or ({n},) for an arm with {n} joints, got {np.shape(q)}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueDomainError(f"{name} must be finite, got {arr[tuple(bad)]} at posture {bad[0]}, joint {bad[1]}")
+    return arr, single
+
+
+def like_postures(x, N: int, n: int, name: str) -> np.ndarray:
+    """Broadcast an optional per-posture vector (``None``, ``(n,)`` or ``(N, n)``) to ``(N, n)``."""
+    if x is None:
+        return np.zeros((N, n))
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 1:
+        arr = np.broadcast_to(arr, (N, arr.shape[0]))
+    if arr.shape != (N, n):
+        raise ShapeError(f"{name} must have shape ({N}, {n}) or ({n},), got {np.shape(x)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueDomainError(f"{name} must be finite")
+    return np.array(arr)
+
+
+def squeeze(x: np.ndarray, single: bool) -> np.ndarray:
+    return x[0] if single else x

@@ -1,0 +1,3 @@
+"""actdesign's design layer: design spaces, objectives, convex and nonlinear back ends, studies, reports, CLI."""
+
+__all__: list[str] = []
