@@ -1,0 +1,371 @@
+r"""Figures of the paper's case study (Figs. 3-9), regenerated; each function takes the arm and the actuations so a
+study can draw the same figures for its own designs.
+
+* :func:`fig_output_regions` (Figs. 3-5): an extended ellipsoid over the exact output region of the actuators,
+* :func:`fig_shapes_along_arm` (Fig. 6): ellipse shapes at the tip of the arm for several elbow angles,
+* :func:`fig_indices_vs_theta2` (Figs. 7-9): :math:`w_v, w_m, w_r` against the elbow angle,
+* :func:`paper_figures`: all of them for the paper's arm, written as PNG and SVG.
+
+The figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state), so they work under any
+backend and in worker processes.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from scipy.spatial import ConvexHull
+
+from ._batch import as_postures
+from .actuation import Actuation
+from .arms.base import Arm
+from .ellipsoids import EllipsoidResult, ellipsoid_indices, output_maps
+from .errors import ShapeError, ValueDomainError
+
+__all__ = [
+    "Case",
+    "paper_cases",
+    "fig_output_regions",
+    "fig_shapes_along_arm",
+    "fig_indices_vs_theta2",
+    "save_figure",
+    "paper_figures",
+    "OUTPUT_UNITS",
+    "INDEX_UNITS",
+]
+
+log = logging.getLogger(__name__)
+
+#: Quantity and unit of each measure's output (torques in N m, lengths in m).
+OUTPUT_UNITS = {
+    "MFE": ("tip force", "N"),
+    "DME": ("tip acceleration", "m/s$^2$"),
+    "IME": ("force on the payload", "N"),
+}
+#: Units of the indices of each measure (w_v is an area for a planar task).
+INDEX_UNITS = {
+    "MFE": {"w_v": "N$^2$", "w_m": "N", "w_r": "-"},
+    "DME": {"w_v": "(m/s$^2$)$^2$", "w_m": "m/s$^2$", "w_r": "-"},
+    "IME": {"w_v": "N$^2$", "w_m": "N", "w_r": "-"},
+}
+_INDEX_NAMES = {
+    "w_v": "$w_v$: ellipse area / $\\pi$ (eq. 19)",
+    "w_m": "$w_m$: shortest semi-axis (eq. 20)",
+    "w_r": "$w_r$: shortest / longest semi-axis (eq. 21)",
+}
+_MEASURE_NAMES = {
+    "MFE": "manipulating-force ellipsoid (MFE)",
+    "DME": "dynamic manipulability ellipsoid (DME)",
+    "IME": "impedance matching ellipsoid (IME)",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One actuation design to draw: a label for legends, the actuation and its compensation factor ``c_comp``."""
+
+    label: str
+    actuation: Actuation
+    c_comp: float = 1.0
+    color: str = "C0"
+
+
+def paper_cases() -> list[Case]:
+    """The paper's three arms at equal total output: conventional (c_comp = 1), case 1 and case 2 (sqrt 2)."""
+    from .paper import PAPER_C_COMP, case1, case2, conventional
+
+    return [
+        Case("conventional, L = diag(1, 1)", conventional(), 1.0, "0.25"),
+        Case("case 1, L_act = diag(2/3, 2/3, 2/3)", case1(), PAPER_C_COMP, "C0"),
+        Case("case 2, L_act = diag(1/2, 1/2, 1)", case2(), PAPER_C_COMP, "C3"),
+    ]
+
+
+def _payload(measure: str, payload_mass: float | None) -> float | None:
+    return payload_mass if measure == "IME" else None
+
+
+def _box_corners(actuation: Actuation) -> np.ndarray:
+    """All 2^m corners of the actuator box, (2^m, m)."""
+    grids = np.meshgrid(*[np.array([lo, hi]) for lo, hi in zip(actuation.lower, actuation.upper)], indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass: float | None) -> np.ndarray:
+    r"""Vertices (V, 2), counter-clockwise, of the exact set of outputs the actuators can produce at one posture.
+
+    The output is affine in the actuator torques, so the set is the convex hull of the images of the box corners:
+    :math:`F = J^{-T}(A u - G)` (MFE, square arms), :math:`y = G_y A u + b` (DME, IME; see
+    :func:`~manipulability.ellipsoids.output_maps`). To be replaced by
+    :func:`manipulability.polytopes.capability_polytope`.
+    """
+    Q, _ = as_postures(q, arm.n_joints)
+    if Q.shape[0] != 1:
+        raise ShapeError(f"the output region is drawn at one posture, got {Q.shape[0]}")
+    if arm.task_dim != 2:
+        raise ShapeError(f"the output region is drawn for a planar task (2 rows), got task_dim={arm.task_dim}")
+    data = arm.posture_data(Q)
+    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
+    tau = _box_corners(actuation) @ actuation.alignment.T  # (2^m, n)
+    if kind == "preimage":
+        if arm.n_joints != arm.task_dim:
+            raise ShapeError(
+                f"the corner construction of the MFE region needs a square arm (n = k = 2), got n={arm.n_joints}"
+            )
+        pts = np.linalg.solve(G[0], (tau - bias[0]).T).T
+    else:
+        pts = tau @ G[0].T + bias[0]
+    hull = ConvexHull(pts)
+    return pts[hull.vertices]
+
+
+def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) -> EllipsoidResult:
+    return ellipsoid_indices(arm, case.actuation, q, measure=measure, c_comp=case.c_comp,
+                             payload_mass=_payload(measure, payload_mass))
+
+
+def _index_text(res: EllipsoidResult, measure: str) -> str:
+    u = INDEX_UNITS[measure]
+    return (f"$w_v$={res.w_v:.3g} {u['w_v']}, $w_m$={res.w_m:.3g} {u['w_m']}, $w_r$={res.w_r:.3g}")
+
+
+def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_mass,
+                       unextended: Sequence[Case] = ()):
+    """Draw one panel of Figs. 3-5; returns all drawn points (for common axis limits)."""
+    qty, unit = OUTPUT_UNITS[measure]
+    region = _output_region(arm, case.actuation, q, measure, _payload(measure, payload_mass))
+    ax.add_patch(Polygon(region, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
+                         label=f"exact region: every {qty} within the actuator limits"))
+    res = _ellipse(arm, case, q, measure, payload_mass)
+    b = res.boundary(400)
+    ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2, label=f"extended {measure} (c_comp = {case.c_comp:.4g})")
+    for i, (style, name) in enumerate(((":", "shortest"), ("--", "longest"))):
+        tip = res.center + res.semi_axes[i] * res.axes[:, i]
+        ax.plot([res.center[0], tip[0]], [res.center[1], tip[1]], linestyle=style, color=case.color, lw=1.2,
+                label=f"{name} semi-axis")
+    ax.plot(*res.center, "+", color="k", ms=8)
+    pts = [region, b]
+    for extra, style in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
+        r = _ellipse(arm, extra, q, measure, payload_mass)
+        e = r.boundary(400)
+        ax.plot(e[:, 0], e[:, 1], linestyle=style, color=extra.color, lw=1.6, label=extra.label)
+        pts.append(e)
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    ax.set_xlabel(f"{qty}, x [{unit}]")
+    ax.set_ylabel(f"{qty}, y [{unit}]")
+    ax.set_title(f"{case.label}\n{_index_text(res, measure)}", fontsize=9.5)
+    lax.axis("off")
+    lax.legend(*ax.get_legend_handles_labels(), loc="upper center", fontsize=8.5, frameon=False)
+    return np.vstack(pts)
+
+
+def fig_output_regions(
+    arm: Arm,
+    cases: Sequence[Case],
+    q,
+    *,
+    measure: str,
+    payload_mass: float | None = None,
+    unextended: Sequence[Case] = (),
+    title: str | None = None,
+) -> Figure:
+    r"""Figs. 3-5: the extended ellipsoid of each case over its exact output region, side by side.
+
+    .. math::
+        \text{region} = \{\,y(\tau) : \tau = A u,\ u_{lo} \le u \le u_{hi}\,\},\qquad
+        \text{ellipsoid (eqs. 15-17)} = \{\,y : (y - c)^T Q^T E\, Q\, (y - c) \le 1\,\}.
+
+    Parameters
+    ----------
+    arm : a 2-D task arm (for the MFE region also square, n = 2).
+    cases : one panel per case.
+    q : (n,) the posture [rad].
+    measure : "MFE", "DME" or "IME".
+    payload_mass : payload [kg] for the IME.
+    unextended : optional cases (conventional actuations) whose classical ellipsoids are drawn on the last panel,
+        e.g. the inner and outer MFE of Fig. 3.
+    """
+    if measure not in OUTPUT_UNITS:
+        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
+    qty, _ = OUTPUT_UNITS[measure]
+    fig = Figure(figsize=(5.6 * len(cases), 7.6), layout="constrained")
+    grid = fig.subplots(2, len(cases), squeeze=False, gridspec_kw={"height_ratios": [5.0, 1.3]})
+    axes = grid[0]
+    drawn = [_draw_region_panel(ax, lax, arm, case, q, measure, payload_mass,
+                                unextended if j == len(cases) - 1 else ())
+             for j, (ax, lax, case) in enumerate(zip(axes, grid[1], cases))]
+    allpts = np.vstack(drawn)  # one scale for every panel, so the cases compare at a glance
+    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
+    half = 0.54 * (hi - lo).max()
+    mid = 0.5 * (lo + hi)
+    for ax in axes:
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+    deg = np.rad2deg(np.asarray(q, dtype=float))
+    posture = ", ".join(f"{d:.0f}" for d in deg)
+    extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
+    fig.suptitle(title or (f"Extended {_MEASURE_NAMES[measure]} and the exact {qty} region\n"
+                           f"posture theta = ({posture}) deg{extra}; the same axis scale in every panel"),
+                 fontsize=11)
+    return fig
+
+
+def _arm_points(lengths: np.ndarray, q: np.ndarray) -> np.ndarray:
+    phi = np.cumsum(q)
+    steps = np.stack([lengths * np.cos(phi), lengths * np.sin(phi)], axis=1)
+    return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+
+
+def fig_shapes_along_arm(
+    arm: Arm,
+    cases: Sequence[Case],
+    *,
+    theta2_deg: Sequence[float] = (120.0, 90.0, 60.0, 30.0),
+    theta1_deg: float = 30.0,
+    measures: Sequence[str] = ("MFE", "DME", "IME"),
+    payload_mass: float = 0.5,
+    size: float = 0.3,
+) -> Figure:
+    r"""Fig. 6: the ellipse of each measure drawn at the tip of the arm for several elbow angles.
+
+    One row per measure, one column per case. Ellipses are scaled by one factor per row (printed in the row's
+    titles) so that the largest semi-axis in the row is ``size`` metres; shapes and sizes are comparable along a
+    row, and the arm is drawn to scale in metres.
+
+    .. math::
+        \{\,x_{tip}(\theta) + s\,(y - c) : (y - c)^T Q^T E\, Q\, (y - c) \le 1\,\}.
+    """
+    lengths = getattr(arm, "lengths", None)
+    if lengths is None or arm.n_joints != 2:
+        raise ShapeError("fig_shapes_along_arm draws a 2-link planar arm (PlanarArm with 2 links)")
+    q = np.column_stack([np.full(len(theta2_deg), np.deg2rad(theta1_deg)), np.deg2rad(theta2_deg)])
+    fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures)), layout="constrained")
+    axes = fig.subplots(len(measures), len(cases), squeeze=False)
+    shades = ("C2", "C1", "C4", "C9", "C5", "C6")
+    for r, measure in enumerate(measures):
+        results = [_ellipse(arm, case, q, measure, payload_mass) for case in cases]
+        biggest = max(float(np.max(res.semi_axes)) for res in results)
+        scale = size / biggest
+        qty, unit = OUTPUT_UNITS[measure]
+        for c, (case, res) in enumerate(zip(cases, results)):
+            ax = axes[r, c]
+            for i in range(len(q)):
+                pts = _arm_points(np.asarray(lengths), q[i])
+                ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.55", lw=2.0, ms=3.5, zorder=1)
+                e = res.at(i)
+                b = (e.boundary(200) - e.center) * scale + pts[-1]
+                ax.fill(b[:, 0], b[:, 1], color=shades[i % len(shades)], alpha=0.35, zorder=2)
+                ax.plot(b[:, 0], b[:, 1], color=shades[i % len(shades)], lw=1.6, zorder=3,
+                        label=f"$\\theta_2$ = {theta2_deg[i]:g} deg")
+            ax.plot([0], [0], "ks", ms=6)
+            ax.set_aspect("equal", adjustable="box")
+            ax.set_xlim(-0.45, 2.1)
+            ax.set_ylim(-0.25, 2.0)
+            ax.grid(True, lw=0.4, alpha=0.6)
+            ax.set_xlabel("x [m]")
+            ax.set_ylabel("y [m]")
+            ax.set_title(f"{measure}: {case.label}\nellipse scale: 1 {unit.replace('$^2$', '²')} = {scale:.3g} m",
+                         fontsize=9.5)
+            ax.legend(loc="lower right", fontsize=7.5, title=qty, title_fontsize=7.5)
+    fig.suptitle(f"Ellipse shapes at the tip of the arm, theta1 = {theta1_deg:g} deg "
+                 f"(IME payload {payload_mass:g} kg); ellipses drawn to a common scale per row", fontsize=11)
+    return fig
+
+
+def fig_indices_vs_theta2(
+    arm: Arm,
+    cases: Sequence[Case],
+    *,
+    measure: str,
+    q=None,
+    payload_mass: float | None = None,
+) -> Figure:
+    r"""Figs. 7-9: :math:`w_v, w_m, w_r` (eqs. 19-21) of one measure against the elbow angle, one line per case.
+
+    .. math::
+        w_v = \prod_i \sigma_i^{-1},\quad w_m = \sigma_1^{-1},\quad w_r = \sigma_M/\sigma_1,\qquad
+        \sigma_i = \sigma_i(c_{comp}^{-1} L_{act}^{-1} A^{+} Q(\theta)).
+
+    ``q`` (N, 2) defaults to the paper's sweep (theta1 = 30 deg, theta2 over (0, 180) deg).
+    """
+    if measure not in OUTPUT_UNITS:
+        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
+    if q is None:
+        from .paper import paper_sweep
+
+        q = paper_sweep()
+    Q, _ = as_postures(q, arm.n_joints)
+    t2 = np.rad2deg(Q[:, 1])
+    results = [_ellipse(arm, case, Q, measure, payload_mass) for case in cases]
+    fig = Figure(figsize=(15.5, 4.8), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for ax, w in zip(axes, ("w_v", "w_m", "w_r")):
+        for case, res in zip(cases, results):
+            ax.plot(t2, getattr(res, w), color=case.color, lw=2.0, label=case.label)
+        ax.set_xlabel(r"elbow angle $\theta_2$ [deg]")
+        unit = INDEX_UNITS[measure][w]
+        ax.set_ylabel(f"${w}$ [{unit}]")
+        ax.set_title(_INDEX_NAMES[w], fontsize=10)
+        ax.set_xlim(0, 180)
+        ax.set_xticks(np.arange(0, 181, 30))
+        if w == "w_v":  # the area vanishes or diverges at the singular postures theta2 = 0, 180 deg
+            ax.set_yscale("log")
+            ax.set_title(_INDEX_NAMES[w] + ", log scale", fontsize=10)
+        else:
+            ax.set_ylim(bottom=0)
+        ax.grid(True, lw=0.4, alpha=0.6)
+        ax.legend(fontsize=8)
+    theta1 = np.rad2deg(Q[0, 0])
+    extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
+    fig.suptitle(f"Indices of the {_MEASURE_NAMES[measure]} against the elbow angle, theta1 = {theta1:.0f} deg{extra}"
+                 " (equal total actuator output 2 N m)", fontsize=11)
+    return fig
+
+
+def save_figure(fig: Figure, out_dir, stem: str, formats: Sequence[str] = ("png", "svg"), dpi: int = 130) -> list[Path]:
+    """Write ``fig`` as ``out_dir/stem.<fmt>`` for each format; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        p = out / f"{stem}.{fmt}"
+        fig.savefig(p, dpi=dpi)
+        paths.append(p)
+        log.info("wrote %s", p)
+    return paths
+
+
+def paper_figures(out_dir) -> list[Path]:
+    """Figs. 3-9 of the paper for its arm (Table 1) and its three actuations, as PNG and SVG in ``out_dir``."""
+    from .paper import PAPER_PAYLOAD_MASS, PAPER_POSTURE, paper_arm
+
+    arm = paper_arm()
+    conv, c1, c2 = paper_cases()
+    half = c2.actuation.half_range  # tau1, tau2, tau3 of case 2
+    inner = Case(f"unextended MFE without the bi-articular actuator, L = diag({half[0]:g}, {half[1]:g})",
+                 Actuation.conventional(half[:2]), 1.0, "C2")
+    outer = Case(f"unextended MFE, bi-articular torque added to each joint, L = diag({half[0] + half[2]:g}, "
+                 f"{half[1] + half[2]:g})", Actuation.conventional(half[:2] + half[2]), 1.0, "C1")
+    paths: list[Path] = []
+    figs = {
+        "fig3_mfe_force_region": fig_output_regions(arm, [conv, c2], PAPER_POSTURE, measure="MFE",
+                                                    unextended=[inner, outer]),
+        "fig4_dme_acceleration_region": fig_output_regions(arm, [conv, c2], PAPER_POSTURE, measure="DME"),
+        "fig5_ime_payload_force_region": fig_output_regions(arm, [conv, c2], PAPER_POSTURE, measure="IME",
+                                                            payload_mass=PAPER_PAYLOAD_MASS),
+        "fig6_shapes_along_arm": fig_shapes_along_arm(arm, [conv, c1, c2], payload_mass=PAPER_PAYLOAD_MASS),
+        "fig7_mfe_indices": fig_indices_vs_theta2(arm, [conv, c1, c2], measure="MFE"),
+        "fig8_dme_indices": fig_indices_vs_theta2(arm, [conv, c1, c2], measure="DME"),
+        "fig9_ime_indices": fig_indices_vs_theta2(arm, [conv, c1, c2], measure="IME",
+                                                  payload_mass=PAPER_PAYLOAD_MASS),
+    }
+    for stem, fig in figs.items():
+        paths += save_figure(fig, out_dir, stem)
+    return paths
