@@ -8,7 +8,7 @@ from .actuation import Actuation
 from .arms.planar import PlanarArm
 
 __all__ = ["paper_arm", "BIARTICULAR_ALIGNMENT", "conventional", "case1", "case2", "PAPER_C_COMP",
-           "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep"]
+           "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep", "indices_table", "main"]
 
 #: Alignment of eq. (22): two mono-articular actuators and one bi-articular actuator spanning both joints.
 BIARTICULAR_ALIGNMENT = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
@@ -44,3 +44,69 @@ def paper_sweep(n: int = 179, theta1_deg: float = 30.0, margin_deg: float = 1.0)
     """Postures of Figs. 7-9: theta1 fixed, theta2 swept over the open interval (0, pi), shape (n, 2) [rad]."""
     t2 = np.linspace(np.deg2rad(margin_deg), np.pi - np.deg2rad(margin_deg), n)
     return np.column_stack([np.full(n, np.deg2rad(theta1_deg)), t2])
+
+
+def indices_table(q=PAPER_POSTURE) -> list[dict]:
+    """The paper's indices at one posture: one row per (measure, arm) with w_v, w_m, w_r and ratios to conventional.
+
+    Rows are dicts with keys ``measure, arm, w_v, w_m, w_r, ratio_w_v, ratio_w_m, ratio_w_r``.
+    """
+    from .ellipsoids import ellipsoid_indices
+
+    arm = paper_arm()
+    arms = (("conventional", conventional(), 1.0), ("case 1", case1(), PAPER_C_COMP), ("case 2", case2(), PAPER_C_COMP))
+    rows = []
+    for measure in ("MFE", "DME", "IME"):
+        mp = PAPER_PAYLOAD_MASS if measure == "IME" else None
+        base = None
+        for name, act, c in arms:
+            res = ellipsoid_indices(arm, act, q, measure=measure, c_comp=c, payload_mass=mp)
+            vals = {w: float(getattr(res, w)) for w in ("w_v", "w_m", "w_r")}
+            base = base or vals
+            rows.append({"measure": measure, "arm": name, **vals,
+                         **{f"ratio_{w}": vals[w] / base[w] for w in vals}})
+    return rows
+
+
+def main(argv=None) -> int:
+    """``python -m manipulability.paper --out results/paper``: the paper's indices as a table, and Figs. 3-9."""
+    import argparse
+    from pathlib import Path
+
+    parser = argparse.ArgumentParser(
+        prog="python -m manipulability.paper",
+        description="Reproduce the case study of Yoshida, Hata, Oh, Hori: extended MFE/DME/IME indices of the "
+        "conventional arm and of the bi-articular cases 1 and 2, and the paper's Figs. 3-9.",
+    )
+    parser.add_argument("--out", default="results/paper", help="folder for the figures (default: results/paper)")
+    parser.add_argument("--no-figures", action="store_true", help="print the table only")
+    args = parser.parse_args(argv)
+
+    deg = np.rad2deg(PAPER_POSTURE)
+    print(f"Extended manipulability indices at theta = ({deg[0]:.0f}, {deg[1]:.0f}) deg "
+          f"(arm of Table 1, horizontal plane, c_comp = sqrt(2) for cases 1 and 2, IME payload {PAPER_PAYLOAD_MASS} kg)")
+    print("units: w_v in N^2 (MFE, IME) or (m/s^2)^2 (DME), w_m in N or m/s^2, w_r dimensionless; "
+          "x = ratio to the conventional arm")
+    header = f"{'measure':<8}{'arm':<14}{'w_v':>10}{'':>9}{'w_m':>10}{'':>9}{'w_r':>10}{'':>9}"
+    print(header)
+    print("-" * len(header))
+    for row in indices_table():
+        cells = "".join(f"{row[w]:>10.4f}{'(' + format(row['ratio_' + w], '.3f') + 'x)':>9}"
+                        for w in ("w_v", "w_m", "w_r"))
+        print(f"{row['measure']:<8}{row['arm']:<14}{cells}")
+    if not args.no_figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from .figures import paper_figures
+
+        out = Path(args.out)
+        paths = paper_figures(out)
+        print(f"\nwrote {len(paths)} figure files (Figs. 3-9, PNG and SVG) to {out.resolve()}:")
+        for p in paths:
+            print(f"  {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
