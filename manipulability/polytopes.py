@@ -1,0 +1,968 @@
+r"""Exact capability polytopes: every task-space output the actuators can produce within their limits.
+
+The extended ellipsoids of :mod:`manipulability.ellipsoids` approximate a set that can be computed exactly. With
+joint torques :math:`\tau = A u` and actuator efforts in the box :math:`u_{lo} \le u \le u_{hi}` (eq. 10-12), written
+:math:`u = u_c + \mathrm{diag}(r)\,s`, :math:`\|s\|_\infty \le 1`, the joint torques fill the zonotope
+
+.. math::
+    Z = \{A u_c + \textstyle\sum_j s_j h_j : |s_j| \le 1\},\qquad h_j = r_j a_j \ (a_j \text{ column } j \text{ of } A),
+
+and each measure maps it to the task space with exactly the maps of :func:`~manipulability.ellipsoids.output_maps`
+(so polytopes and ellipsoids describe the same physics, bias shifts included):
+
+* **DME, IME** (images, any arm): :math:`P = \{G\tau + y_{bias} : \tau \in Z\}`, a zonotope in the k-D task space
+  with generators :math:`G h_j` (eqs. 16, 17, 26, 27 of the paper).
+* **MFE** (preimage): :math:`P = \{F : J^T F + G(q) \in Z\}` (eqs. 15, 25). For a square arm (k = n) this is the
+  zonotope :math:`J^{-T}(Z - G(q))`; for a redundant arm (n > k) it is the section of the n-D zonotope by the k-D
+  range of :math:`J^T`, whose facets are facets of ``Z`` pulled back through :math:`J^T`.
+* **velocity**: by power conservation the speed of actuator ``j`` is :math:`a_j^T\dot q`, so speed limits give
+  :math:`P = \{J\dot q : |A^T\dot q| \le v_{max}\}`; a zonotope :math:`J A^{-T}\mathrm{diag}(v_{max})[-1,1]^m` when
+  ``A`` is square, otherwise the image of an intersection of slabs.
+
+**Facets of a zonotope.** Each set of k-1 generators spanning a hyperplane gives a facet pair with unit normal
+:math:`\pm\nu` orthogonal to them and offset :math:`\pm\nu\cdot c + \sum_j |\nu\cdot g_j|`
+(:func:`zonotope_facet_normals`, :func:`zonotope_halfspaces`, :func:`preimage_halfspaces`). For k = 2 the normals
+are the perpendiculars of the generators, for k = 3 the cross products of generator pairs. The fast paths (k = 2, 3)
+are vectorised over postures and give volume :math:`2^k\sum_{|S|=k}|\det g_S|`, vertices from the sign vectors of the
+normal-cone cells next to each facet normal, inradius and circumradius; the general path (any k, and every preimage or
+slab set) intersects the halfspaces with :class:`scipy.spatial.HalfspaceIntersection`. Both agree in the tests.
+
+**Operating point.** The reference for "available in every direction" is the output when the actuators add nothing
+to the task: :math:`F = 0` for the MFE (no tip force; the actuators hold the arm against gravity), the drift
+:math:`y_{bias}` (zero joint torque) for the DME and IME, and :math:`\dot x = 0` for the velocity. ``inradius`` is the
+distance from it to the nearest facet (0 when it lies on the boundary or outside), ``circumradius`` the distance to
+the farthest vertex.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Callable, Iterator
+
+import numpy as np
+
+from ._batch import as_postures
+from .actuation import Actuation
+from .arms.base import Arm, PostureData
+from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
+
+__all__ = [
+    "POLYTOPE_MEASURES",
+    "CapabilityIndices",
+    "Halfspaces",
+    "Polytope",
+    "PolytopeBatch",
+    "capability_polytope",
+    "polytopes_from_data",
+    "capability_halfspaces",
+    "zonotope_facet_normals",
+    "zonotope_halfspaces",
+    "preimage_halfspaces",
+    "unit_ball_volume",
+]
+
+log = logging.getLogger(__name__)
+
+POLYTOPE_MEASURES = ("MFE", "DME", "IME", "velocity")
+
+#: Relative tolerance below which a generator combination counts as degenerate (parallel / coplanar / zero).
+RTOL = 1e-10
+
+
+def unit_ball_volume(k: int) -> float:
+    r"""Volume of the unit ball in k dimensions, :math:`\pi^{k/2}/\Gamma(k/2 + 1)` (pi for k = 2)."""
+    return math.pi ** (k / 2) / math.gamma(k / 2 + 1)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Results
+# ----------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CapabilityIndices:
+    r"""The paper's three indices of a capability set (floats for one posture, (N,) arrays for a batch).
+
+    .. math::
+        w_v = \mathrm{vol}(P)/\mathrm{vol}(B^k),\quad w_m = r_{in},\quad w_r = r_{in}/r_{out},
+
+    the polytope counterparts of eqs. (19)-(21): for an ellipsoid they reduce to the product of the semi-axes, the
+    shortest semi-axis and the ratio of the shortest to the longest one. Unpacks as ``w_v, w_m, w_r = ...``.
+    """
+
+    w_v: float | np.ndarray
+    w_m: float | np.ndarray
+    w_r: float | np.ndarray
+
+    def __iter__(self):
+        return iter((self.w_v, self.w_m, self.w_r))
+
+
+def _indices(volume, inradius, circumradius, k: int) -> CapabilityIndices:
+    vol = np.asarray(volume, dtype=float)
+    rin = np.asarray(inradius, dtype=float)
+    rout = np.asarray(circumradius, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_r = np.where((rout > 0) & np.isfinite(rout), rin / np.where(rout > 0, rout, 1.0), 0.0)
+    w_v = vol / unit_ball_volume(k)
+    if vol.ndim == 0:
+        return CapabilityIndices(float(w_v), float(rin), float(w_r))
+    return CapabilityIndices(w_v, rin.copy(), w_r)
+
+
+@dataclass(frozen=True)
+class Halfspaces:
+    r"""Candidate halfspaces :math:`n_f\cdot y \le b_f` per posture (unit normals), padded to a common count.
+
+    Every valid row contains the set and every facet of the set is among the valid rows; some valid rows may be
+    redundant (they touch the set in a lower-dimensional face or not at all). That is enough for exact inradii,
+    containment tests and support checks: the minimum slack over valid rows is the distance to the boundary.
+
+    Attributes
+    ----------
+    normals : (N, F, k) unit normals.
+    offsets : (N, F) offsets.
+    valid : (N, F) which rows are real (degenerate generator combinations are marked invalid).
+    """
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    valid: np.ndarray
+
+    def slack(self, points: np.ndarray) -> np.ndarray:
+        """Slack :math:`b_f - n_f\\cdot p` of points (N, k) in every row, +inf for invalid rows, (N, F)."""
+        s = self.offsets - np.einsum("nfk,nk->nf", self.normals, points)
+        return np.where(self.valid, s, np.inf)
+
+    def at(self, i: int) -> np.ndarray:
+        """The valid rows of posture ``i`` as an (F_i, k + 1) array ``[normal, offset]``."""
+        v = self.valid[i]
+        return np.column_stack([self.normals[i][v], self.offsets[i][v]])
+
+
+@dataclass(frozen=True, eq=False)
+class Polytope:
+    r"""An exact capability set at one posture: :math:`P = \{y : n_f \cdot y \le b_f\} = \mathrm{conv}(V)`.
+
+    Attributes
+    ----------
+    measure : "MFE", "DME", "IME", "velocity" (or a derived name such as "MFE, worst single failure").
+    vertices : (V, k) vertices (counter-clockwise for k = 2).
+    halfspaces : (F, k + 1) irredundant facets, rows ``[unit normal, offset]`` with ``normal . y <= offset``.
+    operating_point : (k,) the output when the actuators add nothing to the task (see the module docstring).
+    center : (k,) the output at the centre of the actuator box (the symmetry centre of a zonotope).
+    volume : area for k = 2, volume for k = 3 (k-D Lebesgue measure).
+    inradius : distance from ``operating_point`` to the nearest facet, 0 if it is on the boundary or outside.
+    circumradius : distance from ``operating_point`` to the farthest vertex.
+    actuator_torques : (V, m) actuator efforts ``u`` in their box realising each vertex (computed on first access);
+        for the velocity polytope these are the actuator speeds :math:`A^T\dot q`.
+    """
+
+    measure: str
+    vertices: np.ndarray
+    halfspaces: np.ndarray
+    operating_point: np.ndarray
+    center: np.ndarray
+    volume: float
+    inradius: float
+    circumradius: float
+    _realise: Callable[["Polytope"], np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        for name in ("vertices", "halfspaces", "operating_point", "center"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def task_dim(self) -> int:
+        return self.vertices.shape[1]
+
+    @cached_property
+    def actuator_torques(self) -> np.ndarray:
+        if self._realise is None:
+            raise ValueDomainError("this polytope was not built from an actuation: it has no actuator torques")
+        u = np.asarray(self._realise(self), dtype=float)
+        u.setflags(write=False)
+        return u
+
+    def support(self, direction) -> np.ndarray:
+        r"""Largest output along unit ``direction`` (k,) or (D, k): :math:`h_P(d) = \max_{v \in V} d\cdot v`."""
+        d = np.asarray(direction, dtype=float)
+        if d.shape[-1] != self.task_dim:
+            raise ShapeError(f"direction must have {self.task_dim} entries (the task dimension), got shape {d.shape}")
+        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        return np.max(d @ self.vertices.T, axis=-1)
+
+    def contains(self, points, tol: float = 1e-9) -> np.ndarray:
+        """Whether points (P, k) or (k,) satisfy every facet inequality up to ``tol`` times the polytope's size."""
+        x = np.atleast_2d(np.asarray(points, dtype=float))
+        if x.shape[1] != self.task_dim:
+            raise ShapeError(f"points must have {self.task_dim} columns (the task dimension), got shape {x.shape}")
+        scale = max(float(np.max(np.abs(self.vertices - self.center))), 1e-300)
+        H = self.halfspaces
+        return np.all(x @ H[:, :-1].T <= H[:, -1] + tol * scale, axis=1)
+
+    def indices(self) -> CapabilityIndices:
+        r"""The paper's indices of the exact set: :math:`w_v = \mathrm{vol}/\mathrm{vol}(B^k)`, :math:`w_m` =
+        inradius, :math:`w_r` = inradius / circumradius."""
+        return _indices(self.volume, self.inradius, self.circumradius, self.task_dim)
+
+    def facets(self) -> list[np.ndarray]:
+        """The vertices of each facet, ordered around it, as a list of (V_f, k) arrays (for drawing 3-D views)."""
+        scale = max(float(np.max(np.abs(self.vertices - self.center))), 1e-300)
+        out = []
+        for row in self.halfspaces:
+            nrm, b = row[:-1], row[-1]
+            on = np.abs(self.vertices @ nrm - b) <= 1e-8 * scale
+            pts = self.vertices[on]
+            if self.task_dim == 3 and len(pts) >= 3:
+                c = pts.mean(axis=0)
+                e1 = pts[0] - c
+                e1 = e1 / np.linalg.norm(e1)
+                e2 = np.cross(nrm, e1)
+                ang = np.arctan2((pts - c) @ e2, (pts - c) @ e1)
+                pts = pts[np.argsort(ang)]
+            out.append(pts)
+        return out
+
+    @classmethod
+    def from_halfspaces(cls, halfspaces, *, measure: str, operating_point, interior_point=None) -> "Polytope":
+        r"""A bounded polytope :math:`\{y : n_f\cdot y \le b_f\}` from rows ``[normal, offset]`` (any scaling).
+
+        The interior point, if not given, is the Chebyshev centre (an LP, HiGHS via scipy). Used for intersections
+        such as the worst case over actuator failures. ``center`` is set to the Chebyshev centre.
+        """
+        H = np.atleast_2d(np.asarray(halfspaces, dtype=float))
+        k = H.shape[1] - 1
+        nrm = np.linalg.norm(H[:, :-1], axis=1)
+        if np.any(nrm == 0):
+            raise ValueDomainError("halfspaces must have non-zero normals")
+        H = H / nrm[:, None]
+        op = np.asarray(operating_point, dtype=float)
+        if op.shape != (k,):
+            raise ShapeError(f"operating_point must have {k} entries, got shape {op.shape}")
+        centre, radius = _chebyshev(H[:, :-1], H[:, -1])
+        if radius <= 0:
+            raise ValueDomainError("the halfspaces do not enclose a full-dimensional set (empty or flat polytope)")
+        interior = centre if interior_point is None else np.asarray(interior_point, dtype=float)
+        verts = _hsi(H[:, :-1], H[:, -1], interior)
+        Hf = _irredundant(H[:, :-1], H[:, -1], verts)
+        return _finish(measure, verts, Hf, op, centre, None)
+
+
+def _finish(measure, verts, H, op, centre, realise, volume=None) -> Polytope:
+    """Assemble a Polytope: order 2-D vertices, compute volume, inradius, circumradius."""
+    from scipy.spatial import ConvexHull
+
+    k = verts.shape[1]
+    if k == 2:
+        c = verts.mean(axis=0)
+        order = np.argsort(np.arctan2(verts[:, 1] - c[1], verts[:, 0] - c[0]))
+        verts = verts[order]
+        if realise is not None and hasattr(realise, "reorder"):
+            realise = realise.reorder(order)
+    if volume is None:
+        volume = float(ConvexHull(verts).volume) if k >= 2 else float(np.ptp(verts[:, 0]))
+    slack = H[:, -1] - H[:, :-1] @ op
+    scale = float(np.max(np.linalg.norm(verts - centre, axis=1)))
+    rin = float(max(np.min(slack), 0.0))
+    if rin <= 1e-12 * scale:
+        rin = 0.0
+    rout = float(np.max(np.linalg.norm(verts - op, axis=1)))
+    return Polytope(measure, verts, H, op, centre, float(volume), rin, rout, realise)
+
+
+@dataclass(frozen=True, eq=False)
+class PolytopeBatch:
+    """Capability polytopes at N postures: vectorised indices, and a :class:`Polytope` per posture on indexing.
+
+    Attributes
+    ----------
+    measure : the measure.
+    volume, inradius, circumradius : (N,) arrays (``inf`` volume/circumradius for an unbounded set, e.g. the MFE at
+        a singular posture; 0 volume for a flat one).
+    operating_point, center : (N, k).
+
+    ``batch[i]`` is the :class:`Polytope` at posture ``i`` (built on first access and cached); iterating yields them
+    in order; ``len(batch)`` is N.
+    """
+
+    measure: str
+    volume: np.ndarray
+    inradius: np.ndarray
+    circumradius: np.ndarray
+    operating_point: np.ndarray
+    center: np.ndarray
+    _build: Callable[[int], Polytope] = field(repr=False, compare=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def task_dim(self) -> int:
+        return self.operating_point.shape[1]
+
+    def __len__(self) -> int:
+        return self.volume.shape[0]
+
+    def __getitem__(self, i: int) -> Polytope:
+        i = int(i)
+        N = len(self)
+        if not -N <= i < N:
+            raise IndexError(f"posture index {i} out of range for a batch of {N}")
+        i %= N
+        if i not in self._cache:
+            self._cache[i] = self._build(i)
+        return self._cache[i]
+
+    def __iter__(self) -> Iterator[Polytope]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def indices(self) -> CapabilityIndices:
+        """(N,) arrays of :math:`w_v, w_m, w_r` (see :class:`CapabilityIndices`)."""
+        return _indices(self.volume, self.inradius, self.circumradius, self.task_dim)
+
+    @classmethod
+    def from_polytopes(cls, polytopes, measure: str | None = None) -> "PolytopeBatch":
+        """A batch holding given polytopes (all of one task dimension)."""
+        polys = list(polytopes)
+        if not polys:
+            raise ValueDomainError("from_polytopes needs at least one polytope")
+        cache = dict(enumerate(polys))
+        return cls(
+            measure or polys[0].measure,
+            np.array([p.volume for p in polys]),
+            np.array([p.inradius for p in polys]),
+            np.array([p.circumradius for p in polys]),
+            np.array([p.operating_point for p in polys]),
+            np.array([p.center for p in polys]),
+            cache.__getitem__,
+            cache,
+        )
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Facet normals and halfspaces (public in module: the optimiser reuses them in its convex formulations)
+# ----------------------------------------------------------------------------------------------------------------
+def _generalised_cross(V: np.ndarray) -> np.ndarray:
+    """Normal of k-1 vectors in R^k: V (..., k, k-1) -> (..., k), components are signed (k-1)-minors."""
+    k = V.shape[-2]
+    if k == 1:
+        return np.ones(V.shape[:-2] + (1,))
+    if k == 2:
+        return np.stack([-V[..., 1, 0], V[..., 0, 0]], axis=-1)
+    if k == 3:
+        return np.cross(V[..., :, 0], V[..., :, 1])
+    out = np.empty(V.shape[:-2] + (k,))
+    for i in range(k):
+        out[..., i] = (-1) ** i * np.linalg.det(np.delete(V, i, axis=-2))
+    return out
+
+
+def zonotope_facet_normals(generators, *, rtol: float = RTOL):
+    r"""Candidate facet normals of the zonotope :math:`\{c + \sum_j s_j g_j : |s_j| \le 1\}` in k dimensions.
+
+    .. math::
+        \nu_S \perp g_j\ (j \in S),\quad |S| = k - 1,\quad \|\nu_S\| = 1,
+
+    one per (k-1)-subset ``S`` of generators (the perpendicular of each generator for k = 2, the cross product of
+    each pair for k = 3, signed minors in general). Every facet normal of the zonotope is :math:`\pm\nu_S` for some
+    valid ``S``, and every valid :math:`\pm\nu_S` is a facet normal (a zonotope's facets are spanned by generators).
+
+    Parameters
+    ----------
+    generators : (..., k, m) generators as columns (any leading batch shape).
+    rtol : a subset is invalid (its generators are linearly dependent, or zero) when
+        :math:`\|\tilde\nu_S\| \le rtol \prod_{j\in S}\|g_j\|` for the un-normalised normal.
+
+    Returns
+    -------
+    normals : (..., F, k) unit normals, F = C(m, k - 1) (zeros where invalid).
+    valid : (..., F) bool.
+    subsets : (F, k - 1) int, the generator indices of each row.
+    """
+    g = np.asarray(generators, dtype=float)
+    k, m = g.shape[-2], g.shape[-1]
+    if k < 1 or m < k - 1:
+        raise ShapeError(f"generators must be (..., k, m) with m >= k - 1, got shape {g.shape}")
+    subsets = np.array(list(itertools.combinations(range(m), k - 1)), dtype=int).reshape(-1, k - 1)
+    V = np.moveaxis(g[..., :, subsets], -3, -2)  # (..., F, k, k-1)
+    raw = _generalised_cross(V)
+    norm = np.linalg.norm(raw, axis=-1)
+    gn = np.linalg.norm(g, axis=-2)  # (..., m)
+    ref = np.prod(gn[..., subsets], axis=-1) if k > 1 else np.ones(norm.shape)
+    valid = (norm > rtol * ref) & (ref > 0) if k > 1 else np.ones(norm.shape, dtype=bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normals = np.where(valid[..., None], raw / np.where(norm > 0, norm, 1.0)[..., None], 0.0)
+    return normals, valid, subsets
+
+
+def zonotope_halfspaces(centre, generators, *, rtol: float = RTOL) -> Halfspaces:
+    r"""The H-representation of a zonotope, both signs of every candidate normal (batched over postures).
+
+    .. math::
+        \pm\nu_S\cdot y \le \pm\nu_S\cdot c + \sum_j |\nu_S\cdot g_j|.
+
+    Parameters
+    ----------
+    centre : (N, k); generators : (N, k, m).
+    """
+    c = np.asarray(centre, dtype=float)
+    g = np.asarray(generators, dtype=float)
+    nu, valid, _ = zonotope_facet_normals(g, rtol=rtol)  # (N, F, k)
+    reach = np.sum(np.abs(np.einsum("nfk,nkm->nfm", nu, g)), axis=-1)
+    nc = np.einsum("nfk,nk->nf", nu, c)
+    normals = np.concatenate([nu, -nu], axis=1)
+    offsets = np.concatenate([nc + reach, -nc + reach], axis=1)
+    return Halfspaces(normals, offsets, np.concatenate([valid, valid], axis=1))
+
+
+def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = RTOL) -> Halfspaces:
+    r"""Halfspaces of the preimage :math:`\{F : J^T F \in Z\}` of a torque zonotope, pulled back through :math:`J^T`.
+
+    .. math::
+        Z = \{t_c + \textstyle\sum_j s_j h_j\},\qquad
+        \pm (J\nu_S)\cdot F \le \pm\nu_S\cdot t_c + \sum_j |\nu_S\cdot h_j|,
+
+    with :math:`\nu_S` the facet normals of ``Z`` in the n-D torque space (:func:`zonotope_facet_normals`), each row
+    scaled to a unit normal. Rows whose pulled-back normal vanishes are marked invalid. The facets of the k-D section
+    are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` = :math:`A u_c - G(q)`,
+    ``torque_generators`` = :math:`A\,\mathrm{diag}(r)`.
+
+    Parameters
+    ----------
+    JT : (N, n, k); torque_centre : (N, n); torque_generators : (n, m) or (N, n, m).
+    """
+    JT = np.asarray(JT, dtype=float)
+    tc = np.asarray(torque_centre, dtype=float)
+    h = np.asarray(torque_generators, dtype=float)
+    nu, valid, _ = zonotope_facet_normals(h, rtol=rtol)  # (F, n) or (N, F, n)
+    if nu.ndim == 2:
+        reach = np.sum(np.abs(nu @ h), axis=-1)[None, :]  # (1, F)
+        w = np.einsum("nik,fi->nfk", JT, nu)
+        nc = tc @ nu.T
+        valid = np.broadcast_to(valid, nc.shape)
+    else:
+        reach = np.sum(np.abs(np.einsum("nfi,nim->nfm", nu, h)), axis=-1)
+        w = np.einsum("nik,nfi->nfk", JT, nu)
+        nc = np.einsum("nfi,ni->nf", nu, tc)
+    wn = np.linalg.norm(w, axis=-1)
+    scale = np.linalg.norm(JT, axis=(1, 2))[:, None]
+    ok = valid & (wn > rtol * scale)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inv = np.where(ok, 1.0 / np.where(ok, wn, 1.0), 0.0)
+    normals = np.concatenate([w * inv[..., None], -w * inv[..., None]], axis=1)
+    offsets = np.concatenate([(nc + reach) * inv, (-nc + reach) * inv], axis=1)
+    return Halfspaces(normals, offsets, np.concatenate([ok, ok], axis=1))
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Set-up: the exact set of one measure at N postures
+# ----------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Setup:
+    measure: str
+    kind: str  # "zonotope" | "preimage" | "slabs"
+    k: int
+    op: np.ndarray  # (N, k)
+    center: np.ndarray  # (N, k)
+    u_c: np.ndarray  # (m,) actuator box centre (0 for velocity)
+    r: np.ndarray  # (m,) half-ranges (speed limits for velocity)
+    bounded: np.ndarray  # (N,) the set is bounded (J has full row rank where it matters)
+    hs: Halfspaces | None
+    gen: np.ndarray | None = None  # zonotope generators (N, k, m)
+    zc: np.ndarray | None = None  # zonotope centre (N, k)
+    A: np.ndarray | None = None
+    JT: np.ndarray | None = None  # preimage (N, n, k)
+    tc: np.ndarray | None = None  # preimage torque centre (N, n)
+    J: np.ndarray | None = None  # slabs (N, k, n)
+    grav: np.ndarray | None = None  # preimage gravity torque (N, n)
+
+    @property
+    def N(self) -> int:
+        return self.op.shape[0]
+
+
+def _full_row_rank(J: np.ndarray) -> np.ndarray:
+    s = np.linalg.svd(J, compute_uv=False)
+    return s[:, -1] > 1e-12 * np.maximum(s[:, 0], 1e-300)
+
+
+def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=None) -> _Setup:
+    from .ellipsoids import output_maps
+
+    A = actuation.alignment
+    N = data.n_postures
+    n, m = A.shape
+    k = data.J.shape[1]
+    if measure == "velocity":
+        v = actuation.speed_limits
+        if v is None:
+            raise ValueDomainError("the velocity polytope needs actuation.speed_limits (one positive speed per actuator)")
+        J = data.J
+        zeros = np.zeros((N, k))
+        bounded = np.ones(N, dtype=bool)
+        if m == n:
+            gen = np.einsum("nki,im->nkm", J, np.linalg.inv(A.T)) * v[None, None, :]
+            return _Setup(measure, "zonotope", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded,
+                          zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), A=A, J=J)
+        hs = None
+        if k == n:
+            full = _full_row_rank(J)
+            JTs = np.swapaxes(J, 1, 2)
+            JTs = np.where(full[:, None, None], JTs, np.eye(n)[None])
+            w = np.linalg.solve(JTs, np.broadcast_to(A, (N, n, m)))  # J^-T a_j, (N, k, m)
+            wn = np.linalg.norm(w, axis=1)  # (N, m)
+            nrm = np.swapaxes(w / wn[:, None, :], 1, 2)  # (N, m, k)
+            off = v[None, :] / wn
+            ok = np.broadcast_to(full[:, None], (N, m))
+            hs = Halfspaces(np.concatenate([nrm, -nrm], 1), np.concatenate([off, off], 1),
+                            np.concatenate([ok, ok], 1))
+        return _Setup(measure, "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, hs, A=A, J=J)
+    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
+    u_c, r = actuation.centre, actuation.half_range
+    tgen = A * r[None, :]  # (n, m): columns r_j a_j
+    tau_c = A @ u_c
+    if kind == "image":
+        gen = np.einsum("nki,im->nkm", G, tgen)
+        zc = bias + np.einsum("nki,i->nk", G, tau_c)
+        return _Setup(measure, "zonotope", k, bias.copy(), zc, u_c, r, np.ones(N, dtype=bool),
+                      zonotope_halfspaces(zc, gen), gen=gen, zc=zc, A=A)
+    JT = G
+    tc = tau_c[None, :] - bias
+    hs = preimage_halfspaces(JT, tc, tgen)
+    bounded = _full_row_rank(data.J)
+    zeros = np.zeros((N, k))
+    if n == k:
+        JTs = np.where(bounded[:, None, None], JT, np.eye(n)[None])
+        gen = np.linalg.solve(JTs, np.broadcast_to(tgen, (N, n, m)))
+        zc = np.linalg.solve(JTs, tc[:, :, None])[:, :, 0]
+        gen = np.where(bounded[:, None, None], gen, 0.0)
+        zc = np.where(bounded[:, None], zc, 0.0)
+        return _Setup(measure, "zonotope", k, zeros, zc.copy(), u_c, r, bounded, hs, gen=gen, zc=zc, A=A, JT=JT,
+                      tc=tc, grav=bias)
+    center = np.einsum("nki,ni->nk", np.linalg.pinv(JT), tc)
+    return _Setup(measure, "preimage", k, zeros, center, u_c, r, bounded, hs, A=A, JT=JT, tc=tc, grav=bias)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Fast exact path: zonotopes with k = 2 or 3, vectorised over postures
+# ----------------------------------------------------------------------------------------------------------------
+def _sign_tol(x: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(x) > tol, np.sign(x), 0.0)
+
+
+def _zonotope_vertex_signs(gen: np.ndarray, rtol: float = RTOL):
+    r"""Sign vectors of the vertices of k = 2 or 3 zonotopes, (N, C, m), and which candidates are valid (N, C).
+
+    Each vertex is :math:`c + G\,\mathrm{sign}(G^T d)` for ``d`` inside its normal cone. Every cell of the arrangement
+    of the planes :math:`\{d : g_j\cdot d = 0\}` touches a facet normal :math:`\nu`, so the cells next to each
+    :math:`\pm\nu` give every vertex: ``d`` = :math:`\nu + \epsilon t + \epsilon^2\sigma g_e` with ``g_e`` a generator
+    orthogonal to :math:`\nu`, ``t`` = :math:`\pm\nu\times g_e` (k = 3) and :math:`\sigma = \pm 1`. Generators that are
+    parallel or coplanar are handled by the tie-breaking order of the perturbation.
+    """
+    N, k, m = gen.shape
+    gn = np.linalg.norm(gen, axis=1)  # (N, m)
+    tol = rtol * np.maximum(gn, 1e-300)[:, None, :] * 10.0  # (N, 1, m)
+    gram = np.einsum("nki,nkj->nij", gen, gen)  # (N, m, m)
+    if k == 2:
+        nu, valid, subsets = zonotope_facet_normals(gen, rtol=rtol)  # (N, m, 2), subsets[:, 0] = e
+        e = subsets[:, 0]
+        dots = np.einsum("nfk,nkm->nfm", nu, gen)  # (N, m, m)
+        par = _sign_tol(gram[:, e, :], tol * gn[:, e, None])  # sign(g_e . g_l)
+        out = []
+        for sn in (1.0, -1.0):
+            for sig in (1.0, -1.0):
+                out.append(np.where(np.abs(dots) > tol, np.sign(sn * dots), sig * par))
+        signs = np.stack(out, axis=2).reshape(N, -1, m)  # (N, m*4, m)
+        ok = np.repeat(valid, 4, axis=1)
+        return signs, ok
+    if k != 3:
+        raise ShapeError(f"the fast zonotope path handles k = 2 or 3, got k = {k}")
+    nu, valid, subsets = zonotope_facet_normals(gen, rtol=rtol)  # (N, F, 3)
+    dots = np.einsum("nfk,nkm->nfm", nu, gen)  # (N, F, m)
+    out = []
+    for col in (0, 1):
+        e = subsets[:, col]
+        ge = np.moveaxis(gen[:, :, e], 1, 2)  # (N, F, 3)
+        t = np.cross(nu, ge)
+        tn = np.linalg.norm(t, axis=-1, keepdims=True)
+        t = t / np.where(tn > 0, tn, 1.0)
+        tdots = np.einsum("nfk,nkm->nfm", t, gen)
+        par = _sign_tol(gram[:, e, :], tol * gn[:, e, None])
+        for sn in (1.0, -1.0):
+            for st in (1.0, -1.0):
+                for sig in (1.0, -1.0):
+                    inner = np.where(np.abs(tdots) > tol, np.sign(st * tdots), sig * par)
+                    out.append(np.where(np.abs(dots) > tol, np.sign(sn * dots), inner))
+    signs = np.stack(out, axis=2).reshape(N, -1, m)  # (N, F*16, m)
+    ok = np.repeat(valid, 16, axis=1)
+    return signs, ok
+
+
+def _zonotope_volume(gen: np.ndarray) -> np.ndarray:
+    r""":math:`2^k \sum_{|S| = k} |\det g_S|` for (N, k, m) generators."""
+    N, k, m = gen.shape
+    if m < k:
+        return np.zeros(N)
+    subsets = np.array(list(itertools.combinations(range(m), k)), dtype=int)
+    dets = np.linalg.det(np.moveaxis(gen[:, :, subsets], 1, 2))  # (N, S, k, k)
+    return (2.0**k) * np.sum(np.abs(dets), axis=1)
+
+
+def _inradius(hs: Halfspaces, op: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    s = np.min(hs.slack(op), axis=1)
+    s = np.where(np.isfinite(s), s, 0.0)
+    return np.where(s > 1e-12 * scale, s, 0.0)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# General path helpers (one posture)
+# ----------------------------------------------------------------------------------------------------------------
+def _chebyshev(normals: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, float]:
+    """Chebyshev centre and radius of {y : n.y <= b} with unit normals (HiGHS LP via scipy)."""
+    from scipy.optimize import linprog
+
+    F, k = normals.shape
+    scale = max(float(np.max(np.abs(offsets))), 1.0)
+    c = np.zeros(k + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=np.column_stack([normals, np.ones(F)]), b_ub=offsets / scale,
+                  bounds=[(None, None)] * k + [(0, None)], method="highs")
+    if res.status == 2:
+        return np.zeros(k), -1.0
+    if res.status != 0:
+        raise SolverError(f"Chebyshev-centre LP failed: {res.message}", status=str(res.status), solver="HiGHS")
+    return res.x[:k] * scale, float(res.x[-1]) * scale
+
+
+def _dedupe(points: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of the first representative of each cluster of points closer than ``tol``."""
+    keep: list[int] = []
+    if len(points) == 0:
+        return np.array(keep, dtype=int)
+    order = np.lexsort(points.T[::-1])
+    P = points[order]
+    used = np.zeros(len(P), dtype=bool)
+    for a in range(len(P)):
+        if used[a]:
+            continue
+        keep.append(order[a])
+        close = np.linalg.norm(P[a:] - P[a], axis=1) <= tol
+        used[a:] |= close
+    return np.sort(np.array(keep, dtype=int))
+
+
+def _hsi(normals: np.ndarray, offsets: np.ndarray, interior: np.ndarray) -> np.ndarray:
+    """Vertices of {y : n.y <= b} via scipy's HalfspaceIntersection (deduplicated)."""
+    from scipy.spatial import HalfspaceIntersection
+    from scipy.spatial import QhullError
+
+    keep = _dedupe(np.column_stack([normals, offsets]), 1e-12 * max(1.0, float(np.max(np.abs(offsets)))))
+    nrm, off = normals[keep], offsets[keep]
+    try:
+        hsi = HalfspaceIntersection(np.column_stack([nrm, -off]), np.asarray(interior, dtype=float))
+    except QhullError as e:
+        raise SingularPostureError(f"the capability set is flat or unbounded (qhull: {str(e).splitlines()[0]})") from e
+    pts = hsi.intersections
+    if not np.all(np.isfinite(pts)):
+        raise SingularPostureError("the capability set is unbounded (a halfspace intersection point is at infinity)")
+    scale = float(np.max(np.linalg.norm(pts - interior, axis=1)))
+    return pts[_dedupe(pts, 1e-9 * scale)]
+
+
+def _irredundant(normals: np.ndarray, offsets: np.ndarray, verts: np.ndarray) -> np.ndarray:
+    """Rows [n, b] that are facets: the vertices on them span a (k-1)-dimensional affine set; duplicates merged."""
+    k = verts.shape[1]
+    scale = float(np.max(np.linalg.norm(verts - verts.mean(axis=0), axis=1)))
+    rows = []
+    for nrm, b in zip(normals, offsets):
+        on = np.abs(verts @ nrm - b) <= 1e-8 * scale
+        if np.count_nonzero(on) < k:
+            continue
+        if np.max(verts @ nrm - b) > 1e-8 * scale:
+            continue
+        P = verts[on] - verts[on][0]
+        if k == 1 or np.linalg.matrix_rank(P, tol=1e-8 * scale) == k - 1:
+            rows.append(np.append(nrm, b))
+    H = np.array(rows).reshape(-1, k + 1)
+    keep = _dedupe(H[:, :-1], 1e-9)
+    return H[keep]
+
+
+def _realise_by_normal_cone(gen, zc, u_c, r):
+    """Sign vectors of zonotope vertices from the sum of the active facet normals (inside the normal cone)."""
+
+    def realise(poly: Polytope) -> np.ndarray:
+        H = poly.halfspaces
+        scale = float(np.max(np.linalg.norm(poly.vertices - poly.center, axis=1)))
+        out = np.empty((len(poly.vertices), len(r)))
+        gn = np.linalg.norm(gen, axis=0)
+        for i, v in enumerate(poly.vertices):
+            active = np.abs(H[:, :-1] @ v - H[:, -1]) <= 1e-8 * scale
+            d = H[active, :-1].sum(axis=0)
+            s = _sign_tol(d @ gen, RTOL * 10 * np.maximum(gn, 1e-300) * np.linalg.norm(d))
+            out[i] = u_c + r * s
+        return out
+
+    return realise
+
+
+def _realise_preimage(A, JT, grav, lower, upper):
+    """Actuator efforts for preimage vertices: a feasibility LP A u = J^T F + G(q), lower <= u <= upper (HiGHS)."""
+
+    def realise(poly: Polytope) -> np.ndarray:
+        from scipy.optimize import linprog
+
+        m = A.shape[1]
+        out = np.empty((len(poly.vertices), m))
+        for i, F in enumerate(poly.vertices):
+            rhs = JT @ F + grav
+            res = linprog(np.zeros(m), A_eq=A, b_eq=rhs, bounds=list(zip(lower, upper)), method="highs",
+                          options={"primal_feasibility_tolerance": 1e-10})
+            if res.status != 0:
+                raise SolverError(f"no actuator efforts found for vertex {i}: {res.message}", status=str(res.status),
+                                  solver="HiGHS")
+            out[i] = res.x
+        return out
+
+    return realise
+
+
+class _Rows:
+    """Realiser for precomputed per-vertex rows that follows the vertex re-ordering of _finish."""
+
+    def __init__(self, rows: np.ndarray):
+        self.rows = rows
+
+    def reorder(self, order):
+        return _Rows(self.rows[order])
+
+    def __call__(self, poly):
+        return self.rows
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Building polytopes
+# ----------------------------------------------------------------------------------------------------------------
+def _fast_metrics(st: _Setup):
+    """Vectorised volume, circumradius, inradius and vertex candidates of zonotope set-ups (k = 2, 3)."""
+    gen, zc = st.gen, st.zc
+    signs, ok = _zonotope_vertex_signs(gen)
+    verts = zc[:, None, :] + np.einsum("nkm,ncm->nck", gen, signs)
+    dist = np.linalg.norm(verts - st.op[:, None, :], axis=-1)
+    dist = np.where(ok, dist, -np.inf)
+    rout = np.max(dist, axis=1)
+    rout = np.where(np.isfinite(rout), rout, 0.0)
+    vol = _zonotope_volume(gen)
+    scale = np.max(np.where(ok, np.linalg.norm(verts - zc[:, None, :], axis=-1), 0.0), axis=1)
+    rin = _inradius(st.hs, st.op, scale)
+    vol = np.where(st.bounded, vol, np.inf)
+    rout = np.where(st.bounded, rout, np.inf)
+    return vol, rin, rout, verts, signs, ok
+
+
+def _full_dim(gen: np.ndarray) -> bool:
+    s = np.linalg.svd(gen, compute_uv=False)
+    return bool(s.size and s[-1] > 1e-10 * max(s[0], 1e-300)) if gen.shape[0] <= gen.shape[1] else False
+
+
+def _single_fast(st: _Setup, i: int, verts, signs, ok, vol) -> Polytope:
+    gen, zc = st.gen[i], st.zc[i]
+    if not st.bounded[i]:
+        raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
+    if not _full_dim(gen):
+        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
+                                   f"{st.k}-D task space)")
+    V, S = verts[i][ok[i]], signs[i][ok[i]]
+    scale = float(np.max(np.linalg.norm(V - zc, axis=1)))
+    keep = _dedupe(V, 1e-9 * scale)
+    V, S = V[keep], S[keep]
+    H = st.hs.at(i)
+    H = H[_dedupe(H[:, :-1], 1e-9)]
+    return _finish(st.measure, V, H, st.op[i], st.center[i], _Rows(st.u_c + st.r * S), volume=float(vol[i]))
+
+
+def _single_general(st: _Setup, i: int) -> Polytope:
+    k = st.k
+    if not st.bounded[i]:
+        raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
+    if st.kind == "zonotope":
+        gen, zc = st.gen[i], st.zc[i]
+        if not _full_dim(gen):
+            raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
+                                       f"{k}-D task space)")
+        nu, valid, _ = zonotope_facet_normals(gen)
+        nu = nu[valid]
+        reach = np.sum(np.abs(nu @ gen), axis=1)
+        nrm = np.concatenate([nu, -nu])
+        off = np.concatenate([nu @ zc + reach, -(nu @ zc) + reach])
+        verts = _hsi(nrm, off, zc)
+        H = _irredundant(nrm, off, verts)
+        return _finish(st.measure, verts, H, st.op[i], st.center[i], _realise_by_normal_cone(gen, zc, st.u_c, st.r))
+    if st.kind == "preimage":
+        H0 = st.hs.at(i)
+        nrm, off = H0[:, :-1], H0[:, -1]
+        interior = None
+        for cand in (st.center[i], st.op[i]):
+            if np.min(off - nrm @ cand) > 1e-9 * max(1.0, float(np.max(np.abs(off)))):
+                interior = cand
+                break
+        if interior is None:
+            interior, rad = _chebyshev(nrm, off)
+            if rad <= 1e-12 * max(1.0, float(np.max(np.abs(off)))):
+                raise ValueDomainError(
+                    f"the {st.measure} set is empty or flat at posture {i}: the actuators cannot hold the arm "
+                    "against gravity with room to spare"
+                )
+        verts = _hsi(nrm, off, interior)
+        H = _irredundant(nrm, off, verts)
+        lower = st.u_c - st.r
+        upper = st.u_c + st.r
+        return _finish(st.measure, verts, H, st.op[i], st.center[i],
+                       _realise_preimage(st.A, st.JT[i], st.grav[i], lower, upper))
+    # slabs: {J qdot : |A^T qdot| <= v}
+    A, v, J = st.A, st.r, st.J[i]
+    n = A.shape[0]
+    if st.hs is not None:
+        if not st.hs.valid[i].any():
+            raise SingularPostureError(f"the velocity set is flat at posture {i}: the Jacobian loses rank")
+        H0 = st.hs.at(i)
+        verts = _hsi(H0[:, :-1], H0[:, -1], np.zeros(k))
+        H = _irredundant(H0[:, :-1], H0[:, -1], verts)
+        qd = np.linalg.solve(J, verts.T).T
+        return _finish(st.measure, verts, H, st.op[i], st.center[i], _Rows(qd @ A))
+    from scipy.spatial import ConvexHull, QhullError
+
+    an = np.linalg.norm(A, axis=0)
+    nrm = np.concatenate([A.T / an[:, None], -A.T / an[:, None]])
+    off = np.concatenate([v / an, v / an])
+    qv = _hsi(nrm, off, np.zeros(n))
+    X = qv @ J.T
+    try:
+        hull = ConvexHull(X)
+    except QhullError as e:
+        raise SingularPostureError(f"the velocity set is flat at posture {i}: the Jacobian loses rank") from e
+    idx = hull.vertices
+    Vx, Vq = X[idx], qv[idx]
+    keep = _dedupe(Vx, 1e-9 * float(np.max(np.linalg.norm(Vx, axis=1))))
+    Vx, Vq = Vx[keep], Vq[keep]
+    eq = hull.equations  # [n, c] with n.x + c <= 0
+    H = _irredundant(eq[:, :-1], -eq[:, -1], Vx)
+    return _finish(st.measure, Vx, H, st.op[i], st.center[i], _Rows(Vq @ A))
+
+
+def _check_method(method: str) -> str:
+    if method not in ("auto", "fast", "general"):
+        raise ValueDomainError(f"method must be one of ['auto', 'fast', 'general'], got {method!r}")
+    return method
+
+
+def polytopes_from_data(
+    data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None, method: str = "auto"
+) -> PolytopeBatch:
+    """:func:`capability_polytope` on precomputed posture data (always a batch; used by the optimiser)."""
+    _check_method(method)
+    if measure not in POLYTOPE_MEASURES:
+        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    st = _setup(data, actuation, measure, payload_mass)
+    fast_ok = st.kind == "zonotope" and st.k in (2, 3)
+    if method == "fast" and not fast_ok:
+        raise ValueDomainError(
+            f"method='fast' needs a zonotope (DME, IME, square-arm MFE, or velocity with a square alignment) with "
+            f"k = 2 or 3; got a {st.kind} set with k = {st.k}"
+        )
+    if fast_ok and method != "general":
+        vol, rin, rout, verts, signs, ok = _fast_metrics(st)
+        return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,
+                             lambda i: _single_fast(st, i, verts, signs, ok, vol))
+    N = st.N
+    polys: dict[int, Polytope] = {}
+    vol, rin, rout = np.empty(N), np.empty(N), np.empty(N)
+    for i in range(N):
+        if not st.bounded[i]:
+            vol[i], rout[i] = np.inf, np.inf
+            rin[i] = float(_inradius(Halfspaces(st.hs.normals[i:i + 1], st.hs.offsets[i:i + 1],
+                                                st.hs.valid[i:i + 1]), st.op[i:i + 1], np.ones(1))[0])
+            continue
+        try:
+            p = _single_general(st, i)
+        except SingularPostureError:
+            vol[i], rin[i], rout[i] = 0.0, 0.0, np.nan
+            continue
+        polys[i] = p
+        vol[i], rin[i], rout[i] = p.volume, p.inradius, p.circumradius
+
+    def build(i: int) -> Polytope:
+        if i in polys:
+            return polys[i]
+        return _single_general(st, i)  # raises the informative error
+
+    return PolytopeBatch(measure, vol, rin, rout, st.op, st.center, build)
+
+
+def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None):
+    """Vectorised candidate halfspaces of the exact set (see :class:`Halfspaces`), or ``None`` where none exist in
+    closed form (the velocity set of a redundant arm with more actuators than joints, a projection)."""
+    if measure not in POLYTOPE_MEASURES:
+        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    return _setup(data, actuation, measure, payload_mass).hs
+
+
+def capability_polytope(
+    arm: Arm,
+    actuation: Actuation,
+    q,
+    *,
+    measure: str,
+    payload_mass: float | None = None,
+    qdot=None,
+    method: str = "auto",
+) -> Polytope | PolytopeBatch:
+    r"""The exact set of task-space outputs the actuators can produce at postures ``q``.
+
+    .. math::
+        P_{MFE} = \{F : J^T F = A u - G(q)\},\quad
+        P_{DME,IME} = \{G_y A u + y_{bias}\},\quad
+        P_{vel} = \{J\dot q : |A^T\dot q| \le v_{max}\},\qquad u_{lo} \le u \le u_{hi},
+
+    the sets whose ellipsoidal approximations are eqs. (15)-(17) of the paper (with the output maps of
+    :func:`~manipulability.ellipsoids.output_maps`: :math:`G_y = J M^{-1}` for the DME,
+    :math:`M_p J (M + M_p J^T J)^{-1}` for the IME).
+
+    Parameters
+    ----------
+    arm : any :class:`~manipulability.arms.Arm`.
+    actuation : alignment ``A`` (n, m), limits (symmetric or ``(lower, upper)``), and ``speed_limits`` for
+        ``measure="velocity"``.
+    q : (N, n) or (n,) joint angles [rad].
+    measure : "MFE", "DME", "IME" or "velocity".
+    payload_mass : payload mass [kg] (IME only).
+    qdot : joint velocities for the bias of the DME and IME (default at rest).
+    method : "auto" (vectorised zonotope path for k = 2, 3 where it applies, halfspace intersection otherwise),
+        "fast" or "general" (force one path; used by the tests to check that they agree).
+
+    Returns
+    -------
+    Polytope for one posture ``(n,)``, PolytopeBatch for ``(N, n)``.
+    """
+    from .ellipsoids import _check_payload
+
+    if measure not in POLYTOPE_MEASURES:
+        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    if actuation.n_joints != arm.n_joints:
+        raise ShapeError(
+            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
+        )
+    if measure == "velocity":
+        if payload_mass is not None:
+            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
+        mp = None
+    else:
+        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
+    Q, single = as_postures(q, arm.n_joints)
+    data = arm.posture_data(Q, qdot)
+    batch = polytopes_from_data(data, actuation, measure, payload_mass=mp, method=method)
+    return batch[0] if single else batch
