@@ -1,0 +1,266 @@
+r"""Posture sets of a study: sweeps, grids, lists, seeded random samples, and task-space points by inverse kinematics.
+
+Angles arrive in degrees (as written in the study file) and leave in radians, shape ``(N, n)`` in the arm's joint
+order. Errors are :class:`~optimize.study.errors.StudyError` naming the key of the posture set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulability.arms.base import Arm
+
+from .errors import StudyError
+from .schema import (MAX_POSTURES, GridPostures, ListPostures, RandomPostures, SweepPostures,
+                     TaskPointPostures)
+
+__all__ = ["PostureSet", "build_postures", "solve_ik", "IKResult", "REDUCED_POSTURES"]
+
+#: Postures kept per posture set in reduced mode.
+REDUCED_POSTURES = 5
+
+
+@dataclass(frozen=True)
+class PostureSet:
+    """Postures of one entry of ``postures``: ``q`` (N, n) [rad] and where they came from."""
+
+    kind: str
+    q: np.ndarray
+    key: str
+    kept: np.ndarray | None = None  # indices of the full set kept in reduced mode (None: all)
+    full_count: int = 0
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Result of :func:`solve_ik` for one target: the posture [rad], its tip error [m] and iterations used."""
+
+    q: np.ndarray
+    error: float
+    iterations: int
+    converged: bool
+
+
+def _joint_index(arm: Arm, joint: str, key: str) -> int:
+    names = list(arm.joint_names)
+    if joint not in names:
+        shown = ", ".join(names[:20]) + (", ..." if len(names) > 20 else "")
+        raise StudyError(key, f"unknown joint {joint!r}; joints of the arm are {shown}")
+    return names.index(joint)
+
+
+def _fill(arm: Arm, fixed: dict, free: list[str], key: str) -> tuple[np.ndarray, list[int]]:
+    """Base posture [rad] from ``fixed`` [deg] and the indices of the free joints; every joint must be covered."""
+    n = arm.n_joints
+    base = np.full(n, np.nan)
+    for j, deg in fixed.items():
+        base[_joint_index(arm, j, f"{key}.fixed.{j}")] = np.deg2rad(deg)
+    free_idx = []
+    for j in free:
+        i = _joint_index(arm, j, f"{key}.{j}" if "." not in j else key)
+        if not np.isnan(base[i]):
+            raise StudyError(f"{key}.fixed.{j}", f"joint {j} is both fixed and varied; give it in one place only")
+        free_idx.append(i)
+    missing = [arm.joint_names[i] for i in range(n) if np.isnan(base[i]) and i not in free_idx]
+    if missing:
+        raise StudyError(f"{key}.fixed", f"no angle for joint {missing[0]}; expected every joint to be fixed or "
+                                         "varied (angles in degrees)")
+    return base, free_idx
+
+
+def _axis(ax) -> np.ndarray:
+    return np.deg2rad(np.linspace(ax.start, ax.stop, ax.num))
+
+
+def _limits_deg(arm: Arm, planar_limits: dict | None) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = (np.array(v, dtype=float) for v in arm.joint_limits)
+    lo, hi = np.rad2deg(lo), np.rad2deg(hi)
+    for j, (a, b) in (planar_limits or {}).items():
+        i = list(arm.joint_names).index(j)
+        lo[i], hi[i] = a, b
+    return lo, hi
+
+
+def check_within_limits(arm: Arm, q: np.ndarray, key: str, planar_limits: dict | None = None,
+                        labels=None) -> None:
+    """Refuse postures outside the joint limits (the URDF's, or the planar arm's ``joint_limits``)."""
+    lo, hi = _limits_deg(arm, planar_limits)
+    deg = np.rad2deg(q)
+    tol = 1e-9
+    bad = (deg < lo - tol) | (deg > hi + tol)
+    if np.any(bad):
+        p, j = (int(v) for v in np.argwhere(bad)[0])
+        where = labels(p, j) if labels else f"{key} (posture {p})"
+        raise StudyError(where, f"{deg[p, j]:g} deg is outside the limits of joint {arm.joint_names[j]} "
+                                f"[{lo[j]:g}, {hi[j]:g}] deg")
+
+
+def _reduce(q: np.ndarray, reduced: bool) -> np.ndarray | None:
+    """Indices kept in reduced mode (evenly spread, ends included), or None to keep all."""
+    if not reduced or q.shape[0] <= REDUCED_POSTURES:
+        return None
+    return np.unique(np.round(np.linspace(0, q.shape[0] - 1, REDUCED_POSTURES)).astype(int))
+
+
+def task_position(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """Tip position in the task's translational rows, (N, k)."""
+    x = np.atleast_2d(arm.forward_kinematics(q))
+    k = arm.task_dim
+    return x[:, :k]
+
+
+def solve_ik(arm: Arm, target, q0, *, tolerance: float = 1e-6, max_iterations: int = 200,
+             damping: float = 1e-2, limits=None) -> IKResult:
+    r"""Damped least-squares inverse kinematics on the arm's task Jacobian (pinocchio's frame Jacobian for URDF arms).
+
+    .. math::
+        \Delta q = J^T (J J^T + \lambda^2 I)^{-1} (x^* - x(q)),\qquad q \leftarrow \mathrm{clip}(q + \Delta q)
+
+    (Wampler's damped least squares / Levenberg-Marquardt), with the step clipped to the joint limits.
+
+    Parameters
+    ----------
+    arm : an arm with a translational task (``planar`` or ``position``).
+    target : (k,) tip position [m].
+    q0 : (n,) initial posture [rad].
+    tolerance : stop when the tip error is below this [m].
+    max_iterations : iteration cap.
+    damping : :math:`\lambda`.
+    limits : optional ``(lower, upper)`` [rad] to clip to.
+    """
+    x_star = np.asarray(target, dtype=float)
+    q = np.array(q0, dtype=float)
+    lo, hi = limits if limits is not None else (np.full(q.size, -np.inf), np.full(q.size, np.inf))
+    lam2 = damping**2
+    err = np.inf
+    for it in range(1, max_iterations + 1):
+        e = x_star - task_position(arm, q)[0]
+        err = float(np.linalg.norm(e))
+        if err <= tolerance:
+            return IKResult(q, err, it - 1, True)
+        J = arm.jacobian(q)
+        dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), e)
+        # limit the step for robustness far from the solution
+        step = np.linalg.norm(dq)
+        if step > 0.5:
+            dq *= 0.5 / step
+        q = np.clip(q + dq, lo, hi)
+    e = x_star - task_position(arm, q)[0]
+    err = float(np.linalg.norm(e))
+    return IKResult(q, err, max_iterations, err <= tolerance)
+
+
+def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, reduced: bool = False,
+                   planar_limits: dict | None = None) -> list[PostureSet]:
+    """Every posture set of a study, in radians, checked against the joint limits."""
+    out: list[PostureSet] = []
+    total = 0
+    n = arm.n_joints
+    for s_i, spec in enumerate(specs):
+        k = f"{key}[{s_i}]"
+        if isinstance(spec, SweepPostures):
+            ax = spec.sweep
+            if ax.joint is None:
+                raise StudyError(f"{k}.sweep.joint", "missing required key: the name of the swept joint")
+            base, (i,) = _fill(arm, spec.fixed, [ax.joint], k)
+            _joint_index(arm, ax.joint, f"{k}.sweep.joint")
+            q = np.tile(base, (ax.num, 1))
+            q[:, i] = _axis(ax)
+            check_within_limits(arm, q, f"{k}.sweep", planar_limits)
+        elif isinstance(spec, GridPostures):
+            for j, ax in spec.axes.items():
+                _joint_index(arm, j, f"{k}.axes.{j}")
+                if ax.joint is not None and ax.joint != j:
+                    raise StudyError(f"{k}.axes.{j}.joint", "a grid axis is named by its key; leave joint out")
+            size = int(np.prod([ax.num for ax in spec.axes.values()]))
+            if size > MAX_POSTURES:
+                raise StudyError(f"{k}.axes", f"the grid has {size} postures, more than the limit of {MAX_POSTURES}")
+            base, idx = _fill(arm, spec.fixed, list(spec.axes), k)
+            mesh = np.meshgrid(*[_axis(ax) for ax in spec.axes.values()], indexing="ij")
+            q = np.tile(base, (size, 1))
+            for i, m in zip(idx, mesh):
+                q[:, i] = m.ravel()
+            check_within_limits(arm, q, f"{k}.axes", planar_limits)
+        elif isinstance(spec, ListPostures):
+            for p, row in enumerate(spec.angles):
+                if len(row) != n:
+                    raise StudyError(f"{k}.angles[{p}]", f"expected {n} joint angles [deg] (one per joint: "
+                                                         f"{', '.join(arm.joint_names)}), got {len(row)}")
+            q = np.deg2rad(np.array(spec.angles, dtype=float))
+            check_within_limits(arm, q, f"{k}.angles", planar_limits,
+                                labels=lambda p, j: f"{k}.angles[{p}][{j}]")
+        elif isinstance(spec, RandomPostures):
+            for j in spec.ranges:
+                _joint_index(arm, j, f"{k}.ranges.{j}")
+            free = [j for j in arm.joint_names if j not in spec.fixed]
+            base, idx = _fill(arm, spec.fixed, free, k)
+            lo, hi = _limits_deg(arm, planar_limits)
+            rng = np.random.default_rng(spec.seed if spec.seed is not None else seed)
+            q = np.tile(base, (spec.count, 1))
+            for i in idx:
+                j = arm.joint_names[i]
+                a, b = spec.ranges.get(j, (lo[i], hi[i]))
+                if not (np.isfinite(a) and np.isfinite(b)):
+                    raise StudyError(f"{k}.ranges.{j}", f"the arm gives no limits for joint {j}; expected a range "
+                                                        "[min, max] in degrees")
+                if a < lo[i] - 1e-9 or b > hi[i] + 1e-9:
+                    raise StudyError(f"{k}.ranges.{j}", f"[{a:g}, {b:g}] deg leaves the limits of joint {j} "
+                                                        f"[{lo[i]:g}, {hi[i]:g}] deg")
+                q[:, i] = np.deg2rad(rng.uniform(a, b, spec.count))
+            check_within_limits(arm, q, k, planar_limits)
+        elif isinstance(spec, TaskPointPostures):
+            q = _task_points(arm, spec, k, planar_limits)
+        else:  # pragma: no cover - the schema admits no other type
+            raise StudyError(f"{k}.type", f"unknown posture set {type(spec).__name__}")
+        full = q.shape[0]
+        kept = _reduce(q, reduced)
+        if kept is not None:
+            q = q[kept]
+        total += q.shape[0]
+        if total > MAX_POSTURES:
+            raise StudyError(key, f"{total} postures in all, more than the limit of {MAX_POSTURES}")
+        q = np.ascontiguousarray(q)
+        q.setflags(write=False)
+        out.append(PostureSet(spec.type, q, k, kept, full))
+    return out
+
+
+def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits) -> np.ndarray:
+    task = getattr(arm, "task", "planar")
+    if task == "full":
+        raise StudyError(f"{k}.type", "task_points need a translational task (arm.task planar or position), got full")
+    dim = arm.task_dim
+    n = arm.n_joints
+    lo, hi = (np.deg2rad(v) for v in _limits_deg(arm, planar_limits))
+    if spec.initial is not None:
+        if len(spec.initial) != n:
+            raise StudyError(f"{k}.initial", f"expected {n} joint angles [deg] (one per joint), got "
+                                             f"{len(spec.initial)}")
+        q0 = np.deg2rad(np.array(spec.initial, dtype=float))
+        if np.any(q0 < lo - 1e-12) or np.any(q0 > hi + 1e-12):
+            raise StudyError(f"{k}.initial", "the initial guess is outside the joint limits")
+    else:
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+        q0 = mid + 0.1  # off any symmetric singularity
+        q0 = np.clip(q0, lo, hi)
+    out = np.empty((len(spec.points), n))
+    q = q0
+    for p, point in enumerate(spec.points):
+        if len(point) != dim:
+            raise StudyError(f"{k}.points[{p}]", f"expected {dim} coordinates [m] for a {task} task, got {len(point)}")
+        res = solve_ik(arm, point, q, tolerance=spec.tolerance, max_iterations=spec.max_iterations,
+                       damping=spec.damping, limits=(lo, hi))
+        if not res.converged:
+            # one restart from the initial guess before giving up (continuation can wander off)
+            res2 = solve_ik(arm, point, q0, tolerance=spec.tolerance, max_iterations=spec.max_iterations,
+                            damping=spec.damping, limits=(lo, hi))
+            res = res2 if res2.error < res.error else res
+        if not res.converged:
+            raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
+                                                 f"{res.error:.3g} m after {res.iterations} iterations); the point may "
+                                                 "be out of reach")
+        out[p] = res.q
+        q = res.q
+    return out

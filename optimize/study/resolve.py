@@ -1,0 +1,501 @@
+r"""From a validated study to the objects a run needs: the arm, one :class:`~manipulability.Actuation` per design,
+postures in radians, and the content hash.
+
+Everything that needs the arm is checked here (joint and frame names, joint counts, joint limits, alignments that
+leave a joint unactuated), so a study that resolves will run; errors are :class:`~optimize.study.errors.StudyError`
+naming the key path.
+
+**Designs.** The actuators' own limits form the ``base`` design (the default start of every design problem). The
+reference designs (``designs:``) are evaluated side by side; if none is marked ``baseline: true`` (or named
+``conventional``), a conventional arm is added: one mono-articular actuator per joint (:math:`A = I`), equal
+symmetric limits with the same total output as the base design, :math:`c_{comp} = 1` (as the paper compares its
+cases with :math:`L = \mathrm{diag}(1, 1)` at equal total output 2).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from manipulability.actuation import Actuation
+from manipulability.arms.base import Arm
+from manipulability.arms.planar import PlanarArm
+from manipulability.errors import DesignError
+
+from .errors import StudyError
+from .postures import PostureSet, build_postures, check_within_limits
+from .schema import DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
+
+__all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload", "RESULTS_SCHEMA",
+           "MAX_URDF_BYTES", "REDUCED_STARTS", "REDUCED_PARETO_POINTS"]
+
+#: Version tag of results.json; part of the content hash so a new layout never skips a stale result.
+RESULTS_SCHEMA = "actdesign.results/1"
+MAX_URDF_BYTES = 8 << 20
+REDUCED_STARTS = 2
+REDUCED_PARETO_POINTS = 3
+
+
+@dataclass(frozen=True)
+class Design:
+    """A design evaluated by the study: the actuation, its ``c_comp`` and whether it is the conventional baseline."""
+
+    name: str
+    actuation: Actuation
+    c_comp: float = 1.0
+    baseline: bool = False
+    auto: bool = False
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ResolvedStudy:
+    """A study ready to run.
+
+    Attributes
+    ----------
+    name : study name (names the output folder).
+    study : the validated :class:`~optimize.study.schema.Study` (angles as written, in degrees).
+    arm : the arm model.
+    posture_sets : each entry of ``postures`` in radians.
+    q : (N, n) every posture [rad], the posture sets concatenated.
+    base : the actuators with their own limits (start of the design problems).
+    designs : the designs evaluated side by side, the baseline first.
+    reduced : whether the study was shrunk for a quick run.
+    content_hash : sha256 of the validated study (and URDF text, reduced flag, results schema).
+    source : the study file, if any.
+    urdf_xml : the URDF text of a URDF arm read from a file (sent to workers instead of the path).
+    """
+
+    name: str
+    study: Study
+    arm: Arm
+    posture_sets: tuple[PostureSet, ...]
+    q: np.ndarray
+    base: Design
+    designs: tuple[Design, ...]
+    reduced: bool
+    content_hash: str
+    source: str | None = None
+    urdf_xml: str | None = None
+    problems: tuple["ProblemPlan", ...] = field(default_factory=tuple)
+
+    @property
+    def baseline(self) -> Design:
+        return next(d for d in self.designs if d.baseline)
+
+    def design(self, name: str) -> Design:
+        for d in self.designs:
+            if d.name == name:
+                return d
+        if name == self.base.name:
+            return self.base
+        raise KeyError(name)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(self.arm.joint_names)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+def _read_urdf(path: Path) -> str:
+    if not path.is_file():
+        raise StudyError("arm.path", f"URDF file not found: {path}")
+    if path.stat().st_size > MAX_URDF_BYTES:
+        raise StudyError("arm.path", f"URDF file {path.name} is larger than {MAX_URDF_BYTES} bytes")
+    raw = path.read_bytes()[: MAX_URDF_BYTES + 1]
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StudyError("arm.path", f"URDF file {path.name} is not UTF-8 text (byte offset {e.start})") from None
+
+
+def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
+    import pinocchio as pin
+
+    from manipulability.arms.pinocchio_arm import PinocchioArm
+
+    if spec.robot is not None:
+        try:
+            import example_robot_data  # noqa: F401  (optional)
+        except ImportError:
+            raise StudyError("arm.robot", f"robot {spec.robot!r} needs the example-robot-data package, which is not "
+                                          "installed (pip install example-robot-data); or give arm.path to a URDF "
+                                          "file") from None
+        try:
+            robot = example_robot_data.load(spec.robot)
+        except Exception as e:  # noqa: BLE001 - the package raises many kinds
+            raise StudyError("arm.robot", f"example-robot-data cannot load {spec.robot!r}: "
+                                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+        model, where = robot.model, f"robot {spec.robot}"
+    else:
+        if urdf_xml is None:
+            p = Path(spec.path)
+            if not p.is_absolute():
+                p = (base_dir or Path.cwd()) / p
+            urdf_xml = _read_urdf(p)
+        where = f"URDF {Path(spec.path).name}"
+        try:
+            model = pin.buildModelFromXML(urdf_xml)
+        except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
+            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
+    if model.nv == 0:
+        raise StudyError("arm.path", f"{where} has no movable joints")
+    if not model.existFrame(spec.tip_frame):
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        shown = ", ".join(frames[:25]) + (", ..." if len(frames) > 25 else "")
+        raise StudyError("arm.tip_frame", f"frame {spec.tip_frame!r} is not in the {where}; frames are {shown}")
+    try:
+        arm = PinocchioArm(model, spec.tip_frame, task=spec.task, gravity=np.array(spec.gravity))
+    except DesignError as e:
+        raise StudyError("arm", str(e)) from None
+    return arm, urdf_xml
+
+
+def _build_arm(study: Study, base_dir: Path | None, urdf_xml: str | None):
+    spec = study.arm
+    if isinstance(spec, PlanarArmSpec):
+        try:
+            arm = PlanarArm(spec.lengths, spec.masses, gravity=spec.gravity)
+        except DesignError as e:
+            raise StudyError("arm", str(e)) from None
+        for j in spec.joint_limits or {}:
+            if j not in arm.joint_names:
+                raise StudyError(f"arm.joint_limits.{j}", f"unknown joint {j!r}; joints of the arm are "
+                                                          f"{', '.join(arm.joint_names)}")
+        return arm, None
+    return _build_urdf_arm(spec, base_dir, urdf_xml)
+
+
+def _column(arm: Arm, joints: dict[str, float], key: str) -> np.ndarray:
+    col = np.zeros(arm.n_joints)
+    names = list(arm.joint_names)
+    for j, c in joints.items():
+        if j not in names:
+            shown = ", ".join(names[:20]) + (", ..." if len(names) > 20 else "")
+            raise StudyError(f"{key}.{j}", f"unknown joint {j!r}; joints of the arm are {shown}")
+        col[names.index(j)] = c
+    return col
+
+
+def _limits(specs) -> object:
+    """Actuation limits from LimitSpecs: one array if all symmetric, else (lower, upper)."""
+    if all(s.value is not None for s in specs):
+        return np.array([s.value for s in specs])
+    lo = np.array([-s.value if s.value is not None else s.lower for s in specs])
+    hi = np.array([s.value if s.value is not None else s.upper for s in specs])
+    return lo, hi
+
+
+def _actuation(arm: Arm, columns: list[np.ndarray], limit_specs, names, key: str, speeds=None) -> Actuation:
+    speed_limits = None
+    if speeds is not None and any(v is not None for v in speeds):
+        if any(v is None for v in speeds):
+            missing = names[[v is None for v in speeds].index(True)]
+            raise StudyError(key, f"actuator {missing} has no speed_limit; give a speed limit to every actuator "
+                                  "or to none")
+        speed_limits = np.array(speeds, dtype=float)
+    try:
+        return Actuation(np.column_stack(columns), _limits(limit_specs), names=names, speed_limits=speed_limits)
+    except DesignError as e:
+        raise StudyError(key, str(e)) from None
+
+
+def _design(arm: Arm, study: Study, i: int, d: DesignSpec) -> Design:
+    key = f"designs[{i}]"
+    by_name = {a.name: a for a in study.actuators}
+    names = d.actuators if d.actuators is not None else [a.name for a in study.actuators]
+    cols = [_column(arm, by_name[a].joints, f"actuators[{[x.name for x in study.actuators].index(a)}].joints")
+            for a in names]
+    if isinstance(d.alignment, list):
+        if len(d.alignment) != arm.n_joints:
+            raise StudyError(f"{key}.alignment", f"expected {arm.n_joints} rows (one per joint: "
+                                                 f"{', '.join(arm.joint_names)}), got {len(d.alignment)}")
+        A = np.array(d.alignment, dtype=float)
+        cols = [A[:, j] for j in range(A.shape[1])]
+    elif isinstance(d.alignment, dict):
+        for a, joints in d.alignment.items():
+            cols[names.index(a)] = _column(arm, joints, f"{key}.alignment.{a}")
+    limits = [(d.limits or {}).get(a, by_name[a].limit) for a in names]
+    act = _actuation(arm, cols, limits, names, key, [by_name[a].speed_limit for a in names])
+    return Design(d.name, act, d.c_comp, d.baseline, False, d.description)
+
+
+def _conventional(arm: Arm, total: float) -> Design:
+    n = arm.n_joints
+    names = tuple(f"mono_{j}" for j in arm.joint_names)
+    act = Actuation.conventional(np.full(n, total / n), names=names)
+    return Design("conventional", act, 1.0, True, True,
+                  f"one actuator per joint (A = I), equal limits {total / n:.6g} each: the same total output "
+                  f"{total:.6g} as the base design, c_comp = 1 (added automatically)")
+
+
+def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str) -> str:
+    """sha256 of the validated study: what a result depends on (not comments, key order or number spelling)."""
+    try:
+        from importlib.metadata import version
+
+        pkg = version("actdesign")
+    except Exception:  # noqa: BLE001 - not installed as a distribution
+        pkg = "unknown"
+    doc = {
+        "results_schema": RESULTS_SCHEMA,
+        "actdesign": pkg,
+        "name": name,
+        "reduced": bool(reduced),
+        "study": study.model_dump(mode="json"),
+        "urdf_sha256": hashlib.sha256(urdf_xml.encode()).hexdigest() if urdf_xml is not None else None,
+    }
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _name(study: Study, source: Path | None) -> str:
+    from .schema import _NAME_RE
+
+    if study.name is not None:
+        return study.name
+    if source is None:
+        return "study"
+    stem = Path(source).stem
+    if not _NAME_RE.match(stem):
+        raise StudyError("name", f"the file name {stem!r} is not a valid study name (letters, digits, _ . -); give "
+                                 "name: in the file")
+    return stem
+
+
+def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bool = False,
+                  urdf_xml: str | None = None) -> ResolvedStudy:
+    """Resolve a validated study against its arm (see the module docstring)."""
+    source = Path(source) if source is not None else None
+    base_dir = source.parent if source is not None else None
+    name = _name(study, source)
+    arm, urdf_xml = _build_arm(study, base_dir, urdf_xml)
+    planar_limits = study.arm.joint_limits if isinstance(study.arm, PlanarArmSpec) else None
+
+    names = [a.name for a in study.actuators]
+    cols = [_column(arm, a.joints, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
+    base = Design("base", _actuation(arm, cols, [a.limit for a in study.actuators], names, "actuators",
+                                     [a.speed_limit for a in study.actuators]), 1.0, False,
+                  False, "the actuators with their own limits")
+
+    designs = [_design(arm, study, i, d) for i, d in enumerate(study.designs)]
+    if not any(d.baseline for d in designs):
+        conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
+        if conv:
+            d = designs[conv[0]]
+            designs[conv[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
+        else:
+            designs.insert(0, _conventional(arm, base.actuation.total_output))
+            if not study.designs:
+                designs.append(base)
+    if not study.designs and len(designs) == 1:
+        designs.append(base)
+    designs.sort(key=lambda d: not d.baseline)  # baseline first, the rest in file order
+
+    posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
+                                        planar_limits=planar_limits))
+    q = np.concatenate([p.q for p in posture_sets], axis=0)
+    q.setflags(write=False)
+
+    _check_figures(arm, study, planar_limits)
+    weights_index = None
+    if reduced:
+        offset, parts = 0, []
+        for ps in posture_sets:
+            parts.append(offset + (ps.kept if ps.kept is not None else np.arange(ps.q.shape[0])))
+            offset += ps.full_count
+        weights_index = np.concatenate(parts)
+    plans = _plan_problems(arm, study, base, designs, q.shape[0], weights_index, reduced)
+
+    return ResolvedStudy(name=name, study=study, arm=arm, posture_sets=posture_sets, q=q, base=base,
+                         designs=tuple(designs), reduced=reduced,
+                         content_hash=content_hash(study, urdf_xml, reduced, name),
+                         source=str(source) if source is not None else None, urdf_xml=urdf_xml,
+                         problems=plans)
+
+
+def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
+    planar2 = isinstance(arm, PlanarArm) and arm.n_joints == 2
+    for i, f in enumerate(study.figures):
+        key = f"figures[{i}]"
+        if f.kind == "capability":
+            if arm.task_dim != 2:
+                raise StudyError(f"{key}.kind", f"a capability figure draws a planar task (2 rows), the arm has "
+                                                f"{arm.task_dim}")
+            if f.measure == "MFE" and arm.n_joints != 2:
+                raise StudyError(f"{key}.measure", "the MFE capability figure needs a square arm (2 joints)")
+            if len(f.posture) != arm.n_joints:
+                raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(f.posture)}")
+            check_within_limits(arm, np.deg2rad([f.posture]), f"{key}.posture", planar_limits)
+        if f.kind == "postures":
+            if not planar2:
+                raise StudyError(f"{key}.kind", "a postures figure (paper Fig. 6) draws a 2-link planar arm")
+            for j, p in enumerate(f.postures or []):
+                if len(p) != 2:
+                    raise StudyError(f"{key}.postures[{j}]", f"expected 2 joint angles [deg], got {len(p)}")
+                if p[0] != f.postures[0][0]:
+                    raise StudyError(f"{key}.postures[{j}]", "the postures of a Fig. 6 figure share theta1 "
+                                                             f"({f.postures[0][0]:g} deg)")
+
+
+@dataclass(frozen=True)
+class ProblemPlan:
+    """A design problem ready for :mod:`optimize.api`: start design, design space, objective(s), solver options."""
+
+    name: str
+    kind: str
+    key: str
+    start: Design
+    space: object  # optimize.design_space.DesignSpace
+    objectives: tuple  # of optimize.objectives.Objective
+    topologies: tuple[Design, ...]
+    solver: str
+    starts: int
+    seed: int
+    points: int
+
+
+def _objective(study: Study, o, key: str, weights_index: np.ndarray | None, n_postures: int):
+    from optimize.objectives import Objective
+
+    mp = o.payload_mass if o.payload_mass is not None else (study.evaluate.payload_mass if o.measure == "IME" else None)
+    w = None
+    if o.weights is not None:
+        if weights_index is not None:
+            full = int(weights_index.size and weights_index.max() + 1)
+            if len(o.weights) < full:
+                raise StudyError(f"{key}.weights", f"expected one weight per posture, got {len(o.weights)}")
+            w = np.array(o.weights)[weights_index]
+        else:
+            w = np.array(o.weights)
+        if w.size != n_postures:
+            raise StudyError(f"{key}.weights", f"expected {n_postures} weights (one per posture), got {w.size}")
+    try:
+        return Objective(o.measure, o.index, representation=o.representation, aggregate=o.aggregate,
+                         c_comp=o.c_comp, payload_mass=mp, weights=w,
+                         direction=None if o.direction is None else np.array(o.direction), failures=o.failures)
+    except DesignError as e:
+        raise StudyError(key, str(e)) from None
+
+
+def problem_bounds(study: Study, p: ProblemSpec, start: Design) -> dict[str, tuple[float, float]]:
+    """Bounds of every actuator's half-range in a problem: ``limit_bounds``, else the actuator's ``limit.bounds``,
+    else fixed at the start design's value."""
+    by_name = {a.name: a for a in study.actuators}
+    out = {}
+    for j, a in enumerate(start.actuation.names):
+        r = float(start.actuation.half_range[j])
+        if p.limit_bounds and a in p.limit_bounds:
+            out[a] = tuple(p.limit_bounds[a])
+        elif a in by_name and by_name[a].limit.bounds is not None and a in [x.name for x in study.actuators]:
+            out[a] = tuple(by_name[a].limit.bounds)
+        else:
+            out[a] = (r, r)
+    return out
+
+
+def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
+    from optimize.design_space import DesignSpace
+
+    names = list(start.actuation.names)
+    for field_name, entries in (("limit_bounds", p.limit_bounds or {}), ("free_alignment", p.free_alignment or {}),
+                                ("budget_weights", p.budget_weights or {})):
+        for a in entries:
+            if a not in names:
+                raise StudyError(f"{key}.{field_name}.{a}", f"actuator {a} is not in the start design {start.name} "
+                                                            f"({', '.join(names)})")
+    for j, group in enumerate(p.ties or []):
+        for k, a in enumerate(group):
+            if a not in names:
+                raise StudyError(f"{key}.ties[{j}][{k}]", f"actuator {a} is not in the start design {start.name}")
+    for j, a in enumerate(p.fixed_column_norms or []):
+        if a not in names:
+            raise StudyError(f"{key}.fixed_column_norms[{j}]", f"actuator {a} is not in the start design "
+                                                               f"{start.name}")
+    free_al = {}
+    for a, joints in (p.free_alignment or {}).items():
+        for jn, pair in joints.items():
+            if jn not in arm.joint_names:
+                raise StudyError(f"{key}.free_alignment.{a}.{jn}", f"unknown joint {jn!r}; joints of the arm are "
+                                                                   f"{', '.join(arm.joint_names)}")
+            free_al[(list(arm.joint_names).index(jn), a)] = tuple(pair)
+    bounds = problem_bounds(study, p, start)
+    any_free = any(lo != hi for lo, hi in bounds.values())
+    budget = p.budget if p.budget is not None else (start.actuation.total_output if any_free else None)
+    if budget is not None:
+        weights = np.array([(p.budget_weights or {}).get(a, 1.0) for a in names])
+        lo = float(weights @ np.array([bounds[a][0] for a in names]))
+        hi = float(weights @ np.array([bounds[a][1] for a in names]))
+        if not lo * (1 - 1e-12) <= budget <= hi * (1 + 1e-12):
+            raise StudyError(f"{key}.budget", f"a total output of {budget:g} cannot be met: the limit bounds (and "
+                                              f"fixed limits) allow totals from {lo:g} to {hi:g}")
+    try:
+        return DesignSpace(
+            start.actuation,
+            budget=budget,
+            budget_weights=None if (budget is None or p.budget_weights is None) else
+            [(p.budget_weights or {}).get(a, 1.0) for a in names],
+            limit_bounds=None if budget is None else bounds,
+            free_alignment=free_al or None,
+            fixed_column_norms=p.fixed_column_norms,
+            ties=p.ties if budget is not None else None,
+        )
+    except DesignError as e:
+        raise StudyError(key, str(e)) from None
+
+
+def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_postures: int,
+                   weights_index, reduced: bool) -> tuple[ProblemPlan, ...]:
+    by_name = {d.name: d for d in designs}
+    plans = []
+    for i, p in enumerate(study.optimize):
+        key = f"optimize[{i}]"
+        start = by_name[p.start] if p.start is not None else base
+        if p.objective is not None:
+            objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_postures),)
+        else:
+            objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_postures)
+                         for j, o in enumerate(p.objectives))
+        tops = tuple(by_name[t] for t in (p.topologies or []))
+        if p.kind == "topologies":
+            # each topology is optimised on its own design space with the same rules
+            space = None
+            for t_i, d in enumerate(tops):
+                _space(arm, study, p.model_copy(update={"limit_bounds": None, "ties": None, "free_alignment": None,
+                                                        "fixed_column_norms": None, "budget_weights": None}),
+                       d, f"{key}.topologies[{t_i}]")
+        else:
+            space = _space(arm, study, p, start, key)
+        starts = min(p.solver.starts, REDUCED_STARTS) if reduced else p.solver.starts
+        points = min(p.points, REDUCED_PARETO_POINTS) if reduced else p.points
+        seed = p.solver.seed if p.solver.seed is not None else study.seed
+        plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points))
+    return tuple(plans)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+def study_payload(rs: ResolvedStudy) -> dict:
+    """Plain, picklable data from which a worker (another process or a Dask worker) rebuilds the study."""
+    return {
+        "study": rs.study.model_dump(mode="json"),
+        "source": rs.source,
+        "name": rs.name,
+        "reduced": rs.reduced,
+        "urdf_xml": rs.urdf_xml,
+        "content_hash": rs.content_hash,
+    }
+
+
+def resolve_payload(payload: dict) -> ResolvedStudy:
+    """Inverse of :func:`study_payload`."""
+    study = Study.model_validate(payload["study"])
+    rs = resolve_study(study, source=payload["source"], reduced=payload["reduced"], urdf_xml=payload["urdf_xml"])
+    if rs.content_hash != payload["content_hash"]:
+        raise StudyError("", "the study changed between validation and run (content hash differs)")
+    return rs

@@ -1,0 +1,913 @@
+r"""The schema of a study file (pydantic v2): what a study names and what each key means.
+
+A study file is a YAML mapping (see ``configs/`` for examples)::
+
+    name: paper_case1_vs_case2
+    arm: {type: planar, lengths: [1, 1], masses: [1, 0.5]}
+    actuators:
+      - {name: shoulder, joints: {joint1: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+      - {name: elbow, joints: {joint2: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+      - {name: biarticular, joints: {joint1: 1, joint2: 1}, limit: {value: 1, bounds: [0, 2]}}
+    designs: [...]          # reference designs to evaluate side by side
+    postures: {type: sweep, fixed: {joint1: 30}, sweep: {joint: joint2, start: 1, stop: 179, num: 179}}
+    evaluate: {measures: [MFE, DME, IME], payload_mass: 0.5}
+    optimize: [...]         # zero or more design problems
+    figures: [...]
+
+**Units.** Every angle in a study file is in **degrees** (postures, joint ranges, joint limits); the loader converts
+them to radians once (:func:`optimize.study.loader.load_study`). Lengths are metres, masses kilograms, gravity
+m/s^2, actuator limits in the actuator's own unit (N m for a joint torque, N for a muscle force times a moment arm in
+metres folded into the coefficients).
+
+The actuators define the columns of the alignment matrix of eq. (10)-(11): actuator ``j`` spanning joints ``i`` with
+coefficients :math:`a_{ij}` gives :math:`\tau = A u`. A limit is symmetric (:math:`|u_j| \le L_j`), or a box
+``lower <= u_j <= upper`` (a pull-only muscle has ``lower: 0``); ``bounds`` makes it free for the optimiser.
+
+Validation happens in two steps: this module checks everything a file can say about itself (types, signs, crossed
+limits, names that refer to other entries); :mod:`optimize.study.loader` then checks what needs the arm (joint and
+frame names, joint counts, joint limits). Every error becomes one line naming the key path, e.g.
+``actuators[2].limit: expected a positive number, got -1`` (:func:`format_validation_error`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainValidator, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+__all__ = [
+    "Study",
+    "PlanarArmSpec",
+    "UrdfArmSpec",
+    "ActuatorSpec",
+    "LimitSpec",
+    "DesignSpec",
+    "SweepPostures",
+    "GridPostures",
+    "ListPostures",
+    "RandomPostures",
+    "TaskPointPostures",
+    "AxisSpec",
+    "EvaluateSpec",
+    "ObjectiveSpec",
+    "SolverSpec",
+    "ProblemSpec",
+    "FigureSpec",
+    "format_validation_error",
+    "MAX_POSTURES",
+    "SCHEMA_VERSION",
+]
+
+#: Version of the study-file schema (the ``version`` key).
+SCHEMA_VERSION = 1
+#: Most postures one study may ask for (all posture sets together).
+MAX_POSTURES = 20_000
+MEASURE_NAMES = ("MFE", "DME", "IME")
+INDEX_NAMES = ("w_v", "w_m", "w_r")
+REPRESENTATIONS = ("ellipsoid", "polytope")
+
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]{0,63}$")
+_NUM = r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?"
+_ATOM = rf"(?:{_NUM}|sqrt\(\s*(?:{_NUM})\s*\))"
+_EXPR_RE = re.compile(rf"^\s*([+-]?)\s*({_ATOM})\s*(?:/\s*({_ATOM}))?\s*$")
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# Scalar types with one-line messages
+# --------------------------------------------------------------------------------------------------------------------
+def show(value: Any) -> str:
+    """A short description of a value for an error message."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        text = repr(value)
+        return text if len(text) <= 40 else text[:37] + "..."
+    if isinstance(value, str):
+        text = repr(value)
+        return text if len(text) <= 60 else text[:57] + "...'"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    return f"a {type(value).__name__}"
+
+
+def _err(message: str) -> PydanticCustomError:
+    return PydanticCustomError("actdesign", "{message}", {"message": message})
+
+
+def _keyed(path: str, message: str) -> PydanticCustomError:
+    """An error found by a whole-model check, with the key path below the model that is at fault."""
+    return PydanticCustomError("actdesign_keyed", "{message}", {"path": path, "message": message})
+
+
+def _atom(text: str) -> float:
+    if text.startswith("sqrt"):
+        return math.sqrt(float(text[text.index("(") + 1 : text.rindex(")")]))
+    return float(text)
+
+
+def _to_real(value: Any) -> float:
+    if isinstance(value, bool):
+        raise _err(f"expected a number, got {show(value)}")
+    if isinstance(value, int):
+        try:
+            out = float(value)
+        except OverflowError:
+            raise _err(f"expected a finite number, got {show(value)}") from None
+    elif isinstance(value, float):
+        out = value
+    elif isinstance(value, str):
+        m = _EXPR_RE.match(value)
+        if m is None:
+            raise _err(f"expected a number (or a fraction like 2/3, or sqrt(2)), got {show(value)}")
+        out = _atom(m.group(2))
+        if m.group(3) is not None:
+            den = _atom(m.group(3))
+            if den == 0:
+                raise _err(f"expected a number, got a division by zero in {show(value)}")
+            out = out / den
+        if m.group(1) == "-":
+            out = -out
+    else:
+        raise _err(f"expected a number, got {show(value)}")
+    if not math.isfinite(out):
+        raise _err(f"expected a finite number, got {show(value)}")
+    return out
+
+
+def _positive(value: Any) -> float:
+    out = _to_real(value)
+    if out <= 0:
+        raise _err(f"expected a positive number, got {show(value)}")
+    return out
+
+
+def _nonnegative(value: Any) -> float:
+    out = _to_real(value)
+    if out < 0:
+        raise _err(f"expected a number >= 0, got {show(value)}")
+    return out
+
+
+def _nonzero(value: Any) -> float:
+    out = _to_real(value)
+    if out == 0:
+        raise _err("expected a non-zero coefficient (leave the joint out instead), got 0")
+    return out
+
+
+def _int(lo: int, hi: int):
+    def check(value: Any) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _err(f"expected an integer from {lo} to {hi}, got {show(value)}")
+        if not lo <= value <= hi:
+            raise _err(f"expected an integer from {lo} to {hi}, got {value}")
+        return value
+
+    return check
+
+
+def _name(value: Any) -> str:
+    if not isinstance(value, str):
+        raise _err(f"expected a name (letters, digits, _ . -), got {show(value)}")
+    if not _NAME_RE.match(value):
+        raise _err(
+            f"expected a name of at most 64 letters, digits, _ . - starting with a letter or _, got {show(value)}"
+        )
+    return value
+
+
+def _text(value: Any) -> str:
+    if not isinstance(value, str):
+        raise _err(f"expected a string, got {show(value)}")
+    if len(value) > 10_000:
+        raise _err(f"expected a string of at most 10000 characters, got {len(value)}")
+    return value
+
+
+def _bool(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise _err(f"expected true or false, got {show(value)}")
+    return value
+
+
+def _pair(kind):
+    def check(value: Any) -> list[float]:
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise _err(f"expected a pair [min, max], got {show(value)}")
+        a, b = kind(value[0]), kind(value[1])
+        if a > b:
+            raise _err(f"expected [min, max] with min <= max, got [{value[0]}, {value[1]}] (crossed)")
+        return [a, b]
+
+    return check
+
+
+def _strict_pair(value: Any) -> list[float]:
+    a, b = _pair(_to_real)(value)
+    if a == b:
+        raise _err(f"expected [min, max] with min < max, got [{value[0]}, {value[1]}]")
+    return [a, b]
+
+
+def _list(max_len: int, *, min_len: int = 0, what: str = "items"):
+    def check(value: Any) -> list:
+        if not isinstance(value, list):
+            raise _err(f"expected a list of {what}, got {show(value)}")
+        if not min_len <= len(value) <= max_len:
+            if len(value) < min_len:
+                raise _err(f"expected at least {min_len} {what}, got {len(value)}")
+            raise _err(f"expected at most {max_len} {what}, got {len(value)}")
+        return value
+
+    return check
+
+
+def _mapping(max_len: int, *, min_len: int = 0, what: str = "entries"):
+    def check(value: Any) -> dict:
+        if not isinstance(value, dict):
+            raise _err(f"expected a mapping of {what}, got {show(value)}")
+        for k in value:
+            if not isinstance(k, str):
+                raise _err(f"expected names as keys, got the key {show(k)}")
+        if not min_len <= len(value) <= max_len:
+            if len(value) < min_len:
+                raise _err(f"expected at least {min_len} {what}, got {len(value)}")
+            raise _err(f"expected at most {max_len} {what}, got {len(value)}")
+        return value
+
+    return check
+
+
+def _choice(*choices: str):
+    def check(value: Any) -> str:
+        if not isinstance(value, str) or value not in choices:
+            raise _err(f"expected one of {', '.join(choices)}, got {show(value)}")
+        return value
+
+    return check
+
+
+Real = Annotated[float, BeforeValidator(_to_real)]
+PositiveReal = Annotated[float, BeforeValidator(_positive)]
+NonNegReal = Annotated[float, BeforeValidator(_nonnegative)]
+NonZeroReal = Annotated[float, BeforeValidator(_nonzero)]
+Degrees = Annotated[float, BeforeValidator(_to_real)]
+Name = Annotated[str, BeforeValidator(_name)]
+Text = Annotated[str, BeforeValidator(_text)]
+Flag = Annotated[bool, BeforeValidator(_bool)]
+Seed = Annotated[int, BeforeValidator(_int(0, 2**32 - 1))]
+Pair = Annotated[list[float], BeforeValidator(_pair(_to_real))]
+DegreePair = Annotated[list[float], BeforeValidator(_strict_pair)]
+NonNegPair = Annotated[list[float], BeforeValidator(_pair(_nonnegative))]
+Measure = Annotated[str, BeforeValidator(_choice(*MEASURE_NAMES))]
+IndexName = Annotated[str, BeforeValidator(_choice(*INDEX_NAMES))]
+Representation = Annotated[str, BeforeValidator(_choice(*REPRESENTATIONS))]
+
+
+class StrictModel(BaseModel):
+    """A mapping with a fixed set of keys: unknown keys are refused with the list of valid ones."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            keys = ", ".join(cls.model_fields)
+            raise _err(f"expected a mapping with keys {keys}; got {show(data)}")
+        for key in data:
+            if not isinstance(key, str):
+                raise _err(f"expected names as keys, got the key {show(key)}")
+            if key not in cls.model_fields:
+                valid = ", ".join(cls.model_fields)
+                raise PydanticCustomError(
+                    "actdesign_keyed", "{message}",
+                    {"path": key, "message": f"unknown key; expected one of: {valid}"},
+                )
+        return data
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# Arm
+# --------------------------------------------------------------------------------------------------------------------
+class PlanarArmSpec(StrictModel):
+    """An n-link planar arm of uniform thin rods (the paper's arm: lengths [1, 1], masses [1, 0.5])."""
+
+    type: Literal["planar"] = Field(description="planar: analytic arm of thin rods with joints joint1, joint2, ...")
+    lengths: Annotated[list[PositiveReal], BeforeValidator(_list(32, min_len=1, what="link lengths"))] = Field(
+        description="link lengths [m], one per link")
+    masses: Annotated[list[PositiveReal], BeforeValidator(_list(32, min_len=1, what="link masses"))] = Field(
+        description="link masses [kg], one per link")
+    gravity: Real = Field(0.0, description="gravitational acceleration along -y in the arm's plane [m/s^2]; "
+                                           "0 is the paper's horizontal plane")
+    joint_limits: Annotated[dict[str, DegreePair], BeforeValidator(_mapping(32, what="joint ranges"))] | None = Field(
+        None, description="optional joint ranges in DEGREES, joint name -> [min, max] (random postures sample in them)")
+
+    @model_validator(mode="after")
+    def _same_length(self) -> "PlanarArmSpec":
+        if len(self.masses) != len(self.lengths):
+            raise _keyed("masses", f"expected {len(self.lengths)} masses (one per link, as lengths), "
+                                   f"got {len(self.masses)}")
+        return self
+
+
+class UrdfArmSpec(StrictModel):
+    """An arm read from a URDF file (or from the example-robot-data package) with pinocchio."""
+
+    type: Literal["urdf"] = Field(description="urdf: any serial arm pinocchio can load")
+    path: Text | None = Field(None, description="URDF file, relative to the study file; meshes are not needed")
+    robot: Name | None = Field(None, description="example-robot-data robot name (e.g. panda); needs that package")
+    tip_frame: Name = Field(description="frame whose motion is the task (a link or frame name of the URDF)")
+    task: Annotated[str, BeforeValidator(_choice("planar", "position", "full"))] = Field(
+        "position", description="task rows of the frame Jacobian: planar (x, y), position (x, y, z), full (6-D)")
+    gravity: Annotated[list[Real], BeforeValidator(_list(3, min_len=3, what="components"))] = Field(
+        default_factory=lambda: [0.0, 0.0, -9.81], description="gravity vector in the world frame [m/s^2]")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> "UrdfArmSpec":
+        if (self.path is None) == (self.robot is None):
+            raise _keyed("path", "expected exactly one of path (a URDF file) or robot (an example-robot-data name)")
+        return self
+
+
+def _arm_tag(value: Any) -> Any:
+    if not isinstance(value, dict):
+        raise _err(f"expected a mapping with type: planar or type: urdf, got {show(value)}")
+    if value.get("type") not in ("planar", "urdf"):
+        raise PydanticCustomError("actdesign_keyed", "{message}",
+                                  {"path": "type", "message": f"expected planar or urdf, got {show(value.get('type'))}"})
+    return value
+
+
+ArmSpec = Annotated[Union[PlanarArmSpec, UrdfArmSpec], Field(discriminator="type"), BeforeValidator(_arm_tag)]
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# Actuators and designs
+# --------------------------------------------------------------------------------------------------------------------
+def _limit_input(value: Any) -> Any:
+    if isinstance(value, dict):
+        return value
+    if isinstance(value, (int, float, str)) and not isinstance(value, bool):
+        return {"value": _positive(value)}  # checked here so that the error names the limit key itself
+    raise _err(f"expected a positive number, or a mapping {{lower, upper}} or {{value, bounds}}, got {show(value)}")
+
+
+class LimitSpec(StrictModel):
+    """An actuator limit: symmetric ``|u| <= value`` or a box ``lower <= u <= upper``; with ``bounds`` it is free."""
+
+    value: PositiveReal | None = Field(None, description="symmetric limit |u| <= value")
+    lower: Real | None = Field(None, description="lower limit of a box (0 for a pull-only muscle)")
+    upper: Real | None = Field(None, description="upper limit of a box")
+    bounds: NonNegPair | None = Field(
+        None, description="[min, max] within which an optimiser may move the limit (the symmetric value, or the "
+                          "half-range of a box); without bounds the limit stays fixed")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "LimitSpec":
+        box = self.lower is not None or self.upper is not None
+        if self.value is None and not box:
+            raise _keyed("value", "expected a symmetric limit value, or lower and upper")
+        if self.value is not None and box:
+            raise _keyed("value", "expected either value (symmetric) or lower/upper (a box), not both")
+        if box:
+            if self.lower is None or self.upper is None:
+                raise _keyed("lower" if self.lower is None else "upper", "a box limit needs both lower and upper")
+            if self.lower >= self.upper:
+                raise _keyed("lower", f"expected lower < upper, got lower {self.lower:g} >= upper {self.upper:g} "
+                                      "(crossed or empty limits)")
+        if self.bounds is not None:
+            size = self.value if self.value is not None else 0.5 * (self.upper - self.lower)
+            lo, hi = self.bounds
+            if hi <= 0:
+                raise _keyed("bounds", f"expected a positive upper bound, got [{lo:g}, {hi:g}]")
+            if not lo <= size <= hi:
+                raise _keyed("bounds", f"the limit {size:g} lies outside its bounds [{lo:g}, {hi:g}]")
+        return self
+
+    @property
+    def half_range(self) -> float:
+        return self.value if self.value is not None else 0.5 * (self.upper - self.lower)
+
+
+Limit = Annotated[LimitSpec, BeforeValidator(_limit_input)]
+
+
+class ActuatorSpec(StrictModel):
+    """One actuator: a column of the alignment matrix ``A`` and its limit."""
+
+    name: Name = Field(description="unique actuator name")
+    joints: Annotated[dict[str, NonZeroReal], BeforeValidator(_mapping(32, min_len=1, what="joints"))] = Field(
+        description="joints the actuator spans and its coefficient (moment arm) at each: joint name -> coefficient; "
+                    "a mono-articular actuator spans one joint, a bi-articular one two")
+    limit: Limit = Field(description="limit: a positive number (symmetric), {lower, upper} (a box; pull-only "
+                                     "muscles have lower 0), and optional bounds [min, max] to make it free")
+    speed_limit: PositiveReal | None = Field(None, description="actuator speed limit (for the velocity measure)")
+    description: Text = ""
+
+
+def _alignment_input(value: Any) -> Any:
+    if isinstance(value, list):
+        if not 1 <= len(value) <= 32:
+            raise _err(f"expected an alignment matrix with 1 to 32 rows (one per joint), got {len(value)} rows")
+        width = None
+        for i, row in enumerate(value):
+            if not isinstance(row, list):
+                raise _err(f"expected a matrix (a list of rows), row {i} is {show(row)}")
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                raise _err(f"expected rows of equal length, row 0 has {width} entries and row {i} has {len(row)}")
+        out = []
+        for i, row in enumerate(value):
+            try:
+                out.append([_to_real(x) for x in row])
+            except PydanticCustomError as e:
+                raise _keyed(f"[{i}]", e.message()) from None
+        return out
+    if isinstance(value, dict):
+        _mapping(64, min_len=1, what="actuators")(value)
+        out = {}
+        for a, col in value.items():
+            if not isinstance(col, dict) or not col:
+                raise _keyed(a, f"expected a mapping joint -> coefficient, got {show(col)}")
+            _mapping(32, min_len=1, what="joints")(col)
+            try:
+                out[a] = {j: _nonzero(c) for j, c in col.items()}
+            except PydanticCustomError as e:
+                bad = next(j for j, c in col.items() if not _ok(_nonzero, c))
+                raise _keyed(f"{a}.{bad}", e.message()) from None
+        return out
+    raise _err(f"expected a matrix (one row per joint) or a mapping actuator -> {{joint: coefficient}}, "
+               f"got {show(value)}")
+
+
+def _ok(check, value) -> bool:
+    try:
+        check(value)
+        return True
+    except PydanticCustomError:
+        return False
+
+
+AlignmentOverride = Annotated[Union[list[list[float]], dict[str, dict[str, float]]],
+                              PlainValidator(_alignment_input)]
+
+
+def _design_limit_input(value: Any) -> Any:
+    spec = _limit_input(value)
+    if "bounds" in spec:
+        raise _err("a reference design has fixed limits: bounds belong to actuators[].limit or optimize[].limit_bounds")
+    return spec
+
+
+class DesignSpec(StrictModel):
+    """A reference design to evaluate: which actuators, their limits and coefficients, and ``c_comp``."""
+
+    name: Name = Field(description="design name (conventional, case1, ...)")
+    actuators: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="actuator names"))] | None = Field(
+        None, description="actuators this design has (default: all of the study's actuators)")
+    limits: Annotated[dict[str, Annotated[LimitSpec, BeforeValidator(_design_limit_input)]],
+                      BeforeValidator(_mapping(64, what="limits"))] | None = Field(
+        None, description="limits of this design, actuator name -> limit (default: the actuators' limits)")
+    alignment: AlignmentOverride | None = Field(
+        None, description="other coefficients: a full matrix (one row per joint, one column per actuator of this "
+                          "design) or actuator -> {joint: coefficient}")
+    c_comp: PositiveReal = Field(1.0, description="the paper's compensation factor c_comp (eq. 18); the paper uses "
+                                                  "sqrt(2) for its bi-articular cases")
+    baseline: Flag = Field(False, description="this is the conventional arm that ratios are taken against")
+    description: Text = ""
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# Postures (angles in degrees)
+# --------------------------------------------------------------------------------------------------------------------
+class AxisSpec(StrictModel):
+    """Evenly spaced joint angles in DEGREES: ``num`` values from ``start`` to ``stop`` inclusive."""
+
+    joint: Name | None = Field(None, description="joint name (in a sweep)")
+    start: Degrees = Field(description="first angle [deg]")
+    stop: Degrees = Field(description="last angle [deg]")
+    num: Annotated[int, BeforeValidator(_int(1, MAX_POSTURES))] = Field(description="number of angles")
+
+
+Fixed = Annotated[dict[str, Degrees], BeforeValidator(_mapping(32, what="joint angles"))]
+
+
+class SweepPostures(StrictModel):
+    """One joint swept, the others fixed (the paper's Figs. 7-9: theta1 = 30 deg, theta2 over (0, 180) deg)."""
+
+    type: Literal["sweep"]
+    fixed: Fixed = Field(default_factory=dict, description="joint name -> angle [deg] of every joint not swept")
+    sweep: AxisSpec = Field(description="the swept joint and its range [deg]")
+
+
+class GridPostures(StrictModel):
+    """A full grid over several joints (others fixed)."""
+
+    type: Literal["grid"]
+    fixed: Fixed = Field(default_factory=dict, description="joint name -> angle [deg] of the joints not on the grid")
+    axes: Annotated[dict[str, AxisSpec], BeforeValidator(_mapping(32, min_len=1, what="axes"))] = Field(
+        description="joint name -> {start, stop, num} [deg]")
+
+
+class ListPostures(StrictModel):
+    """Explicit postures, one list of joint angles [deg] per posture, in the arm's joint order."""
+
+    type: Literal["list"]
+    angles: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))]],
+                      BeforeValidator(_list(MAX_POSTURES, min_len=1, what="postures"))] = Field(
+        description="postures [deg], e.g. [[30, 60], [30, 90]]")
+
+
+class RandomPostures(StrictModel):
+    """Seeded uniform random postures within joint ranges."""
+
+    type: Literal["random"]
+    count: Annotated[int, BeforeValidator(_int(1, MAX_POSTURES))] = Field(description="number of postures")
+    seed: Seed | None = Field(None, description="random seed (default: the study's seed)")
+    ranges: Annotated[dict[str, DegreePair], BeforeValidator(_mapping(32, what="joint ranges"))] = Field(
+        default_factory=dict, description="joint name -> [min, max] [deg] (default: the arm's joint limits)")
+    fixed: Fixed = Field(default_factory=dict, description="joint name -> angle [deg] held fixed")
+
+
+class TaskPointPostures(StrictModel):
+    """Postures that put the tip on given task-space points, found by damped least-squares inverse kinematics."""
+
+    type: Literal["task_points"]
+    points: Annotated[list[Annotated[list[Real], BeforeValidator(_list(3, min_len=2, what="coordinates"))]],
+                      BeforeValidator(_list(2000, min_len=1, what="points"))] = Field(
+        description="tip positions [m], one per posture (2 coordinates for a planar task, 3 for position)")
+    initial: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
+        None, description="initial guess [deg] for the first point (each next point starts from the last solution)")
+    tolerance: PositiveReal = Field(1e-6, description="position tolerance [m]")
+    max_iterations: Annotated[int, BeforeValidator(_int(1, 10_000))] = 200
+    damping: PositiveReal = Field(1e-2, description="damping of the least-squares step")
+
+
+_POSTURE_TYPES = {"sweep": SweepPostures, "grid": GridPostures, "list": ListPostures, "random": RandomPostures,
+                  "task_points": TaskPointPostures}
+
+
+def _posture_tag(value: Any) -> Any:
+    if not isinstance(value, dict):
+        raise _err(f"expected a mapping with a type ({', '.join(_POSTURE_TYPES)}), got {show(value)}")
+    if value.get("type") not in _POSTURE_TYPES:
+        raise PydanticCustomError("actdesign_keyed", "{message}", {
+            "path": "type", "message": f"expected one of {', '.join(_POSTURE_TYPES)}, got {show(value.get('type'))}"})
+    return value
+
+
+PostureSpec = Annotated[
+    Union[SweepPostures, GridPostures, ListPostures, RandomPostures, TaskPointPostures],
+    Field(discriminator="type"), BeforeValidator(_posture_tag),
+]
+
+
+def _postures_input(value: Any) -> Any:
+    if isinstance(value, dict):
+        return [value]
+    if isinstance(value, list):
+        if not 1 <= len(value) <= 64:
+            raise _err(f"expected 1 to 64 posture sets, got {len(value)}")
+        return value
+    raise _err(f"expected a posture set (a mapping with a type) or a list of them, got {show(value)}")
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# What to evaluate, optimise and draw
+# --------------------------------------------------------------------------------------------------------------------
+def _unique_list(choice):
+    def check(value: Any) -> list:
+        if not isinstance(value, list) or not value:
+            raise _err(f"expected a non-empty list, got {show(value)}")
+        out = [choice(v) for v in value]
+        dup = [v for i, v in enumerate(out) if v in out[:i]]
+        if dup:
+            raise _err(f"expected each entry once, got {dup[0]} twice")
+        return out
+
+    return check
+
+
+class EvaluateSpec(StrictModel):
+    """Which measures and capability representations every design is evaluated with."""
+
+    measures: Annotated[list[str], BeforeValidator(_unique_list(_choice(*MEASURE_NAMES)))] = Field(
+        default_factory=lambda: list(MEASURE_NAMES), description="MFE (tip force), DME (tip acceleration), IME "
+                                                                 "(force on a held payload)")
+    representations: Annotated[list[str], BeforeValidator(_unique_list(_choice(*REPRESENTATIONS)))] = Field(
+        default_factory=lambda: ["ellipsoid"], description="ellipsoid (the paper's eq. 18) and/or polytope (the "
+                                                           "exact capability set)")
+    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] for the IME")
+
+
+class ObjectiveSpec(StrictModel):
+    """What an optimiser maximises: one index of one capability set, aggregated over the postures."""
+
+    measure: Annotated[str, BeforeValidator(_choice(*MEASURE_NAMES, "velocity"))] = Field(
+        description="MFE, DME, IME, or velocity (tip velocity under the actuators' speed limits; polytope only)")
+    index: Annotated[str, BeforeValidator(_choice(*INDEX_NAMES, "support"))] = Field(
+        description="w_v (volume), w_m (minimum output), w_r (isotropy), or support (largest output along "
+                    "direction; polytope only)")
+    representation: Annotated[str, BeforeValidator(_choice("ellipsoid", "mvie", "polytope"))] = Field(
+        "ellipsoid", description="ellipsoid (the paper's eq. 18), mvie (largest ellipsoid inscribed in the exact set; "
+                                 "w_v only), polytope (the exact capability set)")
+    aggregate: Annotated[str, BeforeValidator(_choice("mean", "min", "geomean", "weighted"))] = Field(
+        "mean", description="mean, min (worst posture), geomean, or weighted (weighted mean; needs weights)")
+    c_comp: PositiveReal = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
+    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] (IME; default evaluate.payload_mass)")
+    weights: Annotated[list[NonNegReal], BeforeValidator(_list(MAX_POSTURES, min_len=1, what="weights"))] | None = \
+        Field(None, description="one weight per posture (default equal)")
+    direction: Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="components"))] | None = Field(
+        None, description="task direction of the support index")
+    failures: Flag = Field(False, description="judge each posture at its worst single-actuator failure (polytope)")
+
+
+class SolverSpec(StrictModel):
+    """Solver options of a design problem."""
+
+    name: Annotated[str, BeforeValidator(_choice("auto", "convex", "nlp"))] = Field(
+        "auto", description="auto (convex when the problem is convex, else nonlinear), convex (cvxpy + Clarabel), "
+                            "nlp (CasADi + IPOPT)")
+    starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(16, description="multistarts of the NLP")
+    seed: Seed | None = Field(None, description="seed of the multistarts (default: the study's seed)")
+
+
+class ProblemSpec(StrictModel):
+    """A design problem: a design space around a start design, a budget and an objective (or several)."""
+
+    name: Name
+    kind: Annotated[str, BeforeValidator(_choice("optimize", "pareto", "topologies"))] = Field(
+        "optimize", description="optimize one objective, trace a pareto front of two, or compare topologies")
+    start: Name | None = Field(None, description="design the search starts from (default: the actuators' limits)")
+    budget: PositiveReal | None = Field(
+        None, description="total output, the sum of the actuators' half-ranges, held fixed while the limits move "
+                          "(default: the start design's total when any limit is free)")
+    budget_weights: Annotated[dict[str, PositiveReal], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
+        None, description="actuator -> cost weight in the budget (default 1 each)")
+    limit_bounds: Annotated[dict[str, NonNegPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
+        None, description="actuator -> [min, max] of its limit (default: the actuators' limit bounds)")
+    free_alignment: Annotated[dict[str, Annotated[dict[str, Pair], BeforeValidator(_mapping(32, min_len=1))]],
+                              BeforeValidator(_mapping(64, what="actuators"))] | None = Field(
+        None, description="coefficients the optimiser may change: actuator -> {joint: [min, max]}")
+    fixed_column_norms: Annotated[list[Name], BeforeValidator(_list(64, what="actuator names"))] | None = Field(
+        None, description="actuators whose coefficient vector keeps its length when free")
+    ties: Annotated[list[Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="actuator names"))]],
+                    BeforeValidator(_list(64, what="ties"))] | None = Field(
+        None, description="groups of actuators that keep equal limits")
+    objective: ObjectiveSpec | None = None
+    objectives: Annotated[list[ObjectiveSpec], BeforeValidator(_list(2, min_len=2, what="objectives"))] | None = \
+        Field(None, description="two objectives (kind: pareto)")
+    points: Annotated[int, BeforeValidator(_int(2, 200))] = Field(9, description="points on the pareto front")
+    topologies: Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="design names"))] | None = Field(
+        None, description="designs whose topologies are compared (kind: topologies), each with its optimal split")
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+
+    @model_validator(mode="after")
+    def _kind_fits(self) -> "ProblemSpec":
+        if self.kind in ("optimize", "topologies") and self.objective is None:
+            raise _keyed("objective", f"a problem of kind {self.kind} needs an objective {{measure, index}}")
+        if self.kind in ("optimize", "topologies") and self.objectives is not None:
+            raise _keyed("objectives", f"a problem of kind {self.kind} takes one objective, not objectives")
+        if self.kind == "pareto" and self.objectives is None:
+            raise _keyed("objectives", "a pareto problem needs two objectives")
+        if self.kind == "pareto" and self.objective is not None:
+            raise _keyed("objective", "a pareto problem takes objectives (two), not objective")
+        if self.kind == "topologies" and self.topologies is None:
+            raise _keyed("topologies", "a topologies problem needs the design names to compare")
+        if self.kind != "topologies" and self.topologies is not None:
+            raise _keyed("topologies", "topologies is only used by problems of kind topologies")
+        return self
+
+
+FIGURE_KINDS = ("capability", "postures", "indices", "pareto", "split")
+
+
+class FigureSpec(StrictModel):
+    """A figure of the report."""
+
+    kind: Annotated[str, BeforeValidator(_choice(*FIGURE_KINDS))] = Field(
+        description="capability (ellipsoids and exact sets at one posture, paper Figs. 3-5), postures (ellipsoid "
+                    "shapes over postures, Fig. 6), indices (w_v, w_m, w_r over the posture sweep, Figs. 7-9), "
+                    "pareto (a pareto front), split (optimal limits of each problem)")
+    name: Name | None = Field(None, description="file name without extension (default from kind and measure)")
+    measure: Measure | None = None
+    designs: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
+        None, description="designs to draw (default: all)")
+    posture: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
+        None, description="posture [deg] of a capability figure")
+    postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
+                        BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
+        None, description="postures [deg] of a postures figure (default: the paper's four)")
+    problem: Name | None = Field(None, description="problem of a pareto figure")
+
+    @model_validator(mode="after")
+    def _needs(self) -> "FigureSpec":
+        if self.kind in ("capability", "postures", "indices") and self.measure is None:
+            raise _keyed("measure", f"a {self.kind} figure needs a measure (MFE, DME or IME)")
+        if self.kind == "capability" and self.posture is None:
+            raise _keyed("posture", "a capability figure needs a posture [deg]")
+        if self.kind == "pareto" and self.problem is None:
+            raise _keyed("problem", "a pareto figure needs the name of a pareto problem")
+        return self
+
+    @property
+    def stem(self) -> str:
+        if self.name is not None:
+            return self.name
+        parts = [self.kind] + ([self.measure.lower()] if self.measure else []) + ([self.problem] if self.problem else [])
+        return "_".join(parts)
+
+
+TABLES = ("designs", "indices", "optimum")
+
+
+class Study(StrictModel):
+    """A design study: an arm, its actuators, postures, reference designs, design problems, figures and tables."""
+
+    version: Annotated[int, BeforeValidator(_int(1, SCHEMA_VERSION))] = Field(
+        SCHEMA_VERSION, description="schema version of the study file")
+    name: Name | None = Field(None, description="study name (default: the file name); names the output folder")
+    title: Text | None = None
+    description: Text = ""
+    seed: Seed = Field(0, description="seed of every random choice (random postures, multistarts)")
+    arm: ArmSpec
+    actuators: Annotated[list[ActuatorSpec], BeforeValidator(_list(64, min_len=1, what="actuators"))]
+    designs: Annotated[list[DesignSpec], BeforeValidator(_list(64, what="designs"))] = Field(default_factory=list)
+    postures: Annotated[list[PostureSpec], BeforeValidator(_postures_input)] = Field(
+        description="one posture set or a list of them (concatenated); all angles in DEGREES")
+    evaluate: EvaluateSpec = Field(default_factory=EvaluateSpec)
+    optimize: Annotated[list[ProblemSpec], BeforeValidator(_list(32, what="problems"))] = Field(default_factory=list)
+    figures: Annotated[list[FigureSpec], BeforeValidator(_list(64, what="figures"))] = Field(default_factory=list)
+    tables: Annotated[list[str], BeforeValidator(_unique_list(_choice(*TABLES)))] = Field(
+        default_factory=lambda: list(TABLES), description="tables of the report: designs, indices, optimum")
+
+    @model_validator(mode="after")
+    def _references(self) -> "Study":
+        names = [a.name for a in self.actuators]
+        _unique(names, "actuators", "actuator")
+        known = set(names)
+        designs = [d.name for d in self.designs]
+        _unique(designs, "designs", "design")
+        if sum(d.baseline for d in self.designs) > 1:
+            i = [k for k, d in enumerate(self.designs) if d.baseline][1]
+            raise _keyed(f"designs[{i}].baseline", "only one design can be the baseline")
+        for i, d in enumerate(self.designs):
+            own = d.actuators if d.actuators is not None else names
+            for j, a in enumerate(own):
+                if a not in known:
+                    raise _keyed(f"designs[{i}].actuators[{j}]", _unknown("actuator", a, names))
+            _unique(own, f"designs[{i}].actuators", "actuator")
+            for a in d.limits or {}:
+                if a not in known:
+                    raise _keyed(f"designs[{i}].limits.{a}", _unknown("actuator", a, names))
+                if a not in own:
+                    raise _keyed(f"designs[{i}].limits.{a}", f"actuator {a} is not one of this design's actuators "
+                                                             f"({', '.join(own)})")
+            if isinstance(d.alignment, list):
+                if any(len(row) != len(own) for row in d.alignment):
+                    raise _keyed(f"designs[{i}].alignment", f"expected {len(own)} columns (one per actuator of the "
+                                                            f"design: {', '.join(own)}), got {len(d.alignment[0])}")
+            elif isinstance(d.alignment, dict):
+                for a in d.alignment:
+                    if a not in own:
+                        raise _keyed(f"designs[{i}].alignment.{a}", _unknown("actuator", a, own))
+        all_designs = set(designs)
+        problems = [p.name for p in self.optimize]
+        _unique(problems, "optimize", "problem")
+        for i, p in enumerate(self.optimize):
+            key = f"optimize[{i}]"
+            if p.start is not None and p.start not in all_designs:
+                raise _keyed(f"{key}.start", _unknown("design", p.start, designs))
+            for a in list(p.limit_bounds or {}) + list(p.budget_weights or {}):
+                if a not in known:
+                    which = "limit_bounds" if a in (p.limit_bounds or {}) else "budget_weights"
+                    raise _keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names))
+            for a in p.free_alignment or {}:
+                if a not in known:
+                    raise _keyed(f"{key}.free_alignment.{a}", _unknown("actuator", a, names))
+            for j, a in enumerate(p.fixed_column_norms or []):
+                if a not in known:
+                    raise _keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names))
+            for j, group in enumerate(p.ties or []):
+                for k, a in enumerate(group):
+                    if a not in known:
+                        raise _keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names))
+            for j, t in enumerate(p.topologies or []):
+                if t not in all_designs:
+                    raise _keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs))
+            for j, o in enumerate([p.objective] if p.objective else (p.objectives or [])):
+                where = f"{key}.objective" if p.objective else f"{key}.objectives[{j}]"
+                if o.measure == "IME" and o.payload_mass is None and self.evaluate.payload_mass is None:
+                    raise _keyed(f"{where}.payload_mass", "the IME needs a payload mass [kg] (here or in "
+                                                          "evaluate.payload_mass)")
+                if o.measure != "IME" and o.payload_mass is not None:
+                    raise _keyed(f"{where}.payload_mass", f"payload_mass is only used by the IME, not {o.measure}")
+        if "IME" in self.evaluate.measures and self.evaluate.payload_mass is None:
+            raise _keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]")
+        stems = []
+        for i, f in enumerate(self.figures):
+            for j, d in enumerate(f.designs or []):
+                if d not in all_designs and d != "conventional":
+                    raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", d, designs))
+            if f.problem is not None:
+                if f.problem not in problems:
+                    raise _keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems))
+                kind = self.optimize[problems.index(f.problem)].kind
+                if f.kind == "pareto" and kind != "pareto":
+                    raise _keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kind}, not pareto")
+            if f.measure is not None and f.measure not in self.evaluate.measures and f.kind != "pareto":
+                raise _keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures is "
+                                                      f"{', '.join(self.evaluate.measures)})")
+            if f.stem in stems:
+                raise _keyed(f"figures[{i}].name", f"two figures would both be written as {f.stem}; give one a name")
+            stems.append(f.stem)
+        return self
+
+
+def _unique(names: list[str], key: str, what: str) -> None:
+    seen: set[str] = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            raise _keyed(f"{key}[{i}].name" if what != "actuator" or key == "actuators" else f"{key}[{i}]",
+                         f"{what} name {n} is used twice; names must be unique")
+        seen.add(n)
+
+
+def _unknown(what: str, name: str, valid) -> str:
+    valid = list(valid)
+    shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
+    return f"unknown {what} {name!r}; expected one of: {shown}" if valid else f"unknown {what} {name!r}; there are none"
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# One-line messages from pydantic errors
+# --------------------------------------------------------------------------------------------------------------------
+def _loc_text(loc) -> str:
+    parts = list(loc)
+    # pydantic puts the tag of a discriminated union into the location (arm.planar.lengths): drop it
+    if len(parts) >= 2 and parts[0] == "arm" and parts[1] in ("planar", "urdf"):
+        del parts[1]
+    if len(parts) >= 3 and parts[0] == "postures" and isinstance(parts[1], int) and parts[2] in _POSTURE_TYPES:
+        del parts[2]
+    out = ""
+    for part in parts:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif isinstance(part, str) and part.startswith("[") and part.endswith("]") and not part[1:-1].isdigit():
+            continue  # "[key]" markers
+        elif isinstance(part, str) and re.fullmatch(r"\[\d+\]", part):
+            out += part
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+_BUILTIN = {
+    "missing": "missing required key",
+    "extra_forbidden": "unknown key",
+    "float_type": "expected a number",
+    "float_parsing": "expected a number",
+    "int_type": "expected an integer",
+    "int_parsing": "expected an integer",
+    "string_type": "expected a string",
+    "bool_type": "expected true or false",
+    "list_type": "expected a list",
+    "dict_type": "expected a mapping",
+    "model_type": "expected a mapping",
+    "model_attributes_type": "expected a mapping",
+    "finite_number": "expected a finite number",
+}
+
+
+def format_validation_error(error: ValidationError) -> tuple[str, str]:
+    """The first error of a pydantic ``ValidationError`` as ``(key path, one-line message)``.
+
+    When pydantic found several errors the message ends with ``(and N more)``.
+    """
+    errors = error.errors(include_url=False)
+    first = errors[0]
+    loc = list(first["loc"])
+    ctx = first.get("ctx") or {}
+    if first["type"] == "actdesign_keyed":
+        loc += [p for p in re.split(r"\.|(?=\[)", ctx["path"]) if p]
+        message = ctx["message"]
+    elif first["type"] == "actdesign":
+        message = first["msg"]
+    elif first["type"] in _BUILTIN:
+        message = _BUILTIN[first["type"]]
+        if first["type"] != "missing":
+            message += f", got {show(first.get('input'))}"
+    else:
+        message = f"{first['msg']}, got {show(first.get('input'))}"
+    if len(errors) > 1:
+        message += f" (and {len(errors) - 1} more)"
+    return _loc_text(loc), " ".join(message.split())
