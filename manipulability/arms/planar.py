@@ -57,28 +57,56 @@ class PlanarArm(Arm):
         return f"PlanarArm(lengths={self.lengths.tolist()}, masses={self.masses.tolist()}, gravity={self.gravity})"
 
     def _compute(self, q: np.ndarray, qdot: np.ndarray) -> PostureData:
+        # Everything is a constant tensor (built once in _tensors) applied to trigonometric products, so each
+        # quantity is one BLAS product over all postures. With absolute angles phi, unit vectors
+        # radial_k = (cos phi_k, sin phi_k) and perp_k = (-sin phi_k, cos phi_k): perp_p . perp_r = cos(phi_p - phi_r)
+        # and perp_p . radial_k = sin(phi_k - phi_p).
         N, n = q.shape
-        l, m = self.lengths, self.masses
+        l = self.lengths
+        W, V, Wg, Mrot, lower = self._tensors()
         phi = np.cumsum(q, axis=1)  # absolute link angles (N, n)
-        w = np.cumsum(qdot, axis=1)  # absolute link angular velocities (N, n)
         c, s = np.cos(phi), np.sin(phi)
-        lower = np.tril(np.ones((n, n)))  # lower[i, j] = 1 if j <= i: link i turns with joint j
-        # d(point on link k)/d q_j is nonzero for j <= k; perp[k] = (-sin, cos) * arm length.
-        perp = np.stack([-s, c], axis=1)  # (N, 2, n)
         # Tip Jacobian: column j = sum_{k >= j} l_k perp_k.
-        J = np.einsum("nak,k,kj->naj", perp, l, lower)
-        radial = np.stack([c, s], axis=1)  # (N, 2, n)
-        jdot_qdot = -np.einsum("nak,k,nk->na", radial, l, w**2)
-        # Centre-of-mass Jacobians: link i uses full lengths of links k < i and half of link i.
-        coef = np.tril(np.ones((n, n)), -1) * l[None, :] + np.diag(l / 2)  # coef[i, k]
-        # Jc[n, i, a, j] = sum_k coef[i, k] perp[n, a, k] [j <= k]
-        Jc = np.einsum("ik,nak,kj->niaj", coef, perp, lower)
-        M = np.einsum("i,niaj,niak->njk", m, Jc, Jc) + np.einsum("i,ij,ik->jk", m * l**2 / 12, lower, lower)
-        acc_c = -np.einsum("ik,nak,nk->nia", coef, radial, w**2)  # COM accelerations at qdd = 0
-        coriolis = np.einsum("i,niaj,nia->nj", m, Jc, acc_c)
-        gravity = self.gravity * np.einsum("i,nij->nj", m, Jc[:, :, 1, :])
+        J = np.stack([(-s * l) @ lower, (c * l) @ lower], axis=1)  # (N, 2, n)
+        cos_diff = c[:, :, None] * c[:, None, :] + s[:, :, None] * s[:, None, :]  # cos(phi_p - phi_r)
+        M = (cos_diff.reshape(N, n * n) @ W).reshape(N, n, n) + Mrot
+        if np.any(qdot):
+            w2 = np.cumsum(qdot, axis=1) ** 2  # squared absolute link angular velocities (N, n)
+            jdot_qdot = -np.stack([(c * w2) @ l, (s * w2) @ l], axis=1)
+            sin_diff = s[:, None, :] * c[:, :, None] - c[:, None, :] * s[:, :, None]  # [p, k] = sin(phi_k - phi_p)
+            coriolis = -(sin_diff * w2[:, None, :]).reshape(N, n * n) @ V
+        else:
+            jdot_qdot = np.zeros((N, 2))
+            coriolis = np.zeros((N, n))
+        gravity = self.gravity * (c @ Wg) if self.gravity != 0.0 else np.zeros((N, n))
         g_task = np.array([0.0, -self.gravity])
         return PostureData(q, qdot, J, M, gravity, coriolis, jdot_qdot, g_task)
+
+    def _tensors(self):
+        r"""Constant tensors of the dynamics (cached).
+
+        With ``coef[i, k]`` the lever of link ``k`` in the centre of mass of link ``i`` (``l_k`` for k < i,
+        ``l_i/2`` for k = i) and ``T[i, p, j] = coef[i, p] [j <= p]`` (the COM Jacobian of link i is
+        :math:`J_{c,i}[:, j] = \sum_p T_{ipj}\, perp_p`):
+
+        * ``W[(p, r), (j, k)] = sum_i m_i T[i,p,j] T[i,r,k]``: :math:`M_{jk} = \sum_{p,r} W\cos(\phi_p-\phi_r)`
+          plus the rotational part ``Mrot``;
+        * ``V[(p, k), j] = sum_i m_i T[i,p,j] coef[i,k]``: :math:`C_j = -\sum_{p,k} V \sin(\phi_k-\phi_p)\,\omega_k^2`;
+        * ``Wg[p, j] = sum_i m_i T[i,p,j]``: :math:`G_j = g \sum_p Wg \cos\phi_p`.
+        """
+        cached = getattr(self, "_cached_tensors", None)
+        if cached is not None:
+            return cached
+        n, l, m = self.n_joints, self.lengths, self.masses
+        lower = np.tril(np.ones((n, n)))  # lower[k, j] = 1 if j <= k: link k turns with joint j
+        coef = np.tril(np.ones((n, n)), -1) * l[None, :] + np.diag(l / 2)  # coef[i, k]
+        T = coef[:, :, None] * lower[None, :, :]  # (i, p, j)
+        W = np.einsum("i,ipj,irk->prjk", m, T, T).reshape(n * n, n * n)
+        V = np.einsum("i,ipj,ik->pkj", m, T, coef).reshape(n * n, n)
+        Wg = np.einsum("i,ipj->pj", m, T)
+        Mrot = np.einsum("i,ij,ik->jk", m * l**2 / 12, lower, lower)
+        self._cached_tensors = (W, V, Wg, Mrot, lower)
+        return self._cached_tensors
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Tip position (N, 2) [m]."""
