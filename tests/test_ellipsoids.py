@@ -450,3 +450,56 @@ def test_ellipsoid_argument_validation():
         ellipsoids_from_data(arm.posture_data(paper_sweep(3)), case1(), "MFE", c_comp=[1.0, 0.0, 1.0])
     with pytest.raises(ValueDomainError, match=r"qdot must be finite"):
         ellipsoid_indices(arm, case1(), q, measure="DME", qdot=[np.nan, 0.0])
+
+
+# -- the closed-form 2-D path against batched SVDs written here ------------------------------------------------------
+
+
+def _svd_reference(kind, G, bias, J, B1, tau_c):
+    """(center, axes, base, r0) at c_comp = 1 by numpy SVD and least squares, one posture at a time."""
+    N, k = J.shape[0], J.shape[1]
+    center, axes, base, r0 = np.zeros((N, k)), np.zeros((N, k, k)), np.zeros((N, k)), np.zeros(N)
+    for i in range(N):
+        if kind == "preimage":
+            K = B1 @ J[i].T
+            _, s, Vh = np.linalg.svd(K)
+            base[i], axes[i] = 1.0 / s, Vh.T
+            rhs = B1 @ (tau_c - bias[i])
+            center[i] = np.linalg.lstsq(K, rhs, rcond=None)[0]
+            r0[i] = np.sum((K @ center[i] - rhs) ** 2)
+        else:
+            U, s, _ = np.linalg.svd(G[i] @ np.linalg.pinv(B1), full_matrices=False)
+            base[i], axes[i] = s[::-1], U[:, ::-1]
+            center[i] = bias[i] + G[i] @ tau_c
+    return center, axes, base, r0
+
+
+@pytest.mark.parametrize("measure", ["MFE", "DME", "IME"])
+@pytest.mark.parametrize("n", [2, 3])
+def test_closed_form_2d_geometry_matches_svd(measure, n):
+    from manipulability import _gram2
+
+    lengths, masses = ([1.0, 1.0], [1.0, 0.5]) if n == 2 else ([0.8, 0.6, 0.4], [1.2, 0.7, 0.3])
+    arm = PlanarArm(lengths, masses, gravity=G0)
+    A = np.hstack([np.eye(n), np.eye(n, n - 1) + np.eye(n, n - 1, -1)])
+    m = A.shape[1]
+    act = Actuation(A, (-np.linspace(20.0, 40.0, m), np.linspace(30.0, 50.0, m)))  # strong enough to hold the arm
+    rng = np.random.default_rng(n)
+    q = np.vstack([_postures(n, 40, seed=n), [[0.3] + [1e-3] * (n - 1)]])  # plus one nearly stretched posture
+    qd = None if measure == "MFE" else rng.normal(size=q.shape)
+    data = arm.posture_data(q, qd)
+    B1 = act.torque_ellipsoid_factor(1.0)
+    tau_c = act.alignment @ act.centre
+    kind, G, bias = output_maps(data, act, measure, _mp(measure))
+    center, axes, base, r0, cond = _gram2.geometry_k2(kind, G, bias, data.J, B1, tau_c)
+    c_ref, ax_ref, b_ref, r_ref = _svd_reference(kind, G, bias, data.J, B1, tau_c)
+    np.testing.assert_allclose(base, b_ref, rtol=1e-9)
+    np.testing.assert_allclose(center, c_ref, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(r0, r_ref, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.einsum("nki,nki->ni", axes, ax_ref)), 1.0, atol=1e-9)
+    s = np.linalg.svd(data.J, compute_uv=False)
+    np.testing.assert_allclose(cond, s[:, 0] / s[:, -1], rtol=1e-9)
+    # shapes from axes and squared semi-axes agree with the general einsum
+    a2 = base**2
+    np.testing.assert_allclose(_gram2.shape_k2(axes, a2), np.einsum("nij,nj,nkj->nik", axes, a2, axes), rtol=1e-12,
+                               atol=1e-15 * a2.max())
