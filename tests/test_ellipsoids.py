@@ -405,7 +405,7 @@ def test_result_geometry_methods():
 def test_ellipsoids_from_data_matches_and_takes_per_posture_c_comp():
     arm, q = paper_arm(), paper_sweep(9)
     data = arm.posture_data(q)
-    c = np.linspace(1.0, 2.0, 9)
+    c = np.linspace(1.0, 1.4, 9)  # up to sqrt(2): inside the exact hexagon, so no ProtrusionWarning
     res = ellipsoids_from_data(data, case1(), "MFE", c_comp=c)
     for i in (0, 4, 8):
         one = ellipsoid_indices(arm, case1(), q[i], measure="MFE", c_comp=c[i])
