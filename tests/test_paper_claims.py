@@ -188,3 +188,43 @@ def test_ime_ratio_between_mfe_and_dme_per_posture_except_deeply_bent(case, inde
     assert np.all((r_dme[mild] <= r_ime[mild]) & (r_ime[mild] <= r_mfe[mild]))
     assert np.all(r_ime[~mild] <= r_mfe[~mild])
     assert np.all(np.abs(r_ime[~mild] - r_dme[~mild]) < 0.05)
+
+
+# -- the demo and the figures ----------------------------------------------------------------------------------------
+
+
+def test_output_region_of_the_figures_is_the_exact_polygon():
+    """Figs. 3-5 draw the hull of the box-corner images: a parallelogram (conventional), a hexagon (case 2) that
+    contains its extended ellipsoid (c_comp = sqrt 2, tolerance 1e-9)."""
+    from matplotlib.path import Path as MplPath
+
+    from manipulability.figures import _output_region
+    from manipulability.paper import PAPER_POSTURE
+
+    arm = paper_arm()
+    assert _output_region(arm, conventional(), PAPER_POSTURE, "MFE", None).shape == (4, 2)
+    for measure in MEASURES:
+        mp = PAPER_PAYLOAD_MASS if measure == "IME" else None
+        verts = _output_region(arm, case2(), PAPER_POSTURE, measure, mp)
+        assert verts.shape == (6, 2)
+        res = ellipsoid_indices(arm, case2(), PAPER_POSTURE, measure=measure, c_comp=PAPER_C_COMP, payload_mass=mp)
+        boundary = res.center + 0.999999999 * (res.boundary(300) - res.center)
+        assert MplPath(verts).contains_points(boundary).all(), measure
+
+
+def test_demo_prints_the_table_and_writes_every_figure(tmp_path, capsys):
+    from manipulability.paper import main
+
+    assert main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "theta = (30, 60) deg" in out
+    for measure in MEASURES:
+        for arm in ("conventional", "case 1", "case 2"):
+            assert any(line.startswith(measure) and arm in line for line in out.splitlines()), (measure, arm)
+    assert "(1.540x)" in out and "(1.225x)" in out  # the MFE volume ratios of cases 1 and 2
+    files = sorted(p.name for p in tmp_path.iterdir())
+    stems = ["fig3_mfe_force_region", "fig4_dme_acceleration_region", "fig5_ime_payload_force_region",
+             "fig6_shapes_along_arm", "fig7_mfe_indices", "fig8_dme_indices", "fig9_ime_indices"]
+    assert files == sorted(f"{s}.{ext}" for s in stems for ext in ("png", "svg"))
+    assert all((tmp_path / f).stat().st_size > 10_000 for f in files)
+    assert str(tmp_path) in out
