@@ -84,7 +84,8 @@ def main(argv=None) -> int:
 
     deg = np.rad2deg(PAPER_POSTURE)
     print(f"Extended manipulability indices at theta = ({deg[0]:.0f}, {deg[1]:.0f}) deg "
-          f"(arm of Table 1, horizontal plane, c_comp = sqrt(2) for cases 1 and 2, IME payload {PAPER_PAYLOAD_MASS} kg)")
+          f"(arm of Table 1, horizontal plane, c_comp = sqrt(2) for cases 1 and 2, "
+          f"IME payload {PAPER_PAYLOAD_MASS} kg)")
     print("units: w_v in N^2 (MFE, IME) or (m/s^2)^2 (DME), w_m in N or m/s^2, w_r dimensionless; "
           "x = ratio to the conventional arm")
     header = f"{'measure':<8}{'arm':<14}{'w_v':>10}{'':>9}{'w_m':>10}{'':>9}{'w_r':>10}{'':>9}"

@@ -89,7 +89,8 @@ def test_conventional_with_tuple_limits_and_one_row_alignment():
 
 
 def test_alignment_shape_and_values():
-    with pytest.raises(ShapeError, match=r"alignment must be a 2-D array \(n_joints, n_actuators\), got shape \(2, 2, 1\)"):
+    with pytest.raises(ShapeError, match=r"alignment must be a 2-D array \(n_joints, n_actuators\), "
+                                       r"got shape \(2, 2, 1\)"):
         Actuation(np.ones((2, 2, 1)), [1.0, 1.0])
     with pytest.raises(ShapeError, match=r"alignment must be a 2-D array .*got shape \(0, 0\)"):
         Actuation(np.zeros((0, 0)), [])
@@ -100,19 +101,22 @@ def test_alignment_shape_and_values():
 
 
 def test_symmetric_limit_branches():
-    with pytest.raises(ShapeError, match=r"limits must have 3 entries \(one per actuator, columns of alignment\), got shape \(2,\)"):
+    with pytest.raises(ShapeError, match=r"limits must have 3 entries \(one per actuator, columns of "
+                                       r"alignment\), got shape \(2,\)"):
         Actuation(A3, [1.0, 1.0])
     with pytest.raises(ValueDomainError, match=r"limits must be finite, got nan at index \(2,\)"):
         Actuation(A3, [1.0, 1.0, np.nan])
     with pytest.raises(ValueDomainError, match="limits must be finite, got inf"):
         Actuation(A3, [np.inf, 1.0, 1.0])
-    with pytest.raises(ValueDomainError, match=r"limits must be positive \(symmetric \|u\| <= L\), got 0.0 for actuator 3; a failed"):
+    with pytest.raises(ValueDomainError, match=r"limits must be positive \(symmetric \|u\| <= L\), "
+                                             r"got 0.0 for actuator 3; a failed"):
         Actuation(A3, [1.0, 1.0, 0.0])
     with pytest.raises(ValueDomainError, match="limits must be positive .*got -1.0 for actuator 1; a failed"):
         Actuation(A3, [-1.0, 1.0, 1.0])
     with pytest.raises(ValueDomainError, match=r"got -0.5 for actuator 2$"):
         Actuation(A3, [1.0, -0.5, 1.0], allow_zero=True)
-    with pytest.raises(ValueDomainError, match=r"at least one actuator must have a positive range \(all limits are zero\)"):
+    with pytest.raises(ValueDomainError, match=r"at least one actuator must have a positive range "
+                                             r"\(all limits are zero\)"):
         Actuation(A3, [0.0, 0.0, 0.0], allow_zero=True)
 
 
@@ -129,7 +133,8 @@ def test_tuple_limit_branches():
         Actuation(A3, ([0.0, 0.0, 0.0], [1.0, np.nan, 1.0]))
     with pytest.raises(ValueDomainError, match="limits are crossed for actuator 2: lower 1.5 > upper 1.0"):
         Actuation(A3, ([0.0, 1.5, 0.0], [1.0, 1.0, 1.0]))
-    with pytest.raises(ValueDomainError, match=r"limits of actuator 3 have zero range \(lower = upper = 0.5\); .*allow_zero=True"):
+    with pytest.raises(ValueDomainError, match=r"limits of actuator 3 have zero range "
+                                             r"\(lower = upper = 0.5\); .*allow_zero=True"):
         Actuation(A3, ([0.0, 0.0, 0.5], [1.0, 1.0, 0.5]))
     ok = Actuation(A3, ([0.0, 0.0, 0.5], [1.0, 1.0, 0.5]), allow_zero=True)
     np.testing.assert_array_equal(ok.half_range, [0.5, 0.5, 0.0])
@@ -163,7 +168,8 @@ def test_speed_limit_branches():
 
 
 def test_unactuated_joint_is_named():
-    with pytest.raises(UnactuatedJointError, match=r"alignment leaves joint 2 unactuated \(row of zeros among active actuators\)"):
+    with pytest.raises(UnactuatedJointError, match=r"alignment leaves joint 2 unactuated "
+                                                 r"\(row of zeros among active actuators\)"):
         Actuation([[1.0, 1.0], [0.0, 0.0]], [1.0, 1.0])
     with pytest.raises(UnactuatedJointError, match="alignment leaves joint 1, joint 3 unactuated"):
         Actuation([[0.0], [1.0], [0.0]], [1.0])
@@ -175,7 +181,8 @@ def test_unactuated_joint_is_named():
 
 
 def test_rank_deficient_alignment_without_zero_row():
-    with pytest.raises(UnactuatedJointError, match=r"alignment has rank 1 < 2 joints: the actuators cannot produce every joint torque direction"):
+    with pytest.raises(UnactuatedJointError, match=r"alignment has rank 1 < 2 joints: the actuators cannot "
+                                                 r"produce every joint torque direction"):
         Actuation([[1.0, 2.0], [1.0, 2.0]], [1.0, 1.0])
     # failing the elbow of case 1 leaves shoulder + bi-articular: still rank 2, so this is allowed
     act = case1().with_failed("elbow")

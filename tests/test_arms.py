@@ -199,7 +199,8 @@ def test_pinocchio_arm_validation(tmp_path):
     with pytest.raises(ValueDomainError, match="gravity must be a finite 3-vector"):
         PinocchioArm(model, "tip", gravity=[0.0, np.nan, 0.0])
     # a continuous joint has nq = 2 (cos, sin) and nv = 1
-    text = (DATA / "planar2.urdf").read_text().replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
+    text = (DATA / "planar2.urdf").read_text()
+    text = text.replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
     cont = tmp_path / "continuous.urdf"
     cont.write_text(text)
     with pytest.raises(ModelError, match=r"nq == nv\), got nq=3, nv=2"):

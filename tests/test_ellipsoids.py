@@ -388,7 +388,8 @@ def test_result_geometry_methods():
     assert one.support(d) == pytest.approx((pts @ d / 0.5).max(), rel=1e-3)
     np.testing.assert_allclose(res.support(d)[3], one.support(d), rtol=1e-14)
     # shape = axes diag(a^2) axes^T, axes orthonormal, semi-axes ascending, singular values descending
-    np.testing.assert_allclose(np.swapaxes(res.axes, 1, 2) @ res.axes, np.broadcast_to(np.eye(2), (7, 2, 2)), atol=1e-12)
+    eye = np.broadcast_to(np.eye(2), (7, 2, 2))
+    np.testing.assert_allclose(np.swapaxes(res.axes, 1, 2) @ res.axes, eye, atol=1e-12)
     assert np.all(np.diff(res.semi_axes, axis=1) >= 0) and np.all(np.diff(res.singular_values, axis=1) <= 0)
     np.testing.assert_allclose(res.semi_axes, 1.0 / res.singular_values, rtol=1e-14)
     assert np.all(np.isfinite(res.condition)) and np.all(res.condition >= 1.0)
@@ -429,7 +430,8 @@ def test_ellipsoid_argument_validation():
     with pytest.raises(ShapeError, match=r"q must have shape \(N, 2\) or \(2,\)"):
         ellipsoid_indices(arm, case1(), [0.1, 0.2, 0.3], measure="MFE")
     for measure in ("MFE", "DME"):
-        with pytest.raises(ValueDomainError, match=f"payload_mass is only used by the IME, got payload_mass=0.5 for {measure}"):
+        msg = f"payload_mass is only used by the IME, got payload_mass=0.5 for {measure}"
+        with pytest.raises(ValueDomainError, match=msg):
             ellipsoid_indices(arm, case1(), q, measure=measure, payload_mass=0.5)
     with pytest.raises(ValueDomainError, match=r"the IME needs payload_mass \(the mass of the held object, kg\)"):
         ellipsoid_indices(arm, case1(), q, measure="IME")

@@ -180,8 +180,9 @@ def test_ime_case1_w_m_above_conventional_at_every_posture_like_mfe_and_dme():
 @pytest.mark.parametrize("index", ["w_m", "w_r"])
 def test_ime_ratio_between_mfe_and_dme_per_posture_except_deeply_bent(case, index):
     """Posture by posture, DME ratio <= IME ratio <= MFE ratio for theta2 <= 130 deg. Beyond (deeply bent) the IME
-    ratio dips slightly below the DME's from 131-137 deg on (measured by at most 0.036): it stays below the MFE's and within 0.05 of the
-    DME's. That is what holds; the paper's "intermediate" is true of the shares above and of most postures."""
+    ratio dips slightly below the DME's from 131-137 deg on (measured by at most 0.036): it stays below the MFE's
+    and within 0.05 of the DME's. That is what holds: the paper's "intermediate" is true of the shares above and of
+    most postures, not of every posture."""
     r_mfe, r_ime, r_dme = (ratio(m, case, index) for m in ("MFE", "IME", "DME"))
     assert np.all(r_dme <= r_mfe)
     mild = THETA2_DEG <= 130.0
