@@ -39,22 +39,46 @@ which for a square arm is :math:`F_{bias} = Q^{-1}[M J^{-1}(\dot J \dot q - g) -
 :math:`\ddot q` for :math:`\dot q` and loses the sign of ``g``, the gravitational acceleration vector). The DME
 bias is :math:`\dot J\dot q - J M^{-1}(C + G)` and the MFE centre solves :math:`J^T F = A u_c - G`.
 Asymmetric actuator limits shift every centre by the image of the box centre :math:`u_c`.
+
+**Velocity.** By power conservation actuator ``j`` moves at :math:`a_j^T\dot q`; with speed limits :math:`v_{max}`
+the ellipsoidal bound :math:`\|c_{comp}^{-1} V^{-1} A^T\dot q\| \le 1`, :math:`V = \mathrm{diag}(v_{max})`, maps
+to the tip-velocity ellipsoid with semi-axes :math:`c_{comp}\,\sigma_i(J (V^{-1}A^T)^{+})` (for ``A = I`` the
+classical velocity manipulability ellipsoid scaled by the joint speed limits). With ``c_comp = 1`` it lies inside the
+exact velocity polytope.
+
+**Compensation policies.** ``c_comp`` is a number (the paper's way), ``"inscribed"`` (per posture the largest
+scaling of the paper's ellipsoid about its centre that stays inside the exact set of
+:mod:`manipulability.polytopes`) or ``"mvie"`` (the maximum-volume ellipsoid inscribed in the exact set,
+:func:`manipulability.inscribed.max_volume_inscribed_ellipsoid`). With a number, ``check_fidelity=True`` compares the
+ellipsoid with the exact set and emits a :class:`~manipulability.errors.ProtrusionWarning` when it pokes out.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import logging
+import warnings
+
 import numpy as np
 
 from ._batch import as_postures, squeeze
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
-from .errors import ShapeError, ValueDomainError
+from .errors import ProtrusionWarning, ShapeError, ValueDomainError
 
-__all__ = ["EllipsoidResult", "ellipsoid_indices", "indices_from_semi_axes", "MEASURES", "output_maps"]
+__all__ = ["EllipsoidResult", "ellipsoid_indices", "ellipsoids_from_data", "indices_from_semi_axes", "MEASURES",
+           "ELLIPSOID_MEASURES", "C_COMP_POLICIES", "output_maps"]
+
+log = logging.getLogger(__name__)
 
 MEASURES = ("MFE", "DME", "IME")
+#: Every measure :func:`ellipsoid_indices` accepts: the torque measures and the actuator-speed-limited velocity.
+ELLIPSOID_MEASURES = MEASURES + ("velocity",)
+#: The named ``c_comp`` policies (besides a number).
+C_COMP_POLICIES = ("inscribed", "mvie")
+#: Relative tolerance of the protrusion check (support of the ellipsoid over the facet offset).
+PROTRUSION_RTOL = 1e-9
 
 
 def indices_from_semi_axes(semi_axes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -145,8 +169,11 @@ _FIELDS = ("center", "shape", "semi_axes", "axes", "singular_values", "w_v", "w_
 
 
 def _check_measure(measure: str) -> str:
-    if measure not in MEASURES:
-        raise ValueDomainError(f"measure must be one of {list(MEASURES)}, got {measure!r}")
+    if measure not in ELLIPSOID_MEASURES:
+        raise ValueDomainError(
+            f"measure must be one of {list(MEASURES)}, got {measure!r}; 'velocity' is also accepted (it needs "
+            "actuation.speed_limits)"
+        )
     return measure
 
 
@@ -202,9 +229,10 @@ def ellipsoid_indices(
     q,
     *,
     measure: str,
-    c_comp: float = 1.0,
+    c_comp: float | str = 1.0,
     payload_mass: float | None = None,
     qdot=None,
+    check_fidelity: bool = True,
 ) -> EllipsoidResult:
     r"""Extended MFE, DME or IME of an arm with any actuator alignment, and its indices, at postures ``q``.
 
@@ -216,17 +244,24 @@ def ellipsoid_indices(
 
     with :math:`Q = J^T + M J^{+} M_p^{-1}`, and the indices :math:`w_v = \prod\sigma_i^{-1}`,
     :math:`w_m = \sigma_1^{-1}`, :math:`w_r = \sigma_M/\sigma_1` of the singular values of
-    :math:`c_{comp}^{-1} L_{act}^{-1} A^{+} Q` (eqs. 19-21). For redundant arms see the module docstring.
+    :math:`c_{comp}^{-1} L_{act}^{-1} A^{+} Q` (eqs. 19-21). For redundant arms and the velocity ellipsoid see the
+    module docstring.
 
     Parameters
     ----------
     arm : a :class:`~manipulability.arms.PlanarArm`, :class:`~manipulability.arms.PinocchioArm` or other ``Arm``.
-    actuation : alignment ``A`` (n, m) and limits.
+    actuation : alignment ``A`` (n, m) and limits (and ``speed_limits`` for ``measure="velocity"``).
     q : (N, n) or (n,) joint angles [rad].
-    measure : "MFE", "DME" or "IME".
-    c_comp : the paper's compensation factor (sqrt(2) in the paper's case study, 1 for the conventional arm).
+    measure : "MFE", "DME", "IME" or "velocity".
+    c_comp : the paper's compensation factor (sqrt(2) in the paper's case study, 1 for the conventional arm), a
+        per-posture (N,) array, or a policy: ``"inscribed"`` (largest scaling of the paper's ellipsoid inside the
+        exact set, per posture) or ``"mvie"`` (the maximum-volume inscribed ellipsoid of the exact set).
     payload_mass : payload mass [kg] (IME only).
     qdot : joint velocities (N, n) or (n,) [rad/s] for the velocity bias of the DME and IME (default at rest).
+    check_fidelity : with a numeric ``c_comp``, compare the ellipsoid with the exact capability set and warn
+        (:class:`~manipulability.errors.ProtrusionWarning`) where it protrudes. On by default here: the check is
+        vectorised (about the cost of the ellipsoid itself for the paper's arm) and an index from a protruding
+        ellipsoid overstates the arm. :func:`ellipsoids_from_data`, the optimiser's batch path, has it off by default.
 
     Returns
     -------
@@ -237,67 +272,209 @@ def ellipsoid_indices(
         raise ShapeError(
             f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
         )
-    mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
+    if measure == "velocity":
+        if payload_mass is not None:
+            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
+        mp = None
+    else:
+        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
     Q, single = as_postures(q, arm.n_joints)
     data = arm.posture_data(Q, qdot)
-    res = ellipsoids_from_data(data, actuation, measure, c_comp=c_comp, payload_mass=mp)
+    res = ellipsoids_from_data(data, actuation, measure, c_comp=c_comp, payload_mass=mp, check_fidelity=check_fidelity,
+                               _stacklevel=3)
     if single:
         return res.at(0)
     return res
 
 
-def ellipsoids_from_data(
-    data: PostureData, actuation: Actuation, measure: str, *, c_comp=1.0, payload_mass=None
-) -> EllipsoidResult:
-    """:func:`ellipsoid_indices` on precomputed posture data (batched; used by the optimiser and the polytopes)."""
-    _check_measure(measure)
-    N = data.n_postures
-    c = np.broadcast_to(np.asarray(c_comp, dtype=float), (N,)).copy()
-    if not np.all(np.isfinite(c)) or np.any(c <= 0):
-        raise ValueDomainError(f"c_comp must be a positive number, got {c_comp}")
-    B1 = actuation.torque_ellipsoid_factor(1.0)  # (m_a, n), c_comp applied per posture below
-    tau_c = actuation.alignment @ actuation.centre  # (n,)
-    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
+def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mass):
+    """Ellipsoid at c_comp = 1 before any emptiness check.
+
+    Returns ``center`` (N, k), ``axes`` (N, k, k), ``base`` (N, k) ascending semi-axes at c_comp = 1 ignoring the
+    gravity shrink, ``r0`` (N,) the gravity residual: at compensation ``c`` the semi-axes are
+    :math:`\sqrt{c^2 - r_0}\,base` (``r0 = 0`` for images), ``cond`` (N,) the Jacobian condition numbers.
+    """
     J = data.J
+    N = data.n_postures
     with np.errstate(divide="ignore", invalid="ignore"):
         sJ = np.linalg.svd(J, compute_uv=False)
         cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
+    if measure == "velocity":
+        v = actuation.speed_limits
+        if v is None:
+            raise ValueDomainError("the velocity ellipsoid needs actuation.speed_limits (one positive speed per actuator)")
+        Bv = actuation.alignment.T / v[:, None]  # V^-1 A^T, (m, n)
+        H = np.einsum("nki,ia->nka", J, np.linalg.pinv(Bv))
+        U, s, _ = np.linalg.svd(H, full_matrices=False)
+        return np.zeros((N, J.shape[1])), U[:, :, ::-1], s[:, ::-1], np.zeros(N), cond, None
+    B1 = actuation.torque_ellipsoid_factor(1.0)  # (m_a, n)
+    tau_c = actuation.alignment @ actuation.centre  # (n,)
+    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
     if kind == "preimage":
         K = np.einsum("ai,nik->nak", B1, G)  # B J^T (N, m_a, k)
-        K = K / c[:, None, None]
         U, s, Vh = np.linalg.svd(K, full_matrices=False)  # s descending (N, k)
         # centre: weighted least squares of J^T F = tau_c - G(q)
         d = tau_c[None, :] - bias
-        Bd = np.einsum("ai,ni->na", B1, d) / c[:, None]
+        Bd = np.einsum("ai,ni->na", B1, d)
         with np.errstate(divide="ignore", invalid="ignore"):
             coef = np.einsum("nak,na->nk", U, Bd) / s
         coef = np.where(np.isfinite(coef), coef, 0.0)
         center = np.einsum("nkj,nk->nj", Vh, coef)  # V coef
         resid = np.sum(Bd**2, axis=1) - np.sum(np.einsum("nak,na->nk", U, Bd) ** 2, axis=1)
-        resid = np.maximum(resid, 0.0)
-        if np.any(resid >= 1.0):
-            bad = np.flatnonzero(resid >= 1.0)
-            raise ValueDomainError(
-                f"the actuators cannot hold the arm against gravity at postures {bad.tolist()[:10]}: the static "
-                "force set is empty"
-            )
-        shrink = np.sqrt(1.0 - resid)
         with np.errstate(divide="ignore"):
-            semi = shrink[:, None] / s  # ascending
+            base = 1.0 / s  # ascending
         axes = np.swapaxes(Vh, 1, 2)  # columns = right singular vectors, matching s descending
-        sing = s / shrink[:, None]
-    else:
-        Bp = np.linalg.pinv(B1)  # (n, m_a): W^-1 = Bp Bp^T for the unit-c ellipsoid
-        H = np.einsum("nki,ia->nka", G, Bp) * c[:, None, None]  # (N, k, m_a)
-        U, s, _ = np.linalg.svd(H, full_matrices=False)  # s descending = semi-axes descending
-        semi = s[:, ::-1]  # ascending
-        axes = U[:, :, ::-1]
-        with np.errstate(divide="ignore"):
-            sing = 1.0 / semi
-        center = bias + np.einsum("nki,i->nk", G, tau_c)
+        return center, axes, base, np.maximum(resid, 0.0), cond, (kind, G, bias)
+    Bp = np.linalg.pinv(B1)  # (n, m_a): W^-1 = Bp Bp^T for the unit-c ellipsoid
+    H = np.einsum("nki,ia->nka", G, Bp)  # (N, k, m_a)
+    U, s, _ = np.linalg.svd(H, full_matrices=False)  # s descending = semi-axes descending
+    center = bias + np.einsum("nki,i->nk", G, tau_c)
+    return center, U[:, :, ::-1], s[:, ::-1], np.zeros(N), cond, (kind, G, bias)
+
+
+def _result(measure, center, axes, base, r0, cond, c) -> EllipsoidResult:
+    if np.any(c**2 <= r0):
+        bad = np.flatnonzero(c**2 <= r0)
+        raise ValueDomainError(
+            f"the actuators cannot hold the arm against gravity at postures {bad.tolist()[:10]}: the static "
+            "force set is empty"
+        )
+    semi = np.sqrt(c**2 - r0)[:, None] * base
+    with np.errstate(divide="ignore"):
+        sing = 1.0 / semi
     semi_fin = np.where(np.isfinite(semi), semi, np.inf)
     with np.errstate(invalid="ignore"):
         a2 = np.where(np.isfinite(semi_fin), semi_fin**2, 1e300)
     shape = np.einsum("nij,nj,nkj->nik", axes, a2, axes)
     w_v, w_m, w_r = indices_from_semi_axes(semi_fin)
     return EllipsoidResult(measure, center, shape, semi_fin, axes, sing, w_v, w_m, w_r, c, cond)
+
+
+def ellipsoids_from_data(
+    data: PostureData,
+    actuation: Actuation,
+    measure: str,
+    *,
+    c_comp=1.0,
+    payload_mass=None,
+    check_fidelity: bool = False,
+    _stacklevel: int = 2,
+) -> EllipsoidResult:
+    """:func:`ellipsoid_indices` on precomputed posture data (batched; used by the optimiser and the polytopes).
+
+    ``check_fidelity`` defaults to False here (the optimiser's hot path); see :func:`ellipsoid_indices`.
+    """
+    _check_measure(measure)
+    N = data.n_postures
+    if isinstance(c_comp, str):
+        if c_comp not in C_COMP_POLICIES:
+            raise ValueDomainError(f"c_comp must be a positive number or one of {list(C_COMP_POLICIES)}, got {c_comp!r}")
+        if c_comp == "mvie":
+            return _mvie(data, actuation, measure, payload_mass)
+        center, axes, base, r0, cond, maps = _geometry(data, actuation, measure, payload_mass)
+        t = _inscribed_scale(data, actuation, measure, payload_mass, center, axes, base, maps)
+        return _result(measure, center, axes, base, r0, cond, np.sqrt(t**2 + r0))
+    c = np.broadcast_to(np.asarray(c_comp, dtype=float), (N,)).copy()
+    if not np.all(np.isfinite(c)) or np.any(c <= 0):
+        raise ValueDomainError(f"c_comp must be a positive number, got {c_comp}")
+    *geo, maps = _geometry(data, actuation, measure, payload_mass)
+    res = _result(measure, *geo, c)
+    if check_fidelity:
+        _warn_if_protruding(res, data, actuation, measure, payload_mass, maps, _stacklevel)
+    return res
+
+
+# -- c_comp policies and the protrusion check (exact sets from manipulability.polytopes) ---------------------------
+def _reach(normals: np.ndarray, axes: np.ndarray, semi: np.ndarray) -> np.ndarray:
+    r"""Support of the centred ellipsoid along each normal, :math:`\sqrt{n^T P n} = \|\mathrm{diag}(a) U^T n\|`,
+    (N, F), from the finite semi-axes only (an unbounded axis is orthogonal to every valid facet normal)."""
+    a = np.where(np.isfinite(semi), semi, 0.0)
+    proj = np.matmul(normals, axes) * a[:, None, :]
+    return np.sqrt(np.sum(proj * proj, axis=-1))
+
+
+def _facet_rows(data, actuation, measure, payload_mass, maps=None):
+    """Candidate halfspaces (normals (N, F, k), offsets (N, F), valid (N, F)) of the exact set."""
+    from .polytopes import Halfspaces, capability_halfspaces, polytopes_from_data
+
+    hs = capability_halfspaces(data, actuation, measure, payload_mass=payload_mass, maps=maps)
+    if hs is not None:
+        return hs
+    batch = polytopes_from_data(data, actuation, measure, payload_mass=payload_mass)
+    rows = [batch[i].halfspaces for i in range(len(batch))]
+    F = max(len(r) for r in rows)
+    k = rows[0].shape[1] - 1
+    nrm = np.zeros((len(rows), F, k))
+    off = np.zeros((len(rows), F))
+    ok = np.zeros((len(rows), F), dtype=bool)
+    for i, r in enumerate(rows):
+        nrm[i, : len(r)], off[i, : len(r)], ok[i, : len(r)] = r[:, :-1], r[:, -1], True
+    return Halfspaces(nrm, off, ok)
+
+
+def _inscribed_scale(data, actuation, measure, payload_mass, center, axes, base, maps=None) -> np.ndarray:
+    r"""Largest ``t`` with :math:`c + t\,E_1 \subseteq P` per posture:
+    :math:`t = \min_f (b_f - n_f\cdot c)/\sqrt{n_f^T S_1 n_f}`."""
+    hs = _facet_rows(data, actuation, measure, payload_mass, maps)
+    slack = hs.offsets - np.einsum("nfk,nk->nf", hs.normals, center)
+    reach = _reach(hs.normals, axes, base)
+    scale = np.max(np.where(hs.valid, np.abs(hs.offsets), 0.0), axis=1, keepdims=True)
+    bad = np.any(hs.valid & (slack <= 1e-12 * scale), axis=1)
+    if np.any(bad):
+        idx = np.flatnonzero(bad)
+        raise ValueDomainError(
+            f"c_comp='inscribed' needs the ellipsoid centre inside the exact set; it is on or outside the boundary "
+            f"at postures {idx.tolist()[:10]}"
+        )
+    with np.errstate(divide="ignore"):
+        ratio = np.where(hs.valid & (reach > 0), slack / np.where(reach > 0, reach, 1.0), np.inf)
+    return np.min(ratio, axis=1)
+
+
+def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_mass, maps=None,
+                        stacklevel: int = 2) -> None:
+    """ProtrusionWarning when the ellipsoid leaves the exact set at some posture (finite postures only)."""
+    from .polytopes import capability_halfspaces
+
+    try:
+        hs = capability_halfspaces(data, actuation, measure, payload_mass=payload_mass, maps=maps)
+    except ValueDomainError:
+        return  # e.g. the velocity set without speed limits: nothing to compare with
+    if hs is None:
+        log.debug("protrusion check skipped: the %s set has no closed-form halfspaces here", measure)
+        return
+    finite = np.all(np.isfinite(res.semi_axes), axis=1)
+    slack = hs.offsets - np.einsum("nfk,nk->nf", hs.normals, res.center)
+    reach = _reach(hs.normals, res.axes, res.semi_axes)
+    scale = np.max(np.where(hs.valid, np.abs(hs.offsets), 0.0), axis=1, keepdims=True)
+    over = hs.valid & (reach - slack > PROTRUSION_RTOL * scale) & finite[:, None]
+    if not np.any(over):
+        return
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(hs.valid, reach / np.where(slack > 0, slack, np.nan), 0.0)
+    factor = np.where(np.isnan(factor), np.inf, factor)
+    worst = np.max(np.where(finite[:, None], factor, 0.0), axis=1)
+    bad = np.flatnonzero(np.any(over, axis=1))
+    j = int(bad[np.argmax(worst[bad])])
+    c = res.c_comp[j]
+    warnings.warn(
+        f"the {measure} ellipsoid (c_comp={c:.4g}) leaves the exact capability set at {bad.size} of "
+        f"{data.n_postures} postures (worst at posture {j}: it must shrink by a factor {worst[j]:.4g} to fit); its "
+        "indices overstate the arm. Use c_comp='inscribed' or 'mvie', or compare with capability_polytope()",
+        ProtrusionWarning,
+        stacklevel=stacklevel + 1,
+    )
+
+
+def _mvie(data, actuation, measure, payload_mass) -> EllipsoidResult:
+    from dataclasses import replace
+
+    from .inscribed import max_volume_inscribed_ellipsoid
+    from .polytopes import polytopes_from_data
+
+    batch = polytopes_from_data(data, actuation, measure, payload_mass=payload_mass)
+    res = max_volume_inscribed_ellipsoid(batch)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sJ = np.linalg.svd(data.J, compute_uv=False)
+        cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
+    return replace(res, measure=measure, condition=cond)

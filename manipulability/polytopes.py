@@ -490,7 +490,11 @@ def _full_row_rank(J: np.ndarray) -> np.ndarray:
     return s[:, -1] > 1e-12 * np.maximum(s[:, 0], 1e-300)
 
 
-def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=None) -> _Setup:
+def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=None, *, hs_only: bool = False,
+           maps=None):
+    """The exact set's description (or, with ``hs_only``, just its candidate halfspaces: the cheap part).
+
+    ``maps`` may pass the result of ``output_maps`` when the caller has it already."""
     from .ellipsoids import output_maps
 
     A = actuation.alignment
@@ -506,6 +510,8 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
         bounded = np.ones(N, dtype=bool)
         if m == n:
             gen = np.einsum("nki,im->nkm", J, np.linalg.inv(A.T)) * v[None, None, :]
+            if hs_only:
+                return zonotope_halfspaces(zeros, gen)
             return _Setup(measure, "zonotope", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded,
                           zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), A=A, J=J)
         hs = None
@@ -520,19 +526,25 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
             ok = np.broadcast_to(full[:, None], (N, m))
             hs = Halfspaces(np.concatenate([nrm, -nrm], 1), np.concatenate([off, off], 1),
                             np.concatenate([ok, ok], 1))
+        if hs_only:
+            return hs
         return _Setup(measure, "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, hs, A=A, J=J)
-    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
+    kind, G, bias = maps if maps is not None else output_maps(data, actuation, measure, payload_mass)
     u_c, r = actuation.centre, actuation.half_range
     tgen = A * r[None, :]  # (n, m): columns r_j a_j
     tau_c = A @ u_c
     if kind == "image":
         gen = np.einsum("nki,im->nkm", G, tgen)
         zc = bias + np.einsum("nki,i->nk", G, tau_c)
+        if hs_only:
+            return zonotope_halfspaces(zc, gen)
         return _Setup(measure, "zonotope", k, bias.copy(), zc, u_c, r, np.ones(N, dtype=bool),
                       zonotope_halfspaces(zc, gen), gen=gen, zc=zc, A=A)
     JT = G
     tc = tau_c[None, :] - bias
     hs = preimage_halfspaces(JT, tc, tgen)
+    if hs_only:
+        return hs
     bounded = _full_row_rank(data.J)
     zeros = np.zeros((N, k))
     if n == k:
@@ -903,12 +915,14 @@ def polytopes_from_data(
     return PolytopeBatch(measure, vol, rin, rout, st.op, st.center, build)
 
 
-def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None):
+def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None, maps=None):
     """Vectorised candidate halfspaces of the exact set (see :class:`Halfspaces`), or ``None`` where none exist in
-    closed form (the velocity set of a redundant arm with more actuators than joints, a projection)."""
+    closed form (the velocity set of a redundant arm with more actuators than joints, a projection).
+
+    ``maps`` optionally passes ``output_maps(data, actuation, measure, payload_mass)`` to avoid recomputing it."""
     if measure not in POLYTOPE_MEASURES:
         raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
-    return _setup(data, actuation, measure, payload_mass).hs
+    return _setup(data, actuation, measure, payload_mass, hs_only=True, maps=maps)
 
 
 def capability_polytope(

@@ -1,0 +1,147 @@
+r"""The maximum-volume ellipsoid inscribed in a capability polytope (cvxpy + Clarabel, log-det).
+
+For a polytope :math:`P = \{y : n_f\cdot y \le b_f\}` the largest ellipsoid :math:`\{B u + d : \|u\| \le 1\}` inside it
+solves the convex problem (Boyd and Vandenberghe, *Convex Optimization*, sec. 8.4.2)
+
+.. math::
+    \max_{B \succeq 0,\ d}\ \log\det B \quad \text{s.t.}\quad \|B n_f\|_2 + n_f\cdot d \le b_f\ \ \forall f.
+
+Its indices are those of the extended ellipsoids (eqs. 19-21 of the paper) with :math:`\sigma_i = 1/\lambda_i(B)`.
+Unlike the paper's ellipsoid with a fixed ``c_comp`` it never promises output the arm cannot give, and among all
+such ellipsoids it has the largest volume. Building the problem (:func:`build_mvie_problem`, cvxpy Parameters so one
+compiled problem is re-solved across postures) is separate from solving it (:func:`solve_mvie`).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ellipsoids import EllipsoidResult, indices_from_semi_axes
+from .errors import ShapeError, SolverError, ValueDomainError
+from .polytopes import Polytope, PolytopeBatch
+
+__all__ = ["MVIEProblem", "build_mvie_problem", "solve_mvie", "max_volume_inscribed_ellipsoid"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class MVIEProblem:
+    """A compiled MVIE problem for ``n_halfspaces`` facets in ``k`` dimensions.
+
+    Attributes
+    ----------
+    problem : the ``cvxpy.Problem``.
+    B : (k, k) symmetric PSD variable (the ellipsoid is ``B u + d``, ``|u| <= 1``).
+    d : (k,) centre variable.
+    normals : (F, k) Parameter of unit facet normals; offsets : (F,) Parameter of offsets.
+    """
+
+    problem: object
+    B: object
+    d: object
+    normals: object
+    offsets: object
+
+
+def build_mvie_problem(n_halfspaces: int, k: int) -> MVIEProblem:
+    r"""Build :math:`\max \log\det B` s.t. :math:`\|B n_f\| + n_f\cdot d \le b_f` with the facets as Parameters."""
+    import cvxpy as cp
+
+    if n_halfspaces < k + 1 or k < 1:
+        raise ShapeError(f"a bounded polytope in {k} dimensions needs at least {k + 1} halfspaces, got {n_halfspaces}")
+    B = cp.Variable((k, k), PSD=True)
+    d = cp.Variable(k)
+    Nrm = cp.Parameter((n_halfspaces, k))
+    off = cp.Parameter(n_halfspaces)
+    cons = [cp.norm(Nrm @ B, 2, axis=1) + Nrm @ d <= off]
+    prob = cp.Problem(cp.Maximize(cp.log_det(B)), cons)
+    return MVIEProblem(prob, B, d, Nrm, off)
+
+
+#: Clarabel tolerances for the MVIE (tighter than the defaults: the tests compare shapes to 1e-8).
+CLARABEL_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+
+
+def solve_mvie(problem: MVIEProblem, halfspaces, *, solver: str = "CLARABEL") -> tuple[np.ndarray, np.ndarray]:
+    """Solve a built MVIE problem for rows ``[unit normal, offset]`` (already well scaled); returns ``(B, d)``."""
+    import cvxpy as cp
+
+    H = np.asarray(halfspaces, dtype=float)
+    problem.normals.value = H[:, :-1]
+    problem.offsets.value = H[:, -1]
+    opts = CLARABEL_OPTIONS if solver.upper() == "CLARABEL" else {}
+    try:
+        problem.problem.solve(solver=solver, **opts)
+    except cp.error.SolverError as e:
+        raise SolverError(f"the MVIE problem failed in {solver}: {e}", status="error", solver=solver) from e
+    status = problem.problem.status
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise SolverError(f"the MVIE problem ended with status {status!r} in {solver}", status=status, solver=solver)
+    if status == cp.OPTIMAL_INACCURATE:
+        log.warning("MVIE solved inaccurately by %s", solver)
+    B = problem.B.value
+    return 0.5 * (B + B.T), np.asarray(problem.d.value, dtype=float)
+
+
+def _one(poly: Polytope, cache: dict, solver: str):
+    H = poly.halfspaces
+    k = poly.task_dim
+    # Scale to unit size about an interior point (the vertex mean) for the solver's tolerances.
+    p0 = poly.vertices.mean(axis=0)
+    s = float(np.max(np.linalg.norm(poly.vertices - p0, axis=1)))
+    if not np.isfinite(s) or s <= 0:
+        raise ValueDomainError("the MVIE needs a bounded, full-dimensional polytope")
+    Hs = np.column_stack([H[:, :-1], (H[:, -1] - H[:, :-1] @ p0) / s])
+    key = (len(H), k)
+    if key not in cache:
+        cache[key] = build_mvie_problem(*key)
+    B, d = solve_mvie(cache[key], Hs, solver=solver)
+    lam, U = np.linalg.eigh(B)
+    lam = np.maximum(lam, 0.0) * s
+    return p0 + s * d, U, lam
+
+
+def max_volume_inscribed_ellipsoid(polytope: Polytope | PolytopeBatch, *, solver: str = "CLARABEL") -> EllipsoidResult:
+    r"""The maximum-volume inscribed ellipsoid (MVIE) of one polytope or of each polytope of a batch.
+
+    .. math::
+        \max_{B \succeq 0,\, d} \log\det B\ \ \text{s.t.}\ \ \|B n_f\| + n_f\cdot d \le b_f,\qquad
+        \mathcal{E} = \{B u + d : \|u\| \le 1\},\ \ P_{shape} = B^2,
+
+    with indices :math:`w_v = \prod\lambda_i(B)`, :math:`w_m = \min\lambda_i`, :math:`w_r = \min/\max` (eqs. 19-21).
+
+    Parameters
+    ----------
+    polytope : a :class:`~manipulability.polytopes.Polytope` or :class:`~manipulability.polytopes.PolytopeBatch`.
+    solver : cvxpy solver name (Clarabel by default).
+
+    Returns
+    -------
+    EllipsoidResult with ``measure="MVIE"``, ``c_comp`` and ``condition`` set to NaN (no compensation factor, no
+    Jacobian), batched like the input.
+    """
+    cache: dict = {}
+    if isinstance(polytope, Polytope):
+        polys, single = [polytope], True
+    elif isinstance(polytope, PolytopeBatch):
+        polys, single = list(polytope), False
+    else:
+        raise ShapeError(f"expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
+    centers, axes, semis = [], [], []
+    for p in polys:
+        c, U, lam = _one(p, cache, solver)
+        centers.append(c)
+        axes.append(U)
+        semis.append(lam)
+    center, ax, semi = np.array(centers), np.array(axes), np.array(semis)  # eigh: ascending = our convention
+    shape = np.einsum("nij,nj,nkj->nik", ax, semi**2, ax)
+    with np.errstate(divide="ignore"):
+        sing = 1.0 / semi
+    w_v, w_m, w_r = indices_from_semi_axes(semi)
+    nan = np.full(len(polys), np.nan)
+    res = EllipsoidResult("MVIE", center, shape, semi, ax, sing, w_v, w_m, w_r, nan, nan.copy())
+    return res.at(0) if single else res
