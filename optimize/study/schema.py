@@ -708,13 +708,18 @@ class FigureSpec(StrictModel):
                         BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
         None, description="postures [deg] of a postures figure (default: the paper's four)")
     problem: Name | None = Field(None, description="problem of a pareto figure")
+    unextended: Flag = Field(False, description="capability MFE figure: also draw the classical (unextended) MFE "
+                                                "of the last design, without its multi-joint actuators and with "
+                                                "their torque added to each joint (the paper's Fig. 3)")
 
     @model_validator(mode="after")
     def _needs(self) -> "FigureSpec":
-        if self.kind in ("capability", "postures", "indices") and self.measure is None:
+        if self.kind in ("capability", "indices") and self.measure is None:
             raise _keyed("measure", f"a {self.kind} figure needs a measure (MFE, DME or IME)")
         if self.kind == "capability" and self.posture is None:
             raise _keyed("posture", "a capability figure needs a posture [deg]")
+        if self.unextended and (self.kind != "capability" or self.measure != "MFE"):
+            raise _keyed("unextended", "unextended ellipses are drawn on a capability figure of the MFE only")
         if self.kind == "pareto" and self.problem is None:
             raise _keyed("problem", "a pareto figure needs the name of a pareto problem")
         return self
@@ -814,10 +819,16 @@ class Study(StrictModel):
         if "IME" in self.evaluate.measures and self.evaluate.payload_mass is None:
             raise _keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]")
         stems = []
+        drawable = designs + [f"optimum_{p.name}" for p in self.optimize if p.kind == "optimize"]
+        drawable += [f"optimum_{p.name}_{t}" for p in self.optimize if p.kind == "topologies" for t in p.topologies]
+        if not any(d.baseline or d.name == "conventional" for d in self.designs):
+            drawable.insert(0, "conventional")
+        if not self.designs:
+            drawable.append("base")
         for i, f in enumerate(self.figures):
             for j, d in enumerate(f.designs or []):
-                if d not in all_designs and d != "conventional":
-                    raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", d, designs))
+                if d not in drawable:
+                    raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", d, drawable))
             if f.problem is not None:
                 if f.problem not in problems:
                     raise _keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems))

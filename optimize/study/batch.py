@@ -1,0 +1,322 @@
+"""Many studies at once: in local worker processes, or on a Dask cluster; crash-safe and resumable.
+
+:func:`run_batch`
+
+1. validates every study first (a bad file stops the batch before anything is written, exit code 2);
+2. skips studies whose ``OUT/<study>/results.json`` already holds the same content hash (rerun after a crash or
+   an edit redoes only what changed), unless ``force``;
+3. runs the rest in a :class:`concurrent.futures.ProcessPoolExecutor` (``jobs`` workers) or, given a scheduler
+   address, as tasks of a ``dask.distributed.Client``; workers return the rendered files as bytes and this process
+   writes them, each study through a temporary folder renamed into place (:mod:`optimize.study.output`);
+4. a study that fails is recorded (one line) and the others go on;
+5. writes ``OUT/summary.csv`` and ``OUT/summary.md``: the optimal split of every study side by side, and every
+   failure.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .errors import StudyError
+from .loader import load_study
+from .output import check_out_dir, clean_partial, existing_hash, write_file_atomic, write_study_dir
+from .resolve import ResolvedStudy, study_payload
+
+__all__ = ["BatchEntry", "BatchReport", "collect_paths", "load_batch", "run_batch", "summary_rows",
+           "render_summary"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class BatchEntry:
+    """What happened to one study of a batch: ``status`` is ``done``, ``skipped`` (results current) or ``failed``."""
+
+    name: str
+    source: str
+    status: str
+    content_hash: str
+    error: str | None = None
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class BatchReport:
+    """All entries of a batch, in input order, and the output folder."""
+
+    out: Path
+    entries: tuple[BatchEntry, ...]
+
+    @property
+    def failed(self) -> tuple[BatchEntry, ...]:
+        return tuple(e for e in self.entries if e.status == "failed")
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def collect_paths(paths) -> list[Path]:
+    """Study files named by ``paths``: files as given, folders expanded to their ``*.yaml``/``*.yml`` (sorted)."""
+    out: list[Path] = []
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".yml") and q.is_file())
+            if not found:
+                raise StudyError("", f"folder {p} holds no study files (*.yaml)")
+            out += found
+        elif p.exists():
+            out.append(p)
+        else:
+            raise StudyError("", "no such file or folder", str(p))
+    seen: set[Path] = set()
+    unique = []
+    for p in out:
+        r = p.resolve()
+        if r not in seen:
+            seen.add(r)
+            unique.append(p)
+    return unique
+
+
+def load_batch(paths, *, reduced: bool = False) -> list[ResolvedStudy]:
+    """Load and validate every study; study names must be unique (they name the output folders)."""
+    studies = [load_study(p, reduced=reduced) for p in collect_paths(paths)]
+    names: dict[str, str] = {}
+    for rs in studies:
+        if rs.name in names:
+            raise StudyError("name", f"studies {names[rs.name]} and {rs.source} are both named {rs.name!r}; names "
+                                     "must be unique in a batch", rs.source)
+        names[rs.name] = rs.source
+    return studies
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split()) or type(e).__name__
+    return text if len(text) <= 400 else text[:397] + "..."
+
+
+class _LocalRunner:
+    def __init__(self, jobs: int):
+        import multiprocessing
+
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, payload):
+        from .runner import execute
+
+        return self.pool.submit(execute, payload)
+
+    def as_completed(self, futures):
+        return as_completed(futures)
+
+    def close(self):
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _DaskRunner:
+    def __init__(self, address):
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise StudyError("--scheduler", "Dask is not installed; pip install \"actdesign[distributed]\"") from None
+        try:
+            self.client = address if hasattr(address, "submit") else Client(address, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as e:
+            raise StudyError("--scheduler", f"cannot connect to the Dask scheduler {address}: {_one_line(e)}") from None
+        self.own = not hasattr(address, "submit")
+
+    def submit(self, payload):
+        from .runner import execute
+
+        return self.client.submit(execute, payload, pure=False, key=f"actdesign-{payload['name']}-"
+                                                                    f"{payload['content_hash'][:12]}")
+
+    def as_completed(self, futures):
+        from dask.distributed import as_completed as dask_completed
+
+        return dask_completed(futures)
+
+    def close(self):
+        if self.own:
+            self.client.close()
+
+
+def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: bool = False, force: bool = False,
+              progress: Callable[[BatchEntry, int, int], None] | None = None,
+              studies: list[ResolvedStudy] | None = None) -> BatchReport:
+    """Run many studies; see the module docstring.
+
+    Parameters
+    ----------
+    paths : study files or folders of them.
+    out : output folder (``out/<study>/...``, ``out/summary.csv``, ``out/summary.md``).
+    jobs : local worker processes (default 1; ignored with a scheduler).
+    scheduler : a Dask scheduler address (``tcp://host:8786``) or a ``dask.distributed.Client``.
+    reduced : run each study in reduced size (see :func:`optimize.study.loader.load_study`).
+    force : rerun studies whose results are current.
+    progress : called as ``progress(entry, finished, total)`` after each study.
+    studies : already loaded studies (skips loading ``paths``).
+
+    Raises
+    ------
+    StudyError
+        Bad input (a study file, the output folder, the scheduler): nothing has been written.
+    """
+    out = Path(out)
+    if studies is None:
+        studies = load_batch(paths, reduced=reduced)
+    check_out_dir(out)
+    jobs = 1 if jobs is None else int(jobs)
+    if jobs < 1:
+        raise StudyError("--jobs", f"expected a positive number of worker processes, got {jobs}")
+    runner = None
+    if scheduler is not None:
+        runner = _DaskRunner(scheduler)  # connect before writing anything
+    out.mkdir(parents=True, exist_ok=True)
+    clean_partial(out)
+    entries: dict[str, BatchEntry] = {}
+    todo = []
+    total = len(studies)
+    for rs in studies:
+        if not force and existing_hash(out / rs.name) == rs.content_hash:
+            entries[rs.name] = BatchEntry(rs.name, rs.source or "", "skipped", rs.content_hash)
+            if progress:
+                progress(entries[rs.name], len(entries), total)
+        else:
+            todo.append(rs)
+    if todo:
+        runner = runner or _LocalRunner(min(jobs, len(todo)))
+        try:
+            started = time.perf_counter()
+            futures = {runner.submit(study_payload(rs)): rs for rs in todo}
+            for fut in runner.as_completed(list(futures)):
+                rs = futures[fut]
+                try:
+                    result = fut.result()
+                    write_study_dir(out / rs.name, result.files, _run_meta(rs, result.run), root=out)
+                    entry = BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
+                                       seconds=float(result.run.get("wall_time_s", 0.0)))
+                except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
+                    log.debug("study %s failed", rs.name, exc_info=True)
+                    entry = BatchEntry(rs.name, rs.source or "", "failed", rs.content_hash,
+                                       error=f"{type(e).__name__}: {_one_line(e)}",
+                                       seconds=time.perf_counter() - started)
+                entries[rs.name] = entry
+                if progress:
+                    progress(entry, len(entries), total)
+        finally:
+            runner.close()
+    elif runner is not None:
+        runner.close()
+    report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
+    csv_text, md_text = render_summary(report)
+    write_file_atomic(out / "summary.csv", csv_text.encode())
+    write_file_atomic(out / "summary.md", md_text.encode())
+    return report
+
+
+def _run_meta(rs: ResolvedStudy, run: dict) -> dict:
+    import platform
+    import sys
+
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {}
+    for pkg in ("actdesign", "numpy", "scipy", "pin", "cvxpy", "casadi", "matplotlib", "pydantic"):
+        try:
+            versions[pkg] = version(pkg)
+        except PackageNotFoundError:
+            versions[pkg] = None
+    return {"study": rs.name, "source": rs.source, "content_hash": rs.content_hash, "finished_utc":
+            time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "host": platform.node(), "python": sys.version.split()[0],
+            "versions": versions, **run}
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# summary
+# ----------------------------------------------------------------------------------------------------------------
+def summary_rows(report: BatchReport) -> list[dict]:
+    """One row per (study, design problem) with the optimal split; one row per study without problems or failed."""
+    rows = []
+    for e in report.entries:
+        base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
+                "content_hash": e.content_hash[:16], "error": e.error or ""}
+        doc = None
+        if e.status != "failed":
+            try:
+                doc = json.loads((report.out / e.name / "results.json").read_text("utf-8"))
+            except (OSError, ValueError):
+                doc = None
+        problems = doc["problems"] if doc else []
+        if not problems:
+            rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "",
+                         "vs_conventional": ""})
+            continue
+        designs = {d["name"]: d for d in doc["designs"]}
+        for p in problems:
+            for name in p["optimum"] or [""]:
+                d = designs.get(name)
+                split = "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"]) if d else ""
+                res = p.get("result") or {}
+                rows.append({**base, "problem": p["name"] + (f" [{name.replace('optimum_' + p['name'] + '_', '')}]"
+                                                             if p["kind"] == "topologies" else ""),
+                             "objective": " vs ".join(p["objectives"]), "optimal_split": split,
+                             "value": _num(res.get("value")) if isinstance(res, dict) else "",
+                             "vs_conventional": _ratio(res) if isinstance(res, dict) else ""})
+    return rows
+
+
+def _num(x) -> str:
+    if isinstance(x, (int, float)):
+        return f"{x:.6g}"
+    return "" if x is None else str(x)
+
+
+def _ratio(res: dict) -> str:
+    for key in ("ratio_to_conventional", "improvement_vs_conventional", "vs_conventional"):
+        if isinstance(res.get(key), (int, float)):
+            return f"{res[key]:.4g}"
+    v, c = res.get("value"), res.get("conventional_value")
+    if isinstance(v, (int, float)) and isinstance(c, (int, float)) and c:
+        return f"{v / c:.4g}"
+    return ""
+
+
+_COLUMNS = ("study", "status", "problem", "objective", "optimal_split", "value", "vs_conventional", "file",
+            "content_hash", "error")
+
+
+def render_summary(report: BatchReport) -> tuple[str, str]:
+    """``summary.csv`` and ``summary.md`` texts."""
+    rows = summary_rows(report)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, "") for k in _COLUMNS})
+    n_done = sum(e.status == "done" for e in report.entries)
+    n_skip = sum(e.status == "skipped" for e in report.entries)
+    n_fail = sum(e.status == "failed" for e in report.entries)
+    md = ["# Batch summary", "",
+          f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_fail} failed.", "",
+          "| study | status | problem | objective | optimal split (share of total output) | value | × conventional |",
+          "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        link = f"[{r['study']}]({r['study']}/report.md)" if r["status"] != "failed" else r["study"]
+        md.append(f"| {link} | {r['status']} | {r['problem']} | {r['objective']} | {r['optimal_split']} | "
+                  f"{r['value']} | {r['vs_conventional']} |")
+    failed = [e for e in report.entries if e.status == "failed"]
+    if failed:
+        md += ["", "## Failed", ""]
+        md += [f"- `{e.name}` ({Path(e.source).name}): {e.error}" for e in failed]
+    return buf.getvalue(), "\n".join(md) + "\n"

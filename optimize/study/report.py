@@ -1,0 +1,503 @@
+"""Rendering a study run: ``results.json`` (versioned, byte-deterministic), ``report.md``, ``indices.csv`` and the
+figures (PNG + SVG).
+
+``results.json`` holds every number of the report; the report is written from it, so the two never disagree.
+It holds no time, host or path: those go to ``run.json`` (see :mod:`optimize.study.output`). The same study and
+seed therefore give the same bytes whether run alone, in a batch, or on Dask.
+
+Layout of ``results.json`` (schema ``actdesign.results/1``)::
+
+    schema, study {name, title, description, content_hash, reduced, seed, file, definition},
+    arm {type, joints, task_dim, ...}, postures {count, sets, q_deg},
+    designs [{name, kind, baseline, c_comp, total_output, actuators [{name, lower, upper, half_range, share,
+              joints}], alignment}],
+    indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
+    problems [{name, kind, objectives, optimum, result}], figures [paths]
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .resolve import Design, ResolvedStudy
+from .runner import INDEX_NAMES, StudyOutputs, StudyRun
+from .serialize import dumps, fmt_float, to_plain
+
+__all__ = ["results_document", "render", "render_report", "render_csv", "render_figures", "RESULTS_SCHEMA"]
+
+from .resolve import RESULTS_SCHEMA  # noqa: E402
+
+#: Fields of optimiser results that vary from run to run (kept out of results.json, written to run.json).
+VOLATILE_FIELDS = frozenset({"time", "wall_time", "elapsed", "solve_time", "time_s", "timings"})
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# results.json
+# ----------------------------------------------------------------------------------------------------------------
+def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
+    act = d.actuation
+    total = act.total_output
+    joints = list(rs.arm.joint_names)
+    acts = []
+    for j, name in enumerate(act.names):
+        col = act.alignment[:, j]
+        acts.append({
+            "name": name,
+            "lower": float(act.lower[j]),
+            "upper": float(act.upper[j]),
+            "half_range": float(act.half_range[j]),
+            "share": float(act.half_range[j] / total) if total > 0 else 0.0,
+            "joints": {joints[i]: float(col[i]) for i in range(len(col)) if col[i] != 0},
+        })
+    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": float(d.c_comp),
+            "total_output": float(total), "actuators": acts, "alignment": act.alignment.tolist(),
+            "description": d.description}
+
+
+def _stats(values: np.ndarray, base: np.ndarray | None) -> dict:
+    v = np.asarray(values, dtype=float)
+    mean = float(np.mean(v))
+    out = {"mean": mean, "min": float(np.min(v)), "max": float(np.max(v)), "values": v.tolist()}
+    if base is not None:
+        b = float(np.mean(base))
+        out["ratio"] = mean / b if b != 0 and math.isfinite(b) and math.isfinite(mean) else float("nan")
+    return out
+
+
+def _arm_doc(rs: ResolvedStudy) -> dict:
+    spec = rs.study.arm
+    doc = {"type": spec.type, "joints": list(rs.arm.joint_names), "task_dim": int(rs.arm.task_dim)}
+    if spec.type == "planar":
+        doc.update(lengths=list(spec.lengths), masses=list(spec.masses), gravity=spec.gravity)
+    else:
+        doc.update(tip_frame=spec.tip_frame, task=spec.task, gravity=list(spec.gravity),
+                   file=Path(spec.path).name if spec.path else None, robot=spec.robot)
+    return doc
+
+
+def _problem_doc(run: StudyRun, outcome) -> dict:
+    rs = run.study
+    plan = next(p for p in rs.problems if p.name == outcome.name)
+    doc = {
+        "name": outcome.name,
+        "kind": outcome.kind,
+        "objectives": list(outcome.objectives),
+        "start": plan.start.name,
+        "solver": plan.solver,
+        "starts": plan.starts,
+        "seed": plan.seed,
+        "budget": None if plan.space is None else getattr(plan.space, "budget", None),
+        "optimum": [d.name for d in outcome.optimum],
+        "result": to_plain(outcome.result, skip=VOLATILE_FIELDS),
+    }
+    if outcome.front is not None:
+        doc["front"] = np.asarray(outcome.front, dtype=float).tolist()
+        doc["front_designs"] = [to_plain(a) for a in outcome.front_designs]
+    return doc
+
+
+def results_document(run: StudyRun, figure_paths=()) -> dict:
+    """The content of ``results.json`` as plain data."""
+    rs = run.study
+    base_series = {}
+    baseline = rs.baseline.name
+    for s in run.series:
+        if s.design == baseline:
+            base_series[(s.measure, s.representation)] = s
+    indices: dict = {}
+    for s in run.series:
+        b = base_series.get((s.measure, s.representation))
+        entry = indices.setdefault(s.design, {}).setdefault(s.measure, {})
+        entry[s.representation] = {w: _stats(s.values(w), None if b is None else b.values(w)) for w in INDEX_NAMES}
+    optimum_names = {d.name for o in run.outcomes for d in o.optimum}
+    designs = [_design_doc(rs, d, "optimum" if d.name in optimum_names else "reference") for d in run.designs]
+    return {
+        "schema": RESULTS_SCHEMA,
+        "study": {
+            "name": rs.name,
+            "title": rs.study.title,
+            "description": rs.study.description,
+            "content_hash": rs.content_hash,
+            "reduced": rs.reduced,
+            "seed": rs.study.seed,
+            "file": Path(rs.source).name if rs.source else None,
+            "definition": rs.study.model_dump(mode="json"),
+        },
+        "arm": _arm_doc(rs),
+        "postures": {
+            "count": int(rs.q.shape[0]),
+            "sets": [{"key": p.key, "type": p.kind, "count": int(p.q.shape[0])} for p in rs.posture_sets],
+            "q_deg": np.rad2deg(rs.q).tolist(),
+        },
+        "baseline": baseline,
+        "designs": designs,
+        "indices": indices,
+        "problems": [_problem_doc(run, o) for o in run.outcomes],
+        "figures": list(figure_paths),
+    }
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# indices.csv
+# ----------------------------------------------------------------------------------------------------------------
+def _csv_num(x: float) -> str:
+    text = fmt_float(x)
+    return text.strip('"')
+
+
+def render_csv(run: StudyRun) -> str:
+    """One row per posture, design, measure and representation with the three indices."""
+    rs = run.study
+    joints = list(rs.arm.joint_names)
+    sets = []
+    for p in rs.posture_sets:
+        sets += [p.key] * p.q.shape[0]
+    deg = np.rad2deg(rs.q)
+    head = ["posture", "posture_set"] + [f"{j}_deg" for j in joints] + ["design", "measure", "representation",
+                                                                         "w_v", "w_m", "w_r"]
+    lines = [",".join(head)]
+    for s in run.series:
+        for p in range(rs.q.shape[0]):
+            row = [str(p), sets[p]] + [_csv_num(v) for v in deg[p]] + [s.design, s.measure, s.representation]
+            row += [_csv_num(s.values(w)[p]) for w in INDEX_NAMES]
+            lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# figures
+# ----------------------------------------------------------------------------------------------------------------
+def _cases(run: StudyRun, names):
+    from manipulability.figures import Case
+
+    from .plots import COLORS
+
+    designs = {d.name: d for d in run.designs}
+    chosen = names if names else [d.name for d in run.study.designs]
+    out = []
+    order = [d.name for d in run.designs]
+    for n in chosen:
+        d = designs[n]
+        label = d.name + (f" ({d.description})" if d.description and not d.auto and len(d.description) < 48 else "")
+        out.append(Case(label, d.actuation, d.c_comp, COLORS[order.index(n) % len(COLORS)]))
+    return out
+
+
+def _unextended(d: Design):
+    """The classical MFE of Fig. 3 for a design: without its multi-joint actuators (inner), and with their torque
+    added to every joint they span (outer)."""
+    from manipulability.actuation import Actuation
+    from manipulability.figures import Case
+
+    A, r = d.actuation.alignment, d.actuation.half_range
+    mono = np.count_nonzero(A, axis=0) == 1
+    inner = np.array([sum(abs(A[i, j]) * r[j] for j in range(A.shape[1]) if mono[j]) for i in range(A.shape[0])])
+    outer = np.abs(A) @ r
+    out = []
+    if np.all(inner > 0):
+        out.append(Case(f"unextended, multi-joint actuators removed, L = diag({', '.join(f'{v:.3g}' for v in inner)})",
+                        Actuation.conventional(inner), 1.0, "C2"))
+    out.append(Case(f"unextended, multi-joint torque added per joint, L = diag({', '.join(f'{v:.3g}' for v in outer)})",
+                    Actuation.conventional(outer), 1.0, "C1"))
+    return out
+
+
+def _sweep_axis(rs: ResolvedStudy):
+    """(x values [deg], label, swept joint index) for a study with one sweep, else posture numbers."""
+    sets = rs.study.postures
+    if len(sets) == 1 and sets[0].type == "sweep":
+        j = list(rs.arm.joint_names).index(sets[0].sweep.joint)
+        return np.rad2deg(rs.q[:, j]), f"{sets[0].sweep.joint} [deg]", j
+    return np.arange(rs.q.shape[0], dtype=float), "posture number", None
+
+
+def _figure(run: StudyRun, spec):
+    from manipulability import figures as F
+    from manipulability.arms.planar import PlanarArm
+
+    from . import plots
+
+    rs = run.study
+    arm = rs.arm
+    mp = rs.study.evaluate.payload_mass
+    if spec.kind == "capability":
+        cases = _cases(run, spec.designs)
+        q = np.deg2rad(spec.posture)
+        last = cases[-1]
+        unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else ()
+        return F.fig_output_regions(arm, cases, q, measure=spec.measure, payload_mass=_mp(spec.measure, mp),
+                                    unextended=unext)
+    if spec.kind == "postures":
+        cases = _cases(run, spec.designs)
+        posts = spec.postures or [[30, 120], [30, 90], [30, 60], [30, 30]]
+        measures = [spec.measure] if spec.measure else list(rs.study.evaluate.measures)
+        return F.fig_shapes_along_arm(arm, cases, theta2_deg=[p[1] for p in posts], theta1_deg=posts[0][0],
+                                      measures=measures, payload_mass=mp if mp is not None else 0.5)
+    if spec.kind == "indices":
+        x, xlabel, j = _sweep_axis(rs)
+        names = spec.designs or [d.name for d in rs.designs]
+        if isinstance(arm, PlanarArm) and arm.n_joints == 2 and j == 1 and \
+                rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs):
+            return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=spec.measure, q=rs.q,
+                                           payload_mass=_mp(spec.measure, mp))
+        series = []
+        for n in names:
+            for rep in rs.study.evaluate.representations:
+                s = run.get(n, spec.measure, rep)
+                label = n if len(rs.study.evaluate.representations) == 1 else f"{n} ({rep})"
+                series.append((label, {w: s.values(w) for w in INDEX_NAMES}))
+        return plots.fig_indices_over_postures(x, xlabel, series, measure=spec.measure,
+                                               title=rs.study.title or rs.name)
+    if spec.kind == "split":
+        rows = []
+        for o in run.outcomes:
+            for d in o.optimum:
+                label = o.name if len(o.optimum) == 1 else d.name.replace("optimum_", "")
+                rows.append((label, list(d.actuation.names), np.asarray(d.actuation.half_range)))
+        if not rows:
+            return None
+        return plots.fig_split(rows, title=f"Optimal split of the total output: {rs.study.title or rs.name}")
+    if spec.kind == "pareto":
+        o = next(o for o in run.outcomes if o.name == spec.problem)
+        refs = []
+        return plots.fig_pareto(o.front if o.front is not None else np.zeros((0, 2)),
+                                (o.objectives[0], o.objectives[1]), references=refs,
+                                title=f"Pareto front of problem {o.name}")
+    return None
+
+
+def _paper_like(rs: ResolvedStudy) -> bool:
+    """The paper's setting for Figs. 7-9: 2-link planar arm, theta1 fixed, theta2 swept within (0, 180) deg."""
+    s = rs.study.postures[0]
+    return s.sweep.joint == "joint2" and 0 <= min(s.sweep.start, s.sweep.stop) and max(s.sweep.start,
+                                                                                        s.sweep.stop) <= 180
+
+
+def _mp(measure: str, mp):
+    return mp if measure == "IME" else None
+
+
+def render_figures(run: StudyRun, *, dpi: int = 110) -> dict:
+    """``{"figures/<stem>.png": bytes, "figures/<stem>.svg": bytes}`` for every figure of the study."""
+    import matplotlib
+
+    out = {}
+    with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}):
+        for spec in run.study.study.figures:
+            fig = _figure(run, spec)
+            if fig is None:
+                continue
+            for fmt in ("png", "svg"):
+                buf = io.BytesIO()
+                meta = {"Date": None} if fmt == "svg" else {"Software": None}
+                fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+                out[f"figures/{spec.stem}.{fmt}"] = buf.getvalue()
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# report.md
+# ----------------------------------------------------------------------------------------------------------------
+def _g(x, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, str):
+        return x
+    x = float(x)
+    if math.isnan(x):
+        return "n/a"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.{digits}g}"
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def _limit_text(a: dict) -> str:
+    if a["lower"] == -a["upper"]:
+        return f"±{_g(a['upper'])}"
+    return f"[{_g(a['lower'])}, {_g(a['upper'])}]"
+
+
+def _alignment_text(doc: dict) -> str:
+    return "; ".join(
+        f"{a['name']}: " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in doc["actuators"])
+
+
+def render_report(doc: dict, figure_paths=()) -> str:
+    """``report.md`` from the results document (every number in it comes from ``doc``)."""
+    st = doc["study"]
+    definition = st["definition"]
+    L = []
+    L.append(f"# {st['title'] or st['name']}")
+    L.append("")
+    if st["description"]:
+        L += [st["description"].strip(), ""]
+    L.append(f"Study `{st['name']}`" + (f" from `{st['file']}`" if st["file"] else "") +
+             f", content hash `{st['content_hash'][:16]}`, seed {st['seed']}" +
+             (", **reduced run** (few postures and starts; numbers are indicative only)" if st["reduced"] else "") +
+             ". Angles in degrees.")
+    L.append("")
+    # --- what was asked
+    arm = doc["arm"]
+    L.append("## What was asked")
+    L.append("")
+    if arm["type"] == "planar":
+        L.append(f"- **Arm**: planar, {len(arm['joints'])} links of thin rods, lengths {arm['lengths']} m, masses "
+                 f"{arm['masses']} kg, gravity {_g(arm['gravity'])} m/s² "
+                 f"({'horizontal plane' if arm['gravity'] == 0 else 'vertical plane'}); joints "
+                 f"{', '.join(arm['joints'])}.")
+    else:
+        src = arm["file"] or f"example-robot-data {arm['robot']}"
+        L.append(f"- **Arm**: URDF {src}, tip frame `{arm['tip_frame']}`, task {arm['task']} "
+                 f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}.")
+    L.append(f"- **Actuators**: " + "; ".join(
+        f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
+        definition["actuators"]) + ".")
+    L.append(f"- **Postures**: {doc['postures']['count']} in all: " + "; ".join(_postures_text_doc(doc)) + ".")
+    ev = definition["evaluate"]
+    pm = f", payload {_g(ev['payload_mass'])} kg (IME)" if ev.get("payload_mass") else ""
+    L.append(f"- **Measures**: {', '.join(ev['measures'])}{pm}; capability as "
+             f"{' and '.join(ev['representations'])}.")
+    if doc["problems"]:
+        L.append("- **Design problems**: " + "; ".join(
+            f"`{p['name']}` ({p['kind']}: maximise {' vs '.join(p['objectives'])}"
+            + (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") + ")" for p in doc["problems"])
+                 + ".")
+    L.append("")
+    # --- designs
+    L.append("## Designs")
+    L.append("")
+    L.append("Limits with their share of the design's total output (the sum of the half-ranges, the paper's "
+             "budget), and the alignment (which joints each actuator drives, with its coefficient).")
+    L.append("")
+    L.append("| design | c_comp | total output | limits (share of total) | alignment |")
+    L.append("|---|---|---|---|---|")
+    for d in doc["designs"]:
+        mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
+        lim = ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
+        L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {_g(d['total_output'])} | {lim} | "
+                 f"{_alignment_text(d)} |")
+    L.append("")
+    # --- indices
+    if "indices" in definition["tables"]:
+        L.append("## Indices")
+        L.append("")
+        L.append(f"Mean over the {doc['postures']['count']} postures of w_v (volume, eq. 19), w_m (smallest "
+                 f"semi-axis, eq. 20) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
+                 f"`{doc['baseline']}`'s mean.")
+        L.append("")
+        for measure in ev["measures"]:
+            for rep in ev["representations"]:
+                L.append(f"**{measure}, {rep}**")
+                L.append("")
+                L.append("| design | w_v | × | w_m | × | w_r | × |")
+                L.append("|---|---|---|---|---|---|---|")
+                for d in doc["designs"]:
+                    e = doc["indices"][d["name"]][measure][rep]
+                    cells = []
+                    for w in INDEX_NAMES:
+                        cells += [_g(e[w]["mean"]), _g(e[w].get("ratio"), 3)]
+                    L.append(f"| {d['name']} | " + " | ".join(cells) + " |")
+                L.append("")
+    # --- problems
+    if doc["problems"] and "optimum" in definition["tables"]:
+        L.append("## Optimal designs")
+        L.append("")
+        for p in doc["problems"]:
+            L += _problem_section(doc, p)
+    # --- figures
+    if figure_paths:
+        L.append("## Figures")
+        L.append("")
+        for path in figure_paths:
+            if path.endswith(".png"):
+                L.append(f"![{Path(path).stem}]({path})")
+                L.append("")
+    return "\n".join(L).rstrip() + "\n"
+
+
+def _postures_text_doc(doc: dict) -> list[str]:
+    out = []
+    definition = doc["study"]["definition"]
+    for spec, s in zip(definition["postures"], doc["postures"]["sets"]):
+        n = s["count"]
+        t = spec["type"]
+        if t == "sweep":
+            fixed = ", ".join(f"{j} = {_g(v)}" for j, v in spec["fixed"].items())
+            out.append(f"{spec['sweep']['joint']} swept from {_g(spec['sweep']['start'])} to "
+                       f"{_g(spec['sweep']['stop'])} deg ({n})" + (f" with {fixed} deg" if fixed else ""))
+        elif t == "grid":
+            out.append(f"grid over {', '.join(spec['axes'])} ({n})")
+        elif t == "list":
+            out.append(f"{n} listed postures")
+        elif t == "random":
+            out.append(f"{n} random postures")
+        else:
+            out.append(f"{n} task-space points by inverse kinematics")
+    return out
+
+
+def _scalar_items(result: dict, prefix: str = "") -> list[tuple[str, object]]:
+    """Flat (key, value) pairs of the scalar fields of an optimiser result, for the report."""
+    items = []
+    if not isinstance(result, dict):
+        return items
+    for k in sorted(result):
+        v = result[k]
+        if k in ("actuation", "values", "per_index", "history", "designs", "results", "points"):
+            continue
+        if isinstance(v, (int, float, str, bool)) or v is None:
+            items.append((prefix + k, v))
+        elif isinstance(v, dict) and len(prefix) == 0 and k in ("certificate",):
+            items += _scalar_items(v, prefix=f"{k}.")
+    return items
+
+
+def _problem_section(doc: dict, p: dict) -> list[str]:
+    L = [f"### {p['name']} ({p['kind']})", ""]
+    L.append(f"Maximise {' and '.join(p['objectives'])}, starting from `{p['start']}`" +
+             (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") +
+             f"; solver {p['solver']}, {p['starts']} starts, seed {p['seed']}.")
+    L.append("")
+    designs = {d["name"]: d for d in doc["designs"]}
+    for name in p["optimum"]:
+        d = designs[name]
+        L.append(f"- **{name}**: " + ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})"
+                                              for a in d["actuators"]) + f"; alignment {_alignment_text(d)}.")
+    res = p["result"]
+    items = _scalar_items(res) if isinstance(res, dict) else []
+    if items:
+        L.append("")
+        L.append("| quantity | value |")
+        L.append("|---|---|")
+        for k, v in items:
+            L.append(f"| {k} | {_g(v, 6) if isinstance(v, float) else v} |")
+    if "front" in p:
+        L.append("")
+        L.append(f"Pareto front ({len(p['front'])} points): " + "; ".join(
+            f"({_g(a)}, {_g(b)})" for a, b in p["front"]))
+    L.append("")
+    return L
+
+
+# ----------------------------------------------------------------------------------------------------------------
+def render(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
+    """Every output file of a run as bytes, and the run metadata."""
+    files = render_figures(run) if figures else {}
+    fig_paths = sorted(p for p in files)
+    doc = results_document(run, fig_paths)
+    files["results.json"] = dumps(doc).encode()
+    files["report.md"] = render_report(doc, fig_paths).encode()
+    files["indices.csv"] = render_csv(run).encode()
+    rs = run.study
+    meta = {"study": rs.name, "content_hash": rs.content_hash, "timings_s": dict(run.timings),
+            "volatile": {o.name: to_plain({k: getattr(o.result, k) for k in VOLATILE_FIELDS
+                                           if hasattr(o.result, k)}) for o in run.outcomes}}
+    return StudyOutputs(rs.name, rs.content_hash, files, meta)

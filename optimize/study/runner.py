@@ -1,0 +1,236 @@
+r"""Running a resolved study: evaluate every design, solve every design problem, draw the figures, and render the
+outputs (``report.md``, ``results.json``, ``indices.csv``, ``figures/*.png|svg``) as bytes.
+
+The run is split so that it can happen anywhere and be written in one place:
+
+* :func:`run_study` computes (pure numbers, a :class:`StudyRun`);
+* :func:`render_outputs` turns a run into ``{relative path: bytes}`` (:class:`StudyOutputs`);
+* :func:`execute` does both from a plain payload (what batch workers and Dask receive);
+* :func:`optimize.study.output.write_study_dir` writes the files atomically (a temporary folder renamed into place).
+
+For each design ``d``, measure and representation the indices of eqs. (19)-(21) are computed at every posture
+:math:`q_p` (ellipsoids from :func:`~manipulability.ellipsoids.ellipsoid_indices` with the design's
+:math:`c_{comp}`, exact sets from :func:`~manipulability.polytopes.capability_polytope`) and summarised as
+
+.. math::
+    \bar w(d) = \frac{1}{N}\sum_p w(d, q_p),\qquad \text{ratio}(d) = \bar w(d) / \bar w(d_{conv}),
+
+the ratio to the conventional arm's mean (the paper's "1.5 times" statements compare these curves).
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from manipulability.actuation import Actuation
+from manipulability.ellipsoids import ellipsoid_indices
+from manipulability.errors import DesignError
+
+from .errors import StudyError
+from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
+
+__all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
+           "render_outputs", "execute", "RunFailure", "INDEX_NAMES"]
+
+log = logging.getLogger(__name__)
+
+INDEX_NAMES = ("w_v", "w_m", "w_r")
+
+
+class RunFailure(DesignError, RuntimeError):
+    """A study failed while running (a solver failed, a design could not be evaluated): exit code 1."""
+
+
+@dataclass(frozen=True)
+class IndexSeries:
+    """Indices of one design under one measure and representation at every posture (each (N,))."""
+
+    design: str
+    measure: str
+    representation: str
+    w_v: np.ndarray
+    w_m: np.ndarray
+    w_r: np.ndarray
+
+    def values(self, index: str) -> np.ndarray:
+        return getattr(self, index)
+
+
+@dataclass(frozen=True)
+class ProblemOutcome:
+    """What one design problem gave: the optimiser's result(s) and the optimum designs to evaluate."""
+
+    name: str
+    kind: str
+    objectives: tuple[str, ...]
+    result: object = None  # DesignResult (optimize), front object (pareto), comparison object (topologies)
+    optimum: tuple[Design, ...] = ()
+    front: np.ndarray | None = None  # (P, 2) objective values of a pareto front
+    front_designs: tuple[Actuation, ...] = ()
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """Everything a study computed (numbers only; figures are drawn when rendering)."""
+
+    study: ResolvedStudy
+    series: tuple[IndexSeries, ...]
+    outcomes: tuple[ProblemOutcome, ...]
+    designs: tuple[Design, ...]  # reference designs and optimum designs, in report order
+    timings: dict = field(default_factory=dict)
+
+    def get(self, design: str, measure: str, representation: str = "ellipsoid") -> IndexSeries:
+        for s in self.series:
+            if (s.design, s.measure, s.representation) == (design, measure, representation):
+                return s
+        raise KeyError((design, measure, representation))
+
+
+@dataclass(frozen=True)
+class StudyOutputs:
+    """Rendered outputs of a study: ``files`` maps a relative path to its bytes; ``run`` is the run metadata."""
+
+    name: str
+    content_hash: str
+    files: dict
+    run: dict
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Evaluation
+# ----------------------------------------------------------------------------------------------------------------
+def _payload_for(measure: str, payload_mass):
+    return payload_mass if measure == "IME" else None
+
+
+def evaluate_designs(rs: ResolvedStudy, designs) -> list[IndexSeries]:
+    """Indices of each design at every posture of the study, for every evaluated measure and representation."""
+    ev = rs.study.evaluate
+    out = []
+    for d in designs:
+        for measure in ev.measures:
+            mp = _payload_for(measure, ev.payload_mass)
+            for rep in ev.representations:
+                try:
+                    if rep == "ellipsoid":
+                        r = ellipsoid_indices(rs.arm, d.actuation, rs.q, measure=measure, c_comp=d.c_comp,
+                                              payload_mass=mp)
+                        w = (r.w_v, r.w_m, r.w_r)
+                    else:
+                        from manipulability.polytopes import capability_polytope
+
+                        idx = capability_polytope(rs.arm, d.actuation, rs.q, measure=measure,
+                                                  payload_mass=mp).indices()
+                        w = (idx.w_v, idx.w_m, idx.w_r)
+                except DesignError as e:
+                    raise RunFailure(f"design {d.name}, {measure} {rep}: {e}") from e
+                w = tuple(np.array(np.broadcast_to(v, (rs.q.shape[0],)), dtype=float) for v in w)
+                out.append(IndexSeries(d.name, measure, rep, *w))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Design problems (optimize.api)
+# ----------------------------------------------------------------------------------------------------------------
+def _api():
+    try:
+        from optimize import api
+    except ImportError as e:  # the optimiser is a separate module; say so clearly
+        raise RunFailure(f"the optimiser (optimize.api) is not available: {e}") from e
+    return api
+
+
+def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
+    api = _api()
+    labels = tuple(o.label for o in plan.objectives)
+    try:
+        if plan.kind == "optimize":
+            obj = plan.objectives[0]
+            res = api.optimize_design(rs.arm, plan.space, rs.q, obj, solver=plan.solver, starts=plan.starts,
+                                      seed=plan.seed)
+            best = Design(f"optimum_{plan.name}", res.actuation, obj.c_comp, False, False,
+                          f"optimum of problem {plan.name}: {obj.label}")
+            return ProblemOutcome(plan.name, plan.kind, labels, res, (best,))
+        if plan.kind == "pareto":
+            front = api.pareto_front(rs.arm, plan.space, rs.q, plan.objectives, points=plan.points,
+                                     solver=plan.solver, starts=plan.starts, seed=plan.seed)
+            return ProblemOutcome(plan.name, plan.kind, labels, front, (), *_front_points(front))
+        if plan.kind == "topologies":
+            obj = plan.objectives[0]
+            cmp = api.compare_topologies(rs.arm, [d.actuation for d in plan.topologies], rs.q, obj,
+                                         solver=plan.solver, starts=plan.starts, seed=plan.seed)
+            opt = []
+            for d, res in zip(plan.topologies, _topology_results(cmp)):
+                opt.append(Design(f"optimum_{plan.name}_{d.name}", res.actuation, obj.c_comp, False, False,
+                                  f"optimum of problem {plan.name} for topology {d.name}"))
+            return ProblemOutcome(plan.name, plan.kind, labels, cmp, tuple(opt))
+    except DesignError as e:
+        status = getattr(e, "status", None)
+        extra = f" (solver status {status})" if status else ""
+        raise RunFailure(f"problem {plan.name}: {e}{extra}") from e
+    raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")  # pragma: no cover
+
+
+def _front_points(front):
+    pts = getattr(front, "values", None)
+    designs = getattr(front, "designs", None)
+    if designs is None:
+        results = getattr(front, "results", None) or getattr(front, "points", None) or ()
+        designs = tuple(getattr(r, "actuation", r) for r in results)
+    return (None if pts is None else np.asarray(pts, dtype=float)), tuple(designs)
+
+
+def _topology_results(cmp):
+    for name in ("results", "designs", "topologies"):
+        v = getattr(cmp, name, None)
+        if v is not None:
+            return list(v)
+    return list(cmp)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+def run_study(rs: ResolvedStudy) -> StudyRun:
+    """Evaluate the reference designs, solve the design problems and evaluate their optima."""
+    timings = {}
+    t0 = time.perf_counter()
+    series = evaluate_designs(rs, rs.designs)
+    timings["evaluate_s"] = time.perf_counter() - t0
+    outcomes = []
+    for plan in rs.problems:
+        t1 = time.perf_counter()
+        outcomes.append(_solve(rs, plan))
+        timings[f"problem_{plan.name}_s"] = time.perf_counter() - t1
+    optima = [d for o in outcomes for d in o.optimum]
+    t2 = time.perf_counter()
+    series += evaluate_designs(rs, optima)
+    timings["evaluate_optima_s"] = time.perf_counter() - t2
+    return StudyRun(rs, tuple(series), tuple(outcomes), tuple(rs.designs) + tuple(optima), timings)
+
+
+def render_outputs(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
+    """All output files of a run as bytes (see :mod:`optimize.study.report`)."""
+    from .report import render
+
+    return render(run, figures=figures)
+
+
+def execute(payload: dict, *, figures: bool = True) -> StudyOutputs:
+    """Resolve, run and render a study from a plain payload (:func:`optimize.study.resolve.study_payload`).
+
+    This is what a batch worker (a local process or a Dask worker) runs; the parent writes the files.
+    """
+    import os
+    import platform
+
+    t0 = time.perf_counter()
+    rs = resolve_payload(payload)
+    run = run_study(rs)
+    out = render_outputs(run, figures=figures)
+    out.run.update({"wall_time_s": time.perf_counter() - t0, "worker_pid": os.getpid(),
+                    "worker_host": platform.node()})
+    return out

@@ -1,0 +1,128 @@
+"""Byte-deterministic JSON for results files: sorted keys, fixed float formatting, no timestamps.
+
+Floats are written with 12 significant digits (``format(x, ".12g")``), so the same numbers give the same bytes on
+every run; non-finite values, which JSON cannot hold, become the strings ``"inf"``, ``"-inf"`` and ``"nan"``.
+:func:`to_plain` turns dataclasses, numpy arrays and :class:`~manipulability.Actuation` objects into plain data.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["to_plain", "dumps", "fmt_float", "FLOAT_DIGITS"]
+
+FLOAT_DIGITS = 12
+
+
+def fmt_float(x: float) -> str:
+    """A float as JSON text with :data:`FLOAT_DIGITS` significant digits ("inf"/"nan" as quoted strings)."""
+    x = float(x)
+    if math.isnan(x):
+        return '"nan"'
+    if math.isinf(x):
+        return '"inf"' if x > 0 else '"-inf"'
+    if x == 0:
+        return "0.0"
+    text = format(x, f".{FLOAT_DIGITS}g")
+    if "e" not in text and "." not in text and "inf" not in text:
+        text += ".0"
+    return text
+
+
+def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
+    """Plain JSON-able data (dict/list/str/int/float/bool/None) from results objects.
+
+    ``skip`` names dataclass fields left out everywhere (e.g. wall-clock ``time``, kept out of results.json).
+    """
+    from manipulability.actuation import Actuation
+
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return to_plain(obj.tolist(), skip=skip)
+    if isinstance(obj, Actuation):
+        return {
+            "names": list(obj.names),
+            "alignment": obj.alignment.tolist(),
+            "lower": obj.lower.tolist(),
+            "upper": obj.upper.tolist(),
+            "half_range": obj.half_range.tolist(),
+            "total_output": obj.total_output,
+            "speed_limits": None if obj.speed_limits is None else obj.speed_limits.tolist(),
+        }
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_plain(getattr(obj, f.name), skip=skip) for f in dataclasses.fields(obj)
+                if f.name not in skip and not f.name.startswith("_")}
+    if isinstance(obj, dict):
+        return {str(k): to_plain(v, skip=skip) for k, v in obj.items() if str(k) not in skip}
+    if isinstance(obj, (list, tuple)):
+        return [to_plain(v, skip=skip) for v in obj]
+    if hasattr(obj, "label") and hasattr(obj, "measure"):  # an Objective-like object
+        return {"label": obj.label}
+    return repr(obj)
+
+
+def _write(obj: Any, out: list[str], indent: int, level: int) -> None:
+    pad = " " * (indent * (level + 1))
+    end = " " * (indent * level)
+    if obj is None:
+        out.append("null")
+    elif obj is True:
+        out.append("true")
+    elif obj is False:
+        out.append("false")
+    elif isinstance(obj, int):
+        out.append(str(obj))
+    elif isinstance(obj, float):
+        out.append(fmt_float(obj))
+    elif isinstance(obj, str):
+        out.append(json.dumps(obj, ensure_ascii=False))
+    elif isinstance(obj, dict):
+        if not obj:
+            out.append("{}")
+            return
+        out.append("{\n")
+        items = sorted(obj.items())
+        for i, (k, v) in enumerate(items):
+            out.append(f"{pad}{json.dumps(str(k), ensure_ascii=False)}: ")
+            _write(v, out, indent, level + 1)
+            out.append(",\n" if i < len(items) - 1 else "\n")
+        out.append(end + "}")
+    elif isinstance(obj, list):
+        if not obj:
+            out.append("[]")
+            return
+        if all(not isinstance(v, (dict, list)) for v in obj):  # numbers on one line
+            parts: list[str] = []
+            for v in obj:
+                sub: list[str] = []
+                _write(v, sub, indent, level + 1)
+                parts.append("".join(sub))
+            out.append("[" + ", ".join(parts) + "]")
+            return
+        out.append("[\n")
+        for i, v in enumerate(obj):
+            out.append(pad)
+            _write(v, out, indent, level + 1)
+            out.append(",\n" if i < len(obj) - 1 else "\n")
+        out.append(end + "]")
+    else:
+        raise TypeError(f"not plain data: {type(obj).__name__}")
+
+
+def dumps(obj: Any, indent: int = 1) -> str:
+    """Deterministic JSON text of plain data (see the module docstring), ending in a newline."""
+    out: list[str] = []
+    _write(to_plain(obj), out, indent, 0)
+    return "".join(out) + "\n"
