@@ -4,8 +4,9 @@ pycapacity: ``human.force_polytope(J, N, F_min, F_max, tol, torque_bias)`` docum
 ``{f : J^T f = N F + torque_bias, F_min <= F <= F_max}`` (iterative convex hull method, GLPK LPs) but its code
 subtracts the bias (``x_bias = -pinv(J^T) bias``; checked with J = N = I: a bias of +0.5 gives f in [-1.5, 0.5]),
 so the same inputs are ``N = A`` and ``torque_bias = +G(q)`` for our :math:`J^T F = A u - G(q)`;
-``human.acceleration_polytope(J, N, M, F_min, F_max)`` is ``{J M^-1 N F}`` (hyperplane shifting). Compared: volume (rtol 1e-9) and the Hausdorff distance between the vertex sets (1e-9 of the set's size).
-pycapacity returns every point it evaluated, so its vertex set is taken from the convex hull of those points.
+``human.acceleration_polytope(J, N, M, F_min, F_max)`` is ``{J M^-1 N F}`` (hyperplane shifting). Compared: volume
+(rtol 1e-9) and the Hausdorff distance between the vertex sets (1e-9 of the set's size). pycapacity returns every
+point it evaluated, so its vertex set is taken from the convex hull of those points.
 """
 
 from __future__ import annotations
