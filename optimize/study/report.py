@@ -53,7 +53,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
             "share": float(act.half_range[j] / total) if total > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if col[i] != 0},
         })
-    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": float(d.c_comp),
+    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": d.c_comp if isinstance(d.c_comp, str) else float(d.c_comp),
             "total_output": float(total), "actuators": acts, "alignment": act.alignment.tolist(),
             "description": d.description}
 
@@ -138,6 +138,7 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
         "indices": indices,
         "problems": [_problem_doc(run, o) for o in run.outcomes],
         "figures": list(figure_paths),
+        "notes": list(run.notes),
     }
 
 
@@ -239,7 +240,7 @@ def _figure(run: StudyRun, spec):
                                       measures=measures, payload_mass=mp if mp is not None else 0.5)
     if spec.kind == "indices":
         x, xlabel, j = _sweep_axis(rs)
-        names = spec.designs or [d.name for d in rs.designs]
+        names = spec.designs or [d.name for d in run.designs]
         if isinstance(arm, PlanarArm) and arm.n_joints == 2 and j == 1 and \
                 rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs):
             return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=spec.measure, q=rs.q,
@@ -285,8 +286,11 @@ def render_figures(run: StudyRun, *, dpi: int = 110) -> dict:
     """``{"figures/<stem>.png": bytes, "figures/<stem>.svg": bytes}`` for every figure of the study."""
     import matplotlib
 
+    import warnings
+
     out = {}
-    with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}):
+    with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the same warnings were collected as notes while evaluating
         for spec in run.study.study.figures:
             fig = _figure(run, spec)
             if fig is None:
@@ -412,6 +416,12 @@ def render_report(doc: dict, figure_paths=()) -> str:
         L.append("")
         for p in doc["problems"]:
             L += _problem_section(doc, p)
+    # --- notes
+    if doc.get("notes"):
+        L.append("## Notes")
+        L.append("")
+        L += [f"- {n}" for n in doc["notes"]]
+        L.append("")
     # --- figures
     if figure_paths:
         L.append("## Figures")

@@ -298,6 +298,11 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
         designs.append(base)
     designs.sort(key=lambda d: not d.baseline)  # baseline first, the rest in file order
 
+    if "velocity" in study.evaluate.measures:
+        for d in designs:
+            if d.actuation.speed_limits is None:
+                raise StudyError("evaluate.measures", f"the velocity measure needs a speed_limit on every actuator; "
+                                                      f"design {d.name} has none")
     posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
                                         planar_limits=planar_limits))
     q = np.concatenate([p.q for p in posture_sets], axis=0)
@@ -483,7 +488,7 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
 def study_payload(rs: ResolvedStudy) -> dict:
     """Plain, picklable data from which a worker (another process or a Dask worker) rebuilds the study."""
     return {
-        "study": rs.study.model_dump(mode="json"),
+        "study": rs.study.model_dump(mode="json", exclude_none=True),
         "source": rs.source,
         "name": rs.name,
         "reduced": rs.reduced,

@@ -20,9 +20,11 @@ the ratio to the conventional arm's mean (the paper's "1.5 times" statements com
 
 from __future__ import annotations
 
-import io
+import dataclasses
 import logging
+import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +85,7 @@ class StudyRun:
     outcomes: tuple[ProblemOutcome, ...]
     designs: tuple[Design, ...]  # reference designs and optimum designs, in report order
     timings: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     def get(self, design: str, measure: str, representation: str = "ellipsoid") -> IndexSeries:
         for s in self.series:
@@ -108,30 +111,45 @@ def _payload_for(measure: str, payload_mass):
     return payload_mass if measure == "IME" else None
 
 
-def evaluate_designs(rs: ResolvedStudy, designs) -> list[IndexSeries]:
-    """Indices of each design at every posture of the study, for every evaluated measure and representation."""
+def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> list[IndexSeries]:
+    """Indices of each design at every posture of the study, for every evaluated measure and representation.
+
+    Warnings (e.g. an ellipsoid protruding from the exact set) are appended to ``notes``, naming the design.
+    """
     ev = rs.study.evaluate
     out = []
     for d in designs:
         for measure in ev.measures:
             mp = _payload_for(measure, ev.payload_mass)
             for rep in ev.representations:
-                try:
-                    if rep == "ellipsoid":
-                        r = ellipsoid_indices(rs.arm, d.actuation, rs.q, measure=measure, c_comp=d.c_comp,
-                                              payload_mass=mp)
-                        w = (r.w_v, r.w_m, r.w_r)
-                    else:
-                        from manipulability.polytopes import capability_polytope
-
-                        idx = capability_polytope(rs.arm, d.actuation, rs.q, measure=measure,
-                                                  payload_mass=mp).indices()
-                        w = (idx.w_v, idx.w_m, idx.w_r)
-                except DesignError as e:
-                    raise RunFailure(f"design {d.name}, {measure} {rep}: {e}") from e
-                w = tuple(np.array(np.broadcast_to(v, (rs.q.shape[0],)), dtype=float) for v in w)
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    w = _evaluate_one(rs, d, measure, rep, mp)
+                if notes is not None:
+                    for c in caught:
+                        if issubclass(c.category, (DeprecationWarning, PendingDeprecationWarning)):
+                            continue
+                        text = f"{d.name}, {measure} {rep}: {' '.join(str(c.message).split())}"
+                        if text not in notes:
+                            notes.append(text)
                 out.append(IndexSeries(d.name, measure, rep, *w))
     return out
+
+
+def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> tuple[np.ndarray, ...]:
+    """(w_v, w_m, w_r) of one design at every posture, each (N,)."""
+    try:
+        if rep == "ellipsoid":
+            r = ellipsoid_indices(rs.arm, d.actuation, rs.q, measure=measure, c_comp=d.c_comp, payload_mass=mp)
+            w = (r.w_v, r.w_m, r.w_r)
+        else:
+            from manipulability.polytopes import capability_polytope
+
+            idx = capability_polytope(rs.arm, d.actuation, rs.q, measure=measure, payload_mass=mp).indices()
+            w = (idx.w_v, idx.w_m, idx.w_r)
+    except DesignError as e:
+        raise RunFailure(f"design {d.name}, {measure} {rep}: {e}") from e
+    return tuple(np.array(np.broadcast_to(v, (rs.q.shape[0],)), dtype=float) for v in w)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -194,11 +212,39 @@ def _topology_results(cmp):
 
 
 # ----------------------------------------------------------------------------------------------------------------
+_RUN_LOCK = threading.Lock()
+
+
 def run_study(rs: ResolvedStudy) -> StudyRun:
-    """Evaluate the reference designs, solve the design problems and evaluate their optima."""
+    """Evaluate the reference designs, solve the design problems and evaluate their optima.
+
+    Warnings raised on the way (e.g. :class:`~manipulability.errors.ProtrusionWarning`: an ellipsoid that leaves the
+    exact capability set) are collected, deduplicated, into ``StudyRun.notes`` for the report. Runs in one process
+    are serialised by a lock (warning capture and matplotlib are process-global), so threads of a Dask worker are
+    safe.
+    """
+    with _RUN_LOCK:
+        return _run_recording(rs)
+
+
+def _run_recording(rs: ResolvedStudy) -> StudyRun:
+    notes: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run = _run_study(rs, notes)
+    for w in caught:
+        if issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
+            continue
+        text = f"{w.category.__name__}: {' '.join(str(w.message).split())}"
+        if text not in notes:
+            notes.append(text)
+    return dataclasses.replace(run, notes=tuple(notes))
+
+
+def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     timings = {}
     t0 = time.perf_counter()
-    series = evaluate_designs(rs, rs.designs)
+    series = evaluate_designs(rs, rs.designs, notes)
     timings["evaluate_s"] = time.perf_counter() - t0
     outcomes = []
     for plan in rs.problems:
@@ -207,7 +253,7 @@ def run_study(rs: ResolvedStudy) -> StudyRun:
         timings[f"problem_{plan.name}_s"] = time.perf_counter() - t1
     optima = [d for o in outcomes for d in o.optimum]
     t2 = time.perf_counter()
-    series += evaluate_designs(rs, optima)
+    series += evaluate_designs(rs, optima, notes)
     timings["evaluate_optima_s"] = time.perf_counter() - t2
     return StudyRun(rs, tuple(series), tuple(outcomes), tuple(rs.designs) + tuple(optima), timings)
 
@@ -228,9 +274,10 @@ def execute(payload: dict, *, figures: bool = True) -> StudyOutputs:
     import platform
 
     t0 = time.perf_counter()
-    rs = resolve_payload(payload)
-    run = run_study(rs)
-    out = render_outputs(run, figures=figures)
+    with _RUN_LOCK:
+        rs = resolve_payload(payload)
+        run = _run_recording(rs)
+        out = render_outputs(run, figures=figures)
     out.run.update({"wall_time_s": time.perf_counter() - t0, "worker_pid": os.getpid(),
                     "worker_host": platform.node()})
     return out

@@ -254,7 +254,17 @@ def _choice(*choices: str):
     return check
 
 
+def _c_comp(value: Any):
+    if isinstance(value, str) and value.strip() in ("inscribed", "mvie"):
+        return value.strip()
+    try:
+        return _positive(value)
+    except PydanticCustomError:
+        raise _err(f"expected a positive number (e.g. sqrt(2)) or one of inscribed, mvie, got {show(value)}") from None
+
+
 Real = Annotated[float, BeforeValidator(_to_real)]
+CComp = Annotated[Union[float, str], PlainValidator(_c_comp)]
 PositiveReal = Annotated[float, BeforeValidator(_positive)]
 NonNegReal = Annotated[float, BeforeValidator(_nonnegative)]
 NonZeroReal = Annotated[float, BeforeValidator(_nonzero)]
@@ -463,7 +473,7 @@ AlignmentOverride = Annotated[Union[list[list[float]], dict[str, dict[str, float
 
 def _design_limit_input(value: Any) -> Any:
     spec = _limit_input(value)
-    if "bounds" in spec:
+    if spec.get("bounds") is not None:
         raise _err("a reference design has fixed limits: bounds belong to actuators[].limit or optimize[].limit_bounds")
     return spec
 
@@ -480,8 +490,10 @@ class DesignSpec(StrictModel):
     alignment: AlignmentOverride | None = Field(
         None, description="other coefficients: a full matrix (one row per joint, one column per actuator of this "
                           "design) or actuator -> {joint: coefficient}")
-    c_comp: PositiveReal = Field(1.0, description="the paper's compensation factor c_comp (eq. 18); the paper uses "
-                                                  "sqrt(2) for its bi-articular cases")
+    c_comp: CComp = Field(1.0, description="the paper's compensation factor c_comp (eq. 18; the paper uses sqrt(2) "
+                                           "for its bi-articular cases), or a policy: inscribed (the paper's "
+                                           "ellipsoid scaled per posture to fit the exact set) or mvie (the "
+                                           "largest ellipsoid inscribed in the exact set)")
     baseline: Flag = Field(False, description="this is the conventional arm that ratios are taken against")
     description: Text = ""
 
@@ -600,9 +612,10 @@ def _unique_list(choice):
 class EvaluateSpec(StrictModel):
     """Which measures and capability representations every design is evaluated with."""
 
-    measures: Annotated[list[str], BeforeValidator(_unique_list(_choice(*MEASURE_NAMES)))] = Field(
+    measures: Annotated[list[str], BeforeValidator(_unique_list(_choice(*MEASURE_NAMES, "velocity")))] = Field(
         default_factory=lambda: list(MEASURE_NAMES), description="MFE (tip force), DME (tip acceleration), IME "
-                                                                 "(force on a held payload)")
+                                                                 "(force on a held payload), velocity (tip velocity; "
+                                                                 "needs every actuator's speed_limit)")
     representations: Annotated[list[str], BeforeValidator(_unique_list(_choice(*REPRESENTATIONS)))] = Field(
         default_factory=lambda: ["ellipsoid"], description="ellipsoid (the paper's eq. 18) and/or polytope (the "
                                                            "exact capability set)")
