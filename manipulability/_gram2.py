@@ -67,7 +67,7 @@ def _perp(u: np.ndarray) -> np.ndarray:
 
 
 def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: np.ndarray, tau_c: np.ndarray):
-    r"""The ellipsoid at ``c_comp = 1`` for a 2-D task: ``(center, axes, base, r0, cond)`` as the SVD path.
+    r"""The ellipsoid at ``c_comp = 1`` for a 2-D task: ``(center, axes, base, r0)`` as the SVD path.
 
     * ``kind == "preimage"`` (MFE; ``G = J^T``): :math:`K = B_1 J^T`, :math:`K^TK = J E J^T` with
       :math:`E = B_1^T B_1 = R R^T`; ``base`` = :math:`1/\sigma_i(K)` ascending, ``axes[:, :, i]`` its right singular
@@ -78,7 +78,6 @@ def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: n
       ``r0 = 0``.
     """
     N = J.shape[0]
-    cond = condition_k2(J)
     if kind == "preimage":
         R = factor(B1.T @ B1)
         X = times(J, R)  # J R: its Gram matrix is K^T K
@@ -100,14 +99,14 @@ def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: n
         with np.errstate(divide="ignore"):
             base = np.stack([1.0 / np.sqrt(lam1), 1.0 / np.sqrt(lam2)], axis=1)  # ascending
         axes = np.stack([u, v], axis=2)  # column 0: direction of the largest singular value
-        return center, axes, base, r0, cond
+        return center, axes, base, r0
     Bp = np.linalg.pinv(B1)
     X = times(G, factor(Bp @ Bp.T))  # G R: its Gram matrix is H H^T
     _, _, _, lam1, lam2, u = sym2(X)
     base = np.stack([np.sqrt(lam2), np.sqrt(lam1)], axis=1)  # ascending
     axes = np.stack([_perp(u), u], axis=2)
     center = bias + G @ tau_c
-    return center, axes, base, np.zeros(N), cond
+    return center, axes, base, np.zeros(N)
 
 
 def shape_k2(axes: np.ndarray, a2: np.ndarray) -> np.ndarray:

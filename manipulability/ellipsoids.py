@@ -63,6 +63,7 @@ import warnings
 import numpy as np
 
 from ._batch import as_postures, squeeze
+from ._gram2 import condition_k2, geometry_k2, shape_k2
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ProtrusionWarning, ShapeError, ValueDomainError
@@ -296,9 +297,12 @@ def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mas
     """
     J = data.J
     N = data.n_postures
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sJ = np.linalg.svd(J, compute_uv=False)
-        cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
+    if J.shape[1] == 2:
+        cond = condition_k2(J)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sJ = np.linalg.svd(J, compute_uv=False)
+            cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
     if measure == "velocity":
         v = actuation.speed_limits
         if v is None:
@@ -310,6 +314,8 @@ def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mas
     B1 = actuation.torque_ellipsoid_factor(1.0)  # (m_a, n)
     tau_c = actuation.alignment @ actuation.centre  # (n,)
     kind, G, bias = output_maps(data, actuation, measure, payload_mass)
+    if J.shape[1] == 2:  # closed form for 2-D tasks (_gram2; tested against the SVD path below)
+        return (*geometry_k2(kind, G, bias, J, B1, tau_c), cond, (kind, G, bias))
     if kind == "preimage":
         K = np.einsum("ai,nik->nak", B1, G)  # B J^T (N, m_a, k)
         U, s, Vh = np.linalg.svd(K, full_matrices=False)  # s descending (N, k)
@@ -345,7 +351,7 @@ def _result(measure, center, axes, base, r0, cond, c) -> EllipsoidResult:
     semi_fin = np.where(np.isfinite(semi), semi, np.inf)
     with np.errstate(invalid="ignore"):
         a2 = np.where(np.isfinite(semi_fin), semi_fin**2, 1e300)
-    shape = np.einsum("nij,nj,nkj->nik", axes, a2, axes)
+    shape = shape_k2(axes, a2) if axes.shape[1] == 2 else np.einsum("nij,nj,nkj->nik", axes, a2, axes)
     w_v, w_m, w_r = indices_from_semi_axes(semi_fin)
     return EllipsoidResult(measure, center, shape, semi_fin, axes, sing, w_v, w_m, w_r, c, cond)
 

@@ -493,7 +493,8 @@ def test_closed_form_2d_geometry_matches_svd(measure, n):
     B1 = act.torque_ellipsoid_factor(1.0)
     tau_c = act.alignment @ act.centre
     kind, G, bias = output_maps(data, act, measure, _mp(measure))
-    center, axes, base, r0, cond = _gram2.geometry_k2(kind, G, bias, data.J, B1, tau_c)
+    center, axes, base, r0 = _gram2.geometry_k2(kind, G, bias, data.J, B1, tau_c)
+    cond = _gram2.condition_k2(data.J)
     c_ref, ax_ref, b_ref, r_ref = _svd_reference(kind, G, bias, data.J, B1, tau_c)
     np.testing.assert_allclose(base, b_ref, rtol=1e-9)
     np.testing.assert_allclose(center, c_ref, rtol=1e-8, atol=1e-9)
