@@ -151,7 +151,8 @@ def _yaml_error_text(e: yaml.YAMLError) -> str:
     problem = getattr(e, "problem", None) or str(e)
     where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
     if isinstance(e, yaml.reader.ReaderError):
-        return f"not a text file: character {e.character!r} at byte {e.position} is not allowed in YAML"
+        return f"not a text file: control character U+{int(e.character):04X} at character {e.position} is not " \
+               "allowed in YAML"
     if "could not determine a constructor" in str(e):
         return f"{where}this YAML tag is not allowed; a study uses only plain numbers, strings, lists and mappings"
     return f"{where}not valid YAML: {problem}"
@@ -164,7 +165,10 @@ def parse_yaml(text: str) -> dict:
     """
     if "\x00" in text:
         raise StudyError("", f"binary data (a NUL byte at character {text.index(chr(0))}); expected a YAML text file")
-    loader = _StudyLoader(text)
+    try:
+        loader = _StudyLoader(text)
+    except yaml.YAMLError as e:
+        raise StudyError("", _yaml_error_text(e)) from None
     try:
         node = loader.get_single_node()
         if node is None:

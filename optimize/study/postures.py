@@ -242,7 +242,9 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits) -> np
         if np.any(q0 < lo - 1e-12) or np.any(q0 > hi + 1e-12):
             raise StudyError(f"{k}.initial", "the initial guess is outside the joint limits")
     else:
-        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        mid = np.zeros(n)
+        mid[bounded] = 0.5 * (lo[bounded] + hi[bounded])
         q0 = mid + 0.1  # off any symmetric singularity
         q0 = np.clip(q0, lo, hi)
     out = np.empty((len(spec.points), n))

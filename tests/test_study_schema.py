@@ -1,0 +1,312 @@
+"""Study validation and resolution: one-line errors naming the key, degrees converted once, postures, designs."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from manipulability.paper import case1, case2, conventional
+from optimize.study.errors import StudyError
+from optimize.study.loader import load_study, validate_study
+from optimize.study.resolve import resolve_study
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+URDF = CONFIGS / "urdf" / "arm3.urdf"
+
+BASE = {
+    "name": "t",
+    "arm": {"type": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 0.5]},
+    "actuators": [
+        {"name": "shoulder", "joints": {"joint1": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+        {"name": "elbow", "joints": {"joint2": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+        {"name": "bi", "joints": {"joint1": 1, "joint2": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+    ],
+    "designs": [
+        {"name": "conventional", "actuators": ["shoulder", "elbow"], "limits": {"shoulder": 1, "elbow": 1},
+         "baseline": True},
+        {"name": "case2", "limits": {"shoulder": 0.5, "elbow": 0.5, "bi": 1}, "c_comp": "sqrt(2)"},
+    ],
+    "postures": {"type": "sweep", "fixed": {"joint1": 30}, "sweep": {"joint": "joint2", "start": 1, "stop": 179,
+                                                                      "num": 9}},
+    "evaluate": {"measures": ["MFE", "DME", "IME"], "payload_mass": 0.5},
+}
+
+URDF_BASE = {
+    "name": "u",
+    "arm": {"type": "urdf", "path": str(URDF), "tip_frame": "tool", "task": "position", "gravity": [0, 0, -9.81]},
+    "actuators": [
+        {"name": "yaw", "joints": {"base_yaw": 1}, "limit": 10},
+        {"name": "sh", "joints": {"shoulder": 1}, "limit": 10},
+        {"name": "el", "joints": {"elbow": 1}, "limit": 10},
+    ],
+    "postures": {"type": "list", "angles": [[0, 30, 60]]},
+    "evaluate": {"measures": ["MFE"]},
+}
+
+
+def _resolve(data, **kw):
+    return resolve_study(validate_study(data), **kw)
+
+
+def _error(mutate, base=BASE) -> StudyError:
+    data = copy.deepcopy(base)
+    mutate(data)
+    with pytest.raises(StudyError) as info:
+        _resolve(data)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.strip() == msg
+    return info.value
+
+
+def test_paper_designs_match_the_python_api():
+    rs = _resolve(BASE)
+    conv, c2 = rs.design("conventional"), rs.design("case2")
+    np.testing.assert_array_equal(conv.actuation.alignment, conventional().alignment)
+    np.testing.assert_array_equal(conv.actuation.upper, conventional().upper)
+    np.testing.assert_array_equal(c2.actuation.alignment, case2().alignment)
+    np.testing.assert_allclose(c2.actuation.upper, case2().upper, rtol=0, atol=0)
+    assert c2.c_comp == pytest.approx(np.sqrt(2), rel=1e-15)
+    np.testing.assert_allclose(rs.base.actuation.upper, case1().upper, rtol=1e-15)  # "2/3" parsed exactly
+    assert rs.baseline.name == "conventional" and rs.designs[0].baseline
+
+
+def test_degrees_converted_once():
+    rs = _resolve(BASE)
+    np.testing.assert_allclose(rs.q[:, 0], np.deg2rad(30.0), rtol=1e-15)
+    np.testing.assert_allclose(rs.q[:, 1], np.deg2rad(np.linspace(1, 179, 9)), rtol=1e-15)
+    assert rs.study.postures[0].fixed["joint1"] == 30.0  # the validated study keeps the file's degrees
+
+
+def test_auto_conventional_has_equal_total_output():
+    data = copy.deepcopy(BASE)
+    data.pop("designs")
+    rs = _resolve(data)
+    conv = rs.baseline
+    assert conv.auto and conv.name == "conventional"
+    np.testing.assert_array_equal(conv.actuation.alignment, np.eye(2))
+    np.testing.assert_allclose(conv.actuation.upper, [1.0, 1.0], rtol=1e-15)
+    assert [d.name for d in rs.designs] == ["conventional", "base"]
+
+
+def test_content_hash_ignores_spelling_but_not_values():
+    a = _resolve(BASE).content_hash
+    data = copy.deepcopy(BASE)
+    data["actuators"][0]["limit"]["value"] = 2 / 3  # same number spelt differently
+    assert _resolve(data).content_hash == a
+    data["actuators"][0]["limit"]["value"] = 0.7
+    assert _resolve(data).content_hash != a
+    assert _resolve(BASE, reduced=True).content_hash != a
+
+
+@pytest.mark.parametrize("mutate, key, match", [
+    (lambda d: d.update(bogus=1), "bogus", "unknown key; expected one of: version, name"),
+    (lambda d: d["actuators"][1].update(limt=1), "actuators[1].limt", "unknown key"),
+    (lambda d: d["actuators"][2].update(limit=-1), "actuators[2].limit", "expected a positive number, got -1"),
+    (lambda d: d["actuators"][2].update(limit=0), "actuators[2].limit", "expected a positive number, got 0"),
+    (lambda d: d["actuators"][2].update(limit="lots"), "actuators[2].limit", "expected a number"),
+    (lambda d: d["actuators"][2].update(limit=True), "actuators[2].limit", "got true"),
+    (lambda d: d["actuators"][2].update(limit=float("nan")), "actuators[2].limit", "finite"),
+    (lambda d: d["actuators"][2].update(limit=float("inf")), "actuators[2].limit", "finite"),
+    (lambda d: d["actuators"][2].update(limit=10 ** 400), "actuators[2].limit", "finite"),
+    (lambda d: d["actuators"][2].update(limit={"lower": 2, "upper": 1}), "actuators[2].limit.lower",
+     "lower < upper, got lower 2 >= upper 1"),
+    (lambda d: d["actuators"][2].update(limit={"lower": 0}), "actuators[2].limit.upper", "needs both"),
+    (lambda d: d["actuators"][2].update(limit={"value": 1, "bounds": [3, 1]}), "actuators[2].limit.bounds",
+     "crossed"),
+    (lambda d: d["actuators"][2].update(limit={"value": 5, "bounds": [0, 2]}), "actuators[2].limit.bounds",
+     "outside its bounds"),
+    (lambda d: d["actuators"][0]["joints"].update(joint1=0), "actuators[0].joints.joint1", "non-zero"),
+    (lambda d: d["actuators"][0].update(joints={"knee": 1}), "actuators[0].joints.knee",
+     "unknown joint 'knee'; joints of the arm are joint1, joint2"),
+    (lambda d: d["actuators"][0].update(name="../x"), "actuators[0].name", "expected a name"),
+    (lambda d: d["actuators"][1].update(name="shoulder"), "actuators[1].name", "used twice"),
+    (lambda d: d["arm"].update(lengths="one"), "arm.lengths", "expected a list"),
+    (lambda d: d["arm"].update(lengths=[1, -1]), "arm.lengths[1]", "positive"),
+    (lambda d: d["arm"].update(masses=[1]), "arm.masses", "expected 2 masses"),
+    (lambda d: d["arm"].update(type="snake"), "arm.type", "expected planar or urdf"),
+    (lambda d: d.pop("arm"), "arm", "missing required key"),
+    (lambda d: d.update(actuators=[]), "actuators", "at least 1"),
+    (lambda d: d.update(seed=-1), "seed", "integer"),
+    (lambda d: d.update(seed=1.5), "seed", "integer"),
+    (lambda d: d["designs"][1].update(alignment=[[1, 0, 1]]), "designs[1].alignment",
+     "expected 2 rows (one per joint: joint1, joint2), got 1"),
+    (lambda d: d["designs"][1].update(alignment=[[1, 0], [0, 1]]), "designs[1].alignment",
+     "expected 3 columns"),
+    (lambda d: d["designs"][1].update(alignment=[[1, 0, 1], [0, 1]]), "designs[1].alignment", "equal length"),
+    (lambda d: d["designs"][1].update(alignment={"bi": {"joint3": 1}}), "designs[1].alignment.bi.joint3",
+     "unknown joint"),
+    (lambda d: d["designs"][0].update(actuators=["shoulder"], limits={"shoulder": 1}), "designs[0]",
+     "leaves joint 2 unactuated"),
+    (lambda d: d["designs"][0].update(actuators=["hip"]), "designs[0].actuators[0]", "unknown actuator 'hip'"),
+    (lambda d: d["designs"][0].update(limits={"bi": 1}), "designs[0].limits.bi", "not one of this design"),
+    (lambda d: d["designs"][1].update(c_comp=-1), "designs[1].c_comp", "positive number"),
+    (lambda d: d["designs"][1].update(baseline=True), "designs[1].baseline", "only one"),
+    (lambda d: d["designs"][1].update(baseline="yes"), "designs[1].baseline", "true or false"),
+    (lambda d: d["postures"].update(type="spiral"), "postures[0].type", "expected one of sweep"),
+    (lambda d: d["postures"]["sweep"].update(num=0), "postures[0].sweep.num", "from 1 to"),
+    (lambda d: d["postures"]["sweep"].update(joint="joint7"), "postures[0].joint7", "unknown joint"),
+    (lambda d: d["postures"].update(fixed={}), "postures[0].fixed", "no angle for joint joint1"),
+    (lambda d: d.update(postures={"type": "list", "angles": [[30, 60, 90]]}), "postures[0].angles[0]",
+     "expected 2 joint angles"),
+    (lambda d: d.update(postures={"type": "random", "count": 3}), "postures[0].ranges.joint1",
+     "no limits for joint joint1"),
+    (lambda d: d.update(postures={"type": "grid", "axes": {"joint1": {"start": 0, "stop": 1, "num": 200},
+                                                            "joint2": {"start": 0, "stop": 1, "num": 200}}}),
+     "postures[0].axes", "more than the limit"),
+    (lambda d: d["evaluate"].pop("payload_mass"), "evaluate.payload_mass", "IME needs a payload mass"),
+    (lambda d: d["evaluate"].update(measures=["MFE", "MFE"]), "evaluate.measures", "twice"),
+    (lambda d: d["evaluate"].update(measures=["XYZ"]), "evaluate.measures", "expected one of MFE"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_q"}}]),
+     "optimize[0].objective.index", "expected one of w_v"),
+    (lambda d: d.update(optimize=[{"name": "p", "budget": 10, "objective": {"measure": "MFE", "index": "w_v"}}]),
+     "optimize[0].budget", "cannot be met"),
+    (lambda d: d.update(optimize=[{"name": "p", "start": "nope", "objective": {"measure": "MFE",
+                                                                                "index": "w_v"}}]),
+     "optimize[0].start", "unknown design 'nope'"),
+    (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto", "objective": {"measure": "MFE",
+                                                                                 "index": "w_v"}}]),
+     "optimize[0].objectives", "two objectives"),
+    (lambda d: d.update(figures=[{"kind": "capability", "measure": "MFE"}]), "figures[0].posture", "needs a posture"),
+    (lambda d: d.update(figures=[{"kind": "capability", "measure": "MFE", "posture": [30, 60, 1]}]),
+     "figures[0].posture", "expected 2 joint angles"),
+    (lambda d: d.update(figures=[{"kind": "indices", "measure": "MFE", "designs": ["zz"]}]),
+     "figures[0].designs[0]", "unknown design"),
+])
+def test_bad_values_name_the_key(mutate, key, match):
+    e = _error(mutate)
+    assert e.key == key, str(e)
+    assert match in e.message, str(e)
+
+
+@pytest.mark.parametrize("mutate, key, match", [
+    (lambda d: d["arm"].update(tip_frame="hand"), "arm.tip_frame", "frame 'hand' is not in the URDF"),
+    (lambda d: d["arm"].update(path="missing.urdf"), "arm.path", "URDF file not found"),
+    (lambda d: d["arm"].update(robot="panda"), "arm.path", "exactly one of path"),
+    (lambda d: d["arm"].update(gravity=[0, 0]), "arm.gravity", "at least 3"),
+    (lambda d: d["arm"].update(task="wrench"), "arm.task", "expected one of planar, position, full"),
+    (lambda d: d["actuators"][0].update(joints={"wrist": 1}), "actuators[0].joints.wrist", "unknown joint 'wrist'"),
+    (lambda d: d["postures"].update(angles=[[0, 30, 200]]), "postures[0].angles[0][2]",
+     "outside the limits of joint elbow"),
+])
+def test_urdf_errors(mutate, key, match):
+    e = _error(mutate, URDF_BASE)
+    assert e.key == key, str(e)
+    assert match in e.message, str(e)
+
+
+def test_example_robot_data_missing_is_clear():
+    pytest.importorskip  # noqa: B018 - documented: the package is optional
+    try:
+        import example_robot_data  # noqa: F401
+        pytest.skip("example-robot-data is installed here")
+    except ImportError:
+        pass
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"].pop("path")
+    data["arm"]["robot"] = "panda"
+    data["arm"]["tip_frame"] = "panda_hand"
+    e = _error(lambda d: None, data)
+    assert e.key == "arm.robot" and "example-robot-data" in e.message and "not installed" in e.message
+
+
+def test_urdf_that_does_not_parse(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'></robot>")
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"]["path"] = str(bad)
+    e = _error(lambda d: None, data)
+    assert e.key == "arm.path" and "does not parse" in e.message
+
+
+def test_urdf_with_missing_meshes_loads(tmp_path):
+    text = URDF.read_text().replace('<link name="tool"/>',
+                                    '<link name="tool"><visual><geometry><mesh filename="package://nowhere/x.stl"/>'
+                                    '</geometry></visual></link>')
+    p = tmp_path / "mesh.urdf"
+    p.write_text(text)
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"]["path"] = str(p)
+    rs = _resolve(data)
+    assert rs.arm.n_joints == 3
+
+
+def test_random_postures_seeded_within_ranges():
+    data = copy.deepcopy(BASE)
+    data["postures"] = {"type": "random", "count": 50, "ranges": {"joint1": [-10, 10], "joint2": [20, 160]}}
+    a, b = _resolve(data), _resolve(data)
+    np.testing.assert_array_equal(a.q, b.q)
+    deg = np.rad2deg(a.q)
+    assert deg[:, 0].min() >= -10 and deg[:, 0].max() <= 10
+    assert deg[:, 1].min() >= 20 and deg[:, 1].max() <= 160
+    data["seed"] = 1
+    assert not np.array_equal(_resolve(data).q, a.q)
+
+
+def test_random_postures_default_to_urdf_limits():
+    data = copy.deepcopy(URDF_BASE)
+    data["postures"] = {"type": "random", "count": 200}
+    rs = _resolve(data)
+    lo, hi = rs.arm.joint_limits
+    assert np.all(rs.q >= lo) and np.all(rs.q <= hi)
+
+
+def test_grid_and_list_postures():
+    data = copy.deepcopy(BASE)
+    data["postures"] = [{"type": "grid", "axes": {"joint1": {"start": 0, "stop": 90, "num": 3},
+                                                  "joint2": {"start": 10, "stop": 170, "num": 4}}},
+                        {"type": "list", "angles": [[30, 60], [30, 90]]}]
+    rs = _resolve(data)
+    assert rs.q.shape == (14, 2)
+    np.testing.assert_allclose(np.rad2deg(rs.q[-2:]), [[30, 60], [30, 90]], rtol=1e-13)
+    assert sorted(set(np.round(np.rad2deg(rs.q[:12, 0]), 9))) == [0, 45, 90]
+
+
+def test_task_points_by_inverse_kinematics():
+    data = copy.deepcopy(URDF_BASE)
+    points = [[0.35, 0.1, 0.45], [0.45, 0.1, 0.35], [0.55, 0.1, 0.25]]
+    data["postures"] = {"type": "task_points", "points": points, "initial": [10, 30, 60], "tolerance": 1e-8}
+    rs = _resolve(data)
+    tip = rs.arm.forward_kinematics(rs.q)
+    np.testing.assert_allclose(tip, points, atol=1e-8)
+    lo, hi = rs.arm.joint_limits
+    assert np.all(rs.q >= lo) and np.all(rs.q <= hi)
+
+
+def test_task_points_planar_arm():
+    data = copy.deepcopy(BASE)
+    data["postures"] = {"type": "task_points", "points": [[1.2, 0.8], [1.0, 1.0]], "initial": [10, 60]}
+    rs = _resolve(data)
+    from manipulability.paper import paper_arm
+
+    np.testing.assert_allclose(paper_arm().forward_kinematics(rs.q), [[1.2, 0.8], [1.0, 1.0]], atol=1e-6)
+
+
+def test_unreachable_task_point():
+    data = copy.deepcopy(BASE)
+    data["postures"] = {"type": "task_points", "points": [[3.0, 0.0]]}
+    e = _error(lambda d: None, data)
+    assert e.key == "postures[0].points[0]" and "did not reach" in e.message
+
+
+def test_reduced_mode_shrinks_postures_and_starts():
+    data = copy.deepcopy(BASE)
+    data["postures"]["sweep"]["num"] = 179
+    data["optimize"] = [{"name": "p", "budget": 2, "objective": {"measure": "MFE", "index": "w_v"},
+                         "solver": {"starts": 16}}]
+    full, small = _resolve(data), _resolve(data, reduced=True)
+    assert full.q.shape[0] == 179 and small.q.shape[0] == 5
+    np.testing.assert_array_equal(small.q[[0, -1]], full.q[[0, -1]])
+    assert full.problems[0].starts == 16 and small.problems[0].starts == 2
+
+
+def test_every_config_loads():
+    paths = sorted(CONFIGS.glob("*.yaml"))
+    assert len(paths) >= 6
+    for p in paths:
+        rs = load_study(p)
+        text = p.read_text()
+        assert text.startswith("#") and "Question" in text.split("\n\n")[0], f"{p.name} lacks its question"
+        assert rs.q.shape[0] >= 1 and rs.baseline is not None
