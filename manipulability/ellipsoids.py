@@ -91,9 +91,13 @@ def indices_from_semi_axes(semi_axes: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """
     a = np.asarray(semi_axes, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        w_v = np.prod(a, axis=-1)
-        w_m = np.min(a, axis=-1)
-        amax = np.max(a, axis=-1)
+        if 1 <= a.shape[-1] <= 6:  # elementwise over the few axes: much faster than reductions along a short axis
+            cols = [a[..., i] for i in range(a.shape[-1])]
+            w_v, w_m, amax = cols[0], cols[0], cols[0]
+            for col in cols[1:]:
+                w_v, w_m, amax = w_v * col, np.minimum(w_m, col), np.maximum(amax, col)
+        else:
+            w_v, w_m, amax = np.prod(a, axis=-1), np.min(a, axis=-1), np.max(a, axis=-1)
         w_r = np.where(amax > 0, w_m / np.where(amax > 0, amax, 1.0), 0.0)
         w_r = np.where(np.isinf(amax), 0.0, w_r)
     return w_v, w_m, w_r
