@@ -223,7 +223,7 @@ def output_maps(data: PostureData, actuation: Actuation, measure: str, payload_m
         Mtot = M + mp * JT @ J
         G = mp * np.swapaxes(np.linalg.solve(Mtot, JT), 1, 2)  # Mp J Mtot^-1, (N, k, n)
         free = mp * (data.jdot_qdot - data.g_task[None, :])  # Mp (Jdot qdot - g)
-        bias = free - np.einsum("nkj,nj->nk", G, drift + np.einsum("njl,nl->nj", JT, free))  # G_p (-C - G - J^T free)
+        bias = free - np.einsum("nkj,nj->nk", G, drift + np.einsum("njl,nl->nj", JT, free))  # free - G_p (C + G + J^T free)
         return "image", G, bias
     raise ValueDomainError(f"measure must be one of {list(MEASURES)}, got {measure!r}")
 
