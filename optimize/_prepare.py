@@ -1,0 +1,133 @@
+r"""Per-posture constants of the design problems (internal): facet data of zonotopes and ellipsoid factors.
+
+With the alignment fixed and the half-ranges :math:`r` free, every quantity the convex back end needs is linear in
+:math:`r` with coefficients that depend on the posture only:
+
+* **Facets.** The output set is a zonotope :math:`b + \sum_j r_j(\rho_j + [-1, 1])\,g_j` (image form, generators
+  :math:`g_j = G a_j`) or the preimage :math:`\{y : J^T y + G_{grav} \in Z\}` of the joint-space zonotope
+  :math:`Z = \sum_j r_j(\rho_j + [-1, 1])\,a_j` (MFE). Facet normals depend only on generator directions: in image
+  form the normals orthogonal to (k-1)-subsets of the :math:`g_j` (perpendiculars in 2-D, cross products in 3-D), in
+  preimage form :math:`J\nu` for :math:`\nu` orthogonal to (n-1)-subsets of the :math:`a_j`. The support along a
+  normal is
+
+  .. math::
+      h(\nu) = \nu\cdot b + \sum_j r_j\,(\rho_j\,\nu\cdot g_j + |\nu\cdot g_j|),
+
+  linear in :math:`r`. Normals of subsets that are not facets for a given :math:`r` still give valid inequalities, so
+  :math:`\min_i h(\hat n_i)` over the candidates is exactly the inradius about the operating point. Offsets are
+  measured from the operating point of :mod:`manipulability.polytopes` (``F = 0`` for the MFE, the drift ``b`` for
+  the DME and IME), so :math:`\nu\cdot b` drops out in image form.
+* **Ellipsoid factor** (eq. 18): :math:`K = c_{comp}^{-1} A^{+} Q` (m, k) with :math:`Q = J^T` (MFE) or
+  :math:`Q = G^{-1}` (square DME/IME), so that the paper's ellipsoid is :math:`\{y : \|L^{-1} K y\| \le 1\}` and
+  :math:`w_m^{-2} = \lambda_{max}(\sum_j k_j k_j^T / r_j^2)`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from manipulability.arms.base import PostureData
+from manipulability.ellipsoids import output_maps
+from manipulability.errors import ValueDomainError
+
+from .evaluate import generalized_cross
+
+_TINY = 1e-12
+
+
+@dataclass(frozen=True)
+class FacetData:
+    """Candidate facets per posture: unit normals (N, F, k), offsets ``e + C @ r`` with e (N, F), C (N, F, m)."""
+
+    normals: np.ndarray
+    e: np.ndarray
+    C: np.ndarray
+
+    @property
+    def n_facets(self) -> int:
+        return self.e.shape[1]
+
+
+def image_generators(data: PostureData, A: np.ndarray, measure: str, payload_mass=None):
+    """Task-space generators ``G a_j`` (N, m, k) and bias ``b`` (N, k) for DME and IME."""
+    _, G, b = output_maps(data, None, measure, payload_mass)
+    return np.einsum("nki,ij->njk", G, A), b
+
+
+def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray) -> FacetData:
+    """Divide rows by the task normal's length; degenerate rows become ``0 <= 1``."""
+    nn = np.linalg.norm(nu_task, axis=-1)
+    scale = np.max(nn, axis=1, keepdims=True)
+    ok = nn > _TINY * np.maximum(scale, 1.0)
+    safe = np.where(ok, nn, 1.0)
+    normals = np.where(ok[..., None], nu_task / safe[..., None], 0.0)
+    e = np.where(ok, e / safe, 1.0)
+    C = np.where(ok[..., None], C / safe[..., None], 0.0)
+    return FacetData(normals, e, C)
+
+
+def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payload_mass=None) -> FacetData:
+    """Candidate facets of the exact output set for alignment ``A`` and centre ratios ``rho`` (see module)."""
+    n, m = A.shape
+    if measure == "MFE":
+        subsets = list(itertools.combinations(range(m), n - 1))
+        nus = np.array([generalized_cross(A[:, list(s)].T[None])[0] for s in subsets])  # (S, n)
+        nn = np.linalg.norm(nus, axis=1)
+        nus = nus[nn > _TINY]
+        nus = nus / np.linalg.norm(nus, axis=1, keepdims=True)
+        nus = np.vstack([nus, -nus])  # (F, n)
+        dots = nus @ A  # (F, m)
+        Cj = rho[None, :] * dots + np.abs(dots)  # (F, m)
+        task = np.einsum("pkn,fn->pfk", data.J, nus)  # J nu, (N, F, k)
+        e = -np.einsum("fn,pn->pf", nus, data.gravity)
+        C = np.broadcast_to(Cj, (data.n_postures,) + Cj.shape)
+        return _normalise(task, e, C)
+    if measure not in ("DME", "IME"):
+        raise ValueDomainError(f"facets are defined for MFE, DME, IME, got {measure!r}")
+    g, b = image_generators(data, A, measure, payload_mass)  # (N, m, k)
+    k = g.shape[2]
+    subsets = list(itertools.combinations(range(m), k - 1))
+    nus = np.stack([generalized_cross(g[:, list(s), :]) for s in subsets], axis=1)  # (N, S, k)
+    nus = np.concatenate([nus, -nus], axis=1)  # (N, F, k)
+    dots = np.einsum("pfk,pjk->pfj", nus, g)  # (N, F, m)
+    C = rho[None, None, :] * dots + np.abs(dots)
+    e = np.zeros(C.shape[:2])  # offsets about the operating point, the drift b
+    return _normalise(nus, e, C)
+
+
+def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, direction, payload_mass=None):
+    """Support along ``direction`` as ``e + C @ r``: e (N,), C (N, m)."""
+    d = np.asarray(direction, dtype=float)
+    if measure == "MFE":
+        J = data.J
+        if J.shape[1] != J.shape[2]:
+            raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
+        nu = np.linalg.solve(J, np.broadcast_to(d, (J.shape[0], d.size))[..., None])[..., 0]  # J^-1 d
+        dots = nu @ A
+        return -np.einsum("pn,pn->p", nu, data.gravity), rho[None, :] * dots + np.abs(dots)
+    g, b = image_generators(data, A, measure, payload_mass)
+    dots = np.einsum("k,pjk->pj", d, g)
+    return b @ d, rho[None, :] * dots + np.abs(dots)
+
+
+def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: float, payload_mass=None) -> np.ndarray:
+    r"""Rows :math:`k_j` of :math:`K = c_{comp}^{-1} A^+ Q` per posture, (N, m, k) (S-form measures only)."""
+    Ap = np.linalg.pinv(A)  # (m, n)
+    if measure == "MFE":
+        Q = np.swapaxes(data.J, 1, 2)  # J^T (N, n, k)
+    else:
+        _, G, _ = output_maps(data, None, measure, payload_mass)
+        if G.shape[1] != G.shape[2]:
+            raise ValueDomainError(f"the {measure} ellipsoid of a redundant arm is not convex in the limits")
+        Q = np.linalg.inv(G)
+    return np.einsum("jn,pnk->pjk", Ap, Q) / c_comp
+
+
+def s_form(measure: str, data: PostureData) -> bool:
+    """Whether the paper ellipsoid of ``measure`` is :math:`\\{y : \\|L^{-1}Ky\\| \\le 1\\}` with a constant K."""
+    if measure == "MFE":
+        return data.J.shape[1] == data.J.shape[2] or not np.any(data.gravity)
+    return data.J.shape[1] == data.J.shape[2]

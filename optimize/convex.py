@@ -1,0 +1,501 @@
+r"""Convex back end (cvxpy + Clarabel): the limits free on a budget, the alignment fixed.
+
+Every problem here is a convex program in the half-ranges :math:`r` (and auxiliary variables), solved to global
+optimality with a duality-gap certificate. Building (:func:`build_convex_problem`) is separate from solving
+(:func:`solve_convex_problem`); budgets and Pareto bounds are cvxpy Parameters, and with ``parametric=True`` so is the
+posture data, so one compiled problem is re-solved cheaply.
+
+Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, ties):
+
+* **Polytope inradius** (LP). With unit candidate normals :math:`\hat n_{pi}` and offsets
+  :math:`h_{pi}(r) = e_{pi} + C_{pi} r` (see :mod:`optimize._prepare`), the ball of radius :math:`t_p` about
+  :math:`y = 0` is inside the set at posture :math:`p` iff :math:`t_p \le h_{pi}(r)` for every :math:`i`.
+* **Polytope support** along :math:`d` (LP): :math:`h_p(d) = e_p + C_p r` directly.
+* **MVIE volume** (log-det): the ellipsoid :math:`\{P_p x + c_p : \|x\| \le 1\}` is inside iff
+  :math:`\|P_p \hat n_{pi}\| + \hat n_{pi}\cdot c_p \le h_{pi}(r)`, jointly convex in :math:`(P_p, c_p, r)`;
+  :math:`w_v = \det P_p` and :math:`\log\det P_p` is concave.
+* **Paper ellipsoid w_m** (power cones + LMI). With :math:`K = c^{-1}A^+Q` (eq. 18),
+  :math:`w_m(r) = \lambda_{max}(\sum_j k_j k_j^T / r_j^2)^{-1/2}`. Its superlevel sets
+  :math:`\{r : \sum_j k_j k_j^T / r_j^2 \preceq t^{-2} I\}` are convex and it is positively homogeneous of degree 1,
+  so it is **concave** in :math:`r`; exactly
+
+  .. math::
+      w_m(r) \ge t \iff \exists \sigma \ge 0:\ \sigma_j^{1/3} r_j^{2/3} \ge t\ \ \forall j,\quad
+      \textstyle\sum_j \sigma_j k_j k_j^T \preceq t\, I
+
+  (take :math:`\sigma_j = t^3/r_j^2`). This holds for the MFE of any arm without gravity (square arms also with
+  gravity) and for the DME and IME of square arms.
+
+Aggregates: for each per-posture concave quantity :math:`t_p` the mean and weighted mean (linear), the minimum (one
+epigraph variable) and the geometric mean (:math:`\sum_p \omega_p\log t_p`, exponential cones) are all convex,
+except for the MVIE volume, where only ``geomean`` and ``min`` are (the mean of :math:`\det P_p` is not concave).
+A :class:`~optimize.objectives.CombinedObjective` of supported terms maximises :math:`\sum_i\lambda_i\log f_i`.
+Everything else (free alignment, the paper ellipsoid's ``w_v`` and ``w_r``, polytope volume and ``w_r``, velocity)
+goes to :mod:`optimize.nlp`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from manipulability.arms.base import PostureData
+from manipulability.errors import SolverError, ValueDomainError
+
+from . import _prepare
+from .design_space import DesignSpace
+from .objectives import CombinedObjective, Objective
+
+__all__ = [
+    "ConvexProblem",
+    "ConvexSolution",
+    "convex_support",
+    "build_convex_problem",
+    "solve_convex_problem",
+    "update_postures",
+]
+
+log = logging.getLogger(__name__)
+
+_OK = ("optimal", "optimal_inaccurate")
+
+
+def convex_support(space: DesignSpace, objective, data: PostureData) -> str | None:
+    """``None`` if the convex back end solves this problem, else the reason it does not (one line)."""
+    if not space.limits_free:
+        return "the limits are fixed (no budget): only the alignment is free"
+    if space.alignment_free:
+        return "alignment coefficients are free (bilinear in limits and alignment)"
+    terms = objective.objectives if isinstance(objective, CombinedObjective) else (objective,)
+    for o in terms:
+        why = _term_support(o, data)
+        if why:
+            return why
+    return None
+
+
+def _term_support(o: Objective, data: PostureData) -> str | None:
+    k, n = data.J.shape[1], data.J.shape[2]
+    if o.measure == "velocity":
+        return "the velocity set does not depend on the torque limits"
+    if o.representation == "polytope":
+        if o.index == "w_m" or o.index == "support":
+            if o.index == "support" and o.measure == "MFE" and k != n:
+                return "index 'support' of a redundant arm's MFE is not supported"
+            return None
+        return f"polytope {o.index} is not a convex program in the limits"
+    if o.representation == "mvie":
+        if o.failures:
+            return "MVIE with failures is not supported by the convex back end"
+        if o.posture_aggregate == "mean":
+            return "the mean of MVIE volumes is not concave (use 'geomean' or 'min')"
+        if k > 3:
+            return "MVIE for task dimension > 3 is not supported"
+        return None
+    if o.index != "w_m":
+        return f"the paper ellipsoid's {o.index} is not concave in the limits"
+    if not _prepare.s_form(o.measure, data):
+        return f"the {o.measure} ellipsoid of this arm (redundant, or MFE with gravity) is not concave in the limits"
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class _Term:
+    objective: Objective
+    value: cp.Expression | None  # concave; None when only the log is DCP
+    log_value: cp.Expression  # concave
+    fills: tuple = ()  # (Parameter, callable(data) -> array)
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexProblem:
+    """A built convex design problem.
+
+    Attributes
+    ----------
+    problem : the cvxpy problem (maximisation).
+    half_range : the cvxpy Variable :math:`r` (m,).
+    budget : Parameter holding the budget.
+    epsilon : Parameter of the Pareto bound (``None`` without one); ``epsilon_log`` says whether it bounds the
+        constrained objective's log.
+    space, objective, constraint_objective : what was built.
+    terms : the objective terms (internal), ``constraint_term`` the Pareto one.
+    parametric : whether posture data are Parameters (see :func:`update_postures`).
+    n_postures : number of postures built for.
+    """
+
+    problem: cp.Problem
+    half_range: cp.Variable
+    budget: cp.Parameter
+    epsilon: cp.Parameter | None
+    epsilon_log: bool
+    space: DesignSpace
+    objective: object
+    constraint_objective: Objective | None
+    terms: tuple
+    constraint_term: object
+    parametric: bool
+    n_postures: int
+    build_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class ConvexSolution:
+    """Result of one convex solve.
+
+    Attributes
+    ----------
+    status : cvxpy status ("optimal", ...); ``solver_status`` Clarabel's own.
+    half_range : optimal :math:`r` (m,).
+    value : the objective at the optimum as the solver sees it (for a single objective the aggregate itself; for a
+        combined one :math:`\\sum\\lambda_i\\log f_i`).
+    term_values : each term's aggregate value (f_i).
+    primal_objective, dual_objective : Clarabel's primal and dual objective (its minimisation form).
+    duality_gap : :math:`|p - d|`; ``relative_gap`` divided by :math:`\\max(1, |p|)`.
+    iterations, solve_time, setup_time : from the solver and cvxpy [s].
+    """
+
+    status: str
+    solver_status: str
+    half_range: np.ndarray
+    value: float
+    term_values: tuple[float, ...]
+    primal_objective: float
+    dual_objective: float
+    duality_gap: float
+    relative_gap: float
+    iterations: int
+    solve_time: float
+    setup_time: float = field(default=0.0)
+
+
+def _sum_matrix(N: int, m: int) -> sp.csr_matrix:
+    """(N, N*m) matrix summing each posture's m consecutive entries."""
+    return sp.kron(sp.eye(N, format="csr"), np.ones((1, m)), format="csr")
+
+
+def _maybe_param(arr: np.ndarray, parametric: bool, fills: list, fn, name: str):
+    if not parametric:
+        return arr
+    p = cp.Parameter(arr.shape, name=name, value=arr)
+    fills.append((p, fn))
+    return p
+
+
+class _Builder:
+    def __init__(self, space: DesignSpace, data: PostureData, parametric: bool):
+        self.space = space
+        self.data = data
+        self.parametric = parametric
+        self.N = data.n_postures
+        self.m = space.n_actuators
+        self.r = cp.Variable(self.m, name="half_range", nonneg=True)
+        self.constraints: list = []
+        self.A = space.start.alignment
+        self.rho = space.centre_ratio
+        self._count = 0
+
+    def name(self, base: str) -> str:
+        self._count += 1
+        return f"{base}{self._count}"
+
+    # -- per-posture epigraph variables -------------------------------------------------------------------------
+    def _epigraph(self, o: Objective):
+        """Epigraph variable(s) ``t`` ((N,) or a scalar for "min"), the aggregate value (or None) and its log."""
+        if o.posture_aggregate == "min":
+            t = cp.Variable(name=self.name("t"))
+            return t, t, cp.log(t)
+        w = o.posture_weights(self.N)
+        t = cp.Variable(self.N, name=self.name("t"))
+        if o.posture_aggregate == "mean":
+            val = w @ t
+            return t, val, cp.log(val)
+        return t, None, w @ cp.log(t)
+
+    def _below(self, o: Objective, t, rhs, F: int):
+        """Constraint t_p <= rhs rows, rhs has F rows per posture."""
+        if o.posture_aggregate == "min":
+            return t <= rhs
+        return t[np.repeat(np.arange(self.N), F)] <= rhs
+
+    # -- terms ----------------------------------------------------------------------------------------------------
+    def term(self, o: Objective) -> _Term:
+        if o.representation == "polytope" and o.index == "w_m":
+            return self._polytope_inradius(o)
+        if o.representation == "polytope" and o.index == "support":
+            return self._polytope_support(o)
+        if o.representation == "mvie":
+            return self._mvie(o)
+        return self._ellipsoid_wm(o)
+
+    def _facet_arrays(self, o: Objective, data: PostureData):
+        f = _prepare.facets(data, self.A, self.rho, o.measure, o.payload_mass)
+        if not o.failures:
+            return f.normals, f.e, f.C
+        # worst single failure: stack the facets once per failed actuator, with its column of C zeroed
+        Cs, es, ns = [], [], []
+        for j in range(self.m):
+            Cj = np.array(f.C)
+            Cj[:, :, j] = 0.0
+            Cs.append(Cj), es.append(f.e), ns.append(f.normals)
+        return np.concatenate(ns, axis=1), np.concatenate(es, axis=1), np.concatenate(Cs, axis=1)
+
+    def _polytope_inradius(self, o: Objective) -> _Term:
+        fills: list = []
+        _, e, C = self._facet_arrays(o, self.data)
+        N, F = e.shape
+        C2 = C.reshape(N * F, self.m)
+        e2 = e.reshape(N * F)
+        Cp = _maybe_param(C2, self.parametric, fills,
+                          lambda d: self._facet_arrays(o, d)[2].reshape(N * F, self.m), self.name("C"))
+        ep = _maybe_param(e2, self.parametric, fills,
+                          lambda d: self._facet_arrays(o, d)[1].reshape(N * F), self.name("e"))
+        t, val, logv = self._epigraph(o)
+        self.constraints.append(self._below(o, t, ep + Cp @ self.r, F))
+        return _Term(o, val, logv, tuple(fills))
+
+    def _support_arrays(self, o: Objective, data: PostureData):
+        e, C = _prepare.support_rows(data, self.A, self.rho, o.measure, o.direction, o.payload_mass)
+        if not o.failures:
+            return e[:, None], C[:, None, :]
+        Cs = []
+        for j in range(self.m):
+            Cj = np.array(C)
+            Cj[:, j] = 0.0
+            Cs.append(Cj)
+        return np.repeat(e[:, None], self.m, axis=1), np.stack(Cs, axis=1)
+
+    def _polytope_support(self, o: Objective) -> _Term:
+        fills: list = []
+        e, C = self._support_arrays(o, self.data)
+        N, F = e.shape
+        Cp = _maybe_param(C.reshape(N * F, self.m), self.parametric, fills,
+                          lambda d: self._support_arrays(o, d)[1].reshape(N * F, self.m), self.name("Cs"))
+        ep = _maybe_param(e.reshape(N * F), self.parametric, fills,
+                          lambda d: self._support_arrays(o, d)[0].reshape(N * F), self.name("es"))
+        t, val, logv = self._epigraph(o)
+        self.constraints.append(self._below(o, t, ep + Cp @ self.r, F))
+        return _Term(o, val, logv, tuple(fills))
+
+    def _mvie(self, o: Objective) -> _Term:
+        fills: list = []
+        normals, e, C = self._facet_arrays(o, self.data)
+        N, F, k = normals.shape
+        R = N * F
+        nk = k * (k + 1) // 2
+        tri = {}
+        c = 0
+        for a in range(k):
+            for b in range(a, k):
+                tri[(a, b)] = tri[(b, a)] = c
+                c += 1
+        P = cp.Variable((N, nk), name=self.name("P"))
+        cen = cp.Variable((N, k), name=self.name("c"))
+        pidx = np.repeat(np.arange(N), F)
+        Nn = [_maybe_param(normals[:, :, b].reshape(R), self.parametric, fills,
+                           lambda d, b=b: self._facet_arrays(o, d)[0][:, :, b].reshape(R), self.name("n"))
+              for b in range(k)]
+        Cp = _maybe_param(C.reshape(R, self.m), self.parametric, fills,
+                          lambda d: self._facet_arrays(o, d)[2].reshape(R, self.m), self.name("C"))
+        ep = _maybe_param(e.reshape(R), self.parametric, fills,
+                          lambda d: self._facet_arrays(o, d)[1].reshape(R), self.name("e"))
+        rows = []
+        for a in range(k):
+            rows.append(sum(cp.multiply(Nn[b], P[pidx, tri[(a, b)]]) for b in range(k)))
+        ndotc = sum(cp.multiply(Nn[b], cen[pidx, b]) for b in range(k))
+        self.constraints.append(cp.SOC(ep + Cp @ self.r - ndotc, cp.vstack(rows), axis=0))
+        if k == 2:
+            u = cp.Variable(N, name=self.name("u"), nonneg=True)
+            p11, p12, p22 = P[:, tri[(0, 0)]], P[:, tri[(0, 1)]], P[:, tri[(1, 1)]]
+            self.constraints.append(cp.SOC(p11 + p22, cp.vstack([2 * p12, 2 * u, p11 - p22]), axis=0))
+            logdet = 2 * cp.log(u)
+        else:
+            mats = []
+            for p in range(N):
+                mats.append(cp.log_det(cp.bmat([[P[p, tri[(a, b)]] for b in range(k)] for a in range(k)])))
+            logdet = cp.hstack(mats)
+        if o.posture_aggregate == "min":
+            t = cp.Variable(name=self.name("tl"))
+            self.constraints.append(t <= logdet)
+            return _Term(o, None, t, tuple(fills))
+        w = o.posture_weights(N)
+        return _Term(o, None, w @ logdet, tuple(fills))
+
+    def _ellipsoid_wm(self, o: Objective) -> _Term:
+        fills: list = []
+        data, N, m = self.data, self.N, self.m
+
+        def coeffs(d):
+            K = _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
+            k = K.shape[2]
+            return {(a, b): (K[:, :, a] * K[:, :, b]).reshape(-1) for a in range(k) for b in range(a, k)}
+
+        co = coeffs(data)
+        k = int(round((np.sqrt(8 * len(co) + 1) - 1) / 2))
+        Cab = {}
+        for key, arr in co.items():
+            Cab[key] = _maybe_param(arr, self.parametric, fills, lambda d, key=key: coeffs(d)[key],
+                                    self.name("K"))
+        sig = cp.Variable(N * m, name=self.name("sigma"), nonneg=True)
+        S = _sum_matrix(N, m)
+        ent = {key: S @ cp.multiply(Cab[key], sig) for key in Cab}  # (N,) entries of sum_j sigma_j k_j k_j^T
+        t, val, logv = self._epigraph(o)
+        jidx = np.tile(np.arange(m), N)
+        if o.posture_aggregate == "min":
+            tN = cp.multiply(np.ones(N), t)
+            tz = cp.multiply(np.ones(N * m), t)
+        else:
+            tN = t
+            tz = t[np.repeat(np.arange(N), m)]
+        self.constraints.append(cp.constraints.PowCone3D(sig, self.r[jidx], tz, 1.0 / 3.0))
+        if k == 1:
+            self.constraints.append(ent[(0, 0)] <= tN)
+        elif k == 2:
+            a, b, c = ent[(0, 0)], ent[(0, 1)], ent[(1, 1)]
+            self.constraints.append(cp.SOC(2 * tN - a - c, cp.vstack([2 * b, c - a]), axis=0))
+        else:
+            for p in range(N):
+                Mp = cp.bmat([[(tN[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
+                              for a in range(k)])
+                self.constraints.append(Mp >> 0)
+        return _Term(o, val, logv, tuple(fills))
+
+    def design_constraints(self, budget: cp.Parameter):
+        sp_ = self.space
+        cons = [sp_.budget_weights @ self.r == budget]
+        lo, hi = sp_.lower, sp_.upper
+        if np.any(lo > 0):
+            cons.append(self.r >= lo)
+        fin = np.isfinite(hi)
+        if np.any(fin):
+            cons.append(self.r[np.flatnonzero(fin)] <= hi[fin])
+        for g in sp_.ties:
+            for j in g[1:]:
+                cons.append(self.r[j] == self.r[g[0]])
+        return cons
+
+
+def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
+                         parametric: bool = False) -> ConvexProblem:
+    r"""Build the convex program maximising ``objective`` over the limits of ``space`` at the postures of ``data``.
+
+    .. math::
+        \max_{r}\ f(r)\quad \text{s.t.}\quad \textstyle\sum_j w_j r_j = b,\ r^{lo} \le r \le r^{hi},\ \text{ties},
+        \ [\,g(r) \ge \varepsilon\,]
+
+    Parameters
+    ----------
+    space : design space with free limits and a fixed alignment.
+    objective : :class:`~optimize.objectives.Objective` or :class:`~optimize.objectives.CombinedObjective` (see the
+        module docstring for what is convex).
+    data : posture data (singular postures already removed).
+    constraint_objective : optional objective :math:`g` held above the Parameter ``epsilon`` (epsilon-constraint
+        Pareto fronts).
+    parametric : make the posture data cvxpy Parameters (slower first compile, cheap :func:`update_postures`).
+
+    Raises
+    ------
+    ValueDomainError
+        If the problem is not one this back end solves (the message says why).
+    """
+    t0 = time.perf_counter()
+    why = convex_support(space, objective, data)
+    if why is None and constraint_objective is not None:
+        why = convex_support(space, constraint_objective, data)
+    if why:
+        raise ValueDomainError(f"not a convex problem for this back end: {why}")
+    b = _Builder(space, data, parametric)
+    terms = tuple(b.term(o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
+                                       else (objective,)))
+    if isinstance(objective, CombinedObjective):
+        goal = sum(lam * t.log_value for lam, t in zip(objective.lambdas, terms))
+    else:
+        goal = terms[0].value if terms[0].value is not None else terms[0].log_value
+    budget = cp.Parameter(nonneg=True, name="budget", value=space.budget)
+    eps, eps_log, cterm, extra = None, False, None, []
+    if constraint_objective is not None:
+        cterm = b.term(constraint_objective)
+        eps = cp.Parameter(name="epsilon", value=0.0)
+        if cterm.value is not None:
+            extra.append(cterm.value >= eps)
+        else:
+            eps_log = True
+            extra.append(cterm.log_value >= eps)
+    cons = b.constraints + b.design_constraints(budget) + extra
+    prob = cp.Problem(cp.Maximize(goal), cons)
+    if not prob.is_dcp(dpp=parametric):
+        raise ValueDomainError("internal error: the built problem is not DCP")
+    return ConvexProblem(prob, b.r, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
+                         parametric, data.n_postures, time.perf_counter() - t0)
+
+
+def update_postures(problem: ConvexProblem, data: PostureData) -> None:
+    """Refill a ``parametric=True`` problem with other postures (same number of postures)."""
+    if not problem.parametric:
+        raise ValueDomainError("update_postures needs a problem built with parametric=True")
+    if data.n_postures != problem.n_postures:
+        raise ValueDomainError(f"the problem was built for {problem.n_postures} postures, got {data.n_postures}")
+    terms = list(problem.terms) + ([problem.constraint_term] if problem.constraint_term is not None else [])
+    for t in terms:
+        for p, fn in t.fills:
+            p.value = fn(data)
+
+
+def _term_value(t: _Term) -> float:
+    if t.value is not None and t.value.value is not None:
+        return float(t.value.value)
+    return float(np.exp(t.log_value.value))
+
+
+def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None, epsilon: float | None = None,
+                         tol: float = 1e-9, max_iter: int = 200) -> ConvexSolution:
+    """Solve a built problem with Clarabel (optionally at another ``budget`` or Pareto bound ``epsilon``).
+
+    ``epsilon`` is the bound on the constrained objective's value (its log is taken when the problem bounds the log).
+
+    Raises
+    ------
+    SolverError
+        With Clarabel's status when it does not reach an optimal solution.
+    """
+    if budget is not None:
+        problem.budget.value = float(budget)
+    if epsilon is not None:
+        if problem.epsilon is None:
+            raise ValueDomainError("this problem has no Pareto bound: build it with constraint_objective")
+        if problem.epsilon_log:
+            if epsilon <= 0:
+                raise ValueDomainError(f"epsilon must be positive for a log-bounded objective, got {epsilon}")
+            problem.epsilon.value = float(np.log(epsilon))
+        else:
+            problem.epsilon.value = float(epsilon)
+    opts = dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=max_iter)
+    prob = problem.problem
+    t0 = time.perf_counter()
+    try:
+        data, chain, inv = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
+        t1 = time.perf_counter()
+        raw = chain.solve_via_data(prob, data, False, False, opts)
+        prob.unpack_results(raw, chain, inv)
+    except cp.error.SolverError as e:
+        raise SolverError(f"Clarabel failed: {e}", status="SolverError", solver="CLARABEL") from e
+    t2 = time.perf_counter()
+    status = prob.status
+    sstat = str(getattr(raw, "status", status))
+    if status not in _OK or problem.half_range.value is None:
+        raise SolverError(f"Clarabel did not solve the design problem: status {sstat} ({status})", status=sstat,
+                          solver="CLARABEL")
+    if status != "optimal":
+        log.warning("Clarabel returned %s (%s)", status, sstat)
+    p, d = float(raw.obj_val), float(raw.obj_val_dual)
+    gap = abs(p - d)
+    r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0)
+    tv = tuple(_term_value(t) for t in problem.terms)
+    value = float(prob.value) if isinstance(problem.objective, CombinedObjective) else tv[0]
+    return ConvexSolution(status, sstat, r, value, tv, p, d,
+                          gap, gap / max(1.0, abs(p)), int(raw.iterations), float(raw.solve_time), t1 - t0)

@@ -1,0 +1,366 @@
+r"""What the optimiser may change: actuator limits under a total-output budget, and alignment coefficients.
+
+The paper compares designs "with equal total actuator output" (section 3.1): the conventional arm
+``L = diag(1, 1)`` against the bi-articular cases ``diag(2/3, 2/3, 2/3)`` and ``diag(1/2, 1/2, 1)``, all summing to 2.
+A :class:`DesignSpace` turns that comparison into a feasible set. Its design variables are
+
+* the actuators' half-ranges :math:`r \in \mathbb{R}^m` (the paper's :math:`L_{act}` diagonal, eq. 12), held on the
+  budget :math:`\sum_j w_j r_j = b` and inside per-actuator bounds, optionally tied in groups of equal limits;
+* chosen entries of the alignment matrix :math:`A_{lign}` (eq. 11), inside bounds, optionally with the Euclidean norm of
+  their column held (so the optimiser chooses the ratio of moment arms, not their scale).
+
+Asymmetric limits (e.g. pull-only muscles, ``0 <= u_j <= 2 r_j``) keep their shape: each actuator's box centre is a
+fixed multiple of its half-range, :math:`u_{c,j} = \rho_j r_j` with :math:`\rho_j` taken from the start design.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from scipy.stats import qmc
+
+from manipulability.actuation import Actuation
+from manipulability.errors import ShapeError, ValueDomainError
+
+__all__ = ["DesignSpace", "AlignmentEntry"]
+
+
+@dataclass(frozen=True)
+class AlignmentEntry:
+    """One free coefficient of the alignment matrix: row ``joint``, column ``actuator``, kept in ``[low, high]``."""
+
+    joint: int
+    actuator: int
+    low: float
+    high: float
+
+
+def _actuator_index(start: Actuation, key, what: str) -> int:
+    if isinstance(key, str):
+        if key not in start.names:
+            raise ValueDomainError(f"unknown actuator {key!r} in {what}; actuators are {list(start.names)}")
+        return start.names.index(key)
+    if isinstance(key, (bool, np.bool_)) or not isinstance(key, (int, np.integer)):
+        raise ValueDomainError(f"{what} names actuators by name or column index, got {key!r}; "
+                               f"actuators are {list(start.names)}")
+    j = int(key)
+    if not 0 <= j < start.n_actuators:
+        raise ValueDomainError(f"actuator index {j} in {what} is out of range 0..{start.n_actuators - 1}; "
+                               f"actuators are {list(start.names)}")
+    return j
+
+
+def _as_vector(value, m: int, name: str, default: float) -> np.ndarray:
+    if value is None:
+        return np.full(m, default)
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(m, float(arr))
+    if arr.shape != (m,):
+        raise ShapeError(f"{name} must be a number or have {m} entries (one per actuator), got shape {arr.shape}")
+    if np.any(np.isnan(arr)):
+        raise ValueDomainError(f"{name} must not contain NaN")
+    return arr
+
+
+class DesignSpace:
+    r"""The feasible designs: limits on a total-output budget and/or free alignment coefficients.
+
+    .. math::
+        \mathcal{D} = \{(r, A) :\ \textstyle\sum_j w_j r_j = b,\ \ r^{lo} \le r \le r^{hi},\ \ r_i = r_j\
+        (i, j \text{ tied}),\ \ a^{lo}_{ij} \le A_{ij} \le a^{hi}_{ij}\ ((i,j) \text{ free}),\ \
+        \|A_{:,j}\| = \|A^{start}_{:,j}\|\ (j \text{ with fixed norm})\}
+
+    with every other entry of :math:`A` (in particular its structural zeros) held at the start's value. The budget is
+    the paper's "equal total actuator output" (section 3.1), the sum of the half-ranges (``Actuation.total_output``).
+
+    Parameters
+    ----------
+    start : the design to start from and to compare against: alignment, limits, names, speed limits.
+    budget : total output :math:`b` of the (weighted) half-ranges; the limits are free on this budget. ``None`` keeps
+        the limits at the start's values.
+    budget_weights : optional positive (m,) weights :math:`w` (actuators of different cost); default all ones.
+    limit_bounds : per-actuator bounds on the half-ranges: ``(lower, upper)`` (numbers or (m,) arrays; ``upper`` may be
+        ``inf``) or a mapping ``{actuator: (lower, upper)}`` by name or index (others default to ``(0, inf)``). A lower
+        bound of 0 lets an actuator vanish. Needs a budget.
+    free_alignment : mapping ``{(joint, actuator): (low, high)}`` of alignment coefficients the optimiser may choose
+        (joint by row index, actuator by name or column index).
+    fixed_column_norms : actuators whose alignment column keeps the start's Euclidean norm; each needs a free entry.
+    ties : groups of actuators held at equal half-ranges (symmetric designs). Needs a budget.
+
+    Raises
+    ------
+    ValueDomainError
+        For an infeasible budget, bounds that exclude the start, unknown actuators, or nothing to optimise.
+    """
+
+    def __init__(self, start: Actuation, *, budget: float | None = None, budget_weights=None, limit_bounds=None,
+                 free_alignment: Mapping | None = None, fixed_column_norms=None, ties=None):
+        if not isinstance(start, Actuation):
+            raise ValueDomainError(f"start must be an Actuation, got {type(start).__name__}")
+        self.start = start
+        m = start.n_actuators
+        r0 = start.half_range
+        # -- limits -------------------------------------------------------------------------------------------------
+        if budget is None:
+            if limit_bounds is not None:
+                raise ValueDomainError("limit_bounds need a budget: budget=None keeps the limits at the start's values")
+            if ties is not None:
+                raise ValueDomainError("ties need a budget: budget=None keeps the limits at the start's values")
+            if budget_weights is not None:
+                raise ValueDomainError("budget_weights need a budget (budget=None keeps the limits fixed)")
+            self.budget = None
+        else:
+            b = float(budget)
+            if not np.isfinite(b) or b <= 0:
+                raise ValueDomainError(f"budget must be a positive finite total output, got {budget}")
+            self.budget = b
+        w = _as_vector(budget_weights, m, "budget_weights", 1.0)
+        if np.any(~np.isfinite(w)) or np.any(w <= 0):
+            i = int(np.argmax(~np.isfinite(w) | (w <= 0)))
+            raise ValueDomainError(f"budget_weights must be positive and finite, got {w[i]} for actuator "
+                                   f"{start.names[i]!r}")
+        self.budget_weights = w
+        lo, hi = np.zeros(m), np.full(m, np.inf)
+        if isinstance(limit_bounds, Mapping):
+            for key, pair in limit_bounds.items():
+                j = _actuator_index(start, key, "limit_bounds")
+                lo[j], hi[j] = self._pair(pair, f"limit_bounds[{start.names[j]!r}]")
+        elif limit_bounds is not None:
+            if not isinstance(limit_bounds, (tuple, list)) or len(limit_bounds) != 2:
+                raise ShapeError("limit_bounds must be (lower, upper) or a mapping {actuator: (lower, upper)}, "
+                                 f"got {limit_bounds!r}")
+            lo = _as_vector(limit_bounds[0], m, "lower limit bounds", 0.0)
+            hi = _as_vector(limit_bounds[1], m, "upper limit bounds", np.inf)
+        if np.any(lo < 0) or np.any(~np.isfinite(lo)):
+            i = int(np.argmax((lo < 0) | ~np.isfinite(lo)))
+            raise ValueDomainError(f"lower limit bound of actuator {start.names[i]!r} must be finite and >= 0, "
+                                   f"got {lo[i]}")
+        if np.any(hi < lo):
+            i = int(np.argmax(hi < lo))
+            raise ValueDomainError(f"limit bounds of actuator {start.names[i]!r} are crossed: lower {lo[i]} > "
+                                   f"upper {hi[i]}")
+        if self.budget is not None:
+            bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                raise ValueDomainError(
+                    f"limit bounds exclude the start: actuator {start.names[i]!r} has half-range {r0[i]:.6g}, "
+                    f"bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
+        self.lower, self.upper = lo, hi
+        # ties -> groups covering every actuator
+        groups: list[tuple[int, ...]] = []
+        seen: set[int] = set()
+        for g in (ties or ()):
+            if isinstance(g, (str, int, np.integer)):
+                raise ShapeError(f"ties must be groups (lists) of actuators, got {g!r}")
+            idx = tuple(_actuator_index(start, k, "ties") for k in g)
+            if len(idx) < 2:
+                raise ValueDomainError(f"a tie needs at least two actuators, got {list(g)}")
+            if len(set(idx)) != len(idx) or seen & set(idx):
+                dup = sorted((seen & set(idx)) | {i for i in idx if idx.count(i) > 1})
+                raise ValueDomainError(f"actuator {start.names[dup[0]]!r} appears in more than one tie")
+            seen |= set(idx)
+            groups.append(idx)
+        self.ties = tuple(groups)
+        all_groups = list(groups) + [(j,) for j in range(m) if j not in seen]
+        all_groups.sort(key=min)
+        self.groups = tuple(all_groups)
+        self._group_of = np.empty(m, dtype=int)
+        for gi, g in enumerate(self.groups):
+            self._group_of[list(g)] = gi
+        if self.budget is not None:
+            glo = np.array([lo[list(g)].max() for g in self.groups])
+            ghi = np.array([hi[list(g)].min() for g in self.groups])
+            gw = np.array([w[list(g)].sum() for g in self.groups])
+            for gi, g in enumerate(self.groups):
+                if glo[gi] > ghi[gi]:
+                    nm = [start.names[j] for j in g]
+                    raise ValueDomainError(f"tied actuators {nm} have no common half-range: bounds "
+                                           f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
+            lo_total, hi_total = float(gw @ glo), float(gw @ np.where(np.isfinite(ghi), ghi, np.inf))
+            if lo_total > self.budget * (1 + 1e-12):
+                raise ValueDomainError(f"budget {self.budget:.6g} is infeasible: the lower limit bounds already "
+                                       f"sum to {lo_total:.6g} (weighted)")
+            if hi_total < self.budget * (1 - 1e-12):
+                raise ValueDomainError(f"budget {self.budget:.6g} is infeasible: the upper limit bounds sum to "
+                                       f"only {hi_total:.6g} (weighted)")
+            self._glo, self._ghi, self._gw = glo, ghi, gw
+        # -- alignment ----------------------------------------------------------------------------------------------
+        entries: list[AlignmentEntry] = []
+        n = start.n_joints
+        for key, pair in (free_alignment or {}).items():
+            if not isinstance(key, tuple) or len(key) != 2:
+                raise ShapeError(f"free_alignment keys must be (joint, actuator) pairs, got {key!r}")
+            ji, ak = key
+            if isinstance(ji, (bool, np.bool_)) or not isinstance(ji, (int, np.integer)) or not 0 <= int(ji) < n:
+                raise ValueDomainError(f"joint {ji!r} in free_alignment must be a row index 0..{n - 1}")
+            j = _actuator_index(start, ak, "free_alignment")
+            low, high = self._pair(pair, f"free_alignment[({int(ji)}, {start.names[j]!r})]")
+            if not (np.isfinite(low) and np.isfinite(high)):
+                raise ValueDomainError(f"free_alignment[({int(ji)}, {start.names[j]!r})] needs finite bounds, "
+                                       f"got ({low}, {high})")
+            a0 = start.alignment[int(ji), j]
+            if not low - 1e-12 <= a0 <= high + 1e-12:
+                raise ValueDomainError(
+                    f"alignment bounds exclude the start: entry (joint {int(ji)}, actuator {start.names[j]!r}) is "
+                    f"{a0:.6g}, bounds are [{low:.6g}, {high:.6g}]")
+            if any(e.joint == int(ji) and e.actuator == j for e in entries):
+                raise ValueDomainError(f"alignment entry (joint {int(ji)}, actuator {start.names[j]!r}) is listed twice")
+            entries.append(AlignmentEntry(int(ji), j, low, high))
+        self.free_alignment = tuple(entries)
+        norms = []
+        for key in (fixed_column_norms or ()):
+            j = _actuator_index(start, key, "fixed_column_norms")
+            if not any(e.actuator == j for e in entries):
+                raise ValueDomainError(f"fixed_column_norms names actuator {start.names[j]!r}, whose alignment column "
+                                       "has no free entry (add it to free_alignment)")
+            if np.linalg.norm(start.alignment[:, j]) == 0:
+                raise ValueDomainError(f"actuator {start.names[j]!r} has a zero alignment column: its norm cannot be "
+                                       "held")
+            if j not in norms:
+                norms.append(j)
+        self.fixed_column_norms = tuple(norms)
+        self.column_norms = np.array([np.linalg.norm(start.alignment[:, j]) for j in norms])
+        if self.budget is None and not entries:
+            raise ValueDomainError("the design space has nothing to optimise: give a budget (free limits) and/or "
+                                   "free_alignment entries")
+        c = start.centre
+        self.centre_ratio = np.where(r0 > 0, c / np.where(r0 > 0, r0, 1.0), 0.0)
+
+    @staticmethod
+    def _pair(pair, name: str) -> tuple[float, float]:
+        try:
+            lo, hi = (float(v) for v in pair)
+        except (TypeError, ValueError):
+            raise ShapeError(f"{name} must be a (low, high) pair of numbers, got {pair!r}") from None
+        if np.isnan(lo) or np.isnan(hi):
+            raise ValueDomainError(f"{name} must not be NaN, got ({lo}, {hi})")
+        if lo > hi:
+            raise ValueDomainError(f"{name} is crossed: low {lo} > high {hi}")
+        return lo, hi
+
+    # -- sizes and flags ----------------------------------------------------------------------------------------------
+    @property
+    def n_actuators(self) -> int:
+        return self.start.n_actuators
+
+    @property
+    def n_joints(self) -> int:
+        return self.start.n_joints
+
+    @property
+    def limits_free(self) -> bool:
+        return self.budget is not None
+
+    @property
+    def alignment_free(self) -> bool:
+        return bool(self.free_alignment)
+
+    @property
+    def total(self) -> float:
+        """The budget, or the start's total output when the limits are fixed."""
+        return self.budget if self.budget is not None else self.start.total_output
+
+    # -- building designs ---------------------------------------------------------------------------------------------
+    def alignment_from(self, values=None) -> np.ndarray:
+        """The alignment matrix with the free entries set to ``values`` (start values if ``None``)."""
+        A = np.array(self.start.alignment, dtype=float)
+        if values is not None:
+            vals = np.asarray(values, dtype=float).reshape(-1)
+            if vals.size != len(self.free_alignment):
+                raise ShapeError(f"expected {len(self.free_alignment)} free alignment values, got {vals.size}")
+            for e, v in zip(self.free_alignment, vals):
+                A[e.joint, e.actuator] = v
+        return A
+
+    def alignment_values(self, alignment=None) -> np.ndarray:
+        """The free entries of an alignment matrix (the start's by default), (n_free,)."""
+        A = self.start.alignment if alignment is None else np.asarray(alignment)
+        return np.array([A[e.joint, e.actuator] for e in self.free_alignment], dtype=float)
+
+    def actuation(self, half_range=None, alignment_values=None) -> Actuation:
+        """The :class:`Actuation` of a design: half-ranges (m,) and free alignment values (n_free,)."""
+        r = self.start.half_range if half_range is None else np.asarray(half_range, dtype=float)
+        if r.shape != (self.n_actuators,):
+            raise ShapeError(f"half_range must have {self.n_actuators} entries, got shape {r.shape}")
+        r = np.maximum(r, 0.0)
+        r = np.where(r < 1e-14 * max(1.0, float(np.max(r))), 0.0, r)
+        A = self.alignment_from(alignment_values)
+        if self.start.symmetric:
+            limits = r
+        else:
+            c = self.centre_ratio * r
+            limits = (c - r, c + r)
+        return Actuation(A, limits, names=self.start.names, speed_limits=self.start.speed_limits,
+                         allow_zero=bool(np.any(r == 0)))
+
+    def conventional(self) -> Actuation:
+        """The conventional arm (one actuator per joint, ``A = I``) with the same total output, split equally."""
+        n = self.n_joints
+        return Actuation.conventional(np.full(n, self.total / n))
+
+    # -- feasibility helpers ------------------------------------------------------------------------------------------
+    def project_limits(self, r) -> np.ndarray:
+        """Euclidean projection (in tie-group variables) of half-ranges onto the budget, bounds and ties."""
+        r = np.asarray(r, dtype=float)
+        if self.budget is None:
+            return self.start.half_range.copy()
+        y = np.array([r[list(g)].mean() for g in self.groups])
+        lo, hi, w = self._glo, self._ghi, self._gw
+
+        def total(lam):
+            return float(w @ np.clip(y - lam * w, lo, hi))
+
+        a, b = -1.0, 1.0
+        for _ in range(200):
+            if total(a) >= self.budget:
+                break
+            a *= 2.0
+        for _ in range(200):
+            if total(b) <= self.budget:
+                break
+            b *= 2.0
+        for _ in range(200):
+            mid = 0.5 * (a + b)
+            if total(mid) > self.budget:
+                a = mid
+            else:
+                b = mid
+        yy = np.clip(y - 0.5 * (a + b) * w, lo, hi)
+        return yy[self._group_of]
+
+    def starting_designs(self, n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``n`` spread-out feasible starting designs ``(half_range, alignment_values)``; the first is the start.
+
+        Half-ranges come from a Latin hypercube mapped to the budget simplex (exponential spacings, then projected
+        onto the bounds); free alignment values from the same hypercube scaled to their bounds.
+        """
+        if n < 1:
+            raise ValueDomainError(f"starts must be >= 1, got {n}")
+        out = [(self.project_limits(self.start.half_range), self.alignment_values())]
+        if n == 1:
+            return out
+        k_lim = len(self.groups) if self.budget is not None else 0
+        k_al = len(self.free_alignment)
+        sampler = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed)
+        U = sampler.random(n - 1)
+        for u in U:
+            if k_lim:
+                e = -np.log(np.clip(u[:k_lim], 1e-12, 1.0))
+                s = e / e.sum()
+                y = self.budget * s / self._gw
+                r = self.project_limits(y[self._group_of])
+            else:
+                r = self.start.half_range.copy()
+            a = np.array([e.low + ui * (e.high - e.low) for e, ui in zip(self.free_alignment, u[k_lim:])])
+            out.append((r, a))
+        return out
+
+    def __repr__(self) -> str:
+        free = ", ".join(f"({e.joint}, {self.start.names[e.actuator]!r}): ({e.low}, {e.high})"
+                         for e in self.free_alignment)
+        return (f"DesignSpace(start={self.start!r}, budget={self.budget}, ties={self.ties}, "
+                f"free_alignment={{{free}}}, fixed_column_norms={self.fixed_column_norms})")

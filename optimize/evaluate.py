@@ -1,0 +1,266 @@
+r"""Evaluate a design: every index of every capability set, posture by posture, from the analysis library.
+
+This is the ground truth the optimiser's answers are checked against: it never uses the optimiser's formulations.
+
+* ``"ellipsoid"``: :func:`manipulability.ellipsoids.ellipsoids_from_data` (eqs. 15-21 with the given ``c_comp``).
+* ``"polytope"``: the exact capability set of :func:`manipulability.polytopes.polytopes_from_data`,
+
+  .. math::
+      w_v = \mathrm{vol}(P)/\mathrm{vol}(\mathbb{B}^k),\qquad w_m = r_{in},\qquad w_r = r_{in}/r_{out},
+
+  with the in- and circumradius about the operating point (``F = 0`` for the MFE, the drift for the DME and IME,
+  zero velocity); ``support`` is :math:`\max_{y \in P} d\cdot y`. With ``failures`` the worst single failure of
+  :func:`manipulability.faults.single_failures`.
+* ``"mvie"``: :func:`manipulability.inscribed.max_volume_inscribed_ellipsoid` of that polytope, its ``w_v``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+from manipulability.actuation import Actuation
+from manipulability.arms.base import Arm, PostureData
+from manipulability.ellipsoids import ellipsoids_from_data, output_maps
+from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
+from manipulability.faults import single_failures
+from manipulability.inscribed import max_volume_inscribed_ellipsoid
+from manipulability.polytopes import polytopes_from_data, unit_ball_volume
+
+from .objectives import AGGREGATES, Objective, aggregate_values
+
+__all__ = [
+    "SINGULAR_CONDITION",
+    "DesignEvaluation",
+    "evaluate_design",
+    "posture_values",
+    "objective_value",
+    "singular_postures",
+    "check_singular",
+    "unit_ball_volume",
+]
+
+log = logging.getLogger(__name__)
+
+#: Postures whose Jacobian has a condition number above this are singular for the optimiser.
+SINGULAR_CONDITION = 1e8
+
+
+def jacobian_condition(data: PostureData) -> np.ndarray:
+    """Condition number of each posture's Jacobian (N,), inf where it loses rank."""
+    s = np.linalg.svd(data.J, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+
+
+def singular_postures(data: PostureData, threshold: float = SINGULAR_CONDITION) -> np.ndarray:
+    """Indices of postures whose Jacobian condition number exceeds ``threshold``."""
+    return np.flatnonzero(~(jacobian_condition(data) <= threshold))
+
+
+def check_singular(data: PostureData, singular: str = "raise", threshold: float = SINGULAR_CONDITION):
+    """Return ``(data_kept, kept_index, skipped_index)``; raise :class:`SingularPostureError` if ``singular='raise'``."""
+    if singular not in ("raise", "skip"):
+        raise ValueDomainError(f"singular must be 'raise' or 'skip', got {singular!r}")
+    bad = singular_postures(data, threshold)
+    keep = np.setdiff1d(np.arange(data.n_postures), bad)
+    if bad.size and singular == "raise":
+        qs = "; ".join(f"#{i} q={np.round(data.q[i], 6).tolist()}" for i in bad[:5])
+        more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+        raise SingularPostureError(
+            f"{bad.size} singular posture(s) (Jacobian condition number > {threshold:g}): {qs}{more}; "
+            "remove them or pass singular='skip'")
+    if keep.size == 0:
+        raise SingularPostureError(f"every posture is singular (Jacobian condition number > {threshold:g})")
+    return (data.subset(keep) if bad.size else data), keep, bad
+
+
+# -- helpers ------------------------------------------------------------------------------------------------------
+
+def generalized_cross(V: np.ndarray) -> np.ndarray:
+    r"""Vector orthogonal to the rows of ``V`` (..., d-1, d): cofactors, :math:`n_i = (-1)^{i} \det V_{\hat i}`.
+
+    For d = 2 it is the perpendicular ``(-v_y, v_x)`` of the single row, for d = 3 the cross product.
+    """
+    V = np.asarray(V, dtype=float)
+    d = V.shape[-1]
+    if V.shape[-2] != d - 1:
+        raise ShapeError(f"generalized_cross needs (d-1, d) rows, got {V.shape[-2:]}")
+    if d == 2:
+        return np.stack([-V[..., 0, 1], V[..., 0, 0]], axis=-1)
+    if d == 3:
+        return np.cross(V[..., 0, :], V[..., 1, :])
+    out = []
+    for i in range(d):
+        minor = np.delete(V, i, axis=-1)
+        out.append((-1.0) ** i * np.linalg.det(minor))
+    return np.stack(out, axis=-1)
+
+
+def _sign_patterns(m: int) -> np.ndarray:
+    return np.array(list(itertools.product((-1.0, 1.0), repeat=m)))
+
+
+def image_maps(data: PostureData, measure: str, payload_mass=None) -> tuple[np.ndarray, np.ndarray]:
+    r"""Affine maps :math:`y = G\tau + b` from joint torque to output for square MFE, DME and IME, (N,k,n), (N,k)."""
+    if measure == "MFE":
+        J = data.J
+        if J.shape[1] != J.shape[2]:
+            raise ValueDomainError("the MFE of a redundant arm is a preimage, not an image of joint torques")
+        JinvT = np.linalg.inv(np.swapaxes(J, 1, 2))
+        return JinvT, -np.einsum("nkj,nj->nk", JinvT, data.gravity)
+    _, G, b = output_maps(data, None, measure, payload_mass)
+    return G, b
+
+
+def _corner_images(G, b, A, centre, r) -> np.ndarray:
+    """Images of all box corners, (N, 2^m, k)."""
+    S = _sign_patterns(A.shape[1])
+    U = centre[None, :] + S * r[None, :]  # (2^m, m)
+    tau = U @ A.T  # (2^m, n)
+    return np.einsum("nkj,cj->nck", G, tau) + b[:, None, :]
+
+
+def _arrays(actuation: Actuation):
+    return actuation.alignment, actuation.centre, actuation.half_range
+
+
+def _failed_arrays(actuation: Actuation, j: int):
+    A, c, r = _arrays(actuation)
+    c, r = c.copy(), r.copy()
+    c[j] = r[j] = 0.0
+    return A, c, r
+
+
+def _support(data: PostureData, arrays, measure: str, payload_mass, direction) -> np.ndarray:
+    """Support along ``direction`` from the images of all box corners (exact for zonotopes), (N,)."""
+    A, centre, r = arrays
+    if measure == "MFE" and data.J.shape[1] != data.J.shape[2]:
+        raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
+    G, b = image_maps(data, measure, payload_mass)
+    Y = _corner_images(G, b, A, centre, r)
+    return np.max(Y @ np.asarray(direction, dtype=float), axis=1)
+
+
+def posture_values(objective: Objective, arm: Arm, data: PostureData, actuation: Actuation) -> np.ndarray:
+    """The objective's index at each posture (N,), before aggregation (worst failure if ``objective.failures``)."""
+    if actuation.n_joints != data.J.shape[2]:
+        raise ShapeError(f"alignment must have {data.J.shape[2]} rows (one per joint), got {actuation.n_joints}")
+    o = objective
+    if o.representation == "ellipsoid":
+        res = ellipsoids_from_data(data, actuation, o.measure, c_comp=o.c_comp, payload_mass=o.payload_mass)
+        return np.asarray(getattr(res, o.index), dtype=float)
+    if o.measure == "velocity" and actuation.speed_limits is None:
+        raise ValueDomainError("measure 'velocity' needs Actuation.speed_limits")
+    if o.index == "support":
+        arrays = [_arrays(actuation)] if not o.failures else [
+            _failed_arrays(actuation, j) for j in range(actuation.n_actuators)]
+        return np.min(np.vstack([_support(data, a, o.measure, o.payload_mass, o.direction) for a in arrays]), axis=0)
+    if o.failures:
+        if o.representation == "mvie":
+            raise ValueDomainError("representation 'mvie' with failures is not supported")
+        ft = single_failures(arm, actuation, data.q, measure=o.measure, payload_mass=o.payload_mass,
+                             qdot=None if o.measure == "MFE" else data.qdot)
+        return np.asarray(getattr(ft.worst, o.index), dtype=float)
+    batch = polytopes_from_data(data, actuation, o.measure, payload_mass=o.payload_mass)
+    if o.representation == "mvie":
+        return np.asarray(max_volume_inscribed_ellipsoid(batch).w_v, dtype=float)
+    return np.asarray(getattr(batch.indices(), o.index), dtype=float)
+
+
+def objective_value(objective, arm: Arm, data: PostureData, actuation: Actuation, reference=None) -> float:
+    """The objective's value for a design (an :class:`Objective`, or a combined one against ``reference``)."""
+    if isinstance(objective, Objective):
+        return objective.aggregate_values(posture_values(objective, arm, data, actuation))
+    from .objectives import CombinedObjective
+
+    if not isinstance(objective, CombinedObjective):
+        raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
+    if reference is None:
+        raise ValueDomainError("a combined objective needs a reference design")
+    total = 0.0
+    for (o, lam), ref in zip(objective.terms, reference):
+        v = objective_value(o, arm, data, actuation)
+        total += lam * (np.log(v / ref) if v > 0 and ref > 0 else -np.inf)
+    return float(total)
+
+
+# -- the all-measures table ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """Every index of a design under every measure and representation asked for.
+
+    Attributes
+    ----------
+    values : mapping ``(measure, representation, index, aggregate) -> value``.
+    per_posture : mapping ``(measure, representation, index) -> (N,) array``.
+    """
+
+    values: Mapping[tuple[str, str, str, str], float]
+    per_posture: Mapping[tuple[str, str, str], np.ndarray] = field(repr=False)
+
+    def get(self, measure: str, representation: str, index: str, aggregate: str = "mean") -> float:
+        key = (measure, representation, index, aggregate)
+        if key not in self.values:
+            raise ValueDomainError(f"no value for {key}; evaluated keys are e.g. {list(self.values)[:6]}")
+        return self.values[key]
+
+    def rows(self) -> list[tuple[str, str, str, str, float]]:
+        """``(measure, representation, index, aggregate, value)`` rows for a report."""
+        return [(*k, v) for k, v in self.values.items()]
+
+
+def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float = 1.0, payload_mass=None,
+                    measures=None, representations=("ellipsoid", "polytope"), aggregates=("mean", "min"),
+                    data: PostureData | None = None) -> DesignEvaluation:
+    r"""All indices :math:`w_v, w_m, w_r` (eqs. 19-21) of a design for each measure and representation.
+
+    .. math::
+        \{\operatorname{agg}_p w(\mathcal{S}_{measure}(q_p)) : measure, representation, w, agg\}
+
+    Parameters
+    ----------
+    arm, actuation, postures : the arm, the design and postures (N, n).
+    c_comp : compensation factor of the ellipsoid representation.
+    payload_mass : payload for the IME; the IME is skipped when ``None``.
+    measures : default all of "MFE", "DME", "IME" (if ``payload_mass``) and "velocity" (if speed limits).
+    representations : any of "ellipsoid", "polytope", "mvie" ("mvie" solves one conic problem per posture).
+    aggregates : any of "mean", "min", "geomean".
+    data : precomputed posture data (skips ``arm.posture_data``).
+    """
+    if data is None:
+        data = arm.posture_data(postures)
+    for a in aggregates:
+        if a not in AGGREGATES:
+            raise ValueDomainError(f"unknown aggregate {a!r}; valid aggregates are {list(AGGREGATES)}")
+    if measures is None:
+        measures = ["MFE", "DME"] + (["IME"] if payload_mass is not None else [])
+        if actuation.speed_limits is not None:
+            measures.append("velocity")
+    values, per = {}, {}
+    for meas in measures:
+        reps = ["polytope"] if meas == "velocity" else list(representations)
+        for rep in reps:
+            idx = ("w_v",) if rep == "mvie" else ("w_v", "w_m", "w_r")
+            pm = payload_mass if meas == "IME" else None
+            if rep == "ellipsoid":
+                res = ellipsoids_from_data(data, actuation, meas, c_comp=c_comp, payload_mass=pm)
+                arrs = {w: getattr(res, w) for w in idx}
+            else:
+                batch = polytopes_from_data(data, actuation, meas, payload_mass=pm)
+                if rep == "mvie":
+                    arrs = {"w_v": max_volume_inscribed_ellipsoid(batch).w_v}
+                else:
+                    ind = batch.indices()
+                    arrs = {"w_v": ind.w_v, "w_m": ind.w_m, "w_r": ind.w_r}
+            for w in idx:
+                per[(meas, rep, w)] = np.asarray(arrs[w])
+                for a in aggregates:
+                    values[(meas, rep, w, a)] = aggregate_values(arrs[w], a)
+    return DesignEvaluation(MappingProxyType(values), MappingProxyType(per))
