@@ -283,7 +283,7 @@ def _num(x) -> str:
 
 
 def _ratio(res: dict) -> str:
-    for key in ("ratio_to_conventional", "improvement_vs_conventional", "vs_conventional"):
+    for key in ("improvement_over_conventional", "ratio_to_conventional", "vs_conventional"):
         if isinstance(res.get(key), (int, float)):
             return f"{res[key]:.4g}"
     v, c = res.get("value"), res.get("conventional_value")

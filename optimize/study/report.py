@@ -33,6 +33,9 @@ from .resolve import RESULTS_SCHEMA  # noqa: E402
 
 #: Fields of optimiser results that vary from run to run (kept out of results.json, written to run.json).
 VOLATILE_FIELDS = frozenset({"time", "wall_time", "elapsed", "solve_time", "time_s", "timings"})
+#: Fields of optimiser results not written at all (the problem itself, already in the study; per-posture arrays,
+#: already in indices.csv).
+OMITTED_FIELDS = frozenset({"objective", "space", "objective_a", "objective_b", "per_posture"})
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -92,7 +95,7 @@ def _problem_doc(run: StudyRun, outcome) -> dict:
         "seed": plan.seed,
         "budget": None if plan.space is None else getattr(plan.space, "budget", None),
         "optimum": [d.name for d in outcome.optimum],
-        "result": to_plain(outcome.result, skip=VOLATILE_FIELDS),
+        "result": to_plain(outcome.result, skip=VOLATILE_FIELDS | OMITTED_FIELDS),
     }
     if outcome.front is not None:
         doc["front"] = np.asarray(outcome.front, dtype=float).tolist()

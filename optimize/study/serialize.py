@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -64,13 +65,20 @@ def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: to_plain(getattr(obj, f.name), skip=skip) for f in dataclasses.fields(obj)
                 if f.name not in skip and not f.name.startswith("_")}
-    if isinstance(obj, dict):
-        return {str(k): to_plain(v, skip=skip) for k, v in obj.items() if str(k) not in skip}
+    if isinstance(obj, Mapping):
+        return {_key(k): to_plain(v, skip=skip) for k, v in obj.items() if _key(k) not in skip}
     if isinstance(obj, (list, tuple)):
         return [to_plain(v, skip=skip) for v in obj]
     if hasattr(obj, "label") and hasattr(obj, "measure"):  # an Objective-like object
         return {"label": obj.label}
     return repr(obj)
+
+
+def _key(k) -> str:
+    """Mapping keys as text; tuple keys such as ``("MFE", "ellipsoid", "w_v", "mean")`` become ``MFE/ellipsoid/w_v/mean``."""
+    if isinstance(k, tuple):
+        return "/".join(str(x) for x in k)
+    return str(k)
 
 
 def _write(obj: Any, out: list[str], indent: int, level: int) -> None:

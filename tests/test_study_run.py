@@ -1,0 +1,157 @@
+"""Running a study in process: its numbers equal the analysis library's, results.json is byte-deterministic, and
+the report says what it should."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from manipulability.ellipsoids import ellipsoid_indices
+from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm
+from manipulability.polytopes import capability_polytope
+from optimize.study.loader import load_study
+from optimize.study.output import existing_hash, write_study_dir
+from optimize.study.report import render
+from optimize.study.runner import RunFailure, run_study
+
+STUDY = {
+    "name": "small_paper",
+    "title": "Small paper study",
+    "arm": {"type": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 0.5]},
+    "actuators": [
+        {"name": "shoulder", "joints": {"joint1": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+        {"name": "elbow", "joints": {"joint2": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+        {"name": "biarticular", "joints": {"joint1": 1, "joint2": 1}, "limit": {"value": "2/3", "bounds": [0, 2]}},
+    ],
+    "designs": [
+        {"name": "conventional", "actuators": ["shoulder", "elbow"], "limits": {"shoulder": 1, "elbow": 1},
+         "baseline": True},
+        {"name": "case1", "c_comp": "sqrt(2)"},
+        {"name": "case2", "limits": {"shoulder": 0.5, "elbow": 0.5, "biarticular": 1}, "c_comp": "sqrt(2)"},
+    ],
+    "postures": {"type": "sweep", "fixed": {"joint1": 30}, "sweep": {"joint": "joint2", "start": 1, "stop": 179,
+                                                                      "num": 23}},
+    "evaluate": {"measures": ["MFE", "DME", "IME"], "representations": ["ellipsoid", "polytope"],
+                 "payload_mass": 0.5},
+    "figures": [{"kind": "indices", "name": "fig7", "measure": "MFE", "designs": ["conventional", "case1", "case2"]},
+                {"kind": "capability", "name": "fig3", "measure": "MFE", "posture": [30, 60],
+                 "designs": ["conventional", "case2"], "unextended": True}],
+}
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    d = tmp_path_factory.mktemp("study")
+    path = d / "small_paper.yaml"
+    path.write_text(yaml.safe_dump(STUDY, sort_keys=False))
+    rs = load_study(path)
+    run = run_study(rs)
+    return rs, run, render(run)
+
+
+def test_numbers_equal_the_python_api(rendered):
+    rs, run, out = rendered
+    doc = json.loads(out.files["results.json"])
+    arm = paper_arm()
+    np.testing.assert_allclose(np.deg2rad(np.array(doc["postures"]["q_deg"])), rs.q, rtol=1e-11)
+    q = np.column_stack([np.full(23, np.deg2rad(30.0)), np.deg2rad(np.linspace(1, 179, 23))])  # the file's sweep
+    designs = {"conventional": (conventional(), 1.0), "case1": (case1(), PAPER_C_COMP), "case2": (case2(), PAPER_C_COMP)}
+    for name, (act, c) in designs.items():
+        for measure in ("MFE", "DME", "IME"):
+            mp = 0.5 if measure == "IME" else None
+            ref = ellipsoid_indices(arm, act, q, measure=measure, c_comp=c, payload_mass=mp, check_fidelity=False)
+            poly = capability_polytope(arm, act, q, measure=measure, payload_mass=mp).indices()
+            got = doc["indices"][name][measure]
+            for w in ("w_v", "w_m", "w_r"):
+                # 12 significant digits in the file
+                np.testing.assert_allclose(got["ellipsoid"][w]["values"], getattr(ref, w), rtol=1e-11, atol=0)
+                np.testing.assert_allclose(got["polytope"][w]["values"], getattr(poly, w), rtol=1e-11, atol=1e-14)
+                assert got["ellipsoid"][w]["mean"] == pytest.approx(float(np.mean(getattr(ref, w))), rel=1e-11)
+    # ratio to the conventional arm = ratio of the means
+    r = doc["indices"]["case1"]["MFE"]["ellipsoid"]["w_v"]
+    base = doc["indices"]["conventional"]["MFE"]["ellipsoid"]["w_v"]
+    assert r["ratio"] == pytest.approx(r["mean"] / base["mean"], rel=1e-11)
+    # the paper: case 1 has about 1.5 times the conventional w_v of the MFE, case 2 about 1.2 times
+    assert r["ratio"] == pytest.approx(1.5, abs=0.06)
+    assert doc["indices"]["case2"]["MFE"]["ellipsoid"]["w_v"]["ratio"] == pytest.approx(1.2, abs=0.05)
+
+
+def test_csv_holds_the_same_numbers(rendered):
+    rs, run, out = rendered
+    doc = json.loads(out.files["results.json"])
+    lines = out.files["indices.csv"].decode().splitlines()
+    head = lines[0].split(",")
+    assert head == ["posture", "posture_set", "joint1_deg", "joint2_deg", "design", "measure", "representation",
+                    "w_v", "w_m", "w_r"]
+    n = rs.q.shape[0]
+    assert len(lines) - 1 == n * 3 * 3 * 2  # postures x designs x measures x representations
+    rows = [ln.split(",") for ln in lines[1:]]
+    sample = [r for r in rows if r[4] == "case2" and r[5] == "DME" and r[6] == "polytope"]
+    assert len(sample) == n
+    np.testing.assert_allclose([float(r[8]) for r in sample],
+                               doc["indices"]["case2"]["DME"]["polytope"]["w_m"]["values"], rtol=0, atol=0)
+
+
+def test_results_json_is_deterministic(rendered, tmp_path):
+    rs, run, out = rendered
+    again = render(run_study(load_study(rs.source)))
+    assert again.files["results.json"] == out.files["results.json"]
+    assert again.files["indices.csv"] == out.files["indices.csv"]
+    assert again.files["report.md"] == out.files["report.md"]
+    text = out.files["results.json"].decode()
+    assert text.endswith("\n") and "time" not in json.loads(text)["study"]
+    for word in ("wall_time", "host", "finished_utc", str(tmp_path)):
+        assert word not in text
+
+
+def test_report_tables_and_figures(rendered):
+    rs, run, out = rendered
+    md = out.files["report.md"].decode()
+    assert md.startswith("# Small paper study")
+    assert "## What was asked" in md and "## Designs" in md and "## Indices" in md
+    # limits as shares of the total output, alignment
+    assert "| case2 | 1.414 | 2 | shoulder ±0.5 (25.0 %), elbow ±0.5 (25.0 %), biarticular ±1 (50.0 %)" in md
+    assert "biarticular: 1·joint1 + 1·joint2" in md
+    for stem in ("fig7", "fig3"):
+        assert f"![{stem}](figures/{stem}.png)" in md
+        assert out.files[f"figures/{stem}.png"].startswith(b"\x89PNG")
+        assert out.files[f"figures/{stem}.svg"].lstrip().startswith(b"<?xml")
+    doc = json.loads(out.files["results.json"])
+    assert doc["schema"] == "actdesign.results/1"
+    assert sorted(doc["figures"]) == sorted(p for p in out.files if p.startswith("figures/"))
+
+
+def test_write_study_dir_is_atomic_and_replaces(rendered, tmp_path):
+    rs, run, out = rendered
+    dest = tmp_path / "res"
+    write_study_dir(dest, out.files, out.run)
+    assert existing_hash(dest) == rs.content_hash
+    assert sorted(p.name for p in dest.iterdir()) == ["figures", "indices.csv", "report.md", "results.json",
+                                                      "run.json"]
+    files = dict(out.files)
+    files["results.json"] = files["results.json"].replace(rs.content_hash.encode(), b"0" * 64)
+    write_study_dir(dest, files)
+    assert existing_hash(dest) == "0" * 64
+    assert not (tmp_path / ".partial").exists()
+
+
+#: A study that validates but cannot run: a redundant arm in a vertical plane whose actuators are far too weak to
+#: hold it, so its static force set is empty (the analysis raises at run time).
+HEAVY = {
+    "name": "heavy",
+    "arm": {"type": "planar", "lengths": [0.5, 0.4, 0.3], "masses": [2.0, 1.5, 0.8], "gravity": 9.81},
+    "actuators": [{"name": f"m{i}", "joints": {f"joint{i}": 1}, "limit": 0.1} for i in (1, 2, 3)],
+    "postures": {"type": "list", "angles": [[0, 30, 30]]},
+    "evaluate": {"measures": ["MFE"]},
+}
+
+
+def test_run_failure_is_reported(tmp_path):
+    path = tmp_path / "heavy.yaml"
+    path.write_text(yaml.safe_dump(HEAVY))
+    with pytest.raises(RunFailure, match="cannot hold the arm against gravity"):
+        run_study(load_study(path))
