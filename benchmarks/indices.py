@@ -30,7 +30,7 @@ from manipulability.paper import PAPER_C_COMP, PAPER_PAYLOAD_MASS, case2, paper_
 
 N_POSTURES = 100_000
 LOOP_SUBSET = 5_000
-REPEATS = 5
+REPEATS = 7
 
 
 def user_loop(q: np.ndarray, measure: str) -> np.ndarray:
