@@ -15,6 +15,7 @@ compiled problem is re-solved across postures) is separate from solving it (:fun
 from __future__ import annotations
 
 import logging
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,12 +74,18 @@ def solve_mvie(problem: MVIEProblem, halfspaces, *, solver: str = "CLARABEL") ->
     H = np.asarray(halfspaces, dtype=float)
     problem.normals.value = H[:, :-1]
     problem.offsets.value = H[:, -1]
-    opts = CLARABEL_OPTIONS if solver.upper() == "CLARABEL" else {}
-    try:
-        problem.problem.solve(solver=solver, **opts)
-    except cp.error.SolverError as e:
-        raise SolverError(f"the MVIE problem failed in {solver}: {e}", status="error", solver=solver) from e
-    status = problem.problem.status
+    tight = CLARABEL_OPTIONS if solver.upper() == "CLARABEL" else {}
+    status = None
+    for opts in ((tight, {}) if tight else ({},)):  # tight tolerances first, the solver's defaults if those stall
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # cvxpy's "may be inaccurate": we check the status
+                problem.problem.solve(solver=solver, **opts)
+        except cp.error.SolverError as e:
+            raise SolverError(f"the MVIE problem failed in {solver}: {e}", status="error", solver=solver) from e
+        status = problem.problem.status
+        if status == cp.OPTIMAL:
+            break
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise SolverError(f"the MVIE problem ended with status {status!r} in {solver}", status=status, solver=solver)
     if status == cp.OPTIMAL_INACCURATE:
