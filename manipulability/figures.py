@@ -59,6 +59,7 @@ _INDEX_NAMES = {
     "w_m": "$w_m$: shortest semi-axis (eq. 20)",
     "w_r": "$w_r$: shortest / longest semi-axis (eq. 21)",
 }
+_PLURAL = {"MFE": "tip forces", "DME": "tip accelerations", "IME": "forces on the payload"}
 _MEASURE_NAMES = {
     "MFE": "manipulating-force ellipsoid (MFE)",
     "DME": "dynamic manipulability ellipsoid (DME)",
@@ -211,7 +212,7 @@ def fig_output_regions(
     deg = np.rad2deg(np.asarray(q, dtype=float))
     posture = ", ".join(f"{d:.0f}" for d in deg)
     extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
-    fig.suptitle(title or (f"Extended {_MEASURE_NAMES[measure]} and the exact {qty} region\n"
+    fig.suptitle(title or (f"Extended {_MEASURE_NAMES[measure]} over the exact region of {_PLURAL[measure]}\n"
                            f"posture theta = ({posture}) deg{extra}; the same axis scale in every panel"),
                  fontsize=11)
     return fig
