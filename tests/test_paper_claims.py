@@ -229,3 +229,36 @@ def test_demo_prints_the_table_and_writes_every_figure(tmp_path, capsys):
     assert files == sorted(f"{s}.{ext}" for s in stems for ext in ("png", "svg"))
     assert all((tmp_path / f).stat().st_size > 10_000 for f in files)
     assert str(tmp_path) in out
+
+
+def test_figure_argument_validation():
+    from pathlib import Path
+
+    from manipulability import Actuation, PinocchioArm, PlanarArm, ShapeError, ValueDomainError
+    from manipulability.figures import (
+        _output_region,
+        fig_indices_vs_theta2,
+        fig_output_regions,
+        fig_shapes_along_arm,
+        paper_cases,
+    )
+    from manipulability.paper import PAPER_POSTURE
+
+    arm = paper_arm()
+    with pytest.raises(ValueDomainError, match=r"measure must be one of \['MFE', 'DME', 'IME'\], got 'XYZ'"):
+        fig_output_regions(arm, paper_cases(), PAPER_POSTURE, measure="XYZ")
+    with pytest.raises(ValueDomainError, match=r"measure must be one of \['MFE', 'DME', 'IME'\], got 'mfe'"):
+        fig_indices_vs_theta2(arm, paper_cases(), measure="mfe")
+    with pytest.raises(ShapeError, match="the output region is drawn at one posture, got 2"):
+        _output_region(arm, case2(), Q[:2], "MFE", None)
+    spatial = PinocchioArm.from_urdf(Path(__file__).parent / "data" / "planar2.urdf", "tip", task="position",
+                                     gravity=[0.0, 0.0, 0.0])
+    with pytest.raises(ShapeError, match=r"drawn for a planar task \(2 rows\), got task_dim=3"):
+        _output_region(spatial, case2(), PAPER_POSTURE, "DME", None)
+    arm3 = PlanarArm([0.8, 0.6, 0.4], [1.2, 0.7, 0.3])
+    mono3 = Actuation.conventional([1.0, 1.0, 1.0])
+    with pytest.raises(ShapeError, match=r"the MFE region needs a square arm \(n = k = 2\), got n=3"):
+        _output_region(arm3, mono3, [0.1, 0.2, 0.3], "MFE", None)
+    assert _output_region(arm3, mono3, [0.1, 0.2, 0.3], "DME", None).shape[1] == 2  # images work for n > k
+    with pytest.raises(ShapeError, match="fig_shapes_along_arm draws a 2-link planar arm"):
+        fig_shapes_along_arm(arm3, paper_cases())
