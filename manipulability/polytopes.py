@@ -133,7 +133,7 @@ class Halfspaces:
 
     def slack(self, points: np.ndarray) -> np.ndarray:
         """Slack :math:`b_f - n_f\\cdot p` of points (N, k) in every row, +inf for invalid rows, (N, F)."""
-        s = self.offsets - np.einsum("nfk,nk->nf", self.normals, points)
+        s = self.offsets - (self.normals @ points[..., None])[..., 0]
         return np.where(self.valid, s, np.inf)
 
     def at(self, i: int) -> np.ndarray:
@@ -253,25 +253,25 @@ class Polytope:
         return _finish(measure, verts, Hf, op, centre, None)
 
 
-def _finish(measure, verts, H, op, centre, realise, volume=None) -> Polytope:
-    """Assemble a Polytope: order 2-D vertices, compute volume, inradius, circumradius."""
-    from scipy.spatial import ConvexHull
-
+def _finish(measure, verts, H, op, centre, realise, volume=None, ordered=False) -> Polytope:
+    """Assemble a Polytope: order 2-D vertices (unless ``ordered``), compute volume, inradius, circumradius."""
     k = verts.shape[1]
-    if k == 2:
+    if k == 2 and not ordered:
         c = verts.mean(axis=0)
         order = np.argsort(np.arctan2(verts[:, 1] - c[1], verts[:, 0] - c[0]))
         verts = verts[order]
         if realise is not None and hasattr(realise, "reorder"):
             realise = realise.reorder(order)
     if volume is None:
+        from scipy.spatial import ConvexHull
+
         volume = float(ConvexHull(verts).volume) if k >= 2 else float(np.ptp(verts[:, 0]))
     slack = H[:, -1] - H[:, :-1] @ op
-    scale = float(np.max(np.linalg.norm(verts - centre, axis=1)))
+    scale = float(np.sqrt(np.max(np.sum((verts - centre) ** 2, axis=1))))
     rin = float(max(np.min(slack), 0.0))
     if rin <= 1e-12 * scale:
         rin = 0.0
-    rout = float(np.max(np.linalg.norm(verts - op, axis=1)))
+    rout = float(np.sqrt(np.max(np.sum((verts - op) ** 2, axis=1))))
     return Polytope(measure, verts, H, op, centre, float(volume), rin, rout, realise)
 
 
@@ -412,8 +412,8 @@ def zonotope_halfspaces(centre, generators, *, rtol: float = RTOL) -> Halfspaces
     c = np.asarray(centre, dtype=float)
     g = np.asarray(generators, dtype=float)
     nu, valid, _ = zonotope_facet_normals(g, rtol=rtol)  # (N, F, k)
-    reach = np.sum(np.abs(np.einsum("nfk,nkm->nfm", nu, g)), axis=-1)
-    nc = np.einsum("nfk,nk->nf", nu, c)
+    reach = np.sum(np.abs(nu @ g), axis=-1)
+    nc = (nu @ c[..., None])[..., 0]
     normals = np.concatenate([nu, -nu], axis=1)
     offsets = np.concatenate([nc + reach, -nc + reach], axis=1)
     return Halfspaces(normals, offsets, np.concatenate([valid, valid], axis=1))
@@ -441,13 +441,13 @@ def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = R
     nu, valid, _ = zonotope_facet_normals(h, rtol=rtol)  # (F, n) or (N, F, n)
     if nu.ndim == 2:
         reach = np.sum(np.abs(nu @ h), axis=-1)[None, :]  # (1, F)
-        w = np.einsum("nik,fi->nfk", JT, nu)
+        w = nu @ JT  # (N, F, k): rows (J nu)^T
         nc = tc @ nu.T
         valid = np.broadcast_to(valid, nc.shape)
     else:
-        reach = np.sum(np.abs(np.einsum("nfi,nim->nfm", nu, h)), axis=-1)
-        w = np.einsum("nik,nfi->nfk", JT, nu)
-        nc = np.einsum("nfi,ni->nf", nu, tc)
+        reach = np.sum(np.abs(nu @ h), axis=-1)
+        w = nu @ JT
+        nc = (nu @ tc[..., None])[..., 0]
     wn = np.linalg.norm(w, axis=-1)
     scale = np.linalg.norm(JT, axis=(1, 2))[:, None]
     ok = valid & (wn > rtol * scale)
@@ -471,7 +471,7 @@ class _Setup:
     u_c: np.ndarray  # (m,) actuator box centre (0 for velocity)
     r: np.ndarray  # (m,) half-ranges (speed limits for velocity)
     bounded: np.ndarray  # (N,) the set is bounded (J has full row rank where it matters)
-    hs: Halfspaces | None
+    hs_fn: Callable[[], Halfspaces | None]  # candidate halfspaces, computed on first use
     gen: np.ndarray | None = None  # zonotope generators (N, k, m)
     zc: np.ndarray | None = None  # zonotope centre (N, k)
     A: np.ndarray | None = None
@@ -483,6 +483,10 @@ class _Setup:
     @property
     def N(self) -> int:
         return self.op.shape[0]
+
+    @cached_property
+    def hs(self) -> Halfspaces | None:
+        return self.hs_fn()
 
 
 def _full_row_rank(J: np.ndarray) -> np.ndarray:
@@ -509,11 +513,11 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
         zeros = np.zeros((N, k))
         bounded = np.ones(N, dtype=bool)
         if m == n:
-            gen = np.einsum("nki,im->nkm", J, np.linalg.inv(A.T)) * v[None, None, :]
+            gen = (J @ np.linalg.inv(A.T)) * v[None, None, :]
             if hs_only:
                 return zonotope_halfspaces(zeros, gen)
             return _Setup(measure, "zonotope", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded,
-                          zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), A=A, J=J)
+                          lambda: zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), A=A, J=J)
         hs = None
         if k == n:
             full = _full_row_rank(J)
@@ -528,23 +532,26 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
                             np.concatenate([ok, ok], 1))
         if hs_only:
             return hs
-        return _Setup(measure, "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, hs, A=A, J=J)
+        return _Setup(measure, "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, lambda: hs, A=A, J=J)
     kind, G, bias = maps if maps is not None else output_maps(data, actuation, measure, payload_mass)
     u_c, r = actuation.centre, actuation.half_range
     tgen = A * r[None, :]  # (n, m): columns r_j a_j
     tau_c = A @ u_c
     if kind == "image":
-        gen = np.einsum("nki,im->nkm", G, tgen)
-        zc = bias + np.einsum("nki,i->nk", G, tau_c)
+        gen = G @ tgen
+        zc = bias + G @ tau_c
         if hs_only:
             return zonotope_halfspaces(zc, gen)
         return _Setup(measure, "zonotope", k, bias.copy(), zc, u_c, r, np.ones(N, dtype=bool),
-                      zonotope_halfspaces(zc, gen), gen=gen, zc=zc, A=A)
+                      lambda: zonotope_halfspaces(zc, gen), gen=gen, zc=zc, A=A)
     JT = G
     tc = tau_c[None, :] - bias
-    hs = preimage_halfspaces(JT, tc, tgen)
     if hs_only:
-        return hs
+        return preimage_halfspaces(JT, tc, tgen)
+
+    def hs():
+        return preimage_halfspaces(JT, tc, tgen)
+
     bounded = _full_row_rank(data.J)
     zeros = np.zeros((N, k))
     if n == k:
@@ -578,11 +585,11 @@ def _zonotope_vertex_signs(gen: np.ndarray, rtol: float = RTOL):
     N, k, m = gen.shape
     gn = np.linalg.norm(gen, axis=1)  # (N, m)
     tol = rtol * np.maximum(gn, 1e-300)[:, None, :] * 10.0  # (N, 1, m)
-    gram = np.einsum("nki,nkj->nij", gen, gen)  # (N, m, m)
+    gram = np.swapaxes(gen, 1, 2) @ gen  # (N, m, m)
     if k == 2:
         nu, valid, subsets = zonotope_facet_normals(gen, rtol=rtol)  # (N, m, 2), subsets[:, 0] = e
         e = subsets[:, 0]
-        dots = np.einsum("nfk,nkm->nfm", nu, gen)  # (N, m, m)
+        dots = nu @ gen  # (N, m, m)
         par = _sign_tol(gram[:, e, :], tol * gn[:, e, None])  # sign(g_e . g_l)
         out = []
         for sn in (1.0, -1.0):
@@ -594,7 +601,7 @@ def _zonotope_vertex_signs(gen: np.ndarray, rtol: float = RTOL):
     if k != 3:
         raise ShapeError(f"the fast zonotope path handles k = 2 or 3, got k = {k}")
     nu, valid, subsets = zonotope_facet_normals(gen, rtol=rtol)  # (N, F, 3)
-    dots = np.einsum("nfk,nkm->nfm", nu, gen)  # (N, F, m)
+    dots = nu @ gen  # (N, F, m)
     out = []
     for col in (0, 1):
         e = subsets[:, col]
@@ -602,7 +609,7 @@ def _zonotope_vertex_signs(gen: np.ndarray, rtol: float = RTOL):
         t = np.cross(nu, ge)
         tn = np.linalg.norm(t, axis=-1, keepdims=True)
         t = t / np.where(tn > 0, tn, 1.0)
-        tdots = np.einsum("nfk,nkm->nfm", t, gen)
+        tdots = t @ gen
         par = _sign_tol(gram[:, e, :], tol * gn[:, e, None])
         for sn in (1.0, -1.0):
             for st in (1.0, -1.0):
@@ -763,7 +770,7 @@ def _fast_metrics(st: _Setup):
     """Vectorised volume, circumradius, inradius and vertex candidates of zonotope set-ups (k = 2, 3)."""
     gen, zc = st.gen, st.zc
     signs, ok = _zonotope_vertex_signs(gen)
-    verts = zc[:, None, :] + np.einsum("nkm,ncm->nck", gen, signs)
+    verts = zc[:, None, :] + signs @ np.swapaxes(gen, 1, 2)
     dist = np.linalg.norm(verts - st.op[:, None, :], axis=-1)
     dist = np.where(ok, dist, -np.inf)
     rout = np.max(dist, axis=1)
@@ -774,6 +781,84 @@ def _fast_metrics(st: _Setup):
     vol = np.where(st.bounded, vol, np.inf)
     rout = np.where(st.bounded, rout, np.inf)
     return vol, rin, rout, verts, signs, ok
+
+
+def _chain_2d(gen: np.ndarray, zc: np.ndarray):
+    r"""Vertices (N, 2m, 2), counter-clockwise, and their sign vectors (N, 2m, m) of 2-D zonotopes.
+
+    Orient every generator into the upper half-plane (:math:`o_j = \pm 1`), sort by angle, and walk from
+    :math:`c - \sum_j o_j g_j` adding :math:`2 o_j g_j` in that order; the second half is the point reflection
+    through ``c``. Parallel generators give collinear points and zero generators repeated ones (removed per polytope).
+    """
+    gx, gy = gen[:, 0, :], gen[:, 1, :]
+    ang = np.arctan2(gy, gx)
+    o = np.where((ang < 0) | (ang >= np.pi), -1.0, 1.0)
+    ango = np.where(ang < 0, ang + np.pi, np.where(ang >= np.pi, ang - np.pi, ang))  # angle of o_j g_j, [0, pi]
+    order = np.argsort(ango, axis=1)
+    go = gen * o[:, None, :]
+    gs = np.take_along_axis(go, order[:, None, :], axis=2)
+    start = zc - go.sum(axis=2)
+    steps = np.cumsum(2.0 * gs, axis=2)
+    half = np.concatenate([start[:, :, None], start[:, :, None] + steps[:, :, :-1]], axis=2)  # (N, 2, m)
+    verts = np.swapaxes(np.concatenate([half, 2.0 * zc[:, :, None] - half], axis=2), 1, 2)
+    rank = np.argsort(order, axis=1)  # position of each generator in the walk
+    m = gen.shape[2]
+    i = np.arange(m)[None, :, None]
+    sgn = np.where(rank[:, None, :] < i, o[:, None, :], -o[:, None, :])  # (N, m, m)
+    return verts, np.concatenate([sgn, -sgn], axis=1)
+
+
+def _fast_metrics_2d(st: _Setup):
+    """Vectorised volume, inradius and circumradius of 2-D zonotopes, and their vertex chains."""
+    gen, zc, op = st.gen, st.zc, st.op
+    verts, signs = _chain_2d(gen, zc)
+    rout = np.sqrt(np.max(np.sum((verts - op[:, None, :]) ** 2, axis=2), axis=1))
+    gx, gy = gen[:, 0, :], gen[:, 1, :]
+    cross = gx[:, :, None] * gy[:, None, :] - gy[:, :, None] * gx[:, None, :]  # (N, m, m)
+    vol = 2.0 * np.sum(np.abs(cross), axis=(1, 2))  # 4 sum_{i<j} |det(g_i, g_j)|
+    gn = np.sqrt(gx**2 + gy**2)
+    d = zc - op
+    # facet pair with normal perp(g_e)/|g_e|: slacks reach_e -+ nu_e.d; reach_e = sum_l |det(g_e, g_l)| / |g_e|
+    ok = gn > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        reach = np.sum(np.abs(cross), axis=2) / gn
+        nud = (gx * d[:, 1:2] - gy * d[:, 0:1]) / gn
+    slack = np.where(ok, reach - np.abs(nud), np.inf)
+    rin = np.min(slack, axis=1)
+    scale = np.sqrt(np.max(np.sum((verts - zc[:, None, :]) ** 2, axis=2), axis=1))
+    rin = np.where(np.isfinite(rin) & (rin > 1e-12 * scale), rin, 0.0)
+    if not np.all(st.bounded):
+        un = ~st.bounded
+        hs = st.hs
+        sub = Halfspaces(hs.normals[un], hs.offsets[un], hs.valid[un])
+        rin[un] = _inradius(sub, op[un], np.ones(int(un.sum())))
+        vol = np.where(st.bounded, vol, np.inf)
+        rout = np.where(st.bounded, rout, np.inf)
+    return vol, rin, rout, verts, signs
+
+
+def _single_fast_2d(st: _Setup, i: int, verts, signs, vol) -> Polytope:
+    gen, zc = st.gen[i], st.zc[i]
+    if not st.bounded[i]:
+        raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
+    if not _full_dim(gen):
+        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
+                                   "2-D task space)")
+    V, S = verts[i], signs[i]
+    scale = float(np.sqrt(np.max(np.sum((V - zc) ** 2, axis=1))))
+    e_in = V - V[np.arange(-1, len(V) - 1)]
+    moved = np.sum(e_in**2, axis=1) > (1e-12 * scale) ** 2  # drop repeats (zero generators)
+    V, S = V[moved], S[moved]
+    e_in = V - V[np.arange(-1, len(V) - 1)]
+    e_out = e_in[np.r_[1 : len(V), 0]]
+    turn = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    keep = turn > 1e-12 * scale**2  # a true corner (collinear chain points are dropped)
+    V, S = V[keep], S[keep]
+    E = V[np.r_[1 : len(V), 0]] - V
+    nrm = np.stack([E[:, 1], -E[:, 0]], axis=1) / np.sqrt(np.sum(E**2, axis=1))[:, None]
+    H = np.concatenate([nrm, np.sum(nrm * V, axis=1)[:, None]], axis=1)
+    return _finish(st.measure, V, H, st.op[i], st.center[i], _Rows(st.u_c + st.r * S), volume=float(vol[i]),
+                   ordered=True)
 
 
 def _full_dim(gen: np.ndarray) -> bool:
@@ -886,6 +971,10 @@ def polytopes_from_data(
             f"method='fast' needs a zonotope (DME, IME, square-arm MFE, or velocity with a square alignment) with "
             f"k = 2 or 3; got a {st.kind} set with k = {st.k}"
         )
+    if fast_ok and method != "general" and st.k == 2:
+        vol, rin, rout, verts, signs = _fast_metrics_2d(st)
+        return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,
+                             lambda i: _single_fast_2d(st, i, verts, signs, vol))
     if fast_ok and method != "general":
         vol, rin, rout, verts, signs, ok = _fast_metrics(st)
         return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,

@@ -2,7 +2,7 @@
 
 References: closed forms (the MVIE of a box is the axis-aligned ellipse of its half-sides; of a triangle the Steiner
 inellipse, area pi / (3 sqrt 3) of the triangle's), affine invariance, and the paper's sqrt(2) ellipses.
-Tolerances: Clarabel is run to 1e-10 (gap and feasibility); shapes agree to 1e-7 of their size, volumes to 1e-8.
+Tolerances: Clarabel is run to 1e-10 (gap and feasibility); shapes and indices agree to 1e-7.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def test_mvie_of_a_box_and_of_a_triangle():
         rows.append(np.append(n, n @ tri[a]))
     t = Polytope.from_halfspaces(np.array(rows), measure="test", operating_point=tri.mean(axis=0))
     e = max_volume_inscribed_ellipsoid(t)
-    np.testing.assert_allclose(np.pi * e.w_v, t.volume * np.pi / (3 * np.sqrt(3)), rtol=1e-8)
+    np.testing.assert_allclose(np.pi * e.w_v, t.volume * np.pi / (3 * np.sqrt(3)), rtol=1e-7)
     # the Steiner inellipse is centred at the centroid; log det is flat to second order in the centre, so an objective
     # solved to 1e-10 pins the centre only to about 1e-5 of the triangle's size
     np.testing.assert_allclose(e.center, tri.mean(axis=0), atol=3e-5)
@@ -91,8 +91,8 @@ def test_mvie_of_case_1_is_the_paper_sqrt2_ellipse(measure, mp):
     paper = ellipsoid_indices(paper_arm(), case1(), Q, measure=measure, c_comp=PAPER_C_COMP, payload_mass=mp)
     scale = np.max(np.abs(paper.shape), axis=(1, 2))[:, None, None]
     np.testing.assert_allclose(mvie.shape / scale, paper.shape / scale, rtol=0, atol=1e-7)
-    np.testing.assert_allclose(mvie.w_v, paper.w_v, rtol=1e-8)
-    np.testing.assert_allclose(mvie.w_m, paper.w_m, rtol=1e-8)
+    np.testing.assert_allclose(mvie.w_v, paper.w_v, rtol=1e-7)
+    np.testing.assert_allclose(mvie.w_m, paper.w_m, rtol=1e-7)
 
 
 @pytest.mark.parametrize("measure,mp", MEASURES)

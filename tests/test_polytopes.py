@@ -353,3 +353,25 @@ def test_planar_arm_rejects_nothing_it_should_accept():
     kind, G, bias = output_maps(paper_arm().posture_data(PAPER_POSTURE[None]), act, "MFE", None)
     _check_against_hull(P, HullRef(corner_images(kind, G, bias, act)), "failed elbow actuator")
     assert np.all(P.actuator_torques[:, 1] == 0.0)
+
+
+@pytest.mark.parametrize("columns", [
+    [[1.0, 0.0], [-2.0, 0.0], [0.0, 1.0]],  # horizontal generators, one pointing at angle pi
+    [[1.0, -1e-17], [0.0, 1.0], [-1.0, 1.0]],  # a generator just below the horizontal
+    [[1.0, 1.0], [2.0, 2.0], [-1.0, -1.0], [0.0, 1.0]],  # parallel and antiparallel generators
+    [[1.0, 0.0], [0.0, 0.0], [0.0, 1.0], [0.5, -0.3]],  # a zero generator
+    [[0.0, 1.0], [0.0, -3.0], [1.0, 0.0], [-1.0, 0.0]],  # two pairs of antiparallel generators
+])
+def test_degenerate_2d_generators_on_the_fast_path(columns):
+    """Synthetic posture data with J = M = I, so the DME set is the torque zonotope A diag(r) [-1, 1]^m itself."""
+    from manipulability.arms.base import PostureData
+
+    A = np.array(columns, dtype=float).T
+    act = Actuation(A, np.linspace(0.5, 1.5, A.shape[1]))
+    z = np.zeros((1, 2))
+    data = PostureData(z, z, np.eye(2)[None], np.eye(2)[None], z, z, z, np.zeros(2))
+    kind, G, bias = output_maps(data, act, "DME")
+    ref = HullRef(corner_images(kind, G, bias, act))
+    for method in ("fast", "general"):
+        P = polytopes_from_data(data, act, "DME", method=method)[0]
+        _check_against_hull(P, ref, f"{columns}, {method}")
