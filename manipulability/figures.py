@@ -101,29 +101,18 @@ def _box_corners(actuation: Actuation) -> np.ndarray:
 def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass: float | None) -> np.ndarray:
     r"""Vertices (V, 2), counter-clockwise, of the exact set of outputs the actuators can produce at one posture.
 
-    The output is affine in the actuator torques, so the set is the convex hull of the images of the box corners:
-    :math:`F = J^{-T}(A u - G)` (MFE, square arms), :math:`y = G_y A u + b` (DME, IME; see
-    :func:`~manipulability.ellipsoids.output_maps`). To be replaced by
-    :func:`manipulability.polytopes.capability_polytope`.
+    The exact capability polytope of :func:`manipulability.polytopes.capability_polytope`:
+    :math:`\{F : J^T F = A u - G\}` (MFE, square or redundant arms), :math:`\{G_y A u + b\}` (DME, IME; see
+    :func:`~manipulability.ellipsoids.output_maps`), :math:`u_{lo} \le u \le u_{hi}`.
     """
+    from .polytopes import capability_polytope
+
     Q, _ = as_postures(q, arm.n_joints)
     if Q.shape[0] != 1:
         raise ShapeError(f"the output region is drawn at one posture, got {Q.shape[0]}")
     if arm.task_dim != 2:
         raise ShapeError(f"the output region is drawn for a planar task (2 rows), got task_dim={arm.task_dim}")
-    data = arm.posture_data(Q)
-    kind, G, bias = output_maps(data, actuation, measure, payload_mass)
-    tau = _box_corners(actuation) @ actuation.alignment.T  # (2^m, n)
-    if kind == "preimage":
-        if arm.n_joints != arm.task_dim:
-            raise ShapeError(
-                f"the corner construction of the MFE region needs a square arm (n = k = 2), got n={arm.n_joints}"
-            )
-        pts = np.linalg.solve(G[0], (tau - bias[0]).T).T
-    else:
-        pts = tau @ G[0].T + bias[0]
-    hull = ConvexHull(pts)
-    return pts[hull.vertices]
+    return capability_polytope(arm, actuation, Q[0], measure=measure, payload_mass=payload_mass).vertices
 
 
 def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) -> EllipsoidResult:
