@@ -257,8 +257,8 @@ def test_figure_argument_validation():
         _output_region(spatial, case2(), PAPER_POSTURE, "DME", None)
     arm3 = PlanarArm([0.8, 0.6, 0.4], [1.2, 0.7, 0.3])
     mono3 = Actuation.conventional([1.0, 1.0, 1.0])
-    with pytest.raises(ShapeError, match=r"the MFE region needs a square arm \(n = k = 2\), got n=3"):
-        _output_region(arm3, mono3, [0.1, 0.2, 0.3], "MFE", None)
+    # the exact polytopes also give the MFE region of a redundant arm (a section of the 3-D torque box)
+    assert _output_region(arm3, mono3, [0.1, 0.2, 0.3], "MFE", None).shape[1] == 2
     assert _output_region(arm3, mono3, [0.1, 0.2, 0.3], "DME", None).shape[1] == 2  # images work for n > k
     with pytest.raises(ShapeError, match="fig_shapes_along_arm draws a 2-link planar arm"):
         fig_shapes_along_arm(arm3, paper_cases())
