@@ -1,0 +1,324 @@
+r"""Figures of issue 3: exact capability polytopes against the paper's ellipsoids.
+
+* :func:`fig_polytope_ellipses`: the exact 2-D polygon with the paper's ellipse (fixed ``c_comp``), the largest
+  scaling of it that fits (``c_comp="inscribed"``) and the maximum-volume inscribed ellipse (MVIE).
+* :func:`fig_polytope_3d`: a 3-D view of an exact polytope (k = 3) with its MVIE and the paper's ellipsoid.
+* :func:`fig_protrusion_simplex`: the protrusion of the paper's ellipse over the simplex of limit splits of the
+  paper's arm (:math:`L_1 + L_2 + L_3 = 2`): where its indices can be trusted (protrusion :math:`\le 1`).
+* :func:`polytope_figures`: all of them for the paper's arm and pinocchio's 6-dof sample arm, as PNG and SVG.
+
+Built on :class:`matplotlib.figure.Figure` directly (no pyplot state).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from .actuation import Actuation
+from .arms.base import Arm
+from .ellipsoids import EllipsoidResult, ellipsoid_indices
+from .errors import ShapeError, ValueDomainError
+from .fidelity import fidelity
+from .inscribed import max_volume_inscribed_ellipsoid
+from .polytopes import capability_polytope
+
+__all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
+           "protrusion_over_splits"]
+
+log = logging.getLogger(__name__)
+
+UNITS = {
+    "MFE": ("tip force", "N"),
+    "DME": ("tip acceleration", "m/s$^2$"),
+    "IME": ("force on the payload", "N"),
+    "velocity": ("tip velocity", "m/s"),
+}
+
+
+def _payload(measure, payload_mass):
+    return payload_mass if measure == "IME" else None
+
+
+def _ellipse_xy(e: EllipsoidResult, n: int = 400) -> np.ndarray:
+    t = np.linspace(0.0, 2.0 * np.pi, n)
+    return e.center + (np.stack([np.cos(t), np.sin(t)], axis=1) * e.semi_axes) @ e.axes.T
+
+
+def fig_polytope_ellipses(
+    arm: Arm,
+    actuations: Sequence[tuple[str, Actuation]],
+    q,
+    *,
+    measures: Sequence[str] = ("MFE", "DME", "IME"),
+    c_comp: float = float(np.sqrt(2.0)),
+    payload_mass: float | None = 0.5,
+) -> Figure:
+    r"""The exact polygon with three ellipses, one row per measure and one column per actuation.
+
+    .. math::
+        P = \{y(u) : u_{lo} \le u \le u_{hi}\},\quad
+        \mathcal E_{c} = \{y : \|c^{-1} L^{-1} A^+ Q (y - y_c)\| \le 1\}\ \text{(eqs. 15-18)},\quad
+        \mathcal E_{MVIE} = \arg\max\{\mathrm{vol}\,\mathcal E : \mathcal E \subseteq P\}.
+
+    Each title gives the protrusion of the paper's ellipse (> 1: it promises output the arm cannot give) and the
+    area of each ellipse as a fraction of the polygon's.
+    """
+    qv = np.asarray(q, dtype=float)
+    if arm.task_dim != 2:
+        raise ShapeError(f"fig_polytope_ellipses draws a planar task (2 rows), got task_dim={arm.task_dim}")
+    fig = Figure(figsize=(4.9 * len(actuations), 4.6 * len(measures) + 0.9), layout="constrained")
+    axes = fig.subplots(len(measures), len(actuations), squeeze=False)
+    for r, measure in enumerate(measures):
+        qty, unit = UNITS[measure]
+        mp = _payload(measure, payload_mass)
+        for c, (label, act) in enumerate(actuations):
+            ax = axes[r, c]
+            P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
+            paper = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
+                                      check_fidelity=False)
+            ins = ellipsoid_indices(arm, act, qv, measure=measure, c_comp="inscribed", payload_mass=mp)
+            mvie = max_volume_inscribed_ellipsoid(P)
+            rep = fidelity(paper, P)
+            ax.add_patch(Polygon(P.vertices, closed=True, facecolor="0.88", edgecolor="0.25", lw=1.3,
+                                 label="exact polygon"))
+            styles = ((paper, "C3", "-", f"paper's ellipse (c_comp = {c_comp:.3g})"),
+                      (ins, "C0", "--", "paper's ellipse scaled to fit (c_comp = 'inscribed')"),
+                      (mvie, "C2", ":", "maximum-volume inscribed ellipse (MVIE)"))
+            for e, col, ls, lab in styles:
+                xy = _ellipse_xy(e)
+                ax.plot(xy[:, 0], xy[:, 1], color=col, ls=ls, lw=2.0, label=lab)
+            ax.plot(*P.operating_point, "k+", ms=9, label="operating point")
+            if rep.protrudes:
+                d = rep.protrusion_direction
+                tip = paper.center + np.sqrt(d @ paper.shape @ d) * (paper.shape @ d) / (d @ paper.shape @ d)
+                ax.plot(*tip, "o", color="C3", ms=6, mfc="none", mew=1.8, label="worst protrusion")
+            pts = np.vstack([P.vertices, _ellipse_xy(paper)])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            mid, half = 0.5 * (lo + hi), 0.56 * float(np.max(hi - lo))
+            ax.set_xlim(mid[0] - half, mid[0] + half)
+            ax.set_ylim(mid[1] - half, mid[1] + half)
+            ax.set_aspect("equal", adjustable="box")
+            ax.grid(True, lw=0.4, alpha=0.6)
+            ax.set_xlabel(f"{qty} x [{unit}]")
+            ax.set_ylabel(f"{qty} y [{unit}]")
+            verdict = "PROTRUDES" if rep.protrudes else ("touches" if rep.protrusion > 1 - 1e-9 else "inside")
+            ax.set_title(f"{measure}, {label}\npaper's ellipse {verdict}: protrusion {rep.protrusion:.3f}\n"
+                         f"ellipse area / polygon area: paper {rep.volume_ratio:.2f}, scaled "
+                         f"{np.pi * float(ins.w_v) / P.volume:.2f}, MVIE {np.pi * float(mvie.w_v) / P.volume:.2f}",
+                         fontsize=9)
+    # one legend for the figure (the worst-protrusion marker appears only where it applies)
+    handles, labels = [], []
+    for ax in axes.ravel():
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=9, frameon=False)
+    deg = ", ".join(f"{d:.0f}" for d in np.rad2deg(qv))
+    fig.suptitle(f"Exact capability polygons and ellipses, posture theta = ({deg}) deg"
+                 + (f", IME payload {payload_mass:g} kg" if "IME" in measures else ""), fontsize=11)
+    return fig
+
+
+def _ellipsoid_mesh(e: EllipsoidResult, n: int = 28):
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, n), np.linspace(0, np.pi, n // 2))
+    sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    pts = e.center + (sphere * e.semi_axes) @ e.axes.T
+    return pts[..., 0], pts[..., 1], pts[..., 2]
+
+
+def fig_polytope_3d(
+    arm: Arm,
+    actuation: Actuation,
+    q,
+    *,
+    measures: Sequence[str] = ("MFE", "DME"),
+    c_comp: float = 1.0,
+    payload_mass: float | None = None,
+    title: str | None = None,
+) -> Figure:
+    r"""3-D views (k = 3) of the exact polytope with its MVIE and the paper's ellipsoid, one panel per measure.
+
+    .. math::
+        P = \{y(u)\} \subset \mathbb R^3,\qquad \mathcal E_{MVIE} \subseteq P,\qquad
+        \mathcal E_c\ \text{(eqs. 15-18)}.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    qv = np.asarray(q, dtype=float)
+    if arm.task_dim != 3:
+        raise ShapeError(f"fig_polytope_3d draws a 3-D task, got task_dim={arm.task_dim}")
+    fig = Figure(figsize=(6.4 * len(measures), 6.6), layout="constrained")
+    for j, measure in enumerate(measures):
+        ax = fig.add_subplot(1, len(measures), j + 1, projection="3d")
+        mp = _payload(measure, payload_mass)
+        P = capability_polytope(arm, actuation, qv, measure=measure, payload_mass=mp)
+        mvie = max_volume_inscribed_ellipsoid(P)
+        paper = ellipsoid_indices(arm, actuation, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
+                                  check_fidelity=False)
+        rep, rm = fidelity(paper, P), fidelity(mvie, P)
+        faces = [f for f in P.facets() if len(f) >= 3]
+        ax.add_collection3d(Poly3DCollection(faces, facecolor=(0.6, 0.6, 0.65, 0.18), edgecolor="0.3", lw=0.6))
+        X, Y, Z = _ellipsoid_mesh(mvie)
+        ax.plot_wireframe(X, Y, Z, color="C2", lw=0.6, alpha=0.9)
+        X, Y, Z = _ellipsoid_mesh(paper)
+        ax.plot_wireframe(X, Y, Z, color="C3", lw=0.5, alpha=0.55)
+        ax.scatter(*P.operating_point, color="k", marker="+", s=60)
+        lim = np.vstack([P.vertices, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])])
+        mid = 0.5 * (lim.min(axis=0) + lim.max(axis=0))
+        half = 0.5 * float(np.max(lim.max(axis=0) - lim.min(axis=0)))
+        for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
+            setter(m - half, m + half)
+        ax.set_box_aspect((1, 1, 1))
+        qty, unit = UNITS[measure]
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+        ax.set_zlabel(f"z [{unit}]")
+        ax.set_title(f"{measure}: exact {qty} polytope ({len(P.vertices)} vertices, {len(P.halfspaces)} facets)\n"
+                     f"green: MVIE, volume {rm.volume_ratio:.2f} of the polytope\n"
+                     f"red: paper ellipsoid, c_comp = {c_comp:.3g}, protrusion {rep.protrusion:.2f}"
+                     + (" (PROTRUDES)" if rep.protrudes else " (inside)"), fontsize=9.5)
+    fig.suptitle(title or "Exact capability polytopes in 3-D", fontsize=11)
+    return fig
+
+
+def protrusion_over_splits(arm: Arm, q, *, measure: str = "MFE", c_comp: float = float(np.sqrt(2.0)),
+                           total: float = 2.0, steps: int = 30, alignment=None, payload_mass=None):
+    r"""Protrusion of the paper's ellipse for every limit split :math:`L_1 + L_2 + L_3 = total` on a grid.
+
+    Returns ``(L, protrusion, w_m_ratio)``: the splits (S, 3) (interior grid points of the simplex with ``steps``
+    divisions), the protrusion (S,) and the paper's :math:`w_m` over the exact inradius (S,).
+    """
+    from .paper import BIARTICULAR_ALIGNMENT
+
+    A = BIARTICULAR_ALIGNMENT if alignment is None else np.asarray(alignment, dtype=float)
+    if A.shape[1] != 3:
+        raise ShapeError(f"the split simplex needs three actuators, got an alignment with {A.shape[1]} columns")
+    qv = np.asarray(q, dtype=float)
+    mp = _payload(measure, payload_mass)
+    splits, prot, wm = [], [], []
+    for i in range(1, steps):
+        for j in range(1, steps - i):
+            L = total * np.array([i, j, steps - i - j]) / steps
+            act = Actuation(A, L)
+            P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
+            e = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp, check_fidelity=False)
+            splits.append(L)
+            prot.append(fidelity(e, P).protrusion)
+            wm.append(float(e.w_m) / P.inradius)
+    return np.array(splits), np.array(prot), np.array(wm)
+
+
+def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float = float(np.sqrt(2.0)),
+                           total: float = 2.0, steps: int = 40, payload_mass=None) -> Figure:
+    r"""Where the paper's ellipse can be trusted: its protrusion over the simplex of limit splits.
+
+    .. math::
+        \rho(L) = \max_{\|d\| = 1} \frac{h_{\mathcal E_c(L)}(d)}{h_{P(L)}(d)},\qquad L_1 + L_2 + L_3 = total,
+
+    left; right, the paper's :math:`w_m` (shortest semi-axis) over the exact inradius (> 1: the index overstates
+    the smallest output available in every direction).
+    """
+    from matplotlib.tri import Triangulation
+
+    if measure not in UNITS or measure == "velocity":
+        raise ValueDomainError(f"measure must be one of ['MFE', 'DME', 'IME'], got {measure!r}")
+    L, prot, wm = protrusion_over_splits(arm, q, measure=measure, c_comp=c_comp, total=total, steps=steps,
+                                         payload_mass=payload_mass)
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3) / 2]])
+    xy = (L / total) @ corners
+    tri = Triangulation(xy[:, 0], xy[:, 1])
+    fig = Figure(figsize=(13.5, 6.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    marks = [("case 1", [2 / 3, 2 / 3, 2 / 3]), ("case 2", [0.5, 0.5, 1.0]), ("L = (1.5, 0.4, 0.1)", [1.5, 0.4, 0.1])]
+    import matplotlib
+    from matplotlib.colors import BoundaryNorm
+
+    panels = ((axes[0], prot, "protrusion of the paper's ellipse over the exact polygon",
+               "protrusion (< 1 inside, 1 touches, > 1 pokes out)",
+               "inside the black line the ellipse stays in the exact set: its indices can be trusted"),
+              (axes[1], wm, "paper's $w_m$ (shortest semi-axis) / exact inradius",
+               "$w_m$ ratio (> 1: overstates the weakest direction)",
+               "inside the black lines $w_m$ overstates the force available in every direction"))
+    # Splits with two equal limits lie on the medians of the triangle; there the ellipse exactly touches (a ridge
+    # of protrusion 1). The boundary line is drawn without those points so that it outlines the regions.
+    Ls = np.sort(L, axis=1)
+    ridge = np.isclose(Ls[:, 0], Ls[:, 1]) | np.isclose(Ls[:, 1], Ls[:, 2])
+    tri_line = Triangulation(xy[~ridge, 0], xy[~ridge, 1])
+    for ax, val, name, cbar, note in panels:
+        hi = max(float(val.max()), 1.0 + 1e-3)
+        lo = min(float(val.min()), 1.0 - 1e-3)
+        levels = np.unique(np.concatenate([np.linspace(lo, 1.0, 9), np.linspace(1.0, hi, 11)]))
+        cmap = matplotlib.colormaps["RdYlGn_r"]
+        norm = BoundaryNorm(levels, cmap.N)
+        cs = ax.tricontourf(tri, val, levels=levels, cmap=cmap, norm=norm)
+        ax.tricontour(tri_line, val[~ridge], levels=[1.0 + 1e-9], colors="k", linewidths=2.0)
+        cb = fig.colorbar(cs, ax=ax, shrink=0.8, label=cbar, spacing="uniform")
+        cb.set_ticks(levels[::2])
+        cb.ax.set_yticklabels([f"{t:.3f}" for t in levels[::2]])
+        ax.plot(*np.vstack([corners, corners[:1]]).T, color="0.2", lw=1.0)
+        if ax is axes[0]:
+            for a in range(3):  # medians: two equal limits
+                mid = 0.5 * (corners[(a + 1) % 3] + corners[(a + 2) % 3])
+                ax.plot(*np.vstack([corners[a], mid]).T, color="0.15", lw=0.8, ls=(0, (4, 3)),
+                        label="two equal limits: the ellipse touches (protrusion 1)" if a == 0 else None)
+            ax.legend(loc="lower center", fontsize=8.5, frameon=False)
+        for lab, split in marks:
+            p = (np.array(split) / total) @ corners
+            ax.plot(*p, "o", color="k", ms=6)
+            ax.annotate(lab, p, textcoords="offset points", xytext=(6, 6), fontsize=9)
+        ax.text(*corners[0] + [-0.02, -0.05], f"shoulder mono\n$L_1$ = {total:g}", ha="center", va="top", fontsize=9)
+        ax.text(*corners[1] + [0.02, -0.05], f"elbow mono\n$L_2$ = {total:g}", ha="center", va="top", fontsize=9)
+        ax.text(*corners[2] + [0.0, 0.03], f"bi-articular $L_3$ = {total:g}", ha="center", va="bottom", fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.2, 1.2)
+        ax.set_ylim(-0.2, 1.0)
+        ax.axis("off")
+        ax.set_title(f"{name}\n{note}", fontsize=10)
+    deg = ", ".join(f"{d:.0f}" for d in np.rad2deg(np.asarray(q, dtype=float)))
+    fig.suptitle(f"{measure} of the paper's arm, c_comp = {c_comp:.4g}, actuator limits split as "
+                 f"$L_1 + L_2 + L_3$ = {total:g} N m, posture theta = ({deg}) deg\n(the protrusion is the same for "
+                 "every posture and for MFE, DME and IME: all are linear images of the torque set)", fontsize=11)
+    return fig
+
+
+def polytope_figures(out_dir, formats: Sequence[str] = ("png", "svg"), dpi: int = 130) -> list[Path]:
+    """All figures of this module for the paper's arm and the 6-dof sample arm, written to ``out_dir``."""
+    import pinocchio as pin
+
+    from .arms.pinocchio_arm import PinocchioArm
+    from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
+
+    arm = paper_arm()
+    acts = [("case 1", case1()), ("case 2", case2()),
+            ("L = (1.5, 0.4, 0.1)", Actuation(BIARTICULAR_ALIGNMENT, [1.5, 0.4, 0.1]))]
+    A = np.hstack([np.eye(6), np.zeros((6, 3))])
+    A[[1, 3], 6] = [1.0, 0.8]
+    A[[3, 4], 7] = [0.6, 0.5]
+    A[[0, 2], 8] = [0.7, 0.9]
+    arm6 = PinocchioArm(pin.buildSampleModelManipulator(), "effector_body", task="position", gravity=[0, 0, 0])
+    q6 = np.array([0.2, -0.5, 0.7, 1.0, -0.3, 0.4])
+    figs = {
+        "polytope_ellipses_2d": fig_polytope_ellipses(arm, acts, PAPER_POSTURE),
+        "polytope_3d_6dof": fig_polytope_3d(
+            arm6, Actuation(A, np.linspace(0.5, 1.5, 9)), q6,
+            title="pinocchio sample arm (6 joints), 6 mono- and 3 bi-articular actuators, limits 0.5 ... 1.5 N m; "
+                  "tip position task"),
+        "protrusion_simplex": fig_protrusion_simplex(arm, PAPER_POSTURE),
+    }
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for stem, fig in figs.items():
+        for fmt in formats:
+            p = out / f"{stem}.{fmt}"
+            fig.savefig(p, dpi=dpi)
+            paths.append(p)
+            log.info("wrote %s", p)
+    return paths
