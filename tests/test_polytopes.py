@@ -375,3 +375,33 @@ def test_degenerate_2d_generators_on_the_fast_path(columns):
     for method in ("fast", "general"):
         P = polytopes_from_data(data, act, "DME", method=method)[0]
         _check_against_hull(P, ref, f"{columns}, {method}")
+
+
+@pytest.mark.parametrize("measure", ["MFE", "DME"])
+def test_general_path_in_six_dimensions(measure):
+    """The 6-D wrench / twist-acceleration task of the 6-dof arm (k = n = 6, 9 actuators): only the general path
+    applies. References: the brute-force support over all 512 box-corner images in random directions, the zonotope
+    volume 2^k sum |det| over 6-subsets of generators, and every vertex being a corner image. (qhull's hull of the
+    corner images is not used here: in 6-D it also reports points inside faces as vertices.)"""
+    import itertools
+
+    arm = sample_6dof()
+    arm6 = type(arm)(arm.model, "effector_body", task="full", gravity=[0.0, 0.0, 0.0])
+    act = Actuation(nine_actuators(), np.linspace(0.5, 1.5, 9))
+    q = np.array([0.2, -0.5, 0.7, 1.0, -0.3, 0.4])
+    P = capability_polytope(arm6, act, q, measure=measure)
+    kind, G, bias = output_maps(arm6.posture_data(q[None]), act, measure, None)
+    pts = corner_images(kind, G, bias, act)
+    scale = float(np.max(np.abs(pts)))
+    for d in np.random.default_rng(2).normal(size=(20, 6)):
+        d /= np.linalg.norm(d)
+        np.testing.assert_allclose(P.support(d), np.max(pts @ d), rtol=0, atol=TOL * scale)
+    D = np.linalg.norm(P.vertices[:, None, :] - pts[None, :, :], axis=-1)
+    assert np.max(D.min(axis=1)) < TOL * scale
+    gen = (G[0] @ act.alignment * act.half_range) if kind == "image" else np.linalg.solve(G[0], act.alignment
+                                                                                            * act.half_range)
+    vol = 2**6 * sum(abs(np.linalg.det(gen[:, list(S)])) for S in itertools.combinations(range(9), 6))
+    np.testing.assert_allclose(P.volume, vol, rtol=1e-9)
+    slack = P.halfspaces[:, -1][None, :] - pts @ P.halfspaces[:, :-1].T
+    assert slack.min() > -TOL * scale and np.all(slack.min(axis=0) < TOL * scale)  # valid and tight
+    assert P.contains(pts).all()
