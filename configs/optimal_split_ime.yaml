@@ -1,10 +1,11 @@
 # Question: for the paper's arm, how should a fixed total actuator output of 2 be split between the shoulder, the
-# elbow and a bi-articular actuator to maximise the IME (force on a held 0.5 kg payload), and does the answer depend on which index is asked
-# for (volume w_v, worst direction w_m, or isotropy w_r)?
+# elbow and a bi-articular actuator to maximise the IME (force on a held 0.5 kg payload), and does the answer
+# depend on which index is asked for (volume w_v, worst direction w_m on average, or w_m at the worst posture)?
 #
 # Three problems on the same design space (limits free within [0, 2] on the budget 2, the paper's c_comp =
-# sqrt(2)), each maximising the mean of one index over theta1 = 30 deg, theta2 from 5 to 175 deg. The paper's
-# conventional arm and its cases 1 and 2 are evaluated beside the optima. All angles are in degrees.
+# sqrt(2)) over theta1 = 30 deg, theta2 from 5 to 175 deg. (The isotropy w_r of the IME is left out: IPOPT does
+# not converge on it.) The paper's conventional arm and its cases 1 and 2 are evaluated beside the optima. All
+# angles are in degrees.
 name: optimal_split_ime
 title: "Optimal split of the total output for the IME"
 seed: 0
@@ -20,14 +21,14 @@ designs:
 postures:
   type: sweep
   fixed: {joint1: 30}
-  sweep: {joint: joint2, start: 5, stop: 175, num: 35}
+  sweep: {joint: joint2, start: 5, stop: 175, num: 18}
 evaluate:
   measures: [IME]
   payload_mass: 0.5
 optimize:
-  - {name: ime_w_v, start: case1, budget: 2, objective: {measure: IME, index: w_v, c_comp: sqrt(2)}, solver: {starts: 8}}
-  - {name: ime_w_m, start: case1, budget: 2, objective: {measure: IME, index: w_m, c_comp: sqrt(2)}, solver: {starts: 8}}
-  - {name: ime_w_r, start: case1, budget: 2, objective: {measure: IME, index: w_r, c_comp: sqrt(2)}, solver: {starts: 8}}
+  - {name: ime_w_v, start: case1, budget: 2, objective: {measure: IME, index: w_v, c_comp: sqrt(2)}, solver: {starts: 4}}
+  - {name: ime_w_m, start: case1, budget: 2, objective: {measure: IME, index: w_m, c_comp: sqrt(2)}, solver: {starts: 4}}
+  - {name: ime_w_m_worst, start: case1, budget: 2, objective: {measure: IME, index: w_m, aggregate: min, c_comp: sqrt(2)}, solver: {starts: 4}}
 figures:
   - {kind: indices, name: indices_ime, measure: IME}
   - {kind: split, name: optimal_split}

@@ -1,6 +1,6 @@
 # Question: for the paper's arm, how should a fixed total actuator output of 2 be split between the shoulder, the
-# elbow and a bi-articular actuator to maximise the MFE (tip force (statics)), and does the answer depend on which index is asked
-# for (volume w_v, worst direction w_m, or isotropy w_r)?
+# elbow and a bi-articular actuator to maximise the MFE (tip force, statics), and does the answer depend on which
+# index is asked for (volume w_v, worst direction w_m, or isotropy w_r)?
 #
 # Three problems on the same design space (limits free within [0, 2] on the budget 2, the paper's c_comp =
 # sqrt(2)), each maximising the mean of one index over theta1 = 30 deg, theta2 from 5 to 175 deg. The paper's
@@ -20,13 +20,13 @@ designs:
 postures:
   type: sweep
   fixed: {joint1: 30}
-  sweep: {joint: joint2, start: 5, stop: 175, num: 35}
+  sweep: {joint: joint2, start: 5, stop: 175, num: 18}
 evaluate:
   measures: [MFE]
 optimize:
-  - {name: mfe_w_v, start: case1, budget: 2, objective: {measure: MFE, index: w_v, c_comp: sqrt(2)}, solver: {starts: 8}}
-  - {name: mfe_w_m, start: case1, budget: 2, objective: {measure: MFE, index: w_m, c_comp: sqrt(2)}, solver: {starts: 8}}
-  - {name: mfe_w_r, start: case1, budget: 2, objective: {measure: MFE, index: w_r, c_comp: sqrt(2)}, solver: {starts: 8}}
+  - {name: mfe_w_v, start: case1, budget: 2, objective: {measure: MFE, index: w_v, c_comp: sqrt(2)}, solver: {starts: 4}}
+  - {name: mfe_w_m, start: case1, budget: 2, objective: {measure: MFE, index: w_m, c_comp: sqrt(2)}, solver: {starts: 4}}
+  - {name: mfe_w_r, start: case1, budget: 2, objective: {measure: MFE, index: w_r, c_comp: sqrt(2)}, solver: {starts: 4}}
 figures:
   - {kind: indices, name: indices_mfe, measure: MFE}
   - {kind: split, name: optimal_split}

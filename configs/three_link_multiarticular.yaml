@@ -1,6 +1,7 @@
 # Question: a three-link planar arm can have mono-articular actuators (one joint each), bi-articular ones (shoulder
 # + elbow, elbow + wrist) and a tri-articular one (all three joints). At a fixed total output, which of them are
-# worth having, and how should the output be split between them for tip force (MFE) and tip acceleration (DME)?
+# worth having, and how should the output be split between them for tip force (MFE: volume w_v and worst
+# direction w_m of the ellipsoid) and for tip acceleration (DME: volume of the exact capability set)?
 #
 # The arm is redundant for the planar tip task (3 joints, 2 task rows), so the exact capability sets (polytopes) are
 # evaluated beside the ellipsoids. The optimiser may give any actuator a zero limit (remove it). Postures: the
@@ -42,7 +43,12 @@ evaluate:
   representations: [ellipsoid, polytope]
 optimize:
   - {name: split_mfe_w_v, start: all_six, budget: 3, objective: {measure: MFE, index: w_v}, solver: {starts: 6}}
-  - {name: split_dme_w_v, start: all_six, budget: 3, objective: {measure: DME, index: w_v}, solver: {starts: 6}}
+  - {name: split_mfe_w_m, start: all_six, budget: 3, objective: {measure: MFE, index: w_m}, solver: {starts: 6}}
+  - name: split_dme_w_v_exact
+    start: all_six
+    budget: 3
+    objective: {measure: DME, index: w_v, representation: polytope}
+    solver: {starts: 6}
 figures:
   - {kind: indices, name: indices_mfe, measure: MFE}
   - {kind: indices, name: indices_dme, measure: DME}

@@ -35,7 +35,7 @@ from .resolve import RESULTS_SCHEMA  # noqa: E402
 VOLATILE_FIELDS = frozenset({"time", "wall_time", "elapsed", "solve_time", "time_s", "timings"})
 #: Fields of optimiser results not written at all (the problem itself, already in the study; per-posture arrays,
 #: already in indices.csv).
-OMITTED_FIELDS = frozenset({"objective", "space", "objective_a", "objective_b", "per_posture"})
+OMITTED_FIELDS = frozenset({"objective", "space", "objective_a", "objective_b", "per_posture", "by_name"})
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -93,8 +93,9 @@ def _problem_doc(run: StudyRun, outcome) -> dict:
         "solver": plan.solver,
         "starts": plan.starts,
         "seed": plan.seed,
-        "budget": None if plan.space is None else getattr(plan.space, "budget", None),
+        "budget": plan.budget,
         "optimum": [d.name for d in outcome.optimum],
+        "candidates": [d.name for d in plan.topologies],
         "result": to_plain(outcome.result, skip=VOLATILE_FIELDS | OMITTED_FIELDS),
     }
     if outcome.front is not None:
@@ -457,45 +458,64 @@ def _postures_text_doc(doc: dict) -> list[str]:
     return out
 
 
-def _scalar_items(result: dict, prefix: str = "") -> list[tuple[str, object]]:
-    """Flat (key, value) pairs of the scalar fields of an optimiser result, for the report."""
-    items = []
-    if not isinstance(result, dict):
-        return items
-    for k in sorted(result):
-        v = result[k]
-        if k in ("actuation", "values", "per_index", "history", "designs", "results", "points"):
-            continue
-        if isinstance(v, (int, float, str, bool)) or v is None:
-            items.append((prefix + k, v))
-        elif isinstance(v, dict) and len(prefix) == 0 and k in ("certificate",):
-            items += _scalar_items(v, prefix=f"{k}.")
-    return items
+def _certificate_text(c) -> str:
+    if not isinstance(c, dict):
+        return "-"
+    if c.get("kind") == "global":
+        return f"global optimum (convex; duality gap {_g(c.get('duality_gap'), 2)})"
+    if c.get("kind") == "local":
+        failed = len(c.get("failed_starts") or [])
+        extra = f", {failed} starts failed" if failed else ""
+        return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it{extra})"
+    return str(c.get("kind"))
+
+
+def _split_text(d: dict) -> str:
+    return ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
+
+
+def _result_rows(res: dict) -> list[str]:
+    return [
+        "| value | start value | × start | conventional value | × conventional | solver | status | iterations | "
+        "certificate |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| {_g(res.get('value'), 6)} | {_g(res.get('start_value'), 6)} | {_g(res.get('improvement_over_start'), 4)} "
+        f"| {_g(res.get('conventional_value'), 6)} | {_g(res.get('improvement_over_conventional'), 4)} | "
+        f"{res.get('solver', '-')} | {res.get('status', '-')} | {res.get('iterations', '-')} | "
+        f"{_certificate_text(res.get('certificate'))} |",
+    ]
 
 
 def _problem_section(doc: dict, p: dict) -> list[str]:
     L = [f"### {p['name']} ({p['kind']})", ""]
-    L.append(f"Maximise {' and '.join(p['objectives'])}, starting from `{p['start']}`" +
+    L.append(f"Maximise {' and '.join(p['objectives'])}" +
+             (f", starting from `{p['start']}`" if p["kind"] != "topologies" else "") +
              (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") +
              f"; solver {p['solver']}, {p['starts']} starts, seed {p['seed']}.")
     L.append("")
     designs = {d["name"]: d for d in doc["designs"]}
-    for name in p["optimum"]:
-        d = designs[name]
-        L.append(f"- **{name}**: " + ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})"
-                                              for a in d["actuators"]) + f"; alignment {_alignment_text(d)}.")
-    res = p["result"]
-    items = _scalar_items(res) if isinstance(res, dict) else []
-    if items:
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    if p["kind"] == "optimize":
+        d = designs[p["optimum"][0]]
+        L.append(f"Optimum `{d['name']}`: {_split_text(d)}; alignment {_alignment_text(d)}.")
         L.append("")
-        L.append("| quantity | value |")
-        L.append("|---|---|")
-        for k, v in items:
-            L.append(f"| {k} | {_g(v, 6) if isinstance(v, float) else v} |")
-    if "front" in p:
-        L.append("")
-        L.append(f"Pareto front ({len(p['front'])} points): " + "; ".join(
-            f"({_g(a)}, {_g(b)})" for a, b in p["front"]))
+        L += _result_rows(res)
+    elif p["kind"] == "topologies":
+        L.append("| rank | topology | optimal split | value | × conventional | certificate |")
+        L.append("|---|---|---|---|---|---|")
+        by_name = dict(zip(p["candidates"], res.get("results", [])))
+        for k, name in enumerate(res.get("ranking", []), 1):
+            r = by_name[name]
+            d = designs.get(f"optimum_{p['name']}_{name}")
+            L.append(f"| {k} | {name} | {_split_text(d) if d else '-'} | {_g(r.get('value'), 6)} | "
+                     f"{_g(r.get('improvement_over_conventional'), 4)} | {_certificate_text(r.get('certificate'))} |")
+    elif p["kind"] == "pareto":
+        L.append(f"| point | {p['objectives'][0]} | {p['objectives'][1]} | split |")
+        L.append("|---|---|---|---|")
+        for k, ((a, b), act) in enumerate(zip(p.get("front", []), p.get("front_designs", []))):
+            total = sum(act["half_range"])
+            split = ", ".join(f"{n} {_pct(r / total)}" for n, r in zip(act["names"], act["half_range"]))
+            L.append(f"| {k} | {_g(a, 6)} | {_g(b, 6)} | {split} |")
     L.append("")
     return L
 

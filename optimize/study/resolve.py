@@ -364,6 +364,7 @@ class ProblemPlan:
     starts: int
     seed: int
     points: int
+    budget: float | None = None
 
 
 def _objective(study: Study, o, key: str, weights_index: np.ndarray | None, n_postures: int):
@@ -469,18 +470,19 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
                          for j, o in enumerate(p.objectives))
         tops = tuple(by_name[t] for t in (p.topologies or []))
         if p.kind == "topologies":
-            # each topology is optimised on its own design space with the same rules
-            space = None
-            for t_i, d in enumerate(tops):
-                _space(arm, study, p.model_copy(update={"limit_bounds": None, "ties": None, "free_alignment": None,
-                                                        "fixed_column_norms": None, "budget_weights": None}),
-                       d, f"{key}.topologies[{t_i}]")
+            space = None  # each topology gets its own design space on the common budget (optimize.api)
+            for field_name in ("limit_bounds", "free_alignment", "fixed_column_norms", "ties", "budget_weights"):
+                if getattr(p, field_name) is not None:
+                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, topologies, "
+                                                            "objective and solver")
         else:
             space = _space(arm, study, p, start, key)
         starts = min(p.solver.starts, REDUCED_STARTS) if reduced else p.solver.starts
         points = min(p.points, REDUCED_PARETO_POINTS) if reduced else p.points
         seed = p.solver.seed if p.solver.seed is not None else study.seed
-        plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points))
+        budget = space.budget if space is not None else p.budget
+        plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
+                                 budget))
     return tuple(plans)
 
 

@@ -164,51 +164,43 @@ def _api():
 
 
 def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
+    """Solve one design problem with :mod:`optimize.api`; solver failures become :class:`RunFailure`."""
     api = _api()
     labels = tuple(o.label for o in plan.objectives)
+    kw = dict(solver=plan.solver, starts=plan.starts, seed=plan.seed)
     try:
         if plan.kind == "optimize":
             obj = plan.objectives[0]
-            res = api.optimize_design(rs.arm, plan.space, rs.q, obj, solver=plan.solver, starts=plan.starts,
-                                      seed=plan.seed)
+            res = api.optimize_design(rs.arm, plan.space, rs.q, obj, **kw)
             best = Design(f"optimum_{plan.name}", res.actuation, obj.c_comp, False, False,
-                          f"optimum of problem {plan.name}: {obj.label}")
+                          f"optimum of {plan.name}")
             return ProblemOutcome(plan.name, plan.kind, labels, res, (best,))
         if plan.kind == "pareto":
-            front = api.pareto_front(rs.arm, plan.space, rs.q, plan.objectives, points=plan.points,
-                                     solver=plan.solver, starts=plan.starts, seed=plan.seed)
-            return ProblemOutcome(plan.name, plan.kind, labels, front, (), *_front_points(front))
+            oa, ob = plan.objectives
+            front = api.pareto_front(rs.arm, plan.space, rs.q, oa, ob, n=plan.points, **kw)
+            pts = np.column_stack([front.values_a, front.values_b])
+            return ProblemOutcome(plan.name, plan.kind, labels, front, (), pts,
+                                  tuple(p.actuation for p in front.points))
         if plan.kind == "topologies":
             obj = plan.objectives[0]
-            cmp = api.compare_topologies(rs.arm, [d.actuation for d in plan.topologies], rs.q, obj,
-                                         solver=plan.solver, starts=plan.starts, seed=plan.seed)
+            cands = {d.name: d.actuation for d in plan.topologies}
+            c_over = {d.name: float(d.c_comp) for d in plan.topologies
+                      if not isinstance(d.c_comp, str) and not np.array_equal(d.actuation.alignment,
+                                                                              np.eye(rs.arm.n_joints))}
+            cmp = api.compare_topologies(rs.arm, cands, rs.q, obj, budget=plan.budget, c_comp=c_over or None, **kw)
             opt = []
-            for d, res in zip(plan.topologies, _topology_results(cmp)):
-                opt.append(Design(f"optimum_{plan.name}_{d.name}", res.actuation, obj.c_comp, False, False,
-                                  f"optimum of problem {plan.name} for topology {d.name}"))
+            by_name = getattr(cmp, "by_name", None) or dict(zip(cands, cmp.results))
+            for d in plan.topologies:
+                res = by_name[d.name]
+                c = c_over.get(d.name, 1.0 if d.name not in c_over else obj.c_comp)
+                opt.append(Design(f"optimum_{plan.name}_{d.name}", res.actuation, c, False, False,
+                                  f"optimum of {plan.name} for topology {d.name}"))
             return ProblemOutcome(plan.name, plan.kind, labels, cmp, tuple(opt))
     except DesignError as e:
         status = getattr(e, "status", None)
         extra = f" (solver status {status})" if status else ""
         raise RunFailure(f"problem {plan.name}: {e}{extra}") from e
     raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")  # pragma: no cover
-
-
-def _front_points(front):
-    pts = getattr(front, "values", None)
-    designs = getattr(front, "designs", None)
-    if designs is None:
-        results = getattr(front, "results", None) or getattr(front, "points", None) or ()
-        designs = tuple(getattr(r, "actuation", r) for r in results)
-    return (None if pts is None else np.asarray(pts, dtype=float)), tuple(designs)
-
-
-def _topology_results(cmp):
-    for name in ("results", "designs", "topologies"):
-        v = getattr(cmp, name, None)
-        if v is not None:
-            return list(v)
-    return list(cmp)
 
 
 # ----------------------------------------------------------------------------------------------------------------
