@@ -1,10 +1,11 @@
 # Question: for the paper's arm, how should a fixed total actuator output of 2 be split between the shoulder, the
 # elbow and a bi-articular actuator to maximise the DME (tip acceleration, dynamics), and does the answer depend
-# on which index is asked for (volume w_v, worst direction w_m, or isotropy w_r)?
+# on which index is asked for (volume w_v, worst direction w_m on average, or w_m at the worst posture)?
 #
 # Three problems on the same design space (limits free within [0, 2] on the budget 2, the paper's c_comp =
-# sqrt(2)), each maximising the mean of one index over theta1 = 30 deg, theta2 from 5 to 175 deg. The paper's
-# conventional arm and its cases 1 and 2 are evaluated beside the optima. All angles are in degrees.
+# sqrt(2)) over theta1 = 30 deg, theta2 from 5 to 175 deg. (The isotropy w_r of the DME is left out: its optimum
+# is degenerate and IPOPT converges on it only sometimes.) The paper's conventional arm and its cases 1 and 2 are
+# evaluated beside the optima. All angles are in degrees.
 name: optimal_split_dme
 title: "Optimal split of the total output for the DME"
 seed: 0
@@ -26,7 +27,7 @@ evaluate:
 optimize:
   - {name: dme_w_v, start: case1, budget: 2, objective: {measure: DME, index: w_v, c_comp: sqrt(2)}, solver: {starts: 4}}
   - {name: dme_w_m, start: case1, budget: 2, objective: {measure: DME, index: w_m, c_comp: sqrt(2)}, solver: {starts: 4}}
-  - {name: dme_w_r, start: case1, budget: 2, objective: {measure: DME, index: w_r, c_comp: sqrt(2)}, solver: {starts: 4}}
+  - {name: dme_w_m_worst, start: case1, budget: 2, objective: {measure: DME, index: w_m, aggregate: min, c_comp: sqrt(2)}, solver: {starts: 4}}
 figures:
   - {kind: indices, name: indices_dme, measure: DME}
   - {kind: split, name: optimal_split}

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -453,7 +454,7 @@ def _term_value(t: _Term) -> float:
 
 
 def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None, epsilon: float | None = None,
-                         tol: float = 1e-9, max_iter: int = 200) -> ConvexSolution:
+                         tol: float = 1e-11, max_iter: int = 200) -> ConvexSolution:
     """Solve a built problem with Clarabel (optionally at another ``budget`` or Pareto bound ``epsilon``).
 
     ``epsilon`` is the bound on the constrained objective's value (its log is taken when the problem bounds the log).
@@ -474,17 +475,27 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
             problem.epsilon.value = float(np.log(epsilon))
         else:
             problem.epsilon.value = float(epsilon)
-    opts = dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=max_iter)
     prob = problem.problem
     t0 = time.perf_counter()
-    try:
-        data, chain, inv = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
-        t1 = time.perf_counter()
-        raw = chain.solve_via_data(prob, data, False, False, opts)
-        prob.unpack_results(raw, chain, inv)
-    except cp.error.SolverError as e:
-        raise SolverError(f"Clarabel failed: {e}", status="SolverError", solver="CLARABEL") from e
-    t2 = time.perf_counter()
+    setup = 0.0
+    for attempt in range(2):
+        opts = dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=max_iter)
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                data, chain, inv = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
+                t1 = time.perf_counter()
+                raw = chain.solve_via_data(prob, data, False, False, opts)
+                prob.unpack_results(raw, chain, inv)
+        except cp.error.SolverError as e:
+            raise SolverError(f"Clarabel failed: {e}", status="SolverError", solver="CLARABEL") from e
+        setup += t1 - t0
+        if prob.status == "optimal_inaccurate" and attempt == 0 and tol < 1e-8:
+            log.info("Clarabel AlmostSolved at tol %g; re-solving at %g", tol, tol * 1e3)
+            tol *= 1e3
+            t0 = time.perf_counter()
+            continue
+        break
     status = prob.status
     sstat = str(getattr(raw, "status", status))
     if status not in _OK or problem.half_range.value is None:
@@ -498,4 +509,4 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     tv = tuple(_term_value(t) for t in problem.terms)
     value = float(prob.value) if isinstance(problem.objective, CombinedObjective) else tv[0]
     return ConvexSolution(status, sstat, r, value, tv, p, d,
-                          gap, gap / max(1.0, abs(p)), int(raw.iterations), float(raw.solve_time), t1 - t0)
+                          gap, gap / max(1.0, abs(p)), int(raw.iterations), float(raw.solve_time), setup)

@@ -10,7 +10,7 @@ This is the ground truth the optimiser's answers are checked against: it never u
 
   with the in- and circumradius about the operating point (``F = 0`` for the MFE, the drift for the DME and IME,
   zero velocity); ``support`` is :math:`\max_{y \in P} d\cdot y`. With ``failures`` the worst single failure of
-  :func:`manipulability.faults.single_failures`.
+  :func:`manipulability.faults.single_failures` (each failed set from ``polytopes_from_data``).
 * ``"mvie"``: :func:`manipulability.inscribed.max_volume_inscribed_ellipsoid` of that polytope, its ``w_v``.
 """
 
@@ -27,8 +27,7 @@ import numpy as np
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm, PostureData
 from manipulability.ellipsoids import ellipsoids_from_data, output_maps
-from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
-from manipulability.faults import single_failures
+from manipulability.errors import ShapeError, SingularPostureError, UnactuatedJointError, ValueDomainError
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
 from manipulability.polytopes import polytopes_from_data, unit_ball_volume
 
@@ -147,6 +146,21 @@ def _support(data: PostureData, arrays, measure: str, payload_mass, direction) -
     return np.max(Y @ np.asarray(direction, dtype=float), axis=1)
 
 
+def _worst_failure(data: PostureData, actuation: Actuation, o: Objective) -> np.ndarray:
+    """Minimum of the index over single-actuator failures (as :func:`manipulability.faults.single_failures`: 0 where
+    a failure leaves a joint unactuated or the arm unable to hold itself), (N,)."""
+    worst = np.full(data.n_postures, np.inf)
+    for j in range(actuation.n_actuators):
+        try:
+            act_j = actuation.with_failed(j)
+            ind = polytopes_from_data(data, act_j, o.measure, payload_mass=o.payload_mass).indices()
+            vals = np.asarray(getattr(ind, o.index), dtype=float)
+        except (UnactuatedJointError, ValueDomainError):
+            vals = np.zeros(data.n_postures)
+        worst = np.minimum(worst, vals)
+    return worst
+
+
 def posture_values(objective: Objective, arm: Arm, data: PostureData, actuation: Actuation) -> np.ndarray:
     """The objective's index at each posture (N,), before aggregation (worst failure if ``objective.failures``)."""
     if actuation.n_joints != data.J.shape[2]:
@@ -164,9 +178,7 @@ def posture_values(objective: Objective, arm: Arm, data: PostureData, actuation:
     if o.failures:
         if o.representation == "mvie":
             raise ValueDomainError("representation 'mvie' with failures is not supported")
-        ft = single_failures(arm, actuation, data.q, measure=o.measure, payload_mass=o.payload_mass,
-                             qdot=None if o.measure == "MFE" else data.qdot)
-        return np.asarray(getattr(ft.worst, o.index), dtype=float)
+        return _worst_failure(data, actuation, o)
     batch = polytopes_from_data(data, actuation, o.measure, payload_mass=o.payload_mass)
     if o.representation == "mvie":
         return np.asarray(max_volume_inscribed_ellipsoid(batch).w_v, dtype=float)

@@ -109,7 +109,14 @@ class _LocalRunner:
     def __init__(self, jobs: int):
         import multiprocessing
 
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+        # forkserver: workers fork from a clean single-threaded server process (never from this one, which may run
+        # threads such as the progress bar's), with the heavy imports done once in the server.
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if ctx.get_start_method() == "forkserver":
+            ctx.set_forkserver_preload(["optimize.study.runner", "optimize.study.report", "optimize.api",
+                                        "manipulability.figures", "matplotlib.backends.backend_agg"])
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
 
     def submit(self, payload):
         from .runner import execute

@@ -286,8 +286,14 @@ def _mp(measure: str, mp):
     return mp if measure == "IME" else None
 
 
-def render_figures(run: StudyRun, *, dpi: int = 110) -> dict:
-    """``{"figures/<stem>.png": bytes, "figures/<stem>.svg": bytes}`` for every figure of the study."""
+def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
+    """``{"figures/<stem>.png": bytes, "figures/<stem>.svg": bytes}`` for every figure of the study.
+
+    A reduced run (a quick check) writes PNG only, at low resolution.
+    """
+    reduced = run.study.reduced
+    dpi = dpi if dpi is not None else (40 if reduced else 110)
+    formats = ("png",) if reduced else ("png", "svg")
     import matplotlib
 
     import warnings
@@ -299,7 +305,7 @@ def render_figures(run: StudyRun, *, dpi: int = 110) -> dict:
             fig = _figure(run, spec)
             if fig is None:
                 continue
-            for fmt in ("png", "svg"):
+            for fmt in formats:
                 buf = io.BytesIO()
                 meta = {"Date": None} if fmt == "svg" else {"Software": None}
                 fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)

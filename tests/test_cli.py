@@ -1,0 +1,234 @@
+"""The ``actdesign`` command: run writes the four outputs whose numbers the Python API reproduces, check validates
+the catalogue, and bad input exits 2 with one line naming the key and writes nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from manipulability.actuation import Actuation
+from manipulability.ellipsoids import ellipsoid_indices
+from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
+from optimize.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+_SCRIPT = Path(sys.executable).with_name("actdesign")  # the console script of the installed package
+ACTDESIGN = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "optimize.cli"]
+
+GOOD = """\
+name: ok
+arm: {type: planar, lengths: [1, 1], masses: [1, 0.5]}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: 1}
+  - {name: elbow, joints: {joint2: 1}, limit: 1}
+  - {name: bi, joints: {joint1: 1, joint2: 1}, limit: 1}
+designs:
+  - {name: case, alignment: [[1, 0, 1], [0, 1, 1]]}
+postures: {type: list, angles: [[30, 60]]}
+evaluate: {measures: [MFE]}
+"""
+
+
+def _env():
+    env = dict(os.environ)
+    env["MPLBACKEND"] = "Agg"
+    env.pop("ACTDESIGN_REDUCED", None)
+    return env
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "paper"
+    proc = subprocess.run(ACTDESIGN + ["run", str(CONFIGS / "paper_case1_vs_case2.yaml"), "--out", str(out)],
+                          capture_output=True, text=True, env=_env(), cwd=tmp_path_factory.getbasetemp(),
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return out, proc
+
+
+def test_run_writes_the_four_outputs(paper_run):
+    out, proc = paper_run
+    assert "report.md" in proc.stdout
+    for name in ("report.md", "results.json", "indices.csv", "run.json"):
+        assert (out / name).is_file()
+    stems = ["fig3_mfe_force_region", "fig4_dme_acceleration_region", "fig5_ime_payload_force_region",
+             "fig6_shapes_along_arm", "fig7_mfe_indices", "fig8_dme_indices", "fig9_ime_indices", "optimal_split"]
+    for stem in stems:
+        assert (out / "figures" / f"{stem}.png").stat().st_size > 1000
+        assert (out / "figures" / f"{stem}.svg").stat().st_size > 1000
+    report = (out / "report.md").read_text()
+    for stem in stems:
+        assert f"(figures/{stem}.png)" in report
+    assert "## Optimal designs" in report and "certificate" in report
+    run = json.loads((out / "run.json").read_text())
+    assert "wall_time_s" in run and "host" in run
+    assert not list(out.parent.glob(".partial*"))
+
+
+def test_results_recomputed_with_the_python_api(paper_run):
+    out, _ = paper_run
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["schema"] == "actdesign.results/1"
+    assert doc["postures"]["count"] == 179
+    q = paper_sweep(179)  # theta1 = 30 deg, theta2 from 1 to 179 deg: the study's sweep
+    np.testing.assert_allclose(np.deg2rad(doc["postures"]["q_deg"]), q, rtol=1e-11)
+    arm = paper_arm()
+    rng = np.random.default_rng(0)
+    sample = rng.choice(179, size=12, replace=False)
+    refs = {"conventional": (conventional(), 1.0), "case1": (case1(), PAPER_C_COMP), "case2": (case2(), PAPER_C_COMP)}
+    for name, (act, c) in refs.items():
+        for measure in ("MFE", "DME", "IME"):
+            mp = 0.5 if measure == "IME" else None
+            ref = ellipsoid_indices(arm, act, q[sample], measure=measure, c_comp=c, payload_mass=mp,
+                                    check_fidelity=False)
+            for w in ("w_v", "w_m", "w_r"):
+                got = np.array(doc["indices"][name][measure]["ellipsoid"][w]["values"])[sample]
+                np.testing.assert_allclose(got, getattr(ref, w), rtol=1e-10)
+    # the optimum: rebuild its actuation from the file and recompute its indices and the objective value
+    problem = next(p for p in doc["problems"] if p["name"] == "split_mfe_wv")
+    d = next(x for x in doc["designs"] if x["name"] == problem["optimum"][0])
+    act = Actuation(np.array(d["alignment"]), np.array([a["upper"] for a in d["actuators"]]))
+    assert d["total_output"] == pytest.approx(2.0, rel=1e-9)
+    ref = ellipsoid_indices(arm, act, q, measure="MFE", c_comp=d["c_comp"], check_fidelity=False)
+    np.testing.assert_allclose(doc["indices"][d["name"]]["MFE"]["ellipsoid"]["w_v"]["values"], ref.w_v, rtol=1e-10)
+    assert problem["result"]["value"] == pytest.approx(float(np.mean(ref.w_v)), rel=1e-9)
+    # never worse than its start (case 1) or the conventional arm
+    assert problem["result"]["value"] >= problem["result"]["start_value"] * (1 - 1e-9)
+    assert problem["result"]["improvement_over_conventional"] > 1.0
+    # the CSV row for one posture of case 2
+    rows = [r.split(",") for r in (out / "indices.csv").read_text().splitlines()[1:]]
+    row = next(r for r in rows if r[0] == str(sample[0]) and r[4] == "case2" and r[5] == "DME")
+    ref = ellipsoid_indices(arm, case2(), q[sample[0]], measure="DME", c_comp=PAPER_C_COMP, check_fidelity=False)
+    np.testing.assert_allclose([float(v) for v in row[7:10]], [ref.w_v, ref.w_m, ref.w_r], rtol=1e-10)
+
+
+def test_check_every_config():
+    paths = sorted(str(p) for p in CONFIGS.glob("*.yaml"))
+    assert len(paths) >= 6
+    proc = subprocess.run(ACTDESIGN + ["check", *paths], capture_output=True, text=True, env=_env(), timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count(": ok (") == len(paths)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# bad input: exit code 2, one line naming the key, nothing written
+# ------------------------------------------------------------------------------------------------------------------
+BAD = {
+    "unknown_key": (GOOD + "colour: red\n", "colour: unknown key"),
+    "wrong_type": (GOOD.replace("lengths: [1, 1]", "lengths: one"), "arm.lengths: expected a list"),
+    "negative_limit": (GOOD.replace("joints: {joint2: 1}, limit: 1", "joints: {joint2: 1}, limit: -1"),
+                       "actuators[1].limit: expected a positive number, got -1"),
+    "crossed_limits": (GOOD.replace("joints: {joint2: 1}, limit: 1", "joints: {joint2: 1}, limit: {lower: 2, upper: 1}"),
+                       "actuators[1].limit.lower: expected lower < upper"),
+    "alignment_shape": (GOOD.replace("alignment: [[1, 0, 1], [0, 1, 1]]", "alignment: [[1, 0, 1]]"),
+                        "designs[0].alignment: expected 2 rows"),
+    "alignment_columns": (GOOD.replace("alignment: [[1, 0, 1], [0, 1, 1]]", "alignment: [[1, 0], [0, 1]]"),
+                          "designs[0].alignment: expected 3 columns"),
+    "unknown_joint": (GOOD.replace("joints: {joint2: 1}", "joints: {knee: 1}"),
+                      "actuators[1].joints.knee: unknown joint 'knee'"),
+    "unknown_frame": ("""\
+arm: {type: urdf, path: %s, tip_frame: hand, task: position}
+actuators: [{name: a, joints: {base_yaw: 1}, limit: 1}]
+postures: {type: list, angles: [[0, 30, 60]]}
+evaluate: {measures: [MFE]}
+""" % (CONFIGS / "urdf" / "arm3.urdf"), "arm.tip_frame: frame 'hand' is not in the URDF"),
+    "empty": ("", "the file is empty"),
+    "not_yaml": ("arm: [1, 2\nactuators: {\n", "not valid YAML"),
+    "python_tag": ("name: !!python/object/apply:os.system ['echo hi']\n" + GOOD.split("\n", 1)[1],
+                   "name: line 1: YAML tag !!python/object/apply:os.system is refused"),
+    "top_level_list": ("- 1\n- 2\n", "top level, got a list"),
+    "duplicate_key": (GOOD + "seed: 1\nseed: 2\n", "seed: duplicate key"),
+    "nan_limit": (GOOD.replace("joints: {joint2: 1}, limit: 1", "joints: {joint2: 1}, limit: .nan"),
+                  "actuators[1].limit: expected a finite number"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_study_exits_2_with_one_line(case, tmp_path, capsys):
+    text, expected = BAD[case]
+    study = tmp_path / "bad.yaml"
+    study.write_text(text)
+    out = tmp_path / "out"
+    rc = main(["run", str(study), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert rc == 2
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("actdesign: ") and str(study) in lines[0]
+    assert expected in lines[0], lines[0]
+    assert "Traceback" not in captured.err and captured.out == ""
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+    # check says the same
+    assert main(["check", str(study)]) == 2
+    assert expected in capsys.readouterr().err
+
+
+def test_console_script_exit_code_and_no_traceback(tmp_path):
+    study = tmp_path / "bad.yaml"
+    study.write_text(BAD["negative_limit"][0])
+    proc = subprocess.run(ACTDESIGN + ["run", str(study), "--out", str(tmp_path / "o")], capture_output=True,
+                          text=True, env=_env(), timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
+    assert "actuators[1].limit" in proc.stderr
+    debug = subprocess.run(ACTDESIGN + ["--debug", "run", str(study)], capture_output=True, text=True, env=_env(),
+                           timeout=120)
+    assert debug.returncode == 2 and "Traceback" in debug.stderr
+
+
+def test_out_pointing_at_a_file(tmp_path, capsys):
+    study = tmp_path / "ok.yaml"
+    study.write_text(GOOD)
+    target = tmp_path / "afile"
+    target.write_text("keep me")
+    assert main(["run", str(study), "--out", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "not a folder" in err and err.count("\n") == 1
+    assert target.read_text() == "keep me"
+
+
+def test_usage_errors_exit_2_in_one_line(capsys):
+    assert main(["frobnicate"]) == 2
+    assert main(["run"]) == 2
+    assert main(["batch", "configs", "--jobs", "many"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(e.startswith("actdesign: error:") for e in err)
+
+
+def test_runtime_failure_exits_1_and_writes_nothing(tmp_path, capsys):
+    # valid, but a redundant arm in a vertical plane far too weak to hold itself: the static force set is empty
+    study = tmp_path / "heavy.yaml"
+    study.write_text("""\
+arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
+actuators:
+  - {name: m1, joints: {joint1: 1}, limit: 0.1}
+  - {name: m2, joints: {joint2: 1}, limit: 0.1}
+  - {name: m3, joints: {joint3: 1}, limit: 0.1}
+postures: {type: list, angles: [[0, 30, 30]]}
+evaluate: {measures: [MFE]}
+""")
+    out = tmp_path / "out"
+    assert main(["run", str(study), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot hold the arm against gravity" in err[0]
+    assert not out.exists()
+
+
+def test_run_small_study_in_process(tmp_path, capsys):
+    study = tmp_path / "ok.yaml"
+    study.write_text(GOOD)
+    out = tmp_path / "res"
+    assert main(["run", str(study), "--out", str(out), "--no-figures"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert [d["name"] for d in doc["designs"]] == ["conventional", "case"]
+    # rerun replaces the folder completely
+    assert main(["run", str(study), "--out", str(out), "--no-figures"]) == 0
+    assert json.loads((out / "results.json").read_text()) == doc
