@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -114,6 +115,29 @@ def _read_urdf(path: Path) -> str:
         raise StudyError("arm.path", f"URDF file {path.name} is not UTF-8 text (byte offset {e.start})") from None
 
 
+class _native_stderr:
+    """Capture what native code writes to file descriptor 2 while the block runs (``.text`` afterwards)."""
+
+    def __enter__(self):
+        import sys
+        import tempfile
+
+        sys.stderr.flush()
+        self._file = tempfile.TemporaryFile()
+        self._saved = os.dup(2)
+        os.dup2(self._file.fileno(), 2)
+        self.text = ""
+        return self
+
+    def __exit__(self, *exc):
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._file.seek(0)
+        self.text = self._file.read(64 << 10).decode("utf-8", errors="replace")
+        self._file.close()
+        return False
+
+
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
     import pinocchio as pin
 
@@ -140,9 +164,11 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
             urdf_xml = _read_urdf(p)
         where = f"URDF {Path(spec.path).name}"
         try:
-            model = pin.buildModelFromXML(urdf_xml)
+            with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
+                model = pin.buildModelFromXML(urdf_xml)
         except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
-            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
+            first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
     if model.nv == 0:
         raise StudyError("arm.path", f"{where} has no movable joints")
