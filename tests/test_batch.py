@@ -1,0 +1,196 @@
+"""Batches: the whole catalogue in two worker processes, the same bytes on a Dask cluster, reruns that skip what is
+current, failures that do not stop the others, and a batch killed with SIGKILL that resumes without partial files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from optimize.study.batch import run_batch
+from optimize.study.errors import StudyError
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+_SCRIPT = Path(sys.executable).with_name("actdesign")
+ACTDESIGN = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "optimize.cli"]
+
+HEAVY = """\
+# valid, but the actuators of this redundant arm in a vertical plane cannot hold it: it fails while running
+name: heavy
+arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
+actuators:
+  - {name: m1, joints: {joint1: 1}, limit: 0.1}
+  - {name: m2, joints: {joint2: 1}, limit: 0.1}
+  - {name: m3, joints: {joint3: 1}, limit: 0.1}
+postures: {type: list, angles: [[0, 30, 30]]}
+evaluate: {measures: [MFE]}
+"""
+
+
+def _env():
+    env = dict(os.environ)
+    env["MPLBACKEND"] = "Agg"
+    env.pop("ACTDESIGN_REDUCED", None)
+    return env
+
+
+def _copy_configs(dest: Path, names) -> Path:
+    dest.mkdir(parents=True, exist_ok=True)
+    for n in names:
+        shutil.copy(CONFIGS / f"{n}.yaml", dest / f"{n}.yaml")
+    shutil.copytree(CONFIGS / "urdf", dest / "urdf", dirs_exist_ok=True)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def catalogue(tmp_path_factory):
+    out = tmp_path_factory.mktemp("batch") / "out"
+    t0 = time.perf_counter()
+    proc = subprocess.run(ACTDESIGN + ["batch", str(CONFIGS), "--jobs", "2", "--reduced", "--out", str(out)],
+                          capture_output=True, text=True, env=_env(), timeout=600)
+    return out, proc, time.perf_counter() - t0
+
+
+def test_catalogue_batch_writes_every_study_and_the_summary(catalogue):
+    out, proc, seconds = catalogue
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    names = sorted(p.stem for p in CONFIGS.glob("*.yaml"))
+    assert len(names) >= 6
+    for n in names:
+        doc = json.loads((out / n / "results.json").read_text())
+        assert doc["study"]["name"] == n and doc["study"]["reduced"] is True
+        assert (out / n / "report.md").is_file() and (out / n / "indices.csv").is_file()
+    # plain progress lines (not a terminal): one per study
+    assert sum(line.startswith("[") and "/" in line.split("]")[0] for line in proc.stdout.splitlines()) == len(names)
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert {r["study"] for r in rows} == set(names)
+    assert all(r["status"] == "done" for r in rows)
+    split = [r for r in rows if r["study"] == "paper_case1_vs_case2" and r["problem"] == "split_mfe_wv"]
+    assert len(split) == 1 and "biarticular" in split[0]["optimal_split"] and "%" in split[0]["optimal_split"]
+    # the shares add up to 100 %
+    shares = [float(part.rsplit(" ", 1)[1].rstrip("%")) for part in split[0]["optimal_split"].split("; ")]
+    assert sum(shares) == pytest.approx(100.0, abs=0.2)
+    md = (out / "summary.md").read_text()
+    assert f"{len(names)} studies: {len(names)} run" in md
+    for n in names:
+        assert f"[{n}]({n}/report.md)" in md
+    assert not (out / ".partial").exists()
+    print(f"catalogue batch ({len(names)} studies, reduced, 2 jobs): {seconds:.1f} s")
+
+
+def test_rerun_skips_current_results(catalogue):
+    out, _, _ = catalogue
+    before = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in out.glob("*/results.json")}
+    proc = subprocess.run(ACTDESIGN + ["batch", str(CONFIGS), "--jobs", "2", "--reduced", "--out", str(out)],
+                          capture_output=True, text=True, env=_env(), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count(" skipped ") == len(before)
+    after = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in out.glob("*/results.json")}
+    assert after == before
+
+
+def test_dask_local_cluster_gives_the_same_bytes(catalogue, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    out, _, _ = catalogue
+    names = ["optimal_split_ime", "urdf_coupled_arm", "pull_only_six_muscles"]
+    src = _copy_configs(tmp_path / "cfg", names)
+    dask_out = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cl:
+        report = run_batch([src], dask_out, scheduler=cl.scheduler_address, reduced=True)
+    assert report.ok and sorted(e.status for e in report.entries) == ["done"] * 3
+    for n in names:
+        assert (dask_out / n / "results.json").read_bytes() == (out / n / "results.json").read_bytes(), n
+        assert (dask_out / n / "indices.csv").read_bytes() == (out / n / "indices.csv").read_bytes(), n
+
+
+def test_failing_study_does_not_stop_the_others(tmp_path):
+    src = _copy_configs(tmp_path / "cfg", ["optimal_split_ime"])
+    (src / "heavy.yaml").write_text(HEAVY)
+    out = tmp_path / "out"
+    proc = subprocess.run(ACTDESIGN + ["batch", str(src), "--jobs", "2", "--reduced", "--out", str(out)],
+                          capture_output=True, text=True, env=_env(), timeout=300)
+    assert proc.returncode == 1
+    assert "study heavy failed" in proc.stderr and "Traceback" not in proc.stderr
+    assert (out / "optimal_split_ime" / "results.json").is_file()
+    assert not (out / "heavy").exists()
+    rows = {r["study"]: r for r in csv.DictReader((out / "summary.csv").open())}
+    assert rows["heavy"]["status"] == "failed" and "cannot hold the arm" in rows["heavy"]["error"]
+    assert "## Failed" in (out / "summary.md").read_text()
+
+
+def test_bad_study_in_a_batch_writes_nothing(tmp_path, capsys):
+    from optimize.cli import main
+
+    src = _copy_configs(tmp_path / "cfg", ["optimal_split_ime"])
+    (src / "zz_bad.yaml").write_text("name: zz_bad\narm: {type: planar, lengths: [1], masses: [1]}\n")
+    out = tmp_path / "out"
+    assert main(["batch", str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "zz_bad.yaml" in err[0] and "actuators: missing required key" in err[0]
+    assert not out.exists()
+
+
+def test_duplicate_study_names_refused(tmp_path):
+    src = _copy_configs(tmp_path / "cfg", ["optimal_split_ime"])
+    shutil.copy(src / "optimal_split_ime.yaml", src / "copy.yaml")
+    with pytest.raises(StudyError, match="both named 'optimal_split_ime'"):
+        run_batch([src], tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_sigkill_mid_batch_then_rerun(tmp_path):
+    names = ["optimal_split_ime", "pull_only_six_muscles", "urdf_coupled_arm"]
+    src = _copy_configs(tmp_path / "cfg", names)
+    out = tmp_path / "out"
+    cmd = ACTDESIGN + ["batch", str(src), "--jobs", "1", "--reduced", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(), start_new_session=True)
+    seen_partial = []
+    finished: set[str] = set()
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            for p in out.glob("*/results.json"):
+                try:
+                    data = p.read_bytes()
+                except FileNotFoundError:  # renamed away between glob and read
+                    continue
+                try:
+                    json.loads(data)
+                    finished.add(p.parent.name)
+                except ValueError:
+                    seen_partial.append(str(p))
+            if finished:
+                break
+            time.sleep(0.02)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)  # the batch, its forkserver and its worker: our own process group
+        proc.wait(timeout=30)
+    assert finished, "no study finished before the deadline"
+    assert not seen_partial, seen_partial
+    done_first = sorted(p.parent.name for p in out.glob("*/results.json"))
+    assert len(done_first) < len(names), "the batch finished before it could be killed"
+    before = {}
+    for n in done_first:
+        json.loads((out / n / "results.json").read_text())  # complete
+        st = (out / n / "results.json").stat()
+        before[n] = (st.st_ino, st.st_mtime_ns, (out / n).stat().st_ino)
+    rerun = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    for n in names:
+        json.loads((out / n / "results.json").read_text())
+    for n, stamp in before.items():
+        st = (out / n / "results.json").stat()
+        assert (st.st_ino, st.st_mtime_ns, (out / n).stat().st_ino) == stamp, f"{n} was rewritten"
+        assert f"skipped {n}" in rerun.stdout
+    assert rerun.stdout.count(" done ") == len(names) - len(before)
+    assert not (out / ".partial").exists()
