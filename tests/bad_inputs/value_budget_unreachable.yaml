@@ -1,0 +1,9 @@
+arm: {type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5]}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+  - {name: bi, joints: {joint1: 1, joint2: 1}, limit: {value: 1, bounds: [0, 2]}}
+postures: {type: list, angles: [[30, 60], [30, 90]]}
+evaluate: {measures: [MFE, DME]}
+optimize:
+  - {name: split, budget: 100, objective: {measure: MFE, index: w_v}}

@@ -1,0 +1,6 @@
+arm: {type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5]}
+actuators:
+  - {name: bi, joints: {joint1: 1, joint2: 1}, limit: 0.5}
+  - {name: bi_twin, joints: {joint1: 2, joint2: 2}, limit: 0.5}
+postures: {type: list, angles: [[30, 60]]}
+evaluate: {measures: [MFE]}

@@ -1,0 +1,2 @@
+# a study file with nothing but a comment
+

@@ -1,0 +1,2 @@
+- arm: {type: planar}
+- actuators: []
