@@ -1,7 +1,9 @@
 # Question: a spatial three-joint arm read from a URDF (base yaw, shoulder and elbow pitch, under gravity) gets two
 # extra coupled actuators: a tendon spanning shoulder and elbow (like a bi-articular muscle) and a differential
-# coupling of yaw and shoulder. With the same total output as three joint motors, how much tip force and
-# acceleration does the coupling buy at task points in front of the robot, and how should the output be split?
+# coupling of yaw and shoulder. With the same total output as three joint motors, how much worst-direction tip force
+# and acceleration does the coupling buy at task points in front of the robot, and how should the output be split?
+# (Judged on the exact capability sets: with five actuators on three joints the ellipsoid of eq. (18) at c_comp = 1
+# understates the coupled arm, which the report shows side by side.)
 #
 # Postures: tip points on a line reached by damped least-squares inverse kinematics on pinocchio's frame Jacobian,
 # and seeded random postures within the URDF's joint limits. Torques in N m; coefficients are moment arms relative
@@ -38,8 +40,16 @@ postures:
     ranges: {elbow: [20, 140], shoulder: [-30, 90]}
 evaluate:
   measures: [MFE, DME]
+  representations: [ellipsoid, polytope]
 optimize:
-  - {name: split_mfe_w_v, start: coupled, budget: 30, objective: {measure: MFE, index: w_v}, solver: {starts: 6}}
+  - name: split_mfe_w_m_exact
+    start: coupled
+    budget: 30
+    objective: {measure: MFE, index: w_m, representation: polytope}
+  - name: split_dme_w_m_exact
+    start: coupled
+    budget: 30
+    objective: {measure: DME, index: w_m, representation: polytope}
 figures:
   - {kind: indices, name: indices_mfe, measure: MFE}
   - {kind: split, name: optimal_split}
