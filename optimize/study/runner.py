@@ -233,8 +233,24 @@ def _run_recording(rs: ResolvedStudy) -> StudyRun:
     return dataclasses.replace(run, notes=tuple(notes))
 
 
+def _singular_note(rs: ResolvedStudy) -> str | None:
+    """A note naming the singular postures (Jacobian condition number above the optimiser's threshold), if any."""
+    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
+
+    bad = singular_postures(rs.arm.posture_data(rs.q), SINGULAR_CONDITION)
+    if not bad.size:
+        return None
+    shown = "; ".join(f"#{i} ({', '.join(f'{v:.6g}' for v in np.rad2deg(rs.q[i]))} deg)" for i in bad[:5])
+    more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+    return (f"{bad.size} singular posture(s) (Jacobian condition number > {SINGULAR_CONDITION:g}): {shown}{more}; "
+            "their indices are 0, inf or meaningless, and so are means and ratios over the postures")
+
+
 def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     timings = {}
+    note = _singular_note(rs)
+    if note:
+        notes.append(note)
     t0 = time.perf_counter()
     series = evaluate_designs(rs, rs.designs, notes)
     timings["evaluate_s"] = time.perf_counter() - t0
