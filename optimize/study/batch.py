@@ -137,7 +137,7 @@ class _DaskRunner:
         except ImportError:
             raise StudyError("--scheduler", "Dask is not installed; pip install \"actdesign[distributed]\"") from None
         try:
-            self.client = address if hasattr(address, "submit") else Client(address, timeout="20s")
+            self.client = address if hasattr(address, "submit") else Client(address, timeout="10s")
         except (OSError, TimeoutError, ValueError) as e:
             raise StudyError("--scheduler", f"cannot connect to the Dask scheduler {address}: {_one_line(e)}") from None
         self.own = not hasattr(address, "submit")

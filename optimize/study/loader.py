@@ -18,6 +18,7 @@ whose message is one line naming the key path.
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -25,11 +26,15 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from manipulability.errors import DesignError
+
 from .errors import StudyError
 from .schema import Study, format_validation_error
 
 __all__ = ["MAX_BYTES", "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "read_yaml", "parse_yaml", "validate_study",
            "load_study"]
+
+log = logging.getLogger(__name__)
 
 #: Largest study file accepted [bytes].
 MAX_BYTES = 1 << 20
@@ -234,6 +239,9 @@ def validate_study(data: dict, source: str | None = None) -> Study:
         raise StudyError(key, message, source) from None
     except RecursionError:
         raise StudyError("", f"lists and mappings nested too deeply; at most {MAX_DEPTH} levels", source) from None
+    except (TypeError, AttributeError) as e:  # a validator met a shape it did not expect: still bad input
+        log.debug("unexpected validation failure", exc_info=True)
+        raise StudyError("", f"not a valid study ({type(e).__name__}: {' '.join(str(e).split())})", source) from None
 
 
 def load_study(path: str | os.PathLike, *, reduced: bool = False):
@@ -263,3 +271,5 @@ def load_study(path: str | os.PathLike, *, reduced: bool = False):
         return resolve_study(study, source=Path(path), reduced=reduced)
     except StudyError as e:
         raise e.with_source(str(path)) from None
+    except DesignError as e:  # resolution only reads and checks: whatever it refuses is bad input
+        raise StudyError("", " ".join(str(e).split()), str(path)) from None

@@ -142,6 +142,8 @@ def solve_ik(arm: Arm, target, q0, *, tolerance: float = 1e-6, max_iterations: i
             return IKResult(q, err, it - 1, True)
         J = arm.jacobian(q)
         dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), e)
+        if not np.all(np.isfinite(dq)):
+            return IKResult(q, err, it, False)
         # limit the step for robustness far from the solution
         step = np.linalg.norm(dq)
         if step > 0.5:

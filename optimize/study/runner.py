@@ -149,6 +149,8 @@ def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> t
             w = (idx.w_v, idx.w_m, idx.w_r)
     except DesignError as e:
         raise RunFailure(f"design {d.name}, {measure} {rep}: {e}") from e
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+        raise RunFailure(f"design {d.name}, {measure} {rep}: {type(e).__name__}: {e}") from e
     return tuple(np.array(np.broadcast_to(v, (rs.q.shape[0],)), dtype=float) for v in w)
 
 
@@ -200,6 +202,8 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
         status = getattr(e, "status", None)
         extra = f" (solver status {status})" if status else ""
         raise RunFailure(f"problem {plan.name}: {e}{extra}") from e
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:  # a back end failed without saying so
+        raise RunFailure(f"problem {plan.name}: the solver failed ({type(e).__name__}: {e})") from e
     raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")  # pragma: no cover
 
 

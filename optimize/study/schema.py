@@ -65,6 +65,8 @@ __all__ = [
 SCHEMA_VERSION = 1
 #: Most postures one study may ask for (all posture sets together).
 MAX_POSTURES = 20_000
+#: Largest magnitude of any number in a study (far beyond any physical arm in SI units, millimetres or grams).
+MAX_MAGNITUDE = 1e12
 MEASURE_NAMES = ("MFE", "DME", "IME")
 INDEX_NAMES = ("w_v", "w_m", "w_r")
 REPRESENTATIONS = ("ellipsoid", "polytope")
@@ -138,6 +140,8 @@ def _to_real(value: Any) -> float:
         raise _err(f"expected a number, got {show(value)}")
     if not math.isfinite(out):
         raise _err(f"expected a finite number, got {show(value)}")
+    if abs(out) > MAX_MAGNITUDE:
+        raise _err(f"expected a number of magnitude at most {MAX_MAGNITUDE:g} (check the units), got {show(value)}")
     return out
 
 
@@ -160,6 +164,16 @@ def _nonzero(value: Any) -> float:
     if out == 0:
         raise _err("expected a non-zero coefficient (leave the joint out instead), got 0")
     return out
+
+
+def _bounded(lo: float, hi: float, unit: str):
+    def check(value: Any) -> float:
+        out = _to_real(value)
+        if not lo <= out <= hi:
+            raise _err(f"expected a number from {lo:g} to {hi:g}{' ' + unit if unit else ''}, got {show(value)}")
+        return out
+
+    return check
 
 
 def _int(lo: int, hi: int):
@@ -350,7 +364,7 @@ class UrdfArmSpec(StrictModel):
 def _arm_tag(value: Any) -> Any:
     if not isinstance(value, dict):
         raise _err(f"expected a mapping with type: planar or type: urdf, got {show(value)}")
-    if value.get("type") not in ("planar", "urdf"):
+    if not isinstance(value.get("type"), str) or value.get("type") not in ("planar", "urdf"):
         raise PydanticCustomError("actdesign_keyed", "{message}",
                                   {"path": "type", "message": f"expected planar or urdf, got {show(value.get('type'))}"})
     return value
@@ -559,9 +573,11 @@ class TaskPointPostures(StrictModel):
         description="tip positions [m], one per posture (2 coordinates for a planar task, 3 for position)")
     initial: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
         None, description="initial guess [deg] for the first point (each next point starts from the last solution)")
-    tolerance: PositiveReal = Field(1e-6, description="position tolerance [m]")
+    tolerance: Annotated[float, BeforeValidator(_bounded(1e-12, 0.1, "m"))] = Field(
+        1e-6, description="position tolerance [m], from 1e-12 to 0.1")
     max_iterations: Annotated[int, BeforeValidator(_int(1, 10_000))] = 200
-    damping: PositiveReal = Field(1e-2, description="damping of the least-squares step")
+    damping: Annotated[float, BeforeValidator(_bounded(1e-9, 10.0, ""))] = Field(
+        1e-2, description="damping of the least-squares step, from 1e-9 to 10")
 
 
 _POSTURE_TYPES = {"sweep": SweepPostures, "grid": GridPostures, "list": ListPostures, "random": RandomPostures,
@@ -571,7 +587,7 @@ _POSTURE_TYPES = {"sweep": SweepPostures, "grid": GridPostures, "list": ListPost
 def _posture_tag(value: Any) -> Any:
     if not isinstance(value, dict):
         raise _err(f"expected a mapping with a type ({', '.join(_POSTURE_TYPES)}), got {show(value)}")
-    if value.get("type") not in _POSTURE_TYPES:
+    if not isinstance(value.get("type"), str) or value.get("type") not in _POSTURE_TYPES:
         raise PydanticCustomError("actdesign_keyed", "{message}", {
             "path": "type", "message": f"expected one of {', '.join(_POSTURE_TYPES)}, got {show(value.get('type'))}"})
     return value
