@@ -696,19 +696,18 @@ def _irredundant(normals: np.ndarray, offsets: np.ndarray, verts: np.ndarray) ->
     """Rows [n, b] that are facets: the vertices on them span a (k-1)-dimensional affine set; duplicates merged."""
     k = verts.shape[1]
     scale = float(np.max(np.linalg.norm(verts - verts.mean(axis=0), axis=1)))
+    tol = 1e-8 * scale
+    D = verts @ normals.T - offsets[None, :]  # (V, F)
+    on = np.abs(D) <= tol
+    cand = np.flatnonzero((np.max(D, axis=0) <= tol) & (np.count_nonzero(on, axis=0) >= k))
+    cand = cand[_dedupe(normals[cand], 1e-9)]  # a facet's duplicates share its normal (and offset)
     rows = []
-    for nrm, b in zip(normals, offsets):
-        on = np.abs(verts @ nrm - b) <= 1e-8 * scale
-        if np.count_nonzero(on) < k:
-            continue
-        if np.max(verts @ nrm - b) > 1e-8 * scale:
-            continue
-        P = verts[on] - verts[on][0]
-        if k == 1 or np.linalg.matrix_rank(P, tol=1e-8 * scale) == k - 1:
-            rows.append(np.append(nrm, b))
-    H = np.array(rows).reshape(-1, k + 1)
-    keep = _dedupe(H[:, :-1], 1e-9)
-    return H[keep]
+    for f in cand:
+        P = verts[on[:, f]]
+        P = P - P[0]
+        if k == 1 or np.linalg.matrix_rank(P, tol=tol) == k - 1:
+            rows.append(np.append(normals[f], offsets[f]))
+    return np.array(rows).reshape(-1, k + 1)
 
 
 def _realise_by_normal_cone(gen, zc, u_c, r):
