@@ -59,7 +59,8 @@ def test_numbers_equal_the_python_api(rendered):
     arm = paper_arm()
     np.testing.assert_allclose(np.deg2rad(np.array(doc["postures"]["q_deg"])), rs.q, rtol=1e-11)
     q = np.column_stack([np.full(23, np.deg2rad(30.0)), np.deg2rad(np.linspace(1, 179, 23))])  # the file's sweep
-    designs = {"conventional": (conventional(), 1.0), "case1": (case1(), PAPER_C_COMP), "case2": (case2(), PAPER_C_COMP)}
+    designs = {"conventional": (conventional(), 1.0), "case1": (case1(), PAPER_C_COMP),
+               "case2": (case2(), PAPER_C_COMP)}
     for name, (act, c) in designs.items():
         for measure in ("MFE", "DME", "IME"):
             mp = 0.5 if measure == "IME" else None

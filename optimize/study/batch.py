@@ -244,9 +244,9 @@ def _run_meta(rs: ResolvedStudy, run: dict) -> dict:
             versions[pkg] = version(pkg)
         except PackageNotFoundError:
             versions[pkg] = None
-    return {"study": rs.name, "source": rs.source, "content_hash": rs.content_hash, "finished_utc":
-            time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "host": platform.node(), "python": sys.version.split()[0],
-            "versions": versions, **run}
+    return {"study": rs.name, "source": rs.source, "content_hash": rs.content_hash,
+            "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "host": platform.node(),
+            "python": sys.version.split()[0], "versions": versions, **run}
 
 
 # ----------------------------------------------------------------------------------------------------------------

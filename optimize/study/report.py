@@ -56,7 +56,8 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
             "share": float(act.half_range[j] / total) if total > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if col[i] != 0},
         })
-    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": d.c_comp if isinstance(d.c_comp, str) else float(d.c_comp),
+    c_comp = d.c_comp if isinstance(d.c_comp, str) else float(d.c_comp)
+    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": c_comp,
             "total_output": float(total), "actuators": acts, "alignment": act.alignment.tolist(),
             "description": d.description}
 
@@ -386,19 +387,8 @@ def render_report(doc: dict, figure_paths=()) -> str:
                  + ".")
     L.append("")
     # --- designs
-    L.append("## Designs")
-    L.append("")
-    L.append("Limits with their share of the design's total output (the sum of the half-ranges, the paper's "
-             "budget), and the alignment (which joints each actuator drives, with its coefficient).")
-    L.append("")
-    L.append("| design | c_comp | total output | limits (share of total) | alignment |")
-    L.append("|---|---|---|---|---|")
-    for d in doc["designs"]:
-        mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
-        lim = ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
-        L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {_g(d['total_output'])} | {lim} | "
-                 f"{_alignment_text(d)} |")
-    L.append("")
+    if "designs" in definition["tables"]:
+        L += _designs_table(doc)
     # --- indices
     if "indices" in definition["tables"]:
         L.append("## Indices")
@@ -441,6 +431,20 @@ def render_report(doc: dict, figure_paths=()) -> str:
                 L.append(f"![{Path(path).stem}]({path})")
                 L.append("")
     return "\n".join(L).rstrip() + "\n"
+
+
+def _designs_table(doc: dict) -> list[str]:
+    L = ["## Designs", "",
+         "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget), and "
+         "the alignment (which joints each actuator drives, with its coefficient).", "",
+         "| design | c_comp | total output | limits (share of total) | alignment |", "|---|---|---|---|---|"]
+    for d in doc["designs"]:
+        mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
+        lim = ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
+        L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {_g(d['total_output'])} | {lim} | "
+                 f"{_alignment_text(d)} |")
+    L.append("")
+    return L
 
 
 def _postures_text_doc(doc: dict) -> list[str]:

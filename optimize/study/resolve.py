@@ -31,7 +31,8 @@ from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
 from .schema import DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
-__all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload", "RESULTS_SCHEMA",
+__all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
+           "RESULTS_SCHEMA",
            "MAX_URDF_BYTES", "REDUCED_STARTS", "REDUCED_PARETO_POINTS"]
 
 #: Version tag of results.json; part of the content hash so a new layout never skips a stale result.

@@ -365,8 +365,7 @@ def _arm_tag(value: Any) -> Any:
     if not isinstance(value, dict):
         raise _err(f"expected a mapping with type: planar or type: urdf, got {show(value)}")
     if not isinstance(value.get("type"), str) or value.get("type") not in ("planar", "urdf"):
-        raise PydanticCustomError("actdesign_keyed", "{message}",
-                                  {"path": "type", "message": f"expected planar or urdf, got {show(value.get('type'))}"})
+        raise _keyed("type", f"expected planar or urdf, got {show(value.get('type'))}")
     return value
 
 
@@ -652,7 +651,8 @@ class ObjectiveSpec(StrictModel):
     aggregate: Annotated[str, BeforeValidator(_choice("mean", "min", "geomean", "weighted"))] = Field(
         "mean", description="mean, min (worst posture), geomean, or weighted (weighted mean; needs weights)")
     c_comp: PositiveReal = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
-    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] (IME; default evaluate.payload_mass)")
+    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] (IME; default "
+                                                                "evaluate.payload_mass)")
     weights: Annotated[list[NonNegReal], BeforeValidator(_list(MAX_POSTURES, min_len=1, what="weights"))] | None = \
         Field(None, description="one weight per posture (default equal)")
     direction: Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="components"))] | None = Field(
@@ -757,7 +757,8 @@ class FigureSpec(StrictModel):
     def stem(self) -> str:
         if self.name is not None:
             return self.name
-        parts = [self.kind] + ([self.measure.lower()] if self.measure else []) + ([self.problem] if self.problem else [])
+        parts = [self.kind] + ([self.measure.lower()] if self.measure else [])
+        parts += [self.problem] if self.problem else []
         return "_".join(parts)
 
 

@@ -75,7 +75,7 @@ def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
 
 
 def _key(k) -> str:
-    """Mapping keys as text; tuple keys such as ``("MFE", "ellipsoid", "w_v", "mean")`` become ``MFE/ellipsoid/w_v/mean``."""
+    """Mapping keys as text; a tuple key ``("MFE", "ellipsoid", "w_v", "mean")`` becomes ``MFE/ellipsoid/w_v/mean``."""
     if isinstance(k, tuple):
         return "/".join(str(x) for x in k)
     return str(k)
