@@ -7,7 +7,8 @@
 # bi-articular actuator, case 2 (eq. 24) gives the bi-articular actuator half of it. Figures 3-5 compare the
 # extended ellipsoids with the exact output regions at theta = (30, 60) deg, Fig. 6 the shapes over the elbow
 # angle, Figs. 7-9 the indices w_v, w_m, w_r over theta2 with theta1 = 30 deg. The design problems then ask for
-# the split of the total output 2 that maximises the mean of each index over the same sweep.
+# the split of the total output 2 that maximises, over the same sweep, the mean force-ellipse area (MFE w_v) and
+# the mean worst-direction output of each measure (w_m of the MFE, DME and IME).
 # All angles are in degrees.
 name: paper_case1_vs_case2
 title: "The paper's arm: conventional, case 1 and case 2, and the optimal split"
@@ -54,14 +55,18 @@ optimize:
     start: case1
     budget: 2
     objective: {measure: MFE, index: w_v, aggregate: mean, c_comp: sqrt(2)}
-  - name: split_dme_wv
+  - name: split_mfe_wm
     start: case1
     budget: 2
-    objective: {measure: DME, index: w_v, aggregate: mean, c_comp: sqrt(2)}
-  - name: split_ime_wv
+    objective: {measure: MFE, index: w_m, aggregate: mean, c_comp: sqrt(2)}
+  - name: split_dme_wm
     start: case1
     budget: 2
-    objective: {measure: IME, index: w_v, aggregate: mean, c_comp: sqrt(2)}
+    objective: {measure: DME, index: w_m, aggregate: mean, c_comp: sqrt(2)}
+  - name: split_ime_wm
+    start: case1
+    budget: 2
+    objective: {measure: IME, index: w_m, aggregate: mean, c_comp: sqrt(2)}
 figures:
   - {kind: capability, name: fig3_mfe_force_region, measure: MFE, posture: [30, 60], designs: [conventional, case2], unextended: true}
   - {kind: capability, name: fig4_dme_acceleration_region, measure: DME, posture: [30, 60], designs: [conventional, case2]}
