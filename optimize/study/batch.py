@@ -271,10 +271,14 @@ def summary_rows(report: BatchReport) -> list[dict]:
             continue
         designs = {d["name"]: d for d in doc["designs"]}
         for p in problems:
-            for name in p["optimum"] or [""]:
+            for k, name in enumerate(p["optimum"] or [""]):
                 d = designs.get(name)
                 split = "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"]) if d else ""
+                if p["kind"] == "pareto":
+                    split = f"Pareto front of {len(p.get('front', []))} splits (see the report)"
                 res = p.get("result") or {}
+                if p["kind"] == "topologies" and isinstance(res, dict):
+                    res = (res.get("results") or [{}] * (k + 1))[k]
                 rows.append({**base, "problem": p["name"] + (f" [{name.replace('optimum_' + p['name'] + '_', '')}]"
                                                              if p["kind"] == "topologies" else ""),
                              "objective": " vs ".join(p["objectives"]), "optimal_split": split,
