@@ -13,7 +13,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m manipulability.paper --out results/paper
+	MPLBACKEND=Agg $(BIN)/actdesign run configs/paper_case1_vs_case2.yaml --out results/paper
+	@echo "report: results/paper/report.md (figures in results/paper/figures/)"
+
+figures: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python -m manipulability.paper --out results/paper-figures
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 tests
