@@ -353,7 +353,11 @@ class _Builder:
         else:
             tN = t
             tz = t[np.repeat(np.arange(N), m)]
-        self.constraints.append(cp.constraints.PowCone3D(sig, self.r[jidx], tz, 1.0 / 3.0))
+        live = np.tile(np.any(self.A != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
+        if live.all():
+            self.constraints.append(cp.constraints.PowCone3D(sig, self.r[jidx], tz, 1.0 / 3.0))
+        else:
+            self.constraints.append(cp.constraints.PowCone3D(sig[live], self.r[jidx[live]], tz[live], 1.0 / 3.0))
         if k == 1:
             self.constraints.append(ent[(0, 0)] <= tN)
         elif k == 2:

@@ -1,0 +1,208 @@
+"""The convex back end against brute force: a grid over the limit simplex, refined locally.
+
+Every convex optimum must be at least as good as every grid point (to 1e-9 relative) and within 1e-6 (relative) of
+the best grid point refined by Nelder-Mead, with a "global" certificate. Values are always evaluated by the analysis
+library (``optimize.evaluate``: ellipsoids_from_data, polytopes_from_data, the MVIE), never by the convex formulation.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from manipulability import Actuation, PlanarArm
+from manipulability.errors import DesignError
+from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, paper_arm, paper_sweep
+from optimize.api import optimize_design
+from optimize.design_space import DesignSpace
+from optimize.evaluate import objective_value
+from optimize.objectives import Objective, combine
+
+C2 = PAPER_C_COMP
+
+
+def _uses_ellipsoid(obj) -> bool:
+    if isinstance(obj, _MVIEObjective):
+        return False
+    terms = obj.objectives if hasattr(obj, "objectives") else (obj,)
+    return any(o.representation == "ellipsoid" for o in terms)
+
+
+def _value(obj, arm, data, space, y):
+    """Objective at group half-ranges y (design invalid or set empty -> -inf).
+
+    The paper's ellipsoid of a design with a vanished actuator is that of a different arm (its A^+ drops the column,
+    with the same c_comp), not the limit of shrinking the actuator, so ellipsoid objectives are compared on the open
+    simplex (every half-range > 0), where the optimiser works."""
+    if np.any(y < 0) or (_uses_ellipsoid(obj) and np.any(y <= 0)):
+        return -np.inf
+    r = np.asarray(y)[space._group_of]
+    try:
+        act = space.actuation(r)
+        if isinstance(obj, _MVIEObjective):
+            return obj(arm, data, act)
+        if obj.__class__.__name__ == "CombinedObjective":
+            ref = [objective_value(o, arm, data, space.start) for o in obj.objectives]
+            return objective_value(obj, arm, data, act, reference=ref)
+        v = objective_value(obj, arm, data, act)
+    except (DesignError, ValueError, FloatingPointError):
+        return -np.inf
+    return v if np.isfinite(v) else -np.inf
+
+
+def grid_then_refine(obj, arm, data, space, steps, restarts=4, maxiter=4000):
+    """Best value over a grid of the (group) simplex sum W_g y_g = budget, and Nelder-Mead from the best point."""
+    W = np.array([space.budget_weights[list(g)].sum() for g in space.groups])
+    G = len(W)
+    vals, pts = [], []
+    for c in itertools.product(range(steps + 1), repeat=G - 1):
+        if sum(c) > steps:
+            continue
+        frac = np.array(list(c) + [steps - sum(c)]) / steps
+        y = space.budget * frac / W
+        pts.append(y)
+        vals.append(_value(obj, arm, data, space, y))
+    vals = np.array(vals)
+    y0 = pts[int(np.argmax(vals))]
+
+    def f(z):  # free coordinates: the first G-1 groups; the last closes the budget
+        y = np.append(z, (space.budget - W[:-1] @ z) / W[-1])
+        v = _value(obj, arm, data, space, y)
+        return -v if np.isfinite(v) else 1e9
+
+    z = y0[:-1]
+    best = -f(z)
+    step = space.budget / steps / W.max()
+    for _ in range(restarts):  # restarts shake Nelder-Mead off kinks of min-aggregates
+        simplex = np.vstack([z] + [z + step * e for e in np.eye(G - 1)])
+        res = minimize(f, z, method="Nelder-Mead",
+                       options=dict(xatol=1e-11, fatol=1e-13, maxiter=maxiter, initial_simplex=simplex))
+        if -res.fun >= best:
+            best, z = -res.fun, res.x
+        step *= 0.1
+    return vals, best
+
+
+def _paper():
+    arm = paper_arm()
+    return arm, arm.posture_data(paper_sweep(13)), DesignSpace(case1(), budget=2.0)
+
+
+PAPER_CASES = [
+    Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2),
+    Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2),
+    Objective("DME", "w_m", "ellipsoid", "geomean", c_comp=C2),
+    Objective("IME", "w_m", "ellipsoid", "mean", c_comp=C2, payload_mass=0.5),
+    Objective("MFE", "w_m", "polytope", "mean"),
+    Objective("DME", "w_m", "polytope", "min"),
+    Objective("IME", "w_m", "polytope", "geomean", payload_mass=0.5),
+    Objective("MFE", "w_m", "polytope", "mean", failures=True),
+    Objective("MFE", "support", "polytope", "mean", direction=[1.0, 1.0]),
+    Objective("DME", "w_m", "polytope", "weighted", weights=np.linspace(1.0, 3.0, 13)),
+]
+
+
+def _check(res, vals, refined):
+    scale = max(abs(refined), 1e-12)
+    assert res.certificate.kind == "global"
+    assert res.solver == "CLARABEL"
+    assert res.certificate.relative_gap < 1e-7
+    # at least as good as every grid point, and equal to the refined best point to 1e-6 relative
+    assert res.value >= np.max(vals) - 1e-9 * scale, (res.value, np.max(vals))
+    assert res.value >= refined - 1e-6 * scale, (res.value, refined)
+    assert abs(res.value - refined) <= 1e-6 * scale, (res.value, refined)
+    # the solver's own objective agrees with the independent evaluation
+    np.testing.assert_allclose(res.solver_value, res.value, rtol=1e-6)
+
+
+@pytest.mark.parametrize("obj", PAPER_CASES, ids=lambda o: o.label.replace(" ", "-"))
+def test_convex_optimum_matches_refined_grid(obj):
+    arm, data, space = _paper()
+    res = optimize_design(arm, space, data, obj, evaluate=False)
+    vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
+    _check(res, vals, refined)
+
+
+class _MVIEObjective:
+    """The MVIE-volume objective evaluated with manipulability.inscribed (one compiled problem per facet count,
+    re-solved with Parameters), so a grid and a local search stay cheap. Same numbers as
+    ``objective_value(Objective(measure, "w_v", "mvie", aggregate), ...)`` (checked at the optimum)."""
+
+    def __init__(self, measure, aggregate):
+        self.objective = Objective(measure, "w_v", "mvie", aggregate)
+        self.cache = {}
+
+    def __call__(self, arm, data, act):
+        from manipulability.inscribed import build_mvie_problem, solve_mvie
+        from manipulability.polytopes import polytopes_from_data
+
+        batch = polytopes_from_data(data, act, self.objective.measure)
+        vals = []
+        for p in batch:
+            H = p.halfspaces
+            p0 = p.vertices.mean(axis=0)
+            sc = float(np.max(np.linalg.norm(p.vertices - p0, axis=1)))
+            Hs = np.column_stack([H[:, :-1], (H[:, -1] - H[:, :-1] @ p0) / sc])
+            key = H.shape
+            if key not in self.cache:
+                self.cache[key] = build_mvie_problem(*key[:1], H.shape[1] - 1)
+            B, _ = solve_mvie(self.cache[key], Hs)
+            vals.append(np.linalg.det(B) * sc ** (H.shape[1] - 1))
+        return self.objective.aggregate_values(np.array(vals))
+
+
+def test_mvie_volume_matches_refined_grid():
+    arm = paper_arm()
+    data = arm.posture_data(paper_sweep(3))
+    space = DesignSpace(case1(), budget=2.0)
+    for agg in ("geomean", "min"):
+        ref = _MVIEObjective("DME", agg)
+        res = optimize_design(arm, space, data, ref.objective, evaluate=False)
+        vals, refined = grid_then_refine(ref, arm, data, space, steps=10, restarts=2, maxiter=150)
+        np.testing.assert_allclose(ref(arm, data, res.actuation), res.value, rtol=1e-7)
+        _check(res, vals, refined)
+
+
+def test_combined_objective_matches_refined_grid():
+    arm, data, space = _paper()
+    obj = combine((Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2), 1.0),
+                  (Objective("DME", "w_m", "polytope", "mean"), 2.0))
+    res = optimize_design(arm, space, data, obj, evaluate=False)
+    assert res.start_value == 0.0
+    vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
+    assert res.certificate.kind == "global"
+    assert res.value >= np.max(vals) - 1e-9 and abs(res.value - refined) <= 1e-6 * max(1.0, abs(refined))
+
+
+def test_gravity_and_pull_only_muscles_with_ties():
+    """Vertical plane (the MFE set shifts by the gravity torque) and three antagonistic pairs of pull-only muscles
+    (limits [0, 2 r]), each pair tied to equal strength."""
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5], gravity=9.81)
+    A = np.array([[1.0, -1.0, 0.0, 0.0, 1.0, -1.0], [0.0, 0.0, 1.0, -1.0, 1.0, -1.0]])
+    start = Actuation(A, (np.zeros(6), np.full(6, 40.0)), names=("sf", "se", "ef", "ee", "bf", "be"))
+    space = DesignSpace(start, budget=120.0, ties=[("sf", "se"), ("ef", "ee"), ("bf", "be")])
+    data = arm.posture_data(paper_sweep(9))
+    for obj in (Objective("MFE", "w_m", "polytope", "mean"), Objective("MFE", "w_m", "polytope", "min")):
+        res = optimize_design(arm, space, data, obj, evaluate=False)
+        r = res.half_range
+        np.testing.assert_allclose(r[0::2], r[1::2], rtol=1e-9, atol=1e-9)  # ties hold
+        np.testing.assert_allclose(res.actuation.lower, 0.0, atol=1e-12)  # still pull-only
+        vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
+        _check(res, vals, refined)
+
+
+def test_redundant_arm_preimage():
+    """A 3-link planar arm (n = 3 > k = 2) with three mono- and one bi-articular actuator: the MFE is a preimage."""
+    arm = PlanarArm([0.6, 0.5, 0.4], [1.0, 0.8, 0.5])
+    A = np.array([[1.0, 0, 0, 1.0], [0, 1.0, 0, 1.0], [0, 0, 1.0, 0]])
+    space = DesignSpace(Actuation(A, [1.0, 1.0, 1.0, 1.0]), budget=4.0)
+    rng = np.random.default_rng(0)
+    q = np.column_stack([rng.uniform(-1, 1, 6), rng.uniform(0.4, 2.4, 6), rng.uniform(0.4, 2.4, 6)])
+    data = arm.posture_data(q)
+    for obj in (Objective("MFE", "w_m", "polytope", "mean"), Objective("MFE", "w_m", "ellipsoid", "min")):
+        res = optimize_design(arm, space, data, obj, evaluate=False)
+        vals, refined = grid_then_refine(obj, arm, data, space, steps=16)
+        _check(res, vals, refined)
