@@ -1,0 +1,101 @@
+"""Beyond one optimum: epsilon-constraint Pareto fronts and the ranking of actuator topologies."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from manipulability import Actuation
+from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
+from optimize.api import compare_topologies, optimize_design, pareto_front
+from optimize.design_space import DesignSpace
+from optimize.evaluate import objective_value
+from optimize.objectives import Objective
+
+C2 = PAPER_C_COMP
+ARM = paper_arm()
+Q = paper_sweep(9)
+
+
+def _check_front(front, rtol=1e-6):
+    va, vb = front.values_a, front.values_b
+    sa, sb = np.abs(va).max(), np.abs(vb).max()
+    assert np.all(np.diff(va) <= 1e-7 * sa), va  # a never improves as b is pushed up
+    assert np.all(np.diff(vb) >= -1e-7 * sb), vb
+    assert vb[-1] > vb[0] and va[0] > va[-1]  # a real trade-off
+    # end points: the two single-objective optima
+    np.testing.assert_allclose(va[0], front.optimum_a.value, rtol=rtol)
+    np.testing.assert_allclose(vb[-1], front.optimum_b.value, rtol=rtol)
+    # each point meets its bound
+    assert np.all(vb >= front.epsilons - 1e-7 * sb)
+
+
+def test_mfe_dme_front_is_monotone_and_not_dominated_by_any_grid_point():
+    """The trade-off the paper points at: bi-articular actuators help force (MFE) more than acceleration (DME)."""
+    space = DesignSpace(case1(), budget=2.0)
+    oa = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
+    ob = Objective("DME", "w_m", "ellipsoid", "mean", c_comp=C2)
+    front = pareto_front(ARM, space, Q, oa, ob, n=7)
+    _check_front(front)
+    assert all(p.certificate.kind == "global" for p in front.points)
+    # the end points are the single-objective optima found by optimize_design
+    np.testing.assert_allclose(front.values_a[0], optimize_design(ARM, space, Q, oa, evaluate=False).value, rtol=1e-6)
+    np.testing.assert_allclose(front.values_b[-1], optimize_design(ARM, space, Q, ob, evaluate=False).value, rtol=1e-6)
+    # no split of the simplex beats a front point in both objectives (independent evaluation of 231 splits)
+    data = ARM.posture_data(Q)
+    steps = 20
+    pts = []
+    for i, j in itertools.product(range(1, steps), repeat=2):
+        if i + j < steps:
+            act = space.actuation(2.0 * np.array([i, j, steps - i - j]) / steps)
+            pts.append((objective_value(oa, ARM, data, act), objective_value(ob, ARM, data, act)))
+    pts = np.array(pts)
+    for a, b in front.values:
+        assert not np.any((pts[:, 0] > a * (1 + 1e-7)) & (pts[:, 1] > b * (1 + 1e-7)))
+
+
+def test_force_speed_front_over_moment_arms():
+    """MFE against the velocity capability over the bi-articular moment arms (no norm constraint): larger moment
+    arms give more force and less speed."""
+    start = Actuation(BIARTICULAR_ALIGNMENT, [2 / 3] * 3, names=("shoulder", "elbow", "bi"),
+                      speed_limits=[2.0, 2.0, 2.0])
+    space = DesignSpace(start, free_alignment={(0, "bi"): (0.2, 2.0), (1, "bi"): (0.2, 2.0)})
+    oa = Objective("MFE", "w_m", "polytope", "mean")
+    ob = Objective("velocity", "w_m", "polytope", "mean")
+    front = pareto_front(ARM, space, Q, oa, ob, n=6, starts=4)
+    _check_front(front)
+    assert all(p.solver == "IPOPT" for p in front.points)
+    al = front.alignment_values
+    assert np.all(al[0] > al[-1])  # force end: long moment arms; speed end: shorter ones
+    # the end points equal separately solved single-objective problems
+    np.testing.assert_allclose(front.values_a[0], optimize_design(ARM, space, Q, oa, starts=4, evaluate=False).value,
+                               rtol=1e-6)
+    np.testing.assert_allclose(front.values_b[-1],
+                               optimize_design(ARM, space, Q, ob, starts=4, evaluate=False).value, rtol=1e-6)
+
+
+@pytest.mark.parametrize("index", ["w_v", "w_m", "w_r"])
+def test_conventional_arm_ranks_last_on_the_papers_mfe_criteria(index):
+    """Same total output 2; c_comp = sqrt(2) for the bi-articular design, 1 for the conventional arm (the paper's
+    rule, applied automatically to an identity alignment)."""
+    obj = Objective("MFE", index, "ellipsoid", "mean", c_comp=C2)
+    cands = {"conventional": conventional(), "biarticular": case2()}
+    cmp = compare_topologies(ARM, cands, Q, obj, budget=2.0, starts=3)
+    assert cmp.ranking[-1] == "conventional"
+    assert cmp.values["biarticular"] > cmp.values["conventional"]
+    conv = cmp.by_name["conventional"]
+    assert conv.objective.c_comp == 1.0 and cmp.by_name["biarticular"].objective.c_comp == C2
+    # each candidate was optimised: at least as good as its start scaled to the budget
+    assert cmp.values["biarticular"] >= objective_value(obj, ARM, ARM.posture_data(Q), case2()) * (1 - 1e-9)
+
+
+def test_topologies_with_a_third_candidate_and_the_exact_set():
+    obj_list = [Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2), Objective("MFE", "w_m", "polytope", "mean")]
+    cands = {"conventional": conventional(), "biarticular": case1(),
+             "shoulder+bi": Actuation([[1.0, 1.0], [0.0, 1.0]], [1.0, 1.0])}
+    for obj in obj_list:
+        cmp = compare_topologies(ARM, cands, Q, obj, budget=2.0, c_comp={"shoulder+bi": 1.0})
+        assert cmp.ranking == ("biarticular", "shoulder+bi", "conventional")
+        assert len(cmp.results) == 3 and cmp.results[0] is cmp.by_name["conventional"]
