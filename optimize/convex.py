@@ -107,10 +107,14 @@ def _term_support(o: Objective, data: PostureData) -> str | None:
 
 @dataclass(frozen=True, eq=False)
 class _Term:
+    """One objective term: its aggregate is ``scale * value`` (``log(scale) + log_value``); the variables are
+    normalised so that ``value`` is near 1 at the start design (Clarabel's tolerances are absolute near 1)."""
+
     objective: Objective
     value: cp.Expression | None  # concave; None when only the log is DCP
     log_value: cp.Expression  # concave
     fills: tuple = ()  # (Parameter, callable(data) -> array)
+    scale: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +124,8 @@ class ConvexProblem:
     Attributes
     ----------
     problem : the cvxpy problem (maximisation).
-    half_range : the cvxpy Variable :math:`r` (m,).
+    half_range : the cvxpy Variable :math:`r / r_{scale}` (m,): half-ranges in units of ``r_scale`` (the total
+        output at build time), so that the variables are near 1.
     budget : Parameter holding the budget.
     epsilon : Parameter of the Pareto bound (``None`` without one); ``epsilon_log`` says whether it bounds the
         constrained objective's log.
@@ -143,6 +148,7 @@ class ConvexProblem:
     parametric: bool
     n_postures: int
     build_time: float = 0.0
+    r_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -195,7 +201,12 @@ class _Builder:
         self.parametric = parametric
         self.N = data.n_postures
         self.m = space.n_actuators
-        self.r = cp.Variable(self.m, name="half_range", nonneg=True)
+        # half-ranges in units of the total output: r = total * rs keeps the variables near 1
+        self.r_scale = float(space.total)
+        self.rs = cp.Variable(self.m, name="half_range", nonneg=True)
+        self.r = self.r_scale * self.rs
+        r0 = space.project_limits(space.start.half_range)
+        self.r0 = np.maximum(r0, 1e-3 * space.total)
         self.constraints: list = []
         self.A = space.start.alignment
         self.rho = space.centre_ratio
@@ -217,6 +228,12 @@ class _Builder:
             val = w @ t
             return t, val, cp.log(val)
         return t, None, w @ cp.log(t)
+
+    def _facet_scale(self, e, C) -> float:
+        """Typical facet offset at the start design (normalises the inradius and MVIE constraints)."""
+        h = np.abs(e + C @ self.r0)
+        kappa = float(np.median(np.mean(h, axis=1)))
+        return kappa if np.isfinite(kappa) and kappa > 0 else 1.0
 
     def _below(self, o: Objective, t, rhs, F: int):
         """Constraint t_p <= rhs rows, rhs has F rows per posture."""
@@ -256,9 +273,10 @@ class _Builder:
                           lambda d: self._facet_arrays(o, d)[2].reshape(N * F, self.m), self.name("C"))
         ep = _maybe_param(e2, self.parametric, fills,
                           lambda d: self._facet_arrays(o, d)[1].reshape(N * F), self.name("e"))
+        kappa = self._facet_scale(e, C)
         t, val, logv = self._epigraph(o)
-        self.constraints.append(self._below(o, t, ep + Cp @ self.r, F))
-        return _Term(o, val, logv, tuple(fills))
+        self.constraints.append(self._below(o, t, (ep + Cp @ self.r) / kappa, F))
+        return _Term(o, val, logv, tuple(fills), kappa)
 
     def _support_arrays(self, o: Objective, data: PostureData):
         e, C = _prepare.support_rows(data, self.A, self.rho, o.measure, o.direction, o.payload_mass)
@@ -279,9 +297,10 @@ class _Builder:
                           lambda d: self._support_arrays(o, d)[1].reshape(N * F, self.m), self.name("Cs"))
         ep = _maybe_param(e.reshape(N * F), self.parametric, fills,
                           lambda d: self._support_arrays(o, d)[0].reshape(N * F), self.name("es"))
+        kappa = self._facet_scale(e, C)
         t, val, logv = self._epigraph(o)
-        self.constraints.append(self._below(o, t, ep + Cp @ self.r, F))
-        return _Term(o, val, logv, tuple(fills))
+        self.constraints.append(self._below(o, t, (ep + Cp @ self.r) / kappa, F))
+        return _Term(o, val, logv, tuple(fills), kappa)
 
     def _mvie(self, o: Objective) -> _Term:
         fills: list = []
@@ -309,7 +328,8 @@ class _Builder:
         for a in range(k):
             rows.append(sum(cp.multiply(Nn[b], P[pidx, tri[(a, b)]]) for b in range(k)))
         ndotc = sum(cp.multiply(Nn[b], cen[pidx, b]) for b in range(k))
-        self.constraints.append(cp.SOC(ep + Cp @ self.r - ndotc, cp.vstack(rows), axis=0))
+        kappa = self._facet_scale(e, C)  # P and c in units of kappa: log det P = log det P~ + k log kappa
+        self.constraints.append(cp.SOC((ep + Cp @ self.r) / kappa - ndotc, cp.vstack(rows), axis=0))
         if k == 2:
             u = cp.Variable(N, name=self.name("u"), nonneg=True)
             p11, p12, p22 = P[:, tri[(0, 0)]], P[:, tri[(0, 1)]], P[:, tri[(1, 1)]]
@@ -323,16 +343,22 @@ class _Builder:
         if o.posture_aggregate == "min":
             t = cp.Variable(name=self.name("tl"))
             self.constraints.append(t <= logdet)
-            return _Term(o, None, t, tuple(fills))
+            return _Term(o, None, t, tuple(fills), kappa**k)
         w = o.posture_weights(N)
-        return _Term(o, None, w @ logdet, tuple(fills))
+        return _Term(o, None, w @ logdet, tuple(fills), kappa**k)
 
     def _ellipsoid_wm(self, o: Objective) -> _Term:
         fills: list = []
         data, N, m = self.data, self.N, self.m
 
+        K0 = _prepare.ellipsoid_factor(data, self.A, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
+        S0 = np.einsum("pja,j,pjb->pab", K0, 1.0 / self.r0**2, K0)
+        w0 = np.linalg.eigvalsh(S0)[:, -1] ** -0.5  # w_m at the start design
+        kappa = float(np.median(w0)) if np.all(np.isfinite(w0)) and np.median(w0) > 0 else 1.0
+
         def coeffs(d):
-            K = _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
+            # K scaled by kappa: w_m(kappa K) = w_m(K) / kappa, so the epigraph variables are near 1
+            K = kappa * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)
             k = K.shape[2]
             return {(a, b): (K[:, :, a] * K[:, :, b]).reshape(-1) for a in range(k) for b in range(a, k)}
 
@@ -368,7 +394,7 @@ class _Builder:
                 Mp = cp.bmat([[(tN[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
                               for a in range(k)])
                 self.constraints.append(Mp >> 0)
-        return _Term(o, val, logv, tuple(fills))
+        return _Term(o, val, logv, tuple(fills), kappa)
 
     def design_constraints(self, budget: cp.Parameter):
         sp_ = self.space
@@ -418,7 +444,7 @@ def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, co
     terms = tuple(b.term(o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
                                        else (objective,)))
     if isinstance(objective, CombinedObjective):
-        goal = sum(lam * t.log_value for lam, t in zip(objective.lambdas, terms))
+        goal = sum(lam * (t.log_value + np.log(t.scale)) for lam, t in zip(objective.lambdas, terms))
     else:
         goal = terms[0].value if terms[0].value is not None else terms[0].log_value
     budget = cp.Parameter(nonneg=True, name="budget", value=space.budget)
@@ -435,8 +461,8 @@ def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, co
     prob = cp.Problem(cp.Maximize(goal), cons)
     if not prob.is_dcp(dpp=parametric):
         raise ValueDomainError("internal error: the built problem is not DCP")
-    return ConvexProblem(prob, b.r, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
-                         parametric, data.n_postures, time.perf_counter() - t0)
+    return ConvexProblem(prob, b.rs, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
+                         parametric, data.n_postures, time.perf_counter() - t0, b.r_scale)
 
 
 def update_postures(problem: ConvexProblem, data: PostureData) -> None:
@@ -453,8 +479,8 @@ def update_postures(problem: ConvexProblem, data: PostureData) -> None:
 
 def _term_value(t: _Term) -> float:
     if t.value is not None and t.value.value is not None:
-        return float(t.value.value)
-    return float(np.exp(t.log_value.value))
+        return t.scale * float(t.value.value)
+    return t.scale * float(np.exp(t.log_value.value))
 
 
 def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None, epsilon: float | None = None,
@@ -473,12 +499,13 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     if epsilon is not None:
         if problem.epsilon is None:
             raise ValueDomainError("this problem has no Pareto bound: build it with constraint_objective")
+        sc = problem.constraint_term.scale
         if problem.epsilon_log:
             if epsilon <= 0:
                 raise ValueDomainError(f"epsilon must be positive for a log-bounded objective, got {epsilon}")
-            problem.epsilon.value = float(np.log(epsilon))
+            problem.epsilon.value = float(np.log(epsilon) - np.log(sc))
         else:
-            problem.epsilon.value = float(epsilon)
+            problem.epsilon.value = float(epsilon / sc)
     prob = problem.problem
     t0 = time.perf_counter()
     setup = 0.0
@@ -509,7 +536,12 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
         log.warning("Clarabel returned %s (%s)", status, sstat)
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
     gap = abs(p - d)
-    r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0)
+    r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0) * problem.r_scale
+    b = float(problem.budget.value)
+    miss = abs(float(problem.space.budget_weights @ r) - b)
+    if miss > 1e-6 * b:  # Clarabel's tolerances are absolute below 1: far from unit scale it can stop off the budget
+        raise SolverError(f"Clarabel's answer misses the budget {b:g} by {miss / b:.2g} of it (status {sstat}): the "
+                          "problem is badly scaled; express limits in units near 1", status=sstat, solver="CLARABEL")
     tv = tuple(_term_value(t) for t in problem.terms)
     value = float(prob.value) if isinstance(problem.objective, CombinedObjective) else tv[0]
     return ConvexSolution(status, sstat, r, value, tv, p, d,
