@@ -353,8 +353,8 @@ def _units_cases():
 def test_optimal_split_is_invariant_under_units(name, scale):
     """The optimal shares of the budget are the same in metres/kilograms and in other units (1e-5), and the optimal
     value scales as its unit (mu*lambda for a force, lambda for an acceleration, 1 for w_r). Cases the back ends do
-    not meet yet are strict xfails naming the failure: the convex back end (Clarabel) is not scale-invariant, so an arm in
-    millimetres and grams fails, and for a micro-arm (1 mm, 1 g in SI units) Clarabel stops off the budget, which
+    not meet yet are strict xfails naming the failure: the convex back end (Clarabel) is not scale-invariant, so an
+    arm in millimetres and grams fails, and for a micro-arm (1 mm, 1 g in SI units) Clarabel stops off the budget, which
     :func:`optimize.convex.solve_convex_problem` now refuses as a SolverError instead of returning a wrong split."""
     objective, factor = OBJECTIVES[name]
     lam, mu = SCALES[scale]

@@ -32,8 +32,10 @@ cases:
   - {file: yaml_recursive_alias.yaml, key: arm.self, words: [recursive alias]}
   - {file: yaml_deep_nesting.yaml, words: [nested deeper than 32]}
   - {file: yaml_deep_nesting_mappings.yaml, words: [nested deeper than 32], subprocess: true}
-  - {file: yaml_python_apply_tag.yaml, key: name, words: ["!!python/object/apply:os.system", never construct python objects], subprocess: true}
-  - {file: yaml_python_object_new.yaml, key: name, words: ["!!python/object/new:subprocess.Popen", never construct python objects]}
+  - {file: yaml_python_apply_tag.yaml, key: name, subprocess: true,
+     words: ["!!python/object/apply:os.system", never construct python objects]}
+  - {file: yaml_python_object_new.yaml, key: name,
+     words: ["!!python/object/new:subprocess.Popen", never construct python objects]}
   - {file: yaml_python_name_tag.yaml, key: name, words: ["!!python/name:os.system", refused]}
   - {file: yaml_custom_tag.yaml, key: "actuators[2].limit", words: ["!newton", not allowed]}
   - {file: yaml_binary_tag.yaml, key: name, words: ["!!binary", not allowed]}
@@ -69,12 +71,17 @@ cases:
   - {file: value_unknown_measure.yaml, key: evaluate.measures, words: ["'XYZ'", MFE]}
   - {file: value_ime_without_payload.yaml, key: evaluate.payload_mass, words: [payload mass]}
   - {file: value_posture_wrong_length.yaml, key: "postures[0].angles[1]", words: [expected 2 joint angles, got 1]}
-  - {file: value_angle_outside_joint_limits.yaml, key: "postures[0].angles[1][1]", words: [170 deg, outside the limits, joint2]}
+  - {file: value_angle_outside_joint_limits.yaml, key: "postures[0].angles[1][1]",
+     words: [170 deg, outside the limits, joint2]}
   - {file: value_unknown_joint_in_limits.yaml, key: arm.joint_limits.elbow, words: [unknown joint]}
   - {file: value_too_many_postures.yaml, key: "postures[0].axes", words: [1000000 postures, limit of 20000]}
   - {file: value_budget_unreachable.yaml, key: "optimize[0].budget", words: [cannot be met, from 0 to 6]}
   - {file: value_budget_below_fixed.yaml, key: "optimize[0].budget", words: [cannot be met, from 1 to 3]}
   - {file: value_seed_negative.yaml, key: seed, words: [integer, "-3"]}
+  - {file: value_huge_number.yaml, key: "arm.lengths[0]", words: [magnitude at most, 1e+300]}
+  - {file: value_huge_integer.yaml, key: "actuators[2].limit", words: [magnitude at most]}
+  - {file: value_integer_key.yaml, words: [names as keys, the key 1]}
+  - {file: yaml_complex_key.yaml, words: [line 8, a key must be a plain name]}
   # ---- paths, names, URDFs, command line ---------------------------------------------------------------------------
   - {file: path_name_escapes.yaml, key: name, words: ["'../escape'", expected a name]}
   - {file: path_name_absolute.yaml, key: name, words: ["'/tmp/actdesign_escape'", expected a name]}
