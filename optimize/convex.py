@@ -351,14 +351,17 @@ class _Builder:
         fills: list = []
         data, N, m = self.data, self.N, self.m
 
+        # Per-posture normalisation: K_p -> kappa_p K_p with kappa_p = w_m at the start design, so that every
+        # posture's epigraph variable z_p = w_m,p / kappa_p is near 1 (exact for any kappa_p > 0).
         K0 = _prepare.ellipsoid_factor(data, self.A, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
         S0 = np.einsum("pja,j,pjb->pab", K0, 1.0 / self.r0**2, K0)
-        w0 = np.linalg.eigvalsh(S0)[:, -1] ** -0.5  # w_m at the start design
-        kappa = float(np.median(w0)) if np.all(np.isfinite(w0)) and np.median(w0) > 0 else 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kp = np.linalg.eigvalsh(S0)[:, -1] ** -0.5
+        kp = np.where(np.isfinite(kp) & (kp > 0), kp, 1.0)
+        kappa = float(np.median(kp))
 
         def coeffs(d):
-            # K scaled by kappa: w_m(kappa K) = w_m(K) / kappa, so the epigraph variables are near 1
-            K = kappa * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)
+            K = kp[:, None, None] * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)
             k = K.shape[2]
             return {(a, b): (K[:, :, a] * K[:, :, b]).reshape(-1) for a in range(k) for b in range(a, k)}
 
@@ -371,14 +374,22 @@ class _Builder:
         sig = cp.Variable(N * m, name=self.name("sigma"), nonneg=True)
         S = _sum_matrix(N, m)
         ent = {key: S @ cp.multiply(Cab[key], sig) for key in Cab}  # (N,) entries of sum_j sigma_j k_j k_j^T
-        t, val, logv = self._epigraph(o)
+        w = o.posture_weights(N)
         jidx = np.tile(np.arange(m), N)
-        if o.posture_aggregate == "min":
-            tN = cp.multiply(np.ones(N), t)
-            tz = cp.multiply(np.ones(N * m), t)
+        scale = kappa
+        if o.posture_aggregate == "min":  # w_m,p >= kappa T  <=>  z_p = (kappa / kappa_p) T
+            T = cp.Variable(name=self.name("t"))
+            tN = cp.multiply(kappa / kp, T)
+            val, logv = T, cp.log(T)
         else:
-            tN = t
-            tz = t[np.repeat(np.arange(N), m)]
+            tN = cp.Variable(N, name=self.name("t"))  # z_p = w_m,p / kappa_p
+            if o.posture_aggregate == "mean":
+                val = (w * kp / kappa) @ tN
+                logv = cp.log(val)
+            else:
+                val, logv = None, w @ cp.log(tN)
+                scale = float(np.exp(w @ np.log(kp)))
+        tz = tN[np.repeat(np.arange(N), m)]
         live = np.tile(np.any(self.A != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
         if live.all():
             self.constraints.append(cp.constraints.PowCone3D(sig, self.r[jidx], tz, 1.0 / 3.0))
@@ -394,7 +405,7 @@ class _Builder:
                 Mp = cp.bmat([[(tN[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
                               for a in range(k)])
                 self.constraints.append(Mp >> 0)
-        return _Term(o, val, logv, tuple(fills), kappa)
+        return _Term(o, val, logv, tuple(fills), scale)
 
     def design_constraints(self, budget: cp.Parameter):
         sp_ = self.space
@@ -509,8 +520,15 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     prob = problem.problem
     t0 = time.perf_counter()
     setup = 0.0
-    for attempt in range(2):
-        opts = dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=max_iter)
+    raw, last_error = None, None
+    # Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter
+    # step or without equilibration, then at a looser tolerance; the first fully solved run wins.
+    ladder = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 1e3}]
+    for extra in ladder:
+        t_try = tol * extra.get("_tol", 1.0)
+        opts = dict(tol_gap_abs=t_try, tol_gap_rel=t_try, tol_feas=t_try, max_iter=max_iter,
+                    **{k: v for k, v in extra.items() if not k.startswith("_")})
+        t1 = time.perf_counter()
         try:
             with warnings.catch_warnings():
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
@@ -518,15 +536,20 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
                 t1 = time.perf_counter()
                 raw = chain.solve_via_data(prob, data, False, False, opts)
                 prob.unpack_results(raw, chain, inv)
-        except cp.error.SolverError as e:
-            raise SolverError(f"Clarabel failed: {e}", status="SolverError", solver="CLARABEL") from e
-        setup += t1 - t0
-        if prob.status == "optimal_inaccurate" and attempt == 0 and tol < 1e-8:
-            log.info("Clarabel AlmostSolved at tol %g; re-solving at %g", tol, tol * 1e3)
-            tol *= 1e3
+        except cp.error.SolverError as e:  # Clarabel stopped without a solution (e.g. InsufficientProgress)
+            last_error = e
+            raw = None
+            setup += t1 - t0
             t0 = time.perf_counter()
+            log.info("Clarabel failed with %s; retrying", opts)
             continue
-        break
+        setup += t1 - t0
+        if str(raw.status) == "Solved":
+            break
+        log.info("Clarabel returned %s with %s; retrying", raw.status, opts)
+        t0 = time.perf_counter()
+    if raw is None:
+        raise SolverError(f"Clarabel failed: {last_error}", status="SolverError", solver="CLARABEL") from last_error
     status = prob.status
     sstat = str(getattr(raw, "status", status))
     if status not in _OK or problem.half_range.value is None:

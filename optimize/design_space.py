@@ -15,6 +15,7 @@ fixed multiple of its half-range, :math:`u_{c,j} = \rho_j r_j` with :math:`\rho_
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -22,9 +23,11 @@ import numpy as np
 from scipy.stats import qmc
 
 from manipulability.actuation import Actuation
-from manipulability.errors import ShapeError, ValueDomainError
+from manipulability.errors import ShapeError, UnactuatedJointError, ValueDomainError
 
 __all__ = ["DesignSpace", "AlignmentEntry"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -142,13 +145,6 @@ class DesignSpace:
             i = int(np.argmax(hi < lo))
             raise ValueDomainError(f"limit bounds of actuator {start.names[i]!r} are crossed: lower {lo[i]} > "
                                    f"upper {hi[i]}")
-        if self.budget is not None:
-            bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
-            if np.any(bad):
-                i = int(np.argmax(bad))
-                raise ValueDomainError(
-                    f"limit bounds exclude the start: actuator {start.names[i]!r} has half-range {r0[i]:.6g}, "
-                    f"bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
         self.lower, self.upper = lo, hi
         # ties -> groups covering every actuator
         groups: list[tuple[int, ...]] = []
@@ -188,6 +184,13 @@ class DesignSpace:
                 raise ValueDomainError(f"budget {self.budget:.6g} is infeasible: the upper limit bounds sum to "
                                        f"only {hi_total:.6g} (weighted)")
             self._glo, self._ghi, self._gw = glo, ghi, gw
+        if self.budget is not None:
+            bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                raise ValueDomainError(
+                    f"limit bounds exclude the start: actuator {start.names[i]!r} has half-range {r0[i]:.6g}, "
+                    f"bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
         # -- alignment ----------------------------------------------------------------------------------------------
         entries: list[AlignmentEntry] = []
         n = start.n_joints
@@ -287,8 +290,19 @@ class DesignSpace:
         if r.shape != (self.n_actuators,):
             raise ShapeError(f"half_range must have {self.n_actuators} entries, got shape {r.shape}")
         r = np.maximum(r, 0.0)
-        r = np.where(r < 1e-14 * max(1.0, float(np.max(r))), 0.0, r)
         A = self.alignment_from(alignment_values)
+        try:
+            return self._make(A, r)
+        except UnactuatedJointError:
+            if not np.any(r == 0):
+                raise
+        # An optimum on the boundary may switch off actuators the others cannot do without (e.g. a support objective
+        # that puts the whole budget into one bi-articular actuator): keep them at a vanishing positive limit.
+        tiny = 1e-12 * self.total
+        log.warning("the design leaves a joint direction without actuators; zero limits set to %g", tiny)
+        return self._make(A, np.where(r == 0, tiny, r))
+
+    def _make(self, A, r) -> Actuation:
         if self.start.symmetric:
             limits = r
         else:

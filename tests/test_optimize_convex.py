@@ -48,7 +48,7 @@ def _value(obj, arm, data, space, y):
             ref = [objective_value(o, arm, data, space.start) for o in obj.objectives]
             return objective_value(obj, arm, data, act, reference=ref)
         v = objective_value(obj, arm, data, act)
-    except (DesignError, ValueError, FloatingPointError):
+    except (DesignError, ValueError, FloatingPointError, RuntimeError):  # RuntimeError: qhull on a near-flat set
         return -np.inf
     return v if np.isfinite(v) else -np.inf
 
