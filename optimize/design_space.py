@@ -349,28 +349,50 @@ class DesignSpace:
     def starting_designs(self, n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
         """``n`` spread-out feasible starting designs ``(half_range, alignment_values)``; the first is the start.
 
-        Half-ranges come from a Latin hypercube mapped to the budget simplex (exponential spacings, then projected
-        onto the bounds); free alignment values from the same hypercube scaled to their bounds.
+        A pool of ``64 n`` Latin-hypercube points is mapped to the budget simplex (exponential spacings) and to the
+        free alignment bounds; the points inside the limit bounds are kept (projected ones fill up if too few) and
+        ``n - 1`` of them are picked by farthest-point sampling from the start, so the starts cover the design space
+        instead of piling up where the bounds clip.
         """
-        if n < 1:
-            raise ValueDomainError(f"starts must be >= 1, got {n}")
-        out = [(self.project_limits(self.start.half_range), self.alignment_values())]
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueDomainError(f"starts must be an integer >= 1, got {n!r}")
+        r_start = self.project_limits(self.start.half_range)
+        out = [(r_start, self.alignment_values())]
         if n == 1:
             return out
         k_lim = len(self.groups) if self.budget is not None else 0
         k_al = len(self.free_alignment)
-        sampler = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed)
-        U = sampler.random(n - 1)
+        U = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed).random(64 * n)
+        lo_a = np.array([e.low for e in self.free_alignment])
+        hi_a = np.array([e.high for e in self.free_alignment])
+        pool_r, pool_a, inside = [], [], []
         for u in U:
             if k_lim:
                 e = -np.log(np.clip(u[:k_lim], 1e-12, 1.0))
-                s = e / e.sum()
-                y = self.budget * s / self._gw
-                r = self.project_limits(y[self._group_of])
+                y = self.budget * (e / e.sum()) / self._gw
+                ok = bool(np.all(y >= self._glo - 1e-12) and np.all(y <= self._ghi + 1e-12))
+                r = y[self._group_of] if ok else self.project_limits(y[self._group_of])
             else:
-                r = self.start.half_range.copy()
-            a = np.array([e.low + ui * (e.high - e.low) for e, ui in zip(self.free_alignment, u[k_lim:])])
-            out.append((r, a))
+                r, ok = self.start.half_range.copy(), True
+            pool_r.append(r)
+            pool_a.append(lo_a + u[k_lim:k_lim + k_al] * (hi_a - lo_a))
+            inside.append(ok)
+        inside = np.array(inside)
+        order = np.concatenate([np.flatnonzero(inside), np.flatnonzero(~inside)])
+        R = np.array(pool_r)[order]
+        Aa = np.array(pool_a).reshape(len(order), k_al)[order] if k_al else np.zeros((len(order), 0))
+        if np.sum(inside) >= n - 1:
+            R, Aa = R[: int(np.sum(inside))], Aa[: int(np.sum(inside))]
+        # farthest-point sampling in scaled coordinates (limits by the total, alignment by its bound widths)
+        span = np.where(hi_a > lo_a, hi_a - lo_a, 1.0)
+        X = np.hstack([R / self.total, (Aa - lo_a) / span]) if k_al else R / self.total
+        x0 = np.concatenate([r_start / self.total, (self.alignment_values() - lo_a) / span]) if k_al else \
+            r_start / self.total
+        dist = np.linalg.norm(X - x0, axis=1)
+        for _ in range(n - 1):
+            i = int(np.argmax(dist))
+            out.append((R[i].copy(), Aa[i].copy()))
+            dist = np.minimum(dist, np.linalg.norm(X - X[i], axis=1))
         return out
 
     def __repr__(self) -> str:
