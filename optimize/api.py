@@ -25,7 +25,7 @@ from manipulability.errors import DesignError, ShapeError, ValueDomainError
 
 from . import convex, nlp
 from .design_space import DesignSpace
-from .evaluate import SINGULAR_CONDITION, check_singular, evaluate_design, objective_value
+from .evaluate import SINGULAR_CONDITION, check_singular, evaluate_design, objective_value, posture_values
 from .objectives import CombinedObjective, Objective
 from .result import Certificate, DesignResult, ParetoFront, TopologyComparison
 
@@ -34,6 +34,10 @@ __all__ = ["SOLVERS", "optimize_design", "pareto_front", "compare_topologies", "
 log = logging.getLogger(__name__)
 
 SOLVERS = ("auto", "convex", "nlp")
+
+#: Worst-case ("min") objectives over more postures than this are solved by constraint generation over postures
+#: (:func:`optimize.convex.solve_worst_case`, exact): the solver sees only the postures that matter.
+WORST_CASE_SUBSET_ABOVE = 40
 
 
 # -- validation ------------------------------------------------------------------------------------------------------
@@ -244,8 +248,17 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     data, keep, skipped, (objective,) = prepare(arm, space, postures, [objective], singular=singular)
     backend = choose_backend(space, objective, data, solver)
     if backend == "convex":
-        prob = convex.build_convex_problem(space, objective, data)
-        sol = convex.solve_convex_problem(prob)
+        if convex.worst_case_supported(objective) and data.n_postures > WORST_CASE_SUBSET_ABOVE:
+            def values(r):
+                return posture_values(objective, arm, data, space.actuation(r))
+
+            wc = convex.solve_worst_case(space, objective, data, values)
+            sol = wc.solution
+            log.info("worst case over %d postures solved on %d of them in %d rounds", data.n_postures,
+                     wc.subset.size, wc.rounds)
+        else:
+            prob = convex.build_convex_problem(space, objective, data)
+            sol = convex.solve_convex_problem(prob)
         r, a = sol.half_range, space.alignment_values()
         return _finish(arm, data, space, objective, r, a, solver_name="CLARABEL", status=sol.status,
                        iterations=sol.iterations, t0=t0, certificate=_convex_certificate(sol),

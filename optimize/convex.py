@@ -30,6 +30,8 @@ Aggregates: for each per-posture concave quantity :math:`t_p` the mean and weigh
 epigraph variable) and the geometric mean (:math:`\sum_p \omega_p\log t_p`, exponential cones) are all convex,
 except for the MVIE volume, where only ``geomean`` and ``min`` are (the mean of :math:`\det P_p` is not concave).
 A :class:`~optimize.objectives.CombinedObjective` of supported terms maximises :math:`\sum_i\lambda_i\log f_i`.
+Worst-case objectives over many postures are solved exactly by constraint generation over postures
+(:func:`solve_worst_case`): only the postures that bind reach the solver.
 Everything else (free alignment, the paper ellipsoid's ``w_v`` and ``w_r``, polytope volume and ``w_r``, velocity)
 goes to :mod:`optimize.nlp`.
 """
@@ -59,6 +61,9 @@ __all__ = [
     "build_convex_problem",
     "solve_convex_problem",
     "update_postures",
+    "WorstCaseSolution",
+    "worst_case_supported",
+    "solve_worst_case",
 ]
 
 log = logging.getLogger(__name__)
@@ -192,6 +197,28 @@ def _maybe_param(arr: np.ndarray, parametric: bool, fills: list, fn, name: str):
     p = cp.Parameter(arr.shape, name=name, value=arr)
     fills.append((p, fn))
     return p
+
+
+def _rotated_soc(v, a, b):
+    """Elementwise :math:`v^2 \\le a b`, :math:`a, b \\ge 0` as second-order cones."""
+    return cp.SOC(a + b, cp.vstack([2 * v, a - b]), axis=0)
+
+
+def _geo_mean_cone(sigma, r, t, name):
+    r"""Elementwise :math:`t \le \sigma^{1/3} r^{2/3}` (i.e. :math:`\sigma r^2 \ge t^3`) with three rotated
+    second-order cones each: :math:`v_1^2 \le \sigma r`, :math:`v_2^2 \le r t`, :math:`t^2 \le v_1 v_2` give
+    :math:`t \le (\sigma r)^{1/4}(r t)^{1/4}`. Symmetric cones only (Clarabel iterates faster on them than on
+    power cones)."""
+    n = sigma.shape[0]
+    if POWER_CONES:
+        return [cp.constraints.PowCone3D(sigma, r, t, 1.0 / 3.0)]
+    v1 = cp.Variable(n, name=name("v"), nonneg=True)
+    v2 = cp.Variable(n, name=name("v"), nonneg=True)
+    return [_rotated_soc(v1, sigma, r), _rotated_soc(v2, r, t), _rotated_soc(t, v1, v2), t >= 0]
+
+
+#: use Clarabel's power cones for sigma r^2 >= t^3 (False: a tower of second-order cones)
+POWER_CONES = True
 
 
 class _Builder:
@@ -392,9 +419,9 @@ class _Builder:
         tz = tN[np.repeat(np.arange(N), m)]
         live = np.tile(np.any(self.A != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
         if live.all():
-            self.constraints.append(cp.constraints.PowCone3D(sig, self.r[jidx], tz, 1.0 / 3.0))
+            self.constraints += _geo_mean_cone(sig, self.r[jidx], tz, self.name)
         else:
-            self.constraints.append(cp.constraints.PowCone3D(sig[live], self.r[jidx[live]], tz[live], 1.0 / 3.0))
+            self.constraints += _geo_mean_cone(sig[live], self.r[jidx[live]], tz[live], self.name)
         if k == 1:
             self.constraints.append(ent[(0, 0)] <= tN)
         elif k == 2:
@@ -569,3 +596,63 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     value = float(prob.value) if isinstance(problem.objective, CombinedObjective) else tv[0]
     return ConvexSolution(status, sstat, r, value, tv, p, d,
                           gap, gap / max(1.0, abs(p)), int(raw.iterations), float(raw.solve_time), setup)
+
+
+@dataclass(frozen=True)
+class WorstCaseSolution:
+    """Result of :func:`solve_worst_case`: the convex solution on the final posture subset and how it was reached.
+
+    Attributes
+    ----------
+    solution : the :class:`ConvexSolution` of the last subset problem.
+    subset : indices of the postures in the last subset problem.
+    rounds : number of subset problems solved.
+    value : the design's worst case over *all* postures (evaluated), equal to its worst case over the subset.
+    """
+
+    solution: ConvexSolution
+    subset: np.ndarray
+    rounds: int
+    value: float
+
+
+def worst_case_supported(objective) -> bool:
+    """Whether :func:`solve_worst_case` applies: one Objective with the "min" aggregate (not the MVIE)."""
+    return (isinstance(objective, Objective) and objective.posture_aggregate == "min"
+            and objective.representation != "mvie")
+
+
+def solve_worst_case(space: DesignSpace, objective: Objective, data: PostureData, posture_values, *,
+                     initial: int = 24, add: int = 12, max_rounds: int = 60, rtol: float = 1e-9,
+                     tol: float = 1e-11) -> WorstCaseSolution:
+    r"""Worst-case objectives by constraint generation over postures (exact).
+
+    .. math::
+        \max_r \min_{p \in S} w_p(r) \;\ge\; \max_r \min_{p} w_p(r) \;\ge\; \min_p w_p(r_S^\star)
+
+    Solve the convex problem on a subset ``S`` of the postures (the lowest ones at the start design and evenly spaced
+    ones), evaluate the optimum :math:`r_S^\star` at every posture with ``posture_values(r) -> (N,)``, add the
+    postures below the subset's worst case and repeat. When no posture outside ``S`` is below
+    :math:`\min_{p\in S} w_p(r_S^\star)` (to ``rtol``) both bounds meet: :math:`r_S^\star` is a global optimum over
+    all postures, certified by the subset problem's duality gap. Far fewer postures reach the solver, and the subset
+    problems are better conditioned than the full one.
+    """
+    if not worst_case_supported(objective):
+        raise ValueDomainError("solve_worst_case needs one Objective with the 'min' aggregate (not the MVIE)")
+    N = data.n_postures
+    v0 = np.asarray(posture_values(space.project_limits(space.start.half_range)), dtype=float)
+    order = np.argsort(v0)
+    S = set(order[: min(initial // 2, N)].tolist()) | set(np.linspace(0, N - 1, min(initial - initial // 2, N))
+                                                            .round().astype(int).tolist())
+    for rounds in range(1, max_rounds + 1):
+        idx = np.array(sorted(S))
+        sol = solve_convex_problem(build_convex_problem(space, objective, data.subset(idx)), tol=tol)
+        v = np.asarray(posture_values(sol.half_range), dtype=float)
+        inner = float(np.min(v[idx]))
+        outside = np.setdiff1d(np.arange(N), idx)
+        low = outside[v[outside] < inner - rtol * max(abs(inner), 1e-300)]
+        if low.size == 0:
+            return WorstCaseSolution(sol, idx, rounds, float(np.min(v)))
+        S |= set(low[np.argsort(v[low])][:add].tolist())
+    raise SolverError(f"constraint generation over postures did not converge in {max_rounds} rounds",
+                      status="MaxRounds", solver="CLARABEL")

@@ -18,7 +18,7 @@ from manipulability.errors import DesignError
 from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, paper_arm, paper_sweep
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
-from optimize.evaluate import objective_value
+from optimize.evaluate import objective_value, posture_values
 from optimize.objectives import Objective, combine
 
 C2 = PAPER_C_COMP
@@ -206,3 +206,27 @@ def test_redundant_arm_preimage():
         res = optimize_design(arm, space, data, obj, evaluate=False)
         vals, refined = grid_then_refine(obj, arm, data, space, steps=16)
         _check(res, vals, refined)
+
+
+@pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2),
+                                 Objective("IME", "w_m", "polytope", "min", payload_mass=0.5)],
+                         ids=["ellipsoid", "polytope"])
+def test_worst_case_by_constraint_generation_equals_the_full_problem(obj):
+    """Over 179 postures optimize_design solves worst cases on a subset of postures; the full problem agrees."""
+    from optimize import convex
+
+    arm = paper_arm()
+    data = arm.posture_data(paper_sweep())
+    space = DesignSpace(case1(), budget=2.0)
+    res = optimize_design(arm, space, data, obj, evaluate=False)
+
+    def values(r):
+        return posture_values(obj, arm, data, space.actuation(r))
+
+    wc = convex.solve_worst_case(space, obj, data, values)
+    assert wc.subset.size < data.n_postures // 2
+    full = convex.solve_convex_problem(convex.build_convex_problem(space, obj, data))
+    full_value = objective_value(obj, arm, data, space.actuation(full.half_range))
+    np.testing.assert_allclose(res.value, wc.value, rtol=1e-12)
+    np.testing.assert_allclose(res.value, full_value, rtol=1e-7)
+    assert res.value >= full_value * (1 - 1e-8)
