@@ -3,6 +3,7 @@ the catalogue, and bad input exits 2 with one line naming the key and writes not
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import subprocess
@@ -15,6 +16,7 @@ import pytest
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
+from optimize import api
 from optimize.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -233,3 +235,80 @@ def test_run_small_study_in_process(tmp_path, capsys):
     # rerun replaces the folder completely
     assert main(["run", str(study), "--out", str(out), "--no-figures"]) == 0
     assert json.loads((out / "results.json").read_text()) == doc
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# singular postures and solver options through the command
+# ------------------------------------------------------------------------------------------------------------------
+SINGULAR_SWEEP = """\
+name: sweep_with_ends
+arm: {type: planar, lengths: [1, 1], masses: [1, 0.5]}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 0.5, bounds: [0, 2]}}
+  - {name: bi, joints: {joint1: 1, joint2: 1}, limit: {value: 1, bounds: [0, 2]}}
+postures: {type: sweep, fixed: {joint1: 30}, sweep: {joint: joint2, start: 0, stop: 180, num: 7}}
+evaluate: {measures: [MFE]%s}
+optimize:
+  - {name: split, budget: 2, objective: {measure: MFE, index: w_m}%s}
+"""
+
+
+def test_sweep_over_singular_postures_fails_naming_the_key_and_runs_with_skip(tmp_path, capsys):
+    """theta2 from 0 to 180 deg: by default exit 1, one line naming the two singular postures and the keys to set;
+    with evaluate.singular: skip exit 0, and report.md and results.json name the skipped postures."""
+    study = tmp_path / "s.yaml"
+    study.write_text(SINGULAR_SWEEP % ("", ""))
+    assert main(["run", str(study), "--out", str(tmp_path / "fail"), "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "problem split: 2 singular posture(s)" in err and "#0 (30, 0 deg); #6 (30, 180 deg)" in err
+    assert "set optimize[0].singular: skip" in err and "evaluate.singular: skip" in err
+    assert not (tmp_path / "fail").exists()
+    study.write_text(SINGULAR_SWEEP % (", singular: skip", ""))
+    out = tmp_path / "ok"
+    assert main(["run", str(study), "--out", str(out), "--no-figures"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert [s["q_deg"] for s in doc["postures"]["skipped"]] == [[30.0, 0.0], [30.0, 180.0]]
+    assert doc["postures"]["count"] == 5 and np.isfinite(doc["problems"][0]["result"]["value"])
+    assert "#0 (30, 0 deg), #6 (30, 180 deg)" in (out / "report.md").read_text()
+
+
+API_HAS_MAX_ITER = "max_iter" in inspect.signature(api.optimize_design).parameters
+
+
+@pytest.mark.skipif(not API_HAS_MAX_ITER, reason="optimize.api.optimize_design does not forward max_iter yet "
+                                                 "(test_study_schema checks that the option is refused meanwhile)")
+@pytest.mark.parametrize("index, status", [("w_v", "Maximum_Iterations_Exceeded"), ("w_m", "MaxIterations")],
+                         ids=["ipopt", "clarabel"])
+def test_tiny_max_iter_fails_with_the_solver_status(index, status, tmp_path, capsys):
+    """solver.max_iter: 1 reaches the back end: exit 1, one line with the problem and the solver's status."""
+    study = tmp_path / "s.yaml"
+    study.write_text(SINGULAR_SWEEP.replace("start: 0, stop: 180", "start: 10, stop: 170").replace(
+        "index: w_m}%s", f"index: {index}}}, solver: {{starts: 2, max_iter: 1}}") % "")
+    assert main(["run", str(study), "--out", str(tmp_path / "o"), "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "problem split:" in err and f"solver status {status}" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_solver_option_errors_exit_2_naming_the_key(tmp_path, capsys):
+    """Bad solver options and singular policies: exit 2, one line with the key path and the valid choices."""
+    cases = [
+        (SINGULAR_SWEEP % (", singular: ignore", ""), "evaluate.singular: expected one of error, skip, got 'ignore'"),
+        (SINGULAR_SWEEP % ("", ", singular: 0"), "optimize[0].singular: expected one of error, skip, got 0"),
+        (SINGULAR_SWEEP % ("", ", solver: {iterations: 5}"),
+         "optimize[0].solver.iterations: unknown key; expected one of: name, starts, seed, max_iter, tol"),
+        (SINGULAR_SWEEP % ("", ", solver: {tol: 1}"), "optimize[0].solver.tol: expected a number from 1e-14 to 0.01"),
+    ]
+    if not API_HAS_MAX_ITER:
+        cases.append((SINGULAR_SWEEP % ("", ", solver: {max_iter: 1}"),
+                      "optimize[0].solver.max_iter: not supported yet: optimize.api.optimize_design has no "
+                      "max_iter parameter"))
+    study = tmp_path / "bad.yaml"
+    for text, expected in cases:
+        study.write_text(text)
+        assert main(["check", str(study)]) == 2, expected
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and expected in err, err

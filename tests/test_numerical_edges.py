@@ -179,7 +179,8 @@ def test_study_notes_singular_postures(tmp_path, capsys):
 
 
 def test_study_with_a_problem_over_singular_postures_fails_cleanly(tmp_path, capfd):
-    """An optimisation over singular postures is a failed run: exit code 1, one line naming them, nothing written."""
+    """An optimisation over singular postures is a failed run: exit code 1, one line naming them (in degrees) and the
+    study keys that drop them, nothing written."""
     study = dict(SINGULAR_STUDY, optimize=[{"name": "p", "budget": 2, "objective": {"measure": "MFE",
                                                                                     "index": "w_m"}}])
     p = tmp_path / "s.yaml"
@@ -188,7 +189,8 @@ def test_study_with_a_problem_over_singular_postures_fails_cleanly(tmp_path, cap
     assert main(["run", str(p), "--out", str(tmp_path / "out"), "--no-figures"]) == EXIT_FAILED
     err = capfd.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "problem p" in err and "singular posture" in err and "#0 q=" in err
+    assert "problem p" in err and "singular posture" in err and "#0 (30, 0 deg); #2 (30, 180 deg)" in err
+    assert "optimize[0].singular: skip" in err and "evaluate.singular: skip" in err
     assert not (tmp_path / "out").exists()
 
 

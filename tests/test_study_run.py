@@ -15,7 +15,7 @@ from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper
 from manipulability.polytopes import capability_polytope
 from optimize.study.loader import load_study
 from optimize.study.output import existing_hash, write_study_dir
-from optimize.study.report import render
+from optimize.study.report import render, render_report
 from optimize.study.runner import RunFailure, run_study
 
 STUDY = {
@@ -156,3 +156,106 @@ def test_run_failure_is_reported(tmp_path):
     path.write_text(yaml.safe_dump(HEAVY))
     with pytest.raises(RunFailure, match="cannot hold the arm against gravity"):
         run_study(load_study(path))
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# singular postures: evaluate.singular and optimize[].singular
+# ----------------------------------------------------------------------------------------------------------------
+SINGULAR = {
+    "name": "singular",
+    "arm": {"type": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 0.5]},
+    "actuators": STUDY["actuators"],
+    "designs": STUDY["designs"][:2],
+    "postures": {"type": "list", "angles": [[30, 0], [30, 45], [30, 90], [30, 180], [30, 135]]},
+    "evaluate": {"measures": ["MFE", "DME"], "representations": ["ellipsoid", "polytope"]},
+    "optimize": [
+        {"name": "wm", "budget": 2, "objective": {"measure": "MFE", "index": "w_m", "c_comp": "sqrt(2)"}},
+        {"name": "wv", "budget": 2, "objective": {"measure": "MFE", "index": "w_v", "c_comp": "sqrt(2)"},
+         "solver": {"starts": 2}},
+        {"name": "front", "kind": "pareto", "budget": 2, "points": 2,
+         "objectives": [{"measure": "MFE", "index": "w_m"}, {"measure": "DME", "index": "w_m"}]},
+        {"name": "tops", "kind": "topologies", "budget": 2, "topologies": ["conventional", "case1"],
+         "objective": {"measure": "MFE", "index": "w_m"}},
+    ],
+}
+KEPT = [1, 2, 4]
+
+
+def _run_doc(tmp_path, study: dict, name: str) -> dict:
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(dict(study, name=name)))
+    return json.loads(render(run_study(load_study(path)), figures=False).files["results.json"])
+
+
+def test_singular_skip_runs_over_the_other_postures_and_lists_the_skipped(tmp_path):
+    """evaluate.singular: skip: the study runs (evaluation, an optimum by Clarabel and one by IPOPT, a pareto front
+    and a topology ranking), results.json and report.md list the two skipped postures, and every number equals that
+    of the same study written with only the regular postures (tolerance 1e-9 relative: the same computation)."""
+    skip = copy.deepcopy(SINGULAR)
+    skip["evaluate"]["singular"] = "skip"
+    doc = _run_doc(tmp_path, skip, "skip")
+    clean = copy.deepcopy(SINGULAR)
+    clean["postures"]["angles"] = [SINGULAR["postures"]["angles"][i] for i in KEPT]
+    ref = _run_doc(tmp_path, clean, "clean")
+    assert doc["postures"]["skipped"] == [{"index": 0, "q_deg": [30.0, 0.0]}, {"index": 3, "q_deg": [30.0, 180.0]}]
+    assert doc["postures"]["singular"] == "skip" and doc["postures"]["count"] == 3
+    np.testing.assert_allclose(doc["postures"]["q_deg"], ref["postures"]["q_deg"], rtol=1e-12)
+    assert ref["postures"]["skipped"] == []
+    for name, per_measure in ref["indices"].items():
+        for measure, per_rep in per_measure.items():
+            for rep, per_index in per_rep.items():
+                for w, stats in per_index.items():
+                    np.testing.assert_allclose(doc["indices"][name][measure][rep][w]["values"], stats["values"],
+                                               rtol=1e-9, atol=1e-12, err_msg=f"{name} {measure} {rep} {w}")
+    designs = {d["name"]: d for d in doc["designs"]}
+    for d in ref["designs"]:
+        np.testing.assert_allclose([a["half_range"] for a in designs[d["name"]]["actuators"]],
+                                   [a["half_range"] for a in d["actuators"]], rtol=1e-6, atol=1e-8,
+                                   err_msg=d["name"])
+    assert all(p["singular"] == "skip" and p["skipped_postures"] == [] for p in doc["problems"])
+    assert not any("singular posture" in n for n in doc["notes"])
+    report = render_report(doc)
+    assert ("**Singular postures skipped** (`evaluate.singular: skip`): #0 (30, 0 deg), #3 (30, 180 deg)"
+            in report)
+    assert "Mean over the 3 postures" in report
+
+
+def test_problem_singular_skip_drops_them_from_that_problem_only(tmp_path):
+    """optimize[].singular: skip passes singular='skip' to optimize_design, pareto_front and compare_topologies:
+    each problem lists the postures it dropped and its optimum is the API's over the regular postures alone; the
+    evaluated designs keep all five postures (with a note naming the singular ones)."""
+    from optimize import api
+    from optimize.design_space import DesignSpace
+    from optimize.objectives import Objective
+
+    study = copy.deepcopy(SINGULAR)
+    for p in study["optimize"]:
+        p["singular"] = "skip"
+    doc = _run_doc(tmp_path, study, "problem_skip")
+    listed = [{"index": 0, "q_deg": [30.0, 0.0]}, {"index": 3, "q_deg": [30.0, 180.0]}]
+    assert [p["skipped_postures"] for p in doc["problems"]] == [listed] * 4
+    assert doc["postures"]["count"] == 5 and doc["postures"]["skipped"] == []
+    assert any("2 singular posture(s)" in n and "#3 (30, 180 deg)" in n for n in doc["notes"])
+    q = np.deg2rad(np.array(SINGULAR["postures"]["angles"], dtype=float))[KEPT]
+    space = DesignSpace(case1().with_limits(np.full(3, 2 / 3)), budget=2.0, limit_bounds=(0, 2))
+    ref = api.optimize_design(paper_arm(), space, q, Objective("MFE", "w_m", c_comp=PAPER_C_COMP))
+    optimum = next(d for d in doc["designs"] if d["name"] == "optimum_wm")
+    np.testing.assert_allclose([a["half_range"] for a in optimum["actuators"]], ref.half_range, rtol=1e-7,
+                               atol=1e-9)
+    assert doc["problems"][0]["result"]["value"] == pytest.approx(ref.value, rel=1e-9)
+    report = render_report(doc)
+    assert report.count("Singular postures skipped in this problem (`singular: skip`): #0 (30, 0 deg), "
+                        "#3 (30, 180 deg).") == 4
+
+
+def test_singular_error_names_the_keys_to_set(tmp_path):
+    """Default (error): a problem over singular postures fails naming them in degrees and the two keys to set."""
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(dict(SINGULAR, optimize=SINGULAR["optimize"][1:2])))
+    with pytest.raises(RunFailure) as info:
+        run_study(load_study(path))
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith("problem wv: 2 singular posture(s)")
+    assert "#0 (30, 0 deg); #3 (30, 180 deg)" in msg
+    assert "set optimize[0].singular: skip (this problem) or evaluate.singular: skip (the whole study)" in msg
+    assert "singular='skip'" not in msg

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import inspect
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from manipulability.paper import case1, case2, conventional
+from optimize import api
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
 from optimize.study.resolve import resolve_study
@@ -169,6 +171,36 @@ def test_content_hash_ignores_spelling_but_not_values():
     (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto", "objective": {"measure": "MFE",
                                                                                  "index": "w_v"}}]),
      "optimize[0].objectives", "two objectives"),
+    (lambda d: d["evaluate"].update(singular="ignore"), "evaluate.singular",
+     "expected one of error, skip, got 'ignore'"),
+    (lambda d: d["evaluate"].update(singular=True), "evaluate.singular", "expected one of error, skip, got true"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "singular": "raise"}]),
+     "optimize[0].singular", "expected one of error, skip, got 'raise'"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"maxiter": 5}}]),
+     "optimize[0].solver.maxiter", "unknown key; expected one of: name, starts, seed, max_iter, tol"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"name": "ipopt"}}]),
+     "optimize[0].solver.name", "expected one of auto, convex, nlp, got 'ipopt'"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"max_iter": 0}}]),
+     "optimize[0].solver.max_iter", "expected an integer from 1 to 100000, got 0"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"max_iter": 2.5}}]),
+     "optimize[0].solver.max_iter", "expected an integer"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"tol": 0}}]),
+     "optimize[0].solver.tol", "expected a number from 1e-14 to 0.01, got 0"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
+                                   "solver": {"starts": 0}}]),
+     "optimize[0].solver.starts", "expected an integer from 1 to 1000, got 0"),
+    (lambda d: d.update(postures={"type": "list", "angles": [[30, 0], [30, 180]]}, evaluate={"measures": ["MFE"],
+                                                                                              "singular": "skip"}),
+     "evaluate.singular", "every posture is singular"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v",
+                                                              "weights": [1, 2, 3]}}]),
+     "optimize[0].objective.weights", "expected 9 weights (one per posture), got 3"),
     (lambda d: d.update(figures=[{"kind": "capability", "measure": "MFE"}]), "figures[0].posture", "needs a posture"),
     (lambda d: d.update(figures=[{"kind": "capability", "measure": "MFE", "posture": [30, 60, 1]}]),
      "figures[0].posture", "expected 2 joint angles"),
@@ -310,3 +342,48 @@ def test_every_config_loads():
         text = p.read_text()
         assert text.startswith("#") and "Question" in text.split("\n\n")[0], f"{p.name} lacks its question"
         assert rs.q.shape[0] >= 1 and rs.baseline is not None
+
+
+API_HAS_MAX_ITER = "max_iter" in inspect.signature(api.optimize_design).parameters
+
+
+@pytest.mark.skipif(API_HAS_MAX_ITER, reason="optimize.api forwards max_iter: the option is supported")
+@pytest.mark.parametrize("kind, extra, entry", [
+    ("optimize", {"objective": {"measure": "MFE", "index": "w_v"}}, "optimize_design"),
+    ("pareto", {"objectives": [{"measure": "MFE", "index": "w_m"}, {"measure": "DME", "index": "w_m"}]},
+     "pareto_front"),
+])
+def test_solver_option_the_optimiser_does_not_take_is_refused(kind, extra, entry):
+    """A solver option that optimize.api cannot forward is refused by name (exit 2), never silently ignored."""
+    e = _error(lambda d: d.update(optimize=[{"name": "p", "kind": kind, **extra, "solver": {"max_iter": 3}}]))
+    assert e.key == "optimize[0].solver.max_iter", str(e)
+    assert f"optimize.api.{entry} has no max_iter parameter" in e.message
+
+
+def test_singular_skip_drops_postures_before_anything_runs():
+    """evaluate.singular: skip drops theta2 = 0 and 180 deg (and only those) from the postures, keeps the posture
+    sets (an all-singular set stays, empty), remembers where the dropped ones were, restricts the per-posture
+    weights to the kept postures, and passes skip on to every problem; a problem can override it."""
+    data = copy.deepcopy(BASE)
+    data["postures"] = [{"type": "sweep", "fixed": {"joint1": 30}, "sweep": {"joint": "joint2", "start": 0,
+                                                                              "stop": 180, "num": 5}},
+                        {"type": "list", "angles": [[10, 180]]},
+                        {"type": "list", "angles": [[20, 90], [40, 1e-12]]}]
+    weights = [1, 2, 3, 4, 5, 6, 7, 8]
+    data["optimize"] = [{"name": "p", "objective": {"measure": "MFE", "index": "w_v", "weights": weights}},
+                        {"name": "e", "objective": {"measure": "MFE", "index": "w_v"}, "singular": "error"}]
+    keep = _resolve(data)
+    data["evaluate"]["singular"] = "skip"
+    rs = _resolve(data)
+    dropped = [0, 4, 5, 7]  # (30, 0), (30, 180), (10, 180), (40, 1e-12) deg
+    kept = [1, 2, 3, 6]
+    assert keep.q.shape == (8, 2) and keep.skipped_index.size == 0
+    np.testing.assert_array_equal(rs.skipped_index, dropped)
+    np.testing.assert_array_equal(rs.skipped_q, keep.q[dropped])
+    np.testing.assert_array_equal(rs.q, keep.q[kept])
+    assert [p.q.shape[0] for p in rs.posture_sets] == [3, 0, 1]
+    np.testing.assert_array_equal(rs.problems[0].objectives[0].weights, np.array(weights, dtype=float)[kept])
+    assert [p.singular for p in rs.problems] == ["skip", "error"]
+    assert [p.api_singular for p in rs.problems] == ["skip", "raise"]
+    assert [p.singular for p in keep.problems] == ["error", "error"]
+    assert rs.content_hash != keep.content_hash

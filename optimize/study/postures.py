@@ -29,7 +29,7 @@ class PostureSet:
     kind: str
     q: np.ndarray
     key: str
-    kept: np.ndarray | None = None  # indices of the full set kept in reduced mode (None: all)
+    kept: np.ndarray | None = None  # indices of the full set kept in reduced mode or when skipping (None: all)
     full_count: int = 0
 
 

@@ -8,11 +8,12 @@ seed therefore give the same bytes whether run alone, in a batch, or on Dask.
 Layout of ``results.json`` (schema ``actdesign.results/1``)::
 
     schema, study {name, title, description, content_hash, reduced, seed, file, definition},
-    arm {type, joints, task_dim, ...}, postures {count, sets, q_deg},
+    arm {type, joints, task_dim, ...}, postures {count, sets, q_deg, singular, skipped [{index, q_deg}]},
     designs [{name, kind, baseline, c_comp, total_output, actuators [{name, lower, upper, half_range, share,
               joints}], alignment}],
     indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
-    problems [{name, kind, objectives, optimum, result}], figures [paths]
+    problems [{name, kind, objectives, start, solver, starts, seed, solver_options, singular,
+               skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .resolve import Design, ResolvedStudy
-from .runner import INDEX_NAMES, StudyOutputs, StudyRun
+from .runner import INDEX_NAMES, StudyOutputs, StudyRun, skipped_postures
 from .serialize import dumps, fmt_float, to_plain
 
 __all__ = ["results_document", "render", "render_report", "render_csv", "render_figures", "RESULTS_SCHEMA"]
@@ -83,6 +84,11 @@ def _arm_doc(rs: ResolvedStudy) -> dict:
     return doc
 
 
+def _skipped_doc(q: np.ndarray, index) -> list[dict]:
+    """``[{index, q_deg}]`` of postures dropped as singular; ``index`` counts in the postures ``q`` (radians)."""
+    return [{"index": int(i), "q_deg": np.rad2deg(q[int(i)]).tolist()} for i in index]
+
+
 def _problem_doc(run: StudyRun, outcome) -> dict:
     rs = run.study
     plan = next(p for p in rs.problems if p.name == outcome.name)
@@ -94,6 +100,9 @@ def _problem_doc(run: StudyRun, outcome) -> dict:
         "solver": plan.solver,
         "starts": plan.starts,
         "seed": plan.seed,
+        "solver_options": dict(plan.solver_options),
+        "singular": plan.singular,
+        "skipped_postures": _skipped_doc(rs.q, skipped_postures(outcome.result)),
         "budget": plan.budget,
         "optimum": [d.name for d in outcome.optimum],
         "candidates": [d.name for d in plan.topologies],
@@ -137,6 +146,10 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
             "count": int(rs.q.shape[0]),
             "sets": [{"key": p.key, "type": p.kind, "count": int(p.q.shape[0])} for p in rs.posture_sets],
             "q_deg": np.rad2deg(rs.q).tolist(),
+            "singular": rs.study.evaluate.singular,
+            # dropped by evaluate.singular: skip; index counts in the postures as built, before dropping
+            "skipped": [{"index": int(i), "q_deg": np.rad2deg(q).tolist()}
+                        for i, q in zip(rs.skipped_index, rs.skipped_q)],
         },
         "baseline": baseline,
         "designs": designs,
@@ -376,6 +389,9 @@ def render_report(doc: dict, figure_paths=()) -> str:
         f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
         definition["actuators"]) + ".")
     L.append(f"- **Postures**: {doc['postures']['count']} in all: " + "; ".join(_postures_text_doc(doc)) + ".")
+    if doc["postures"].get("skipped"):
+        L.append(f"- **Singular postures skipped** (`evaluate.singular: skip`): {_skipped_text(doc['postures'])}; "
+                 "every number below is over the other postures.")
     ev = definition["evaluate"]
     pm = f", payload {_g(ev['payload_mass'])} kg (IME)" if ev.get("payload_mass") else ""
     L.append(f"- **Measures**: {', '.join(ev['measures'])}{pm}; capability as "
@@ -468,6 +484,12 @@ def _postures_text_doc(doc: dict) -> list[str]:
     return out
 
 
+def _skipped_text(doc: dict) -> str:
+    """``#i (30, 0 deg), ...`` of ``doc["skipped"]`` (or of a problem's ``skipped_postures``)."""
+    items = doc.get("skipped", doc.get("skipped_postures")) or []
+    return ", ".join(f"#{s['index']} ({', '.join(_g(v) for v in s['q_deg'])} deg)" for s in items)
+
+
 def _certificate_text(c) -> str:
     if not isinstance(c, dict):
         return "-"
@@ -501,8 +523,12 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
     L.append(f"Maximise {' and '.join(p['objectives'])}" +
              (f", starting from `{p['start']}`" if p["kind"] != "topologies" else "") +
              (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") +
-             f"; solver {p['solver']}, {p['starts']} starts, seed {p['seed']}.")
+             f"; solver {p['solver']}, {p['starts']} starts, seed {p['seed']}" +
+             "".join(f", {k} {_g(v)}" for k, v in sorted((p.get("solver_options") or {}).items())) + ".")
     L.append("")
+    if p.get("skipped_postures"):
+        L.append(f"Singular postures skipped in this problem (`singular: skip`): {_skipped_text(p)}.")
+        L.append("")
     designs = {d["name"]: d for d in doc["designs"]}
     res = p["result"] if isinstance(p["result"], dict) else {}
     if p["kind"] == "optimize":

@@ -71,6 +71,9 @@ class ResolvedStudy:
     content_hash : sha256 of the validated study (and URDF text, reduced flag, results schema).
     source : the study file, if any.
     urdf_xml : the URDF text of a URDF arm read from a file (sent to workers instead of the path).
+    problems : the design problems, ready for :mod:`optimize.api`.
+    skipped_index, skipped_q : singular postures dropped by ``evaluate.singular: skip``: their places in the
+        postures as built (before dropping) and their angles (k, n) [rad]; empty otherwise.
     """
 
     name: str
@@ -85,6 +88,8 @@ class ResolvedStudy:
     source: str | None = None
     urdf_xml: str | None = None
     problems: tuple["ProblemPlan", ...] = field(default_factory=tuple)
+    skipped_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    skipped_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def baseline(self) -> Design:
@@ -332,24 +337,53 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                                                       f"design {d.name} has none")
     posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
                                         planar_limits=planar_limits))
+    skipped = np.zeros(0, dtype=int)
+    skipped_q = np.zeros((0, arm.n_joints))
+    if study.evaluate.singular == "skip":
+        posture_sets, skipped, skipped_q = _drop_singular(arm, posture_sets)
     q = np.concatenate([p.q for p in posture_sets], axis=0)
     q.setflags(write=False)
 
     _check_figures(arm, study, planar_limits)
-    weights_index = None
-    if reduced:
-        offset, parts = 0, []
-        for ps in posture_sets:
-            parts.append(offset + (ps.kept if ps.kept is not None else np.arange(ps.q.shape[0])))
-            offset += ps.full_count
-        weights_index = np.concatenate(parts)
-    plans = _plan_problems(arm, study, base, designs, q.shape[0], weights_index, reduced)
+    # where each posture of the run sits among the postures as written (objective weights are given per those)
+    offset, parts = 0, []
+    for ps in posture_sets:
+        parts.append(offset + (ps.kept if ps.kept is not None else np.arange(ps.q.shape[0])))
+        offset += ps.full_count
+    weights_index = np.concatenate(parts)
+    plans = _plan_problems(arm, study, base, designs, offset, weights_index, reduced)
 
     return ResolvedStudy(name=name, study=study, arm=arm, posture_sets=posture_sets, q=q, base=base,
                          designs=tuple(designs), reduced=reduced,
                          content_hash=content_hash(study, urdf_xml, reduced, name),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
-                         problems=plans)
+                         problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+def _drop_singular(arm: Arm, posture_sets):
+    """The posture sets without their singular postures (``evaluate.singular: skip``), the places of the dropped ones
+    among all postures as built, and their angles [rad]."""
+    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
+
+    q = np.concatenate([p.q for p in posture_sets], axis=0)
+    bad = singular_postures(arm.posture_data(q), SINGULAR_CONDITION)
+    if bad.size == q.shape[0]:
+        raise StudyError("evaluate.singular", f"every posture is singular (Jacobian condition number > "
+                                              f"{SINGULAR_CONDITION:g}): nothing is left once they are skipped")
+    if not bad.size:
+        return posture_sets, bad, q[:0]
+    out, offset = [], 0
+    for ps in posture_sets:
+        n = ps.q.shape[0]
+        keep = np.setdiff1d(np.arange(n), bad[(bad >= offset) & (bad < offset + n)] - offset)
+        offset += n
+        q_kept = np.ascontiguousarray(ps.q[keep])
+        q_kept.setflags(write=False)
+        full_index = ps.kept[keep] if ps.kept is not None else keep
+        out.append(PostureSet(ps.kind, q_kept, ps.key, full_index, ps.full_count))
+    skipped_q = q[bad].copy()
+    skipped_q.setflags(write=False)
+    return tuple(out), bad, skipped_q
 
 
 def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
@@ -392,23 +426,27 @@ class ProblemPlan:
     seed: int
     points: int
     budget: float | None = None
+    singular: str = "error"  # the study's policy: error or skip
+    solver_options: dict = field(default_factory=dict)  # max_iter, tol when set
+
+    @property
+    def api_singular(self) -> str:
+        """The policy in optimize.api's words (``"raise"`` or ``"skip"``)."""
+        return "skip" if self.singular == "skip" else "raise"
 
 
-def _objective(study: Study, o, key: str, weights_index: np.ndarray | None, n_postures: int):
+def _objective(study: Study, o, key: str, weights_index: np.ndarray, n_written: int):
+    """The objective of a problem; ``weights`` (one per posture as written, ``n_written``) are taken at
+    ``weights_index``, the postures the run keeps (all of them, or fewer in reduced mode or when skipping)."""
     from optimize.objectives import Objective
 
     mp = o.payload_mass if o.payload_mass is not None else (study.evaluate.payload_mass if o.measure == "IME" else None)
     w = None
     if o.weights is not None:
-        if weights_index is not None:
-            full = int(weights_index.size and weights_index.max() + 1)
-            if len(o.weights) < full:
-                raise StudyError(f"{key}.weights", f"expected one weight per posture, got {len(o.weights)}")
-            w = np.array(o.weights)[weights_index]
-        else:
-            w = np.array(o.weights)
-        if w.size != n_postures:
-            raise StudyError(f"{key}.weights", f"expected {n_postures} weights (one per posture), got {w.size}")
+        if len(o.weights) != n_written:
+            raise StudyError(f"{key}.weights", f"expected {n_written} weights (one per posture), got "
+                                               f"{len(o.weights)}")
+        w = np.array(o.weights)[weights_index]
     try:
         return Objective(o.measure, o.index, representation=o.representation, aggregate=o.aggregate,
                          c_comp=o.c_comp, payload_mass=mp, weights=w,
@@ -483,17 +521,17 @@ def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
         raise StudyError(key, str(e)) from None
 
 
-def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_postures: int,
-                   weights_index, reduced: bool) -> tuple[ProblemPlan, ...]:
+def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_written: int,
+                   weights_index: np.ndarray, reduced: bool) -> tuple[ProblemPlan, ...]:
     by_name = {d.name: d for d in designs}
     plans = []
     for i, p in enumerate(study.optimize):
         key = f"optimize[{i}]"
         start = by_name[p.start] if p.start is not None else base
         if p.objective is not None:
-            objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_postures),)
+            objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_written),)
         else:
-            objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_postures)
+            objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_written)
                          for j, o in enumerate(p.objectives))
         tops = tuple(by_name[t] for t in (p.topologies or []))
         if p.kind == "topologies":
@@ -508,9 +546,39 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
         points = min(p.points, REDUCED_PARETO_POINTS) if reduced else p.points
         seed = p.solver.seed if p.solver.seed is not None else study.seed
         budget = space.budget if space is not None else p.budget
+        options = _solver_options(p, key)
+        singular = p.singular if p.singular is not None else study.evaluate.singular
         plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
-                                 budget))
+                                 budget, singular, options))
     return tuple(plans)
+
+
+#: The optimize.api entry point of each kind of problem.
+API_ENTRY = {"optimize": "optimize_design", "pareto": "pareto_front", "topologies": "compare_topologies"}
+#: Solver options of a study passed to optimize.api by name when set (``solver.<option>``).
+SOLVER_OPTIONS = ("max_iter", "tol")
+
+
+def _solver_options(p: ProblemSpec, key: str) -> dict:
+    """``{option: value}`` of the problem's solver options beyond name, starts and seed, each checked against the
+    parameters of the optimize.api entry point it is passed to (a one-line error if that one does not take it)."""
+    import inspect
+
+    from optimize import api
+
+    entry = API_ENTRY[p.kind]
+    accepted = inspect.signature(getattr(api, entry)).parameters
+    out = {}
+    for option in SOLVER_OPTIONS:
+        value = getattr(p.solver, option)
+        if value is None:
+            continue
+        if option not in accepted:
+            raise StudyError(f"{key}.solver.{option}", f"not supported yet: optimize.api.{entry} has no {option} "
+                                                       "parameter to pass it to; leave it out to use the back end's "
+                                                       "default")
+        out[option] = value
+    return out
 
 
 # ----------------------------------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
-from manipulability.errors import DesignError
+from manipulability.errors import DesignError, SingularPostureError
 
 from .errors import StudyError
 from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
@@ -169,7 +169,8 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
     """Solve one design problem with :mod:`optimize.api`; solver failures become :class:`RunFailure`."""
     api = _api()
     labels = tuple(o.label for o in plan.objectives)
-    kw = dict(solver=plan.solver, starts=plan.starts, seed=plan.seed)
+    kw = dict(solver=plan.solver, starts=plan.starts, seed=plan.seed, singular=plan.api_singular,
+              **plan.solver_options)
     try:
         if plan.kind == "optimize":
             obj = plan.objectives[0]
@@ -198,6 +199,8 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
                 opt.append(Design(f"optimum_{plan.name}_{d.name}", res.actuation, c, False, False,
                                   f"optimum of {plan.name} for topology {d.name}"))
             return ProblemOutcome(plan.name, plan.kind, labels, cmp, tuple(opt))
+    except SingularPostureError as e:
+        raise RunFailure(f"problem {plan.name}: {_singular_failure(rs, plan, e)}") from e
     except DesignError as e:
         status = getattr(e, "status", None)
         extra = f" (solver status {status})" if status else ""
@@ -205,6 +208,37 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:  # a back end failed without saying so
         raise RunFailure(f"problem {plan.name}: the solver failed ({type(e).__name__}: {e})") from e
     raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")  # pragma: no cover
+
+
+def _posture_text(q: np.ndarray, index) -> str:
+    """``#i (30, 0 deg); #j (...)`` for the first five postures of ``index`` (and how many more)."""
+    index = [int(i) for i in index]
+    shown = "; ".join(f"#{i} ({', '.join(f'{v:.6g}' for v in np.rad2deg(q[k]))} deg)"
+                      for k, i in enumerate(index[:5]))
+    return shown + (f" and {len(index) - 5} more" if len(index) > 5 else "")
+
+
+def _singular_failure(rs: ResolvedStudy, plan: ProblemPlan, error: Exception) -> str:
+    """The optimiser's singular-posture error in the study's words: the postures in degrees and the key to set."""
+    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
+
+    text = str(error)
+    if "singular='skip'" not in text:  # e.g. every posture is singular: nothing to skip to
+        return text
+    bad = singular_postures(rs.arm.posture_data(rs.q), SINGULAR_CONDITION)
+    way_out = f"set {plan.key}.singular: skip (this problem) or evaluate.singular: skip (the whole study) to drop them"
+    if not bad.size:  # the optimiser used another threshold: keep its own list
+        return text.replace("remove them or pass singular='skip'", f"remove them or {way_out}")
+    return (f"{bad.size} singular posture(s) (Jacobian condition number > {SINGULAR_CONDITION:g}): "
+            f"{_posture_text(rs.q[bad], bad)}; remove them or {way_out}")
+
+
+def skipped_postures(result) -> tuple[int, ...]:
+    """Postures (indices into the study's postures) an optimiser result dropped as singular."""
+    for candidate in (result, getattr(result, "optimum_a", None), *(getattr(result, "results", None) or ())):
+        if candidate is not None and getattr(candidate, "skipped_postures", None) is not None:
+            return tuple(int(i) for i in candidate.skipped_postures)
+    return ()
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -238,16 +272,16 @@ def _run_recording(rs: ResolvedStudy) -> StudyRun:
 
 
 def _singular_note(rs: ResolvedStudy) -> str | None:
-    """A note naming the singular postures (Jacobian condition number above the optimiser's threshold), if any."""
+    """A note naming the singular postures (Jacobian condition number above the optimiser's threshold), if any (none
+    are left with ``evaluate.singular: skip``: the report lists those skipped)."""
     from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 
     bad = singular_postures(rs.arm.posture_data(rs.q), SINGULAR_CONDITION)
     if not bad.size:
         return None
-    shown = "; ".join(f"#{i} ({', '.join(f'{v:.6g}' for v in np.rad2deg(rs.q[i]))} deg)" for i in bad[:5])
-    more = f" and {bad.size - 5} more" if bad.size > 5 else ""
-    return (f"{bad.size} singular posture(s) (Jacobian condition number > {SINGULAR_CONDITION:g}): {shown}{more}; "
-            "their indices are 0, inf or meaningless, and so are means and ratios over the postures")
+    return (f"{bad.size} singular posture(s) (Jacobian condition number > {SINGULAR_CONDITION:g}): "
+            f"{_posture_text(rs.q[bad], bad)}; their indices are 0, inf or meaningless, and so are means and ratios "
+            "over the postures (evaluate.singular: skip drops them)")
 
 
 def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:

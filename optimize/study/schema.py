@@ -23,6 +23,12 @@ The actuators define the columns of the alignment matrix of eq. (10)-(11): actua
 coefficients :math:`a_{ij}` gives :math:`\tau = A u`. A limit is symmetric (:math:`|u_j| \le L_j`), or a box
 ``lower <= u_j <= upper`` (a pull-only muscle has ``lower: 0``); ``bounds`` makes it free for the optimiser.
 
+**Singular postures** (Jacobian condition number above 1e8: theta2 = 0 or 180 deg for a 2-link arm) make the DME and
+IME maps blow up. ``evaluate.singular: error`` (default) keeps them in the evaluation with a note and fails any design
+problem over them, naming them; ``evaluate.singular: skip`` drops them from the whole study, and
+``optimize[i].singular: skip`` from one problem only (``singular="skip"`` of :mod:`optimize.api`). The report and
+``results.json`` list what was skipped.
+
 Validation happens in two steps: this module checks everything a file can say about itself (types, signs, crossed
 limits, names that refer to other entries); :mod:`optimize.study.loader` then checks what needs the arm (joint and
 frame names, joint counts, joint limits). Every error becomes one line naming the key path, e.g.
@@ -58,6 +64,7 @@ __all__ = [
     "FigureSpec",
     "format_validation_error",
     "MAX_POSTURES",
+    "SINGULAR_POLICIES",
     "SCHEMA_VERSION",
 ]
 
@@ -70,6 +77,8 @@ MAX_MAGNITUDE = 1e12
 MEASURE_NAMES = ("MFE", "DME", "IME")
 INDEX_NAMES = ("w_v", "w_m", "w_r")
 REPRESENTATIONS = ("ellipsoid", "polytope")
+#: What to do with singular postures (the study's words for optimize.api's singular="raise" / "skip").
+SINGULAR_POLICIES = ("error", "skip")
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]{0,63}$")
 _NUM = r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?"
@@ -293,6 +302,7 @@ NonNegPair = Annotated[list[float], BeforeValidator(_pair(_nonnegative))]
 Measure = Annotated[str, BeforeValidator(_choice(*MEASURE_NAMES))]
 IndexName = Annotated[str, BeforeValidator(_choice(*INDEX_NAMES))]
 Representation = Annotated[str, BeforeValidator(_choice(*REPRESENTATIONS))]
+Singular = Annotated[str, BeforeValidator(_choice(*SINGULAR_POLICIES))]
 
 
 class StrictModel(BaseModel):
@@ -635,6 +645,11 @@ class EvaluateSpec(StrictModel):
         default_factory=lambda: ["ellipsoid"], description="ellipsoid (the paper's eq. 18) and/or polytope (the "
                                                            "exact capability set)")
     payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] for the IME")
+    singular: Singular = Field(
+        "error", description="singular postures (Jacobian condition number above 1e8, e.g. theta2 = 0 or 180 deg "
+                             "for a 2-link arm): error (default: evaluated designs keep them, with a note, and a "
+                             "design problem over them fails naming them) or skip (drop them from the whole study: "
+                             "evaluation, design problems, figures; the report and results.json list them)")
 
 
 class ObjectiveSpec(StrictModel):
@@ -668,6 +683,13 @@ class SolverSpec(StrictModel):
                             "nlp (CasADi + IPOPT)")
     starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(16, description="multistarts of the NLP")
     seed: Seed | None = Field(None, description="seed of the multistarts (default: the study's seed)")
+    max_iter: Annotated[int, BeforeValidator(_int(1, 100_000))] | None = Field(
+        None, description="iteration limit of each solver run (IPOPT per start, Clarabel per solve); default: the "
+                          "back end's own (needs optimize.api to forward it)")
+    tol: Annotated[float, BeforeValidator(_bounded(1e-14, 1e-2, ""))] | None = Field(
+        None, description="convergence tolerance of the back end (IPOPT tol, Clarabel gap and feasibility "
+                          "tolerances), from 1e-14 to 1e-2; default: the back end's own (needs optimize.api to "
+                          "forward it)")
 
 
 class ProblemSpec(StrictModel):
@@ -699,6 +721,9 @@ class ProblemSpec(StrictModel):
     topologies: Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="design names"))] | None = Field(
         None, description="designs whose topologies are compared (kind: topologies), each with its optimal split")
     solver: SolverSpec = Field(default_factory=SolverSpec)
+    singular: Singular | None = Field(
+        None, description="singular postures in this problem only: error (fail naming them) or skip (drop them from "
+                          "this problem; evaluated designs keep them); default: evaluate.singular")
 
     @model_validator(mode="after")
     def _kind_fits(self) -> "ProblemSpec":
