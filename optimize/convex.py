@@ -387,8 +387,12 @@ class _Builder:
         kp = np.where(np.isfinite(kp) & (kp > 0), kp, 1.0)
         kappa = float(np.median(kp))
 
+        T = self.r_scale
+
         def coeffs(d):
-            K = kp[:, None, None] * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp, o.payload_mass)
+            # in the scaled half-ranges rs = r / T: w_m(K, T rs) = T w_m(K, rs), so K~ = (kappa_p / T) K
+            K = (kp / T)[:, None, None] * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp,
+                                                                     o.payload_mass)
             k = K.shape[2]
             return {(a, b): (K[:, :, a] * K[:, :, b]).reshape(-1) for a in range(k) for b in range(a, k)}
 
@@ -419,9 +423,9 @@ class _Builder:
         tz = tN[np.repeat(np.arange(N), m)]
         live = np.tile(np.any(self.A != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
         if live.all():
-            self.constraints += _geo_mean_cone(sig, self.r[jidx], tz, self.name)
+            self.constraints += _geo_mean_cone(sig, self.rs[jidx], tz, self.name)
         else:
-            self.constraints += _geo_mean_cone(sig[live], self.r[jidx[live]], tz[live], self.name)
+            self.constraints += _geo_mean_cone(sig[live], self.rs[jidx[live]], tz[live], self.name)
         if k == 1:
             self.constraints.append(ent[(0, 0)] <= tN)
         elif k == 2:
@@ -436,16 +440,17 @@ class _Builder:
 
     def design_constraints(self, budget: cp.Parameter):
         sp_ = self.space
-        cons = [sp_.budget_weights @ self.r == budget]
+        T = self.r_scale  # constraints on the scaled half-ranges rs = r / T
+        cons = [sp_.budget_weights @ self.rs == budget / T]
         lo, hi = sp_.lower, sp_.upper
         if np.any(lo > 0):
-            cons.append(self.r >= lo)
+            cons.append(self.rs >= lo / T)
         fin = np.isfinite(hi)
         if np.any(fin):
-            cons.append(self.r[np.flatnonzero(fin)] <= hi[fin])
+            cons.append(self.rs[np.flatnonzero(fin)] <= hi[fin] / T)
         for g in sp_.ties:
             for j in g[1:]:
-                cons.append(self.r[j] == self.r[g[0]])
+                cons.append(self.rs[j] == self.rs[g[0]])
         return cons
 
 
@@ -549,8 +554,10 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     setup = 0.0
     raw, last_error = None, None
     # Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter
-    # step or without equilibration, then at a looser tolerance; the first fully solved run wins.
-    ladder = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 1e3}]
+    # step or without equilibration, then at tolerances 10, 100 and 1000 times looser; the first fully solved run
+    # wins.
+    ladder = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 10.0}, {"_tol": 1e2},
+              {"_tol": 1e3}]
     for extra in ladder:
         t_try = tol * extra.get("_tol", 1.0)
         opts = dict(tol_gap_abs=t_try, tol_gap_rel=t_try, tol_feas=t_try, max_iter=max_iter,

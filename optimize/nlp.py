@@ -55,6 +55,10 @@ log = logging.getLogger(__name__)
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
+#: For k = 2 write the paper ellipsoid's w_r with one smooth constraint per posture (see ``_TermBuilder.ellipsoid``)
+#: instead of the two matrix inequalities used for any k.
+WR_CLOSED_FORM_2D = True
+
 
 def nlp_support(space: DesignSpace, objective, data: PostureData) -> str | None:
     """``None`` if the NLP back end handles the problem, else the reason (one line)."""
@@ -250,7 +254,21 @@ class _TermBuilder:
                 def init(r0, a0):
                     return (eig_at(r0, a0)[:, 0] / sc * (1 - 1e-2))[None, :]
             return _Term(o, 1, np.array([1e-14]), np.array([np.inf]), const, f, init, ng, True)
-        # w_r: s >= lambda_max / sc, rho s <= lambda_min / sc, w_r = sqrt(rho) (S-form and P-form alike)
+        if k == 2 and WR_CLOSED_FORM_2D:
+            # k = 2: with q = lambda_min / lambda_max, det / tr^2 = q / (1 + q)^2 increases with q, so
+            # w_r = sqrt(q) >= rho  <=>  rho^2 tr^2 <= (1 + rho^2)^2 det  (one smooth constraint, rho in [0, 1])
+            aux = ca.SX.sym("aux", 1)
+            rho = aux[0]
+            tr, det = ca.trace(Mt), ca.det(Mt)
+            g = [(1 + rho**2) ** 2 * det - rho**2 * tr**2]
+            f, ng = self._fun("ell_wr", aux, c, (rho, ca.log(rho), g))
+
+            def init(r0, a0):
+                lam = eig_at(r0, a0)
+                return (0.98 * np.sqrt(np.maximum(lam[:, 0], 0) / lam[:, -1]))[None, :]
+
+            return _Term(o, 1, np.array([1e-14]), np.array([1.0]), const, f, init, ng, True)
+        # any k: s >= lambda_max / sc, rho s <= lambda_min / sc, w_r = sqrt(rho) (S-form and P-form alike)
         aux = ca.SX.sym("aux", 2)
         s, rho = aux[0], aux[1]
         g = _principal_minors(s * I - Mt) + _principal_minors(Mt - rho * s * I)
@@ -592,8 +610,9 @@ class _TermBuilder:
 class NlpProblem:
     """A built NLP: the IPOPT solver and the layout of the decision vector.
 
-    ``x = [r (m), a (n_free), aux of each term (n_aux * N), epigraph t of each "min" term]``; constraints
-    ``g = [budget (1 if limits free), ties, column norms, term constraints, min epigraphs, Pareto bound]``.
+    ``x = [r / r_scale (m), a (n_free), aux of each term / aux_scales (n_aux * N), epigraph t of each "min" term /
+    f_starts]``; constraints ``g = [budget (1 if limits free), ties, column norms, term constraints, min epigraphs,
+    Pareto bound]``, each normalised at the start design.
     """
 
     solver: ca.Function
@@ -615,6 +634,10 @@ class NlpProblem:
     scale: float
     n_postures: int
     build_time: float = 0.0
+    r_scale: float = 1.0
+    aux_scales: tuple = ()
+    f_starts: tuple = ()
+    epsilon_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -656,6 +679,11 @@ class NlpSolution:
     solve_time: float = field(default=0.0)
 
 
+def _start_point(space: DesignSpace, lbx_r, ubx_r):
+    r0 = np.clip(space.project_limits(space.start.half_range), lbx_r, ubx_r)
+    return r0, space.alignment_values()
+
+
 def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
                       tol: float = 1e-10, max_iter: int = 3000, ipopt_options=None) -> NlpProblem:
     r"""Build the IPOPT problem maximising ``objective`` over ``space`` at the postures of ``data``.
@@ -664,6 +692,9 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
         \max_{r, a}\ f(r, a)\quad\text{s.t.}\quad (r, a) \in \mathcal{D},\ [\,g(r, a) \ge \varepsilon\,]
 
     The budget and the Pareto bound :math:`\varepsilon` are constraint bounds, changed per solve without rebuilding.
+    Everything IPOPT sees is normalised at the start design (half-ranges by the total output, auxiliary variables and
+    constraints by their typical size there, aggregates by their start value), so the answer does not depend on the
+    units of the arm.
 
     Raises
     ------
@@ -682,105 +713,138 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
         objs.append(constraint_objective)
     terms = [tb.term(o) for o in objs]
     N, m, nf = data.n_postures, space.n_actuators, len(space.free_alignment)
-    r = ca.MX.sym("r", m)
+    R = float(space.total)  # half-ranges in units of the total output
+    rs = ca.MX.sym("rs", m)
     a = ca.MX.sym("a", nf)
-    xs = [r, a]
-    lbx = [np.array(space.lower if space.limits_free else space.start.half_range, dtype=float),
-           np.array([e.low for e in space.free_alignment])]
-    ubx = [np.array(space.upper if space.limits_free else space.start.half_range, dtype=float),
-           np.array([e.high for e in space.free_alignment])]
+    r = R * rs
+    xs = [rs, a]
+    lo_r = np.array(space.lower if space.limits_free else space.start.half_range, dtype=float)
+    hi_r = np.array(space.upper if space.limits_free else space.start.half_range, dtype=float)
     if any(t.needs_positive_r for t in terms) and space.limits_free:
-        lbx[0] = np.maximum(lbx[0], 1e-6 * space.total)
+        lo_r = np.maximum(lo_r, 1e-6 * space.total)
+    lbx = [lo_r / R, np.array([e.low for e in space.free_alignment])]
+    ubx = [hi_r / R, np.array([e.high for e in space.free_alignment])]
+    r0, a0 = _start_point(space, lo_r, hi_r)
     g, lbg, ubg = [], [], []
     budget_row = None
     if space.limits_free:
         budget_row = 0
-        g.append(ca.dot(ca.DM(space.budget_weights), r))
-        lbg.append([space.budget]), ubg.append([space.budget])
+        g.append(ca.dot(ca.DM(space.budget_weights), rs))
+        lbg.append([space.budget / R]), ubg.append([space.budget / R])
     for grp in space.ties:
         for j in grp[1:]:
-            g.append(r[j] - r[grp[0]])
+            g.append(rs[j] - rs[grp[0]])
             lbg.append([0.0]), ubg.append([0.0])
     if space.fixed_column_norms:
         Asym = ca.MX(ca.DM(space.start.alignment))
         for i, e in enumerate(space.free_alignment):
             Asym[e.joint, e.actuator] = a[i]
         for j, nrm in zip(space.fixed_column_norms, space.column_norms):
-            g.append(ca.sumsqr(Asym[:, j]) - nrm**2)
+            g.append(ca.sumsqr(Asym[:, j]) / nrm**2 - 1.0)
             lbg.append([0.0]), ubg.append([0.0])
-    values, logs, aux_slices, min_index = [], [], [], []
+    values, logs, aux_slices, min_index, aux_scales, f_starts = [], [], [], [], [], []
     offset = m + nf
     for t in terms:
+        # scales at the start design: auxiliaries by their typical size, constraints by theirs with zero auxiliaries
+        aux0 = np.asarray(t.init_aux(r0, a0), dtype=float).reshape(t.n_aux, N) if t.n_aux else np.zeros((0, N))
+        asc = np.ones(t.n_aux)
+        for i in range(t.n_aux):
+            med = float(np.median(np.abs(aux0[i]))) if N else 0.0
+            asc[i] = med if np.isfinite(med) and med > 0 else 0.0
+        fallback = asc[asc > 0].max() if np.any(asc > 0) else 1.0
+        asc = np.where(asc > 0, asc, fallback)
+        F = t.fun.map(N)
+        if t.n_g:
+            g0 = np.abs(np.array(F(r0, a0, np.zeros((t.n_aux, N)), t.const)[2]))  # (n_g, N)
+            gsc = np.median(g0, axis=1)
+            top = float(np.max(gsc)) if gsc.size else 1.0
+            gsc = np.where(np.isfinite(gsc) & (gsc > 1e-12 * max(top, 1e-300)), gsc, max(top, 1e-300))
+        else:
+            gsc = np.ones(0)
         aux = ca.MX.sym("aux", t.n_aux, N)
         xs.append(ca.vec(aux))
         aux_slices.append((offset, t.n_aux))
+        aux_scales.append(asc)
         offset += t.n_aux * N
-        lbx.append(np.tile(t.aux_lb, N)), ubx.append(np.tile(t.aux_ub, N))
-        F = t.fun.map(N)
-        v, lv, gg = F(r, a, aux, ca.DM(t.const))
+        lb_s = np.where(t.aux_lb > 0, 1e-12, t.aux_lb / asc)  # tiny positive floors are relative
+        lbx.append(np.tile(lb_s, N)), ubx.append(np.tile(t.aux_ub / asc, N))
+        v, lv, gg = F(r, a, ca.diag(ca.DM(asc)) @ aux if t.n_aux else aux, ca.DM(t.const))
         if t.n_g:
-            g.append(ca.vec(gg))
+            g.append(ca.vec(ca.diag(ca.DM(1.0 / gsc)) @ gg))
             lbg.append(np.zeros(t.n_g * N)), ubg.append(np.full(t.n_g * N, np.inf))
         o = t.objective
         w = ca.DM(o.posture_weights(N))
+        v0 = np.array(F(r0, a0, aux0, t.const)[0]).reshape(-1)
         if o.posture_aggregate == "min":
+            fs = float(np.min(np.abs(v0))) if np.min(np.abs(v0)) > 0 else float(np.max(np.abs(v0)) or 1.0)
             T = ca.MX.sym("T")
             xs.append(T)
             min_index.append(offset)
             offset += 1
-            lbx.append([-np.inf if o.representation == "polytope" and o.index == "w_m" else 1e-300])
+            lbx.append([-np.inf if o.representation == "polytope" and o.index == "w_m" else 1e-12])
             ubx.append([np.inf])
-            g.append(ca.vec(v) - T)
+            g.append((ca.vec(v) - fs * T) / fs)
             lbg.append(np.zeros(N)), ubg.append(np.full(N, np.inf))
-            values.append(T), logs.append(ca.log(T))
+            values.append(fs * T), logs.append(ca.log(fs * T))
         elif o.posture_aggregate == "mean":
+            fs = abs(float(o.posture_weights(N) @ v0)) or 1.0
             val = ca.mtimes(v, w)
             values.append(val), logs.append(ca.log(val))
             min_index.append(None)
         else:
+            lv0 = np.array(F(r0, a0, aux0, t.const)[1]).reshape(-1)
+            fs = float(np.exp(o.posture_weights(N) @ lv0)) if np.all(np.isfinite(lv0)) else 1.0
             lg = ca.mtimes(lv, w)
             values.append(ca.exp(lg)), logs.append(lg)
             min_index.append(None)
-    eps_row, eps_log = None, False
+        f_starts.append(fs if np.isfinite(fs) and fs > 0 else 1.0)
+    eps_row, eps_log, eps_scale = None, False, 1.0
     n_obj = len(terms) - (1 if constraint_objective is not None else 0)
     if constraint_objective is not None:
         eps_log = constraint_objective.posture_aggregate == "geomean"
         eps_row = sum(np.size(x) for x in lbg)
-        g.append(logs[-1] if eps_log else values[-1])
+        eps_scale = 1.0 if eps_log else f_starts[-1]
+        g.append(logs[-1] if eps_log else values[-1] / eps_scale)
         lbg.append([-np.inf]), ubg.append([np.inf])
     x = ca.vertcat(*xs)
     if isinstance(objective, CombinedObjective):
         goal = sum(lam * lg for lam, lg in zip(objective.lambdas, logs[:n_obj]))
         scale = 1.0
+    elif objective.posture_aggregate == "geomean":
+        goal, scale = logs[0], 1.0
     else:
-        goal = logs[0] if objective.posture_aggregate == "geomean" else values[0]
-        scale = 1.0
+        goal, scale = values[0], f_starts[0]
     gvec = ca.vertcat(*g) if g else ca.MX(0, 1)
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
             "ipopt.max_iter": max_iter, "ipopt.acceptable_tol": 1e-7, "ipopt.mu_strategy": "adaptive",
             "ipopt.bound_relax_factor": 0.0, "show_eval_warnings": False, **(ipopt_options or {})}
-    scale_sym = ca.MX.sym("scale")
-    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": -goal / scale_sym, "g": gvec, "p": scale_sym}, opts)
+    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": -goal / scale, "g": gvec}, opts)
     tv = ca.Function("term_values", [x], [ca.vertcat(*values)])
     cat = lambda parts: np.concatenate([np.atleast_1d(np.asarray(p, dtype=float)).reshape(-1) for p in parts])
     return NlpProblem(solver, space, objective, constraint_objective, tuple(terms), cat(lbx), cat(ubx), cat(lbg),
                       cat(ubg), int(x.numel()), tv, tuple(aux_slices), tuple(min_index), budget_row, eps_row,
-                      eps_log, scale, N, time.perf_counter() - t0)
+                      eps_log, scale, N, time.perf_counter() - t0, R, tuple(aux_scales), tuple(f_starts),
+                      eps_scale)
 
 
 def _x0(problem: NlpProblem, r0: np.ndarray, a0: np.ndarray) -> np.ndarray:
+    """Decision vector (scaled) for a start design: half-ranges r0 (physical) and alignment values a0."""
     x = np.zeros(problem.n_x)
     m, nf = problem.space.n_actuators, len(problem.space.free_alignment)
-    r0 = np.clip(r0, problem.lbx[:m], problem.ubx[:m])
-    x[:m], x[m:m + nf] = r0, a0
+    R = problem.r_scale
+    r0 = np.clip(r0, problem.lbx[:m] * R, problem.ubx[:m] * R)
+    x[:m], x[m:m + nf] = r0 / R, a0
     N = problem.n_postures
-    for t, (off, na), mi in zip(problem.terms, problem.aux_slices, problem.min_index):
+    for t, (off, na), mi, asc, fs in zip(problem.terms, problem.aux_slices, problem.min_index, problem.aux_scales,
+                                         problem.f_starts):
         aux0 = np.asarray(t.init_aux(r0, a0), dtype=float).reshape(na, N) if na else np.zeros((0, N))
-        aux0 = np.clip(aux0, t.aux_lb[:, None], t.aux_ub[:, None]) if na else aux0
-        x[off: off + na * N] = aux0.reshape(-1, order="F")
+        if na:
+            lo = problem.lbx[off: off + na] * asc  # physical bounds of the first posture's block
+            aux0 = np.clip(aux0, lo[:, None], t.aux_ub[:, None])
+            x[off: off + na * N] = (aux0 / asc[:, None]).reshape(-1, order="F")
         if mi is not None:
             v = np.array(t.fun.map(N)(r0, a0, aux0, t.const)[0]).reshape(-1)
-            x[mi] = np.min(v) - 1e-3 * abs(np.min(v)) - 1e-12
+            x[mi] = (np.min(v) - 1e-3 * abs(np.min(v))) / fs
     return x
 
 
@@ -797,15 +861,17 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
         When no start succeeds, with IPOPT's statuses.
     """
     space = problem.space
+    R = problem.r_scale
     lbg, ubg = problem.lbg.copy(), problem.ubg.copy()
     if budget is not None:
         if problem.budget_row is None:
             raise ValueDomainError("this problem has fixed limits: no budget to set")
-        lbg[problem.budget_row] = ubg[problem.budget_row] = float(budget)
+        lbg[problem.budget_row] = ubg[problem.budget_row] = float(budget) / R
     if epsilon is not None:
         if problem.epsilon_row is None:
             raise ValueDomainError("this problem has no Pareto bound: build it with constraint_objective")
-        lbg[problem.epsilon_row] = float(np.log(epsilon)) if problem.epsilon_log else float(epsilon)
+        lbg[problem.epsilon_row] = float(np.log(epsilon)) if problem.epsilon_log else float(epsilon) / \
+            problem.epsilon_scale
     designs = list(initial or []) + space.starting_designs(starts, seed)
     if budget is not None:
         designs = [(r * budget / max(space.budget_weights @ r, 1e-300), a) for r, a in designs]
@@ -814,15 +880,12 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
     m, nf = space.n_actuators, len(space.free_alignment)
     for r0, a0 in designs:
         x0 = _x0(problem, np.asarray(r0, dtype=float), np.asarray(a0, dtype=float))
-        f0 = float(problem.term_values(x0)[0])
-        scale = abs(f0) if np.isfinite(f0) and abs(f0) > 1e-300 and not isinstance(problem.objective,
-                                                                                 CombinedObjective) else 1.0
         try:
-            sol = problem.solver(x0=x0, lbx=problem.lbx, ubx=problem.ubx, lbg=lbg, ubg=ubg, p=scale)
+            sol = problem.solver(x0=x0, lbx=problem.lbx, ubx=problem.ubx, lbg=lbg, ubg=ubg)
             st = problem.solver.stats()
             status, ok = str(st.get("return_status", "unknown")), bool(st.get("success", False))
             x = np.array(sol["x"]).reshape(-1)
-            goal = -float(sol["f"]) * scale
+            goal = -float(sol["f"]) * problem.scale
             iters = int(st.get("iter_count", 0))
         except RuntimeError as e:  # evaluation errors inside IPOPT
             status, ok, x, goal, iters = f"error: {e}", False, x0, -np.inf, 0
@@ -830,7 +893,7 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
             ok = False
         xs.append(x)
         runs.append(NlpStart(np.asarray(r0, dtype=float), np.asarray(a0, dtype=float), status, ok, goal,
-                             x[:m].copy(), x[m:m + nf].copy(), iters))
+                             x[:m] * R, x[m:m + nf].copy(), iters))
         if not ok:
             log.info("IPOPT start %d: %s", len(runs), status)
     good = [s for s in runs if s.success]
@@ -839,9 +902,9 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
         raise SolverError(f"IPOPT failed from all {len(runs)} starts: {statuses}", status=statuses[0], solver="IPOPT")
     ib = max((i for i, s in enumerate(runs) if s.success), key=lambda i: runs[i].goal)
     best = runs[ib]
-    tol = 1e-6 * max(1.0, abs(best.goal))
+    tol = 1e-6 * max(abs(best.goal), 1e-300) if not isinstance(problem.objective, CombinedObjective) else 1e-6
     n_best = sum(1 for s in good if abs(s.goal - best.goal) <= tol)
     tvals = tuple(float(v) for v in np.array(problem.term_values(xs[ib])).reshape(-1))
-    r_best, a_best = best.half_range, best.alignment_values
-    return NlpSolution(best.status, r_best, a_best, best.goal, tvals, tuple(runs), n_best,
+    value = best.goal if isinstance(problem.objective, CombinedObjective) else tvals[0]
+    return NlpSolution(best.status, best.half_range, best.alignment_values, value, tvals, tuple(runs), n_best,
                        sum(s.iterations for s in runs), time.perf_counter() - t0)

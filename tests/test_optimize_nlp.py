@@ -138,3 +138,27 @@ def test_multistart_reports_statuses_and_conventional_reference():
     assert res.value >= res.start_value
     # the result carries every index of the optimum under every measure
     assert res.evaluation.get("DME", "polytope", "w_m", "min") > 0
+
+
+@pytest.mark.parametrize("lam, mu", [(1000.0, 1000.0), (1e-3, 1e-3)], ids=["mm-g", "micro"])
+@pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2),
+                                 Objective("DME", "w_m", "polytope", "min"),
+                                 Objective("MFE", "w_r", "ellipsoid", "mean", c_comp=C2),
+                                 Objective("MFE", "w_v", "mvie", "geomean")],
+                         ids=lambda o: o.label.replace(" ", "-"))
+def test_optimal_split_does_not_depend_on_units(lam, mu, obj):
+    """The same arm in millimetres and grams (torques x1e9) or as a micro-arm (x1e-9): the same split (1e-6 of the
+    budget) and the value in its unit (force x mu*lam, acceleration x lam, ratios x1, MFE area x (mu*lam)^2)."""
+    from manipulability import PlanarArm
+
+    q = paper_sweep(7)
+    si = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    other = PlanarArm([lam, lam], [mu, 0.5 * mu])
+    t = mu * lam**2
+    a = optimize_design(si, DesignSpace(case2(), budget=2.0), q, obj, starts=3, evaluate=False)
+    b = optimize_design(other, DesignSpace(case2().with_limits(case2().half_range * t), budget=2.0 * t), q, obj,
+                        starts=3, evaluate=False)
+    np.testing.assert_allclose(b.half_range / t, a.half_range, atol=2e-6)
+    unit = {"w_m": mu * lam if obj.measure == "MFE" else lam, "w_r": 1.0, "w_v": (mu * lam) ** 2}[obj.index]
+    np.testing.assert_allclose(b.value, a.value * unit, rtol=1e-6)
+    assert a.solver == b.solver
