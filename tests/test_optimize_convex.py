@@ -230,3 +230,34 @@ def test_worst_case_by_constraint_generation_equals_the_full_problem(obj):
     np.testing.assert_allclose(res.value, wc.value, rtol=1e-12)
     np.testing.assert_allclose(res.value, full_value, rtol=1e-7)
     assert res.value >= full_value * (1 - 1e-8)
+
+
+@pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "polytope", "mean"),
+                                 Objective("IME", "w_m", "ellipsoid", "geomean", c_comp=C2, payload_mass=0.5)],
+                         ids=["lp", "power-cones"])
+def test_one_build_resolved_for_other_postures_and_budgets(obj):
+    """Built once with the posture data and the budget as cvxpy Parameters, re-solved for another sweep (theta1 =
+    60 deg) and another budget: the same answers as fresh builds."""
+    from optimize import convex
+
+    arm = paper_arm()
+    d30 = arm.posture_data(paper_sweep(11, theta1_deg=30.0))
+    d60 = arm.posture_data(paper_sweep(11, theta1_deg=60.0))
+    space = DesignSpace(case1(), budget=2.0)
+    prob = convex.build_convex_problem(space, obj, d30, parametric=True)
+    assert prob.problem.is_dpp()
+
+    def fresh(data, sp):
+        return convex.solve_convex_problem(convex.build_convex_problem(sp, obj, data))
+
+    first = convex.solve_convex_problem(prob)
+    np.testing.assert_allclose(first.value, fresh(d30, space).value, rtol=1e-8)
+    convex.update_postures(prob, d60)
+    again = convex.solve_convex_problem(prob)
+    ref = fresh(d60, space)
+    np.testing.assert_allclose(again.value, ref.value, rtol=1e-8)
+    np.testing.assert_allclose(again.half_range, ref.half_range, atol=2e-5)  # flat optimum: value is the check
+    bigger = convex.solve_convex_problem(prob, budget=3.0)
+    ref3 = fresh(d60, DesignSpace(case1().with_limits([1.0, 1.0, 1.0]), budget=3.0))
+    np.testing.assert_allclose(bigger.value, ref3.value, rtol=1e-8)
+    np.testing.assert_allclose(bigger.half_range.sum(), 3.0, rtol=1e-9)

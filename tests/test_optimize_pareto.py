@@ -99,3 +99,26 @@ def test_topologies_with_a_third_candidate_and_the_exact_set():
         cmp = compare_topologies(ARM, cands, Q, obj, budget=2.0, c_comp={"shoulder+bi": 1.0})
         assert cmp.ranking == ("biarticular", "shoulder+bi", "conventional")
         assert len(cmp.results) == 3 and cmp.results[0] is cmp.by_name["conventional"]
+
+
+def test_three_link_topologies_conventional_bi_and_tri_articular():
+    """A 3-link planar arm (redundant for the 2-D tip force): one motor per joint, + two bi-articular actuators,
+    + a tri-articular one, each optimised under the same total output on the exact force set (preimage LP)."""
+    from manipulability import PlanarArm
+
+    arm = PlanarArm([0.5, 0.4, 0.3], [1.0, 0.8, 0.5])
+    rng = np.random.default_rng(2)
+    q = np.column_stack([rng.uniform(-0.5, 0.5, 8), rng.uniform(0.4, 2.2, 8), rng.uniform(0.4, 2.2, 8)])
+    mono = np.eye(3)
+    bi = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    cands = {"conventional": Actuation(mono, [1.0] * 3),
+             "+bi": Actuation(np.hstack([mono, bi]), [0.6] * 5),
+             "+bi+tri": Actuation(np.hstack([mono, bi, np.ones((3, 1))]), [0.5] * 6)}
+    obj = Objective("MFE", "w_m", "polytope", "mean")
+    cmp = compare_topologies(arm, cands, q, obj, budget=3.0)
+    assert cmp.ranking[-1] == "conventional"
+    assert all(r.certificate.kind == "global" for r in cmp.results)
+    for name, res in cmp.by_name.items():
+        np.testing.assert_allclose(res.half_range.sum(), 3.0, rtol=1e-9)
+    # adding an actuator can only help: the richer topology contains the poorer one (its extra limits at 0)
+    assert cmp.values["+bi+tri"] >= cmp.values["+bi"] * (1 - 1e-7) >= cmp.values["conventional"]
