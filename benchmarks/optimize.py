@@ -100,7 +100,7 @@ def main(argv=None) -> int:
             t_base = median_time(lambda: slsqp(arm, space, obj, data), repeats=1, warmup=0)
             v_ours = objective_value(obj, arm, data, space.actuation(ours(arm, space, obj, data)))
             v_base = objective_value(obj, arm, data, space.actuation(slsqp(arm, space, obj, data)[0]))
-            growth = "" if prev is None else f", time x{t_ours / prev[1]:.2f} for postures x{N / prev[0]:.0f}"
+            growth = "" if prev is None else f", time x{t_ours / prev[1]:.2f} for postures x{N / prev[0]:.3g}"
             print(f"  {N:6d}  {t_ours:8.4f}  {1e6 * t_ours / N:8.1f}  {t_base:8.4f}  {t_base / t_ours:6.1f}x  "
                   f"{v_ours / v_base:.6f}{growth}")
             record(comparison=f"scaling, {name}", ours="convex back end", baseline="scipy SLSQP, finite differences",

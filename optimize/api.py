@@ -428,7 +428,8 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
             sp = cand
         elif isinstance(cand, Actuation):
             if cand.n_joints != arm.n_joints:
-                raise ShapeError(f"candidate {name!r} has {cand.n_joints} alignment rows, the arm {arm.n_joints} joints")
+                raise ShapeError(f"candidate {name!r} must have {arm.n_joints} alignment rows (one per joint of the "
+                                 f"arm), got {cand.n_joints}")
             start = cand.with_limits(cand.half_range * total / cand.total_output) if cand.symmetric else cand
             lb = None
             if limit_bounds is not None:

@@ -211,7 +211,8 @@ class DesignSpace:
                     f"alignment bounds exclude the start: entry (joint {int(ji)}, actuator {start.names[j]!r}) is "
                     f"{a0:.6g}, bounds are [{low:.6g}, {high:.6g}]")
             if any(e.joint == int(ji) and e.actuator == j for e in entries):
-                raise ValueDomainError(f"alignment entry (joint {int(ji)}, actuator {start.names[j]!r}) is listed twice")
+                raise ValueDomainError(f"alignment entry (joint {int(ji)}, actuator {start.names[j]!r}) is listed "
+                                       "twice")
             entries.append(AlignmentEntry(int(ji), j, low, high))
         self.free_alignment = tuple(entries)
         norms = []

@@ -9,8 +9,9 @@ This is the ground truth the optimiser's answers are checked against: it never u
       w_v = \mathrm{vol}(P)/\mathrm{vol}(\mathbb{B}^k),\qquad w_m = r_{in},\qquad w_r = r_{in}/r_{out},
 
   with the in- and circumradius about the operating point (``F = 0`` for the MFE, the drift for the DME and IME,
-  zero velocity); ``support`` is :math:`\max_{y \in P} d\cdot y`. With ``failures`` the worst single failure of
-  :func:`manipulability.faults.single_failures` (each failed set from ``polytopes_from_data``).
+  zero velocity); ``support`` is :math:`\max_{y \in P} d\cdot y`. With ``failures`` the worst single failure as
+  :func:`manipulability.faults.single_failures` defines it, :math:`\min_j w(P_{-j})` (0 when a failure leaves a
+  joint unactuated), each failed set from ``polytopes_from_data``.
 * ``"mvie"``: :func:`manipulability.inscribed.max_volume_inscribed_ellipsoid` of that polytope, its ``w_v``.
 """
 
@@ -29,7 +30,7 @@ from manipulability.arms.base import Arm, PostureData
 from manipulability.ellipsoids import ellipsoids_from_data, output_maps
 from manipulability.errors import ShapeError, SingularPostureError, UnactuatedJointError, ValueDomainError
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
-from manipulability.polytopes import polytopes_from_data, unit_ball_volume
+from manipulability.polytopes import polytopes_from_data
 
 from .objectives import AGGREGATES, Objective, aggregate_values
 
@@ -41,7 +42,7 @@ __all__ = [
     "objective_value",
     "singular_postures",
     "check_singular",
-    "unit_ball_volume",
+    "jacobian_condition",
 ]
 
 log = logging.getLogger(__name__)
@@ -63,7 +64,8 @@ def singular_postures(data: PostureData, threshold: float = SINGULAR_CONDITION) 
 
 
 def check_singular(data: PostureData, singular: str = "raise", threshold: float = SINGULAR_CONDITION):
-    """Return ``(data_kept, kept_index, skipped_index)``; raise :class:`SingularPostureError` if ``singular='raise'``."""
+    """Return ``(data_kept, kept_index, skipped_index)``; raise :class:`SingularPostureError` for singular postures
+    if ``singular='raise'``."""
     if singular not in ("raise", "skip"):
         raise ValueDomainError(f"singular must be 'raise' or 'skip', got {singular!r}")
     bad = singular_postures(data, threshold)

@@ -18,7 +18,8 @@ without an SVD (CasADi has none), posture by posture, and mapped over the postur
   the isotropic optimum of :math:`w_r` lies; the epigraph form has no such point.
 * **exact polytope**: inradius :math:`t \le h_i(r, a)` over the candidate facets of the zonotope (see
   :mod:`optimize._prepare`; with free alignment the normals are symbolic cross products, unnormalised:
-  :math:`t\|\nu_i\| \le h(\nu_i)`), volume :math:`2^k\sum_{|S|=k}|\det g_S|\prod_{j\in S}r_j / \mathrm{vol}(\mathbb{B}^k)`,
+  :math:`t\|\nu_i\| \le h(\nu_i)`), volume
+  :math:`2^k\sum_{|S|=k}|\det g_S|\prod_{j\in S}r_j / \mathrm{vol}(\mathbb{B}^k)`,
   :math:`w_r = t / R` with :math:`R^2 \ge \|y_c\|^2` over the images of all box corners, support :math:`h(d)`.
 * **MVIE volume**: :math:`\{Lx + c\}` with lower-triangular :math:`L` per posture, :math:`\|L^T \nu_i\|^2 \le
   (h_i - \nu_i\cdot c)^2`, :math:`w_v = \prod_i L_{ii}`.
@@ -43,10 +44,10 @@ import numpy as np
 from manipulability.arms.base import PostureData
 from manipulability.ellipsoids import output_maps
 from manipulability.errors import SolverError, ValueDomainError
+from manipulability.polytopes import unit_ball_volume
 
 from . import _prepare
 from .design_space import DesignSpace
-from .evaluate import unit_ball_volume
 from .objectives import CombinedObjective, Objective
 
 __all__ = ["NlpProblem", "NlpSolution", "NlpStart", "nlp_support", "build_nlp_problem", "solve_nlp_problem"]

@@ -15,7 +15,7 @@ from scipy.optimize import minimize
 
 from manipulability import Actuation, PlanarArm
 from manipulability.errors import DesignError
-from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, paper_arm, paper_sweep
+from manipulability.paper import PAPER_C_COMP, case1, paper_arm, paper_sweep
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value, posture_values
