@@ -300,7 +300,7 @@ class DesignSpace:
         # An optimum on the boundary may switch off actuators the others cannot do without (e.g. a support objective
         # that puts the whole budget into one bi-articular actuator): keep them at a vanishing positive limit.
         tiny = 1e-12 * self.total
-        log.warning("the design leaves a joint direction without actuators; zero limits set to %g", tiny)
+        log.info("the design leaves a joint direction without actuators; zero limits set to %g", tiny)
         return self._make(A, np.where(r == 0, tiny, r))
 
     def _make(self, A, r) -> Actuation:
