@@ -62,7 +62,7 @@ import warnings
 
 import numpy as np
 
-from ._batch import as_postures, squeeze
+from ._batch import as_postures
 from ._gram2 import condition_k2, geometry_k2, shape_k2
 from .actuation import Actuation
 from .arms.base import Arm, PostureData

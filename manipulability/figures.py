@@ -20,12 +20,11 @@ from typing import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
-from scipy.spatial import ConvexHull
 
 from ._batch import as_postures
 from .actuation import Actuation
 from .arms.base import Arm
-from .ellipsoids import EllipsoidResult, ellipsoid_indices, output_maps
+from .ellipsoids import EllipsoidResult, ellipsoid_indices
 from .errors import ShapeError, ValueDomainError
 
 __all__ = [

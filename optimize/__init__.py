@@ -1,3 +1,35 @@
-"""actdesign's design layer: design spaces, objectives, convex and nonlinear back ends, studies, reports, CLI."""
+"""actdesign's design layer: the indices of :mod:`manipulability` become objectives over sets of postures, and an
+optimiser chooses actuator limits and alignment coefficients under a total-output budget.
 
-__all__: list[str] = []
+Pipeline: design space -> objective over postures -> solver (convex: cvxpy + Clarabel, with a duality-gap
+certificate; nonlinear: CasADi + IPOPT, multi-start) -> design result -> study report (:mod:`optimize.study`, the
+``actdesign`` command in :mod:`optimize.cli`). The back ends are :mod:`optimize.convex` and :mod:`optimize.nlp`.
+"""
+
+from .api import SOLVERS, compare_topologies, optimize_design, pareto_front
+from .design_space import AlignmentEntry, DesignSpace
+from .evaluate import DesignEvaluation, evaluate_design, objective_value
+from .objectives import AGGREGATES, INDICES, REPRESENTATIONS, CombinedObjective, Objective, combine
+from .result import Certificate, DesignResult, ParetoFront, TopologyComparison
+
+__all__ = [
+    "DesignSpace",
+    "AlignmentEntry",
+    "Objective",
+    "CombinedObjective",
+    "combine",
+    "INDICES",
+    "REPRESENTATIONS",
+    "AGGREGATES",
+    "optimize_design",
+    "pareto_front",
+    "compare_topologies",
+    "SOLVERS",
+    "evaluate_design",
+    "objective_value",
+    "DesignEvaluation",
+    "DesignResult",
+    "Certificate",
+    "ParetoFront",
+    "TopologyComparison",
+]

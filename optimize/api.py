@@ -42,6 +42,20 @@ WORST_CASE_SUBSET_ABOVE = 40
 
 # -- validation ------------------------------------------------------------------------------------------------------
 
+def _solver_options(max_iter, tol) -> dict:
+    """Validated solver options for the back ends (only those given)."""
+    opts = {}
+    if max_iter is not None:
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise ValueDomainError(f"max_iter must be a positive integer, got {max_iter!r}")
+        opts["max_iter"] = int(max_iter)
+    if tol is not None:
+        if not isinstance(tol, (int, float, np.floating)) or not np.isfinite(tol) or tol <= 0:
+            raise ValueDomainError(f"tol must be a positive number, got {tol!r}")
+        opts["tol"] = float(tol)
+    return opts
+
+
 def _terms(objective) -> tuple[Objective, ...]:
     if isinstance(objective, CombinedObjective):
         return objective.objectives
@@ -211,7 +225,7 @@ def _nlp_certificate(sol: nlp.NlpSolution) -> Certificate:
 
 def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver: str = "auto", starts: int = 16,
                     seed: int = 0, singular: str = "raise", conventional_c_comp: float | None = 1.0,
-                    evaluate: bool = True) -> DesignResult:
+                    evaluate: bool = True, max_iter: int | None = None, tol: float | None = None) -> DesignResult:
     r"""The best design of ``space`` for ``objective`` over ``postures``.
 
     .. math::
@@ -231,6 +245,8 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     conventional_c_comp : the compensation factor of the conventional reference arm (the paper uses 1); ``None``
         uses the objective's.
     evaluate : also evaluate the optimum under every measure and representation (``DesignResult.evaluation``).
+    max_iter, tol : solver iteration limit and tolerance passed to Clarabel or IPOPT (``None``: the back end's
+        default, 200 / 1e-11 for Clarabel and 3000 / 1e-10 for IPOPT).
 
     Returns
     -------
@@ -245,10 +261,11 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     """
     t0 = time.perf_counter()
     _check_run_args(solver, starts, seed)
+    opts = _solver_options(max_iter, tol)
     data, keep, skipped, (objective,) = prepare(arm, space, postures, [objective], singular=singular)
     backend = choose_backend(space, objective, data, solver)
     if backend == "convex":
-        if convex.worst_case_supported(objective) and data.n_postures > WORST_CASE_SUBSET_ABOVE:
+        if convex.worst_case_supported(objective) and data.n_postures > WORST_CASE_SUBSET_ABOVE and not opts:
             def values(r):
                 return posture_values(objective, arm, data, space.actuation(r))
 
@@ -258,13 +275,13 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
                      wc.subset.size, wc.rounds)
         else:
             prob = convex.build_convex_problem(space, objective, data)
-            sol = convex.solve_convex_problem(prob)
+            sol = convex.solve_convex_problem(prob, **opts)
         r, a = sol.half_range, space.alignment_values()
         return _finish(arm, data, space, objective, r, a, solver_name="CLARABEL", status=sol.status,
                        iterations=sol.iterations, t0=t0, certificate=_convex_certificate(sol),
                        solver_value=sol.value, skipped=skipped, conventional_c_comp=conventional_c_comp,
                        evaluate=evaluate)
-    prob = nlp.build_nlp_problem(space, objective, data)
+    prob = nlp.build_nlp_problem(space, objective, data, **opts)
     sol = nlp.solve_nlp_problem(prob, starts=starts, seed=seed)
     return _finish(arm, data, space, objective, sol.half_range, sol.alignment_values, solver_name="IPOPT",
                    status=sol.status, iterations=sol.iterations, t0=t0, certificate=_nlp_certificate(sol),
@@ -275,7 +292,7 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
 def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_b=None, *, n: int = 11,
                  points: int | None = None, solver: str = "auto", starts: int = 8, seed: int = 0,
                  singular: str = "raise", conventional_c_comp: float | None = 1.0,
-                 evaluate: bool = False) -> ParetoFront:
+                 evaluate: bool = False, max_iter: int | None = None, tol: float | None = None) -> ParetoFront:
     r"""Pareto front of two objectives by the epsilon-constraint method.
 
     .. math::
@@ -308,6 +325,7 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
         if not isinstance(o, Objective):
             raise ValueDomainError(f"pareto_front objectives must be Objectives, got {type(o).__name__}")
     _check_run_args(solver, starts, seed)
+    opts = _solver_options(max_iter, tol)
     t0 = time.perf_counter()
     data, keep, skipped, (oa, ob) = prepare(arm, space, postures, [objective_a, objective_b], singular=singular)
     backend = choose_backend(space, oa, data, solver, constraint_objective=ob)
@@ -322,27 +340,27 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
 
     results = []
     if backend == "convex":
-        sol_b = convex.solve_convex_problem(convex.build_convex_problem(space, ob, data))
+        sol_b = convex.solve_convex_problem(convex.build_convex_problem(space, ob, data), **opts)
         opt_b = result(ob, refs_b, sol_b.half_range, space.alignment_values(), "CLARABEL", sol_b.status,
                        sol_b.iterations, _convex_certificate(sol_b), sol_b.value)
         prob = convex.build_convex_problem(space, oa, data, constraint_objective=ob)
         lowest = -1e30 if not prob.epsilon_log else 1e-300
-        sol_a = convex.solve_convex_problem(prob, epsilon=lowest)
+        sol_a = convex.solve_convex_problem(prob, epsilon=lowest, **opts)
         opt_a = result(oa, refs_a, sol_a.half_range, space.alignment_values(), "CLARABEL", sol_a.status,
                        sol_a.iterations, _convex_certificate(sol_a), sol_a.value)
         fb_lo = objective_value(ob, arm, data, opt_a.actuation)
         fb_hi = min(opt_b.value, sol_b.value)  # the solver's own optimum: the top bound stays feasible for it
         eps = _epsilons(fb_lo, fb_hi, n)
         for i, e in enumerate(eps):
-            sol = sol_a if i == 0 else convex.solve_convex_problem(prob, epsilon=e)
+            sol = sol_a if i == 0 else convex.solve_convex_problem(prob, epsilon=e, **opts)
             results.append(result(oa, refs_a, sol.half_range, space.alignment_values(), "CLARABEL", sol.status,
                                   sol.iterations, _convex_certificate(sol), sol.value))
     else:
-        nb = nlp.build_nlp_problem(space, ob, data)
+        nb = nlp.build_nlp_problem(space, ob, data, **opts)
         sb = nlp.solve_nlp_problem(nb, starts=starts, seed=seed)
         opt_b = result(ob, refs_b, sb.half_range, sb.alignment_values, "IPOPT", sb.status, sb.iterations,
                        _nlp_certificate(sb), sb.value)
-        prob = nlp.build_nlp_problem(space, oa, data, constraint_objective=ob)
+        prob = nlp.build_nlp_problem(space, oa, data, constraint_objective=ob, **opts)
         sa = nlp.solve_nlp_problem(prob, starts=starts, seed=seed)
         opt_a = result(oa, refs_a, sa.half_range, sa.alignment_values, "IPOPT", sa.status, sa.iterations,
                        _nlp_certificate(sa), sa.value)
@@ -379,7 +397,7 @@ def _epsilons(lo: float, hi: float, n: int) -> np.ndarray:
 def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, budget: float | None = None,
                        c_comp=None, conventional_c_comp: float | None = 1.0, solver: str = "auto",
                        starts: int = 8, seed: int = 0, singular: str = "raise",
-                       limit_bounds=None) -> TopologyComparison:
+                       limit_bounds=None, max_iter: int | None = None, tol: float | None = None) -> TopologyComparison:
     r"""Optimise each candidate actuator set under the same total output and rank them (best first).
 
     .. math::
@@ -405,6 +423,7 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
         raise ValueDomainError("compare_topologies needs one Objective (a combined objective is relative to each "
                                "candidate's start and cannot rank them)")
     _check_run_args(solver, starts, seed)
+    _solver_options(max_iter, tol)
     if isinstance(candidates, Mapping):
         items = list(candidates.items())
     elif isinstance(candidates, Sequence) and not isinstance(candidates, str):
@@ -453,7 +472,7 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
         else:
             obj = objective
         res = optimize_design(arm, sp, postures, obj, solver=solver, starts=starts, seed=seed, singular=singular,
-                              conventional_c_comp=conventional_c_comp, evaluate=False)
+                              conventional_c_comp=conventional_c_comp, evaluate=False, max_iter=max_iter, tol=tol)
         results.append(res)
         values[name] = res.value
     ranking = tuple(sorted(names, key=lambda k: -values[k]))

@@ -3,7 +3,6 @@ the catalogue, and bad input exits 2 with one line naming the key and writes not
 
 from __future__ import annotations
 
-import inspect
 import json
 import os
 import subprocess
@@ -16,7 +15,6 @@ import pytest
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
-from optimize import api
 from optimize.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -274,11 +272,6 @@ def test_sweep_over_singular_postures_fails_naming_the_key_and_runs_with_skip(tm
     assert "#0 (30, 0 deg), #6 (30, 180 deg)" in (out / "report.md").read_text()
 
 
-API_HAS_MAX_ITER = "max_iter" in inspect.signature(api.optimize_design).parameters
-
-
-@pytest.mark.skipif(not API_HAS_MAX_ITER, reason="optimize.api.optimize_design does not forward max_iter yet "
-                                                 "(test_study_schema checks that the option is refused meanwhile)")
 @pytest.mark.parametrize("index, status", [("w_v", "Maximum_Iterations_Exceeded"), ("w_m", "MaxIterations")],
                          ids=["ipopt", "clarabel"])
 def test_tiny_max_iter_fails_with_the_solver_status(index, status, tmp_path, capsys):
@@ -302,10 +295,6 @@ def test_solver_option_errors_exit_2_naming_the_key(tmp_path, capsys):
          "optimize[0].solver.iterations: unknown key; expected one of: name, starts, seed, max_iter, tol"),
         (SINGULAR_SWEEP % ("", ", solver: {tol: 1}"), "optimize[0].solver.tol: expected a number from 1e-14 to 0.01"),
     ]
-    if not API_HAS_MAX_ITER:
-        cases.append((SINGULAR_SWEEP % ("", ", solver: {max_iter: 1}"),
-                      "optimize[0].solver.max_iter: not supported yet: optimize.api.optimize_design has no "
-                      "max_iter parameter"))
     study = tmp_path / "bad.yaml"
     for text, expected in cases:
         study.write_text(text)

@@ -9,7 +9,7 @@ import pytest
 from manipulability import Actuation
 from manipulability.ellipsoids import output_maps
 from manipulability.faults import single_failures
-from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, conventional, paper_arm, paper_sweep
+from manipulability.paper import PAPER_POSTURE, case1, case2, conventional, paper_arm, paper_sweep
 from test_polytopes_refs import HullRef, corner_images, hausdorff, nine_actuators, sample_6dof
 
 

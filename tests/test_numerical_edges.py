@@ -24,7 +24,6 @@ Policies (what actdesign promises; each test docstring restates the one it check
 
 from __future__ import annotations
 
-import functools
 import json
 import logging
 from pathlib import Path
@@ -325,14 +324,6 @@ def test_polytope_indices_scale_with_units(measure, payload, factor, gravity):
     np.testing.assert_allclose(b.w_r, a.w_r, rtol=1e-9, atol=1e-12)
 
 
-_BADLY_SCALED = {  # known failures of the back ends far from unit scale (see the reasons); strict: a fix shows up
-    ("ellipsoid_w_m_convex", "mm_g"): "Clarabel fails (Solver 'CLARABEL' failed / PrimalInfeasible): r ~ 1e6",
-    ("ellipsoid_w_m_convex", "micro"): "Clarabel stops off the budget (now a SolverError saying so): r ~ 1e-9",
-    ("polytope_w_m_lp", "mm_g"): "Clarabel fails (Solver 'CLARABEL' failed): r ~ 1e6",
-    ("ellipsoid_w_r_nlp", "micro"): "IPOPT fails from every start (Restoration_Failed): r ~ 1e-9",
-    ("dme_ellipsoid_w_m_convex", "mm_g"): "Clarabel fails (PrimalInfeasible): r ~ 1e6",
-    ("dme_ellipsoid_w_m_convex", "micro"): "Clarabel 'Solved' 2% off the budget (now a SolverError saying so)",
-}
 OBJECTIVES = {  # objective and the factor of its value: a force (mu*lam), an acceleration (lam) or a ratio (1)
     "ellipsoid_w_m_convex": (Objective("MFE", "w_m", c_comp=PAPER_C_COMP), lambda lam, mu: mu * lam),
     "polytope_w_m_lp": (Objective("MFE", "w_m", representation="polytope"), lambda lam, mu: mu * lam),
@@ -342,22 +333,13 @@ OBJECTIVES = {  # objective and the factor of its value: a force (mu*lam), an ac
 SCALES = {"mm_g": (1000.0, 1000.0), "micro": (1e-3, 1e-3)}  # (length, mass) factors from m and kg
 
 
-def _units_cases():
-    for o in OBJECTIVES:
-        for sc in SCALES:
-            reason = _BADLY_SCALED.get((o, sc))
-            marks = [pytest.mark.xfail(strict=True, raises=(SolverError, AssertionError), reason=reason)] if reason \
-                else []
-            yield pytest.param(o, sc, marks=marks, id=f"{o}-{sc}")
-
-
-@pytest.mark.parametrize("name, scale", list(_units_cases()))
+@pytest.mark.parametrize("scale", list(SCALES))
+@pytest.mark.parametrize("name", list(OBJECTIVES))
 def test_optimal_split_is_invariant_under_units(name, scale):
     """The optimal shares of the budget are the same in metres/kilograms and in other units (1e-5), and the optimal
-    value scales as its unit (mu*lambda for a force, lambda for an acceleration, 1 for w_r). Cases the back ends do
-    not meet yet are strict xfails naming the failure: the convex back end (Clarabel) is not scale-invariant, so an
-    arm in millimetres and grams fails, and for a micro-arm (1 mm, 1 g in SI units) Clarabel stops off the budget, which
-    :func:`optimize.convex.solve_convex_problem` now refuses as a SolverError instead of returning a wrong split."""
+    value scales as its unit (mu*lambda for a force, lambda for an acceleration, 1 for w_r): the convex back end
+    solves in half-ranges scaled by the budget, so an arm in millimetres and grams or a micro-arm (1 mm, 1 g in SI
+    units) gives the same split as the SI arm."""
     objective, factor = OBJECTIVES[name]
     lam, mu = SCALES[scale]
     q = _q(np.linspace(0.4, 2.6, 6))
@@ -375,13 +357,17 @@ def test_optimal_split_is_invariant_under_units(name, scale):
 
 def test_convex_answer_off_the_budget_is_refused():
     """Policy: a Clarabel answer that misses the budget by more than 1e-6 of it (possible far from unit scale, where
-    its absolute tolerances dominate) is a SolverError naming the miss, never a silently wrong split."""
-    lam = mu = 1e-3
-    arm = PlanarArm([1.0 * lam, 0.8 * lam], [1.0 * mu, 0.5 * mu])
-    t = mu * lam**2
-    space = DesignSpace(case1().with_limits(case1().half_range * t), budget=2.0 * t, limit_bounds=(0.0, 2.0 * t))
+    its absolute tolerances dominate) is a SolverError naming the miss, never a silently wrong split. The check is
+    exercised by solving a problem and then checking its answer against a budget with other weights (the answer
+    meets its own budget, so it misses this one)."""
+    import dataclasses
+
+    space = DesignSpace(case1(), budget=2.0, limit_bounds=(0.0, 2.0))
+    skewed = DesignSpace(case1(), budget=2.0, budget_weights=[1.0, 1.0, 1.5], limit_bounds=(0.0, 2.0))
+    prob = convex.build_convex_problem(space, Objective("DME", "w_m", c_comp=PAPER_C_COMP), DATA)
+    assert convex.solve_convex_problem(prob).half_range.sum() == pytest.approx(2.0, rel=1e-6)
     with pytest.raises(SolverError, match="misses the budget .* badly scaled") as info:
-        api.optimize_design(arm, space, _q(np.linspace(0.4, 2.6, 6)), Objective("DME", "w_m", c_comp=PAPER_C_COMP))
+        convex.solve_convex_problem(dataclasses.replace(prob, space=skewed))
     assert info.value.solver == "CLARABEL"
 
 
@@ -402,15 +388,9 @@ def test_ipopt_not_converging_is_a_solver_error_with_its_status():
         assert "Maximum_Iterations_Exceeded" in str(info.value) and "3 starts" in str(info.value)
 
 
-def _tiny_ipopt(monkeypatch):
-    original = nlp.build_nlp_problem
-    monkeypatch.setattr(nlp, "build_nlp_problem", functools.partial(original, max_iter=1))
-
-
-def test_optimize_design_passes_the_ipopt_status_on(monkeypatch):
-    _tiny_ipopt(monkeypatch)
+def test_optimize_design_passes_the_ipopt_status_on():
     with pytest.raises(SolverError) as info:
-        api.optimize_design(ARM, SPACE, DATA, W_V, starts=2)
+        api.optimize_design(ARM, SPACE, DATA, W_V, starts=2, max_iter=1)
     assert info.value.status == "Maximum_Iterations_Exceeded" and info.value.solver == "IPOPT"
 
 
@@ -428,19 +408,17 @@ def test_clarabel_failures_are_solver_errors_with_its_status():
     assert ok.status == "optimal" and ok.half_range.sum() == pytest.approx(2.0, rel=1e-9)
 
 
-def test_clarabel_inaccurate_is_reported_in_the_result(monkeypatch, caplog):
-    """Policy: an inaccurate Clarabel answer (AlmostSolved) is kept, logged as a warning, and reported in
-    ``DesignResult.status`` as ``optimal_inaccurate``; ``is_optimal()`` is False."""
+def test_clarabel_inaccurate_is_reported_in_the_result(caplog):
+    """Policy: an inaccurate Clarabel answer (AlmostSolved: a tolerance of 1e-15 it cannot reach within 40
+    iterations) is kept, logged as a warning, and reported in ``DesignResult.status`` as ``optimal_inaccurate``;
+    ``is_optimal()`` is False."""
     prob = convex.build_convex_problem(SPACE, W_M, DATA)
     with caplog.at_level(logging.WARNING, logger="optimize.convex"):
-        sol = convex.solve_convex_problem(prob, tol=1e-14, max_iter=10)
+        sol = convex.solve_convex_problem(prob, tol=1e-15, max_iter=40)
     assert (sol.status, sol.solver_status) == ("optimal_inaccurate", "AlmostSolved")
     assert any("optimal_inaccurate" in r.getMessage() for r in caplog.records)
-    monkeypatch.setattr(convex, "solve_convex_problem",
-                        functools.partial(convex.solve_convex_problem, tol=1e-14, max_iter=10))
-    res = api.optimize_design(ARM, SPACE, DATA, W_M)
+    res = api.optimize_design(ARM, SPACE, DATA, W_M, tol=1e-15, max_iter=40)
     assert res.status == "optimal_inaccurate" and not res.is_optimal()
-    monkeypatch.undo()
     good = api.optimize_design(ARM, SPACE, DATA, W_M)
     assert good.is_optimal()
     assert res.value == pytest.approx(good.value, rel=1e-3)  # inaccurate, not wrong
@@ -476,15 +454,14 @@ def _assert_batch_failed_one(out: Path, err: str, failed: str, done: list[str], 
     assert failed in (out / "summary.md").read_text()
 
 
-def test_batch_marks_a_solver_failure_and_goes_on(tmp_path, monkeypatch, capfd):
-    """IPOPT failing (max_iter = 1) in one study of a batch on Dask: that study is marked failed with IPOPT's status,
-    exit code 1, and the others (one with a Clarabel problem, one evaluation only) complete. The cluster runs in
-    this process (threads), so the solver option can be forced on the study's IPOPT problem."""
+def test_batch_marks_a_solver_failure_and_goes_on(tmp_path, capfd):
+    """IPOPT failing (the study's ``solver.max_iter: 1``) in one study of a batch on Dask: that study is marked failed
+    with IPOPT's status, exit code 1, and the others (one with a Clarabel problem, one evaluation only) complete."""
     from dask.distributed import LocalCluster
 
-    _tiny_ipopt(monkeypatch)
     bad = _write(tmp_path, "ipopt_fails", optimize=[
-        {"name": "p", "budget": 2, "objective": {"measure": "MFE", "index": "w_v"}, "solver": {"starts": 2}}])
+        {"name": "p", "budget": 2, "objective": {"measure": "MFE", "index": "w_v"},
+         "solver": {"starts": 2, "max_iter": 1}}])
     good = _write(tmp_path, "clarabel_ok", optimize=[
         {"name": "p", "budget": 2, "objective": {"measure": "MFE", "index": "w_m"}}])
     plain = _write(tmp_path, "evaluate_only")

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import copy
-import inspect
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from manipulability.paper import case1, case2, conventional
-from optimize import api
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
 from optimize.study.resolve import resolve_study
@@ -342,22 +340,6 @@ def test_every_config_loads():
         text = p.read_text()
         assert text.startswith("#") and "Question" in text.split("\n\n")[0], f"{p.name} lacks its question"
         assert rs.q.shape[0] >= 1 and rs.baseline is not None
-
-
-API_HAS_MAX_ITER = "max_iter" in inspect.signature(api.optimize_design).parameters
-
-
-@pytest.mark.skipif(API_HAS_MAX_ITER, reason="optimize.api forwards max_iter: the option is supported")
-@pytest.mark.parametrize("kind, extra, entry", [
-    ("optimize", {"objective": {"measure": "MFE", "index": "w_v"}}, "optimize_design"),
-    ("pareto", {"objectives": [{"measure": "MFE", "index": "w_m"}, {"measure": "DME", "index": "w_m"}]},
-     "pareto_front"),
-])
-def test_solver_option_the_optimiser_does_not_take_is_refused(kind, extra, entry):
-    """A solver option that optimize.api cannot forward is refused by name (exit 2), never silently ignored."""
-    e = _error(lambda d: d.update(optimize=[{"name": "p", "kind": kind, **extra, "solver": {"max_iter": 3}}]))
-    assert e.key == "optimize[0].solver.max_iter", str(e)
-    assert f"optimize.api.{entry} has no max_iter parameter" in e.message
 
 
 def test_singular_skip_drops_postures_before_anything_runs():

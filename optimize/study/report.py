@@ -385,7 +385,7 @@ def render_report(doc: dict, figure_paths=()) -> str:
         src = arm["file"] or f"example-robot-data {arm['robot']}"
         L.append(f"- **Arm**: URDF {src}, tip frame `{arm['tip_frame']}`, task {arm['task']} "
                  f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}.")
-    L.append(f"- **Actuators**: " + "; ".join(
+    L.append("- **Actuators**: " + "; ".join(
         f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
         definition["actuators"]) + ".")
     L.append(f"- **Postures**: {doc['postures']['count']} in all: " + "; ".join(_postures_text_doc(doc)) + ".")

@@ -553,32 +553,14 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
     return tuple(plans)
 
 
-#: The optimize.api entry point of each kind of problem.
-API_ENTRY = {"optimize": "optimize_design", "pareto": "pareto_front", "topologies": "compare_topologies"}
-#: Solver options of a study passed to optimize.api by name when set (``solver.<option>``).
+#: Solver options of a study passed to optimize.api by name when set (``solver.<option>``); every entry point
+#: (optimize_design, pareto_front, compare_topologies) takes them.
 SOLVER_OPTIONS = ("max_iter", "tol")
 
 
 def _solver_options(p: ProblemSpec, key: str) -> dict:
-    """``{option: value}`` of the problem's solver options beyond name, starts and seed, each checked against the
-    parameters of the optimize.api entry point it is passed to (a one-line error if that one does not take it)."""
-    import inspect
-
-    from optimize import api
-
-    entry = API_ENTRY[p.kind]
-    accepted = inspect.signature(getattr(api, entry)).parameters
-    out = {}
-    for option in SOLVER_OPTIONS:
-        value = getattr(p.solver, option)
-        if value is None:
-            continue
-        if option not in accepted:
-            raise StudyError(f"{key}.solver.{option}", f"not supported yet: optimize.api.{entry} has no {option} "
-                                                       "parameter to pass it to; leave it out to use the back end's "
-                                                       "default")
-        out[option] = value
-    return out
+    """``{option: value}`` of the problem's solver options beyond name, starts and seed that the study sets."""
+    return {o: getattr(p.solver, o) for o in SOLVER_OPTIONS if getattr(p.solver, o) is not None}
 
 
 # ----------------------------------------------------------------------------------------------------------------

@@ -33,7 +33,6 @@ from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.errors import DesignError, SingularPostureError
 
-from .errors import StudyError
 from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
 
 __all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
