@@ -441,11 +441,50 @@ def _inscribed_scale(data, actuation, measure, payload_mass, center, axes, base,
     return np.min(ratio, axis=1)
 
 
-def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_mass, maps=None,
-                        stacklevel: int = 2) -> None:
-    """ProtrusionWarning when the ellipsoid leaves the exact set at some posture (finite postures only)."""
+def _torque_space_protrusion(actuation: Actuation) -> float:
+    r"""How far the unit-``c_comp`` torque ellipsoid of eq. (18) leaves the torque zonotope :math:`\{A u\}`:
+    :math:`f = \max_f \sqrt{n_f^T W^{-1} n_f} / (h_f - n_f\cdot\tau_c)` over the zonotope's facets (<= 1: inside).
+
+    Ratios of support functions are invariant under invertible affine maps, and a surjective linear map can only
+    lower them, so an ellipsoid scaled by ``c_comp`` leaves an image set (DME, IME, the MFE of a square arm) by at
+    most :math:`c_{comp} f`, exactly that when the map is invertible (k = n)."""
+    from .arms.base import PostureData
     from .polytopes import capability_halfspaces
 
+    n = actuation.n_joints
+    eye, z = np.eye(n)[None], np.zeros((1, n))
+    data1 = PostureData(z, z, eye, eye, z, z, z, np.zeros(n))  # J = M = I, no bias: output = joint torque
+    *geo, maps = _geometry(data1, actuation, "MFE", None)
+    res1 = _result("MFE", *geo, np.ones(1))
+    hs = capability_halfspaces(data1, actuation, "MFE", maps=maps)
+    slack = hs.offsets - np.einsum("nfk,nk->nf", hs.normals, res1.center)
+    reach = _reach(hs.normals, res1.axes, res1.semi_axes)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(hs.valid, reach / np.where(slack > 0, slack, np.nan), 0.0)
+    factor = np.where(np.isnan(factor), np.inf, factor)
+    return float(np.max(factor))
+
+
+def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_mass, maps=None,
+                        stacklevel: int = 2) -> None:
+    """ProtrusionWarning when the ellipsoid leaves the exact set at some posture (finite postures only).
+
+    Fast path: the torque-space factor of :func:`_torque_space_protrusion` decides at once when no posture can
+    protrude (any arm, DME/IME/MFE) and, for square arms, the exact factor at every posture; only a protruding
+    redundant arm is checked posture by posture against the exact sets."""
+    from .polytopes import capability_halfspaces
+
+    finite = np.all(np.isfinite(res.semi_axes), axis=1)
+    square = data.J.shape[1] == data.J.shape[2]
+    if measure != "velocity" and (measure != "MFE" or square) and np.any(finite):
+        f = _torque_space_protrusion(actuation)
+        worst = np.where(finite, res.c_comp * f, 0.0)
+        if np.max(worst) <= 1.0 + PROTRUSION_RTOL:
+            return
+        if square:
+            bad = np.flatnonzero(worst > 1.0 + PROTRUSION_RTOL)
+            _protrusion_warning(measure, res, data, bad, int(bad[np.argmax(worst[bad])]), worst, stacklevel + 1)
+            return
     try:
         hs = capability_halfspaces(data, actuation, measure, payload_mass=payload_mass, maps=maps)
     except ValueDomainError:
@@ -453,7 +492,6 @@ def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_
     if hs is None:
         log.debug("protrusion check skipped: the %s set has no closed-form halfspaces here", measure)
         return
-    finite = np.all(np.isfinite(res.semi_axes), axis=1)
     slack = hs.offsets - np.einsum("nfk,nk->nf", hs.normals, res.center)
     reach = _reach(hs.normals, res.axes, res.semi_axes)
     scale = np.max(np.where(hs.valid, np.abs(hs.offsets), 0.0), axis=1, keepdims=True)
@@ -465,10 +503,12 @@ def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_
     factor = np.where(np.isnan(factor), np.inf, factor)
     worst = np.max(np.where(finite[:, None], factor, 0.0), axis=1)
     bad = np.flatnonzero(np.any(over, axis=1))
-    j = int(bad[np.argmax(worst[bad])])
-    c = res.c_comp[j]
+    _protrusion_warning(measure, res, data, bad, int(bad[np.argmax(worst[bad])]), worst, stacklevel + 1)
+
+
+def _protrusion_warning(measure, res, data, bad, j, worst, stacklevel) -> None:
     warnings.warn(
-        f"the {measure} ellipsoid (c_comp={c:.4g}) leaves the exact capability set at {bad.size} of "
+        f"the {measure} ellipsoid (c_comp={res.c_comp[j]:.4g}) leaves the exact capability set at {bad.size} of "
         f"{data.n_postures} postures (worst at posture {j}: it must shrink by a factor {worst[j]:.4g} to fit); its "
         "indices overstate the arm. Use c_comp='inscribed' or 'mvie', or compare with capability_polytope()",
         ProtrusionWarning,
