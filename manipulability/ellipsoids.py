@@ -228,6 +228,23 @@ def output_maps(data: PostureData, actuation: Actuation, measure: str, payload_m
     raise ValueDomainError(f"measure must be one of {list(MEASURES)}, got {measure!r}")
 
 
+def posture_call(arm: Arm, actuation: Actuation, q, measure: str, payload_mass, qdot):
+    """Checks shared by the per-arm entry points (ellipsoids and polytopes): the alignment fits the arm, the payload
+    goes with the IME only; returns ``(posture data, payload mass or None, whether one posture was given)``."""
+    if actuation.n_joints != arm.n_joints:
+        raise ShapeError(
+            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
+        )
+    if measure == "velocity":
+        if payload_mass is not None:
+            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
+        mp = None
+    else:
+        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
+    Q, single = as_postures(q, arm.n_joints)
+    return arm.posture_data(Q, qdot), mp, single
+
+
 def ellipsoid_indices(
     arm: Arm,
     actuation: Actuation,
@@ -273,18 +290,7 @@ def ellipsoid_indices(
     EllipsoidResult
     """
     _check_measure(measure)
-    if actuation.n_joints != arm.n_joints:
-        raise ShapeError(
-            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
-        )
-    if measure == "velocity":
-        if payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
-        mp = None
-    else:
-        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
-    Q, single = as_postures(q, arm.n_joints)
-    data = arm.posture_data(Q, qdot)
+    data, mp, single = posture_call(arm, actuation, q, measure, payload_mass, qdot)
     res = ellipsoids_from_data(data, actuation, measure, c_comp=c_comp, payload_mass=mp, check_fidelity=check_fidelity,
                                _stacklevel=3)
     if single:

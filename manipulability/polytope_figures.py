@@ -312,13 +312,6 @@ def polytope_figures(out_dir, formats: Sequence[str] = ("png", "svg"), dpi: int 
                   "tip position task"),
         "protrusion_simplex": fig_protrusion_simplex(arm, PAPER_POSTURE),
     }
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for stem, fig in figs.items():
-        for fmt in formats:
-            p = out / f"{stem}.{fmt}"
-            fig.savefig(p, dpi=dpi)
-            paths.append(p)
-            log.info("wrote %s", p)
-    return paths
+    from .figures import save_figure
+
+    return [p for stem, fig in figs.items() for p in save_figure(fig, out_dir, stem, formats, dpi)]

@@ -45,7 +45,6 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from ._batch import as_postures
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
@@ -1050,21 +1049,10 @@ def capability_polytope(
     -------
     Polytope for one posture ``(n,)``, PolytopeBatch for ``(N, n)``.
     """
-    from .ellipsoids import _check_payload
+    from .ellipsoids import posture_call
 
     if measure not in POLYTOPE_MEASURES:
         raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
-    if actuation.n_joints != arm.n_joints:
-        raise ShapeError(
-            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
-        )
-    if measure == "velocity":
-        if payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
-        mp = None
-    else:
-        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
-    Q, single = as_postures(q, arm.n_joints)
-    data = arm.posture_data(Q, qdot)
+    data, mp, single = posture_call(arm, actuation, q, measure, payload_mass, qdot)
     batch = polytopes_from_data(data, actuation, measure, payload_mass=mp, method=method)
     return batch[0] if single else batch
