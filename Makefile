@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench figures clean
+.PHONY: demo test bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,11 +13,9 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python -m manipulability.paper --out results/paper-figures
 	MPLBACKEND=Agg $(BIN)/actdesign run configs/paper_case1_vs_case2.yaml --out results/paper
 	@echo "report: results/paper/report.md (figures in results/paper/figures/)"
-
-figures: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m manipulability.paper --out results/paper-figures
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 tests
