@@ -239,15 +239,19 @@ def _strict_pair(value: Any) -> list[float]:
     return [a, b]
 
 
+def _check_len(value, min_len: int, max_len: int, what: str):
+    if len(value) < min_len:
+        raise _err(f"expected at least {min_len} {what}, got {len(value)}")
+    if len(value) > max_len:
+        raise _err(f"expected at most {max_len} {what}, got {len(value)}")
+    return value
+
+
 def _list(max_len: int, *, min_len: int = 0, what: str = "items"):
     def check(value: Any) -> list:
         if not isinstance(value, list):
             raise _err(f"expected a list of {what}, got {show(value)}")
-        if not min_len <= len(value) <= max_len:
-            if len(value) < min_len:
-                raise _err(f"expected at least {min_len} {what}, got {len(value)}")
-            raise _err(f"expected at most {max_len} {what}, got {len(value)}")
-        return value
+        return _check_len(value, min_len, max_len, what)
 
     return check
 
@@ -259,11 +263,7 @@ def _mapping(max_len: int, *, min_len: int = 0, what: str = "entries"):
         for k in value:
             if not isinstance(k, str):
                 raise _err(f"expected names as keys, got the key {show(k)}")
-        if not min_len <= len(value) <= max_len:
-            if len(value) < min_len:
-                raise _err(f"expected at least {min_len} {what}, got {len(value)}")
-            raise _err(f"expected at most {max_len} {what}, got {len(value)}")
-        return value
+        return _check_len(value, min_len, max_len, what)
 
     return check
 
