@@ -128,7 +128,6 @@ def _gencross(vectors: list):
 
 
 def _sym_alignment(space: DesignSpace, a):
-    n, m = space.n_joints, space.n_actuators
     A = ca.SX(ca.DM(space.start.alignment))
     for i, e in enumerate(space.free_alignment):
         A[e.joint, e.actuator] = a[i]
@@ -308,7 +307,6 @@ class _TermBuilder:
                     out.append((J @ v, h))
             return out
         G = _unflat(c[: k * n], k, n)
-        b = c[k * n: k * n + k]
         gens = [G @ A[:, j] for j in range(m)]
         for S in itertools.combinations(range(m), k - 1):
             nu = _gencross([gens[j] for j in S])
@@ -320,7 +318,7 @@ class _TermBuilder:
         return out
 
     def _facet_consts(self, o: Objective) -> np.ndarray:
-        data, k, n = self.data, self.k, self.n
+        data = self.data
         if o.measure == "MFE":
             return np.vstack([_flat(data.J), data.gravity.T])
         _, G, b = output_maps(data, None, o.measure, o.payload_mass)
@@ -488,7 +486,7 @@ class _TermBuilder:
 
     def _poly_wr(self, o: Objective) -> _Term:
         G, b = self._image_map_consts(o)
-        m, k = self.m, self.k
+        m = self.m
         signs = np.array(list(itertools.product((-1.0, 1.0), repeat=m)))
         aux = ca.SX.sym("aux", 2)
         t, R = aux[0], aux[1]
