@@ -313,8 +313,10 @@ def fig_indices_vs_theta2(
         ax.legend(fontsize=8)
     theta1 = np.rad2deg(Q[0, 0])
     extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
+    totals = {round(case.actuation.total_output, 9) for case in cases}
+    budget = f" (equal total actuator output {totals.pop():g} N m)" if len(totals) == 1 else ""
     fig.suptitle(f"Indices of the {_MEASURE_NAMES[measure]} against the elbow angle, theta1 = {theta1:.0f} deg{extra}"
-                 " (equal total actuator output 2 N m)", fontsize=11)
+                 f"{budget}", fontsize=11)
     return fig
 
 
