@@ -191,6 +191,26 @@ def _sum_matrix(N: int, m: int) -> sp.csr_matrix:
     return sp.kron(sp.eye(N, format="csr"), np.ones((1, m)), format="csr")
 
 
+def _implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
+    r"""Rows :math:`h_{pi}(r) = e_{pi} + C_{pi} r` implied by another row of the same posture for every
+    :math:`r \ge 0`, (N, F) boolean: row :math:`i` is implied by row :math:`k` when :math:`e_{pk} \le e_{pi}` and
+    :math:`C_{pk} \le C_{pi}` entrywise (then :math:`h_{pk}(r) \le h_{pi}(r)`); of equal rows the first is kept.
+    Dropping them leaves the feasible set of :math:`t_p \le h_{pi}(r)` unchanged (e.g. the facet pairs
+    :math:`\pm\nu` of a zonotope with zero centre ratios and no gravity offset are equal)."""
+    N, F = e.shape
+    X = np.concatenate([e[:, :, None], C], axis=2)  # (N, F, 1 + m)
+    implied = np.zeros((N, F), dtype=bool)
+    for i in range(F):
+        for k in range(F):
+            if k == i:
+                continue
+            le = np.all(X[:, k] <= X[:, i], axis=1)
+            # equal rows imply each other: keep the first of them
+            strict = np.any(X[:, k] < X[:, i], axis=1) | (k < i)
+            implied[:, i] |= le & strict
+    return implied
+
+
 def _maybe_param(arr: np.ndarray, parametric: bool, fills: list, fn, name: str):
     if not parametric:
         return arr
@@ -290,10 +310,31 @@ class _Builder:
             Cs.append(Cj), es.append(f.e), ns.append(f.normals)
         return np.concatenate(ns, axis=1), np.concatenate(es, axis=1), np.concatenate(Cs, axis=1)
 
+    def _rows_below(self, o: Objective, e: np.ndarray, C: np.ndarray, kappa: float):
+        r"""The constraints :math:`t_p \le (e_{pi} + C_{pi} r) / \kappa` of fixed data as one sparse matrix
+        expression, without the rows implied by another row of the same posture (see :func:`_implied_rows`)."""
+        N, F = e.shape
+        keep = ~_implied_rows(e, C).reshape(N * F)
+        rows = np.flatnonzero(keep)
+        rhs_e = e.reshape(N * F)[rows] / kappa
+        Cr = C.reshape(N * F, self.m)[rows] * (self.r_scale / kappa)  # in the scaled half-ranges rs = r / r_scale
+        t, val, logv = self._epigraph(o)
+        if o.posture_aggregate == "min":
+            lhs = t
+        else:
+            sel = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), rows // F)), shape=(rows.size, N))
+            lhs = sel @ t
+        self.constraints.append(lhs - Cr @ self.rs <= rhs_e)
+        return val, logv
+
     def _polytope_inradius(self, o: Objective) -> _Term:
         fills: list = []
         _, e, C = self._facet_arrays(o, self.data)
         N, F = e.shape
+        if not self.parametric:
+            kappa = self._facet_scale(e, C)
+            val, logv = self._rows_below(o, e, C, kappa)
+            return _Term(o, val, logv, (), kappa)
         C2 = C.reshape(N * F, self.m)
         e2 = e.reshape(N * F)
         Cp = _maybe_param(C2, self.parametric, fills,
@@ -320,6 +361,10 @@ class _Builder:
         fills: list = []
         e, C = self._support_arrays(o, self.data)
         N, F = e.shape
+        if not self.parametric:
+            kappa = self._facet_scale(e, C)
+            val, logv = self._rows_below(o, e, C, kappa)
+            return _Term(o, val, logv, (), kappa)
         Cp = _maybe_param(C.reshape(N * F, self.m), self.parametric, fills,
                           lambda d: self._support_arrays(o, d)[1].reshape(N * F, self.m), self.name("Cs"))
         ep = _maybe_param(e.reshape(N * F), self.parametric, fills,
@@ -398,13 +443,17 @@ class _Builder:
 
         co = coeffs(data)
         k = int(round((np.sqrt(8 * len(co) + 1) - 1) / 2))
-        Cab = {}
-        for key, arr in co.items():
-            Cab[key] = _maybe_param(arr, self.parametric, fills, lambda d, key=key: coeffs(d)[key],
-                                    self.name("K"))
         sig = cp.Variable(N * m, name=self.name("sigma"), nonneg=True)
-        S = _sum_matrix(N, m)
-        ent = {key: S @ cp.multiply(Cab[key], sig) for key in Cab}  # (N,) entries of sum_j sigma_j k_j k_j^T
+        if self.parametric:
+            Cab = {}
+            for key, arr in co.items():
+                Cab[key] = _maybe_param(arr, self.parametric, fills, lambda d, key=key: coeffs(d)[key],
+                                        self.name("K"))
+            S = _sum_matrix(N, m)
+            ent = {key: S @ cp.multiply(Cab[key], sig) for key in Cab}  # (N,) entries of sum_j sigma_j k_j k_j^T
+        else:  # fixed data: each entry is one sparse matrix times sigma (fewer expression nodes to canonicalise)
+            prow, pcol = np.repeat(np.arange(N), m), np.arange(N * m)
+            ent = {key: sp.csr_matrix((arr, (prow, pcol)), shape=(N, N * m)) @ sig for key, arr in co.items()}
         w = o.posture_weights(N)
         jidx = np.tile(np.arange(m), N)
         scale = kappa
@@ -630,7 +679,7 @@ def worst_case_supported(objective) -> bool:
 
 
 def solve_worst_case(space: DesignSpace, objective: Objective, data: PostureData, posture_values, *,
-                     initial: int = 24, add: int = 12, max_rounds: int = 60, rtol: float = 1e-9,
+                     initial: int = 8, add: int = 12, max_rounds: int = 60, rtol: float = 1e-9,
                      tol: float = 1e-11) -> WorstCaseSolution:
     r"""Worst-case objectives by constraint generation over postures (exact).
 
