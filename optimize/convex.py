@@ -198,16 +198,17 @@ def _implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
     Dropping them leaves the feasible set of :math:`t_p \le h_{pi}(r)` unchanged (e.g. the facet pairs
     :math:`\pm\nu` of a zonotope with zero centre ratios and no gravity offset are equal)."""
     N, F = e.shape
-    X = np.concatenate([e[:, :, None], C], axis=2)  # (N, F, 1 + m)
+    X = [e] + [C[:, :, j] for j in range(C.shape[2])]  # the row entries, each (N, F)
     implied = np.zeros((N, F), dtype=bool)
-    for i in range(F):
-        for k in range(F):
-            if k == i:
-                continue
-            le = np.all(X[:, k] <= X[:, i], axis=1)
-            # equal rows imply each other: keep the first of them
-            strict = np.any(X[:, k] < X[:, i], axis=1) | (k < i)
-            implied[:, i] |= le & strict
+    for k in range(F):
+        le = np.ones((N, F), dtype=bool)  # row k <= row i entrywise
+        strict = np.zeros((N, F), dtype=bool)  # ... and below it somewhere; of equal rows the first is kept
+        for x in X:
+            xk = x[:, k : k + 1]
+            le &= xk <= x
+            strict |= xk < x
+        strict[:, k + 1 :] = True
+        implied |= le & strict
     return implied
 
 
@@ -605,8 +606,13 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     # Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter
     # step or without equilibration, then at tolerances 10, 100 and 1000 times looser; the first fully solved run
     # wins.
+    # An LP is first tried without iterative refinement of the KKT solves (about 40% of Clarabel's time on the
+    # polytope LPs): the stopping test uses the true residuals, so "Solved" certifies the same tolerances either way,
+    # and a run that does not fully solve continues down the ladder with the defaults.
     ladder = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 10.0}, {"_tol": 1e2},
               {"_tol": 1e3}]
+    if prob.is_lp():
+        ladder.insert(0, {"iterative_refinement_enable": False})
     for extra in ladder:
         t_try = tol * extra.get("_tol", 1.0)
         opts = dict(tol_gap_abs=t_try, tol_gap_rel=t_try, tol_feas=t_try, max_iter=max_iter,
