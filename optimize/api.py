@@ -190,10 +190,11 @@ def _ratio(objective, a, b):
 
 
 def _finish(arm, data, space, objective, r, a, *, solver_name, status, iterations, t0, certificate, solver_value,
-            skipped, conventional_c_comp, evaluate, references=None) -> DesignResult:
+            skipped, conventional_c_comp, evaluate, references=None, terms=None) -> DesignResult:
     act = space.actuation(r, a)
     start_terms, conv_terms = references or _reference_values(objective, arm, data, space, conventional_c_comp)
-    terms = [objective_value(o, arm, data, act) for o in _terms(objective)]
+    if terms is None:  # else the optimum's term values already evaluated over all postures (worst case)
+        terms = [objective_value(o, arm, data, act) for o in _terms(objective)]
     value = _combined(objective, terms, start_terms)
     start_value = _combined(objective, start_terms, start_terms)
     conv_value = _combined(objective, conv_terms, start_terms) if all(v is not None for v in conv_terms) else None
@@ -270,17 +271,17 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
                 return posture_values(objective, arm, data, space.actuation(r))
 
             wc = convex.solve_worst_case(space, objective, data, values)
-            sol = wc.solution
+            sol, terms = wc.solution, [wc.value]  # wc.value: the optimum's worst case over all postures
             log.info("worst case over %d postures solved on %d of them in %d rounds", data.n_postures,
                      wc.subset.size, wc.rounds)
         else:
             prob = convex.build_convex_problem(space, objective, data)
-            sol = convex.solve_convex_problem(prob, **opts)
+            sol, terms = convex.solve_convex_problem(prob, **opts), None
         r, a = sol.half_range, space.alignment_values()
         return _finish(arm, data, space, objective, r, a, solver_name="CLARABEL", status=sol.status,
                        iterations=sol.iterations, t0=t0, certificate=_convex_certificate(sol),
                        solver_value=sol.value, skipped=skipped, conventional_c_comp=conventional_c_comp,
-                       evaluate=evaluate)
+                       evaluate=evaluate, terms=terms)
     prob = nlp.build_nlp_problem(space, objective, data, **opts)
     sol = nlp.solve_nlp_problem(prob, starts=starts, seed=seed)
     return _finish(arm, data, space, objective, sol.half_range, sol.alignment_values, solver_name="IPOPT",

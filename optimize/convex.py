@@ -243,7 +243,7 @@ POWER_CONES = True
 
 
 class _Builder:
-    def __init__(self, space: DesignSpace, data: PostureData, parametric: bool):
+    def __init__(self, space: DesignSpace, data: PostureData, parametric: bool, start_limits=None):
         self.space = space
         self.data = data
         self.parametric = parametric
@@ -253,7 +253,7 @@ class _Builder:
         self.r_scale = float(space.total)
         self.rs = cp.Variable(self.m, name="half_range", nonneg=True)
         self.r = self.r_scale * self.rs
-        r0 = space.project_limits(space.start.half_range)
+        r0 = space.project_limits(space.start.half_range) if start_limits is None else start_limits
         self.r0 = np.maximum(r0, 1e-3 * space.total)
         self.constraints: list = []
         self.A = space.start.alignment
@@ -527,13 +527,19 @@ def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, co
     ValueDomainError
         If the problem is not one this back end solves (the message says why).
     """
+    return _build(space, objective, data, constraint_objective=constraint_objective, parametric=parametric)
+
+
+def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None, parametric: bool = False,
+           start_limits=None) -> ConvexProblem:
+    """:func:`build_convex_problem`, optionally with the start's projected limits already computed."""
     t0 = time.perf_counter()
     why = convex_support(space, objective, data)
     if why is None and constraint_objective is not None:
         why = convex_support(space, constraint_objective, data)
     if why:
         raise ValueDomainError(f"not a convex problem for this back end: {why}")
-    b = _Builder(space, data, parametric)
+    b = _Builder(space, data, parametric, start_limits)
     terms = tuple(b.term(o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
                                        else (objective,)))
     if isinstance(objective, CombinedObjective):
@@ -702,13 +708,14 @@ def solve_worst_case(space: DesignSpace, objective: Objective, data: PostureData
     if not worst_case_supported(objective):
         raise ValueDomainError("solve_worst_case needs one Objective with the 'min' aggregate (not the MVIE)")
     N = data.n_postures
-    v0 = np.asarray(posture_values(space.project_limits(space.start.half_range)), dtype=float)
+    r0 = space.project_limits(space.start.half_range)
+    v0 = np.asarray(posture_values(r0), dtype=float)
     order = np.argsort(v0)
     S = set(order[: min(initial // 2, N)].tolist()) | set(np.linspace(0, N - 1, min(initial - initial // 2, N))
                                                             .round().astype(int).tolist())
     for rounds in range(1, max_rounds + 1):
         idx = np.array(sorted(S))
-        sol = solve_convex_problem(build_convex_problem(space, objective, data.subset(idx)), tol=tol)
+        sol = solve_convex_problem(_build(space, objective, data.subset(idx), start_limits=r0), tol=tol)
         v = np.asarray(posture_values(sol.half_range), dtype=float)
         inner = float(np.min(v[idx]))
         outside = np.setdiff1d(np.arange(N), idx)
