@@ -9,7 +9,9 @@ Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, tie
 
 * **Polytope inradius** (LP). With unit candidate normals :math:`\hat n_{pi}` and offsets
   :math:`h_{pi}(r) = e_{pi} + C_{pi} r` (see :mod:`optimize._prepare`), the ball of radius :math:`t_p` about
-  :math:`y = 0` is inside the set at posture :math:`p` iff :math:`t_p \le h_{pi}(r)` for every :math:`i`.
+  :math:`y = 0` is inside the set at posture :math:`p` iff :math:`t_p \le h_{pi}(r)` for every :math:`i`. Rows
+  implied by another row of the same posture for every :math:`r \ge 0` (e.g. equal rows of the facet pairs
+  :math:`\pm\nu`) are left out of the LP; with fixed posture data all rows form one sparse matrix expression.
 * **Polytope support** along :math:`d` (LP): :math:`h_p(d) = e_p + C_p r` directly.
 * **MVIE volume** (log-det): the ellipsoid :math:`\{P_p x + c_p : \|x\| \le 1\}` is inside iff
   :math:`\|P_p \hat n_{pi}\| + \hat n_{pi}\cdot c_p \le h_{pi}(r)`, jointly convex in :math:`(P_p, c_p, r)`;
