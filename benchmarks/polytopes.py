@@ -69,6 +69,11 @@ def ours_indices(arm, act, q, measure):
     return b.volume, b.inradius, b.circumradius
 
 
+def ours_chains(arm, act, q, measure):
+    b = capability_polytope(arm, act, q, measure=measure, payload_mass=MP if measure == "IME" else None)
+    return b.volume, b.vertex_chains
+
+
 def ours_full(arm, act, q, measure):
     b = capability_polytope(arm, act, q, measure=measure, payload_mass=MP if measure == "IME" else None)
     return b, [p.vertices for p in b]
@@ -91,9 +96,16 @@ def compare(label, arm, act, q, measure, sizes) -> list[float]:
     t_base = median_time(lambda: pycapacity_loop(data, act, measure), repeats=REPEATS)
     base = ("pycapacity human.force_polytope (ICHM, tol 1e-9)" if measure == "MFE" else
             "pycapacity human.acceleration_polytope (HPSM)") + " loop + ConvexHull volume"
+    variants = [("capability_polytope batch (volume, inradius, circumradius)", ours_indices),
+                ("capability_polytope batch + every Polytope (vertices, facets)", ours_full)]
+    if batch.vertex_chains is not None:  # the vectorised 2-D path: vertices of the whole batch in one go
+        chain_err = max(hausdorff(c, b) / np.max(np.linalg.norm(b, axis=1))
+                        for c, b in zip(batch.vertex_chains, their_v))
+        if not chain_err < 1e-8:
+            raise SystemExit(f"{label} {measure}: vertex chains and pycapacity disagree ({chain_err:.3g})")
+        variants.insert(1, ("capability_polytope batch volumes + vertex chains (N, 2m, 2)", ours_chains))
     ratios = []
-    for what, fn in (("capability_polytope batch (volume, inradius, circumradius)", ours_indices),
-                     ("capability_polytope batch + every Polytope (vertices, facets)", ours_full)):
+    for what, fn in variants:
         t = median_time(lambda: fn(arm, act, q, measure), repeats=REPEATS)
         ratios.append(t_base / t)
         record(comparison=f"{label}: {measure} polytopes", ours=what, baseline=base, sizes=sizes, ratio=t_base / t,
@@ -115,7 +127,9 @@ def main() -> int:
     for measure in ("MFE", "DME"):
         ratios[("6dof", measure)] = compare("6-dof arm, 9 actuators", arm6, act6, q6, measure, "N=50, n=6, k=3, m=9")
     paper = [r[0] for k, r in ratios.items() if k[0] == "paper"]
-    print(f"2-D batch (paper arm, indices): smallest ratio over MFE/DME/IME {min(paper):.0f}x")
+    chains = [r[1] for k, r in ratios.items() if k[0] == "paper"]
+    print(f"2-D batch (paper arm): smallest ratio over MFE/DME/IME {min(paper):.0f}x for the indices, "
+          f"{min(chains):.0f}x for volumes and vertex sets")
     return 0
 
 

@@ -285,6 +285,10 @@ class PolytopeBatch:
         a singular posture; 0 volume for a flat one).
     operating_point, center : (N, k).
 
+    vertex_chains : (N, 2m, 2) on the vectorised 2-D path (``None`` on the others): the vertices of every posture's
+        zonogon in counter-clockwise order, computed for the whole batch at once; parallel or zero generators leave
+        collinear or repeated points in a chain (``batch[i].vertices`` has them removed), unbounded sets are NaN.
+
     ``batch[i]`` is the :class:`Polytope` at posture ``i`` (built on first access and cached); iterating yields them
     in order; ``len(batch)`` is N.
     """
@@ -297,6 +301,7 @@ class PolytopeBatch:
     center: np.ndarray
     _build: Callable[[int], Polytope] = field(repr=False, compare=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
+    vertex_chains: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def task_dim(self) -> int:
@@ -971,8 +976,9 @@ def polytopes_from_data(
         )
     if fast_ok and method != "general" and st.k == 2:
         vol, rin, rout, verts, signs = _fast_metrics_2d(st)
+        chains = np.where(st.bounded[:, None, None], verts, np.nan)
         return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,
-                             lambda i: _single_fast_2d(st, i, verts, signs, vol))
+                             lambda i: _single_fast_2d(st, i, verts, signs, vol), vertex_chains=chains)
     if fast_ok and method != "general":
         vol, rin, rout, verts, signs, ok = _fast_metrics(st)
         return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,

@@ -405,3 +405,28 @@ def test_general_path_in_six_dimensions(measure):
     slack = P.halfspaces[:, -1][None, :] - pts @ P.halfspaces[:, :-1].T
     assert slack.min() > -TOL * scale and np.all(slack.min(axis=0) < TOL * scale)  # valid and tight
     assert P.contains(pts).all()
+
+
+@pytest.mark.parametrize("measure, payload", [("MFE", None), ("DME", None), ("IME", 0.5)])
+def test_batch_vertex_chains_equal_corner_hulls(measure, payload):
+    """The vectorised 2-D vertex chains of a batch are the hull vertices of all box-corner images (brute force),
+    in counter-clockwise order, for symmetric and pull-only limits, with gravity and joint velocities."""
+    from test_polytopes_refs import HullRef, corner_images, hausdorff, pull_only
+
+    rng = np.random.default_rng(21)
+    arm = PlanarArm([1.0, 0.7], [1.0, 0.5], gravity=9.81)
+    A = np.array([[1.0, 0.0, 1.0, 0.4], [0.0, 1.0, 1.0, -0.8]])
+    q = np.column_stack([rng.uniform(-1, 1, 8), rng.uniform(0.3, 2.8, 8)])
+    qdot = None if measure == "MFE" else rng.normal(size=(8, 2))
+    for act in (Actuation(A, [20.0, 15.0, 10.0, 5.0]), pull_only(A, np.array([20.0, 15.0, 10.0, 5.0]))):
+        batch = capability_polytope(arm, act, q, measure=measure, payload_mass=payload, qdot=qdot)
+        assert batch.vertex_chains.shape == (8, 2 * act.n_actuators, 2)
+        kind, G, bias = output_maps(arm.posture_data(q, qdot), act, measure, payload)
+        for i in range(8):
+            ref = HullRef(corner_images(kind, G, bias, act, i))
+            chain = batch.vertex_chains[i]
+            size = np.max(np.linalg.norm(ref.vertices - ref.vertices.mean(axis=0), axis=1))
+            assert hausdorff(chain, ref.vertices) <= 1e-9 * size
+            d = chain - chain.mean(axis=0)
+            turn = np.cross(d, np.roll(d, -1, axis=0))
+            assert np.all(turn >= -1e-9 * size**2)  # counter-clockwise
