@@ -823,10 +823,10 @@ def _fast_metrics_2d(st: _Setup):
     d = zc - op
     # facet pair with normal perp(g_e)/|g_e|: slacks reach_e -+ nu_e.d; reach_e = sum_l |det(g_e, g_l)| / |g_e|
     ok = gn > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # zero generators: masked by ok
         reach = np.sum(np.abs(cross), axis=2) / gn
         nud = (gx * d[:, 1:2] - gy * d[:, 0:1]) / gn
-    slack = np.where(ok, reach - np.abs(nud), np.inf)
+        slack = np.where(ok, reach - np.abs(nud), np.inf)
     rin = np.min(slack, axis=1)
     scale = np.sqrt(np.max(np.sum((verts - zc[:, None, :]) ** 2, axis=2), axis=1))
     rin = np.where(np.isfinite(rin) & (rin > 1e-12 * scale), rin, 0.0)
