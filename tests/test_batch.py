@@ -9,7 +9,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -18,10 +17,7 @@ import pytest
 from optimize.study.batch import run_batch
 from optimize.study.errors import StudyError
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
-_SCRIPT = Path(sys.executable).with_name("actdesign")
-ACTDESIGN = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "optimize.cli"]
+from cli_support import ACTDESIGN, CONFIGS, cli_env as _env  # noqa: E402
 
 HEAVY = """\
 # valid, but the actuators of this redundant arm in a vertical plane cannot hold it: it fails while running
@@ -34,13 +30,6 @@ actuators:
 postures: {type: list, angles: [[0, 30, 30]]}
 evaluate: {measures: [MFE]}
 """
-
-
-def _env():
-    env = dict(os.environ)
-    env["MPLBACKEND"] = "Agg"
-    env.pop("ACTDESIGN_REDUCED", None)
-    return env
 
 
 def _copy_configs(dest: Path, names) -> Path:

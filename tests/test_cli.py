@@ -4,10 +4,7 @@ the catalogue, and bad input exits 2 with one line naming the key and writes not
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,10 +14,7 @@ from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
-_SCRIPT = Path(sys.executable).with_name("actdesign")  # the console script of the installed package
-ACTDESIGN = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "optimize.cli"]
+from cli_support import ACTDESIGN, CONFIGS, cli_env as _env  # noqa: E402
 
 GOOD = """\
 name: ok
@@ -34,13 +28,6 @@ designs:
 postures: {type: list, angles: [[30, 60]]}
 evaluate: {measures: [MFE]}
 """
-
-
-def _env():
-    env = dict(os.environ)
-    env["MPLBACKEND"] = "Agg"
-    env.pop("ACTDESIGN_REDUCED", None)
-    return env
 
 
 @pytest.fixture(scope="module")
