@@ -125,12 +125,7 @@ def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> l
                     warnings.simplefilter("always")
                     w = _evaluate_one(rs, d, measure, rep, mp)
                 if notes is not None:
-                    for c in caught:
-                        if issubclass(c.category, (DeprecationWarning, PendingDeprecationWarning)):
-                            continue
-                        text = f"{d.name}, {measure} {rep}: {' '.join(str(c.message).split())}"
-                        if text not in notes:
-                            notes.append(text)
+                    _add_notes(notes, caught, f"{d.name}, {measure} {rep}")
                 out.append(IndexSeries(d.name, measure, rep, *w))
     return out
 
@@ -261,13 +256,19 @@ def _run_recording(rs: ResolvedStudy) -> StudyRun:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run = _run_study(rs, notes)
+    _add_notes(notes, caught)
+    return dataclasses.replace(run, notes=tuple(notes))
+
+
+def _add_notes(notes: list[str], caught, label: str | None = None) -> None:
+    """Append each recorded warning once, on one line, prefixed by ``label`` (default: the warning's class);
+    deprecation warnings of libraries are not notes about the study."""
     for w in caught:
         if issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
             continue
-        text = f"{w.category.__name__}: {' '.join(str(w.message).split())}"
+        text = f"{label or w.category.__name__}: {' '.join(str(w.message).split())}"
         if text not in notes:
             notes.append(text)
-    return dataclasses.replace(run, notes=tuple(notes))
 
 
 def _singular_note(rs: ResolvedStudy) -> str | None:
