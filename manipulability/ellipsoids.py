@@ -63,7 +63,7 @@ import warnings
 import numpy as np
 
 from ._batch import as_postures
-from ._gram2 import condition_k2, geometry_k2, shape_k2
+from ._gram2 import geometry_k2, shape_k2
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ProtrusionWarning, ShapeError, ValueDomainError
@@ -307,12 +307,7 @@ def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mas
     """
     J = data.J
     N = data.n_postures
-    if J.shape[1] == 2:
-        cond = condition_k2(J)
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sJ = np.linalg.svd(J, compute_uv=False)
-            cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
+    cond = data.condition
     if measure == "velocity":
         v = actuation.speed_limits
         if v is None:
@@ -530,7 +525,4 @@ def _mvie(data, actuation, measure, payload_mass) -> EllipsoidResult:
 
     batch = polytopes_from_data(data, actuation, measure, payload_mass=payload_mass)
     res = max_volume_inscribed_ellipsoid(batch)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sJ = np.linalg.svd(data.J, compute_uv=False)
-        cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
-    return replace(res, measure=measure, condition=cond)
+    return replace(res, measure=measure, condition=data.condition)

@@ -52,10 +52,8 @@ SINGULAR_CONDITION = 1e8
 
 
 def jacobian_condition(data: PostureData) -> np.ndarray:
-    """Condition number of each posture's Jacobian (N,), inf where it loses rank."""
-    s = np.linalg.svd(data.J, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    """Condition number of each posture's Jacobian (N,), inf where it loses rank (:attr:`PostureData.condition`)."""
+    return data.condition
 
 
 def singular_postures(data: PostureData, threshold: float = SINGULAR_CONDITION) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -39,6 +40,18 @@ class PostureData:
     @property
     def n_postures(self) -> int:
         return self.q.shape[0]
+
+    @cached_property
+    def condition(self) -> np.ndarray:
+        r"""Condition number :math:`\sigma_{max}(J)/\sigma_{min}(J)` per posture (N,), inf where J loses rank
+        (computed once per data; closed form for 2-row Jacobians)."""
+        if self.J.shape[1] == 2:
+            from .._gram2 import condition_k2
+
+            return condition_k2(self.J)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.linalg.svd(self.J, compute_uv=False)
+            return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
 
     @property
     def is_static(self) -> bool:
