@@ -91,12 +91,6 @@ def _payload(measure: str, payload_mass: float | None) -> float | None:
     return payload_mass if measure == "IME" else None
 
 
-def _box_corners(actuation: Actuation) -> np.ndarray:
-    """All 2^m corners of the actuator box, (2^m, m)."""
-    grids = np.meshgrid(*[np.array([lo, hi]) for lo, hi in zip(actuation.lower, actuation.upper)], indexing="ij")
-    return np.stack([g.ravel() for g in grids], axis=1)
-
-
 def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass: float | None) -> np.ndarray:
     r"""Vertices (V, 2), counter-clockwise, of the exact set of outputs the actuators can produce at one posture.
 

@@ -23,6 +23,7 @@ from matplotlib.patches import Polygon
 from .actuation import Actuation
 from .arms.base import Arm
 from .ellipsoids import EllipsoidResult, ellipsoid_indices
+from .figures import _payload
 from .errors import ShapeError, ValueDomainError
 from .fidelity import fidelity
 from .inscribed import max_volume_inscribed_ellipsoid
@@ -39,15 +40,6 @@ UNITS = {
     "IME": ("force on the payload", "N"),
     "velocity": ("tip velocity", "m/s"),
 }
-
-
-def _payload(measure, payload_mass):
-    return payload_mass if measure == "IME" else None
-
-
-def _ellipse_xy(e: EllipsoidResult, n: int = 400) -> np.ndarray:
-    t = np.linspace(0.0, 2.0 * np.pi, n)
-    return e.center + (np.stack([np.cos(t), np.sin(t)], axis=1) * e.semi_axes) @ e.axes.T
 
 
 def fig_polytope_ellipses(
@@ -91,14 +83,14 @@ def fig_polytope_ellipses(
                       (ins, "C0", "--", "paper's ellipse scaled to fit (c_comp = 'inscribed')"),
                       (mvie, "C2", ":", "maximum-volume inscribed ellipse (MVIE)"))
             for e, col, ls, lab in styles:
-                xy = _ellipse_xy(e)
+                xy = e.boundary(400)
                 ax.plot(xy[:, 0], xy[:, 1], color=col, ls=ls, lw=2.0, label=lab)
             ax.plot(*P.operating_point, "k+", ms=9, label="operating point")
             if rep.protrudes:
                 d = rep.protrusion_direction
                 tip = paper.center + np.sqrt(d @ paper.shape @ d) * (paper.shape @ d) / (d @ paper.shape @ d)
                 ax.plot(*tip, "o", color="C3", ms=6, mfc="none", mew=1.8, label="worst protrusion")
-            pts = np.vstack([P.vertices, _ellipse_xy(paper)])
+            pts = np.vstack([P.vertices, paper.boundary(400)])
             lo, hi = pts.min(axis=0), pts.max(axis=0)
             mid, half = 0.5 * (lo + hi), 0.56 * float(np.max(hi - lo))
             ax.set_xlim(mid[0] - half, mid[0] + half)
