@@ -98,6 +98,27 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
     return _normalise(nus, e, C)
 
 
+def implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
+    r"""Rows :math:`h_{pi}(r) = e_{pi} + C_{pi} r` implied by another row of the same posture for every
+    :math:`r \ge 0`, (N, F) boolean: row :math:`i` is implied by row :math:`k` when :math:`e_{pk} \le e_{pi}` and
+    :math:`C_{pk} \le C_{pi}` entrywise (then :math:`h_{pk}(r) \le h_{pi}(r)`); of equal rows the first is kept.
+    Dropping them leaves the feasible set of :math:`t_p \le h_{pi}(r)` unchanged (e.g. the facet pairs
+    :math:`\pm\nu` of a zonotope with zero centre ratios and no gravity offset are equal)."""
+    N, F = e.shape
+    X = [e] + [C[:, :, j] for j in range(C.shape[2])]  # the row entries, each (N, F)
+    implied = np.zeros((N, F), dtype=bool)
+    for k in range(F):
+        le = np.ones((N, F), dtype=bool)  # row k <= row i entrywise
+        strict = np.zeros((N, F), dtype=bool)  # ... and below it somewhere; of equal rows the first is kept
+        for x in X:
+            xk = x[:, k : k + 1]
+            le &= xk <= x
+            strict |= xk < x
+        strict[:, k + 1 :] = True
+        implied |= le & strict
+    return implied
+
+
 def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, direction, payload_mass=None):
     """Support along ``direction`` as ``e + C @ r``: e (N,), C (N, m)."""
     d = np.asarray(direction, dtype=float)
@@ -123,7 +144,7 @@ def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: flo
         if G.shape[1] != G.shape[2]:
             raise ValueDomainError(f"the {measure} ellipsoid of a redundant arm is not convex in the limits")
         Q = np.linalg.inv(G)
-    return np.einsum("jn,pnk->pjk", Ap, Q) / c_comp
+    return np.matmul(Ap / c_comp, Q)  # (m, n) @ (N, n, k)
 
 
 def s_form(measure: str, data: PostureData) -> bool:

@@ -23,7 +23,7 @@ from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm, PostureData
 from manipulability.errors import DesignError, ShapeError, ValueDomainError
 
-from . import convex, nlp
+from . import convex, fast_convex, nlp
 from .design_space import DesignSpace
 from .evaluate import SINGULAR_CONDITION, check_singular, evaluate_design, objective_value, posture_values
 from .objectives import CombinedObjective, Objective
@@ -33,7 +33,7 @@ __all__ = ["SOLVERS", "optimize_design", "pareto_front", "compare_topologies", "
 
 log = logging.getLogger(__name__)
 
-SOLVERS = ("auto", "convex", "nlp")
+SOLVERS = ("auto", "convex", "cvxpy", "nlp")
 
 #: Worst-case ("min") objectives over more postures than this are solved by constraint generation over postures
 #: (:func:`optimize.convex.solve_worst_case`, exact): the solver sees only the postures that matter.
@@ -129,9 +129,9 @@ def choose_backend(space: DesignSpace, objective, data: PostureData, solver: str
     why_n = nlp.nlp_support(space, objective, data)
     if why_n is None and constraint_objective is not None:
         why_n = nlp.nlp_support(space, constraint_objective, data)
-    if solver == "convex":
+    if solver in ("convex", "cvxpy"):
         if why_c:
-            raise ValueDomainError(f"solver 'convex' cannot solve this problem: {why_c}")
+            raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {why_c}")
         return "convex"
     if solver == "nlp":
         if why_n:
@@ -222,6 +222,27 @@ def _nlp_certificate(sol: nlp.NlpSolution) -> Certificate:
     return Certificate("local", starts=len(sol.starts), starts_at_best=sol.n_at_best, failed_starts=failed)
 
 
+def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, conventional_c_comp, evaluate):
+    """:func:`optimize_design` by :mod:`optimize.fast_convex`, or ``None`` when it does not reach its gap. The start
+    and conventional references are evaluated by the same closed forms (tests hold them equal to
+    :func:`optimize.evaluate.objective_value`)."""
+    fobj = fast_convex.concave_objective(objective, data, space.start.alignment, space.centre_ratio)
+    sol = fast_convex.solve_fast(space, objective, data, fobj=fobj, tol=opts.get("tol", fast_convex.GAP_RTOL),
+                                 max_iter=opts.get("max_iter", 200))
+    if sol is None:
+        return None
+    oc = objective.with_c_comp(conventional_c_comp) if conventional_c_comp is not None else objective
+    conv = space.conventional()
+    conv_value = fast_convex.concave_objective(oc, data, conv.alignment).value(conv.half_range)
+    refs = ([fobj.value(space.start.half_range)], [conv_value])
+    name = "NEWTON" if sol.method == "newton" else "CUTTING-PLANE/CLARABEL"
+    cert = Certificate("global", duality_gap=sol.gap, relative_gap=sol.relative_gap)
+    return _finish(arm, data, space, objective, sol.half_range, space.alignment_values(), solver_name=name,
+                   status="optimal", iterations=sol.iterations, t0=t0, certificate=cert, solver_value=sol.upper_bound,
+                   skipped=skipped, conventional_c_comp=conventional_c_comp, evaluate=evaluate, references=refs,
+                   terms=[sol.value])
+
+
 # -- entry points ----------------------------------------------------------------------------------------------------
 
 def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver: str = "auto", starts: int = 16,
@@ -239,7 +260,10 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     space : the :class:`~optimize.design_space.DesignSpace`.
     postures : (N, n) joint angles [rad] (or a precomputed :class:`~manipulability.arms.PostureData`).
     objective : an :class:`~optimize.objectives.Objective` or :class:`~optimize.objectives.CombinedObjective`.
-    solver : "auto" (convex whenever the problem is convex), "convex" or "nlp".
+    solver : "auto" (convex whenever the problem is convex), "convex", "cvxpy" or "nlp". The convex back end first
+        tries the fast certified path of :mod:`optimize.fast_convex` (Newton or cutting planes in the limits alone)
+        and builds the cvxpy formulation only where that path does not apply or does not reach its gap; "cvxpy"
+        always builds it.
     starts, seed : IPOPT multi-start count and seed (NLP only).
     singular : "raise" (default: :class:`~manipulability.errors.SingularPostureError` naming the postures whose
         Jacobian condition number exceeds 1e8) or "skip" (drop them; reported in ``skipped_postures``).
@@ -247,7 +271,8 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
         uses the objective's.
     evaluate : also evaluate the optimum under every measure and representation (``DesignResult.evaluation``).
     max_iter, tol : solver iteration limit and tolerance passed to Clarabel or IPOPT (``None``: the back end's
-        default, 200 / 1e-11 for Clarabel and 3000 / 1e-10 for IPOPT).
+        default, 200 / 1e-11 for Clarabel and 3000 / 1e-10 for IPOPT); for the fast convex path, its limit of
+        iterations and the relative gap between its bounds (default 200 / 1e-10).
 
     Returns
     -------
@@ -266,6 +291,12 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     data, keep, skipped, (objective,) = prepare(arm, space, postures, [objective], singular=singular)
     backend = choose_backend(space, objective, data, solver)
     if backend == "convex":
+        if solver != "cvxpy" and fast_convex.fast_support(space, objective, data) is None:
+            res = _optimize_fast(arm, space, data, objective, opts, t0=t0, skipped=skipped,
+                                 conventional_c_comp=conventional_c_comp, evaluate=evaluate)
+            if res is not None:
+                return res
+            log.info("the fast convex path did not reach its gap; solving the cvxpy formulation")
         if convex.worst_case_supported(objective) and data.n_postures > WORST_CASE_SUBSET_ABOVE and not opts:
             def values(r):
                 return posture_values(objective, arm, data, space.actuation(r))

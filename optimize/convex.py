@@ -193,27 +193,6 @@ def _sum_matrix(N: int, m: int) -> sp.csr_matrix:
     return sp.kron(sp.eye(N, format="csr"), np.ones((1, m)), format="csr")
 
 
-def _implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
-    r"""Rows :math:`h_{pi}(r) = e_{pi} + C_{pi} r` implied by another row of the same posture for every
-    :math:`r \ge 0`, (N, F) boolean: row :math:`i` is implied by row :math:`k` when :math:`e_{pk} \le e_{pi}` and
-    :math:`C_{pk} \le C_{pi}` entrywise (then :math:`h_{pk}(r) \le h_{pi}(r)`); of equal rows the first is kept.
-    Dropping them leaves the feasible set of :math:`t_p \le h_{pi}(r)` unchanged (e.g. the facet pairs
-    :math:`\pm\nu` of a zonotope with zero centre ratios and no gravity offset are equal)."""
-    N, F = e.shape
-    X = [e] + [C[:, :, j] for j in range(C.shape[2])]  # the row entries, each (N, F)
-    implied = np.zeros((N, F), dtype=bool)
-    for k in range(F):
-        le = np.ones((N, F), dtype=bool)  # row k <= row i entrywise
-        strict = np.zeros((N, F), dtype=bool)  # ... and below it somewhere; of equal rows the first is kept
-        for x in X:
-            xk = x[:, k : k + 1]
-            le &= xk <= x
-            strict |= xk < x
-        strict[:, k + 1 :] = True
-        implied |= le & strict
-    return implied
-
-
 def _maybe_param(arr: np.ndarray, parametric: bool, fills: list, fn, name: str):
     if not parametric:
         return arr
@@ -315,9 +294,10 @@ class _Builder:
 
     def _rows_below(self, o: Objective, e: np.ndarray, C: np.ndarray, kappa: float):
         r"""The constraints :math:`t_p \le (e_{pi} + C_{pi} r) / \kappa` of fixed data as one sparse matrix
-        expression, without the rows implied by another row of the same posture (see :func:`_implied_rows`)."""
+        expression, without the rows implied by another row of the same posture (see
+        :func:`optimize._prepare.implied_rows`)."""
         N, F = e.shape
-        keep = ~_implied_rows(e, C).reshape(N * F)
+        keep = ~_prepare.implied_rows(e, C).reshape(N * F)
         rows = np.flatnonzero(keep)
         rhs_e = e.reshape(N * F)[rows] / kappa
         Cr = C.reshape(N * F, self.m)[rows] * (self.r_scale / kappa)  # in the scaled half-ranges rs = r / r_scale

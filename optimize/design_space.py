@@ -325,26 +325,21 @@ class DesignSpace:
             return self.start.half_range.copy()
         y = np.array([r[list(g)].mean() for g in self.groups])
         lo, hi, w = self._glo, self._ghi, self._gw
-
-        def total(lam):
-            return float(w @ np.clip(y - lam * w, lo, hi))
-
-        a, b = -1.0, 1.0
-        for _ in range(200):
-            if total(a) >= self.budget:
-                break
-            a *= 2.0
-        for _ in range(200):
-            if total(b) <= self.budget:
-                break
-            b *= 2.0
-        for _ in range(200):
-            mid = 0.5 * (a + b)
-            if total(mid) > self.budget:
-                a = mid
-            else:
-                b = mid
-        yy = np.clip(y - 0.5 * (a + b) * w, lo, hi)
+        # y(lam) = clip(y - lam w, lo, hi) and its weighted total are piecewise linear and nonincreasing in lam, with
+        # breakpoints where a component reaches a bound: find the segment holding the budget and solve on it
+        fin = np.isfinite(hi)
+        bps = np.unique(np.concatenate([(y - lo) / w, (y[fin] - hi[fin]) / w[fin]]))
+        tot = np.array([w @ np.clip(y - lam * w, lo, hi) for lam in bps])  # nonincreasing
+        i = int(np.searchsorted(-tot, -self.budget, side="left"))  # first breakpoint with total <= budget
+        if i == 0:
+            # left of the first break the components with an upper bound sit on it and the others are free
+            lam = bps[0] - (self.budget - tot[0]) / float(w[~fin] @ w[~fin])
+        elif i == bps.size:
+            lam = bps[-1]  # cannot happen for a feasible budget: the totals reach the lower bounds' sum
+        else:
+            t0, t1 = tot[i - 1], tot[i]
+            lam = bps[i] if t0 == t1 else bps[i - 1] + (t0 - self.budget) / (t0 - t1) * (bps[i] - bps[i - 1])
+        yy = np.clip(y - lam * w, lo, hi)
         return yy[self._group_of]
 
     def starting_designs(self, n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -22,7 +22,8 @@ class Certificate:
     ----------
     kind : ``"global"`` (solved as a convex program: the duality gap bounds the distance to the optimum) or
         ``"local"`` (multi-start IPOPT: a best local optimum).
-    duality_gap : absolute gap between Clarabel's primal and dual objectives (``global`` only).
+    duality_gap : absolute gap between Clarabel's primal and dual objectives, or between the upper bound and the value
+        of :mod:`optimize.fast_convex` (``global`` only).
     relative_gap : ``duality_gap / max(1, |primal|)``.
     starts : number of IPOPT starts (``local`` only); ``starts_at_best`` how many successful starts reached the best
         value to 1e-6 relative; ``failed_starts`` the statuses of the starts that did not succeed.
@@ -51,8 +52,10 @@ class DesignResult:
     ----------
     actuation : the optimal design.
     value : the objective at the optimum, evaluated by :mod:`optimize.evaluate` (for a combined objective
-        :math:`\\sum\\lambda_i\\log(f_i/f_i(start))`).
-    solver_value : the same as the back end computed it (agrees with ``value`` to the solver tolerance).
+        :math:`\\sum\\lambda_i\\log(f_i/f_i(start))`), or by the closed forms of :mod:`optimize.fast_convex` when
+        that path solved it (tests hold the two equal to 1e-12).
+    solver_value : the same as the back end computed it (agrees with ``value`` to the solver tolerance); for the
+        fast convex path its certified upper bound on the optimum.
     start_value : the objective of ``space.start``; ``conventional_value`` of the conventional arm (A = I, equal
         split of the same total, ``conventional_c_comp``), ``None`` where it cannot be evaluated (e.g. velocity
         without speed limits).
@@ -60,8 +63,9 @@ class DesignResult:
         objective); ``None`` where undefined.
     evaluation : every index of the optimum under every measure and representation (what it gains and loses).
     half_range, alignment_values : the design variables at the optimum.
-    solver : ``"CLARABEL"`` or ``"IPOPT"``; ``status`` its status; ``iterations`` its iteration count (summed over
-        starts); ``solve_time`` wall time [s] of building and solving; ``certificate`` see :class:`Certificate`.
+    solver : ``"CLARABEL"`` (cvxpy formulation), ``"NEWTON"`` or ``"CUTTING-PLANE/CLARABEL"`` (the fast convex
+        path, :mod:`optimize.fast_convex`) or ``"IPOPT"``; ``status`` its status; ``iterations`` its iteration count
+        (summed over starts); ``solve_time`` wall time [s] of building and solving; ``certificate`` see :class:`Certificate`.
     n_postures : postures used; ``skipped_postures`` indices (into the given postures) dropped as singular.
     objective, space : what was optimised.
     """

@@ -114,7 +114,7 @@ def test_the_runs_did_work(runs):
     doc = json.loads((runs["alone"] / "det_small" / "results.json").read_text())
     probs = {p["name"]: p for p in doc["problems"]}
     assert probs["nlp_w_v"]["result"]["solver"] == "IPOPT"
-    assert probs["lp_w_m"]["result"]["solver"] == "CLARABEL"
+    assert probs["lp_w_m"]["result"]["solver"] == "CUTTING-PLANE/CLARABEL"
     assert "polytope" in doc["indices"]["conventional"]["MFE"]
     assert doc["postures"]["count"] >= 4
     summary = (runs["dask"] / "summary.csv").read_text()

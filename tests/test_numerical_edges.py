@@ -409,15 +409,15 @@ def test_clarabel_failures_are_solver_errors_with_its_status():
 
 
 def test_clarabel_inaccurate_is_reported_in_the_result(caplog):
-    """Policy: an inaccurate Clarabel answer (AlmostSolved: a tolerance of 1e-15 it cannot reach within 40
+    """Policy: an inaccurate Clarabel answer (AlmostSolved: a tolerance of 1e-16 it cannot reach within 40
     iterations) is kept, logged as a warning, and reported in ``DesignResult.status`` as ``optimal_inaccurate``;
     ``is_optimal()`` is False."""
     prob = convex.build_convex_problem(SPACE, W_M, DATA)
     with caplog.at_level(logging.WARNING, logger="optimize.convex"):
-        sol = convex.solve_convex_problem(prob, tol=1e-15, max_iter=40)
+        sol = convex.solve_convex_problem(prob, tol=1e-16, max_iter=40)
     assert (sol.status, sol.solver_status) == ("optimal_inaccurate", "AlmostSolved")
     assert any("optimal_inaccurate" in r.getMessage() for r in caplog.records)
-    res = api.optimize_design(ARM, SPACE, DATA, W_M, tol=1e-15, max_iter=40)
+    res = api.optimize_design(ARM, SPACE, DATA, W_M, tol=1e-16, max_iter=40, solver="cvxpy")
     assert res.status == "optimal_inaccurate" and not res.is_optimal()
     good = api.optimize_design(ARM, SPACE, DATA, W_M)
     assert good.is_optimal()

@@ -105,10 +105,15 @@ PAPER_CASES = [
 ]
 
 
-def _check(res, vals, refined):
+#: what each ``solver=`` reports: the fast certified path (Newton or cutting planes) where it applies, else cvxpy
+FAST = ("NEWTON", "CUTTING-PLANE/CLARABEL")
+SOLVER_NAMES = {"convex": FAST + ("CLARABEL",), "cvxpy": ("CLARABEL",)}
+
+
+def _check(res, vals, refined, solver="convex"):
     scale = max(abs(refined), 1e-12)
     assert res.certificate.kind == "global"
-    assert res.solver == "CLARABEL"
+    assert res.solver in SOLVER_NAMES[solver]
     assert res.certificate.relative_gap < 1e-7
     # at least as good as every grid point, and equal to the refined best point to 1e-6 relative
     assert res.value >= np.max(vals) - 1e-9 * scale, (res.value, np.max(vals))
@@ -118,12 +123,17 @@ def _check(res, vals, refined):
     np.testing.assert_allclose(res.solver_value, res.value, rtol=1e-6)
 
 
+@pytest.mark.parametrize("solver", ["convex", "cvxpy"])
 @pytest.mark.parametrize("obj", PAPER_CASES, ids=lambda o: o.label.replace(" ", "-"))
-def test_convex_optimum_matches_refined_grid(obj):
+def test_convex_optimum_matches_refined_grid(obj, solver):
+    """Both convex paths, the fast one (optimize.fast_convex, which takes every case here but the failure objective)
+    and the cvxpy formulation, against a 40-step grid over the budget simplex refined by Nelder-Mead."""
     arm, data, space = _paper()
-    res = optimize_design(arm, space, data, obj, evaluate=False)
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
+    if solver == "convex" and not obj.failures:
+        assert res.solver in FAST
     vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
-    _check(res, vals, refined)
+    _check(res, vals, refined, solver)
 
 
 class _MVIEObjective:
@@ -177,7 +187,8 @@ def test_combined_objective_matches_refined_grid():
     assert res.value >= np.max(vals) - 1e-9 and abs(res.value - refined) <= 1e-6 * max(1.0, abs(refined))
 
 
-def test_gravity_and_pull_only_muscles_with_ties():
+@pytest.mark.parametrize("solver", ["convex", "cvxpy"])
+def test_gravity_and_pull_only_muscles_with_ties(solver):
     """Vertical plane (the MFE set shifts by the gravity torque) and three antagonistic pairs of pull-only muscles
     (limits [0, 2 r]), each pair tied to equal strength."""
     arm = PlanarArm([1.0, 1.0], [1.0, 0.5], gravity=9.81)
@@ -186,15 +197,16 @@ def test_gravity_and_pull_only_muscles_with_ties():
     space = DesignSpace(start, budget=120.0, ties=[("sf", "se"), ("ef", "ee"), ("bf", "be")])
     data = arm.posture_data(paper_sweep(9))
     for obj in (Objective("MFE", "w_m", "polytope", "mean"), Objective("MFE", "w_m", "polytope", "min")):
-        res = optimize_design(arm, space, data, obj, evaluate=False)
+        res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
         r = res.half_range
         np.testing.assert_allclose(r[0::2], r[1::2], rtol=1e-9, atol=1e-9)  # ties hold
         np.testing.assert_allclose(res.actuation.lower, 0.0, atol=1e-12)  # still pull-only
         vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
-        _check(res, vals, refined)
+        _check(res, vals, refined, solver)
 
 
-def test_redundant_arm_preimage():
+@pytest.mark.parametrize("solver", ["convex", "cvxpy"])
+def test_redundant_arm_preimage(solver):
     """A 3-link planar arm (n = 3 > k = 2) with three mono- and one bi-articular actuator: the MFE is a preimage."""
     arm = PlanarArm([0.6, 0.5, 0.4], [1.0, 0.8, 0.5])
     A = np.array([[1.0, 0, 0, 1.0], [0, 1.0, 0, 1.0], [0, 0, 1.0, 0]])
@@ -203,22 +215,26 @@ def test_redundant_arm_preimage():
     q = np.column_stack([rng.uniform(-1, 1, 6), rng.uniform(0.4, 2.4, 6), rng.uniform(0.4, 2.4, 6)])
     data = arm.posture_data(q)
     for obj in (Objective("MFE", "w_m", "polytope", "mean"), Objective("MFE", "w_m", "ellipsoid", "min")):
-        res = optimize_design(arm, space, data, obj, evaluate=False)
+        res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
         vals, refined = grid_then_refine(obj, arm, data, space, steps=16)
-        _check(res, vals, refined)
+        _check(res, vals, refined, solver)
 
 
 @pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2),
                                  Objective("IME", "w_m", "polytope", "min", payload_mass=0.5)],
                          ids=["ellipsoid", "polytope"])
 def test_worst_case_by_constraint_generation_equals_the_full_problem(obj):
-    """Over 179 postures optimize_design solves worst cases on a subset of postures; the full problem agrees."""
+    """Over 179 postures the cvxpy path solves worst cases on a subset of postures; the full problem and the fast
+    path (cutting planes with one cut per low posture) agree."""
     from optimize import convex
 
     arm = paper_arm()
     data = arm.posture_data(paper_sweep())
     space = DesignSpace(case1(), budget=2.0)
-    res = optimize_design(arm, space, data, obj, evaluate=False)
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver="cvxpy")
+    fast = optimize_design(arm, space, data, obj, evaluate=False)
+    assert fast.solver == "CUTTING-PLANE/CLARABEL"
+    np.testing.assert_allclose(fast.value, res.value, rtol=1e-9)
 
     def values(r):
         return posture_values(obj, arm, data, space.actuation(r))

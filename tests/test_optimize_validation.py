@@ -96,7 +96,7 @@ OBJ = Objective("MFE", "w_m", "polytope", "mean")
 
 @pytest.mark.parametrize("call, exc, match", [
     (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, solver="gurobi"), ValueDomainError,
-     r"unknown solver 'gurobi'; valid solvers are \['auto', 'convex', 'nlp'\]"),
+     r"unknown solver 'gurobi'; valid solvers are \['auto', 'convex', 'cvxpy', 'nlp'\]"),
     (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, starts=0), ValueDomainError, "starts must be an integer >= 1"),
     (lambda: api.optimize_design(ARM, SPACE, Q, Objective("MFE", "w_m", "polytope", weights=np.ones(3))),
      ShapeError, r"objective weights must have one entry per posture \(7\), got 3"),

@@ -180,7 +180,7 @@ def test_content_hash_ignores_spelling_but_not_values():
      "optimize[0].solver.maxiter", "unknown key; expected one of: name, starts, seed, max_iter, tol"),
     (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
                                    "solver": {"name": "ipopt"}}]),
-     "optimize[0].solver.name", "expected one of auto, convex, nlp, got 'ipopt'"),
+     "optimize[0].solver.name", "expected one of auto, convex, cvxpy, nlp, got 'ipopt'"),
     (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"},
                                    "solver": {"max_iter": 0}}]),
      "optimize[0].solver.max_iter", "expected an integer from 1 to 100000, got 0"),

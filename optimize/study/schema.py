@@ -678,9 +678,10 @@ class ObjectiveSpec(StrictModel):
 class SolverSpec(StrictModel):
     """Solver options of a design problem."""
 
-    name: Annotated[str, BeforeValidator(_choice("auto", "convex", "nlp"))] = Field(
-        "auto", description="auto (convex when the problem is convex, else nonlinear), convex (cvxpy + Clarabel), "
-                            "nlp (CasADi + IPOPT)")
+    name: Annotated[str, BeforeValidator(_choice("auto", "convex", "cvxpy", "nlp"))] = Field(
+        "auto", description="auto (convex when the problem is convex, else nonlinear), convex (the fast certified "
+                            "path where it applies, else cvxpy + Clarabel), cvxpy (always cvxpy + Clarabel), nlp "
+                            "(CasADi + IPOPT)")
     starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(16, description="multistarts of the NLP")
     seed: Seed | None = Field(None, description="seed of the multistarts (default: the study's seed)")
     max_iter: Annotated[int, BeforeValidator(_int(1, 100_000))] | None = Field(

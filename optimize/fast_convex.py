@@ -1,0 +1,677 @@
+r"""Fast certified path of the convex back end: the concave split problems solved in the design variables alone.
+
+With the alignment fixed, the single-objective convex problems of :mod:`optimize.convex` maximise a concave function
+:math:`F(r)` of the half-ranges whose per-posture values and supergradients have closed forms
+(:mod:`optimize._prepare` gives the constants):
+
+* the **paper ellipsoid's** :math:`w_m(r) = \lambda_{max}(S)^{-1/2}`, :math:`S = \sum_j k_j k_j^T / r_j^2` (eq. 18
+  with :math:`K = c_{comp}^{-1}A^+Q`), concave and positively homogeneous of degree 1, with
+  :math:`\partial w_m/\partial r_j = \lambda^{-3/2}(k_j\cdot v)^2 / r_j^3` (:math:`v` the top eigenvector of
+  :math:`S`) and, for a task of dimension 1 or 2, a closed-form Hessian;
+* the **polytope inradius** :math:`\min_i (e_i + C_i r)` and **support** :math:`e + C r`, piecewise linear.
+
+The design set :math:`\mathcal D = \{y : w\cdot y = b,\ y^{lo} \le y \le y^{hi}\}` is a polytope in the tie-group
+variables :math:`y` (:class:`~optimize.design_space.DesignSpace`, :math:`r = y_{group(j)}`). Concavity makes every
+linearisation an upper bound, :math:`F(y') \le F(y) + g\cdot(y' - y)` for a supergradient :math:`g` at any
+:math:`y`, and both methods here stop on such a bound:
+
+* **Newton with a Frank-Wolfe bound** (smooth aggregates: the paper ellipsoid's mean, weighted mean and geometric
+  mean for a task of dimension 1 or 2, optimum inside the bounds). Newton steps on the budget plane, first on a
+  subsample of the postures and then on all of them, until
+  :math:`F^\star \le F(y) + \max_{y' \in \mathcal D} \nabla F\cdot(y' - y)` is tight; that maximum is a fractional
+  knapsack.
+* **Kelley's cutting planes** (worst cases over postures, polytopes, 3-D tasks, kinks, optima on a bound). The master
+  LP :math:`\max\{\tau : \tau \le f_k + g_k\cdot(y - y_k),\ y \in \mathcal D\}` over the cuts so far, solved by
+  Clarabel, bounds :math:`F^\star` from above (its dual objective is used), the best design evaluated bounds it from
+  below. A worst case gets one cut per low posture, so only binding postures enter the master; for smooth postures
+  the binding set is then solved exactly by Newton's method on its KKT system (:math:`\max\tau` s.t.
+  :math:`t_p(y) \ge \tau`), whose cuts close the gap in one more master solve.
+
+The result carries both bounds. Everything is tested against the cvxpy formulations of :mod:`optimize.convex`, which
+remain the general path: :func:`solve_fast` returns ``None`` for a problem outside this module (combined objectives,
+the MVIE, failures) or a run that does not reach its gap, and :func:`optimize.api.optimize_design` then builds the
+cvxpy problem.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from manipulability.arms.base import PostureData
+
+from . import _prepare
+from .design_space import DesignSpace
+from .objectives import Objective
+
+__all__ = ["GAP_RTOL", "FastSolution", "ConcaveObjective", "fast_support", "concave_objective", "solve_fast"]
+
+log = logging.getLogger(__name__)
+
+#: default relative gap between the upper and the lower bound at which the fast path stops
+GAP_RTOL = 1e-10
+#: Newton on the smooth aggregates first runs on about this many postures (then on all of them)
+COARSE_POSTURES = 64
+
+
+@dataclass(frozen=True)
+class FastSolution:
+    """Result of :func:`solve_fast`.
+
+    Attributes
+    ----------
+    half_range : the optimal half-ranges (m,).
+    value : the objective there (a lower bound on the optimum); ``upper_bound`` the certified upper bound.
+    gap, relative_gap : ``upper_bound - value`` and that over ``|value|``.
+    method : ``"newton"`` or ``"cutting-plane"``; ``iterations`` Newton steps or master LPs solved.
+    solve_time : [s].
+    """
+
+    half_range: np.ndarray
+    value: float
+    upper_bound: float
+    gap: float
+    relative_gap: float
+    method: str
+    iterations: int
+    solve_time: float
+
+
+# -- per-posture concave quantities ----------------------------------------------------------------------------------
+
+class _EllipsoidWm:
+    r"""The paper ellipsoid's :math:`w_m` per posture from the factor rows :math:`k_j` (N, m, k)."""
+
+    def __init__(self, K: np.ndarray, live: np.ndarray | None = None):
+        self.N, self.m, self.k = K.shape
+        self.K = K
+        # a zero row k_j (a zero column of A) has no say in S, at any posture
+        self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
+        Kt = np.ascontiguousarray(np.moveaxis(K, 2, 0))  # (k, N, m)
+        # entries of S = sum_j s_j k_j k_j^T as (N, m) @ (m,): for k = 2, (a, b, c) = (S00, S01, S11)
+        self.KK = [Kt[a] * Kt[b] for a in range(self.k) for b in range(a, self.k)] if self.k <= 2 else None
+        self.KK3 = np.stack(self.KK) if self.k <= 2 else None
+        self.Kt = Kt
+        self._P = None
+        self.smooth = self.k <= 2
+
+    def subset(self, idx) -> "_EllipsoidWm":
+        return _EllipsoidWm(self.K[idx], self.live)
+
+    def _pairs(self) -> np.ndarray:
+        """Outer products of the rows of the KK_u, (U*U*N, m*m), for the Hessian sums (computed once)."""
+        if self._P is None:
+            KK = self.KK3
+            U = KK.shape[0]
+            self._P = (KK[:, None, :, :, None] * KK[None, :, :, None, :]).reshape(U * U * self.N, self.m * self.m)
+        return self._P
+
+    def _s(self, r):
+        return np.where(self.live, 1.0 / np.where(self.live, r, 1.0) ** 2, 0.0)
+
+    def _eig2(self, s):
+        a, b, c = (kk @ s for kk in self.KK)
+        h = 0.5 * (a - c)
+        rho = np.hypot(h, b)
+        return a, b, c, h, rho, 0.5 * (a + c) + rho
+
+    def values(self, r) -> np.ndarray:
+        """:math:`w_m` per posture (N,); 0 where a live actuator has a zero half-range."""
+        if np.any(r[self.live] <= 0):
+            return np.zeros(self.N)
+        s = self._s(r)
+        if self.k == 1:
+            return (self.KK[0] @ s) ** -0.5
+        if self.k == 2:
+            return self._eig2(s)[-1] ** -0.5
+        S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
+        return np.linalg.eigvalsh(S)[:, -1] ** -0.5
+
+    def grads(self, r):
+        """Values (N,) and gradients (N, m) at ``r`` with every live half-range positive."""
+        s = self._s(r)
+        if self.k == 1:
+            lam = self.KK[0] @ s
+            kv2 = self.Kt[0] ** 2
+        elif self.k == 2:
+            a, b, c, h, rho, lam = self._eig2(s)
+            # top eigenvector of [[a, b], [b, c]], from the better-conditioned of its two forms
+            up = h >= 0
+            vx = np.where(up, lam - c, b)
+            vy = np.where(up, b, lam - a)
+            nv = np.hypot(vx, vy)
+            iso = nv == 0  # S = lam I: every unit vector is a top eigenvector
+            nv = np.where(iso, 1.0, nv)
+            vx, vy = np.where(iso, 1.0, vx / nv), np.where(iso, 0.0, vy / nv)
+            kv2 = (self.Kt[0] * vx[:, None] + self.Kt[1] * vy[:, None]) ** 2
+        else:
+            S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
+            ev, V = np.linalg.eigh(S)
+            lam, v = ev[:, -1], V[:, :, -1]
+            kv2 = np.einsum("pjk,pk->pj", self.K, v) ** 2
+        dr = np.where(self.live, np.where(self.live, r, 1.0) ** -3.0, 0.0)
+        return lam ** -0.5, (lam ** -1.5)[:, None] * kv2 * dr[None, :]
+
+    def hessians(self, r, coef):
+        r"""Values (N,), gradients (N, m) and :math:`\sum_p c_p \nabla^2 w_p` (m, m) with ``c = coef(values)``, for a
+        task of dimension 1 or 2; ``None`` where a posture's top eigenvalue is (nearly) double, as there the Hessian
+        does not exist.
+
+        With :math:`u = (a, b, c)` the entries of :math:`S` (linear in :math:`s_j = r_j^{-2}`),
+        :math:`\lambda = (a + c)/2 + \sqrt{h^2 + b^2}`, :math:`h = (a - c)/2` and :math:`w = \lambda^{-1/2}`: the
+        chain rule through :math:`\lambda(u)`, :math:`u(s)` and :math:`s(r)`.
+        """
+        s = self._s(r)
+        KK = self.KK3  # (U, N, m)
+        if self.k == 1:
+            lam = KK[0] @ s
+            dlam = np.ones((1, self.N))
+            d2lam = 0.0
+        else:
+            a, b, c = KK @ s
+            h = 0.5 * (a - c)
+            rho = np.hypot(h, b)
+            lam = 0.5 * (a + c) + rho
+            if np.any(rho <= 1e-7 * lam):
+                return None
+            hr, br = h / rho, b / rho
+            dlam = np.stack([0.5 + 0.5 * hr, br, 0.5 - 0.5 * hr])
+            # second derivatives of rho = |(h, b)|: rho_hh = b^2/rho^3, rho_bb = h^2/rho^3, rho_hb = -hb/rho^3
+            ph, pb, phb = br * br / rho, hr * hr / rho, -hr * br / rho
+            d2lam = np.empty((3, 3, self.N))
+            d2lam[0, 0] = d2lam[2, 2] = 0.25 * ph
+            d2lam[0, 2] = d2lam[2, 0] = -0.25 * ph
+            d2lam[0, 1] = d2lam[1, 0] = 0.5 * phb
+            d2lam[2, 1] = d2lam[1, 2] = -0.5 * phb
+            d2lam[1, 1] = pb
+        w = lam ** -0.5
+        w1, w2 = -0.5 * w / lam, 0.75 * w / lam ** 2
+        cw = coef(w)
+        ds = ((w1 * dlam)[:, :, None] * KK).sum(axis=0)  # dw/ds (N, m)
+        # sum_p c_p d2w_p/ds2 = sum_{u,v} KK_u^T diag(c (w2 dlam_u dlam_v + w1 d2lam_uv)) KK_v
+        Cuv = cw * (w2 * dlam[:, None] * dlam[None] + w1 * d2lam)  # (U, U, N)
+        Hs = (Cuv.reshape(-1) @ self._pairs()).reshape(self.m, self.m)
+        rr = np.where(self.live, r, 1.0)
+        s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
+        s2 = np.where(self.live, 6.0 * rr ** -4, 0.0)
+        return w, ds * s1, Hs * np.outer(s1, s1) + np.diag(s2 * (cw @ ds))
+
+
+class _PiecewiseLinear:
+    r"""Per posture :math:`t_p(r) = \min_i (e_{pi} + C_{pi} r)` (polytope inradius; with one row, the support)."""
+
+    smooth = False
+
+    def __init__(self, e: np.ndarray, C: np.ndarray):
+        self.e, self.C = e, C
+        self.N = e.shape[0]
+        self.live = np.ones(C.shape[2], dtype=bool)
+        self._rows = np.arange(self.N)
+
+    def subset(self, idx) -> "_PiecewiseLinear":
+        return _PiecewiseLinear(self.e[idx], self.C[idx])
+
+    def values(self, r) -> np.ndarray:
+        return np.min(self.e + self.C @ r, axis=1)
+
+    def grads(self, r):
+        h = self.e + self.C @ r
+        i = np.argmin(h, axis=1)
+        return h[self._rows, i], self.C[self._rows, i]
+
+
+@dataclass(frozen=True, eq=False)
+class ConcaveObjective:
+    """An :class:`~optimize.objectives.Objective` as a concave function of the half-ranges (fixed alignment).
+
+    ``values(r)`` is the index per posture (N,) and ``value(r)`` its aggregate, equal to
+    :func:`optimize.evaluate.objective_value` for the same design (tested).
+    """
+
+    objective: Objective
+    quantity: object
+    weights: np.ndarray  # (N,) posture weights of the mean, weighted mean and geometric mean
+
+    @property
+    def aggregate(self) -> str:
+        return self.objective.posture_aggregate
+
+    def subset(self, idx) -> "ConcaveObjective":
+        """The same objective over the postures ``idx`` (weights renormalised)."""
+        w = self.weights[idx]
+        return ConcaveObjective(self.objective, self.quantity.subset(idx), w / w.sum())
+
+    def values(self, r) -> np.ndarray:
+        return self.quantity.values(np.asarray(r, dtype=float))
+
+    def value(self, r) -> float:
+        t = self.values(r)
+        if self.aggregate == "min":
+            return float(np.min(t))
+        if self.aggregate == "geomean":
+            return float(np.exp(self.weights @ np.log(t))) if np.all(t > 0) else 0.0
+        return float(self.weights @ t)
+
+
+def fast_support(space: DesignSpace, objective, data: PostureData) -> str | None:
+    """``None`` if :func:`solve_fast` handles this problem, else why not (one line)."""
+    if not isinstance(objective, Objective):
+        return "combined objectives use the cvxpy formulation"
+    if not space.limits_free or space.alignment_free:
+        return "the fast path needs free limits and a fixed alignment"
+    o = objective
+    if o.failures:
+        return "failure objectives use the cvxpy formulation"
+    if o.measure == "velocity":
+        return "the velocity set does not depend on the torque limits"
+    if o.representation == "polytope" and o.index in ("w_m", "support"):
+        if o.index == "support" and o.measure == "MFE" and data.J.shape[1] != data.J.shape[2]:
+            return "index 'support' of a redundant arm's MFE is not supported"
+        return None
+    if o.representation == "ellipsoid" and o.index == "w_m":
+        if _prepare.s_form(o.measure, data):
+            return None
+        return f"the {o.measure} ellipsoid of this arm (redundant, or MFE with gravity) is not concave in the limits"
+    return f"{o.representation} {o.index} is not one of the fast path's concave objectives"
+
+
+def concave_objective(objective: Objective, data: PostureData, alignment: np.ndarray,
+                      centre_ratio: np.ndarray | None = None) -> ConcaveObjective:
+    """The :class:`ConcaveObjective` of ``objective`` for a fixed alignment (and centre ratios, for polytopes)."""
+    o = objective
+    A = np.asarray(alignment, dtype=float)
+    rho = np.zeros(A.shape[1]) if centre_ratio is None else np.asarray(centre_ratio, dtype=float)
+    if o.representation == "ellipsoid":
+        q = _EllipsoidWm(_prepare.ellipsoid_factor(data, A, o.measure, o.c_comp, o.payload_mass))
+    elif o.index == "w_m":
+        f = _prepare.facets(data, A, rho, o.measure, o.payload_mass)
+        q = _PiecewiseLinear(*_without_implied_rows(f.e, f.C))
+    else:
+        e, C = _prepare.support_rows(data, A, rho, o.measure, o.direction, o.payload_mass)
+        q = _PiecewiseLinear(e[:, None], C[:, None, :])
+    return ConcaveObjective(o, q, o.posture_weights(data.n_postures))
+
+
+def _without_implied_rows(e, C):
+    """Facet rows without those implied by another row of the same posture (the minimum is unchanged); postures with
+    fewer rows left repeat one of their kept rows."""
+    keep = ~_prepare.implied_rows(e, C)
+    if keep.all():
+        return e, C
+    F = int(keep.sum(axis=1).max())
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :F]  # kept rows first
+    rows = np.arange(e.shape[0])[:, None]
+    e2, C2 = e[rows, order], C[rows, order]
+    pad = ~keep[rows, order]
+    return np.where(pad, e2[:, :1], e2), np.where(pad[..., None], C2[:, :1], C2)
+
+
+# -- the design set in tie-group variables ---------------------------------------------------------------------------
+
+class _Groups:
+    """The design set in tie-group variables: ``w . y = b``, ``lo <= y <= hi``, half-ranges ``r = E y``."""
+
+    def __init__(self, space: DesignSpace):
+        self.of = space._group_of
+        self.g = len(space.groups)
+        self.w, self.lo, self.hi = space._gw, space._glo, space._ghi
+        self.b = float(space.budget)
+        self.E = np.zeros((space.n_actuators, self.g))
+        self.E[np.arange(space.n_actuators), self.of] = 1.0
+        # orthonormal basis of the budget plane's directions {d : w . d = 0}
+        q, _ = np.linalg.qr(np.column_stack([self.w, np.eye(self.g)]))
+        self.Z = q[:, 1: self.g]
+
+    def r(self, y):
+        return y[self.of]
+
+    def knapsack_max(self, c) -> np.ndarray:
+        r""":math:`\arg\max_{y\in\mathcal D} c\cdot y`: from the lower bounds, fill groups in decreasing
+        :math:`c_i / w_i` (the weights are positive)."""
+        y = self.lo.copy()
+        rest = self.b - self.w @ y
+        for i in np.argsort(-c / self.w, kind="stable"):
+            if rest <= 0:
+                break
+            add = min(rest / self.w[i], self.hi[i] - self.lo[i])
+            y[i] += add
+            rest -= add * self.w[i]
+        return y
+
+    def inner_point(self) -> np.ndarray:
+        """A point of the relative interior: the mean of the greedy vertices along +-y_i."""
+        eye = np.eye(self.g)
+        return np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
+
+    def interior(self, y) -> bool:
+        """Strictly inside the bounds (to rounding)."""
+        tol = 1e-9 * self.b / float(np.sum(self.w))
+        return bool(np.all(y > self.lo + tol) and np.all(y < self.hi - tol))
+
+    def step_to_bound(self, y, dy) -> float:
+        """The largest step along ``dy`` that stays within the bounds."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lim = np.concatenate([np.where(dy < 0, (self.lo - y) / dy, np.inf),
+                                  np.where(dy > 0, (self.hi - y) / dy, np.inf)])
+        return float(np.min(lim))
+
+
+# -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
+
+def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60):
+    """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
+    ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
+    if it cannot finish inside the bounds (the caller then uses cutting planes)."""
+    q = fobj.quantity
+    geo = fobj.aggregate == "geomean"
+    w = fobj.weights
+    coef = (lambda t: w / t) if geo else (lambda t: w)
+
+    def phi(y):
+        t = q.values(G.r(y))
+        if geo:
+            return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
+        return float(w @ t)
+
+    y, f = y0.copy(), phi(y0)
+    at_bound = 0
+    for it in range(1, max_iter + 1):
+        out = q.hessians(G.r(y), coef)
+        if out is None:
+            return None
+        t, gt, Hr = out
+        if geo:
+            gr = (w / t) @ gt
+            Hr = Hr - (gt * (w / t ** 2)[:, None]).T @ gt
+        else:
+            gr = w @ gt
+        gy, Hy = G.E.T @ gr, G.E.T @ Hr @ G.E
+        gz, Hz = G.Z.T @ gy, G.Z.T @ Hy @ G.Z
+        fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw
+        if fw <= tol * max(abs(f), 1e-300):
+            return y, f, max(fw, 0.0), it
+        try:
+            dz = -np.linalg.solve(Hz, gz)
+        except np.linalg.LinAlgError:
+            return None
+        dec = float(gz @ dz)  # Newton decrement squared: the predicted increase is dec / 2
+        if not np.all(np.isfinite(dz)) or dec <= 0:  # Hz is not negative definite here
+            return None
+        dy = G.Z @ dz
+        to_bound = G.step_to_bound(y, dy)
+        if to_bound <= 1.0:  # the step would cross a bound: go half way; twice in a row means a bound is active
+            at_bound += 1
+            if at_bound > 1:
+                return None
+        else:
+            at_bound = 0
+        step = min(1.0, 0.5 * to_bound)
+        if dec <= 1e-13 * max(abs(f), 1e-300):  # converged to rounding: take the step, no line search
+            y = y + step * dy
+            f = phi(y)
+            continue
+        for _ in range(40):  # backtracking (Armijo) on phi
+            f_new = phi(y + step * dy)
+            if f_new >= f + 1e-4 * step * dec:
+                break
+            step *= 0.5
+        else:
+            return None
+        y, f = y + step * dy, f_new
+    return None
+
+
+def _coarse_then_fine(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float):
+    """:func:`_newton` on an evenly spaced subsample of the postures (a cheap start), then on all of them."""
+    N = fobj.quantity.N
+    its = 0
+    if N > 4 * COARSE_POSTURES:
+        sub = fobj.subset(np.unique(np.linspace(0, N - 1, COARSE_POSTURES).round().astype(int)))
+        out = _newton(sub, G, y0, 1e-6)
+        if out is not None:
+            y0, its = out[0], out[3]
+    out = _newton(fobj, G, y0, tol)
+    return None if out is None else (out[0], out[1], out[2], its + out[3])
+
+
+# -- Kelley's cutting planes -----------------------------------------------------------------------------------------
+
+class _Master:
+    r"""The cutting-plane master LP :math:`\max\{\tau : \tau - g_k\cdot y \le f_k,\ y \in \mathcal D\}`, in units
+    where the half-ranges and the objective are near 1 (Clarabel's tolerances are absolute near 1)."""
+
+    def __init__(self, G: _Groups, f_scale: float):
+        self.G = G
+        self.ys = G.b / float(np.sum(G.w))  # a typical half-range
+        self.fs = f_scale
+        g = G.g
+        self.cut_g: list[np.ndarray] = []
+        self.cut_f: list[float] = []
+        self.cut_p: list[int] = []  # posture of each cut (-1: a cut of the aggregate)
+        fin = np.flatnonzero(np.isfinite(G.hi))
+        box = [np.c_[-np.eye(g), np.zeros(g)]]  # -x <= -lo / ys, with y = ys x
+        rhs = [-G.lo / self.ys]
+        if fin.size:
+            box.append(np.c_[np.eye(g)[fin], np.zeros(fin.size)])  # x <= hi / ys
+            rhs.append(G.hi[fin] / self.ys)
+        self.budget_row = np.r_[G.w * self.ys / G.b, 0.0][None]  # w . y / b = 1
+        self.box, self.box_rhs = np.vstack(box), np.concatenate(rhs)
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.max_iter = 100
+        self.duals = np.zeros(0)
+
+    def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1) -> None:
+        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled)."""
+        self.cut_g.append(grad_y * self.ys / self.fs)
+        self.cut_f.append((f_at - grad_y @ y_at) / self.fs)
+        self.cut_p.append(posture)
+
+    def solve(self):
+        """``(y, upper_bound)``, or ``None`` when Clarabel does not solve the master."""
+        g, nc = self.G.g, len(self.cut_g)
+        A = sp.csc_matrix(np.vstack([self.budget_row, np.c_[-np.asarray(self.cut_g), np.ones(nc)], self.box]))
+        b = np.concatenate([[1.0], self.cut_f, self.box_rhs])
+        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(nc + self.box.shape[0])]
+        q = np.zeros(g + 1)
+        q[-1] = -1.0
+        P = sp.csc_matrix((g + 1, g + 1))
+        for tol in (1e-13, 1e-11):  # a stalled run (steep cuts) is retried at a looser tolerance
+            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+                setattr(self.settings, name, tol)
+            sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
+            if str(sol.status) == "Solved":
+                break
+        else:
+            log.info("cutting-plane master: Clarabel returned %s", sol.status)
+            return None
+        x = np.asarray(sol.x)
+        self.duals = np.asarray(sol.z)[1: 1 + nc]
+        y = np.clip(x[:g] * self.ys, self.G.lo, self.G.hi)
+        # the dual objective bounds the master's optimum from above whatever the primal accuracy
+        return y, max(float(x[-1]), -float(sol.obj_val_dual)) * self.fs
+
+    def binding_postures(self) -> tuple[np.ndarray, np.ndarray]:
+        """Postures whose cuts carry the master's duals, and their summed duals (the multipliers of the KKT
+        system), largest first."""
+        p = np.asarray(self.cut_p)
+        keep = (p >= 0) & (self.duals > 1e-9)
+        post = np.unique(p[keep])
+        mu = np.array([self.duals[keep & (p == k)].sum() for k in post])
+        order = np.argsort(-mu)
+        return post[order], mu[order]
+
+
+def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, max_iter: int = 30):
+    r"""Newton's method on the KKT system of :math:`\max\tau` s.t. :math:`t_p(y) \ge \tau` (all ``q``'s postures
+    binding), :math:`w\cdot y = b`:
+
+    .. math::
+        \textstyle\sum_p \mu_p\nabla t_p = \nu w,\quad \sum_p \mu_p = 1,\quad t_p(y) = \tau,\quad w\cdot y = b.
+
+    Returns ``y`` (inside the bounds, multipliers :math:`\mu \ge 0`) or ``None``."""
+    s, g = q.N, G.g
+    mu = mu / mu.sum()
+    tau = float(np.min(q.values(G.r(y))))
+    nu = 0.0
+    for _ in range(max_iter):
+        out = q.hessians(G.r(y), lambda t: mu)
+        if out is None:
+            return None
+        t, gt, Hr = out
+        gy = gt @ G.E  # (s, g)
+        Hy = G.E.T @ Hr @ G.E
+        res = np.concatenate([mu @ gy - nu * G.w, [1.0 - mu.sum()], t - tau, [G.w @ y - G.b]])
+        scale = max(1.0, float(np.max(np.abs(t))))
+        if np.max(np.abs(res)) <= 1e-13 * scale:
+            break
+        n = g + 1 + s + 1
+        Jm = np.zeros((n, n))
+        iy, it_, imu, inu = slice(0, g), g, slice(g + 1, g + 1 + s), g + 1 + s
+        Jm[iy, iy] = Hy
+        Jm[iy, imu] = gy.T
+        Jm[iy, inu] = -G.w
+        Jm[it_, imu] = -1.0
+        Jm[imu, iy] = gy
+        Jm[imu, it_] = -1.0
+        Jm[inu, iy] = G.w
+        try:
+            d = np.linalg.solve(Jm, -res)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(d)):
+            return None
+        y, tau, mu, nu = y + d[iy], tau + d[it_], mu + d[imu], nu + d[inu]
+        if not G.interior(y):
+            return None
+    else:
+        return None
+    return y if np.all(mu >= -1e-9) else None
+
+
+def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 200):
+    """Kelley's method: ``(y, phi, gap, master solves)`` or ``None`` when the gap is not reached. A worst case adds
+    up to ``band`` postures a round: all rows of a polytope's posture (exact), one tangent of an ellipsoid's."""
+    q, agg, w = fobj.quantity, fobj.aggregate, fobj.weights
+    geo = agg == "geomean"
+    centre = G.inner_point()
+
+    def evaluate(y):
+        r = G.r(y)
+        t = q.values(r)
+        if agg == "min":
+            return r, t, float(np.min(t))
+        if geo:
+            return r, t, float(w @ np.log(t)) if np.all(t > 0) else -np.inf
+        return r, t, float(w @ t)
+
+    def usable(r, t):
+        # a well-scaled cut: w_m vanishes with an infinite gradient at a live zero half-range, and so does log t at
+        # t = 0; steep cuts stall the master, so such points are cut nearer the middle
+        if ell and not np.all(r[q.live] > 1e-3 * ys):
+            return False
+        return bool(np.isfinite(np.min(t)) and (not geo or np.min(t) > 1e-3 * t_ref))
+
+    ell = isinstance(q, _EllipsoidWm)
+    ys = G.b / float(np.sum(G.w))
+    exact_rows = isinstance(q, _PiecewiseLinear)
+    band = 8 if exact_rows else 2
+    r, t, F = evaluate(y0)
+    t_ref = float(np.median(t))  # typical index at the start
+    master = _Master(G, 1.0 if geo else max(abs(F), 1e-300))  # log values are O(1) already
+    best_y, best = y0.copy(), F
+    y, tried, ub = y0.copy(), set(), np.inf
+    last_bad, theta = None, 0.5
+    for it in range(1, max_iter + 1):
+        if not usable(r, t):  # cut between the master's point and the middle instead (any point gives a valid cut)
+            same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
+            last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
+            for _ in range(60):
+                yt = y + theta * (centre - y)
+                r, t, F = evaluate(yt)
+                if usable(r, t):
+                    y = yt
+                    break
+                theta = min(1.0, 2 * theta)
+        if F > best:
+            best, best_y = F, y.copy()
+        if agg == "min":
+            # the postures below the master's bound: their exact rows (polytopes) or tangent cuts, lowest first
+            low = np.argsort(t, kind="stable")[:band]
+            low = low[t[low] < ub] if np.isfinite(ub) else low
+            if exact_rows:
+                for p in low:
+                    for i in range(q.C.shape[1]):
+                        master.add(q.C[p, i] @ G.E, float(q.e[p, i] + q.C[p, i] @ r), y, int(p))
+            else:
+                tl, gl = q.subset(low).grads(r)
+                for p, tp, gp in zip(low, tl, gl):
+                    master.add(gp @ G.E, float(tp), y, int(p))
+        else:
+            t, gt = q.grads(r)
+            gr = (w / t) @ gt if geo else w @ gt
+            master.add(gr @ G.E, F, y)
+        out = master.solve()
+        if out is None:
+            return None
+        y, ub = out
+        if ub - best <= tol * max(abs(best), 1e-300):
+            return best_y, best, max(ub - best, 0.0), it
+        if agg == "min" and q.smooth and ub - best <= 1e-3 * abs(best):
+            post, mu = master.binding_postures()
+            key = tuple(sorted(post.tolist()))
+            if post.size and key not in tried:
+                tried.add(key)
+                yk = _minimax_kkt(q.subset(post), G, best_y, mu)
+                if yk is not None:  # cut the binding postures at the KKT point: the next master closes the gap
+                    y = yk
+        r, t, F = evaluate(y)
+    log.info("cutting planes stopped at %d master solves with gap %.3g", max_iter, ub - best)
+    return None
+
+
+# -- entry point -----------------------------------------------------------------------------------------------------
+
+def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, fobj: ConcaveObjective | None = None,
+               tol: float = GAP_RTOL, max_iter: int = 200) -> FastSolution | None:
+    r"""Maximise a concave split objective over the design set with a certified gap, or ``None`` (see the module).
+
+    .. math::
+        F(r^\star) \le \max_{r \in \mathcal D} F(r) \le F(r^\star) + \text{gap}
+
+    Parameters
+    ----------
+    space : free limits on a budget, fixed alignment (:func:`fast_support` says what is handled).
+    objective, data : the objective and the (non-singular) posture data.
+    fobj : its :class:`ConcaveObjective`, if already built.
+    tol : relative gap at which to stop; ``max_iter`` the limit of cutting-plane master solves.
+    """
+    t0 = time.perf_counter()
+    if fast_support(space, objective, data) is not None:
+        return None
+    fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
+    G = _Groups(space)
+    y0 = space.project_limits(space.start.half_range)[[g[0] for g in space.groups]]
+    if not G.interior(y0):  # start strictly inside: w_m is 0 at a live zero half-range
+        y0 = 0.9 * y0 + 0.1 * G.inner_point()
+    out, method = None, "newton"
+    q = fobj.quantity
+    if q.smooth and fobj.aggregate != "min" and np.all(q.live):
+        out = _coarse_then_fine(fobj, G, y0, tol)
+    if out is None:
+        method = "cutting-plane"
+        out = _kelley(fobj, G, y0, tol, max_iter=max_iter)
+    if out is None:
+        return None
+    y, phi, gap, it = out
+    r = G.r(y)
+    value = fobj.value(r)
+    ub = float(np.exp(phi + gap)) if fobj.aggregate == "geomean" else phi + gap
+    ub = max(ub, value)
+    return FastSolution(r, value, ub, ub - value, (ub - value) / max(abs(value), 1e-300), method, it,
+                        time.perf_counter() - t0)
