@@ -1,9 +1,10 @@
 """actdesign's design layer: the indices of :mod:`manipulability` become objectives over sets of postures, and an
 optimiser chooses actuator limits and alignment coefficients under a total-output budget.
 
-Pipeline: design space -> objective over postures -> solver (convex: cvxpy + Clarabel, with a duality-gap
-certificate; nonlinear: CasADi + IPOPT, multi-start) -> design result -> study report (:mod:`optimize.study`, the
-``actdesign`` command in :mod:`optimize.cli`). The back ends are :mod:`optimize.convex` and :mod:`optimize.nlp`.
+Pipeline: design space -> objective over postures -> solver (convex: a certified fast path in the limits alone,
+:mod:`optimize.fast_convex`, and the cvxpy + Clarabel formulations of :mod:`optimize.convex`, both with a gap
+certificate; nonlinear: CasADi + IPOPT, multi-start, :mod:`optimize.nlp`) -> design result -> study report
+(:mod:`optimize.study`, the ``actdesign`` command in :mod:`optimize.cli`).
 """
 
 from .api import SOLVERS, compare_topologies, optimize_design, pareto_front

@@ -233,14 +233,23 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
         return None
     oc = objective.with_c_comp(conventional_c_comp) if conventional_c_comp is not None else objective
     conv = space.conventional()
-    conv_value = fast_convex.concave_objective(oc, data, conv.alignment).value(conv.half_range)
-    refs = ([fobj.value(space.start.half_range)], [conv_value])
+    start_value = fobj.library_value(space.start.half_range)
+    conv_value = fast_convex.concave_objective(oc, data, conv.alignment).library_value(conv.half_range)
+    value = fobj.library_value(sol.half_range)
+    # where the closed forms and the library differ (a design that cannot hold the arm, a vanishing actuator of the
+    # paper ellipsoid), the library's evaluation is reported
+    if start_value is None:
+        start_value = objective_value(objective, arm, data, space.start)
+    if conv_value is None:
+        conv_value = objective_value(oc, arm, data, conv)
+    if value is None:
+        value = objective_value(objective, arm, data, space.actuation(sol.half_range))
     name = "NEWTON" if sol.method == "newton" else "CUTTING-PLANE/CLARABEL"
     cert = Certificate("global", duality_gap=sol.gap, relative_gap=sol.relative_gap)
     return _finish(arm, data, space, objective, sol.half_range, space.alignment_values(), solver_name=name,
                    status="optimal", iterations=sol.iterations, t0=t0, certificate=cert, solver_value=sol.upper_bound,
-                   skipped=skipped, conventional_c_comp=conventional_c_comp, evaluate=evaluate, references=refs,
-                   terms=[sol.value])
+                   skipped=skipped, conventional_c_comp=conventional_c_comp, evaluate=evaluate,
+                   references=([start_value], [conv_value]), terms=[value])
 
 
 # -- entry points ----------------------------------------------------------------------------------------------------

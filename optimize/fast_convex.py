@@ -55,8 +55,6 @@ log = logging.getLogger(__name__)
 
 #: default relative gap between the upper and the lower bound at which the fast path stops
 GAP_RTOL = 1e-10
-#: Newton on the smooth aggregates first runs on about this many postures (then on all of them)
-COARSE_POSTURES = 64
 
 
 @dataclass(frozen=True)
@@ -97,19 +95,10 @@ class _EllipsoidWm:
         self.KK = [Kt[a] * Kt[b] for a in range(self.k) for b in range(a, self.k)] if self.k <= 2 else None
         self.KK3 = np.stack(self.KK) if self.k <= 2 else None
         self.Kt = Kt
-        self._P = None
         self.smooth = self.k <= 2
 
     def subset(self, idx) -> "_EllipsoidWm":
         return _EllipsoidWm(self.K[idx], self.live)
-
-    def _pairs(self) -> np.ndarray:
-        """Outer products of the rows of the KK_u, (U*U*N, m*m), for the Hessian sums (computed once)."""
-        if self._P is None:
-            KK = self.KK3
-            U = KK.shape[0]
-            self._P = (KK[:, None, :, :, None] * KK[None, :, :, None, :]).reshape(U * U * self.N, self.m * self.m)
-        return self._P
 
     def _s(self, r):
         return np.where(self.live, 1.0 / np.where(self.live, r, 1.0) ** 2, 0.0)
@@ -119,6 +108,12 @@ class _EllipsoidWm:
         h = 0.5 * (a - c)
         rho = np.hypot(h, b)
         return a, b, c, h, rho, 0.5 * (a + c) + rho
+
+    def isotropy(self, r) -> np.ndarray:
+        """:math:`(\lambda_1 - \lambda_2) / \lambda_1` of :math:`S` per posture (k = 2): 0 at a kink of
+        :math:`w_m`."""
+        a, b, c, h, rho, lam = self._eig2(self._s(r))
+        return 2.0 * rho / lam
 
     def values(self, r) -> np.ndarray:
         """:math:`w_m` per posture (N,); 0 where a live actuator has a zero half-range."""
@@ -195,7 +190,8 @@ class _EllipsoidWm:
         ds = ((w1 * dlam)[:, :, None] * KK).sum(axis=0)  # dw/ds (N, m)
         # sum_p c_p d2w_p/ds2 = sum_{u,v} KK_u^T diag(c (w2 dlam_u dlam_v + w1 d2lam_uv)) KK_v
         Cuv = cw * (w2 * dlam[:, None] * dlam[None] + w1 * d2lam)  # (U, U, N)
-        Hs = (Cuv.reshape(-1) @ self._pairs()).reshape(self.m, self.m)
+        T = (Cuv[:, :, :, None] * KK[None]).sum(axis=1)  # T_u = sum_v C_uv KK_v, (U, N, m)
+        Hs = KK.reshape(-1, self.m).T @ T.reshape(-1, self.m)
         rr = np.where(self.live, r, 1.0)
         s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
         s2 = np.where(self.live, 6.0 * rr ** -4, 0.0)
@@ -248,6 +244,19 @@ class ConcaveObjective:
 
     def values(self, r) -> np.ndarray:
         return self.quantity.values(np.asarray(r, dtype=float))
+
+    def library_value(self, r) -> float | None:
+        """:meth:`value` where it provably equals :func:`optimize.evaluate.objective_value` of the same design, else
+        ``None``: the analysis library reports a polytope's inradius as 0 where the operating point is outside the set
+        (here it is negative, the concave extension the optimiser needs), and builds the paper ellipsoid of a design
+        with a vanishing actuator without that actuator (here ``w_m`` tends to 0 as its half-range does)."""
+        r = np.asarray(r, dtype=float)
+        if isinstance(self.quantity, _EllipsoidWm) and np.any(r[self.quantity.live] <= 0):
+            return None
+        if isinstance(self.quantity, _PiecewiseLinear) and self.objective.index == "w_m" and \
+                np.min(self.values(r)) < 0:
+            return None
+        return self.value(r)
 
     def value(self, r) -> float:
         t = self.values(r)
@@ -323,12 +332,24 @@ class _Groups:
         self.b = float(space.budget)
         self.E = np.zeros((space.n_actuators, self.g))
         self.E[np.arange(space.n_actuators), self.of] = 1.0
-        # orthonormal basis of the budget plane's directions {d : w . d = 0}
-        q, _ = np.linalg.qr(np.column_stack([self.w, np.eye(self.g)]))
-        self.Z = q[:, 1: self.g]
+        self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
 
     def r(self, y):
         return y[self.of]
+
+    def basis(self, free: np.ndarray) -> np.ndarray:
+        """Orthonormal basis (g, d) of the budget plane's directions that keep the groups outside ``free`` fixed."""
+        idx = np.flatnonzero(free)
+        Z = np.zeros((self.g, max(idx.size - 1, 0)))
+        if idx.size > 1:
+            q, _ = np.linalg.qr(np.column_stack([self.w[idx], np.eye(idx.size)]))
+            Z[idx] = q[:, 1: idx.size]
+        return Z
+
+    def on_bound(self, y) -> np.ndarray:
+        """Groups at (within rounding of) a bound."""
+        tol = 1e-9 * self.b / float(np.sum(self.w))
+        return (y <= self.lo + tol) | (y >= self.hi - tol)
 
     def knapsack_max(self, c) -> np.ndarray:
         r""":math:`\arg\max_{y\in\mathcal D} c\cdot y`: from the lower bounds, fill groups in decreasing
@@ -363,10 +384,11 @@ class _Groups:
 
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
-def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60):
+def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
-    if it cannot finish inside the bounds (the caller then uses cutting planes)."""
+    if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
+    ``last[0]``, the last iterate, and then cutting planes)."""
     q = fobj.quantity
     geo = fobj.aggregate == "geomean"
     w = fobj.weights
@@ -378,9 +400,21 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
         return float(w @ t)
 
+    def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw, and the gradient in y
+        gy = G.E.T @ ((w / t) @ gt if geo else w @ gt)
+        return float(gy @ (G.knapsack_max(gy) - y)), gy
+
     y, f = y0.copy(), phi(y0)
-    at_bound = 0
+    free = ~G.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
+    Z = G.basis(free)
+    at_bound, near = 0, False
     for it in range(1, max_iter + 1):
+        if last is not None:
+            last[:] = [y, it]
+        if near:  # after a small Newton step the bound is likely met: check it with the gradient alone first
+            fw, _ = bound(y, *q.grads(G.r(y)))
+            if fw <= tol * max(abs(f), 1e-300):
+                return y, f, max(fw, 0.0), it
         out = q.hessians(G.r(y), coef)
         if out is None:
             return None
@@ -391,10 +425,12 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         else:
             gr = w @ gt
         gy, Hy = G.E.T @ gr, G.E.T @ Hr @ G.E
-        gz, Hz = G.Z.T @ gy, G.Z.T @ Hy @ G.Z
-        fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw
+        fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
             return y, f, max(fw, 0.0), it
+        if Z.shape[1] == 0:  # every group fixed and still no certificate
+            return None
+        gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
         try:
             dz = -np.linalg.solve(Hz, gz)
         except np.linalg.LinAlgError:
@@ -402,16 +438,26 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         dec = float(gz @ dz)  # Newton decrement squared: the predicted increase is dec / 2
         if not np.all(np.isfinite(dz)) or dec <= 0:  # Hz is not negative definite here
             return None
-        dy = G.Z @ dz
+        near = dec <= 1e-3 * np.sqrt(tol) * max(abs(f), 1e-300)  # quadratic convergence: the next bound ~ dec^2
+        dy = Z @ dz
         to_bound = G.step_to_bound(y, dy)
-        if to_bound <= 1.0:  # the step would cross a bound: go half way; twice in a row means a bound is active
+        if to_bound <= 1.0:  # the step would cross a bound: go half way; twice in a row, stop on it and fix it
             at_bound += 1
             if at_bound > 1:
-                return None
+                y_b = y + to_bound * dy
+                f_b = phi(y_b)
+                if f_b >= f:
+                    y, f = y_b, f_b
+                    free = free & ~G.on_bound(y)
+                    Z = G.basis(free)
+                    at_bound, near = 0, False
+                    continue
         else:
             at_bound = 0
         step = min(1.0, 0.5 * to_bound)
         if dec <= 1e-13 * max(abs(f), 1e-300):  # converged to rounding: take the step, no line search
+            if np.all(step * np.abs(dy) <= 1e-15 * G.b):  # no move left and still no certificate
+                return None
             y = y + step * dy
             f = phi(y)
             continue
@@ -426,17 +472,130 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     return None
 
 
-def _coarse_then_fine(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float):
-    """:func:`_newton` on an evenly spaced subsample of the postures (a cheap start), then on all of them."""
-    N = fobj.quantity.N
-    its = 0
-    if N > 4 * COARSE_POSTURES:
-        sub = fobj.subset(np.unique(np.linspace(0, N - 1, COARSE_POSTURES).round().astype(int)))
-        out = _newton(sub, G, y0, 1e-6)
+def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
+    """:func:`_newton`; where it stops at a kink, :func:`_kink_newton` on the posture whose top eigenvalue is
+    nearest to double there."""
+    last = [y0, 0]
+    out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last)
+    if out is not None:
+        return out
+    y, its = last
+    q = fobj.quantity
+    if q.k != 2:
+        return None
+    ratio = q.isotropy(G.r(y))
+    for p in np.argsort(ratio)[:2]:
+        if ratio[p] > 1e-2:
+            break
+        out = _kink_newton(fobj, G, y, np.array([p]), tol)
         if out is not None:
-            y0, its = out[0], out[3]
-    out = _newton(fobj, G, y0, tol)
-    return None if out is None else (out[0], out[1], out[2], its + out[3])
+            return out[0], out[1], out[2], its + out[3]
+    return None
+
+
+def _kink_newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, kinks: np.ndarray, tol: float,
+                 max_iter: int = 30):
+    r"""The optimum on a kink: postures ``kinks`` whose :math:`S_p` is isotropic there (a double top eigenvalue).
+
+    On the manifold :math:`h_p(y) = (a_p - c_p)/2 = 0,\ b_p(y) = 0` their :math:`w_p` equals the smooth
+    :math:`\hat w_p = ((a_p + c_p)/2)^{-1/2}`; Newton's method on the KKT system of
+
+    .. math::
+        \max 	extstyle\sum_{p 
+otin K} c_p w_p + \sum_{p \in K} c_p \hat w_p\quad	ext{s.t.}\quad
+        w\cdot y = b,\ h_p = b_p = 0\ (p \in K)
+
+    gives multipliers :math:`(lpha_p, eta_p)`. The subdifferential of :math:`w_p` at the kink is
+    :math:`
+abla\hat w_p - 	frac12\lambda_p^{-3/2}\{	ildelpha
+abla h_p + 	ildeeta
+abla b_p :
+    	ildelpha^2 + 	ildeeta^2 \le 1\}`, so the multipliers scaled by :math:`2\lambda_p^{3/2}/c_p` inside the unit
+    disk give a supergradient of the true objective: its Frank-Wolfe bound certifies the point. ``None`` if the
+    iteration fails or the multipliers leave the disk (the optimum is not on this kink)."""
+    q, w = fobj.quantity, fobj.weights
+    geo = fobj.aggregate == "geomean"
+    N = q.N
+    rest = np.setdiff1d(np.arange(N), kinks)
+    q_rest = q.subset(rest)
+    Kk = q.K[kinks]  # (s, m, 2)
+    tr = 0.5 * (Kk[:, :, 0] ** 2 + Kk[:, :, 1] ** 2)  # (a + c) / 2 = tr . s
+    hh = 0.5 * (Kk[:, :, 0] ** 2 - Kk[:, :, 1] ** 2)  # h = hh . s
+    bb = Kk[:, :, 0] * Kk[:, :, 1]  # b = bb . s
+    q_hat = _EllipsoidWm(np.sqrt(tr)[:, :, None], q.live)  # w_hat as a task of dimension 1
+    s_k = kinks.size
+    g = G.g
+    y, nu, ab = y0.copy(), 0.0, np.zeros(2 * s_k)
+
+    def coef_of(wts):
+        return (lambda t: wts / t) if geo else (lambda t: wts)
+
+    def parts(y):
+        r = G.r(y)
+        o1 = q_rest.hessians(r, coef_of(w[rest]))
+        o2 = q_hat.hessians(r, coef_of(w[kinks]))
+        if o1 is None or o2 is None:
+            return None
+        (t1, g1, H1), (t2, g2, H2) = o1, o2
+        gr = coef_of(w[rest])(t1) @ g1 + coef_of(w[kinks])(t2) @ g2
+        Hr = H1 + H2
+        if geo:
+            Hr = Hr - (g1 * (w[rest] / t1 ** 2)[:, None]).T @ g1 - (g2 * (w[kinks] / t2 ** 2)[:, None]).T @ g2
+        rr = np.where(q.live, r, 1.0)
+        s1 = np.where(q.live, -2.0 * rr ** -3, 0.0)
+        s2 = np.where(q.live, 6.0 * rr ** -4, 0.0)
+        sv = q._s(r)
+        cons = np.concatenate([hh @ sv, bb @ sv])  # (2 s): h_p, then b_p
+        C = np.vstack([hh, bb])  # (2 s, m) coefficients in s
+        return r, t2, gr, Hr, cons, C * s1, C, s2
+
+    for it in range(1, max_iter + 1):
+        out = parts(y)
+        if out is None:
+            return None
+        r, t_hat, gr, Hr, cons, dcons, C, s2 = out
+        gy = G.E.T @ gr
+        Jc = dcons @ G.E  # (2 s, g): constraint gradients in y
+        L = Hr - np.diag(s2 * (ab @ C))  # Hessian of the Lagrangian in r
+        Ly = G.E.T @ L @ G.E
+        res = np.concatenate([gy - nu * G.w - Jc.T @ ab, [G.w @ y - G.b], cons])
+        # converged when each block is small on its own scale: gradients, the budget, the entries of S
+        lam_k = t_hat ** -2.0
+        if (np.max(np.abs(res[:g])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[g]) <= 1e-13 * G.b
+                and np.all(np.abs(cons) <= 1e-12 * np.concatenate([lam_k, lam_k]))):
+            break
+        n = g + 1 + 2 * s_k
+        Jm = np.zeros((n, n))
+        Jm[:g, :g] = Ly
+        Jm[:g, g] = -G.w
+        Jm[:g, g + 1:] = -Jc.T
+        Jm[g, :g] = G.w
+        Jm[g + 1:, :g] = Jc
+        try:
+            d = np.linalg.solve(Jm, -res)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(d)):
+            return None
+        y, nu, ab = y + d[:g], nu + d[g], ab + d[g + 1:]
+        if not G.interior(y):
+            return None
+    else:
+        return None
+    # the certificate: a supergradient of the true objective from the scaled multipliers, if they are in the disk
+    lam = t_hat ** -2.0  # the double eigenvalue, (a + c) / 2
+    cw = coef_of(w[kinks])(t_hat)
+    scale = 2.0 * lam ** 1.5 / cw  # multiplier -> disk coordinates
+    disk = np.hypot(ab[:s_k] * scale, ab[s_k:] * scale)
+    if np.any(disk > 1.0 + 1e-9):
+        return None
+    t = q.values(r)
+    phi = float(w @ np.log(t)) if geo else float(w @ t)
+    sup = gy - Jc.T @ ab  # = nu w + residual
+    fw = float(sup @ (G.knapsack_max(sup) - y))
+    if fw > tol * max(abs(phi), 1e-300):
+        return None
+    return y, phi, max(fw, 0.0), it
 
 
 # -- Kelley's cutting planes -----------------------------------------------------------------------------------------
@@ -481,20 +640,29 @@ class _Master:
         q = np.zeros(g + 1)
         q[-1] = -1.0
         P = sp.csc_matrix((g + 1, g + 1))
-        for tol in (1e-13, 1e-11):  # a stalled run (steep cuts) is retried at a looser tolerance
-            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-                setattr(self.settings, name, tol)
-            sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
-            if str(sol.status) == "Solved":
-                break
-        else:
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+            setattr(self.settings, name, 1e-13)
+        sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
+        # the bound below is valid for any nonnegative duals, so an inaccurate run (nearly parallel cuts late in a
+        # run) still gives a valid bound and a usable point; only a run without duals is a failure
+        if str(sol.status) not in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
             log.info("cutting-plane master: Clarabel returned %s", sol.status)
             return None
         x = np.asarray(sol.x)
-        self.duals = np.asarray(sol.z)[1: 1 + nc]
+        self.duals = np.maximum(np.asarray(sol.z)[1: 1 + nc], 0.0)
         y = np.clip(x[:g] * self.ys, self.G.lo, self.G.hi)
-        # the dual objective bounds the master's optimum from above whatever the primal accuracy
-        return y, max(float(x[-1]), -float(sol.obj_val_dual)) * self.fs
+        return y, self.bound(self.duals)
+
+    def bound(self, z: np.ndarray) -> float:
+        r"""An upper bound on the objective from cut weights :math:`z \ge 0`: the combination
+        :math:`\sum_k z_k (f_k + g_k\cdot y) / \sum_k z_k` lies above every cut's minimum, and its maximum over the
+        design set is a knapsack. Valid for any weights, so Clarabel's accuracy only affects how tight it is."""
+        total = float(np.sum(z))
+        if not np.isfinite(total) or total <= 0:
+            return np.inf
+        zw = z / total
+        c = (zw @ np.asarray(self.cut_g)) / self.ys  # the combined slope in y (scaled objective units)
+        return self.fs * (float(zw @ np.asarray(self.cut_f)) + float(c @ self.G.knapsack_max(c)))
 
     def binding_postures(self) -> tuple[np.ndarray, np.ndarray]:
         """Postures whose cuts carry the master's duals, and their summed duals (the multipliers of the KKT
@@ -507,47 +675,55 @@ class _Master:
         return post[order], mu[order]
 
 
-def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, max_iter: int = 30):
+def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, free: np.ndarray, max_iter: int = 30):
     r"""Newton's method on the KKT system of :math:`\max\tau` s.t. :math:`t_p(y) \ge \tau` (all ``q``'s postures
-    binding), :math:`w\cdot y = b`:
+    binding), :math:`w\cdot y = b`, the groups outside ``free`` held on their bounds:
 
     .. math::
-        \textstyle\sum_p \mu_p\nabla t_p = \nu w,\quad \sum_p \mu_p = 1,\quad t_p(y) = \tau,\quad w\cdot y = b.
+        \textstyle\sum_p \mu_p\nabla_F t_p = \nu w_F,\quad \sum_p \mu_p = 1,\quad t_p(y) = \tau,\quad
+        w\cdot y = b.
 
-    Returns ``y`` (inside the bounds, multipliers :math:`\mu \ge 0`) or ``None``."""
-    s, g = q.N, G.g
+    Returns ``y`` (the free groups inside their bounds, multipliers :math:`\mu \ge 0`) or ``None``; the caller
+    certifies it with cuts there."""
+    s = q.N
+    F = np.flatnonzero(free)
+    f = F.size
     mu = mu / mu.sum()
     tau = float(np.min(q.values(G.r(y))))
     nu = 0.0
+    wF = G.w[F]
     for _ in range(max_iter):
         out = q.hessians(G.r(y), lambda t: mu)
         if out is None:
             return None
         t, gt, Hr = out
-        gy = gt @ G.E  # (s, g)
-        Hy = G.E.T @ Hr @ G.E
-        res = np.concatenate([mu @ gy - nu * G.w, [1.0 - mu.sum()], t - tau, [G.w @ y - G.b]])
-        scale = max(1.0, float(np.max(np.abs(t))))
-        if np.max(np.abs(res)) <= 1e-13 * scale:
+        gy = (gt @ G.E)[:, F]  # (s, f)
+        Hy = (G.E.T @ Hr @ G.E)[np.ix_(F, F)]
+        res = np.concatenate([mu @ gy - nu * wF, [1.0 - mu.sum()], t - tau, [G.w @ y - G.b]])
+        # converged when each block is small on its own scale: gradients, multipliers, values, the budget
+        if (np.max(np.abs(res[:f])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[f]) <= 1e-13
+                and np.max(np.abs(t - tau)) <= 1e-13 * np.max(np.abs(t)) and abs(res[-1]) <= 1e-13 * G.b):
             break
-        n = g + 1 + s + 1
+        n = f + 1 + s + 1
         Jm = np.zeros((n, n))
-        iy, it_, imu, inu = slice(0, g), g, slice(g + 1, g + 1 + s), g + 1 + s
+        iy, it_, imu, inu = slice(0, f), f, slice(f + 1, f + 1 + s), f + 1 + s
         Jm[iy, iy] = Hy
         Jm[iy, imu] = gy.T
-        Jm[iy, inu] = -G.w
+        Jm[iy, inu] = -wF
         Jm[it_, imu] = -1.0
         Jm[imu, iy] = gy
         Jm[imu, it_] = -1.0
-        Jm[inu, iy] = G.w
+        Jm[inu, iy] = wF
         try:
             d = np.linalg.solve(Jm, -res)
         except np.linalg.LinAlgError:
             return None
         if not np.all(np.isfinite(d)):
             return None
-        y, tau, mu, nu = y + d[iy], tau + d[it_], mu + d[imu], nu + d[inu]
-        if not G.interior(y):
+        y = y.copy()
+        y[F] += d[iy]
+        tau, mu, nu = tau + d[it_], mu + d[imu], nu + d[inu]
+        if G.on_bound(y)[F].any() or np.any(y < G.lo) or np.any(y > G.hi):
             return None
     else:
         return None
@@ -627,7 +803,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             key = tuple(sorted(post.tolist()))
             if post.size and key not in tried:
                 tried.add(key)
-                yk = _minimax_kkt(q.subset(post), G, best_y, mu)
+                yk = _minimax_kkt(q.subset(post), G, best_y, mu, ~G.on_bound(best_y))
                 if yk is not None:  # cut the binding postures at the KKT point: the next master closes the gap
                     y = yk
         r, t, F = evaluate(y)
@@ -662,7 +838,7 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
     out, method = None, "newton"
     q = fobj.quantity
     if q.smooth and fobj.aggregate != "min" and np.all(q.live):
-        out = _coarse_then_fine(fobj, G, y0, tol)
+        out = _smooth(fobj, G, y0, tol, max_iter=min(max_iter, 60))
     if out is None:
         method = "cutting-plane"
         out = _kelley(fobj, G, y0, tol, max_iter=max_iter)
