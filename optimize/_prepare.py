@@ -144,7 +144,9 @@ def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: flo
         if G.shape[1] != G.shape[2]:
             raise ValueDomainError(f"the {measure} ellipsoid of a redundant arm is not convex in the limits")
         Q = np.linalg.inv(G)
-    return np.matmul(Ap / c_comp, Q)  # (m, n) @ (N, n, k)
+    N, n, k = Q.shape
+    # one matrix product (m, n) @ (n, N k) instead of N small ones
+    return ((Ap / c_comp) @ np.moveaxis(Q, 1, 0).reshape(n, N * k)).reshape(-1, N, k).transpose(1, 0, 2)
 
 
 def s_form(measure: str, data: PostureData) -> bool:

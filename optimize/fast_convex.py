@@ -83,19 +83,25 @@ class FastSolution:
 # -- per-posture concave quantities ----------------------------------------------------------------------------------
 
 class _EllipsoidWm:
-    r"""The paper ellipsoid's :math:`w_m` per posture from the factor rows :math:`k_j` (N, m, k)."""
+    r"""The paper ellipsoid's :math:`w_m` per posture from the factor rows :math:`k_j` (N, m, k).
+
+    For a task of dimension 2, :math:`S = \sum_j s_j k_j k_j^T` (:math:`s_j = r_j^{-2}`) has mean eigenvalue
+    :math:`\bar a = K_{tr} s`, half-difference :math:`h = K_d s` and off-diagonal :math:`b = K_b s`, so
+    :math:`\lambda_{max} = \bar a + \rho`, :math:`\rho = |(h, b)|`, with the (N, m) matrices
+    :math:`K_{tr} = (k_{j1}^2 + k_{j2}^2)/2`, :math:`K_d = (k_{j1}^2 - k_{j2}^2)/2`, :math:`K_b = k_{j1}k_{j2}`.
+    """
 
     def __init__(self, K: np.ndarray, live: np.ndarray | None = None):
         self.N, self.m, self.k = K.shape
         self.K = K
         # a zero row k_j (a zero column of A) has no say in S, at any posture
         self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
-        Kt = np.ascontiguousarray(np.moveaxis(K, 2, 0))  # (k, N, m)
-        # entries of S = sum_j s_j k_j k_j^T as (N, m) @ (m,): for k = 2, (a, b, c) = (S00, S01, S11)
-        self.KK = [Kt[a] * Kt[b] for a in range(self.k) for b in range(a, self.k)] if self.k <= 2 else None
-        self.KK3 = np.stack(self.KK) if self.k <= 2 else None
-        self.Kt = Kt
         self.smooth = self.k <= 2
+        if self.k == 1:
+            self.Ktr = K[:, :, 0] ** 2
+        elif self.k == 2:
+            k1, k2 = K[:, :, 0] ** 2, K[:, :, 1] ** 2
+            self.Ktr, self.Kd, self.Kb = 0.5 * (k1 + k2), 0.5 * (k1 - k2), K[:, :, 0] * K[:, :, 1]
 
     def subset(self, idx) -> "_EllipsoidWm":
         return _EllipsoidWm(self.K[idx], self.live)
@@ -104,15 +110,15 @@ class _EllipsoidWm:
         return np.where(self.live, 1.0 / np.where(self.live, r, 1.0) ** 2, 0.0)
 
     def _eig2(self, s):
-        a, b, c = (kk @ s for kk in self.KK)
-        h = 0.5 * (a - c)
+        """Mean eigenvalue, h, b, rho and the top eigenvalue of S per posture (k = 2)."""
+        abar, h, b = self.Ktr @ s, self.Kd @ s, self.Kb @ s
         rho = np.hypot(h, b)
-        return a, b, c, h, rho, 0.5 * (a + c) + rho
+        return abar, h, b, rho, abar + rho
 
     def isotropy(self, r) -> np.ndarray:
         """:math:`(\lambda_1 - \lambda_2) / \lambda_1` of :math:`S` per posture (k = 2): 0 at a kink of
         :math:`w_m`."""
-        a, b, c, h, rho, lam = self._eig2(self._s(r))
+        abar, h, b, rho, lam = self._eig2(self._s(r))
         return 2.0 * rho / lam
 
     def values(self, r) -> np.ndarray:
@@ -121,80 +127,63 @@ class _EllipsoidWm:
             return np.zeros(self.N)
         s = self._s(r)
         if self.k == 1:
-            return (self.KK[0] @ s) ** -0.5
+            return (self.Ktr @ s) ** -0.5
         if self.k == 2:
             return self._eig2(s)[-1] ** -0.5
         S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
         return np.linalg.eigvalsh(S)[:, -1] ** -0.5
 
+    def _lam_ds(self, s):
+        r"""Top eigenvalue (N,) and :math:`\partial\lambda/\partial s` (N, m); with h, b, rho for k = 2."""
+        if self.k == 1:
+            return self.Ktr @ s, self.Ktr, None
+        abar, h, b, rho, lam = self._eig2(s)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            hr, br = np.where(rho > 0, h / rho, 1.0), np.where(rho > 0, b / rho, 0.0)  # a circle: any direction
+        return lam, self.Ktr + hr[:, None] * self.Kd + br[:, None] * self.Kb, (h, b, rho)
+
     def grads(self, r):
         """Values (N,) and gradients (N, m) at ``r`` with every live half-range positive."""
         s = self._s(r)
-        if self.k == 1:
-            lam = self.KK[0] @ s
-            kv2 = self.Kt[0] ** 2
-        elif self.k == 2:
-            a, b, c, h, rho, lam = self._eig2(s)
-            # top eigenvector of [[a, b], [b, c]], from the better-conditioned of its two forms
-            up = h >= 0
-            vx = np.where(up, lam - c, b)
-            vy = np.where(up, b, lam - a)
-            nv = np.hypot(vx, vy)
-            iso = nv == 0  # S = lam I: every unit vector is a top eigenvector
-            nv = np.where(iso, 1.0, nv)
-            vx, vy = np.where(iso, 1.0, vx / nv), np.where(iso, 0.0, vy / nv)
-            kv2 = (self.Kt[0] * vx[:, None] + self.Kt[1] * vy[:, None]) ** 2
+        if self.k <= 2:
+            lam, dl, _ = self._lam_ds(s)
         else:
             S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
             ev, V = np.linalg.eigh(S)
-            lam, v = ev[:, -1], V[:, :, -1]
-            kv2 = np.einsum("pjk,pk->pj", self.K, v) ** 2
-        dr = np.where(self.live, np.where(self.live, r, 1.0) ** -3.0, 0.0)
-        return lam ** -0.5, (lam ** -1.5)[:, None] * kv2 * dr[None, :]
+            lam = ev[:, -1]
+            dl = np.einsum("pjk,pk->pj", self.K, V[:, :, -1]) ** 2  # (k_j . v)^2
+        rr = np.where(self.live, r, 1.0)
+        s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
+        return lam ** -0.5, (-0.5 * lam ** -1.5)[:, None] * dl * s1
 
     def hessians(self, r, coef):
         r"""Values (N,), gradients (N, m) and :math:`\sum_p c_p \nabla^2 w_p` (m, m) with ``c = coef(values)``, for a
         task of dimension 1 or 2; ``None`` where a posture's top eigenvalue is (nearly) double, as there the Hessian
         does not exist.
 
-        With :math:`u = (a, b, c)` the entries of :math:`S` (linear in :math:`s_j = r_j^{-2}`),
-        :math:`\lambda = (a + c)/2 + \sqrt{h^2 + b^2}`, :math:`h = (a - c)/2` and :math:`w = \lambda^{-1/2}`: the
-        chain rule through :math:`\lambda(u)`, :math:`u(s)` and :math:`s(r)`.
+        :math:`w = \lambda^{-1/2}` with :math:`\lambda = \bar a + \rho` (see the class): in :math:`s`,
+        :math:`\nabla_s\lambda = X = K_{tr} + (h K_d + b K_b)/\rho` and
+        :math:`\nabla_s^2\lambda = Y^T Y/\rho^3` with :math:`Y = b K_d - h K_b` (the Hessian of :math:`\rho` is
+        rank one), so :math:`\sum_p c_p\nabla_s^2 w_p = X^T \mathrm{diag}(c w'') X + Y^T \mathrm{diag}(c w'/\rho^3) Y`
+        with :math:`w' = -\tfrac12\lambda^{-3/2}`, :math:`w'' = \tfrac34\lambda^{-5/2}`; then the chain rule
+        through :math:`s(r)`.
         """
         s = self._s(r)
-        KK = self.KK3  # (U, N, m)
-        if self.k == 1:
-            lam = KK[0] @ s
-            dlam = np.ones((1, self.N))
-            d2lam = 0.0
-        else:
-            a, b, c = KK @ s
-            h = 0.5 * (a - c)
-            rho = np.hypot(h, b)
-            lam = 0.5 * (a + c) + rho
-            if np.any(rho <= 1e-7 * lam):
-                return None
-            hr, br = h / rho, b / rho
-            dlam = np.stack([0.5 + 0.5 * hr, br, 0.5 - 0.5 * hr])
-            # second derivatives of rho = |(h, b)|: rho_hh = b^2/rho^3, rho_bb = h^2/rho^3, rho_hb = -hb/rho^3
-            ph, pb, phb = br * br / rho, hr * hr / rho, -hr * br / rho
-            d2lam = np.empty((3, 3, self.N))
-            d2lam[0, 0] = d2lam[2, 2] = 0.25 * ph
-            d2lam[0, 2] = d2lam[2, 0] = -0.25 * ph
-            d2lam[0, 1] = d2lam[1, 0] = 0.5 * phb
-            d2lam[2, 1] = d2lam[1, 2] = -0.5 * phb
-            d2lam[1, 1] = pb
+        lam, X, hbr = self._lam_ds(s)
+        if hbr is not None and np.any(hbr[2] <= 1e-7 * lam):
+            return None
         w = lam ** -0.5
-        w1, w2 = -0.5 * w / lam, 0.75 * w / lam ** 2
+        w1 = -0.5 * w / lam
         cw = coef(w)
-        ds = ((w1 * dlam)[:, :, None] * KK).sum(axis=0)  # dw/ds (N, m)
-        # sum_p c_p d2w_p/ds2 = sum_{u,v} KK_u^T diag(c (w2 dlam_u dlam_v + w1 d2lam_uv)) KK_v
-        Cuv = cw * (w2 * dlam[:, None] * dlam[None] + w1 * d2lam)  # (U, U, N)
-        T = (Cuv[:, :, :, None] * KK[None]).sum(axis=1)  # T_u = sum_v C_uv KK_v, (U, N, m)
-        Hs = KK.reshape(-1, self.m).T @ T.reshape(-1, self.m)
+        Hs = (X * (cw * (-1.5 * w1 / lam))[:, None]).T @ X  # w'' = -3/2 w' / lam
+        if hbr is not None:
+            h, b, rho = hbr
+            Y = b[:, None] * self.Kd - h[:, None] * self.Kb
+            Hs += (Y * (cw * w1 / rho ** 3)[:, None]).T @ Y
         rr = np.where(self.live, r, 1.0)
         s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
         s2 = np.where(self.live, 6.0 * rr ** -4, 0.0)
+        ds = w1[:, None] * X  # dw/ds (N, m)
         return w, ds * s1, Hs * np.outer(s1, s1) + np.diag(s2 * (cw @ ds))
 
 
@@ -461,13 +450,22 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             y = y + step * dy
             f = phi(y)
             continue
-        for _ in range(40):  # backtracking (Armijo) on phi
-            f_new = phi(y + step * dy)
-            if f_new >= f + 1e-4 * step * dec:
-                break
-            step *= 0.5
-        else:
-            return None
+        # line search: phi is concave along dy, with slope dec at 0. Try the step; where it gains less than half the
+        # model's prediction, fit a parabola through phi(0), the slope and phi(step) and try its maximum too (then
+        # backtrack); the better point wins.
+        f_new = phi(y + step * dy)
+        if not f_new >= f + 0.25 * step * dec:
+            curv = 2.0 * (f + step * dec - f_new) / step ** 2  # > 0 for a concave phi (inf if f_new = -inf)
+            trial = min(step, dec / curv) if np.isfinite(curv) and curv > 0 else 0.5 * step
+            for _ in range(40):
+                f_t = phi(y + trial * dy)
+                if f_t >= f + 1e-4 * trial * dec:
+                    break
+                trial *= 0.5
+            else:
+                return None
+            if not f_new >= f_t:
+                step, f_new = trial, f_t
         y, f = y + step * dy, f_new
     return None
 
