@@ -97,6 +97,7 @@ class _EllipsoidWm:
         # a zero row k_j (a zero column of A) has no say in S, at any posture
         self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
         self.smooth = self.k <= 2
+        self.min_isotropy = 1.0  # of the last Hessian evaluation (k = 2)
         if self.k == 1:
             self.Ktr = K[:, :, 0] ** 2
         elif self.k == 2:
@@ -170,8 +171,10 @@ class _EllipsoidWm:
         """
         s = self._s(r)
         lam, X, hbr = self._lam_ds(s)
-        if hbr is not None and np.any(hbr[2] <= 1e-7 * lam):
-            return None
+        if hbr is not None:
+            self.min_isotropy = 2.0 * float(np.min(hbr[2] / lam))
+            if self.min_isotropy <= 2e-7:
+                return None
         w = lam ** -0.5
         w1 = -0.5 * w / lam
         cw = coef(w)
@@ -315,6 +318,7 @@ class _Groups:
     """The design set in tie-group variables: ``w . y = b``, ``lo <= y <= hi``, half-ranges ``r = E y``."""
 
     def __init__(self, space: DesignSpace):
+        self.space = space
         self.of = space._group_of
         self.g = len(space.groups)
         self.w, self.lo, self.hi = space._gw, space._glo, space._ghi
@@ -353,6 +357,10 @@ class _Groups:
             rest -= add * self.w[i]
         return y
 
+    def project(self, y) -> np.ndarray:
+        """Euclidean projection onto the design set (in group variables)."""
+        return self.space.project_limits(y[self.of])[[g[0] for g in self.space.groups]]
+
     def inner_point(self) -> np.ndarray:
         """A point of the relative interior: the mean of the greedy vertices along +-y_i."""
         eye = np.eye(self.g)
@@ -373,11 +381,13 @@ class _Groups:
 
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
-def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None):
+def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
+            stop_at_kink: bool = False):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
     if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
-    ``last[0]``, the last iterate, and then cutting planes)."""
+    ``last[0]``, the last iterate, and then cutting planes). With ``stop_at_kink`` it also stops as soon as a
+    posture's ellipse is nearly a circle (isotropy below 1e-4), where Newton's quadratic model stops being one."""
     q = fobj.quantity
     geo = fobj.aggregate == "geomean"
     w = fobj.weights
@@ -417,6 +427,8 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
             return y, f, max(fw, 0.0), it
+        if stop_at_kink and q.min_isotropy < 1e-4:
+            return None
         if Z.shape[1] == 0:  # every group fixed and still no certificate
             return None
         gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
@@ -471,24 +483,32 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
 
 
 def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
-    """:func:`_newton`; where it stops at a kink, :func:`_kink_newton` on the posture whose top eigenvalue is
-    nearest to double there."""
-    last = [y0, 0]
-    out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last)
-    if out is not None:
-        return out
-    y, its = last
+    """:func:`_newton` from the better of the start and the equal split (the problem is convex: the start is only
+    where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
+    :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes."""
     q = fobj.quantity
-    if q.k != 2:
-        return None
-    ratio = q.isotropy(G.r(y))
-    for p in np.argsort(ratio)[:2]:
-        if ratio[p] > 1e-2:
-            break
-        out = _kink_newton(fobj, G, y, np.array([p]), tol)
+    centre = G.project(np.full(G.g, G.b / float(np.sum(G.w))))
+    if fobj.value(G.r(centre)) > fobj.value(G.r(y0)):
+        y0 = centre
+    its, kinked = 0, False
+    while True:
+        last = [y0, 0]
+        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=not kinked and q.k == 2)
         if out is not None:
             return out[0], out[1], out[2], its + out[3]
-    return None
+        y, n_it = last
+        its += n_it
+        if q.k != 2 or kinked:
+            return None
+        kinked = True
+        ratio = q.isotropy(G.r(y))
+        for p in np.argsort(ratio)[:2]:
+            if ratio[p] > 1e-2:
+                break
+            out = _kink_newton(fobj, G, y, np.array([p]), tol)
+            if out is not None:
+                return out[0], out[1], out[2], its + out[3]
+        y0 = y  # not on that kink: plain Newton again, to the end
 
 
 def _kink_newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, kinks: np.ndarray, tol: float,
