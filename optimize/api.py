@@ -224,24 +224,24 @@ def _nlp_certificate(sol: nlp.NlpSolution) -> Certificate:
 
 def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, conventional_c_comp, evaluate):
     """:func:`optimize_design` by :mod:`optimize.fast_convex`, or ``None`` when it does not reach its gap. The start
-    and conventional references are evaluated by the same closed forms (tests hold them equal to
-    :func:`optimize.evaluate.objective_value`)."""
+    and conventional references are evaluated by the same closed forms where they provably equal
+    :func:`optimize.evaluate.objective_value` (tests hold them equal to 1e-12), by the library otherwise."""
     fobj = fast_convex.concave_objective(objective, data, space.start.alignment, space.centre_ratio)
+    start_value = fobj.library_value(space.start.half_range)  # first: a start on the budget is where Newton begins
     sol = fast_convex.solve_fast(space, objective, data, fobj=fobj, tol=opts.get("tol", fast_convex.GAP_RTOL),
                                  max_iter=opts.get("max_iter", 200))
     if sol is None:
         return None
     oc = objective.with_c_comp(conventional_c_comp) if conventional_c_comp is not None else objective
-    conv = space.conventional()
-    start_value = fobj.library_value(space.start.half_range)
-    conv_value = fast_convex.concave_objective(oc, data, conv.alignment).library_value(conv.half_range)
-    value = fobj.library_value(sol.half_range)
+    n = space.n_joints  # the conventional arm: A = I, the total split equally (as space.conventional())
+    conv_value = fast_convex.concave_objective(oc, data, np.eye(n)).library_value(np.full(n, space.total / n))
+    value = fobj.library_value(sol.half_range, sol.posture_values)
     # where the closed forms and the library differ (a design that cannot hold the arm, a vanishing actuator of the
     # paper ellipsoid), the library's evaluation is reported
     if start_value is None:
         start_value = objective_value(objective, arm, data, space.start)
     if conv_value is None:
-        conv_value = objective_value(oc, arm, data, conv)
+        conv_value = objective_value(oc, arm, data, space.conventional())
     if value is None:
         value = objective_value(objective, arm, data, space.actuation(sol.half_range))
     name = "NEWTON" if sol.method == "newton" else "CUTTING-PLANE/CLARABEL"

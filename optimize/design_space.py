@@ -329,7 +329,7 @@ class DesignSpace:
         # breakpoints where a component reaches a bound: find the segment holding the budget and solve on it
         fin = np.isfinite(hi)
         bps = np.unique(np.concatenate([(y - lo) / w, (y[fin] - hi[fin]) / w[fin]]))
-        tot = np.array([w @ np.clip(y - lam * w, lo, hi) for lam in bps])  # nonincreasing
+        tot = np.clip(y[None, :] - bps[:, None] * w[None, :], lo, hi) @ w  # nonincreasing
         i = int(np.searchsorted(-tot, -self.budget, side="left"))  # first breakpoint with total <= budget
         if i == 0:
             # left of the first break the components with an upper bound sit on it and the others are free

@@ -67,7 +67,7 @@ def check_singular(data: PostureData, singular: str = "raise", threshold: float 
     if singular not in ("raise", "skip"):
         raise ValueDomainError(f"singular must be 'raise' or 'skip', got {singular!r}")
     bad = singular_postures(data, threshold)
-    keep = np.setdiff1d(np.arange(data.n_postures), bad)
+    keep = np.setdiff1d(np.arange(data.n_postures), bad) if bad.size else np.arange(data.n_postures)
     if bad.size and singular == "raise":
         qs = "; ".join(f"#{i} q={np.round(data.q[i], 6).tolist()}" for i in bad[:5])
         more = f" and {bad.size - 5} more" if bad.size > 5 else ""

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import clarabel
 import numpy as np
@@ -64,7 +64,8 @@ class FastSolution:
     Attributes
     ----------
     half_range : the optimal half-ranges (m,).
-    value : the objective there (a lower bound on the optimum); ``upper_bound`` the certified upper bound.
+    value : the objective there (a lower bound on the optimum); ``upper_bound`` the certified upper bound;
+        ``posture_values`` the per-posture index there (N,).
     gap, relative_gap : ``upper_bound - value`` and that over ``|value|``.
     method : ``"newton"`` or ``"cutting-plane"``; ``iterations`` Newton steps or master LPs solved.
     solve_time : [s].
@@ -73,6 +74,7 @@ class FastSolution:
     half_range: np.ndarray
     value: float
     upper_bound: float
+    posture_values: np.ndarray
     gap: float
     relative_gap: float
     method: str
@@ -113,7 +115,7 @@ class _EllipsoidWm:
     def _eig2(self, s):
         """Mean eigenvalue, h, b, rho and the top eigenvalue of S per posture (k = 2)."""
         abar, h, b = self.Ktr @ s, self.Kd @ s, self.Kb @ s
-        rho = np.hypot(h, b)
+        rho = np.sqrt(h * h + b * b)
         return abar, h, b, rho, abar + rho
 
     def isotropy(self, r) -> np.ndarray:
@@ -128,9 +130,9 @@ class _EllipsoidWm:
             return np.zeros(self.N)
         s = self._s(r)
         if self.k == 1:
-            return (self.Ktr @ s) ** -0.5
+            return 1.0 / np.sqrt(self.Ktr @ s)
         if self.k == 2:
-            return self._eig2(s)[-1] ** -0.5
+            return 1.0 / np.sqrt(self._eig2(s)[-1])
         S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
         return np.linalg.eigvalsh(S)[:, -1] ** -0.5
 
@@ -139,8 +141,11 @@ class _EllipsoidWm:
         if self.k == 1:
             return self.Ktr @ s, self.Ktr, None
         abar, h, b, rho, lam = self._eig2(s)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            hr, br = np.where(rho > 0, h / rho, 1.0), np.where(rho > 0, b / rho, 0.0)  # a circle: any direction
+        if np.all(rho > 0):
+            hr, br = h / rho, b / rho
+        else:  # a circle: any direction is a top eigenvector
+            safe = np.where(rho > 0, rho, 1.0)
+            hr, br = np.where(rho > 0, h / safe, 1.0), np.where(rho > 0, b / safe, 0.0)
         return lam, self.Ktr + hr[:, None] * self.Kd + br[:, None] * self.Kb, (h, b, rho)
 
     def grads(self, r):
@@ -175,7 +180,7 @@ class _EllipsoidWm:
             self.min_isotropy = 2.0 * float(np.min(hbr[2] / lam))
             if self.min_isotropy <= 2e-7:
                 return None
-        w = lam ** -0.5
+        w = 1.0 / np.sqrt(lam)
         w1 = -0.5 * w / lam
         cw = coef(w)
         Hs = (X * (cw * (-1.5 * w1 / lam))[:, None]).T @ X  # w'' = -3/2 w' / lam
@@ -224,6 +229,7 @@ class ConcaveObjective:
     objective: Objective
     quantity: object
     weights: np.ndarray  # (N,) posture weights of the mean, weighted mean and geometric mean
+    _last: list = field(default_factory=lambda: [None, None], repr=False)  # the last (r, values)
 
     @property
     def aggregate(self) -> str:
@@ -235,9 +241,14 @@ class ConcaveObjective:
         return ConcaveObjective(self.objective, self.quantity.subset(idx), w / w.sum())
 
     def values(self, r) -> np.ndarray:
-        return self.quantity.values(np.asarray(r, dtype=float))
+        r = np.asarray(r, dtype=float)
+        if self._last[0] is not None and np.array_equal(self._last[0], r):
+            return self._last[1]
+        t = self.quantity.values(r)
+        self._last[:] = [r.copy(), t]
+        return t
 
-    def library_value(self, r) -> float | None:
+    def library_value(self, r, values=None) -> float | None:
         """:meth:`value` where it provably equals :func:`optimize.evaluate.objective_value` of the same design, else
         ``None``: the analysis library reports a polytope's inradius as 0 where the operating point is outside the set
         (here it is negative, the concave extension the optimiser needs), and builds the paper ellipsoid of a design
@@ -245,13 +256,14 @@ class ConcaveObjective:
         r = np.asarray(r, dtype=float)
         if isinstance(self.quantity, _EllipsoidWm) and np.any(r[self.quantity.live] <= 0):
             return None
-        if isinstance(self.quantity, _PiecewiseLinear) and self.objective.index == "w_m" and \
-                np.min(self.values(r)) < 0:
+        t = self.values(r) if values is None else values
+        if isinstance(self.quantity, _PiecewiseLinear) and self.objective.index == "w_m" and np.min(t) < 0:
             return None
-        return self.value(r)
+        return self.value(r, t)
 
-    def value(self, r) -> float:
-        t = self.values(r)
+    def value(self, r, values=None) -> float:
+        """The aggregate at half-ranges ``r`` (``values``: the per-posture values there, if already known)."""
+        t = self.values(r) if values is None else values
         if self.aggregate == "min":
             return float(np.min(t))
         if self.aggregate == "geomean":
@@ -325,6 +337,7 @@ class _Groups:
         self.b = float(space.budget)
         self.E = np.zeros((space.n_actuators, self.g))
         self.E[np.arange(space.n_actuators), self.of] = 1.0
+        self.finite_hi = bool(np.any(np.isfinite(self.hi)))
         self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
 
     def r(self, y):
@@ -373,16 +386,19 @@ class _Groups:
 
     def step_to_bound(self, y, dy) -> float:
         """The largest step along ``dy`` that stays within the bounds."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lim = np.concatenate([np.where(dy < 0, (self.lo - y) / dy, np.inf),
-                                  np.where(dy > 0, (self.hi - y) / dy, np.inf)])
-        return float(np.min(lim))
+        dn, up = dy < 0, dy > 0
+        lim = np.inf
+        if dn.any():
+            lim = float(np.min((self.lo[dn] - y[dn]) / dy[dn]))
+        if up.any() and self.finite_hi:
+            lim = min(lim, float(np.min((self.hi[up] - y[up]) / dy[up])))
+        return lim
 
 
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
 def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
-            stop_at_kink: bool = False):
+            stop_at_kink: bool = False, f0: float | None = None):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
     if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
@@ -399,25 +415,35 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
         return float(w @ t)
 
+    def value_of(t):
+        if geo:
+            return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
+        return float(w @ t)
+
     def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw, and the gradient in y
         gy = G.E.T @ ((w / t) @ gt if geo else w @ gt)
         return float(gy @ (G.knapsack_max(gy) - y)), gy
 
-    y, f = y0.copy(), phi(y0)
+    y, f = y0.copy(), (phi(y0) if f0 is None else f0)
     free = ~G.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
-    Z = G.basis(free)
-    at_bound, near = 0, False
+    Z = G.Z if free.all() else G.basis(free)
+    at_bound, near, trusted = 0, False, True
     for it in range(1, max_iter + 1):
         if last is not None:
             last[:] = [y, it]
         if near:  # after a small Newton step the bound is likely met: check it with the gradient alone first
-            fw, _ = bound(y, *q.grads(G.r(y)))
+            t, gt = q.grads(G.r(y))
+            f = value_of(t)
+            fw, _ = bound(y, t, gt)
             if fw <= tol * max(abs(f), 1e-300):
-                return y, f, max(fw, 0.0), it
+                return y, f, max(fw, 0.0), it, t
         out = q.hessians(G.r(y), coef)
         if out is None:
             return None
         t, gt, Hr = out
+        f_prev, f = f, value_of(t)
+        if f < f_prev - 1e-12 * abs(f_prev):  # an unchecked step lost ground: check every step from now on
+            trusted = False
         if geo:
             gr = (w / t) @ gt
             Hr = Hr - (gt * (w / t ** 2)[:, None]).T @ gt
@@ -426,7 +452,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         gy, Hy = G.E.T @ gr, G.E.T @ Hr @ G.E
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
-            return y, f, max(fw, 0.0), it
+            return y, f, max(fw, 0.0), it, t
         if stop_at_kink and q.min_isotropy < 1e-4:
             return None
         if Z.shape[1] == 0:  # every group fixed and still no certificate
@@ -456,11 +482,10 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         else:
             at_bound = 0
         step = min(1.0, 0.5 * to_bound)
-        if dec <= 1e-13 * max(abs(f), 1e-300):  # converged to rounding: take the step, no line search
-            if np.all(step * np.abs(dy) <= 1e-15 * G.b):  # no move left and still no certificate
-                return None
-            y = y + step * dy
-            f = phi(y)
+        if dec <= 1e-13 * max(abs(f), 1e-300) and np.all(step * np.abs(dy) <= 1e-15 * G.b):
+            return None  # no move left and still no certificate
+        if step == 1.0 and trusted and dec <= 1e-6 * max(abs(f), 1e-300):
+            y = y + dy  # the quadratic phase: the full step, checked by the next evaluation (and the bound)
             continue
         # line search: phi is concave along dy, with slope dec at 0. Try the step; where it gains less than half the
         # model's prediction, fit a parabola through phi(0), the slope and phi(step) and try its maximum too (then
@@ -487,15 +512,23 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
     :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes."""
     q = fobj.quantity
-    centre = G.project(np.full(G.g, G.b / float(np.sum(G.w))))
-    if fobj.value(G.r(centre)) > fobj.value(G.r(y0)):
+    centre = np.full(G.g, G.b / float(np.sum(G.w)))
+    if np.any(centre < G.lo) or np.any(centre > G.hi):
+        centre = G.project(centre)
+    f_start, f_centre = fobj.value(G.r(y0)), fobj.value(G.r(centre))
+    if f_centre > f_start:
         y0 = centre
+    # the maximised function at the start: the mean itself, or the log of the geometric mean
+    geo = fobj.aggregate == "geomean"
+    f0 = max(f_start, f_centre)
+    f0 = (np.log(f0) if f0 > 0 else -np.inf) if geo else f0
     its, kinked = 0, False
     while True:
         last = [y0, 0]
-        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=not kinked and q.k == 2)
+        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=not kinked and q.k == 2,
+                      f0=f0 if its == 0 else None)
         if out is not None:
-            return out[0], out[1], out[2], its + out[3]
+            return out[0], out[1], out[2], its + out[3], out[4]
         y, n_it = last
         its += n_it
         if q.k != 2 or kinked:
@@ -507,7 +540,7 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
                 break
             out = _kink_newton(fobj, G, y, np.array([p]), tol)
             if out is not None:
-                return out[0], out[1], out[2], its + out[3]
+                return out[0], out[1], out[2], its + out[3], out[4]
         y0 = y  # not on that kink: plain Newton again, to the end
 
 
@@ -613,7 +646,7 @@ abla b_p :
     fw = float(sup @ (G.knapsack_max(sup) - y))
     if fw > tol * max(abs(phi), 1e-300):
         return None
-    return y, phi, max(fw, 0.0), it
+    return y, phi, max(fw, 0.0), it, t
 
 
 # -- Kelley's cutting planes -----------------------------------------------------------------------------------------
@@ -815,7 +848,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             return None
         y, ub = out
         if ub - best <= tol * max(abs(best), 1e-300):
-            return best_y, best, max(ub - best, 0.0), it
+            return best_y, best, max(ub - best, 0.0), it, None
         if agg == "min" and q.smooth and ub - best <= 1e-3 * abs(best):
             post, mu = master.binding_postures()
             key = tuple(sorted(post.tolist()))
@@ -862,10 +895,12 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
         out = _kelley(fobj, G, y0, tol, max_iter=max_iter)
     if out is None:
         return None
-    y, phi, gap, it = out
+    y, phi, gap, it, t = out
     r = G.r(y)
-    value = fobj.value(r)
+    if t is None:
+        t = fobj.values(r)
+    value = fobj.value(r, t)
     ub = float(np.exp(phi + gap)) if fobj.aggregate == "geomean" else phi + gap
     ub = max(ub, value)
-    return FastSolution(r, value, ub, ub - value, (ub - value) / max(abs(value), 1e-300), method, it,
+    return FastSolution(r, value, ub, t, ub - value, (ub - value) / max(abs(value), 1e-300), method, it,
                         time.perf_counter() - t0)
