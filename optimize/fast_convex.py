@@ -100,21 +100,33 @@ class _EllipsoidWm:
         self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
         self.smooth = self.k <= 2
         self.min_isotropy = 1.0  # of the last Hessian evaluation (k = 2)
+        self.all_live = bool(np.all(self.live))
         if self.k == 1:
             self.Ktr = K[:, :, 0] ** 2
         elif self.k == 2:
             k1, k2 = K[:, :, 0] ** 2, K[:, :, 1] ** 2
-            self.Ktr, self.Kd, self.Kb = 0.5 * (k1 + k2), 0.5 * (k1 - k2), K[:, :, 0] * K[:, :, 1]
+            self.K3 = np.stack([0.5 * (k1 + k2), 0.5 * (k1 - k2), K[:, :, 0] * K[:, :, 1]])  # (3, N, m)
+            self.Ktr, self.Kd, self.Kb = self.K3
 
     def subset(self, idx) -> "_EllipsoidWm":
         return _EllipsoidWm(self.K[idx], self.live)
 
     def _s(self, r):
+        if self.all_live:
+            return 1.0 / (r * r)
         return np.where(self.live, 1.0 / np.where(self.live, r, 1.0) ** 2, 0.0)
+
+    def _ds_dr(self, r):
+        """First and second derivatives of :math:`s_j = r_j^{-2}` (0 for a dead actuator)."""
+        if self.all_live:
+            r2 = r * r
+            return -2.0 / (r2 * r), 6.0 / (r2 * r2)
+        rr = np.where(self.live, r, 1.0)
+        return np.where(self.live, -2.0 * rr ** -3, 0.0), np.where(self.live, 6.0 * rr ** -4, 0.0)
 
     def _eig2(self, s):
         """Mean eigenvalue, h, b, rho and the top eigenvalue of S per posture (k = 2)."""
-        abar, h, b = self.Ktr @ s, self.Kd @ s, self.Kb @ s
+        abar, h, b = self.K3 @ s
         rho = np.sqrt(h * h + b * b)
         return abar, h, b, rho, abar + rho
 
@@ -126,7 +138,7 @@ class _EllipsoidWm:
 
     def values(self, r) -> np.ndarray:
         """:math:`w_m` per posture (N,); 0 where a live actuator has a zero half-range."""
-        if np.any(r[self.live] <= 0):
+        if (r.min() <= 0) if self.all_live else np.any(r[self.live] <= 0):
             return np.zeros(self.N)
         s = self._s(r)
         if self.k == 1:
@@ -158,9 +170,9 @@ class _EllipsoidWm:
             ev, V = np.linalg.eigh(S)
             lam = ev[:, -1]
             dl = np.einsum("pjk,pk->pj", self.K, V[:, :, -1]) ** 2  # (k_j . v)^2
-        rr = np.where(self.live, r, 1.0)
-        s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
-        return lam ** -0.5, (-0.5 * lam ** -1.5)[:, None] * dl * s1
+        s1, _ = self._ds_dr(r)
+        w = 1.0 / np.sqrt(lam)
+        return w, (-0.5 * w / lam)[:, None] * dl * s1
 
     def hessians(self, r, coef):
         r"""Values (N,), gradients (N, m) and :math:`\sum_p c_p \nabla^2 w_p` (m, m) with ``c = coef(values)``, for a
@@ -188,9 +200,7 @@ class _EllipsoidWm:
             h, b, rho = hbr
             Y = b[:, None] * self.Kd - h[:, None] * self.Kb
             Hs += (Y * (cw * w1 / rho ** 3)[:, None]).T @ Y
-        rr = np.where(self.live, r, 1.0)
-        s1 = np.where(self.live, -2.0 * rr ** -3, 0.0)  # ds/dr
-        s2 = np.where(self.live, 6.0 * rr ** -4, 0.0)
+        s1, s2 = self._ds_dr(r)
         ds = w1[:, None] * X  # dw/ds (N, m)
         return w, ds * s1, Hs * np.outer(s1, s1) + np.diag(s2 * (cw @ ds))
 
@@ -338,7 +348,28 @@ class _Groups:
         self.E = np.zeros((space.n_actuators, self.g))
         self.E[np.arange(space.n_actuators), self.of] = 1.0
         self.finite_hi = bool(np.any(np.isfinite(self.hi)))
+        self.identity = self.g == space.n_actuators  # no ties: y = r
+        self._start = None
         self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
+
+    @classmethod
+    def of(cls, space: DesignSpace) -> "_Groups":
+        """The design set of ``space``, built once per space (a DesignSpace does not change after construction)."""
+        key = (space.budget, space.start, space._gw.tobytes(), space._glo.tobytes(), space._ghi.tobytes())
+        cached = getattr(space, "_fast_groups", None)
+        if cached is None or cached[0] != key:
+            cached = (key, cls(space))
+            space._fast_groups = cached
+        return cached[1]
+
+    @property
+    def start(self) -> np.ndarray:
+        """The start projected onto the design set, moved strictly inside (``w_m`` is 0 at a live zero
+        half-range)."""
+        if self._start is None:
+            y0 = self.space.project_limits(self.space.start.half_range)[[g[0] for g in self.space.groups]]
+            self._start = y0 if self.interior(y0) else 0.9 * y0 + 0.1 * self.inner_point()
+        return self._start
 
     def r(self, y):
         return y[self.of]
@@ -362,6 +393,10 @@ class _Groups:
         :math:`c_i / w_i` (the weights are positive)."""
         y = self.lo.copy()
         rest = self.b - self.w @ y
+        if not self.finite_hi:  # no upper bounds: everything left to the best ratio
+            i = int(np.argmax(c / self.w))
+            y[i] += max(rest, 0.0) / self.w[i]
+            return y
         for i in np.argsort(-c / self.w, kind="stable"):
             if rest <= 0:
                 break
@@ -421,7 +456,8 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         return float(w @ t)
 
     def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw, and the gradient in y
-        gy = G.E.T @ ((w / t) @ gt if geo else w @ gt)
+        gy = (w / t) @ gt if geo else w @ gt
+        gy = gy if G.identity else G.E.T @ gy
         return float(gy @ (G.knapsack_max(gy) - y)), gy
 
     y, f = y0.copy(), (phi(y0) if f0 is None else f0)
@@ -449,7 +485,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             Hr = Hr - (gt * (w / t ** 2)[:, None]).T @ gt
         else:
             gr = w @ gt
-        gy, Hy = G.E.T @ gr, G.E.T @ Hr @ G.E
+        gy, Hy = (gr, Hr) if G.identity else (G.E.T @ gr, G.E.T @ Hr @ G.E)
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
             return y, f, max(fw, 0.0), it, t
@@ -458,9 +494,8 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         if Z.shape[1] == 0:  # every group fixed and still no certificate
             return None
         gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
-        try:
-            dz = -np.linalg.solve(Hz, gz)
-        except np.linalg.LinAlgError:
+        dz = _solve_small(Hz, -gz)
+        if dz is None:
             return None
         dec = float(gz @ dz)  # Newton decrement squared: the predicted increase is dec / 2
         if not np.all(np.isfinite(dz)) or dec <= 0:  # Hz is not negative definite here
@@ -505,6 +540,22 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
                 step, f_new = trial, f_t
         y, f = y + step * dy, f_new
     return None
+
+
+def _solve_small(H: np.ndarray, g: np.ndarray):
+    """``H^-1 g`` for a small symmetric matrix (closed form up to 2 x 2), or ``None`` if it is singular."""
+    n = g.size
+    if n == 1:
+        return g / H[0, 0] if H[0, 0] != 0 else None
+    if n == 2:
+        det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
+        if det == 0 or not np.isfinite(det):
+            return None
+        return np.array([H[1, 1] * g[0] - H[0, 1] * g[1], H[0, 0] * g[1] - H[1, 0] * g[0]]) / det
+    try:
+        return np.linalg.solve(H, g)
+    except np.linalg.LinAlgError:
+        return None
 
 
 def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
@@ -882,10 +933,8 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
     if fast_support(space, objective, data) is not None:
         return None
     fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
-    G = _Groups(space)
-    y0 = space.project_limits(space.start.half_range)[[g[0] for g in space.groups]]
-    if not G.interior(y0):  # start strictly inside: w_m is 0 at a live zero half-range
-        y0 = 0.9 * y0 + 0.1 * G.inner_point()
+    G = _Groups.of(space)
+    y0 = G.start.copy()
     out, method = None, "newton"
     q = fobj.quantity
     if q.smooth and fobj.aggregate != "min" and np.all(q.live):
