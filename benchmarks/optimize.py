@@ -1,14 +1,17 @@
-"""Benchmark: the convex design back end (cvxpy + Clarabel) against scipy's SLSQP with finite differences.
+"""Benchmark: the convex design back end against scipy's SLSQP with finite differences.
 
 The problem is the paper's split problem: the arm of Table 1, theta1 = 30 deg, theta2 swept over (0, pi), the limits
 of the shoulder, elbow and bi-articular actuators free on a total output of 2, starting from case 2. Both solvers
 maximise the same objective from the same start in the same process; SLSQP evaluates it with the analysis library
 (``optimize.evaluate.objective_value``: the paper ellipsoid or the exact polytopes) and finite-difference gradients.
+Ours is ``optimize_design`` end to end (validation, singular check, solve, certificate, the start's and the
+conventional arm's values; ``evaluate=False``), which takes the fast certified path of ``optimize.fast_convex``
+(Newton with a Frank-Wolfe bound for the smooth mean, Kelley cutting planes with a Clarabel master for the polytope
+LP and the worst case). The cvxpy + Clarabel formulation (``solver="cvxpy"``) is timed too, for reference.
 
-Printed: for each objective at 1,000 postures the time ratio (SLSQP / ours) and the objective each reached, then the
-scaling of our time from 100 to 10,000 postures (``optimize_design`` end to end with ``evaluate=False``, median of
-repeats) with SLSQP at the same sizes. Worst-case ("min") objectives use constraint generation over postures.
-Run: ``python benchmarks/optimize.py`` (``--quick`` for fewer sizes and repeats).
+Printed: for each objective at 1,000 postures the time ratio (SLSQP / ours) and the objective each reached, the same
+for the cvxpy formulation, then the scaling of our time from 100 to 10,000 postures (median of repeats) with SLSQP at
+the same sizes. Run: ``python benchmarks/optimize.py`` (``--quick`` for fewer sizes and repeats).
 """
 
 from __future__ import annotations
@@ -45,9 +48,9 @@ OBJECTIVES = {
 }
 
 
-def ours(arm, space, obj, data):
+def ours(arm, space, obj, data, solver="auto"):
     """``optimize_design`` end to end (validation, singular check, convex solve, evaluated value and references)."""
-    res = optimize_design(arm, space, data, obj, evaluate=False)
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
     assert res.certificate.kind == "global"
     return res.half_range
 
@@ -77,18 +80,21 @@ def main(argv=None) -> int:
     space = DesignSpace(case2(), budget=2.0)
     print(__doc__.split("\n\n")[1])
     data = arm.posture_data(paper_sweep(1000))
+    fast_repeats = 5 * repeats  # ours takes milliseconds: more repeats for a steadier median
     for name, obj in OBJECTIVES.items():
-        t_ours = median_time(lambda: ours(arm, space, obj, data), repeats=repeats)
         t_base = median_time(lambda: slsqp(arm, space, obj, data), repeats=max(1, repeats // 2), warmup=0)
-        r_ours = ours(arm, space, obj, data)
         r_base, nfev = slsqp(arm, space, obj, data)
-        v_ours = objective_value(obj, arm, data, space.actuation(r_ours))
         v_base = objective_value(obj, arm, data, space.actuation(r_base))
-        agreement = (f"objective ours {v_ours:.8g} vs SLSQP {v_base:.8g} (ours - SLSQP = {v_ours - v_base:+.2e}); "
-                     f"SLSQP used {nfev} evaluations")
-        record(comparison=f"paper split problem, {name}", ours="optimize_design, convex back end (cvxpy+Clarabel)",
-               baseline="scipy SLSQP, finite differences", sizes="1000 postures, 3 limits", ratio=t_base / t_ours,
-               repeats=repeats, ours_s=t_ours, baseline_s=t_base, agreement=agreement)
+        for solver, label, reps in (("auto", "optimize_design, convex back end (fast certified path)", fast_repeats),
+                                    ("cvxpy", "optimize_design(solver='cvxpy'), cvxpy + Clarabel", repeats)):
+            t_ours = median_time(lambda: ours(arm, space, obj, data, solver), repeats=reps)
+            v_ours = objective_value(obj, arm, data, space.actuation(ours(arm, space, obj, data, solver)))
+            agreement = (f"objective ours {v_ours:.10g} vs SLSQP {v_base:.10g} (ours - SLSQP = "
+                         f"{v_ours - v_base:+.2e}); SLSQP used {nfev} evaluations")
+            what = "" if solver == "auto" else " (cvxpy formulation)"
+            record(comparison=f"paper split problem, {name}{what}", ours=label,
+                   baseline="scipy SLSQP, finite differences", sizes="1000 postures, 3 limits",
+                   ratio=t_base / t_ours, repeats=reps, ours_s=t_ours, baseline_s=t_base, agreement=agreement)
     sizes = [100, 1000, 10000] if args.quick else [100, 300, 1000, 3000, 10000]
     for name in OBJECTIVES:
         obj = OBJECTIVES[name]
@@ -96,15 +102,16 @@ def main(argv=None) -> int:
         prev = None
         for N in sizes:
             data = arm.posture_data(paper_sweep(N))
-            t_ours = median_time(lambda: ours(arm, space, obj, data), repeats=repeats)
+            t_ours = median_time(lambda: ours(arm, space, obj, data), repeats=fast_repeats)
             t_base = median_time(lambda: slsqp(arm, space, obj, data), repeats=1, warmup=0)
             v_ours = objective_value(obj, arm, data, space.actuation(ours(arm, space, obj, data)))
             v_base = objective_value(obj, arm, data, space.actuation(slsqp(arm, space, obj, data)[0]))
             growth = "" if prev is None else f", time x{t_ours / prev[1]:.2f} for postures x{N / prev[0]:.3g}"
             print(f"  {N:6d}  {t_ours:8.4f}  {1e6 * t_ours / N:8.1f}  {t_base:8.4f}  {t_base / t_ours:6.1f}x  "
                   f"{v_ours / v_base:.6f}{growth}")
-            record(comparison=f"scaling, {name}", ours="convex back end", baseline="scipy SLSQP, finite differences",
-                   sizes=f"{N} postures", ratio=t_base / t_ours, repeats=repeats, ours_s=t_ours, baseline_s=t_base,
+            record(comparison=f"scaling, {name}", ours="convex back end (fast certified path)",
+                   baseline="scipy SLSQP, finite differences", sizes=f"{N} postures", ratio=t_base / t_ours,
+                   repeats=fast_repeats, ours_s=t_ours, baseline_s=t_base,
                    agreement=f"objective ratio ours/SLSQP {v_ours / v_base:.6f}")
             prev = (N, t_ours)
     return 0

@@ -355,7 +355,7 @@ class _Groups:
     @classmethod
     def of(cls, space: DesignSpace) -> "_Groups":
         """The design set of ``space``, built once per space (a DesignSpace does not change after construction)."""
-        key = (space.budget, space.start, space._gw.tobytes(), space._glo.tobytes(), space._ghi.tobytes())
+        key = (space.budget, id(space.start), space._gw.tobytes(), space._glo.tobytes(), space._ghi.tobytes())
         cached = getattr(space, "_fast_groups", None)
         if cached is None or cached[0] != key:
             cached = (key, cls(space))
