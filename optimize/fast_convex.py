@@ -16,16 +16,18 @@ linearisation an upper bound, :math:`F(y') \le F(y) + g\cdot(y' - y)` for a supe
 :math:`y`, and both methods here stop on such a bound:
 
 * **Newton with a Frank-Wolfe bound** (smooth aggregates: the paper ellipsoid's mean, weighted mean and geometric
-  mean for a task of dimension 1 or 2, optimum inside the bounds). Newton steps on the budget plane, first on a
-  subsample of the postures and then on all of them, until
-  :math:`F^\star \le F(y) + \max_{y' \in \mathcal D} \nabla F\cdot(y' - y)` is tight; that maximum is a fractional
-  knapsack.
-* **Kelley's cutting planes** (worst cases over postures, polytopes, 3-D tasks, kinks, optima on a bound). The master
-  LP :math:`\max\{\tau : \tau \le f_k + g_k\cdot(y - y_k),\ y \in \mathcal D\}` over the cuts so far, solved by
-  Clarabel, bounds :math:`F^\star` from above (its dual objective is used), the best design evaluated bounds it from
-  below. A worst case gets one cut per low posture, so only binding postures enter the master; for smooth postures
-  the binding set is then solved exactly by Newton's method on its KKT system (:math:`\max\tau` s.t.
-  :math:`t_p(y) \ge \tau`), whose cuts close the gap in one more master solve.
+  mean for a task of dimension 1 or 2). Damped Newton steps on the budget plane (groups that a bound blocks are held
+  on it) until :math:`F^\star \le F(y) + \max_{y' \in \mathcal D} \nabla F\cdot(y' - y)` is tight; that maximum is
+  a fractional knapsack. Where the optimum sits on a kink of :math:`w_m` (a posture whose ellipse is a circle there,
+  which a dense sweep of postures makes likely), Newton's method on the kink manifold finds it, and multipliers
+  inside the subdifferential certify it (:func:`_kink_newton`).
+* **Kelley's cutting planes** (worst cases over postures, polytopes, 3-D tasks, and whatever Newton leaves). The
+  master LP :math:`\max\{\tau : \tau \le f_k + g_k\cdot(y - y_k),\ y \in \mathcal D\}` over the cuts so far is
+  solved by Clarabel; any nonnegative combination of the cuts, maximised over :math:`\mathcal D` (a knapsack again),
+  bounds :math:`F^\star` from above, so the bound is rigorous whatever Clarabel's accuracy; the best design evaluated
+  bounds it from below. A worst case adds the exact rows (polytopes) or one tangent (ellipsoids) of a few low
+  postures a round, so only binding postures enter the master; for smooth postures the binding set is then solved by
+  Newton's method on its KKT system (:math:`\max\tau` s.t. :math:`t_p(y) \ge \tau`), whose cuts close the gap.
 
 The result carries both bounds. Everything is tested against the cvxpy formulations of :mod:`optimize.convex`, which
 remain the general path: :func:`solve_fast` returns ``None`` for a problem outside this module (combined objectives,
@@ -558,6 +560,15 @@ def _solve_small(H: np.ndarray, g: np.ndarray):
         return None
 
 
+def _kkt_step(Jm: np.ndarray, res: np.ndarray):
+    """The Newton step ``-Jm^-1 res`` of a KKT system, or ``None`` if ``Jm`` is singular or the step not finite."""
+    try:
+        d = np.linalg.solve(Jm, -res)
+    except np.linalg.LinAlgError:
+        return None
+    return d if np.all(np.isfinite(d)) else None
+
+
 def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
     """:func:`_newton` from the better of the start and the equal split (the problem is convex: the start is only
     where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
@@ -673,11 +684,8 @@ abla b_p :
         Jm[:g, g + 1:] = -Jc.T
         Jm[g, :g] = G.w
         Jm[g + 1:, :g] = Jc
-        try:
-            d = np.linalg.solve(Jm, -res)
-        except np.linalg.LinAlgError:
-            return None
-        if not np.all(np.isfinite(d)):
+        d = _kkt_step(Jm, res)
+        if d is None:
             return None
         y, nu, ab = y + d[:g], nu + d[g], ab + d[g + 1:]
         if not G.interior(y):
@@ -816,11 +824,8 @@ def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, free: np.ndarray,
         Jm[imu, iy] = gy
         Jm[imu, it_] = -1.0
         Jm[inu, iy] = wF
-        try:
-            d = np.linalg.solve(Jm, -res)
-        except np.linalg.LinAlgError:
-            return None
-        if not np.all(np.isfinite(d)):
+        d = _kkt_step(Jm, res)
+        if d is None:
             return None
         y = y.copy()
         y[F] += d[iy]
