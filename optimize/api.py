@@ -235,7 +235,10 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
     oc = objective.with_c_comp(conventional_c_comp) if conventional_c_comp is not None else objective
     n = space.n_joints  # the conventional arm: A = I, the total split equally (as space.conventional())
     conv_value = fast_convex.concave_objective(oc, data, np.eye(n)).library_value(np.full(n, space.total / n))
-    value = fobj.library_value(sol.half_range, sol.posture_values)
+    if np.any(sol.half_range == 0):  # the reported actuation keeps switched-off actuators at a vanishing limit
+        value = fobj.library_value(space.actuation(sol.half_range).half_range)
+    else:
+        value = fobj.library_value(sol.half_range, sol.posture_values)
     # where the closed forms and the library differ (a design that cannot hold the arm, a vanishing actuator of the
     # paper ellipsoid), the library's evaluation is reported
     if start_value is None:
@@ -247,7 +250,8 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
     name = "NEWTON" if sol.method == "newton" else "CUTTING-PLANE/CLARABEL"
     cert = Certificate("global", duality_gap=sol.gap, relative_gap=sol.relative_gap)
     return _finish(arm, data, space, objective, sol.half_range, space.alignment_values(), solver_name=name,
-                   status="optimal", iterations=sol.iterations, t0=t0, certificate=cert, solver_value=sol.upper_bound,
+                   status="optimal", iterations=sol.iterations, t0=t0, certificate=cert,
+                   solver_value=max(sol.upper_bound, value),
                    skipped=skipped, conventional_c_comp=conventional_c_comp, evaluate=evaluate,
                    references=([start_value], [conv_value]), terms=[value])
 

@@ -734,6 +734,7 @@ class _Master:
         self.settings.verbose = False
         self.settings.max_iter = 100
         self.duals = np.zeros(0)
+        self.vertex = None
 
     def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1) -> None:
         """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled)."""
@@ -772,7 +773,8 @@ class _Master:
             return np.inf
         zw = z / total
         c = (zw @ np.asarray(self.cut_g)) / self.ys  # the combined slope in y (scaled objective units)
-        return self.fs * (float(zw @ np.asarray(self.cut_f)) + float(c @ self.G.knapsack_max(c)))
+        self.vertex = self.G.knapsack_max(c)  # where the combination peaks: a vertex of the design set
+        return self.fs * (float(zw @ np.asarray(self.cut_f)) + float(c @ self.vertex))
 
     def binding_postures(self) -> tuple[np.ndarray, np.ndarray]:
         """Postures whose cuts carry the master's duals, and their summed duals (the multipliers of the KKT
@@ -904,6 +906,11 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             return None
         y, ub = out
         if ub - best <= tol * max(abs(best), 1e-300):
+            # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
+            # master's interior-point answer is only near it
+            _, _, Fv = evaluate(master.vertex)
+            if Fv > best:
+                best, best_y = Fv, master.vertex.copy()
             return best_y, best, max(ub - best, 0.0), it, None
         if agg == "min" and q.smooth and ub - best <= 1e-3 * abs(best):
             post, mu = master.binding_postures()
