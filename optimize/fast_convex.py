@@ -737,7 +737,9 @@ class _Master:
         self.vertex = None
 
     def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1) -> None:
-        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled)."""
+        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled); a non-finite one is left out."""
+        if not (np.isfinite(f_at) and np.all(np.isfinite(grad_y))):
+            return
         self.cut_g.append(grad_y * self.ys / self.fs)
         self.cut_f.append((f_at - grad_y @ y_at) / self.fs)
         self.cut_p.append(posture)
@@ -751,12 +753,17 @@ class _Master:
         q = np.zeros(g + 1)
         q[-1] = -1.0
         P = sp.csc_matrix((g + 1, g + 1))
-        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            setattr(self.settings, name, 1e-13)
-        sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
         # the bound below is valid for any nonnegative duals, so an inaccurate run (nearly parallel cuts late in a
-        # run) still gives a valid bound and a usable point; only a run without duals is a failure
-        if str(sol.status) not in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
+        # run) still gives a valid bound and a usable point; a run that fails outright is retried without
+        # equilibration at a looser tolerance (steep cuts next to shallow ones), and only then is it a failure
+        for equilibrate, tol in ((True, 1e-13), (False, 1e-10)):
+            self.settings.equilibrate_enable = equilibrate
+            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+                setattr(self.settings, name, tol)
+            sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
+            if str(sol.status) in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
+                break
+        else:
             log.info("cutting-plane master: Clarabel returned %s", sol.status)
             return None
         x = np.asarray(sol.x)
@@ -860,28 +867,35 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         # t = 0; steep cuts stall the master, so such points are cut nearer the middle
         if ell and not np.all(r[q.live] > 1e-3 * ys):
             return False
-        return bool(np.isfinite(np.min(t)) and (not geo or np.min(t) > 1e-3 * t_ref))
+        if geo:
+            return bool(np.min(t) > 0 and np.min(t) > 1e-3 * t_ref)
+        return bool(np.isfinite(np.min(t)))
 
     ell = isinstance(q, _EllipsoidWm)
     ys = G.b / float(np.sum(G.w))
     exact_rows = isinstance(q, _PiecewiseLinear)
     band = 8 if exact_rows else 2
     r, t, F = evaluate(y0)
-    t_ref = float(np.median(t))  # typical index at the start
+    t_ref = max(float(np.median(t)), 0.0)  # typical index at the start (0 if it cannot hold the arm)
     master = _Master(G, 1.0 if geo else max(abs(F), 1e-300))  # log values are O(1) already
     best_y, best = y0.copy(), F
-    y, tried, ub = y0.copy(), set(), np.inf
+    y, tried, ub, stall = y0.copy(), set(), np.inf, 0
     last_bad, theta = None, 0.5
     for it in range(1, max_iter + 1):
-        if not usable(r, t):  # cut between the master's point and the middle instead (any point gives a valid cut)
+        if not usable(r, t):
+            # cut between the master's point and a usable one instead (any point gives a valid cut): the best design
+            # so far, or the middle of the design set
+            anchor = best_y if usable(*evaluate(best_y)[:2]) else centre
             same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
             last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
             for _ in range(60):
-                yt = y + theta * (centre - y)
+                yt = y + theta * (anchor - y)
                 r, t, F = evaluate(yt)
                 if usable(r, t):
                     y = yt
                     break
+                if theta == 1.0:
+                    return None  # no usable point to cut from
                 theta = min(1.0, 2 * theta)
         if F > best:
             best, best_y = F, y.copy()
@@ -904,7 +918,12 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         out = master.solve()
         if out is None:
             return None
-        y, ub = out
+        y, ub_new = out
+        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1e-300) else 0
+        ub = min(ub, ub_new)
+        if stall >= 25:  # the bound has not moved in 25 rounds (cuts that cannot reach the master's point)
+            log.info("cutting planes stalled at gap %.3g", ub - best)
+            return None
         if ub - best <= tol * max(abs(best), 1e-300):
             # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
             # master's interior-point answer is only near it

@@ -181,11 +181,11 @@ def _random_problem(rng):
     r0 = rng.uniform(0.5, 1.5, m) * (30.0 if gravity else 1.0)  # limits that hold the arm against gravity
     budget = float(r0.sum())
     kw = {}
-    if rng.random() < 0.4:
-        kw["limit_bounds"] = (np.zeros(m), np.where(rng.random(m) < 0.5, r0 * rng.uniform(1.05, 1.6, m), np.inf))
     if rng.random() < 0.3 and m >= 4:
         r0[1] = r0[0]
         kw["ties"] = [(0, 1)]
+    if rng.random() < 0.4:
+        kw["limit_bounds"] = (np.zeros(m), np.where(rng.random(m) < 0.5, r0 * rng.uniform(1.05, 1.6, m), np.inf))
     if rng.random() < 0.3:
         kw["budget_weights"] = rng.uniform(0.7, 1.5, m)
         budget = float(kw["budget_weights"] @ r0)
