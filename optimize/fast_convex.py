@@ -101,7 +101,7 @@ class _EllipsoidWm:
         # a zero row k_j (a zero column of A) has no say in S, at any posture
         self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
         self.smooth = self.k <= 2
-        self.min_isotropy = 1.0  # of the last Hessian evaluation (k = 2)
+        self.last_isotropy = None  # (N,) of the last Hessian evaluation (k = 2), see isotropy()
         self.all_live = bool(np.all(self.live))
         if self.k == 1:
             self.Ktr = K[:, :, 0] ** 2
@@ -191,8 +191,8 @@ class _EllipsoidWm:
         s = self._s(r)
         lam, X, hbr = self._lam_ds(s)
         if hbr is not None:
-            self.min_isotropy = 2.0 * float(np.min(hbr[2] / lam))
-            if self.min_isotropy <= 2e-7:
+            self.last_isotropy = 2.0 * hbr[2] / lam
+            if np.min(self.last_isotropy) <= 2e-7:
                 return None
         w = 1.0 / np.sqrt(lam)
         w1 = -0.5 * w / lam
@@ -435,12 +435,13 @@ class _Groups:
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
 def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
-            stop_at_kink: bool = False, f0: float | None = None):
+            stop_at_kink: bool = False, f0: float | None = None, skip=None):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
     if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
     ``last[0]``, the last iterate, and then cutting planes). With ``stop_at_kink`` it also stops as soon as a
-    posture's ellipse is nearly a circle (isotropy below 1e-4), where Newton's quadratic model stops being one."""
+    posture's ellipse is nearly a circle (isotropy below 1e-4; postures in the boolean mask ``skip`` excepted), where
+    Newton's quadratic model stops being one."""
     q = fobj.quantity
     geo = fobj.aggregate == "geomean"
     w = fobj.weights
@@ -491,7 +492,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
             return y, f, max(fw, 0.0), it, t
-        if stop_at_kink and q.min_isotropy < 1e-4:
+        if stop_at_kink and np.min(np.where(skip, np.inf, q.last_isotropy)) < 1e-4:
             return None
         if Z.shape[1] == 0:  # every group fixed and still no certificate
             return None
@@ -572,7 +573,8 @@ def _kkt_step(Jm: np.ndarray, res: np.ndarray):
 def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
     """:func:`_newton` from the better of the start and the equal split (the problem is convex: the start is only
     where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
-    :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes."""
+    :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes from a point moved off it,
+    a few times at most."""
     q = fobj.quantity
     centre = np.full(G.g, G.b / float(np.sum(G.w)))
     if np.any(centre < G.lo) or np.any(centre > G.hi):
@@ -584,26 +586,30 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     geo = fobj.aggregate == "geomean"
     f0 = max(f_start, f_centre)
     f0 = (np.log(f0) if f0 > 0 else -np.inf) if geo else f0
-    its, kinked = 0, False
-    while True:
+    its = 0
+    kinks = q.k == 2
+    skip = np.zeros(q.N, dtype=bool)  # postures whose kink was tried
+    for attempt in range(4):
         last = [y0, 0]
-        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=not kinked and q.k == 2,
-                      f0=f0 if its == 0 else None)
+        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=kinks, f0=f0 if its == 0 else None,
+                      skip=skip)
         if out is not None:
             return out[0], out[1], out[2], its + out[3], out[4]
         y, n_it = last
         its += n_it
-        if q.k != 2 or kinked:
+        if not kinks:
             return None
-        kinked = True
-        ratio = q.isotropy(G.r(y))
+        ratio = np.where(skip, np.inf, q.isotropy(G.r(y)))
         for p in np.argsort(ratio)[:2]:
             if ratio[p] > 1e-2:
                 break
+            skip[p] = True
             out = _kink_newton(fobj, G, y, np.array([p]), tol)
             if out is not None:
                 return out[0], out[1], out[2], its + out[3], out[4]
-        y0 = y  # not on that kink: plain Newton again, to the end
+        # not on those kinks: resume a little off them (the Hessian does not exist on a kink)
+        y0 = y + 1e-3 * (G.inner_point() - y)
+    return None
 
 
 def _kink_newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, kinks: np.ndarray, tol: float,

@@ -243,6 +243,24 @@ def test_an_optimum_on_a_kink_is_certified():
     assert fast.value == pytest.approx(objective_value(o, arm, data, space.actuation(ref.half_range)), rel=1e-8)
 
 
+def test_a_start_on_a_kink_is_left_for_the_optimum():
+    """The paper study's sweep (179 postures) from case 1: the equal split makes one posture's ellipse a circle (the
+    Hessian does not exist there) and the optimum sits on another posture's kink. Newton moves off the first, the kink
+    step certifies the second, and the value matches the cvxpy formulation."""
+    arm = paper_arm()
+    data = arm.posture_data(paper_sweep(179))
+    space = DesignSpace(case1(), budget=2.0)
+    o = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
+    fobj = fc.concave_objective(o, data, space.start.alignment)
+    assert np.min(fobj.quantity.isotropy(space.start.half_range)) < 1e-12  # the start is on a kink
+    fast = fc.solve_fast(space, o, data)
+    assert fast.method == "newton" and fast.relative_gap <= 1e-10
+    assert np.min(fobj.quantity.isotropy(fast.half_range)) < 1e-8  # and so is the optimum, on another posture's
+    ref = convex.solve_convex_problem(convex.build_convex_problem(space, o, data))
+    ref_value = objective_value(o, arm, data, space.actuation(ref.half_range))
+    assert fast.value >= ref_value * (1 - 1e-9) and fast.upper_bound >= ref_value * (1 - 1e-12)
+
+
 def test_worst_case_master_holds_few_postures():
     """Over 1,000 postures the worst-case master LP only ever holds cuts of a few postures, and the optimum equals the
     cvxpy constraint generation's."""
