@@ -435,13 +435,13 @@ class _Groups:
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
 def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
-            stop_at_kink: bool = False, f0: float | None = None, skip=None):
+            stop_at_kink: bool = False, f0: float | None = None, skip=None, early: bool = False):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
     if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
     ``last[0]``, the last iterate, and then cutting planes). With ``stop_at_kink`` it also stops as soon as a
-    posture's ellipse is nearly a circle (isotropy below 1e-4; postures in the boolean mask ``skip`` excepted), where
-    Newton's quadratic model stops being one."""
+    posture's ellipse is nearly a circle (isotropy below 1e-4, or with ``early`` below 1e-2 and halving; postures in
+    the boolean mask ``skip`` excepted), where Newton's quadratic model stops being one."""
     q = fobj.quantity
     geo = fobj.aggregate == "geomean"
     w = fobj.weights
@@ -466,7 +466,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     y, f = y0.copy(), (phi(y0) if f0 is None else f0)
     free = ~G.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
     Z = G.Z if free.all() else G.basis(free)
-    at_bound, near, trusted = 0, False, True
+    at_bound, near, trusted, iso_prev = 0, False, True, np.inf
     for it in range(1, max_iter + 1):
         if last is not None:
             last[:] = [y, it]
@@ -492,8 +492,12 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * max(abs(f), 1e-300):
             return y, f, max(fw, 0.0), it, t
-        if stop_at_kink and np.min(np.where(skip, np.inf, q.last_isotropy)) < 1e-4:
+        iso = np.min(np.where(skip, np.inf, q.last_isotropy)) if stop_at_kink else np.inf
+        # at a kink, or (early) heading into one: still short of the bound after three steps while the roundest
+        # posture keeps halving its isotropy, the linear convergence of Newton's method at a kink
+        if iso < 1e-4 or (early and it >= 3 and iso < 1e-2 and iso < 0.5 * iso_prev):
             return None
+        iso_prev = iso
         if Z.shape[1] == 0:  # every group fixed and still no certificate
             return None
         gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
@@ -592,7 +596,7 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     for attempt in range(4):
         last = [y0, 0]
         out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=kinks, f0=f0 if its == 0 else None,
-                      skip=skip)
+                      skip=skip, early=attempt == 0)
         if out is not None:
             return out[0], out[1], out[2], its + out[3], out[4]
         y, n_it = last
