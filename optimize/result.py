@@ -20,11 +20,11 @@ class Certificate:
 
     Attributes
     ----------
-    kind : ``"global"`` (solved as a convex program: the duality gap bounds the distance to the optimum) or
+    kind : ``"global"`` (solved as a convex program: the gap bounds the distance to the optimum) or
         ``"local"`` (multi-start IPOPT: a best local optimum).
     duality_gap : absolute gap between Clarabel's primal and dual objectives, or between the upper bound and the value
         of :mod:`optimize.fast_convex` (``global`` only).
-    relative_gap : ``duality_gap / max(1, |primal|)``.
+    relative_gap : ``duality_gap / max(1, |primal|)`` for Clarabel, ``duality_gap / |value|`` for the fast path.
     starts : number of IPOPT starts (``local`` only); ``starts_at_best`` how many successful starts reached the best
         value to 1e-6 relative; ``failed_starts`` the statuses of the starts that did not succeed.
 
@@ -40,7 +40,7 @@ class Certificate:
 
     def __str__(self) -> str:
         if self.kind == "global":
-            return f"global (duality gap {self.duality_gap:.2e})"
+            return f"global (optimality gap {self.duality_gap:.2e})"
         return f"local ({self.starts_at_best} of {self.starts} starts reached the best value)"
 
 

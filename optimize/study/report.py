@@ -494,7 +494,7 @@ def _certificate_text(c) -> str:
     if not isinstance(c, dict):
         return "-"
     if c.get("kind") == "global":
-        return f"global optimum (convex; duality gap {_g(c.get('duality_gap'), 2)})"
+        return f"global optimum (convex; optimality gap {_g(c.get('duality_gap'), 2)})"
     if c.get("kind") == "local":
         failed = len(c.get("failed_starts") or [])
         extra = f", {failed} starts failed" if failed else ""
