@@ -685,12 +685,12 @@ class SolverSpec(StrictModel):
     starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(16, description="multistarts of the NLP")
     seed: Seed | None = Field(None, description="seed of the multistarts (default: the study's seed)")
     max_iter: Annotated[int, BeforeValidator(_int(1, 100_000))] | None = Field(
-        None, description="iteration limit of each solver run (IPOPT per start, Clarabel per solve); default: the "
-                          "back end's own (needs optimize.api to forward it)")
+        None, description="iteration limit of each solver run (IPOPT per start, Clarabel per solve, the fast convex "
+                          "path's Newton steps or cutting planes); default: the back end's own")
     tol: Annotated[float, BeforeValidator(_bounded(1e-14, 1e-2, ""))] | None = Field(
         None, description="convergence tolerance of the back end (IPOPT tol, Clarabel gap and feasibility "
-                          "tolerances), from 1e-14 to 1e-2; default: the back end's own (needs optimize.api to "
-                          "forward it)")
+                          "tolerances, the fast convex path's relative gap), from 1e-14 to 1e-2; default: the back "
+                          "end's own")
 
 
 class ProblemSpec(StrictModel):
