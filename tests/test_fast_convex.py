@@ -194,7 +194,7 @@ def _random_problem(rng):
     return arm, space, data
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(16))
 def test_fast_optimum_matches_the_cvxpy_formulation(seed):
     """Random problems, every supported objective: the fast optimum is feasible, at least as good as cvxpy's (to
     1e-8), its certified upper bound is not below cvxpy's optimum, and its gap is below 1e-9."""
