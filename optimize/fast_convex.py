@@ -453,6 +453,9 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
         return float(w @ t)
 
+    def scale(f):  # gaps in log F (geometric mean) are relative gaps of F already
+        return 1.0 if geo else max(abs(f), 1e-300)
+
     def value_of(t):
         if geo:
             return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
@@ -474,7 +477,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             t, gt = q.grads(G.r(y))
             f = value_of(t)
             fw, _ = bound(y, t, gt)
-            if fw <= tol * max(abs(f), 1e-300):
+            if fw <= tol * scale(f):
                 return y, f, max(fw, 0.0), it, t
         out = q.hessians(G.r(y), coef)
         if out is None:
@@ -490,7 +493,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             gr = w @ gt
         gy, Hy = (gr, Hr) if G.identity else (G.E.T @ gr, G.E.T @ Hr @ G.E)
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
-        if fw <= tol * max(abs(f), 1e-300):
+        if fw <= tol * scale(f):
             return y, f, max(fw, 0.0), it, t
         iso = np.min(np.where(skip, np.inf, q.last_isotropy)) if stop_at_kink else np.inf
         # at a kink, or (early) heading into one: still short of the bound after three steps while the roundest
@@ -507,7 +510,7 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         dec = float(gz @ dz)  # Newton decrement squared: the predicted increase is dec / 2
         if not np.all(np.isfinite(dz)) or dec <= 0:  # Hz is not negative definite here
             return None
-        near = dec <= 1e-3 * np.sqrt(tol) * max(abs(f), 1e-300)  # quadratic convergence: the next bound ~ dec^2
+        near = dec <= 1e-3 * np.sqrt(tol) * scale(f)  # quadratic convergence: the next bound ~ dec^2
         dy = Z @ dz
         to_bound = G.step_to_bound(y, dy)
         if to_bound <= 1.0:  # the step would cross a bound: go half way; twice in a row, stop on it and fix it
@@ -524,9 +527,9 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         else:
             at_bound = 0
         step = min(1.0, 0.5 * to_bound)
-        if dec <= 1e-13 * max(abs(f), 1e-300) and np.all(step * np.abs(dy) <= 1e-15 * G.b):
+        if dec <= 1e-13 * scale(f) and np.all(step * np.abs(dy) <= 1e-15 * G.b):
             return None  # no move left and still no certificate
-        if step == 1.0 and trusted and dec <= 1e-6 * max(abs(f), 1e-300):
+        if step == 1.0 and trusted and dec <= 1e-6 * scale(f):
             y = y + dy  # the quadratic phase: the full step, checked by the next evaluation (and the bound)
             continue
         # line search: phi is concave along dy, with slope dec at 0. Try the step; where it gains less than half the
@@ -713,7 +716,7 @@ abla b_p :
     phi = float(w @ np.log(t)) if geo else float(w @ t)
     sup = gy - Jc.T @ ab  # = nu w + residual
     fw = float(sup @ (G.knapsack_max(sup) - y))
-    if fw > tol * max(abs(phi), 1e-300):
+    if fw > tol * (1.0 if geo else max(abs(phi), 1e-300)):  # a log-gap is a relative gap already
         return None
     return y, phi, max(fw, 0.0), it, t
 
@@ -934,7 +937,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         if stall >= 25:  # the bound has not moved in 25 rounds (cuts that cannot reach the master's point)
             log.info("cutting planes stalled at gap %.3g", ub - best)
             return None
-        if ub - best <= tol * max(abs(best), 1e-300):
+        if ub - best <= tol * (1.0 if geo else max(abs(best), 1e-300)):  # a log-gap is a relative gap already
             # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
             # master's interior-point answer is only near it
             _, _, Fv = evaluate(master.vertex)
