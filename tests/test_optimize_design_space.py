@@ -87,3 +87,44 @@ def test_optimum_scales_with_the_budget():
                         evaluate=False)
     np.testing.assert_allclose(b.half_range, 3 * a.half_range, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(b.value, 3 * a.value, rtol=1e-7)
+
+
+def test_projection_is_the_euclidean_projection():
+    """project_limits (exact breakpoints of the clipped budget line) against cvxpy + Clarabel's QP in the tie-group
+    variables, for random weights, bounds and ties, to 1e-7."""
+    import cvxpy as cp
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(120):
+        m = int(rng.integers(2, 6))
+        A = np.c_[np.eye(2), rng.normal(size=(2, m - 2))]
+        w = rng.uniform(0.5, 2.0, m)
+        hi = np.where(rng.random(m) < 0.5, rng.uniform(0.6, 2.5, m), np.inf)
+        lo = np.where(rng.random(m) < 0.3, rng.uniform(0.0, 0.3, m), 0.0)
+        r0 = np.clip(rng.uniform(0.3, 1.5, m), lo, hi)
+        ties = None
+        if m >= 4 and rng.random() < 0.4:
+            r0[1] = r0[0] = min(r0[0], hi[0], hi[1])
+            ties = [(0, 1)]
+        space = DesignSpace(Actuation(A, r0), budget=float(w @ r0) * rng.uniform(0.9, 1.1), budget_weights=w,
+                            limit_bounds=(lo, hi), ties=ties)
+        x = rng.normal(size=m) * 2.0
+        groups = [list(g) for g in space.groups]
+        ybar = np.array([x[g].mean() for g in groups])
+        gw = np.array([w[g].sum() for g in groups])
+        glo = np.array([lo[g].max() for g in groups])
+        ghi = np.array([hi[g].min() for g in groups])
+        y = cp.Variable(len(groups))
+        cons = [gw @ y == space.budget, y >= glo]
+        fin = np.isfinite(ghi)
+        if fin.any():
+            cons.append(y[np.flatnonzero(fin)] <= ghi[fin])
+        cp.Problem(cp.Minimize(cp.sum_squares(y - ybar)), cons).solve(solver=cp.CLARABEL, tol_gap_abs=1e-12,
+                                                                       tol_gap_rel=1e-12, tol_feas=1e-12)
+        want = np.empty(m)
+        for g, v in zip(groups, y.value):
+            want[g] = v
+        np.testing.assert_allclose(space.project_limits(x), want, atol=1e-7)
+        checked += 1
+    assert checked == 120
