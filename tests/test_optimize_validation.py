@@ -8,7 +8,7 @@ import pytest
 from manipulability import Actuation
 from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
-from optimize import api, convex, nlp
+from optimize import api, convex, fast_convex, nlp
 from optimize.design_space import DesignSpace
 from optimize.objectives import AGGREGATES, INDICES, MEASURES, REPRESENTATIONS, Objective
 
@@ -23,6 +23,7 @@ def no_solver(monkeypatch):
         raise AssertionError("a solver ran before the input was validated")
 
     for mod, names in ((convex, ("build_convex_problem", "solve_convex_problem")),
+                       (fast_convex, ("concave_objective", "solve_fast")),
                        (nlp, ("build_nlp_problem", "solve_nlp_problem"))):
         for n in names:
             monkeypatch.setattr(mod, n, boom)
