@@ -247,11 +247,6 @@ class ConcaveObjective:
     def aggregate(self) -> str:
         return self.objective.posture_aggregate
 
-    def subset(self, idx) -> "ConcaveObjective":
-        """The same objective over the postures ``idx`` (weights renormalised)."""
-        w = self.weights[idx]
-        return ConcaveObjective(self.objective, self.quantity.subset(idx), w / w.sum())
-
     def values(self, r) -> np.ndarray:
         r = np.asarray(r, dtype=float)
         if self._last[0] is not None and np.array_equal(self._last[0], r):
@@ -275,12 +270,43 @@ class ConcaveObjective:
 
     def value(self, r, values=None) -> float:
         """The aggregate at half-ranges ``r`` (``values``: the per-posture values there, if already known)."""
-        t = self.values(r) if values is None else values
+        return self.objective.aggregate_values(self.values(r) if values is None else values)  # as the library
+
+    @property
+    def geo(self) -> bool:
+        return self.aggregate == "geomean"
+
+    def dphi(self, t) -> np.ndarray:
+        """:math:`\partial\phi/\partial t_p` (N,): the weights, or ``w / t`` for the log of the geometric mean."""
+        return _dphi(self.weights, self.geo, t)
+
+    def gap_scale(self, f: float) -> float:
+        """What a relative gap of ``phi = f`` is relative to (a gap in log F is a relative gap of F already)."""
+        return 1.0 if self.geo else max(abs(f), 1e-300)
+
+    def phi(self, t) -> float:
+        """The function the solvers maximise, from per-posture values ``t``: the aggregate, or for the geometric mean
+        its logarithm (concave as well; -inf where a weighted posture is not positive)."""
         if self.aggregate == "min":
             return float(np.min(t))
         if self.aggregate == "geomean":
-            return float(np.exp(self.weights @ np.log(t))) if np.all(t > 0) else 0.0
+            w = self.weights
+            pos = w > 0
+            return float(w[pos] @ np.log(t[pos])) if np.all(t[pos] > 0) else -np.inf
         return float(self.weights @ t)
+
+
+def _dphi(w: np.ndarray, geo: bool, t: np.ndarray) -> np.ndarray:
+    return w / t if geo else w
+
+
+def _phi_derivatives(w: np.ndarray, geo: bool, t, gt, H):
+    r"""Gradient and Hessian in r of :math:`\phi = \sum_p w_p t_p` (or :math:`\sum_p w_p \log t_p`) from the
+    per-posture values ``t``, gradients ``gt`` (N, m) and :math:`\sum_p (\partial\phi/\partial t_p)\nabla^2 t_p`."""
+    c = _dphi(w, geo, t)
+    if not geo:
+        return c @ gt, H
+    return c @ gt, H - (gt * (c / t)[:, None]).T @ gt
 
 
 def fast_support(space: DesignSpace, objective, data: PostureData) -> str | None:
@@ -443,28 +469,15 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     posture's ellipse is nearly a circle (isotropy below 1e-4, or with ``early`` below 1e-2 and halving; postures in
     the boolean mask ``skip`` excepted), where Newton's quadratic model stops being one."""
     q = fobj.quantity
-    geo = fobj.aggregate == "geomean"
-    w = fobj.weights
-    coef = (lambda t: w / t) if geo else (lambda t: w)
+    scale = fobj.gap_scale
 
     def phi(y):
-        t = q.values(G.r(y))
-        if geo:
-            return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
-        return float(w @ t)
+        return fobj.phi(q.values(G.r(y)))
 
-    def scale(f):  # gaps in log F (geometric mean) are relative gaps of F already
-        return 1.0 if geo else max(abs(f), 1e-300)
-
-    def value_of(t):
-        if geo:
-            return float(w @ np.log(t)) if np.all(t > 0) else -np.inf
-        return float(w @ t)
-
-    def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw, and the gradient in y
-        gy = (w / t) @ gt if geo else w @ gt
+    def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw
+        gy = fobj.dphi(t) @ gt
         gy = gy if G.identity else G.E.T @ gy
-        return float(gy @ (G.knapsack_max(gy) - y)), gy
+        return float(gy @ (G.knapsack_max(gy) - y))
 
     y, f = y0.copy(), (phi(y0) if f0 is None else f0)
     free = ~G.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
@@ -475,22 +488,18 @@ def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
             last[:] = [y, it]
         if near:  # after a small Newton step the bound is likely met: check it with the gradient alone first
             t, gt = q.grads(G.r(y))
-            f = value_of(t)
-            fw, _ = bound(y, t, gt)
+            f = fobj.phi(t)
+            fw = bound(y, t, gt)
             if fw <= tol * scale(f):
                 return y, f, max(fw, 0.0), it, t
-        out = q.hessians(G.r(y), coef)
+        out = q.hessians(G.r(y), fobj.dphi)
         if out is None:
             return None
         t, gt, Hr = out
-        f_prev, f = f, value_of(t)
+        f_prev, f = f, fobj.phi(t)
         if f < f_prev - 1e-12 * abs(f_prev):  # an unchecked step lost ground: check every step from now on
             trusted = False
-        if geo:
-            gr = (w / t) @ gt
-            Hr = Hr - (gt * (w / t ** 2)[:, None]).T @ gt
-        else:
-            gr = w @ gt
+        gr, Hr = _phi_derivatives(fobj.weights, fobj.geo, t, gt, Hr)
         gy, Hy = (gr, Hr) if G.identity else (G.E.T @ gr, G.E.T @ Hr @ G.E)
         fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * scale(f):
@@ -586,13 +595,10 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     centre = np.full(G.g, G.b / float(np.sum(G.w)))
     if np.any(centre < G.lo) or np.any(centre > G.hi):
         centre = G.project(centre)
-    f_start, f_centre = fobj.value(G.r(y0)), fobj.value(G.r(centre))
+    f_start, f_centre = (fobj.phi(fobj.values(G.r(y))) for y in (y0, centre))
     if f_centre > f_start:
         y0 = centre
-    # the maximised function at the start: the mean itself, or the log of the geometric mean
-    geo = fobj.aggregate == "geomean"
     f0 = max(f_start, f_centre)
-    f0 = (np.log(f0) if f0 > 0 else -np.inf) if geo else f0
     its = 0
     kinks = q.k == 2
     skip = np.zeros(q.N, dtype=bool)  # postures whose kink was tried
@@ -639,8 +645,7 @@ abla b_p :
     	ildelpha^2 + 	ildeeta^2 \le 1\}`, so the multipliers scaled by :math:`2\lambda_p^{3/2}/c_p` inside the unit
     disk give a supergradient of the true objective: its Frank-Wolfe bound certifies the point. ``None`` if the
     iteration fails or the multipliers leave the disk (the optimum is not on this kink)."""
-    q, w = fobj.quantity, fobj.weights
-    geo = fobj.aggregate == "geomean"
+    q, w, geo = fobj.quantity, fobj.weights, fobj.geo
     N = q.N
     rest = np.setdiff1d(np.arange(N), kinks)
     q_rest = q.subset(rest)
@@ -653,23 +658,19 @@ abla b_p :
     g = G.g
     y, nu, ab = y0.copy(), 0.0, np.zeros(2 * s_k)
 
-    def coef_of(wts):
-        return (lambda t: wts / t) if geo else (lambda t: wts)
+    w_rest, w_kink = w[rest], w[kinks]
 
     def parts(y):
         r = G.r(y)
-        o1 = q_rest.hessians(r, coef_of(w[rest]))
-        o2 = q_hat.hessians(r, coef_of(w[kinks]))
+        o1 = q_rest.hessians(r, lambda t: _dphi(w_rest, geo, t))
+        o2 = q_hat.hessians(r, lambda t: _dphi(w_kink, geo, t))
         if o1 is None or o2 is None:
             return None
         (t1, g1, H1), (t2, g2, H2) = o1, o2
-        gr = coef_of(w[rest])(t1) @ g1 + coef_of(w[kinks])(t2) @ g2
-        Hr = H1 + H2
-        if geo:
-            Hr = Hr - (g1 * (w[rest] / t1 ** 2)[:, None]).T @ g1 - (g2 * (w[kinks] / t2 ** 2)[:, None]).T @ g2
-        rr = np.where(q.live, r, 1.0)
-        s1 = np.where(q.live, -2.0 * rr ** -3, 0.0)
-        s2 = np.where(q.live, 6.0 * rr ** -4, 0.0)
+        gr1, Hr1 = _phi_derivatives(w_rest, geo, t1, g1, H1)
+        gr2, Hr2 = _phi_derivatives(w_kink, geo, t2, g2, H2)
+        gr, Hr = gr1 + gr2, Hr1 + Hr2
+        s1, s2 = q._ds_dr(r)
         sv = q._s(r)
         cons = np.concatenate([hh @ sv, bb @ sv])  # (2 s): h_p, then b_p
         C = np.vstack([hh, bb])  # (2 s, m) coefficients in s
@@ -707,16 +708,16 @@ abla b_p :
         return None
     # the certificate: a supergradient of the true objective from the scaled multipliers, if they are in the disk
     lam = t_hat ** -2.0  # the double eigenvalue, (a + c) / 2
-    cw = coef_of(w[kinks])(t_hat)
+    cw = _dphi(w_kink, geo, t_hat)
     scale = 2.0 * lam ** 1.5 / cw  # multiplier -> disk coordinates
     disk = np.hypot(ab[:s_k] * scale, ab[s_k:] * scale)
     if np.any(disk > 1.0 + 1e-9):
         return None
     t = q.values(r)
-    phi = float(w @ np.log(t)) if geo else float(w @ t)
+    phi = fobj.phi(t)
     sup = gy - Jc.T @ ab  # = nu w + residual
     fw = float(sup @ (G.knapsack_max(sup) - y))
-    if fw > tol * (1.0 if geo else max(abs(phi), 1e-300)):  # a log-gap is a relative gap already
+    if fw > tol * fobj.gap_scale(phi):
         return None
     return y, phi, max(fw, 0.0), it, t
 
@@ -862,18 +863,13 @@ def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, free: np.ndarray,
 def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 200):
     """Kelley's method: ``(y, phi, gap, master solves)`` or ``None`` when the gap is not reached. A worst case adds
     up to ``band`` postures a round: all rows of a polytope's posture (exact), one tangent of an ellipsoid's."""
-    q, agg, w = fobj.quantity, fobj.aggregate, fobj.weights
-    geo = agg == "geomean"
+    q, agg, geo = fobj.quantity, fobj.aggregate, fobj.geo
     centre = G.inner_point()
 
     def evaluate(y):
         r = G.r(y)
         t = q.values(r)
-        if agg == "min":
-            return r, t, float(np.min(t))
-        if geo:
-            return r, t, float(w @ np.log(t)) if np.all(t > 0) else -np.inf
-        return r, t, float(w @ t)
+        return r, t, fobj.phi(t)
 
     def usable(r, t):
         # a well-scaled cut: w_m vanishes with an infinite gradient at a live zero half-range, and so does log t at
@@ -926,8 +922,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
                     master.add(gp @ G.E, float(tp), y, int(p))
         else:
             t, gt = q.grads(r)
-            gr = (w / t) @ gt if geo else w @ gt
-            master.add(gr @ G.E, F, y)
+            master.add(fobj.dphi(t) @ gt @ G.E, F, y)
         out = master.solve()
         if out is None:
             return None
@@ -937,7 +932,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
         if stall >= 25:  # the bound has not moved in 25 rounds (cuts that cannot reach the master's point)
             log.info("cutting planes stalled at gap %.3g", ub - best)
             return None
-        if ub - best <= tol * (1.0 if geo else max(abs(best), 1e-300)):  # a log-gap is a relative gap already
+        if ub - best <= tol * fobj.gap_scale(best):
             # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
             # master's interior-point answer is only near it
             _, _, Fv = evaluate(master.vertex)
