@@ -47,7 +47,7 @@ import scipy.sparse as sp
 
 from manipulability.arms.base import PostureData
 
-from . import _prepare
+from . import _prepare, convex
 from .design_space import DesignSpace
 from .objectives import Objective
 
@@ -310,25 +310,19 @@ def _phi_derivatives(w: np.ndarray, geo: bool, t, gt, H):
 
 
 def fast_support(space: DesignSpace, objective, data: PostureData) -> str | None:
-    """``None`` if :func:`solve_fast` handles this problem, else why not (one line)."""
+    """``None`` if :func:`solve_fast` handles this problem, else why not (one line): a convex problem of
+    :mod:`optimize.convex` (see :func:`~optimize.convex.convex_support`) with one objective, no failures and no
+    MVIE."""
+    why = convex.convex_support(space, objective, data)
+    if why:
+        return f"not a convex split problem (free limits, fixed alignment): {why}"
     if not isinstance(objective, Objective):
         return "combined objectives use the cvxpy formulation"
-    if not space.limits_free or space.alignment_free:
-        return "the fast path needs free limits and a fixed alignment"
-    o = objective
-    if o.failures:
+    if objective.failures:
         return "failure objectives use the cvxpy formulation"
-    if o.measure == "velocity":
-        return "the velocity set does not depend on the torque limits"
-    if o.representation == "polytope" and o.index in ("w_m", "support"):
-        if o.index == "support" and o.measure == "MFE" and data.J.shape[1] != data.J.shape[2]:
-            return "index 'support' of a redundant arm's MFE is not supported"
-        return None
-    if o.representation == "ellipsoid" and o.index == "w_m":
-        if _prepare.s_form(o.measure, data):
-            return None
-        return f"the {o.measure} ellipsoid of this arm (redundant, or MFE with gravity) is not concave in the limits"
-    return f"{o.representation} {o.index} is not one of the fast path's concave objectives"
+    if objective.representation == "mvie":
+        return "mvie w_v is not one of the fast path's concave objectives (the cvxpy formulation solves it)"
+    return None
 
 
 def concave_objective(objective: Objective, data: PostureData, alignment: np.ndarray,
