@@ -372,6 +372,7 @@ class _Groups:
         self.finite_hi = bool(np.any(np.isfinite(self.hi)))
         self.identity = self.g == space.n_actuators  # no ties: y = r
         self._start = None
+        self._inner = None
         self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
 
     @classmethod
@@ -432,9 +433,11 @@ class _Groups:
         return self.space.project_limits(y[self.of])[[g[0] for g in self.space.groups]]
 
     def inner_point(self) -> np.ndarray:
-        """A point of the relative interior: the mean of the greedy vertices along +-y_i."""
-        eye = np.eye(self.g)
-        return np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
+        """A point of the relative interior: the mean of the greedy vertices along +-y_i (computed once)."""
+        if self._inner is None:
+            eye = np.eye(self.g)
+            self._inner = np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
+        return self._inner
 
     def interior(self, y) -> bool:
         """Strictly inside the bounds (to rounding)."""
@@ -881,14 +884,14 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     r, t, F = evaluate(y0)
     t_ref = max(float(np.median(t)), 0.0)  # typical index at the start (0 if it cannot hold the arm)
     master = _Master(G, 1.0 if geo else max(abs(F), 1e-300))  # log values are O(1) already
-    best_y, best = y0.copy(), F
+    best_y, best, best_ok = y0.copy(), F, usable(r, t)
     y, tried, ub, stall = y0.copy(), set(), np.inf, 0
     last_bad, theta = None, 0.5
     for it in range(1, max_iter + 1):
         if not usable(r, t):
             # cut between the master's point and a usable one instead (any point gives a valid cut): the best design
             # so far, or the middle of the design set
-            anchor = best_y if usable(*evaluate(best_y)[:2]) else centre
+            anchor = best_y if best_ok else centre
             same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
             last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
             for _ in range(60):
@@ -901,7 +904,7 @@ def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
                     return None  # no usable point to cut from
                 theta = min(1.0, 2 * theta)
         if F > best:
-            best, best_y = F, y.copy()
+            best, best_y, best_ok = F, y.copy(), usable(r, t)
         if agg == "min":
             # the postures below the master's bound: their exact rows (polytopes) or tangent cuts, lowest first
             low = np.argsort(t, kind="stable")[:band]
