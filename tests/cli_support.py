@@ -1,4 +1,5 @@
-"""What the tests that run the real ``actdesign`` command share: where it is and the environment to run it in."""
+"""What the tests that run the real ``actdesign`` command share: where it is, the environment to run it in, and a
+study that is valid but fails while it runs."""
 
 from __future__ import annotations
 
@@ -19,3 +20,17 @@ def cli_env() -> dict:
     env["MPLBACKEND"] = "Agg"
     env.pop("ACTDESIGN_REDUCED", None)
     return env
+
+
+#: A valid study whose redundant arm in a vertical plane is far too weak to hold itself: the static force set is
+#: empty, so it fails while running (exit 1), not while loading.
+HEAVY_STUDY = """\
+name: heavy
+arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
+actuators:
+  - {name: m1, joints: {joint1: 1}, limit: 0.1}
+  - {name: m2, joints: {joint2: 1}, limit: 0.1}
+  - {name: m3, joints: {joint3: 1}, limit: 0.1}
+postures: {type: list, angles: [[0, 30, 30]]}
+evaluate: {measures: [MFE]}
+"""

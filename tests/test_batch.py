@@ -17,19 +17,7 @@ import pytest
 from optimize.study.batch import run_batch
 from optimize.study.errors import StudyError
 
-from cli_support import ACTDESIGN, CONFIGS, cli_env as _env  # noqa: E402
-
-HEAVY = """\
-# valid, but the actuators of this redundant arm in a vertical plane cannot hold it: it fails while running
-name: heavy
-arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
-actuators:
-  - {name: m1, joints: {joint1: 1}, limit: 0.1}
-  - {name: m2, joints: {joint2: 1}, limit: 0.1}
-  - {name: m3, joints: {joint3: 1}, limit: 0.1}
-postures: {type: list, angles: [[0, 30, 30]]}
-evaluate: {measures: [MFE]}
-"""
+from cli_support import ACTDESIGN, CONFIGS, HEAVY_STUDY as HEAVY, cli_env as _env  # noqa: E402
 
 
 def _copy_configs(dest: Path, names) -> Path:

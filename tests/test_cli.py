@@ -14,7 +14,7 @@ from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize.cli import main
 
-from cli_support import ACTDESIGN, CONFIGS, cli_env as _env  # noqa: E402
+from cli_support import ACTDESIGN, CONFIGS, HEAVY_STUDY, cli_env as _env  # noqa: E402
 
 GOOD = """\
 name: ok
@@ -192,17 +192,8 @@ def test_usage_errors_exit_2_in_one_line(capsys):
 
 
 def test_runtime_failure_exits_1_and_writes_nothing(tmp_path, capsys):
-    # valid, but a redundant arm in a vertical plane far too weak to hold itself: the static force set is empty
     study = tmp_path / "heavy.yaml"
-    study.write_text("""\
-arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
-actuators:
-  - {name: m1, joints: {joint1: 1}, limit: 0.1}
-  - {name: m2, joints: {joint2: 1}, limit: 0.1}
-  - {name: m3, joints: {joint3: 1}, limit: 0.1}
-postures: {type: list, angles: [[0, 30, 30]]}
-evaluate: {measures: [MFE]}
-""")
+    study.write_text(HEAVY_STUDY)
     out = tmp_path / "out"
     assert main(["run", str(study), "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
