@@ -25,6 +25,7 @@ from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value, posture_values
 from optimize.objectives import Objective
+from random_spaces import random_space
 
 URDF = Path(__file__).resolve().parents[1] / "configs" / "urdf" / "arm3.urdf"
 C2 = PAPER_C_COMP
@@ -151,15 +152,7 @@ def test_greedy_vertex_is_the_lp_optimum():
     """The Frank-Wolfe bound's maximiser over the design set (weights, bounds, ties) against scipy's HiGHS LP."""
     rng = np.random.default_rng(2)
     for _ in range(60):
-        m = int(rng.integers(2, 6))
-        A = np.c_[np.eye(2), rng.normal(size=(2, m - 2))]
-        w = rng.uniform(0.5, 2.0, m)
-        hi = np.where(rng.random(m) < 0.5, rng.uniform(1.0, 3.0, m), np.inf)
-        lo = np.where(rng.random(m) < 0.3, rng.uniform(0.0, 0.3, m), 0.0)
-        r0 = np.clip(rng.uniform(0.3, 1.5, m), lo, hi)
-        space = DesignSpace(Actuation(A, r0), budget=float(w @ r0), budget_weights=w, limit_bounds=(lo, hi),
-                            ties=[(0, 1)] if m >= 4 and rng.random() < 0.5 else None)
-        G = fc._Groups(space)
+        G = fc._Groups(random_space(rng))
         c = rng.normal(size=G.g)
         y = G.knapsack_max(c)
         ref = linprog(-c, A_eq=G.w[None], b_eq=[G.b], bounds=list(zip(G.lo, np.where(np.isfinite(G.hi), G.hi, None))),

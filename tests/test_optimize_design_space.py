@@ -12,6 +12,7 @@ from manipulability.paper import BIARTICULAR_ALIGNMENT, case1, case2, paper_arm,
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.objectives import Objective
+from random_spaces import random_space
 
 POS = st.floats(0.05, 3.0)
 
@@ -97,18 +98,8 @@ def test_projection_is_the_euclidean_projection():
     rng = np.random.default_rng(7)
     checked = 0
     for _ in range(120):
-        m = int(rng.integers(2, 6))
-        A = np.c_[np.eye(2), rng.normal(size=(2, m - 2))]
-        w = rng.uniform(0.5, 2.0, m)
-        hi = np.where(rng.random(m) < 0.5, rng.uniform(0.6, 2.5, m), np.inf)
-        lo = np.where(rng.random(m) < 0.3, rng.uniform(0.0, 0.3, m), 0.0)
-        r0 = np.clip(rng.uniform(0.3, 1.5, m), lo, hi)
-        ties = None
-        if m >= 4 and rng.random() < 0.4:
-            r0[1] = r0[0] = min(r0[0], hi[0], hi[1])
-            ties = [(0, 1)]
-        space = DesignSpace(Actuation(A, r0), budget=float(w @ r0) * rng.uniform(0.9, 1.1), budget_weights=w,
-                            limit_bounds=(lo, hi), ties=ties)
+        space = random_space(rng, budget_jitter=0.1)
+        m, w, lo, hi = space.n_actuators, space.budget_weights, space.lower, space.upper
         x = rng.normal(size=m) * 2.0
         groups = [list(g) for g in space.groups]
         ybar = np.array([x[g].mean() for g in groups])
