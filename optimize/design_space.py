@@ -15,6 +15,7 @@ fixed multiple of its half-range, :math:`u_{c,j} = \rho_j r_j` with :math:`\rho_
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass
 from typing import Mapping
@@ -25,7 +26,7 @@ from scipy.stats import qmc
 from manipulability.actuation import Actuation
 from manipulability.errors import ShapeError, UnactuatedJointError, ValueDomainError
 
-__all__ = ["DesignSpace", "AlignmentEntry"]
+__all__ = ["DesignSpace", "DesignSet", "AlignmentEntry"]
 
 log = logging.getLogger(__name__)
 
@@ -342,6 +343,13 @@ class DesignSpace:
         yy = np.clip(y - lam * w, lo, hi)
         return yy[self._group_of]
 
+    @functools.cached_property
+    def design_set(self) -> "DesignSet":
+        """The allowed limits in tie-group variables (:class:`DesignSet`), built on first use."""
+        if self.budget is None:
+            raise ValueDomainError("the design space has no budget: its limits are fixed, there is no design set")
+        return DesignSet(self)
+
     def starting_designs(self, n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
         """``n`` spread-out feasible starting designs ``(half_range, alignment_values)``; the first is the start.
 
@@ -396,3 +404,93 @@ class DesignSpace:
                          for e in self.free_alignment)
         return (f"DesignSpace(start={self.start!r}, budget={self.budget}, ties={self.ties}, "
                 f"free_alignment={{{free}}}, fixed_column_norms={self.fixed_column_norms})")
+
+
+class DesignSet:
+    r"""The limits a :class:`DesignSpace` allows, in tie-group variables :math:`y` (one per group of tied
+    actuators): :math:`w\cdot y = b`, :math:`y^{lo} \le y \le y^{hi}`, half-ranges :math:`r = E y`. The geometry the
+    fast convex path (:mod:`optimize.fast_convex`) works in: directions in the budget plane, the maximiser of a linear
+    function (a fractional knapsack), steps to the bounds. Built once per design space (:attr:`DesignSpace.design_set`).
+    """
+
+    def __init__(self, space: "DesignSpace"):
+        self.space = space
+        self.of = space._group_of
+        self.g = len(space.groups)
+        self.w, self.lo, self.hi = space._gw, space._glo, space._ghi
+        self.b = float(space.budget)
+        self.E = np.zeros((space.n_actuators, self.g))
+        self.E[np.arange(space.n_actuators), self.of] = 1.0
+        self.finite_hi = bool(np.any(np.isfinite(self.hi)))
+        self.identity = self.g == space.n_actuators  # no ties: y = r
+        self.tol = 1e-9 * self.b / float(np.sum(self.w))  # "on a bound", to rounding
+        self._start = None
+        self._inner = None
+        self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
+
+    @property
+    def start(self) -> np.ndarray:
+        """The start projected onto the design set, moved strictly inside (``w_m`` is 0 at a live zero
+        half-range)."""
+        if self._start is None:
+            y0 = self.space.project_limits(self.space.start.half_range)[[g[0] for g in self.space.groups]]
+            self._start = y0 if self.interior(y0) else 0.9 * y0 + 0.1 * self.inner_point()
+        return self._start
+
+    def r(self, y):
+        return y[self.of]
+
+    def basis(self, free: np.ndarray) -> np.ndarray:
+        """Orthonormal basis (g, d) of the budget plane's directions that keep the groups outside ``free`` fixed."""
+        idx = np.flatnonzero(free)
+        Z = np.zeros((self.g, max(idx.size - 1, 0)))
+        if idx.size > 1:
+            q, _ = np.linalg.qr(np.column_stack([self.w[idx], np.eye(idx.size)]))
+            Z[idx] = q[:, 1: idx.size]
+        return Z
+
+    def on_bound(self, y) -> np.ndarray:
+        """Groups at (within rounding of) a bound."""
+        return (y <= self.lo + self.tol) | (y >= self.hi - self.tol)
+
+    def knapsack_max(self, c) -> np.ndarray:
+        r""":math:`\arg\max_{y\in\mathcal D} c\cdot y`: from the lower bounds, fill groups in decreasing
+        :math:`c_i / w_i` (the weights are positive)."""
+        y = self.lo.copy()
+        rest = self.b - self.w @ y
+        if not self.finite_hi:  # no upper bounds: everything left to the best ratio
+            i = int(np.argmax(c / self.w))
+            y[i] += max(rest, 0.0) / self.w[i]
+            return y
+        for i in np.argsort(-c / self.w, kind="stable"):
+            if rest <= 0:
+                break
+            add = min(rest / self.w[i], self.hi[i] - self.lo[i])
+            y[i] += add
+            rest -= add * self.w[i]
+        return y
+
+    def project(self, y) -> np.ndarray:
+        """Euclidean projection onto the design set (in group variables)."""
+        return self.space.project_limits(y[self.of])[[g[0] for g in self.space.groups]]
+
+    def inner_point(self) -> np.ndarray:
+        """A point of the relative interior: the mean of the greedy vertices along +-y_i (computed once)."""
+        if self._inner is None:
+            eye = np.eye(self.g)
+            self._inner = np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
+        return self._inner
+
+    def interior(self, y) -> bool:
+        """Strictly inside the bounds (to rounding)."""
+        return not self.on_bound(y).any()
+
+    def step_to_bound(self, y, dy) -> float:
+        """The largest step along ``dy`` that stays within the bounds."""
+        dn, up = dy < 0, dy > 0
+        lim = np.inf
+        if dn.any():
+            lim = float(np.min((self.lo[dn] - y[dn]) / dy[dn]))
+        if up.any() and self.finite_hi:
+            lim = min(lim, float(np.min((self.hi[up] - y[up]) / dy[up])))
+        return lim

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 from manipulability.arms.base import PostureData
 
 from . import _prepare, convex
-from .design_space import DesignSpace
+from .design_space import DesignSet, DesignSpace
 from .objectives import Objective
 
 __all__ = ["GAP_RTOL", "FastSolution", "ConcaveObjective", "fast_support", "concave_objective", "solve_fast"]
@@ -242,10 +242,12 @@ class ConcaveObjective:
     quantity: object
     weights: np.ndarray  # (N,) posture weights of the mean, weighted mean and geometric mean
     _last: list = field(default_factory=lambda: [None, None], repr=False)  # the last (r, values)
+    aggregate: str = field(init=False)  # "mean", "min" or "geomean"
+    geo: bool = field(init=False)
 
-    @property
-    def aggregate(self) -> str:
-        return self.objective.posture_aggregate
+    def __post_init__(self):
+        object.__setattr__(self, "aggregate", self.objective.posture_aggregate)
+        object.__setattr__(self, "geo", self.aggregate == "geomean")
 
     def values(self, r) -> np.ndarray:
         r = np.asarray(r, dtype=float)
@@ -271,10 +273,6 @@ class ConcaveObjective:
     def value(self, r, values=None) -> float:
         """The aggregate at half-ranges ``r`` (``values``: the per-posture values there, if already known)."""
         return self.objective.aggregate_values(self.values(r) if values is None else values)  # as the library
-
-    @property
-    def geo(self) -> bool:
-        return self.aggregate == "geomean"
 
     def dphi(self, t) -> np.ndarray:
         """:math:`\partial\phi/\partial t_p` (N,): the weights, or ``w / t`` for the log of the geometric mean."""
@@ -356,108 +354,9 @@ def _without_implied_rows(e, C):
     return np.where(pad, e2[:, :1], e2), np.where(pad[..., None], C2[:, :1], C2)
 
 
-# -- the design set in tie-group variables ---------------------------------------------------------------------------
-
-class _Groups:
-    """The design set in tie-group variables: ``w . y = b``, ``lo <= y <= hi``, half-ranges ``r = E y``."""
-
-    def __init__(self, space: DesignSpace):
-        self.space = space
-        self.of = space._group_of
-        self.g = len(space.groups)
-        self.w, self.lo, self.hi = space._gw, space._glo, space._ghi
-        self.b = float(space.budget)
-        self.E = np.zeros((space.n_actuators, self.g))
-        self.E[np.arange(space.n_actuators), self.of] = 1.0
-        self.finite_hi = bool(np.any(np.isfinite(self.hi)))
-        self.identity = self.g == space.n_actuators  # no ties: y = r
-        self._start = None
-        self._inner = None
-        self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
-
-    @classmethod
-    def of(cls, space: DesignSpace) -> "_Groups":
-        """The design set of ``space``, built once per space (a DesignSpace does not change after construction)."""
-        key = (space.budget, id(space.start), space._gw.tobytes(), space._glo.tobytes(), space._ghi.tobytes())
-        cached = getattr(space, "_fast_groups", None)
-        if cached is None or cached[0] != key:
-            cached = (key, cls(space))
-            space._fast_groups = cached
-        return cached[1]
-
-    @property
-    def start(self) -> np.ndarray:
-        """The start projected onto the design set, moved strictly inside (``w_m`` is 0 at a live zero
-        half-range)."""
-        if self._start is None:
-            y0 = self.space.project_limits(self.space.start.half_range)[[g[0] for g in self.space.groups]]
-            self._start = y0 if self.interior(y0) else 0.9 * y0 + 0.1 * self.inner_point()
-        return self._start
-
-    def r(self, y):
-        return y[self.of]
-
-    def basis(self, free: np.ndarray) -> np.ndarray:
-        """Orthonormal basis (g, d) of the budget plane's directions that keep the groups outside ``free`` fixed."""
-        idx = np.flatnonzero(free)
-        Z = np.zeros((self.g, max(idx.size - 1, 0)))
-        if idx.size > 1:
-            q, _ = np.linalg.qr(np.column_stack([self.w[idx], np.eye(idx.size)]))
-            Z[idx] = q[:, 1: idx.size]
-        return Z
-
-    def on_bound(self, y) -> np.ndarray:
-        """Groups at (within rounding of) a bound."""
-        tol = 1e-9 * self.b / float(np.sum(self.w))
-        return (y <= self.lo + tol) | (y >= self.hi - tol)
-
-    def knapsack_max(self, c) -> np.ndarray:
-        r""":math:`\arg\max_{y\in\mathcal D} c\cdot y`: from the lower bounds, fill groups in decreasing
-        :math:`c_i / w_i` (the weights are positive)."""
-        y = self.lo.copy()
-        rest = self.b - self.w @ y
-        if not self.finite_hi:  # no upper bounds: everything left to the best ratio
-            i = int(np.argmax(c / self.w))
-            y[i] += max(rest, 0.0) / self.w[i]
-            return y
-        for i in np.argsort(-c / self.w, kind="stable"):
-            if rest <= 0:
-                break
-            add = min(rest / self.w[i], self.hi[i] - self.lo[i])
-            y[i] += add
-            rest -= add * self.w[i]
-        return y
-
-    def project(self, y) -> np.ndarray:
-        """Euclidean projection onto the design set (in group variables)."""
-        return self.space.project_limits(y[self.of])[[g[0] for g in self.space.groups]]
-
-    def inner_point(self) -> np.ndarray:
-        """A point of the relative interior: the mean of the greedy vertices along +-y_i (computed once)."""
-        if self._inner is None:
-            eye = np.eye(self.g)
-            self._inner = np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
-        return self._inner
-
-    def interior(self, y) -> bool:
-        """Strictly inside the bounds (to rounding)."""
-        tol = 1e-9 * self.b / float(np.sum(self.w))
-        return bool(np.all(y > self.lo + tol) and np.all(y < self.hi - tol))
-
-    def step_to_bound(self, y, dy) -> float:
-        """The largest step along ``dy`` that stays within the bounds."""
-        dn, up = dy < 0, dy > 0
-        lim = np.inf
-        if dn.any():
-            lim = float(np.min((self.lo[dn] - y[dn]) / dy[dn]))
-        if up.any() and self.finite_hi:
-            lim = min(lim, float(np.min((self.hi[up] - y[up]) / dy[up])))
-        return lim
-
-
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
-def _newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
+def _newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
             stop_at_kink: bool = False, f0: float | None = None, skip=None, early: bool = False):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
@@ -583,7 +482,7 @@ def _kkt_step(Jm: np.ndarray, res: np.ndarray):
     return d if np.all(np.isfinite(d)) else None
 
 
-def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int):
+def _smooth(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int):
     """:func:`_newton` from the better of the start and the equal split (the problem is convex: the start is only
     where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
     :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes from a point moved off it,
@@ -622,7 +521,7 @@ def _smooth(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_
     return None
 
 
-def _kink_newton(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, kinks: np.ndarray, tol: float,
+def _kink_newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, kinks: np.ndarray, tol: float,
                  max_iter: int = 30):
     r"""The optimum on a kink: postures ``kinks`` whose :math:`S_p` is isotropic there (a double top eigenvalue).
 
@@ -725,7 +624,7 @@ class _Master:
     r"""The cutting-plane master LP :math:`\max\{\tau : \tau - g_k\cdot y \le f_k,\ y \in \mathcal D\}`, in units
     where the half-ranges and the objective are near 1 (Clarabel's tolerances are absolute near 1)."""
 
-    def __init__(self, G: _Groups, f_scale: float):
+    def __init__(self, G: DesignSet, f_scale: float):
         self.G = G
         self.ys = G.b / float(np.sum(G.w))  # a typical half-range
         self.fs = f_scale
@@ -805,7 +704,7 @@ class _Master:
         return post[order], mu[order]
 
 
-def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, free: np.ndarray, max_iter: int = 30):
+def _minimax_kkt(q, G: DesignSet, y: np.ndarray, mu: np.ndarray, free: np.ndarray, max_iter: int = 30):
     r"""Newton's method on the KKT system of :math:`\max\tau` s.t. :math:`t_p(y) \ge \tau` (all ``q``'s postures
     binding), :math:`w\cdot y = b`, the groups outside ``free`` held on their bounds:
 
@@ -857,7 +756,7 @@ def _minimax_kkt(q, G: _Groups, y: np.ndarray, mu: np.ndarray, free: np.ndarray,
     return y if np.all(mu >= -1e-9) else None
 
 
-def _kelley(fobj: ConcaveObjective, G: _Groups, y0: np.ndarray, tol: float, max_iter: int = 200):
+def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 200):
     """Kelley's method: ``(y, phi, gap, master solves)`` or ``None`` when the gap is not reached. A worst case adds
     up to ``band`` postures a round: all rows of a polytope's posture (exact), one tangent of an ellipsoid's."""
     q, agg, geo = fobj.quantity, fobj.aggregate, fobj.geo
@@ -969,7 +868,7 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
     if fast_support(space, objective, data) is not None:
         return None
     fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
-    G = _Groups.of(space)
+    G = space.design_set
     y0 = G.start.copy()
     out, method = None, "newton"
     q = fobj.quantity

@@ -152,7 +152,7 @@ def test_greedy_vertex_is_the_lp_optimum():
     """The Frank-Wolfe bound's maximiser over the design set (weights, bounds, ties) against scipy's HiGHS LP."""
     rng = np.random.default_rng(2)
     for _ in range(60):
-        G = fc._Groups(random_space(rng))
+        G = random_space(rng).design_set
         c = rng.normal(size=G.g)
         y = G.knapsack_max(c)
         ref = linprog(-c, A_eq=G.w[None], b_eq=[G.b], bounds=list(zip(G.lo, np.where(np.isfinite(G.hi), G.hi, None))),
@@ -222,7 +222,7 @@ def test_an_optimum_on_a_kink_is_certified():
     space = DesignSpace(case2(), budget=2.0)
     o = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
     fobj = fc.concave_objective(o, data, space.start.alignment)
-    G = fc._Groups(space)
+    G = space.design_set
     y0 = space.project_limits(space.start.half_range)
     assert fc._newton(fobj, G, y0, fc.GAP_RTOL) is None
     fast = fc.solve_fast(space, o, data)
