@@ -136,7 +136,7 @@ def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str
 
 def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: float, payload_mass=None) -> np.ndarray:
     r"""Rows :math:`k_j` of :math:`K = c_{comp}^{-1} A^+ Q` per posture, (N, m, k) (S-form measures only)."""
-    Ap = A.T if A.shape[0] == A.shape[1] and np.array_equal(A, np.eye(A.shape[0])) else np.linalg.pinv(A)  # (m, n)
+    Ap = np.linalg.pinv(A)  # (m, n)
     if measure == "MFE":
         Q = np.swapaxes(data.J, 1, 2)  # J^T (N, n, k)
     else:
