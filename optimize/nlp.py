@@ -428,24 +428,28 @@ class _TermBuilder:
                 G, b = self._image_map_consts(o)
                 const = np.vstack([_flat(G), b.T])
                 c = ca.SX.sym("c", const.shape[0])
-                Gs = _unflat(c[: self.k * self.n], self.k, self.n)
-                bs = c[self.k * self.n:]
-                gens = [Gs @ self.A[:, j] for j in range(m)]
+                gens, bs = self._gens_sym(o, c)
                 hs = [ca.dot(d, bs) + sum(rv[j] * (self.rho[j] * ca.dot(d, gens[j]) + ca.fabs(ca.dot(d, gens[j])))
                                           for j in range(m)) for rv in self._failure_variants(o)]
-        if len(hs) == 1:
+        return self._worst_variant_term(o, "poly_sup", c, const, hs, floor=-np.inf, lower=1e-12)
+
+    def _worst_variant_term(self, o: Objective, name: str, c, const, exprs, *, floor: float, lower: float) -> _Term:
+        """The term of one expression per failure variant: the expression itself, or (with failures) its minimum over
+        the variants through an epigraph variable, started just below the smallest variant (not below ``floor``) and
+        bounded below by ``lower``."""
+        if len(exprs) == 1:
             aux = ca.SX.sym("aux", 0)
-            f, ng = self._fun("poly_sup", aux, c, (hs[0], ca.log(hs[0]), []))
+            f, ng = self._fun(name, aux, c, (exprs[0], ca.log(exprs[0]), []))
             return _Term(o, 0, np.zeros(0), np.zeros(0), const, f, lambda r0, a0: np.zeros((0, self.N)), ng)
         aux = ca.SX.sym("aux", 1)
-        f, ng = self._fun("poly_sup", aux, c, (aux[0], ca.log(aux[0]), [h - aux[0] for h in hs]))
-        fh = ca.Function("hs", [self.r, self.a, c], [ca.vertcat(*hs)])
+        f, ng = self._fun(name, aux, c, (aux[0], ca.log(aux[0]), [e - aux[0] for e in exprs]))
+        fe = ca.Function(f"{name}_variants", [self.r, self.a, c], [ca.vertcat(*exprs)])
 
         def init(r0, a0):
-            z = np.array(fh.map(self.N)(r0, a0, const))
-            return (np.min(z, axis=0) * (1 - 1e-3))[None, :]
+            z = np.array(fe.map(self.N)(r0, a0, const))
+            return (np.maximum(np.min(z, axis=0), floor) * (1 - 1e-3))[None, :]
 
-        return _Term(o, 1, np.array([1e-12]), np.array([np.inf]), const, f, init, ng)
+        return _Term(o, 1, np.array([lower]), np.array([np.inf]), const, f, init, ng)
 
     def _gens_sym(self, o: Objective, c):
         k, n = self.k, self.n
@@ -470,19 +474,7 @@ class _TermBuilder:
         c = ca.SX.sym("c", const.shape[0])
         gens, _ = self._gens_sym(o, c)
         vols = [self._volume_expr(gens, rv) for rv in self._failure_variants(o)]
-        if len(vols) == 1:
-            aux = ca.SX.sym("aux", 0)
-            f, ng = self._fun("poly_wv", aux, c, (vols[0], ca.log(vols[0]), []))
-            return _Term(o, 0, np.zeros(0), np.zeros(0), const, f, lambda r0, a0: np.zeros((0, self.N)), ng)
-        aux = ca.SX.sym("aux", 1)
-        f, ng = self._fun("poly_wv", aux, c, (aux[0], ca.log(aux[0]), [v - aux[0] for v in vols]))
-        fv = ca.Function("vols", [self.r, self.a, c], [ca.vertcat(*vols)])
-
-        def init(r0, a0):
-            z = np.array(fv.map(self.N)(r0, a0, const))
-            return (np.maximum(np.min(z, axis=0), 1e-9) * (1 - 1e-3))[None, :]
-
-        return _Term(o, 1, np.array([1e-14]), np.array([np.inf]), const, f, init, ng)
+        return self._worst_variant_term(o, "poly_wv", c, const, vols, floor=1e-9, lower=1e-14)
 
     def _poly_wr(self, o: Objective) -> _Term:
         G, b = self._image_map_consts(o)

@@ -29,6 +29,7 @@ SHARED = [
     Objective("MFE", "w_m", "polytope", "mean"),
     Objective("DME", "w_m", "polytope", "min"),
     Objective("MFE", "w_v", "mvie", "geomean"),
+    Objective("MFE", "support", "polytope", "mean", direction=[1.0, 1.0], failures=True),
 ]
 
 
