@@ -233,8 +233,8 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
     if sol is None:
         return None
     oc = objective.with_c_comp(conventional_c_comp) if conventional_c_comp is not None else objective
-    conv = space.conventional()
-    conv_value = fast_convex.concave_objective(oc, data, conv.alignment).library_value(conv.half_range)
+    conv_alignment, conv_half_range = space.conventional_limits()
+    conv_value = fast_convex.concave_objective(oc, data, conv_alignment).library_value(conv_half_range)
     if np.any(sol.half_range == 0):  # the reported actuation keeps switched-off actuators at a vanishing limit
         value = fobj.library_value(space.actuation(sol.half_range).half_range)
     else:
@@ -244,7 +244,7 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
     if start_value is None:
         start_value = objective_value(objective, arm, data, space.start)
     if conv_value is None:
-        conv_value = objective_value(oc, arm, data, conv)
+        conv_value = objective_value(oc, arm, data, space.conventional())
     if value is None:
         value = objective_value(objective, arm, data, space.actuation(sol.half_range))
     name = "NEWTON" if sol.method == "newton" else "CUTTING-PLANE/CLARABEL"

@@ -315,8 +315,12 @@ class DesignSpace:
 
     def conventional(self) -> Actuation:
         """The conventional arm (one actuator per joint, ``A = I``) with the same total output, split equally."""
+        return Actuation.conventional(self.conventional_limits()[1])
+
+    def conventional_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Alignment and half-ranges of :meth:`conventional`, without building the Actuation."""
         n = self.n_joints
-        return Actuation.conventional(np.full(n, self.total / n))
+        return np.eye(n), np.full(n, self.total / n)
 
     # -- feasibility helpers ------------------------------------------------------------------------------------------
     def project_limits(self, r) -> np.ndarray:
