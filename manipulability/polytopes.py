@@ -787,11 +787,13 @@ def _fast_metrics(st: _Setup):
 
 
 def _chain_2d(gen: np.ndarray, zc: np.ndarray):
-    r"""Vertices (N, 2m, 2), counter-clockwise, and their sign vectors (N, 2m, m) of 2-D zonotopes.
+    r"""Vertices (N, 2m, 2), counter-clockwise, their sign vectors (N, 2m, m) and the edges (N, 2m, 2) of 2-D zonotopes.
 
     Orient every generator into the upper half-plane (:math:`o_j = \pm 1`), sort by angle, and walk from
     :math:`c - \sum_j o_j g_j` adding :math:`2 o_j g_j` in that order; the second half is the point reflection
-    through ``c``. Parallel generators give collinear points and zero generators repeated ones (removed per polytope).
+    through ``c``. Edge ``j`` runs from vertex ``j`` to vertex ``j + 1`` and is taken from the generators, not from
+    differences of vertices, so that a short edge keeps its direction to full precision. Parallel generators give
+    collinear points and zero generators repeated ones (removed per polytope).
     """
     gx, gy = gen[:, 0, :], gen[:, 1, :]
     ang = np.arctan2(gy, gx)
@@ -808,13 +810,14 @@ def _chain_2d(gen: np.ndarray, zc: np.ndarray):
     m = gen.shape[2]
     i = np.arange(m)[None, :, None]
     sgn = np.where(rank[:, None, :] < i, o[:, None, :], -o[:, None, :])  # (N, m, m)
-    return verts, np.concatenate([sgn, -sgn], axis=1)
+    edges = np.swapaxes(np.concatenate([2.0 * gs, -2.0 * gs], axis=2), 1, 2)
+    return verts, np.concatenate([sgn, -sgn], axis=1), edges
 
 
 def _fast_metrics_2d(st: _Setup):
     """Vectorised volume, inradius and circumradius of 2-D zonotopes, and their vertex chains."""
     gen, zc, op = st.gen, st.zc, st.op
-    verts, signs = _chain_2d(gen, zc)
+    verts, signs, edges = _chain_2d(gen, zc)
     rout = np.sqrt(np.max(np.sum((verts - op[:, None, :]) ** 2, axis=2), axis=1))
     gx, gy = gen[:, 0, :], gen[:, 1, :]
     cross = gx[:, :, None] * gy[:, None, :] - gy[:, :, None] * gx[:, None, :]  # (N, m, m)
@@ -837,28 +840,35 @@ def _fast_metrics_2d(st: _Setup):
         rin[un] = _inradius(sub, op[un], np.ones(int(un.sum())))
         vol = np.where(st.bounded, vol, np.inf)
         rout = np.where(st.bounded, rout, np.inf)
-    return vol, rin, rout, verts, signs
+    return vol, rin, rout, verts, signs, edges
 
 
-def _single_fast_2d(st: _Setup, i: int, verts, signs, vol) -> Polytope:
+def _single_fast_2d(st: _Setup, i: int, verts, signs, edges, vol) -> Polytope:
+    """The polygon at posture ``i`` from its vertex chain: the true corners, and one facet per run of parallel edges.
+
+    A chain vertex is a corner when the edges into and out of it turn by more than ``RTOL`` (the sine of the angle,
+    from the generators); zero generators give zero edges, which are skipped. Each facet's normal comes from the sum of
+    its run's generators, so a facet that is short next to the polygon keeps its direction to full precision.
+    """
     gen, zc = st.gen[i], st.zc[i]
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
+    flat = SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the 2-D "
+                                "task space)")
     if not _full_dim(gen):
-        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
-                                   "2-D task space)")
-    V, S = verts[i], signs[i]
-    scale = float(np.sqrt(np.max(np.sum((V - zc) ** 2, axis=1))))
-    e_in = V - V[np.arange(-1, len(V) - 1)]
-    moved = np.sum(e_in**2, axis=1) > (1e-12 * scale) ** 2  # drop repeats (zero generators)
-    V, S = V[moved], S[moved]
-    e_in = V - V[np.arange(-1, len(V) - 1)]
-    e_out = e_in[np.r_[1 : len(V), 0]]
-    turn = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    keep = turn > 1e-12 * scale**2  # a true corner (collinear chain points are dropped)
-    V, S = V[keep], S[keep]
-    E = V[np.r_[1 : len(V), 0]] - V
-    nrm = np.stack([E[:, 1], -E[:, 0]], axis=1) / np.sqrt(np.sum(E**2, axis=1))[:, None]
+        raise flat
+    V, S, W = verts[i], signs[i], edges[i]
+    wn = np.sqrt(np.sum(W**2, axis=1))
+    live = wn > 1e-14 * np.max(wn)  # zero generators
+    V, S, W, wn = V[live], S[live], W[live], wn[live]
+    W_in = W[np.arange(-1, len(W) - 1)]
+    turn = (W_in[:, 0] * W[:, 1] - W_in[:, 1] * W[:, 0]) / (wn * wn[np.arange(-1, len(W) - 1)])
+    corner = np.flatnonzero(turn > RTOL)  # vertex j starts edge j; a collinear one continues its run
+    if len(corner) < 3:
+        raise flat
+    V, S = V[corner], S[corner]
+    run = np.add.reduceat(np.roll(W, -corner[0], axis=0), corner - corner[0], axis=0)
+    nrm = np.stack([run[:, 1], -run[:, 0]], axis=1) / np.sqrt(np.sum(run**2, axis=1))[:, None]
     H = np.concatenate([nrm, np.sum(nrm * V, axis=1)[:, None]], axis=1)
     return _finish(st.measure, V, H, st.op[i], st.center[i], _Rows(st.u_c + st.r * S), volume=float(vol[i]),
                    ordered=True)
@@ -975,10 +985,10 @@ def polytopes_from_data(
             f"k = 2 or 3; got a {st.kind} set with k = {st.k}"
         )
     if fast_ok and method != "general" and st.k == 2:
-        vol, rin, rout, verts, signs = _fast_metrics_2d(st)
+        vol, rin, rout, verts, signs, edges = _fast_metrics_2d(st)
         chains = np.where(st.bounded[:, None, None], verts, np.nan)
         return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,
-                             lambda i: _single_fast_2d(st, i, verts, signs, vol), vertex_chains=chains)
+                             lambda i: _single_fast_2d(st, i, verts, signs, edges, vol), vertex_chains=chains)
     if fast_ok and method != "general":
         vol, rin, rout, verts, signs, ok = _fast_metrics(st)
         return PolytopeBatch(measure, vol, rin, rout, st.op, st.center,

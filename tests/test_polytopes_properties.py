@@ -6,7 +6,7 @@ size)."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from manipulability import Actuation, PlanarArm, ellipsoid_indices
@@ -84,8 +84,20 @@ def test_inscribed_ellipsoids_stay_inside(case):
         assert ins.w_v <= mvie.w_v * (1 + 1e-7)  # the MVIE is the largest
 
 
+# a redundant arm whose third actuator is a tiny multiple of the second: its edge once made the 2-D chain drop two true
+# corners at s = 3 (found by hypothesis in CI)
+_TINY_PARALLEL = (
+    PlanarArm([1.0, 0.984375], [1.0, 1.0]),
+    Actuation(np.array([[1.0, 0.0, 0.0, 0.0, 0.0625], [0.0, 1.0, 1e-10, 1.0, 0.0]]), 
+              (-np.array([1.0, 1.0, 1.0, 3.0, 1.0]), np.array([1.0, 1.0, 1.0, 3.0, 1.0]))),
+    np.array([0.09375, 1.892578125]),
+    "MFE",
+)
+
+
 @SETTINGS
 @given(planar_case(), st.floats(0.2, 5.0))
+@example(_TINY_PARALLEL, 3.0)
 def test_scaling_all_limits_scales_volume_by_s_to_the_k_and_radii_by_s(case, s):
     arm, act, q, measure = case
     P = capability_polytope(arm, act, q, measure=measure, payload_mass=_mp(measure))
