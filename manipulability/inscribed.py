@@ -9,7 +9,9 @@ solves the convex problem (Boyd and Vandenberghe, *Convex Optimization*, sec. 8.
 Its indices are those of the extended ellipsoids (eqs. 19-21 of the paper) with :math:`\sigma_i = 1/\lambda_i(B)`.
 Unlike the paper's ellipsoid with a fixed ``c_comp`` it never promises output the arm cannot give, and among all
 such ellipsoids it has the largest volume. Building the problem (:func:`build_mvie_problem`, cvxpy Parameters so one
-compiled problem is re-solved across postures) is separate from solving it (:func:`solve_mvie`).
+compiled problem is re-solved across postures) is separate from solving it (:func:`solve_mvie`). Each polytope is
+solved in a frame scaled to its size and, should Clarabel's optimum be inaccurate there, again in the frame that whitens
+its vertices.
 """
 
 from __future__ import annotations
@@ -69,6 +71,15 @@ CLARABEL_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-1
 
 def solve_mvie(problem: MVIEProblem, halfspaces, *, solver: str = "CLARABEL") -> tuple[np.ndarray, np.ndarray]:
     """Solve a built MVIE problem for rows ``[unit normal, offset]`` (already well scaled); returns ``(B, d)``."""
+    B, d, status = _solve(problem, halfspaces, solver)
+    if status != "optimal":
+        log.warning("MVIE solved inaccurately by %s", solver)
+    return B, d
+
+
+def _solve(problem: MVIEProblem, halfspaces, solver: str):
+    """``(B, d, status)``: tight tolerances first, the solver's defaults if those stall; an inaccurate optimum is
+    returned with its status, anything worse raises."""
     import cvxpy as cp
 
     H = np.asarray(halfspaces, dtype=float)
@@ -76,7 +87,7 @@ def solve_mvie(problem: MVIEProblem, halfspaces, *, solver: str = "CLARABEL") ->
     problem.offsets.value = H[:, -1]
     tight = CLARABEL_OPTIONS if solver.upper() == "CLARABEL" else {}
     status = None
-    for opts in ((tight, {}) if tight else ({},)):  # tight tolerances first, the solver's defaults if those stall
+    for opts in ((tight, {}) if tight else ({},)):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # cvxpy's "may be inaccurate": we check the status
@@ -88,28 +99,43 @@ def solve_mvie(problem: MVIEProblem, halfspaces, *, solver: str = "CLARABEL") ->
             break
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise SolverError(f"the MVIE problem ended with status {status!r} in {solver}", status=status, solver=solver)
-    if status == cp.OPTIMAL_INACCURATE:
-        log.warning("MVIE solved inaccurately by %s", solver)
     B = problem.B.value
-    return 0.5 * (B + B.T), np.asarray(problem.d.value, dtype=float)
+    return 0.5 * (B + B.T), np.asarray(problem.d.value, dtype=float), status
+
+
+def _frames(V: np.ndarray):
+    """Affine frames ``(p0, T)`` to solve in, ``y = p0 + T y'``: the vertex mean and the scale of the vertices; then,
+    should the solver be inaccurate there, the frame that whitens the vertices (the MVIE is affine-equivariant, and
+    the solver's accuracy is not)."""
+    p0 = V.mean(axis=0)
+    s = float(np.max(np.linalg.norm(V - p0, axis=1)))
+    if not np.isfinite(s) or s <= 0:
+        raise ValueDomainError("the MVIE needs a bounded, full-dimensional polytope")
+    yield p0, s * np.eye(V.shape[1])
+    ev, U = np.linalg.eigh(np.cov((V - p0).T, bias=True))
+    if ev[0] > 1e-12 * ev[-1]:
+        T = (U * np.sqrt(ev)) @ U.T
+        yield p0, T / float(np.max(np.linalg.norm(np.linalg.solve(T, (V - p0).T), axis=0)))
 
 
 def _one(poly: Polytope, cache: dict, solver: str):
     H = poly.halfspaces
     k = poly.task_dim
-    # Scale to unit size about an interior point (the vertex mean) for the solver's tolerances.
-    p0 = poly.vertices.mean(axis=0)
-    s = float(np.max(np.linalg.norm(poly.vertices - p0, axis=1)))
-    if not np.isfinite(s) or s <= 0:
-        raise ValueDomainError("the MVIE needs a bounded, full-dimensional polytope")
-    Hs = np.column_stack([H[:, :-1], (H[:, -1] - H[:, :-1] @ p0) / s])
     key = (len(H), k)
     if key not in cache:
         cache[key] = build_mvie_problem(*key)
-    B, d = solve_mvie(cache[key], Hs, solver=solver)
-    lam, U = np.linalg.eigh(B)
-    lam = np.maximum(lam, 0.0) * s
-    return p0 + s * d, U, lam
+    for p0, T in _frames(poly.vertices):
+        # n . y <= b  becomes  (T^T n) . y' <= b - n . p0, rescaled to unit normals
+        Nt = H[:, :-1] @ T
+        nt = np.linalg.norm(Nt, axis=1)
+        B, d, status = _solve(cache[key], np.column_stack([Nt, H[:, -1] - H[:, :-1] @ p0]) / nt[:, None], solver)
+        if status == "optimal":
+            break
+    else:
+        log.warning("MVIE solved inaccurately by %s", solver)
+    # the ellipsoid p0 + T (B u + d): its shape is (T B)(T B)^T
+    lam, U = np.linalg.eigh((T @ B) @ (T @ B).T)
+    return p0 + T @ d, U, np.sqrt(np.maximum(lam, 0.0))
 
 
 def max_volume_inscribed_ellipsoid(polytope: Polytope | PolytopeBatch, *, solver: str = "CLARABEL") -> EllipsoidResult:

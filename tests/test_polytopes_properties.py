@@ -71,8 +71,20 @@ def test_polytope_contains_every_reachable_output(case):
     np.testing.assert_allclose(ConvexHull(pts).volume, P.volume, rtol=1e-9)
 
 
+# a parallelogram on which Clarabel's log-det solve is inaccurate in the scaled frame (MVIE volume 2.4e-6 short of the
+# paper ellipsoid it must equal); the whitened frame solves it (found by ACTDESIGN_HYPOTHESIS=explore, seed 35)
+_CLARABEL_INACCURATE = (
+    PlanarArm([0.9, 0.9048853090029274], [0.2, 0.5669730559831918]),
+    Actuation(np.eye(2), (np.array([-3.38534369719029, -0.40748875368524223]),
+                          np.array([3.38534369719029, 2.387181953677383]))),
+    np.array([0.5, 1.5]),
+    "DME",
+)
+
+
 @SETTINGS
 @given(planar_case())
+@example(_CLARABEL_INACCURATE)
 def test_inscribed_ellipsoids_stay_inside(case):
     arm, act, q, measure = case
     P = capability_polytope(arm, act, q, measure=measure, payload_mass=_mp(measure))
