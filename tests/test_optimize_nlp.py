@@ -93,6 +93,23 @@ def test_free_alignment_matches_ratio_grid(obj):
     assert abs(alpha - (ref.x if -ref.fun >= vals.max() else grid[i])) < 1e-3
 
 
+@pytest.mark.parametrize("aggregate", ["mean", "min"])
+def test_failure_polytope_wv_matches_a_refined_grid(aggregate):
+    """The polytope volume under single-actuator failures (non-convex: IPOPT, an epigraph over the failure variants)
+    on a weighted budget equals the best point of a 40-step grid over the splits refined by Nelder-Mead, every value
+    from the analysis library's failure sets."""
+    from test_optimize_convex import grid_then_refine
+
+    space = DesignSpace(case2(), budget=2.0, budget_weights=[1.0, 1.0, 1.5])
+    obj = Objective("MFE", "w_v", "polytope", aggregate, failures=True)
+    res = optimize_design(ARM, space, DATA, obj, starts=6, evaluate=False)
+    assert res.solver == "IPOPT" and res.certificate.starts_at_best >= 1
+    vals, best = grid_then_refine(obj, ARM, DATA, space, steps=40, restarts=2)
+    np.testing.assert_allclose(res.value, best, rtol=1e-6)
+    assert res.value >= vals.max() * (1 - 1e-9)
+    np.testing.assert_allclose(res.value, objective_value(obj, ARM, DATA, res.actuation), rtol=1e-12)
+
+
 def test_term_values_and_gradients_match_finite_differences():
     """CasADi's per-posture w_v (paper ellipsoid; exact polytope with free alignment) and its gradient against the
     analysis library and central differences of it."""
