@@ -155,8 +155,9 @@ class _EllipsoidWm:
         if self.k == 1:
             return self.Ktr @ s, self.Ktr, None
         abar, h, b, rho, lam = self._eig2(s)
-        if np.all(rho > 0):
-            hr, br = h / rho, b / rho
+        if rho.min() > 0:
+            inv = 1.0 / rho
+            hr, br = h * inv, b * inv
         else:  # a circle: any direction is a top eigenvector
             safe = np.where(rho > 0, rho, 1.0)
             hr, br = np.where(rho > 0, h / safe, 1.0), np.where(rho > 0, b / safe, 0.0)
@@ -192,7 +193,7 @@ class _EllipsoidWm:
         lam, X, hbr = self._lam_ds(s)
         if hbr is not None:
             self.last_isotropy = 2.0 * hbr[2] / lam
-            if np.min(self.last_isotropy) <= 2e-7:
+            if self.last_isotropy.min() <= 2e-7:
                 return None
         w = 1.0 / np.sqrt(lam)
         w1 = -0.5 * w / lam

@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 from optimize.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 
 HERE = Path(__file__).parent
-FUZZ = settings(derandomize=True, deadline=None, database=None, print_blob=False,
+FUZZ = settings(deadline=None, print_blob=False,  # repeatable under make test: see conftest.py
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much])
 
 
