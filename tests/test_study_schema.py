@@ -139,7 +139,7 @@ def test_content_hash_ignores_spelling_but_not_values():
     (lambda d: d["designs"][1].update(alignment={"bi": {"joint3": 1}}), "designs[1].alignment.bi.joint3",
      "unknown joint"),
     (lambda d: d["designs"][0].update(actuators=["shoulder"], limits={"shoulder": 1}), "designs[0]",
-     "leaves joint 2 unactuated"),
+     "no actuator spans joint joint2; add an actuator on it"),
     (lambda d: d["designs"][0].update(actuators=["hip"]), "designs[0].actuators[0]", "unknown actuator 'hip'"),
     (lambda d: d["designs"][0].update(limits={"bi": 1}), "designs[0].limits.bi", "not one of this design"),
     (lambda d: d["designs"][1].update(c_comp=-1), "designs[1].c_comp", "positive number"),
@@ -223,6 +223,67 @@ def test_bad_values_name_the_key(mutate, key, match):
 ])
 def test_urdf_errors(mutate, key, match):
     e = _error(mutate, URDF_BASE)
+    assert e.key == key, str(e)
+    assert match in e.message, str(e)
+
+
+GRIPPER = Path(__file__).parent / "data" / "arm3_gripper.urdf"
+
+
+def _gripper_study(locked):
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"].update(path=str(GRIPPER), locked_joints=locked)
+    return data
+
+
+@pytest.mark.parametrize("locked", [{"finger_left_joint": 0.03, "finger_right_joint": 0.01},
+                                    {"finger_left_joint": 0.03, "finger_right_joint": 0.01, "base_yaw": 30}],
+                         ids=["fingers", "fingers-and-yaw"])
+def test_locked_joints_are_held_and_removed(locked):
+    """The reduced arm's Jacobian, mass matrix and gravity torques are the full model's rows and columns of the free
+    joints, at the full configuration with the locked values (the fingers' mass rides on the arm)."""
+    import pinocchio as pin
+
+    data = _gripper_study(locked)
+    if "base_yaw" in locked:
+        data["actuators"] = data["actuators"][1:]
+        data["postures"] = {"type": "list", "angles": [[30, 60], [-10, 100]]}
+    rs = _resolve(data)
+    free = [j for j in ("base_yaw", "shoulder", "elbow") if j not in locked]
+    assert rs.arm.joint_names == tuple(free)
+    full = pin.buildModelFromUrdf(str(GRIPPER))
+    full.gravity = pin.Motion(np.array([0, 0, -9.81]), np.zeros(3))
+    fd = full.createData()
+    names = list(full.names)[1:]
+    cols = [names.index(j) for j in free]
+    pd = rs.arm.posture_data(rs.q)
+    for p, q in enumerate(rs.q):
+        arm_q = [np.deg2rad(locked["base_yaw"]), *q] if "base_yaw" in locked else list(q)
+        qf = np.array(arm_q + [locked["finger_left_joint"], locked["finger_right_joint"]])
+        J = pin.computeFrameJacobian(full, fd, qf, full.getFrameId("tool"), pin.LOCAL_WORLD_ALIGNED)[:3]
+        M = pin.crba(full, fd, qf)
+        G = pin.computeGeneralizedGravity(full, fd, qf)
+        np.testing.assert_allclose(pd.J[p], J[:, cols], atol=1e-12)
+        np.testing.assert_allclose(pd.M[p], M[np.ix_(cols, cols)], atol=1e-12)
+        np.testing.assert_allclose(pd.gravity[p], G[cols], atol=1e-12)
+
+
+@pytest.mark.parametrize("locked, key, match", [
+    ({"thumb": 0.0}, "arm.locked_joints.thumb", "unknown joint 'thumb'"),
+    ({"finger_left_joint": 0.1, "finger_right_joint": 0.0}, "arm.locked_joints.finger_left_joint",
+     "value 0.1 m is outside the joint's limits [0, 0.04] m"),
+    ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "elbow": 200}, "arm.locked_joints.elbow",
+     "value 200 deg is outside the joint's limits [0, 150] deg"),
+    ({"finger_left_joint": 0.0}, "actuators",
+     "no actuator spans joint finger_right_joint; add an actuator on it, or lock it (arm.locked_joints)"),
+    (None, "actuators", "no actuator spans joints finger_left_joint, finger_right_joint; add an actuator on them, or "
+                        "lock them (arm.locked_joints)"),
+])
+def test_locked_joint_errors(locked, key, match):
+    data = _gripper_study(locked)
+    if locked is None:
+        data["arm"].pop("locked_joints")
+    e = _error(lambda d: None, data)
     assert e.key == key, str(e)
     assert match in e.message, str(e)
 

@@ -80,7 +80,8 @@ def _arm_doc(rs: ResolvedStudy) -> dict:
         doc.update(lengths=list(spec.lengths), masses=list(spec.masses), gravity=spec.gravity)
     else:
         doc.update(tip_frame=spec.tip_frame, task=spec.task, gravity=list(spec.gravity),
-                   file=Path(spec.path).name if spec.path else None, robot=spec.robot)
+                   file=Path(spec.path).name if spec.path else None, robot=spec.robot,
+                   locked_joints=dict(spec.locked_joints or {}))
     return doc
 
 
@@ -383,8 +384,11 @@ def render_report(doc: dict, figure_paths=()) -> str:
                  f"{', '.join(arm['joints'])}.")
     else:
         src = arm["file"] or f"example-robot-data {arm['robot']}"
+        locked = arm.get("locked_joints") or {}
+        held = (f"; locked (held and removed, deg or m): {', '.join(f'{j} at {_g(v)}' for j, v in locked.items())}"
+                if locked else "")
         L.append(f"- **Arm**: URDF {src}, tip frame `{arm['tip_frame']}`, task {arm['task']} "
-                 f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}.")
+                 f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}{held}.")
     L.append("- **Actuators**: " + "; ".join(
         f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
         definition["actuators"]) + ".")

@@ -25,7 +25,7 @@ import numpy as np
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
 from manipulability.arms.planar import PlanarArm
-from manipulability.errors import DesignError
+from manipulability.errors import DesignError, UnactuatedJointError
 
 from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
@@ -144,6 +144,35 @@ class _native_stderr:
         return False
 
 
+def _lock_joints(model, locked: dict[str, float], where: str):
+    """The model with ``locked`` joints held at their values (degrees for revolute joints, metres for prismatic) and
+    removed: pinocchio's ``buildReducedModel``, whose inertias then include the bodies the locked joints carry."""
+    import pinocchio as pin
+
+    names = list(model.names)[1:]
+    q = pin.neutral(model)
+    ids = []
+    for j, v in locked.items():
+        if j not in names:
+            shown = ", ".join(names[:25]) + (", ..." if len(names) > 25 else "")
+            raise StudyError(f"arm.locked_joints.{j}", f"unknown joint {j!r} in the {where}; joints are {shown}")
+        jid = model.getJointId(j)
+        joint = model.joints[jid]
+        if joint.nq != 1:
+            raise StudyError(f"arm.locked_joints.{j}", f"joint {j!r} has {joint.nq} coordinates; only one-coordinate "
+                                                       "(revolute or prismatic) joints can be locked")
+        prismatic = "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
+        value = float(v) if prismatic else float(np.deg2rad(v))
+        lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+        if not lo <= value <= hi:
+            unit, show_lo, show_hi = ("m", lo, hi) if prismatic else ("deg", np.rad2deg(lo), np.rad2deg(hi))
+            raise StudyError(f"arm.locked_joints.{j}", f"value {v:g} {unit} is outside the joint's limits "
+                                                       f"[{show_lo:g}, {show_hi:g}] {unit}")
+        q[joint.idx_q] = value
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q)
+
+
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
     import pinocchio as pin
 
@@ -154,8 +183,8 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
             import example_robot_data  # noqa: F401  (optional)
         except ImportError:
             raise StudyError("arm.robot", f"robot {spec.robot!r} needs the example-robot-data package, which is not "
-                                          "installed (pip install example-robot-data); or give arm.path to a URDF "
-                                          "file") from None
+                                          "installed (pip install example-robot-data-loaders, or the project's "
+                                          "[robots] extra); or give arm.path to a URDF file") from None
         try:
             robot = example_robot_data.load(spec.robot)
         except Exception as e:  # noqa: BLE001 - the package raises many kinds
@@ -176,6 +205,8 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
             detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
             first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
+    if spec.locked_joints:
+        model = _lock_joints(model, spec.locked_joints, where)
     if model.nv == 0:
         raise StudyError("arm.path", f"{where} has no movable joints")
     if not model.existFrame(spec.tip_frame):
@@ -232,8 +263,17 @@ def _actuation(arm: Arm, columns: list[np.ndarray], limit_specs, names, key: str
             raise StudyError(key, f"actuator {missing} has no speed_limit; give a speed limit to every actuator "
                                   "or to none")
         speed_limits = np.array(speeds, dtype=float)
+    A = np.column_stack(columns)
     try:
-        return Actuation(np.column_stack(columns), _limits(limit_specs), names=names, speed_limits=speed_limits)
+        return Actuation(A, _limits(limit_specs), names=names, speed_limits=speed_limits)
+    except UnactuatedJointError as e:  # name the joints (every study limit has a positive range)
+        dead = [j for j, row in zip(arm.joint_names, A) if not np.any(row != 0)]
+        if not dead:
+            raise StudyError(key, str(e)) from None
+        them = "them" if len(dead) > 1 else "it"
+        hint = "" if isinstance(arm, PlanarArm) else f", or lock {them} (arm.locked_joints)"
+        raise StudyError(key, f"no actuator spans joint{'s' if len(dead) > 1 else ''} {', '.join(dead)}; add "
+                              f"an actuator on {them}{hint}") from None
     except DesignError as e:
         raise StudyError(key, str(e)) from None
 

@@ -59,7 +59,7 @@ cases:
   - {file: value_alignment_wrong_rows.yaml, key: "designs[0].alignment", words: [expected 2 rows, got 3]}
   - {file: value_alignment_wrong_columns.yaml, key: "designs[0].alignment", words: [expected 3 columns, got 2]}
   - {file: value_alignment_ragged.yaml, key: "designs[0].alignment", words: [rows of equal length]}
-  - {file: value_unactuated_joint.yaml, key: actuators, words: [joint 2 unactuated]}
+  - {file: value_unactuated_joint.yaml, key: actuators, words: [no actuator spans joint joint2]}
   - {file: value_dependent_columns.yaml, key: actuators, words: [rank 1 < 2]}
   - {file: value_unknown_joint.yaml, key: "actuators[1].joints.joint9", words: [unknown joint, joint1, joint2]}
   - {file: value_unknown_actuator.yaml, key: "designs[0].actuators[1]", words: [unknown actuator, "'wrist'", shoulder]}
