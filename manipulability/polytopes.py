@@ -431,8 +431,10 @@ def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = R
         \pm (J\nu_S)\cdot F \le \pm\nu_S\cdot t_c + \sum_j |\nu_S\cdot h_j|,
 
     with :math:`\nu_S` the facet normals of ``Z`` in the n-D torque space (:func:`zonotope_facet_normals`), each row
-    scaled to a unit normal. Rows whose pulled-back normal vanishes are marked invalid. The facets of the k-D section
-    are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` = :math:`A u_c - G(q)`,
+    scaled to a unit normal. A row whose pulled-back normal vanishes (:math:`J\nu_S = 0`, a joint direction that does
+    not move the tip) bounds no force; it is marked invalid if the torques reach its offset and otherwise kept as the
+    valid row ``0 . F <= -1``: the set is then empty (the actuators cannot hold that direction, e.g. against gravity).
+    The facets of the k-D section are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` = :math:`A u_c - G(q)`,
     ``torque_generators`` = :math:`A\,\mathrm{diag}(r)`.
 
     Parameters
@@ -458,8 +460,16 @@ def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = R
     with np.errstate(invalid="ignore", divide="ignore"):
         inv = np.where(ok, 1.0 / np.where(ok, wn, 1.0), 0.0)
     normals = np.concatenate([w * inv[..., None], -w * inv[..., None]], axis=1)
-    offsets = np.concatenate([(nc + reach) * inv, (-nc + reach) * inv], axis=1)
-    return Halfspaces(normals, offsets, np.concatenate([ok, ok], axis=1))
+    up, dn = nc + reach, -nc + reach
+    offsets = np.concatenate([up * inv, dn * inv], axis=1)
+    # J nu = 0: the torques must reach -+ nu . t_c along nu whatever the force, or the set is empty
+    tol = rtol * (np.abs(nc) + reach)
+    held = ~(valid & ~ok)[..., None] | (np.stack([up, dn], axis=-1) >= -tol[..., None])
+    empty = ~held
+    if empty.any():
+        offsets = np.where(np.concatenate([empty[..., 0], empty[..., 1]], axis=1), -1.0, offsets)
+    keep = np.concatenate([ok | empty[..., 0], ok | empty[..., 1]], axis=1)
+    return Halfspaces(normals, offsets, np.broadcast_to(keep, offsets.shape))
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -915,6 +925,11 @@ def _single_general(st: _Setup, i: int) -> Polytope:
     if st.kind == "preimage":
         H0 = st.hs.at(i)
         nrm, off = H0[:, :-1], H0[:, -1]
+        if np.any(~np.any(nrm != 0, axis=1) & (off < 0)):
+            raise ValueDomainError(
+                f"the {st.measure} set is empty at posture {i}: the actuators cannot hold a joint direction that does "
+                "not move the tip (against gravity)"
+            )
         interior = None
         for cand in (st.center[i], st.op[i]):
             if np.min(off - nrm @ cand) > 1e-9 * max(1.0, float(np.max(np.abs(off)))):

@@ -40,11 +40,17 @@ _TINY = 1e-12
 
 @dataclass(frozen=True)
 class FacetData:
-    """Candidate facets per posture: unit normals (N, F, k), offsets ``e + C @ r`` with e (N, F), C (N, F, m)."""
+    """Candidate facets per posture: unit normals (N, F, k), offsets ``e + C @ r`` with e (N, F), C (N, F, m).
+
+    ``hold`` (MFE only, else ``None``): the rows ``e_h + C_h @ r >= 0``, (H,) and (H, m), each scaled to unit size,
+    that a design must meet for the force set to exist at all: along a joint direction that does not move the tip
+    (:math:`J\nu = 0`) the actuators must hold the gravity torque, whatever the force. Rows that every ``r >= 0``
+    meets are left out; ``None`` if none is left."""
 
     normals: np.ndarray
     e: np.ndarray
     C: np.ndarray
+    hold: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_facets(self) -> int:
@@ -57,16 +63,42 @@ def image_generators(data: PostureData, A: np.ndarray, measure: str, payload_mas
     return np.einsum("nki,ij->njk", G, A), b
 
 
-def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray) -> FacetData:
-    """Divide rows by the task normal's length; degenerate rows become ``0 <= 1``."""
+def _hold_rows(degenerate: np.ndarray, e: np.ndarray, C: np.ndarray):
+    """The rows of :attr:`FacetData.hold` from the degenerate rows (N, F) of offsets e (N, F) and C (N, F, m) in
+    torque units, or ``None``."""
+    if not degenerate.any():
+        return None
+    he, hC = e[degenerate], C[degenerate]
+    size = np.maximum(np.abs(he), np.max(np.abs(hC), axis=1))
+    tol = 1e-12 * max(float(np.max(np.abs(C))), float(np.max(np.abs(e))), 1e-300)
+    live = (size > tol) & ((he < -tol) | np.any(hC < 0, axis=1))  # else met by every r >= 0
+    if not live.any():
+        return None
+    rows = np.unique(np.column_stack([he[live] / size[live], hC[live] / size[live, None]]), axis=0)
+    return rows[:, 0], rows[:, 1:]
+
+
+def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, hold: bool = False) -> FacetData:
+    """Divide rows by the task normal's length. A row whose task normal vanishes bounds no output (a dependent subset
+    of generators, or for the MFE a joint direction that does not move the tip, :math:`J\nu = 0`); it is replaced by a
+    copy of the posture's first proper row, so that it changes no minimum, as
+    :func:`manipulability.polytopes.preimage_halfspaces` drops it. (It was once ``0 <= 1``, which capped every
+    inradius at 1 in the objective's units.) With ``hold`` (the MFE) such a row is a condition on the design:
+    :attr:`FacetData.hold`."""
     nn = np.linalg.norm(nu_task, axis=-1)
     scale = np.max(nn, axis=1, keepdims=True)
     ok = nn > _TINY * np.maximum(scale, 1.0)
+    hold = _hold_rows(~ok, e, C) if hold else None
     safe = np.where(ok, nn, 1.0)
-    normals = np.where(ok[..., None], nu_task / safe[..., None], 0.0)
-    e = np.where(ok, e / safe, 1.0)
-    C = np.where(ok[..., None], C / safe[..., None], 0.0)
-    return FacetData(normals, e, C)
+    normals = nu_task / safe[..., None]
+    e = e / safe
+    C = C / safe[..., None]
+    if not ok.all():
+        rows = np.arange(e.shape[0])
+        first = np.argmax(ok, axis=1)  # a posture without any proper row is unbounded: check_singular rejects it
+        src = np.where(ok, np.arange(e.shape[1])[None, :], first[:, None])
+        normals, e, C = normals[rows[:, None], src], e[rows[:, None], src], C[rows[:, None], src]
+    return FacetData(normals, e, C, hold)
 
 
 def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payload_mass=None) -> FacetData:
@@ -84,7 +116,7 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
         task = np.einsum("pkn,fn->pfk", data.J, nus)  # J nu, (N, F, k)
         e = -np.einsum("fn,pn->pf", nus, data.gravity)
         C = np.broadcast_to(Cj, (data.n_postures,) + Cj.shape)
-        return _normalise(task, e, C)
+        return _normalise(task, e, C, hold=True)
     if measure not in ("DME", "IME"):
         raise ValueDomainError(f"facets are defined for MFE, DME, IME, got {measure!r}")
     g, b = image_generators(data, A, measure, payload_mass)  # (N, m, k)

@@ -282,6 +282,12 @@ class _Builder:
 
     def _facet_arrays(self, o: Objective, data: PostureData):
         f = _prepare.facets(data, self.A, self.rho, o.measure, o.payload_mass)
+        if f.hold is not None:
+            if self.parametric:
+                raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions "
+                                       "(a joint direction that does not move the tip carries gravity): build it per "
+                                       "posture set (parametric=False)")
+            self.constraints.append(f.hold[1] @ self.r + f.hold[0] >= 0)  # the design holds the arm
         if not o.failures:
             return f.normals, f.e, f.C
         # worst single failure: stack the facets once per failed actuator, with its column of C zeroed

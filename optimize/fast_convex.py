@@ -242,6 +242,7 @@ class ConcaveObjective:
     objective: Objective
     quantity: object
     weights: np.ndarray  # (N,) posture weights of the mean, weighted mean and geometric mean
+    hold: tuple | None = None  # rows e + C r >= 0 the design must meet (optimize._prepare.FacetData.hold)
     _last: list = field(default_factory=lambda: [None, None], repr=False)  # the last (r, values)
     aggregate: str = field(init=False)  # "mean", "min" or "geomean"
     geo: bool = field(init=False)
@@ -330,15 +331,17 @@ def concave_objective(objective: Objective, data: PostureData, alignment: np.nda
     o = objective
     A = np.asarray(alignment, dtype=float)
     rho = np.zeros(A.shape[1]) if centre_ratio is None else np.asarray(centre_ratio, dtype=float)
+    hold = None
     if o.representation == "ellipsoid":
         q = _EllipsoidWm(_prepare.ellipsoid_factor(data, A, o.measure, o.c_comp, o.payload_mass))
     elif o.index == "w_m":
         f = _prepare.facets(data, A, rho, o.measure, o.payload_mass)
         q = _PiecewiseLinear(*_without_implied_rows(f.e, f.C))
+        hold = f.hold
     else:
         e, C = _prepare.support_rows(data, A, rho, o.measure, o.direction, o.payload_mass)
         q = _PiecewiseLinear(e[:, None], C[:, None, :])
-    return ConcaveObjective(o, q, o.posture_weights(data.n_postures))
+    return ConcaveObjective(o, q, o.posture_weights(data.n_postures), hold)
 
 
 def _without_implied_rows(e, C):
@@ -851,6 +854,13 @@ def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
 
 # -- entry point -----------------------------------------------------------------------------------------------------
 
+def _holds_everywhere(G: DesignSet, e: np.ndarray, C: np.ndarray) -> bool:
+    """Whether every design of ``G`` meets the rows ``e + C r >= 0``: their minimum over the design set is a knapsack
+    in the group variables."""
+    Cg = C @ G.E
+    return all(ei + c @ G.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
+
+
 def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, fobj: ConcaveObjective | None = None,
                tol: float = GAP_RTOL, max_iter: int = 200) -> FastSolution | None:
     r"""Maximise a concave split objective over the design set with a certified gap, or ``None`` (see the module).
@@ -870,6 +880,8 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
         return None
     fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
     G = space.design_set
+    if fobj.hold is not None and not _holds_everywhere(G, *fobj.hold):
+        return None  # conditions beyond the design set's: the cvxpy formulation takes them as constraints
     y0 = G.start.copy()
     out, method = None, "newton"
     q = fobj.quantity

@@ -168,6 +168,7 @@ class _TermBuilder:
         self.r = ca.SX.sym("r", self.m)
         self.a = ca.SX.sym("a", self.nf)
         self.A = _sym_alignment(space, self.a)
+        self.holds: list = []  # (e, C): rows e + C r >= 0 of fixed-alignment facets (FacetData.hold)
 
     def _fun(self, name, aux, c, outs):
         v, logv, g = outs
@@ -338,6 +339,8 @@ class _TermBuilder:
     def _numeric_facets(self, o: Objective, with_failures: bool = True):
         f = _prepare.facets(self.data, self.space.start.alignment, self.rho, o.measure, o.payload_mass)
         normals, e, C = f.normals, f.e, f.C
+        if f.hold is not None:
+            self.holds.append(f.hold)
         if o.failures and with_failures:
             Cs = []
             for j in range(self.m):
@@ -733,6 +736,9 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
         for j, nrm in zip(space.fixed_column_norms, space.column_norms):
             g.append(ca.sumsqr(Asym[:, j]) / nrm**2 - 1.0)
             lbg.append([0.0]), ubg.append([0.0])
+    for he, hC in tb.holds:  # the design holds the arm along joint directions that do not move the tip
+        g.append(ca.mtimes(ca.DM(hC), r) + ca.DM(he))
+        lbg.append(np.zeros(he.size)), ubg.append(np.full(he.size, np.inf))
     values, logs, aux_slices, min_index, aux_scales, f_starts = [], [], [], [], [], []
     offset = m + nf
     for t in terms:

@@ -8,13 +8,15 @@ library (``optimize.evaluate``: ellipsoids_from_data, polytopes_from_data, the M
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 
 from manipulability import Actuation, PlanarArm
-from manipulability.errors import DesignError
+from manipulability.arms.pinocchio_arm import PinocchioArm
+from manipulability.errors import DesignError, ValueDomainError
 from manipulability.paper import PAPER_C_COMP, case1, paper_arm, paper_sweep
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
@@ -112,9 +114,12 @@ SOLVER_NAMES = {"convex": FAST + ("CLARABEL",), "cvxpy": ("CLARABEL",)}
 
 def _check(res, vals, refined, solver="convex"):
     scale = max(abs(refined), 1e-12)
-    assert res.certificate.kind == "global"
-    assert res.solver in SOLVER_NAMES[solver]
-    assert res.certificate.relative_gap < 1e-7
+    if solver == "nlp":  # a local optimum, here of a convex problem
+        assert res.certificate.kind == "local" and res.solver == "IPOPT"
+    else:
+        assert res.certificate.kind == "global"
+        assert res.solver in SOLVER_NAMES[solver]
+        assert res.certificate.relative_gap < 1e-7
     # at least as good as every grid point, and equal to the refined best point to 1e-6 relative
     assert res.value >= np.max(vals) - 1e-9 * scale, (res.value, np.max(vals))
     assert res.value >= refined - 1e-6 * scale, (res.value, refined)
@@ -218,6 +223,57 @@ def test_redundant_arm_preimage(solver):
         res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
         vals, refined = grid_then_refine(obj, arm, data, space, steps=16)
         _check(res, vals, refined, solver)
+
+
+DATA_DIR = Path(__file__).parent / "data"
+ARM3_URDF = Path(__file__).resolve().parents[1] / "configs" / "urdf" / "arm3.urdf"
+
+
+def _spatial_postures(n_joints, seed=0):
+    rng = np.random.default_rng(seed)
+    cols = [rng.uniform(-1, 1, 6), rng.uniform(-0.5, 1.2, 6), rng.uniform(0.4, 2.2, 6), rng.uniform(-2, 2, 6)]
+    return np.column_stack(cols[:n_joints])
+
+
+@pytest.mark.parametrize("solver", ["convex", "cvxpy", "nlp"])
+def test_parallel_generators_in_3d(solver):
+    """A spatial arm with two actuators on the elbow: their cross product vanishes, a candidate facet without a
+    normal. It bounds nothing; inradii are well above 1 (it once capped them at 1, in every back end)."""
+    arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
+    data = arm.posture_data(_spatial_postures(3))
+    space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0, 0, 1.0]]), [8.0, 10.0, 6.0, 6.0]), budget=30.0)
+    obj = Objective("DME", "w_m", "polytope", "min")
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
+    vals, refined = grid_then_refine(obj, arm, data, space, steps=20, restarts=2)
+    assert refined > 10.0
+    _check(res, vals, refined, solver)
+
+
+@pytest.mark.parametrize("solver", ["convex", "cvxpy", "nlp"])
+def test_joint_that_does_not_move_the_tip_must_be_held(solver):
+    """A tool-roll joint whose axis runs through the tool point (J's column is zero for the position task), its body
+    off the axis: its motor moves no force, but must hold that body against gravity or the force set is empty. The
+    optimum gives it exactly the largest gravity torque over the postures; the library calls a design that gives it
+    less empty."""
+    arm = PinocchioArm.from_urdf(DATA_DIR / "arm4_roll.urdf", "tool", task="position")
+    data = arm.posture_data(_spatial_postures(4))
+    assert np.abs(data.J[:, :, 3]).max() < 1e-12 and np.abs(data.gravity[:, 3]).max() > 0.05
+    space = DesignSpace(Actuation(np.eye(4), [10.0, 12.0, 8.0, 2.0]), budget=32.0)
+    obj = Objective("MFE", "w_m", "polytope", "mean")
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
+    hold = np.abs(data.gravity[:, 3]).max()
+    np.testing.assert_allclose(res.half_range[3], hold, rtol=1e-6)
+    vals, refined = grid_then_refine(obj, arm, data, space, steps=16, restarts=2)
+    _check(res, vals, refined, solver)
+    weak = space.actuation(res.half_range + np.array([0.01, 0, 0, -0.01]))
+    with pytest.raises(ValueDomainError, match="cannot hold a joint direction that does not move the tip"):
+        objective_value(obj, arm, data, weak)
+    # a lower bound that holds the roll in every design: the fast path's knapsack check lets it solve the problem
+    bounded = DesignSpace(space.start, budget=32.0, limit_bounds={"a4": (2 * hold, 5.0)})
+    res_b = optimize_design(arm, bounded, data, obj, evaluate=False, solver=solver)
+    assert res_b.solver in (FAST if solver == "convex" else SOLVER_NAMES.get(solver, ("IPOPT",)))
+    np.testing.assert_allclose(res_b.half_range[3], 2 * hold, rtol=1e-6)
+    assert res_b.value <= res.value
 
 
 @pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2),

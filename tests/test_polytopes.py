@@ -342,7 +342,7 @@ def test_argument_validation():
 def test_redundant_mfe_that_cannot_hold_itself_is_an_error():
     arm = sample_6dof(gravity=(0.0, 0.0, -9.81))
     act = Actuation(nine_actuators(), 0.01 * np.ones(9))
-    with pytest.raises(ValueDomainError, match="empty or flat at posture 0"):
+    with pytest.raises(ValueDomainError, match="set is empty (or flat )?at posture 0: the actuators cannot hold"):
         capability_polytope(arm, act, np.array([0.2, -0.5, 0.7, 1.0, -0.3, 0.4]), measure="MFE")
 
 
