@@ -288,6 +288,21 @@ def test_locked_joint_errors(locked, key, match):
     assert match in e.message, str(e)
 
 
+def test_panda_study_with_locked_fingers():
+    """configs/robots/panda_tendon.yaml, where example-robot-data is installed (the robots extra; not in CI): the
+    Panda without its fingers has 7 joints, and its tip Jacobian is the full model's at the locked finger values."""
+    erd = pytest.importorskip("example_robot_data")
+    import pinocchio as pin
+
+    rs = load_study(CONFIGS / "robots" / "panda_tendon.yaml")
+    assert rs.arm.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
+    full = erd.load("panda").model
+    fd = full.createData()
+    q = np.concatenate([rs.q[0], [0.02, 0.02]])
+    J = pin.computeFrameJacobian(full, fd, q, full.getFrameId("panda_hand_tcp"), pin.LOCAL_WORLD_ALIGNED)[:3, :7]
+    np.testing.assert_allclose(rs.arm.posture_data(rs.q[:1]).J[0], J, atol=1e-12)
+
+
 def test_example_robot_data_missing_is_clear():
     pytest.importorskip  # noqa: B018 - documented: the package is optional
     try:
