@@ -434,8 +434,8 @@ def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = R
     scaled to a unit normal. A row whose pulled-back normal vanishes (:math:`J\nu_S = 0`, a joint direction that does
     not move the tip) bounds no force; it is marked invalid if the torques reach its offset and otherwise kept as the
     valid row ``0 . F <= -1``: the set is then empty (the actuators cannot hold that direction, e.g. against gravity).
-    The facets of the k-D section are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` = :math:`A u_c - G(q)`,
-    ``torque_generators`` = :math:`A\,\mathrm{diag}(r)`.
+    The facets of the k-D section are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` =
+    :math:`A u_c - G(q)`, ``torque_generators`` = :math:`A\,\mathrm{diag}(r)`.
 
     Parameters
     ----------
@@ -860,7 +860,7 @@ def _single_fast_2d(st: _Setup, i: int, verts, signs, edges, vol) -> Polytope:
     from the generators); zero generators give zero edges, which are skipped. Each facet's normal comes from the sum of
     its run's generators, so a facet that is short next to the polygon keeps its direction to full precision.
     """
-    gen, zc = st.gen[i], st.zc[i]
+    gen = st.gen[i]
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
     flat = SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the 2-D "

@@ -365,7 +365,8 @@ class UrdfArmSpec(StrictModel):
         default_factory=lambda: [0.0, 0.0, -9.81], description="gravity vector in the world frame [m/s^2]")
     locked_joints: Annotated[dict[str, Real], BeforeValidator(_mapping(32, min_len=1, what="locked joints"))] | None = (
         Field(None, description="joints held fixed and removed from the arm (a gripper's fingers, a joint braked in a "
-                                "study): joint name -> value, DEGREES for a revolute joint, metres for a prismatic one"))
+                                "study): joint name -> value, DEGREES for a revolute joint, metres for a prismatic "
+                                "one"))
 
     @model_validator(mode="after")
     def _one_source(self) -> "UrdfArmSpec":
