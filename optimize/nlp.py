@@ -896,7 +896,14 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
     good = [s for s in runs if s.success]
     if not good:
         statuses = sorted({s.status for s in runs})
-        raise SolverError(f"IPOPT failed from all {len(runs)} starts: {statuses}", status=statuses[0], solver="IPOPT")
+        terms = problem.objective.objectives if isinstance(problem.objective, CombinedObjective) \
+            else (problem.objective,)
+        hint = ""
+        if any(o.index == "w_r" for o in terms) and problem.space.limits_free:
+            hint = ("; w_r does not depend on the size of the set, so its best designs may shrink actuators toward "
+                    "zero: bound the limits from below (limit_bounds) or combine w_r with w_m")
+        raise SolverError(f"IPOPT failed from all {len(runs)} starts: {statuses}{hint}", status=statuses[0],
+                          solver="IPOPT")
     ib = max((i for i, s in enumerate(runs) if s.success), key=lambda i: runs[i].goal)
     best = runs[ib]
     tol = 1e-6 * max(abs(best.goal), 1e-300) if not isinstance(problem.objective, CombinedObjective) else 1e-6

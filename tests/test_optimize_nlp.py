@@ -110,6 +110,26 @@ def test_failure_polytope_wv_matches_a_refined_grid(aggregate):
     np.testing.assert_allclose(res.value, objective_value(obj, ARM, DATA, res.actuation), rtol=1e-12)
 
 
+def test_isotropy_of_free_limits_needs_lower_bounds():
+    """The paper ellipsoid's w_r is scale-free: on the DME it grows as the elbow and bi-articular actuators shrink
+    toward zero, where IPOPT cannot converge; the error says so. With lower limit bounds the optimum is the vertex
+    that gives those two their floor, the best of a grid over the bounded design set."""
+    obj = Objective("DME", "w_r", "ellipsoid", "mean", c_comp=C2)
+    try:
+        free = optimize_design(ARM, DesignSpace(case2(), budget=2.0), DATA, obj, starts=4, evaluate=False)
+    except SolverError as e:  # what IPOPT (CasADi 3.8) does here
+        assert "w_r does not depend on the size of the set" in str(e) and "limit_bounds" in str(e)
+    else:  # should a solver converge, it is to the shrinking actuators' floor
+        assert free.half_range[1:].max() < 1e-3
+    space = DesignSpace(case2(), budget=2.0, limit_bounds={n: (0.2, 2.0) for n in case2().names})
+    res = optimize_design(ARM, space, DATA, obj, starts=4, evaluate=False)
+    np.testing.assert_allclose(res.half_range, [1.6, 0.2, 0.2], atol=1e-6)
+    grid = [objective_value(obj, ARM, DATA, space.actuation([a, b, 2.0 - a - b]))
+            for a in np.linspace(0.2, 1.6, 15) for b in np.linspace(0.2, 1.8 - a, 15)]
+    assert res.value >= max(grid) * (1 - 1e-9)
+    np.testing.assert_allclose(res.value, max(grid), rtol=1e-6)
+
+
 def test_term_values_and_gradients_match_finite_differences():
     """CasADi's per-posture w_v (paper ellipsoid; exact polytope with free alignment) and its gradient against the
     analysis library and central differences of it."""
