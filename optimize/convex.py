@@ -26,7 +26,11 @@ Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, tie
       \textstyle\sum_j \sigma_j k_j k_j^T \preceq t\, I
 
   (take :math:`\sigma_j = t^3/r_j^2`). This holds for the MFE of any arm without gravity (square arms also with
-  gravity) and for the DME and IME of square arms.
+  gravity) and for the DME and IME of square arms. **Known limit:** for 3-D tasks the last condition is a 3 x 3 LMI per
+  posture, and on random spatial problems Clarabel reports some of these solved up to 0.5% short of the optimum
+  (with one scale for all postures; up to 6% with a scale per posture). :func:`optimize.api.optimize_design` solves
+  single objectives by the certified :mod:`optimize.fast_convex` first, which these cases do not reach; combined
+  objectives and Pareto fronts with such a term do.
 
 Aggregates: for each per-posture concave quantity :math:`t_p` the mean and weighted mean (linear), the minimum (one
 epigraph variable) and the geometric mean (:math:`\sum_p \omega_p\log t_p`, exponential cones) are all convex,
@@ -420,6 +424,10 @@ class _Builder:
             kp = np.linalg.eigvalsh(S0)[:, -1] ** -0.5
         kp = np.where(np.isfinite(kp) & (kp > 0), kp, 1.0)
         kappa = float(np.median(kp))
+        if K0.shape[2] > 2:
+            # one scale for every posture: with the 3 x 3 LMIs, Clarabel returns "solved" designs up to 6% short of the
+            # optimum when each posture has its own (random spatial problems against the certified fast path)
+            kp = np.full_like(kp, kappa)
 
         T = self.r_scale
 
