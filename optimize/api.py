@@ -256,6 +256,24 @@ def _optimize_fast(arm, space, data, objective, opts, *, t0, skipped, convention
                    references=([start_value], [conv_value]), terms=[value])
 
 
+def _optimize_fast_combined(arm, space, data, objective, opts, *, t0, skipped, conventional_c_comp, evaluate):
+    """:func:`optimize_design` of a combined objective by :func:`optimize.fast_convex.solve_fast_combined`, or
+    ``None`` where it does not apply or stalls (the cvxpy formulation then solves it)."""
+    references = _reference_values(objective, arm, data, space, conventional_c_comp)
+    if not all(v is not None and v > 0 for v in references[0]):
+        return None
+    out = fast_convex.solve_fast_combined(space, objective, data, references[0],
+                                          tol=opts.get("tol", fast_convex.GAP_RTOL), max_iter=opts.get("max_iter", 300))
+    if out is None:
+        log.info("the fast path does not solve this combined objective; solving the cvxpy formulation")
+        return None
+    r, value, ub, iterations = out
+    cert = Certificate("global", duality_gap=ub - value, relative_gap=(ub - value) / max(1.0, abs(value)))
+    return _finish(arm, data, space, objective, r, space.alignment_values(), solver_name="CUTTING-PLANE/CLARABEL",
+                   status="optimal", iterations=iterations, t0=t0, certificate=cert, solver_value=ub, skipped=skipped,
+                   conventional_c_comp=conventional_c_comp, evaluate=evaluate, references=references)
+
+
 # -- entry points ----------------------------------------------------------------------------------------------------
 
 def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver: str = "auto", starts: int = 16,
@@ -304,6 +322,11 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     data, keep, skipped, (objective,) = prepare(arm, space, postures, [objective], singular=singular)
     backend = choose_backend(space, objective, data, solver)
     if backend == "convex":
+        if solver != "cvxpy" and isinstance(objective, CombinedObjective):
+            res = _optimize_fast_combined(arm, space, data, objective, opts, t0=t0, skipped=skipped,
+                                          conventional_c_comp=conventional_c_comp, evaluate=evaluate)
+            if res is not None:
+                return res
         if solver != "cvxpy" and fast_convex.fast_support(space, objective, data) is None:
             res = _optimize_fast(arm, space, data, objective, opts, t0=t0, skipped=skipped,
                                  conventional_c_comp=conventional_c_comp, evaluate=evaluate)

@@ -29,10 +29,13 @@ linearisation an upper bound, :math:`F(y') \le F(y) + g\cdot(y' - y)` for a supe
   postures a round, so only binding postures enter the master; for smooth postures the binding set is then solved by
   Newton's method on its KKT system (:math:`\max\tau` s.t. :math:`t_p(y) \ge \tau`), whose cuts close the gap.
 
+A **combined objective** :math:`\sum_i\lambda_i\log(f_i/f_i^{ref})` of such terms is concave too;
+:func:`solve_fast_combined` runs Kelley's method on it with one cut of the whole sum a round.
+
 The result carries both bounds. Everything is tested against the cvxpy formulations of :mod:`optimize.convex`, which
-remain the general path: :func:`solve_fast` returns ``None`` for a problem outside this module (combined objectives,
-the MVIE, failures) or a run that does not reach its gap, and :func:`optimize.api.optimize_design` then builds the
-cvxpy problem.
+remain the general path: :func:`solve_fast` returns ``None`` for a problem outside this module (the MVIE, failures,
+combined objectives, which :func:`solve_fast_combined` takes) or a run that does not reach its gap, and
+:func:`optimize.api.optimize_design` then builds the cvxpy problem.
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ from manipulability.arms.base import PostureData
 
 from . import _prepare, convex
 from .design_space import DesignSet, DesignSpace
-from .objectives import Objective
+from .objectives import CombinedObjective, Objective
 
 __all__ = ["GAP_RTOL", "FastSolution", "ConcaveObjective", "fast_support", "concave_objective", "solve_fast"]
 
@@ -317,7 +320,7 @@ def fast_support(space: DesignSpace, objective, data: PostureData) -> str | None
     if why:
         return f"not a convex split problem (free limits, fixed alignment): {why}"
     if not isinstance(objective, Objective):
-        return "combined objectives use the cvxpy formulation"
+        return "combined objectives go to solve_fast_combined"
     if objective.failures:
         return "failure objectives use the cvxpy formulation"
     if objective.representation == "mvie":
@@ -849,6 +852,94 @@ def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
                     y = yk
         r, t, F = evaluate(y)
     log.info("cutting planes stopped at %d master solves with gap %.3g", max_iter, ub - best)
+    return None
+
+
+def _log_aggregate(fobj: ConcaveObjective, r: np.ndarray):
+    """``log F`` of an aggregate and a supergradient in the half-ranges, or ``None`` where ``F <= 0``."""
+    q = fobj.quantity
+    if isinstance(q, _EllipsoidWm) and np.any(r[q.live] <= 0):
+        return None  # w_m = 0 there
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t, gt = q.grads(r)
+        if fobj.aggregate == "min":
+            p = int(np.argmin(t))
+            val, grad = (np.log(t[p]), gt[p] / t[p]) if t[p] > 0 else (-np.inf, None)
+        elif fobj.geo:
+            w = fobj.weights
+            val = fobj.phi(t)
+            grad = np.where(w > 0, w / np.where(w > 0, t, 1.0), 0.0) @ gt if np.isfinite(val) else None
+        else:
+            f = float(fobj.weights @ t)
+            val, grad = (np.log(f), (fobj.weights @ gt) / f) if f > 0 else (-np.inf, None)
+    if not np.isfinite(val) or grad is None or not np.all(np.isfinite(grad)):
+        return None
+    return float(val), grad
+
+
+def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: PostureData, reference,
+                        *, tol: float = GAP_RTOL, max_iter: int = 300) -> tuple[np.ndarray, float, float, int] | None:
+    r""":math:`\max_{r \in \mathcal D} \sum_i \lambda_i \log(f_i(r) / f_i^{ref})` (concave: each :math:`f_i` is one of
+    the fast path's concave objectives) by Kelley's cutting planes on one aggregate cut, with the master LP's certified
+    bound: ``(r, value, upper_bound, master solves)``, or ``None`` (a term outside the fast path, a stall, or no
+    usable point). ``reference`` holds the :math:`f_i^{ref}` (the start's values)."""
+    if any(fast_support(space, o, data) is not None for o in objective.objectives):
+        return None
+    G = space.design_set
+    parts = [concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in objective.objectives]
+    if any(f.hold is not None and not _holds_everywhere(G, *f.hold) for f in parts):
+        return None
+    lam = np.asarray(objective.lambdas, dtype=float)
+    log_ref = np.log(np.asarray(reference, dtype=float))
+    ys = G.b / float(np.sum(G.w))
+
+    def evaluate(y):
+        """The objective and its supergradient at ``y``, or ``None`` where a cut would be steep (a term below 1e-3 of
+        its reference, or a live actuator of an ellipsoid term below 1e-3 of a typical half-range): any point gives a
+        valid cut, and such points are cut nearer the middle instead."""
+        r = G.r(y)
+        out = []
+        for f, lr in zip(parts, log_ref):
+            q = f.quantity
+            if isinstance(q, _EllipsoidWm) and not np.all(r[q.live] > 1e-3 * ys):
+                return None
+            o = _log_aggregate(f, r)
+            if o is None or o[0] < lr + np.log(1e-3):
+                return None
+            out.append(o)
+        return float(sum(li * (o[0] - lr) for li, o, lr in zip(lam, out, log_ref))), sum(li * o[1] for li, o in
+                                                                                         zip(lam, out))
+
+    centre = G.inner_point()
+    master = _Master(G, 1.0)
+    y = G.start.copy()
+    best_y, best, ub, stall = None, -np.inf, np.inf, 0
+    for it in range(1, max_iter + 1):
+        ev, theta = evaluate(y), 0.5
+        while ev is None and theta < 1.0:  # a term vanishes here: cut nearer the best point or the middle instead
+            y = y + theta * ((best_y if best_y is not None else centre) - y)
+            ev, theta = evaluate(y), min(1.0, 2 * theta)
+        if ev is None:
+            return None
+        F, g = ev
+        if F > best:
+            best, best_y = F, y.copy()
+        master.add(g @ G.E, F, y)
+        out = master.solve()
+        if out is None:
+            return None
+        y, ub_new = out
+        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
+        ub = min(ub, ub_new)
+        if ub - best <= tol * max(abs(best), 1.0):
+            ev = evaluate(master.vertex)
+            if ev is not None and ev[0] > best:
+                best, best_y = ev[0], master.vertex.copy()
+            return G.r(best_y), best, max(ub, best), it
+        if stall >= 25:
+            log.info("cutting planes (combined) stalled at gap %.3g", ub - best)
+            return None
+    log.info("cutting planes (combined) stopped at %d master solves with gap %.3g", max_iter, ub - best)
     return None
 
 

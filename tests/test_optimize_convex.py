@@ -181,15 +181,48 @@ def test_mvie_volume_matches_refined_grid():
         _check(res, vals, refined)
 
 
-def test_combined_objective_matches_refined_grid():
+COMBINED = [
+    combine((Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2), 1.0),
+            (Objective("DME", "w_m", "polytope", "mean"), 2.0)),
+    combine((Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2), 1.0),
+            (Objective("IME", "w_m", "ellipsoid", "geomean", c_comp=C2, payload_mass=0.5), 0.5)),
+    combine((Objective("MFE", "w_m", "polytope", "min"), 1.0),
+            (Objective("DME", "support", "polytope", "mean", direction=[1.0, 0.0]), 1.0)),
+]
+
+
+@pytest.mark.parametrize("solver", ["convex", "cvxpy"])
+@pytest.mark.parametrize("obj", COMBINED, ids=["ell-mean+poly-mean", "ell-min+ell-geomean", "poly-min+support"])
+def test_combined_objective_matches_refined_grid(obj, solver):
+    """Weighted sums of log-ratios: by the fast path's cutting planes (one aggregate cut a round, certified by the
+    master LP) and by the cvxpy formulation, against a 40-step grid refined by Nelder-Mead."""
     arm, data, space = _paper()
-    obj = combine((Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2), 1.0),
-                  (Objective("DME", "w_m", "polytope", "mean"), 2.0))
-    res = optimize_design(arm, space, data, obj, evaluate=False)
+    res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
+    assert res.solver == ("CUTTING-PLANE/CLARABEL" if solver == "convex" else "CLARABEL")
     assert res.start_value == 0.0
     vals, refined = grid_then_refine(obj, arm, data, space, steps=40)
-    assert res.certificate.kind == "global"
+    assert res.certificate.kind == "global" and res.certificate.duality_gap <= 1e-9
     assert res.value >= np.max(vals) - 1e-9 and abs(res.value - refined) <= 1e-6 * max(1.0, abs(refined))
+
+
+def test_combined_objective_of_a_spatial_arm_matches_ipopt():
+    """A 3-D task with two paper-ellipsoid terms (where the cvxpy formulation's 3 x 3 LMIs are not reliable): the fast
+    path's certified optimum is reached by IPOPT from several starts, and no random design beats it."""
+    arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
+    data = arm.posture_data(_spatial_postures(3, seed=4))
+    space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0.0, 0.8, 0.6], [0.5, 0.5, 0.0]]),
+                                  [6.0, 10.0, 6.0, 4.0, 4.0]), budget=30.0)
+    obj = combine((Objective("DME", "w_m", "ellipsoid", "min", c_comp=C2), 1.0),
+                  (Objective("IME", "w_m", "ellipsoid", "geomean", c_comp=C2, payload_mass=0.5), 1.0))
+    res = optimize_design(arm, space, data, obj, evaluate=False)
+    assert res.solver == "CUTTING-PLANE/CLARABEL" and res.certificate.kind == "global"
+    ipo = optimize_design(arm, space, data, obj, evaluate=False, solver="nlp", starts=6)
+    np.testing.assert_allclose(res.value, ipo.value, atol=1e-6)
+    assert ipo.value <= res.value + 1e-8
+    rng = np.random.default_rng(0)
+    ref = [objective_value(o, arm, data, space.start) for o in obj.objectives]
+    for r in rng.dirichlet(np.ones(5), 40) * 30.0:
+        assert objective_value(obj, arm, data, space.actuation(r), reference=ref) <= res.value + 1e-9
 
 
 @pytest.mark.parametrize("solver", ["convex", "cvxpy"])
