@@ -274,6 +274,8 @@ def test_locked_joints_are_held_and_removed(locked):
      "value 0.1 m is outside the joint's limits [0, 0.04] m"),
     ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "elbow": 200}, "arm.locked_joints.elbow",
      "value 200 deg is outside the joint's limits [0, 150] deg"),
+    ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "base_yaw": 0, "shoulder": 0, "elbow": 10},
+     "arm.locked_joints", "leaves the URDF arm3_gripper.urdf no movable joints"),
     ({"finger_left_joint": 0.0}, "actuators",
      "no actuator spans joint finger_right_joint; add an actuator on it, or lock it (arm.locked_joints)"),
     (None, "actuators", "no actuator spans joints finger_left_joint, finger_right_joint; add an actuator on them, or "

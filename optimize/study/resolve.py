@@ -208,6 +208,9 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
     if spec.locked_joints:
         model = _lock_joints(model, spec.locked_joints, where)
     if model.nv == 0:
+        if spec.locked_joints:
+            raise StudyError("arm.locked_joints", f"locking {', '.join(spec.locked_joints)} leaves the {where} no "
+                                                  "movable joints")
         raise StudyError("arm.path", f"{where} has no movable joints")
     if not model.existFrame(spec.tip_frame):
         frames = [f.name for f in model.frames if f.name != "universe"]
