@@ -407,6 +407,11 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
                        certificate=cert, solver_value=sval, references=refs, **kw)
 
     results = []
+    if backend == "convex" and solver != "cvxpy":
+        fast = _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw)
+        if fast is not None:
+            return fast
+        log.info("the fast path does not solve this front; solving the cvxpy formulation")
     if backend == "convex":
         sol_b = convex.solve_convex_problem(convex.build_convex_problem(space, ob, data), **opts)
         opt_b = result(ob, refs_b, sol_b.half_range, space.alignment_values(), "CLARABEL", sol_b.status,
@@ -449,6 +454,44 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
     va = np.array([p.value for p in results])
     vb = np.array([objective_value(ob, arm, data, p.actuation) for p in results])
     return ParetoFront(va, vb, np.asarray(eps), tuple(results), opt_a, opt_b, oa, ob)
+
+
+#: the largest gap (in log f_a, so relative) a fast-path Pareto point may keep: a bound near the top of f_b leaves a
+#: sliver of designs that cutting planes close on slowly
+PARETO_GAP = 1e-8
+
+
+def _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw) -> ParetoFront | None:
+    """:func:`pareto_front` by the fast path: the two end points by :func:`_optimize_fast`, the others by
+    :func:`optimize.fast_convex.solve_fast_constrained`; ``None`` (the cvxpy formulation then solves the front) where
+    one of them does not apply or does not reach its gap."""
+    if any(fast_convex.fast_support(space, o, data) is not None for o in (oa, ob)):
+        return None
+    ends = [_optimize_fast(arm, space, data, o, opts, t0=time.perf_counter(), **kw) for o in (oa, ob)]
+    if any(e is None for e in ends):
+        return None
+    opt_a, opt_b = ends
+    fb_lo = objective_value(ob, arm, data, opt_a.actuation)
+    eps = _epsilons(fb_lo, opt_b.value, n)
+    tol = opts.get("tol", fast_convex.GAP_RTOL)
+    points = [opt_a]
+    for e in eps[1:]:
+        t1 = time.perf_counter()
+        out = fast_convex.solve_fast_constrained(space, oa, ob, data, float(e), opt_b.half_range, tol=tol)
+        if out is None:
+            return None
+        r, lv, lub, iterations = out
+        if lub - lv > PARETO_GAP:
+            return None
+        value = objective_value(oa, arm, data, space.actuation(r))
+        gap = value * np.expm1(lub - lv)  # the bound on log f_a as a gap on f_a
+        cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300))
+        points.append(result(oa, refs_a, r, space.alignment_values(), "CUTTING-PLANE/CLARABEL", "optimal",
+                             iterations, cert, value + gap))
+        log.debug("front point at epsilon %.6g in %.3f s", e, time.perf_counter() - t1)
+    va = np.array([p.value for p in points])
+    vb = np.array([objective_value(ob, arm, data, p.actuation) for p in points])
+    return ParetoFront(va, vb, np.asarray(eps), tuple(points), opt_a, opt_b, oa, ob)
 
 
 def _epsilons(lo: float, hi: float, n: int) -> np.ndarray:

@@ -29,8 +29,8 @@ Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, tie
   gravity) and for the DME and IME of square arms. **Known limit:** for 3-D tasks the last condition is a 3 x 3 LMI per
   posture, and on random spatial problems Clarabel reports some of these solved up to 0.5% short of the optimum
   (with one scale for all postures; up to 6% with a scale per posture). :func:`optimize.api.optimize_design` solves
-  single and combined objectives by the certified :mod:`optimize.fast_convex` first, so these cases reach this
-  formulation only with ``solver="cvxpy"``, when the fast path gives up, or in a Pareto front with such a term.
+  single and combined objectives and Pareto fronts by the certified :mod:`optimize.fast_convex` first, so these
+  cases reach this formulation only with ``solver="cvxpy"`` or when the fast path gives up.
 
 Aggregates: for each per-posture concave quantity :math:`t_p` the mean and weighted mean (linear), the minimum (one
 epigraph variable) and the geometric mean (:math:`\sum_p \omega_p\log t_p`, exponential cones) are all convex,

@@ -30,7 +30,10 @@ linearisation an upper bound, :math:`F(y') \le F(y) + g\cdot(y' - y)` for a supe
   Newton's method on its KKT system (:math:`\max\tau` s.t. :math:`t_p(y) \ge \tau`), whose cuts close the gap.
 
 A **combined objective** :math:`\sum_i\lambda_i\log(f_i/f_i^{ref})` of such terms is concave too;
-:func:`solve_fast_combined` runs Kelley's method on it with one cut of the whole sum a round.
+:func:`solve_fast_combined` runs Kelley's method on it with one cut of the whole sum a round. A **Pareto point**
+:math:`\max f_a` s.t. :math:`f_b \ge \varepsilon` (:func:`solve_fast_constrained`) takes cuts of
+:math:`\log f_b` as constraints of the master, pulls each master point toward the b-optimum until it meets the bound
+(so every design it keeps is feasible exactly), and bounds the optimum with the master's duals.
 
 The result carries both bounds. Everything is tested against the cvxpy formulations of :mod:`optimize.convex`, which
 remain the general path: :func:`solve_fast` returns ``None`` for a problem outside this module (the MVIE, failures,
@@ -941,6 +944,168 @@ def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: 
             return None
     log.info("cutting planes (combined) stopped at %d master solves with gap %.3g", max_iter, ub - best)
     return None
+
+
+class _ConstrainedMaster:
+    r"""The master LP of Kelley's method with a concave constraint, in log units:
+    :math:`\max\{\tau : \tau \le a_k + g_k\cdot y,\ 0 \le c_k + h_k\cdot y,\ y \in \mathcal D\}`. Any
+    nonnegative duals :math:`z` (objective cuts) and :math:`\mu` (constraint cuts) bound the constrained optimum:
+    :math:`\max_{y \in \mathcal D}\ \sum_k \bar z_k (a_k + g_k\cdot y) + \sum_k \bar\mu_k (c_k + h_k\cdot y)`
+    (weights over :math:`\sum_k z_k`) is a knapsack, valid whatever Clarabel's accuracy."""
+
+    def __init__(self, G: DesignSet):
+        self.G = G
+        self.ys = G.b / float(np.sum(G.w))
+        self.obj: list[tuple[np.ndarray, float]] = []
+        self.con: list[tuple[np.ndarray, float]] = []
+        fin = np.flatnonzero(np.isfinite(G.hi))
+        g = G.g
+        box = [np.c_[-np.eye(g), np.zeros(g)]]
+        rhs = [-G.lo / self.ys]
+        if fin.size:
+            box.append(np.c_[np.eye(g)[fin], np.zeros(fin.size)])
+            rhs.append(G.hi[fin] / self.ys)
+        self.box, self.box_rhs = np.vstack(box), np.concatenate(rhs)
+        self.budget_row = np.r_[G.w * self.ys / G.b, 0.0][None]
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.max_iter = 100
+
+    def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, constraint: bool) -> None:
+        """A cut of the objective (``tau <= f + g.(y - y_at)``) or of the constraint (``0 <= f + g.(y - y_at)``, f
+        already less the bound)."""
+        if np.isfinite(f_at) and np.all(np.isfinite(grad_y)):
+            (self.con if constraint else self.obj).append((grad_y * self.ys, f_at - grad_y @ y_at))
+
+    def solve(self):
+        """``(y, upper_bound)``, or ``None`` when Clarabel does not solve the master."""
+        g, no, nc = self.G.g, len(self.obj), len(self.con)
+        rows = [self.budget_row, np.c_[-np.array([a for a, _ in self.obj]), np.ones(no)]]
+        b = [[1.0], [c for _, c in self.obj]]
+        if nc:
+            rows.append(np.c_[-np.array([a for a, _ in self.con]), np.zeros(nc)])
+            b.append([c for _, c in self.con])
+        A = sp.csc_matrix(np.vstack(rows + [self.box]))
+        rhs = np.concatenate(b + [self.box_rhs])
+        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(no + nc + self.box.shape[0])]
+        q = np.zeros(g + 1)
+        q[-1] = -1.0
+        for equilibrate, tol in ((True, 1e-13), (False, 1e-10)):
+            self.settings.equilibrate_enable = equilibrate
+            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+                setattr(self.settings, name, tol)
+            sol = clarabel.DefaultSolver(sp.csc_matrix((g + 1, g + 1)), q, A, rhs, cones, self.settings).solve()
+            if str(sol.status) in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
+                break
+        else:
+            return None
+        x = np.asarray(sol.x)
+        z = np.maximum(np.asarray(sol.z)[1: 1 + no], 0.0)
+        mu = np.maximum(np.asarray(sol.z)[1 + no: 1 + no + nc], 0.0)
+        total = float(np.sum(z))
+        if not np.isfinite(total) or total <= 0:
+            ub = np.inf
+        else:
+            slope = (z @ np.array([a for a, _ in self.obj]) + (mu @ np.array([a for a, _ in self.con]) if nc else 0.0))
+            slope = slope / total / self.ys
+            off = (z @ np.array([c for _, c in self.obj]) + (mu @ np.array([c for _, c in self.con]) if nc else 0.0))
+            ub = float(off / total + slope @ self.G.knapsack_max(slope))
+        return np.clip(x[:g] * self.ys, self.G.lo, self.G.hi), ub
+
+
+def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint: Objective, data: PostureData,
+                           epsilon: float, anchor_r: np.ndarray, *, tol: float = GAP_RTOL, max_iter: int = 300):
+    r""":math:`\max f_a(r)` s.t. :math:`f_b(r) \ge \varepsilon`, :math:`r \in \mathcal D` (a point of an
+    epsilon-constraint Pareto front), by Kelley's method on :math:`\log f_a` with cuts of :math:`\log f_b` as
+    constraints: ``(r, log f_a(r), upper bound on log f_a, master solves)`` or ``None``. ``anchor_r`` is a design with
+    :math:`f_b > \varepsilon` (the b-optimum): each master point is pulled toward it until it meets the bound, which
+    gives the feasible designs whose best is returned."""
+    if any(fast_support(space, o, data) is not None for o in (objective, constraint)):
+        return None
+    G = space.design_set
+    fa, fb = (concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in (objective, constraint))
+    if any(f.hold is not None and not _holds_everywhere(G, *f.hold) for f in (fa, fb)):
+        return None
+    anchor = np.asarray(anchor_r, dtype=float)[[g[0] for g in space.groups]]
+    la = _log_aggregate(fa, G.r(anchor))
+    lb_anchor = _log_aggregate(fb, G.r(anchor))
+    if la is None or lb_anchor is None or epsilon <= 0 or not lb_anchor[0] > np.log(epsilon):
+        return None
+    leps = float(np.log(epsilon))
+    floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of the anchor's f_a would be steep
+
+    def feasible(y):
+        o = _log_aggregate(fb, G.r(y))
+        return o is not None and o[0] >= leps
+
+    def repair(y):
+        """The point nearest y on the segment to the anchor that meets the bound (f_b is concave along it)."""
+        if feasible(y):
+            return y
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if feasible(y + mid * (anchor - y)):
+                hi = mid
+            else:
+                lo = mid
+        return y + hi * (anchor - y)
+
+    ys = G.b / float(np.sum(G.w))
+    live = [f.quantity.live for f in (fa, fb) if isinstance(f.quantity, _EllipsoidWm)]
+
+    def cuts(pt):
+        """Both cuts at ``pt``, or ``None`` where they would be steep (f_a below 1e-3 of its anchor value, a live
+        actuator of an ellipsoid term below 1e-3 of a typical half-range)."""
+        r = G.r(pt)
+        if any(not np.all(r[lv] > 1e-3 * ys) for lv in live):
+            return None
+        oa_, ob_ = _log_aggregate(fa, r), _log_aggregate(fb, r)
+        if oa_ is None or ob_ is None or oa_[0] < floor_a:
+            return None
+        return oa_, ob_
+
+    master = _ConstrainedMaster(G)
+    best_y, best, ub, stall = anchor.copy(), la[0], np.inf, 0
+    y, last_bad, theta = repair(G.start.copy()), None, 0.5
+    for it in range(1, max_iter + 1):
+        c = cuts(y)
+        if c is None:
+            # cut between the master's point and the anchor instead (any point gives a valid cut), nearer the master's
+            # point each time it comes back
+            same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
+            last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
+            for _ in range(60):
+                c = cuts(y + theta * (anchor - y))
+                if c is not None or theta == 1.0:
+                    break
+                theta = min(1.0, 2 * theta)
+            if c is None:
+                return None
+            y = y + theta * (anchor - y)
+        for pt in (y, repair(y)):
+            cp_ = c if pt is y else cuts(pt)
+            if cp_ is None:
+                continue
+            (va, ga), (vb, gb) = cp_
+            master.add(ga @ G.E, va, pt, False)
+            master.add(gb @ G.E, vb - leps, pt, True)
+            if vb >= leps and va > best:
+                best, best_y = va, pt.copy()
+        out = master.solve()
+        if out is None:
+            return None
+        y, ub_new = out
+        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
+        ub = min(ub, ub_new)
+        if ub - best <= tol * max(abs(best), 1.0):
+            return G.r(best_y), best, max(ub, best), it
+        if stall >= (5 if ub - best <= 1e3 * tol * max(abs(best), 1.0) else 25):
+            break
+    # not at the gap: with a bound near its top the feasible set is a sliver the cuts close on slowly; the best
+    # feasible design is still certified to its gap, which the caller may accept
+    log.info("cutting planes (epsilon %.6g) stopped at gap %.3g", epsilon, ub - best)
+    return G.r(best_y), best, max(ub, best), it
 
 
 # -- entry point -----------------------------------------------------------------------------------------------------

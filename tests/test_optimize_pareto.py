@@ -56,6 +56,49 @@ def test_mfe_dme_front_is_monotone_and_not_dominated_by_any_grid_point():
         assert not np.any((pts[:, 0] > a * (1 + 1e-7)) & (pts[:, 1] > b * (1 + 1e-7)))
 
 
+@pytest.mark.parametrize("oa, ob", [
+    (Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2), Objective("DME", "w_m", "ellipsoid", "mean", c_comp=C2)),
+    (Objective("MFE", "w_m", "polytope", "mean"), Objective("DME", "w_m", "polytope", "min")),
+    (Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2), Objective("IME", "w_m", "polytope", "geomean",
+                                                                         payload_mass=0.5)),
+], ids=["ellipsoids", "polytopes", "worst-case-and-geomean"])
+def test_fast_front_equals_the_cvxpy_front(oa, ob):
+    """The fast path's front (cutting planes with the bound on objective b as cuts, every point certified and exactly
+    feasible) against the cvxpy formulation's, point by point."""
+    space = DesignSpace(case1(), budget=2.0)
+    fast = pareto_front(ARM, space, Q, oa, ob, n=6)
+    ref = pareto_front(ARM, space, Q, oa, ob, n=6, solver="cvxpy")
+    assert all(p.solver in ("NEWTON", "CUTTING-PLANE/CLARABEL") for p in fast.points)
+    assert all(p.certificate.kind == "global" and p.certificate.relative_gap <= 1e-8 for p in fast.points)
+    _check_front(fast)
+    assert np.all(fast.values_b >= fast.epsilons * (1 - 1e-12))  # the bound holds exactly, not to a tolerance
+    np.testing.assert_allclose(fast.values_b, ref.values_b, rtol=1e-7)
+    # the last point sits where f_a falls steeply with f_b: cvxpy's meets its bound only to Clarabel's tolerance
+    np.testing.assert_allclose(fast.values_a[:-1], ref.values_a[:-1], rtol=1e-7)
+    np.testing.assert_allclose(fast.values_a[-1], ref.values_a[-1], rtol=1e-5)
+
+
+def test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt():
+    """A 3-D task (where the cvxpy formulation's ellipsoid LMIs are not reliable): the fast path's front against
+    multi-start IPOPT's."""
+    from test_optimize_convex import ARM3_URDF, _spatial_postures
+
+    from manipulability.arms.pinocchio_arm import PinocchioArm
+
+    arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
+    q = _spatial_postures(3, seed=4)
+    space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0.0, 0.8, 0.6], [0.5, 0.5, 0.0]]),
+                                  [6.0, 10.0, 6.0, 4.0, 4.0]), budget=30.0)
+    oa = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
+    ob = Objective("DME", "w_m", "polytope", "min")
+    fast = pareto_front(arm, space, q, oa, ob, n=4)
+    ipo = pareto_front(arm, space, q, oa, ob, n=4, solver="nlp", starts=4)
+    assert all(p.solver in ("NEWTON", "CUTTING-PLANE/CLARABEL") for p in fast.points)
+    _check_front(fast)
+    np.testing.assert_allclose(fast.values_b, ipo.values_b, rtol=1e-5)
+    np.testing.assert_allclose(fast.values_a, ipo.values_a, rtol=1e-5)
+
+
 def test_force_speed_front_over_moment_arms():
     """MFE against the velocity capability over the bi-articular moment arms (no norm constraint): larger moment
     arms give more force and less speed."""
