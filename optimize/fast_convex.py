@@ -858,6 +858,16 @@ def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
     return None
 
 
+def _master_round(master, ub: float, stall: int):
+    """Solve a master LP: ``(its point, the best bound so far, rounds in a row without progress)``, or ``None``."""
+    out = master.solve()
+    if out is None:
+        return None
+    y, ub_new = out
+    stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
+    return y, min(ub, ub_new), stall
+
+
 def _log_aggregate(fobj: ConcaveObjective, r: np.ndarray):
     """``log F`` of an aggregate and a supergradient in the half-ranges, or ``None`` where ``F <= 0``."""
     q = fobj.quantity
@@ -928,12 +938,10 @@ def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: 
         if F > best:
             best, best_y = F, y.copy()
         master.add(g @ G.E, F, y)
-        out = master.solve()
+        out = _master_round(master, ub, stall)
         if out is None:
             return None
-        y, ub_new = out
-        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
-        ub = min(ub, ub_new)
+        y, ub, stall = out
         if ub - best <= tol * max(abs(best), 1.0):
             ev = evaluate(master.vertex)
             if ev is not None and ev[0] > best:
@@ -1092,12 +1100,10 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
             master.add(gb @ G.E, vb - leps, pt, True)
             if vb >= leps and va > best:
                 best, best_y = va, pt.copy()
-        out = master.solve()
+        out = _master_round(master, ub, stall)
         if out is None:
             return None
-        y, ub_new = out
-        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
-        ub = min(ub, ub_new)
+        y, ub, stall = out
         if ub - best <= tol * max(abs(best), 1.0):
             return G.r(best_y), best, max(ub, best), it
         if stall >= (5 if ub - best <= 1e3 * tol * max(abs(best), 1.0) else 25):
