@@ -457,14 +457,15 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
 
 
 #: the largest gap (in log f_a, so relative) a fast-path Pareto point may keep: a bound near the top of f_b leaves a
-#: sliver of designs that cutting planes close on slowly
-PARETO_GAP = 1e-8
+#: sliver of designs that cutting planes close on slowly (1e-8 to 1e-7 there, 1e-10 elsewhere)
+PARETO_GAP = 1e-6
 
 
 def _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw) -> ParetoFront | None:
     """:func:`pareto_front` by the fast path: the two end points by :func:`_optimize_fast`, the others by
-    :func:`optimize.fast_convex.solve_fast_constrained`; ``None`` (the cvxpy formulation then solves the front) where
-    one of them does not apply or does not reach its gap."""
+    :func:`optimize.fast_convex.solve_fast_constrained`, a point it leaves short of ``PARETO_GAP`` by the cvxpy
+    formulation; ``None`` (the cvxpy formulation then solves the front) where an objective or an end point is outside
+    the fast path."""
     if any(fast_convex.fast_support(space, o, data) is not None for o in (oa, ob)):
         return None
     ends = [_optimize_fast(arm, space, data, o, opts, t0=time.perf_counter(), **kw) for o in (oa, ob)]
@@ -474,15 +475,19 @@ def _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw) -> Paret
     fb_lo = objective_value(ob, arm, data, opt_a.actuation)
     eps = _epsilons(fb_lo, opt_b.value, n)
     tol = opts.get("tol", fast_convex.GAP_RTOL)
-    points = [opt_a]
+    points, prob = [opt_a], None
     for e in eps[1:]:
         t1 = time.perf_counter()
-        out = fast_convex.solve_fast_constrained(space, oa, ob, data, float(e), opt_b.half_range, tol=tol)
-        if out is None:
-            return None
+        out = fast_convex.solve_fast_constrained(space, oa, ob, data, float(e), opt_a.half_range, opt_b.half_range,
+                                                 tol=tol)
+        if out is None or out[2] - out[1] > PARETO_GAP:  # this point by the cvxpy formulation (built once)
+            log.info("front point at epsilon %.6g by the cvxpy formulation", e)
+            prob = prob or convex.build_convex_problem(space, oa, data, constraint_objective=ob)
+            sol = convex.solve_convex_problem(prob, epsilon=float(e), **opts)
+            points.append(result(oa, refs_a, sol.half_range, space.alignment_values(), "CLARABEL", sol.status,
+                                 sol.iterations, _convex_certificate(sol), sol.value))
+            continue
         r, lv, lub, iterations = out
-        if lub - lv > PARETO_GAP:
-            return None
         value = objective_value(oa, arm, data, space.actuation(r))
         gap = value * np.expm1(lub - lv)  # the bound on log f_a as a gap on f_a
         cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300))

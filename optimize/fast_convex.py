@@ -1022,25 +1022,34 @@ class _ConstrainedMaster:
 
 
 def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint: Objective, data: PostureData,
-                           epsilon: float, anchor_r: np.ndarray, *, tol: float = GAP_RTOL, max_iter: int = 300):
+                           epsilon: float, r_a: np.ndarray, r_b: np.ndarray, *, tol: float = GAP_RTOL,
+                           max_iter: int = 300):
     r""":math:`\max f_a(r)` s.t. :math:`f_b(r) \ge \varepsilon`, :math:`r \in \mathcal D` (a point of an
     epsilon-constraint Pareto front), by Kelley's method on :math:`\log f_a` with cuts of :math:`\log f_b` as
-    constraints: ``(r, log f_a(r), upper bound on log f_a, master solves)`` or ``None``. ``anchor_r`` is a design with
-    :math:`f_b > \varepsilon` (the b-optimum): each master point is pulled toward it until it meets the bound, which
-    gives the feasible designs whose best is returned."""
+    constraints: ``(r, log f_a(r), upper bound on log f_a, master solves)`` or ``None``. ``r_a`` and ``r_b`` are the
+    single-objective optima (:math:`f_b(r_b) > \varepsilon`). The anchor is the point of the segment from ``r_b`` to
+    ``r_a`` where :math:`\log f_b` is half way between its maximum and :math:`\log\varepsilon`: strictly feasible, and
+    away from the vanishing actuators an optimum of b may have. Each master point is pulled toward it until it meets
+    the bound, which gives the feasible designs whose best is returned."""
     if any(fast_support(space, o, data) is not None for o in (objective, constraint)):
         return None
     G = space.design_set
     fa, fb = (concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in (objective, constraint))
     if any(f.hold is not None and not _holds_everywhere(G, *f.hold) for f in (fa, fb)):
         return None
-    anchor = np.asarray(anchor_r, dtype=float)[[g[0] for g in space.groups]]
-    la = _log_aggregate(fa, G.r(anchor))
-    lb_anchor = _log_aggregate(fb, G.r(anchor))
-    if la is None or lb_anchor is None or epsilon <= 0 or not lb_anchor[0] > np.log(epsilon):
+    first = [g[0] for g in space.groups]
+    ya, yb = np.asarray(r_a, dtype=float)[first], np.asarray(r_b, dtype=float)[first]
+    top, la = _log_aggregate(fb, G.r(yb)), _log_aggregate(fa, G.r(ya))
+    if top is None or la is None or epsilon <= 0 or not top[0] > np.log(epsilon):
         return None
     leps = float(np.log(epsilon))
-    floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of the anchor's f_a would be steep
+    floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of f_a's maximum would be steep
+    target, lo, hi = 0.5 * (leps + top[0]), 0.0, 1.0
+    for _ in range(60):  # the anchor: f_b concave along the segment, at least target up to the crossing
+        mid = 0.5 * (lo + hi)
+        o = _log_aggregate(fb, G.r(yb + mid * (ya - yb)))
+        lo, hi = (mid, hi) if o is not None and o[0] >= target else (lo, mid)
+    anchor = yb + lo * (ya - yb)
 
     def feasible(y):
         o = _log_aggregate(fb, G.r(y))
@@ -1074,7 +1083,8 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
         return oa_, ob_
 
     master = _ConstrainedMaster(G)
-    best_y, best, ub, stall = anchor.copy(), la[0], np.inf, 0
+    at_anchor = _log_aggregate(fa, G.r(anchor))
+    best_y, best, ub, stall = anchor.copy(), (at_anchor[0] if at_anchor else -np.inf), np.inf, 0
     y, last_bad, theta = repair(G.start.copy()), None, 0.5
     for it in range(1, max_iter + 1):
         c = cuts(y)

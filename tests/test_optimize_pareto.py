@@ -69,7 +69,7 @@ def test_fast_front_equals_the_cvxpy_front(oa, ob):
     fast = pareto_front(ARM, space, Q, oa, ob, n=6)
     ref = pareto_front(ARM, space, Q, oa, ob, n=6, solver="cvxpy")
     assert all(p.solver in ("NEWTON", "CUTTING-PLANE/CLARABEL") for p in fast.points)
-    assert all(p.certificate.kind == "global" and p.certificate.relative_gap <= 1e-8 for p in fast.points)
+    assert all(p.certificate.kind == "global" and p.certificate.relative_gap <= 1e-6 for p in fast.points)
     _check_front(fast)
     assert np.all(fast.values_b >= fast.epsilons * (1 - 1e-12))  # the bound holds exactly, not to a tolerance
     np.testing.assert_allclose(fast.values_b, ref.values_b, rtol=1e-7)
@@ -97,6 +97,25 @@ def test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt():
     _check_front(fast)
     np.testing.assert_allclose(fast.values_b, ipo.values_b, rtol=1e-5)
     np.testing.assert_allclose(fast.values_a, ipo.values_a, rtol=1e-5)
+
+
+@pytest.mark.parametrize("seed", [15, 28])
+def test_random_fronts_match_ipopt(seed):
+    """Random split problems (test_fast_convex's generator) whose cvxpy fronts stop short inside (a point 2.4e-3 below
+    the optimum for its bound, seed 15): the fast path's front equals multi-start IPOPT's point by point."""
+    import test_fast_convex as T
+
+    from optimize import fast_convex as fc
+
+    rng = np.random.default_rng(5000 + seed)
+    arm, space, data = T._random_problem(rng)
+    objs = [o for o in T._objectives(arm, data) if fc.fast_support(space, o, data) is None and o.index == "w_m"]
+    i, j = rng.choice(len(objs), 2, replace=False)
+    fast = pareto_front(arm, space, data, objs[i], objs[j], n=5)
+    ipo = pareto_front(arm, space, data, objs[i], objs[j], n=5, solver="nlp", starts=2)
+    _check_front(fast)
+    np.testing.assert_allclose(fast.values_b, ipo.values_b, rtol=1e-6)
+    np.testing.assert_allclose(fast.values_a, ipo.values_a, rtol=1e-6)
 
 
 def test_force_speed_front_over_moment_arms():
