@@ -262,9 +262,12 @@ def _finish(measure, verts, H, op, centre, realise, volume=None, ordered=False) 
         if realise is not None and hasattr(realise, "reorder"):
             realise = realise.reorder(order)
     if volume is None:
-        from scipy.spatial import ConvexHull
+        from scipy.spatial import ConvexHull, QhullError
 
-        volume = float(ConvexHull(verts).volume) if k >= 2 else float(np.ptp(verts[:, 0]))
+        try:
+            volume = float(ConvexHull(verts).volume) if k >= 2 else float(np.ptp(verts[:, 0]))
+        except QhullError as e:  # fewer than k + 1 vertices in general position: no volume
+            raise SingularPostureError(f"the {measure} set is flat ({len(verts)} vertices in {k}-D)") from e
     slack = H[:, -1] - H[:, :-1] @ op
     scale = float(np.sqrt(np.max(np.sum((verts - centre) ** 2, axis=1))))
     rin = float(max(np.min(slack), 0.0))
@@ -937,11 +940,13 @@ def _single_general(st: _Setup, i: int) -> Polytope:
                 break
         if interior is None:
             interior, rad = _chebyshev(nrm, off)
-            if rad <= 1e-12 * max(1.0, float(np.max(np.abs(off)))):
+            if rad < 0:
                 raise ValueDomainError(
-                    f"the {st.measure} set is empty or flat at posture {i}: the actuators cannot hold the arm "
-                    "against gravity with room to spare"
+                    f"the {st.measure} set is empty at posture {i}: the actuators cannot hold the arm against gravity"
                 )
+            if rad <= 1e-12 * max(1.0, float(np.max(np.abs(off)))):  # as a zonotope without full rank: no volume
+                raise SingularPostureError(f"the {st.measure} set is flat at posture {i}: the active actuators "
+                                           "cannot hold it in every direction with room to spare")
         verts = _hsi(nrm, off, interior)
         H = _irredundant(nrm, off, verts)
         lower = st.u_c - st.r

@@ -346,6 +346,20 @@ def test_redundant_mfe_that_cannot_hold_itself_is_an_error():
         capability_polytope(arm, act, np.array([0.2, -0.5, 0.7, 1.0, -0.3, 0.4]), measure="MFE")
 
 
+def test_redundant_mfe_that_is_flat_has_no_volume():
+    """A vanishing shoulder actuator (as an optimum may leave one) flattens a redundant arm's force set: the batch
+    reports volume and inradius 0, as for a flat zonotope, and the Polytope itself is a SingularPostureError."""
+    from manipulability.polytopes import polytopes_from_data
+
+    arm = three_link()
+    act = Actuation(np.column_stack([np.eye(3), [0.0, 1.0, 1.0]]), [1e-13, 1.0, 1.0, 1.0])
+    batch = polytopes_from_data(arm.posture_data(np.array([[0.3, 1.0, 0.8], [0.1, 1.4, 1.1]])), act, "MFE")
+    np.testing.assert_array_equal(batch.volume, 0.0)
+    np.testing.assert_array_equal(batch.inradius, 0.0)
+    with pytest.raises(SingularPostureError, match="flat at posture 0"):
+        batch[0]
+
+
 def test_planar_arm_rejects_nothing_it_should_accept():
     """A 2-link arm with an alignment whose columns include a zero-range (failed) actuator still works."""
     act = case2().with_failed("elbow")
