@@ -23,7 +23,8 @@ def no_solver(monkeypatch):
         raise AssertionError("a solver ran before the input was validated")
 
     for mod, names in ((convex, ("build_convex_problem", "solve_convex_problem")),
-                       (fast_convex, ("concave_objective", "solve_fast", "solve_fast_combined", "solve_fast_constrained")),
+                       (fast_convex, ("concave_objective", "solve_fast", "solve_fast_combined",
+                                      "solve_fast_constrained")),
                        (nlp, ("build_nlp_problem", "solve_nlp_problem"))):
         for n in names:
             monkeypatch.setattr(mod, n, boom)
