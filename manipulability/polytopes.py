@@ -467,12 +467,10 @@ def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = R
     offsets = np.concatenate([up * inv, dn * inv], axis=1)
     # J nu = 0: the torques must reach -+ nu . t_c along nu whatever the force, or the set is empty
     tol = rtol * (np.abs(nc) + reach)
-    held = ~(valid & ~ok)[..., None] | (np.stack([up, dn], axis=-1) >= -tol[..., None])
-    empty = ~held
-    if empty.any():
-        offsets = np.where(np.concatenate([empty[..., 0], empty[..., 1]], axis=1), -1.0, offsets)
-    keep = np.concatenate([ok | empty[..., 0], ok | empty[..., 1]], axis=1)
-    return Halfspaces(normals, offsets, np.broadcast_to(keep, offsets.shape))
+    flat = valid & ~ok
+    empty = np.concatenate([flat & (up < -tol), flat & (dn < -tol)], axis=1)
+    offsets = np.where(empty, -1.0, offsets)
+    return Halfspaces(normals, offsets, np.concatenate([ok, ok], axis=1) | empty)
 
 
 # ----------------------------------------------------------------------------------------------------------------

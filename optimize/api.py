@@ -451,9 +451,7 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
             prev = (sol.half_range, sol.alignment_values)
             results.append(result(oa, refs_a, sol.half_range, sol.alignment_values, "IPOPT", sol.status,
                                   sol.iterations, _nlp_certificate(sol), sol.value))
-    va = np.array([p.value for p in results])
-    vb = np.array([objective_value(ob, arm, data, p.actuation) for p in results])
-    return ParetoFront(va, vb, np.asarray(eps), tuple(results), opt_a, opt_b, oa, ob)
+    return _front(arm, data, oa, ob, eps, results, opt_a, opt_b)
 
 
 #: the largest gap (in log f_a, so relative) a fast-path Pareto point may keep: a bound near the top of f_b leaves a
@@ -477,7 +475,6 @@ def _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw) -> Paret
     tol = opts.get("tol", fast_convex.GAP_RTOL)
     points, prob = [opt_a], None
     for e in eps[1:]:
-        t1 = time.perf_counter()
         out = fast_convex.solve_fast_constrained(space, oa, ob, data, float(e), opt_a.half_range, opt_b.half_range,
                                                  tol=tol)
         if out is None or out[2] - out[1] > PARETO_GAP:  # this point by the cvxpy formulation (built once)
@@ -488,12 +485,14 @@ def _pareto_fast(arm, space, data, oa, ob, n, opts, refs_a, result, kw) -> Paret
                                  sol.iterations, _convex_certificate(sol), sol.value))
             continue
         r, lv, lub, iterations = out
-        value = objective_value(oa, arm, data, space.actuation(r))
-        gap = value * np.expm1(lub - lv)  # the bound on log f_a as a gap on f_a
-        cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300))
+        rel = float(np.expm1(lub - lv))  # the bound on log f_a as a relative gap on f_a
+        cert = Certificate("global", duality_gap=float(np.exp(lv)) * rel, relative_gap=rel)
         points.append(result(oa, refs_a, r, space.alignment_values(), "CUTTING-PLANE/CLARABEL", "optimal",
-                             iterations, cert, value + gap))
-        log.debug("front point at epsilon %.6g in %.3f s", e, time.perf_counter() - t1)
+                             iterations, cert, float(np.exp(lub))))
+    return _front(arm, data, oa, ob, eps, points, opt_a, opt_b)
+
+
+def _front(arm, data, oa, ob, eps, points, opt_a, opt_b) -> ParetoFront:
     va = np.array([p.value for p in points])
     vb = np.array([objective_value(ob, arm, data, p.actuation) for p in points])
     return ParetoFront(va, vb, np.asarray(eps), tuple(points), opt_a, opt_b, oa, ob)

@@ -285,22 +285,27 @@ class _Builder:
         return self._ellipsoid_wm(o)
 
     def _facet_arrays(self, o: Objective, data: PostureData):
+        """Normals, offsets ``e`` and ``C`` of the candidate facets (stacked per failed actuator for a failure
+        objective), and the gravity-holding rows (:attr:`optimize._prepare.FacetData.hold`)."""
         f = _prepare.facets(data, self.A, self.rho, o.measure, o.payload_mass)
-        if f.hold is not None:
-            if self.parametric:
-                raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions "
-                                       "(a joint direction that does not move the tip carries gravity): build it per "
-                                       "posture set (parametric=False)")
-            self.constraints.append(f.hold[1] @ self.r + f.hold[0] >= 0)  # the design holds the arm
+        if f.hold is not None and self.parametric:
+            raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions (a joint "
+                                   "direction that does not move the tip carries gravity): build it per posture set "
+                                   "(parametric=False)")
         if not o.failures:
-            return f.normals, f.e, f.C
+            return f.normals, f.e, f.C, f.hold
         # worst single failure: stack the facets once per failed actuator, with its column of C zeroed
         Cs, es, ns = [], [], []
         for j in range(self.m):
             Cj = np.array(f.C)
             Cj[:, :, j] = 0.0
             Cs.append(Cj), es.append(f.e), ns.append(f.normals)
-        return np.concatenate(ns, axis=1), np.concatenate(es, axis=1), np.concatenate(Cs, axis=1)
+        return np.concatenate(ns, axis=1), np.concatenate(es, axis=1), np.concatenate(Cs, axis=1), f.hold
+
+    def _hold(self, hold) -> None:
+        """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none)."""
+        if hold is not None:
+            self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
 
     def _rows_below(self, o: Objective, e: np.ndarray, C: np.ndarray, kappa: float):
         r"""The constraints :math:`t_p \le (e_{pi} + C_{pi} r) / \kappa` of fixed data as one sparse matrix
@@ -322,7 +327,8 @@ class _Builder:
 
     def _polytope_inradius(self, o: Objective) -> _Term:
         fills: list = []
-        _, e, C = self._facet_arrays(o, self.data)
+        _, e, C, hold = self._facet_arrays(o, self.data)
+        self._hold(hold)
         N, F = e.shape
         if not self.parametric:
             kappa = self._facet_scale(e, C)
@@ -369,7 +375,8 @@ class _Builder:
 
     def _mvie(self, o: Objective) -> _Term:
         fills: list = []
-        normals, e, C = self._facet_arrays(o, self.data)
+        normals, e, C, hold = self._facet_arrays(o, self.data)
+        self._hold(hold)
         N, F, k = normals.shape
         R = N * F
         nk = k * (k + 1) // 2

@@ -225,9 +225,6 @@ class _PiecewiseLinear:
         self.live = np.ones(C.shape[2], dtype=bool)
         self._rows = np.arange(self.N)
 
-    def subset(self, idx) -> "_PiecewiseLinear":
-        return _PiecewiseLinear(self.e[idx], self.C[idx])
-
     def values(self, r) -> np.ndarray:
         return np.min(self.e + self.C @ r, axis=1)
 
@@ -631,8 +628,10 @@ abla b_p :
 # -- Kelley's cutting planes -----------------------------------------------------------------------------------------
 
 class _Master:
-    r"""The cutting-plane master LP :math:`\max\{\tau : \tau - g_k\cdot y \le f_k,\ y \in \mathcal D\}`, in units
-    where the half-ranges and the objective are near 1 (Clarabel's tolerances are absolute near 1)."""
+    r"""The cutting-plane master LP :math:`\max\{\tau : \tau - g_k\cdot y \le f_k,\ -h_l\cdot y \le c_l,\
+    y \in \mathcal D\}`, in units where the half-ranges and the objective are near 1 (Clarabel's tolerances are
+    absolute near 1). The rows :math:`l` are cuts of a concave constraint (a Pareto point's bound on the other
+    objective), none by default."""
 
     def __init__(self, G: DesignSet, f_scale: float):
         self.G = G
@@ -642,6 +641,8 @@ class _Master:
         self.cut_g: list[np.ndarray] = []
         self.cut_f: list[float] = []
         self.cut_p: list[int] = []  # posture of each cut (-1: a cut of the aggregate)
+        self.con_g: list[np.ndarray] = []  # constraint cuts, scaled like the objective's
+        self.con_f: list[float] = []
         fin = np.flatnonzero(np.isfinite(G.hi))
         box = [np.c_[-np.eye(g), np.zeros(g)]]  # -x <= -lo / ys, with y = ys x
         rhs = [-G.lo / self.ys]
@@ -656,9 +657,16 @@ class _Master:
         self.duals = np.zeros(0)
         self.vertex = None
 
-    def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1) -> None:
-        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled); a non-finite one is left out."""
+    def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1,
+            constraint: bool = False) -> None:
+        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled), or with ``constraint`` the cut
+        :math:`0 \\le f + g\\cdot(y - y_{at})` of the constraint (``f`` already less its bound); a non-finite one is
+        left out."""
         if not (np.isfinite(f_at) and np.all(np.isfinite(grad_y))):
+            return
+        if constraint:
+            self.con_g.append(grad_y * self.ys / self.fs)
+            self.con_f.append((f_at - grad_y @ y_at) / self.fs)
             return
         self.cut_g.append(grad_y * self.ys / self.fs)
         self.cut_f.append((f_at - grad_y @ y_at) / self.fs)
@@ -666,10 +674,13 @@ class _Master:
 
     def solve(self):
         """``(y, upper_bound)``, or ``None`` when Clarabel does not solve the master."""
-        g, nc = self.G.g, len(self.cut_g)
-        A = sp.csc_matrix(np.vstack([self.budget_row, np.c_[-np.asarray(self.cut_g), np.ones(nc)], self.box]))
-        b = np.concatenate([[1.0], self.cut_f, self.box_rhs])
-        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(nc + self.box.shape[0])]
+        g, nc, nl = self.G.g, len(self.cut_g), len(self.con_g)
+        rows = [self.budget_row, np.c_[-np.asarray(self.cut_g), np.ones(nc)]]
+        if nl:
+            rows.append(np.c_[-np.asarray(self.con_g), np.zeros(nl)])
+        A = sp.csc_matrix(np.vstack(rows + [self.box]))
+        b = np.concatenate([[1.0], self.cut_f, self.con_f, self.box_rhs])
+        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(nc + nl + self.box.shape[0])]
         q = np.zeros(g + 1)
         q[-1] = -1.0
         P = sp.csc_matrix((g + 1, g + 1))
@@ -687,21 +698,28 @@ class _Master:
             log.info("cutting-plane master: Clarabel returned %s", sol.status)
             return None
         x = np.asarray(sol.x)
-        self.duals = np.maximum(np.asarray(sol.z)[1: 1 + nc], 0.0)
+        z = np.maximum(np.asarray(sol.z), 0.0)
+        self.duals = z[1: 1 + nc]
         y = np.clip(x[:g] * self.ys, self.G.lo, self.G.hi)
-        return y, self.bound(self.duals)
+        return y, self.bound(self.duals, z[1 + nc: 1 + nc + nl])
 
-    def bound(self, z: np.ndarray) -> float:
-        r"""An upper bound on the objective from cut weights :math:`z \ge 0`: the combination
-        :math:`\sum_k z_k (f_k + g_k\cdot y) / \sum_k z_k` lies above every cut's minimum, and its maximum over the
-        design set is a knapsack. Valid for any weights, so Clarabel's accuracy only affects how tight it is."""
+    def bound(self, z: np.ndarray, mu: np.ndarray | None = None) -> float:
+        r"""An upper bound on the objective from cut weights :math:`z \ge 0` (and :math:`\mu \ge 0` on the constraint
+        cuts): the combination :math:`(\sum_k z_k (f_k + g_k\cdot y) + \sum_l \mu_l (c_l + h_l\cdot y)) / \sum_k z_k`
+        lies above every cut's minimum wherever the constraint holds, and its maximum over the design set is a
+        knapsack. Valid for any weights, so Clarabel's accuracy only affects how tight it is."""
         total = float(np.sum(z))
         if not np.isfinite(total) or total <= 0:
             return np.inf
         zw = z / total
-        c = (zw @ np.asarray(self.cut_g)) / self.ys  # the combined slope in y (scaled objective units)
+        c = zw @ np.asarray(self.cut_g)
+        off = float(zw @ np.asarray(self.cut_f))
+        if self.con_g:
+            muw = np.asarray(mu) / total
+            c, off = c + muw @ np.asarray(self.con_g), off + float(muw @ np.asarray(self.con_f))
+        c = c / self.ys  # the combined slope in y (scaled objective units)
         self.vertex = self.G.knapsack_max(c)  # where the combination peaks: a vertex of the design set
-        return self.fs * (float(zw @ np.asarray(self.cut_f)) + float(c @ self.vertex))
+        return self.fs * (off + float(c @ self.vertex))
 
     def binding_postures(self) -> tuple[np.ndarray, np.ndarray]:
         """Postures whose cuts carry the master's duals, and their summed duals (the multipliers of the KKT
@@ -795,23 +813,19 @@ def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
     master = _Master(G, 1.0 if geo else max(abs(F), 1e-300))  # log values are O(1) already
     best_y, best, best_ok = y0.copy(), F, usable(r, t)
     y, tried, ub, stall = y0.copy(), set(), np.inf, 0
-    last_bad, theta = None, 0.5
+    pull = _PullIn(G)
+
+    def usable_at(yt):
+        ev = evaluate(yt)
+        return ev if usable(ev[0], ev[1]) else None
+
     for it in range(1, max_iter + 1):
         if not usable(r, t):
-            # cut between the master's point and a usable one instead (any point gives a valid cut): the best design
-            # so far, or the middle of the design set
-            anchor = best_y if best_ok else centre
-            same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
-            last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
-            for _ in range(60):
-                yt = y + theta * (anchor - y)
-                r, t, F = evaluate(yt)
-                if usable(r, t):
-                    y = yt
-                    break
-                if theta == 1.0:
-                    return None  # no usable point to cut from
-                theta = min(1.0, 2 * theta)
+            # cut between the master's point and a usable one instead: the best design so far, or the middle
+            out = pull(y, best_y if best_ok else centre, usable_at)
+            if out is None:
+                return None  # no usable point to cut from
+            y, (r, t, F) = out
         if F > best:
             best, best_y, best_ok = F, y.copy(), usable(r, t)
         if agg == "min":
@@ -858,6 +872,58 @@ def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
     return None
 
 
+class _PullIn:
+    """Where a master point gives no usable cut (steep, or off where the function vanishes): the first usable point
+    on the way to an anchor, starting half way and nearer the master's point each time the master returns the same
+    point. Any point gives a valid cut; only its usefulness changes."""
+
+    def __init__(self, G: DesignSet):
+        self.atol, self.last, self.theta = 1e-9 * G.b, None, 0.5
+
+    def __call__(self, y: np.ndarray, anchor: np.ndarray, cut):
+        """``(point, cut(point))`` for the first point where ``cut`` is not ``None``, or ``None``."""
+        same = self.last is not None and np.allclose(y, self.last, rtol=0, atol=self.atol)
+        self.last, self.theta = y.copy(), (self.theta / 8 if same else 0.5)
+        for _ in range(60):
+            yt = y + self.theta * (anchor - y)
+            c = cut(yt)
+            if c is not None:
+                return yt, c
+            if self.theta == 1.0:
+                return None
+            self.theta = min(1.0, 2 * self.theta)
+        return None
+
+
+def _farthest(a: np.ndarray, b: np.ndarray, ok) -> np.ndarray:
+    """The point of the segment from ``a`` (where ``ok`` holds) toward ``b`` farthest from ``a`` where ``ok`` still
+    holds, by bisection (``ok`` holds on an interval from ``a``: a superlevel set of a concave function)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(a + mid * (b - a)) else (lo, mid)
+    return a + lo * (b - a)
+
+
+def _fast_parts(space: DesignSpace, objectives, data: PostureData) -> list[ConcaveObjective] | None:
+    """The :class:`ConcaveObjective` of each objective, or ``None`` if one is outside the fast path or has
+    gravity-holding conditions beyond the design set's."""
+    if any(fast_support(space, o, data) is not None for o in objectives):
+        return None
+    parts = [concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in objectives]
+    return parts if all(_holds_everywhere(space.design_set, f.hold) for f in parts) else None
+
+
+def _log_cut(fobj: ConcaveObjective, r: np.ndarray, floor: float, ys: float):
+    """:func:`_log_aggregate`, or ``None`` where its cut would be steep: the value below ``floor``, or a live actuator
+    of an ellipsoid term below 1e-3 of the typical half-range ``ys``."""
+    q = fobj.quantity
+    if isinstance(q, _EllipsoidWm) and not np.all(r[q.live] > 1e-3 * ys):
+        return None
+    o = _log_aggregate(fobj, r)
+    return o if o is not None and o[0] >= floor else None
+
+
 def _master_round(master, ub: float, stall: int):
     """Solve a master LP: ``(its point, the best bound so far, rounds in a row without progress)``, or ``None``."""
     out = master.solve()
@@ -896,44 +962,34 @@ def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: 
     the fast path's concave objectives) by Kelley's cutting planes on one aggregate cut, with the master LP's certified
     bound: ``(r, value, upper_bound, master solves)``, or ``None`` (a term outside the fast path, a stall, or no
     usable point). ``reference`` holds the :math:`f_i^{ref}` (the start's values)."""
-    if any(fast_support(space, o, data) is not None for o in objective.objectives):
+    parts = _fast_parts(space, objective.objectives, data)
+    if parts is None:
         return None
     G = space.design_set
-    parts = [concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in objective.objectives]
-    if any(f.hold is not None and not _holds_everywhere(G, *f.hold) for f in parts):
-        return None
     lam = np.asarray(objective.lambdas, dtype=float)
     log_ref = np.log(np.asarray(reference, dtype=float))
     ys = G.b / float(np.sum(G.w))
 
     def evaluate(y):
         """The objective and its supergradient at ``y``, or ``None`` where a cut would be steep (a term below 1e-3 of
-        its reference, or a live actuator of an ellipsoid term below 1e-3 of a typical half-range): any point gives a
-        valid cut, and such points are cut nearer the middle instead."""
-        r = G.r(y)
-        out = []
-        for f, lr in zip(parts, log_ref):
-            q = f.quantity
-            if isinstance(q, _EllipsoidWm) and not np.all(r[q.live] > 1e-3 * ys):
-                return None
-            o = _log_aggregate(f, r)
-            if o is None or o[0] < lr + np.log(1e-3):
-                return None
-            out.append(o)
-        return float(sum(li * (o[0] - lr) for li, o, lr in zip(lam, out, log_ref))), sum(li * o[1] for li, o in
-                                                                                         zip(lam, out))
+        its reference: :func:`_log_cut`)."""
+        out = [_log_cut(f, G.r(y), lr + np.log(1e-3), ys) for f, lr in zip(parts, log_ref)]
+        if any(o is None for o in out):
+            return None
+        return (float(sum(li * (o[0] - lr) for li, o, lr in zip(lam, out, log_ref))),
+                sum(li * o[1] for li, o in zip(lam, out)))
 
     centre = G.inner_point()
-    master = _Master(G, 1.0)
+    master, pull = _Master(G, 1.0), _PullIn(G)
     y = G.start.copy()
     best_y, best, ub, stall = None, -np.inf, np.inf, 0
     for it in range(1, max_iter + 1):
-        ev, theta = evaluate(y), 0.5
-        while ev is None and theta < 1.0:  # a term vanishes here: cut nearer the best point or the middle instead
-            y = y + theta * ((best_y if best_y is not None else centre) - y)
-            ev, theta = evaluate(y), min(1.0, 2 * theta)
-        if ev is None:
-            return None
+        ev = evaluate(y)
+        if ev is None:  # a term (nearly) vanishes here: cut nearer the best point or the middle instead
+            out = pull(y, best_y if best_y is not None else centre, evaluate)
+            if out is None:
+                return None
+            y, ev = out
         F, g = ev
         if F > best:
             best, best_y = F, y.copy()
@@ -954,73 +1010,6 @@ def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: 
     return None
 
 
-class _ConstrainedMaster:
-    r"""The master LP of Kelley's method with a concave constraint, in log units:
-    :math:`\max\{\tau : \tau \le a_k + g_k\cdot y,\ 0 \le c_k + h_k\cdot y,\ y \in \mathcal D\}`. Any
-    nonnegative duals :math:`z` (objective cuts) and :math:`\mu` (constraint cuts) bound the constrained optimum:
-    :math:`\max_{y \in \mathcal D}\ \sum_k \bar z_k (a_k + g_k\cdot y) + \sum_k \bar\mu_k (c_k + h_k\cdot y)`
-    (weights over :math:`\sum_k z_k`) is a knapsack, valid whatever Clarabel's accuracy."""
-
-    def __init__(self, G: DesignSet):
-        self.G = G
-        self.ys = G.b / float(np.sum(G.w))
-        self.obj: list[tuple[np.ndarray, float]] = []
-        self.con: list[tuple[np.ndarray, float]] = []
-        fin = np.flatnonzero(np.isfinite(G.hi))
-        g = G.g
-        box = [np.c_[-np.eye(g), np.zeros(g)]]
-        rhs = [-G.lo / self.ys]
-        if fin.size:
-            box.append(np.c_[np.eye(g)[fin], np.zeros(fin.size)])
-            rhs.append(G.hi[fin] / self.ys)
-        self.box, self.box_rhs = np.vstack(box), np.concatenate(rhs)
-        self.budget_row = np.r_[G.w * self.ys / G.b, 0.0][None]
-        self.settings = clarabel.DefaultSettings()
-        self.settings.verbose = False
-        self.settings.max_iter = 100
-
-    def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, constraint: bool) -> None:
-        """A cut of the objective (``tau <= f + g.(y - y_at)``) or of the constraint (``0 <= f + g.(y - y_at)``, f
-        already less the bound)."""
-        if np.isfinite(f_at) and np.all(np.isfinite(grad_y)):
-            (self.con if constraint else self.obj).append((grad_y * self.ys, f_at - grad_y @ y_at))
-
-    def solve(self):
-        """``(y, upper_bound)``, or ``None`` when Clarabel does not solve the master."""
-        g, no, nc = self.G.g, len(self.obj), len(self.con)
-        rows = [self.budget_row, np.c_[-np.array([a for a, _ in self.obj]), np.ones(no)]]
-        b = [[1.0], [c for _, c in self.obj]]
-        if nc:
-            rows.append(np.c_[-np.array([a for a, _ in self.con]), np.zeros(nc)])
-            b.append([c for _, c in self.con])
-        A = sp.csc_matrix(np.vstack(rows + [self.box]))
-        rhs = np.concatenate(b + [self.box_rhs])
-        cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(no + nc + self.box.shape[0])]
-        q = np.zeros(g + 1)
-        q[-1] = -1.0
-        for equilibrate, tol in ((True, 1e-13), (False, 1e-10)):
-            self.settings.equilibrate_enable = equilibrate
-            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-                setattr(self.settings, name, tol)
-            sol = clarabel.DefaultSolver(sp.csc_matrix((g + 1, g + 1)), q, A, rhs, cones, self.settings).solve()
-            if str(sol.status) in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
-                break
-        else:
-            return None
-        x = np.asarray(sol.x)
-        z = np.maximum(np.asarray(sol.z)[1: 1 + no], 0.0)
-        mu = np.maximum(np.asarray(sol.z)[1 + no: 1 + no + nc], 0.0)
-        total = float(np.sum(z))
-        if not np.isfinite(total) or total <= 0:
-            ub = np.inf
-        else:
-            slope = (z @ np.array([a for a, _ in self.obj]) + (mu @ np.array([a for a, _ in self.con]) if nc else 0.0))
-            slope = slope / total / self.ys
-            off = (z @ np.array([c for _, c in self.obj]) + (mu @ np.array([c for _, c in self.con]) if nc else 0.0))
-            ub = float(off / total + slope @ self.G.knapsack_max(slope))
-        return np.clip(x[:g] * self.ys, self.G.lo, self.G.hi), ub
-
-
 def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint: Objective, data: PostureData,
                            epsilon: float, r_a: np.ndarray, r_b: np.ndarray, *, tol: float = GAP_RTOL,
                            max_iter: int = 300):
@@ -1031,12 +1020,11 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
     ``r_a`` where :math:`\log f_b` is half way between its maximum and :math:`\log\varepsilon`: strictly feasible, and
     away from the vanishing actuators an optimum of b may have. Each master point is pulled toward it until it meets
     the bound, which gives the feasible designs whose best is returned."""
-    if any(fast_support(space, o, data) is not None for o in (objective, constraint)):
+    parts = _fast_parts(space, (objective, constraint), data)
+    if parts is None:
         return None
+    fa, fb = parts
     G = space.design_set
-    fa, fb = (concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in (objective, constraint))
-    if any(f.hold is not None and not _holds_everywhere(G, *f.hold) for f in (fa, fb)):
-        return None
     first = [g[0] for g in space.groups]
     ya, yb = np.asarray(r_a, dtype=float)[first], np.asarray(r_b, dtype=float)[first]
     top, la = _log_aggregate(fb, G.r(yb)), _log_aggregate(fa, G.r(ya))
@@ -1044,70 +1032,45 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
         return None
     leps = float(np.log(epsilon))
     floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of f_a's maximum would be steep
-    target, lo, hi = 0.5 * (leps + top[0]), 0.0, 1.0
-    for _ in range(60):  # the anchor: f_b concave along the segment, at least target up to the crossing
-        mid = 0.5 * (lo + hi)
-        o = _log_aggregate(fb, G.r(yb + mid * (ya - yb)))
-        lo, hi = (mid, hi) if o is not None and o[0] >= target else (lo, mid)
-    anchor = yb + lo * (ya - yb)
+    ys = G.b / float(np.sum(G.w))
 
-    def feasible(y):
-        o = _log_aggregate(fb, G.r(y))
-        return o is not None and o[0] >= leps
+    def above(level):
+        def ok(y):
+            o = _log_aggregate(fb, G.r(y))
+            return o is not None and o[0] >= level
+        return ok
+
+    feasible = above(leps)
+    anchor = _farthest(yb, ya, above(0.5 * (leps + top[0])))
 
     def repair(y):
-        """The point nearest y on the segment to the anchor that meets the bound (f_b is concave along it)."""
-        if feasible(y):
-            return y
-        lo, hi = 0.0, 1.0
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if feasible(y + mid * (anchor - y)):
-                hi = mid
-            else:
-                lo = mid
-        return y + hi * (anchor - y)
-
-    ys = G.b / float(np.sum(G.w))
-    live = [f.quantity.live for f in (fa, fb) if isinstance(f.quantity, _EllipsoidWm)]
+        """The point nearest y on the segment to the anchor that meets the bound."""
+        return y if feasible(y) else _farthest(anchor, y, feasible)
 
     def cuts(pt):
-        """Both cuts at ``pt``, or ``None`` where they would be steep (f_a below 1e-3 of its anchor value, a live
-        actuator of an ellipsoid term below 1e-3 of a typical half-range)."""
+        """Both cuts at ``pt``, or ``None`` where one would be steep (:func:`_log_cut`)."""
         r = G.r(pt)
-        if any(not np.all(r[lv] > 1e-3 * ys) for lv in live):
-            return None
-        oa_, ob_ = _log_aggregate(fa, r), _log_aggregate(fb, r)
-        if oa_ is None or ob_ is None or oa_[0] < floor_a:
-            return None
-        return oa_, ob_
+        oa_, ob_ = _log_cut(fa, r, floor_a, ys), _log_cut(fb, r, -np.inf, ys)
+        return None if oa_ is None or ob_ is None else (oa_, ob_)
 
-    master = _ConstrainedMaster(G)
+    master, pull = _Master(G, 1.0), _PullIn(G)
     at_anchor = _log_aggregate(fa, G.r(anchor))
     best_y, best, ub, stall = anchor.copy(), (at_anchor[0] if at_anchor else -np.inf), np.inf, 0
-    y, last_bad, theta = repair(G.start.copy()), None, 0.5
+    y = repair(G.start.copy())
     for it in range(1, max_iter + 1):
         c = cuts(y)
-        if c is None:
-            # cut between the master's point and the anchor instead (any point gives a valid cut), nearer the master's
-            # point each time it comes back
-            same = last_bad is not None and np.allclose(y, last_bad, rtol=0, atol=1e-9 * G.b)
-            last_bad, theta = y.copy(), (theta / 8 if same else 0.5)
-            for _ in range(60):
-                c = cuts(y + theta * (anchor - y))
-                if c is not None or theta == 1.0:
-                    break
-                theta = min(1.0, 2 * theta)
-            if c is None:
+        if c is None:  # cut between the master's point and the anchor instead
+            out = pull(y, anchor, cuts)
+            if out is None:
                 return None
-            y = y + theta * (anchor - y)
+            y, c = out
         for pt in (y, repair(y)):
             cp_ = c if pt is y else cuts(pt)
             if cp_ is None:
                 continue
             (va, ga), (vb, gb) = cp_
-            master.add(ga @ G.E, va, pt, False)
-            master.add(gb @ G.E, vb - leps, pt, True)
+            master.add(ga @ G.E, va, pt)
+            master.add(gb @ G.E, vb - leps, pt, constraint=True)
             if vb >= leps and va > best:
                 best, best_y = va, pt.copy()
         out = _master_round(master, ub, stall)
@@ -1126,9 +1089,12 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
 
 # -- entry point -----------------------------------------------------------------------------------------------------
 
-def _holds_everywhere(G: DesignSet, e: np.ndarray, C: np.ndarray) -> bool:
-    """Whether every design of ``G`` meets the rows ``e + C r >= 0``: their minimum over the design set is a knapsack
-    in the group variables."""
+def _holds_everywhere(G: DesignSet, hold) -> bool:
+    """Whether every design of ``G`` meets the rows ``(e, C)`` of ``hold``, ``e + C r >= 0`` (``None``: no rows):
+    their minimum over the design set is a knapsack in the group variables."""
+    if hold is None:
+        return True
+    e, C = hold
     Cg = C @ G.E
     return all(ei + c @ G.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
 
@@ -1152,7 +1118,7 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
         return None
     fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
     G = space.design_set
-    if fobj.hold is not None and not _holds_everywhere(G, *fobj.hold):
+    if not _holds_everywhere(G, fobj.hold):
         return None  # conditions beyond the design set's: the cvxpy formulation takes them as constraints
     y0 = G.start.copy()
     out, method = None, "newton"
