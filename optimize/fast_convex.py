@@ -701,6 +701,8 @@ class _Master:
         z = np.maximum(np.asarray(sol.z), 0.0)
         self.duals = z[1: 1 + nc]
         y = np.clip(x[:g] * self.ys, self.G.lo, self.G.hi)
+        if abs(self.G.w @ y - self.G.b) > 1e-12 * self.G.b:  # an inexact run (steep cuts) can leave the budget
+            y = self.G.project(y)
         return y, self.bound(self.duals, z[1 + nc: 1 + nc + nl])
 
     def bound(self, z: np.ndarray, mu: np.ndarray | None = None) -> float:

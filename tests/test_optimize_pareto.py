@@ -99,10 +99,11 @@ def test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt():
     np.testing.assert_allclose(fast.values_a, ipo.values_a, rtol=1e-5)
 
 
-@pytest.mark.parametrize("seed", [15, 28])
+@pytest.mark.parametrize("seed", [15, 16, 28])
 def test_random_fronts_match_ipopt(seed):
     """Random split problems (test_fast_convex's generator) whose cvxpy fronts stop short inside (a point 2.4e-3 below
-    the optimum for its bound, seed 15): the fast path's front equals multi-start IPOPT's point by point."""
+    the optimum for its bound, seed 15): the fast path's front equals multi-start IPOPT's point by point, and every
+    point is a design of the space (seed 16's last point once left the budget by 6e-4, and so beat the optimum of b)."""
     import test_fast_convex as T
 
     from optimize import fast_convex as fc
@@ -114,6 +115,9 @@ def test_random_fronts_match_ipopt(seed):
     fast = pareto_front(arm, space, data, objs[i], objs[j], n=5)
     ipo = pareto_front(arm, space, data, objs[i], objs[j], n=5, solver="nlp", starts=2)
     _check_front(fast)
+    for p in fast.points:
+        np.testing.assert_allclose(space.budget_weights @ p.half_range, space.budget, rtol=1e-10)
+    assert fast.values_b.max() <= fast.optimum_b.value * (1 + 1e-9)
     np.testing.assert_allclose(fast.values_b, ipo.values_b, rtol=1e-6)
     np.testing.assert_allclose(fast.values_a, ipo.values_a, rtol=1e-6)
 
