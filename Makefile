@@ -1,15 +1,18 @@
 # Every target does its own set-up on a fresh machine with only Python 3.11.
+# Installs come from constraints.txt, the exact versions the suite is green with; `make test-latest` installs the
+# newest versions pyproject.toml allows into a venv of its own, so a breaking release is seen before it is locked.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LATEST := .venv-latest
 
-.PHONY: demo test bench clean
+.PHONY: demo test lint test-latest lock bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[dev]"
+	$(BIN)/python -m pip install -q --upgrade "pip==26.3.1"
+	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -17,11 +20,28 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/actdesign run configs/paper_case1_vs_case2.yaml --out results/paper
 	@echo "report: results/paper/report.md (figures in results/paper/figures/)"
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(BIN)/ruff check manipulability optimize
+	$(BIN)/mypy
+
+test: lint
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 tests
+
+# the newest allowed versions, unlocked: run it to see whether a new release breaks the suite, then `make lock`
+test-latest:
+	$(PYTHON) -m venv $(LATEST)
+	$(LATEST)/bin/python -m pip install -q --upgrade pip
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]"
+	$(LATEST)/bin/ruff check manipulability optimize
+	$(LATEST)/bin/mypy
+	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 tests
+
+# rewrite constraints.txt from the venv of `make test-latest` (after it passed)
+lock:
+	$(LATEST)/bin/python -m pip freeze --exclude-editable | grep -v "^actdesign" > constraints.txt
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) $(LATEST) results .pytest_cache
