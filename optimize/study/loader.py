@@ -250,7 +250,7 @@ def load_study(path: str | os.PathLike, *, reduced: bool = False):
     Parameters
     ----------
     path : the study file (YAML).
-    reduced : shrink the study for quick checks (tests, smoke runs): at most a few postures per posture set, two
+    reduced : shrink the study for quick checks (tests, smoke runs): at most a few postures per posture set, four
         multistarts, three pareto points. Recorded in the results and the content hash.
 
     Returns

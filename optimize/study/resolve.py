@@ -17,19 +17,27 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
+import tempfile
 from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
+from manipulability.arms.pinocchio_arm import PinocchioArm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import DesignError, UnactuatedJointError
+from optimize.design_space import DesignSpace
+from optimize.evaluate import SINGULAR_CONDITION, singular_postures
+from optimize.objectives import Objective
 
 from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
-from .schema import DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
+from .schema import NAME_PATTERN, DesignSpec, ObjectiveSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
 __all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
            "RESULTS_SCHEMA",
@@ -38,7 +46,7 @@ __all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_pay
 #: Version tag of results.json; part of the content hash so a new layout never skips a stale result.
 RESULTS_SCHEMA = "actdesign.results/1"
 MAX_URDF_BYTES = 8 << 20
-REDUCED_STARTS = 2
+REDUCED_STARTS = 4  # two left IPOPT failing at both starts of the scale-free w_r problem of optimal_split_mfe
 REDUCED_PARETO_POINTS = 3
 
 
@@ -125,9 +133,6 @@ class _native_stderr:
     """Capture what native code writes to file descriptor 2 while the block runs (``.text`` afterwards)."""
 
     def __enter__(self):
-        import sys
-        import tempfile
-
         sys.stderr.flush()
         self._file = tempfile.TemporaryFile()
         self._saved = os.dup(2)
@@ -147,8 +152,6 @@ class _native_stderr:
 def _lock_joints(model, locked: dict[str, float], where: str):
     """The model with ``locked`` joints held at their values (degrees for revolute joints, metres for prismatic) and
     removed: pinocchio's ``buildReducedModel``, whose inertias then include the bodies the locked joints carry."""
-    import pinocchio as pin
-
     names = list(model.names)[1:]
     q = pin.neutral(model)
     ids = []
@@ -174,10 +177,6 @@ def _lock_joints(model, locked: dict[str, float], where: str):
 
 
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
-    import pinocchio as pin
-
-    from manipulability.arms.pinocchio_arm import PinocchioArm
-
     if spec.robot is not None:
         try:
             import example_robot_data  # noqa: F401  (optional)
@@ -313,10 +312,8 @@ def _conventional(arm: Arm, total: float) -> Design:
 def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str) -> str:
     """sha256 of the validated study: what a result depends on (not comments, key order or number spelling)."""
     try:
-        from importlib.metadata import version
-
         pkg = version("actdesign")
-    except Exception:  # noqa: BLE001 - not installed as a distribution
+    except PackageNotFoundError:  # not installed as a distribution
         pkg = "unknown"
     doc = {
         "results_schema": RESULTS_SCHEMA,
@@ -331,14 +328,12 @@ def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str) -
 
 
 def _name(study: Study, source: Path | None) -> str:
-    from .schema import _NAME_RE
-
     if study.name is not None:
         return study.name
     if source is None:
         return "study"
     stem = Path(source).stem
-    if not _NAME_RE.match(stem):
+    if not NAME_PATTERN.match(stem):
         raise StudyError("name", f"the file name {stem!r} is not a valid study name (letters, digits, _ . -); give "
                                  "name: in the file")
     return stem
@@ -406,8 +401,6 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
 def _drop_singular(arm: Arm, posture_sets):
     """The posture sets without their singular postures (``evaluate.singular: skip``), the places of the dropped ones
     among all postures as built, and their angles [rad]."""
-    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
-
     q = np.concatenate([p.q for p in posture_sets], axis=0)
     bad = singular_postures(arm.posture_data(q), SINGULAR_CONDITION)
     if bad.size == q.shape[0]:
@@ -461,8 +454,8 @@ class ProblemPlan:
     kind: str
     key: str
     start: Design
-    space: object  # optimize.design_space.DesignSpace
-    objectives: tuple  # of optimize.objectives.Objective
+    space: DesignSpace | None  # None for a topologies problem (each topology gets its own space in optimize.api)
+    objectives: tuple[Objective, ...]
     topologies: tuple[Design, ...]
     solver: str
     starts: int
@@ -481,8 +474,6 @@ class ProblemPlan:
 def _objective(study: Study, o, key: str, weights_index: np.ndarray, n_written: int):
     """The objective of a problem; ``weights`` (one per posture as written, ``n_written``) are taken at
     ``weights_index``, the postures the run keeps (all of them, or fewer in reduced mode or when skipping)."""
-    from optimize.objectives import Objective
-
     mp = o.payload_mass if o.payload_mass is not None else (study.evaluate.payload_mass if o.measure == "IME" else None)
     w = None
     if o.weights is not None:
@@ -515,8 +506,6 @@ def problem_bounds(study: Study, p: ProblemSpec, start: Design) -> dict[str, tup
 
 
 def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
-    from optimize.design_space import DesignSpace
-
     names = list(start.actuation.names)
     for field_name, entries in (("limit_bounds", p.limit_bounds or {}), ("free_alignment", p.free_alignment or {}),
                                 ("budget_weights", p.budget_weights or {})):
