@@ -408,17 +408,43 @@ def test_clarabel_failures_are_solver_errors_with_its_status():
     assert ok.status == "optimal" and ok.half_range.sum() == pytest.approx(2.0, rel=1e-9)
 
 
-def test_clarabel_inaccurate_is_reported_in_the_result(caplog):
-    """Policy: an inaccurate Clarabel answer (AlmostSolved: a tolerance of 1e-16 it cannot reach within 40
-    iterations) is kept, logged as a warning, and reported in ``DesignResult.status`` as ``optimal_inaccurate``;
+class _AlmostSolved:
+    """Clarabel's answer with its status replaced by ``AlmostSolved``: an inaccurate answer by construction."""
+
+    def __init__(self, solution):
+        self._solution = solution
+        self.status = "AlmostSolved"
+
+    def __getattr__(self, name):
+        return getattr(self._solution, name)
+
+
+@pytest.fixture
+def inaccurate_clarabel(monkeypatch):
+    """Every Clarabel solve through cvxpy reports ``AlmostSolved`` (whatever a release of Clarabel reaches)."""
+    from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
+
+    real = CLARABEL.solve_via_data
+
+    def almost(self, *args, **kwargs):
+        return _AlmostSolved(real(self, *args, **kwargs))
+
+    monkeypatch.setattr(CLARABEL, "solve_via_data", almost)
+
+
+def test_clarabel_inaccurate_is_reported_in_the_result(caplog, monkeypatch, inaccurate_clarabel):
+    """Policy: an inaccurate Clarabel answer (AlmostSolved, made so by the fixture at every try of the retry ladder)
+    is kept, logged as a warning, and reported in ``DesignResult.status`` as ``optimal_inaccurate``;
     ``is_optimal()`` is False."""
     prob = convex.build_convex_problem(SPACE, W_M, DATA)
     with caplog.at_level(logging.WARNING, logger="optimize.convex"):
-        sol = convex.solve_convex_problem(prob, tol=1e-16, max_iter=40)
+        sol = convex.solve_convex_problem(prob)
     assert (sol.status, sol.solver_status) == ("optimal_inaccurate", "AlmostSolved")
     assert any("optimal_inaccurate" in r.getMessage() for r in caplog.records)
-    res = api.optimize_design(ARM, SPACE, DATA, W_M, tol=1e-16, max_iter=40, solver="cvxpy")
+    res = api.optimize_design(ARM, SPACE, DATA, W_M, solver="cvxpy")
     assert res.status == "optimal_inaccurate" and not res.is_optimal()
+    assert res.solver == "CLARABEL"
+    monkeypatch.undo()  # Clarabel as released
     good = api.optimize_design(ARM, SPACE, DATA, W_M)
     assert good.is_optimal()
     assert res.value == pytest.approx(good.value, rel=1e-3)  # inaccurate, not wrong
