@@ -50,12 +50,16 @@ def _random_planar_case(rng):
 @pytest.mark.parametrize("seed", range(6))
 def test_force_polytope_equals_pycapacity_on_random_planar_arms(seed):
     rng = np.random.default_rng(100 + seed)
-    arm, act, q = _random_planar_case(rng)
+    for _ in range(20):  # redraw limits too weak to hold the arm (the library refuses those: tested elsewhere)
+        arm, act, q = _random_planar_case(rng)
+        try:
+            ours = capability_polytope(arm, act, q, measure="MFE")
+            break
+        except ValueError:
+            continue
+    else:
+        raise AssertionError("20 random draws could not hold the arm")
     data = arm.posture_data(q[None])
-    try:
-        ours = capability_polytope(arm, act, q, measure="MFE")
-    except ValueError:
-        pytest.skip("random limits too weak to hold the arm")
     theirs = ph.force_polytope(data.J[0], act.alignment, act.lower, act.upper, 1e-10, torque_bias=data.gravity[0])
     _compare(ours, theirs)
 
