@@ -9,6 +9,7 @@ from functools import cached_property
 import numpy as np
 
 from .._batch import as_postures, like_postures
+from .._gram2 import condition_k2
 
 __all__ = ["Arm", "PostureData"]
 
@@ -39,6 +40,7 @@ class PostureData:
 
     @property
     def n_postures(self) -> int:
+        """Number of postures ``N``."""
         return self.q.shape[0]
 
     @cached_property
@@ -46,8 +48,6 @@ class PostureData:
         r"""Condition number :math:`\sigma_{max}(J)/\sigma_{min}(J)` per posture (N,), inf where J loses rank
         (computed once per data; closed form for 2-row Jacobians)."""
         if self.J.shape[1] == 2:
-            from .._gram2 import condition_k2
-
             return condition_k2(self.J)
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.linalg.svd(self.J, compute_uv=False)
@@ -80,6 +80,11 @@ class Arm(ABC):
     @abstractmethod
     def _compute(self, q: np.ndarray, qdot: np.ndarray) -> PostureData:
         """All posture data for ``(N, n)`` arrays."""
+
+    @abstractmethod
+    def forward_kinematics(self, q) -> np.ndarray:
+        """Tip position [m] at the postures ``q`` (N, n): shape (N, d), ``(d,)`` for one posture; its first
+        ``task_dim`` columns are the task's translational rows (``d = 2`` for a planar arm, 3 in space)."""
 
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:

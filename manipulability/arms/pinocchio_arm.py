@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
+from .._batch import as_postures
 from ..errors import ModelError, ValueDomainError
 from .base import Arm, PostureData
 
@@ -34,8 +36,6 @@ class PinocchioArm(Arm):
     """
 
     def __init__(self, model, tip_frame: str, *, task: str = "position", gravity=None):
-        import pinocchio as pin
-
         if task not in TASK_ROWS:
             raise ValueDomainError(f"task must be one of {sorted(TASK_ROWS)}, got {task!r}")
         if model.nq != model.nv:
@@ -64,8 +64,6 @@ class PinocchioArm(Arm):
     @classmethod
     def from_urdf(cls, path, tip_frame: str, *, task: str = "position", gravity=None) -> "PinocchioArm":
         """Load a URDF (no meshes needed: capability uses only kinematics and inertias)."""
-        import pinocchio as pin
-
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
@@ -81,13 +79,12 @@ class PinocchioArm(Arm):
 
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """The model's position limits [rad or m]: ``(lowerPositionLimit, upperPositionLimit)``."""
         lo = np.array(self.model.lowerPositionLimit, dtype=float)
         hi = np.array(self.model.upperPositionLimit, dtype=float)
         return lo, hi
 
     def _compute(self, q: np.ndarray, qdot: np.ndarray) -> PostureData:
-        import pinocchio as pin
-
         model, data, fid, rows = self.model, self.data, self.frame_id, self.rows
         N, n = q.shape
         k = self.task_dim
@@ -117,10 +114,6 @@ class PinocchioArm(Arm):
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Tip position (N, 3) [m] in the world frame."""
-        import pinocchio as pin
-
-        from .._batch import as_postures
-
         Q, single = as_postures(q, self.n_joints)
         out = np.empty((Q.shape[0], 3))
         for i, qi in enumerate(Q):

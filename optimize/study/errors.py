@@ -1,10 +1,11 @@
-"""Errors of study files: every message is one line that names the key at fault and what was expected."""
+"""Errors of studies: a study file that is not valid (exit code 2; every message is one line that names the key at
+fault and what was expected), and a study that fails while running (exit code 1)."""
 
 from __future__ import annotations
 
-from manipulability.errors import ValueDomainError
+from manipulability.errors import DesignError, ValueDomainError
 
-__all__ = ["StudyError"]
+__all__ = ["StudyError", "RunFailure"]
 
 
 class StudyError(ValueDomainError):
@@ -30,3 +31,7 @@ class StudyError(ValueDomainError):
 
     def __reduce__(self):  # picklable across worker processes
         return (StudyError, (self.key, self.message, self.source))
+
+
+class RunFailure(DesignError, RuntimeError):
+    """A study failed while running (a solver failed, a design could not be evaluated): exit code 1."""

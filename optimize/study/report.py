@@ -20,17 +20,25 @@ from __future__ import annotations
 
 import io
 import math
+import warnings
 from pathlib import Path
+from typing import Any, Callable
 
+import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
 
-from .resolve import Design, ResolvedStudy
-from .runner import INDEX_NAMES, StudyOutputs, StudyRun, skipped_postures
+from manipulability import figures as F
+from manipulability.actuation import Actuation
+from manipulability.arms.planar import PlanarArm
+
+from . import plots
+from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
+from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
+from .schema import FigureSpec, SweepPostures
 from .serialize import dumps, fmt_float, to_plain
 
 __all__ = ["results_document", "render", "render_report", "render_csv", "render_figures", "RESULTS_SCHEMA"]
-
-from .resolve import RESULTS_SCHEMA  # noqa: E402
 
 #: Fields of optimiser results that vary from run to run (kept out of results.json, written to run.json).
 VOLATILE_FIELDS = frozenset({"time", "wall_time", "elapsed", "solve_time", "time_s", "timings"})
@@ -75,7 +83,7 @@ def _stats(values: np.ndarray, base: np.ndarray | None) -> dict:
 
 def _arm_doc(rs: ResolvedStudy) -> dict:
     spec = rs.study.arm
-    doc = {"type": spec.type, "joints": list(rs.arm.joint_names), "task_dim": int(rs.arm.task_dim)}
+    doc: dict[str, Any] = {"type": spec.type, "joints": list(rs.arm.joint_names), "task_dim": int(rs.arm.task_dim)}
     if spec.type == "planar":
         doc.update(lengths=list(spec.lengths), masses=list(spec.masses), gravity=spec.gravity)
     else:
@@ -90,10 +98,10 @@ def _skipped_doc(q: np.ndarray, index) -> list[dict]:
     return [{"index": int(i), "q_deg": np.rad2deg(q[int(i)]).tolist()} for i in index]
 
 
-def _problem_doc(run: StudyRun, outcome) -> dict:
+def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
     rs = run.study
     plan = next(p for p in rs.problems if p.name == outcome.name)
-    doc = {
+    doc: dict[str, Any] = {
         "name": outcome.name,
         "kind": outcome.kind,
         "objectives": list(outcome.objectives),
@@ -173,9 +181,9 @@ def render_csv(run: StudyRun) -> str:
     """One row per posture, design, measure and representation with the three indices."""
     rs = run.study
     joints = list(rs.arm.joint_names)
-    sets = []
-    for p in rs.posture_sets:
-        sets += [p.key] * p.q.shape[0]
+    sets: list[str] = []
+    for ps in rs.posture_sets:
+        sets += [ps.key] * ps.q.shape[0]
     deg = np.rad2deg(rs.q)
     head = ["posture", "posture_set"] + [f"{j}_deg" for j in joints] + ["design", "measure", "representation",
                                                                          "w_v", "w_m", "w_r"]
@@ -191,11 +199,7 @@ def render_csv(run: StudyRun) -> str:
 # ----------------------------------------------------------------------------------------------------------------
 # figures
 # ----------------------------------------------------------------------------------------------------------------
-def _cases(run: StudyRun, names):
-    from manipulability.figures import Case
-
-    from .plots import COLORS
-
+def _cases(run: StudyRun, names) -> list[F.Case]:
     designs = {d.name: d for d in run.designs}
     chosen = names if names else [d.name for d in run.study.designs]
     out = []
@@ -203,102 +207,125 @@ def _cases(run: StudyRun, names):
     for n in chosen:
         d = designs[n]
         label = d.name + (f" ({d.description})" if d.description and not d.auto and len(d.description) < 48 else "")
-        out.append(Case(label, d.actuation, d.c_comp, COLORS[order.index(n) % len(COLORS)]))
+        out.append(F.Case(label, d.actuation, d.c_comp, plots.COLORS[order.index(n) % len(plots.COLORS)]))
     return out
 
 
-def _unextended(d: Design):
+def _unextended(d: Design) -> list[F.Case]:
     """The classical MFE of Fig. 3 for a design: without its multi-joint actuators (inner), and with their torque
     added to every joint they span (outer)."""
-    from manipulability.actuation import Actuation
-    from manipulability.figures import Case
-
     A, r = d.actuation.alignment, d.actuation.half_range
     mono = np.count_nonzero(A, axis=0) == 1
     inner = np.array([sum(abs(A[i, j]) * r[j] for j in range(A.shape[1]) if mono[j]) for i in range(A.shape[0])])
     outer = np.abs(A) @ r
     out = []
     if np.all(inner > 0):
-        out.append(Case(f"unextended, multi-joint actuators removed, L = diag({', '.join(f'{v:.3g}' for v in inner)})",
-                        Actuation.conventional(inner), 1.0, "C2"))
-    out.append(Case(f"unextended, multi-joint torque added per joint, L = diag({', '.join(f'{v:.3g}' for v in outer)})",
-                    Actuation.conventional(outer), 1.0, "C1"))
+        out.append(F.Case(f"unextended, multi-joint actuators removed, L = diag({_diag_text(inner)})",
+                          Actuation.conventional(inner), 1.0, "C2"))
+    out.append(F.Case(f"unextended, multi-joint torque added per joint, L = diag({_diag_text(outer)})",
+                      Actuation.conventional(outer), 1.0, "C1"))
     return out
 
 
-def _sweep_axis(rs: ResolvedStudy):
-    """(x values [deg], label, swept joint index) for a study with one sweep, else posture numbers."""
+def _diag_text(values: np.ndarray) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)
+
+
+def _single_sweep(rs: ResolvedStudy) -> SweepPostures | None:
+    """The posture set of a study whose postures are one sweep, else None."""
     sets = rs.study.postures
-    if len(sets) == 1 and sets[0].type == "sweep":
-        j = list(rs.arm.joint_names).index(sets[0].sweep.joint)
-        return np.rad2deg(rs.q[:, j]), f"{sets[0].sweep.joint} [deg]", j
+    return sets[0] if len(sets) == 1 and isinstance(sets[0], SweepPostures) else None
+
+
+def _sweep_axis(rs: ResolvedStudy) -> tuple[np.ndarray, str, int | None]:
+    """(x values [deg], label, swept joint index) for a study with one sweep, else posture numbers."""
+    sweep = _single_sweep(rs)
+    if sweep is not None and sweep.sweep.joint is not None:
+        j = list(rs.arm.joint_names).index(sweep.sweep.joint)
+        return np.rad2deg(rs.q[:, j]), f"{sweep.sweep.joint} [deg]", j
     return np.arange(rs.q.shape[0], dtype=float), "posture number", None
-
-
-def _figure(run: StudyRun, spec):
-    from manipulability import figures as F
-    from manipulability.arms.planar import PlanarArm
-
-    from . import plots
-
-    rs = run.study
-    arm = rs.arm
-    mp = rs.study.evaluate.payload_mass
-    if spec.kind == "capability":
-        cases = _cases(run, spec.designs)
-        q = np.deg2rad(spec.posture)
-        last = cases[-1]
-        unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else ()
-        return F.fig_output_regions(arm, cases, q, measure=spec.measure, payload_mass=_mp(spec.measure, mp),
-                                    unextended=unext)
-    if spec.kind == "postures":
-        cases = _cases(run, spec.designs)
-        posts = spec.postures or [[30, 120], [30, 90], [30, 60], [30, 30]]
-        measures = [spec.measure] if spec.measure else list(rs.study.evaluate.measures)
-        return F.fig_shapes_along_arm(arm, cases, theta2_deg=[p[1] for p in posts], theta1_deg=posts[0][0],
-                                      measures=measures, payload_mass=mp if mp is not None else 0.5)
-    if spec.kind == "indices":
-        x, xlabel, j = _sweep_axis(rs)
-        names = spec.designs or [d.name for d in run.designs]
-        if isinstance(arm, PlanarArm) and arm.n_joints == 2 and j == 1 and \
-                rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs):
-            return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=spec.measure, q=rs.q,
-                                           payload_mass=_mp(spec.measure, mp))
-        series = []
-        for n in names:
-            for rep in rs.study.evaluate.representations:
-                s = run.get(n, spec.measure, rep)
-                label = n if len(rs.study.evaluate.representations) == 1 else f"{n} ({rep})"
-                series.append((label, {w: s.values(w) for w in INDEX_NAMES}))
-        return plots.fig_indices_over_postures(x, xlabel, series, measure=spec.measure,
-                                               title=rs.study.title or rs.name)
-    if spec.kind == "split":
-        rows = []
-        for o in run.outcomes:
-            for d in o.optimum:
-                label = o.name if len(o.optimum) == 1 else d.name.replace("optimum_", "")
-                rows.append((label, list(d.actuation.names), np.asarray(d.actuation.half_range)))
-        if not rows:
-            return None
-        return plots.fig_split(rows, title=f"Optimal split of the total output: {rs.study.title or rs.name}")
-    if spec.kind == "pareto":
-        o = next(o for o in run.outcomes if o.name == spec.problem)
-        refs = []
-        return plots.fig_pareto(o.front if o.front is not None else np.zeros((0, 2)),
-                                (o.objectives[0], o.objectives[1]), references=refs,
-                                title=f"Pareto front of problem {o.name}")
-    return None
 
 
 def _paper_like(rs: ResolvedStudy) -> bool:
     """The paper's setting for Figs. 7-9: 2-link planar arm, theta1 fixed, theta2 swept within (0, 180) deg."""
-    s = rs.study.postures[0]
-    return s.sweep.joint == "joint2" and 0 <= min(s.sweep.start, s.sweep.stop) and max(s.sweep.start,
-                                                                                        s.sweep.stop) <= 180
+    sweep = _single_sweep(rs)
+    if sweep is None:
+        return False
+    ax = sweep.sweep
+    return ax.joint == "joint2" and 0 <= min(ax.start, ax.stop) and max(ax.start, ax.stop) <= 180
 
 
-def _mp(measure: str, mp):
-    return mp if measure == "IME" else None
+def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """Ellipsoids and exact sets at one posture (paper Figs. 3-5)."""
+    cases = _cases(run, spec.designs)
+    last = cases[-1]
+    unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else []
+    measure = str(spec.measure)
+    posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
+    return F.fig_output_regions(run.study.arm, cases, posture, measure=measure,
+                                payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
+                                unextended=unext)
+
+
+def _postures_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """Ellipsoid shapes along the arm at several postures (paper Fig. 6)."""
+    rs = run.study
+    mp = rs.study.evaluate.payload_mass
+    posts = spec.postures or [[30, 120], [30, 90], [30, 60], [30, 30]]
+    measures = [spec.measure] if spec.measure else list(rs.study.evaluate.measures)
+    return F.fig_shapes_along_arm(rs.arm, _cases(run, spec.designs), theta2_deg=[p[1] for p in posts],
+                                  theta1_deg=posts[0][0], measures=measures,
+                                  payload_mass=mp if mp is not None else 0.5)
+
+
+def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """w_v, w_m, w_r over the postures (paper Figs. 7-9 for the paper's sweep)."""
+    rs = run.study
+    arm = rs.arm
+    measure = str(spec.measure)
+    representations = rs.study.evaluate.representations
+    x, xlabel, j = _sweep_axis(rs)
+    names = spec.designs or [d.name for d in run.designs]
+    if isinstance(arm, PlanarArm) and arm.n_joints == 2 and j == 1 and representations == ["ellipsoid"] and \
+            _paper_like(rs):
+        return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=measure, q=rs.q,
+                                       payload_mass=ime_payload(measure, rs.study.evaluate.payload_mass))
+    series = []
+    for n in names:
+        for rep in representations:
+            s = run.get(n, measure, rep)
+            label = n if len(representations) == 1 else f"{n} ({rep})"
+            series.append((label, {w: s.values(w) for w in INDEX_NAMES}))
+    return plots.fig_indices_over_postures(x, xlabel, series, measure=measure, title=rs.study.title or rs.name)
+
+
+def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure | None:
+    """The optimal limits of every design problem (None when the study has no optimum)."""
+    rows = []
+    for o in run.outcomes:
+        for d in o.optimum:
+            label = o.name if len(o.optimum) == 1 else d.name.replace("optimum_", "")
+            rows.append((label, list(d.actuation.names), np.asarray(d.actuation.half_range)))
+    if not rows:
+        return None
+    return plots.fig_split(rows, title=f"Optimal split of the total output: {run.study.study.title or run.study.name}")
+
+
+def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """The front of one pareto problem."""
+    o = next(o for o in run.outcomes if o.name == spec.problem)
+    return plots.fig_pareto(o.front if o.front is not None else np.zeros((0, 2)), (o.objectives[0], o.objectives[1]),
+                            references=[], title=f"Pareto front of problem {o.name}")
+
+
+#: How each kind of figure (``figures[].kind``) is drawn.
+_FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure | None]] = {
+    "capability": _capability_figure,
+    "postures": _postures_figure,
+    "indices": _indices_figure,
+    "split": _split_figure,
+    "pareto": _pareto_figure,
+}
 
 
 def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
@@ -309,15 +336,11 @@ def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
     reduced = run.study.reduced
     dpi = dpi if dpi is not None else (40 if reduced else 110)
     formats = ("png",) if reduced else ("png", "svg")
-    import matplotlib
-
-    import warnings
-
     out = {}
     with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the same warnings were collected as notes while evaluating
         for spec in run.study.study.figures:
-            fig = _figure(run, spec)
+            fig = _FIGURES[spec.kind](run, spec)
             if fig is None:
                 continue
             for fmt in formats:
@@ -361,11 +384,29 @@ def _alignment_text(doc: dict) -> str:
 
 def render_report(doc: dict, figure_paths=()) -> str:
     """``report.md`` from the results document (every number in it comes from ``doc``)."""
+    definition = doc["study"]["definition"]
+    L = _heading(doc) + _asked(doc)
+    if "designs" in definition["tables"]:
+        L += _designs_table(doc)
+    if "indices" in definition["tables"]:
+        L += _indices_tables(doc)
+    if doc["problems"] and "optimum" in definition["tables"]:
+        L += ["## Optimal designs", ""]
+        for p in doc["problems"]:
+            L += _problem_section(doc, p)
+    if doc.get("notes"):
+        L += ["## Notes", ""] + [f"- {n}" for n in doc["notes"]] + [""]
+    if figure_paths:
+        L += ["## Figures", ""]
+        for path in figure_paths:
+            if path.endswith(".png"):
+                L += [f"![{Path(path).stem}]({path})", ""]
+    return "\n".join(L).rstrip() + "\n"
+
+
+def _heading(doc: dict) -> list[str]:
     st = doc["study"]
-    definition = st["definition"]
-    L = []
-    L.append(f"# {st['title'] or st['name']}")
-    L.append("")
+    L = [f"# {st['title'] or st['name']}", ""]
     if st["description"]:
         L += [st["description"].strip(), ""]
     L.append(f"Study `{st['name']}`" + (f" from `{st['file']}`" if st["file"] else "") +
@@ -373,22 +414,27 @@ def render_report(doc: dict, figure_paths=()) -> str:
              (", **reduced run** (few postures and starts; numbers are indicative only)" if st["reduced"] else "") +
              ". Angles in degrees.")
     L.append("")
-    # --- what was asked
-    arm = doc["arm"]
-    L.append("## What was asked")
-    L.append("")
+    return L
+
+
+def _arm_text(arm: dict) -> str:
     if arm["type"] == "planar":
-        L.append(f"- **Arm**: planar, {len(arm['joints'])} links of thin rods, lengths {arm['lengths']} m, masses "
-                 f"{arm['masses']} kg, gravity {_g(arm['gravity'])} m/s² "
-                 f"({'horizontal plane' if arm['gravity'] == 0 else 'vertical plane'}); joints "
-                 f"{', '.join(arm['joints'])}.")
-    else:
-        src = arm["file"] or f"example-robot-data {arm['robot']}"
-        locked = arm.get("locked_joints") or {}
-        held = (f"; locked (held and removed, deg or m): {', '.join(f'{j} at {_g(v)}' for j, v in locked.items())}"
-                if locked else "")
-        L.append(f"- **Arm**: URDF {src}, tip frame `{arm['tip_frame']}`, task {arm['task']} "
-                 f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}{held}.")
+        return (f"- **Arm**: planar, {len(arm['joints'])} links of thin rods, lengths {arm['lengths']} m, masses "
+                f"{arm['masses']} kg, gravity {_g(arm['gravity'])} m/s² "
+                f"({'horizontal plane' if arm['gravity'] == 0 else 'vertical plane'}); joints "
+                f"{', '.join(arm['joints'])}.")
+    src = arm["file"] or f"example-robot-data {arm['robot']}"
+    locked = arm.get("locked_joints") or {}
+    held = (f"; locked (held and removed, deg or m): {', '.join(f'{j} at {_g(v)}' for j, v in locked.items())}"
+            if locked else "")
+    return (f"- **Arm**: URDF {src}, tip frame `{arm['tip_frame']}`, task {arm['task']} "
+            f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}{held}.")
+
+
+def _asked(doc: dict) -> list[str]:
+    """The section "What was asked": arm, actuators, postures, measures and design problems."""
+    definition = doc["study"]["definition"]
+    L = ["## What was asked", "", _arm_text(doc["arm"])]
     L.append("- **Actuators**: " + "; ".join(
         f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
         definition["actuators"]) + ".")
@@ -406,51 +452,28 @@ def render_report(doc: dict, figure_paths=()) -> str:
             + (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") + ")" for p in doc["problems"])
                  + ".")
     L.append("")
-    # --- designs
-    if "designs" in definition["tables"]:
-        L += _designs_table(doc)
-    # --- indices
-    if "indices" in definition["tables"]:
-        L.append("## Indices")
-        L.append("")
-        L.append(f"Mean over the {doc['postures']['count']} postures of w_v (volume, eq. 19), w_m (smallest "
-                 f"semi-axis, eq. 20) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
-                 f"`{doc['baseline']}`'s mean.")
-        L.append("")
-        for measure in ev["measures"]:
-            for rep in ev["representations"]:
-                L.append(f"**{measure}, {rep}**")
-                L.append("")
-                L.append("| design | w_v | × | w_m | × | w_r | × |")
-                L.append("|---|---|---|---|---|---|---|")
-                for d in doc["designs"]:
-                    e = doc["indices"][d["name"]][measure][rep]
-                    cells = []
-                    for w in INDEX_NAMES:
-                        cells += [_g(e[w]["mean"]), _g(e[w].get("ratio"), 3)]
-                    L.append(f"| {d['name']} | " + " | ".join(cells) + " |")
-                L.append("")
-    # --- problems
-    if doc["problems"] and "optimum" in definition["tables"]:
-        L.append("## Optimal designs")
-        L.append("")
-        for p in doc["problems"]:
-            L += _problem_section(doc, p)
-    # --- notes
-    if doc.get("notes"):
-        L.append("## Notes")
-        L.append("")
-        L += [f"- {n}" for n in doc["notes"]]
-        L.append("")
-    # --- figures
-    if figure_paths:
-        L.append("## Figures")
-        L.append("")
-        for path in figure_paths:
-            if path.endswith(".png"):
-                L.append(f"![{Path(path).stem}]({path})")
-                L.append("")
-    return "\n".join(L).rstrip() + "\n"
+    return L
+
+
+def _indices_tables(doc: dict) -> list[str]:
+    """The section "Indices": one table of means and ratios per measure and representation."""
+    ev = doc["study"]["definition"]["evaluate"]
+    L = ["## Indices", "",
+         f"Mean over the {doc['postures']['count']} postures of w_v (volume, eq. 19), w_m (smallest "
+         f"semi-axis, eq. 20) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
+         f"`{doc['baseline']}`'s mean.", ""]
+    for measure in ev["measures"]:
+        for rep in ev["representations"]:
+            L += [f"**{measure}, {rep}**", "", "| design | w_v | × | w_m | × | w_r | × |",
+                  "|---|---|---|---|---|---|---|"]
+            for d in doc["designs"]:
+                e = doc["indices"][d["name"]][measure][rep]
+                cells = []
+                for w in INDEX_NAMES:
+                    cells += [_g(e[w]["mean"]), _g(e[w].get("ratio"), 3)]
+                L.append(f"| {d['name']} | " + " | ".join(cells) + " |")
+            L.append("")
+    return L
 
 
 def _designs_table(doc: dict) -> list[str]:

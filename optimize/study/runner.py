@@ -22,94 +22,36 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
+import platform
 import threading
 import time
 import warnings
-from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.errors import DesignError, SingularPostureError
+from manipulability.polytopes import capability_polytope
+from optimize import api
+from optimize.design_space import DesignSpace
+from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 
+from .errors import RunFailure
+from .records import INDEX_NAMES, IndexSeries, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
+from .report import render
 from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
 
 __all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
-           "render_outputs", "execute", "RunFailure", "INDEX_NAMES"]
+           "render_outputs", "execute", "RunFailure", "INDEX_NAMES", "skipped_postures"]
 
 log = logging.getLogger(__name__)
-
-INDEX_NAMES = ("w_v", "w_m", "w_r")
-
-
-class RunFailure(DesignError, RuntimeError):
-    """A study failed while running (a solver failed, a design could not be evaluated): exit code 1."""
-
-
-@dataclass(frozen=True)
-class IndexSeries:
-    """Indices of one design under one measure and representation at every posture (each (N,))."""
-
-    design: str
-    measure: str
-    representation: str
-    w_v: np.ndarray
-    w_m: np.ndarray
-    w_r: np.ndarray
-
-    def values(self, index: str) -> np.ndarray:
-        return getattr(self, index)
-
-
-@dataclass(frozen=True)
-class ProblemOutcome:
-    """What one design problem gave: the optimiser's result(s) and the optimum designs to evaluate."""
-
-    name: str
-    kind: str
-    objectives: tuple[str, ...]
-    result: object = None  # DesignResult (optimize), front object (pareto), comparison object (topologies)
-    optimum: tuple[Design, ...] = ()
-    front: np.ndarray | None = None  # (P, 2) objective values of a pareto front
-    front_designs: tuple[Actuation, ...] = ()
-
-
-@dataclass(frozen=True)
-class StudyRun:
-    """Everything a study computed (numbers only; figures are drawn when rendering)."""
-
-    study: ResolvedStudy
-    series: tuple[IndexSeries, ...]
-    outcomes: tuple[ProblemOutcome, ...]
-    designs: tuple[Design, ...]  # reference designs and optimum designs, in report order
-    timings: dict = field(default_factory=dict)
-    notes: tuple[str, ...] = ()
-
-    def get(self, design: str, measure: str, representation: str = "ellipsoid") -> IndexSeries:
-        for s in self.series:
-            if (s.design, s.measure, s.representation) == (design, measure, representation):
-                return s
-        raise KeyError((design, measure, representation))
-
-
-@dataclass(frozen=True)
-class StudyOutputs:
-    """Rendered outputs of a study: ``files`` maps a relative path to its bytes; ``run`` is the run metadata."""
-
-    name: str
-    content_hash: str
-    files: dict
-    run: dict
 
 
 # ----------------------------------------------------------------------------------------------------------------
 # Evaluation
 # ----------------------------------------------------------------------------------------------------------------
-def _payload_for(measure: str, payload_mass):
-    return payload_mass if measure == "IME" else None
-
-
 def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> list[IndexSeries]:
     """Indices of each design at every posture of the study, for every evaluated measure and representation.
 
@@ -119,7 +61,7 @@ def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> l
     out = []
     for d in designs:
         for measure in ev.measures:
-            mp = _payload_for(measure, ev.payload_mass)
+            mp = ime_payload(measure, ev.payload_mass)
             for rep in ev.representations:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
@@ -132,13 +74,12 @@ def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> l
 
 def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> tuple[np.ndarray, ...]:
     """(w_v, w_m, w_r) of one design at every posture, each (N,)."""
+    w: tuple
     try:
         if rep == "ellipsoid":
             r = ellipsoid_indices(rs.arm, d.actuation, rs.q, measure=measure, c_comp=d.c_comp, payload_mass=mp)
             w = (r.w_v, r.w_m, r.w_r)
         else:
-            from manipulability.polytopes import capability_polytope
-
             idx = capability_polytope(rs.arm, d.actuation, rs.q, measure=measure, payload_mass=mp).indices()
             w = (idx.w_v, idx.w_m, idx.w_r)
     except DesignError as e:
@@ -151,48 +92,15 @@ def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> t
 # ----------------------------------------------------------------------------------------------------------------
 # Design problems (optimize.api)
 # ----------------------------------------------------------------------------------------------------------------
-def _api():
-    try:
-        from optimize import api
-    except ImportError as e:  # the optimiser is a separate module; say so clearly
-        raise RunFailure(f"the optimiser (optimize.api) is not available: {e}") from e
-    return api
-
-
 def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
     """Solve one design problem with :mod:`optimize.api`; solver failures become :class:`RunFailure`."""
-    api = _api()
-    labels = tuple(o.label for o in plan.objectives)
-    kw = dict(solver=plan.solver, starts=plan.starts, seed=plan.seed, singular=plan.api_singular,
-              **plan.solver_options)
+    solve = _SOLVE_KIND.get(plan.kind)
+    if solve is None:  # pragma: no cover - the schema admits no other kind
+        raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")
+    options = dict(solver=plan.solver, starts=plan.starts, seed=plan.seed, singular=plan.api_singular,
+                   **plan.solver_options)
     try:
-        if plan.kind == "optimize":
-            obj = plan.objectives[0]
-            res = api.optimize_design(rs.arm, plan.space, rs.q, obj, **kw)
-            best = Design(f"optimum_{plan.name}", res.actuation, obj.c_comp, False, False,
-                          f"optimum of {plan.name}")
-            return ProblemOutcome(plan.name, plan.kind, labels, res, (best,))
-        if plan.kind == "pareto":
-            oa, ob = plan.objectives
-            front = api.pareto_front(rs.arm, plan.space, rs.q, oa, ob, n=plan.points, **kw)
-            pts = np.column_stack([front.values_a, front.values_b])
-            return ProblemOutcome(plan.name, plan.kind, labels, front, (), pts,
-                                  tuple(p.actuation for p in front.points))
-        if plan.kind == "topologies":
-            obj = plan.objectives[0]
-            cands = {d.name: d.actuation for d in plan.topologies}
-            c_over = {d.name: float(d.c_comp) for d in plan.topologies
-                      if not isinstance(d.c_comp, str) and not np.array_equal(d.actuation.alignment,
-                                                                              np.eye(rs.arm.n_joints))}
-            cmp = api.compare_topologies(rs.arm, cands, rs.q, obj, budget=plan.budget, c_comp=c_over or None, **kw)
-            opt = []
-            by_name = getattr(cmp, "by_name", None) or dict(zip(cands, cmp.results))
-            for d in plan.topologies:
-                res = by_name[d.name]
-                c = c_over.get(d.name, 1.0 if d.name not in c_over else obj.c_comp)
-                opt.append(Design(f"optimum_{plan.name}_{d.name}", res.actuation, c, False, False,
-                                  f"optimum of {plan.name} for topology {d.name}"))
-            return ProblemOutcome(plan.name, plan.kind, labels, cmp, tuple(opt))
+        return solve(rs, plan, options)
     except SingularPostureError as e:
         raise RunFailure(f"problem {plan.name}: {_singular_failure(rs, plan, e)}") from e
     except DesignError as e:
@@ -201,7 +109,53 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
         raise RunFailure(f"problem {plan.name}: {e}{extra}") from e
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:  # a back end failed without saying so
         raise RunFailure(f"problem {plan.name}: the solver failed ({type(e).__name__}: {e})") from e
-    raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")  # pragma: no cover
+
+
+def _labels(plan: ProblemPlan) -> tuple[str, ...]:
+    return tuple(o.label for o in plan.objectives)
+
+
+def _space(plan: ProblemPlan) -> DesignSpace:
+    if plan.space is None:  # pragma: no cover - resolve gives every optimize and pareto problem a space
+        raise RunFailure(f"problem {plan.name}: a {plan.kind} problem needs a design space")
+    return plan.space
+
+
+def _solve_optimize(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
+    objective = plan.objectives[0]
+    res = api.optimize_design(rs.arm, _space(plan), rs.q, objective, **options)
+    best = Design(f"optimum_{plan.name}", res.actuation, objective.c_comp, False, False, f"optimum of {plan.name}")
+    return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,))
+
+
+def _solve_pareto(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
+    objective_a, objective_b = plan.objectives
+    front = api.pareto_front(rs.arm, _space(plan), rs.q, objective_a, objective_b, n=plan.points, **options)
+    values = np.column_stack([front.values_a, front.values_b])
+    return ProblemOutcome(plan.name, plan.kind, _labels(plan), front, (), values,
+                          tuple(p.actuation for p in front.points))
+
+
+def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
+    """Each topology's optimal split on the common budget; a multi-joint topology keeps its own numeric c_comp."""
+    objective = plan.objectives[0]
+    candidates = {d.name: d.actuation for d in plan.topologies}
+    c_over = {d.name: float(d.c_comp) for d in plan.topologies
+              if not isinstance(d.c_comp, str) and not np.array_equal(d.actuation.alignment, np.eye(rs.arm.n_joints))}
+    cmp = api.compare_topologies(rs.arm, candidates, rs.q, objective, budget=plan.budget, c_comp=c_over or None,
+                                 **options)
+    by_name = getattr(cmp, "by_name", None) or dict(zip(candidates, cmp.results))
+    optima = tuple(Design(f"optimum_{plan.name}_{d.name}", by_name[d.name].actuation, c_over.get(d.name, 1.0), False,
+                          False, f"optimum of {plan.name} for topology {d.name}") for d in plan.topologies)
+    return ProblemOutcome(plan.name, plan.kind, _labels(plan), cmp, optima)
+
+
+#: How each kind of design problem (``optimize[].kind``) is solved.
+_SOLVE_KIND: dict[str, Callable[[ResolvedStudy, ProblemPlan, dict], ProblemOutcome]] = {
+    "optimize": _solve_optimize,
+    "pareto": _solve_pareto,
+    "topologies": _solve_topologies,
+}
 
 
 def _posture_text(q: np.ndarray, index) -> str:
@@ -214,8 +168,6 @@ def _posture_text(q: np.ndarray, index) -> str:
 
 def _singular_failure(rs: ResolvedStudy, plan: ProblemPlan, error: Exception) -> str:
     """The optimiser's singular-posture error in the study's words: the postures in degrees and the key to set."""
-    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
-
     text = str(error)
     if "singular='skip'" not in text:  # e.g. every posture is singular: nothing to skip to
         return text
@@ -225,14 +177,6 @@ def _singular_failure(rs: ResolvedStudy, plan: ProblemPlan, error: Exception) ->
         return text.replace("remove them or pass singular='skip'", f"remove them or {way_out}")
     return (f"{bad.size} singular posture(s) (Jacobian condition number > {SINGULAR_CONDITION:g}): "
             f"{_posture_text(rs.q[bad], bad)}; remove them or {way_out}")
-
-
-def skipped_postures(result) -> tuple[int, ...]:
-    """Postures (indices into the study's postures) an optimiser result dropped as singular."""
-    for candidate in (result, getattr(result, "optimum_a", None), *(getattr(result, "results", None) or ())):
-        if candidate is not None and getattr(candidate, "skipped_postures", None) is not None:
-            return tuple(int(i) for i in candidate.skipped_postures)
-    return ()
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -274,8 +218,6 @@ def _add_notes(notes: list[str], caught, label: str | None = None) -> None:
 def _singular_note(rs: ResolvedStudy) -> str | None:
     """A note naming the singular postures (Jacobian condition number above the optimiser's threshold), if any (none
     are left with ``evaluate.singular: skip``: the report lists those skipped)."""
-    from optimize.evaluate import SINGULAR_CONDITION, singular_postures
-
     bad = singular_postures(rs.arm.posture_data(rs.q), SINGULAR_CONDITION)
     if not bad.size:
         return None
@@ -306,8 +248,6 @@ def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
 
 def render_outputs(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
     """All output files of a run as bytes (see :mod:`optimize.study.report`)."""
-    from .report import render
-
     return render(run, figures=figures)
 
 
@@ -316,9 +256,6 @@ def execute(payload: dict, *, figures: bool = True) -> StudyOutputs:
 
     This is what a batch worker (a local process or a Dask worker) runs; the parent writes the files.
     """
-    import os
-    import platform
-
     t0 = time.perf_counter()
     with _RUN_LOCK:
         rs = resolve_payload(payload)

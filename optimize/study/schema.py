@@ -66,6 +66,7 @@ __all__ = [
     "MAX_POSTURES",
     "SINGULAR_POLICIES",
     "SCHEMA_VERSION",
+    "NAME_PATTERN",
 ]
 
 #: Version of the study-file schema (the ``version`` key).
@@ -80,7 +81,8 @@ REPRESENTATIONS = ("ellipsoid", "polytope")
 #: What to do with singular postures (the study's words for optimize.api's singular="raise" / "skip").
 SINGULAR_POLICIES = ("error", "skip")
 
-_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]{0,63}$")
+#: What a name in a study is (a study, actuator, design, problem or figure name; a joint or frame name too).
+NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]{0,63}$")
 _NUM = r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?"
 _ATOM = rf"(?:{_NUM}|sqrt\(\s*(?:{_NUM})\s*\))"
 _EXPR_RE = re.compile(rf"^\s*([+-]?)\s*({_ATOM})\s*(?:/\s*({_ATOM}))?\s*$")
@@ -199,7 +201,7 @@ def _int(lo: int, hi: int):
 def _name(value: Any) -> str:
     if not isinstance(value, str):
         raise _err(f"expected a name (letters, digits, _ . -), got {show(value)}")
-    if not _NAME_RE.match(value):
+    if not NAME_PATTERN.match(value):
         raise _err(
             f"expected a name of at most 64 letters, digits, _ . - starting with a letter or _, got {show(value)}"
         )
