@@ -55,194 +55,41 @@ ellipsoid with the exact set and emits a :class:`~manipulability.errors.Protrusi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import logging
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
-from ._batch import as_postures
 from ._gram2 import geometry_k2, shape_k2
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
-from .errors import ProtrusionWarning, ShapeError, ValueDomainError
+from .ellipsoid_result import EllipsoidResult, indices_from_semi_axes
+from .errors import ProtrusionWarning, ValueDomainError
+from .inscribed import max_volume_inscribed_ellipsoid
+from .output_maps import output_maps, posture_call
+from .polytopes import capability_halfspaces, polytopes_from_data
+from .vocabulary import C_COMP_POLICIES, MEASURES, TORQUE_MEASURES
+from .zonotope import Halfspaces
 
 __all__ = ["EllipsoidResult", "ellipsoid_indices", "ellipsoids_from_data", "indices_from_semi_axes", "MEASURES",
-           "ELLIPSOID_MEASURES", "C_COMP_POLICIES", "output_maps"]
+           "TORQUE_MEASURES", "ELLIPSOID_MEASURES", "C_COMP_POLICIES", "output_maps", "posture_call"]
 
 log = logging.getLogger(__name__)
 
-MEASURES = ("MFE", "DME", "IME")
-#: Every measure :func:`ellipsoid_indices` accepts: the torque measures and the actuator-speed-limited velocity.
-ELLIPSOID_MEASURES = MEASURES + ("velocity",)
-#: The named ``c_comp`` policies (besides a number).
-C_COMP_POLICIES = ("inscribed", "mvie")
+#: Every measure :func:`ellipsoid_indices` accepts (all of :data:`manipulability.vocabulary.MEASURES`).
+ELLIPSOID_MEASURES = MEASURES
 #: Relative tolerance of the protrusion check (support of the ellipsoid over the facet offset).
 PROTRUSION_RTOL = 1e-9
-
-
-def indices_from_semi_axes(semi_axes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    r"""The paper's indices from semi-axes :math:`a_i = 1/\sigma_i` (any leading batch shape, axis -1 = axes).
-
-    .. math::
-        w_v = \prod_i \sigma_i^{-1},\qquad w_m = \sigma_1^{-1} = \min_i a_i,\qquad
-        w_r = \sigma_M / \sigma_1 = \min_i a_i / \max_i a_i \quad \text{(eqs. 19-21)}.
-    """
-    a = np.asarray(semi_axes, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        if 1 <= a.shape[-1] <= 6:  # elementwise over the few axes: much faster than reductions along a short axis
-            cols = [a[..., i] for i in range(a.shape[-1])]
-            w_v, w_m, amax = cols[0], cols[0], cols[0]
-            for col in cols[1:]:
-                w_v, w_m, amax = w_v * col, np.minimum(w_m, col), np.maximum(amax, col)
-        else:
-            w_v, w_m, amax = np.prod(a, axis=-1), np.min(a, axis=-1), np.max(a, axis=-1)
-        w_r = np.where(amax > 0, w_m / np.where(amax > 0, amax, 1.0), 0.0)
-        w_r = np.where(np.isinf(amax), 0.0, w_r)
-    return w_v, w_m, w_r
-
-
-@dataclass(frozen=True)
-class EllipsoidResult:
-    r"""An ellipsoid :math:`\{y : (y - c)^T P^{-1} (y - c) \le 1\}` per posture, with the paper's indices.
-
-    Attributes
-    ----------
-    measure : "MFE", "DME", "IME" (or "velocity", or "MVIE" for inscribed ellipsoids).
-    center : (N, k) centre ``c`` (the bias F_bias of eq. 6; zero at rest in the horizontal plane).
-    shape : (N, k, k) shape matrix ``P`` (semi-axes are the square roots of its eigenvalues).
-    semi_axes : (N, k) semi-axes in ascending order, ``semi_axes[:, i] = 1 / sigma_i`` with the paper's
-        singular values :math:`\sigma_1 \ge \dots \ge \sigma_M`.
-    axes : (N, k, k) unit directions; column ``i`` belongs to ``semi_axes[:, i]``.
-    singular_values : (N, k) the paper's :math:`\sigma_i`, descending.
-    w_v, w_m, w_r : (N,) eqs. (19)-(21).
-    c_comp : (N,) the compensation factor used at each posture.
-    condition : (N,) condition number of the Jacobian (inf at a singular posture).
-
-    For one posture given as ``(n,)`` the leading axis is dropped.
-    """
-
-    measure: str
-    center: np.ndarray
-    shape: np.ndarray
-    semi_axes: np.ndarray
-    axes: np.ndarray
-    singular_values: np.ndarray
-    w_v: np.ndarray
-    w_m: np.ndarray
-    w_r: np.ndarray
-    c_comp: np.ndarray
-    condition: np.ndarray
-
-    @property
-    def task_dim(self) -> int:
-        return self.center.shape[-1]
-
-    def support(self, direction) -> np.ndarray:
-        r"""Largest output along unit ``direction`` (k,) or (N, k): :math:`c\cdot d + \sqrt{d^T P d}`."""
-        d = np.asarray(direction, dtype=float)
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        quad = np.einsum("...i,...ij,...j->...", d, self.shape, d)
-        return np.einsum("...i,...i->...", self.center, d) + np.sqrt(np.maximum(quad, 0.0))
-
-    def contains(self, points, tol: float = 1e-9) -> np.ndarray:
-        """Whether points (P, k) lie in the ellipsoid (single posture results only)."""
-        if self.center.ndim != 1:
-            raise ShapeError("contains() needs a single-posture result; index the batch first with .at(i)")
-        x = np.atleast_2d(points) - self.center
-        val = np.einsum("pi,ij,pj->p", x, np.linalg.pinv(self.shape), x)
-        return val <= 1.0 + tol
-
-    def boundary(self, n_points: int = 200) -> np.ndarray:
-        """Points on the boundary of a single-posture 2-D ellipse, (n_points, 2), for plotting."""
-        if self.center.shape != (2,):
-            raise ShapeError("boundary() needs a single-posture 2-D result; index the batch first with .at(i)")
-        t = np.linspace(0.0, 2.0 * np.pi, n_points)
-        a = np.where(np.isfinite(self.semi_axes), self.semi_axes, 1e6)
-        circle = np.stack([np.cos(t), np.sin(t)], axis=1) * a
-        return self.center + circle @ self.axes.T
-
-    def at(self, i: int) -> "EllipsoidResult":
-        """The result at one posture of a batch."""
-        if self.center.ndim == 1:
-            return self
-        return EllipsoidResult(self.measure, *(getattr(self, f)[i] for f in _FIELDS))
-
-
-_FIELDS = ("center", "shape", "semi_axes", "axes", "singular_values", "w_v", "w_m", "w_r", "c_comp", "condition")
 
 
 def _check_measure(measure: str) -> str:
     if measure not in ELLIPSOID_MEASURES:
         raise ValueDomainError(
-            f"measure must be one of {list(MEASURES)}, got {measure!r}; 'velocity' is also accepted (it needs "
+            f"measure must be one of {list(TORQUE_MEASURES)}, got {measure!r}; 'velocity' is also accepted (it needs "
             "actuation.speed_limits)"
         )
     return measure
-
-
-def _check_payload(measure: str, payload_mass, task_dim: int, arm: Arm) -> float | None:
-    if measure != "IME":
-        if payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for {measure}")
-        return None
-    if payload_mass is None:
-        raise ValueDomainError("the IME needs payload_mass (the mass of the held object, kg)")
-    mp = float(payload_mass)
-    if not np.isfinite(mp) or mp <= 0:
-        raise ValueDomainError(f"payload_mass must be a positive finite mass in kg, got {payload_mass}")
-    if getattr(arm, "task", None) == "full":
-        raise ValueDomainError("the IME with a point-mass payload needs a translational task ('planar' or 'position'), got 'full'")
-    return mp
-
-
-def output_maps(data: PostureData, actuation: Actuation, measure: str, payload_mass=None):
-    r"""Affine maps from joint torque to the measure's output, per posture.
-
-    Returns ``(kind, G, bias)``:
-
-    * ``kind == "preimage"`` (MFE): outputs ``y`` with :math:`J^T y = \tau - G(q)`; ``G`` is :math:`J^T` (N, n, k),
-      ``bias`` the gravity torque (N, n) to subtract from :math:`\tau`.
-    * ``kind == "image"`` (DME, IME): :math:`y = G\tau + bias` with ``G`` (N, k, n) and ``bias`` (N, k).
-    """
-    J, M = data.J, data.M
-    drift = data.coriolis + data.gravity  # C + G, (N, n)
-    if measure == "MFE":
-        if np.any(data.qdot):
-            raise ValueDomainError("the MFE is static: qdot must be zero or None (use the DME or IME for a moving arm)")
-        return "preimage", np.swapaxes(J, 1, 2), data.gravity
-    if measure == "DME":
-        Minv_JT = np.linalg.solve(M, np.swapaxes(J, 1, 2))  # (N, n, k)
-        G = np.swapaxes(Minv_JT, 1, 2)  # J M^-1 (M symmetric)
-        bias = data.jdot_qdot - np.einsum("nkj,nj->nk", G, drift)
-        return "image", G, bias
-    if measure == "IME":
-        mp = float(payload_mass)
-        JT = np.swapaxes(J, 1, 2)
-        Mtot = M + mp * JT @ J
-        G = mp * np.swapaxes(np.linalg.solve(Mtot, JT), 1, 2)  # Mp J Mtot^-1, (N, k, n)
-        free = mp * (data.jdot_qdot - data.g_task[None, :])  # Mp (Jdot qdot - g)
-        bias = free - np.einsum("nkj,nj->nk", G, drift + np.einsum("njl,nl->nj", JT, free))  # free - G_p (C + G + J^T free)
-        return "image", G, bias
-    raise ValueDomainError(f"measure must be one of {list(MEASURES)}, got {measure!r}")
-
-
-def posture_call(arm: Arm, actuation: Actuation, q, measure: str, payload_mass, qdot):
-    """Checks shared by the per-arm entry points (ellipsoids and polytopes): the alignment fits the arm, the payload
-    goes with the IME only; returns ``(posture data, payload mass or None, whether one posture was given)``."""
-    if actuation.n_joints != arm.n_joints:
-        raise ShapeError(
-            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
-        )
-    if measure == "velocity":
-        if payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for velocity")
-        mp = None
-    else:
-        mp = _check_payload(measure, payload_mass, arm.task_dim, arm)
-    Q, single = as_postures(q, arm.n_joints)
-    return arm.posture_data(Q, qdot), mp, single
 
 
 def ellipsoid_indices(
@@ -406,8 +253,6 @@ def _reach(normals: np.ndarray, axes: np.ndarray, semi: np.ndarray) -> np.ndarra
 
 def _facet_rows(data, actuation, measure, payload_mass, maps=None):
     """Candidate halfspaces (normals (N, F, k), offsets (N, F), valid (N, F)) of the exact set."""
-    from .polytopes import Halfspaces, capability_halfspaces, polytopes_from_data
-
     hs = capability_halfspaces(data, actuation, measure, payload_mass=payload_mass, maps=maps)
     if hs is not None:
         return hs
@@ -449,9 +294,6 @@ def _torque_space_protrusion(actuation: Actuation) -> float:
     Ratios of support functions are invariant under invertible affine maps, and a surjective linear map can only
     lower them, so an ellipsoid scaled by ``c_comp`` leaves an image set (DME, IME, the MFE of a square arm) by at
     most :math:`c_{comp} f`, exactly that when the map is invertible (k = n)."""
-    from .arms.base import PostureData
-    from .polytopes import capability_halfspaces
-
     n = actuation.n_joints
     eye, z = np.eye(n)[None], np.zeros((1, n))
     data1 = PostureData(z, z, eye, eye, z, z, z, np.zeros(n))  # J = M = I, no bias: output = joint torque
@@ -473,8 +315,6 @@ def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_
     Fast path: the torque-space factor of :func:`_torque_space_protrusion` decides at once when no posture can
     protrude (any arm, DME/IME/MFE) and, for square arms, the exact factor at every posture; only a protruding
     redundant arm is checked posture by posture against the exact sets."""
-    from .polytopes import capability_halfspaces
-
     finite = np.all(np.isfinite(res.semi_axes), axis=1)
     square = data.J.shape[1] == data.J.shape[2]
     if measure != "velocity" and (measure != "MFE" or square) and np.any(finite):
@@ -518,11 +358,6 @@ def _protrusion_warning(measure, res, data, bad, j, worst, stacklevel) -> None:
 
 
 def _mvie(data, actuation, measure, payload_mass) -> EllipsoidResult:
-    from dataclasses import replace
-
-    from .inscribed import max_volume_inscribed_ellipsoid
-    from .polytopes import polytopes_from_data
-
     batch = polytopes_from_data(data, actuation, measure, payload_mass=payload_mass)
     res = max_volume_inscribed_ellipsoid(batch)
     return replace(res, measure=measure, condition=data.condition)

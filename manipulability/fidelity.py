@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ellipsoids import EllipsoidResult
+from .ellipsoid_result import EllipsoidResult
 from .errors import ShapeError, ValueDomainError
 from .polytopes import Polytope, PolytopeBatch, unit_ball_volume
 

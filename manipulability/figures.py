@@ -12,11 +12,13 @@ backend and in worker processes.
 
 from __future__ import annotations
 
+import argparse
 import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
@@ -24,8 +26,21 @@ from matplotlib.patches import Polygon
 from ._batch import as_postures
 from .actuation import Actuation
 from .arms.base import Arm
-from .ellipsoids import EllipsoidResult, ellipsoid_indices
+from .ellipsoid_result import EllipsoidResult
+from .ellipsoids import ellipsoid_indices
 from .errors import ShapeError, ValueDomainError
+from .paper import (
+    PAPER_C_COMP,
+    PAPER_PAYLOAD_MASS,
+    PAPER_POSTURE,
+    case1,
+    case2,
+    conventional,
+    indices_table,
+    paper_arm,
+    paper_sweep,
+)
+from .polytopes import capability_polytope
 
 __all__ = [
     "Case",
@@ -78,8 +93,6 @@ class Case:
 
 def paper_cases() -> list[Case]:
     """The paper's three arms at equal total output: conventional (c_comp = 1), case 1 and case 2 (sqrt 2)."""
-    from .paper import PAPER_C_COMP, case1, case2, conventional
-
     return [
         Case("conventional, L = diag(1, 1)", conventional(), 1.0, "0.25"),
         Case("case 1, L_act = diag(2/3, 2/3, 2/3)", case1(), PAPER_C_COMP, "C0"),
@@ -98,8 +111,6 @@ def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass
     :math:`\{F : J^T F = A u - G\}` (MFE, square or redundant arms), :math:`\{G_y A u + b\}` (DME, IME; see
     :func:`~manipulability.ellipsoids.output_maps`), :math:`u_{lo} \le u \le u_{hi}`.
     """
-    from .polytopes import capability_polytope
-
     Q, _ = as_postures(q, arm.n_joints)
     if Q.shape[0] != 1:
         raise ShapeError(f"the output region is drawn at one posture, got {Q.shape[0]}")
@@ -281,8 +292,6 @@ def fig_indices_vs_theta2(
     if measure not in OUTPUT_UNITS:
         raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
     if q is None:
-        from .paper import paper_sweep
-
         q = paper_sweep()
     Q, _ = as_postures(q, arm.n_joints)
     t2 = np.rad2deg(Q[:, 1])
@@ -329,8 +338,6 @@ def save_figure(fig: Figure, out_dir, stem: str, formats: Sequence[str] = ("png"
 
 def paper_figures(out_dir) -> list[Path]:
     """Figs. 3-9 of the paper for its arm (Table 1) and its three actuations, as PNG and SVG in ``out_dir``."""
-    from .paper import PAPER_PAYLOAD_MASS, PAPER_POSTURE, paper_arm
-
     arm = paper_arm()
     conv, c1, c2 = paper_cases()
     half = c2.actuation.half_range  # tau1, tau2, tau3 of case 2
@@ -354,3 +361,37 @@ def paper_figures(out_dir) -> list[Path]:
     for stem, fig in figs.items():
         paths += save_figure(fig, out_dir, stem)
     return paths
+
+
+def main(argv=None) -> int:
+    """``python -m manipulability.paper --out results/paper``: the paper's indices as a table, and Figs. 3-9."""
+    parser = argparse.ArgumentParser(
+        prog="python -m manipulability.paper",
+        description="Reproduce the case study of Yoshida, Hata, Oh, Hori: extended MFE/DME/IME indices of the "
+        "conventional arm and of the bi-articular cases 1 and 2, and the paper's Figs. 3-9.",
+    )
+    parser.add_argument("--out", default="results/paper", help="folder for the figures (default: results/paper)")
+    parser.add_argument("--no-figures", action="store_true", help="print the table only")
+    args = parser.parse_args(argv)
+
+    deg = np.rad2deg(PAPER_POSTURE)
+    print(f"Extended manipulability indices at theta = ({deg[0]:.0f}, {deg[1]:.0f}) deg "
+          f"(arm of Table 1, horizontal plane, c_comp = sqrt(2) for cases 1 and 2, "
+          f"IME payload {PAPER_PAYLOAD_MASS} kg)")
+    print("units: w_v in N^2 (MFE, IME) or (m/s^2)^2 (DME), w_m in N or m/s^2, w_r dimensionless; "
+          "x = ratio to the conventional arm")
+    header = f"{'measure':<8}{'arm':<14}{'w_v':>10}{'':>9}{'w_m':>10}{'':>9}{'w_r':>10}{'':>9}"
+    print(header)
+    print("-" * len(header))
+    for row in indices_table():
+        cells = "".join(f"{row[w]:>10.4f}{'(' + format(row['ratio_' + w], '.3f') + 'x)':>9}"
+                        for w in ("w_v", "w_m", "w_r"))
+        print(f"{row['measure']:<8}{row['arm']:<14}{cells}")
+    if not args.no_figures:
+        matplotlib.use("Agg")
+        out = Path(args.out)
+        paths = paper_figures(out)
+        print(f"\nwrote {len(paths)} figure files (Figs. 3-9, PNG and SVG) to {out.resolve()}:")
+        for p in paths:
+            print(f"  {p}")
+    return 0

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ellipsoids import EllipsoidResult, indices_from_semi_axes
+from .ellipsoid_result import EllipsoidResult, indices_from_semi_axes
 from .errors import ShapeError, SolverError, ValueDomainError
 from .polytopes import Polytope, PolytopeBatch
 

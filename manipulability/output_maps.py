@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arms.base import PostureData
-from .errors import ValueDomainError
-from .vocabulary import TORQUE_MEASURES
+from ._batch import as_postures
+from .actuation import Actuation
+from .arms.base import Arm, PostureData
+from .errors import ShapeError, ValueDomainError
+from .vocabulary import TORQUE_MEASURES, check_payload
 
-__all__ = ["output_maps", "image_maps", "image_generators"]
+__all__ = ["output_maps", "image_maps", "image_generators", "posture_call"]
 
 
 def output_maps(data: PostureData, actuation=None, measure: str = "MFE", payload_mass=None):
@@ -97,3 +99,19 @@ def image_generators(data: PostureData, A: np.ndarray, measure: str, payload_mas
     """
     _, G, b = output_maps(data, None, measure, payload_mass)
     return np.einsum("nki,ij->njk", G, A), b
+
+
+def posture_call(arm: Arm, actuation: Actuation, q, measure: str, payload_mass, qdot
+                 ) -> tuple[PostureData, float | None, bool]:
+    """The posture data the per-arm entry points (ellipsoids and polytopes) map, after their shared checks.
+
+    The alignment must fit the arm and the payload goes with the IME only (:func:`~manipulability.vocabulary.
+    check_payload`); returns ``(posture data, payload mass or None, whether one posture (n,) was given)``.
+    """
+    if actuation.n_joints != arm.n_joints:
+        raise ShapeError(
+            f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"
+        )
+    mp = check_payload(measure, payload_mass, getattr(arm, "task", None))
+    Q, single = as_postures(q, arm.n_joints)
+    return arm.posture_data(Q, qdot), mp, single

@@ -6,6 +6,7 @@ import numpy as np
 
 from .actuation import Actuation
 from .arms.planar import PlanarArm
+from .ellipsoids import ellipsoid_indices
 
 __all__ = ["paper_arm", "BIARTICULAR_ALIGNMENT", "conventional", "case1", "case2", "PAPER_C_COMP",
            "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep", "indices_table", "main"]
@@ -51,8 +52,6 @@ def indices_table(q=PAPER_POSTURE) -> list[dict]:
 
     Rows are dicts with keys ``measure, arm, w_v, w_m, w_r, ratio_w_v, ratio_w_m, ratio_w_r``.
     """
-    from .ellipsoids import ellipsoid_indices
-
     arm = paper_arm()
     arms = (("conventional", conventional(), 1.0), ("case 1", case1(), PAPER_C_COMP), ("case 2", case2(), PAPER_C_COMP))
     rows = []
@@ -68,46 +67,7 @@ def indices_table(q=PAPER_POSTURE) -> list[dict]:
     return rows
 
 
-def main(argv=None) -> int:
-    """``python -m manipulability.paper --out results/paper``: the paper's indices as a table, and Figs. 3-9."""
-    import argparse
-    from pathlib import Path
+if __name__ == "__main__":  # the demo lives with the figures it draws (figures.main); this module needs no matplotlib
+    from manipulability.figures import main
 
-    parser = argparse.ArgumentParser(
-        prog="python -m manipulability.paper",
-        description="Reproduce the case study of Yoshida, Hata, Oh, Hori: extended MFE/DME/IME indices of the "
-        "conventional arm and of the bi-articular cases 1 and 2, and the paper's Figs. 3-9.",
-    )
-    parser.add_argument("--out", default="results/paper", help="folder for the figures (default: results/paper)")
-    parser.add_argument("--no-figures", action="store_true", help="print the table only")
-    args = parser.parse_args(argv)
-
-    deg = np.rad2deg(PAPER_POSTURE)
-    print(f"Extended manipulability indices at theta = ({deg[0]:.0f}, {deg[1]:.0f}) deg "
-          f"(arm of Table 1, horizontal plane, c_comp = sqrt(2) for cases 1 and 2, "
-          f"IME payload {PAPER_PAYLOAD_MASS} kg)")
-    print("units: w_v in N^2 (MFE, IME) or (m/s^2)^2 (DME), w_m in N or m/s^2, w_r dimensionless; "
-          "x = ratio to the conventional arm")
-    header = f"{'measure':<8}{'arm':<14}{'w_v':>10}{'':>9}{'w_m':>10}{'':>9}{'w_r':>10}{'':>9}"
-    print(header)
-    print("-" * len(header))
-    for row in indices_table():
-        cells = "".join(f"{row[w]:>10.4f}{'(' + format(row['ratio_' + w], '.3f') + 'x)':>9}"
-                        for w in ("w_v", "w_m", "w_r"))
-        print(f"{row['measure']:<8}{row['arm']:<14}{cells}")
-    if not args.no_figures:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from .figures import paper_figures
-
-        out = Path(args.out)
-        paths = paper_figures(out)
-        print(f"\nwrote {len(paths)} figure files (Figs. 3-9, PNG and SVG) to {out.resolve()}:")
-        for p in paths:
-            print(f"  {p}")
-    return 0
-
-
-if __name__ == "__main__":
     raise SystemExit(main())

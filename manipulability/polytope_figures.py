@@ -16,17 +16,25 @@ import logging
 from pathlib import Path
 from typing import Sequence
 
+import matplotlib
 import numpy as np
+import pinocchio as pin
+from matplotlib.colors import BoundaryNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
+from matplotlib.tri import Triangulation
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from .actuation import Actuation
 from .arms.base import Arm
-from .ellipsoids import EllipsoidResult, ellipsoid_indices
-from .figures import _payload
+from .arms.pinocchio_arm import PinocchioArm
+from .ellipsoid_result import EllipsoidResult
+from .ellipsoids import ellipsoid_indices
 from .errors import ShapeError, ValueDomainError
 from .fidelity import fidelity
+from .figures import _payload, save_figure
 from .inscribed import max_volume_inscribed_ellipsoid
+from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 from .polytopes import capability_polytope
 
 __all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
@@ -141,7 +149,6 @@ def fig_polytope_3d(
         P = \{y(u)\} \subset \mathbb R^3,\qquad \mathcal E_{MVIE} \subseteq P,\qquad
         \mathcal E_c\ \text{(eqs. 15-18)}.
     """
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     qv = np.asarray(q, dtype=float)
     if arm.task_dim != 3:
@@ -187,8 +194,6 @@ def protrusion_over_splits(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     Returns ``(L, protrusion, w_m_ratio)``: the splits (S, 3) (interior grid points of the simplex with ``steps``
     divisions), the protrusion (S,) and the paper's :math:`w_m` over the exact inradius (S,).
     """
-    from .paper import BIARTICULAR_ALIGNMENT
-
     A = BIARTICULAR_ALIGNMENT if alignment is None else np.asarray(alignment, dtype=float)
     if A.shape[1] != 3:
         raise ShapeError(f"the split simplex needs three actuators, got an alignment with {A.shape[1]} columns")
@@ -217,7 +222,6 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     left; right, the paper's :math:`w_m` (shortest semi-axis) over the exact inradius (> 1: the index overstates
     the smallest output available in every direction).
     """
-    from matplotlib.tri import Triangulation
 
     if measure not in UNITS or measure == "velocity":
         raise ValueDomainError(f"measure must be one of ['MFE', 'DME', 'IME'], got {measure!r}")
@@ -229,8 +233,6 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     fig = Figure(figsize=(13.5, 6.4), layout="constrained")
     axes = fig.subplots(1, 2)
     marks = [("case 1", [2 / 3, 2 / 3, 2 / 3]), ("case 2", [0.5, 0.5, 1.0]), ("L = (1.5, 0.4, 0.1)", [1.5, 0.4, 0.1])]
-    import matplotlib
-    from matplotlib.colors import BoundaryNorm
 
     panels = ((axes[0], prot, "protrusion of the paper's ellipse over the exact polygon",
                "protrusion (< 1 inside, 1 touches, > 1 pokes out)",
@@ -282,10 +284,6 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
 
 def polytope_figures(out_dir, formats: Sequence[str] = ("png", "svg"), dpi: int = 130) -> list[Path]:
     """All figures of this module for the paper's arm and the 6-dof sample arm, written to ``out_dir``."""
-    import pinocchio as pin
-
-    from .arms.pinocchio_arm import PinocchioArm
-    from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 
     arm = paper_arm()
     acts = [("case 1", case1()), ("case 2", case2()),
@@ -304,6 +302,4 @@ def polytope_figures(out_dir, formats: Sequence[str] = ("png", "svg"), dpi: int 
                   "tip position task"),
         "protrusion_simplex": fig_protrusion_simplex(arm, PAPER_POSTURE),
     }
-    from .figures import save_figure
-
     return [p for stem, fig in figs.items() for p in save_figure(fig, out_dir, stem, formats, dpi)]

@@ -36,18 +36,29 @@ the farthest vertex.
 
 from __future__ import annotations
 
-import itertools
 import logging
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Callable, Iterator
 
 import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
+from .output_maps import output_maps, posture_call
+from .vocabulary import MEASURES
+from .zonotope import (
+    RTOL,
+    Halfspaces,
+    preimage_halfspaces,
+    unit_ball_volume,
+    zonotope_facet_normals,
+    zonotope_halfspaces,
+    zonotope_volume,
+)
 
 __all__ = [
     "POLYTOPE_MEASURES",
@@ -66,15 +77,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-POLYTOPE_MEASURES = ("MFE", "DME", "IME", "velocity")
-
-#: Relative tolerance below which a generator combination counts as degenerate (parallel / coplanar / zero).
-RTOL = 1e-10
-
-
-def unit_ball_volume(k: int) -> float:
-    r"""Volume of the unit ball in k dimensions, :math:`\pi^{k/2}/\Gamma(k/2 + 1)` (pi for k = 2)."""
-    return math.pi ** (k / 2) / math.gamma(k / 2 + 1)
+#: Every measure has an exact capability set (the velocity set needs speed limits).
+POLYTOPE_MEASURES = MEASURES
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -109,36 +113,6 @@ def _indices(volume, inradius, circumradius, k: int) -> CapabilityIndices:
     if vol.ndim == 0:
         return CapabilityIndices(float(w_v), float(rin), float(w_r))
     return CapabilityIndices(w_v, rin.copy(), w_r)
-
-
-@dataclass(frozen=True)
-class Halfspaces:
-    r"""Candidate halfspaces :math:`n_f\cdot y \le b_f` per posture (unit normals), padded to a common count.
-
-    Every valid row contains the set and every facet of the set is among the valid rows; some valid rows may be
-    redundant (they touch the set in a lower-dimensional face or not at all). That is enough for exact inradii,
-    containment tests and support checks: the minimum slack over valid rows is the distance to the boundary.
-
-    Attributes
-    ----------
-    normals : (N, F, k) unit normals.
-    offsets : (N, F) offsets.
-    valid : (N, F) which rows are real (degenerate generator combinations are marked invalid).
-    """
-
-    normals: np.ndarray
-    offsets: np.ndarray
-    valid: np.ndarray
-
-    def slack(self, points: np.ndarray) -> np.ndarray:
-        """Slack :math:`b_f - n_f\\cdot p` of points (N, k) in every row, +inf for invalid rows, (N, F)."""
-        s = self.offsets - (self.normals @ points[..., None])[..., 0]
-        return np.where(self.valid, s, np.inf)
-
-    def at(self, i: int) -> np.ndarray:
-        """The valid rows of posture ``i`` as an (F_i, k + 1) array ``[normal, offset]``."""
-        v = self.valid[i]
-        return np.column_stack([self.normals[i][v], self.offsets[i][v]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,8 +236,6 @@ def _finish(measure, verts, H, op, centre, realise, volume=None, ordered=False) 
         if realise is not None and hasattr(realise, "reorder"):
             realise = realise.reorder(order)
     if volume is None:
-        from scipy.spatial import ConvexHull, QhullError
-
         try:
             volume = float(ConvexHull(verts).volume) if k >= 2 else float(np.ptp(verts[:, 0]))
         except QhullError as e:  # fewer than k + 1 vertices in general position: no volume
@@ -351,129 +323,6 @@ class PolytopeBatch:
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# Facet normals and halfspaces (public in module: the optimiser reuses them in its convex formulations)
-# ----------------------------------------------------------------------------------------------------------------
-def _generalised_cross(V: np.ndarray) -> np.ndarray:
-    """Normal of k-1 vectors in R^k: V (..., k, k-1) -> (..., k), components are signed (k-1)-minors."""
-    k = V.shape[-2]
-    if k == 1:
-        return np.ones(V.shape[:-2] + (1,))
-    if k == 2:
-        return np.stack([-V[..., 1, 0], V[..., 0, 0]], axis=-1)
-    if k == 3:
-        return np.cross(V[..., :, 0], V[..., :, 1])
-    out = np.empty(V.shape[:-2] + (k,))
-    for i in range(k):
-        out[..., i] = (-1) ** i * np.linalg.det(np.delete(V, i, axis=-2))
-    return out
-
-
-def zonotope_facet_normals(generators, *, rtol: float = RTOL):
-    r"""Candidate facet normals of the zonotope :math:`\{c + \sum_j s_j g_j : |s_j| \le 1\}` in k dimensions.
-
-    .. math::
-        \nu_S \perp g_j\ (j \in S),\quad |S| = k - 1,\quad \|\nu_S\| = 1,
-
-    one per (k-1)-subset ``S`` of generators (the perpendicular of each generator for k = 2, the cross product of
-    each pair for k = 3, signed minors in general). Every facet normal of the zonotope is :math:`\pm\nu_S` for some
-    valid ``S``, and every valid :math:`\pm\nu_S` is a facet normal (a zonotope's facets are spanned by generators).
-
-    Parameters
-    ----------
-    generators : (..., k, m) generators as columns (any leading batch shape).
-    rtol : a subset is invalid (its generators are linearly dependent, or zero) when
-        :math:`\|\tilde\nu_S\| \le rtol \prod_{j\in S}\|g_j\|` for the un-normalised normal.
-
-    Returns
-    -------
-    normals : (..., F, k) unit normals, F = C(m, k - 1) (zeros where invalid).
-    valid : (..., F) bool.
-    subsets : (F, k - 1) int, the generator indices of each row.
-    """
-    g = np.asarray(generators, dtype=float)
-    k, m = g.shape[-2], g.shape[-1]
-    if k < 1 or m < k - 1:
-        raise ShapeError(f"generators must be (..., k, m) with m >= k - 1, got shape {g.shape}")
-    subsets = np.array(list(itertools.combinations(range(m), k - 1)), dtype=int).reshape(-1, k - 1)
-    V = np.moveaxis(g[..., :, subsets], -3, -2)  # (..., F, k, k-1)
-    raw = _generalised_cross(V)
-    norm = np.linalg.norm(raw, axis=-1)
-    gn = np.linalg.norm(g, axis=-2)  # (..., m)
-    ref = np.prod(gn[..., subsets], axis=-1) if k > 1 else np.ones(norm.shape)
-    valid = (norm > rtol * ref) & (ref > 0) if k > 1 else np.ones(norm.shape, dtype=bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        normals = np.where(valid[..., None], raw / np.where(norm > 0, norm, 1.0)[..., None], 0.0)
-    return normals, valid, subsets
-
-
-def zonotope_halfspaces(centre, generators, *, rtol: float = RTOL) -> Halfspaces:
-    r"""The H-representation of a zonotope, both signs of every candidate normal (batched over postures).
-
-    .. math::
-        \pm\nu_S\cdot y \le \pm\nu_S\cdot c + \sum_j |\nu_S\cdot g_j|.
-
-    Parameters
-    ----------
-    centre : (N, k); generators : (N, k, m).
-    """
-    c = np.asarray(centre, dtype=float)
-    g = np.asarray(generators, dtype=float)
-    nu, valid, _ = zonotope_facet_normals(g, rtol=rtol)  # (N, F, k)
-    reach = np.sum(np.abs(nu @ g), axis=-1)
-    nc = (nu @ c[..., None])[..., 0]
-    normals = np.concatenate([nu, -nu], axis=1)
-    offsets = np.concatenate([nc + reach, -nc + reach], axis=1)
-    return Halfspaces(normals, offsets, np.concatenate([valid, valid], axis=1))
-
-
-def preimage_halfspaces(JT, torque_centre, torque_generators, *, rtol: float = RTOL) -> Halfspaces:
-    r"""Halfspaces of the preimage :math:`\{F : J^T F \in Z\}` of a torque zonotope, pulled back through :math:`J^T`.
-
-    .. math::
-        Z = \{t_c + \textstyle\sum_j s_j h_j\},\qquad
-        \pm (J\nu_S)\cdot F \le \pm\nu_S\cdot t_c + \sum_j |\nu_S\cdot h_j|,
-
-    with :math:`\nu_S` the facet normals of ``Z`` in the n-D torque space (:func:`zonotope_facet_normals`), each row
-    scaled to a unit normal. A row whose pulled-back normal vanishes (:math:`J\nu_S = 0`, a joint direction that does
-    not move the tip) bounds no force; it is marked invalid if the torques reach its offset and otherwise kept as the
-    valid row ``0 . F <= -1``: the set is then empty (the actuators cannot hold that direction, e.g. against gravity).
-    The facets of the k-D section are among the valid rows. For the MFE: ``JT`` = :math:`J^T`, ``torque_centre`` =
-    :math:`A u_c - G(q)`, ``torque_generators`` = :math:`A\,\mathrm{diag}(r)`.
-
-    Parameters
-    ----------
-    JT : (N, n, k); torque_centre : (N, n); torque_generators : (n, m) or (N, n, m).
-    """
-    JT = np.asarray(JT, dtype=float)
-    tc = np.asarray(torque_centre, dtype=float)
-    h = np.asarray(torque_generators, dtype=float)
-    nu, valid, _ = zonotope_facet_normals(h, rtol=rtol)  # (F, n) or (N, F, n)
-    if nu.ndim == 2:
-        reach = np.sum(np.abs(nu @ h), axis=-1)[None, :]  # (1, F)
-        w = nu @ JT  # (N, F, k): rows (J nu)^T
-        nc = tc @ nu.T
-        valid = np.broadcast_to(valid, nc.shape)
-    else:
-        reach = np.sum(np.abs(nu @ h), axis=-1)
-        w = nu @ JT
-        nc = (nu @ tc[..., None])[..., 0]
-    wn = np.linalg.norm(w, axis=-1)
-    scale = np.linalg.norm(JT, axis=(1, 2))[:, None]
-    ok = valid & (wn > rtol * scale)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inv = np.where(ok, 1.0 / np.where(ok, wn, 1.0), 0.0)
-    normals = np.concatenate([w * inv[..., None], -w * inv[..., None]], axis=1)
-    up, dn = nc + reach, -nc + reach
-    offsets = np.concatenate([up * inv, dn * inv], axis=1)
-    # J nu = 0: the torques must reach -+ nu . t_c along nu whatever the force, or the set is empty
-    tol = rtol * (np.abs(nc) + reach)
-    flat = valid & ~ok
-    empty = np.concatenate([flat & (up < -tol), flat & (dn < -tol)], axis=1)
-    offsets = np.where(empty, -1.0, offsets)
-    return Halfspaces(normals, offsets, np.concatenate([ok, ok], axis=1) | empty)
-
-
-# ----------------------------------------------------------------------------------------------------------------
 # Set-up: the exact set of one measure at N postures
 # ----------------------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
@@ -514,8 +363,6 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
     """The exact set's description (or, with ``hs_only``, just its candidate halfspaces: the cheap part).
 
     ``maps`` may pass the result of ``output_maps`` when the caller has it already."""
-    from .ellipsoids import output_maps
-
     A = actuation.alignment
     N = data.n_postures
     n, m = A.shape
@@ -636,16 +483,6 @@ def _zonotope_vertex_signs(gen: np.ndarray, rtol: float = RTOL):
     return signs, ok
 
 
-def _zonotope_volume(gen: np.ndarray) -> np.ndarray:
-    r""":math:`2^k \sum_{|S| = k} |\det g_S|` for (N, k, m) generators."""
-    N, k, m = gen.shape
-    if m < k:
-        return np.zeros(N)
-    subsets = np.array(list(itertools.combinations(range(m), k)), dtype=int)
-    dets = np.linalg.det(np.moveaxis(gen[:, :, subsets], 1, 2))  # (N, S, k, k)
-    return (2.0**k) * np.sum(np.abs(dets), axis=1)
-
-
 def _inradius(hs: Halfspaces, op: np.ndarray, scale: np.ndarray) -> np.ndarray:
     s = np.min(hs.slack(op), axis=1)
     s = np.where(np.isfinite(s), s, 0.0)
@@ -657,8 +494,6 @@ def _inradius(hs: Halfspaces, op: np.ndarray, scale: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------------------------
 def _chebyshev(normals: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, float]:
     """Chebyshev centre and radius of {y : n.y <= b} with unit normals (HiGHS LP via scipy)."""
-    from scipy.optimize import linprog
-
     F, k = normals.shape
     scale = max(float(np.max(np.abs(offsets))), 1.0)
     c = np.zeros(k + 1)
@@ -691,9 +526,6 @@ def _dedupe(points: np.ndarray, tol: float) -> np.ndarray:
 
 def _hsi(normals: np.ndarray, offsets: np.ndarray, interior: np.ndarray) -> np.ndarray:
     """Vertices of {y : n.y <= b} via scipy's HalfspaceIntersection (deduplicated)."""
-    from scipy.spatial import HalfspaceIntersection
-    from scipy.spatial import QhullError
-
     keep = _dedupe(np.column_stack([normals, offsets]), 1e-12 * max(1.0, float(np.max(np.abs(offsets)))))
     nrm, off = normals[keep], offsets[keep]
     try:
@@ -747,8 +579,6 @@ def _realise_preimage(A, JT, grav, lower, upper):
     """Actuator efforts for preimage vertices: a feasibility LP A u = J^T F + G(q), lower <= u <= upper (HiGHS)."""
 
     def realise(poly: Polytope) -> np.ndarray:
-        from scipy.optimize import linprog
-
         m = A.shape[1]
         out = np.empty((len(poly.vertices), m))
         for i, F in enumerate(poly.vertices):
@@ -789,7 +619,7 @@ def _fast_metrics(st: _Setup):
     dist = np.where(ok, dist, -np.inf)
     rout = np.max(dist, axis=1)
     rout = np.where(np.isfinite(rout), rout, 0.0)
-    vol = _zonotope_volume(gen)
+    vol = zonotope_volume(gen)
     scale = np.max(np.where(ok, np.linalg.norm(verts - zc[:, None, :], axis=-1), 0.0), axis=1)
     rin = _inradius(st.hs, st.op, scale)
     vol = np.where(st.bounded, vol, np.inf)
@@ -962,8 +792,6 @@ def _single_general(st: _Setup, i: int) -> Polytope:
         H = _irredundant(H0[:, :-1], H0[:, -1], verts)
         qd = np.linalg.solve(J, verts.T).T
         return _finish(st.measure, verts, H, st.op[i], st.center[i], _Rows(qd @ A))
-    from scipy.spatial import ConvexHull, QhullError
-
     an = np.linalg.norm(A, axis=0)
     nrm = np.concatenate([A.T / an[:, None], -A.T / an[:, None]])
     off = np.concatenate([v / an, v / an])
@@ -1083,8 +911,6 @@ def capability_polytope(
     -------
     Polytope for one posture ``(n,)``, PolytopeBatch for ``(N, n)``.
     """
-    from .ellipsoids import posture_call
-
     if measure not in POLYTOPE_MEASURES:
         raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
     data, mp, single = posture_call(arm, actuation, q, measure, payload_mass, qdot)

@@ -30,10 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from manipulability.arms.base import PostureData
-from manipulability.ellipsoids import output_maps
 from manipulability.errors import ValueDomainError
+from manipulability.output_maps import image_generators, output_maps
+from manipulability.zonotope import generalized_cross, support_coefficient
 
-from .evaluate import generalized_cross
+__all__ = ["FacetData", "facets", "implied_rows", "support_rows", "ellipsoid_factor", "s_form", "image_generators"]
 
 _TINY = 1e-12
 
@@ -57,12 +58,6 @@ class FacetData:
         return self.e.shape[1]
 
 
-def image_generators(data: PostureData, A: np.ndarray, measure: str, payload_mass=None):
-    """Task-space generators ``G a_j`` (N, m, k) and bias ``b`` (N, k) for DME and IME."""
-    _, G, b = output_maps(data, None, measure, payload_mass)
-    return np.einsum("nki,ij->njk", G, A), b
-
-
 def _hold_rows(degenerate: np.ndarray, e: np.ndarray, C: np.ndarray):
     """The rows of :attr:`FacetData.hold` from the degenerate rows (N, F) of offsets e (N, F) and C (N, F, m) in
     torque units, or ``None``."""
@@ -78,17 +73,17 @@ def _hold_rows(degenerate: np.ndarray, e: np.ndarray, C: np.ndarray):
     return rows[:, 0], rows[:, 1:]
 
 
-def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, hold: bool = False) -> FacetData:
+def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, with_hold: bool = False) -> FacetData:
     """Divide rows by the task normal's length. A row whose task normal vanishes bounds no output (a dependent subset
     of generators, or for the MFE a joint direction that does not move the tip, :math:`J\nu = 0`); it is replaced by a
     copy of the posture's first proper row, so that it changes no minimum, as
     :func:`manipulability.polytopes.preimage_halfspaces` drops it. (It was once ``0 <= 1``, which capped every
-    inradius at 1 in the objective's units.) With ``hold`` (the MFE) such a row is a condition on the design:
+    inradius at 1 in the objective's units.) With ``with_hold`` (the MFE) such a row is a condition on the design:
     :attr:`FacetData.hold`."""
     nn = np.linalg.norm(nu_task, axis=-1)
     scale = np.max(nn, axis=1, keepdims=True)
     ok = nn > _TINY * np.maximum(scale, 1.0)
-    hold = _hold_rows(~ok, e, C) if hold else None
+    hold = _hold_rows(~ok, e, C) if with_hold else None
     safe = np.where(ok, nn, 1.0)
     normals = nu_task / safe[..., None]
     e = e / safe
@@ -112,11 +107,11 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
         nus = nus / np.linalg.norm(nus, axis=1, keepdims=True)
         nus = np.vstack([nus, -nus])  # (F, n)
         dots = nus @ A  # (F, m)
-        Cj = rho[None, :] * dots + np.abs(dots)  # (F, m)
+        Cj = support_coefficient(dots, rho[None, :])  # (F, m)
         task = np.einsum("pkn,fn->pfk", data.J, nus)  # J nu, (N, F, k)
         e = -np.einsum("fn,pn->pf", nus, data.gravity)
         C = np.broadcast_to(Cj, (data.n_postures,) + Cj.shape)
-        return _normalise(task, e, C, hold=True)
+        return _normalise(task, e, C, with_hold=True)
     if measure not in ("DME", "IME"):
         raise ValueDomainError(f"facets are defined for MFE, DME, IME, got {measure!r}")
     g, b = image_generators(data, A, measure, payload_mass)  # (N, m, k)
@@ -125,7 +120,7 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
     nus = np.stack([generalized_cross(g[:, list(s), :]) for s in subsets], axis=1)  # (N, S, k)
     nus = np.concatenate([nus, -nus], axis=1)  # (N, F, k)
     dots = np.einsum("pfk,pjk->pfj", nus, g)  # (N, F, m)
-    C = rho[None, None, :] * dots + np.abs(dots)
+    C = support_coefficient(dots, rho[None, None, :])
     e = np.zeros(C.shape[:2])  # offsets about the operating point, the drift b
     return _normalise(nus, e, C)
 
@@ -160,10 +155,10 @@ def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str
             raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
         nu = np.linalg.solve(J, np.broadcast_to(d, (J.shape[0], d.size))[..., None])[..., 0]  # J^-1 d
         dots = nu @ A
-        return -np.einsum("pn,pn->p", nu, data.gravity), rho[None, :] * dots + np.abs(dots)
+        return -np.einsum("pn,pn->p", nu, data.gravity), support_coefficient(dots, rho[None, :])
     g, b = image_generators(data, A, measure, payload_mass)
     dots = np.einsum("k,pjk->pj", d, g)
-    return b @ d, rho[None, :] * dots + np.abs(dots)
+    return b @ d, support_coefficient(dots, rho[None, :])
 
 
 def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: float, payload_mass=None) -> np.ndarray:

@@ -17,7 +17,6 @@ This is the ground truth the optimiser's answers are checked against: it never u
 
 from __future__ import annotations
 
-import itertools
 import logging
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -27,12 +26,15 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm, PostureData
-from manipulability.ellipsoids import ellipsoids_from_data, output_maps
+from manipulability.ellipsoids import ellipsoids_from_data
 from manipulability.errors import ShapeError, SingularPostureError, UnactuatedJointError, ValueDomainError
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
+from manipulability.output_maps import image_maps
 from manipulability.polytopes import polytopes_from_data
+from manipulability.vocabulary import AGGREGATES, CAPABILITY_INDICES, SINGULAR_POLICIES, check_choice
+from manipulability.zonotope import corner_images
 
-from .objectives import AGGREGATES, Objective, aggregate_values
+from .objectives import CombinedObjective, Objective, aggregate_values
 
 __all__ = [
     "SINGULAR_CONDITION",
@@ -64,7 +66,7 @@ def singular_postures(data: PostureData, threshold: float = SINGULAR_CONDITION) 
 def check_singular(data: PostureData, singular: str = "raise", threshold: float = SINGULAR_CONDITION):
     """Return ``(data_kept, kept_index, skipped_index)``; raise :class:`SingularPostureError` for singular postures
     if ``singular='raise'``."""
-    if singular not in ("raise", "skip"):
+    if singular not in SINGULAR_POLICIES:
         raise ValueDomainError(f"singular must be 'raise' or 'skip', got {singular!r}")
     bad = singular_postures(data, threshold)
     keep = np.setdiff1d(np.arange(data.n_postures), bad) if bad.size else np.arange(data.n_postures)
@@ -80,50 +82,6 @@ def check_singular(data: PostureData, singular: str = "raise", threshold: float 
 
 
 # -- helpers ------------------------------------------------------------------------------------------------------
-
-def generalized_cross(V: np.ndarray) -> np.ndarray:
-    r"""Vector orthogonal to the rows of ``V`` (..., d-1, d): cofactors, :math:`n_i = (-1)^{i} \det V_{\hat i}`.
-
-    For d = 2 it is the perpendicular ``(-v_y, v_x)`` of the single row, for d = 3 the cross product.
-    """
-    V = np.asarray(V, dtype=float)
-    d = V.shape[-1]
-    if V.shape[-2] != d - 1:
-        raise ShapeError(f"generalized_cross needs (d-1, d) rows, got {V.shape[-2:]}")
-    if d == 2:
-        return np.stack([-V[..., 0, 1], V[..., 0, 0]], axis=-1)
-    if d == 3:
-        return np.cross(V[..., 0, :], V[..., 1, :])
-    out = []
-    for i in range(d):
-        minor = np.delete(V, i, axis=-1)
-        out.append((-1.0) ** i * np.linalg.det(minor))
-    return np.stack(out, axis=-1)
-
-
-def _sign_patterns(m: int) -> np.ndarray:
-    return np.array(list(itertools.product((-1.0, 1.0), repeat=m)))
-
-
-def image_maps(data: PostureData, measure: str, payload_mass=None) -> tuple[np.ndarray, np.ndarray]:
-    r"""Affine maps :math:`y = G\tau + b` from joint torque to output for square MFE, DME and IME, (N,k,n), (N,k)."""
-    if measure == "MFE":
-        J = data.J
-        if J.shape[1] != J.shape[2]:
-            raise ValueDomainError("the MFE of a redundant arm is a preimage, not an image of joint torques")
-        JinvT = np.linalg.inv(np.swapaxes(J, 1, 2))
-        return JinvT, -np.einsum("nkj,nj->nk", JinvT, data.gravity)
-    _, G, b = output_maps(data, None, measure, payload_mass)
-    return G, b
-
-
-def _corner_images(G, b, A, centre, r) -> np.ndarray:
-    """Images of all box corners, (N, 2^m, k)."""
-    S = _sign_patterns(A.shape[1])
-    U = centre[None, :] + S * r[None, :]  # (2^m, m)
-    tau = U @ A.T  # (2^m, n)
-    return np.einsum("nkj,cj->nck", G, tau) + b[:, None, :]
-
 
 def _arrays(actuation: Actuation):
     return actuation.alignment, actuation.centre, actuation.half_range
@@ -142,7 +100,7 @@ def _support(data: PostureData, arrays, measure: str, payload_mass, direction) -
     if measure == "MFE" and data.J.shape[1] != data.J.shape[2]:
         raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
     G, b = image_maps(data, measure, payload_mass)
-    Y = _corner_images(G, b, A, centre, r)
+    Y = corner_images(G, b, A, centre, r)
     return np.max(Y @ np.asarray(direction, dtype=float), axis=1)
 
 
@@ -189,8 +147,6 @@ def objective_value(objective, arm: Arm, data: PostureData, actuation: Actuation
     """The objective's value for a design (an :class:`Objective`, or a combined one against ``reference``)."""
     if isinstance(objective, Objective):
         return objective.aggregate_values(posture_values(objective, arm, data, actuation))
-    from .objectives import CombinedObjective
-
     if not isinstance(objective, CombinedObjective):
         raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
     if reference is None:
@@ -218,6 +174,8 @@ class DesignEvaluation:
     per_posture: Mapping[tuple[str, str, str], np.ndarray] = field(repr=False)
 
     def get(self, measure: str, representation: str, index: str, aggregate: str = "mean") -> float:
+        """The value of one ``(measure, representation, index, aggregate)``; a :class:`ValueDomainError` naming
+        some evaluated keys if it was not evaluated."""
         key = (measure, representation, index, aggregate)
         if key not in self.values:
             raise ValueDomainError(f"no value for {key}; evaluated keys are e.g. {list(self.values)[:6]}")
@@ -249,8 +207,7 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
     if data is None:
         data = arm.posture_data(postures)
     for a in aggregates:
-        if a not in AGGREGATES:
-            raise ValueDomainError(f"unknown aggregate {a!r}; valid aggregates are {list(AGGREGATES)}")
+        check_choice(a, AGGREGATES, "aggregate")
     if measures is None:
         measures = ["MFE", "DME"] + (["IME"] if payload_mass is not None else [])
         if actuation.speed_limits is not None:
@@ -259,7 +216,7 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
     for meas in measures:
         reps = ["polytope"] if meas == "velocity" else list(representations)
         for rep in reps:
-            idx = ("w_v",) if rep == "mvie" else ("w_v", "w_m", "w_r")
+            idx = ("w_v",) if rep == "mvie" else CAPABILITY_INDICES
             pm = payload_mass if meas == "IME" else None
             if rep == "ellipsoid":
                 res = ellipsoids_from_data(data, actuation, meas, c_comp=c_comp, payload_mass=pm)

@@ -31,6 +31,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from manipulability.errors import ShapeError, ValueDomainError
+from manipulability.vocabulary import (
+    AGGREGATES,
+    INDICES,
+    MEASURES,
+    REPRESENTATIONS,
+    check_choice,
+    check_payload,
+)
 
 __all__ = [
     "MEASURES",
@@ -42,17 +50,6 @@ __all__ = [
     "combine",
     "aggregate_values",
 ]
-
-MEASURES = ("MFE", "DME", "IME", "velocity")
-INDICES = ("w_v", "w_m", "w_r", "support")
-REPRESENTATIONS = ("ellipsoid", "mvie", "polytope")
-AGGREGATES = ("mean", "min", "geomean", "weighted")
-
-
-def _choice(value, valid, what: str) -> str:
-    if not isinstance(value, str) or value not in valid:
-        raise ValueDomainError(f"unknown {what} {value!r}; valid {what}s are {list(valid)}")
-    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,24 +85,28 @@ class Objective:
     failures: bool = False
 
     def __post_init__(self):
-        _choice(self.measure, MEASURES, "measure")
-        _choice(self.index, INDICES, "index")
-        _choice(self.representation, REPRESENTATIONS, "representation")
-        _choice(self.aggregate, AGGREGATES, "aggregate")
+        check_choice(self.measure, MEASURES, "measure")
+        check_choice(self.index, INDICES, "index")
+        check_choice(self.representation, REPRESENTATIONS, "representation")
+        check_choice(self.aggregate, AGGREGATES, "aggregate")
         c = float(self.c_comp)
         if not np.isfinite(c) or c <= 0:
             raise ValueDomainError(f"c_comp must be a positive finite number, got {self.c_comp}")
         object.__setattr__(self, "c_comp", c)
-        if self.measure == "IME":
-            if self.payload_mass is None:
-                raise ValueDomainError("the IME needs payload_mass (the mass of the held object, kg)")
-            mp = float(self.payload_mass)
-            if not np.isfinite(mp) or mp <= 0:
-                raise ValueDomainError(f"payload_mass must be a positive finite mass in kg, got {self.payload_mass}")
-            object.__setattr__(self, "payload_mass", mp)
-        elif self.payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={self.payload_mass} "
-                                   f"for {self.measure}")
+        object.__setattr__(self, "payload_mass", check_payload(self.measure, self.payload_mass))
+        self._check_index()
+        if self.direction is not None:
+            object.__setattr__(self, "direction", _unit_direction(self.direction))
+        self._check_representation()
+        if self.weights is not None:
+            if self.aggregate == "min":
+                raise ValueDomainError("weights are not used by aggregate 'min'; use 'mean', 'geomean' or 'weighted'")
+            object.__setattr__(self, "weights", _posture_weights(self.weights))
+        elif self.aggregate == "weighted":
+            raise ValueDomainError("aggregate 'weighted' needs weights (one per posture)")
+
+    def _check_index(self) -> None:
+        """The index must go with the representation, and a direction with the support."""
         if self.representation == "mvie" and self.index != "w_v":
             raise ValueDomainError(
                 f"representation 'mvie' supports index 'w_v' only, got {self.index!r}: the w_m and w_r of the "
@@ -115,31 +116,17 @@ class Objective:
                 raise ValueDomainError(f"index 'support' needs representation 'polytope', got {self.representation!r}")
             if self.direction is None:
                 raise ValueDomainError("index 'support' needs a direction (k,) in task space")
-        if self.direction is not None:
-            if self.index != "support":
-                raise ValueDomainError(f"direction is only used by index 'support', got index {self.index!r}")
-            d = np.asarray(self.direction, dtype=float).reshape(-1)
-            if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-                raise ValueDomainError(f"direction must be a finite non-zero vector, got {self.direction}")
-            d = d / np.linalg.norm(d)
-            d.setflags(write=False)
-            object.__setattr__(self, "direction", d)
+        if self.direction is not None and self.index != "support":
+            raise ValueDomainError(f"direction is only used by index 'support', got index {self.index!r}")
+
+    def _check_representation(self) -> None:
+        """The velocity and the failures need the exact set."""
         if self.measure == "velocity" and self.representation != "polytope":
             raise ValueDomainError(f"measure 'velocity' needs representation 'polytope', got {self.representation!r}")
         if self.failures and self.representation != "polytope":
             raise ValueDomainError(
                 f"failures=True needs representation 'polytope', got {self.representation!r}: the extended "
                 "ellipsoid of a failed actuator set is not the limit of shrinking its limits")
-        if self.weights is not None:
-            if self.aggregate == "min":
-                raise ValueDomainError("weights are not used by aggregate 'min'; use 'mean', 'geomean' or 'weighted'")
-            wt = np.asarray(self.weights, dtype=float).reshape(-1)
-            if wt.size == 0 or not np.all(np.isfinite(wt)) or np.any(wt < 0) or not np.any(wt > 0):
-                raise ValueDomainError("weights must be finite, non-negative and not all zero")
-            wt.setflags(write=False)
-            object.__setattr__(self, "weights", wt)
-        elif self.aggregate == "weighted":
-            raise ValueDomainError("aggregate 'weighted' needs weights (one per posture)")
 
     # -- helpers ------------------------------------------------------------------------------------------------------
     @property
@@ -175,6 +162,25 @@ class Objective:
 
     def __repr__(self) -> str:
         return f"Objective({self.label!r}, c_comp={self.c_comp:.6g})"
+
+
+def _unit_direction(direction) -> np.ndarray:
+    """The support direction as a read-only unit vector."""
+    d = np.asarray(direction, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+        raise ValueDomainError(f"direction must be a finite non-zero vector, got {direction}")
+    d = d / np.linalg.norm(d)
+    d.setflags(write=False)
+    return d
+
+
+def _posture_weights(weights) -> np.ndarray:
+    """The per-posture weights as a read-only array, checked finite, non-negative and not all zero."""
+    wt = np.asarray(weights, dtype=float).reshape(-1)
+    if wt.size == 0 or not np.all(np.isfinite(wt)) or np.any(wt < 0) or not np.any(wt > 0):
+        raise ValueDomainError("weights must be finite, non-negative and not all zero")
+    wt.setflags(write=False)
+    return wt
 
 
 def aggregate_values(values, aggregate: str, weights=None) -> float:

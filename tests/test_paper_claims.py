@@ -214,7 +214,7 @@ def test_output_region_of_the_figures_is_the_exact_polygon():
 
 
 def test_demo_prints_the_table_and_writes_every_figure(tmp_path, capsys):
-    from manipulability.paper import main
+    from manipulability.figures import main
 
     assert main(["--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
