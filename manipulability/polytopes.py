@@ -151,10 +151,12 @@ class Polytope:
 
     @property
     def task_dim(self) -> int:
+        """The task dimension k."""
         return self.vertices.shape[1]
 
     @cached_property
     def actuator_torques(self) -> np.ndarray:
+        """(V, m) actuator efforts in their box realising each vertex (see the class docstring)."""
         if self._realise is None:
             raise ValueDomainError("this polytope was not built from an actuation: it has no actuator torques")
         u = np.asarray(self._realise(self), dtype=float)
@@ -280,6 +282,7 @@ class PolytopeBatch:
 
     @property
     def task_dim(self) -> int:
+        """The task dimension k."""
         return self.operating_point.shape[1]
 
     def __len__(self) -> int:
@@ -327,6 +330,8 @@ class PolytopeBatch:
 # ----------------------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class _Setup:
+    """The exact set of one measure at N postures, as the builders below need it (see :func:`_setup`)."""
+
     measure: str
     kind: str  # "zonotope" | "preimage" | "slabs"
     k: int
@@ -335,10 +340,10 @@ class _Setup:
     u_c: np.ndarray  # (m,) actuator box centre (0 for velocity)
     r: np.ndarray  # (m,) half-ranges (speed limits for velocity)
     bounded: np.ndarray  # (N,) the set is bounded (J has full row rank where it matters)
+    A: np.ndarray  # (n, m) alignment
     hs_fn: Callable[[], Halfspaces | None]  # candidate halfspaces, computed on first use
     gen: np.ndarray | None = None  # zonotope generators (N, k, m)
     zc: np.ndarray | None = None  # zonotope centre (N, k)
-    A: np.ndarray | None = None
     JT: np.ndarray | None = None  # preimage (N, n, k)
     tc: np.ndarray | None = None  # preimage torque centre (N, n)
     J: np.ndarray | None = None  # slabs (N, k, n)
@@ -349,8 +354,22 @@ class _Setup:
         return self.op.shape[0]
 
     @cached_property
-    def hs(self) -> Halfspaces | None:
+    def closed_form_rows(self) -> Halfspaces | None:
+        """The candidate halfspaces, ``None`` where there are none in closed form (velocity slabs, m != n != k)."""
         return self.hs_fn()
+
+    @property
+    def hs(self) -> Halfspaces:
+        """The candidate halfspaces of a zonotope or preimage set-up (always in closed form)."""
+        hs = self.closed_form_rows
+        assert hs is not None, f"the {self.kind} set-up has no closed-form halfspaces"
+        return hs
+
+    @property
+    def zonotope(self) -> tuple[np.ndarray, np.ndarray]:
+        """Generators (N, k, m) and centres (N, k) of a zonotope set-up."""
+        assert self.gen is not None and self.zc is not None, f"the {self.kind} set-up is not a zonotope"
+        return self.gen, self.zc
 
 
 def _full_row_rank(J: np.ndarray) -> np.ndarray:
@@ -358,43 +377,16 @@ def _full_row_rank(J: np.ndarray) -> np.ndarray:
     return s[:, -1] > 1e-12 * np.maximum(s[:, 0], 1e-300)
 
 
-def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=None, *, hs_only: bool = False,
-           maps=None):
-    """The exact set's description (or, with ``hs_only``, just its candidate halfspaces: the cheap part).
+def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=None, *, maps=None) -> _Setup:
+    """The exact set's description: a zonotope, a preimage (MFE of a redundant arm) or slabs (velocity with m != n).
 
     ``maps`` may pass the result of ``output_maps`` when the caller has it already."""
+    if measure == "velocity":
+        return _setup_velocity(data, actuation)
     A = actuation.alignment
     N = data.n_postures
     n, m = A.shape
     k = data.J.shape[1]
-    if measure == "velocity":
-        v = actuation.speed_limits
-        if v is None:
-            raise ValueDomainError("the velocity polytope needs actuation.speed_limits (one positive speed per actuator)")
-        J = data.J
-        zeros = np.zeros((N, k))
-        bounded = np.ones(N, dtype=bool)
-        if m == n:
-            gen = (J @ np.linalg.inv(A.T)) * v[None, None, :]
-            if hs_only:
-                return zonotope_halfspaces(zeros, gen)
-            return _Setup(measure, "zonotope", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded,
-                          lambda: zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), A=A, J=J)
-        hs = None
-        if k == n:
-            full = _full_row_rank(J)
-            JTs = np.swapaxes(J, 1, 2)
-            JTs = np.where(full[:, None, None], JTs, np.eye(n)[None])
-            w = np.linalg.solve(JTs, np.broadcast_to(A, (N, n, m)))  # J^-T a_j, (N, k, m)
-            wn = np.linalg.norm(w, axis=1)  # (N, m)
-            nrm = np.swapaxes(w / wn[:, None, :], 1, 2)  # (N, m, k)
-            off = v[None, :] / wn
-            ok = np.broadcast_to(full[:, None], (N, m))
-            hs = Halfspaces(np.concatenate([nrm, -nrm], 1), np.concatenate([off, off], 1),
-                            np.concatenate([ok, ok], 1))
-        if hs_only:
-            return hs
-        return _Setup(measure, "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, lambda: hs, A=A, J=J)
     kind, G, bias = maps if maps is not None else output_maps(data, actuation, measure, payload_mass)
     u_c, r = actuation.centre, actuation.half_range
     tgen = A * r[None, :]  # (n, m): columns r_j a_j
@@ -402,16 +394,12 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
     if kind == "image":
         gen = G @ tgen
         zc = bias + G @ tau_c
-        if hs_only:
-            return zonotope_halfspaces(zc, gen)
-        return _Setup(measure, "zonotope", k, bias.copy(), zc, u_c, r, np.ones(N, dtype=bool),
-                      lambda: zonotope_halfspaces(zc, gen), gen=gen, zc=zc, A=A)
+        return _Setup(measure, "zonotope", k, bias.copy(), zc, u_c, r, np.ones(N, dtype=bool), A,
+                      lambda: zonotope_halfspaces(zc, gen), gen=gen, zc=zc)
     JT = G
     tc = tau_c[None, :] - bias
-    if hs_only:
-        return preimage_halfspaces(JT, tc, tgen)
 
-    def hs():
+    def pulled_back() -> Halfspaces:
         return preimage_halfspaces(JT, tc, tgen)
 
     bounded = _full_row_rank(data.J)
@@ -422,10 +410,42 @@ def _setup(data: PostureData, actuation: Actuation, measure: str, payload_mass=N
         zc = np.linalg.solve(JTs, tc[:, :, None])[:, :, 0]
         gen = np.where(bounded[:, None, None], gen, 0.0)
         zc = np.where(bounded[:, None], zc, 0.0)
-        return _Setup(measure, "zonotope", k, zeros, zc.copy(), u_c, r, bounded, hs, gen=gen, zc=zc, A=A, JT=JT,
-                      tc=tc, grav=bias)
+        return _Setup(measure, "zonotope", k, zeros, zc.copy(), u_c, r, bounded, A, pulled_back, gen=gen, zc=zc,
+                      JT=JT, tc=tc, grav=bias)
     center = np.einsum("nki,ni->nk", np.linalg.pinv(JT), tc)
-    return _Setup(measure, "preimage", k, zeros, center, u_c, r, bounded, hs, A=A, JT=JT, tc=tc, grav=bias)
+    return _Setup(measure, "preimage", k, zeros, center, u_c, r, bounded, A, pulled_back, JT=JT, tc=tc, grav=bias)
+
+
+def _setup_velocity(data: PostureData, actuation: Actuation) -> _Setup:
+    r"""The velocity set :math:`\{J\dot q : |A^T\dot q| \le v\}`: a zonotope for a square alignment, else slabs
+    (with closed-form halfspaces when the arm is square, k = n)."""
+    A = actuation.alignment
+    N = data.n_postures
+    n, m = A.shape
+    k = data.J.shape[1]
+    v = actuation.speed_limits
+    if v is None:
+        raise ValueDomainError("the velocity polytope needs actuation.speed_limits (one positive speed per actuator)")
+    J = data.J
+    zeros = np.zeros((N, k))
+    bounded = np.ones(N, dtype=bool)
+    if m == n:
+        gen = (J @ np.linalg.inv(A.T)) * v[None, None, :]
+        return _Setup("velocity", "zonotope", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, A,
+                      lambda: zonotope_halfspaces(zeros, gen), gen=gen, zc=zeros.copy(), J=J)
+    slabs = None
+    if k == n:
+        full = _full_row_rank(J)
+        JTs = np.swapaxes(J, 1, 2)
+        JTs = np.where(full[:, None, None], JTs, np.eye(n)[None])
+        w = np.linalg.solve(JTs, np.broadcast_to(A, (N, n, m)))  # J^-T a_j, (N, k, m)
+        wn = np.linalg.norm(w, axis=1)  # (N, m)
+        nrm = np.swapaxes(w / wn[:, None, :], 1, 2)  # (N, m, k)
+        off = v[None, :] / wn
+        ok = np.broadcast_to(full[:, None], (N, m))
+        slabs = Halfspaces(np.concatenate([nrm, -nrm], 1), np.concatenate([off, off], 1),
+                           np.concatenate([ok, ok], 1))
+    return _Setup("velocity", "slabs", k, zeros, zeros.copy(), np.zeros(m), v.copy(), bounded, A, lambda: slabs, J=J)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -612,7 +632,7 @@ class _Rows:
 # ----------------------------------------------------------------------------------------------------------------
 def _fast_metrics(st: _Setup):
     """Vectorised volume, circumradius, inradius and vertex candidates of zonotope set-ups (k = 2, 3)."""
-    gen, zc = st.gen, st.zc
+    gen, zc = st.zonotope
     signs, ok = _zonotope_vertex_signs(gen)
     verts = zc[:, None, :] + signs @ np.swapaxes(gen, 1, 2)
     dist = np.linalg.norm(verts - st.op[:, None, :], axis=-1)
@@ -657,7 +677,7 @@ def _chain_2d(gen: np.ndarray, zc: np.ndarray):
 
 def _fast_metrics_2d(st: _Setup):
     """Vectorised volume, inradius and circumradius of 2-D zonotopes, and their vertex chains."""
-    gen, zc, op = st.gen, st.zc, st.op
+    (gen, zc), op = st.zonotope, st.op
     verts, signs, edges = _chain_2d(gen, zc)
     rout = np.sqrt(np.max(np.sum((verts - op[:, None, :]) ** 2, axis=2), axis=1))
     gx, gy = gen[:, 0, :], gen[:, 1, :]
@@ -676,8 +696,7 @@ def _fast_metrics_2d(st: _Setup):
     rin = np.where(np.isfinite(rin) & (rin > 1e-12 * scale), rin, 0.0)
     if not np.all(st.bounded):
         un = ~st.bounded
-        hs = st.hs
-        sub = Halfspaces(hs.normals[un], hs.offsets[un], hs.valid[un])
+        sub = st.hs.rows(un)
         rin[un] = _inradius(sub, op[un], np.ones(int(un.sum())))
         vol = np.where(st.bounded, vol, np.inf)
         rout = np.where(st.bounded, rout, np.inf)
@@ -691,7 +710,7 @@ def _single_fast_2d(st: _Setup, i: int, verts, signs, edges, vol) -> Polytope:
     from the generators); zero generators give zero edges, which are skipped. Each facet's normal comes from the sum of
     its run's generators, so a facet that is short next to the polygon keeps its direction to full precision.
     """
-    gen = st.gen[i]
+    gen = st.zonotope[0][i]
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
     flat = SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the 2-D "
@@ -721,7 +740,7 @@ def _full_dim(gen: np.ndarray) -> bool:
 
 
 def _single_fast(st: _Setup, i: int, verts, signs, ok, vol) -> Polytope:
-    gen, zc = st.gen[i], st.zc[i]
+    gen, zc = (x[i] for x in st.zonotope)
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
     if not _full_dim(gen):
@@ -737,57 +756,75 @@ def _single_fast(st: _Setup, i: int, verts, signs, ok, vol) -> Polytope:
 
 
 def _single_general(st: _Setup, i: int) -> Polytope:
-    k = st.k
+    """The polytope at posture ``i`` by halfspace intersection (any k; every preimage and slab set)."""
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
     if st.kind == "zonotope":
-        gen, zc = st.gen[i], st.zc[i]
-        if not _full_dim(gen):
-            raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
-                                       f"{k}-D task space)")
-        nu, valid, _ = zonotope_facet_normals(gen)
-        nu = nu[valid]
-        reach = np.sum(np.abs(nu @ gen), axis=1)
-        nrm = np.concatenate([nu, -nu])
-        off = np.concatenate([nu @ zc + reach, -(nu @ zc) + reach])
-        verts = _hsi(nrm, off, zc)
-        H = _irredundant(nrm, off, verts)
-        return _finish(st.measure, verts, H, st.op[i], st.center[i], _realise_by_normal_cone(gen, zc, st.u_c, st.r))
+        return _single_zonotope(st, i)
     if st.kind == "preimage":
-        H0 = st.hs.at(i)
-        nrm, off = H0[:, :-1], H0[:, -1]
-        if np.any(~np.any(nrm != 0, axis=1) & (off < 0)):
+        return _single_preimage(st, i)
+    return _single_slabs(st, i)
+
+
+def _single_zonotope(st: _Setup, i: int) -> Polytope:
+    """A zonotope at posture ``i`` (any k) from both signs of its valid facet normals."""
+    gen, zc = (x[i] for x in st.zonotope)
+    if not _full_dim(gen):
+        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
+                                   f"{st.k}-D task space)")
+    nu, valid, _ = zonotope_facet_normals(gen)
+    nu = nu[valid]
+    reach = np.sum(np.abs(nu @ gen), axis=1)
+    nrm = np.concatenate([nu, -nu])
+    off = np.concatenate([nu @ zc + reach, -(nu @ zc) + reach])
+    verts = _hsi(nrm, off, zc)
+    H = _irredundant(nrm, off, verts)
+    return _finish(st.measure, verts, H, st.op[i], st.center[i], _realise_by_normal_cone(gen, zc, st.u_c, st.r))
+
+
+def _single_preimage(st: _Setup, i: int) -> Polytope:
+    """The MFE of a redundant arm at posture ``i``: the pulled-back halfspaces intersected from an interior point."""
+    assert st.JT is not None and st.grav is not None
+    H0 = st.hs.at(i)
+    nrm, off = H0[:, :-1], H0[:, -1]
+    if np.any(~np.any(nrm != 0, axis=1) & (off < 0)):
+        raise ValueDomainError(
+            f"the {st.measure} set is empty at posture {i}: the actuators cannot hold a joint direction that does "
+            "not move the tip (against gravity)"
+        )
+    interior = None
+    for cand in (st.center[i], st.op[i]):
+        if np.min(off - nrm @ cand) > 1e-9 * max(1.0, float(np.max(np.abs(off)))):
+            interior = cand
+            break
+    if interior is None:
+        interior, rad = _chebyshev(nrm, off)
+        if rad < 0:
             raise ValueDomainError(
-                f"the {st.measure} set is empty at posture {i}: the actuators cannot hold a joint direction that does "
-                "not move the tip (against gravity)"
+                f"the {st.measure} set is empty at posture {i}: the actuators cannot hold the arm against gravity"
             )
-        interior = None
-        for cand in (st.center[i], st.op[i]):
-            if np.min(off - nrm @ cand) > 1e-9 * max(1.0, float(np.max(np.abs(off)))):
-                interior = cand
-                break
-        if interior is None:
-            interior, rad = _chebyshev(nrm, off)
-            if rad < 0:
-                raise ValueDomainError(
-                    f"the {st.measure} set is empty at posture {i}: the actuators cannot hold the arm against gravity"
-                )
-            if rad <= 1e-12 * max(1.0, float(np.max(np.abs(off)))):  # as a zonotope without full rank: no volume
-                raise SingularPostureError(f"the {st.measure} set is flat at posture {i}: the active actuators "
-                                           "cannot hold it in every direction with room to spare")
-        verts = _hsi(nrm, off, interior)
-        H = _irredundant(nrm, off, verts)
-        lower = st.u_c - st.r
-        upper = st.u_c + st.r
-        return _finish(st.measure, verts, H, st.op[i], st.center[i],
-                       _realise_preimage(st.A, st.JT[i], st.grav[i], lower, upper))
-    # slabs: {J qdot : |A^T qdot| <= v}
+        if rad <= 1e-12 * max(1.0, float(np.max(np.abs(off)))):  # as a zonotope without full rank: no volume
+            raise SingularPostureError(f"the {st.measure} set is flat at posture {i}: the active actuators "
+                                       "cannot hold it in every direction with room to spare")
+    verts = _hsi(nrm, off, interior)
+    H = _irredundant(nrm, off, verts)
+    lower = st.u_c - st.r
+    upper = st.u_c + st.r
+    return _finish(st.measure, verts, H, st.op[i], st.center[i],
+                   _realise_preimage(st.A, st.JT[i], st.grav[i], lower, upper))
+
+
+def _single_slabs(st: _Setup, i: int) -> Polytope:
+    r"""The velocity set :math:`\{J\dot q : |A^T\dot q| \le v\}` at posture ``i`` (m != n)."""
+    assert st.J is not None
+    k = st.k
     A, v, J = st.A, st.r, st.J[i]
     n = A.shape[0]
-    if st.hs is not None:
-        if not st.hs.valid[i].any():
+    slabs = st.closed_form_rows
+    if slabs is not None:
+        if not slabs.valid[i].any():
             raise SingularPostureError(f"the velocity set is flat at posture {i}: the Jacobian loses rank")
-        H0 = st.hs.at(i)
+        H0 = slabs.at(i)
         verts = _hsi(H0[:, :-1], H0[:, -1], np.zeros(k))
         H = _irredundant(H0[:, :-1], H0[:, -1], verts)
         qd = np.linalg.solve(J, verts.T).T
@@ -845,8 +882,7 @@ def polytopes_from_data(
     for i in range(N):
         if not st.bounded[i]:
             vol[i], rout[i] = np.inf, np.inf
-            rin[i] = float(_inradius(Halfspaces(st.hs.normals[i:i + 1], st.hs.offsets[i:i + 1],
-                                                st.hs.valid[i:i + 1]), st.op[i:i + 1], np.ones(1))[0])
+            rin[i] = float(_inradius(st.hs.rows(slice(i, i + 1)), st.op[i:i + 1], np.ones(1))[0])
             continue
         try:
             p = _single_general(st, i)
@@ -871,7 +907,13 @@ def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str,
     ``maps`` optionally passes ``output_maps(data, actuation, measure, payload_mass)`` to avoid recomputing it."""
     if measure not in POLYTOPE_MEASURES:
         raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
-    return _setup(data, actuation, measure, payload_mass, hs_only=True, maps=maps)
+    if measure == "velocity":
+        return _setup_velocity(data, actuation).closed_form_rows
+    A, u_c, r = actuation.alignment, actuation.centre, actuation.half_range
+    kind, G, bias = maps if maps is not None else output_maps(data, actuation, measure, payload_mass)
+    if kind == "image":
+        return zonotope_halfspaces(bias + G @ (A @ u_c), G @ (A * r[None, :]))
+    return preimage_halfspaces(G, (A @ u_c)[None, :] - bias, A * r[None, :])
 
 
 def capability_polytope(
