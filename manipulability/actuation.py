@@ -49,76 +49,19 @@ class Actuation:
     symmetric: bool = field(default=True)
 
     def __init__(self, alignment, limits, *, names=None, speed_limits=None, allow_zero: bool = False):
-        A = np.asarray(alignment, dtype=float)
-        if A.ndim == 1:
-            A = A[None, :]
-        if A.ndim != 2 or A.size == 0:
-            raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators), got shape {np.shape(alignment)}")
-        _finite("alignment", A)
+        A = _alignment(alignment)
         n, m = A.shape
         if isinstance(limits, tuple):
-            if len(limits) != 2:
-                raise ShapeError(f"limits as a tuple must be (lower, upper), got a tuple of {len(limits)}")
-            lo = np.atleast_1d(np.asarray(limits[0], dtype=float))
-            hi = np.atleast_1d(np.asarray(limits[1], dtype=float))
+            lo, hi = _box_limits(limits, m, allow_zero)
             symmetric = False
-            for nm, arr in (("lower limits", lo), ("upper limits", hi)):
-                if arr.shape != (m,):
-                    raise ShapeError(f"{nm} must have {m} entries (one per actuator, columns of alignment), got shape {arr.shape}")
-                _finite(nm, arr)
-            if np.any(lo > hi):
-                i = int(np.argmax(lo > hi))
-                raise ValueDomainError(f"limits are crossed for actuator {i + 1}: lower {lo[i]} > upper {hi[i]}")
-            if not allow_zero and np.any(lo == hi):
-                i = int(np.argmax(lo == hi))
-                raise ValueDomainError(
-                    f"limits of actuator {i + 1} have zero range (lower = upper = {lo[i]}); expected lower < upper, "
-                    "or allow_zero=True for a failed actuator"
-                )
         else:
-            L = np.atleast_1d(np.asarray(limits, dtype=float))
-            if L.shape != (m,):
-                raise ShapeError(f"limits must have {m} entries (one per actuator, columns of alignment), got shape {L.shape}")
-            _finite("limits", L)
-            bad = L < 0 if allow_zero else L <= 0
-            if np.any(bad):
-                i = int(np.argmax(bad))
-                raise ValueDomainError(
-                    f"limits must be positive (symmetric |u| <= L), got {L[i]} for actuator {i + 1}"
-                    + ("" if allow_zero else "; a failed or vanishing actuator needs allow_zero=True")
-                )
+            L = _symmetric_limits(limits, m, allow_zero)
             lo, hi, symmetric = -L, L.copy(), True
         if not np.any(hi > lo):
             raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
-        if names is None:
-            names = tuple(f"a{j + 1}" for j in range(m))
-        else:
-            names = tuple(str(s) for s in names)
-            if len(names) != m:
-                raise ShapeError(f"names must have {m} entries (one per actuator), got {len(names)}")
-            if len(set(names)) != m:
-                raise ValueDomainError(f"actuator names must be unique, got {list(names)}")
-        if speed_limits is not None:
-            v = np.atleast_1d(np.asarray(speed_limits, dtype=float))
-            if v.shape != (m,):
-                raise ShapeError(f"speed_limits must have {m} entries (one per actuator), got shape {v.shape}")
-            _finite("speed_limits", v)
-            if np.any(v <= 0):
-                i = int(np.argmax(v <= 0))
-                raise ValueDomainError(f"speed_limits must be positive, got {v[i]} for actuator {i + 1}")
-            speed_limits = v
-        # An actuator with zero range contributes nothing: the joints must be spanned by the others.
-        active = hi > lo
-        Aa = A[:, active]
-        if np.linalg.matrix_rank(Aa) < n:
-            dead = [i for i in range(n) if not np.any(Aa[i] != 0)]
-            if dead:
-                who = ", ".join(f"joint {i + 1}" for i in dead)
-                raise UnactuatedJointError(f"alignment leaves {who} unactuated (row of zeros among active actuators)")
-            raise UnactuatedJointError(
-                f"alignment has rank {np.linalg.matrix_rank(Aa)} < {n} joints: the actuators cannot produce every "
-                f"joint torque direction"
-            )
+        names = _names(names, m)
+        speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
+        _check_spans_joints(A[:, hi > lo], n)  # an actuator with zero range contributes nothing
         for nm, val in (("alignment", A), ("lower", lo), ("upper", hi)):
             val.setflags(write=False)
             object.__setattr__(self, nm, val)
@@ -142,10 +85,12 @@ class Actuation:
     # -- derived quantities ---------------------------------------------------------------------------------------
     @property
     def n_joints(self) -> int:
+        """The number of joints n (rows of the alignment)."""
         return self.alignment.shape[0]
 
     @property
     def n_actuators(self) -> int:
+        """The number of actuators m (columns of the alignment)."""
         return self.alignment.shape[1]
 
     @property
@@ -170,7 +115,8 @@ class Actuation:
 
     def with_limits(self, limits, *, allow_zero: bool = False) -> "Actuation":
         """The same alignment with other limits."""
-        return Actuation(self.alignment, limits, names=self.names, speed_limits=self.speed_limits, allow_zero=allow_zero)
+        return Actuation(self.alignment, limits, names=self.names, speed_limits=self.speed_limits,
+                         allow_zero=allow_zero)
 
     def with_failed(self, actuator: int | str) -> "Actuation":
         """The same actuation with one actuator failed (its limits set to zero)."""
@@ -210,3 +156,92 @@ class Actuation:
     def __repr__(self) -> str:
         lim = self.upper.tolist() if self.symmetric else (self.lower.tolist(), self.upper.tolist())
         return f"Actuation(alignment={self.alignment.tolist()}, limits={lim}, names={list(self.names)})"
+
+
+# -- validation of the constructor's arguments (one line per failure, naming the actuator) -------------------------
+def _alignment(alignment) -> np.ndarray:
+    """The alignment as a finite (n, m) float array (a 1-D row becomes one joint)."""
+    A = np.asarray(alignment, dtype=float)
+    if A.ndim == 1:
+        A = A[None, :]
+    if A.ndim != 2 or A.size == 0:
+        raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators), got shape {np.shape(alignment)}")
+    _finite("alignment", A)
+    return A
+
+
+def _box_limits(limits: tuple, m: int, allow_zero: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` limits: m entries each, finite, not crossed, a positive range unless ``allow_zero``."""
+    if len(limits) != 2:
+        raise ShapeError(f"limits as a tuple must be (lower, upper), got a tuple of {len(limits)}")
+    lo = np.atleast_1d(np.asarray(limits[0], dtype=float))
+    hi = np.atleast_1d(np.asarray(limits[1], dtype=float))
+    for nm, arr in (("lower limits", lo), ("upper limits", hi)):
+        if arr.shape != (m,):
+            raise ShapeError(f"{nm} must have {m} entries (one per actuator, columns of alignment), got shape "
+                             f"{arr.shape}")
+        _finite(nm, arr)
+    if np.any(lo > hi):
+        i = int(np.argmax(lo > hi))
+        raise ValueDomainError(f"limits are crossed for actuator {i + 1}: lower {lo[i]} > upper {hi[i]}")
+    if not allow_zero and np.any(lo == hi):
+        i = int(np.argmax(lo == hi))
+        raise ValueDomainError(
+            f"limits of actuator {i + 1} have zero range (lower = upper = {lo[i]}); expected lower < upper, "
+            "or allow_zero=True for a failed actuator"
+        )
+    return lo, hi
+
+
+def _symmetric_limits(limits, m: int, allow_zero: bool) -> np.ndarray:
+    """Symmetric limits ``L`` (|u| <= L): m finite entries, positive (or zero with ``allow_zero``)."""
+    L = np.atleast_1d(np.asarray(limits, dtype=float))
+    if L.shape != (m,):
+        raise ShapeError(f"limits must have {m} entries (one per actuator, columns of alignment), got shape "
+                         f"{L.shape}")
+    _finite("limits", L)
+    bad = L < 0 if allow_zero else L <= 0
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueDomainError(
+            f"limits must be positive (symmetric |u| <= L), got {L[i]} for actuator {i + 1}"
+            + ("" if allow_zero else "; a failed or vanishing actuator needs allow_zero=True")
+        )
+    return L
+
+
+def _names(names, m: int) -> tuple[str, ...]:
+    """The m unique actuator names (``a1 .. am`` by default)."""
+    if names is None:
+        return tuple(f"a{j + 1}" for j in range(m))
+    out = tuple(str(s) for s in names)
+    if len(out) != m:
+        raise ShapeError(f"names must have {m} entries (one per actuator), got {len(out)}")
+    if len(set(out)) != m:
+        raise ValueDomainError(f"actuator names must be unique, got {list(out)}")
+    return out
+
+
+def _speed_limits(speed_limits, m: int) -> np.ndarray:
+    """The m finite positive actuator speed limits."""
+    v = np.atleast_1d(np.asarray(speed_limits, dtype=float))
+    if v.shape != (m,):
+        raise ShapeError(f"speed_limits must have {m} entries (one per actuator), got shape {v.shape}")
+    _finite("speed_limits", v)
+    if np.any(v <= 0):
+        i = int(np.argmax(v <= 0))
+        raise ValueDomainError(f"speed_limits must be positive, got {v[i]} for actuator {i + 1}")
+    return v
+
+
+def _check_spans_joints(active_alignment: np.ndarray, n: int) -> None:
+    """The active actuators' columns must span the n joint torques (no joint left unactuated)."""
+    if np.linalg.matrix_rank(active_alignment) < n:
+        dead = [i for i in range(n) if not np.any(active_alignment[i] != 0)]
+        if dead:
+            who = ", ".join(f"joint {i + 1}" for i in dead)
+            raise UnactuatedJointError(f"alignment leaves {who} unactuated (row of zeros among active actuators)")
+        raise UnactuatedJointError(
+            f"alignment has rank {np.linalg.matrix_rank(active_alignment)} < {n} joints: the actuators cannot produce "
+            f"every joint torque direction"
+        )

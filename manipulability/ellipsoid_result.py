@@ -71,6 +71,7 @@ class EllipsoidResult:
 
     @property
     def task_dim(self) -> int:
+        """The task dimension k."""
         return self.center.shape[-1]
 
     def support(self, direction) -> np.ndarray:

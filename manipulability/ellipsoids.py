@@ -146,7 +146,7 @@ def ellipsoid_indices(
 
 
 def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mass):
-    """Ellipsoid at c_comp = 1 before any emptiness check.
+    r"""Ellipsoid at c_comp = 1 before any emptiness check.
 
     Returns ``center`` (N, k), ``axes`` (N, k, k), ``base`` (N, k) ascending semi-axes at c_comp = 1 ignoring the
     gravity shrink, ``r0`` (N,) the gravity residual: at compensation ``c`` the semi-axes are
@@ -158,7 +158,8 @@ def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mas
     if measure == "velocity":
         v = actuation.speed_limits
         if v is None:
-            raise ValueDomainError("the velocity ellipsoid needs actuation.speed_limits (one positive speed per actuator)")
+            raise ValueDomainError("the velocity ellipsoid needs actuation.speed_limits (one positive speed per "
+                                   "actuator)")
         Bv = actuation.alignment.T / v[:, None]  # V^-1 A^T, (m, n)
         H = np.einsum("nki,ia->nka", J, np.linalg.pinv(Bv))
         U, s, _ = np.linalg.svd(H, full_matrices=False)
@@ -226,7 +227,8 @@ def ellipsoids_from_data(
     N = data.n_postures
     if isinstance(c_comp, str):
         if c_comp not in C_COMP_POLICIES:
-            raise ValueDomainError(f"c_comp must be a positive number or one of {list(C_COMP_POLICIES)}, got {c_comp!r}")
+            raise ValueDomainError(f"c_comp must be a positive number or one of {list(C_COMP_POLICIES)}, got "
+                                   f"{c_comp!r}")
         if c_comp == "mvie":
             return _mvie(data, actuation, measure, payload_mass)
         center, axes, base, r0, cond, maps = _geometry(data, actuation, measure, payload_mass)
@@ -235,8 +237,8 @@ def ellipsoids_from_data(
     c = np.broadcast_to(np.asarray(c_comp, dtype=float), (N,)).copy()
     if not np.all(np.isfinite(c)) or np.any(c <= 0):
         raise ValueDomainError(f"c_comp must be a positive number, got {c_comp}")
-    *geo, maps = _geometry(data, actuation, measure, payload_mass)
-    res = _result(measure, *geo, c)
+    center, axes, base, r0, cond, maps = _geometry(data, actuation, measure, payload_mass)
+    res = _result(measure, center, axes, base, r0, cond, c)
     if check_fidelity:
         _warn_if_protruding(res, data, actuation, measure, payload_mass, maps, _stacklevel)
     return res
@@ -297,8 +299,8 @@ def _torque_space_protrusion(actuation: Actuation) -> float:
     n = actuation.n_joints
     eye, z = np.eye(n)[None], np.zeros((1, n))
     data1 = PostureData(z, z, eye, eye, z, z, z, np.zeros(n))  # J = M = I, no bias: output = joint torque
-    *geo, maps = _geometry(data1, actuation, "MFE", None)
-    res1 = _result("MFE", *geo, np.ones(1))
+    center, axes, base, r0, cond, maps = _geometry(data1, actuation, "MFE", None)
+    res1 = _result("MFE", center, axes, base, r0, cond, np.ones(1))
     hs = capability_halfspaces(data1, actuation, "MFE", maps=maps)
     slack = hs.offsets - np.einsum("nfk,nk->nf", hs.normals, res1.center)
     reach = _reach(hs.normals, res1.axes, res1.semi_axes)

@@ -62,7 +62,7 @@ def output_maps(data: PostureData, actuation=None, measure: str = "MFE", payload
         bias = data.jdot_qdot - np.einsum("nkj,nj->nk", G, drift)
         return "image", G, bias
     if measure == "IME":
-        mp = float(payload_mass)  # type: ignore[arg-type]
+        mp = float(payload_mass)
         JT = np.swapaxes(J, 1, 2)
         Mtot = M + mp * JT @ J
         G = mp * np.swapaxes(np.linalg.solve(Mtot, JT), 1, 2)  # Mp J Mtot^-1, (N, k, n)

@@ -106,7 +106,8 @@ def check_payload(measure: str, payload_mass, task: str | None = None) -> float 
     """
     if measure != "IME":
         if payload_mass is not None:
-            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for {measure}")
+            raise ValueDomainError(f"payload_mass is only used by the IME, got payload_mass={payload_mass} for "
+                                   f"{measure}")
         return None
     if payload_mass is None:
         raise ValueDomainError("the IME needs payload_mass (the mass of the held object, kg)")

@@ -231,14 +231,17 @@ class CombinedObjective:
 
     @property
     def label(self) -> str:
+        """A short name, e.g. ``1*log(MFE ellipsoid w_v mean) + 0.5*log(DME polytope w_m min)``."""
         return " + ".join(f"{w:g}*log({o.label})" for o, w in self.terms)
 
     @property
     def objectives(self) -> tuple[Objective, ...]:
+        """The objectives of the terms, in order."""
         return tuple(o for o, _ in self.terms)
 
     @property
     def lambdas(self) -> np.ndarray:
+        r"""The weights :math:`\lambda_i` of the terms, (T,)."""
         return np.array([w for _, w in self.terms], dtype=float)
 
 
