@@ -1,5 +1,6 @@
 """What an optimisation returns: the design, its value against the start and the conventional arm, and how sure the
-answer is (the certificate)."""
+answer is (the :class:`~optimize.solution.Certificate`, defined with the solvers' :class:`~optimize.solution.Solution`
+and re-exported here)."""
 
 from __future__ import annotations
 
@@ -10,49 +11,20 @@ import numpy as np
 from manipulability.actuation import Actuation
 
 from .evaluate import DesignEvaluation
+from .solution import OPTIMAL, Certificate
 
 __all__ = ["Certificate", "DesignResult", "ParetoFront", "TopologyComparison"]
 
 
-@dataclass(frozen=True)
-class Certificate:
-    """How sure the optimum is.
-
-    Attributes
-    ----------
-    kind : ``"global"`` (solved as a convex program: the gap bounds the distance to the optimum) or
-        ``"local"`` (multi-start IPOPT: a best local optimum).
-    duality_gap : absolute gap between Clarabel's primal and dual objectives, or between the upper bound and the value
-        of :mod:`optimize.fast_convex` (``global`` only).
-    relative_gap : ``duality_gap / max(1, |primal|)`` for Clarabel, ``duality_gap / |value|`` for the fast path.
-    starts : number of IPOPT starts (``local`` only); ``starts_at_best`` how many successful starts reached the best
-        value to 1e-6 relative; ``failed_starts`` the statuses of the starts that did not succeed.
-
-    ``str(certificate)`` is its kind, so ``certificate == "global"`` style checks read naturally via ``.kind``.
-    """
-
-    kind: str
-    duality_gap: float | None = None
-    relative_gap: float | None = None
-    starts: int | None = None
-    starts_at_best: int | None = None
-    failed_starts: tuple[str, ...] = ()
-
-    def __str__(self) -> str:
-        if self.kind == "global":
-            return f"global (optimality gap {self.duality_gap:.2e})"
-        return f"local ({self.starts_at_best} of {self.starts} starts reached the best value)"
-
-
 @dataclass(frozen=True, eq=False)
 class DesignResult:
-    """The optimum of one design problem.
+    r"""The optimum of one design problem.
 
     Attributes
     ----------
     actuation : the optimal design.
     value : the objective at the optimum, evaluated by :mod:`optimize.evaluate` (for a combined objective
-        :math:`\\sum\\lambda_i\\log(f_i/f_i(start))`), or by the closed forms of :mod:`optimize.fast_convex` when
+        :math:`\sum\lambda_i\log(f_i/f_i(start))`), or by the closed forms of :mod:`optimize.fast_convex` when
         that path solved it (tests hold the two equal to 1e-12).
     solver_value : the same as the back end computed it (agrees with ``value`` to the solver tolerance); for the
         fast convex path its certified upper bound on the optimum.
@@ -65,7 +37,8 @@ class DesignResult:
     half_range, alignment_values : the design variables at the optimum.
     solver : ``"CLARABEL"`` (cvxpy formulation), ``"NEWTON"`` or ``"CUTTING-PLANE/CLARABEL"`` (the fast convex
         path, :mod:`optimize.fast_convex`) or ``"IPOPT"``; ``status`` its status; ``iterations`` its iteration count
-        (summed over starts); ``solve_time`` wall time [s] of building and solving; ``certificate`` see :class:`Certificate`.
+        (summed over starts); ``solve_time`` wall time [s] of building and solving; ``certificate`` see
+        :class:`Certificate`.
     n_postures : postures used; ``skipped_postures`` indices (into the given postures) dropped as singular.
     objective, space : what was optimised.
     """
@@ -92,7 +65,7 @@ class DesignResult:
 
     def is_optimal(self) -> bool:
         """Whether the solver reported success."""
-        return self.status in ("optimal", "Solve_Succeeded", "Solved_To_Acceptable_Level")
+        return self.status in OPTIMAL
 
     def __repr__(self) -> str:
         return (f"DesignResult(value={self.value:.6g}, start={self.start_value:.6g}, "
@@ -131,14 +104,17 @@ class ParetoFront:
 
     @property
     def designs(self) -> tuple[Actuation, ...]:
+        """The design of each front point."""
         return tuple(p.actuation for p in self.points)
 
     @property
     def half_ranges(self) -> np.ndarray:
+        """(n, m) half-ranges of the front points."""
         return np.array([p.half_range for p in self.points])
 
     @property
     def alignment_values(self) -> np.ndarray:
+        """(n, n_free) free alignment values of the front points."""
         return np.array([p.alignment_values for p in self.points])
 
 

@@ -1,0 +1,184 @@
+r"""A design problem, validated and built once, that every solver of :mod:`optimize.solvers` reads.
+
+.. math::
+    \max_{d \in \mathcal D} f(d)\quad [\text{s.t. } g(d) \ge \varepsilon],\qquad
+    f(d) = \operatorname{agg}_p\, w\big(\mathcal S(d, q_p)\big)
+
+:func:`design_problem` checks every input (before any solver runs), computes the posture data once and drops
+singular postures; :class:`DesignProblem` holds the result with the objective's terms, the optional Pareto constraint
+:math:`g`, the solver options and, computed once when first asked for, the values of the reference designs (the start
+and the conventional arm).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from manipulability.arms.base import Arm, PostureData
+from manipulability.errors import DesignError, ShapeError, ValueDomainError
+
+from .design_space import DesignSpace
+from .evaluate import SINGULAR_CONDITION, check_singular, objective_value
+from .objectives import CombinedObjective, Objective
+
+__all__ = ["DesignProblem", "design_problem", "check_options", "objective_terms"]
+
+log = logging.getLogger(__name__)
+
+
+def objective_terms(objective) -> tuple[Objective, ...]:
+    """The terms of an :class:`Objective` (itself) or of a :class:`CombinedObjective`."""
+    if isinstance(objective, CombinedObjective):
+        return objective.objectives
+    if isinstance(objective, Objective):
+        return (objective,)
+    raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
+
+
+@dataclass(frozen=True, eq=False)
+class DesignProblem:
+    """A validated design problem (build it with :func:`design_problem`).
+
+    Attributes
+    ----------
+    arm, space : the arm and the :class:`~optimize.design_space.DesignSpace`.
+    data : the posture data of the kept postures; ``skipped`` the indices (into the given postures) dropped as
+        singular.
+    objective : :class:`~optimize.objectives.Objective` or :class:`~optimize.objectives.CombinedObjective` (per-posture
+        weights restricted to the kept postures); ``constraint`` an optional Objective held above a bound (a point of
+        an epsilon-constraint Pareto front).
+    conventional_c_comp : the compensation factor of the conventional reference arm (``None``: the objective's).
+    max_iter, tol : solver iteration limit and tolerance (``None``: each back end's default); ``starts``, ``seed``
+        the multi-start count and seed of local solvers.
+    cache : what solvers build for this problem and re-solve (e.g. a cvxpy problem with a Pareto bound Parameter).
+    """
+
+    arm: Arm
+    space: DesignSpace
+    data: PostureData
+    skipped: np.ndarray
+    objective: Objective | CombinedObjective
+    constraint: Objective | None = None
+    conventional_c_comp: float | None = 1.0
+    max_iter: int | None = None
+    tol: float | None = None
+    starts: int = 16
+    seed: int = 0
+    cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def terms(self) -> tuple[Objective, ...]:
+        """The objective's terms (one for an :class:`~optimize.objectives.Objective`)."""
+        return objective_terms(self.objective)
+
+    @property
+    def combined(self) -> bool:
+        """Whether the objective is a :class:`~optimize.objectives.CombinedObjective`."""
+        return isinstance(self.objective, CombinedObjective)
+
+    @property
+    def options(self) -> dict:
+        """``max_iter`` and ``tol`` where given (keyword arguments of the back ends)."""
+        return {k: v for k, v in (("max_iter", self.max_iter), ("tol", self.tol)) if v is not None}
+
+    def evaluate(self, half_range, alignment_values=None) -> tuple[float, ...]:
+        """Each term's value at a design, by :func:`optimize.evaluate.objective_value`."""
+        act = self.space.actuation(half_range, alignment_values)
+        return tuple(objective_value(o, self.arm, self.data, act) for o in self.terms)
+
+    def constraint_problem(self) -> DesignProblem:
+        """The problem of the constraint alone (its own optimum: the end b of a Pareto front)."""
+        if self.constraint is None:
+            raise ValueDomainError("this design problem has no constraint objective")
+        return replace(self, objective=self.constraint, constraint=None, cache={})
+
+    @cached_property
+    def references(self) -> tuple[tuple[float, ...], tuple[float | None, ...]]:
+        """Each term's value at the start and at the conventional arm with the same total (``None`` where it cannot
+        be evaluated, e.g. the velocity measure without speed limits)."""
+        start = tuple(objective_value(o, self.arm, self.data, self.space.start) for o in self.terms)
+        conv = self.space.conventional()
+        conv_terms: list[float | None] = []
+        for o in self.terms:
+            oc = o.with_c_comp(self.conventional_c_comp) if self.conventional_c_comp is not None else o
+            try:
+                conv_terms.append(objective_value(oc, self.arm, self.data, conv))
+            except DesignError as e:  # e.g. the velocity measure: the conventional arm has no speed limits
+                log.info("conventional arm not evaluated for %s: %s", o.label, e)
+                conv_terms.append(None)
+        return start, tuple(conv_terms)
+
+
+def check_options(starts, seed, max_iter=None, tol=None) -> None:
+    """One-line errors for run options that are not a positive number (of starts, iterations, tolerance)."""
+    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
+        raise ValueDomainError(f"starts must be an integer >= 1, got {starts!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueDomainError(f"seed must be an integer, got {seed!r}")
+    if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer))
+                                 or max_iter < 1):
+        raise ValueDomainError(f"max_iter must be a positive integer, got {max_iter!r}")
+    if tol is not None and (not isinstance(tol, (int, float, np.floating)) or not np.isfinite(tol) or tol <= 0):
+        raise ValueDomainError(f"tol must be a positive number, got {tol!r}")
+
+
+def _check_objective(objective, arm: Arm, space: DesignSpace, n_postures: int) -> None:
+    for o in objective_terms(objective):
+        if o.weights is not None and o.weights.size != n_postures:
+            raise ShapeError(f"objective weights must have one entry per posture ({n_postures}), got {o.weights.size}")
+        if o.direction is not None and o.direction.size != arm.task_dim:
+            raise ShapeError(f"objective direction must have {arm.task_dim} entries (the task dimension), got "
+                             f"{o.direction.size}")
+        if o.measure == "IME" and getattr(arm, "task", None) == "full":
+            raise ValueDomainError("the IME with a point-mass payload needs a translational task ('planar' or "
+                                   "'position'), got 'full'")
+        if o.measure == "velocity" and space.start.speed_limits is None:
+            raise ValueDomainError("measure 'velocity' needs speed_limits on the design space's start actuation")
+
+
+def _restrict(objective, keep: np.ndarray):
+    """The objective with per-posture weights restricted to the kept postures."""
+    def one(o: Objective) -> Objective:
+        if o.weights is None:
+            return o
+        return Objective(o.measure, o.index, o.representation, o.aggregate, o.c_comp, o.payload_mass,
+                         o.weights[keep], o.direction, o.failures)
+
+    if isinstance(objective, CombinedObjective):
+        return CombinedObjective(tuple((one(o), w) for o, w in objective.terms))
+    return one(objective)
+
+
+def design_problem(arm: Arm, space: DesignSpace, postures, objective, *, constraint: Objective | None = None,
+                   starts: int = 16, seed: int = 0, max_iter: int | None = None, tol: float | None = None,
+                   singular: str = "raise", singular_threshold: float = SINGULAR_CONDITION,
+                   conventional_c_comp: float | None = 1.0) -> DesignProblem:
+    """Validate everything and build the :class:`DesignProblem` (the posture data computed once).
+
+    Raises a one-line error, before any solver runs, for run options out of range, a design space that does not fit
+    the arm, objectives that do not fit the postures, and singular postures (unless ``singular="skip"``: they are
+    dropped and their indices kept in ``skipped``).
+    """
+    check_options(starts, seed, max_iter, tol)
+    if not isinstance(arm, Arm):
+        raise ValueDomainError(f"arm must be an Arm, got {type(arm).__name__}")
+    if not isinstance(space, DesignSpace):
+        raise ValueDomainError(f"space must be a DesignSpace, got {type(space).__name__}")
+    if space.n_joints != arm.n_joints:
+        raise ShapeError(f"the design space's alignment must have {arm.n_joints} rows (one per joint of the arm), "
+                         f"got {space.n_joints}")
+    data = postures if isinstance(postures, PostureData) else arm.posture_data(postures)
+    objectives = [objective] + ([constraint] if constraint is not None else [])
+    for obj in objectives:
+        _check_objective(obj, arm, space, data.n_postures)
+    kept, keep, skipped = check_singular(data, singular, singular_threshold)
+    if skipped.size:
+        log.info("skipping %d singular postures: %s", skipped.size, skipped.tolist())
+        objectives = [_restrict(o, keep) for o in objectives]
+    return DesignProblem(arm, space, kept, skipped, objectives[0], objectives[1] if constraint is not None else None,
+                         conventional_c_comp, None if max_iter is None else int(max_iter),
+                         None if tol is None else float(tol), int(starts), int(seed))

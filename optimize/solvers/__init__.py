@@ -1,0 +1,77 @@
+"""The solvers of a :class:`~optimize.problem.DesignProblem` and the one dispatch over them.
+
+Each module here has ``NAME``, ``supports(problem) -> str | None`` (why it cannot solve the problem, ``None`` if it
+can) and ``solve(problem, **options) -> Solution | None`` (``None``: it gave up and the next solver tries; options it
+does not know it ignores). :data:`REGISTRY` orders them: ``solver="auto"`` tries every one that supports the problem
+in this order, the other user-facing names (:data:`ALIASES`) a part of it, and a registry name that solver alone.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from manipulability.errors import SolverError, ValueDomainError
+
+from ..problem import DesignProblem
+from ..solution import Solution
+from . import cvxpy_clarabel, fast, ipopt
+
+__all__ = ["REGISTRY", "ALIASES", "SOLVERS", "names", "select", "solve"]
+
+log = logging.getLogger(__name__)
+
+#: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here)
+REGISTRY = (fast, cvxpy_clarabel, ipopt)
+
+#: the user-facing solver names and the registry names each tries, in order (``"auto"``: all)
+ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME),
+           "cvxpy": (cvxpy_clarabel.NAME,), "nlp": (ipopt.NAME,)}
+SOLVERS = tuple(ALIASES)
+
+
+def names() -> tuple[str, ...]:
+    """The registry names (each selects that solver alone)."""
+    return tuple(s.NAME for s in REGISTRY)
+
+
+def check_name(solver) -> None:
+    """A one-line error for a solver name that is neither a user-facing name nor a registry name."""
+    if solver not in ALIASES and solver not in names():
+        raise ValueDomainError(f"unknown solver {solver!r}; valid solvers are {list(SOLVERS)} or one of the "
+                               f"registered solvers {list(names())}")
+
+
+def select(problem: DesignProblem, solver: str = "auto") -> tuple:
+    """The solver modules that ``solver`` names and that support ``problem``, in registry order; a one-line error
+    with the reason where none does."""
+    check_name(solver)
+    wanted = ALIASES.get(solver, (solver,))
+    candidates = [s for s in REGISTRY if s.NAME in wanted]
+    reasons = {s.NAME: s.supports(problem) for s in candidates}
+    chain = tuple(s for s in candidates if reasons[s.NAME] is None)
+    if chain:
+        return chain
+    if solver == "auto":
+        raise ValueDomainError("no back end solves this problem: " + "; ".join(f"{n}: {w}" for n, w in reasons.items()))
+    raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {reasons[candidates[-1].NAME]}")
+
+
+def solve(problem: DesignProblem, solver="auto", **options) -> Solution:
+    """Solve ``problem`` by the first solver of ``solver`` (a name, or a chain from :func:`select`) that does not give
+    up; ``options`` (a Pareto bound ``epsilon``, warm starts) go to each solver's ``solve``.
+
+    Raises
+    ------
+    ValueDomainError
+        No solver of that name supports the problem (the reason attached).
+    SolverError
+        A solver failed, or every solver gave up.
+    """
+    chain = select(problem, solver) if isinstance(solver, str) else tuple(solver)
+    for s in chain:
+        sol = s.solve(problem, **options)
+        if sol is not None:
+            return sol
+        log.info("solver %s gave up on this problem; trying the next one", s.NAME)
+    raise SolverError(f"every solver gave up: {[s.NAME for s in chain]}", status="GaveUp",
+                      solver=chain[-1].NAME if chain else None)
