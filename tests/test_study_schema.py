@@ -11,7 +11,7 @@ import pytest
 from manipulability.paper import case1, case2, conventional
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
-from optimize.study.resolve import resolve_study
+from optimize.study.resolve import REDUCED_STARTS, resolve_study
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 URDF = CONFIGS / "urdf" / "arm3.urdf"
@@ -407,7 +407,7 @@ def test_reduced_mode_shrinks_postures_and_starts():
     full, small = _resolve(data), _resolve(data, reduced=True)
     assert full.q.shape[0] == 179 and small.q.shape[0] == 5
     np.testing.assert_array_equal(small.q[[0, -1]], full.q[[0, -1]])
-    assert full.problems[0].starts == 16 and small.problems[0].starts == 2
+    assert full.problems[0].starts == 16 and small.problems[0].starts == REDUCED_STARTS < 16
 
 
 def test_every_config_loads():

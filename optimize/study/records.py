@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from manipulability.actuation import Actuation
+from manipulability.vocabulary import CAPABILITY_INDICES
 
 from .resolve import Design, ResolvedStudy
 
@@ -15,7 +16,7 @@ __all__ = ["INDEX_NAMES", "IndexSeries", "ProblemOutcome", "StudyRun", "StudyOut
            "ime_payload"]
 
 #: The indices every evaluated design gets at every posture (eqs. 19-21).
-INDEX_NAMES = ("w_v", "w_m", "w_r")
+INDEX_NAMES = CAPABILITY_INDICES
 
 
 @dataclass(frozen=True)

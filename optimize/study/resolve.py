@@ -37,7 +37,7 @@ from optimize.objectives import Objective
 
 from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
-from .schema import NAME_PATTERN, DesignSpec, ObjectiveSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
+from .schema import NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
 __all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
            "RESULTS_SCHEMA",
@@ -56,7 +56,7 @@ class Design:
 
     name: str
     actuation: Actuation
-    c_comp: float = 1.0
+    c_comp: float | str = 1.0  # a number, or the policy "inscribed" or "mvie"
     baseline: bool = False
     auto: bool = False
     description: str = ""
@@ -101,9 +101,11 @@ class ResolvedStudy:
 
     @property
     def baseline(self) -> Design:
+        """The design ratios are taken against (the conventional arm unless one is marked ``baseline``)."""
         return next(d for d in self.designs if d.baseline)
 
     def design(self, name: str) -> Design:
+        """The design called ``name`` (a reference design or ``base``); ``KeyError`` if there is none."""
         for d in self.designs:
             if d.name == name:
                 return d
@@ -113,6 +115,7 @@ class ResolvedStudy:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
+        """The arm's joint names, in its joint order."""
         return tuple(self.arm.joint_names)
 
 
@@ -176,20 +179,35 @@ def _lock_joints(model, locked: dict[str, float], where: str):
     return pin.buildReducedModel(model, ids, q)
 
 
+def _robot_model(robot: str):
+    """The pinocchio model of an example-robot-data robot (an optional package)."""
+    try:
+        import example_robot_data  # noqa: F401  (optional)
+    except ImportError:
+        raise StudyError("arm.robot", f"robot {robot!r} needs the example-robot-data package, which is not "
+                                      "installed (pip install example-robot-data-loaders, or the project's "
+                                      "[robots] extra); or give arm.path to a URDF file") from None
+    try:
+        return example_robot_data.load(robot).model
+    except Exception as e:  # noqa: BLE001 - the package raises many kinds
+        raise StudyError("arm.robot", f"example-robot-data cannot load {robot!r}: "
+                                      f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+
+
+def _urdf_model(urdf_xml: str, where: str):
+    """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off)."""
+    try:
+        with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
+            return pin.buildModelFromXML(urdf_xml)
+    except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
+        detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
+        first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
+
+
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
-    if spec.robot is not None:
-        try:
-            import example_robot_data  # noqa: F401  (optional)
-        except ImportError:
-            raise StudyError("arm.robot", f"robot {spec.robot!r} needs the example-robot-data package, which is not "
-                                          "installed (pip install example-robot-data-loaders, or the project's "
-                                          "[robots] extra); or give arm.path to a URDF file") from None
-        try:
-            robot = example_robot_data.load(spec.robot)
-        except Exception as e:  # noqa: BLE001 - the package raises many kinds
-            raise StudyError("arm.robot", f"example-robot-data cannot load {spec.robot!r}: "
-                                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
-        model, where = robot.model, f"robot {spec.robot}"
+    if spec.path is None:  # the schema gives exactly one of path and robot
+        model, where = _robot_model(str(spec.robot)), f"robot {spec.robot}"
     else:
         if urdf_xml is None:
             p = Path(spec.path)
@@ -197,13 +215,7 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
                 p = (base_dir or Path.cwd()) / p
             urdf_xml = _read_urdf(p)
         where = f"URDF {Path(spec.path).name}"
-        try:
-            with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
-                model = pin.buildModelFromXML(urdf_xml)
-        except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
-            detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
-            first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
-            raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
+        model = _urdf_model(urdf_xml, where)
     if spec.locked_joints:
         model = _lock_joints(model, spec.locked_joints, where)
     if model.nv == 0:
@@ -248,13 +260,12 @@ def _column(arm: Arm, joints: dict[str, float], key: str) -> np.ndarray:
     return col
 
 
-def _limits(specs) -> object:
+def _limits(specs) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Actuation limits from LimitSpecs: one array if all symmetric, else (lower, upper)."""
     if all(s.value is not None for s in specs):
         return np.array([s.value for s in specs])
-    lo = np.array([-s.value if s.value is not None else s.lower for s in specs])
-    hi = np.array([s.value if s.value is not None else s.upper for s in specs])
-    return lo, hi
+    boxes = [s.box for s in specs]
+    return np.array([lo for lo, _ in boxes]), np.array([hi for _, hi in boxes])
 
 
 def _actuation(arm: Arm, columns: list[np.ndarray], limit_specs, names, key: str, speeds=None) -> Actuation:
@@ -432,18 +443,20 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
                                                 f"{arm.task_dim}")
             if f.measure == "MFE" and arm.n_joints != 2:
                 raise StudyError(f"{key}.measure", "the MFE capability figure needs a square arm (2 joints)")
-            if len(f.posture) != arm.n_joints:
-                raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(f.posture)}")
-            check_within_limits(arm, np.deg2rad([f.posture]), f"{key}.posture", planar_limits)
+            posture = f.posture or []
+            if len(posture) != arm.n_joints:
+                raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(posture)}")
+            check_within_limits(arm, np.deg2rad([posture]), f"{key}.posture", planar_limits)
         if f.kind == "postures":
             if not planar2:
                 raise StudyError(f"{key}.kind", "a postures figure (paper Fig. 6) draws a 2-link planar arm")
-            for j, p in enumerate(f.postures or []):
+            postures = f.postures or []
+            for j, p in enumerate(postures):
                 if len(p) != 2:
                     raise StudyError(f"{key}.postures[{j}]", f"expected 2 joint angles [deg], got {len(p)}")
-                if p[0] != f.postures[0][0]:
+                if p[0] != postures[0][0]:
                     raise StudyError(f"{key}.postures[{j}]", "the postures of a Fig. 6 figure share theta1 "
-                                                             f"({f.postures[0][0]:g} deg)")
+                                                             f"({postures[0][0]:g} deg)")
 
 
 @dataclass(frozen=True)
@@ -493,15 +506,17 @@ def problem_bounds(study: Study, p: ProblemSpec, start: Design) -> dict[str, tup
     """Bounds of every actuator's half-range in a problem: ``limit_bounds``, else the actuator's ``limit.bounds``,
     else fixed at the start design's value."""
     by_name = {a.name: a for a in study.actuators}
-    out = {}
+    out: dict[str, tuple[float, float]] = {}
     for j, a in enumerate(start.actuation.names):
         r = float(start.actuation.half_range[j])
+        own = by_name[a].limit.bounds if a in by_name else None
         if p.limit_bounds and a in p.limit_bounds:
-            out[a] = tuple(p.limit_bounds[a])
-        elif a in by_name and by_name[a].limit.bounds is not None and a in [x.name for x in study.actuators]:
-            out[a] = tuple(by_name[a].limit.bounds)
+            lo, hi = p.limit_bounds[a]
+        elif own is not None:
+            lo, hi = own
         else:
-            out[a] = (r, r)
+            lo, hi = r, r
+        out[a] = (lo, hi)
     return out
 
 
@@ -564,7 +579,7 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
             objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_written),)
         else:
             objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_written)
-                         for j, o in enumerate(p.objectives))
+                         for j, o in enumerate(p.objectives or []))
         tops = tuple(by_name[t] for t in (p.topologies or []))
         if p.kind == "topologies":
             space = None  # each topology gets its own design space on the common budget (optimize.api)

@@ -44,6 +44,10 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainValidator, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from manipulability.vocabulary import AGGREGATES, C_COMP_POLICIES, INDICES, MEASURES, REPRESENTATIONS, TORQUE_MEASURES
+
+from .errors import StudyError
+
 __all__ = [
     "Study",
     "PlanarArmSpec",
@@ -75,9 +79,8 @@ SCHEMA_VERSION = 1
 MAX_POSTURES = 20_000
 #: Largest magnitude of any number in a study (far beyond any physical arm in SI units, millimetres or grams).
 MAX_MAGNITUDE = 1e12
-MEASURE_NAMES = ("MFE", "DME", "IME")
-INDEX_NAMES = ("w_v", "w_m", "w_r")
-REPRESENTATIONS = ("ellipsoid", "polytope")
+#: Representations a design is evaluated with (the inscribed ellipsoid is an objective's representation only).
+EVALUATE_REPRESENTATIONS = tuple(r for r in REPRESENTATIONS if r != "mvie")
 #: What to do with singular postures (the study's words for optimize.api's singular="raise" / "skip").
 SINGULAR_POLICIES = ("error", "skip")
 
@@ -280,12 +283,13 @@ def _choice(*choices: str):
 
 
 def _c_comp(value: Any):
-    if isinstance(value, str) and value.strip() in ("inscribed", "mvie"):
+    if isinstance(value, str) and value.strip() in C_COMP_POLICIES:
         return value.strip()
     try:
         return _positive(value)
     except PydanticCustomError:
-        raise _err(f"expected a positive number (e.g. sqrt(2)) or one of inscribed, mvie, got {show(value)}") from None
+        policies = ", ".join(C_COMP_POLICIES)
+        raise _err(f"expected a positive number (e.g. sqrt(2)) or one of {policies}, got {show(value)}") from None
 
 
 Real = Annotated[float, BeforeValidator(_to_real)]
@@ -301,9 +305,7 @@ Seed = Annotated[int, BeforeValidator(_int(0, 2**32 - 1))]
 Pair = Annotated[list[float], BeforeValidator(_pair(_to_real))]
 DegreePair = Annotated[list[float], BeforeValidator(_strict_pair)]
 NonNegPair = Annotated[list[float], BeforeValidator(_pair(_nonnegative))]
-Measure = Annotated[str, BeforeValidator(_choice(*MEASURE_NAMES))]
-IndexName = Annotated[str, BeforeValidator(_choice(*INDEX_NAMES))]
-Representation = Annotated[str, BeforeValidator(_choice(*REPRESENTATIONS))]
+Measure = Annotated[str, BeforeValidator(_choice(*TORQUE_MEASURES))]  # what a figure draws
 Singular = Annotated[str, BeforeValidator(_choice(*SINGULAR_POLICIES))]
 
 
@@ -423,7 +425,7 @@ class LimitSpec(StrictModel):
                 raise _keyed("lower", f"expected lower < upper, got lower {self.lower:g} >= upper {self.upper:g} "
                                       "(crossed or empty limits)")
         if self.bounds is not None:
-            size = self.value if self.value is not None else 0.5 * (self.upper - self.lower)
+            size = self.half_range
             lo, hi = self.bounds
             if hi <= 0:
                 raise _keyed("bounds", f"expected a positive upper bound, got [{lo:g}, {hi:g}]")
@@ -432,8 +434,21 @@ class LimitSpec(StrictModel):
         return self
 
     @property
+    def box(self) -> tuple[float, float]:
+        """``(lower, upper)`` of the limit; ``(-value, value)`` for a symmetric one."""
+        if self.value is not None:
+            return -self.value, self.value
+        if self.lower is None or self.upper is None:  # pragma: no cover - the validator admits no such limit
+            raise StudyError("limit", "a box limit needs both lower and upper")
+        return self.lower, self.upper
+
+    @property
     def half_range(self) -> float:
-        return self.value if self.value is not None else 0.5 * (self.upper - self.lower)
+        """Half the range of the limit: ``value`` for a symmetric limit, ``(upper - lower) / 2`` for a box."""
+        if self.value is not None:
+            return self.value
+        lower, upper = self.box
+        return 0.5 * (upper - lower)
 
 
 Limit = Annotated[LimitSpec, BeforeValidator(_limit_input)]
@@ -473,17 +488,17 @@ def _alignment_input(value: Any) -> Any:
         return out
     if isinstance(value, dict):
         _mapping(64, min_len=1, what="actuators")(value)
-        out = {}
+        columns = {}
         for a, col in value.items():
             if not isinstance(col, dict) or not col:
                 raise _keyed(a, f"expected a mapping joint -> coefficient, got {show(col)}")
             _mapping(32, min_len=1, what="joints")(col)
             try:
-                out[a] = {j: _nonzero(c) for j, c in col.items()}
+                columns[a] = {j: _nonzero(c) for j, c in col.items()}
             except PydanticCustomError as e:
                 bad = next(j for j, c in col.items() if not _ok(_nonzero, c))
                 raise _keyed(f"{a}.{bad}", e.message()) from None
-        return out
+        return columns
     raise _err(f"expected a matrix (one row per joint) or a mapping actuator -> {{joint: coefficient}}, "
                f"got {show(value)}")
 
@@ -643,11 +658,11 @@ def _unique_list(choice):
 class EvaluateSpec(StrictModel):
     """Which measures and capability representations every design is evaluated with."""
 
-    measures: Annotated[list[str], BeforeValidator(_unique_list(_choice(*MEASURE_NAMES, "velocity")))] = Field(
-        default_factory=lambda: list(MEASURE_NAMES), description="MFE (tip force), DME (tip acceleration), IME "
+    measures: Annotated[list[str], BeforeValidator(_unique_list(_choice(*MEASURES)))] = Field(
+        default_factory=lambda: list(TORQUE_MEASURES), description="MFE (tip force), DME (tip acceleration), IME "
                                                                  "(force on a held payload), velocity (tip velocity; "
                                                                  "needs every actuator's speed_limit)")
-    representations: Annotated[list[str], BeforeValidator(_unique_list(_choice(*REPRESENTATIONS)))] = Field(
+    representations: Annotated[list[str], BeforeValidator(_unique_list(_choice(*EVALUATE_REPRESENTATIONS)))] = Field(
         default_factory=lambda: ["ellipsoid"], description="ellipsoid (the paper's eq. 18) and/or polytope (the "
                                                            "exact capability set)")
     payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] for the IME")
@@ -661,15 +676,15 @@ class EvaluateSpec(StrictModel):
 class ObjectiveSpec(StrictModel):
     """What an optimiser maximises: one index of one capability set, aggregated over the postures."""
 
-    measure: Annotated[str, BeforeValidator(_choice(*MEASURE_NAMES, "velocity"))] = Field(
+    measure: Annotated[str, BeforeValidator(_choice(*MEASURES))] = Field(
         description="MFE, DME, IME, or velocity (tip velocity under the actuators' speed limits; polytope only)")
-    index: Annotated[str, BeforeValidator(_choice(*INDEX_NAMES, "support"))] = Field(
+    index: Annotated[str, BeforeValidator(_choice(*INDICES))] = Field(
         description="w_v (volume), w_m (minimum output), w_r (isotropy), or support (largest output along "
                     "direction; polytope only)")
-    representation: Annotated[str, BeforeValidator(_choice("ellipsoid", "mvie", "polytope"))] = Field(
+    representation: Annotated[str, BeforeValidator(_choice(*REPRESENTATIONS))] = Field(
         "ellipsoid", description="ellipsoid (the paper's eq. 18), mvie (largest ellipsoid inscribed in the exact set; "
                                  "w_v only), polytope (the exact capability set)")
-    aggregate: Annotated[str, BeforeValidator(_choice("mean", "min", "geomean", "weighted"))] = Field(
+    aggregate: Annotated[str, BeforeValidator(_choice(*AGGREGATES))] = Field(
         "mean", description="mean, min (worst posture), geomean, or weighted (weighted mean; needs weights)")
     c_comp: PositiveReal = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
     payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] (IME; default "
@@ -787,6 +802,7 @@ class FigureSpec(StrictModel):
 
     @property
     def stem(self) -> str:
+        """The file name of the figure without extension: ``name``, else kind, measure and problem joined by _."""
         if self.name is not None:
             return self.name
         parts = [self.kind] + ([self.measure.lower()] if self.measure else [])
@@ -819,91 +835,107 @@ class Study(StrictModel):
 
     @model_validator(mode="after")
     def _references(self) -> "Study":
+        """Names that refer to other entries exist, names are unique, and the IME has its payload."""
         names = [a.name for a in self.actuators]
         _unique(names, "actuators", "actuator")
-        known = set(names)
-        designs = [d.name for d in self.designs]
-        _unique(designs, "designs", "design")
+        _unique([d.name for d in self.designs], "designs", "design")
         if sum(d.baseline for d in self.designs) > 1:
             i = [k for k, d in enumerate(self.designs) if d.baseline][1]
             raise _keyed(f"designs[{i}].baseline", "only one design can be the baseline")
         for i, d in enumerate(self.designs):
-            own = d.actuators if d.actuators is not None else names
-            for j, a in enumerate(own):
-                if a not in known:
-                    raise _keyed(f"designs[{i}].actuators[{j}]", _unknown("actuator", a, names))
-            _unique(own, f"designs[{i}].actuators", "actuator")
-            for a in d.limits or {}:
-                if a not in known:
-                    raise _keyed(f"designs[{i}].limits.{a}", _unknown("actuator", a, names))
-                if a not in own:
-                    raise _keyed(f"designs[{i}].limits.{a}", f"actuator {a} is not one of this design's actuators "
-                                                             f"({', '.join(own)})")
-            if isinstance(d.alignment, list):
-                if any(len(row) != len(own) for row in d.alignment):
-                    raise _keyed(f"designs[{i}].alignment", f"expected {len(own)} columns (one per actuator of the "
-                                                            f"design: {', '.join(own)}), got {len(d.alignment[0])}")
-            elif isinstance(d.alignment, dict):
-                for a in d.alignment:
-                    if a not in own:
-                        raise _keyed(f"designs[{i}].alignment.{a}", _unknown("actuator", a, own))
-        all_designs = set(designs)
-        problems = [p.name for p in self.optimize]
-        _unique(problems, "optimize", "problem")
+            _check_design(d, f"designs[{i}]", names)
+        _unique([p.name for p in self.optimize], "optimize", "problem")
         for i, p in enumerate(self.optimize):
-            key = f"optimize[{i}]"
-            if p.start is not None and p.start not in all_designs:
-                raise _keyed(f"{key}.start", _unknown("design", p.start, designs))
-            for a in list(p.limit_bounds or {}) + list(p.budget_weights or {}):
-                if a not in known:
-                    which = "limit_bounds" if a in (p.limit_bounds or {}) else "budget_weights"
-                    raise _keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names))
-            for a in p.free_alignment or {}:
-                if a not in known:
-                    raise _keyed(f"{key}.free_alignment.{a}", _unknown("actuator", a, names))
-            for j, a in enumerate(p.fixed_column_norms or []):
-                if a not in known:
-                    raise _keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names))
-            for j, group in enumerate(p.ties or []):
-                for k, a in enumerate(group):
-                    if a not in known:
-                        raise _keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names))
-            for j, t in enumerate(p.topologies or []):
-                if t not in all_designs:
-                    raise _keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs))
-            for j, o in enumerate([p.objective] if p.objective else (p.objectives or [])):
-                where = f"{key}.objective" if p.objective else f"{key}.objectives[{j}]"
-                if o.measure == "IME" and o.payload_mass is None and self.evaluate.payload_mass is None:
-                    raise _keyed(f"{where}.payload_mass", "the IME needs a payload mass [kg] (here or in "
-                                                          "evaluate.payload_mass)")
-                if o.measure != "IME" and o.payload_mass is not None:
-                    raise _keyed(f"{where}.payload_mass", f"payload_mass is only used by the IME, not {o.measure}")
+            _check_problem(self, p, f"optimize[{i}]")
         if "IME" in self.evaluate.measures and self.evaluate.payload_mass is None:
             raise _keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]")
-        stems = []
-        drawable = designs + [f"optimum_{p.name}" for p in self.optimize if p.kind == "optimize"]
-        drawable += [f"optimum_{p.name}_{t}" for p in self.optimize if p.kind == "topologies" for t in p.topologies]
-        if not any(d.baseline or d.name == "conventional" for d in self.designs):
-            drawable.insert(0, "conventional")
-        if not self.designs:
-            drawable.append("base")
-        for i, f in enumerate(self.figures):
-            for j, d in enumerate(f.designs or []):
-                if d not in drawable:
-                    raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", d, drawable))
-            if f.problem is not None:
-                if f.problem not in problems:
-                    raise _keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems))
-                kind = self.optimize[problems.index(f.problem)].kind
-                if f.kind == "pareto" and kind != "pareto":
-                    raise _keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kind}, not pareto")
-            if f.measure is not None and f.measure not in self.evaluate.measures and f.kind != "pareto":
-                raise _keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures is "
-                                                      f"{', '.join(self.evaluate.measures)})")
-            if f.stem in stems:
-                raise _keyed(f"figures[{i}].name", f"two figures would both be written as {f.stem}; give one a name")
-            stems.append(f.stem)
+        _check_figures(self)
         return self
+
+
+def _check_design(d: DesignSpec, key: str, names: list[str]) -> None:
+    """A reference design names actuators of the study, once each, and sizes its alignment to them."""
+    own = d.actuators if d.actuators is not None else names
+    for j, a in enumerate(own):
+        if a not in names:
+            raise _keyed(f"{key}.actuators[{j}]", _unknown("actuator", a, names))
+    _unique(own, f"{key}.actuators", "actuator")
+    for a in d.limits or {}:
+        if a not in names:
+            raise _keyed(f"{key}.limits.{a}", _unknown("actuator", a, names))
+        if a not in own:
+            raise _keyed(f"{key}.limits.{a}", f"actuator {a} is not one of this design's actuators ({', '.join(own)})")
+    if isinstance(d.alignment, list):
+        if any(len(row) != len(own) for row in d.alignment):
+            raise _keyed(f"{key}.alignment", f"expected {len(own)} columns (one per actuator of the design: "
+                                             f"{', '.join(own)}), got {len(d.alignment[0])}")
+    elif isinstance(d.alignment, dict):
+        for a in d.alignment:
+            if a not in own:
+                raise _keyed(f"{key}.alignment.{a}", _unknown("actuator", a, own))
+
+
+def _check_problem(study: "Study", p: ProblemSpec, key: str) -> None:
+    """A design problem names designs and actuators of the study, and each IME objective has its payload."""
+    names = [a.name for a in study.actuators]
+    designs = [d.name for d in study.designs]
+    if p.start is not None and p.start not in designs:
+        raise _keyed(f"{key}.start", _unknown("design", p.start, designs))
+    for which in ("limit_bounds", "budget_weights", "free_alignment"):
+        for a in getattr(p, which) or {}:
+            if a not in names:
+                raise _keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names))
+    for j, a in enumerate(p.fixed_column_norms or []):
+        if a not in names:
+            raise _keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names))
+    for j, group in enumerate(p.ties or []):
+        for k, a in enumerate(group):
+            if a not in names:
+                raise _keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names))
+    for j, t in enumerate(p.topologies or []):
+        if t not in designs:
+            raise _keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs))
+    for j, o in enumerate([p.objective] if p.objective else (p.objectives or [])):
+        where = f"{key}.objective" if p.objective else f"{key}.objectives[{j}]"
+        if o.measure == "IME" and o.payload_mass is None and study.evaluate.payload_mass is None:
+            raise _keyed(f"{where}.payload_mass", "the IME needs a payload mass [kg] (here or in "
+                                                  "evaluate.payload_mass)")
+        if o.measure != "IME" and o.payload_mass is not None:
+            raise _keyed(f"{where}.payload_mass", f"payload_mass is only used by the IME, not {o.measure}")
+
+
+def _drawable(study: "Study") -> list[str]:
+    """Names of the designs a figure may draw: the reference designs, the optima, and the automatic ones."""
+    drawable = [d.name for d in study.designs] + [f"optimum_{p.name}" for p in study.optimize if p.kind == "optimize"]
+    drawable += [f"optimum_{p.name}_{t}" for p in study.optimize if p.kind == "topologies" for t in p.topologies or []]
+    if not any(d.baseline or d.name == "conventional" for d in study.designs):
+        drawable.insert(0, "conventional")
+    if not study.designs:
+        drawable.append("base")
+    return drawable
+
+
+def _check_figures(study: "Study") -> None:
+    """A figure draws designs and problems of the study and an evaluated measure; no two share a file name."""
+    problems = [p.name for p in study.optimize]
+    drawable = _drawable(study)
+    stems: list[str] = []
+    for i, f in enumerate(study.figures):
+        for j, name in enumerate(f.designs or []):
+            if name not in drawable:
+                raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", name, drawable))
+        if f.problem is not None:
+            if f.problem not in problems:
+                raise _keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems))
+            kind = study.optimize[problems.index(f.problem)].kind
+            if f.kind == "pareto" and kind != "pareto":
+                raise _keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kind}, not pareto")
+        if f.measure is not None and f.measure not in study.evaluate.measures and f.kind != "pareto":
+            raise _keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures is "
+                                                  f"{', '.join(study.evaluate.measures)})")
+        if f.stem in stems:
+            raise _keyed(f"figures[{i}].name", f"two figures would both be written as {f.stem}; give one a name")
+        stems.append(f.stem)
 
 
 def _unique(names: list[str], key: str, what: str) -> None:
