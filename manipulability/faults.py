@@ -93,8 +93,13 @@ def single_failures(
     """
     Q, _ = as_postures(q, arm.n_joints)
     N, m = Q.shape[0], actuation.n_actuators
-    kw = dict(measure=measure, payload_mass=payload_mass, qdot=qdot)
-    intact = capability_polytope(arm, actuation, Q, **kw)
+
+    def batch_of(act: Actuation) -> PolytopeBatch:
+        batch = capability_polytope(arm, act, Q, measure=measure, payload_mass=payload_mass, qdot=qdot)
+        assert isinstance(batch, PolytopeBatch)  # Q is (N, n)
+        return batch
+
+    intact = batch_of(actuation)
     failed: list[PolytopeBatch | None] = []
     w = np.zeros((3, m, N))
     for j in range(m):
@@ -104,7 +109,7 @@ def single_failures(
             failed.append(None)
             continue
         try:
-            batch = capability_polytope(arm, act_j, Q, **kw)
+            batch = batch_of(act_j)
         except ValueDomainError:  # e.g. the static force set is empty: the arm cannot hold itself
             failed.append(None)
             continue
@@ -117,7 +122,7 @@ def single_failures(
         polys = []
         for i in range(N):
             try:
-                polys.append(_intersection([f[i] for f in failed], measure))
+                polys.append(_intersection([f[i] for f in failed if f is not None], measure))
             except (ValueDomainError, SingularPostureError):
                 polys = []
                 break

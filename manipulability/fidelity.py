@@ -64,6 +64,10 @@ class FidelityReport:
             bool(self.protrusion > 1.0 + self.tol))
 
 
+_PER_POSTURE = ("volume_ratio", "protrusion", "protrusion_direction", "coverage", "coverage_direction",
+                "smallest_gap", "origin")
+
+
 def _origin(ell: EllipsoidResult, poly: Polytope) -> np.ndarray:
     if poly.inradius > 0:
         return np.asarray(poly.operating_point, dtype=float)
@@ -75,7 +79,7 @@ def _origin(ell: EllipsoidResult, poly: Polytope) -> np.ndarray:
     return poly.vertices.mean(axis=0)
 
 
-def _one(ell: EllipsoidResult, poly: Polytope, origin, tol: float) -> tuple:
+def _one(ell: EllipsoidResult, poly: Polytope, origin, tol: float) -> FidelityReport:
     k = poly.task_dim
     if ell.center.shape != (k,):
         raise ShapeError(f"the ellipsoid has task dimension {ell.center.shape[-1]}, the polytope {k}")
@@ -117,7 +121,8 @@ def _one(ell: EllipsoidResult, poly: Polytope, origin, tol: float) -> tuple:
     else:
         cov, cdir = np.inf, np.full(k, np.nan)
         vol_e = np.inf if np.all(a > 0) else 0.0
-    return (vol_e / poly.volume, float(ratio[f]), nrm[f].copy(), cov, cdir, float(np.min(gap)), o)
+    return FidelityReport(vol_e / poly.volume, float(ratio[f]), nrm[f].copy(), cov, cdir, float(np.min(gap)), o,
+                          tol=tol)
 
 
 def fidelity(ellipsoid: EllipsoidResult, polytope: Polytope | PolytopeBatch, *, origin=None,
@@ -147,7 +152,7 @@ def fidelity(ellipsoid: EllipsoidResult, polytope: Polytope | PolytopeBatch, *, 
     if isinstance(polytope, Polytope):
         if ellipsoid.center.ndim != 1:
             raise ShapeError("a single polytope needs a single-posture ellipsoid; index the batch with .at(i)")
-        return FidelityReport(*_one(ellipsoid, polytope, origin, tol), tol=tol)
+        return _one(ellipsoid, polytope, origin, tol)
     if not isinstance(polytope, PolytopeBatch):
         raise ShapeError(f"expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
     N = len(polytope)
@@ -160,5 +165,4 @@ def fidelity(ellipsoid: EllipsoidResult, polytope: Polytope | PolytopeBatch, *, 
         o = np.asarray(origin, dtype=float)
         origins = list(np.broadcast_to(o, (N, o.shape[-1])))
     rows = [_one(ellipsoid.at(i), polytope[i], origins[i], tol) for i in range(N)]
-    cols = [np.array(c) for c in zip(*rows)]
-    return FidelityReport(*cols, tol=tol)
+    return FidelityReport(**{f: np.array([getattr(r, f) for r in rows]) for f in _PER_POSTURE}, tol=tol)

@@ -40,7 +40,7 @@ from .paper import (
     paper_arm,
     paper_sweep,
 )
-from .polytopes import capability_polytope
+from .polytopes import Polytope, capability_polytope
 
 __all__ = [
     "Case",
@@ -116,7 +116,9 @@ def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass
         raise ShapeError(f"the output region is drawn at one posture, got {Q.shape[0]}")
     if arm.task_dim != 2:
         raise ShapeError(f"the output region is drawn for a planar task (2 rows), got task_dim={arm.task_dim}")
-    return capability_polytope(arm, actuation, Q[0], measure=measure, payload_mass=payload_mass).vertices
+    polytope = capability_polytope(arm, actuation, Q[0], measure=measure, payload_mass=payload_mass)
+    assert isinstance(polytope, Polytope)  # one posture
+    return polytope.vertices
 
 
 def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) -> EllipsoidResult:
@@ -145,10 +147,10 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
                 label=f"{name} semi-axis")
     ax.plot(*res.center, "+", color="k", ms=8)
     pts = [region, b]
-    for extra, style in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
+    for extra, dash in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
         r = _ellipse(arm, extra, q, measure, payload_mass)
         e = r.boundary(400)
-        ax.plot(e[:, 0], e[:, 1], linestyle=style, color=extra.color, lw=1.6, label=extra.label)
+        ax.plot(e[:, 0], e[:, 1], linestyle=dash, color=extra.color, lw=1.6, label=extra.label)
         pts.append(e)
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, lw=0.4, alpha=0.6)

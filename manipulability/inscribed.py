@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -43,11 +44,11 @@ class MVIEProblem:
     normals : (F, k) Parameter of unit facet normals; offsets : (F,) Parameter of offsets.
     """
 
-    problem: object
-    B: object
-    d: object
-    normals: object
-    offsets: object
+    problem: Any  # cvxpy objects (cvxpy ships no type information)
+    B: Any
+    d: Any
+    normals: Any
+    offsets: Any
 
 
 def build_mvie_problem(n_halfspaces: int, k: int) -> MVIEProblem:

@@ -35,7 +35,7 @@ from .fidelity import fidelity
 from .figures import _payload, save_figure
 from .inscribed import max_volume_inscribed_ellipsoid
 from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
-from .polytopes import capability_polytope
+from .polytopes import Polytope, capability_polytope
 
 __all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
            "protrusion_over_splits"]
@@ -80,6 +80,7 @@ def fig_polytope_ellipses(
         for c, (label, act) in enumerate(actuations):
             ax = axes[r, c]
             P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
+            assert isinstance(P, Polytope)  # one posture
             paper = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
                                       check_fidelity=False)
             ins = ellipsoid_indices(arm, act, qv, measure=measure, c_comp="inscribed", payload_mass=mp)
@@ -158,6 +159,7 @@ def fig_polytope_3d(
         ax = fig.add_subplot(1, len(measures), j + 1, projection="3d")
         mp = _payload(measure, payload_mass)
         P = capability_polytope(arm, actuation, qv, measure=measure, payload_mass=mp)
+        assert isinstance(P, Polytope)  # one posture
         mvie = max_volume_inscribed_ellipsoid(P)
         paper = ellipsoid_indices(arm, actuation, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
                                   check_fidelity=False)
@@ -205,6 +207,7 @@ def protrusion_over_splits(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
             L = total * np.array([i, j, steps - i - j]) / steps
             act = Actuation(A, L)
             P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
+            assert isinstance(P, Polytope)  # one posture
             e = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp, check_fidelity=False)
             splits.append(L)
             prot.append(fidelity(e, P).protrusion)
@@ -254,7 +257,7 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
         cs = ax.tricontourf(tri, val, levels=levels, cmap=cmap, norm=norm)
         ax.tricontour(tri_line, val[~ridge], levels=[1.0 + 1e-9], colors="k", linewidths=2.0)
         cb = fig.colorbar(cs, ax=ax, shrink=0.8, label=cbar, spacing="uniform")
-        cb.set_ticks(levels[::2])
+        cb.set_ticks(list(levels[::2]))
         cb.ax.set_yticklabels([f"{t:.3f}" for t in levels[::2]])
         ax.plot(*np.vstack([corners, corners[:1]]).T, color="0.2", lw=1.0)
         if ax is axes[0]:

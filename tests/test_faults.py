@@ -10,7 +10,7 @@ from manipulability import Actuation
 from manipulability.ellipsoids import output_maps
 from manipulability.faults import single_failures
 from manipulability.paper import PAPER_POSTURE, case1, case2, conventional, paper_arm, paper_sweep
-from test_polytopes_refs import HullRef, corner_images, hausdorff, nine_actuators, sample_6dof
+from references import HullRef, corner_images, hausdorff, nine_actuators, sample_6dof
 
 
 @pytest.mark.parametrize("measure,mp", [("MFE", None), ("DME", None), ("IME", 0.5)])

@@ -27,7 +27,7 @@ from manipulability.paper import (
     paper_sweep,
 )
 from manipulability.polytopes import capability_polytope
-from test_polytopes_refs import pull_only
+from references import pull_only
 
 MEASURES = [("MFE", None), ("DME", None), ("IME", 0.5)]
 SKEWED = [1.5, 0.4, 0.1]

@@ -24,7 +24,7 @@ from manipulability.paper import (
     paper_sweep,
 )
 from manipulability.polytopes import Polytope, capability_polytope
-from test_polytopes_refs import nine_actuators, sample_6dof
+from references import nine_actuators, sample_6dof
 
 MEASURES = [("MFE", None), ("DME", None), ("IME", 0.5)]
 

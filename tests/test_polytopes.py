@@ -21,7 +21,7 @@ from manipulability.polytopes import (
     unit_ball_volume,
     zonotope_facet_normals,
 )
-from test_polytopes_refs import (
+from references import (
     PAIRED_ALIGNMENT,
     THREE_LINK_ALIGNMENT,
     HullRef,
@@ -425,7 +425,7 @@ def test_general_path_in_six_dimensions(measure):
 def test_batch_vertex_chains_equal_corner_hulls(measure, payload):
     """The vectorised 2-D vertex chains of a batch are the hull vertices of all box-corner images (brute force),
     in counter-clockwise order, for symmetric and pull-only limits, with gravity and joint velocities."""
-    from test_polytopes_refs import HullRef, corner_images, hausdorff, pull_only
+    from references import HullRef, corner_images, hausdorff, pull_only
 
     rng = np.random.default_rng(21)
     arm = PlanarArm([1.0, 0.7], [1.0, 0.5], gravity=9.81)

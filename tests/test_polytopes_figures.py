@@ -40,7 +40,7 @@ def test_figure_argument_validation():
         fig_polytope_3d(paper_arm(), case1(), PAPER_POSTURE)
     with pytest.raises(ValueDomainError, match=r"measure must be one of \['MFE', 'DME', 'IME'\], got 'velocity'"):
         fig_protrusion_simplex(paper_arm(), PAPER_POSTURE, measure="velocity")
-    from test_polytopes_refs import sample_3dof
+    from references import sample_3dof
 
     with pytest.raises(ShapeError, match="draws a planar task"):
         fig_polytope_ellipses(sample_3dof(), [("x", case1())], np.zeros(3))

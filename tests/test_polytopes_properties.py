@@ -13,7 +13,7 @@ from manipulability import Actuation, PlanarArm, ellipsoid_indices
 from manipulability.ellipsoids import output_maps
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
 from manipulability.polytopes import capability_polytope
-from test_polytopes_refs import corner_images, preimage_basic_points, sample_3dof
+from references import corner_images, preimage_basic_points, sample_3dof
 
 SETTINGS = settings(max_examples=40, deadline=None)
 MEASURES = ("MFE", "DME", "IME")

@@ -18,7 +18,7 @@ from scipy.spatial import ConvexHull
 
 from manipulability import Actuation, PlanarArm
 from manipulability.polytopes import capability_polytope
-from test_polytopes_refs import THREE_LINK_ALIGNMENT, hausdorff, nine_actuators, sample_6dof, three_link
+from references import THREE_LINK_ALIGNMENT, hausdorff, nine_actuators, sample_6dof, three_link
 
 TOL = 1e-9
 

@@ -20,7 +20,7 @@ from manipulability.errors import ProtrusionWarning, ValueDomainError
 from manipulability.fidelity import fidelity
 from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, paper_arm
 from manipulability.polytopes import capability_polytope
-from test_polytopes_refs import (
+from references import (
     THREE_LINK_ALIGNMENT,
     HullRef,
     hausdorff,
