@@ -25,14 +25,11 @@ from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value, posture_values
 from optimize.objectives import Objective
-from random_spaces import random_space
+from random_spaces import fast_objectives as _objectives, random_q as _random_q, random_space
+from random_spaces import random_split_problem as _random_problem
 
 URDF = Path(__file__).resolve().parents[1] / "configs" / "urdf" / "arm3.urdf"
 C2 = PAPER_C_COMP
-
-
-def _random_q(rng, n, N):
-    return np.column_stack([rng.uniform(-1.0, 1.0, N)] + [rng.uniform(0.4, 2.6, N) for _ in range(n - 1)])
 
 
 def _arms():
@@ -45,19 +42,6 @@ def _arms():
             ("vertical", PlanarArm([1.0, 0.8], [1.0, 0.5], gravity=9.81), A2),
             ("redundant", PlanarArm([0.6, 0.5, 0.4], [1.0, 0.8, 0.5]), A3),
             ("spatial", spatial, A3)]
-
-
-def _objectives(arm, data):
-    out = []
-    for measure in ("MFE", "DME", "IME"):
-        mp = 0.5 if measure == "IME" else None
-        for agg in ("mean", "min", "geomean"):
-            out.append(Objective(measure, "w_m", "ellipsoid", agg, c_comp=C2, payload_mass=mp))
-            out.append(Objective(measure, "w_m", "polytope", agg, payload_mass=mp))
-        out.append(Objective(measure, "support", "polytope", "mean", payload_mass=mp,
-                             direction=np.ones(arm.task_dim)))
-    return [o for o in out if fc.fast_support(DesignSpace(Actuation(np.eye(arm.n_joints), np.ones(arm.n_joints)),
-                                                          budget=1.0), o, data) is None]
 
 
 @pytest.mark.parametrize("case", range(4), ids=["paper", "vertical", "redundant", "spatial"])
@@ -160,31 +144,6 @@ def test_greedy_vertex_is_the_lp_optimum():
         assert G.w @ y == pytest.approx(G.b, rel=1e-12)
         assert np.all(y >= G.lo - 1e-12) and np.all(y <= G.hi + 1e-12)
         assert c @ y == pytest.approx(-ref.fun, rel=1e-9, abs=1e-12)
-
-
-def _random_problem(rng):
-    """A random split problem: 2- or 3-link planar arm (gravity or not), mono- plus random multi-articular
-    actuators, optional weights, bounds and ties."""
-    n = int(rng.integers(2, 4))
-    gravity = 9.81 if n == 2 and rng.random() < 0.4 else 0.0
-    arm = PlanarArm(list(rng.uniform(0.5, 1.2, n)), list(rng.uniform(0.3, 1.5, n)), gravity=gravity)
-    extra = int(rng.integers(1, 3))
-    A = np.c_[np.eye(n), rng.uniform(-1.0, 1.0, (n, extra))]
-    m = A.shape[1]
-    r0 = rng.uniform(0.5, 1.5, m) * (30.0 if gravity else 1.0)  # limits that hold the arm against gravity
-    budget = float(r0.sum())
-    kw = {}
-    if rng.random() < 0.3 and m >= 4:
-        r0[1] = r0[0]
-        kw["ties"] = [(0, 1)]
-    if rng.random() < 0.4:
-        kw["limit_bounds"] = (np.zeros(m), np.where(rng.random(m) < 0.5, r0 * rng.uniform(1.05, 1.6, m), np.inf))
-    if rng.random() < 0.3:
-        kw["budget_weights"] = rng.uniform(0.7, 1.5, m)
-        budget = float(kw["budget_weights"] @ r0)
-    space = DesignSpace(Actuation(A, r0), budget=budget, **kw)
-    data = arm.posture_data(_random_q(rng, n, int(rng.integers(5, 30))))
-    return arm, space, data
 
 
 @pytest.mark.parametrize("seed", range(16))

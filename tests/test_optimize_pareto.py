@@ -13,6 +13,7 @@ from optimize.api import compare_topologies, optimize_design, pareto_front
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value
 from optimize.objectives import Objective
+from random_spaces import fast_objectives, random_split_problem
 
 C2 = PAPER_C_COMP
 ARM = paper_arm()
@@ -104,13 +105,11 @@ def test_random_fronts_match_ipopt(seed):
     """Random split problems (test_fast_convex's generator) whose cvxpy fronts stop short inside (a point 2.4e-3 below
     the optimum for its bound, seed 15): the fast path's front equals multi-start IPOPT's point by point, and every
     point is a design of the space (seed 16's last point once left the budget by 6e-4, and so beat the optimum of b)."""
-    import test_fast_convex as T
-
     from optimize import fast_convex as fc
 
     rng = np.random.default_rng(5000 + seed)
-    arm, space, data = T._random_problem(rng)
-    objs = [o for o in T._objectives(arm, data) if fc.fast_support(space, o, data) is None and o.index == "w_m"]
+    arm, space, data = random_split_problem(rng)
+    objs = [o for o in fast_objectives(arm, data) if fc.fast_support(space, o, data) is None and o.index == "w_m"]
     i, j = rng.choice(len(objs), 2, replace=False)
     fast = pareto_front(arm, space, data, objs[i], objs[j], n=5)
     ipo = pareto_front(arm, space, data, objs[i], objs[j], n=5, solver="nlp", starts=2)
