@@ -5,6 +5,7 @@
     actdesign run STUDY.yaml [--out DIR] [--reduced]
     actdesign check STUDY.yaml [STUDY.yaml ...]
     actdesign batch PATHS... [--out DIR] [--jobs N] [--scheduler ADDRESS] [--reduced] [--force]
+    actdesign --version
 
 Exit codes: 0 success, 1 a study failed while running, 2 bad input (nothing is written). Errors are one line on
 stderr; ``--debug`` adds the traceback. ``ACTDESIGN_REDUCED=1`` in the environment is the same as ``--reduced``
@@ -19,7 +20,18 @@ import os
 import sys
 import time
 import traceback
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from manipulability.errors import DesignError
+from optimize.study.batch import load_batch, run_batch, run_meta
+from optimize.study.errors import StudyError
+from optimize.study.loader import load_study
+from optimize.study.output import check_out_dir, write_study_dir
+from optimize.study.report import render
+from optimize.study.runner import run_study
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
 
@@ -39,12 +51,21 @@ class _UsageError(Exception):
     pass
 
 
-def _parser() -> argparse.ArgumentParser:
-    common = argparse.ArgumentParser(add_help=False)
+def _version() -> str:
+    """``actdesign <version>`` of the installed distribution (``unknown`` when run from a source tree)."""
+    try:
+        return f"actdesign {version('actdesign')}"
+    except PackageNotFoundError:
+        return "actdesign unknown"
+
+
+def _parser() -> _Parser:
+    common = _Parser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show tracebacks and debug logging")
     p = _Parser(prog="actdesign", description="Design robot-arm actuation with multi-articular actuators: run "
                                               "studies described in YAML files.", parents=[common])
+    p.add_argument("--version", action="version", version=_version(), help="print the version and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     r = sub.add_parser("run", parents=[common], help="run one study and write its report",
@@ -73,8 +94,6 @@ def _reduced(args) -> bool:
 
 
 def _cmd_check(args) -> int:
-    from optimize.study.loader import load_study
-
     for path in args.studies:
         rs = load_study(path)
         print(f"{path}: ok ({rs.name}: {len(rs.designs)} designs, {rs.q.shape[0]} postures, "
@@ -83,12 +102,6 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from optimize.study.loader import load_study
-    from optimize.study.output import check_out_dir, write_study_dir
-    from optimize.study.report import render
-    from optimize.study.runner import run_study
-    from optimize.study.batch import _run_meta
-
     rs = load_study(args.study, reduced=_reduced(args))
     out = Path(args.out) if args.out else Path("results") / rs.name
     check_out_dir(out)
@@ -96,7 +109,7 @@ def _cmd_run(args) -> int:
     run = run_study(rs)
     outputs = render(run, figures=not args.no_figures)
     outputs.run["wall_time_s"] = time.perf_counter() - t0
-    write_study_dir(out, outputs.files, _run_meta(rs, outputs.run))
+    write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
     print(f"wrote {out / 'report.md'} (with results.json, indices.csv and {n_fig} figures) in "
           f"{outputs.run['wall_time_s']:.1f} s")
@@ -105,22 +118,17 @@ def _cmd_run(args) -> int:
 
 def _progress_printer(total_hint: int):
     if sys.stdout.isatty():
-        try:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-        except ImportError:  # pragma: no cover - rich is a dependency
-            Progress = None
-        if Progress is not None:
-            prog = Progress(TextColumn("[bold]studies"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                            TextColumn("{task.description}"), transient=False)
-            task = prog.add_task("", total=total_hint)
-            prog.start()
+        prog = Progress(TextColumn("[bold]studies"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                        TextColumn("{task.description}"), transient=False)
+        task = prog.add_task("", total=total_hint)
+        prog.start()
 
-            def update(entry, done, total):
-                prog.update(task, completed=done, total=total, description=f"{entry.name}: {entry.status}")
-                if entry.status == "failed":
-                    prog.console.print(f"[red]failed[/red] {entry.name}: {entry.error}")
+        def update(entry, done, total):
+            prog.update(task, completed=done, total=total, description=f"{entry.name}: {entry.status}")
+            if entry.status == "failed":
+                prog.console.print(f"[red]failed[/red] {entry.name}: {entry.error}")
 
-            return update, prog.stop
+        return update, prog.stop
 
     def plain(entry, done, total):
         extra = f": {entry.error}" if entry.error else (f" ({entry.seconds:.1f} s)" if entry.status == "done" else "")
@@ -130,8 +138,6 @@ def _progress_printer(total_hint: int):
 
 
 def _cmd_batch(args) -> int:
-    from optimize.study.batch import load_batch, run_batch
-
     reduced = _reduced(args)
     studies = load_batch(args.paths, reduced=reduced)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
@@ -162,11 +168,8 @@ def main(argv=None) -> int:
     except _UsageError as e:
         print(f"actdesign: error: {e} (see actdesign --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except SystemExit as e:  # --help
+    except SystemExit as e:  # --help, --version
         return int(e.code or 0)
-    from manipulability.errors import DesignError
-    from optimize.study.errors import StudyError
-
     commands = {"run": _cmd_run, "check": _cmd_check, "batch": _cmd_batch}
     try:
         return commands[args.command](args)

@@ -19,9 +19,13 @@ import csv
 import io
 import json
 import logging
+import multiprocessing
+import platform
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Callable
 
@@ -29,8 +33,9 @@ from .errors import StudyError
 from .loader import load_study
 from .output import check_out_dir, clean_partial, existing_hash, write_file_atomic, write_study_dir
 from .resolve import ResolvedStudy, study_payload
+from .runner import execute
 
-__all__ = ["BatchEntry", "BatchReport", "collect_paths", "load_batch", "run_batch", "summary_rows",
+__all__ = ["BatchEntry", "BatchReport", "collect_paths", "load_batch", "run_batch", "run_meta", "summary_rows",
            "render_summary"]
 
 log = logging.getLogger(__name__)
@@ -57,10 +62,12 @@ class BatchReport:
 
     @property
     def failed(self) -> tuple[BatchEntry, ...]:
+        """The entries of the studies that failed."""
         return tuple(e for e in self.entries if e.status == "failed")
 
     @property
     def ok(self) -> bool:
+        """Whether every study was run or skipped (none failed)."""
         return not self.failed
 
 
@@ -91,7 +98,7 @@ def collect_paths(paths) -> list[Path]:
 def load_batch(paths, *, reduced: bool = False) -> list[ResolvedStudy]:
     """Load and validate every study; study names must be unique (they name the output folders)."""
     studies = [load_study(p, reduced=reduced) for p in collect_paths(paths)]
-    names: dict[str, str] = {}
+    names: dict[str, str | None] = {}
     for rs in studies:
         if rs.name in names:
             raise StudyError("name", f"studies {names[rs.name]} and {rs.source} are both named {rs.name!r}; names "
@@ -107,8 +114,6 @@ def _one_line(e: BaseException) -> str:
 
 class _LocalRunner:
     def __init__(self, jobs: int):
-        import multiprocessing
-
         # forkserver: workers fork from a clean single-threaded server process (never from this one, which may run
         # threads such as the progress bar's), with the heavy imports done once in the server.
         methods = multiprocessing.get_all_start_methods()
@@ -119,8 +124,6 @@ class _LocalRunner:
         self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
 
     def submit(self, payload):
-        from .runner import execute
-
         return self.pool.submit(execute, payload)
 
     def as_completed(self, futures):
@@ -143,8 +146,6 @@ class _DaskRunner:
         self.own = not hasattr(address, "submit")
 
     def submit(self, payload):
-        from .runner import execute
-
         return self.client.submit(execute, payload, pure=False, key=f"actdesign-{payload['name']}-"
                                                                     f"{payload['content_hash'][:12]}")
 
@@ -186,9 +187,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     jobs = 1 if jobs is None else int(jobs)
     if jobs < 1:
         raise StudyError("--jobs", f"expected a positive number of worker processes, got {jobs}")
-    runner = None
-    if scheduler is not None:
-        runner = _DaskRunner(scheduler)  # connect before writing anything
+    dask = _DaskRunner(scheduler) if scheduler is not None else None  # connect before writing anything
     out.mkdir(parents=True, exist_ok=True)
     clean_partial(out)
     entries: dict[str, BatchEntry] = {}
@@ -202,7 +201,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
         else:
             todo.append(rs)
     if todo:
-        runner = runner or _LocalRunner(min(jobs, len(todo)))
+        runner: _DaskRunner | _LocalRunner = dask if dask is not None else _LocalRunner(min(jobs, len(todo)))
         try:
             started = time.perf_counter()
             futures = {runner.submit(study_payload(rs)): rs for rs in todo}
@@ -210,7 +209,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
                 rs = futures[fut]
                 try:
                     result = fut.result()
-                    write_study_dir(out / rs.name, result.files, _run_meta(rs, result.run), root=out)
+                    write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), root=out)
                     entry = BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
                                        seconds=float(result.run.get("wall_time_s", 0.0)))
                 except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
@@ -223,8 +222,8 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
                     progress(entry, len(entries), total)
         finally:
             runner.close()
-    elif runner is not None:
-        runner.close()
+    elif dask is not None:
+        dask.close()
     report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
     csv_text, md_text = render_summary(report)
     write_file_atomic(out / "summary.csv", csv_text.encode())
@@ -232,13 +231,9 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     return report
 
 
-def _run_meta(rs: ResolvedStudy, run: dict) -> dict:
-    import platform
-    import sys
-
-    from importlib.metadata import PackageNotFoundError, version
-
-    versions = {}
+def run_meta(rs: ResolvedStudy, run: dict) -> dict:
+    """The content of ``run.json``: what varies from run to run (time, host, versions), kept out of results.json."""
+    versions: dict[str, str | None] = {}
     for pkg in ("actdesign", "numpy", "scipy", "pin", "cvxpy", "casadi", "matplotlib", "pydantic"):
         try:
             versions[pkg] = version(pkg)
@@ -258,12 +253,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
     for e in report.entries:
         base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
                 "content_hash": e.content_hash[:16], "error": e.error or ""}
-        doc = None
-        if e.status != "failed":
-            try:
-                doc = json.loads((report.out / e.name / "results.json").read_text("utf-8"))
-            except (OSError, ValueError):
-                doc = None
+        doc = _results_of(report.out / e.name) if e.status != "failed" else {}
         problems = doc["problems"] if doc else []
         if not problems:
             rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "",
@@ -285,6 +275,14 @@ def summary_rows(report: BatchReport) -> list[dict]:
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
                              "vs_conventional": _ratio(res) if isinstance(res, dict) else ""})
     return rows
+
+
+def _results_of(folder: Path) -> dict:
+    """The results document of a study's output folder, or ``{}`` when it cannot be read."""
+    try:
+        return json.loads((folder / "results.json").read_text("utf-8"))
+    except (OSError, ValueError):
+        return {}
 
 
 def _num(x) -> str:

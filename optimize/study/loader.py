@@ -29,6 +29,7 @@ from pydantic import ValidationError
 from manipulability.errors import DesignError
 
 from .errors import StudyError
+from .resolve import ResolvedStudy, resolve_study
 from .schema import Study, format_validation_error
 
 __all__ = ["MAX_BYTES", "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "read_yaml", "parse_yaml", "validate_study",
@@ -103,13 +104,7 @@ def _check_nodes(root: yaml.Node) -> None:
         nid = id(node)
         if done:
             active.discard(nid)
-            if isinstance(node, yaml.MappingNode):
-                kids = [n for pair in node.value for n in pair]
-            elif isinstance(node, yaml.SequenceNode):
-                kids = list(node.value)
-            else:
-                kids = []
-            size[nid] = 1 + sum(size[id(k)] for k in kids)
+            size[nid] = 1 + sum(size[id(k)] for k in _children(node))
             if size[nid] > MAX_NODES:
                 raise StudyError("", f"the document expands to more than {MAX_NODES} values through aliases; "
                                      "refused (alias bomb?)")
@@ -118,37 +113,58 @@ def _check_nodes(root: yaml.Node) -> None:
             continue
         if nid in active:
             raise StudyError(_key_text(path), "a recursive alias (a structure that contains itself) is not allowed")
-        tag = node.tag
-        if tag not in _ALLOWED_TAGS:
-            line = node.start_mark.line + 1
-            shown = _tag_text(tag)
-            if "python/" in tag:
-                raise StudyError(_key_text(path), f"line {line}: YAML tag {shown} is refused: study files are plain "
-                                                  "data and never construct Python objects")
-            raise StudyError(_key_text(path), f"line {line}: YAML tag {shown} is not allowed; a study uses only "
-                                              "plain numbers, strings, lists and mappings")
+        _check_tag(node, path)
         active.add(nid)
         stack.append((node, path, True))
-        if isinstance(node, yaml.MappingNode):
-            seen: dict[Any, int] = {}
-            for key_node, value_node in node.value:
-                if key_node.tag == _CORE + "merge":
-                    stack.append((value_node, path, False))
-                    continue
-                if not isinstance(key_node, yaml.ScalarNode):
-                    raise StudyError(_key_text(path), f"line {key_node.start_mark.line + 1}: a key must be a plain "
-                                                      "name, got a list or mapping as a key")
-                key = key_node.value
-                if key in seen:
-                    raise StudyError(_key_text(path + [key]), f"duplicate key (lines {seen[key]} and "
-                                                              f"{key_node.start_mark.line + 1}); each key may appear "
-                                                              "once")
-                seen[key] = key_node.start_mark.line + 1
-                stack.append((key_node, path, False))
-                stack.append((value_node, path + [key], False))
-        elif isinstance(node, yaml.SequenceNode):
-            for i, item in enumerate(node.value):
-                stack.append((item, path + [i], False))
+        stack += _child_entries(node, path)
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    """The nodes directly below ``node`` (keys and values of a mapping, items of a list)."""
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    return []
+
+
+def _check_tag(node: yaml.Node, path: list) -> None:
+    """Only the plain YAML tags: a Python object tag, or any other, is refused naming its line."""
+    tag = node.tag
+    if tag in _ALLOWED_TAGS:
+        return
+    line = node.start_mark.line + 1
+    shown = _tag_text(tag)
+    if "python/" in tag:
+        raise StudyError(_key_text(path), f"line {line}: YAML tag {shown} is refused: study files are plain "
+                                          "data and never construct Python objects")
+    raise StudyError(_key_text(path), f"line {line}: YAML tag {shown} is not allowed; a study uses only "
+                                      "plain numbers, strings, lists and mappings")
+
+
+def _child_entries(node: yaml.Node, path: list) -> list[tuple[yaml.Node, list, bool]]:
+    """The walk's entries for the children of ``node``, each with its key path; a mapping's keys must be plain
+    scalars, each once (a merge key ``<<`` keeps its parent's path)."""
+    if isinstance(node, yaml.SequenceNode):
+        return [(item, path + [i], False) for i, item in enumerate(node.value)]
+    if not isinstance(node, yaml.MappingNode):
+        return []
+    entries: list[tuple[yaml.Node, list, bool]] = []
+    seen: dict[Any, int] = {}
+    for key_node, value_node in node.value:
+        if key_node.tag == _CORE + "merge":
+            entries.append((value_node, path, False))
+            continue
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise StudyError(_key_text(path), f"line {key_node.start_mark.line + 1}: a key must be a plain "
+                                              "name, got a list or mapping as a key")
+        key = key_node.value
+        if key in seen:
+            raise StudyError(_key_text(path + [key]), f"duplicate key (lines {seen[key]} and "
+                                                      f"{key_node.start_mark.line + 1}); each key may appear once")
+        seen[key] = key_node.start_mark.line + 1
+        entries += [(key_node, path, False), (value_node, path + [key], False)]
+    return entries
 
 
 def _yaml_error_text(e: yaml.YAMLError) -> str:
@@ -244,7 +260,7 @@ def validate_study(data: dict, source: str | None = None) -> Study:
         raise StudyError("", f"not a valid study ({type(e).__name__}: {' '.join(str(e).split())})", source) from None
 
 
-def load_study(path: str | os.PathLike, *, reduced: bool = False):
+def load_study(path: str | os.PathLike, *, reduced: bool = False) -> ResolvedStudy:
     """Read, validate and resolve a study file: everything a run needs, with every angle in radians.
 
     Parameters
@@ -263,8 +279,6 @@ def load_study(path: str | os.PathLike, *, reduced: bool = False):
     StudyError
         One line naming the file, the key path and what was expected.
     """
-    from .resolve import resolve_study
-
     data = read_yaml(path)
     study = validate_study(data, str(path))
     try:

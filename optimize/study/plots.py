@@ -33,8 +33,8 @@ def fig_indices_over_postures(x: np.ndarray, xlabel: str, series: Sequence[tuple
     axes = fig.subplots(1, 3)
     order = np.argsort(x, kind="stable")
     for ax, w in zip(axes, ("w_v", "w_m", "w_r")):
-        for k, (label, vals) in enumerate(series):
-            y = np.asarray(vals[w], dtype=float)
+        for k, (label, indices) in enumerate(series):
+            y = np.asarray(indices[w], dtype=float)
             style = "-" if len(x) > 12 else "-o"
             ax.plot(np.asarray(x)[order], y[order], style, color=COLORS[k % len(COLORS)], lw=1.8, ms=4, label=label)
         ax.set_xlabel(xlabel)

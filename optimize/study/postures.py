@@ -13,8 +13,7 @@ import numpy as np
 from manipulability.arms.base import Arm
 
 from .errors import StudyError
-from .schema import (MAX_POSTURES, GridPostures, ListPostures, RandomPostures, SweepPostures,
-                     TaskPointPostures)
+from .schema import MAX_POSTURES, GridPostures, ListPostures, RandomPostures, SweepPostures, TaskPointPostures
 
 __all__ = ["PostureSet", "build_postures", "solve_ik", "IKResult", "REDUCED_POSTURES"]
 
@@ -159,63 +158,9 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
     """Every posture set of a study, in radians, checked against the joint limits."""
     out: list[PostureSet] = []
     total = 0
-    n = arm.n_joints
     for s_i, spec in enumerate(specs):
         k = f"{key}[{s_i}]"
-        if isinstance(spec, SweepPostures):
-            ax = spec.sweep
-            if ax.joint is None:
-                raise StudyError(f"{k}.sweep.joint", "missing required key: the name of the swept joint")
-            base, (i,) = _fill(arm, spec.fixed, [ax.joint], k)
-            _joint_index(arm, ax.joint, f"{k}.sweep.joint")
-            q = np.tile(base, (ax.num, 1))
-            q[:, i] = _axis(ax)
-            check_within_limits(arm, q, f"{k}.sweep", planar_limits)
-        elif isinstance(spec, GridPostures):
-            for j, ax in spec.axes.items():
-                _joint_index(arm, j, f"{k}.axes.{j}")
-                if ax.joint is not None and ax.joint != j:
-                    raise StudyError(f"{k}.axes.{j}.joint", "a grid axis is named by its key; leave joint out")
-            size = int(np.prod([ax.num for ax in spec.axes.values()]))
-            if size > MAX_POSTURES:
-                raise StudyError(f"{k}.axes", f"the grid has {size} postures, more than the limit of {MAX_POSTURES}")
-            base, idx = _fill(arm, spec.fixed, list(spec.axes), k)
-            mesh = np.meshgrid(*[_axis(ax) for ax in spec.axes.values()], indexing="ij")
-            q = np.tile(base, (size, 1))
-            for i, m in zip(idx, mesh):
-                q[:, i] = m.ravel()
-            check_within_limits(arm, q, f"{k}.axes", planar_limits)
-        elif isinstance(spec, ListPostures):
-            for p, row in enumerate(spec.angles):
-                if len(row) != n:
-                    raise StudyError(f"{k}.angles[{p}]", f"expected {n} joint angles [deg] (one per joint: "
-                                                         f"{', '.join(arm.joint_names)}), got {len(row)}")
-            q = np.deg2rad(np.array(spec.angles, dtype=float))
-            check_within_limits(arm, q, f"{k}.angles", planar_limits,
-                                labels=lambda p, j: f"{k}.angles[{p}][{j}]")
-        elif isinstance(spec, RandomPostures):
-            for j in spec.ranges:
-                _joint_index(arm, j, f"{k}.ranges.{j}")
-            free = [j for j in arm.joint_names if j not in spec.fixed]
-            base, idx = _fill(arm, spec.fixed, free, k)
-            lo, hi = _limits_deg(arm, planar_limits)
-            rng = np.random.default_rng(spec.seed if spec.seed is not None else seed)
-            q = np.tile(base, (spec.count, 1))
-            for i in idx:
-                j = arm.joint_names[i]
-                a, b = spec.ranges.get(j, (lo[i], hi[i]))
-                if not (np.isfinite(a) and np.isfinite(b)):
-                    raise StudyError(f"{k}.ranges.{j}", f"the arm gives no limits for joint {j}; expected a range "
-                                                        "[min, max] in degrees")
-                if a < lo[i] - 1e-9 or b > hi[i] + 1e-9:
-                    raise StudyError(f"{k}.ranges.{j}", f"[{a:g}, {b:g}] deg leaves the limits of joint {j} "
-                                                        f"[{lo[i]:g}, {hi[i]:g}] deg")
-                q[:, i] = np.deg2rad(rng.uniform(a, b, spec.count))
-            check_within_limits(arm, q, k, planar_limits)
-        elif isinstance(spec, TaskPointPostures):
-            q = _task_points(arm, spec, k, planar_limits)
-        else:  # pragma: no cover - the schema admits no other type
-            raise StudyError(f"{k}.type", f"unknown posture set {type(spec).__name__}")
+        q = _posture_set(arm, spec, k, seed, planar_limits)
         full = q.shape[0]
         kept = _reduce(q, reduced)
         if kept is not None:
@@ -227,6 +172,87 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
         q.setflags(write=False)
         out.append(PostureSet(spec.type, q, k, kept, full))
     return out
+
+
+def _posture_set(arm: Arm, spec, k: str, seed: int, planar_limits: dict | None) -> np.ndarray:
+    """The postures (N, n) [rad] of one posture set, whose key is ``k``."""
+    if isinstance(spec, SweepPostures):
+        return _sweep(arm, spec, k, planar_limits)
+    if isinstance(spec, GridPostures):
+        return _grid(arm, spec, k, planar_limits)
+    if isinstance(spec, ListPostures):
+        return _listed(arm, spec, k, planar_limits)
+    if isinstance(spec, RandomPostures):
+        return _random(arm, spec, k, seed, planar_limits)
+    if isinstance(spec, TaskPointPostures):
+        return _task_points(arm, spec, k, planar_limits)
+    raise StudyError(f"{k}.type", f"unknown posture set {type(spec).__name__}")  # pragma: no cover - schema
+
+
+def _sweep(arm: Arm, spec: SweepPostures, k: str, planar_limits: dict | None) -> np.ndarray:
+    """One joint swept over ``spec.sweep``, the others at ``spec.fixed``."""
+    ax = spec.sweep
+    if ax.joint is None:
+        raise StudyError(f"{k}.sweep.joint", "missing required key: the name of the swept joint")
+    base, (i,) = _fill(arm, spec.fixed, [ax.joint], k)
+    _joint_index(arm, ax.joint, f"{k}.sweep.joint")
+    q = np.tile(base, (ax.num, 1))
+    q[:, i] = _axis(ax)
+    check_within_limits(arm, q, f"{k}.sweep", planar_limits)
+    return q
+
+
+def _grid(arm: Arm, spec: GridPostures, k: str, planar_limits: dict | None) -> np.ndarray:
+    """The full grid over ``spec.axes`` (the first axis varies slowest), the other joints at ``spec.fixed``."""
+    for j, ax in spec.axes.items():
+        _joint_index(arm, j, f"{k}.axes.{j}")
+        if ax.joint is not None and ax.joint != j:
+            raise StudyError(f"{k}.axes.{j}.joint", "a grid axis is named by its key; leave joint out")
+    size = int(np.prod([ax.num for ax in spec.axes.values()]))
+    if size > MAX_POSTURES:
+        raise StudyError(f"{k}.axes", f"the grid has {size} postures, more than the limit of {MAX_POSTURES}")
+    base, idx = _fill(arm, spec.fixed, list(spec.axes), k)
+    mesh = np.meshgrid(*[_axis(ax) for ax in spec.axes.values()], indexing="ij")
+    q = np.tile(base, (size, 1))
+    for i, m in zip(idx, mesh):
+        q[:, i] = m.ravel()
+    check_within_limits(arm, q, f"{k}.axes", planar_limits)
+    return q
+
+
+def _listed(arm: Arm, spec: ListPostures, k: str, planar_limits: dict | None) -> np.ndarray:
+    """The postures as listed, one row of joint angles [deg] each."""
+    n = arm.n_joints
+    for p, row in enumerate(spec.angles):
+        if len(row) != n:
+            raise StudyError(f"{k}.angles[{p}]", f"expected {n} joint angles [deg] (one per joint: "
+                                                 f"{', '.join(arm.joint_names)}), got {len(row)}")
+    q = np.deg2rad(np.array(spec.angles, dtype=float))
+    check_within_limits(arm, q, f"{k}.angles", planar_limits, labels=lambda p, j: f"{k}.angles[{p}][{j}]")
+    return q
+
+
+def _random(arm: Arm, spec: RandomPostures, k: str, seed: int, planar_limits: dict | None) -> np.ndarray:
+    """``spec.count`` postures drawn uniformly in the joint ranges, seeded (the set's seed, else the study's)."""
+    for j in spec.ranges:
+        _joint_index(arm, j, f"{k}.ranges.{j}")
+    free = [j for j in arm.joint_names if j not in spec.fixed]
+    base, idx = _fill(arm, spec.fixed, free, k)
+    lo, hi = _limits_deg(arm, planar_limits)
+    rng = np.random.default_rng(spec.seed if spec.seed is not None else seed)
+    q = np.tile(base, (spec.count, 1))
+    for i in idx:
+        j = arm.joint_names[i]
+        a, b = spec.ranges.get(j, (lo[i], hi[i]))
+        if not (np.isfinite(a) and np.isfinite(b)):
+            raise StudyError(f"{k}.ranges.{j}", f"the arm gives no limits for joint {j}; expected a range "
+                                                "[min, max] in degrees")
+        if a < lo[i] - 1e-9 or b > hi[i] + 1e-9:
+            raise StudyError(f"{k}.ranges.{j}", f"[{a:g}, {b:g}] deg leaves the limits of joint {j} "
+                                                f"[{lo[i]:g}, {hi[i]:g}] deg")
+        q[:, i] = np.deg2rad(rng.uniform(a, b, spec.count))
+    check_within_limits(arm, q, k, planar_limits)
+    return q
 
 
 def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits) -> np.ndarray:
