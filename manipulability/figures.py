@@ -41,6 +41,7 @@ from .paper import (
     paper_sweep,
 )
 from .polytopes import Polytope, capability_polytope
+from .vocabulary import CAPABILITY_INDICES, TORQUE_MEASURES
 
 __all__ = [
     "Case",
@@ -87,8 +88,12 @@ class Case:
 
     label: str
     actuation: Actuation
-    c_comp: float = 1.0
+    c_comp: float | str = 1.0  # a number, or the policy "inscribed" or "mvie"
     color: str = "C0"
+
+
+def _c_comp_text(c_comp: float | str) -> str:
+    return c_comp if isinstance(c_comp, str) else f"{c_comp:.4g}"
 
 
 def paper_cases() -> list[Case]:
@@ -140,7 +145,8 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
                          label=f"exact region: every {qty} within the actuator limits"))
     res = _ellipse(arm, case, q, measure, payload_mass)
     b = res.boundary(400)
-    ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2, label=f"extended {measure} (c_comp = {case.c_comp:.4g})")
+    ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2,
+            label=f"extended {measure} (c_comp = {_c_comp_text(case.c_comp)})")
     for i, (style, name) in enumerate(((":", "shortest"), ("--", "longest"))):
         tip = res.center + res.semi_axes[i] * res.axes[:, i]
         ax.plot([res.center[0], tip[0]], [res.center[1], tip[1]], linestyle=style, color=case.color, lw=1.2,
@@ -225,7 +231,7 @@ def fig_shapes_along_arm(
     *,
     theta2_deg: Sequence[float] = (120.0, 90.0, 60.0, 30.0),
     theta1_deg: float = 30.0,
-    measures: Sequence[str] = ("MFE", "DME", "IME"),
+    measures: Sequence[str] = TORQUE_MEASURES,
     payload_mass: float = 0.5,
     size: float = 0.3,
 ) -> Figure:
@@ -300,7 +306,7 @@ def fig_indices_vs_theta2(
     results = [_ellipse(arm, case, Q, measure, payload_mass) for case in cases]
     fig = Figure(figsize=(15.5, 4.8), layout="constrained")
     axes = fig.subplots(1, 3)
-    for ax, w in zip(axes, ("w_v", "w_m", "w_r")):
+    for ax, w in zip(axes, CAPABILITY_INDICES):
         for case, res in zip(cases, results):
             ax.plot(t2, getattr(res, w), color=case.color, lw=2.0, label=case.label)
         ax.set_xlabel(r"elbow angle $\theta_2$ [deg]")
@@ -387,7 +393,7 @@ def main(argv=None) -> int:
     print("-" * len(header))
     for row in indices_table():
         cells = "".join(f"{row[w]:>10.4f}{'(' + format(row['ratio_' + w], '.3f') + 'x)':>9}"
-                        for w in ("w_v", "w_m", "w_r"))
+                        for w in CAPABILITY_INDICES)
         print(f"{row['measure']:<8}{row['arm']:<14}{cells}")
     if not args.no_figures:
         matplotlib.use("Agg")

@@ -7,6 +7,7 @@ import numpy as np
 from .actuation import Actuation
 from .arms.planar import PlanarArm
 from .ellipsoids import ellipsoid_indices
+from .vocabulary import CAPABILITY_INDICES, TORQUE_MEASURES
 
 __all__ = ["paper_arm", "BIARTICULAR_ALIGNMENT", "conventional", "case1", "case2", "PAPER_C_COMP",
            "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep", "indices_table", "main"]
@@ -55,12 +56,12 @@ def indices_table(q=PAPER_POSTURE) -> list[dict]:
     arm = paper_arm()
     arms = (("conventional", conventional(), 1.0), ("case 1", case1(), PAPER_C_COMP), ("case 2", case2(), PAPER_C_COMP))
     rows = []
-    for measure in ("MFE", "DME", "IME"):
+    for measure in TORQUE_MEASURES:
         mp = PAPER_PAYLOAD_MASS if measure == "IME" else None
         base = None
         for name, act, c in arms:
             res = ellipsoid_indices(arm, act, q, measure=measure, c_comp=c, payload_mass=mp)
-            vals = {w: float(getattr(res, w)) for w in ("w_v", "w_m", "w_r")}
+            vals = {w: float(getattr(res, w)) for w in CAPABILITY_INDICES}
             base = base or vals
             rows.append({"measure": measure, "arm": name, **vals,
                          **{f"ratio_{w}": vals[w] / base[w] for w in vals}})

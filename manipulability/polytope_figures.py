@@ -36,6 +36,7 @@ from .figures import _payload, save_figure
 from .inscribed import max_volume_inscribed_ellipsoid
 from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 from .polytopes import Polytope, capability_polytope
+from .vocabulary import TORQUE_MEASURES
 
 __all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
            "protrusion_over_splits"]
@@ -55,7 +56,7 @@ def fig_polytope_ellipses(
     actuations: Sequence[tuple[str, Actuation]],
     q,
     *,
-    measures: Sequence[str] = ("MFE", "DME", "IME"),
+    measures: Sequence[str] = TORQUE_MEASURES,
     c_comp: float = float(np.sqrt(2.0)),
     payload_mass: float | None = 0.5,
 ) -> Figure:

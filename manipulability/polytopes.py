@@ -847,6 +847,12 @@ def _single_slabs(st: _Setup, i: int) -> Polytope:
     return _finish(st.measure, Vx, H, st.op[i], st.center[i], _Rows(Vq @ A))
 
 
+def _check_measure(measure: str) -> str:
+    if measure not in POLYTOPE_MEASURES:
+        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    return measure
+
+
 def _check_method(method: str) -> str:
     if method not in ("auto", "fast", "general"):
         raise ValueDomainError(f"method must be one of ['auto', 'fast', 'general'], got {method!r}")
@@ -858,8 +864,7 @@ def polytopes_from_data(
 ) -> PolytopeBatch:
     """:func:`capability_polytope` on precomputed posture data (always a batch; used by the optimiser)."""
     _check_method(method)
-    if measure not in POLYTOPE_MEASURES:
-        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    _check_measure(measure)
     st = _setup(data, actuation, measure, payload_mass)
     fast_ok = st.kind == "zonotope" and st.k in (2, 3)
     if method == "fast" and not fast_ok:
@@ -905,8 +910,7 @@ def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str,
     closed form (the velocity set of a redundant arm with more actuators than joints, a projection).
 
     ``maps`` optionally passes ``output_maps(data, actuation, measure, payload_mass)`` to avoid recomputing it."""
-    if measure not in POLYTOPE_MEASURES:
-        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    _check_measure(measure)
     if measure == "velocity":
         return _setup_velocity(data, actuation).closed_form_rows
     A, u_c, r = actuation.alignment, actuation.centre, actuation.half_range
@@ -953,8 +957,7 @@ def capability_polytope(
     -------
     Polytope for one posture ``(n,)``, PolytopeBatch for ``(N, n)``.
     """
-    if measure not in POLYTOPE_MEASURES:
-        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    _check_measure(measure)
     data, mp, single = posture_call(arm, actuation, q, measure, payload_mass, qdot)
     batch = polytopes_from_data(data, actuation, measure, payload_mass=mp, method=method)
     return batch[0] if single else batch
