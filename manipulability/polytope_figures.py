@@ -76,44 +76,8 @@ def fig_polytope_ellipses(
     fig = Figure(figsize=(4.9 * len(actuations), 4.6 * len(measures) + 0.9), layout="constrained")
     axes = fig.subplots(len(measures), len(actuations), squeeze=False)
     for r, measure in enumerate(measures):
-        qty, unit = UNITS[measure]
-        mp = _payload(measure, payload_mass)
         for c, (label, act) in enumerate(actuations):
-            ax = axes[r, c]
-            P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
-            assert isinstance(P, Polytope)  # one posture
-            paper = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
-                                      check_fidelity=False)
-            ins = ellipsoid_indices(arm, act, qv, measure=measure, c_comp="inscribed", payload_mass=mp)
-            mvie = max_volume_inscribed_ellipsoid(P)
-            rep = fidelity(paper, P)
-            ax.add_patch(Polygon(P.vertices, closed=True, facecolor="0.88", edgecolor="0.25", lw=1.3,
-                                 label="exact polygon"))
-            styles = ((paper, "C3", "-", f"paper's ellipse (c_comp = {c_comp:.3g})"),
-                      (ins, "C0", "--", "paper's ellipse scaled to fit (c_comp = 'inscribed')"),
-                      (mvie, "C2", ":", "maximum-volume inscribed ellipse (MVIE)"))
-            for e, col, ls, lab in styles:
-                xy = e.boundary(400)
-                ax.plot(xy[:, 0], xy[:, 1], color=col, ls=ls, lw=2.0, label=lab)
-            ax.plot(*P.operating_point, "k+", ms=9, label="operating point")
-            if rep.protrudes:
-                d = rep.protrusion_direction
-                tip = paper.center + np.sqrt(d @ paper.shape @ d) * (paper.shape @ d) / (d @ paper.shape @ d)
-                ax.plot(*tip, "o", color="C3", ms=6, mfc="none", mew=1.8, label="worst protrusion")
-            pts = np.vstack([P.vertices, paper.boundary(400)])
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            mid, half = 0.5 * (lo + hi), 0.56 * float(np.max(hi - lo))
-            ax.set_xlim(mid[0] - half, mid[0] + half)
-            ax.set_ylim(mid[1] - half, mid[1] + half)
-            ax.set_aspect("equal", adjustable="box")
-            ax.grid(True, lw=0.4, alpha=0.6)
-            ax.set_xlabel(f"{qty} x [{unit}]")
-            ax.set_ylabel(f"{qty} y [{unit}]")
-            verdict = "PROTRUDES" if rep.protrudes else ("touches" if rep.protrusion > 1 - 1e-9 else "inside")
-            ax.set_title(f"{measure}, {label}\npaper's ellipse {verdict}: protrusion {rep.protrusion:.3f}\n"
-                         f"ellipse area / polygon area: paper {rep.volume_ratio:.2f}, scaled "
-                         f"{np.pi * float(ins.w_v) / P.volume:.2f}, MVIE {np.pi * float(mvie.w_v) / P.volume:.2f}",
-                         fontsize=9)
+            _draw_polygon_panel(axes[r, c], arm, act, qv, measure, label, c_comp, _payload(measure, payload_mass))
     # one legend for the figure (the worst-protrusion marker appears only where it applies)
     handles, labels = [], []
     for ax in axes.ravel():
@@ -126,6 +90,46 @@ def fig_polytope_ellipses(
     fig.suptitle(f"Exact capability polygons and ellipses, posture theta = ({deg}) deg"
                  + (f", IME payload {payload_mass:g} kg" if "IME" in measures else ""), fontsize=11)
     return fig
+
+
+def _draw_polygon_panel(ax, arm: Arm, act: Actuation, qv: np.ndarray, measure: str, label: str, c_comp: float,
+                        mp: float | None) -> None:
+    """One panel of :func:`fig_polytope_ellipses`: the exact polygon, the paper's, the scaled and the MVIE ellipse."""
+    qty, unit = UNITS[measure]
+    P = capability_polytope(arm, act, qv, measure=measure, payload_mass=mp)
+    assert isinstance(P, Polytope)  # one posture
+    paper = ellipsoid_indices(arm, act, qv, measure=measure, c_comp=c_comp, payload_mass=mp,
+                              check_fidelity=False)
+    ins = ellipsoid_indices(arm, act, qv, measure=measure, c_comp="inscribed", payload_mass=mp)
+    mvie = max_volume_inscribed_ellipsoid(P)
+    rep = fidelity(paper, P)
+    ax.add_patch(Polygon(P.vertices, closed=True, facecolor="0.88", edgecolor="0.25", lw=1.3,
+                         label="exact polygon"))
+    styles = ((paper, "C3", "-", f"paper's ellipse (c_comp = {c_comp:.3g})"),
+              (ins, "C0", "--", "paper's ellipse scaled to fit (c_comp = 'inscribed')"),
+              (mvie, "C2", ":", "maximum-volume inscribed ellipse (MVIE)"))
+    for e, col, ls, lab in styles:
+        xy = e.boundary(400)
+        ax.plot(xy[:, 0], xy[:, 1], color=col, ls=ls, lw=2.0, label=lab)
+    ax.plot(*P.operating_point, "k+", ms=9, label="operating point")
+    if rep.protrudes:
+        d = rep.protrusion_direction
+        tip = paper.center + np.sqrt(d @ paper.shape @ d) * (paper.shape @ d) / (d @ paper.shape @ d)
+        ax.plot(*tip, "o", color="C3", ms=6, mfc="none", mew=1.8, label="worst protrusion")
+    pts = np.vstack([P.vertices, paper.boundary(400)])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.56 * float(np.max(hi - lo))
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    ax.set_xlabel(f"{qty} x [{unit}]")
+    ax.set_ylabel(f"{qty} y [{unit}]")
+    verdict = "PROTRUDES" if rep.protrudes else ("touches" if rep.protrusion > 1 - 1e-9 else "inside")
+    ax.set_title(f"{measure}, {label}\npaper's ellipse {verdict}: protrusion {rep.protrusion:.3f}\n"
+                 f"ellipse area / polygon area: paper {rep.volume_ratio:.2f}, scaled "
+                 f"{np.pi * float(ins.w_v) / P.volume:.2f}, MVIE {np.pi * float(mvie.w_v) / P.volume:.2f}",
+                 fontsize=9)
 
 
 def _ellipsoid_mesh(e: EllipsoidResult, n: int = 28):
