@@ -5,20 +5,15 @@ Muscles by Extended Manipulability Measures").
 Pipeline: arm model -> posture data (J, M, bias) -> actuation (alignment A, limits) -> capability set (ellipsoid or
 polytope) -> index (w_v, w_m, w_r). Figures live in :mod:`manipulability.figures` and
 :mod:`manipulability.polytope_figures` (they import matplotlib, so they are not imported here); the paper's case
-study in :mod:`manipulability.paper`.
+study in :mod:`manipulability.paper`. The words (measures, indices, representations, aggregates) are defined once in
+:mod:`manipulability.vocabulary`, the zonotope mathematics in :mod:`manipulability.zonotope`, the torque-to-output
+maps in :mod:`manipulability.output_maps`.
 """
 
 from .actuation import Actuation
 from .arms import Arm, PinocchioArm, PlanarArm, PostureData
-from .ellipsoids import (
-    C_COMP_POLICIES,
-    ELLIPSOID_MEASURES,
-    MEASURES,
-    EllipsoidResult,
-    ellipsoid_indices,
-    ellipsoids_from_data,
-    indices_from_semi_axes,
-)
+from .ellipsoid_result import EllipsoidResult, indices_from_semi_axes
+from .ellipsoids import ELLIPSOID_MEASURES, ellipsoid_indices, ellipsoids_from_data
 from .errors import (
     DesignError,
     ModelError,
@@ -39,8 +34,17 @@ from .polytopes import (
     PolytopeBatch,
     capability_polytope,
     polytopes_from_data,
-    unit_ball_volume,
 )
+from .vocabulary import (
+    AGGREGATES,
+    C_COMP_POLICIES,
+    CAPABILITY_INDICES,
+    INDICES,
+    MEASURES,
+    REPRESENTATIONS,
+    TORQUE_MEASURES,
+)
+from .zonotope import unit_ball_volume
 
 __all__ = [
     "Actuation",
@@ -49,7 +53,12 @@ __all__ = [
     "PlanarArm",
     "PostureData",
     "MEASURES",
+    "TORQUE_MEASURES",
     "ELLIPSOID_MEASURES",
+    "CAPABILITY_INDICES",
+    "INDICES",
+    "REPRESENTATIONS",
+    "AGGREGATES",
     "C_COMP_POLICIES",
     "EllipsoidResult",
     "ellipsoid_indices",
