@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from importlib.metadata import version
 
 import numpy as np
 import pytest
@@ -170,6 +171,13 @@ def test_console_script_exit_code_and_no_traceback(tmp_path):
     debug = subprocess.run(ACTDESIGN + ["--debug", "run", str(study)], capture_output=True, text=True, env=_env(),
                            timeout=120)
     assert debug.returncode == 2 and "Traceback" in debug.stderr
+
+
+def test_version_prints_the_installed_version():
+    proc = subprocess.run(ACTDESIGN + ["--version"], capture_output=True, text=True, env=_env(), timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"actdesign {version('actdesign')}\n"
+    assert proc.stderr == ""
 
 
 def test_out_pointing_at_a_file(tmp_path, capsys):

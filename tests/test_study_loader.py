@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import sys
 
 import pytest
 
@@ -15,6 +15,35 @@ actuators:
   - {name: a, joints: {joint1: 1}, limit: 1}
 postures: {type: list, angles: [[30, 60]]}
 """
+
+
+class _WorkExceeded(BaseException):
+    """More function calls than the budget: the loader did unbounded work (raised through any except clause)."""
+
+
+def _within_calls(budget: int, fn) -> int:
+    """Run ``fn()`` counting the function calls it makes (Python and C); stop it with :class:`_WorkExceeded` past
+    ``budget``, so a regression fails at once instead of hanging. Returns the number of calls."""
+    calls = 0
+
+    def count(frame, event, arg):
+        nonlocal calls
+        if event in ("call", "c_call"):
+            calls += 1
+            if calls > budget:
+                raise _WorkExceeded(f"more than {budget} calls")
+
+    sys.setprofile(count)
+    try:
+        fn()
+    finally:
+        sys.setprofile(None)
+    return calls
+
+
+#: Calls the loader may make to refuse a hostile file: the refusals below take a few 10^4; the alias bomb expanded
+#: would take 10^8 and more, the 100000 nested lists composed some 10^6.
+CALL_BUDGET = 1_000_000
 
 
 def _refused(text_or_bytes, tmp_path, match: str) -> StudyError:
@@ -91,9 +120,7 @@ def test_alias_bomb_fails_fast(tmp_path):
     for i in range(1, 10):
         refs = ",".join([f"*a{i - 1}"] * 9)
         lines.append(f"a{i}: &a{i} [{refs}]")
-    t0 = time.perf_counter()
-    _refused("\n".join(lines) + "\n", tmp_path, "alias")
-    assert time.perf_counter() - t0 < 5.0
+    assert _within_calls(CALL_BUDGET, lambda: _refused("\n".join(lines) + "\n", tmp_path, "alias")) < CALL_BUDGET
 
 
 def test_few_aliases_under_budget_are_fine():
@@ -120,9 +147,8 @@ def test_deep_nesting(tmp_path):
 
 def test_very_deep_nesting_is_bounded(tmp_path):
     depth = 100_000
-    t0 = time.perf_counter()
-    _refused("a: " + "[" * depth + "]" * depth + "\n", tmp_path, "nested")
-    assert time.perf_counter() - t0 < 10.0
+    text = "a: " + "[" * depth + "]" * depth + "\n"
+    assert _within_calls(CALL_BUDGET, lambda: _refused(text, tmp_path, "nested")) < CALL_BUDGET
 
 
 def test_size_cap_checked_before_parsing(tmp_path):
