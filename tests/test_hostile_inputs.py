@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 import time
 import tracemalloc
 from pathlib import Path
@@ -31,7 +33,7 @@ from optimize.study.loader import MAX_BYTES, parse_yaml
 HERE = Path(__file__).parent / "bad_inputs"
 CASES = yaml.safe_load((HERE / "cases.yaml").read_text(encoding="utf-8"))["cases"]
 MARKER = "actdesign_pwned_marker"  # what the python-tag cases would `touch` if they ever ran
-HANG_GUARD_S = 10.0
+HANG_GUARD_S = 120.0  # catches a hang only: a loaded 2-core machine takes seconds to start a process
 
 
 def _case_id(case: dict) -> str:
@@ -178,12 +180,16 @@ def _peak_rss_kb(argv: list[str], cwd: Path) -> tuple[int, int, str]:
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen(_actdesign() + argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
-    t0 = time.perf_counter()
-    _, status, usage = os.wait4(proc.pid, 0)
+    guard = threading.Timer(HANG_GUARD_S, proc.kill)  # a hang ends as a kill, not as a stuck test
+    guard.start()
+    try:
+        _, status, usage = os.wait4(proc.pid, 0)
+    finally:
+        guard.cancel()
     err = proc.stderr.read().decode()
     proc.stderr.close()
     proc.returncode = os.waitstatus_to_exitcode(status)
-    assert time.perf_counter() - t0 < 60
+    assert proc.returncode != -signal.SIGKILL, f"{argv} still ran after {HANG_GUARD_S} s"
     return proc.returncode, usage.ru_maxrss, err
 
 
