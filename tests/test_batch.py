@@ -6,9 +6,11 @@ from __future__ import annotations
 import csv
 import json
 import os
+import queue
 import shutil
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -124,33 +126,53 @@ def test_duplicate_study_names_refused(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def _first_done_line(stream, timeout: float) -> str | None:
+    """The first progress line ``[i/n] done <study> ...`` a batch prints (after it wrote that study's files), read in
+    a thread; None if none comes within ``timeout`` seconds or the batch ends first."""
+    lines: queue.Queue = queue.Queue()
+
+    def read():
+        for line in stream:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    deadline = time.monotonic() + timeout
+    while (left := deadline - time.monotonic()) > 0:
+        try:
+            line = lines.get(timeout=left)
+        except queue.Empty:
+            return None
+        if line is None:
+            return None
+        if line.startswith("[") and " done " in line:
+            return line
+    return None
+
+
 def test_sigkill_mid_batch_then_rerun(tmp_path):
     names = ["optimal_split_ime", "pull_only_six_muscles", "urdf_coupled_arm"]
     src = _copy_configs(tmp_path / "cfg", names)
     out = tmp_path / "out"
     cmd = ACTDESIGN + ["batch", str(src), "--jobs", "1", "--reduced", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(), start_new_session=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=_env(),
+                            start_new_session=True)
     seen_partial = []
     finished: set[str] = set()
-    deadline = time.monotonic() + 240
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            for p in out.glob("*/results.json"):
-                try:
-                    data = p.read_bytes()
-                except FileNotFoundError:  # renamed away between glob and read
-                    continue
-                try:
-                    json.loads(data)
-                    finished.add(p.parent.name)
-                except ValueError:
-                    seen_partial.append(str(p))
-            if finished:
-                break
-            time.sleep(0.02)
+        # the batch says when a study is written; the other studies each take seconds of solving after that
+        line = _first_done_line(proc.stdout, timeout=240)
+        if line is not None:
+            os.killpg(proc.pid, signal.SIGKILL)  # the batch, its forkserver and its worker: our own process group
+            finished.add(line.split(" done ", 1)[1].split()[0])
+        for p in out.glob("*/results.json"):
+            try:
+                json.loads(p.read_bytes())
+            except ValueError:
+                seen_partial.append(str(p))
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)  # the batch, its forkserver and its worker: our own process group
+            os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     assert finished, "no study finished before the deadline"
     assert not seen_partial, seen_partial
