@@ -15,6 +15,7 @@ from optimize import nlp
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value, posture_values
+from optimize.nlp_terms import DesignSymbols, ellipsoid_term, polytope_term
 from optimize.objectives import Objective
 
 C2 = PAPER_C_COMP
@@ -134,17 +135,17 @@ def test_term_values_and_gradients_match_finite_differences():
     """CasADi's per-posture w_v (paper ellipsoid; exact polytope with free alignment) and its gradient against the
     analysis library and central differences of it."""
     space = DesignSpace(case2(), budget=2.0, free_alignment={(0, 2): (0.2, 2.0), (1, 2): (0.2, 2.0)})
-    tb = nlp._TermBuilder(space, DATA)
+    sym = DesignSymbols(space, DATA)
     r0, a0 = np.array([0.6, 0.5, 0.9]), np.array([0.9, 1.2])
     for obj in (Objective("MFE", "w_v", "ellipsoid", "mean", c_comp=C2), Objective("DME", "w_v", "polytope", "mean")):
-        term = tb.term(obj)
+        term = ellipsoid_term(sym, obj) if obj.representation == "ellipsoid" else polytope_term(sym, obj)
         x = ca.SX.sym("x", 5)
         v = term.fun.map(DATA.n_postures)(x[:3], x[3:], ca.SX(0, DATA.n_postures), ca.DM(term.const))[0]
         F = ca.Function("F", [x], [v, ca.jacobian(v, x)])
         x0 = np.concatenate([r0, a0])
         val, jac = (np.array(o) for o in F(x0))
 
-        def ref(xx):
+        def ref(xx, obj=obj):
             act = space.actuation(xx[:3], xx[3:])
             return posture_values(obj, ARM, DATA, act)
 
