@@ -27,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 from .errors import StudyError
 from .loader import load_study
@@ -203,21 +203,8 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     if todo:
         runner: _DaskRunner | _LocalRunner = dask if dask is not None else _LocalRunner(min(jobs, len(todo)))
         try:
-            started = time.perf_counter()
-            futures = {runner.submit(study_payload(rs)): rs for rs in todo}
-            for fut in runner.as_completed(list(futures)):
-                rs = futures[fut]
-                try:
-                    result = fut.result()
-                    write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), root=out)
-                    entry = BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
-                                       seconds=float(result.run.get("wall_time_s", 0.0)))
-                except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
-                    log.debug("study %s failed", rs.name, exc_info=True)
-                    entry = BatchEntry(rs.name, rs.source or "", "failed", rs.content_hash,
-                                       error=f"{type(e).__name__}: {_one_line(e)}",
-                                       seconds=time.perf_counter() - started)
-                entries[rs.name] = entry
+            for entry in _run_studies(runner, todo, out):
+                entries[entry.name] = entry
                 if progress:
                     progress(entry, len(entries), total)
         finally:
@@ -229,6 +216,24 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     write_file_atomic(out / "summary.csv", csv_text.encode())
     write_file_atomic(out / "summary.md", md_text.encode())
     return report
+
+
+def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], out: Path) -> Iterator[BatchEntry]:
+    """Run the studies on the workers and write each one's files as it comes back; yields its entry (a study that
+    fails is recorded, one line, and the others go on)."""
+    started = time.perf_counter()
+    futures = {runner.submit(study_payload(rs)): rs for rs in todo}
+    for fut in runner.as_completed(list(futures)):
+        rs = futures[fut]
+        try:
+            result = fut.result()
+            write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), root=out)
+            yield BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
+                             seconds=float(result.run.get("wall_time_s", 0.0)))
+        except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
+            log.debug("study %s failed", rs.name, exc_info=True)
+            yield BatchEntry(rs.name, rs.source or "", "failed", rs.content_hash,
+                             error=f"{type(e).__name__}: {_one_line(e)}", seconds=time.perf_counter() - started)
 
 
 def run_meta(rs: ResolvedStudy, run: dict) -> dict:

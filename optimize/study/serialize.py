@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from manipulability.actuation import Actuation
+
 __all__ = ["to_plain", "dumps", "fmt_float", "FLOAT_DIGITS"]
 
 FLOAT_DIGITS = 12
@@ -40,8 +42,6 @@ def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
 
     ``skip`` names dataclass fields left out everywhere (e.g. wall-clock ``time``, kept out of results.json).
     """
-    from manipulability.actuation import Actuation
-
     if obj is None or isinstance(obj, (bool, str)):
         return obj
     if isinstance(obj, (np.bool_,)):
