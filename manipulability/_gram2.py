@@ -18,7 +18,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["sym2", "factor", "times", "condition_k2", "geometry_k2", "shape_k2"]
+__all__ = ["top_eigenvalue", "sym2", "factor", "times", "condition_k2", "geometry_k2", "shape_k2"]
+
+
+def top_eigenvalue(mean: np.ndarray, half: np.ndarray, off: np.ndarray):
+    r"""``(lam_max, rho)`` of the symmetric 2x2 matrices :math:`[[m + h, b], [b, m - h]]` (batched): eigenvalues
+    :math:`m \pm \rho` with :math:`\rho = \sqrt{h^2 + b^2}` (the fast path's closed-form Hessians build on
+    this very expression)."""
+    rho = np.sqrt(half * half + off * off)
+    return mean + rho, rho
 
 
 def sym2(X: np.ndarray):
@@ -35,7 +43,7 @@ def sym2(X: np.ndarray):
         i, j = np.triu_indices(r, 1)
         det = np.sum((x0[:, i] * x1[:, j] - x0[:, j] * x1[:, i]) ** 2, axis=1)
     half = 0.5 * (a - d)
-    lam_max = 0.5 * (a + d) + np.hypot(half, b)
+    lam_max, _ = top_eigenvalue(0.5 * (a + d), half, b)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam_min = np.where(lam_max > 0, det / np.where(lam_max > 0, lam_max, 1.0), 0.0)
     theta = 0.5 * np.arctan2(b, half)

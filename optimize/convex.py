@@ -48,6 +48,7 @@ import logging
 import time
 import warnings
 from dataclasses import dataclass, field
+from typing import Callable
 
 import cvxpy as cp
 import numpy as np
@@ -124,7 +125,7 @@ class _Term:
     objective: Objective
     value: cp.Expression | None  # concave; None when only the log is DCP
     log_value: cp.Expression  # concave
-    fills: tuple = ()  # (Parameter, callable(data) -> array)
+    refill: Callable[[PostureData], None] | None = None  # refills its Parameters (parametric problems)
     scale: float = 1.0
 
 
@@ -152,10 +153,10 @@ class ConvexProblem:
     epsilon: cp.Parameter | None
     epsilon_log: bool
     space: DesignSpace
-    objective: object
+    objective: Objective | CombinedObjective
     constraint_objective: Objective | None
-    terms: tuple
-    constraint_term: object
+    terms: tuple[_Term, ...]
+    constraint_term: _Term | None
     parametric: bool
     n_postures: int
     build_time: float = 0.0
@@ -164,17 +165,17 @@ class ConvexProblem:
 
 @dataclass(frozen=True)
 class ConvexSolution:
-    """Result of one convex solve.
+    r"""Result of one convex solve.
 
     Attributes
     ----------
     status : cvxpy status ("optimal", ...); ``solver_status`` Clarabel's own.
     half_range : optimal :math:`r` (m,).
     value : the objective at the optimum as the solver sees it (for a single objective the aggregate itself; for a
-        combined one :math:`\\sum\\lambda_i\\log f_i`).
+        combined one :math:`\sum\lambda_i\log f_i`).
     term_values : each term's aggregate value (f_i).
     primal_objective, dual_objective : Clarabel's primal and dual objective (its minimisation form).
-    duality_gap : :math:`|p - d|`; ``relative_gap`` divided by :math:`\\max(1, |p|)`.
+    duality_gap : :math:`|p - d|`; ``relative_gap`` divided by :math:`\max(1, |p|)`.
     iterations, solve_time, setup_time : from the solver and cvxpy [s].
     """
 
@@ -197,24 +198,15 @@ def _sum_matrix(N: int, m: int) -> sp.csr_matrix:
     return sp.kron(sp.eye(N, format="csr"), np.ones((1, m)), format="csr")
 
 
-def _maybe_param(arr: np.ndarray, parametric: bool, fills: list, fn, name: str):
-    if not parametric:
-        return arr
-    p = cp.Parameter(arr.shape, name=name, value=arr)
-    fills.append((p, fn))
-    return p
-
-
 def _rotated_soc(v, a, b):
-    """Elementwise :math:`v^2 \\le a b`, :math:`a, b \\ge 0` as second-order cones."""
+    r"""Elementwise :math:`v^2 \le a b`, :math:`a, b \ge 0` as second-order cones."""
     return cp.SOC(a + b, cp.vstack([2 * v, a - b]), axis=0)
 
 
 def _geo_mean_cone(sigma, r, t, name):
-    r"""Elementwise :math:`t \le \sigma^{1/3} r^{2/3}` (i.e. :math:`\sigma r^2 \ge t^3`) with three rotated
-    second-order cones each: :math:`v_1^2 \le \sigma r`, :math:`v_2^2 \le r t`, :math:`t^2 \le v_1 v_2` give
-    :math:`t \le (\sigma r)^{1/4}(r t)^{1/4}`. Symmetric cones only (Clarabel iterates faster on them than on
-    power cones)."""
+    r"""Elementwise :math:`t \le \sigma^{1/3} r^{2/3}` (i.e. :math:`\sigma r^2 \ge t^3`): one power cone each, or
+    (``POWER_CONES = False``) three rotated second-order cones each: :math:`v_1^2 \le \sigma r`,
+    :math:`v_2^2 \le r t`, :math:`t^2 \le v_1 v_2` give :math:`t \le (\sigma r)^{1/4}(r t)^{1/4}`."""
     n = sigma.shape[0]
     if POWER_CONES:
         return [cp.constraints.PowCone3D(sigma, r, t, 1.0 / 3.0)]
@@ -227,284 +219,236 @@ def _geo_mean_cone(sigma, r, t, name):
 POWER_CONES = True
 
 
-class _Builder:
+class _Context:
+    """What every term builds on: the half-range variable (in units of ``r_scale``, the total output, so that it is
+    near 1), the posture data and start design, the constraints so far, and (``parametric``) the Parameters that
+    :func:`update_postures` refills."""
+
     def __init__(self, space: DesignSpace, data: PostureData, parametric: bool, start_limits=None):
-        self.space = space
-        self.data = data
-        self.parametric = parametric
-        self.N = data.n_postures
-        self.m = space.n_actuators
-        # half-ranges in units of the total output: r = total * rs keeps the variables near 1
+        self.space, self.data, self.parametric = space, data, parametric
+        self.N, self.m = data.n_postures, space.n_actuators
         self.r_scale = float(space.total)
         self.rs = cp.Variable(self.m, name="half_range", nonneg=True)
         self.r = self.r_scale * self.rs
         r0 = space.project_limits(space.start.half_range) if start_limits is None else start_limits
         self.r0 = np.maximum(r0, 1e-3 * space.total)
+        self.alignment, self.centre_ratio = space.start.alignment, space.centre_ratio
         self.constraints: list = []
-        self.A = space.start.alignment
-        self.rho = space.centre_ratio
         self._count = 0
 
     def name(self, base: str) -> str:
+        """A unique name for a variable or Parameter."""
         self._count += 1
         return f"{base}{self._count}"
 
-    # -- per-posture epigraph variables -------------------------------------------------------------------------
-    def _epigraph(self, o: Objective):
-        """Epigraph variable(s) ``t`` ((N,) or a scalar for "min"), the aggregate value (or None) and its log."""
-        if o.posture_aggregate == "min":
-            t = cp.Variable(name=self.name("t"))
-            return t, t, cp.log(t)
-        w = o.posture_weights(self.N)
-        t = cp.Variable(self.N, name=self.name("t"))
-        if o.posture_aggregate == "mean":
-            val = w @ t
-            return t, val, cp.log(val)
-        return t, None, w @ cp.log(t)
+    def constants(self, values: dict, arrays_of: Callable[[PostureData], dict]):
+        """The posture constants ``values`` (``= arrays_of(data)``) as they enter the problem, and the function that
+        refills them for other posture data: the arrays themselves and ``None``, or with ``parametric`` Parameters."""
+        if not self.parametric:
+            return values, None
+        params = {key: cp.Parameter(v.shape, name=self.name(key), value=v) for key, v in values.items()}
 
-    def _facet_scale(self, e, C) -> float:
+        def refill(data: PostureData) -> None:
+            for key, v in arrays_of(data).items():
+                params[key].value = v
+
+        return params, refill
+
+    def epigraph(self, o: Objective, kp: np.ndarray | None = None, kappa: float = 1.0):
+        r"""Epigraph variables of the aggregate of per-posture values ``kappa * z_p``: ``(z, value, log_value,
+        scale)`` with the aggregate ``scale * value`` (``value`` ``None`` where only its log is DCP).
+
+        Without ``kp``, ``z`` is (N,), or one scalar for "min". With per-posture scales ``kp`` (N,) the values are
+        ``kp * z_p`` instead, and for "min" ``z = (kappa / kp) t`` with the scalar ``t`` the aggregate."""
+        agg, N = o.posture_aggregate, self.N
+        if agg == "min":
+            t = cp.Variable(name=self.name("t"))
+            return (t if kp is None else cp.multiply(kappa / kp, t)), t, cp.log(t), kappa
+        w = o.posture_weights(N)
+        z = cp.Variable(N, name=self.name("t"))
+        if agg == "mean":
+            value = w @ z if kp is None else (w * kp / kappa) @ z
+            return z, value, cp.log(value), kappa
+        return z, None, w @ cp.log(z), (kappa if kp is None else float(np.exp(w @ np.log(kp))))
+
+    def facet_scale(self, e, C) -> float:
         """Typical facet offset at the start design (normalises the inradius and MVIE constraints)."""
         h = np.abs(e + C @ self.r0)
         kappa = float(np.median(np.mean(h, axis=1)))
         return kappa if np.isfinite(kappa) and kappa > 0 else 1.0
 
-    def _below(self, o: Objective, t, rhs, F: int):
-        """Constraint t_p <= rhs rows, rhs has F rows per posture."""
-        if o.posture_aggregate == "min":
-            return t <= rhs
-        return t[np.repeat(np.arange(self.N), F)] <= rhs
-
-    # -- terms ----------------------------------------------------------------------------------------------------
-    def term(self, o: Objective) -> _Term:
-        if o.representation == "polytope" and o.index == "w_m":
-            return self._polytope_inradius(o)
-        if o.representation == "polytope" and o.index == "support":
-            return self._polytope_support(o)
-        if o.representation == "mvie":
-            return self._mvie(o)
-        return self._ellipsoid_wm(o)
-
-    def _facet_arrays(self, o: Objective, data: PostureData):
-        """Normals, offsets ``e`` and ``C`` of the candidate facets (stacked per failed actuator for a failure
-        objective), and the gravity-holding rows (:attr:`optimize._prepare.FacetData.hold`)."""
-        f = _prepare.facets(data, self.A, self.rho, o.measure, o.payload_mass)
-        if f.hold is not None and self.parametric:
-            raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions (a joint "
-                                   "direction that does not move the tip carries gravity): build it per posture set "
-                                   "(parametric=False)")
-        if not o.failures:
-            return f.normals, f.e, f.C, f.hold
-        # worst single failure: stack the facets once per failed actuator, with its column of C zeroed
-        Cs, es, ns = [], [], []
-        for j in range(self.m):
-            Cj = np.array(f.C)
-            Cj[:, :, j] = 0.0
-            Cs.append(Cj), es.append(f.e), ns.append(f.normals)
-        return np.concatenate(ns, axis=1), np.concatenate(es, axis=1), np.concatenate(Cs, axis=1), f.hold
-
-    def _hold(self, hold) -> None:
+    def hold(self, hold) -> None:
         """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none)."""
         if hold is not None:
             self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
 
-    def _rows_below(self, o: Objective, e: np.ndarray, C: np.ndarray, kappa: float):
-        r"""The constraints :math:`t_p \le (e_{pi} + C_{pi} r) / \kappa` of fixed data as one sparse matrix
-        expression, without the rows implied by another row of the same posture (see
-        :func:`optimize._prepare.implied_rows`)."""
-        N, F = e.shape
-        keep = ~_prepare.implied_rows(e, C).reshape(N * F)
-        rows = np.flatnonzero(keep)
-        rhs_e = e.reshape(N * F)[rows] / kappa
-        Cr = C.reshape(N * F, self.m)[rows] * (self.r_scale / kappa)  # in the scaled half-ranges rs = r / r_scale
-        t, val, logv = self._epigraph(o)
-        if o.posture_aggregate == "min":
-            lhs = t
-        else:
-            sel = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), rows // F)), shape=(rows.size, N))
-            lhs = sel @ t
-        self.constraints.append(lhs - Cr @ self.rs <= rhs_e)
-        return val, logv
-
-    def _polytope_inradius(self, o: Objective) -> _Term:
-        fills: list = []
-        _, e, C, hold = self._facet_arrays(o, self.data)
-        self._hold(hold)
-        N, F = e.shape
-        if not self.parametric:
-            kappa = self._facet_scale(e, C)
-            val, logv = self._rows_below(o, e, C, kappa)
-            return _Term(o, val, logv, (), kappa)
-        C2 = C.reshape(N * F, self.m)
-        e2 = e.reshape(N * F)
-        Cp = _maybe_param(C2, self.parametric, fills,
-                          lambda d: self._facet_arrays(o, d)[2].reshape(N * F, self.m), self.name("C"))
-        ep = _maybe_param(e2, self.parametric, fills,
-                          lambda d: self._facet_arrays(o, d)[1].reshape(N * F), self.name("e"))
-        kappa = self._facet_scale(e, C)
-        t, val, logv = self._epigraph(o)
-        self.constraints.append(self._below(o, t, (ep + Cp @ self.r) / kappa, F))
-        return _Term(o, val, logv, tuple(fills), kappa)
-
-    def _support_arrays(self, o: Objective, data: PostureData):
-        e, C = _prepare.support_rows(data, self.A, self.rho, o.measure, o.direction, o.payload_mass)
-        if not o.failures:
-            return e[:, None], C[:, None, :]
-        Cs = []
-        for j in range(self.m):
-            Cj = np.array(C)
-            Cj[:, j] = 0.0
-            Cs.append(Cj)
-        return np.repeat(e[:, None], self.m, axis=1), np.stack(Cs, axis=1)
-
-    def _polytope_support(self, o: Objective) -> _Term:
-        fills: list = []
-        e, C = self._support_arrays(o, self.data)
-        N, F = e.shape
-        if not self.parametric:
-            kappa = self._facet_scale(e, C)
-            val, logv = self._rows_below(o, e, C, kappa)
-            return _Term(o, val, logv, (), kappa)
-        Cp = _maybe_param(C.reshape(N * F, self.m), self.parametric, fills,
-                          lambda d: self._support_arrays(o, d)[1].reshape(N * F, self.m), self.name("Cs"))
-        ep = _maybe_param(e.reshape(N * F), self.parametric, fills,
-                          lambda d: self._support_arrays(o, d)[0].reshape(N * F), self.name("es"))
-        kappa = self._facet_scale(e, C)
-        t, val, logv = self._epigraph(o)
-        self.constraints.append(self._below(o, t, (ep + Cp @ self.r) / kappa, F))
-        return _Term(o, val, logv, tuple(fills), kappa)
-
-    def _mvie(self, o: Objective) -> _Term:
-        fills: list = []
-        normals, e, C, hold = self._facet_arrays(o, self.data)
-        self._hold(hold)
-        N, F, k = normals.shape
-        R = N * F
-        nk = k * (k + 1) // 2
-        tri = {}
-        c = 0
-        for a in range(k):
-            for b in range(a, k):
-                tri[(a, b)] = tri[(b, a)] = c
-                c += 1
-        P = cp.Variable((N, nk), name=self.name("P"))
-        cen = cp.Variable((N, k), name=self.name("c"))
-        pidx = np.repeat(np.arange(N), F)
-        Nn = [_maybe_param(normals[:, :, b].reshape(R), self.parametric, fills,
-                           lambda d, b=b: self._facet_arrays(o, d)[0][:, :, b].reshape(R), self.name("n"))
-              for b in range(k)]
-        Cp = _maybe_param(C.reshape(R, self.m), self.parametric, fills,
-                          lambda d: self._facet_arrays(o, d)[2].reshape(R, self.m), self.name("C"))
-        ep = _maybe_param(e.reshape(R), self.parametric, fills,
-                          lambda d: self._facet_arrays(o, d)[1].reshape(R), self.name("e"))
-        rows = []
-        for a in range(k):
-            rows.append(sum(cp.multiply(Nn[b], P[pidx, tri[(a, b)]]) for b in range(k)))
-        ndotc = sum(cp.multiply(Nn[b], cen[pidx, b]) for b in range(k))
-        kappa = self._facet_scale(e, C)  # P and c in units of kappa: log det P = log det P~ + k log kappa
-        self.constraints.append(cp.SOC((ep + Cp @ self.r) / kappa - ndotc, cp.vstack(rows), axis=0))
-        if k == 2:
-            u = cp.Variable(N, name=self.name("u"), nonneg=True)
-            p11, p12, p22 = P[:, tri[(0, 0)]], P[:, tri[(0, 1)]], P[:, tri[(1, 1)]]
-            self.constraints.append(cp.SOC(p11 + p22, cp.vstack([2 * p12, 2 * u, p11 - p22]), axis=0))
-            logdet = 2 * cp.log(u)
-        else:
-            mats = []
-            for p in range(N):
-                mats.append(cp.log_det(cp.bmat([[P[p, tri[(a, b)]] for b in range(k)] for a in range(k)])))
-            logdet = cp.hstack(mats)
-        if o.posture_aggregate == "min":
-            t = cp.Variable(name=self.name("tl"))
-            self.constraints.append(t <= logdet)
-            return _Term(o, None, t, tuple(fills), kappa**k)
-        w = o.posture_weights(N)
-        return _Term(o, None, w @ logdet, tuple(fills), kappa**k)
-
-    def _ellipsoid_wm(self, o: Objective) -> _Term:
-        fills: list = []
-        data, N, m = self.data, self.N, self.m
-
-        # Per-posture normalisation: K_p -> kappa_p K_p with kappa_p = w_m at the start design, so that every
-        # posture's epigraph variable z_p = w_m,p / kappa_p is near 1 (exact for any kappa_p > 0).
-        K0 = _prepare.ellipsoid_factor(data, self.A, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
-        S0 = np.einsum("pja,j,pjb->pab", K0, 1.0 / self.r0**2, K0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            kp = np.linalg.eigvalsh(S0)[:, -1] ** -0.5
-        kp = np.where(np.isfinite(kp) & (kp > 0), kp, 1.0)
-        kappa = float(np.median(kp))
-        if K0.shape[2] > 2:
-            # one scale for every posture: with the 3 x 3 LMIs, Clarabel returns "solved" designs up to 6% short of the
-            # optimum when each posture has its own (random spatial problems against the certified fast path)
-            kp = np.full_like(kp, kappa)
-
-        T = self.r_scale
-
-        def coeffs(d):
-            # in the scaled half-ranges rs = r / T: w_m(K, T rs) = T w_m(K, rs), so K~ = (kappa_p / T) K
-            K = (kp / T)[:, None, None] * _prepare.ellipsoid_factor(d, self.A, o.measure, o.c_comp,
-                                                                     o.payload_mass)
-            k = K.shape[2]
-            return {(a, b): (K[:, :, a] * K[:, :, b]).reshape(-1) for a in range(k) for b in range(a, k)}
-
-        co = coeffs(data)
-        k = int(round((np.sqrt(8 * len(co) + 1) - 1) / 2))
-        sig = cp.Variable(N * m, name=self.name("sigma"), nonneg=True)
-        if self.parametric:
-            Cab = {}
-            for key, arr in co.items():
-                Cab[key] = _maybe_param(arr, self.parametric, fills, lambda d, key=key: coeffs(d)[key],
-                                        self.name("K"))
-            S = _sum_matrix(N, m)
-            ent = {key: S @ cp.multiply(Cab[key], sig) for key in Cab}  # (N,) entries of sum_j sigma_j k_j k_j^T
-        else:  # fixed data: each entry is one sparse matrix times sigma (fewer expression nodes to canonicalise)
-            prow, pcol = np.repeat(np.arange(N), m), np.arange(N * m)
-            ent = {key: sp.csr_matrix((arr, (prow, pcol)), shape=(N, N * m)) @ sig for key, arr in co.items()}
-        w = o.posture_weights(N)
-        jidx = np.tile(np.arange(m), N)
-        scale = kappa
-        if o.posture_aggregate == "min":  # w_m,p >= kappa T  <=>  z_p = (kappa / kappa_p) T
-            T = cp.Variable(name=self.name("t"))
-            tN = cp.multiply(kappa / kp, T)
-            val, logv = T, cp.log(T)
-        else:
-            tN = cp.Variable(N, name=self.name("t"))  # z_p = w_m,p / kappa_p
-            if o.posture_aggregate == "mean":
-                val = (w * kp / kappa) @ tN
-                logv = cp.log(val)
-            else:
-                val, logv = None, w @ cp.log(tN)
-                scale = float(np.exp(w @ np.log(kp)))
-        tz = tN[np.repeat(np.arange(N), m)]
-        live = np.tile(np.any(self.A != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
-        if live.all():
-            self.constraints += _geo_mean_cone(sig, self.rs[jidx], tz, self.name)
-        else:
-            self.constraints += _geo_mean_cone(sig[live], self.rs[jidx[live]], tz[live], self.name)
-        if k == 1:
-            self.constraints.append(ent[(0, 0)] <= tN)
-        elif k == 2:
-            a, b, c = ent[(0, 0)], ent[(0, 1)], ent[(1, 1)]
-            self.constraints.append(cp.SOC(2 * tN - a - c, cp.vstack([2 * b, c - a]), axis=0))
-        else:
-            for p in range(N):
-                Mp = cp.bmat([[(tN[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
-                              for a in range(k)])
-                self.constraints.append(Mp >> 0)
-        return _Term(o, val, logv, tuple(fills), scale)
-
-    def design_constraints(self, budget: cp.Parameter):
-        sp_ = self.space
-        T = self.r_scale  # constraints on the scaled half-ranges rs = r / T
-        cons = [sp_.budget_weights @ self.rs == budget / T]
-        lo, hi = sp_.lower, sp_.upper
+    def design_constraints(self, budget: cp.Parameter) -> list:
+        """Budget, bounds and ties on the scaled half-ranges ``rs = r / r_scale``."""
+        space, rs, scale = self.space, self.rs, self.r_scale
+        cons = [space.budget_weights @ rs == budget / scale]
+        lo, hi = space.lower, space.upper
         if np.any(lo > 0):
-            cons.append(self.rs >= lo / T)
+            cons.append(rs >= lo / scale)
         fin = np.isfinite(hi)
         if np.any(fin):
-            cons.append(self.rs[np.flatnonzero(fin)] <= hi[fin] / T)
-        for g in sp_.ties:
-            for j in g[1:]:
-                cons.append(self.rs[j] == self.rs[g[0]])
+            cons.append(rs[np.flatnonzero(fin)] <= hi[fin] / scale)
+        cons += [rs[j] == rs[tie[0]] for tie in space.ties for j in tie[1:]]
         return cons
+
+
+def _failure_variants(e: np.ndarray, C: np.ndarray, m: int):
+    """Rows ``(e, C)`` (N, F), (N, F, m) stacked once per failed actuator, its column of ``C`` zeroed (worst single
+    failure): (N, m F), (N, m F, m)."""
+    Cs = []
+    for j in range(m):
+        Cj = np.array(C)
+        Cj[:, :, j] = 0.0
+        Cs.append(Cj)
+    return np.concatenate([e] * m, axis=1), np.concatenate(Cs, axis=1)
+
+
+def _facet_rows(ctx: _Context, o: Objective, data: PostureData):
+    """Normals, offsets ``e`` and ``C`` of the candidate facets (with failure variants) and the gravity-holding rows
+    (:attr:`optimize._prepare.FacetData.hold`)."""
+    f = _prepare.facets(data, ctx.alignment, ctx.centre_ratio, o.measure, o.payload_mass)
+    if f.hold is not None and ctx.parametric:
+        raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions (a joint "
+                               "direction that does not move the tip carries gravity): build it per posture set "
+                               "(parametric=False)")
+    if not o.failures:
+        return f.normals, f.e, f.C, f.hold
+    return (np.concatenate([f.normals] * ctx.m, axis=1),) + _failure_variants(f.e, f.C, ctx.m) + (f.hold,)
+
+
+def _support_rows(ctx: _Context, o: Objective, data: PostureData):
+    """The support along ``o.direction`` as one row ``(e, C)`` per posture (with failure variants), no normals and
+    no holding rows."""
+    e, C = _prepare.support_rows(data, ctx.alignment, ctx.centre_ratio, o.measure, o.direction, o.payload_mass)
+    e, C = e[:, None], C[:, None, :]
+    return (None,) + (_failure_variants(e, C, ctx.m) if o.failures else (e, C)) + (None,)
+
+
+def _linear_term(ctx: _Context, o: Objective, rows_of) -> _Term:
+    r"""Polytope inradius or support (LP): :math:`\kappa t_p \le e_{pi} + C_{pi} r` for the rows of ``rows_of``,
+    :math:`\kappa` the typical facet offset at the start. With fixed data the rows implied by another row of the same
+    posture (:func:`optimize._prepare.implied_rows`) are left out and all rows form one sparse matrix expression."""
+    _, e, C, hold = rows_of(ctx, o, ctx.data)
+    ctx.hold(hold)
+    N, F = e.shape
+    kappa = ctx.facet_scale(e, C)
+    rows = np.arange(N * F) if ctx.parametric else np.flatnonzero(~_prepare.implied_rows(e, C).reshape(N * F))
+
+    def scaled(e, C):  # in the scaled half-ranges rs = r / r_scale
+        return {"e": e.reshape(N * F)[rows] / kappa, "C": C.reshape(N * F, ctx.m)[rows] * (ctx.r_scale / kappa)}
+
+    const, refill = ctx.constants(scaled(e, C), lambda d: scaled(*rows_of(ctx, o, d)[1:3]))
+    t, value, log_value, scale = ctx.epigraph(o, kappa=kappa)
+    if o.posture_aggregate != "min":
+        t = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), rows // F)), shape=(rows.size, N)) @ t
+    ctx.constraints.append(t - const["C"] @ ctx.rs <= const["e"])
+    return _Term(o, value, log_value, refill, scale)
+
+
+def _mvie_term(ctx: _Context, o: Objective) -> _Term:
+    r"""MVIE volume (log-det): :math:`\|P_p \hat n_{pi}\| + \hat n_{pi}\cdot c_p \le h_{pi}(r)` with :math:`P_p`
+    symmetric (its upper triangle per posture) in units of :math:`\kappa`; :math:`\log\det P_p` by one second-order
+    cone for a 2-D task, else cvxpy's ``log_det``."""
+    normals, e, C, hold = _facet_rows(ctx, o, ctx.data)
+    ctx.hold(hold)
+    N, F, k = normals.shape
+    R = N * F
+    pairs = [(a, b) for a in range(k) for b in range(a, k)]  # the upper triangle of P, by columns of P
+    tri = {pair: i for i, pair in enumerate(pairs)} | {pair[::-1]: i for i, pair in enumerate(pairs)}
+    P = cp.Variable((N, len(pairs)), name=ctx.name("P"))
+    cen = cp.Variable((N, k), name=ctx.name("c"))
+    pidx = np.repeat(np.arange(N), F)
+
+    def arrays(normals, e, C):
+        return {"e": e.reshape(R), "C": C.reshape(R, ctx.m)} | {f"n{b}": normals[:, :, b].reshape(R) for b in range(k)}
+
+    const, refill = ctx.constants(arrays(normals, e, C), lambda d: arrays(*_facet_rows(ctx, o, d)[:3]))
+    Nn = [const[f"n{b}"] for b in range(k)]
+    rows = [sum(cp.multiply(Nn[b], P[pidx, tri[(a, b)]]) for b in range(k)) for a in range(k)]
+    ndotc = sum(cp.multiply(Nn[b], cen[pidx, b]) for b in range(k))
+    kappa = ctx.facet_scale(e, C)  # P and c in units of kappa: log det P = log det P~ + k log kappa
+    ctx.constraints.append(cp.SOC((const["e"] + const["C"] @ ctx.r) / kappa - ndotc, cp.vstack(rows), axis=0))
+    if k == 2:
+        u = cp.Variable(N, name=ctx.name("u"), nonneg=True)
+        p11, p12, p22 = P[:, tri[(0, 0)]], P[:, tri[(0, 1)]], P[:, tri[(1, 1)]]
+        ctx.constraints.append(cp.SOC(p11 + p22, cp.vstack([2 * p12, 2 * u, p11 - p22]), axis=0))
+        logdet = 2 * cp.log(u)
+    else:
+        logdet = cp.hstack([cp.log_det(cp.bmat([[P[p, tri[(a, b)]] for b in range(k)] for a in range(k)]))
+                            for p in range(N)])
+    if o.posture_aggregate == "min":
+        t = cp.Variable(name=ctx.name("tl"))
+        ctx.constraints.append(t <= logdet)
+        return _Term(o, None, t, refill, kappa**k)
+    return _Term(o, None, o.posture_weights(N) @ logdet, refill, kappa**k)
+
+
+def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
+    r"""The paper ellipsoid's :math:`w_m` (power cones + LMI, see the module): per posture
+    :math:`\sigma_j^{1/3} r_j^{2/3} \ge z_p` and :math:`\sum_j \sigma_j k_j k_j^T \preceq z_p I` (a scalar row for a
+    1-D task, one second-order cone for 2-D, an LMI for 3-D), the factors scaled so that :math:`z_p` is near 1."""
+    data, N, m = ctx.data, ctx.N, ctx.m
+    # Per-posture normalisation: K_p -> kappa_p K_p with kappa_p = w_m at the start design, so that every
+    # posture's epigraph variable z_p = w_m,p / kappa_p is near 1 (exact for any kappa_p > 0).
+    K0 = _prepare.ellipsoid_factor(data, ctx.alignment, o.measure, o.c_comp, o.payload_mass)  # (N, m, k)
+    S0 = np.einsum("pja,j,pjb->pab", K0, 1.0 / ctx.r0**2, K0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kp = np.linalg.eigvalsh(S0)[:, -1] ** -0.5
+    kp = np.where(np.isfinite(kp) & (kp > 0), kp, 1.0)
+    kappa = float(np.median(kp))
+    k = K0.shape[2]
+    if k > 2:
+        # one scale for every posture: with the 3 x 3 LMIs, Clarabel returns "solved" designs up to 6% short of the
+        # optimum when each posture has its own (random spatial problems against the certified fast path)
+        kp = np.full_like(kp, kappa)
+    pairs = [(a, b) for a in range(k) for b in range(a, k)]
+
+    def products(K):
+        # in the scaled half-ranges rs = r / r_scale: w_m(K, r_scale rs) = r_scale w_m(K, rs), K~ = kp / r_scale K
+        K = (kp / ctx.r_scale)[:, None, None] * K
+        return {f"K{a}{b}": (K[:, :, a] * K[:, :, b]).reshape(-1) for a, b in pairs}
+
+    sig = cp.Variable(N * m, name=ctx.name("sigma"), nonneg=True)
+    const, refill = ctx.constants(products(K0), lambda d: products(
+        _prepare.ellipsoid_factor(d, ctx.alignment, o.measure, o.c_comp, o.payload_mass)))
+    if ctx.parametric:  # the (N,) entries of sum_j sigma_j k_j k_j^T
+        S = _sum_matrix(N, m)
+        ent = {(a, b): S @ cp.multiply(const[f"K{a}{b}"], sig) for a, b in pairs}
+    else:  # fixed data: each entry is one sparse matrix times sigma (fewer expression nodes to canonicalise)
+        prow, pcol = np.repeat(np.arange(N), m), np.arange(N * m)
+        ent = {(a, b): sp.csr_matrix((const[f"K{a}{b}"], (prow, pcol)), shape=(N, N * m)) @ sig for a, b in pairs}
+    z, value, log_value, scale = ctx.epigraph(o, kp, kappa)
+    jidx = np.tile(np.arange(m), N)
+    live = np.tile(np.any(ctx.alignment != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
+    zj = z[np.repeat(np.arange(N), m)]
+    if live.all():
+        ctx.constraints += _geo_mean_cone(sig, ctx.rs[jidx], zj, ctx.name)
+    else:
+        ctx.constraints += _geo_mean_cone(sig[live], ctx.rs[jidx[live]], zj[live], ctx.name)
+    if k == 1:
+        ctx.constraints.append(ent[(0, 0)] <= z)
+    elif k == 2:
+        a, b, c = ent[(0, 0)], ent[(0, 1)], ent[(1, 1)]
+        ctx.constraints.append(cp.SOC(2 * z - a - c, cp.vstack([2 * b, c - a]), axis=0))
+    else:
+        for p in range(N):
+            Mp = cp.bmat([[(z[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
+                          for a in range(k)])
+            ctx.constraints.append(Mp >> 0)
+    return _Term(o, value, log_value, refill, scale)
+
+
+def _term(ctx: _Context, o: Objective) -> _Term:
+    """The encoding of one objective term (the four kinds :func:`convex_support` admits)."""
+    if o.representation == "polytope":
+        return _linear_term(ctx, o, _facet_rows if o.index == "w_m" else _support_rows)
+    if o.representation == "mvie":
+        return _mvie_term(ctx, o)
+    return _ellipsoid_wm_term(ctx, o)
 
 
 def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
@@ -542,9 +486,9 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
         why = convex_support(space, constraint_objective, data)
     if why:
         raise ValueDomainError(f"not a convex problem for this back end: {why}")
-    b = _Builder(space, data, parametric, start_limits)
-    terms = tuple(b.term(o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
-                                       else (objective,)))
+    ctx = _Context(space, data, parametric, start_limits)
+    terms = tuple(_term(ctx, o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
+                                          else (objective,)))
     if isinstance(objective, CombinedObjective):
         goal = sum(lam * (t.log_value + np.log(t.scale)) for lam, t in zip(objective.lambdas, terms))
     else:
@@ -552,19 +496,19 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
     budget = cp.Parameter(nonneg=True, name="budget", value=space.budget)
     eps, eps_log, cterm, extra = None, False, None, []
     if constraint_objective is not None:
-        cterm = b.term(constraint_objective)
+        cterm = _term(ctx, constraint_objective)
         eps = cp.Parameter(name="epsilon", value=0.0)
         if cterm.value is not None:
             extra.append(cterm.value >= eps)
         else:
             eps_log = True
             extra.append(cterm.log_value >= eps)
-    cons = b.constraints + b.design_constraints(budget) + extra
+    cons = ctx.constraints + ctx.design_constraints(budget) + extra
     prob = cp.Problem(cp.Maximize(goal), cons)
-    if not prob.is_dcp(dpp=parametric):
+    if not (prob.is_dpp() if parametric else prob.is_dcp()):
         raise ValueDomainError("internal error: the built problem is not DCP")
-    return ConvexProblem(prob, b.rs, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
-                         parametric, data.n_postures, time.perf_counter() - t0, b.r_scale)
+    return ConvexProblem(prob, ctx.rs, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
+                         parametric, data.n_postures, time.perf_counter() - t0, ctx.r_scale)
 
 
 def update_postures(problem: ConvexProblem, data: PostureData) -> None:
@@ -575,51 +519,47 @@ def update_postures(problem: ConvexProblem, data: PostureData) -> None:
         raise ValueDomainError(f"the problem was built for {problem.n_postures} postures, got {data.n_postures}")
     terms = list(problem.terms) + ([problem.constraint_term] if problem.constraint_term is not None else [])
     for t in terms:
-        for p, fn in t.fills:
-            p.value = fn(data)
+        if t.refill is not None:
+            t.refill(data)
 
 
 def _term_value(t: _Term) -> float:
+    """A term's aggregate at the solution."""
     if t.value is not None and t.value.value is not None:
         return t.scale * float(t.value.value)
-    return t.scale * float(np.exp(t.log_value.value))
+    return t.scale * float(np.exp(float(t.log_value.value)))  # type: ignore[arg-type]
 
 
-def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None, epsilon: float | None = None,
-                         tol: float = 1e-11, max_iter: int = 200) -> ConvexSolution:
-    """Solve a built problem with Clarabel (optionally at another ``budget`` or Pareto bound ``epsilon``).
-
-    ``epsilon`` is the bound on the constrained objective's value (its log is taken when the problem bounds the log).
-
-    Raises
-    ------
-    SolverError
-        With Clarabel's status when it does not reach an optimal solution.
-    """
+def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | None) -> None:
+    """Set the budget and the Pareto bound Parameters (``None``: keep)."""
     if budget is not None:
         problem.budget.value = float(budget)
-    if epsilon is not None:
-        if problem.epsilon is None:
-            raise ValueDomainError("this problem has no Pareto bound: build it with constraint_objective")
-        sc = problem.constraint_term.scale
-        if problem.epsilon_log:
-            if epsilon <= 0:
-                raise ValueDomainError(f"epsilon must be positive for a log-bounded objective, got {epsilon}")
-            problem.epsilon.value = float(np.log(epsilon) - np.log(sc))
-        else:
-            problem.epsilon.value = float(epsilon / sc)
-    prob = problem.problem
+    if epsilon is None:
+        return
+    if problem.epsilon is None or problem.constraint_term is None:
+        raise ValueDomainError("this problem has no Pareto bound: build it with constraint_objective")
+    sc = problem.constraint_term.scale
+    if problem.epsilon_log:
+        if epsilon <= 0:
+            raise ValueDomainError(f"epsilon must be positive for a log-bounded objective, got {epsilon}")
+        problem.epsilon.value = float(np.log(epsilon) - np.log(sc))
+    else:
+        problem.epsilon.value = float(epsilon / sc)
+
+
+def _clarabel(prob: cp.Problem, tol: float, max_iter: int):
+    """Solve with Clarabel down a ladder of settings: ``(raw result, cvxpy setup time)``.
+
+    Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter step
+    or without equilibration, then at tolerances 10, 100 and 1000 times looser; the first fully solved run wins. An
+    LP is first tried without iterative refinement of the KKT solves (about 40% of Clarabel's time on the polytope
+    LPs): the stopping test uses the true residuals, so "Solved" certifies the same tolerances either way, and a run
+    that does not fully solve continues down the ladder with the defaults."""
     t0 = time.perf_counter()
     setup = 0.0
     raw, last_error = None, None
-    # Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter
-    # step or without equilibration, then at tolerances 10, 100 and 1000 times looser; the first fully solved run
-    # wins.
-    # An LP is first tried without iterative refinement of the KKT solves (about 40% of Clarabel's time on the
-    # polytope LPs): the stopping test uses the true residuals, so "Solved" certifies the same tolerances either way,
-    # and a run that does not fully solve continues down the ladder with the defaults.
-    ladder = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 10.0}, {"_tol": 1e2},
-              {"_tol": 1e3}]
+    ladder: list[dict] = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 10.0},
+                          {"_tol": 1e2}, {"_tol": 1e3}]
     if prob.is_lp():
         ladder.insert(0, {"iterative_refinement_enable": False})
     for extra in ladder:
@@ -635,8 +575,7 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
                 raw = chain.solve_via_data(prob, data, False, False, opts)
                 prob.unpack_results(raw, chain, inv)
         except cp.error.SolverError as e:  # Clarabel stopped without a solution (e.g. InsufficientProgress)
-            last_error = e
-            raw = None
+            last_error, raw = e, None
             setup += t1 - t0
             t0 = time.perf_counter()
             log.info("Clarabel failed with %s; retrying", opts)
@@ -648,6 +587,23 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
         t0 = time.perf_counter()
     if raw is None:
         raise SolverError(f"Clarabel failed: {last_error}", status="SolverError", solver="CLARABEL") from last_error
+    return raw, setup
+
+
+def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None, epsilon: float | None = None,
+                         tol: float = 1e-11, max_iter: int = 200) -> ConvexSolution:
+    """Solve a built problem with Clarabel (optionally at another ``budget`` or Pareto bound ``epsilon``).
+
+    ``epsilon`` is the bound on the constrained objective's value (its log is taken when the problem bounds the log).
+
+    Raises
+    ------
+    SolverError
+        With Clarabel's status when it does not reach an optimal solution.
+    """
+    _set_bounds(problem, budget, epsilon)
+    prob = problem.problem
+    raw, setup = _clarabel(prob, tol, max_iter)
     status = prob.status
     sstat = str(getattr(raw, "status", status))
     if status not in _OK or problem.half_range.value is None:
@@ -658,7 +614,7 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
     gap = abs(p - d)
     r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0) * problem.r_scale
-    b = float(problem.budget.value)
+    b = float(problem.budget.value)  # type: ignore[arg-type]
     miss = abs(float(problem.space.budget_weights @ r) - b)
     if miss > 1e-6 * b:  # Clarabel's tolerances are absolute below 1: far from unit scale it can stop off the budget
         raise SolverError(f"Clarabel's answer misses the budget {b:g} by {miss / b:.2g} of it (status {sstat}): the "

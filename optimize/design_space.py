@@ -69,6 +69,126 @@ def _as_vector(value, m: int, name: str, default: float) -> np.ndarray:
     return arr
 
 
+def _pair(pair, name: str) -> tuple[float, float]:
+    """A ``(low, high)`` pair of numbers, not NaN, not crossed."""
+    try:
+        lo, hi = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} must be a (low, high) pair of numbers, got {pair!r}") from None
+    if np.isnan(lo) or np.isnan(hi):
+        raise ValueDomainError(f"{name} must not be NaN, got ({lo}, {hi})")
+    if lo > hi:
+        raise ValueDomainError(f"{name} is crossed: low {lo} > high {hi}")
+    return lo, hi
+
+
+def _budget(budget, **needs_budget) -> float | None:
+    """The budget as a positive float, or ``None`` (fixed limits, when none of ``needs_budget`` may be given)."""
+    if budget is None:
+        for key, value in needs_budget.items():
+            if value is not None:
+                raise ValueDomainError(f"{key} need a budget: budget=None keeps the limits at the start's values")
+        return None
+    b = float(budget)
+    if not np.isfinite(b) or b <= 0:
+        raise ValueDomainError(f"budget must be a positive finite total output, got {budget}")
+    return b
+
+
+def _budget_weights(start: Actuation, budget_weights) -> np.ndarray:
+    w = _as_vector(budget_weights, start.n_actuators, "budget_weights", 1.0)
+    if np.any(~np.isfinite(w)) or np.any(w <= 0):
+        i = int(np.argmax(~np.isfinite(w) | (w <= 0)))
+        raise ValueDomainError(f"budget_weights must be positive and finite, got {w[i]} for actuator "
+                               f"{start.names[i]!r}")
+    return w
+
+
+def _limit_bounds(start: Actuation, limit_bounds) -> tuple[np.ndarray, np.ndarray]:
+    """Per-actuator ``(lower, upper)`` half-range bounds from a pair or a mapping by actuator."""
+    m = start.n_actuators
+    lo, hi = np.zeros(m), np.full(m, np.inf)
+    if isinstance(limit_bounds, Mapping):
+        for key, pair in limit_bounds.items():
+            j = _actuator_index(start, key, "limit_bounds")
+            lo[j], hi[j] = _pair(pair, f"limit_bounds[{start.names[j]!r}]")
+    elif limit_bounds is not None:
+        if not isinstance(limit_bounds, (tuple, list)) or len(limit_bounds) != 2:
+            raise ShapeError("limit_bounds must be (lower, upper) or a mapping {actuator: (lower, upper)}, "
+                             f"got {limit_bounds!r}")
+        lo = _as_vector(limit_bounds[0], m, "lower limit bounds", 0.0)
+        hi = _as_vector(limit_bounds[1], m, "upper limit bounds", np.inf)
+    if np.any(lo < 0) or np.any(~np.isfinite(lo)):
+        i = int(np.argmax((lo < 0) | ~np.isfinite(lo)))
+        raise ValueDomainError(f"lower limit bound of actuator {start.names[i]!r} must be finite and >= 0, "
+                               f"got {lo[i]}")
+    if np.any(hi < lo):
+        i = int(np.argmax(hi < lo))
+        raise ValueDomainError(f"limit bounds of actuator {start.names[i]!r} are crossed: lower {lo[i]} > "
+                               f"upper {hi[i]}")
+    return lo, hi
+
+
+def _tie_groups(start: Actuation, ties) -> tuple[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]]:
+    """The ties as index groups, and the groups covering every actuator (untied ones alone), by first actuator."""
+    groups: list[tuple[int, ...]] = []
+    seen: set[int] = set()
+    for g in (ties or ()):
+        if isinstance(g, (str, int, np.integer)):
+            raise ShapeError(f"ties must be groups (lists) of actuators, got {g!r}")
+        idx = tuple(_actuator_index(start, k, "ties") for k in g)
+        if len(idx) < 2:
+            raise ValueDomainError(f"a tie needs at least two actuators, got {list(g)}")
+        if len(set(idx)) != len(idx) or seen & set(idx):
+            dup = sorted((seen & set(idx)) | {i for i in idx if idx.count(i) > 1})
+            raise ValueDomainError(f"actuator {start.names[dup[0]]!r} appears in more than one tie")
+        seen |= set(idx)
+        groups.append(idx)
+    every = sorted(groups + [(j,) for j in range(start.n_actuators) if j not in seen], key=min)
+    return tuple(groups), tuple(every)
+
+
+def _alignment_entries(start: Actuation, free_alignment: Mapping) -> tuple[AlignmentEntry, ...]:
+    """The free alignment coefficients, each inside finite bounds that hold the start's value, none twice."""
+    entries: list[AlignmentEntry] = []
+    n = start.n_joints
+    for key, pair in free_alignment.items():
+        if not isinstance(key, tuple) or len(key) != 2:
+            raise ShapeError(f"free_alignment keys must be (joint, actuator) pairs, got {key!r}")
+        ji, ak = key
+        if isinstance(ji, (bool, np.bool_)) or not isinstance(ji, (int, np.integer)) or not 0 <= int(ji) < n:
+            raise ValueDomainError(f"joint {ji!r} in free_alignment must be a row index 0..{n - 1}")
+        i, j = int(ji), _actuator_index(start, ak, "free_alignment")
+        where = f"({i}, {start.names[j]!r})"
+        low, high = _pair(pair, f"free_alignment[{where}]")
+        if not (np.isfinite(low) and np.isfinite(high)):
+            raise ValueDomainError(f"free_alignment[{where}] needs finite bounds, got ({low}, {high})")
+        a0 = start.alignment[i, j]
+        if not low - 1e-12 <= a0 <= high + 1e-12:
+            raise ValueDomainError(f"alignment bounds exclude the start: entry (joint {i}, actuator "
+                                   f"{start.names[j]!r}) is {a0:.6g}, bounds are [{low:.6g}, {high:.6g}]")
+        if any(e.joint == i and e.actuator == j for e in entries):
+            raise ValueDomainError(f"alignment entry (joint {i}, actuator {start.names[j]!r}) is listed twice")
+        entries.append(AlignmentEntry(i, j, low, high))
+    return tuple(entries)
+
+
+def _fixed_norms(start: Actuation, fixed_column_norms, entries) -> tuple[int, ...]:
+    """The actuators whose alignment column keeps its norm: each with a free entry and a nonzero column."""
+    norms: list[int] = []
+    for key in fixed_column_norms:
+        j = _actuator_index(start, key, "fixed_column_norms")
+        if not any(e.actuator == j for e in entries):
+            raise ValueDomainError(f"fixed_column_norms names actuator {start.names[j]!r}, whose alignment column "
+                                   "has no free entry (add it to free_alignment)")
+        if np.linalg.norm(start.alignment[:, j]) == 0:
+            raise ValueDomainError(f"actuator {start.names[j]!r} has a zero alignment column: its norm cannot be "
+                                   "held")
+        if j not in norms:
+            norms.append(j)
+    return tuple(norms)
+
+
 class DesignSpace:
     r"""The feasible designs: limits on a total-output budget and/or free alignment coefficients.
 
@@ -105,163 +225,68 @@ class DesignSpace:
         if not isinstance(start, Actuation):
             raise ValueDomainError(f"start must be an Actuation, got {type(start).__name__}")
         self.start = start
-        m = start.n_actuators
-        r0 = start.half_range
-        # -- limits -------------------------------------------------------------------------------------------------
-        if budget is None:
-            if limit_bounds is not None:
-                raise ValueDomainError("limit_bounds need a budget: budget=None keeps the limits at the start's values")
-            if ties is not None:
-                raise ValueDomainError("ties need a budget: budget=None keeps the limits at the start's values")
-            if budget_weights is not None:
-                raise ValueDomainError("budget_weights need a budget (budget=None keeps the limits fixed)")
-            self.budget = None
-        else:
-            b = float(budget)
-            if not np.isfinite(b) or b <= 0:
-                raise ValueDomainError(f"budget must be a positive finite total output, got {budget}")
-            self.budget = b
-        w = _as_vector(budget_weights, m, "budget_weights", 1.0)
-        if np.any(~np.isfinite(w)) or np.any(w <= 0):
-            i = int(np.argmax(~np.isfinite(w) | (w <= 0)))
-            raise ValueDomainError(f"budget_weights must be positive and finite, got {w[i]} for actuator "
-                                   f"{start.names[i]!r}")
-        self.budget_weights = w
-        lo, hi = np.zeros(m), np.full(m, np.inf)
-        if isinstance(limit_bounds, Mapping):
-            for key, pair in limit_bounds.items():
-                j = _actuator_index(start, key, "limit_bounds")
-                lo[j], hi[j] = self._pair(pair, f"limit_bounds[{start.names[j]!r}]")
-        elif limit_bounds is not None:
-            if not isinstance(limit_bounds, (tuple, list)) or len(limit_bounds) != 2:
-                raise ShapeError("limit_bounds must be (lower, upper) or a mapping {actuator: (lower, upper)}, "
-                                 f"got {limit_bounds!r}")
-            lo = _as_vector(limit_bounds[0], m, "lower limit bounds", 0.0)
-            hi = _as_vector(limit_bounds[1], m, "upper limit bounds", np.inf)
-        if np.any(lo < 0) or np.any(~np.isfinite(lo)):
-            i = int(np.argmax((lo < 0) | ~np.isfinite(lo)))
-            raise ValueDomainError(f"lower limit bound of actuator {start.names[i]!r} must be finite and >= 0, "
-                                   f"got {lo[i]}")
-        if np.any(hi < lo):
-            i = int(np.argmax(hi < lo))
-            raise ValueDomainError(f"limit bounds of actuator {start.names[i]!r} are crossed: lower {lo[i]} > "
-                                   f"upper {hi[i]}")
-        self.lower, self.upper = lo, hi
-        # ties -> groups covering every actuator
-        groups: list[tuple[int, ...]] = []
-        seen: set[int] = set()
-        for g in (ties or ()):
-            if isinstance(g, (str, int, np.integer)):
-                raise ShapeError(f"ties must be groups (lists) of actuators, got {g!r}")
-            idx = tuple(_actuator_index(start, k, "ties") for k in g)
-            if len(idx) < 2:
-                raise ValueDomainError(f"a tie needs at least two actuators, got {list(g)}")
-            if len(set(idx)) != len(idx) or seen & set(idx):
-                dup = sorted((seen & set(idx)) | {i for i in idx if idx.count(i) > 1})
-                raise ValueDomainError(f"actuator {start.names[dup[0]]!r} appears in more than one tie")
-            seen |= set(idx)
-            groups.append(idx)
-        self.ties = tuple(groups)
-        all_groups = list(groups) + [(j,) for j in range(m) if j not in seen]
-        all_groups.sort(key=min)
-        self.groups = tuple(all_groups)
-        self._group_of = np.empty(m, dtype=int)
+        self.budget = _budget(budget, limit_bounds=limit_bounds, ties=ties, budget_weights=budget_weights)
+        self.budget_weights = _budget_weights(start, budget_weights)
+        self.lower, self.upper = _limit_bounds(start, limit_bounds)
+        self.ties, self.groups = _tie_groups(start, ties)
+        self._group_of = np.empty(start.n_actuators, dtype=int)
         for gi, g in enumerate(self.groups):
             self._group_of[list(g)] = gi
         if self.budget is not None:
-            glo = np.array([lo[list(g)].max() for g in self.groups])
-            ghi = np.array([hi[list(g)].min() for g in self.groups])
-            gw = np.array([w[list(g)].sum() for g in self.groups])
-            for gi, g in enumerate(self.groups):
-                if glo[gi] > ghi[gi]:
-                    nm = [start.names[j] for j in g]
-                    raise ValueDomainError(f"tied actuators {nm} have no common half-range: bounds "
-                                           f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
-            lo_total, hi_total = float(gw @ glo), float(gw @ np.where(np.isfinite(ghi), ghi, np.inf))
-            if lo_total > self.budget * (1 + 1e-12):
-                raise ValueDomainError(f"budget {self.budget:.6g} is infeasible: the lower limit bounds already "
-                                       f"sum to {lo_total:.6g} (weighted)")
-            if hi_total < self.budget * (1 - 1e-12):
-                raise ValueDomainError(f"budget {self.budget:.6g} is infeasible: the upper limit bounds sum to "
-                                       f"only {hi_total:.6g} (weighted)")
-            self._glo, self._ghi, self._gw = glo, ghi, gw
-        if self.budget is not None:
-            bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
-            if np.any(bad):
-                i = int(np.argmax(bad))
-                raise ValueDomainError(
-                    f"limit bounds exclude the start: actuator {start.names[i]!r} has half-range {r0[i]:.6g}, "
-                    f"bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
-        # -- alignment ----------------------------------------------------------------------------------------------
-        entries: list[AlignmentEntry] = []
-        n = start.n_joints
-        for key, pair in (free_alignment or {}).items():
-            if not isinstance(key, tuple) or len(key) != 2:
-                raise ShapeError(f"free_alignment keys must be (joint, actuator) pairs, got {key!r}")
-            ji, ak = key
-            if isinstance(ji, (bool, np.bool_)) or not isinstance(ji, (int, np.integer)) or not 0 <= int(ji) < n:
-                raise ValueDomainError(f"joint {ji!r} in free_alignment must be a row index 0..{n - 1}")
-            j = _actuator_index(start, ak, "free_alignment")
-            low, high = self._pair(pair, f"free_alignment[({int(ji)}, {start.names[j]!r})]")
-            if not (np.isfinite(low) and np.isfinite(high)):
-                raise ValueDomainError(f"free_alignment[({int(ji)}, {start.names[j]!r})] needs finite bounds, "
-                                       f"got ({low}, {high})")
-            a0 = start.alignment[int(ji), j]
-            if not low - 1e-12 <= a0 <= high + 1e-12:
-                raise ValueDomainError(
-                    f"alignment bounds exclude the start: entry (joint {int(ji)}, actuator {start.names[j]!r}) is "
-                    f"{a0:.6g}, bounds are [{low:.6g}, {high:.6g}]")
-            if any(e.joint == int(ji) and e.actuator == j for e in entries):
-                raise ValueDomainError(f"alignment entry (joint {int(ji)}, actuator {start.names[j]!r}) is listed "
-                                       "twice")
-            entries.append(AlignmentEntry(int(ji), j, low, high))
-        self.free_alignment = tuple(entries)
-        norms = []
-        for key in (fixed_column_norms or ()):
-            j = _actuator_index(start, key, "fixed_column_norms")
-            if not any(e.actuator == j for e in entries):
-                raise ValueDomainError(f"fixed_column_norms names actuator {start.names[j]!r}, whose alignment column "
-                                       "has no free entry (add it to free_alignment)")
-            if np.linalg.norm(start.alignment[:, j]) == 0:
-                raise ValueDomainError(f"actuator {start.names[j]!r} has a zero alignment column: its norm cannot be "
-                                       "held")
-            if j not in norms:
-                norms.append(j)
-        self.fixed_column_norms = tuple(norms)
-        self.column_norms = np.array([np.linalg.norm(start.alignment[:, j]) for j in norms])
-        if self.budget is None and not entries:
+            self._glo, self._ghi, self._gw = self._group_bounds()
+        self.free_alignment = _alignment_entries(start, free_alignment or {})
+        self.fixed_column_norms = _fixed_norms(start, fixed_column_norms or (), self.free_alignment)
+        self.column_norms = np.array([np.linalg.norm(start.alignment[:, j]) for j in self.fixed_column_norms])
+        if self.budget is None and not self.free_alignment:
             raise ValueDomainError("the design space has nothing to optimise: give a budget (free limits) and/or "
                                    "free_alignment entries")
-        c = start.centre
+        r0, c = start.half_range, start.centre
         self.centre_ratio = np.where(r0 > 0, c / np.where(r0 > 0, r0, 1.0), 0.0)
 
-    @staticmethod
-    def _pair(pair, name: str) -> tuple[float, float]:
-        try:
-            lo, hi = (float(v) for v in pair)
-        except (TypeError, ValueError):
-            raise ShapeError(f"{name} must be a (low, high) pair of numbers, got {pair!r}") from None
-        if np.isnan(lo) or np.isnan(hi):
-            raise ValueDomainError(f"{name} must not be NaN, got ({lo}, {hi})")
-        if lo > hi:
-            raise ValueDomainError(f"{name} is crossed: low {lo} > high {hi}")
-        return lo, hi
+    def _group_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bounds and budget weights of the tie groups, checked against the budget and the start."""
+        names, lo, hi, w, b = self.start.names, self.lower, self.upper, self.budget_weights, float(self.budget or 0)
+        glo = np.array([lo[list(g)].max() for g in self.groups])
+        ghi = np.array([hi[list(g)].min() for g in self.groups])
+        gw = np.array([w[list(g)].sum() for g in self.groups])
+        for gi, g in enumerate(self.groups):
+            if glo[gi] > ghi[gi]:
+                raise ValueDomainError(f"tied actuators {[names[j] for j in g]} have no common half-range: bounds "
+                                       f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
+        lo_total, hi_total = float(gw @ glo), float(gw @ ghi)
+        if lo_total > b * (1 + 1e-12):
+            raise ValueDomainError(f"budget {b:.6g} is infeasible: the lower limit bounds already sum to "
+                                   f"{lo_total:.6g} (weighted)")
+        if hi_total < b * (1 - 1e-12):
+            raise ValueDomainError(f"budget {b:.6g} is infeasible: the upper limit bounds sum to only "
+                                   f"{hi_total:.6g} (weighted)")
+        r0 = self.start.half_range
+        bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueDomainError(f"limit bounds exclude the start: actuator {names[i]!r} has half-range "
+                                   f"{r0[i]:.6g}, bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
+        return glo, ghi, gw
 
     # -- sizes and flags ----------------------------------------------------------------------------------------------
     @property
     def n_actuators(self) -> int:
+        """Number of actuators m."""
         return self.start.n_actuators
 
     @property
     def n_joints(self) -> int:
+        """Number of joints n."""
         return self.start.n_joints
 
     @property
     def limits_free(self) -> bool:
+        """Whether the limits are free (on a budget)."""
         return self.budget is not None
 
     @property
     def alignment_free(self) -> bool:
+        """Whether some alignment coefficients are free."""
         return bool(self.free_alignment)
 
     @property
@@ -385,12 +410,12 @@ class DesignSpace:
             pool_r.append(r)
             pool_a.append(lo_a + u[k_lim:k_lim + k_al] * (hi_a - lo_a))
             inside.append(ok)
-        inside = np.array(inside)
-        order = np.concatenate([np.flatnonzero(inside), np.flatnonzero(~inside)])
+        n_inside = int(np.sum(inside))
+        order = np.concatenate([np.flatnonzero(inside), np.flatnonzero(~np.array(inside))])
         R = np.array(pool_r)[order]
         Aa = np.array(pool_a).reshape(len(order), k_al)[order] if k_al else np.zeros((len(order), 0))
-        if np.sum(inside) >= n - 1:
-            R, Aa = R[: int(np.sum(inside))], Aa[: int(np.sum(inside))]
+        if n_inside >= n - 1:
+            R, Aa = R[:n_inside], Aa[:n_inside]
         # farthest-point sampling in scaled coordinates (limits by the total, alignment by its bound widths)
         span = np.where(hi_a > lo_a, hi_a - lo_a, 1.0)
         X = np.hstack([R / self.total, (Aa - lo_a) / span]) if k_al else R / self.total
@@ -420,17 +445,18 @@ class DesignSet:
     def __init__(self, space: "DesignSpace"):
         self.space = space
         self.of = space._group_of
-        self.g = len(space.groups)
+        self.n_groups = len(space.groups)
         self.w, self.lo, self.hi = space._gw, space._glo, space._ghi
-        self.b = float(space.budget)
-        self.E = np.zeros((space.n_actuators, self.g))
+        self.b = float(space.total)
+        self.E = np.zeros((space.n_actuators, self.n_groups))
         self.E[np.arange(space.n_actuators), self.of] = 1.0
         self.finite_hi = bool(np.any(np.isfinite(self.hi)))
-        self.identity = self.g == space.n_actuators  # no ties: y = r
+        self.identity = self.n_groups == space.n_actuators  # no ties: y = r
         self.tol = 1e-9 * self.b / float(np.sum(self.w))  # "on a bound", to rounding
-        self._start = None
-        self._inner = None
-        self.Z = self.basis(np.ones(self.g, dtype=bool))  # the budget plane's directions {d : w . d = 0}
+        self.typical = self.b / float(np.sum(self.w))  # a typical half-range, the equal split's
+        self._start: np.ndarray | None = None
+        self._inner: np.ndarray | None = None
+        self.Z = self.basis(np.ones(self.n_groups, dtype=bool))  # the budget plane's directions {d : w . d = 0}
 
     @property
     def start(self) -> np.ndarray:
@@ -441,13 +467,14 @@ class DesignSet:
             self._start = y0 if self.interior(y0) else 0.9 * y0 + 0.1 * self.inner_point()
         return self._start
 
-    def r(self, y):
+    def r(self, y: np.ndarray) -> np.ndarray:
+        """The half-ranges (m,) of group variables ``y`` (g,)."""
         return y[self.of]
 
     def basis(self, free: np.ndarray) -> np.ndarray:
         """Orthonormal basis (g, d) of the budget plane's directions that keep the groups outside ``free`` fixed."""
         idx = np.flatnonzero(free)
-        Z = np.zeros((self.g, max(idx.size - 1, 0)))
+        Z = np.zeros((self.n_groups, max(idx.size - 1, 0)))
         if idx.size > 1:
             q, _ = np.linalg.qr(np.column_stack([self.w[idx], np.eye(idx.size)]))
             Z[idx] = q[:, 1: idx.size]
@@ -474,6 +501,13 @@ class DesignSet:
             rest -= add * self.w[i]
         return y
 
+    def frank_wolfe_gap(self, y: np.ndarray, grad_r: np.ndarray) -> tuple[np.ndarray, float]:
+        r"""The gradient in the group variables of a gradient ``grad_r`` (m,) in the half-ranges, and the
+        Frank-Wolfe gap :math:`\max_{y' \in \mathcal D} g\cdot(y' - y)`: for a concave function with that
+        (super)gradient at ``y``, its maximum over the design set is at most its value at ``y`` plus the gap."""
+        grad_y = grad_r if self.identity else self.E.T @ grad_r
+        return grad_y, float(grad_y @ (self.knapsack_max(grad_y) - y))
+
     def project(self, y) -> np.ndarray:
         """Euclidean projection onto the design set (in group variables)."""
         return self.space.project_limits(y[self.of])[[g[0] for g in self.space.groups]]
@@ -481,8 +515,8 @@ class DesignSet:
     def inner_point(self) -> np.ndarray:
         """A point of the relative interior: the mean of the greedy vertices along +-y_i (computed once)."""
         if self._inner is None:
-            eye = np.eye(self.g)
-            self._inner = np.mean([self.knapsack_max(s * eye[i]) for i in range(self.g) for s in (1.0, -1.0)], axis=0)
+            eye = np.eye(self.n_groups)
+            self._inner = np.mean([self.knapsack_max(s * row) for row in eye for s in (1.0, -1.0)], axis=0)
         return self._inner
 
     def interior(self, y) -> bool:

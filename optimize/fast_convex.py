@@ -51,6 +51,7 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
+from manipulability import _gram2
 from manipulability.arms.base import PostureData
 
 from . import _prepare, convex
@@ -107,7 +108,7 @@ class _EllipsoidWm:
         # a zero row k_j (a zero column of A) has no say in S, at any posture
         self.live = np.any(K != 0, axis=(0, 2)) if live is None else live
         self.smooth = self.k <= 2
-        self.last_isotropy = None  # (N,) of the last Hessian evaluation (k = 2), see isotropy()
+        self.last_isotropy: np.ndarray | None = None  # (N,) of the last Hessian evaluation (k = 2), see isotropy()
         self.all_live = bool(np.all(self.live))
         if self.k == 1:
             self.Ktr = K[:, :, 0] ** 2
@@ -117,9 +118,11 @@ class _EllipsoidWm:
             self.Ktr, self.Kd, self.Kb = self.K3
 
     def subset(self, idx) -> "_EllipsoidWm":
+        """The same quantity at the postures ``idx``."""
         return _EllipsoidWm(self.K[idx], self.live)
 
     def _s(self, r):
+        """:math:`s_j = r_j^{-2}` (0 for a dead actuator)."""
         if self.all_live:
             return 1.0 / (r * r)
         return np.where(self.live, 1.0 / np.where(self.live, r, 1.0) ** 2, 0.0)
@@ -133,15 +136,19 @@ class _EllipsoidWm:
         return np.where(self.live, -2.0 * rr ** -3, 0.0), np.where(self.live, 6.0 * rr ** -4, 0.0)
 
     def _eig2(self, s):
-        """Mean eigenvalue, h, b, rho and the top eigenvalue of S per posture (k = 2)."""
+        """h, b, rho and the top eigenvalue of S per posture (k = 2; :func:`manipulability._gram2.top_eigenvalue`)."""
         abar, h, b = self.K3 @ s
-        rho = np.sqrt(h * h + b * b)
-        return abar, h, b, rho, abar + rho
+        lam, rho = _gram2.top_eigenvalue(abar, h, b)
+        return h, b, rho, lam
+
+    def _S(self, s) -> np.ndarray:
+        r""":math:`S = \sum_j s_j k_j k_j^T` per posture (N, k, k)."""
+        return np.einsum("pja,j,pjb->pab", self.K, s, self.K)
 
     def isotropy(self, r) -> np.ndarray:
-        """:math:`(\lambda_1 - \lambda_2) / \lambda_1` of :math:`S` per posture (k = 2): 0 at a kink of
+        r""":math:`(\lambda_1 - \lambda_2) / \lambda_1` of :math:`S` per posture (k = 2): 0 at a kink of
         :math:`w_m`."""
-        abar, h, b, rho, lam = self._eig2(self._s(r))
+        _, _, rho, lam = self._eig2(self._s(r))
         return 2.0 * rho / lam
 
     def values(self, r) -> np.ndarray:
@@ -153,14 +160,13 @@ class _EllipsoidWm:
             return 1.0 / np.sqrt(self.Ktr @ s)
         if self.k == 2:
             return 1.0 / np.sqrt(self._eig2(s)[-1])
-        S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
-        return np.linalg.eigvalsh(S)[:, -1] ** -0.5
+        return np.linalg.eigvalsh(self._S(s))[:, -1] ** -0.5
 
     def _lam_ds(self, s):
         r"""Top eigenvalue (N,) and :math:`\partial\lambda/\partial s` (N, m); with h, b, rho for k = 2."""
         if self.k == 1:
             return self.Ktr @ s, self.Ktr, None
-        abar, h, b, rho, lam = self._eig2(s)
+        h, b, rho, lam = self._eig2(s)
         if rho.min() > 0:
             inv = 1.0 / rho
             hr, br = h * inv, b * inv
@@ -175,8 +181,7 @@ class _EllipsoidWm:
         if self.k <= 2:
             lam, dl, _ = self._lam_ds(s)
         else:
-            S = np.einsum("pja,j,pjb->pab", self.K, s, self.K)
-            ev, V = np.linalg.eigh(S)
+            ev, V = np.linalg.eigh(self._S(s))
             lam = ev[:, -1]
             dl = np.einsum("pjk,pk->pj", self.K, V[:, :, -1]) ** 2  # (k_j . v)^2
         s1, _ = self._ds_dr(r)
@@ -243,7 +248,7 @@ class ConcaveObjective:
     """
 
     objective: Objective
-    quantity: object
+    quantity: "_EllipsoidWm | _PiecewiseLinear"
     weights: np.ndarray  # (N,) posture weights of the mean, weighted mean and geometric mean
     hold: tuple | None = None  # rows e + C r >= 0 the design must meet (optimize._prepare.FacetData.hold)
     _last: list = field(default_factory=lambda: [None, None], repr=False)  # the last (r, values)
@@ -255,6 +260,7 @@ class ConcaveObjective:
         object.__setattr__(self, "geo", self.aggregate == "geomean")
 
     def values(self, r) -> np.ndarray:
+        """The index per posture (N,) at half-ranges ``r`` (the last call's is kept)."""
         r = np.asarray(r, dtype=float)
         if self._last[0] is not None and np.array_equal(self._last[0], r):
             return self._last[1]
@@ -280,7 +286,7 @@ class ConcaveObjective:
         return self.objective.aggregate_values(self.values(r) if values is None else values)  # as the library
 
     def dphi(self, t) -> np.ndarray:
-        """:math:`\partial\phi/\partial t_p` (N,): the weights, or ``w / t`` for the log of the geometric mean."""
+        r""":math:`\partial\phi/\partial t_p` (N,): the weights, or ``w / t`` for the log of the geometric mean."""
         return _dphi(self.weights, self.geo, t)
 
     def gap_scale(self, f: float) -> float:
@@ -335,6 +341,7 @@ def concave_objective(objective: Objective, data: PostureData, alignment: np.nda
     A = np.asarray(alignment, dtype=float)
     rho = np.zeros(A.shape[1]) if centre_ratio is None else np.asarray(centre_ratio, dtype=float)
     hold = None
+    q: _EllipsoidWm | _PiecewiseLinear
     if o.representation == "ellipsoid":
         q = _EllipsoidWm(_prepare.ellipsoid_factor(data, A, o.measure, o.c_comp, o.payload_mass))
     elif o.index == "w_m":
@@ -363,7 +370,7 @@ def _without_implied_rows(e, C):
 
 # -- Newton with a Frank-Wolfe bound ---------------------------------------------------------------------------------
 
-def _newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
+def _newton(fobj: ConcaveObjective, design_set: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 60, last=None,
             stop_at_kink: bool = False, f0: float | None = None, skip=None, early: bool = False):
     """Newton's method on the budget plane for a smooth concave aggregate: ``(y, phi, bound, iterations)`` with
     ``phi`` the maximised function (F, or log F for the geometric mean) and ``bound`` the Frank-Wolfe gap, or ``None``
@@ -372,133 +379,140 @@ def _newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
     posture's ellipse is nearly a circle (isotropy below 1e-4, or with ``early`` below 1e-2 and halving; postures in
     the boolean mask ``skip`` excepted), where Newton's quadratic model stops being one."""
     q = fobj.quantity
+    assert isinstance(q, _EllipsoidWm)
     scale = fobj.gap_scale
 
     def phi(y):
-        return fobj.phi(q.values(G.r(y)))
-
-    def bound(y, t, gt):  # the Frank-Wolfe bound phi* - phi(y) <= fw
-        gy = fobj.dphi(t) @ gt
-        gy = gy if G.identity else G.E.T @ gy
-        return float(gy @ (G.knapsack_max(gy) - y))
+        return fobj.phi(q.values(design_set.r(y)))
 
     y, f = y0.copy(), (phi(y0) if f0 is None else f0)
-    free = ~G.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
-    Z = G.Z if free.all() else G.basis(free)
+    free = ~design_set.on_bound(y)  # groups Newton moves; a bound that blocks two steps in a row fixes its group
+    Z = design_set.Z if free.all() else design_set.basis(free)
     at_bound, near, trusted, iso_prev = 0, False, True, np.inf
     for it in range(1, max_iter + 1):
         if last is not None:
             last[:] = [y, it]
         if near:  # after a small Newton step the bound is likely met: check it with the gradient alone first
-            t, gt = q.grads(G.r(y))
+            t, gt = q.grads(design_set.r(y))
             f = fobj.phi(t)
-            fw = bound(y, t, gt)
+            fw = design_set.frank_wolfe_gap(y, fobj.dphi(t) @ gt)[1]
             if fw <= tol * scale(f):
                 return y, f, max(fw, 0.0), it, t
-        out = q.hessians(G.r(y), fobj.dphi)
+        out = q.hessians(design_set.r(y), fobj.dphi)
         if out is None:
             return None
         t, gt, Hr = out
         f_prev, f = f, fobj.phi(t)
-        if f < f_prev - 1e-12 * abs(f_prev):  # an unchecked step lost ground: check every step from now on
-            trusted = False
+        trusted = trusted and not f < f_prev - 1e-12 * abs(f_prev)  # else a step lost ground: check every one
         gr, Hr = _phi_derivatives(fobj.weights, fobj.geo, t, gt, Hr)
-        gy, Hy = (gr, Hr) if G.identity else (G.E.T @ gr, G.E.T @ Hr @ G.E)
-        fw = float(gy @ (G.knapsack_max(gy) - y))  # phi* <= phi(y) + fw, over the whole design set
+        gy, fw = design_set.frank_wolfe_gap(y, gr)  # phi* <= phi(y) + fw, over the whole design set
         if fw <= tol * scale(f):
             return y, f, max(fw, 0.0), it, t
-        iso = np.min(np.where(skip, np.inf, q.last_isotropy)) if stop_at_kink else np.inf
-        # at a kink, or (early) heading into one: still short of the bound after three steps while the roundest
-        # posture keeps halving its isotropy, the linear convergence of Newton's method at a kink
-        if iso < 1e-4 or (early and it >= 3 and iso < 1e-2 and iso < 0.5 * iso_prev):
-            return None
-        iso_prev = iso
-        if Z.shape[1] == 0:  # every group fixed and still no certificate
-            return None
-        gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
-        dz = _solve_small(Hz, -gz)
-        if dz is None:
-            return None
-        dec = float(gz @ dz)  # Newton decrement squared: the predicted increase is dec / 2
-        if not np.all(np.isfinite(dz)) or dec <= 0:  # Hz is not negative definite here
-            return None
-        near = dec <= 1e-3 * np.sqrt(tol) * scale(f)  # quadratic convergence: the next bound ~ dec^2
-        dy = Z @ dz
-        to_bound = G.step_to_bound(y, dy)
-        if to_bound <= 1.0:  # the step would cross a bound: go half way; twice in a row, stop on it and fix it
-            at_bound += 1
-            if at_bound > 1:
-                y_b = y + to_bound * dy
-                f_b = phi(y_b)
-                if f_b >= f:
-                    y, f = y_b, f_b
-                    free = free & ~G.on_bound(y)
-                    Z = G.basis(free)
-                    at_bound, near = 0, False
-                    continue
-        else:
-            at_bound = 0
-        step = min(1.0, 0.5 * to_bound)
-        if dec <= 1e-13 * scale(f) and np.all(step * np.abs(dy) <= 1e-15 * G.b):
-            return None  # no move left and still no certificate
-        if step == 1.0 and trusted and dec <= 1e-6 * scale(f):
-            y = y + dy  # the quadratic phase: the full step, checked by the next evaluation (and the bound)
-            continue
-        # line search: phi is concave along dy, with slope dec at 0. Try the step; where it gains less than half the
-        # model's prediction, fit a parabola through phi(0), the slope and phi(step) and try its maximum too (then
-        # backtrack); the better point wins.
-        f_new = phi(y + step * dy)
-        if not f_new >= f + 0.25 * step * dec:
-            curv = 2.0 * (f + step * dec - f_new) / step ** 2  # > 0 for a concave phi (inf if f_new = -inf)
-            trial = min(step, dec / curv) if np.isfinite(curv) and curv > 0 else 0.5 * step
-            for _ in range(40):
-                f_t = phi(y + trial * dy)
-                if f_t >= f + 1e-4 * trial * dec:
-                    break
-                trial *= 0.5
-            else:
+        if stop_at_kink:
+            assert q.last_isotropy is not None  # set by every Hessian of a 2-D task
+            iso = float(np.min(np.where(skip, np.inf, q.last_isotropy)))
+            if _into_kink(iso, iso_prev, it, early):
                 return None
-            if not f_new >= f_t:
-                step, f_new = trial, f_t
-        y, f = y + step * dy, f_new
+            iso_prev = iso
+        direction = _newton_direction(Z, gy, Hr if design_set.identity else design_set.E.T @ Hr @ design_set.E)
+        if direction is None:
+            return None
+        dy, dec = direction
+        near = dec <= 1e-3 * np.sqrt(tol) * scale(f)  # quadratic convergence: the next bound ~ dec^2
+        to_bound = design_set.step_to_bound(y, dy)
+        at_bound = at_bound + 1 if to_bound <= 1.0 else 0  # a step that would cross a bound goes half way
+        if at_bound > 1:  # twice in a row: stop on the bound and fix its group
+            y_b = y + to_bound * dy
+            f_b = phi(y_b)
+            if f_b >= f:
+                y, f = y_b, f_b
+                free = free & ~design_set.on_bound(y)
+                Z = design_set.basis(free)
+                at_bound, near = 0, False
+                continue
+        moved = _damped_step(phi, y, f, dy, dec, min(1.0, 0.5 * to_bound), trusted, scale(f), design_set.b)
+        if moved is None:
+            return None
+        y, f = moved
     return None
 
 
-def _solve_small(H: np.ndarray, g: np.ndarray):
-    """``H^-1 g`` for a small symmetric matrix (closed form up to 2 x 2), or ``None`` if it is singular."""
-    n = g.size
+def _into_kink(iso: float, iso_prev: float, it: int, early: bool) -> bool:
+    """At a kink (the roundest posture's isotropy below 1e-4), or (``early``) heading into one: still short of the
+    bound after three steps while that isotropy keeps halving, the linear convergence of Newton's method at a kink."""
+    return iso < 1e-4 or (early and it >= 3 and iso < 1e-2 and iso < 0.5 * iso_prev)
+
+
+def _newton_direction(Z: np.ndarray, gy: np.ndarray, Hy: np.ndarray):
+    """The Newton step ``dy`` in the directions ``Z`` and its decrement squared ``dec`` (the predicted increase is
+    ``dec / 2``), or ``None`` where no direction is left or the reduced Hessian is not negative definite."""
+    if Z.shape[1] == 0:  # every group fixed and still no certificate
+        return None
+    gz, Hz = Z.T @ gy, Z.T @ Hy @ Z
+    dz = _solve_small(Hz, -gz)
+    if dz is None:
+        return None
+    dec = float(gz @ dz)
+    if not np.all(np.isfinite(dz)) or dec <= 0:
+        return None
+    return Z @ dz, dec
+
+
+def _damped_step(phi, y, f, dy, dec, step, trusted, f_scale, budget):
+    """The next iterate ``(y, phi(y))`` along the Newton step ``dy`` of decrement ``dec``, at most ``step``, or
+    ``None``. In the quadratic phase the full step (its value is checked by the next evaluation, and the bound);
+    else a line search: phi is concave along dy, with slope dec at 0. Try the step; where it gains less than half the
+    model's prediction, fit a parabola through phi(0), the slope and phi(step) and try its maximum too (then
+    backtrack); the better point wins."""
+    if dec <= 1e-13 * f_scale and np.all(step * np.abs(dy) <= 1e-15 * budget):
+        return None  # no move left and still no certificate
+    if step == 1.0 and trusted and dec <= 1e-6 * f_scale:
+        return y + dy, f
+    f_new = phi(y + step * dy)
+    if not f_new >= f + 0.25 * step * dec:
+        curv = 2.0 * (f + step * dec - f_new) / step ** 2  # > 0 for a concave phi (inf if f_new = -inf)
+        trial = min(step, dec / curv) if np.isfinite(curv) and curv > 0 else 0.5 * step
+        for _ in range(40):
+            f_t = phi(y + trial * dy)
+            if f_t >= f + 1e-4 * trial * dec:
+                break
+            trial *= 0.5
+        else:
+            return None
+        if not f_new >= f_t:
+            step, f_new = trial, f_t
+    return y + step * dy, f_new
+
+
+def _solve_small(H: np.ndarray, rhs: np.ndarray):
+    """``H^-1 rhs`` for a small symmetric matrix (closed form up to 2 x 2), or ``None`` if it is singular or the
+    answer is not finite."""
+    n = rhs.size
     if n == 1:
-        return g / H[0, 0] if H[0, 0] != 0 else None
+        return rhs / H[0, 0] if H[0, 0] != 0 else None
     if n == 2:
         det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
         if det == 0 or not np.isfinite(det):
             return None
-        return np.array([H[1, 1] * g[0] - H[0, 1] * g[1], H[0, 0] * g[1] - H[1, 0] * g[0]]) / det
+        return np.array([H[1, 1] * rhs[0] - H[0, 1] * rhs[1], H[0, 0] * rhs[1] - H[1, 0] * rhs[0]]) / det
     try:
-        return np.linalg.solve(H, g)
+        x = np.linalg.solve(H, rhs)
     except np.linalg.LinAlgError:
         return None
+    return x if np.all(np.isfinite(x)) else None
 
 
-def _kkt_step(Jm: np.ndarray, res: np.ndarray):
-    """The Newton step ``-Jm^-1 res`` of a KKT system, or ``None`` if ``Jm`` is singular or the step not finite."""
-    try:
-        d = np.linalg.solve(Jm, -res)
-    except np.linalg.LinAlgError:
-        return None
-    return d if np.all(np.isfinite(d)) else None
-
-
-def _smooth(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int):
+def _smooth(fobj: ConcaveObjective, design_set: DesignSet, y0: np.ndarray, tol: float, max_iter: int):
     """:func:`_newton` from the better of the start and the equal split (the problem is convex: the start is only
     where the damped phase begins). Where it nears a kink (a posture whose top eigenvalue is almost double),
     :func:`_kink_newton` on that posture; if the optimum is not on that kink, Newton resumes from a point moved off it,
     a few times at most."""
     q = fobj.quantity
-    centre = np.full(G.g, G.b / float(np.sum(G.w)))
-    if np.any(centre < G.lo) or np.any(centre > G.hi):
-        centre = G.project(centre)
-    f_start, f_centre = (fobj.phi(fobj.values(G.r(y))) for y in (y0, centre))
+    assert isinstance(q, _EllipsoidWm)
+    centre = np.full(design_set.n_groups, design_set.typical)
+    if np.any(centre < design_set.lo) or np.any(centre > design_set.hi):
+        centre = design_set.project(centre)
+    f_start, f_centre = (fobj.phi(fobj.values(design_set.r(y))) for y in (y0, centre))
     if f_centre > f_start:
         y0 = centre
     f0 = max(f_start, f_centre)
@@ -506,29 +520,29 @@ def _smooth(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, ma
     kinks = q.k == 2
     skip = np.zeros(q.N, dtype=bool)  # postures whose kink was tried
     for attempt in range(4):
-        last = [y0, 0]
-        out = _newton(fobj, G, y0, tol, max_iter=max_iter, last=last, stop_at_kink=kinks, f0=f0 if its == 0 else None,
-                      skip=skip, early=attempt == 0)
+        last: list = [y0, 0]
+        out = _newton(fobj, design_set, y0, tol, max_iter=max_iter, last=last, stop_at_kink=kinks,
+                      f0=f0 if its == 0 else None, skip=skip, early=attempt == 0)
         if out is not None:
             return out[0], out[1], out[2], its + out[3], out[4]
         y, n_it = last
         its += n_it
         if not kinks:
             return None
-        ratio = np.where(skip, np.inf, q.isotropy(G.r(y)))
+        ratio = np.where(skip, np.inf, q.isotropy(design_set.r(y)))
         for p in np.argsort(ratio)[:2]:
             if ratio[p] > 1e-2:
                 break
             skip[p] = True
-            out = _kink_newton(fobj, G, y, np.array([p]), tol)
+            out = _kink_newton(fobj, design_set, y, np.array([p]), tol)
             if out is not None:
                 return out[0], out[1], out[2], its + out[3], out[4]
         # not on those kinks: resume a little off them (the Hessian does not exist on a kink)
-        y0 = y + 1e-3 * (G.inner_point() - y)
+        y0 = y + 1e-3 * (design_set.inner_point() - y)
     return None
 
 
-def _kink_newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, kinks: np.ndarray, tol: float,
+def _kink_newton(fobj: ConcaveObjective, design_set: DesignSet, y0: np.ndarray, kinks: np.ndarray, tol: float,
                  max_iter: int = 30):
     r"""The optimum on a kink: postures ``kinks`` whose :math:`S_p` is isotropic there (a double top eigenvalue).
 
@@ -536,35 +550,26 @@ def _kink_newton(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, kinks: np
     :math:`\hat w_p = ((a_p + c_p)/2)^{-1/2}`; Newton's method on the KKT system of
 
     .. math::
-        \max 	extstyle\sum_{p 
-otin K} c_p w_p + \sum_{p \in K} c_p \hat w_p\quad	ext{s.t.}\quad
+        \max \textstyle\sum_{p \notin K} c_p w_p + \sum_{p \in K} c_p \hat w_p\quad\text{s.t.}\quad
         w\cdot y = b,\ h_p = b_p = 0\ (p \in K)
 
-    gives multipliers :math:`(lpha_p, eta_p)`. The subdifferential of :math:`w_p` at the kink is
-    :math:`
-abla\hat w_p - 	frac12\lambda_p^{-3/2}\{	ildelpha
-abla h_p + 	ildeeta
-abla b_p :
-    	ildelpha^2 + 	ildeeta^2 \le 1\}`, so the multipliers scaled by :math:`2\lambda_p^{3/2}/c_p` inside the unit
+    gives multipliers :math:`(\alpha_p, \beta_p)`. The subdifferential of :math:`w_p` at the kink is
+    :math:`\nabla\hat w_p - \frac12\lambda_p^{-3/2}\{\tilde\alpha\nabla h_p + \tilde\beta\nabla b_p :
+    \tilde\alpha^2 + \tilde\beta^2 \le 1\}`, so the multipliers scaled by :math:`2\lambda_p^{3/2}/c_p` inside the unit
     disk give a supergradient of the true objective: its Frank-Wolfe bound certifies the point. ``None`` if the
     iteration fails or the multipliers leave the disk (the optimum is not on this kink)."""
     q, w, geo = fobj.quantity, fobj.weights, fobj.geo
-    N = q.N
-    rest = np.setdiff1d(np.arange(N), kinks)
+    assert isinstance(q, _EllipsoidWm)
+    rest = np.setdiff1d(np.arange(q.N), kinks)
     q_rest = q.subset(rest)
-    Kk = q.K[kinks]  # (s, m, 2)
-    tr = 0.5 * (Kk[:, :, 0] ** 2 + Kk[:, :, 1] ** 2)  # (a + c) / 2 = tr . s
-    hh = 0.5 * (Kk[:, :, 0] ** 2 - Kk[:, :, 1] ** 2)  # h = hh . s
-    bb = Kk[:, :, 0] * Kk[:, :, 1]  # b = bb . s
+    tr, hh, bb = q.K3[:, kinks]  # (s, m) each: (a + c) / 2 = tr . s, h = hh . s, b = bb . s
     q_hat = _EllipsoidWm(np.sqrt(tr)[:, :, None], q.live)  # w_hat as a task of dimension 1
-    s_k = kinks.size
-    g = G.g
-    y, nu, ab = y0.copy(), 0.0, np.zeros(2 * s_k)
-
+    ng, E = design_set.n_groups, design_set.E
+    y, nu, ab = y0.copy(), 0.0, np.zeros(2 * kinks.size)
     w_rest, w_kink = w[rest], w[kinks]
 
     def parts(y):
-        r = G.r(y)
+        r = design_set.r(y)
         o1 = q_rest.hessians(r, lambda t: _dphi(w_rest, geo, t))
         o2 = q_hat.hessians(r, lambda t: _dphi(w_kink, geo, t))
         if o1 is None or o2 is None:
@@ -572,54 +577,50 @@ abla b_p :
         (t1, g1, H1), (t2, g2, H2) = o1, o2
         gr1, Hr1 = _phi_derivatives(w_rest, geo, t1, g1, H1)
         gr2, Hr2 = _phi_derivatives(w_kink, geo, t2, g2, H2)
-        gr, Hr = gr1 + gr2, Hr1 + Hr2
         s1, s2 = q._ds_dr(r)
         sv = q._s(r)
         cons = np.concatenate([hh @ sv, bb @ sv])  # (2 s): h_p, then b_p
         C = np.vstack([hh, bb])  # (2 s, m) coefficients in s
-        return r, t2, gr, Hr, cons, C * s1, C, s2
+        return t2, gr1 + gr2, Hr1 + Hr2, cons, C * s1, C, s2
 
     for it in range(1, max_iter + 1):
         out = parts(y)
         if out is None:
             return None
-        r, t_hat, gr, Hr, cons, dcons, C, s2 = out
-        gy = G.E.T @ gr
-        Jc = dcons @ G.E  # (2 s, g): constraint gradients in y
-        L = Hr - np.diag(s2 * (ab @ C))  # Hessian of the Lagrangian in r
-        Ly = G.E.T @ L @ G.E
-        res = np.concatenate([gy - nu * G.w - Jc.T @ ab, [G.w @ y - G.b], cons])
+        t_hat, gr, Hr, cons, dcons, C, s2 = out
+        gy = E.T @ gr
+        Jc = dcons @ E  # (2 s, ng): constraint gradients in y
+        res = np.concatenate([gy - nu * design_set.w - Jc.T @ ab, [design_set.w @ y - design_set.b], cons])
         # converged when each block is small on its own scale: gradients, the budget, the entries of S
         lam_k = t_hat ** -2.0
-        if (np.max(np.abs(res[:g])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[g]) <= 1e-13 * G.b
+        if (np.max(np.abs(res[:ng])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[ng]) <= 1e-13 * design_set.b
                 and np.all(np.abs(cons) <= 1e-12 * np.concatenate([lam_k, lam_k]))):
-            break
-        n = g + 1 + 2 * s_k
-        Jm = np.zeros((n, n))
-        Jm[:g, :g] = Ly
-        Jm[:g, g] = -G.w
-        Jm[:g, g + 1:] = -Jc.T
-        Jm[g, :g] = G.w
-        Jm[g + 1:, :g] = Jc
-        d = _kkt_step(Jm, res)
+            return _kink_certificate(fobj, design_set, y, gy - Jc.T @ ab, ab, t_hat, w_kink, tol, it)
+        Ly = E.T @ (Hr - np.diag(s2 * (ab @ C))) @ E  # Hessian of the Lagrangian
+        rows = np.vstack([design_set.w, Jc])  # the budget and the kink conditions
+        d = _solve_small(np.block([[Ly, -rows.T], [rows, np.zeros((len(rows), len(rows)))]]), -res)
         if d is None:
             return None
-        y, nu, ab = y + d[:g], nu + d[g], ab + d[g + 1:]
-        if not G.interior(y):
+        y, nu, ab = y + d[:ng], nu + d[ng], ab + d[ng + 1:]
+        if not design_set.interior(y):
             return None
-    else:
-        return None
-    # the certificate: a supergradient of the true objective from the scaled multipliers, if they are in the disk
+    return None
+
+
+def _kink_certificate(fobj: ConcaveObjective, design_set: DesignSet, y, sup, ab, t_hat, w_kink, tol: float,
+                      it: int):
+    """The result of :func:`_kink_newton` at its KKT point ``y``, or ``None``: the multipliers ``ab``, scaled, give a
+    supergradient ``sup`` of the true objective if they are inside the unit disk; its Frank-Wolfe bound must meet
+    ``tol``."""
+    s_k = t_hat.size
     lam = t_hat ** -2.0  # the double eigenvalue, (a + c) / 2
-    cw = _dphi(w_kink, geo, t_hat)
-    scale = 2.0 * lam ** 1.5 / cw  # multiplier -> disk coordinates
+    scale = 2.0 * lam ** 1.5 / _dphi(w_kink, fobj.geo, t_hat)  # multiplier -> disk coordinates
     disk = np.hypot(ab[:s_k] * scale, ab[s_k:] * scale)
     if np.any(disk > 1.0 + 1e-9):
         return None
-    t = q.values(r)
+    t = fobj.quantity.values(design_set.r(y))
     phi = fobj.phi(t)
-    sup = gy - Jc.T @ ab  # = nu w + residual
-    fw = float(sup @ (G.knapsack_max(sup) - y))
+    fw = float(sup @ (design_set.knapsack_max(sup) - y))  # sup = nu w + residual
     if fw > tol * fobj.gap_scale(phi):
         return None
     return y, phi, max(fw, 0.0), it, t
@@ -633,34 +634,34 @@ class _Master:
     absolute near 1). The rows :math:`l` are cuts of a concave constraint (a Pareto point's bound on the other
     objective), none by default."""
 
-    def __init__(self, G: DesignSet, f_scale: float):
-        self.G = G
-        self.ys = G.b / float(np.sum(G.w))  # a typical half-range
+    def __init__(self, design_set: DesignSet, f_scale: float):
+        self.design_set = design_set
+        self.ys = design_set.typical
         self.fs = f_scale
-        g = G.g
+        ng = design_set.n_groups
         self.cut_g: list[np.ndarray] = []
         self.cut_f: list[float] = []
         self.cut_p: list[int] = []  # posture of each cut (-1: a cut of the aggregate)
         self.con_g: list[np.ndarray] = []  # constraint cuts, scaled like the objective's
         self.con_f: list[float] = []
-        fin = np.flatnonzero(np.isfinite(G.hi))
-        box = [np.c_[-np.eye(g), np.zeros(g)]]  # -x <= -lo / ys, with y = ys x
-        rhs = [-G.lo / self.ys]
+        fin = np.flatnonzero(np.isfinite(design_set.hi))
+        box = [np.c_[-np.eye(ng), np.zeros(ng)]]  # -x <= -lo / ys, with y = ys x
+        rhs = [-design_set.lo / self.ys]
         if fin.size:
-            box.append(np.c_[np.eye(g)[fin], np.zeros(fin.size)])  # x <= hi / ys
-            rhs.append(G.hi[fin] / self.ys)
-        self.budget_row = np.r_[G.w * self.ys / G.b, 0.0][None]  # w . y / b = 1
+            box.append(np.c_[np.eye(ng)[fin], np.zeros(fin.size)])  # x <= hi / ys
+            rhs.append(design_set.hi[fin] / self.ys)
+        self.budget_row = np.r_[design_set.w * self.ys / design_set.b, 0.0][None]  # w . y / b = 1
         self.box, self.box_rhs = np.vstack(box), np.concatenate(rhs)
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.max_iter = 100
         self.duals = np.zeros(0)
-        self.vertex = None
+        self.vertex: np.ndarray = design_set.lo.copy()  # where the last bound peaks (a vertex of the design set)
 
     def add(self, grad_y: np.ndarray, f_at: float, y_at: np.ndarray, posture: int = -1,
             constraint: bool = False) -> None:
-        """The cut :math:`\\tau \\le f + g\\cdot(y - y_{at})` (unscaled), or with ``constraint`` the cut
-        :math:`0 \\le f + g\\cdot(y - y_{at})` of the constraint (``f`` already less its bound); a non-finite one is
+        r"""The cut :math:`\tau \le f + g\cdot(y - y_{at})` (unscaled), or with ``constraint`` the cut
+        :math:`0 \le f + g\cdot(y - y_{at})` of the constraint (``f`` already less its bound); a non-finite one is
         left out."""
         if not (np.isfinite(f_at) and np.all(np.isfinite(grad_y))):
             return
@@ -674,16 +675,16 @@ class _Master:
 
     def solve(self):
         """``(y, upper_bound)``, or ``None`` when Clarabel does not solve the master."""
-        g, nc, nl = self.G.g, len(self.cut_g), len(self.con_g)
+        ng, nc, nl = self.design_set.n_groups, len(self.cut_g), len(self.con_g)
         rows = [self.budget_row, np.c_[-np.asarray(self.cut_g), np.ones(nc)]]
         if nl:
             rows.append(np.c_[-np.asarray(self.con_g), np.zeros(nl)])
-        A = sp.csc_matrix(np.vstack(rows + [self.box]))
-        b = np.concatenate([[1.0], self.cut_f, self.con_f, self.box_rhs])
+        lhs = sp.csc_matrix(np.vstack(rows + [self.box]))
+        rhs = np.concatenate([[1.0], self.cut_f, self.con_f, self.box_rhs])
         cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(nc + nl + self.box.shape[0])]
-        q = np.zeros(g + 1)
-        q[-1] = -1.0
-        P = sp.csc_matrix((g + 1, g + 1))
+        cost = np.zeros(ng + 1)
+        cost[-1] = -1.0  # max tau
+        P = sp.csc_matrix((ng + 1, ng + 1))
         # the bound below is valid for any nonnegative duals, so an inaccurate run (nearly parallel cuts late in a
         # run) still gives a valid bound and a usable point; a run that fails outright is retried without
         # equilibration at a looser tolerance (steep cuts next to shallow ones), and only then is it a failure
@@ -691,7 +692,7 @@ class _Master:
             self.settings.equilibrate_enable = equilibrate
             for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
                 setattr(self.settings, name, tol)
-            sol = clarabel.DefaultSolver(P, q, A, b, cones, self.settings).solve()
+            sol = clarabel.DefaultSolver(P, cost, lhs, rhs, cones, self.settings).solve()
             if str(sol.status) in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations"):
                 break
         else:
@@ -700,9 +701,9 @@ class _Master:
         x = np.asarray(sol.x)
         z = np.maximum(np.asarray(sol.z), 0.0)
         self.duals = z[1: 1 + nc]
-        y = np.clip(x[:g] * self.ys, self.G.lo, self.G.hi)
-        if abs(self.G.w @ y - self.G.b) > 1e-12 * self.G.b:  # an inexact run (steep cuts) can leave the budget
-            y = self.G.project(y)
+        y = np.clip(x[:ng] * self.ys, self.design_set.lo, self.design_set.hi)
+        if abs(self.design_set.w @ y - self.design_set.b) > 1e-12 * self.design_set.b:
+            y = self.design_set.project(y)  # an inexact run (steep cuts) can leave the budget
         return y, self.bound(self.duals, z[1 + nc: 1 + nc + nl])
 
     def bound(self, z: np.ndarray, mu: np.ndarray | None = None) -> float:
@@ -720,7 +721,7 @@ class _Master:
             muw = np.asarray(mu) / total
             c, off = c + muw @ np.asarray(self.con_g), off + float(muw @ np.asarray(self.con_f))
         c = c / self.ys  # the combined slope in y (scaled objective units)
-        self.vertex = self.G.knapsack_max(c)  # where the combination peaks: a vertex of the design set
+        self.vertex = self.design_set.knapsack_max(c)  # where the combination peaks: a vertex of the design set
         return self.fs * (off + float(c @ self.vertex))
 
     def binding_postures(self) -> tuple[np.ndarray, np.ndarray]:
@@ -734,7 +735,7 @@ class _Master:
         return post[order], mu[order]
 
 
-def _minimax_kkt(q, G: DesignSet, y: np.ndarray, mu: np.ndarray, free: np.ndarray, max_iter: int = 30):
+def _minimax_kkt(q, design_set: DesignSet, y: np.ndarray, mu: np.ndarray, free: np.ndarray, max_iter: int = 30):
     r"""Newton's method on the KKT system of :math:`\max\tau` s.t. :math:`t_p(y) \ge \tau` (all ``q``'s postures
     binding), :math:`w\cdot y = b`, the groups outside ``free`` held on their bounds:
 
@@ -745,145 +746,60 @@ def _minimax_kkt(q, G: DesignSet, y: np.ndarray, mu: np.ndarray, free: np.ndarra
     Returns ``y`` (the free groups inside their bounds, multipliers :math:`\mu \ge 0`) or ``None``; the caller
     certifies it with cuts there."""
     s = q.N
-    F = np.flatnonzero(free)
-    f = F.size
+    free_idx = np.flatnonzero(free)
+    nf = free_idx.size
     mu = mu / mu.sum()
-    tau = float(np.min(q.values(G.r(y))))
+    tau = float(np.min(q.values(design_set.r(y))))
     nu = 0.0
-    wF = G.w[F]
+    wF = design_set.w[free_idx]
+    zeros = np.zeros
     for _ in range(max_iter):
-        out = q.hessians(G.r(y), lambda t: mu)
+        out = q.hessians(design_set.r(y), lambda t, weights=mu: weights)  # the multipliers of this step
         if out is None:
             return None
         t, gt, Hr = out
-        gy = (gt @ G.E)[:, F]  # (s, f)
-        Hy = (G.E.T @ Hr @ G.E)[np.ix_(F, F)]
-        res = np.concatenate([mu @ gy - nu * wF, [1.0 - mu.sum()], t - tau, [G.w @ y - G.b]])
+        gy = (gt @ design_set.E)[:, free_idx]  # (s, nf)
+        Hy = (design_set.E.T @ Hr @ design_set.E)[np.ix_(free_idx, free_idx)]
+        res = np.concatenate([mu @ gy - nu * wF, [1.0 - mu.sum()], t - tau, [design_set.w @ y - design_set.b]])
         # converged when each block is small on its own scale: gradients, multipliers, values, the budget
-        if (np.max(np.abs(res[:f])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[f]) <= 1e-13
-                and np.max(np.abs(t - tau)) <= 1e-13 * np.max(np.abs(t)) and abs(res[-1]) <= 1e-13 * G.b):
+        if (np.max(np.abs(res[:nf])) <= 1e-12 * np.max(np.abs(gy)) and abs(res[nf]) <= 1e-13
+                and np.max(np.abs(t - tau)) <= 1e-13 * np.max(np.abs(t)) and abs(res[-1]) <= 1e-13 * design_set.b):
             break
-        n = f + 1 + s + 1
-        Jm = np.zeros((n, n))
-        iy, it_, imu, inu = slice(0, f), f, slice(f + 1, f + 1 + s), f + 1 + s
-        Jm[iy, iy] = Hy
-        Jm[iy, imu] = gy.T
-        Jm[iy, inu] = -wF
-        Jm[it_, imu] = -1.0
-        Jm[imu, iy] = gy
-        Jm[imu, it_] = -1.0
-        Jm[inu, iy] = wF
-        d = _kkt_step(Jm, res)
+        # unknowns (y_free, tau, mu, nu)
+        Jm = np.block([[Hy, zeros((nf, 1)), gy.T, -wF[:, None]], [zeros((1, nf + 1)), -np.ones((1, s)), zeros((1, 1))],
+                       [gy, -np.ones((s, 1)), zeros((s, s + 1))], [wF[None], zeros((1, s + 2))]])
+        d = _solve_small(Jm, -res)
         if d is None:
             return None
         y = y.copy()
-        y[F] += d[iy]
-        tau, mu, nu = tau + d[it_], mu + d[imu], nu + d[inu]
-        if G.on_bound(y)[F].any() or np.any(y < G.lo) or np.any(y > G.hi):
+        y[free_idx] += d[:nf]
+        tau, mu, nu = tau + d[nf], mu + d[nf + 1: nf + 1 + s], nu + d[nf + 1 + s]
+        if design_set.on_bound(y)[free_idx].any() or np.any(y < design_set.lo) or np.any(y > design_set.hi):
             return None
     else:
         return None
     return y if np.all(mu >= -1e-9) else None
 
 
-def _kelley(fobj: ConcaveObjective, G: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 200):
-    """Kelley's method: ``(y, phi, gap, master solves)`` or ``None`` when the gap is not reached. A worst case adds
-    up to ``band`` postures a round: all rows of a polytope's posture (exact), one tangent of an ellipsoid's."""
-    q, agg, geo = fobj.quantity, fobj.aggregate, fobj.geo
-    centre = G.inner_point()
+class _Run:
+    """One cutting-plane run: its master LP, the pull-in of points that give no usable cut, the best design so far
+    and the master's bound (the three loops below share it)."""
 
-    def evaluate(y):
-        r = G.r(y)
-        t = q.values(r)
-        return r, t, fobj.phi(t)
+    def __init__(self, design_set: DesignSet, f_scale: float, best_y: np.ndarray, best: float,
+                 floor: float = 1.0):
+        self.master = _Master(design_set, f_scale)
+        self.best_y, self.best = best_y, best
+        self.ub, self.stall, self.floor = np.inf, 0, floor
+        self.atol, self.theta = 1e-9 * design_set.b, 0.5
+        self.last: np.ndarray | None = None  # the last point pulled in
 
-    def usable(r, t):
-        # a well-scaled cut: w_m vanishes with an infinite gradient at a live zero half-range, and so does log t at
-        # t = 0; steep cuts stall the master, so such points are cut nearer the middle
-        if ell and not np.all(r[q.live] > 1e-3 * ys):
-            return False
-        if geo:
-            return bool(np.min(t) > 0 and np.min(t) > 1e-3 * t_ref)
-        return bool(np.isfinite(np.min(t)))
-
-    ell = isinstance(q, _EllipsoidWm)
-    ys = G.b / float(np.sum(G.w))
-    exact_rows = isinstance(q, _PiecewiseLinear)
-    band = 8 if exact_rows else 2
-    r, t, F = evaluate(y0)
-    t_ref = max(float(np.median(t)), 0.0)  # typical index at the start (0 if it cannot hold the arm)
-    master = _Master(G, 1.0 if geo else max(abs(F), 1e-300))  # log values are O(1) already
-    best_y, best, best_ok = y0.copy(), F, usable(r, t)
-    y, tried, ub, stall = y0.copy(), set(), np.inf, 0
-    pull = _PullIn(G)
-
-    def usable_at(yt):
-        ev = evaluate(yt)
-        return ev if usable(ev[0], ev[1]) else None
-
-    for it in range(1, max_iter + 1):
-        if not usable(r, t):
-            # cut between the master's point and a usable one instead: the best design so far, or the middle
-            out = pull(y, best_y if best_ok else centre, usable_at)
-            if out is None:
-                return None  # no usable point to cut from
-            y, (r, t, F) = out
-        if F > best:
-            best, best_y, best_ok = F, y.copy(), usable(r, t)
-        if agg == "min":
-            # the postures below the master's bound: their exact rows (polytopes) or tangent cuts, lowest first
-            low = np.argsort(t, kind="stable")[:band]
-            low = low[t[low] < ub] if np.isfinite(ub) else low
-            if exact_rows:
-                for p in low:
-                    for i in range(q.C.shape[1]):
-                        master.add(q.C[p, i] @ G.E, float(q.e[p, i] + q.C[p, i] @ r), y, int(p))
-            else:
-                tl, gl = q.subset(low).grads(r)
-                for p, tp, gp in zip(low, tl, gl):
-                    master.add(gp @ G.E, float(tp), y, int(p))
-        else:
-            t, gt = q.grads(r)
-            master.add(fobj.dphi(t) @ gt @ G.E, F, y)
-        out = master.solve()
-        if out is None:
-            return None
-        y, ub_new = out
-        stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1e-300) else 0
-        ub = min(ub, ub_new)
-        if stall >= 25:  # the bound has not moved in 25 rounds (cuts that cannot reach the master's point)
-            log.info("cutting planes stalled at gap %.3g", ub - best)
-            return None
-        if ub - best <= tol * fobj.gap_scale(best):
-            # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
-            # master's interior-point answer is only near it
-            _, _, Fv = evaluate(master.vertex)
-            if Fv > best:
-                best, best_y = Fv, master.vertex.copy()
-            return best_y, best, max(ub - best, 0.0), it, None
-        if agg == "min" and q.smooth and ub - best <= 1e-3 * abs(best):
-            post, mu = master.binding_postures()
-            key = tuple(sorted(post.tolist()))
-            if post.size and key not in tried:
-                tried.add(key)
-                yk = _minimax_kkt(q.subset(post), G, best_y, mu, ~G.on_bound(best_y))
-                if yk is not None:  # cut the binding postures at the KKT point: the next master closes the gap
-                    y = yk
-        r, t, F = evaluate(y)
-    log.info("cutting planes stopped at %d master solves with gap %.3g", max_iter, ub - best)
-    return None
-
-
-class _PullIn:
-    """Where a master point gives no usable cut (steep, or off where the function vanishes): the first usable point
-    on the way to an anchor, starting half way and nearer the master's point each time the master returns the same
-    point. Any point gives a valid cut; only its usefulness changes."""
-
-    def __init__(self, G: DesignSet):
-        self.atol, self.last, self.theta = 1e-9 * G.b, None, 0.5
-
-    def __call__(self, y: np.ndarray, anchor: np.ndarray, cut):
-        """``(point, cut(point))`` for the first point where ``cut`` is not ``None``, or ``None``."""
+    def usable(self, y: np.ndarray, anchor: np.ndarray, cut):
+        """``(y, cut(y))``, or where ``cut(y)`` is ``None`` (steep, or off where the function vanishes) the first
+        usable point on the way to ``anchor``, starting half way and nearer ``y`` each time the master returns the
+        same point (any point gives a valid cut; only its usefulness changes); ``None`` if there is none."""
+        c = cut(y)
+        if c is not None:
+            return y, c
         same = self.last is not None and np.allclose(y, self.last, rtol=0, atol=self.atol)
         self.last, self.theta = y.copy(), (self.theta / 8 if same else 0.5)
         for _ in range(60):
@@ -895,6 +811,115 @@ class _PullIn:
                 return None
             self.theta = min(1.0, 2 * self.theta)
         return None
+
+    def keep(self, y: np.ndarray, value: float) -> None:
+        """Keep ``y`` if it is the best design so far."""
+        if value > self.best:
+            self.best, self.best_y = value, y.copy()
+
+    def next_point(self) -> np.ndarray | None:
+        """Solve the master: its point, with the bound and the count of rounds without progress updated; ``None``
+        when Clarabel does not solve it."""
+        out = self.master.solve()
+        if out is None:
+            return None
+        y, ub = out
+        self.stall = self.stall + 1 if ub >= self.ub - 1e-12 * max(abs(ub), self.floor) else 0
+        self.ub = min(self.ub, ub)
+        return y
+
+    @property
+    def gap(self) -> float:
+        return self.ub - self.best
+
+
+def _steep(q, r: np.ndarray, ys: float) -> bool:
+    """Whether a cut at ``r`` would be steep: an ellipsoid term (``w_m`` vanishes with an infinite gradient at a live
+    zero half-range) with a live actuator below 1e-3 of the typical half-range ``ys``. Steep cuts stall the master,
+    so such points are cut nearer the middle."""
+    return isinstance(q, _EllipsoidWm) and not np.all(r[q.live] > 1e-3 * ys)
+
+
+def _kelley(fobj: ConcaveObjective, design_set: DesignSet, y0: np.ndarray, tol: float, max_iter: int = 200):
+    """Kelley's method: ``(y, phi, gap, master solves, None)`` or ``None`` when the gap is not reached. A worst case
+    adds cuts of a few postures a round (:func:`_add_cuts`); for smooth postures the binding set is then solved by
+    :func:`_minimax_kkt`, whose cuts close the gap."""
+    q, geo = fobj.quantity, fobj.geo
+    ys = design_set.typical
+
+    def usable(y):
+        """``(r, t, phi)`` at ``y``, or ``None`` where its cut would be steep (also log t at t near 0)."""
+        r = design_set.r(y)
+        t = q.values(r)
+        if _steep(q, r, ys):
+            return None
+        ok = np.min(t) > 0 and np.min(t) > 1e-3 * t_ref if geo else np.isfinite(np.min(t))
+        return (r, t, fobj.phi(t)) if ok else None
+
+    t0 = q.values(design_set.r(y0))
+    t_ref = max(float(np.median(t0)), 0.0)  # typical index at the start (0 if it cannot hold the arm)
+    f0 = fobj.phi(t0)
+    run = _Run(design_set, 1.0 if geo else max(abs(f0), 1e-300), y0.copy(), f0, floor=1e-300)  # log F is O(1)
+    best_ok = usable(y0) is not None
+    centre = design_set.inner_point()
+    y, tried = y0.copy(), set[tuple]()
+    for it in range(1, max_iter + 1):
+        out = run.usable(y, run.best_y if best_ok else centre, usable)  # unusable: cut toward the best or middle
+        if out is None:
+            return None  # no usable point to cut from
+        y, (r, t, F) = out
+        if F > run.best:
+            run.best, run.best_y, best_ok = F, y.copy(), True
+        _add_cuts(run, fobj, design_set, y, r, t, F)
+        y_next = run.next_point()
+        if y_next is None:
+            return None
+        if run.stall >= 25:  # the bound has not moved in 25 rounds (cuts that cannot reach the master's point)
+            log.info("cutting planes stalled at gap %.3g", run.gap)
+            return None
+        if run.gap <= tol * fobj.gap_scale(run.best):
+            # an optimum at a vertex of the design set (e.g. a support objective) is that vertex exactly, where the
+            # master's interior-point answer is only near it
+            vertex = run.master.vertex
+            run.keep(vertex, fobj.phi(q.values(design_set.r(vertex))))
+            return run.best_y, run.best, max(run.gap, 0.0), it, None
+        y = y_next
+        if fobj.aggregate == "min" and q.smooth and run.gap <= 1e-3 * abs(run.best):
+            y_kkt = _binding_kkt(run, q, design_set, tried)
+            y = y if y_kkt is None else y_kkt  # cut the binding postures at the KKT point: the next master closes
+    log.info("cutting planes stopped at %d master solves with gap %.3g", max_iter, run.gap)
+    return None
+
+
+def _add_cuts(run: _Run, fobj: ConcaveObjective, design_set: DesignSet, y, r, t, F) -> None:
+    """Cuts at ``y``: for a worst case the postures below the master's bound, lowest first, up to 8 a round with
+    their exact rows (polytopes) or 2 with one tangent each (ellipsoids); else one tangent of the aggregate."""
+    q, E = fobj.quantity, design_set.E
+    if fobj.aggregate != "min":
+        t, gt = q.grads(r)
+        run.master.add(fobj.dphi(t) @ gt @ E, F, y)
+        return
+    exact_rows = isinstance(q, _PiecewiseLinear)
+    low = np.argsort(t, kind="stable")[:8 if exact_rows else 2]
+    low = low[t[low] < run.ub] if np.isfinite(run.ub) else low
+    if isinstance(q, _PiecewiseLinear):
+        for p in low:
+            for i in range(q.C.shape[1]):
+                run.master.add(q.C[p, i] @ E, float(q.e[p, i] + q.C[p, i] @ r), y, int(p))
+    else:
+        for p, tp, gp in zip(low, *q.subset(low).grads(r)):
+            run.master.add(gp @ E, float(tp), y, int(p))
+
+
+def _binding_kkt(run: _Run, q, design_set: DesignSet, tried: set) -> np.ndarray | None:
+    """The KKT point of the postures that bind in the master (:func:`_minimax_kkt` from the best design), once per
+    set of binding postures, or ``None``."""
+    post, mu = run.master.binding_postures()
+    key = tuple(sorted(post.tolist()))
+    if not post.size or key in tried:
+        return None
+    tried.add(key)
+    return _minimax_kkt(q.subset(post), design_set, run.best_y, mu, ~design_set.on_bound(run.best_y))
 
 
 def _farthest(a: np.ndarray, b: np.ndarray, ok) -> np.ndarray:
@@ -917,23 +942,12 @@ def _fast_parts(space: DesignSpace, objectives, data: PostureData) -> list[Conca
 
 
 def _log_cut(fobj: ConcaveObjective, r: np.ndarray, floor: float, ys: float):
-    """:func:`_log_aggregate`, or ``None`` where its cut would be steep: the value below ``floor``, or a live actuator
-    of an ellipsoid term below 1e-3 of the typical half-range ``ys``."""
-    q = fobj.quantity
-    if isinstance(q, _EllipsoidWm) and not np.all(r[q.live] > 1e-3 * ys):
+    """:func:`_log_aggregate`, or ``None`` where its cut would be steep: the value below ``floor``, or
+    :func:`_steep`."""
+    if _steep(fobj.quantity, r, ys):
         return None
     o = _log_aggregate(fobj, r)
     return o if o is not None and o[0] >= floor else None
-
-
-def _master_round(master, ub: float, stall: int):
-    """Solve a master LP: ``(its point, the best bound so far, rounds in a row without progress)``, or ``None``."""
-    out = master.solve()
-    if out is None:
-        return None
-    y, ub_new = out
-    stall = stall + 1 if ub_new >= ub - 1e-12 * max(abs(ub_new), 1.0) else 0
-    return y, min(ub, ub_new), stall
 
 
 def _log_aggregate(fobj: ConcaveObjective, r: np.ndarray):
@@ -967,48 +981,41 @@ def solve_fast_combined(space: DesignSpace, objective: CombinedObjective, data: 
     parts = _fast_parts(space, objective.objectives, data)
     if parts is None:
         return None
-    G = space.design_set
+    design_set = space.design_set
     lam = np.asarray(objective.lambdas, dtype=float)
     log_ref = np.log(np.asarray(reference, dtype=float))
-    ys = G.b / float(np.sum(G.w))
 
     def evaluate(y):
         """The objective and its supergradient at ``y``, or ``None`` where a cut would be steep (a term below 1e-3 of
         its reference: :func:`_log_cut`)."""
-        out = [_log_cut(f, G.r(y), lr + np.log(1e-3), ys) for f, lr in zip(parts, log_ref)]
+        out = [_log_cut(f, design_set.r(y), lr + np.log(1e-3), design_set.typical) for f, lr in zip(parts, log_ref)]
         if any(o is None for o in out):
             return None
         return (float(sum(li * (o[0] - lr) for li, o, lr in zip(lam, out, log_ref))),
                 sum(li * o[1] for li, o in zip(lam, out)))
 
-    centre = G.inner_point()
-    master, pull = _Master(G, 1.0), _PullIn(G)
-    y = G.start.copy()
-    best_y, best, ub, stall = None, -np.inf, np.inf, 0
+    run = _Run(design_set, 1.0, design_set.inner_point().copy(), -np.inf)  # any usable point is better than the middle
+    y = design_set.start.copy()
     for it in range(1, max_iter + 1):
-        ev = evaluate(y)
-        if ev is None:  # a term (nearly) vanishes here: cut nearer the best point or the middle instead
-            out = pull(y, best_y if best_y is not None else centre, evaluate)
-            if out is None:
-                return None
-            y, ev = out
-        F, g = ev
-        if F > best:
-            best, best_y = F, y.copy()
-        master.add(g @ G.E, F, y)
-        out = _master_round(master, ub, stall)
+        out = run.usable(y, run.best_y, evaluate)  # a term (nearly) vanishes at y: cut nearer the best point
         if out is None:
             return None
-        y, ub, stall = out
-        if ub - best <= tol * max(abs(best), 1.0):
-            ev = evaluate(master.vertex)
-            if ev is not None and ev[0] > best:
-                best, best_y = ev[0], master.vertex.copy()
-            return G.r(best_y), best, max(ub, best), it
-        if stall >= 25:
-            log.info("cutting planes (combined) stalled at gap %.3g", ub - best)
+        y, (F, grad) = out
+        run.keep(y, F)
+        run.master.add(grad @ design_set.E, F, y)
+        y_next = run.next_point()
+        if y_next is None:
             return None
-    log.info("cutting planes (combined) stopped at %d master solves with gap %.3g", max_iter, ub - best)
+        y = y_next
+        if run.gap <= tol * max(abs(run.best), 1.0):
+            at_vertex = evaluate(run.master.vertex)
+            if at_vertex is not None:
+                run.keep(run.master.vertex, at_vertex[0])
+            return design_set.r(run.best_y), run.best, max(run.ub, run.best), it
+        if run.stall >= 25:
+            log.info("cutting planes (combined) stalled at gap %.3g", run.gap)
+            return None
+    log.info("cutting planes (combined) stopped at %d master solves with gap %.3g", max_iter, run.gap)
     return None
 
 
@@ -1026,19 +1033,18 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
     if parts is None:
         return None
     fa, fb = parts
-    G = space.design_set
-    first = [g[0] for g in space.groups]
+    design_set = space.design_set
+    first = [group[0] for group in space.groups]
     ya, yb = np.asarray(r_a, dtype=float)[first], np.asarray(r_b, dtype=float)[first]
-    top, la = _log_aggregate(fb, G.r(yb)), _log_aggregate(fa, G.r(ya))
+    top, la = _log_aggregate(fb, design_set.r(yb)), _log_aggregate(fa, design_set.r(ya))
     if top is None or la is None or epsilon <= 0 or not top[0] > np.log(epsilon):
         return None
     leps = float(np.log(epsilon))
     floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of f_a's maximum would be steep
-    ys = G.b / float(np.sum(G.w))
 
     def above(level):
         def ok(y):
-            o = _log_aggregate(fb, G.r(y))
+            o = _log_aggregate(fb, design_set.r(y))
             return o is not None and o[0] >= level
         return ok
 
@@ -1051,54 +1057,51 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
 
     def cuts(pt):
         """Both cuts at ``pt``, or ``None`` where one would be steep (:func:`_log_cut`)."""
-        r = G.r(pt)
-        oa_, ob_ = _log_cut(fa, r, floor_a, ys), _log_cut(fb, r, -np.inf, ys)
+        r = design_set.r(pt)
+        oa_, ob_ = _log_cut(fa, r, floor_a, design_set.typical), _log_cut(fb, r, -np.inf, design_set.typical)
         return None if oa_ is None or ob_ is None else (oa_, ob_)
 
-    master, pull = _Master(G, 1.0), _PullIn(G)
-    at_anchor = _log_aggregate(fa, G.r(anchor))
-    best_y, best, ub, stall = anchor.copy(), (at_anchor[0] if at_anchor else -np.inf), np.inf, 0
-    y = repair(G.start.copy())
+    at_anchor = _log_aggregate(fa, design_set.r(anchor))
+    run = _Run(design_set, 1.0, anchor.copy(), at_anchor[0] if at_anchor else -np.inf)
+    y = repair(design_set.start.copy())
     for it in range(1, max_iter + 1):
-        c = cuts(y)
-        if c is None:  # cut between the master's point and the anchor instead
-            out = pull(y, anchor, cuts)
-            if out is None:
-                return None
-            y, c = out
-        for pt in (y, repair(y)):
-            cp_ = c if pt is y else cuts(pt)
-            if cp_ is None:
-                continue
-            (va, ga), (vb, gb) = cp_
-            master.add(ga @ G.E, va, pt)
-            master.add(gb @ G.E, vb - leps, pt, constraint=True)
-            if vb >= leps and va > best:
-                best, best_y = va, pt.copy()
-        out = _master_round(master, ub, stall)
+        out = run.usable(y, anchor, cuts)  # no usable cut here: cut between the master's point and the anchor
         if out is None:
             return None
-        y, ub, stall = out
-        if ub - best <= tol * max(abs(best), 1.0):
-            return G.r(best_y), best, max(ub, best), it
-        if stall >= (5 if ub - best <= 1e3 * tol * max(abs(best), 1.0) else 25):
+        y, c = out
+        for pt in (y, repair(y)):
+            c_pt = c if pt is y else cuts(pt)
+            if c_pt is None:
+                continue
+            (va, ga), (vb, gb) = c_pt
+            run.master.add(ga @ design_set.E, va, pt)
+            run.master.add(gb @ design_set.E, vb - leps, pt, constraint=True)
+            if vb >= leps:
+                run.keep(pt, va)
+        y_next = run.next_point()
+        if y_next is None:
+            return None
+        y = y_next
+        if run.gap <= tol * max(abs(run.best), 1.0):
+            return design_set.r(run.best_y), run.best, max(run.ub, run.best), it
+        if run.stall >= (5 if run.gap <= 1e3 * tol * max(abs(run.best), 1.0) else 25):
             break
     # not at the gap: with a bound near its top the feasible set is a sliver the cuts close on slowly; the best
     # feasible design is still certified to its gap, which the caller may accept
-    log.info("cutting planes (epsilon %.6g) stopped at gap %.3g", epsilon, ub - best)
-    return G.r(best_y), best, max(ub, best), it
+    log.info("cutting planes (epsilon %.6g) stopped at gap %.3g", epsilon, run.gap)
+    return design_set.r(run.best_y), run.best, max(run.ub, run.best), it
 
 
 # -- entry point -----------------------------------------------------------------------------------------------------
 
-def _holds_everywhere(G: DesignSet, hold) -> bool:
-    """Whether every design of ``G`` meets the rows ``(e, C)`` of ``hold``, ``e + C r >= 0`` (``None``: no rows):
-    their minimum over the design set is a knapsack in the group variables."""
+def _holds_everywhere(design_set: DesignSet, hold) -> bool:
+    """Whether every design of ``design_set`` meets the rows ``(e, C)`` of ``hold``, ``e + C r >= 0`` (``None``: no
+    rows): their minimum over the design set is a knapsack in the group variables."""
     if hold is None:
         return True
     e, C = hold
-    Cg = C @ G.E
-    return all(ei + c @ G.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
+    Cg = C @ design_set.E
+    return all(ei + c @ design_set.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
 
 
 def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, fobj: ConcaveObjective | None = None,
@@ -1119,21 +1122,21 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
     if fast_support(space, objective, data) is not None:
         return None
     fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
-    G = space.design_set
-    if not _holds_everywhere(G, fobj.hold):
+    design_set = space.design_set
+    if not _holds_everywhere(design_set, fobj.hold):
         return None  # conditions beyond the design set's: the cvxpy formulation takes them as constraints
-    y0 = G.start.copy()
+    y0 = design_set.start.copy()
     out, method = None, "newton"
     q = fobj.quantity
     if q.smooth and fobj.aggregate != "min" and np.all(q.live):
-        out = _smooth(fobj, G, y0, tol, max_iter=min(max_iter, 60))
+        out = _smooth(fobj, design_set, y0, tol, max_iter=min(max_iter, 60))
     if out is None:
         method = "cutting-plane"
-        out = _kelley(fobj, G, y0, tol, max_iter=max_iter)
+        out = _kelley(fobj, design_set, y0, tol, max_iter=max_iter)
     if out is None:
         return None
     y, phi, gap, it, t = out
-    r = G.r(y)
+    r = design_set.r(y)
     if t is None:
         t = fobj.values(r)
     value = fobj.value(r, t)

@@ -14,19 +14,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from random_spaces import fast_objectives as _objectives
+from random_spaces import random_q as _random_q
+from random_spaces import random_space
+from random_spaces import random_split_problem as _random_problem
 from scipy.optimize import linprog
 
 from manipulability import PinocchioArm, PlanarArm
 from manipulability.actuation import Actuation
 from manipulability.errors import ValueDomainError
 from manipulability.paper import PAPER_C_COMP, case1, case2, paper_arm, paper_sweep
-from optimize import convex, fast_convex as fc
+from optimize import convex
+from optimize import fast_convex as fc
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.evaluate import objective_value, posture_values
 from optimize.objectives import Objective
-from random_spaces import fast_objectives as _objectives, random_q as _random_q, random_space
-from random_spaces import random_split_problem as _random_problem
 
 URDF = Path(__file__).resolve().parents[1] / "configs" / "urdf" / "arm3.urdf"
 C2 = PAPER_C_COMP
@@ -136,13 +139,14 @@ def test_greedy_vertex_is_the_lp_optimum():
     """The Frank-Wolfe bound's maximiser over the design set (weights, bounds, ties) against scipy's HiGHS LP."""
     rng = np.random.default_rng(2)
     for _ in range(60):
-        G = random_space(rng).design_set
-        c = rng.normal(size=G.g)
-        y = G.knapsack_max(c)
-        ref = linprog(-c, A_eq=G.w[None], b_eq=[G.b], bounds=list(zip(G.lo, np.where(np.isfinite(G.hi), G.hi, None))),
-                      method="highs")
-        assert G.w @ y == pytest.approx(G.b, rel=1e-12)
-        assert np.all(y >= G.lo - 1e-12) and np.all(y <= G.hi + 1e-12)
+        design_set = random_space(rng).design_set
+        c = rng.normal(size=design_set.n_groups)
+        y = design_set.knapsack_max(c)
+        lo, hi = design_set.lo, design_set.hi
+        ref = linprog(-c, A_eq=design_set.w[None], b_eq=[design_set.b],
+                      bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))), method="highs")
+        assert design_set.w @ y == pytest.approx(design_set.b, rel=1e-12)
+        assert np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12)
         assert c @ y == pytest.approx(-ref.fun, rel=1e-9, abs=1e-12)
 
 
@@ -181,13 +185,13 @@ def test_an_optimum_on_a_kink_is_certified():
     space = DesignSpace(case2(), budget=2.0)
     o = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
     fobj = fc.concave_objective(o, data, space.start.alignment)
-    G = space.design_set
+    design_set = space.design_set
     y0 = space.project_limits(space.start.half_range)
-    assert fc._newton(fobj, G, y0, fc.GAP_RTOL) is None
+    assert fc._newton(fobj, design_set, y0, fc.GAP_RTOL) is None
     fast = fc.solve_fast(space, o, data)
     assert fast.method == "newton" and fast.relative_gap <= 1e-10
     assert np.min(fobj.quantity.isotropy(fast.half_range)) < 1e-8  # on the kink
-    kelley = fc._kelley(fobj, G, y0, 1e-9)
+    kelley = fc._kelley(fobj, design_set, y0, 1e-9)
     assert kelley is not None
     assert fast.value >= fobj.value(kelley[0]) - 1e-12
     assert fast.upper_bound >= kelley[1]
@@ -224,7 +228,7 @@ def test_worst_case_master_holds_few_postures():
         seen = []
         orig = fc._Master.solve
 
-        def spy(self, seen=seen):
+        def spy(self, seen=seen, orig=orig):
             seen.append(set(self.cut_p))
             return orig(self)
 
@@ -236,7 +240,7 @@ def test_worst_case_master_holds_few_postures():
         assert fast.method == "cutting-plane"
         assert len(seen[-1]) <= 40, len(seen[-1])
 
-        def values(r):
+        def values(r, o=o):
             return posture_values(o, arm, data, space.actuation(r))
 
         wc = convex.solve_worst_case(space, o, data, values)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from random_spaces import random_space
 
 from manipulability import Actuation, PlanarArm
 from manipulability.ellipsoids import ellipsoids_from_data
@@ -12,7 +13,6 @@ from manipulability.paper import BIARTICULAR_ALIGNMENT, case1, case2, paper_arm,
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
 from optimize.objectives import Objective
-from random_spaces import random_space
 
 POS = st.floats(0.05, 3.0)
 
