@@ -259,3 +259,21 @@ def test_singular_error_names_the_keys_to_set(tmp_path):
     assert "#0 (30, 0 deg); #3 (30, 180 deg)" in msg
     assert "set optimize[0].singular: skip (this problem) or evaluate.singular: skip (the whole study)" in msg
     assert "singular='skip'" not in msg
+
+
+def test_capability_figure_of_a_design_with_a_c_comp_policy(tmp_path):
+    # a c_comp policy is a word, not a number: the figure's legend failed formatting it as one
+    study = copy.deepcopy(STUDY)
+    study["name"] = "policy_figure"
+    study["designs"] = [{"name": "conventional", "actuators": ["shoulder", "elbow"], "limits": {"shoulder": 1,
+                                                                                             "elbow": 1},
+                         "baseline": True}, {"name": "fitted", "c_comp": "inscribed"}]
+    study["postures"] = {"type": "list", "angles": [[30, 60], [30, 90]]}
+    study["evaluate"] = {"measures": ["MFE"]}
+    study["figures"] = [{"kind": "capability", "name": "fig3", "measure": "MFE", "posture": [30, 90],
+                         "designs": ["conventional", "fitted"]}]
+    path = tmp_path / "policy_figure.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    out = render(run_study(load_study(path)))
+    assert out.files["figures/fig3.png"][:8] == b"\x89PNG\r\n\x1a\n"
+    assert out.files["figures/fig3.svg"].lstrip().startswith(b"<?xml")
