@@ -76,12 +76,8 @@ def _term_support(o: Objective, space: DesignSpace, data: PostureData) -> str | 
     if o.representation == "ellipsoid":
         if o.measure == "MFE" and not _prepare.s_form("MFE", data):
             return "the MFE ellipsoid of a redundant arm under gravity is not supported"
-        if o.index == "support":
-            return "index 'support' needs representation 'polytope'"
-        return None
+        return None  # Objective itself rejects a support index and failures outside representation 'polytope'
     if o.representation == "mvie":
-        if o.failures:
-            return "MVIE with failures is not supported"
         if o.measure == "MFE" and not square and space.alignment_free:
             return "MVIE of a redundant arm's MFE with free alignment is not supported"
         return None
@@ -190,8 +186,8 @@ class _Stack:
         lo, hi = (np.atleast_1d(np.asarray(b, dtype=float)).reshape(-1) for b in (lower, upper))
         n = int(expr.numel())
         self.exprs.append(expr)
-        self.lower.append(np.broadcast_to(lo, (n,)) if lo.size == 1 else lo)
-        self.upper.append(np.broadcast_to(hi, (n,)) if hi.size == 1 else hi)
+        self.lower.append(np.broadcast_to(lo, (n,)))
+        self.upper.append(np.broadcast_to(hi, (n,)))
         self.size += n
         return self.size - n
 
@@ -221,7 +217,7 @@ def _limit_bounds(space: DesignSpace, terms) -> tuple[np.ndarray, np.ndarray]:
     divides by them."""
     lo_r = np.array(space.lower if space.limits_free else space.start.half_range, dtype=float)
     hi_r = np.array(space.upper if space.limits_free else space.start.half_range, dtype=float)
-    if any(t.needs_positive_r for t in terms) and space.limits_free:
+    if any(term.needs_positive_r for term in terms) and space.limits_free:
         lo_r = np.maximum(lo_r, 1e-6 * space.total)
     return lo_r, hi_r
 
@@ -239,49 +235,49 @@ def _design_rows(g: _Stack, space: DesignSpace, rs, a, r_scale: float, terms) ->
         A = symbolic_alignment(space, a)
         for j, norm in zip(space.fixed_column_norms, space.column_norms):
             g.add(ca.sumsqr(A[:, j]) / norm**2 - 1.0, 0.0, 0.0)
-    for t in terms:  # the design holds the arm along joint directions that do not move the tip
-        for e, C in t.holds:
+    for term in terms:  # the design holds the arm along joint directions that do not move the tip
+        for e, C in term.holds:
             g.add(ca.mtimes(ca.DM(C), r_scale * rs) + ca.DM(e), 0.0, np.inf)
     return budget_row
 
 
-def _aux_start(t: Term, r0, a0, N: int) -> np.ndarray:
-    return np.asarray(t.init_aux(r0, a0), dtype=float).reshape(t.n_aux, N) if t.n_aux else np.zeros((0, N))
+def _aux_start(term: Term, r0, a0, N: int) -> np.ndarray:
+    return np.asarray(term.init_aux(r0, a0), dtype=float).reshape(term.n_aux, N) if term.n_aux else np.zeros((0, N))
 
 
-def _scales(t: Term, r0, a0, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scales(term: Term, r0, a0, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """At the start design: the auxiliaries' start (n_aux, N), their typical sizes (n_aux,) and the constraints'
     typical sizes with zero auxiliaries (n_g,)."""
-    aux0 = _aux_start(t, r0, a0, N)
-    aux_scale = np.ones(t.n_aux)
-    for i in range(t.n_aux):
+    aux0 = _aux_start(term, r0, a0, N)
+    aux_scale = np.ones(term.n_aux)
+    for i in range(term.n_aux):
         med = float(np.median(np.abs(aux0[i]))) if N else 0.0
         aux_scale[i] = med if np.isfinite(med) and med > 0 else 0.0
     fallback = aux_scale[aux_scale > 0].max() if np.any(aux_scale > 0) else 1.0
     aux_scale = np.where(aux_scale > 0, aux_scale, fallback)
-    if not t.n_g:
+    if not term.n_g:
         return aux0, aux_scale, np.ones(0)
-    g0 = np.abs(np.array(t.fun.map(N)(r0, a0, np.zeros((t.n_aux, N)), t.const)[2]))  # (n_g, N)
+    g0 = np.abs(np.array(term.fun.map(N)(r0, a0, np.zeros((term.n_aux, N)), term.const)[2]))  # (n_g, N)
     g_scale = np.median(g0, axis=1)
     top = float(np.max(g_scale)) if g_scale.size else 1.0
     g_scale = np.where(np.isfinite(g_scale) & (g_scale > 1e-12 * max(top, 1e-300)), g_scale, max(top, 1e-300))
     return aux0, aux_scale, g_scale
 
 
-def _add_term(x: _Stack, g: _Stack, t: Term, r, a, r0, a0, N: int) -> _Aggregate:
+def _add_term(x: _Stack, g: _Stack, term: Term, r, a, r0, a0, N: int) -> _Aggregate:
     """Add a term's variables and constraints, each scaled at the start design, and aggregate it over the
     postures (an epigraph variable for "min")."""
-    aux0, aux_scale, g_scale = _scales(t, r0, a0, N)
-    mapped = t.fun.map(N)
-    aux = ca.MX.sym("aux", t.n_aux, N)
-    lb_scaled = np.where(t.aux_lb > 0, 1e-12, t.aux_lb / aux_scale)  # tiny positive floors are relative
-    aux_slice = (x.add(ca.vec(aux), np.tile(lb_scaled, N), np.tile(t.aux_ub / aux_scale, N)), t.n_aux)
-    value, log_value, rows = mapped(r, a, ca.diag(ca.DM(aux_scale)) @ aux if t.n_aux else aux, ca.DM(t.const))
-    if t.n_g:
+    aux0, aux_scale, g_scale = _scales(term, r0, a0, N)
+    mapped = term.fun.map(N)
+    aux = ca.MX.sym("aux", term.n_aux, N)
+    lb_scaled = np.where(term.aux_lb > 0, 1e-12, term.aux_lb / aux_scale)  # tiny positive floors are relative
+    aux_slice = (x.add(ca.vec(aux), np.tile(lb_scaled, N), np.tile(term.aux_ub / aux_scale, N)), term.n_aux)
+    value, log_value, rows = mapped(r, a, ca.diag(ca.DM(aux_scale)) @ aux if term.n_aux else aux, ca.DM(term.const))
+    if term.n_g:
         g.add(ca.vec(ca.diag(ca.DM(1.0 / g_scale)) @ rows), 0.0, np.inf)
-    o = t.objective
+    o = term.objective
     weights = o.posture_weights(N)
-    v0 = np.array(mapped(r0, a0, aux0, t.const)[0]).reshape(-1)
+    v0 = np.array(mapped(r0, a0, aux0, term.const)[0]).reshape(-1)
     min_index = None
     if o.posture_aggregate == "min":
         f_start = float(np.min(np.abs(v0))) if np.min(np.abs(v0)) > 0 else float(np.max(np.abs(v0)) or 1.0)
@@ -295,7 +291,7 @@ def _add_term(x: _Stack, g: _Stack, t: Term, r, a, r0, a0, N: int) -> _Aggregate
         agg = ca.mtimes(value, ca.DM(weights))
         log_agg = ca.log(agg)
     else:
-        lv0 = np.array(mapped(r0, a0, aux0, t.const)[1]).reshape(-1)
+        lv0 = np.array(mapped(r0, a0, aux0, term.const)[1]).reshape(-1)
         f_start = float(np.exp(weights @ lv0)) if np.all(np.isfinite(lv0)) else 1.0
         log_agg = ca.mtimes(log_value, ca.DM(weights))
         agg = ca.exp(log_agg)
@@ -382,15 +378,15 @@ def _x0(problem: NlpProblem, r0: np.ndarray, a0: np.ndarray) -> np.ndarray:
         problem.r_scale
     r0 = np.clip(r0, problem.lbx[:m] * r_scale, problem.ubx[:m] * r_scale)
     x[:m], x[m:m + nf] = r0 / r_scale, a0
-    for t, (off, na), mi, asc, fs in zip(problem.terms, problem.aux_slices, problem.min_index, problem.aux_scales,
+    for term, (off, na), mi, asc, fs in zip(problem.terms, problem.aux_slices, problem.min_index, problem.aux_scales,
                                          problem.f_starts):
-        aux0 = _aux_start(t, r0, a0, N)
+        aux0 = _aux_start(term, r0, a0, N)
         if na:
             lo = problem.lbx[off: off + na] * asc  # physical bounds of the first posture's block
-            aux0 = np.clip(aux0, lo[:, None], t.aux_ub[:, None])
+            aux0 = np.clip(aux0, lo[:, None], term.aux_ub[:, None])
             x[off: off + na * N] = (aux0 / asc[:, None]).reshape(-1, order="F")
         if mi is not None:
-            v = np.array(t.fun.map(N)(r0, a0, aux0, t.const)[0]).reshape(-1)
+            v = np.array(term.fun.map(N)(r0, a0, aux0, term.const)[0]).reshape(-1)
             x[mi] = (np.min(v) - 1e-3 * abs(np.min(v))) / fs
     return x
 

@@ -1,22 +1,22 @@
 r"""The terms of the NLP back end (:mod:`optimize.nlp`): each objective's per-posture index as a CasADi function.
 
-Symbols: ``r`` (m,) the half-ranges, ``a`` (n_free,) the free alignment values, ``A`` the alignment with those
-entries symbolic; ``c`` one posture's constants (Jacobian, output map, facet rows) as a symbol and ``const`` (n_c, N)
-their values, one column per posture (column-major per matrix, :func:`flat`); ``aux`` one posture's auxiliary
+Symbols: ``r`` (m,) the half-ranges (box centres :math:`\rho_j r_j`), ``a`` (n_free,) the free alignment values,
+``A`` the alignment with those entries symbolic; ``c`` one posture's constants (Jacobian, output map, facet rows) as
+a symbol, ``const`` (n_c, N) their values (column-major per matrix, :func:`flat`); ``aux`` one posture's auxiliary
 variables (epigraph bounds); ``g`` its constraints, all :math:`g \ge 0`. Every index is written without an SVD:
 
 * **paper ellipsoid** (eq. 18, :func:`ellipsoid_term`): the Gram matrix :math:`S = K^T L^{-2} K`,
-  :math:`K = c^{-1}A^{+}Q`, :math:`A^+ = A^T(AA^T)^{-1}` (semi-axes :math:`\lambda_i(S)^{-1/2}`; MFE of any arm
+  :math:`K = c_{comp}^{-1}A^{+}Q`, :math:`A^+ = A^T(AA^T)^{-1}` (semi-axes :math:`\lambda_i(S)^{-1/2}`; MFE of any arm
   without gravity, DME/IME of square arms), or for a redundant arm's DME/IME the shape
-  :math:`P = c^2 G (A^{+T}L^{-2}A^{+})^{-1} G^T` (semi-axes :math:`\lambda_i(P)^{1/2}`):
+  :math:`P = c_{comp}^2 G (A^{+T}L^{-2}A^{+})^{-1} G^T` (semi-axes :math:`\lambda_i(P)^{1/2}`):
 
   .. math::
       w_v = \det S^{-1/2}\ (\det P^{1/2}),\qquad
       w_m \ge \tau \iff \tau^{-2} I - S \succeq 0\ (P - \tau^2 I \succeq 0),\qquad
-      w_r^2 \ge \rho \iff \exists s:\ sI - S \succeq 0,\ S - \rho s I \succeq 0,
+      w_r^2 \ge w \iff \exists s:\ sI - S \succeq 0,\ S - w s I \succeq 0,
 
   the matrix inequalities as "every principal minor >= 0" (smooth, exact for PSD). For k = 2,
-  :math:`w_r \ge \rho \iff \rho^2\operatorname{tr}^2 \le (1 + \rho^2)^2\det`: the closed-form eigenvalues would put a
+  :math:`w_r \ge w \iff w^2\operatorname{tr}^2 \le (1 + w^2)^2\det`: the closed-form eigenvalues would put a
   square root that is not differentiable where the isotropic optimum lies; this form has no such point.
 * **exact polytope** (:func:`polytope_term`): inradius :math:`t \le h_i(r, a)` over the candidate facets
   (:class:`FacetRows`; with free alignment the normals are symbolic cofactor normals, unnormalised:
@@ -53,7 +53,6 @@ __all__ = ["Term", "DesignSymbols", "FacetRows", "ellipsoid_term", "polytope_ter
            "symbolic_alignment", "flat"]
 
 _TINY = 1e-14  # the floor of auxiliaries that must stay positive
-SHARED_SUPPORT = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,11 +127,12 @@ class DesignSymbols:
 
     def support_sum(self, v, directions, r):
         r""":math:`\sum_j r_j(\rho_j\, v\cdot d_j + |v\cdot d_j|)` (the actuator box's support along ``v``,
-        :func:`manipulability.zonotope.support_coefficient`) over the columns or generators ``directions``."""
+        :func:`manipulability.zonotope.support_coefficient`) over the columns or generators ``directions``.
+
+        Written with the dot product twice, not through ``support_coefficient``: one shared node changes CasADi's
+        derivatives in the last bit, and that moves ill-conditioned IPOPT runs (free alignment, ties, polytope w_r:
+        2.5e-3 in the value)."""
         rho = self.centre_ratio
-        if SHARED_SUPPORT:
-            return sum(r[j] * zonotope.support_coefficient(ca.dot(v, directions[j]), rho[j], ca.fabs)
-                       for j in range(self.m))
         return sum(r[j] * (rho[j] * ca.dot(v, directions[j]) + ca.fabs(ca.dot(v, directions[j])))
                    for j in range(self.m))
 
@@ -225,26 +225,26 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective, *, wr_closed_form_2d: bool 
                                    _principal_minors(M - u * shape.I)), ([_TINY], [np.inf]),
                           lambda r0, a0: (shape.eigenvalues(r0, a0)[:, 0] / shape.scale * (1 - 1e-2))[None])
     if aux.numel() == 1:
-        # q = lambda_min / lambda_max: det / tr^2 = q / (1 + q)^2 increases with q, so w_r = sqrt(q) >= rho  <=>
-        # rho^2 tr^2 <= (1 + rho^2)^2 det (one smooth constraint, rho in [0, 1])
-        rho = aux[0]
+        # q = lambda_min / lambda_max: det / tr^2 = q / (1 + q)^2 increases with q, so w_r = sqrt(q) >= w  <=>
+        # w^2 tr^2 <= (1 + w^2)^2 det (one smooth constraint, w in [0, 1])
+        w = aux[0]
 
         def init_2d(r0, a0):
             lam = shape.eigenvalues(r0, a0)
             return (0.98 * np.sqrt(np.maximum(lam[:, 0], 0) / lam[:, -1]))[None, :]
 
-        return shape.term(o, aux, (rho, ca.log(rho), [(1 + rho**2) ** 2 * ca.det(M) - rho**2 * ca.trace(M) ** 2]),
+        return shape.term(o, aux, (w, ca.log(w), [(1 + w**2) ** 2 * ca.det(M) - w**2 * ca.trace(M) ** 2]),
                           ([_TINY], [1.0]), init_2d)
-    # any k: s >= lambda_max / scale, rho s <= lambda_min / scale, w_r = sqrt(rho) (S-form and P-form alike)
-    s, rho = aux[0], aux[1]
+    # any k: s >= lambda_max / scale, w s <= lambda_min / scale, w_r = sqrt(w) (S-form and P-form alike)
+    s, w = aux[0], aux[1]
 
     def init(r0, a0):
         lam = shape.eigenvalues(r0, a0) / shape.scale[:, None]
         s0 = lam[:, -1] * (1 + 1e-2) + 1e-12
         return np.vstack([s0, 0.98 * lam[:, 0] / s0])
 
-    return shape.term(o, aux, (ca.sqrt(rho), 0.5 * ca.log(rho),
-                               _principal_minors(s * shape.I - M) + _principal_minors(M - rho * s * shape.I)),
+    return shape.term(o, aux, (ca.sqrt(w), 0.5 * ca.log(w),
+                               _principal_minors(s * shape.I - M) + _principal_minors(M - w * s * shape.I)),
                       ([_TINY, _TINY], [np.inf, 1.0]), init)
 
 
@@ -305,15 +305,15 @@ class FacetRows:
         r, A, n, k = sym.r if r is None else r, sym.A, sym.n, sym.k
         if self.o.measure == "MFE":  # normals J nu of the preimage, nu orthogonal to n - 1 alignment columns
             J, grav, columns = ca.reshape(c[: k * n], k, n), c[k * n: k * n + n], [A[:, j] for j in range(sym.m)]
-            for S in itertools.combinations(range(sym.m), n - 1):
-                nu = _cofactor([A[:, j] for j in S])
+            for subset in itertools.combinations(range(sym.m), n - 1):
+                nu = _cofactor([A[:, j] for j in subset])
                 for sgn in (1.0, -1.0):
                     v = sgn * nu
                     out.append((J @ v, -ca.dot(v, grav) + sym.support_sum(v, columns, r)))
             return out
         gens, _ = _image_generators(sym, c)
-        for S in itertools.combinations(range(sym.m), k - 1):
-            nu = _cofactor([gens[j] for j in S])
+        for subset in itertools.combinations(range(sym.m), k - 1):
+            nu = _cofactor([gens[j] for j in subset])
             for sgn in (1.0, -1.0):  # about the operating point (the drift b): nu . b drops out
                 v = sgn * nu
                 out.append((v, sym.support_sum(v, gens, r)))
@@ -399,7 +399,7 @@ def _isotropy(sym: DesignSymbols, o: Objective) -> Term:
     gens, b = _image_generators(sym, c)
     op = b if o.measure != "MFE" else 0  # corners about the operating point (drift; F = 0 for the MFE)
     rho, signs = sym.centre_ratio, zonotope.sign_patterns(sym.m)
-    corners = [b - op + sum(sym.r[j] * (rho[j] + s[j]) * gens[j] for j in range(sym.m)) for s in signs]
+    corners = [b - op + sum(sym.r[j] * (rho[j] + sign[j]) * gens[j] for j in range(sym.m)) for sign in signs]
     g = facets.inequalities(c[image.shape[0]:], t) + [R**2 - ca.sumsqr(y) for y in corners]
     distances = ca.Function("corners", [sym.r, sym.a, c], [ca.vertcat(*[ca.sumsqr(y) for y in corners])])
 
@@ -439,7 +439,7 @@ def mvie_term(sym: DesignSymbols, o: Objective) -> Term:
 
 def velocity_term(sym: DesignSymbols, o: Objective) -> Term:
     """The inradius of a square arm's velocity set: ``t ||J^-T a_j|| <= v_j`` for every actuator."""
-    v = np.asarray(sym.space.start.speed_limits, dtype=float)
+    v_max = np.asarray(sym.space.start.speed_limits, dtype=float)
     const, c = flat(image_maps(sym.data, "MFE")[0]), ca.SX.sym("c", sym.k * sym.n)  # J^-T
     directions = [ca.reshape(c, sym.k, sym.n) @ sym.A[:, j] for j in range(sym.m)]
     aux = ca.SX.sym("aux", 1)
@@ -447,8 +447,8 @@ def velocity_term(sym: DesignSymbols, o: Objective) -> Term:
     norms = ca.Function("vn", [sym.r, sym.a, c], [ca.vertcat(*[ca.norm_2(dj) for dj in directions])]).map(sym.N)
 
     def init(r0, a0):
-        return (np.min(v[:, None] / np.maximum(np.array(norms(r0, a0, const)), 1e-300), axis=0) * (1 - 1e-3))[None]
+        return (np.min(v_max[:, None] / np.maximum(np.array(norms(r0, a0, const)), 1e-300), axis=0) * (1 - 1e-3))[None]
 
-    return sym.term(o, "vel_wm", aux, c, const, (t, ca.log(t), [v[j] ** 2 - t**2 * ca.sumsqr(dj)
+    return sym.term(o, "vel_wm", aux, c, const, (t, ca.log(t), [v_max[j] ** 2 - t**2 * ca.sumsqr(dj)
                                                                for j, dj in enumerate(directions)]),
                     ([1e-12], [np.inf]), init)
