@@ -299,6 +299,28 @@ def _add_term(x: _Stack, g: _Stack, term: Term, r, a, r0, a0, N: int) -> _Aggreg
     return _Aggregate(agg, log_agg, f_start, aux_slice, aux_scale, min_index)
 
 
+def _terms(space: DesignSpace, objective, constraint_objective, data: PostureData) -> list[Term]:
+    """The terms of the objective and of the constraint objective (last), or a ValueDomainError saying why not."""
+    why = nlp_support(space, objective, data)
+    if why is None and constraint_objective is not None:
+        why = nlp_support(space, constraint_objective, data)
+    if why:
+        raise ValueDomainError(f"not supported by the NLP back end: {why}")
+    sym = DesignSymbols(space, data)
+    objectives = list(_objective_terms(objective)) + ([] if constraint_objective is None else [constraint_objective])
+    return [_build_term(sym, o) for o in objectives]
+
+
+def _goal(objective, aggs: list[_Aggregate]) -> tuple[ca.MX, float]:
+    """What IPOPT maximises and its scale: the weighted logs of a combination, the log of a geomean (scale 1), or the
+    aggregate over its start value."""
+    if isinstance(objective, CombinedObjective):
+        return sum(lam * agg.log_value for lam, agg in zip(objective.lambdas, aggs)), 1.0
+    if objective.posture_aggregate == "geomean":
+        return aggs[0].log_value, 1.0
+    return aggs[0].value, aggs[0].f_start
+
+
 def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
                       tol: float = 1e-10, max_iter: int = 3000, ipopt_options=None) -> NlpProblem:
     r"""Build the IPOPT problem maximising ``objective`` over ``space`` at the postures of ``data``.
@@ -330,14 +352,7 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
         If a term is not supported (the message says why).
     """
     t0 = time.perf_counter()
-    why = nlp_support(space, objective, data)
-    if why is None and constraint_objective is not None:
-        why = nlp_support(space, constraint_objective, data)
-    if why:
-        raise ValueDomainError(f"not supported by the NLP back end: {why}")
-    sym = DesignSymbols(space, data)
-    objectives = list(_objective_terms(objective)) + ([constraint_objective] if constraint_objective else [])
-    terms = [_build_term(sym, o) for o in objectives]
+    terms = _terms(space, objective, constraint_objective, data)
     N, r_scale = data.n_postures, float(space.total)  # half-ranges in units of the total output
     x, g = _Stack(), _Stack()
     rs, a = ca.MX.sym("rs", space.n_actuators), ca.MX.sym("a", len(space.free_alignment))
@@ -346,18 +361,13 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
     x.add(a, [e.low for e in space.free_alignment], [e.high for e in space.free_alignment])
     r0, a0 = np.clip(space.project_limits(space.start.half_range), lo_r, hi_r), space.alignment_values()
     budget_row = _design_rows(g, space, rs, a, r_scale, terms)
-    aggs = [_add_term(x, g, t, r_scale * rs, a, r0, a0, N) for t in terms]
+    aggs = [_add_term(x, g, term, r_scale * rs, a, r0, a0, N) for term in terms]
     eps_row, eps_log, eps_scale = None, False, 1.0
     if constraint_objective is not None:
         eps_log = constraint_objective.posture_aggregate == "geomean"
         eps_scale = 1.0 if eps_log else aggs[-1].f_start
         eps_row = g.add(aggs[-1].log_value if eps_log else aggs[-1].value / eps_scale, -np.inf, np.inf)
-    if isinstance(objective, CombinedObjective):
-        goal, scale = sum(lam * agg.log_value for lam, agg in zip(objective.lambdas, aggs)), 1.0
-    elif objective.posture_aggregate == "geomean":
-        goal, scale = aggs[0].log_value, 1.0
-    else:
-        goal, scale = aggs[0].value, aggs[0].f_start
+    goal, scale = _goal(objective, aggs)
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
             "ipopt.max_iter": max_iter, "ipopt.acceptable_tol": 1e-7, "ipopt.mu_strategy": "adaptive",
             "ipopt.bound_relax_factor": 0.0, "show_eval_warnings": False, **(ipopt_options or {})}
@@ -373,9 +383,8 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
 
 def _x0(problem: NlpProblem, r0: np.ndarray, a0: np.ndarray) -> np.ndarray:
     """Decision vector (scaled) for a start design: half-ranges r0 (physical) and alignment values a0."""
-    x = np.zeros(problem.n_x)
-    m, nf, N, r_scale = problem.space.n_actuators, len(problem.space.free_alignment), problem.n_postures, \
-        problem.r_scale
+    x, N, r_scale = np.zeros(problem.n_x), problem.n_postures, problem.r_scale
+    m, nf = problem.space.n_actuators, len(problem.space.free_alignment)
     r0 = np.clip(r0, problem.lbx[:m] * r_scale, problem.ubx[:m] * r_scale)
     x[:m], x[m:m + nf] = r0 / r_scale, a0
     for term, (off, na), mi, asc, fs in zip(problem.terms, problem.aux_slices, problem.min_index, problem.aux_scales,
