@@ -61,8 +61,9 @@ class Solution:
     iterations : Newton steps, master LPs or interior-point iterations (summed over starts).
     certificate : see :class:`Certificate`.
     extras : back-end specifics: ``primal_objective``, ``dual_objective`` (Clarabel), ``subset`` and ``rounds``
-        (worst case by constraint generation), ``starts`` (IPOPT's runs), ``references`` (the start's and the
-        conventional arm's term values, where the fast path computed them by its closed forms).
+        (worst case by constraint generation), ``starts`` (IPOPT's runs), ``lower_bound`` (the fast path's value at the
+        design) and ``references`` (the start's and the conventional arm's term values, where the fast path computed
+        them by its closed forms).
     """
 
     half_range: np.ndarray

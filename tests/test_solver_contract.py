@@ -31,7 +31,7 @@ OBJECTIVES = {
     "MFE ellipsoid w_m min": Objective("MFE", "w_m", "ellipsoid", "min", c_comp=PAPER_C_COMP),
     "DME ellipsoid w_m geomean": Objective("DME", "w_m", "ellipsoid", "geomean", c_comp=PAPER_C_COMP),
     "MFE polytope support weighted": Objective("MFE", "support", "polytope", "weighted", weights=WEIGHTS,
-                                               direction=[1.0, 0.0]),
+                                               direction=np.array([1.0, 0.0])),
     "DME polytope w_m geomean": Objective("DME", "w_m", "polytope", "geomean"),
     "DME mvie w_v geomean": Objective("DME", "w_v", "mvie", "geomean"),  # not on the fast path
     "MFE ellipsoid w_v mean": Objective("MFE", "w_v", "ellipsoid", "mean", c_comp=PAPER_C_COMP),  # IPOPT only
@@ -59,7 +59,7 @@ def test_every_supporting_solver_keeps_the_contract(name):
         assert sol is not None, f"{solver.NAME} gave up on {name}"  # allowed by the registry, not on these problems
         assert isinstance(sol, Solution) and sol.backend == solver.NAME and sol.is_optimal()
         assert sol.certificate.kind == ("local" if solver.NAME == "ipopt" else "global")
-        np.testing.assert_allclose(SPACE.budget_weights @ sol.half_range, SPACE.budget, rtol=1e-8)
+        np.testing.assert_allclose(SPACE.budget_weights @ sol.half_range, 2.0, rtol=1e-8)
         act = SPACE.actuation(sol.half_range, sol.alignment_values)
         evaluated = [objective_value(o, ARM, problem.data, act) for o in problem.terms]
         np.testing.assert_allclose(sol.term_values, evaluated, rtol=1e-9)
@@ -81,6 +81,7 @@ def test_worst_case_over_many_postures_by_constraint_generation():
     q = paper_sweep(cvxpy_clarabel.WORST_CASE_SUBSET_ABOVE + 5)
     problem = design_problem(ARM, SPACE, q, Objective("MFE", "w_m", "ellipsoid", "min", c_comp=PAPER_C_COMP))
     sub, ref = cvxpy_clarabel.solve(problem), fast.solve(problem)
+    assert ref is not None
     assert sub.extras["subset"].size < len(q)
     act = SPACE.actuation(sub.half_range)
     np.testing.assert_allclose(sub.term_values[0], objective_value(problem.objective, ARM, problem.data, act),

@@ -16,7 +16,7 @@ from ..problem import DesignProblem
 from ..solution import Solution
 from . import cvxpy_clarabel, fast, ipopt
 
-__all__ = ["REGISTRY", "ALIASES", "SOLVERS", "names", "select", "solve"]
+__all__ = ["REGISTRY", "ALIASES", "SOLVERS", "check_name", "select", "solve"]
 
 log = logging.getLogger(__name__)
 
@@ -29,16 +29,12 @@ ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_
 SOLVERS = tuple(ALIASES)
 
 
-def names() -> tuple[str, ...]:
-    """The registry names (each selects that solver alone)."""
-    return tuple(s.NAME for s in REGISTRY)
-
-
 def check_name(solver) -> None:
     """A one-line error for a solver name that is neither a user-facing name nor a registry name."""
-    if solver not in ALIASES and solver not in names():
+    names = [s.NAME for s in REGISTRY]
+    if solver not in ALIASES and solver not in names:
         raise ValueDomainError(f"unknown solver {solver!r}; valid solvers are {list(SOLVERS)} or one of the "
-                               f"registered solvers {list(names())}")
+                               f"registered solvers {names}")
 
 
 def select(problem: DesignProblem, solver: str = "auto") -> tuple:
@@ -58,15 +54,9 @@ def select(problem: DesignProblem, solver: str = "auto") -> tuple:
 
 def solve(problem: DesignProblem, solver="auto", **options) -> Solution:
     """Solve ``problem`` by the first solver of ``solver`` (a name, or a chain from :func:`select`) that does not give
-    up; ``options`` (a Pareto bound ``epsilon``, warm starts) go to each solver's ``solve``.
-
-    Raises
-    ------
-    ValueDomainError
-        No solver of that name supports the problem (the reason attached).
-    SolverError
-        A solver failed, or every solver gave up.
-    """
+    up; ``options`` (a Pareto bound ``epsilon``, warm starts) go to each solver's ``solve``. Raises
+    :class:`~manipulability.errors.ValueDomainError` where no solver of that name supports the problem,
+    :class:`~manipulability.errors.SolverError` where a solver fails or every one gives up."""
     chain = select(problem, solver) if isinstance(solver, str) else tuple(solver)
     for s in chain:
         sol = s.solve(problem, **options)
