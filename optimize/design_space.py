@@ -189,6 +189,84 @@ def _fixed_norms(start: Actuation, fixed_column_norms, entries) -> tuple[int, ..
     return tuple(norms)
 
 
+def _group_bounds(start: Actuation, groups, lo: np.ndarray, hi: np.ndarray, w: np.ndarray,
+                  b: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bounds and budget weights of the tie groups, checked against the budget ``b`` and the start."""
+    names = start.names
+    glo = np.array([lo[list(g)].max() for g in groups])
+    ghi = np.array([hi[list(g)].min() for g in groups])
+    gw = np.array([w[list(g)].sum() for g in groups])
+    for gi, g in enumerate(groups):
+        if glo[gi] > ghi[gi]:
+            raise ValueDomainError(f"tied actuators {[names[j] for j in g]} have no common half-range: bounds "
+                                   f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
+    lo_total, hi_total = float(gw @ glo), float(gw @ ghi)
+    if lo_total > b * (1 + 1e-12):
+        raise ValueDomainError(f"budget {b:.6g} is infeasible: the lower limit bounds already sum to "
+                               f"{lo_total:.6g} (weighted)")
+    if hi_total < b * (1 - 1e-12):
+        raise ValueDomainError(f"budget {b:.6g} is infeasible: the upper limit bounds sum to only "
+                               f"{hi_total:.6g} (weighted)")
+    r0 = start.half_range
+    bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueDomainError(f"limit bounds exclude the start: actuator {names[i]!r} has half-range "
+                               f"{r0[i]:.6g}, bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
+    return glo, ghi, gw
+
+
+def _candidate_pool(space: "DesignSpace", n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``64 n`` Latin-hypercube points mapped to the budget simplex (exponential spacings) and to the free alignment
+    bounds: half-ranges (P, m) and alignment values (P, n_free), those inside the limit bounds first (only those if
+    there are at least ``n - 1``; projected ones fill up)."""
+    k_lim = len(space.groups) if space.budget is not None else 0
+    k_al = len(space.free_alignment)
+    U = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed).random(64 * n)
+    lo_a = np.array([e.low for e in space.free_alignment])
+    hi_a = np.array([e.high for e in space.free_alignment])
+    pool_r, pool_a, inside = [], [], []
+    for u in U:
+        if k_lim:
+            e = -np.log(np.clip(u[:k_lim], 1e-12, 1.0))
+            y = space.total * (e / e.sum()) / space._gw
+            ok = bool(np.all(y >= space._glo - 1e-12) and np.all(y <= space._ghi + 1e-12))
+            r = y[space._group_of] if ok else space.project_limits(y[space._group_of])
+        else:
+            r, ok = space.start.half_range.copy(), True
+        pool_r.append(r)
+        pool_a.append(lo_a + u[k_lim:k_lim + k_al] * (hi_a - lo_a))
+        inside.append(ok)
+    n_inside = int(np.sum(inside))
+    order = np.concatenate([np.flatnonzero(inside), np.flatnonzero(~np.array(inside))])
+    R = np.array(pool_r)[order]
+    Aa = np.array(pool_a).reshape(len(order), k_al)[order] if k_al else np.zeros((len(order), 0))
+    if n_inside >= n - 1:
+        R, Aa = R[:n_inside], Aa[:n_inside]
+    return R, Aa
+
+
+def _farthest_points(space: "DesignSpace", R: np.ndarray, Aa: np.ndarray, r_start: np.ndarray,
+                     count: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``count`` designs of the pool ``(R, Aa)`` by farthest-point sampling from the start, in scaled coordinates
+    (limits by the total, alignment by its bound widths)."""
+    lo_a = np.array([e.low for e in space.free_alignment])
+    hi_a = np.array([e.high for e in space.free_alignment])
+    span = np.where(hi_a > lo_a, hi_a - lo_a, 1.0)
+    if space.free_alignment:
+        X = np.hstack([R / space.total, (Aa - lo_a) / span])
+        x0 = np.concatenate([r_start / space.total, (space.alignment_values() - lo_a) / span])
+    else:
+        X, x0 = R / space.total, r_start / space.total
+    dist = np.linalg.norm(X - x0, axis=1)
+    out = []
+    for _ in range(count):
+        i = int(np.argmax(dist))
+        out.append((R[i].copy(), Aa[i].copy()))
+        dist = np.minimum(dist, np.linalg.norm(X - X[i], axis=1))
+    return out
+
+
 class DesignSpace:
     r"""The feasible designs: limits on a total-output budget and/or free alignment coefficients.
 
@@ -199,6 +277,8 @@ class DesignSpace:
 
     with every other entry of :math:`A` (in particular its structural zeros) held at the start's value. The budget is
     the paper's "equal total actuator output" (section 3.1), the sum of the half-ranges (``Actuation.total_output``).
+    (The class is the space's public interface, about 190 lines with this docstring; the validation of its
+    arguments and the sampling of starting designs are module functions.)
 
     Parameters
     ----------
@@ -233,7 +313,8 @@ class DesignSpace:
         for gi, g in enumerate(self.groups):
             self._group_of[list(g)] = gi
         if self.budget is not None:
-            self._glo, self._ghi, self._gw = self._group_bounds()
+            self._glo, self._ghi, self._gw = _group_bounds(start, self.groups, self.lower, self.upper,
+                                                           self.budget_weights, self.budget)
         self.free_alignment = _alignment_entries(start, free_alignment or {})
         self.fixed_column_norms = _fixed_norms(start, fixed_column_norms or (), self.free_alignment)
         self.column_norms = np.array([np.linalg.norm(start.alignment[:, j]) for j in self.fixed_column_norms])
@@ -242,31 +323,6 @@ class DesignSpace:
                                    "free_alignment entries")
         r0, c = start.half_range, start.centre
         self.centre_ratio = np.where(r0 > 0, c / np.where(r0 > 0, r0, 1.0), 0.0)
-
-    def _group_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Bounds and budget weights of the tie groups, checked against the budget and the start."""
-        names, lo, hi, w, b = self.start.names, self.lower, self.upper, self.budget_weights, float(self.budget or 0)
-        glo = np.array([lo[list(g)].max() for g in self.groups])
-        ghi = np.array([hi[list(g)].min() for g in self.groups])
-        gw = np.array([w[list(g)].sum() for g in self.groups])
-        for gi, g in enumerate(self.groups):
-            if glo[gi] > ghi[gi]:
-                raise ValueDomainError(f"tied actuators {[names[j] for j in g]} have no common half-range: bounds "
-                                       f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
-        lo_total, hi_total = float(gw @ glo), float(gw @ ghi)
-        if lo_total > b * (1 + 1e-12):
-            raise ValueDomainError(f"budget {b:.6g} is infeasible: the lower limit bounds already sum to "
-                                   f"{lo_total:.6g} (weighted)")
-        if hi_total < b * (1 - 1e-12):
-            raise ValueDomainError(f"budget {b:.6g} is infeasible: the upper limit bounds sum to only "
-                                   f"{hi_total:.6g} (weighted)")
-        r0 = self.start.half_range
-        bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
-        if np.any(bad):
-            i = int(np.argmax(bad))
-            raise ValueDomainError(f"limit bounds exclude the start: actuator {names[i]!r} has half-range "
-                                   f"{r0[i]:.6g}, bounds are [{lo[i]:.6g}, {hi[i]:.6g}]")
-        return glo, ghi, gw
 
     # -- sizes and flags ----------------------------------------------------------------------------------------------
     @property
@@ -393,40 +449,7 @@ class DesignSpace:
         out = [(r_start, self.alignment_values())]
         if n == 1:
             return out
-        k_lim = len(self.groups) if self.budget is not None else 0
-        k_al = len(self.free_alignment)
-        U = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed).random(64 * n)
-        lo_a = np.array([e.low for e in self.free_alignment])
-        hi_a = np.array([e.high for e in self.free_alignment])
-        pool_r, pool_a, inside = [], [], []
-        for u in U:
-            if k_lim:
-                e = -np.log(np.clip(u[:k_lim], 1e-12, 1.0))
-                y = self.budget * (e / e.sum()) / self._gw
-                ok = bool(np.all(y >= self._glo - 1e-12) and np.all(y <= self._ghi + 1e-12))
-                r = y[self._group_of] if ok else self.project_limits(y[self._group_of])
-            else:
-                r, ok = self.start.half_range.copy(), True
-            pool_r.append(r)
-            pool_a.append(lo_a + u[k_lim:k_lim + k_al] * (hi_a - lo_a))
-            inside.append(ok)
-        n_inside = int(np.sum(inside))
-        order = np.concatenate([np.flatnonzero(inside), np.flatnonzero(~np.array(inside))])
-        R = np.array(pool_r)[order]
-        Aa = np.array(pool_a).reshape(len(order), k_al)[order] if k_al else np.zeros((len(order), 0))
-        if n_inside >= n - 1:
-            R, Aa = R[:n_inside], Aa[:n_inside]
-        # farthest-point sampling in scaled coordinates (limits by the total, alignment by its bound widths)
-        span = np.where(hi_a > lo_a, hi_a - lo_a, 1.0)
-        X = np.hstack([R / self.total, (Aa - lo_a) / span]) if k_al else R / self.total
-        x0 = np.concatenate([r_start / self.total, (self.alignment_values() - lo_a) / span]) if k_al else \
-            r_start / self.total
-        dist = np.linalg.norm(X - x0, axis=1)
-        for _ in range(n - 1):
-            i = int(np.argmax(dist))
-            out.append((R[i].copy(), Aa[i].copy()))
-            dist = np.minimum(dist, np.linalg.norm(X - X[i], axis=1))
-        return out
+        return out + _farthest_points(self, *_candidate_pool(self, n, seed), r_start, n - 1)
 
     def __repr__(self) -> str:
         free = ", ".join(f"({e.joint}, {self.start.names[e.actuator]!r}): ({e.low}, {e.high})"

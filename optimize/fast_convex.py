@@ -377,7 +377,8 @@ def _newton(fobj: ConcaveObjective, design_set: DesignSet, y0: np.ndarray, tol: 
     if it cannot finish inside the bounds or at a smooth point (the caller then tries :func:`_kink_newton` from
     ``last[0]``, the last iterate, and then cutting planes). With ``stop_at_kink`` it also stops as soon as a
     posture's ellipse is nearly a circle (isotropy below 1e-4, or with ``early`` below 1e-2 and halving; postures in
-    the boolean mask ``skip`` excepted), where Newton's quadratic model stops being one."""
+    the boolean mask ``skip`` excepted), where Newton's quadratic model stops being one. (One loop of about 60 lines:
+    the free groups, the trust in full steps and the isotropy carry over from step to step.)"""
     q = fobj.quantity
     assert isinstance(q, _EllipsoidWm)
     scale = fobj.gap_scale
@@ -922,6 +923,14 @@ def _binding_kkt(run: _Run, q, design_set: DesignSet, tried: set) -> np.ndarray 
     return _minimax_kkt(q.subset(post), design_set, run.best_y, mu, ~design_set.on_bound(run.best_y))
 
 
+def _above(fobj: ConcaveObjective, design_set: DesignSet, level: float):
+    """The test ``log F(y) >= level`` of an objective in the group variables."""
+    def ok(y):
+        o = _log_aggregate(fobj, design_set.r(y))
+        return o is not None and o[0] >= level
+    return ok
+
+
 def _farthest(a: np.ndarray, b: np.ndarray, ok) -> np.ndarray:
     """The point of the segment from ``a`` (where ``ok`` holds) toward ``b`` farthest from ``a`` where ``ok`` still
     holds, by bisection (``ok`` holds on an interval from ``a``: a superlevel set of a concave function)."""
@@ -1041,15 +1050,8 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
         return None
     leps = float(np.log(epsilon))
     floor_a = la[0] + np.log(1e-3)  # cuts below 1e-3 of f_a's maximum would be steep
-
-    def above(level):
-        def ok(y):
-            o = _log_aggregate(fb, design_set.r(y))
-            return o is not None and o[0] >= level
-        return ok
-
-    feasible = above(leps)
-    anchor = _farthest(yb, ya, above(0.5 * (leps + top[0])))
+    feasible = _above(fb, design_set, leps)
+    anchor = _farthest(yb, ya, _above(fb, design_set, 0.5 * (leps + top[0])))
 
     def repair(y):
         """The point nearest y on the segment to the anchor that meets the bound."""
