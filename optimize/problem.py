@@ -143,10 +143,7 @@ def _check_objective(objective, arm: Arm, space: DesignSpace, n_postures: int) -
 def _restrict(objective, keep: np.ndarray):
     """The objective with per-posture weights restricted to the kept postures."""
     def one(o: Objective) -> Objective:
-        if o.weights is None:
-            return o
-        return Objective(o.measure, o.index, o.representation, o.aggregate, o.c_comp, o.payload_mass,
-                         o.weights[keep], o.direction, o.failures)
+        return o if o.weights is None else replace(o, weights=o.weights[keep])
 
     if isinstance(objective, CombinedObjective):
         return CombinedObjective(tuple((one(o), w) for o, w in objective.terms))
