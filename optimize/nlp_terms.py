@@ -282,9 +282,9 @@ class FacetRows:
             self.const = np.vstack([flat(sym.data.J), sym.data.gravity.T]) if o.measure == "MFE" else \
                 _image_consts(sym, o)
             return
-        rows = _prepare.facets(sym.data, sym.space.start.alignment, sym.centre_ratio, o.measure, o.payload_mass)
-        unit, self.e, self.C = rows.normals, rows.e, rows.C
-        self.holds = () if rows.hold is None else (rows.hold,)
+        data = _prepare.facets(sym.data, sym.space.start.alignment, sym.centre_ratio, o.measure, o.payload_mass)
+        unit, self.e, self.C = data.normals, data.e, data.C
+        self.holds = () if data.hold is None else (data.hold,)
         if o.failures:
             unit, self.e = np.concatenate([unit] * sym.m, axis=1), np.concatenate([self.e] * sym.m, axis=1)
             self.C = np.concatenate([np.where(np.arange(sym.m) == j, 0.0, self.C) for j in range(sym.m)], axis=1)
@@ -293,8 +293,8 @@ class FacetRows:
         self.const = np.vstack(([flat(unit)] if normals else []) + [self.e.T, flat(self.C)])
 
     def _offsets(self, c):
-        F, rows = self.n_facets, c[self._n_normal:]
-        return rows[:F] + ca.reshape(rows[F:], F, self.sym.m) @ self.sym.r
+        F, block = self.n_facets, c[self._n_normal:]  # e (F), then C (F, m) column-major
+        return block[:F] + ca.reshape(block[F:], F, self.sym.m) @ self.sym.r
 
     def pairs(self, c, r=None) -> list:
         """``[(normal, support)]`` of every candidate facet at half-ranges ``r`` (default the design's)."""
