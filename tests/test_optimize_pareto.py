@@ -112,7 +112,8 @@ def test_random_fronts_match_ipopt(seed):
     objs = [o for o in fast_objectives(arm, data) if fc.fast_support(space, o, data) is None and o.index == "w_m"]
     i, j = rng.choice(len(objs), 2, replace=False)
     fast = pareto_front(arm, space, data, objs[i], objs[j], n=5)
-    ipo = pareto_front(arm, space, data, objs[i], objs[j], n=5, solver="nlp", starts=2)
+    # the reference needs 4 starts: from 2, both reach IPOPT's iteration limit on seed 28 with today's versions
+    ipo = pareto_front(arm, space, data, objs[i], objs[j], n=5, solver="nlp", starts=4)
     _check_front(fast)
     for p in fast.points:
         np.testing.assert_allclose(space.budget_weights @ p.half_range, space.budget, rtol=1e-10)
