@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import check_bool, real_array, real_scalar
 from .errors import ShapeError, UnactuatedJointError, ValueDomainError
 
 __all__ = ["Actuation"]
@@ -50,6 +51,7 @@ class Actuation:
 
     def __init__(self, alignment, limits, *, names=None, speed_limits=None, allow_zero: bool = False):
         A = _alignment(alignment)
+        allow_zero = check_bool(allow_zero, "allow_zero")
         n, m = A.shape
         if isinstance(limits, tuple):
             lo, hi = _box_limits(limits, m, allow_zero)
@@ -147,6 +149,7 @@ class Actuation:
 
         Actuators with zero range are left out of :math:`A^+` (they cannot contribute) and contribute no row.
         """
+        c_comp = real_scalar(c_comp, "c_comp", finite=False, what="a positive number")
         if not np.isfinite(c_comp) or c_comp <= 0:
             raise ValueDomainError(f"c_comp must be a positive number, got {c_comp}")
         active = self.half_range > 0
@@ -161,7 +164,7 @@ class Actuation:
 # -- validation of the constructor's arguments (one line per failure, naming the actuator) -------------------------
 def _alignment(alignment) -> np.ndarray:
     """The alignment as a finite (n, m) float array (a 1-D row becomes one joint)."""
-    A = np.asarray(alignment, dtype=float)
+    A = real_array(alignment, "alignment", finite=False)
     if A.ndim == 1:
         A = A[None, :]
     if A.ndim != 2 or A.size == 0:
@@ -174,8 +177,8 @@ def _box_limits(limits: tuple, m: int, allow_zero: bool) -> tuple[np.ndarray, np
     """``(lower, upper)`` limits: m entries each, finite, not crossed, a positive range unless ``allow_zero``."""
     if len(limits) != 2:
         raise ShapeError(f"limits as a tuple must be (lower, upper), got a tuple of {len(limits)}")
-    lo = np.atleast_1d(np.asarray(limits[0], dtype=float))
-    hi = np.atleast_1d(np.asarray(limits[1], dtype=float))
+    lo = np.atleast_1d(real_array(limits[0], "lower limits", finite=False))
+    hi = np.atleast_1d(real_array(limits[1], "upper limits", finite=False))
     for nm, arr in (("lower limits", lo), ("upper limits", hi)):
         if arr.shape != (m,):
             raise ShapeError(f"{nm} must have {m} entries (one per actuator, columns of alignment), got shape "
@@ -195,7 +198,7 @@ def _box_limits(limits: tuple, m: int, allow_zero: bool) -> tuple[np.ndarray, np
 
 def _symmetric_limits(limits, m: int, allow_zero: bool) -> np.ndarray:
     """Symmetric limits ``L`` (|u| <= L): m finite entries, positive (or zero with ``allow_zero``)."""
-    L = np.atleast_1d(np.asarray(limits, dtype=float))
+    L = np.atleast_1d(real_array(limits, "limits", finite=False))
     if L.shape != (m,):
         raise ShapeError(f"limits must have {m} entries (one per actuator, columns of alignment), got shape "
                          f"{L.shape}")
@@ -224,7 +227,7 @@ def _names(names, m: int) -> tuple[str, ...]:
 
 def _speed_limits(speed_limits, m: int) -> np.ndarray:
     """The m finite positive actuator speed limits."""
-    v = np.atleast_1d(np.asarray(speed_limits, dtype=float))
+    v = np.atleast_1d(real_array(speed_limits, "speed_limits", finite=False))
     if v.shape != (m,):
         raise ShapeError(f"speed_limits must have {m} entries (one per actuator), got shape {v.shape}")
     _finite("speed_limits", v)

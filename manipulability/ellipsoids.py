@@ -62,14 +62,15 @@ from dataclasses import replace
 import numpy as np
 
 from ._gram2 import geometry_k2, shape_k2
+from ._validate import check_bool, real_array, short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .ellipsoid_result import EllipsoidResult, indices_from_semi_axes
-from .errors import ProtrusionWarning, ValueDomainError
+from .errors import ProtrusionWarning, ShapeError, ValueDomainError
 from .inscribed import max_volume_inscribed_ellipsoid
 from .output_maps import output_maps, posture_call
 from .polytopes import capability_halfspaces, polytopes_from_data
-from .vocabulary import C_COMP_POLICIES, MEASURES, TORQUE_MEASURES
+from .vocabulary import C_COMP_POLICIES, C_COMP_RANGE, MEASURES, TORQUE_MEASURES
 from .zonotope import Halfspaces
 
 __all__ = ["EllipsoidResult", "ellipsoid_indices", "ellipsoids_from_data", "indices_from_semi_axes", "MEASURES",
@@ -84,10 +85,10 @@ PROTRUSION_RTOL = 1e-9
 
 
 def _check_measure(measure: str) -> str:
-    if measure not in ELLIPSOID_MEASURES:
+    if not isinstance(measure, str) or measure not in ELLIPSOID_MEASURES:
         raise ValueDomainError(
-            f"measure must be one of {list(TORQUE_MEASURES)}, got {measure!r}; 'velocity' is also accepted (it needs "
-            "actuation.speed_limits)"
+            f"measure must be one of {list(TORQUE_MEASURES)}, got {short_repr(measure)}; 'velocity' is also accepted "
+            "(it needs actuation.speed_limits)"
         )
     return measure
 
@@ -137,6 +138,7 @@ def ellipsoid_indices(
     EllipsoidResult
     """
     _check_measure(measure)
+    check_fidelity = check_bool(check_fidelity, "check_fidelity")
     data, mp, single = posture_call(arm, actuation, q, measure, payload_mass, qdot)
     res = ellipsoids_from_data(data, actuation, measure, c_comp=c_comp, payload_mass=mp, check_fidelity=check_fidelity,
                                _stacklevel=3)
@@ -234,9 +236,15 @@ def ellipsoids_from_data(
         center, axes, base, r0, cond, maps = _geometry(data, actuation, measure, payload_mass)
         t = _inscribed_scale(data, actuation, measure, payload_mass, center, axes, base, maps)
         return _result(measure, center, axes, base, r0, cond, np.sqrt(t**2 + r0))
-    c = np.broadcast_to(np.asarray(c_comp, dtype=float), (N,)).copy()
+    c = real_array(c_comp, "c_comp", finite=False, what="a positive number or a per-posture (N,) array")
+    if c.ndim > 1 or (c.ndim == 1 and c.shape[0] not in (1, N)):
+        raise ShapeError(f"c_comp must be a positive number or a per-posture ({N},) array, got shape {c.shape}")
+    c = np.broadcast_to(c, (N,)).copy()
     if not np.all(np.isfinite(c)) or np.any(c <= 0):
         raise ValueDomainError(f"c_comp must be a positive number, got {c_comp}")
+    if np.any((c < C_COMP_RANGE[0]) | (c > C_COMP_RANGE[1])):
+        raise ValueDomainError(f"c_comp must be within [{C_COMP_RANGE[0]:g}, {C_COMP_RANGE[1]:g}] (the representable "
+                               f"range), got {short_repr(c_comp)}")
     center, axes, base, r0, cond, maps = _geometry(data, actuation, measure, payload_mass)
     res = _result(measure, center, axes, base, r0, cond, c)
     if check_fidelity:

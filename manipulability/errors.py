@@ -10,6 +10,7 @@ __all__ = [
     "DesignError",
     "ShapeError",
     "ValueDomainError",
+    "ArgumentTypeError",
     "UnactuatedJointError",
     "ModelError",
     "SingularPostureError",
@@ -28,6 +29,10 @@ class ShapeError(DesignError, ValueError):
 
 class ValueDomainError(DesignError, ValueError):
     """A value is outside its domain (NaN, inf, non-positive limit, crossed bounds, unknown name)."""
+
+
+class ArgumentTypeError(DesignError, TypeError):
+    """An argument has the wrong type (text, complex, bool, an object where real numbers belong)."""
 
 
 class UnactuatedJointError(DesignError, ValueError):

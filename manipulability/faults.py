@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._batch import as_postures
+from ._validate import check_instance
 from .actuation import Actuation
 from .arms.base import Arm
 from .errors import SingularPostureError, UnactuatedJointError, ValueDomainError
@@ -91,6 +92,8 @@ def single_failures(
     -------
     FaultTolerance
     """
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    check_instance(actuation, Actuation, "actuation", "an Actuation")
     Q, _ = as_postures(q, arm.n_joints)
     N, m = Q.shape[0], actuation.n_actuators
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validate import check_instance, real_array, real_scalar
 from .ellipsoid_result import EllipsoidResult
 from .errors import ShapeError, ValueDomainError
 from .polytopes import Polytope, PolytopeBatch, unit_ball_volume
@@ -149,12 +150,16 @@ def fidelity(ellipsoid: EllipsoidResult, polytope: Polytope | PolytopeBatch, *, 
     -------
     FidelityReport
     """
+    check_instance(ellipsoid, EllipsoidResult, "ellipsoid", "an EllipsoidResult")
+    tol = real_scalar(tol, "tol", nonnegative=True, what="a non-negative tolerance")
+    if origin is not None:
+        origin = real_array(origin, "origin", what="a task-space point")
     if isinstance(polytope, Polytope):
         if ellipsoid.center.ndim != 1:
             raise ShapeError("a single polytope needs a single-posture ellipsoid; index the batch with .at(i)")
         return _one(ellipsoid, polytope, origin, tol)
     if not isinstance(polytope, PolytopeBatch):
-        raise ShapeError(f"expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
+        raise ShapeError(f"polytope: expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
     N = len(polytope)
     if ellipsoid.center.ndim != 2 or ellipsoid.center.shape[0] != N:
         raise ShapeError(f"the ellipsoid batch must have {N} postures like the polytope batch, got "

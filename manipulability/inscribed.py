@@ -164,7 +164,7 @@ def max_volume_inscribed_ellipsoid(polytope: Polytope | PolytopeBatch, *, solver
     elif isinstance(polytope, PolytopeBatch):
         polys, single = list(polytope), False
     else:
-        raise ShapeError(f"expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
+        raise ShapeError(f"polytope: expected a Polytope or PolytopeBatch, got {type(polytope).__name__}")
     centers, axes, semis = [], [], []
     for p in polys:
         c, U, lam = _one(p, cache, solver)

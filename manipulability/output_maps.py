@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._batch import as_postures
+from ._validate import check_instance
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ShapeError, ValueDomainError
@@ -108,6 +109,8 @@ def posture_call(arm: Arm, actuation: Actuation, q, measure: str, payload_mass, 
     The alignment must fit the arm and the payload goes with the IME only (:func:`~manipulability.vocabulary.
     check_payload`); returns ``(posture data, payload mass or None, whether one posture (n,) was given)``.
     """
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    check_instance(actuation, Actuation, "actuation", "an Actuation")
     if actuation.n_joints != arm.n_joints:
         raise ShapeError(
             f"alignment must have {arm.n_joints} rows (one per joint of the arm), got {actuation.n_joints}"

@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
+from ._validate import short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
@@ -848,14 +849,14 @@ def _single_slabs(st: _Setup, i: int) -> Polytope:
 
 
 def _check_measure(measure: str) -> str:
-    if measure not in POLYTOPE_MEASURES:
-        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {measure!r}")
+    if not isinstance(measure, str) or measure not in POLYTOPE_MEASURES:
+        raise ValueDomainError(f"measure must be one of {list(POLYTOPE_MEASURES)}, got {short_repr(measure)}")
     return measure
 
 
 def _check_method(method: str) -> str:
-    if method not in ("auto", "fast", "general"):
-        raise ValueDomainError(f"method must be one of ['auto', 'fast', 'general'], got {method!r}")
+    if not isinstance(method, str) or method not in ("auto", "fast", "general"):
+        raise ValueDomainError(f"method must be one of ['auto', 'fast', 'general'], got {short_repr(method)}")
     return method
 
 

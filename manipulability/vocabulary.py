@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from ._validate import real_scalar, short_repr
 from .errors import ValueDomainError
 
 __all__ = [
@@ -68,6 +69,10 @@ AGGREGATES: tuple[str, ...] = ("mean", "min", "geomean", "weighted")
 POSTURE_AGGREGATES: tuple[str, ...] = ("mean", "min", "geomean")
 #: The named ``c_comp`` policies (besides a number).
 C_COMP_POLICIES: tuple[str, ...] = ("inscribed", "mvie")
+#: The payload masses [kg] the IME accepts: beyond them its inverse payload inertia overflows or vanishes.
+PAYLOAD_RANGE: tuple[float, float] = (1e-30, 1e30)
+#: The numeric ``c_comp`` values accepted: beyond them the ellipsoid's semi-axes overflow or vanish.
+C_COMP_RANGE: tuple[float, float] = (1e-6, 1e6)
 #: What the optimiser does with singular postures.
 SINGULAR_POLICIES: tuple[str, ...] = ("raise", "skip")
 #: Actuator failures an objective can be judged at ("single": the worst single-actuator failure).
@@ -84,7 +89,7 @@ def check_choice(value, valid: tuple[str, ...], what: str) -> str:
     what : what the value names, for the message (e.g. ``"measure"``).
     """
     if not isinstance(value, str) or value not in valid:
-        raise ValueDomainError(f"unknown {what} {value!r}; valid {what}s are {list(valid)}")
+        raise ValueDomainError(f"unknown {what} {short_repr(value)}; valid {what}s are {list(valid)}")
     return value
 
 
@@ -111,9 +116,12 @@ def check_payload(measure: str, payload_mass, task: str | None = None) -> float 
         return None
     if payload_mass is None:
         raise ValueDomainError("the IME needs payload_mass (the mass of the held object, kg)")
-    mp = float(payload_mass)
+    mp = real_scalar(payload_mass, "payload_mass", finite=False, what="a positive finite mass in kg")
     if not np.isfinite(mp) or mp <= 0:
         raise ValueDomainError(f"payload_mass must be a positive finite mass in kg, got {payload_mass}")
+    if not PAYLOAD_RANGE[0] <= mp <= PAYLOAD_RANGE[1]:
+        raise ValueDomainError(f"payload_mass must be within [{PAYLOAD_RANGE[0]:g}, {PAYLOAD_RANGE[1]:g}] kg (the "
+                               f"representable range), got {mp:g}")
     if task == "full":
         raise ValueDomainError("the IME with a point-mass payload needs a translational task ('planar' or 'position'), "
                                "got 'full'")

@@ -19,15 +19,16 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from manipulability._validate import check_instance, short_repr
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
 from manipulability.errors import ShapeError, ValueDomainError
 
 from . import solvers
-from .design_space import DesignSpace
+from .design_space import DesignSpace, check_budget
 from .evaluate import evaluate_design, objective_value
 from .objectives import CombinedObjective, Objective
-from .problem import DesignProblem, check_options, design_problem
+from .problem import MAX_COUNT, DesignProblem, check_options, design_problem
 from .result import DesignResult, ParetoFront, TopologyComparison
 from .solution import Solution
 from .solvers import SOLVERS
@@ -158,11 +159,12 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
         objective_a, objective_b = objective_a
     if points is not None:
         n = points
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ValueDomainError(f"a Pareto front needs n >= 2 points, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_COUNT:
+        raise ValueDomainError(f"a Pareto front needs n >= 2 points, got {short_repr(n)}")
     for o in (objective_a, objective_b):
         if not isinstance(o, Objective):
-            raise ValueDomainError(f"pareto_front objectives must be Objectives, got {type(o).__name__}")
+            raise ValueDomainError(f"pareto_front objectives (objective_a, objective_b) must be Objectives, got "
+                                   f"{type(o).__name__}")
     t0 = time.perf_counter()
     solvers.check_name(solver)
     pa = design_problem(arm, space, postures, objective_a, constraint=objective_b, starts=starts, seed=seed,
@@ -228,6 +230,9 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
                                "candidate's start and cannot rank them)")
     solvers.check_name(solver)
     check_options(starts, seed, max_iter, tol)
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    if budget is not None:
+        budget = check_budget(budget)
     if isinstance(candidates, Mapping):
         items = list(candidates.items())
     elif isinstance(candidates, Sequence) and not isinstance(candidates, str):
@@ -272,7 +277,7 @@ def _candidate_space(arm: Arm, name: str, cand, total: float, limit_bounds) -> D
     if isinstance(cand, DesignSpace):
         return cand
     if not isinstance(cand, Actuation):
-        raise ValueDomainError(f"candidate {name!r} must be an Actuation or DesignSpace, got {type(cand).__name__}")
+        raise ValueDomainError(f"candidates: {name!r} must be an Actuation or DesignSpace, got {type(cand).__name__}")
     if cand.n_joints != arm.n_joints:
         raise ShapeError(f"candidate {name!r} must have {arm.n_joints} alignment rows (one per joint of the arm), got "
                          f"{cand.n_joints}")

@@ -23,6 +23,7 @@ from typing import Mapping
 import numpy as np
 from scipy.stats import qmc
 
+from manipulability._validate import real_array, real_scalar, short_repr
 from manipulability.actuation import Actuation
 from manipulability.errors import ShapeError, UnactuatedJointError, ValueDomainError
 
@@ -59,7 +60,7 @@ def _actuator_index(start: Actuation, key, what: str) -> int:
 def _as_vector(value, m: int, name: str, default: float) -> np.ndarray:
     if value is None:
         return np.full(m, default)
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(value, name, finite=False)
     if arr.ndim == 0:
         arr = np.full(m, float(arr))
     if arr.shape != (m,):
@@ -71,10 +72,9 @@ def _as_vector(value, m: int, name: str, default: float) -> np.ndarray:
 
 def _pair(pair, name: str) -> tuple[float, float]:
     """A ``(low, high)`` pair of numbers, not NaN, not crossed."""
-    try:
-        lo, hi = (float(v) for v in pair)
-    except (TypeError, ValueError):
-        raise ShapeError(f"{name} must be a (low, high) pair of numbers, got {pair!r}") from None
+    if isinstance(pair, (str, bytes)) or np.ndim(pair) != 1 or len(pair) != 2:
+        raise ShapeError(f"{name} must be a (low, high) pair of numbers, got {short_repr(pair)}")
+    lo, hi = (real_scalar(v, name, finite=False) for v in pair)
     if np.isnan(lo) or np.isnan(hi):
         raise ValueDomainError(f"{name} must not be NaN, got ({lo}, {hi})")
     if lo > hi:
@@ -89,9 +89,21 @@ def _budget(budget, **needs_budget) -> float | None:
             if value is not None:
                 raise ValueDomainError(f"{key} need a budget: budget=None keeps the limits at the start's values")
         return None
-    b = float(budget)
+    return check_budget(budget)
+
+
+#: The budgets (total outputs) accepted: beyond them the scaled limits underflow or overflow.
+BUDGET_RANGE: tuple[float, float] = (1e-100, 1e100)
+
+
+def check_budget(budget) -> float:
+    """The budget as a positive finite float within :data:`BUDGET_RANGE`, or a one-line error naming it."""
+    b = real_scalar(budget, "budget", finite=False, what="a positive finite total output")
     if not np.isfinite(b) or b <= 0:
         raise ValueDomainError(f"budget must be a positive finite total output, got {budget}")
+    if not BUDGET_RANGE[0] <= b <= BUDGET_RANGE[1]:
+        raise ValueDomainError(f"budget must be within [{BUDGET_RANGE[0]:g}, {BUDGET_RANGE[1]:g}] (the representable "
+                               f"range), got {b:g}")
     return b
 
 
@@ -115,7 +127,7 @@ def _limit_bounds(start: Actuation, limit_bounds) -> tuple[np.ndarray, np.ndarra
     elif limit_bounds is not None:
         if not isinstance(limit_bounds, (tuple, list)) or len(limit_bounds) != 2:
             raise ShapeError("limit_bounds must be (lower, upper) or a mapping {actuator: (lower, upper)}, "
-                             f"got {limit_bounds!r}")
+                             f"got {short_repr(limit_bounds)}")
         lo = _as_vector(limit_bounds[0], m, "lower limit bounds", 0.0)
         hi = _as_vector(limit_bounds[1], m, "upper limit bounds", np.inf)
     if np.any(lo < 0) or np.any(~np.isfinite(lo)):
@@ -203,10 +215,10 @@ def _group_bounds(start: Actuation, groups, lo: np.ndarray, hi: np.ndarray, w: n
     lo_total, hi_total = float(gw @ glo), float(gw @ ghi)
     if lo_total > b * (1 + 1e-12):
         raise ValueDomainError(f"budget {b:.6g} is infeasible: the lower limit bounds already sum to "
-                               f"{lo_total:.6g} (weighted)")
+                               f"{lo_total:.6g} (weighted by budget_weights)")
     if hi_total < b * (1 - 1e-12):
         raise ValueDomainError(f"budget {b:.6g} is infeasible: the upper limit bounds sum to only "
-                               f"{hi_total:.6g} (weighted)")
+                               f"{hi_total:.6g} (weighted by budget_weights)")
     r0 = start.half_range
     bad = (r0 < lo - 1e-12) | (r0 > hi + 1e-12)
     if np.any(bad):

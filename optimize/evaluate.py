@@ -24,6 +24,8 @@ from typing import Mapping
 
 import numpy as np
 
+from manipulability._batch import as_postures
+from manipulability._validate import check_instance
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm, PostureData
 from manipulability.ellipsoids import ellipsoids_from_data
@@ -204,8 +206,10 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
     aggregates : any of "mean", "min", "geomean".
     data : precomputed posture data (skips ``arm.posture_data``).
     """
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    check_instance(actuation, Actuation, "actuation", "an Actuation")
     if data is None:
-        data = arm.posture_data(postures)
+        data = arm.posture_data(as_postures(postures, arm.n_joints, "postures")[0])
     for a in aggregates:
         check_choice(a, AGGREGATES, "aggregate")
     if measures is None:

@@ -438,6 +438,8 @@ def _failed_everywhere(problem: NlpProblem, runs) -> SolverError:
     if any(o.index == "w_r" for o in _objective_terms(problem.objective)) and problem.space.limits_free:
         hint = ("; w_r does not depend on the size of the set, so its best designs may shrink actuators toward "
                 "zero: bound the limits from below (limit_bounds) or combine w_r with w_m")
+    if "Maximum_Iterations_Exceeded" in statuses:
+        hint += "; the iteration limit (max_iter) was reached: raise max_iter or loosen tol"
     return SolverError(f"IPOPT failed from all {len(runs)} starts: {statuses}{hint}", status=statuses[0],
                        solver="IPOPT")
 

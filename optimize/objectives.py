@@ -30,9 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from manipulability._validate import check_bool, real_array, real_scalar, short_repr
 from manipulability.errors import ShapeError, ValueDomainError
 from manipulability.vocabulary import (
     AGGREGATES,
+    C_COMP_RANGE,
     INDICES,
     MEASURES,
     REPRESENTATIONS,
@@ -89,10 +91,12 @@ class Objective:
         check_choice(self.index, INDICES, "index")
         check_choice(self.representation, REPRESENTATIONS, "representation")
         check_choice(self.aggregate, AGGREGATES, "aggregate")
-        c = float(self.c_comp)
-        if not np.isfinite(c) or c <= 0:
-            raise ValueDomainError(f"c_comp must be a positive finite number, got {self.c_comp}")
+        c = real_scalar(self.c_comp, "c_comp", finite=False, what="a positive finite number")
+        if not np.isfinite(c) or c <= 0 or not C_COMP_RANGE[0] <= c <= C_COMP_RANGE[1]:
+            raise ValueDomainError(f"c_comp must be a positive finite number within [{C_COMP_RANGE[0]:g}, "
+                                   f"{C_COMP_RANGE[1]:g}], got {self.c_comp}")
         object.__setattr__(self, "c_comp", c)
+        object.__setattr__(self, "failures", check_bool(self.failures, "failures"))
         object.__setattr__(self, "payload_mass", check_payload(self.measure, self.payload_mass))
         self._check_index()
         if self.direction is not None:
@@ -166,9 +170,10 @@ class Objective:
 
 def _unit_direction(direction) -> np.ndarray:
     """The support direction as a read-only unit vector."""
-    d = np.asarray(direction, dtype=float).reshape(-1)
-    if not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-        raise ValueDomainError(f"direction must be a finite non-zero vector, got {direction}")
+    d = real_array(direction, "direction", finite=False, what="a task direction (k,)").reshape(-1)
+    if d.size == 0 or not np.all(np.isfinite(d)) or np.max(np.abs(d)) == 0:
+        raise ValueDomainError(f"direction must be a finite non-zero vector, got {short_repr(direction)}")
+    d = d / np.max(np.abs(d))  # first to the unit box, so that the norm neither overflows nor underflows
     d = d / np.linalg.norm(d)
     d.setflags(write=False)
     return d
@@ -176,9 +181,13 @@ def _unit_direction(direction) -> np.ndarray:
 
 def _posture_weights(weights) -> np.ndarray:
     """The per-posture weights as a read-only array, checked finite, non-negative and not all zero."""
-    wt = np.asarray(weights, dtype=float).reshape(-1)
+    wt = real_array(weights, "weights", finite=False, what="per-posture weights (N,)").reshape(-1)
     if wt.size == 0 or not np.all(np.isfinite(wt)) or np.any(wt < 0) or not np.any(wt > 0):
         raise ValueDomainError("weights must be finite, non-negative and not all zero")
+    if not np.isfinite(wt.sum()) or not np.isfinite(1.0 / wt.sum()):
+        big = np.finfo(float).max
+        raise ValueDomainError(f"weights must have a finite positive sum (each below {big / wt.size:.3g} and their sum "
+                               f"above {1 / big:.3g}), got sum {wt.sum():g}")
     wt.setflags(write=False)
     return wt
 

@@ -18,6 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
+from manipulability._batch import as_postures
+from manipulability._validate import short_repr
 from manipulability.arms.base import Arm, PostureData
 from manipulability.errors import DesignError, ShapeError, ValueDomainError
 
@@ -113,17 +115,25 @@ class DesignProblem:
         return start, tuple(conv_terms)
 
 
+#: The largest count of starts (or Pareto points) accepted: each costs a solve.
+MAX_COUNT = 100_000
+
+
 def check_options(starts, seed, max_iter=None, tol=None) -> None:
     """One-line errors for run options that are not a positive number (of starts, iterations, tolerance)."""
-    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
-        raise ValueDomainError(f"starts must be an integer >= 1, got {starts!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueDomainError(f"seed must be an integer, got {seed!r}")
-    if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer))
-                                 or max_iter < 1):
-        raise ValueDomainError(f"max_iter must be a positive integer, got {max_iter!r}")
-    if tol is not None and (not isinstance(tol, (int, float, np.floating)) or not np.isfinite(tol) or tol <= 0):
-        raise ValueDomainError(f"tol must be a positive number, got {tol!r}")
+    if _not_int(starts) or not 1 <= starts <= MAX_COUNT:
+        raise ValueDomainError(f"starts must be an integer >= 1 (at most {MAX_COUNT}), got {short_repr(starts)}")
+    if _not_int(seed) or not 0 <= seed < 2**63:
+        raise ValueDomainError(f"seed must be an integer (in [0, 2**63)), got {short_repr(seed)}")
+    if max_iter is not None and (_not_int(max_iter) or not 1 <= max_iter <= 2**31 - 1):
+        raise ValueDomainError(f"max_iter must be a positive integer (at most 2**31 - 1), got {short_repr(max_iter)}")
+    if tol is not None and (isinstance(tol, (bool, np.bool_)) or not isinstance(tol, (float, np.floating))
+                            or not np.isfinite(tol) or tol <= 0):
+        raise ValueDomainError(f"tol must be a positive number, got {short_repr(tol)}")
+
+
+def _not_int(value) -> bool:
+    return isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
 
 
 def _check_objective(objective, arm: Arm, space: DesignSpace, n_postures: int) -> None:
@@ -168,7 +178,8 @@ def design_problem(arm: Arm, space: DesignSpace, postures, objective, *, constra
     if space.n_joints != arm.n_joints:
         raise ShapeError(f"the design space's alignment must have {arm.n_joints} rows (one per joint of the arm), "
                          f"got {space.n_joints}")
-    data = postures if isinstance(postures, PostureData) else arm.posture_data(postures)
+    data = (postures if isinstance(postures, PostureData)
+            else arm.posture_data(as_postures(postures, arm.n_joints, "postures")[0]))
     objectives = [objective] + ([constraint] if constraint is not None else [])
     for obj in objectives:
         _check_objective(obj, arm, space, data.n_postures)

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._batch import as_postures
+from .._validate import check_instance, real_array, short_repr
 from ..errors import ModelError, ValueDomainError
 from .base import Arm, PostureData
 
@@ -36,8 +37,10 @@ class PinocchioArm(Arm):
     """
 
     def __init__(self, model, tip_frame: str, *, task: str = "position", gravity=None):
-        if task not in TASK_ROWS:
-            raise ValueDomainError(f"task must be one of {sorted(TASK_ROWS)}, got {task!r}")
+        if not isinstance(task, str) or task not in TASK_ROWS:
+            raise ValueDomainError(f"task must be one of {sorted(TASK_ROWS)}, got {short_repr(task)}")
+        check_instance(model, pin.Model, "model", "a pinocchio.Model")
+        check_instance(tip_frame, str, "tip_frame", "a frame name (str)")
         if model.nq != model.nv:
             raise ModelError(
                 f"PinocchioArm needs joints with one coordinate per degree of freedom (nq == nv), got nq={model.nq}, "
@@ -48,9 +51,9 @@ class PinocchioArm(Arm):
             raise ModelError(f"tip frame {tip_frame!r} is not in the model; frames are {frames}")
         self.model = model.copy() if hasattr(model, "copy") else model
         if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
+            g = real_array(gravity, "gravity", finite=False, what="a 3-vector [m/s^2]")
             if g.shape != (3,) or not np.all(np.isfinite(g)):
-                raise ValueDomainError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
+                raise ValueDomainError(f"gravity must be a finite 3-vector [m/s^2], got {short_repr(gravity)}")
             self.model.gravity = pin.Motion(g, np.zeros(3))
         self.data = self.model.createData()
         self.tip_frame = tip_frame

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._batch import as_postures
+from .._validate import real_array, real_scalar, short_repr
 from ..errors import ShapeError, ValueDomainError
 from .base import Arm, PostureData
 
@@ -34,18 +35,21 @@ class PlanarArm(Arm):
     """
 
     def __init__(self, lengths, masses, *, gravity: float = 0.0):
-        lengths = np.atleast_1d(np.asarray(lengths, dtype=float))
-        masses = np.atleast_1d(np.asarray(masses, dtype=float))
+        lengths = np.atleast_1d(real_array(lengths, "lengths", finite=False, what="link lengths [m]"))
+        masses = np.atleast_1d(real_array(masses, "masses", finite=False, what="link masses [kg]"))
         if lengths.ndim != 1 or lengths.size == 0:
             raise ShapeError(f"lengths must be a non-empty 1-D array (one per link), got shape {lengths.shape}")
-        if masses.shape != lengths.shape:
-            raise ShapeError(f"masses must have {lengths.size} entries (one per link), got shape {masses.shape}")
         for name, arr in (("lengths", lengths), ("masses", masses)):
+            if name == "masses" and masses.shape != lengths.shape:
+                raise ShapeError(f"masses must have {lengths.size} entries (one per link, as many as lengths), got "
+                                 f"shape {masses.shape}")
             if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
                 i = int(np.argmax(~np.isfinite(arr) | (arr <= 0)))
                 raise ValueDomainError(f"{name} must be finite and positive, got {arr[i]} for link {i + 1}")
-        if not np.isfinite(gravity):
-            raise ValueDomainError(f"gravity must be finite, got {gravity}")
+        if isinstance(gravity, (list, tuple, np.ndarray)):
+            raise ShapeError(f"gravity of a planar arm must be a scalar acceleration [m/s^2] along -y, got "
+                             f"{type(gravity).__name__} {short_repr(gravity)}")
+        gravity = real_scalar(gravity, "gravity", what="a scalar acceleration [m/s^2] along -y")
         self.lengths = lengths
         self.masses = masses
         self.gravity = float(gravity)

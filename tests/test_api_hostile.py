@@ -1,0 +1,163 @@
+"""Hostile arguments to every public constructor and function of the Python API (issue "Reliability 2").
+
+Each call either returns finite results or raises one of the project's errors (a :class:`DesignError`, which is also
+a ValueError, TypeError or RuntimeError) whose message names the argument at fault; it never returns NaN for finite
+input, never raises an internal exception type (numpy, cvxpy, scipy, pinocchio) and never hangs (the whole test runs
+under a deadline per example)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from manipulability import (
+    Actuation,
+    PinocchioArm,
+    PlanarArm,
+    capability_polytope,
+    ellipsoid_indices,
+    fidelity,
+    max_volume_inscribed_ellipsoid,
+    single_failures,
+)
+from manipulability.errors import DesignError
+from manipulability.paper import PAPER_C_COMP, case1, case2, paper_arm
+from optimize import DesignSpace, Objective, compare_topologies, evaluate_design, optimize_design, pareto_front
+
+ARM = paper_arm()
+ACT = case2()
+Q = np.array([0.5, 1.2])
+SPACE = DesignSpace(ACT, budget=2.0)
+OBJ = Objective("MFE", "w_m", "polytope")
+POLY = capability_polytope(ARM, ACT, Q, measure="MFE")
+ELL = ellipsoid_indices(ARM, ACT, Q, measure="MFE", c_comp=PAPER_C_COMP)
+SAMPLE = pin.buildSampleModelManipulator()
+
+HOSTILE = [
+    1 + 2j, np.array([1 + 1j, 2.0]), np.array([[1 + 0j, 0], [0, 1]]), float("nan"), float("inf"), -float("inf"),
+    1e300, -1e300, 1e-300, 5e-324, 0.0, -1.0, "abc", "1.0", b"1", [[1.0, 2.0], [3.0]], [], np.empty((0, 2)),
+    np.empty((0,)), None, True, object(), {"a": 1}, np.array([np.nan, 1.0]), np.array([1e308, 1e308]),
+    np.zeros((2, 2, 2)), 10**400, -5, np.array(["a", "b"]),
+]
+
+
+def _finite(x) -> bool:
+    """Every number reachable in a result is finite (dataclass fields, arrays, tuples)."""
+    if isinstance(x, (float, np.floating)):
+        return math.isfinite(x)
+    if isinstance(x, np.ndarray) and x.dtype.kind in "fc":
+        return bool(np.all(np.isfinite(x)))
+    return True
+
+
+def _check_fields(res) -> list[str]:
+    bad = []
+    for name in getattr(res, "__dataclass_fields__", {}):
+        v = getattr(res, name)
+        if not _finite(v):
+            bad.append(name)
+    return bad
+
+
+def _call(fn, kwargs, arg):
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = fn(**kwargs)
+    except DesignError as e:
+        msg = str(e)
+        assert isinstance(e, (ValueError, TypeError, RuntimeError)), type(e)
+        assert "\n" not in msg.strip(), msg
+        assert len(msg) < 600, msg[:200]
+        names = {arg, arg.replace("_", " ")} | ALIASES.get(arg, set())
+        assert any(n in msg for n in names), f"{fn.__name__}({arg}=...): {msg!r} does not name {arg!r}"
+        return
+    except (TypeError, ValueError) as e:  # a built-in refusal is fine only if it is ours in disguise: it is not
+        raise AssertionError(f"{fn.__name__}({arg}=...): {type(e).__module__}.{type(e).__name__}: {e}") from e
+    bad = _check_fields(res)
+    assert not bad, f"{fn.__name__}({arg}=...): non-finite {bad}"
+
+
+ALIASES = {
+    "q": {"posture", "q"},
+    "limits": {"limit"},
+    "alignment": {"alignment"},
+    "lengths": {"length"},
+    "masses": {"mass"},
+    "objective_a": {"objective"},
+    "objective_b": {"objective"},
+}
+
+TARGETS = {
+    "Actuation": (Actuation, dict(alignment=ACT.alignment, limits=ACT.half_range)),
+    "PlanarArm": (PlanarArm, dict(lengths=[1.0, 1.0], masses=[1.0, 0.5], gravity=0.0)),
+    "ellipsoid_indices": (ellipsoid_indices, dict(arm=ARM, actuation=ACT, q=Q, measure="MFE", c_comp=PAPER_C_COMP)),
+    "ellipsoid_indices_ime": (ellipsoid_indices, dict(arm=ARM, actuation=ACT, q=Q, measure="IME", payload_mass=0.5,
+                                                       qdot=np.ones(2))),
+    "capability_polytope": (capability_polytope, dict(arm=ARM, actuation=ACT, q=Q, measure="MFE")),
+    "single_failures": (single_failures, dict(arm=ARM, actuation=ACT, q=Q, measure="MFE")),
+    "DesignSpace": (DesignSpace, dict(start=ACT, budget=2.0)),
+    "Objective": (Objective, dict(measure="MFE", index="w_m", representation="polytope", aggregate="mean")),
+    "evaluate_design": (evaluate_design, dict(arm=ARM, actuation=ACT, postures=Q[None])),
+    "optimize_design": (optimize_design, dict(arm=ARM, space=SPACE, postures=Q[None], objective=OBJ, starts=2, seed=0,
+                                              max_iter=50, tol=1e-8)),
+    "pareto_front": (pareto_front, dict(arm=ARM, space=SPACE, postures=Q[None], objective_a=OBJ,
+                                        objective_b=Objective("MFE", "w_v", "polytope"), n=3, starts=2, seed=0,
+                                        max_iter=50, tol=1e-8)),
+    "compare_topologies": (compare_topologies, dict(arm=ARM, candidates={"c2": ACT, "c1": case1()},
+                                                    postures=Q[None], objective=OBJ, budget=2.0, starts=2, seed=0,
+                                                    max_iter=50, tol=1e-8)),
+    "PinocchioArm": (PinocchioArm, dict(model=SAMPLE, tip_frame="effector_body", gravity=[0.0, 0.0, -9.81])),
+    "fidelity": (fidelity, dict(ellipsoid=ELL, polytope=POLY, origin=None, tol=1e-9)),
+    "max_volume_inscribed_ellipsoid": (max_volume_inscribed_ellipsoid, dict(polytope=POLY)),
+    "DesignSpace_bounds": (DesignSpace, dict(start=ACT, budget=2.0, budget_weights=[1.0, 1.0, 1.0],
+                                             limit_bounds=(0.0, 10.0))),
+    "Objective_weights": (Objective, dict(measure="MFE", index="w_m", representation="polytope", aggregate="weighted",
+                                          weights=[1.0], failures=False)),
+    "Objective_support": (Objective, dict(measure="IME", index="support", representation="polytope",
+                                          direction=[1.0, 0.0], payload_mass=0.5)),
+    "Objective_c_comp": (Objective, dict(measure="MFE", index="w_v", representation="ellipsoid", c_comp=1.0)),
+}
+CASES = [(t, a) for t, (_, kw) in TARGETS.items() for a in kw]
+
+
+@pytest.mark.parametrize("target,arg", CASES, ids=[f"{t}-{a}" for t, a in CASES])
+@settings(max_examples=len(HOSTILE), deadline=20000, suppress_health_check=list(HealthCheck))
+@given(value=st.sampled_from(HOSTILE))
+def test_hostile_argument(target, arg, value):
+    fn, good = TARGETS[target]
+    _call(fn, {**good, arg: value}, arg)
+
+
+def test_the_cases_of_the_issue():
+    """The Python API cases of issue "Reliability 2", each refused with the project's error naming the argument."""
+    from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
+
+    with pytest.raises(ArgumentTypeError, match="failures must be True or False, got str 'no'"):
+        Objective("MFE", "w_m", "polytope", failures="no")
+    with pytest.raises(ArgumentTypeError, match="limits must be real numbers, got complex"):
+        Actuation(ACT.alignment, ACT.half_range + 0j)  # complex with a zero imaginary part is still refused
+    with pytest.raises(ArgumentTypeError, match="alignment must be real numbers, got str"):
+        Actuation([["1", "0"], ["0", "1"]], [1.0, 1.0])
+    with pytest.raises(ShapeError, match="lengths must be a rectangular array"):
+        PlanarArm([[1.0, 2.0], [3.0]], [1.0, 1.0])
+    with pytest.raises(ShapeError, match="gravity of a planar arm must be a scalar"):
+        PlanarArm([1.0, 1.0], [1.0, 1.0], gravity=[0.0, -9.81])
+    with pytest.raises(ArgumentTypeError, match="gravity must be"):
+        PlanarArm([1.0, 1.0], [1.0, 1.0], gravity=True)
+    with pytest.raises(ShapeError, match=r"c_comp must be a positive number or a per-posture \(2,\) array"):
+        ellipsoid_indices(ARM, ACT, np.stack([Q, Q]), measure="MFE", c_comp=np.ones(3))
+    with pytest.raises(ShapeError, match=r"q must hold at least one posture.*got shape \(0, 2\)"):
+        ellipsoid_indices(ARM, ACT, np.empty((0, 2)), measure="MFE")
+    with pytest.raises(ShapeError, match="postures must hold at least one posture"):
+        evaluate_design(ARM, ACT, np.empty((0, 2)))
+    with pytest.raises(ValueDomainError, match=r"measure must be one of \['MFE', 'DME', 'IME'\], got 3"):
+        ellipsoid_indices(ARM, ACT, Q, measure=3)
+    with pytest.raises(ArgumentTypeError, match="weights must be"):
+        Objective("MFE", "w_m", "polytope", aggregate="weighted", weights=[1 + 1j])
