@@ -33,7 +33,7 @@ from manipulability.errors import ShapeError, SingularPostureError, UnactuatedJo
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
 from manipulability.output_maps import image_maps
 from manipulability.polytopes import polytopes_from_data
-from manipulability.vocabulary import AGGREGATES, CAPABILITY_INDICES, SINGULAR_POLICIES, check_choice
+from manipulability.vocabulary import AGGREGATES, CAPABILITY_INDICES, REPRESENTATIONS, SINGULAR_POLICIES, check_choice
 from manipulability.zonotope import corner_images
 
 from .objectives import CombinedObjective, Objective, aggregate_values
@@ -212,6 +212,8 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
         data = arm.posture_data(as_postures(postures, arm.n_joints, "postures")[0])
     for a in aggregates:
         check_choice(a, AGGREGATES, "aggregate")
+    for rep in representations:
+        check_choice(rep, REPRESENTATIONS, "representation")
     if measures is None:
         measures = ["MFE", "DME"] + (["IME"] if payload_mass is not None else [])
         if actuation.speed_limits is not None:

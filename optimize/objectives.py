@@ -235,6 +235,7 @@ class CombinedObjective:
         for obj, w in self.terms:
             if not isinstance(obj, Objective):
                 raise ValueDomainError(f"combined objective terms must be Objectives, got {type(obj).__name__}")
+            w = real_scalar(w, "combined objective weight", finite=False)
             if not np.isfinite(w) or w <= 0:
                 raise ValueDomainError(f"combined objective weights must be positive, got {w} for {obj.label}")
 

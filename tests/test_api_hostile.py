@@ -161,3 +161,14 @@ def test_the_cases_of_the_issue():
         ellipsoid_indices(ARM, ACT, Q, measure=3)
     with pytest.raises(ArgumentTypeError, match="weights must be"):
         Objective("MFE", "w_m", "polytope", aggregate="weighted", weights=[1 + 1j])
+
+
+def test_evaluate_design_and_combined_objective_refuse_what_they_ignored():
+    """An unknown representation was once evaluated as the polytope; a complex term weight crashed in a comparison."""
+    from manipulability.errors import ArgumentTypeError, ValueDomainError
+    from optimize import CombinedObjective
+
+    with pytest.raises(ValueDomainError, match="unknown representation 'exact'"):
+        evaluate_design(ARM, ACT, Q[None], representations=("exact",))
+    with pytest.raises(ArgumentTypeError, match="combined objective weight must be a real number, got complex"):
+        CombinedObjective(((OBJ, 1 + 1j),))
