@@ -128,7 +128,7 @@ CASES = [(t, a) for t, (_, kw) in TARGETS.items() for a in kw]
 
 
 @pytest.mark.parametrize("target,arg", CASES, ids=[f"{t}-{a}" for t, a in CASES])
-@settings(max_examples=len(HOSTILE), deadline=20000, suppress_health_check=list(HealthCheck))
+@settings(max_examples=4 * len(HOSTILE), deadline=20000, suppress_health_check=list(HealthCheck))
 @given(value=st.sampled_from(HOSTILE))
 def test_hostile_argument(target, arg, value):
     fn, good = TARGETS[target]
