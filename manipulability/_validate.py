@@ -92,6 +92,18 @@ def real_scalar(value, name: str, *, finite: bool = True, positive: bool = False
     return x
 
 
+def positive_in_range(value, name: str, what: str, bounds: tuple[float, float], unit: str = "") -> float:
+    """``value`` as a positive finite float within ``bounds`` (the representable range), or a one-line error naming
+    ``name`` and ``what`` it should be."""
+    x = real_scalar(value, name, finite=False, what=what)
+    if not np.isfinite(x) or x <= 0:
+        raise ValueDomainError(f"{name} must be {what}, got {value}")
+    if not bounds[0] <= x <= bounds[1]:
+        raise ValueDomainError(f"{name} must be within [{bounds[0]:g}, {bounds[1]:g}]{unit} (the representable "
+                               f"range), got {x:g}")
+    return x
+
+
 def check_bool(value, name: str) -> bool:
     """``value`` if it is a bool (Python or numpy), else an :class:`ArgumentTypeError` naming ``name``."""
     if not isinstance(value, (bool, np.bool_)):

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-import numpy as np
-
-from ._validate import real_scalar, short_repr
+from ._validate import positive_in_range, short_repr
 from .errors import ValueDomainError
 
 __all__ = [
@@ -116,12 +114,7 @@ def check_payload(measure: str, payload_mass, task: str | None = None) -> float 
         return None
     if payload_mass is None:
         raise ValueDomainError("the IME needs payload_mass (the mass of the held object, kg)")
-    mp = real_scalar(payload_mass, "payload_mass", finite=False, what="a positive finite mass in kg")
-    if not np.isfinite(mp) or mp <= 0:
-        raise ValueDomainError(f"payload_mass must be a positive finite mass in kg, got {payload_mass}")
-    if not PAYLOAD_RANGE[0] <= mp <= PAYLOAD_RANGE[1]:
-        raise ValueDomainError(f"payload_mass must be within [{PAYLOAD_RANGE[0]:g}, {PAYLOAD_RANGE[1]:g}] kg (the "
-                               f"representable range), got {mp:g}")
+    mp = positive_in_range(payload_mass, "payload_mass", "a positive finite mass in kg", PAYLOAD_RANGE, " kg")
     if task == "full":
         raise ValueDomainError("the IME with a point-mass payload needs a translational task ('planar' or 'position'), "
                                "got 'full'")

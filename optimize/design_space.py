@@ -23,7 +23,7 @@ from typing import Mapping
 import numpy as np
 from scipy.stats import qmc
 
-from manipulability._validate import real_array, real_scalar, short_repr
+from manipulability._validate import positive_in_range, real_array, real_scalar, short_repr
 from manipulability.actuation import Actuation
 from manipulability.errors import ShapeError, UnactuatedJointError, ValueDomainError
 
@@ -98,13 +98,7 @@ BUDGET_RANGE: tuple[float, float] = (1e-100, 1e100)
 
 def check_budget(budget) -> float:
     """The budget as a positive finite float within :data:`BUDGET_RANGE`, or a one-line error naming it."""
-    b = real_scalar(budget, "budget", finite=False, what="a positive finite total output")
-    if not np.isfinite(b) or b <= 0:
-        raise ValueDomainError(f"budget must be a positive finite total output, got {budget}")
-    if not BUDGET_RANGE[0] <= b <= BUDGET_RANGE[1]:
-        raise ValueDomainError(f"budget must be within [{BUDGET_RANGE[0]:g}, {BUDGET_RANGE[1]:g}] (the representable "
-                               f"range), got {b:g}")
-    return b
+    return positive_in_range(budget, "budget", "a positive finite total output", BUDGET_RANGE)
 
 
 def _budget_weights(start: Actuation, budget_weights) -> np.ndarray:
