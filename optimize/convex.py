@@ -2,8 +2,8 @@ r"""Convex back end (cvxpy + Clarabel): the limits free on a budget, the alignme
 
 Every problem here is a convex program in the half-ranges :math:`r` (and auxiliary variables), solved to global
 optimality with a duality-gap certificate. Building (:func:`build_convex_problem`) is separate from solving
-(:func:`solve_convex_problem`); budgets and Pareto bounds are cvxpy Parameters, and with ``parametric=True`` so is the
-posture data, so one compiled problem is re-solved cheaply.
+(:func:`solve_convex_problem`); budgets and Pareto bounds are cvxpy Parameters, so one compiled problem is re-solved
+cheaply at another bound.
 
 Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, ties):
 
@@ -11,7 +11,7 @@ Formulations (constraints common to all: :math:`\sum_j w_j r_j = b`, bounds, tie
   :math:`h_{pi}(r) = e_{pi} + C_{pi} r` (see :mod:`optimize._prepare`), the ball of radius :math:`t_p` about
   :math:`y = 0` is inside the set at posture :math:`p` iff :math:`t_p \le h_{pi}(r)` for every :math:`i`. Rows
   implied by another row of the same posture for every :math:`r \ge 0` (e.g. equal rows of the facet pairs
-  :math:`\pm\nu`) are left out of the LP; with fixed posture data all rows form one sparse matrix expression.
+  :math:`\pm\nu`) are left out of the LP; all rows form one sparse matrix expression.
 * **Polytope support** along :math:`d` (LP): :math:`h_p(d) = e_p + C_p r` directly.
 * **MVIE volume** (log-det): the ellipsoid :math:`\{P_p x + c_p : \|x\| \le 1\}` is inside iff
   :math:`\|P_p \hat n_{pi}\| + \hat n_{pi}\cdot c_p \le h_{pi}(r)`, jointly convex in :math:`(P_p, c_p, r)`;
@@ -48,7 +48,6 @@ import logging
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Callable
 
 import cvxpy as cp
 import numpy as np
@@ -67,7 +66,6 @@ __all__ = [
     "convex_support",
     "build_convex_problem",
     "solve_convex_problem",
-    "update_postures",
     "WorstCaseSolution",
     "worst_case_supported",
     "solve_worst_case",
@@ -125,7 +123,6 @@ class _Term:
     objective: Objective
     value: cp.Expression | None  # concave; None when only the log is DCP
     log_value: cp.Expression  # concave
-    refill: Callable[[PostureData], None] | None = None  # refills its Parameters (parametric problems)
     scale: float = 1.0
 
 
@@ -143,8 +140,6 @@ class ConvexProblem:
         constrained objective's log.
     space, objective, constraint_objective : what was built.
     terms : the objective terms (internal), ``constraint_term`` the Pareto one.
-    parametric : whether posture data are Parameters (see :func:`update_postures`).
-    n_postures : number of postures built for.
     """
 
     problem: cp.Problem
@@ -157,8 +152,6 @@ class ConvexProblem:
     constraint_objective: Objective | None
     terms: tuple[_Term, ...]
     constraint_term: _Term | None
-    parametric: bool
-    n_postures: int
     build_time: float = 0.0
     r_scale: float = 1.0
 
@@ -193,11 +186,6 @@ class ConvexSolution:
     setup_time: float = field(default=0.0)
 
 
-def _sum_matrix(N: int, m: int) -> sp.csr_matrix:
-    """(N, N*m) matrix summing each posture's m consecutive entries."""
-    return sp.kron(sp.eye(N, format="csr"), np.ones((1, m)), format="csr")
-
-
 def _rotated_soc(v, a, b):
     r"""Elementwise :math:`v^2 \le a b`, :math:`a, b \ge 0` as second-order cones."""
     return cp.SOC(a + b, cp.vstack([2 * v, a - b]), axis=0)
@@ -221,11 +209,10 @@ POWER_CONES = True
 
 class _Context:
     """What every term builds on: the half-range variable (in units of ``r_scale``, the total output, so that it is
-    near 1), the posture data and start design, the constraints so far, and (``parametric``) the Parameters that
-    :func:`update_postures` refills."""
+    near 1), the posture data and start design, and the constraints so far."""
 
-    def __init__(self, space: DesignSpace, data: PostureData, parametric: bool, start_limits=None):
-        self.space, self.data, self.parametric = space, data, parametric
+    def __init__(self, space: DesignSpace, data: PostureData, start_limits=None):
+        self.space, self.data = space, data
         self.N, self.m = data.n_postures, space.n_actuators
         self.r_scale = float(space.total)
         self.rs = cp.Variable(self.m, name="half_range", nonneg=True)
@@ -240,19 +227,6 @@ class _Context:
         """A unique name for a variable or Parameter."""
         self._count += 1
         return f"{base}{self._count}"
-
-    def constants(self, values: dict, arrays_of: Callable[[PostureData], dict]):
-        """The posture constants ``values`` (``= arrays_of(data)``) as they enter the problem, and the function that
-        refills them for other posture data: the arrays themselves and ``None``, or with ``parametric`` Parameters."""
-        if not self.parametric:
-            return values, None
-        params = {key: cp.Parameter(v.shape, name=self.name(key), value=v) for key, v in values.items()}
-
-        def refill(data: PostureData) -> None:
-            for key, v in arrays_of(data).items():
-                params[key].value = v
-
-        return params, refill
 
     def epigraph(self, o: Objective, kp: np.ndarray | None = None, kappa: float = 1.0):
         r"""Epigraph variables of the aggregate of per-posture values ``kappa * z_p``: ``(z, value, log_value,
@@ -311,10 +285,6 @@ def _facet_rows(ctx: _Context, o: Objective, data: PostureData):
     """Normals, offsets ``e`` and ``C`` of the candidate facets (with failure variants) and the gravity-holding rows
     (:attr:`optimize._prepare.FacetData.hold`)."""
     f = _prepare.facets(data, ctx.alignment, ctx.centre_ratio, o.measure, o.payload_mass)
-    if f.hold is not None and ctx.parametric:
-        raise ValueDomainError("a parametric problem cannot take the postures' gravity-holding conditions (a joint "
-                               "direction that does not move the tip carries gravity): build it per posture set "
-                               "(parametric=False)")
     if not o.failures:
         return f.normals, f.e, f.C, f.hold
     return (np.concatenate([f.normals] * ctx.m, axis=1),) + _failure_variants(f.e, f.C, ctx.m) + (f.hold,)
@@ -330,23 +300,20 @@ def _support_rows(ctx: _Context, o: Objective, data: PostureData):
 
 def _linear_term(ctx: _Context, o: Objective, rows_of) -> _Term:
     r"""Polytope inradius or support (LP): :math:`\kappa t_p \le e_{pi} + C_{pi} r` for the rows of ``rows_of``,
-    :math:`\kappa` the typical facet offset at the start. With fixed data the rows implied by another row of the same
-    posture (:func:`optimize._prepare.implied_rows`) are left out and all rows form one sparse matrix expression."""
+    :math:`\kappa` the typical facet offset at the start. The rows implied by another row of the same posture
+    (:func:`optimize._prepare.implied_rows`) are left out and all rows form one sparse matrix expression."""
     _, e, C, hold = rows_of(ctx, o, ctx.data)
     ctx.hold(hold)
     N, F = e.shape
     kappa = ctx.facet_scale(e, C)
-    rows = np.arange(N * F) if ctx.parametric else np.flatnonzero(~_prepare.implied_rows(e, C).reshape(N * F))
-
-    def scaled(e, C):  # in the scaled half-ranges rs = r / r_scale
-        return {"e": e.reshape(N * F)[rows] / kappa, "C": C.reshape(N * F, ctx.m)[rows] * (ctx.r_scale / kappa)}
-
-    const, refill = ctx.constants(scaled(e, C), lambda d: scaled(*rows_of(ctx, o, d)[1:3]))
+    rows = np.flatnonzero(~_prepare.implied_rows(e, C).reshape(N * F))
+    e_rows = e.reshape(N * F)[rows] / kappa  # in the scaled half-ranges rs = r / r_scale
+    C_rows = C.reshape(N * F, ctx.m)[rows] * (ctx.r_scale / kappa)
     t, value, log_value, scale = ctx.epigraph(o, kappa=kappa)
     if o.posture_aggregate != "min":
         t = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), rows // F)), shape=(rows.size, N)) @ t
-    ctx.constraints.append(t - const["C"] @ ctx.rs <= const["e"])
-    return _Term(o, value, log_value, refill, scale)
+    ctx.constraints.append(t - C_rows @ ctx.rs <= e_rows)
+    return _Term(o, value, log_value, scale)
 
 
 def _mvie_term(ctx: _Context, o: Objective) -> _Term:
@@ -362,16 +329,12 @@ def _mvie_term(ctx: _Context, o: Objective) -> _Term:
     P = cp.Variable((N, len(pairs)), name=ctx.name("P"))
     cen = cp.Variable((N, k), name=ctx.name("c"))
     pidx = np.repeat(np.arange(N), F)
-
-    def arrays(normals, e, C):
-        return {"e": e.reshape(R), "C": C.reshape(R, ctx.m)} | {f"n{b}": normals[:, :, b].reshape(R) for b in range(k)}
-
-    const, refill = ctx.constants(arrays(normals, e, C), lambda d: arrays(*_facet_rows(ctx, o, d)[:3]))
-    Nn = [const[f"n{b}"] for b in range(k)]
+    Nn = [normals[:, :, b].reshape(R) for b in range(k)]
     rows = [sum(cp.multiply(Nn[b], P[pidx, tri[(a, b)]]) for b in range(k)) for a in range(k)]
     ndotc = sum(cp.multiply(Nn[b], cen[pidx, b]) for b in range(k))
     kappa = ctx.facet_scale(e, C)  # P and c in units of kappa: log det P = log det P~ + k log kappa
-    ctx.constraints.append(cp.SOC((const["e"] + const["C"] @ ctx.r) / kappa - ndotc, cp.vstack(rows), axis=0))
+    ctx.constraints.append(cp.SOC((e.reshape(R) + C.reshape(R, ctx.m) @ ctx.r) / kappa - ndotc, cp.vstack(rows),
+                                  axis=0))
     if k == 2:
         u = cp.Variable(N, name=ctx.name("u"), nonneg=True)
         p11, p12, p22 = P[:, tri[(0, 0)]], P[:, tri[(0, 1)]], P[:, tri[(1, 1)]]
@@ -383,8 +346,8 @@ def _mvie_term(ctx: _Context, o: Objective) -> _Term:
     if o.posture_aggregate == "min":
         t = cp.Variable(name=ctx.name("tl"))
         ctx.constraints.append(t <= logdet)
-        return _Term(o, None, t, refill, kappa**k)
-    return _Term(o, None, o.posture_weights(N) @ logdet, refill, kappa**k)
+        return _Term(o, None, t, kappa**k)
+    return _Term(o, None, o.posture_weights(N) @ logdet, kappa**k)
 
 
 def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
@@ -406,21 +369,13 @@ def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
         # optimum when each posture has its own (random spatial problems against the certified fast path)
         kp = np.full_like(kp, kappa)
     pairs = [(a, b) for a in range(k) for b in range(a, k)]
-
-    def products(K):
-        # in the scaled half-ranges rs = r / r_scale: w_m(K, r_scale rs) = r_scale w_m(K, rs), K~ = kp / r_scale K
-        K = (kp / ctx.r_scale)[:, None, None] * K
-        return {f"K{a}{b}": (K[:, :, a] * K[:, :, b]).reshape(-1) for a, b in pairs}
-
+    # in the scaled half-ranges rs = r / r_scale: w_m(K, r_scale rs) = r_scale w_m(K, rs), K~ = kp / r_scale K
+    K = (kp / ctx.r_scale)[:, None, None] * K0
     sig = cp.Variable(N * m, name=ctx.name("sigma"), nonneg=True)
-    const, refill = ctx.constants(products(K0), lambda d: products(
-        _prepare.ellipsoid_factor(d, ctx.alignment, o.measure, o.c_comp, o.payload_mass)))
-    if ctx.parametric:  # the (N,) entries of sum_j sigma_j k_j k_j^T
-        S = _sum_matrix(N, m)
-        ent = {(a, b): S @ cp.multiply(const[f"K{a}{b}"], sig) for a, b in pairs}
-    else:  # fixed data: each entry is one sparse matrix times sigma (fewer expression nodes to canonicalise)
-        prow, pcol = np.repeat(np.arange(N), m), np.arange(N * m)
-        ent = {(a, b): sp.csr_matrix((const[f"K{a}{b}"], (prow, pcol)), shape=(N, N * m)) @ sig for a, b in pairs}
+    # the (N,) entries of sum_j sigma_j k_j k_j^T, each one sparse matrix times sigma
+    prow, pcol = np.repeat(np.arange(N), m), np.arange(N * m)
+    ent = {(a, b): sp.csr_matrix(((K[:, :, a] * K[:, :, b]).reshape(-1), (prow, pcol)), shape=(N, N * m)) @ sig
+           for a, b in pairs}
     z, value, log_value, scale = ctx.epigraph(o, kp, kappa)
     jidx = np.tile(np.arange(m), N)
     live = np.tile(np.any(ctx.alignment != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
@@ -439,7 +394,7 @@ def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
             Mp = cp.bmat([[(z[p] if a == b else 0) - ent[(min(a, b), max(a, b))][p] for b in range(k)]
                           for a in range(k)])
             ctx.constraints.append(Mp >> 0)
-    return _Term(o, value, log_value, refill, scale)
+    return _Term(o, value, log_value, scale)
 
 
 def _term(ctx: _Context, o: Objective) -> _Term:
@@ -451,8 +406,8 @@ def _term(ctx: _Context, o: Objective) -> _Term:
     return _ellipsoid_wm_term(ctx, o)
 
 
-def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
-                         parametric: bool = False) -> ConvexProblem:
+def build_convex_problem(space: DesignSpace, objective, data: PostureData, *,
+                         constraint_objective=None) -> ConvexProblem:
     r"""Build the convex program maximising ``objective`` over the limits of ``space`` at the postures of ``data``.
 
     .. math::
@@ -467,17 +422,16 @@ def build_convex_problem(space: DesignSpace, objective, data: PostureData, *, co
     data : posture data (singular postures already removed).
     constraint_objective : optional objective :math:`g` held above the Parameter ``epsilon`` (epsilon-constraint
         Pareto fronts).
-    parametric : make the posture data cvxpy Parameters (slower first compile, cheap :func:`update_postures`).
 
     Raises
     ------
     ValueDomainError
         If the problem is not one this back end solves (the message says why).
     """
-    return _build(space, objective, data, constraint_objective=constraint_objective, parametric=parametric)
+    return _build(space, objective, data, constraint_objective=constraint_objective)
 
 
-def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None, parametric: bool = False,
+def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objective=None,
            start_limits=None) -> ConvexProblem:
     """:func:`build_convex_problem`, optionally with the start's projected limits already computed."""
     t0 = time.perf_counter()
@@ -486,7 +440,7 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
         why = convex_support(space, constraint_objective, data)
     if why:
         raise ValueDomainError(f"not a convex problem for this back end: {why}")
-    ctx = _Context(space, data, parametric, start_limits)
+    ctx = _Context(space, data, start_limits)
     terms = tuple(_term(ctx, o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
                                           else (objective,)))
     if isinstance(objective, CombinedObjective):
@@ -505,22 +459,10 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
             extra.append(cterm.log_value >= eps)
     cons = ctx.constraints + ctx.design_constraints(budget) + extra
     prob = cp.Problem(cp.Maximize(goal), cons)
-    if not (prob.is_dpp() if parametric else prob.is_dcp()):
+    if not prob.is_dcp():
         raise ValueDomainError("internal error: the built problem is not DCP")
     return ConvexProblem(prob, ctx.rs, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
-                         parametric, data.n_postures, time.perf_counter() - t0, ctx.r_scale)
-
-
-def update_postures(problem: ConvexProblem, data: PostureData) -> None:
-    """Refill a ``parametric=True`` problem with other postures (same number of postures)."""
-    if not problem.parametric:
-        raise ValueDomainError("update_postures needs a problem built with parametric=True")
-    if data.n_postures != problem.n_postures:
-        raise ValueDomainError(f"the problem was built for {problem.n_postures} postures, got {data.n_postures}")
-    terms = list(problem.terms) + ([problem.constraint_term] if problem.constraint_term is not None else [])
-    for t in terms:
-        if t.refill is not None:
-            t.refill(data)
+                         time.perf_counter() - t0, ctx.r_scale)
 
 
 def _term_value(t: _Term) -> float:

@@ -340,24 +340,19 @@ def test_worst_case_by_constraint_generation_equals_the_full_problem(obj):
 @pytest.mark.parametrize("obj", [Objective("MFE", "w_m", "polytope", "mean"),
                                  Objective("IME", "w_m", "ellipsoid", "geomean", c_comp=C2, payload_mass=0.5)],
                          ids=["lp", "power-cones"])
-def test_one_build_resolved_for_other_postures_and_budgets(obj):
-    """Built once with the posture data and the budget as cvxpy Parameters, re-solved for another sweep (theta1 =
-    60 deg) and another budget: the same answers as fresh builds."""
+def test_one_build_resolved_for_another_budget(obj):
+    """Built once with the budget as a cvxpy Parameter, re-solved for another budget: the same answer as a fresh
+    build."""
     from optimize import convex
 
     arm = paper_arm()
-    d30 = arm.posture_data(paper_sweep(11, theta1_deg=30.0))
     d60 = arm.posture_data(paper_sweep(11, theta1_deg=60.0))
     space = DesignSpace(case1(), budget=2.0)
-    prob = convex.build_convex_problem(space, obj, d30, parametric=True)
-    assert prob.problem.is_dpp()
+    prob = convex.build_convex_problem(space, obj, d60)
 
     def fresh(data, sp):
         return convex.solve_convex_problem(convex.build_convex_problem(sp, obj, data))
 
-    first = convex.solve_convex_problem(prob)
-    np.testing.assert_allclose(first.value, fresh(d30, space).value, rtol=1e-8)
-    convex.update_postures(prob, d60)
     again = convex.solve_convex_problem(prob)
     ref = fresh(d60, space)
     np.testing.assert_allclose(again.value, ref.value, rtol=1e-8)
@@ -366,69 +361,3 @@ def test_one_build_resolved_for_other_postures_and_budgets(obj):
     ref3 = fresh(d60, DesignSpace(case1().with_limits([1.0, 1.0, 1.0]), budget=3.0))
     np.testing.assert_allclose(bigger.value, ref3.value, rtol=1e-8)
     np.testing.assert_allclose(bigger.half_range.sum(), 3.0, rtol=1e-9)
-
-
-def _every_term_and_aggregate():
-    """Each term kind of the cvxpy formulation (inradius, with failures, support, MVIE, paper ellipsoid w_m) with
-    every aggregate it supports."""
-    weights = dict(weights=np.linspace(1.0, 3.0, 11))
-    out = []
-    for agg in ("mean", "weighted", "geomean", "min"):
-        kw = weights if agg == "weighted" else {}
-        out += [Objective("DME", "w_m", "polytope", agg, **kw),
-                Objective("MFE", "w_m", "polytope", agg, failures=True, **kw),
-                Objective("MFE", "support", "polytope", agg, direction=[1.0, 1.0], **kw),
-                Objective("MFE", "w_m", "ellipsoid", agg, c_comp=C2, **kw)]
-        if agg in ("geomean", "min"):
-            out.append(Objective("DME", "w_v", "mvie", agg))
-    return out
-
-
-@pytest.mark.parametrize("obj", _every_term_and_aggregate(), ids=lambda o: o.label.replace(" ", "-"))
-def test_update_postures_equals_a_fresh_build(obj):
-    """A parametric build refilled with other postures solves to the optimum of a problem built fresh for them, for
-    every term kind and aggregate (the "min" of the paper ellipsoid once failed here: its epigraph variable shadowed
-    the scale its refill needs)."""
-    from optimize import convex
-
-    arm = paper_arm()
-    d30 = arm.posture_data(paper_sweep(11, theta1_deg=30.0))
-    d60 = arm.posture_data(paper_sweep(11, theta1_deg=60.0))
-    space = DesignSpace(case1(), budget=2.0)
-    prob = convex.build_convex_problem(space, obj, d30, parametric=True)
-    assert prob.problem.is_dpp()
-    convex.update_postures(prob, d60)
-    again = convex.solve_convex_problem(prob)
-    ref = convex.solve_convex_problem(convex.build_convex_problem(space, obj, d60))
-    np.testing.assert_allclose(again.value, ref.value, rtol=1e-7)
-    np.testing.assert_allclose(again.term_values, ref.term_values, rtol=1e-7)
-    with pytest.raises(ValueDomainError, match="built for 11 postures, got 13"):
-        convex.update_postures(prob, arm.posture_data(paper_sweep(13)))
-
-
-def test_update_postures_refills_the_pareto_bound_term():
-    """The constrained objective of an epsilon-constraint problem is refilled too."""
-    from optimize import convex
-
-    arm = paper_arm()
-    d30 = arm.posture_data(paper_sweep(11, theta1_deg=30.0))
-    d60 = arm.posture_data(paper_sweep(11, theta1_deg=60.0))
-    space = DesignSpace(case1(), budget=2.0)
-    oa, ob = Objective("MFE", "w_m", "ellipsoid", "min", c_comp=C2), Objective("DME", "w_m", "polytope", "mean")
-    prob = convex.build_convex_problem(space, oa, d30, constraint_objective=ob, parametric=True)
-    convex.update_postures(prob, d60)
-    eps = 0.9 * convex.solve_convex_problem(convex.build_convex_problem(space, ob, d60)).value
-    again = convex.solve_convex_problem(prob, epsilon=eps)
-    ref = convex.solve_convex_problem(convex.build_convex_problem(space, oa, d60, constraint_objective=ob),
-                                      epsilon=eps)
-    np.testing.assert_allclose(again.term_values, ref.term_values, rtol=1e-7)
-
-
-def test_update_postures_needs_a_parametric_build():
-    from optimize import convex
-
-    arm = paper_arm()
-    data = arm.posture_data(paper_sweep(5))
-    prob = convex.build_convex_problem(DesignSpace(case1(), budget=2.0), Objective("DME", "w_m", "polytope"), data)
-    with pytest.raises(ValueDomainError, match="parametric=True"):
-        convex.update_postures(prob, data)
