@@ -6,6 +6,9 @@ YAML written by others is hostile until proven otherwise. :func:`read_yaml` ther
 * decodes strictly as UTF-8 (a leading byte-order mark is allowed) and refuses binary data (NUL bytes);
 * parses with a subclass of ``yaml.SafeLoader`` (no Python object tags: ``!!python/...`` is refused with a message
   that says so; any other non-standard tag too), with dates left as strings;
+* supports merge keys (``<<: *base``, ``<<: [*a, *b]``; keys written beside them override the merged ones) and refuses
+  a merge of anything but mappings with one line naming the line;
+* refuses integers longer than :data:`MAX_INT_DIGITS` characters (naming the line);
 * refuses duplicate keys (PyYAML silently keeps the last one), more than :data:`MAX_ALIASES` aliases, nesting deeper
   than :data:`MAX_DEPTH`, recursive aliases, and documents whose alias-expanded size exceeds :data:`MAX_NODES` nodes
   (a "billion laughs" file is rejected after composing a few hundred nodes, in bounded time and memory);
@@ -32,8 +35,8 @@ from .errors import StudyError
 from .resolve import ResolvedStudy, resolve_study
 from .schema import Study, format_validation_error
 
-__all__ = ["MAX_BYTES", "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "read_yaml", "parse_yaml", "validate_study",
-           "load_study"]
+__all__ = ["MAX_BYTES", "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "MAX_INT_DIGITS", "read_yaml", "parse_yaml",
+           "validate_study", "load_study"]
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +48,8 @@ MAX_ALIASES = 100
 MAX_DEPTH = 32
 #: Most nodes of the document once aliases are expanded.
 MAX_NODES = 200_000
+#: Most characters of an integer (Python refuses to read integers of more than 4300 digits; a study needs 13).
+MAX_INT_DIGITS = 100
 
 _CORE = "tag:yaml.org,2002:"
 _ALLOWED_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "merge")}
@@ -131,6 +136,9 @@ def _children(node: yaml.Node) -> list[yaml.Node]:
 def _check_tag(node: yaml.Node, path: list) -> None:
     """Only the plain YAML tags: a Python object tag, or any other, is refused naming its line."""
     tag = node.tag
+    if tag == _CORE + "int" and isinstance(node, yaml.ScalarNode) and len(node.value) > MAX_INT_DIGITS:
+        raise StudyError(_key_text(path), f"line {node.start_mark.line + 1}: an integer of {len(node.value)} "
+                                          f"characters; a study's numbers have at most {MAX_INT_DIGITS} digits")
     if tag in _ALLOWED_TAGS:
         return
     line = node.start_mark.line + 1
@@ -152,8 +160,8 @@ def _child_entries(node: yaml.Node, path: list) -> list[tuple[yaml.Node, list, b
     entries: list[tuple[yaml.Node, list, bool]] = []
     seen: dict[Any, int] = {}
     for key_node, value_node in node.value:
-        if key_node.tag == _CORE + "merge":
-            entries.append((value_node, path, False))
+        if key_node.tag == _CORE + "merge":  # "<<: *base": the merged keys belong to this mapping's path
+            entries += [(key_node, path, False), (value_node, path, False)]
             continue
         if not isinstance(key_node, yaml.ScalarNode):
             raise StudyError(_key_text(path), f"line {key_node.start_mark.line + 1}: a key must be a plain "
@@ -174,6 +182,12 @@ def _yaml_error_text(e: yaml.YAMLError) -> str:
     if isinstance(e, yaml.reader.ReaderError):
         return f"not a text file: control character U+{int(e.character):04X} at character {e.position} is not " \
                "allowed in YAML"
+    if "for merging" in str(problem):
+        context = getattr(e, "context_mark", None)
+        line = f"line {context.line + 1}: " if context is not None else where
+        found = str(problem).rsplit("found", 1)[-1].strip()
+        return f"{line}a merge key (<<) takes a mapping or a list of mappings (e.g. <<: *base), got {found} ({where}" \
+               f"the merged value)"
     if "could not determine a constructor" in str(e):
         return f"{where}this YAML tag is not allowed; a study uses only plain numbers, strings, lists and mappings"
     return f"{where}not valid YAML: {problem}"

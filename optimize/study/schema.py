@@ -85,7 +85,7 @@ EVALUATE_REPRESENTATIONS = tuple(r for r in REPRESENTATIONS if r != "mvie")
 SINGULAR_POLICIES = ("error", "skip")
 
 #: What a name in a study is (a study, actuator, design, problem or figure name; a joint or frame name too).
-NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]{0,63}$")
+NAME_PATTERN = re.compile(r"\A[A-Za-z_][A-Za-z0-9_.\-]{0,63}\Z")  # \Z: no trailing newline
 _NUM = r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?"
 _ATOM = rf"(?:{_NUM}|sqrt\(\s*(?:{_NUM})\s*\))"
 _EXPR_RE = re.compile(rf"^\s*([+-]?)\s*({_ATOM})\s*(?:/\s*({_ATOM}))?\s*$")
@@ -100,6 +100,8 @@ def show(value: Any) -> str:
         return "nothing (null)"
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int) and value.bit_length() > 128:  # repr of a huge integer is slow, or refused
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
     if isinstance(value, (int, float)):
         text = repr(value)
         return text if len(text) <= 40 else text[:37] + "..."
@@ -195,7 +197,7 @@ def _int(lo: int, hi: int):
         if isinstance(value, bool) or not isinstance(value, int):
             raise _err(f"expected an integer from {lo} to {hi}, got {show(value)}")
         if not lo <= value <= hi:
-            raise _err(f"expected an integer from {lo} to {hi}, got {value}")
+            raise _err(f"expected an integer from {lo} to {hi}, got {show(value)}")
         return value
 
     return check
@@ -205,8 +207,10 @@ def _name(value: Any) -> str:
     if not isinstance(value, str):
         raise _err(f"expected a name (letters, digits, _ . -), got {show(value)}")
     if not NAME_PATTERN.match(value):
+        hint = " (no leading or trailing spaces or newlines)" if value.strip() != value else ""
         raise _err(
-            f"expected a name of at most 64 letters, digits, _ . - starting with a letter or _, got {show(value)}"
+            f"expected a name of at most 64 letters, digits, _ . - starting with a letter or _{hint}, got "
+            f"{show(value)}"
         )
     return value
 
@@ -325,9 +329,9 @@ class StrictModel(BaseModel):
                 raise _err(f"expected names as keys, got the key {show(key)}")
             if key not in cls.model_fields:
                 valid = ", ".join(cls.model_fields)
-                raise PydanticCustomError(
+                raise PydanticCustomError(  # the key as one part of the path, whatever characters it holds
                     "actdesign_keyed", "{message}",
-                    {"path": key, "message": f"unknown key; expected one of: {valid}"},
+                    {"path": "", "key": key, "message": f"unknown key; expected one of: {valid}"},
                 )
         return data
 
@@ -950,7 +954,8 @@ def _unique(names: list[str], key: str, what: str) -> None:
 def _unknown(what: str, name: str, valid) -> str:
     valid = list(valid)
     shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
-    return f"unknown {what} {name!r}; expected one of: {shown}" if valid else f"unknown {what} {name!r}; there are none"
+    return f"unknown {what} {show(name)}; expected one of: {shown}" if valid else \
+        f"unknown {what} {show(name)}; there are none"
 
 
 # --------------------------------------------------------------------------------------------------------------------
@@ -1015,4 +1020,7 @@ def format_validation_error(error: ValidationError) -> tuple[str, str]:
         message = f"{first['msg']}, got {show(first.get('input'))}"
     if len(errors) > 1:
         message += f" (and {len(errors) - 1} more)"
-    return _loc_text(loc), " ".join(message.split())
+    key = _loc_text(loc)
+    if first["type"] == "actdesign_keyed" and "key" in ctx:
+        key += ("." if key else "") + str(ctx["key"])
+    return key, " ".join(message.split())
