@@ -6,6 +6,7 @@ order. Errors are :class:`~optimize.study.errors.StudyError` naming the key of t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,10 +16,14 @@ from manipulability.arms.base import Arm
 from .errors import StudyError
 from .schema import MAX_POSTURES, GridPostures, ListPostures, RandomPostures, SweepPostures, TaskPointPostures
 
-__all__ = ["PostureSet", "build_postures", "solve_ik", "IKResult", "REDUCED_POSTURES"]
+__all__ = ["PostureSet", "build_postures", "solve_ik", "IKResult", "REDUCED_POSTURES", "MAX_IK_ITERATIONS"]
 
 #: Postures kept per posture set in reduced mode.
 REDUCED_POSTURES = 5
+#: Most inverse-kinematics iterations one study may spend on its task-point posture sets, all points and restarts
+#: together (about 10 s on a slow machine): ``actdesign check`` and ``run`` both solve the IK, and this bounds their
+#: time. A reachable point usually takes a handful of iterations from its neighbour's solution.
+MAX_IK_ITERATIONS = 50_000
 
 
 @dataclass(frozen=True)
@@ -158,9 +163,10 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
     """Every posture set of a study, in radians, checked against the joint limits."""
     out: list[PostureSet] = []
     total = 0
+    ik_budget = _IKBudget(MAX_IK_ITERATIONS)
     for s_i, spec in enumerate(specs):
         k = f"{key}[{s_i}]"
-        q = _posture_set(arm, spec, k, seed, planar_limits)
+        q = _posture_set(arm, spec, k, seed, planar_limits, ik_budget)
         full = q.shape[0]
         kept = _reduce(q, reduced)
         if kept is not None:
@@ -174,7 +180,7 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
     return out
 
 
-def _posture_set(arm: Arm, spec, k: str, seed: int, planar_limits: dict | None) -> np.ndarray:
+def _posture_set(arm: Arm, spec, k: str, seed: int, planar_limits: dict | None, ik_budget: "_IKBudget") -> np.ndarray:
     """The postures (N, n) [rad] of one posture set, whose key is ``k``."""
     if isinstance(spec, SweepPostures):
         return _sweep(arm, spec, k, planar_limits)
@@ -185,7 +191,7 @@ def _posture_set(arm: Arm, spec, k: str, seed: int, planar_limits: dict | None) 
     if isinstance(spec, RandomPostures):
         return _random(arm, spec, k, seed, planar_limits)
     if isinstance(spec, TaskPointPostures):
-        return _task_points(arm, spec, k, planar_limits)
+        return _task_points(arm, spec, k, planar_limits, ik_budget)
     raise StudyError(f"{k}.type", f"unknown posture set {type(spec).__name__}")  # pragma: no cover - schema
 
 
@@ -208,7 +214,7 @@ def _grid(arm: Arm, spec: GridPostures, k: str, planar_limits: dict | None) -> n
         _joint_index(arm, j, f"{k}.axes.{j}")
         if ax.joint is not None and ax.joint != j:
             raise StudyError(f"{k}.axes.{j}.joint", "a grid axis is named by its key; leave joint out")
-    size = int(np.prod([ax.num for ax in spec.axes.values()]))
+    size = math.prod(ax.num for ax in spec.axes.values())  # Python integers: 16 axes of 16 overflow int64
     if size > MAX_POSTURES:
         raise StudyError(f"{k}.axes", f"the grid has {size} postures, more than the limit of {MAX_POSTURES}")
     base, idx = _fill(arm, spec.fixed, list(spec.axes), k)
@@ -255,7 +261,26 @@ def _random(arm: Arm, spec: RandomPostures, k: str, seed: int, planar_limits: di
     return q
 
 
-def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits) -> np.ndarray:
+class _IKBudget:
+    """The inverse-kinematics iterations a study has left (:data:`MAX_IK_ITERATIONS` in all)."""
+
+    def __init__(self, total: int):
+        self.total = total
+        self.left = total
+
+    def cap(self, wanted: int) -> int:
+        """The iterations the next solve may use: ``wanted``, or what is left (at least one)."""
+        return max(1, min(wanted, self.left))
+
+    def spend(self, res: IKResult, key: str, p: int, n_points: int) -> None:
+        self.left -= res.iterations
+        if self.left <= 0 and not res.converged:
+            raise StudyError(key, f"inverse kinematics used up its budget of {self.total} iterations in all at point "
+                                  f"{p} of {n_points} (refused to keep check and run bounded in time): give fewer "
+                                  "points, a looser tolerance, points well inside the workspace or list postures")
+
+
+def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_budget: _IKBudget) -> np.ndarray:
     task = getattr(arm, "task", "planar")
     if task == "full":
         raise StudyError(f"{k}.type", "task_points need a translational task (arm.task planar or position), got full")
@@ -280,12 +305,14 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits) -> np
     for p, point in enumerate(spec.points):
         if len(point) != dim:
             raise StudyError(f"{k}.points[{p}]", f"expected {dim} coordinates [m] for a {task} task, got {len(point)}")
-        res = solve_ik(arm, point, q, tolerance=spec.tolerance, max_iterations=spec.max_iterations,
+        res = solve_ik(arm, point, q, tolerance=spec.tolerance, max_iterations=ik_budget.cap(spec.max_iterations),
                        damping=spec.damping, limits=(lo, hi))
+        ik_budget.spend(res, f"{k}.points[{p}]", p, len(spec.points))
         if not res.converged:
             # one restart from the initial guess before giving up (continuation can wander off)
-            res2 = solve_ik(arm, point, q0, tolerance=spec.tolerance, max_iterations=spec.max_iterations,
-                            damping=spec.damping, limits=(lo, hi))
+            res2 = solve_ik(arm, point, q0, tolerance=spec.tolerance,
+                            max_iterations=ik_budget.cap(spec.max_iterations), damping=spec.damping, limits=(lo, hi))
+            ik_budget.spend(res2, f"{k}.points[{p}]", p, len(spec.points))
             res = res2 if res2.error < res.error else res
         if not res.converged:
             raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "

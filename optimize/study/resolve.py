@@ -22,6 +22,7 @@ import tempfile
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 import pinocchio as pin
@@ -41,11 +42,17 @@ from .schema import NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study,
 
 __all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
            "RESULTS_SCHEMA",
-           "MAX_URDF_BYTES", "REDUCED_STARTS", "REDUCED_PARETO_POINTS"]
+           "MAX_URDF_BYTES", "MAX_URDF_JOINTS", "MAX_URDF_DEPTH", "REDUCED_STARTS", "REDUCED_PARETO_POINTS"]
 
 #: Version tag of results.json; part of the content hash so a new layout never skips a stale result.
 RESULTS_SCHEMA = "actdesign.results/1"
+#: Largest URDF file read [bytes].
 MAX_URDF_BYTES = 8 << 20
+#: Most ``<joint>`` elements of a URDF (pinocchio's recursive loader crashes the interpreter near 5,000; a real arm
+#: has a few dozen); a URDF has at most one more ``<link>`` than joints.
+MAX_URDF_JOINTS = 200
+#: Deepest nesting of XML elements in a URDF (a real one nests about 5 deep).
+MAX_URDF_DEPTH = 32
 REDUCED_STARTS = 4  # two left IPOPT failing at both starts of the scale-free w_r problem of optimal_split_mfe
 REDUCED_PARETO_POINTS = 3
 
@@ -121,11 +128,22 @@ class ResolvedStudy:
 
 # ----------------------------------------------------------------------------------------------------------------
 def _read_urdf(path: Path) -> str:
-    if not path.is_file():
+    if path.is_dir():
+        raise StudyError("arm.path", f"{path} is a folder; expected a URDF file")
+    if not path.exists():
         raise StudyError("arm.path", f"URDF file not found: {path}")
-    if path.stat().st_size > MAX_URDF_BYTES:
-        raise StudyError("arm.path", f"URDF file {path.name} is larger than {MAX_URDF_BYTES} bytes")
-    raw = path.read_bytes()[: MAX_URDF_BYTES + 1]
+    if not path.is_file():
+        raise StudyError("arm.path", f"{path} is not a regular file; expected a URDF file")
+    try:
+        if path.stat().st_size > MAX_URDF_BYTES:
+            raise StudyError("arm.path", f"URDF file {path.name} has {path.stat().st_size} bytes, more than the limit "
+                                         f"of {MAX_URDF_BYTES} bytes")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_URDF_BYTES + 1)
+    except OSError as e:
+        raise StudyError("arm.path", f"cannot read URDF file {path.name}: {e.strerror or e}") from None
+    if len(raw) > MAX_URDF_BYTES:
+        raise StudyError("arm.path", f"URDF file {path.name} has more than the limit of {MAX_URDF_BYTES} bytes")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -194,8 +212,62 @@ def _robot_model(robot: str):
                                       f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
 
 
+class _UrdfTooLarge(Exception):
+    pass
+
+
+def check_urdf_size(urdf_xml: str, where: str) -> int:
+    """Read a URDF text with a streaming XML parser (expat: no tree, no entity declarations, no recursion) before
+    pinocchio sees it; returns its number of joints.
+
+    Raises
+    ------
+    StudyError
+        (``arm.path``) when the text is not XML, declares entities, nests deeper than :data:`MAX_URDF_DEPTH`, or has
+        more than :data:`MAX_URDF_JOINTS` joints (or one link more).
+    """
+    parser = expat.ParserCreate()
+    counts = {"joint": 0, "link": 0}
+    caps = {"joint": MAX_URDF_JOINTS, "link": MAX_URDF_JOINTS + 1}
+    depth = 0
+
+    def start(name, _attrs):
+        nonlocal depth
+        depth += 1
+        if depth > MAX_URDF_DEPTH:
+            raise _UrdfTooLarge(f"{where} nests XML elements deeper than {MAX_URDF_DEPTH} levels (line "
+                                f"{parser.CurrentLineNumber}); a URDF needs about 5")
+        if depth == 2 and name in counts:
+            counts[name] += 1
+
+    def end(_name):
+        nonlocal depth
+        depth -= 1
+
+    def entity(*_):
+        raise _UrdfTooLarge(f"{where} declares XML entities (<!ENTITY>, line {parser.CurrentLineNumber}); a URDF "
+                            "needs none and they are refused")
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.EntityDeclHandler = entity
+    try:
+        parser.Parse(urdf_xml, True)
+    except _UrdfTooLarge as e:
+        raise StudyError("arm.path", str(e)) from None
+    except expat.ExpatError as e:
+        raise StudyError("arm.path", f"{where} does not parse: not XML ({expat.errors.messages[e.code]}, line "
+                                     f"{e.lineno}, column {e.offset + 1})") from None
+    for name, count in counts.items():
+        if count > caps[name]:
+            raise StudyError("arm.path", f"{where} has {count} {name}s, more than the limit of {caps[name]}: a model "
+                                         "this large is refused before it is loaded into pinocchio")
+    return counts["joint"]
+
+
 def _urdf_model(urdf_xml: str, where: str):
     """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off)."""
+    check_urdf_size(urdf_xml, where)
     try:
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
             return pin.buildModelFromXML(urdf_xml)

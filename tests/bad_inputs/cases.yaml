@@ -44,6 +44,8 @@ cases:
   - {file: yaml_utf16.yaml, words: [not utf-8]}
   - {file: yaml_control_char.yaml, words: [control character, U+0007]}
   - {file: yaml_over_size_cap.yaml, generate: oversize, words: [bytes, more than the limit of 1048576]}
+  - {file: yaml_merge_key_misuse.yaml, words: [line 5, merge key, mapping, got scalar]}
+  - {file: value_huge_integer_digits.yaml, key: seed, words: [line 2, 5000 characters, at most 100 digits]}
   # ---- values ----------------------------------------------------------------------------------------------------
   - {file: value_nan_length.yaml, key: "arm.lengths[0]", words: [finite, nan]}
   - {file: value_nan_string.yaml, key: "arm.masses[1]", words: [expected a number, "'nan'"]}
@@ -82,6 +84,11 @@ cases:
   - {file: value_huge_integer.yaml, key: "actuators[2].limit", words: [magnitude at most]}
   - {file: value_integer_key.yaml, words: [names as keys, the key 1]}
   - {file: yaml_complex_key.yaml, words: [line 8, a key must be a plain name]}
+  - {file: value_grid_count_overflows.yaml, key: "postures[0].axes", subprocess: true,
+     words: [18446744073709551616 postures, limit of 20000]}
+  - {file: value_name_trailing_newline.yaml, key: name, words: ["'tidy\\n'", trailing]}
+  - {file: value_actuator_names_differ_by_newline.yaml, key: "actuators[1].name", words: ["'shoulder\\n'", trailing]}
+  - {file: value_key_escape_sequence.yaml, key: "\\x1b[2J\\x1b[31mred", words: [unknown key], subprocess: true}
   # ---- paths, names, URDFs, command line ---------------------------------------------------------------------------
   - {file: path_name_escapes.yaml, key: name, words: ["'../escape'", expected a name]}
   - {file: path_name_absolute.yaml, key: name, words: ["'/tmp/actdesign_escape'", expected a name]}
@@ -89,6 +96,8 @@ cases:
   - {file: path_urdf_broken.yaml, key: arm.path, words: [does not parse, link_missing], subprocess: true}
   - {file: path_urdf_not_xml.yaml, key: arm.path, words: [does not parse]}
   - {file: path_urdf_missing_file.yaml, key: arm.path, words: [not found, no_such_file.urdf]}
+  - {file: path_urdf_is_a_folder.yaml, key: arm.path, words: [a_folder.urdf, is a folder]}
+  - {file: path_urdf_entities.yaml, key: arm.path, words: [entities.urdf, "<!ENTITY>", refused]}
   - {file: path_urdf_no_tip_frame.yaml, key: arm.tip_frame, words: ["'hand'", frames are, tip]}
   - {file: path_urdf_unknown_joint.yaml, key: "actuators[1].joints.elbow", words: [unknown joint, joint2]}
   - {file: path_urdf_angle_outside_limits.yaml, key: "postures[0].angles[0][1]", words: [200 deg, outside the limits]}
@@ -111,3 +120,4 @@ cases:
   # ---- valid inputs that look suspicious ---------------------------------------------------------------------------
   - {file: good_urdf_missing_meshes.yaml, good: true, subprocess: true}
   - {file: good_study.yaml, good: true}
+  - {file: good_yaml_merge_keys.yaml, good: true}
