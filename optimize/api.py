@@ -40,10 +40,7 @@ def _combined(objective, term_values, reference) -> float:
     if any(v is None for v in term_values):
         return float("nan")
     if isinstance(objective, CombinedObjective):
-        out = 0.0
-        for lam, v, ref in zip(objective.lambdas, term_values, reference):
-            out += lam * (np.log(v / ref) if v > 0 and ref > 0 else -np.inf)
-        return float(out)
+        return objective.log_ratio(term_values, reference)
     return float(term_values[0])
 
 

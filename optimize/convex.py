@@ -58,7 +58,7 @@ from manipulability.errors import SolverError, ValueDomainError
 
 from . import _prepare
 from .design_space import DesignSpace
-from .objectives import CombinedObjective, Objective
+from .objectives import CombinedObjective, Objective, objective_terms
 
 __all__ = [
     "ConvexProblem",
@@ -76,18 +76,15 @@ log = logging.getLogger(__name__)
 _OK = ("optimal", "optimal_inaccurate")
 
 
-def convex_support(space: DesignSpace, objective, data: PostureData) -> str | None:
-    """``None`` if the convex back end solves this problem, else the reason it does not (one line)."""
+def convex_support(space: DesignSpace, objective, data: PostureData, constraint=None) -> str | None:
+    """``None`` if the convex back end solves this problem (with the Pareto ``constraint``, if given), else the
+    reason it does not (one line)."""
     if not space.limits_free:
         return "the limits are fixed (no budget): only the alignment is free"
     if space.alignment_free:
         return "alignment coefficients are free (bilinear in limits and alignment)"
-    terms = objective.objectives if isinstance(objective, CombinedObjective) else (objective,)
-    for o in terms:
-        why = _term_support(o, data)
-        if why:
-            return why
-    return None
+    terms = objective_terms(objective) + (() if constraint is None else (constraint,))
+    return next((why for o in terms if (why := _term_support(o, data))), None)
 
 
 def _term_support(o: Objective, data: PostureData) -> str | None:
@@ -435,14 +432,11 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
            start_limits=None) -> ConvexProblem:
     """:func:`build_convex_problem`, optionally with the start's projected limits already computed."""
     t0 = time.perf_counter()
-    why = convex_support(space, objective, data)
-    if why is None and constraint_objective is not None:
-        why = convex_support(space, constraint_objective, data)
+    why = convex_support(space, objective, data, constraint_objective)
     if why:
         raise ValueDomainError(f"not a convex problem for this back end: {why}")
     ctx = _Context(space, data, start_limits)
-    terms = tuple(_term(ctx, o) for o in (objective.objectives if isinstance(objective, CombinedObjective)
-                                          else (objective,)))
+    terms = tuple(_term(ctx, o) for o in objective_terms(objective))
     if isinstance(objective, CombinedObjective):
         goal = sum(lam * (t.log_value + np.log(t.scale)) for lam, t in zip(objective.lambdas, terms))
     else:

@@ -153,11 +153,7 @@ def objective_value(objective, arm: Arm, data: PostureData, actuation: Actuation
         raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
     if reference is None:
         raise ValueDomainError("a combined objective needs a reference design")
-    total = 0.0
-    for (o, lam), ref in zip(objective.terms, reference):
-        v = objective_value(o, arm, data, actuation)
-        total += lam * (np.log(v / ref) if v > 0 and ref > 0 else -np.inf)
-    return float(total)
+    return objective.log_ratio([objective_value(o, arm, data, actuation) for o in objective.objectives], reference)
 
 
 # -- the all-measures table ------------------------------------------------------------------------------------------

@@ -22,10 +22,10 @@ import numpy as np
 from manipulability.arms.base import PostureData
 from manipulability.errors import SolverError, ValueDomainError
 
-from . import _prepare
+from . import _prepare, interrupt
 from .design_space import DesignSpace
 from .nlp_terms import DesignSymbols, Term, ellipsoid_term, mvie_term, polytope_term, symbolic_alignment, velocity_term
-from .objectives import CombinedObjective, Objective
+from .objectives import CombinedObjective, Objective, objective_terms
 
 __all__ = ["NlpProblem", "NlpSolution", "NlpStart", "nlp_support", "build_nlp_problem", "solve_nlp_problem"]
 
@@ -36,11 +36,7 @@ log = logging.getLogger(__name__)
 WR_CLOSED_FORM_2D = True
 
 
-def _objective_terms(objective) -> tuple[Objective, ...]:
-    return objective.objectives if isinstance(objective, CombinedObjective) else (objective,)
-
-
-def nlp_support(space: DesignSpace, objective, data: PostureData) -> str | None:
+def nlp_support(space: DesignSpace, objective, data: PostureData, constraint=None) -> str | None:
     """Whether the NLP back end handles a problem.
 
     Parameters
@@ -48,16 +44,14 @@ def nlp_support(space: DesignSpace, objective, data: PostureData) -> str | None:
     space : the design space.
     objective : an :class:`~optimize.objectives.Objective` or :class:`~optimize.objectives.CombinedObjective`.
     data : the posture data (its shapes decide what is supported).
+    constraint : an optional :class:`~optimize.objectives.Objective` held above a Pareto bound.
 
     Returns
     -------
     ``None`` if every term is supported, else the reason (one line).
     """
-    for o in _objective_terms(objective):
-        why = _term_support(o, space, data)
-        if why:
-            return why
-    return None
+    terms = objective_terms(objective) + (() if constraint is None else (constraint,))
+    return next((why for o in terms if (why := _term_support(o, space, data))), None)
 
 
 def _term_support(o: Objective, space: DesignSpace, data: PostureData) -> str | None:
@@ -105,7 +99,7 @@ class NlpProblem:
     ``x = [r / r_scale (m), a (n_free), then per term: its aux / aux_scales (n_aux * N), for a "min" term its
     epigraph variable / f_starts]``; constraints ``g = [budget (1 if limits free), ties, column norms, holding rows,
     then per term: its constraints and for a "min" term the epigraph rows, Pareto bound]``, each normalised at the
-    start design.
+    start design. ``aggregates`` says where each term's variables sit in ``x`` and how they are scaled.
     """
 
     solver: ca.Function
@@ -119,8 +113,7 @@ class NlpProblem:
     ubg: np.ndarray
     n_x: int
     term_values: ca.Function  # x -> (n_terms + has_constraint,) aggregate values f_i
-    aux_slices: tuple
-    min_index: tuple
+    aggregates: tuple[_Aggregate, ...]
     budget_row: int | None
     epsilon_row: int | None
     epsilon_log: bool
@@ -128,8 +121,6 @@ class NlpProblem:
     n_postures: int
     build_time: float = 0.0
     r_scale: float = 1.0
-    aux_scales: tuple = ()
-    f_starts: tuple = ()
     epsilon_scale: float = 1.0
 
 
@@ -301,13 +292,11 @@ def _add_term(x: _Stack, g: _Stack, term: Term, r, a, r0, a0, N: int) -> _Aggreg
 
 def _terms(space: DesignSpace, objective, constraint_objective, data: PostureData) -> list[Term]:
     """The terms of the objective and of the constraint objective (last), or a ValueDomainError saying why not."""
-    why = nlp_support(space, objective, data)
-    if why is None and constraint_objective is not None:
-        why = nlp_support(space, constraint_objective, data)
+    why = nlp_support(space, objective, data, constraint_objective)
     if why:
         raise ValueDomainError(f"not supported by the NLP back end: {why}")
     sym = DesignSymbols(space, data)
-    objectives = list(_objective_terms(objective)) + ([] if constraint_objective is None else [constraint_objective])
+    objectives = list(objective_terms(objective)) + ([] if constraint_objective is None else [constraint_objective])
     return [_build_term(sym, o) for o in objectives]
 
 
@@ -376,9 +365,7 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
     return NlpProblem(
         solver, space, objective, constraint_objective, tuple(terms), lbx, ubx, lbg, ubg, x.size,
         ca.Function("term_values", [x.vector()], [ca.vertcat(*[agg.value for agg in aggs])]),
-        tuple(agg.aux_slice for agg in aggs), tuple(agg.min_index for agg in aggs), budget_row, eps_row, eps_log,
-        scale, N, time.perf_counter() - t0, r_scale, tuple(agg.aux_scale for agg in aggs),
-        tuple(agg.f_start for agg in aggs), eps_scale)
+        tuple(aggs), budget_row, eps_row, eps_log, scale, N, time.perf_counter() - t0, r_scale, eps_scale)
 
 
 def _x0(problem: NlpProblem, r0: np.ndarray, a0: np.ndarray) -> np.ndarray:
@@ -387,8 +374,8 @@ def _x0(problem: NlpProblem, r0: np.ndarray, a0: np.ndarray) -> np.ndarray:
     m, nf = problem.space.n_actuators, len(problem.space.free_alignment)
     r0 = np.clip(r0, problem.lbx[:m] * r_scale, problem.ubx[:m] * r_scale)
     x[:m], x[m:m + nf] = r0 / r_scale, a0
-    for term, (off, na), mi, asc, fs in zip(problem.terms, problem.aux_slices, problem.min_index, problem.aux_scales,
-                                         problem.f_starts):
+    for term, agg in zip(problem.terms, problem.aggregates):
+        (off, na), mi, asc, fs = agg.aux_slice, agg.min_index, agg.aux_scale, agg.f_start
         aux0 = _aux_start(term, r0, a0, N)
         if na:
             lo = problem.lbx[off: off + na] * asc  # physical bounds of the first posture's block
@@ -435,7 +422,7 @@ def _run(problem: NlpProblem, r0, a0, lbg, ubg) -> tuple[NlpStart, np.ndarray]:
 def _failed_everywhere(problem: NlpProblem, runs) -> SolverError:
     statuses = sorted({s.status for s in runs})
     hint = ""
-    if any(o.index == "w_r" for o in _objective_terms(problem.objective)) and problem.space.limits_free:
+    if any(o.index == "w_r" for o in objective_terms(problem.objective)) and problem.space.limits_free:
         hint = ("; w_r does not depend on the size of the set, so its best designs may shrink actuators toward "
                 "zero: bound the limits from below (limit_bounds) or combine w_r with w_m")
     if "Maximum_Iterations_Exceeded" in statuses:
@@ -473,12 +460,14 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
         designs = [(r * budget / max(space.budget_weights @ r, 1e-300), a) for r, a in designs]
     t0 = time.perf_counter()
     runs, xs = [], []
-    for r0, a0 in designs:
-        run, x = _run(problem, np.asarray(r0, dtype=float), np.asarray(a0, dtype=float), lbg, ubg)
-        runs.append(run)
-        xs.append(x)
-        if not run.success:
-            log.info("IPOPT start %d: %s", len(runs), run.status)
+    with interrupt.watching():  # IPOPT swallows Ctrl-C: raise it after the run instead of starting the next
+        for r0, a0 in designs:
+            run, x = _run(problem, np.asarray(r0, dtype=float), np.asarray(a0, dtype=float), lbg, ubg)
+            interrupt.check()
+            runs.append(run)
+            xs.append(x)
+            if not run.success:
+                log.info("IPOPT start %d: %s", len(runs), run.status)
     good = [s for s in runs if s.success]
     if not good:
         raise _failed_everywhere(problem, runs)

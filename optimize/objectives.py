@@ -50,6 +50,7 @@ __all__ = [
     "Objective",
     "CombinedObjective",
     "combine",
+    "objective_terms",
     "aggregate_values",
 ]
 
@@ -253,6 +254,27 @@ class CombinedObjective:
     def lambdas(self) -> np.ndarray:
         r"""The weights :math:`\lambda_i` of the terms, (T,)."""
         return np.array([w for _, w in self.terms], dtype=float)
+
+    def log_ratio(self, values, reference) -> float:
+        r"""The combined value of the terms' values :math:`f_i` against the reference's :math:`f_i^{ref}`.
+
+        .. math::
+            \sum_i \lambda_i \log(f_i / f_i^{ref})\quad(-\infty \text{ where some } f_i \text{ or } f_i^{ref}
+            \text{ is not positive})
+        """
+        out = 0.0
+        for lam, v, ref in zip(self.lambdas, values, reference):
+            out += lam * (np.log(v / ref) if v > 0 and ref > 0 else -np.inf)
+        return float(out)
+
+
+def objective_terms(objective) -> tuple[Objective, ...]:
+    """The terms of an :class:`Objective` (itself) or of a :class:`CombinedObjective`."""
+    if isinstance(objective, CombinedObjective):
+        return objective.objectives
+    if isinstance(objective, Objective):
+        return (objective,)
+    raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
 
 
 def combine(*terms: tuple[Objective, float]) -> CombinedObjective:

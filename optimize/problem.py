@@ -25,20 +25,11 @@ from manipulability.errors import DesignError, ShapeError, ValueDomainError
 
 from .design_space import DesignSpace
 from .evaluate import SINGULAR_CONDITION, check_singular, objective_value
-from .objectives import CombinedObjective, Objective
+from .objectives import CombinedObjective, Objective, objective_terms
 
 __all__ = ["DesignProblem", "design_problem", "check_options", "objective_terms"]
 
 log = logging.getLogger(__name__)
-
-
-def objective_terms(objective) -> tuple[Objective, ...]:
-    """The terms of an :class:`Objective` (itself) or of a :class:`CombinedObjective`."""
-    if isinstance(objective, CombinedObjective):
-        return objective.objectives
-    if isinstance(objective, Objective):
-        return (objective,)
-    raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
 
 
 @dataclass(frozen=True, eq=False)

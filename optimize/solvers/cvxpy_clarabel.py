@@ -23,10 +23,7 @@ log = logging.getLogger(__name__)
 
 def supports(problem: DesignProblem) -> str | None:
     """Why the convex formulations do not take ``problem`` (:func:`optimize.convex.convex_support`), or ``None``."""
-    why = convex.convex_support(problem.space, problem.objective, problem.data)
-    if why is None and problem.constraint is not None:
-        why = convex.convex_support(problem.space, problem.constraint, problem.data)
-    return why
+    return convex.convex_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 
 def solve(problem: DesignProblem, *, epsilon: float | None = None, front: bool = False, **_) -> Solution:

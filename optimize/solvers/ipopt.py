@@ -12,10 +12,7 @@ NAME = "ipopt"
 
 def supports(problem: DesignProblem) -> str | None:
     """Why the NLP does not take ``problem`` (:func:`optimize.nlp.nlp_support`), or ``None``."""
-    why = nlp.nlp_support(problem.space, problem.objective, problem.data)
-    if why is None and problem.constraint is not None:
-        why = nlp.nlp_support(problem.space, problem.constraint, problem.data)
-    return why
+    return nlp.nlp_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 
 def solve(problem: DesignProblem, *, epsilon: float | None = None, ends=None, previous=None,
