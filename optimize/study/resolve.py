@@ -38,7 +38,7 @@ from optimize.objectives import Objective
 
 from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
-from .schema import NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
+from .schema import MAX_CAPACITY_SPREAD, NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
 __all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
            "RESULTS_SCHEMA",
@@ -349,6 +349,7 @@ def _actuation(arm: Arm, columns: list[np.ndarray], limit_specs, names, key: str
                                   "or to none")
         speed_limits = np.array(speeds, dtype=float)
     A = np.column_stack(columns)
+    _check_capacity_spread(A, limit_specs, names, key)
     try:
         return Actuation(A, _limits(limit_specs), names=names, speed_limits=speed_limits)
     except UnactuatedJointError as e:  # name the joints (every study limit has a positive range)
@@ -361,6 +362,19 @@ def _actuation(arm: Arm, columns: list[np.ndarray], limit_specs, names, key: str
                               f"an actuator on {them}{hint}") from None
     except DesignError as e:
         raise StudyError(key, str(e)) from None
+
+
+def _check_capacity_spread(A: np.ndarray, limit_specs, names, key: str) -> None:
+    """Refuse a design whose actuators' capacities (half-range times the length of the coefficient column) differ by
+    more than :data:`~optimize.study.schema.MAX_CAPACITY_SPREAD`: the paper's ellipsoid, whose factor holds the
+    inverse limits, loses its precision beyond (at 1e8 its long axis is infinite)."""
+    capacity = np.array([s.half_range for s in limit_specs]) * np.linalg.norm(A, axis=0)
+    big, small = int(np.argmax(capacity)), int(np.argmin(capacity))
+    if capacity[big] > MAX_CAPACITY_SPREAD * capacity[small]:
+        raise StudyError(key, f"actuator {names[small]}'s capacity (limit times moment arm, {capacity[small]:.3g}) is "
+                              f"{capacity[big] / capacity[small]:.3g} times smaller than {names[big]}'s "
+                              f"({capacity[big]:.3g}); within one design they may differ by a factor of at most "
+                              f"{MAX_CAPACITY_SPREAD:g} (the representable range of a study)")
 
 
 def _design(arm: Arm, study: Study, i: int, d: DesignSpec) -> Design:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, NamedTuple, Union
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainValidator, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
@@ -68,6 +68,12 @@ __all__ = [
     "FigureSpec",
     "format_validation_error",
     "MAX_POSTURES",
+    "MAX_MAGNITUDE",
+    "RANGES",
+    "Range",
+    "MAX_CAPACITY_SPREAD",
+    "MAX_LENGTH_SPREAD",
+    "MAX_MASS_SPREAD",
     "SINGULAR_POLICIES",
     "SCHEMA_VERSION",
     "NAME_PATTERN",
@@ -79,6 +85,44 @@ SCHEMA_VERSION = 1
 MAX_POSTURES = 20_000
 #: Largest magnitude of any number in a study (far beyond any physical arm in SI units, millimetres or grams).
 MAX_MAGNITUDE = 1e12
+
+
+class Range(NamedTuple):
+    """The values a quantity of a study file may take: ``lo <= |x| <= hi`` in ``unit`` (``lo`` 0: zero allowed)."""
+
+    lo: float
+    hi: float
+    unit: str
+    what: str
+
+
+#: The representable range of every physical quantity of a study file, in one place (docs/STUDY_RANGES.md lists
+#: them). Wide enough for any real arm from a micro-manipulator to a crane; beyond them the computation loses its
+#: precision (a 1e-300 m link makes the mass matrix singular, a 1e-9 limit beside a 1 N m one makes the paper's
+#: ellipsoid infinitely long), so a file outside them is refused when it is loaded, naming the key and the range.
+RANGES: dict[str, Range] = {
+    "length": Range(1e-6, 1e3, "m", "a link length"),
+    "mass": Range(1e-6, 1e6, "kg", "a mass"),
+    "gravity": Range(0.0, 1e3, "m/s^2", "a gravitational acceleration"),
+    "limit": Range(1e-6, 1e6, "", "an actuator limit"),
+    "limit_bound": Range(0.0, 1e6, "", "a limit bound"),
+    "speed_limit": Range(1e-6, 1e6, "", "an actuator speed limit"),
+    "coefficient": Range(1e-6, 1e3, "", "an alignment coefficient (moment arm)"),
+    "budget": Range(1e-6, 1e8, "", "a budget (total output)"),
+    "budget_weight": Range(1e-3, 1e3, "", "a budget weight"),
+    "c_comp": Range(1e-3, 1e3, "", "c_comp"),
+    "weight": Range(0.0, 1e6, "", "a posture weight"),
+}
+#: Most an actuator's capacity (its limit's half-range times the length of its coefficient column) may differ from
+#: another's in one design: beyond it the paper's ellipsoid (whose factor holds the inverse limits) loses its
+#: precision, and at 1e8 its long axis becomes infinite.
+MAX_CAPACITY_SPREAD = 1e6
+#: Most the longest link of a planar arm may exceed the shortest (beyond it every posture is singular, the Jacobian's
+#: condition number over 1e8, and the mass matrix loses its precision).
+MAX_LENGTH_SPREAD = 1e3
+#: Most the heaviest link of a planar arm may exceed the lightest (beyond it the exact DME sets lose their precision).
+MAX_MASS_SPREAD = 1e4
+_SIGNED = ("gravity", "coefficient")  # quantities whose sign is free: their range bounds the magnitude
 #: Representations a design is evaluated with (the inscribed ellipsoid is an objective's representation only).
 EVALUATE_REPRESENTATIONS = tuple(r for r in REPRESENTATIONS if r != "mvie")
 #: What to do with singular postures (the study's words for optimize.api's singular="raise" / "skip").
@@ -179,7 +223,45 @@ def _nonzero(value: Any) -> float:
     out = _to_real(value)
     if out == 0:
         raise _err("expected a non-zero coefficient (leave the joint out instead), got 0")
-    return out
+    return _in_range("coefficient")(out)
+
+
+def _in_range(name: str, *, zero: bool = False):
+    """A check of a number against ``RANGES[name]`` (its magnitude; a sign is the caller's to check). ``zero``: 0 is
+    allowed besides the range (an alignment matrix entry, a free bound)."""
+    r = RANGES[name]
+
+    def check(value: Any) -> float:
+        out = _to_real(value)
+        size = abs(out)
+        if (size == 0 and zero) or r.lo <= size <= r.hi:
+            return out
+        unit = f" {r.unit}" if r.unit else ""
+        size_word = " in magnitude" if out < 0 or name in _SIGNED else ""
+        raise _err(f"expected {r.what} from {r.lo:g} to {r.hi:g}{unit}{size_word} (the representable range of a "
+                   f"study), got {show(value)}")
+
+    return check
+
+
+def _positive_in(name: str):
+    """A positive number within ``RANGES[name]``."""
+    inside = _in_range(name)
+
+    def check(value: Any) -> float:
+        return inside(_positive(value))
+
+    return check
+
+
+def _nonnegative_in(name: str):
+    """A number >= 0 within ``RANGES[name]`` (0 allowed)."""
+    inside = _in_range(name, zero=True)
+
+    def check(value: Any) -> float:
+        return inside(_nonnegative(value))
+
+    return check
 
 
 def _bounded(lo: float, hi: float, unit: str):
@@ -290,17 +372,27 @@ def _c_comp(value: Any):
     if isinstance(value, str) and value.strip() in C_COMP_POLICIES:
         return value.strip()
     try:
-        return _positive(value)
+        number = _positive(value)
     except PydanticCustomError:
         policies = ", ".join(C_COMP_POLICIES)
         raise _err(f"expected a positive number (e.g. sqrt(2)) or one of {policies}, got {show(value)}") from None
+    return _in_range("c_comp")(number)
 
 
 Real = Annotated[float, BeforeValidator(_to_real)]
 CComp = Annotated[Union[float, str], PlainValidator(_c_comp)]
-PositiveReal = Annotated[float, BeforeValidator(_positive)]
-NonNegReal = Annotated[float, BeforeValidator(_nonnegative)]
 NonZeroReal = Annotated[float, BeforeValidator(_nonzero)]
+Length = Annotated[float, BeforeValidator(_positive_in("length"))]
+Mass = Annotated[float, BeforeValidator(_positive_in("mass"))]
+Gravity = Annotated[float, BeforeValidator(_in_range("gravity", zero=True))]
+LimitValue = Annotated[float, BeforeValidator(_positive_in("limit"))]
+LimitEnd = Annotated[float, BeforeValidator(_in_range("limit", zero=True))]
+SpeedLimit = Annotated[float, BeforeValidator(_positive_in("speed_limit"))]
+Coefficient = Annotated[float, BeforeValidator(_in_range("coefficient"))]
+Budget = Annotated[float, BeforeValidator(_positive_in("budget"))]
+BudgetWeight = Annotated[float, BeforeValidator(_positive_in("budget_weight"))]
+PositiveCComp = Annotated[float, BeforeValidator(_positive_in("c_comp"))]
+Weight = Annotated[float, BeforeValidator(_nonnegative_in("weight"))]
 Degrees = Annotated[float, BeforeValidator(_to_real)]
 Name = Annotated[str, BeforeValidator(_name)]
 Text = Annotated[str, BeforeValidator(_text)]
@@ -308,7 +400,8 @@ Flag = Annotated[bool, BeforeValidator(_bool)]
 Seed = Annotated[int, BeforeValidator(_int(0, 2**32 - 1))]
 Pair = Annotated[list[float], BeforeValidator(_pair(_to_real))]
 DegreePair = Annotated[list[float], BeforeValidator(_strict_pair)]
-NonNegPair = Annotated[list[float], BeforeValidator(_pair(_nonnegative))]
+BoundPair = Annotated[list[float], BeforeValidator(_pair(_nonnegative_in("limit_bound")))]
+CoefficientPair = Annotated[list[float], BeforeValidator(_pair(_in_range("coefficient", zero=True)))]
 Measure = Annotated[str, BeforeValidator(_choice(*TORQUE_MEASURES))]  # what a figure draws
 Singular = Annotated[str, BeforeValidator(_choice(*SINGULAR_POLICIES))]
 
@@ -343,11 +436,11 @@ class PlanarArmSpec(StrictModel):
     """An n-link planar arm of uniform thin rods (the paper's arm: lengths [1, 1], masses [1, 0.5])."""
 
     type: Literal["planar"] = Field(description="planar: analytic arm of thin rods with joints joint1, joint2, ...")
-    lengths: Annotated[list[PositiveReal], BeforeValidator(_list(32, min_len=1, what="link lengths"))] = Field(
+    lengths: Annotated[list[Length], BeforeValidator(_list(32, min_len=1, what="link lengths"))] = Field(
         description="link lengths [m], one per link")
-    masses: Annotated[list[PositiveReal], BeforeValidator(_list(32, min_len=1, what="link masses"))] = Field(
+    masses: Annotated[list[Mass], BeforeValidator(_list(32, min_len=1, what="link masses"))] = Field(
         description="link masses [kg], one per link")
-    gravity: Real = Field(0.0, description="gravitational acceleration along -y in the arm's plane [m/s^2]; "
+    gravity: Gravity = Field(0.0, description="gravitational acceleration along -y in the arm's plane [m/s^2]; "
                                            "0 is the paper's horizontal plane")
     joint_limits: Annotated[dict[str, DegreePair], BeforeValidator(_mapping(32, what="joint ranges"))] | None = Field(
         None, description="optional joint ranges in DEGREES, joint name -> [min, max] (random postures sample in them)")
@@ -357,6 +450,11 @@ class PlanarArmSpec(StrictModel):
         if len(self.masses) != len(self.lengths):
             raise _keyed("masses", f"expected {len(self.lengths)} masses (one per link, as lengths), "
                                    f"got {len(self.masses)}")
+        for key, values, spread, unit in (("lengths", self.lengths, MAX_LENGTH_SPREAD, "m"),
+                                          ("masses", self.masses, MAX_MASS_SPREAD, "kg")):
+            if max(values) > spread * min(values):
+                raise _keyed(key, f"expected {key} within a factor of {spread:g} of each other (the representable "
+                                  f"range of a study), got {min(values):g} to {max(values):g} {unit}")
         return self
 
 
@@ -369,7 +467,7 @@ class UrdfArmSpec(StrictModel):
     tip_frame: Name = Field(description="frame whose motion is the task (a link or frame name of the URDF)")
     task: Annotated[str, BeforeValidator(_choice("planar", "position", "full"))] = Field(
         "position", description="task rows of the frame Jacobian: planar (x, y), position (x, y, z), full (6-D)")
-    gravity: Annotated[list[Real], BeforeValidator(_list(3, min_len=3, what="components"))] = Field(
+    gravity: Annotated[list[Gravity], BeforeValidator(_list(3, min_len=3, what="components"))] = Field(
         default_factory=lambda: [0.0, 0.0, -9.81], description="gravity vector in the world frame [m/s^2]")
     locked_joints: Annotated[dict[str, Real], BeforeValidator(_mapping(32, min_len=1, what="locked joints"))] | None = (
         Field(None, description="joints held fixed and removed from the arm (a gripper's fingers, a joint braked in a "
@@ -401,17 +499,17 @@ def _limit_input(value: Any) -> Any:
     if isinstance(value, dict):
         return value
     if isinstance(value, (int, float, str)) and not isinstance(value, bool):
-        return {"value": _positive(value)}  # checked here so that the error names the limit key itself
+        return {"value": _positive_in("limit")(value)}  # checked here so that the error names the limit key itself
     raise _err(f"expected a positive number, or a mapping {{lower, upper}} or {{value, bounds}}, got {show(value)}")
 
 
 class LimitSpec(StrictModel):
     """An actuator limit: symmetric ``|u| <= value`` or a box ``lower <= u <= upper``; with ``bounds`` it is free."""
 
-    value: PositiveReal | None = Field(None, description="symmetric limit |u| <= value")
-    lower: Real | None = Field(None, description="lower limit of a box (0 for a pull-only muscle)")
-    upper: Real | None = Field(None, description="upper limit of a box")
-    bounds: NonNegPair | None = Field(
+    value: LimitValue | None = Field(None, description="symmetric limit |u| <= value")
+    lower: LimitEnd | None = Field(None, description="lower limit of a box (0 for a pull-only muscle)")
+    upper: LimitEnd | None = Field(None, description="upper limit of a box")
+    bounds: BoundPair | None = Field(
         None, description="[min, max] within which an optimiser may move the limit (the symmetric value, or the "
                           "half-range of a box); without bounds the limit stays fixed")
 
@@ -428,6 +526,10 @@ class LimitSpec(StrictModel):
             if self.lower >= self.upper:
                 raise _keyed("lower", f"expected lower < upper, got lower {self.lower:g} >= upper {self.upper:g} "
                                       "(crossed or empty limits)")
+            r = RANGES["limit"]
+            if self.half_range < r.lo:
+                raise _keyed("lower", f"expected a box whose half-range (upper - lower) / 2 is at least {r.lo:g} (the "
+                                      f"representable range of a study), got {self.half_range:g}")
         if self.bounds is not None:
             size = self.half_range
             lo, hi = self.bounds
@@ -467,7 +569,7 @@ class ActuatorSpec(StrictModel):
                     "a mono-articular actuator spans one joint, a bi-articular one two")
     limit: Limit = Field(description="limit: a positive number (symmetric), {lower, upper} (a box; pull-only "
                                      "muscles have lower 0), and optional bounds [min, max] to make it free")
-    speed_limit: PositiveReal | None = Field(None, description="actuator speed limit (for the velocity measure)")
+    speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit (for the velocity measure)")
     description: Text = ""
 
 
@@ -486,7 +588,7 @@ def _alignment_input(value: Any) -> Any:
         out = []
         for i, row in enumerate(value):
             try:
-                out.append([_to_real(x) for x in row])
+                out.append([_in_range("coefficient", zero=True)(x) for x in row])
             except PydanticCustomError as e:
                 raise _keyed(f"[{i}]", e.message()) from None
         return out
@@ -669,7 +771,7 @@ class EvaluateSpec(StrictModel):
     representations: Annotated[list[str], BeforeValidator(_unique_list(_choice(*EVALUATE_REPRESENTATIONS)))] = Field(
         default_factory=lambda: ["ellipsoid"], description="ellipsoid (the paper's eq. 18) and/or polytope (the "
                                                            "exact capability set)")
-    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] for the IME")
+    payload_mass: Mass | None = Field(None, description="payload mass [kg] for the IME")
     singular: Singular = Field(
         "error", description="singular postures (Jacobian condition number above 1e8, e.g. theta2 = 0 or 180 deg "
                              "for a 2-link arm): error (default: evaluated designs keep them, with a note, and a "
@@ -690,10 +792,10 @@ class ObjectiveSpec(StrictModel):
                                  "w_v only), polytope (the exact capability set)")
     aggregate: Annotated[str, BeforeValidator(_choice(*AGGREGATES))] = Field(
         "mean", description="mean, min (worst posture), geomean, or weighted (weighted mean; needs weights)")
-    c_comp: PositiveReal = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
-    payload_mass: PositiveReal | None = Field(None, description="payload mass [kg] (IME; default "
+    c_comp: PositiveCComp = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
+    payload_mass: Mass | None = Field(None, description="payload mass [kg] (IME; default "
                                                                 "evaluate.payload_mass)")
-    weights: Annotated[list[NonNegReal], BeforeValidator(_list(MAX_POSTURES, min_len=1, what="weights"))] | None = \
+    weights: Annotated[list[Weight], BeforeValidator(_list(MAX_POSTURES, min_len=1, what="weights"))] | None = \
         Field(None, description="one weight per posture (default equal)")
     direction: Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="components"))] | None = Field(
         None, description="task direction of the support index")
@@ -725,14 +827,15 @@ class ProblemSpec(StrictModel):
     kind: Annotated[str, BeforeValidator(_choice("optimize", "pareto", "topologies"))] = Field(
         "optimize", description="optimize one objective, trace a pareto front of two, or compare topologies")
     start: Name | None = Field(None, description="design the search starts from (default: the actuators' limits)")
-    budget: PositiveReal | None = Field(
+    budget: Budget | None = Field(
         None, description="total output, the sum of the actuators' half-ranges, held fixed while the limits move "
                           "(default: the start design's total when any limit is free)")
-    budget_weights: Annotated[dict[str, PositiveReal], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
+    budget_weights: Annotated[dict[str, BudgetWeight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost weight in the budget (default 1 each)")
-    limit_bounds: Annotated[dict[str, NonNegPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
+    limit_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
         None, description="actuator -> [min, max] of its limit (default: the actuators' limit bounds)")
-    free_alignment: Annotated[dict[str, Annotated[dict[str, Pair], BeforeValidator(_mapping(32, min_len=1))]],
+    free_alignment: Annotated[dict[str, Annotated[dict[str, CoefficientPair],
+                                                  BeforeValidator(_mapping(32, min_len=1))]],
                               BeforeValidator(_mapping(64, what="actuators"))] | None = Field(
         None, description="coefficients the optimiser may change: actuator -> {joint: [min, max]}")
     fixed_column_norms: Annotated[list[Name], BeforeValidator(_list(64, what="actuator names"))] | None = Field(
