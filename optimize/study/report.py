@@ -13,7 +13,8 @@ Layout of ``results.json`` (schema ``actdesign.results/1``)::
               joints}], alignment}],
     indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
     problems [{name, kind, objectives, start, solver, starts, seed, solver_options, singular,
-               skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes
+               skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes,
+    undefined [paths of the values written as null because they are NaN or infinite; a note says so]
 """
 
 from __future__ import annotations
@@ -36,9 +37,10 @@ from . import plots
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .schema import FigureSpec, SweepPostures
-from .serialize import dumps, fmt_float, to_plain
+from .serialize import dumps, fmt_float, null_non_finite, to_plain
 
-__all__ = ["results_document", "render", "render_report", "render_csv", "render_figures", "RESULTS_SCHEMA"]
+__all__ = ["results_document", "finite_document", "render", "render_report", "render_csv", "render_figures",
+           "RESULTS_SCHEMA"]
 
 #: Fields of optimiser results that vary from run to run (kept out of results.json, written to run.json).
 VOLATILE_FIELDS = frozenset({"time", "wall_time", "elapsed", "solve_time", "time_s", "timings"})
@@ -167,6 +169,28 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
         "figures": list(figure_paths),
         "notes": list(run.notes),
     }
+
+
+#: Paths of undefined values listed in the note of :func:`finite_document` (all are in ``undefined``).
+_NOTE_PATHS = 3
+
+
+def finite_document(doc: dict) -> dict:
+    """``doc`` with every NaN and infinity written as ``null`` on purpose: their paths in ``undefined`` and a note
+    that says how many there are and why (results.json never holds a NaN or Infinity token, and never one silently).
+
+    A value is undefined where it is not a number: a ratio against a baseline whose mean is 0 (a polytope with no
+    inradius), an index at a singular posture kept by ``evaluate.singular: error``.
+    """
+    out, undefined = null_non_finite(doc)
+    out["undefined"] = undefined
+    if undefined:
+        shown = ", ".join(undefined[:_NOTE_PATHS]) + (", ..." if len(undefined) > _NOTE_PATHS else "")
+        out["notes"] = list(out.get("notes", [])) + [
+            f"{len(undefined)} value(s) are undefined or infinite and are written as null (listed in results.json "
+            f"under undefined; a ratio against a baseline whose mean is 0, or an index at a singular posture, is not "
+            f"a number): {shown}"]
+    return out
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -588,7 +612,7 @@ def render(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
     """Every output file of a run as bytes, and the run metadata."""
     files = render_figures(run) if figures else {}
     fig_paths = sorted(p for p in files)
-    doc = results_document(run, fig_paths)
+    doc = finite_document(results_document(run, fig_paths))
     files["results.json"] = dumps(doc).encode()
     files["report.md"] = render_report(doc, fig_paths).encode()
     files["indices.csv"] = render_csv(run).encode()

@@ -1,7 +1,9 @@
 """Byte-deterministic JSON for results files: sorted keys, fixed float formatting, no timestamps.
 
 Floats are written with 12 significant digits (``format(x, ".12g")``), so the same numbers give the same bytes on
-every run; non-finite values, which JSON cannot hold, become the strings ``"inf"``, ``"-inf"`` and ``"nan"``.
+every run. JSON cannot hold NaN or infinity, and results.json never does: :func:`dumps` has ``allow_nan=False``
+semantics (a non-finite float raises :class:`NonFiniteError` naming its path), and :func:`null_non_finite` is how a
+writer says on purpose that a value is undefined (``null``, with the list of paths for a note).
 :func:`to_plain` turns dataclasses, numpy arrays and :class:`~manipulability.Actuation` objects into plain data.
 """
 
@@ -17,13 +19,22 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 
-__all__ = ["to_plain", "dumps", "fmt_float", "FLOAT_DIGITS"]
+__all__ = ["to_plain", "dumps", "fmt_float", "null_non_finite", "NonFiniteError", "FLOAT_DIGITS"]
 
 FLOAT_DIGITS = 12
 
 
+class NonFiniteError(ValueError):
+    """A NaN or an infinity met by :func:`dumps` (JSON cannot hold it); ``path`` is where (``indices.a.MFE...``)."""
+
+    def __init__(self, path: str, value: float):
+        self.path = path
+        super().__init__(f"results hold a non-finite value ({value}) at {path}; JSON cannot hold it")
+
+
 def fmt_float(x: float) -> str:
-    """A float as JSON text with :data:`FLOAT_DIGITS` significant digits ("inf"/"nan" as quoted strings)."""
+    """A float as text with :data:`FLOAT_DIGITS` significant digits ("inf"/"nan" as quoted strings, for CSV files;
+    :func:`dumps` refuses them)."""
     x = float(x)
     if math.isnan(x):
         return '"nan"'
@@ -81,22 +92,48 @@ def _key(k) -> str:
     return str(k)
 
 
-def _write(obj: Any, out: list[str], indent: int, level: int) -> None:
+def _path(path: str, part) -> str:
+    return f"{path}[{part}]" if isinstance(part, int) else (f"{path}.{part}" if path else str(part))
+
+
+def null_non_finite(obj: Any, path: str = "") -> tuple[Any, list[str]]:
+    """Plain data with every NaN and infinity replaced by ``None``, and the paths of those values (in order)."""
+    found: list[str] = []
+
+    def walk(o: Any, where: str) -> Any:
+        if isinstance(o, float) and not math.isfinite(o):
+            found.append(where)
+            return None
+        if isinstance(o, dict):
+            return {k: walk(v, _path(where, str(k))) for k, v in o.items()}
+        if isinstance(o, list):
+            return [walk(v, _path(where, i)) for i, v in enumerate(o)]
+        return o
+
+    return walk(obj, path), found
+
+
+def _scalar(obj: Any, path: str) -> str:
+    """JSON text of a scalar (``allow_nan=False``: a NaN or an infinity raises :class:`NonFiniteError`)."""
+    if obj is None:
+        return "null"
+    if obj is True or obj is False:
+        return "true" if obj else "false"
+    if isinstance(obj, int):
+        return str(obj)
+    if isinstance(obj, float):
+        if not math.isfinite(obj):
+            raise NonFiniteError(path or "(top level)", obj)
+        return fmt_float(obj)
+    if isinstance(obj, str):
+        return json.dumps(obj, ensure_ascii=False)
+    raise TypeError(f"not plain data: {type(obj).__name__}")
+
+
+def _write(obj: Any, out: list[str], indent: int, level: int, path: str = "") -> None:
     pad = " " * (indent * (level + 1))
     end = " " * (indent * level)
-    if obj is None:
-        out.append("null")
-    elif obj is True:
-        out.append("true")
-    elif obj is False:
-        out.append("false")
-    elif isinstance(obj, int):
-        out.append(str(obj))
-    elif isinstance(obj, float):
-        out.append(fmt_float(obj))
-    elif isinstance(obj, str):
-        out.append(json.dumps(obj, ensure_ascii=False))
-    elif isinstance(obj, dict):
+    if isinstance(obj, dict):
         if not obj:
             out.append("{}")
             return
@@ -104,7 +141,7 @@ def _write(obj: Any, out: list[str], indent: int, level: int) -> None:
         items = sorted(obj.items())
         for i, (k, v) in enumerate(items):
             out.append(f"{pad}{json.dumps(str(k), ensure_ascii=False)}: ")
-            _write(v, out, indent, level + 1)
+            _write(v, out, indent, level + 1, _path(path, str(k)))
             out.append(",\n" if i < len(items) - 1 else "\n")
         out.append(end + "}")
     elif isinstance(obj, list):
@@ -112,25 +149,27 @@ def _write(obj: Any, out: list[str], indent: int, level: int) -> None:
             out.append("[]")
             return
         if all(not isinstance(v, (dict, list)) for v in obj):  # numbers on one line
-            parts: list[str] = []
-            for v in obj:
-                sub: list[str] = []
-                _write(v, sub, indent, level + 1)
-                parts.append("".join(sub))
-            out.append("[" + ", ".join(parts) + "]")
+            out.append("[" + ", ".join(_scalar(v, _path(path, i)) for i, v in enumerate(obj)) + "]")
             return
         out.append("[\n")
         for i, v in enumerate(obj):
             out.append(pad)
-            _write(v, out, indent, level + 1)
+            _write(v, out, indent, level + 1, _path(path, i))
             out.append(",\n" if i < len(obj) - 1 else "\n")
         out.append(end + "]")
     else:
-        raise TypeError(f"not plain data: {type(obj).__name__}")
+        out.append(_scalar(obj, path))
 
 
 def dumps(obj: Any, indent: int = 1) -> str:
-    """Deterministic JSON text of plain data (see the module docstring), ending in a newline."""
+    """Deterministic JSON text of plain data (see the module docstring), ending in a newline.
+
+    Raises
+    ------
+    NonFiniteError
+        when the data hold a NaN or an infinity (``allow_nan=False``; :func:`null_non_finite` first to write them as
+        ``null`` on purpose).
+    """
     out: list[str] = []
     _write(to_plain(obj), out, indent, 0)
     return "".join(out) + "\n"
