@@ -34,7 +34,7 @@ from manipulability.errors import ValueDomainError
 from manipulability.output_maps import image_generators, output_maps
 from manipulability.zonotope import generalized_cross, support_coefficient
 
-__all__ = ["FacetData", "facets", "implied_rows", "support_rows", "ellipsoid_factor", "s_form", "image_generators"]
+__all__ = ["FacetData", "facets", "implied_rows", "failure_variants", "support_rows", "ellipsoid_factor", "s_form"]
 
 _TINY = 1e-12
 
@@ -52,10 +52,6 @@ class FacetData:
     e: np.ndarray
     C: np.ndarray
     hold: tuple[np.ndarray, np.ndarray] | None = None
-
-    @property
-    def n_facets(self) -> int:
-        return self.e.shape[1]
 
 
 def _hold_rows(degenerate: np.ndarray, e: np.ndarray, C: np.ndarray):
@@ -144,6 +140,14 @@ def implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
         strict[:, k + 1 :] = True
         implied |= le & strict
     return implied
+
+
+def failure_variants(e: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``(e, C)`` (N, F), (N, F, m) stacked once per failed actuator, its column of ``C`` zeroed (the worst
+    single failure): (N, m F), (N, m F, m)."""
+    m = C.shape[2]
+    return np.concatenate([e] * m, axis=1), np.concatenate([np.where(np.arange(m) == j, 0.0, C) for j in range(m)],
+                                                           axis=1)
 
 
 def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, direction, payload_mass=None):

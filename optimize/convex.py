@@ -183,27 +183,6 @@ class ConvexSolution:
     setup_time: float = field(default=0.0)
 
 
-def _rotated_soc(v, a, b):
-    r"""Elementwise :math:`v^2 \le a b`, :math:`a, b \ge 0` as second-order cones."""
-    return cp.SOC(a + b, cp.vstack([2 * v, a - b]), axis=0)
-
-
-def _geo_mean_cone(sigma, r, t, name):
-    r"""Elementwise :math:`t \le \sigma^{1/3} r^{2/3}` (i.e. :math:`\sigma r^2 \ge t^3`): one power cone each, or
-    (``POWER_CONES = False``) three rotated second-order cones each: :math:`v_1^2 \le \sigma r`,
-    :math:`v_2^2 \le r t`, :math:`t^2 \le v_1 v_2` give :math:`t \le (\sigma r)^{1/4}(r t)^{1/4}`."""
-    n = sigma.shape[0]
-    if POWER_CONES:
-        return [cp.constraints.PowCone3D(sigma, r, t, 1.0 / 3.0)]
-    v1 = cp.Variable(n, name=name("v"), nonneg=True)
-    v2 = cp.Variable(n, name=name("v"), nonneg=True)
-    return [_rotated_soc(v1, sigma, r), _rotated_soc(v2, r, t), _rotated_soc(t, v1, v2), t >= 0]
-
-
-#: use Clarabel's power cones for sigma r^2 >= t^3 (False: a tower of second-order cones)
-POWER_CONES = True
-
-
 class _Context:
     """What every term builds on: the half-range variable (in units of ``r_scale``, the total output, so that it is
     near 1), the posture data and start design, and the constraints so far."""
@@ -267,24 +246,13 @@ class _Context:
         return cons
 
 
-def _failure_variants(e: np.ndarray, C: np.ndarray, m: int):
-    """Rows ``(e, C)`` (N, F), (N, F, m) stacked once per failed actuator, its column of ``C`` zeroed (worst single
-    failure): (N, m F), (N, m F, m)."""
-    Cs = []
-    for j in range(m):
-        Cj = np.array(C)
-        Cj[:, :, j] = 0.0
-        Cs.append(Cj)
-    return np.concatenate([e] * m, axis=1), np.concatenate(Cs, axis=1)
-
-
 def _facet_rows(ctx: _Context, o: Objective, data: PostureData):
     """Normals, offsets ``e`` and ``C`` of the candidate facets (with failure variants) and the gravity-holding rows
     (:attr:`optimize._prepare.FacetData.hold`)."""
     f = _prepare.facets(data, ctx.alignment, ctx.centre_ratio, o.measure, o.payload_mass)
     if not o.failures:
         return f.normals, f.e, f.C, f.hold
-    return (np.concatenate([f.normals] * ctx.m, axis=1),) + _failure_variants(f.e, f.C, ctx.m) + (f.hold,)
+    return (np.concatenate([f.normals] * ctx.m, axis=1),) + _prepare.failure_variants(f.e, f.C) + (f.hold,)
 
 
 def _support_rows(ctx: _Context, o: Objective, data: PostureData):
@@ -292,7 +260,7 @@ def _support_rows(ctx: _Context, o: Objective, data: PostureData):
     no holding rows."""
     e, C = _prepare.support_rows(data, ctx.alignment, ctx.centre_ratio, o.measure, o.direction, o.payload_mass)
     e, C = e[:, None], C[:, None, :]
-    return (None,) + (_failure_variants(e, C, ctx.m) if o.failures else (e, C)) + (None,)
+    return (None,) + (_prepare.failure_variants(e, C) if o.failures else (e, C)) + (None,)
 
 
 def _linear_term(ctx: _Context, o: Objective, rows_of) -> _Term:
@@ -377,10 +345,11 @@ def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
     jidx = np.tile(np.arange(m), N)
     live = np.tile(np.any(ctx.alignment != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
     zj = z[np.repeat(np.arange(N), m)]
+    # z <= sigma^(1/3) rs^(2/3) (sigma rs^2 >= z^3): one power cone per posture and live actuator
     if live.all():
-        ctx.constraints += _geo_mean_cone(sig, ctx.rs[jidx], zj, ctx.name)
+        ctx.constraints.append(cp.constraints.PowCone3D(sig, ctx.rs[jidx], zj, 1.0 / 3.0))
     else:
-        ctx.constraints += _geo_mean_cone(sig[live], ctx.rs[jidx[live]], zj[live], ctx.name)
+        ctx.constraints.append(cp.constraints.PowCone3D(sig[live], ctx.rs[jidx[live]], zj[live], 1.0 / 3.0))
     if k == 1:
         ctx.constraints.append(ent[(0, 0)] <= z)
     elif k == 2:

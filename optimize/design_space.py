@@ -222,10 +222,12 @@ def _group_bounds(start: Actuation, groups, lo: np.ndarray, hi: np.ndarray, w: n
     return glo, ghi, gw
 
 
-def _candidate_pool(space: "DesignSpace", n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """``64 n`` Latin-hypercube points mapped to the budget simplex (exponential spacings) and to the free alignment
-    bounds: half-ranges (P, m) and alignment values (P, n_free), those inside the limit bounds first (only those if
-    there are at least ``n - 1``; projected ones fill up)."""
+def _spread_designs(space: "DesignSpace", n: int, seed: int,
+                    r_start: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n - 1`` designs by farthest-point sampling from the start (in coordinates scaled by the total and the
+    alignment bound widths) out of ``64 n`` Latin-hypercube points mapped to the budget simplex (exponential
+    spacings) and to the free alignment bounds: only those inside the limit bounds if there are at least ``n - 1``,
+    else projected ones fill up."""
     k_lim = len(space.groups) if space.budget is not None else 0
     k_al = len(space.free_alignment)
     U = qmc.LatinHypercube(d=max(k_lim + k_al, 1), seed=seed).random(64 * n)
@@ -249,15 +251,6 @@ def _candidate_pool(space: "DesignSpace", n: int, seed: int) -> tuple[np.ndarray
     Aa = np.array(pool_a).reshape(len(order), k_al)[order] if k_al else np.zeros((len(order), 0))
     if n_inside >= n - 1:
         R, Aa = R[:n_inside], Aa[:n_inside]
-    return R, Aa
-
-
-def _farthest_points(space: "DesignSpace", R: np.ndarray, Aa: np.ndarray, r_start: np.ndarray,
-                     count: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``count`` designs of the pool ``(R, Aa)`` by farthest-point sampling from the start, in scaled coordinates
-    (limits by the total, alignment by its bound widths)."""
-    lo_a = np.array([e.low for e in space.free_alignment])
-    hi_a = np.array([e.high for e in space.free_alignment])
     span = np.where(hi_a > lo_a, hi_a - lo_a, 1.0)
     if space.free_alignment:
         X = np.hstack([R / space.total, (Aa - lo_a) / span])
@@ -266,7 +259,7 @@ def _farthest_points(space: "DesignSpace", R: np.ndarray, Aa: np.ndarray, r_star
         X, x0 = R / space.total, r_start / space.total
     dist = np.linalg.norm(X - x0, axis=1)
     out = []
-    for _ in range(count):
+    for _ in range(n - 1):
         i = int(np.argmax(dist))
         out.append((R[i].copy(), Aa[i].copy()))
         dist = np.minimum(dist, np.linalg.norm(X - X[i], axis=1))
@@ -283,8 +276,6 @@ class DesignSpace:
 
     with every other entry of :math:`A` (in particular its structural zeros) held at the start's value. The budget is
     the paper's "equal total actuator output" (section 3.1), the sum of the half-ranges (``Actuation.total_output``).
-    (The class is the space's public interface, about 190 lines with this docstring; the validation of its
-    arguments and the sampling of starting designs are module functions.)
 
     Parameters
     ----------
@@ -455,7 +446,7 @@ class DesignSpace:
         out = [(r_start, self.alignment_values())]
         if n == 1:
             return out
-        return out + _farthest_points(self, *_candidate_pool(self, n, seed), r_start, n - 1)
+        return out + _spread_designs(self, n, seed, r_start)
 
     def __repr__(self) -> str:
         free = ", ".join(f"({e.joint}, {self.start.names[e.actuator]!r}): ({e.low}, {e.high})"

@@ -31,11 +31,6 @@ __all__ = ["NlpProblem", "NlpSolution", "NlpStart", "nlp_support", "build_nlp_pr
 
 log = logging.getLogger(__name__)
 
-#: For k = 2 write the paper ellipsoid's w_r with one smooth constraint per posture (see
-#: :func:`optimize.nlp_terms.ellipsoid_term`) instead of the two matrix inequalities used for any k.
-WR_CLOSED_FORM_2D = True
-
-
 def nlp_support(space: DesignSpace, objective, data: PostureData, constraint=None) -> str | None:
     """Whether the NLP back end handles a problem.
 
@@ -86,7 +81,7 @@ def _build_term(sym: DesignSymbols, o: Objective) -> Term:
     if o.measure == "velocity":
         return velocity_term(sym, o)
     if o.representation == "ellipsoid":
-        return ellipsoid_term(sym, o, wr_closed_form_2d=WR_CLOSED_FORM_2D)
+        return ellipsoid_term(sym, o)
     if o.representation == "mvie":
         return mvie_term(sym, o)
     return polytope_term(sym, o)

@@ -205,15 +205,15 @@ class _ScaledShape:
                              needs_positive_r=True)
 
 
-def ellipsoid_term(sym: DesignSymbols, o: Objective, *, wr_closed_form_2d: bool = True) -> Term:
-    """The paper ellipsoid's ``o.index`` (see module); ``wr_closed_form_2d`` writes a k = 2 ``w_r`` with one
-    constraint per posture instead of two matrix inequalities."""
+def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
+    """The paper ellipsoid's ``o.index`` (see module); a k = 2 ``w_r`` is one constraint per posture instead of two
+    matrix inequalities."""
     shape = _ScaledShape(sym, o)
     M, scale, log_scale = shape.matrix, shape.c[-1], shape.log_scale
     if o.index == "w_v":
         log_v = (-0.5 if shape.s_form else 0.5) * (ca.log(ca.det(M)) + sym.k * log_scale)
         return shape.term(o, ca.SX.sym("aux", 0), (ca.exp(log_v), log_v, []))
-    aux = ca.SX.sym("aux", 1 if o.index == "w_m" or (sym.k == 2 and wr_closed_form_2d) else 2)
+    aux = ca.SX.sym("aux", 1 if o.index == "w_m" or sym.k == 2 else 2)
     if o.index == "w_m" and shape.s_form:  # s >= lambda_max(S) / scale, w_m = (s scale)^-1/2
         s = aux[0]
         return shape.term(o, aux, ((s * scale) ** -0.5, -0.5 * (ca.log(s) + log_scale),
@@ -286,8 +286,7 @@ class FacetRows:
         unit, self.e, self.C = data.normals, data.e, data.C
         self.holds = () if data.hold is None else (data.hold,)
         if o.failures:
-            unit, self.e = np.concatenate([unit] * sym.m, axis=1), np.concatenate([self.e] * sym.m, axis=1)
-            self.C = np.concatenate([np.where(np.arange(sym.m) == j, 0.0, self.C) for j in range(sym.m)], axis=1)
+            unit, (self.e, self.C) = np.concatenate([unit] * sym.m, axis=1), _prepare.failure_variants(self.e, self.C)
         self.n_facets = self.e.shape[1]
         self._n_normal = self.n_facets * sym.k if normals else 0
         self.const = np.vstack(([flat(unit)] if normals else []) + [self.e.T, flat(self.C)])
