@@ -7,7 +7,8 @@
     actdesign batch PATHS... [--out DIR] [--jobs N] [--scheduler ADDRESS] [--reduced] [--force]
     actdesign --version
 
-Exit codes: 0 success, 1 a study failed while running, 2 bad input (nothing is written). Errors are one line on
+Exit codes: 0 success, 1 a study failed while running, 2 bad input (nothing is written), 130 Ctrl-C and 143 SIGTERM
+(all work stops within seconds; finished studies are kept, unfinished ones are not written). Errors are one line on
 stderr; ``--debug`` adds the traceback. ``ACTDESIGN_REDUCED=1`` in the environment is the same as ``--reduced``
 (few postures and starts: for smoke tests).
 """
@@ -17,7 +18,9 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from importlib.metadata import PackageNotFoundError, version
@@ -26,6 +29,7 @@ from pathlib import Path
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from manipulability.errors import DesignError
+from optimize.interrupt import Terminated
 from optimize.study.batch import load_batch, run_batch, run_meta
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study
@@ -33,11 +37,13 @@ from optimize.study.output import check_out_dir, write_study_dir
 from optimize.study.report import render
 from optimize.study.runner import run_study
 
-__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
+__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,15 +109,15 @@ def _cmd_check(args) -> int:
 
 def _cmd_run(args) -> int:
     rs = load_study(args.study, reduced=_reduced(args))
-    out = Path(args.out) if args.out else Path("results") / rs.name
-    check_out_dir(out)
+    shown = Path(args.out) if args.out else Path("results") / rs.name
+    out = check_out_dir(shown, kind="study")
     t0 = time.perf_counter()
     run = run_study(rs)
     outputs = render(run, figures=not args.no_figures)
     outputs.run["wall_time_s"] = time.perf_counter() - t0
     write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
-    print(f"wrote {out / 'report.md'} (with results.json, indices.csv and {n_fig} figures) in "
+    print(f"wrote {shown / 'report.md'} (with results.json, indices.csv and {n_fig} figures) in "
           f"{outputs.run['wall_time_s']:.1f} s")
     return EXIT_OK
 
@@ -154,6 +160,10 @@ def _cmd_batch(args) -> int:
     return EXIT_FAILED if n_fail else EXIT_OK
 
 
+def _terminate(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     """Entry point of the ``actdesign`` console script; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -171,14 +181,21 @@ def main(argv=None) -> int:
     except SystemExit as e:  # --help, --version
         return int(e.code or 0)
     commands = {"run": _cmd_run, "check": _cmd_check, "batch": _cmd_batch}
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)  # SIGTERM cleans up like Ctrl-C (workers stopped, staging removed)
     try:
         return commands[args.command](args)
     except StudyError as e:
         _report(e, debug)
         return EXIT_BAD_INPUT
+    except Terminated:
+        print("actdesign: terminated (SIGTERM): finished studies are kept, unfinished ones were not written",
+              file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("actdesign: interrupted", file=sys.stderr)
-        return 130
+        print("actdesign: interrupted (Ctrl-C): finished studies are kept, unfinished ones were not written",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     except DesignError as e:
         _report(e, debug, prefix="study failed: ")
         return EXIT_FAILED

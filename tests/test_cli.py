@@ -57,7 +57,7 @@ def test_run_writes_the_four_outputs(paper_run):
     assert "## Optimal designs" in report and "certificate" in report
     run = json.loads((out / "run.json").read_text())
     assert "wall_time_s" in run and "host" in run
-    assert not list(out.parent.glob(".partial*"))
+    assert not list(out.parent.glob(".partial*")) and not list(out.parent.glob(".actdesign-*"))
 
 
 def test_results_recomputed_with_the_python_api(paper_run):

@@ -131,13 +131,13 @@ def test_write_study_dir_is_atomic_and_replaces(rendered, tmp_path):
     dest = tmp_path / "res"
     write_study_dir(dest, out.files, out.run)
     assert existing_hash(dest) == rs.content_hash
-    assert sorted(p.name for p in dest.iterdir()) == ["figures", "indices.csv", "report.md", "results.json",
-                                                      "run.json"]
+    assert sorted(p.name for p in dest.iterdir()) == [".actdesign.json", "figures", "indices.csv", "report.md",
+                                                      "results.json", "run.json"]
     files = dict(out.files)
     files["results.json"] = files["results.json"].replace(rs.content_hash.encode(), b"0" * 64)
     write_study_dir(dest, files)
     assert existing_hash(dest) == "0" * 64
-    assert not (tmp_path / ".partial").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no staging left beside
 
 
 #: A study that validates but cannot run: a redundant arm in a vertical plane whose actuators are far too weak to

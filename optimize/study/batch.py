@@ -3,8 +3,9 @@
 :func:`run_batch`
 
 1. validates every study first (a bad file stops the batch before anything is written, exit code 2);
-2. skips studies whose ``OUT/<study>/results.json`` already holds the same content hash (rerun after a crash or
-   an edit redoes only what changed), unless ``force``;
+2. refuses an output folder it may not write (a user's folder, a link, :func:`optimize.study.output.check_out_dir`),
+   then skips studies whose ``OUT/<study>/`` holds a complete result of the same content hash (every file its marker
+   lists is there; a rerun after a crash or an edit redoes only what changed), unless ``force``;
 3. runs the rest in a :class:`concurrent.futures.ProcessPoolExecutor` (``jobs`` workers) or, given a scheduler
    address, as tasks of a ``dask.distributed.Client``; workers return the rendered files as bytes and this process
    writes them, each study through a temporary folder renamed into place (:mod:`optimize.study.output`);
@@ -15,12 +16,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import ctypes
 import io
 import json
 import logging
 import multiprocessing
 import platform
+import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -31,7 +35,16 @@ from typing import Callable, Iterator
 
 from .errors import StudyError
 from .loader import load_study
-from .output import check_out_dir, clean_partial, existing_hash, write_file_atomic, write_study_dir
+from .output import (
+    PARTIAL_DIR,
+    Staging,
+    check_out_dir,
+    check_study_dirs,
+    current_hash,
+    mark_folder,
+    write_file_atomic,
+    write_study_dir,
+)
 from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
@@ -112,6 +125,15 @@ def _one_line(e: BaseException) -> str:
     return text if len(text) <= 400 else text[:397] + "..."
 
 
+def _worker_init() -> None:
+    """In each worker: Ctrl-C is the parent's to handle (it stops the workers), and a worker dies with its parent
+    (the forkserver, which exits when the batch process does), so no study computes on after the batch is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
 class _LocalRunner:
     def __init__(self, jobs: int):
         # forkserver: workers fork from a clean single-threaded server process (never from this one, which may run
@@ -121,7 +143,7 @@ class _LocalRunner:
         if ctx.get_start_method() == "forkserver":
             ctx.set_forkserver_preload(["optimize.study.runner", "optimize.study.report", "optimize.api",
                                         "manipulability.figures", "matplotlib.backends.backend_agg"])
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
 
     def submit(self, payload):
         return self.pool.submit(execute, payload)
@@ -131,6 +153,13 @@ class _LocalRunner:
 
     def close(self):
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self):
+        """Stop now: kill the workers (their studies are not written) and drop what is queued."""
+        for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+            with contextlib.suppress(Exception):
+                proc.kill()
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 class _DaskRunner:
@@ -144,10 +173,13 @@ class _DaskRunner:
         except (OSError, TimeoutError, ValueError) as e:
             raise StudyError("--scheduler", f"cannot connect to the Dask scheduler {address}: {_one_line(e)}") from None
         self.own = not hasattr(address, "submit")
+        self.futures: list = []
 
     def submit(self, payload):
-        return self.client.submit(execute, payload, pure=False, key=f"actdesign-{payload['name']}-"
-                                                                    f"{payload['content_hash'][:12]}")
+        fut = self.client.submit(execute, payload, pure=False, key=f"actdesign-{payload['name']}-"
+                                                                   f"{payload['content_hash'][:12]}")
+        self.futures.append(fut)
+        return fut
 
     def as_completed(self, futures):
         from dask.distributed import as_completed as dask_completed
@@ -157,6 +189,12 @@ class _DaskRunner:
     def close(self):
         if self.own:
             self.client.close()
+
+    def abort(self):
+        """Stop now: cancel every task of this batch on the cluster."""
+        with contextlib.suppress(Exception):
+            self.client.cancel(self.futures)
+        self.close()
 
 
 def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: bool = False, force: bool = False,
@@ -180,21 +218,25 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     StudyError
         Bad input (a study file, the output folder, the scheduler): nothing has been written.
     """
-    out = Path(out)
     if studies is None:
         studies = load_batch(paths, reduced=reduced)
-    check_out_dir(out)
     jobs = 1 if jobs is None else int(jobs)
     if jobs < 1:
         raise StudyError("--jobs", f"expected a positive number of worker processes, got {jobs}")
-    dask = _DaskRunner(scheduler) if scheduler is not None else None  # connect before writing anything
-    out.mkdir(parents=True, exist_ok=True)
-    clean_partial(out)
+    out = check_out_dir(Path(out), kind="batch")
+    check_study_dirs(out, [rs.name for rs in studies])
+    try:
+        dask = _DaskRunner(scheduler) if scheduler is not None else None  # connect before writing anything
+    except StudyError:
+        with contextlib.suppress(OSError):
+            out.rmdir()  # only if empty (created by the check)
+        raise
+    mark_folder(out, "batch")
     entries: dict[str, BatchEntry] = {}
     todo = []
     total = len(studies)
     for rs in studies:
-        if not force and existing_hash(out / rs.name) == rs.content_hash:
+        if not force and current_hash(out / rs.name) == rs.content_hash:
             entries[rs.name] = BatchEntry(rs.name, rs.source or "", "skipped", rs.content_hash)
             if progress:
                 progress(entries[rs.name], len(entries), total)
@@ -203,12 +245,15 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     if todo:
         runner: _DaskRunner | _LocalRunner = dask if dask is not None else _LocalRunner(min(jobs, len(todo)))
         try:
-            for entry in _run_studies(runner, todo, out):
-                entries[entry.name] = entry
-                if progress:
-                    progress(entry, len(entries), total)
-        finally:
-            runner.close()
+            with Staging(out / PARTIAL_DIR) as staging:
+                for entry in _run_studies(runner, todo, out, staging):
+                    entries[entry.name] = entry
+                    if progress:
+                        progress(entry, len(entries), total)
+        except BaseException:  # Ctrl-C, SIGTERM or a bug here: stop all work now, keep what is finished
+            runner.abort()
+            raise
+        runner.close()
     elif dask is not None:
         dask.close()
     report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
@@ -218,7 +263,8 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     return report
 
 
-def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], out: Path) -> Iterator[BatchEntry]:
+def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], out: Path,
+                 staging: Staging) -> Iterator[BatchEntry]:
     """Run the studies on the workers and write each one's files as it comes back; yields its entry (a study that
     fails is recorded, one line, and the others go on)."""
     started = time.perf_counter()
@@ -227,7 +273,7 @@ def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], 
         rs = futures[fut]
         try:
             result = fut.result()
-            write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), root=out)
+            write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), staging=staging)
             yield BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
                              seconds=float(result.run.get("wall_time_s", 0.0)))
         except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
@@ -326,7 +372,8 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
           "| study | status | problem | objective | optimal split (share of total output) | value | × conventional |",
           "|---|---|---|---|---|---|---|"]
     for r in rows:
-        link = f"[{r['study']}]({r['study']}/report.md)" if r["status"] != "failed" else r["study"]
+        has_report = r["status"] != "failed" and (report.out / r["study"] / "report.md").is_file()
+        link = f"[{r['study']}]({r['study']}/report.md)" if has_report else r["study"]
         md.append(f"| {link} | {r['status']} | {r['problem']} | {r['objective']} | {r['optimal_split']} | "
                   f"{r['value']} | {r['vs_conventional']} |")
     failed = [e for e in report.entries if e.status == "failed"]

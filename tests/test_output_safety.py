@@ -1,0 +1,273 @@
+"""The output folder's promises (docs/RELIABILITY.md): a user's folder is never replaced, staging never follows a
+link, concurrent writers do not undo each other, crash leftovers are removed, a skip needs every output present, and
+paths that cannot be written are refused before any work. CLI cases run the real ``actdesign`` command."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from cli_support import ACTDESIGN, cli_env  # noqa: E402
+
+from optimize.study.errors import StudyError  # noqa: E402
+from optimize.study.output import (  # noqa: E402
+    MARKER,
+    PARTIAL_DIR,
+    Staging,
+    check_out_dir,
+    current_hash,
+    write_study_dir,
+)
+
+QUICK = """\
+name: {name}
+arm: {{type: planar, lengths: [0.5, 0.4], masses: [2.0, 1.5]}}
+actuators:
+  - {{name: m1, joints: {{joint1: 1}}, limit: 10}}
+  - {{name: m2, joints: {{joint2: 1}}, limit: 10}}
+  - {{name: b, joints: {{joint1: 1, joint2: 1}}, limit: 5}}
+postures: {{type: list, angles: [[0, 30], [10, 60]]}}
+evaluate: {{measures: [MFE]}}
+"""
+
+
+def _study(folder: Path, name: str = "quick") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    p = folder / f"{name}.yaml"
+    p.write_text(QUICK.format(name=name))
+    return p
+
+
+def _cli(*args, cwd=None, timeout=180):
+    return subprocess.run(ACTDESIGN + [str(a) for a in args], capture_output=True, text=True, env=cli_env(),
+                          cwd=cwd, timeout=timeout)
+
+
+def _tree(folder: Path) -> dict:
+    """Every path under ``folder`` with its bytes (links as their target text)."""
+    out = {}
+    for base, dirs, files in os.walk(folder):
+        for n in files + dirs:
+            p = Path(base) / n
+            rel = p.relative_to(folder).as_posix()
+            out[rel] = os.readlink(p) if p.is_symlink() else (p.read_bytes() if p.is_file() else None)
+    return out
+
+
+def _one_line_refusal(proc, *words):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_run_refuses_a_users_folder_and_leaves_it_untouched(tmp_path):
+    study = _study(tmp_path / "cfg")
+    user = tmp_path / "mine"
+    (user / "sub").mkdir(parents=True)
+    (user / "notes.txt").write_text("my notes")
+    (user / "sub" / "data.csv").write_text("1,2")
+    before = _tree(user)
+    proc = _cli("run", study, "--out", user)
+    _one_line_refusal(proc, "--out", str(user), "did not write")
+    assert _tree(user) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg", "mine"]  # nothing written beside
+
+
+def test_run_replaces_only_its_own_result(tmp_path):
+    study = _study(tmp_path / "cfg")
+    out = tmp_path / "res"
+    first = _cli("run", study, "--out", out)
+    assert first.returncode == 0, first.stderr
+    marker = json.loads((out / MARKER).read_text())
+    assert marker["kind"] == "study" and "results.json" in marker["files"]
+    assert current_hash(out) == json.loads((out / "results.json").read_text())["study"]["content_hash"]
+    inode = out.stat().st_ino
+    again = _cli("run", study, "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert out.stat().st_ino != inode  # a new folder renamed into place
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg", "res"]  # no staging left beside
+    (out / "my_notes.txt").write_text("added by the user")
+    third = _cli("run", study, "--out", out)
+    _one_line_refusal(third, "my_notes.txt", "did not write")
+    assert (out / "my_notes.txt").read_text() == "added by the user"
+    assert (out / "results.json").is_file()
+
+
+def test_run_into_an_empty_folder_and_a_new_path(tmp_path):
+    study = _study(tmp_path / "cfg")
+    (tmp_path / "empty").mkdir()
+    for out in (tmp_path / "empty", tmp_path / "a" / "b" / "new"):
+        proc = _cli("run", study, "--out", out)
+        assert proc.returncode == 0, proc.stderr
+        assert (out / "report.md").is_file() and (out / MARKER).is_file()
+
+
+@pytest.mark.parametrize("bad", [".", "long", "proc", "file", "link"])
+def test_unwritable_out_paths_are_refused_up_front(tmp_path, bad):
+    study = _study(tmp_path / "cfg")
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "keep.txt").write_text("x")
+    target = {".": ".", "long": "r/" + "n" * 300, "proc": "/proc/actdesign-out", "file": "keep.txt",
+              "link": "ln"}[bad]
+    if bad == "link":
+        (tmp_path / "real").mkdir()
+        os.symlink(tmp_path / "real", work / "ln")
+    before = _tree(work)
+    proc = _cli("run", study, "--out", target, cwd=work)
+    _one_line_refusal(proc, "--out")
+    assert "Traceback" not in proc.stderr and "OSError" not in proc.stderr
+    assert _tree(work) == before
+    if bad == "link":
+        assert not any((tmp_path / "real").iterdir())
+
+
+def test_batch_refuses_a_users_folder_and_a_users_study_folder(tmp_path):
+    cfg = tmp_path / "cfg"
+    _study(cfg, "quick")
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / "thesis.tex").write_text("chapter 1")
+    proc = _cli("batch", cfg, "--out", user, "--jobs", "1")
+    _one_line_refusal(proc, "did not write")
+    assert sorted(p.name for p in user.iterdir()) == ["thesis.tex"]
+    out = tmp_path / "out"
+    ok = _cli("batch", cfg, "--out", out, "--jobs", "1")
+    assert ok.returncode == 0, ok.stderr
+    _study(cfg, "quick2")
+    (out / "quick2").mkdir()
+    (out / "quick2" / "mine.txt").write_text("not a result")
+    proc = _cli("batch", cfg, "--out", out, "--jobs", "1", "--force")
+    _one_line_refusal(proc, "quick2")
+    assert (out / "quick2" / "mine.txt").read_text() == "not a result"
+
+
+def test_batch_never_writes_through_a_planted_staging_link(tmp_path):
+    cfg = tmp_path / "cfg"
+    _study(cfg)
+    out, outside = tmp_path / "out", tmp_path / "outside"
+    out.mkdir()
+    outside.mkdir()
+    (out / MARKER).write_text(json.dumps({"written_by": "actdesign", "kind": "batch", "files": []}))
+    os.symlink(outside, out / PARTIAL_DIR)
+    proc = _cli("batch", cfg, "--out", out, "--jobs", "1")
+    _one_line_refusal(proc, PARTIAL_DIR, "link")
+    assert list(outside.iterdir()) == []
+    assert sorted(p.name for p in out.iterdir()) == sorted([PARTIAL_DIR, MARKER])
+
+
+def test_a_live_writers_staging_survives_another_writer(tmp_path):
+    root = tmp_path / "out"
+    root.mkdir()
+    with Staging(root / PARTIAL_DIR) as first:
+        assert first.path is not None
+        staged = first.folder("study")
+        (staged / "results.json").write_text("{}")
+        with Staging(root / PARTIAL_DIR) as second:  # its start-up sweeps the staging folder
+            assert second.path != first.path
+            assert (staged / "results.json").is_file()
+        assert (staged / "results.json").is_file()
+    assert not (root / PARTIAL_DIR).exists()
+
+
+def test_concurrent_batches_into_one_folder_publish_complete_results(tmp_path):
+    out = tmp_path / "out"
+    cfgs = []
+    for k in range(2):
+        cfg = tmp_path / f"cfg{k}"
+        for j in range(3):
+            _study(cfg, f"s{k}_{j}")
+        cfgs.append(cfg)
+    procs = [subprocess.Popen(ACTDESIGN + ["batch", str(c), "--out", str(out), "--jobs", "1"], env=cli_env(),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for c in cfgs]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    for k in range(2):
+        for j in range(3):
+            folder = out / f"s{k}_{j}"
+            assert current_hash(folder) is not None, folder
+            for name in ("results.json", "report.md", "indices.csv", "run.json"):
+                assert (folder / name).is_file(), (folder, name)
+    assert not (out / PARTIAL_DIR).exists()
+
+
+def test_rerun_after_sigkill_removes_the_crashed_writers_staging(tmp_path):
+    cfg = tmp_path / "cfg"
+    _study(cfg)
+    out = tmp_path / "out"
+    assert _cli("batch", cfg, "--out", out, "--jobs", "1").returncode == 0
+    code = textwrap.dedent(f"""
+        import sys, time
+        from optimize.study.output import Staging
+        s = Staging({str(out / PARTIAL_DIR)!r}).__enter__()
+        (s.folder("quick") / "results.json").write_text("half")
+        print("ready", flush=True)
+        time.sleep(600)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=cli_env())
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert any((out / PARTIAL_DIR).iterdir())  # the crashed writer's leftovers
+    rerun = _cli("batch", cfg, "--out", out, "--jobs", "1", "--force")
+    assert rerun.returncode == 0, rerun.stderr
+    assert not (out / PARTIAL_DIR).exists()
+
+
+def test_a_skip_needs_every_output_and_the_summary_links_only_what_exists(tmp_path):
+    cfg = tmp_path / "cfg"
+    _study(cfg, "quick")
+    _study(cfg, "quick2")
+    out = tmp_path / "out"
+    assert _cli("batch", cfg, "--out", out, "--jobs", "1").returncode == 0
+    (out / "quick" / "report.md").unlink()
+    rerun = _cli("batch", cfg, "--out", out, "--jobs", "1")
+    assert rerun.returncode == 0, rerun.stderr
+    assert "done quick " in rerun.stdout and "skipped quick2" in rerun.stdout
+    assert (out / "quick" / "report.md").is_file()
+    summary = (out / "summary.md").read_text()
+    for link in ("quick/report.md", "quick2/report.md"):
+        assert f"({link})" in summary and (out / link).is_file()
+
+
+def test_write_study_dir_refuses_a_destination_that_became_foreign(tmp_path):
+    dest = tmp_path / "res"
+    doc = {"study": {"content_hash": "ab" * 32}}
+    write_study_dir(dest, {"results.json": json.dumps(doc).encode(), "report.md": b"# r\n"})
+    assert current_hash(dest) == "ab" * 32
+    (dest / "figures").mkdir()
+    (dest / "figures" / "mine.png").write_bytes(b"user")
+    with pytest.raises(StudyError, match="no longer a folder actdesign may replace"):
+        write_study_dir(dest, {"results.json": json.dumps(doc).encode()})
+    assert (dest / "figures" / "mine.png").read_bytes() == b"user"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_check_out_dir_accepts_results_of_earlier_versions(tmp_path):
+    old = tmp_path / "old"
+    (old / "figures").mkdir(parents=True)
+    (old / "results.json").write_text(json.dumps({"study": {"content_hash": "cd" * 32}}))
+    (old / "report.md").write_text("# old")
+    (old / "figures" / "f.png").write_bytes(b"png")
+    assert check_out_dir(old, kind="study") == old
+    assert current_hash(old) is None  # no marker: rerun, never skipped
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    os.rename(old, batch / "old")
+    (batch / "summary.md").write_text("# Batch summary")
+    assert check_out_dir(batch, kind="batch") == batch
+    with pytest.raises(StudyError, match="results of a batch"):
+        check_out_dir(batch, kind="study")
