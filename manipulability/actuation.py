@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_bool, real_array, real_scalar
-from .errors import ShapeError, UnactuatedJointError, ValueDomainError
+from ._validate import check_bool, real_array, real_scalar, short_repr
+from .errors import ArgumentTypeError, ShapeError, UnactuatedJointError, ValueDomainError
 
 __all__ = ["Actuation"]
 
@@ -217,7 +218,15 @@ def _names(names, m: int) -> tuple[str, ...]:
     """The m unique actuator names (``a1 .. am`` by default)."""
     if names is None:
         return tuple(f"a{j + 1}" for j in range(m))
-    out = tuple(str(s) for s in names)
+    if isinstance(names, (str, bytes)) or not isinstance(names, Iterable):
+        raise ArgumentTypeError(f"names must be a sequence of {m} strings (one per actuator), got "
+                                f"{type(names).__name__} {short_repr(names)}")
+    out = tuple(names)
+    for s in out:
+        if not isinstance(s, str) or not s or s != s.strip() or not s.isprintable():
+            raise ArgumentTypeError(f"names must be non-empty strings without control characters or leading or "
+                                    f"trailing whitespace, got {short_repr(s)}")
+    out = tuple(str(s) for s in out)
     if len(out) != m:
         raise ShapeError(f"names must have {m} entries (one per actuator), got {len(out)}")
     if len(set(out)) != m:

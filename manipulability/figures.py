@@ -13,6 +13,7 @@ backend and in worker processes.
 from __future__ import annotations
 
 import argparse
+import collections.abc
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +25,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from ._batch import as_postures
+from ._validate import check_instance, positive_in_range, real_array, real_scalar, short_repr
 from .actuation import Actuation
 from .arms.base import Arm
 from .ellipsoid_result import EllipsoidResult
 from .ellipsoids import ellipsoid_indices
-from .errors import ShapeError, ValueDomainError
+from .errors import ArgumentTypeError, ShapeError, ValueDomainError
 from .paper import (
     PAPER_C_COMP,
     PAPER_PAYLOAD_MASS,
@@ -196,6 +198,10 @@ def fig_output_regions(
     """
     if measure not in OUTPUT_UNITS:
         raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
+    q = real_array(q, "q")
+    if q.shape != (arm.n_joints,):
+        raise ShapeError(f"q must be one posture of {arm.n_joints} joint angles [rad], got shape {q.shape}")
+    cases = _cases(cases)
     qty, _ = OUTPUT_UNITS[measure]
     fig = Figure(figsize=(5.6 * len(cases), 7.6), layout="constrained")
     grid = fig.subplots(2, len(cases), squeeze=False, gridspec_kw={"height_ratios": [5.0, 1.3]})
@@ -217,6 +223,16 @@ def fig_output_regions(
                            f"posture theta = ({posture}) deg{extra}; the same axis scale in every panel"),
                  fontsize=11)
     return fig
+
+
+def _cases(cases) -> list[Case]:
+    """The cases of a figure: a non-empty sequence of :class:`Case` (at most 12 panels)."""
+    if isinstance(cases, Case):
+        cases = [cases]
+    out = list(check_instance(cases, collections.abc.Sequence, "cases", "a sequence of Case"))
+    if not 1 <= len(out) <= 12 or not all(isinstance(c, Case) for c in out):
+        raise ArgumentTypeError(f"cases must be 1 to 12 Case objects, got {short_repr(out)}")
+    return out
 
 
 def _arm_points(lengths: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -247,6 +263,14 @@ def fig_shapes_along_arm(
     lengths = getattr(arm, "lengths", None)
     if lengths is None or arm.n_joints != 2:
         raise ShapeError("fig_shapes_along_arm draws a 2-link planar arm (PlanarArm with 2 links)")
+    elbow = np.atleast_1d(real_array(theta2_deg, "theta2_deg"))
+    if elbow.ndim != 1 or not 1 <= elbow.size <= 12 or np.any(np.abs(elbow) > 360):
+        raise ShapeError(f"theta2_deg must be 1 to 12 elbow angles within [-360, 360] deg, got "
+                         f"{short_repr(theta2_deg)}")
+    theta2_deg = elbow.tolist()
+    theta1_deg = real_scalar(theta1_deg, "theta1_deg", what="a shoulder angle [deg]")
+    size = positive_in_range(size, "size", "a positive ellipse size [m]", (1e-6, 1e3), " m")
+    cases = _cases(cases)
     q = np.column_stack([np.full(len(theta2_deg), np.deg2rad(theta1_deg)), np.deg2rad(theta2_deg)])
     fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures)), layout="constrained")
     axes = fig.subplots(len(measures), len(cases), squeeze=False)
@@ -301,6 +325,7 @@ def fig_indices_vs_theta2(
         raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
     if q is None:
         q = paper_sweep()
+    cases = _cases(cases)
     Q, _ = as_postures(q, arm.n_joints)
     t2 = np.rad2deg(Q[:, 1])
     results = [_ellipse(arm, case, Q, measure, payload_mass) for case in cases]

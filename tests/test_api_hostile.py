@@ -172,3 +172,38 @@ def test_evaluate_design_and_combined_objective_refuse_what_they_ignored():
         evaluate_design(ARM, ACT, Q[None], representations=("exact",))
     with pytest.raises(ArgumentTypeError, match="combined objective weight must be a real number, got complex"):
         CombinedObjective(((OBJ, 1 + 1j),))
+
+
+@pytest.mark.parametrize("names, words", [("abc", "sequence of 3 strings"), (["a", "b\n", "c"], "control characters"),
+                                          ([1, 2, 3], "non-empty strings"), (["a", " b", "c"], "whitespace"),
+                                          (["a", "", "c"], "non-empty")])
+def test_actuator_names_are_strings_not_characters_of_one(names, words):
+    """``names="abc"`` was split into the actuators 'a', 'b', 'c'; a name with a newline differed from one without."""
+    from manipulability.errors import ArgumentTypeError
+
+    with pytest.raises(ArgumentTypeError, match=words):
+        Actuation(np.eye(2, 3) + [[0, 0, 1], [0, 0, 1]], [1.0, 1.0, 1.0], names=names)
+    assert Actuation(np.eye(2, 3) + [[0, 0, 1], [0, 0, 1]], [1.0] * 3, names=np.array(["p", "q", "r"])).names == (
+        "p", "q", "r")
+
+
+def test_figure_functions_name_their_bad_arguments():
+    """The figure functions validated nothing of their own: a complex posture or elbow angle reached numpy."""
+    from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
+    from manipulability.figures import fig_indices_vs_theta2, fig_output_regions, fig_shapes_along_arm, paper_cases
+
+    cases = paper_cases()
+    with pytest.raises(ArgumentTypeError, match="^q must be real numbers, got complex"):
+        fig_output_regions(ARM, cases, [1j, 0.0], measure="MFE")
+    with pytest.raises(ShapeError, match="^q must be one posture of 2 joint angles"):
+        fig_output_regions(ARM, cases, [0.1, 0.2, 0.3], measure="MFE")
+    with pytest.raises(ArgumentTypeError, match="^cases must be 1 to 12 Case objects"):
+        fig_output_regions(ARM, "abc", [0.5, 1.2], measure="MFE")
+    with pytest.raises(ArgumentTypeError, match="^theta2_deg must be real numbers"):
+        fig_shapes_along_arm(ARM, cases, theta2_deg=[1j])
+    with pytest.raises(ValueDomainError, match="^size must be"):
+        fig_shapes_along_arm(ARM, cases, size=-1.0)
+    with pytest.raises(ValueDomainError, match="^theta1_deg must be finite"):
+        fig_shapes_along_arm(ARM, cases, theta1_deg=float("nan"))
+    with pytest.raises(ArgumentTypeError, match="^cases must be"):
+        fig_indices_vs_theta2(ARM, [], measure="MFE")
