@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 LATEST := .venv-latest
 
-.PHONY: demo test lint test-latest lock bench clean
+.PHONY: demo test test-slow test-full lint test-latest lock bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -24,8 +24,18 @@ lint: $(STAMP)
 	$(BIN)/ruff check manipulability optimize
 	$(BIN)/mypy
 
+PYTEST := MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 --dist loadgroup
+
+# the fast tier; `make test-slow` runs the slow one (brute-force and IPOPT references, long real-process tests:
+# tests/conftest.py SLOW), `make test-full` both; CI runs both
 test: lint
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 tests
+	$(PYTEST) -m "not slow" tests
+
+test-slow: $(STAMP)
+	$(PYTEST) -m slow tests
+
+test-full: lint
+	$(PYTEST) tests
 
 # the newest allowed versions, unlocked: run it to see whether a new release breaks the suite, then `make lock`
 test-latest:
@@ -34,7 +44,7 @@ test-latest:
 	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]"
 	$(LATEST)/bin/ruff check manipulability optimize
 	$(LATEST)/bin/mypy
-	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 tests
+	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup tests
 
 # rewrite constraints.txt from the venv of `make test-latest` (after it passed)
 lock:

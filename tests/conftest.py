@@ -2,10 +2,64 @@
 example database), so a red CI can be rerun and bisected. ``ACTDESIGN_HYPOTHESIS=explore`` draws fresh examples, with
 ``pytest --hypothesis-seed=N`` to pick them: use it to hunt for new failures, then pin each one as an ``@example``."""
 
+import fnmatch
 import os
 
+import pytest
 from hypothesis import settings
 
 settings.register_profile("repeatable", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False, database=None)
 settings.load_profile(os.environ.get("ACTDESIGN_HYPOTHESIS", "repeatable"))
+
+
+#: The slow tier (``make test-slow``; ``make test`` runs the rest, CI runs both): cross-checks against brute-force
+#: grids and multi-start IPOPT references, and tests of real processes that must run for a while (signals, crashes,
+#: concurrent writers, clusters, notebooks). Each took over about 8 s on 2 cores.
+SLOW = (
+    "tests/test_optimize_pareto.py::test_random_fronts_match_ipopt*",
+    "tests/test_optimize_pareto.py::test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt",
+    "tests/test_optimize_convex.py::test_mvie_volume_matches_refined_grid",
+    "tests/test_optimize_convex.py::test_joint_that_does_not_move_the_tip_must_be_held*",
+    "tests/test_optimize_convex.py::test_combined_objective_of_a_spatial_arm_matches_ipopt",
+    "tests/test_optimize_convex.py::test_redundant_arm_preimage*",
+    "tests/test_optimize_convex.py::test_parallel_generators_in_3d*",
+    "tests/test_optimize_convex.py::test_gravity_and_pull_only_muscles_with_ties*",
+    "tests/test_optimize_convex.py::test_convex_optimum_matches_refined_grid[[]MFE-polytope-support-mean-*",
+    "tests/test_optimize_convex.py::test_convex_optimum_matches_refined_grid[[]MFE-polytope-w_m-mean-worst-failure-*",
+    "tests/test_optimize_convex.py::test_combined_objective_matches_refined_grid[[]ell-min+ell-geomean-*",
+    "tests/test_optimize_convex.py::test_combined_objective_matches_refined_grid[[]ell-mean+poly-mean-*",
+    "tests/test_optimize_nlp.py::test_isotropy_of_free_limits_needs_lower_bounds",
+    "tests/test_numerical_edges.py::test_optimal_split_is_invariant_under_units*",
+    "tests/test_numerical_edges.py::test_batch_of_processes_marks_a_failed_study_and_goes_on",
+    "tests/test_determinism.py::*",
+    "tests/test_batch.py::test_sigkill_mid_batch_then_rerun",
+    "tests/test_batch.py::test_dask_local_cluster_gives_the_same_bytes",
+    "tests/test_hostile_inputs.py::test_bounded_memory*",
+    "tests/test_notebooks.py::*",
+    "tests/test_fuzz.py::test_random_valid_studies_run_or_fail_with_our_errors",
+    "tests/test_signals.py::*",
+    "tests/test_output_safety.py::test_concurrent_batches_into_one_folder_publish_complete_results",
+    "tests/test_output_safety.py::test_rerun_after_sigkill_removes_the_crashed_writers_staging",
+    "tests/test_study_extremes.py::test_check_of_a_slow_ik_posture_set_ends_with_the_budget",
+    "tests/test_study_extremes.py::test_numbers_at_the_ends_of_the_ranges_compute_finite_results",
+)
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: the slow tier (make test-slow), see conftest.SLOW")
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook, which reads the groups
+def pytest_collection_modifyitems(config, items):
+    """Mark the slow tier (:data:`SLOW`). The tests of one problem on several solvers (a ``solver`` parameter) run
+    on one xdist worker (``--dist loadgroup``), so their brute-force reference is computed once
+    (test_optimize_convex.grid_then_refine)."""
+    for item in items:
+        if any(fnmatch.fnmatchcase(item.nodeid, pattern) for pattern in SLOW):
+            item.add_marker(pytest.mark.slow)
+        params = getattr(getattr(item, "callspec", None), "params", {})
+        if "solver" in params:
+            rest = "-".join(f"{k}={v!r}" for k, v in sorted(params.items()) if k != "solver")
+            name = "".join(c if c.isalnum() else "_" for c in f"{item.module.__name__}.{item.originalname}.{rest}")
+            item.add_marker(pytest.mark.xdist_group(name))

@@ -7,7 +7,9 @@ library (``optimize.evaluate``: ellipsoids_from_data, polytopes_from_data, the M
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +57,22 @@ def _value(obj, arm, data, space, y):
     return v if np.isfinite(v) else -np.inf
 
 
+#: references already computed in this process, by the digest of their inputs: the tests of one problem on several
+#: solvers share one (conftest.py puts them on one xdist worker)
+_REFERENCES: dict[str, tuple] = {}
+
+
 def grid_then_refine(obj, arm, data, space, steps, restarts=4, maxiter=4000):
-    """Best value over a grid of the (group) simplex sum W_g y_g = budget, and Nelder-Mead from the best point."""
+    """Best value over a grid of the (group) simplex sum W_g y_g = budget, and Nelder-Mead from the best point (the
+    same inputs give the reference computed before, not a second computation)."""
+    key = hashlib.sha256(pickle.dumps((obj, space, data, steps, restarts, maxiter))).hexdigest()
+    if key not in _REFERENCES:
+        _REFERENCES[key] = _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter)
+    vals, best = _REFERENCES[key]
+    return vals.copy(), best
+
+
+def _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter):
     W = np.array([space.budget_weights[list(g)].sum() for g in space.groups])
     G = len(W)
     vals, pts = [], []
