@@ -27,11 +27,8 @@ def supports(problem: DesignProblem) -> str | None:
     of its concave objectives (:func:`optimize.fast_convex.fast_support`)."""
     if problem.combined and problem.constraint is not None:
         return "a constrained combined objective is not on the fast path"
-    for o in problem.terms + ((problem.constraint,) if problem.constraint is not None else ()):
-        why = fast_convex.fast_support(problem.space, o, problem.data)
-        if why:
-            return why
-    return None
+    terms = problem.terms + ((problem.constraint,) if problem.constraint is not None else ())
+    return next((why for o in terms if (why := fast_convex.fast_support(problem.space, o, problem.data))), None)
 
 
 def solve(problem: DesignProblem, *, epsilon: float | None = None, ends=None, **_) -> Solution | None:
