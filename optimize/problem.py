@@ -21,7 +21,7 @@ import numpy as np
 from manipulability._batch import as_postures
 from manipulability._validate import short_repr
 from manipulability.arms.base import Arm, PostureData
-from manipulability.errors import DesignError, ShapeError, ValueDomainError
+from manipulability.errors import ArgumentTypeError, DesignError, ShapeError, ValueDomainError
 
 from .design_space import DesignSpace
 from .evaluate import SINGULAR_CONDITION, check_singular, objective_value
@@ -111,20 +111,24 @@ MAX_COUNT = 100_000
 
 
 def check_options(starts, seed, max_iter=None, tol=None) -> None:
-    """One-line errors for run options that are not a positive number (of starts, iterations, tolerance)."""
-    if _not_int(starts) or not 1 <= starts <= MAX_COUNT:
-        raise ValueDomainError(f"starts must be an integer >= 1 (at most {MAX_COUNT}), got {short_repr(starts)}")
-    if _not_int(seed) or not 0 <= seed < 2**63:
-        raise ValueDomainError(f"seed must be an integer (in [0, 2**63)), got {short_repr(seed)}")
-    if max_iter is not None and (_not_int(max_iter) or not 1 <= max_iter <= 2**31 - 1):
-        raise ValueDomainError(f"max_iter must be a positive integer (at most 2**31 - 1), got {short_repr(max_iter)}")
-    if tol is not None and (isinstance(tol, (bool, np.bool_)) or not isinstance(tol, (float, np.floating))
-                            or not np.isfinite(tol) or tol <= 0):
-        raise ValueDomainError(f"tol must be a positive number, got {short_repr(tol)}")
+    """One-line errors for run options that are not a positive number (of starts, iterations, tolerance): an
+    :class:`ArgumentTypeError` for a wrong type, a :class:`ValueDomainError` for a value out of range."""
+    _count(starts, "starts", "an integer >= 1", 1, MAX_COUNT, f" (at most {MAX_COUNT})")
+    _count(seed, "seed", "an integer", 0, 2**63 - 1, " (in [0, 2**63))")
+    if max_iter is not None:
+        _count(max_iter, "max_iter", "a positive integer", 1, 2**31 - 1, " (at most 2**31 - 1)")
+    if tol is not None:
+        if isinstance(tol, (bool, np.bool_)) or not isinstance(tol, (int, float, np.integer, np.floating)):
+            raise ArgumentTypeError(f"tol must be a positive number, got {type(tol).__name__} {short_repr(tol)}")
+        if not np.isfinite(tol) or tol <= 0:
+            raise ValueDomainError(f"tol must be a positive number, got {short_repr(tol)}")
 
 
-def _not_int(value) -> bool:
-    return isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
+def _count(value, name: str, what: str, lo: int, hi: int, note: str) -> None:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ArgumentTypeError(f"{name} must be {what}{note}, got {type(value).__name__} {short_repr(value)}")
+    if not lo <= value <= hi:
+        raise ValueDomainError(f"{name} must be {what}{note}, got {short_repr(value)}")
 
 
 def _check_objective(objective, arm: Arm, space: DesignSpace, n_postures: int) -> None:

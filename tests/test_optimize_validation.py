@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from manipulability import Actuation
-from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
+from manipulability.errors import ArgumentTypeError, ShapeError, SingularPostureError, ValueDomainError
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize import api, convex, fast_convex, nlp
 from optimize.design_space import DesignSpace
@@ -100,6 +100,13 @@ OBJ = Objective("MFE", "w_m", "polytope", "mean")
     (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, solver="gurobi"), ValueDomainError,
      r"unknown solver 'gurobi'; valid solvers are \['auto', 'convex', 'cvxpy', 'nlp'\]"),
     (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, starts=0), ValueDomainError, "starts must be an integer >= 1"),
+    (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, starts="4"), ArgumentTypeError,
+     "starts must be an integer >= 1 .* got str '4'"),
+    (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, seed=1.5), ArgumentTypeError, "seed must be an integer"),
+    (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, max_iter=True), ArgumentTypeError,
+     "max_iter must be a positive integer"),
+    (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, tol="1e-8"), ArgumentTypeError, "tol must be a positive number"),
+    (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, tol=-1.0), ValueDomainError, "tol must be a positive number"),
     (lambda: api.optimize_design(ARM, SPACE, Q, Objective("MFE", "w_m", "polytope", weights=np.ones(3))),
      ShapeError, r"objective weights must have one entry per posture \(7\), got 3"),
     (lambda: api.optimize_design(ARM, SPACE, Q, Objective("MFE", "support", "polytope", direction=[1, 0, 0])),
