@@ -14,8 +14,9 @@ settings.load_profile(os.environ.get("ACTDESIGN_HYPOTHESIS", "repeatable"))
 
 
 #: The slow tier (``make test-slow``; ``make test`` runs the rest, CI runs both): cross-checks against brute-force
-#: grids and multi-start IPOPT references, and tests of real processes that must run for a while (signals, crashes,
-#: concurrent writers, clusters, notebooks). Each took over about 8 s on 2 cores.
+#: grids and multi-start IPOPT references, tests of real processes that must run for a while (signals, crashes,
+#: concurrent writers, clusters, notebooks), and most tests through a real ``actdesign`` process (each pays about 5 s
+#: of start-up; the fast tier keeps a few, and the in-process twins of the refusal cases). Each took 5 s or more.
 SLOW = (
     "tests/test_optimize_pareto.py::test_random_fronts_match_ipopt*",
     "tests/test_optimize_pareto.py::test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt",
@@ -41,8 +42,18 @@ SLOW = (
     "tests/test_signals.py::*",
     "tests/test_output_safety.py::test_concurrent_batches_into_one_folder_publish_complete_results",
     "tests/test_output_safety.py::test_rerun_after_sigkill_removes_the_crashed_writers_staging",
-    "tests/test_study_extremes.py::test_check_of_a_slow_ik_posture_set_ends_with_the_budget",
-    "tests/test_study_extremes.py::test_numbers_at_the_ends_of_the_ranges_compute_finite_results",
+    "tests/test_study_extremes.py::*",
+    "tests/test_output_safety.py::test_run_replaces_*",
+    "tests/test_output_safety.py::test_run_into_*",
+    "tests/test_output_safety.py::test_unwritable_*",
+    "tests/test_output_safety.py::test_batch_*",
+    "tests/test_output_safety.py::test_a_skip_*",
+    "tests/test_hostile_inputs.py::test_case_in_a_real_process*",
+    "tests/test_batch.py::test_catalogue_batch_writes_every_study_and_the_summary",
+    "tests/test_batch.py::test_rerun_skips_current_results",
+    "tests/test_batch.py::test_failing_study_does_not_stop_the_others",
+    "tests/test_fuzz.py::test_invalid_mutations_are_refused_in_one_line",
+    "tests/test_cli.py::test_console_script_exit_code_and_no_traceback",
 )
 
 

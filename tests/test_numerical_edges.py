@@ -172,8 +172,10 @@ def test_study_notes_singular_postures(tmp_path, capsys):
     p.write_text(yaml.safe_dump(SINGULAR_STUDY))
     assert main(["run", str(p), "--out", str(tmp_path / "out"), "--no-figures"]) == 0
     doc = json.loads((tmp_path / "out" / "results.json").read_text())
-    note = [n for n in doc["notes"] if "singular posture" in n]
+    note = [n for n in doc["notes"] if "singular posture(s)" in n]
     assert len(note) == 1 and "#0 (30, 0 deg)" in note[0] and "#2 (30, 180 deg)" in note[0]
+    # the infinite indices there are null in results.json, and a second note says so
+    assert any("written as null" in n for n in doc["notes"]) and doc["undefined"]
     assert "singular posture" in (tmp_path / "out" / "report.md").read_text()
 
 
