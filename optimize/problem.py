@@ -120,8 +120,8 @@ def check_options(starts, seed, max_iter=None, tol=None) -> None:
     if tol is not None:
         if isinstance(tol, (bool, np.bool_)) or not isinstance(tol, (int, float, np.integer, np.floating)):
             raise ArgumentTypeError(f"tol must be a positive number, got {type(tol).__name__} {short_repr(tol)}")
-        if not np.isfinite(tol) or tol <= 0:
-            raise ValueDomainError(f"tol must be a positive number, got {short_repr(tol)}")
+        if not 0 < tol < 1:  # also NaN, infinities and integers too large for a float
+            raise ValueDomainError(f"tol must be a positive number below 1, got {short_repr(tol)}")
 
 
 def _count(value, name: str, what: str, lo: int, hi: int, note: str) -> None:
