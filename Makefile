@@ -37,14 +37,14 @@ test-slow: $(STAMP)
 test-full: lint
 	$(PYTEST) tests
 
-# the newest allowed versions, unlocked: run it to see whether a new release breaks the suite, then `make lock`
+# the newest allowed versions, unlocked: run it to see whether a new release breaks the fast tier, then `make lock`
 test-latest:
 	$(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
 	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]"
 	$(LATEST)/bin/ruff check manipulability optimize
 	$(LATEST)/bin/mypy
-	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup tests
+	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup -m "not slow" tests
 
 # rewrite constraints.txt from the venv of `make test-latest` (after it passed)
 lock:
