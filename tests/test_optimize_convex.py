@@ -7,6 +7,7 @@ library (``optimize.evaluate``: ellipsoids_from_data, polytopes_from_data, the M
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import pickle
@@ -65,11 +66,19 @@ _REFERENCES: dict[str, tuple] = {}
 def grid_then_refine(obj, arm, data, space, steps, restarts=4, maxiter=4000):
     """Best value over a grid of the (group) simplex sum W_g y_g = budget, and Nelder-Mead from the best point (the
     same inputs give the reference computed before, not a second computation)."""
-    key = hashlib.sha256(pickle.dumps((obj, space, data, steps, restarts, maxiter))).hexdigest()
+    key = hashlib.sha256(pickle.dumps((_state(obj), _state(space), data, steps, restarts, maxiter))).hexdigest()
     if key not in _REFERENCES:
         _REFERENCES[key] = _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter)
     vals, best = _REFERENCES[key]
     return vals.copy(), best
+
+
+def _state(obj):
+    """What an object is, without what it cached (a solver may have computed a cached property, another not)."""
+    if not hasattr(obj, "__dict__"):
+        return obj
+    return type(obj).__name__, {k: v for k, v in vars(obj).items()
+                                if not isinstance(getattr(type(obj), k, None), functools.cached_property)}
 
 
 def _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter):
