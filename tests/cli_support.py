@@ -34,3 +34,17 @@ actuators:
 postures: {type: list, angles: [[0, 30, 30]]}
 evaluate: {measures: [MFE]}
 """
+
+
+#: A valid study that runs in a fraction of a second (``{name}`` is its name): two links, three actuators, two
+#: postures, the MFE only.
+QUICK_STUDY = """\
+name: {name}
+arm: {{type: planar, lengths: [0.5, 0.4], masses: [2.0, 1.5]}}
+actuators:
+  - {{name: m1, joints: {{joint1: 1}}, limit: 10}}
+  - {{name: m2, joints: {{joint2: 1}}, limit: 10}}
+  - {{name: b, joints: {{joint1: 1, joint2: 1}}, limit: 5}}
+postures: {{type: list, angles: [[0, 30], [10, 60]]}}
+evaluate: {{measures: [MFE]}}
+"""

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cli_support import ACTDESIGN, cli_env  # noqa: E402
+from cli_support import ACTDESIGN, QUICK_STUDY, cli_env  # noqa: E402
 
 from optimize.study.errors import StudyError  # noqa: E402
 from optimize.study.output import (  # noqa: E402
@@ -27,22 +27,12 @@ from optimize.study.output import (  # noqa: E402
     write_study_dir,
 )
 
-QUICK = """\
-name: {name}
-arm: {{type: planar, lengths: [0.5, 0.4], masses: [2.0, 1.5]}}
-actuators:
-  - {{name: m1, joints: {{joint1: 1}}, limit: 10}}
-  - {{name: m2, joints: {{joint2: 1}}, limit: 10}}
-  - {{name: b, joints: {{joint1: 1, joint2: 1}}, limit: 5}}
-postures: {{type: list, angles: [[0, 30], [10, 60]]}}
-evaluate: {{measures: [MFE]}}
-"""
 
 
 def _study(folder: Path, name: str = "quick") -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     p = folder / f"{name}.yaml"
-    p.write_text(QUICK.format(name=name))
+    p.write_text(QUICK_STUDY.format(name=name))
     return p
 
 

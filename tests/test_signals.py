@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cli_support import ACTDESIGN, cli_env  # noqa: E402
+from cli_support import ACTDESIGN, QUICK_STUDY, cli_env  # noqa: E402
 
 from optimize.study.output import PARTIAL_DIR, current_hash  # noqa: E402
 
@@ -42,15 +42,6 @@ optimize:
     solver: {starts: 1000}
 """
 
-QUICK = """\
-name: quick
-arm: {type: planar, lengths: [0.5, 0.4], masses: [2.0, 1.5]}
-actuators:
-  - {name: m1, joints: {joint1: 1}, limit: 10}
-  - {name: m2, joints: {joint2: 1}, limit: 10}
-postures: {type: list, angles: [[0, 30]]}
-evaluate: {measures: [MFE]}
-"""
 
 #: bound on how long the stop may take; the promise is "a few seconds", the margin is for a loaded machine
 STOP_GUARD_S = 30.0
@@ -169,7 +160,7 @@ def test_run_stops_during_an_ipopt_multistart(tmp_path, sig, code):
 def test_batch_stops_its_workers_and_keeps_finished_studies(tmp_path, sig, code):
     cfg = tmp_path / "cfg"
     cfg.mkdir()
-    (cfg / "a_quick.yaml").write_text(QUICK)
+    (cfg / "a_quick.yaml").write_text(QUICK_STUDY.format(name="quick"))
     (cfg / "b_long.yaml").write_text(LONG)
     (cfg / "c_long.yaml").write_text(LONG.replace("name: long_ipopt", "name: long_ipopt2"))
     out = tmp_path / "out"
