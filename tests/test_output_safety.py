@@ -261,3 +261,30 @@ def test_check_out_dir_accepts_results_of_earlier_versions(tmp_path):
     assert check_out_dir(batch, kind="batch") == batch
     with pytest.raises(StudyError, match="results of a batch"):
         check_out_dir(batch, kind="study")
+
+
+def test_a_run_after_sigkill_removes_the_staging_left_beside_the_study_folder(tmp_path):
+    """``actdesign run`` stages beside its study folder; a crashed run's staging there is removed by the next write
+    into the same folder, and nothing else beside it is touched."""
+    (tmp_path / "mine.txt").write_text("a user's file")
+    (tmp_path / ".actdesign-notes").mkdir()  # looks like ours by name, but has no lock: not ours, kept
+    code = textwrap.dedent(f"""
+        import time
+        from optimize.study.output import Staging
+        s = Staging({str(tmp_path)!r}, ".actdesign-").__enter__()
+        (s.folder("res") / "results.json").write_text("half")
+        print("ready", flush=True)
+        time.sleep(600)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=cli_env())
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert len(left) == 3 and any(n.startswith(".actdesign-") and n != ".actdesign-notes" for n in left)
+    doc = {"study": {"content_hash": "ef" * 32}}
+    write_study_dir(tmp_path / "res", {"results.json": json.dumps(doc).encode()})
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".actdesign-notes", "mine.txt", "res"]
+    assert current_hash(tmp_path / "res") == "ef" * 32
