@@ -178,3 +178,29 @@ def test_batch_stops_its_workers_and_keeps_finished_studies(tmp_path, sig, code)
     json.loads((out / "quick" / "results.json").read_text())
     assert not (out / "long_ipopt").exists() and not (out / "long_ipopt2").exists()
     assert not (out / PARTIAL_DIR).exists()
+
+
+def test_workers_die_when_the_batch_process_is_killed(tmp_path):
+    """SIGKILL to the batch process alone (no clean-up can run): its forkserver and workers die with it
+    (PR_SET_PDEATHSIG along the chain), instead of computing on as orphans."""
+    cfg = tmp_path / "cfg"
+    cfg.mkdir()
+    (cfg / "b_long.yaml").write_text(LONG)
+    (cfg / "c_long.yaml").write_text(LONG.replace("name: long_ipopt", "name: long_ipopt2"))
+    proc = _start(["batch", cfg, "--out", tmp_path / "out", "--jobs", "2"], tmp_path)
+    try:
+        assert _wait_for_ipopt(proc.pid, 240), "IPOPT never started in a worker"
+        below = _descendants(proc.pid)
+        assert len(below) >= 3  # the forkserver and two workers (and the resource tracker)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while _alive(below) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        left = _alive(below)
+        for p in left:
+            os.kill(p, signal.SIGKILL)
+        assert not left, f"processes left computing after the batch was killed: {sorted(left)}"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)

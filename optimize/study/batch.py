@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import ctypes
 import io
 import json
 import logging
@@ -33,6 +32,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Callable, Iterator
 
+from ._forkserver_guard import die_with_parent
 from .errors import StudyError
 from .loader import load_study
 from .output import (
@@ -127,11 +127,10 @@ def _one_line(e: BaseException) -> str:
 
 def _worker_init() -> None:
     """In each worker: Ctrl-C is the parent's to handle (it stops the workers), and a worker dies with its parent
-    (the forkserver, which exits when the batch process does), so no study computes on after the batch is gone."""
+    (the forkserver, which dies with the batch process: :mod:`optimize.study._forkserver_guard`), so no study
+    computes on after the batch is gone, even after a SIGKILL."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    die_with_parent()
 
 
 class _LocalRunner:
@@ -141,8 +140,9 @@ class _LocalRunner:
         methods = multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         if ctx.get_start_method() == "forkserver":
-            ctx.set_forkserver_preload(["optimize.study.runner", "optimize.study.report", "optimize.api",
-                                        "manipulability.figures", "matplotlib.backends.backend_agg"])
+            ctx.set_forkserver_preload(["optimize.study._forkserver_guard", "optimize.study.runner",
+                                        "optimize.study.report", "optimize.api", "manipulability.figures",
+                                        "matplotlib.backends.backend_agg"])
         self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
 
     def submit(self, payload):

@@ -1,0 +1,46 @@
+"""Only for the forkserver of a batch (:class:`optimize.study.batch._LocalRunner` puts it first in the forkserver's
+preload list): the forkserver dies with the batch process, even when that is killed with SIGKILL, and each worker
+dies with the forkserver (``PR_SET_PDEATHSIG`` in the worker initializer), so no study computes on for nobody.
+
+Without it the forkserver outlives the batch: every worker holds the forkserver's "alive" pipe open, so the
+forkserver never sees the batch go, and the workers compute on as orphans. Importing this module anywhere but in a
+forkserver does nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+from types import FrameType
+
+__all__ = ["die_with_parent"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """Ask Linux to send this process SIGKILL when its parent ends (no-op elsewhere); exit now if it already has."""
+    if not sys.platform.startswith("linux"):
+        return
+    parent = os.getppid()
+    with contextlib.suppress(OSError, AttributeError):
+        if ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) == 0 and os.getppid() != parent:
+            os._exit(1)  # the parent ended before the request took effect
+
+
+def _importing_in_forkserver() -> bool:
+    """Whether this import runs inside ``multiprocessing.forkserver.main`` (its preload step)."""
+    server = sys.modules.get("multiprocessing.forkserver")
+    frame: FrameType | None = sys._getframe()
+    while server is not None and frame is not None:
+        if frame.f_code is server.main.__code__:
+            return True
+        frame = frame.f_back
+    return False
+
+
+if _importing_in_forkserver():
+    die_with_parent()
