@@ -277,3 +277,55 @@ def test_capability_figure_of_a_design_with_a_c_comp_policy(tmp_path):
     out = render(run_study(load_study(path)))
     assert out.files["figures/fig3.png"][:8] == b"\x89PNG\r\n\x1a\n"
     assert out.files["figures/fig3.svg"].lstrip().startswith(b"<?xml")
+
+
+GRAVITY_POLYTOPE_ONLY = """\
+name: three_link_gravity
+arm: {type: planar, lengths: [0.4, 0.35, 0.25], masses: [2.0, 1.5, 0.8], gravity: 9.81}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 10, bounds: [0, 60]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 10, bounds: [0, 60]}}
+  - {name: wrist, joints: {joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
+  - {name: bi12, joints: {joint1: 1, joint2: 1}, limit: {value: 10, bounds: [0, 60]}}
+  - {name: bi23, joints: {joint2: 1, joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
+  - {name: tri, joints: {joint1: 1, joint2: 1, joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
+designs:
+  - {name: all_six}
+postures: {type: grid, axes: {joint1: {start: -30, stop: 60, num: 4}, joint2: {start: 20, stop: 120, num: 4},
+                              joint3: {start: 10, stop: 90, num: 3}}}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - {name: worst_case_force, start: all_six, budget: 60,
+     objective: {measure: MFE, index: w_m, aggregate: min, representation: polytope}}
+"""
+
+
+def test_an_optimum_the_ellipsoid_model_cannot_hold_is_reported_by_its_exact_sets(tmp_path):
+    """Issue "Studies that end in a decision", case 1: the optimiser's worst-case exact force under gravity
+    succeeded, then the study failed in the paper-ellipsoid evaluation of the optimum (results.json's
+    ``evaluation``), which it never asked for. Now that evaluation keeps the polytope with a note; the study's own
+    numbers for the optimum equal the library's, and their worst case is the optimiser's value."""
+    p = tmp_path / "s.yaml"
+    p.write_text(GRAVITY_POLYTOPE_ONLY)
+    rs = load_study(p)
+    run = run_study(rs)
+    outcome = run.outcomes[0]
+    best = outcome.optimum[0]
+    assert all(s.representation == "polytope" for s in run.series)
+    series = next(s for s in run.series if s.design == best.name and s.measure == "MFE")
+    ref = capability_polytope(rs.arm, best.actuation, rs.q, measure="MFE").indices()
+    np.testing.assert_allclose(series.w_m, ref.w_m, rtol=1e-9)
+    np.testing.assert_allclose(series.w_m.min(), outcome.result.value, rtol=1e-6)
+    values = outcome.result.evaluation.values
+    assert values and all(k[1] == "polytope" for k in values)
+    np.testing.assert_allclose(values[("MFE", "polytope", "w_m", "min")], outcome.result.value, rtol=1e-6)
+    assert any("no ellipsoid evaluation" in n and "worst_case_force" in n for n in run.notes)
+
+
+def test_an_optimum_that_fails_a_representation_the_study_asked_for_fails_naming_it(tmp_path):
+    """The same study asking for the ellipsoid too: its evaluation of the optimum cannot be left out, so the problem
+    fails, one line naming the problem and the representation."""
+    p = tmp_path / "s.yaml"
+    p.write_text(GRAVITY_POLYTOPE_ONLY.replace("representations: [polytope]", "representations: [polytope, ellipsoid]"))
+    with pytest.raises(RunFailure, match="problem worst_case_force: its optimum cannot be evaluated as the ellipsoid"):
+        run_study(load_study(p))

@@ -36,7 +36,8 @@ from manipulability.errors import DesignError, SingularPostureError
 from manipulability.polytopes import capability_polytope
 from optimize import api
 from optimize.design_space import DesignSpace
-from optimize.evaluate import SINGULAR_CONDITION, singular_postures
+from optimize.evaluate import SINGULAR_CONDITION, DesignEvaluation, evaluate_design, singular_postures
+from optimize.objectives import objective_terms
 
 from .errors import RunFailure
 from .records import INDEX_NAMES, IndexSeries, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
@@ -123,9 +124,47 @@ def _space(plan: ProblemPlan) -> DesignSpace:
 
 def _solve_optimize(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
     objective = plan.objectives[0]
-    res = api.optimize_design(rs.arm, _space(plan), rs.q, objective, **options)
+    res = api.optimize_design(rs.arm, _space(plan), rs.q, objective, **options, evaluate=False)
+    res = dataclasses.replace(res, evaluation=_evaluate_optimum(rs, plan, res))
     best = Design(f"optimum_{plan.name}", res.actuation, objective.c_comp, False, False, f"optimum of {plan.name}")
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,))
+
+
+def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res) -> DesignEvaluation | None:
+    """Every index of an optimum as the ellipsoid and the polytope (``evaluation`` in results.json), over the postures
+    the problem kept.
+
+    A representation the study did not ask for that cannot be evaluated for this design (the paper ellipsoid of an
+    optimum whose actuators cannot hold the arm in the ellipsoid's model) is left out with a note, instead of
+    failing a study that never asked for it; a representation it asked for fails the problem, naming it.
+    """
+    terms = objective_terms(plan.objectives[0])
+    payload = next((o.payload_mass for o in terms if o.payload_mass is not None), None)
+    q = np.delete(rs.q, np.asarray(res.skipped_postures, dtype=int), axis=0)
+
+    def evaluate(representations: tuple[str, ...]) -> DesignEvaluation:
+        return evaluate_design(rs.arm, res.actuation, q, c_comp=terms[0].c_comp, payload_mass=payload,
+                               representations=representations)
+
+    both = ("ellipsoid", "polytope")
+    try:
+        return evaluate(both)
+    except DesignError:
+        pass
+    failed: dict[str, DesignError] = {}
+    for rep in both:
+        try:
+            evaluate((rep,))
+        except DesignError as error:
+            failed[rep] = error
+    asked = set(rs.study.evaluate.representations)
+    for rep, why in failed.items():
+        if rep in asked:
+            raise RunFailure(f"problem {plan.name}: its optimum cannot be evaluated as the {rep}: {why}") from why
+        warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json (the study "
+                      f"evaluates {', '.join(sorted(asked))}): {why}", RuntimeWarning, stacklevel=2)
+    kept = tuple(rep for rep in both if rep not in failed)
+    return evaluate(kept) if kept else None
 
 
 def _solve_pareto(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
