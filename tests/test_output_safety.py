@@ -52,6 +52,24 @@ def _tree(folder: Path) -> dict:
     return out
 
 
+def _crash_a_writer(parent: Path, prefix: str, name: str) -> None:
+    """A writer process that stages half a result under ``parent`` and is killed with SIGKILL."""
+    code = textwrap.dedent(f"""
+        import time
+        from optimize.study.output import Staging
+        s = Staging({str(parent)!r}, {prefix!r}).__enter__()
+        (s.folder({name!r}) / "results.json").write_text("half")
+        print("ready", flush=True)
+        time.sleep(600)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=cli_env())
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+
+
 def _one_line_refusal(proc, *words):
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     lines = proc.stderr.strip().splitlines()
@@ -197,20 +215,7 @@ def test_rerun_after_sigkill_removes_the_crashed_writers_staging(tmp_path):
     _study(cfg)
     out = tmp_path / "out"
     assert _cli("batch", cfg, "--out", out, "--jobs", "1").returncode == 0
-    code = textwrap.dedent(f"""
-        import sys, time
-        from optimize.study.output import Staging
-        s = Staging({str(out / PARTIAL_DIR)!r}).__enter__()
-        (s.folder("quick") / "results.json").write_text("half")
-        print("ready", flush=True)
-        time.sleep(600)
-    """)
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=cli_env())
-    try:
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
+    _crash_a_writer(out / PARTIAL_DIR, "", "quick")
     assert any((out / PARTIAL_DIR).iterdir())  # the crashed writer's leftovers
     rerun = _cli("batch", cfg, "--out", out, "--jobs", "1", "--force")
     assert rerun.returncode == 0, rerun.stderr
@@ -268,20 +273,7 @@ def test_a_run_after_sigkill_removes_the_staging_left_beside_the_study_folder(tm
     into the same folder, and nothing else beside it is touched."""
     (tmp_path / "mine.txt").write_text("a user's file")
     (tmp_path / ".actdesign-notes").mkdir()  # looks like ours by name, but has no lock: not ours, kept
-    code = textwrap.dedent(f"""
-        import time
-        from optimize.study.output import Staging
-        s = Staging({str(tmp_path)!r}, ".actdesign-").__enter__()
-        (s.folder("res") / "results.json").write_text("half")
-        print("ready", flush=True)
-        time.sleep(600)
-    """)
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=cli_env())
-    try:
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
+    _crash_a_writer(tmp_path, ".actdesign-", "res")
     left = sorted(p.name for p in tmp_path.iterdir())
     assert len(left) == 3 and any(n.startswith(".actdesign-") and n != ".actdesign-notes" for n in left)
     doc = {"study": {"content_hash": "ef" * 32}}
