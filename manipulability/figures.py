@@ -43,7 +43,7 @@ from .paper import (
     paper_sweep,
 )
 from .polytopes import Polytope, capability_polytope
-from .vocabulary import CAPABILITY_INDICES, TORQUE_MEASURES
+from .vocabulary import CAPABILITY_INDICES, PAYLOAD_RANGE, TORQUE_MEASURES
 
 __all__ = [
     "Case",
@@ -196,8 +196,9 @@ def fig_output_regions(
     unextended : optional cases (conventional actuations) whose classical ellipsoids are drawn on the last panel,
         e.g. the inner and outer MFE of Fig. 3.
     """
-    if measure not in OUTPUT_UNITS:
-        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    if not isinstance(measure, str) or measure not in OUTPUT_UNITS:
+        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {short_repr(measure)}")
     q = real_array(q, "q")
     if q.shape != (arm.n_joints,):
         raise ShapeError(f"q must be one posture of {arm.n_joints} joint angles [rad], got shape {q.shape}")
@@ -260,6 +261,7 @@ def fig_shapes_along_arm(
     .. math::
         \{\,x_{tip}(\theta) + s\,(y - c) : (y - c)^T Q^T E\, Q\, (y - c) \le 1\,\}.
     """
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     lengths = getattr(arm, "lengths", None)
     if lengths is None or arm.n_joints != 2:
         raise ShapeError("fig_shapes_along_arm draws a 2-link planar arm (PlanarArm with 2 links)")
@@ -269,7 +271,14 @@ def fig_shapes_along_arm(
                          f"{short_repr(theta2_deg)}")
     theta2_deg = elbow.tolist()
     theta1_deg = real_scalar(theta1_deg, "theta1_deg", what="a shoulder angle [deg]")
+    if abs(theta1_deg) > 360:
+        raise ValueDomainError(f"theta1_deg must be a shoulder angle within [-360, 360] deg, got {theta1_deg:g}")
     size = positive_in_range(size, "size", "a positive ellipse size [m]", (1e-6, 1e3), " m")
+    payload_mass = positive_in_range(payload_mass, "payload_mass", "a payload mass [kg]", PAYLOAD_RANGE, " kg")
+    if (isinstance(measures, str) or not isinstance(measures, (list, tuple)) or not measures
+            or not all(isinstance(m, str) and m in OUTPUT_UNITS for m in measures)):
+        raise ValueDomainError(f"measures must be a non-empty sequence of {list(OUTPUT_UNITS)}, got "
+                               f"{short_repr(measures)}")
     cases = _cases(cases)
     q = np.column_stack([np.full(len(theta2_deg), np.deg2rad(theta1_deg)), np.deg2rad(theta2_deg)])
     fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures)), layout="constrained")
@@ -321,8 +330,9 @@ def fig_indices_vs_theta2(
 
     ``q`` (N, 2) defaults to the paper's sweep (theta1 = 30 deg, theta2 over (0, 180) deg).
     """
-    if measure not in OUTPUT_UNITS:
-        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {measure!r}")
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    if not isinstance(measure, str) or measure not in OUTPUT_UNITS:
+        raise ValueDomainError(f"measure must be one of {list(OUTPUT_UNITS)}, got {short_repr(measure)}")
     if q is None:
         q = paper_sweep()
     cases = _cases(cases)

@@ -27,6 +27,7 @@ from manipulability import (
     single_failures,
 )
 from manipulability.errors import DesignError
+from manipulability.figures import fig_indices_vs_theta2, fig_output_regions, fig_shapes_along_arm, paper_cases
 from manipulability.paper import PAPER_C_COMP, case1, case2, paper_arm
 from optimize import DesignSpace, Objective, compare_topologies, evaluate_design, optimize_design, pareto_front
 
@@ -123,6 +124,12 @@ TARGETS = {
     "Objective_support": (Objective, dict(measure="IME", index="support", representation="polytope",
                                           direction=[1.0, 0.0], payload_mass=0.5)),
     "Objective_c_comp": (Objective, dict(measure="MFE", index="w_v", representation="ellipsoid", c_comp=1.0)),
+    "Actuation_names": (Actuation, dict(alignment=ACT.alignment, limits=ACT.half_range, names=["s", "e", "b"])),
+    "fig_output_regions": (fig_output_regions, dict(arm=ARM, cases=paper_cases()[:1], q=Q, measure="MFE")),
+    "fig_shapes_along_arm": (fig_shapes_along_arm, dict(arm=ARM, cases=paper_cases()[:1], theta2_deg=[60.0],
+                                                        theta1_deg=30.0, measures=("MFE",), size=0.3)),
+    "fig_indices_vs_theta2": (fig_indices_vs_theta2, dict(arm=ARM, cases=paper_cases()[:1], measure="MFE",
+                                                          q=np.array([[0.5, 1.0], [0.5, 1.5]]))),
 }
 CASES = [(t, a) for t, (_, kw) in TARGETS.items() for a in kw]
 
