@@ -83,7 +83,7 @@ def convex_support(space: DesignSpace, objective, data: PostureData, constraint=
         return "the limits are fixed (no budget): only the alignment is free"
     if space.alignment_free:
         return "alignment coefficients are free (bilinear in limits and alignment)"
-    terms = objective_terms(objective) + (() if constraint is None else (constraint,))
+    terms = objective_terms(objective, constraint)
     return next((why for o in terms if (why := _term_support(o, data))), None)
 
 

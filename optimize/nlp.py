@@ -45,7 +45,7 @@ def nlp_support(space: DesignSpace, objective, data: PostureData, constraint=Non
     -------
     ``None`` if every term is supported, else the reason (one line).
     """
-    terms = objective_terms(objective) + (() if constraint is None else (constraint,))
+    terms = objective_terms(objective, constraint)
     return next((why for o in terms if (why := _term_support(o, space, data))), None)
 
 
@@ -291,8 +291,7 @@ def _terms(space: DesignSpace, objective, constraint_objective, data: PostureDat
     if why:
         raise ValueDomainError(f"not supported by the NLP back end: {why}")
     sym = DesignSymbols(space, data)
-    objectives = list(objective_terms(objective)) + ([] if constraint_objective is None else [constraint_objective])
-    return [_build_term(sym, o) for o in objectives]
+    return [_build_term(sym, o) for o in objective_terms(objective, constraint_objective)]
 
 
 def _goal(objective, aggs: list[_Aggregate]) -> tuple[ca.MX, float]:

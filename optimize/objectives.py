@@ -268,12 +268,14 @@ class CombinedObjective:
         return float(out)
 
 
-def objective_terms(objective) -> tuple[Objective, ...]:
-    """The terms of an :class:`Objective` (itself) or of a :class:`CombinedObjective`."""
+def objective_terms(objective, constraint: Objective | None = None) -> tuple[Objective, ...]:
+    """The terms of an :class:`Objective` (itself) or of a :class:`CombinedObjective`, then the Pareto
+    ``constraint`` (an objective held above a bound) if there is one."""
+    extra = () if constraint is None else (constraint,)
     if isinstance(objective, CombinedObjective):
-        return objective.objectives
+        return objective.objectives + extra
     if isinstance(objective, Objective):
-        return (objective,)
+        return (objective,) + extra
     raise ValueDomainError(f"objective must be an Objective or CombinedObjective, got {type(objective).__name__}")
 
 
