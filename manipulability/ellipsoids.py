@@ -197,8 +197,9 @@ def _result(measure, center, axes, base, r0, cond, c) -> EllipsoidResult:
     if np.any(c**2 <= r0):
         bad = np.flatnonzero(c**2 <= r0)
         raise ValueDomainError(
-            f"the actuators cannot hold the arm against gravity at postures {bad.tolist()[:10]}: the static "
-            "force set is empty"
+            f"the ellipsoid's actuator torques (the ball |L_act^-1 u| <= c_comp of eq. 18) cannot hold the arm "
+            f"against gravity at postures {bad.tolist()[:10]}: its static force set is empty (the exact set of the "
+            "actuators' box, capability_polytope, may still exist)"
         )
     semi = np.sqrt(c**2 - r0)[:, None] * base
     with np.errstate(divide="ignore"):

@@ -368,7 +368,7 @@ def test_redundant_mfe_under_gravity_shrinks_and_can_be_empty():
     J, Gq = heavy.jacobian(q), heavy.gravity_torque(q)
     B = strong.torque_ellipsoid_factor()
     np.testing.assert_allclose(J @ B.T @ B @ (J.T @ a.center + Gq), 0.0, atol=1e-10)
-    with pytest.raises(ValueDomainError, match=r"the actuators cannot hold the arm against gravity at postures \[0\]"):
+    with pytest.raises(ValueDomainError, match=r"cannot hold the arm against gravity at postures \[0\]"):
         ellipsoid_indices(heavy, Actuation(np.eye(3), [1.0, 1.0, 1.0]), q, measure="MFE")
 
 

@@ -15,8 +15,8 @@ from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper
 from manipulability.polytopes import capability_polytope
 from optimize.study.loader import load_study
 from optimize.study.output import existing_hash, write_study_dir
-from optimize.study.report import render, render_report
-from optimize.study.runner import RunFailure, run_study
+from optimize.study.report import finite_document, render, render_report, results_document
+from optimize.study.runner import run_study
 
 STUDY = {
     "name": "small_paper",
@@ -151,11 +151,19 @@ HEAVY = {
 }
 
 
-def test_run_failure_is_reported(tmp_path):
+def test_an_evaluation_that_cannot_be_made_does_not_stop_the_study(tmp_path):
+    """Every design of HEAVY is too weak to hold the arm: each evaluation is recorded as not available, with the
+    reason, and the study is still written (results.json says why, the report shows n/a)."""
     path = tmp_path / "heavy.yaml"
     path.write_text(yaml.safe_dump(HEAVY))
-    with pytest.raises(RunFailure, match="cannot hold the arm against gravity"):
-        run_study(load_study(path))
+    run = run_study(load_study(path))
+    assert run.series and all(not s.available and "cannot hold the arm against gravity" in s.unavailable
+                              for s in run.series)
+    doc = results_document(run)
+    for design, measures in doc["indices"].items():
+        assert "cannot hold the arm" in measures["MFE"]["ellipsoid"]["unavailable"], design
+    report = render_report(finite_document(doc))
+    assert "| n/a | n/a |" in report and "Not available:" in report
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -252,10 +260,10 @@ def test_singular_error_names_the_keys_to_set(tmp_path):
     """Default (error): a problem over singular postures fails naming them in degrees and the two keys to set."""
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(dict(SINGULAR, optimize=SINGULAR["optimize"][1:2])))
-    with pytest.raises(RunFailure) as info:
-        run_study(load_study(path))
-    msg = str(info.value)
-    assert "\n" not in msg and msg.startswith("problem wv: 2 singular posture(s)")
+    outcome = run_study(load_study(path)).outcomes[0]
+    assert outcome.failed and outcome.hint
+    msg = outcome.error
+    assert "\n" not in msg and msg.startswith("2 singular posture(s)")
     assert "#0 (30, 0 deg); #3 (30, 180 deg)" in msg
     assert "set optimize[0].singular: skip (this problem) or evaluate.singular: skip (the whole study)" in msg
     assert "singular='skip'" not in msg
@@ -322,10 +330,19 @@ def test_an_optimum_the_ellipsoid_model_cannot_hold_is_reported_by_its_exact_set
     assert any("no ellipsoid evaluation" in n and "worst_case_force" in n for n in run.notes)
 
 
-def test_an_optimum_that_fails_a_representation_the_study_asked_for_fails_naming_it(tmp_path):
-    """The same study asking for the ellipsoid too: its evaluation of the optimum cannot be left out, so the problem
-    fails, one line naming the problem and the representation."""
+def test_an_optimum_a_representation_cannot_evaluate_is_reported_as_not_available(tmp_path):
+    """The same study asking for the ellipsoid too: the optimum's ellipsoid cannot be made (the ball of eq. 18 cannot
+    hold the arm where the actuators' box can), so it is recorded as not available with its reason, and the study
+    goes on: the polytope numbers are still those of the library."""
     p = tmp_path / "s.yaml"
     p.write_text(GRAVITY_POLYTOPE_ONLY.replace("representations: [polytope]", "representations: [polytope, ellipsoid]"))
-    with pytest.raises(RunFailure, match="problem worst_case_force: its optimum cannot be evaluated as the ellipsoid"):
-        run_study(load_study(p))
+    rs = load_study(p)
+    run = run_study(rs)
+    best = run.outcomes[0].optimum[0]
+    ellipsoid = run.get(best.name, "MFE", "ellipsoid")
+    assert not ellipsoid.available and "cannot hold the arm against gravity" in ellipsoid.unavailable
+    assert np.isnan(ellipsoid.w_m).all()
+    polytope = run.get(best.name, "MFE", "polytope")
+    ref = capability_polytope(rs.arm, best.actuation, rs.q, measure="MFE").indices()
+    np.testing.assert_allclose(polytope.w_m, ref.w_m, rtol=1e-9)
+    assert any("not available" in n and best.name in n for n in run.notes)

@@ -29,6 +29,12 @@ class IndexSeries:
     w_v: np.ndarray
     w_m: np.ndarray
     w_r: np.ndarray
+    unavailable: str = ""  # why this evaluation could not be made (its values are NaN); "" when it was made
+
+    @property
+    def available(self) -> bool:
+        """Whether the evaluation was made (else ``unavailable`` says why)."""
+        return not self.unavailable
 
     def values(self, index: str) -> np.ndarray:
         """The (N,) values of ``index`` (one of :data:`INDEX_NAMES`)."""
@@ -46,6 +52,19 @@ class ProblemOutcome:
     optimum: tuple[Design, ...] = ()
     front: np.ndarray | None = None  # (P, 2) objective values of a pareto front
     front_designs: tuple[Actuation, ...] = ()
+    error: str = ""  # why the problem failed ("" when it solved); the other problems are still reported
+    hint: str = ""  # what to try when it failed
+    #: kind optimize: the baseline's actuators optimised on the same budget and bounds (the fair comparison):
+    #: {design, value, actuators {name: half-range}, certificate} or {design, unavailable: why}
+    reference: dict | None = None
+    #: kind optimize with a worst-case objective: the postures where the optimum attains it [{index, q_deg, tip,
+    #: value}]
+    binding: tuple[dict, ...] = ()
+
+    @property
+    def failed(self) -> bool:
+        """Whether the problem failed (``error`` says why, ``hint`` what to try)."""
+        return bool(self.error)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .figures import render_figures
+from .recommend import recommendation
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain
@@ -108,7 +109,14 @@ def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
         "optimum": [d.name for d in outcome.optimum],
         "candidates": [d.name for d in plan.topologies],
         "result": to_plain(outcome.result, skip=VOLATILE_FIELDS | OMITTED_FIELDS),
+        "error": outcome.error or None,
+        "hint": outcome.hint or None,
+        "reference": outcome.reference,
+        "binding": list(outcome.binding),
     }
+    failed_points = getattr(outcome.result, "failed", None)
+    if failed_points:
+        doc["failed_points"] = [to_plain(f) for f in failed_points]
     if outcome.front is not None:
         doc["front"] = np.asarray(outcome.front, dtype=float).tolist()
         doc["front_designs"] = [to_plain(a) for a in outcome.front_designs]
@@ -127,6 +135,11 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
     for s in run.series:
         b = base_series.get((s.measure, s.representation))
         entry = indices.setdefault(s.design, {}).setdefault(s.measure, {})
+        if not s.available:
+            entry[s.representation] = {"unavailable": s.unavailable}
+            continue
+        if b is not None and not b.available:
+            b = None
         entry[s.representation] = {w: _stats(s.values(w), None if b is None else b.values(w)) for w in INDEX_NAMES}
     optimum_names = {d.name for o in run.outcomes for d in o.optimum}
     designs = [_design_doc(rs, d, "optimum" if d.name in optimum_names else "reference") for d in run.designs]
@@ -244,7 +257,7 @@ def _alignment_text(doc: dict) -> str:
 def render_report(doc: dict, figure_paths=()) -> str:
     """``report.md`` from the results document (every number in it comes from ``doc``)."""
     definition = doc["study"]["definition"]
-    L = _heading(doc) + _asked(doc)
+    L = _heading(doc) + recommendation(doc) + _asked(doc)
     if "designs" in definition["tables"]:
         L += _designs_table(doc)
     if "indices" in definition["tables"]:
@@ -325,13 +338,20 @@ def _indices_tables(doc: dict) -> list[str]:
         for rep in ev["representations"]:
             L += [f"**{measure}, {rep}**", "", "| design | w_v | × | w_m | × | w_r | × |",
                   "|---|---|---|---|---|---|---|"]
+            missing = []
             for d in doc["designs"]:
                 e = doc["indices"][d["name"]][measure][rep]
+                if "unavailable" in e:
+                    missing.append(f"`{d['name']}`: {e['unavailable']}")
+                    L.append(f"| {d['name']} | " + " | ".join(["n/a"] * 6) + " |")
+                    continue
                 cells = []
                 for w in INDEX_NAMES:
                     cells += [_g(e[w]["mean"]), _g(e[w].get("ratio"), 3)]
                 L.append(f"| {d['name']} | " + " | ".join(cells) + " |")
             L.append("")
+            if missing:
+                L += ["Not available: " + "; ".join(missing) + ".", ""]
     return L
 
 
@@ -417,6 +437,8 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         L.append("")
     designs = {d["name"]: d for d in doc["designs"]}
     res = p["result"] if isinstance(p["result"], dict) else {}
+    if p.get("error"):
+        return L + [f"**Failed**: {p['error']}", "", f"What to try: {p.get('hint')}.", ""]
     if p["kind"] == "optimize":
         d = designs[p["optimum"][0]]
         L.append(f"Optimum `{d['name']}`: {_split_text(d)}; alignment {_alignment_text(d)}.")
@@ -453,6 +475,8 @@ def render(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
     files["indices.csv"] = render_csv(run).encode()
     rs = run.study
     meta = {"study": rs.name, "content_hash": rs.content_hash, "timings_s": dict(run.timings),
+            "failed_problems": [{"problem": o.name, "error": o.error, "hint": o.hint} for o in run.outcomes
+                                if o.failed],
             "volatile": {o.name: to_plain({k: getattr(o.result, k) for k in VOLATILE_FIELDS
                                            if hasattr(o.result, k)}) for o in run.outcomes}}
     return StudyOutputs(rs.name, rs.content_hash, files, meta)

@@ -563,6 +563,10 @@ class ProblemPlan:
     budget: float | None = None
     singular: str = "error"  # the study's policy: error or skip
     solver_options: dict = field(default_factory=dict)  # max_iter, tol when set
+    topology_spaces: tuple[DesignSpace, ...] = ()  # kind topologies: each topology's space on the common budget
+    #: kind optimize: the baseline's actuators free on the same budget and bounds (the fair comparison), or why not
+    reference_space: DesignSpace | None = None
+    reference_unavailable: str = ""
 
     @property
     def api_singular(self) -> str:
@@ -606,6 +610,55 @@ def problem_bounds(study: Study, p: ProblemSpec, start: Design) -> dict[str, tup
     return out
 
 
+def _check_reachable(budget: float, weights: np.ndarray, bounds, key: str, what: str = "") -> None:
+    """The budget lies between the weighted sums of the lower and the upper limit bounds."""
+    lo = float(weights @ np.array([b[0] for b in bounds]))
+    hi = float(weights @ np.array([b[1] for b in bounds]))
+    if not lo * (1 - 1e-12) <= budget <= hi * (1 + 1e-12):
+        raise StudyError(key, f"a total output of {budget:g} cannot be met{what}: the limit bounds (and fixed "
+                              f"limits) allow totals from {lo:g} to {hi:g}")
+
+
+def _topology_space(study: Study, p: ProblemSpec, d: Design, total: float, key: str) -> DesignSpace:
+    """A topology's design space on the common budget: every limit free within ``limit_bounds``, else the actuator's
+    own ``limit.bounds``, else [0, inf) (the automatic conventional arm's actuators); the start is the topology's
+    split scaled to the budget and moved into the bounds."""
+    by_name = {a.name: a for a in study.actuators}
+    act = d.actuation
+    bounds = []
+    for a in act.names:
+        if p.limit_bounds and a in p.limit_bounds:
+            bounds.append((p.limit_bounds[a][0], p.limit_bounds[a][1]))
+        elif a in by_name and (own := by_name[a].limit.bounds) is not None:
+            bounds.append((own[0], own[1]))
+        else:
+            bounds.append((0.0, np.inf))
+    _check_reachable(total, np.ones(len(bounds)), bounds, key, f" by topology {d.name}")
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    r = act.half_range * total / act.total_output
+    start = act.with_limits(_into_bounds(r, lo, hi, total)) if act.symmetric else act
+    try:
+        return DesignSpace(start, budget=total, limit_bounds=dict(zip(act.names, bounds)))
+    except DesignError as e:
+        raise StudyError(key, str(e)) from None
+
+
+def _into_bounds(r: np.ndarray, lo: np.ndarray, hi: np.ndarray, total: float) -> np.ndarray:
+    """The half-ranges ``clip(r + c, lo, hi)`` summing to ``total``: the start moved into its bounds by one common
+    shift ``c`` (the sum is continuous and non-decreasing in ``c``; bisection; the budget is reachable)."""
+    if np.all((lo <= r) & (r <= hi)):
+        return r
+
+    def total_at(c: float) -> float:
+        return float(np.clip(r + c, lo, hi).sum())
+
+    a, b = -float(r.max()) - 1.0, total + 1.0
+    for _ in range(200):
+        c = 0.5 * (a + b)
+        a, b = (c, b) if total_at(c) < total else (a, c)
+    return np.clip(r + 0.5 * (a + b), lo, hi)
+
+
 def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
     names = list(start.actuation.names)
     for field_name, entries in (("limit_bounds", p.limit_bounds or {}), ("free_alignment", p.free_alignment or {}),
@@ -634,11 +687,7 @@ def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
     budget = p.budget if p.budget is not None else (start.actuation.total_output if any_free else None)
     if budget is not None:
         weights = np.array([(p.budget_weights or {}).get(a, 1.0) for a in names])
-        lo = float(weights @ np.array([bounds[a][0] for a in names]))
-        hi = float(weights @ np.array([bounds[a][1] for a in names]))
-        if not lo * (1 - 1e-12) <= budget <= hi * (1 + 1e-12):
-            raise StudyError(f"{key}.budget", f"a total output of {budget:g} cannot be met: the limit bounds (and "
-                                              f"fixed limits) allow totals from {lo:g} to {hi:g}")
+        _check_reachable(budget, weights, [bounds[a] for a in names], f"{key}.budget")
     try:
         return DesignSpace(
             start.actuation,
@@ -654,9 +703,26 @@ def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
         raise StudyError(key, str(e)) from None
 
 
+def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Design, space: DesignSpace | None,
+                     key: str) -> tuple[DesignSpace | None, str]:
+    """The fair comparison of an optimize problem: the baseline's actuators with their limits free on the same
+    budget and bounds (:func:`_topology_space`), or None and why it is not made."""
+    if space is None or space.budget is None:
+        return None, "the problem holds the total output free of a budget"
+    if p.budget_weights:
+        return None, "the problem weights its budget per actuator"
+    if set(baseline.actuation.names) == set(start.actuation.names) and not p.free_alignment:
+        return None, f"the problem optimises the baseline {baseline.name}'s own actuators"
+    try:
+        return _topology_space(study, p, baseline, space.budget, key), ""
+    except StudyError as e:
+        return None, e.message
+
+
 def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_written: int,
                    weights_index: np.ndarray, reduced: bool) -> tuple[ProblemPlan, ...]:
     by_name = {d.name: d for d in designs}
+    baseline = next(d for d in designs if d.baseline)
     plans = []
     for i, p in enumerate(study.optimize):
         key = f"optimize[{i}]"
@@ -667,12 +733,16 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
             objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_written)
                          for j, o in enumerate(p.objectives or []))
         tops = tuple(by_name[t] for t in (p.topologies or []))
+        top_spaces: tuple[DesignSpace, ...] = ()
         if p.kind == "topologies":
-            space = None  # each topology gets its own design space on the common budget (optimize.api)
-            for field_name in ("limit_bounds", "free_alignment", "fixed_column_norms", "ties", "budget_weights"):
+            space = None  # each topology gets its own design space on the common budget
+            for field_name in ("free_alignment", "fixed_column_norms", "ties", "budget_weights"):
                 if getattr(p, field_name) is not None:
-                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, topologies, "
-                                                            "objective and solver")
+                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, limit_bounds, "
+                                                            "topologies, objective and solver")
+            total = p.budget if p.budget is not None else tops[0].actuation.total_output
+            top_spaces = tuple(_topology_space(study, p, d, total, f"{key}.topologies[{j}]")
+                               for j, d in enumerate(tops))
         else:
             space = _space(arm, study, p, start, key)
         starts = min(p.solver.starts, REDUCED_STARTS) if reduced else p.solver.starts
@@ -681,8 +751,10 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
         budget = space.budget if space is not None else p.budget
         options = _solver_options(p, key)
         singular = p.singular if p.singular is not None else study.evaluate.singular
+        ref_space, ref_why = _reference_space(study, p, start, baseline, space, key) if p.kind == "optimize" else \
+            (None, "")
         plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
-                                 budget, singular, options))
+                                 budget, singular, options, top_spaces, ref_space, ref_why))
     return tuple(plans)
 
 

@@ -31,21 +31,32 @@ from typing import Callable
 
 import numpy as np
 
+from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
-from manipulability.errors import DesignError, SingularPostureError
+from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError
 from manipulability.polytopes import capability_polytope
-from optimize import api
+from optimize import api, progress
 from optimize.design_space import DesignSpace
-from optimize.evaluate import SINGULAR_CONDITION, DesignEvaluation, evaluate_design, singular_postures
+from optimize.evaluate import (
+    SINGULAR_CONDITION,
+    DesignEvaluation,
+    evaluate_design,
+    objective_value,
+    posture_values,
+    singular_postures,
+)
 from optimize.objectives import objective_terms
 
+from . import recommend
 from .errors import RunFailure
 from .records import INDEX_NAMES, IndexSeries, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
 from .report import render
 from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
+from .serialize import to_plain
 
 __all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
-           "render_outputs", "execute", "RunFailure", "INDEX_NAMES", "skipped_postures"]
+           "render_outputs", "execute", "RunFailure", "INDEX_NAMES", "skipped_postures", "as_built", "failure_hint",
+           "VANISHED_SHARE"]
 
 log = logging.getLogger(__name__)
 
@@ -56,25 +67,33 @@ log = logging.getLogger(__name__)
 def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> list[IndexSeries]:
     """Indices of each design at every posture of the study, for every evaluated measure and representation.
 
-    Warnings (e.g. an ellipsoid protruding from the exact set) are appended to ``notes``, naming the design.
+    An evaluation that cannot be made (the ellipsoid of a design whose actuators cannot hold the arm against gravity
+    in the ellipsoid's model, a set that is empty) is kept as not available, with its reason, and the study goes on.
+    Warnings (e.g. an ellipsoid protruding from the exact set) and unavailable evaluations are appended to
+    ``notes``, naming the design.
     """
     ev = rs.study.evaluate
     out = []
-    for d in designs:
+    for k, d in enumerate(designs):
+        progress.report("evaluate", k, len(designs), d.name)
         for measure in ev.measures:
             mp = ime_payload(measure, ev.payload_mass)
             for rep in ev.representations:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    w = _evaluate_one(rs, d, measure, rep, mp)
+                    w, why = _evaluate_one(rs, d, measure, rep, mp)
                 if notes is not None:
                     _add_notes(notes, caught, f"{d.name}, {measure} {rep}")
-                out.append(IndexSeries(d.name, measure, rep, *w))
+                    if why:
+                        notes.append(f"{d.name}, {measure} {rep}: not available: {why}")
+                out.append(IndexSeries(d.name, measure, rep, w[0], w[1], w[2], unavailable=why))
+    progress.report("evaluate", len(designs), len(designs))
     return out
 
 
-def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> tuple[np.ndarray, ...]:
-    """(w_v, w_m, w_r) of one design at every posture, each (N,)."""
+def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> tuple[tuple[np.ndarray, ...], str]:
+    """((w_v, w_m, w_r) of one design at every posture, each (N,); "") or (NaN arrays, why it cannot be made)."""
+    n = rs.q.shape[0]
     w: tuple
     try:
         if rep == "ellipsoid":
@@ -84,17 +103,48 @@ def _evaluate_one(rs: ResolvedStudy, d: Design, measure: str, rep: str, mp) -> t
             idx = capability_polytope(rs.arm, d.actuation, rs.q, measure=measure, payload_mass=mp).indices()
             w = (idx.w_v, idx.w_m, idx.w_r)
     except DesignError as e:
-        raise RunFailure(f"design {d.name}, {measure} {rep}: {e}") from e
+        return tuple(np.full(n, np.nan) for _ in range(3)), " ".join(str(e).split())
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
-        raise RunFailure(f"design {d.name}, {measure} {rep}: {type(e).__name__}: {e}") from e
-    return tuple(np.array(np.broadcast_to(v, (rs.q.shape[0],)), dtype=float) for v in w)
+        return tuple(np.full(n, np.nan) for _ in range(3)), f"{type(e).__name__}: {' '.join(str(e).split())}"
+    return tuple(np.array(np.broadcast_to(v, (n,)), dtype=float) for v in w), ""
+
+
+#: An optimum's actuator whose half-range is below this share of the total output has vanished: the optimiser
+#: removed it (its limit is zero within the solver's tolerance), and the design to build has no such actuator.
+VANISHED_SHARE = recommend.VANISHED_SHARE
+
+
+def as_built(actuation: Actuation) -> Actuation:
+    """An optimum as it is built: actuators below :data:`VANISHED_SHARE` of the total output removed (zero limits).
+
+    An optimiser's zero is 1e-11 rather than 0; the exact sets do not notice, but the ellipsoid of eq. (18) divides
+    by the limits and reports such a design as having no capability at all (w_v = 1e-19).
+    """
+    r = actuation.half_range
+    gone = np.flatnonzero((r > 0) & (r < VANISHED_SHARE * actuation.total_output))
+    for j in gone[np.argsort(r[gone])]:
+        try:
+            actuation = actuation.with_failed(int(j))
+        except UnactuatedJointError:  # the last actuator of a joint: removing it would leave the joint passive
+            continue
+    return actuation
 
 
 # ----------------------------------------------------------------------------------------------------------------
 # Design problems (optimize.api)
 # ----------------------------------------------------------------------------------------------------------------
 def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
-    """Solve one design problem with :mod:`optimize.api`; solver failures become :class:`RunFailure`."""
+    """Solve one design problem with :mod:`optimize.api`; a failure is the problem's outcome (its error and a hint),
+    not the study's."""
+    try:
+        return _solved(rs, plan)
+    except RunFailure as e:
+        text = str(e).removeprefix(f"problem {plan.name}: ")
+        return ProblemOutcome(plan.name, plan.kind, _labels(plan), error=text, hint=failure_hint(text))
+
+
+def _solved(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
+    """Solve one design problem; solver failures become :class:`RunFailure`."""
     solve = _SOLVE_KIND.get(plan.kind)
     if solve is None:  # pragma: no cover - the schema admits no other kind
         raise RunFailure(f"problem {plan.name}: unknown kind {plan.kind}")
@@ -112,6 +162,34 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
         raise RunFailure(f"problem {plan.name}: the solver failed ({type(e).__name__}: {e})") from e
 
 
+#: What to try for a failed problem, by what its error says (first match; the last entry is the general advice).
+_HINTS: tuple[tuple[tuple[str, ...], str], ...] = (
+    (("no back end solves",),
+     "choose an objective one of the back ends supports (each one's reason is listed): for a redundant arm or a "
+     "force set under gravity, the exact set (representation: polytope) is supported"),
+    (("singular",), "drop the singular postures (singular: skip) or move the posture set away from them"),
+    (("cannot hold", "gravity", "static force set is empty"),
+     "raise the budget or the actuators' upper limit bounds until they hold the arm at every posture, lighten the "
+     "payload, or leave out the postures it cannot hold"),
+    (("cannot be met", "infeasible", "Infeasible"),
+     "the bounds, budget and ties admit no design: widen the limit bounds or change the budget"),
+    (("IPOPT", "Maximum_Iterations", "Restoration", "starts"),
+     "give the solver more starts (solver.starts), more iterations (solver.max_iter) or a looser tolerance "
+     "(solver.tol), or narrow the free coefficients' bounds"),
+    (("Clarabel", "cvxpy", "inaccurate"),
+     "rescale the problem (limits and budget of order 1-1000) or try solver: ipopt"),
+)
+_GENERAL_HINT = "run `actdesign run --debug` for the traceback, and check the problem's bounds and objective"
+
+
+def failure_hint(error: str) -> str:
+    """A sentence on what to try for a problem that failed with ``error``."""
+    for needles, hint in _HINTS:
+        if any(n in error for n in needles):
+            return hint
+    return _GENERAL_HINT
+
+
 def _labels(plan: ProblemPlan) -> tuple[str, ...]:
     return tuple(o.label for o in plan.objectives)
 
@@ -125,25 +203,80 @@ def _space(plan: ProblemPlan) -> DesignSpace:
 def _solve_optimize(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
     objective = plan.objectives[0]
     res = api.optimize_design(rs.arm, _space(plan), rs.q, objective, **options, evaluate=False)
-    res = dataclasses.replace(res, evaluation=_evaluate_optimum(rs, plan, res))
-    best = Design(f"optimum_{plan.name}", res.actuation, objective.c_comp, False, False, f"optimum of {plan.name}")
-    return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,))
+    built = as_built(res.actuation)
+    res = dataclasses.replace(res, evaluation=_evaluate_optimum(rs, plan, res, built))
+    best = Design(f"optimum_{plan.name}", built, objective.c_comp, False, False, f"optimum of {plan.name}")
+    return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,),
+                          reference=_fair_reference(rs, plan, options, res), binding=_binding(rs, plan, res, built))
 
 
-def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res) -> DesignEvaluation | None:
-    """Every index of an optimum as the ellipsoid and the polytope (``evaluation`` in results.json), over the postures
-    the problem kept.
+def _fair_reference(rs: ResolvedStudy, plan: ProblemPlan, options: dict, res) -> dict:
+    """The baseline's actuators optimised for the same objective on the same budget and bounds: what the optimum's
+    gain should be measured against (a baseline that barely holds the arm makes any ratio to it large)."""
+    base = rs.baseline
+    objective = plan.objectives[0]
+    A = base.actuation.alignment
+    conventional = A.shape[0] == A.shape[1] and np.allclose(A, np.eye(A.shape[0]))
+    c_comp = 1.0 if conventional or isinstance(base.c_comp, str) else float(base.c_comp)
+    doc: dict = {"design": base.name}
+    try:
+        kept = np.delete(rs.q, np.asarray(res.skipped_postures, dtype=int), axis=0)
+        doc["baseline_value"] = float(objective_value(objective.with_c_comp(c_comp), rs.arm,
+                                                      rs.arm.posture_data(kept), base.actuation))
+    except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+        doc["baseline_unavailable"] = " ".join(str(e).split())
+    if plan.reference_space is None:
+        return {**doc, "unavailable": plan.reference_unavailable}
+    try:
+        res = api.optimize_design(rs.arm, plan.reference_space, rs.q, objective.with_c_comp(c_comp), **options,
+                                  evaluate=False)
+        act = as_built(res.actuation)
+    except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+        return {**doc, "unavailable": f"its optimisation failed: {' '.join(str(e).split())}"}
+    return {**doc, "value": float(res.value), "c_comp": c_comp,
+            "actuators": dict(zip(act.names, (float(r) for r in act.half_range))),
+            "certificate": to_plain(res.certificate)}
 
-    A representation the study did not ask for that cannot be evaluated for this design (the paper ellipsoid of an
-    optimum whose actuators cannot hold the arm in the ellipsoid's model) is left out with a note, instead of
-    failing a study that never asked for it; a representation it asked for fails the problem, naming it.
+
+#: A posture binds a worst-case objective when its value is within this relative distance of the minimum.
+BINDING_RTOL = 1e-6
+#: Binding postures listed at most.
+MAX_BINDING = 5
+
+
+def _binding(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuation) -> tuple[dict, ...]:
+    """Where a worst-case (``aggregate: min``) optimum is decided: the postures whose value is its minimum, with the
+    joint angles [deg] and the tip position [m] (at most :data:`MAX_BINDING`, lowest first)."""
+    objective = plan.objectives[0]
+    if getattr(objective, "aggregate", None) != "min":
+        return ()
+    kept = np.setdiff1d(np.arange(rs.q.shape[0]), np.asarray(res.skipped_postures, dtype=int))
+    q = rs.q[kept]
+    try:
+        values = posture_values(objective, rs.arm, rs.arm.posture_data(q), built)
+    except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return ()
+    low = float(np.min(values))
+    close = np.flatnonzero(values <= low + BINDING_RTOL * max(abs(low), 1e-300))
+    close = close[np.argsort(values[close], kind="stable")][:MAX_BINDING]
+    tips = np.atleast_2d(rs.arm.forward_kinematics(q[close]))
+    return tuple({"index": int(kept[i]), "q_deg": np.rad2deg(q[i]).tolist(), "tip": tips[k].tolist(),
+                  "value": float(values[i])} for k, i in enumerate(close))
+
+
+def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuation) -> DesignEvaluation | None:
+    """Every index of an optimum (as built: :func:`as_built`) as the ellipsoid and the polytope (``evaluation`` in
+    results.json), over the postures the problem kept.
+
+    A representation that cannot be evaluated for this design (the paper ellipsoid of an optimum whose actuators
+    cannot hold the arm in the ellipsoid's model) is left out with a note; the study goes on.
     """
     terms = objective_terms(plan.objectives[0])
     payload = next((o.payload_mass for o in terms if o.payload_mass is not None), None)
     q = np.delete(rs.q, np.asarray(res.skipped_postures, dtype=int), axis=0)
 
     def evaluate(representations: tuple[str, ...]) -> DesignEvaluation:
-        return evaluate_design(rs.arm, res.actuation, q, c_comp=terms[0].c_comp, payload_mass=payload,
+        return evaluate_design(rs.arm, built, q, c_comp=terms[0].c_comp, payload_mass=payload,
                                representations=representations)
 
     both = ("ellipsoid", "polytope")
@@ -157,12 +290,9 @@ def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res) -> DesignEvalua
             evaluate((rep,))
         except DesignError as error:
             failed[rep] = error
-    asked = set(rs.study.evaluate.representations)
     for rep, why in failed.items():
-        if rep in asked:
-            raise RunFailure(f"problem {plan.name}: its optimum cannot be evaluated as the {rep}: {why}") from why
-        warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json (the study "
-                      f"evaluates {', '.join(sorted(asked))}): {why}", RuntimeWarning, stacklevel=2)
+        warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json: {why}",
+                      RuntimeWarning, stacklevel=2)
     kept = tuple(rep for rep in both if rep not in failed)
     return evaluate(kept) if kept else None
 
@@ -178,7 +308,7 @@ def _solve_pareto(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
 def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
     """Each topology's optimal split on the common budget; a multi-joint topology keeps its own numeric c_comp."""
     objective = plan.objectives[0]
-    candidates = {d.name: d.actuation for d in plan.topologies}
+    candidates = {d.name: space for d, space in zip(plan.topologies, plan.topology_spaces)}
     c_over = {d.name: float(d.c_comp) for d in plan.topologies
               if not isinstance(d.c_comp, str) and not np.array_equal(d.actuation.alignment, np.eye(rs.arm.n_joints))}
     cmp = api.compare_topologies(rs.arm, candidates, rs.q, objective, budget=plan.budget, c_comp=c_over or None,
@@ -274,10 +404,13 @@ def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     series = evaluate_designs(rs, rs.designs, notes)
     timings["evaluate_s"] = time.perf_counter() - t0
     outcomes = []
-    for plan in rs.problems:
+    for k, plan in enumerate(rs.problems):
+        progress.report("problem", k, len(rs.problems), plan.name)
         t1 = time.perf_counter()
-        outcomes.append(_solve(rs, plan))
+        outcome = _solve(rs, plan)
+        outcomes.append(outcome)
         timings[f"problem_{plan.name}_s"] = time.perf_counter() - t1
+        progress.report("problem", k + 1, len(rs.problems), plan.name, "failed" if outcome.failed else "solved")
     optima = [d for o in outcomes for d in o.optimum]
     t2 = time.perf_counter()
     series += evaluate_designs(rs, optima, notes)

@@ -1,0 +1,318 @@
+r"""The "Recommendation" section of a report: per design problem, the design to build and what it is worth.
+
+Written from the results document alone (``results.json``), like the rest of the report. For each problem:
+
+* **optimize**: the optimum as built (limits with units, removed and nearly vanished actuators, the moment arms of
+  the multi-joint actuators), its value, its gain over the start design, over the baseline as given and over the
+  *fair* reference (the baseline's actuators optimised for the same objective on the same budget and bounds), the
+  postures that bind a worst-case objective, what it loses on the other evaluated measures;
+* **topologies**: the best topology with its split and its margin over the next;
+* **pareto**: the front's two ends and its balanced point (the largest :math:`\min_i \hat f_i`, with
+  :math:`\hat f_i` each objective scaled to [0, 1] over the front), with their moment arms;
+* a failed problem: its error and what to try.
+
+Then, for every measure evaluated both as the ellipsoid and as the exact set, a warning where the two rank the designs
+differently (and why the exact set is the one to trust).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ["recommendation", "index_unit", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
+
+#: Limits below this share of the total output are an optimiser's zero: the actuator has vanished.
+VANISHED_SHARE = 1e-6
+#: An actuator below this share of its design's total output is flagged as nearly vanished (worth re-optimising
+#: without it: one actuator fewer to build).
+NEARLY_VANISHED_SHARE = 0.02
+#: Two designs whose means differ by less than this relative amount tie (their order does not count as a ranking).
+RANKING_RTOL = 0.01
+#: A design loses on a measure where its mean is below this ratio to the baseline's.
+LOSS_RATIO = 0.95
+
+_TRUST = ("trust the exact set: it holds every output the actuator limits allow, while the ellipsoid of eq. (18) "
+          "distributes the torques by the pseudo-inverse (and is scaled by c_comp), so with more actuators than joints "
+          "it leaves out part of the set or reaches outside it")
+
+_SEMI_AXIS_UNITS = {"MFE": "N", "DME": "m/s²", "IME": "m/s²", "velocity": "m/s"}
+
+
+def index_unit(measure: str, index: str, task_dim: int) -> str:
+    """Unit of an index of ``measure`` for a translational task of ``task_dim`` rows (``""`` for w_r)."""
+    base = _SEMI_AXIS_UNITS.get(measure, "")
+    if index == "w_r" or not base:
+        return ""
+    if index == "w_v" and task_dim > 1:
+        return f"{base}^{task_dim}" if "/" not in base else f"({base})^{task_dim}"
+    return base
+
+
+def _num(x: Any, digits: int = 4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "n/a"
+    return f"{float(x):.{digits}g}"
+
+
+def _with_unit(x: Any, unit: str, digits: int = 4) -> str:
+    text = _num(x, digits)
+    return f"{text} {unit}" if unit and text != "n/a" else text
+
+
+def _times(x: Any) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{float(x):.3g}×"
+
+
+def _objective_parts(label: str) -> tuple[str, str, str, str]:
+    """(measure, representation, index, aggregate) of an objective label ``MFE polytope w_m min``."""
+    parts = label.split()
+    if len(parts) < 4:
+        return "", "", "", ""
+    return parts[0], parts[1], parts[2], parts[3]
+
+
+def _limit_unit(doc: dict) -> str:
+    return "N m"
+
+
+def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
+    """(kept limits, removed actuators, nearly vanished actuators) of a design document."""
+    kept, removed, small = [], [], []
+    for a in d["actuators"]:
+        if a["half_range"] <= 0:
+            removed.append(a["name"])
+            continue
+        lim = f"±{_num(a['upper'])}" if a["lower"] == -a["upper"] else f"[{_num(a['lower'])}, {_num(a['upper'])}]"
+        kept.append(f"{a['name']} {lim} {unit} ({100 * a['share']:.1f} %)")
+        if a["share"] < NEARLY_VANISHED_SHARE:
+            small.append(f"{a['name']} ({100 * a['share']:.1f} %)")
+    return ", ".join(kept), removed, small
+
+
+def _moment_arms(d: dict) -> str:
+    multi = [a for a in d["actuators"] if len(a["joints"]) > 1 and a["half_range"] > 0]
+    return "; ".join(f"{a['name']}: " + " + ".join(f"{_num(c)}·{j}" for j, c in a["joints"].items())
+                     for a in multi)
+
+
+def _design_lines(d: dict, unit: str) -> list[str]:
+    limits, removed, small = _limits_text(d, unit)
+    L = [f"- Limits: {limits}."]
+    if removed:
+        L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
+    if small:
+        L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of the total output): "
+                 f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
+                 "leaves them out) and compare.")
+    arms = _moment_arms(d)
+    if arms:
+        L.append(f"- Moment arms of the multi-joint actuators: {arms}.")
+    return L
+
+
+def _mean(doc: dict, design: str, measure: str, rep: str, index: str) -> float | None:
+    e = doc["indices"].get(design, {}).get(measure, {}).get(rep, {})
+    return e.get(index, {}).get("mean") if "unavailable" not in e else None
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    if a is None or b is None or not b or not math.isfinite(a) or not math.isfinite(b):
+        return None
+    return a / b
+
+
+def _losses(doc: dict, design: str) -> list[str]:
+    """The evaluated measures, representations and indices on which ``design`` falls below the baseline."""
+    ev = doc["study"]["definition"]["evaluate"]
+    base = doc["baseline"]
+    out = []
+    for measure in ev["measures"]:
+        for rep in ev["representations"]:
+            for index in ("w_v", "w_m", "w_r"):
+                r = _ratio(_mean(doc, design, measure, rep, index), _mean(doc, base, measure, rep, index))
+                if r is not None and r < LOSS_RATIO:
+                    out.append(f"{measure} {rep} {index} {_times(r)}")
+    return out
+
+
+def _certificate(c: Any) -> str:
+    if not isinstance(c, dict):
+        return ""
+    if c.get("kind") == "global":
+        return "certified global optimum"
+    if c.get("kind") == "local":
+        return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it)"
+    return str(c.get("kind", ""))
+
+
+def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    d = designs[p["optimum"][0]]
+    measure, rep, index, aggregate = _objective_parts(p["objectives"][0])
+    unit = index_unit(measure, index, int(doc["arm"]["task_dim"]))
+    n = doc["postures"]["count"] - len(p.get("skipped_postures") or [])
+    over = "worst case" if aggregate == "min" else aggregate
+    ref = p.get("reference") or {}
+    fair = _ratio(res.get("value"), ref.get("value"))
+    if fair is not None and fair < 1 - RANKING_RTOL:
+        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build the baseline `{ref['design']}`'s actuators "
+             f"with the limits below (the fair reference): this problem's optimum `{d['name']}` reaches only "
+             f"{_times(fair)} of them, so its extra actuators do not pay by this objective.", ""]
+    else:
+        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
+    L += _design_lines(d, _limit_unit(doc))
+    cert = _certificate(res.get("certificate"))
+    L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
+             + (f"; {cert}" if cert else "") + ".")
+    gains = [f"{_times(res.get('improvement_over_start'))} the start design `{p['start']}`"]
+    base_value = ref.get("baseline_value")
+    if ref.get("design") and ref["design"] != p["start"]:
+        gains.append(f"{_times(_ratio(res.get('value'), base_value))} the baseline `{ref['design']}` as given"
+                     + (f" ({_with_unit(base_value, unit)})" if base_value is not None else
+                        f" (n/a: {ref['baseline_unavailable']})" if ref.get("baseline_unavailable") else ""))
+    L.append("- Gain: " + "; ".join(gains) + ".")
+    if "value" in ref:
+        total = sum(ref["actuators"].values()) or 1.0
+        split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
+                          for k, v in ref["actuators"].items())
+        L.append(f"- Against the fair reference, `{ref['design']}`'s actuators optimised for the same objective on the "
+                 f"same budget and bounds ({_with_unit(ref['value'], unit)}, limits {split} {_limit_unit(doc)}): "
+                 f"**{_times(_ratio(res.get('value'), ref['value']))}**.")
+    elif ref.get("unavailable"):
+        L.append(f"- No fair reference (the baseline's actuators optimised on the same budget): "
+                 f"{ref['unavailable']}.")
+    if p.get("binding"):
+        shown = "; ".join(f"#{b['index']} ({', '.join(_num(v, 3) for v in b['q_deg'])} deg, tip at "
+                          f"({', '.join(_num(v, 3) for v in b['tip'])}) m)" for b in p["binding"])
+        L.append(f"- Binding postures (where the worst case is attained): {shown}.")
+    losses = _losses(doc, d["name"])
+    base = doc["baseline"]
+    L.append(f"- Loses against the baseline `{base}`: {', '.join(losses)}." if losses else
+             f"- Loses nothing against the baseline `{base}` on the evaluated measures (each mean at least "
+             f"{LOSS_RATIO:g}× the baseline's).")
+    return L + [""]
+
+
+def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    ranking = res.get("ranking") or []
+    values = res.get("values") or {}
+    measure, _, index, _ = _objective_parts(p["objectives"][0])
+    unit = index_unit(measure, index, int(doc["arm"]["task_dim"]))
+    if not ranking:
+        return []
+    best = ranking[0]
+    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): build topology `{best}`.", ""]
+    d = designs.get(f"optimum_{p['name']}_{best}")
+    if d:
+        L += _design_lines(d, _limit_unit(doc))
+    L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
+        f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
+        for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")
+    return L + [""]
+
+
+def _balanced(front: list) -> int:
+    """Index of the front point with the largest smaller normalised objective."""
+    cols = list(zip(*front))
+    lo = [min(c) for c in cols]
+    span = [max(c) - min(c) or 1.0 for c in cols]
+    return max(range(len(front)), key=lambda k: min((front[k][i] - lo[i]) / span[i] for i in range(len(cols))))
+
+
+def _pareto_block(doc: dict, p: dict) -> list[str]:
+    front, acts = p.get("front") or [], p.get("front_designs") or []
+    if not front:
+        return []
+    a_label, b_label = p["objectives"]
+    task = int(doc["arm"]["task_dim"])
+    units = [index_unit(_objective_parts(lab)[0], _objective_parts(lab)[2], task) for lab in (a_label, b_label)]
+    k = _balanced(front)
+    L = [f"**{a_label} against {b_label}** (problem `{p['name']}`, Pareto front of {len(front)} points): no single "
+         "design; choose along the front.", ""]
+    for name, i in (("best first objective", 0), ("balanced", k), ("best second objective", len(front) - 1)):
+        a, b = front[i]
+        act = acts[i] if i < len(acts) else None
+        line = f"- Point {i} ({name}): {_with_unit(a, units[0])}, {_with_unit(b, units[1])}"
+        if act:
+            total = sum(act["half_range"]) or 1.0
+            line += "; limits " + ", ".join(f"{n} {100 * r / total:.1f} %" for n, r in zip(act["names"],
+                                                                                         act["half_range"]))
+        L.append(line + ".")
+    for f in p.get("failed_points") or []:
+        L.append(f"- Point at bound {_num(f.get('epsilon'))} did not solve: {f.get('reason')}.")
+    return L + [""]
+
+
+def _disagreements(doc: dict) -> list[str]:
+    """Where the ellipsoid and the exact set rank the designs differently (per measure and index)."""
+    ev = doc["study"]["definition"]["evaluate"]
+    if not {"ellipsoid", "polytope"} <= set(ev["representations"]):
+        return []
+    names = [d["name"] for d in doc["designs"]]
+    out = []
+    for measure in ev["measures"]:
+        for index in ("w_v", "w_m", "w_r"):
+            means = {rep: {n: _mean(doc, n, measure, rep, index) for n in names} for rep in ("ellipsoid", "polytope")}
+            swapped = []
+            for i, a in enumerate(names):
+                for b in names[i + 1:]:
+                    ea, eb, pa, pb = (means["ellipsoid"][a], means["ellipsoid"][b], means["polytope"][a],
+                                      means["polytope"][b])
+                    if ea is None or eb is None or pa is None or pb is None:
+                        continue
+                    if _order(ea, eb) * _order(pa, pb) < 0:
+                        swapped.append((a, b) if pa > pb else (b, a))
+            if swapped:
+                shown = "; ".join(f"`{w}` above `{v}` by the exact set, below by the ellipsoid" for w, v in swapped[:3])
+                more = f" (and {len(swapped) - 3} more pairs)" if len(swapped) > 3 else ""
+                out.append(f"- **{measure} {index}**: {shown}{more}.")
+    if not out:
+        return []
+    return (["**Ellipsoid and exact set disagree.** The two representations rank these designs in opposite order; "
+             f"{_TRUST}.", ""] + out + [""])
+
+
+def _order(a: float, b: float) -> int:
+    """+1, -1, or 0 when ``a`` and ``b`` tie within :data:`RANKING_RTOL`."""
+    if abs(a - b) <= RANKING_RTOL * max(abs(a), abs(b)):
+        return 0
+    return 1 if a > b else -1
+
+
+def recommendation(doc: dict) -> list[str]:
+    """The "Recommendation" section (markdown lines) of a results document."""
+    designs = {d["name"]: d for d in doc["designs"]}
+    L = ["## Recommendation", ""]
+    body: list[str] = []
+    for p in doc["problems"]:
+        if p.get("error"):
+            body += [f"**Problem `{p['name']}` failed**: {p['error']}", "", f"- What to try: {p.get('hint')}.", ""]
+        elif p["kind"] == "optimize":
+            body += _optimize_block(doc, p, designs)
+        elif p["kind"] == "topologies":
+            body += _topologies_block(doc, p, designs)
+        elif p["kind"] == "pareto":
+            body += _pareto_block(doc, p)
+    if not body:
+        body = [_no_problem_text(doc), ""]
+    return L + body + _disagreements(doc)
+
+
+def _no_problem_text(doc: dict) -> str:
+    """Without design problems: the reference design best on the most evaluated indices (exact set first)."""
+    ev = doc["study"]["definition"]["evaluate"]
+    rep = "polytope" if "polytope" in ev["representations"] else ev["representations"][0]
+    names = [d["name"] for d in doc["designs"]]
+    wins = {n: 0 for n in names}
+    for measure in ev["measures"]:
+        for index in ("w_v", "w_m", "w_r"):
+            means = {n: _mean(doc, n, measure, rep, index) for n in names}
+            known = {n: v for n, v in means.items() if v is not None}
+            if known:
+                wins[max(known, key=lambda n: known[n])] += 1
+    best = max(names, key=lambda n: wins[n])
+    total = len(ev["measures"]) * 3
+    return (f"No design problem was solved; of the evaluated designs, `{best}` has the largest mean on {wins[best]} of "
+            f"{total} indices ({rep}). Add an `optimize` problem to have a design chosen for you.")
