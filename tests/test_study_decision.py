@@ -104,7 +104,7 @@ def test_fair_reference_is_the_conventional_arm_optimised_on_the_same_budget(tmp
             assert worst(moved) <= ref["value"] * (1 + 1e-7), (i, j)
     value = run.outcomes[0].result.value
     report = render(run, figures=False).files["report.md"].decode()
-    assert f"**{value / ref['value']:.3g}×**" in _section(report, "Recommendation")
+    assert f"the optimum is **{value / ref['value']:.3g}×** of it" in _section(report, "Recommendation")
 
 
 # ----------------------------------------------------------------------------------------------------------------

@@ -96,9 +96,9 @@ def _moment_arms(d: dict) -> str:
                      for a in multi)
 
 
-def _design_lines(d: dict, unit: str) -> list[str]:
+def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
     limits, removed, small = _limits_text(d, unit)
-    L = [f"- Limits: {limits}."]
+    L = [f"- {label}: {limits}."]
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
     if small:
@@ -136,6 +136,22 @@ def _losses(doc: dict, design: str) -> list[str]:
     return out
 
 
+def _exact_check(doc: dict, design: str, measure: str, rep: str, index: str) -> list[str]:
+    """A warning when an ellipsoid objective's verdict against the baseline flips by the exact set."""
+    ev = doc["study"]["definition"]["evaluate"]
+    if rep != "ellipsoid" or "polytope" not in ev["representations"] or measure not in ev["measures"]:
+        return []
+    base = doc["baseline"]
+    by = {r: _ratio(_mean(doc, design, measure, r, index), _mean(doc, base, measure, r, index))
+          for r in ("ellipsoid", "polytope")}
+    if by["ellipsoid"] is None or by["polytope"] is None or (by["ellipsoid"] - 1) * (by["polytope"] - 1) >= 0:
+        return []
+    return [f"- **Check before building**: by the exact set this optimum's {measure} {index} is "
+            f"{_times(by['polytope'])} the baseline `{base}`'s, by the ellipsoid {_times(by['ellipsoid'])}; the "
+            f"verdict above rests on the ellipsoid: solve the problem again with representation: polytope and "
+            f"{_TRUST}."]
+
+
 def _certificate(c: Any) -> str:
     if not isinstance(c, dict):
         return ""
@@ -157,11 +173,11 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     fair = _ratio(res.get("value"), ref.get("value"))
     if fair is not None and fair < 1 - RANKING_RTOL:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build the baseline `{ref['design']}`'s actuators "
-             f"with the limits below (the fair reference): this problem's optimum `{d['name']}` reaches only "
-             f"{_times(fair)} of them, so its extra actuators do not pay by this objective.", ""]
+             f"with the fair reference's limits (below): this problem's optimum `{d['name']}` reaches only "
+             f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
-    L += _design_lines(d, _limit_unit(doc))
+    L += _design_lines(d, _limit_unit(doc), f"Limits of `{d['name']}`")
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
@@ -176,9 +192,9 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         total = sum(ref["actuators"].values()) or 1.0
         split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
                           for k, v in ref["actuators"].items())
-        L.append(f"- Against the fair reference, `{ref['design']}`'s actuators optimised for the same objective on the "
-                 f"same budget and bounds ({_with_unit(ref['value'], unit)}, limits {split} {_limit_unit(doc)}): "
-                 f"**{_times(_ratio(res.get('value'), ref['value']))}**.")
+        L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
+                 f"the same budget and bounds: limits {split} {_limit_unit(doc)}, value "
+                 f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
     elif ref.get("unavailable"):
         L.append(f"- No fair reference (the baseline's actuators optimised on the same budget): "
                  f"{ref['unavailable']}.")
@@ -186,6 +202,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         shown = "; ".join(f"#{b['index']} ({', '.join(_num(v, 3) for v in b['q_deg'])} deg, tip at "
                           f"({', '.join(_num(v, 3) for v in b['tip'])}) m)" for b in p["binding"])
         L.append(f"- Binding postures (where the worst case is attained): {shown}.")
+    L += _exact_check(doc, d["name"], measure, rep, index)
     losses = _losses(doc, d["name"])
     base = doc["baseline"]
     L.append(f"- Loses against the baseline `{base}`: {', '.join(losses)}." if losses else

@@ -708,7 +708,7 @@ def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Desi
     """The fair comparison of an optimize problem: the baseline's actuators with their limits free on the same
     budget and bounds (:func:`_topology_space`), or None and why it is not made."""
     if space is None or space.budget is None:
-        return None, "the problem holds the total output free of a budget"
+        return None, "the problem does not move the limits (no budget)"
     if p.budget_weights:
         return None, "the problem weights its budget per actuator"
     if set(baseline.actuation.names) == set(start.actuation.names) and not p.free_alignment:
