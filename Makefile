@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 LATEST := .venv-latest
 
-.PHONY: demo test test-slow test-full lint test-latest lock bench clean
+.PHONY: demo test test-slow test-full lint test-latest lock bench docs notebooks clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -52,6 +52,10 @@ lock:
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python benchmarks/run_all.py
+
+# docs/STUDY_FILE.md, generated from the study schema (tests/test_cli_docs.py fails when it is stale)
+docs: $(STAMP)
+	$(BIN)/python -m optimize.study.docs > docs/STUDY_FILE.md.tmp && mv docs/STUDY_FILE.md.tmp docs/STUDY_FILE.md
 
 clean:
 	rm -rf $(VENV) $(LATEST) results .pytest_cache

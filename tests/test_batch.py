@@ -103,7 +103,7 @@ def test_failing_study_does_not_stop_the_others(tmp_path):
     assert not (out / "heavy").exists()
     rows = {r["study"]: r for r in csv.DictReader((out / "summary.csv").open())}
     assert rows["heavy"]["status"] == "failed" and "cannot hold the arm" in rows["heavy"]["error"]
-    assert "## Failed" in (out / "summary.md").read_text()
+    assert "## Errors" in (out / "summary.md").read_text()
 
 
 def test_bad_study_in_a_batch_writes_nothing(tmp_path, capsys):
@@ -113,8 +113,10 @@ def test_bad_study_in_a_batch_writes_nothing(tmp_path, capsys):
     (src / "zz_bad.yaml").write_text("name: zz_bad\narm: {type: planar, lengths: [1], masses: [1]}\n")
     out = tmp_path / "out"
     assert main(["batch", str(src), "--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "zz_bad.yaml" in err[0] and "actuators: missing required key" in err[0]
+    err = capsys.readouterr().err.strip().splitlines()  # every problem of the file: a summary, then one line each
+    assert "zz_bad.yaml: 3 problems: actuators, postures, evaluate.payload_mass" in err[0]
+    assert err[1:] == ["  - actuators: missing required key", "  - postures: missing required key",
+                       "  - evaluate.payload_mass: the IME needs a payload mass [kg]"]
     assert not out.exists()
 
 

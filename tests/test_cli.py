@@ -239,16 +239,19 @@ optimize:
 
 
 def test_sweep_over_singular_postures_fails_naming_the_key_and_runs_with_skip(tmp_path, capsys):
-    """theta2 from 0 to 180 deg: by default exit 1, one line naming the two singular postures and the keys to set;
-    with evaluate.singular: skip exit 0, and report.md and results.json name the skipped postures."""
+    """theta2 from 0 to 180 deg: by default the problem fails (exit 1, the evaluation is still written), one line
+    naming the two singular postures and the keys to set; with evaluate.singular: skip exit 0, and report.md and
+    results.json name the skipped postures."""
     study = tmp_path / "s.yaml"
     study.write_text(SINGULAR_SWEEP % ("", ""))
     assert main(["run", str(study), "--out", str(tmp_path / "fail"), "--no-figures"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "problem split: 2 singular posture(s)" in err and "#0 (30, 0 deg); #6 (30, 180 deg)" in err
+    assert err.startswith("actdesign: problem split failed: 2 singular posture(s)")
+    assert "#0 (30, 0 deg); #6 (30, 180 deg)" in err and "(hint: " in err
     assert "set optimize[0].singular: skip" in err and "evaluate.singular: skip" in err
-    assert not (tmp_path / "fail").exists()
+    run = json.loads((tmp_path / "fail" / "run.json").read_text())
+    assert [f["problem"] for f in run["failed_problems"]] == ["split"]
     study.write_text(SINGULAR_SWEEP % (", singular: skip", ""))
     out = tmp_path / "ok"
     assert main(["run", str(study), "--out", str(out), "--no-figures"]) == 0
@@ -261,15 +264,16 @@ def test_sweep_over_singular_postures_fails_naming_the_key_and_runs_with_skip(tm
 @pytest.mark.parametrize("index, status", [("w_v", "Maximum_Iterations_Exceeded"), ("w_m", "MaxIterations")],
                          ids=["ipopt", "clarabel"])
 def test_tiny_max_iter_fails_with_the_solver_status(index, status, tmp_path, capsys):
-    """solver.max_iter: 1 reaches the back end: exit 1, one line with the problem and the solver's status."""
+    """solver.max_iter: 1 reaches the back end: exit 1, one line with the problem, the solver's status and a hint;
+    the study's evaluation is written without the problem's optimum."""
     study = tmp_path / "s.yaml"
     study.write_text(SINGULAR_SWEEP.replace("start: 0, stop: 180", "start: 10, stop: 170").replace(
         "index: w_m}%s", f"index: {index}}}, solver: {{starts: 2, max_iter: 1}}") % "")
     assert main(["run", str(study), "--out", str(tmp_path / "o"), "--no-figures"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "problem split:" in err and f"solver status {status}" in err
-    assert not (tmp_path / "o").exists()
+    assert err.startswith("actdesign: problem split failed: ") and status in err and "(hint: " in err
+    assert (tmp_path / "o" / "report.md").is_file()
 
 
 def test_solver_option_errors_exit_2_naming_the_key(tmp_path, capsys):

@@ -9,9 +9,13 @@
 3. runs the rest in a :class:`concurrent.futures.ProcessPoolExecutor` (``jobs`` workers) or, given a scheduler
    address, as tasks of a ``dask.distributed.Client``; workers return the rendered files as bytes and this process
    writes them, each study through a temporary folder renamed into place (:mod:`optimize.study.output`);
-4. a study that fails is recorded (one line) and the others go on;
-5. writes ``OUT/summary.csv`` and ``OUT/summary.md``: the optimal split of every study side by side, and every
-   failure.
+4. a study that fails is recorded (one line) and the others go on; a study some of whose design problems failed
+   (the runner records each in ``run["failed_problems"]`` and still renders the others) is written and marked
+   ``partial``;
+5. writes ``OUT/summary.csv`` and ``OUT/summary.md``: the optimal split of every study side by side, and the error of
+   every failed or partial study.
+
+The command exits 1 when any study failed or is partial (:attr:`BatchReport.ok`).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from ._forkserver_guard import die_with_parent
-from .errors import StudyError
+from .errors import StudyError, printable
 from .loader import load_study
 from .output import (
     PARTIAL_DIR,
@@ -49,14 +53,15 @@ from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
 __all__ = ["BatchEntry", "BatchReport", "collect_paths", "load_batch", "run_batch", "run_meta", "summary_rows",
-           "render_summary"]
+           "render_summary", "failed_problems_text", "md_text", "MAX_SUMMARY_ERROR_CHARS"]
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class BatchEntry:
-    """What happened to one study of a batch: ``status`` is ``done``, ``skipped`` (results current) or ``failed``."""
+    """What happened to one study of a batch: ``status`` is ``done``, ``partial`` (written, but some of its design
+    problems failed: ``error`` says which and why), ``skipped`` (results current) or ``failed`` (nothing written)."""
 
     name: str
     source: str
@@ -79,9 +84,15 @@ class BatchReport:
         return tuple(e for e in self.entries if e.status == "failed")
 
     @property
+    def partial(self) -> tuple[BatchEntry, ...]:
+        """The entries of the studies written with some design problems failed (a skipped study whose current
+        result is partial counts too)."""
+        return tuple(e for e in self.entries if e.status == "partial")
+
+    @property
     def ok(self) -> bool:
-        """Whether every study was run or skipped (none failed)."""
-        return not self.failed
+        """Whether every study was run or skipped complete (none failed, none partial)."""
+        return not self.failed and not self.partial
 
 
 def collect_paths(paths) -> list[Path]:
@@ -109,8 +120,21 @@ def collect_paths(paths) -> list[Path]:
 
 
 def load_batch(paths, *, reduced: bool = False) -> list[ResolvedStudy]:
-    """Load and validate every study; study names must be unique (they name the output folders)."""
-    studies = [load_study(p, reduced=reduced) for p in collect_paths(paths)]
+    """Load and validate every study; study names must be unique (they name the output folders).
+
+    Every bad file is reported, not only the first: one :class:`StudyError` holding each file's problems.
+    """
+    studies, errors = [], []
+    for p in collect_paths(paths):
+        try:
+            studies.append(load_study(p, reduced=reduced))
+        except StudyError as e:
+            errors.append(e)
+    if len(errors) == 1:
+        raise errors[0]
+    if errors:
+        raise StudyError.of([(f"{e.source}: {key}" if key else str(e.source), message)
+                             for e in errors for key, message in e.problems])
     names: dict[str, str | None] = {}
     for rs in studies:
         if rs.name in names:
@@ -123,6 +147,28 @@ def load_batch(paths, *, reduced: bool = False) -> list[ResolvedStudy]:
 def _one_line(e: BaseException) -> str:
     text = " ".join(str(e).split()) or type(e).__name__
     return text if len(text) <= 400 else text[:397] + "..."
+
+
+def failed_problems_text(run: dict) -> str | None:
+    """The failed design problems of a run (``run["failed_problems"]``) as one line, or ``None`` when none failed."""
+    entries = [e for e in (run.get("failed_problems") or []) if isinstance(e, dict)]
+    if not entries:
+        return None
+    parts = []
+    for e in entries:
+        hint = " ".join(str(e.get("hint") or "").split())
+        parts.append(f"problem {e.get('problem', '?')} failed: {' '.join(str(e.get('error') or '').split())}"
+                     + (f" (hint: {hint})" if hint else ""))
+    return _one_line(RuntimeError("; ".join(parts)))
+
+
+def _previous_failures(folder: Path) -> str | None:
+    """The failed problems recorded in a current result's ``run.json`` (a skipped study stays partial)."""
+    try:
+        run = json.loads((folder / "run.json").read_text("utf-8"))
+    except (OSError, ValueError):
+        return None
+    return failed_problems_text(run) if isinstance(run, dict) else None
 
 
 def _worker_init() -> None:
@@ -237,7 +283,9 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     total = len(studies)
     for rs in studies:
         if not force and current_hash(out / rs.name) == rs.content_hash:
-            entries[rs.name] = BatchEntry(rs.name, rs.source or "", "skipped", rs.content_hash)
+            previous = _previous_failures(out / rs.name)
+            entries[rs.name] = BatchEntry(rs.name, rs.source or "", "partial" if previous else "skipped",
+                                          rs.content_hash, error=previous)
             if progress:
                 progress(entries[rs.name], len(entries), total)
         else:
@@ -274,8 +322,9 @@ def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], 
         try:
             result = fut.result()
             write_study_dir(out / rs.name, result.files, run_meta(rs, result.run), staging=staging)
-            yield BatchEntry(rs.name, rs.source or "", "done", rs.content_hash,
-                             seconds=float(result.run.get("wall_time_s", 0.0)))
+            failures = failed_problems_text(result.run)
+            yield BatchEntry(rs.name, rs.source or "", "partial" if failures else "done", rs.content_hash,
+                             error=failures, seconds=float(result.run.get("wall_time_s", 0.0)))
         except Exception as e:  # noqa: BLE001 - one failing study must not stop the others
             log.debug("study %s failed", rs.name, exc_info=True)
             yield BatchEntry(rs.name, rs.source or "", "failed", rs.content_hash,
@@ -366,18 +415,37 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
         w.writerow({k: r.get(k, "") for k in _COLUMNS})
     n_done = sum(e.status == "done" for e in report.entries)
     n_skip = sum(e.status == "skipped" for e in report.entries)
-    n_fail = sum(e.status == "failed" for e in report.entries)
+    n_fail = len(report.failed)
+    n_partial = len(report.partial)
     md = ["# Batch summary", "",
-          f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_fail} failed.", "",
+          f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_partial} partial "
+          f"(written, some design problems failed), {n_fail} failed.", "",
           "| study | status | problem | objective | optimal split (share of total output) | value | × conventional |",
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         has_report = r["status"] != "failed" and (report.out / r["study"] / "report.md").is_file()
-        link = f"[{r['study']}]({r['study']}/report.md)" if has_report else r["study"]
-        md.append(f"| {link} | {r['status']} | {r['problem']} | {r['objective']} | {r['optimal_split']} | "
-                  f"{r['value']} | {r['vs_conventional']} |")
-    failed = [e for e in report.entries if e.status == "failed"]
-    if failed:
-        md += ["", "## Failed", ""]
-        md += [f"- `{e.name}` ({Path(e.source).name}): {e.error}" for e in failed]
+        link = f"[{md_text(r['study'])}]({r['study']}/report.md)" if has_report else md_text(r["study"])
+        md.append(f"| {link} | {r['status']} | {md_text(r['problem'])} | {md_text(r['objective'])} | "
+                  f"{md_text(r['optimal_split'])} | {r['value']} | {r['vs_conventional']} |")
+    troubled = [e for e in report.entries if e.status in ("failed", "partial")]
+    if troubled:
+        md += ["", "## Errors", "",
+               "Each failed study (nothing written) and each partial one (written without the design problems "
+               "that failed), with its error.", ""]
+        md += [f"- `{md_text(e.name)}` ({md_text(Path(e.source).name)}), {e.status}: "
+               f"{md_text(e.error or 'no error text', MAX_SUMMARY_ERROR_CHARS)}" for e in troubled]
     return buf.getvalue(), "\n".join(md) + "\n"
+
+
+#: Longest error text summary.md shows for one study (the full text is in the study's report and run.json).
+MAX_SUMMARY_ERROR_CHARS = 500
+_MD_SPECIAL = "\\`*_[]<>|~"
+
+
+def md_text(text: str, cap: int | None = None) -> str:
+    r"""``text`` as literal markdown on one line: whitespace runs (newlines too) collapsed, control characters escaped
+    (:func:`~optimize.study.errors.printable`), cut to ``cap`` characters, and the characters markdown reads as
+    markup inside a line (``\ ` * _ [ ] < > | ~``) escaped with a backslash, so that an error text cannot break a
+    table, emphasise, or inject a link or HTML."""
+    one = printable(" ".join(str(text).split()), cap)
+    return "".join(f"\\{ch}" if ch in _MD_SPECIAL else ch for ch in one)

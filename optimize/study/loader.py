@@ -16,7 +16,8 @@ YAML written by others is hostile until proven otherwise. :func:`read_yaml` ther
 
 :func:`load_study` then validates the mapping with :class:`~optimize.study.schema.Study` and resolves it against the
 arm (:func:`optimize.study.resolve.resolve_study`). Every failure is a :class:`~optimize.study.errors.StudyError`
-whose message is one line naming the key path.
+naming the key path, one line per problem; validation reports every problem of the file at once (resolution, which
+needs a valid file, the first it meets).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from manipulability.errors import DesignError
 
 from .errors import StudyError
 from .resolve import ResolvedStudy, resolve_study
-from .schema import Study, format_validation_error
+from .schema import Study, validation_problems
 
 __all__ = ["MAX_BYTES", "MAX_ALIASES", "MAX_DEPTH", "MAX_NODES", "MAX_INT_DIGITS", "read_yaml", "parse_yaml",
            "validate_study", "load_study"]
@@ -261,12 +262,12 @@ def read_yaml(path: str | os.PathLike) -> dict:
 
 
 def validate_study(data: dict, source: str | None = None) -> Study:
-    """Validate plain data as a :class:`Study`; the first error becomes a one-line :class:`StudyError`."""
+    """Validate plain data as a :class:`Study`; every problem found goes into one :class:`StudyError` (one line
+    per problem, :attr:`StudyError.problems`)."""
     try:
         return Study.model_validate(data)
     except ValidationError as e:
-        key, message = format_validation_error(e)
-        raise StudyError(key, message, source) from None
+        raise StudyError.of(validation_problems(e), source) from None
     except RecursionError:
         raise StudyError("", f"lists and mappings nested too deeply; at most {MAX_DEPTH} levels", source) from None
     except (TypeError, AttributeError) as e:  # a validator met a shape it did not expect: still bad input

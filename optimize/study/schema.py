@@ -37,12 +37,23 @@ frame names, joint counts, joint limits). Every error becomes one line naming th
 
 from __future__ import annotations
 
+import copy
 import math
 import re
-from typing import Annotated, Any, Literal, NamedTuple, Union
+from typing import Annotated, Any, Literal, NamedTuple, Sequence, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainValidator, ValidationError, model_validator
-from pydantic_core import PydanticCustomError
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainValidator,
+    ValidationError,
+    ValidatorFunctionWrapHandler,
+    model_validator,
+)
+from pydantic.json_schema import GenerateJsonSchema
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from manipulability.vocabulary import AGGREGATES, C_COMP_POLICIES, INDICES, MEASURES, REPRESENTATIONS, TORQUE_MEASURES
 
@@ -77,6 +88,9 @@ __all__ = [
     "SINGULAR_POLICIES",
     "SCHEMA_VERSION",
     "NAME_PATTERN",
+    "StudySchemaGenerator",
+    "json_schema",
+    "validation_problems",
 ]
 
 #: Version of the study-file schema (the ``version`` key).
@@ -133,6 +147,44 @@ NAME_PATTERN = re.compile(r"\A[A-Za-z_][A-Za-z0-9_.\-]{0,63}\Z")  # \Z: no trail
 _NUM = r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?"
 _ATOM = rf"(?:{_NUM}|sqrt\(\s*(?:{_NUM})\s*\))"
 _EXPR_RE = re.compile(rf"^\s*([+-]?)\s*({_ATOM})\s*(?:/\s*({_ATOM}))?\s*$")
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# JSON Schema of what each check accepts (``actdesign schema``, docs/STUDY_FILE.md: :class:`StudySchemaGenerator`)
+# --------------------------------------------------------------------------------------------------------------------
+def _with_schema(check, schema):
+    """Attach to ``check`` the JSON Schema of what it accepts: a dict, or a function of the schema pydantic
+    generates for the checked type (a list's items, a model's reference)."""
+    vars(check)["json_schema"] = schema
+    return check
+
+
+def _schema_of(check) -> Any:
+    """The JSON Schema :func:`_with_schema` attached to ``check`` (``None`` when there is none)."""
+    return getattr(check, "__dict__", {}).get("json_schema")
+
+
+def _number_schema(title: str, lo: float = -MAX_MAGNITUDE, hi: float = MAX_MAGNITUDE) -> dict:
+    """A number (``lo <= x <= hi``) or a number written as an expression (``2/3``, ``-sqrt(2)/2``)."""
+    return {"title": title, "anyOf": [{"type": "number", "minimum": lo, "maximum": hi}, dict(_EXPRESSION_MARK)]}
+
+
+#: Where a number may be written as text; :func:`json_schema` puts a reference to ``$defs/NumberExpression`` there
+#: (pydantic resolves every ``$ref`` it meets while generating, so the reference is made afterwards).
+_EXPRESSION_MARK = {"actdesign_expression": True}
+#: A number written as text: a decimal, a fraction, a square root (what :func:`_to_real` reads besides numbers).
+_EXPRESSION_SCHEMA = {"title": "number as text: 2/3, sqrt(2), -sqrt(3)/2, 1e-3", "type": "string",
+                      "pattern": _EXPR_RE.pattern}
+
+
+def _range_title(name: str, *, zero: bool = False, positive: bool = False) -> str:
+    """``RANGES[name]`` in words, e.g. ``number from 1e-06 to 1000 m`` or ``number of magnitude ... (0 allowed)``."""
+    r = RANGES[name]
+    unit = f" {r.unit}" if r.unit else ""
+    if positive or (r.lo == 0 and name not in _SIGNED):
+        return f"number from {r.lo:g} to {r.hi:g}{unit}"
+    size = f"magnitude at most {r.hi:g}{unit}" if r.lo == 0 else f"magnitude {r.lo:g} to {r.hi:g}{unit}"
+    return f"number of {size}" + (", or 0" if zero and r.lo > 0 else "")
 
 
 # --------------------------------------------------------------------------------------------------------------------
@@ -205,6 +257,9 @@ def _to_real(value: Any) -> float:
     return out
 
 
+_with_schema(_to_real, _number_schema("number"))
+
+
 def _positive(value: Any) -> float:
     out = _to_real(value)
     if out <= 0:
@@ -226,6 +281,10 @@ def _nonzero(value: Any) -> float:
     return _in_range("coefficient")(out)
 
 
+_with_schema(_nonzero, _number_schema(_range_title("coefficient") + ", not 0", -RANGES["coefficient"].hi,
+                                      RANGES["coefficient"].hi))
+
+
 def _in_range(name: str, *, zero: bool = False):
     """A check of a number against ``RANGES[name]`` (its magnitude; a sign is the caller's to check). ``zero``: 0 is
     allowed besides the range (an alignment matrix entry, a free bound)."""
@@ -241,7 +300,7 @@ def _in_range(name: str, *, zero: bool = False):
         raise _err(f"expected {r.what} from {r.lo:g} to {r.hi:g}{unit}{size_word} (the representable range of a "
                    f"study), got {show(value)}")
 
-    return check
+    return _with_schema(check, _number_schema(_range_title(name, zero=zero), -r.hi, r.hi))
 
 
 def _positive_in(name: str):
@@ -251,7 +310,7 @@ def _positive_in(name: str):
     def check(value: Any) -> float:
         return inside(_positive(value))
 
-    return check
+    return _with_schema(check, _number_schema(_range_title(name, positive=True), RANGES[name].lo, RANGES[name].hi))
 
 
 def _nonnegative_in(name: str):
@@ -261,7 +320,9 @@ def _nonnegative_in(name: str):
     def check(value: Any) -> float:
         return inside(_nonnegative(value))
 
-    return check
+    r = RANGES[name]
+    title = f"number from {r.lo:g} to {r.hi:g}" if r.lo == 0 else f"0, or a number from {r.lo:g} to {r.hi:g}"
+    return _with_schema(check, _number_schema(title + (f" {r.unit}" if r.unit else ""), 0.0, r.hi))
 
 
 def _bounded(lo: float, hi: float, unit: str):
@@ -271,7 +332,7 @@ def _bounded(lo: float, hi: float, unit: str):
             raise _err(f"expected a number from {lo:g} to {hi:g}{' ' + unit if unit else ''}, got {show(value)}")
         return out
 
-    return check
+    return _with_schema(check, _number_schema(f"number from {lo:g} to {hi:g}{' ' + unit if unit else ''}", lo, hi))
 
 
 def _int(lo: int, hi: int):
@@ -282,7 +343,8 @@ def _int(lo: int, hi: int):
             raise _err(f"expected an integer from {lo} to {hi}, got {show(value)}")
         return value
 
-    return check
+    title = f"integer {lo}" if lo == hi else f"integer from {lo} to {hi}"
+    return _with_schema(check, {"title": title, "type": "integer", "minimum": lo, "maximum": hi})
 
 
 def _name(value: Any) -> str:
@@ -297,6 +359,9 @@ def _name(value: Any) -> str:
     return value
 
 
+_with_schema(_name, {"title": "name", "type": "string", "pattern": "^" + NAME_PATTERN.pattern[2:-2] + "$"})
+
+
 def _text(value: Any) -> str:
     if not isinstance(value, str):
         raise _err(f"expected a string, got {show(value)}")
@@ -305,10 +370,16 @@ def _text(value: Any) -> str:
     return value
 
 
+_with_schema(_text, {"title": "text", "type": "string", "maxLength": 10_000})
+
+
 def _bool(value: Any) -> bool:
     if not isinstance(value, bool):
         raise _err(f"expected true or false, got {show(value)}")
     return value
+
+
+_with_schema(_bool, {"title": "true or false", "type": "boolean"})
 
 
 def _pair(kind):
@@ -320,7 +391,13 @@ def _pair(kind):
             raise _err(f"expected [min, max] with min <= max, got [{value[0]}, {value[1]}] (crossed)")
         return [a, b]
 
-    return check
+    return _with_schema(check, _pair_schema(kind))
+
+
+def _pair_schema(kind, strict: bool = False) -> dict:
+    item = _schema_of(kind)
+    return {"title": f"[min, max] (min {'<' if strict else '<='} max), each a {item['title']}", "type": "array",
+            "items": item, "minItems": 2, "maxItems": 2}
 
 
 def _strict_pair(value: Any) -> list[float]:
@@ -328,6 +405,9 @@ def _strict_pair(value: Any) -> list[float]:
     if a == b:
         raise _err(f"expected [min, max] with min < max, got [{value[0]}, {value[1]}]")
     return [a, b]
+
+
+_with_schema(_strict_pair, _pair_schema(_to_real, strict=True))
 
 
 def _check_len(value, min_len: int, max_len: int, what: str):
@@ -344,7 +424,8 @@ def _list(max_len: int, *, min_len: int = 0, what: str = "items"):
             raise _err(f"expected a list of {what}, got {show(value)}")
         return _check_len(value, min_len, max_len, what)
 
-    return check
+    return _with_schema(check, lambda inner: {**inner, "minItems": min_len, "maxItems": max_len}
+                        if min_len else {**inner, "maxItems": max_len})
 
 
 def _mapping(max_len: int, *, min_len: int = 0, what: str = "entries"):
@@ -356,7 +437,8 @@ def _mapping(max_len: int, *, min_len: int = 0, what: str = "entries"):
                 raise _err(f"expected names as keys, got the key {show(k)}")
         return _check_len(value, min_len, max_len, what)
 
-    return check
+    return _with_schema(check, lambda inner: {**inner, "minProperties": min_len, "maxProperties": max_len}
+                        if min_len else {**inner, "maxProperties": max_len})
 
 
 def _choice(*choices: str):
@@ -365,7 +447,7 @@ def _choice(*choices: str):
             raise _err(f"expected one of {', '.join(choices)}, got {show(value)}")
         return value
 
-    return check
+    return _with_schema(check, {"type": "string", "enum": list(choices)})
 
 
 def _c_comp(value: Any):
@@ -377,6 +459,11 @@ def _c_comp(value: Any):
         policies = ", ".join(C_COMP_POLICIES)
         raise _err(f"expected a positive number (e.g. sqrt(2)) or one of {policies}, got {show(value)}") from None
     return _in_range("c_comp")(number)
+
+
+_with_schema(_c_comp, {"anyOf": [_number_schema(_range_title("c_comp", positive=True), RANGES["c_comp"].lo,
+                                                RANGES["c_comp"].hi),
+                                 {"type": "string", "enum": list(C_COMP_POLICIES)}]})
 
 
 Real = Annotated[float, BeforeValidator(_to_real)]
@@ -407,26 +494,61 @@ Singular = Annotated[str, BeforeValidator(_choice(*SINGULAR_POLICIES))]
 
 
 class StrictModel(BaseModel):
-    """A mapping with a fixed set of keys: unknown keys are refused with the list of valid ones."""
+    """A mapping with a fixed set of keys: unknown keys are refused with the list of valid ones, together with every
+    other problem of the mapping (pydantic reports each field's error; the whole-model checks report each problem
+    they find, :func:`_raise_all`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=False)
 
-    @model_validator(mode="before")
+    @model_validator(mode="wrap")
     @classmethod
-    def _known_keys(cls, data: Any) -> Any:
+    def _known_keys(cls, data: Any, handler: ValidatorFunctionWrapHandler) -> Any:
         if not isinstance(data, dict):
             keys = ", ".join(cls.model_fields)
             raise _err(f"expected a mapping with keys {keys}; got {show(data)}")
         for key in data:
             if not isinstance(key, str):
                 raise _err(f"expected names as keys, got the key {show(key)}")
-            if key not in cls.model_fields:
-                valid = ", ".join(cls.model_fields)
-                raise PydanticCustomError(  # the key as one part of the path, whatever characters it holds
-                    "actdesign_keyed", "{message}",
-                    {"path": "", "key": key, "message": f"unknown key; expected one of: {valid}"},
-                )
-        return data
+        valid = ", ".join(cls.model_fields)
+        unknown = [PydanticCustomError(  # the key as one part of the path, whatever characters it holds
+            "actdesign_keyed", "{message}", {"path": "", "key": key, "message": f"unknown key; expected one of: "
+                                                                               f"{valid}"})
+            for key in data if key not in cls.model_fields]
+        known = {k: v for k, v in data.items() if k in cls.model_fields} if unknown else data
+        try:
+            out = handler(known)
+        except ValidationError as e:
+            fields_failed = any(err["loc"] for err in e.errors())  # else only the whole-model checks failed
+            later = cls._problems_despite(known) if fields_failed else []
+            raise _merged(cls.__name__, data, e, unknown + later) from None
+        if unknown:
+            _raise_all(unknown, data)
+        return out
+
+    @classmethod
+    def _problems_despite(cls, data: dict) -> list[PydanticCustomError]:
+        """Problems the whole-model checks find in the parts of ``data`` that are valid, when other parts are not
+        (the checks of a valid model run after its fields; without this a wrong number would hide a wrong name)."""
+        return []
+
+
+def _raise_all(errors: list[PydanticCustomError], data: Any) -> None:
+    """Raise every error of a whole-model check at once (nothing when the list is empty)."""
+    if len(errors) == 1:
+        raise errors[0]
+    if errors:
+        raise ValidationError.from_exception_data(
+            "Study", [InitErrorDetails(type=e, loc=(), input=data) for e in errors])
+
+
+def _merged(title: str, data: Any, error: ValidationError, extra: list[PydanticCustomError]) -> ValidationError:
+    """``error``'s problems and ``extra`` (at the model itself) as one ValidationError, which pydantic places below
+    the model's own key path."""
+    details = [InitErrorDetails(type=PydanticCustomError(d["type"], "{message}", {**(d.get("ctx") or {}),
+                                                                                   "message": d["msg"]}),
+                                loc=d["loc"], input=d["input"]) for d in error.errors(include_url=False)]
+    details += [InitErrorDetails(type=e, loc=(), input=data) for e in extra]
+    return ValidationError.from_exception_data(title, details)
 
 
 # --------------------------------------------------------------------------------------------------------------------
@@ -447,14 +569,17 @@ class PlanarArmSpec(StrictModel):
 
     @model_validator(mode="after")
     def _same_length(self) -> "PlanarArmSpec":
+        problems = []
         if len(self.masses) != len(self.lengths):
-            raise _keyed("masses", f"expected {len(self.lengths)} masses (one per link, as lengths), "
-                                   f"got {len(self.masses)}")
+            problems.append(_keyed("masses", f"expected {len(self.lengths)} masses (one per link, as lengths), "
+                                             f"got {len(self.masses)}"))
         for key, values, spread, unit in (("lengths", self.lengths, MAX_LENGTH_SPREAD, "m"),
                                           ("masses", self.masses, MAX_MASS_SPREAD, "kg")):
             if max(values) > spread * min(values):
-                raise _keyed(key, f"expected {key} within a factor of {spread:g} of each other (the representable "
-                                  f"range of a study), got {min(values):g} to {max(values):g} {unit}")
+                problems.append(_keyed(key, f"expected {key} within a factor of {spread:g} of each other (the "
+                                            f"representable range of a study), got {min(values):g} to "
+                                            f"{max(values):g} {unit}"))
+        _raise_all(problems, self)
         return self
 
 
@@ -557,6 +682,7 @@ class LimitSpec(StrictModel):
         return 0.5 * (upper - lower)
 
 
+_with_schema(_limit_input, lambda inner: {"anyOf": [_schema_of(_positive_in("limit")), inner]})
 Limit = Annotated[LimitSpec, BeforeValidator(_limit_input)]
 
 
@@ -569,8 +695,10 @@ class ActuatorSpec(StrictModel):
                     "a mono-articular actuator spans one joint, a bi-articular one two")
     limit: Limit = Field(description="limit: a positive number (symmetric), {lower, upper} (a box; pull-only "
                                      "muscles have lower 0), and optional bounds [min, max] to make it free")
-    speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit (for the velocity measure)")
-    description: Text = ""
+    speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit, |actuator speed| <= speed_limit "
+                                                             "with actuator speed = A^T qdot (needed by the velocity "
+                                                             "measure)")
+    description: Text = Field("", description="free text shown in the report")
 
 
 def _alignment_input(value: Any) -> Any:
@@ -617,6 +745,12 @@ def _ok(check, value) -> bool:
         return False
 
 
+_with_schema(_alignment_input, {"anyOf": [
+    {"title": "matrix: one row per joint, one column per actuator of the design", "type": "array", "minItems": 1,
+     "maxItems": 32, "items": {"type": "array", "items": _schema_of(_in_range("coefficient", zero=True))}},
+    {"title": "actuator -> {joint: coefficient}", "type": "object", "minProperties": 1, "maxProperties": 64,
+     "additionalProperties": {"type": "object", "minProperties": 1, "maxProperties": 32,
+                              "additionalProperties": _schema_of(_nonzero)}}]})
 AlignmentOverride = Annotated[Union[list[list[float]], dict[str, dict[str, float]]],
                               PlainValidator(_alignment_input)]
 
@@ -626,6 +760,10 @@ def _design_limit_input(value: Any) -> Any:
     if spec.get("bounds") is not None:
         raise _err("a reference design has fixed limits: bounds belong to actuators[].limit or optimize[].limit_bounds")
     return spec
+
+
+_with_schema(_design_limit_input, lambda inner: {"anyOf": [_schema_of(_positive_in("limit")), inner],
+                                                  "description": "fixed: no bounds"})
 
 
 class DesignSpec(StrictModel):
@@ -644,8 +782,10 @@ class DesignSpec(StrictModel):
                                            "for its bi-articular cases), or a policy: inscribed (the paper's "
                                            "ellipsoid scaled per posture to fit the exact set) or mvie (the "
                                            "largest ellipsoid inscribed in the exact set)")
-    baseline: Flag = Field(False, description="this is the conventional arm that ratios are taken against")
-    description: Text = ""
+    baseline: Flag = Field(False, description="this is the conventional arm that ratios are taken against (at most "
+                                              "one design; default: a design named conventional, else one made "
+                                              "automatically with one actuator per joint and the same total output)")
+    description: Text = Field("", description="free text shown in the report")
 
 
 # --------------------------------------------------------------------------------------------------------------------
@@ -666,7 +806,7 @@ Fixed = Annotated[dict[str, Degrees], BeforeValidator(_mapping(32, what="joint a
 class SweepPostures(StrictModel):
     """One joint swept, the others fixed (the paper's Figs. 7-9: theta1 = 30 deg, theta2 over (0, 180) deg)."""
 
-    type: Literal["sweep"]
+    type: Literal["sweep"] = Field(description="sweep: one joint swept, the others fixed")
     fixed: Fixed = Field(default_factory=dict, description="joint name -> angle [deg] of every joint not swept")
     sweep: AxisSpec = Field(description="the swept joint and its range [deg]")
 
@@ -674,7 +814,7 @@ class SweepPostures(StrictModel):
 class GridPostures(StrictModel):
     """A full grid over several joints (others fixed)."""
 
-    type: Literal["grid"]
+    type: Literal["grid"] = Field(description="grid: every combination of evenly spaced angles of several joints")
     fixed: Fixed = Field(default_factory=dict, description="joint name -> angle [deg] of the joints not on the grid")
     axes: Annotated[dict[str, AxisSpec], BeforeValidator(_mapping(32, min_len=1, what="axes"))] = Field(
         description="joint name -> {start, stop, num} [deg]")
@@ -683,7 +823,7 @@ class GridPostures(StrictModel):
 class ListPostures(StrictModel):
     """Explicit postures, one list of joint angles [deg] per posture, in the arm's joint order."""
 
-    type: Literal["list"]
+    type: Literal["list"] = Field(description="list: postures written out")
     angles: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))]],
                       BeforeValidator(_list(MAX_POSTURES, min_len=1, what="postures"))] = Field(
         description="postures [deg], e.g. [[30, 60], [30, 90]]")
@@ -692,7 +832,7 @@ class ListPostures(StrictModel):
 class RandomPostures(StrictModel):
     """Seeded uniform random postures within joint ranges."""
 
-    type: Literal["random"]
+    type: Literal["random"] = Field(description="random: seeded uniform random postures")
     count: Annotated[int, BeforeValidator(_int(1, MAX_POSTURES))] = Field(description="number of postures")
     seed: Seed | None = Field(None, description="random seed (default: the study's seed)")
     ranges: Annotated[dict[str, DegreePair], BeforeValidator(_mapping(32, what="joint ranges"))] = Field(
@@ -703,7 +843,8 @@ class RandomPostures(StrictModel):
 class TaskPointPostures(StrictModel):
     """Postures that put the tip on given task-space points, found by damped least-squares inverse kinematics."""
 
-    type: Literal["task_points"]
+    type: Literal["task_points"] = Field(description="task_points: postures found by inverse kinematics for tip "
+                                                     "positions")
     points: Annotated[list[Annotated[list[Real], BeforeValidator(_list(3, min_len=2, what="coordinates"))]],
                       BeforeValidator(_list(2000, min_len=1, what="points"))] = Field(
         description="tip positions [m], one per posture (2 coordinates for a planar task, 3 for position)")
@@ -711,7 +852,8 @@ class TaskPointPostures(StrictModel):
         None, description="initial guess [deg] for the first point (each next point starts from the last solution)")
     tolerance: Annotated[float, BeforeValidator(_bounded(1e-12, 0.1, "m"))] = Field(
         1e-6, description="position tolerance [m], from 1e-12 to 0.1")
-    max_iterations: Annotated[int, BeforeValidator(_int(1, 10_000))] = 200
+    max_iterations: Annotated[int, BeforeValidator(_int(1, 10_000))] = Field(
+        200, description="most inverse-kinematics steps per point (the study as a whole has a budget of 50,000)")
     damping: Annotated[float, BeforeValidator(_bounded(1e-9, 10.0, ""))] = Field(
         1e-2, description="damping of the least-squares step, from 1e-9 to 10")
 
@@ -745,6 +887,9 @@ def _postures_input(value: Any) -> Any:
     raise _err(f"expected a posture set (a mapping with a type) or a list of them, got {show(value)}")
 
 
+_with_schema(_postures_input, lambda inner: {"anyOf": [inner["items"], {**inner, "minItems": 1, "maxItems": 64}]})
+
+
 # --------------------------------------------------------------------------------------------------------------------
 # What to evaluate, optimise and draw
 # --------------------------------------------------------------------------------------------------------------------
@@ -758,7 +903,8 @@ def _unique_list(choice):
             raise _err(f"expected each entry once, got {dup[0]} twice")
         return out
 
-    return check
+    return _with_schema(check, {"type": "array", "items": _schema_of(choice), "minItems": 1,
+                                "uniqueItems": True})
 
 
 class EvaluateSpec(StrictModel):
@@ -792,14 +938,16 @@ class ObjectiveSpec(StrictModel):
                                  "w_v only), polytope (the exact capability set)")
     aggregate: Annotated[str, BeforeValidator(_choice(*AGGREGATES))] = Field(
         "mean", description="mean, min (worst posture), geomean, or weighted (weighted mean; needs weights)")
-    c_comp: PositiveCComp = Field(1.0, description="compensation factor c_comp used while optimising (eq. 18)")
+    c_comp: PositiveCComp = Field(1.0, description="compensation factor c_comp of the paper's ellipsoid while "
+                                                   "optimising (eq. 18; representation: ellipsoid)")
     payload_mass: Mass | None = Field(None, description="payload mass [kg] (IME; default "
                                                                 "evaluate.payload_mass)")
     weights: Annotated[list[Weight], BeforeValidator(_list(MAX_POSTURES, min_len=1, what="weights"))] | None = \
         Field(None, description="one weight per posture (default equal)")
     direction: Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="components"))] | None = Field(
-        None, description="task direction of the support index")
-    failures: Flag = Field(False, description="judge each posture at its worst single-actuator failure (polytope)")
+        None, description="task direction of the support index, one component per task row (index: support)")
+    failures: Flag = Field(False, description="judge each posture at its worst single-actuator failure: the "
+                                              "objective is what remains when any one actuator fails (polytope)")
 
 
 class SolverSpec(StrictModel):
@@ -809,7 +957,9 @@ class SolverSpec(StrictModel):
         "auto", description="auto (convex when the problem is convex, else nonlinear), convex (the fast certified "
                             "path where it applies, else cvxpy + Clarabel), cvxpy (always cvxpy + Clarabel), nlp "
                             "(CasADi + IPOPT)")
-    starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(16, description="multistarts of the NLP")
+    starts: Annotated[int, BeforeValidator(_int(1, 1000))] = Field(
+        16, description="starts of the nonlinear solver (IPOPT) from different initial designs; the convex back end "
+                        "needs none")
     seed: Seed | None = Field(None, description="seed of the multistarts (default: the study's seed)")
     max_iter: Annotated[int, BeforeValidator(_int(1, 100_000))] | None = Field(
         None, description="iteration limit of each solver run (IPOPT per start, Clarabel per solve, the fast convex "
@@ -823,9 +973,11 @@ class SolverSpec(StrictModel):
 class ProblemSpec(StrictModel):
     """A design problem: a design space around a start design, a budget and an objective (or several)."""
 
-    name: Name
+    name: Name = Field(description="unique problem name; its optimum is the design optimum_<name> (optimum_<name>_"
+                                   "<design> for each topology of a topologies problem)")
     kind: Annotated[str, BeforeValidator(_choice("optimize", "pareto", "topologies"))] = Field(
-        "optimize", description="optimize one objective, trace a pareto front of two, or compare topologies")
+        "optimize", description="optimize: maximise one objective; pareto: trace the front of two objectives; "
+                                "topologies: the optimal split of each design named in topologies, side by side")
     start: Name | None = Field(None, description="design the search starts from (default: the actuators' limits)")
     budget: Budget | None = Field(
         None, description="total output, the sum of the actuators' half-ranges, held fixed while the limits move "
@@ -833,7 +985,8 @@ class ProblemSpec(StrictModel):
     budget_weights: Annotated[dict[str, BudgetWeight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost weight in the budget (default 1 each)")
     limit_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
-        None, description="actuator -> [min, max] of its limit (default: the actuators' limit bounds)")
+        None, description="actuator -> [min, max] of its limit in this problem, replacing actuators[].limit.bounds "
+                          "(default: those bounds)")
     free_alignment: Annotated[dict[str, Annotated[dict[str, CoefficientPair],
                                                   BeforeValidator(_mapping(32, min_len=1))]],
                               BeforeValidator(_mapping(64, what="actuators"))] | None = Field(
@@ -843,31 +996,36 @@ class ProblemSpec(StrictModel):
     ties: Annotated[list[Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="actuator names"))]],
                     BeforeValidator(_list(64, what="ties"))] | None = Field(
         None, description="groups of actuators that keep equal limits")
-    objective: ObjectiveSpec | None = None
+    objective: ObjectiveSpec | None = Field(None, description="what to maximise (kind: optimize and topologies)")
     objectives: Annotated[list[ObjectiveSpec], BeforeValidator(_list(2, min_len=2, what="objectives"))] | None = \
         Field(None, description="two objectives (kind: pareto)")
     points: Annotated[int, BeforeValidator(_int(2, 200))] = Field(9, description="points on the pareto front")
     topologies: Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="design names"))] | None = Field(
         None, description="designs whose topologies are compared (kind: topologies), each with its optimal split")
-    solver: SolverSpec = Field(default_factory=SolverSpec)
+    solver: SolverSpec = Field(default_factory=SolverSpec, description="solver options (default: every option's "
+                                                                       "default)")
     singular: Singular | None = Field(
         None, description="singular postures in this problem only: error (fail naming them) or skip (drop them from "
                           "this problem; evaluated designs keep them); default: evaluate.singular")
 
     @model_validator(mode="after")
     def _kind_fits(self) -> "ProblemSpec":
+        problems = []
         if self.kind in ("optimize", "topologies") and self.objective is None:
-            raise _keyed("objective", f"a problem of kind {self.kind} needs an objective {{measure, index}}")
+            problems.append(_keyed("objective", f"a problem of kind {self.kind} needs an objective "
+                                                "{measure, index}"))
         if self.kind in ("optimize", "topologies") and self.objectives is not None:
-            raise _keyed("objectives", f"a problem of kind {self.kind} takes one objective, not objectives")
+            problems.append(_keyed("objectives", f"a problem of kind {self.kind} takes one objective, not "
+                                                 "objectives"))
         if self.kind == "pareto" and self.objectives is None:
-            raise _keyed("objectives", "a pareto problem needs two objectives")
+            problems.append(_keyed("objectives", "a pareto problem needs two objectives"))
         if self.kind == "pareto" and self.objective is not None:
-            raise _keyed("objective", "a pareto problem takes objectives (two), not objective")
+            problems.append(_keyed("objective", "a pareto problem takes objectives (two), not objective"))
         if self.kind == "topologies" and self.topologies is None:
-            raise _keyed("topologies", "a topologies problem needs the design names to compare")
+            problems.append(_keyed("topologies", "a topologies problem needs the design names to compare"))
         if self.kind != "topologies" and self.topologies is not None:
-            raise _keyed("topologies", "topologies is only used by problems of kind topologies")
+            problems.append(_keyed("topologies", "topologies is only used by problems of kind topologies"))
+        _raise_all(problems, self)
         return self
 
 
@@ -882,9 +1040,11 @@ class FigureSpec(StrictModel):
                     "shapes over postures, Fig. 6), indices (w_v, w_m, w_r over the posture sweep, Figs. 7-9), "
                     "pareto (a pareto front), split (optimal limits of each problem)")
     name: Name | None = Field(None, description="file name without extension (default from kind and measure)")
-    measure: Measure | None = None
+    measure: Measure | None = Field(None, description="the measure drawn (needed by capability and indices "
+                                                      "figures; one of evaluate.measures)")
     designs: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
-        None, description="designs to draw (default: all)")
+        None, description="designs to draw: reference designs, optima (optimum_<problem>) or conventional (default: "
+                          "all)")
     posture: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
         None, description="posture [deg] of a capability figure")
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
@@ -897,14 +1057,18 @@ class FigureSpec(StrictModel):
 
     @model_validator(mode="after")
     def _needs(self) -> "FigureSpec":
+        problems = []
         if self.kind in ("capability", "indices") and self.measure is None:
-            raise _keyed("measure", f"a {self.kind} figure needs a measure (MFE, DME or IME)")
+            problems.append(_keyed("measure", f"{_article(self.kind)} {self.kind} figure needs a measure (MFE, DME "
+                                              "or IME)"))
         if self.kind == "capability" and self.posture is None:
-            raise _keyed("posture", "a capability figure needs a posture [deg]")
+            problems.append(_keyed("posture", "a capability figure needs a posture [deg]"))
         if self.unextended and (self.kind != "capability" or self.measure != "MFE"):
-            raise _keyed("unextended", "unextended ellipses are drawn on a capability figure of the MFE only")
+            problems.append(_keyed("unextended", "unextended ellipses are drawn on a capability figure of the MFE "
+                                                 "only"))
         if self.kind == "pareto" and self.problem is None:
-            raise _keyed("problem", "a pareto figure needs the name of a pareto problem")
+            problems.append(_keyed("problem", "a pareto figure needs the name of a pareto problem"))
+        _raise_all(problems, self)
         return self
 
     @property
@@ -926,132 +1090,233 @@ class Study(StrictModel):
     version: Annotated[int, BeforeValidator(_int(1, SCHEMA_VERSION))] = Field(
         SCHEMA_VERSION, description="schema version of the study file")
     name: Name | None = Field(None, description="study name (default: the file name); names the output folder")
-    title: Text | None = None
-    description: Text = ""
+    title: Text | None = Field(None, description="title of the report (default: the name)")
+    description: Text = Field("", description="free text shown in the report")
     seed: Seed = Field(0, description="seed of every random choice (random postures, multistarts)")
-    arm: ArmSpec
-    actuators: Annotated[list[ActuatorSpec], BeforeValidator(_list(64, min_len=1, what="actuators"))]
-    designs: Annotated[list[DesignSpec], BeforeValidator(_list(64, what="designs"))] = Field(default_factory=list)
+    arm: ArmSpec = Field(description="the arm: a planar arm of thin rods (type: planar) or a URDF (type: urdf)")
+    actuators: Annotated[list[ActuatorSpec], BeforeValidator(_list(64, min_len=1, what="actuators"))] = Field(
+        description="the actuators: each one a column of the alignment matrix A, with its limit")
+    designs: Annotated[list[DesignSpec], BeforeValidator(_list(64, what="designs"))] = Field(
+        default_factory=list, description="reference designs evaluated side by side (default: the actuators as "
+                                          "given, named base, and the conventional arm of the same total output)")
     postures: Annotated[list[PostureSpec], BeforeValidator(_postures_input)] = Field(
         description="one posture set or a list of them (concatenated); all angles in DEGREES")
-    evaluate: EvaluateSpec = Field(default_factory=EvaluateSpec)
-    optimize: Annotated[list[ProblemSpec], BeforeValidator(_list(32, what="problems"))] = Field(default_factory=list)
-    figures: Annotated[list[FigureSpec], BeforeValidator(_list(64, what="figures"))] = Field(default_factory=list)
+    evaluate: EvaluateSpec = Field(default_factory=EvaluateSpec, description="what every design is evaluated with")
+    optimize: Annotated[list[ProblemSpec], BeforeValidator(_list(32, what="problems"))] = Field(
+        default_factory=list, description="design problems, solved in order")
+    figures: Annotated[list[FigureSpec], BeforeValidator(_list(64, what="figures"))] = Field(
+        default_factory=list, description="figures of the report")
     tables: Annotated[list[str], BeforeValidator(_unique_list(_choice(*TABLES)))] = Field(
         default_factory=lambda: list(TABLES), description="tables of the report: designs, indices, optimum")
 
     @model_validator(mode="after")
     def _references(self) -> "Study":
-        """Names that refer to other entries exist, names are unique, and the IME has its payload."""
-        names = [a.name for a in self.actuators]
-        _unique(names, "actuators", "actuator")
-        _unique([d.name for d in self.designs], "designs", "design")
-        if sum(d.baseline for d in self.designs) > 1:
-            i = [k for k, d in enumerate(self.designs) if d.baseline][1]
-            raise _keyed(f"designs[{i}].baseline", "only one design can be the baseline")
-        for i, d in enumerate(self.designs):
-            _check_design(d, f"designs[{i}]", names)
-        _unique([p.name for p in self.optimize], "optimize", "problem")
-        for i, p in enumerate(self.optimize):
-            _check_problem(self, p, f"optimize[{i}]")
-        if "IME" in self.evaluate.measures and self.evaluate.payload_mass is None:
-            raise _keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]")
-        _check_figures(self)
+        """Names that refer to other entries exist, names are unique, and the IME has its payload: every problem."""
+        _raise_all(_reference_problems(_Refs.of_study(self), list(enumerate(self.designs)),
+                                       list(enumerate(self.optimize)), list(enumerate(self.figures))), self)
         return self
 
+    @classmethod
+    def _problems_despite(cls, data: dict) -> list[PydanticCustomError]:
+        """The reference checks over the entries that are valid, when others are not: a file with a wrong number
+        and a wrong name reports both. Names are taken from the file as written, so an entry that is invalid for
+        another reason still counts as existing (no error follows from another)."""
+        designs = _valid_items(data.get("designs", []), DesignSpec)
+        problems = _valid_items(data.get("optimize", []), ProblemSpec)
+        figures = _valid_items(data.get("figures", []), FigureSpec)
+        return _reference_problems(_Refs.of_data(data), designs, problems, figures)
 
-def _check_design(d: DesignSpec, key: str, names: list[str]) -> None:
+
+class _Refs(NamedTuple):
+    """What the reference checks read of a study: the names it defines, in the file's order (``None`` for an entry
+    of an invalid file that has no name), and what it evaluates (``measures`` None when ``evaluate`` is not valid:
+    the checks that need it are left out)."""
+
+    actuator_names: list[str | None]
+    design_names: list[str | None]
+    baselines: list[bool]
+    problems: list[tuple[str | None, Any, list[str]]]  # name, kind, topologies
+    measures: list[str] | None
+    payload_mass: float | None
+
+    @classmethod
+    def of_study(cls, study: "Study") -> "_Refs":
+        return cls([a.name for a in study.actuators], [d.name for d in study.designs],
+                   [d.baseline for d in study.designs],
+                   [(p.name, p.kind, list(p.topologies or [])) for p in study.optimize],
+                   list(study.evaluate.measures), study.evaluate.payload_mass)
+
+    @classmethod
+    def of_data(cls, data: dict) -> "_Refs":
+        def entries(key: str) -> list[dict]:
+            value = data.get(key, [])
+            return [v if isinstance(v, dict) else {} for v in value] if isinstance(value, list) else []
+
+        def names(key: str) -> list[str | None]:
+            return [v["name"] if isinstance(v.get("name"), str) else None for v in entries(key)]
+
+        problems = [(name, p.get("kind", "optimize"),
+                     [t for t in p["topologies"] if isinstance(t, str)] if isinstance(p.get("topologies"), list)
+                     else []) for name, p in zip(names("optimize"), entries("optimize"))]
+        try:
+            evaluate: EvaluateSpec | None = EvaluateSpec.model_validate(data.get("evaluate", {}))
+        except ValidationError:
+            evaluate = None
+        return cls(names("actuators"), names("designs"), [d.get("baseline") is True for d in entries("designs")],
+                   problems, list(evaluate.measures) if evaluate else None,
+                   evaluate.payload_mass if evaluate else None)
+
+
+    @property
+    def actuators(self) -> list[str]:
+        """The actuator names."""
+        return [n for n in self.actuator_names if n is not None]
+
+    @property
+    def designs(self) -> list[str]:
+        """The reference design names."""
+        return [n for n in self.design_names if n is not None]
+
+
+def _valid_items(value: Any, model: type[StrictModel]) -> list[tuple[int, Any]]:
+    """``(index, validated entry)`` of the entries of a list that are valid on their own."""
+    out = []
+    for i, item in enumerate(value if isinstance(value, list) else []):
+        try:
+            out.append((i, model.model_validate(item)))
+        except (ValidationError, TypeError, ValueError):
+            continue
+    return out
+
+
+def _reference_problems(refs: _Refs, designs: list[tuple[int, "DesignSpec"]],
+                        problems: list[tuple[int, "ProblemSpec"]],
+                        figures: list[tuple[int, "FigureSpec"]]) -> list[PydanticCustomError]:
+    """Every problem of the names that refer to other entries of a study, in the order of the file."""
+    out: list[PydanticCustomError] = []
+    out += _unique(refs.actuator_names, "actuators", "actuator")
+    out += _unique(refs.design_names, "designs", "design")
+    if sum(refs.baselines) > 1:
+        i = [k for k, b in enumerate(refs.baselines) if b][1]
+        out.append(_keyed(f"designs[{i}].baseline", "only one design can be the baseline"))
+    for i, d in designs:
+        out += _check_design(d, f"designs[{i}]", refs.actuators)
+    if refs.measures is not None and "IME" in refs.measures and refs.payload_mass is None:
+        out.append(_keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]"))
+    out += _unique([p[0] for p in refs.problems], "optimize", "problem")
+    for i, p in problems:
+        out += _check_problem(refs, p, f"optimize[{i}]")
+    out += _check_figures(refs, figures)
+    return out
+
+
+def _check_design(d: DesignSpec, key: str, names: list[str]) -> list[PydanticCustomError]:
     """A reference design names actuators of the study, once each, and sizes its alignment to them."""
+    out = []
     own = d.actuators if d.actuators is not None else names
     for j, a in enumerate(own):
         if a not in names:
-            raise _keyed(f"{key}.actuators[{j}]", _unknown("actuator", a, names))
-    _unique(own, f"{key}.actuators", "actuator")
+            out.append(_keyed(f"{key}.actuators[{j}]", _unknown("actuator", a, names)))
+    out += _unique(own, f"{key}.actuators", "actuator")
     for a in d.limits or {}:
         if a not in names:
-            raise _keyed(f"{key}.limits.{a}", _unknown("actuator", a, names))
-        if a not in own:
-            raise _keyed(f"{key}.limits.{a}", f"actuator {a} is not one of this design's actuators ({', '.join(own)})")
+            out.append(_keyed(f"{key}.limits.{a}", _unknown("actuator", a, names)))
+        elif a not in own:
+            out.append(_keyed(f"{key}.limits.{a}", f"actuator {a} is not one of this design's actuators "
+                                                   f"({', '.join(own)})"))
     if isinstance(d.alignment, list):
         if any(len(row) != len(own) for row in d.alignment):
-            raise _keyed(f"{key}.alignment", f"expected {len(own)} columns (one per actuator of the design: "
-                                             f"{', '.join(own)}), got {len(d.alignment[0])}")
+            out.append(_keyed(f"{key}.alignment", f"expected {len(own)} columns (one per actuator of the design: "
+                                                  f"{', '.join(own)}), got {len(d.alignment[0])}"))
     elif isinstance(d.alignment, dict):
         for a in d.alignment:
             if a not in own:
-                raise _keyed(f"{key}.alignment.{a}", _unknown("actuator", a, own))
+                out.append(_keyed(f"{key}.alignment.{a}", _unknown("actuator", a, own)))
+    return out
 
 
-def _check_problem(study: "Study", p: ProblemSpec, key: str) -> None:
+def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustomError]:
     """A design problem names designs and actuators of the study, and each IME objective has its payload."""
-    names = [a.name for a in study.actuators]
-    designs = [d.name for d in study.designs]
+    out = []
+    names, designs = refs.actuators, refs.designs
     if p.start is not None and p.start not in designs:
-        raise _keyed(f"{key}.start", _unknown("design", p.start, designs))
+        out.append(_keyed(f"{key}.start", _unknown("design", p.start, designs)))
     for which in ("limit_bounds", "budget_weights", "free_alignment"):
         for a in getattr(p, which) or {}:
             if a not in names:
-                raise _keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names))
+                out.append(_keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names)))
     for j, a in enumerate(p.fixed_column_norms or []):
         if a not in names:
-            raise _keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names))
+            out.append(_keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names)))
     for j, group in enumerate(p.ties or []):
         for k, a in enumerate(group):
             if a not in names:
-                raise _keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names))
+                out.append(_keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names)))
     for j, t in enumerate(p.topologies or []):
         if t not in designs:
-            raise _keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs))
+            out.append(_keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs)))
     for j, o in enumerate([p.objective] if p.objective else (p.objectives or [])):
         where = f"{key}.objective" if p.objective else f"{key}.objectives[{j}]"
-        if o.measure == "IME" and o.payload_mass is None and study.evaluate.payload_mass is None:
-            raise _keyed(f"{where}.payload_mass", "the IME needs a payload mass [kg] (here or in "
-                                                  "evaluate.payload_mass)")
+        if (o.measure == "IME" and o.payload_mass is None and refs.measures is not None
+                and refs.payload_mass is None):
+            out.append(_keyed(f"{where}.payload_mass", "the IME needs a payload mass [kg] (here or in "
+                                                       "evaluate.payload_mass)"))
         if o.measure != "IME" and o.payload_mass is not None:
-            raise _keyed(f"{where}.payload_mass", f"payload_mass is only used by the IME, not {o.measure}")
+            out.append(_keyed(f"{where}.payload_mass", f"payload_mass is only used by the IME, not {o.measure}"))
+    return out
 
 
-def _drawable(study: "Study") -> list[str]:
+def _drawable(refs: _Refs) -> list[str]:
     """Names of the designs a figure may draw: the reference designs, the optima, and the automatic ones."""
-    drawable = [d.name for d in study.designs] + [f"optimum_{p.name}" for p in study.optimize if p.kind == "optimize"]
-    drawable += [f"optimum_{p.name}_{t}" for p in study.optimize if p.kind == "topologies" for t in p.topologies or []]
-    if not any(d.baseline or d.name == "conventional" for d in study.designs):
+    named = [(name, kind, tops) for name, kind, tops in refs.problems if name is not None]
+    drawable = list(refs.designs) + [f"optimum_{name}" for name, kind, _ in named if kind == "optimize"]
+    drawable += [f"optimum_{name}_{t}" for name, kind, tops in named if kind == "topologies" for t in tops]
+    if not any(b or name == "conventional" for name, b in zip(refs.design_names, refs.baselines)):
         drawable.insert(0, "conventional")
-    if not study.designs:
+    if not refs.designs:
         drawable.append("base")
     return drawable
 
 
-def _check_figures(study: "Study") -> None:
+def _check_figures(refs: _Refs, figures: list[tuple[int, "FigureSpec"]]) -> list[PydanticCustomError]:
     """A figure draws designs and problems of the study and an evaluated measure; no two share a file name."""
-    problems = [p.name for p in study.optimize]
-    drawable = _drawable(study)
+    out = []
+    problems = [name for name, _, _ in refs.problems if name is not None]
+    kinds = {name: kind for name, kind, _ in refs.problems if name is not None}
+    drawable = _drawable(refs)
     stems: list[str] = []
-    for i, f in enumerate(study.figures):
+    for i, f in figures:
         for j, name in enumerate(f.designs or []):
             if name not in drawable:
-                raise _keyed(f"figures[{i}].designs[{j}]", _unknown("design", name, drawable))
+                out.append(_keyed(f"figures[{i}].designs[{j}]", _unknown("design", name, drawable)))
         if f.problem is not None:
             if f.problem not in problems:
-                raise _keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems))
-            kind = study.optimize[problems.index(f.problem)].kind
-            if f.kind == "pareto" and kind != "pareto":
-                raise _keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kind}, not pareto")
-        if f.measure is not None and f.measure not in study.evaluate.measures and f.kind != "pareto":
-            raise _keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures is "
-                                                  f"{', '.join(study.evaluate.measures)})")
+                out.append(_keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems)))
+            elif f.kind == "pareto" and kinds[f.problem] != "pareto":
+                out.append(_keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kinds[f.problem]}, "
+                                                           "not pareto"))
+        if (f.measure is not None and refs.measures is not None and f.measure not in refs.measures
+                and f.kind != "pareto"):
+            out.append(_keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures "
+                                                       f"is {', '.join(refs.measures)})"))
         if f.stem in stems:
-            raise _keyed(f"figures[{i}].name", f"two figures would both be written as {f.stem}; give one a name")
+            out.append(_keyed(f"figures[{i}].name", f"two figures would both be written as {f.stem}; give one a "
+                                                    "name"))
         stems.append(f.stem)
+    return out
 
 
-def _unique(names: list[str], key: str, what: str) -> None:
+def _unique(names: Sequence[str | None], key: str, what: str) -> list[PydanticCustomError]:
+    out = []
     seen: set[str] = set()
     for i, n in enumerate(names):
+        if n is None:
+            continue
         if n in seen:
-            raise _keyed(f"{key}[{i}].name" if what != "actuator" or key == "actuators" else f"{key}[{i}]",
-                         f"{what} name {n} is used twice; names must be unique")
+            out.append(_keyed(f"{key}[{i}].name" if what != "actuator" or key == "actuators" else f"{key}[{i}]",
+                              f"{what} name {n} is used twice; names must be unique"))
         seen.add(n)
+    return out
 
 
 def _unknown(what: str, name: str, valid) -> str:
@@ -1101,29 +1366,115 @@ _BUILTIN = {
 }
 
 
-def format_validation_error(error: ValidationError) -> tuple[str, str]:
-    """The first error of a pydantic ``ValidationError`` as ``(key path, one-line message)``.
-
-    When pydantic found several errors the message ends with ``(and N more)``.
-    """
-    errors = error.errors(include_url=False)
-    first = errors[0]
-    loc = list(first["loc"])
-    ctx = first.get("ctx") or {}
-    if first["type"] == "actdesign_keyed":
+def _problem(detail) -> tuple[str, str]:
+    """One pydantic error as ``(key path, one-line message)``."""
+    loc = list(detail["loc"])
+    ctx = detail.get("ctx") or {}
+    kind = detail["type"]
+    if kind == "actdesign_keyed":
         loc += [p for p in re.split(r"\.|(?=\[)", ctx["path"]) if p]
         message = ctx["message"]
-    elif first["type"] == "actdesign":
-        message = first["msg"]
-    elif first["type"] in _BUILTIN:
-        message = _BUILTIN[first["type"]]
-        if first["type"] != "missing":
-            message += f", got {show(first.get('input'))}"
+    elif kind == "actdesign":
+        message = detail["msg"]
+    elif kind in _BUILTIN:
+        message = _BUILTIN[kind]
+        if kind != "missing":
+            message += f", got {show(detail.get('input'))}"
     else:
-        message = f"{first['msg']}, got {show(first.get('input'))}"
-    if len(errors) > 1:
-        message += f" (and {len(errors) - 1} more)"
+        message = f"{detail['msg']}, got {show(detail.get('input'))}"
     key = _loc_text(loc)
-    if first["type"] == "actdesign_keyed" and "key" in ctx:
+    if kind == "actdesign_keyed" and "key" in ctx:
         key += ("." if key else "") + str(ctx["key"])
-    return key, " ".join(message.split())
+    return key, " ".join(str(message).split())
+
+
+def _file_order(key: str) -> tuple[int, int]:
+    """Sort key of a problem: the top-level key's place in a study file, then the entry's index in it."""
+    m = re.match(r"([A-Za-z_]+)(?:\[(\d+)\])?", key)
+    fields = list(Study.model_fields)
+    if m is None or m.group(1) not in fields:
+        return (-1 if not key else len(fields), 0)
+    return (fields.index(m.group(1)), int(m.group(2) or 0))
+
+
+def validation_problems(error: ValidationError) -> list[tuple[str, str]]:
+    """Every problem of a pydantic ``ValidationError`` as ``(key path, one-line message)``, in the order of a study
+    file (top-level keys as :class:`Study` lists them, entries of a list by index), each once."""
+    problems = list(dict.fromkeys(_problem(d) for d in error.errors(include_url=False)))
+    return sorted(problems, key=lambda p: _file_order(p[0]))
+
+
+def format_validation_error(error: ValidationError) -> tuple[str, str]:
+    """The first problem of a pydantic ``ValidationError`` as ``(key path, one-line message)``; when there are
+    several the message ends with ``(and N more)`` (:func:`validation_problems` gives them all)."""
+    problems = validation_problems(error)
+    key, message = problems[0]
+    if len(problems) > 1:
+        message += f" (and {len(problems) - 1} more)"
+    return key, message
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
+# --------------------------------------------------------------------------------------------------------------------
+# The JSON Schema of a study file
+# --------------------------------------------------------------------------------------------------------------------
+#: The JSON Schema dialect of :func:`json_schema`.
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+class StudySchemaGenerator(GenerateJsonSchema):
+    """pydantic's JSON Schema generator, with what each of this module's checks accepts: the schema a check carries
+    (:func:`_with_schema`: ranges, choices, list lengths, numbers written as ``2/3`` or ``sqrt(2)``) replaces or
+    refines the one pydantic derives from the checked Python type."""
+
+    def function_before_schema(self, schema):  # noqa: D102 - pydantic's hook
+        return self._refined(schema, super().function_before_schema(schema))
+
+    def function_plain_schema(self, schema):  # noqa: D102 - pydantic's hook
+        given = _schema_of(schema["function"]["function"])
+        if isinstance(given, dict):
+            return copy.deepcopy(given)
+        return super().function_plain_schema(schema)
+
+    def dict_schema(self, schema):  # noqa: D102 - pydantic's hook
+        out = super().dict_schema(schema)
+        values = schema.get("values_schema")
+        if values is not None and isinstance(out.get("additionalProperties"), dict):  # pydantic drops its title
+            title = self.generate_inner(values).get("title")
+            if title is not None:
+                out["additionalProperties"] = {**out["additionalProperties"], "title": title}
+        return out
+
+    @staticmethod
+    def _refined(schema, generated: dict) -> dict:
+        given = _schema_of(schema["function"]["function"])
+        if given is None:
+            return generated
+        return copy.deepcopy(given(generated) if callable(given) else given)
+
+
+def json_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a study file, for editors and for ``actdesign schema``.
+
+    It says what each key takes (types, choices, ranges, list lengths, defaults and descriptions); the loader checks
+    more (names that refer to other entries, joint names of the arm, relative ranges), so a file the schema accepts
+    may still be refused by ``actdesign check``, never the other way round.
+    """
+    out = {"$schema": JSON_SCHEMA_DIALECT, "$id": f"urn:actdesign:study:{SCHEMA_VERSION}",
+           **Study.model_json_schema(schema_generator=StudySchemaGenerator)}
+    out["title"] = "actdesign study file"
+    out["$defs"]["NumberExpression"] = dict(_EXPRESSION_SCHEMA)
+    return _with_expression_refs(out)
+
+
+def _with_expression_refs(node: Any) -> Any:
+    if node == _EXPRESSION_MARK:
+        return {"$ref": "#/$defs/NumberExpression"}
+    if isinstance(node, dict):
+        return {k: _with_expression_refs(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_with_expression_refs(v) for v in node]
+    return node
