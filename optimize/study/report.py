@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .figures import render_figures
-from .recommend import recommendation
+from .recommend import index_unit, recommendation
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain
@@ -336,8 +336,9 @@ def _indices_tables(doc: dict) -> list[str]:
          f"`{doc['baseline']}`'s mean.", ""]
     for measure in ev["measures"]:
         for rep in ev["representations"]:
-            L += [f"**{measure}, {rep}**", "", "| design | w_v | × | w_m | × | w_r | × |",
-                  "|---|---|---|---|---|---|---|"]
+            k = int(doc["arm"]["task_dim"])
+            head = " | ".join(f"{w}{f' [{u}]' if (u := index_unit(measure, w, k)) else ''} | ×" for w in INDEX_NAMES)
+            L += [f"**{measure}, {rep}**", "", f"| design | {head} |", "|---|---|---|---|---|---|---|"]
             missing = []
             for d in doc["designs"]:
                 e = doc["indices"][d["name"]][measure][rep]
@@ -359,7 +360,8 @@ def _designs_table(doc: dict) -> list[str]:
     L = ["## Designs", "",
          "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget), and "
          "the alignment (which joints each actuator drives, with its coefficient).", "",
-         "| design | c_comp | total output | limits (share of total) | alignment |", "|---|---|---|---|---|"]
+         "| design | c_comp | total output [N m] | limits [N m] (share of total) | alignment |",
+         "|---|---|---|---|---|"]
     for d in doc["designs"]:
         mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
         lim = ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
@@ -412,10 +414,11 @@ def _split_text(d: dict) -> str:
     return ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
 
 
-def _result_rows(res: dict) -> list[str]:
+def _result_rows(res: dict, unit: str) -> list[str]:
+    u = f" [{unit}]" if unit else ""
     return [
-        "| value | start value | × start | conventional value | × conventional | solver | status | iterations | "
-        "certificate |",
+        f"| value{u} | start value{u} | × start | conventional value{u} | × conventional | solver | status | "
+        "iterations | certificate |",
         "|---|---|---|---|---|---|---|---|---|",
         f"| {_g(res.get('value'), 6)} | {_g(res.get('start_value'), 6)} | {_g(res.get('improvement_over_start'), 4)} "
         f"| {_g(res.get('conventional_value'), 6)} | {_g(res.get('improvement_over_conventional'), 4)} | "
@@ -443,7 +446,8 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         d = designs[p["optimum"][0]]
         L.append(f"Optimum `{d['name']}`: {_split_text(d)}; alignment {_alignment_text(d)}.")
         L.append("")
-        L += _result_rows(res)
+        measure, _, index, _ = p["objectives"][0].split()[:4]
+        L += _result_rows(res, index_unit(measure, index, int(doc["arm"]["task_dim"])))
     elif p["kind"] == "topologies":
         L.append("| rank | topology | optimal split | value | × conventional | certificate |")
         L.append("|---|---|---|---|---|---|")
