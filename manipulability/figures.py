@@ -1,10 +1,17 @@
 r"""Figures of the paper's case study (Figs. 3-9), regenerated; each function takes the arm and the actuations so a
 study can draw the same figures for its own designs.
 
-* :func:`fig_output_regions` (Figs. 3-5): an extended ellipsoid over the exact output region of the actuators,
+* :func:`fig_output_regions` (Figs. 3-5): an extended ellipsoid over the exact output region of the actuators (any
+  planar task: square arms and redundant ones, e.g. three joints),
 * :func:`fig_shapes_along_arm` (Fig. 6): ellipse shapes at the tip of the arm for several elbow angles,
 * :func:`fig_indices_vs_theta2` (Figs. 7-9): :math:`w_v, w_m, w_r` against the elbow angle,
 * :func:`paper_figures`: all of them for the paper's arm, written as PNG and SVG.
+
+Every figure of the project (these, :mod:`manipulability.polytope_figures` and the study figures of
+:mod:`optimize.study.plots`) is drawn in one style: :data:`STYLE` (rc parameters applied by :func:`styled` while a
+figure is built), :data:`PALETTE` and :data:`LINESTYLES` (:func:`series_style`), legends outside the data
+(:func:`figure_legend`), titles wrapped to the figure (:func:`fit_title`) and units on every axis from
+:mod:`manipulability.vocabulary` (:func:`index_label`, :func:`output_label`).
 
 The figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state), so they work under any
 backend and in worker processes.
@@ -14,10 +21,12 @@ from __future__ import annotations
 
 import argparse
 import collections.abc
+import functools
 import logging
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Literal, Sequence, TypeVar
 
 import matplotlib
 import numpy as np
@@ -43,7 +52,19 @@ from .paper import (
     paper_sweep,
 )
 from .polytopes import Polytope, capability_polytope
-from .vocabulary import CAPABILITY_INDICES, PAYLOAD_RANGE, TORQUE_MEASURES
+from .vocabulary import (
+    ANGLE_UNIT,
+    CAPABILITY_INDICES,
+    LENGTH_UNIT,
+    OUTPUT_QUANTITIES,
+    PAYLOAD_RANGE,
+    TORQUE_MEASURES,
+    bracket,
+    check_payload,
+    index_unit,
+    output_unit,
+    unit_tex,
+)
 
 __all__ = [
     "Case",
@@ -55,22 +76,157 @@ __all__ = [
     "paper_figures",
     "OUTPUT_UNITS",
     "INDEX_UNITS",
+    "STYLE",
+    "PALETTE",
+    "LINESTYLES",
+    "series_style",
+    "halo_width",
+    "coincident",
+    "coincident_note",
+    "set_log_scale",
+    "styled",
+    "figure_legend",
+    "fit_title",
+    "set_title",
+    "index_label",
+    "output_label",
 ]
 
 log = logging.getLogger(__name__)
 
-#: Quantity and unit of each measure's output (torques in N m, lengths in m).
-OUTPUT_UNITS = {
-    "MFE": ("tip force", "N"),
-    "DME": ("tip acceleration", "m/s$^2$"),
-    "IME": ("force on the payload", "N"),
+
+# -- one style for every figure ----------------------------------------------------------------------------------------
+
+#: Eight colours a reader tells apart (Okabe-Ito, colour-blind safe, with a dark grey first for a baseline).
+PALETTE: tuple[str, ...] = ("0.25", "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#8C510A")
+#: Line styles, cycled once the colours run out (series 8 to 15 are dashed, ...).
+LINESTYLES: tuple = ("-", "--", ":", "-.")
+#: rc parameters of every figure (:func:`styled` applies them while a figure is built). The colour cycle stays
+#: matplotlib's: a colour named "C1" is resolved when the figure is saved, outside this context; series take
+#: explicit colours from :data:`PALETTE` instead.
+STYLE: dict = {
+    "font.size": 9.0,
+    "axes.titlesize": 9.5,
+    "axes.labelsize": 9.0,
+    "xtick.labelsize": 8.0,
+    "ytick.labelsize": 8.0,
+    "legend.fontsize": 8.0,
+    "legend.title_fontsize": 8.0,
+    "legend.frameon": False,
+    "figure.titlesize": 11.0,
+    "axes.grid": True,
+    "grid.linewidth": 0.4,
+    "grid.alpha": 0.6,
+    "axes.formatter.useoffset": False,  # an axis of values near 1 reads 0.98 ... 1.02, not "1e-12 + 1"
+    "lines.linewidth": 1.8,
+    "image.cmap": "viridis",
+    "savefig.facecolor": "white",
 }
-#: Units of the indices of each measure (w_v is an area for a planar task).
-INDEX_UNITS = {
-    "MFE": {"w_v": "N$^2$", "w_m": "N", "w_r": "-"},
-    "DME": {"w_v": "(m/s$^2$)$^2$", "w_m": "m/s$^2$", "w_r": "-"},
-    "IME": {"w_v": "N$^2$", "w_m": "N", "w_r": "-"},
-}
+#: The average width of a character in units of the font size (DejaVu Sans, with a margin), for wrapping titles.
+_CHAR_WIDTH = 0.56
+
+_F = TypeVar("_F", bound=Callable)
+
+
+def styled(fn: _F) -> _F:
+    """Decorator: build the figure under :data:`STYLE` (fonts, grid, colours are read when artists are made)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with matplotlib.rc_context(STYLE):
+            return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def series_style(k: int) -> dict:
+    """``{"color", "linestyle"}`` of the k-th series: :data:`PALETTE` in order, then the next line style."""
+    return {"color": PALETTE[k % len(PALETTE)], "linestyle": LINESTYLES[(k // len(PALETTE)) % len(LINESTYLES)]}
+
+
+def fit_title(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` with each line wrapped to ``width_in`` inches at ``fontsize`` points (titles never run off)."""
+    chars = max(12, int(width_in * 72.0 / (_CHAR_WIDTH * fontsize)))
+    return "\n".join(textwrap.fill(line, chars) if len(line) > chars else line for line in text.split("\n"))
+
+
+def set_title(fig: Figure, text: str, fontsize: float | None = None):
+    """The figure's title, wrapped to the figure's width."""
+    size = float(fontsize if fontsize is not None else matplotlib.rcParams["figure.titlesize"])
+    return fig.suptitle(fit_title(text, 0.96 * fig.get_figwidth(), size), fontsize=size)
+
+
+def figure_legend(fig: Figure, handles, labels, *, ncol: int | None = None, title: str | None = None,
+                  loc: Literal["outside lower center", "outside right upper"] = "outside lower center"):
+    """One legend for the whole figure, outside every axes (below by default, so it never covers data); ``None``
+    when there is nothing to show."""
+    pairs: list[tuple] = []
+    for h, lab in zip(handles, labels):
+        if lab and not lab.startswith("_") and lab not in [p[1] for p in pairs]:
+            pairs.append((h, lab))
+    if not pairs:
+        return None
+    if ncol is None:
+        longest = max(len(lab) for _, lab in pairs)
+        per_row = max(1, int(fig.get_figwidth() * 72.0 / (_CHAR_WIDTH * 8.0 * (longest + 6))))
+        ncol = min(len(pairs), per_row)
+    return fig.legend([h for h, _ in pairs], [lab for _, lab in pairs], loc=loc, ncol=ncol, title=title)
+
+
+def halo_width(k: int, first: float = 2.4) -> float:
+    """The line width of the k-th of several series: each a little thinner than the one before, so that a series
+    drawn over an equal one leaves the earlier one visible as a rim (equal curves never hide each other)."""
+    return max(0.9, first - 0.35 * k)
+
+
+def coincident(series: Sequence[tuple[str, np.ndarray]]) -> list[list[str]]:
+    """Groups (of two or more) of series that are equal at every point: lines a reader cannot tell apart, to be named
+    in the panel (``conventional = case 1``)."""
+    groups: list[tuple[np.ndarray, list[str]]] = []
+    for name, y in series:
+        y = np.asarray(y, dtype=float)
+        for ref, names in groups:
+            scale = max(float(np.nanmax(np.abs(np.concatenate([ref, y])), initial=0.0)), 1e-300)
+            if ref.shape == y.shape and np.allclose(ref, y, rtol=1e-7, atol=1e-10 * scale, equal_nan=True):
+                names.append(name)
+                break
+        else:
+            groups.append((y, [name]))
+    return [names for _, names in groups if len(names) > 1]
+
+
+def coincident_note(series: Sequence[tuple[str, np.ndarray]]) -> str:
+    """``"on top of each other: a = b"`` for the coincident series of a panel, or ``""``."""
+    groups = coincident(series)
+    return ("on top of each other: " + "; ".join(" = ".join(g) for g in groups)) if groups else ""
+
+
+def set_log_scale(ax, axis: str = "y") -> None:
+    """A log scale whose ticks read as plain numbers (0.5, 1, 2, 5, 10, ...), never overlapping minor labels such as
+    ``2x10^0 3x10^0``."""
+    from matplotlib.ticker import LogLocator, NullFormatter, StrMethodFormatter
+
+    target = ax.yaxis if axis == "y" else ax.xaxis
+    (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+    target.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    target.set_major_formatter(StrMethodFormatter("{x:g}"))
+    target.set_minor_formatter(NullFormatter())
+
+
+def index_label(measure: str, index: str, task_dim: int = 2, *, prefix: str = "") -> str:
+    """An axis or colour-bar label of an index with its unit: ``$w_v$ [N$^{2}$]``, ``$w_r$ [-]``."""
+    return f"{prefix}${index}$ {bracket(index_unit(measure, index, task_dim))}"
+
+
+def output_label(measure: str, axis: str, task_dim: int = 2) -> str:
+    """An axis label of a measure's output along one task axis: ``tip force x [N]``."""
+    return f"{OUTPUT_QUANTITIES[measure][0]}, {axis} {bracket(output_unit(measure, task_dim))}"
+
+
+#: Quantity and unit (mathtext) of each measure's output on a planar task (torques in N m, lengths in m).
+OUTPUT_UNITS = {m: (OUTPUT_QUANTITIES[m][0], unit_tex(output_unit(m, 2))) for m in TORQUE_MEASURES}
+#: Units (mathtext) of the indices of each measure on a planar task (w_v is an area).
+INDEX_UNITS = {m: {w: unit_tex(index_unit(m, w, 2)) for w in CAPABILITY_INDICES} for m in TORQUE_MEASURES}
 _INDEX_NAMES = {
     "w_v": "$w_v$: ellipse area / $\\pi$ (eq. 19)",
     "w_m": "$w_m$: shortest semi-axis (eq. 20)",
@@ -133,43 +289,68 @@ def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) 
                              payload_mass=_payload(measure, payload_mass))
 
 
-def _index_text(res: EllipsoidResult, measure: str) -> str:
-    u = INDEX_UNITS[measure]
-    return (f"$w_v$={res.w_v:.3g} {u['w_v']}, $w_m$={res.w_m:.3g} {u['w_m']}, $w_r$={res.w_r:.3g}")
+def _index_text(res: EllipsoidResult, measure: str, task_dim: int = 2) -> str:
+    u = {w: unit_tex(index_unit(measure, w, task_dim)) for w in CAPABILITY_INDICES}
+    return f"$w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, $w_r$ = {res.w_r:.3g}"
 
 
 def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_mass,
-                       unextended: Sequence[Case] = ()):
-    """Draw one panel of Figs. 3-5; returns all drawn points (for common axis limits)."""
-    qty, unit = OUTPUT_UNITS[measure]
-    region = _output_region(arm, case.actuation, q, measure, _payload(measure, payload_mass))
-    ax.add_patch(Polygon(region, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
-                         label=f"exact region: every {qty} within the actuator limits"))
-    res = _ellipse(arm, case, q, measure, payload_mass)
-    b = res.boundary(400)
-    ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2,
-            label=f"extended {measure} (c_comp = {_c_comp_text(case.c_comp)})")
-    for i, (style, name) in enumerate(((":", "shortest"), ("--", "longest"))):
-        tip = res.center + res.semi_axes[i] * res.axes[:, i]
-        ax.plot([res.center[0], tip[0]], [res.center[1], tip[1]], linestyle=style, color=case.color, lw=1.2,
-                label=f"{name} semi-axis")
-    ax.plot(*res.center, "+", color="k", ms=8)
-    pts = [region, b]
+                       unextended: Sequence[Case] = (), width_in: float = 5.6):
+    """Draw one panel of Figs. 3-5; returns all drawn points (for common axis limits).
+
+    Where the design has no such set at this posture (a redundant arm whose actuators cannot hold it against gravity:
+    the static force set is empty) the panel says so instead of failing the figure.
+    """
+    qty = OUTPUT_QUANTITIES[measure][0]
+    pts = []
+    missing = []
+    try:
+        region = _output_region(arm, case.actuation, q, measure, _payload(measure, payload_mass))
+    except ValueDomainError as err:  # the set is empty: the actuators cannot hold the arm at this posture
+        region = None
+        missing.append(f"no exact set: {err}")
+    if region is not None:
+        ax.add_patch(Polygon(region, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
+                             label=f"exact region: every {qty} within the actuator limits"))
+        pts.append(region)
+    try:
+        res: EllipsoidResult | None = _ellipse(arm, case, q, measure, payload_mass)
+    except ValueDomainError as err:  # as the exact set: the ellipsoid's torques cannot hold the arm
+        res = None
+        missing.append(f"no ellipse: {err}")
+    if res is not None:
+        b = res.boundary(400)
+        ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2,
+                label=f"extended {measure} (c_comp = {_c_comp_text(case.c_comp)})")
+        for i, (style, name) in enumerate(((":", "shortest"), ("--", "longest"))):
+            tip = res.center + res.semi_axes[i] * res.axes[:, i]
+            ax.plot([res.center[0], tip[0]], [res.center[1], tip[1]], linestyle=style, color=case.color, lw=1.2,
+                    label=f"{name} semi-axis")
+        ax.plot(*res.center, "+", color="k", ms=8)
+        pts.append(b)
     for extra, dash in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
-        r = _ellipse(arm, extra, q, measure, payload_mass)
-        e = r.boundary(400)
+        try:
+            e = _ellipse(arm, extra, q, measure, payload_mass).boundary(400)
+        except ValueDomainError as err:
+            missing.append(f"no {extra.label}: {err}")
+            continue
         ax.plot(e[:, 0], e[:, 1], linestyle=dash, color=extra.color, lw=1.6, label=extra.label)
         pts.append(e)
     ax.set_aspect("equal", adjustable="box")
-    ax.grid(True, lw=0.4, alpha=0.6)
-    ax.set_xlabel(f"{qty}, x [{unit}]")
-    ax.set_ylabel(f"{qty}, y [{unit}]")
-    ax.set_title(f"{case.label}\n{_index_text(res, measure)}", fontsize=9.5)
+    ax.set_xlabel(output_label(measure, "x", arm.task_dim))
+    ax.set_ylabel(output_label(measure, "y", arm.task_dim))
+    head = case.label if res is None else f"{case.label}\n{_index_text(res, measure, arm.task_dim)}"
+    if missing:
+        head += "\n" + "; ".join(missing)
+    ax.set_title(fit_title(head, width_in, 9.0), fontsize=9.0)
     lax.axis("off")
-    lax.legend(*ax.get_legend_handles_labels(), loc="upper center", fontsize=8.5, frameon=False)
-    return np.vstack(pts)
+    handles, labels = ax.get_legend_handles_labels()
+    if labels:
+        lax.legend(handles, labels, loc="upper center")
+    return np.vstack(pts) if pts else np.zeros((0, 2))
 
 
+@styled
 def fig_output_regions(
     arm: Arm,
     cases: Sequence[Case],
@@ -186,15 +367,21 @@ def fig_output_regions(
         \text{region} = \{\,y(\tau) : \tau = A u,\ u_{lo} \le u \le u_{hi}\,\},\qquad
         \text{ellipsoid (eqs. 15-17)} = \{\,y : (y - c)^T Q^T E\, Q\, (y - c) \le 1\,\}.
 
+    For a redundant arm (more joints than the 2 task rows) the MFE region is the static preimage
+    :math:`\{F : J^T F = A u - g\}` (a polygon, a section of the torque zonotope) and the DME / IME regions are
+    images of the torque zonotope (:func:`~manipulability.polytopes.capability_polytope`); the ellipses are those of
+    :func:`~manipulability.ellipsoids.ellipsoid_indices`.
+
     Parameters
     ----------
-    arm : a 2-D task arm (for the MFE region also square, n = 2).
+    arm : an arm with a planar task (2 rows) and any number of joints.
     cases : one panel per case.
     q : (n,) the posture [rad].
     measure : "MFE", "DME" or "IME".
     payload_mass : payload [kg] for the IME.
     unextended : optional cases (conventional actuations) whose classical ellipsoids are drawn on the last panel,
         e.g. the inner and outer MFE of Fig. 3.
+    title : the figure's title (default: what is drawn, the measure and the posture).
     """
     check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     if not isinstance(measure, str) or measure not in OUTPUT_UNITS:
@@ -202,27 +389,32 @@ def fig_output_regions(
     q = real_array(q, "q")
     if q.shape != (arm.n_joints,):
         raise ShapeError(f"q must be one posture of {arm.n_joints} joint angles [rad], got shape {q.shape}")
+    if arm.task_dim != 2:
+        raise ShapeError(f"the output region is drawn for a planar task (2 rows), got task_dim={arm.task_dim}")
+    if measure == "IME":
+        check_payload(measure, payload_mass)
     cases = _cases(cases)
-    qty, _ = OUTPUT_UNITS[measure]
-    fig = Figure(figsize=(5.6 * len(cases), 7.6), layout="constrained")
+    width = 5.6
+    fig = Figure(figsize=(width * max(len(cases), 1.6), 7.6), layout="constrained")
     grid = fig.subplots(2, len(cases), squeeze=False, gridspec_kw={"height_ratios": [5.0, 1.3]})
     axes = grid[0]
     drawn = [_draw_region_panel(ax, lax, arm, case, q, measure, payload_mass,
-                                unextended if j == len(cases) - 1 else ())
+                                unextended if j == len(cases) - 1 else (), width)
              for j, (ax, lax, case) in enumerate(zip(axes, grid[1], cases))]
     allpts = np.vstack(drawn)  # one scale for every panel, so the cases compare at a glance
-    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
-    half = 0.54 * (hi - lo).max()
-    mid = 0.5 * (lo + hi)
-    for ax in axes:
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half, mid[1] + half)
+    if allpts.size:
+        lo, hi = allpts.min(axis=0), allpts.max(axis=0)
+        half = max(0.54 * float((hi - lo).max()), 1e-9)
+        mid = 0.5 * (lo + hi)
+        for ax in axes:
+            ax.set_xlim(mid[0] - half, mid[0] + half)
+            ax.set_ylim(mid[1] - half, mid[1] + half)
     deg = np.rad2deg(np.asarray(q, dtype=float))
     posture = ", ".join(f"{d:.0f}" for d in deg)
     extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
-    fig.suptitle(title or (f"Extended {_MEASURE_NAMES[measure]} over the exact region of {_PLURAL[measure]}\n"
-                           f"posture theta = ({posture}) deg{extra}; the same axis scale in every panel"),
-                 fontsize=11)
+    joints = "" if arm.n_joints == 2 else f"; {arm.n_joints} joints on a planar task (redundant)"
+    set_title(fig, title or (f"Extended {_MEASURE_NAMES[measure]} over the exact region of {_PLURAL[measure]}\n"
+                             f"posture theta = ({posture}) deg{extra}{joints}; the same axis scale in every panel"))
     return fig
 
 
@@ -242,6 +434,7 @@ def _arm_points(lengths: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
 
 
+@styled
 def fig_shapes_along_arm(
     arm: Arm,
     cases: Sequence[Case],
@@ -250,13 +443,13 @@ def fig_shapes_along_arm(
     theta1_deg: float = 30.0,
     measures: Sequence[str] = TORQUE_MEASURES,
     payload_mass: float = 0.5,
-    size: float = 0.3,
+    size: float | None = None,
 ) -> Figure:
     r"""Fig. 6: the ellipse of each measure drawn at the tip of the arm for several elbow angles.
 
     One row per measure, one column per case. Ellipses are scaled by one factor per row (printed in the row's
-    titles) so that the largest semi-axis in the row is ``size`` metres; shapes and sizes are comparable along a
-    row, and the arm is drawn to scale in metres.
+    titles) so that the largest semi-axis in the row is ``size`` metres (default 0.15 of the arm's reach, 0.3 m for
+    the paper's arm); shapes and sizes are comparable along a row, and the arm is drawn to scale in metres.
 
     .. math::
         \{\,x_{tip}(\theta) + s\,(y - c) : (y - c)^T Q^T E\, Q\, (y - c) \le 1\,\}.
@@ -273,47 +466,58 @@ def fig_shapes_along_arm(
     theta1_deg = real_scalar(theta1_deg, "theta1_deg", what="a shoulder angle [deg]")
     if abs(theta1_deg) > 360:
         raise ValueDomainError(f"theta1_deg must be a shoulder angle within [-360, 360] deg, got {theta1_deg:g}")
-    size = positive_in_range(size, "size", "a positive ellipse size [m]", (1e-6, 1e3), " m")
+    if size is not None:
+        size = positive_in_range(size, "size", "a positive ellipse size [m]", (1e-6, 1e3), " m")
     payload_mass = positive_in_range(payload_mass, "payload_mass", "a payload mass [kg]", PAYLOAD_RANGE, " kg")
     if (isinstance(measures, str) or not isinstance(measures, (list, tuple)) or not measures
             or not all(isinstance(m, str) and m in OUTPUT_UNITS for m in measures)):
         raise ValueDomainError(f"measures must be a non-empty sequence of {list(OUTPUT_UNITS)}, got "
                                f"{short_repr(measures)}")
     cases = _cases(cases)
+    lengths = np.asarray(lengths, dtype=float)
+    size = 0.15 * float(np.sum(lengths)) if size is None else size
     q = np.column_stack([np.full(len(theta2_deg), np.deg2rad(theta1_deg)), np.deg2rad(theta2_deg)])
-    fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures)), layout="constrained")
+    fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures) + 0.5), layout="constrained")
     axes = fig.subplots(len(measures), len(cases), squeeze=False)
-    shades = ("C2", "C1", "C4", "C9", "C5", "C6")
+    shades = PALETTE[1:]
+    drawn = []
     for r, measure in enumerate(measures):
         results = [_ellipse(arm, case, q, measure, payload_mass) for case in cases]
         biggest = max(float(np.max(res.semi_axes)) for res in results)
         scale = size / biggest
-        qty, unit = OUTPUT_UNITS[measure]
+        unit = unit_tex(output_unit(measure, arm.task_dim))
         for c, (case, res) in enumerate(zip(cases, results)):
             ax = axes[r, c]
             for i in range(len(q)):
-                pts = _arm_points(np.asarray(lengths), q[i])
+                pts = _arm_points(lengths, q[i])
                 ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.55", lw=2.0, ms=3.5, zorder=1)
                 e = res.at(i)
                 b = (e.boundary(200) - e.center) * scale + pts[-1]
-                ax.fill(b[:, 0], b[:, 1], color=shades[i % len(shades)], alpha=0.35, zorder=2)
-                ax.plot(b[:, 0], b[:, 1], color=shades[i % len(shades)], lw=1.6, zorder=3,
+                color = shades[i % len(shades)]
+                ax.fill(b[:, 0], b[:, 1], color=color, alpha=0.35, zorder=2)
+                ax.plot(b[:, 0], b[:, 1], color=color, lw=1.6, zorder=3,
                         label=f"$\\theta_2$ = {theta2_deg[i]:g} deg")
-            ax.plot([0], [0], "ks", ms=6)
+                drawn += [pts, b]
+            ax.plot([0], [0], "ks", ms=6, label="arm base")
             ax.set_aspect("equal", adjustable="box")
-            ax.set_xlim(-0.45, 2.1)
-            ax.set_ylim(-0.25, 2.0)
-            ax.grid(True, lw=0.4, alpha=0.6)
-            ax.set_xlabel("x [m]")
-            ax.set_ylabel("y [m]")
-            ax.set_title(f"{measure}: {case.label}\nellipse scale: 1 {unit.replace('$^2$', '²')} = {scale:.3g} m",
-                         fontsize=9.5)
-            ax.legend(loc="lower right", fontsize=7.5, title=qty, title_fontsize=7.5)
-    fig.suptitle(f"Ellipse shapes at the tip of the arm, theta1 = {theta1_deg:g} deg "
-                 f"(IME payload {payload_mass:g} kg); ellipses drawn to a common scale per row", fontsize=11)
+            ax.set_xlabel(f"x {bracket(LENGTH_UNIT)}")
+            ax.set_ylabel(f"y {bracket(LENGTH_UNIT)}")
+            ax.set_title(f"{measure} ({OUTPUT_QUANTITIES[measure][0]}): {case.label}\n"
+                         f"ellipse scale: 1 {unit} = {scale:.3g} m", fontsize=9.5)
+    allpts = np.vstack(drawn)
+    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
+    pad = 0.06 * float((hi - lo).max())
+    for ax in axes.ravel():
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    figure_legend(fig, handles, labels)
+    set_title(fig, f"Ellipse shapes at the tip of the arm, theta1 = {theta1_deg:g} deg "
+                   f"(IME payload {payload_mass:g} kg); ellipses drawn to a common scale per row")
     return fig
 
 
+@styled
 def fig_indices_vs_theta2(
     arm: Arm,
     cases: Sequence[Case],
@@ -339,30 +543,31 @@ def fig_indices_vs_theta2(
     Q, _ = as_postures(q, arm.n_joints)
     t2 = np.rad2deg(Q[:, 1])
     results = [_ellipse(arm, case, Q, measure, payload_mass) for case in cases]
-    fig = Figure(figsize=(15.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(15.5, 5.2), layout="constrained")
     axes = fig.subplots(1, 3)
     for ax, w in zip(axes, CAPABILITY_INDICES):
-        for case, res in zip(cases, results):
-            ax.plot(t2, getattr(res, w), color=case.color, lw=2.0, label=case.label)
-        ax.set_xlabel(r"elbow angle $\theta_2$ [deg]")
-        unit = INDEX_UNITS[measure][w]
-        ax.set_ylabel(f"${w}$ [{unit}]")
-        ax.set_title(_INDEX_NAMES[w], fontsize=10)
+        for k, (case, res) in enumerate(zip(cases, results)):
+            ax.plot(t2, getattr(res, w), color=case.color, lw=halo_width(k), label=case.label)
+        ax.set_xlabel(f"elbow angle $\\theta_2$ {bracket(ANGLE_UNIT)}")
+        ax.set_ylabel(index_label(measure, w, arm.task_dim))
         ax.set_xlim(0, 180)
         ax.set_xticks(np.arange(0, 181, 30))
+        head = _INDEX_NAMES[w]
         if w == "w_v":  # the area vanishes or diverges at the singular postures theta2 = 0, 180 deg
-            ax.set_yscale("log")
-            ax.set_title(_INDEX_NAMES[w] + ", log scale", fontsize=10)
+            set_log_scale(ax)
+            head += ", log scale"
         else:
             ax.set_ylim(bottom=0)
-        ax.grid(True, lw=0.4, alpha=0.6)
-        ax.legend(fontsize=8)
+        note = coincident_note([(case.label.split(" (")[0].split(", ")[0], getattr(res, w))
+                                for case, res in zip(cases, results)])
+        ax.set_title(fit_title(head + (f"\n{note}" if note else ""), 15.5 / 3, 10), fontsize=10)
+    figure_legend(fig, *axes[0].get_legend_handles_labels())
     theta1 = np.rad2deg(Q[0, 0])
     extra = f", payload {payload_mass:g} kg" if measure == "IME" else ""
     totals = {round(case.actuation.total_output, 9) for case in cases}
     budget = f" (equal total actuator output {totals.pop():g} N m)" if len(totals) == 1 else ""
-    fig.suptitle(f"Indices of the {_MEASURE_NAMES[measure]} against the elbow angle, theta1 = {theta1:.0f} deg{extra}"
-                 f"{budget}", fontsize=11)
+    set_title(fig, f"Indices of the {_MEASURE_NAMES[measure]} against the elbow angle, theta1 = {theta1:.0f} deg"
+                   f"{extra}{budget}")
     return fig
 
 

@@ -32,25 +32,22 @@ from .ellipsoid_result import EllipsoidResult
 from .ellipsoids import ellipsoid_indices
 from .errors import ShapeError, ValueDomainError
 from .fidelity import fidelity
-from .figures import _payload, save_figure
+from .figures import _payload, fit_title, save_figure, set_title, styled
 from .inscribed import max_volume_inscribed_ellipsoid
 from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 from .polytopes import Polytope, capability_polytope
-from .vocabulary import TORQUE_MEASURES
+from .vocabulary import MEASURES, OUTPUT_QUANTITIES, TORQUE_MEASURES, bracket, output_unit
 
 __all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
            "protrusion_over_splits"]
 
 log = logging.getLogger(__name__)
 
-UNITS = {
-    "MFE": ("tip force", "N"),
-    "DME": ("tip acceleration", "m/s$^2$"),
-    "IME": ("force on the payload", "N"),
-    "velocity": ("tip velocity", "m/s"),
-}
+#: Quantity and axis unit of each measure's output on a translational task (from :mod:`manipulability.vocabulary`).
+UNITS = {m: (OUTPUT_QUANTITIES[m][0], bracket(output_unit(m, 2))) for m in MEASURES}
 
 
+@styled
 def fig_polytope_ellipses(
     arm: Arm,
     actuations: Sequence[tuple[str, Actuation]],
@@ -87,8 +84,8 @@ def fig_polytope_ellipses(
                 labels.append(lab)
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=9, frameon=False)
     deg = ", ".join(f"{d:.0f}" for d in np.rad2deg(qv))
-    fig.suptitle(f"Exact capability polygons and ellipses, posture theta = ({deg}) deg"
-                 + (f", IME payload {payload_mass:g} kg" if "IME" in measures else ""), fontsize=11)
+    set_title(fig, f"Exact capability polygons and ellipses, posture theta = ({deg}) deg"
+              + (f", IME payload {payload_mass:g} kg" if "IME" in measures else ""))
     return fig
 
 
@@ -123,8 +120,8 @@ def _draw_polygon_panel(ax, arm: Arm, act: Actuation, qv: np.ndarray, measure: s
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, lw=0.4, alpha=0.6)
-    ax.set_xlabel(f"{qty} x [{unit}]")
-    ax.set_ylabel(f"{qty} y [{unit}]")
+    ax.set_xlabel(f"{qty} x {unit}")
+    ax.set_ylabel(f"{qty} y {unit}")
     verdict = "PROTRUDES" if rep.protrudes else ("touches" if rep.protrusion > 1 - 1e-9 else "inside")
     ax.set_title(f"{measure}, {label}\npaper's ellipse {verdict}: protrusion {rep.protrusion:.3f}\n"
                  f"ellipse area / polygon area: paper {rep.volume_ratio:.2f}, scaled "
@@ -139,6 +136,7 @@ def _ellipsoid_mesh(e: EllipsoidResult, n: int = 28):
     return pts[..., 0], pts[..., 1], pts[..., 2]
 
 
+@styled
 def fig_polytope_3d(
     arm: Arm,
     actuation: Actuation,
@@ -183,14 +181,14 @@ def fig_polytope_3d(
             setter(m - half, m + half)
         ax.set_box_aspect((1, 1, 1))
         qty, unit = UNITS[measure]
-        ax.set_xlabel(f"x [{unit}]")
-        ax.set_ylabel(f"y [{unit}]")
-        ax.set_zlabel(f"z [{unit}]")
+        ax.set_xlabel(f"x {unit}")
+        ax.set_ylabel(f"y {unit}")
+        ax.set_zlabel(f"z {unit}")
         ax.set_title(f"{measure}: exact {qty} polytope ({len(P.vertices)} vertices, {len(P.halfspaces)} facets)\n"
                      f"green: MVIE, volume {rm.volume_ratio:.2f} of the polytope\n"
                      f"red: paper ellipsoid, c_comp = {c_comp:.3g}, protrusion {rep.protrusion:.2f}"
                      + (" (PROTRUDES)" if rep.protrudes else " (inside)"), fontsize=9.5)
-    fig.suptitle(title or "Exact capability polytopes in 3-D", fontsize=11)
+    set_title(fig, title or "Exact capability polytopes in 3-D")
     return fig
 
 
@@ -220,6 +218,7 @@ def protrusion_over_splits(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     return np.array(splits), np.array(prot), np.array(wm)
 
 
+@styled
 def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float = float(np.sqrt(2.0)),
                            total: float = 2.0, steps: int = 40, payload_mass=None) -> Figure:
     r"""Where the paper's ellipse can be trusted: its protrusion over the simplex of limit splits.
@@ -243,10 +242,10 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     marks = [("case 1", [2 / 3, 2 / 3, 2 / 3]), ("case 2", [0.5, 0.5, 1.0]), ("L = (1.5, 0.4, 0.1)", [1.5, 0.4, 0.1])]
 
     panels = ((axes[0], prot, "protrusion of the paper's ellipse over the exact polygon",
-               "protrusion (< 1 inside, 1 touches, > 1 pokes out)",
+               "protrusion [-] (< 1 inside, 1 touches, > 1 pokes out)",
                "inside the black line the ellipse stays in the exact set: its indices can be trusted"),
               (axes[1], wm, "paper's $w_m$ (shortest semi-axis) / exact inradius",
-               "$w_m$ ratio (> 1: overstates the weakest direction)",
+               "$w_m$ ratio [-] (> 1: overstates the weakest direction)",
                "inside the black lines $w_m$ overstates the force available in every direction"))
     # Splits with two equal limits lie on the medians of the triangle; there the ellipse exactly touches (a ridge
     # of protrusion 1). The boundary line is drawn without those points so that it outlines the regions.
@@ -282,11 +281,11 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
         ax.set_xlim(-0.2, 1.2)
         ax.set_ylim(-0.2, 1.0)
         ax.axis("off")
-        ax.set_title(f"{name}\n{note}", fontsize=10)
+        ax.set_title(fit_title(f"{name}\n{note}", 0.42 * fig.get_figwidth(), 10), fontsize=10)
     deg = ", ".join(f"{d:.0f}" for d in np.rad2deg(np.asarray(q, dtype=float)))
-    fig.suptitle(f"{measure} of the paper's arm, c_comp = {c_comp:.4g}, actuator limits split as "
-                 f"$L_1 + L_2 + L_3$ = {total:g} N m, posture theta = ({deg}) deg\n(the protrusion is the same for "
-                 "every posture and for MFE, DME and IME: all are linear images of the torque set)", fontsize=11)
+    set_title(fig, f"{measure} of the paper's arm, c_comp = {c_comp:.4g}, actuator limits split as "
+                   f"$L_1 + L_2 + L_3$ = {total:g} N m, posture theta = ({deg}) deg\n(the protrusion is the same for "
+                   "every posture and for MFE, DME and IME: all are linear images of the torque set)")
     return fig
 
 

@@ -17,12 +17,20 @@ takes its lists of choices from here.
 * **c_comp policies** besides a number: ``"inscribed"``, ``"mvie"``;
 * **singular-posture policies**: ``"raise"``, ``"skip"``;
 * **failure modes**: ``"none"`` or ``"single"`` (each posture judged at its worst single-actuator failure, the
-  ``failures=True`` of an objective).
+  ``failures=True`` of an objective);
+* **units** of every output and index (:func:`output_unit`, :func:`index_unit`, :func:`unit_tex`), for figures and
+  reports: actuator limits are joint torques in N m, lengths in m, so the MFE and IME hold forces in N (moments in
+  N m for the rotational rows of a ``"full"`` task), the DME accelerations in m/s^2 (rad/s^2), the velocity measure
+  velocities in m/s (rad/s). A semi-axis (``w_m``, ``support``) has the unit of the output, ``w_v`` (the product of
+  the k semi-axes, eq. 19) the k-th power (``N^2`` for a planar task, ``N^3 (N m)^3`` for a 6-D one), ``w_r`` none.
 """
 
 from __future__ import annotations
 
+import re
 from typing import Literal
+
+import numpy as np
 
 from ._validate import positive_in_range, short_repr
 from .errors import ValueDomainError
@@ -44,6 +52,17 @@ __all__ = [
     "FAILURE_MODES",
     "check_choice",
     "check_payload",
+    "OUTPUT_QUANTITIES",
+    "OUTPUT_UNITS",
+    "LIMIT_UNIT",
+    "ANGLE_UNIT",
+    "LENGTH_UNIT",
+    "DIMENSIONLESS",
+    "task_rows",
+    "output_unit",
+    "index_unit",
+    "unit_tex",
+    "bracket",
 ]
 
 Measure = Literal["MFE", "DME", "IME", "velocity"]
@@ -119,3 +138,85 @@ def check_payload(measure: str, payload_mass, task: str | None = None) -> float 
         raise ValueDomainError("the IME with a point-mass payload needs a translational task ('planar' or 'position'), "
                                "got 'full'")
     return mp
+
+
+# -- units -----------------------------------------------------------------------------------------------------------
+
+#: What each measure's capability set holds: (the quantity of a translational task row, of a rotational one).
+OUTPUT_QUANTITIES: dict[str, tuple[str, str]] = {
+    "MFE": ("tip force", "tip moment"),
+    "DME": ("tip acceleration", "tip angular acceleration"),
+    "IME": ("force on the payload", "moment on the payload"),
+    "velocity": ("tip velocity", "tip angular velocity"),
+}
+#: The units of those quantities (plain text, ``^`` for powers; :func:`unit_tex` for figures), with actuator limits
+#: in N m and lengths in m.
+OUTPUT_UNITS: dict[str, tuple[str, str]] = {
+    "MFE": ("N", "N m"),
+    "DME": ("m/s^2", "rad/s^2"),
+    "IME": ("N", "N m"),
+    "velocity": ("m/s", "rad/s"),
+}
+#: The unit of an actuator limit (a torque about a revolute joint; the half-range of ``Actuation.limits``).
+LIMIT_UNIT = "N m"
+#: Joint angles as written in study files and drawn in figures.
+ANGLE_UNIT = "deg"
+#: Lengths (link lengths, tip positions).
+LENGTH_UNIT = "m"
+#: How a dimensionless quantity's unit is written (``w_r``, ratios, shares of a fraction).
+DIMENSIONLESS = "-"
+
+
+def task_rows(task_dim: int) -> tuple[int, int]:
+    """``(translational, rotational)`` rows of a task of ``task_dim`` rows: a 6-D task is the frame twist
+    ``[v; omega]`` (pinocchio's ``"full"``), every other task (``"planar"`` 2, ``"position"`` 3) is translational."""
+    if isinstance(task_dim, bool) or not isinstance(task_dim, (int, np.integer)) or task_dim < 1:
+        raise ValueDomainError(f"task_dim must be a positive number of task rows, got {short_repr(task_dim)}")
+    return (3, 3) if int(task_dim) == 6 else (int(task_dim), 0)
+
+
+def output_unit(measure: str, task_dim: int = 2) -> str:
+    """The unit of a measure's output (and of its semi-axes): ``"N"``; ``"N or N m"`` where a 6-D task mixes
+    forces and moments."""
+    check_choice(measure, MEASURES, "measure")
+    trans, rot = task_rows(task_dim)
+    lin, ang = OUTPUT_UNITS[measure]
+    return lin if not rot else f"{lin} or {ang}"
+
+
+def _power(unit: str, k: int) -> str:
+    if k == 1:
+        return unit
+    return f"({unit})^{k}" if (" " in unit or "/" in unit or "^" in unit) else f"{unit}^{k}"
+
+
+def index_unit(measure: str, index: str, task_dim: int = 2) -> str:
+    r"""The unit of an index of a measure's capability set over a task of ``task_dim`` rows (eqs. 19-21).
+
+    .. math::
+        [w_v] = [y]^{k} \ (\text{the product of the } k \text{ semi-axes}),\qquad [w_m] = [\text{support}] = [y],
+        \qquad [w_r] = 1,
+
+    with mixed rows multiplied out: ``N^3 (N m)^3`` for the MFE of a 6-D task. Returns plain text (``"N^2"``,
+    ``"(m/s^2)^2"``, ``"-"`` for the dimensionless ``w_r``).
+    """
+    check_choice(index, INDICES, "index")
+    check_choice(measure, MEASURES, "measure")
+    if index == "w_r":
+        return DIMENSIONLESS
+    if index in ("w_m", "support"):
+        return output_unit(measure, task_dim)
+    trans, rot = task_rows(task_dim)
+    lin, ang = OUTPUT_UNITS[measure]
+    parts = [_power(lin, trans)] + ([_power(ang, rot)] if rot else [])
+    return " ".join(parts)
+
+
+def unit_tex(unit: str) -> str:
+    """A plain-text unit in matplotlib's mathtext: ``m/s^2`` -> ``m/s$^{2}$``, ``(N m)^3`` -> ``(N m)$^{3}$``."""
+    return re.sub(r"\^(-?\d+)", r"$^{\1}$", unit)
+
+
+def bracket(unit: str, *, tex: bool = True) -> str:
+    """An axis label's unit: ``[N]``, ``[m/s$^{2}$]``, ``[-]`` (dimensionless)."""
+    return f"[{unit_tex(unit) if tex else unit}]"

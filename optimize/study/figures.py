@@ -1,12 +1,25 @@
 """The figures of a study (``figures[]`` of the study file) as PNG and SVG bytes.
 
 The paper's own figures (Figs. 3-9) come from :mod:`manipulability.figures`, the others from
-:mod:`optimize.study.plots`; this module chooses and feeds them from a :class:`~optimize.study.records.StudyRun`.
+:mod:`optimize.study.plots`; this module chooses and feeds them from a :class:`~optimize.study.records.StudyRun`:
+
+* ``capability``: ellipsoids over the exact sets at one posture (Figs. 3-5; square and redundant planar arms);
+* ``postures``: ellipse shapes along a 2-link arm (Fig. 6);
+* ``indices``: the indices over the study's postures, drawn over what varies (:func:`posture_layout`): against the
+  swept angle for one sweep (Figs. 7-9 in the paper's setting), as heatmaps over two joint angles for a grid of two
+  joints, as colours at the tip positions in the workspace for any other posture set;
+* ``split``: the optimal limits of every design problem (or, in a study of Pareto fronts only, of the front's
+  points), labelled with actuator names and the problems' objectives;
+* ``pareto``: one front with the study's reference designs and the design of each point.
+
+Whether a requested figure can be drawn is checked when the study is resolved
+(``_check_figures`` in :mod:`optimize.study.resolve`), so ``actdesign check`` refuses one that cannot be made.
 """
 
 from __future__ import annotations
 
 import io
+import logging
 import warnings
 from typing import Callable
 
@@ -16,29 +29,109 @@ from matplotlib.figure import Figure
 
 from manipulability import figures as F
 from manipulability.actuation import Actuation
+from manipulability.arms.base import Arm
 from manipulability.arms.planar import PlanarArm
+from manipulability.errors import DesignError
+from manipulability.vocabulary import ANGLE_UNIT, LENGTH_UNIT, LIMIT_UNIT, TORQUE_MEASURES, bracket, index_unit
+from optimize.evaluate import objective_value
 
 from . import plots
-from .records import INDEX_NAMES, StudyRun, ime_payload
-from .resolve import Design, ResolvedStudy
+from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
+from .resolve import Design, ProblemPlan, ResolvedStudy
 from .schema import FigureSpec, SweepPostures
 
-__all__ = ["render_figures"]
+__all__ = ["render_figures", "build_figure", "posture_layout", "objective_text"]
+
+log = logging.getLogger(__name__)
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# figures
+# words
+# ----------------------------------------------------------------------------------------------------------------
+_AGGREGATE_WORDS = {"mean": "mean over postures", "min": "worst posture", "geomean": "geometric mean",
+                    "weighted": "weighted mean"}
+
+
+def objective_text(objective, task_dim: int = 2, *, unit: bool = False) -> str:
+    """An objective in a reader's words: ``MFE $w_v$, ellipsoid, mean over postures`` (with ``[N$^{2}$]`` when
+    ``unit``)."""
+    terms = getattr(objective, "terms", None)
+    if terms is not None:  # a combined objective: a weighted sum of log-ratios, dimensionless
+        text = " + ".join(f"{w:g} log({objective_text(o, task_dim)})" for o, w in terms)
+        return text + (f" {bracket('-')}" if unit else "")
+    rep = plots.REPRESENTATION_WORDS.get(objective.representation, objective.representation)
+    text = (f"{objective.measure} ${objective.index}$, {rep}, "
+            f"{_AGGREGATE_WORDS.get(objective.aggregate, objective.aggregate)}")
+    if getattr(objective, "failures", False):
+        text += ", worst single failure"
+    if unit:
+        text += f" {bracket(index_unit(objective.measure, objective.index, task_dim))}"
+    return text
+
+
+def _plan(run: StudyRun, name: str) -> ProblemPlan | None:
+    return next((p for p in run.study.problems if p.name == name), None)
+
+
+def _problem_label(run: StudyRun, o: ProblemOutcome) -> str:
+    """A problem in a reader's words: what it maximised (its objective), not its id."""
+    plan = _plan(run, o.name)
+    if plan is None or not plan.objectives:
+        return o.name.replace("_", " ")
+    task_dim = run.study.arm.task_dim
+    if o.kind == "pareto":
+        return " vs ".join(objective_text(ob, task_dim) for ob in plan.objectives) + _free_text(plan)
+    return "max " + objective_text(plan.objectives[0], task_dim) + _free_text(plan)
+
+
+def _free_text(plan: ProblemPlan) -> str:
+    """What the optimiser could change: ``; limits and moment arms free`` (topologies: the limits, always)."""
+    space = plan.space
+    if space is None:
+        return ""
+    free = []
+    if space.limits_free and np.any(np.asarray(space.upper) > np.asarray(space.lower) + 1e-12):
+        free.append("limits")
+    if space.alignment_free:
+        free.append("moment arms")
+    return f"; {' and '.join(free)} free" if free else ""
+
+
+def _design_label(d: Design) -> str:
+    return d.name + (f" ({d.description})" if d.description and not d.auto and len(d.description) < 48 else "")
+
+
+def _design_labels(run: StudyRun) -> dict[str, str]:
+    """Each design of the run in a reader's words: a reference design by its name (and description), an optimum by
+    what it maximises."""
+    out = {d.name: _design_label(d) for d in run.designs}
+    for o in run.outcomes:
+        label = _problem_label(run, o)
+        for d in o.optimum:
+            if len(o.optimum) == 1:
+                out[d.name] = f"optimum: {label}"
+            else:
+                out[d.name] = f"optimum of topology {d.name.replace(f'optimum_{o.name}_', '')}: {label}"
+    seen: dict[str, int] = {}
+    for text in out.values():
+        seen[text] = seen.get(text, 0) + 1
+    return {name: (f"{text} [{name}]" if seen[text] > 1 else text) for name, text in out.items()}
+
+
+def _study_title(rs: ResolvedStudy) -> str:
+    return rs.study.title or rs.name.replace("_", " ")
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# capability, postures
 # ----------------------------------------------------------------------------------------------------------------
 def _cases(run: StudyRun, names) -> list[F.Case]:
     designs = {d.name: d for d in run.designs}
     chosen = names if names else [d.name for d in run.study.designs]
-    out = []
     order = [d.name for d in run.designs]
-    for n in chosen:
-        d = designs[n]
-        label = d.name + (f" ({d.description})" if d.description and not d.auto and len(d.description) < 48 else "")
-        out.append(F.Case(label, d.actuation, d.c_comp, plots.COLORS[order.index(n) % len(plots.COLORS)]))
-    return out
+    labels = _design_labels(run)
+    return [F.Case(labels[n], designs[n].actuation, designs[n].c_comp,
+                   plots.COLORS[order.index(n) % len(plots.COLORS)]) for n in chosen]
 
 
 def _unextended(d: Design) -> list[F.Case]:
@@ -51,9 +144,9 @@ def _unextended(d: Design) -> list[F.Case]:
     out = []
     if np.all(inner > 0):
         out.append(F.Case(f"unextended, multi-joint actuators removed, L = diag({_diag_text(inner)})",
-                          Actuation.conventional(inner), 1.0, "C2"))
+                          Actuation.conventional(inner), 1.0, plots.COLORS[3]))
     out.append(F.Case(f"unextended, multi-joint torque added per joint, L = diag({_diag_text(outer)})",
-                      Actuation.conventional(outer), 1.0, "C1"))
+                      Actuation.conventional(outer), 1.0, plots.COLORS[5]))
     return out
 
 
@@ -61,32 +154,8 @@ def _diag_text(values: np.ndarray) -> str:
     return ", ".join(f"{v:.3g}" for v in values)
 
 
-def _single_sweep(rs: ResolvedStudy) -> SweepPostures | None:
-    """The posture set of a study whose postures are one sweep, else None."""
-    sets = rs.study.postures
-    return sets[0] if len(sets) == 1 and isinstance(sets[0], SweepPostures) else None
-
-
-def _sweep_axis(rs: ResolvedStudy) -> tuple[np.ndarray, str, int | None]:
-    """(x values [deg], label, swept joint index) for a study with one sweep, else posture numbers."""
-    sweep = _single_sweep(rs)
-    if sweep is not None and sweep.sweep.joint is not None:
-        j = list(rs.arm.joint_names).index(sweep.sweep.joint)
-        return np.rad2deg(rs.q[:, j]), f"{sweep.sweep.joint} [deg]", j
-    return np.arange(rs.q.shape[0], dtype=float), "posture number", None
-
-
-def _paper_like(rs: ResolvedStudy) -> bool:
-    """The paper's setting for Figs. 7-9: 2-link planar arm, theta1 fixed, theta2 swept within (0, 180) deg."""
-    sweep = _single_sweep(rs)
-    if sweep is None:
-        return False
-    ax = sweep.sweep
-    return ax.joint == "joint2" and 0 <= min(ax.start, ax.stop) and max(ax.start, ax.stop) <= 180
-
-
 def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
-    """Ellipsoids and exact sets at one posture (paper Figs. 3-5)."""
+    """Ellipsoids and exact sets at one posture (paper Figs. 3-5), for any planar-task arm."""
     cases = _cases(run, spec.designs)
     last = cases[-1]
     unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else []
@@ -102,60 +171,290 @@ def _postures_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     rs = run.study
     mp = rs.study.evaluate.payload_mass
     posts = spec.postures or [[30, 120], [30, 90], [30, 60], [30, 30]]
-    measures = [spec.measure] if spec.measure else list(rs.study.evaluate.measures)
+    measures = [spec.measure] if spec.measure else [m for m in rs.study.evaluate.measures if m in TORQUE_MEASURES]
     return F.fig_shapes_along_arm(rs.arm, _cases(run, spec.designs), theta2_deg=[p[1] for p in posts],
                                   theta1_deg=posts[0][0], measures=measures,
                                   payload_mass=mp if mp is not None else 0.5)
 
 
+# ----------------------------------------------------------------------------------------------------------------
+# indices over the postures
+# ----------------------------------------------------------------------------------------------------------------
+def _varying(q: np.ndarray) -> list[int]:
+    """The joints whose angle differs between the postures ``q`` (N, n)."""
+    return [j for j in range(q.shape[1]) if np.ptp(q[:, j]) > 1e-9] if q.shape[0] else []
+
+
+def posture_layout(rs: ResolvedStudy) -> tuple[str, tuple[int, ...]]:
+    """How the study's postures are drawn: ``("sweep", (j,))`` against joint j's angle (one sweep, or one grid or
+    list that varies one joint), ``("grid", (j, k))`` as heatmaps over two joint angles (one grid of two joints), or
+    ``("workspace", ())`` at the tip positions (random, task-point and other sets, several sets)."""
+    sets = rs.posture_sets
+    moving = _varying(rs.q)
+    if len(sets) == 1 and sets[0].kind in ("sweep", "grid", "list") and len(moving) == 1:
+        return "sweep", (moving[0],)
+    if len(sets) == 1 and sets[0].kind == "grid" and len(moving) == 2:
+        return "grid", (moving[0], moving[1])
+    if len(sets) == 1 and sets[0].kind == "sweep":  # a sweep of one posture (reduced runs): still an angle
+        sweep = rs.study.postures[0]
+        if isinstance(sweep, SweepPostures) and sweep.sweep.joint in rs.arm.joint_names:
+            return "sweep", (list(rs.arm.joint_names).index(sweep.sweep.joint),)
+    return "workspace", ()
+
+
+def _paper_like(rs: ResolvedStudy) -> bool:
+    """The paper's setting for Figs. 7-9: 2-link planar arm, theta1 fixed, theta2 swept within (0, 180) deg."""
+    sets = rs.study.postures
+    if not (len(sets) == 1 and isinstance(sets[0], SweepPostures)):
+        return False
+    ax = sets[0].sweep
+    return ax.joint == "joint2" and 0 <= min(ax.start, ax.stop) and max(ax.start, ax.stop) <= 180
+
+
+def _index_values(run: StudyRun, names, measure: str) -> tuple[dict, list[str]]:
+    """``{(design, representation): {index: (N,)}}`` of the evaluated series, and a note per series not available."""
+    values: dict = {}
+    missing = []
+    for n in names:
+        for rep in run.study.study.evaluate.representations:
+            try:
+                s = run.get(n, measure, rep)
+            except KeyError:
+                continue
+            why = getattr(s, "unavailable", "")
+            if why:
+                missing.append(f"{n} ({plots.REPRESENTATION_WORDS.get(rep, rep)}): {why}")
+                continue
+            values[(n, rep)] = {w: np.asarray(s.values(w), dtype=float) for w in INDEX_NAMES}
+    return values, missing
+
+
+def _notes(missing: list[str]) -> list[str]:
+    if not missing:
+        return []
+    text = "; ".join(missing)
+    return [f"not drawn: {text[:240]}" + ("..." if len(text) > 240 else "")]
+
+
+def _joint_label(rs: ResolvedStudy, j: int) -> str:
+    return f"{rs.arm.joint_names[j]} angle {bracket(ANGLE_UNIT)}"
+
+
+def _base_position(arm: Arm) -> np.ndarray:
+    """The arm's base (its first joint) in the world frame [m]: the origin of a planar arm."""
+    model = getattr(arm, "model", None)
+    if model is not None and len(model.jointPlacements) > 1:
+        return np.array(model.jointPlacements[1].translation, dtype=float)
+    return np.zeros(2)
+
+
+def _workspace_plane(arm: Arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str]:
+    """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, and a note on the projection."""
+    tip = np.atleast_2d(arm.forward_kinematics(q))
+    base = _base_position(arm)
+    base = np.concatenate([base, np.zeros(max(0, tip.shape[1] - base.size))])[: tip.shape[1]]
+    names = "xyz"
+    if tip.shape[1] <= 2:
+        axes = (0, 1)
+        note = ""
+    else:  # the two coordinates along which the tip moves most
+        spread = np.ptp(tip, axis=0)
+        axes = tuple(sorted(np.argsort(spread)[::-1][:2]))
+        other = next(i for i in range(3) if i not in axes)
+        note = (f"tip positions projected on the {names[axes[0]]}-{names[axes[1]]} plane "
+                f"({names[other]} from {tip[:, other].min():.3g} to {tip[:, other].max():.3g} m)")
+    labels = (f"tip {names[axes[0]]} {bracket(LENGTH_UNIT)}", f"tip {names[axes[1]]} {bracket(LENGTH_UNIT)}")
+    return tip[:, list(axes)], base[list(axes)], labels, note
+
+
 def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
-    """w_v, w_m, w_r over the postures (paper Figs. 7-9 for the paper's sweep)."""
+    """w_v, w_m, w_r over the postures, drawn over what varies in them (paper Figs. 7-9 for the paper's sweep)."""
     rs = run.study
     arm = rs.arm
     measure = str(spec.measure)
-    representations = rs.study.evaluate.representations
-    x, xlabel, j = _sweep_axis(rs)
     names = spec.designs or [d.name for d in run.designs]
-    if isinstance(arm, PlanarArm) and arm.n_joints == 2 and j == 1 and representations == ["ellipsoid"] and \
-            _paper_like(rs):
+    layout, joints = posture_layout(rs)
+    if (isinstance(arm, PlanarArm) and arm.n_joints == 2 and layout == "sweep" and joints == (1,)
+            and measure in TORQUE_MEASURES and rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs)):
         return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=measure, q=rs.q,
                                        payload_mass=ime_payload(measure, rs.study.evaluate.payload_mass))
-    series = []
-    for n in names:
-        for rep in representations:
-            s = run.get(n, measure, rep)
-            label = n if len(representations) == 1 else f"{n} ({rep})"
-            series.append((label, {w: s.values(w) for w in INDEX_NAMES}))
-    return plots.fig_indices_over_postures(x, xlabel, series, measure=measure, title=rs.study.title or rs.name)
+    values, missing = _index_values(run, names, measure)
+    labels = _design_labels(run)
+    baseline = next((d.name for d in run.designs if d.baseline and d.name in names), None)
+    title = _study_title(rs)
+    notes = _notes(missing)
+    if layout == "sweep":
+        j = joints[0]
+        return plots.fig_indices_over_postures(np.rad2deg(rs.q[:, j]), _joint_label(rs, j), values, measure=measure,
+                                               title=title, task_dim=arm.task_dim, labels=labels, notes=notes)
+    if layout == "grid":
+        j, k = joints
+        return plots.fig_indices_heatmap(np.rad2deg(rs.q[:, j]), np.rad2deg(rs.q[:, k]),
+                                         (_joint_label(rs, j), _joint_label(rs, k)), values, measure=measure,
+                                         title=title, task_dim=arm.task_dim, baseline=baseline, labels=labels,
+                                         notes=notes)
+    tip, base, xy_labels, note = _workspace_plane(arm, rs.q)
+    return plots.fig_indices_workspace(tip, base, xy_labels, values, measure=measure, title=title,
+                                       task_dim=arm.task_dim, baseline=baseline, labels=labels,
+                                       notes=([note] if note else []) + notes)
 
 
-def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure | None:
-    """The optimal limits of every design problem (None when the study has no optimum)."""
-    rows = []
-    for o in run.outcomes:
+# ----------------------------------------------------------------------------------------------------------------
+# splits
+# ----------------------------------------------------------------------------------------------------------------
+def _solved(run: StudyRun) -> list[ProblemOutcome]:
+    return [o for o in run.outcomes if not getattr(o, "failed", False)]
+
+
+def _split_rows(run: StudyRun) -> tuple[list[tuple], str]:
+    """The bars of a split figure and what they show: the optimum of every optimize and topologies problem, else
+    (a study of Pareto fronts only) the points of every front."""
+    rows: list[tuple] = []
+    labels = _design_labels(run)
+    for o in _solved(run):
+        plan = _plan(run, o.name)
         for d in o.optimum:
-            label = o.name if len(o.optimum) == 1 else d.name.replace("optimum_", "")
-            rows.append((label, list(d.actuation.names), np.asarray(d.actuation.half_range)))
-    if not rows:
-        return None
-    return plots.fig_split(rows, title=f"Optimal split of the total output: {run.study.study.title or run.study.name}")
+            rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
+                         list(d.actuation.names), np.asarray(d.actuation.half_range),
+                         _moment_arm_text(run, plan, d.actuation)))
+    if rows:
+        return rows, "Optimal split of the total output"
+    for o in _solved(run):
+        n = len(o.front_designs)
+        label = _problem_label(run, o)
+        for k, act in enumerate(o.front_designs):
+            end = " (max of the first objective)" if k == 0 else (" (max of the second)" if k == n - 1 else "")
+            rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range)))
+        if n:
+            return rows, f"Split of the total output along the Pareto front {label}"
+    return rows, "Optimal split of the total output"
+
+
+def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) -> str:
+    """The free moment arms (alignment coefficients) of a design, ``a(joint1, bi) = 1.26``, or ``""``."""
+    if plan is None or plan.space is None or not plan.space.free_alignment:
+        return ""
+    joints = list(run.study.arm.joint_names)
+    return "moment arms " + ", ".join(f"a({joints[e.joint]}, {act.names[e.actuator]}) = "
+                                      f"{act.alignment[e.joint, e.actuator]:.3g}" for e in plan.space.free_alignment)
+
+
+def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """The optimal limits of every design problem (or the points of the Pareto fronts of a study that has only
+    fronts); a run whose every problem failed gets a figure saying so."""
+    rows, what = _split_rows(run)
+    title = f"{what}: {_study_title(run.study)}"
+    if rows:
+        return plots.fig_split(rows, title=title, unit=LIMIT_UNIT)
+    fig = plots.fig_split([], title=title, unit=LIMIT_UNIT)
+    fig.axes[0].text(0.5, 0.5, "no design problem was solved (see report.md)", transform=fig.axes[0].transAxes,
+                     ha="center", va="center")
+    return fig
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Pareto fronts
+# ----------------------------------------------------------------------------------------------------------------
+def _kept_postures(rs: ResolvedStudy, result) -> np.ndarray:
+    skipped = set(skipped_postures(result)) if result is not None else set()
+    return np.array([i for i in range(rs.q.shape[0]) if i not in skipped], dtype=int)
+
+
+def _references(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> list[tuple[str, float, float]]:
+    """Each reference design of the study evaluated on the front's two objectives (the ellipsoid with the design's
+    own c_comp, as the optimiser's conventional reference); a design that cannot be evaluated is left out."""
+    rs = run.study
+    keep = _kept_postures(rs, o.result)
+    data = rs.arm.posture_data(rs.q[keep])
+    out = []
+    for d in rs.designs:
+        vals = []
+        for ob in plan.objectives:
+            if getattr(ob, "representation", None) == "ellipsoid" and not isinstance(d.c_comp, str):
+                ob = ob.with_c_comp(float(d.c_comp))
+            try:
+                vals.append(float(objective_value(ob, rs.arm, data, d.actuation)))
+            except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+                log.info("reference design %s not drawn on the front of %s: %s", d.name, plan.name, e)
+                break
+        if len(vals) == 2 and all(np.isfinite(vals)):
+            c = f", c_comp = {d.c_comp:.3g}" if isinstance(d.c_comp, float) and d.c_comp != 1.0 else ""
+            out.append((f"{d.name}{c}", vals[0], vals[1]))
+    return out
+
+
+def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.ParetoTable:
+    """The limits [N m] and the free moment arms (alignment coefficients) of each front point; a coefficient on its
+    bound is starred."""
+    designs = list(o.front_designs)
+    if not designs:
+        return plots.ParetoTable((), ())
+    names = list(designs[0].names)
+    joints = list(run.study.arm.joint_names)
+    entries = list(plan.space.free_alignment) if plan.space is not None else []
+    cols = [f"{a} [{LIMIT_UNIT}]" for a in names]
+    cols += [f"a({joints[e.joint]}, {names[e.actuator]}) [-]" for e in entries]
+    rows, starred = [], False
+    for act in designs:
+        cells = [f"{v:.3g}" for v in act.half_range]
+        for e in entries:
+            v = float(act.alignment[e.joint, e.actuator])
+            at = min(abs(v - e.low), abs(v - e.high)) <= 1e-6 * max(1.0, abs(e.low), abs(e.high))
+            starred |= at
+            cells.append(f"{v:.3g}" + ("*" if at else ""))
+        rows.append(tuple(cells))
+    note = "limits: half-ranges of the actuator torques" + (
+        "; a(joint, actuator): moment arms (alignment coefficients)" if entries else "") + (
+        "; *: on its bound" if starred else "")
+    return plots.ParetoTable(tuple(cols), tuple(rows), note)
+
+
+def _failed_bounds(front) -> list[float]:
+    """The epsilon bounds of the points that did not solve (``ParetoFront.failed`` where it exists)."""
+    out = []
+    for f in getattr(front, "failed", None) or ():
+        eps = f if isinstance(f, (int, float, np.floating)) else (
+            f.get("epsilon") if isinstance(f, dict) else getattr(f, "epsilon", None))
+        if eps is None and isinstance(f, (tuple, list)) and f and isinstance(f[0], (int, float, np.floating)):
+            eps = f[0]
+        if eps is not None and np.isfinite(float(eps)):
+            out.append(float(eps))
+    return out
 
 
 def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
-    """The front of one pareto problem."""
+    """The front of one pareto problem, with the reference designs and the design of each point."""
     o = next(o for o in run.outcomes if o.name == spec.problem)
-    return plots.fig_pareto(o.front if o.front is not None else np.zeros((0, 2)), (o.objectives[0], o.objectives[1]),
-                            references=[], title=f"Pareto front of problem {o.name}")
+    plan = _plan(run, o.name)
+    task_dim = run.study.arm.task_dim
+    if plan is not None and len(plan.objectives) == 2:
+        axis = (objective_text(plan.objectives[0], task_dim, unit=True),
+                objective_text(plan.objectives[1], task_dim, unit=True))
+    else:
+        axis = (f"{o.objectives[0]} (first objective)", f"{o.objectives[1]} (second objective)")
+    title = f"Pareto front: {_problem_label(run, o)}. {_study_title(run.study)}"
+    if getattr(o, "failed", False) or o.front is None:
+        why = getattr(o, "error", "") or "the problem was not solved"
+        return plots.fig_pareto(np.zeros((0, 2)), axis, title=f"{title}\n(failed: {why[:160]})")
+    refs = _references(run, plan, o) if plan is not None else []
+    table = _front_table(run, plan, o) if plan is not None else None
+    return plots.fig_pareto(o.front, axis, references=refs, title=title, table=table,
+                            failed=_failed_bounds(o.result))
 
 
 #: How each kind of figure (``figures[].kind``) is drawn.
-_FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure | None]] = {
+_FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure]] = {
     "capability": _capability_figure,
     "postures": _postures_figure,
     "indices": _indices_figure,
     "split": _split_figure,
     "pareto": _pareto_figure,
 }
+
+
+def build_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """The matplotlib Figure of one ``figures[]`` entry of a run."""
+    return _FIGURES[spec.kind](run, spec)
 
 
 def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
@@ -170,12 +469,11 @@ def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
     with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the same warnings were collected as notes while evaluating
         for spec in run.study.study.figures:
-            fig = _FIGURES[spec.kind](run, spec)
-            if fig is None:
-                continue
+            fig = build_figure(run, spec)
             for fmt in formats:
                 buf = io.BytesIO()
                 meta = {"Date": None} if fmt == "svg" else {"Software": None}
                 fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
                 out[f"figures/{spec.stem}.{fmt}"] = buf.getvalue()
     return out
+

@@ -520,22 +520,37 @@ def _drop_singular(arm: Arm, posture_sets):
 
 
 def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
+    """Every requested figure can be drawn for this arm and study (what the schema cannot know: the arm's task and
+    joints, the kinds of problems), else a :class:`StudyError` naming the figure's key; ``actdesign check`` runs
+    this, so no requested figure is silently left out of a run."""
+    from manipulability.vocabulary import TORQUE_MEASURES
+
     planar2 = isinstance(arm, PlanarArm) and arm.n_joints == 2
+    torque = ", ".join(TORQUE_MEASURES)
     for i, f in enumerate(study.figures):
         key = f"figures[{i}]"
+        drawn = len(f.designs) if f.designs else len(study.designs) + 1  # + the automatic conventional arm
         if f.kind == "capability":
             if arm.task_dim != 2:
                 raise StudyError(f"{key}.kind", f"a capability figure draws a planar task (2 rows), the arm has "
                                                 f"{arm.task_dim}")
-            if f.measure == "MFE" and arm.n_joints != 2:
-                raise StudyError(f"{key}.measure", "the MFE capability figure needs a square arm (2 joints)")
+            if f.measure not in TORQUE_MEASURES:
+                raise StudyError(f"{key}.measure", f"a capability figure draws the sets of {torque}, got "
+                                                   f"{f.measure}")
             posture = f.posture or []
             if len(posture) != arm.n_joints:
                 raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(posture)}")
             check_within_limits(arm, np.deg2rad([posture]), f"{key}.posture", planar_limits)
+        if f.kind in ("capability", "postures") and drawn > 12:
+            raise StudyError(f"{key}.designs", f"a {f.kind} figure draws at most 12 designs side by side; the study "
+                                               f"has {drawn - 1}: list the ones to draw in {key}.designs")
         if f.kind == "postures":
             if not planar2:
                 raise StudyError(f"{key}.kind", "a postures figure (paper Fig. 6) draws a 2-link planar arm")
+            measures = [f.measure] if f.measure else list(study.evaluate.measures)
+            if not any(m in TORQUE_MEASURES for m in measures):
+                raise StudyError(f"{key}.measure", f"a postures figure draws the ellipses of {torque}, got "
+                                                   f"{', '.join(str(m) for m in measures)}")
             postures = f.postures or []
             for j, p in enumerate(postures):
                 if len(p) != 2:
@@ -543,6 +558,10 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
                 if p[0] != postures[0][0]:
                     raise StudyError(f"{key}.postures[{j}]", "the postures of a Fig. 6 figure share theta1 "
                                                              f"({postures[0][0]:g} deg)")
+        if f.kind == "split" and not study.optimize:
+            raise StudyError(f"{key}.kind", "a split figure shows the limits of optimised designs, and the study has "
+                                            "no design problem: add one under optimize (kind optimize, topologies "
+                                            "or pareto) or remove the figure")
 
 
 @dataclass(frozen=True)
