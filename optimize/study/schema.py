@@ -1213,7 +1213,7 @@ def _reference_problems(refs: _Refs, designs: list[tuple[int, "DesignSpec"]],
 def _check_design(d: DesignSpec, key: str, names: list[str]) -> list[PydanticCustomError]:
     """A reference design names actuators of the study, once each, and sizes its alignment to them."""
     out = []
-    own = d.actuators if d.actuators is not None else names
+    own = d.actuators if d.actuators is not None else list(dict.fromkeys(names))  # a duplicate is reported once
     for j, a in enumerate(own):
         if a not in names:
             out.append(_keyed(f"{key}.actuators[{j}]", _unknown("actuator", a, names)))
