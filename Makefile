@@ -6,6 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 LATEST := .venv-latest
+NB_STAMP := $(VENV)/.notebooks-installed
 
 .PHONY: demo test test-slow test-full lint test-latest lock bench docs notebooks clean
 
@@ -41,17 +42,29 @@ test-full: lint
 test-latest:
 	$(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
-	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]"
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev,notebooks]"
 	$(LATEST)/bin/ruff check manipulability optimize
 	$(LATEST)/bin/mypy
 	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup -m "not slow" tests
 
-# rewrite constraints.txt from the venv of `make test-latest` (after it passed)
+# rewrite constraints.txt from the venv of `make test-latest` (after it passed; it holds the notebooks extra too)
 lock:
 	$(LATEST)/bin/python -m pip freeze --exclude-editable | grep -v "^actdesign" > constraints.txt
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python benchmarks/run_all.py
+
+# the notebooks executed into HTML for reading without Jupyter (results/notebooks/*.html); installs the notebooks
+# extra (JupyterLab, nbconvert) from the lock: then `.venv/bin/jupyter lab notebooks/` opens them
+$(NB_STAMP): $(STAMP)
+	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev,notebooks]"
+	touch $(NB_STAMP)
+
+notebooks: $(NB_STAMP)
+	mkdir -p results/notebooks
+	$(BIN)/jupyter nbconvert --to html --execute --ExecutePreprocessor.timeout=600 \
+		--output-dir results/notebooks notebooks/*.ipynb
+	@echo "notebooks: results/notebooks/*.html"
 
 # docs/STUDY_FILE.md, generated from the study schema (tests/test_cli_docs.py fails when it is stale)
 docs: $(STAMP)
