@@ -20,6 +20,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from manipulability import vocabulary
+from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
+
 __all__ = ["recommendation", "index_unit", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
 
 #: Limits below this share of the total output are an optimiser's zero: the actuator has vanished.
@@ -36,17 +39,13 @@ _TRUST = ("trust the exact set: it holds every output the actuator limits allow,
           "distributes the torques by the pseudo-inverse (and is scaled by c_comp), so with more actuators than joints "
           "it leaves out part of the set or reaches outside it")
 
-_SEMI_AXIS_UNITS = {"MFE": "N", "DME": "m/s²", "IME": "m/s²", "velocity": "m/s"}
-
-
 def index_unit(measure: str, index: str, task_dim: int) -> str:
-    """Unit of an index of ``measure`` for a translational task of ``task_dim`` rows (``""`` for w_r)."""
-    base = _SEMI_AXIS_UNITS.get(measure, "")
-    if index == "w_r" or not base:
+    """The unit of an index as the report writes it (:func:`manipulability.vocabulary.index_unit`; ``""`` for the
+    dimensionless w_r and for what is not an index of a measure)."""
+    if measure not in MEASURES or index not in INDICES:
         return ""
-    if index == "w_v" and task_dim > 1:
-        return f"{base}^{task_dim}" if "/" not in base else f"({base})^{task_dim}"
-    return base
+    unit = vocabulary.index_unit(measure, index, task_dim)
+    return "" if unit == DIMENSIONLESS else unit
 
 
 def _num(x: Any, digits: int = 4) -> str:
@@ -70,10 +69,6 @@ def _objective_parts(label: str) -> tuple[str, str, str, str]:
     if len(parts) < 4:
         return "", "", "", ""
     return parts[0], parts[1], parts[2], parts[3]
-
-
-def _limit_unit(doc: dict) -> str:
-    return "N m"
 
 
 def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
@@ -177,7 +172,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
              f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
-    L += _design_lines(d, _limit_unit(doc), f"Limits of `{d['name']}`")
+    L += _design_lines(d, LIMIT_UNIT, f"Limits of `{d['name']}`")
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
@@ -193,7 +188,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
                           for k, v in ref["actuators"].items())
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
-                 f"the same budget and bounds: limits {split} {_limit_unit(doc)}, value "
+                 f"the same budget and bounds: limits {split} {LIMIT_UNIT}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
     elif ref.get("unavailable"):
         L.append(f"- No fair reference (the baseline's actuators optimised on the same budget): "
@@ -223,7 +218,7 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): build topology `{best}`.", ""]
     d = designs.get(f"optimum_{p['name']}_{best}")
     if d:
-        L += _design_lines(d, _limit_unit(doc))
+        L += _design_lines(d, LIMIT_UNIT)
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
         for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")
