@@ -294,6 +294,16 @@ def _index_text(res: EllipsoidResult, measure: str, task_dim: int = 2) -> str:
     return f"$w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, $w_r$ = {res.w_r:.3g}"
 
 
+def _why_empty(error: Exception) -> str:
+    """Why a capability set is empty, in a few words (the full message is in the study's notes)."""
+    text = str(error)
+    if "gravity" in text:
+        return "the actuators cannot hold the arm against gravity"
+    if "cannot hold" in text:
+        return "the actuators cannot hold a joint direction"
+    return text.split(":")[0][:80]
+
+
 def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_mass,
                        unextended: Sequence[Case] = (), width_in: float = 5.6):
     """Draw one panel of Figs. 3-5; returns all drawn points (for common axis limits).
@@ -303,12 +313,12 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
     """
     qty = OUTPUT_QUANTITIES[measure][0]
     pts = []
-    missing = []
+    missing: list[str] = []
     try:
         region = _output_region(arm, case.actuation, q, measure, _payload(measure, payload_mass))
     except ValueDomainError as err:  # the set is empty: the actuators cannot hold the arm at this posture
         region = None
-        missing.append(f"no exact set: {err}")
+        missing.append(f"no exact set ({_why_empty(err)})")
     if region is not None:
         ax.add_patch(Polygon(region, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
                              label=f"exact region: every {qty} within the actuator limits"))
@@ -317,7 +327,7 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
         res: EllipsoidResult | None = _ellipse(arm, case, q, measure, payload_mass)
     except ValueDomainError as err:  # as the exact set: the ellipsoid's torques cannot hold the arm
         res = None
-        missing.append(f"no ellipse: {err}")
+        missing.append(f"no ellipse ({_why_empty(err)})")
     if res is not None:
         b = res.boundary(400)
         ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2,
@@ -331,17 +341,19 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
     for extra, dash in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
         try:
             e = _ellipse(arm, extra, q, measure, payload_mass).boundary(400)
-        except ValueDomainError as err:
-            missing.append(f"no {extra.label}: {err}")
+        except ValueDomainError:
+            missing.append(f"no {extra.label.split(',')[0]} ellipse")
             continue
         ax.plot(e[:, 0], e[:, 1], linestyle=dash, color=extra.color, lw=1.6, label=extra.label)
         pts.append(e)
+    if region is None and res is None:
+        ax.text(0.5, 0.5, f"no {qty} set at this posture", transform=ax.transAxes, ha="center", va="center")
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel(output_label(measure, "x", arm.task_dim))
     ax.set_ylabel(output_label(measure, "y", arm.task_dim))
     head = case.label if res is None else f"{case.label}\n{_index_text(res, measure, arm.task_dim)}"
     if missing:
-        head += "\n" + "; ".join(missing)
+        head += "\n" + "; ".join(dict.fromkeys(missing))
     ax.set_title(fit_title(head, width_in, 9.0), fontsize=9.0)
     lax.axis("off")
     handles, labels = ax.get_legend_handles_labels()

@@ -399,7 +399,7 @@ def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.P
         cells = [f"{v:.3g}" for v in act.half_range]
         for e in entries:
             v = float(act.alignment[e.joint, e.actuator])
-            at = min(abs(v - e.low), abs(v - e.high)) <= 1e-6 * max(1.0, abs(e.low), abs(e.high))
+            at = min(abs(v - e.low), abs(v - e.high)) <= 1e-5 * max(1.0, abs(e.low), abs(e.high))
             starred |= at
             cells.append(f"{v:.3g}" + ("*" if at else ""))
         rows.append(tuple(cells))

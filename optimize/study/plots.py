@@ -411,6 +411,7 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT) 
     ticks = [_wrap(f"{label}\n(total {float(np.sum(r)):.3g} {unit}" + (f"; {note})" if note else ")"), chars)
              for (label, _, r), note in zip(problems, notes)]
     ax.set_xticks(x, ticks, fontsize=8)
+    ax.set_xlabel("design problem (what the optimiser maximised)")
     ax.set_ylabel("share of the total output [%]")
     ax.set_ylim(0, min(105.0, max(10.0, 10.0 * np.ceil(1.15 * max(tops, default=0.0) / 10.0))))
     ax.grid(True, axis="y")
