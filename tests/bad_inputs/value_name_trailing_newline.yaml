@@ -6,3 +6,4 @@ actuators:
   - {name: elbow, joints: {joint2: 1}, limit: 0.5}
   - {name: bi, joints: {joint1: 1, joint2: 1}, limit: 1}
 postures: {type: list, angles: [[30, 60], [30, 90]]}
+evaluate: {measures: [MFE]}  # the mistake above is the only one of this file
