@@ -22,17 +22,20 @@ def cli_env() -> dict:
     return env
 
 
-#: A valid study whose redundant arm in a vertical plane is far too weak to hold itself: the static force set is
-#: empty, so it fails while running (exit 1), not while loading.
+#: A valid study whose redundant arm in a vertical plane is far too weak to hold itself: its evaluations are not
+#: available (the static force sets are empty) and its design problem fails while running: the run writes the study
+#: with the failure reported and exits 1, a batch marks it partial.
 HEAVY_STUDY = """\
 name: heavy
 arm: {type: planar, lengths: [0.5, 0.4, 0.3], masses: [2.0, 1.5, 0.8], gravity: 9.81}
 actuators:
-  - {name: m1, joints: {joint1: 1}, limit: 0.1}
-  - {name: m2, joints: {joint2: 1}, limit: 0.1}
-  - {name: m3, joints: {joint3: 1}, limit: 0.1}
+  - {name: m1, joints: {joint1: 1}, limit: {value: 0.1, bounds: [0, 0.3]}}
+  - {name: m2, joints: {joint2: 1}, limit: {value: 0.1, bounds: [0, 0.3]}}
+  - {name: m3, joints: {joint3: 1}, limit: {value: 0.1, bounds: [0, 0.3]}}
 postures: {type: list, angles: [[0, 30, 30]]}
 evaluate: {measures: [MFE]}
+optimize:
+  - {name: hold, budget: 0.3, objective: {measure: MFE, index: w_m, representation: polytope}}
 """
 
 

@@ -98,11 +98,12 @@ def test_failing_study_does_not_stop_the_others(tmp_path):
     proc = subprocess.run(ACTDESIGN + ["batch", str(src), "--jobs", "2", "--reduced", "--out", str(out)],
                           capture_output=True, text=True, env=_env(), timeout=300)
     assert proc.returncode == 1
-    assert "study heavy failed" in proc.stderr and "Traceback" not in proc.stderr
+    assert "study heavy partial: problem hold failed" in proc.stderr and "Traceback" not in proc.stderr
     assert (out / "optimal_split_ime" / "results.json").is_file()
-    assert not (out / "heavy").exists()
+    assert "**Problem `hold` failed**" in (out / "heavy" / "report.md").read_text()
     rows = {r["study"]: r for r in csv.DictReader((out / "summary.csv").open())}
-    assert rows["heavy"]["status"] == "failed" and "cannot hold the arm" in rows["heavy"]["error"]
+    assert rows["optimal_split_ime"]["status"] == "done"
+    assert rows["heavy"]["status"] == "partial" and "cannot hold the arm" in rows["heavy"]["error"]
     assert "## Errors" in (out / "summary.md").read_text()
 
 

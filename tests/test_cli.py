@@ -199,14 +199,17 @@ def test_usage_errors_exit_2_in_one_line(capsys):
     assert len(err) == 3 and all(e.startswith("actdesign: error:") for e in err)
 
 
-def test_runtime_failure_exits_1_and_writes_nothing(tmp_path, capsys):
+def test_a_failed_problem_exits_1_and_the_study_is_still_written(tmp_path, capsys):
     study = tmp_path / "heavy.yaml"
     study.write_text(HEAVY_STUDY)
     out = tmp_path / "out"
     assert main(["run", str(study), "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "cannot hold the arm against gravity" in err[0]
-    assert not out.exists()
+    assert len(err) == 1 and err[0].startswith("actdesign: problem hold failed") and "cannot hold the arm" in err[0]
+    report = (out / "report.md").read_text()
+    assert "**Problem `hold` failed**" in report and "What to try" in report
+    doc = json.loads((out / "results.json").read_text())
+    assert "cannot hold the arm" in doc["problems"][0]["error"]
 
 
 def test_run_small_study_in_process(tmp_path, capsys):
