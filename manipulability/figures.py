@@ -489,7 +489,7 @@ def fig_shapes_along_arm(
     lengths = np.asarray(lengths, dtype=float)
     size = 0.15 * float(np.sum(lengths)) if size is None else size
     q = np.column_stack([np.full(len(theta2_deg), np.deg2rad(theta1_deg)), np.deg2rad(theta2_deg)])
-    fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures) + 0.5), layout="constrained")
+    fig = Figure(figsize=(4.6 * len(cases), 4.4 * len(measures) + 1.2), layout="constrained")
     axes = fig.subplots(len(measures), len(cases), squeeze=False)
     shades = PALETTE[1:]
     drawn = []
@@ -514,8 +514,8 @@ def fig_shapes_along_arm(
             ax.set_aspect("equal", adjustable="box")
             ax.set_xlabel(f"x {bracket(LENGTH_UNIT)}")
             ax.set_ylabel(f"y {bracket(LENGTH_UNIT)}")
-            ax.set_title(f"{measure} ({OUTPUT_QUANTITIES[measure][0]}): {case.label}\n"
-                         f"ellipse scale: 1 {unit} = {scale:.3g} m", fontsize=9.5)
+            ax.set_title(fit_title(f"{measure} ({OUTPUT_QUANTITIES[measure][0]}): {case.label}\n"
+                                   f"ellipse scale: 1 {unit} = {scale:.3g} m", 4.4, 9.5), fontsize=9.5)
     allpts = np.vstack(drawn)
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     pad = 0.06 * float((hi - lo).max())
@@ -524,8 +524,9 @@ def fig_shapes_along_arm(
         ax.set_ylim(lo[1] - pad, hi[1] + pad)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     figure_legend(fig, handles, labels)
-    set_title(fig, f"Ellipse shapes at the tip of the arm, theta1 = {theta1_deg:g} deg "
-                   f"(IME payload {payload_mass:g} kg); ellipses drawn to a common scale per row")
+    payload = f" (IME payload {payload_mass:g} kg)" if "IME" in measures else ""
+    set_title(fig, f"Ellipse shapes at the tip of the arm, theta1 = {theta1_deg:g} deg{payload}; ellipses drawn to a "
+                   "common scale per row")
     return fig
 
 

@@ -163,6 +163,17 @@ def check_reviewer(fig) -> dict:
             inside &= (pts[:, 0] >= ab.x0) & (pts[:, 0] <= ab.x1) & (pts[:, 1] >= ab.y0) & (pts[:, 1] <= ab.y1)
             assert not inside.any(), f"the legend covers {int(inside.sum())} data points of {ax.get_title()!r}"
         seen["legends"] += 1
+    # a figure legend sits outside every axes (it covers no tick label either); the figure's title over none
+    for leg in fig.legends:
+        lb = leg.get_window_extent(renderer)
+        for ax in data_axes:
+            assert not lb.overlaps(ax.get_window_extent(renderer)), f"a figure legend over {ax.get_title()!r}"
+    if fig._suptitle is not None:
+        sb = fig._suptitle.get_window_extent(renderer)
+        for ax in fig.axes:
+            if ax.get_title():
+                assert not sb.overlaps(ax.title.get_window_extent(renderer)), \
+                    f"the figure's title over the axes title {ax.get_title()!r}"
     titles = [fig._suptitle] if fig._suptitle is not None else []
     titles += [ax.title for ax in fig.axes if ax.get_title()]
     for t in titles:
@@ -303,8 +314,8 @@ def test_a_pareto_front_shows_the_reference_designs_units_and_each_points_design
     assert np.isclose(marks[0].get_xdata()[0], a)
     table = next(a for a in fig.axes if a.tables).tables[0]
     cells = table.get_celld()
-    assert [cells[0, j].get_text().get_text() for j in range(3)] == ["shoulder [N m]", "elbow [N m]",
-                                                                     "biarticular [N m]"]
+    assert [cells[0, j].get_text().get_text() for j in range(3)] == ["shoulder\n[N m]", "elbow\n[N m]",
+                                                                     "biarticular\n[N m]"]
     # a Pareto-only study: the split figure shows the front's points, labelled with actuator names
     split = figs["split"]
     check_reviewer(split)
@@ -313,6 +324,30 @@ def test_a_pareto_front_shows_the_reference_designs_units_and_each_points_design
     ticks = [t.get_text() for t in ax.get_xticklabels()]
     assert len(ticks) == len(run.outcomes[0].front_designs) and ticks[0].startswith("point 1")
     assert all("N m" in t for t in ticks)
+
+
+def test_a_front_over_free_moment_arms_tables_them_and_stars_those_on_a_bound(tmp_path):
+    problem = {**PARETO, "points": 2, "solver": {"starts": 1},
+               "free_alignment": {"biarticular": {"joint1": [0.2, 1.4], "joint2": [0.2, 1.4]}}}
+    study = _paper_study(optimize=[problem], figures=[{"kind": "pareto", "name": "pareto", "problem": "force_vs_acc"},
+                                                      {"kind": "split", "name": "split"}])
+    study["postures"]["sweep"]["num"] = 4
+    run = _run(tmp_path, study)
+    figs = _figures(run)
+    check_reviewer(figs["pareto"])
+    cells = next(a for a in figs["pareto"].axes if a.tables).tables[0].get_celld()
+    heads = [cells[0, j].get_text().get_text() for j in range(5)]
+    assert heads[3:] == ["a(joint1,\nbiarticular)\n[-]", "a(joint2,\nbiarticular)\n[-]"]
+    front = run.outcomes[0].result
+    for i, point in enumerate(front.points):
+        for j, v in enumerate(point.alignment_values):
+            text = cells[i + 1, 3 + j].get_text().get_text()
+            assert float(text.rstrip("*")) == pytest.approx(v, rel=2e-3)
+            assert text.endswith("*") == (min(abs(v - 0.2), abs(v - 1.4)) <= 1e-5 * 1.4)
+    assert "limits and moment arms free" in figs["pareto"]._suptitle.get_text()
+    check_reviewer(figs["split"])
+    ticks = [t.get_text().replace("\n", " ") for t in figs["split"].axes[0].get_xticklabels()]
+    assert all("moment arms a(joint1, biarticular) =" in t for t in ticks)
 
 
 def test_failed_front_points_are_ticks_on_the_epsilon_axis_outside_the_legend():
@@ -387,8 +422,10 @@ def test_a_design_without_a_force_set_says_so_in_its_panel(tmp_path):
 
 
 def test_shapes_along_the_arm(tmp_path):
-    study = _paper_study(figures=[{"kind": "postures", "name": "fig6", "measure": "MFE",
-                                   "postures": [[30, 120], [30, 60]]}])
+    designs = [{**d, "description": "a description of 46 characters, panel title"}
+               for d in PAPER_DESIGNS]
+    study = _paper_study(designs=designs, figures=[{"kind": "postures", "name": "fig6", "measure": "MFE",
+                                                    "postures": [[30, 120], [30, 60]]}])
     fig = _figures(_run(tmp_path, study))["fig6"]
     seen = check_reviewer(fig)
     assert set(seen["labels"]) == {"x [m]", "y [m]"} and seen["legends"] == 1

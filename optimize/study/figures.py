@@ -306,9 +306,9 @@ def _solved(run: StudyRun) -> list[ProblemOutcome]:
     return [o for o in run.outcomes if not getattr(o, "failed", False)]
 
 
-def _split_rows(run: StudyRun) -> tuple[list[tuple], str]:
+def _split_rows(run: StudyRun) -> tuple[list[tuple], str, str]:
     """The bars of a split figure and what they show: the optimum of every optimize and topologies problem, else
-    (a study of Pareto fronts only) the points of every front."""
+    (a study of Pareto fronts only) the points of the first front; and the figure's title and x label."""
     rows: list[tuple] = []
     labels = _design_labels(run)
     for o in _solved(run):
@@ -318,16 +318,20 @@ def _split_rows(run: StudyRun) -> tuple[list[tuple], str]:
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
                          _moment_arm_text(run, plan, d.actuation)))
     if rows:
-        return rows, "Optimal split of the total output"
+        return rows, "Optimal split of the total output", "design problem (what the optimiser maximised)"
     for o in _solved(run):
+        plan = _plan(run, o.name)
         n = len(o.front_designs)
-        label = _problem_label(run, o)
+        ends = [f"{ob.measure} ${ob.index}$" for ob in plan.objectives] if plan is not None else ["a", "b"]
         for k, act in enumerate(o.front_designs):
-            end = " (max of the first objective)" if k == 0 else (" (max of the second)" if k == n - 1 else "")
-            rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range)))
+            end = f"\n(max {ends[0]})" if k == 0 else (f"\n(max {ends[1]})" if k == n - 1 else "")
+            rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range),
+                         _moment_arm_text(run, plan, act)))
         if n:
-            return rows, f"Split of the total output along the Pareto front {label}"
-    return rows, "Optimal split of the total output"
+            free = _free_text(plan).removeprefix("; ") if plan is not None else ""
+            return (rows, f"Split of the total output along the Pareto front{f' ({free})' if free else ''}",
+                    f"point of the Pareto front of {' and '.join(ends)} (numbered as in its figure)")
+    return rows, "Optimal split of the total output", "design problem"
 
 
 def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) -> str:
@@ -342,11 +346,11 @@ def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) ->
 def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     """The optimal limits of every design problem (or the points of the Pareto fronts of a study that has only
     fronts); a run whose every problem failed gets a figure saying so."""
-    rows, what = _split_rows(run)
+    rows, what, xlabel = _split_rows(run)
     title = f"{what}: {_study_title(run.study)}"
     if rows:
-        return plots.fig_split(rows, title=title, unit=LIMIT_UNIT)
-    fig = plots.fig_split([], title=title, unit=LIMIT_UNIT)
+        return plots.fig_split(rows, title=title, unit=LIMIT_UNIT, xlabel=xlabel)
+    fig = plots.fig_split([], title=title, unit=LIMIT_UNIT, xlabel=xlabel)
     fig.axes[0].text(0.5, 0.5, "no design problem was solved (see report.md)", transform=fig.axes[0].transAxes,
                      ha="center", va="center")
     return fig
@@ -432,7 +436,8 @@ def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                 objective_text(plan.objectives[1], task_dim, unit=True))
     else:
         axis = (f"{o.objectives[0]} (first objective)", f"{o.objectives[1]} (second objective)")
-    title = f"Pareto front: {_problem_label(run, o)}. {_study_title(run.study)}"
+    free = _free_text(plan).removeprefix("; ") if plan is not None else ""
+    title = f"Pareto front{f' ({free})' if free else ''}: {_study_title(run.study)}"
     if getattr(o, "failed", False) or o.front is None:
         why = getattr(o, "error", "") or "the problem was not solved"
         return plots.fig_pareto(np.zeros((0, 2)), axis, title=f"{title}\n(failed: {why[:160]})")

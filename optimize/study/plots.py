@@ -373,7 +373,8 @@ def _wrap(text: str, width: int) -> str:
 
 
 @styled
-def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT) -> Figure:
+def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT,
+              xlabel: str = "design problem (what the optimiser maximised)") -> Figure:
     """Optimal limits of each problem as shares of its total output: one group of bars per problem, one colour per
     actuator (named in the legend), the total under each group in ``unit``.
 
@@ -411,7 +412,7 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT) 
     ticks = [_wrap(f"{label}\n(total {float(np.sum(r)):.3g} {unit}" + (f"; {note})" if note else ")"), chars)
              for (label, _, r), note in zip(problems, notes)]
     ax.set_xticks(x, ticks, fontsize=8)
-    ax.set_xlabel("design problem (what the optimiser maximised)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("share of the total output [%]")
     ax.set_ylim(0, min(105.0, max(10.0, 10.0 * np.ceil(1.15 * max(tops, default=0.0) / 10.0))))
     ax.grid(True, axis="y")
@@ -432,6 +433,13 @@ class ParetoTable:
     note: str = ""
 
 
+def _table_head(text: str) -> str:
+    """A column head on short lines: the name, then its unit (a coefficient's joint and actuator on two lines)."""
+    name, _, unit = text.partition(" [")
+    name = name.replace(", ", ",\n") if len(name) > 12 else name
+    return f"{name}\n[{unit}" if unit else name
+
+
 @styled
 def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Sequence[tuple[str, float, float]] = (),
                title: str, table: ParetoTable | None = None, failed: Sequence[float] = ()) -> Figure:
@@ -449,9 +457,11 @@ def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Seque
     """
     P = np.asarray(points, dtype=float).reshape(-1, 2)
     wide = table is not None and bool(table.rows)
-    fig = Figure(figsize=(13.0 if wide else 7.6, 5.6), layout="constrained")
+    ncols = len(table.columns) if table is not None else 0
+    table_in = max(4.0, 1.05 * ncols + 0.4)  # the table's width [in]: about an inch per column
+    fig = Figure(figsize=(7.6 + table_in if wide else 7.6, 5.6), layout="constrained")
     if wide:
-        ax, tax = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1.0]})
+        ax, tax = fig.subplots(1, 2, gridspec_kw={"width_ratios": [7.2, table_in]})
     else:
         ax, tax = fig.subplots(), None
     if P.size:
@@ -484,14 +494,18 @@ def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Seque
     if tax is not None and table is not None:
         tax.set_axis_off()
         cell_text = [list(r) for r in table.rows]
-        t = tax.table(cellText=cell_text, colLabels=list(table.columns), rowLabels=[str(k + 1) for k in
-                                                                                   range(len(table.rows))],
-                      loc="upper center", cellLoc="center")
+        heads = [_table_head(c) for c in table.columns]
+        lines = max(h.count("\n") + 1 for h in heads)
+        t = tax.table(cellText=cell_text, colLabels=heads, rowLabels=[str(k + 1) for k in range(len(table.rows))],
+                      colWidths=[0.95 / max(ncols, 1)] * ncols, loc="upper center", cellLoc="center")
         t.auto_set_font_size(False)
         t.set_fontsize(8)
         t.scale(1.0, 1.35)
+        for (row, _), cell in t.get_celld().items():
+            if row == 0:
+                cell.set_height(cell.get_height() * lines)
         tax.set_title(fit_title("the design of each point" + (f"\n{table.note}" if table.note else ""),
-                                0.42 * fig.get_figwidth(), 9), fontsize=9)
+                                table_in, 9), fontsize=9)
     figure_legend(fig, *ax.get_legend_handles_labels())
     set_title(fig, title)
     return fig
