@@ -117,18 +117,32 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return a / b
 
 
-def _losses(doc: dict, design: str) -> list[str]:
-    """The evaluated measures, representations and indices on which ``design`` falls below the baseline."""
+def _losses(doc: dict, design: str) -> dict[str, list[str]]:
+    """Per representation, the evaluated measures and indices on which ``design`` falls below the baseline."""
     ev = doc["study"]["definition"]["evaluate"]
     base = doc["baseline"]
-    out = []
-    for measure in ev["measures"]:
-        for rep in ev["representations"]:
+    out: dict[str, list[str]] = {}
+    for rep in ev["representations"]:
+        out[rep] = []
+        for measure in ev["measures"]:
             for index in ("w_v", "w_m", "w_r"):
                 r = _ratio(_mean(doc, design, measure, rep, index), _mean(doc, base, measure, rep, index))
                 if r is not None and r < LOSS_RATIO:
-                    out.append(f"{measure} {rep} {index} {_times(r)}")
+                    out[rep].append(f"{measure} {index} {_times(r)}")
     return out
+
+
+def _losses_line(doc: dict, design: str) -> str:
+    """What ``design`` loses against the baseline, by the exact set first (the one to trust)."""
+    base = doc["baseline"]
+    by = _losses(doc, design)
+    names = {"polytope": "by the exact set", "ellipsoid": "by the ellipsoid"}
+    parts = [f"{names[rep]}: {', '.join(v) if v else 'nothing'}" for rep, v in
+             sorted(by.items(), key=lambda kv: kv[0] != "polytope")]
+    if not any(by.values()):
+        return (f"- Loses nothing against the baseline `{base}` on the evaluated measures (each mean at least "
+                f"{LOSS_RATIO:g}× the baseline's).")
+    return f"- Loses against the baseline `{base}` (means below {LOSS_RATIO:g}× its): " + "; ".join(parts) + "."
 
 
 def _exact_check(doc: dict, design: str, measure: str, rep: str, index: str) -> list[str]:
@@ -198,11 +212,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
                           f"({', '.join(_num(v, 3) for v in b['tip'])}) m)" for b in p["binding"])
         L.append(f"- Binding postures (where the worst case is attained): {shown}.")
     L += _exact_check(doc, d["name"], measure, rep, index)
-    losses = _losses(doc, d["name"])
-    base = doc["baseline"]
-    L.append(f"- Loses against the baseline `{base}`: {', '.join(losses)}." if losses else
-             f"- Loses nothing against the baseline `{base}` on the evaluated measures (each mean at least "
-             f"{LOSS_RATIO:g}× the baseline's).")
+    L.append(_losses_line(doc, d["name"]))
     return L + [""]
 
 
