@@ -351,7 +351,7 @@ def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[st
             ax.scatter(tip[~finite, 0], tip[~finite, 1], s=size, c="0.82", edgecolors="0.5", linewidths=0.4)
         m = ax.scatter(tip[finite, 0], tip[finite, 1], c=vals[finite], s=size, norm=norm, cmap=cmap,
                        edgecolors="0.2", linewidths=0.3, zorder=3)
-        ax.plot(*base, "ks", ms=6, zorder=4)
+        ax.plot(*base, "s", color="k", mfc="none", mew=1.5, ms=8, zorder=4)  # hollow: tips near it stay visible
         ax.set_xlim(lo[0] - pad, hi[0] + pad)
         ax.set_ylim(lo[1] - pad, hi[1] + pad)
         ax.set_aspect("equal", adjustable="box")
@@ -359,7 +359,7 @@ def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[st
         ax.set_ylabel(labels_xy[1])
         return m
 
-    legend = ([Line2D([], [], color="k", marker="s", ls="none", ms=6),
+    legend = ([Line2D([], [], color="k", marker="s", mfc="none", mew=1.5, ls="none", ms=8),
                Line2D([], [], color="0.3", marker="o", ls="none", mfc="0.82", ms=6)],
               ["arm base", "tip position of a posture (colour: the index; grey: 0 on a log scale)"])
     return _panel_matrix(values, measure=measure, task_dim=task_dim, title=title, baseline=baseline, draw=draw,
