@@ -176,7 +176,9 @@ def _cmd_run(args) -> int:
     t0 = time.perf_counter()
     with _run_progress(sys.stdout, quiet=args.quiet):
         run = run_study(rs)
-    outputs = render(run, figures=not args.no_figures)
+        progress.report("report", 0, 1, "report.md, results.json" + ("" if args.no_figures else " and figures"))
+        outputs = render(run, figures=not args.no_figures)
+        progress.report("report", 1, 1)
     outputs.run["wall_time_s"] = time.perf_counter() - t0
     write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
@@ -207,8 +209,9 @@ def problem_failure_text(entry: dict) -> str:
 # progress on a terminal
 # ----------------------------------------------------------------------------------------------------------------
 #: How deep each stage a run reports sits (optimize.progress): a step of a stage ends every deeper stage's bar.
-STAGE_DEPTH = {"evaluate": 0, "problem": 0, "pareto point": 1, "start": 2}
-_STAGE_WORDS = {"evaluate": "designs", "problem": "problems", "pareto point": "Pareto points", "start": "starts"}
+STAGE_DEPTH = {"evaluate": 0, "problem": 0, "report": 0, "pareto point": 1, "start": 2}
+_STAGE_WORDS = {"evaluate": "designs", "problem": "problems", "report": "writing", "pareto point": "Pareto points",
+                "start": "starts"}
 
 
 class StageDisplay:

@@ -4,13 +4,13 @@
     limits, designs, postures, measures, representations and now and then a design problem), written as YAML and
     run: each completes (exit 0, a readable ``results.json``) or fails with one of our own errors: exit code 2 (bad
     input, :class:`~optimize.study.errors.StudyError`) or 1 (a :class:`~manipulability.errors.DesignError` while
-    running), one line on stderr, never a traceback, never a foreign exception (the CLI shows those as
-    ``study failed (TypeName): ...``).
+    running: one line per failed design problem, the rest written), one line on stderr per problem, never a
+    traceback, never a foreign exception (the CLI shows those as ``study failed (TypeName): ...``).
 (b) Random mutations of valid study files that make them invalid (a required key deleted, a key duplicated, an
     unknown key added, a value of the wrong type, a NUL or non-UTF-8 byte, truncation inside a flow mapping, a
-    duplicated actuator) are refused by ``actdesign check`` with exit code 2 in one line naming a key or the file,
-    nothing written; (c) free mutations (random byte edits, any key deleted) either pass or are refused with exit
-    code 2, never a traceback.
+    duplicated actuator) are refused by ``actdesign check`` with exit code 2, one line per problem (a summary line
+    first when there are several) naming a key or the file, nothing written; (c) free mutations (random byte
+    edits, any key deleted) either pass or are refused with exit code 2, never a traceback.
 
 Reproducible: ``derandomize=True``, no example database, no deadline. About 650 examples in all.
 """
@@ -21,6 +21,7 @@ import contextlib
 import io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from optimize.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
+from optimize.study.errors import MAX_LISTED
 
 HERE = Path(__file__).parent
 FUZZ = settings(deadline=None, print_blob=False,  # repeatable under make test: see conftest.py
@@ -42,12 +44,27 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-def _assert_one_line_own_error(code: int, out: str, err: str, context: str):
+def _assert_own_error(code: int, out: str, err: str, context: str):
+    """Our own error on stderr, never a traceback: one line; or, for a file with several problems (exit 2), a
+    summary line saying how many followed by one indented line per problem; or one line per failed design problem
+    (exit 1)."""
     assert "Traceback" not in err and "Traceback" not in out, context
-    assert err.endswith("\n") and err.count("\n") == 1, f"{context}: stderr {err!r}"
+    assert err.endswith("\n"), f"{context}: stderr {err!r}"
     assert err.startswith("actdesign: "), err
     # a foreign exception (not a DesignError) is shown as "study failed (TypeName): ..."
     assert "study failed (" not in err, f"{context}: not one of our error types: {err!r}"
+    lines = err.splitlines()
+    if len(lines) == 1:
+        return
+    if code == EXIT_BAD_INPUT:
+        many = re.search(r": (\d+) problems: ", lines[0])
+        assert many, f"{context}: stderr {err!r}"
+        n = int(many.group(1))
+        assert len(lines) == 1 + min(n, MAX_LISTED) + (n > MAX_LISTED), f"{context}: stderr {err!r}"
+        assert all(ln.startswith("  - ") for ln in lines[1:1 + min(n, MAX_LISTED)]), f"{context}: stderr {err!r}"
+    else:
+        assert all(ln.startswith("actdesign: problem ") and " failed: " in ln for ln in lines), \
+            f"{context}: stderr {err!r}"
 
 
 # ====================================================================================================================
@@ -154,8 +171,12 @@ def test_random_valid_studies_run_or_fail_with_our_errors(study):
             assert doc["study"]["name"] == "fuzz" and doc["postures"]["count"] >= 1
             assert (out / "report.md").is_file() and (out / "indices.csv").is_file()
         else:
-            _assert_one_line_own_error(code, o, e, context)
-            assert not out.exists() or not any(out.iterdir()), context
+            _assert_own_error(code, o, e, context)
+            if code == EXIT_FAILED and out.exists() and any(out.iterdir()):  # failed design problems, the rest written
+                run = json.loads((out / "run.json").read_text(encoding="utf-8"))
+                assert len(run["failed_problems"]) == len(e.splitlines()) >= 1, context
+            else:
+                assert not out.exists() or not any(out.iterdir()), context
 
 
 # ====================================================================================================================
@@ -307,7 +328,7 @@ def test_invalid_mutations_are_refused_in_one_line(mutant):
     what, raw = mutant
     code, o, e, untouched = _check(raw)
     assert code == EXIT_BAD_INPUT, (what, code, e)
-    _assert_one_line_own_error(code, o, e, what)
+    _assert_own_error(code, o, e, what)
     assert untouched, what
 
 
@@ -350,4 +371,4 @@ def test_free_mutations_pass_or_are_refused_never_crash(mutant):
         assert e == "", (what, e)
     else:
         assert code == EXIT_BAD_INPUT, (what, code, e)
-        _assert_one_line_own_error(code, o, e, what)
+        _assert_own_error(code, o, e, what)

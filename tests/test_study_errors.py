@@ -72,6 +72,20 @@ def test_every_kind_of_check_collects():
                     "figures[0].posture", "figures[0].unextended", "colour"]
 
 
+@pytest.mark.parametrize("section, key", [("actuators", "actuators"), ("optimize", "optimize"),
+                                          ("designs", "designs")])
+def test_a_missing_or_broken_section_is_one_problem(section, key):
+    """Without its actuators (or with a designs or optimize section that is not a list) a study reports that one
+    problem, not every name that refers to an entry of the section."""
+    data = _starter()
+    if section == "actuators":
+        data.pop("actuators")
+    else:
+        data[section] = "oops"
+    problems = _problems(data)
+    assert [k for k, _ in problems] == [key], problems
+
+
 def test_duplicates_and_unknown_names_are_all_reported():
     data = _starter()
     data["actuators"].append(copy.deepcopy(data["actuators"][0]))  # shoulder twice

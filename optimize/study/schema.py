@@ -1129,13 +1129,15 @@ class Study(StrictModel):
 
 class _Refs(NamedTuple):
     """What the reference checks read of a study: the names it defines, in the file's order (``None`` for an entry
-    of an invalid file that has no name), and what it evaluates (``measures`` None when ``evaluate`` is not valid:
-    the checks that need it are left out)."""
+    of an invalid file that has no name), and what it evaluates. In an invalid file a section that is missing
+    (though required) or not a list is unknown (``actuator_names``, ``design_names`` or ``problems`` None), as is
+    ``evaluate`` when it is not valid (``measures`` None): the checks that need them are left out, so that one
+    mistake does not make every name that refers to it a second one."""
 
-    actuator_names: list[str | None]
-    design_names: list[str | None]
+    actuator_names: list[str | None] | None
+    design_names: list[str | None] | None
     baselines: list[bool]
-    problems: list[tuple[str | None, Any, list[str]]]  # name, kind, topologies
+    problems: list[tuple[str | None, Any, list[str]]] | None  # name, kind, topologies
     measures: list[str] | None
     payload_mass: float | None
 
@@ -1148,34 +1150,46 @@ class _Refs(NamedTuple):
 
     @classmethod
     def of_data(cls, data: dict) -> "_Refs":
-        def entries(key: str) -> list[dict]:
-            value = data.get(key, [])
-            return [v if isinstance(v, dict) else {} for v in value] if isinstance(value, list) else []
+        def entries(key: str) -> list[dict] | None:
+            value = data.get(key, None if cls._fields_required(key) else [])
+            return [v if isinstance(v, dict) else {} for v in value] if isinstance(value, list) else None
 
-        def names(key: str) -> list[str | None]:
-            return [v["name"] if isinstance(v.get("name"), str) else None for v in entries(key)]
+        def names(key: str) -> list[str | None] | None:
+            found = entries(key)
+            return None if found is None else [v["name"] if isinstance(v.get("name"), str) else None for v in found]
 
-        problems = [(name, p.get("kind", "optimize"),
-                     [t for t in p["topologies"] if isinstance(t, str)] if isinstance(p.get("topologies"), list)
-                     else []) for name, p in zip(names("optimize"), entries("optimize"))]
+        problem_entries, problem_names = entries("optimize"), names("optimize")
+        problems = None if problem_entries is None or problem_names is None else [
+            (name, p.get("kind", "optimize"),
+             [t for t in p["topologies"] if isinstance(t, str)] if isinstance(p.get("topologies"), list) else [])
+            for name, p in zip(problem_names, problem_entries)]
         try:
             evaluate: EvaluateSpec | None = EvaluateSpec.model_validate(data.get("evaluate", {}))
         except ValidationError:
             evaluate = None
-        return cls(names("actuators"), names("designs"), [d.get("baseline") is True for d in entries("designs")],
+        return cls(names("actuators"), names("designs"), [d.get("baseline") is True for d in entries("designs") or []],
                    problems, list(evaluate.measures) if evaluate else None,
                    evaluate.payload_mass if evaluate else None)
+
+    @staticmethod
+    def _fields_required(key: str) -> bool:
+        return Study.model_fields[key].is_required()
 
 
     @property
     def actuators(self) -> list[str]:
-        """The actuator names."""
-        return [n for n in self.actuator_names if n is not None]
+        """The actuator names (none when unknown)."""
+        return [n for n in self.actuator_names or [] if n is not None]
 
     @property
     def designs(self) -> list[str]:
-        """The reference design names."""
-        return [n for n in self.design_names if n is not None]
+        """The reference design names (none when unknown)."""
+        return [n for n in self.design_names or [] if n is not None]
+
+    @property
+    def named_problems(self) -> list[tuple[str, Any, list[str]]]:
+        """``(name, kind, topologies)`` of the design problems that have a name (none when unknown)."""
+        return [(name, kind, tops) for name, kind, tops in self.problems or [] if name is not None]
 
 
 def _valid_items(value: Any, model: type[StrictModel]) -> list[tuple[int, Any]]:
@@ -1194,16 +1208,17 @@ def _reference_problems(refs: _Refs, designs: list[tuple[int, "DesignSpec"]],
                         figures: list[tuple[int, "FigureSpec"]]) -> list[PydanticCustomError]:
     """Every problem of the names that refer to other entries of a study, in the order of the file."""
     out: list[PydanticCustomError] = []
-    out += _unique(refs.actuator_names, "actuators", "actuator")
-    out += _unique(refs.design_names, "designs", "design")
+    out += _unique(refs.actuator_names or [], "actuators", "actuator")
+    out += _unique(refs.design_names or [], "designs", "design")
     if sum(refs.baselines) > 1:
         i = [k for k, b in enumerate(refs.baselines) if b][1]
         out.append(_keyed(f"designs[{i}].baseline", "only one design can be the baseline"))
-    for i, d in designs:
-        out += _check_design(d, f"designs[{i}]", refs.actuators)
+    if refs.actuator_names is not None:
+        for i, d in designs:
+            out += _check_design(d, f"designs[{i}]", refs.actuators)
     if refs.measures is not None and "IME" in refs.measures and refs.payload_mass is None:
         out.append(_keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]"))
-    out += _unique([p[0] for p in refs.problems], "optimize", "problem")
+    out += _unique([p[0] for p in refs.problems or []], "optimize", "problem")
     for i, p in problems:
         out += _check_problem(refs, p, f"optimize[{i}]")
     out += _check_figures(refs, figures)
@@ -1239,22 +1254,15 @@ def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustom
     """A design problem names designs and actuators of the study, and each IME objective has its payload."""
     out = []
     names, designs = refs.actuators, refs.designs
-    if p.start is not None and p.start not in designs:
-        out.append(_keyed(f"{key}.start", _unknown("design", p.start, designs)))
-    for which in ("limit_bounds", "budget_weights", "free_alignment"):
-        for a in getattr(p, which) or {}:
-            if a not in names:
-                out.append(_keyed(f"{key}.{which}.{a}", _unknown("actuator", a, names)))
-    for j, a in enumerate(p.fixed_column_norms or []):
-        if a not in names:
-            out.append(_keyed(f"{key}.fixed_column_norms[{j}]", _unknown("actuator", a, names)))
-    for j, group in enumerate(p.ties or []):
-        for k, a in enumerate(group):
-            if a not in names:
-                out.append(_keyed(f"{key}.ties[{j}][{k}]", _unknown("actuator", a, names)))
-    for j, t in enumerate(p.topologies or []):
-        if t not in designs:
-            out.append(_keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs)))
+    if refs.design_names is not None:
+        if p.start is not None and p.start not in designs:
+            out.append(_keyed(f"{key}.start", _unknown("design", p.start, designs)))
+        for j, t in enumerate(p.topologies or []):
+            if t not in designs:
+                out.append(_keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs)))
+    if refs.actuator_names is not None:
+        out += [_keyed(f"{key}.{where}", _unknown("actuator", a, names)) for where, a in _actuators_named(p)
+                if a not in names]
     for j, o in enumerate([p.objective] if p.objective else (p.objectives or [])):
         where = f"{key}.objective" if p.objective else f"{key}.objectives[{j}]"
         if (o.measure == "IME" and o.payload_mass is None and refs.measures is not None
@@ -1266,12 +1274,21 @@ def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustom
     return out
 
 
+def _actuators_named(p: ProblemSpec) -> list[tuple[str, str]]:
+    """``(key below the problem, actuator name)`` of every actuator a design problem names."""
+    named = [(f"{which}.{a}", a) for which in ("limit_bounds", "budget_weights", "free_alignment")
+             for a in getattr(p, which) or {}]
+    named += [(f"fixed_column_norms[{j}]", a) for j, a in enumerate(p.fixed_column_norms or [])]
+    named += [(f"ties[{j}][{k}]", a) for j, group in enumerate(p.ties or []) for k, a in enumerate(group)]
+    return named
+
+
 def _drawable(refs: _Refs) -> list[str]:
     """Names of the designs a figure may draw: the reference designs, the optima, and the automatic ones."""
-    named = [(name, kind, tops) for name, kind, tops in refs.problems if name is not None]
+    named = refs.named_problems
     drawable = list(refs.designs) + [f"optimum_{name}" for name, kind, _ in named if kind == "optimize"]
     drawable += [f"optimum_{name}_{t}" for name, kind, tops in named if kind == "topologies" for t in tops]
-    if not any(b or name == "conventional" for name, b in zip(refs.design_names, refs.baselines)):
+    if not any(b or name == "conventional" for name, b in zip(refs.design_names or [], refs.baselines)):
         drawable.insert(0, "conventional")
     if not refs.designs:
         drawable.append("base")
@@ -1281,15 +1298,16 @@ def _drawable(refs: _Refs) -> list[str]:
 def _check_figures(refs: _Refs, figures: list[tuple[int, "FigureSpec"]]) -> list[PydanticCustomError]:
     """A figure draws designs and problems of the study and an evaluated measure; no two share a file name."""
     out = []
-    problems = [name for name, _, _ in refs.problems if name is not None]
-    kinds = {name: kind for name, kind, _ in refs.problems if name is not None}
+    problems = [name for name, _, _ in refs.named_problems]
+    kinds = {name: kind for name, kind, _ in refs.named_problems}
     drawable = _drawable(refs)
     stems: list[str] = []
     for i, f in figures:
-        for j, name in enumerate(f.designs or []):
+        for j, name in enumerate(f.designs or [] if refs.design_names is not None and refs.problems is not None
+                                 else []):
             if name not in drawable:
                 out.append(_keyed(f"figures[{i}].designs[{j}]", _unknown("design", name, drawable)))
-        if f.problem is not None:
+        if f.problem is not None and refs.problems is not None:
             if f.problem not in problems:
                 out.append(_keyed(f"figures[{i}].problem", _unknown("problem", f.problem, problems)))
             elif f.kind == "pareto" and kinds[f.problem] != "pareto":
