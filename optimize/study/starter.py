@@ -52,7 +52,7 @@ designs:
     limits: {shoulder: 25, elbow: 15}
     baseline: true
   - name: with_biarticular
-    description: the actuators' own limits (15 / 10 / 15 N m)
+    description: the actuators' own limits, 15 / 10 / 15 N m
 
 # Postures: the elbow swept from 10 to 170 deg with the shoulder at 30 deg (a grid, a list, random postures or
 # task-space points are the other kinds).
