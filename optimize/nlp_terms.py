@@ -12,12 +12,17 @@ variables (epigraph bounds); ``g`` its constraints, all :math:`g \ge 0`. Every i
 
   .. math::
       w_v = \det S^{-1/2}\ (\det P^{1/2}),\qquad
-      w_m \ge \tau \iff \tau^{-2} I - S \succeq 0\ (P - \tau^2 I \succeq 0),\qquad
+      w_m \ge \tau \iff I - \tau^2 S \succeq 0\ (P - \tau^2 I \succeq 0),\qquad
       w_r^2 \ge w \iff \exists s:\ sI - S \succeq 0,\ S - w s I \succeq 0,
 
   the matrix inequalities as "every principal minor >= 0" (smooth, exact for PSD). For k = 2,
   :math:`w_r \ge w \iff w^2\operatorname{tr}^2 \le (1 + w^2)^2\det`: the closed-form eigenvalues would put a
-  square root that is not differentiable where the isotropic optimum lies; this form has no such point.
+  square root that is not differentiable where the isotropic optimum lies; this form has no such point. The variable
+  of ``w_m`` is :math:`\tau` itself (scaled), not :math:`\lambda_{max}(S) = \tau^{-2}`: the objective is then linear
+  in it, where :math:`s^{-1/2}` of an epigraph bound :math:`s \ge \lambda_{max}(S)` flattens as the design gets worse
+  (its gradient :math:`s^{-3/2}/2` vanishes), so that IPOPT crawled for thousands of iterations from a poor start, or
+  stopped there "acceptable" at a w_m near 0 (issue 12: a Pareto front over free moment arms, 7.6 minutes). The
+  variable is bounded above by twice a ceiling no design of the space exceeds (:meth:`_ScaledShape.w_m_ceiling`).
 * **exact polytope** (:func:`polytope_term`): inradius :math:`t \le h_i(r, a)` over the candidate facets
   (:class:`FacetRows`; with free alignment the normals are symbolic cofactor normals, unnormalised:
   :math:`t\|\nu_i\| \le h(\nu_i)`), volume
@@ -155,6 +160,14 @@ class DesignSymbols:
 
 # -- paper ellipsoid ------------------------------------------------------------------------------------------------
 
+def _largest_half_ranges(space: DesignSpace) -> np.ndarray:
+    """The largest half-range each actuator may take, (m,): its upper bound or the whole budget, whichever is less
+    (the start's with fixed limits)."""
+    if not space.limits_free:
+        return np.asarray(space.start.half_range, dtype=float)
+    return np.minimum(space.upper, space.total / space.budget_weights)
+
+
 class _ScaledShape:
     r"""One posture's shape matrix (:math:`S` if ``s_form``, else :math:`P`) of ``(r, a, c)`` divided by its largest
     eigenvalue at the start design (``scale`` (N,), the last entry of ``c``), so that the constraints of different
@@ -162,6 +175,7 @@ class _ScaledShape:
 
     def __init__(self, sym: DesignSymbols, o: Objective):
         self.sym, self.s_form = sym, _prepare.s_form(o.measure, sym.data)
+        self._trace_floor = np.zeros(sym.N)  # of tr S over the design space (S-form; set by _shape)
         M, c, const = self._shape(sym, o)
         self._matrix, self._raw_const = ca.Function("mat", [sym.r, sym.a, c], [M]), const
         r_start = np.maximum(sym.space.project_limits(sym.space.start.half_range), 1e-6 * sym.space.total)
@@ -176,16 +190,22 @@ class _ScaledShape:
         data, A, m, n, k = sym.data, sym.A, sym.m, sym.n, sym.k
         inv_r2 = 1.0 / sym.r**2
         if self.s_form and not sym.space.alignment_free:
-            const = flat(_prepare.ellipsoid_factor(data, sym.space.start.alignment, o.measure, o.c_comp,
-                                                   o.payload_mass))
+            K_num = _prepare.ellipsoid_factor(data, sym.space.start.alignment, o.measure, o.c_comp, o.payload_mass)
+            self._trace_floor = np.einsum("pjk,pjk,j->p", K_num, K_num, 1.0 / _largest_half_ranges(sym.space) ** 2)
             c = ca.SX.sym("c", m * k)
             K = ca.reshape(c, m, k)
-            return K.T @ ca.diag(inv_r2) @ K, c, const
+            return K.T @ ca.diag(inv_r2) @ K, c, flat(K_num)
         A_pinv = ca.solve(A @ A.T, A).T if sym.space.alignment_free else \
             ca.DM(np.linalg.pinv(sym.space.start.alignment))
         if self.s_form:
             Q = np.swapaxes(data.J, 1, 2) if o.measure == "MFE" else np.linalg.inv(
                 image_maps(data, o.measure, o.payload_mass)[0])
+            # ||K||_F >= ||Q||_F / (c sigma_max(A)) and sigma_max(A) <= ||A||_F <= its largest value in the bounds
+            A_big = np.abs(sym.space.start.alignment)
+            for e in sym.space.free_alignment:
+                A_big[e.joint, e.actuator] = max(abs(e.low), abs(e.high))
+            self._trace_floor = np.sum(Q**2, axis=(1, 2)) / (o.c_comp**2 * np.sum(A_big**2) *
+                                                             np.max(_largest_half_ranges(sym.space)) ** 2)
             c = ca.SX.sym("c", n * k)
             K = (A_pinv @ ca.reshape(c, n, k)) / o.c_comp
             return K.T @ ca.diag(inv_r2) @ K, c, flat(Q)
@@ -193,6 +213,22 @@ class _ScaledShape:
         G = ca.reshape(c, k, n)
         P = o.c_comp**2 * (G @ ca.solve(A_pinv.T @ ca.diag(inv_r2) @ A_pinv, G.T))
         return 0.5 * (P + P.T), c, flat(image_maps(data, o.measure, o.payload_mass)[0])
+
+    def w_m_ceiling(self) -> np.ndarray:
+        r"""An upper bound on ``w_m`` over the whole design space, per posture (N,) (S-form only):
+
+        .. math::
+            w_m^2 = \lambda_{max}(S)^{-1} \le k / \operatorname{tr} S,\qquad
+            \operatorname{tr} S = \sum_j \|k_j\|^2 / r_j^2 \ge \sum_j \|k_j\|^2 / \bar r_j^2
+
+        with :math:`\bar r_j` the largest half-range the space allows actuator j; with free alignment
+        :math:`\operatorname{tr} S \ge \|K\|_F^2 / \max_j \bar r_j^2` and
+        :math:`\|K\|_F \ge \|Q\|_F / (c_{comp}\,\sigma_{max}(A))`, :math:`\sigma_{max}(A) \le \|A\|_F` at its
+        largest over the coefficient bounds. Loose (several times the optimum), but it keeps IPOPT's iterates in a
+        bounded set: unbounded, a start far from a Pareto bound could drive ``w_m``'s variable up while restoring
+        feasibility and loop in IPOPT's emergency mode to the iteration limit."""
+        with np.errstate(divide="ignore"):
+            return np.sqrt(self.sym.k / self._trace_floor)
 
     def eigenvalues(self, r0, a0) -> np.ndarray:
         """The unscaled matrices' eigenvalues at a design, (N, k) ascending."""
@@ -214,11 +250,13 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
         log_v = (-0.5 if shape.s_form else 0.5) * (ca.log(ca.det(M)) + sym.k * log_scale)
         return shape.term(o, ca.SX.sym("aux", 0), (ca.exp(log_v), log_v, []))
     aux = ca.SX.sym("aux", 1 if o.index == "w_m" or sym.k == 2 else 2)
-    if o.index == "w_m" and shape.s_form:  # s >= lambda_max(S) / scale, w_m = (s scale)^-1/2
-        s = aux[0]
-        return shape.term(o, aux, ((s * scale) ** -0.5, -0.5 * (ca.log(s) + log_scale),
-                                   _principal_minors(s * shape.I - M)), ([_TINY], [np.inf]),
-                          lambda r0, a0: (shape.eigenvalues(r0, a0)[:, -1] / shape.scale * (1 + 1e-2) + 1e-12)[None])
+    if o.index == "w_m" and shape.s_form:  # v^2 <= scale / lambda_max(S), w_m = v scale^-1/2 (linear in v)
+        v = aux[0]
+        v_max = 2.0 * float(np.max(shape.w_m_ceiling() * np.sqrt(shape.scale)))  # twice a bound no design exceeds
+        return shape.term(o, aux, (v / ca.sqrt(scale), ca.log(v) - 0.5 * log_scale,
+                                   _principal_minors(shape.I - v**2 * M)), ([_TINY], [v_max]),
+                          lambda r0, a0: (np.maximum(shape.eigenvalues(r0, a0)[:, -1] / shape.scale, 1e-300) ** -0.5
+                                          * (1 - 1e-2))[None])
     if o.index == "w_m":  # u <= lambda_min(P) / scale, w_m = (u scale)^1/2
         u = aux[0]
         return shape.term(o, aux, (ca.sqrt(u * scale), 0.5 * (ca.log(u) + log_scale),
