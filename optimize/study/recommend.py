@@ -23,7 +23,8 @@ from typing import Any
 from manipulability import vocabulary
 from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
 
-__all__ = ["recommendation", "index_unit", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
+__all__ = ["recommendation", "index_unit", "actuation_moment_arms", "at_bounds_text", "pareto_points", "failed_points",
+           "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
 
 #: Limits below this share of the total output are an optimiser's zero: the actuator has vanished.
 VANISHED_SHARE = 1e-6
@@ -243,27 +244,77 @@ def _balanced(front: list) -> int:
     return max(range(len(front)), key=lambda k: min((front[k][i] - lo[i]) / span[i] for i in range(len(cols))))
 
 
+def actuation_moment_arms(act: dict, joints: list[str]) -> str:
+    """The coefficients of the multi-joint actuators of an actuation document (``to_plain(Actuation)``):
+    ``bi: 1.06·joint1 + 0.93·joint2``; ``""`` when every actuator spans one joint."""
+    A = act["alignment"]
+    parts = []
+    for j, name in enumerate(act["names"]):
+        col = [(joints[i], A[i][j]) for i in range(len(A)) if A[i][j] != 0]
+        if len(col) > 1 and act["half_range"][j] > 0:
+            parts.append(f"{name}: " + " + ".join(f"{_num(c)}·{jn}" for jn, c in col))
+    return "; ".join(parts)
+
+
+def at_bounds_text(items: list) -> str:
+    """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data)."""
+    out = []
+    for b in items or []:
+        what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
+        out.append(f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}")
+    return ", ".join(out)
+
+
+def pareto_points(p: dict) -> list[dict]:
+    """Each solved point of a Pareto problem document: its values, actuation document and variables on bounds."""
+    result = p["result"] if isinstance(p.get("result"), dict) else {}
+    points, indices = result.get("points") or [], result.get("indices") or []
+    out = []
+    for k, ((a, b), act) in enumerate(zip(p.get("front") or [], p.get("front_designs") or [])):
+        extra = points[k] if k < len(points) and isinstance(points[k], dict) else {}
+        number = int(indices[k]) + 1 if k < len(indices) else k + 1  # among the requested points, from 1
+        out.append({"number": number, "a": a, "b": b, "actuation": act, "at_bounds": extra.get("at_bounds") or []})
+    return out
+
+
+def failed_points(p: dict) -> list[dict]:
+    """The points of a Pareto problem document that did not solve (``ParetoFront.failed`` as plain data)."""
+    result = p["result"] if isinstance(p.get("result"), dict) else {}
+    return [f for f in result.get("failed") or [] if isinstance(f, dict)]
+
+
 def _pareto_block(doc: dict, p: dict) -> list[str]:
-    front, acts = p.get("front") or [], p.get("front_designs") or []
-    if not front:
+    points = pareto_points(p)
+    if not points:
         return []
     a_label, b_label = p["objectives"]
     task = int(doc["arm"]["task_dim"])
+    joints = list(doc["arm"]["joints"])
     units = [index_unit(_objective_parts(lab)[0], _objective_parts(lab)[2], task) for lab in (a_label, b_label)]
-    k = _balanced(front)
-    L = [f"**{a_label} against {b_label}** (problem `{p['name']}`, Pareto front of {len(front)} points): no single "
+    k = _balanced([(q["a"], q["b"]) for q in points])
+    L = [f"**{a_label} against {b_label}** (problem `{p['name']}`, Pareto front of {len(points)} points): no single "
          "design; choose along the front.", ""]
-    for name, i in (("best first objective", 0), ("balanced", k), ("best second objective", len(front) - 1)):
-        a, b = front[i]
-        act = acts[i] if i < len(acts) else None
-        line = f"- Point {i} ({name}): {_with_unit(a, units[0])}, {_with_unit(b, units[1])}"
-        if act:
-            total = sum(act["half_range"]) or 1.0
-            line += "; limits " + ", ".join(f"{n} {100 * r / total:.1f} %" for n, r in zip(act["names"],
-                                                                                         act["half_range"]))
+    for name, i in (("best first objective", 0), ("balanced", k), ("best second objective", len(points) - 1)):
+        q = points[i]
+        act = q["actuation"]
+        total = sum(act["half_range"]) or 1.0
+        line = (f"- Point {q['number']} ({name}): {_with_unit(q['a'], units[0])}, {_with_unit(q['b'], units[1])}; "
+                "limits "
+                + ", ".join(f"{n} {100 * r / total:.1f} %" for n, r in zip(act["names"], act["half_range"])))
+        arms = actuation_moment_arms(act, joints)
+        if arms:
+            line += f"; moment arms {arms}"
+        bound = at_bounds_text(q["at_bounds"])
+        if bound:
+            line += f"; **on a bound**: {bound}"
         L.append(line + ".")
-    for f in p.get("failed_points") or []:
-        L.append(f"- Point at bound {_num(f.get('epsilon'))} did not solve: {f.get('reason')}.")
+    if any(q["at_bounds"] for q in points):
+        L.append("- A variable on a bound means the design space, not the objective, stopped the optimum there: "
+                 "widening that bound may pay.")
+    for f in failed_points(p):
+        L.append(f"- Point {int(f.get('index', -1)) + 1} (bound {_num(f.get('epsilon'))}) did not solve: "
+                 f"{f.get('reason')}; "
+                 f"what to try: {f.get('hint')}.")
     return L + [""]
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .figures import render_figures
-from .recommend import index_unit, recommendation
+from .recommend import actuation_moment_arms, at_bounds_text, failed_points, index_unit, pareto_points, recommendation
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain
@@ -114,9 +114,6 @@ def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
         "reference": outcome.reference,
         "binding": list(outcome.binding),
     }
-    failed_points = getattr(outcome.result, "failed", None)
-    if failed_points:
-        doc["failed_points"] = [to_plain(f) for f in failed_points]
     if outcome.front is not None:
         doc["front"] = np.asarray(outcome.front, dtype=float).tolist()
         doc["front_designs"] = [to_plain(a) for a in outcome.front_designs]
@@ -458,13 +455,33 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
             L.append(f"| {k} | {name} | {_split_text(d) if d else '-'} | {_g(r.get('value'), 6)} | "
                      f"{_g(r.get('improvement_over_conventional'), 4)} | {_certificate_text(r.get('certificate'))} |")
     elif p["kind"] == "pareto":
-        L.append(f"| point | {p['objectives'][0]} | {p['objectives'][1]} | split |")
-        L.append("|---|---|---|---|")
-        for k, ((a, b), act) in enumerate(zip(p.get("front", []), p.get("front_designs", []))):
-            total = sum(act["half_range"])
-            split = ", ".join(f"{n} {_pct(r / total)}" for n, r in zip(act["names"], act["half_range"]))
-            L.append(f"| {k} | {_g(a, 6)} | {_g(b, 6)} | {split} |")
+        L += _pareto_table(doc, p)
     L.append("")
+    return L
+
+
+def _pareto_table(doc: dict, p: dict) -> list[str]:
+    """One row per solved front point: both objectives with units, the limits, the moment arms of the multi-joint
+    actuators and the design variables on a bound; then the points that did not solve, with the solver's reason."""
+    task, joints = int(doc["arm"]["task_dim"]), list(doc["arm"]["joints"])
+    heads = []
+    for label in p["objectives"]:
+        measure, _, index, _ = label.split()[:4]
+        unit = index_unit(measure, index, task)
+        heads.append(f"{label}{f' [{unit}]' if unit else ''}")
+    L = [f"| point | {heads[0]} | {heads[1]} | limits [N m] (share) | moment arms | on a bound |",
+         "|---|---|---|---|---|---|"]
+    for q in pareto_points(p):
+        act = q["actuation"]
+        total = sum(act["half_range"]) or 1.0
+        split = ", ".join(f"{n} {_g(r)} ({_pct(r / total)})" for n, r in zip(act["names"], act["half_range"]))
+        L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
+                 f"{actuation_moment_arms(act, joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} |")
+    failed = failed_points(p)
+    if failed:
+        L += ["", f"{len(failed)} point(s) did not solve (the front keeps the others):", ""]
+        L += [f"- point {int(f.get('index', -1)) + 1} (bound {_g(f.get('epsilon'), 6)}): {f.get('reason')}; what "
+              f"to try: {f.get('hint')}" for f in failed]
     return L
 
 
