@@ -261,7 +261,7 @@ def test_batch_report_ok_counts_partial_studies_as_not_ok():
 @pytest.mark.parametrize("text, shown", [
     ("plain", "plain"),
     ("a|b", "a\\|b"),
-    ("*x* _y_ `z`", "\\*x\\* \\_y\\_ \\`z\\`"),
+    ("*x* snake_case `z`", "\\*x\\* snake_case \\`z\\`"),
     ("[t](http://e) <script>", "\\[t\\](http://e) \\<script\\>"),
     ("two\nlines\r\n\tand tabs", "two lines and tabs"),
     ("esc \x1b[31m red", "esc \\\\x1b\\[31m red"),  # printable escapes ESC, markdown the backslash

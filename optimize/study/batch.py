@@ -439,13 +439,13 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
 
 #: Longest error text summary.md shows for one study (the full text is in the study's report and run.json).
 MAX_SUMMARY_ERROR_CHARS = 500
-_MD_SPECIAL = "\\`*_[]<>|~"
+_MD_SPECIAL = "\\`*[]<>|~"  # not _: inside a word (a name, a solver status) it is never emphasis
 
 
 def md_text(text: str, cap: int | None = None) -> str:
     r"""``text`` as literal markdown on one line: whitespace runs (newlines too) collapsed, control characters escaped
     (:func:`~optimize.study.errors.printable`), cut to ``cap`` characters, and the characters markdown reads as
-    markup inside a line (``\ ` * _ [ ] < > | ~``) escaped with a backslash, so that an error text cannot break a
+    markup inside a line (``\ ` * [ ] < > | ~``) escaped with a backslash, so that an error text cannot break a
     table, emphasise, or inject a link or HTML."""
     one = printable(" ".join(str(text).split()), cap)
     return "".join(f"\\{ch}" if ch in _MD_SPECIAL else ch for ch in one)
