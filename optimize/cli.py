@@ -209,9 +209,9 @@ def problem_failure_text(entry: dict) -> str:
 # progress on a terminal
 # ----------------------------------------------------------------------------------------------------------------
 #: How deep each stage a run reports sits (optimize.progress): a step of a stage ends every deeper stage's bar.
-STAGE_DEPTH = {"evaluate": 0, "problem": 0, "report": 0, "pareto point": 1, "start": 2}
-_STAGE_WORDS = {"evaluate": "designs", "problem": "problems", "report": "writing", "pareto point": "Pareto points",
-                "start": "starts"}
+STAGE_DEPTH = {"evaluate": 0, "evaluate optima": 0, "problem": 0, "report": 0, "pareto point": 1, "start": 2}
+_STAGE_WORDS = {"evaluate": "designs", "evaluate optima": "optima", "problem": "problems", "report": "writing",
+                "pareto point": "Pareto points", "start": "starts"}
 
 
 class StageDisplay:

@@ -64,7 +64,8 @@ log = logging.getLogger(__name__)
 # ----------------------------------------------------------------------------------------------------------------
 # Evaluation
 # ----------------------------------------------------------------------------------------------------------------
-def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> list[IndexSeries]:
+def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None, *,
+                     stage: str = "evaluate") -> list[IndexSeries]:
     """Indices of each design at every posture of the study, for every evaluated measure and representation.
 
     An evaluation that cannot be made (the ellipsoid of a design whose actuators cannot hold the arm against gravity
@@ -75,7 +76,7 @@ def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> l
     ev = rs.study.evaluate
     out = []
     for k, d in enumerate(designs):
-        progress.report("evaluate", k, len(designs), d.name)
+        progress.report(stage, k, len(designs), d.name)
         for measure in ev.measures:
             mp = ime_payload(measure, ev.payload_mass)
             for rep in ev.representations:
@@ -87,7 +88,7 @@ def evaluate_designs(rs: ResolvedStudy, designs, notes: list | None = None) -> l
                     if why:
                         notes.append(f"{d.name}, {measure} {rep}: not available: {why}")
                 out.append(IndexSeries(d.name, measure, rep, w[0], w[1], w[2], unavailable=why))
-    progress.report("evaluate", len(designs), len(designs))
+    progress.report(stage, len(designs), len(designs))
     return out
 
 
@@ -413,7 +414,7 @@ def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
         progress.report("problem", k + 1, len(rs.problems), plan.name, "failed" if outcome.failed else "solved")
     optima = [d for o in outcomes for d in o.optimum]
     t2 = time.perf_counter()
-    series += evaluate_designs(rs, optima, notes)
+    series += evaluate_designs(rs, optima, notes, stage="evaluate optima")
     timings["evaluate_optima_s"] = time.perf_counter() - t2
     return StudyRun(rs, tuple(series), tuple(outcomes), tuple(rs.designs) + tuple(optima), timings)
 
