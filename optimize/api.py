@@ -14,6 +14,7 @@ takes the first that supports the problem and does not give up.
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Mapping, Sequence
 
@@ -22,18 +23,20 @@ import numpy as np
 from manipulability._validate import check_instance, short_repr
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
-from manipulability.errors import ShapeError, ValueDomainError
+from manipulability.errors import ShapeError, SolverError, ValueDomainError
 
-from . import solvers
+from . import progress, solvers
 from .design_space import DesignSpace, check_budget
 from .evaluate import evaluate_design, objective_value
 from .objectives import CombinedObjective, Objective
 from .problem import MAX_COUNT, DesignProblem, check_options, design_problem
-from .result import DesignResult, ParetoFront, TopologyComparison
+from .result import DesignResult, FailedPoint, ParetoFront, TopologyComparison, at_bounds
 from .solution import Solution
 from .solvers import SOLVERS
 
 __all__ = ["SOLVERS", "optimize_design", "pareto_front", "compare_topologies"]
+
+log = logging.getLogger(__name__)
 
 
 def _combined(objective, term_values, reference) -> float:
@@ -73,7 +76,9 @@ def _finish(problem: DesignProblem, sol: Solution, *, t0: float, evaluate: bool)
         alignment_values=np.asarray(sol.alignment_values, dtype=float).copy(), solver=sol.solver, status=sol.status,
         iterations=int(sol.iterations), solve_time=time.perf_counter() - t0, certificate=sol.certificate,
         n_postures=problem.data.n_postures, skipped_postures=tuple(int(i) for i in problem.skipped),
-        objective=objective, space=problem.space)
+        objective=objective, space=problem.space,
+        at_bounds=at_bounds(problem.space, sol.half_range, sol.alignment_values,
+                            getattr(problem.arm, "joint_names", None)))
 
 
 # -- entry points ----------------------------------------------------------------------------------------------------
@@ -135,20 +140,39 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
         \max_{d\in\mathcal D} f_a(d)\ \ \text{s.t.}\ \ f_b(d) \ge \varepsilon_i,\qquad
         \varepsilon_i \in [f_b(d_a^\star),\ f_b(d_b^\star)]\ \text{equally spaced},
 
-    with :math:`d_a^\star, d_b^\star` the single-objective optima. One loop for every solver: the two ends by the
-    first solver (in registry order) that solves both, then each bound by the same solver chain, warm-started from
-    the previous point (a solver builds its problem once and re-solves it per bound; the NLP starts from the previous
-    point and the b-optimum, with a quarter of the starts).
+    with :math:`d_a^\star, d_b^\star` the single-objective optima (the ends). One loop for every solver: the two ends
+    by the first solver (in registry order) that solves both, then each bound, from the a end towards the b end, by
+    the same solver chain (a solver builds its problem once and re-solves it per bound).
+
+    A local solver (IPOPT) runs ``starts`` starts per point: each end from ``starts`` designs of the space, each
+    bounded point from the previous solved point's design and the b end's optimum (warm starts, which count among the
+    ``starts``) and then designs of the space up to ``starts``. After the sweep, a bounded point that failed, or that
+    a solved point with a higher bound beats on objective a (a poorer local optimum), is solved once more from that
+    neighbour's design (one more start; kept if it solves and does better). Every start and point is reported to
+    :func:`optimize.progress.report` (stages ``"start"`` and ``"pareto point"``).
+
+    A point whose solve fails, or whose design misses its bound (by more than 1e-6 relative, e.g. a run IPOPT
+    accepted at a looser tolerance), is left out of the front and recorded in :attr:`ParetoFront.failed` with the
+    solver's reason and a hint; the front keeps every point that solved. An end that fails leaves no front to bound:
+    :class:`~manipulability.errors.SolverError`.
 
     Parameters
     ----------
     objective_a, objective_b : two :class:`~optimize.objectives.Objective` (or ``objective_a`` a pair of them).
-    n : number of front points (``points`` is an alias), >= 2.
+    n : number of front points requested (``points`` is an alias), >= 2: the a end and ``n - 1`` bounds.
+    starts : IPOPT starts per point (see above; the convex back ends ignore it).
     other parameters : as for :func:`optimize_design`.
 
     Returns
     -------
     ParetoFront
+        The solved points (``values_a``, ``values_b``, ``epsilons``, ``points``), their places among the requested
+        bounds (``indices`` into ``all_epsilons``) and the points that failed (``failed``).
+
+    Raises
+    ------
+    SolverError
+        When an end (a single-objective optimum) fails, naming it, with the solver's reason and a hint.
     """
     if objective_b is None:
         if not isinstance(objective_a, (tuple, list)) or len(objective_a) != 2:
@@ -162,28 +186,158 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
         if not isinstance(o, Objective):
             raise ValueDomainError(f"pareto_front objectives (objective_a, objective_b) must be Objectives, got "
                                    f"{type(o).__name__}")
+    n = int(n)
     t0 = time.perf_counter()
     solvers.check_name(solver)
     pa = design_problem(arm, space, postures, objective_a, constraint=objective_b, starts=starts, seed=seed,
                         max_iter=max_iter, tol=tol, singular=singular, conventional_c_comp=conventional_c_comp)
     pb = pa.constraint_problem()
     chain = solvers.select(pa, solver)
-    ends = [solvers.solve(p, chain, front=True) for p in (pa, pb)]
-    order = [s.NAME for s in chain]
-    k = max(order.index(e.backend) for e in ends)  # both ends by one solver: the bounds come from its optima
-    chain = chain[k:]
-    sol_a, sol_b = (e if e.backend == order[k] else solvers.solve(p, chain, front=True) for e, p in zip(ends, (pa, pb)))
+    sol_a, sol_b, chain = _front_ends(pa, pb, chain, n)
     opt_a, opt_b = _finish(pa, sol_a, t0=t0, evaluate=evaluate), _finish(pb, sol_b, t0=t0, evaluate=evaluate)
     fb_lo = objective_value(pb.objective, arm, pa.data, opt_a.actuation)
     eps = _epsilons(fb_lo, min(opt_b.value, sol_b.value), n)  # the solver's own optimum: the top bound stays feasible
-    results, previous = [opt_a], sol_a
-    for i, e in enumerate(eps[1:], start=1):
-        previous = solvers.solve(pa, chain, epsilon=float(e), ends=(sol_a, sol_b), previous=previous,
-                                 starts=max(1, pa.starts // 4), seed=pa.seed + i)
-        results.append(_finish(pa, previous, t0=t0, evaluate=evaluate))
-    vb = np.array([objective_value(pb.objective, arm, pa.data, p.actuation) for p in results])
-    return ParetoFront(np.array([p.value for p in results]), vb, np.asarray(eps), tuple(results), opt_a, opt_b,
-                       pa.objective, pb.objective)
+    sweep = _FrontSweep(pa, pb, chain, eps, (sol_a, sol_b))
+    sweep.forward()
+    if sol_a.certificate.kind == "local":  # a global solver's failure or optimum does not change with its start
+        sweep.backward()
+    results, kept = [opt_a], [0]
+    for i in range(1, n):
+        if i in sweep.solved:
+            results.append(_finish(pa, sweep.solved[i], t0=t0, evaluate=evaluate))
+            kept.append(i)
+    vb = np.array([sweep.fb[i] for i in kept])
+    failed = tuple(sweep.failed[i] for i in sorted(sweep.failed))
+    return ParetoFront(np.array([p.value for p in results]), vb, eps[kept], tuple(results), opt_a, opt_b,
+                       pa.objective, pb.objective, all_epsilons=eps, indices=np.array(kept, dtype=int),
+                       failed=failed)
+
+
+def _front_ends(pa: DesignProblem, pb: DesignProblem, chain: tuple, n: int) -> tuple[Solution, Solution, tuple]:
+    """The two ends of a front by one solver (the first of ``chain`` that solves both: the bounds come from its
+    optima), and the chain from that solver on; a :class:`SolverError` naming the end that failed."""
+    labels = (f"point 1/{n}, {pa.objective.label} alone", f"end b, {pb.objective.label} alone (bounds the front)")
+
+    def end(k: int, p: DesignProblem, ch: tuple) -> Solution:
+        progress.report("pareto point", 0 if k == 0 else 1, n, labels[k])
+        try:
+            sol = solvers.solve(p, ch, front=True, label=labels[k])
+        except SolverError as e:
+            reason = " ".join(str(e).split())
+            what = "a" if k == 0 else "b"
+            raise SolverError(f"Pareto front: the end maximising {p.objective.label} alone (objective {what}) "
+                              f"failed, so the front cannot be bounded: {reason} (hint: "
+                              f"{_hint(_statuses(e), pa, end=True)})", status=e.status, solver=e.solver) from e
+        progress.report("pareto point", 1, n, labels[k], f"solved, {p.objective.label} = {sol.value:.6g}")
+        return sol
+
+    ends = [end(k, p, chain) for k, p in enumerate((pa, pb))]
+    order = [s.NAME for s in chain]
+    k = max(order.index(e.backend) for e in ends)  # both ends by one solver: the bounds come from its optima
+    chain = chain[k:]
+    sol_a, sol_b = (e if e.backend == order[k] else end(j, p, chain) for j, (e, p) in enumerate(zip(ends, (pa, pb))))
+    return sol_a, sol_b, chain
+
+
+class _FrontSweep:
+    """The bounded points of a front (1 .. n-1), solved from the a end towards the b end, each warm-started from
+    the last solved one; ``solved`` and ``failed`` by point index, ``fb`` objective b of each solved design."""
+
+    def __init__(self, pa: DesignProblem, pb: DesignProblem, chain: tuple, eps: np.ndarray, ends):
+        self.pa, self.pb, self.chain, self.eps, self.ends = pa, pb, chain, eps, ends
+        self.n = int(eps.size)
+        self.solved: dict[int, Solution] = {0: ends[0]}
+        self.fb: dict[int, float] = {0: self._fb(ends[0])}
+        self.failed: dict[int, FailedPoint] = {}
+
+    def _fb(self, sol: Solution) -> float:
+        act = self.pa.space.actuation(sol.half_range, sol.alignment_values)
+        return objective_value(self.pb.objective, self.pa.arm, self.pa.data, act)
+
+    def label(self, i: int) -> str:
+        return f"point {i + 1}/{self.n}, {self.pb.objective.label} >= {self.eps[i]:.6g}"
+
+    def _solve(self, i: int, previous: Solution, starts: int, label: str) -> Solution | FailedPoint:
+        """Point ``i`` from ``previous`` (and the b end), or the :class:`FailedPoint` saying why not."""
+        e = float(self.eps[i])
+        try:
+            sol = solvers.solve(self.pa, self.chain, epsilon=e, ends=self.ends, previous=previous, starts=starts,
+                                seed=self.pa.seed + i, label=label)
+        except SolverError as err:
+            return FailedPoint(i, e, " ".join(str(err).split()), _statuses(err), _hint(_statuses(err), self.pa))
+        fb = self._fb(sol)
+        if not fb >= e - BOUND_RTOL * max(abs(e), 1e-300):
+            why = (f"{sol.solver} ended ({sol.status}) at {self.pb.objective.label} = {fb:.9g}, below the bound "
+                   f"{e:.9g} by {(e - fb) / max(abs(e), 1e-300):.2e} (relative)")
+            return FailedPoint(i, e, why, (sol.status,), _hint((sol.status,), self.pa))
+        self.fb[i] = fb
+        return sol
+
+    def forward(self) -> None:
+        previous = self.ends[0]
+        for i in range(1, self.n):
+            label = self.label(i)
+            progress.report("pareto point", i, self.n, label)
+            out = self._solve(i, previous, self.pa.starts, label)
+            if isinstance(out, FailedPoint):
+                self.failed[i] = out
+                log.info("Pareto %s failed: %s", label, out.reason)
+                progress.report("pareto point", i + 1, self.n, label, f"failed: {out.reason}")
+                continue
+            self.solved[i] = previous = out
+            progress.report("pareto point", i + 1, self.n, label,
+                            f"solved, {self.pa.objective.label} = {out.value:.6g}")
+
+    def backward(self) -> None:
+        """Once more, from the b side: a bounded point that failed, or that its next solved neighbour (a design that
+        meets its bound too) beats on objective a, from that neighbour's design (one start)."""
+        nxt: int | None = None
+        for i in range(self.n - 1, 0, -1):
+            here = self.solved.get(i)
+            if nxt is not None and (here is None or self._beaten(here, self.solved[nxt])):
+                label = f"{self.label(i)} (again, from point {nxt + 1})"
+                progress.report("pareto point", self.n, self.n, label)
+                out = self._solve(i, self.solved[nxt], 1, label)
+                if isinstance(out, Solution) and (here is None or out.value > here.value):
+                    self.solved[i] = here = out
+                    self.failed.pop(i, None)
+                    detail = f"solved, {self.pa.objective.label} = {out.value:.6g}"
+                else:
+                    detail = "no better: kept" if here is not None else f"failed again: {out}"
+                progress.report("pareto point", self.n, self.n, label, detail)
+            if here is not None:
+                nxt = i
+
+    def _beaten(self, here: Solution, other: Solution) -> bool:
+        return other.value > here.value + 1e-7 * max(abs(here.value), 1e-300)
+
+
+#: A front point whose design misses its bound on objective b by more than this (relative) is a failed point.
+BOUND_RTOL = 1e-6
+
+
+def _statuses(e: SolverError) -> tuple[str, ...]:
+    """Each failed start's status (:class:`~optimize.nlp.MultiStartError`), else the solver's one status."""
+    statuses = getattr(e, "statuses", None)
+    return tuple(statuses) if statuses else ((e.status,) if e.status else ())
+
+
+def _hint(statuses, problem: DesignProblem, *, end: bool = False) -> str:
+    """What to try for a front point (or an end) that failed with these solver statuses."""
+    tips = []
+    if any("Maximum_Iterations" in s or "MaxIterations" in s for s in statuses):
+        tips.append(f"more iterations (max_iter, now {problem.max_iter or 'the default'}) or a looser tol")
+    if any("Acceptable" in s for s in statuses):
+        tips.append("a tighter tol (the solver stopped at its acceptable level)")
+    out_of_reach = not end and any("Infeasible" in s or "Restoration" in s for s in statuses)
+    tips.append(f"more starts (starts, now {problem.starts})" +
+                (": from these starts the solver found no design that meets the bound" if out_of_reach else ""))
+    if not end:
+        tips.append("fewer points (a coarser front)")
+    if problem.space.alignment_free:
+        tips.append("wider bounds of the free alignment coefficients (free_alignment) where the neighbouring "
+                    "designs sit on them (at_bounds)")
+    return "; ".join(tips)
 
 
 def _epsilons(lo: float, hi: float, n: int) -> np.ndarray:

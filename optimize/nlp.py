@@ -22,12 +22,13 @@ import numpy as np
 from manipulability.arms.base import PostureData
 from manipulability.errors import SolverError, ValueDomainError
 
-from . import _prepare, interrupt
+from . import _prepare, interrupt, progress
 from .design_space import DesignSpace
 from .nlp_terms import DesignSymbols, Term, ellipsoid_term, mvie_term, polytope_term, symbolic_alignment, velocity_term
 from .objectives import CombinedObjective, Objective, objective_terms
 
-__all__ = ["NlpProblem", "NlpSolution", "NlpStart", "nlp_support", "build_nlp_problem", "solve_nlp_problem"]
+__all__ = ["NlpProblem", "NlpSolution", "NlpStart", "MultiStartError", "nlp_support", "build_nlp_problem",
+           "solve_nlp_problem"]
 
 log = logging.getLogger(__name__)
 
@@ -413,7 +414,16 @@ def _run(problem: NlpProblem, r0, a0, lbg, ubg) -> tuple[NlpStart, np.ndarray]:
     return run, x
 
 
-def _failed_everywhere(problem: NlpProblem, runs) -> SolverError:
+class MultiStartError(SolverError):
+    """Every start of a multi-start IPOPT failed: ``statuses`` holds each start's IPOPT status, in the order run
+    (``status`` the first of them in sorted order, as before)."""
+
+    def __init__(self, message: str, statuses: tuple[str, ...]):
+        super().__init__(message, status=sorted(statuses)[0], solver="IPOPT")
+        self.statuses = statuses
+
+
+def _failed_everywhere(problem: NlpProblem, runs) -> MultiStartError:
     statuses = sorted({s.status for s in runs})
     hint = ""
     if any(o.index == "w_r" for o in objective_terms(problem.objective)) and problem.space.limits_free:
@@ -421,21 +431,27 @@ def _failed_everywhere(problem: NlpProblem, runs) -> SolverError:
                 "zero: bound the limits from below (limit_bounds) or combine w_r with w_m")
     if "Maximum_Iterations_Exceeded" in statuses:
         hint += "; the iteration limit (max_iter) was reached: raise max_iter or loosen tol"
-    return SolverError(f"IPOPT failed from all {len(runs)} starts: {statuses}{hint}", status=statuses[0],
-                       solver="IPOPT")
+    return MultiStartError(f"IPOPT failed from all {len(runs)} starts: {statuses}{hint}",
+                           tuple(s.status for s in runs))
 
 
 def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, budget: float | None = None,
-                      epsilon: float | None = None, initial=None) -> NlpSolution:
-    r"""Multi-start IPOPT: ``starts`` seeded designs from the design space (the start design first).
+                      epsilon: float | None = None, initial=None, label: str = "") -> NlpSolution:
+    r"""Multi-start IPOPT: ``starts`` runs, from the ``initial`` designs and then seeded designs of the space.
 
     Parameters
     ----------
     problem : from :func:`build_nlp_problem`.
-    starts, seed : the number of starting designs (:meth:`DesignSpace.starting_designs`) and their seed.
+    starts : the number of IPOPT runs in all: the ``initial`` designs first (at most ``starts`` of them), then
+        ``starts - len(initial)`` designs of :meth:`DesignSpace.starting_designs` (the start design first, then
+        spread-out ones) with ``seed``.
     budget : another total output for this solve (free limits only; the starts are scaled onto it).
     epsilon : the Pareto bound on the constraint objective (its log for a geomean).
-    initial : extra ``(half_range, alignment_values)`` starts tried first (e.g. warm starts along a Pareto front).
+    initial : ``(half_range, alignment_values)`` starts tried first (e.g. warm starts along a Pareto front).
+    label : what the progress reports of the starts name (e.g. the Pareto point).
+
+    Each run is reported to :func:`optimize.progress.report` as stage ``"start"`` (``done`` of ``starts``; the
+    label says which start and whether it is a warm start, the detail IPOPT's status and the value reached).
 
     Returns
     -------
@@ -445,21 +461,29 @@ def solve_nlp_problem(problem: NlpProblem, *, starts: int = 16, seed: int = 0, b
     Raises
     ------
     SolverError
-        When no start succeeds, with IPOPT's statuses.
+        When no start succeeds, with IPOPT's statuses and how many starts ran.
     """
+    if isinstance(starts, (bool, np.bool_)) or not isinstance(starts, (int, np.integer)) or starts < 1:
+        raise ValueDomainError(f"starts must be an integer >= 1, got {starts!r}")
     space = problem.space
     lbg, ubg = _constraint_bounds(problem, budget, epsilon)
-    designs = list(initial or []) + space.starting_designs(starts, seed)
+    warm = list(initial or [])[:starts]
+    designs = warm + (space.starting_designs(starts - len(warm), seed) if starts > len(warm) else [])
     if budget is not None:
         designs = [(r * budget / max(space.budget_weights @ r, 1e-300), a) for r, a in designs]
     t0 = time.perf_counter()
     runs, xs = [], []
+    prefix = f"{label}: " if label else ""
+    progress.report("start", 0, len(designs), f"{prefix}start 1/{len(designs)}")
     with interrupt.watching():  # IPOPT swallows Ctrl-C: raise it after the run instead of starting the next
-        for r0, a0 in designs:
+        for k, (r0, a0) in enumerate(designs):
             run, x = _run(problem, np.asarray(r0, dtype=float), np.asarray(a0, dtype=float), lbg, ubg)
             interrupt.check()
             runs.append(run)
             xs.append(x)
+            kind = " (warm)" if k < len(warm) else ""
+            progress.report("start", k + 1, len(designs), f"{prefix}start {k + 1}/{len(designs)}{kind}",
+                            f"{run.status}, value {run.goal:.6g}" if np.isfinite(run.goal) else run.status)
             if not run.success:
                 log.info("IPOPT start %d: %s", len(runs), run.status)
     good = [s for s in runs if s.success]

@@ -13,7 +13,85 @@ from manipulability.actuation import Actuation
 from .evaluate import DesignEvaluation
 from .solution import OPTIMAL, Certificate
 
-__all__ = ["Certificate", "DesignResult", "ParetoFront", "TopologyComparison"]
+__all__ = ["Certificate", "AtBound", "at_bounds", "DesignResult", "FailedPoint", "ParetoFront", "TopologyComparison"]
+
+#: A design variable within this fraction of its scale of a bound is "at" it (:func:`at_bounds`): the scale is the
+#: total output for a limit, ``max(1, |low|, |high|)`` for an alignment coefficient. Interior-point solvers stop a
+#: hair inside a bound (IPOPT: ~1e-9 relative; an ellipsoid term keeps half-ranges above 1e-6 of the total output).
+AT_BOUND_RTOL = 1e-5
+
+
+@dataclass(frozen=True)
+class AtBound:
+    """One design variable of a result that sits on a bound of its design space.
+
+    Attributes
+    ----------
+    variable : ``"limit"`` (an actuator's half-range) or ``"alignment"`` (a free alignment coefficient).
+    actuator : the actuator's name.
+    joint : the alignment row (joint index) of a coefficient, ``None`` for a limit; ``joint_name`` its name (the arm's
+        ``joint_names``, or ``"joint <i>"`` where the arm was not known).
+    side : ``"lower"`` or ``"upper"``.
+    value : the variable's value; ``bound`` the bound it sits on.
+
+    ``str()`` reads as a sentence: ``"biarticular joint2 coefficient at its upper bound 1.4"``, ``"elbow limit at
+    its lower bound 0"``.
+    """
+
+    variable: str
+    actuator: str
+    joint: int | None
+    joint_name: str | None
+    side: str
+    value: float
+    bound: float
+
+    def __str__(self) -> str:
+        what = "limit" if self.variable == "limit" else f"{self.joint_name} coefficient"
+        return f"{self.actuator} {what} at its {self.side} bound {self.bound:.6g}"
+
+
+def at_bounds(space, half_range, alignment_values, joint_names=None) -> tuple[AtBound, ...]:
+    r"""The design variables of a design that sit on a bound of ``space`` (within :data:`AT_BOUND_RTOL`).
+
+    .. math::
+        |r_j - r_j^{lo|hi}| \le \delta\,b,\qquad |a_{ij} - a_{ij}^{lo|hi}| \le \delta\max(1, |a^{lo}|, |a^{hi}|)
+
+    Limits count only where they are free (a design space with a budget); an upper bound of ``inf`` is never reached.
+    A limit at its lower bound 0 is an actuator the optimum switches off.
+
+    Parameters
+    ----------
+    space : the :class:`~optimize.design_space.DesignSpace`.
+    half_range : (m,) half-ranges; ``alignment_values`` (n_free,) the free coefficients.
+    joint_names : optional names of the joints (alignment rows), e.g. ``arm.joint_names``.
+
+    Returns
+    -------
+    tuple of :class:`AtBound`, limits first (in actuator order), then coefficients (in ``space.free_alignment``
+    order).
+    """
+    names, out = space.start.names, []
+
+    def joint_name(i: int) -> str:
+        return joint_names[i] if joint_names is not None and i < len(joint_names) else f"joint {i}"
+
+    if space.limits_free:
+        r, tol = np.asarray(half_range, dtype=float), AT_BOUND_RTOL * float(space.total)
+        for j in range(space.n_actuators):
+            for side, bound in (("lower", space.lower[j]), ("upper", space.upper[j])):
+                if np.isfinite(bound) and abs(r[j] - bound) <= tol:
+                    out.append(AtBound("limit", names[j], None, None, side, float(r[j]), float(bound)))
+                    break
+    a = np.asarray(alignment_values, dtype=float).reshape(-1)
+    for e, v in zip(space.free_alignment, a):
+        tol = AT_BOUND_RTOL * max(1.0, abs(e.low), abs(e.high))
+        for side, bound in (("lower", e.low), ("upper", e.high)):
+            if abs(v - bound) <= tol:
+                out.append(AtBound("alignment", names[e.actuator], e.joint, joint_name(e.joint), side, float(v),
+                                   float(bound)))
+                break
+    return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +119,10 @@ class DesignResult:
         :class:`Certificate`.
     n_postures : postures used; ``skipped_postures`` indices (into the given postures) dropped as singular.
     objective, space : what was optimised.
+    at_bounds : the design variables of the optimum that sit on a bound of ``space`` (:func:`at_bounds`: limits on
+        their limit bounds, free alignment coefficients on theirs), each an :class:`AtBound` that prints as a
+        sentence; empty where none does. A bound that binds says where the design space, not the objective, decided
+        the optimum: widening it may pay.
     """
 
     actuation: Actuation
@@ -62,6 +144,7 @@ class DesignResult:
     skipped_postures: tuple[int, ...]
     objective: object = field(repr=False)
     space: object = field(repr=False)
+    at_bounds: tuple[AtBound, ...] = ()
 
     def is_optimal(self) -> bool:
         """Whether the solver reported success."""
@@ -73,19 +156,51 @@ class DesignResult:
                 f"certificate={self.certificate})")
 
 
-@dataclass(frozen=True, eq=False)
-class ParetoFront:
-    """An epsilon-constraint Pareto front of two objectives (both maximised).
+@dataclass(frozen=True)
+class FailedPoint:
+    """A point of a Pareto front that did not solve (the front keeps the others).
 
     Attributes
     ----------
-    values_a, values_b : (n,) the objectives of each front point (evaluated); ``values_a`` non-increasing and
-        ``values_b`` non-decreasing along the front.
-    epsilons : (n,) the lower bounds on objective b used for each point.
-    points : the :class:`DesignResult` of each point (point 0 maximises a alone, the last one maximises a among the
-        maximisers of b).
-    optimum_a, optimum_b : the single-objective optima of a and b.
+    index : its place among the ``n`` requested points (0 is the end maximising a alone, ``n - 1`` the last bound),
+        the index into :attr:`ParetoFront.all_epsilons`.
+    epsilon : its lower bound on objective b.
+    reason : the solver's message (one line), e.g.
+        ``"IPOPT failed from all 4 starts: ['Infeasible_Problem_Detected']"``.
+    statuses : the solver's status of each start that failed (or the one status of a convex back end).
+    hint : what to try (more starts, more iterations or a looser tolerance, wider coefficient bounds, fewer points).
+    """
+
+    index: int
+    epsilon: float
+    reason: str
+    statuses: tuple[str, ...]
+    hint: str
+
+    def __str__(self) -> str:
+        return f"point {self.index + 1} (bound {self.epsilon:.6g}) failed: {self.reason} (hint: {self.hint})"
+
+
+@dataclass(frozen=True, eq=False)
+class ParetoFront:
+    """An epsilon-constraint Pareto front of two objectives (both maximised), with the points that did not solve.
+
+    Attributes
+    ----------
+    values_a, values_b : (p,) the objectives of each solved front point (evaluated); ``values_a`` non-increasing and
+        ``values_b`` non-decreasing along the front (to the solver's tolerance: a local solver's front may hold a
+        point that a better local optimum would dominate).
+    epsilons : (p,) the lower bound on objective b each solved point was solved for (point 0, the end maximising a
+        alone, has ``f_b`` of that end), so ``values_b >= epsilons`` to the solver tolerance.
+    points : the :class:`DesignResult` of each solved point (point 0 maximises a alone, the last requested one
+        maximises a among the maximisers of b). ``values_a``, ``values_b``, ``epsilons``, ``points`` and ``indices``
+        have one entry per solved point, in the same order.
+    optimum_a, optimum_b : the single-objective optima of a and b (the ends; when either fails there is no front and
+        :func:`~optimize.api.pareto_front` raises).
     objective_a, objective_b : the objectives.
+    all_epsilons : (n,) the bounds of all ``n`` requested points, solved or not; ``indices`` (p,) the place of each
+        solved point among them (``all_epsilons[indices] == epsilons``).
+    failed : a :class:`FailedPoint` for each requested point that did not solve (empty when all did), in order.
     """
 
     values_a: np.ndarray
@@ -96,26 +211,44 @@ class ParetoFront:
     optimum_b: DesignResult
     objective_a: object = field(repr=False)
     objective_b: object = field(repr=False)
+    all_epsilons: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    indices: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    failed: tuple[FailedPoint, ...] = ()
 
     @property
     def values(self) -> np.ndarray:
-        """(n, 2) front values ``[f_a, f_b]``."""
+        """(p, 2) front values ``[f_a, f_b]`` of the solved points."""
         return np.column_stack([self.values_a, self.values_b])
 
     @property
+    def n_requested(self) -> int:
+        """The number of points asked for (solved and failed)."""
+        return int(self.all_epsilons.size) or len(self.points)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every requested point solved."""
+        return not self.failed
+
+    @property
     def designs(self) -> tuple[Actuation, ...]:
-        """The design of each front point."""
+        """The design of each solved point."""
         return tuple(p.actuation for p in self.points)
 
     @property
     def half_ranges(self) -> np.ndarray:
-        """(n, m) half-ranges of the front points."""
+        """(p, m) half-ranges of the solved points."""
         return np.array([p.half_range for p in self.points])
 
     @property
     def alignment_values(self) -> np.ndarray:
-        """(n, n_free) free alignment values of the front points."""
+        """(p, n_free) free alignment values of the solved points."""
         return np.array([p.alignment_values for p in self.points])
+
+    @property
+    def at_bounds(self) -> tuple[tuple[AtBound, ...], ...]:
+        """Per solved point, its design variables on a bound (:attr:`DesignResult.at_bounds`)."""
+        return tuple(p.at_bounds for p in self.points)
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,6 +3,8 @@ volume and isotropy, combinations. A best local optimum."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from .. import nlp
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
@@ -15,17 +17,34 @@ def supports(problem: DesignProblem) -> str | None:
     return nlp.nlp_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 
+def warm_starts(previous=None, ends=None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The warm starts of a Pareto point, in the order tried: the ``previous`` point's design, then the optimum of
+    the constraint alone (``ends[1]``, the far end of the front, which meets every bound), each once."""
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    for s in (previous, None if ends is None else ends[1]):
+        if s is None:
+            continue
+        design = (np.asarray(s.half_range, dtype=float), np.asarray(s.alignment_values, dtype=float))
+        if not any(np.array_equal(design[0], r) and np.array_equal(design[1], a) for r, a in out):
+            out.append(design)
+    return out
+
+
 def solve(problem: DesignProblem, *, epsilon: float | None = None, ends=None, previous=None,
-          starts: int | None = None, seed: int | None = None, **_) -> Solution:
+          starts: int | None = None, seed: int | None = None, initial=None, label: str = "", **_) -> Solution:
     """The best of the multi-start IPOPT runs (the NLP built once per problem; ``epsilon`` the Pareto bound).
-    ``previous`` and the constraint's optimum ``ends[1]`` are tried first; ``starts`` and ``seed`` override the
-    problem's."""
+
+    ``starts`` (default the problem's) is the number of IPOPT runs in all: the warm starts first (``initial``
+    designs, else :func:`warm_starts` of ``previous`` and ``ends``), at most ``starts`` of them, then seeded designs
+    of the space (:meth:`~optimize.design_space.DesignSpace.starting_designs`) up to the count. ``seed`` overrides
+    the problem's; ``label`` prefixes the progress reports of the starts."""
     if NAME not in problem.cache:
         problem.cache[NAME] = nlp.build_nlp_problem(problem.space, problem.objective, problem.data,
                                                     constraint_objective=problem.constraint, **problem.options)
-    initial = None if previous is None else [(s.half_range, s.alignment_values) for s in (previous, ends[1])]
-    sol = nlp.solve_nlp_problem(problem.cache[NAME], starts=starts or problem.starts,
-                                seed=problem.seed if seed is None else seed, epsilon=epsilon, initial=initial)
+    n = problem.starts if starts is None else int(starts)
+    warm = list(initial) if initial is not None else warm_starts(previous, ends)
+    sol = nlp.solve_nlp_problem(problem.cache[NAME], starts=n, seed=problem.seed if seed is None else seed,
+                                epsilon=epsilon, initial=warm[:n], label=label)
     failed = tuple(s.status for s in sol.starts if not s.success)
     cert = Certificate("local", starts=len(sol.starts), starts_at_best=sol.n_at_best, failed_starts=failed)
     return Solution(sol.half_range, sol.alignment_values, sol.value,
