@@ -21,15 +21,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from cli_support import ACTDESIGN, CONFIGS, cli_env  # noqa: E402
+from test_study_run import GRAVITY_POLYTOPE_ONLY  # noqa: E402
 
 from manipulability.actuation import Actuation
 from manipulability.polytopes import capability_polytope
+from optimize.evaluate import objective_value
 from optimize.study.loader import load_study
 from optimize.study.report import render
 from optimize.study.runner import VANISHED_SHARE, as_built, failure_hint, run_study
-
-from cli_support import ACTDESIGN, CONFIGS, cli_env  # noqa: E402
-from test_study_run import GRAVITY_POLYTOPE_ONLY  # noqa: E402
 
 
 def _section(report: str, heading: str) -> str:
@@ -219,3 +219,64 @@ def test_every_config_has_a_recommendation(tmp_path):
         report = render(run_study(load_study(path, reduced=True)), figures=False).files["report.md"].decode()
         rec = _section(report, "Recommendation")
         assert "build" in rec or "choose along the front" in rec, path.name
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# case 3: a Pareto front over free bi-articular moment arms
+# ----------------------------------------------------------------------------------------------------------------
+PARETO_MOMENT_ARMS = """\
+name: pareto_moment_arms
+arm: {type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5]}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 2/3, bounds: [0, 2]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 2/3, bounds: [0, 2]}}
+  - {name: biarticular, joints: {joint1: 1, joint2: 1}, limit: {value: 2/3, bounds: [0, 2]}}
+designs:
+  - {name: conventional, actuators: [shoulder, elbow], limits: {shoulder: 1, elbow: 1}, baseline: true}
+  - {name: case1, c_comp: sqrt(2)}
+postures: {type: sweep, fixed: {joint1: 30}, sweep: {joint: joint2, start: 5, stop: 175, num: 35}}
+evaluate: {measures: [MFE, DME]}
+optimize:
+  - name: force_vs_acceleration
+    kind: pareto
+    start: case1
+    budget: 2
+    free_alignment: {biarticular: {joint1: [0.2, 1.4], joint2: [0.2, 1.4]}}
+    objectives:
+      - {measure: MFE, index: w_m, c_comp: sqrt(2)}
+      - {measure: DME, index: w_m, c_comp: sqrt(2)}
+    points: 7
+    solver: {starts: 4}
+figures:
+  - {kind: pareto, name: front, problem: force_vs_acceleration}
+"""
+
+
+def test_pareto_front_over_free_moment_arms_reports_each_points_moment_arms(tmp_path):
+    """Case 3 through a real process: at least 5 of 7 points (each point that did not solve named with a reason),
+    every point's moment arms in report.md, the variables on a bound flagged; the points are re-evaluated with the
+    library (their reported values are the objectives of their designs)."""
+    proc, out = _run_cli(tmp_path, PARETO_MOMENT_ARMS, "pareto")
+    assert proc.returncode in (0, 1), proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    p = doc["problems"][0]
+    assert p["error"] is None
+    front, designs = p["front"], p["front_designs"]
+    failed = p["result"].get("failed") or []
+    assert len(front) >= 5 and len(front) + len(failed) == 7
+    assert all(f["reason"] and f["hint"] for f in failed)
+    table = _section((out / "report.md").read_text(), "Optimal designs")
+    rows = [line for line in table.splitlines() if re.match(r"^\| \d+ \|", line)]
+    assert len(rows) == len(front)
+    for row, act in zip(rows, designs):
+        A = np.array(act["alignment"])
+        assert f"biarticular: {A[0, 2]:.4g}·joint1 + {A[1, 2]:.4g}·joint2" in row
+        on_bound = [np.isclose(A[i, 2], b, atol=1e-5) for i in (0, 1) for b in (0.2, 1.4)]
+        assert ("coefficient at its" in row) == any(on_bound), row
+    rs = load_study(tmp_path / "pareto.yaml")
+    plan = rs.problems[0]
+    data = rs.arm.posture_data(rs.q)
+    for (a, b), act in zip(front, designs):
+        design = Actuation(np.array(act["alignment"]), np.array(act["upper"]))
+        assert objective_value(plan.objectives[0], rs.arm, data, design) == pytest.approx(a, rel=1e-6)
+        assert objective_value(plan.objectives[1], rs.arm, data, design) == pytest.approx(b, rel=1e-6)
