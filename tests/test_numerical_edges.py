@@ -180,8 +180,8 @@ def test_study_notes_singular_postures(tmp_path, capsys):
 
 
 def test_study_with_a_problem_over_singular_postures_fails_cleanly(tmp_path, capfd):
-    """An optimisation over singular postures is a failed run: exit code 1, one line naming them (in degrees) and the
-    study keys that drop them, nothing written."""
+    """An optimisation over singular postures is a failed problem: exit code 1, one line naming them (in degrees) and
+    the study keys that drop them; the study is written with the failure in its report."""
     study = dict(SINGULAR_STUDY, optimize=[{"name": "p", "budget": 2, "objective": {"measure": "MFE",
                                                                                     "index": "w_m"}}])
     p = tmp_path / "s.yaml"
@@ -192,7 +192,7 @@ def test_study_with_a_problem_over_singular_postures_fails_cleanly(tmp_path, cap
     assert err.count("\n") == 1 and "Traceback" not in err
     assert "problem p" in err and "singular posture" in err and "#0 (30, 0 deg); #2 (30, 180 deg)" in err
     assert "optimize[0].singular: skip" in err and "evaluate.singular: skip" in err
-    assert not (tmp_path / "out").exists()
+    assert "**Problem `p` failed**" in (tmp_path / "out" / "report.md").read_text()
 
 
 # ====================================================================================================================
@@ -466,16 +466,18 @@ def _write(folder: Path, name: str, **extra) -> Path:
     return p
 
 
-def _assert_batch_failed_one(out: Path, err: str, failed: str, done: list[str], words: list[str]):
+def _assert_batch_partial_one(out: Path, err: str, failed: str, done: list[str], words: list[str]):
+    """A study whose design problem failed is written and marked partial (one stderr line with the solver's words);
+    the others are done."""
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert "Traceback" not in err
-    assert len(lines) == 1 and lines[0].startswith(f"actdesign: study {failed} failed:"), err
+    assert len(lines) == 1 and lines[0].startswith(f"actdesign: study {failed} partial: problem p failed"), err
     for w in words:
         assert w in lines[0], (w, lines[0])
     summary = (out / "summary.csv").read_text()
     rows = {ln.split(",")[0]: ln for ln in summary.splitlines()[1:]}
-    assert ",failed," in rows[failed] and all(w in rows[failed] for w in words[:1])
-    assert not (out / failed).exists()
+    assert ",partial," in rows[failed] and all(w in rows[failed] for w in words[:1])
+    assert "**Problem `p` failed**" in (out / failed / "report.md").read_text()
     for name in done:
         assert ",done," in rows[name]
         assert (out / name / "results.json").is_file()
@@ -483,7 +485,7 @@ def _assert_batch_failed_one(out: Path, err: str, failed: str, done: list[str], 
 
 
 def test_batch_marks_a_solver_failure_and_goes_on(tmp_path, capfd):
-    """IPOPT failing (the study's ``solver.max_iter: 1``) in one study of a batch on Dask: that study is marked failed
+    """IPOPT failing (the study's ``solver.max_iter: 1``) in one study of a batch on Dask: that study is marked partial
     with IPOPT's status, exit code 1, and the others (one with a Clarabel problem, one evaluation only) complete."""
     from dask.distributed import LocalCluster
 
@@ -501,13 +503,13 @@ def test_batch_marks_a_solver_failure_and_goes_on(tmp_path, capfd):
                      cluster.scheduler_address])
         err = capfd.readouterr().err
     assert code == EXIT_FAILED
-    _assert_batch_failed_one(out, err, "ipopt_fails", ["clarabel_ok", "evaluate_only"],
+    _assert_batch_partial_one(out, err, "ipopt_fails", ["clarabel_ok", "evaluate_only"],
                              ["Maximum_Iterations_Exceeded", "IPOPT"])
 
 
 def test_batch_of_processes_marks_a_failed_study_and_goes_on(tmp_path, capfd):
-    """With local worker processes (--jobs 2): a study whose problem runs over singular postures fails (exit code 1,
-    its folder absent, listed in the summary) and the other studies complete."""
+    """With local worker processes (--jobs 2): a study whose problem runs over singular postures is partial (exit code
+    1, written with the failure reported, listed in the summary) and the other studies complete."""
     bad = _write(tmp_path, "singular_problem", postures={"type": "list", "angles": [[30, 0], [30, 90]]},
                  optimize=[{"name": "p", "budget": 2, "objective": {"measure": "MFE", "index": "w_m"}}])
     good = _write(tmp_path, "fine", optimize=[{"name": "p", "budget": 2,
@@ -518,4 +520,4 @@ def test_batch_of_processes_marks_a_failed_study_and_goes_on(tmp_path, capfd):
     code = main(["batch", str(bad), str(good), str(plain), "--out", str(out), "--jobs", "2"])
     err = capfd.readouterr().err
     assert code == EXIT_FAILED
-    _assert_batch_failed_one(out, err, "singular_problem", ["fine", "evaluate_only"], ["singular posture"])
+    _assert_batch_partial_one(out, err, "singular_problem", ["fine", "evaluate_only"], ["singular posture"])
