@@ -147,6 +147,17 @@ def test_topologies_honour_the_actuators_bounds_and_take_limit_bounds(tmp_path):
     assert "build topology `case1`" in rec
 
 
+def test_topologies_study_exits_0_with_a_recommendation_naming_the_split(tmp_path):
+    proc, out = _run_cli(tmp_path, TOPOLOGIES, "topologies")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    best = next(d for d in doc["designs"] if d["name"] == "optimum_topo_case1")
+    assert "build topology `case1`" in rec
+    for a in best["actuators"]:
+        assert f"{a['name']} ±{a['upper']:.4g} N m" in rec, a["name"]
+
+
 def test_topologies_budget_out_of_a_topologys_bounds_is_refused_at_check(tmp_path):
     path = tmp_path / "t.yaml"
     path.write_text(TOPOLOGIES.replace("bounds: [0.2, 1.2]", "bounds: [0.2, 0.9]"))
