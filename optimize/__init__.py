@@ -13,7 +13,7 @@ from .design_space import AlignmentEntry, DesignSpace
 from .evaluate import DesignEvaluation, evaluate_design, objective_value
 from .objectives import AGGREGATES, INDICES, REPRESENTATIONS, CombinedObjective, Objective, combine
 from .problem import DesignProblem, design_problem
-from .result import DesignResult, ParetoFront, TopologyComparison
+from .result import AtBound, DesignResult, FailedPoint, ParetoFront, TopologyComparison, at_bounds
 from .solution import Certificate, Solution
 
 __all__ = [
@@ -36,6 +36,9 @@ __all__ = [
     "objective_value",
     "DesignEvaluation",
     "DesignResult",
+    "FailedPoint",
+    "AtBound",
+    "at_bounds",
     "Certificate",
     "ParetoFront",
     "TopologyComparison",
