@@ -48,21 +48,28 @@ def _run_cli(tmp_path: Path, text: str, name: str) -> tuple[subprocess.Completed
     return proc, out
 
 
+def _recommends_the_split(tmp_path: Path, text: str, name: str, design: str, verdict: str) -> tuple[Path, dict, str]:
+    """Run a study through a real process: exit 0, and its Recommendation gives ``verdict`` and every actuator of
+    ``design`` that is kept with its limit in N m. Returns (out folder, results.json, the Recommendation)."""
+    proc, out = _run_cli(tmp_path, text, name)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    assert verdict in rec
+    for a in next(d for d in doc["designs"] if d["name"] == design)["actuators"]:
+        if a["half_range"] > 0:
+            assert f"{a['name']} ±{a['upper']:.4g} N m" in rec, a["name"]
+    return out, doc, rec
+
+
 # ----------------------------------------------------------------------------------------------------------------
 # case 1
 # ----------------------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("representations", ["[polytope]", "[polytope, ellipsoid]"])
 def test_gravity_arm_study_ends_with_a_recommendation_naming_the_split(tmp_path, representations):
     text = GRAVITY_POLYTOPE_ONLY.replace("representations: [polytope]", f"representations: {representations}")
-    proc, out = _run_cli(tmp_path, text, "gravity")
-    assert proc.returncode == 0, proc.stderr
-    doc = json.loads((out / "results.json").read_text())
-    rec = _section((out / "report.md").read_text(), "Recommendation")
-    best = next(d for d in doc["designs"] if d["name"] == "optimum_worst_case_force")
-    assert "build `optimum_worst_case_force`" in rec
-    for a in best["actuators"]:  # every actuator of the split, its limit with units
-        if a["half_range"] > 0:
-            assert f"{a['name']} ±{a['upper']:.4g} N m" in rec, a["name"]
+    out, doc, rec = _recommends_the_split(tmp_path, text, "gravity", "optimum_worst_case_force",
+                                          "build `optimum_worst_case_force`")
     value = doc["problems"][0]["result"]["value"]
     assert f"Value: {value:.4g} N (MFE polytope w_m, worst case over 48 postures)" in rec
     assert "Binding postures" in rec
@@ -148,14 +155,7 @@ def test_topologies_honour_the_actuators_bounds_and_take_limit_bounds(tmp_path):
 
 
 def test_topologies_study_exits_0_with_a_recommendation_naming_the_split(tmp_path):
-    proc, out = _run_cli(tmp_path, TOPOLOGIES, "topologies")
-    assert proc.returncode == 0, proc.stderr
-    doc = json.loads((out / "results.json").read_text())
-    rec = _section((out / "report.md").read_text(), "Recommendation")
-    best = next(d for d in doc["designs"] if d["name"] == "optimum_topo_case1")
-    assert "build topology `case1`" in rec
-    for a in best["actuators"]:
-        assert f"{a['name']} ±{a['upper']:.4g} N m" in rec, a["name"]
+    _recommends_the_split(tmp_path, TOPOLOGIES, "topologies", "optimum_topo_case1", "build topology `case1`")
 
 
 def test_topologies_budget_out_of_a_topologys_bounds_is_refused_at_check(tmp_path):

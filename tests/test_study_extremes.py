@@ -303,9 +303,16 @@ def test_a_duplicate_key_beside_a_merge_is_still_refused(tmp_path):
 
 # ---- 6. names, control characters, echoed input ---------------------------------------------------------------------
 def test_actuator_names_that_differ_by_a_newline_are_refused(tmp_path):
+    """The renamed actuator is refused, naming it with its newline escaped; the designs that named it ``elbow`` are
+    further problems of the same file (every problem of a file is reported), each on its own line."""
     text = BASE.replace("{name: elbow,", '{name: "shoulder\\n",')
-    _refused(_actdesign(["check", str(_study(tmp_path, text))], tmp_path), "actuators[1].name",
-             "'shoulder\\n'", "trailing")
+    proc = _actdesign(["check", str(_study(tmp_path, text))], tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert lines[0].startswith("actdesign: ") and "problems: actuators[1].name" in lines[0]
+    first = lines[1]
+    assert first.startswith("  - actuators[1].name: ") and "'shoulder\\n'" in first and "trailing" in first
+    assert all("unknown actuator 'elbow'" in line for line in lines[2:])
 
 
 def test_a_study_name_with_a_trailing_newline_is_refused(tmp_path):
