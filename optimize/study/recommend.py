@@ -188,6 +188,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, LIMIT_UNIT, f"Limits of `{d['name']}`")
+    bound = at_bounds_text(res.get("at_bounds") or [])
+    if bound:
+        L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
+                 "widening that bound may pay.")
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
