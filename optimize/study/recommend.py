@@ -86,12 +86,6 @@ def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
     return ", ".join(kept), removed, small
 
 
-def _moment_arms(d: dict) -> str:
-    multi = [a for a in d["actuators"] if len(a["joints"]) > 1 and a["half_range"] > 0]
-    return "; ".join(f"{a['name']}: " + " + ".join(f"{_num(c)}·{j}" for j, c in a["joints"].items())
-                     for a in multi)
-
-
 def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
     limits, removed, small = _limits_text(d, unit)
     L = [f"- {label}: {limits}."]
@@ -101,7 +95,7 @@ def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
         L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of the total output): "
                  f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
                  "leaves them out) and compare.")
-    arms = _moment_arms(d)
+    arms = _coefficients_text([(a["name"], a["half_range"], list(a["joints"].items())) for a in d["actuators"]])
     if arms:
         L.append(f"- Moment arms of the multi-joint actuators: {arms}.")
     return L
@@ -172,6 +166,16 @@ def _certificate(c: Any) -> str:
     return str(c.get("kind", ""))
 
 
+def _gain(value: Any, other: Any, what: str, unit: str, why: str | None = None) -> str:
+    """``1.2× the start design `x` (3.4 N)``, or why there is no ratio (the other value is 0 or not available)."""
+    ratio = _ratio(value, other)
+    if ratio is not None:
+        return f"{_times(ratio)} {what} ({_with_unit(other, unit)})"
+    if other is None:
+        return f"no ratio to {what}" + (f" (not available: {why})" if why else "")
+    return f"no ratio to {what}, whose value is {_with_unit(other, unit)}"
+
+
 def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     d = designs[p["optimum"][0]]
@@ -195,12 +199,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
-    gains = [f"{_times(res.get('improvement_over_start'))} the start design `{p['start']}`"]
-    base_value = ref.get("baseline_value")
+    gains = [_gain(res.get("value"), res.get("start_value"), f"the start design `{p['start']}`", unit)]
     if ref.get("design") and ref["design"] != p["start"]:
-        gains.append(f"{_times(_ratio(res.get('value'), base_value))} the baseline `{ref['design']}` as given"
-                     + (f" ({_with_unit(base_value, unit)})" if base_value is not None else
-                        f" (n/a: {ref['baseline_unavailable']})" if ref.get("baseline_unavailable") else ""))
+        gains.append(_gain(res.get("value"), ref.get("baseline_value"), f"the baseline `{ref['design']}` as given",
+                           unit, ref.get("baseline_unavailable")))
     L.append("- Gain: " + "; ".join(gains) + ".")
     if "value" in ref:
         total = sum(ref["actuators"].values()) or 1.0
@@ -252,12 +254,16 @@ def actuation_moment_arms(act: dict, joints: list[str]) -> str:
     """The coefficients of the multi-joint actuators of an actuation document (``to_plain(Actuation)``):
     ``bi: 1.06·joint1 + 0.93·joint2``; ``""`` when every actuator spans one joint."""
     A = act["alignment"]
-    parts = []
-    for j, name in enumerate(act["names"]):
-        col = [(joints[i], A[i][j]) for i in range(len(A)) if A[i][j] != 0]
-        if len(col) > 1 and act["half_range"][j] > 0:
-            parts.append(f"{name}: " + " + ".join(f"{_num(c)}·{jn}" for jn, c in col))
-    return "; ".join(parts)
+    return _coefficients_text([(name, act["half_range"][j], [(joints[i], A[i][j]) for i in range(len(A))
+                                                             if A[i][j] != 0])
+                               for j, name in enumerate(act["names"])])
+
+
+def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]]]) -> str:
+    """``name: c·joint + c·joint; ...`` of the kept actuators that span more than one joint, from
+    ``(name, half-range, [(joint, coefficient)])``."""
+    return "; ".join(f"{name}: " + " + ".join(f"{_num(c)}·{jn}" for jn, c in col)
+                     for name, r, col in actuators if len(col) > 1 and r > 0)
 
 
 def at_bounds_text(items: list) -> str:
