@@ -112,6 +112,12 @@ class Actuation:
         return self.upper.copy() if self.symmetric else (self.lower.copy(), self.upper.copy())
 
     @property
+    def is_conventional(self) -> bool:
+        """Whether this is the conventional arm's alignment: one actuator per joint, :math:`A = I`."""
+        A = self.alignment
+        return A.shape[0] == A.shape[1] and bool(np.allclose(A, np.eye(A.shape[0])))
+
+    @property
     def total_output(self) -> float:
         """Sum of the actuator ranges' half-widths (the paper's "total actuator output")."""
         return float(self.half_range.sum())

@@ -404,8 +404,7 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
     problems = []  # every candidate validated before any is solved
     for name, cand in items:
         sp = _candidate_space(arm, name, cand, total, limit_bounds)
-        A = sp.start.alignment
-        conventional = A.shape[0] == A.shape[1] and np.allclose(A, np.eye(A.shape[0]))
+        conventional = sp.start.is_conventional
         if name in c_over:
             obj = objective.with_c_comp(c_over[name])
         elif conventional and conventional_c_comp is not None:

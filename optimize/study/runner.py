@@ -216,9 +216,7 @@ def _fair_reference(rs: ResolvedStudy, plan: ProblemPlan, options: dict, res) ->
     gain should be measured against (a baseline that barely holds the arm makes any ratio to it large)."""
     base = rs.baseline
     objective = plan.objectives[0]
-    A = base.actuation.alignment
-    conventional = A.shape[0] == A.shape[1] and np.allclose(A, np.eye(A.shape[0]))
-    c_comp = 1.0 if conventional or isinstance(base.c_comp, str) else float(base.c_comp)
+    c_comp = 1.0 if base.actuation.is_conventional or isinstance(base.c_comp, str) else float(base.c_comp)
     doc: dict = {"design": base.name}
     try:
         kept = np.delete(rs.q, np.asarray(res.skipped_postures, dtype=int), axis=0)
@@ -311,7 +309,7 @@ def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Pr
     objective = plan.objectives[0]
     candidates = {d.name: space for d, space in zip(plan.topologies, plan.topology_spaces)}
     c_over = {d.name: float(d.c_comp) for d in plan.topologies
-              if not isinstance(d.c_comp, str) and not np.array_equal(d.actuation.alignment, np.eye(rs.arm.n_joints))}
+              if not isinstance(d.c_comp, str) and not d.actuation.is_conventional}
     cmp = api.compare_topologies(rs.arm, candidates, rs.q, objective, budget=plan.budget, c_comp=c_over or None,
                                  **options)
     by_name = getattr(cmp, "by_name", None) or dict(zip(candidates, cmp.results))
