@@ -10,6 +10,9 @@ import numpy as np
 
 from .._batch import as_postures, like_postures
 from .._gram2 import condition_k2
+from .._validate import MAX_ABS_RATE, real_array, real_scalar
+from ..errors import ShapeError, ValueDomainError
+from ..vocabulary import PAYLOAD_RANGE
 
 __all__ = ["Arm", "PostureData"]
 
@@ -121,3 +124,88 @@ class Arm(ABC):
     def jdot_qdot(self, q, qdot) -> np.ndarray:
         """Task acceleration drift ``Jdot(q, qdot) qdot``, shape (N, k)."""
         return self._one("jdot_qdot", q, qdot)
+
+    def inverse_dynamics(self, q, qdot, qddot, *, payload_mass=None, wrench=None) -> np.ndarray:
+        r"""Joint torques [N m] that move the arm along ``(q, qdot, qddot)``, holding a payload and pushing on the
+        environment.
+
+        .. math::
+            \tau = M(q)\ddot q + C(q, \dot q) + G(q)
+                   + J^T m_p \left(J \ddot q + \dot J \dot q - g_{task}\right) + J^T f
+
+        (eq. 4 with a point-mass payload :math:`m_p` rigidly held at the tip, whose acceleration is
+        :math:`J\ddot q + \dot J\dot q`, and the force :math:`f` the tip exerts on the environment). The base class
+        evaluates it from :meth:`posture_data` (the analytic model of a :class:`~manipulability.arms.PlanarArm`);
+        :class:`~manipulability.arms.PinocchioArm` uses pinocchio's recursive Newton-Euler algorithm instead.
+
+        Parameters
+        ----------
+        q : (N, n) joint positions [rad], or (n,) for one sample.
+        qdot : (N, n) or (n,) joint velocities [rad/s]; ``None`` is at rest.
+        qddot : (N, n) or (n,) joint accelerations [rad/s^2]; ``None`` is zero.
+        payload_mass : mass [kg] of a point payload held at the tip (translational task rows only), or ``None``.
+        wrench : (k,) or (N, k) force [N] (moments [N m] in the angular rows of a ``"full"`` task) the tip exerts on
+            the environment, or ``None``.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, n) joint torques [N m] ((n,) for one sample).
+        """
+        Q, single = as_postures(q, self.n_joints)
+        N, n = Q.shape
+        Qd = _samples(qdot, N, n, "qdot", "joint velocities [rad/s]")
+        Qdd = _samples(qddot, N, n, "qddot", "joint accelerations [rad/s^2]")
+        mp = None
+        if payload_mass is not None:
+            mp = real_scalar(payload_mass, "payload_mass", nonnegative=True, what="a payload mass [kg]")
+            if mp > PAYLOAD_RANGE[1]:
+                raise ValueDomainError(f"payload_mass must be at most {PAYLOAD_RANGE[1]:g} kg, got {mp:g} kg")
+            if getattr(self, "task", None) == "full":
+                raise ValueDomainError("payload_mass needs a translational task ('planar' or 'position'): a point-mass "
+                                       "payload has no rotational inertia for the angular rows of a 'full' task")
+            mp = mp or None
+        F = None if wrench is None else _samples(wrench, N, self.task_dim, "wrench",
+                                                 "tip forces [N] exerted on the environment", None)
+        tau = self._inverse_dynamics(Q, Qd, Qdd, mp, F)
+        return tau[0] if single else tau
+
+    def _inverse_dynamics(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, payload_mass: float | None,
+                          wrench: np.ndarray | None) -> np.ndarray:
+        """:meth:`inverse_dynamics` on validated ``(N, n)`` arrays, from the posture data."""
+        data = self._compute(q, qdot)
+        tau = np.einsum("nij,nj->ni", data.M, qddot) + data.coriolis + data.gravity
+        tip_acceleration = np.einsum("nkj,nj->nk", data.J, qddot) + data.jdot_qdot
+        return tau + _tip_torques(data.J, tip_acceleration, data.g_task, payload_mass, wrench)
+
+
+def _tip_torques(J: np.ndarray, tip_acceleration: np.ndarray, g_task: np.ndarray, payload_mass: float | None,
+                 wrench: np.ndarray | None) -> np.ndarray:
+    """``J^T (m_p (a_tip - g_task) + f)`` (N, n) [N m]: the torques of the payload (``a_tip = J qdd + Jdot qd``,
+    (N, k) [m/s^2]) and of the tip force ``f`` (N, k) [N]."""
+    force = np.zeros(J.shape[:2])
+    if payload_mass is not None:
+        force = force + payload_mass * (tip_acceleration - g_task)
+    if wrench is not None:
+        force = force + wrench
+    return np.einsum("nkj,nk->nj", J, force)
+
+
+def _samples(x, N: int, cols: int, name: str, what: str, bound: float | None = MAX_ABS_RATE) -> np.ndarray:
+    """An optional per-sample vector (``None``: zeros, ``(cols,)``: every sample, or ``(N, cols)``) as (N, cols),
+    finite and within ``+-bound`` (``None``: any finite value)."""
+    if x is None:
+        return np.zeros((N, cols))
+    arr = real_array(x, name, finite=False, what=what)
+    if arr.ndim == 1 and arr.shape[0] == cols:
+        arr = np.broadcast_to(arr, (N, cols))
+    if arr.shape != (N, cols):
+        raise ShapeError(f"{name} must have shape ({N}, {cols}) or ({cols},) ({what}, one row per sample), got "
+                         f"{arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        i, j = (int(v) for v in np.argwhere(~np.isfinite(arr))[0])
+        raise ValueDomainError(f"{name} must be finite {what}, got {arr[i, j]} at sample {i}, column {j}")
+    if bound is not None and np.any(np.abs(arr) > bound):
+        raise ValueDomainError(f"{name} must be within +-{bound:g} ({what}, the representable range), got "
+                               f"{np.max(np.abs(arr)):g}")
+    return np.array(arr)

@@ -10,7 +10,7 @@ import pinocchio as pin
 from .._batch import as_postures
 from .._validate import check_instance, real_array, short_repr
 from ..errors import ModelError, ValueDomainError
-from .base import Arm, PostureData
+from .base import Arm, PostureData, _tip_torques
 
 __all__ = ["PinocchioArm", "TASK_ROWS"]
 
@@ -114,6 +114,36 @@ class PinocchioArm(Arm):
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
         g_task = np.concatenate([np.array(model.gravity.linear), np.zeros(3)])[rows]
         return PostureData(q, qdot, J, M, G, C, a, g_task)
+
+    def _inverse_dynamics(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, payload_mass: float | None,
+                          wrench: np.ndarray | None) -> np.ndarray:
+        r"""Pinocchio's recursive Newton-Euler algorithm per sample, plus the payload's and the tip force's torques.
+
+        .. math::
+            \tau = \mathrm{rnea}(q, \dot q, \ddot q) + J^T m_p (a_{tip} - g_{task}) + J^T f
+
+        with ``rnea`` under ``model.gravity`` (set by the constructor) and :math:`a_{tip}` the tip frame's classical
+        acceleration (``LOCAL_WORLD_ALIGNED``) at ``(q, qdot, qddot)``, i.e. :math:`J\ddot q + \dot J\dot q`.
+        """
+        model, data, fid, rows = self.model, self.data, self.frame_id, self.rows
+        N, n = q.shape
+        tau = np.empty((N, n))
+        for i in range(N):
+            tau[i] = pin.rnea(model, data, q[i], qdot[i], qddot[i])  # a view of data.tau: copied into tau
+        if payload_mass is None and wrench is None:
+            return tau
+        k = self.task_dim
+        J = np.empty((N, k, n))
+        acc = np.zeros((N, k))
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for i in range(N):
+            J[i] = pin.computeFrameJacobian(model, data, q[i], fid, lwa)[rows]
+            if payload_mass is not None:
+                pin.forwardKinematics(model, data, q[i], qdot[i], qddot[i])
+                a = pin.getFrameClassicalAcceleration(model, data, fid, lwa)
+                acc[i] = np.concatenate([a.linear, a.angular])[rows]
+        g_task = np.concatenate([np.array(model.gravity.linear), np.zeros(3)])[rows]
+        return tau + _tip_torques(J, acc, g_task, payload_mass, wrench)
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Tip position (N, 3) [m] in the world frame."""

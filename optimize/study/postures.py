@@ -12,11 +12,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from manipulability.arms.base import Arm
+from manipulability.ik import IKResult, solve_ik, task_position
 
 from .errors import StudyError
 from .schema import MAX_POSTURES, GridPostures, ListPostures, RandomPostures, SweepPostures, TaskPointPostures
 
-__all__ = ["PostureSet", "build_postures", "solve_ik", "IKResult", "REDUCED_POSTURES", "MAX_IK_ITERATIONS"]
+#: ``solve_ik``, ``task_position`` and ``IKResult`` live in :mod:`manipulability.ik`; they are re-exported here.
+__all__ = ["PostureSet", "build_postures", "solve_ik", "task_position", "IKResult", "REDUCED_POSTURES",
+           "MAX_IK_ITERATIONS"]
 
 #: Postures kept per posture set in reduced mode.
 REDUCED_POSTURES = 5
@@ -35,16 +38,6 @@ class PostureSet:
     key: str
     kept: np.ndarray | None = None  # indices of the full set kept in reduced mode or when skipping (None: all)
     full_count: int = 0
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """Result of :func:`solve_ik` for one target: the posture [rad], its tip error [m] and iterations used."""
-
-    q: np.ndarray
-    error: float
-    iterations: int
-    converged: bool
 
 
 def _joint_index(arm: Arm, joint: str, key: str) -> int:
@@ -106,56 +99,6 @@ def _reduce(q: np.ndarray, reduced: bool) -> np.ndarray | None:
     if not reduced or q.shape[0] <= REDUCED_POSTURES:
         return None
     return np.unique(np.round(np.linspace(0, q.shape[0] - 1, REDUCED_POSTURES)).astype(int))
-
-
-def task_position(arm: Arm, q: np.ndarray) -> np.ndarray:
-    """Tip position in the task's translational rows, (N, k)."""
-    x = np.atleast_2d(arm.forward_kinematics(q))
-    k = arm.task_dim
-    return x[:, :k]
-
-
-def solve_ik(arm: Arm, target, q0, *, tolerance: float = 1e-6, max_iterations: int = 200,
-             damping: float = 1e-2, limits=None) -> IKResult:
-    r"""Damped least-squares inverse kinematics on the arm's task Jacobian (pinocchio's frame Jacobian for URDF arms).
-
-    .. math::
-        \Delta q = J^T (J J^T + \lambda^2 I)^{-1} (x^* - x(q)),\qquad q \leftarrow \mathrm{clip}(q + \Delta q)
-
-    (Wampler's damped least squares / Levenberg-Marquardt), with the step clipped to the joint limits.
-
-    Parameters
-    ----------
-    arm : an arm with a translational task (``planar`` or ``position``).
-    target : (k,) tip position [m].
-    q0 : (n,) initial posture [rad].
-    tolerance : stop when the tip error is below this [m].
-    max_iterations : iteration cap.
-    damping : :math:`\lambda`.
-    limits : optional ``(lower, upper)`` [rad] to clip to.
-    """
-    x_star = np.asarray(target, dtype=float)
-    q = np.array(q0, dtype=float)
-    lo, hi = limits if limits is not None else (np.full(q.size, -np.inf), np.full(q.size, np.inf))
-    lam2 = damping**2
-    err = np.inf
-    for it in range(1, max_iterations + 1):
-        e = x_star - task_position(arm, q)[0]
-        err = float(np.linalg.norm(e))
-        if err <= tolerance:
-            return IKResult(q, err, it - 1, True)
-        J = arm.jacobian(q)
-        dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), e)
-        if not np.all(np.isfinite(dq)):
-            return IKResult(q, err, it, False)
-        # limit the step for robustness far from the solution
-        step = np.linalg.norm(dq)
-        if step > 0.5:
-            dq *= 0.5 / step
-        q = np.clip(q + dq, lo, hi)
-    e = x_star - task_position(arm, q)[0]
-    err = float(np.linalg.norm(e))
-    return IKResult(q, err, max_iterations, err <= tolerance)
 
 
 def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, reduced: bool = False,
