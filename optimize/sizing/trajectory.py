@@ -1,0 +1,502 @@
+r"""Joint-space trajectories for actuator sizing: samples ``(q, qdot, qddot)``, generated or read from a CSV file.
+
+A :class:`Trajectory` holds ``T`` samples of an ``n``-joint arm; the required joint torques along it are
+``arm.inverse_dynamics(traj.q, traj.qdot, traj.qddot, ...)``. :func:`minimum_jerk` generates one through joint or
+tip waypoints; :func:`read_trajectory_csv` reads one (the format is described there) and
+:func:`write_trajectory_csv` writes that format.
+
+Errors are :class:`~manipulability.errors.ShapeError` and :class:`~manipulability.errors.ValueDomainError`, one line
+naming the argument (or the file and line) and the units.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from manipulability._validate import MAX_ABS_ANGLE, MAX_ABS_RATE, check_bool, real_array, short_repr
+from manipulability.arms.base import Arm
+from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
+from manipulability.ik import solve_ik
+
+__all__ = ["Trajectory", "minimum_jerk", "read_trajectory_csv", "write_trajectory_csv", "MAX_TRAJECTORY_SAMPLES",
+           "MAX_CSV_BYTES", "IK_TOLERANCE"]
+
+#: Most samples one trajectory may hold (generated or read).
+MAX_TRAJECTORY_SAMPLES = 1_000_000
+#: Largest trajectory CSV file read [bytes] (64 MiB: about 100,000 samples of a 9-joint arm at full precision).
+MAX_CSV_BYTES = 64 * 2**20
+#: Tip error [m] within which :func:`minimum_jerk` accepts an inverse-kinematics solution of a tip waypoint.
+IK_TOLERANCE = 1e-9
+#: Inverse-kinematics iterations per waypoint and start (warm start, then ``q0``).
+IK_MAX_ITERATIONS = 500
+
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_NON_FINITE = re.compile(r"[+-]?(nan|inf|infinity)", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    r"""Samples of a joint-space motion: positions, velocities and accelerations at ``T`` instants.
+
+    Attributes
+    ----------
+    q : (T, n) joint positions [rad].
+    qdot : (T, n) joint velocities [rad/s].
+    qddot : (T, n) joint accelerations [rad/s^2].
+    times : (T,) sample times [s], strictly increasing, or ``None`` (samples of equal weight, times unknown).
+
+    The arrays are copied and made read-only; a bad shape or a non-finite value is refused naming the field and the
+    sample.
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    times: np.ndarray | None = None
+
+    def __post_init__(self):
+        q = _field(self.q, "q", "joint positions [rad]", None, MAX_ABS_ANGLE)
+        T, n = q.shape
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qdot", _field(self.qdot, "qdot", "joint velocities [rad/s]", (T, n), MAX_ABS_RATE))
+        object.__setattr__(self, "qddot", _field(self.qddot, "qddot", "joint accelerations [rad/s^2]", (T, n),
+                                                 MAX_ABS_RATE))
+        if self.times is not None:
+            t = real_array(self.times, "times", finite=False, what="sample times [s]")
+            if t.shape != (T,):
+                raise ShapeError(f"times must have shape ({T},) (one time [s] per sample), got {t.shape}")
+            if not np.all(np.isfinite(t)):
+                i = int(np.argmax(~np.isfinite(t)))
+                raise ValueDomainError(f"times must be finite [s], got {t[i]} at sample {i}")
+            steps = np.diff(t)
+            if np.any(steps <= 0):
+                i = int(np.argmax(steps <= 0)) + 1
+                raise ValueDomainError(f"times must increase strictly [s], got {t[i]:g} s at sample {i} after "
+                                       f"{t[i - 1]:g} s")
+            t = np.array(t)
+            t.setflags(write=False)
+            object.__setattr__(self, "times", t)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples ``T``."""
+        return self.q.shape[0]
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return self.q.shape[1]
+
+    @property
+    def duration(self) -> float | None:
+        """``times[-1] - times[0]`` [s], or ``None`` without times."""
+        return None if self.times is None else float(self.times[-1] - self.times[0])
+
+    def weights(self) -> np.ndarray:
+        r"""Weights (T,) of the samples in a root mean square over the trajectory, summing to 1.
+
+        Equal weights :math:`w_t = 1/T` without times; with times the trapezoid rule normalised by the duration,
+
+        .. math::
+            w_0 = \frac{t_1 - t_0}{2 (t_{T-1} - t_0)},\quad w_t = \frac{t_{t+1} - t_{t-1}}{2 (t_{T-1} - t_0)},\quad
+            w_{T-1} = \frac{t_{T-1} - t_{T-2}}{2 (t_{T-1} - t_0)},
+
+        so that :math:`\sum_t w_t u_t^2` is the time average of :math:`u^2` for ``u`` linear between samples' squares
+        (one sample: weight 1).
+
+        Returns
+        -------
+        numpy.ndarray
+            (T,) non-negative weights summing to 1.
+        """
+        T = self.n_samples
+        if self.times is None or T == 1:
+            return np.full(T, 1.0 / T)
+        h = np.diff(self.times)
+        w = np.zeros(T)
+        w[:-1] += 0.5 * h
+        w[1:] += 0.5 * h
+        return w / w.sum()
+
+
+def _field(value, name: str, what: str, shape: tuple[int, int] | None, bound: float) -> np.ndarray:
+    """A (T, n) finite float array within ``+-bound``, read-only."""
+    arr = real_array(value, name, finite=False, what=what)
+    if shape is None:
+        if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 1:
+            raise ShapeError(f"{name} must be a (T, n) array of {what} with T >= 1 samples and n >= 1 joints, got "
+                             f"shape {arr.shape}")
+        if arr.shape[0] > MAX_TRAJECTORY_SAMPLES:
+            raise ValueDomainError(f"{name} has {arr.shape[0]} samples, more than the limit of "
+                                   f"{MAX_TRAJECTORY_SAMPLES}")
+    elif arr.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape} (T samples of {shape[1]} {what}, as q), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        i, j = (int(v) for v in np.argwhere(~np.isfinite(arr))[0])
+        raise ValueDomainError(f"{name} must be finite {what}, got {arr[i, j]} at sample {i}, joint {j + 1}")
+    if np.any(np.abs(arr) > bound):
+        i, j = (int(v) for v in np.argwhere(np.abs(arr) > bound)[0])
+        raise ValueDomainError(f"{name} must be within +-{bound:g} ({what}, the representable range), got "
+                               f"{arr[i, j]:g} at sample {i}, joint {j + 1}")
+    out = np.array(arr)
+    out.setflags(write=False)
+    return out
+
+
+# --- minimum jerk -------------------------------------------------------------------------------------------------
+
+
+def _quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The minimum-jerk blend ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` and its first two derivatives in ``tau``."""
+    s = tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    return s, ds, dds
+
+
+def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = None, task_space: bool = False,
+                 q0=None) -> Trajectory:
+    r"""A trajectory of quintic minimum-jerk segments between waypoints, at rest at every waypoint.
+
+    Segment ``s`` goes from posture :math:`q_s` to :math:`q_{s+1}` in :math:`D_s` seconds,
+
+    .. math::
+        q(t) = q_s + (q_{s+1} - q_s)\,(10\tau^3 - 15\tau^4 + 6\tau^5),\qquad \tau = (t - t_s)/D_s \in [0, 1],
+
+    the minimum-jerk profile of Flash and Hogan (1985), with zero velocity and acceleration at both ends; ``qdot`` and
+    ``qddot`` are its exact derivatives. In joint space the path between two waypoints is a straight line in joint
+    space.
+
+    With ``task_space=True`` the waypoints are tip positions [m]: each is first solved by damped least-squares inverse
+    kinematics (:func:`manipulability.ik.solve_ik`, tip error within :data:`IK_TOLERANCE`), warm-started from the
+    previous waypoint's posture (the first from ``q0``) and restarted once from ``q0`` if that fails; a waypoint the
+    IK cannot reach is refused naming it and the tip error [m]. The path then passes through the tip waypoints; between
+    them it is straight in joint space (not in the task space).
+
+    Parameters
+    ----------
+    waypoints : (W, n) joint positions [rad], or with ``task_space`` (W, k) tip positions [m] (``k = arm.task_dim``);
+        W >= 2.
+    durations : (W - 1,) segment durations [s], or one duration [s] for every segment; positive.
+    samples : sample intervals per segment (>= 1): segment ``s`` is sampled at ``samples + 1`` equally spaced times,
+        both waypoints included, and consecutive segments share their waypoint's sample, so the trajectory has
+        ``T = samples (W - 1) + 1`` samples.
+    arm : the arm (needed with ``task_space``; otherwise only checks the number of joints).
+    task_space : whether the waypoints are tip positions.
+    q0 : (n,) initial guess [rad] of the first tip waypoint's IK (default: the middle of each bounded joint range, 0
+        for unbounded joints, plus 0.1 rad, off the symmetric singularities); ignored in joint space.
+
+    Returns
+    -------
+    Trajectory
+        with ``times`` (T,) [s] from 0.
+    """
+    task_space = check_bool(task_space, "task_space")
+    if isinstance(samples, (bool, np.bool_)) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValueDomainError(f"samples must be a positive integer (sample intervals per segment), got "
+                               f"{short_repr(samples)}")
+    if arm is not None and not isinstance(arm, Arm):
+        raise ArgumentTypeError(f"arm must be an Arm (a PlanarArm or PinocchioArm), got {type(arm).__name__}")
+    what = "tip positions [m]" if task_space else "joint positions [rad]"
+    P = real_array(waypoints, "waypoints", what=what)
+    if P.ndim != 2 or P.shape[0] < 2 or P.shape[1] < 1:
+        raise ShapeError(f"waypoints must be a (W, {'k' if task_space else 'n'}) array of {what} with W >= 2, got "
+                         f"shape {P.shape}")
+    W = P.shape[0]
+    D = _durations(durations, W)
+    T = samples * (W - 1) + 1
+    if T > MAX_TRAJECTORY_SAMPLES:
+        raise ValueDomainError(f"samples={samples} over {W - 1} segments gives {T} samples, more than the limit of "
+                               f"{MAX_TRAJECTORY_SAMPLES}")
+    if task_space:
+        if arm is None:
+            raise ValueDomainError("task_space=True needs arm (the arm whose tip the waypoints [m] are)")
+        Q = _solve_waypoints(arm, P, q0)
+    else:
+        if arm is not None and P.shape[1] != arm.n_joints:
+            raise ShapeError(f"waypoints must have {arm.n_joints} columns (joint positions [rad], one per joint of "
+                             f"the arm), got {P.shape[1]}")
+        if np.any(np.abs(P) > MAX_ABS_ANGLE):
+            raise ValueDomainError(f"waypoints must be joint positions within +-{MAX_ABS_ANGLE:g} rad, got "
+                                   f"{np.max(np.abs(P)):g}")
+        Q = P
+    tau = np.arange(samples) / samples  # the start of each segment's samples; its end is the next segment's start
+    s, ds, dds = _quintic(tau)
+    delta = np.diff(Q, axis=0)  # (W-1, n)
+    q = Q[:-1, None, :] + delta[:, None, :] * s[None, :, None]
+    qd = delta[:, None, :] * (ds[None, :, None] / D[:, None, None])
+    qdd = delta[:, None, :] * (dds[None, :, None] / D[:, None, None] ** 2)
+    starts = np.concatenate([[0.0], np.cumsum(D)])
+    t = starts[:-1, None] + tau[None, :] * D[:, None]
+    n = Q.shape[1]
+    return Trajectory(
+        np.vstack([q.reshape(-1, n), Q[-1:]]),
+        np.vstack([qd.reshape(-1, n), np.zeros((1, n))]),
+        np.vstack([qdd.reshape(-1, n), np.zeros((1, n))]),
+        np.concatenate([t.ravel(), starts[-1:]]),
+    )
+
+
+def _durations(durations, W: int) -> np.ndarray:
+    """Segment durations (W - 1,) [s], positive and finite."""
+    arr = real_array(durations, "durations", finite=False, what="segment durations [s]")
+    if arr.ndim == 0:
+        arr = np.full(W - 1, float(arr))
+    if arr.shape != (W - 1,):
+        raise ShapeError(f"durations must have shape ({W - 1},) (one duration [s] per segment between {W} waypoints) "
+                         f"or be one number, got {arr.shape}")
+    bad = ~np.isfinite(arr) | (arr <= 0)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueDomainError(f"durations must be positive finite times [s], got {arr[i]} for segment {i} "
+                               f"(waypoint {i} to {i + 1})")
+    return arr
+
+
+def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
+    """Postures (W, n) [rad] whose tips are the waypoints ``X`` (W, k) [m], by inverse kinematics."""
+    if getattr(arm, "task", "planar") == "full":
+        raise ValueDomainError("task-space waypoints need a translational task (arm.task 'planar' or 'position'), "
+                               "got 'full'")
+    k, n = arm.task_dim, arm.n_joints
+    if X.shape[1] != k:
+        raise ShapeError(f"waypoints must have {k} columns (tip positions [m] in the arm's {k}-D task) with "
+                         f"task_space=True, got {X.shape[1]}")
+    lo, hi = (np.array(v, dtype=float) for v in arm.joint_limits)
+    if q0 is None:
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        start = np.zeros(n)
+        start[bounded] = 0.5 * (lo[bounded] + hi[bounded])
+        start = np.clip(start + 0.1, lo, hi)
+    else:
+        start = real_array(q0, "q0", shape=(n,), what="joint positions [rad]")
+        if np.any(start < lo) or np.any(start > hi):
+            j = int(np.argmax((start < lo) | (start > hi)))
+            raise ValueDomainError(f"q0 must be within the joint limits: joint {arm.joint_names[j]} is at "
+                                   f"{start[j]:g} rad, limits [{lo[j]:g}, {hi[j]:g}] rad")
+    out = np.empty((X.shape[0], n))
+    guess = start
+    for w, x in enumerate(X):
+        res = solve_ik(arm, x, guess, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS, limits=(lo, hi))
+        if not res.converged and w > 0:
+            retry = solve_ik(arm, x, start, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS,
+                             limits=(lo, hi))
+            res = retry if retry.error < res.error else res
+        if not res.converged:
+            raise ValueDomainError(f"waypoint {w} {np.round(x, 6).tolist()} m is not reached by inverse kinematics: "
+                                   f"tip error {res.error:.3g} m (tolerance {IK_TOLERANCE:g} m); it may be out of "
+                                   "reach or beyond the joint limits")
+        out[w] = res.q
+        guess = res.q
+    return out
+
+
+# --- CSV ----------------------------------------------------------------------------------------------------------
+
+
+def _columns(n: int) -> list[str]:
+    return ([f"q{j}" for j in range(1, n + 1)] + [f"qdot{j}" for j in range(1, n + 1)]
+            + [f"qddot{j}" for j in range(1, n + 1)])
+
+
+def read_trajectory_csv(path, n_joints: int) -> Trajectory:
+    r"""Read a trajectory from a CSV file (nothing is written).
+
+    Format (UTF-8 text, comma-separated, one sample per line):
+
+    * lines whose first non-blank character is ``#`` are comments; blank lines are skipped;
+    * the first other line is the header, required: the column names ``q1 .. qn`` (positions [rad]),
+      ``qdot1 .. qdotn`` (velocities [rad/s]), ``qddot1 .. qddotn`` (accelerations [rad/s^2]), each exactly once, in
+      any order, and optionally ``t`` (time [s]); no other names;
+    * every following line holds one number per column (decimal or exponent notation; NaN, inf and other text are
+      refused); ``t``, where given, must increase strictly.
+
+    For example, for a 2-joint arm::
+
+        # pick and place, 2 joints
+        t,q1,q2,qdot1,qdot2,qddot1,qddot2
+        0.0,0.1,0.2,0,0,0,0
+        0.01,0.1001,0.2,0.02,0,4.0,0
+
+    Parameters
+    ----------
+    path : the CSV file (at most :data:`MAX_CSV_BYTES`, at most :data:`MAX_TRAJECTORY_SAMPLES` samples).
+    n_joints : the arm's number of joints ``n``.
+
+    Returns
+    -------
+    Trajectory
+        with ``times`` when the file has a ``t`` column, else ``None``.
+
+    Raises
+    ------
+    ValueDomainError, ShapeError
+        one line naming the file and the line number (a non-numeric, NaN or infinite cell, a ragged row, a missing,
+        unknown or repeated column, a time that does not increase), or the file (missing, too large, not UTF-8, no
+        samples).
+    """
+    if isinstance(n_joints, (bool, np.bool_)) or not isinstance(n_joints, (int, np.integer)) or n_joints < 1:
+        raise ValueDomainError(f"n_joints must be a positive integer (the arm's number of joints), got "
+                               f"{short_repr(n_joints)}")
+    n = int(n_joints)
+    p = _csv_path(path)
+    expected = _columns(n)
+    _, index, rows, lines = _parse(p, _read_text(p), expected)
+    data = np.array(rows)
+    times = None
+    if "t" in index:
+        times = data[:, index["t"]]
+        steps = np.diff(times)
+        if np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0)) + 1
+            raise ValueDomainError(f"{p}, line {lines[i]}: t must increase strictly, got {times[i]:g} s after "
+                                   f"{times[i - 1]:g} s on line {lines[i - 1]}")
+    cols = [index[c] for c in expected]
+    q, qd, qdd = (data[:, cols[j * n:(j + 1) * n]] for j in range(3))
+    for arr, name, bound in ((q, "q", MAX_ABS_ANGLE), (qd, "qdot", MAX_ABS_RATE), (qdd, "qddot", MAX_ABS_RATE)):
+        bad = np.abs(arr) > bound
+        if np.any(bad):
+            i, j = (int(v) for v in np.argwhere(bad)[0])
+            raise ValueDomainError(f"{p}, line {lines[i]}: {name}{j + 1} = {arr[i, j]:g} is beyond +-{bound:g} "
+                                   "(the representable range)")
+    return Trajectory(q, qd, qdd, times)
+
+
+def _csv_path(path) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise ArgumentTypeError(f"path must be a file path (str or Path), got {type(path).__name__}")
+    p = Path(path)
+    if not p.is_file():
+        raise ValueDomainError(f"trajectory file {p} does not exist or is not a regular file")
+    return p
+
+
+def _read_text(p: Path) -> str:
+    """The file's text, at most :data:`MAX_CSV_BYTES` bytes of UTF-8."""
+    with p.open("rb") as f:
+        raw = f.read(MAX_CSV_BYTES + 1)
+    if len(raw) > MAX_CSV_BYTES:
+        raise ValueDomainError(f"trajectory file {p} is larger than the limit of {MAX_CSV_BYTES} bytes")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ValueDomainError(f"trajectory file {p} is not UTF-8 text (byte {e.start})") from None
+
+
+def _parse(p: Path, text: str, expected: list[str]) -> tuple[int, dict[str, int], list[list[float]], list[int]]:
+    """The header's line number, column name -> index, the numeric rows and the line number of each row."""
+    header: list[str] | None = None
+    header_line = 0
+    index: dict[str, int] = {}
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        cells = [c.strip() for c in stripped.split(",")]
+        if header is None:
+            header, header_line = cells, lineno
+            index = _header(p, lineno, cells, expected)
+            continue
+        if len(cells) != len(header):
+            raise ShapeError(f"{p}, line {lineno}: expected {len(header)} cells (one per header column, line "
+                             f"{header_line}), got {len(cells)}")
+        if len(rows) >= MAX_TRAJECTORY_SAMPLES:
+            raise ValueDomainError(f"{p}, line {lineno}: more than the limit of {MAX_TRAJECTORY_SAMPLES} samples")
+        rows.append([_cell(p, lineno, header[c], cell) for c, cell in enumerate(cells)])
+        lines.append(lineno)
+    if header is None:
+        raise ShapeError(f"trajectory file {p} has no header line (expected the columns {_shown(expected)}, and "
+                         "optionally t)")
+    if not rows:
+        raise ShapeError(f"trajectory file {p} has a header (line {header_line}) but no samples")
+    return header_line, index, rows, lines
+
+
+def _shown(names: list[str]) -> str:
+    return ",".join(names) if len(names) <= 9 else ",".join(names[:3]) + ",...," + names[-1]
+
+
+def _header(p: Path, lineno: int, cells: list[str], expected: list[str]) -> dict[str, int]:
+    """Column name -> index, checked against the expected names."""
+    index: dict[str, int] = {}
+    allowed = set(expected) | {"t"}
+    for c, name in enumerate(cells):
+        if name not in allowed:
+            hint = " (a header line is required before the samples)" if _NUMBER.fullmatch(name) else ""
+            raise ShapeError(f"{p}, line {lineno}: unknown column {short_repr(name, 40)}{hint}; expected t (optional) "
+                             f"and {_shown(expected)}")
+        if name in index:
+            raise ShapeError(f"{p}, line {lineno}: column {name} appears twice (columns {index[name] + 1} and "
+                             f"{c + 1})")
+        index[name] = c
+    missing = [name for name in expected if name not in index]
+    if missing:
+        raise ShapeError(f"{p}, line {lineno}: missing column {missing[0]}" + (f" (and {len(missing) - 1} more)"
+                                                                            if len(missing) > 1 else "")
+                         + f"; expected t (optional) and {_shown(expected)}")
+    return index
+
+
+def _cell(p: Path, lineno: int, column: str, cell: str) -> float:
+    unit = {"t": "s", "q": "rad", "qdot": "rad/s", "qddot": "rad/s^2"}[column.rstrip("0123456789")]
+    if _NUMBER.fullmatch(cell):
+        x = float(cell)
+        if np.isfinite(x):
+            return x
+        raise ValueDomainError(f"{p}, line {lineno}, column {column}: {cell[:20]} overflows a float (expected a finite "
+                               f"number [{unit}])")
+    if _NON_FINITE.fullmatch(cell):
+        raise ValueDomainError(f"{p}, line {lineno}, column {column}: {cell} is not finite (expected a finite number "
+                               f"[{unit}])")
+    raise ValueDomainError(f"{p}, line {lineno}, column {column}: {short_repr(cell, 40)} is not a number "
+                           f"(expected a finite number [{unit}])")
+
+
+def write_trajectory_csv(path, trajectory: Trajectory, *, overwrite: bool = False) -> Path:
+    """Write a trajectory in the format :func:`read_trajectory_csv` reads (shortest round-trip float text, so the
+    values read back are exact), atomically (a temporary file in the same folder, then renamed).
+
+    Parameters
+    ----------
+    path : the file to write.
+    trajectory : the trajectory.
+    overwrite : replace an existing file (default: refuse).
+
+    Returns
+    -------
+    pathlib.Path
+        the file written.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise ArgumentTypeError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
+    overwrite = check_bool(overwrite, "overwrite")
+    p = Path(path)
+    if p.exists() and not overwrite:
+        raise ValueDomainError(f"{p} exists; pass overwrite=True to replace it")
+    n = trajectory.n_joints
+    names = (["t"] if trajectory.times is not None else []) + _columns(n)
+    parts = [trajectory.q, trajectory.qdot, trajectory.qddot]
+    if trajectory.times is not None:
+        parts.insert(0, trajectory.times[:, None])
+    data = np.hstack(parts)
+    lines = [f"# actdesign trajectory: {trajectory.n_samples} samples, {n} joints; t [s], q [rad], qdot [rad/s], "
+             "qddot [rad/s^2]", ",".join(names)]
+    lines += [",".join(repr(float(x)) for x in row) for row in data]
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write("\n".join(lines) + "\n")
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return p
+
