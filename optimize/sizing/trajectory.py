@@ -170,8 +170,7 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
         q(t) = q_s + (q_{s+1} - q_s)\,(10\tau^3 - 15\tau^4 + 6\tau^5),\qquad \tau = (t - t_s)/D_s \in [0, 1],
 
     the minimum-jerk profile of Flash and Hogan (1985), with zero velocity and acceleration at both ends; ``qdot`` and
-    ``qddot`` are its exact derivatives. In joint space the path between two waypoints is a straight line in joint
-    space.
+    ``qddot`` are its exact derivatives. Between two waypoints the path is a straight line in joint space.
 
     With ``task_space=True`` the waypoints are tip positions [m]: each is first solved by damped least-squares inverse
     kinematics (:func:`manipulability.ik.solve_ik`, tip error within :data:`IK_TOLERANCE`), warm-started from the
