@@ -63,6 +63,7 @@ from .objectives import CombinedObjective, Objective, objective_terms
 __all__ = [
     "ConvexProblem",
     "ConvexSolution",
+    "solve_with_clarabel",
     "convex_support",
     "build_convex_problem",
     "solve_convex_problem",
@@ -452,7 +453,7 @@ def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | N
         problem.epsilon.value = float(epsilon / sc)
 
 
-def _clarabel(prob: cp.Problem, tol: float, max_iter: int):
+def solve_with_clarabel(prob: cp.Problem, tol: float, max_iter: int):
     """Solve with Clarabel down a ladder of settings: ``(raw result, cvxpy setup time)``.
 
     Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter step
@@ -508,7 +509,7 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     """
     _set_bounds(problem, budget, epsilon)
     prob = problem.problem
-    raw, setup = _clarabel(prob, tol, max_iter)
+    raw, setup = solve_with_clarabel(prob, tol, max_iter)
     status = prob.status
     sstat = str(getattr(raw, "status", status))
     if status not in _OK or problem.half_range.value is None:

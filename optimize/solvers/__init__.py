@@ -1,9 +1,12 @@
-"""The solvers of a :class:`~optimize.problem.DesignProblem` and the one dispatch over them.
+"""The solvers of a :class:`~optimize.problem.DesignProblem` (and of a sizing problem) and the one dispatch over
+them.
 
 Each module here has ``NAME``, ``supports(problem) -> str | None`` (why it cannot solve the problem, ``None`` if it
 can) and ``solve(problem, **options) -> Solution | None`` (``None``: it gave up and the next solver tries; options it
-does not know it ignores). :data:`REGISTRY` orders them: ``solver="auto"`` tries every one that supports the problem
-in this order, the other user-facing names (:data:`ALIASES`) a part of it, and a registry name that solver alone.
+does not know it ignores); and ``PROBLEM``, the problem type it solves, where that is not a
+:class:`~optimize.problem.DesignProblem` (a :class:`~optimize.sizing.problem.SizingProblem`). :data:`REGISTRY`
+orders them: ``solver="auto"`` tries every one that supports the problem in this order, the other user-facing names
+(:data:`ALIASES`) a part of it, and a registry name that solver alone.
 """
 
 from __future__ import annotations
@@ -14,18 +17,18 @@ from manipulability.errors import SolverError, ValueDomainError
 
 from ..problem import DesignProblem
 from ..solution import Solution
-from . import cvxpy_clarabel, fast, ipopt
+from . import cvxpy_clarabel, fast, ipopt, sizing_lp
 
 __all__ = ["REGISTRY", "ALIASES", "SOLVERS", "check_name", "select", "solve"]
 
 log = logging.getLogger(__name__)
 
 #: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here)
-REGISTRY = (fast, cvxpy_clarabel, ipopt)
+REGISTRY = (fast, cvxpy_clarabel, ipopt, sizing_lp)
 
 #: the user-facing solver names and the registry names each tries, in order (``"auto"``: all)
-ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME),
-           "cvxpy": (cvxpy_clarabel.NAME,), "nlp": (ipopt.NAME,)}
+ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME, sizing_lp.NAME),
+           "cvxpy": (cvxpy_clarabel.NAME, sizing_lp.NAME), "nlp": (ipopt.NAME,)}
 SOLVERS = tuple(ALIASES)
 
 
@@ -37,12 +40,16 @@ def check_name(solver) -> None:
                                f"registered solvers {names}")
 
 
-def select(problem: DesignProblem, solver: str = "auto") -> tuple:
-    """The solver modules that ``solver`` names and that support ``problem``, in registry order; a one-line error
-    with the reason where none does."""
+def select(problem, solver: str = "auto") -> tuple:
+    """The solver modules that ``solver`` names and that support ``problem`` (a design or a sizing problem), in
+    registry order; a one-line error with the reason where none does."""
     check_name(solver)
     wanted = ALIASES.get(solver, (solver,))
-    candidates = [s for s in REGISTRY if s.NAME in wanted]
+    candidates = [s for s in REGISTRY if s.NAME in wanted and isinstance(problem, getattr(s, "PROBLEM", DesignProblem))]
+    if not candidates:
+        able = [s.NAME for s in REGISTRY if isinstance(problem, getattr(s, "PROBLEM", DesignProblem))]
+        raise ValueDomainError(f"solver {solver!r} does not solve a {type(problem).__name__}; the solvers that do: "
+                               f"{able}")
     reasons = {s.NAME: s.supports(problem) for s in candidates}
     chain = tuple(s for s in candidates if reasons[s.NAME] is None)
     if chain:
@@ -52,7 +59,7 @@ def select(problem: DesignProblem, solver: str = "auto") -> tuple:
     raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {reasons[candidates[-1].NAME]}")
 
 
-def solve(problem: DesignProblem, solver="auto", **options) -> Solution:
+def solve(problem, solver="auto", **options) -> Solution:
     """Solve ``problem`` by the first solver of ``solver`` (a name, or a chain from :func:`select`) that does not give
     up; ``options`` (a Pareto bound ``epsilon``, warm starts) go to each solver's ``solve``. Raises
     :class:`~manipulability.errors.ValueDomainError` where no solver of that name supports the problem,

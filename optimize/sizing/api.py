@@ -1,0 +1,173 @@
+r"""Size the actuators for the tasks they must do: the minimum-cost limits that meet every requirement, the topology
+ranking by that cost, and a design's margin on its requirements.
+
+Which combinations are convex (and solved exactly, with a duality-gap certificate, by :mod:`optimize.solvers.
+sizing_lp`): task sets of every measure, trajectories with peak limits, RMS ratings, actuator speeds (sized or
+given), several requirements at once, limit and speed bounds, and a linear torque-speed envelope
+:math:`|u_i|/L_i + |s_i|/V_i \le 1` where the speed limits ``V`` are given (``start.speed_limits``) or pinned
+(``speed_bounds`` lower == upper). With both ``L`` and ``V`` free the envelope is bilinear; the registry then has no
+solver for it and says so.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from manipulability._validate import check_instance
+from manipulability.actuation import Actuation
+from manipulability.arms.base import Arm
+from manipulability.errors import ArgumentTypeError, SolverError, ValueDomainError
+
+from .. import solvers
+from ..convex import solve_with_clarabel
+from ..solvers import sizing_lp
+from .problem import SizingProblem, chunk, facet_normals, projections, sizing_problem
+from .result import SizingComparison, SizingResult
+
+__all__ = ["size_actuators", "compare_sizing", "sizing_margin"]
+
+
+def size_actuators(arm: Arm, start: Actuation, requirements, *, cost=None, speed_cost=None, limit_bounds=None,
+                   speed_bounds=None, envelope=False, solver="auto") -> SizingResult:
+    r"""The cheapest actuator limits (and speed limits) with which ``arm`` meets every requirement.
+
+    .. math::
+        \min_{L \ge 0,\ V \ge 0}\ c^T L + c_V^T V\quad\text{s.t. every requirement is met}
+
+    where the actuator forces that realise each sample are chosen too (they are free when actuators outnumber
+    joints).
+
+    Parameters
+    ----------
+    arm : the arm (planar or URDF).
+    start : an :class:`~manipulability.actuation.Actuation` naming the candidate actuators, their alignment and the
+        shape of each box (symmetric, pull-only ``[0, F]``, any ratio); its limit values are not used.
+    requirements : a :class:`~optimize.sizing.requirements.TaskSetRequirement` or
+        :class:`~optimize.sizing.requirements.TrajectoryRequirement`, or a list of them.
+    cost : (m,) weights of the limits (default 1: the cost is the total actuator output [N m]).
+    speed_cost : (m,) weights of the speed limits where speeds are sized (default 1).
+    limit_bounds, speed_bounds : ``(lower, upper)`` per actuator [N m], [rad/s]; upper may be inf.
+    envelope : apply a linear torque-speed envelope on trajectories (see the module docstring).
+    solver : ``"auto"`` or a registered sizing solver's name (:mod:`optimize.solvers`).
+
+    Returns
+    -------
+    SizingResult
+        ``limits``, ``speed_limits``, ``cost``, ``certificate``, ``binding``, ``prices``, ``forces``, ``actuation``.
+
+    Raises
+    ------
+    ValueDomainError
+        A requirement no design can meet, named with its posture or sample and units; no solver for the problem.
+    """
+    problem = sizing_problem(arm, start, requirements, cost=cost, speed_cost=speed_cost, limit_bounds=limit_bounds,
+                             speed_bounds=speed_bounds, envelope=envelope)
+    return SizingResult(problem, solvers.solve(problem, solver))
+
+
+def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, **size_kwargs) -> SizingComparison:
+    """Size every candidate topology for the same requirements and rank them by cost.
+
+    Parameters
+    ----------
+    candidates : name -> :class:`~manipulability.actuation.Actuation` (conventional, with bi-articular actuators,
+        ...); ``cost`` and bounds in ``size_kwargs`` apply to each (so they must fit each candidate's actuators, or
+        be a dict name -> value).
+    size_kwargs : passed to :func:`size_actuators`; a dict value keyed by candidate name applies per candidate.
+
+    Returns
+    -------
+    SizingComparison
+        ``results``, ``ranking`` (cheapest first) and ``contributions`` (each actuator's share of its design's cost).
+    """
+    if not isinstance(candidates, Mapping) or not candidates:
+        raise ArgumentTypeError("candidates must be a non-empty mapping name -> Actuation, got "
+                                f"{type(candidates).__name__}")
+    results = {}
+    for name, act in candidates.items():
+        check_instance(act, Actuation, f"candidates[{name!r}]", "an Actuation")
+        kwargs = {k: (v[name] if isinstance(v, Mapping) else v) for k, v in size_kwargs.items()}
+        results[str(name)] = size_actuators(arm, act, requirements, **kwargs)
+    ranking = tuple(sorted(results, key=lambda n: results[n].cost))
+    contributions = {}
+    for name, res in results.items():
+        share = res.problem.cost * res.limits
+        total = float(share.sum())
+        contributions[name] = {a: (float(s / total) if total > 0 else 0.0)
+                               for a, s in zip(res.problem.start.names, share)}
+    return SizingComparison(results, ranking, contributions)
+
+
+def sizing_margin(arm: Arm, actuation: Actuation, requirements, *, envelope=False) -> float:
+    r"""The largest factor ``s`` by which the requirements' demand can grow and ``actuation`` still meets them.
+
+    A task set's vertices scale by ``s``; a trajectory's torque beyond the arm's own weight (inertia, payload,
+    wrench) scales by ``s``; the arm's own weight, the payload's weight in an MFE task set and the velocity bias
+    terms do not. ``s >= 1``: the design meets the requirements with that margin; ``s < 1``: it does not meet them
+    (it would at ``s``). Containment rows are checked in closed form at every sample; force and speed blocks (RMS
+    ratings, envelopes, required tip velocities) by one LP / SOCP with the design fixed.
+
+    Raises
+    ------
+    ValueDomainError
+        When the design fails even with no demand (it cannot hold its own weight): no scale helps.
+    """
+    check_instance(actuation, Actuation, "actuation", "an Actuation")
+    problem = sizing_problem(arm, actuation, requirements, envelope=envelope,
+                             speed_bounds=_pinned(actuation.speed_limits, actuation.n_actuators))
+    L = np.maximum(np.abs(actuation.lower), np.abs(actuation.upper))
+    lo_s, hi_s = _facet_margin(problem, L)
+    if problem.forces or problem.speeds:
+        lo_b, hi_b = _block_margin(problem, L, actuation.speed_limits)
+        lo_s, hi_s = max(lo_s, lo_b), min(hi_s, hi_b)
+    if lo_s > hi_s * (1 + 1e-9) + 1e-12 or hi_s < 0:
+        raise ValueDomainError("the design does not meet the requirements at any scale of their demand (it cannot "
+                               "hold the fixed part: its own weight, the payload's weight or the velocity bias)")
+    return float(hi_s)
+
+
+def _pinned(speeds, m: int):
+    return None if speeds is None else (np.asarray(speeds, dtype=float), np.asarray(speeds, dtype=float))
+
+
+def _facet_margin(problem: SizingProblem, L: np.ndarray) -> tuple[float, float]:
+    r"""The interval of scales ``s`` with :math:`\nu\cdot f + s\,\nu\cdot d \le coeff\,L` at every row and point."""
+    lo_s, hi_s = 0.0, np.inf
+    for targets in problem.targets.values():
+        S = targets.fixed.shape[1]
+        for ns in facet_normals(targets, problem.lower_shape, problem.upper_shape):
+            cap = (ns.coeff @ L)[..., None]  # (P', F, 1)
+            step = chunk(ns)
+            for a in range(0, S, step):
+                pf = projections(ns, targets, "fixed", a, a + step)
+                pd = projections(ns, targets, "demand", a, a + step)
+                room = np.where(ns.valid[..., None], cap - pf, np.inf)
+                tol = 1e-9 * max(1.0, float(np.max(np.abs(cap))))
+                up = pd > tol * 1e-3
+                dn = pd < -tol * 1e-3
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    if np.any(up):
+                        hi_s = min(hi_s, float(np.min((room / pd)[up])))
+                    if np.any(dn):
+                        lo_s = max(lo_s, float(np.max((room / pd)[dn])))
+                flat = ~up & ~dn & (room < -tol)
+                if np.any(flat):
+                    raise ValueDomainError("the design does not meet the requirements at any scale of their demand "
+                                           "(it cannot hold the fixed part: its own weight, the payload's weight or "
+                                           "the velocity bias)")
+    return lo_s, hi_s
+
+
+def _block_margin(problem: SizingProblem, L: np.ndarray, speeds) -> tuple[float, float]:
+    """The largest scale the force and speed blocks allow, by one LP / SOCP with the design fixed."""
+    model = sizing_lp.build(problem, limits=L, speeds=speeds)
+    try:
+        solve_with_clarabel(model.problem, 1e-10, 400)
+    except SolverError:
+        return 0.0, -1.0
+    if model.problem.status not in ("optimal", "optimal_inaccurate"):
+        return 0.0, -1.0 if model.problem.status.startswith("infeasible") else np.inf
+    value = model.sigma.value
+    return 0.0, 1.0 + float(np.asarray(value).reshape(-1)[0])

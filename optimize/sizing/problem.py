@@ -1,0 +1,642 @@
+r"""A sizing problem: the requirements turned into constants that are linear in the actuator limits.
+
+**Variables.** Actuator ``i`` keeps the shape of its box in ``start`` and is scaled by its *limit*
+:math:`L_i = \max(|lower_i|, |upper_i|)` (the peak magnitude; the paper's :math:`L` for symmetric actuators):
+:math:`u_i \in L_i\,[\ell_i, \upsilon_i]`. Speed limits :math:`V_i` bound :math:`|a_i^T\dot q|`.
+
+**Containment rows (exact, no per-sample variables).** A required point ``d`` lies in the zonotope
+:math:`Z(L) = \{E A u : u \in \text{box}(L)\}` (``E`` the identity for joint torques, the output map :math:`G` of
+the DME / IME at a posture) if and only if, for every facet normal :math:`\nu` of the generators :math:`E a_i`,
+
+.. math::
+    \nu\cdot d \le \sum_i L_i\, \max(\ell_i\,\nu\cdot E a_i,\ \upsilon_i\,\nu\cdot E a_i),
+
+since the facet normals of the generators of a zonotope do not depend on their lengths (every zonotope
+:math:`Z(L)`, :math:`L \ge 0`, has its facets among them). So a whole set of points with one map ``E`` (every sample
+of a trajectory, every posture and vertex of an MFE task set) becomes one row per normal, at the sample that
+projects furthest: :math:`2\binom{m}{k-1}` rows whatever the number of samples (:class:`FacetRows`). A posture
+where the generators lose rank is described in the subspace they span, and a required point outside it is refused.
+
+**Force blocks.** A trajectory with an RMS rating or a torque-speed envelope couples its samples through the actuator
+forces, which are then variables: :math:`u_t = A^+\tau_t + N z_t` (``N`` a null-space basis of ``A``), with the box
+at every sample and :math:`\|W^{1/2} u_{\cdot i}\| \le \rho_i L_i` (:class:`ForceBlock`).
+
+**Speed blocks.** Required tip velocities: :math:`\dot q = J^+ v + N_J z` with :math:`|A^T\dot q| \le V`
+(:class:`SpeedBlock`); a trajectory's actuator speeds are data, :math:`V_i \ge \max_t |a_i^T\dot q_t|`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from math import comb
+
+import numpy as np
+
+from manipulability._validate import check_bool, check_instance, real_array
+from manipulability.actuation import Actuation
+from manipulability.arms.base import Arm
+from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
+from manipulability.output_maps import output_maps
+from manipulability.vocabulary import LIMIT_UNIT
+from manipulability.zonotope import zonotope_facet_normals
+
+from .requirements import TaskSetRequirement, TrajectoryRequirement
+
+__all__ = ["SizingProblem", "FacetRows", "ForceBlock", "SpeedBlock", "Targets", "sizing_problem",
+           "MAX_FACET_CANDIDATES"]
+
+#: generators whose smallest singular value is below this fraction of the largest span a subspace only
+RANK_RTOL = 1e-9
+#: above this many facet candidates C(m, k-1) a torque-space requirement uses force variables instead of rows
+MAX_FACET_CANDIDATES = 20_000
+#: entries of one (rows x samples) projection chunk
+_CHUNK = 4_000_000
+SPEED_UNIT = "rad/s"
+
+
+@dataclass(frozen=True, eq=False)
+class Targets:
+    """Required points ``fixed + demand`` (P, S, k) in the output of generators (P, k, m): P maps, S points each
+    (an MFE task set and a trajectory: one map, the joint torques; a DME / IME task set: one map per posture)."""
+
+    generators: np.ndarray
+    fixed: np.ndarray
+    demand: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class FacetRows:
+    r"""Containment rows :math:`coeff\,L \ge fixed + (1 + \sigma)\,demand` of one requirement (R rows).
+
+    Attributes
+    ----------
+    requirement : index of the requirement.
+    coeff : (R, m) support of the zonotope along each row's normal per unit limit.
+    fixed, demand : (R,) the row's normal times the fixed part and the demand of its furthest sample.
+    sample : (R,) that sample, ``map * S + point`` in the requirement's :class:`Targets`.
+    at_limit : (R, m) the actuators at a limit wherever the row binds (normal not perpendicular to them).
+    """
+
+    requirement: int
+    coeff: np.ndarray
+    fixed: np.ndarray
+    demand: np.ndarray
+    sample: np.ndarray
+    at_limit: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ForceBlock:
+    r"""Samples of a torque requirement with explicit actuator forces :math:`u_s = A^+(fixed_s + demand_s) + N z_s`.
+
+    Attributes
+    ----------
+    requirement : index of the requirement.
+    fixed, demand : (S, n) joint torques [N m].
+    lower, upper : (S, m) the box per unit limit at each sample (the actuator's shape times the envelope factor).
+    rms : (m,) RMS ratios, or ``None``; ``weights`` (S,) the RMS weights (sum 1).
+    """
+
+    requirement: int
+    fixed: np.ndarray
+    demand: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    rms: np.ndarray | None
+    weights: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SpeedBlock:
+    r"""Required joint velocities :math:`\dot q_s = base_s + null_s z_s` (S, n) and (S, n, d); their actuator speeds
+    :math:`A^T\dot q_s` must lie within the speed limits. ``scalable``: the base is demand (tip velocities), not
+    data (a trajectory's own speeds)."""
+
+    requirement: int
+    base: np.ndarray
+    null: np.ndarray
+    scalable: bool
+
+
+@dataclass(frozen=True, eq=False)
+class SizingProblem:
+    """A sizing problem, built once by :func:`sizing_problem`: what every sizing solver reads.
+
+    Attributes
+    ----------
+    arm, start : the arm and the candidate actuators (alignment, names, box shapes).
+    requirements, names : the requirements and what results call them.
+    lower_shape, upper_shape : (m,) each actuator's box per unit limit (``max(|lower|, |upper|) = 1``).
+    cost, speed_cost : (m,) weights of the limits and of the speed limits in the total cost.
+    limit_bounds, speed_bounds : ``(lower, upper)`` arrays (m,), upper may be inf.
+    sized_speeds : whether speed limits are variables (a requirement involves speeds).
+    fixed_speeds : (m,) the given speed limits where they are not sized (or pinned by ``speed_bounds``), else None.
+    envelope : whether the torque-speed envelope applies on trajectories.
+    facets, forces, speeds : the rows and blocks of the requirements.
+    targets : per requirement, its :class:`Targets` where it is encoded by rows (to recover its actuator forces).
+    speed_floor, speed_floor_sample : (m,) the largest actuator speed a trajectory requires and where
+        (requirement, sample), -1 where none.
+    scale : a torque scale [N m] (the largest required torque), for the solver's units.
+    """
+
+    arm: Arm
+    start: Actuation
+    requirements: tuple
+    names: tuple[str, ...]
+    lower_shape: np.ndarray
+    upper_shape: np.ndarray
+    cost: np.ndarray
+    speed_cost: np.ndarray
+    limit_bounds: tuple[np.ndarray, np.ndarray]
+    speed_bounds: tuple[np.ndarray, np.ndarray]
+    sized_speeds: bool
+    fixed_speeds: np.ndarray | None
+    envelope: bool
+    facets: tuple[FacetRows, ...]
+    forces: tuple[ForceBlock, ...]
+    speeds: tuple[SpeedBlock, ...]
+    targets: dict = field(default_factory=dict)
+    speed_floor: np.ndarray | None = None
+    speed_floor_sample: np.ndarray | None = None
+    scale: float = 1.0
+
+    @property
+    def n_actuators(self) -> int:
+        """The number of actuators m."""
+        return self.start.n_actuators
+
+    @property
+    def alignment(self) -> np.ndarray:
+        """The alignment A (n, m)."""
+        return self.start.alignment
+
+    def where(self, requirement: int, sample: int) -> str:
+        """Where a sample of a requirement is, in words: ``"posture 3 (30, 45 deg), vertex 2 (1, -1 N)"`` or
+        ``"sample 17 (t = 0.34 s)"``."""
+        return _where(self.requirements[requirement], int(sample))
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Building
+# ----------------------------------------------------------------------------------------------------------------
+def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed_cost=None, limit_bounds=None,
+                   speed_bounds=None, envelope=False) -> SizingProblem:
+    """Validate the inputs and build the rows and blocks of every requirement (see the module docstring).
+
+    Raises
+    ------
+    ValueDomainError, ShapeError
+        One line naming the argument, requirement, posture or sample, and the units; a requirement no design can
+        meet (a required output at a singular posture, a torque no actuator can give, a speed beyond every bound)
+        is refused here.
+    """
+    check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
+    check_instance(start, Actuation, "start", "an Actuation (the candidate actuators and their alignment)")
+    if start.n_joints != arm.n_joints:
+        raise ShapeError(f"start's alignment must have {arm.n_joints} rows (one per joint of the arm), got "
+                         f"{start.n_joints}")
+    reqs = _requirements(requirements)
+    names = _names(reqs)
+    m = start.n_actuators
+    lo_shape, hi_shape = _box_shape(start)
+    cost_v = _weights(cost, m, "cost")
+    speed_cost_v = _weights(speed_cost, m, "speed_cost")
+    lbounds = _bounds(limit_bounds, m, "limit_bounds", LIMIT_UNIT)
+    sbounds = _bounds(speed_bounds, m, "speed_bounds", SPEED_UNIT)
+    envelope = check_bool(envelope, "envelope")
+    sized = any(_needs_speeds(r) for r in reqs)
+    fixed_speeds = _fixed_speeds(start, sized, sbounds, envelope)
+    if sized and fixed_speeds is not None:
+        sized = False
+    builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, envelope, fixed_speeds)
+    for i, req in enumerate(reqs):
+        builder.add(i, req)
+    floor, floor_at = builder.speed_floor()
+    problem = SizingProblem(
+        arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,
+        envelope, tuple(builder.facets), tuple(builder.force_blocks), tuple(builder.speed_blocks),
+        builder.targets, floor, floor_at, builder.scale())
+    _check_reachable(problem)
+    return problem
+
+
+def _requirements(requirements) -> tuple:
+    if isinstance(requirements, (TaskSetRequirement, TrajectoryRequirement)):
+        requirements = (requirements,)
+    try:
+        reqs = tuple(requirements)
+    except TypeError:
+        raise ArgumentTypeError("requirements must be a TaskSetRequirement, a TrajectoryRequirement or a list of "
+                                f"them, got {type(requirements).__name__}") from None
+    if not reqs:
+        raise ValueDomainError("requirements must hold at least one TaskSetRequirement or TrajectoryRequirement")
+    for i, r in enumerate(reqs):
+        if not isinstance(r, (TaskSetRequirement, TrajectoryRequirement)):
+            raise ArgumentTypeError(f"requirements[{i}] must be a TaskSetRequirement or a TrajectoryRequirement, "
+                                    f"got {type(r).__name__}")
+    return reqs
+
+
+def _names(reqs: tuple) -> tuple[str, ...]:
+    names = []
+    for i, r in enumerate(reqs):
+        default = (f"task set {i + 1} ({r.measure})" if isinstance(r, TaskSetRequirement) else f"trajectory {i + 1}")
+        names.append(r.name or default)
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ValueDomainError(f"requirement names must be unique, {sorted(dup)[0]!r} is given twice")
+    return tuple(names)
+
+
+def _box_shape(start: Actuation) -> tuple[np.ndarray, np.ndarray]:
+    """Each actuator's box per unit limit; an actuator with a zero range in ``start`` is taken as symmetric."""
+    peak = np.maximum(np.abs(start.lower), np.abs(start.upper))
+    safe = np.where(peak > 0, peak, 1.0)
+    lo = np.where(peak > 0, start.lower / safe, -1.0)
+    hi = np.where(peak > 0, start.upper / safe, 1.0)
+    return lo, hi
+
+
+def _weights(value, m: int, name: str) -> np.ndarray:
+    if value is None:
+        return np.ones(m)
+    w = real_array(value, name, what="cost weights")
+    w = np.broadcast_to(w, (m,)).copy() if w.ndim == 0 else w
+    if w.shape != (m,) or np.any(w < 0):
+        raise ValueDomainError(f"{name} must be {m} non-negative weights (one per actuator), got {value!r}")
+    return w
+
+
+def _bounds(value, m: int, name: str, unit: str) -> tuple[np.ndarray, np.ndarray]:
+    if value is None:
+        return np.zeros(m), np.full(m, np.inf)
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise ArgumentTypeError(f"{name} must be a (lower, upper) pair of arrays [{unit}], got {value!r}")
+    lo = np.broadcast_to(real_array(value[0], f"{name} lower", what=f"bounds [{unit}]"), (m,)).copy()
+    hi = np.broadcast_to(real_array(value[1], f"{name} upper", finite=False, what=f"bounds [{unit}]"), (m,)).copy()
+    if np.any(lo < 0) or np.any(hi < lo) or np.any(np.isnan(hi)):
+        raise ValueDomainError(f"{name} must satisfy 0 <= lower <= upper [{unit}] for every actuator, got {value!r}")
+    return lo, hi
+
+
+def _needs_speeds(req) -> bool:
+    return (isinstance(req, TaskSetRequirement) and req.measure == "velocity") or (
+        isinstance(req, TrajectoryRequirement) and req.speed)
+
+
+def _fixed_speeds(start: Actuation, sized: bool, sbounds, envelope: bool) -> np.ndarray | None:
+    """The speed limits when they are not variables: pinned by ``speed_bounds`` (lower == upper), or the start's
+    where no requirement sizes them; a torque-speed envelope needs them from one of the two."""
+    lo, hi = sbounds
+    if np.all(lo == hi) and np.all(np.isfinite(hi)) and np.all(hi > 0):
+        return hi.copy()
+    if not sized and start.speed_limits is not None:
+        return np.array(start.speed_limits, dtype=float)
+    if envelope and not sized:
+        raise ValueDomainError("envelope=True needs the actuators' speed limits (no-load speeds) [rad/s]: give "
+                               "start.speed_limits, or pin them with speed_bounds (lower == upper)")
+    return None
+
+
+class _Builder:
+    """Collects the rows and blocks of the requirements one at a time (``add``)."""
+
+    def __init__(self, arm, start, reqs, names, lo, hi, envelope, fixed_speeds):
+        self.arm, self.start, self.reqs, self.names = arm, start, reqs, names
+        self.A = start.alignment
+        self.lo, self.hi = lo, hi
+        self.envelope, self.fixed_speeds = envelope, fixed_speeds
+        self.facets: list[FacetRows] = []
+        self.force_blocks: list[ForceBlock] = []
+        self.speed_blocks: list[SpeedBlock] = []
+        self.targets: dict[int, Targets] = {}
+        self._floors: list[tuple[int, np.ndarray]] = []
+        self._torque = 0.0
+
+    def add(self, i: int, req) -> None:
+        if isinstance(req, TrajectoryRequirement):
+            self._trajectory(i, req)
+        elif req.measure == "velocity":
+            self._velocity(i, req)
+        else:
+            self._task_set(i, req)
+
+    def scale(self) -> float:
+        return self._torque if self._torque > 0 else 1.0
+
+    def _note(self, *arrays) -> None:
+        for a in arrays:
+            if a.size:
+                self._torque = max(self._torque, float(np.max(np.abs(a))))
+
+    # -- task sets ------------------------------------------------------------------------------------------------
+    def _task_set(self, i: int, req: TaskSetRequirement) -> None:
+        n = self.arm.n_joints
+        if req.postures.shape[1] != n:
+            raise ShapeError(f"{self.names[i]}: postures must have {n} columns (one per joint), got "
+                             f"{req.postures.shape[1]}")
+        k = self.arm.task_dim
+        if req.vertices.shape[1] != k:
+            raise ShapeError(f"{self.names[i]}: vertices must have {k} columns (the arm's task rows), got "
+                             f"{req.vertices.shape[1]}")
+        data = self.arm.posture_data(req.postures, req.qdot)
+        N, K = data.n_postures, req.vertices.shape[0]
+        if req.measure == "MFE":
+            JT = np.swapaxes(data.J, 1, 2)  # (N, n, k)
+            hold = data.gravity - (req.payload_mass or 0.0) * (JT @ data.g_task)
+            demand = np.einsum("pjk,vk->pvj", JT, req.vertices)  # (N, K, n)
+            fixed = np.broadcast_to(hold[:, None, :], demand.shape)
+            targets = Targets(self.A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
+        else:
+            _, G, bias = output_maps(data, None, req.measure, req.payload_mass)
+            demand = np.broadcast_to(req.vertices[None], (N, K, k))
+            fixed = np.broadcast_to(-bias[:, None, :], (N, K, k))
+            targets = Targets(G @ self.A, np.ascontiguousarray(fixed), np.ascontiguousarray(demand))
+        self._rows(i, targets, torque_space=req.measure == "MFE")
+
+    # -- trajectories ---------------------------------------------------------------------------------------------
+    def _trajectory(self, i: int, req: TrajectoryRequirement) -> None:
+        arm, n = self.arm, self.arm.n_joints
+        if req.q.shape[1] != n:
+            raise ShapeError(f"{self.names[i]}: q must have {n} columns (one per joint), got {req.q.shape[1]}")
+        if req.wrench is not None and req.wrench.shape[-1] != arm.task_dim:
+            raise ShapeError(f"{self.names[i]}: wrench must have {arm.task_dim} entries (the arm's task rows) "
+                             f"[N], got {req.wrench.shape[-1]}")
+        tau = arm.inverse_dynamics(req.q, req.qdot, req.qddot, payload_mass=req.payload_mass, wrench=req.wrench)
+        tau = np.atleast_2d(tau)
+        own = np.atleast_2d(arm.gravity_torque(req.q))
+        speeds = req.qdot @ self.A  # (T, m) actuator speeds a_i^T qdot
+        if req.speed:
+            self._floors.append((i, np.abs(speeds)))
+        m = self.A.shape[1]
+        lower = np.broadcast_to(self.lo, (req.n_samples, m))
+        upper = np.broadcast_to(self.hi, (req.n_samples, m))
+        if self.envelope:
+            factor = self._envelope_factor(i, np.abs(speeds))
+            lower, upper = lower * factor, upper * factor
+        self._note(tau)
+        if req.rms_ratio is not None or self.envelope or _too_many(m, n):
+            rms = None
+            if req.rms_ratio is not None:
+                ratio = np.asarray(req.rms_ratio, dtype=float)
+                if ratio.ndim == 1 and ratio.size != m:
+                    raise ShapeError(f"{self.names[i]}: rms_ratio must be a scalar or {m} ratios (one per actuator), "
+                                     f"got {ratio.size}")
+                rms = np.broadcast_to(ratio, (m,)).copy()
+            self._in_range(i, tau)
+            self.force_blocks.append(ForceBlock(i, own, tau - own, np.array(lower), np.array(upper), rms,
+                                                req.weights()))
+            return
+        self._rows(i, Targets(self.A[None], own[None], (tau - own)[None]), torque_space=True)
+
+    def _envelope_factor(self, i: int, speeds: np.ndarray) -> np.ndarray:
+        V = self.fixed_speeds
+        if V is None:  # sized speeds with an envelope: bilinear, the solvers say so
+            return np.ones_like(speeds)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            factor = 1.0 - speeds / V
+        if np.any(factor < 0):
+            t, a = np.argwhere(factor < 0)[0]
+            raise ValueDomainError(
+                f"{self.names[i]}: no design can meet it: at {self._where_t(i, t)} actuator "
+                f"{self.start.names[a]} moves at {speeds[t, a]:.4g} {SPEED_UNIT}, beyond its no-load speed "
+                f"{V[a]:.4g} {SPEED_UNIT} (the torque-speed envelope leaves no torque there)")
+        return factor
+
+    def _where_t(self, i: int, t: int) -> str:
+        return _where(self.reqs[i], t)
+
+    def _in_range(self, i: int, tau: np.ndarray) -> None:
+        """Every joint torque must be in the range of A (the actuators must span the joints' torques)."""
+        A = self.A
+        resid = tau - (tau @ np.linalg.pinv(A).T) @ A.T
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(tau))))
+        bad = np.linalg.norm(resid, axis=1) > tol
+        if np.any(bad):
+            t = int(np.argmax(bad))
+            raise ValueDomainError(f"{self.names[i]}: no design can meet it: at {self._where_t(i, t)} the required "
+                                   f"joint torques {np.round(tau[t], 6).tolist()} {LIMIT_UNIT} are not a combination "
+                                   "of the actuators' moment arms (a joint no actuator spans)")
+
+    # -- velocity -------------------------------------------------------------------------------------------------
+    def _velocity(self, i: int, req: TaskSetRequirement) -> None:
+        n, k = self.arm.n_joints, self.arm.task_dim
+        if req.postures.shape[1] != n or req.vertices.shape[1] != k:
+            raise ShapeError(f"{self.names[i]}: postures must have {n} columns and vertices {k} (the arm's task "
+                             f"rows), got {req.postures.shape[1]} and {req.vertices.shape[1]}")
+        J = self.arm.jacobian(req.postures)
+        J = J[None] if J.ndim == 2 else J
+        U, s, Vt = np.linalg.svd(J)  # (N, k, k), (N, k), (N, n, n)
+        rank = np.sum(s > RANK_RTOL * s[:, :1], axis=1)
+        N, K = J.shape[0], req.vertices.shape[0]
+        base = np.zeros((N, K, n))
+        d = n - int(rank.min())
+        null = np.zeros((N, K, n, d))
+        for p in range(N):
+            r = int(rank[p])
+            Ur, Vr = U[p][:, :r], Vt[p][:r].T
+            v = req.vertices  # (K, k)
+            resid = v - (v @ Ur) @ Ur.T
+            bad = np.linalg.norm(resid, axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(v))))
+            if np.any(bad):
+                raise ValueDomainError(
+                    f"{self.names[i]}: no design can meet it: at {_where(req, p * K + int(np.argmax(bad)))} the tip "
+                    "cannot move in that direction (a singular posture: the Jacobian has rank "
+                    f"{r} < {k})")
+            base[p] = (v @ Ur) / s[p, :r] @ Vr.T
+            null[p, :, :, : n - r] = Vt[p][r:].T
+        self.speed_blocks.append(SpeedBlock(i, base.reshape(N * K, n), null.reshape(N * K, n, d), True))
+
+    def speed_floor(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if not self._floors:
+            return None, None
+        m = self.A.shape[1]
+        floor, at = np.zeros(m), np.full((m, 2), -1)
+        for i, speeds in self._floors:
+            t = np.argmax(speeds, axis=0)
+            top = speeds[t, np.arange(m)]
+            better = top > floor
+            floor = np.where(better, top, floor)
+            at[better] = np.column_stack([np.full(m, i), t])[better]
+        return floor, at
+
+    # -- rows -----------------------------------------------------------------------------------------------------
+    def _rows(self, i: int, targets: Targets, *, torque_space: bool) -> None:
+        gens = targets.generators
+        P, k, m = gens.shape
+        self._note(targets.fixed + targets.demand)
+        if torque_space and _too_many(m, k):
+            n = k
+            fixed, demand = targets.fixed.reshape(-1, n), targets.demand.reshape(-1, n)
+            self._in_range(i, fixed + demand)
+            S = fixed.shape[0]
+            self.force_blocks.append(ForceBlock(i, fixed, demand, np.broadcast_to(self.lo, (S, m)).copy(),
+                                                np.broadcast_to(self.hi, (S, m)).copy(), None, np.full(S, 1 / S)))
+            return
+        self.targets[i] = targets
+        self._check_in_span(i, targets)
+        rows = [_collapse(ns, targets) for ns in facet_normals(targets, self.lo, self.hi)]
+        coeff, fixed, demand, sample, at_limit = (np.concatenate(x) for x in zip(*rows))
+        self.facets.append(FacetRows(i, coeff, fixed, demand, sample, at_limit))
+        self._check_rows(i, self.facets[-1])
+
+    def _check_in_span(self, i: int, targets: Targets) -> None:
+        """A map whose generators span a subspace only (a singular posture, a joint no actuator spans) can give
+        the required points only if they lie in it."""
+        for p, basis in _reduced_maps(targets.generators):
+            total = targets.fixed[p] + targets.demand[p]  # (S, k)
+            resid = total - (total @ basis) @ basis.T
+            bad = np.linalg.norm(resid, axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(total))))
+            if np.any(bad):
+                req = self.reqs[i]
+                out = ("joint torques" if isinstance(req, TrajectoryRequirement) or req.measure == "MFE"
+                       else req.measure)
+                raise ValueDomainError(
+                    f"{self.names[i]}: no design can meet it: at {_where(req, p * len(total) + int(np.argmax(bad)))} "
+                    f"the actuators cannot produce the required {out} (they span {basis.shape[1]} of "
+                    f"{basis.shape[0]} directions there: a singular posture or a joint no actuator spans)")
+
+    def _check_rows(self, i: int, rows: FacetRows) -> None:
+        """A row no limits can meet (a torque direction no actuator pushes, e.g. pull-only muscles) is refused with
+        the sample it comes from."""
+        need = rows.fixed + rows.demand
+        most = np.where(rows.coeff > 0, np.inf, 0.0).sum(axis=1) if rows.coeff.size else np.zeros(0)
+        bad = (most == 0) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
+        if np.any(bad):
+            j = int(np.argmax(bad))
+            raise ValueDomainError(
+                f"{self.names[i]}: no design can meet it: at {_where(self.reqs[i], int(rows.sample[j]))} the "
+                "required output needs a torque no actuator can give in that direction (check the actuators' "
+                "moment arms and pull-only limits)")
+
+@dataclass(frozen=True, eq=False)
+class NormalSet:
+    """Facet normals of some maps of a :class:`Targets` (both signs): ``maps`` (P',), ``normals`` (P', F, k),
+    ``valid`` (P', F), ``coeff`` (P', F, m) the support per unit limit along each normal, ``at_limit`` (P', F, m)."""
+
+    maps: np.ndarray
+    normals: np.ndarray
+    valid: np.ndarray
+    coeff: np.ndarray
+    at_limit: np.ndarray
+
+
+def _reduced_maps(generators: np.ndarray):
+    """The maps whose generators (P, k, m) lose rank, with an orthonormal basis (k, r) of what they span."""
+    s = np.linalg.svd(generators, compute_uv=False)
+    for p in np.flatnonzero(~(s[:, -1] > RANK_RTOL * s[:, 0])):
+        U, sv, _ = np.linalg.svd(generators[p])
+        r = int(np.sum(sv > RANK_RTOL * sv[0])) if sv[0] > 0 else 0
+        yield int(p), U[:, :r]
+
+
+def facet_normals(targets: Targets, lower: np.ndarray, upper: np.ndarray) -> list[NormalSet]:
+    """The facet normals of every map of ``targets``: batched for the maps of full rank, in the spanned subspace
+    (lifted back) for the others; ``lower``, ``upper`` (m,) the box per unit limit."""
+    gens = targets.generators
+    sets = []
+    s = np.linalg.svd(gens, compute_uv=False)
+    full = np.flatnonzero(s[:, -1] > RANK_RTOL * s[:, 0])
+    if full.size:
+        nu, valid, _ = zonotope_facet_normals(gens[full])
+        sets.append(_normal_set(full, nu, valid, gens[full], lower, upper))
+    for p, basis in _reduced_maps(gens):
+        r = basis.shape[1]
+        if r == 0:
+            continue
+        if r == 1:
+            nu_r, valid = np.ones((1, 1, 1)), np.ones((1, 1), dtype=bool)
+        else:
+            nu_r, valid = zonotope_facet_normals((basis.T @ gens[p])[None])[:2]
+        sets.append(_normal_set(np.array([p]), nu_r @ basis.T, valid, gens[p][None], lower, upper))
+    return sets
+
+
+def _normal_set(maps, nu, valid, gens, lower, upper) -> NormalSet:
+    nu = np.concatenate([nu, -nu], axis=1)
+    valid = np.concatenate([valid, valid], axis=1)
+    dots = nu @ gens  # (P', 2F, m): normal . generator
+    scale = np.max(np.abs(dots), axis=-1, keepdims=True)
+    at_limit = np.abs(dots) > 1e-9 * np.where(scale > 0, scale, 1.0)
+    return NormalSet(maps, nu, valid, np.maximum(lower * dots, upper * dots), at_limit)
+
+
+def projections(ns: NormalSet, targets: Targets, which: str, start: int, stop: int) -> np.ndarray:
+    """The normals times the points ``start:stop`` of ``targets.fixed``, ``.demand`` or their sum (``which``):
+    (P', F, stop - start)."""
+    pts = {"fixed": targets.fixed, "demand": targets.demand}.get(which)
+    if pts is None:
+        pts = targets.fixed[ns.maps, start:stop] + targets.demand[ns.maps, start:stop]
+    else:
+        pts = pts[ns.maps, start:stop]
+    return ns.normals @ np.swapaxes(pts, 1, 2)
+
+
+def chunk(ns: NormalSet) -> int:
+    """Points per projection chunk (bounded memory)."""
+    return max(1, _CHUNK // max(1, ns.normals.shape[0] * ns.normals.shape[1]))
+
+
+def _collapse(ns: NormalSet, targets: Targets):
+    """One row per valid normal, at the point that projects furthest along it (the rest are then met too)."""
+    S = targets.fixed.shape[1]
+    best_val = np.full(ns.valid.shape, -np.inf)
+    best_at = np.zeros(ns.valid.shape, dtype=int)
+    step = chunk(ns)
+    for a in range(0, S, step):
+        proj = projections(ns, targets, "total", a, a + step)
+        j = np.argmax(proj, axis=2)
+        val = np.take_along_axis(proj, j[..., None], axis=2)[..., 0]
+        better = val > best_val
+        best_val = np.where(better, val, best_val)
+        best_at = np.where(better, j + a, best_at)
+    fx = np.take_along_axis(targets.fixed[ns.maps], best_at[..., None], axis=1)  # (P', F, k)
+    dm = np.take_along_axis(targets.demand[ns.maps], best_at[..., None], axis=1)
+    fixed, demand = np.sum(ns.normals * fx, axis=-1), np.sum(ns.normals * dm, axis=-1)
+    keep = ns.valid & ((best_val > 0) | np.any(ns.coeff < 0, axis=-1))
+    sample = ns.maps[:, None] * S + best_at
+    return ns.coeff[keep], fixed[keep], demand[keep], sample[keep], ns.at_limit[keep]
+
+
+def _where(req, sample: int) -> str:
+    """A sample of a requirement in words: ``"posture 3 (30, 45 deg), vertex 2 (1, -1 N)"`` (task sets: sample
+    ``posture * K + vertex``) or ``"sample 17 (t = 0.34 s)"`` (trajectories)."""
+    if isinstance(req, TrajectoryRequirement):
+        return f"sample {sample}" + ("" if req.times is None else f" (t = {req.times[sample]:.4g} s)")
+    p, k = divmod(int(sample), req.vertices.shape[0])
+    deg = ", ".join(f"{v:.4g}" for v in np.degrees(req.postures[p]))
+    vert = ", ".join(f"{v:.4g}" for v in req.vertices[k])
+    return f"posture {p} ({deg} deg), vertex {k} ({vert} {req.unit})"
+
+
+def _too_many(m: int, k: int) -> bool:
+    return k >= 2 and comb(m, k - 1) > MAX_FACET_CANDIDATES
+
+
+def _check_reachable(problem: SizingProblem) -> None:
+    """Requirements beyond every bound: a speed above every speed limit allowed, a containment row above what the
+    limit bounds allow."""
+    names = problem.start.names
+    if problem.speed_floor is not None:
+        cap = problem.speed_bounds[1] if problem.fixed_speeds is None else problem.fixed_speeds
+        over = problem.speed_floor > cap * (1 + 1e-7)
+        if np.any(over):
+            a = int(np.argmax(over))
+            i, t = problem.speed_floor_sample[a]  # type: ignore[index]
+            raise ValueDomainError(
+                f"{problem.names[i]}: no design can meet it: at {problem.where(int(i), int(t))} actuator {names[a]} "
+                f"must move at {problem.speed_floor[a]:.4g} {SPEED_UNIT}, above its largest allowed speed limit "
+                f"{cap[a]:.4g} {SPEED_UNIT}")
+    lo, hi = problem.limit_bounds
+    for rows in problem.facets:
+        with np.errstate(invalid="ignore"):
+            most = np.where(rows.coeff > 0, rows.coeff * hi, rows.coeff * lo).sum(axis=1)
+        need = rows.fixed + rows.demand
+        short = most < need * (1 - 1e-9) - 1e-12 * problem.scale
+        if np.any(short):
+            j = int(np.argmax(short))
+            raise ValueDomainError(
+                f"{problem.names[rows.requirement]}: no design within limit_bounds can meet it: at "
+                f"{problem.where(rows.requirement, int(rows.sample[j]))} it needs {need[j]:.4g} along a facet where "
+                f"the largest allowed limits give {most[j]:.4g} ({LIMIT_UNIT} and the requirement's units)")
+
