@@ -85,7 +85,9 @@ def build(problem: SizingProblem, *, limits=None, speeds=None) -> _Model:
     floor_con = None
     if problem.speed_floor is not None and y_expr is not None and not margin:  # data, not demand: no scale moves it
         floor_con = y_expr >= problem.speed_floor / v_s
-    cons = facet_cons + [c for grp in block_cons + speed_cons for c in grp] + ([floor_con] if floor_con is not None else [])
+    cons = facet_cons + [c for grp in block_cons + speed_cons for c in grp]
+    if floor_con is not None:
+        cons.append(floor_con)
     sigma_con = None
     objective: cp.Minimize | cp.Maximize
     if margin:
