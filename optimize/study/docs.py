@@ -52,6 +52,10 @@ SECTIONS: tuple[Section, ...] = (
     Section(S.ProblemSpec, "optimize[]", "optimize"),
     Section(S.ObjectiveSpec, "optimize[].objective and optimize[].objectives[]", "objective", 3),
     Section(S.SolverSpec, "optimize[].solver", "solver", 3),
+    Section(S.RequirementsSpec, "optimize[].requirements (kind sizing)", "requirements", 3),
+    Section(S.TaskSetSpec, "optimize[].requirements.task_sets[]", "task-sets", 3),
+    Section(S.BallSpec, "optimize[].requirements.task_sets[].ball", "ball", 3),
+    Section(S.TrajectorySpec, "optimize[].requirements.trajectories[]", "trajectories", 3),
     Section(S.FigureSpec, "figures[]", "figures"),
 )
 

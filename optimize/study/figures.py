@@ -108,7 +108,9 @@ def _design_labels(run: StudyRun) -> dict[str, str]:
     for o in run.outcomes:
         label = _problem_label(run, o)
         for d in o.optimum:
-            if len(o.optimum) == 1:
+            if o.kind == "sizing":
+                out[d.name] = f"{d.name.removeprefix(f'sized_{o.name}_')} sized for {o.name}"
+            elif len(o.optimum) == 1:
                 out[d.name] = f"optimum: {label}"
             else:
                 out[d.name] = f"optimum of topology {d.name.replace(f'optimum_{o.name}_', '')}: {label}"
@@ -317,6 +319,8 @@ def _split_rows(run: StudyRun) -> tuple[list[tuple], str, str]:
             rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
                          _moment_arm_text(run, plan, d.actuation)))
+    if rows and all(o.kind == "sizing" for o in _solved(run)):
+        return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
     if rows:
         return rows, "Optimal split of the total output", "design problem (what the optimiser maximised)"
     for o in _solved(run):
@@ -447,6 +451,133 @@ def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                             failed=_failed_bounds(o.result))
 
 
+# ----------------------------------------------------------------------------------------------------------------
+# sizing problems
+# ----------------------------------------------------------------------------------------------------------------
+def _sizing_outcome(run: StudyRun, spec: FigureSpec) -> tuple[ProblemOutcome, ProblemPlan]:
+    """The sizing problem a figure draws (``spec.problem``, else the study's first sizing problem)."""
+    o = next(o for o in run.outcomes if (o.name == spec.problem if spec.problem else o.kind == "sizing"))
+    plan = _plan(run, o.name)
+    if plan is None or plan.sizing is None:  # pragma: no cover - the schema checks the problem's kind
+        raise ValueError(f"problem {o.name} is not a sizing problem")
+    return o, plan
+
+
+def _failed_figure(title: str, why: str) -> Figure:
+    fig = Figure(figsize=(6.5, 2.5), layout="constrained")
+    ax = fig.subplots()
+    ax.axis("off")
+    ax.text(0.5, 0.5, plots._wrap(why, 90), ha="center", va="center", transform=ax.transAxes)
+    plots.set_title(fig, title)
+    return fig
+
+
+def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
+    """``{candidate: {actuator: ActuatorTrace}}`` along trajectory requirement ``r``, cheapest candidate first."""
+    out: dict = {}
+    sp = plan.sizing
+    assert sp is not None
+    qdot = np.asarray(r.requirement.qdot, dtype=float)
+    rho = r.requirement.rms_ratio
+    used = set()
+    for name in o.sizing.ranking:
+        lim = np.asarray(o.sizing.results[name].limits, dtype=float)
+        used |= {a for a, v in zip(o.sizing.results[name].actuation.names, lim) if v > 1e-9 * max(lim.sum(), 1e-300)}
+    for name in o.sizing.ranking:
+        res = o.sizing.results[name]
+        act = res.actuation
+        forces = np.asarray(res.forces[r.name], dtype=float)
+        speeds = qdot @ np.asarray(act.alignment, dtype=float)
+        limits = np.asarray(res.limits, dtype=float)
+        V = None if res.speed_limits is None else np.asarray(res.speed_limits, dtype=float)
+        ratio = None if rho is None else np.broadcast_to(np.asarray(rho, dtype=float), limits.shape)
+        out[name] = {a: plots.ActuatorTrace(forces[:, j], speeds[:, j], (float(act.lower[j]), float(act.upper[j])),
+                                            None if V is None or not r.requirement.speed else float(V[j]),
+                                            None if ratio is None else float(ratio[j] * limits[j]), sp.envelope)
+                     for j, a in enumerate(act.names) if a in used}  # an actuator sized to 0 everywhere: none
+    return out
+
+
+def _trajectories(plan: ProblemPlan) -> list:
+    return [r for r in (plan.sizing.requirements if plan.sizing else ()) if r.kind == "trajectory"]
+
+
+def _torques_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """Required against available force of each actuator over the (first) trajectory, every candidate."""
+    o, plan = _sizing_outcome(run, spec)
+    title = f"Required and available actuator force over time: {_study_title(run.study)}"
+    trajs = _trajectories(plan)
+    if o.failed or not trajs:
+        return _failed_figure(title, o.error or f"problem {o.name} has no trajectory requirement: nothing varies "
+                                                "in time")
+    r = trajs[0]
+    x = r.times if r.times is not None else np.arange(r.requirement.q.shape[0], dtype=float)
+    return plots.fig_sizing_torques(x, "time [s]" if r.times is not None else "sample [-]", _traces(o, plan, r),
+                                    title=f"{title} (trajectory {r.name}; candidates cheapest first)")
+
+
+def _torque_speed_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """Operating points of the (first) trajectory in each actuator's torque-speed plane, with its sized limits."""
+    o, plan = _sizing_outcome(run, spec)
+    title = f"Operating points in the torque-speed plane: {_study_title(run.study)}"
+    trajs = _trajectories(plan)
+    if o.failed or not trajs:
+        return _failed_figure(title, o.error or f"problem {o.name} has no trajectory requirement")
+    r = trajs[0]
+    return plots.fig_torque_speed(_traces(o, plan, r), title=f"{title} (trajectory {r.name})")
+
+
+def _arm_points(arm: Arm, q: np.ndarray) -> np.ndarray | None:
+    """The base, joints and tip of a planar arm at posture ``q`` (J + 1, 2) [m]; None for other arms."""
+    if not isinstance(arm, PlanarArm):
+        return None
+    phi = np.cumsum(q)
+    steps = np.column_stack([np.cos(phi), np.sin(phi)]) * np.asarray(arm.lengths, dtype=float)[:, None]
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+#: Binding postures drawn per candidate at most.
+MAX_BINDING_DRAWN = 5
+
+
+def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """The binding postures of every sized candidate in the workspace."""
+    o, plan = _sizing_outcome(run, spec)
+    rs = run.study
+    title = f"Where the requirements bind: {_study_title(rs)}"
+    if o.failed:
+        return _failed_figure(title, o.error)
+    sp = plan.sizing
+    assert sp is not None
+    all_q = np.concatenate([r.requirement.postures if r.kind == "task_set" else r.requirement.q
+                            for r in sp.requirements], axis=0)
+    tips, _, xy_labels, note = _workspace_plane(rs.arm, all_q)
+    panels = {}
+    for name in o.sizing.ranking:
+        res = o.sizing.results[name]
+        seen: list[tuple[str, int]] = []
+        arms, labels, btips = [], [], []
+        for b in sorted(res.binding, key=lambda b: -abs(b.dual)):
+            r = next((x for x in sp.requirements if x.name == b.requirement), None)
+            if r is None or b.sample is None or (b.requirement, b.sample) in seen:
+                continue
+            seen.append((b.requirement, b.sample))
+            q = (r.requirement.postures if r.kind == "task_set" else r.requirement.q)[b.sample]
+            where = (f"t = {r.times[b.sample]:.3g} s" if r.kind == "trajectory" and r.times is not None
+                     else f"#{b.sample}")
+            labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
+                          f"{', '.join(b.actuators)}")
+            arms.append(_arm_points(rs.arm, q))
+            tip, _, _, _ = _workspace_plane(rs.arm, q[None, :])
+            btips.append(tip[0])
+            if len(seen) >= MAX_BINDING_DRAWN:
+                break
+        panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2))
+    return plots.fig_binding_workspace(panels, xy_labels, title=f"{title} (problem {o.name}; arm drawn at the binding "
+                                                                 "postures, largest price first)",
+                                       notes=[note] if note else [])
+
+
 #: How each kind of figure (``figures[].kind``) is drawn.
 _FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure]] = {
     "capability": _capability_figure,
@@ -454,6 +585,9 @@ _FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure]] = {
     "indices": _indices_figure,
     "split": _split_figure,
     "pareto": _pareto_figure,
+    "torques": _torques_figure,
+    "torque_speed": _torque_speed_figure,
+    "binding": _binding_figure,
 }
 
 

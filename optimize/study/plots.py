@@ -44,7 +44,8 @@ from manipulability.figures import (
 from manipulability.vocabulary import CAPABILITY_INDICES, LIMIT_UNIT
 
 __all__ = ["fig_indices_over_postures", "fig_indices_heatmap", "fig_indices_workspace", "fig_split", "fig_pareto",
-           "ParetoTable", "COLORS", "STYLE", "REPRESENTATION_STYLES", "REPRESENTATION_WORDS", "design_style",
+           "ParetoTable", "ActuatorTrace", "BindingPanel", "fig_sizing_torques", "fig_torque_speed",
+           "fig_binding_workspace", "COLORS", "STYLE", "REPRESENTATION_STYLES", "REPRESENTATION_WORDS", "design_style",
            "angle_ticks"]
 
 #: The colours of the designs of a study, in order (the baseline first, dark grey).
@@ -508,4 +509,166 @@ def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Seque
                                 table_in, 9), fontsize=9)
     figure_legend(fig, *ax.get_legend_handles_labels())
     set_title(fig, title)
+    return fig
+
+
+# -- sizing ---------------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ActuatorTrace:
+    """One actuator of one sized candidate along a trajectory: its force (T,) [N m] and speed (T,) [rad/s], its box
+    ``(lower, upper)`` [N m], its speed limit [rad/s] (None when not sized) and its RMS limit [N m] (None)."""
+
+    force: np.ndarray
+    speed: np.ndarray
+    box: tuple[float, float]
+    speed_limit: float | None = None
+    rms_limit: float | None = None
+    envelope: bool = False
+
+
+def _grid_axes(fig: Figure, rows: int, cols: int):
+    axes = np.atleast_2d(fig.subplots(rows, cols, squeeze=False, sharex="col"))
+    return axes
+
+
+@styled
+def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapping[str, ActuatorTrace]], *,
+                       title: str) -> Figure:
+    """Required against available force of each actuator over a trajectory: one column per sized candidate (cheapest
+    first), one row per actuator; the force that realises the motion (solid), the sized limits (dashed band edges),
+    the RMS rating where asked (dotted) and the force's own RMS (thin)."""
+    candidates = list(traces)
+    actuators: list[str] = []
+    for c in candidates:
+        actuators += [a for a in traces[c] if a not in actuators]
+    fig = Figure(figsize=(min(4.2 * len(candidates) + 1.0, 20.0), 1.7 * len(actuators) + 1.6), layout="constrained")
+    axes = _grid_axes(fig, len(actuators), len(candidates))
+    for col, c in enumerate(candidates):
+        for row, a in enumerate(actuators):
+            ax = axes[row, col]
+            tr = traces[c].get(a)
+            if tr is None or tr.box[1] - tr.box[0] <= 1e-9 * max(abs(tr.box[1]), 1.0):
+                ax.text(0.5, 0.5, "not in this design" if tr is None else "sized to 0: not needed",
+                        transform=ax.transAxes, ha="center", va="center", color="0.5")
+                ax.set_yticks([])
+            else:
+                lo, hi = tr.box
+                ax.axhspan(lo, hi, color=PALETTE[1], alpha=0.08, lw=0)
+                ax.axhline(hi, color=PALETTE[1], ls="--", lw=1.0, label="sized limit (available)")
+                ax.axhline(lo, color=PALETTE[1], ls="--", lw=1.0)
+                ax.plot(times, tr.force, color=PALETTE[2], lw=1.4, label="required actuator force")
+                rms = float(np.sqrt(np.mean(np.square(tr.force))))
+                ax.axhline(rms, color=PALETTE[3], lw=0.8, label="RMS of the force")
+                if tr.rms_limit is not None:
+                    ax.axhline(tr.rms_limit, color=PALETTE[3], ls=":", lw=1.2, label="RMS rating (sized)")
+                span = max(hi - lo, 1e-12)
+                ax.set_ylim(lo - 0.12 * span, hi + 0.12 * span)
+            if col == 0:
+                ax.set_ylabel(f"{a}\nforce [{LIMIT_UNIT}]")
+            if row == 0:
+                ax.set_title(c, fontsize=9.0)
+            if row == len(actuators) - 1:
+                ax.set_xlabel(xlabel)
+    handles, labels = [], []
+    for ax in axes.flat:
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    figure_legend(fig, handles, labels, ncol=4)
+    set_title(fig, title)
+    return fig
+
+
+@styled
+def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title: str) -> Figure:
+    """Operating points of each actuator in the torque-speed plane (one marker per trajectory sample), with its sized
+    limits: the box |u| <= L, |s| <= V, or the linear envelope |u|/L + |s|/V <= 1 where asked; one row per candidate
+    (cheapest first), one column per actuator."""
+    candidates = list(traces)
+    actuators: list[str] = []
+    for c in candidates:
+        actuators += [a for a in traces[c] if a not in actuators]
+    fig = Figure(figsize=(min(2.6 * len(actuators) + 1.2, 20.0), 2.5 * len(candidates) + 1.4), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(candidates), len(actuators), squeeze=False))
+    for row, c in enumerate(candidates):
+        for col, a in enumerate(actuators):
+            ax = axes[row, col]
+            tr = traces[c].get(a)
+            if tr is None or tr.box[1] - tr.box[0] <= 1e-9 * max(abs(tr.box[1]), 1.0):
+                ax.text(0.5, 0.5, "not in this design" if tr is None else "sized to 0: not needed",
+                        transform=ax.transAxes, ha="center", va="center", color="0.5", fontsize=8)
+                ax.set_xticks([])
+                ax.set_yticks([])
+            else:
+                lo, hi = tr.box
+                ax.scatter(tr.speed, tr.force, s=6, color=PALETTE[2], label="operating point (sample)", zorder=3)
+                if tr.speed_limit is not None:
+                    V = tr.speed_limit
+                    if tr.envelope:
+                        ax.plot([-V, 0, V, 0, -V], [0, hi, 0, lo, 0], color=PALETTE[1], ls="--", lw=1.0,
+                                label="sized envelope |u|/L + |s|/V = 1")
+                    else:
+                        ax.plot([-V, V, V, -V, -V], [lo, lo, hi, hi, lo], color=PALETTE[1], ls="--", lw=1.0,
+                                label="sized limits (force and speed)")
+                    ax.set_xlim(-1.15 * V, 1.15 * V)
+                else:
+                    ax.axhline(hi, color=PALETTE[1], ls="--", lw=1.0, label="sized force limit")
+                    ax.axhline(lo, color=PALETTE[1], ls="--", lw=1.0)
+                span = max(hi - lo, 1e-12)
+                ax.set_ylim(lo - 0.12 * span, hi + 0.12 * span)
+            if row == 0:
+                ax.set_title(a, fontsize=9.0)
+            if col == 0:
+                ax.set_ylabel(f"{c}\nforce [{LIMIT_UNIT}]")
+            if row == len(candidates) - 1:
+                ax.set_xlabel("actuator speed [rad/s]")
+    handles, labels = [], []
+    for ax in axes.flat:
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    figure_legend(fig, handles, labels, ncol=3)
+    set_title(fig, title)
+    return fig
+
+
+@dataclass(frozen=True)
+class BindingPanel:
+    """One candidate's binding postures in the workspace: every required tip position (N, 2) [m], the arm's joint
+    points at each binding posture ((J, 2) each, or None for a tip only), their labels, and the arm's base."""
+
+    tips: np.ndarray
+    arms: Sequence[np.ndarray | None]
+    labels: Sequence[str]
+    binding_tips: np.ndarray
+
+
+@styled
+def fig_binding_workspace(panels: Mapping[str, BindingPanel], labels_xy: tuple[str, str], *, title: str,
+                          notes: Sequence[str] = ()) -> Figure:
+    """Where each sized candidate's requirements bind, in the workspace: the tip at every required posture or
+    trajectory sample (grey), and the arm drawn at its binding postures (coloured, numbered as in the legend)."""
+    names = list(panels)
+    fig = Figure(figsize=(min(4.3 * len(names) + 0.6, 20.0), 4.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(names), squeeze=False)[0])
+    for ax, name in zip(axes, names):
+        pn = panels[name]
+        ax.scatter(pn.tips[:, 0], pn.tips[:, 1], s=5, color="0.6", label="tip at a required posture or sample")
+        ax.plot([0], [0], marker="s", color="0.2", ms=6, ls="none", label="base")
+        for k, (pts, lab) in enumerate(zip(pn.arms, pn.labels)):
+            st = series_style(k + 1)
+            if pts is not None:
+                ax.plot(pts[:, 0], pts[:, 1], "-o", color=st["color"], lw=2.0, ms=3.5, label=lab)
+            else:
+                ax.plot([pn.binding_tips[k, 0]], [pn.binding_tips[k, 1]], "o", color=st["color"], ms=7, label=lab)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(labels_xy[0])
+        ax.set_ylabel(labels_xy[1])
+        ax.set_title(name, fontsize=9.0)
+        if not pn.labels:
+            ax.text(0.5, 0.05, "no binding posture (RMS or speed only)", transform=ax.transAxes, ha="center",
+                    fontsize=8, color="0.4")
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), fontsize=7, frameon=False)
+    set_title(fig, title + ("\n" + "; ".join(notes) if notes else ""))
     return fig

@@ -24,7 +24,7 @@ from manipulability import vocabulary
 from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
 
 __all__ = ["recommendation", "index_unit", "actuation_moment_arms", "at_bounds_text", "pareto_points", "failed_points",
-           "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
+           "sizing_limits_text", "binding_text", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
 
 #: Limits below this share of the total output are an optimiser's zero: the actuator has vanished.
 VANISHED_SHARE = 1e-6
@@ -328,6 +328,128 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     return L + [""]
 
 
+# ----------------------------------------------------------------------------------------------------------------
+# sizing problems
+# ----------------------------------------------------------------------------------------------------------------
+#: Binding requirements the recommendation lists per candidate at most.
+MAX_BINDING_SHOWN = 5
+
+
+def sizing_limits_text(c: dict) -> str:
+    """``shoulder ±0.87 N m, elbow ±0.5 N m`` of a sized candidate (``[lower, upper]`` for a one-sided box; an
+    actuator sized to zero is ``0 (not needed)``), with its speed limits where sized."""
+    out = []
+    for j, a in enumerate(c["actuators"]):
+        L, lo, hi = c["limits"][a], c["lower"][j], c["upper"][j]
+        if L <= VANISHED_SHARE * max(c["total_output"], 1e-300):
+            out.append(f"{a} 0 (not needed)")
+            continue
+        text = f"±{_num(L)}" if abs(lo + hi) <= 1e-12 * max(abs(hi), 1.0) else f"[{_num(lo)}, {_num(hi)}]"
+        speed = (c.get("speed_limits") or {}).get(a)
+        out.append(f"{a} {text} {LIMIT_UNIT}" + (f" at ±{_num(speed)} rad/s" if speed is not None else ""))
+    return ", ".join(out)
+
+
+def _requirement_text(r: dict) -> str:
+    """A requirement in a reader's words: ``tip_force_box (MFE set of 4 vertices [N] at 141 postures)``."""
+    if r["kind"] == "task_set":
+        payload = f", payload {_num(r['payload_mass'])} kg" if r.get("payload_mass") else ""
+        return (f"`{r['name']}` ({r['measure']} set of {len(r['vertices'])} vertices [{r['unit']}] at "
+                f"{r['count']} postures{payload})")
+    extra = [f"{r['count']} samples" + (f" over {_num(r['duration'])} s" if r.get("duration") is not None else "")]
+    if r.get("payload_mass"):
+        extra.append(f"payload {_num(r['payload_mass'])} kg")
+    if r.get("rms_ratio") is not None:
+        extra.append(f"RMS at most {_num(r['rms_ratio'])} of the peak limit")
+    if r.get("speed"):
+        extra.append("actuator speeds sized")
+    if r.get("wrench") is not None:
+        extra.append(f"tip force {r['wrench']} N")
+    return f"`{r['name']}` (trajectory, {', '.join(extra)})"
+
+
+def binding_text(b: dict) -> str:
+    """Where one requirement binds: ``tip_force_box at posture #12 (30, 95 deg), vertex #1 (1, -1) N: shoulder,
+    elbow at their limits``."""
+    where = []
+    if b.get("t") is not None:
+        where.append(f"t = {_num(b['t'])} s (sample #{b['sample']})")
+    elif b.get("sample") is not None:
+        where.append(f"posture #{b['sample']}")
+    if b.get("q_deg") is not None:
+        where.append(f"({', '.join(_num(v, 3) for v in b['q_deg'])} deg)")
+    if b.get("vertex") is not None:
+        out = (f" ({', '.join(_num(v, 3) for v in b['output'])}) {b.get('unit', '')}".rstrip()
+               if b.get("output") is not None else "")
+        where.append(f"vertex #{b['vertex']}{out}")
+    kind = {"peak": "peak force", "rms": "RMS rating over the whole trajectory", "speed": "speed"}.get(b["kind"],
+                                                                                                     b["kind"])
+    acts = b.get("actuators") or []
+    at = f"{', '.join(acts)} at {'its' if len(acts) == 1 else 'their'} limit" if acts else "no actuator named"
+    return f"{b['requirement']} ({kind})" + (f" {' '.join(where)}" if where else "") + f": {at}"
+
+
+def _price_lines(c: dict, unit: str) -> list[str]:
+    return [f"1 % more of `{name}` costs {_num(p['one_percent'])} {unit}"
+            + (f" ({_num(p['per_unit'])} {unit} per {p['unit']})" if p.get("unit") and p.get("per_unit") is not None
+               else "")
+            for name, p in sorted(c.get("prices", {}).items(), key=lambda kv: -kv[1]["one_percent"])]
+
+
+def _sizing_block(doc: dict, p: dict) -> list[str]:
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    by_name = {c["name"]: c for c in res.get("candidates", [])}
+    ranking, unit = res.get("ranking") or [], res.get("cost_unit", LIMIT_UNIT)
+    reqs = "; ".join(_requirement_text(r) for r in res.get("requirements", []))
+    if not ranking:
+        return [f"**Sizing** (problem `{p['name']}`): no candidate meets the requirements.", ""]
+    best = by_name[ranking[0]]
+    L = [f"**Sizing** (problem `{p['name']}`, the cheapest actuators that meet {reqs}): build `{best['name']}` with "
+         f"{sizing_limits_text(best)}.", ""]
+    total = f"total output {_num(best['total_output'])} {LIMIT_UNIT}"
+    cost = f"cost {_num(best['cost'])} {unit}" if unit != LIMIT_UNIT else ""
+    cert = _certificate(best.get("certificate"))
+    gap = (best.get("certificate") or {}).get("duality_gap")
+    L.append(f"- `{best['name']}`: {total}" + (f", {cost}" if cost else "") +
+             (f"; {cert}" + (f" (duality gap {_num(gap, 2)})" if gap is not None else "") if cert else "") + ".")
+    for name in ranking[1:]:
+        c = by_name[name]
+        ratio = _ratio(c["cost"], best["cost"])
+        if ratio is not None and ratio < 1 + 1e-6:
+            L.append(f"- `{name}` costs the same ({_num(c['cost'])} {unit}, {sizing_limits_text(c)}): it needs no "
+                     f"more than `{best['name']}`'s actuators"
+                     + (f" ({', '.join(c['not_needed'])} not needed)" if c.get("not_needed") else "")
+                     + f", so `{best['name']}`, with fewer to build, is preferred.")
+            continue
+        L.append(f"- Against `{name}`: total output {_num(c['total_output'])} {LIMIT_UNIT}"
+                 + (f", cost {_num(c['cost'])} {unit}" if unit != LIMIT_UNIT else "")
+                 + f" ({sizing_limits_text(c)}): `{name}` costs **{_times(ratio)}** `{best['name']}`'s, "
+                   f"`{best['name']}` {_num(100 * (1 - 1 / ratio), 3) if ratio else 'n/a'} % less; "
+                   f"total-output ratio {name} / {best['name']} = "
+                   f"{_num(_ratio(c['total_output'], best['total_output']), 4)}.")
+    for name, c in by_name.items():
+        if "infeasible" in c:
+            L.append(f"- `{name}` cannot meet the requirements: {c['infeasible']}.")
+    small = [f"{a} ({100 * L / best['total_output']:.1f} % of the total output)" for a, L in best["limits"].items()
+             if VANISHED_SHARE * best["total_output"] < L < NEARLY_VANISHED_SHARE * best["total_output"]]
+    if small:
+        L.append(f"- Nearly not needed: {', '.join(small)}; size the candidate without "
+                 f"{'them' if len(small) > 1 else 'it'} (a design that leaves {'them' if len(small) > 1 else 'it'} "
+                 "out) and compare: one actuator fewer to build.")
+    contrib = ", ".join(f"{a} {100 * s:.1f} %" for a, s in best.get("contributions", {}).items())
+    if contrib:
+        L.append(f"- What each actuator of `{best['name']}` contributes to its cost: {contrib}.")
+    shown = best.get("binding", [])[:MAX_BINDING_SHOWN]
+    if shown:
+        more = best.get("binding_count", len(shown)) - len(shown)
+        L.append(f"- Binding requirements of `{best['name']}` (largest price first): " + "; ".join(
+            binding_text(b) for b in shown) + (f"; and {more} more" if more > 0 else "") + ".")
+    prices = _price_lines(best, unit)
+    if prices:
+        L.append(f"- Prices (what a stiffer requirement costs `{best['name']}`): " + "; ".join(prices) + ".")
+    return L + [""]
+
+
 def _disagreements(doc: dict) -> list[str]:
     """Where the ellipsoid and the exact set rank the designs differently (per measure and index)."""
     ev = doc["study"]["definition"]["evaluate"]
@@ -378,6 +500,8 @@ def recommendation(doc: dict) -> list[str]:
             body += _topologies_block(doc, p, designs)
         elif p["kind"] == "pareto":
             body += _pareto_block(doc, p)
+        elif p["kind"] == "sizing":
+            body += _sizing_block(doc, p)
     if not body:
         body = [_no_problem_text(doc), ""]
     return L + body + _disagreements(doc)

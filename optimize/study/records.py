@@ -12,8 +12,8 @@ from manipulability.vocabulary import CAPABILITY_INDICES
 
 from .resolve import Design, ResolvedStudy
 
-__all__ = ["INDEX_NAMES", "IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "skipped_postures",
-           "ime_payload"]
+__all__ = ["INDEX_NAMES", "IndexSeries", "ProblemOutcome", "SizingOutcome", "StudyRun", "StudyOutputs",
+           "skipped_postures", "ime_payload"]
 
 #: The indices every evaluated design gets at every posture (eqs. 19-21).
 INDEX_NAMES = CAPABILITY_INDICES
@@ -65,6 +65,28 @@ class ProblemOutcome:
     def failed(self) -> bool:
         """Whether the problem failed (``error`` says why, ``hint`` what to try)."""
         return bool(self.error)
+
+    @property
+    def sizing(self) -> "SizingOutcome":
+        """The result of a sizing problem (``TypeError`` for another kind)."""
+        if not isinstance(self.result, SizingOutcome):
+            raise TypeError(f"problem {self.name} ({self.kind}) is not a solved sizing problem")
+        return self.result
+
+
+@dataclass(frozen=True)
+class SizingOutcome:
+    """What a sizing problem gave: each candidate's :class:`~optimize.sizing.SizingResult` (the candidates that meet
+    the requirements), why the others cannot, and the ranking by cost (cheapest first)."""
+
+    results: dict  # candidate name -> SizingResult
+    infeasible: dict = field(default_factory=dict)  # candidate name -> why no limits meet the requirements
+    ranking: tuple[str, ...] = ()
+
+    @property
+    def best(self) -> str | None:
+        """The cheapest candidate (None when none meets the requirements)."""
+        return self.ranking[0] if self.ranking else None
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,15 @@ from typing import Any
 import numpy as np
 
 from .figures import render_figures
-from .recommend import actuation_moment_arms, at_bounds_text, failed_points, index_unit, pareto_points, recommendation
+from .recommend import (
+    actuation_moment_arms,
+    at_bounds_text,
+    failed_points,
+    index_unit,
+    pareto_points,
+    recommendation,
+    sizing_limits_text,
+)
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain
@@ -91,6 +99,107 @@ def _skipped_doc(q: np.ndarray, index) -> list[dict]:
     return [{"index": int(i), "q_deg": np.rad2deg(q[int(i)]).tolist()} for i in index]
 
 
+# ----------------------------------------------------------------------------------------------------------------
+# sizing problems in results.json
+# ----------------------------------------------------------------------------------------------------------------
+#: Binding requirements of one candidate written to results.json at most (the largest prices first).
+MAX_BINDING_WRITTEN = 20
+
+
+def _requirement_doc(rs: ResolvedStudy, r) -> dict:
+    """What one sizing requirement asks, in the file's units (degrees, metres, seconds)."""
+    req = r.requirement
+    doc: dict[str, Any] = {"name": r.name, "key": r.key, "kind": r.kind, "unit": r.unit,
+                           "payload_mass": getattr(req, "payload_mass", None)}
+    if r.kind == "task_set":
+        doc.update(measure=req.measure, count=int(req.postures.shape[0]), vertices=np.asarray(req.vertices).tolist(),
+                   q_deg=np.rad2deg(req.postures).tolist())
+    else:
+        rho = req.rms_ratio
+        doc.update(count=int(req.q.shape[0]), speed=bool(req.speed),
+                   rms_ratio=None if rho is None else np.asarray(rho, dtype=float).tolist(),
+                   wrench=None if req.wrench is None else np.asarray(req.wrench, dtype=float).tolist(),
+                   times=None if r.times is None else np.asarray(r.times, dtype=float).tolist(),
+                   duration=None if r.times is None else float(r.times[-1] - r.times[0]))
+    return doc
+
+
+def _binding_doc(rs: ResolvedStudy, plan, b, zero: frozenset = frozenset()) -> dict:
+    """One binding requirement with where it binds: the posture [deg] and tip [m], the time [s] of a trajectory
+    sample, the required vertex of a task set."""
+    r = next((x for x in plan.sizing.requirements if x.name == b.requirement), None)
+    doc: dict[str, Any] = {"requirement": b.requirement, "kind": b.kind,
+                           "sample": None if b.sample is None else int(b.sample),
+                           "vertex": None if b.vertex is None else int(b.vertex),
+                           "actuators": [a for a in b.actuators if a not in zero],
+                           "dual": float(b.dual)}
+    if r is None:
+        return doc
+    doc["key"] = r.key
+    q = r.requirement.postures if r.kind == "task_set" else r.requirement.q
+    if b.sample is not None and 0 <= b.sample < q.shape[0]:
+        doc["q_deg"] = np.rad2deg(q[b.sample]).tolist()
+        doc["tip"] = np.atleast_1d(rs.arm.forward_kinematics(q[b.sample])).tolist()
+    if r.kind == "trajectory" and r.times is not None and b.sample is not None and 0 <= b.sample < r.times.size:
+        doc["t"] = float(r.times[b.sample])
+    if r.kind == "task_set" and b.vertex is not None:
+        doc["output"] = np.asarray(r.requirement.vertices)[b.vertex].tolist()
+        doc["unit"] = r.unit
+    return doc
+
+
+def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
+    """results.json's ``result`` of a sizing problem: the requirements, each candidate's limits, cost, certificate,
+    binding requirements and prices, and the ranking."""
+    rs = run.study
+    sp = plan.sizing
+    so = outcome.sizing
+    weighted = any(w != 1.0 for w in sp.cost.values()) or sp.sizes_speeds
+    cost_unit = "cost units" if weighted else "N m"
+    candidates = []
+    for d in sp.candidates:
+        names = list(d.actuation.names)
+        entry: dict[str, Any] = {"name": d.name, "design": f"sized_{plan.name}_{d.name}", "actuators": names,
+                                 "description": d.description}
+        if d.name in so.infeasible:
+            entry["infeasible"] = so.infeasible[d.name]
+            candidates.append(entry)
+            continue
+        res = so.results[d.name]
+        opts = sp.size_options(d)
+        L = np.asarray(res.limits, dtype=float)
+        zero = frozenset(a for a, v in zip(names, L) if v <= 1e-6 * max(float(L.sum()), 1e-300))
+        c = np.asarray(opts["cost"], dtype=float)
+        contrib = c * L
+        entry.update(
+            limits=dict(zip(names, L.tolist())),
+            speed_limits=None if res.speed_limits is None else dict(zip(names, np.asarray(res.speed_limits,
+                                                                                          dtype=float).tolist())),
+            lower=np.asarray(res.actuation.lower, dtype=float).tolist(),
+            upper=np.asarray(res.actuation.upper, dtype=float).tolist(),
+            cost=float(res.cost), total_output=float(L.sum()), cost_weights=dict(zip(names, c.tolist())),
+            speed_cost_weights=(dict(zip(names, np.asarray(opts["speed_cost"], dtype=float).tolist()))
+                                if "speed_cost" in opts else None),
+            contributions=dict(zip(names, (contrib / res.cost if res.cost > 0 else contrib).tolist())),
+            certificate=to_plain(res.certificate, skip=VOLATILE_FIELDS), status=str(res.status),
+            solver=str(res.solver),
+            binding=[_binding_doc(rs, plan, b, zero) for b in sorted(res.binding, key=lambda b: -abs(b.dual))
+                     [:MAX_BINDING_WRITTEN]],
+            binding_count=len(res.binding), not_needed=sorted(zero, key=names.index),
+            prices={k: {"per_scale": float(v.per_scale), "per_unit": float(v.per_unit), "unit": str(v.unit),
+                        "one_percent": 0.01 * float(v.per_scale)} for k, v in res.prices.items()})
+        candidates.append(entry)
+    best = so.best
+    costs = {n: float(so.results[n].cost) for n in so.ranking}
+    totals = {n: float(np.sum(so.results[n].limits)) for n in so.ranking}
+    baseline = next((d.name for d in sp.candidates if d.baseline), None)
+    return {"requirements": [_requirement_doc(rs, r) for r in sp.requirements], "candidates": candidates,
+            "ranking": list(so.ranking), "best": best, "cost_unit": cost_unit, "costs": costs,
+            "total_outputs": totals, "baseline": baseline,
+            "ratios": {n: costs[n] / costs[best] if best and costs[best] > 0 else float("nan") for n in costs},
+            "envelope": sp.envelope, "sizes_speeds": sp.sizes_speeds}
+
+
 def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
     rs = run.study
     plan = next(p for p in rs.problems if p.name == outcome.name)
@@ -108,7 +217,8 @@ def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
         "budget": plan.budget,
         "optimum": [d.name for d in outcome.optimum],
         "candidates": [d.name for d in plan.topologies],
-        "result": to_plain(outcome.result, skip=VOLATILE_FIELDS | OMITTED_FIELDS),
+        "result": (_sizing_result_doc(run, plan, outcome) if outcome.kind == "sizing" and not outcome.failed else
+                   to_plain(outcome.result, skip=VOLATILE_FIELDS | OMITTED_FIELDS)),
         "error": outcome.error or None,
         "hint": outcome.hint or None,
         "reference": outcome.reference,
@@ -316,12 +426,20 @@ def _asked(doc: dict) -> list[str]:
     L.append(f"- **Measures**: {', '.join(ev['measures'])}{pm}; capability as "
              f"{' and '.join(ev['representations'])}.")
     if doc["problems"]:
-        L.append("- **Design problems**: " + "; ".join(
-            f"`{p['name']}` ({p['kind']}: maximise {' vs '.join(p['objectives'])}"
-            + (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") + ")" for p in doc["problems"])
-                 + ".")
+        L.append("- **Design problems**: " + "; ".join(_problem_asked(p) for p in doc["problems"]) + ".")
     L.append("")
     return L
+
+
+def _problem_asked(p: dict) -> str:
+    """One design problem in the section "What was asked"."""
+    if p["kind"] == "sizing":
+        res = p["result"] if isinstance(p.get("result"), dict) else {}
+        reqs = ", ".join(f"`{r['name']}`" for r in res.get("requirements", []))
+        return (f"`{p['name']}` (sizing: the cheapest limits of {', '.join(f'`{c}`' for c in p['candidates'])} "
+                f"that meet {reqs or 'the requirements'})")
+    return (f"`{p['name']}` ({p['kind']}: maximise {' vs '.join(p['objectives'])}"
+            + (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") + ")")
 
 
 def _indices_tables(doc: dict) -> list[str]:
@@ -426,6 +544,8 @@ def _result_rows(res: dict, unit: str) -> list[str]:
 
 def _problem_section(doc: dict, p: dict) -> list[str]:
     L = [f"### {p['name']} ({p['kind']})", ""]
+    if p["kind"] == "sizing":
+        return L + _sizing_section(doc, p)
     L.append(f"Maximise {' and '.join(p['objectives'])}" +
              (f", starting from `{p['start']}`" if p["kind"] != "topologies" else "") +
              (f", total output {_g(p['budget'])}" if p["budget"] is not None else "") +
@@ -458,6 +578,38 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         L += _pareto_table(doc, p)
     L.append("")
     return L
+
+
+def _sizing_section(doc: dict, p: dict) -> list[str]:
+    """The candidates of a sizing problem, cheapest first: limits, speed limits, total output, cost, ratio to the
+    cheapest, certificate; then the requirements."""
+    if p.get("error"):
+        return [f"**Failed**: {p['error']}", "", f"What to try: {p.get('hint')}.", ""]
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    unit = res.get("cost_unit", "N m")
+    by_name = {c["name"]: c for c in res.get("candidates", [])}
+    L = ["Each candidate's least-cost limits that meet every requirement (a convex program over the limits and the "
+         "actuator forces of every posture and sample).", "",
+         f"| rank | candidate | limits | total output [N m] | cost [{unit}] | × cheapest | binding | certificate |",
+         "|---|---|---|---|---|---|---|---|"]
+    for k, name in enumerate(res.get("ranking", []), 1):
+        c = by_name[name]
+        L.append(f"| {k} | {name} | {sizing_limits_text(c)} | {_g(c['total_output'], 6)} | {_g(c['cost'], 6)} | "
+                 f"{_g(res['ratios'].get(name), 4)} | {c.get('binding_count', 0)} | "
+                 f"{_certificate_text(c.get('certificate'))} |")
+    for name, c in by_name.items():
+        if "infeasible" in c:
+            L.append(f"| - | {name} | cannot meet the requirements: {c['infeasible']} | - | - | - | - | - |")
+    L += ["", "Requirements:", ""]
+    for r in res.get("requirements", []):
+        L.append(f"- `{r['name']}` (`{r['key']}`): " + (
+            f"{r['measure']}, {r['count']} postures, required set of {len(r['vertices'])} vertices [{r['unit']}]"
+            if r["kind"] == "task_set" else
+            f"trajectory of {r['count']} samples" + (f" over {_g(r['duration'])} s" if r.get("duration") else "")
+            + (f", payload {_g(r['payload_mass'])} kg" if r.get("payload_mass") else "")
+            + (f", RMS ratio {_g(r['rms_ratio'])}" if r.get("rms_ratio") is not None else "")
+            + (", speeds sized" if r.get("speed") else "")) + ".")
+    return L + [""]
 
 
 def _pareto_table(doc: dict, p: dict) -> list[str]:

@@ -22,6 +22,7 @@ import tempfile
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import Any
 from xml.parsers import expat
 
 import numpy as np
@@ -40,8 +41,8 @@ from .errors import StudyError
 from .postures import PostureSet, build_postures, check_within_limits
 from .schema import MAX_CAPACITY_SPREAD, NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
-__all__ = ["Design", "ProblemPlan", "ResolvedStudy", "resolve_study", "study_payload", "resolve_payload",
-           "RESULTS_SCHEMA",
+__all__ = ["Design", "ProblemPlan", "SizingPlan", "RequirementPlan", "ResolvedStudy", "resolve_study",
+           "study_payload", "resolve_payload", "RESULTS_SCHEMA",
            "MAX_URDF_BYTES", "MAX_URDF_JOINTS", "MAX_URDF_DEPTH", "REDUCED_STARTS", "REDUCED_PARETO_POINTS"]
 
 #: Version tag of results.json; part of the content hash so a new layout never skips a stale result.
@@ -451,6 +452,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                                      [a.speed_limit for a in study.actuators]), 1.0, False,
                   False, "the actuators with their own limits")
 
+    _check_candidates(arm, study)
     designs = [_design(arm, study, i, d) for i, d in enumerate(study.designs)]
     if not any(d.baseline for d in designs):
         conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
@@ -486,7 +488,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
         parts.append(offset + (ps.kept if ps.kept is not None else np.arange(ps.q.shape[0])))
         offset += ps.full_count
     weights_index = np.concatenate(parts)
-    plans = _plan_problems(arm, study, base, designs, offset, weights_index, reduced)
+    plans = _plan_problems(arm, study, base, designs, offset, weights_index, reduced, base_dir)
 
     return ResolvedStudy(name=name, study=study, arm=arm, posture_sets=posture_sets, q=q, base=base,
                          designs=tuple(designs), reduced=reduced,
@@ -586,6 +588,7 @@ class ProblemPlan:
     #: kind optimize: the baseline's actuators free on the same budget and bounds (the fair comparison), or why not
     reference_space: DesignSpace | None = None
     reference_unavailable: str = ""
+    sizing: "SizingPlan | None" = None  # kind sizing: the requirements, candidates and costs
 
     @property
     def api_singular(self) -> str:
@@ -739,12 +742,18 @@ def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Desi
 
 
 def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_written: int,
-                   weights_index: np.ndarray, reduced: bool) -> tuple[ProblemPlan, ...]:
+                   weights_index: np.ndarray, reduced: bool, base_dir: Path | None = None) -> tuple[ProblemPlan, ...]:
     by_name = {d.name: d for d in designs}
     baseline = next(d for d in designs if d.baseline)
     plans = []
     for i, p in enumerate(study.optimize):
         key = f"optimize[{i}]"
+        if p.kind == "sizing":
+            sizing = _sizing_plan(arm, study, p, key, by_name, base_dir, reduced)
+            plans.append(ProblemPlan(p.name, p.kind, key, sizing.candidates[0], None, (), sizing.candidates,
+                                     p.solver.name, 1, study.seed, 1, None, "error", _solver_options(p, key),
+                                     sizing=sizing))
+            continue
         start = by_name[p.start] if p.start is not None else base
         if p.objective is not None:
             objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_written),)
@@ -775,6 +784,214 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
         plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
                                  budget, singular, options, top_spaces, ref_space, ref_why))
     return tuple(plans)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Sizing problems (kind: sizing): the requirements as optimize.sizing objects, the candidates, the costs
+# ----------------------------------------------------------------------------------------------------------------
+#: Largest trajectory CSV file read [bytes].
+MAX_TRAJECTORY_BYTES = 32 << 20
+
+
+@dataclass(frozen=True)
+class RequirementPlan:
+    """One requirement of a sizing problem: the :mod:`optimize.sizing` object, its key in the study file, what it is
+    (``"task_set"`` or ``"trajectory"``) and, for a trajectory, its sample times [s]."""
+
+    name: str
+    key: str
+    kind: str
+    requirement: Any  # TaskSetRequirement or TrajectoryRequirement
+    times: np.ndarray | None = None
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class SizingPlan:
+    """A sizing problem ready for :func:`optimize.sizing.size_actuators`: each candidate design, the requirements,
+    and per actuator (by name) its cost weight, speed cost weight, limit bounds and speed bounds."""
+
+    candidates: tuple[Design, ...]
+    requirements: tuple[RequirementPlan, ...]
+    cost: dict = field(default_factory=dict)
+    speed_cost: dict = field(default_factory=dict)
+    limit_bounds: dict = field(default_factory=dict)
+    speed_bounds: dict = field(default_factory=dict)
+    envelope: bool = False
+    sizes_speeds: bool = False
+
+    def key_of(self, requirement: str) -> str | None:
+        """The study key of the requirement called ``requirement`` (None if there is none)."""
+        return next((r.key for r in self.requirements if r.name == requirement), None)
+
+    def size_options(self, design: Design) -> dict:
+        """The keyword arguments of :func:`~optimize.sizing.size_actuators` for one candidate: cost, speed cost,
+        bounds (arrays in the candidate's actuator order) and the envelope."""
+        names = list(design.actuation.names)
+        opts: dict = {"cost": np.array([self.cost.get(a, 1.0) for a in names], dtype=float),
+                      "envelope": self.envelope}
+        if self.sizes_speeds:
+            opts["speed_cost"] = np.array([self.speed_cost.get(a, 1.0) for a in names], dtype=float)
+        for key, given in (("limit_bounds", self.limit_bounds), ("speed_bounds", self.speed_bounds)):
+            if given and any(a in given for a in names):
+                lo = np.array([given.get(a, (0.0, np.inf))[0] for a in names], dtype=float)
+                hi = np.array([given.get(a, (0.0, np.inf))[1] for a in names], dtype=float)
+                opts[key] = (lo, hi)
+        return opts
+
+
+def _check_candidates(arm: Arm, study: Study) -> None:
+    """Every candidate of a sizing problem spans every joint: a joint without an actuator cannot be moved or held by
+    any limits (checked before the designs, so that the error names the sizing problem)."""
+    by_name = {a.name: a for a in study.actuators}
+    designs = {d.name: d for d in study.designs}
+    names = list(arm.joint_names)
+    for i, p in enumerate(study.optimize):
+        if p.kind != "sizing":
+            continue
+        for j, c in enumerate(p.candidates or []):
+            d = designs[c]
+            own = d.actuators if d.actuators is not None else list(by_name)
+            spanned = {jn for a in own for jn in by_name[a].joints}
+            if isinstance(d.alignment, dict):
+                spanned |= {jn for col in d.alignment.values() for jn in col}
+            if isinstance(d.alignment, list):
+                spanned = {names[r] for r, row in enumerate(d.alignment) if r < len(names) and any(row)}
+            dead = [jn for jn in names if jn not in spanned]
+            if dead:
+                raise StudyError(f"optimize[{i}].candidates[{j}]",
+                                 f"candidate {c} has no actuator on joint{'s' if len(dead) > 1 else ''} "
+                                 f"{', '.join(dead)}: no limits let it move or hold {'them' if len(dead) > 1 else 'it'}"
+                                 f"; add an actuator spanning {dead[0]} to design {c} or leave it out of the "
+                                 "candidates")
+
+
+def _affine_rank(v: np.ndarray) -> int:
+    return int(np.linalg.matrix_rank(v - v[0])) if v.shape[0] > 1 else 0
+
+
+def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: bool,
+                   planar_limits) -> RequirementPlan:
+    from optimize.sizing import TaskSetRequirement, ball_vertices, box_vertices
+
+    from .schema import REQUIREMENT_UNITS
+
+    k = arm.task_dim
+    unit = REQUIREMENT_UNITS[spec.measure]
+    rows = ", ".join(("x", "y", "z", "rx", "ry", "rz")[:k]) if k <= 3 else f"{k} task rows"
+    if spec.box is not None:
+        if len(spec.box) != k:
+            raise StudyError(f"{key}.box", f"expected {k} half-widths [{unit}] (one per task row: {rows}), got "
+                                           f"{len(spec.box)}")
+        vertices = box_vertices(np.array(spec.box, dtype=float))
+    elif spec.vertices is not None:
+        if len(spec.vertices[0]) != k:
+            raise StudyError(f"{key}.vertices", f"expected vertices of {k} coordinates [{unit}] (one per task row: "
+                                                f"{rows}), got {len(spec.vertices[0])}")
+        vertices = np.array(spec.vertices, dtype=float)
+    else:
+        vertices = ball_vertices(float(spec.ball.radius), k, int(spec.ball.directions))
+    sets = build_postures(arm, spec.postures if spec.postures is not None else study.postures,
+                          key=f"{key}.postures" if spec.postures is not None else "postures", seed=study.seed,
+                          reduced=reduced, planar_limits=planar_limits)
+    q = np.concatenate([s.q for s in sets], axis=0)
+    if spec.measure in ("DME", "IME", "velocity") and _affine_rank(vertices) == k:
+        bad = singular_postures(arm.posture_data(q), SINGULAR_CONDITION)
+        if bad.size:
+            p = int(bad[0])
+            angles = ", ".join(f"{v:.6g}" for v in np.rad2deg(q[p]))
+            raise StudyError(key, f"requirement {name}: at posture #{p} ({angles} deg) the arm is singular "
+                                  f"(Jacobian condition number > {SINGULAR_CONDITION:g}): no actuators produce "
+                                  f"{spec.measure} outputs [{unit}] along every direction there; move the postures "
+                                  "away from it")
+    try:
+        req = TaskSetRequirement(spec.measure, q, vertices, payload_mass=spec.payload_mass, name=name)
+    except DesignError as e:
+        raise StudyError(key, f"requirement {name}: {' '.join(str(e).split())}") from None
+    return RequirementPlan(name, key, "task_set", req, None, unit)
+
+
+def _read_trajectory(path: Path, n_joints: int, key: str, name: str):
+    from optimize.sizing.trajectory import read_trajectory_csv
+
+    where = f"{key}.file"
+    if not path.exists():
+        raise StudyError(where, f"trajectory file not found: {path}")
+    if not path.is_file():
+        raise StudyError(where, f"{path} is not a regular file; expected a CSV file of samples")
+    if path.stat().st_size > MAX_TRAJECTORY_BYTES:
+        raise StudyError(where, f"trajectory file {path.name} has {path.stat().st_size} bytes, more than the limit "
+                                f"of {MAX_TRAJECTORY_BYTES} bytes")
+    try:
+        return read_trajectory_csv(path, n_joints)
+    except (DesignError, ValueError, OSError, UnicodeDecodeError) as e:
+        raise StudyError(where, f"requirement {name}: {' '.join(str(e).split())}") from None
+
+
+def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
+                     planar_limits) -> RequirementPlan:
+    from optimize.sizing import TrajectoryRequirement
+    from optimize.sizing.trajectory import minimum_jerk
+
+    n, k = arm.n_joints, arm.task_dim
+    if spec.file is not None:
+        p = Path(spec.file)
+        traj = _read_trajectory(p if p.is_absolute() else (base_dir or Path.cwd()) / p, n, key, name)
+    else:
+        task = spec.space == "task"
+        width = k if task else n
+        what = "tip coordinates [m] (one per task row)" if task else f"joint angles [deg] (one per joint: " \
+                                                                     f"{', '.join(arm.joint_names)})"
+        if len(spec.waypoints[0]) != width:
+            raise StudyError(f"{key}.waypoints[0]", f"expected {width} {what}, got {len(spec.waypoints[0])}")
+        if task and getattr(arm, "task", "planar") == "full":
+            raise StudyError(f"{key}.space", "task-space waypoints need a translational task (arm.task planar or "
+                                             "position), got full")
+        points = np.array(spec.waypoints, dtype=float)
+        try:
+            traj = minimum_jerk(points if task else np.deg2rad(points), np.array(spec.durations, dtype=float),
+                                samples=spec.samples, arm=arm if task else None, task_space=task)
+        except DesignError as e:
+            raise StudyError(f"{key}.waypoints", f"requirement {name}: {' '.join(str(e).split())}") from None
+    times = None if traj.times is None else np.asarray(traj.times, dtype=float)
+    source = "file" if spec.file is not None else "waypoints"
+    check_within_limits(arm, np.asarray(traj.q), key, planar_limits,
+                        labels=lambda s, j: f"{key}.{source} (sample {s}"
+                                            + (f", t = {times[s]:.4g} s)" if times is not None else ")"))
+    if spec.wrench is not None and len(spec.wrench) != k:
+        raise StudyError(f"{key}.wrench", f"expected {k} force components [N] (one per task row), got "
+                                          f"{len(spec.wrench)}")
+    try:
+        req = TrajectoryRequirement.from_trajectory(
+            traj, payload_mass=spec.payload_mass, wrench=None if spec.wrench is None else np.array(spec.wrench),
+            rms_ratio=spec.rms_ratio, speed=spec.speed, name=name)
+    except DesignError as e:
+        raise StudyError(key, f"requirement {name}: {' '.join(str(e).split())}") from None
+    return RequirementPlan(name, key, "trajectory", req, times, "N m")
+
+
+def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict, base_dir: Path | None,
+                 reduced: bool) -> SizingPlan:
+    planar_limits = study.arm.joint_limits if isinstance(study.arm, PlanarArmSpec) else None
+    spec = p.requirements
+    if spec is None or p.candidates is None:  # pragma: no cover - the schema requires both
+        raise StudyError(key, "a sizing problem needs requirements and candidates")
+    names = dict(spec.names())
+    plans = [_task_set_plan(arm, study, t, f"{key}.requirements.task_sets[{j}]", names[f"task_sets[{j}].name"],
+                            reduced, planar_limits) for j, t in enumerate(spec.task_sets)]
+    plans += [_trajectory_plan(arm, t, f"{key}.requirements.trajectories[{j}]", names[f"trajectories[{j}].name"],
+                               base_dir, planar_limits) for j, t in enumerate(spec.trajectories)]
+    candidates = tuple(designs[c] for c in p.candidates)
+    used = {a for d in candidates for a in d.actuation.names}
+    for field_name in ("cost", "speed_cost", "limit_bounds", "speed_bounds"):
+        for a in getattr(p, field_name) or {}:
+            if a not in used:
+                raise StudyError(f"{key}.{field_name}.{a}", f"actuator {a} is in none of the candidates "
+                                                            f"({', '.join(p.candidates)})")
+    return SizingPlan(candidates, tuple(plans), dict(p.cost or {}), dict(p.speed_cost or {}),
+                      {a: tuple(b) for a, b in (p.limit_bounds or {}).items()},
+                      {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, bool(p.envelope),
+                      spec.sizes_speeds)
 
 
 #: Solver options of a study passed to optimize.api by name when set (``solver.<option>``); every entry point

@@ -33,7 +33,7 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
-from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError
+from manipulability.errors import DesignError, SingularPostureError, SolverError, UnactuatedJointError, ValueDomainError
 from manipulability.polytopes import capability_polytope
 from optimize import api, progress
 from optimize.design_space import DesignSpace
@@ -48,8 +48,17 @@ from optimize.evaluate import (
 from optimize.objectives import objective_terms
 
 from . import recommend
-from .errors import RunFailure
-from .records import INDEX_NAMES, IndexSeries, ProblemOutcome, StudyOutputs, StudyRun, ime_payload, skipped_postures
+from .errors import RunFailure, StudyError
+from .records import (
+    INDEX_NAMES,
+    IndexSeries,
+    ProblemOutcome,
+    SizingOutcome,
+    StudyOutputs,
+    StudyRun,
+    ime_payload,
+    skipped_postures,
+)
 from .report import render
 from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
 from .serialize import to_plain
@@ -153,6 +162,8 @@ def _solved(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
                    **plan.solver_options)
     try:
         return solve(rs, plan, options)
+    except StudyError:  # bad input found only by solving (a sizing requirement no candidate meets): exit 2
+        raise
     except SingularPostureError as e:
         raise RunFailure(f"problem {plan.name}: {_singular_failure(rs, plan, e)}") from e
     except DesignError as e:
@@ -318,11 +329,73 @@ def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Pr
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), cmp, optima)
 
 
+def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
+    r"""Each candidate sized for the requirements (:func:`optimize.sizing.size_actuators`: the least cost
+    :math:`c^T L (+ c_V^T V)` at which its exact sets contain the required sets and its forces realise the
+    trajectories), ranked by cost; its sized design is evaluated like the others (``sized_<problem>_<candidate>``).
+
+    A candidate that cannot meet the requirements is reported as such; when none can, the requirement is bad input
+    (:class:`StudyError` naming its key, exit code 2).
+    """
+    from optimize.sizing import size_actuators
+
+    sp = plan.sizing
+    if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
+        raise RunFailure(f"problem {plan.name}: a sizing problem needs its requirements")
+    requirements = [r.requirement for r in sp.requirements]
+    results, infeasible = {}, {}
+    for d in sp.candidates:
+        try:
+            results[d.name] = size_actuators(rs.arm, d.actuation, requirements,
+                                             **sp.size_options(d))
+        except SolverError:
+            raise
+        except ValueDomainError as e:  # no limits of this candidate meet a requirement
+            infeasible[d.name] = " ".join(str(e).split())
+    if not results:
+        name, why = next(iter(infeasible.items()))
+        raise StudyError(_requirement_key(plan, why), f"no candidate meets the requirements ({name}: {why})")
+    ranking = _rank(results)
+    sized = tuple(Design(f"sized_{plan.name}_{d.name}", results[d.name].actuation, d.c_comp, False, False,
+                         f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in results)
+    return ProblemOutcome(plan.name, plan.kind, (), SizingOutcome(results, infeasible, ranking), sized)
+
+
+#: Two sized candidates whose costs differ by less than this relative amount tie: the one with fewer actuators to
+#: build (non-zero limits) ranks first.
+SIZING_TIE_RTOL = 1e-6
+
+
+def _rank(results: dict) -> tuple[str, ...]:
+    """Candidates by cost, cheapest first; within a tie (:data:`SIZING_TIE_RTOL`) fewer actuators to build first."""
+    names = sorted(results, key=lambda n: results[n].cost)
+    best = results[names[0]].cost
+    scale = max(abs(best), 1e-300)
+
+    def built(n: str) -> int:
+        L = np.asarray(results[n].limits, dtype=float)
+        return int(np.count_nonzero(L > VANISHED_SHARE * max(float(L.sum()), 1e-300)))
+
+    return tuple(sorted(names, key=lambda n: (round(results[n].cost / scale / SIZING_TIE_RTOL), built(n),
+                                              list(results).index(n))))
+
+
+def _requirement_key(plan: ProblemPlan, text: str) -> str:
+    """The study key of the requirement an error names (the longest name found in ``text``), else the problem's
+    requirements."""
+    sp = plan.sizing
+    for r in sorted(sp.requirements if sp else (), key=lambda r: -len(r.name)):
+        if r.name in text:
+            return r.key
+    return f"{plan.key}.requirements"
+
+
 #: How each kind of design problem (``optimize[].kind``) is solved.
 _SOLVE_KIND: dict[str, Callable[[ResolvedStudy, ProblemPlan, dict], ProblemOutcome]] = {
     "optimize": _solve_optimize,
     "pareto": _solve_pareto,
     "topologies": _solve_topologies,
+    "sizing": _solve_sizing,
 }
 
 

@@ -75,6 +75,10 @@ __all__ = [
     "EvaluateSpec",
     "ObjectiveSpec",
     "SolverSpec",
+    "BallSpec",
+    "TaskSetSpec",
+    "TrajectorySpec",
+    "RequirementsSpec",
     "ProblemSpec",
     "FigureSpec",
     "format_validation_error",
@@ -950,6 +954,152 @@ class ObjectiveSpec(StrictModel):
                                               "objective is what remains when any one actuator fails (polytope)")
 
 
+# --------------------------------------------------------------------------------------------------------------------
+# Sizing (kind: sizing): requirements the actuators must meet, at least cost
+# --------------------------------------------------------------------------------------------------------------------
+#: Largest number of directions of a ball's inner approximation.
+MAX_BALL_DIRECTIONS = 720
+#: Most samples of one trajectory (a file or waypoints).
+MAX_TRAJECTORY_SAMPLES = 100_000
+#: The units of a required set, by measure (a box, vertices or a ball of the task set are in these units).
+REQUIREMENT_UNITS = {"MFE": "N", "DME": "m/s^2", "IME": "N", "velocity": "m/s"}
+
+
+class BallSpec(StrictModel):
+    """A ball of required outputs, as its regular inner approximation (a polygon in 2-D)."""
+
+    radius: Annotated[float, BeforeValidator(_positive)] = Field(
+        description="radius, in the unit of the measure (N for MFE and IME, m/s^2 for DME, m/s for velocity)")
+    directions: Annotated[int, BeforeValidator(_int(3, MAX_BALL_DIRECTIONS))] = Field(
+        16, description="number of directions of the inner approximation (the vertices of a regular polygon in 2-D)")
+
+
+class TaskSetSpec(StrictModel):
+    """A set of task outputs the arm must be able to produce at every posture of a posture set."""
+
+    name: Name | None = Field(None, description="requirement name (default: <measure>_<number>), named in the "
+                                                "report's binding requirements and prices")
+    measure: Annotated[str, BeforeValidator(_choice(*MEASURES))] = Field(
+        description="MFE (tip forces [N] on the environment, while the arm holds its weight), DME (tip "
+                    "accelerations [m/s^2]), IME (forces [N] on a held payload; needs payload_mass), velocity (tip "
+                    "velocities [m/s] against the actuators' speed limits, which are then sized)")
+    postures: Annotated[list[PostureSpec], BeforeValidator(_postures_input)] | None = Field(
+        None, description="where the set is required: one posture set or a list of them, angles in DEGREES "
+                          "(default: the study's postures)")
+    box: Annotated[list[Annotated[float, BeforeValidator(_positive)]],
+                   BeforeValidator(_list(6, min_len=1, what="half-widths"))] | None = Field(
+        None, description="the box |y_i| <= h_i: one half-width per task row, in the unit of the measure")
+    vertices: Annotated[list[Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="coordinates"))]],
+                        BeforeValidator(_list(4096, min_len=1, what="vertices"))] | None = Field(
+        None, description="vertices of the required set (their convex hull), one per row, in the unit of the "
+                          "measure")
+    ball: BallSpec | None = Field(None, description="a ball of outputs {radius, directions}")
+    payload_mass: Mass | None = Field(None, description="payload held at the tip [kg]: its weight for MFE, its "
+                                                        "inertia for IME (required there)")
+
+    @model_validator(mode="after")
+    def _one_set(self) -> "TaskSetSpec":
+        problems = []
+        given = [k for k in ("box", "vertices", "ball") if getattr(self, k) is not None]
+        if len(given) != 1:
+            problems.append(_keyed("box", "expected exactly one of box, vertices or ball (the required set), got "
+                                          + (", ".join(given) if given else "none")))
+        if self.vertices is not None and len({len(v) for v in self.vertices}) > 1:
+            problems.append(_keyed("vertices", "expected vertices with the same number of coordinates, got "
+                                               f"{sorted({len(v) for v in self.vertices})}"))
+        if self.measure == "IME" and self.payload_mass is None:
+            problems.append(_keyed("payload_mass", "the IME needs a payload mass [kg]"))
+        if self.measure in ("DME", "velocity") and self.payload_mass is not None:
+            problems.append(_keyed("payload_mass", f"payload_mass is used by the MFE and the IME, not {self.measure}"))
+        _raise_all(problems, self)
+        return self
+
+
+class TrajectorySpec(StrictModel):
+    """A motion the arm must follow: joint samples from a CSV file, or a minimum-jerk path through waypoints."""
+
+    name: Name | None = Field(None, description="requirement name (default: trajectory_<number>)")
+    file: Text | None = Field(None, description="CSV file of samples, relative to the study file: a header line "
+                                                "naming the columns q1..qn [rad], qdot1..qdotn [rad/s], qddot1..qddotn "
+                                                "[rad/s^2] and optionally t [s], then one sample per line; # starts "
+                                                "a comment (SI units and radians, unlike the study file)")
+    waypoints: Annotated[list[Annotated[list[Real], BeforeValidator(_list(32, min_len=1, what="coordinates"))]],
+                         BeforeValidator(_list(1000, min_len=2, what="waypoints"))] | None = Field(
+        None, description="waypoints of a minimum-jerk path: joint angles in DEGREES (space: joint) or tip "
+                          "positions in metres (space: task, reached by inverse kinematics)")
+    space: Annotated[str, BeforeValidator(_choice("joint", "task"))] = Field(
+        "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m]")
+    durations: Annotated[list[Annotated[float, BeforeValidator(_bounded(1e-3, 1e4, "s"))]],
+                         BeforeValidator(_list(999, min_len=1, what="durations"))] | None = Field(
+        None, description="duration of each segment between waypoints [s], one fewer than the waypoints")
+    samples: Annotated[int, BeforeValidator(_int(2, 10_000))] = Field(
+        50, description="sample intervals per segment of a waypoint path (segments share their end samples: "
+                        "samples x segments + 1 samples in all)")
+    payload_mass: Mass | None = Field(None, description="payload carried at the tip [kg] (its weight and inertia)")
+    wrench: Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="components"))] | None = Field(
+        None, description="force the tip exerts on the environment [N], one component per task row, at every sample")
+    rms_ratio: Annotated[float, BeforeValidator(_bounded(1e-3, 1.0, ""))] | None = Field(
+        None, description="continuous rating: the RMS of each actuator's force over the trajectory at most this "
+                          "share of its limit (e.g. 0.5; from 0.001 to 1); default: no RMS requirement")
+    speed: Flag = Field(False, description="size the actuators' speed limits too: |actuator speed| = |a_i^T qdot| "
+                                           "within the speed limit at every sample")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> "TrajectorySpec":
+        problems = []
+        if (self.file is None) == (self.waypoints is None):
+            problems.append(_keyed("file", "expected exactly one of file (a CSV of samples) or waypoints"))
+        if self.waypoints is not None:
+            if len({len(w) for w in self.waypoints}) > 1:
+                problems.append(_keyed("waypoints", "expected waypoints with the same number of coordinates, got "
+                                                    f"{sorted({len(w) for w in self.waypoints})}"))
+            if self.durations is None:
+                problems.append(_keyed("durations", "a waypoint path needs the duration of each segment [s]"))
+            elif len(self.durations) != len(self.waypoints) - 1:
+                problems.append(_keyed("durations", f"expected {len(self.waypoints) - 1} durations [s] (one per "
+                                                    f"segment between {len(self.waypoints)} waypoints), got "
+                                                    f"{len(self.durations)}"))
+            elif len(self.durations) * self.samples > MAX_TRAJECTORY_SAMPLES:
+                problems.append(_keyed("samples", f"{len(self.durations)} segments of {self.samples} samples are "
+                                                  f"more than the limit of {MAX_TRAJECTORY_SAMPLES} samples"))
+        if self.file is not None:
+            for key in ("durations", "space"):
+                if key in self.model_fields_set:
+                    problems.append(_keyed(key, f"{key} belongs to a waypoint path, not to a trajectory file"))
+        _raise_all(problems, self)
+        return self
+
+
+class RequirementsSpec(StrictModel):
+    """What the sized actuators must do: task sets at postures and trajectories, all at once."""
+
+    task_sets: Annotated[list[TaskSetSpec], BeforeValidator(_list(64, what="task sets"))] = Field(
+        default_factory=list, description="required output sets at postures")
+    trajectories: Annotated[list[TrajectorySpec], BeforeValidator(_list(64, what="trajectories"))] = Field(
+        default_factory=list, description="required motions (peak force, RMS rating, speed)")
+
+    @model_validator(mode="after")
+    def _some(self) -> "RequirementsSpec":
+        if not self.task_sets and not self.trajectories:
+            raise _keyed("task_sets", "expected at least one requirement (a task set or a trajectory)")
+        names = self.names()
+        out = [_keyed(key, f"requirement name {n} is used twice; names must be unique")
+               for k, (key, n) in enumerate(names) if n in [m for _, m in names[:k]]]
+        _raise_all(out, self)
+        return self
+
+    def names(self) -> list[tuple[str, str]]:
+        """``(key below requirements, name)`` of every requirement, task sets first (defaults filled in)."""
+        out = [(f"task_sets[{j}].name", t.name or f"{t.measure}_{j + 1}") for j, t in enumerate(self.task_sets)]
+        out += [(f"trajectories[{j}].name", t.name or f"trajectory_{j + 1}") for j, t in enumerate(self.trajectories)]
+        return out
+
+    @property
+    def sizes_speeds(self) -> bool:
+        """Whether the actuators' speed limits are sized too (a velocity task set or a trajectory with speed)."""
+        return any(t.measure == "velocity" for t in self.task_sets) or any(t.speed for t in self.trajectories)
+
+
 class SolverSpec(StrictModel):
     """Solver options of a design problem."""
 
@@ -970,14 +1120,22 @@ class SolverSpec(StrictModel):
                           "end's own")
 
 
+#: The kinds of design problem (``optimize[].kind``).
+PROBLEM_KINDS = ("optimize", "pareto", "topologies", "sizing")
+#: Keys of a design problem that only a sizing problem takes.
+_SIZING_ONLY = ("requirements", "candidates", "cost", "speed_cost", "speed_bounds", "envelope")
+
+
 class ProblemSpec(StrictModel):
     """A design problem: a design space around a start design, a budget and an objective (or several)."""
 
     name: Name = Field(description="unique problem name; its optimum is the design optimum_<name> (optimum_<name>_"
                                    "<design> for each topology of a topologies problem)")
-    kind: Annotated[str, BeforeValidator(_choice("optimize", "pareto", "topologies"))] = Field(
+    kind: Annotated[str, BeforeValidator(_choice(*PROBLEM_KINDS))] = Field(
         "optimize", description="optimize: maximise one objective; pareto: trace the front of two objectives; "
-                                "topologies: the optimal split of each design named in topologies, side by side")
+                                "topologies: the optimal split of each design named in topologies, side by side; "
+                                "sizing: the cheapest limits with which each design named in candidates meets the "
+                                "requirements, ranked by cost")
     start: Name | None = Field(None, description="design the search starts from (default: the actuators' limits)")
     budget: Budget | None = Field(
         None, description="total output, the sum of the actuators' half-ranges, held fixed while the limits move "
@@ -1002,6 +1160,22 @@ class ProblemSpec(StrictModel):
     points: Annotated[int, BeforeValidator(_int(2, 200))] = Field(9, description="points on the pareto front")
     topologies: Annotated[list[Name], BeforeValidator(_list(64, min_len=2, what="design names"))] | None = Field(
         None, description="designs whose topologies are compared (kind: topologies), each with its optimal split")
+    requirements: RequirementsSpec | None = Field(
+        None, description="what the sized actuators must do (kind: sizing): task sets and trajectories")
+    candidates: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
+        None, description="designs whose actuators are sized (kind: sizing), each for the same requirements; their "
+                          "limits are ignored except the shape of each box (symmetric, pull-only)")
+    cost: Annotated[dict[str, Weight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
+        None, description="actuator -> cost per unit of its limit [1/(N m)] (kind: sizing; default 1 each): the "
+                          "total cost is the weighted sum of the limits")
+    speed_cost: Annotated[dict[str, Weight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
+        None, description="actuator -> cost per unit of its speed limit (kind: sizing, where speeds are sized; "
+                          "default 1 each)")
+    speed_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
+        None, description="actuator -> [min, max] of its speed limit (kind: sizing, where speeds are sized)")
+    envelope: Flag = Field(False, description="kind sizing: a linear torque-speed envelope per actuator on the "
+                                              "trajectories, |u|/L + |s|/V <= 1 (needs a trajectory with speed: "
+                                              "true)")
     solver: SolverSpec = Field(default_factory=SolverSpec, description="solver options (default: every option's "
                                                                        "default)")
     singular: Singular | None = Field(
@@ -1011,6 +1185,11 @@ class ProblemSpec(StrictModel):
     @model_validator(mode="after")
     def _kind_fits(self) -> "ProblemSpec":
         problems = []
+        if self.kind == "sizing":
+            problems += self._sizing_fits()
+        else:
+            problems += [_keyed(k, f"{k} is only used by problems of kind sizing") for k in _SIZING_ONLY
+                         if getattr(self, k) not in (None, False)]
         if self.kind in ("optimize", "topologies") and self.objective is None:
             problems.append(_keyed("objective", f"a problem of kind {self.kind} needs an objective "
                                                 "{measure, index}"))
@@ -1028,8 +1207,32 @@ class ProblemSpec(StrictModel):
         _raise_all(problems, self)
         return self
 
+    def _sizing_fits(self) -> list[PydanticCustomError]:
+        """A sizing problem has requirements and candidates, and none of the keys of a budget problem."""
+        out = []
+        if self.requirements is None:
+            out.append(_keyed("requirements", "a sizing problem needs requirements (task_sets and/or trajectories)"))
+        if self.candidates is None:
+            out.append(_keyed("candidates", "a sizing problem needs the design names to size (candidates)"))
+        out += [_keyed(k, f"a sizing problem finds the limits; {k} is not used (its keys: requirements, candidates, "
+                          "cost, speed_cost, limit_bounds, speed_bounds, envelope, solver)")
+                for k in ("budget", "budget_weights", "objective", "objectives", "topologies", "free_alignment",
+                          "fixed_column_norms", "ties", "start") if getattr(self, k) is not None]
+        sizes_speeds = self.requirements is not None and self.requirements.sizes_speeds
+        if self.envelope and not (self.requirements is not None and any(t.speed for t in
+                                                                         self.requirements.trajectories)):
+            out.append(_keyed("envelope", "a torque-speed envelope needs a trajectory with speed: true (the "
+                                          "actuator speeds it bounds)"))
+        for k in ("speed_cost", "speed_bounds"):
+            if getattr(self, k) is not None and self.requirements is not None and not sizes_speeds:
+                out.append(_keyed(k, f"{k} needs sized speeds: a velocity task set or a trajectory with speed: "
+                                     "true"))
+        return out
 
-FIGURE_KINDS = ("capability", "postures", "indices", "pareto", "split")
+
+#: Figures of a sizing problem (``problem`` names it; default: the study's first sizing problem).
+SIZING_FIGURES = ("torques", "torque_speed", "binding")
+FIGURE_KINDS = ("capability", "postures", "indices", "pareto", "split") + SIZING_FIGURES
 
 
 class FigureSpec(StrictModel):
@@ -1038,7 +1241,10 @@ class FigureSpec(StrictModel):
     kind: Annotated[str, BeforeValidator(_choice(*FIGURE_KINDS))] = Field(
         description="capability (ellipsoids and exact sets at one posture, paper Figs. 3-5), postures (ellipsoid "
                     "shapes over postures, Fig. 6), indices (w_v, w_m, w_r over the posture sweep, Figs. 7-9), "
-                    "pareto (a pareto front), split (optimal limits of each problem)")
+                    "pareto (a pareto front), split (optimal limits of each problem); of a sizing problem: "
+                    "torques (required against available force of each actuator over each trajectory's time), "
+                    "torque_speed (operating points in the torque-speed plane with each actuator's limits), "
+                    "binding (the binding postures in the workspace)")
     name: Name | None = Field(None, description="file name without extension (default from kind and measure)")
     measure: Measure | None = Field(None, description="the measure drawn (needed by capability and indices "
                                                       "figures; one of evaluate.measures)")
@@ -1050,7 +1256,8 @@ class FigureSpec(StrictModel):
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
                         BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
         None, description="postures [deg] of a postures figure (default: the paper's four)")
-    problem: Name | None = Field(None, description="problem of a pareto figure")
+    problem: Name | None = Field(None, description="problem of a pareto figure, or of a sizing figure (default: "
+                                                   "the first sizing problem)")
     unextended: Flag = Field(False, description="capability MFE figure: also draw the classical (unextended) MFE "
                                                 "of the last design, without its multi-joint actuators and with "
                                                 "their torque added to each joint (the paper's Fig. 3)")
@@ -1137,7 +1344,7 @@ class _Refs(NamedTuple):
     actuator_names: list[str | None] | None
     design_names: list[str | None] | None
     baselines: list[bool]
-    problems: list[tuple[str | None, Any, list[str]]] | None  # name, kind, topologies
+    problems: list[tuple[str | None, Any, list[str]]] | None  # name, kind, topologies (or sizing candidates)
     measures: list[str] | None
     payload_mass: float | None
 
@@ -1145,7 +1352,7 @@ class _Refs(NamedTuple):
     def of_study(cls, study: "Study") -> "_Refs":
         return cls([a.name for a in study.actuators], [d.name for d in study.designs],
                    [d.baseline for d in study.designs],
-                   [(p.name, p.kind, list(p.topologies or [])) for p in study.optimize],
+                   [(p.name, p.kind, list(p.topologies or p.candidates or [])) for p in study.optimize],
                    list(study.evaluate.measures), study.evaluate.payload_mass)
 
     @classmethod
@@ -1161,7 +1368,8 @@ class _Refs(NamedTuple):
         problem_entries, problem_names = entries("optimize"), names("optimize")
         problems = None if problem_entries is None or problem_names is None else [
             (name, p.get("kind", "optimize"),
-             [t for t in p["topologies"] if isinstance(t, str)] if isinstance(p.get("topologies"), list) else [])
+             [t for t in p[which] if isinstance(t, str)] if isinstance(p.get(which := _designs_key(p)), list)
+             else [])
             for name, p in zip(problem_names, problem_entries)]
         try:
             evaluate: EvaluateSpec | None = EvaluateSpec.model_validate(data.get("evaluate", {}))
@@ -1190,6 +1398,11 @@ class _Refs(NamedTuple):
     def named_problems(self) -> list[tuple[str, Any, list[str]]]:
         """``(name, kind, topologies)`` of the design problems that have a name (none when unknown)."""
         return [(name, kind, tops) for name, kind, tops in self.problems or [] if name is not None]
+
+
+def _designs_key(p: dict) -> str:
+    """The key of a problem entry that names designs: candidates for a sizing problem, else topologies."""
+    return "candidates" if p.get("kind") == "sizing" else "topologies"
 
 
 def _valid_items(value: Any, model: type[StrictModel]) -> list[tuple[int, Any]]:
@@ -1257,9 +1470,11 @@ def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustom
     if refs.design_names is not None:
         if p.start is not None and p.start not in designs:
             out.append(_keyed(f"{key}.start", _unknown("design", p.start, designs)))
-        for j, t in enumerate(p.topologies or []):
-            if t not in designs:
-                out.append(_keyed(f"{key}.topologies[{j}]", _unknown("design", t, designs)))
+        for which in ("topologies", "candidates"):
+            for j, t in enumerate(getattr(p, which) or []):
+                if t not in designs:
+                    out.append(_keyed(f"{key}.{which}[{j}]", _unknown("design", t, designs)))
+        out += _unique(p.candidates or [], f"{key}.candidates", "candidate")
     if refs.actuator_names is not None:
         out += [_keyed(f"{key}.{where}", _unknown("actuator", a, names)) for where, a in _actuators_named(p)
                 if a not in names]
@@ -1276,7 +1491,8 @@ def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustom
 
 def _actuators_named(p: ProblemSpec) -> list[tuple[str, str]]:
     """``(key below the problem, actuator name)`` of every actuator a design problem names."""
-    named = [(f"{which}.{a}", a) for which in ("limit_bounds", "budget_weights", "free_alignment")
+    named = [(f"{which}.{a}", a) for which in ("limit_bounds", "budget_weights", "free_alignment", "cost",
+                                               "speed_cost", "speed_bounds")
              for a in getattr(p, which) or {}]
     named += [(f"fixed_column_norms[{j}]", a) for j, a in enumerate(p.fixed_column_norms or [])]
     named += [(f"ties[{j}][{k}]", a) for j, group in enumerate(p.ties or []) for k, a in enumerate(group)]
@@ -1288,6 +1504,7 @@ def _drawable(refs: _Refs) -> list[str]:
     named = refs.named_problems
     drawable = list(refs.designs) + [f"optimum_{name}" for name, kind, _ in named if kind == "optimize"]
     drawable += [f"optimum_{name}_{t}" for name, kind, tops in named if kind == "topologies" for t in tops]
+    drawable += [f"sized_{name}_{t}" for name, kind, tops in named if kind == "sizing" for t in tops]
     if not any(b or name == "conventional" for name, b in zip(refs.design_names or [], refs.baselines)):
         drawable.insert(0, "conventional")
     if not refs.designs:
@@ -1313,6 +1530,12 @@ def _check_figures(refs: _Refs, figures: list[tuple[int, "FigureSpec"]]) -> list
             elif f.kind == "pareto" and kinds[f.problem] != "pareto":
                 out.append(_keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kinds[f.problem]}, "
                                                            "not pareto"))
+            elif f.kind in SIZING_FIGURES and kinds[f.problem] != "sizing":
+                out.append(_keyed(f"figures[{i}].problem", f"problem {f.problem} is of kind {kinds[f.problem]}, "
+                                                           f"not sizing (a {f.kind} figure draws a sizing problem)"))
+        elif f.kind in SIZING_FIGURES and refs.problems is not None and "sizing" not in kinds.values():
+            out.append(_keyed(f"figures[{i}].kind", f"a {f.kind} figure draws a sizing problem, and the study has "
+                                                    "none (add one under optimize with kind: sizing)"))
         if (f.measure is not None and refs.measures is not None and f.measure not in refs.measures
                 and f.kind != "pareto"):
             out.append(_keyed(f"figures[{i}].measure", f"measure {f.measure} is not evaluated (evaluate.measures "
@@ -1331,7 +1554,8 @@ def _unique(names: Sequence[str | None], key: str, what: str) -> list[PydanticCu
         if n is None:
             continue
         if n in seen:
-            out.append(_keyed(f"{key}[{i}].name" if what != "actuator" or key == "actuators" else f"{key}[{i}]",
+            out.append(_keyed(f"{key}[{i}].name" if what not in ("actuator", "candidate") or key == "actuators"
+                              else f"{key}[{i}]",
                               f"{what} name {n} is used twice; names must be unique"))
         seen.add(n)
     return out

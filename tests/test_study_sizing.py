@@ -1,0 +1,107 @@
+"""Sizing studies (``kind: sizing``) through the real ``actdesign`` command: the paper's arm sized for a tip-force
+box (conventional against case 1) and a three-link arm under gravity sized for a pick-and-place trajectory (mono-,
+bi- and tri-articular candidates). The report's totals and ratio are recomputed here from results.json with
+:func:`optimize.sizing.size_actuators` on the postures and vertices it records (not hard-coded); the figures are
+written and not empty. Bad input of sizing problems is covered by the corpus (tests/bad_inputs/cases.yaml, sizing_*);
+here, a few schema branches."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+from cli_support import ACTDESIGN, CONFIGS, cli_env
+
+from manipulability.actuation import Actuation
+from manipulability.arms.planar import PlanarArm
+from optimize.sizing import TaskSetRequirement, TrajectoryRequirement, size_actuators
+from optimize.sizing.trajectory import minimum_jerk
+from optimize.study.errors import StudyError
+from optimize.study.loader import validate_study
+
+
+def _run(config: str, out) -> tuple[dict, str]:
+    proc = subprocess.run(ACTDESIGN + ["run", str(CONFIGS / config), "--out", str(out), "--reduced", "--quiet"],
+                          env=cli_env(), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    for stem in doc["study"]["definition"]["figures"]:
+        png = out / "figures" / f"{stem['name']}.png"
+        assert png.is_file() and png.stat().st_size > 5000, png
+    return doc, (out / "report.md").read_text()
+
+
+def _sizing(doc: dict) -> dict:
+    return next(p for p in doc["problems"] if p["kind"] == "sizing")["result"]
+
+
+def _recommendation(report: str) -> str:
+    return report.split("## Recommendation", 1)[1].split("\n## ", 1)[0]
+
+
+def test_paper_arm_sized_for_a_force_box_states_both_totals_and_their_ratio(tmp_path):
+    doc, report = _run("paper_sizing_force_box.yaml", tmp_path / "paper")
+    res = _sizing(doc)
+    req = res["requirements"][0]
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    requirement = TaskSetRequirement("MFE", np.deg2rad(req["q_deg"]), np.array(req["vertices"]))
+    assert sorted(map(tuple, req["vertices"])) == [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+    alignments = {"conventional": np.eye(2), "case1": np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])}
+    totals = {}
+    for name, A in alignments.items():
+        own = size_actuators(arm, Actuation(A, np.ones(A.shape[1])), [requirement])
+        totals[name] = float(np.sum(own.limits))
+        assert own.certificate.kind == "global"
+        np.testing.assert_allclose(res["total_outputs"][name], totals[name], rtol=1e-6)
+    ratio = totals["conventional"] / totals["case1"]
+    assert ratio > 1.2  # the bi-articular topology is cheaper for a force box over the sweep
+    rec = _recommendation(report)
+    assert "build `case1`" in rec
+    assert f"total output {totals['case1']:.4g} N m" in rec
+    assert f"total output {totals['conventional']:.4g} N m" in rec
+    assert f"conventional / case1 = {ratio:.4g}" in rec
+    assert "1 % more of `tip_force_box` costs" in rec and "Binding requirements" in rec
+
+
+def test_three_link_arm_sized_for_pick_and_place_ranks_the_topologies(tmp_path):
+    doc, report = _run("three_link_pick_and_place_sizing.yaml", tmp_path / "pick")
+    res = _sizing(doc)
+    spec = yaml.safe_load((CONFIGS / "three_link_pick_and_place_sizing.yaml").read_text())
+    t = spec["optimize"][0]["requirements"]["trajectories"][0]
+    arm = PlanarArm([0.5, 0.4, 0.3], [2.0, 1.5, 0.8], gravity=9.81)
+    traj = minimum_jerk(np.array(t["waypoints"]), np.array(t["durations"]), samples=t["samples"], arm=arm,
+                        task_space=True)
+    requirement = TrajectoryRequirement.from_trajectory(traj, payload_mass=t["payload_mass"],
+                                                        rms_ratio=t["rms_ratio"], speed=True)
+    own = size_actuators(arm, Actuation(np.eye(3), np.ones(3)), [requirement], speed_cost=np.full(3, 0.1))
+    np.testing.assert_allclose(res["costs"]["conventional"], own.cost, rtol=1e-6)
+    assert res["ranking"][-1] == "conventional" and res["costs"][res["best"]] < own.cost
+    rec = _recommendation(report)
+    assert f"build `{res['best']}`" in rec
+    assert f"`conventional` costs **{own.cost / res['costs'][res['best']]:.3g}×**" in rec
+    assert "RMS" in rec and "t = " in rec and "rad/s" in rec
+
+
+@pytest.mark.parametrize("change, key, words", [
+    ({"kind": "sizing"}, "optimize[0].requirements", "needs requirements"),
+    ({"kind": "sizing", "candidates": ["nope"], "requirements": {"task_sets": [{"measure": "MFE", "box": [1, 1],
+                                                                                "ball": {"radius": 1}}]}},
+     "optimize[0].requirements.task_sets[0].box", "exactly one of box, vertices or ball"),
+    ({"kind": "sizing", "candidates": ["conventional"], "budget": 2,
+      "requirements": {"trajectories": [{"waypoints": [[0, 0], [10, 10]], "durations": [1, 2]}]}},
+     "optimize[0].requirements.trajectories[0].durations", "expected 1 durations"),
+    ({"kind": "optimize", "objective": {"measure": "MFE", "index": "w_m"}, "cost": {"shoulder": 2}},
+     "optimize[0].cost", "only used by problems of kind sizing"),
+])
+def test_sizing_schema_refuses_with_the_key(change, key, words):
+    data = {"arm": {"type": "planar", "lengths": [1, 1], "masses": [1, 0.5]},
+            "actuators": [{"name": "shoulder", "joints": {"joint1": 1}, "limit": 1},
+                          {"name": "elbow", "joints": {"joint2": 1}, "limit": 1}],
+            "designs": [{"name": "conventional"}], "postures": {"type": "list", "angles": [[30, 60]]},
+            "evaluate": {"measures": ["MFE"]}, "optimize": [{"name": "p", **change}]}
+    with pytest.raises(StudyError) as e:
+        validate_study(data)
+    assert any(k == key and words in m for k, m in e.value.problems), e.value.problems
