@@ -453,20 +453,21 @@ def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | N
         problem.epsilon.value = float(epsilon / sc)
 
 
-def solve_with_clarabel(prob: cp.Problem, tol: float, max_iter: int):
+def solve_with_clarabel(prob: cp.Problem, tol: float, max_iter: int, *, refine_first: bool | None = None):
     """Solve with Clarabel down a ladder of settings: ``(raw result, cvxpy setup time)``.
 
     Interior-point runs that stall (non-strict complementarity at degenerate optima) are retried with a shorter step
     or without equilibration, then at tolerances 10, 100 and 1000 times looser; the first fully solved run wins. An
     LP is first tried without iterative refinement of the KKT solves (about 40% of Clarabel's time on the polytope
-    LPs): the stopping test uses the true residuals, so "Solved" certifies the same tolerances either way, and a run
-    that does not fully solve continues down the ladder with the defaults."""
+    LPs; ``refine_first=False`` asks the same of any problem, e.g. the sizing SOCPs, where it halves the time): the
+    stopping test uses the true residuals, so "Solved" certifies the same tolerances either way, and a run that does
+    not fully solve continues down the ladder with the defaults."""
     t0 = time.perf_counter()
     setup = 0.0
     raw, last_error = None, None
     ladder: list[dict] = [{}, {"max_step_fraction": 0.9}, {"equilibrate_enable": False}, {"_tol": 10.0},
                           {"_tol": 1e2}, {"_tol": 1e3}]
-    if prob.is_lp():
+    if (prob.is_lp() if refine_first is None else not refine_first):
         ladder.insert(0, {"iterative_refinement_enable": False})
     for extra in ladder:
         t_try = tol * extra.get("_tol", 1.0)

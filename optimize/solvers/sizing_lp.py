@@ -175,7 +175,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
     extras hold the duals (``facet_duals``, ``block_duals``, ``speed_duals``, ``floor_dual``), the prices
     (``prices``: d cost / d scale per requirement) and the block forces (``block_forces``)."""
     model = build(problem)
-    raw, setup = solve_with_clarabel(model.problem, TOL, 400)
+    raw, setup = solve_with_clarabel(model.problem, TOL, 400, refine_first=False)
     status = model.problem.status
     if status not in ("optimal", "optimal_inaccurate") or model.x is None or model.x.value is None:
         raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "

@@ -1,0 +1,137 @@
+"""optimize.sizing: behaviour of the API around the exact sizing LP / SOCP (the independent references of its optima
+are in tests/test_sizing_refs.py): prices against finite differences, margins against scaled designs, the envelope,
+the registry, and refusals of requirements no design can meet."""
+
+import numpy as np
+import pytest
+
+from manipulability.actuation import Actuation
+from manipulability.arms.planar import PlanarArm
+from manipulability.errors import ValueDomainError
+from manipulability.paper import case1, conventional, paper_arm
+from optimize import solvers
+from optimize.sizing import (
+    TaskSetRequirement,
+    TrajectoryRequirement,
+    ball_vertices,
+    box_vertices,
+    compare_sizing,
+    size_actuators,
+    sizing_margin,
+    sizing_problem,
+)
+from optimize.sizing.trajectory import minimum_jerk
+
+PAPER_Q = np.column_stack([np.full(15, np.radians(30)), np.radians(np.linspace(20, 160, 15))])
+BOX = TaskSetRequirement("MFE", PAPER_Q, box_vertices([1.0, 1.0]), name="box")
+ARM3 = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.5, 0.5], gravity=9.81)
+A3 = np.array([[1, 0, 0, 1, 0], [0, 1, 0, 1, 1], [0, 0, 1, 0, 1.0]])
+ACT3 = Actuation(A3, np.ones(5), names=["s", "e", "w", "se", "ew"])
+TRAJ = minimum_jerk(np.radians([[10, 40, 20], [60, 80, -20], [100, 30, 10]]), [1.0, 0.8], samples=40)
+
+
+def _scaled(req, s):
+    """The same requirement with its demand scaled by s (vertices; a trajectory by its payload-free motion)."""
+    return TaskSetRequirement(req.measure, req.postures, s * req.vertices, payload_mass=req.payload_mass,
+                              qdot=req.qdot, name=req.name)
+
+
+def test_price_is_the_derivative_of_the_cost_in_the_demand_scale():
+    fixed = TaskSetRequirement("MFE", TRAJ.q[::8], box_vertices([5.0, 5.0]), payload_mass=1.0, name="f")
+    res = size_actuators(ARM3, ACT3, fixed)
+    h = 1e-4
+    up = size_actuators(ARM3, ACT3, _scaled(fixed, 1 + h)).cost
+    dn = size_actuators(ARM3, ACT3, _scaled(fixed, 1 - h)).cost
+    assert res.prices["f"].per_scale == pytest.approx((up - dn) / (2 * h), rel=1e-4)
+    assert res.prices["f"].per_unit == pytest.approx(res.prices["f"].per_scale / (5 * np.sqrt(2)))
+
+
+def test_margin_of_the_sized_design_is_one_and_grows_with_the_limits_without_gravity():
+    res = size_actuators(paper_arm(), case1(), BOX)
+    assert sizing_margin(paper_arm(), res.actuation, BOX) == pytest.approx(1.0, abs=1e-6)
+    doubled = res.actuation.with_limits(2 * res.limits, allow_zero=True)
+    assert sizing_margin(paper_arm(), doubled, BOX) == pytest.approx(2.0, rel=1e-6)
+
+
+def test_margin_with_gravity_holds_the_arm_weight_fixed():
+    req = TaskSetRequirement("MFE", TRAJ.q[::8], box_vertices([5.0, 5.0]), name="f")
+    res = size_actuators(ARM3, ACT3, req)
+    s = sizing_margin(ARM3, res.actuation.with_limits(1.5 * res.limits, allow_zero=True), req)
+    assert s > 1.5  # the weight does not grow with the demand, so 1.5x limits carry more than 1.5x demand
+    # and the design sized for that scaled demand costs no more than the 1.5x design
+    assert size_actuators(ARM3, ACT3, _scaled(req, s)).cost <= 1.5 * res.cost * (1 + 1e-6)
+
+
+def test_trajectory_margin_from_the_block_lp_agrees_with_resizing():
+    tr = TrajectoryRequirement.from_trajectory(TRAJ, payload_mass=1.0, rms_ratio=0.6, name="t")
+    res = size_actuators(ARM3, ACT3, tr)
+    assert res.certificate.kind == "global"
+    assert sizing_margin(ARM3, res.actuation, tr) == pytest.approx(1.0, abs=1e-6)
+    F = res.forces["t"]
+    tau = ARM3.inverse_dynamics(TRAJ.q, TRAJ.qdot, TRAJ.qddot, payload_mass=1.0)
+    np.testing.assert_allclose(F @ A3.T, tau, atol=1e-6 * np.abs(tau).max())
+    rms = np.sqrt(TRAJ.weights() @ F**2)
+    assert np.all(rms <= 0.6 * res.limits * (1 + 1e-6) + 1e-9)
+
+
+def test_envelope_with_given_speeds_shrinks_the_box_and_sized_speeds_are_declined():
+    speeds = np.full(5, 3.0)
+    act = Actuation(A3, np.ones(5), names=ACT3.names, speed_limits=speeds)
+    tr = TrajectoryRequirement.from_trajectory(TRAJ, name="t")
+    plain = size_actuators(ARM3, act, tr)
+    env = size_actuators(ARM3, act, tr, envelope=True)
+    assert env.cost > plain.cost
+    F, s = env.forces["t"], np.abs(TRAJ.qdot @ A3)
+    assert np.all(np.abs(F) <= env.limits * (1 - s / speeds) * (1 + 1e-6) + 1e-9)
+    with pytest.raises(ValueDomainError, match="bilinear"):
+        size_actuators(ARM3, ACT3, TrajectoryRequirement.from_trajectory(TRAJ, speed=True), envelope=True)
+
+
+def test_velocity_task_set_sizes_speed_limits_exactly_for_a_square_arm():
+    arm = paper_arm()
+    req = TaskSetRequirement("velocity", PAPER_Q, ball_vertices(0.5, 2, 12))
+    res = size_actuators(arm, conventional(), req)
+    qd = np.einsum("pij,kj->pki", np.linalg.inv(arm.jacobian(PAPER_Q)), req.vertices)
+    np.testing.assert_allclose(res.speed_limits, np.abs(qd).max(axis=(0, 1)), rtol=1e-7)
+
+
+def test_compare_sizing_ranks_the_paper_topologies():
+    cmp = compare_sizing(paper_arm(), {"conventional": conventional(), "case1": case1()}, BOX)
+    assert cmp.ranking[0] == "case1"
+    assert cmp.ratio("conventional", "case1") > 1
+    for shares in cmp.contributions.values():
+        assert sum(shares.values()) == pytest.approx(1.0)
+
+
+def test_the_registry_keeps_sizing_and_design_solvers_apart():
+    problem = sizing_problem(paper_arm(), case1(), BOX)
+    assert [s.NAME for s in solvers.select(problem)] == ["sizing_lp"]
+    with pytest.raises(ValueDomainError, match="does not solve a SizingProblem"):
+        solvers.select(problem, "nlp")
+
+
+@pytest.mark.parametrize("case, match", [
+    ("dme_singular", "singular posture"),
+    ("pull_only", "no actuator can give"),
+    ("speed_bound", "above its largest allowed speed limit"),
+    ("limit_bound", "no design within limit_bounds"),
+    ("velocity_singular", "singular posture"),
+])
+def test_requirements_no_design_can_meet_are_refused_naming_where(case, match):
+    arm = paper_arm()
+    stretched = np.array([[0.3, 0.0]])
+    with pytest.raises(ValueDomainError, match=match) as err:
+        if case == "dme_singular":
+            size_actuators(arm, case1(), TaskSetRequirement("DME", stretched, box_vertices([1.0, 1.0])))
+        elif case == "pull_only":
+            act = Actuation(np.eye(2), (np.zeros(2), np.ones(2)))
+            size_actuators(arm, act, BOX)
+        elif case == "speed_bound":
+            tr = TrajectoryRequirement.from_trajectory(minimum_jerk(np.radians([[0, 30], [90, 60]]), 0.5), speed=True)
+            size_actuators(arm, conventional(), tr, speed_bounds=(np.zeros(2), np.full(2, 0.1)))
+        elif case == "limit_bound":
+            size_actuators(arm, conventional(), BOX, limit_bounds=(np.zeros(2), np.full(2, 0.5)))
+        else:
+            size_actuators(arm, conventional(), TaskSetRequirement("velocity", stretched, box_vertices([1.0, 1.0])))
+    message = str(err.value)
+    assert "\n" not in message and ("posture 0" in message or "sample" in message)
