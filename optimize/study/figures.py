@@ -250,9 +250,13 @@ def _base_position(arm: Arm) -> np.ndarray:
     return np.zeros(2)
 
 
-def _workspace_plane(arm: Arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str]:
-    """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, and a note on the projection."""
+def _workspace_plane(arm: Arm, q: np.ndarray, reference: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str]:
+    """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, and a note on the projection; the
+    plane is the one the tip moves most in over ``q`` (or over the postures ``reference``, to draw a few postures in
+    the plane of many)."""
     tip = np.atleast_2d(arm.forward_kinematics(q))
+    spread_of = tip if reference is None else np.atleast_2d(arm.forward_kinematics(reference))
     base = _base_position(arm)
     base = np.concatenate([base, np.zeros(max(0, tip.shape[1] - base.size))])[: tip.shape[1]]
     names = "xyz"
@@ -260,7 +264,7 @@ def _workspace_plane(arm: Arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, t
         axes = (0, 1)
         note = ""
     else:  # the two coordinates along which the tip moves most
-        spread = np.ptp(tip, axis=0)
+        spread = np.ptp(spread_of, axis=0)
         axes = tuple(sorted(np.argsort(spread)[::-1][:2]))
         other = next(i for i in range(3) if i not in axes)
         note = (f"tip positions projected on the {names[axes[0]]}-{names[axes[1]]} plane "
@@ -568,7 +572,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
             labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
                           f"{', '.join(b.actuators)}")
             arms.append(_arm_points(rs.arm, q))
-            tip, _, _, _ = _workspace_plane(rs.arm, q[None, :])
+            tip, _, _, _ = _workspace_plane(rs.arm, q[None, :], reference=all_q)
             btips.append(tip[0])
             if len(seen) >= MAX_BINDING_DRAWN:
                 break

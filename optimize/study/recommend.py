@@ -406,7 +406,7 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     best = by_name[ranking[0]]
     L = [f"**Sizing** (problem `{p['name']}`, the cheapest actuators that meet {reqs}): build `{best['name']}` with "
          f"{sizing_limits_text(best)}.", ""]
-    total = f"total output {_num(best['total_output'])} {LIMIT_UNIT}"
+    total = f"total output {_num(best['total_output'])} {LIMIT_UNIT} (the sum of the peak limits)"
     cost = f"cost {_num(best['cost'])} {unit}" if unit != LIMIT_UNIT else ""
     cert = _certificate(best.get("certificate"))
     gap = (best.get("certificate") or {}).get("duality_gap")

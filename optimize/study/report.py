@@ -590,7 +590,8 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     by_name = {c["name"]: c for c in res.get("candidates", [])}
     L = ["Each candidate's least-cost limits that meet every requirement (a convex program over the limits and the "
          "actuator forces of every posture and sample).", "",
-         f"| rank | candidate | limits | total output [N m] | cost [{unit}] | × cheapest | binding | certificate |",
+         "| rank | candidate | limits | total output (sum of peak limits) [N m] | "
+         f"cost [{unit}] | × cheapest | binding | certificate |",
          "|---|---|---|---|---|---|---|---|"]
     for k, name in enumerate(res.get("ranking", []), 1):
         c = by_name[name]
