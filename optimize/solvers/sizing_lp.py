@@ -17,12 +17,13 @@ samples, and containment rows do not grow with them at all.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from manipulability.errors import SolverError
+from manipulability.errors import SolverError, ValueDomainError
 
 from ..convex import solve_with_clarabel
 from ..sizing.problem import SizingProblem
@@ -35,6 +36,7 @@ PROBLEM = SizingProblem
 TOL = 1e-10
 #: a limit below this fraction of the largest is an interior-point zero (the actuator is not needed)
 VANISHED = 1e-8
+
 
 
 def supports(problem) -> str | None:
@@ -56,8 +58,7 @@ class _Model:
     y: cp.Variable | None
     sigma: cp.Variable
     facet_cons: list
-    block_cons: list
-    block_forces: list
+    blocks: list
     speed_cons: list
     floor_con: object | None
     sigma_con: object | None
@@ -80,12 +81,12 @@ def build(problem: SizingProblem, *, limits=None, speeds=None) -> _Model:
     facet_cons = [] if margin else [
         rows.coeff @ x >= (rows.fixed + rows.demand) / tau_s + (rows.demand / tau_s) * sig(rows.requirement)
         for rows in problem.facets]
-    block_cons, block_forces = _force_blocks(problem, x, sig)
+    blocks = _force_blocks(problem, x, sig, margin)
     speed_cons = _speed_blocks(problem, y_expr, sig, v_s)
     floor_con = None
     if problem.speed_floor is not None and y_expr is not None and not margin:  # data, not demand: no scale moves it
         floor_con = y_expr >= problem.speed_floor / v_s
-    cons = facet_cons + [c for grp in block_cons + speed_cons for c in grp]
+    cons = facet_cons + [c for b in blocks for c in b.constraints] + [c for grp in speed_cons for c in grp]
     if floor_con is not None:
         cons.append(floor_con)
     sigma_con = None
@@ -102,8 +103,7 @@ def build(problem: SizingProblem, *, limits=None, speeds=None) -> _Model:
             cost = cost + (problem.speed_cost * v_s / tau_s) @ y
         objective = cp.Minimize(cost)
     x_var = x if isinstance(x, cp.Variable) else None
-    return _Model(cp.Problem(objective, cons), x_var, y, sigma, facet_cons, block_cons, block_forces, speed_cons,
-                  floor_con, sigma_con)
+    return _Model(cp.Problem(objective, cons), x_var, y, sigma, facet_cons, blocks, speed_cons, floor_con, sigma_con)
 
 
 def _speed_variable(problem: SizingProblem, margin: bool, speeds, v_s: float):
@@ -126,26 +126,107 @@ def _bounds(var, bounds, scale: float) -> list:
     return cons
 
 
-def _force_blocks(problem: SizingProblem, x, sig) -> tuple[list, list]:
-    r"""Box (and RMS) constraints on the explicit forces :math:`u = A^+\tau + N z` of each force block."""
-    m, tau_s = problem.n_actuators, problem.scale
-    A = problem.alignment
-    pinv, null = np.linalg.pinv(A), _null_basis(A)
-    block_cons, block_forces = [], []
-    for blk in problem.forces:
+class _BlockModel:
+    r"""One force block in the model: the actuators the null space of ``A`` moves ("free") get forces
+    :math:`u = A^+\tau + N z` with the box at every sample and their RMS as a cone; the others are determined by the
+    torques (their null-space rows vanish: :math:`u_i = (A^+\tau)_i`), so their box collapses to one row per side
+    at the sample that needs most, and their RMS to one linear row (exact at the held scale; the margin keeps the
+    cone). Same optimum, a third fewer rows on the issue's 7-joint, 9-actuator arm."""
+
+    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray, margin: bool):
+        tau_s, m = problem.scale, problem.n_actuators
         S = blk.fixed.shape[0]
+        self.S, self.m, self.blk = S, m, blk
+        u_total = (blk.fixed + blk.demand) @ pinv.T / tau_s
         u_demand = blk.demand @ pinv.T / tau_s
-        U = (blk.fixed + blk.demand) @ pinv.T / tau_s + u_demand * sig(blk.requirement)
-        if null.shape[1]:
-            U = U + cp.Variable((S, null.shape[1]), name="null") @ null.T
-        xrow = np.ones((S, 1)) @ cp.reshape(x, (1, m), order="C")
-        group = [U <= cp.multiply(blk.upper, xrow), U >= cp.multiply(blk.lower, xrow)]
+        box_ok = np.all(blk.lower <= 0, axis=0) & np.all(blk.upper >= 0, axis=0)
+        self.det = np.flatnonzero(np.all(np.abs(null) < 1e-12, axis=1) & box_ok)
+        self.free = np.setdiff1d(np.arange(m), self.det)
+        self.u_det = u_total[:, self.det]  # at the held scale sigma = 0
+        self.sigma = sig(blk.requirement)
+        self.constraints: list = []
+        self.U: Any = None
+        if self.free.size:
+            f = self.free
+            U = u_total[:, f] + u_demand[:, f] * self.sigma
+            if null.shape[1]:
+                U = U + cp.Variable((S, null.shape[1]), name="null") @ null[f].T
+            xrow = np.ones((S, 1)) @ cp.reshape(x[f], (1, f.size), order="C")
+            self.hi = U <= cp.multiply(blk.upper[:, f], xrow)
+            self.lo = U >= cp.multiply(blk.lower[:, f], xrow)
+            self.constraints += [self.hi, self.lo]
+            self.rms = None
+            if blk.rms is not None:
+                self.rms = (cp.norm(cp.multiply(np.sqrt(blk.weights)[:, None], U), 2, axis=0)
+                            <= cp.multiply(blk.rms[f], x[f]))
+                self.constraints.append(self.rms)
+            self.U = U
+        self._determined(problem, blk, x, u_total, u_demand, margin)
+
+    def _determined(self, problem, blk, x, u_total, u_demand, margin: bool) -> None:
+        d = self.det
+        self.det_rows: list = []
+        if not d.size:
+            return
+        ut, ud = u_total[:, d], u_demand[:, d]
+        for side, bound in (("upper", blk.upper[:, d]), ("lower", blk.lower[:, d])):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                need = np.where(bound != 0, ut / bound, np.where(ut * (1 if side == "upper" else -1) > 1e-12,
+                                                                 np.inf, -np.inf))
+            if np.any(np.isinf(need) & (need > 0)):
+                t, a = np.argwhere(np.isinf(need) & (need > 0))[0]
+                raise ValueDomainError(
+                    f"{problem.names[blk.requirement]}: no design can meet it: at {problem.where(blk.requirement, t)} "
+                    f"actuator {problem.start.names[d[a]]} alone must give {ut[t, a] * problem.scale:.4g} N m, "
+                    f"outside its box (pull-only, or at its no-load speed)")
+            t = np.argmax(need, axis=0)
+            cols = np.arange(d.size)
+            b, u0, u1 = bound[t, cols], ut[t, cols], ud[t, cols]
+            row = (cp.multiply(b, x[d]) >= u0 + u1 * self.sigma) if side == "upper" else \
+                (cp.multiply(b, x[d]) <= u0 + u1 * self.sigma)
+            self.det_rows.append((row, t))
+            self.constraints.append(row)
+        self.det_rms = None
         if blk.rms is not None:
-            group.append(cp.norm(cp.multiply(np.sqrt(blk.weights)[:, None], U), 2, axis=0)
-                         <= cp.multiply(blk.rms, x))
-        block_cons.append(group)
-        block_forces.append(U)
-    return block_cons, block_forces
+            w = blk.weights
+            if margin:
+                self.det_rms = (cp.norm(cp.multiply(np.sqrt(w)[:, None], ut + ud * self.sigma), 2, axis=0)
+                                <= cp.multiply(blk.rms[d], x[d]))
+            else:
+                r0 = np.sqrt(w @ ut**2)
+                slope = np.where(r0 > 0, (w @ (ut * ud)) / np.where(r0 > 0, r0, 1.0), 0.0)
+                self.det_rms = cp.multiply(blk.rms[d], x[d]) >= r0 + slope * self.sigma
+            self.constraints.append(self.det_rms)
+
+    def duals(self, tau_s: float) -> list:
+        """The duals as (S, m) arrays for the upper and lower box, and (m,) for the RMS where rated."""
+        hi, lo = np.zeros((self.S, self.m)), np.zeros((self.S, self.m))
+        rms = np.zeros(self.m)
+        if self.free.size:
+            hi[:, self.free] = _dual(self.hi) * tau_s
+            lo[:, self.free] = _dual(self.lo) * tau_s
+            if self.rms is not None:
+                rms[self.free] = _dual(self.rms) * tau_s
+        cols = np.arange(self.det.size)
+        for (row, t), out in zip(self.det_rows, (hi, lo)):
+            out[t, self.det[cols]] += np.abs(_dual(row)) * tau_s
+        if self.det.size and self.det_rms is not None:
+            rms[self.det] = np.abs(_dual(self.det_rms)) * tau_s
+        return [hi, lo] + ([rms] if self.blk.rms is not None else [])
+
+    def forces(self, tau_s: float) -> np.ndarray:
+        """The actuator forces (S, m) at the solution [N m]."""
+        u = np.zeros((self.S, self.m))
+        if self.free.size:
+            u[:, self.free] = np.asarray(self.U.value, dtype=float)
+        u[:, self.det] = self.u_det
+        return u * tau_s
+
+
+def _force_blocks(problem: SizingProblem, x, sig, margin: bool) -> list[_BlockModel]:
+    """The model of each force block (:class:`_BlockModel`)."""
+    pinv, null = np.linalg.pinv(problem.alignment), _null_basis(problem.alignment)
+    return [_BlockModel(problem, blk, x, sig, pinv, null, margin) for blk in problem.forces]
 
 
 def _speed_blocks(problem: SizingProblem, y_expr, sig, v_s: float) -> list:
@@ -195,10 +276,10 @@ def solve(problem: SizingProblem, **_) -> Solution:
     extras = dict(
         limits=L, speed_limits=V,
         facet_duals=[_dual(c) * tau_s for c in model.facet_cons],
-        block_duals=[[_dual(c) * tau_s for c in grp] for grp in model.block_cons],
+        block_duals=[b.duals(tau_s) for b in model.blocks],
         speed_duals=[[_dual(c) * tau_s for c in grp] for grp in model.speed_cons],
         floor_dual=None if model.floor_con is None else _dual(model.floor_con) * tau_s,
-        block_forces=[np.asarray(U.value, dtype=float) * tau_s for U in model.block_forces],
+        block_forces=[b.forces(tau_s) for b in model.blocks],
         prices=prices, setup_time=setup, solve_time=float(raw.solve_time))
     half = L * (problem.upper_shape - problem.lower_shape) / 2
     return Solution(half, np.zeros(0), cost, (cost,), "optimal" if status == "optimal" else status, "CLARABEL", NAME,
