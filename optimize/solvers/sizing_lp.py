@@ -33,7 +33,7 @@ NAME = "sizing_lp"
 PROBLEM = SizingProblem
 
 #: Clarabel's tolerances (the problem is scaled so that limits are near 1)
-TOL = 1e-10
+TOL = 1e-8
 #: a limit below this fraction of the largest is an interior-point zero (the actuator is not needed)
 VANISHED = 1e-8
 
@@ -256,7 +256,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
     extras hold the duals (``facet_duals``, ``block_duals``, ``speed_duals``, ``floor_dual``), the prices
     (``prices``: d cost / d scale per requirement) and the block forces (``block_forces``)."""
     model = build(problem)
-    raw, setup = solve_with_clarabel(model.problem, TOL, 400, refine_first=False)
+    raw, setup = solve_with_clarabel(model.problem, TOL, 400)
     status = model.problem.status
     if status not in ("optimal", "optimal_inaccurate") or model.x is None or model.x.value is None:
         raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "
