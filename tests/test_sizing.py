@@ -84,7 +84,30 @@ def test_envelope_with_given_speeds_shrinks_the_box_and_sized_speeds_are_decline
     F, s = env.forces["t"], np.abs(TRAJ.qdot @ A3)
     assert np.all(np.abs(F) <= env.limits * (1 - s / speeds) * (1 + 1e-6) + 1e-9)
     with pytest.raises(ValueDomainError, match="bilinear"):
-        size_actuators(ARM3, ACT3, TrajectoryRequirement.from_trajectory(TRAJ, speed=True), envelope=True)
+        size_actuators(ARM3, ACT3, TrajectoryRequirement.from_trajectory(TRAJ, speed=True), envelope=True,
+                       solver="sizing_lp")
+
+
+def test_envelope_with_sized_speeds_is_feasible_and_beats_every_pinned_speed_lp():
+    """Sized speeds with an envelope (bilinear): sizing_ipopt's design meets the envelope, the RMS rating and the
+    torques, and costs no more than the exact LP at any speed limits proportional to the required speeds."""
+    tr = TrajectoryRequirement.from_trajectory(TRAJ, speed=True, rms_ratio=0.7, name="t")
+    speed_cost = np.full(5, 2.0)
+    res = size_actuators(ARM3, ACT3, tr, envelope=True, speed_cost=speed_cost)
+    assert res.solution.backend == "sizing_ipopt" and res.certificate.kind == "local"
+    F, s = res.forces["t"], np.abs(TRAJ.qdot @ A3)
+    tau = ARM3.inverse_dynamics(TRAJ.q, TRAJ.qdot, TRAJ.qddot)
+    np.testing.assert_allclose(F @ A3.T, tau, atol=1e-6 * np.abs(tau).max())
+    built = res.limits > 0
+    use = np.abs(F[:, built]) / res.limits[built] + s[:, built] / res.speed_limits[built]
+    assert use.max() <= 1 + 1e-6
+    tol = 1e-7 * res.limits.max()  # an interior-point zero limit is snapped to 0; its forces are that small
+    assert np.all(np.sqrt(TRAJ.weights() @ F**2) <= 0.7 * res.limits * (1 + 1e-6) + tol)
+    assert np.all(np.abs(F[:, ~built]) <= tol)
+    for kappa in (1.1, 1.5, 2.5, 5.0, 10.0):
+        V = kappa * s.max(axis=0)
+        pinned = size_actuators(ARM3, ACT3, tr, envelope=True, speed_bounds=(V, V))
+        assert res.cost <= pinned.cost + speed_cost @ V + 1e-6 * res.cost
 
 
 def test_velocity_task_set_sizes_speed_limits_exactly_for_a_square_arm():
@@ -107,7 +130,7 @@ def test_the_registry_keeps_sizing_and_design_solvers_apart():
     problem = sizing_problem(paper_arm(), case1(), BOX)
     assert [s.NAME for s in solvers.select(problem)] == ["sizing_lp"]
     with pytest.raises(ValueDomainError, match="does not solve a SizingProblem"):
-        solvers.select(problem, "nlp")
+        solvers.select(problem, "fast")
 
 
 @pytest.mark.parametrize("case, match", [

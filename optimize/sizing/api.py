@@ -5,8 +5,11 @@ Which combinations are convex (and solved exactly, with a duality-gap certificat
 sizing_lp`): task sets of every measure, trajectories with peak limits, RMS ratings, actuator speeds (sized or
 given), several requirements at once, limit and speed bounds, and a linear torque-speed envelope
 :math:`|u_i|/L_i + |s_i|/V_i \le 1` where the speed limits ``V`` are given (``start.speed_limits``) or pinned
-(``speed_bounds`` lower == upper). With both ``L`` and ``V`` free the envelope is bilinear; the registry then has no
-solver for it and says so.
+(``speed_bounds`` lower == upper). With both ``L`` and ``V`` free the envelope is bilinear: :mod:`optimize.solvers.
+sizing_ipopt` then searches the speed factor by exact LPs and polishes with IPOPT, a ``"local"`` certificate.
+
+Speed limits are sized for every candidate actuator, also one whose limit comes out 0 (the convex problem the
+certificate covers); an actuator the optimum does not need is best dropped by sizing the candidate without it.
 """
 
 from __future__ import annotations

@@ -17,18 +17,18 @@ from manipulability.errors import SolverError, ValueDomainError
 
 from ..problem import DesignProblem
 from ..solution import Solution
-from . import cvxpy_clarabel, fast, ipopt, sizing_lp
+from . import cvxpy_clarabel, fast, ipopt, sizing_ipopt, sizing_lp
 
 __all__ = ["REGISTRY", "ALIASES", "SOLVERS", "check_name", "select", "solve"]
 
 log = logging.getLogger(__name__)
 
 #: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here)
-REGISTRY = (fast, cvxpy_clarabel, ipopt, sizing_lp)
+REGISTRY = (fast, cvxpy_clarabel, ipopt, sizing_lp, sizing_ipopt)
 
 #: the user-facing solver names and the registry names each tries, in order (``"auto"``: all)
 ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME, sizing_lp.NAME),
-           "cvxpy": (cvxpy_clarabel.NAME, sizing_lp.NAME), "nlp": (ipopt.NAME,)}
+           "cvxpy": (cvxpy_clarabel.NAME, sizing_lp.NAME), "nlp": (ipopt.NAME, sizing_ipopt.NAME)}
 SOLVERS = tuple(ALIASES)
 
 

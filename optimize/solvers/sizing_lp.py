@@ -45,7 +45,8 @@ def supports(problem) -> str | None:
         return "not a sizing problem"
     if problem.envelope and problem.sized_speeds:
         return ("a torque-speed envelope with sized speed limits is bilinear (|u|/L + |s|/V <= 1 with both L and V "
-                "free); pin the speed limits with speed_bounds (lower == upper) to make it an LP")
+                "free): sizing_ipopt solves it from exact LP starts (a local optimum); pin the speed limits with "
+                "speed_bounds (lower == upper) to make it an LP")
     return None
 
 
