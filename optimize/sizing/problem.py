@@ -317,7 +317,7 @@ class _Builder:
         if isinstance(req, TrajectoryRequirement):
             self._trajectory(i, req)
         elif req.measure == "velocity":
-            self._velocity(i, req)
+            self.speed_blocks.append(_velocity_block(self.arm, self.names[i], i, req))
         else:
             self._task_set(i, req)
 
@@ -372,7 +372,7 @@ class _Builder:
         lower = np.broadcast_to(self.lo, (req.n_samples, m))
         upper = np.broadcast_to(self.hi, (req.n_samples, m))
         if self.envelope:
-            factor = self._envelope_factor(i, np.abs(speeds))
+            factor = _envelope_factor(self.names[i], req, self.start.names, np.abs(speeds), self.fixed_speeds)
             lower, upper = lower * factor, upper * factor
         self._note(tau)
         if req.rms_ratio is not None or self.envelope or _too_many(m, n):
@@ -383,69 +383,11 @@ class _Builder:
                     raise ShapeError(f"{self.names[i]}: rms_ratio must be a scalar or {m} ratios (one per actuator), "
                                      f"got {ratio.size}")
                 rms = np.broadcast_to(ratio, (m,)).copy()
-            self._in_range(i, tau)
+            _check_in_span(self.names[i], req, self.A[None], tau[None])
             self.force_blocks.append(ForceBlock(i, own, tau - own, np.array(lower), np.array(upper), rms,
                                                 req.weights()))
             return
         self._rows(i, Targets(self.A[None], own[None], (tau - own)[None]), torque_space=True)
-
-    def _envelope_factor(self, i: int, speeds: np.ndarray) -> np.ndarray:
-        V = self.fixed_speeds
-        if V is None:  # sized speeds with an envelope: bilinear, the solvers say so
-            return np.ones_like(speeds)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            factor = 1.0 - speeds / V
-        if np.any(factor < 0):
-            t, a = np.argwhere(factor < 0)[0]
-            raise ValueDomainError(
-                f"{self.names[i]}: no design can meet it: at {self._where_t(i, t)} actuator "
-                f"{self.start.names[a]} moves at {speeds[t, a]:.4g} {SPEED_UNIT}, beyond its no-load speed "
-                f"{V[a]:.4g} {SPEED_UNIT} (the torque-speed envelope leaves no torque there)")
-        return factor
-
-    def _where_t(self, i: int, t: int) -> str:
-        return _where(self.reqs[i], t)
-
-    def _in_range(self, i: int, tau: np.ndarray) -> None:
-        """Every joint torque must be in the range of A (the actuators must span the joints' torques)."""
-        A = self.A
-        resid = tau - (tau @ np.linalg.pinv(A).T) @ A.T
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(tau))))
-        bad = np.linalg.norm(resid, axis=1) > tol
-        if np.any(bad):
-            t = int(np.argmax(bad))
-            raise ValueDomainError(f"{self.names[i]}: no design can meet it: at {self._where_t(i, t)} the required "
-                                   f"joint torques {np.round(tau[t], 6).tolist()} {LIMIT_UNIT} are not a combination "
-                                   "of the actuators' moment arms (a joint no actuator spans)")
-
-    # -- velocity -------------------------------------------------------------------------------------------------
-    def _velocity(self, i: int, req: TaskSetRequirement) -> None:
-        n, k = self.arm.n_joints, self.arm.task_dim
-        if req.postures.shape[1] != n or req.vertices.shape[1] != k:
-            raise ShapeError(f"{self.names[i]}: postures must have {n} columns and vertices {k} (the arm's task "
-                             f"rows), got {req.postures.shape[1]} and {req.vertices.shape[1]}")
-        J = self.arm.jacobian(req.postures)
-        J = J[None] if J.ndim == 2 else J
-        U, s, Vt = np.linalg.svd(J)  # (N, k, k), (N, k), (N, n, n)
-        rank = np.sum(s > RANK_RTOL * s[:, :1], axis=1)
-        N, K = J.shape[0], req.vertices.shape[0]
-        base = np.zeros((N, K, n))
-        d = n - int(rank.min())
-        null = np.zeros((N, K, n, d))
-        for p in range(N):
-            r = int(rank[p])
-            Ur, Vr = U[p][:, :r], Vt[p][:r].T
-            v = req.vertices  # (K, k)
-            resid = v - (v @ Ur) @ Ur.T
-            bad = np.linalg.norm(resid, axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(v))))
-            if np.any(bad):
-                raise ValueDomainError(
-                    f"{self.names[i]}: no design can meet it: at {_where(req, p * K + int(np.argmax(bad)))} the tip "
-                    "cannot move in that direction (a singular posture: the Jacobian has rank "
-                    f"{r} < {k})")
-            base[p] = (v @ Ur) / s[p, :r] @ Vr.T
-            null[p, :, :, : n - r] = Vt[p][r:].T
-        self.speed_blocks.append(SpeedBlock(i, base.reshape(N * K, n), null.reshape(N * K, n, d), True))
 
     def speed_floor(self) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self._floors:
@@ -468,46 +410,18 @@ class _Builder:
         if torque_space and _too_many(m, k):
             n = k
             fixed, demand = targets.fixed.reshape(-1, n), targets.demand.reshape(-1, n)
-            self._in_range(i, fixed + demand)
+            _check_in_span(self.names[i], self.reqs[i], self.A[None], (fixed + demand)[None])
             S = fixed.shape[0]
             self.force_blocks.append(ForceBlock(i, fixed, demand, np.broadcast_to(self.lo, (S, m)).copy(),
                                                 np.broadcast_to(self.hi, (S, m)).copy(), None, np.full(S, 1 / S)))
             return
         self.targets[i] = targets
-        self._check_in_span(i, targets)
+        _check_in_span(self.names[i], self.reqs[i], gens, targets.fixed + targets.demand)
         rows = [_collapse(ns, targets) for ns in facet_normals(targets, self.lo, self.hi)]
         coeff, fixed, demand, sample, at_limit = (np.concatenate(x) for x in zip(*rows))
         self.facets.append(FacetRows(i, coeff, fixed, demand, sample, at_limit))
-        self._check_rows(i, self.facets[-1])
+        _check_rows(self.names[i], self.reqs[i], self.facets[-1])
 
-    def _check_in_span(self, i: int, targets: Targets) -> None:
-        """A map whose generators span a subspace only (a singular posture, a joint no actuator spans) can give
-        the required points only if they lie in it."""
-        for p, basis in _reduced_maps(targets.generators):
-            total = targets.fixed[p] + targets.demand[p]  # (S, k)
-            resid = total - (total @ basis) @ basis.T
-            bad = np.linalg.norm(resid, axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(total))))
-            if np.any(bad):
-                req = self.reqs[i]
-                out = ("joint torques" if isinstance(req, TrajectoryRequirement) or req.measure == "MFE"
-                       else req.measure)
-                raise ValueDomainError(
-                    f"{self.names[i]}: no design can meet it: at {_where(req, p * len(total) + int(np.argmax(bad)))} "
-                    f"the actuators cannot produce the required {out} (they span {basis.shape[1]} of "
-                    f"{basis.shape[0]} directions there: a singular posture or a joint no actuator spans)")
-
-    def _check_rows(self, i: int, rows: FacetRows) -> None:
-        """A row no limits can meet (a torque direction no actuator pushes, e.g. pull-only muscles) is refused with
-        the sample it comes from."""
-        need = rows.fixed + rows.demand
-        most = np.where(rows.coeff > 0, np.inf, 0.0).sum(axis=1) if rows.coeff.size else np.zeros(0)
-        bad = (most == 0) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
-        if np.any(bad):
-            j = int(np.argmax(bad))
-            raise ValueDomainError(
-                f"{self.names[i]}: no design can meet it: at {_where(self.reqs[i], int(rows.sample[j]))} the "
-                "required output needs a torque no actuator can give in that direction (check the actuators' "
-                "moment arms and pull-only limits)")
 
 @dataclass(frozen=True, eq=False)
 class NormalSet:
@@ -596,6 +510,81 @@ def _collapse(ns: NormalSet, targets: Targets):
     keep = ns.valid & ((best_val > 0) | np.any(ns.coeff < 0, axis=-1))
     sample = ns.maps[:, None] * S + best_at
     return ns.coeff[keep], fixed[keep], demand[keep], sample[keep], ns.at_limit[keep]
+
+
+def _envelope_factor(name: str, req, actuators, speeds: np.ndarray, V: np.ndarray | None) -> np.ndarray:
+    """The torque left at each sample's actuator speeds (S, m) by the envelope ``|u|/L + |s|/V <= 1`` with given
+    ``V`` (a fraction of the limit); ones where ``V`` is sized (bilinear: :mod:`optimize.solvers.sizing_ipopt`)."""
+    if V is None:
+        return np.ones_like(speeds)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = 1.0 - speeds / V
+    if np.any(factor < 0):
+        t, a = np.argwhere(factor < 0)[0]
+        raise ValueDomainError(
+            f"{name}: no design can meet it: at {_where(req, int(t))} actuator {actuators[a]} moves at "
+            f"{speeds[t, a]:.4g} {SPEED_UNIT}, beyond its no-load speed {V[a]:.4g} {SPEED_UNIT} (the torque-speed "
+            "envelope leaves no torque there)")
+    return factor
+
+
+def _check_in_span(name: str, req, generators: np.ndarray, points: np.ndarray) -> None:
+    """Required points (P, S, k) of maps whose generators (P, k, m) span a subspace only (a singular posture, a
+    joint no actuator spans) must lie in it; the first that does not is refused, naming where."""
+    for p, basis in _reduced_maps(generators):
+        outside = _first_outside(points[p], basis)
+        if outside >= 0:
+            torques = isinstance(req, TrajectoryRequirement) or req.measure == "MFE"
+            raise ValueDomainError(
+                f"{name}: no design can meet it: at {_where(req, p * points.shape[1] + outside)} the actuators cannot "
+                f"produce the required {'joint torques' if torques else req.measure} (they span {basis.shape[1]} of "
+                f"{basis.shape[0]} directions there: a singular posture or a joint no actuator spans)")
+
+
+def _first_outside(points: np.ndarray, basis: np.ndarray) -> int:
+    """The first of the points (S, k) not in the span of the orthonormal ``basis`` (k, r), or -1."""
+    resid = points - (points @ basis) @ basis.T
+    bad = np.linalg.norm(resid, axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(points), initial=0.0)))
+    return int(np.argmax(bad)) if np.any(bad) else -1
+
+
+def _check_rows(name: str, req, rows: FacetRows) -> None:
+    """A row no limits can meet (a torque direction no actuator pushes, e.g. pull-only muscles) is refused with
+    the sample it comes from."""
+    need = rows.fixed + rows.demand
+    most = np.where(rows.coeff > 0, np.inf, 0.0).sum(axis=1) if rows.coeff.size else np.zeros(0)
+    bad = (most == 0) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
+    if np.any(bad):
+        raise ValueDomainError(
+            f"{name}: no design can meet it: at {_where(req, int(rows.sample[int(np.argmax(bad))]))} the required "
+            "output needs a torque no actuator can give in that direction (check the actuators' moment arms and "
+            "pull-only limits)")
+
+
+def _velocity_block(arm: Arm, name: str, i: int, req: TaskSetRequirement) -> SpeedBlock:
+    r"""The joint velocities of required tip velocities: :math:`\dot q = J^+ v + N_J z` at each posture and vertex;
+    a velocity outside the Jacobian's range (a singular posture) is refused."""
+    n, k = arm.n_joints, arm.task_dim
+    if req.postures.shape[1] != n or req.vertices.shape[1] != k:
+        raise ShapeError(f"{name}: postures must have {n} columns and vertices {k} (the arm's task rows), got "
+                         f"{req.postures.shape[1]} and {req.vertices.shape[1]}")
+    J = arm.jacobian(req.postures)
+    J = J[None] if J.ndim == 2 else J
+    U, s, Vt = np.linalg.svd(J)  # (N, k, k), (N, k), (N, n, n)
+    rank = np.sum(s > RANK_RTOL * s[:, :1], axis=1)
+    N, K = J.shape[0], req.vertices.shape[0]
+    d = n - int(rank.min())
+    base, null = np.zeros((N, K, n)), np.zeros((N, K, n, d))
+    v = req.vertices  # (K, k)
+    for p in range(N):
+        r = int(rank[p])
+        outside = _first_outside(v, U[p][:, :r])
+        if outside >= 0:
+            raise ValueDomainError(f"{name}: no design can meet it: at {_where(req, p * K + outside)} the tip cannot "
+                                   f"move in that direction (a singular posture: the Jacobian has rank {r} < {k})")
+        base[p] = (v @ U[p][:, :r]) / s[p, :r] @ Vt[p][:r]
+        null[p, :, :, : n - r] = Vt[p][r:].T
+    return SpeedBlock(i, base.reshape(N * K, n), null.reshape(N * K, n, d), True)
 
 
 def _where(req, sample: int) -> str:

@@ -570,14 +570,19 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
                 ax.set_title(c, fontsize=9.0)
             if row == len(actuators) - 1:
                 ax.set_xlabel(xlabel)
+    _legend_of_panels(fig, axes, ncol=4)
+    set_title(fig, title)
+    return fig
+
+
+def _legend_of_panels(fig: Figure, axes: np.ndarray, *, ncol: int) -> None:
+    """One legend under the figure for the labelled artists of every panel (``figure_legend`` drops repeats)."""
     handles, labels = [], []
     for ax in axes.flat:
         h, lab = ax.get_legend_handles_labels()
         handles += h
         labels += lab
-    figure_legend(fig, handles, labels, ncol=4)
-    set_title(fig, title)
-    return fig
+    figure_legend(fig, handles, labels, ncol=ncol)
 
 
 @styled
@@ -623,12 +628,7 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
                 ax.set_ylabel(f"{c}\nforce [{LIMIT_UNIT}]")
             if row == len(candidates) - 1:
                 ax.set_xlabel("actuator speed [rad/s]")
-    handles, labels = [], []
-    for ax in axes.flat:
-        h, lab = ax.get_legend_handles_labels()
-        handles += h
-        labels += lab
-    figure_legend(fig, handles, labels, ncol=3)
+    _legend_of_panels(fig, axes, ncol=3)
     set_title(fig, title)
     return fig
 
