@@ -158,3 +158,34 @@ def test_requirements_no_design_can_meet_are_refused_naming_where(case, match):
             size_actuators(arm, conventional(), TaskSetRequirement("velocity", stretched, box_vertices([1.0, 1.0])))
     message = str(err.value)
     assert "\n" not in message and ("posture 0" in message or "sample" in message)
+
+
+def test_a_task_set_at_200_postures_and_three_trajectories_at_once():
+    rng = np.random.default_rng(4)
+    postures = np.radians(rng.uniform([0, 20, -60], [120, 140, 60], (200, 3)))
+    moves = [minimum_jerk(np.radians(rng.uniform([0, 20, -60], [120, 140, 60], (3, 3))), 0.8, samples=30)
+             for _ in range(3)]
+    reqs = [TaskSetRequirement("MFE", postures, box_vertices([4.0, 4.0]), payload_mass=0.5, name="box")]
+    reqs += [TrajectoryRequirement.from_trajectory(mv, payload_mass=0.5, rms_ratio=r, name=f"move {k}")
+             for k, (mv, r) in enumerate(zip(moves, (None, 0.6, 0.8)))]
+    res = size_actuators(ARM3, ACT3, reqs)
+    assert res.certificate.kind == "global"
+    alone = [size_actuators(ARM3, ACT3, r).cost for r in reqs]
+    assert res.cost >= max(alone) * (1 - 1e-7)  # meeting all costs at least as much as the dearest alone
+    assert sizing_margin(ARM3, res.actuation, reqs) == pytest.approx(1.0, abs=1e-6)
+    for k, mv in enumerate(moves):
+        tau = ARM3.inverse_dynamics(mv.q, mv.qdot, mv.qddot, payload_mass=0.5)
+        np.testing.assert_allclose(res.forces[f"move {k}"] @ A3.T, tau, atol=1e-6 * np.abs(tau).max())
+
+
+def test_bounds_as_an_array_and_candidates_as_a_list():
+    m = ACT3.n_actuators
+    req = TaskSetRequirement("MFE", TRAJ.q[::8], box_vertices([5.0, 5.0]), name="f")
+    as_pair = size_actuators(ARM3, ACT3, req, limit_bounds=(np.full(m, 0.5), np.full(m, 30.0)))
+    as_rows = size_actuators(ARM3, ACT3, req, limit_bounds=np.column_stack([np.full(m, 0.5), np.full(m, 30.0)]))
+    assert as_rows.cost == pytest.approx(as_pair.cost, rel=1e-9)
+    assert np.all(as_rows.limits >= 0.5)
+    cmp = compare_sizing(ARM3, [ACT3, Actuation(np.eye(3), np.ones(3))], req)
+    assert set(cmp.results) == {"candidate 1", "candidate 2"}
+    with pytest.raises(ValueDomainError, match="speed_limits"):
+        sizing_margin(paper_arm(), case1(), TaskSetRequirement("velocity", PAPER_Q, box_vertices([0.1, 0.1])))

@@ -76,8 +76,8 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
     Parameters
     ----------
     candidates : name -> :class:`~manipulability.actuation.Actuation` (conventional, with bi-articular actuators,
-        ...); ``cost`` and bounds in ``size_kwargs`` apply to each (so they must fit each candidate's actuators, or
-        be a dict name -> value).
+        ...), or a list of them (named ``"candidate 1"``, ...); ``cost`` and bounds in ``size_kwargs`` apply to
+        each (so they must fit each candidate's actuators, or be a dict name -> value).
     size_kwargs : passed to :func:`size_actuators`; a dict value keyed by candidate name applies per candidate.
 
     Returns
@@ -85,9 +85,11 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
     SizingComparison
         ``results``, ``ranking`` (cheapest first) and ``contributions`` (each actuator's share of its design's cost).
     """
+    if isinstance(candidates, (list, tuple)):
+        candidates = {f"candidate {i + 1}": act for i, act in enumerate(candidates)}
     if not isinstance(candidates, Mapping) or not candidates:
-        raise ArgumentTypeError("candidates must be a non-empty mapping name -> Actuation, got "
-                                f"{type(candidates).__name__}")
+        raise ArgumentTypeError("candidates must be a non-empty mapping name -> Actuation (or a list of "
+                                f"Actuations), got {type(candidates).__name__}")
     results = {}
     for name, act in candidates.items():
         check_instance(act, Actuation, f"candidates[{name!r}]", "an Actuation")
@@ -120,6 +122,9 @@ def sizing_margin(arm: Arm, actuation: Actuation, requirements, *, envelope=Fals
     check_instance(actuation, Actuation, "actuation", "an Actuation")
     problem = sizing_problem(arm, actuation, requirements, envelope=envelope,
                              speed_bounds=_pinned(actuation.speed_limits, actuation.n_actuators))
+    if (problem.speeds or problem.speed_floor is not None) and actuation.speed_limits is None:
+        raise ValueDomainError("the requirements involve actuator speeds, so the design needs speed_limits [rad/s] "
+                               "for its margin")
     L = np.maximum(np.abs(actuation.lower), np.abs(actuation.upper))
     lo_s, hi_s = _facet_margin(problem, L)
     if problem.forces or problem.speeds:

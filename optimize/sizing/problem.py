@@ -270,8 +270,11 @@ def _weights(value, m: int, name: str) -> np.ndarray:
 def _bounds(value, m: int, name: str, unit: str) -> tuple[np.ndarray, np.ndarray]:
     if value is None:
         return np.zeros(m), np.full(m, np.inf)
+    if isinstance(value, np.ndarray) and value.shape == (m, 2):  # one [lower, upper] row per actuator
+        value = (value[:, 0], value[:, 1])
     if not isinstance(value, (tuple, list)) or len(value) != 2:
-        raise ArgumentTypeError(f"{name} must be a (lower, upper) pair of arrays [{unit}], got {value!r}")
+        raise ArgumentTypeError(f"{name} must be a (lower, upper) pair of arrays [{unit}] or an ({m}, 2) array, got "
+                                f"{value!r}")
     lo = np.broadcast_to(real_array(value[0], f"{name} lower", what=f"bounds [{unit}]"), (m,)).copy()
     hi = np.broadcast_to(real_array(value[1], f"{name} upper", finite=False, what=f"bounds [{unit}]"), (m,)).copy()
     if np.any(lo < 0) or np.any(hi < lo) or np.any(np.isnan(hi)):

@@ -263,10 +263,10 @@ def solve(problem: SizingProblem, **_) -> Solution:
         raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "
                           "requirements may together exceed the limit bounds", status=str(raw.status), solver=NAME)
     tau_s, v_s = problem.scale, _speed_scale(problem)
-    L = _snap(np.asarray(model.x.value, dtype=float) * tau_s)
+    L = np.clip(_snap(np.asarray(model.x.value, dtype=float) * tau_s), *problem.limit_bounds)  # bounds are exact
     V = None
     if model.y is not None:
-        V = _snap(np.asarray(model.y.value, dtype=float) * v_s)
+        V = np.clip(_snap(np.asarray(model.y.value, dtype=float) * v_s), *problem.speed_bounds)
     elif problem.fixed_speeds is not None:
         V = problem.fixed_speeds.copy()
     cost = float(problem.cost @ L + (0.0 if model.y is None or V is None else problem.speed_cost @ V))
