@@ -3,7 +3,7 @@ trajectories, with the distribution of forces among redundant actuators chosen t
 (:mod:`optimize.sizing.api`, solved by :mod:`optimize.solvers.sizing_lp`)."""
 
 from .api import compare_sizing, size_actuators, sizing_margin
-from .problem import SizingProblem, sizing_problem
+from .problem import InfeasibleRequirement, SizingProblem, sizing_problem
 from .requirements import TaskSetRequirement, TrajectoryRequirement, ball_vertices, box_vertices
 from .result import Binding, Price, SizingComparison, SizingResult
 
@@ -19,6 +19,7 @@ __all__ = [
     "SizingComparison",
     "SizingProblem",
     "sizing_problem",
+    "InfeasibleRequirement",
     "Binding",
     "Price",
 ]

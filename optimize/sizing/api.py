@@ -26,7 +26,7 @@ from manipulability.errors import ArgumentTypeError, SolverError, ValueDomainErr
 from .. import solvers
 from ..convex import solve_with_clarabel
 from ..solvers import sizing_lp
-from .problem import SizingProblem, chunk, facet_normals, projections, sizing_problem
+from .problem import InfeasibleRequirement, SizingProblem, chunk, facet_normals, projections, sizing_problem
 from .result import SizingComparison, SizingResult
 
 __all__ = ["size_actuators", "compare_sizing", "sizing_margin"]
@@ -83,26 +83,53 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
     Returns
     -------
     SizingComparison
-        ``results``, ``ranking`` (cheapest first) and ``contributions`` (each actuator's share of its design's cost).
+        ``results``, ``ranking`` (cheapest first; a tie to 1e-6 goes to fewer actuators to build), ``contributions``
+        (each actuator's share of its design's cost, its speed limit's cost included) and ``infeasible`` (the
+        candidates that cannot meet a requirement, and why).
+
+    Raises
+    ------
+    InfeasibleRequirement
+        When no candidate can meet the requirements.
     """
     if isinstance(candidates, (list, tuple)):
         candidates = {f"candidate {i + 1}": act for i, act in enumerate(candidates)}
     if not isinstance(candidates, Mapping) or not candidates:
         raise ArgumentTypeError("candidates must be a non-empty mapping name -> Actuation (or a list of "
                                 f"Actuations), got {type(candidates).__name__}")
-    results = {}
+    results, infeasible = {}, {}
     for name, act in candidates.items():
         check_instance(act, Actuation, f"candidates[{name!r}]", "an Actuation")
         kwargs = {k: (v[name] if isinstance(v, Mapping) else v) for k, v in size_kwargs.items()}
-        results[str(name)] = size_actuators(arm, act, requirements, **kwargs)
-    ranking = tuple(sorted(results, key=lambda n: results[n].cost))
+        try:
+            results[str(name)] = size_actuators(arm, act, requirements, **kwargs)
+        except InfeasibleRequirement as e:  # this candidate's actuators cannot; the others are still ranked
+            infeasible[str(name)] = str(e)
+    if not results:
+        raise InfeasibleRequirement(f"no candidate meets the requirements: {next(iter(infeasible.values()))}")
     contributions = {}
     for name, res in results.items():
         share = res.problem.cost * res.limits
+        if res.speed_limits is not None and res.problem.sized_speeds:
+            share = share + res.problem.speed_cost * res.speed_limits
         total = float(share.sum())
-        contributions[name] = {a: (float(s / total) if total > 0 else 0.0)
-                               for a, s in zip(res.problem.start.names, share)}
-    return SizingComparison(results, ranking, contributions)
+        contributions[name] = {a: (float(v / total) if total > 0 else 0.0)
+                               for a, v in zip(res.problem.start.names, share)}
+    return SizingComparison(results, _rank(results), contributions, infeasible)
+
+
+#: Two candidates whose costs differ by less than this relative amount tie: the one with fewer actuators to build
+#: (non-zero limits) ranks first, then the order given.
+TIE_RTOL = 1e-6
+
+
+def _rank(results: Mapping[str, SizingResult]) -> tuple[str, ...]:
+    """Candidates by cost, cheapest first; within a tie (:data:`TIE_RTOL`) fewer actuators to build first."""
+    order = list(results)
+    best = min(r.cost for r in results.values())
+    scale = max(abs(best), 1e-300)
+    return tuple(sorted(order, key=lambda n: (round(results[n].cost / scale / TIE_RTOL),
+                                              int(np.count_nonzero(results[n].limits)), order.index(n))))
 
 
 def sizing_margin(arm: Arm, actuation: Actuation, requirements, *, envelope=False) -> float:

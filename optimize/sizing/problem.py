@@ -43,7 +43,7 @@ from manipulability.zonotope import zonotope_facet_normals
 from .requirements import TaskSetRequirement, TrajectoryRequirement
 
 __all__ = ["SizingProblem", "FacetRows", "ForceBlock", "SpeedBlock", "Targets", "sizing_problem",
-           "MAX_FACET_CANDIDATES"]
+           "InfeasibleRequirement", "MAX_FACET_CANDIDATES"]
 
 #: generators whose smallest singular value is below this fraction of the largest span a subspace only
 RANK_RTOL = 1e-9
@@ -52,6 +52,11 @@ MAX_FACET_CANDIDATES = 20_000
 #: entries of one (rows x samples) projection chunk
 _CHUNK = 4_000_000
 SPEED_UNIT = "rad/s"
+
+
+class InfeasibleRequirement(ValueDomainError):
+    """A requirement no design of the candidate's actuators can meet (a direction they cannot push, a singular
+    posture, a speed or torque beyond every bound); the message names the requirement, where and why."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -524,7 +529,7 @@ def _envelope_factor(name: str, req, actuators, speeds: np.ndarray, V: np.ndarra
         factor = 1.0 - speeds / V
     if np.any(factor < 0):
         t, a = np.argwhere(factor < 0)[0]
-        raise ValueDomainError(
+        raise InfeasibleRequirement(
             f"{name}: no design can meet it: at {_where(req, int(t))} actuator {actuators[a]} moves at "
             f"{speeds[t, a]:.4g} {SPEED_UNIT}, beyond its no-load speed {V[a]:.4g} {SPEED_UNIT} (the torque-speed "
             "envelope leaves no torque there)")
@@ -538,7 +543,7 @@ def _check_in_span(name: str, req, generators: np.ndarray, points: np.ndarray) -
         outside = _first_outside(points[p], basis)
         if outside >= 0:
             torques = isinstance(req, TrajectoryRequirement) or req.measure == "MFE"
-            raise ValueDomainError(
+            raise InfeasibleRequirement(
                 f"{name}: no design can meet it: at {_where(req, p * points.shape[1] + outside)} the actuators cannot "
                 f"produce the required {'joint torques' if torques else req.measure} (they span {basis.shape[1]} of "
                 f"{basis.shape[0]} directions there: a singular posture or a joint no actuator spans)")
@@ -558,7 +563,7 @@ def _check_rows(name: str, req, rows: FacetRows) -> None:
     most = np.where(rows.coeff > 0, np.inf, 0.0).sum(axis=1) if rows.coeff.size else np.zeros(0)
     bad = (most == 0) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
     if np.any(bad):
-        raise ValueDomainError(
+        raise InfeasibleRequirement(
             f"{name}: no design can meet it: at {_where(req, int(rows.sample[int(np.argmax(bad))]))} the required "
             "output needs a torque no actuator can give in that direction (check the actuators' moment arms and "
             "pull-only limits)")
@@ -583,8 +588,9 @@ def _velocity_block(arm: Arm, name: str, i: int, req: TaskSetRequirement) -> Spe
         r = int(rank[p])
         outside = _first_outside(v, U[p][:, :r])
         if outside >= 0:
-            raise ValueDomainError(f"{name}: no design can meet it: at {_where(req, p * K + outside)} the tip cannot "
-                                   f"move in that direction (a singular posture: the Jacobian has rank {r} < {k})")
+            raise InfeasibleRequirement(
+                f"{name}: no design can meet it: at {_where(req, p * K + outside)} the tip cannot move in that "
+                f"direction (a singular posture: the Jacobian has rank {r} < {k})")
         base[p] = (v @ U[p][:, :r]) / s[p, :r] @ Vt[p][:r]
         null[p, :, :, : n - r] = Vt[p][r:].T
     return SpeedBlock(i, base.reshape(N * K, n), null.reshape(N * K, n, d), True)
@@ -615,7 +621,7 @@ def _check_reachable(problem: SizingProblem) -> None:
         if np.any(over):
             a = int(np.argmax(over))
             i, t = problem.speed_floor_sample[a]  # type: ignore[index]
-            raise ValueDomainError(
+            raise InfeasibleRequirement(
                 f"{problem.names[i]}: no design can meet it: at {problem.where(int(i), int(t))} actuator {names[a]} "
                 f"must move at {problem.speed_floor[a]:.4g} {SPEED_UNIT}, above its largest allowed speed limit "
                 f"{cap[a]:.4g} {SPEED_UNIT}")
@@ -627,7 +633,7 @@ def _check_reachable(problem: SizingProblem) -> None:
         short = most < need * (1 - 1e-9) - 1e-12 * problem.scale
         if np.any(short):
             j = int(np.argmax(short))
-            raise ValueDomainError(
+            raise InfeasibleRequirement(
                 f"{problem.names[rows.requirement]}: no design within limit_bounds can meet it: at "
                 f"{problem.where(rows.requirement, int(rows.sample[j]))} it needs {need[j]:.4g} along a facet where "
                 f"the largest allowed limits give {most[j]:.4g} ({LIMIT_UNIT} and the requirement's units)")

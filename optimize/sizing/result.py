@@ -3,7 +3,7 @@ the actuator forces that realise every sample."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Mapping
 
@@ -177,11 +177,13 @@ class SizingComparison:
     results : name -> :class:`SizingResult`.
     ranking : the names, cheapest first.
     contributions : name -> {actuator: its share of that design's cost}.
+    infeasible : name -> why that candidate's actuators cannot meet the requirements (not in ``results``).
     """
 
     results: Mapping[str, SizingResult]
     ranking: tuple[str, ...]
     contributions: Mapping[str, Mapping[str, float]]
+    infeasible: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def best(self) -> str:

@@ -23,10 +23,10 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from manipulability.errors import SolverError, ValueDomainError
+from manipulability.errors import SolverError
 
 from ..convex import solve_with_clarabel
-from ..sizing.problem import SizingProblem
+from ..sizing.problem import InfeasibleRequirement, SizingProblem
 from ..solution import Certificate, Solution
 
 NAME = "sizing_lp"
@@ -176,7 +176,7 @@ class _BlockModel:
                                                                  np.inf, -np.inf))
             if np.any(np.isinf(need) & (need > 0)):
                 t, a = np.argwhere(np.isinf(need) & (need > 0))[0]
-                raise ValueDomainError(
+                raise InfeasibleRequirement(
                     f"{problem.names[blk.requirement]}: no design can meet it: at {problem.where(blk.requirement, t)} "
                     f"actuator {problem.start.names[d[a]]} alone must give {ut[t, a] * problem.scale:.4g} N m, "
                     f"outside its box (pull-only, or at its no-load speed)")

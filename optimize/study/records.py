@@ -76,12 +76,14 @@ class ProblemOutcome:
 
 @dataclass(frozen=True)
 class SizingOutcome:
-    """What a sizing problem gave: each candidate's :class:`~optimize.sizing.SizingResult` (the candidates that meet
-    the requirements), why the others cannot, and the ranking by cost (cheapest first)."""
+    """What a sizing problem gave (from :func:`optimize.sizing.compare_sizing`): each candidate's
+    :class:`~optimize.sizing.SizingResult` (the candidates that meet the requirements), why the others cannot, the
+    ranking by cost (cheapest first) and each actuator's share of its candidate's cost."""
 
     results: dict  # candidate name -> SizingResult
     infeasible: dict = field(default_factory=dict)  # candidate name -> why no limits meet the requirements
     ranking: tuple[str, ...] = ()
+    contributions: dict = field(default_factory=dict)  # candidate -> {actuator: share of its cost}
 
     @property
     def best(self) -> str | None:

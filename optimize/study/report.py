@@ -170,7 +170,6 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
         L = np.asarray(res.limits, dtype=float)
         zero = frozenset(a for a, v in zip(names, L) if v <= 1e-6 * max(float(L.sum()), 1e-300))
         c = np.asarray(opts["cost"], dtype=float)
-        contrib = c * L
         entry.update(
             limits=dict(zip(names, L.tolist())),
             speed_limits=None if res.speed_limits is None else dict(zip(names, np.asarray(res.speed_limits,
@@ -180,7 +179,7 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
             cost=float(res.cost), total_output=float(L.sum()), cost_weights=dict(zip(names, c.tolist())),
             speed_cost_weights=(dict(zip(names, np.asarray(opts["speed_cost"], dtype=float).tolist()))
                                 if "speed_cost" in opts else None),
-            contributions=dict(zip(names, (contrib / res.cost if res.cost > 0 else contrib).tolist())),
+            contributions=dict(so.contributions.get(d.name, {})),
             certificate=to_plain(res.certificate, skip=VOLATILE_FIELDS), status=str(res.status),
             solver=str(res.solver),
             binding=[_binding_doc(rs, plan, b, zero) for b in sorted(res.binding, key=lambda b: -abs(b.dual))

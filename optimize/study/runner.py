@@ -33,7 +33,7 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
-from manipulability.errors import DesignError, SingularPostureError, SolverError, UnactuatedJointError, ValueDomainError
+from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError
 from manipulability.polytopes import capability_polytope
 from optimize import api, progress
 from optimize.design_space import DesignSpace
@@ -46,6 +46,7 @@ from optimize.evaluate import (
     singular_postures,
 )
 from optimize.objectives import objective_terms
+from optimize.sizing import InfeasibleRequirement, compare_sizing
 
 from . import recommend
 from .errors import RunFailure, StudyError
@@ -337,47 +338,23 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     A candidate that cannot meet the requirements is reported as such; when none can, the requirement is bad input
     (:class:`StudyError` naming its key, exit code 2).
     """
-    from optimize.sizing import size_actuators
-
     sp = plan.sizing
     if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
         raise RunFailure(f"problem {plan.name}: a sizing problem needs its requirements")
     requirements = [r.requirement for r in sp.requirements]
-    results, infeasible = {}, {}
-    for d in sp.candidates:
-        try:
-            results[d.name] = size_actuators(rs.arm, d.actuation, requirements,
-                                             **sp.size_options(d))
-        except SolverError:
-            raise
-        except ValueDomainError as e:  # no limits of this candidate meet a requirement
-            infeasible[d.name] = " ".join(str(e).split())
-    if not results:
-        name, why = next(iter(infeasible.items()))
-        raise StudyError(_requirement_key(plan, why), f"no candidate meets the requirements ({name}: {why})")
-    ranking = _rank(results)
-    sized = tuple(Design(f"sized_{plan.name}_{d.name}", results[d.name].actuation, d.c_comp, False, False,
-                         f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in results)
-    return ProblemOutcome(plan.name, plan.kind, (), SizingOutcome(results, infeasible, ranking), sized)
-
-
-#: Two sized candidates whose costs differ by less than this relative amount tie: the one with fewer actuators to
-#: build (non-zero limits) ranks first.
-SIZING_TIE_RTOL = 1e-6
-
-
-def _rank(results: dict) -> tuple[str, ...]:
-    """Candidates by cost, cheapest first; within a tie (:data:`SIZING_TIE_RTOL`) fewer actuators to build first."""
-    names = sorted(results, key=lambda n: results[n].cost)
-    best = results[names[0]].cost
-    scale = max(abs(best), 1e-300)
-
-    def built(n: str) -> int:
-        L = np.asarray(results[n].limits, dtype=float)
-        return int(np.count_nonzero(L > VANISHED_SHARE * max(float(L.sum()), 1e-300)))
-
-    return tuple(sorted(names, key=lambda n: (round(results[n].cost / scale / SIZING_TIE_RTOL), built(n),
-                                              list(results).index(n))))
+    options = {d.name: sp.size_options(d) for d in sp.candidates}
+    keys = sorted(set().union(*options.values()))  # a bound a candidate does not have is None for it
+    per_candidate = {k: {n: o.get(k) for n, o in options.items()} for k in keys}
+    try:
+        cmp = compare_sizing(rs.arm, {d.name: d.actuation for d in sp.candidates}, requirements, **per_candidate)
+    except InfeasibleRequirement as e:  # no candidate's limits meet a requirement
+        why = " ".join(str(e).split())
+        raise StudyError(_requirement_key(plan, why), why) from None
+    sized = tuple(Design(f"sized_{plan.name}_{d.name}", cmp.results[d.name].actuation, d.c_comp, False, False,
+                         f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in cmp.results)
+    outcome = SizingOutcome(dict(cmp.results), {n: " ".join(w.split()) for n, w in cmp.infeasible.items()},
+                            cmp.ranking, {n: dict(c) for n, c in cmp.contributions.items()})
+    return ProblemOutcome(plan.name, plan.kind, (), outcome, sized)
 
 
 def _requirement_key(plan: ProblemPlan, text: str) -> str:
