@@ -110,6 +110,21 @@ def test_envelope_with_sized_speeds_is_feasible_and_beats_every_pinned_speed_lp(
         assert res.cost <= pinned.cost + speed_cost @ V + 1e-6 * res.cost
 
 
+def test_envelope_on_some_actuators_only():
+    speeds = np.full(5, 3.0)
+    act = Actuation(A3, np.ones(5), names=ACT3.names, speed_limits=speeds)
+    tr = TrajectoryRequirement.from_trajectory(TRAJ, name="t")
+    some = size_actuators(ARM3, act, tr, envelope=["s", "se"])
+    assert size_actuators(ARM3, act, tr).cost <= some.cost <= size_actuators(ARM3, act, tr, envelope=True).cost
+    F, s = some.forces["t"], np.abs(TRAJ.qdot @ A3)
+    factor = np.where(np.isin(ACT3.names, ["s", "se"]), 1 - s / speeds, 1.0)
+    assert np.all(np.abs(F) <= some.limits * factor * (1 + 1e-6) + 1e-9)
+    flags = size_actuators(ARM3, act, tr, envelope=[True, False, False, True, False])
+    assert flags.cost == pytest.approx(some.cost, rel=1e-9)
+    with pytest.raises(ValueDomainError, match="unknown actuator 'knee'"):
+        size_actuators(ARM3, act, tr, envelope=["knee"])
+
+
 def test_velocity_task_set_sizes_speed_limits_exactly_for_a_square_arm():
     arm = paper_arm()
     req = TaskSetRequirement("velocity", PAPER_Q, ball_vertices(0.5, 2, 12))

@@ -52,7 +52,8 @@ def size_actuators(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     cost : (m,) weights of the limits (default 1: the cost is the total actuator output [N m]).
     speed_cost : (m,) weights of the speed limits where speeds are sized (default 1).
     limit_bounds, speed_bounds : ``(lower, upper)`` per actuator [N m], [rad/s]; upper may be inf.
-    envelope : apply a linear torque-speed envelope on trajectories (see the module docstring).
+    envelope : apply a linear torque-speed envelope on trajectories (see the module docstring): True for every
+        actuator, or the names (or m flags) of the actuators whose type has one.
     solver : ``"auto"`` or a registered sizing solver's name (:mod:`optimize.solvers`).
 
     Returns

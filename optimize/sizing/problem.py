@@ -32,7 +32,7 @@ from math import comb
 
 import numpy as np
 
-from manipulability._validate import check_bool, check_instance, real_array
+from manipulability._validate import check_instance, real_array
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
 from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
@@ -136,7 +136,7 @@ class SizingProblem:
     limit_bounds, speed_bounds : ``(lower, upper)`` arrays (m,), upper may be inf.
     sized_speeds : whether speed limits are variables (a requirement involves speeds).
     fixed_speeds : (m,) the given speed limits where they are not sized (or pinned by ``speed_bounds``), else None.
-    envelope : whether the torque-speed envelope applies on trajectories.
+    envelope_mask : (m,) the actuators the torque-speed envelope applies to on trajectories (``envelope``: any).
     facets, forces, speeds : the rows and blocks of the requirements.
     targets : per requirement, its :class:`Targets` where it is encoded by rows (to recover its actuator forces).
     speed_floor, speed_floor_sample : (m,) the largest actuator speed a trajectory requires and where
@@ -156,7 +156,7 @@ class SizingProblem:
     speed_bounds: tuple[np.ndarray, np.ndarray]
     sized_speeds: bool
     fixed_speeds: np.ndarray | None
-    envelope: bool
+    envelope_mask: np.ndarray
     facets: tuple[FacetRows, ...]
     forces: tuple[ForceBlock, ...]
     speeds: tuple[SpeedBlock, ...]
@@ -174,6 +174,11 @@ class SizingProblem:
     def alignment(self) -> np.ndarray:
         """The alignment A (n, m)."""
         return self.start.alignment
+
+    @property
+    def envelope(self) -> bool:
+        """Whether the torque-speed envelope applies to any actuator."""
+        return bool(np.any(self.envelope_mask))
 
     def where(self, requirement: int, sample: int) -> str:
         """Where a sample of a requirement is, in words: ``"posture 3 (30, 45 deg), vertex 2 (1, -1 N)"`` or
@@ -208,18 +213,18 @@ def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     speed_cost_v = _weights(speed_cost, m, "speed_cost")
     lbounds = _bounds(limit_bounds, m, "limit_bounds", LIMIT_UNIT)
     sbounds = _bounds(speed_bounds, m, "speed_bounds", SPEED_UNIT)
-    envelope = check_bool(envelope, "envelope")
+    mask = _envelope_mask(envelope, start)
     sized = any(_needs_speeds(r) for r in reqs)
-    fixed_speeds = _fixed_speeds(start, sized, sbounds, envelope)
+    fixed_speeds = _fixed_speeds(start, sized, sbounds, bool(mask.any()))
     if sized and fixed_speeds is not None:
         sized = False
-    builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, envelope, fixed_speeds)
+    builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, mask, fixed_speeds)
     for i, req in enumerate(reqs):
         builder.add(i, req)
     floor, floor_at = builder.speed_floor()
     problem = SizingProblem(
         arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,
-        envelope, tuple(builder.facets), tuple(builder.force_blocks), tuple(builder.speed_blocks),
+        mask, tuple(builder.facets), tuple(builder.force_blocks), tuple(builder.speed_blocks),
         builder.targets, floor, floor_at, builder.scale())
     _check_reachable(problem)
     return problem
@@ -287,6 +292,29 @@ def _bounds(value, m: int, name: str, unit: str) -> tuple[np.ndarray, np.ndarray
     return lo, hi
 
 
+def _envelope_mask(envelope, start: Actuation) -> np.ndarray:
+    """``envelope`` as a mask of the actuators it applies to: True / False for all, or a list of actuator names or
+    of m flags."""
+    m = start.n_actuators
+    if isinstance(envelope, (bool, np.bool_)):
+        return np.full(m, bool(envelope))
+    try:
+        items = list(envelope)
+    except TypeError:
+        raise ArgumentTypeError(f"envelope must be True, False, actuator names or {m} flags, got "
+                                f"{type(envelope).__name__}") from None
+    if all(isinstance(x, str) for x in items):
+        unknown = [x for x in items if x not in start.names]
+        if unknown:
+            raise ValueDomainError(f"envelope names unknown actuator {unknown[0]!r}; the actuators are "
+                                   f"{list(start.names)}")
+        return np.array([a in items for a in start.names])
+    if len(items) != m or not all(isinstance(x, (bool, np.bool_)) for x in items):
+        raise ValueDomainError(f"envelope must be True, False, actuator names or {m} flags (one per actuator), got "
+                               f"{envelope!r}")
+    return np.array(items, dtype=bool)
+
+
 def _needs_speeds(req) -> bool:
     return (isinstance(req, TaskSetRequirement) and req.measure == "velocity") or (
         isinstance(req, TrajectoryRequirement) and req.speed)
@@ -309,11 +337,12 @@ def _fixed_speeds(start: Actuation, sized: bool, sbounds, envelope: bool) -> np.
 class _Builder:
     """Collects the rows and blocks of the requirements one at a time (``add``)."""
 
-    def __init__(self, arm, start, reqs, names, lo, hi, envelope, fixed_speeds):
+    def __init__(self, arm, start, reqs, names, lo, hi, envelope_mask, fixed_speeds):
         self.arm, self.start, self.reqs, self.names = arm, start, reqs, names
         self.A = start.alignment
         self.lo, self.hi = lo, hi
-        self.envelope, self.fixed_speeds = envelope, fixed_speeds
+        self.envelope_mask, self.fixed_speeds = envelope_mask, fixed_speeds
+        self.envelope = bool(np.any(envelope_mask))
         self.facets: list[FacetRows] = []
         self.force_blocks: list[ForceBlock] = []
         self.speed_blocks: list[SpeedBlock] = []
@@ -380,7 +409,8 @@ class _Builder:
         lower = np.broadcast_to(self.lo, (req.n_samples, m))
         upper = np.broadcast_to(self.hi, (req.n_samples, m))
         if self.envelope:
-            factor = _envelope_factor(self.names[i], req, self.start.names, np.abs(speeds), self.fixed_speeds)
+            factor = _envelope_factor(self.names[i], req, self.start.names, np.abs(speeds) * self.envelope_mask,
+                                      self.fixed_speeds)
             lower, upper = lower * factor, upper * factor
         self._note(tau)
         if req.rms_ratio is not None or self.envelope or _too_many(m, n):

@@ -103,7 +103,7 @@ def _pinned(problem: SizingProblem, V: np.ndarray) -> SizingProblem:
     """The same problem with the speed limits pinned at ``V`` (an LP)."""
     return sizing_problem(problem.arm, problem.start, problem.requirements, cost=problem.cost,
                           speed_cost=problem.speed_cost, limit_bounds=problem.limit_bounds, speed_bounds=(V, V),
-                          envelope=True)
+                          envelope=problem.envelope_mask)
 
 
 class _Nlp:
@@ -135,7 +135,7 @@ class _Nlp:
             self.layout.append((S, d))
             u_total = (blk.fixed + blk.demand) @ pinv.T / tau_s
             u_demand = blk.demand @ pinv.T / tau_s
-            speeds = np.abs(_block_speeds(problem, blk)) / v_s  # (S, m)
+            speeds = np.abs(_block_speeds(problem, blk)) * problem.envelope_mask / v_s  # (S, m); 0: no envelope
             U = ca.DM(u_total) + ca.DM(u_demand) * sig[blk.requirement]
             if d:
                 U = U + ca.mtimes(ca.reshape(z, d, S).T, ca.DM(null.T))
