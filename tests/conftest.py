@@ -55,6 +55,7 @@ SLOW = (
     "tests/test_fuzz.py::test_invalid_mutations_are_refused_in_one_line",
     "tests/test_cli.py::test_console_script_exit_code_and_no_traceback",
     "tests/test_pareto_robust.py::test_issue_case_front_over_free_moment_arms[[]fixed-norm[]]",
+    "tests/test_section.py::test_exact_at_7_joints_heavier*",
 )
 
 
