@@ -497,7 +497,8 @@ def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
         ratio = None if rho is None else np.broadcast_to(np.asarray(rho, dtype=float), limits.shape)
         out[name] = {a: plots.ActuatorTrace(forces[:, j], speeds[:, j], (float(act.lower[j]), float(act.upper[j])),
                                             None if V is None or not r.requirement.speed else float(V[j]),
-                                            None if ratio is None else float(ratio[j] * limits[j]), sp.envelope)
+                                            None if ratio is None else float(ratio[j] * limits[j]),
+                                            bool(res.problem.envelope_mask[j]))
                      for j, a in enumerate(act.names) if a in used}  # an actuator sized to 0 everywhere: none
     return out
 

@@ -817,7 +817,7 @@ class SizingPlan:
     speed_cost: dict = field(default_factory=dict)
     limit_bounds: dict = field(default_factory=dict)
     speed_bounds: dict = field(default_factory=dict)
-    envelope: bool = False
+    envelope: bool | tuple[str, ...] = False  # every actuator, or the names of those with an envelope
     sizes_speeds: bool = False
 
     def key_of(self, requirement: str) -> str | None:
@@ -828,8 +828,8 @@ class SizingPlan:
         """The keyword arguments of :func:`~optimize.sizing.size_actuators` for one candidate: cost, speed cost,
         bounds (arrays in the candidate's actuator order) and the envelope."""
         names = list(design.actuation.names)
-        opts: dict = {"cost": np.array([self.cost.get(a, 1.0) for a in names], dtype=float),
-                      "envelope": self.envelope}
+        envelope = self.envelope if isinstance(self.envelope, bool) else [a for a in names if a in self.envelope]
+        opts: dict = {"cost": np.array([self.cost.get(a, 1.0) for a in names], dtype=float), "envelope": envelope}
         if self.sizes_speeds:
             opts["speed_cost"] = np.array([self.speed_cost.get(a, 1.0) for a in names], dtype=float)
         for key, given in (("limit_bounds", self.limit_bounds), ("speed_bounds", self.speed_bounds)):
@@ -983,6 +983,11 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
                                base_dir, planar_limits) for j, t in enumerate(spec.trajectories)]
     candidates = tuple(designs[c] for c in p.candidates)
     used = {a for d in candidates for a in d.actuation.names}
+    envelope: bool | tuple[str, ...] = p.envelope if isinstance(p.envelope, bool) else tuple(p.envelope)
+    for a in () if isinstance(envelope, bool) else envelope:
+        if a not in used:
+            raise StudyError(f"{key}.envelope", f"actuator {a} is in none of the candidates "
+                                                f"({', '.join(p.candidates)})")
     for field_name in ("cost", "speed_cost", "limit_bounds", "speed_bounds"):
         for a in getattr(p, field_name) or {}:
             if a not in used:
@@ -990,8 +995,7 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
                                                             f"({', '.join(p.candidates)})")
     return SizingPlan(candidates, tuple(plans), dict(p.cost or {}), dict(p.speed_cost or {}),
                       {a: tuple(b) for a, b in (p.limit_bounds or {}).items()},
-                      {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, bool(p.envelope),
-                      spec.sizes_speeds)
+                      {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, envelope, spec.sizes_speeds)
 
 
 #: Solver options of a study passed to optimize.api by name when set (``solver.<option>``); every entry point

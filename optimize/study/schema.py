@@ -1173,9 +1173,10 @@ class ProblemSpec(StrictModel):
                           "default 1 each)")
     speed_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
         None, description="actuator -> [min, max] of its speed limit (kind: sizing, where speeds are sized)")
-    envelope: Flag = Field(False, description="kind sizing: a linear torque-speed envelope per actuator on the "
-                                              "trajectories, |u|/L + |s|/V <= 1 (needs a trajectory with speed: "
-                                              "true)")
+    envelope: Flag | Annotated[list[Name], Field(min_length=1, max_length=64)] = Field(
+        False, description="kind sizing: a linear torque-speed envelope on the trajectories, |u|/L + |s|/V <= 1: "
+                           "true for every actuator, or the names of the actuators whose type has one (needs a "
+                           "trajectory with speed: true)")
     solver: SolverSpec = Field(default_factory=SolverSpec, description="solver options (default: every option's "
                                                                        "default)")
     singular: Singular | None = Field(
