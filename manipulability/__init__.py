@@ -35,6 +35,7 @@ from .polytopes import (
     capability_polytope,
     polytopes_from_data,
 )
+from .section import section_polytope, section_polytopes  # also registers the large-MFE path of polytopes
 from .vocabulary import (
     AGGREGATES,
     C_COMP_POLICIES,
@@ -47,6 +48,8 @@ from .vocabulary import (
 from .zonotope import unit_ball_volume
 
 __all__ = [
+    "section_polytope",
+    "section_polytopes",
     "Actuation",
     "Arm",
     "PinocchioArm",

@@ -39,6 +39,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from functools import cached_property
+from math import comb
 from typing import Callable, Iterator
 
 import numpy as np
@@ -860,12 +861,34 @@ def _check_method(method: str) -> str:
     return method
 
 
+#: Above this many facet candidates C(m, n - 1) the exact MFE of a redundant arm is not enumerated: "auto" hands it to
+#: the iterative hull of :mod:`manipulability.section` (exact supports, no candidates; 0.3 s at m = 20 where the
+#: enumeration takes about 100 s). It registers itself here when imported (it builds on this module; the package
+#: imports it), through :func:`use_for_large_mfe`.
+SECTION_ABOVE = 20_000
+_large_mfe: Callable | None = None
+
+
+def use_for_large_mfe(builder: Callable) -> None:
+    """Register ``builder(data, actuation, measure="MFE") -> PolytopeBatch`` for the MFE of redundant arms with more
+    than :data:`SECTION_ABOVE` facet candidates (called by :mod:`manipulability.section`)."""
+    global _large_mfe
+    _large_mfe = builder
+
+
+def _is_large_mfe(data: PostureData, actuation: Actuation, measure: str) -> bool:
+    k, n = data.J.shape[1], data.J.shape[2]
+    return measure == "MFE" and k < n and comb(actuation.n_actuators, n - 1) > SECTION_ABOVE
+
+
 def polytopes_from_data(
     data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None, method: str = "auto"
 ) -> PolytopeBatch:
     """:func:`capability_polytope` on precomputed posture data (always a batch; used by the optimiser)."""
     _check_method(method)
     _check_measure(measure)
+    if method == "auto" and _large_mfe is not None and _is_large_mfe(data, actuation, measure):
+        return _large_mfe(data, actuation, measure=measure)
     st = _setup(data, actuation, measure, payload_mass)
     fast_ok = st.kind == "zonotope" and st.k in (2, 3)
     if method == "fast" and not fast_ok:

@@ -58,7 +58,7 @@ from .actuation import Actuation
 from .arms.base import PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
 from .output_maps import output_maps
-from .polytopes import Polytope, PolytopeBatch, _finish, _Rows
+from .polytopes import Polytope, PolytopeBatch, _finish, _Rows, use_for_large_mfe
 
 __all__ = ["SectionProblem", "SectionResult", "section_problem", "batch_support", "section_polytope",
            "section_polytopes"]
@@ -415,3 +415,6 @@ def section_polytopes(data: PostureData, actuation: Actuation, *, measure: str =
     polys = [section_polytope(JT[i], actuation.alignment, actuation.lower, actuation.upper, bias[i],
                               measure=measure, tol=tol).polytope for i in range(data.n_postures)]
     return PolytopeBatch.from_polytopes(polys, measure)
+
+
+use_for_large_mfe(section_polytopes)  # capability_polytope's "auto" path for many actuators

@@ -21,6 +21,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from manipulability import Actuation
+from manipulability import polytopes as P
 from manipulability.arms.base import PostureData
 from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
 from manipulability.polytopes import polytopes_from_data
@@ -170,3 +171,26 @@ def test_refusals():
         section_polytope(J.T, A, lo, hi, np.zeros(6))
     with pytest.raises(ValueDomainError, match="computes the MFE"):
         section_polytopes(_data(J, np.zeros(7)), Actuation(A, (lo, hi), allow_zero=True), measure="DME")
+
+
+def test_capability_polytope_hands_many_actuators_to_the_section_and_few_to_the_enumeration():
+    """polytopes_from_data's "auto" path: above SECTION_ABOVE facet candidates the MFE of a redundant arm is the
+    iterative hull (the same set as section_polytopes), below it the enumeration; both paths agree where both run."""
+    rng = np.random.default_rng(11)
+    n, k, N = 7, 3, 2
+
+    def data_for(m):
+        J = rng.normal(size=(N, k, n))
+        return PostureData(np.zeros((N, n)), np.zeros((N, n)), J, np.tile(np.eye(n), (N, 1, 1)),
+                           np.zeros((N, n)), np.zeros((N, n)), np.zeros((N, k)), np.zeros(k)), rng.normal(size=(n, m))
+    data, A = data_for(20)
+    act = Actuation(A, (np.zeros(20), np.ones(20)))
+    assert P._is_large_mfe(data, act, "MFE")
+    auto = P.polytopes_from_data(data, act, "MFE")
+    direct = section_polytopes(data, act)
+    np.testing.assert_allclose(auto.volume, direct.volume, rtol=1e-12)
+    data, A = data_for(10)
+    act = Actuation(A, (np.zeros(10), np.ones(10)))
+    assert not P._is_large_mfe(data, act, "MFE")
+    np.testing.assert_allclose(P.polytopes_from_data(data, act, "MFE").volume, section_polytopes(data, act).volume,
+                               rtol=1e-9)
