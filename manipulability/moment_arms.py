@@ -58,7 +58,6 @@ repeated column, a wrong shape, a repeated posture) is refused with one line nam
 
 from __future__ import annotations
 
-import os
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
@@ -67,6 +66,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._batch import as_postures, like_postures
+from ._csv import checked_path, read_rows, read_text
 from ._validate import real_array, real_scalar, short_repr
 from .actuation import Actuation
 from .arms.base import Arm
@@ -622,52 +622,29 @@ def _check_distinct(q: np.ndarray, tolerance: float, source: str) -> None:
 
 
 def _table_path(path) -> Path:
-    if not isinstance(path, (str, os.PathLike)):
-        raise ArgumentTypeError(f"path must be a file path (str or Path), got {type(path).__name__}")
-    p = Path(path)
-    if not p.is_file():
-        raise ValueDomainError(f"moment-arm table file {p} does not exist or is not a regular file")
+    p = checked_path(path, "moment-arm table file")
     if p.stat().st_size > MAX_TABLE_BYTES:
         raise ValueDomainError(f"moment-arm table file {p} is larger than the limit of {MAX_TABLE_BYTES} bytes")
     return p
 
 
 def _read_csv(p: Path) -> tuple[list[str], int, list[list[float]]]:
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ValueDomainError(f"moment-arm table file {p} is not UTF-8 text (byte {e.start})") from None
-    header: list[str] | None = None
-    header_line = 0
-    rows: list[list[float]] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        cells = [c.strip() for c in stripped.split(",")]
-        if header is None:
-            header, header_line = cells, lineno
-            continue
-        if len(cells) != len(header):
-            raise ShapeError(f"{p}, line {lineno}: expected {len(header)} cells (one per header column, line "
-                             f"{header_line}), got {len(cells)}")
-        row = []
-        for name, cell in zip(header, cells):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise ValueDomainError(f"{p}, line {lineno}: column {name!r} must be a number, got "
-                                       f"{short_repr(cell)}") from None
-            if not np.isfinite(v):
-                raise ValueDomainError(f"{p}, line {lineno}: column {name!r} must be finite, got {cell}")
-            row.append(v)
-        rows.append(row)
-    if header is None:
-        raise ShapeError(f"moment-arm table file {p} has no header line (expected q1 .. qn, A<j>:<name>, "
-                         "optionally l:<name>)")
-    if not rows:
-        raise ShapeError(f"moment-arm table file {p} has a header (line {header_line}) but no postures")
+    header, header_line, rows, _ = read_rows(
+        p, read_text(p, "moment-arm table file", MAX_TABLE_BYTES), what="moment-arm table file",
+        expected="expected q1 .. qn, A<j>:<name>, optionally l:<name>", row_word="postures",
+        cell=lambda lineno, column, cell: _table_cell(p, lineno, column, cell))
     return header, header_line, rows
+
+
+def _table_cell(p: Path, lineno: int, column: str, cell: str) -> float:
+    try:
+        v = float(cell)
+    except ValueError:
+        raise ValueDomainError(f"{p}, line {lineno}: column {column!r} must be a number, got "
+                               f"{short_repr(cell)}") from None
+    if not np.isfinite(v):
+        raise ValueDomainError(f"{p}, line {lineno}: column {column!r} must be finite, got {cell}")
+    return v
 
 
 def _classify(where: str, header: list[str]):

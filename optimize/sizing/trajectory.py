@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from manipulability._csv import checked_path, read_rows, read_text
 from manipulability._validate import MAX_ABS_ANGLE, MAX_ABS_RATE, check_bool, real_array, short_repr
 from manipulability.arms.base import Arm
 from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
@@ -344,9 +345,9 @@ def read_trajectory_csv(path, n_joints: int) -> Trajectory:
         raise ValueDomainError(f"n_joints must be a positive integer (the arm's number of joints), got "
                                f"{short_repr(n_joints)}")
     n = int(n_joints)
-    p = _csv_path(path)
+    p = checked_path(path, "trajectory file")
     expected = _columns(n)
-    _, index, rows, lines = _parse(p, _read_text(p), expected)
+    _, index, rows, lines = _parse(p, read_text(p, "trajectory file", MAX_CSV_BYTES), expected)
     data = np.array(rows)
     times = None
     if "t" in index:
@@ -367,55 +368,17 @@ def read_trajectory_csv(path, n_joints: int) -> Trajectory:
     return Trajectory(q, qd, qdd, times)
 
 
-def _csv_path(path) -> Path:
-    if not isinstance(path, (str, os.PathLike)):
-        raise ArgumentTypeError(f"path must be a file path (str or Path), got {type(path).__name__}")
-    p = Path(path)
-    if not p.is_file():
-        raise ValueDomainError(f"trajectory file {p} does not exist or is not a regular file")
-    return p
-
-
-def _read_text(p: Path) -> str:
-    """The file's text, at most :data:`MAX_CSV_BYTES` bytes of UTF-8."""
-    with p.open("rb") as f:
-        raw = f.read(MAX_CSV_BYTES + 1)
-    if len(raw) > MAX_CSV_BYTES:
-        raise ValueDomainError(f"trajectory file {p} is larger than the limit of {MAX_CSV_BYTES} bytes")
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ValueDomainError(f"trajectory file {p} is not UTF-8 text (byte {e.start})") from None
-
-
 def _parse(p: Path, text: str, expected: list[str]) -> tuple[int, dict[str, int], list[list[float]], list[int]]:
     """The header's line number, column name -> index, the numeric rows and the line number of each row."""
-    header: list[str] | None = None
-    header_line = 0
     index: dict[str, int] = {}
-    rows: list[list[float]] = []
-    lines: list[int] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        cells = [c.strip() for c in stripped.split(",")]
-        if header is None:
-            header, header_line = cells, lineno
-            index = _header(p, lineno, cells, expected)
-            continue
-        if len(cells) != len(header):
-            raise ShapeError(f"{p}, line {lineno}: expected {len(header)} cells (one per header column, line "
-                             f"{header_line}), got {len(cells)}")
-        if len(rows) >= MAX_TRAJECTORY_SAMPLES:
-            raise ValueDomainError(f"{p}, line {lineno}: more than the limit of {MAX_TRAJECTORY_SAMPLES} samples")
-        rows.append([_cell(p, lineno, header[c], cell) for c, cell in enumerate(cells)])
-        lines.append(lineno)
-    if header is None:
-        raise ShapeError(f"trajectory file {p} has no header line (expected the columns {_shown(expected)}, and "
-                         "optionally t)")
-    if not rows:
-        raise ShapeError(f"trajectory file {p} has a header (line {header_line}) but no samples")
+
+    def header(lineno: int, cells: list[str]) -> None:
+        index.update(_header(p, lineno, cells, expected))
+
+    _, header_line, rows, lines = read_rows(
+        p, text, what="trajectory file", expected=f"expected the columns {_shown(expected)}, and optionally t",
+        row_word="samples", cell=lambda lineno, column, cell: _cell(p, lineno, column, cell), on_header=header,
+        max_rows=MAX_TRAJECTORY_SAMPLES)
     return header_line, index, rows, lines
 
 
