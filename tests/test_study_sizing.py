@@ -105,3 +105,26 @@ def test_sizing_schema_refuses_with_the_key(change, key, words):
     with pytest.raises(StudyError) as e:
         validate_study(data)
     assert any(k == key and words in m for k, m in e.value.problems), e.value.problems
+
+
+def test_a_trajectory_figure_draws_the_named_trajectory_and_check_refuses_an_unknown_one(tmp_path):
+    study = yaml.safe_load((CONFIGS / "three_link_pick_and_place_sizing.yaml").read_text())
+    problem = study["optimize"][0]
+    second = dict(problem["requirements"]["trajectories"][0], name="return_leg", durations=[0.8, 0.8])
+    problem["requirements"]["trajectories"].append(second)
+    study["figures"] = [{"kind": "torques", "name": "return_torques", "trajectory": "return_leg"}]
+
+    def check(doc) -> subprocess.CompletedProcess:
+        path = tmp_path / "study.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        return subprocess.run(ACTDESIGN + ["check", str(path)], env=cli_env(), capture_output=True, text=True,
+                              timeout=120)
+
+    assert check(study).returncode == 0
+    study["figures"][0]["trajectory"] = "lunch_break"
+    proc = check(study)
+    assert proc.returncode == 2
+    assert "figures[0].trajectory" in proc.stderr and "return_leg" in proc.stderr and "lunch_break" in proc.stderr
+    study["figures"][0] = {"kind": "binding", "trajectory": "return_leg"}
+    proc = check(study)
+    assert proc.returncode == 2 and "figures[0].trajectory" in proc.stderr

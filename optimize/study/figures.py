@@ -503,15 +503,18 @@ def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
     return out
 
 
-def _trajectories(plan: ProblemPlan) -> list:
-    return [r for r in (plan.sizing.requirements if plan.sizing else ()) if r.kind == "trajectory"]
+def _trajectories(plan: ProblemPlan, spec: FigureSpec) -> list:
+    """The problem's trajectory requirements, the one ``spec.trajectory`` names first (resolve checked the name)."""
+    trajs = [r for r in (plan.sizing.requirements if plan.sizing else ()) if r.kind == "trajectory"]
+    return sorted(trajs, key=lambda r: r.name != spec.trajectory) if spec.trajectory else trajs
 
 
 def _torques_figure(run: StudyRun, spec: FigureSpec) -> Figure:
-    """Required against available force of each actuator over the (first) trajectory, every candidate."""
+    """Required against available force of each actuator over a trajectory (``spec.trajectory``, else the first),
+    every candidate."""
     o, plan = _sizing_outcome(run, spec)
     title = f"Required and available actuator force over time: {_study_title(run.study)}"
-    trajs = _trajectories(plan)
+    trajs = _trajectories(plan, spec)
     if o.failed or not trajs:
         return _failed_figure(title, o.error or f"problem {o.name} has no trajectory requirement: nothing varies "
                                                 "in time")
@@ -522,10 +525,11 @@ def _torques_figure(run: StudyRun, spec: FigureSpec) -> Figure:
 
 
 def _torque_speed_figure(run: StudyRun, spec: FigureSpec) -> Figure:
-    """Operating points of the (first) trajectory in each actuator's torque-speed plane, with its sized limits."""
+    """Operating points of a trajectory (``spec.trajectory``, else the first) in each actuator's torque-speed plane,
+    with its sized limits."""
     o, plan = _sizing_outcome(run, spec)
     title = f"Operating points in the torque-speed plane: {_study_title(run.study)}"
-    trajs = _trajectories(plan)
+    trajs = _trajectories(plan, spec)
     if o.failed or not trajs:
         return _failed_figure(title, o.error or f"problem {o.name} has no trajectory requirement")
     r = trajs[0]

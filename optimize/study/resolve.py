@@ -489,12 +489,27 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
         offset += ps.full_count
     weights_index = np.concatenate(parts)
     plans = _plan_problems(arm, study, base, designs, offset, weights_index, reduced, base_dir)
+    _check_trajectory_figures(study, plans)
 
     return ResolvedStudy(name=name, study=study, arm=arm, posture_sets=posture_sets, q=q, base=base,
                          designs=tuple(designs), reduced=reduced,
                          content_hash=content_hash(study, urdf_xml, reduced, name),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+def _check_trajectory_figures(study: Study, plans) -> None:
+    """A torques or torque_speed figure that names a trajectory names one of its sizing problem's trajectories."""
+    for i, f in enumerate(study.figures):
+        if f.trajectory is None:
+            continue
+        plan = next((p for p in plans if (p.name == f.problem if f.problem else p.sizing is not None)), None)
+        names = [r.name for r in (plan.sizing.requirements if plan is not None and plan.sizing else ())
+                 if r.kind == "trajectory"]
+        if f.trajectory not in names:
+            raise StudyError(f"figures[{i}].trajectory", f"unknown trajectory {f.trajectory!r}; the trajectories "
+                                                         f"of problem {plan.name if plan else '?'}: "
+                                                         f"{', '.join(names) or 'none'}")
 
 
 def _drop_singular(arm: Arm, posture_sets):

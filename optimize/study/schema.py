@@ -1259,6 +1259,8 @@ class FigureSpec(StrictModel):
         None, description="postures [deg] of a postures figure (default: the paper's four)")
     problem: Name | None = Field(None, description="problem of a pareto figure, or of a sizing figure (default: "
                                                    "the first sizing problem)")
+    trajectory: Name | None = Field(None, description="torques or torque_speed figure: the trajectory requirement "
+                                                      "drawn (default: the problem's first)")
     unextended: Flag = Field(False, description="capability MFE figure: also draw the classical (unextended) MFE "
                                                 "of the last design, without its multi-joint actuators and with "
                                                 "their torque added to each joint (the paper's Fig. 3)")
@@ -1276,6 +1278,9 @@ class FigureSpec(StrictModel):
                                                  "only"))
         if self.kind == "pareto" and self.problem is None:
             problems.append(_keyed("problem", "a pareto figure needs the name of a pareto problem"))
+        if self.trajectory is not None and self.kind not in ("torques", "torque_speed"):
+            problems.append(_keyed("trajectory", "trajectory names the motion a torques or torque_speed figure "
+                                                 f"draws; a {self.kind} figure has none"))
         _raise_all(problems, self)
         return self
 
