@@ -539,18 +539,14 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
     first), one row per actuator; the force that realises the motion (solid), the sized limits (dashed band edges),
     the RMS rating where asked (dotted) and the force's own RMS (thin)."""
     candidates = list(traces)
-    actuators: list[str] = []
-    for c in candidates:
-        actuators += [a for a in traces[c] if a not in actuators]
+    actuators = _actuators_of(traces)
     fig = Figure(figsize=(min(4.2 * len(candidates) + 1.0, 20.0), 1.7 * len(actuators) + 1.6), layout="constrained")
     axes = _grid_axes(fig, len(actuators), len(candidates))
     for col, c in enumerate(candidates):
         for row, a in enumerate(actuators):
             ax = axes[row, col]
-            tr = traces[c].get(a)
-            if tr is None or tr.box[1] - tr.box[0] <= 1e-9 * max(abs(tr.box[1]), 1.0):
-                ax.text(0.5, 0.5, "not in this design" if tr is None else "sized to 0: not needed",
-                        transform=ax.transAxes, ha="center", va="center", color="0.5")
+            tr = _drawn_trace(ax, traces[c].get(a))
+            if tr is None:
                 ax.set_yticks([])
             else:
                 lo, hi = tr.box
@@ -575,6 +571,24 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
     return fig
 
 
+def _actuators_of(traces: Mapping[str, Mapping[str, ActuatorTrace]]) -> list[str]:
+    """Every candidate's actuators, in order of first appearance (one row or column each)."""
+    actuators: list[str] = []
+    for c in traces:
+        actuators += [a for a in traces[c] if a not in actuators]
+    return actuators
+
+
+def _drawn_trace(ax, tr: ActuatorTrace | None, **text) -> ActuatorTrace | None:
+    """The trace to draw in a panel, or ``None`` after marking the panel: the candidate lacks the actuator, or sized
+    it to 0."""
+    if tr is not None and tr.box[1] - tr.box[0] > 1e-9 * max(abs(tr.box[1]), 1.0):
+        return tr
+    ax.text(0.5, 0.5, "not in this design" if tr is None else "sized to 0: not needed", transform=ax.transAxes,
+            ha="center", va="center", color="0.5", **text)
+    return None
+
+
 def _legend_of_panels(fig: Figure, axes: np.ndarray, *, ncol: int) -> None:
     """One legend under the figure for the labelled artists of every panel (``figure_legend`` drops repeats)."""
     handles, labels = [], []
@@ -591,18 +605,14 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
     limits: the box |u| <= L, |s| <= V, or the linear envelope |u|/L + |s|/V <= 1 where asked; one row per candidate
     (cheapest first), one column per actuator."""
     candidates = list(traces)
-    actuators: list[str] = []
-    for c in candidates:
-        actuators += [a for a in traces[c] if a not in actuators]
+    actuators = _actuators_of(traces)
     fig = Figure(figsize=(min(2.6 * len(actuators) + 1.2, 20.0), 2.5 * len(candidates) + 1.4), layout="constrained")
     axes = np.atleast_2d(fig.subplots(len(candidates), len(actuators), squeeze=False))
     for row, c in enumerate(candidates):
         for col, a in enumerate(actuators):
             ax = axes[row, col]
-            tr = traces[c].get(a)
-            if tr is None or tr.box[1] - tr.box[0] <= 1e-9 * max(abs(tr.box[1]), 1.0):
-                ax.text(0.5, 0.5, "not in this design" if tr is None else "sized to 0: not needed",
-                        transform=ax.transAxes, ha="center", va="center", color="0.5", fontsize=8)
+            tr = _drawn_trace(ax, traces[c].get(a), fontsize=8)
+            if tr is None:
                 ax.set_xticks([])
                 ax.set_yticks([])
             else:
