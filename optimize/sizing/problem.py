@@ -79,7 +79,7 @@ class FacetRows:
     coeff : (R, m) support of the zonotope along each row's normal per unit limit.
     fixed, demand : (R,) the row's normal times the fixed part and the demand of its furthest sample.
     sample : (R,) that sample, ``map * S + point`` in the requirement's :class:`Targets`.
-    at_limit : (R, m) the actuators at a limit wherever the row binds (normal not perpendicular to them).
+    at_limit : (R, m) the actuators at a non-zero limit wherever the row binds.
     """
 
     requirement: int
@@ -508,9 +508,12 @@ def _normal_set(maps, nu, valid, gens, lower, upper) -> NormalSet:
     nu = np.concatenate([nu, -nu], axis=1)
     valid = np.concatenate([valid, valid], axis=1)
     dots = nu @ gens  # (P', 2F, m): normal . generator
-    scale = np.max(np.abs(dots), axis=-1, keepdims=True)
-    at_limit = np.abs(dots) > 1e-9 * np.where(scale > 0, scale, 1.0)
-    return NormalSet(maps, nu, valid, np.maximum(lower * dots, upper * dots), at_limit)
+    coeff = np.maximum(lower * dots, upper * dots)
+    # on the facet each actuator sits at the bound that maximises its term; at a limit when that bound is not 0
+    # (a pull-only muscle pointing the other way rests at zero force, it is not at its limit)
+    scale = np.max(np.abs(coeff), axis=-1, keepdims=True)
+    at_limit = np.abs(coeff) > 1e-9 * np.where(scale > 0, scale, 1.0)
+    return NormalSet(maps, nu, valid, coeff, at_limit)
 
 
 def projections(ns: NormalSet, targets: Targets, which: str, start: int, stop: int) -> np.ndarray:

@@ -248,7 +248,7 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
             add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]))
     for blk, duals in zip(problem.forces, extras["block_duals"]):
         hi, lo = duals[0], duals[1]
-        both = hi + lo
+        both = hi + lo * (problem.lower_shape != 0)  # resting at a zero lower bound is not being at a limit
         for t, a in np.argwhere(both > 0):
             add(blk.requirement, "peak", int(t), {names[a]}, float(both[t, a]))
         if len(duals) > 2:
