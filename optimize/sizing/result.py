@@ -249,7 +249,7 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
     for blk, duals in zip(problem.forces, extras["block_duals"]):
         hi, lo = duals[0], duals[1]
         both = hi + lo * (problem.lower_shape != 0)  # resting at a zero lower bound is not being at a limit
-        for t, a in np.argwhere(both > 0):
+        for t, a in np.argwhere((both > 0) & (L > 0)[None, :]):  # an actuator sized to 0 is not built
             add(blk.requirement, "peak", int(t), {names[a]}, float(both[t, a]))
         if len(duals) > 2:
             for a in np.flatnonzero((duals[2] > 0) & (L > 0)):
