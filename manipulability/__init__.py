@@ -17,6 +17,7 @@ from .ellipsoids import ELLIPSOID_MEASURES, ellipsoid_indices, ellipsoids_from_d
 from .errors import (
     DesignError,
     ModelError,
+    PostureDependentError,
     ProtrusionWarning,
     ShapeError,
     SingularPostureError,
@@ -81,6 +82,7 @@ __all__ = [
     "single_failures",
     "DesignError",
     "ModelError",
+    "PostureDependentError",
     "ProtrusionWarning",
     "ShapeError",
     "SingularPostureError",

@@ -1,16 +1,28 @@
-"""How actuators drive joints: the alignment matrix of the paper and the actuator limits."""
+"""How actuators drive joints: the alignment matrix of the paper and the actuator limits.
+
+The alignment is either one (n, m) matrix for every posture (pulleys, the paper's arm) or depends on the posture,
+:math:`A(q)`: per-posture arrays (N, n, m), or a function of the postures evaluated on demand (a moment-arm model of
+:mod:`manipulability.moment_arms`, through :meth:`~manipulability.moment_arms.MomentArmModel.actuation`). Every
+analysis reads the alignment through :meth:`Actuation.alignments`; :meth:`Actuation.at_posture` gives the constant
+actuation of one posture.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._batch import as_postures
 from ._validate import check_bool, real_array, real_scalar, short_repr
-from .errors import ArgumentTypeError, ShapeError, UnactuatedJointError, ValueDomainError
+from .errors import ArgumentTypeError, PostureDependentError, ShapeError, UnactuatedJointError, ValueDomainError
 
-__all__ = ["Actuation"]
+__all__ = ["Actuation", "POSTURE_TOLERANCE"]
+
+#: Largest joint-angle difference [rad] at which a posture matches one of ``Actuation(..., postures=)`` (the same as
+#: :data:`manipulability.moment_arms.TABLE_TOLERANCE`).
+POSTURE_TOLERANCE = 1e-9
 
 
 def _finite(name: str, arr: np.ndarray) -> None:
@@ -21,58 +33,108 @@ def _finite(name: str, arr: np.ndarray) -> None:
 
 @dataclass(frozen=True, eq=False)
 class Actuation:
-    r"""Actuators of an arm: alignment matrix ``A`` (eq. 10-11) and actuator limits (eq. 12).
+    r"""Actuators of an arm: alignment matrix ``A`` (eq. 10-11), constant or :math:`A(q)`, and actuator limits (eq. 12).
 
-    Joint torques are :math:`\tau = A\,u` with ``u`` the actuator torques (or forces times moment arms folded into
-    ``A``). Column ``j`` of ``A`` is actuator ``j``: a mono-articular actuator has one non-zero entry, a bi-articular
-    one two.
+    Joint torques are :math:`\tau = A(q)\,u` with ``u`` the actuator torques (or forces, with the moment arms folded
+    into ``A``). Column ``j`` of ``A`` is actuator ``j``: a mono-articular actuator has one non-zero entry, a
+    bi-articular one two. For a muscle or a linear actuator with length :math:`l_j(q)`,
+    :math:`A_{ij}(q) = -\partial l_j/\partial q_i`.
 
     Parameters
     ----------
-    alignment : (n_joints, n_actuators) the paper's :math:`A_{lign}`.
+    alignment : (n_joints, n_actuators) the paper's :math:`A_{lign}`, the same at every posture; or
+        (N, n_joints, n_actuators) one matrix per posture: posture ``i`` of the posture data gets ``alignment[i]``
+        (see ``postures``). A moment-arm model gives an actuation evaluated at any posture
+        (:meth:`~manipulability.moment_arms.MomentArmModel.actuation`, or :meth:`from_function`).
     limits : either one array (n_actuators,) of positive symmetric limits, :math:`|u_i| \le L_i`, or a tuple
         ``(lower, upper)`` of arrays with ``lower <= upper`` (e.g. pull-only muscles, ``0 <= u_i <= F_max``).
         Zero ranges (a failed or vanishing actuator) need ``allow_zero=True``.
     names : optional actuator names (default ``a1, a2, ...``).
     speed_limits : optional positive (n_actuators,) actuator speed limits, :math:`|A^T \dot q| \le v_{max}`.
     allow_zero : accept actuators with a zero range (failed actuators, actuators an optimiser removed); the remaining
-        ones must still actuate every joint.
+        ones must still actuate every joint (at every posture).
+    postures : optional (N, n_joints) postures of a per-posture ``alignment``: the postures of the data are then
+        matched to these (within :data:`POSTURE_TOLERANCE` rad, any order, any subset) instead of by position.
 
     The box of actuator torques is written as a centre plus half-ranges,
     :math:`u = u_c + \mathrm{diag}(r)\,s` with :math:`\|s\|_\infty \le 1`; for symmetric limits :math:`u_c = 0` and
     :math:`r = L` (the paper's :math:`L_{act}`).
     """
 
-    alignment: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
     names: tuple[str, ...]
     speed_limits: np.ndarray | None = None
     symmetric: bool = field(default=True)
+    _fixed: np.ndarray | None = field(default=None, repr=False)
+    _varying: "_PerPosture | _Evaluated | None" = field(default=None, repr=False)
+    _shape: tuple[int, int] = field(default=(0, 0), repr=False)
 
-    def __init__(self, alignment, limits, *, names=None, speed_limits=None, allow_zero: bool = False):
+    def __init__(self, alignment, limits, *, names=None, speed_limits=None, allow_zero: bool = False,
+                 postures=None):
         A = _alignment(alignment)
+        if A.ndim == 3:
+            varying: _PerPosture | None = _PerPosture(A, postures)
+        elif postures is not None:
+            raise ShapeError(f"postures= goes with per-posture alignments (N, n_joints, n_actuators); got a constant "
+                             f"alignment of shape {A.shape}")
+        else:
+            varying = None
+        self._fill(A if varying is None else None, varying, A.shape[-2:], limits, names, speed_limits, allow_zero)
+
+    def _fill(self, fixed, varying, shape, limits, names, speed_limits, allow_zero) -> None:
+        """Validate the limits, names and speed limits of an (n, m) actuation and set every field."""
         allow_zero = check_bool(allow_zero, "allow_zero")
-        n, m = A.shape
+        n, m = shape
+        symmetric = not isinstance(limits, tuple)
         if isinstance(limits, tuple):
             lo, hi = _box_limits(limits, m, allow_zero)
-            symmetric = False
         else:
             L = _symmetric_limits(limits, m, allow_zero)
-            lo, hi, symmetric = -L, L.copy(), True
+            lo, hi = -L, L.copy()
         if not np.any(hi > lo):
             raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
         names = _names(names, m)
         speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
-        _check_spans_joints(A[:, hi > lo], n)  # an actuator with zero range contributes nothing
-        for nm, val in (("alignment", A), ("lower", lo), ("upper", hi)):
+        if fixed is not None:
+            _check_spans_joints(fixed[:, hi > lo], n)  # an actuator with zero range contributes nothing
+            fixed.setflags(write=False)
+        elif isinstance(varying, _PerPosture):
+            _check_spans_each(varying.A[:, :, hi > lo], n, lambda i: f"at posture {i}")
+        for nm, val in (("lower", lo), ("upper", hi)):
             val.setflags(write=False)
             object.__setattr__(self, nm, val)
         if speed_limits is not None:
             speed_limits.setflags(write=False)
-        object.__setattr__(self, "names", names)
-        object.__setattr__(self, "speed_limits", speed_limits)
-        object.__setattr__(self, "symmetric", symmetric)
+        fields: dict[str, object] = {"names": names, "speed_limits": speed_limits, "symmetric": symmetric,
+                                     "_fixed": fixed, "_varying": varying, "_shape": (n, m)}
+        for nm, obj in fields.items():
+            object.__setattr__(self, nm, obj)
+
+    @classmethod
+    def from_function(cls, alignment_of: Callable[[np.ndarray], np.ndarray], n_joints: int, n_actuators: int, limits,
+                      *, names=None, speed_limits=None, allow_zero: bool = False, label: str = "A(q)"
+                      ) -> "Actuation":
+        r"""An actuation whose alignment :math:`A(q)` is evaluated at the postures each analysis asks about.
+
+        Parameters
+        ----------
+        alignment_of : ``Q (N, n_joints) -> (N, n_joints, n_actuators)``, e.g. a moment-arm model's ``moment_arms``.
+        n_joints, n_actuators : the shape of one posture's alignment.
+        limits, names, speed_limits, allow_zero : as for :class:`Actuation`.
+        label : what :func:`repr` shows for the alignment.
+
+        The spanning check (every joint actuated) runs at each evaluation and names the posture where it fails.
+        """
+        if not callable(alignment_of):
+            raise ArgumentTypeError(f"alignment_of must be a function of the postures, got "
+                                    f"{type(alignment_of).__name__}")
+        shape = (int(n_joints), int(n_actuators))
+        if min(shape) < 1:
+            raise ShapeError(f"n_joints and n_actuators must be positive, got {shape}")
+        self = object.__new__(cls)
+        self._fill(None, _Evaluated(alignment_of, shape, str(label)), shape, limits, names, speed_limits, allow_zero)
+        return self
 
     @classmethod
     def conventional(cls, limits, *, names=None, speed_limits=None) -> "Actuation":
@@ -85,16 +147,69 @@ class Actuation:
             names = tuple(f"mono{j + 1}" for j in range(n))
         return cls(np.eye(n), limits, names=names, speed_limits=speed_limits)
 
+    # -- the alignment ----------------------------------------------------------------------------------------------
+    @property
+    def posture_dependent(self) -> bool:
+        """Whether the alignment depends on the posture (per-posture arrays or a moment-arm model)."""
+        return self._fixed is None
+
+    @property
+    def alignment(self) -> np.ndarray:
+        """The constant alignment (n, m); :class:`PostureDependentError` for :math:`A(q)` (use :meth:`alignments`)."""
+        if self._fixed is None:
+            raise PostureDependentError("the alignment of this actuation depends on the posture: use "
+                                        "actuation.alignments(q) (N, n, m), or at_posture(A) for one posture")
+        return self._fixed
+
+    def alignments(self, data_or_q) -> np.ndarray:
+        r"""The alignment :math:`A(q_i)` at each posture, (N, n, m) (a read-only broadcast for a constant one).
+
+        Parameters
+        ----------
+        data_or_q : a :class:`~manipulability.arms.PostureData` (its ``q``) or postures (N, n) or (n,).
+        """
+        q = getattr(data_or_q, "q", data_or_q)
+        Q, _ = as_postures(q, self.n_joints)
+        if self._fixed is not None:
+            return np.broadcast_to(self._fixed, (Q.shape[0],) + self._fixed.shape)
+        assert self._varying is not None
+        return self._varying.at(Q, self.half_range > 0)
+
+    def at_posture(self, alignment) -> "Actuation":
+        """The constant actuation with one posture's alignment (n, m) (e.g. ``alignments(q)[i]``) and the same
+        limits, names, speed limits and failed actuators."""
+        A = _alignment(alignment)
+        if A.shape != self._shape:
+            raise ShapeError(f"at_posture needs one posture's alignment of shape {self._shape}, got {A.shape}")
+        return self._rebuilt(A, self.limits, bool(np.any(self.half_range == 0)))
+
+    def _rebuilt(self, alignment, limits, allow_zero: bool) -> "Actuation":
+        """The same actuation with other limits (and optionally another alignment; ``None`` keeps it)."""
+        return self._copy(alignment, limits, self.speed_limits, allow_zero)
+
+    def _copy(self, alignment, limits, speed_limits, allow_zero: bool) -> "Actuation":
+        names, v = self.names, speed_limits
+        if alignment is not None:
+            return Actuation(alignment, limits, names=names, speed_limits=v, allow_zero=allow_zero)
+        if isinstance(self._varying, _Evaluated):
+            ev = self._varying
+            return Actuation.from_function(ev.function, self._shape[0], self._shape[1], limits, names=names,
+                                           speed_limits=v, allow_zero=allow_zero, label=ev.label)
+        if isinstance(self._varying, _PerPosture):
+            return Actuation(self._varying.A, limits, names=names, speed_limits=v, allow_zero=allow_zero,
+                             postures=self._varying.postures)
+        return Actuation(self._fixed, limits, names=names, speed_limits=v, allow_zero=allow_zero)
+
     # -- derived quantities ---------------------------------------------------------------------------------------
     @property
     def n_joints(self) -> int:
         """The number of joints n (rows of the alignment)."""
-        return self.alignment.shape[0]
+        return self._shape[0]
 
     @property
     def n_actuators(self) -> int:
         """The number of actuators m (columns of the alignment)."""
-        return self.alignment.shape[1]
+        return self._shape[1]
 
     @property
     def centre(self) -> np.ndarray:
@@ -113,9 +228,10 @@ class Actuation:
 
     @property
     def is_conventional(self) -> bool:
-        """Whether this is the conventional arm's alignment: one actuator per joint, :math:`A = I`."""
-        A = self.alignment
-        return A.shape[0] == A.shape[1] and bool(np.allclose(A, np.eye(A.shape[0])))
+        """Whether this is the conventional arm's alignment: one actuator per joint, :math:`A = I` (never for
+        :math:`A(q)`)."""
+        A = self._fixed
+        return A is not None and A.shape[0] == A.shape[1] and bool(np.allclose(A, np.eye(A.shape[0])))
 
     @property
     def total_output(self) -> float:
@@ -123,17 +239,19 @@ class Actuation:
         return float(self.half_range.sum())
 
     def with_limits(self, limits, *, allow_zero: bool = False) -> "Actuation":
-        """The same alignment with other limits."""
-        return Actuation(self.alignment, limits, names=self.names, speed_limits=self.speed_limits,
-                         allow_zero=allow_zero)
+        """The same alignment (constant or :math:`A(q)`) with other limits."""
+        return self._rebuilt(None, limits, allow_zero)
+
+    def with_speed_limits(self, speed_limits) -> "Actuation":
+        """The same actuation with other actuator speed limits (``None``: none)."""
+        return self._copy(None, self.limits, speed_limits, bool(np.any(self.half_range == 0)))
 
     def with_failed(self, actuator: int | str) -> "Actuation":
         """The same actuation with one actuator failed (its limits set to zero)."""
         j = self.index(actuator)
         lo, hi = self.lower.copy(), self.upper.copy()
         lo[j] = hi[j] = 0.0
-        lim = hi if self.symmetric else (lo, hi)
-        return Actuation(self.alignment, lim, names=self.names, speed_limits=self.speed_limits, allow_zero=True)
+        return self._rebuilt(None, hi if self.symmetric else (lo, hi), True)
 
     def index(self, actuator: int | str) -> int:
         """Column index of an actuator given by name or index."""
@@ -147,14 +265,14 @@ class Actuation:
         return j
 
     def with_alignment(self, alignment) -> "Actuation":
-        """The same limits with another alignment."""
-        return Actuation(alignment, self.limits, names=self.names, speed_limits=self.speed_limits,
-                         allow_zero=bool(np.any(self.half_range == 0)))
+        """The same limits with another alignment ((n, m), or (N, n, m) per posture)."""
+        return self._rebuilt(alignment, self.limits, bool(np.any(self.half_range == 0)))
 
     def torque_ellipsoid_factor(self, c_comp: float = 1.0) -> np.ndarray:
         r"""The matrix :math:`B = c_{comp}^{-1} L_{act}^{-1} A^{+}` (m, n) of eq. (18): :math:`E = B^T B`.
 
-        Actuators with zero range are left out of :math:`A^+` (they cannot contribute) and contribute no row.
+        Actuators with zero range are left out of :math:`A^+` (they cannot contribute) and contribute no row. For
+        :math:`A(q)` it raises :class:`PostureDependentError`: take it from ``at_posture(A_i)``.
         """
         c_comp = real_scalar(c_comp, "c_comp", finite=False, what="a positive number")
         if not np.isfinite(c_comp) or c_comp <= 0:
@@ -165,17 +283,78 @@ class Actuation:
 
     def __repr__(self) -> str:
         lim = self.upper.tolist() if self.symmetric else (self.lower.tolist(), self.upper.tolist())
-        return f"Actuation(alignment={self.alignment.tolist()}, limits={lim}, names={list(self.names)})"
+        if self._fixed is not None:
+            al = repr(self._fixed.tolist())
+        elif isinstance(self._varying, _PerPosture):
+            al = f"<{self._varying.A.shape[0]} postures of {self._shape}>"
+        else:
+            al = f"<{self._varying.label} {self._shape} per posture>" if self._varying else "?"
+        return f"Actuation(alignment={al}, limits={lim}, names={list(self.names)})"
+
+
+# -- posture-dependent alignments ----------------------------------------------------------------------------------
+class _PerPosture:
+    """Alignments given per posture (N, n, m), matched to the data by position or by ``postures`` (N, n)."""
+
+    def __init__(self, A: np.ndarray, postures):
+        self.A = A
+        A.setflags(write=False)
+        self.postures = None
+        if postures is not None:
+            P = real_array(postures, "postures", finite=False, what="joint angles [rad]")
+            if P.shape != A.shape[:2]:
+                raise ShapeError(f"postures must have shape {A.shape[:2]} (one posture (n_joints,) per alignment), "
+                                 f"got {P.shape}")
+            _finite("postures", P)
+            P.setflags(write=False)
+            self.postures = P
+
+    def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
+        N = self.A.shape[0]
+        if self.postures is None:
+            if Q.shape[0] != N:
+                raise ShapeError(f"the actuation has alignments for {N} postures (matched by position) but "
+                                 f"{Q.shape[0]} postures came; pass postures= to match them by joint angles")
+            return self.A
+        rows = np.empty(Q.shape[0], dtype=int)
+        for i, qi in enumerate(Q):
+            dev = np.max(np.abs(self.postures - qi), axis=1)
+            k = int(np.argmin(dev))
+            if dev[k] > POSTURE_TOLERANCE:
+                raise ValueDomainError(f"posture {i} (q = {qi.tolist()} rad) is not among the actuation's "
+                                       f"{N} postures (nearest differs by {dev[k]:.3g} rad > {POSTURE_TOLERANCE:g})")
+            rows[i] = k
+        return self.A[rows]
+
+
+class _Evaluated:
+    """An alignment function ``Q (N, n) -> (N, n, m)``, checked at each evaluation."""
+
+    def __init__(self, function: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int], label: str):
+        self.function, self.shape, self.label = function, shape, label
+
+    def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
+        A = real_array(self.function(Q), f"{self.label}", finite=False)
+        if A.shape != (Q.shape[0],) + self.shape:
+            raise ShapeError(f"{self.label} must give alignments of shape {(Q.shape[0],) + self.shape} at "
+                             f"{Q.shape[0]} postures, got {A.shape}")
+        bad = ~np.all(np.isfinite(A), axis=(1, 2))
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueDomainError(f"{self.label} is not finite at posture {i} (q = {Q[i].tolist()} rad)")
+        _check_spans_each(A[:, :, active], self.shape[0], lambda i: f"at posture {i} (q = {Q[i].tolist()} rad)")
+        return A
 
 
 # -- validation of the constructor's arguments (one line per failure, naming the actuator) -------------------------
 def _alignment(alignment) -> np.ndarray:
-    """The alignment as a finite (n, m) float array (a 1-D row becomes one joint)."""
+    """The alignment as a finite (n, m) or (N, n, m) float array (a 1-D row becomes one joint)."""
     A = real_array(alignment, "alignment", finite=False)
     if A.ndim == 1:
         A = A[None, :]
-    if A.ndim != 2 or A.size == 0:
-        raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators), got shape {np.shape(alignment)}")
+    if A.ndim not in (2, 3) or A.size == 0:
+        raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators) or a 3-D array (N postures, "
+                         f"n_joints, n_actuators), got shape {np.shape(alignment)}")
     _finite("alignment", A)
     return A
 
@@ -252,14 +431,25 @@ def _speed_limits(speed_limits, m: int) -> np.ndarray:
     return v
 
 
-def _check_spans_joints(active_alignment: np.ndarray, n: int) -> None:
+def _check_spans_joints(active_alignment: np.ndarray, n: int, where: str = "") -> None:
     """The active actuators' columns must span the n joint torques (no joint left unactuated)."""
     if np.linalg.matrix_rank(active_alignment) < n:
+        at = f" {where}" if where else ""
         dead = [i for i in range(n) if not np.any(active_alignment[i] != 0)]
         if dead:
             who = ", ".join(f"joint {i + 1}" for i in dead)
-            raise UnactuatedJointError(f"alignment leaves {who} unactuated (row of zeros among active actuators)")
+            raise UnactuatedJointError(f"alignment leaves {who} unactuated{at} (row of zeros among active actuators)")
         raise UnactuatedJointError(
-            f"alignment has rank {np.linalg.matrix_rank(active_alignment)} < {n} joints: the actuators cannot produce "
-            f"every joint torque direction"
+            f"alignment has rank {np.linalg.matrix_rank(active_alignment)} < {n} joints{at}: the actuators cannot "
+            f"produce every joint torque direction"
         )
+
+
+def _check_spans_each(active: np.ndarray, n: int, where: Callable[[int], str]) -> None:
+    """:func:`_check_spans_joints` at every posture of (N, n, m_active) alignments, naming the first that fails."""
+    if active.shape[2] < n:
+        _check_spans_joints(active[0], n, where(0))
+    ranks = np.linalg.matrix_rank(active)
+    if np.any(ranks < n):
+        i = int(np.argmax(ranks < n))
+        _check_spans_joints(active[i], n, where(i))

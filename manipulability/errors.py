@@ -12,6 +12,7 @@ __all__ = [
     "ValueDomainError",
     "ArgumentTypeError",
     "UnactuatedJointError",
+    "PostureDependentError",
     "ModelError",
     "SingularPostureError",
     "SolverError",
@@ -59,3 +60,7 @@ class SolverError(DesignError, RuntimeError):
 class ProtrusionWarning(UserWarning):
     """An index was computed from an ellipsoid that leaves the exact capability set (it promises output the arm
     cannot give)."""
+
+
+class PostureDependentError(ValueDomainError):
+    """A posture-dependent actuation was asked for its one alignment matrix; use ``alignments(q)`` instead."""

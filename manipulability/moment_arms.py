@@ -68,7 +68,7 @@ import numpy as np
 from ._batch import as_postures, like_postures
 from ._csv import checked_path, read_rows, read_text
 from ._validate import real_array, real_scalar, short_repr
-from .actuation import Actuation
+from .actuation import POSTURE_TOLERANCE, Actuation
 from .arms.base import Arm
 from .arms.pinocchio_arm import PinocchioArm
 from .arms.planar import PlanarArm
@@ -86,7 +86,7 @@ __all__ = [
 ]
 
 #: Largest difference [rad] (per joint) at which a posture counts as a posture of a :class:`MomentArmTable`.
-TABLE_TOLERANCE = 1e-9
+TABLE_TOLERANCE = POSTURE_TOLERANCE
 #: Shortest segment [m] of a via-point path: below it the segment's direction, and so ``A(q)``, is undefined.
 MIN_SEGMENT_LENGTH = 1e-12
 
@@ -149,6 +149,28 @@ class MomentArmModel(ABC):
         A = np.asarray(self.moment_arms(arm, Q))
         v = np.einsum("kjm,kj->km", A, qd)
         return v[0] if single else v
+
+    def actuation(self, arm: Arm, limits, *, names=None, speed_limits=None, allow_zero: bool = False) -> Actuation:
+        r"""The :class:`~manipulability.actuation.Actuation` of these actuators on ``arm``: :math:`\tau = A(q)\,u`
+        with :math:`A(q)` from :meth:`moment_arms`, evaluated at whatever postures an analysis is asked about.
+
+        Parameters
+        ----------
+        arm : the arm the moment arms are evaluated on.
+        limits, speed_limits, allow_zero : as for :class:`~manipulability.actuation.Actuation` (forces [N] for
+            actuators whose moment arms are in metres).
+        names : actuator names (default: the model's names).
+
+        Every evaluation checks that the actuators leave no joint unactuated and names the posture where they do.
+        """
+        n = _n_joints(arm)
+
+        def alignment_of(Q: np.ndarray) -> np.ndarray:
+            return np.asarray(self.moment_arms(arm, Q))
+
+        return Actuation.from_function(alignment_of, n, self.n_actuators, limits,
+                                       names=self.names if names is None else names, speed_limits=speed_limits,
+                                       allow_zero=allow_zero, label=f"{type(self).__name__}.moment_arms")
 
 
 class ConstantMomentArms(MomentArmModel):

@@ -89,9 +89,9 @@ def test_conventional_with_tuple_limits_and_one_row_alignment():
 
 
 def test_alignment_shape_and_values():
-    with pytest.raises(ShapeError, match=r"alignment must be a 2-D array \(n_joints, n_actuators\), "
-                                       r"got shape \(2, 2, 1\)"):
-        Actuation(np.ones((2, 2, 1)), [1.0, 1.0])
+    with pytest.raises(ShapeError, match=r"alignment must be a 2-D array \(n_joints, n_actuators\) or a 3-D array "
+                                       r"\(N postures, n_joints, n_actuators\), got shape \(2, 2, 1, 1\)"):
+        Actuation(np.ones((2, 2, 1, 1)), [1.0, 1.0])  # (N, n, m) is a per-posture alignment (issue 14)
     with pytest.raises(ShapeError, match=r"alignment must be a 2-D array .*got shape \(0, 0\)"):
         Actuation(np.zeros((0, 0)), [])
     with pytest.raises(ValueDomainError, match=r"alignment must be finite, got nan at index \(1, 0\)"):
