@@ -13,7 +13,7 @@ NB_STAMP := $(VENV)/.notebooks-installed
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade "pip==26.3.1"
-	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev]"
+	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev,osim]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -42,12 +42,12 @@ test-full: lint
 test-latest:
 	$(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
-	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev,notebooks]"
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev,notebooks,osim]"
 	$(LATEST)/bin/ruff check manipulability optimize
 	$(LATEST)/bin/mypy
 	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup -m "not slow" tests
 
-# rewrite constraints.txt from the venv of `make test-latest` (after it passed; it holds the notebooks extra too)
+# rewrite constraints.txt from the venv of `make test-latest` (after it passed; it holds the notebooks and osim extras)
 lock:
 	$(LATEST)/bin/python -m pip freeze --exclude-editable | grep -v "^actdesign" > constraints.txt
 
