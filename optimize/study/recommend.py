@@ -191,7 +191,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
              f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
-    L += _design_lines(d, LIMIT_UNIT, f"Limits of `{d['name']}`")
+    L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
     bound = at_bounds_text(res.get("at_bounds") or [])
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
@@ -209,7 +209,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
                           for k, v in ref["actuators"].items())
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
-                 f"the same budget and bounds: limits {split} {LIMIT_UNIT}, value "
+                 f"the same budget and bounds: limits {split} {d.get('limit_unit', LIMIT_UNIT)}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
     elif ref.get("unavailable"):
         L.append(f"- No fair reference (the baseline's actuators optimised on the same budget): "
@@ -235,7 +235,7 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): build topology `{best}`.", ""]
     d = designs.get(f"optimum_{p['name']}_{best}")
     if d:
-        L += _design_lines(d, LIMIT_UNIT)
+        L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
         for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")

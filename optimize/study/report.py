@@ -35,6 +35,7 @@ from .recommend import (
     recommendation,
     sizing_limits_text,
 )
+from .muscles import limit_unit
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain
@@ -52,24 +53,34 @@ OMITTED_FIELDS = frozenset({"objective", "space", "objective_a", "objective_b", 
 # results.json
 # ----------------------------------------------------------------------------------------------------------------
 def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
+    """One design of results.json. Posture-dependent moment arms :math:`A(q)` are summarised over the study's
+    postures: each actuator's joints with their mean moment arm [m] and its range ``[min, max]`` over the postures;
+    ``alignment`` is then ``None`` (there is no one matrix)."""
     act = d.actuation
     total = act.total_output
     joints = list(rs.arm.joint_names)
+    varying = bool(getattr(act, "posture_dependent", False))
+    A_q = np.asarray(act.alignments(rs.q)) if varying else None
     acts = []
     for j, name in enumerate(act.names):
-        col = act.alignment[:, j]
+        col = A_q[:, :, j].mean(axis=0) if A_q is not None else act.alignment[:, j]
+        spans = (np.max(np.abs(A_q[:, :, j]), axis=0) > 1e-12) if A_q is not None else col != 0
         acts.append({
             "name": name,
             "lower": float(act.lower[j]),
             "upper": float(act.upper[j]),
             "half_range": float(act.half_range[j]),
             "share": float(act.half_range[j] / total) if total > 0 else 0.0,
-            "joints": {joints[i]: float(col[i]) for i in range(len(col)) if col[i] != 0},
+            "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
+        if A_q is not None:
+            acts[-1]["moment_arm_range"] = {joints[i]: [float(A_q[:, i, j].min()), float(A_q[:, i, j].max())]
+                                            for i in range(len(col)) if spans[i]}
     c_comp = d.c_comp if isinstance(d.c_comp, str) else float(d.c_comp)
     return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": c_comp,
-            "total_output": float(total), "actuators": acts, "alignment": act.alignment.tolist(),
-            "description": d.description}
+            "total_output": float(total), "actuators": acts,
+            "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
+            "limit_unit": limit_unit(rs.study, act.names), "description": d.description}
 
 
 def _stats(values: np.ndarray, base: np.ndarray | None) -> dict:
@@ -251,6 +262,7 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
     designs = [_design_doc(rs, d, "optimum" if d.name in optimum_names else "reference") for d in run.designs]
     return {
         "schema": RESULTS_SCHEMA,
+        "limit_unit": limit_unit(rs.study),
         "study": {
             "name": rs.name,
             "title": rs.study.title,
@@ -345,6 +357,11 @@ def _g(x, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _unit(doc: dict) -> str:
+    """The unit of the study's actuator limits: N m (joint torques), N (muscle forces) or both."""
+    return str(doc.get("limit_unit", "N m"))
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
 
@@ -356,6 +373,9 @@ def _limit_text(a: dict) -> str:
 
 
 def _alignment_text(doc: dict) -> str:
+    if doc.get("posture_dependent"):
+        return (f"A(q) of {len(doc['actuators'])} actuator paths, evaluated at each posture (moment arms over the "
+                "postures in results.json)")
     return "; ".join(
         f"{a['name']}: " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in doc["actuators"])
 
@@ -409,13 +429,25 @@ def _arm_text(arm: dict) -> str:
             f"({arm['task_dim']} rows), gravity {arm['gravity']} m/s²; joints {', '.join(arm['joints'])}{held}.")
 
 
+def _actuator_asked(a: dict) -> str:
+    """One actuator as the study file defines it: the joints it spans, or its path, table column or muscle."""
+    name = f"`{a['name']}`"
+    if a.get("joints"):
+        return f"{name} spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items())
+    if a.get("line"):
+        return f"{name} a line {a['line']['origin']['body']} → {a['line']['insertion']['body']}"
+    if a.get("via_points"):
+        return f"{name} a path " + " → ".join(str(p["body"]) for p in a["via_points"])
+    ref = a.get("table") or a.get("osim") or {}
+    column = ref.get("column") or ref.get("muscle") or a["name"]
+    return f"{name} `{column}` of {ref.get('file')}"
+
+
 def _asked(doc: dict) -> list[str]:
     """The section "What was asked": arm, actuators, postures, measures and design problems."""
     definition = doc["study"]["definition"]
     L = ["## What was asked", "", _arm_text(doc["arm"])]
-    L.append("- **Actuators**: " + "; ".join(
-        f"`{a['name']}` spans " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in
-        definition["actuators"]) + ".")
+    L.append("- **Actuators**: " + "; ".join(_actuator_asked(a) for a in definition["actuators"]) + ".")
     L.append(f"- **Postures**: {doc['postures']['count']} in all: " + "; ".join(_postures_text_doc(doc)) + ".")
     if doc["postures"].get("skipped"):
         L.append(f"- **Singular postures skipped** (`evaluate.singular: skip`): {_skipped_text(doc['postures'])}; "
@@ -474,7 +506,7 @@ def _designs_table(doc: dict) -> list[str]:
     L = ["## Designs", "",
          "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget), and "
          "the alignment (which joints each actuator drives, with its coefficient).", "",
-         "| design | c_comp | total output [N m] | limits [N m] (share of total) | alignment |",
+         f"| design | c_comp | total output [{_unit(doc)}] | limits [{_unit(doc)}] (share of total) | alignment |",
          "|---|---|---|---|---|"]
     for d in doc["designs"]:
         mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")

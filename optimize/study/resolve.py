@@ -38,6 +38,7 @@ from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 from optimize.objectives import Objective
 
 from .errors import StudyError
+from .muscles import StudyMomentArms, actuation_of, build_model
 from .postures import PostureSet, build_postures, check_within_limits
 from .schema import MAX_CAPACITY_SPREAD, NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
 
@@ -378,11 +379,38 @@ def _check_capacity_spread(A: np.ndarray, limit_specs, names, key: str) -> None:
                               f"{MAX_CAPACITY_SPREAD:g} (the representable range of a study)")
 
 
-def _design(arm: Arm, study: Study, i: int, d: DesignSpec) -> Design:
+def _varying(study: Study, names) -> list[str]:
+    """The actuators among ``names`` whose moment arms change with posture (line, via_points, table, osim)."""
+    by_name = {a.name: a for a in study.actuators}
+    return [a for a in names if not by_name[a].constant]
+
+
+def _model_design(arm: Arm, study: Study, model: StudyMomentArms, names, limit_specs, key: str) -> Actuation:
+    """The actuation of actuators ``names`` of which some have posture-dependent moment arms."""
+    by_name = {a.name: a for a in study.actuators}
+    speeds = [by_name[a].speed_limit for a in names]
+    if any(v is not None for v in speeds) and any(v is None for v in speeds):
+        missing = names[[v is None for v in speeds].index(True)]
+        raise StudyError(key, f"actuator {missing} has no speed_limit; give a speed limit to every actuator or to "
+                              "none")
+    speed_limits = None if all(v is None for v in speeds) else np.array(speeds, dtype=float)
+    return actuation_of(model, arm, _limits(limit_specs), list(names), speed_limits, key)
+
+
+def _design(arm: Arm, study: Study, i: int, d: DesignSpec, model: StudyMomentArms | None = None) -> Design:
     key = f"designs[{i}]"
     by_name = {a.name: a for a in study.actuators}
     names = d.actuators if d.actuators is not None else [a.name for a in study.actuators]
-    cols = [_column(arm, by_name[a].joints, f"actuators[{[x.name for x in study.actuators].index(a)}].joints")
+    varying = _varying(study, names)
+    if model is not None and varying:
+        if d.alignment is not None:
+            raise StudyError(f"{key}.alignment", f"design {d.name} has actuators whose moment arms change with "
+                                                 f"posture ({', '.join(varying)}): their alignment comes from their "
+                                                 "paths, tables or models and cannot be overridden")
+        limits = [(d.limits or {}).get(a, by_name[a].limit) for a in names]
+        return Design(d.name, _model_design(arm, study, model, names, limits, key), d.c_comp, d.baseline, False,
+                      d.description)
+    cols = [_column(arm, by_name[a].joints or {}, f"actuators[{[x.name for x in study.actuators].index(a)}].joints")
             for a in names]
     if isinstance(d.alignment, list):
         if len(d.alignment) != arm.n_joints:
@@ -447,18 +475,30 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     planar_limits = study.arm.joint_limits if isinstance(study.arm, PlanarArmSpec) else None
 
     names = [a.name for a in study.actuators]
-    cols = [_column(arm, a.joints, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
-    base = Design("base", _actuation(arm, cols, [a.limit for a in study.actuators], names, "actuators",
-                                     [a.speed_limit for a in study.actuators]), 1.0, False,
-                  False, "the actuators with their own limits")
+    model = build_model(arm, study, base_dir)
+    if model is None:
+        cols = [_column(arm, a.joints or {}, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
+        base_act = _actuation(arm, cols, [a.limit for a in study.actuators], names, "actuators",
+                              [a.speed_limit for a in study.actuators])
+    else:
+        base_act = _model_design(arm, study, model, names, [a.limit for a in study.actuators], "actuators")
+    base = Design("base", base_act, 1.0, False, False, "the actuators with their own limits")
 
     _check_candidates(arm, study)
-    designs = [_design(arm, study, i, d) for i, d in enumerate(study.designs)]
+    designs = [_design(arm, study, i, d, model) for i, d in enumerate(study.designs)]
     if not any(d.baseline for d in designs):
         conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
         if conv:
             d = designs[conv[0]]
             designs[conv[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
+        elif model is not None:
+            # muscle forces [N] and joint torques [N m] have no common total: the actuators' own limits are the
+            # baseline instead of an automatic conventional arm
+            if study.designs:
+                designs.insert(0, Design(base.name, base.actuation, 1.0, True, False, base.description))
+            else:
+                base = Design(base.name, base.actuation, 1.0, True, False, base.description)
+                designs.append(base)
         else:
             designs.insert(0, _conventional(arm, base.actuation.total_output))
             if not study.designs:
@@ -480,6 +520,9 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
         posture_sets, skipped, skipped_q = _drop_singular(arm, posture_sets)
     q = np.concatenate([p.q for p in posture_sets], axis=0)
     q.setflags(write=False)
+    if model is not None:
+        model.check(arm, q)
+        _check_figure_designs(study, designs)
 
     _check_figures(arm, study, planar_limits)
     # where each posture of the run sits among the postures as written (objective weights are given per those)
@@ -496,6 +539,18 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                          content_hash=content_hash(study, urdf_xml, reduced, name),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+def _check_figure_designs(study: Study, designs: list[Design]) -> None:
+    """A figure of a study with posture-dependent actuators draws designs it has: there is no automatic conventional
+    arm (the schema admits one by name, not knowing the actuators' kinds)."""
+    have = [d.name for d in designs]
+    for i, f in enumerate(study.figures):
+        for j, name in enumerate(f.designs or []):
+            if name not in have and not name.startswith(("optimum_", "sized_")):
+                raise StudyError(f"figures[{i}].designs[{j}]", f"unknown design {name!r}; a study whose actuators' "
+                                                               "moment arms change with posture has no automatic "
+                                                               f"conventional arm; designs are {', '.join(have)}")
 
 
 def _check_trajectory_figures(study: Study, plans) -> None:
@@ -867,7 +922,9 @@ def _check_candidates(arm: Arm, study: Study) -> None:
         for j, c in enumerate(p.candidates or []):
             d = designs[c]
             own = d.actuators if d.actuators is not None else list(by_name)
-            spanned = {jn for a in own for jn in by_name[a].joints}
+            if _varying(study, own):
+                continue  # moment arms that change with posture: the actuation checks every posture it meets
+            spanned = {jn for a in own for jn in by_name[a].joints or {}}
             if isinstance(d.alignment, dict):
                 spanned |= {jn for col in d.alignment.values() for jn in col}
             if isinstance(d.alignment, list):

@@ -64,6 +64,11 @@ __all__ = [
     "PlanarArmSpec",
     "UrdfArmSpec",
     "ActuatorSpec",
+    "PointSpec",
+    "LineSpec",
+    "TableRefSpec",
+    "OsimRefSpec",
+    "ACTUATOR_SOURCES",
     "LimitSpec",
     "DesignSpec",
     "SweepPostures",
@@ -690,19 +695,109 @@ _with_schema(_limit_input, lambda inner: {"anyOf": [_schema_of(_positive_in("lim
 Limit = Annotated[LimitSpec, BeforeValidator(_limit_input)]
 
 
+def _body(value: Any) -> int | str:
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 0 <= value <= 32:
+            raise _err(f"expected a link index from 0 (the base) to 32 or a frame name, got {show(value)}")
+        return value
+    if isinstance(value, str):
+        return _name(value)
+    raise _err(f"expected a link index (planar arm: 0 is the base, 1 .. n the links) or a frame name (URDF arm), "
+               f"got {show(value)}")
+
+
+_with_schema(_body, {"anyOf": [{"title": "link index from 0 (the base) to 32", "type": "integer", "minimum": 0,
+                                "maximum": 32}, _schema_of(_name)]})
+Body = Annotated[Union[int, str], PlainValidator(_body)]
+Coordinate = Annotated[float, BeforeValidator(_bounded(-1e3, 1e3, "m"))]
+
+
+class PointSpec(StrictModel):
+    """A point fixed on a body of the arm: an attachment point (origin, insertion) or a via point of an actuator."""
+
+    body: Body = Field(description="the body the point is fixed on: a link index of a planar arm (0 the base, 1 .. n "
+                                   "the links) or a frame name of a URDF arm (a link or joint frame)")
+    point: Annotated[list[Coordinate], BeforeValidator(_list(3, min_len=2, what="coordinates"))] = Field(
+        description="coordinates [m] in the body's frame: (x, y) on a planar arm (origin at the link's proximal "
+                    "joint, x along the link), (x, y, z) on a URDF arm")
+
+
+class LineSpec(StrictModel):
+    """A straight-line actuator (a muscle or a linear actuator) between a point on one body and a point on another."""
+
+    origin: PointSpec = Field(description="the point where the actuator starts (the muscle's origin)")
+    insertion: PointSpec = Field(description="the point where it ends (the muscle's insertion)")
+
+
+class TableRefSpec(StrictModel):
+    """An actuator whose moment arms are a column of a moment-arm table file (CSV or NPZ)."""
+
+    file: Text = Field(description="the table file (.csv or .npz), relative to the study file; its postures are in "
+                                   "radians and its moment arms in metres (formats in manipulability.moment_arms)")
+    column: Name | None = Field(None, description="the actuator's name in the table (default: this actuator's name)")
+
+
+class OsimRefSpec(StrictModel):
+    """An actuator that is a muscle of an OpenSim model (needs the osim extra: pip install actdesign[osim])."""
+
+    file: Text = Field(description="the .osim model, relative to the study file")
+    muscle: Name | None = Field(None, description="the muscle's name in the model (default: this actuator's name)")
+
+
+#: The keys that say where an actuator's moment arms come from (exactly one per actuator).
+ACTUATOR_SOURCES = ("joints", "line", "via_points", "table", "osim")
+
+
 class ActuatorSpec(StrictModel):
-    """One actuator: a column of the alignment matrix ``A`` and its limit."""
+    r"""One actuator: a column of the alignment matrix ``A`` (constant, or ``A(q)`` from its path) and its limit.
+
+    Exactly one of ``joints`` (constant moment arms: a pulley), ``line`` (a straight line between two attachment
+    points), ``via_points`` (a path through points on bodies), ``table`` (a column of a moment-arm table file) or
+    ``osim`` (a muscle of an OpenSim model) says where its moment arms come from. A path of length ``l(q)`` pulling
+    with tension ``u`` [N] gives joint torques :math:`\tau = A(q) u` with :math:`A(q) = -\partial l/\partial q^T`
+    [m], so the limit of a line, via-point, table or osim actuator is a force [N] (pull-only: ``{lower: 0, upper:
+    F_max}``), that of a joints actuator a torque [N m]."""
 
     name: Name = Field(description="unique actuator name")
-    joints: Annotated[dict[str, NonZeroReal], BeforeValidator(_mapping(32, min_len=1, what="joints"))] = Field(
-        description="joints the actuator spans and its coefficient (moment arm) at each: joint name -> coefficient; "
-                    "a mono-articular actuator spans one joint, a bi-articular one two")
+    joints: Annotated[dict[str, NonZeroReal], BeforeValidator(_mapping(32, min_len=1, what="joints"))] | None = Field(
+        None, description="constant moment arms: joints the actuator spans and its coefficient at each: joint name -> "
+                          "coefficient; a mono-articular actuator spans one joint, a bi-articular one two")
+    line: LineSpec | None = Field(None, description="a straight line between two attachment points {origin, "
+                                                    "insertion}, each {body, point}: moment arms change with posture")
+    via_points: Annotated[list[PointSpec], BeforeValidator(_list(32, min_len=2, what="points of a path (origin, via "
+                                                                                     "points, insertion)"))] | None = (
+        Field(None, description="a path of straight segments through at least 2 points {body, point} (origin, via "
+                                "points, insertion): moment arms change with posture"))
+    table: TableRefSpec | None = Field(None, description="moment arms from a table file {file, column} at the "
+                                                         "table's postures")
+    osim: OsimRefSpec | None = Field(None, description="a muscle of an OpenSim model {file, muscle}")
     limit: Limit = Field(description="limit: a positive number (symmetric), {lower, upper} (a box; pull-only "
-                                     "muscles have lower 0), and optional bounds [min, max] to make it free")
+                                     "muscles have lower 0), and optional bounds [min, max] to make it free; N m for a "
+                                     "joints actuator, N for line, via_points, table and osim")
     speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit, |actuator speed| <= speed_limit "
                                                              "with actuator speed = A^T qdot (needed by the velocity "
                                                              "measure)")
     description: Text = Field("", description="free text shown in the report")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> "ActuatorSpec":
+        given = [k for k in ACTUATOR_SOURCES if getattr(self, k) is not None]
+        expected = f"expected exactly one of {', '.join(ACTUATOR_SOURCES)} (where the moment arms come from)"
+        if not given:
+            raise _err(f"{expected}, got none")
+        if len(given) > 1:
+            raise _keyed(given[1], f"{expected}, got {' and '.join(given)}")
+        return self
+
+    @property
+    def source(self) -> str:
+        """Where the moment arms come from: one of :data:`ACTUATOR_SOURCES`."""
+        return next(k for k in ACTUATOR_SOURCES if getattr(self, k) is not None)
+
+    @property
+    def constant(self) -> bool:
+        """Whether the moment arms are constant (``joints``), else they change with posture."""
+        return self.joints is not None
 
 
 def _alignment_input(value: Any) -> Any:

@@ -64,9 +64,11 @@ def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
     if isinstance(obj, np.ndarray):
         return to_plain(obj.tolist(), skip=skip)
     if isinstance(obj, Actuation):
+        varying = bool(getattr(obj, "posture_dependent", False))
         return {
             "names": list(obj.names),
-            "alignment": obj.alignment.tolist(),
+            # A(q) has no one matrix: results.json summarises it per design over the study's postures (report.py)
+            "alignment": None if varying else obj.alignment.tolist(),
             "lower": obj.lower.tolist(),
             "upper": obj.upper.tolist(),
             "half_range": obj.half_range.tolist(),
