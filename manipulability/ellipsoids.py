@@ -62,6 +62,7 @@ from dataclasses import replace
 import numpy as np
 
 from ._gram2 import geometry_k2, shape_k2
+from ._per_posture import split_postures, varies
 from ._validate import check_bool, real_array, short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
@@ -120,7 +121,8 @@ def ellipsoid_indices(
     Parameters
     ----------
     arm : a :class:`~manipulability.arms.PlanarArm`, :class:`~manipulability.arms.PinocchioArm` or other ``Arm``.
-    actuation : alignment ``A`` (n, m) and limits (and ``speed_limits`` for ``measure="velocity"``).
+    actuation : alignment ``A`` (n, m) or :math:`A(q)` (posture ``i`` uses :math:`A(q_i)`) and limits (and
+        ``speed_limits`` for ``measure="velocity"``).
     q : (N, n) or (n,) joint angles [rad].
     measure : "MFE", "DME", "IME" or "velocity".
     c_comp : the paper's compensation factor (sqrt(2) in the paper's case study, 1 for the conventional arm), a
@@ -224,9 +226,13 @@ def ellipsoids_from_data(
 ) -> EllipsoidResult:
     """:func:`ellipsoid_indices` on precomputed posture data (batched; used by the optimiser and the polytopes).
 
-    ``check_fidelity`` defaults to False here (the optimiser's hot path); see :func:`ellipsoid_indices`.
+    ``check_fidelity`` defaults to False here (the optimiser's hot path); see :func:`ellipsoid_indices`. With
+    :math:`A(q)` each posture's ellipsoid is that of the constant actuation :math:`A(q_i)`.
     """
     _check_measure(measure)
+    if varies(actuation):
+        return split_postures(ellipsoids_from_data, data, actuation, measure, c_comp=c_comp, payload_mass=payload_mass,
+                              check_fidelity=check_fidelity, _stacklevel=_stacklevel + 2)
     N = data.n_postures
     if isinstance(c_comp, str):
         if c_comp not in C_COMP_POLICIES:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._batch import as_postures
+from ._per_posture import gather, gathers, split_arm_postures, varies
 from ._validate import check_instance
 from .actuation import Actuation
 from .arms.base import Arm
@@ -59,6 +60,25 @@ class FaultTolerance:
     guaranteed: PolytopeBatch | None
 
 
+@gathers(FaultTolerance)
+def _gather_faults(results, groups, N) -> FaultTolerance:
+    """One FaultTolerance in posture order from those of posture groups (an actuation with :math:`A(q)`); a failed
+    set or the guaranteed set is None if it is None in any group."""
+    def maybe(items):
+        return None if any(x is None for x in items) else gather(list(items), groups, N)
+
+    def columns(name: str) -> np.ndarray:  # (rows, N) arrays: postures along the last axis
+        return gather([getattr(r, name).T for r in results], groups, N).T
+
+    first = results[0]
+    worst = CapabilityIndices(*(gather([np.asarray(getattr(r.worst, f)) for r in results], groups, N)
+                                for f in ("w_v", "w_m", "w_r")))
+    failed = tuple(maybe([r.failed[j] for r in results]) for j in range(len(first.failed)))
+    return FaultTolerance(first.measure, first.actuator_names, gather([r.intact for r in results], groups, N), failed,
+                          columns("w_v"), columns("w_m"), columns("w_r"), worst, columns("critical"),
+                          maybe([r.guaranteed for r in results]))
+
+
 def _intersection(polys: list[Polytope], measure: str) -> Polytope:
     H = np.vstack([p.halfspaces for p in polys])
     op = polys[0].operating_point
@@ -88,12 +108,18 @@ def single_failures(
         :func:`~manipulability.polytopes.capability_polytope` (``q`` may be one posture or a batch; the result is
         always batched, N = 1 for one posture).
 
+    With :math:`A(q)` each posture is that of the constant actuation :math:`A(q_i)`: a failure that leaves a joint
+    unactuated at some postures only has ``failed[j] = None`` and zero indices at those postures.
+
     Returns
     -------
     FaultTolerance
     """
     check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     check_instance(actuation, Actuation, "actuation", "an Actuation")
+    if varies(actuation):
+        return split_arm_postures(single_failures, arm, actuation, q, measure=measure, payload_mass=payload_mass,
+                                  qdot=qdot)
     Q, _ = as_postures(q, arm.n_joints)
     N, m = Q.shape[0], actuation.n_actuators
 

@@ -96,9 +96,12 @@ def image_generators(data: PostureData, A: np.ndarray, measure: str, payload_mas
     .. math::
         y = b + \sum_j u_j\, G a_j,
 
-    with ``G`` and ``b`` from :func:`output_maps` and :math:`a_j` the columns of the alignment ``A`` (n, m).
+    with ``G`` and ``b`` from :func:`output_maps` and :math:`a_j` the columns of the alignment ``A`` (n, m), or of
+    :math:`A(q_i)` for per-posture alignments (N, n, m) (e.g. ``actuation.alignments(data)``).
     """
     _, G, b = output_maps(data, None, measure, payload_mass)
+    if np.ndim(A) == 3:
+        return np.einsum("nki,nij->njk", G, A), b
     return np.einsum("nki,ij->njk", G, A), b
 
 

@@ -46,6 +46,7 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
+from ._per_posture import gathers, split_postures, varies, where_in_groups
 from ._validate import short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
@@ -325,6 +326,27 @@ class PolytopeBatch:
             cache.__getitem__,
             cache,
         )
+
+
+@gathers(PolytopeBatch)
+def _gather_batches(batches, groups, N) -> PolytopeBatch:
+    """One batch in posture order from the batches of posture groups (an actuation with :math:`A(q)`)."""
+    where = where_in_groups(groups, N)
+
+    def rows(name: str) -> np.ndarray:
+        out = np.empty((N,) + getattr(batches[0], name).shape[1:])
+        for b, idx in zip(batches, groups):
+            out[idx] = getattr(b, name)
+        return out
+
+    chains = None
+    if all(b.vertex_chains is not None for b in batches):
+        chains = np.full((N,) + batches[0].vertex_chains.shape[1:], np.nan)
+        for b, idx in zip(batches, groups):
+            chains[idx] = b.vertex_chains
+    return PolytopeBatch(batches[0].measure, rows("volume"), rows("inradius"), rows("circumradius"),
+                         rows("operating_point"), rows("center"), lambda i: batches[where[i, 0]][where[i, 1]],
+                         vertex_chains=chains)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -884,9 +906,13 @@ def _is_large_mfe(data: PostureData, actuation: Actuation, measure: str) -> bool
 def polytopes_from_data(
     data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None, method: str = "auto"
 ) -> PolytopeBatch:
-    """:func:`capability_polytope` on precomputed posture data (always a batch; used by the optimiser)."""
+    """:func:`capability_polytope` on precomputed posture data (always a batch; used by the optimiser).
+
+    With :math:`A(q)` the set at posture ``i`` is that of the constant actuation :math:`A(q_i)`."""
     _check_method(method)
     _check_measure(measure)
+    if varies(actuation):
+        return split_postures(polytopes_from_data, data, actuation, measure, payload_mass=payload_mass, method=method)
     if method == "auto" and _large_mfe is not None and _is_large_mfe(data, actuation, measure):
         return _large_mfe(data, actuation, measure=measure)
     st = _setup(data, actuation, measure, payload_mass)
@@ -933,8 +959,11 @@ def capability_halfspaces(data: PostureData, actuation: Actuation, measure: str,
     """Vectorised candidate halfspaces of the exact set (see :class:`Halfspaces`), or ``None`` where none exist in
     closed form (the velocity set of a redundant arm with more actuators than joints, a projection).
 
-    ``maps`` optionally passes ``output_maps(data, actuation, measure, payload_mass)`` to avoid recomputing it."""
+    ``maps`` optionally passes ``output_maps(data, actuation, measure, payload_mass)`` to avoid recomputing it.
+    With :math:`A(q)` the rows of posture ``i`` are those of :math:`A(q_i)` (padded to a common count)."""
     _check_measure(measure)
+    if varies(actuation):
+        return split_postures(capability_halfspaces, data, actuation, measure, payload_mass=payload_mass, maps=maps)
     if measure == "velocity":
         return _setup_velocity(data, actuation).closed_form_rows
     A, u_c, r = actuation.alignment, actuation.centre, actuation.half_range
@@ -968,8 +997,8 @@ def capability_polytope(
     Parameters
     ----------
     arm : any :class:`~manipulability.arms.Arm`.
-    actuation : alignment ``A`` (n, m), limits (symmetric or ``(lower, upper)``), and ``speed_limits`` for
-        ``measure="velocity"``.
+    actuation : alignment ``A`` (n, m) or :math:`A(q)` (per-posture arrays or a moment-arm model: posture ``i`` uses
+        :math:`A(q_i)`), limits (symmetric or ``(lower, upper)``), and ``speed_limits`` for ``measure="velocity"``.
     q : (N, n) or (n,) joint angles [rad].
     measure : "MFE", "DME", "IME" or "velocity".
     payload_mass : payload mass [kg] (IME only).

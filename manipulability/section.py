@@ -54,6 +54,7 @@ import scipy.linalg
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
+from ._per_posture import split_postures, varies
 from .actuation import Actuation
 from .arms.base import PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
@@ -400,7 +401,7 @@ def section_polytopes(data: PostureData, actuation: Actuation, *, measure: str =
     Parameters
     ----------
     data : posture data of N postures (``J`` (N, k, n) with n > k; ``gravity`` (N, n)).
-    actuation : alignment (n, m) and limits.
+    actuation : alignment (n, m), or :math:`A(q)` (posture ``i`` uses :math:`A(q_i)`), and limits.
     measure : "MFE" (the only preimage measure).
     tol : see :func:`section_polytope`.
 
@@ -411,6 +412,8 @@ def section_polytopes(data: PostureData, actuation: Actuation, *, measure: str =
     if measure != "MFE":
         raise ValueDomainError(f"section_polytopes computes the MFE (a section of the torque zonotope), got "
                                f"measure {measure!r}")
+    if varies(actuation):
+        return split_postures(section_polytopes, data, actuation, measure=measure, tol=tol)
     _, JT, bias = output_maps(data, actuation, measure)
     polys = [section_polytope(JT[i], actuation.alignment, actuation.lower, actuation.upper, bias[i],
                               measure=measure, tol=tol).polytope for i in range(data.n_postures)]
