@@ -141,10 +141,12 @@ def split_postures(fn: Callable, data, actuation, *args, **kwargs):
     A = actuation.alignments(data)
     groups = posture_groups(A)
     if len(groups) == 1:
-        return fn(data, actuation.at_posture(A[0]), *args, **kwargs)
+        return fn(data, actuation._at_checked(A[0]), *args, **kwargs)
     N = data.n_postures
-    results = [fn(data.subset(idx), actuation.at_posture(A[idx[0]]), *args, **_split_kwargs(kwargs, idx, N))
-               for idx in groups]
+    _ = data.condition  # computed once, vectorised; the subsets inherit it
+    results = []
+    for idx in groups:  # a loop, not a comprehension: one frame fewer between a warning and its caller
+        results.append(fn(data.subset(idx), actuation._at_checked(A[idx[0]]), *args, **_split_kwargs(kwargs, idx, N)))
     return gather(results, groups, N)
 
 
@@ -155,7 +157,7 @@ def split_arm_postures(fn: Callable, arm, actuation, q, **kwargs):
     A = actuation.alignments(Q)
     groups = posture_groups(A)
     if len(groups) == 1:
-        return fn(arm, actuation.at_posture(A[0]), q, **kwargs)
-    results = [fn(arm, actuation.at_posture(A[idx[0]]), Q[idx], **_split_kwargs(kwargs, idx, Q.shape[0]))
+        return fn(arm, actuation._at_checked(A[0]), q, **kwargs)
+    results = [fn(arm, actuation._at_checked(A[idx[0]]), Q[idx], **_split_kwargs(kwargs, idx, Q.shape[0]))
                for idx in groups]
     return gather(results, groups, Q.shape[0])

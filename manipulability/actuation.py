@@ -183,6 +183,18 @@ class Actuation:
             raise ShapeError(f"at_posture needs one posture's alignment of shape {self._shape}, got {A.shape}")
         return self._rebuilt(A, self.limits, bool(np.any(self.half_range == 0)))
 
+    def _at_checked(self, alignment: np.ndarray) -> "Actuation":
+        """:meth:`at_posture` for a row of :meth:`alignments` (already finite, of this shape and spanning the joints
+        with the active actuators): the same fields without validating them again (the per-posture analysis path)."""
+        out = object.__new__(Actuation)
+        A = np.array(alignment, dtype=float)
+        A.setflags(write=False)
+        for nm in ("lower", "upper", "names", "speed_limits", "symmetric", "_shape"):
+            object.__setattr__(out, nm, getattr(self, nm))
+        object.__setattr__(out, "_fixed", A)
+        object.__setattr__(out, "_varying", None)
+        return out
+
     def _rebuilt(self, alignment, limits, allow_zero: bool) -> "Actuation":
         """The same actuation with other limits (and optionally another alignment; ``None`` keeps it)."""
         return self._copy(alignment, limits, self.speed_limits, allow_zero)

@@ -230,9 +230,11 @@ def ellipsoids_from_data(
     :math:`A(q)` each posture's ellipsoid is that of the constant actuation :math:`A(q_i)`.
     """
     _check_measure(measure)
-    if varies(actuation):
-        return split_postures(ellipsoids_from_data, data, actuation, measure, c_comp=c_comp, payload_mass=payload_mass,
-                              check_fidelity=check_fidelity, _stacklevel=_stacklevel + 2)
+    if varies(actuation):  # per posture; the fidelity check once over all postures (one warning)
+        res = split_postures(ellipsoids_from_data, data, actuation, measure, c_comp=c_comp, payload_mass=payload_mass)
+        if check_fidelity and not isinstance(c_comp, str):
+            _warn_if_protruding(res, data, actuation, measure, payload_mass, None, _stacklevel)
+        return res
     N = data.n_postures
     if isinstance(c_comp, str):
         if c_comp not in C_COMP_POLICIES:
@@ -334,7 +336,7 @@ def _warn_if_protruding(res: EllipsoidResult, data, actuation, measure, payload_
     redundant arm is checked posture by posture against the exact sets."""
     finite = np.all(np.isfinite(res.semi_axes), axis=1)
     square = data.J.shape[1] == data.J.shape[2]
-    if measure != "velocity" and (measure != "MFE" or square) and np.any(finite):
+    if measure != "velocity" and (measure != "MFE" or square) and np.any(finite) and not varies(actuation):
         f = _torque_space_protrusion(actuation)
         worst = np.where(finite, res.c_comp * f, 0.0)
         if np.max(worst) <= 1.0 + PROTRUSION_RTOL:

@@ -164,13 +164,20 @@ class MomentArmModel(ABC):
         Every evaluation checks that the actuators leave no joint unactuated and names the posture where they do.
         """
         n = _n_joints(arm)
-
-        def alignment_of(Q: np.ndarray) -> np.ndarray:
-            return np.asarray(self.moment_arms(arm, Q))
-
-        return Actuation.from_function(alignment_of, n, self.n_actuators, limits,
+        return Actuation.from_function(_ModelAlignment(self, arm), n, self.n_actuators, limits,
                                        names=self.names if names is None else names, speed_limits=speed_limits,
                                        allow_zero=allow_zero, label=f"{type(self).__name__}.moment_arms")
+
+
+class _ModelAlignment:
+    """``Q -> model.moment_arms(arm, Q)`` (N, n, m): the alignment function of :meth:`MomentArmModel.actuation` (a
+    class, not a closure, so that an actuation pickles with its model and arm)."""
+
+    def __init__(self, model: MomentArmModel, arm: Arm):
+        self.model, self.arm = model, arm
+
+    def __call__(self, Q: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model.moment_arms(self.arm, Q))
 
 
 class ConstantMomentArms(MomentArmModel):

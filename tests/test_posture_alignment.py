@@ -9,6 +9,7 @@ here for the support of the static force set, :math:`\\max d\\cdot F` s.t. :math
 
 from __future__ import annotations
 
+import pickle
 import warnings
 from pathlib import Path
 
@@ -18,7 +19,13 @@ from scipy.optimize import linprog
 
 from manipulability import Actuation, PinocchioArm, PlanarArm
 from manipulability.ellipsoids import ellipsoid_indices, ellipsoids_from_data
-from manipulability.errors import PostureDependentError, ShapeError, UnactuatedJointError, ValueDomainError
+from manipulability.errors import (
+    PostureDependentError,
+    ProtrusionWarning,
+    ShapeError,
+    UnactuatedJointError,
+    ValueDomainError,
+)
 from manipulability.faults import single_failures
 from manipulability.fidelity import fidelity
 from manipulability.moment_arms import ConstantMomentArms, LineActuators, MomentArmTable
@@ -315,3 +322,37 @@ def test_model_that_leaves_a_joint_unactuated_names_the_posture():
     wrong = Actuation.from_function(lambda Q: np.ones((Q.shape[0], 3, 3)), 2, 3, [1.0, 1.0, 1.0])
     with pytest.raises(ShapeError, match=r"must give alignments of shape \(3, 2, 3\)"):
         wrong.alignments(P)
+
+
+def test_one_protrusion_warning_over_all_postures_at_the_callers_line():
+    arm, Q = paper_arm(), paper_sweep(3)
+    stack = Actuation(np.stack([np.eye(2) * (1.0 + 0.1 * i) for i in range(3)]), [1.0, 1.0])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ellipsoid_indices(arm, stack, Q, measure="DME", c_comp=2.0)  # twice the ellipse inscribed in each rectangle
+    assert len(caught) == 1 and caught[0].category is ProtrusionWarning
+    assert caught[0].filename == __file__
+    assert "at 3 of 3 postures" in str(caught[0].message) and "factor 2 to fit" in str(caught[0].message)
+
+
+def test_a_failure_that_unactuates_a_joint_at_some_postures_only():
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    Q = np.array([[0.2, 0.9], [0.4, 1.2], [0.1, 0.7]])
+    A = np.array([[[1.0, 0.0, 0.5], [0.0, 1.0, 0.5]],
+                  [[1.0, 0.0, 0.0], [0.0, 1.0, 0.5]],  # at posture 1 actuator 1 is the only one on joint 1
+                  [[1.0, 0.0, 0.5], [0.0, 1.0, 0.5]]])
+    ft = single_failures(arm, Actuation(A, [1.0, 1.0, 1.0]), Q, measure="DME")
+    assert ft.failed[0] is None and ft.guaranteed is None  # its failure leaves joint 1 unactuated at posture 1
+    assert ft.failed[1] is not None and ft.failed[2] is not None
+    assert ft.w_m[0, 1] == 0.0 and ft.w_m[0, 0] > 0.0 and ft.worst.w_m[1] == 0.0
+    for i in (0, 2):
+        one = single_failures(arm, Actuation(A[i], [1.0, 1.0, 1.0]), Q[i], measure="DME")
+        np.testing.assert_allclose(ft.w_m[:, i], one.w_m[:, 0], rtol=1e-12)
+        np.testing.assert_allclose(ft.worst.w_v[i], one.worst.w_v[0], rtol=1e-12)
+
+
+def test_a_model_actuation_pickles():
+    for case in (_planar_lines, _urdf_lines):
+        arm, model, Q = case()
+        act = model.actuation(arm, (np.zeros(6), FORCE))
+        np.testing.assert_array_equal(pickle.loads(pickle.dumps(act)).alignments(Q), act.alignments(Q))

@@ -62,11 +62,15 @@ class PostureData:
         return not (np.any(self.qdot) or np.any(self.gravity) or np.any(self.g_task))
 
     def subset(self, index) -> "PostureData":
-        """The data of a subset of the postures (any numpy index along the first axis)."""
-        return PostureData(
+        """The data of a subset of the postures (any numpy index along the first axis); condition numbers already
+        computed are carried over."""
+        out = PostureData(
             self.q[index], self.qdot[index], self.J[index], self.M[index], self.gravity[index],
             self.coriolis[index], self.jdot_qdot[index], self.g_task,
         )
+        if "condition" in self.__dict__:  # the cached_property's value
+            out.__dict__["condition"] = self.__dict__["condition"][index]
+        return out
 
 
 class Arm(ABC):
