@@ -3,6 +3,8 @@ r"""Figures of issue 3: exact capability polytopes against the paper's ellipsoid
 * :func:`fig_polytope_ellipses`: the exact 2-D polygon with the paper's ellipse (fixed ``c_comp``), the largest
   scaling of it that fits (``c_comp="inscribed"``) and the maximum-volume inscribed ellipse (MVIE).
 * :func:`fig_polytope_3d`: a 3-D view of an exact polytope (k = 3) with its MVIE and the paper's ellipsoid.
+* :func:`fig_polytopes_3d`: the exact 3-D polytopes of several designs at one posture side by side, each with its
+  inradius ball about the operating point (the worst-direction output ``w_m``), on common axes.
 * :func:`fig_protrusion_simplex`: the protrusion of the paper's ellipse over the simplex of limit splits of the
   paper's arm (:math:`L_1 + L_2 + L_3 = 2`): where its indices can be trusted (protrusion :math:`\le 1`).
 * :func:`polytope_figures`: all of them for the paper's arm and pinocchio's 6-dof sample arm, as PNG and SVG.
@@ -38,7 +40,7 @@ from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 from .polytopes import Polytope, capability_polytope
 from .vocabulary import MEASURES, OUTPUT_QUANTITIES, TORQUE_MEASURES, bracket, output_unit
 
-__all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_protrusion_simplex", "polytope_figures",
+__all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_polytopes_3d", "fig_protrusion_simplex", "polytope_figures",
            "protrusion_over_splits"]
 
 log = logging.getLogger(__name__)
@@ -189,6 +191,103 @@ def fig_polytope_3d(
                      f"red: paper ellipsoid, c_comp = {c_comp:.3g}, protrusion {rep.protrusion:.2f}"
                      + (" (PROTRUDES)" if rep.protrudes else " (inside)"), fontsize=9.5)
     set_title(fig, title or "Exact capability polytopes in 3-D")
+    return fig
+
+
+def _sphere_mesh(center: np.ndarray, radius: float, n: int = 24):
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, n), np.linspace(0, np.pi, n // 2))
+    return (center[0] + radius * np.cos(u) * np.sin(v), center[1] + radius * np.sin(u) * np.sin(v),
+            center[2] + radius * np.cos(v))
+
+
+def _draw_polytope_3d(ax, P: Polytope, color: str, limits: tuple[np.ndarray, float], unit: str) -> None:
+    """One panel: the hull faces of ``P``, its inradius ball about the operating point, common axis limits."""
+    faces = [f for f in P.facets() if len(f) >= 3]
+    rgb = matplotlib.colors.to_rgb(color)
+    ax.add_collection3d(Poly3DCollection(faces, facecolor=(*rgb, 0.16), edgecolor=(*rgb, 0.75), lw=0.4))
+    if P.inradius > 0:
+        X, Y, Z = _sphere_mesh(P.operating_point, P.inradius)
+        ax.plot_wireframe(X, Y, Z, color="k", lw=0.4, alpha=0.6)
+    ax.scatter(*P.operating_point, color="k", marker="+", s=60)
+    mid, half = limits
+    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
+        setter(m - half, m + half)
+    ax.set_box_aspect((1, 1, 1))
+    for axis, setter in zip("xyz", (ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
+        setter(f"{axis} {unit}", labelpad=2)
+    ax.tick_params(labelsize=7, pad=0)
+
+
+def _draw_arm_3d(ax, skeleton: np.ndarray, paths: Sequence[np.ndarray]) -> None:
+    """The arm as a line through its joints and each actuator's path, on equal axes [m]."""
+    ax.plot(*skeleton.T, color="0.2", lw=3, marker="o", ms=4)
+    for k, path in enumerate(paths):
+        ax.plot(*np.asarray(path, dtype=float).T, color=f"C{k % 10}", lw=1.0, alpha=0.85)
+    pts = np.vstack([skeleton] + [np.asarray(p, dtype=float) for p in paths])
+    mid = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    half = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) + 1e-3
+    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
+        setter(m - half, m + half)
+    ax.set_box_aspect((1, 1, 1))
+    for axis, setter in zip("xyz", (ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
+        setter(f"{axis} [m]", labelpad=2)
+    ax.tick_params(labelsize=7, pad=0)
+    ax.set_title(f"the arm at this posture, {len(paths)} actuator paths", fontsize=9)
+
+
+@styled
+def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payload_mass: float | None = None,
+                     title: str | None = None, polytopes: Sequence[Polytope] | None = None,
+                     skeleton: np.ndarray | None = None, paths: Sequence[np.ndarray] = ()) -> Figure:
+    r"""The exact 3-D capability polytopes of several designs at one posture, side by side on common axes.
+
+    Each panel draws the hull of :math:`P = \{y(u) : \underline u \le u \le \overline u\}` (eqs. 12-14 with the
+    design's :math:`A(q)`) and the ball of radius ``P.inradius`` about the operating point ``y_0`` (the output when the
+    actuators add nothing, e.g. the tip force while the arm holds its weight): the largest output available in every
+    direction, the index :math:`w_m` of the exact set,
+
+    .. math::
+        w_m = \min_f \frac{b_f - n_f\cdot y_0}{\lVert n_f\rVert}.
+
+    Parameters
+    ----------
+    arm : an arm with a 3-D task (``task_dim == 3``).
+    cases : :class:`~manipulability.figures.Case` objects (label, actuation, colour), one panel each (at most 6).
+    q : (n,) the posture [rad].
+    measure : MFE, DME or IME.
+    payload_mass : the IME's payload [kg].
+    title : the figure's title.
+    polytopes : the polytopes already computed, one per case (else computed here).
+    skeleton, paths : optionally the arm drawn in a first panel: (K, 3) points [m] joined by a line (base, joints,
+        tip) and each actuator's path, a (P, 3) array [m] of its points (origin, via points, insertion).
+    """
+    qv = np.asarray(q, dtype=float)
+    if arm.task_dim != 3:
+        raise ShapeError(f"fig_polytopes_3d draws a 3-D task, got task_dim={arm.task_dim}")
+    if not 1 <= len(cases) <= 6:
+        raise ValueDomainError(f"fig_polytopes_3d draws 1 to 6 designs side by side, got {len(cases)}")
+    if polytopes is None:
+        mp = _payload(measure, payload_mass)
+        polytopes = []
+        for c in cases:
+            P = capability_polytope(arm, c.actuation, qv, measure=measure, payload_mass=mp)
+            assert isinstance(P, Polytope)  # one posture
+            polytopes.append(P)
+    allv = np.vstack([P.vertices for P in polytopes])
+    mid = 0.5 * (allv.min(axis=0) + allv.max(axis=0))
+    half = 0.5 * float(np.max(allv.max(axis=0) - allv.min(axis=0)))
+    qty, unit = UNITS[measure]
+    first = 1 if skeleton is not None else 0
+    panels = len(cases) + first
+    fig = Figure(figsize=(5.0 * panels, 5.6), layout="constrained")
+    if skeleton is not None:
+        _draw_arm_3d(fig.add_subplot(1, panels, 1, projection="3d"), np.asarray(skeleton, dtype=float), paths)
+    for j, (c, P) in enumerate(zip(cases, polytopes)):
+        ax = fig.add_subplot(1, panels, first + j + 1, projection="3d")
+        _draw_polytope_3d(ax, P, c.color, (mid, half), unit)
+        ax.set_title(f"{c.label}\nworst-direction {qty} (inradius) {P.inradius:.3g} {unit[1:-1]}\n"
+                     f"volume {P.volume:.3g} {unit[1:-1]}³, {len(P.vertices)} vertices", fontsize=9)
+    set_title(fig, title or f"Exact {measure} polytopes in 3-D, ball: largest {qty} in every direction")
     return fig
 
 

@@ -28,8 +28,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from manipulability import figures as F
+from manipulability import polytope_figures as PF
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
+from manipulability.arms.pinocchio_arm import PinocchioArm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import DesignError
 from manipulability.vocabulary import ANGLE_UNIT, LENGTH_UNIT, LIMIT_UNIT, TORQUE_MEASURES, bracket, index_unit
@@ -166,6 +168,49 @@ def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     return F.fig_output_regions(run.study.arm, cases, posture, measure=measure,
                                 payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
                                 unextended=unext)
+
+
+def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.ndarray | None, list[np.ndarray]]:
+    """A URDF arm at posture ``q`` [rad]: its joint origins and tip (K, 3) [m], and the path (P, 3) [m] of each
+    actuator of ``names`` defined by attachment or via points (none for joints, table and osim actuators)."""
+    arm = rs.arm
+    if not isinstance(arm, PinocchioArm):
+        return None, []
+    import pinocchio as pin  # the arm's own library
+
+    model, data = arm.model, arm.model.createData()
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    skeleton = np.array([np.array(data.oMi[j].translation) for j in range(1, model.njoints)]
+                        + [np.array(data.oMf[arm.frame_id].translation)])
+    paths = []
+    for a in rs.study.actuators:
+        if a.name not in names or not (a.line or a.via_points):
+            continue
+        points = [a.line.origin, a.line.insertion] if a.line else list(a.via_points or [])
+        paths.append(np.array([np.array(data.oMf[model.getFrameId(str(p.body))].act(np.array(p.point, dtype=float)))
+                               for p in points]))
+    return skeleton, paths
+
+
+def _polytope3d_figure(run: StudyRun, spec: FigureSpec) -> Figure:
+    """The exact 3-D sets of a 3-D task at one posture, one panel per design, with the arm and its actuator paths."""
+    have = {d.name for d in run.designs}
+    wanted = spec.designs or [d.name for d in run.study.designs]
+    drawn = [n for n in wanted if n in have]  # an optimum whose problem failed is not drawn
+    if not drawn:
+        return _failed_figure(f"{_study_title(run.study)}: exact {spec.measure} in 3-D",
+                              f"none of the designs {', '.join(wanted)} was made (their problems failed)")
+    cases = _cases(run, drawn)
+    measure = str(spec.measure)
+    posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
+    names = {n for c in cases for n in c.actuation.names}
+    skeleton, paths = _skeleton_and_paths(run.study, posture, names)
+    shown = ", ".join(f"{v:g}" for v in (spec.posture or []))
+    return PF.fig_polytopes_3d(run.study.arm, cases, posture, measure=measure,
+                               payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
+                               title=f"{_study_title(run.study)}: exact {measure} at q = ({shown}) deg",
+                               skeleton=skeleton if paths else None, paths=paths)
 
 
 def _postures_figure(run: StudyRun, spec: FigureSpec) -> Figure:
@@ -594,6 +639,7 @@ _FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure]] = {
     "indices": _indices_figure,
     "split": _split_figure,
     "pareto": _pareto_figure,
+    "polytope3d": _polytope3d_figure,
     "torques": _torques_figure,
     "torque_speed": _torque_speed_figure,
     "binding": _binding_figure,

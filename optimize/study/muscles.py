@@ -183,15 +183,22 @@ def _table(arm: Arm, path: Path, key: str) -> MomentArmTable:
     return table
 
 
-def _osim_model(path: Path, key: str):
+def _osim_model(arm: Arm, path: Path, key: str) -> MomentArmModel:
+    """The muscles of an ``.osim`` model as a moment-arm model; its coordinates must be the arm's joints, in order
+    (the study's arm is the model's equivalent URDF or planar arm)."""
     try:
-        from manipulability.osim import OsimModel  # the osim extra (OpenSim's own Python package)
-    except ImportError as e:
+        from manipulability.osim import OsimModel  # OpenSim itself is imported when a model is loaded
+    except ImportError as e:  # pragma: no cover - the module ships with manipulability
         raise StudyError(key, f"an osim actuator needs the OpenSim extra ({OSIM_EXTRA}): {e}") from None
     try:
-        return OsimModel(path)
-    except DesignError as e:
+        model = OsimModel(path)
+    except DesignError as e:  # a missing extra is a ModelError naming it
         raise StudyError(key, " ".join(str(e).split())) from None
+    if tuple(model.coordinates) != tuple(arm.joint_names):
+        raise StudyError(key, f"model {path.name} has coordinates {', '.join(model.coordinates)} but the arm's joints "
+                              f"are {', '.join(arm.joint_names)}: the arm must be the model's equivalent (the same "
+                              "joints in the same order)")
+    return model.moment_arm_model()
 
 
 def _column_of(model, wanted: str, key: str, what: str, source: str) -> int:
@@ -224,7 +231,8 @@ def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path 
         key = f"actuators[{i}].{kind}"
         path = _file(base_dir, ref.file, f"{key}.file", "moment-arm table" if kind == "table" else "OpenSim model")
         if path not in models:
-            models[path] = _table(arm, path, f"{key}.file") if kind == "table" else _osim_model(path, f"{key}.file")
+            models[path] = (_table(arm, path, f"{key}.file") if kind == "table"
+                            else _osim_model(arm, path, f"{key}.file"))
         wanted = (ref.column if kind == "table" else ref.muscle) or a.name  # type: ignore[union-attr]
         sub = "column" if kind == "table" else "muscle"
         _column_of(models[path], wanted, f"{key}.{sub}" if getattr(ref, sub) else f"actuators[{i}].name",

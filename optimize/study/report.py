@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .figures import render_figures
+from .muscles import limit_unit
 from .recommend import (
     actuation_moment_arms,
     at_bounds_text,
@@ -35,7 +36,6 @@ from .recommend import (
     recommendation,
     sizing_limits_text,
 )
-from .muscles import limit_unit
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
 from .serialize import dumps, fmt_float, null_non_finite, to_plain

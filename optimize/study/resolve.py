@@ -591,6 +591,19 @@ def _drop_singular(arm: Arm, posture_sets):
     return tuple(out), bad, skipped_q
 
 
+def _check_polytope3d(arm: Arm, f, key: str, drawn: int, planar_limits) -> None:
+    """A polytope3d figure draws a 3-D task at a posture of the arm, at most 6 designs."""
+    if arm.task_dim != 3:
+        raise StudyError(f"{key}.kind", f"a polytope3d figure draws a 3-D task (arm.task: position), the arm has "
+                                        f"{arm.task_dim} task rows")
+    if len(f.posture or []) != arm.n_joints:
+        raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(f.posture or [])}")
+    check_within_limits(arm, np.deg2rad([f.posture or []]), f"{key}.posture", planar_limits)
+    if drawn > 6:
+        raise StudyError(f"{key}.designs", f"a polytope3d figure draws at most 6 designs side by side; the study has "
+                                           f"{drawn - 1}: list the ones to draw in {key}.designs")
+
+
 def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
     """Every requested figure can be drawn for this arm and study (what the schema cannot know: the arm's task and
     joints, the kinds of problems), else a :class:`StudyError` naming the figure's key; ``actdesign check`` runs
@@ -613,6 +626,8 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
             if len(posture) != arm.n_joints:
                 raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(posture)}")
             check_within_limits(arm, np.deg2rad([posture]), f"{key}.posture", planar_limits)
+        if f.kind == "polytope3d":
+            _check_polytope3d(arm, f, key, drawn, planar_limits)
         if f.kind in ("capability", "postures") and drawn > 12:
             raise StudyError(f"{key}.designs", f"a {f.kind} figure draws at most 12 designs side by side; the study "
                                                f"has {drawn - 1}: list the ones to draw in {key}.designs")

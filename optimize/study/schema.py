@@ -1328,27 +1328,29 @@ class ProblemSpec(StrictModel):
 
 #: Figures of a sizing problem (``problem`` names it; default: the study's first sizing problem).
 SIZING_FIGURES = ("torques", "torque_speed", "binding")
-FIGURE_KINDS = ("capability", "postures", "indices", "pareto", "split") + SIZING_FIGURES
+FIGURE_KINDS = ("capability", "polytope3d", "postures", "indices", "pareto", "split") + SIZING_FIGURES
 
 
 class FigureSpec(StrictModel):
     """A figure of the report."""
 
     kind: Annotated[str, BeforeValidator(_choice(*FIGURE_KINDS))] = Field(
-        description="capability (ellipsoids and exact sets at one posture, paper Figs. 3-5), postures (ellipsoid "
+        description="capability (ellipsoids and exact sets at one posture, paper Figs. 3-5), polytope3d (the exact "
+                    "3-D sets of a 3-D task at one posture, one panel per design, with the inradius ball and the "
+                    "arm with its actuator paths), postures (ellipsoid "
                     "shapes over postures, Fig. 6), indices (w_v, w_m, w_r over the posture sweep, Figs. 7-9), "
                     "pareto (a pareto front), split (optimal limits of each problem); of a sizing problem: "
                     "torques (required against available force of each actuator over each trajectory's time), "
                     "torque_speed (operating points in the torque-speed plane with each actuator's limits), "
                     "binding (the binding postures in the workspace)")
     name: Name | None = Field(None, description="file name without extension (default from kind and measure)")
-    measure: Measure | None = Field(None, description="the measure drawn (needed by capability and indices "
-                                                      "figures; one of evaluate.measures)")
+    measure: Measure | None = Field(None, description="the measure drawn (needed by capability, polytope3d and "
+                                                      "indices figures; one of evaluate.measures)")
     designs: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
         None, description="designs to draw: reference designs, optima (optimum_<problem>) or conventional (default: "
                           "all)")
     posture: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
-        None, description="posture [deg] of a capability figure")
+        None, description="posture [deg] of a capability or polytope3d figure")
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
                         BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
         None, description="postures [deg] of a postures figure (default: the paper's four)")
@@ -1363,11 +1365,11 @@ class FigureSpec(StrictModel):
     @model_validator(mode="after")
     def _needs(self) -> "FigureSpec":
         problems = []
-        if self.kind in ("capability", "indices") and self.measure is None:
+        if self.kind in ("capability", "polytope3d", "indices") and self.measure is None:
             problems.append(_keyed("measure", f"{_article(self.kind)} {self.kind} figure needs a measure (MFE, DME "
                                               "or IME)"))
-        if self.kind == "capability" and self.posture is None:
-            problems.append(_keyed("posture", "a capability figure needs a posture [deg]"))
+        if self.kind in ("capability", "polytope3d") and self.posture is None:
+            problems.append(_keyed("posture", f"{_article(self.kind)} {self.kind} figure needs a posture [deg]"))
         if self.unextended and (self.kind != "capability" or self.measure != "MFE"):
             problems.append(_keyed("unextended", "unextended ellipses are drawn on a capability figure of the MFE "
                                                  "only"))
