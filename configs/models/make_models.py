@@ -48,9 +48,82 @@ PLANAR = {
     ],
 }
 
-AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+# -- 7-joint right arm, hanging along -y at q = 0 (OpenSim axes: x forward, y up, z to the right) ---------------------
+# Shoulder flexion (z), abduction (-x) and rotation (y) at the shoulder centre (the ground origin), elbow flexion (z),
+# forearm pronation (y, the radius about the forearm axis), wrist flexion (z) and deviation (x). Points in each body's
+# frame (origin at its proximal joint, axes of ground at q = 0) [m]; forces roughly after Holzbaur et al. (2005).
+# Without wrapping surfaces or a moving scapula the lines of the shoulder muscles turn past their origins when the arm
+# is raised far, so the coordinate ranges are a working region: the pull-only muscles span every joint direction
+# (A(q) u = 0 with all u > 0 is feasible) at 294 of 300 random postures in it (the planar arm: at all).
+
+_SMALL = (0.05, (0.0, 0.0, 0.0), (1e-5, 1e-5, 1e-5))  # the massless-ish links between coincident joint axes
+ARM7 = {
+    "name": "arm7_muscles",
+    "bodies": [
+        ("shoulder_link1", "ground", (0.0, 0.0, 0.0), "z", *_SMALL, "shoulder_flexion", (-0.3, 1.5)),
+        ("shoulder_link2", "shoulder_link1", (0.0, 0.0, 0.0), "-x", *_SMALL, "shoulder_abduction", (0.0, 0.8)),
+        ("humerus", "shoulder_link2", (0.0, 0.0, 0.0), "y", 2.0, (0.0, -0.15, 0.0), (0.015, 0.002, 0.015),
+         "shoulder_rotation", (-0.8, 0.8)),
+        ("ulna", "humerus", (0.0, -0.30, 0.0), "z", 0.8, (0.0, -0.12, 0.0), (0.004, 0.0005, 0.004),
+         "elbow_flexion", (0.2, 2.2)),
+        ("radius", "ulna", (0.0, 0.0, 0.0), "y", 0.4, (0.0, -0.12, 0.005), (0.002, 0.0002, 0.002),
+         "pronation", (-1.0, 1.0)),
+        ("proximal_row", "radius", (0.0, -0.25, 0.0), "z", *_SMALL, "wrist_flexion", (-0.8, 0.8)),
+        ("hand", "proximal_row", (0.0, 0.0, 0.0), "x", 0.4, (0.0, -0.06, 0.0), (0.0005, 0.0001, 0.0005),
+         "wrist_deviation", (-0.3, 0.3)),
+    ],
+    "tip": ("hand_point", "hand", (0.0, -0.08, 0.0)),
+    "muscles": [
+        ("delt_anterior", 1100.0, [("ground", (0.04, 0.02, 0.01)), ("humerus", (0.025, -0.02, 0.01)),
+                                   ("humerus", (0.01, -0.13, 0.01))]),
+        ("delt_middle", 1100.0, [("ground", (0.0, 0.03, 0.04)), ("humerus", (0.0, -0.01, 0.03)),
+                                 ("humerus", (0.005, -0.13, 0.015))]),
+        ("delt_posterior", 950.0, [("ground", (-0.05, 0.02, 0.01)), ("humerus", (-0.025, -0.02, 0.01)),
+                                   ("humerus", (0.0, -0.13, 0.01))]),
+        ("supraspinatus", 500.0, [("ground", (-0.04, 0.03, -0.02)), ("humerus", (0.0, 0.01, 0.025))]),
+        # the rotator cuff wraps the humeral head: a via point on shoulder_link2 (which turns with flexion and
+        # abduction but not with rotation) keeps the sign of its rotation moment arm over the whole range
+        ("infraspinatus", 900.0, [("ground", (-0.07, -0.02, -0.03)), ("shoulder_link2", (-0.0268, 0.0, -0.0134)),
+                                  ("humerus", (-0.01, -0.005, 0.02))]),
+        ("teres_minor", 350.0, [("ground", (-0.06, -0.06, -0.03)), ("shoulder_link2", (-0.0268, -0.02, -0.0134)),
+                                ("humerus", (-0.01, -0.02, 0.02))]),
+        ("subscapularis", 1000.0, [("ground", (-0.03, -0.03, -0.06)), ("shoulder_link2", (-0.0073, -0.01, -0.0291)),
+                                   ("humerus", (0.02, -0.01, -0.005))]),
+        ("teres_major", 400.0, [("ground", (-0.06, -0.10, -0.05)), ("humerus", (0.005, -0.05, -0.01))]),
+        ("pec_major", 900.0, [("ground", (0.06, -0.05, -0.12)), ("humerus", (0.015, -0.06, 0.0))]),
+        ("lat_dorsi", 800.0, [("ground", (-0.06, -0.15, -0.10)), ("humerus", (0.01, -0.05, -0.005))]),
+        ("coracobrachialis", 250.0, [("ground", (0.03, 0.0, -0.02)), ("humerus", (0.005, -0.14, -0.005))]),
+        ("biceps_long", 620.0, [("ground", (0.01, 0.02, 0.015)), ("humerus", (0.025, -0.05, 0.005)),
+                                ("humerus", (0.025, -0.15, 0.0)), ("radius", (0.02, -0.05, 0.0))]),
+        ("biceps_short", 440.0, [("ground", (0.03, 0.0, -0.02)), ("humerus", (0.025, -0.08, -0.005)),
+                                 ("humerus", (0.022, -0.16, -0.005)), ("radius", (0.018, -0.05, -0.005))]),
+        ("brachialis", 990.0, [("humerus", (0.02, -0.15, 0.0)), ("ulna", (0.015, -0.05, 0.0))]),
+        ("brachioradialis", 260.0, [("humerus", (0.015, -0.22, 0.01)), ("radius", (0.02, -0.22, 0.01))]),
+        ("triceps_long", 800.0, [("ground", (-0.02, -0.03, -0.01)), ("humerus", (-0.02, -0.05, 0.0)),
+                                 ("humerus", (-0.017, -0.2, 0.0)), ("ulna", (-0.0129, 0.0215, 0.0))]),
+        ("triceps_lateral", 620.0, [("humerus", (-0.015, -0.08, 0.005)), ("humerus", (-0.017, -0.2, 0.005)),
+                                    ("ulna", (-0.0129, 0.0215, 0.005))]),
+        ("triceps_medial", 620.0, [("humerus", (-0.012, -0.15, -0.005)), ("humerus", (-0.017, -0.2, -0.005)),
+                                   ("ulna", (-0.0129, 0.0215, -0.005))]),
+        ("anconeus", 350.0, [("humerus", (-0.005, -0.29, 0.02)), ("ulna", (-0.01, -0.03, 0.01))]),
+        ("pronator_teres", 570.0, [("humerus", (0.01, -0.29, -0.02)), ("radius", (0.01, -0.12, 0.012))]),
+        ("supinator", 480.0, [("ulna", (-0.01, -0.04, -0.01)), ("radius", (0.012, -0.06, 0.008))]),
+        ("pronator_quadratus", 200.0, [("ulna", (-0.005, -0.22, -0.015)), ("radius", (0.012, -0.22, 0.005))]),
+        ("flexor_carpi_radialis", 400.0, [("humerus", (0.01, -0.29, -0.022)), ("radius", (0.015, -0.24, 0.0)),
+                                          ("hand", (0.012, -0.04, 0.01))]),
+        ("flexor_carpi_ulnaris", 480.0, [("ulna", (0.0, -0.05, -0.015)), ("radius", (0.01, -0.24, -0.012)),
+                                         ("hand", (0.01, -0.03, -0.015))]),
+        ("extensor_carpi_radialis", 300.0, [("humerus", (-0.005, -0.27, 0.02)), ("radius", (-0.012, -0.24, 0.01)),
+                                            ("hand", (-0.01, -0.04, 0.012))]),
+        ("extensor_carpi_ulnaris", 280.0, [("ulna", (-0.01, -0.05, 0.0)), ("radius", (-0.012, -0.24, -0.01)),
+                                           ("hand", (-0.01, -0.04, -0.015))]),
+    ],
+}
+
+AXES = {"x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 # body-fixed XYZ rotation of the joint frames that turns their z axis onto the joint axis
-FRAME_ROTATION = {"x": (0.0, math.pi / 2, 0.0), "y": (-math.pi / 2, 0.0, 0.0), "z": (0.0, 0.0, 0.0)}
+FRAME_ROTATION = {"x": (0.0, math.pi / 2, 0.0), "-x": (0.0, -math.pi / 2, 0.0), "y": (-math.pi / 2, 0.0, 0.0),
+                  "z": (0.0, 0.0, 0.0)}
 
 
 def write_osim(spec: dict, path: Path) -> None:
@@ -130,3 +203,5 @@ def write_urdf(spec: dict, path: Path) -> None:
 if __name__ == "__main__":
     write_osim(PLANAR, HERE / "planar_arm_6_muscles.osim")
     write_urdf(PLANAR, HERE / "planar_arm.urdf")
+    write_osim(ARM7, HERE / "arm7_muscles.osim")
+    write_urdf(ARM7, HERE / "arm7.urdf")
