@@ -13,10 +13,14 @@ model is loaded, so :mod:`manipulability` imports without it. API (names kept st
     model.joint_limits           # (lower, upper) coordinate ranges [rad]
     arms = model.moment_arm_model()            # an OsimMomentArms (a MomentArmModel)
     arm = model.arm("hand", task="planar")     # an OsimArm (an Arm): J of a point, M, bias torques
+    actuation = model.actuation(arm)           # an Actuation with A(q) and the pull-only limits (0, F_max)
     A = arms.moment_arms(arm, q)               # (N, n, m) [m]
     l = arms.length(arm, q)                    # (N, m) [m]
     data = arm.posture_data(q)                 # PostureData (J, M, gravity, coriolis, ...)
     table = model.table(q)                     # a MomentArmTable: save_npz / save_csv, then no OpenSim needed
+
+OpenSim logs every model it loads to stdout at its default level ``Info``; loading a model through this module sets
+OpenSim's log level to ``Warn`` if it was at that default (a level you set yourself is kept).
 
 Model format
 ------------
@@ -49,6 +53,7 @@ import numpy as np
 
 from ._batch import as_postures
 from ._validate import check_instance, short_repr
+from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ModelError, ShapeError, ValueDomainError
 from .moment_arms import MomentArmModel, MomentArmTable, _n_joints
@@ -112,6 +117,8 @@ class OsimModel:
     def __init__(self, path):
         p = _check_file(path)
         osim = load_opensim()
+        if osim.Logger.getLevelString() == "Info":  # OpenSim's default: "[info] Loaded model ..." on stdout
+            osim.Logger.setLevelString("Warn")  # (restoring it would log "[info] Set log level to Info.")
         try:
             model = osim.Model(str(p))
             for c in _items(model.getCoordinateSet()):
@@ -213,6 +220,12 @@ class OsimModel:
     def moment_arm_model(self) -> "OsimMomentArms":
         """The muscles as a :class:`~manipulability.moment_arms.MomentArmModel`."""
         return OsimMomentArms(self)
+
+    def actuation(self, arm: Arm, limits=None, **options) -> Actuation:
+        r"""The muscles as an :class:`~manipulability.actuation.Actuation` on ``arm``: :math:`\tau = A(q)\,u` with
+        :math:`A(q)` from ``computeMomentArm`` and, by default, the pull-only limits :attr:`limits`
+        (:math:`0 \le u \le F_{max}`). ``options`` go to :meth:`MomentArmModel.actuation` (names, speed limits)."""
+        return self.moment_arm_model().actuation(arm, self.limits if limits is None else limits, **options)
 
     def arm(self, frame: str, point=(0.0, 0.0, 0.0), *, task: str = "position", gravity=None) -> "OsimArm":
         """The model's rigid bodies as an :class:`~manipulability.arms.Arm` whose task is a point of ``frame``
