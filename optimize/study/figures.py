@@ -131,7 +131,8 @@ def _study_title(rs: ResolvedStudy) -> str:
 # ----------------------------------------------------------------------------------------------------------------
 def _cases(run: StudyRun, names) -> list[F.Case]:
     designs = {d.name: d for d in run.designs}
-    chosen = names if names else [d.name for d in run.study.designs]
+    chosen = [n for n in (names if names else [d.name for d in run.study.designs]) if n in designs]  # an optimum
+    # whose problem failed is not drawn (the report says why)
     order = [d.name for d in run.designs]
     labels = _design_labels(run)
     return [F.Case(labels[n], designs[n].actuation, designs[n].c_comp,

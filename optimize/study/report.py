@@ -439,8 +439,9 @@ def _actuator_asked(a: dict) -> str:
     if a.get("via_points"):
         return f"{name} a path " + " → ".join(str(p["body"]) for p in a["via_points"])
     ref = a.get("table") or a.get("osim") or {}
-    column = ref.get("column") or ref.get("muscle") or a["name"]
-    return f"{name} `{column}` of {ref.get('file')}"
+    column = ref.get("column") or ref.get("muscle")
+    what = ("column" if a.get("table") else "muscle") + (f" `{column}`" if column and column != a["name"] else "")
+    return f"{name} ({what} of {Path(str(ref.get('file'))).name})"
 
 
 def _asked(doc: dict) -> list[str]:

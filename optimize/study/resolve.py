@@ -38,9 +38,18 @@ from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 from optimize.objectives import Objective
 
 from .errors import StudyError
-from .muscles import StudyMomentArms, actuation_of, build_model
+from .muscles import StudyMomentArms, actuation_of, build_model, with_model_limits
 from .postures import PostureSet, build_postures, check_within_limits
-from .schema import MAX_CAPACITY_SPREAD, NAME_PATTERN, DesignSpec, PlanarArmSpec, ProblemSpec, Study, UrdfArmSpec
+from .schema import (
+    MAX_CAPACITY_SPREAD,
+    NAME_PATTERN,
+    DesignSpec,
+    LimitSpec,
+    PlanarArmSpec,
+    ProblemSpec,
+    Study,
+    UrdfArmSpec,
+)
 
 __all__ = ["Design", "ProblemPlan", "SizingPlan", "RequirementPlan", "ResolvedStudy", "resolve_study",
            "study_payload", "resolve_payload", "RESULTS_SCHEMA",
@@ -379,6 +388,13 @@ def _check_capacity_spread(A: np.ndarray, limit_specs, names, key: str) -> None:
                               f"{MAX_CAPACITY_SPREAD:g} (the representable range of a study)")
 
 
+def _own_limit(a) -> LimitSpec:
+    """An actuator's own limit (an osim muscle's default is filled in by :func:`with_model_limits`)."""
+    if a.limit is None:  # pragma: no cover - resolve_study fills every default first
+        raise StudyError("actuators", f"actuator {a.name} has no limit")
+    return a.limit
+
+
 def _varying(study: Study, names) -> list[str]:
     """The actuators among ``names`` whose moment arms change with posture (line, via_points, table, osim)."""
     by_name = {a.name: a for a in study.actuators}
@@ -407,7 +423,7 @@ def _design(arm: Arm, study: Study, i: int, d: DesignSpec, model: StudyMomentArm
             raise StudyError(f"{key}.alignment", f"design {d.name} has actuators whose moment arms change with "
                                                  f"posture ({', '.join(varying)}): their alignment comes from their "
                                                  "paths, tables or models and cannot be overridden")
-        limits = [(d.limits or {}).get(a, by_name[a].limit) for a in names]
+        limits = [(d.limits or {}).get(a, _own_limit(by_name[a])) for a in names]
         return Design(d.name, _model_design(arm, study, model, names, limits, key), d.c_comp, d.baseline, False,
                       d.description)
     cols = [_column(arm, by_name[a].joints or {}, f"actuators[{[x.name for x in study.actuators].index(a)}].joints")
@@ -421,7 +437,7 @@ def _design(arm: Arm, study: Study, i: int, d: DesignSpec, model: StudyMomentArm
     elif isinstance(d.alignment, dict):
         for a, joints in d.alignment.items():
             cols[names.index(a)] = _column(arm, joints, f"{key}.alignment.{a}")
-    limits = [(d.limits or {}).get(a, by_name[a].limit) for a in names]
+    limits = [(d.limits or {}).get(a, _own_limit(by_name[a])) for a in names]
     act = _actuation(arm, cols, limits, names, key, [by_name[a].speed_limit for a in names])
     return Design(d.name, act, d.c_comp, d.baseline, False, d.description)
 
@@ -475,13 +491,17 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     planar_limits = study.arm.joint_limits if isinstance(study.arm, PlanarArmSpec) else None
 
     names = [a.name for a in study.actuators]
-    model = build_model(arm, study, base_dir)
+    varying = not all(a.constant for a in study.actuators)
+    # a model tabulated at the study's postures (an .osim one) needs them first; constant studies keep the old order
+    early = _postures(arm, study, reduced, planar_limits) if varying else None
+    model = build_model(arm, study, base_dir, _evaluated_postures(arm, study, early[3])) if early else None
+    study = with_model_limits(study, model)
     if model is None:
         cols = [_column(arm, a.joints or {}, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
-        base_act = _actuation(arm, cols, [a.limit for a in study.actuators], names, "actuators",
+        base_act = _actuation(arm, cols, [_own_limit(a) for a in study.actuators], names, "actuators",
                               [a.speed_limit for a in study.actuators])
     else:
-        base_act = _model_design(arm, study, model, names, [a.limit for a in study.actuators], "actuators")
+        base_act = _model_design(arm, study, model, names, [_own_limit(a) for a in study.actuators], "actuators")
     base = Design("base", base_act, 1.0, False, False, "the actuators with their own limits")
 
     _check_candidates(arm, study)
@@ -512,14 +532,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
             if d.actuation.speed_limits is None:
                 raise StudyError("evaluate.measures", f"the velocity measure needs a speed_limit on every actuator; "
                                                       f"design {d.name} has none")
-    posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
-                                        planar_limits=planar_limits))
-    skipped = np.zeros(0, dtype=int)
-    skipped_q = np.zeros((0, arm.n_joints))
-    if study.evaluate.singular == "skip":
-        posture_sets, skipped, skipped_q = _drop_singular(arm, posture_sets)
-    q = np.concatenate([p.q for p in posture_sets], axis=0)
-    q.setflags(write=False)
+    posture_sets, skipped, skipped_q, q = early or _postures(arm, study, reduced, planar_limits)
     if model is not None:
         model.check(arm, q)
         _check_figure_designs(study, designs)
@@ -539,6 +552,34 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                          content_hash=content_hash(study, urdf_xml, reduced, name),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
+    """The study's posture sets in radians (singular ones dropped under ``evaluate.singular: skip``), the dropped
+    ones' places and angles, and every posture (N, n) [rad]."""
+    posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
+                                        planar_limits=planar_limits))
+    skipped = np.zeros(0, dtype=int)
+    skipped_q = np.zeros((0, arm.n_joints))
+    if study.evaluate.singular == "skip":
+        posture_sets, skipped, skipped_q = _drop_singular(arm, posture_sets)
+    q = np.concatenate([p.q for p in posture_sets], axis=0)
+    q.setflags(write=False)
+    return posture_sets, skipped, skipped_q, q
+
+
+def _evaluated_postures(arm: Arm, study: Study, q: np.ndarray) -> np.ndarray:
+    """Every posture [rad] the study evaluates its actuators at: its postures and its figures' postures (those of
+    the arm's joint count; a wrong one is refused later, naming the figure)."""
+    extra = [f.posture for f in study.figures if f.posture and len(f.posture) == arm.n_joints]
+    extra += [p for f in study.figures for p in (f.postures or []) if len(p) == arm.n_joints]
+    # each posture once (a table refuses repeated postures): exact repeats, and a figure's posture within 1e-9 rad
+    # of one already there
+    Q = np.unique(np.asarray(q), axis=0)
+    for p in np.deg2rad(np.array(extra, dtype=float)).reshape(-1, arm.n_joints):
+        if np.min(np.max(np.abs(Q - p), axis=1)) > 1e-9:
+            Q = np.vstack([Q, p])
+    return Q
 
 
 def _check_figure_designs(study: Study, designs: list[Design]) -> None:
@@ -706,7 +747,7 @@ def problem_bounds(study: Study, p: ProblemSpec, start: Design) -> dict[str, tup
     out: dict[str, tuple[float, float]] = {}
     for j, a in enumerate(start.actuation.names):
         r = float(start.actuation.half_range[j])
-        own = by_name[a].limit.bounds if a in by_name else None
+        own = _own_limit(by_name[a]).bounds if a in by_name else None
         if p.limit_bounds and a in p.limit_bounds:
             lo, hi = p.limit_bounds[a]
         elif own is not None:
@@ -736,7 +777,7 @@ def _topology_space(study: Study, p: ProblemSpec, d: Design, total: float, key: 
     for a in act.names:
         if p.limit_bounds and a in p.limit_bounds:
             bounds.append((p.limit_bounds[a][0], p.limit_bounds[a][1]))
-        elif a in by_name and (own := by_name[a].limit.bounds) is not None:
+        elif a in by_name and (own := _own_limit(by_name[a]).bounds) is not None:
             bounds.append((own[0], own[1]))
         else:
             bounds.append((0.0, np.inf))

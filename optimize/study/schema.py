@@ -771,9 +771,11 @@ class ActuatorSpec(StrictModel):
     table: TableRefSpec | None = Field(None, description="moment arms from a table file {file, column} at the "
                                                          "table's postures")
     osim: OsimRefSpec | None = Field(None, description="a muscle of an OpenSim model {file, muscle}")
-    limit: Limit = Field(description="limit: a positive number (symmetric), {lower, upper} (a box; pull-only "
-                                     "muscles have lower 0), and optional bounds [min, max] to make it free; N m for a "
-                                     "joints actuator, N for line, via_points, table and osim")
+    limit: Limit | None = Field(None, description="limit: a positive number (symmetric), {lower, upper} (a box; "
+                                                  "pull-only muscles have lower 0), and optional bounds [min, max] to "
+                                                  "make it free; N m for a joints actuator, N for line, via_points, "
+                                                  "table and osim; required except for osim, whose default is the "
+                                                  "muscle's pull-only box [0, max isometric force]")
     speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit, |actuator speed| <= speed_limit "
                                                              "with actuator speed = A^T qdot (needed by the velocity "
                                                              "measure)")
@@ -787,6 +789,8 @@ class ActuatorSpec(StrictModel):
             raise _err(f"{expected}, got none")
         if len(given) > 1:
             raise _keyed(given[1], f"{expected}, got {' and '.join(given)}")
+        if self.limit is None and self.osim is None:
+            raise _keyed("limit", "missing required key (only an osim muscle takes its limit from the model)")
         return self
 
     @property
