@@ -19,8 +19,10 @@ model is loaded, so :mod:`manipulability` imports without it. API (names kept st
     data = arm.posture_data(q)                 # PostureData (J, M, gravity, coriolis, ...)
     table = model.table(q)                     # a MomentArmTable: save_npz / save_csv, then no OpenSim needed
 
-OpenSim logs every model it loads to stdout at its default level ``Info``; loading a model through this module sets
-OpenSim's log level to ``Warn`` if it was at that default (a level you set yourself is kept).
+OpenSim logs every model it loads to stdout at its default level ``Info``, and to a file ``opensim.log`` that it
+creates in the working directory. Loading a model through this module sets OpenSim's log level to ``Warn`` if it was
+at that default (a level you set yourself is kept) and removes OpenSim's default file sink, once
+(``opensim.Logger.addFileSink()`` brings it back).
 
 Model format
 ------------
@@ -75,7 +77,14 @@ def load_opensim() -> Any:
     except ImportError as e:
         raise ModelError(f"OpenSim models need the optional extra: {OSIM_EXTRA} (the opensim package is not "
                          f"importable: {e})") from None
+    global _FILE_SINK_REMOVED
+    if not _FILE_SINK_REMOVED:  # else OpenSim's first message creates opensim.log in the working directory
+        opensim.Logger.removeFileSink()
+        _FILE_SINK_REMOVED = True
     return opensim
+
+
+_FILE_SINK_REMOVED = False
 
 
 def _check_file(path) -> Path:

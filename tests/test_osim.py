@@ -16,7 +16,7 @@ from manipulability.arms.pinocchio_arm import PinocchioArm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import ModelError, ShapeError, ValueDomainError
 from manipulability.moment_arms import MomentArmTable, ViaPointActuators
-from manipulability.osim import OsimArm, OsimModel  # imports without OpenSim (loaded with the first model)
+from manipulability.osim import OsimArm, OsimModel, load_opensim  # no OpenSim import until a model loads
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "configs" / "models"
@@ -281,3 +281,22 @@ def test_manipulability_imports_without_opensim():
             "import manipulability, manipulability.moment_arms, manipulability.osim\n"
             "assert 'opensim' not in [m for m in sys.modules if sys.modules[m] is not None]\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=120)
+
+
+@needs_opensim
+def test_loading_writes_no_log_file_into_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    opensim = load_opensim()  # what OsimModel does first
+    level = opensim.Logger.getLevelString()
+    opensim.Logger.setLevelString("Debug")  # a level the user chose is kept: OpenSim logs every load at it
+    broken = tmp_path / "broken.osim"  # OpenSim logs its error before raising
+    broken.write_text(PLANAR_OSIM.read_text(encoding="utf-8").replace("/bodyset/humerus", "/bodyset/femur"),
+                      encoding="utf-8")
+    with pytest.raises(ModelError):
+        OsimModel(broken)
+    try:
+        OsimModel(PLANAR_OSIM).arm("hand").posture_data(np.zeros(2))
+        assert opensim.Logger.getLevelString() == "Debug"
+    finally:
+        opensim.Logger.setLevelString(level)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.osim"]
