@@ -17,17 +17,21 @@ from manipulability.errors import SolverError, ValueDomainError
 
 from ..problem import DesignProblem
 from ..solution import Solution
-from . import cvxpy_clarabel, fast, ipopt, sizing_ipopt, sizing_lp
+from . import cutting_plane, cvxpy_clarabel, fast, ipopt, sizing_ipopt, sizing_lp
 
 __all__ = ["REGISTRY", "ALIASES", "SOLVERS", "check_name", "select", "solve"]
 
 log = logging.getLogger(__name__)
 
-#: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here)
-REGISTRY = (fast, cvxpy_clarabel, ipopt, sizing_lp, sizing_ipopt)
+#: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here). The enumerating
+#: solvers of polytope objectives (fast, cvxpy_clarabel, ipopt) decline above
+#: :data:`~optimize.solvers.cutting_plane.ENUMERATION_LIMIT` candidate facets per posture and for a posture-dependent
+#: alignment, where ``cutting_plane`` (exact separation, no candidates) takes them
+REGISTRY = (fast, cvxpy_clarabel, cutting_plane, ipopt, sizing_lp, sizing_ipopt)
 
 #: the user-facing solver names and the registry names each tries, in order (``"auto"``: all)
-ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME, sizing_lp.NAME),
+ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME, cutting_plane.NAME,
+                                                                 sizing_lp.NAME),
            "cvxpy": (cvxpy_clarabel.NAME, sizing_lp.NAME), "nlp": (ipopt.NAME, sizing_ipopt.NAME)}
 SOLVERS = tuple(ALIASES)
 

@@ -11,6 +11,7 @@ from ..evaluate import posture_values
 from ..objectives import Objective
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
+from .cutting_plane import enumeration_reason
 
 NAME = "cvxpy_clarabel"
 
@@ -23,6 +24,8 @@ log = logging.getLogger(__name__)
 
 def supports(problem: DesignProblem) -> str | None:
     """Why the convex formulations do not take ``problem`` (:func:`optimize.convex.convex_support`), or ``None``."""
+    if (why := enumeration_reason(problem)) is not None:
+        return why
     return convex.convex_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 

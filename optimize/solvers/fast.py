@@ -12,6 +12,7 @@ from .. import fast_convex
 from ..objectives import CombinedObjective, Objective
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
+from .cutting_plane import enumeration_reason
 
 NAME = "fast"
 
@@ -25,6 +26,8 @@ log = logging.getLogger(__name__)
 def supports(problem: DesignProblem) -> str | None:
     """Why the fast path does not take ``problem`` (``None`` if it does): every term and the constraint must be one
     of its concave objectives (:func:`optimize.fast_convex.fast_support`)."""
+    if (why := enumeration_reason(problem)) is not None:
+        return why
     if problem.combined and problem.constraint is not None:
         return "a constrained combined objective is not on the fast path"
     terms = problem.terms + ((problem.constraint,) if problem.constraint is not None else ())

@@ -8,12 +8,15 @@ import numpy as np
 from .. import nlp
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
+from .cutting_plane import enumeration_reason
 
 NAME = "ipopt"
 
 
 def supports(problem: DesignProblem) -> str | None:
     """Why the NLP does not take ``problem`` (:func:`optimize.nlp.nlp_support`), or ``None``."""
+    if (why := enumeration_reason(problem)) is not None:
+        return why
     return nlp.nlp_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 
