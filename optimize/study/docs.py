@@ -40,6 +40,10 @@ SECTIONS: tuple[Section, ...] = (
     Section(S.PlanarArmSpec, "arm: type planar", "arm-planar"),
     Section(S.UrdfArmSpec, "arm: type urdf", "arm-urdf"),
     Section(S.ActuatorSpec, "actuators[]", "actuators"),
+    Section(S.LineSpec, "actuators[].line", "line", 3),
+    Section(S.PointSpec, "actuators[].line.origin, .insertion and actuators[].via_points[]", "point", 3),
+    Section(S.TableRefSpec, "actuators[].table", "table", 3),
+    Section(S.OsimRefSpec, "actuators[].osim", "osim", 3),
     Section(S.LimitSpec, "actuators[].limit", "limit", 3),
     Section(S.DesignSpec, "designs[]", "designs"),
     Section(S.SweepPostures, "postures: type sweep", "postures-sweep"),
@@ -76,7 +80,7 @@ of a study: unknown keys, wrong types and values out of range are then marked as
 
 - **Angles are in degrees** everywhere in a file (postures, joint ranges, locked joints); the loader converts them
   to radians once. Lengths are in m, masses in kg, gravity in m/s^2, actuator limits in the actuator's own unit
-  (N m for a joint torque).
+  (N m for a joint torque, N for a muscle or linear actuator along a path: `line`, `via_points`, `table`, `osim`).
 - **Numbers** may be written as text: a fraction or a square root, `2/3`, `sqrt(2)`, `-sqrt(3)/2`, `1e-3`. Every
   number has a magnitude of at most 1e12, and each physical quantity its own range (below).
 - **Names** (of the study, actuators, designs, problems, figures) have at most 64 letters, digits, `_`, `.` and
@@ -93,6 +97,53 @@ The study `actdesign init my_study` writes; it runs as it is (`actdesign run my_
 
 ```yaml
 {example}```
+
+## Muscles: actuators along paths
+
+An actuator is a column of the alignment `A` (joint torques = `A u`). With `joints` the column is constant (a pulley
+of fixed radius, the example above). A muscle, a tendon or a linear actuator instead pulls along a path whose length
+`l(q)` changes with the posture, and its column is the moment arm `A(q) = -dl/dq^T` [m], evaluated at every posture:
+its limit is then a tension [N], pull-only `{lower: 0, upper: F_max}`. Give exactly one of:
+
+- `line: {origin: {body, point}, insertion: {body, point}`: a straight line between two attachment points;
+- `via_points: [{body, point}, ...]`: a path of straight segments through at least 2 points (origin, via points,
+  insertion);
+- `table: {file, column}`: a column of a moment-arm table file (CSV or NPZ, postures in radians, moment arms in m;
+  formats in `manipulability.moment_arms`), at the table's postures only (it is not interpolated);
+- `osim: {file, muscle}`: a muscle of an OpenSim model (needs `pip install 'actdesign[osim]'`); the arm is the model's
+  equivalent URDF (the same joints in the same order); without `limit` the muscle's pull-only box is
+  `[0, max isometric force]`.
+
+A body is a link index on a planar arm (0 the base, 1 .. n the links; a point `[x, y]` in the link's frame, origin at
+its proximal joint, x along the link) or a frame name on a URDF arm (a point `[x, y, z]` in that frame). A study whose
+actuators are all muscles has no automatic conventional arm (joint torques in N m and muscle forces in N have no
+common total): the actuators' own limits are the baseline unless a design says `baseline: true`.
+`configs/arm7_muscles.yaml` (a 7-joint URDF arm with 27 muscles) and `configs/osim_planar_arm.yaml` (an OpenSim
+arm) are complete studies; a two-joint arm with four muscles:
+
+```yaml
+name: planar_muscles
+arm: {type: planar, lengths: [0.3, 0.25], masses: [2.0, 1.5], gravity: 9.81}
+actuators:
+  - name: flexor                 # shoulder flexor: base -> upper arm
+    line: {origin: {body: 0, point: [-0.04, 0.05]}, insertion: {body: 1, point: [0.1, 0.012]}}
+    limit: {lower: 0, upper: 800, bounds: [40, 600]}      # [N]; bounds move the half-range F_max / 2
+  - name: extensor
+    line: {origin: {body: 0, point: [0.04, -0.05]}, insertion: {body: 1, point: [0.1, -0.012]}}
+    limit: {lower: 0, upper: 800, bounds: [40, 600]}
+  - name: biceps                 # bi-articular, over a via point near the elbow
+    via_points: [{body: 0, point: [0.02, 0.03]}, {body: 1, point: [0.25, 0.025]}, {body: 2, point: [0.04, 0.01]}]
+    limit: {lower: 0, upper: 600, bounds: [40, 600]}
+  - name: triceps
+    via_points: [{body: 0, point: [-0.02, -0.03]}, {body: 1, point: [0.27, -0.025]}, {body: 2, point: [-0.03, -0.004]}]
+    limit: {lower: 0, upper: 700, bounds: [40, 600]}
+postures: {type: grid, axes: {joint1: {start: 0, stop: 90, num: 4}, joint2: {start: 30, stop: 120, num: 4}}}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - {name: best_split, objective: {measure: MFE, index: w_m, representation: polytope, aggregate: min}}
+figures:
+  - {kind: split, name: optimal_split}
+```
 """
 
 

@@ -523,7 +523,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
             designs.insert(0, _conventional(arm, base.actuation.total_output))
             if not study.designs:
                 designs.append(base)
-    if not study.designs and len(designs) == 1:
+    if not study.designs and len(designs) == 1 and designs[0].name != base.name:
         designs.append(base)
     designs.sort(key=lambda d: not d.baseline)  # baseline first, the rest in file order
 

@@ -1,0 +1,207 @@
+"""Study files with musculoskeletal actuators: lines between attachment points, via-point paths, moment-arm table
+columns (and osim muscles, through a table made by OpenSim): schema, validation naming the key, the resolved
+posture-dependent alignment against independent references, and a reduced copy of configs/arm7_muscles.yaml run
+end to end (figures written, the split reported)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from optimize.study.errors import StudyError
+from optimize.study.loader import load_study, validate_study
+
+from cli_support import ACTDESIGN, CONFIGS, cli_env
+
+# A two-link planar arm (lengths 0.3, 0.25 m) with four pull-only muscles: two lines and two via-point paths.
+PLANAR = {
+    "name": "planar_muscles",
+    "arm": {"type": "planar", "lengths": [0.3, 0.25], "masses": [2.0, 1.5]},
+    "actuators": [
+        {"name": "flexor", "line": {"origin": {"body": 0, "point": [-0.04, 0.05]},
+                                    "insertion": {"body": 1, "point": [0.1, 0.012]}},
+         "limit": {"lower": 0, "upper": 800}},
+        {"name": "extensor", "line": {"origin": {"body": 0, "point": [0.04, -0.05]},
+                                      "insertion": {"body": 1, "point": [0.1, -0.012]}},
+         "limit": {"lower": 0, "upper": 800}},
+        {"name": "biceps", "via_points": [{"body": 0, "point": [0.02, 0.03]}, {"body": 1, "point": [0.25, 0.025]},
+                                          {"body": 2, "point": [0.04, 0.01]}],
+         "limit": {"lower": 0, "upper": 600}},
+        {"name": "triceps", "via_points": [{"body": 0, "point": [-0.02, -0.03]},
+                                           {"body": 1, "point": [0.27, -0.025]},
+                                           {"body": 2, "point": [-0.03, -0.004]}],
+         "limit": {"lower": 0, "upper": 700}},
+    ],
+    "postures": {"type": "list", "angles": [[10, 40], [45, 90], [80, 120]]},
+    "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+}
+
+
+def _study(tmp_path: Path, doc: dict, name: str = "study.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def _with(doc: dict, **changes) -> dict:
+    out = yaml.safe_load(yaml.safe_dump(doc))
+    out.update(changes)
+    return out
+
+
+def _planar_point(lengths, q, body: int, p) -> np.ndarray:
+    """A point (x, y) of link ``body`` (0 = base) at posture ``q`` [rad], by the planar forward kinematics."""
+    x, phi = np.zeros(2), 0.0
+    for j in range(body):
+        if j > 0:
+            x = x + lengths[j - 1] * np.array([np.cos(phi), np.sin(phi)])
+        phi += q[j]
+    c, s = np.cos(phi), np.sin(phi)
+    return x + np.array([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+
+
+def _planar_length(lengths, q, path) -> float:
+    pts = [_planar_point(lengths, q, b, p) for b, p in path]
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:])))
+
+
+def _paths(doc: dict) -> list[list[tuple[int, list[float]]]]:
+    out = []
+    for a in doc["actuators"]:
+        pts = [a["line"]["origin"], a["line"]["insertion"]] if "line" in a else a["via_points"]
+        out.append([(p["body"], p["point"]) for p in pts])
+    return out
+
+
+def test_planar_lines_and_via_points_are_minus_dl_dq(tmp_path):
+    """The resolved A(q) at every study posture equals -dl/dq of the path lengths, computed here by planar forward
+    kinematics and central differences (step 1e-6 rad), to 1e-7 m; limits are the pull-only boxes in N."""
+    rs = load_study(_study(tmp_path, PLANAR))
+    act = rs.base.actuation
+    assert act.posture_dependent
+    A = np.asarray(act.alignments(rs.q))
+    lengths, h = [0.3, 0.25], 1e-6
+    for k, q in enumerate(rs.q):
+        for i, path in enumerate(_paths(PLANAR)):
+            for j in range(2):
+                dq = np.zeros(2)
+                dq[j] = h
+                fd = -(_planar_length(lengths, q + dq, path) - _planar_length(lengths, q - dq, path)) / (2 * h)
+                np.testing.assert_allclose(A[k, j, i], fd, atol=1e-7)
+    np.testing.assert_array_equal(act.lower, 0.0)
+    np.testing.assert_array_equal(act.upper, [800, 800, 600, 700])
+    # muscle forces and joint torques have no common total: the muscles' own limits are the baseline
+    assert [d.name for d in rs.designs] == ["base"] and rs.baseline.name == "base"
+
+
+def test_table_column_reproduces_the_table(tmp_path):
+    """A table actuator's A(q) at the study's postures is the table's entry (written here in the documented CSV
+    format), and a constant (joints) actuator beside it keeps its coefficients."""
+    q_deg = np.array([[10.0, 40.0], [45.0, 90.0]])
+    q = np.deg2rad(q_deg)
+    A = np.array([[[0.03, -0.02], [0.01, 0.0]], [[0.025, -0.03], [0.015, -0.01]]])  # (N, n, m) [m]
+    lines = ["q1,q2,A1:bi,A2:bi,A1:tri,A2:tri"]
+    lines += [",".join(repr(float(v)) for v in [*q[k], A[k, 0, 0], A[k, 1, 0], A[k, 0, 1], A[k, 1, 1]])
+              for k in range(2)]
+    (tmp_path / "arms.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    doc = _with(PLANAR, actuators=[
+        {"name": "biceps", "table": {"file": "arms.csv", "column": "bi"}, "limit": {"lower": 0, "upper": 500}},
+        {"name": "tri", "table": {"file": "arms.csv"}, "limit": {"lower": 0, "upper": 500}},
+        {"name": "motor", "joints": {"joint1": 1, "joint2": 0.5}, "limit": 20}],
+        postures={"type": "list", "angles": q_deg.tolist()})
+    rs = load_study(_study(tmp_path, doc))
+    got = np.asarray(rs.base.actuation.alignments(rs.q))
+    np.testing.assert_allclose(got[:, :, :2], A, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got[:, :, 2], [[1.0, 0.5], [1.0, 0.5]], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("actuator, key, pattern", [
+    ({"name": "a", "line": {"origin": {"body": 3, "point": [0, 0]}, "insertion": {"body": 1, "point": [0.1, 0]}},
+      "limit": 10}, "actuators[0].line.origin.body", r"unknown body 3; .* 0 \(the base\) \.\. 2"),
+    ({"name": "a", "line": {"origin": {"body": 0, "point": [0, 0, 0]}, "insertion": {"body": 1, "point": [0.1, 0]}},
+      "limit": 10}, "actuators[0].line.origin.point", r"expected 2 coordinates \(x, y\)"),
+    ({"name": "a", "via_points": [{"body": 0, "point": [0, 0]}], "limit": 10}, "actuators[0].via_points",
+     r"at least 2 points"),
+    ({"name": "a", "table": {"file": "nowhere.csv"}, "limit": 10}, "actuators[0].table.file",
+     r"no such moment-arm table file"),
+    ({"name": "a", "line": {"origin": {"body": 0, "point": [0, 0]}, "insertion": {"body": 1, "point": [0.1, 0]}}},
+     "actuators[0].limit", r"missing required key"),
+    ({"name": "a", "joints": {"joint1": 1}, "line": {"origin": {"body": 0, "point": [0, 0]},
+                                                     "insertion": {"body": 1, "point": [0.1, 0]}}, "limit": 1},
+     "actuators[0].line", r"exactly one of joints, line, via_points, table, osim"),
+])
+def test_bad_actuators_are_refused_naming_the_key(tmp_path, actuator, key, pattern):
+    doc = _with(PLANAR, actuators=[actuator] + PLANAR["actuators"][1:])
+    with pytest.raises(StudyError) as info:
+        load_study(_study(tmp_path, doc))
+    problems = dict(info.value.problems)
+    assert key in problems, problems
+    assert re.search(pattern, problems[key]), problems[key]
+
+
+def test_table_with_other_joints_is_refused(tmp_path):
+    (tmp_path / "three.csv").write_text("q1,q2,q3,A1:x,A2:x,A3:x\n0,0,0,0.01,0.01,0.01\n", encoding="utf-8")
+    doc = _with(PLANAR, actuators=[{"name": "x", "table": {"file": "three.csv"}, "limit": 10}]
+                + PLANAR["actuators"][1:])
+    with pytest.raises(StudyError, match=r"actuators\[0\]\.table\.file: table three\.csv has postures of 3 joints but "
+                                         r"the arm has 2 \(joint1, joint2\)"):
+        load_study(_study(tmp_path, doc))
+
+
+def test_unknown_urdf_frame_lists_the_frames(tmp_path):
+    shutil.copytree(CONFIGS / "urdf", tmp_path / "urdf")
+    doc = {"name": "u", "arm": {"type": "urdf", "path": "urdf/arm7.urdf", "tip_frame": "palm"},
+           "actuators": [{"name": "m", "line": {"origin": {"body": "scapula", "point": [0, 0, 0]},
+                                                "insertion": {"body": "upper_arm", "point": [0.1, 0, 0]}},
+                          "limit": {"lower": 0, "upper": 100}}],
+           "postures": {"type": "list", "angles": [[0, 30, 0, 60, 0, 0, 0]]}, "evaluate": {"measures": ["MFE"]}}
+    with pytest.raises(StudyError, match=r"actuators\[0\]\.line\.origin\.body: unknown frame 'scapula'; the frames "
+                                         r"of this URDF arm are torso, .*upper_arm"):
+        load_study(_study(tmp_path, doc))
+
+
+def test_design_cannot_override_a_path_alignment(tmp_path):
+    doc = _with(PLANAR, designs=[{"name": "d", "alignment": {"flexor": {"joint1": 0.03}}}])
+    with pytest.raises(StudyError, match=r"designs\[0\]\.alignment: design d has actuators whose moment arms change "
+                                         r"with posture"):
+        load_study(_study(tmp_path, doc))
+
+
+def test_schema_accepts_the_new_keys():
+    study = validate_study(PLANAR)
+    assert [a.source for a in study.actuators] == ["line", "line", "via_points", "via_points"]
+    assert not any(a.constant for a in study.actuators)
+
+
+def _reduced_arm7(tmp_path: Path) -> Path:
+    """configs/arm7_muscles.yaml with four postures and a coarse solver, beside a copy of its URDF."""
+    shutil.copytree(CONFIGS / "urdf", tmp_path / "urdf")
+    doc = yaml.safe_load((CONFIGS / "arm7_muscles.yaml").read_text(encoding="utf-8"))
+    doc["postures"]["count"] = 4
+    return _study(tmp_path, doc, "arm7_muscles.yaml")
+
+
+def test_arm7_muscle_study_runs_and_reports_the_split(tmp_path):
+    """The 7-joint, 27-muscle study (reduced) runs with the CLI, writes every figure (non-empty PNGs), and its
+    report states the optimal split of the muscles in N."""
+    path = _reduced_arm7(tmp_path)
+    out = tmp_path / "out"
+    done = subprocess.run([*ACTDESIGN, "run", str(path), "--out", str(out), "--reduced", "--quiet"],
+                          capture_output=True, text=True, env=cli_env(), timeout=600, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    for stem in ("force_polytope", "optimal_split", "force_indices"):
+        png = out / "figures" / f"{stem}.png"
+        assert png.is_file() and png.stat().st_size > 2000, stem
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "total output [N]" in report and "limits [N]" in report
+    block = report.split("Limits of `optimum_best_split`", 1)
+    assert len(block) == 2, report[:3000]
+    for name in ("anterior_deltoid", "biceps", "extensor_carpi_ulnaris"):
+        assert name in block[1][:4000]
