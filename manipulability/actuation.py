@@ -31,8 +31,114 @@ def _finite(name: str, arr: np.ndarray) -> None:
         raise ValueDomainError(f"{name} must be finite, got {arr[tuple(i)]} at index {tuple(int(v) for v in i)}")
 
 
+_BOX_FIELDS = ("lower", "upper", "names", "speed_limits", "symmetric", "_shape")
+_SAME = object()  # "keep this field" in Actuation._rebuilt
+
+
+class _ActuatorBox:
+    """The actuator box of an :class:`Actuation`: limits, centre, half-ranges, names."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    names: tuple[str, ...]
+    symmetric: bool
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Centre of the actuator box, :math:`u_c = (lower + upper)/2` (zero for symmetric limits)."""
+        return 0.5 * (self.lower + self.upper)
+
+    @property
+    def half_range(self) -> np.ndarray:
+        """Half-ranges :math:`r = (upper - lower)/2`; the paper's :math:`L_{act}` diagonal for symmetric limits."""
+        return 0.5 * (self.upper - self.lower)
+
+    @property
+    def limits(self):
+        """The limits as given: one array for symmetric limits, ``(lower, upper)`` otherwise."""
+        return self.upper.copy() if self.symmetric else (self.lower.copy(), self.upper.copy())
+
+    @property
+    def total_output(self) -> float:
+        """Sum of the actuator ranges' half-widths (the paper's "total actuator output")."""
+        return float(self.half_range.sum())
+
+    def index(self, actuator: int | str) -> int:
+        """Column index of an actuator given by name or index."""
+        if isinstance(actuator, str):
+            if actuator not in self.names:
+                raise ValueDomainError(f"unknown actuator {actuator!r}; actuators are {list(self.names)}")
+            return self.names.index(actuator)
+        j = int(actuator)
+        if not 0 <= j < len(self.names):
+            raise ValueDomainError(f"actuator index {j} out of range 0..{len(self.names) - 1}")
+        return j
+
+
+class _PostureAlignment(_ActuatorBox):
+    """The alignment of an :class:`Actuation`: constant (n, m), per posture (N, n, m) or a function of the postures."""
+
+    _fixed: np.ndarray | None
+    _varying: "_PerPosture | _Evaluated | None"
+    _shape: tuple[int, int]
+
+    @property
+    def n_joints(self) -> int:
+        """The number of joints n (rows of the alignment)."""
+        return self._shape[0]
+
+    @property
+    def n_actuators(self) -> int:
+        """The number of actuators m (columns of the alignment)."""
+        return self._shape[1]
+
+    @property
+    def is_conventional(self) -> bool:
+        """Whether this is the conventional arm's alignment: one actuator per joint, :math:`A = I` (never for
+        :math:`A(q)`)."""
+        A = self._fixed
+        return A is not None and A.shape[0] == A.shape[1] and bool(np.allclose(A, np.eye(A.shape[0])))
+
+    @property
+    def posture_dependent(self) -> bool:
+        """Whether the alignment depends on the posture (per-posture arrays or a moment-arm model)."""
+        return self._fixed is None
+
+    @property
+    def alignment(self) -> np.ndarray:
+        """The constant alignment (n, m); :class:`PostureDependentError` for :math:`A(q)` (use :meth:`alignments`)."""
+        if self._fixed is None:
+            raise PostureDependentError("the alignment of this actuation depends on the posture: use "
+                                        "actuation.alignments(q) (N, n, m), or at_posture(A) for one posture")
+        return self._fixed
+
+    def alignments(self, data_or_q) -> np.ndarray:
+        r"""The alignment :math:`A(q_i)` at each posture, (N, n, m) (a read-only broadcast for a constant one).
+
+        Parameters
+        ----------
+        data_or_q : a :class:`~manipulability.arms.PostureData` (its ``q``) or postures (N, n) or (n,).
+        """
+        q = getattr(data_or_q, "q", data_or_q)
+        Q, _ = as_postures(q, self.n_joints)
+        if self._fixed is not None:
+            return np.broadcast_to(self._fixed, (Q.shape[0],) + self._fixed.shape)
+        assert self._varying is not None
+        return self._varying.at(Q, self.half_range > 0)
+
+    def _at_checked(self, alignment: np.ndarray) -> "Actuation":
+        """:meth:`at_posture` for a row of :meth:`alignments` (already finite, of this shape and spanning the joints
+        with the active actuators): the same fields without validating them again (the per-posture analysis path)."""
+        out = object.__new__(Actuation)
+        A = np.array(alignment, dtype=float)
+        A.setflags(write=False)
+        for nm, v in {**{f: getattr(self, f) for f in _BOX_FIELDS}, "_fixed": A, "_varying": None}.items():
+            object.__setattr__(out, nm, v)
+        return out
+
+
 @dataclass(frozen=True, eq=False)
-class Actuation:
+class Actuation(_PostureAlignment):
     r"""Actuators of an arm: alignment matrix ``A`` (eq. 10-11), constant or :math:`A(q)`, and actuator limits (eq. 12).
 
     Joint torques are :math:`\tau = A(q)\,u` with ``u`` the actuator torques (or forces, with the moment arms folded
@@ -83,32 +189,8 @@ class Actuation:
         self._fill(A if varying is None else None, varying, A.shape[-2:], limits, names, speed_limits, allow_zero)
 
     def _fill(self, fixed, varying, shape, limits, names, speed_limits, allow_zero) -> None:
-        """Validate the limits, names and speed limits of an (n, m) actuation and set every field."""
-        allow_zero = check_bool(allow_zero, "allow_zero")
-        n, m = shape
-        symmetric = not isinstance(limits, tuple)
-        if isinstance(limits, tuple):
-            lo, hi = _box_limits(limits, m, allow_zero)
-        else:
-            L = _symmetric_limits(limits, m, allow_zero)
-            lo, hi = -L, L.copy()
-        if not np.any(hi > lo):
-            raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
-        names = _names(names, m)
-        speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
-        if fixed is not None:
-            _check_spans_joints(fixed[:, hi > lo], n)  # an actuator with zero range contributes nothing
-            fixed.setflags(write=False)
-        elif isinstance(varying, _PerPosture):
-            _check_spans_each(varying.A[:, :, hi > lo], n, lambda i: f"at posture {i}")
-        for nm, val in (("lower", lo), ("upper", hi)):
-            val.setflags(write=False)
-            object.__setattr__(self, nm, val)
-        if speed_limits is not None:
-            speed_limits.setflags(write=False)
-        fields: dict[str, object] = {"names": names, "speed_limits": speed_limits, "symmetric": symmetric,
-                                     "_fixed": fixed, "_varying": varying, "_shape": (n, m)}
-        for nm, obj in fields.items():
+        """Set every field from validated arguments (:func:`_fields`)."""
+        for nm, obj in _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero).items():
             object.__setattr__(self, nm, obj)
 
     @classmethod
@@ -147,34 +229,6 @@ class Actuation:
             names = tuple(f"mono{j + 1}" for j in range(n))
         return cls(np.eye(n), limits, names=names, speed_limits=speed_limits)
 
-    # -- the alignment ----------------------------------------------------------------------------------------------
-    @property
-    def posture_dependent(self) -> bool:
-        """Whether the alignment depends on the posture (per-posture arrays or a moment-arm model)."""
-        return self._fixed is None
-
-    @property
-    def alignment(self) -> np.ndarray:
-        """The constant alignment (n, m); :class:`PostureDependentError` for :math:`A(q)` (use :meth:`alignments`)."""
-        if self._fixed is None:
-            raise PostureDependentError("the alignment of this actuation depends on the posture: use "
-                                        "actuation.alignments(q) (N, n, m), or at_posture(A) for one posture")
-        return self._fixed
-
-    def alignments(self, data_or_q) -> np.ndarray:
-        r"""The alignment :math:`A(q_i)` at each posture, (N, n, m) (a read-only broadcast for a constant one).
-
-        Parameters
-        ----------
-        data_or_q : a :class:`~manipulability.arms.PostureData` (its ``q``) or postures (N, n) or (n,).
-        """
-        q = getattr(data_or_q, "q", data_or_q)
-        Q, _ = as_postures(q, self.n_joints)
-        if self._fixed is not None:
-            return np.broadcast_to(self._fixed, (Q.shape[0],) + self._fixed.shape)
-        assert self._varying is not None
-        return self._varying.at(Q, self.half_range > 0)
-
     def at_posture(self, alignment) -> "Actuation":
         """The constant actuation with one posture's alignment (n, m) (e.g. ``alignments(q)[i]``) and the same
         limits, names, speed limits and failed actuators."""
@@ -183,72 +237,16 @@ class Actuation:
             raise ShapeError(f"at_posture needs one posture's alignment of shape {self._shape}, got {A.shape}")
         return self._rebuilt(A, self.limits, bool(np.any(self.half_range == 0)))
 
-    def _at_checked(self, alignment: np.ndarray) -> "Actuation":
-        """:meth:`at_posture` for a row of :meth:`alignments` (already finite, of this shape and spanning the joints
-        with the active actuators): the same fields without validating them again (the per-posture analysis path)."""
-        out = object.__new__(Actuation)
-        A = np.array(alignment, dtype=float)
-        A.setflags(write=False)
-        for nm in ("lower", "upper", "names", "speed_limits", "symmetric", "_shape"):
-            object.__setattr__(out, nm, getattr(self, nm))
-        object.__setattr__(out, "_fixed", A)
-        object.__setattr__(out, "_varying", None)
-        return out
-
-    def _rebuilt(self, alignment, limits, allow_zero: bool) -> "Actuation":
-        """The same actuation with other limits (and optionally another alignment; ``None`` keeps it)."""
-        return self._copy(alignment, limits, self.speed_limits, allow_zero)
-
-    def _copy(self, alignment, limits, speed_limits, allow_zero: bool) -> "Actuation":
-        names, v = self.names, speed_limits
+    def _rebuilt(self, alignment, limits, allow_zero: bool, speed_limits: object = _SAME) -> "Actuation":
+        """The same actuation with other limits (and another alignment unless ``None``, other speed limits if
+        given)."""
+        kw = {"names": self.names, "allow_zero": allow_zero,
+              "speed_limits": self.speed_limits if speed_limits is _SAME else speed_limits}
         if alignment is not None:
-            return Actuation(alignment, limits, names=names, speed_limits=v, allow_zero=allow_zero)
-        if isinstance(self._varying, _Evaluated):
-            ev = self._varying
-            return Actuation.from_function(ev.function, self._shape[0], self._shape[1], limits, names=names,
-                                           speed_limits=v, allow_zero=allow_zero, label=ev.label)
-        if isinstance(self._varying, _PerPosture):
-            return Actuation(self._varying.A, limits, names=names, speed_limits=v, allow_zero=allow_zero,
-                             postures=self._varying.postures)
-        return Actuation(self._fixed, limits, names=names, speed_limits=v, allow_zero=allow_zero)
-
-    # -- derived quantities ---------------------------------------------------------------------------------------
-    @property
-    def n_joints(self) -> int:
-        """The number of joints n (rows of the alignment)."""
-        return self._shape[0]
-
-    @property
-    def n_actuators(self) -> int:
-        """The number of actuators m (columns of the alignment)."""
-        return self._shape[1]
-
-    @property
-    def centre(self) -> np.ndarray:
-        """Centre of the actuator box, :math:`u_c = (lower + upper)/2` (zero for symmetric limits)."""
-        return 0.5 * (self.lower + self.upper)
-
-    @property
-    def half_range(self) -> np.ndarray:
-        """Half-ranges :math:`r = (upper - lower)/2`; the paper's :math:`L_{act}` diagonal for symmetric limits."""
-        return 0.5 * (self.upper - self.lower)
-
-    @property
-    def limits(self):
-        """The limits as given: one array for symmetric limits, ``(lower, upper)`` otherwise."""
-        return self.upper.copy() if self.symmetric else (self.lower.copy(), self.upper.copy())
-
-    @property
-    def is_conventional(self) -> bool:
-        """Whether this is the conventional arm's alignment: one actuator per joint, :math:`A = I` (never for
-        :math:`A(q)`)."""
-        A = self._fixed
-        return A is not None and A.shape[0] == A.shape[1] and bool(np.allclose(A, np.eye(A.shape[0])))
-
-    @property
-    def total_output(self) -> float:
-        """Sum of the actuator ranges' half-widths (the paper's "total actuator output")."""
-        return float(self.half_range.sum())
+            return Actuation(alignment, limits, **kw)  # type: ignore[arg-type]
+        if self._varying is not None:
+            return self._varying.rebuilt(self._shape, limits, kw)
+        return Actuation(self._fixed, limits, **kw)  # type: ignore[arg-type]
 
     def with_limits(self, limits, *, allow_zero: bool = False) -> "Actuation":
         """The same alignment (constant or :math:`A(q)`) with other limits."""
@@ -256,7 +254,7 @@ class Actuation:
 
     def with_speed_limits(self, speed_limits) -> "Actuation":
         """The same actuation with other actuator speed limits (``None``: none)."""
-        return self._copy(None, self.limits, speed_limits, bool(np.any(self.half_range == 0)))
+        return self._rebuilt(None, self.limits, bool(np.any(self.half_range == 0)), speed_limits)
 
     def with_failed(self, actuator: int | str) -> "Actuation":
         """The same actuation with one actuator failed (its limits set to zero)."""
@@ -264,17 +262,6 @@ class Actuation:
         lo, hi = self.lower.copy(), self.upper.copy()
         lo[j] = hi[j] = 0.0
         return self._rebuilt(None, hi if self.symmetric else (lo, hi), True)
-
-    def index(self, actuator: int | str) -> int:
-        """Column index of an actuator given by name or index."""
-        if isinstance(actuator, str):
-            if actuator not in self.names:
-                raise ValueDomainError(f"unknown actuator {actuator!r}; actuators are {list(self.names)}")
-            return self.names.index(actuator)
-        j = int(actuator)
-        if not 0 <= j < self.n_actuators:
-            raise ValueDomainError(f"actuator index {j} out of range 0..{self.n_actuators - 1}")
-        return j
 
     def with_alignment(self, alignment) -> "Actuation":
         """The same limits with another alignment ((n, m), or (N, n, m) per posture)."""
@@ -295,12 +282,7 @@ class Actuation:
 
     def __repr__(self) -> str:
         lim = self.upper.tolist() if self.symmetric else (self.lower.tolist(), self.upper.tolist())
-        if self._fixed is not None:
-            al = repr(self._fixed.tolist())
-        elif isinstance(self._varying, _PerPosture):
-            al = f"<{self._varying.A.shape[0]} postures of {self._shape}>"
-        else:
-            al = f"<{self._varying.label} {self._shape} per posture>" if self._varying else "?"
+        al = self._varying.describe(self._shape) if self._varying is not None else repr(self.alignment.tolist())
         return f"Actuation(alignment={al}, limits={lim}, names={list(self.names)})"
 
 
@@ -320,6 +302,12 @@ class _PerPosture:
             _finite("postures", P)
             P.setflags(write=False)
             self.postures = P
+
+    def describe(self, shape: tuple[int, int]) -> str:
+        return f"<{self.A.shape[0]} postures of {shape}>"
+
+    def rebuilt(self, shape: tuple[int, int], limits, kw: dict) -> Actuation:
+        return Actuation(self.A, limits, postures=self.postures, **kw)
 
     def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
         N = self.A.shape[0]
@@ -345,6 +333,12 @@ class _Evaluated:
     def __init__(self, function: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int], label: str):
         self.function, self.shape, self.label = function, shape, label
 
+    def describe(self, shape: tuple[int, int]) -> str:
+        return f"<{self.label} {shape} per posture>"
+
+    def rebuilt(self, shape: tuple[int, int], limits, kw: dict) -> Actuation:
+        return Actuation.from_function(self.function, shape[0], shape[1], limits, label=self.label, **kw)
+
     def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
         A = real_array(self.function(Q), f"{self.label}", finite=False)
         if A.shape != (Q.shape[0],) + self.shape:
@@ -359,6 +353,32 @@ class _Evaluated:
 
 
 # -- validation of the constructor's arguments (one line per failure, naming the actuator) -------------------------
+def _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero) -> dict[str, object]:
+    """Every field of an (n, m) actuation: limits, names and speed limits validated, the alignment spanning the joints
+    with the active actuators (at every posture of per-posture arrays), arrays read-only."""
+    allow_zero = check_bool(allow_zero, "allow_zero")
+    n, m = shape
+    symmetric = not isinstance(limits, tuple)
+    if isinstance(limits, tuple):
+        lo, hi = _box_limits(limits, m, allow_zero)
+    else:
+        L = _symmetric_limits(limits, m, allow_zero)
+        lo, hi = -L, L.copy()
+    if not np.any(hi > lo):
+        raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
+    names = _names(names, m)
+    speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
+    if fixed is not None:
+        _check_spans_joints(fixed[:, hi > lo], n)  # an actuator with zero range contributes nothing
+        fixed.setflags(write=False)
+    elif isinstance(varying, _PerPosture):
+        _check_spans_each(varying.A[:, :, hi > lo], n, lambda i: f"at posture {i}")
+    for val in (lo, hi) if speed_limits is None else (lo, hi, speed_limits):
+        val.setflags(write=False)
+    return {"lower": lo, "upper": hi, "names": names, "speed_limits": speed_limits, "symmetric": symmetric,
+            "_fixed": fixed, "_varying": varying, "_shape": (n, m)}
+
+
 def _alignment(alignment) -> np.ndarray:
     """The alignment as a finite (n, m) or (N, n, m) float array (a 1-D row becomes one joint)."""
     A = real_array(alignment, "alignment", finite=False)
