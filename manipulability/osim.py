@@ -1,7 +1,12 @@
 r"""OpenSim musculoskeletal models (``.osim``): coordinates, muscles, moment arms, Jacobian and mass matrix.
 
-Needs the optional extra ``pip install actdesign[osim]`` (PyPI ``opensim`` 4.6); OpenSim is imported only when a
-model is loaded, so :mod:`manipulability` imports without it. API (names kept stable)::
+Needs the optional extra ``pip install actdesign[osim]`` (PyPI ``opensim`` 4.6). OpenSim never loads in the caller's
+process: each :class:`OsimModel` runs it in a child interpreter of its own (``manipulability/_osim_worker.py``) and
+asks it for arrays, because OpenSim 4.6 ships its own CasADi library under the soname of the ``casadi`` package that
+:mod:`optimize` imports, and whichever of the two loads second in a process fails on a missing symbol. So
+:mod:`manipulability` imports without OpenSim, and OpenSim models and the optimiser work in one program. The child
+stops with :meth:`OsimModel.close`, at the end of a ``with`` block, when the model is collected, or at exit. API (names
+kept stable)::
 
     from manipulability.osim import OsimModel
 
@@ -19,10 +24,8 @@ model is loaded, so :mod:`manipulability` imports without it. API (names kept st
     data = arm.posture_data(q)                 # PostureData (J, M, gravity, coriolis, ...)
     table = model.table(q)                     # a MomentArmTable: save_npz / save_csv, then no OpenSim needed
 
-OpenSim logs every model it loads to stdout at its default level ``Info``, and to a file ``opensim.log`` that it
-creates in the working directory. Loading a model through this module sets OpenSim's log level to ``Warn`` if it was
-at that default (a level you set yourself is kept) and removes OpenSim's default file sink, once
-(``opensim.Logger.addFileSink()`` brings it back).
+In the child, OpenSim logs at level ``Warn`` to stderr only (not its default ``opensim.log`` in the working
+directory, nor "Loaded model" on stdout for every load).
 
 Model format
 ------------
@@ -47,9 +50,15 @@ calcStationJacobian``); ``M`` is ``calcM``; gravity and Coriolis torques come fr
 
 from __future__ import annotations
 
+import importlib.util
+import pickle
+import struct
+import subprocess
+import sys
+import tempfile
+import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -60,7 +69,7 @@ from .arms.base import Arm, PostureData
 from .errors import ModelError, ShapeError, ValueDomainError
 from .moment_arms import MomentArmModel, MomentArmTable, _n_joints
 
-__all__ = ["OsimModel", "OsimMomentArms", "OsimArm", "OSIM_EXTRA", "load_opensim"]
+__all__ = ["OsimModel", "OsimMomentArms", "OsimArm", "OSIM_EXTRA", "opensim_installed"]
 
 #: How to install the optional dependency.
 OSIM_EXTRA = "pip install actdesign[osim]"
@@ -68,23 +77,16 @@ OSIM_EXTRA = "pip install actdesign[osim]"
 MAX_OSIM_BYTES = 100_000_000
 #: Rows of the ground-frame station Jacobian each task keeps.
 OSIM_TASK_ROWS = {"planar": (0, 1), "position": (0, 1, 2)}
+#: The script the child interpreter runs.
+WORKER = Path(__file__).with_name("_osim_worker.py")
 
 
-def load_opensim() -> Any:
-    """The ``opensim`` module, or a one-line :class:`ModelError` naming the extra to install."""
+def opensim_installed() -> bool:
+    """Whether the ``opensim`` package is installed (found without importing it: see the module docstring)."""
     try:
-        import opensim
-    except ImportError as e:
-        raise ModelError(f"OpenSim models need the optional extra: {OSIM_EXTRA} (the opensim package is not "
-                         f"importable: {e})") from None
-    global _FILE_SINK_REMOVED
-    if not _FILE_SINK_REMOVED:  # else OpenSim's first message creates opensim.log in the working directory
-        opensim.Logger.removeFileSink()
-        _FILE_SINK_REMOVED = True
-    return opensim
-
-
-_FILE_SINK_REMOVED = False
+        return importlib.util.find_spec("opensim") is not None
+    except (ImportError, ValueError):
+        return False
 
 
 def _check_file(path) -> Path:
@@ -107,6 +109,66 @@ def _check_file(path) -> Path:
     return p
 
 
+def _stop(proc: subprocess.Popen, log) -> None:
+    """End the child: ask it to exit, then kill it if it does not within 5 s."""
+    if proc.poll() is None:
+        try:
+            data = pickle.dumps(("exit",))
+            assert proc.stdin is not None
+            proc.stdin.write(struct.pack("<Q", len(data)) + data)
+            proc.stdin.close()
+            proc.wait(timeout=5)
+        except (OSError, ValueError, subprocess.TimeoutExpired):
+            proc.kill()
+            proc.wait()
+    log.close()
+
+
+class _Worker:
+    """The child interpreter that runs OpenSim for one model (see the module docstring)."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self._log = tempfile.TemporaryFile()  # the child's stderr, for the message if it dies
+        self._proc = subprocess.Popen([sys.executable, str(WORKER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      stderr=self._log)
+        self._finalizer = weakref.finalize(self, _stop, self._proc, self._log)
+        self._answer()  # "ready", or the import failure
+
+    def close(self) -> None:
+        self._finalizer()
+
+    def call(self, op: str, *args):
+        if not self._finalizer.alive:
+            raise ModelError(f"the OpenSim model {self.label} is closed")
+        data = pickle.dumps((op, *args), protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            assert self._proc.stdin is not None
+            self._proc.stdin.write(struct.pack("<Q", len(data)) + data)
+            self._proc.stdin.flush()
+        except OSError:
+            self._died()
+        return self._answer()
+
+    def _answer(self):
+        assert self._proc.stdout is not None
+        head = self._proc.stdout.read(8)
+        if len(head) < 8:
+            self._died()
+        status, value = pickle.loads(self._proc.stdout.read(struct.unpack("<Q", head)[0]))
+        if status != "ok":
+            raise ModelError(value)
+        return value
+
+    def _died(self):
+        code = self._proc.wait()
+        self._log.seek(0)
+        lines = [ln for ln in self._log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+        self.close()
+        raise ModelError(f"the OpenSim process for {self.label} stopped (exit code {code})"
+                         + (f": {lines[-1].strip()}" if lines else ""))
+
+
 class OsimModel:
     r"""An OpenSim model loaded from an ``.osim`` file: its coordinates, muscles and maximum isometric forces.
 
@@ -125,38 +187,35 @@ class OsimModel:
 
     def __init__(self, path):
         p = _check_file(path)
-        osim = load_opensim()
-        if osim.Logger.getLevelString() == "Info":  # OpenSim's default: "[info] Loaded model ..." on stdout
-            osim.Logger.setLevelString("Warn")  # (restoring it would log "[info] Set log level to Info.")
-        try:
-            model = osim.Model(str(p))
-            for c in _items(model.getCoordinateSet()):
-                c.setDefaultClamped(False)
-            state = model.initSystem()
-        except Exception as e:  # OpenSim raises RuntimeError with long texts
-            first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-            raise ModelError(f"OpenSim model file {p} does not load: {first}") from None
+        if not opensim_installed():
+            raise ModelError(f"OpenSim models need the optional extra: {OSIM_EXTRA} (the opensim package is not "
+                             f"installed; needed for {p})")
         self.path = p
-        self._osim = osim
-        self._model = model
-        self._state = state
-        self._coords = _items(model.getCoordinateSet())
-        self._muscles = _items(model.getMuscles())
-        self.coordinates: tuple[str, ...] = tuple(c.getName() for c in self._coords)
-        self.muscles: tuple[str, ...] = tuple(mu.getName() for mu in self._muscles)
-        n = len(self._coords)
-        if n == 0:
-            raise ModelError(f"OpenSim model {p} has no coordinates (joints)")
-        if state.getNU() != n:
-            raise ModelError(f"OpenSim model {p} has {n} coordinates but {state.getNU()} mobilities: only models "
-                             "with one independent coordinate per mobility are supported")
-        self._u_index = self._speed_index()
-        F = np.array([mu.getMaxIsometricForce() for mu in self._muscles], dtype=float)
+        self._worker = _Worker(p.name)
+        try:
+            info = self._worker.call("load", str(p.resolve()))
+        except ModelError:
+            self._worker.close()
+            raise
+        self.coordinates: tuple[str, ...] = info["coordinates"]
+        self.muscles: tuple[str, ...] = info["muscles"]
+        F = info["max_isometric_forces"]
         F.setflags(write=False)
         self.max_isometric_forces = F
+        self._ranges = info["ranges"]
 
     def __repr__(self) -> str:
         return f"OsimModel({str(self.path)!r}: {len(self.coordinates)} coordinates, {len(self.muscles)} muscles)"
+
+    def close(self) -> None:
+        """Stop the OpenSim process (later calls are refused; tables already made stay usable)."""
+        self._worker.close()
+
+    def __enter__(self) -> "OsimModel":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     @property
     def n_joints(self) -> int:
@@ -171,32 +230,7 @@ class OsimModel:
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """The coordinate ranges ``(lower, upper)`` [rad, or m for translational coordinates]."""
-        lo = np.array([c.getRangeMin() for c in self._coords], dtype=float)
-        hi = np.array([c.getRangeMax() for c in self._coords], dtype=float)
-        return lo, hi
-
-    def _speed_index(self) -> np.ndarray:
-        """For each coordinate, its index in the state's generalized speeds ``u`` (the order of Simbody's
-        matrices), found by setting one coordinate speed at a time."""
-        s = self._state
-        nu = s.getNU()
-        out = np.empty(len(self._coords), dtype=int)
-        for j, c in enumerate(self._coords):
-            s.setU(self._osim.Vector(nu, 0.0))
-            c.setSpeedValue(s, 1.0)
-            u = np.array([s.getU().get(k) for k in range(nu)])
-            out[j] = int(np.argmax(np.abs(u)))
-        s.setU(self._osim.Vector(nu, 0.0))
-        if len(set(out.tolist())) != len(out):
-            raise ModelError(f"OpenSim model {self.path}: coordinates do not map one to one onto mobilities")
-        return out
-
-    def _set_posture(self, state, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
-        for c, v in zip(self._coords, q):
-            c.setValue(state, float(v), False)
-        if qdot is not None:
-            for c, v in zip(self._coords, qdot):
-                c.setSpeedValue(state, float(v))
+        return self._ranges[:, 0].copy(), self._ranges[:, 1].copy()
 
     def _postures(self, q) -> tuple[np.ndarray, bool]:
         return as_postures(q, self.n_joints)
@@ -205,25 +239,13 @@ class OsimModel:
         r"""OpenSim's moment arms :math:`A_{ji}(q) = r_{ij} = -\partial l_i/\partial q_j` (``computeMomentArm``):
         (N, n, m) [m] for postures (N, n), (n, m) for one posture."""
         Q, single = self._postures(q)
-        s, model = self._state, self._model
-        A = np.empty((Q.shape[0], self.n_joints, len(self._muscles)))
-        for k, qk in enumerate(Q):
-            self._set_posture(s, qk)
-            model.realizePosition(s)
-            for i, mu in enumerate(self._muscles):
-                for j, c in enumerate(self._coords):
-                    A[k, j, i] = mu.computeMomentArm(s, c)
+        A = self._worker.call("moment_arms", Q)
         return A[0] if single else A
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Muscle-tendon path lengths ``l(q)`` (``getLength``): (N, m) [m], (m,) for one posture."""
         Q, single = self._postures(q)
-        s, model = self._state, self._model
-        out = np.empty((Q.shape[0], len(self._muscles)))
-        for k, qk in enumerate(Q):
-            self._set_posture(s, qk)
-            model.realizePosition(s)
-            out[k] = [mu.getLength(s) for mu in self._muscles]
+        out = self._worker.call("lengths", Q)
         return out[0] if single else out
 
     def moment_arm_model(self) -> "OsimMomentArms":
@@ -247,10 +269,6 @@ class OsimModel:
         Q, _ = self._postures(q)
         return MomentArmTable(Q, self.muscle_moment_arms(Q), lengths=self.muscle_lengths(Q), names=self.muscles,
                               source=f"moment-arm table of {self.path.name}")
-
-
-def _items(object_set) -> list:
-    return [object_set.get(i) for i in range(object_set.getSize())]
 
 
 class OsimMomentArms(MomentArmModel):
@@ -317,7 +335,13 @@ class OsimArm(Arm):
         p = np.asarray(point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ShapeError(f"point must be 3 finite coordinates [m] in frame {frame!r}, got {short_repr(point)}")
-        osim = model._osim
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float)
+            if g.shape != (3,) or not np.all(np.isfinite(g)):
+                raise ValueDomainError(f"gravity must be a finite 3-vector [m/s^2], got {short_repr(gravity)}")
+            gravity = g
+        if not isinstance(frame, str):
+            raise ModelError(f"frame must be a body or offset frame name (str), got {short_repr(frame)}")
         self.osim_model = model
         self.frame = frame
         self.task = task
@@ -325,21 +349,8 @@ class OsimArm(Arm):
         self.n_joints = model.n_joints
         self.task_dim = len(self.rows)
         self.joint_names = model.coordinates
-        body_name, self._station = _station(model, frame, p)
-        dyn = osim.Model(model._model)  # a copy without forces: inverse dynamics = M qdd + C + G only
-        dyn.updForceSet().clearAndDestroy()
-        if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
-            if g.shape != (3,) or not np.all(np.isfinite(g)):
-                raise ValueDomainError(f"gravity must be a finite 3-vector [m/s^2], got {short_repr(gravity)}")
-            dyn.setGravity(osim.Vec3(*g.tolist()))
-        self._dyn = dyn
-        self._dyn_state = dyn.initSystem()
-        self._dyn_coords = _items(dyn.getCoordinateSet())
-        self._body = dyn.getBodySet().get(body_name)
-        self._solver = osim.InverseDynamicsSolver(dyn)
-        gv = dyn.getGravity()
-        self._g_task = np.array([gv.get(0), gv.get(1), gv.get(2)])[self.rows]
+        self._id, g_world = model._worker.call("arm", frame, p, gravity)
+        self._g_task = np.asarray(g_world)[self.rows]
 
     def __repr__(self) -> str:
         return f"OsimArm({self.osim_model.path.name!r}, frame={self.frame!r}, task={self.task!r})"
@@ -349,76 +360,13 @@ class OsimArm(Arm):
         """The model's coordinate ranges [rad]."""
         return self.osim_model.joint_limits
 
-    def _set(self, q: np.ndarray, qdot: np.ndarray) -> None:
-        s = self._dyn_state
-        for c, v, w in zip(self._dyn_coords, q, qdot):
-            c.setValue(s, float(v), False)
-            c.setSpeedValue(s, float(w))
-        self._dyn.realizeVelocity(s)
-
     def _compute(self, q: np.ndarray, qdot: np.ndarray) -> PostureData:
-        osim, dyn, s = self.osim_model._osim, self._dyn, self._dyn_state
-        ui, rows = self.osim_model._u_index, self.rows
-        matter = dyn.getMatterSubsystem()
-        mobod = self._body.getMobilizedBodyIndex()
-        N, n = q.shape
-        J = np.empty((N, self.task_dim, n))
-        M = np.empty((N, n, n))
-        G = np.empty((N, n))
-        C = np.empty((N, n))
-        a = np.zeros((N, self.task_dim))
-        zero_u = osim.Vector(n, 0.0)
-        Js, Ms = osim.Matrix(), osim.Matrix()
-        for k in range(N):
-            self._set(q[k], np.zeros(n))
-            matter.calcStationJacobian(s, mobod, self._station, Js)
-            J[k] = Js.to_numpy()[rows][:, ui]
-            matter.calcM(s, Ms)
-            M[k] = Ms.to_numpy()[np.ix_(ui, ui)]
-            G[k] = _vector(self._solver.solve(s, zero_u))[ui]
-            if np.any(qdot[k]):
-                self._set(q[k], qdot[k])
-                C[k] = _vector(self._solver.solve(s, zero_u))[ui] - G[k]
-                bias = matter.calcBiasForStationJacobian(s, mobod, self._station)
-                a[k] = np.array([bias.get(0), bias.get(1), bias.get(2)])[rows]
-            else:
-                C[k] = 0.0
+        J, M, G, C, a = self.osim_model._worker.call("posture_data", self._id, q, qdot)
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
-        return PostureData(q, qdot, J, M, G, C, a, self._g_task.copy())
+        return PostureData(q, qdot, J[:, self.rows], M, G, C, a[:, self.rows], self._g_task.copy())
 
     def forward_kinematics(self, q) -> np.ndarray:
         """The point's position (N, 3) [m] in ground ((3,) for one posture)."""
         Q, single = as_postures(q, self.n_joints)
-        out = np.empty((Q.shape[0], 3))
-        for k, qk in enumerate(Q):
-            self._set(qk, np.zeros(self.n_joints))
-            x = self._body.findStationLocationInGround(self._dyn_state, self._station)
-            out[k] = [x.get(0), x.get(1), x.get(2)]
+        out = self.osim_model._worker.call("positions", self._id, Q)
         return out[0] if single else out
-
-
-def _vector(v) -> np.ndarray:
-    return np.array([v.get(i) for i in range(v.size())])
-
-
-def _station(model: OsimModel, frame: str, point: np.ndarray):
-    """The name of the body that carries ``frame`` (a body or a physical offset frame, by name; not fixed to ground)
-    and the station on it [m] of ``point`` in ``frame``."""
-    osim, m = model._osim, model._model
-    names = [b.getName() for b in _items(m.getBodySet())]
-    found = None
-    offsets = {c.getName(): c.getAbsolutePathString() for c in m.getComponentsList()
-               if c.getConcreteClassName() == "PhysicalOffsetFrame"}  # the whole list: a break upsets SWIG
-    if frame in names:
-        found = m.getBodySet().get(frame)
-    elif frame in offsets:
-        found = osim.PhysicalFrame.safeDownCast(m.getComponent(offsets[frame]))
-    if found is None:
-        raise ModelError(f"frame {frame!r} is not a body or offset frame of {model.path.name}; bodies are {names}, "
-                         f"offset frames {sorted(offsets)}")
-    base = found.findBaseFrame()
-    X = found.findTransformInBaseFrame()
-    station = X.shiftFrameStationToBase(osim.Vec3(*point.tolist()))
-    if base.getName() not in names:
-        raise ModelError(f"frame {frame!r} of {model.path.name} is fixed to ground: it has no motion to be a task")
-    return base.getName(), station

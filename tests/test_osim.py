@@ -16,7 +16,7 @@ from manipulability.arms.pinocchio_arm import PinocchioArm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import ModelError, ShapeError, ValueDomainError
 from manipulability.moment_arms import MomentArmTable, ViaPointActuators
-from manipulability.osim import OsimArm, OsimModel, load_opensim  # no OpenSim import until a model loads
+from manipulability.osim import OsimArm, OsimModel, opensim_installed
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "configs" / "models"
@@ -28,33 +28,26 @@ GRAVITY = (0.0, -9.81, 0.0)  # OpenSim's default, written into both models
 
 
 
-def _have_opensim() -> bool:
-    try:
-        import opensim  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-HAVE_OPENSIM = _have_opensim()
-#: The tests that load a model; the refusals before OpenSim is imported and the missing-extra tests run without it.
-needs_opensim = pytest.mark.skipif(not HAVE_OPENSIM,
-                                   reason="the osim extra is not installed (pip install actdesign[osim]); the "
-                                          "Makefile's set-up installs it, so these run in make test and CI")
+HAVE_OPENSIM = opensim_installed()  # found, not imported: this process may import casadi (module docstring)
+#: The tests that load a model; the refusals before OpenSim is needed and the missing-extra tests run without it.
+needs_opensim = pytest.mark.skipif(not HAVE_OPENSIM, reason="the osim extra is not installed (pip install "
+                                   "actdesign[osim]); the Makefile's set-up installs it: these run in make test and CI")
 
 
 @pytest.fixture(scope="module")
 def planar():
     if not HAVE_OPENSIM:
         pytest.skip("the osim extra is not installed (pip install actdesign[osim])")
-    return OsimModel(PLANAR_OSIM)
+    with OsimModel(PLANAR_OSIM) as model:
+        yield model
 
 
 @pytest.fixture(scope="module")
 def arm7():
     if not HAVE_OPENSIM:
         pytest.skip("the osim extra is not installed (pip install actdesign[osim])")
-    return OsimModel(ARM7_OSIM)
+    with OsimModel(ARM7_OSIM) as model:
+        yield model
 
 
 def _postures(model: OsimModel, N: int, seed: int) -> np.ndarray:
@@ -86,8 +79,8 @@ def _xml_coordinates(path: Path) -> list[str]:
 
 @needs_opensim
 @pytest.mark.parametrize("path", [PLANAR_OSIM, ARM7_OSIM], ids=["planar", "arm7"])
-def test_names_and_max_isometric_forces_read_back(path):
-    model = OsimModel(path)
+def test_names_and_max_isometric_forces_read_back(path, request):
+    model = request.getfixturevalue("arm7" if path == ARM7_OSIM else "planar")
     muscles = _xml_muscles(path)
     assert model.coordinates == tuple(_xml_coordinates(path))
     assert model.muscles == tuple(name for name, _, _ in muscles)
@@ -270,8 +263,8 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(case, tmp_path):
 
 
 def test_opensim_missing_names_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "opensim", None)  # import opensim -> ImportError
-    with pytest.raises(ModelError, match=r"pip install actdesign\[osim\]") as info:
+    monkeypatch.setitem(sys.modules, "opensim", None)  # find_spec -> None: not installed
+    with pytest.raises(ModelError, match=r"pip install actdesign\[osim\].*planar_arm_6_muscles.osim") as info:
         OsimModel(PLANAR_OSIM)
     assert "\n" not in str(info.value)
 
@@ -286,17 +279,53 @@ def test_manipulability_imports_without_opensim():
 @needs_opensim
 def test_loading_writes_no_log_file_into_the_working_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    opensim = load_opensim()  # what OsimModel does first
-    level = opensim.Logger.getLevelString()
-    opensim.Logger.setLevelString("Debug")  # a level the user chose is kept: OpenSim logs every load at it
     broken = tmp_path / "broken.osim"  # OpenSim logs its error before raising
     broken.write_text(PLANAR_OSIM.read_text(encoding="utf-8").replace("/bodyset/humerus", "/bodyset/femur"),
                       encoding="utf-8")
     with pytest.raises(ModelError):
         OsimModel(broken)
-    try:
-        OsimModel(PLANAR_OSIM).arm("hand").posture_data(np.zeros(2))
-        assert opensim.Logger.getLevelString() == "Debug"
-    finally:
-        opensim.Logger.setLevelString(level)
+    with OsimModel(PLANAR_OSIM) as model:
+        model.arm("hand").posture_data(np.zeros(2))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.osim"]
+
+
+_BOTH = """
+import sys
+import numpy as np
+from manipulability.osim import OsimModel
+first = sys.argv[1]
+if first == "casadi":
+    import casadi
+with OsimModel(sys.argv[2]) as model:
+    A = model.muscle_moment_arms(np.array([0.3, 1.0]))
+    J = model.arm("hand", task="planar").jacobian(np.array([0.3, 1.0]))
+import casadi
+x = casadi.SX.sym("x")
+assert float(casadi.Function("f", [x], [x ** 2])(3.0)) == 9.0
+assert "opensim" not in sys.modules
+print(A.shape, J.shape)
+"""
+
+
+@needs_opensim
+@pytest.mark.parametrize("first", ["casadi", "opensim"])
+def test_opensim_models_and_casadi_work_in_one_process(first):
+    """OpenSim's bundled CasADi and the casadi package cannot share a process: the model runs in a child."""
+    done = subprocess.run([sys.executable, "-c", _BOTH, first, str(PLANAR_OSIM)], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["(2,", "6)", "(2,", "2)"]
+
+
+@needs_opensim
+def test_a_closed_model_and_a_dead_process_are_refused_in_one_line():
+    model = OsimModel(PLANAR_OSIM)
+    table = model.table(np.zeros((1, 2)))
+    model.close()
+    with pytest.raises(ModelError, match="planar_arm_6_muscles.osim is closed"):
+        model.muscle_moment_arms(np.zeros(2))
+    assert table.moment_arms(PlanarArm([0.30, 0.25], [2.0, 1.5]), np.zeros(2)).shape == (2, 6)
+    model = OsimModel(PLANAR_OSIM)
+    model._worker._proc.kill()
+    with pytest.raises(ModelError, match=r"the OpenSim process for planar_arm_6_muscles.osim stopped \(exit code -9\)"):
+        model.muscle_lengths(np.zeros(2))
