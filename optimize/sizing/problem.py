@@ -23,11 +23,16 @@ at every sample and :math:`\|W^{1/2} u_{\cdot i}\| \le \rho_i L_i` (:class:`Forc
 
 **Speed blocks.** Required tip velocities: :math:`\dot q = J^+ v + N_J z` with :math:`|A^T\dot q| \le V`
 (:class:`SpeedBlock`); a trajectory's actuator speeds are data, :math:`V_i \ge \max_t |a_i^T\dot q_t|`.
+
+**Moment arms that change with the posture** (``start.posture_dependent``: muscles, line actuators, tables):
+every posture or sample has its own map :math:`A(q)`, so the rows above are per map (one map per posture of a
+task set, per sample of a trajectory; still exact), force blocks take :math:`u_t = A(q_t)^+\tau_t + N(q_t) z_t`
+and speeds :math:`a_i(q_t)^T\dot q_t`. The limits stay posture-independent (a muscle's maximum force).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from math import comb
 
 import numpy as np
@@ -100,6 +105,8 @@ class ForceBlock:
     fixed, demand : (S, n) joint torques [N m].
     lower, upper : (S, m) the box per unit limit at each sample (the actuator's shape times the envelope factor).
     rms : (m,) RMS ratios, or ``None``; ``weights`` (S,) the RMS weights (sum 1).
+    alignment : (S, n, m) the alignment at each sample where it depends on the posture (moment arms that change
+        with the posture), ``None`` for the start's constant alignment.
     """
 
     requirement: int
@@ -109,18 +116,20 @@ class ForceBlock:
     upper: np.ndarray
     rms: np.ndarray | None
     weights: np.ndarray
+    alignment: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class SpeedBlock:
     r"""Required joint velocities :math:`\dot q_s = base_s + null_s z_s` (S, n) and (S, n, d); their actuator speeds
     :math:`A^T\dot q_s` must lie within the speed limits. ``scalable``: the base is demand (tip velocities), not
-    data (a trajectory's own speeds)."""
+    data (a trajectory's own speeds). ``alignment`` (S, n, m) where it depends on the posture, else ``None``."""
 
     requirement: int
     base: np.ndarray
     null: np.ndarray
     scalable: bool
+    alignment: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,8 +181,14 @@ class SizingProblem:
 
     @property
     def alignment(self) -> np.ndarray:
-        """The alignment A (n, m)."""
+        """The alignment A (n, m) of a constant alignment (a posture-dependent one raises: blocks then carry their
+        samples' alignments)."""
         return self.start.alignment
+
+    @property
+    def posture_dependent(self) -> bool:
+        """Whether the candidates' moment arms change with the posture (then blocks carry their own alignments)."""
+        return self.start.posture_dependent
 
     @property
     def envelope(self) -> bool:
@@ -339,7 +354,8 @@ class _Builder:
 
     def __init__(self, arm, start, reqs, names, lo, hi, envelope_mask, fixed_speeds):
         self.arm, self.start, self.reqs, self.names = arm, start, reqs, names
-        self.A = start.alignment
+        self.varies = start.posture_dependent
+        self.A = None if self.varies else start.alignment
         self.lo, self.hi = lo, hi
         self.envelope_mask, self.fixed_speeds = envelope_mask, fixed_speeds
         self.envelope = bool(np.any(envelope_mask))
@@ -354,7 +370,11 @@ class _Builder:
         if isinstance(req, TrajectoryRequirement):
             self._trajectory(i, req)
         elif req.measure == "velocity":
-            self.speed_blocks.append(_velocity_block(self.arm, self.names[i], i, req))
+            blk = _velocity_block(self.arm, self.names[i], i, req)
+            if self.varies:
+                K = req.vertices.shape[0]
+                blk = replace(blk, alignment=np.repeat(self.start.alignments(req.postures), K, axis=0))
+            self.speed_blocks.append(blk)
         else:
             self._task_set(i, req)
 
@@ -378,17 +398,21 @@ class _Builder:
                              f"{req.vertices.shape[1]}")
         data = self.arm.posture_data(req.postures, req.qdot)
         N, K = data.n_postures, req.vertices.shape[0]
+        A = self.start.alignments(data.q) if self.varies else self.A
         if req.measure == "MFE":
             JT = np.swapaxes(data.J, 1, 2)  # (N, n, k)
             hold = data.gravity - (req.payload_mass or 0.0) * (JT @ data.g_task)
             demand = np.einsum("pjk,vk->pvj", JT, req.vertices)  # (N, K, n)
             fixed = np.broadcast_to(hold[:, None, :], demand.shape)
-            targets = Targets(self.A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
+            if self.varies:  # one map per posture
+                targets = Targets(A, np.ascontiguousarray(fixed), demand)
+            else:
+                targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
         else:
             _, G, bias = output_maps(data, None, req.measure, req.payload_mass)
             demand = np.broadcast_to(req.vertices[None], (N, K, k))
             fixed = np.broadcast_to(-bias[:, None, :], (N, K, k))
-            targets = Targets(G @ self.A, np.ascontiguousarray(fixed), np.ascontiguousarray(demand))
+            targets = Targets(G @ A, np.ascontiguousarray(fixed), np.ascontiguousarray(demand))
         self._rows(i, targets, torque_space=req.measure == "MFE")
 
     # -- trajectories ---------------------------------------------------------------------------------------------
@@ -402,10 +426,11 @@ class _Builder:
         tau = arm.inverse_dynamics(req.q, req.qdot, req.qddot, payload_mass=req.payload_mass, wrench=req.wrench)
         tau = np.atleast_2d(tau)
         own = np.atleast_2d(arm.gravity_torque(req.q))
-        speeds = req.qdot @ self.A  # (T, m) actuator speeds a_i^T qdot
+        A_t = self.start.alignments(req.q)  # (T, n, m)
+        speeds = np.einsum("tj,tjm->tm", req.qdot, A_t)  # (T, m) actuator speeds a_i(q)^T qdot
         if req.speed:
             self._floors.append((i, np.abs(speeds)))
-        m = self.A.shape[1]
+        m = self.start.n_actuators
         lower = np.broadcast_to(self.lo, (req.n_samples, m))
         upper = np.broadcast_to(self.hi, (req.n_samples, m))
         if self.envelope:
@@ -413,7 +438,7 @@ class _Builder:
                                       self.fixed_speeds)
             lower, upper = lower * factor, upper * factor
         self._note(tau)
-        if req.rms_ratio is not None or self.envelope or _too_many(m, n):
+        if req.rms_ratio is not None or self.envelope or _too_many(m, n, req.n_samples if self.varies else 1):
             rms = None
             if req.rms_ratio is not None:
                 ratio = np.asarray(req.rms_ratio, dtype=float)
@@ -421,16 +446,22 @@ class _Builder:
                     raise ShapeError(f"{self.names[i]}: rms_ratio must be a scalar or {m} ratios (one per actuator), "
                                      f"got {ratio.size}")
                 rms = np.broadcast_to(ratio, (m,)).copy()
-            _check_in_span(self.names[i], req, self.A[None], tau[None])
+            if self.varies:
+                _check_in_span(self.names[i], req, A_t, tau[:, None, :])
+            else:
+                _check_in_span(self.names[i], req, A_t[:1], tau[None])
             self.force_blocks.append(ForceBlock(i, own, tau - own, np.array(lower), np.array(upper), rms,
-                                                req.weights()))
+                                                req.weights(), np.array(A_t) if self.varies else None))
             return
-        self._rows(i, Targets(self.A[None], own[None], (tau - own)[None]), torque_space=True)
+        if self.varies:  # one map per sample
+            self._rows(i, Targets(np.array(A_t), own[:, None, :], (tau - own)[:, None, :]), torque_space=True)
+        else:
+            self._rows(i, Targets(A_t[:1], own[None], (tau - own)[None]), torque_space=True)
 
     def speed_floor(self) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self._floors:
             return None, None
-        m = self.A.shape[1]
+        m = self.start.n_actuators
         floor, at = np.zeros(m), np.full((m, 2), -1)
         for i, speeds in self._floors:
             t = np.argmax(speeds, axis=0)
@@ -445,13 +476,15 @@ class _Builder:
         gens = targets.generators
         P, k, m = gens.shape
         self._note(targets.fixed + targets.demand)
-        if torque_space and _too_many(m, k):
+        if torque_space and _too_many(m, k, P):
             n = k
             fixed, demand = targets.fixed.reshape(-1, n), targets.demand.reshape(-1, n)
-            _check_in_span(self.names[i], self.reqs[i], self.A[None], (fixed + demand)[None])
+            _check_in_span(self.names[i], self.reqs[i], gens, targets.fixed + targets.demand)
             S = fixed.shape[0]
+            per_sample = None if P == 1 else np.repeat(gens, targets.fixed.shape[1], axis=0)  # (S, n, m)
             self.force_blocks.append(ForceBlock(i, fixed, demand, np.broadcast_to(self.lo, (S, m)).copy(),
-                                                np.broadcast_to(self.hi, (S, m)).copy(), None, np.full(S, 1 / S)))
+                                                np.broadcast_to(self.hi, (S, m)).copy(), None, np.full(S, 1 / S),
+                                                per_sample))
             return
         self.targets[i] = targets
         _check_in_span(self.names[i], self.reqs[i], gens, targets.fixed + targets.demand)
@@ -640,8 +673,9 @@ def _where(req, sample: int) -> str:
     return f"posture {p} ({deg} deg), vertex {k} ({vert} {req.unit})"
 
 
-def _too_many(m: int, k: int) -> bool:
-    return k >= 2 and comb(m, k - 1) > MAX_FACET_CANDIDATES
+def _too_many(m: int, k: int, maps: int = 1) -> bool:
+    """Whether ``maps`` maps of m generators in k-D have too many facet candidates for rows (then force variables)."""
+    return k >= 2 and maps * comb(m, k - 1) > MAX_FACET_CANDIDATES
 
 
 def _check_reachable(problem: SizingProblem) -> None:

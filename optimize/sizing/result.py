@@ -126,6 +126,8 @@ class SizingResult:
         p, L = self.problem, self.limits
         limits = L.copy() if p.start.symmetric else (L * p.lower_shape, L * p.upper_shape)
         try:
+            if p.posture_dependent:
+                return p.start.with_limits(limits, allow_zero=True).with_speed_limits(self._positive_speeds())
             return Actuation(p.alignment, limits, names=p.start.names, speed_limits=self._positive_speeds(),
                              allow_zero=True)
         except UnactuatedJointError as e:
@@ -201,7 +203,7 @@ def _size(problem: SizingProblem, i: int, req) -> tuple[float, str]:
         return float(np.max(np.linalg.norm(req.vertices, axis=1))), req.unit
     demand = [b.demand for b in problem.forces if b.requirement == i]
     if i in problem.targets:
-        demand.append(problem.targets[i].demand[0])
+        demand.append(problem.targets[i].demand)
     return float(max((np.max(np.abs(d)) for d in demand if d.size), default=0.0)), LIMIT_UNIT
 
 
@@ -279,7 +281,7 @@ def _forces(problem: SizingProblem, extras, L: np.ndarray) -> dict[str, np.ndarr
         if isinstance(req, TaskSetRequirement):
             u = u.reshape(req.postures.shape[0], req.vertices.shape[0], -1)
         else:
-            u = u[0]
+            u = u.reshape(-1, u.shape[-1])  # one map with T points, or T maps (moment arms that vary) with one each
         out[problem.names[i]] = u
     return out
 

@@ -43,6 +43,9 @@ def supports(problem) -> str | None:
         return "convex (no envelope with sized speed limits): sizing_lp solves it exactly"
     if problem.speeds:
         return "velocity task sets are not in the envelope NLP; size them in a problem without the envelope"
+    if problem.posture_dependent:
+        return ("moment arms that change with the posture are not in the envelope NLP yet; pin the speed limits "
+                "with speed_bounds (lower == upper) to make it an LP (sizing_lp)")
     if problem.speed_floor is None:
         return "the envelope needs the trajectories' actuator speeds: set speed: true on a trajectory"
     return None

@@ -138,10 +138,17 @@ class _BlockModel:
         tau_s, m = problem.scale, problem.n_actuators
         S = blk.fixed.shape[0]
         self.S, self.m, self.blk = S, m, blk
-        u_total = (blk.fixed + blk.demand) @ pinv.T / tau_s
-        u_demand = blk.demand @ pinv.T / tau_s
+        per_sample = pinv.ndim == 3  # (S, m, n) and null (S, m, d): moment arms that change with the posture
+        if per_sample:
+            u_total = np.einsum("smn,sn->sm", pinv, blk.fixed + blk.demand) / tau_s
+            u_demand = np.einsum("smn,sn->sm", pinv, blk.demand) / tau_s
+            still = np.all(np.abs(null) < 1e-12, axis=(0, 2))
+        else:
+            u_total = (blk.fixed + blk.demand) @ pinv.T / tau_s
+            u_demand = blk.demand @ pinv.T / tau_s
+            still = np.all(np.abs(null) < 1e-12, axis=1)
         box_ok = np.all(blk.lower <= 0, axis=0) & np.all(blk.upper >= 0, axis=0)
-        self.det = np.flatnonzero(np.all(np.abs(null) < 1e-12, axis=1) & box_ok)
+        self.det = np.flatnonzero(still & box_ok)
         self.free = np.setdiff1d(np.arange(m), self.det)
         self.u_det = u_total[:, self.det]  # at the held scale sigma = 0
         self.sigma = sig(blk.requirement)
@@ -150,8 +157,13 @@ class _BlockModel:
         if self.free.size:
             f = self.free
             U = u_total[:, f] + u_demand[:, f] * self.sigma
-            if null.shape[1]:
-                U = U + cp.Variable((S, null.shape[1]), name="null") @ null[f].T
+            d = null.shape[-1]
+            if d and per_sample:
+                Z = cp.Variable((S, d), name="null")
+                U = U + cp.reshape(_block_diagonal(null[:, f, :]) @ cp.reshape(Z, (S * d,), order="C"),
+                                   (S, f.size), order="C")
+            elif d:
+                U = U + cp.Variable((S, d), name="null") @ null[f].T
             xrow = np.ones((S, 1)) @ cp.reshape(x[f], (1, f.size), order="C")
             self.hi = U <= cp.multiply(blk.upper[:, f], xrow)
             self.lo = U >= cp.multiply(blk.lower[:, f], xrow)
@@ -225,9 +237,18 @@ class _BlockModel:
 
 
 def _force_blocks(problem: SizingProblem, x, sig, margin: bool) -> list[_BlockModel]:
-    """The model of each force block (:class:`_BlockModel`)."""
-    pinv, null = np.linalg.pinv(problem.alignment), _null_basis(problem.alignment)
-    return [_BlockModel(problem, blk, x, sig, pinv, null, margin) for blk in problem.forces]
+    """The model of each force block (:class:`_BlockModel`); a block with its own alignment per sample (moment arms
+    that change with the posture) gets per-sample pseudo-inverses and null spaces."""
+    if problem.forces and not problem.posture_dependent:
+        pinv, null = np.linalg.pinv(problem.alignment), _null_basis(problem.alignment)
+    out = []
+    for blk in problem.forces:
+        if blk.alignment is not None:
+            out.append(_BlockModel(problem, blk, x, sig, np.linalg.pinv(blk.alignment), _null_bases(blk.alignment),
+                                   margin))
+        else:
+            out.append(_BlockModel(problem, blk, x, sig, pinv, null, margin))
+    return out
 
 
 def _speed_blocks(problem: SizingProblem, y_expr, sig, v_s: float) -> list:
@@ -246,7 +267,11 @@ def _speed_blocks(problem: SizingProblem, y_expr, sig, v_s: float) -> list:
         if d:
             Zv = cp.Variable((S, d), name="velocity_null")
             Qd = Qd + cp.reshape(_block_diagonal(blk.null) @ cp.reshape(Zv, (S * d,), order="C"), (S, n), order="C")
-        speeds_expr = Qd @ problem.alignment
+        if blk.alignment is None:
+            speeds_expr = Qd @ problem.alignment
+        else:  # a_i(q_s)^T qdot_s at each sample
+            At = np.swapaxes(blk.alignment, 1, 2)  # (S, m, n)
+            speeds_expr = cp.reshape(_block_diagonal(At) @ cp.reshape(Qd, (S * n,), order="C"), (S, m), order="C")
         yrow = np.ones((S, 1)) @ cp.reshape(y_expr, (1, m), order="C")
         out.append([speeds_expr <= yrow, speeds_expr >= -yrow])
     return out
@@ -299,11 +324,32 @@ def _dual(c) -> np.ndarray:
 
 
 def _speed_scale(problem: SizingProblem) -> float:
-    vals = [np.max(np.abs(b.base @ problem.alignment)) for b in problem.speeds if b.base.size]
+    vals = [np.max(np.abs(_speeds(problem, b))) for b in problem.speeds if b.base.size]
     if problem.speed_floor is not None:
         vals.append(float(np.max(problem.speed_floor)))
     top = max(vals, default=0.0)
     return top if top > 0 else 1.0
+
+
+def _speeds(problem: SizingProblem, blk) -> np.ndarray:
+    """The actuator speeds (S, m) of a speed block's base joint velocities."""
+    if blk.alignment is None:
+        return blk.base @ problem.alignment
+    return np.einsum("sn,snm->sm", blk.base, blk.alignment)
+
+
+def _null_bases(A: np.ndarray) -> np.ndarray:
+    """Orthonormal bases (S, m, d) of the null spaces of per-sample alignments (S, n, m), d = m - the smallest rank
+    (columns beyond a sample's own null space are zero)."""
+    _, s, Vt = np.linalg.svd(A)  # Vt (S, m, m)
+    rank = np.sum(s > 1e-12 * s[:, :1], axis=1)
+    S, m = A.shape[0], A.shape[2]
+    d = m - int(rank.min())
+    out = np.zeros((S, m, d))
+    for r in np.unique(rank):
+        at = rank == r
+        out[at, :, : m - r] = np.swapaxes(Vt[at][:, r:, :], 1, 2)
+    return out
 
 
 def _null_basis(A: np.ndarray) -> np.ndarray:
