@@ -355,7 +355,6 @@ class _Builder:
     def __init__(self, arm, start, reqs, names, lo, hi, envelope_mask, fixed_speeds):
         self.arm, self.start, self.reqs, self.names = arm, start, reqs, names
         self.varies = start.posture_dependent
-        self.A = None if self.varies else start.alignment
         self.lo, self.hi = lo, hi
         self.envelope_mask, self.fixed_speeds = envelope_mask, fixed_speeds
         self.envelope = bool(np.any(envelope_mask))
@@ -398,7 +397,7 @@ class _Builder:
                              f"{req.vertices.shape[1]}")
         data = self.arm.posture_data(req.postures, req.qdot)
         N, K = data.n_postures, req.vertices.shape[0]
-        A = self.start.alignments(data.q) if self.varies else self.A
+        A = self.start.alignments(data.q) if self.varies else self.start.alignment
         if req.measure == "MFE":
             JT = np.swapaxes(data.J, 1, 2)  # (N, n, k)
             hold = data.gravity - (req.payload_mass or 0.0) * (JT @ data.g_task)
