@@ -56,6 +56,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -133,6 +134,7 @@ class _Worker:
         self._proc = subprocess.Popen([sys.executable, str(WORKER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       stderr=self._log)
         self._finalizer = weakref.finalize(self, _stop, self._proc, self._log)
+        self._lock = threading.Lock()  # one request at a time: the frames of two threads must not interleave
         self._answer()  # "ready", or the import failure
 
     def close(self) -> None:
@@ -142,13 +144,14 @@ class _Worker:
         if not self._finalizer.alive:
             raise ModelError(f"the OpenSim model {self.label} is closed")
         data = pickle.dumps((op, *args), protocol=pickle.HIGHEST_PROTOCOL)
-        try:
-            assert self._proc.stdin is not None
-            self._proc.stdin.write(struct.pack("<Q", len(data)) + data)
-            self._proc.stdin.flush()
-        except OSError:
-            self._died()
-        return self._answer()
+        with self._lock:
+            try:
+                assert self._proc.stdin is not None
+                self._proc.stdin.write(struct.pack("<Q", len(data)) + data)
+                self._proc.stdin.flush()
+            except OSError:
+                self._died()
+            return self._answer()
 
     def _answer(self):
         assert self._proc.stdout is not None
@@ -206,6 +209,10 @@ class OsimModel:
 
     def __repr__(self) -> str:
         return f"OsimModel({str(self.path)!r}: {len(self.coordinates)} coordinates, {len(self.muscles)} muscles)"
+
+    def __reduce__(self):
+        """A copy in another process (pickle, multiprocessing) loads the file again, with a child of its own."""
+        return (OsimModel, (str(self.path),))
 
     def close(self) -> None:
         """Stop the OpenSim process (later calls are refused; tables already made stay usable)."""
@@ -351,6 +358,12 @@ class OsimArm(Arm):
         self.joint_names = model.coordinates
         self._id, g_world = model._worker.call("arm", frame, p, gravity)
         self._g_task = np.asarray(g_world)[self.rows]
+        self._args = (frame, tuple(p.tolist()), task, None if gravity is None else tuple(gravity.tolist()))
+
+    def __reduce__(self):
+        """A copy in another process is made again from its model's copy (an arm lives in its model's child)."""
+        frame, point, task, gravity = self._args
+        return (_rebuilt_arm, (self.osim_model, frame, point, task, gravity))
 
     def __repr__(self) -> str:
         return f"OsimArm({self.osim_model.path.name!r}, frame={self.frame!r}, task={self.task!r})"
@@ -370,3 +383,7 @@ class OsimArm(Arm):
         Q, single = as_postures(q, self.n_joints)
         out = self.osim_model._worker.call("positions", self._id, Q)
         return out[0] if single else out
+
+
+def _rebuilt_arm(model: OsimModel, frame: str, point, task: str, gravity) -> OsimArm:
+    return OsimArm(model, frame, point, task=task, gravity=gravity)

@@ -329,3 +329,17 @@ def test_a_closed_model_and_a_dead_process_are_refused_in_one_line():
     model._worker._proc.kill()
     with pytest.raises(ModelError, match=r"the OpenSim process for planar_arm_6_muscles.osim stopped \(exit code -9\)"):
         model.muscle_lengths(np.zeros(2))
+
+
+@needs_opensim
+def test_a_pickled_arm_and_model_load_again(planar):
+    import pickle
+
+    arm = planar.arm("hand", point=(0.0, 0.01, 0.0), task="planar", gravity=(0.0, -3.0, 0.0))
+    q = _postures(planar, 3, seed=10)
+    copy = pickle.loads(pickle.dumps(arm))
+    assert copy.osim_model is not planar and copy.osim_model.muscles == planar.muscles
+    for field in ("J", "M", "gravity", "g_task"):
+        np.testing.assert_array_equal(getattr(copy.posture_data(q), field), getattr(arm.posture_data(q), field))
+    np.testing.assert_array_equal(copy.osim_model.muscle_moment_arms(q), planar.muscle_moment_arms(q))
+    copy.osim_model.close()
