@@ -312,6 +312,9 @@ class DesignSpace:
         if self.budget is not None:
             self._glo, self._ghi, self._gw = _group_bounds(start, self.groups, self.lower, self.upper,
                                                            self.budget_weights, self.budget)
+        if start.posture_dependent and free_alignment:
+            raise ValueDomainError("free_alignment needs a constant alignment: the start's alignment depends on "
+                                   "posture (A(q)); only its limits can be free")
         self.free_alignment = _alignment_entries(start, free_alignment or {})
         self.fixed_column_norms = _fixed_norms(start, fixed_column_norms or (), self.free_alignment)
         self.column_norms = np.array([np.linalg.norm(start.alignment[:, j]) for j in self.fixed_column_norms])
@@ -361,6 +364,8 @@ class DesignSpace:
 
     def alignment_values(self, alignment=None) -> np.ndarray:
         """The free entries of an alignment matrix (the start's by default), (n_free,)."""
+        if not self.free_alignment:  # also for a posture-dependent start, which has no one alignment
+            return np.zeros(0)
         A = self.start.alignment if alignment is None else np.asarray(alignment)
         return np.array([A[e.joint, e.actuator] for e in self.free_alignment], dtype=float)
 
@@ -370,7 +375,7 @@ class DesignSpace:
         if r.shape != (self.n_actuators,):
             raise ShapeError(f"half_range must have {self.n_actuators} entries, got shape {r.shape}")
         r = np.maximum(r, 0.0)
-        A = self.alignment_from(alignment_values)
+        A = None if self.start.posture_dependent else self.alignment_from(alignment_values)
         try:
             return self._make(A, r)
         except UnactuatedJointError:
@@ -383,11 +388,14 @@ class DesignSpace:
         return self._make(A, np.where(r == 0, tiny, r))
 
     def _make(self, A, r) -> Actuation:
+        """The actuation with half-ranges ``r`` and alignment ``A`` (``None``: the start's A(q))."""
         if self.start.symmetric:
             limits = r
         else:
             c = self.centre_ratio * r
             limits = (c - r, c + r)
+        if A is None:
+            return self.start.with_limits(limits, allow_zero=bool(np.any(r == 0)))
         return Actuation(A, limits, names=self.start.names, speed_limits=self.start.speed_limits,
                          allow_zero=bool(np.any(r == 0)))
 

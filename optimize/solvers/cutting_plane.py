@@ -62,7 +62,8 @@ from ..objectives import Objective
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
 
-__all__ = ["NAME", "supports", "solve", "SplitProblem", "CuttingPlaneResult", "split_problem", "cutting_plane",
+__all__ = ["NAME", "supports", "solve", "SplitProblem", "CuttingPlaneResult", "split_problem", "mfe_split",
+           "cutting_plane",
            "exact_values", "enumeration_reason", "ENUMERATION_LIMIT"]
 
 NAME = "cutting_plane"
@@ -214,6 +215,38 @@ def split_problem(problem: DesignProblem) -> SplitProblem:
     return SplitProblem(T, Pp, np.asarray(g, dtype=float), b, op, A, np.asarray(space.centre_ratio, dtype=float),
                         o.index, o.posture_aggregate, o.posture_weights(N), ds.E, ds.w, ds.lo, ds.hi, ds.b,
                         o.direction, o.failures, JT)
+
+
+def mfe_split(J, A, rho, budget: float, *, gravity=None, budget_weights=None, lower=None, upper=None,
+              index: str = "w_m", aggregate: str = "min", weights=None, direction=None,
+              failures: bool = False) -> SplitProblem:
+    r"""A :class:`SplitProblem` of the MFE from plain arrays (no arm, no design space): the way benchmarks and
+    tests call it on random matrices.
+
+    .. math::
+        \max_{r}\ \operatorname{agg}_p\ w\big(\{f : J_p^T f + g_p = A_p u,\ r_j(\rho_j - 1) \le u_j \le
+        r_j(\rho_j + 1)\}\big)\quad \text{s.t. } w\cdot r = b,\ r^{lo} \le r \le r^{hi}
+
+    Parameters
+    ----------
+    J : (N, k, n) task Jacobians; ``A`` (n, m) or (N, n, m) alignments; ``rho`` (m,) centre ratios (0 symmetric,
+        1 pull-only); ``budget`` b; ``gravity`` (N, n) torques g (default 0); ``budget_weights`` w (default 1);
+        ``lower``, ``upper`` (m,) half-range bounds (default 0, inf); ``index`` "w_m" or "support" (with
+        ``direction`` (k,), unit); ``aggregate`` "min" or "mean" (``weights`` (N,), default equal); ``failures``.
+    """
+    J = np.asarray(J, dtype=float)
+    N, k, n = J.shape
+    A = np.broadcast_to(np.asarray(A, dtype=float), (N, n, np.shape(A)[-1]))
+    m = A.shape[2]
+    g = np.zeros((N, n)) if gravity is None else np.asarray(gravity, dtype=float)
+    T, Pp, JT = _mfe_maps(J, g)
+    wt = np.full(N, 1.0 / N) if weights is None else np.asarray(weights, dtype=float) / np.sum(weights)
+    d = None if direction is None else np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    return SplitProblem(T, Pp, g, np.zeros((N, k)), np.zeros((N, k)), A, np.broadcast_to(np.asarray(rho, float), (m,)),
+                        index, aggregate, wt, np.eye(m), np.ones(m) if budget_weights is None
+                        else np.asarray(budget_weights, dtype=float), np.zeros(m) if lower is None
+                        else np.asarray(lower, dtype=float), np.full(m, np.inf) if upper is None
+                        else np.asarray(upper, dtype=float), float(budget), d, failures, JT)
 
 
 def alignments(actuation, data) -> np.ndarray:
@@ -645,30 +678,40 @@ def _aggregate(sp: SplitProblem, f: np.ndarray) -> float:
     return float(f[0]) if sp.aggregate == "min" else float(sp.weights @ f)
 
 
-def cutting_plane(sp: SplitProblem, z0: np.ndarray, *, tol: float = GAP_RTOL, max_iter: int = 200,
+def cutting_plane(sp: SplitProblem, z0: np.ndarray | None = None, *, tol: float = GAP_RTOL, max_iter: int = 200,
                   alpha: float = 0.5) -> CuttingPlaneResult:
     r"""Maximise the split problem by in-out cutting planes with exact separation (see the module docstring).
 
     Parameters
     ----------
     sp : the problem.
-    z0 : a design in group variables strictly inside the design set (the first inner point).
+    z0 : a design in group variables strictly inside the design set (the first inner point; default the equal
+        split :math:`z_i = b / \sum_i w_i`, which must then lie inside the bounds).
     tol : stop when :math:`U - L \le tol\,|U|` (U the master's bound, L the best exact value).
     max_iter : master LPs before stopping unconverged.
     alpha : the separation point :math:`r_{in} + \alpha (r_{out} - r_{in})`.
     """
     t0 = time.perf_counter()
     rows, warm = _initial_rows(sp), _Memory(_homogeneous(sp))
+    if z0 is None:
+        z0 = np.full(sp.E.shape[1], sp.budget / float(np.sum(sp.w)))
+        if np.any(z0 <= sp.lo) or np.any(z0 >= sp.hi):
+            raise ValueDomainError("the equal split is not strictly inside the half-range bounds: give z0")
     z_in = np.asarray(z0, dtype=float)
     f_in = separate(sp, sp.E @ z_in, rows, warm, running=True)
     best = _aggregate(sp, f_in)
     zscale = sp.budget / float(np.sum(sp.w))
-    tscale = max(abs(best), 1e-300) if np.isfinite(best) else 1.0
+    typical = rows.model(sp.E @ z_in, sp.owners)  # the first rows' bounds: the size of the values
+    tscale = float(np.max(np.abs(typical[np.isfinite(typical)]), initial=0.0)) or 1.0
+
+    def done(upper: float) -> bool:  # the gap, relative, or absolute at 1e-9 of the values' size near 0
+        return upper - best <= tol * max(abs(upper), 1e-9 * tscale)
+
     upper, it, seps = np.inf, 0, 1
     while it < max_iter:
         it += 1
         z_out, t_out, upper = _master(sp, rows, zscale, tscale)
-        if upper - best <= tol * max(abs(upper), 1e-300):
+        if done(upper):
             break
         z_s = z_in + alpha * (z_out - z_in)
         f_s = separate(sp, sp.E @ z_s, rows, warm)
@@ -688,7 +731,7 @@ def cutting_plane(sp: SplitProblem, z0: np.ndarray, *, tol: float = GAP_RTOL, ma
                 continue
             if _aggregate(sp, f_o) > best:
                 z_in, f_in, best = z_out, f_o, _aggregate(sp, f_o)
-    converged = upper - best <= tol * max(abs(upper), 1e-300)
+    converged = done(upper)
     return CuttingPlaneResult(sp.E @ z_in, best, f_in, upper, it, len(rows.arrays()[1]), seps, converged,
                               time.perf_counter() - t0)
 
