@@ -77,12 +77,18 @@ def _xml_coordinates(path: Path) -> list[str]:
     return [c.get("name") for c in ET.parse(path).getroot().iter("Coordinate")]
 
 
+def _xml_ranges(path: Path) -> np.ndarray:
+    return np.array([[float(v) for v in c.findtext("range").split()]
+                     for c in ET.parse(path).getroot().iter("Coordinate")])
+
+
 @needs_opensim
 @pytest.mark.parametrize("path", [PLANAR_OSIM, ARM7_OSIM], ids=["planar", "arm7"])
 def test_names_and_max_isometric_forces_read_back(path, request):
     model = request.getfixturevalue("arm7" if path == ARM7_OSIM else "planar")
     muscles = _xml_muscles(path)
     assert model.coordinates == tuple(_xml_coordinates(path))
+    np.testing.assert_array_equal(np.stack(model.joint_limits, axis=1), _xml_ranges(path))
     assert model.muscles == tuple(name for name, _, _ in muscles)
     np.testing.assert_array_equal(model.max_isometric_forces, [f for _, f, _ in muscles])
     lo, hi = model.limits
