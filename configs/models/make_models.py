@@ -54,7 +54,7 @@ PLANAR = {
 # frame (origin at its proximal joint, axes of ground at q = 0) [m]; forces roughly after Holzbaur et al. (2005).
 # Without wrapping surfaces or a moving scapula the lines of the shoulder muscles turn past their origins when the arm
 # is raised far, so the coordinate ranges are a working region: the pull-only muscles span every joint direction
-# (A(q) u = 0 with all u > 0 is feasible) at 294 of 300 random postures in it (the planar arm: at all).
+# (A(q) u = 0 with all u > 0 is feasible) at 299 of 300 random postures in it (the planar arm: at all).
 
 _SMALL = (0.05, (0.0, 0.0, 0.0), (1e-5, 1e-5, 1e-5))  # the massless-ish links between coincident joint axes
 ARM7 = {
@@ -74,10 +74,10 @@ ARM7 = {
     ],
     "tip": ("hand_point", "hand", (0.0, -0.08, 0.0)),
     "muscles": [
-        ("delt_anterior", 1100.0, [("ground", (0.04, 0.02, 0.01)), ("humerus", (0.025, -0.02, 0.01)),
-                                   ("humerus", (0.01, -0.13, 0.01))]),
-        ("delt_middle", 1100.0, [("ground", (0.0, 0.03, 0.04)), ("humerus", (0.0, -0.01, 0.03)),
-                                 ("humerus", (0.005, -0.13, 0.015))]),
+        ("delt_anterior", 1100.0, [("ground", (0.04, 0.02, 0.01)), ("humerus", (0.01, -0.13, 0.01))]),
+        # over the top of the humeral head: a via point on shoulder_link1 (turns with flexion, not with abduction)
+        ("delt_middle", 1100.0, [("ground", (0.0, 0.03, 0.04)), ("shoulder_link1", (0.0, 0.04, 0.015)),
+                                 ("humerus", (0.005, -0.13, 0.02))]),
         ("delt_posterior", 950.0, [("ground", (-0.05, 0.02, 0.01)), ("humerus", (-0.025, -0.02, 0.01)),
                                    ("humerus", (0.0, -0.13, 0.01))]),
         ("supraspinatus", 500.0, [("ground", (-0.04, 0.03, -0.02)), ("humerus", (0.0, 0.01, 0.025))]),
