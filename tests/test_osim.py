@@ -349,3 +349,21 @@ def test_a_pickled_arm_and_model_load_again(planar):
         np.testing.assert_array_equal(getattr(copy.posture_data(q), field), getattr(arm.posture_data(q), field))
     np.testing.assert_array_equal(copy.osim_model.muscle_moment_arms(q), planar.muscle_moment_arms(q))
     copy.osim_model.close()
+
+
+@needs_opensim
+def test_capability_polytopes_of_the_osim_actuation_are_those_of_its_moment_arms(planar):
+    """The whole pipeline on the OpenSim arm: posture data and A(q) from OpenSim, limits (0, F_max); the same
+    polytopes as a constant Actuation of OpenSim's A at each posture."""
+    from manipulability import Actuation, polytopes_from_data
+
+    arm = planar.arm("hand", task="planar", gravity=(0.0, 0.0, 0.0))
+    q = _postures(planar, 3, seed=11)
+    data = arm.posture_data(q)
+    batch = polytopes_from_data(data, planar.actuation(arm), "MFE")
+    A = planar.muscle_moment_arms(q)
+    for k in range(3):
+        one = polytopes_from_data(data.subset([k]), Actuation(A[k], planar.limits), "MFE")
+        np.testing.assert_allclose(batch.volume[k], one.volume[0], rtol=1e-12)
+        np.testing.assert_allclose(batch.inradius[k], one.inradius[0], rtol=1e-12)
+    assert np.all(batch.volume > 0)
