@@ -656,7 +656,9 @@ def _master(sp: SplitProblem, rows: _Rows, zscale: float, tscale: float):
 class CuttingPlaneResult:
     """What :func:`cutting_plane` found: the best design ``half_range`` (m,), its exact ``value`` (a lower bound on
     the optimum) and ``owner_values`` (per posture for "mean"), the master's ``upper`` bound, the ``iterations``
-    (master LPs), ``rows`` in the master at the end, ``separations`` (points separated), ``converged``."""
+    (master LPs), ``rows`` in the master at the end, ``separations`` (points separated), ``converged``,
+    ``seconds``, and ``scale``, the size of the values (a row's value at the equal split; gaps near 0 are
+    measured against 1e-9 of it)."""
 
     half_range: np.ndarray
     value: float
@@ -667,6 +669,7 @@ class CuttingPlaneResult:
     separations: int
     converged: bool
     seconds: float
+    scale: float = 1.0
 
     @property
     def gap(self) -> float:
@@ -701,8 +704,7 @@ def cutting_plane(sp: SplitProblem, z0: np.ndarray | None = None, *, tol: float 
     f_in = separate(sp, sp.E @ z_in, rows, warm, running=True)
     best = _aggregate(sp, f_in)
     zscale = sp.budget / float(np.sum(sp.w))
-    typical = rows.model(sp.E @ z_in, sp.owners)  # the first rows' bounds: the size of the values
-    tscale = float(np.max(np.abs(typical[np.isfinite(typical)]), initial=0.0)) or 1.0
+    tscale = float(np.max(np.abs(rows.arrays()[0]))) * zscale or 1.0  # the size of a row's value at a typical split
 
     def done(upper: float) -> bool:  # the gap, relative, or absolute at 1e-9 of the values' size near 0
         return upper - best <= tol * max(abs(upper), 1e-9 * tscale)
@@ -733,7 +735,7 @@ def cutting_plane(sp: SplitProblem, z0: np.ndarray | None = None, *, tol: float 
                 z_in, f_in, best = z_out, f_o, _aggregate(sp, f_o)
     converged = done(upper)
     return CuttingPlaneResult(sp.E @ z_in, best, f_in, upper, it, len(rows.arrays()[1]), seps, converged,
-                              time.perf_counter() - t0)
+                              time.perf_counter() - t0, tscale)
 
 
 def exact_values(sp: SplitProblem, r: np.ndarray) -> np.ndarray:
@@ -770,7 +772,7 @@ def solve(problem: DesignProblem, **_) -> Solution | None:
         start = _library_value(sp, None, exact_values(sp, problem.space.start.half_range))
         extras["references"] = ((start,), _conventional(problem))
     gap = max(res.gap, 0.0)
-    cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(res.value), 1e-300))
+    cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(res.value), 1e-9 * res.scale))
     return Solution(res.half_range, problem.space.alignment_values(), max(res.upper, term[0]), term, "optimal",
                     "CUTTING-PLANE/HIGHS", NAME, res.iterations, cert, extras)
 
