@@ -61,10 +61,10 @@ actuators:
     via_points: [{body: torso, point: [0.02, 0, 0.03]}, {body: upper_arm, point: [0.26, 0, 0.025]}, {body: forearm, point: [0.045, 0, 0.01]}]
     limit: {lower: 0, upper: 600, bounds: [30, 450]}
   - name: triceps_long
-    via_points: [{body: torso, point: [-0.02, 0, -0.03]}, {body: upper_arm, point: [0.28, 0, -0.025]}, {body: forearm, point: [-0.025, 0, -0.004]}]
+    via_points: [{body: torso, point: [-0.02, 0, -0.03]}, {body: upper_arm, point: [0.15, 0, -0.022]}, {body: forearm, point: [-0.02, 0, -0.015]}]
     limit: {lower: 0, upper: 650, bounds: [32.5, 487.5]}
   - name: triceps_lateral
-    via_points: [{body: upper_arm, point: [0.1, -0.01, -0.02]}, {body: upper_arm, point: [0.28, 0, -0.025]}, {body: forearm, point: [-0.025, 0, -0.004]}]
+    line: {origin: {body: upper_arm, point: [0.1, -0.01, -0.02]}, insertion: {body: forearm, point: [-0.02, 0, -0.015]}}
     limit: {lower: 0, upper: 650, bounds: [32.5, 487.5]}
   - name: brachialis
     line: {origin: {body: upper_arm, point: [0.18, 0, 0.015]}, insertion: {body: forearm, point: [0.03, 0, 0.008]}}
@@ -115,7 +115,7 @@ designs:
 postures:
   type: random
   count: 50
-  ranges: {shoulder_yaw: [-45, 45], shoulder_pitch: [-20, 90], shoulder_roll: [-45, 45], elbow: [20, 120],
+  ranges: {shoulder_yaw: [-45, 45], shoulder_pitch: [-20, 90], shoulder_roll: [-45, 45], elbow: [45, 120],
            wrist_roll: [-30, 30], wrist_pitch: [-30, 30], wrist_yaw: [-20, 20]}
 
 evaluate:

@@ -279,7 +279,8 @@ def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payl
     qty, unit = UNITS[measure]
     first = 1 if skeleton is not None else 0
     panels = len(cases) + first
-    fig = Figure(figsize=(5.0 * panels, 5.6), layout="constrained")
+    fig = Figure(figsize=(5.0 * panels, 6.2))  # 3-D panels' titles sit high: the layout is set by hand, below
+    fig.subplots_adjust(left=0.02, right=0.96, bottom=0.04, top=0.80, wspace=0.12)
     if skeleton is not None:
         _draw_arm_3d(fig.add_subplot(1, panels, 1, projection="3d"), np.asarray(skeleton, dtype=float), paths)
     for j, (c, P) in enumerate(zip(cases, polytopes)):

@@ -34,10 +34,12 @@ from manipulability.arms.base import Arm
 from manipulability.arms.pinocchio_arm import PinocchioArm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import DesignError
-from manipulability.vocabulary import ANGLE_UNIT, LENGTH_UNIT, LIMIT_UNIT, TORQUE_MEASURES, bracket, index_unit
+from manipulability.polytopes import Polytope, capability_polytope
+from manipulability.vocabulary import ANGLE_UNIT, LENGTH_UNIT, TORQUE_MEASURES, bracket, index_unit
 from optimize.evaluate import objective_value
 
 from . import plots
+from .muscles import limit_unit
 from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
 from .resolve import Design, ProblemPlan, ResolvedStudy
 from .schema import FigureSpec, SweepPostures
@@ -202,15 +204,27 @@ def _polytope3d_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     if not drawn:
         return _failed_figure(f"{_study_title(run.study)}: exact {spec.measure} in 3-D",
                               f"none of the designs {', '.join(wanted)} was made (their problems failed)")
-    cases = _cases(run, drawn)
     measure = str(spec.measure)
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
+    shown = ", ".join(f"{v:g}" for v in (spec.posture or []))
+    title = f"{_study_title(run.study)}: exact {measure} at q = ({shown}) deg"
+    mp = ime_payload(measure, run.study.study.evaluate.payload_mass)
+    cases, polytopes, failed = [], [], []
+    for c in _cases(run, drawn):
+        try:
+            P = capability_polytope(run.study.arm, c.actuation, posture, measure=measure, payload_mass=mp)
+            assert isinstance(P, Polytope)  # one posture
+        except DesignError as e:  # an empty or flat set at this posture: said on the figure, the others drawn
+            failed.append(f"{c.label}: {' '.join(str(e).split())}")
+            continue
+        cases.append(c)
+        polytopes.append(P)
+    if not cases:
+        return _failed_figure(title, "no set could be drawn: " + "; ".join(failed))
     names = {n for c in cases for n in c.actuation.names}
     skeleton, paths = _skeleton_and_paths(run.study, posture, names)
-    shown = ", ".join(f"{v:g}" for v in (spec.posture or []))
-    return PF.fig_polytopes_3d(run.study.arm, cases, posture, measure=measure,
-                               payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
-                               title=f"{_study_title(run.study)}: exact {measure} at q = ({shown}) deg",
+    return PF.fig_polytopes_3d(run.study.arm, cases, posture, measure=measure, payload_mass=mp,
+                               title=title + "".join(f"\nnot drawn: {f}" for f in failed), polytopes=polytopes,
                                skeleton=skeleton if paths else None, paths=paths)
 
 
@@ -331,6 +345,9 @@ def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
         return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=measure, q=rs.q,
                                        payload_mass=ime_payload(measure, rs.study.evaluate.payload_mass))
     values, missing = _index_values(run, names, measure)
+    if not values:
+        return _failed_figure(f"{_study_title(rs)}: {measure} indices", "no design's indices are available: "
+                              + "; ".join(missing))
     labels = _design_labels(run)
     baseline = next((d.name for d in run.designs if d.baseline and d.name in names), None)
     title = _study_title(rs)
@@ -403,8 +420,8 @@ def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     rows, what, xlabel = _split_rows(run)
     title = f"{what}: {_study_title(run.study)}"
     if rows:
-        return plots.fig_split(rows, title=title, unit=LIMIT_UNIT, xlabel=xlabel)
-    fig = plots.fig_split([], title=title, unit=LIMIT_UNIT, xlabel=xlabel)
+        return plots.fig_split(rows, title=title, unit=limit_unit(run.study.study), xlabel=xlabel)
+    fig = plots.fig_split([], title=title, unit=limit_unit(run.study.study), xlabel=xlabel)
     fig.axes[0].text(0.5, 0.5, "no design problem was solved (see report.md)", transform=fig.axes[0].transAxes,
                      ha="center", va="center")
     return fig
@@ -450,7 +467,7 @@ def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.P
     names = list(designs[0].names)
     joints = list(run.study.arm.joint_names)
     entries = list(plan.space.free_alignment) if plan.space is not None else []
-    cols = [f"{a} [{LIMIT_UNIT}]" for a in names]
+    cols = [f"{a} [{limit_unit(run.study.study, [a])}]" for a in names]
     cols += [f"a({joints[e.joint]}, {names[e.actuator]}) [-]" for e in entries]
     rows, starred = [], False
     for act in designs:
@@ -513,6 +530,7 @@ def _sizing_outcome(run: StudyRun, spec: FigureSpec) -> tuple[ProblemOutcome, Pr
     return o, plan
 
 
+@F.styled
 def _failed_figure(title: str, why: str) -> Figure:
     fig = Figure(figsize=(6.5, 2.5), layout="constrained")
     ax = fig.subplots()

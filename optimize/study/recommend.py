@@ -95,6 +95,10 @@ def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
         L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of the total output): "
                  f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
                  "leaves them out) and compare.")
+    if d.get("posture_dependent"):  # the muscles' geometry, not a design choice: over the postures in results.json
+        L.append("- Moment arms: A(q) of each actuator's path at every posture (their range over the postures is in "
+                 "results.json).")
+        return L
     arms = _coefficients_text([(a["name"], a["half_range"], list(a["joints"].items())) for a in d["actuators"]])
     if arms:
         L.append(f"- Moment arms of the multi-joint actuators: {arms}.")
@@ -192,7 +196,7 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    bound = at_bounds_text(res.get("at_bounds") or [])
+    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]})
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
@@ -266,12 +270,18 @@ def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]
                      for name, r, col in actuators if len(col) > 1 and r > 0)
 
 
-def at_bounds_text(items: list) -> str:
-    """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data)."""
+def at_bounds_text(items: list, boxes: dict | None = None) -> str:
+    """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
+    bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
+    limit that bound gives is said too."""
     out = []
     for b in items or []:
         what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
-        out.append(f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}")
+        text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}"
+        lower = (boxes or {}).get(b.get("actuator"))
+        if what == "limit" and lower is not None and lower >= 0 and isinstance(b.get("bound"), (int, float)):
+            text += f" (half-range; upper limit {_num(lower + 2 * b['bound'])})"
+        out.append(text)
     return ", ".join(out)
 
 
