@@ -23,9 +23,6 @@ match the arm, a muscle that is not in its table or model.
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +38,10 @@ from manipulability.moment_arms import ConstantMomentArms, MomentArmModel, Momen
 from .errors import StudyError
 from .schema import ActuatorSpec, LimitSpec, PointSpec, Study
 
-__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit", "FORCE_SOURCES",
-           "OSIM_EXTRA"]
+__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit", "FORCE_SOURCES"]
 
 #: Actuator sources whose limit is a force [N] (a path pulling with tension u); a joints actuator's is a torque.
 FORCE_SOURCES = ("line", "via_points", "table", "osim")
-#: How to install the OpenSim extra.
-OSIM_EXTRA = "pip install 'actdesign[osim]'"
 
 
 class StudyMomentArms(MomentArmModel):
@@ -189,65 +183,21 @@ def _table(arm: Arm, path: Path, key: str) -> MomentArmTable:
     return table
 
 
-#: The script a fresh interpreter runs to tabulate an .osim model: argv = model, postures (.npy), table (.npz), forces
-#: (.npy); it prints the model's coordinates, one per line.
-_OSIM_SCRIPT = """
-import sys
-import numpy as np
-from manipulability.errors import DesignError
-from manipulability.osim import OsimModel
-try:
-    m = OsimModel(sys.argv[1])
-    m.table(np.load(sys.argv[2])).save_npz(sys.argv[3])
-except DesignError as e:
-    sys.exit(" ".join(str(e).split()))
-np.save(sys.argv[4], np.array(m.max_isometric_forces))
-print("\\n".join(m.coordinates))
-"""
-_OSIM_CACHE: dict[tuple, tuple[MomentArmTable, tuple[str, ...], np.ndarray]] = {}
-
-
-def _osim_tabulated(path: Path, q: np.ndarray, key: str) -> tuple[MomentArmTable, tuple[str, ...], np.ndarray]:
-    """The muscles of an ``.osim`` model tabulated at the postures ``q`` (K, n) [rad] by OpenSim in a fresh
-    interpreter, their maximum isometric forces [N] and the model's coordinates.
-
-    OpenSim's Python package ships its own CasADi library, which cannot share a process with the ``casadi`` package
-    the optimiser imports (whichever loads second fails on a missing symbol); so a study evaluates OpenSim once, in a
-    child process, at every posture the study uses, and reads the result as a
-    :class:`~manipulability.moment_arms.MomentArmTable`.
-    """
-    stamp = (str(path.resolve()), path.stat().st_mtime_ns, q.shape, q.tobytes())
-    if stamp in _OSIM_CACHE:  # a study resolves more than once in a process (check, run, the workers' copies)
-        return _OSIM_CACHE[stamp]
-    with tempfile.TemporaryDirectory(prefix="actdesign-osim-") as tmp:
-        t = Path(tmp)
-        np.save(t / "q.npy", q)
-        try:
-            done = subprocess.run([sys.executable, "-c", _OSIM_SCRIPT, str(path), str(t / "q.npy"), str(t / "a.npz"),
-                                   str(t / "f.npy")], capture_output=True, text=True, timeout=600, check=False)
-        except (OSError, subprocess.TimeoutExpired) as e:
-            raise StudyError(key, f"OpenSim could not tabulate {path.name}: {type(e).__name__}: {e}") from None
-        if done.returncode != 0:
-            lines = [ln for ln in (done.stderr or "").strip().splitlines() if ln.strip()]
-            raise StudyError(key, lines[-1] if lines else f"OpenSim failed on {path.name} (exit {done.returncode})")
-        table = MomentArmTable.from_npz(t / "a.npz")
-        forces = np.load(t / "f.npy")
-    coordinates = tuple(done.stdout.split())
-    _OSIM_CACHE[stamp] = (table, coordinates, forces)
-    return table, coordinates, forces
-
-
-def _osim_model(arm: Arm, path: Path, key: str, q: np.ndarray) -> MomentArmModel:
-    """The muscles of an ``.osim`` model as a moment-arm table at the study's postures ``q`` [rad] (see
-    :func:`_osim_tabulated`); its coordinates must be the arm's joints, in order (the study's arm is the model's
+def _osim_model(arm: Arm, path: Path, key: str) -> MomentArmModel:
+    """The muscles of an ``.osim`` model as a moment-arm model (OpenSim's ``computeMomentArm`` at each posture asked,
+    :mod:`manipulability.osim`); its coordinates must be the arm's joints, in order (the study's arm is the model's
     equivalent URDF or planar arm)."""
-    table, coordinates, forces = _osim_tabulated(path, np.ascontiguousarray(q, dtype=float), key)
-    if coordinates != tuple(arm.joint_names):
-        raise StudyError(key, f"model {path.name} has coordinates {', '.join(coordinates)} but the arm's joints are "
-                              f"{', '.join(arm.joint_names)}: the arm must be the model's equivalent (the same joints "
-                              "in the same order)")
-    table.max_isometric_forces = forces  # type: ignore[attr-defined]  # the muscles' default limits [N]
-    return table
+    from manipulability.osim import OsimModel  # OpenSim itself is imported when a model is loaded
+
+    try:
+        model = OsimModel(path)
+    except DesignError as e:  # a missing extra is a ModelError naming it
+        raise StudyError(key, " ".join(str(e).split())) from None
+    if tuple(model.coordinates) != tuple(arm.joint_names):
+        raise StudyError(key, f"model {path.name} has coordinates {', '.join(model.coordinates)} but the arm's joints "
+                              f"are {', '.join(arm.joint_names)}: the arm must be the model's equivalent (the same "
+                              "joints in the same order)")
+    return model.moment_arm_model()
 
 
 def _column_of(model, wanted: str, key: str, what: str, source: str) -> int:
@@ -270,7 +220,7 @@ def _constant_part(arm: Arm, specs: list[tuple[int, ActuatorSpec]]) -> MomentArm
     return ConstantMomentArms(A, [a.name for _, a in specs])
 
 
-def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path | None, kind: str, q: np.ndarray):
+def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path | None, kind: str):
     """One part per table or osim file: the model, read once, restricted to the columns the study names."""
     groups: dict[Path, list[tuple[int, ActuatorSpec, str]]] = {}
     models: dict[Path, Any] = {}
@@ -281,7 +231,7 @@ def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path 
         path = _file(base_dir, ref.file, f"{key}.file", "moment-arm table" if kind == "table" else "OpenSim model")
         if path not in models:
             models[path] = (_table(arm, path, f"{key}.file") if kind == "table"
-                            else _osim_model(arm, path, f"{key}.file", q))
+                            else _osim_model(arm, path, f"{key}.file"))
         wanted = (ref.column if kind == "table" else ref.muscle) or a.name  # type: ignore[union-attr]
         sub = "column" if kind == "table" else "muscle"
         _column_of(models[path], wanted, f"{key}.{sub}" if getattr(ref, sub) else f"actuators[{i}].name",
@@ -298,10 +248,9 @@ def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path 
     return parts
 
 
-def build_model(arm: Arm, study: Study, base_dir: Path | None, q: np.ndarray) -> StudyMomentArms | None:
+def build_model(arm: Arm, study: Study, base_dir: Path | None) -> StudyMomentArms | None:
     """The moment-arm model of a study's actuators, or ``None`` when every one is constant (``joints``: today's
-    constant alignment, resolved as before). ``q`` (K, n) [rad] are every posture the study evaluates (its posture
-    sets and its figures' postures): an ``.osim`` model is tabulated there."""
+    constant alignment, resolved as before)."""
     acts = list(enumerate(study.actuators))
     if all(a.constant for _, a in acts):
         return None
@@ -321,10 +270,10 @@ def build_model(arm: Arm, study: Study, base_dir: Path | None, q: np.ndarray) ->
     for kind in ("table", "osim"):
         items = [(i, a) for i, a in acts if a.source == kind]
         if items:
-            parts += _file_parts(arm, items, base_dir, kind, q)
+            parts += _file_parts(arm, items, base_dir, kind)
     defaults = {}
     for part, cols in parts:
-        forces = getattr(part, "max_isometric_forces", None)  # a tabulated osim model
+        forces = getattr(getattr(part, "model", None), "max_isometric_forces", None)  # an OsimMomentArms
         if forces is not None:
             defaults.update({c: float(f) for c, f in zip(cols, forces) if not c.startswith("\x00")})
     return StudyMomentArms(parts, [a.name for _, a in acts], keys, defaults)

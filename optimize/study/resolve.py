@@ -491,10 +491,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     planar_limits = study.arm.joint_limits if isinstance(study.arm, PlanarArmSpec) else None
 
     names = [a.name for a in study.actuators]
-    varying = not all(a.constant for a in study.actuators)
-    # a model tabulated at the study's postures (an .osim one) needs them first; constant studies keep the old order
-    early = _postures(arm, study, reduced, planar_limits) if varying else None
-    model = build_model(arm, study, base_dir, _evaluated_postures(arm, study, early[3])) if early else None
+    model = build_model(arm, study, base_dir)
     study = with_model_limits(study, model)
     if model is None:
         cols = [_column(arm, a.joints or {}, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
@@ -532,7 +529,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
             if d.actuation.speed_limits is None:
                 raise StudyError("evaluate.measures", f"the velocity measure needs a speed_limit on every actuator; "
                                                       f"design {d.name} has none")
-    posture_sets, skipped, skipped_q, q = early or _postures(arm, study, reduced, planar_limits)
+    posture_sets, skipped, skipped_q, q = _postures(arm, study, reduced, planar_limits)
     if model is not None:
         model.check(arm, q)
         _check_figure_designs(study, designs)
@@ -566,20 +563,6 @@ def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
     q = np.concatenate([p.q for p in posture_sets], axis=0)
     q.setflags(write=False)
     return posture_sets, skipped, skipped_q, q
-
-
-def _evaluated_postures(arm: Arm, study: Study, q: np.ndarray) -> np.ndarray:
-    """Every posture [rad] the study evaluates its actuators at: its postures and its figures' postures (those of
-    the arm's joint count; a wrong one is refused later, naming the figure)."""
-    extra = [f.posture for f in study.figures if f.posture and len(f.posture) == arm.n_joints]
-    extra += [p for f in study.figures for p in (f.postures or []) if len(p) == arm.n_joints]
-    # each posture once (a table refuses repeated postures): exact repeats, and a figure's posture within 1e-9 rad
-    # of one already there
-    Q = np.unique(np.asarray(q), axis=0)
-    for p in np.deg2rad(np.array(extra, dtype=float)).reshape(-1, arm.n_joints):
-        if np.min(np.max(np.abs(Q - p), axis=1)) > 1e-9:
-            Q = np.vstack([Q, p])
-    return Q
 
 
 def _check_figure_designs(study: Study, designs: list[Design]) -> None:
