@@ -903,6 +903,29 @@ def _is_large_mfe(data: PostureData, actuation: Actuation, measure: str) -> bool
     return measure == "MFE" and k < n and comb(actuation.n_actuators, n - 1) > SECTION_ABOVE
 
 
+#: The velocity set of a redundant arm (k < n, k >= 2) with at least this many actuators beyond its n joints is not
+#: built by enumerating the vertices of the n-D joint-velocity polytope: "auto" hands it to the iterative hull of
+#: :mod:`manipulability.section` (exact supports by a batched dual simplex on n x n bases). Measured at n = 7, k = 3
+#: (random J and A, one posture, 2 shared cores): m = 9 0.08 s either way, m = 10 0.08 s vs 0.13 s, m = 20 0.07 s
+#: vs 0.87 s, m = 30 0.13 s vs 3.9 s; m = 60 0.23 s (n = 10: 0.7 s) where the enumeration is out of reach.
+VELOCITY_HULL_FROM = 3
+_large_velocity: Callable | None = None
+
+
+def use_for_large_velocity(builder: Callable) -> None:
+    """Register ``builder(data, actuation, measure="velocity") -> PolytopeBatch`` for the velocity sets of redundant
+    arms with at least :data:`VELOCITY_HULL_FROM` actuators beyond the joints (called by
+    :mod:`manipulability.section`)."""
+    global _large_velocity
+    _large_velocity = builder
+
+
+def _is_large_velocity(data: PostureData, actuation: Actuation, measure: str) -> bool:
+    k, n = data.J.shape[1], data.J.shape[2]
+    return (measure == "velocity" and 2 <= k < n and actuation.speed_limits is not None
+            and actuation.n_actuators - n >= VELOCITY_HULL_FROM)
+
+
 def polytopes_from_data(
     data: PostureData, actuation: Actuation, measure: str, *, payload_mass=None, method: str = "auto"
 ) -> PolytopeBatch:
@@ -915,6 +938,8 @@ def polytopes_from_data(
         return split_postures(polytopes_from_data, data, actuation, measure, payload_mass=payload_mass, method=method)
     if method == "auto" and _large_mfe is not None and _is_large_mfe(data, actuation, measure):
         return _large_mfe(data, actuation, measure=measure)
+    if method == "auto" and _large_velocity is not None and _is_large_velocity(data, actuation, measure):
+        return _large_velocity(data, actuation, measure=measure)
     st = _setup(data, actuation, measure, payload_mass)
     fast_ok = st.kind == "zonotope" and st.k in (2, 3)
     if method == "fast" and not fast_ok:

@@ -52,17 +52,18 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
 
 from ._per_posture import split_postures, varies
 from .actuation import Actuation
 from .arms.base import PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
+from .hull import iterative_hull
 from .output_maps import output_maps
-from .polytopes import Polytope, PolytopeBatch, _finish, _Rows, use_for_large_mfe
+from .polytopes import Polytope, PolytopeBatch, _finish, _Rows, use_for_large_mfe, use_for_large_velocity
 
 __all__ = ["SectionProblem", "SectionResult", "section_problem", "batch_support", "section_polytope",
-           "section_polytopes"]
+           "section_polytopes", "VelocityProblem", "velocity_problem", "velocity_support", "velocity_polytope",
+           "velocity_polytopes"]
 
 #: Default gap (relative to the set's size) below which a facet of the inner hull is final.
 TOL = 1e-11
@@ -276,30 +277,25 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
     return x, basis, fallbacks
 
 
-def _facet_codes(simplices: np.ndarray) -> np.ndarray:
-    """One integer per facet from its sorted vertex indices (exact for k = 3 and fewer than 2^20 points; a hash
-    beyond, where a collision would only re-query a facet or skip one whose plane another final facet shares)."""
-    srt = np.sort(simplices, axis=1).astype(np.int64)
-    code = np.zeros(len(srt), dtype=np.int64)
-    with np.errstate(over="ignore"):
-        for col in srt.T:
-            code = code * np.int64(1 << 20) + col
-    return code
+def _oracle(problem: SectionProblem):
+    """The support oracle of ``problem`` for :func:`~manipulability.hull.iterative_hull`: points :math:`W u - Mg`,
+    rows ``u``, warm starts the optimal bases."""
+
+    def oracle(directions, warm):
+        U, B, fb = batch_support(problem, directions, bases=warm)
+        return U @ problem.W.T - problem.shift, U, B, fb
+
+    return oracle
 
 
-def _plane_groups(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """One integer per plane ``[normal, offset]`` rounded to 1e-11: equal for the triangles of one polygon."""
-    key = np.round(np.column_stack([normals, offsets]) * 1e11).astype(np.int64)
-    mix = np.random.default_rng(0).integers(1, 2**61, key.shape[1], dtype=np.int64)
-    with np.errstate(over="ignore"):
-        return key @ mix
-
-
-def _start_directions(k: int) -> np.ndarray:
-    """The 3^k - 1 directions of a cube's faces, edges and corners (unit)."""
-    grid = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * k, indexing="ij")).reshape(k, -1).T
-    grid = grid[np.any(grid != 0, axis=1)]
-    return grid / np.linalg.norm(grid, axis=1, keepdims=True)
+def _hull_result(prob: SectionProblem, measure: str, tol: float, max_rounds: int, extra: int) -> SectionResult:
+    k = prob.W.shape[0]
+    if k < 2:
+        raise ShapeError(f"the iterative hull needs a task dimension k >= 2, got k = {k}")
+    res = iterative_hull(_oracle(prob), k, tol=tol, max_rounds=max_rounds, name=measure, extra=extra)
+    centre = prob.W @ ((prob.lower + prob.upper) / 2) - prob.shift  # the image of the box centre
+    poly = _finish(measure, res.vertices, res.halfspaces, np.zeros(k), centre, _Rows(res.rows), volume=res.volume)
+    return SectionResult(poly, res.supports, res.rounds, res.fallbacks)
 
 
 def section_polytope(JT, A, lower, upper, bias=None, *, measure: str = "MFE", tol: float = TOL,
@@ -328,67 +324,213 @@ def section_polytope(JT, A, lower, upper, bias=None, *, measure: str = "MFE", to
     inradius about ``f = 0``, support, contains; ``actuator_torques`` the basic efforts of each vertex).
     """
     prob = section_problem(JT, A, lower, upper, bias)
-    k = prob.W.shape[0]
+    return _hull_result(prob, measure, tol, max_rounds, _extra_directions(prob))
+
+
+def _extra_directions(prob: SectionProblem) -> int:
+    """Start directions beyond the cube's: about a tenth of the expected vertex count (fewer hull rounds)."""
+    return 0
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityProblem:
+    r"""The support LPs of the velocity set at one posture: :math:`\max (J^T d)^T \dot q` s.t.
+    :math:`|A^T \dot q| \le v`.
+
+    Attributes
+    ----------
+    J : (k, n) task Jacobian.
+    A : (n, m) alignment, full row rank.
+    v : (m,) speed limits.
+    basis : (n,) actuators whose columns of ``A`` are independent (a start for any direction).
+    """
+
+    J: np.ndarray
+    A: np.ndarray
+    v: np.ndarray
+    basis: np.ndarray
+
+
+def velocity_problem(J, A, speed_limits) -> VelocityProblem:
+    r"""Check the velocity set's data and find a start basis (QR with column pivoting of ``A``).
+
+    Parameters
+    ----------
+    J : (k, n) task Jacobian.
+    A : (n, m) alignment, m >= n.
+    speed_limits : (m,) positive actuator speed limits ``v``.
+
+    Raises
+    ------
+    SingularPostureError if ``A`` loses row rank (a joint velocity moves no actuator: the set is unbounded).
+    """
+    J = np.asarray(J, dtype=float)
+    A = np.asarray(A, dtype=float)
+    if J.ndim != 2 or A.ndim != 2 or A.shape[0] != J.shape[1]:
+        raise ShapeError(f"J (k, n) and A (n, m) must share n, got shapes {J.shape} and {A.shape}")
+    n, m = A.shape
+    v = np.broadcast_to(np.asarray(speed_limits, dtype=float), (m,)).copy()
+    if np.any(~(v > 0)):
+        raise ValueDomainError(f"speed limits must be positive, actuator {int(np.argmax(~(v > 0)))} is not")
+    _, R, piv = scipy.linalg.qr(A, pivoting=True, mode="economic")
+    if m < n or abs(R[n - 1, n - 1]) <= 1e-12 * max(abs(R[0, 0]), 1e-300):
+        raise SingularPostureError("the velocity set is unbounded: the alignment loses row rank (a joint velocity "
+                                   "moves no actuator)")
+    return VelocityProblem(J, A, v, np.sort(piv[:n]).astype(int))
+
+
+def velocity_support(problem: VelocityProblem, directions, *, bases=None, max_steps: int | None = None):
+    r"""Exact supports :math:`\max\{(J^T d)^T \dot q : |A^T \dot q| \le v\}` in D directions at once.
+
+    The dual of each LP is :math:`\min \sum_i v_i |y_i|` s.t. :math:`A y = J^T d`. A dual simplex vectorised over the
+    directions works on bases of n actuators ``B`` (the rows of :math:`|A^T\dot q| \le v` held active): the
+    multipliers :math:`y_B = A_B^{-1} J^T d` are dual feasible with the active side :math:`\sigma = \mathrm{sign}
+    (y_B)`, and :math:`\dot q = A_B^{-T} (\sigma v_B)`; while some actuator ``j`` exceeds its limit it enters on the
+    side it exceeds, and the dual ratio test (:math:`\min |y_i| / w_i` over :math:`w_i = \sigma_i \tau_j
+    (A_B^{-1} a_j)_i > 0`) picks the actuator that leaves. n x n inverses by rank-one updates, refreshed every 20
+    steps; O(m n) per step. Directions that do not converge in ``max_steps`` (default ``4 m + 20``) go to HiGHS.
+
+    Returns
+    -------
+    ``(qdot, basis, fallbacks)``: (D, n) optimal joint velocities, (D, n) their bases, the number of HiGHS fallbacks.
+    """
+    P = problem
+    d = np.atleast_2d(np.asarray(directions, dtype=float))
+    A, v = P.A, P.v
+    n, m = A.shape
+    C = d @ P.J  # (D, n) objectives J^T d
+    D = C.shape[0]
+    basis = np.broadcast_to(P.basis if bases is None else np.asarray(bases, dtype=int), (D, n)).copy()
+    X = np.empty((D, n))
+    limit = 4 * m + 20 if max_steps is None else int(max_steps)
+    rows = np.arange(D)
+    Ca, Ba = C, basis.copy()
+    tola = 1e-12 * np.maximum(np.max(np.abs(C), axis=1, keepdims=True), 1e-300)
+    Binv = np.linalg.inv(A.T[Ba])  # A.T[B] is A_B^T; its inverse is A_B^-T
+    sig = np.ones((D, n))
+    steps = 0
+    left = rows[:0]
+    while rows.size:
+        steps += 1
+        if steps % 20 == 0:
+            Binv = np.linalg.inv(A.T[Ba])
+        a = np.arange(rows.size)
+        y = np.einsum("aji,aj->ai", Binv, Ca)  # A_B y = c: y = (A_B^-T)^T c
+        sig = np.where(y > tola, 1.0, np.where(y < -tola, -1.0, sig))
+        xa = np.einsum("aij,aj->ai", Binv, sig * v[Ba])  # A_B^T x = sigma v_B
+        t = xa @ A
+        viol = (np.abs(t) - v) / v
+        j = np.argmax(viol, axis=1)
+        go = viol[a, j] > FEAS
+        done = ~go
+        if np.any(done):
+            X[rows[done]], basis[rows[done]] = xa[done], Ba[done]
+        if steps > limit:
+            left = rows[go]
+            X[left] = xa[go]
+            break
+        if np.any(done):
+            rows, Ca, Ba, tola, Binv, sig, y, t, j = (v_[go] for v_ in (rows, Ca, Ba, tola, Binv, sig, y, t, j))
+            a = np.arange(rows.size)
+        tau = np.sign(t[a, j])
+        alpha = np.einsum("aji,ja->ai", Binv, A[:, j])  # A_B^-1 a_j
+        w = sig * tau[:, None] * alpha
+        ok = w > 1e-12 * np.max(np.abs(w), axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(ok, np.abs(y) / w, np.inf)
+        p = np.argmin(ratio, axis=1)
+        if not np.all(np.isfinite(ratio[a, p])):
+            raise SolverError("a velocity support LP is unbounded (no leaving actuator in the dual ratio test)",
+                              status="unbounded", solver="section")
+        Ba[a, p] = j
+        sig[a, p] = tau
+        piv = Binv[a, :, p] / alpha[a, p][:, None]  # column p of A_B^-T (row p of A_B^-1)
+        Binv -= piv[:, :, None] * alpha[:, None, :]
+        Binv[a, :, p] = piv
+    fallbacks = 0
+    for row in left:  # not converged: HiGHS
+        fallbacks += 1
+        res = linprog(-C[row], A_ub=np.vstack([A.T, -A.T]), b_ub=np.concatenate([v, v]),
+                      bounds=[(None, None)] * n, method="highs-ds")
+        if res.status != 0:
+            raise SolverError(f"velocity support LP failed: {res.message}", status=str(res.status), solver="HiGHS")
+        X[row] = res.x
+    return X, basis, fallbacks
+
+
+def velocity_polytope(J, A, speed_limits, *, tol: float = TOL, max_rounds: int = 200) -> SectionResult:
+    r"""The exact velocity set of a redundant arm by an iterative hull of exact supports.
+
+    .. math::
+        P_{vel} = \{J\dot q : |A^T\dot q| \le v\}
+
+    (the velocity polytope of :func:`~manipulability.polytopes.capability_polytope`, eq. 17 of the paper without the
+    ellipsoid), built without enumerating the vertices of the n-D joint-velocity polytope: its supports are the
+    section LPs of :func:`velocity_problem`.
+
+    Parameters
+    ----------
+    J : (k, n) task Jacobian, k >= 2.
+    A : (n, m) alignment of full row rank.
+    speed_limits : (m,) positive actuator speed limits.
+    tol, max_rounds : see :func:`section_polytope`.
+
+    Returns
+    -------
+    SectionResult with the Polytope (``actuator_torques`` holds the actuator speeds :math:`A^T\dot q` of each vertex).
+    """
+    prob = velocity_problem(J, A, speed_limits)
+    k = prob.J.shape[0]
     if k < 2:
-        raise ShapeError(f"section_polytope needs a task dimension k >= 2, got k = {k}")
-    dirs = _start_directions(k)
-    U, Bs, nfb = batch_support(prob, dirs)
-    pts = U @ prob.W.T - prob.shift
-    supports, rounds = len(dirs), 0
-    final = np.zeros(0, dtype=np.int64)  # the facets found final, by a code of their sorted vertex indices
-    hull = None
-    fresh = pts  # points not yet in the hull
-    while True:
-        rounds += 1
-        if rounds > max_rounds:
-            raise SolverError(f"the iterative hull did not close in {max_rounds} rounds", status="max_rounds",
-                              solver="section")
-        try:
-            if hull is None or len(fresh) > len(pts) // 2:  # rebuilding is cheaper than adding many points
-                if hull is not None:
-                    hull.close()
-                hull = ConvexHull(pts, incremental=True)
-            else:
-                hull.add_points(fresh)
-        except QhullError as e:
-            raise SingularPostureError(f"the {measure} set is flat (its supports do not span the {k}-D task "
-                                       "space)") from e
-        scale = float(np.max(np.linalg.norm(pts[hull.vertices] - pts[hull.vertices].mean(axis=0), axis=1)))
-        gap_tol = tol * scale
-        nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
-        codes = _facet_codes(hull.simplices)
-        idx = np.flatnonzero(~np.isin(codes, final))
-        if not idx.size:
-            break
-        same = _plane_groups(nrm[idx], off[idx] / scale)
-        _, first = np.unique(same, return_index=True)
-        rep = idx[np.sort(first)]
-        starts = Bs[hull.simplices[rep, 0]]
-        Un, Bn, fb = batch_support(prob, nrm[rep], bases=starts)
-        nfb += fb
-        supports += len(rep)
-        pn = Un @ prob.W.T - prob.shift
-        gap = np.sum(pn * nrm[rep], axis=1) - off[rep]
-        new = gap > gap_tol
-        closed = np.isin(same, same[np.isin(idx, rep[~new])])  # facets sharing a final facet's plane
-        final = np.concatenate([final, codes[idx[closed]]])
-        if not np.any(new):
-            break
-        fresh = pn[new]
-        pts = np.concatenate([pts, fresh])
-        U = np.concatenate([U, Un[new]])
-        Bs = np.concatenate([Bs, Bn[new]])
-    assert hull is not None
-    vi = hull.vertices
-    V, Uv = pts[vi], U[vi]
-    nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
-    _, first = np.unique(_plane_groups(nrm, off / scale), return_index=True)
-    H = np.column_stack([nrm, off])[np.sort(first)]
-    hull.close()
-    op = np.zeros(k)
-    centre = prob.W @ ((prob.lower + prob.upper) / 2) - prob.shift  # the image of the box centre
-    poly = _finish(measure, V, H, op, centre, _Rows(Uv), volume=float(hull.volume))
-    return SectionResult(poly, supports, rounds, nfb)
+        raise ShapeError(f"the iterative hull needs a task dimension k >= 2, got k = {k}")
+
+    def oracle(directions, warm):
+        X, B, fb = velocity_support(prob, directions, bases=warm)
+        return X @ prob.J.T, X @ prob.A, B, fb
+
+    res = iterative_hull(oracle, k, tol=tol, max_rounds=max_rounds, name="velocity")
+    poly = _finish("velocity", res.vertices, res.halfspaces, np.zeros(k), np.zeros(k), _Rows(res.rows),
+                   volume=res.volume)
+    return SectionResult(poly, res.supports, res.rounds, res.fallbacks)
+
+
+def velocity_polytopes(data: PostureData, actuation: Actuation, *, measure: str = "velocity",
+                       tol: float = TOL) -> PolytopeBatch:
+    r"""The exact velocity sets :math:`\{J_i \dot q : |A^T \dot q| \le v\}` at N postures by
+    :func:`velocity_polytope`, one posture at a time (with :math:`A(q)`, posture ``i`` uses :math:`A(q_i)`).
+
+    Parameters
+    ----------
+    data : posture data of N postures (``J`` (N, k, n)).
+    actuation : alignment (n, m) or :math:`A(q)`, and ``speed_limits`` (m,).
+    measure : "velocity".
+
+    Returns
+    -------
+    PolytopeBatch (volume, inradius, circumradius (N,); ``batch[i]`` the Polytope).
+    """
+    if measure != "velocity":
+        raise ValueDomainError(f"velocity_polytopes computes the velocity set, got measure {measure!r}")
+    if varies(actuation):
+        return split_postures(velocity_polytopes, data, actuation, measure=measure, tol=tol)
+    v = actuation.speed_limits
+    if v is None:
+        raise ValueDomainError("the velocity polytope needs actuation.speed_limits (one positive speed per actuator)")
+    N, k = data.n_postures, data.J.shape[1]
+    polys: dict[int, Polytope] = {}
+    vol, rin, rout = np.zeros(N), np.zeros(N), np.full(N, np.nan)
+    for i in range(N):
+        try:  # a flat set (J loses rank) has no volume, as on the enumeration path
+            polys[i] = p = velocity_polytope(data.J[i], actuation.alignment, v, tol=tol).polytope
+        except SingularPostureError:
+            continue
+        vol[i], rin[i], rout[i] = p.volume, p.inradius, p.circumradius
+
+    def build(i: int) -> Polytope:
+        return polys[i] if i in polys else velocity_polytope(data.J[i], actuation.alignment, v, tol=tol).polytope
+
+    zeros = np.zeros((N, k))
+    return PolytopeBatch(measure, vol, rin, rout, zeros, zeros.copy(), build)
 
 
 def section_polytopes(data: PostureData, actuation: Actuation, *, measure: str = "MFE",
@@ -421,3 +563,4 @@ def section_polytopes(data: PostureData, actuation: Actuation, *, measure: str =
 
 
 use_for_large_mfe(section_polytopes)  # capability_polytope's "auto" path for many actuators
+use_for_large_velocity(velocity_polytopes)

@@ -1,0 +1,160 @@
+r"""An exact iterative hull of a convex polytope known only through its supports (internal; one home for the hull).
+
+A support oracle returns, for D unit directions :math:`d`, a point :math:`x(d) \in P` with
+:math:`d^T x(d) = h_P(d) = \max_{x \in P} d^T x`, together with a row of realisation data per point (the actuator
+efforts or speeds of the vertex) and a warm start for the next LPs near it (a simplex basis). Both exact sets of
+redundant arms use it: the MFE (a section of the torque zonotope, :mod:`manipulability.section`) and the velocity
+set (the image under ``J`` of the joint-velocity polytope :math:`|A^T\dot q| \le v`).
+
+**Method.** Start from the supports in the :math:`3^k - 1` directions of a cube's faces, edges and corners plus
+``extra`` quasi-uniform ones; then repeat: hull the points found (:class:`scipy.spatial.ConvexHull`), query the
+support in the outward normal of every facet not yet final (one representative per plane: the triangles of one
+polygon share it), add each support point lying beyond its facet by more than ``tol`` times the set's size; a facet
+whose support is within ``tol`` is final (it is a face of P up to ``tol``). When no facet gains a point the inner hull
+is P: every facet inequality holds on P (it is a support up to ``tol``) and every vertex is in P (a support point).
+
+**Complexity.** With V vertices and F facets, about V + F supports in O(log V) rounds (every open facet is probed in
+the same round), plus one hull of the points found per round (qhull, O(V log V) for k = 3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .errors import SingularPostureError, SolverError
+
+__all__ = ["HullResult", "SupportOracle", "iterative_hull", "start_directions"]
+
+#: ``oracle(directions (D, k), warm (D, ...) or None) -> (points (D, k), rows (D, p), warm (D, ...), fallbacks)``.
+SupportOracle = Callable[[np.ndarray, "np.ndarray | None"], tuple[np.ndarray, np.ndarray, np.ndarray, int]]
+
+
+@dataclass(frozen=True, eq=False)
+class HullResult:
+    """The exact polytope from :func:`iterative_hull`.
+
+    Attributes
+    ----------
+    vertices : (V, k) the vertices.
+    halfspaces : (F, k + 1) irredundant rows ``[normal, offset]`` (``normal . x <= offset``), one per facet plane.
+    rows : (V, p) the oracle's realisation rows of the vertices.
+    volume : the k-D volume.
+    supports, rounds, fallbacks : LPs solved, hull rounds, LPs the oracle handed to its fallback solver.
+    """
+
+    vertices: np.ndarray
+    halfspaces: np.ndarray
+    rows: np.ndarray
+    volume: float
+    supports: int
+    rounds: int
+    fallbacks: int
+
+
+def _facet_codes(simplices: np.ndarray) -> np.ndarray:
+    """One integer per facet from its sorted vertex indices (exact for k = 3 and fewer than 2^20 points; a hash
+    beyond, where a collision would only re-query a facet or skip one whose plane another final facet shares)."""
+    srt = np.sort(simplices, axis=1).astype(np.int64)
+    code = np.zeros(len(srt), dtype=np.int64)
+    with np.errstate(over="ignore"):
+        for col in srt.T:
+            code = code * np.int64(1 << 20) + col
+    return code
+
+
+def _plane_groups(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """One integer per plane ``[normal, offset]`` rounded to 1e-11: equal for the triangles of one polygon."""
+    key = np.round(np.column_stack([normals, offsets]) * 1e11).astype(np.int64)
+    mix = np.random.default_rng(0).integers(1, 2**61, key.shape[1], dtype=np.int64)
+    with np.errstate(over="ignore"):
+        return key @ mix
+
+
+def start_directions(k: int, extra: int = 0) -> np.ndarray:
+    """The :math:`3^k - 1` directions of a cube's faces, edges and corners and ``extra`` Fibonacci-sphere ones (k = 3)
+    or Gaussian ones (other k, fixed seed); unit rows."""
+    grid = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * k, indexing="ij")).reshape(k, -1).T
+    grid = grid[np.any(grid != 0, axis=1)]
+    if extra > 0 and k == 3:
+        i = np.arange(extra) + 0.5
+        z = 1 - 2 * i / extra
+        phi = np.pi * (1 + 5**0.5) * i
+        rho = np.sqrt(1 - z**2)
+        grid = np.concatenate([grid, np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])])
+    elif extra > 0:
+        grid = np.concatenate([grid, np.random.default_rng(0).normal(size=(extra, k))])
+    return grid / np.linalg.norm(grid, axis=1, keepdims=True)
+
+
+def _build(hull, pts, fresh, name, k):
+    try:
+        if hull is None or len(fresh) > len(pts) // 2:  # rebuilding is cheaper than adding many points
+            if hull is not None:
+                hull.close()
+            return ConvexHull(pts, incremental=True)
+        hull.add_points(fresh)
+        return hull
+    except QhullError as e:
+        raise SingularPostureError(f"the {name} set is flat (its supports do not span the {k}-D task space)") from e
+
+
+def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int = 200, name: str = "",
+                   extra: int = 0) -> HullResult:
+    r"""The exact polytope :math:`P = \mathrm{conv}\{x(d)\}` from its support oracle (see the module docstring).
+
+    .. math::
+        P = \bigcap_{F} \{x : n_F^T x \le h_P(n_F)\} = \mathrm{conv}\{x(n_F)\}
+
+    Parameters
+    ----------
+    oracle : the support oracle (:data:`SupportOracle`).
+    k : the dimension, k >= 2.
+    tol : a facet is final when the support in its normal exceeds its offset by at most ``tol`` times the set's size.
+    max_rounds : hull rounds before giving up (SolverError).
+    name : the set's name in error messages.
+    extra : start directions beyond the cube's (:func:`start_directions`).
+    """
+    dirs = start_directions(k, extra)
+    pts, R, Ws, nfb = oracle(dirs, None)
+    supports, rounds = len(dirs), 0
+    final = np.zeros(0, dtype=np.int64)  # the facets found final, by a code of their sorted vertex indices
+    hull = None
+    fresh = pts
+    while True:
+        rounds += 1
+        if rounds > max_rounds:
+            raise SolverError(f"the iterative hull did not close in {max_rounds} rounds", status="max_rounds",
+                              solver="hull")
+        hull = _build(hull, pts, fresh, name, k)
+        scale = float(np.max(np.linalg.norm(pts[hull.vertices] - pts[hull.vertices].mean(axis=0), axis=1)))
+        nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
+        codes = _facet_codes(hull.simplices)
+        idx = np.flatnonzero(~np.isin(codes, final))
+        if not idx.size:
+            break
+        same = _plane_groups(nrm[idx], off[idx] / scale)
+        _, first = np.unique(same, return_index=True)
+        rep = idx[np.sort(first)]
+        pn, Rn, Wn, fb = oracle(nrm[rep], Ws[hull.simplices[rep, 0]])
+        nfb += fb
+        supports += len(rep)
+        new = np.sum(pn * nrm[rep], axis=1) - off[rep] > tol * scale
+        closed = np.isin(same, same[np.isin(idx, rep[~new])])  # facets sharing a final facet's plane
+        final = np.concatenate([final, codes[idx[closed]]])
+        if not np.any(new):
+            break
+        fresh = pn[new]
+        pts = np.concatenate([pts, fresh])
+        R = np.concatenate([R, Rn[new]])
+        Ws = np.concatenate([Ws, Wn[new]])
+    vi = hull.vertices
+    nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
+    _, first = np.unique(_plane_groups(nrm, off / scale), return_index=True)
+    H = np.column_stack([nrm, off])[np.sort(first)]
+    volume = float(hull.volume)
+    hull.close()
+    return HullResult(pts[vi], H, R[vi], volume, supports, rounds, nfb)
