@@ -5,6 +5,7 @@ end to end (figures written, the split reported)."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shutil
 import subprocess
@@ -13,11 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from cli_support import ACTDESIGN, CONFIGS, cli_env
 
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
-
-from cli_support import ACTDESIGN, CONFIGS, cli_env
 
 # A two-link planar arm (lengths 0.3, 0.25 m) with four pull-only muscles: two lines and two via-point paths.
 PLANAR = {
@@ -205,3 +205,49 @@ def test_arm7_muscle_study_runs_and_reports_the_split(tmp_path):
     assert len(block) == 2, report[:3000]
     for name in ("anterior_deltoid", "biceps", "extensor_carpi_ulnaris"):
         assert name in block[1][:4000]
+
+
+# OpenSim runs in a child process of manipulability.osim (its CasADi cannot share this one): installed is enough
+needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
+                                   reason="needs the osim extra (pip install actdesign[osim])")
+
+
+@needs_opensim
+def test_osim_study_takes_moment_arms_and_default_limits_from_the_model():
+    """configs/osim_planar_arm.yaml: A(q) at the study's postures is OpenSim's computeMomentArm (through
+    manipulability.osim), and a muscle without a limit gets [0, max_isometric_force] as written in the .osim XML
+    (read here with ElementTree)."""
+    import xml.etree.ElementTree as ET
+
+    from manipulability.osim import OsimModel
+
+    rs = load_study(CONFIGS / "osim_planar_arm.yaml", reduced=True)
+    act = rs.base.actuation
+    model_file = CONFIGS / "models" / "planar_arm_6_muscles.osim"
+    forces = {m.get("name"): float(m.findtext("max_isometric_force"))
+              for m in ET.parse(model_file).getroot().iter("Thelen2003Muscle")}
+    for name, lo, hi in zip(act.names, act.lower, act.upper):
+        assert lo == 0.0
+        if name in ("brachialis", "triceps_lateral", "biceps", "triceps_long"):  # no limit in the study file
+            assert hi == forces[name]
+    model = OsimModel(model_file)
+    ref = model.muscle_moment_arms(rs.q)
+    cols = [list(model.muscles).index(n) for n in act.names]
+    np.testing.assert_allclose(np.asarray(act.alignments(rs.q)), ref[:, :, cols], rtol=0, atol=1e-12)
+
+
+@needs_opensim
+def test_osim_coordinates_must_be_the_arms_joints(tmp_path):
+    shutil.copytree(CONFIGS / "models", tmp_path / "models", ignore=shutil.ignore_patterns("*.py"))
+    doc = _with(PLANAR, actuators=[{"name": "biceps_osim", "osim": {"file": "models/planar_arm_6_muscles.osim",
+                                                                     "muscle": "biceps"}}]
+                + PLANAR["actuators"][1:])
+    with pytest.raises(StudyError, match=r"actuators\[0\]\.osim\.file: model planar_arm_6_muscles\.osim has "
+                                         r"coordinates shoulder, elbow but the arm's joints are joint1, joint2"):
+        load_study(_study(tmp_path, doc))
+
+
+def test_missing_osim_file_names_the_key(tmp_path):
+    doc = _with(PLANAR, actuators=[{"name": "m", "osim": {"file": "nowhere.osim"}}] + PLANAR["actuators"][1:])
+    with pytest.raises(StudyError, match=r"actuators\[0\]\.osim\.file: no such OpenSim model file"):
+        load_study(_study(tmp_path, doc))
