@@ -55,17 +55,6 @@ class HullResult:
     fallbacks: int
 
 
-def _facet_codes(simplices: np.ndarray) -> np.ndarray:
-    """One integer per facet from its sorted vertex indices (exact for k = 3 and fewer than 2^20 points; a hash
-    beyond, where a collision would only re-query a facet or skip one whose plane another final facet shares)."""
-    srt = np.sort(simplices, axis=1).astype(np.int64)
-    code = np.zeros(len(srt), dtype=np.int64)
-    with np.errstate(over="ignore"):
-        for col in srt.T:
-            code = code * np.int64(1 << 20) + col
-    return code
-
-
 def _plane_groups(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """One integer per plane ``[normal, offset]`` rounded to 1e-11: equal for the triangles of one polygon."""
     key = np.round(np.column_stack([normals, offsets]) * 1e11).astype(np.int64)
@@ -92,7 +81,7 @@ def start_directions(k: int, extra: int = 0) -> np.ndarray:
 
 def _build(hull, pts, fresh, name, k):
     try:
-        if hull is None or len(fresh) > len(pts) // 2:  # rebuilding is cheaper than adding many points
+        if hull is None or len(fresh) > len(pts) // 8:  # rebuilding is cheaper than adding many points
             if hull is not None:
                 hull.close()
             return ConvexHull(pts, incremental=True)
@@ -121,8 +110,8 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
     dirs = start_directions(k, extra)
     pts, R, Ws, nfb = oracle(dirs, None)
     supports, rounds = len(dirs), 0
-    final = np.zeros(0, dtype=np.int64)  # the facets found final, by a code of their sorted vertex indices
-    hull = None
+    final = np.zeros(0, dtype=np.int64)  # the planes found final (a support in their normal is on them), by key
+    hull, key_scale = None, 0.0
     fresh = pts
     while True:
         rounds += 1
@@ -131,29 +120,31 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
                               solver="hull")
         hull = _build(hull, pts, fresh, name, k)
         scale = float(np.max(np.linalg.norm(pts[hull.vertices] - pts[hull.vertices].mean(axis=0), axis=1)))
+        key_scale = key_scale or scale  # one normalisation for the plane keys of every round
         nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
-        codes = _facet_codes(hull.simplices)
-        idx = np.flatnonzero(~np.isin(codes, final))
+        planes = _plane_groups(nrm, off / key_scale)  # a rebuilt hull triangulates a final polygon anew: same key
+        idx = np.flatnonzero(~np.isin(planes, final))
         if not idx.size:
             break
-        same = _plane_groups(nrm[idx], off[idx] / scale)
-        _, first = np.unique(same, return_index=True)
+        _, first = np.unique(planes[idx], return_index=True)
         rep = idx[np.sort(first)]
         pn, Rn, Wn, fb = oracle(nrm[rep], Ws[hull.simplices[rep, 0]])
         nfb += fb
         supports += len(rep)
         new = np.sum(pn * nrm[rep], axis=1) - off[rep] > tol * scale
-        closed = np.isin(same, same[np.isin(idx, rep[~new])])  # facets sharing a final facet's plane
-        final = np.concatenate([final, codes[idx[closed]]])
+        final = np.concatenate([final, planes[rep[~new]]])
         if not np.any(new):
             break
-        fresh = pn[new]
+        keep = np.flatnonzero(new)  # one copy of a vertex found from several facets (repeats slow qhull down)
+        _, first = np.unique(np.round(pn[keep] / (max(0.1 * tol, 1e-15) * scale)), axis=0, return_index=True)
+        keep = keep[np.sort(first)]
+        fresh = pn[keep]
         pts = np.concatenate([pts, fresh])
-        R = np.concatenate([R, Rn[new]])
-        Ws = np.concatenate([Ws, Wn[new]])
+        R = np.concatenate([R, Rn[keep]])
+        Ws = np.concatenate([Ws, Wn[keep]])
     vi = hull.vertices
     nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
-    _, first = np.unique(_plane_groups(nrm, off / scale), return_index=True)
+    _, first = np.unique(_plane_groups(nrm, off / key_scale), return_index=True)
     H = np.column_stack([nrm, off])[np.sort(first)]
     volume = float(hull.volume)
     hull.close()

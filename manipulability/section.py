@@ -209,49 +209,53 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
         return np.where(C > 0, hi, lo), np.zeros((D, 0), dtype=int), 0
     basis = np.broadcast_to(P.basis if bases is None else np.asarray(bases, dtype=int), (D, r)).copy()
     x = np.empty((D, m))
-    at_hi = np.zeros((D, m), dtype=bool)
-    span = hi - lo
-    tol_rc = 1e-12 * np.maximum(np.max(np.abs(C), axis=1, keepdims=True), 1e-300)
+    span = np.maximum(hi - lo, 1e-300)
+    tola = 1e-12 * np.maximum(np.max(np.abs(C), axis=1, keepdims=True), 1e-300)
     limit = 4 * m + 20 if max_steps is None else int(max_steps)
     rows = np.arange(D)  # the directions still iterating, and their working copies
-    Ca, hia, Bia, tola = C, at_hi.copy(), basis.copy(), tol_rc
-    Binv = np.linalg.inv(E.T[Bia].transpose(0, 2, 1))
+    Ca, Bia = C, basis.copy()
+    hia = np.zeros((D, m), dtype=bool)
+    isb = np.zeros((D, m), dtype=bool)
+    isb[rows[:, None], Bia] = True
+    ET, eb = np.ascontiguousarray(E.T), e[None, :]
+    Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
     steps = 0
     left = rows[:0]
     while rows.size:
         steps += 1
         if steps % 20 == 0:
-            Binv = np.linalg.inv(E.T[Bia].transpose(0, 2, 1))
+            Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
         a = np.arange(rows.size)
-        isb = np.zeros(Ca.shape, dtype=bool)
-        isb[a[:, None], Bia] = True
-        y = np.einsum("ai,aij->aj", np.take_along_axis(Ca, Bia, axis=1), Binv)  # B^T y = c_B
+        y = np.matmul(np.take_along_axis(Ca, Bia, axis=1)[:, None, :], Binv)[:, 0]  # B^T y = c_B
         s = Ca - y @ E
-        hia = np.where(s > tola, True, np.where(s < -tola, False, hia)) & ~isb  # dual feasible bounds
-        xa = np.where(hia, hi, lo)
-        xa[isb] = 0.0
-        xB = np.einsum("aij,aj->ai", Binv, e[None, :] - xa @ E.T)
-        np.put_along_axis(xa, Bia, xB, axis=1)
-        below = lo[Bia] - xB
-        above = xB - hi[Bia]
-        viol = np.maximum(below, above) / np.maximum(span[Bia], 1e-300)
+        hia = ((s > tola) | (hia & (s >= -tola))) & ~isb  # dual feasible bounds
+        xa = np.where(hia, hi, np.where(isb, 0.0, lo))
+        xB = np.matmul(Binv, (eb - xa @ ET)[:, :, None])[:, :, 0]
+        loB, hiB = lo[Bia], hi[Bia]
+        below = loB - xB
+        viol = np.maximum(below, xB - hiB) / span[Bia]
         p = np.argmax(viol, axis=1)
         go = viol[a, p] > FEAS
-        to_lo = below[a, p] > 0  # the leaving effort goes to this bound
         done = ~go
         if np.any(done):
-            x[rows[done]], basis[rows[done]], at_hi[rows[done]] = xa[done], Bia[done], hia[done]
-        if steps > limit:
-            left = rows[go]
-            x[left] = xa[go]
-            break
-        if np.any(done):
-            rows, Ca, hia, Bia, tola, Binv, p, s, isb, to_lo = (
-                v[go] for v in (rows, Ca, hia, Bia, tola, Binv, p, s, isb, to_lo))
+            np.put_along_axis(xa, Bia, xB, axis=1)
+            x[rows[done]], basis[rows[done]] = xa[done], Bia[done]
+            if steps > limit:
+                left = rows[go]
+                x[left] = xa[go]
+                break
+            rows, Ca, hia, Bia, tola, Binv, p, s, isb, below = (
+                v[go] for v in (rows, Ca, hia, Bia, tola, Binv, p, s, isb, below))
             a = np.arange(rows.size)
-        alpha = np.einsum("ai,im->am", Binv[a, p], E)  # row p of B^-1 E
-        eligible = ~isb & np.where(to_lo[:, None], np.where(hia, alpha > 0, alpha < 0),
-                                   np.where(hia, alpha < 0, alpha > 0))
+        elif steps > limit:
+            np.put_along_axis(xa, Bia, xB, axis=1)
+            left = rows
+            x[left] = xa
+            break
+        to_lo = below[a, p] > 0  # the leaving effort goes to this bound
+        alpha = Binv[a, p] @ E  # row p of B^-1 E
+        up = to_lo[:, None] == hia  # entering must have alpha > 0 where the leaving goes to lo and it sits at hi
+        eligible = ~isb & np.where(up, alpha > 0, alpha < 0)
         eligible &= np.abs(alpha) > 1e-12 * np.max(np.abs(alpha), axis=1, keepdims=True)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(eligible, np.abs(s) / np.abs(alpha), np.inf)
@@ -261,8 +265,10 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
                               status="infeasible", solver="section")
         leave = Bia[a, p]
         hia[a, leave] = ~to_lo
+        isb[a, leave] = False
+        isb[a, q] = True
         Bia[a, p] = q
-        w = np.einsum("aij,ja->ai", Binv, E[:, q])  # B^-1 a_q
+        w = np.matmul(Binv, ET[q][:, :, None])[:, :, 0]  # B^-1 a_q
         piv = Binv[a, p] / w[a, p][:, None]
         Binv -= w[:, :, None] * piv[:, None, :]
         Binv[a, p] = piv
@@ -324,12 +330,7 @@ def section_polytope(JT, A, lower, upper, bias=None, *, measure: str = "MFE", to
     inradius about ``f = 0``, support, contains; ``actuator_torques`` the basic efforts of each vertex).
     """
     prob = section_problem(JT, A, lower, upper, bias)
-    return _hull_result(prob, measure, tol, max_rounds, _extra_directions(prob))
-
-
-def _extra_directions(prob: SectionProblem) -> int:
-    """Start directions beyond the cube's: about a tenth of the expected vertex count (fewer hull rounds)."""
-    return 0
+    return _hull_result(prob, measure, tol, max_rounds, 0)
 
 
 @dataclass(frozen=True, eq=False)
