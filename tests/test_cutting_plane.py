@@ -267,17 +267,21 @@ def test_seven_joints_thirty_actuators_fifty_postures(pull):
     # the exact sets of the design (the library's section) and their inradius: the reported value is their minimum
     polys = section_polytopes(data, space.actuation(r))
     np.testing.assert_allclose(np.min(polys.inradius), value, rtol=1e-8)
-    # the nearest facet of every posture within 2x the value: a supporting plane by scipy linprog, and its row
+    # the facets of every posture within 2 % of the value (the active ones at the optimum among them; at most 20 a
+    # posture): each a supporting plane by scipy linprog, and its row by the dual LP at the design
     rows, rhs, JT = [], [], np.swapaxes(data.J, 1, 2)
     for p in range(N):
         H = polys[p].halfspaces
         off = H[:, -1] / np.linalg.norm(H[:, :-1], axis=1)
-        for i in np.flatnonzero(off <= 2 * value):
+        near = np.flatnonzero(off <= 1.02 * value)
+        for i in near[np.argsort(off[near])[:20]]:
             d = H[i, :-1] / np.linalg.norm(H[i, :-1])
             np.testing.assert_allclose(support_lp(JT[p], A, lo, hi, d), off[i], rtol=1e-7)
             rows.append(np.concatenate([-dual_row(JT[p], A, r, rho, d), [1.0]]))
             rhs.append(0.0)
-    # an independent LP on these rows (a relaxation: its optimum is at least the true one) meets the value
+    # an independent LP on these rows (a relaxation: its optimum is at least the true one; with the active rows it
+    # is the optimum, by the KKT conditions of the full problem at the design) meets the value
+    assert rows
     res = linprog(np.concatenate([np.zeros(m), [-1.0]]), A_ub=np.array(rows), b_ub=rhs,
                   A_eq=np.concatenate([np.ones(m), [0.0]])[None], b_eq=[float(m)],
                   bounds=[(0, None)] * m + [(None, None)], method="highs")

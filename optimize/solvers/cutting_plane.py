@@ -406,11 +406,14 @@ def _start_directions(k: int) -> np.ndarray:
     return grid / np.linalg.norm(grid, axis=1, keepdims=True)
 
 
+_MIX = np.random.default_rng(0).integers(1, 2**61, 64, dtype=np.int64)
+
+
 def _plane_keys(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """One integer per plane ``[normal, offset]`` rounded to 1e-10 (equal for the triangles of one polygon)."""
     key = np.round(np.column_stack([normals, offsets]) * 1e10).astype(np.int64)
-    mix = np.random.default_rng(0).integers(1, 2**61, key.shape[1], dtype=np.int64)
     with np.errstate(over="ignore"):
-        return key @ mix
+        return key @ _MIX[: key.shape[1]]
 
 
 #: Singular values of the support points below this times the largest: the set is flat (or thin: more supports).
