@@ -1,4 +1,4 @@
-r"""Exact force sets of redundant arms at musculoskeletal scale: an iterative hull of exact supports.
+r"""Exact force and velocity sets of redundant arms at musculoskeletal scale: an iterative hull of exact supports.
 
 The MFE of a redundant arm (``n > k`` joints, ``m`` actuators) is the section of the n-D torque zonotope by the k-D
 range of :math:`J^T` (eqs. 15, 25 of the paper),
@@ -29,20 +29,27 @@ counts them; none did in the tests and the benchmark). HiGHS also finds, once pe
 reports the set empty. Each support is a basic solution, so its ``u`` is exact to rounding and gives the vertex's
 actuator efforts.
 
-**Iterative hull.** Start from the supports in :math:`\pm e_i` and the diagonal directions; then repeat: hull the
-points found (:class:`scipy.spatial.ConvexHull`), query the support in the outward normal of every facet not yet
-final, add each support point lying beyond its facet by more than ``tol`` (times the set's size); a facet whose
-support is within ``tol`` is final (it is a face of P up to ``tol``). When no facet gains a point the inner hull is
-P: every facet inequality holds for P (it is a support up to ``tol``) and every vertex is in P (it is a support point).
+**Iterative hull** (:func:`manipulability.hull.iterative_hull`, shared with the velocity set below). Start from the
+supports in :math:`\pm e_i` and the diagonal directions; then repeat: hull the points found, query the support in the
+outward normal of every facet plane not yet final, add each support point lying beyond its facet by more than
+``tol`` (times the set's size); a plane whose support is within ``tol`` is final (a face of P up to ``tol``). When no
+facet gains a point the inner hull is P: every facet inequality holds for P (it is a support up to ``tol``) and every
+vertex is in P (it is a support point).
 
-**Complexity.** With V vertices and F facets of P, the hull needs about V + F supports (about 3 V for k = 3) in
+**Velocity sets.** The velocity set of a redundant arm, :math:`\{J\dot q : |A^T\dot q| \le v\}` (k < n < m), is the
+image of an n-D polytope with 2m facets, whose vertices :mod:`manipulability.polytopes` enumerates (3.9 s at
+n = 7, m = 30). Its support :math:`\max (J^T d)^T\dot q` s.t. :math:`|A^T\dot q| \le v` is the second LP kind here
+(:func:`velocity_support`): the dual :math:`\min \sum_i v_i |y_i|` s.t. :math:`A y = J^T d` by a dual simplex on
+bases of n actuators (the limits held active), vectorised over directions like the MFE's; O(m n) per step.
+
+**Complexity.** With V vertices and F facets of P, the hull needs about V + F supports (about 2-2.5 V for k = 3) in
 O(log V) rounds (each round probes every open facet at once), each support a few dual simplex steps of O(m r + r^2)
 from its warm start, plus one hull of the points found per round (qhull, O(V log V) for k = 3): O(V (m r s + log V))
 per round for s steps per support, with memory O(D m) for a round of D directions. Nothing depends on
-:math:`\binom{m}{n-1}`. Measured (``benchmarks/musculoskeletal.py``, n = 7, k = 3, on 2 shared cores): m = 20, about
-500-800 vertices, 0.25-0.35 s per posture; m = 30, 0.3 s; m = 50, about 5,000-6,000 vertices from 16,000 supports
-in 12 rounds, 1.6 s, half of it in the supports and half in qhull (whose rebuild of a hull of several thousand
-points, at 30-130 ms a round, is what the later rounds cost).
+:math:`\binom{m}{n-1}`. Measured (``benchmarks/musculoskeletal.py``, n = 7, k = 3, on 2 cores shared with other
+sessions): m = 50, about 5,000-6,500 vertices from 12,000-15,000 supports in 11-12 rounds, about 1 s of CPU per
+posture, half in the supports and half in qhull (a hull of several thousand coplanar-rich points costs 20-100 ms a
+round). Velocity sets (n = 7): m = 20 0.07 s, m = 30 0.13 s, m = 60 0.23 s per posture; n = 10, m = 60 0.7 s.
 """
 
 from __future__ import annotations
