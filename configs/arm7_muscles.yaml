@@ -128,7 +128,11 @@ optimize:
     budget: 5600
     objective: {measure: MFE, index: w_m, representation: polytope, aggregate: min}
 
+# force_polytope_worst: the weakest posture of the set for the literature strengths (posture 7, 1 decimal), where
+# the optimum's worst case binds as well; force_polytope: a reference posture (upper arm raised 30 deg, elbow 60 deg).
 figures:
+  - {kind: polytope3d, name: force_polytope_worst, measure: MFE, posture: [28.9, 21.7, 16.5, 74.9, 27.6, 15.2, -3.2],
+     designs: [literature, optimum_best_split]}
   - {kind: polytope3d, name: force_polytope, measure: MFE, posture: [0, 30, 0, 60, 0, 0, 0],
      designs: [literature, optimum_best_split]}
   - {kind: split, name: optimal_split}

@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
 
 # A two-link planar arm (lengths 0.3, 0.25 m) with four pull-only muscles: two lines and two via-point paths.
-PLANAR = {
+PLANAR: dict[str, Any] = {
     "name": "planar_muscles",
     "arm": {"type": "planar", "lengths": [0.3, 0.25], "masses": [2.0, 1.5]},
     "actuators": [
@@ -224,7 +225,7 @@ def test_osim_study_takes_moment_arms_and_default_limits_from_the_model():
     rs = load_study(CONFIGS / "osim_planar_arm.yaml", reduced=True)
     act = rs.base.actuation
     model_file = CONFIGS / "models" / "planar_arm_6_muscles.osim"
-    forces = {m.get("name"): float(m.findtext("max_isometric_force"))
+    forces = {m.get("name"): float(m.findtext("max_isometric_force") or "nan")
               for m in ET.parse(model_file).getroot().iter("Thelen2003Muscle")}
     for name, lo, hi in zip(act.names, act.lower, act.upper):
         assert lo == 0.0
