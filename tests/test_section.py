@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pycapacity.human as ph
 import pytest
+from references import hausdorff
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
@@ -26,7 +27,6 @@ from manipulability.arms.base import PostureData
 from manipulability.errors import ShapeError, SingularPostureError, ValueDomainError
 from manipulability.polytopes import polytopes_from_data
 from manipulability.section import batch_support, section_polytope, section_polytopes, section_problem
-from references import hausdorff
 
 
 def _case(seed, m, lower, n=7, k=3, gravity=False):
@@ -194,3 +194,31 @@ def test_capability_polytope_hands_many_actuators_to_the_section_and_few_to_the_
     assert not P._is_large_mfe(data, act, "MFE")
     np.testing.assert_allclose(P.polytopes_from_data(data, act, "MFE").volume, section_polytopes(data, act).volume,
                                rtol=1e-9)
+
+
+def test_iterative_hull_recovers_a_polytope_from_its_vertex_oracle():
+    """manipulability.hull alone: the oracle is the max over a known point cloud (with repeats and points on facets),
+    the reference its qhull hull; the warm start passed back is the index of the point found."""
+    from manipulability.hull import iterative_hull
+
+    rng = np.random.default_rng(8)
+    base = rng.normal(size=(60, 3))
+    cube = np.array(np.meshgrid([-2.0, 2.0], [-2.0, 2.0], [-2.0, 2.0])).reshape(3, -1).T
+    face = np.column_stack([np.full(5, 2.0), rng.uniform(-1, 1, (5, 2))])  # on a cube face: not vertices
+    cloud = np.concatenate([base, cube, face, cube[:3]])
+    warm_seen = []
+
+    def oracle(dirs, warm):
+        warm_seen.append(warm is None or warm.shape == (len(dirs),))
+        i = np.argmax(dirs @ cloud.T, axis=1)
+        return cloud[i], cloud[i] * 10, i, 0
+
+    res = iterative_hull(oracle, 3, tol=1e-11)
+    ref = ConvexHull(cloud)
+    np.testing.assert_allclose(res.volume, ref.volume, rtol=1e-12)
+    assert len(res.vertices) == len(np.unique(np.round(cloud[ref.vertices], 12), axis=0))
+    np.testing.assert_allclose(res.rows, res.vertices * 10)
+    assert np.all(res.vertices @ res.halfspaces[:, :-1].T <= res.halfspaces[:, -1] + 1e-12)
+    D = _directions(rng, 200)
+    np.testing.assert_allclose(np.max(D @ res.vertices.T, axis=1), np.max(D @ cloud.T, axis=1), rtol=1e-12)
+    assert all(warm_seen)
