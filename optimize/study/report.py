@@ -561,8 +561,21 @@ def _split_text(d: dict) -> str:
     return ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
 
 
-def _result_rows(res: dict, unit: str) -> list[str]:
+def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
+    """The result table of a design problem; ``conventional`` False leaves out the comparison with the automatic
+    conventional arm (one torque actuator per joint, the same total), which has no meaning beside muscle forces."""
     u = f" [{unit}]" if unit else ""
+    if not conventional:
+        return [
+            f"| value{u} | start value{u} | × start | solver | status | iterations | certificate |",
+            "|---|---|---|---|---|---|---|",
+            f"| {_g(res.get('value'), 6)} | {_g(res.get('start_value'), 6)} | "
+            f"{_g(res.get('improvement_over_start'), 4)} | {res.get('solver', '-')} | {res.get('status', '-')} | "
+            f"{res.get('iterations', '-')} | {_certificate_text(res.get('certificate'))} |",
+            "",
+            "No comparison with a conventional arm (one joint-torque actuator per joint of the same total): muscle "
+            "forces [N] and joint torques [N m] have no common total.",
+        ]
     return [
         f"| value{u} | start value{u} | × start | conventional value{u} | × conventional | solver | status | "
         "iterations | certificate |",
@@ -596,7 +609,8 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         L.append(f"Optimum `{d['name']}`: {_split_text(d)}; alignment {_alignment_text(d)}.")
         L.append("")
         measure, _, index, _ = p["objectives"][0].split()[:4]
-        L += _result_rows(res, index_unit(measure, index, int(doc["arm"]["task_dim"])))
+        L += _result_rows(res, index_unit(measure, index, int(doc["arm"]["task_dim"])),
+                          conventional=_unit(doc) == "N m")
     elif p["kind"] == "topologies":
         L.append("| rank | topology | optimal split | value | × conventional | certificate |")
         L.append("|---|---|---|---|---|---|")
