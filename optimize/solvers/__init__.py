@@ -29,8 +29,9 @@ log = logging.getLogger(__name__)
 #: alignment, where ``cutting_plane`` (exact separation, no candidates) takes them
 REGISTRY = (fast, cvxpy_clarabel, cutting_plane, ipopt, sizing_lp, sizing_ipopt)
 
-#: the user-facing solver names and the registry names each tries, in order (``"auto"``: all)
-ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cvxpy_clarabel.NAME, cutting_plane.NAME,
+#: the user-facing solver names and the registry names each tries (in registry order; ``"auto"``: all). Where none
+#: supports a problem, the error gives the reason of the one listed last (the alias's most general solver)
+ALIASES = {"auto": tuple(s.NAME for s in REGISTRY), "convex": (fast.NAME, cutting_plane.NAME, cvxpy_clarabel.NAME,
                                                                  sizing_lp.NAME),
            "cvxpy": (cvxpy_clarabel.NAME, sizing_lp.NAME), "nlp": (ipopt.NAME, sizing_ipopt.NAME)}
 SOLVERS = tuple(ALIASES)
@@ -60,7 +61,8 @@ def select(problem, solver: str = "auto") -> tuple:
         return chain
     if solver == "auto":
         raise ValueDomainError("no back end solves this problem: " + "; ".join(f"{n}: {w}" for n, w in reasons.items()))
-    raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {reasons[candidates[-1].NAME]}")
+    last = max(candidates, key=lambda s: wanted.index(s.NAME))  # the alias's most general solver says why
+    raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {reasons[last.NAME]}")
 
 
 def solve(problem, solver="auto", **options) -> Solution:
