@@ -252,3 +252,12 @@ def test_missing_osim_file_names_the_key(tmp_path):
     doc = _with(PLANAR, actuators=[{"name": "m", "osim": {"file": "nowhere.osim"}}] + PLANAR["actuators"][1:])
     with pytest.raises(StudyError, match=r"actuators\[0\]\.osim\.file: no such OpenSim model file"):
         load_study(_study(tmp_path, doc))
+
+
+def test_one_table_column_is_one_actuator(tmp_path):
+    (tmp_path / "arms.csv").write_text("q1,q2,A1:bi,A2:bi\n0.1,0.2,0.03,0.02\n", encoding="utf-8")
+    doc = _with(PLANAR, actuators=[{"name": "a", "table": {"file": "arms.csv", "column": "bi"}, "limit": 5},
+                                   {"name": "b", "table": {"file": "arms.csv", "column": "bi"}, "limit": 5}])
+    with pytest.raises(StudyError, match=r"actuators\[1\]\.table\.column: column 'bi' of arms\.csv is already "
+                                         r"actuator a"):
+        load_study(_study(tmp_path, doc))

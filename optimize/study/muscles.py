@@ -95,16 +95,6 @@ class StudyMomentArms(MomentArmModel):
         """Whether any actuator's moment arms change with posture (a part that is not constant)."""
         return any(not isinstance(self.parts[p][0], ConstantMomentArms) for p in self._parts_used())
 
-    def attachment_paths(self) -> dict[str, tuple]:
-        """Actuator name -> its path of :class:`~manipulability.moment_arms.Attachment` points, for the actuators
-        that have one (line and via-point actuators); drawn on the arm by the figures."""
-        out = {}
-        for n in self.names:
-            model, _ = self.parts[self._where[n][0]]
-            if isinstance(model, ViaPointActuators):
-                out[n] = model.paths[self._where[n][1]]
-        return out
-
     def check(self, arm: Arm, q: np.ndarray) -> None:
         """Evaluate every part at the study's postures ``q`` (N, n) [rad]: a posture outside a table, a path segment
         of zero length, raise a :class:`StudyError` naming the key of an actuator of the part at fault."""
@@ -234,8 +224,12 @@ def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path 
                             else _osim_model(arm, path, f"{key}.file"))
         wanted = (ref.column if kind == "table" else ref.muscle) or a.name  # type: ignore[union-attr]
         sub = "column" if kind == "table" else "muscle"
-        _column_of(models[path], wanted, f"{key}.{sub}" if getattr(ref, sub) else f"actuators[{i}].name",
-                   "actuator" if kind == "table" else "muscle", path.name)
+        where = f"{key}.{sub}" if getattr(ref, sub) else f"actuators[{i}].name"
+        _column_of(models[path], wanted, where, "actuator" if kind == "table" else "muscle", path.name)
+        twice = next((b.name for _, b, w in groups.get(path, []) if w == wanted), None)
+        if twice is not None:
+            raise StudyError(where, f"{sub} {wanted!r} of {path.name} is already actuator {twice}; each {sub} of a "
+                                    "file is one actuator")
         groups.setdefault(path, []).append((i, a, wanted))
     parts = []
     for path, members in groups.items():
