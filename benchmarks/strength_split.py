@@ -5,13 +5,13 @@ the budget ``sum r = 30`` (pull-only boxes ``[0, 2 r]`` and symmetric ``[-r, r]`
 per posture: a random Jacobian ``J`` (3 x 7) and a random moment-arm matrix ``A`` (7 x 30), entries in [-1, 1], so
 the alignment is posture-dependent (an ``Actuation`` of per-posture arrays, (50, 7, 30)). Solved by
 :mod:`optimize.solvers.cutting_plane` through ``solvers.solve(problem)`` (``"auto"``: the enumerating solvers
-decline it: C(30, 6) = 593,775 candidate facets per posture, 29.7 million LP rows over 50 postures, 7.4 GB as a dense
-matrix of 31 columns). Printed per case: solve time, master LPs, separations, rows, the certified gap and the process'
-peak resident memory.
+decline it: C(30, 6) = 593,775 candidate facet pairs per posture, 59.4 million LP rows over 50 postures, 14.7 GB as
+a dense matrix of 31 columns). Printed per case: solve time, master LPs, separations, rows, the certified gap and
+the process' peak resident memory.
 
 Baseline, measured in the same run where it still runs: the problem at 14 actuators with one constant A (7 x 14,
 antagonist pairs) for all postures (the enumerating solvers take a constant alignment only; C(14, 6) = 3,003
-facets per posture, 300,300 rows) by the enumerating cvxpy + Clarabel LP (``solver="cvxpy"``, its constraint
+facet pairs per posture, 300,300 rows) by the enumerating cvxpy + Clarabel LP (``solver="cvxpy"``, its constraint
 generation over postures), against the cutting planes on the same problem: time ratio and the agreement of the
 optima.
 

@@ -116,7 +116,7 @@ def test_auto_uses_cutting_planes_only_at_scale():
     big = design_problem(TableArm(data), DesignSpace(Actuation(rng.uniform(-1, 1, (7, 20)), limits(20, False)),
                                                      budget=20.0), data, Objective("MFE", "w_m", "polytope", "min"))
     for s in (solvers.fast, solvers.cvxpy_clarabel, solvers.ipopt):
-        assert "C(20, 6) = 38,760 candidate facets per posture" in s.supports(big)
+        assert "C(20, 6) = 38,760 candidate facet pairs per posture" in s.supports(big)
     assert [s.NAME for s in solvers.select(big)] == [cp.NAME]
     assert [s.NAME for s in solvers.select(big, "convex")] == [cp.NAME]
 

@@ -68,7 +68,7 @@ __all__ = ["NAME", "supports", "solve", "SplitProblem", "CuttingPlaneResult", "s
 
 NAME = "cutting_plane"
 
-#: Candidate facets per posture (:math:`\binom{m}{n-1}` for the MFE, :math:`\binom{m}{k-1}` for an image) above
+#: Candidate facet pairs per posture (:math:`\binom{m}{n-1}` for the MFE, :math:`\binom{m}{k-1}` for an image) above
 #: which the enumerating solvers (fast, cvxpy_clarabel, ipopt) decline a polytope objective and this one takes it.
 ENUMERATION_LIMIT = 20_000
 
@@ -89,7 +89,7 @@ def posture_dependent(actuation) -> bool:
 
 
 def candidate_count(o: Objective, n: int, k: int, m: int) -> int:
-    """Candidate facets per posture the enumerating solvers build for objective ``o``."""
+    """Candidate facet pairs (``+-`` normals) per posture the enumerating solvers build for objective ``o``."""
     if o.measure == "MFE":
         return math.comb(m, n - 1) if k != n or o.index == "w_m" else 1
     return math.comb(m, k - 1)
@@ -97,7 +97,7 @@ def candidate_count(o: Objective, n: int, k: int, m: int) -> int:
 
 def enumeration_reason(problem: DesignProblem) -> str | None:
     """Why an enumerating solver declines ``problem`` (``None`` if it may take it): a posture-dependent alignment,
-    or a polytope term with more than :data:`ENUMERATION_LIMIT` candidate facets per posture."""
+    or a polytope term with more than :data:`ENUMERATION_LIMIT` candidate facet pairs per posture."""
     if posture_dependent(problem.space.start):
         return ("the alignment depends on posture (A(q)); only solver 'cutting_plane' takes it (polytope w_m or "
                 "support, limits free)")
@@ -108,8 +108,8 @@ def enumeration_reason(problem: DesignProblem) -> str | None:
             count = candidate_count(o, n, k, m)
             if count > ENUMERATION_LIMIT:
                 what = f"C({m}, {n - 1})" if o.measure == "MFE" else f"C({m}, {k - 1})"
-                return (f"{what} = {count:,} candidate facets per posture, above {ENUMERATION_LIMIT:,}; solver "
-                        "'cutting_plane' separates them exactly instead")
+                return (f"{what} = {count:,} candidate facet pairs per posture, above {ENUMERATION_LIMIT:,}; "
+                        "solver 'cutting_plane' separates them exactly instead")
     return None
 
 
