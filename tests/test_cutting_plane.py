@@ -77,6 +77,21 @@ def small_cases():
                 Objective("MFE", "support", "polytope", "min", direction=np.array([1.0, 0.3])), "fast"))
     out.append(("paper gravity MFE w_m min", paper_arm(9.81), DesignSpace(case1(), budget=40.0), q2,
                 Objective("MFE", "w_m", "polytope", "min"), "fast"))
+    arm3g = PlanarArm([1.0, 0.8, 0.6], [1.0, 0.8, 0.6], gravity=9.81)
+    for budget in (60.0, 200.0):  # 60: some splits cannot hold the arm (the hold rows)
+        out.append((f"3-link gravity pull MFE w_m min b={budget:g}", arm3g,
+                    DesignSpace(Actuation(MUSCLES_3, limits(6, True, budget / 6)), budget=budget), q3,
+                    Objective("MFE", "w_m", "polytope", "min"), "fast"))
+    sym3 = DesignSpace(Actuation(MUSCLES_3, limits(6, False)), budget=6.0)
+    out.append(("3-link IME w_m min", arm3, sym3, q3, Objective("IME", "w_m", "polytope", "min", payload_mass=1.0),
+                "fast"))
+    out.append(("3-link DME w_m mean failures", arm3, sym3, q3,
+                Objective("DME", "w_m", "polytope", "mean", failures=True), "cvxpy"))
+    out.append(("3-link MFE w_m mean failures", arm3, sym3, q3,
+                Objective("MFE", "w_m", "polytope", "mean", failures=True), "cvxpy"))
+    out.append(("3-link DME support min failures", arm3, sym3, q3,
+                Objective("DME", "support", "polytope", "min", failures=True, direction=np.array([1.0, 0.5])),
+                "cvxpy"))
     out.append(("paper sym MFE w_m min failures", paper_arm(), DesignSpace(Actuation(MUSCLES_2, limits(6, False)),
                 budget=3.0), q2, Objective("MFE", "w_m", "polytope", "min", failures=True), "cvxpy"))
     for pull in (True, False):
@@ -103,6 +118,52 @@ def test_small_problems_match_the_enumerating_solvers(case):
     assert lower <= ref.term_values[0] * (1 + 1e-9) + 1e-12
     assert upper >= ref.term_values[0] * (1 - 1e-9) - 1e-12
     assert upper - lower <= RTOL * abs(upper)
+
+
+@pytest.mark.parametrize("aggregate", ["min", "mean"])
+def test_support_of_a_redundant_arm_matches_a_joint_lp(aggregate):
+    """The support of a redundant arm's MFE (which the enumerating solvers refuse) against one LP in the split, the
+    forces and the efforts of every posture: max agg_p d.f_p s.t. J_p^T f_p = A u_p, r(rho - 1) <= u_p <= r(rho + 1),
+    sum r = b."""
+    rng = np.random.default_rng(4)
+    N, m, d = 6, 6, np.array([1.0, 0.5]) / np.hypot(1.0, 0.5)
+    arm = PlanarArm([1.0, 0.8, 0.6], [1.0, 0.8, 0.6])
+    q = np.column_stack([rng.uniform(-1, 1, N), rng.uniform(0.4, 2.4, N), rng.uniform(0.4, 2.4, N)])
+    space = DesignSpace(Actuation(MUSCLES_3, limits(m, True)), budget=6.0)
+    problem = design_problem(arm, space, q, Objective("MFE", "support", "polytope", aggregate, direction=d))
+    assert "redundant" in solvers.fast.supports(problem)
+    sol = cp.solve(problem)
+    J, A, rho = problem.data.J, MUSCLES_3, space.centre_ratio
+    k, n = J.shape[1:]
+    nv = m + 1 + N * (k + m)  # r, t, then f_p, u_p per posture
+    c, A_eq, b_eq, A_ub, b_ub = np.zeros(nv), [], [], [], []
+    for p in range(N):
+        f0, u0 = m + 1 + p * (k + m), m + 1 + p * (k + m) + k
+        for i in range(n):
+            row = np.zeros(nv)
+            row[f0:f0 + k], row[u0:u0 + m] = J[p][:, i], -A[i]
+            A_eq.append(row)
+            b_eq.append(0.0)
+        for j in range(m):
+            for sign, edge in ((1.0, rho[j] + 1.0), (-1.0, -(rho[j] - 1.0))):
+                row = np.zeros(nv)
+                row[u0 + j], row[j] = sign, -edge  # u <= r (rho + 1), -u <= -r (rho - 1)
+                A_ub.append(row)
+                b_ub.append(0.0)
+        if aggregate == "min":
+            row = np.zeros(nv)
+            row[m], row[f0:f0 + k] = 1.0, -d  # t <= d . f_p
+            A_ub.append(row)
+            b_ub.append(0.0)
+        else:
+            c[f0:f0 + k] = -d / N
+    c[m] = -1.0 if aggregate == "min" else 0.0
+    A_eq.append(np.concatenate([np.ones(m), np.zeros(nv - m)]))
+    b_eq.append(6.0)
+    res = linprog(c, A_ub=np.array(A_ub), b_ub=b_ub, A_eq=np.array(A_eq), b_eq=b_eq,
+                  bounds=[(0, None)] * m + [(None, None)] * (nv - m), method="highs")
+    assert res.status == 0
+    np.testing.assert_allclose(sol.term_values[0], -res.fun, rtol=RTOL)
 
 
 def test_auto_uses_cutting_planes_only_at_scale():

@@ -768,9 +768,13 @@ def solve(problem: DesignProblem, **_) -> Solution | None:
     assert isinstance(o, Objective)
     extras: dict = {"lower_bound": res.value, "rows": res.rows, "separations": res.separations,
                     "seconds": res.seconds}
+    term = None
     if enumeration_reason(problem) is None:
-        term = problem.evaluate(res.half_range)
-    else:  # the library would build these sets again: the exact values found are reported
+        try:
+            term = problem.evaluate(res.half_range)
+        except DesignError as e:  # e.g. the support of a redundant arm's MFE, which the library does not evaluate
+            log.info("the library does not evaluate this objective (%s): the exact values found are reported", e)
+    if term is None:  # at scale the library would build these sets again: the exact values found are reported
         term = (_library_value(sp, res),)
         start = _library_value(sp, None, exact_values(sp, problem.space.start.half_range))
         extras["references"] = ((start,), _conventional(problem))
