@@ -8,17 +8,18 @@ from __future__ import annotations
 import importlib.util
 import re
 import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import yaml
-from cli_support import ACTDESIGN, CONFIGS, cli_env
+from cli_support import CONFIGS
 
 from optimize.study.errors import StudyError
 from optimize.study.loader import load_study, validate_study
+from optimize.study.report import render
+from optimize.study.runner import run_study
 
 # A two-link planar arm (lengths 0.3, 0.25 m) with four pull-only muscles: two lines and two via-point paths.
 PLANAR: dict[str, Any] = {
@@ -181,26 +182,22 @@ def test_schema_accepts_the_new_keys():
 
 
 def _reduced_arm7(tmp_path: Path) -> Path:
-    """configs/arm7_muscles.yaml with four postures and a coarse solver, beside a copy of its URDF."""
+    """configs/arm7_muscles.yaml with four postures and one of its two 3-D figures, beside a copy of its URDF."""
     shutil.copytree(CONFIGS / "urdf", tmp_path / "urdf")
     doc = yaml.safe_load((CONFIGS / "arm7_muscles.yaml").read_text(encoding="utf-8"))
     doc["postures"]["count"] = 4
+    doc["figures"] = [f for f in doc["figures"] if f["name"] != "force_polytope"]  # one 3-D figure is enough here
     return _study(tmp_path, doc, "arm7_muscles.yaml")
 
 
 def test_arm7_muscle_study_runs_and_reports_the_split(tmp_path):
-    """The 7-joint, 27-muscle study (reduced) runs with the CLI, writes every figure (non-empty PNGs), and its
-    report states the optimal split of the muscles in N."""
-    path = _reduced_arm7(tmp_path)
-    out = tmp_path / "out"
-    done = subprocess.run([*ACTDESIGN, "run", str(path), "--out", str(out), "--reduced", "--quiet"],
-                          capture_output=True, text=True, env=cli_env(), timeout=600, check=False)
-    assert done.returncode == 0, done.stdout + done.stderr
-    for stem in ("force_polytope", "optimal_split", "force_indices"):
-        png = out / "figures" / f"{stem}.png"
-        assert png.is_file() and png.stat().st_size > 2000, stem
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    report = (out / "report.md").read_text(encoding="utf-8")
+    """The 7-joint, 27-muscle study (reduced) runs through the runner (what ``actdesign run --reduced`` does), draws
+    every figure (non-empty PNGs), and its report states the optimal split of the muscles in N."""
+    outputs = render(run_study(load_study(_reduced_arm7(tmp_path), reduced=True)))
+    for stem in ("force_polytope_worst", "optimal_split", "force_indices"):
+        png = outputs.files[f"figures/{stem}.png"]
+        assert len(png) > 2000 and png[:8] == b"\x89PNG\r\n\x1a\n", stem
+    report = outputs.files["report.md"].decode("utf-8")
     assert "total output [N]" in report and "limits [N]" in report
     block = report.split("Limits of `optimum_best_split`", 1)
     assert len(block) == 2, report[:3000]

@@ -555,7 +555,7 @@ def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
         res = o.sizing.results[name]
         act = res.actuation
         forces = np.asarray(res.forces[r.name], dtype=float)
-        speeds = qdot @ np.asarray(act.alignment, dtype=float)
+        speeds = np.einsum("tj,tjm->tm", qdot, act.alignments(r.requirement.q))  # a_i(q)^T qdot
         limits = np.asarray(res.limits, dtype=float)
         V = None if res.speed_limits is None else np.asarray(res.speed_limits, dtype=float)
         ratio = None if rho is None else np.broadcast_to(np.asarray(rho, dtype=float), limits.shape)

@@ -258,6 +258,8 @@ def actuation_moment_arms(act: dict, joints: list[str]) -> str:
     """The coefficients of the multi-joint actuators of an actuation document (``to_plain(Actuation)``):
     ``bi: 1.06·joint1 + 0.93·joint2``; ``""`` when every actuator spans one joint."""
     A = act["alignment"]
+    if A is None:  # A(q): the paths' moment arms, not coefficients of the design
+        return ""
     return _coefficients_text([(name, act["half_range"][j], [(joints[i], A[i][j]) for i in range(len(A))
                                                              if A[i][j] != 0])
                                for j, name in enumerate(act["names"])])
