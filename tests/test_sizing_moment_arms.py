@@ -127,7 +127,7 @@ def test_sized_design_is_feasible_and_tight(force_box, carry):
     reqs = [force_box, carry]
     res = size_actuators(ARM, START, reqs, cost=COST)
     L = res.limits
-    assert _dense_lp(reqs, COST, limits=L * (1 + 1e-7)).status == 0
+    assert _dense_lp(reqs, COST, limits=L).status == 0  # exactly: the limits cover Clarabel's tolerance
     built = np.flatnonzero(L > 1e-9 * L.max())
     assert built.size
     for i in built:  # every built muscle is needed: 1 % weaker and some sample is out of reach
@@ -208,3 +208,21 @@ def test_required_tip_velocities_size_the_muscle_speeds():
     qdot = np.linalg.solve(ARM.jacobian(POSTURES)[:, None], V[None, :, :, None])[..., 0]  # (N, K, n)
     speeds = np.einsum("pvn,pnm->pvm", qdot, MUSCLES.moment_arms(ARM, POSTURES))
     np.testing.assert_allclose(res.speed_limits, np.abs(speeds).max(axis=(0, 1)), rtol=1e-6)
+
+
+def test_mono_articular_muscles_meet_a_ball_at_every_posture_exactly():
+    # four mono-articular muscles: parallel generators, the pushes of the ball sit on the facets of the sized set
+    # (seen in a study: forces of the sized design could not be recovered when the limits were Clarabel's own)
+    mono = LineActuators(MUSCLES.paths[:4], names=MUSCLES.names[:4]).actuation(ARM, (np.zeros(4), np.ones(4)))
+    ball = TaskSetRequirement("MFE", POSTURES, np.array([[20 * np.cos(a), 20 * np.sin(a)] for a in
+                                                         np.linspace(0, 2 * np.pi, 16, endpoint=False)]),
+                              payload_mass=2.0, name="ball")
+    res = size_actuators(ARM, mono, [ball])
+    q, tau = _torque_samples(ball)
+    tau = tau + np.repeat(2.0 * 9.81 * ARM.jacobian(POSTURES)[:, 1, :], 16, axis=0)  # the payload's weight
+    A = MUSCLES.moment_arms(ARM, q)[:, :, :4]
+    for s in range(q.shape[0]):
+        lp = linprog(np.zeros(4), A_eq=A[s], b_eq=tau[s], bounds=[(0.0, float(v)) for v in res.limits],
+                     method="highs")
+        assert lp.status == 0, s
+    assert res.forces["ball"].shape == (POSTURES.shape[0], 16, 4)

@@ -36,6 +36,8 @@ PROBLEM = SizingProblem
 TOL = 1e-8
 #: a limit below this fraction of the largest is an interior-point zero (the actuator is not needed)
 VANISHED = 1e-8
+#: the largest relative growth of the limits that closes the interior point's shortfall (:func:`_cover`)
+MAX_COVER = 1e-5
 
 
 
@@ -289,14 +291,19 @@ def solve(problem: SizingProblem, **_) -> Solution:
                           "requirements may together exceed the limit bounds", status=str(raw.status), solver=NAME)
     tau_s, v_s = problem.scale, _speed_scale(problem)
     L = np.clip(_snap(np.asarray(model.x.value, dtype=float) * tau_s), *problem.limit_bounds)  # bounds are exact
+    forces = [b.forces(tau_s) for b in model.blocks]
+    grow = _cover(problem, L, forces)
+    L = np.minimum(L * grow, problem.limit_bounds[1])
     V = None
     if model.y is not None:
         V = np.clip(_snap(np.asarray(model.y.value, dtype=float) * v_s), *problem.speed_bounds)
+        if problem.speed_floor is not None:  # a trajectory's own actuator speeds, met exactly (not to Clarabel's tol)
+            V = np.minimum(np.maximum(V, problem.speed_floor), problem.speed_bounds[1])
     elif problem.fixed_speeds is not None:
         V = problem.fixed_speeds.copy()
     cost = float(problem.cost @ L + (0.0 if model.y is None or V is None else problem.speed_cost @ V))
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
-    gap = abs(p - d) * tau_s
+    gap = abs(p - d) * tau_s + (grow - 1.0) * float(problem.cost @ L)  # the cover step may add to the cost
     cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(cost), 1e-300))
     prices = -_dual(model.sigma_con).reshape(-1) * tau_s  # cvxpy: the value falls by the dual per unit of sigma
     extras = dict(
@@ -305,11 +312,34 @@ def solve(problem: SizingProblem, **_) -> Solution:
         block_duals=[b.duals(tau_s) for b in model.blocks],
         speed_duals=[[_dual(c) * tau_s for c in grp] for grp in model.speed_cons],
         floor_dual=None if model.floor_con is None else _dual(model.floor_con) * tau_s,
-        block_forces=[b.forces(tau_s) for b in model.blocks],
+        block_forces=forces,
         prices=prices, setup_time=setup, solve_time=float(raw.solve_time))
     half = L * (problem.upper_shape - problem.lower_shape) / 2
     return Solution(half, np.zeros(0), cost, (cost,), "optimal" if status == "optimal" else status, "CLARABEL", NAME,
                     int(raw.iterations), cert, extras)
+
+
+def _cover(problem: SizingProblem, L: np.ndarray, forces: list) -> float:
+    """The factor (>= 1) by which the interior-point limits ``L`` must grow to meet every containment row and every
+    force block's box and RMS rating exactly: Clarabel stops within its tolerance (about 1e-7 of the torques), and
+    a design that misses a required point by that much is refused by an exact feasibility check. At most
+    :data:`MAX_COVER`; a larger shortfall is the solver's failure, left as it is (the gap then says so)."""
+    ratios = [1.0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for rows in problem.facets:
+            have, need = rows.coeff @ L, rows.fixed + rows.demand
+            ok = have > 0
+            ratios.append(float(np.max(need[ok] / have[ok], initial=1.0)))
+        for blk, U in zip(problem.forces, forces):
+            hi, lo = blk.upper * L, blk.lower * L
+            up = np.where((U > 0) & (hi > 0), U / hi, 1.0)
+            down = np.where((U < 0) & (lo < 0), U / lo, 1.0)
+            ratios.append(float(max(up.max(initial=1.0), down.max(initial=1.0))))
+            if blk.rms is not None:
+                rms, cap = np.sqrt(blk.weights @ U**2), blk.rms * L
+                ratios.append(float(np.max(np.where(cap > 0, rms / cap, 1.0), initial=1.0)))
+    grow = max(ratios)
+    return grow if grow <= 1.0 + MAX_COVER else 1.0
 
 
 def _snap(values: np.ndarray) -> np.ndarray:
