@@ -452,7 +452,8 @@ def local_inradius(prob: SectionProblem, op: np.ndarray, target: float, extra=No
 
     Returns
     -------
-    ``(value, d, bases, h, (normals, bases))``: the inradius (``None``: at least ``target``), every direction
+    ``(value, lower, d, bases, h, (normals, bases))``: the inradius (``None``: at least ``target``), a lower bound
+    on it (the inner hull's: at least ``target`` when ``value`` is ``None``), every direction
     queried (D, k) with its support LP's basis (D, r) and its support about ``op`` (D,), and the normals of the
     final hull's :data:`WARM_DIRECTIONS` facets nearest ``op`` with a vertex's basis each (where to start at a
     nearby design).
@@ -483,7 +484,8 @@ def local_inradius(prob: SectionProblem, op: np.ndarray, target: float, extra=No
         qh.append(hn)
         pts, B = np.concatenate([pts, pn]), np.concatenate([B, Bn])
         if hn.sum() <= FLAT * sv[0]:  # the set has no width across nd: its inradius is min(h(nd))
-            return float(np.min(hn)), np.vstack(qd), np.vstack(qb), np.concatenate(qh), (nd, Bn)
+            v = float(np.min(hn))
+            return v, v, np.vstack(qd), np.vstack(qb), np.concatenate(qh), (nd, Bn)
     final = np.zeros(0, dtype=np.int64)
     for _ in range(max_rounds):
         hull, nrm, off = _hull(pts, op)
@@ -513,7 +515,7 @@ def local_inradius(prob: SectionProblem, op: np.ndarray, target: float, extra=No
     _, first = np.unique(keys, return_index=True)
     near = first[np.argsort(off[first])[:WARM_DIRECTIONS]]
     hull_warm = (nrm[near], B[hull.simplices[near, 0]])
-    return value, np.vstack(qd), np.vstack(qb), np.concatenate(qh), hull_warm
+    return value, float(np.min(off)), np.vstack(qd), np.vstack(qb), np.concatenate(qh), hull_warm
 
 
 def _components(sp: SplitProblem):
@@ -532,8 +534,9 @@ ROWS_PER_SEPARATION = 200
 
 def _separate_one(sp: SplitProblem, comp, r: np.ndarray, target: float, warm: dict):
     """The exact value of one component at ``r`` where below ``target`` (``None``: at least ``target``; ``-inf``: the
-    set is empty) and its rows ``(coef, c0, hold)`` violated at ``r`` (the :data:`ROWS_PER_SEPARATION` most
-    violated). ``warm[(p, j)]``: the directions and bases (actuator indices) of its last rows, where it starts."""
+    set is empty), a lower bound on it, and its rows ``(coef, c0, hold)`` violated at ``r`` (the
+    :data:`ROWS_PER_SEPARATION` most violated). ``warm[(p, j)]``: the directions and bases (actuator indices) of
+    its last hull's nearest facets, where it starts."""
     p, j, _ = comp
     wd, wb = warm.get(comp[:2], (None, None))
     try:
@@ -543,23 +546,23 @@ def _separate_one(sp: SplitProblem, comp, r: np.ndarray, target: float, warm: di
             u, B, _ = _supports(sp, p, prob, cols, d)
             h = np.sum((u @ prob.W.T - prob.shift) * d, axis=1)
             coef, c0 = _cuts(sp, p, j, prob, d, B, h, r, about_op=False)
-            return float(h[0]), coef, c0, False
+            return float(h[0]), float(h[0]), coef, c0, False
         eb = None
         if wb is not None and prob.basis.size:
             where = np.searchsorted(cols, wb)
             ok = np.all((where < cols.size) & (cols[np.minimum(where, cols.size - 1)] == wb))
             eb = where if ok else None
-        value, d, B, h, (hd, hb) = local_inradius(prob, sp.op[p], target, wd, eb,
+        value, lower, d, B, h, (hd, hb) = local_inradius(prob, sp.op[p], target, wd, eb,
                                         support=lambda q, dd, bases: _supports(sp, p, q, cols, dd, bases))
     except ValueDomainError:  # empty set: the design cannot hold the arm
         coef, c0 = _hold_cut(sp, p, j, r)
-        return -np.inf, coef, c0, True
+        return -np.inf, -np.inf, coef, c0, True
     scale = max(abs(target) if np.isfinite(target) else 0.0, float(np.max(np.abs(h))))
     bad = np.flatnonzero(h < target - 1e-12 * scale)
     bad = bad[np.argsort(h[bad])[:ROWS_PER_SEPARATION]]
     coef, c0 = _cuts(sp, p, j, prob, d[bad], B[bad], h[bad], r, about_op=True)
     warm[comp[:2]] = (hd, cols[hb] if hb.shape[1] else None)
-    return value, coef, c0, False
+    return value, lower, coef, c0, False
 
 
 @dataclass(eq=False)
@@ -607,11 +610,11 @@ def separate(sp: SplitProblem, r: np.ndarray, rows: _Rows, memory: _Memory, runn
         if sp.index == "w_m" and memory.lower_bound(comp[:2], r) >= target:
             out[o] = min(out[o], target)
             continue
-        value, coef, c0, hold = _separate_one(sp, comp, r, target, memory.warm)
+        value, lower, coef, c0, hold = _separate_one(sp, comp, r, target, memory.warm)
         if len(c0):
             rows.add(coef, c0, -1 if hold else o)
         v = target if value is None else value
-        memory.remember(comp[:2], r, v)
+        memory.remember(comp[:2], r, v if value is not None else max(lower, target))
         out[o] = min(out[o], v)
     return out
 
