@@ -448,7 +448,9 @@ def local_inradius(prob: SectionProblem, op: np.ndarray, target: float, extra=No
     the inradius of ``P`` is at least ``target``.
 
     ``extra`` (E, k) are further first directions, with ``extra_bases`` (E, r) their first bases; ``support`` solves
-    the support LPs (``support(prob, d, bases=)``, as :func:`manipulability.section.batch_support`).
+    the support LPs (``support(prob, d, bases=)``, as :func:`manipulability.section.batch_support`). (One function
+    of about 75 lines, about half of it docstring and the thin-set prelude: the points, bases and queried
+    directions carry over from round to round.)
 
     Returns
     -------
