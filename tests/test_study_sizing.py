@@ -128,3 +128,68 @@ def test_a_trajectory_figure_draws_the_named_trajectory_and_check_refuses_an_unk
     study["figures"][0] = {"kind": "binding", "trajectory": "return_leg"}
     proc = check(study)
     assert proc.returncode == 2 and "figures[0].trajectory" in proc.stderr
+
+
+MUSCLE_STUDY = """
+name: muscle_sizing
+arm: {type: planar, lengths: [0.3, 0.25], masses: [2.0, 1.5], gravity: 9.81}
+actuators:
+  - {name: flexor, line: {origin: {body: 0, point: [-0.05, 0.06]}, insertion: {body: 1, point: [0.12, 0.02]}},
+     limit: {lower: 0, upper: 1000}}
+  - {name: extensor, line: {origin: {body: 0, point: [0.04, -0.07]}, insertion: {body: 1, point: [0.12, -0.02]}},
+     limit: {lower: 0, upper: 1000}}
+  - {name: brachialis, line: {origin: {body: 1, point: [0.15, 0.03]}, insertion: {body: 2, point: [0.04, 0.015]}},
+     limit: {lower: 0, upper: 1000}}
+  - {name: triceps, line: {origin: {body: 1, point: [0.22, -0.03]}, insertion: {body: 2, point: [-0.03, -0.01]}},
+     limit: {lower: 0, upper: 1000}}
+  - {name: biceps, via_points: [{body: 0, point: [-0.04, 0.05]}, {body: 1, point: [0.28, 0.03]},
+                                {body: 2, point: [0.05, 0.02]}], limit: {lower: 0, upper: 1000}}
+designs:
+  - {name: mono, actuators: [flexor, extensor, brachialis, triceps]}
+  - {name: with_biceps}
+postures: {type: grid, axes: {joint1: {start: 10, stop: 80, num: 3}, joint2: {start: 30, stop: 110, num: 3}}}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - name: size
+    kind: sizing
+    candidates: [mono, with_biceps]
+    requirements:
+      task_sets: [{name: push, measure: MFE, box: [10, 10], payload_mass: 1.0}]
+      trajectories:
+        - {name: carry, space: task, waypoints: [[0.45, 0.1], [0.2, 0.4]], durations: [0.8], samples: 12,
+           payload_mass: 1.0, speed: true}
+figures:
+  - {kind: torques, name: forces}
+  - {kind: torque_speed, name: torque_speed}
+"""
+
+
+def test_muscles_are_sized_in_newtons_against_the_api(tmp_path):
+    from manipulability.moment_arms import ViaPointActuators
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    path = tmp_path / "muscles.yaml"
+    path.write_text(MUSCLE_STUDY)
+    run = run_study(load_study(path))
+    out = render(run)
+    res = next(o for o in run.outcomes if o.kind == "sizing").sizing
+    # the same muscles through the API (their paths from the YAML), the push alone: the trajectory only adds
+    doc = yaml.safe_load(MUSCLE_STUDY)
+    paths = [[(a["line"]["origin"]["body"], a["line"]["origin"]["point"]),
+              (a["line"]["insertion"]["body"], a["line"]["insertion"]["point"])] if "line" in a else
+             [(p["body"], p["point"]) for p in a["via_points"]] for a in doc["actuators"]]
+    arm = PlanarArm([0.3, 0.25], [2.0, 1.5], gravity=9.81)
+    q = np.deg2rad(np.array(np.meshgrid([10, 45, 80], [30, 70, 110], indexing="ij")).reshape(2, -1).T)
+    push = TaskSetRequirement("MFE", q, np.array([[10, 10], [10, -10], [-10, 10], [-10, -10.0]]), payload_mass=1.0)
+    for name, k in (("mono", 4), ("with_biceps", 5)):
+        start = ViaPointActuators(paths[:k]).actuation(arm, (np.zeros(k), np.ones(k)))
+        alone = size_actuators(arm, start, [push])
+        assert res.results[name].cost >= alone.cost * (1 - 1e-7)
+        assert res.results[name].actuation.posture_dependent
+    # muscle forces are in N and their speeds in m/s, not joint torques (N m) and rad/s
+    report = out.files["report.md"].decode()
+    rec = _recommendation(report)
+    assert " N at ±" in rec and "m/s" in rec
+    assert "N m at" not in rec and "rad/s" not in report
+    assert all(out.files[f"figures/{f}.png"] for f in ("forces", "torque_speed"))

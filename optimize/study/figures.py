@@ -40,6 +40,7 @@ from optimize.evaluate import objective_value
 
 from . import plots
 from .muscles import limit_unit
+from .recommend import VANISHED_SHARE
 from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
 from .resolve import Design, ProblemPlan, ResolvedStudy
 from .schema import FigureSpec, SweepPostures
@@ -540,8 +541,9 @@ def _failed_figure(title: str, why: str) -> Figure:
     return fig
 
 
-def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
-    """``{candidate: {actuator: ActuatorTrace}}`` along trajectory requirement ``r``, cheapest candidate first."""
+def _traces(run: StudyRun, o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
+    """``{candidate: {actuator: ActuatorTrace}}`` along trajectory requirement ``r``, cheapest candidate first,
+    each in its actuator's units (N m and rad/s, or N and m/s for a muscle)."""
     out: dict = {}
     sp = plan.sizing
     assert sp is not None
@@ -550,7 +552,8 @@ def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
     used = set()
     for name in o.sizing.ranking:
         lim = np.asarray(o.sizing.results[name].limits, dtype=float)
-        used |= {a for a, v in zip(o.sizing.results[name].actuation.names, lim) if v > 1e-9 * max(lim.sum(), 1e-300)}
+        used |= {a for a, v in zip(o.sizing.results[name].actuation.names, lim)
+                 if v > VANISHED_SHARE * max(lim.sum(), 1e-300)}
     for name in o.sizing.ranking:
         res = o.sizing.results[name]
         act = res.actuation
@@ -559,10 +562,14 @@ def _traces(o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
         limits = np.asarray(res.limits, dtype=float)
         V = None if res.speed_limits is None else np.asarray(res.speed_limits, dtype=float)
         ratio = None if rho is None else np.broadcast_to(np.asarray(rho, dtype=float), limits.shape)
-        out[name] = {a: plots.ActuatorTrace(forces[:, j], speeds[:, j], (float(act.lower[j]), float(act.upper[j])),
+        unit = {a: limit_unit(run.study.study, [a]) for a in act.names}
+        gone = limits <= VANISHED_SHARE * max(float(limits.sum()), 1e-300)  # "not needed", as the report says
+        out[name] = {a: plots.ActuatorTrace(forces[:, j], speeds[:, j],
+                                            (0.0, 0.0) if gone[j] else (float(act.lower[j]), float(act.upper[j])),
                                             None if V is None or not r.requirement.speed else float(V[j]),
                                             None if ratio is None else float(ratio[j] * limits[j]),
-                                            bool(res.problem.envelope_mask[j]))
+                                            bool(res.problem.envelope_mask[j]), unit[a],
+                                            "m/s" if unit[a] == "N" else "rad/s")
                      for j, a in enumerate(act.names) if a in used}  # an actuator sized to 0 everywhere: none
     return out
 
@@ -584,7 +591,7 @@ def _torques_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                                                 "in time")
     r = trajs[0]
     x = r.times if r.times is not None else np.arange(r.requirement.q.shape[0], dtype=float)
-    return plots.fig_sizing_torques(x, "time [s]" if r.times is not None else "sample [-]", _traces(o, plan, r),
+    return plots.fig_sizing_torques(x, "time [s]" if r.times is not None else "sample [-]", _traces(run, o, plan, r),
                                     title=f"{title} (trajectory {r.name}; candidates cheapest first)")
 
 
@@ -597,7 +604,7 @@ def _torque_speed_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     if o.failed or not trajs:
         return _failed_figure(title, o.error or f"problem {o.name} has no trajectory requirement")
     r = trajs[0]
-    return plots.fig_torque_speed(_traces(o, plan, r), title=f"{title} (trajectory {r.name})")
+    return plots.fig_torque_speed(_traces(run, o, plan, r), title=f"{title} (trajectory {r.name})")
 
 
 def _arm_points(arm: Arm, q: np.ndarray) -> np.ndarray | None:

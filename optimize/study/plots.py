@@ -516,8 +516,9 @@ def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Seque
 
 @dataclass(frozen=True)
 class ActuatorTrace:
-    """One actuator of one sized candidate along a trajectory: its force (T,) [N m] and speed (T,) [rad/s], its box
-    ``(lower, upper)`` [N m], its speed limit [rad/s] (None when not sized) and its RMS limit [N m] (None)."""
+    """One actuator of one sized candidate along a trajectory: its force (T,) [``unit``] and speed (T,)
+    [``speed_unit``], its box ``(lower, upper)``, its speed limit (None when not sized) and its RMS limit (None).
+    Units: N m and rad/s for a joint-torque actuator, N and m/s for a muscle along a path."""
 
     force: np.ndarray
     speed: np.ndarray
@@ -525,6 +526,14 @@ class ActuatorTrace:
     speed_limit: float | None = None
     rms_limit: float | None = None
     envelope: bool = False
+    unit: str = LIMIT_UNIT
+    speed_unit: str = "rad/s"
+
+
+def _units(traces, attr: str) -> str:
+    """The units of some traces, ``N or N m`` where they differ."""
+    found = sorted({getattr(t, attr) for t in traces})
+    return " or ".join(found) if found else ""
 
 
 def _grid_axes(fig: Figure, rows: int, cols: int):
@@ -561,7 +570,7 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
                 span = max(hi - lo, 1e-12)
                 ax.set_ylim(lo - 0.12 * span, hi + 0.12 * span)
             if col == 0:
-                ax.set_ylabel(f"{a}\nforce [{LIMIT_UNIT}]")
+                ax.set_ylabel(f"{a}\nforce [{_units([t[a] for t in traces.values() if a in t], 'unit')}]")
             if row == 0:
                 ax.set_title(c, fontsize=9.0)
             if row == len(actuators) - 1:
@@ -635,9 +644,9 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
             if row == 0:
                 ax.set_title(a, fontsize=9.0)
             if col == 0:
-                ax.set_ylabel(f"{c}\nforce [{LIMIT_UNIT}]")
+                ax.set_ylabel(f"{c}\nforce [{_units(traces[c].values(), 'unit')}]")
             if row == len(candidates) - 1:
-                ax.set_xlabel("actuator speed [rad/s]")
+                ax.set_xlabel(f"actuator speed [{_units([t[a] for t in traces.values() if a in t], 'speed_unit')}]")
     _legend_of_panels(fig, axes, ncol=3)
     set_title(fig, title)
     return fig

@@ -349,7 +349,7 @@ MAX_BINDING_SHOWN = 5
 
 def sizing_limits_text(c: dict) -> str:
     """``shoulder ±0.87 N m, elbow ±0.5 N m`` of a sized candidate (``[lower, upper]`` for a one-sided box; an
-    actuator sized to zero is ``0 (not needed)``), with its speed limits where sized."""
+    actuator sized to zero is ``0 (not needed)``), with its speed limits where sized; a muscle's in N and m/s."""
     out = []
     for j, a in enumerate(c["actuators"]):
         L, lo, hi = c["limits"][a], c["lower"][j], c["upper"][j]
@@ -358,7 +358,9 @@ def sizing_limits_text(c: dict) -> str:
             continue
         text = f"±{_num(L)}" if abs(lo + hi) <= 1e-12 * max(abs(hi), 1.0) else f"[{_num(lo)}, {_num(hi)}]"
         speed = (c.get("speed_limits") or {}).get(a)
-        out.append(f"{a} {text} {LIMIT_UNIT}" + (f" at ±{_num(speed)} rad/s" if speed is not None else ""))
+        unit = (c.get("units") or {}).get(a, c.get("limit_unit", LIMIT_UNIT))  # N m, or N for a muscle
+        out.append(f"{a} {text} {unit}"
+                   + (f" at ±{_num(speed)} {'m/s' if unit == 'N' else 'rad/s'}" if speed is not None else ""))
     return ", ".join(out)
 
 
@@ -418,8 +420,9 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     best = by_name[ranking[0]]
     L = [f"**Sizing** (problem `{p['name']}`, the cheapest actuators that meet {reqs}): build `{best['name']}` with "
          f"{sizing_limits_text(best)}.", ""]
-    total = f"total output {_num(best['total_output'])} {LIMIT_UNIT} (the sum of the peak limits)"
-    cost = f"cost {_num(best['cost'])} {unit}" if unit != LIMIT_UNIT else ""
+    lu = best.get("limit_unit", LIMIT_UNIT)  # N m (joint torques), N (muscle forces)
+    total = f"total output {_num(best['total_output'])} {lu} (the sum of the peak limits)"
+    cost = f"cost {_num(best['cost'])} {unit}" if unit != lu else ""
     cert = _certificate(best.get("certificate"))
     gap = (best.get("certificate") or {}).get("duality_gap")
     L.append(f"- `{best['name']}`: {total}" + (f", {cost}" if cost else "") +
@@ -433,8 +436,8 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
                      + (f" ({', '.join(c['not_needed'])} not needed)" if c.get("not_needed") else "")
                      + f", so `{best['name']}`, with fewer to build, is preferred.")
             continue
-        L.append(f"- Against `{name}`: total output {_num(c['total_output'])} {LIMIT_UNIT}"
-                 + (f", cost {_num(c['cost'])} {unit}" if unit != LIMIT_UNIT else "")
+        L.append(f"- Against `{name}`: total output {_num(c['total_output'])} {c.get('limit_unit', LIMIT_UNIT)}"
+                 + (f", cost {_num(c['cost'])} {unit}" if unit != c.get("limit_unit", LIMIT_UNIT) else "")
                  + f" ({sizing_limits_text(c)}): `{name}` costs **{_times(ratio)}** `{best['name']}`'s, "
                    f"`{best['name']}` {_num(100 * (1 - 1 / ratio), 3) if ratio else 'n/a'} % less; "
                    f"total-output ratio {name} / {best['name']} = "

@@ -166,12 +166,14 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
     sp = plan.sizing
     so = outcome.sizing
     weighted = any(w != 1.0 for w in sp.cost.values()) or sp.sizes_speeds
-    cost_unit = "cost units" if weighted else "N m"
+    cost_unit = "cost units" if weighted else limit_unit(rs.study, {a for d in sp.candidates
+                                                                    for a in d.actuation.names})
     candidates = []
     for d in sp.candidates:
         names = list(d.actuation.names)
         entry: dict[str, Any] = {"name": d.name, "design": f"sized_{plan.name}_{d.name}", "actuators": names,
-                                 "description": d.description}
+                                 "description": d.description, "limit_unit": limit_unit(rs.study, names),
+                                 "units": {a: limit_unit(rs.study, [a]) for a in names}}
         if d.name in so.infeasible:
             entry["infeasible"] = so.infeasible[d.name]
             candidates.append(entry)
@@ -636,12 +638,13 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     by_name = {c["name"]: c for c in res.get("candidates", [])}
     L = ["Each candidate's least-cost limits that meet every requirement (a convex program over the limits and the "
          "actuator forces of every posture and sample).", "",
-         "| rank | candidate | limits | total output (sum of peak limits) [N m] | "
+         "| rank | candidate | limits | total output (sum of peak limits) | "
          f"cost [{unit}] | × cheapest | binding | certificate |",
          "|---|---|---|---|---|---|---|---|"]
     for k, name in enumerate(res.get("ranking", []), 1):
         c = by_name[name]
-        L.append(f"| {k} | {name} | {sizing_limits_text(c)} | {_g(c['total_output'], 6)} | {_g(c['cost'], 6)} | "
+        L.append(f"| {k} | {name} | {sizing_limits_text(c)} | {_g(c['total_output'], 6)} "
+                 f"{c.get('limit_unit', 'N m')} | {_g(c['cost'], 6)} | "
                  f"{_g(res['ratios'].get(name), 4)} | {c.get('binding_count', 0)} | "
                  f"{_certificate_text(c.get('certificate'))} |")
     for name, c in by_name.items():
