@@ -93,8 +93,11 @@ def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, with_hold: boo
 
 
 def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payload_mass=None) -> FacetData:
-    """Candidate facets of the exact output set for alignment ``A`` and centre ratios ``rho`` (see module)."""
-    n, m = A.shape
+    """Candidate facets of the exact output set for alignment ``A`` (n, m), or ``A(q)`` per posture (N, n, m), and
+    centre ratios ``rho`` (see module)."""
+    n, m = A.shape[-2:]
+    if measure == "MFE" and A.ndim == 3:
+        return _posture_facets(data, A, rho)
     if measure == "MFE":
         subsets = list(itertools.combinations(range(m), n - 1))
         nus = np.array([generalized_cross(A[:, list(s)].T[None])[0] for s in subsets])  # (S, n)
@@ -119,6 +122,23 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
     C = support_coefficient(dots, rho[None, None, :])
     e = np.zeros(C.shape[:2])  # offsets about the operating point, the drift b
     return _normalise(nus, e, C)
+
+
+def _posture_facets(data: PostureData, A: np.ndarray, rho: np.ndarray) -> FacetData:
+    """The MFE's candidate facets with the alignment of each posture, ``A`` (N, n, m): the torque-space normals of
+    every (n-1)-subset at each posture; a subset that is dependent at a posture gives a zero row there, which
+    :func:`_normalise` replaces by a proper one (it bounds nothing)."""
+    n, m = A.shape[1:]
+    subsets = list(itertools.combinations(range(m), n - 1))
+    nus = np.stack([generalized_cross(np.swapaxes(A[:, :, list(s)], 1, 2)) for s in subsets], axis=1)  # (N, S, n)
+    nn = np.linalg.norm(nus, axis=2, keepdims=True)
+    live = nn > _TINY
+    nus = np.where(live, nus / np.where(live, nn, 1.0), 0.0)
+    nus = np.concatenate([nus, -nus], axis=1)  # (N, F, n)
+    C = support_coefficient(np.einsum("pfn,pnm->pfm", nus, A), rho[None, None, :])  # (N, F, m)
+    task = np.einsum("pkn,pfn->pfk", data.J, nus)  # J nu, (N, F, k)
+    e = -np.einsum("pfn,pn->pf", nus, data.gravity)
+    return _normalise(task, e, C, with_hold=True)
 
 
 def implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:
@@ -158,7 +178,7 @@ def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str
         if J.shape[1] != J.shape[2]:
             raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
         nu = np.linalg.solve(J, np.broadcast_to(d, (J.shape[0], d.size))[..., None])[..., 0]  # J^-1 d
-        dots = nu @ A
+        dots = nu @ A if A.ndim == 2 else np.einsum("pn,pnm->pm", nu, A)
         return -np.einsum("pn,pn->p", nu, data.gravity), support_coefficient(dots, rho[None, :])
     g, b = image_generators(data, A, measure, payload_mass)
     dots = np.einsum("k,pjk->pj", d, g)
@@ -166,8 +186,9 @@ def support_rows(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str
 
 
 def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: float, payload_mass=None) -> np.ndarray:
-    r"""Rows :math:`k_j` of :math:`K = c_{comp}^{-1} A^+ Q` per posture, (N, m, k) (S-form measures only)."""
-    Ap = np.linalg.pinv(A)  # (m, n)
+    r"""Rows :math:`k_j` of :math:`K = c_{comp}^{-1} A^+ Q` per posture, (N, m, k) (S-form measures only); ``A``
+    (n, m), or (N, n, m) where it depends on the posture."""
+    Ap = np.linalg.pinv(A)  # (m, n), or (N, m, n)
     if measure == "MFE":
         Q = np.swapaxes(data.J, 1, 2)  # J^T (N, n, k)
     else:
@@ -176,6 +197,8 @@ def ellipsoid_factor(data: PostureData, A: np.ndarray, measure: str, c_comp: flo
             raise ValueDomainError(f"the {measure} ellipsoid of a redundant arm is not convex in the limits")
         Q = np.linalg.inv(G)
     N, n, k = Q.shape
+    if Ap.ndim == 3:
+        return np.einsum("pmn,pnk->pmk", Ap, Q) / c_comp
     # one matrix product (m, n) @ (n, N k) instead of N small ones
     return ((Ap / c_comp) @ np.moveaxis(Q, 1, 0).reshape(n, N * k)).reshape(-1, N, k).transpose(1, 0, 2)
 

@@ -196,7 +196,7 @@ class _Context:
         self.r = self.r_scale * self.rs
         r0 = space.project_limits(space.start.half_range) if start_limits is None else start_limits
         self.r0 = np.maximum(r0, 1e-3 * space.total)
-        self.alignment, self.centre_ratio = space.start.alignment, space.centre_ratio
+        self.alignment, self.centre_ratio = space.fixed_alignment(data), space.centre_ratio  # (n, m) or A(q)
         self.constraints: list = []
         self._count = 0
 
@@ -344,7 +344,8 @@ def _ellipsoid_wm_term(ctx: _Context, o: Objective) -> _Term:
            for a, b in pairs}
     z, value, log_value, scale = ctx.epigraph(o, kp, kappa)
     jidx = np.tile(np.arange(m), N)
-    live = np.tile(np.any(ctx.alignment != 0, axis=0), N)  # a zero column of A has k_j = 0: no cone, no share
+    A = ctx.alignment  # a zero column of A has k_j = 0: no cone, no share
+    live = np.any(A != 0, axis=1).reshape(-1) if A.ndim == 3 else np.tile(np.any(A != 0, axis=0), N)
     zj = z[np.repeat(np.arange(N), m)]
     # z <= sigma^(1/3) rs^(2/3) (sigma rs^2 >= z^3): one power cone per posture and live actuator
     if live.all():

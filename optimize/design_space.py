@@ -362,6 +362,13 @@ class DesignSpace:
                 A[e.joint, e.actuator] = v
         return A
 
+    def fixed_alignment(self, data) -> np.ndarray:
+        """The alignment of a design space whose alignment is not free: the start's (n, m), or, where its moment arms
+        change with the posture, :math:`A(q)` at the postures of ``data`` (N, n, m)."""
+        if self.start.posture_dependent:
+            return np.asarray(self.start.alignments(data), dtype=float)
+        return self.start.alignment
+
     def alignment_values(self, alignment=None) -> np.ndarray:
         """The free entries of an alignment matrix (the start's by default), (n_free,)."""
         if not self.free_alignment:  # also for a posture-dependent start, which has no one alignment

@@ -34,7 +34,6 @@ from manipulability.inscribed import max_volume_inscribed_ellipsoid
 from manipulability.output_maps import image_maps
 from manipulability.polytopes import polytopes_from_data
 from manipulability.vocabulary import AGGREGATES, CAPABILITY_INDICES, REPRESENTATIONS, SINGULAR_POLICIES, check_choice
-from manipulability.zonotope import corner_images
 
 from .objectives import CombinedObjective, Objective, aggregate_values
 
@@ -85,25 +84,31 @@ def check_singular(data: PostureData, singular: str = "raise", threshold: float 
 
 # -- helpers ------------------------------------------------------------------------------------------------------
 
-def _arrays(actuation: Actuation):
-    return actuation.alignment, actuation.centre, actuation.half_range
+def _arrays(actuation: Actuation, data: PostureData):
+    """Alignment at each posture (N, n, m), box centre and half-ranges. The support needs no spanning actuators (an
+    optimum may put a whole budget into one bi-articular muscle), so A(q) is read with every actuator live."""
+    A = actuation.alignments(data) if not actuation.posture_dependent else \
+        actuation.with_limits(np.ones(actuation.n_actuators)).alignments(data)
+    return A, actuation.centre, actuation.half_range
 
 
-def _failed_arrays(actuation: Actuation, j: int):
-    A, c, r = _arrays(actuation)
+def _failed_arrays(actuation: Actuation, data: PostureData, j: int):
+    A, c, r = _arrays(actuation, data)
     c, r = c.copy(), r.copy()
     c[j] = r[j] = 0.0
     return A, c, r
 
 
 def _support(data: PostureData, arrays, measure: str, payload_mass, direction) -> np.ndarray:
-    """Support along ``direction`` from the images of all box corners (exact for zonotopes), (N,)."""
+    r"""Support along ``direction`` d of the zonotope :math:`\{G A (u_c + \mathrm{diag}(r) s) + b\}`, (N,):
+    :math:`d\cdot(G A u_c + b) + \sum_i r_i |d\cdot G a_i|` (closed form, no corners; A per posture (N, n, m))."""
     A, centre, r = arrays
     if measure == "MFE" and data.J.shape[1] != data.J.shape[2]:
         raise ValueDomainError("index 'support' of a redundant arm's MFE is not supported")
     G, b = image_maps(data, measure, payload_mass)
-    Y = corner_images(G, b, A, centre, r)
-    return np.max(Y @ np.asarray(direction, dtype=float), axis=1)
+    d = np.asarray(direction, dtype=float)
+    dots = np.einsum("k,pkn,pnm->pm", d, G, A)  # d . G a_i at each posture
+    return b @ d + dots @ centre + np.abs(dots) @ r
 
 
 def _worst_failure(data: PostureData, actuation: Actuation, o: Objective) -> np.ndarray:
@@ -132,8 +137,8 @@ def posture_values(objective: Objective, arm: Arm, data: PostureData, actuation:
     if o.measure == "velocity" and actuation.speed_limits is None:
         raise ValueDomainError("measure 'velocity' needs Actuation.speed_limits")
     if o.index == "support":
-        arrays = [_arrays(actuation)] if not o.failures else [
-            _failed_arrays(actuation, j) for j in range(actuation.n_actuators)]
+        arrays = [_arrays(actuation, data)] if not o.failures else [
+            _failed_arrays(actuation, data, j) for j in range(actuation.n_actuators)]
         return np.min(np.vstack([_support(data, a, o.measure, o.payload_mass, o.direction) for a in arrays]), axis=0)
     if o.failures:
         if o.representation == "mvie":

@@ -336,10 +336,11 @@ def fast_support(space: DesignSpace, objective, data: PostureData) -> str | None
 
 def concave_objective(objective: Objective, data: PostureData, alignment: np.ndarray,
                       centre_ratio: np.ndarray | None = None) -> ConcaveObjective:
-    """The :class:`ConcaveObjective` of ``objective`` for a fixed alignment (and centre ratios, for polytopes)."""
+    """The :class:`ConcaveObjective` of ``objective`` for a fixed alignment (n, m), or ``A(q)`` (N, n, m) per posture
+    (and centre ratios, for polytopes)."""
     o = objective
     A = np.asarray(alignment, dtype=float)
-    rho = np.zeros(A.shape[1]) if centre_ratio is None else np.asarray(centre_ratio, dtype=float)
+    rho = np.zeros(A.shape[-1]) if centre_ratio is None else np.asarray(centre_ratio, dtype=float)
     hold = None
     q: _EllipsoidWm | _PiecewiseLinear
     if o.representation == "ellipsoid":
@@ -946,7 +947,7 @@ def _fast_parts(space: DesignSpace, objectives, data: PostureData) -> list[Conca
     gravity-holding conditions beyond the design set's."""
     if any(fast_support(space, o, data) is not None for o in objectives):
         return None
-    parts = [concave_objective(o, data, space.start.alignment, space.centre_ratio) for o in objectives]
+    parts = [concave_objective(o, data, space.fixed_alignment(data), space.centre_ratio) for o in objectives]
     return parts if all(_holds_everywhere(space.design_set, f.hold) for f in parts) else None
 
 
@@ -1123,7 +1124,7 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
     t0 = time.perf_counter()
     if fast_support(space, objective, data) is not None:
         return None
-    fobj = fobj or concave_objective(objective, data, space.start.alignment, space.centre_ratio)
+    fobj = fobj or concave_objective(objective, data, space.fixed_alignment(data), space.centre_ratio)
     design_set = space.design_set
     if not _holds_everywhere(design_set, fobj.hold):
         return None  # conditions beyond the design set's: the cvxpy formulation takes them as constraints

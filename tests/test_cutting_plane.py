@@ -253,8 +253,8 @@ def test_per_posture_alignment_matches_the_dense_lp():
 
 
 def test_posture_dependent_actuation_end_to_end():
-    """An Actuation with per-posture alignments: the DesignSpace takes it with the limits free, the enumerating
-    solvers decline it with the reason, "auto" solves it by cutting planes, to the dense LP's optimum."""
+    """An Actuation with per-posture alignments: the DesignSpace takes it with the limits free, every convex back
+    end solves it (the enumerating ones with each posture's own candidate facets), to the dense LP's optimum."""
     rng = np.random.default_rng(8)
     N = 4
     data = random_data(rng, N, 3, 4)
@@ -262,12 +262,12 @@ def test_posture_dependent_actuation_end_to_end():
     A = np.concatenate([B, -B], axis=2)
     space = DesignSpace(Actuation(A, limits(10, True)), budget=10.0)
     problem = design_problem(TableArm(data), space, data, Objective("MFE", "w_m", "polytope", "min"))
-    assert "depends on posture" in solvers.fast.supports(problem)
-    assert "depends on posture" in solvers.cvxpy_clarabel.supports(problem)
-    result = optimize_design(TableArm(data), space, data, Objective("MFE", "w_m", "polytope", "min"), evaluate=False)
+    assert solvers.fast.supports(problem) is None and solvers.cvxpy_clarabel.supports(problem) is None
     ref, _ = dense_lp(data.J, A, np.ones(10), 10.0)
-    assert result.solver == "CUTTING-PLANE/HIGHS"
-    np.testing.assert_allclose(result.value, ref, rtol=RTOL)
+    for name in ("cutting_plane", "fast", "cvxpy_clarabel"):
+        result = optimize_design(TableArm(data), space, data, Objective("MFE", "w_m", "polytope", "min"),
+                                 solver=name, evaluate=False)
+        np.testing.assert_allclose(result.value, ref, rtol=RTOL, err_msg=name)
     with pytest.raises(ValueDomainError, match="free_alignment needs a constant alignment"):
         DesignSpace(Actuation(A, limits(10, True)), budget=10.0, free_alignment={(0, 0): (-1.0, 1.0)})
 

@@ -25,8 +25,8 @@ log = logging.getLogger(__name__)
 
 #: every solver, in the order ``"auto"`` tries them (a new solver: one module and one entry here). The enumerating
 #: solvers of polytope objectives (fast, cvxpy_clarabel, ipopt) decline above
-#: :data:`~optimize.solvers.cutting_plane.ENUMERATION_LIMIT` candidate facets per posture and for a posture-dependent
-#: alignment, where ``cutting_plane`` (exact separation, no candidates) takes them
+#: :data:`~optimize.solvers.cutting_plane.ENUMERATION_LIMIT` candidate facets per posture, where ``cutting_plane``
+#: (exact separation, no candidates) takes them; ipopt also declines a posture-dependent alignment
 REGISTRY = (fast, cvxpy_clarabel, cutting_plane, ipopt, sizing_lp, sizing_ipopt)
 
 #: the user-facing solver names and the registry names each tries (in registry order; ``"auto"``: all). Where none

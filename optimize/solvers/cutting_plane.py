@@ -96,11 +96,8 @@ def candidate_count(o: Objective, n: int, k: int, m: int) -> int:
 
 
 def enumeration_reason(problem: DesignProblem) -> str | None:
-    """Why an enumerating solver declines ``problem`` (``None`` if it may take it): a posture-dependent alignment,
-    or a polytope term with more than :data:`ENUMERATION_LIMIT` candidate facet pairs per posture."""
-    if posture_dependent(problem.space.start):
-        return ("the alignment depends on posture (A(q)); only solver 'cutting_plane' takes it (polytope w_m or "
-                "support, limits free)")
+    """Why an enumerating solver declines ``problem`` (``None`` if it may take it): a polytope term with more than
+    :data:`ENUMERATION_LIMIT` candidate facet pairs per posture (with A(q), every posture has its own)."""
     n, k, m = problem.space.n_joints, problem.data.J.shape[1], problem.space.n_actuators
     terms = problem.terms + ((problem.constraint,) if problem.constraint is not None else ())
     for o in terms:

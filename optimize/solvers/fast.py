@@ -50,7 +50,7 @@ def _single(problem: DesignProblem, o: Objective, tol: float) -> Solution | None
     same closed forms where they provably equal :func:`optimize.evaluate.objective_value` (tests hold them equal to
     1e-12), from the library otherwise."""
     space, data = problem.space, problem.data
-    fobj = fast_convex.concave_objective(o, data, space.start.alignment, space.centre_ratio)
+    fobj = fast_convex.concave_objective(o, data, space.fixed_alignment(data), space.centre_ratio)
     start_value = fobj.library_value(space.start.half_range)  # first: a start on the budget is where Newton begins
     sol = fast_convex.solve_fast(space, o, data, fobj=fobj, tol=tol, max_iter=problem.max_iter or 200)
     if sol is None:
