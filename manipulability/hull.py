@@ -80,14 +80,23 @@ def start_directions(k: int, extra: int = 0) -> np.ndarray:
 
 
 def _build(hull, pts, fresh, name, k):
+    """The hull of ``pts``: ``fresh`` added to ``hull``, or built anew (cheaper for many new points, and when qhull's
+    incremental merge fails on nearly coplanar points: a "wide merge" precision error, seen on a 27-muscle arm)."""
+    if hull is not None and len(fresh) <= len(pts) // 8:
+        try:
+            hull.add_points(fresh)
+            return hull
+        except QhullError:
+            pass
+    if hull is not None:
+        hull.close()
     try:
-        if hull is None or len(fresh) > len(pts) // 8:  # rebuilding is cheaper than adding many points
-            if hull is not None:
-                hull.close()
-            return ConvexHull(pts, incremental=True)
-        hull.add_points(fresh)
-        return hull
+        return ConvexHull(pts, incremental=True)
     except QhullError as e:
+        sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+        if sv.size == k and sv[-1] > 1e-9 * sv[0]:
+            raise SolverError(f"qhull could not hull the {name} set's {len(pts)} support points (they span the "
+                              f"{k}-D task space): {str(e).splitlines()[0]}", status="qhull", solver="hull") from e
         raise SingularPostureError(f"the {name} set is flat (its supports do not span the {k}-D task space)") from e
 
 

@@ -14,6 +14,8 @@ pycapacity's benchmark set-up: a random 3 x 7 Jacobian, a random 7 x m moment-ar
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pycapacity.human as ph
 import pytest
@@ -222,3 +224,16 @@ def test_iterative_hull_recovers_a_polytope_from_its_vertex_oracle():
     D = _directions(rng, 200)
     np.testing.assert_allclose(np.max(D @ res.vertices.T, axis=1), np.max(D @ cloud.T, axis=1), rtol=1e-12)
     assert all(warm_seen)
+
+
+def test_a_nearly_coplanar_support_set_is_hulled_not_called_flat():
+    # a 7-joint arm with 27 pull-only muscles under gravity at one posture (configs/arm7_muscles.yaml, elbow at 27
+    # deg): qhull's incremental merge failed there ("wide merge", a precision error), which was reported as a flat
+    # set although the supports span 3-D by hundreds of N; the hull is now rebuilt instead
+    z = np.load(Path(__file__).parent / "data" / "section_wide_merge.npz")
+    J, g, A, lo, hi = z["J"], z["g"], z["A"], z["lo"], z["hi"]
+    P = section_polytope(J.T, A, lo, hi, g).polytope
+    D = _directions(np.random.default_rng(3), 150)
+    ref = np.array([_lp_support(J, A, lo, hi, g, d) for d in D])
+    np.testing.assert_allclose(P.support(D), ref, rtol=1e-8, atol=1e-8 * np.max(np.abs(ref)))
+    assert all(_feasible(J, A, lo, hi, g, v) for v in P.vertices[:: max(1, len(P.vertices) // 40)])
