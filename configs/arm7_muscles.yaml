@@ -115,7 +115,7 @@ designs:
 postures:
   type: random
   count: 50
-  ranges: {shoulder_yaw: [-45, 45], shoulder_pitch: [-20, 90], shoulder_roll: [-45, 45], elbow: [45, 120],
+  ranges: {shoulder_yaw: [-45, 45], shoulder_pitch: [-20, 90], shoulder_roll: [-45, 45], elbow: [20, 120],
            wrist_roll: [-30, 30], wrist_pitch: [-30, 30], wrist_yaw: [-20, 20]}
 
 evaluate:
@@ -131,7 +131,7 @@ optimize:
 # force_polytope_worst: the weakest posture of the set for the literature strengths (posture 7, 1 decimal), where
 # the optimum's worst case binds as well; force_polytope: a reference posture (upper arm raised 30 deg, elbow 60 deg).
 figures:
-  - {kind: polytope3d, name: force_polytope_worst, measure: MFE, posture: [28.9, 21.7, 16.5, 74.9, 27.6, 15.2, -3.2],
+  - {kind: polytope3d, name: force_polytope_worst, measure: MFE, posture: [28.9, 21.7, 16.5, 59.8, 27.6, 15.2, -3.2],
      designs: [literature, optimum_best_split]}
   - {kind: polytope3d, name: force_polytope, measure: MFE, posture: [0, 30, 0, 60, 0, 0, 0],
      designs: [literature, optimum_best_split]}
