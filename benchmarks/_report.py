@@ -9,9 +9,21 @@ from __future__ import annotations
 import json
 import statistics
 import time
+from pathlib import Path
 from typing import Callable
 
 PREFIX = "BENCH_RESULT "
+
+
+def peak_rss_mb() -> float:
+    """The process's peak resident memory [MB] (VmHWM of /proc/self/status), NaN where unknown."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
 
 
 def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:

@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import pycapacity.human as ph  # noqa: E402
-from _report import record  # noqa: E402
+from _report import peak_rss_mb, record  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from manipulability.section import section_polytope, velocity_polytope  # noqa: E402
@@ -56,16 +56,6 @@ def timed(fn, memory: bool):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     return out, dt, peak
-
-
-def peak_rss_mb() -> float:
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return float(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
 
 
 def compare(label: str, ours_name: str, their_name: str, m: int, postures: int, cases, ours_fn, their_fn) -> None:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _report import record  # noqa: E402
+from _report import peak_rss_mb, record  # noqa: E402
 
 from manipulability import Actuation  # noqa: E402
 from manipulability.arms.base import Arm, PostureData  # noqa: E402
@@ -53,16 +53,6 @@ class TableArm(Arm):
 
     def forward_kinematics(self, q):
         raise NotImplementedError
-
-
-def peak_rss_mb() -> float:
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return float(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
 
 
 def problem(m: int, postures: int, pull: bool, seed: int, per_posture: bool = True):

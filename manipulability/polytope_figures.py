@@ -209,7 +209,11 @@ def _draw_polytope_3d(ax, P: Polytope, color: str, limits: tuple[np.ndarray, flo
         X, Y, Z = _sphere_mesh(P.operating_point, P.inradius)
         ax.plot_wireframe(X, Y, Z, color="k", lw=0.4, alpha=0.6)
     ax.scatter(*P.operating_point, color="k", marker="+", s=60)
-    mid, half = limits
+    _equal_axes_3d(ax, *limits, unit)
+
+
+def _equal_axes_3d(ax, mid, half: float, unit: str) -> None:
+    """Equal 3-D axes: a cube of half-width ``half`` about ``mid``, labelled ``x [unit]`` etc."""
     for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
         setter(m - half, m + half)
     ax.set_box_aspect((1, 1, 1))
@@ -226,12 +230,7 @@ def _draw_arm_3d(ax, skeleton: np.ndarray, paths: Sequence[np.ndarray]) -> None:
     pts = np.vstack([skeleton] + [np.asarray(p, dtype=float) for p in paths])
     mid = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     half = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) + 1e-3
-    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
-        setter(m - half, m + half)
-    ax.set_box_aspect((1, 1, 1))
-    for axis, setter in zip("xyz", (ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
-        setter(f"{axis} [m]", labelpad=2)
-    ax.tick_params(labelsize=7, pad=0)
+    _equal_axes_3d(ax, mid, half, "[m]")
     ax.set_title(f"the arm at this posture, {len(paths)} actuator paths", fontsize=9)
 
 

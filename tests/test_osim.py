@@ -34,20 +34,22 @@ needs_opensim = pytest.mark.skipif(not HAVE_OPENSIM, reason="the osim extra is n
                                    "actdesign[osim]); the Makefile's set-up installs it: these run in make test and CI")
 
 
-@pytest.fixture(scope="module")
-def planar():
+def _loaded(path):
+    """An OsimModel of ``path`` for a module's tests (skipped, with the reason, without the osim extra)."""
     if not HAVE_OPENSIM:
         pytest.skip("the osim extra is not installed (pip install actdesign[osim])")
-    with OsimModel(PLANAR_OSIM) as model:
+    with OsimModel(path) as model:
         yield model
+
+
+@pytest.fixture(scope="module")
+def planar():
+    yield from _loaded(PLANAR_OSIM)
 
 
 @pytest.fixture(scope="module")
 def arm7():
-    if not HAVE_OPENSIM:
-        pytest.skip("the osim extra is not installed (pip install actdesign[osim])")
-    with OsimModel(ARM7_OSIM) as model:
-        yield model
+    yield from _loaded(ARM7_OSIM)
 
 
 def _postures(model: OsimModel, N: int, seed: int) -> np.ndarray:
