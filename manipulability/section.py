@@ -200,7 +200,9 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
     columns of ``E``), every non-basic effort sits at the bound its reduced cost points to (dual feasible), and while
     a basic effort is outside its box it leaves the basis at the violated bound, the entering effort chosen by the
     dual ratio test. Each direction starts from ``bases`` (D, r) (default: the problem's basis); directions that do
-    not converge in ``max_steps`` (default ``4 m``) are solved by HiGHS.
+    not converge in ``max_steps`` (default ``4 m``) are solved by HiGHS. (One function of about 90 lines: the
+    simplex loop carries a dozen per-direction arrays that shrink together as directions converge; split, each part
+    would pass all of them.)
 
     Returns
     -------
@@ -397,6 +399,7 @@ def velocity_support(problem: VelocityProblem, directions, *, bases=None, max_st
     side it exceeds, and the dual ratio test (:math:`\min |y_i| / w_i` over :math:`w_i = \sigma_i \tau_j
     (A_B^{-1} a_j)_i > 0`) picks the actuator that leaves. n x n inverses by rank-one updates, refreshed every 20
     steps; O(m n) per step. Directions that do not converge in ``max_steps`` (default ``4 m + 20``) go to HiGHS.
+    (About 75 lines, one loop, for the reason given in :func:`batch_support`.)
 
     Returns
     -------

@@ -502,27 +502,8 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     base = Design("base", base_act, 1.0, False, False, "the actuators with their own limits")
 
     _check_candidates(arm, study)
-    designs = [_design(arm, study, i, d, model) for i, d in enumerate(study.designs)]
-    if not any(d.baseline for d in designs):
-        conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
-        if conv:
-            d = designs[conv[0]]
-            designs[conv[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
-        elif model is not None:
-            # muscle forces [N] and joint torques [N m] have no common total: the actuators' own limits are the
-            # baseline instead of an automatic conventional arm
-            if study.designs:
-                designs.insert(0, Design(base.name, base.actuation, 1.0, True, False, base.description))
-            else:
-                base = Design(base.name, base.actuation, 1.0, True, False, base.description)
-                designs.append(base)
-        else:
-            designs.insert(0, _conventional(arm, base.actuation.total_output))
-            if not study.designs:
-                designs.append(base)
-    if not study.designs and len(designs) == 1 and designs[0].name != base.name:
-        designs.append(base)
-    designs.sort(key=lambda d: not d.baseline)  # baseline first, the rest in file order
+    base, designs = _with_baseline(arm, study, base, [_design(arm, study, i, d, model)
+                                                      for i, d in enumerate(study.designs)], muscles=model is not None)
 
     if "velocity" in study.evaluate.measures:
         for d in designs:
@@ -549,6 +530,31 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                          content_hash=content_hash(study, urdf_xml, reduced, name),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+def _with_baseline(arm: Arm, study: Study, base: Design, designs: list, *, muscles: bool):
+    """The study's designs with exactly one baseline, first: the one marked, else a design called conventional, else
+    an automatic conventional arm of the base's total (joint torques), or, for muscles, the base design itself
+    (muscle forces [N] and joint torques [N m] have no common total). Returns ``(base, designs)``."""
+    if not any(d.baseline for d in designs):
+        conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
+        if conv:
+            d = designs[conv[0]]
+            designs[conv[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
+        elif muscles:
+            if study.designs:
+                designs.insert(0, Design(base.name, base.actuation, 1.0, True, False, base.description))
+            else:
+                base = Design(base.name, base.actuation, 1.0, True, False, base.description)
+                designs.append(base)
+        else:
+            designs.insert(0, _conventional(arm, base.actuation.total_output))
+            if not study.designs:
+                designs.append(base)
+    if not study.designs and len(designs) == 1 and designs[0].name != base.name:
+        designs.append(base)
+    designs.sort(key=lambda d: not d.baseline)  # baseline first, the rest in file order
+    return base, designs
 
 
 def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
