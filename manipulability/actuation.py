@@ -112,19 +112,21 @@ class _PostureAlignment(_ActuatorBox):
                                         "actuation.alignments(q) (N, n, m), or at_posture(A) for one posture")
         return self._fixed
 
-    def alignments(self, data_or_q) -> np.ndarray:
+    def alignments(self, data_or_q, *, spanning: bool = True) -> np.ndarray:
         r"""The alignment :math:`A(q_i)` at each posture, (N, n, m) (a read-only broadcast for a constant one).
 
         Parameters
         ----------
         data_or_q : a :class:`~manipulability.arms.PostureData` (its ``q``) or postures (N, n) or (n,).
+        spanning : check that the actuators with a range span the joints at every posture of a model (one line naming
+            the posture where they do not); ``False`` for quantities that need no spanning set, e.g. a support.
         """
         q = getattr(data_or_q, "q", data_or_q)
         Q, _ = as_postures(q, self.n_joints)
         if self._fixed is not None:
             return np.broadcast_to(self._fixed, (Q.shape[0],) + self._fixed.shape)
         assert self._varying is not None
-        return self._varying.at(Q, self.half_range > 0)
+        return self._varying.at(Q, self.half_range > 0 if spanning else None)
 
     def _at_checked(self, alignment: np.ndarray) -> "Actuation":
         """:meth:`at_posture` for a row of :meth:`alignments` (already finite, of this shape and spanning the joints
@@ -309,7 +311,7 @@ class _PerPosture:
     def rebuilt(self, shape: tuple[int, int], limits, kw: dict) -> Actuation:
         return Actuation(self.A, limits, postures=self.postures, **kw)
 
-    def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def at(self, Q: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         N = self.A.shape[0]
         if self.postures is None:
             if Q.shape[0] != N:
@@ -339,7 +341,7 @@ class _Evaluated:
     def rebuilt(self, shape: tuple[int, int], limits, kw: dict) -> Actuation:
         return Actuation.from_function(self.function, shape[0], shape[1], limits, label=self.label, **kw)
 
-    def at(self, Q: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def at(self, Q: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         A = real_array(self.function(Q), f"{self.label}", finite=False)
         if A.shape != (Q.shape[0],) + self.shape:
             raise ShapeError(f"{self.label} must give alignments of shape {(Q.shape[0],) + self.shape} at "
@@ -348,7 +350,8 @@ class _Evaluated:
         if np.any(bad):
             i = int(np.argmax(bad))
             raise ValueDomainError(f"{self.label} is not finite at posture {i} (q = {Q[i].tolist()} rad)")
-        _check_spans_each(A[:, :, active], self.shape[0], lambda i: f"at posture {i} (q = {Q[i].tolist()} rad)")
+        if active is not None:
+            _check_spans_each(A[:, :, active], self.shape[0], lambda i: f"at posture {i} (q = {Q[i].tolist()} rad)")
         return A
 
 

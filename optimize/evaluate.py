@@ -86,10 +86,8 @@ def check_singular(data: PostureData, singular: str = "raise", threshold: float 
 
 def _arrays(actuation: Actuation, data: PostureData):
     """Alignment at each posture (N, n, m), box centre and half-ranges. The support needs no spanning actuators (an
-    optimum may put a whole budget into one bi-articular muscle), so A(q) is read with every actuator live."""
-    A = actuation.alignments(data) if not actuation.posture_dependent else \
-        actuation.with_limits(np.ones(actuation.n_actuators)).alignments(data)
-    return A, actuation.centre, actuation.half_range
+    optimum may put a whole budget into one bi-articular muscle)."""
+    return actuation.alignments(data, spanning=False), actuation.centre, actuation.half_range
 
 
 def _failed_arrays(actuation: Actuation, data: PostureData, j: int):
