@@ -34,10 +34,22 @@ PROBLEM = SizingProblem
 
 #: Clarabel's tolerances (the problem is scaled so that limits are near 1)
 TOL = 1e-8
+#: tolerances of the compressed rounds (:func:`_solve_rounds`): their problems are small, and a limit of 1e-3 of
+#: the largest still meets its rows to 1e-7 of itself
+TIGHT = 1e-9
 #: a limit below this fraction of the largest is an interior-point zero (the actuator is not needed)
 VANISHED = 1e-8
 #: the largest relative growth of the limits that closes the interior point's shortfall (:func:`_cover`)
 MAX_COVER = 1e-5
+#: a force block of at least this many samples keeps its box only at a working set of them (:func:`_solve_rounds`)
+COMPRESS_MIN = 2
+#: the most samples a round adds per actuator (the worst breaks of its box)
+ADD_PER_ROUND = 8
+#: rounds of added samples before the full model is solved instead
+MAX_ROUNDS = 30
+#: a break of the box by more than this fraction of the limit adds the sample to the working set (smaller ones are
+#: the solver's tolerance, closed by :func:`_cover`)
+BROKEN = 1e-9
 
 
 
@@ -67,10 +79,11 @@ class _Model:
     sigma_con: object | None
 
 
-def build(problem: SizingProblem, *, limits=None, speeds=None) -> _Model:
+def build(problem: SizingProblem, *, limits=None, speeds=None, working: dict | None = None) -> _Model:
     r"""The cvxpy model; with ``limits`` (and ``speeds``) given the design is fixed and one shared scale
     :math:`1 + \sigma` of every demand is maximised instead (the margin of :func:`optimize.sizing.api.
-    sizing_margin`; containment rows are then left to its closed form)."""
+    sizing_margin`; containment rows are then left to its closed form). ``working`` maps the index of a force
+    block to the samples where its box is kept (:class:`_CompressedBlock`; the others keep it at every sample)."""
     m, G = problem.n_actuators, len(problem.requirements)
     tau_s, v_s = problem.scale, _speed_scale(problem)
     margin = limits is not None
@@ -84,7 +97,7 @@ def build(problem: SizingProblem, *, limits=None, speeds=None) -> _Model:
     facet_cons = [] if margin else [
         rows.coeff @ x >= (rows.fixed + rows.demand) / tau_s + (rows.demand / tau_s) * sig(rows.requirement)
         for rows in problem.facets]
-    blocks = _force_blocks(problem, x, sig, margin)
+    blocks = _force_blocks(problem, x, sig, margin, working or {})
     speed_cons = _speed_blocks(problem, y_expr, sig, v_s)
     floor_con = None
     if problem.speed_floor is not None and y_expr is not None and not margin:  # data, not demand: no scale moves it
@@ -156,31 +169,36 @@ class _BlockModel:
         self.sigma = sig(blk.requirement)
         self.constraints: list = []
         self.U: Any = None
+        self.rms = None
         if self.free.size:
-            f = self.free
-            U = u_total[:, f] + u_demand[:, f] * self.sigma
-            d = null.shape[-1]
-            if d and per_sample:
-                Z = cp.Variable((S, d), name="null")
-                U = U + cp.reshape(_block_diagonal(null[:, f, :]) @ cp.reshape(Z, (S * d,), order="C"),
-                                   (S, f.size), order="C")
-            elif d:
-                U = U + cp.Variable((S, d), name="null") @ null[f].T
-            xrow = np.ones((S, 1)) @ cp.reshape(x[f], (1, f.size), order="C")
-            self.hi = U <= cp.multiply(blk.upper[:, f], xrow)
-            self.lo = U >= cp.multiply(blk.lower[:, f], xrow)
-            self.constraints += [self.hi, self.lo]
-            self.rms = None
-            if blk.rms is not None:
-                self.rms = (cp.norm(cp.multiply(np.sqrt(blk.weights)[:, None], U), 2, axis=0)
-                            <= cp.multiply(blk.rms[f], x[f]))
-                self.constraints.append(self.rms)
-            self.U = U
+            self._free_rows(x, u_total, u_demand, null, per_sample)
         self._determined(problem, blk, x, u_total, u_demand, margin)
+
+    def _free_rows(self, x, u_total, u_demand, null, per_sample: bool) -> None:
+        """The box at every sample and the RMS cone of the free actuators."""
+        f, S, blk = self.free, self.S, self.blk
+        U = u_total[:, f] + u_demand[:, f] * self.sigma
+        d = null.shape[-1]
+        if d and per_sample:
+            Z = cp.Variable((S, d), name="null")
+            U = U + cp.reshape(_block_diagonal(null[:, f, :]) @ cp.reshape(Z, (S * d,), order="C"),
+                               (S, f.size), order="C")
+        elif d:
+            U = U + cp.Variable((S, d), name="null") @ null[f].T
+        xrow = np.ones((S, 1)) @ cp.reshape(x[f], (1, f.size), order="C")
+        self.hi = U <= cp.multiply(blk.upper[:, f], xrow)
+        self.lo = U >= cp.multiply(blk.lower[:, f], xrow)
+        self.constraints += [self.hi, self.lo]
+        if blk.rms is not None:
+            self.rms = (cp.norm(cp.multiply(np.sqrt(blk.weights)[:, None], U), 2, axis=0)
+                        <= cp.multiply(blk.rms[f], x[f]))
+            self.constraints.append(self.rms)
+        self.U = U
 
     def _determined(self, problem, blk, x, u_total, u_demand, margin: bool) -> None:
         d = self.det
         self.det_rows: list = []
+        self.det_need = np.zeros(d.size)  # the smallest limits of the determined actuators (scaled, sigma = 0)
         if not d.size:
             return
         ut, ud = u_total[:, d], u_demand[:, d]
@@ -196,6 +214,7 @@ class _BlockModel:
                     f"outside its box (pull-only, or at its no-load speed)")
             t = np.argmax(need, axis=0)
             cols = np.arange(d.size)
+            self.det_need = np.maximum(self.det_need, need[t, cols])
             b, u0, u1 = bound[t, cols], ut[t, cols], ud[t, cols]
             row = (cp.multiply(b, x[d]) >= u0 + u1 * self.sigma) if side == "upper" else \
                 (cp.multiply(b, x[d]) <= u0 + u1 * self.sigma)
@@ -209,6 +228,8 @@ class _BlockModel:
                                 <= cp.multiply(blk.rms[d], x[d]))
             else:
                 r0 = np.sqrt(w @ ut**2)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    self.det_need = np.maximum(self.det_need, np.where(blk.rms[d] > 0, r0 / blk.rms[d], 0.0))
                 slope = np.where(r0 > 0, (w @ (ut * ud)) / np.where(r0 > 0, r0, 1.0), 0.0)
                 self.det_rms = cp.multiply(blk.rms[d], x[d]) >= r0 + slope * self.sigma
             self.constraints.append(self.det_rms)
@@ -238,14 +259,114 @@ class _BlockModel:
         return u * tau_s
 
 
-def _force_blocks(problem: SizingProblem, x, sig, margin: bool) -> list[_BlockModel]:
+class _CompressedBlock(_BlockModel):
+    r"""A force block with an RMS rating and the start's constant alignment, its box kept only at the working
+    samples :math:`W` (:func:`solve` adds the samples whose forces break it until none do).
+
+    The other samples' null-space forces enter only the RMS norms, and there the optimum takes them in the span of
+    the samples' own forces: with :math:`X = W^{1/2}[P\ D]` over the rest (:math:`P, D` the free actuators'
+    minimum-norm forces of the held and the scaled demand), any :math:`z_s = K[p_s; d_s] + y_s` with :math:`y`
+    orthogonal to the range of :math:`X` only adds :math:`\|y\,n_i\|^2` to every norm, so :math:`y = 0`, and
+    with :math:`X = QR`
+
+    .. math::
+        \sum_{s \notin W} w_s u_{si}^2 = \|R\,(e_i + \sigma e_{n_f + i} + K^T n_i)\|^2,
+
+    a cone of :math:`2 n_f + |W| + 1` rows whatever the number of samples. This relaxation (the box at
+    :math:`W` only) is solved exactly; once its forces meet the box at every sample they are feasible for the full
+    problem, hence optimal, and the dropped rows' duals are zero."""
+
+    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray,
+                 working: np.ndarray):
+        self.working = np.asarray(working, dtype=int)
+        super().__init__(problem, blk, x, sig, pinv, null, False)
+
+    def _free_rows(self, x, u_total, u_demand, null, per_sample: bool) -> None:
+        f, blk, W = self.free, self.blk, self.working
+        nf, d = f.size, null.shape[-1]
+        self._P, self._D, self._N = u_total[:, f], u_demand[:, f], null[f]
+        rest = np.ones(self.S, dtype=bool)
+        rest[W] = False
+        sw = np.sqrt(blk.weights)
+        R: np.ndarray = np.asarray(np.linalg.qr(sw[rest, None] * np.hstack([self._P[rest], self._D[rest]]), mode="r"))
+        coef = np.vstack([np.eye(nf), np.zeros((nf, nf))]) + np.vstack([np.zeros((nf, nf)), np.eye(nf)]) * self.sigma
+        self.K = None
+        if d:
+            self.K = cp.Variable((2 * nf, d), name="span")
+            coef = coef + self.K @ self._N.T
+        parts = [R @ coef] if R.shape[0] else []
+        if W.size:
+            UW = self._P[W] + self._D[W] * self.sigma
+            if d:
+                UW = UW + cp.Variable((W.size, d), name="null") @ self._N.T
+            xrow = np.ones((W.size, 1)) @ cp.reshape(x[f], (1, nf), order="C")
+            self.hi = UW <= cp.multiply(blk.upper[W][:, f], xrow)
+            self.lo = UW >= cp.multiply(blk.lower[W][:, f], xrow)
+            self.constraints += [self.hi, self.lo]
+            parts.append(cp.multiply(sw[W][:, None], UW))
+            self.U = UW
+        self.rms = cp.norm(cp.vstack(parts) if len(parts) > 1 else parts[0], 2, axis=0) <= cp.multiply(
+            blk.rms[f], x[f])
+        self.constraints.append(self.rms)
+
+    def duals(self, tau_s: float) -> list:
+        hi, lo = np.zeros((self.S, self.m)), np.zeros((self.S, self.m))
+        rms = np.zeros(self.m)
+        if self.free.size:
+            if self.working.size:
+                hi[np.ix_(self.working, self.free)] = _dual(self.hi) * tau_s
+                lo[np.ix_(self.working, self.free)] = _dual(self.lo) * tau_s
+            rms[self.free] = _dual(self.rms) * tau_s
+        cols = np.arange(self.det.size)
+        for (row, t), out in zip(self.det_rows, (hi, lo)):
+            out[t, self.det[cols]] += np.abs(_dual(row)) * tau_s
+        if self.det.size and self.det_rms is not None:
+            rms[self.det] = np.abs(_dual(self.det_rms)) * tau_s
+        return [hi, lo, rms]
+
+    def forces(self, tau_s: float) -> np.ndarray:
+        u = np.zeros((self.S, self.m))
+        if self.free.size:
+            s = float(np.asarray(self.sigma.value).reshape(-1)[0]) if self.sigma.value is not None else 0.0
+            uf = self._P + self._D * s
+            if self.K is not None and self.K.value is not None:  # None: every sample is in W
+                uf = uf + (np.hstack([self._P, self._D]) @ np.asarray(self.K.value, dtype=float)) @ self._N.T
+            if self.working.size:
+                uf[self.working] = np.asarray(self.U.value, dtype=float)
+            u[:, self.free] = uf
+        u[:, self.det] = self.u_det
+        return u * tau_s
+
+    def broken(self, limits: np.ndarray, most: int) -> np.ndarray:
+        """The samples outside :math:`W` whose forces break the box at the (scaled) ``limits`` by more than the
+        solver's tolerance: per actuator and side at most ``most``, the worst."""
+        f = self.free
+        if not f.size:
+            return np.zeros(0, dtype=int)
+        u = self.forces(1.0)[:, f]
+        xf = limits[f]
+        excess = np.maximum(u - self.blk.upper[:, f] * xf, self.blk.lower[:, f] * xf - u)
+        excess[self.working] = 0.0
+        excess -= BROKEN * (xf + VANISHED * float(np.max(limits, initial=0.0)))
+        out = []
+        for i in range(f.size):
+            bad = np.flatnonzero(excess[:, i] > 0)
+            if bad.size > most:
+                bad = bad[np.argpartition(-excess[bad, i], most)[:most]]
+            out.append(bad)
+        return np.unique(np.concatenate(out))
+
+
+def _force_blocks(problem: SizingProblem, x, sig, margin: bool, working: dict) -> list[_BlockModel]:
     """The model of each force block (:class:`_BlockModel`); a block with its own alignment per sample (moment arms
     that change with the posture) gets per-sample pseudo-inverses and null spaces."""
     if problem.forces and not problem.posture_dependent:
         pinv, null = np.linalg.pinv(problem.alignment), _null_basis(problem.alignment)
-    out = []
-    for blk in problem.forces:
-        if blk.alignment is not None:
+    out: list[_BlockModel] = []
+    for k, blk in enumerate(problem.forces):
+        if k in working:
+            out.append(_CompressedBlock(problem, blk, x, sig, pinv, null, working[k]))
+        elif blk.alignment is not None:
             out.append(_BlockModel(problem, blk, x, sig, np.linalg.pinv(blk.alignment), _null_bases(blk.alignment),
                                    margin))
         else:
@@ -283,14 +404,13 @@ def solve(problem: SizingProblem, **_) -> Solution:
     """Solve the sizing LP / SOCP: the limits, speed limits and cost, certified by Clarabel's duality gap; the
     extras hold the duals (``facet_duals``, ``block_duals``, ``speed_duals``, ``floor_dual``), the prices
     (``prices``: d cost / d scale per requirement) and the block forces (``block_forces``)."""
-    model = build(problem)
-    raw, setup = solve_with_clarabel(model.problem, TOL, 400)
+    model, raw, setup, iterations, rounds = _solve_rounds(problem)
     status = model.problem.status
-    if status not in ("optimal", "optimal_inaccurate") or model.x is None or model.x.value is None:
-        raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "
-                          "requirements may together exceed the limit bounds", status=str(raw.status), solver=NAME)
     tau_s, v_s = problem.scale, _speed_scale(problem)
-    L = np.clip(_snap(np.asarray(model.x.value, dtype=float) * tau_s), *problem.limit_bounds)  # bounds are exact
+    L = _snap(np.asarray(model.x.value, dtype=float) * tau_s)
+    for b in model.blocks:  # the determined actuators' rows are bounds: met exactly, not to the solver's tolerance
+        L[b.det] = np.maximum(L[b.det], b.det_need * tau_s)
+    L = np.clip(L, *problem.limit_bounds)  # bounds are exact
     forces = [b.forces(tau_s) for b in model.blocks]
     grow = _cover(problem, L, forces)
     L = np.minimum(L * grow, problem.limit_bounds[1])
@@ -313,10 +433,57 @@ def solve(problem: SizingProblem, **_) -> Solution:
         speed_duals=[[_dual(c) * tau_s for c in grp] for grp in model.speed_cons],
         floor_dual=None if model.floor_con is None else _dual(model.floor_con) * tau_s,
         block_forces=forces,
-        prices=prices, setup_time=setup, solve_time=float(raw.solve_time))
+        prices=prices, setup_time=setup, solve_time=float(raw.solve_time), rounds=rounds)
     half = L * (problem.upper_shape - problem.lower_shape) / 2
     return Solution(half, np.zeros(0), cost, (cost,), "optimal" if status == "optimal" else status, "CLARABEL", NAME,
-                    int(raw.iterations), cert, extras)
+                    iterations, cert, extras)
+
+
+def _solve_rounds(problem: SizingProblem):
+    r"""Solve the model with the box of each RMS-rated force block kept at a working set of samples
+    (:class:`_CompressedBlock`), adding the samples whose forces break it and solving again until none do: the
+    last relaxation's optimum is then feasible for the full problem, hence its optimum. The working set starts at
+    each actuator's extreme minimum-norm forces; after :data:`MAX_ROUNDS` the full model is solved instead.
+    Returns ``(model, raw result, setup time, iterations over all rounds, rounds)``."""
+    working = _start_working(problem)
+    setup = 0.0
+    iterations = 0
+    for rounds in range(1, MAX_ROUNDS + 2):
+        model = build(problem, working=working if rounds <= MAX_ROUNDS else None)
+        raw, t_setup = solve_with_clarabel(model.problem, TOL if rounds > MAX_ROUNDS else TIGHT, 400)
+        setup += t_setup
+        iterations += int(raw.iterations)
+        status = model.problem.status
+        if status not in ("optimal", "optimal_inaccurate") or model.x is None or model.x.value is None:
+            raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "
+                              "requirements may together exceed the limit bounds", status=str(raw.status),
+                              solver=NAME)
+        x = np.asarray(model.x.value, dtype=float)
+        grown = False
+        for k, blk in enumerate(model.blocks):
+            if isinstance(blk, _CompressedBlock):
+                add = blk.broken(x, ADD_PER_ROUND)
+                if add.size:
+                    working[k] = np.union1d(working[k], add)
+                    grown = True
+        if not grown:
+            break
+    return model, raw, setup, iterations, rounds
+
+
+def _start_working(problem: SizingProblem) -> dict:
+    """The first working set of every RMS-rated force block with the start's alignment (of at least
+    :data:`COMPRESS_MIN` samples): the samples of each actuator's largest and smallest minimum-norm force."""
+    out: dict = {}
+    if not problem.forces or problem.posture_dependent:
+        return out
+    pinv = np.linalg.pinv(problem.alignment)
+    for k, blk in enumerate(problem.forces):
+        if blk.rms is None or blk.alignment is not None or blk.fixed.shape[0] < COMPRESS_MIN:
+            continue
+        u = (blk.fixed + blk.demand) @ pinv.T
+        out[k] = np.unique(np.concatenate([np.argmax(u, axis=0), np.argmin(u, axis=0)]))
+    return out
 
 
 def _cover(problem: SizingProblem, L: np.ndarray, forces: list) -> float:
