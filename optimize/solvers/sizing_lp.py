@@ -412,8 +412,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
         L[b.det] = np.maximum(L[b.det], b.det_need * tau_s)
     L = np.clip(L, *problem.limit_bounds)  # bounds are exact
     forces = [b.forces(tau_s) for b in model.blocks]
-    grow = _cover(problem, L, forces)
-    L = np.minimum(L * grow, problem.limit_bounds[1])
+    L = np.minimum(_cover(problem, L, forces), problem.limit_bounds[1])
     V = None
     if model.y is not None:
         V = np.clip(_snap(np.asarray(model.y.value, dtype=float) * v_s), *problem.speed_bounds)
@@ -423,7 +422,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
         V = problem.fixed_speeds.copy()
     cost = float(problem.cost @ L + (0.0 if model.y is None or V is None else problem.speed_cost @ V))
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
-    gap = abs(p - d) * tau_s + (grow - 1.0) * float(problem.cost @ L)  # the cover step may add to the cost
+    gap = abs(p - d) * tau_s + max(0.0, cost - p * tau_s)  # what the bounds and the cover step add to the cost
     cert = Certificate("global", duality_gap=gap, relative_gap=gap / max(abs(cost), 1e-300))
     prices = -_dual(model.sigma_con).reshape(-1) * tau_s  # cvxpy: the value falls by the dual per unit of sigma
     extras = dict(
@@ -486,27 +485,32 @@ def _start_working(problem: SizingProblem) -> dict:
     return out
 
 
-def _cover(problem: SizingProblem, L: np.ndarray, forces: list) -> float:
-    """The factor (>= 1) by which the interior-point limits ``L`` must grow to meet every containment row and every
-    force block's box and RMS rating exactly: Clarabel stops within its tolerance (about 1e-7 of the torques), and
-    a design that misses a required point by that much is refused by an exact feasibility check. At most
-    :data:`MAX_COVER`; a larger shortfall is the solver's failure, left as it is (the gap then says so)."""
-    ratios = [1.0]
+def _cover(problem: SizingProblem, L: np.ndarray, forces: list) -> np.ndarray:
+    """The limits (>= ``L``) that meet every force block's box and RMS rating and every containment row exactly:
+    Clarabel stops within its tolerance (about 1e-7 of the torques), and a design that misses a required point by
+    that much is refused by an exact feasibility check. Each actuator first grows by its own shortfall (its box and
+    rating read its forces and its limit only), then all by the containment rows' largest (a row with a positive
+    left side is met by scaling). At most :data:`MAX_COVER` each; a larger shortfall is the solver's failure, left
+    as it is (the gap then says so)."""
+    own = np.ones_like(L)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for rows in problem.facets:
-            have, need = rows.coeff @ L, rows.fixed + rows.demand
-            ok = have > 0
-            ratios.append(float(np.max(need[ok] / have[ok], initial=1.0)))
         for blk, U in zip(problem.forces, forces):
             hi, lo = blk.upper * L, blk.lower * L
             up = np.where((U > 0) & (hi > 0), U / hi, 1.0)
             down = np.where((U < 0) & (lo < 0), U / lo, 1.0)
-            ratios.append(float(max(up.max(initial=1.0), down.max(initial=1.0))))
+            own = np.maximum(own, np.maximum(up.max(axis=0, initial=1.0), down.max(axis=0, initial=1.0)))
             if blk.rms is not None:
                 rms, cap = np.sqrt(blk.weights @ U**2), blk.rms * L
-                ratios.append(float(np.max(np.where(cap > 0, rms / cap, 1.0), initial=1.0)))
-    grow = max(ratios)
-    return grow if grow <= 1.0 + MAX_COVER else 1.0
+                own = np.maximum(own, np.where(cap > 0, rms / cap, 1.0))
+        grown = L * own
+        ratios = [1.0]
+        for rows in problem.facets:
+            have, need = rows.coeff @ grown, rows.fixed + rows.demand
+            ok = have > 0
+            ratios.append(float(np.max(need[ok] / have[ok], initial=1.0)))
+    if max(float(own.max(initial=1.0)), max(ratios)) > 1.0 + MAX_COVER:
+        return L
+    return grown * max(ratios)
 
 
 def _snap(values: np.ndarray) -> np.ndarray:
