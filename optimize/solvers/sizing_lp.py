@@ -43,8 +43,8 @@ VANISHED = 1e-8
 MAX_COVER = 1e-5
 #: a force block of at least this many samples keeps its box only at a working set of them (:func:`_solve_rounds`)
 COMPRESS_MIN = 2
-#: the most samples a round adds per actuator (the worst breaks of its box)
-ADD_PER_ROUND = 8
+#: the most samples a round adds per actuator (the worst that break its box)
+ADD_PER_ROUND = 500
 #: rounds of added samples before the full model is solved instead
 MAX_ROUNDS = 30
 #: a break of the box by more than this fraction of the limit adds the sample to the working set (smaller ones are
@@ -338,8 +338,11 @@ class _CompressedBlock(_BlockModel):
         return u * tau_s
 
     def broken(self, limits: np.ndarray, most: int) -> np.ndarray:
-        """The samples outside :math:`W` whose forces break the box at the (scaled) ``limits`` by more than the
-        solver's tolerance: per actuator and side at most ``most``, the worst."""
+        """The samples outside :math:`W` whose forces break the box at the (scaled) ``limits`` by more than
+        :data:`BROKEN` of the largest limit: per actuator at most ``most``, the worst. All of them, not only the
+        worst: where the optimum holds a force at its limit over a stretch of time, the relaxation breaks the box over
+        all of it, and adding one sample a round would take as many rounds as the stretch has samples; with the samples
+        next to them."""
         f = self.free
         if not f.size:
             return np.zeros(0, dtype=int)
@@ -347,14 +350,18 @@ class _CompressedBlock(_BlockModel):
         xf = limits[f]
         excess = np.maximum(u - self.blk.upper[:, f] * xf, self.blk.lower[:, f] * xf - u)
         excess[self.working] = 0.0
-        excess -= BROKEN * (xf + VANISHED * float(np.max(limits, initial=0.0)))
-        out = []
+        excess -= BROKEN * (xf + float(np.max(limits, initial=0.0)))  # the solver works to the largest limit
+        out = [np.zeros(0, dtype=int)]
         for i in range(f.size):
             bad = np.flatnonzero(excess[:, i] > 0)
             if bad.size > most:
                 bad = bad[np.argpartition(-excess[bad, i], most)[:most]]
             out.append(bad)
-        return np.unique(np.concatenate(out))
+        add = np.unique(np.concatenate(out))
+        if add.size:  # and their neighbours in time: such a stretch tends to widen by a sample as it is met
+            add = np.unique(np.clip(np.concatenate([add - 1, add, add + 1]), 0, self.S - 1))
+            add = add[~np.isin(add, self.working)]
+        return add
 
 
 def _force_blocks(problem: SizingProblem, x, sig, margin: bool, working: dict) -> list[_BlockModel]:
@@ -403,8 +410,9 @@ def _speed_blocks(problem: SizingProblem, y_expr, sig, v_s: float) -> list:
 def solve(problem: SizingProblem, **_) -> Solution:
     """Solve the sizing LP / SOCP: the limits, speed limits and cost, certified by Clarabel's duality gap; the
     extras hold the duals (``facet_duals``, ``block_duals``, ``speed_duals``, ``floor_dual``), the prices
-    (``prices``: d cost / d scale per requirement) and the block forces (``block_forces``)."""
-    model, raw, setup, iterations, rounds = _solve_rounds(problem)
+    (``prices``: d cost / d scale per requirement), the block forces (``block_forces``), the rounds of constraint
+    generation (``rounds``) and the samples each compressed block kept its box at (``working``, by block)."""
+    model, raw, setup, iterations, rounds, working = _solve_rounds(problem)
     status = model.problem.status
     tau_s, v_s = problem.scale, _speed_scale(problem)
     L = _snap(np.asarray(model.x.value, dtype=float) * tau_s)
@@ -432,7 +440,8 @@ def solve(problem: SizingProblem, **_) -> Solution:
         speed_duals=[[_dual(c) * tau_s for c in grp] for grp in model.speed_cons],
         floor_dual=None if model.floor_con is None else _dual(model.floor_con) * tau_s,
         block_forces=forces,
-        prices=prices, setup_time=setup, solve_time=float(raw.solve_time), rounds=rounds)
+        prices=prices, setup_time=setup, solve_time=float(raw.solve_time), rounds=rounds,
+        working=working)
     half = L * (problem.upper_shape - problem.lower_shape) / 2
     return Solution(half, np.zeros(0), cost, (cost,), "optimal" if status == "optimal" else status, "CLARABEL", NAME,
                     iterations, cert, extras)
@@ -443,7 +452,7 @@ def _solve_rounds(problem: SizingProblem):
     (:class:`_CompressedBlock`), adding the samples whose forces break it and solving again until none do: the
     last relaxation's optimum is then feasible for the full problem, hence its optimum. The working set starts at
     each actuator's extreme minimum-norm forces; after :data:`MAX_ROUNDS` the full model is solved instead.
-    Returns ``(model, raw result, setup time, iterations over all rounds, rounds)``."""
+    Returns ``(model, raw result, setup time, iterations over all rounds, rounds, the last working sets)``."""
     working = _start_working(problem)
     setup = 0.0
     iterations = 0
@@ -467,7 +476,7 @@ def _solve_rounds(problem: SizingProblem):
                     grown = True
         if not grown:
             break
-    return model, raw, setup, iterations, rounds
+    return model, raw, setup, iterations, rounds, (working if rounds <= MAX_ROUNDS else {})
 
 
 def _start_working(problem: SizingProblem) -> dict:
