@@ -13,8 +13,16 @@ polygon share it), add each support point lying beyond its facet by more than ``
 whose support is within ``tol`` is final (it is a face of P up to ``tol``). When no facet gains a point the inner hull
 is P: every facet inequality holds on P (it is a support up to ``tol``) and every vertex is in P (a support point).
 
+**Joggled early rounds.** While many points are new in a round (more than an eighth, from :data:`JOGGLE_FROM` points
+on) the hull only has to say which directions to probe next, so it is built with qhull's ``QJ`` (joggled input, no
+facet merging: about half the time of an exact hull on these coplanar-rich sets) and each triangle's plane is
+recomputed from its exact points, so the triangles of one exact polygon still share one key. The last rounds use the
+exact hull (updated incrementally), and the loop only ends on an exact hull whose every plane is final, so the result
+is the same exact polytope.
+
 **Complexity.** With V vertices and F facets, about V + F supports in O(log V) rounds (every open facet is probed in
 the same round), plus one hull of the points found per round (qhull, O(V log V) for k = 3).
+Measured at n = 7, m = 50 (about 6,400 vertices, 11 rounds): the supports and the hulls take about half each.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import SingularPostureError, SolverError
+from .zonotope import generalized_cross
 
 __all__ = ["HullResult", "SupportOracle", "iterative_hull", "start_directions"]
 
@@ -55,12 +64,29 @@ class HullResult:
     fallbacks: int
 
 
+def _row_keys(X: np.ndarray) -> np.ndarray:
+    """One int64 per row of the integer-valued array ``X`` (a fixed random linear hash): equal rows, equal keys."""
+    mix = np.random.default_rng(0).integers(1, 2**61, X.shape[1], dtype=np.int64)
+    with np.errstate(over="ignore"):
+        return np.round(X).astype(np.int64) @ mix
+
+
 def _plane_groups(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """One integer per plane ``[normal, offset]`` rounded to 1e-11: equal for the triangles of one polygon."""
-    key = np.round(np.column_stack([normals, offsets]) * 1e11).astype(np.int64)
-    mix = np.random.default_rng(0).integers(1, 2**61, key.shape[1], dtype=np.int64)
-    with np.errstate(over="ignore"):
-        return key @ mix
+    return _row_keys(np.column_stack([normals, offsets]) * 1e11)
+
+
+def _first_of_each(keys: np.ndarray) -> np.ndarray:
+    """Sorted positions of the first occurrence of each distinct key (a 1-D unique: cheaper than rows' unique)."""
+    return np.sort(np.unique(keys, return_index=True)[1])
+
+
+def _is_in(keys: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
+    """``keys`` found in the sorted 1-D ``sorted_set`` (a binary search: cheaper than ``np.isin``'s sort of both)."""
+    if not sorted_set.size:
+        return np.zeros(keys.shape, dtype=bool)
+    pos = np.minimum(np.searchsorted(sorted_set, keys), sorted_set.size - 1)
+    return sorted_set[pos] == keys
 
 
 def start_directions(k: int, extra: int = 0) -> np.ndarray:
@@ -79,10 +105,21 @@ def start_directions(k: int, extra: int = 0) -> np.ndarray:
     return grid / np.linalg.norm(grid, axis=1, keepdims=True)
 
 
-def _build(hull, pts, fresh, name, k):
-    """The hull of ``pts``: ``fresh`` added to ``hull``, or built anew (cheaper for many new points, and when qhull's
-    incremental merge fails on nearly coplanar points: a "wide merge" precision error, seen on a 27-muscle arm)."""
-    if hull is not None and len(fresh) <= len(pts) // 8:
+#: From this many points on, the hull of a round where many points are new is joggled (qhull ``QJ``: no facet
+#: merging, about half the time of an exact hull on these coplanar-rich point sets); its triangles' planes are then
+#: recomputed from the exact points. The exact hull takes over for the last rounds (see :func:`iterative_hull`).
+JOGGLE_FROM = 500
+
+
+def _build(hull, pts, fresh, name, k, *, joggle: bool = False, was_joggled: bool = False):
+    """The hull of ``pts``: ``fresh`` added to ``hull``, or built anew (cheaper for many new points, after a joggled
+    hull, and when qhull's incremental merge fails on nearly coplanar points: a "wide merge" precision error, seen on
+    a 27-muscle arm); ``joggle``: built anew with qhull's ``QJ`` (triangles of points of ``pts``, inexact planes)."""
+    if joggle:
+        if hull is not None:
+            hull.close()
+        return ConvexHull(pts, qhull_options="QJ")
+    if hull is not None and not was_joggled and len(fresh) <= len(pts) // 8:
         try:
             hull.add_points(fresh)
             return hull
@@ -90,14 +127,27 @@ def _build(hull, pts, fresh, name, k):
             pass
     if hull is not None:
         hull.close()
-    try:
-        return ConvexHull(pts, incremental=True)
+    try:  # Q5 Q8: no outer-plane and near-interior bookkeeping (used neither), about 15% of qhull's time here
+        hull = ConvexHull(pts, incremental=True, qhull_options="Q5 Q8")
     except QhullError as e:
         sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
         if sv.size == k and sv[-1] > 1e-9 * sv[0]:
             raise SolverError(f"qhull could not hull the {name} set's {len(pts)} support points (they span the "
                               f"{k}-D task space): {str(e).splitlines()[0]}", status="qhull", solver="hull") from e
         raise SingularPostureError(f"the {name} set is flat (its supports do not span the {k}-D task space)") from e
+    return hull
+
+
+def _planes(hull, pts: np.ndarray, joggled: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals (F, k) and offsets (F,) of the hull's facets; of a joggled hull, recomputed from the
+    exact points of each triangle (oriented as qhull's), so that the triangles of one exact polygon share a plane."""
+    nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
+    if not joggled:
+        return nrm, off
+    T = pts[hull.simplices]  # (F, k, k)
+    n = generalized_cross(T[:, 1:] - T[:, :1])
+    n *= np.where(np.sum(n * nrm, axis=1) < 0, -1.0, 1.0)[:, None] / np.linalg.norm(n, axis=1, keepdims=True)
+    return n, np.sum(n * T[:, 0], axis=1)
 
 
 def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int = 200, name: str = "",
@@ -118,43 +168,45 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
     """
     dirs = start_directions(k, extra)
     pts, R, Ws, nfb = oracle(dirs, None)
+    rows = [R]  # the realisation rows of pts, gathered once at the end
     supports, rounds = len(dirs), 0
     final = np.zeros(0, dtype=np.int64)  # the planes found final (a support in their normal is on them), by key
     hull, key_scale = None, 0.0
-    fresh = pts
+    fresh, joggled = pts, False
     while True:
         rounds += 1
         if rounds > max_rounds:
             raise SolverError(f"the iterative hull did not close in {max_rounds} rounds", status="max_rounds",
                               solver="hull")
-        hull = _build(hull, pts, fresh, name, k)
+        was_joggled, joggled = joggled, len(pts) >= JOGGLE_FROM and len(fresh) > len(pts) // 8
+        hull = _build(hull, pts, fresh, name, k, joggle=joggled, was_joggled=was_joggled)
         scale = float(np.max(np.linalg.norm(pts[hull.vertices] - pts[hull.vertices].mean(axis=0), axis=1)))
         key_scale = key_scale or scale  # one normalisation for the plane keys of every round
-        nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
+        nrm, off = _planes(hull, pts, joggled)
         planes = _plane_groups(nrm, off / key_scale)  # a rebuilt hull triangulates a final polygon anew: same key
-        idx = np.flatnonzero(~np.isin(planes, final))
-        if not idx.size:
-            break
-        _, first = np.unique(planes[idx], return_index=True)
-        rep = idx[np.sort(first)]
+        idx = np.flatnonzero(~_is_in(planes, final))
+        if not idx.size:  # every plane final: P, once the hull is exact
+            if not joggled:
+                break
+            fresh = pts[:0]
+            continue
+        rep = idx[_first_of_each(planes[idx])]
         pn, Rn, Wn, fb = oracle(nrm[rep], Ws[hull.simplices[rep, 0]])
         nfb += fb
         supports += len(rep)
         new = np.sum(pn * nrm[rep], axis=1) - off[rep] > tol * scale
-        final = np.concatenate([final, planes[rep[~new]]])
-        if not np.any(new):
-            break
+        final = np.sort(np.concatenate([final, planes[rep[~new]]]))
         keep = np.flatnonzero(new)  # one copy of a vertex found from several facets (repeats slow qhull down)
-        _, first = np.unique(np.round(pn[keep] / (max(0.1 * tol, 1e-15) * scale)), axis=0, return_index=True)
-        keep = keep[np.sort(first)]
-        fresh = pn[keep]
+        keep = keep[_first_of_each(_row_keys(pn[keep] / (max(0.1 * tol, 1e-15) * scale)))]
+        if not keep.size and not joggled:
+            break
+        fresh = pn[keep]  # (empty after a joggled round without news: the exact hull closes the loop)
         pts = np.concatenate([pts, fresh])
-        R = np.concatenate([R, Rn[keep]])
+        rows.append(Rn[keep])
         Ws = np.concatenate([Ws, Wn[keep]])
     vi = hull.vertices
     nrm, off = hull.equations[:, :-1], -hull.equations[:, -1]
-    _, first = np.unique(_plane_groups(nrm, off / key_scale), return_index=True)
-    H = np.column_stack([nrm, off])[np.sort(first)]
+    H = np.column_stack([nrm, off])[_first_of_each(_plane_groups(nrm, off / key_scale))]
     volume = float(hull.volume)
     hull.close()
-    return HullResult(pts[vi], H, R[vi], volume, supports, rounds, nfb)
+    return HullResult(pts[vi], H, np.concatenate(rows)[vi], volume, supports, rounds, nfb)

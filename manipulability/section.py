@@ -230,57 +230,60 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
     Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
     steps = 0
     left = rows[:0]
+    a = np.arange(D)[:, None]  # (active, 1) row index for the gathers at the basic columns
     while rows.size:
         steps += 1
         if steps % 20 == 0:
             Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
-        a = np.arange(rows.size)
-        y = np.matmul(np.take_along_axis(Ca, Bia, axis=1)[:, None, :], Binv)[:, 0]  # B^T y = c_B
+        y = np.matmul(Ca[a, Bia][:, None, :], Binv)[:, 0]  # B^T y = c_B
         s = Ca - y @ E
         hia = ((s > tola) | (hia & (s >= -tola))) & ~isb  # dual feasible bounds
-        xa = np.where(hia, hi, np.where(isb, 0.0, lo))
+        xa = np.where(hia, hi, lo)
+        xa[a, Bia] = 0.0
         xB = np.matmul(Binv, (eb - xa @ ET)[:, :, None])[:, :, 0]
-        loB, hiB = lo[Bia], hi[Bia]
-        below = loB - xB
-        viol = np.maximum(below, xB - hiB) / span[Bia]
+        below = lo[Bia] - xB
+        viol = np.maximum(below, xB - hi[Bia]) / span[Bia]
         p = np.argmax(viol, axis=1)
-        go = viol[a, p] > FEAS
-        done = ~go
-        if np.any(done):
-            np.put_along_axis(xa, Bia, xB, axis=1)
+        a1 = a[:, 0]
+        go = viol[a1, p] > FEAS
+        if not go.all():
+            xa[a, Bia] = xB
+            done = ~go
             x[rows[done]], basis[rows[done]] = xa[done], Bia[done]
             if steps > limit:
                 left = rows[go]
                 x[left] = xa[go]
                 break
+            g = np.flatnonzero(go)
             rows, Ca, hia, Bia, tola, Binv, p, s, isb, below = (
-                v[go] for v in (rows, Ca, hia, Bia, tola, Binv, p, s, isb, below))
-            a = np.arange(rows.size)
+                v[g] for v in (rows, Ca, hia, Bia, tola, Binv, p, s, isb, below))
+            a = a[: g.size]
+            a1 = a[:, 0]
         elif steps > limit:
-            np.put_along_axis(xa, Bia, xB, axis=1)
+            xa[a, Bia] = xB
             left = rows
             x[left] = xa
             break
-        to_lo = below[a, p] > 0  # the leaving effort goes to this bound
-        alpha = Binv[a, p] @ E  # row p of B^-1 E
+        to_lo = below[a1, p] > 0  # the leaving effort goes to this bound
+        alpha = Binv[a1, p] @ E  # row p of B^-1 E
         up = to_lo[:, None] == hia  # entering must have alpha > 0 where the leaving goes to lo and it sits at hi
-        eligible = ~isb & np.where(up, alpha > 0, alpha < 0)
-        eligible &= np.abs(alpha) > 1e-12 * np.max(np.abs(alpha), axis=1, keepdims=True)
+        abs_alpha = np.abs(alpha)
+        eligible = ~isb & ((alpha > 0) == up) & (abs_alpha > 1e-12 * np.max(abs_alpha, axis=1, keepdims=True))
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(eligible, np.abs(s) / np.abs(alpha), np.inf)
+            ratio = np.where(eligible, np.abs(s) / abs_alpha, np.inf)
         q = np.argmin(ratio, axis=1)
-        if not np.all(np.isfinite(ratio[a, q])):
+        if not np.all(np.isfinite(ratio[a1, q])):
             raise SolverError("a support LP is infeasible (no entering effort in the dual ratio test)",
                               status="infeasible", solver="section")
-        leave = Bia[a, p]
-        hia[a, leave] = ~to_lo
-        isb[a, leave] = False
-        isb[a, q] = True
-        Bia[a, p] = q
+        leave = Bia[a1, p]
+        hia[a1, leave] = ~to_lo
+        isb[a1, leave] = False
+        isb[a1, q] = True
+        Bia[a1, p] = q
         w = np.matmul(Binv, ET[q][:, :, None])[:, :, 0]  # B^-1 a_q
-        piv = Binv[a, p] / w[a, p][:, None]
+        piv = Binv[a1, p] / w[a1, p][:, None]
         Binv -= w[:, :, None] * piv[:, None, :]
-        Binv[a, p] = piv
+        Binv[a1, p] = piv
     np.clip(x, lo, hi, out=x)
     fallbacks = 0
     for row in left:  # not converged: HiGHS
