@@ -282,6 +282,7 @@ def main() -> int:
         print(f"T={T}: ours {t_ours:.3g} s", flush=True)
     counts = np.array([n_samples(T) for T, *_ in rows], float)
     exponent = float(np.polyfit(np.log(counts), np.log([r[2] for r in rows]), 1)[0])
+    last = float(np.log(rows[-1][2] / rows[-2][2]) / np.log(counts[-1] / counts[-2]))  # the largest decade alone
     for T, reps, t_ours, t_base, sub, n_cost, o_cost in rows:
         rel = abs(o_cost - n_cost) / abs(n_cost)
         record(comparison="sizing scaling, 7-joint arm, 9 actuators", ours="size_actuators",
@@ -291,8 +292,9 @@ def main() -> int:
                ratio=t_base / t_ours, repeats=reps, ours_s=t_ours, baseline_s=t_base,
                agreement=(f"ours {t_ours:.3g} s vs naive {t_base:.3g} s; cost rel. diff {rel:.1e}"
                           f"{'' if sub is None else ' on the subset'}; fitted exponent of our time over "
-                          f"{int(counts[0])}..{int(counts[-1])} samples: {exponent:.2f}"))
-    print(f"fitted exponent of our time against samples: {exponent:.2f}")
+                          f"{int(counts[0])}..{int(counts[-1])} samples: {exponent:.2f} ({last:.2f} over the last "
+                          "decade alone)"))
+    print(f"fitted exponent of our time against samples: {exponent:.2f}; over the last decade alone {last:.2f}")
     print(f"process maximum resident set (getrusage): {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}"
           " MB")
     return 0

@@ -11,7 +11,11 @@ with one :math:`\sigma_g` per requirement held at zero: its dual is :math:`\part
 price of scaling that requirement's demand (:mod:`optimize.sizing.problem`). Convex in every combination except a
 torque-speed envelope with sized speed limits (:math:`|u|/L + |s|/V \le 1` with both free is bilinear), which this
 solver declines. Everything is vectorised: the problem has a handful of constraint objects whatever the number of
-samples, and containment rows do not grow with them at all.
+samples, and containment rows do not grow with them at all. An RMS-rated trajectory is solved by exact constraint
+generation (:func:`_solve_rounds`): its box only at a working set of samples, the other samples in the RMS cones
+through a small factor of their forces (:class:`_CompressedBlock`), samples whose forces break the box added until
+none do, so the conic model stays small however long the trajectory (10,000 samples of a 9-actuator arm: 0.1 s
+instead of 9 s for the model with the box at every sample; same optimum).
 """
 
 from __future__ import annotations
