@@ -123,3 +123,13 @@ def test_a_task_set_with_a_long_rated_trajectory_matches_the_full_model():
     model.problem.solve(solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
     assert fast.value == pytest.approx(model.problem.value * problem.scale, rel=1e-7)
     assert fast.extras["prices"] == pytest.approx(-model.sigma_con.dual_value * problem.scale, rel=1e-4, abs=1e-6)
+
+
+def test_a_crowded_working_set_gives_way_to_the_full_block(monkeypatch):
+    rng = np.random.default_rng(8)
+    act, req = _actuation(rng), _trajectory(rng, 100, 0.6, True)
+    problem = sizing_problem(ARM, act, req)
+    monkeypatch.setattr(sizing_lp, "CROWDED", 0.0)  # any added sample crowds the working set
+    sol = sizing_lp.solve(problem)
+    assert sol.extras["rounds"] >= 2 and not sol.extras["working"]
+    assert sol.value == pytest.approx(_dense(ARM, act, req, problem.cost), rel=1e-7)

@@ -50,7 +50,9 @@ COMPRESS_MIN = 2
 #: the most samples a round adds per actuator (the worst that break its box)
 ADD_PER_ROUND = 500
 #: rounds of added samples before the full model is solved instead
-MAX_ROUNDS = 30
+MAX_ROUNDS = 12
+#: a working set above this fraction of its block's samples gives way to the full block (box at every sample)
+CROWDED = 0.5
 #: a break of the box by more than this fraction of the limit adds the sample to the working set (smaller ones are
 #: the solver's tolerance, closed by :func:`_cover`)
 BROKEN = 1e-9
@@ -455,7 +457,8 @@ def _solve_rounds(problem: SizingProblem):
     r"""Solve the model with the box of each RMS-rated force block kept at a working set of samples
     (:class:`_CompressedBlock`), adding the samples whose forces break it and solving again until none do: the
     last relaxation's optimum is then feasible for the full problem, hence its optimum. The working set starts at
-    each actuator's extreme minimum-norm forces; after :data:`MAX_ROUNDS` the full model is solved instead.
+    each actuator's extreme minimum-norm forces; after :data:`MAX_ROUNDS` the full model is solved instead, and a
+    block whose working set outgrows :data:`CROWDED` of its samples keeps its box at every sample.
     Returns ``(model, raw result, setup time, iterations over all rounds, rounds, the last working sets)``."""
     working = _start_working(problem)
     setup = 0.0
@@ -478,6 +481,8 @@ def _solve_rounds(problem: SizingProblem):
                 if add.size:
                     working[k] = np.union1d(working[k], add)
                     grown = True
+                    if working[k].size > CROWDED * blk.S:  # no smaller than the full block: solve that instead
+                        del working[k]
         if not grown:
             break
     return model, raw, setup, iterations, rounds, (working if rounds <= MAX_ROUNDS else {})
