@@ -418,7 +418,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
     extras hold the duals (``facet_duals``, ``block_duals``, ``speed_duals``, ``floor_dual``), the prices
     (``prices``: d cost / d scale per requirement), the block forces (``block_forces``), the rounds of constraint
     generation (``rounds``) and the samples each compressed block kept its box at (``working``, by block)."""
-    model, raw, setup, iterations, rounds, working = _solve_rounds(problem)
+    model, raw, (setup, solve_s), iterations, rounds, working = _solve_rounds(problem)
     status = model.problem.status
     tau_s, v_s = problem.scale, _speed_scale(problem)
     L = _snap(np.asarray(model.x.value, dtype=float) * tau_s)
@@ -446,7 +446,7 @@ def solve(problem: SizingProblem, **_) -> Solution:
         speed_duals=[[_dual(c) * tau_s for c in grp] for grp in model.speed_cons],
         floor_dual=None if model.floor_con is None else _dual(model.floor_con) * tau_s,
         block_forces=forces,
-        prices=prices, setup_time=setup, solve_time=float(raw.solve_time), rounds=rounds,
+        prices=prices, setup_time=setup, solve_time=solve_s, rounds=rounds,
         working=working)
     half = L * (problem.upper_shape - problem.lower_shape) / 2
     return Solution(half, np.zeros(0), cost, (cost,), "optimal" if status == "optimal" else status, "CLARABEL", NAME,
@@ -459,15 +459,18 @@ def _solve_rounds(problem: SizingProblem):
     last relaxation's optimum is then feasible for the full problem, hence its optimum. The working set starts at
     each actuator's extreme minimum-norm forces; after :data:`MAX_ROUNDS` the full model is solved instead, and a
     block whose working set outgrows :data:`CROWDED` of its samples keeps its box at every sample.
-    Returns ``(model, raw result, setup time, iterations over all rounds, rounds, the last working sets)``."""
+    Returns ``(model, last raw result, (setup, solve) times and iterations over all rounds, rounds, the last
+    working sets)``."""
     working = _start_working(problem)
-    setup = 0.0
+    setup = solve_s = 0.0
     iterations = 0
     for rounds in range(1, MAX_ROUNDS + 2):
-        model = build(problem, working=working if rounds <= MAX_ROUNDS else None)
-        raw, t_setup = solve_with_clarabel(model.problem, TOL if rounds > MAX_ROUNDS else TIGHT, 400)
+        compressed = working if rounds <= MAX_ROUNDS else {}
+        model = build(problem, working=compressed)
+        raw, t_setup = solve_with_clarabel(model.problem, TIGHT if compressed else TOL, 400)
         setup += t_setup
         iterations += int(raw.iterations)
+        solve_s += float(raw.solve_time)
         status = model.problem.status
         if status not in ("optimal", "optimal_inaccurate") or model.x is None or model.x.value is None:
             raise SolverError(f"Clarabel did not solve the sizing problem: status {raw.status} ({status}); the "
@@ -485,7 +488,7 @@ def _solve_rounds(problem: SizingProblem):
                         del working[k]
         if not grown:
             break
-    return model, raw, setup, iterations, rounds, (working if rounds <= MAX_ROUNDS else {})
+    return model, raw, (setup, solve_s), iterations, rounds, compressed
 
 
 def _start_working(problem: SizingProblem) -> dict:
