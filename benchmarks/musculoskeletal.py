@@ -15,6 +15,9 @@ median pycapacity time over the median of ours (> 1: we are faster). Agreement: 
 postures, traced in a second, untimed call; tracemalloc counts Python and numpy allocations, not the buffers of the C
 libraries, qhull's and GLPK's) and the process's peak resident memory so far.
 
+One untimed warm-up call first: the section's dual simplex is compiled by numba on its first use in a process
+(about 9 s once; then loaded from its cache in ``__pycache__``, about 0.5 s).
+
 With ``--velocity`` the same comparison for the velocity set :math:`\{J\dot q : |N^T\dot q| \le 1\}`: ours
 :func:`manipulability.section.velocity_polytope` against pycapacity ``human.velocity_polytope(J, N, -1, 1, tol)``.
 
@@ -133,6 +136,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default=",".join(map(str, SIZES)))
     ap.add_argument("--velocity", action="store_true", help="the velocity set instead of the MFE")
     args = ap.parse_args(argv)
+    J, N = _cases(12, 1, 0)[0]  # warm-up, untimed: numba compiles the dual simplex (or loads its cache) on first use
+    section_polytope(J.T, N, np.zeros(12), np.ones(12))
     for m in (int(s) for s in args.sizes.split(",")):
         if args.velocity:
             run_velocity_case(m, args.postures, seed=2000 + m)

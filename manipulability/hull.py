@@ -146,8 +146,13 @@ def _planes(hull, pts: np.ndarray, joggled: bool) -> tuple[np.ndarray, np.ndarra
         return nrm, off
     T = pts[hull.simplices]  # (F, k, k)
     n = generalized_cross(T[:, 1:] - T[:, :1])
-    n *= np.where(np.sum(n * nrm, axis=1) < 0, -1.0, 1.0)[:, None] / np.linalg.norm(n, axis=1, keepdims=True)
-    return n, np.sum(n * T[:, 0], axis=1)
+    size = np.linalg.norm(n, axis=1)
+    flat = ~(size > 1e-9 * np.max(size))  # slivers between repeated or collinear points: qhull's joggled plane
+    n[flat], size[flat] = nrm[flat], 1.0
+    n *= np.where(np.sum(n * nrm, axis=1) < 0, -1.0, 1.0)[:, None] / size[:, None]
+    o = np.sum(n * T[:, 0], axis=1)
+    o[flat] = off[flat]
+    return n, o
 
 
 def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int = 200, name: str = "",

@@ -19,8 +19,10 @@ its support in direction ``d`` is the box LP with only ``r = n - k`` equality ro
     h_P(d) = \max_u \{(W^T d)^T u : E u = e,\ u_{lo} \le u \le u_{hi}\} - d^T M g.
 
 **Supports in batches.** These LPs share their constraints and differ only in the objective, so they are solved
-together by a bounded-variable dual simplex vectorised over the directions of a round (numpy; r x r basis inverses
-kept by rank-one updates and refreshed every 20 steps): from a basis (r columns of ``E``) every non-basic effort sits
+by a bounded-variable dual simplex over the directions of a round, compiled with numba
+(:mod:`manipulability._dual_simplex`; r x r basis inverses kept by rank-one updates and refreshed every 20 steps; a
+numpy form vectorised over the directions spent most of its time on per-step array overheads, 2.5x slower at
+``m = 50``): from a basis (r columns of ``E``) every non-basic effort sits
 at the bound its reduced cost points to, which is dual feasible for any objective; while a basic effort lies outside
 its box, it leaves at the violated bound and the dual ratio test picks the effort that enters. Each direction is
 warm-started from the optimal basis of a vertex of the facet it probes, so it needs a few steps (2.5 on average at
@@ -60,6 +62,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import linprog
 
+from ._dual_simplex import INFEASIBLE, STEP_LIMIT, dual_simplex
 from ._per_posture import split_postures, varies
 from .actuation import Actuation
 from .arms.base import PostureData
@@ -196,13 +199,12 @@ def _basic_solution(E, e, lo, hi, x):
 def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps: int | None = None):
     r"""Exact supports :math:`\max\{(W^T d)^T u : E u = e, lo \le u \le hi\}` in D directions at once.
 
-    A bounded-variable dual simplex vectorised over the directions (see the module docstring): from a basis (``r``
-    columns of ``E``), every non-basic effort sits at the bound its reduced cost points to (dual feasible), and while
-    a basic effort is outside its box it leaves the basis at the violated bound, the entering effort chosen by the
-    dual ratio test. Each direction starts from ``bases`` (D, r) (default: the problem's basis); directions that do
-    not converge in ``max_steps`` (default ``4 m``) are solved by HiGHS. (One function of about 90 lines: the
-    simplex loop carries a dozen per-direction arrays that shrink together as directions converge; split, each part
-    would pass all of them.)
+    A bounded-variable dual simplex per direction (:func:`manipulability._dual_simplex.dual_simplex`, compiled; see
+    the module docstring): from a basis (``r`` columns of ``E``), every non-basic effort sits at the bound its
+    reduced cost points to (dual feasible), and while a basic effort is outside its box it leaves the basis at the
+    violated bound, the entering effort chosen by the dual ratio test. Each direction starts from ``bases`` (D, r)
+    (default: the problem's basis); directions that do not converge in ``max_steps`` (default ``4 m``) are solved by
+    HiGHS.
 
     Returns
     -------
@@ -216,75 +218,14 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
     C = d @ P.W  # (D, m) objective rows
     if r == 0:
         return np.where(C > 0, hi, lo), np.zeros((D, 0), dtype=int), 0
-    basis = np.broadcast_to(P.basis if bases is None else np.asarray(bases, dtype=int), (D, r)).copy()
-    x = np.empty((D, m))
-    span = np.maximum(hi - lo, 1e-300)
-    tola = 1e-12 * np.maximum(np.max(np.abs(C), axis=1, keepdims=True), 1e-300)
+    basis = np.ascontiguousarray(np.broadcast_to(P.basis if bases is None else np.asarray(bases), (D, r)),
+                                 dtype=np.int64)
     limit = 4 * m + 20 if max_steps is None else int(max_steps)
-    rows = np.arange(D)  # the directions still iterating, and their working copies
-    Ca, Bia = C, basis.copy()
-    hia = np.zeros((D, m), dtype=bool)
-    isb = np.zeros((D, m), dtype=bool)
-    isb[rows[:, None], Bia] = True
-    ET, eb = np.ascontiguousarray(E.T), e[None, :]
-    Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
-    steps = 0
-    left = rows[:0]
-    a = np.arange(D)[:, None]  # (active, 1) row index for the gathers at the basic columns
-    while rows.size:
-        steps += 1
-        if steps % 20 == 0:
-            Binv = np.linalg.inv(ET[Bia].transpose(0, 2, 1))
-        y = np.matmul(Ca[a, Bia][:, None, :], Binv)[:, 0]  # B^T y = c_B
-        s = Ca - y @ E
-        hia = ((s > tola) | (hia & (s >= -tola))) & ~isb  # dual feasible bounds
-        xa = np.where(hia, hi, lo)
-        xa[a, Bia] = 0.0
-        xB = np.matmul(Binv, (eb - xa @ ET)[:, :, None])[:, :, 0]
-        below = lo[Bia] - xB
-        viol = np.maximum(below, xB - hi[Bia]) / span[Bia]
-        p = np.argmax(viol, axis=1)
-        a1 = a[:, 0]
-        go = viol[a1, p] > FEAS
-        if not go.all():
-            xa[a, Bia] = xB
-            done = ~go
-            x[rows[done]], basis[rows[done]] = xa[done], Bia[done]
-            if steps > limit:
-                left = rows[go]
-                x[left] = xa[go]
-                break
-            g = np.flatnonzero(go)
-            rows, Ca, hia, Bia, tola, Binv, p, s, isb, below = (
-                v[g] for v in (rows, Ca, hia, Bia, tola, Binv, p, s, isb, below))
-            a = a[: g.size]
-            a1 = a[:, 0]
-        elif steps > limit:
-            xa[a, Bia] = xB
-            left = rows
-            x[left] = xa
-            break
-        to_lo = below[a1, p] > 0  # the leaving effort goes to this bound
-        alpha = Binv[a1, p] @ E  # row p of B^-1 E
-        up = to_lo[:, None] == hia  # entering must have alpha > 0 where the leaving goes to lo and it sits at hi
-        abs_alpha = np.abs(alpha)
-        eligible = ~isb & ((alpha > 0) == up) & (abs_alpha > 1e-12 * np.max(abs_alpha, axis=1, keepdims=True))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(eligible, np.abs(s) / abs_alpha, np.inf)
-        q = np.argmin(ratio, axis=1)
-        if not np.all(np.isfinite(ratio[a1, q])):
-            raise SolverError("a support LP is infeasible (no entering effort in the dual ratio test)",
-                              status="infeasible", solver="section")
-        leave = Bia[a1, p]
-        hia[a1, leave] = ~to_lo
-        isb[a1, leave] = False
-        isb[a1, q] = True
-        Bia[a1, p] = q
-        w = np.matmul(Binv, ET[q][:, :, None])[:, :, 0]  # B^-1 a_q
-        piv = Binv[a1, p] / w[a1, p][:, None]
-        Binv -= w[:, :, None] * piv[:, None, :]
-        Binv[a1, p] = piv
-    np.clip(x, lo, hi, out=x)
+    x, basis, status = dual_simplex(np.ascontiguousarray(C), np.ascontiguousarray(E), e, lo, hi, basis, limit, FEAS)
+    if np.any(status == INFEASIBLE):
+        raise SolverError("a support LP is infeasible (no entering effort in the dual ratio test)",
+                          status="infeasible", solver="section")
+    left = np.flatnonzero(status == STEP_LIMIT)
     fallbacks = 0
     for row in left:  # not converged: HiGHS
         fallbacks += 1
