@@ -45,6 +45,8 @@ from manipulability.section import section_polytope, velocity_polytope  # noqa: 
 POSTURES = 20
 SIZES = (20, 30, 50)
 TOLS = (1e-3, 1e-1)
+#: the conditions of the run, appended to every row (``--note``)
+NOTE = ""
 
 
 def timed(fn, memory: bool):
@@ -86,7 +88,7 @@ def compare(label: str, ours_name: str, their_name: str, m: int, postures: int, 
             f"min {vr.min():.6f}, median {np.median(vr):.6f}; our vertices median {int(np.median(nverts))} "
             f"({int(np.median(supports))} exact supports); peak traced memory per call (first 3 postures) ours "
             f"{max(ours_mem) / 2**20:.1f} MB vs pycapacity {max(th['mem']) / 2**20:.1f} MB; process peak RSS "
-            f"{peak_rss_mb():.0f} MB; 2 cores shared with other jobs"
+            f"{peak_rss_mb():.0f} MB" + (f"; {NOTE}" if NOTE else "")
         )
         record(comparison=label, ours=ours_name, baseline=f"{their_name} tol {tol:g} + ConvexHull volume",
                sizes=f"J 3x7, N 7x{m}, {postures} random postures", ratio=their_med / ours_med,
@@ -135,7 +137,10 @@ def main(argv=None) -> int:
     ap.add_argument("--postures", type=int, default=POSTURES)
     ap.add_argument("--sizes", default=",".join(map(str, SIZES)))
     ap.add_argument("--velocity", action="store_true", help="the velocity set instead of the MFE")
+    ap.add_argument("--note", default="", help="the conditions of the run, appended to every row")
     args = ap.parse_args(argv)
+    global NOTE
+    NOTE = args.note
     J, N = _cases(12, 1, 0)[0]  # warm-up, untimed: numba compiles the dual simplex (or loads its cache) on first use
     section_polytope(J.T, N, np.zeros(12), np.ones(12))
     for m in (int(s) for s in args.sizes.split(",")):
