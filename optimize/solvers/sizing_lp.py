@@ -240,13 +240,19 @@ class _BlockModel:
                 self.det_rms = cp.multiply(blk.rms[d], x[d]) >= r0 + slope * self.sigma
             self.constraints.append(self.det_rms)
 
+    def _box_samples(self) -> np.ndarray:
+        """The samples whose box rows the model holds: all of them."""
+        return np.arange(self.S)
+
     def duals(self, tau_s: float) -> list:
         """The duals as (S, m) arrays for the upper and lower box, and (m,) for the RMS where rated."""
         hi, lo = np.zeros((self.S, self.m)), np.zeros((self.S, self.m))
         rms = np.zeros(self.m)
         if self.free.size:
-            hi[:, self.free] = _dual(self.hi) * tau_s
-            lo[:, self.free] = _dual(self.lo) * tau_s
+            W = self._box_samples()
+            if W.size:
+                hi[np.ix_(W, self.free)] = _dual(self.hi) * tau_s
+                lo[np.ix_(W, self.free)] = _dual(self.lo) * tau_s
             if self.rms is not None:
                 rms[self.free] = _dual(self.rms) * tau_s
         cols = np.arange(self.det.size)
@@ -315,20 +321,9 @@ class _CompressedBlock(_BlockModel):
             blk.rms[f], x[f])
         self.constraints.append(self.rms)
 
-    def duals(self, tau_s: float) -> list:
-        hi, lo = np.zeros((self.S, self.m)), np.zeros((self.S, self.m))
-        rms = np.zeros(self.m)
-        if self.free.size:
-            if self.working.size:
-                hi[np.ix_(self.working, self.free)] = _dual(self.hi) * tau_s
-                lo[np.ix_(self.working, self.free)] = _dual(self.lo) * tau_s
-            rms[self.free] = _dual(self.rms) * tau_s
-        cols = np.arange(self.det.size)
-        for (row, t), out in zip(self.det_rows, (hi, lo)):
-            out[t, self.det[cols]] += np.abs(_dual(row)) * tau_s
-        if self.det.size and self.det_rms is not None:
-            rms[self.det] = np.abs(_dual(self.det_rms)) * tau_s
-        return [hi, lo, rms]
+    def _box_samples(self) -> np.ndarray:
+        """The working samples (the box is held there only; the other rows' duals are zero)."""
+        return self.working
 
     def forces(self, tau_s: float) -> np.ndarray:
         u = np.zeros((self.S, self.m))
