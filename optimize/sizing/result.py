@@ -24,6 +24,9 @@ __all__ = ["Binding", "Price", "SizingResult", "SizingComparison", "BINDING_RTOL
 
 #: a constraint binds where its dual exceeds this fraction of the largest dual
 BINDING_RTOL = 1e-6
+#: A limit below this share of the sum of the limits is an interior-point zero: the actuator is sized to zero, not
+#: built, and never "at its limit" (the share the study report calls "not needed", ``recommend.VANISHED_SHARE``).
+SIZED_TO_ZERO_SHARE = 1e-6
 #: the binding constraints a result lists (largest duals first)
 MAX_BINDING = 20
 
@@ -238,6 +241,7 @@ def _bindings(problem: SizingProblem, extras, L: np.ndarray) -> tuple[Binding, .
 def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple, list]:
     names = problem.start.names
     found: dict[tuple, list] = {}
+    built = L > SIZED_TO_ZERO_SHARE * float(np.sum(L))  # an actuator sized to 0 is not built
 
     def add(i: int, kind: str, sample: int | None, acts, dual: float) -> None:
         entry = found.setdefault((i, kind, sample), [set(), 0.0])
@@ -246,15 +250,15 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
 
     for rows, y in zip(problem.facets, extras["facet_duals"]):
         for j in np.flatnonzero(y > 0):
-            acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & (L > 0))}
+            acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & built)}
             add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]))
     for blk, duals in zip(problem.forces, extras["block_duals"]):
         hi, lo = duals[0], duals[1]
         both = hi + lo * (problem.lower_shape != 0)  # resting at a zero lower bound is not being at a limit
-        for t, a in np.argwhere((both > 0) & (L > 0)[None, :]):  # an actuator sized to 0 is not built
+        for t, a in np.argwhere((both > 0) & built[None, :]):
             add(blk.requirement, "peak", int(t), {names[a]}, float(both[t, a]))
         if len(duals) > 2:
-            for a in np.flatnonzero((duals[2] > 0) & (L > 0)):
+            for a in np.flatnonzero((duals[2] > 0) & built):
                 add(blk.requirement, "rms", None, {names[a]}, float(duals[2][a]))
     for sblk, duals in zip(problem.speeds, extras["speed_duals"]):
         both = duals[0] + duals[1]

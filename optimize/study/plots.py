@@ -410,7 +410,7 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT,
                             fontsize=7)
         tops.extend(shares)
     chars = max(10, int(0.8 * fig.get_figwidth() * 72 / (0.56 * 8.0) / max(len(problems), 1)))
-    ticks = [_wrap(f"{label}\n(total {float(np.sum(r)):.3g} {unit}" + (f"; {note})" if note else ")"), chars)
+    ticks = [_wrap(f"{label}\n(half-range total {float(np.sum(r)):.3g} {unit}" + (f"; {note})" if note else ")"), chars)
              for (label, _, r), note in zip(problems, notes)]
     ax.set_xticks(x, ticks, fontsize=8)
     ax.set_xlabel(xlabel)
@@ -669,13 +669,17 @@ def fig_binding_workspace(panels: Mapping[str, BindingPanel], labels_xy: tuple[s
     """Where each sized candidate's requirements bind, in the workspace: the tip at every required posture or
     trajectory sample (grey), and the arm drawn at its binding postures (coloured, numbered as in the legend)."""
     names = list(panels)
-    fig = Figure(figsize=(min(4.3 * len(names) + 0.6, 20.0), 4.9), layout="constrained")
+    width = min(4.3 * len(names) + 0.6, 20.0)
+    chars = max(30, int(0.8 * (width - 0.6) / len(names) * 72.0 / (0.56 * 7.0)))  # a legend line per panel at 7 pt
+    wrapped = {n: [textwrap.fill(lab, chars) for lab in panels[n].labels] for n in names}
+    lines = max(sum(lab.count("\n") + 1 for lab in wrapped[n]) + 2 for n in names)  # + tips and base
+    fig = Figure(figsize=(width, 5.0 + 0.18 * lines), layout="constrained")  # room for the legends below
     axes = np.atleast_1d(fig.subplots(1, len(names), squeeze=False)[0])
     for ax, name in zip(axes, names):
         pn = panels[name]
         ax.scatter(pn.tips[:, 0], pn.tips[:, 1], s=5, color="0.6", label="tip at a required posture or sample")
         ax.plot([0], [0], marker="s", color="0.2", ms=6, ls="none", label="base")
-        for k, (pts, lab) in enumerate(zip(pn.arms, pn.labels)):
+        for k, (pts, lab) in enumerate(zip(pn.arms, wrapped[name])):
             st = series_style(k + 1)
             if pts is not None:
                 ax.plot(pts[:, 0], pts[:, 1], "-o", color=st["color"], lw=2.0, ms=3.5, label=lab)

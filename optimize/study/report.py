@@ -369,9 +369,12 @@ def _pct(x: float) -> str:
 
 
 def _limit_text(a: dict) -> str:
+    """An actuator's limit and its share of the total output; ``removed`` where the optimum removed it (as built)."""
+    if a["lower"] == a["upper"] == 0:
+        return "removed"
     if a["lower"] == -a["upper"]:
-        return f"±{_g(a['upper'])}"
-    return f"[{_g(a['lower'])}, {_g(a['upper'])}]"
+        return f"±{_g(a['upper'])} ({_pct(a['share'])})"
+    return f"[{_g(a['lower'])}, {_g(a['upper'])}] ({_pct(a['share'])})"
 
 
 def _alignment_text(doc: dict) -> str:
@@ -513,7 +516,7 @@ def _designs_table(doc: dict) -> list[str]:
          "|---|---|---|---|---|"]
     for d in doc["designs"]:
         mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
-        lim = ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
+        lim = ", ".join(f"{a['name']} {_limit_text(a)}" for a in d["actuators"])
         L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {_g(d['total_output'])} | {lim} | "
                  f"{_alignment_text(d)} |")
     L.append("")
@@ -560,7 +563,7 @@ def _certificate_text(c) -> str:
 
 
 def _split_text(d: dict) -> str:
-    return ", ".join(f"{a['name']} {_limit_text(a)} ({_pct(a['share'])})" for a in d["actuators"])
+    return ", ".join(f"{a['name']} {_limit_text(a)}" for a in d["actuators"])
 
 
 def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:

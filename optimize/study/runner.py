@@ -350,7 +350,7 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     except InfeasibleRequirement as e:  # no candidate's limits meet a requirement
         why = " ".join(str(e).split())
         raise StudyError(_requirement_key(plan, why), why) from None
-    sized = tuple(Design(f"sized_{plan.name}_{d.name}", cmp.results[d.name].actuation, d.c_comp, False, False,
+    sized = tuple(Design(f"sized_{plan.name}_{d.name}", as_built(cmp.results[d.name].actuation), d.c_comp, False, False,
                          f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in cmp.results)
     outcome = SizingOutcome(dict(cmp.results), {n: " ".join(w.split()) for n, w in cmp.infeasible.items()},
                             cmp.ranking, {n: dict(c) for n, c in cmp.contributions.items()})
