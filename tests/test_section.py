@@ -226,6 +226,55 @@ def test_iterative_hull_recovers_a_polytope_from_its_vertex_oracle():
     assert all(warm_seen)
 
 
+def test_iterative_hull_through_joggled_rounds_on_a_coplanar_rich_cloud(monkeypatch):
+    """Past ``JOGGLE_FROM`` points the early rounds hull with qhull's QJ and recompute the planes from the exact
+    points: on a zonotope's vertices plus points inside its faces and repeats (slivers between repeated points in
+    the joggled hull), the result is still the exact hull of the cloud (reference: one qhull hull of it)."""
+    from manipulability import hull
+
+    rng = np.random.default_rng(11)
+    G = rng.normal(size=(30, 3))  # a zonotope: about 870 vertices, its faces zonogons (coplanar vertices)
+    dirs = _directions(rng, 200_000)
+    corners = np.unique(np.round(np.sign(dirs @ G.T) @ G, 12), axis=0)
+    zono = corners[ConvexHull(corners).vertices]
+    eq = ConvexHull(zono).equations
+    on_faces = []
+    for n in eq[rng.choice(len(eq), 200)]:  # points inside facets (coplanar with vertices, not vertices)
+        w = rng.dirichlet(np.ones(3))
+        tri = zono[np.argsort(zono @ n[:3])[-3:]]
+        on_faces.append(w @ tri)
+    cloud = np.concatenate([zono, np.array(on_faces), zono[:100], 0.5 * zono])
+    assert len(cloud) > hull.JOGGLE_FROM
+
+    def oracle(dirs, warm):
+        assert np.all(np.isfinite(dirs)) and np.allclose(np.linalg.norm(dirs, axis=1), 1.0)  # unit probes only
+        i = np.argmax(dirs @ cloud.T, axis=1)
+        return cloud[i], cloud[i], i, 0
+
+    joggled = []
+    build = hull._build
+
+    def spy(*args, **kw):
+        joggled.append(kw.get("joggle", False))
+        return build(*args, **kw)
+
+    monkeypatch.setattr(hull, "_build", spy)
+    res = hull.iterative_hull(oracle, 3, tol=1e-11)
+    assert any(joggled) and not joggled[-1]  # early rounds joggled, the last exact
+    ref = ConvexHull(cloud)
+    np.testing.assert_allclose(res.volume, ref.volume, rtol=1e-12)
+    assert len(res.vertices) == len(zono)
+    D = _directions(rng, 300)
+    np.testing.assert_allclose(np.max(D @ res.vertices.T, axis=1), np.max(D @ cloud.T, axis=1), rtol=1e-12)
+    assert np.all(cloud @ res.halfspaces[:, :-1].T <= res.halfspaces[:, -1] + 1e-9)
+    # many start directions find the same vertices: repeated points, zero-area triangles in the joggled hull
+    joggled.clear()
+    again = hull.iterative_hull(oracle, 3, tol=1e-11, extra=600)
+    assert any(joggled)
+    np.testing.assert_allclose(again.volume, ref.volume, rtol=1e-12)
+    assert len(again.vertices) == len(zono)
+
+
 def test_a_nearly_coplanar_support_set_is_hulled_not_called_flat():
     # a 7-joint arm with 27 pull-only muscles under gravity at one posture (configs/arm7_muscles.yaml, elbow at 27
     # deg): qhull's incremental merge failed there ("wide merge", a precision error), which was reported as a flat
