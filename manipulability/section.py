@@ -218,8 +218,10 @@ def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps:
     C = d @ P.W  # (D, m) objective rows
     if r == 0:
         return np.where(C > 0, hi, lo), np.zeros((D, 0), dtype=int), 0
-    basis = np.ascontiguousarray(np.broadcast_to(P.basis if bases is None else np.asarray(bases), (D, r)),
-                                 dtype=np.int64)
+    # a writable C-ordered int64 copy, so that one compiled signature serves every call (a broadcast row is
+    # read-only, a gathered block may be Fortran-ordered)
+    basis = np.array(np.broadcast_to(P.basis if bases is None else np.asarray(bases), (D, r)), dtype=np.int64,
+                     order="C")
     limit = 4 * m + 20 if max_steps is None else int(max_steps)
     x, basis, status = dual_simplex(np.ascontiguousarray(C), np.ascontiguousarray(E), e, lo, hi, basis, limit, FEAS)
     if np.any(status == INFEASIBLE):
