@@ -81,14 +81,6 @@ def _first_of_each(keys: np.ndarray) -> np.ndarray:
     return np.sort(np.unique(keys, return_index=True)[1])
 
 
-def _is_in(keys: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
-    """``keys`` found in the sorted 1-D ``sorted_set`` (a binary search: cheaper than ``np.isin``'s sort of both)."""
-    if not sorted_set.size:
-        return np.zeros(keys.shape, dtype=bool)
-    pos = np.minimum(np.searchsorted(sorted_set, keys), sorted_set.size - 1)
-    return sorted_set[pos] == keys
-
-
 def start_directions(k: int, extra: int = 0) -> np.ndarray:
     """The :math:`3^k - 1` directions of a cube's faces, edges and corners and ``extra`` Fibonacci-sphere ones (k = 3)
     or Gaussian ones (other k, fixed seed); unit rows."""
@@ -189,7 +181,7 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
         key_scale = key_scale or scale  # one normalisation for the plane keys of every round
         nrm, off = _planes(hull, pts, joggled)
         planes = _plane_groups(nrm, off / key_scale)  # a rebuilt hull triangulates a final polygon anew: same key
-        idx = np.flatnonzero(~_is_in(planes, final))
+        idx = np.flatnonzero(~np.isin(planes, final))
         if not idx.size:  # every plane final: P, once the hull is exact
             if not joggled:
                 break
@@ -200,7 +192,7 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
         nfb += fb
         supports += len(rep)
         new = np.sum(pn * nrm[rep], axis=1) - off[rep] > tol * scale
-        final = np.sort(np.concatenate([final, planes[rep[~new]]]))
+        final = np.concatenate([final, planes[rep[~new]]])
         keep = np.flatnonzero(new)  # one copy of a vertex found from several facets (repeats slow qhull down)
         keep = keep[_first_of_each(_row_keys(pn[keep] / (max(0.1 * tol, 1e-15) * scale)))]
         if not keep.size and not joggled:

@@ -25,7 +25,7 @@ __all__ = ["Binding", "Price", "SizingResult", "SizingComparison", "BINDING_RTOL
 #: a constraint binds where its dual exceeds this fraction of the largest dual
 BINDING_RTOL = 1e-6
 #: A limit below this share of the sum of the limits is an interior-point zero: the actuator is sized to zero, not
-#: built, and never "at its limit" (the share the study report calls "not needed", ``recommend.VANISHED_SHARE``).
+#: built, and never "at its limit" (the study report's "not needed": ``optimize.study.recommend.VANISHED_SHARE``).
 SIZED_TO_ZERO_SHARE = 1e-6
 #: the binding constraints a result lists (largest duals first)
 MAX_BINDING = 20

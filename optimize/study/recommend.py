@@ -22,12 +22,14 @@ from typing import Any
 
 from manipulability import vocabulary
 from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
+from optimize.sizing.result import SIZED_TO_ZERO_SHARE
 
 __all__ = ["recommendation", "index_unit", "actuation_moment_arms", "at_bounds_text", "pareto_points", "failed_points",
            "sizing_limits_text", "binding_text", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
 
-#: Limits below this share of the total output are an optimiser's zero: the actuator has vanished.
-VANISHED_SHARE = 1e-6
+#: Limits below this share of the total output are an optimiser's zero: the actuator has vanished (the share below
+#: which sizing calls an actuator sized to zero, one value for both).
+VANISHED_SHARE = SIZED_TO_ZERO_SHARE
 #: An actuator below this share of its design's total output is flagged as nearly vanished (worth re-optimising
 #: without it: one actuator fewer to build).
 NEARLY_VANISHED_SHARE = 0.02
