@@ -2,6 +2,10 @@
 # Installs come from constraints.txt, the exact versions the suite is green with; `make test-latest` installs the
 # newest versions pyproject.toml allows into a venv of its own, so a breaking release is seen before it is locked.
 PYTHON ?= python3
+# Bytecode caches are written (into this checkout's __pycache__ folders and the venv) even where the environment says
+# PYTHONDONTWRITEBYTECODE: without them every test process and every `actdesign` a test starts compiles the project
+# and pytest rewrites every test module again, about a second per process
+unexport PYTHONDONTWRITEBYTECODE
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed

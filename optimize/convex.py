@@ -434,7 +434,7 @@ def _term_value(t: _Term) -> float:
     """A term's aggregate at the solution."""
     if t.value is not None and t.value.value is not None:
         return t.scale * float(t.value.value)
-    return t.scale * float(np.exp(float(t.log_value.value)))  # type: ignore[arg-type]
+    return t.scale * float(np.exp(float(t.log_value.value)))
 
 
 def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | None) -> None:
@@ -522,7 +522,7 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
     gap = abs(p - d)
     r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0) * problem.r_scale
-    b = float(problem.budget.value)  # type: ignore[arg-type]
+    b = float(problem.budget.value)
     miss = abs(float(problem.space.budget_weights @ r) - b)
     if miss > 1e-6 * b:  # Clarabel's tolerances are absolute below 1: far from unit scale it can stop off the budget
         raise SolverError(f"Clarabel's answer misses the budget {b:g} by {miss / b:.2g} of it (status {sstat}): the "

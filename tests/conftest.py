@@ -54,7 +54,12 @@ SLOW = (
     "tests/test_batch.py::test_failing_study_does_not_stop_the_others",
     "tests/test_fuzz.py::test_invalid_mutations_are_refused_in_one_line",
     "tests/test_cli.py::test_console_script_exit_code_and_no_traceback",
-    "tests/test_pareto_robust.py::test_issue_case_front_over_free_moment_arms[[]fixed-norm[]]",
+    "tests/test_pareto_robust.py::test_issue_case_front_over_free_moment_arms*",  # the study run covers it fast
+    "tests/test_optimize_nlp.py::test_failure_polytope_wv_matches_a_refined_grid[[]mean[]]",
+    "tests/test_optimize_convex.py::test_combined_objective_matches_refined_grid[[]poly-min+support-*",
+    "tests/test_section.py::test_exact_at_7_joints_20_pull_only_actuators",
+    "tests/test_study_decision.py::test_fair_reference_is_the_conventional_arm_optimised_on_the_same_budget",
+    "tests/test_velocity_scale.py::test_supports_and_vertices_are_exact[[]30[]]",
     "tests/test_section.py::test_exact_at_7_joints_heavier*",
 )
 
@@ -65,14 +70,20 @@ def pytest_configure(config):
 
 @pytest.hookimpl(tryfirst=True)  # before xdist's own hook, which reads the groups
 def pytest_collection_modifyitems(config, items):
-    """Mark the slow tier (:data:`SLOW`). The tests of one problem on several solvers (a ``solver`` parameter) run
-    on one xdist worker (``--dist loadgroup``), so their brute-force reference is computed once
-    (test_optimize_convex.grid_then_refine)."""
+    """Mark the slow tier (:data:`SLOW`). Tests that share work run on one xdist worker (``--dist loadgroup``), so
+    the work is done once: the tests of one problem on several solvers (a ``solver`` parameter; their brute-force
+    reference, test_optimize_convex.grid_then_refine), and the tests of a module-scoped fixture (a study run once
+    for several tests)."""
     for item in items:
         if any(fnmatch.fnmatchcase(item.nodeid, pattern) for pattern in SLOW):
             item.add_marker(pytest.mark.slow)
         params = getattr(getattr(item, "callspec", None), "params", {})
         if "solver" in params:
             rest = "-".join(f"{k}={v!r}" for k, v in sorted(params.items()) if k != "solver")
-            name = "".join(c if c.isalnum() else "_" for c in f"{item.module.__name__}.{item.originalname}.{rest}")
-            item.add_marker(pytest.mark.xdist_group(name))
+            name = f"{item.module.__name__}.{item.originalname}.{rest}"
+        else:
+            shared = sorted(n for n, defs in item._fixtureinfo.name2fixturedefs.items() if defs[-1].scope == "module")
+            if not shared:
+                continue
+            name = f"{item.module.__name__}.{shared[0]}"
+        item.add_marker(pytest.mark.xdist_group("".join(c if c.isalnum() else "_" for c in name)))

@@ -97,12 +97,13 @@ def test_results_recomputed_with_the_python_api(paper_run):
     np.testing.assert_allclose([float(v) for v in row[7:10]], [ref.w_v, ref.w_m, ref.w_r], rtol=1e-10)
 
 
-def test_check_every_config():
+def test_check_every_config(capsys):
     paths = sorted(str(p) for p in CONFIGS.glob("*.yaml"))
     assert len(paths) >= 6
-    proc = subprocess.run(ACTDESIGN + ["check", *paths], capture_output=True, text=True, env=_env(), timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.count(": ok (") == len(paths)
+    rc = main(["check", *paths])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert captured.out.count(": ok (") == len(paths)
 
 
 # ------------------------------------------------------------------------------------------------------------------

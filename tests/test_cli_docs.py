@@ -10,7 +10,6 @@ import os
 import subprocess
 from importlib.metadata import version
 
-import jsonschema
 import numpy as np
 import pytest
 import yaml
@@ -82,6 +81,10 @@ def test_sections_cover_every_model_of_the_schema():
 # ------------------------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def validator():
+    # imported here, by the one worker that runs these tests: importing jsonschema takes up to 7 s where its format
+    # extras are installed (rfc3987-syntax builds its grammars on import), and collection imports every test module
+    import jsonschema
+
     js = S.json_schema()
     jsonschema.Draft202012Validator.check_schema(js)  # a valid JSON Schema by its meta-schema
     return jsonschema.Draft202012Validator(js)
@@ -233,10 +236,11 @@ def test_init_then_run_from_the_command_line(tmp_path):
 # ------------------------------------------------------------------------------------------------------------------
 # actdesign --version
 # ------------------------------------------------------------------------------------------------------------------
-def test_version_names_the_installed_distribution():
-    proc = subprocess.run(ACTDESIGN + ["--version"], capture_output=True, text=True, env=cli_env(), timeout=60)
-    assert proc.returncode == 0 and proc.stderr == ""
-    assert proc.stdout.strip() == f"actdesign {version('actdesign')}"
+def test_version_names_the_installed_distribution(capsys):
+    """In this process; test_cli runs the console script's ``--version``."""
+    assert main(["--version"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out.strip() == f"actdesign {version('actdesign')}"
 
 
 def test_help_lists_every_command(capsys):

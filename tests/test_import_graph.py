@@ -8,6 +8,7 @@ out are those under ``if __name__ == "__main__":`` (a module run as a script is 
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -68,8 +69,9 @@ def _targets(name: str, path: Path, node, modules: dict[str, Path]) -> set[str]:
     return submodules | ({target} if target in modules else set())
 
 
+@functools.cache  # the sources do not change during a run; four tests read the graph
 def import_graph() -> dict[str, set[str]]:
-    """Module -> the package modules it imports."""
+    """Module -> the package modules it imports (do not mutate: the dict is shared)."""
     modules = _modules()
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():

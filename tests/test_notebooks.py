@@ -6,8 +6,18 @@ from pathlib import Path
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
+
+@pytest.fixture(scope="module")
+def nbformat():
+    """nbformat, imported by the tests that read a notebook, not at collection (the import takes seconds, through
+    jsonschema, in every worker of the fast tier, which runs none of these tests)."""
+    return pytest.importorskip("nbformat")
+
+
+@pytest.fixture(scope="module")
+def nbclient():
+    return pytest.importorskip("nbclient")
+
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
@@ -18,7 +28,7 @@ def test_there_are_three_stories():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_stored_without_outputs(path):
+def test_stored_without_outputs(path, nbformat):
     nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
     code = [c for c in nb.cells if c.cell_type == "code"]
@@ -29,7 +39,7 @@ def test_stored_without_outputs(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_notebook_runs(path, monkeypatch):
+def test_notebook_runs(path, monkeypatch, nbformat, nbclient):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",

@@ -12,6 +12,8 @@ numerical zero is a removed actuator; the three-link config flags the ellipsoid 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
 import json
 import re
@@ -26,6 +28,7 @@ from test_study_run import GRAVITY_POLYTOPE_ONLY  # noqa: E402
 
 from manipulability.actuation import Actuation
 from manipulability.polytopes import capability_polytope
+from optimize.cli import main
 from optimize.evaluate import objective_value
 from optimize.study.loader import load_study
 from optimize.study.report import render
@@ -39,19 +42,28 @@ def _section(report: str, heading: str) -> str:
     return m.group(1)
 
 
-def _run_cli(tmp_path: Path, text: str, name: str) -> tuple[subprocess.CompletedProcess, Path]:
+def _run_cli(tmp_path: Path, text: str, name: str, *, process: bool = False
+             ) -> tuple[subprocess.CompletedProcess, Path]:
+    """``actdesign run`` of the study ``text``: through a real process, or (``process=False``) the command's
+    ``main`` in this process, which spares the 5 s start-up of a child and runs the same code after it."""
     study = tmp_path / f"{name}.yaml"
     study.write_text(text)
     out = tmp_path / f"out-{name}"
-    proc = subprocess.run(ACTDESIGN + ["run", str(study), "--out", str(out), "--no-figures"], capture_output=True,
-                          text=True, env=cli_env(), timeout=300)
-    return proc, out
+    argv = ["run", str(study), "--out", str(out), "--no-figures"]
+    if process:
+        return subprocess.run(ACTDESIGN + argv, capture_output=True, text=True, env=cli_env(), timeout=300), out
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        rc = main(argv)
+    return subprocess.CompletedProcess(argv, rc, stdout.getvalue(), stderr.getvalue()), out
 
 
-def _recommends_the_split(tmp_path: Path, text: str, name: str, design: str, verdict: str) -> tuple[Path, dict, str]:
-    """Run a study through a real process: exit 0, and its Recommendation gives ``verdict`` and every actuator of
-    ``design`` that is kept with its limit in N m. Returns (out folder, results.json, the Recommendation)."""
-    proc, out = _run_cli(tmp_path, text, name)
+def _recommends_the_split(tmp_path: Path, text: str, name: str, design: str, verdict: str, *,
+                          process: bool = False) -> tuple[Path, dict, str]:
+    """Run a study (through a real process with ``process``): exit 0, and its Recommendation gives ``verdict`` and
+    every actuator of ``design`` that is kept with its limit in N m. Returns (out folder, results.json, the
+    Recommendation)."""
+    proc, out = _run_cli(tmp_path, text, name, process=process)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "results.json").read_text())
     rec = _section((out / "report.md").read_text(), "Recommendation")
@@ -69,7 +81,8 @@ def _recommends_the_split(tmp_path: Path, text: str, name: str, design: str, ver
 def test_gravity_arm_study_ends_with_a_recommendation_naming_the_split(tmp_path, representations):
     text = GRAVITY_POLYTOPE_ONLY.replace("representations: [polytope]", f"representations: {representations}")
     out, doc, rec = _recommends_the_split(tmp_path, text, "gravity", "optimum_worst_case_force",
-                                          "build `optimum_worst_case_force`")
+                                          "build `optimum_worst_case_force`",
+                                          process=representations == "[polytope]")
     value = doc["problems"][0]["result"]["value"]
     assert f"Value: {value:.4g} N (MFE polytope w_m, worst case over 48 postures)" in rec
     assert "Binding postures" in rec
@@ -264,9 +277,9 @@ figures:
 
 
 def test_pareto_front_over_free_moment_arms_reports_each_points_moment_arms(tmp_path):
-    """Case 3 through a real process: at least 5 of 7 points (each point that did not solve named with a reason),
-    every point's moment arms in report.md, the variables on a bound flagged; the points are re-evaluated with the
-    library (their reported values are the objectives of their designs)."""
+    """Case 3 (``actdesign run`` in this process): at least 5 of 7 points (each point that did not solve named with
+    a reason), every point's moment arms in report.md, the variables on a bound flagged; the points are re-evaluated
+    with the library (their reported values are the objectives of their designs)."""
     proc, out = _run_cli(tmp_path, PARETO_MOMENT_ARMS, "pareto")
     assert proc.returncode in (0, 1), proc.stderr
     doc = json.loads((out / "results.json").read_text())

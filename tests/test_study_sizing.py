@@ -17,16 +17,22 @@ from cli_support import ACTDESIGN, CONFIGS, cli_env
 
 from manipulability.actuation import Actuation
 from manipulability.arms.planar import PlanarArm
+from optimize.cli import main
 from optimize.sizing import TaskSetRequirement, TrajectoryRequirement, size_actuators
 from optimize.sizing.trajectory import minimum_jerk
 from optimize.study.errors import StudyError
 from optimize.study.loader import validate_study
 
 
-def _run(config: str, out) -> tuple[dict, str]:
-    proc = subprocess.run(ACTDESIGN + ["run", str(CONFIGS / config), "--out", str(out), "--reduced", "--quiet"],
-                          env=cli_env(), capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+def _run(config: str, out, *, process: bool = False) -> tuple[dict, str]:
+    """``actdesign run --reduced`` of a config: through a real process, or (``process=False``) the command's
+    ``main`` in this process (the same code without the 5 s start-up of a child)."""
+    argv = ["run", str(CONFIGS / config), "--out", str(out), "--reduced", "--quiet"]
+    if process:
+        proc = subprocess.run(ACTDESIGN + argv, env=cli_env(), capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+    else:
+        assert main(argv) == 0
     doc = json.loads((out / "results.json").read_text())
     for stem in doc["study"]["definition"]["figures"]:
         png = out / "figures" / f"{stem['name']}.png"
@@ -43,7 +49,7 @@ def _recommendation(report: str) -> str:
 
 
 def test_paper_arm_sized_for_a_force_box_states_both_totals_and_their_ratio(tmp_path):
-    doc, report = _run("paper_sizing_force_box.yaml", tmp_path / "paper")
+    doc, report = _run("paper_sizing_force_box.yaml", tmp_path / "paper", process=True)
     res = _sizing(doc)
     req = res["requirements"][0]
     arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
@@ -107,27 +113,28 @@ def test_sizing_schema_refuses_with_the_key(change, key, words):
     assert any(k == key and words in m for k, m in e.value.problems), e.value.problems
 
 
-def test_a_trajectory_figure_draws_the_named_trajectory_and_check_refuses_an_unknown_one(tmp_path):
+def test_a_trajectory_figure_draws_the_named_trajectory_and_check_refuses_an_unknown_one(tmp_path, capsys):
     study = yaml.safe_load((CONFIGS / "three_link_pick_and_place_sizing.yaml").read_text())
     problem = study["optimize"][0]
     second = dict(problem["requirements"]["trajectories"][0], name="return_leg", durations=[0.8, 0.8])
     problem["requirements"]["trajectories"].append(second)
     study["figures"] = [{"kind": "torques", "name": "return_torques", "trajectory": "return_leg"}]
 
-    def check(doc) -> subprocess.CompletedProcess:
+    def check(doc) -> tuple[int, str]:
+        """``actdesign check`` in this process (the console script's own exit path is tested in test_cli)."""
         path = tmp_path / "study.yaml"
         path.write_text(yaml.safe_dump(doc))
-        return subprocess.run(ACTDESIGN + ["check", str(path)], env=cli_env(), capture_output=True, text=True,
-                              timeout=120)
+        rc = main(["check", str(path)])
+        return rc, capsys.readouterr().err
 
-    assert check(study).returncode == 0
+    assert check(study)[0] == 0
     study["figures"][0]["trajectory"] = "lunch_break"
-    proc = check(study)
-    assert proc.returncode == 2
-    assert "figures[0].trajectory" in proc.stderr and "return_leg" in proc.stderr and "lunch_break" in proc.stderr
+    rc, err = check(study)
+    assert rc == 2
+    assert "figures[0].trajectory" in err and "return_leg" in err and "lunch_break" in err
     study["figures"][0] = {"kind": "binding", "trajectory": "return_leg"}
-    proc = check(study)
-    assert proc.returncode == 2 and "figures[0].trajectory" in proc.stderr
+    rc, err = check(study)
+    assert rc == 2 and "figures[0].trajectory" in err
 
 
 MUSCLE_STUDY = """
