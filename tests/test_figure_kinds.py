@@ -284,6 +284,37 @@ def test_a_spatial_arm_is_drawn_in_the_plane_its_tip_moves_most_in(tmp_path):
     assert any(np.allclose(line.get_xydata(), [[0.0, 0.1]]) for line in ax.get_lines())
 
 
+
+def test_the_binding_figure_of_a_urdf_arm_draws_the_arm_at_each_binding_posture(tmp_path):
+    """A URDF arm sized for a force box under gravity, its yaw held at 0 (the arm moves in the x-z plane): each
+    binding posture is drawn as the arm, from the first joint's origin (0.1 m up) through the shoulder (0.2 m up) and
+    the elbow (0.4 m along the upper arm, as the URDF says) to the tip at that posture."""
+    shutil.copy(CONFIGS / "urdf" / "arm3.urdf", tmp_path / "arm3.urdf")
+    study = {"arm": {"type": "urdf", "path": "arm3.urdf", "tip_frame": "tool", "task": "position"},
+             "actuators": [{"name": m, "joints": {j: 1}, "limit": 10} for m, j in
+                           (("yaw", "base_yaw"), ("shoulder", "shoulder"), ("elbow", "elbow"))],
+             "postures": {"type": "list", "angles": [[0, 10, 90], [0, 40, 60], [0, 70, 30]]},
+             "evaluate": {"measures": ["MFE"]},
+             "optimize": [{"name": "size", "kind": "sizing", "candidates": ["base"],
+                           "requirements": {"task_sets": [{"measure": "MFE", "box": [5, 5, 5]}]}}],
+             "figures": [{"kind": "binding", "name": "binding"}]}
+    run = _run(tmp_path, study)
+    fig = _figures(run)["binding"]
+    ax = fig.axes[0]
+    drawn = [line for line in ax.get_lines() if len(line.get_xydata()) > 1]
+    labels = [line.get_label() for line in drawn]
+    assert drawn and all(lab.startswith("MFE_1 #") for lab in labels), labels
+    for line, lab in zip(drawn, labels):
+        q = np.deg2rad([float(v) for v in lab.split("(")[1].split(" deg")[0].split(", ")])
+        pts = line.get_xydata()
+        tip = run.study.arm.forward_kinematics(q)
+        assert pts.shape == (4, 2)
+        np.testing.assert_allclose(pts[0], [0.0, 0.1], atol=1e-12)
+        np.testing.assert_allclose(pts[1], [0.0, 0.2], atol=1e-12)
+        assert np.linalg.norm(pts[2] - pts[1]) == pytest.approx(0.4, rel=1e-12)
+        np.testing.assert_allclose(pts[3], tip[[0, 2]], atol=1e-12)
+
+
 # -- Pareto fronts, splits ---------------------------------------------------------------------------------------------
 
 PARETO = {"name": "force_vs_acc", "kind": "pareto", "start": "case1", "budget": 2, "points": 3,

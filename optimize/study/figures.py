@@ -311,22 +311,27 @@ def _base_position(arm: Arm) -> np.ndarray:
     return np.zeros(2)
 
 
+def _drawn_axes(tips: np.ndarray) -> tuple[int, int]:
+    """The two coordinates of the tip positions ``tips`` (N, 2 or 3) along which they spread most, in order."""
+    if tips.shape[1] <= 2:
+        return (0, 1)
+    first, second = sorted(int(i) for i in np.argsort(np.ptp(tips, axis=0))[::-1][:2])
+    return first, second
+
+
 def _workspace_plane(arm: Arm, q: np.ndarray, reference: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str]:
     """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, and a note on the projection; the
     plane is the one the tip moves most in over ``q`` (or over the postures ``reference``, to draw a few postures in
     the plane of many)."""
     tip = np.atleast_2d(arm.forward_kinematics(q))
-    spread_of = tip if reference is None else np.atleast_2d(arm.forward_kinematics(reference))
     base = _base_position(arm)
     base = np.concatenate([base, np.zeros(max(0, tip.shape[1] - base.size))])[: tip.shape[1]]
     names = "xyz"
+    axes = _drawn_axes(tip if reference is None else np.atleast_2d(arm.forward_kinematics(reference)))
     if tip.shape[1] <= 2:
-        axes = (0, 1)
         note = ""
-    else:  # the two coordinates along which the tip moves most
-        spread = np.ptp(spread_of, axis=0)
-        axes = tuple(sorted(np.argsort(spread)[::-1][:2]))
+    else:
         other = next(i for i in range(3) if i not in axes)
         note = (f"tip positions projected on the {names[axes[0]]}-{names[axes[1]]} plane "
                 f"({names[other]} from {tip[:, other].min():.3g} to {tip[:, other].max():.3g} m)")
@@ -607,10 +612,13 @@ def _torque_speed_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     return plots.fig_torque_speed(_traces(run, o, plan, r), title=f"{title} (trajectory {r.name})")
 
 
-def _arm_points(arm: Arm, q: np.ndarray) -> np.ndarray | None:
-    """The base, joints and tip of a planar arm at posture ``q`` (J + 1, 2) [m]; None for other arms."""
+def _arm_points(rs: ResolvedStudy, q: np.ndarray, axes: tuple[int, int]) -> np.ndarray | None:
+    """The base, joints and tip of the arm at posture ``q`` (K, 2) [m] in the drawn plane: a planar arm's, or a
+    URDF arm's joint origins and tip projected on the coordinates ``axes`` (those of :func:`_drawn_axes`)."""
+    arm = rs.arm
     if not isinstance(arm, PlanarArm):
-        return None
+        skeleton, _ = _skeleton_and_paths(rs, q, ())
+        return None if skeleton is None else skeleton[:, list(axes)]
     phi = np.cumsum(q)
     steps = np.column_stack([np.cos(phi), np.sin(phi)]) * np.asarray(arm.lengths, dtype=float)[:, None]
     return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
@@ -632,6 +640,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     all_q = np.concatenate([r.requirement.postures if r.kind == "task_set" else r.requirement.q
                             for r in sp.requirements], axis=0)
     tips, _, xy_labels, note = _workspace_plane(rs.arm, all_q)
+    axes = _drawn_axes(np.atleast_2d(rs.arm.forward_kinematics(all_q)))
     panels = {}
     for name in o.sizing.ranking:
         res = o.sizing.results[name]
@@ -647,7 +656,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                      else f"#{b.sample}")
             labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
                           f"{', '.join(b.actuators)}")
-            arms.append(_arm_points(rs.arm, q))
+            arms.append(_arm_points(rs, q, axes))
             tip, _, _, _ = _workspace_plane(rs.arm, q[None, :], reference=all_q)
             btips.append(tip[0])
             if len(seen) >= MAX_BINDING_DRAWN:

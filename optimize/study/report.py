@@ -589,7 +589,14 @@ def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
         f"| {_g(res.get('conventional_value'), 6)} | {_g(res.get('improvement_over_conventional'), 4)} | "
         f"{res.get('solver', '-')} | {res.get('status', '-')} | {res.get('iterations', '-')} | "
         f"{_certificate_text(res.get('certificate'))} |",
+        "",
+        CONVENTIONAL_NOTE,
     ]
+
+
+#: What "× conventional" of a result table is measured against.
+CONVENTIONAL_NOTE = ("× conventional: against the conventional arm, one joint-torque actuator per joint with the "
+                     "problem's total output split equally between the joints (the paper's reference, not optimised).")
 
 
 def _problem_section(doc: dict, p: dict) -> list[str]:
@@ -625,6 +632,8 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
             d = designs.get(f"optimum_{p['name']}_{name}")
             L.append(f"| {k} | {name} | {_split_text(d) if d else '-'} | {_g(r.get('value'), 6)} | "
                      f"{_g(r.get('improvement_over_conventional'), 4)} | {_certificate_text(r.get('certificate'))} |")
+        L += ["", CONVENTIONAL_NOTE + " Each topology is ranked at its own optimal split on the same budget and "
+              "bounds."]
     elif p["kind"] == "pareto":
         L += _pareto_table(doc, p)
     L.append("")

@@ -965,14 +965,14 @@ def _check_candidates(arm: Arm, study: Study) -> None:
         if p.kind != "sizing":
             continue
         for j, c in enumerate(p.candidates or []):
-            d = designs[c]
-            own = d.actuators if d.actuators is not None else list(by_name)
+            d = designs.get(c)  # None: the study has no designs and names its one, base (the actuators as given)
+            own = d.actuators if d is not None and d.actuators is not None else list(by_name)
             if _varying(study, own):
                 continue  # moment arms that change with posture: the actuation checks every posture it meets
             spanned = {jn for a in own for jn in by_name[a].joints or {}}
-            if isinstance(d.alignment, dict):
+            if d is not None and isinstance(d.alignment, dict):
                 spanned |= {jn for col in d.alignment.values() for jn in col}
-            if isinstance(d.alignment, list):
+            if d is not None and isinstance(d.alignment, list):
                 spanned = {names[r] for r, row in enumerate(d.alignment) if r < len(names) and any(row)}
             dead = [jn for jn in names if jn not in spanned]
             if dead:

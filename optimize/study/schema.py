@@ -1263,7 +1263,8 @@ class ProblemSpec(StrictModel):
         None, description="what the sized actuators must do (kind: sizing): task sets and trajectories")
     candidates: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
         None, description="designs whose actuators are sized (kind: sizing), each for the same requirements; their "
-                          "limits are ignored except the shape of each box (symmetric, pull-only)")
+                          "limits are ignored except the shape of each box (symmetric, pull-only); in a study "
+                          "without designs, base (the actuators as given)")
     cost: Annotated[dict[str, Weight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost per unit of its limit [1/(N m)] (kind: sizing; default 1 each): the "
                           "total cost is the weighted sum of the limits")
@@ -1573,7 +1574,8 @@ def _check_design(d: DesignSpec, key: str, names: list[str]) -> list[PydanticCus
 def _check_problem(refs: _Refs, p: ProblemSpec, key: str) -> list[PydanticCustomError]:
     """A design problem names designs and actuators of the study, and each IME objective has its payload."""
     out = []
-    names, designs = refs.actuators, refs.designs
+    names = refs.actuators
+    designs = list(refs.designs) or ["base"]  # a study without designs has one: the actuators as given, named base
     if refs.design_names is not None:
         if p.start is not None and p.start not in designs:
             out.append(_keyed(f"{key}.start", _unknown("design", p.start, designs)))
