@@ -6,6 +6,7 @@ end to end (figures written, the split reported)."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import re
 import shutil
 from pathlib import Path
@@ -17,6 +18,7 @@ import yaml
 from cli_support import CONFIGS
 
 from optimize.study.errors import StudyError
+from optimize.study.figures import build_figure
 from optimize.study.loader import load_study, validate_study
 from optimize.study.report import render
 from optimize.study.runner import run_study
@@ -258,3 +260,52 @@ def test_one_table_column_is_one_actuator(tmp_path):
     with pytest.raises(StudyError, match=r"actuators\[1\]\.table\.column: column 'bi' of arms\.csv is already "
                                          r"actuator a"):
         load_study(_study(tmp_path, doc))
+
+
+def test_a_front_over_pull_only_muscles_tables_their_boxes_in_newtons(tmp_path):
+    """A Pareto front over six pull-only muscles of a planar arm under gravity with free limits: the report's table
+    and the front figure's give each point's limits in N as boxes [0, upper] (the upper limit of results.json, not
+    the half-range), and 'removed' (0 in the figure) for a muscle whose half-range is a numerical zero (at most 1e-6
+    of the total, as the designs table does; the bi-articular biceps here)."""
+    def line(a, b):
+        return {"origin": {"body": a[0], "point": a[1]}, "insertion": {"body": b[0], "point": b[1]}}
+
+    paths = {"ant_deltoid": {"line": line((0, [0.03, 0.06]), (1, [0.10, 0.02]))},
+             "post_deltoid": {"line": line((0, [-0.03, -0.06]), (1, [0.10, -0.02]))},
+             "brachialis": {"line": line((1, [0.16, 0.02]), (2, [0.04, 0.015]))},
+             "triceps_lat": {"line": line((1, [0.20, -0.02]), (2, [-0.03, -0.01]))},
+             "biceps": {"via_points": [{"body": 0, "point": [0.02, 0.05]}, {"body": 1, "point": [0.30, 0.03]},
+                                       {"body": 2, "point": [0.05, 0.02]}]},
+             "triceps_long": {"via_points": [{"body": 0, "point": [-0.02, -0.05]}, {"body": 1, "point": [0.30, -0.03]},
+                                             {"body": 2, "point": [-0.03, -0.015]}]}}
+    doc = {"name": "muscle_front", "arm": {"type": "planar", "lengths": [0.32, 0.28], "masses": [2.1, 1.6],
+                                           "gravity": 9.81},
+           "actuators": [{"name": n, **path, "limit": {"lower": 0, "upper": 500, "bounds": [0, 1500]}}
+                         for n, path in paths.items()],
+           "postures": {"type": "sweep", "fixed": {"joint1": 20},
+                        "sweep": {"joint": "joint2", "start": 10, "stop": 150, "num": 8}},
+           "evaluate": {"measures": ["MFE", "DME"], "representations": ["polytope"]},
+           "optimize": [{"name": "front", "kind": "pareto", "budget": 1500, "points": 3,
+                         "objectives": [{"measure": "MFE", "index": "w_m", "representation": "polytope"},
+                                        {"measure": "DME", "index": "w_m", "representation": "polytope"}]}],
+           "figures": [{"kind": "pareto", "name": "front", "problem": "front"}]}
+    run = run_study(load_study(_study(tmp_path, doc)))
+    cells = next(a for a in build_figure(run, run.study.study.figures[0]).axes if a.tables).tables[0].get_celld()
+    out = render(run, figures=False)
+    table = out.files["report.md"].decode().split("### front (pareto)")[1]
+    assert "| limits [N] (share of total) |" in table
+    rows = [row for row in table.splitlines() if re.match(r"^\| \d+ \|", row)]
+    designs = json.loads(out.files["results.json"])["problems"][0]["front_designs"]
+    assert rows and len(rows) == len(designs)
+    removed = 0
+    for i, (row, act) in enumerate(zip(rows, designs)):
+        total = sum(act["half_range"])
+        for j, (name, upper, r) in enumerate(zip(act["names"], act["upper"], act["half_range"])):
+            cell = cells[i + 1, j].get_text().get_text()  # the figure's table of the front's designs
+            if r <= 1e-6 * total:
+                assert f"{name} removed" in row and cell == "0", (row, cell)
+                removed += 1
+            else:
+                assert f"{name} [0, {upper:.4g}] ({100 * r / total:.1f} %)" in row, row
+                assert cell == f"[0, {upper:.4g}]", cell
+    assert removed  # the case is one where the optimiser removes a muscle

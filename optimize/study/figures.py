@@ -465,7 +465,8 @@ def _references(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> list[tup
 
 
 def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.ParetoTable:
-    """The limits [N m] and the free moment arms (alignment coefficients) of each front point; a coefficient on its
+    """The limits and the free moment arms (alignment coefficients) of each front point, as the report's table
+    writes the limits (±u, a box [l, u], 0 where the optimiser's limit is a numerical zero); a coefficient on its
     bound is starred."""
     designs = list(o.front_designs)
     if not designs:
@@ -477,14 +478,16 @@ def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.P
     cols += [f"a({joints[e.joint]}, {names[e.actuator]}) [-]" for e in entries]
     rows, starred = [], False
     for act in designs:
-        cells = [f"{v:.3g}" for v in act.half_range]
+        total = float(np.sum(act.half_range))
+        cells = ["0" if r <= VANISHED_SHARE * total else f"±{up:.4g}" if lo == -up else f"[{lo:.4g}, {up:.4g}]"
+                 for lo, up, r in zip(act.lower, act.upper, act.half_range)]
         for e in entries:
             v = float(act.alignment[e.joint, e.actuator])
             at = min(abs(v - e.low), abs(v - e.high)) <= 1e-5 * max(1.0, abs(e.low), abs(e.high))
             starred |= at
             cells.append(f"{v:.3g}" + ("*" if at else ""))
         rows.append(tuple(cells))
-    note = "limits: half-ranges of the actuator torques" + (
+    note = "limits: ±u (symmetric) or [lower, upper]; 0: removed" + (
         "; a(joint, actuator): moment arms (alignment coefficients)" if entries else "") + (
         "; *: on its bound" if starred else "")
     return plots.ParetoTable(tuple(cols), tuple(rows), note)

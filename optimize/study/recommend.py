@@ -324,7 +324,8 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         total = sum(act["half_range"]) or 1.0
         line = (f"- Point {q['number']} ({name}): {_with_unit(q['a'], units[0])}, {_with_unit(q['b'], units[1])}; "
                 "limits "
-                + ", ".join(f"{n} {100 * r / total:.1f} %" for n, r in zip(act["names"], act["half_range"])))
+                + ", ".join(f"{n} removed" if r <= VANISHED_SHARE * total else f"{n} {100 * r / total:.1f} %"
+                            for n, r in zip(act["names"], act["half_range"])))
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"

@@ -28,6 +28,7 @@ import numpy as np
 from .figures import render_figures
 from .muscles import limit_unit
 from .recommend import (
+    VANISHED_SHARE,
     actuation_moment_arms,
     at_bounds_text,
     failed_points,
@@ -674,6 +675,18 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     return L + [""]
 
 
+def _point_split_text(act: dict) -> str:
+    """The limits of a front point's actuation as the designs table writes them (±u, a box [l, u], or removed where
+    the optimiser's limit is a numerical zero), each with its share of the total output (the half-ranges' sum)."""
+    total = sum(act["half_range"]) or 1.0
+    parts = []
+    for name, lower, upper, r in zip(act["names"], act["lower"], act["upper"], act["half_range"]):
+        gone = r <= VANISHED_SHARE * total
+        parts.append(f"{name} " + _limit_text({"lower": 0.0 if gone else lower, "upper": 0.0 if gone else upper,
+                                               "share": r / total}))
+    return ", ".join(parts)
+
+
 def _pareto_table(doc: dict, p: dict) -> list[str]:
     """One row per solved front point: both objectives with units, the limits, the moment arms of the multi-joint
     actuators and the design variables on a bound; then the points that did not solve, with the solver's reason."""
@@ -683,14 +696,12 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
         measure, _, index, _ = label.split()[:4]
         unit = index_unit(measure, index, task)
         heads.append(f"{label}{f' [{unit}]' if unit else ''}")
-    L = [f"| point | {heads[0]} | {heads[1]} | limits [N m] (share) | moment arms | on a bound |",
+    L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound |",
          "|---|---|---|---|---|---|"]
     for q in pareto_points(p):
-        act = q["actuation"]
-        total = sum(act["half_range"]) or 1.0
-        split = ", ".join(f"{n} {_g(r)} ({_pct(r / total)})" for n, r in zip(act["names"], act["half_range"]))
+        split = _point_split_text(q["actuation"])
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
-                 f"{actuation_moment_arms(act, joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} |")
+                 f"{actuation_moment_arms(q['actuation'], joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} |")
     failed = failed_points(p)
     if failed:
         L += ["", f"{len(failed)} point(s) did not solve (the front keeps the others):", ""]
