@@ -629,6 +629,16 @@ def _arm_points(rs: ResolvedStudy, q: np.ndarray, axes: tuple[int, int]) -> np.n
 
 #: Binding postures drawn per candidate at most.
 MAX_BINDING_DRAWN = 5
+#: Actuators at their limit named in a binding figure's legend line at most (the report names them all).
+MAX_BINDING_NAMED = 4
+
+
+def _named_at_limit(actuators) -> str:
+    """``a, b, c, d and 14 more`` for a legend line: the first :data:`MAX_BINDING_NAMED` actuators at their limit."""
+    names = list(actuators)
+    if len(names) <= MAX_BINDING_NAMED:
+        return ", ".join(names)
+    return f"{', '.join(names[:MAX_BINDING_NAMED])} and {len(names) - MAX_BINDING_NAMED} more"
 
 
 def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
@@ -658,7 +668,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
             where = (f"t = {r.times[b.sample]:.3g} s" if r.kind == "trajectory" and r.times is not None
                      else f"#{b.sample}")
             labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
-                          f"{', '.join(b.actuators)}")
+                          f"{_named_at_limit(b.actuators)}")
             arms.append(_arm_points(rs, q, axes))
             tip, _, _, _ = _workspace_plane(rs.arm, q[None, :], reference=all_q)
             btips.append(tip[0])
