@@ -82,7 +82,9 @@ def pytest_collection_modifyitems(config, items):
             rest = "-".join(f"{k}={v!r}" for k, v in sorted(params.items()) if k != "solver")
             name = f"{item.module.__name__}.{item.originalname}.{rest}"
         else:
-            shared = sorted(n for n, defs in item._fixtureinfo.name2fixturedefs.items() if defs[-1].scope == "module")
+            info = getattr(item, "_fixtureinfo", None)  # a test function's fixtures (pytest's own record of them)
+            shared = sorted(n for n, defs in (info.name2fixturedefs.items() if info else ())
+                            if defs and defs[-1].scope == "module")
             if not shared:
                 continue
             name = f"{item.module.__name__}.{shared[0]}"
