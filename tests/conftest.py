@@ -16,7 +16,8 @@ settings.load_profile(os.environ.get("ACTDESIGN_HYPOTHESIS", "repeatable"))
 #: The slow tier (``make test-slow``; ``make test`` runs the rest, CI runs both): cross-checks against brute-force
 #: grids and multi-start IPOPT references, tests of real processes that must run for a while (signals, crashes,
 #: concurrent writers, clusters, notebooks), and most tests through a real ``actdesign`` process (each pays about 5 s
-#: of start-up; the fast tier keeps a few, and the in-process twins of the refusal cases). Each took 5 s or more.
+#: of start-up; the fast tier keeps a few, and the in-process twins of the refusal cases). Each took about 4 s or
+#: more, or is the second half of a sample of random problems whose first half the fast tier runs.
 SLOW = (
     "tests/test_optimize_pareto.py::test_random_fronts_match_ipopt*",
     "tests/test_optimize_pareto.py::test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt",
@@ -60,6 +61,11 @@ SLOW = (
     "tests/test_section.py::test_exact_at_7_joints_20_pull_only_actuators",
     "tests/test_study_decision.py::test_fair_reference_is_the_conventional_arm_optimised_on_the_same_budget",
     "tests/test_velocity_scale.py::test_supports_and_vertices_are_exact[[]30[]]",
+    "tests/test_optimize_nlp.py::test_failure_polytope_wv_matches_a_refined_grid*",
+    "tests/test_optimize_nlp.py::test_optimal_split_does_not_depend_on_units[[]MFE-ellipsoid-w_r-mean-*",
+    # the first eight random problems stay in the fast tier; CI runs all sixteen
+    *(f"tests/test_fast_convex.py::test_fast_optimum_matches_the_cvxpy_formulation[[]{seed}[]]"
+      for seed in range(8, 16)),
     "tests/test_section.py::test_exact_at_7_joints_heavier*",
 )
 
