@@ -1,9 +1,12 @@
 r"""The terms of the NLP back end (:mod:`optimize.nlp`): each objective's per-posture index as a CasADi function.
 
 Symbols: ``r`` (m,) the half-ranges (box centres :math:`\rho_j r_j`), ``a`` (n_free,) the free alignment values,
-``A`` the alignment with those entries symbolic; ``c`` one posture's constants (Jacobian, output map, facet rows) as
-a symbol, ``const`` (n_c, N) their values (column-major per matrix, :func:`flat`); ``aux`` one posture's auxiliary
-variables (epigraph bounds); ``g`` its constraints, all :math:`g \ge 0`. Every index is written without an SVD:
+``A`` the alignment with those entries symbolic (``None`` where the moment arms change with the posture: then
+:math:`A(q_i)` enters each posture's constants, through the output generators :math:`G A`, the factor :math:`K` or
+:math:`A^+`, the facet and support rows, and the alignment is never free); ``c`` one posture's constants (Jacobian,
+output map, facet rows) as a symbol, ``const`` (n_c, N) their values (column-major per matrix, :func:`flat`);
+``aux`` one posture's auxiliary variables (epigraph bounds); ``g`` its constraints, all :math:`g \ge 0`. Every index
+is written without an SVD:
 
 * **paper ellipsoid** (eq. 18, :func:`ellipsoid_term`): the Gram matrix :math:`S = K^T L^{-2} K`,
   :math:`K = c_{comp}^{-1}A^{+}Q`, :math:`A^+ = A^T(AA^T)^{-1}` (semi-axes :math:`\lambda_i(S)^{-1/2}`; MFE of any arm
@@ -48,7 +51,7 @@ import numpy as np
 
 from manipulability import zonotope
 from manipulability.arms.base import PostureData
-from manipulability.output_maps import image_maps
+from manipulability.output_maps import image_generators, image_maps
 
 from . import _prepare
 from .design_space import DesignSpace
@@ -107,7 +110,23 @@ class DesignSymbols:
         self.centre_ratio = space.centre_ratio
         self.r = ca.SX.sym("r", self.m)
         self.a = ca.SX.sym("a", len(space.free_alignment))
-        self.A = symbolic_alignment(space, self.a)
+        #: A(q) at the postures (N, n, m) where the moment arms change with the posture, else None
+        self.alignments = space.fixed_alignment(data) if space.start.posture_dependent else None
+        self.A = symbolic_alignment(space, self.a) if self.alignments is None else None
+
+    @property
+    def symbolic_A(self) -> ca.SX:
+        """The alignment with its free entries symbolic (a space without A(q): only there is the alignment one
+        matrix, and only there can it be free)."""
+        if self.A is None:
+            raise AssertionError("moment arms that change with the posture have no one symbolic alignment")
+        return self.A
+
+    @property
+    def fixed_alignment(self) -> np.ndarray:
+        """The alignment of a space whose alignment is not free, as :mod:`optimize._prepare` takes it: the start's
+        (n, m), or A(q) per posture (N, n, m)."""
+        return self.space.start.alignment if self.alignments is None else self.alignments
 
     def term(self, o: Objective, name: str, aux, c, const, outputs: tuple, bounds: tuple = ((), ()), init=None,
              **extra) -> Term:
@@ -187,14 +206,21 @@ class _ScaledShape:
         self.I = ca.SX.eye(sym.k)
 
     def _shape(self, sym: DesignSymbols, o: Objective):
-        data, A, m, n, k = sym.data, sym.A, sym.m, sym.n, sym.k
+        data, m, n, k = sym.data, sym.m, sym.n, sym.k
         inv_r2 = 1.0 / sym.r**2
         if self.s_form and not sym.space.alignment_free:
-            K_num = _prepare.ellipsoid_factor(data, sym.space.start.alignment, o.measure, o.c_comp, o.payload_mass)
+            K_num = _prepare.ellipsoid_factor(data, sym.fixed_alignment, o.measure, o.c_comp, o.payload_mass)
             self._trace_floor = np.einsum("pjk,pjk,j->p", K_num, K_num, 1.0 / _largest_half_ranges(sym.space) ** 2)
             c = ca.SX.sym("c", m * k)
             K = ca.reshape(c, m, k)
             return K.T @ ca.diag(inv_r2) @ K, c, flat(K_num)
+        if sym.alignments is not None:  # P-form with A(q): each posture's A^+ among its constants
+            G_num = image_maps(data, o.measure, o.payload_mass)[0]
+            c = ca.SX.sym("c", k * n + m * n)
+            G, Ap = ca.reshape(c[: k * n], k, n), ca.reshape(c[k * n:], m, n)
+            P = o.c_comp**2 * (G @ ca.solve(Ap.T @ ca.diag(inv_r2) @ Ap, G.T))
+            return 0.5 * (P + P.T), c, np.vstack([flat(G_num), flat(np.linalg.pinv(sym.alignments))])
+        A = sym.symbolic_A
         A_pinv = ca.solve(A @ A.T, A).T if sym.space.alignment_free else \
             ca.DM(np.linalg.pinv(sym.space.start.alignment))
         if self.s_form:
@@ -289,13 +315,21 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
 # -- exact polytope -------------------------------------------------------------------------------------------------
 
 def _image_consts(sym: DesignSymbols, o: Objective) -> np.ndarray:
-    """The image map ``G`` and bias ``b`` of :func:`manipulability.output_maps.image_maps` per posture."""
+    """The image map ``G`` and bias ``b`` of :func:`manipulability.output_maps.image_maps` per posture; with A(q)
+    the generators ``G A(q)`` themselves (k x m) in place of ``G``."""
+    if sym.alignments is not None:
+        g, b = image_generators(sym.data, sym.alignments, o.measure, o.payload_mass)  # (N, m, k)
+        return np.vstack([flat(np.swapaxes(g, 1, 2)), b.T])
     G, b = image_maps(sym.data, o.measure, o.payload_mass)
     return np.vstack([flat(G), b.T])
 
 
 def _image_generators(sym: DesignSymbols, c) -> tuple[list, ca.SX]:
-    """The symbolic generators ``G a_j`` and bias ``b`` read from the constants of :func:`_image_consts`."""
+    """The generators ``G a_j`` and bias ``b`` read from the constants of :func:`_image_consts` (symbolic in the
+    free alignment, read as constants with A(q))."""
+    if sym.A is None:
+        G = ca.reshape(c[: sym.k * sym.m], sym.k, sym.m)
+        return [G[:, j] for j in range(sym.m)], c[sym.k * sym.m: sym.k * sym.m + sym.k]
     G = ca.reshape(c[: sym.k * sym.n], sym.k, sym.n)
     return [G @ sym.A[:, j] for j in range(sym.m)], c[sym.k * sym.n: sym.k * sym.n + sym.k]
 
@@ -320,7 +354,7 @@ class FacetRows:
             self.const = np.vstack([flat(sym.data.J), sym.data.gravity.T]) if o.measure == "MFE" else \
                 _image_consts(sym, o)
             return
-        data = _prepare.facets(sym.data, sym.space.start.alignment, sym.centre_ratio, o.measure, o.payload_mass)
+        data = _prepare.facets(sym.data, sym.fixed_alignment, sym.centre_ratio, o.measure, o.payload_mass)
         unit, self.e, self.C = data.normals, data.e, data.C
         self.holds = () if data.hold is None else (data.hold,)
         if o.failures:
@@ -339,7 +373,7 @@ class FacetRows:
         if self.numeric:
             normals, h = ca.reshape(c[: self._n_normal], self.n_facets, sym.k), self._offsets(c)
             return [(normals[i, :].T, h[i]) for i in range(self.n_facets)]
-        r, A, n, k = sym.r if r is None else r, sym.A, sym.n, sym.k
+        r, A, n, k = sym.r if r is None else r, sym.symbolic_A, sym.n, sym.k
         if self.o.measure == "MFE":  # normals J nu of the preimage, nu orthogonal to n - 1 alignment columns
             J, grav, columns = ca.reshape(c[: k * n], k, n), c[k * n: k * n + n], [A[:, j] for j in range(sym.m)]
             for subset in itertools.combinations(range(sym.m), n - 1):
@@ -399,14 +433,13 @@ def _inradius(sym: DesignSymbols, o: Objective) -> Term:
 def _support(sym: DesignSymbols, o: Objective) -> Term:
     d, n, variants = np.asarray(o.direction, dtype=float), sym.n, sym.failure_variants(o)
     if not sym.space.alignment_free:
-        e, C = _prepare.support_rows(sym.data, sym.space.start.alignment, sym.centre_ratio, o.measure, d,
-                                     o.payload_mass)
+        e, C = _prepare.support_rows(sym.data, sym.fixed_alignment, sym.centre_ratio, o.measure, d, o.payload_mass)
         const, c = np.vstack([e[None, :], C.T]), ca.SX.sym("c", 1 + sym.m)
         supports = [c[0] + ca.dot(c[1:], rv) for rv in variants]
     elif o.measure == "MFE":  # along J^-1 d in joint space, about the gravity torque
         nu = np.linalg.solve(sym.data.J, np.broadcast_to(d, (sym.N, d.size))[..., None])[..., 0]
         const, c = np.vstack([nu.T, sym.data.gravity.T]), ca.SX.sym("c", 2 * n)
-        columns = [sym.A[:, j] for j in range(sym.m)]
+        columns = [sym.symbolic_A[:, j] for j in range(sym.m)]
         supports = [-ca.dot(c[:n], c[n:]) + sym.support_sum(c[:n], columns, rv) for rv in variants]
     else:
         const = _image_consts(sym, o)
@@ -477,8 +510,13 @@ def mvie_term(sym: DesignSymbols, o: Objective) -> Term:
 def velocity_term(sym: DesignSymbols, o: Objective) -> Term:
     """The inradius of a square arm's velocity set: ``t ||J^-T a_j|| <= v_j`` for every actuator."""
     v_max = np.asarray(sym.space.start.speed_limits, dtype=float)
-    const, c = flat(image_maps(sym.data, "MFE")[0]), ca.SX.sym("c", sym.k * sym.n)  # J^-T
-    directions = [ca.reshape(c, sym.k, sym.n) @ sym.A[:, j] for j in range(sym.m)]
+    JinvT = image_maps(sym.data, "MFE")[0]
+    if sym.A is None:  # A(q): the directions J^-T a_j(q) themselves
+        const, c = flat(JinvT @ sym.alignments), ca.SX.sym("c", sym.k * sym.m)
+        directions = [ca.reshape(c, sym.k, sym.m)[:, j] for j in range(sym.m)]
+    else:
+        const, c = flat(JinvT), ca.SX.sym("c", sym.k * sym.n)  # J^-T
+        directions = [ca.reshape(c, sym.k, sym.n) @ sym.A[:, j] for j in range(sym.m)]
     aux = ca.SX.sym("aux", 1)
     t = aux[0]
     norms = ca.Function("vn", [sym.r, sym.a, c], [ca.vertcat(*[ca.norm_2(dj) for dj in directions])]).map(sym.N)

@@ -17,9 +17,6 @@ def supports(problem: DesignProblem) -> str | None:
     """Why the NLP does not take ``problem`` (:func:`optimize.nlp.nlp_support`), or ``None``."""
     if (why := enumeration_reason(problem)) is not None:
         return why
-    if problem.space.start.posture_dependent:
-        return ("the NLP's terms hold one alignment matrix; moment arms that change with the posture (A(q)) are "
-                "solved by the convex back ends (fast, cvxpy_clarabel, cutting_plane)")
     return nlp.nlp_support(problem.space, problem.objective, problem.data, problem.constraint)
 
 

@@ -558,7 +558,7 @@ def _certificate_text(c) -> str:
         return f"global optimum (convex; optimality gap {_g(c.get('duality_gap'), 2)})"
     if c.get("kind") == "local":
         failed = len(c.get("failed_starts") or [])
-        extra = f", {failed} starts failed" if failed else ""
+        extra = f", {failed} start{'s' if failed > 1 else ''} failed" if failed else ""
         return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it{extra})"
     return str(c.get("kind"))
 
