@@ -1,5 +1,5 @@
 """Optimising the strengths of muscles whose moment arms change with the posture (``Actuation`` with :math:`A(q)`):
-every convex back end (the fast certified path, cvxpy + Clarabel, the cutting planes) takes the per-posture
+every back end (the fast certified path, cvxpy + Clarabel, the cutting planes, IPOPT) takes the per-posture
 alignment. References written here: the constant model against the constant alignment, the returned designs
 evaluated posture by posture with constant actuations built by hand, a refined grid over the strength split, and
 the back ends against each other."""
@@ -111,8 +111,15 @@ def test_ellipsoid_optimum_is_not_beaten_on_a_refined_grid():
     np.testing.assert_allclose(value(np.asarray(res.actuation.half_range)), res.value, rtol=1e-7)
 
 
-def test_nlp_declines_a_q_with_the_reason():
-    problem = design_problem(ARM, DesignSpace(SYMMETRIC, budget=1500.0), Q, ELLIPSOID)
+def test_nlp_takes_a_q_and_reaches_the_certified_convex_optimum():
+    """IPOPT takes A(q) (each posture's alignment among its constants): on a convex problem its best local optimum
+    is the certified global one of the convex back ends."""
+    space = DesignSpace(SYMMETRIC, budget=1500.0)
     from optimize.solvers import ipopt
 
-    assert "A(q)" in ipopt.supports(problem)
+    assert ipopt.supports(design_problem(ARM, space, Q, ELLIPSOID)) is None
+    convex = optimize_design(ARM, space, Q, ELLIPSOID, solver="convex", evaluate=False)
+    nlp = optimize_design(ARM, space, Q, ELLIPSOID, solver="nlp", starts=3, seed=0, evaluate=False)
+    assert convex.certificate.kind == "global" and nlp.solver == "IPOPT"
+    assert nlp.value == pytest.approx(convex.value, rel=1e-5)
+    np.testing.assert_allclose(nlp.half_range, convex.half_range, rtol=1e-3, atol=1e-3)
