@@ -31,9 +31,14 @@ lint: $(STAMP)
 
 PYTEST := MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
-# the fast tier; `make test-slow` runs the slow one (brute-force and IPOPT references, long real-process tests:
-# tests/conftest.py SLOW), `make test-full` both; CI runs both
-test: lint
+# lint, then the fast tier; `make test-slow` runs the slow one (brute-force and IPOPT references, long real-process
+# tests: tests/conftest.py SLOW), `make test-full` both; CI runs both. Beside mypy, the library's numba kernel is
+# compiled once into its cache (about 40 s the first time in a checkout), which the test workers then load instead
+# of each compiling it: two single-threaded jobs on two cores
+test: $(STAMP)
+	$(BIN)/ruff check manipulability optimize
+	@$(BIN)/python -c "from manipulability.section import compile_kernel; compile_kernel()" & kernel=$$!; \
+	$(BIN)/mypy; typed=$$?; wait $$kernel; compiled=$$?; test $$typed -eq 0 && test $$compiled -eq 0
 	$(PYTEST) -m "not slow" tests
 
 test-slow: $(STAMP)

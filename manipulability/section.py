@@ -196,6 +196,14 @@ def _basic_solution(E, e, lo, hi, x):
     return u, basis
 
 
+def compile_kernel() -> None:
+    """Compile the support kernel of :func:`batch_support` (numba), or load it from numba's cache: the first time
+    in a checkout takes about 40 s on a 2-core machine. ``make test`` calls it beside mypy, so that the test worker
+    processes load the kernel from the cache instead of each compiling it."""
+    JT = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])  # a 3-joint arm, 2-D task: one consistency row
+    batch_support(section_problem(JT, np.eye(3), -1.0, 1.0), np.eye(2))
+
+
 def batch_support(problem: SectionProblem, directions, *, bases=None, max_steps: int | None = None):
     r"""Exact supports :math:`\max\{(W^T d)^T u : E u = e, lo \le u \le hi\}` in D directions at once.
 
