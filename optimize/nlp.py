@@ -66,6 +66,9 @@ def _term_support(o: Objective, space: DesignSpace, data: PostureData) -> str | 
     if o.representation == "ellipsoid":
         if o.measure == "MFE" and not _prepare.s_form("MFE", data):
             return "the MFE ellipsoid of a redundant arm under gravity is not supported"
+        if space.start.posture_dependent and not _prepare.s_form(o.measure, data):
+            return (f"the {o.measure} ellipsoid of a redundant arm (its P-form) is not supported with moment arms that "
+                    "change with the posture")
         return None  # Objective itself rejects a support index and failures outside representation 'polytope'
     if o.representation == "mvie":
         if o.measure == "MFE" and not square and space.alignment_free:

@@ -2,8 +2,8 @@ r"""The terms of the NLP back end (:mod:`optimize.nlp`): each objective's per-po
 
 Symbols: ``r`` (m,) the half-ranges (box centres :math:`\rho_j r_j`), ``a`` (n_free,) the free alignment values,
 ``A`` the alignment with those entries symbolic (``None`` where the moment arms change with the posture: then
-:math:`A(q_i)` enters each posture's constants, through the output generators :math:`G A`, the factor :math:`K` or
-:math:`A^+`, the facet and support rows, and the alignment is never free); ``c`` one posture's constants (Jacobian,
+:math:`A(q_i)` enters each posture's constants, through the output generators :math:`G A`, the factor :math:`K`,
+the facet and support rows, and the alignment is never free); ``c`` one posture's constants (Jacobian,
 output map, facet rows) as a symbol, ``const`` (n_c, N) their values (column-major per matrix, :func:`flat`);
 ``aux`` one posture's auxiliary variables (epigraph bounds); ``g`` its constraints, all :math:`g \ge 0`. Every index
 is written without an SVD:
@@ -110,8 +110,11 @@ class DesignSymbols:
         self.centre_ratio = space.centre_ratio
         self.r = ca.SX.sym("r", self.m)
         self.a = ca.SX.sym("a", len(space.free_alignment))
-        #: A(q) at the postures (N, n, m) where the moment arms change with the posture, else None
-        self.alignments = space.fixed_alignment(data) if space.start.posture_dependent else None
+        #: the alignment as :mod:`optimize._prepare` takes it (:meth:`DesignSpace.fixed_alignment`): the start's
+        #: (n, m), or A(q) at the postures (N, n, m)
+        self.fixed_alignment = space.fixed_alignment(data)
+        #: A(q) (N, n, m) where the moment arms change with the posture, else None
+        self.alignments = self.fixed_alignment if space.start.posture_dependent else None
         self.A = symbolic_alignment(space, self.a) if self.alignments is None else None
 
     @property
@@ -121,12 +124,6 @@ class DesignSymbols:
         if self.A is None:
             raise AssertionError("moment arms that change with the posture have no one symbolic alignment")
         return self.A
-
-    @property
-    def fixed_alignment(self) -> np.ndarray:
-        """The alignment of a space whose alignment is not free, as :mod:`optimize._prepare` takes it: the start's
-        (n, m), or A(q) per posture (N, n, m)."""
-        return self.space.start.alignment if self.alignments is None else self.alignments
 
     def term(self, o: Objective, name: str, aux, c, const, outputs: tuple, bounds: tuple = ((), ()), init=None,
              **extra) -> Term:
@@ -214,13 +211,7 @@ class _ScaledShape:
             c = ca.SX.sym("c", m * k)
             K = ca.reshape(c, m, k)
             return K.T @ ca.diag(inv_r2) @ K, c, flat(K_num)
-        if sym.alignments is not None:  # P-form with A(q): each posture's A^+ among its constants
-            G_num = image_maps(data, o.measure, o.payload_mass)[0]
-            c = ca.SX.sym("c", k * n + m * n)
-            G, Ap = ca.reshape(c[: k * n], k, n), ca.reshape(c[k * n:], m, n)
-            P = o.c_comp**2 * (G @ ca.solve(Ap.T @ ca.diag(inv_r2) @ Ap, G.T))
-            return 0.5 * (P + P.T), c, np.vstack([flat(G_num), flat(np.linalg.pinv(sym.alignments))])
-        A = sym.symbolic_A
+        A = sym.symbolic_A  # the P-form with A(q) is declined (optimize.nlp.nlp_support)
         A_pinv = ca.solve(A @ A.T, A).T if sym.space.alignment_free else \
             ca.DM(np.linalg.pinv(sym.space.start.alignment))
         if self.s_form:
@@ -327,11 +318,11 @@ def _image_consts(sym: DesignSymbols, o: Objective) -> np.ndarray:
 def _image_generators(sym: DesignSymbols, c) -> tuple[list, ca.SX]:
     """The generators ``G a_j`` and bias ``b`` read from the constants of :func:`_image_consts` (symbolic in the
     free alignment, read as constants with A(q))."""
-    if sym.A is None:
+    if sym.alignments is not None:
         G = ca.reshape(c[: sym.k * sym.m], sym.k, sym.m)
         return [G[:, j] for j in range(sym.m)], c[sym.k * sym.m: sym.k * sym.m + sym.k]
     G = ca.reshape(c[: sym.k * sym.n], sym.k, sym.n)
-    return [G @ sym.A[:, j] for j in range(sym.m)], c[sym.k * sym.n: sym.k * sym.n + sym.k]
+    return [G @ sym.symbolic_A[:, j] for j in range(sym.m)], c[sym.k * sym.n: sym.k * sym.n + sym.k]
 
 
 def _cofactor(vectors: list):
@@ -511,12 +502,12 @@ def velocity_term(sym: DesignSymbols, o: Objective) -> Term:
     """The inradius of a square arm's velocity set: ``t ||J^-T a_j|| <= v_j`` for every actuator."""
     v_max = np.asarray(sym.space.start.speed_limits, dtype=float)
     JinvT = image_maps(sym.data, "MFE")[0]
-    if sym.A is None:  # A(q): the directions J^-T a_j(q) themselves
+    if sym.alignments is not None:  # A(q): the directions J^-T a_j(q) themselves
         const, c = flat(JinvT @ sym.alignments), ca.SX.sym("c", sym.k * sym.m)
         directions = [ca.reshape(c, sym.k, sym.m)[:, j] for j in range(sym.m)]
     else:
         const, c = flat(JinvT), ca.SX.sym("c", sym.k * sym.n)  # J^-T
-        directions = [ca.reshape(c, sym.k, sym.n) @ sym.A[:, j] for j in range(sym.m)]
+        directions = [ca.reshape(c, sym.k, sym.n) @ sym.symbolic_A[:, j] for j in range(sym.m)]
     aux = ca.SX.sym("aux", 1)
     t = aux[0]
     norms = ca.Function("vn", [sym.r, sym.a, c], [ca.vertcat(*[ca.norm_2(dj) for dj in directions])]).map(sym.N)

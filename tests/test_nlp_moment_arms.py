@@ -107,3 +107,17 @@ def test_line_muscles_nlp_reaches_the_certified_convex_optimum_of_a_concave_obje
     nlp = optimize_design(arm, space, q, objective, solver="nlp", starts=3, seed=0, evaluate=False)
     assert convex.certificate.kind == "global"
     assert nlp.value == pytest.approx(convex.value, rel=1e-5)
+
+
+def test_the_p_form_ellipsoid_of_a_redundant_arm_with_a_q_is_declined_with_the_reason():
+    """A redundant arm's DME ellipsoid (its P-form) is not taken with A(q): IPOPT says so in one line, and the
+    problem fails naming it rather than solving something else."""
+    from optimize.problem import design_problem
+    from optimize.solvers import ipopt
+
+    act = _stacked(Actuation(A3, np.ones(4)), Q3)
+    problem = design_problem(THREE, DesignSpace(act, budget=4.0), Q3, Objective("DME", "w_v", "ellipsoid", "mean"))
+    assert "P-form" in ipopt.supports(problem) and "posture" in ipopt.supports(problem)
+    with pytest.raises(Exception, match="P-form"):
+        optimize_design(THREE, DesignSpace(act, budget=4.0), Q3, Objective("DME", "w_v", "ellipsoid", "mean"),
+                        solver="nlp", starts=1)
