@@ -319,16 +319,16 @@ def _drawn_axes(tips: np.ndarray) -> tuple[int, int]:
     return first, second
 
 
-def _workspace_plane(arm: Arm, q: np.ndarray, reference: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str]:
-    """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, and a note on the projection; the
-    plane is the one the tip moves most in over ``q`` (or over the postures ``reference``, to draw a few postures in
-    the plane of many)."""
+def _workspace_plane(arm: Arm, q: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, str], str, tuple[int, int]]:
+    """Tip positions (N, 2) and base (2,) in the drawn plane, its axis labels, a note on the projection, and the
+    coordinates drawn (:func:`_drawn_axes`, to draw more in the same plane): the plane the tip moves most in over
+    ``q``."""
     tip = np.atleast_2d(arm.forward_kinematics(q))
     base = _base_position(arm)
     base = np.concatenate([base, np.zeros(max(0, tip.shape[1] - base.size))])[: tip.shape[1]]
     names = "xyz"
-    axes = _drawn_axes(tip if reference is None else np.atleast_2d(arm.forward_kinematics(reference)))
+    axes = _drawn_axes(tip)
     if tip.shape[1] <= 2:
         note = ""
     else:
@@ -336,7 +336,7 @@ def _workspace_plane(arm: Arm, q: np.ndarray, reference: np.ndarray | None = Non
         note = (f"tip positions projected on the {names[axes[0]]}-{names[axes[1]]} plane "
                 f"({names[other]} from {tip[:, other].min():.3g} to {tip[:, other].max():.3g} m)")
     labels = (f"tip {names[axes[0]]} {bracket(LENGTH_UNIT)}", f"tip {names[axes[1]]} {bracket(LENGTH_UNIT)}")
-    return tip[:, list(axes)], base[list(axes)], labels, note
+    return tip[:, list(axes)], base[list(axes)], labels, note, axes
 
 
 def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
@@ -368,7 +368,7 @@ def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                                          (_joint_label(rs, j), _joint_label(rs, k)), values, measure=measure,
                                          title=title, task_dim=arm.task_dim, baseline=baseline, labels=labels,
                                          notes=notes)
-    tip, base, xy_labels, note = _workspace_plane(arm, rs.q)
+    tip, base, xy_labels, note, _ = _workspace_plane(arm, rs.q)
     return plots.fig_indices_workspace(tip, base, xy_labels, values, measure=measure, title=title,
                                        task_dim=arm.task_dim, baseline=baseline, labels=labels,
                                        notes=([note] if note else []) + notes)
@@ -652,8 +652,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     assert sp is not None
     all_q = np.concatenate([r.requirement.postures if r.kind == "task_set" else r.requirement.q
                             for r in sp.requirements], axis=0)
-    tips, _, xy_labels, note = _workspace_plane(rs.arm, all_q)
-    axes = _drawn_axes(np.atleast_2d(rs.arm.forward_kinematics(all_q)))
+    tips, _, xy_labels, note, axes = _workspace_plane(rs.arm, all_q)
     panels = {}
     for name in o.sizing.ranking:
         res = o.sizing.results[name]
@@ -670,8 +669,7 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
             labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
                           f"{_named_at_limit(b.actuators)}")
             arms.append(_arm_points(rs, q, axes))
-            tip, _, _, _ = _workspace_plane(rs.arm, q[None, :], reference=all_q)
-            btips.append(tip[0])
+            btips.append(np.atleast_1d(rs.arm.forward_kinematics(q))[list(axes)])
             if len(seen) >= MAX_BINDING_DRAWN:
                 break
         panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2))
