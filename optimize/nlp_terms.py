@@ -51,7 +51,7 @@ import numpy as np
 
 from manipulability import zonotope
 from manipulability.arms.base import PostureData
-from manipulability.output_maps import image_generators, image_maps
+from manipulability.output_maps import image_maps
 
 from . import _prepare
 from .design_space import DesignSpace
@@ -308,11 +308,8 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
 def _image_consts(sym: DesignSymbols, o: Objective) -> np.ndarray:
     """The image map ``G`` and bias ``b`` of :func:`manipulability.output_maps.image_maps` per posture; with A(q)
     the generators ``G A(q)`` themselves (k x m) in place of ``G``."""
-    if sym.alignments is not None:
-        g, b = image_generators(sym.data, sym.alignments, o.measure, o.payload_mass)  # (N, m, k)
-        return np.vstack([flat(np.swapaxes(g, 1, 2)), b.T])
     G, b = image_maps(sym.data, o.measure, o.payload_mass)
-    return np.vstack([flat(G), b.T])
+    return np.vstack([flat(G if sym.alignments is None else G @ sym.alignments), b.T])
 
 
 def _image_generators(sym: DesignSymbols, c) -> tuple[list, ca.SX]:

@@ -38,6 +38,8 @@ def _stacked(act: Actuation, q: np.ndarray) -> Actuation:
 CASES = [
     ("MFE ellipsoid w_v", paper_arm(), case1(), Q2, Objective("MFE", "w_v", "ellipsoid", "mean", c_comp=C2)),
     ("MFE ellipsoid w_r", paper_arm(), case1(), Q2, Objective("MFE", "w_r", "ellipsoid", "mean", c_comp=C2)),
+    ("MFE polytope w_v", paper_arm(), case1(), Q2, Objective("MFE", "w_v", "polytope", "mean")),
+    ("MFE polytope w_r", paper_arm(), case1(), Q2, Objective("MFE", "w_r", "polytope", "geomean")),
     ("DME polytope w_v", paper_arm(), case1(), Q2, Objective("DME", "w_v", "polytope", "mean")),
     ("DME polytope w_r", paper_arm(), case1(), Q2, Objective("DME", "w_r", "polytope", "geomean")),
     ("MFE mvie w_v", paper_arm(), case1(), Q2, Objective("MFE", "w_v", "mvie", "mean")),
