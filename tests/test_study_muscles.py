@@ -309,3 +309,25 @@ def test_a_front_over_pull_only_muscles_tables_their_boxes_in_newtons(tmp_path):
                 assert f"{name} [0, {upper:.4g}] ({100 * r / total:.1f} %)" in row, row
                 assert cell == f"[0, {upper:.4g}]", cell
     assert removed  # the case is one where the optimiser removes a muscle
+
+
+def test_topologies_of_muscles_are_built_as_the_optimiser_left_them_and_not_compared_with_a_torque_arm(tmp_path):
+    """A topologies problem over pull-only muscles under gravity: each topology's optimum is built as the optimiser
+    left it (a muscle it sized to a numerical zero is removed, as for an optimize problem), and its table has no
+    "× conventional" column (muscle forces [N] and a joint-torque arm have no common total)."""
+    doc = _with(PLANAR, arm={**PLANAR["arm"], "gravity": 9.81},
+                actuators=[{**a, "limit": {**a["limit"], "bounds": [0, 2000]}} for a in PLANAR["actuators"]],
+                designs=[{"name": "mono", "actuators": ["extensor", "biceps", "triceps"], "baseline": True},
+                         {"name": "all"}],
+                optimize=[{"name": "volume", "kind": "topologies", "topologies": ["mono", "all"], "budget": 1000,
+                           "objective": {"measure": "MFE", "index": "w_v", "representation": "polytope"},
+                           "solver": {"starts": 2}}])
+    run = run_study(load_study(_study(tmp_path, doc)))
+    out = render(run, figures=False)
+    table = out.files["report.md"].decode().split("### volume (topologies)")[1].split("\n### ")[0]
+    assert "| rank | topology | optimal split | value | certificate |" in table and "× conventional" not in table
+    designs = {d["name"]: d for d in json.loads(out.files["results.json"])["designs"]}
+    for name in ("optimum_volume_mono", "optimum_volume_all"):
+        for a in designs[name]["actuators"]:
+            # as built: a limit is zero or a real share of the total, never an optimiser's numerical zero
+            assert a["upper"] == 0 or a["share"] > 1e-6, (name, a)

@@ -625,16 +625,19 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         L += _result_rows(res, index_unit(measure, index, int(doc["arm"]["task_dim"])),
                           conventional=_unit(doc) == "N m")
     elif p["kind"] == "topologies":
-        L.append("| rank | topology | optimal split | value | × conventional | certificate |")
-        L.append("|---|---|---|---|---|---|")
+        torques = _unit(doc) == "N m"  # beside muscle forces [N] a conventional arm of joint torques means nothing
+        L.append("| rank | topology | optimal split | value |" + (" × conventional |" if torques else "") +
+                 " certificate |")
+        L.append("|---|---|---|---|" + ("---|" if torques else "") + "---|")
         by_name = dict(zip(p["candidates"], res.get("results", [])))
         for k, name in enumerate(res.get("ranking", []), 1):
             r = by_name[name]
             d = designs.get(f"optimum_{p['name']}_{name}")
-            L.append(f"| {k} | {name} | {_split_text(d) if d else '-'} | {_g(r.get('value'), 6)} | "
-                     f"{_g(r.get('improvement_over_conventional'), 4)} | {_certificate_text(r.get('certificate'))} |")
-        L += ["", CONVENTIONAL_NOTE + " Each topology is ranked at its own optimal split on the same budget and "
-              "bounds."]
+            L.append(f"| {k} | {name} | {_split_text(d) if d else '-'} | {_g(r.get('value'), 6)} | " +
+                     (f"{_g(r.get('improvement_over_conventional'), 4)} | " if torques else "") +
+                     f"{_certificate_text(r.get('certificate'))} |")
+        L += ["", (CONVENTIONAL_NOTE + " " if torques else "") + "Each topology is ranked at its own optimal split "
+              "on the same budget and bounds."]
     elif p["kind"] == "pareto":
         L += _pareto_table(doc, p)
     L.append("")

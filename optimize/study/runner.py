@@ -325,8 +325,8 @@ def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Pr
     cmp = api.compare_topologies(rs.arm, candidates, rs.q, objective, budget=plan.budget, c_comp=c_over or None,
                                  **options)
     by_name = getattr(cmp, "by_name", None) or dict(zip(candidates, cmp.results))
-    optima = tuple(Design(f"optimum_{plan.name}_{d.name}", by_name[d.name].actuation, c_over.get(d.name, 1.0), False,
-                          False, f"optimum of {plan.name} for topology {d.name}") for d in plan.topologies)
+    optima = tuple(Design(f"optimum_{plan.name}_{d.name}", as_built(by_name[d.name].actuation), c_over.get(d.name, 1.0),
+                          False, False, f"optimum of {plan.name} for topology {d.name}") for d in plan.topologies)
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), cmp, optima)
 
 
