@@ -59,7 +59,8 @@ def _price(c, E, B, Binv, isb, at_hi, tola, s, y):  # pragma: no cover - compile
         y[k] = 0.0
         for t in range(r):
             y[k] += c[B[t]] * Binv[t, k]
-    s[:] = c
+    for j in range(m):
+        s[j] = c[j]
     for k in range(r):  # j innermost: independent, vectorisable
         for j in range(m):
             s[j] -= y[k] * E[k, j]
@@ -73,7 +74,8 @@ def _basics(E, e, lo, hi, span, B, Binv, x, xB, below, rhs):  # pragma: no cover
     position, its violation relative to its range)."""
     r, m = E.shape
     p, worst = 0, -np.inf
-    rhs[:] = e
+    for k in range(r):
+        rhs[k] = e[k]
     for j in range(m):  # k innermost: r independent sums
         for k in range(r):
             rhs[k] -= E[k, j] * x[j]
@@ -94,7 +96,8 @@ def _entering(E, Binv, p, to_lo, isb, at_hi, s, alpha):  # pragma: no cover - co
     """The dual ratio test for the leaving basic position ``p``: the entering effort, or -1 if none is eligible
     (alpha = row p of B^-1 E; alpha > 0 where the leaving goes to lo and the entering sits at hi, and so on)."""
     r, m = E.shape
-    alpha[:] = 0.0
+    for j in range(m):
+        alpha[j] = 0.0
     for k in range(r):  # j innermost: independent, vectorisable
         for j in range(m):
             alpha[j] += Binv[p, k] * E[k, j]
@@ -132,10 +135,14 @@ def _one(c, E, e, lo, hi, span, B, x, limit, feas):  # pragma: no cover - compil
     r, m = E.shape
     isb = np.zeros(m, dtype=np.bool_)
     at_hi = np.zeros(m, dtype=np.bool_)
-    isb[B] = True
+    for t in range(r):
+        isb[B[t]] = True
     Binv = np.empty((r, r))
     _inverse(E, B, Binv)
-    tola = 1e-12 * max(np.max(np.abs(c)), 1e-300)
+    cmax = 0.0
+    for j in range(m):
+        cmax = max(cmax, abs(c[j]))
+    tola = 1e-12 * max(cmax, 1e-300)
     s, alpha = np.empty(m), np.empty(m)  # work arrays
     xB, below, y, rhs, w, piv = np.empty(r), np.empty(r), np.empty(r), np.empty(r), np.empty(r), np.empty(r)
     steps = 0
@@ -148,7 +155,8 @@ def _one(c, E, e, lo, hi, span, B, x, limit, feas):  # pragma: no cover - compil
             x[j] = hi[j] if at_hi[j] else (0.0 if isb[j] else lo[j])
         p, worst = _basics(E, e, lo, hi, span, B, Binv, x, xB, below, rhs)
         if worst <= feas or steps > limit:
-            x[B] = xB
+            for t in range(r):
+                x[B[t]] = xB[t]
             return CONVERGED if worst <= feas else STEP_LIMIT
         to_lo = below[p] > 0  # the leaving effort goes to this bound
         q = _entering(E, Binv, p, to_lo, isb, at_hi, s, alpha)
@@ -166,9 +174,14 @@ def dual_simplex(C, E, e, lo, hi, bases, limit, feas):  # pragma: no cover - com
     """Supports for the D objective rows ``C`` (D, m) from ``bases`` (D, r): ``(x (D, m), bases (D, r), status (D,))``
     with ``x`` clipped to the box; ``status`` per :data:`CONVERGED`, :data:`STEP_LIMIT`, :data:`INFEASIBLE`."""
     D, m = C.shape
-    span = np.maximum(hi - lo, 1e-300)
+    span = np.empty(m)
+    for j in range(m):
+        span[j] = max(hi[j] - lo[j], 1e-300)
     x = np.empty((D, m))
-    B = bases.copy()
+    B = np.empty_like(bases)
+    for i in range(D):
+        for t in range(bases.shape[1]):
+            B[i, t] = bases[i, t]
     status = np.zeros(D, dtype=np.int64)
     for i in range(D):
         status[i] = _one(C[i], E, e, lo, hi, span, B[i], x[i], limit, feas)
