@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import collections.abc
 import functools
+import io
 import logging
 import textwrap
 from dataclasses import dataclass
@@ -72,6 +73,7 @@ __all__ = [
     "fig_output_regions",
     "fig_shapes_along_arm",
     "fig_indices_vs_theta2",
+    "figure_bytes",
     "save_figure",
     "paper_figures",
     "OUTPUT_UNITS",
@@ -584,14 +586,37 @@ def fig_indices_vs_theta2(
     return fig
 
 
+def figure_bytes(fig: Figure, formats: Sequence[str], dpi: float, metadata: dict | None = None) -> dict[str, bytes]:
+    """``{format: bytes}`` of ``fig`` in each of ``formats``, laid out once.
+
+    ``savefig`` lays a figure out (constrained layout, a full draw without rendering) before each format it writes;
+    here the first format lays it out and the others reuse that layout, which saves about a third of the time of
+    a PNG-and-SVG pair. ``metadata`` maps a format to its ``savefig`` metadata.
+    """
+    engine = fig.get_layout_engine()
+    out = {}
+    # set_layout_engine(None) follows these rc parameters: with both off it removes the engine
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        try:
+            for fmt in formats:
+                buf = io.BytesIO()
+                fig.savefig(buf, format=fmt, dpi=dpi, metadata=(metadata or {}).get(fmt))
+                out[fmt] = buf.getvalue()
+                fig.set_layout_engine(None)  # laid out: the next formats draw with the same positions
+        finally:
+            fig.set_layout_engine(engine)
+    return out
+
+
 def save_figure(fig: Figure, out_dir, stem: str, formats: Sequence[str] = ("png", "svg"), dpi: int = 130) -> list[Path]:
-    """Write ``fig`` as ``out_dir/stem.<fmt>`` for each format; returns the paths."""
+    """Write ``fig`` as ``out_dir/stem.<fmt>`` for each format (laid out once: :func:`figure_bytes`); returns the
+    paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for fmt in formats:
+    for fmt, data in figure_bytes(fig, formats, dpi).items():
         p = out / f"{stem}.{fmt}"
-        fig.savefig(p, dpi=dpi)
+        p.write_bytes(data)
         paths.append(p)
         log.info("wrote %s", p)
     return paths

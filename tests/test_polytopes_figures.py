@@ -46,3 +46,26 @@ def test_figure_argument_validation():
         fig_polytope_ellipses(sample_3dof(), [("x", case1())], np.zeros(3))
     with pytest.raises(ShapeError, match="needs three actuators"):
         protrusion_over_splits(paper_arm(), PAPER_POSTURE, alignment=np.eye(2))
+
+
+def test_figure_bytes_lays_out_once_as_savefig_does(tmp_path):
+    """The first format is savefig's own bytes; the next reuse its layout, which puts the axes within 2 % of the
+    figure of where savefig's own layout of that format does (text extents differ a little between resolutions);
+    the figure keeps its layout engine."""
+    import io
+
+    from manipulability.figures import figure_bytes
+
+    fig = fig_polytope_ellipses(paper_arm(), [("case 1", case1())], PAPER_POSTURE)
+    engine = fig.get_layout_engine()
+    assert engine is not None
+    files = figure_bytes(fig, ("png", "svg"), 110, {"png": {"Software": None}})
+    assert list(files) == ["png", "svg"] and fig.get_layout_engine() is engine
+    laid_out = [ax.get_position().bounds for ax in fig.axes]
+    ref = fig_polytope_ellipses(paper_arm(), [("case 1", case1())], PAPER_POSTURE)
+    png = io.BytesIO()
+    ref.savefig(png, format="png", dpi=110, metadata={"Software": None})
+    assert files["png"] == png.getvalue()
+    ref.savefig(io.BytesIO(), format="svg", dpi=110)
+    np.testing.assert_allclose(laid_out, [ax.get_position().bounds for ax in ref.axes], atol=0.02)
+    assert files["svg"].lstrip().startswith(b"<?xml") and b"</svg>" in files["svg"]

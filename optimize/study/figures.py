@@ -18,7 +18,6 @@ Whether a requested figure can be drawn is checked when the study is resolved
 
 from __future__ import annotations
 
-import io
 import logging
 import warnings
 from typing import Callable
@@ -678,6 +677,10 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
                                        notes=[note] if note else [])
 
 
+#: The ``savefig`` metadata of each format: no date in an SVG nor software version in a PNG, so that a run's figures
+#: are the same bytes each time.
+_METADATA = {"svg": {"Date": None}, "png": {"Software": None}}
+
 #: How each kind of figure (``figures[].kind``) is drawn.
 _FIGURES: dict[str, Callable[[StudyRun, FigureSpec], Figure]] = {
     "capability": _capability_figure,
@@ -709,11 +712,7 @@ def render_figures(run: StudyRun, *, dpi: int | None = None) -> dict:
     with matplotlib.rc_context({"svg.hashsalt": "actdesign", "svg.fonttype": "path"}), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the same warnings were collected as notes while evaluating
         for spec in run.study.study.figures:
-            fig = build_figure(run, spec)
-            for fmt in formats:
-                buf = io.BytesIO()
-                meta = {"Date": None} if fmt == "svg" else {"Software": None}
-                fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
-                out[f"figures/{spec.stem}.{fmt}"] = buf.getvalue()
+            files = F.figure_bytes(build_figure(run, spec), formats, dpi, _METADATA)
+            out.update({f"figures/{spec.stem}.{fmt}": data for fmt, data in files.items()})
     return out
 
