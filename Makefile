@@ -31,15 +31,19 @@ lint: $(STAMP)
 
 PYTEST := MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
-# lint, then the fast tier; `make test-slow` runs the slow one (brute-force and IPOPT references, long real-process
-# tests: tests/conftest.py SLOW), `make test-full` both; CI runs both. Beside mypy, the library's numba kernel is
-# compiled once into its cache (about 40 s the first time in a checkout), which the test workers then load instead
-# of each compiling it: two single-threaded jobs on two cores
+# lint and the fast tier; `make test-slow` runs the slow one (brute-force and IPOPT references, long real-process
+# tests: tests/conftest.py SLOW), `make test-full` both; CI runs both. ruff runs first (a second); mypy (about 30 s
+# single-threaded on a fresh clone) runs beside the tests, its output shown after them, and either failing fails the
+# target: run before the tests, it left one core idle. Beside mypy, the library's numba kernel is compiled once into
+# its cache (about 11 s the first time in a checkout) before the test workers start, so that they load it instead
+# of each compiling it
 test: $(STAMP)
 	$(BIN)/ruff check manipulability optimize
-	@$(BIN)/python -c "from manipulability.section import compile_kernel; compile_kernel()" & kernel=$$!; \
-	$(BIN)/mypy; typed=$$?; wait $$kernel; compiled=$$?; test $$typed -eq 0 && test $$compiled -eq 0
-	$(PYTEST) -m "not slow" tests
+	@typed_out=$$(mktemp); $(BIN)/mypy > $$typed_out 2>&1 & typed=$$!; \
+	$(BIN)/python -c "from manipulability.section import compile_kernel; compile_kernel()" && \
+	$(PYTEST) -m "not slow" tests; tested=$$?; \
+	wait $$typed; typed_rc=$$?; cat $$typed_out; rm -f $$typed_out; \
+	test $$typed_rc -eq 0 && test $$tested -eq 0
 
 test-slow: $(STAMP)
 	$(PYTEST) -m slow tests
