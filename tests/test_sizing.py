@@ -150,7 +150,7 @@ def test_the_registry_keeps_sizing_and_design_solvers_apart():
 
 @pytest.mark.parametrize("case, match", [
     ("dme_singular", "singular posture"),
-    ("pull_only", "no actuator can give"),
+    ("pull_only", "no actuator gives"),
     ("speed_bound", "above its largest allowed speed limit"),
     ("limit_bound", "no design within limit_bounds"),
     ("velocity_singular", "singular posture"),
@@ -204,3 +204,37 @@ def test_bounds_as_an_array_and_candidates_as_a_list():
     assert set(cmp.results) == {"candidate 1", "candidate 2"}
     with pytest.raises(ValueDomainError, match="speed_limits"):
         sizing_margin(paper_arm(), case1(), TaskSetRequirement("velocity", PAPER_Q, box_vertices([0.1, 0.1])))
+
+
+def test_tendons_whose_pulls_cannot_combine_into_a_required_torque_are_refused_and_the_others_ranked():
+    """Three pull-only tendons on three joints whose moment arms do not span every torque direction positively
+    (no positive null vector): a fingertip force box under gravity needs joint torques outside the cone of their
+    pulls. The candidate is refused naming a sample that linprog confirms is outside that cone; a fourth tendon
+    makes the set positively spanning and that candidate is sized and ranked (the facet row of such a cone has
+    coefficients that are rounding zeros, a_i x a_j dotted with a_i, not exact zeros)."""
+    from scipy.optimize import linprog
+
+    finger = PlanarArm([0.045, 0.025, 0.02], [0.02, 0.012, 0.008], gravity=9.81)
+    cols = {"fdp": [0.010, 0.008, 0.006], "fds": [0.010, 0.008, 0.0], "ext": [-0.008, -0.006, -0.004],
+            "intr": [0.004, -0.002, -0.002]}
+    three = Actuation(np.array([cols[a] for a in ("fdp", "ext", "intr")]).T, (np.zeros(3), np.full(3, 50.0)))
+    four = Actuation(np.array(list(cols.values())).T, (np.zeros(4), np.full(4, 40.0)))
+    q = np.radians([[30, 50, 30], [10, 30, 20]])
+    req = TaskSetRequirement("MFE", q, box_vertices([5.0, 5.0]), name="pinch")
+    with pytest.raises(ValueDomainError, match=r"pinch: no design can meet it: at posture \d .*, vertex \d ") as err:
+        size_actuators(finger, three, req)
+    import re
+
+    p, v = map(int, re.search(r"posture (\d) .*, vertex (\d) ", str(err.value)).groups())
+    data = finger.posture_data(q[p:p + 1])
+    tau = data.J[0].T @ req.vertices[v] + data.gravity[0]
+    assert linprog(np.ones(3), A_eq=three.alignment, b_eq=tau, bounds=[(0, None)] * 3).status == 2  # infeasible
+    both = compare_sizing(finger, {"three": three, "four": four}, req)
+    assert both.ranking == ("four",) and "pinch: no design can meet it" in both.infeasible["three"]
+    sized = both.results["four"]
+    for p in range(2):  # the sized four tendons give every required torque within their limits
+        data = finger.posture_data(q[p:p + 1])
+        for f in req.vertices:
+            tau = data.J[0].T @ f + data.gravity[0]
+            res = linprog(np.ones(4), A_eq=four.alignment, b_eq=tau, bounds=list(zip(np.zeros(4), sized.limits)))
+            assert res.status == 0

@@ -628,13 +628,15 @@ def _check_rows(name: str, req, rows: FacetRows) -> None:
     """A row no limits can meet (a torque direction no actuator pushes, e.g. pull-only muscles) is refused with
     the sample it comes from."""
     need = rows.fixed + rows.demand
-    most = np.where(rows.coeff > 0, np.inf, 0.0).sum(axis=1) if rows.coeff.size else np.zeros(0)
-    bad = (most == 0) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
+    # a coefficient below 1e-9 of the largest is a rounding zero (a facet normal a_i x a_j dotted with a_i); the
+    # limits it would need are beyond the 1e6 capacity ratio a design may have
+    pushes = rows.coeff > 1e-9 * float(np.max(np.abs(rows.coeff), initial=0.0))
+    bad = ~pushes.any(axis=1) & (need > 1e-9 * max(1.0, float(np.max(np.abs(need), initial=0.0))))
     if np.any(bad):
         raise InfeasibleRequirement(
             f"{name}: no design can meet it: at {_where(req, int(rows.sample[int(np.argmax(bad))]))} the required "
-            "output needs a torque no actuator can give in that direction (check the actuators' moment arms and "
-            "pull-only limits)")
+            "output needs a torque in a direction no actuator gives, alone or with the others (check the actuators' "
+            "moment arms and pull-only limits)")
 
 
 def _velocity_block(arm: Arm, name: str, i: int, req: TaskSetRequirement) -> SpeedBlock:
