@@ -331,3 +331,60 @@ def test_topologies_of_muscles_are_built_as_the_optimiser_left_them_and_not_comp
         for a in designs[name]["actuators"]:
             # as built: a limit is zero or a real share of the total, never an optimiser's numerical zero
             assert a["upper"] == 0 or a["share"] > 1e-6, (name, a)
+
+
+#: A three-joint finger with four tendons over pulleys of fixed radii: joints coefficients are moment arms [m] and
+#: each tendon's limit a tension [N] (unit: N).
+FINGER: dict[str, Any] = {
+    "name": "finger",
+    "arm": {"type": "planar", "lengths": [0.045, 0.025, 0.02], "masses": [0.02, 0.012, 0.008], "gravity": 9.81},
+    "actuators": [
+        {"name": "fdp", "unit": "N", "joints": {"joint1": 0.010, "joint2": 0.008, "joint3": 0.006},
+         "limit": {"lower": 0, "upper": 40, "bounds": [0, 60]}},
+        {"name": "fds", "unit": "N", "joints": {"joint1": 0.010, "joint2": 0.008},
+         "limit": {"lower": 0, "upper": 40, "bounds": [0, 60]}},
+        {"name": "ext", "unit": "N", "joints": {"joint1": -0.008, "joint2": -0.006, "joint3": -0.004},
+         "limit": {"lower": 0, "upper": 40, "bounds": [0, 60]}},
+        {"name": "intr", "unit": "N", "joints": {"joint1": 0.004, "joint2": -0.002, "joint3": -0.002},
+         "limit": {"lower": 0, "upper": 40, "bounds": [0, 60]}},
+    ],
+    "postures": {"type": "list", "angles": [[30, 50, 30], [10, 30, 20]]},
+    "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+    "optimize": [{"name": "strongest", "budget": 80,
+                  "objective": {"measure": "MFE", "index": "w_m", "representation": "polytope", "aggregate": "min"}}],
+}
+
+
+def test_tendons_over_pulleys_are_forces_in_newtons_with_no_automatic_torque_arm(tmp_path):
+    """Tendons written with joints and unit: N: limits in N in the report and results, no automatic conventional
+    arm of joint torques (a tendon's 40 N at 0.01 m is 0.4 N m: a torque arm of the same total would be 100x
+    stronger), so the optimum is compared with the start design only; a design named base is the baseline, listed
+    once; the optimum's value is the library's exact w_m of its actuation (an independent evaluation)."""
+    from manipulability.polytopes import capability_polytope
+
+    doc = _with(FINGER, designs=[{"name": "base", "description": "four tendons of 40 N"},
+                                 {"name": "no_fds", "actuators": ["fdp", "ext", "intr"]}])
+    rs = load_study(_study(tmp_path, doc))
+    assert [d.name for d in rs.designs] == ["base", "no_fds"] and rs.designs[0].baseline
+    out = render(run_study(rs), figures=False)
+    doc_out = json.loads(out.files["results.json"])
+    report = out.files["report.md"].decode()
+    assert doc_out["limit_unit"] == "N" and all(d["limit_unit"] == "N" for d in doc_out["designs"])
+    assert "conventional" not in [d["name"] for d in doc_out["designs"]]
+    assert "| design | c_comp | total output [N] | limits [N] (share of total) |" in report
+    assert "× conventional" not in report.split("### strongest (optimize)")[1]
+    optimum = next(d for d in doc_out["designs"] if d["name"] == "optimum_strongest")
+    from manipulability.actuation import Actuation
+
+    act = Actuation(np.array(optimum["alignment"]), ([a["lower"] for a in optimum["actuators"]],
+                                                      [a["upper"] for a in optimum["actuators"]]), allow_zero=True)
+    worst = min(capability_polytope(rs.arm, act, q, measure="MFE").inradius for q in rs.q)
+    problem = next(p for p in doc_out["problems"] if p["name"] == "strongest")
+    assert problem["result"]["value"] == pytest.approx(worst, rel=1e-6)
+
+
+def test_a_path_actuator_given_unit_n_m_is_refused_naming_the_key(tmp_path):
+    doc = _with(PLANAR, actuators=[{**PLANAR["actuators"][0], "unit": "N m"}] + PLANAR["actuators"][1:])
+    with pytest.raises(StudyError, match=r"actuators\[0\]\.unit: an actuator along a path \(line\) gives a force "
+                                         r"in N, got unit N m"):
+        load_study(_study(tmp_path, doc))

@@ -114,9 +114,13 @@ its limit is then a tension [N], pull-only `{lower: 0, upper: F_max}`. Give exac
   equivalent URDF (the same joints in the same order); without `limit` the muscle's pull-only box is
   `[0, max isometric force]`.
 
+A tendon over pulleys of fixed radii (a tendon-driven hand's tendon matrix) keeps `joints`, with the radii in m as
+its coefficients and `unit: N`: its limit is then a tension [N] too, `{lower: 0, upper: F_max}` for a tendon that
+only pulls.
+
 A body is a link index on a planar arm (0 the base, 1 .. n the links; a point `[x, y]` in the link's frame, origin at
-its proximal joint, x along the link) or a frame name on a URDF arm (a point `[x, y, z]` in that frame). A study whose
-actuators are all muscles has no automatic conventional arm (joint torques in N m and muscle forces in N have no
+its proximal joint, x along the link) or a frame name on a URDF arm (a point `[x, y, z]` in that frame). A study with
+a force actuator (a muscle, a tendon) has no automatic conventional arm (joint torques in N m and forces in N have no
 common total): the actuators' own limits are the baseline unless a design says `baseline: true`.
 `configs/arm7_muscles.yaml` (a 7-joint URDF arm with 27 muscles) and `configs/osim_planar_arm.yaml` (an OpenSim
 arm) are complete studies; a two-joint arm with four muscles:

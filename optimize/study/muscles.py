@@ -38,10 +38,7 @@ from manipulability.moment_arms import ConstantMomentArms, MomentArmModel, Momen
 from .errors import StudyError
 from .schema import ActuatorSpec, LimitSpec, PointSpec, Study
 
-__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit", "FORCE_SOURCES"]
-
-#: Actuator sources whose limit is a force [N] (a path pulling with tension u); a joints actuator's is a torque.
-FORCE_SOURCES = ("line", "via_points", "table", "osim")
+__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit"]
 
 
 class StudyMomentArms(MomentArmModel):
@@ -300,9 +297,10 @@ def actuation_of(model: StudyMomentArms, arm: Arm, limits, names, speed_limits, 
 
 def limit_unit(study: Study, names=None) -> str:
     """The unit of the limits of a study's actuators (``names`` only, if given): N m for joint torques (``joints``),
-    N for forces along a path (line, via_points, table, osim), ``N or N m`` when a design mixes them."""
+    N for forces (along a path: line, via_points, table, osim; or ``joints`` with ``unit: N``), ``N or N m`` when a
+    design mixes them."""
     acts = [a for a in study.actuators if names is None or a.name in names]
-    forces = {a.source in FORCE_SOURCES for a in acts}
+    forces = {a.force for a in acts}
     if forces == {True}:
         return "N"
     if forces == {False} or not forces:

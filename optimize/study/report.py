@@ -361,7 +361,7 @@ def _g(x, digits: int = 4) -> str:
 
 
 def _unit(doc: dict) -> str:
-    """The unit of the study's actuator limits: N m (joint torques), N (muscle forces) or both."""
+    """The unit of the study's actuator limits: N m (joint torques), N (muscle and tendon forces) or both."""
     return str(doc.get("limit_unit", "N m"))
 
 
@@ -569,7 +569,8 @@ def _split_text(d: dict) -> str:
 
 def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
     """The result table of a design problem; ``conventional`` False leaves out the comparison with the automatic
-    conventional arm (one torque actuator per joint, the same total), which has no meaning beside muscle forces."""
+    conventional arm (one torque actuator per joint, the same total), which has no meaning beside forces (muscles,
+    tendons)."""
     u = f" [{unit}]" if unit else ""
     if not conventional:
         return [
@@ -579,8 +580,8 @@ def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
             f"{_g(res.get('improvement_over_start'), 4)} | {res.get('solver', '-')} | {res.get('status', '-')} | "
             f"{res.get('iterations', '-')} | {_certificate_text(res.get('certificate'))} |",
             "",
-            "No comparison with a conventional arm (one joint-torque actuator per joint of the same total): muscle "
-            "forces [N] and joint torques [N m] have no common total.",
+            "No comparison with a conventional arm (one joint-torque actuator per joint of the same total): forces "
+            "[N] (muscles, tendons) and joint torques [N m] have no common total.",
         ]
     return [
         f"| value{u} | start value{u} | × start | conventional value{u} | × conventional | solver | status | "
@@ -625,7 +626,7 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
         L += _result_rows(res, index_unit(measure, index, int(doc["arm"]["task_dim"])),
                           conventional=_unit(doc) == "N m")
     elif p["kind"] == "topologies":
-        torques = _unit(doc) == "N m"  # beside muscle forces [N] a conventional arm of joint torques means nothing
+        torques = _unit(doc) == "N m"  # beside forces [N] (muscles, tendons) a joint-torque arm means nothing
         L.append("| rank | topology | optimal split | value |" + (" × conventional |" if torques else "") +
                  " certificate |")
         L.append("|---|---|---|---|" + ("---|" if torques else "") + "---|")

@@ -503,7 +503,8 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
 
     _check_candidates(arm, study)
     base, designs = _with_baseline(arm, study, base, [_design(arm, study, i, d, model)
-                                                      for i, d in enumerate(study.designs)], muscles=model is not None)
+                                                      for i, d in enumerate(study.designs)],
+                                   forces=any(a.force for a in study.actuators))
 
     if "velocity" in study.evaluate.measures:
         for d in designs:
@@ -513,6 +514,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     posture_sets, skipped, skipped_q, q = _postures(arm, study, reduced, planar_limits)
     if model is not None:
         model.check(arm, q)
+    if any(a.force for a in study.actuators):
         _check_figure_designs(study, designs)
 
     _check_figures(arm, study, planar_limits)
@@ -532,17 +534,22 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
 
 
-def _with_baseline(arm: Arm, study: Study, base: Design, designs: list, *, muscles: bool):
+def _with_baseline(arm: Arm, study: Study, base: Design, designs: list, *, forces: bool):
     """The study's designs with exactly one baseline, first: the one marked, else a design called conventional, else
-    an automatic conventional arm of the base's total (joint torques), or, for muscles, the base design itself
-    (muscle forces [N] and joint torques [N m] have no common total). Returns ``(base, designs)``."""
+    an automatic conventional arm of the base's total (joint torques), or, where any actuator gives a force (a
+    muscle, a tendon), the base design itself (forces [N] and joint torques [N m] have no common total). Returns
+    ``(base, designs)``."""
     if not any(d.baseline for d in designs):
         conv = [k for k, d in enumerate(designs) if d.name == "conventional"]
         if conv:
             d = designs[conv[0]]
             designs[conv[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
-        elif muscles:
-            if study.designs:
+        elif forces:
+            own = [k for k, d in enumerate(designs) if d.name == base.name]
+            if own:  # the file's own design named base is the baseline
+                d = designs[own[0]]
+                designs[own[0]] = Design(d.name, d.actuation, d.c_comp, True, False, d.description)
+            elif study.designs:
                 designs.insert(0, Design(base.name, base.actuation, 1.0, True, False, base.description))
             else:
                 base = Design(base.name, base.actuation, 1.0, True, False, base.description)
@@ -572,15 +579,15 @@ def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
 
 
 def _check_figure_designs(study: Study, designs: list[Design]) -> None:
-    """A figure of a study with posture-dependent actuators draws designs it has: there is no automatic conventional
-    arm (the schema admits one by name, not knowing the actuators' kinds)."""
+    """A figure of a study with force actuators (muscles, tendons) draws designs it has: there is no automatic
+    conventional arm (the schema admits one by name, not knowing the actuators' kinds)."""
     have = [d.name for d in designs]
     for i, f in enumerate(study.figures):
         for j, name in enumerate(f.designs or []):
             if name not in have and not name.startswith(("optimum_", "sized_")):
-                raise StudyError(f"figures[{i}].designs[{j}]", f"unknown design {name!r}; a study whose actuators' "
-                                                               "moment arms change with posture has no automatic "
-                                                               f"conventional arm; designs are {', '.join(have)}")
+                raise StudyError(f"figures[{i}].designs[{j}]", f"unknown design {name!r}; a study with force actuators "
+                                                               "(muscles, tendons) has no automatic conventional "
+                                                               f"arm; designs are {', '.join(have)}")
 
 
 def _check_trajectory_figures(study: Study, plans) -> None:

@@ -756,7 +756,8 @@ class ActuatorSpec(StrictModel):
     ``osim`` (a muscle of an OpenSim model) says where its moment arms come from. A path of length ``l(q)`` pulling
     with tension ``u`` [N] gives joint torques :math:`\tau = A(q) u` with :math:`A(q) = -\partial l/\partial q^T`
     [m], so the limit of a line, via-point, table or osim actuator is a force [N] (pull-only: ``{lower: 0, upper:
-    F_max}``), that of a joints actuator a torque [N m]."""
+    F_max}``), that of a joints actuator a torque [N m] unless it says ``unit: N`` (a tendon over pulleys of fixed
+    radii, its coefficients moment arms in m)."""
 
     name: Name = Field(description="unique actuator name")
     joints: Annotated[dict[str, NonZeroReal], BeforeValidator(_mapping(32, min_len=1, what="joints"))] | None = Field(
@@ -776,6 +777,13 @@ class ActuatorSpec(StrictModel):
                                                   "make it free; N m for a joints actuator, N for line, via_points, "
                                                   "table and osim; required except for osim, whose default is the "
                                                   "muscle's pull-only box [0, max isometric force]")
+    unit: Literal["N m", "N"] | None = Field(
+        None, description="what the actuator gives: N m (a torque; its joints coefficients are ratios, the default "
+                          "of joints) or N (a force, a tendon or cable over pulleys: its joints coefficients are "
+                          "moment arms in m; every line, via_points, table and osim actuator is one). A study with a "
+                          "force actuator has no automatic conventional arm: forces and joint torques have no common "
+                          "total",
+        exclude_if=lambda v: v is None)  # left out of the dump when not given: the content hash of a study without it
     speed_limit: SpeedLimit | None = Field(None, description="actuator speed limit, |actuator speed| <= speed_limit "
                                                              "with actuator speed = A^T qdot (needed by the velocity "
                                                              "measure)")
@@ -791,7 +799,14 @@ class ActuatorSpec(StrictModel):
             raise _keyed(given[1], f"{expected}, got {' and '.join(given)}")
         if self.limit is None and self.osim is None:
             raise _keyed("limit", "missing required key (only an osim muscle takes its limit from the model)")
+        if self.unit == "N m" and given[0] != "joints":
+            raise _keyed("unit", f"an actuator along a path ({given[0]}) gives a force in N, got unit N m")
         return self
+
+    @property
+    def force(self) -> bool:
+        """Whether the actuator gives a force [N] (a path, or joints with ``unit: N``), else a torque [N m]."""
+        return self.unit == "N" or self.source != "joints"
 
     @property
     def source(self) -> str:
@@ -1673,6 +1688,9 @@ def _unique(names: Sequence[str | None], key: str, what: str) -> list[PydanticCu
 def _unknown(what: str, name: str, valid) -> str:
     valid = list(valid)
     shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
+    if what == "design" and name == "base":  # the default design, gone once a study lists its own
+        return ("unknown design 'base': a study with designs has no base (the actuators as given exist as base only "
+                f"in a study without designs); add {{name: base}} to designs, or name one of: {shown}")
     return f"unknown {what} {show(name)}; expected one of: {shown}" if valid else \
         f"unknown {what} {show(name)}; there are none"
 
