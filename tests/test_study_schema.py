@@ -166,6 +166,9 @@ def test_content_hash_ignores_spelling_but_not_values():
     (lambda d: d.update(optimize=[{"name": "p", "start": "nope", "objective": {"measure": "MFE",
                                                                                 "index": "w_v"}}]),
      "optimize[0].start", "unknown design 'nope'"),
+    (lambda d: d.update(optimize=[{"name": "p", "start": "base", "objective": {"measure": "MFE", "index": "w_v"}}]),
+     "optimize[0].start", "a study with designs has no base (the actuators as given exist as base only in a study "
+                          "without designs); add {name: base} to designs, or name one of: conventional"),
     (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto", "objective": {"measure": "MFE",
                                                                                  "index": "w_v"}}]),
      "optimize[0].objectives", "two objectives"),
