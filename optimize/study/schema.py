@@ -777,7 +777,7 @@ class ActuatorSpec(StrictModel):
                                                   "make it free; N m for a joints actuator, N for line, via_points, "
                                                   "table and osim; required except for osim, whose default is the "
                                                   "muscle's pull-only box [0, max isometric force]")
-    unit: Literal["N m", "N"] | None = Field(
+    unit: Annotated[str, BeforeValidator(_choice("N m", "N"))] | None = Field(
         None, description="what the actuator gives: N m (a torque; its joints coefficients are ratios, the default "
                           "of joints) or N (a force, a tendon or cable over pulleys: its joints coefficients are "
                           "moment arms in m; every line, via_points, table and osim actuator is one). A study with a "
