@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import scipy.optimize
 
 from manipulability.arms.base import PostureData
 from manipulability.errors import SolverError, ValueDomainError
@@ -212,6 +213,59 @@ def _limit_bounds(space: DesignSpace, terms) -> tuple[np.ndarray, np.ndarray]:
     return lo_r, hi_r
 
 
+def _best_inradius(space: DesignSpace, term: Term, rows: tuple[np.ndarray, np.ndarray], p: int, lo_r,
+                   hi_r) -> float:
+    r"""The largest inradius about the operating point at posture ``p`` over the design space, an LP (HiGHS):
+    :math:`\max t` s.t. :math:`t \le e_i + C_i r` for every facet, the budget, ties, bounds and holding rows."""
+    e, C = rows[0][p], rows[1][p]
+    m = space.n_actuators
+    a_ub = [np.hstack([-C, np.ones((C.shape[0], 1))])] + [np.hstack([-Ch, np.zeros((Ch.shape[0], 1))])
+                                                          for _, Ch in term.holds]
+    b_ub = [e] + [eh for eh, _ in term.holds]
+    a_eq, b_eq = [], []
+    if space.budget is not None:
+        a_eq.append(np.append(space.budget_weights, 0.0))
+        b_eq.append(space.budget)
+    for group in space.ties:
+        for j in group[1:]:
+            row = np.zeros(m + 1)
+            row[j], row[group[0]] = 1.0, -1.0
+            a_eq.append(row)
+            b_eq.append(0.0)
+    res = scipy.optimize.linprog(np.append(np.zeros(m), -1.0), A_ub=np.vstack(a_ub), b_ub=np.concatenate(b_ub),
+                                 A_eq=np.array(a_eq) if a_eq else None, b_eq=np.array(b_eq) if b_eq else None,
+                                 bounds=list(zip(lo_r, hi_r)) + [(None, None)], method="highs")
+    return -float(res.fun) if res.status == 0 else -np.inf
+
+
+def _check_inside(space: DesignSpace, terms, data: PostureData, lo_r, hi_r) -> None:
+    """A ValueDomainError naming the postures at which no design of the space has the operating point strictly
+    inside the set, for a term whose variables need it there (``Term.inside``): its index is 0 at those postures
+    for every design, and the NLP would have no feasible point ("Infeasible_Problem_Detected" from every start). The
+    LP runs only for the postures where the start design has the point outside or on the boundary."""
+    r0 = np.clip(space.project_limits(space.start.half_range), lo_r, hi_r)
+    for term in terms:
+        if term.inside is None:
+            continue
+        e, C = term.inside
+        at_start = np.min(e + C @ r0, axis=1)
+        tol = 1e-9 * max(float(np.max(np.abs(e + C @ r0))), 1e-300)
+        candidates = [int(p) for p in np.flatnonzero(at_start <= tol)]
+        if space.limits_free:
+            candidates = [p for p in candidates if _best_inradius(space, term, (e, C), p, lo_r, hi_r) <= tol]
+        if len(candidates):
+            o = term.objective
+            point = "F = 0" if o.measure == "MFE" else "the drift"
+            hold = "; the actuators cannot hold the arm there with no force at the tip" if o.measure == "MFE" and \
+                np.any(data.gravity) else ""
+            angles = ", ".join("(" + ", ".join(f"{v:.4g}" for v in np.degrees(data.q[p])) + ")" for p in candidates[:3])
+            raise ValueDomainError(
+                f"{o.representation} {o.index} of the {o.measure}: no design of the space has the operating point "
+                f"({point}) inside the set at postures {candidates} (joint angles [deg] {angles}"
+                f"{', ...' if len(candidates) > 3 else ''}), so the index is 0 there for every design{hold}; leave "
+                "those postures out, or widen the limit bounds or the budget")
+
+
 def _design_rows(g: _Stack, space: DesignSpace, rs, a, r_scale: float, terms) -> int | None:
     """The design space's rows on the scaled half-ranges ``rs = r / r_scale`` and the alignment values ``a``: budget,
     ties, column norms and the terms' holding rows; the budget's row (``None`` with fixed limits)."""
@@ -344,6 +398,7 @@ def build_nlp_problem(space: DesignSpace, objective, data: PostureData, *, const
     x, g = _Stack(), _Stack()
     rs, a = ca.MX.sym("rs", space.n_actuators), ca.MX.sym("a", len(space.free_alignment))
     lo_r, hi_r = _limit_bounds(space, terms)
+    _check_inside(space, terms, data, lo_r, hi_r)
     x.add(rs, lo_r / r_scale, hi_r / r_scale)
     x.add(a, [e.low for e in space.free_alignment], [e.high for e in space.free_alignment])
     r0, a0 = np.clip(space.project_limits(space.start.half_range), lo_r, hi_r), space.alignment_values()

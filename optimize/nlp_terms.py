@@ -48,6 +48,7 @@ from typing import Callable
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 
 from manipulability import zonotope
 from manipulability.arms.base import PostureData
@@ -68,7 +69,9 @@ class Term:
     """One objective per posture: ``fun(r, a, aux, c) -> (value, log value, g)`` with ``n_g`` constraints, ``n_aux``
     auxiliaries in ``[aux_lb, aux_ub]`` started by ``init_aux(r0, a0) -> (n_aux, N)``, the constants ``const``;
     ``needs_positive_r`` when it divides by the half-ranges, ``holds`` rows ``(e, C)``, ``e + C r >= 0``, the design
-    must meet for the set to exist (:attr:`optimize._prepare.FacetData.hold`)."""
+    must meet for the set to exist (:attr:`optimize._prepare.FacetData.hold`); ``inside`` the facet rows ``(e (N, F),
+    C (N, F, m))`` whose least ``e + C r`` is the inradius about the operating point, for a term whose variables
+    need that point strictly inside the set (polytope ``w_r``, a geomean of inradii)."""
 
     objective: Objective
     n_aux: int
@@ -80,6 +83,7 @@ class Term:
     n_g: int
     needs_positive_r: bool = False
     holds: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    inside: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def flat(arr: np.ndarray) -> np.ndarray:
@@ -184,6 +188,43 @@ def _largest_half_ranges(space: DesignSpace) -> np.ndarray:
     return np.minimum(space.upper, space.total / space.budget_weights)
 
 
+def _null_basis(sym: DesignSymbols):
+    """A basis of the null space of the alignment (m, m - n): orthonormal for a fixed alignment; with free entries
+    ``[-A_S^-1 A_T; I]`` over the n columns ``S`` best conditioned at the start (symbolic, permuted back)."""
+    A0 = np.asarray(sym.space.start.alignment, dtype=float)
+    if not sym.space.alignment_free:
+        return ca.DM(scipy.linalg.null_space(A0))
+    n, m = A0.shape
+    best = max(itertools.combinations(range(m), n), key=lambda S: abs(np.linalg.det(A0[:, list(S)])))
+    rest = [j for j in range(m) if j not in best]
+    A = sym.symbolic_A
+    Z = ca.SX(m, m - n)
+    Z[list(best), :] = -ca.solve(A[:, list(best)], A[:, rest])
+    Z[rest, :] = ca.SX.eye(m - n)
+    return Z
+
+
+def _distribution_form(sym: DesignSymbols):
+    r"""The actuator-space matrix :math:`\Phi` of the P-form, :math:`P = c_{comp}^2\,(GA)\,\Phi\,(GA)^T`:
+
+    .. math::
+        \Phi = D - DZ\,(Z^TDZ)^{-1}Z^TD,\qquad D = L^2,\quad AZ = 0,
+
+    since :math:`(A^{+T}L^{-2}A^+)^{-1} = AA^T (AL^{-2}A^T)^{-1} AA^T` and
+    :math:`b^T(AL^{-2}A^T)^{-1}b = \min\{x^TL^2x : Ax = b\} = b^TA^{+T}\Phi A^+b` (x = A^+b + Zw). Written in
+    :math:`L^2`, not :math:`L^{-2}`: a small half-range is then a small entry, not a huge one (the inverse of
+    :math:`A^{+T}L^{-2}A^+` by CasADi's minor expansion lost every digit as a half-range approached its floor, so
+    IPOPT followed a false ascent into it and failed from every start). :math:`Z^TDZ` by a Cholesky factor
+    :math:`R^TR`: :math:`\Phi = D - W^TW`, :math:`W = R^{-T}Z^TD`."""
+    D = ca.diag(sym.r**2)
+    Z = _null_basis(sym)
+    if Z.shape[1] == 0:
+        return D
+    DZ = D @ Z
+    W = ca.solve(ca.chol(Z.T @ DZ).T, DZ.T)
+    return D - W.T @ W
+
+
 class _ScaledShape:
     r"""One posture's shape matrix (:math:`S` if ``s_form``, else :math:`P`) of ``(r, a, c)`` divided by its largest
     eigenvalue at the start design (``scale`` (N,), the last entry of ``c``), so that the constraints of different
@@ -212,9 +253,9 @@ class _ScaledShape:
             K = ca.reshape(c, m, k)
             return K.T @ ca.diag(inv_r2) @ K, c, flat(K_num)
         A = sym.symbolic_A  # the P-form with A(q) is declined (optimize.nlp.nlp_support)
-        A_pinv = ca.solve(A @ A.T, A).T if sym.space.alignment_free else \
-            ca.DM(np.linalg.pinv(sym.space.start.alignment))
         if self.s_form:
+            A_pinv = ca.solve(A @ A.T, A).T if sym.space.alignment_free else \
+                ca.DM(np.linalg.pinv(sym.space.start.alignment))
             Q = np.swapaxes(data.J, 1, 2) if o.measure == "MFE" else np.linalg.inv(
                 image_maps(data, o.measure, o.payload_mass)[0])
             # ||K||_F >= ||Q||_F / (c sigma_max(A)) and sigma_max(A) <= ||A||_F <= its largest value in the bounds
@@ -227,8 +268,8 @@ class _ScaledShape:
             K = (A_pinv @ ca.reshape(c, n, k)) / o.c_comp
             return K.T @ ca.diag(inv_r2) @ K, c, flat(Q)
         c = ca.SX.sym("c", k * n)
-        G = ca.reshape(c, k, n)
-        P = o.c_comp**2 * (G @ ca.solve(A_pinv.T @ ca.diag(inv_r2) @ A_pinv, G.T))
+        generators = ca.reshape(c, k, n) @ A  # G A (k, m)
+        P = o.c_comp**2 * (generators @ _distribution_form(sym) @ generators.T)
         return 0.5 * (P + P.T), c, flat(image_maps(data, o.measure, o.payload_mass)[0])
 
     def w_m_ceiling(self) -> np.ndarray:
@@ -279,6 +320,23 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
         return shape.term(o, aux, (ca.sqrt(u * scale), 0.5 * (ca.log(u) + log_scale),
                                    _principal_minors(M - u * shape.I)), ([_TINY], [np.inf]),
                           lambda r0, a0: (shape.eigenvalues(r0, a0)[:, 0] / shape.scale * (1 - 1e-2))[None])
+    return _ellipsoid_isotropy(shape, o, aux)
+
+
+def _ellipsoid_isotropy(shape: _ScaledShape, o: Objective, aux) -> Term:
+    r"""The ellipsoid's ``w_r`` from the shape matrix ``M`` (scaled at the start design; in the P-form divided by its
+    trace as well, :math:`\hat M = M / \operatorname{tr} M`).
+
+    The P-form's matrix shrinks toward 0 as half-ranges approach their floor (the set collapses), and the rows below
+    are homogeneous in it: unnormalised they vanished there, and IPOPT met them with any isotropy (it reported
+    w_r = 1 at designs whose w_r was 0.58). :math:`w_r` does not depend on the size, so the trace-normalised rows
+    state the same bound with no such point; the S-form's matrix grows instead, and keeps its rows."""
+    M = shape.matrix if shape.s_form else shape.matrix / ca.trace(shape.matrix)
+
+    def eigenvalues(r0, a0):
+        lam = shape.eigenvalues(r0, a0)
+        return lam / (shape.scale[:, None] if shape.s_form else np.sum(lam, axis=1, keepdims=True))
+
     if aux.numel() == 1:
         # q = lambda_min / lambda_max: det / tr^2 = q / (1 + q)^2 increases with q, so w_r = sqrt(q) >= w  <=>
         # w^2 tr^2 <= (1 + w^2)^2 det (one smooth constraint, w in [0, 1])
@@ -290,11 +348,11 @@ def ellipsoid_term(sym: DesignSymbols, o: Objective) -> Term:
 
         return shape.term(o, aux, (w, ca.log(w), [(1 + w**2) ** 2 * ca.det(M) - w**2 * ca.trace(M) ** 2]),
                           ([_TINY], [1.0]), init_2d)
-    # any k: s >= lambda_max / scale, w s <= lambda_min / scale, w_r = sqrt(w) (S-form and P-form alike)
+    # any k: s >= lambda_max, w s <= lambda_min (of M), w_r = sqrt(w) (S-form and P-form alike)
     s, w = aux[0], aux[1]
 
     def init(r0, a0):
-        lam = shape.eigenvalues(r0, a0) / shape.scale[:, None]
+        lam = eigenvalues(r0, a0)
         s0 = lam[:, -1] * (1 + 1e-2) + 1e-12
         return np.vstack([s0, 0.98 * lam[:, 0] / s0])
 
@@ -385,6 +443,10 @@ class FacetRows:
         return [h - t * ca.sqrt(ca.sumsqr(nu) + 1e-24)
                 for rv in self.sym.failure_variants(self.o) for nu, h in self.pairs(c, rv)]
 
+    def rows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The numeric rows ``(e (N, F), C (N, F, m))`` (``None`` with free alignment: symbolic normals)."""
+        return (self.e, self.C) if self.numeric else None
+
     def inradius(self, r0, a0) -> np.ndarray:
         """The inradius about the operating point at a design (the worst failure's with failures), (N,): symbolic
         rows ``h - t s`` are evaluated at ``t = 0`` and ``t = 1``."""
@@ -415,7 +477,8 @@ def _inradius(sym: DesignSymbols, o: Objective) -> Term:
         return (np.maximum(t0, 1e-9) if geomean else t0)[None, :]
 
     return sym.term(o, "poly_wm", aux, c, facets.const, (t, ca.log(ca.fmax(t, 1e-300)), facets.inequalities(c, t)),
-                    ([1e-12 if geomean else -np.inf], [np.inf]), init, holds=facets.holds)
+                    ([1e-12 if geomean else -np.inf], [np.inf]), init, holds=facets.holds,
+                    inside=facets.rows() if geomean else None)
 
 
 def _support(sym: DesignSymbols, o: Objective) -> Term:
@@ -466,7 +529,7 @@ def _isotropy(sym: DesignSymbols, o: Objective) -> Term:
         return np.vstack([np.maximum(facets.inradius(r0, a0) * (1 - 1e-3), 1e-9), R0 * (1 + 1e-3) + 1e-12])
 
     return sym.term(o, "poly_wr", aux, c, const, (t / R, ca.log(t) - ca.log(R), g), ([1e-12] * 2, [np.inf] * 2),
-                    init, holds=facets.holds)
+                    init, holds=facets.holds, inside=facets.rows())
 
 
 def mvie_term(sym: DesignSymbols, o: Objective) -> Term:
