@@ -388,3 +388,33 @@ def test_a_path_actuator_given_unit_n_m_is_refused_naming_the_key(tmp_path):
     with pytest.raises(StudyError, match=r"actuators\[0\]\.unit: an actuator along a path \(line\) gives a force "
                                          r"in N, got unit N m"):
         load_study(_study(tmp_path, doc))
+
+
+def test_motors_with_a_cable_weighted_budget_defaults_to_the_starts_own_weighted_total(tmp_path):
+    """Two motors [N m] and a cable [N] over pulleys: with budget_weights and no budget, the budget is the start
+    design's weighted total (2 x 20 N m + 0.04 x 200 N = 48), not its unweighted 240 that no design within the bounds
+    reaches; each limit is written in its own unit."""
+    doc = {
+        "name": "mixed",
+        "arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.2], "gravity": 9.81},
+        "actuators": [
+            {"name": "sh", "joints": {"joint1": 1}, "limit": {"value": 20, "bounds": [2, 40]}},
+            {"name": "el", "joints": {"joint2": 1}, "limit": {"value": 20, "bounds": [2, 40]}},
+            {"name": "cable", "unit": "N", "joints": {"joint1": 0.04, "joint2": 0.03},
+             "limit": {"lower": 0, "upper": 400, "bounds": [0, 600]}},
+        ],
+        "postures": {"type": "list", "angles": [[30, 60], [60, 90]]},
+        "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+        "optimize": [{"name": "strongest", "budget_weights": {"cable": 0.04},
+                      "objective": {"measure": "MFE", "index": "w_m", "representation": "polytope",
+                                    "aggregate": "min"}}],
+    }
+    rs = load_study(_study(tmp_path, doc))
+    space = rs.problems[0].space
+    assert space.budget == pytest.approx(20 + 20 + 0.04 * 400 / 2, rel=1e-12)
+    out = render(run_study(rs), figures=False)
+    report = out.files["report.md"].decode()
+    line = next(x for x in report.splitlines() if x.startswith("- Limits of `optimum_strongest`"))
+    assert re.search(r"sh ±[\d.]+ N m \(", line) and re.search(r"cable \[0, [\d.]+\] N \(", line), line
+    row = next(x for x in report.splitlines() if x.startswith("| base (baseline) |"))
+    assert "sh ±20 N m (" in row and "cable [0, 400] N (" in row, row

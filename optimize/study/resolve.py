@@ -828,9 +828,11 @@ def _space(arm: Arm, study: Study, p: ProblemSpec, start: Design, key: str):
             free_al[(list(arm.joint_names).index(jn), a)] = tuple(pair)
     bounds = problem_bounds(study, p, start)
     any_free = any(lo != hi for lo, hi in bounds.values())
-    budget = p.budget if p.budget is not None else (start.actuation.total_output if any_free else None)
+    weights = np.array([(p.budget_weights or {}).get(a, 1.0) for a in names])
+    # the default is the start design's own total, weighted as the budget is, so that the start meets it
+    own = float(weights @ start.actuation.half_range) if p.budget_weights else start.actuation.total_output
+    budget = p.budget if p.budget is not None else (own if any_free else None)
     if budget is not None:
-        weights = np.array([(p.budget_weights or {}).get(a, 1.0) for a in names])
         _check_reachable(budget, weights, [bounds[a] for a in names], f"{key}.budget")
     try:
         return DesignSpace(

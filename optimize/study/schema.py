@@ -1252,8 +1252,9 @@ class ProblemSpec(StrictModel):
                                 "requirements, ranked by cost")
     start: Name | None = Field(None, description="design the search starts from (default: the actuators' limits)")
     budget: Budget | None = Field(
-        None, description="total output, the sum of the actuators' half-ranges, held fixed while the limits move "
-                          "(default: the start design's total when any limit is free)")
+        None, description="total output, the sum of the actuators' half-ranges (each times its budget weight), "
+                          "held fixed while the limits move (default: the start design's total, weighted the same "
+                          "way, when any limit is free)")
     budget_weights: Annotated[dict[str, BudgetWeight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost weight in the budget (default 1 each)")
     limit_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
