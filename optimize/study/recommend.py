@@ -82,7 +82,7 @@ def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
             removed.append(a["name"])
             continue
         lim = f"±{_num(a['upper'])}" if a["lower"] == -a["upper"] else f"[{_num(a['lower'])}, {_num(a['upper'])}]"
-        kept.append(f"{a['name']} {lim} {unit} ({100 * a['share']:.1f} %)")
+        kept.append(f"{a['name']} {lim} {a.get('unit', unit)} ({100 * a['share']:.1f} %)")  # own unit if mixed
         if a["share"] < NEARLY_VANISHED_SHARE:
             small.append(f"{a['name']} ({100 * a['share']:.1f} %)")
     return ", ".join(kept), removed, small

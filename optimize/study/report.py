@@ -62,6 +62,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
     joints = list(rs.arm.joint_names)
     varying = bool(getattr(act, "posture_dependent", False))
     A_q = np.asarray(act.alignments(rs.q)) if varying else None
+    unit = limit_unit(rs.study, act.names)
     acts = []
     for j, name in enumerate(act.names):
         col = A_q[:, :, j].mean(axis=0) if A_q is not None else act.alignment[:, j]
@@ -74,6 +75,8 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
             "share": float(act.half_range[j] / total) if total > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
+        if unit == "N or N m":  # a design of forces and torques: each limit's own unit
+            acts[-1]["unit"] = limit_unit(rs.study, [name])
         if A_q is not None:
             acts[-1]["moment_arm_range"] = {joints[i]: [float(A_q[:, i, j].min()), float(A_q[:, i, j].max())]
                                             for i in range(len(col)) if spans[i]}
@@ -81,7 +84,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
     return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": c_comp,
             "total_output": float(total), "actuators": acts,
             "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
-            "limit_unit": limit_unit(rs.study, act.names), "description": d.description}
+            "limit_unit": unit, "description": d.description}
 
 
 def _stats(values: np.ndarray, base: np.ndarray | None) -> dict:
@@ -373,9 +376,10 @@ def _limit_text(a: dict) -> str:
     """An actuator's limit and its share of the total output; ``removed`` where the optimum removed it (as built)."""
     if a["lower"] == a["upper"] == 0:
         return "removed"
+    unit = f" {a['unit']}" if "unit" in a else ""  # given per actuator where a design mixes N and N m
     if a["lower"] == -a["upper"]:
-        return f"±{_g(a['upper'])} ({_pct(a['share'])})"
-    return f"[{_g(a['lower'])}, {_g(a['upper'])}] ({_pct(a['share'])})"
+        return f"±{_g(a['upper'])}{unit} ({_pct(a['share'])})"
+    return f"[{_g(a['lower'])}, {_g(a['upper'])}]{unit} ({_pct(a['share'])})"
 
 
 def _alignment_text(doc: dict) -> str:
