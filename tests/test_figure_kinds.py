@@ -315,6 +315,35 @@ def test_the_binding_figure_of_a_urdf_arm_draws_the_arm_at_each_binding_posture(
         np.testing.assert_allclose(pts[3], tip[[0, 2]], atol=1e-12)
 
 
+def test_a_binding_posture_has_one_colour_in_every_candidates_panel(tmp_path):
+    """Two candidates sized for the same force box bind at postures in different price orders; a posture drawn in
+    both panels (its label up to the colon names requirement, sample and angles) has the same colour in both."""
+    study = {"arm": {"type": "planar", "lengths": [0.4, 0.3, 0.2], "masses": [2.0, 1.5, 0.5], "gravity": 9.81},
+             "actuators": [{"name": "s", "joints": {"joint1": 1}, "limit": 10},
+                           {"name": "e", "joints": {"joint2": 1}, "limit": 10},
+                           {"name": "w", "joints": {"joint3": 1}, "limit": 10},
+                           {"name": "se", "joints": {"joint1": 1, "joint2": 1}, "limit": 10}],
+             "designs": [{"name": "mono", "actuators": ["s", "e", "w"]}, {"name": "bi"}],
+             "postures": {"type": "list", "angles": [[0, 30, 30], [40, 60, -20], [80, 90, 10], [20, 120, 40],
+                                                      [60, 20, 80]]},
+             "evaluate": {"measures": ["MFE"]},
+             "optimize": [{"name": "size", "kind": "sizing", "candidates": ["mono", "bi"],
+                           "requirements": {"task_sets": [{"measure": "MFE", "box": [5, 12]}]}}],
+             "figures": [{"kind": "binding", "name": "binding"}]}
+    fig = _figures(_run(tmp_path, study))["binding"]
+    colours: dict[str, set] = {}
+    orders = []
+    for ax in fig.axes:
+        drawn = [line for line in ax.get_lines() if len(line.get_xydata()) > 1]
+        orders.append([line.get_label().split(":")[0] for line in drawn])
+        for line in drawn:
+            colours.setdefault(line.get_label().split(":")[0], set()).add(line.get_color())
+    shared = set(orders[0]) & set(orders[1])
+    assert [k for k in orders[0] if k in shared] != [k for k in orders[1] if k in shared]  # other price orders
+    assert shared and all(len(colours[k]) == 1 for k in shared), colours
+    assert len({next(iter(colours[k])) for k in colours}) == len(colours)  # different postures, different colours
+
+
 # -- Pareto fronts, splits ---------------------------------------------------------------------------------------------
 
 PARETO = {"name": "force_vs_acc", "kind": "pareto", "start": "case1", "budget": 2, "points": 3,

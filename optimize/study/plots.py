@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import textwrap
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Hashable, Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -655,12 +655,15 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
 @dataclass(frozen=True)
 class BindingPanel:
     """One candidate's binding postures in the workspace: every required tip position (N, 2) [m], the arm's joint
-    points at each binding posture ((J, 2) each, or None for a tip only), their labels, and the arm's base."""
+    points at each binding posture ((J, 2) each, or None for a tip only), their labels, the tips at the binding
+    postures, and what identifies each binding posture across panels (``(requirement, sample)``: the same posture
+    has the same colour in every panel; default: its place in the panel)."""
 
     tips: np.ndarray
     arms: Sequence[np.ndarray | None]
     labels: Sequence[str]
     binding_tips: np.ndarray
+    keys: Sequence[Hashable] = ()
 
 
 @styled
@@ -675,12 +678,16 @@ def fig_binding_workspace(panels: Mapping[str, BindingPanel], labels_xy: tuple[s
     lines = max(sum(lab.count("\n") + 1 for lab in wrapped[n]) + 2 for n in names)  # + tips and base
     fig = Figure(figsize=(width, 5.0 + 0.18 * lines), layout="constrained")  # room for the legends below
     axes = np.atleast_1d(fig.subplots(1, len(names), squeeze=False)[0])
+    colour: dict[Hashable, int] = {}  # a binding posture's series, in order of first appearance over the panels
+    for name in names:
+        for key in panels[name].keys:
+            colour.setdefault(key, len(colour))
     for ax, name in zip(axes, names):
         pn = panels[name]
         ax.scatter(pn.tips[:, 0], pn.tips[:, 1], s=5, color="0.6", label="tip at a required posture or sample")
         ax.plot([0], [0], marker="s", color="0.2", ms=6, ls="none", label="base")
         for k, (pts, lab) in enumerate(zip(pn.arms, wrapped[name])):
-            st = series_style(k + 1)
+            st = series_style(1 + (colour[pn.keys[k]] if pn.keys else k))
             if pts is not None:
                 ax.plot(pts[:, 0], pts[:, 1], "-o", color=st["color"], lw=2.0, ms=3.5, label=lab)
             else:
