@@ -151,7 +151,8 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
         return _solved(rs, plan)
     except RunFailure as e:
         text = str(e).removeprefix(f"problem {plan.name}: ")
-        return ProblemOutcome(plan.name, plan.kind, _labels(plan), error=text, hint=failure_hint(text))
+        return ProblemOutcome(plan.name, plan.kind, _labels(plan), error=text,
+                              hint=failure_hint(text, plan.objectives))
 
 
 def _solved(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
@@ -184,6 +185,10 @@ _HINTS: tuple[tuple[tuple[str, ...], str], ...] = (
     (("cannot hold", "gravity", "static force set is empty"),
      "raise the budget or the actuators' upper limit bounds until they hold the arm at every posture, lighten the "
      "payload, or leave out the postures it cannot hold"),
+    (("Infeasible_Problem_Detected",),
+     "IPOPT stopped as if no design met the objective's constraints, but the bounds, budget and ties do admit "
+     "designs (the design space checks that): a failure of the solver from its starts, not infeasible bounds; give "
+     "it more starts (solver.starts), bound the limits away from zero (limit_bounds), or use another objective"),
     (("cannot be met", "infeasible", "Infeasible"),
      "the bounds, budget and ties admit no design: widen the limit bounds or change the budget"),
     (("IPOPT", "Maximum_Iterations", "Restoration", "starts"),
@@ -192,13 +197,22 @@ _HINTS: tuple[tuple[tuple[str, ...], str], ...] = (
     (("Clarabel", "cvxpy", "inaccurate"),
      "rescale the problem (limits and budget of order 1-1000) or try solver: ipopt"),
 )
+#: The "no back end solves" hint when every objective is already the exact set's (the first entry's advice is then
+#: what the user has).
+_POLYTOPE_UNSOLVED_HINT = ("choose an objective one of the back ends supports (each one's reason is listed): the "
+                           "exact set's inradius (index: w_m) is supported for every arm, or combine the index with "
+                           "it")
 _GENERAL_HINT = "run `actdesign run --debug` for the traceback, and check the problem's bounds and objective"
 
 
-def failure_hint(error: str) -> str:
-    """A sentence on what to try for a problem that failed with ``error``."""
+def failure_hint(error: str, objectives=()) -> str:
+    """A sentence on what to try for a problem that failed with ``error``; ``objectives`` (the problem's
+    :class:`~optimize.objectives.Objective` terms) keep it from suggesting what the problem already has."""
     for needles, hint in _HINTS:
         if any(n in error for n in needles):
+            if needles == ("no back end solves",) and objectives and \
+                    all(o.representation == "polytope" for o in objectives):
+                return _POLYTOPE_UNSOLVED_HINT
             return hint
     return _GENERAL_HINT
 
