@@ -344,6 +344,26 @@ def test_a_binding_posture_has_one_colour_in_every_candidates_panel(tmp_path):
     assert len({next(iter(colours[k])) for k in colours}) == len(colours)  # different postures, different colours
 
 
+def test_a_torque_speed_figure_of_motors_and_a_cable_gives_each_column_its_unit(tmp_path):
+    """Motors [N m, rad/s] and a cable over pulleys [N, m/s] sized for a trajectory: the rows cannot say one unit,
+    so each column's title does."""
+    study = {"arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.2], "gravity": 9.81},
+             "actuators": [{"name": "sh", "joints": {"joint1": 1}, "limit": 10},
+                           {"name": "el", "joints": {"joint2": 1}, "limit": 10},
+                           {"name": "cable", "unit": "N", "joints": {"joint1": 0.04, "joint2": 0.03},
+                            "limit": {"lower": 0, "upper": 200}}],
+             "postures": {"type": "list", "angles": [[30, 60]]},
+             "evaluate": {"measures": ["MFE"]},
+             "optimize": [{"name": "size", "kind": "sizing", "candidates": ["base"], "cost": {"cable": 0.01},
+                           "requirements": {"trajectories": [{"waypoints": [[0, 30], [60, 90]], "durations": [1.0],
+                                                              "samples": 10, "speed": True}]}}],
+             "figures": [{"kind": "torque_speed", "name": "ts"}]}
+    fig = _figures(_run(tmp_path, study))["ts"]
+    assert [ax.get_title() for ax in fig.axes] == ["sh [N m]", "el [N m]", "cable [N]"]
+    assert fig.axes[0].get_ylabel() == "base\nforce or torque"
+    assert [ax.get_xlabel() for ax in fig.axes] == ["actuator speed [rad/s]"] * 2 + ["actuator speed [m/s]"]
+
+
 # -- Pareto fronts, splits ---------------------------------------------------------------------------------------------
 
 PARETO = {"name": "force_vs_acc", "kind": "pareto", "start": "case1", "budget": 2, "points": 3,

@@ -615,6 +615,7 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
     (cheapest first), one column per actuator."""
     candidates = list(traces)
     actuators = _actuators_of(traces)
+    mixed = len({t.unit for row in traces.values() for t in row.values()}) > 1
     fig = Figure(figsize=(min(2.6 * len(actuators) + 1.2, 20.0), 2.5 * len(candidates) + 1.4), layout="constrained")
     axes = np.atleast_2d(fig.subplots(len(candidates), len(actuators), squeeze=False))
     for row, c in enumerate(candidates):
@@ -641,10 +642,12 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
                     ax.axhline(lo, color=PALETTE[1], ls="--", lw=1.0)
                 span = max(hi - lo, 1e-12)
                 ax.set_ylim(lo - 0.12 * span, hi + 0.12 * span)
-            if row == 0:
-                ax.set_title(a, fontsize=9.0)
+            if row == 0:  # where the actuators give forces and torques, each column says its own unit
+                ax.set_title(f"{a} [{_units([t[a] for t in traces.values() if a in t], 'unit')}]" if mixed else a,
+                             fontsize=9.0)
             if col == 0:
-                ax.set_ylabel(f"{c}\nforce [{_units(traces[c].values(), 'unit')}]")
+                ax.set_ylabel(f"{c}\nforce or torque" if mixed else
+                              f"{c}\nforce [{_units(traces[c].values(), 'unit')}]")
             if row == len(candidates) - 1:
                 ax.set_xlabel(f"actuator speed [{_units([t[a] for t in traces.values() if a in t], 'speed_unit')}]")
     _legend_of_panels(fig, axes, ncol=3)
