@@ -19,6 +19,7 @@ settings.load_profile(os.environ.get("ACTDESIGN_HYPOTHESIS", "repeatable"))
 #: of start-up; the fast tier keeps a few, and the in-process twins of the refusal cases). Each took about 4 s or
 #: more, or is the second half of a sample of random problems whose first half the fast tier runs.
 SLOW = (
+    "tests/test_paper_claims.py::test_demo_prints_the_table_and_writes_every_figure",
     "tests/test_optimize_pareto.py::test_random_fronts_match_ipopt*",
     "tests/test_optimize_pareto.py::test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt",
     "tests/test_optimize_convex.py::test_mvie_volume_matches_refined_grid",

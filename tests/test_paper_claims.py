@@ -213,16 +213,31 @@ def test_output_region_of_the_figures_is_the_exact_polygon():
         assert MplPath(verts).contains_points(boundary).all(), measure
 
 
-def test_demo_prints_the_table_and_writes_every_figure(tmp_path, capsys):
-    from manipulability.figures import main
-
-    assert main(["--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
+def _demo_table(out: str) -> None:
+    """The demo's printed table: every measure of the three arms at the paper's posture, and the paper's ratios."""
     assert "theta = (30, 60) deg" in out
     for measure in MEASURES:
         for arm in ("conventional", "case 1", "case 2"):
             assert any(line.startswith(measure) and arm in line for line in out.splitlines()), (measure, arm)
     assert "(1.540x)" in out and "(1.225x)" in out  # the MFE volume ratios of cases 1 and 2
+
+
+def test_demo_prints_the_table(tmp_path, capsys):
+    """The table of ``python -m manipulability.paper --no-figures``, writing nothing (the fast tier: Figs. 3-9 are
+    drawn there by the paper study's run in tests/test_cli.py, through the same figure functions)."""
+    from manipulability.figures import main
+
+    assert main(["--out", str(tmp_path / "figs"), "--no-figures"]) == 0
+    _demo_table(capsys.readouterr().out)
+    assert not (tmp_path / "figs").exists()
+
+
+def test_demo_prints_the_table_and_writes_every_figure(tmp_path, capsys):
+    from manipulability.figures import main
+
+    assert main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    _demo_table(out)
     files = sorted(p.name for p in tmp_path.iterdir())
     stems = ["fig3_mfe_force_region", "fig4_dme_acceleration_region", "fig5_ime_payload_force_region",
              "fig6_shapes_along_arm", "fig7_mfe_indices", "fig8_dme_indices", "fig9_ime_indices"]

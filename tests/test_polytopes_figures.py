@@ -48,7 +48,20 @@ def test_figure_argument_validation():
         protrusion_over_splits(paper_arm(), PAPER_POSTURE, alignment=np.eye(2))
 
 
-def test_figure_bytes_lays_out_once_as_savefig_does(tmp_path):
+def _laid_out_figure():
+    """A small figure under constrained layout, with long labels and a title for the layout to make room for."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.0, 3.5), layout="constrained")
+    for k, ax in enumerate(fig.subplots(1, 2)):
+        ax.plot([0, 1, 2], [k, 2 * k, 1])
+        ax.set_xlabel("tip force along the first task axis [N]")
+        ax.set_ylabel(f"panel {k}: tip force, y [N]")
+    fig.suptitle("two panels whose labels the layout must fit")
+    return fig
+
+
+def test_figure_bytes_lays_out_once_as_savefig_does():
     """The first format is savefig's own bytes; the next reuse its layout, which puts the axes within 2 % of the
     figure of where savefig's own layout of that format does (text extents differ a little between resolutions);
     the figure keeps its layout engine."""
@@ -56,13 +69,13 @@ def test_figure_bytes_lays_out_once_as_savefig_does(tmp_path):
 
     from manipulability.figures import figure_bytes
 
-    fig = fig_polytope_ellipses(paper_arm(), [("case 1", case1())], PAPER_POSTURE)
+    fig = _laid_out_figure()
     engine = fig.get_layout_engine()
     assert engine is not None
     files = figure_bytes(fig, ("png", "svg"), 110, {"png": {"Software": None}})
     assert list(files) == ["png", "svg"] and fig.get_layout_engine() is engine
     laid_out = [ax.get_position().bounds for ax in fig.axes]
-    ref = fig_polytope_ellipses(paper_arm(), [("case 1", case1())], PAPER_POSTURE)
+    ref = _laid_out_figure()
     png = io.BytesIO()
     ref.savefig(png, format="png", dpi=110, metadata={"Software": None})
     assert files["png"] == png.getvalue()

@@ -258,7 +258,7 @@ actuators:
 designs:
   - {name: conventional, actuators: [shoulder, elbow], limits: {shoulder: 1, elbow: 1}, baseline: true}
   - {name: case1, c_comp: sqrt(2)}
-postures: {type: sweep, fixed: {joint1: 30}, sweep: {joint: joint2, start: 5, stop: 175, num: 35}}
+postures: {type: sweep, fixed: {joint1: 30}, sweep: {joint: joint2, start: 5, stop: 175, num: 18}}
 evaluate: {measures: [MFE, DME]}
 optimize:
   - name: force_vs_acceleration
