@@ -418,3 +418,6 @@ def test_motors_with_a_cable_weighted_budget_defaults_to_the_starts_own_weighted
     assert re.search(r"sh ±[\d.]+ N m \(", line) and re.search(r"cable \[0, [\d.]+\] N \(", line), line
     row = next(x for x in report.splitlines() if x.startswith("| base (baseline) |"))
     assert "sh ±20 N m (" in row and "cable [0, 400] N (" in row, row
+    doc_out = json.loads(out.files["results.json"])
+    assert {a["name"]: a["unit"] for d in doc_out["designs"] for a in d["actuators"]} == \
+        {"sh": "N m", "el": "N m", "cable": "N"}  # every design's, in a study that mixes them

@@ -63,6 +63,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
     varying = bool(getattr(act, "posture_dependent", False))
     A_q = np.asarray(act.alignments(rs.q)) if varying else None
     unit = limit_unit(rs.study, act.names)
+    mixed = limit_unit(rs.study) == "N or N m"  # a study of forces and torques: each limit says its own unit
     acts = []
     for j, name in enumerate(act.names):
         col = A_q[:, :, j].mean(axis=0) if A_q is not None else act.alignment[:, j]
@@ -75,7 +76,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
             "share": float(act.half_range[j] / total) if total > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
-        if unit == "N or N m":  # a design of forces and torques: each limit's own unit
+        if mixed:
             acts[-1]["unit"] = limit_unit(rs.study, [name])
         if A_q is not None:
             acts[-1]["moment_arm_range"] = {joints[i]: [float(A_q[:, i, j].min()), float(A_q[:, i, j].max())]
@@ -376,7 +377,7 @@ def _limit_text(a: dict) -> str:
     """An actuator's limit and its share of the total output; ``removed`` where the optimum removed it (as built)."""
     if a["lower"] == a["upper"] == 0:
         return "removed"
-    unit = f" {a['unit']}" if "unit" in a else ""  # given per actuator where a design mixes N and N m
+    unit = f" {a['unit']}" if "unit" in a else ""  # given per actuator where a study mixes N and N m
     if a["lower"] == -a["upper"]:
         return f"±{_g(a['upper'])}{unit} ({_pct(a['share'])})"
     return f"[{_g(a['lower'])}, {_g(a['upper'])}]{unit} ({_pct(a['share'])})"
