@@ -364,6 +364,26 @@ def test_a_torque_speed_figure_of_motors_and_a_cable_gives_each_column_its_unit(
     assert [ax.get_xlabel() for ax in fig.axes] == ["actuator speed [rad/s]"] * 2 + ["actuator speed [m/s]"]
 
 
+def test_a_split_figure_gives_each_groups_total_in_its_own_actuators_unit(tmp_path):
+    """Motors [N m] and a cable [N]: the motors-only candidate's total is in N m, the one with the cable in both."""
+    study = {"arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.2], "gravity": 9.81},
+             "actuators": [{"name": "sh", "joints": {"joint1": 1}, "limit": 10},
+                           {"name": "el", "joints": {"joint2": 1}, "limit": 10},
+                           {"name": "cable", "unit": "N", "joints": {"joint1": 0.04, "joint2": 0.03},
+                            "limit": {"lower": 0, "upper": 200}}],
+             "designs": [{"name": "motors", "actuators": ["sh", "el"], "baseline": True}, {"name": "with_cable"}],
+             "postures": {"type": "list", "angles": [[30, 60], [60, 90]]},
+             "evaluate": {"measures": ["MFE"]},
+             "optimize": [{"name": "size", "kind": "sizing", "candidates": ["motors", "with_cable"],
+                           "cost": {"cable": 0.01},
+                           "requirements": {"task_sets": [{"measure": "MFE", "box": [20, 20]}]}}],
+             "figures": [{"kind": "split", "name": "split"}]}
+    fig = _figures(_run(tmp_path, study))["split"]
+    ticks = {t.get_text().split(" sized")[0]: t.get_text().replace("\n", " ") for t in fig.axes[0].get_xticklabels()}
+    assert re.search(r"half-range total [\d.]+ N m\)", ticks["motors"]), ticks
+    assert re.search(r"half-range total [\d.]+ N or N m\)", ticks["with_cable"]), ticks
+
+
 # -- Pareto fronts, splits ---------------------------------------------------------------------------------------------
 
 PARETO = {"name": "force_vs_acc", "kind": "pareto", "start": "case1", "budget": 2, "points": 3,

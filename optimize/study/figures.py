@@ -424,8 +424,9 @@ def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     fronts); a run whose every problem failed gets a figure saying so."""
     rows, what, xlabel = _split_rows(run)
     title = f"{what}: {_study_title(run.study)}"
-    if rows:
-        return plots.fig_split(rows, title=title, unit=limit_unit(run.study.study), xlabel=xlabel)
+    if rows:  # each group's total in the unit of its own actuators (N m for motors beside a study's cables)
+        return plots.fig_split(rows, title=title, unit=lambda names: limit_unit(run.study.study, names),
+                               xlabel=xlabel)
     fig = plots.fig_split([], title=title, unit=limit_unit(run.study.study), xlabel=xlabel)
     fig.axes[0].text(0.5, 0.5, "no design problem was solved (see report.md)", transform=fig.axes[0].transAxes,
                      ha="center", va="center")

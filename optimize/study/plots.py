@@ -374,10 +374,11 @@ def _wrap(text: str, width: int) -> str:
 
 
 @styled
-def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT,
+def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Sequence[str]], str] = LIMIT_UNIT,
               xlabel: str = "design problem (what the optimiser maximised)") -> Figure:
     """Optimal limits of each problem as shares of its total output: one group of bars per problem, one colour per
-    actuator (named in the legend), the total under each group in ``unit``.
+    actuator (named in the legend), the total under each group in ``unit`` (or ``unit(actuator names)``, the unit
+    of each group's own actuators).
 
     ``problems`` is a list of ``(readable label, actuator names, half-ranges)``, or with a fourth element, a note
     printed under the group (e.g. the optimal moment arms).
@@ -410,8 +411,9 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str = LIMIT_UNIT,
                             fontsize=7)
         tops.extend(shares)
     chars = max(10, int(0.8 * fig.get_figwidth() * 72 / (0.56 * 8.0) / max(len(problems), 1)))
-    ticks = [_wrap(f"{label}\n(half-range total {float(np.sum(r)):.3g} {unit}" + (f"; {note})" if note else ")"), chars)
-             for (label, _, r), note in zip(problems, notes)]
+    units = [unit(acts) if callable(unit) else unit for _, acts, _ in problems]
+    ticks = [_wrap(f"{label}\n(half-range total {float(np.sum(r)):.3g} {u}" + (f"; {note})" if note else ")"), chars)
+             for (label, _, r), note, u in zip(problems, notes, units)]
     ax.set_xticks(x, ticks, fontsize=8)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("share of the total output [%]")
