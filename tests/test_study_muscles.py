@@ -421,3 +421,11 @@ def test_motors_with_a_cable_weighted_budget_defaults_to_the_starts_own_weighted
     doc_out = json.loads(out.files["results.json"])
     assert {a["name"]: a["unit"] for d in doc_out["designs"] for a in d["actuators"]} == \
         {"sh": "N m", "el": "N m", "cable": "N"}  # every design's, in a study that mixes them
+    assert not [n for n in doc_out["notes"] if "budget adds forces" in n]  # weighted: no note
+    # the same budget without weights adds newtons to newton-metres: the report says so
+    doc["optimize"][0] = {**doc["optimize"][0], "budget": 48}
+    del doc["optimize"][0]["budget_weights"]
+    unweighted = json.loads(render(run_study(load_study(_study(tmp_path, doc, "unweighted.yaml"))),
+                                   figures=False).files["results.json"])
+    assert [n for n in unweighted["notes"] if n.startswith("problem strongest: its budget adds forces [N] and "
+                                                           "torques [N m]")]

@@ -458,11 +458,27 @@ def _singular_note(rs: ResolvedStudy) -> str | None:
             "over the postures (evaluate.singular: skip drops them)")
 
 
+def _mixed_budget_notes(rs: ResolvedStudy) -> list[str]:
+    """A note per design problem whose budget sums forces [N] and torques [N m] with weight 1 each (no
+    ``budget_weights``): its total adds unlike quantities, so what the optimiser trades depends on the units."""
+    forces = {a.name: a.force for a in rs.study.actuators}
+    out = []
+    for spec, plan in zip(rs.study.optimize, rs.problems):
+        spaces = [sp for sp in (plan.space, *plan.topology_spaces) if sp is not None and sp.budget is not None]
+        if spec.budget_weights is None and any(len({forces.get(a) for a in sp.start.names} - {None}) == 2
+                                               for sp in spaces):
+            out.append(f"problem {plan.name}: its budget adds forces [N] and torques [N m] of its actuators one to "
+                       "one; give budget_weights (e.g. a cable's moment arm [m] as its weight, so that its force "
+                       "counts as the torque it gives) for a total that means something")
+    return out
+
+
 def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     timings = {}
     note = _singular_note(rs)
     if note:
         notes.append(note)
+    notes += _mixed_budget_notes(rs)
     t0 = time.perf_counter()
     series = evaluate_designs(rs, rs.designs, notes)
     timings["evaluate_s"] = time.perf_counter() - t0
