@@ -198,11 +198,13 @@ class Polytope:
             pts = self.vertices[on]
             if self.task_dim == 3 and len(pts) >= 3:
                 c = pts.mean(axis=0)
-                e1 = pts[0] - c
-                e1 = e1 / np.linalg.norm(e1)
-                e2 = np.cross(nrm, e1)
-                ang = np.arctan2((pts - c) @ e2, (pts - c) @ e1)
-                pts = pts[np.argsort(ang)]
+                d = pts - c
+                far = float(np.max(np.linalg.norm(d, axis=1)))
+                if far > 1e-12 * scale:  # the farthest point sets the reference: the first may be the centroid
+                    e1 = d[int(np.argmax(np.linalg.norm(d, axis=1)))] / far
+                    x, y = d @ e1, d @ np.cross(nrm, e1)
+                    # around the facet; along it where its points are collinear (a sliver: an edge and points on it)
+                    pts = pts[np.argsort(x if np.ptp(y) <= 1e-9 * scale else np.arctan2(y, x))]
             out.append(pts)
         return out
 

@@ -444,3 +444,23 @@ def test_batch_vertex_chains_equal_corner_hulls(measure, payload):
             d = chain - chain.mean(axis=0)
             turn = np.cross(d, np.roll(d, -1, axis=0))
             assert np.all(turn >= -1e-9 * size**2)  # counter-clockwise
+
+
+def test_facets_of_a_sliver_facet_are_finite_and_ordered_around_it():
+    """A 3-D facet row whose points on it are collinear with the first at their centroid (a sliver facet of a
+    numerically built hull: an edge and its midpoint): its points come back finite, along the edge; the others
+    ordered around their facet (each consecutive pair an edge of the square face)."""
+    cube = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
+    mid = np.array([[1.0, 1.0, 0.0]])  # the midpoint of the edge x = y = 1, listed first
+    vertices = np.vstack([mid, cube])
+    n = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    halfspaces = np.array([[1, 0, 0, 1], [-1, 0, 0, 1], [0, 1, 0, 1], [0, -1, 0, 1], [0, 0, 1, 1], [0, 0, -1, 1],
+                           [*n, np.sqrt(2.0)]], dtype=float)
+    P = Polytope("MFE", vertices, halfspaces, np.zeros(3), np.zeros(3), 8.0, 1.0, np.sqrt(3.0))
+    faces = P.facets()
+    assert len(faces) == len(halfspaces) and all(np.isfinite(f).all() for f in faces)
+    sliver = faces[-1]
+    assert len(sliver) == 3 and np.allclose(sliver[:, :2], 1.0)
+    assert sorted(sliver[:, 2]) == [-1.0, 0.0, 1.0] and sliver[1, 2] == 0.0  # along the edge, the midpoint between
+    top = faces[4]  # z = 1: the square's corners in order, each step along one edge of length 2
+    assert len(top) == 4 and all(np.isclose(np.linalg.norm(top[i] - top[i - 1]), 2.0) for i in range(4))
