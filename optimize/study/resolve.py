@@ -502,9 +502,9 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     base = Design("base", base_act, 1.0, False, False, "the actuators with their own limits")
 
     _check_candidates(arm, study)
+    forces = any(a.force for a in study.actuators)  # muscles or tendons: no automatic conventional arm of torques
     base, designs = _with_baseline(arm, study, base, [_design(arm, study, i, d, model)
-                                                      for i, d in enumerate(study.designs)],
-                                   forces=any(a.force for a in study.actuators))
+                                                      for i, d in enumerate(study.designs)], forces=forces)
 
     if "velocity" in study.evaluate.measures:
         for d in designs:
@@ -514,7 +514,7 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     posture_sets, skipped, skipped_q, q = _postures(arm, study, reduced, planar_limits)
     if model is not None:
         model.check(arm, q)
-    if any(a.force for a in study.actuators):
+    if forces:
         _check_figure_designs(study, designs)
 
     _check_figures(arm, study, planar_limits)
