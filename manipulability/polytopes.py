@@ -199,9 +199,10 @@ class Polytope:
             if self.task_dim == 3 and len(pts) >= 3:
                 c = pts.mean(axis=0)
                 d = pts - c
-                far = float(np.max(np.linalg.norm(d, axis=1)))
-                if far > 1e-12 * scale:  # the farthest point sets the reference: the first may be the centroid
-                    e1 = d[int(np.argmax(np.linalg.norm(d, axis=1)))] / far
+                dist = np.linalg.norm(d, axis=1)
+                far = int(np.argmax(dist))
+                if dist[far] > 1e-12 * scale:  # the farthest point sets the reference: the first may be the centroid
+                    e1 = d[far] / dist[far]
                     x, y = d @ e1, d @ np.cross(nrm, e1)
                     # around the facet; along it where its points are collinear (a sliver: an edge and points on it)
                     pts = pts[np.argsort(x if np.ptp(y) <= 1e-9 * scale else np.arctan2(y, x))]
