@@ -135,9 +135,16 @@ def _stop_and_check(proc, sig, expected_code: int):
     return stopped, lines[0]
 
 
+def _default_sigint() -> None:
+    """In the child before it runs: SIGINT back to its default action. A process started in the background of a
+    non-interactive shell (``make test-slow &``, nohup) has SIGINT ignored, and a child inherits that; Python then
+    keeps it ignored, as it should, and a Ctrl-C test would wait for a signal that can never act."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args, cwd):
     return subprocess.Popen(ACTDESIGN + [str(a) for a in args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=cli_env(), cwd=cwd, start_new_session=True)
+                            text=True, env=cli_env(), cwd=cwd, start_new_session=True, preexec_fn=_default_sigint)
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
