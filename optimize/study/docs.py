@@ -87,6 +87,16 @@ of a study: unknown keys, wrong types and values out of range are then marked as
   `-`, and start with a letter or `_`. Planar arms name their joints `joint1`, `joint2`, ...
 - **Keys** are as listed: an unknown key is refused with the list of valid ones. A key marked *required* must be
   there; every other one may be left out (or written as `null` where its default is —).
+- **Indices** (eqs. 19-21): `w_v` is the size of the set, its volume divided by the unit ball's (pi in 2-D,
+  4 pi/3 in 3-D: for an ellipsoid the product of its semi-axes); `w_m` the output available in every direction
+  (the smallest semi-axis; for the exact set the distance from the operating point to its nearest facet); `w_r`
+  their isotropy, `w_m` over the largest semi-axis (or the distance to the farthest vertex).
+- **Under gravity** the force set (MFE) is the tip force the arm gives while it holds its own weight, measured
+  about zero tip force: where a design's actuators cannot hold the arm, its exact `w_m` and `w_r` are 0, and the
+  report names those postures. The acceleration sets (DME, IME) are measured about the drift, the tip
+  acceleration with no actuator torque (the paper's centre: under gravity, free fall), so their `w_m` is the
+  acceleration available in every direction relative to falling, not from rest; for what a vertical arm can do at
+  rest, read the MFE.
 - **Errors**: `actdesign check` and `run` report every problem of a file at once, one line each naming the key
   path (`actuators[1].limit: expected a positive number, got -1`), and exit with code 2. Names that refer to
   other entries are checked against the file; joint names, joint counts and joint limits against the arm.

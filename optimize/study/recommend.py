@@ -191,7 +191,15 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     over = "worst case" if aggregate == "min" else aggregate
     ref = p.get("reference") or {}
     fair = _ratio(res.get("value"), ref.get("value"))
-    if fair is not None and fair < 1 - RANKING_RTOL:
+    unheld = d.get("cannot_hold") or []
+    if unheld and isinstance(res.get("value"), (int, float)) and res["value"] <= 0:
+        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): **no design of this problem holds the arm at every "
+             f"posture.** The best {over} is 0 {unit}: even the optimum `{d['name']}` cannot hold the arm against "
+             f"gravity at {_postures_text(doc, unheld)}. Raise the budget or the bounds of the actuators that carry "
+             "the weight, or leave those postures out; the split below is only the best of designs that each fail "
+             "somewhere.", ""]
+        unheld = []  # said above
+    elif fair is not None and fair < 1 - RANKING_RTOL:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build the baseline `{ref['design']}`'s actuators "
              f"with the fair reference's limits (below): this problem's optimum `{d['name']}` reaches only "
              f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
@@ -202,6 +210,9 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
+    if unheld:
+        L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, unheld)}: its MFE w_m and w_r "
+                 "are 0 there.")
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
@@ -229,6 +240,14 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     return L + [""]
 
 
+def _postures_text(doc: dict, index: list) -> str:
+    """``3 of 25 postures (#0 (-60, 20, 0 deg); ...)``: the first five of ``index`` in the study's angles."""
+    q = doc["postures"]["q_deg"]
+    shown = "; ".join(f"#{i} ({', '.join(_num(v, 3) for v in q[i])} deg)" for i in index[:5])
+    more = f" and {len(index) - 5} more" if len(index) > 5 else ""
+    return f"{len(index)} of {len(q)} postures ({shown}{more})"
+
+
 def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     ranking = res.get("ranking") or []
@@ -242,6 +261,9 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     d = designs.get(f"optimum_{p['name']}_{best}")
     if d:
         L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
+        if d.get("cannot_hold"):
+            L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, d['cannot_hold'])}: its "
+                     "MFE w_m and w_r are 0 there.")
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
         for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")

@@ -101,6 +101,7 @@ class StudyRun:
     designs: tuple[Design, ...]  # reference designs and optimum designs, in report order
     timings: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    unheld: dict = field(default_factory=dict)  # design name -> postures where it cannot hold the arm (gravity)
 
     def get(self, design: str, measure: str, representation: str = "ellipsoid") -> IndexSeries:
         """The series of one design, measure and representation (``KeyError`` if it was not evaluated)."""

@@ -10,7 +10,8 @@ Layout of ``results.json`` (schema ``actdesign.results/1``)::
     schema, study {name, title, description, content_hash, reduced, seed, file, definition},
     arm {type, joints, task_dim, ...}, postures {count, sets, q_deg, singular, skipped [{index, q_deg}]},
     designs [{name, kind, baseline, c_comp, total_output, actuators [{name, lower, upper, half_range, share,
-              joints}], alignment}],
+              joints}], alignment, cannot_hold [posture indices where its actuators cannot hold the arm against
+              gravity; only where there are any]}],
     indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
     problems [{name, kind, objectives, start, solver, starts, seed, solver_options, singular,
                skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes,
@@ -53,7 +54,7 @@ OMITTED_FIELDS = frozenset({"objective", "space", "objective_a", "objective_b", 
 # ----------------------------------------------------------------------------------------------------------------
 # results.json
 # ----------------------------------------------------------------------------------------------------------------
-def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
+def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...] = ()) -> dict:
     """One design of results.json. Posture-dependent moment arms :math:`A(q)` are summarised over the study's
     postures: each actuator's joints with their mean moment arm [m] and its range ``[min, max]`` over the postures;
     ``alignment`` is then ``None`` (there is no one matrix)."""
@@ -82,10 +83,13 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str) -> dict:
             acts[-1]["moment_arm_range"] = {joints[i]: [float(A_q[:, i, j].min()), float(A_q[:, i, j].max())]
                                             for i in range(len(col)) if spans[i]}
     c_comp = d.c_comp if isinstance(d.c_comp, str) else float(d.c_comp)
-    return {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": c_comp,
-            "total_output": float(total), "actuators": acts,
-            "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
-            "limit_unit": unit, "description": d.description}
+    doc = {"name": d.name, "kind": kind, "baseline": d.baseline, "auto": d.auto, "c_comp": c_comp,
+           "total_output": float(total), "actuators": acts,
+           "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
+           "limit_unit": unit, "description": d.description}
+    if unheld:  # only where it happens, so that the results of studies where every design holds stay as they were
+        doc["cannot_hold"] = list(unheld)
+    return doc
 
 
 def _stats(values: np.ndarray, base: np.ndarray | None) -> dict:
@@ -266,7 +270,8 @@ def results_document(run: StudyRun, figure_paths=()) -> dict:
             b = None
         entry[s.representation] = {w: _stats(s.values(w), None if b is None else b.values(w)) for w in INDEX_NAMES}
     optimum_names = {d.name for o in run.outcomes for d in o.optimum}
-    designs = [_design_doc(rs, d, "optimum" if d.name in optimum_names else "reference") for d in run.designs]
+    designs = [_design_doc(rs, d, "optimum" if d.name in optimum_names else "reference", run.unheld.get(d.name, ()))
+               for d in run.designs]
     return {
         "schema": RESULTS_SCHEMA,
         "limit_unit": limit_unit(rs.study),

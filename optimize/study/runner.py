@@ -34,6 +34,7 @@ import numpy as np
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError
+from manipulability.holding import unheld_postures
 from manipulability.polytopes import capability_polytope
 from optimize import api, progress
 from optimize.design_space import DesignSpace
@@ -494,7 +495,32 @@ def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     t2 = time.perf_counter()
     series += evaluate_designs(rs, optima, notes, stage="evaluate optima")
     timings["evaluate_optima_s"] = time.perf_counter() - t2
-    return StudyRun(rs, tuple(series), tuple(outcomes), tuple(rs.designs) + tuple(optima), timings)
+    designs = tuple(rs.designs) + tuple(optima)
+    unheld = holding(rs, designs)
+    notes += [_unheld_note(rs, name, idx) for name, idx in unheld.items()]
+    return StudyRun(rs, tuple(series), tuple(outcomes), designs, timings, unheld=unheld)
+
+
+def holding(rs: ResolvedStudy, designs) -> dict[str, tuple[int, ...]]:
+    """The postures (indices into ``rs.q``) at which each design cannot hold the arm against gravity with no force
+    at the tip (:func:`manipulability.holding.unheld_postures`), for the designs where there are any; empty for an
+    arm without gravity."""
+    data = rs.arm.posture_data(rs.q)
+    if not np.any(data.gravity):
+        return {}
+    out = {}
+    for d in designs:
+        bad = unheld_postures(data, d.actuation)
+        if bad.size:
+            out[d.name] = tuple(int(i) for i in bad)
+    return out
+
+
+def _unheld_note(rs: ResolvedStudy, name: str, index: tuple[int, ...]) -> str:
+    return (f"{name} cannot hold the arm against gravity at {len(index)} of {rs.q.shape[0]} postures "
+            f"({_posture_text(rs.q[list(index)], index)}): its actuators cannot give the gravity torque there, so its "
+            "exact force set has no zero-force point (MFE w_m and w_r are 0 there, and so is a worst case over the "
+            "postures)")
 
 
 def render_outputs(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
