@@ -429,3 +429,46 @@ def test_motors_with_a_cable_weighted_budget_defaults_to_the_starts_own_weighted
                                    figures=False).files["results.json"])
     assert [n for n in unweighted["notes"] if n.startswith("problem strongest: its budget adds forces [N] and "
                                                            "torques [N m]")]
+
+
+def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
+    """Two motors [N m] and a cable [N] sized for a force box: the cable's hundreds of newtons are not added to the
+    motors' newton-metres. The total is given per unit, no share mixes them (the old report called every motor
+    "nearly not needed", at 1-2 % of a total the cable filled), and no total-output ratio is taken across them."""
+    doc = {
+        "name": "mixed_sizing",
+        "arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.2], "gravity": 9.81},
+        "actuators": [
+            {"name": "sh", "joints": {"joint1": 1}, "limit": {"value": 20, "bounds": [0, 200]}},
+            {"name": "el", "joints": {"joint2": 1}, "limit": {"value": 20, "bounds": [0, 200]}},
+            {"name": "cable", "unit": "N", "joints": {"joint1": 0.02, "joint2": 0.015},
+             "limit": {"lower": 0, "upper": 400, "bounds": [0, 5000]}},
+        ],
+        "designs": [{"name": "motors", "actuators": ["sh", "el"]}, {"name": "with_cable"}],
+        "postures": {"type": "list", "angles": [[30, 60], [60, 90]]},
+        "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+        "optimize": [{"name": "size", "kind": "sizing", "candidates": ["motors", "with_cable"],
+                      "cost": {"sh": 1, "el": 1, "cable": 0.001},
+                      "requirements": {"task_sets": [{"name": "push", "measure": "MFE", "box": [40, 40]}]}}],
+    }
+    out = render(run_study(load_study(_study(tmp_path, doc))), figures=False)
+    res = json.loads(out.files["results.json"])["problems"][0]["result"]
+    cands = {c["name"]: c for c in res["candidates"]}
+    rec = out.files["report.md"].decode().split("## Recommendation", 1)[1].split("\n## ", 1)[0]
+    best = cands[res["ranking"][0]]
+    assert best["name"] == "with_cable" and best["limits"]["cable"] > 10 * max(best["limits"]["sh"],
+                                                                              best["limits"]["el"])
+    torques = best["limits"]["sh"] + best["limits"]["el"]
+    assert re.search(rf"total output {re.escape(_fmt(torques))} N m \+ {re.escape(_fmt(best['limits']['cable']))} N",
+                     rec), rec
+    assert "total-output ratio" not in rec
+    nearly = [x for x in rec.splitlines() if x.startswith("- Nearly not needed")]
+    for x in nearly:  # a share, if any, is of its own unit's total
+        for name, share in re.findall(r"(\w+) \(([\d.]+) % of the total in N m\)", x):
+            assert float(share) == pytest.approx(100 * best["limits"][name] / torques, abs=0.06)
+        assert "of the total output" not in x
+
+
+def _fmt(x: float) -> str:
+    from optimize.study.recommend import _num
+    return _num(x)

@@ -445,8 +445,11 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     best = by_name[ranking[0]]
     L = [f"**Sizing** (problem `{p['name']}`, the cheapest actuators that meet {reqs}): build `{best['name']}` with "
          f"{sizing_limits_text(best)}.", ""]
-    lu = best.get("limit_unit", LIMIT_UNIT)  # N m (joint torques), N (muscle forces)
-    total = f"total output {_num(best['total_output'])} {lu} (the sum of the peak limits)"
+    lu = best.get("limit_unit", LIMIT_UNIT)  # N m (joint torques), N (muscle forces), "N or N m" when mixed
+    groups = _unit_totals(best)
+    total = ("total output " + " + ".join(f"{_num(t)} {u}" for u, t in groups.items())
+             + f" (the sum{'s' if len(groups) > 1 else ''} of the peak limits"
+             + (", per unit: forces and torques have no common total)" if len(groups) > 1 else ")"))
     cost = f"cost {_num(best['cost'])} {unit}" if unit != lu else ""
     cert = _certificate(best.get("certificate"))
     gap = (best.get("certificate") or {}).get("duality_gap")
@@ -461,17 +464,22 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
                      + (f" ({', '.join(c['not_needed'])} not needed)" if c.get("not_needed") else "")
                      + f", so `{best['name']}`, with fewer to build, is preferred.")
             continue
-        L.append(f"- Against `{name}`: total output {_num(c['total_output'])} {c.get('limit_unit', LIMIT_UNIT)}"
+        mixed = len(groups) > 1 or len(_unit_totals(c)) > 1
+        L.append(f"- Against `{name}`: total output "
+                 + " + ".join(f"{_num(t)} {u}" for u, t in _unit_totals(c).items())
                  + (f", cost {_num(c['cost'])} {unit}" if unit != c.get("limit_unit", LIMIT_UNIT) else "")
                  + f" ({sizing_limits_text(c)}): `{name}` costs **{_times(ratio)}** `{best['name']}`'s, "
-                   f"`{best['name']}` {_num(100 * (1 - 1 / ratio), 3) if ratio else 'n/a'} % less; "
-                   f"total-output ratio {name} / {best['name']} = "
-                   f"{_num(_ratio(c['total_output'], best['total_output']), 4)}.")
+                   f"`{best['name']}` {_num(100 * (1 - 1 / ratio), 3) if ratio else 'n/a'} % less"
+                 + ("." if mixed else f"; total-output ratio {name} / {best['name']} = "
+                    f"{_num(_ratio(c['total_output'], best['total_output']), 4)}."))
     for name, c in by_name.items():
         if "infeasible" in c:
             L.append(f"- `{name}` cannot meet the requirements: {c['infeasible']}.")
-    small = [f"{a} ({100 * L / best['total_output']:.1f} % of the total output)" for a, L in best["limits"].items()
-             if VANISHED_SHARE * best["total_output"] < L < NEARLY_VANISHED_SHARE * best["total_output"]]
+    units = best.get("units") or {}
+    of = {u: f"of the total in {u}" if len(groups) > 1 else "of the total output" for u in groups}
+    small = [f"{a} ({100 * L / groups[units.get(a, lu)]:.1f} % {of[units.get(a, lu)]})"
+             for a, L in best["limits"].items()
+             if VANISHED_SHARE * groups[units.get(a, lu)] < L < NEARLY_VANISHED_SHARE * groups[units.get(a, lu)]]
     if small:
         L.append(f"- Nearly not needed: {', '.join(small)}; size the candidate without "
                  f"{'them' if len(small) > 1 else 'it'} (a design that leaves {'them' if len(small) > 1 else 'it'} "
@@ -488,6 +496,16 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     if prices:
         L.append(f"- Prices (what a stiffer requirement costs `{best['name']}`): " + "; ".join(prices) + ".")
     return L + [""]
+
+
+def _unit_totals(c: dict) -> dict[str, float]:
+    """A sized candidate's sum of peak limits per unit (``{"N m": 38.7, "N": 607.8}`` for motors and a cable; one
+    entry when the candidate has one unit): a share of a total that adds N and N m would mix units."""
+    units, lu = c.get("units") or {}, c.get("limit_unit", LIMIT_UNIT)
+    out: dict[str, float] = {}
+    for a, L in c["limits"].items():
+        out[units.get(a, lu)] = out.get(units.get(a, lu), 0.0) + float(L)
+    return out or {lu: float(c.get("total_output", 0.0))}
 
 
 def _disagreements(doc: dict) -> list[str]:
