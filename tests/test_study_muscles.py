@@ -17,6 +17,7 @@ import pytest
 import yaml
 from cli_support import CONFIGS
 
+from optimize.study.batch import BatchEntry, BatchReport, summary_rows
 from optimize.study.errors import StudyError
 from optimize.study.figures import build_figure
 from optimize.study.loader import load_study, validate_study
@@ -314,7 +315,7 @@ def test_a_front_over_pull_only_muscles_tables_their_boxes_in_newtons(tmp_path):
 def test_topologies_of_muscles_are_built_as_the_optimiser_left_them_and_not_compared_with_a_torque_arm(tmp_path):
     """A topologies problem over pull-only muscles under gravity: each topology's optimum is built as the optimiser
     left it (a muscle it sized to a numerical zero is removed, as for an optimize problem), and its table has no
-    "× conventional" column (muscle forces [N] and a joint-torque arm have no common total)."""
+    "× equal split" column (muscle forces [N] and a joint-torque arm have no common total)."""
     doc = _with(PLANAR, arm={**PLANAR["arm"], "gravity": 9.81},
                 actuators=[{**a, "limit": {**a["limit"], "bounds": [0, 2000]}} for a in PLANAR["actuators"]],
                 designs=[{"name": "mono", "actuators": ["extensor", "biceps", "triceps"], "baseline": True},
@@ -325,7 +326,7 @@ def test_topologies_of_muscles_are_built_as_the_optimiser_left_them_and_not_comp
     run = run_study(load_study(_study(tmp_path, doc)))
     out = render(run, figures=False)
     table = out.files["report.md"].decode().split("### volume (topologies)")[1].split("\n### ")[0]
-    assert "| rank | topology | optimal split | value | certificate |" in table and "× conventional" not in table
+    assert "| rank | topology | optimal split | value | certificate |" in table and "× equal split" not in table
     designs = {d["name"]: d for d in json.loads(out.files["results.json"])["designs"]}
     for name in ("optimum_volume_mono", "optimum_volume_all"):
         for a in designs[name]["actuators"]:
@@ -372,7 +373,7 @@ def test_tendons_over_pulleys_are_forces_in_newtons_with_no_automatic_torque_arm
     assert doc_out["limit_unit"] == "N" and all(d["limit_unit"] == "N" for d in doc_out["designs"])
     assert "conventional" not in [d["name"] for d in doc_out["designs"]]
     assert "| design | c_comp | total output [N] | limits [N] (share of total) |" in report
-    assert "× conventional" not in report.split("### strongest (optimize)")[1]
+    assert "× equal split" not in report.split("### strongest (optimize)")[1]
     optimum = next(d for d in doc_out["designs"] if d["name"] == "optimum_strongest")
     from manipulability.actuation import Actuation
 
@@ -454,6 +455,15 @@ def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
     out = render(run_study(load_study(_study(tmp_path, doc))), figures=False)
     res = json.loads(out.files["results.json"])["problems"][0]["result"]
     cands = {c["name"]: c for c in res["candidates"]}
+    # the batch summary: a row per candidate, cheapest first, its cost with its unit, shares per unit
+    (tmp_path / "out" / "mixed_sizing").mkdir(parents=True)
+    (tmp_path / "out" / "mixed_sizing" / "results.json").write_bytes(out.files["results.json"])
+    rows = summary_rows(BatchReport(tmp_path / "out", (BatchEntry("mixed_sizing", "m.yaml", "done", "0" * 16),)))
+    assert [(r["problem"], r["objective"]) for r in rows] == [
+        (f"size [{n}]", "cost (cheapest)" if k == 0 else "cost") for k, n in enumerate(res["ranking"])]
+    assert [float(r["value"]) for r in rows] == pytest.approx([cands[n]["cost"] for n in res["ranking"]], rel=1e-5)
+    assert rows[0]["unit"] == res["cost_unit"]
+    assert "% of N m" in rows[0]["optimal_split"] and "cable 100.0% of N" in rows[0]["optimal_split"]
     rec = out.files["report.md"].decode().split("## Recommendation", 1)[1].split("\n## ", 1)[0]
     best = cands[res["ranking"][0]]
     assert best["name"] == "with_cable" and best["limits"]["cable"] > 10 * max(best["limits"]["sh"],

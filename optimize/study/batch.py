@@ -49,6 +49,7 @@ from .output import (
     write_file_atomic,
     write_study_dir,
 )
+from .recommend import index_unit
 from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
@@ -348,7 +349,8 @@ def run_meta(rs: ResolvedStudy, run: dict) -> dict:
 # summary
 # ----------------------------------------------------------------------------------------------------------------
 def summary_rows(report: BatchReport) -> list[dict]:
-    """One row per (study, design problem) with the optimal split; one row per study without problems or failed."""
+    """One row per (study, design problem) with the optimal split (per topology of a topologies problem, per
+    candidate of a sizing problem, cheapest first); one row per study without problems or failed."""
     rows = []
     for e in report.entries:
         base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
@@ -356,24 +358,65 @@ def summary_rows(report: BatchReport) -> list[dict]:
         doc = _results_of(report.out / e.name) if e.status != "failed" else {}
         problems = doc["problems"] if doc else []
         if not problems:
-            rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "",
+            rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "", "unit": "",
                          "vs_conventional": ""})
             continue
         designs = {d["name"]: d for d in doc["designs"]}
+        task_dim = int((doc.get("arm") or {}).get("task_dim", 2))
         for p in problems:
+            if p["kind"] == "sizing":
+                rows += [{**base, **r} for r in _sizing_rows(p, designs)]
+                continue
             for k, name in enumerate(p["optimum"] or [""]):
                 d = designs.get(name)
-                split = "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"]) if d else ""
+                split = _split(d) if d else ""
                 if p["kind"] == "pareto":
                     split = f"Pareto front of {len(p.get('front', []))} splits (see the report)"
                 res = p.get("result") or {}
                 if p["kind"] == "topologies" and isinstance(res, dict):
                     res = (res.get("results") or [{}] * (k + 1))[k]
+                measure, _, index = (p["objectives"][0].split() + ["", "", ""])[:3]
                 rows.append({**base, "problem": p["name"] + (f" [{name.replace('optimum_' + p['name'] + '_', '')}]"
                                                              if p["kind"] == "topologies" else ""),
                              "objective": " vs ".join(p["objectives"]), "optimal_split": split,
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
+                             "unit": index_unit(measure, index, task_dim) if p["kind"] != "pareto" else "",
                              "vs_conventional": _ratio(res) if isinstance(res, dict) else ""})
+    return rows
+
+
+def _split(d: dict) -> str:
+    """``shoulder 46.7%; elbow 10.9%`` of a design; where it mixes forces [N] and torques [N m], each share is of its
+    own unit's total (a share of N plus N m would mix units)."""
+    units = [a.get("unit", d.get("limit_unit", "N m")) for a in d["actuators"]]
+    if len(set(units)) == 1:
+        return "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"])
+    totals = {u: sum(a["half_range"] for a, v in zip(d["actuators"], units) if v == u) for u in set(units)}
+    return "; ".join(f"{a['name']} {100 * a['half_range'] / totals[u] if totals[u] else 0:.1f}% of {u}"
+                     for a, u in zip(d["actuators"], units))
+
+
+def _sizing_rows(p: dict, designs: dict) -> list[dict]:
+    """A sizing problem's candidates, cheapest first, then those that cannot meet the requirements."""
+    res = p.get("result") if isinstance(p.get("result"), dict) else {}
+    cands = {c["name"]: c for c in (res or {}).get("candidates", [])}
+    ranking = (res or {}).get("ranking") or []
+    rows = []
+    for k, name in enumerate(ranking):
+        c = cands[name]
+        d = designs.get(c.get("design", f"sized_{p['name']}_{name}"))
+        rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost" + (" (cheapest)" if k == 0 else ""),
+                     "optimal_split": _split(d) if d else "", "value": _num(c.get("cost")),
+                     "unit": (res or {}).get("cost_unit", ""),
+                     "vs_conventional": ""})
+    for name in cands:
+        if name not in ranking:
+            rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost",
+                         "optimal_split": "cannot meet the requirements", "value": "", "unit": "",
+                         "vs_conventional": ""})
+    if not rows:
+        rows.append({"problem": p["name"], "objective": "cost", "optimal_split": "", "value": "", "unit": "",
+                     "vs_conventional": ""})
     return rows
 
 
@@ -401,7 +444,7 @@ def _ratio(res: dict) -> str:
     return ""
 
 
-_COLUMNS = ("study", "status", "problem", "objective", "optimal_split", "value", "vs_conventional", "file",
+_COLUMNS = ("study", "status", "problem", "objective", "optimal_split", "value", "unit", "vs_conventional", "file",
             "content_hash", "error")
 
 
@@ -420,13 +463,17 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
     md = ["# Batch summary", "",
           f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_partial} partial "
           f"(written, some design problems failed), {n_fail} failed.", "",
-          "| study | status | problem | objective | optimal split (share of total output) | value | × conventional |",
+          "| study | status | problem | objective | optimal split (share of total output) | value | × equal split |",
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         has_report = r["status"] != "failed" and (report.out / r["study"] / "report.md").is_file()
         link = f"[{md_text(r['study'])}]({r['study']}/report.md)" if has_report else md_text(r["study"])
+        value = f"{r['value']} {r['unit']}" if r["value"] and r["unit"] else r["value"]
         md.append(f"| {link} | {r['status']} | {md_text(r['problem'])} | {md_text(r['objective'])} | "
-                  f"{md_text(r['optimal_split'])} | {r['value']} | {r['vs_conventional']} |")
+                  f"{md_text(r['optimal_split'])} | {value} | {r['vs_conventional']} |")
+    md += ["", "Values are in the unit after them (a sizing candidate's value is its cost). × equal split: against "
+           "the equal-split conventional arm, one joint-torque actuator per joint with the same total output split "
+           "equally between the joints (not a design of the study's own)."]
     troubled = [e for e in report.entries if e.status in ("failed", "partial")]
     if troubled:
         md += ["", "## Errors", "",

@@ -594,7 +594,7 @@ def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
             "[N] (muscles, tendons) and joint torques [N m] have no common total.",
         ]
     return [
-        f"| value{u} | start value{u} | × start | conventional value{u} | × conventional | solver | status | "
+        f"| value{u} | start value{u} | × start | equal-split value{u} | × equal split | solver | status | "
         "iterations | certificate |",
         "|---|---|---|---|---|---|---|---|---|",
         f"| {_g(res.get('value'), 6)} | {_g(res.get('start_value'), 6)} | {_g(res.get('improvement_over_start'), 4)} "
@@ -606,9 +606,10 @@ def _result_rows(res: dict, unit: str, conventional: bool = True) -> list[str]:
     ]
 
 
-#: What "× conventional" of a result table is measured against.
-CONVENTIONAL_NOTE = ("× conventional: against the conventional arm, one joint-torque actuator per joint with the "
-                     "problem's total output split equally between the joints (the paper's reference, not optimised).")
+#: What "× equal split" of a result table is measured against.
+CONVENTIONAL_NOTE = ("× equal split: against the equal-split conventional arm, one joint-torque actuator per joint "
+                     "with the problem's total output split equally between the joints (the paper's reference, not "
+                     "optimised; not a design of the study's own).")
 
 
 def _problem_section(doc: dict, p: dict) -> list[str]:
@@ -637,7 +638,7 @@ def _problem_section(doc: dict, p: dict) -> list[str]:
                           conventional=_unit(doc) == "N m")
     elif p["kind"] == "topologies":
         torques = _unit(doc) == "N m"  # beside forces [N] (muscles, tendons) a joint-torque arm means nothing
-        L.append("| rank | topology | optimal split | value |" + (" × conventional |" if torques else "") +
+        L.append("| rank | topology | optimal split | value |" + (" × equal split |" if torques else "") +
                  " certificate |")
         L.append("|---|---|---|---|" + ("---|" if torques else "") + "---|")
         by_name = dict(zip(p["candidates"], res.get("results", [])))
