@@ -200,7 +200,9 @@ def _result(measure, center, axes, base, r0, cond, c) -> EllipsoidResult:
         bad = np.flatnonzero(c**2 <= r0)
         raise ValueDomainError(
             f"the ellipsoid's actuator torques (the ball |L_act^-1 u| <= c_comp of eq. 18) cannot hold the arm "
-            f"against gravity at postures {bad.tolist()[:10]}: its static force set is empty (the exact set of the "
+            f"against gravity at postures {bad.tolist()[:10]}: its static force set is empty (the ball cannot give "
+            "the joint torque zero tip force needs, the gravity torque, counted from the torque at the centre of the "
+            "actuators' box, which asymmetric limits move off zero even without gravity; the exact set of the "
             "actuators' box, capability_polytope, may still exist)"
         )
     semi = np.sqrt(c**2 - r0)[:, None] * base

@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from manipulability._validate import check_instance
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm, PostureData
 from manipulability.ellipsoids import ellipsoids_from_data
-from manipulability.errors import ShapeError, SingularPostureError, UnactuatedJointError, ValueDomainError
+from manipulability.errors import DesignError, ShapeError, SingularPostureError, UnactuatedJointError, ValueDomainError
 from manipulability.inscribed import max_volume_inscribed_ellipsoid
 from manipulability.output_maps import image_maps
 from manipulability.polytopes import polytopes_from_data
@@ -169,15 +169,22 @@ class DesignEvaluation:
     ----------
     values : mapping ``(measure, representation, index, aggregate) -> value``.
     per_posture : mapping ``(measure, representation, index) -> (N,) array``.
+    unavailable : mapping ``(measure, representation) -> why`` of the sets this design does not have (e.g. the
+        paper ellipsoid of a design whose ball of actuator torques cannot give the torque zero tip force needs, or
+        the exact set of a design that leaves a joint unactuated); they have no values.
     """
 
     values: Mapping[tuple[str, str, str, str], float]
     per_posture: Mapping[tuple[str, str, str], np.ndarray] = field(repr=False)
+    unavailable: Mapping[tuple[str, str], str] = field(default_factory=lambda: MappingProxyType({}))
 
     def get(self, measure: str, representation: str, index: str, aggregate: str = "mean") -> float:
-        """The value of one ``(measure, representation, index, aggregate)``; a :class:`ValueDomainError` naming
-        some evaluated keys if it was not evaluated."""
+        """The value of one ``(measure, representation, index, aggregate)``; a :class:`ValueDomainError` saying why
+        where the set is not available, or naming some evaluated keys if it was not evaluated."""
         key = (measure, representation, index, aggregate)
+        if (measure, representation) in self.unavailable:
+            raise ValueDomainError(f"the {measure} {representation} of this design is not available: "
+                                   f"{self.unavailable[(measure, representation)]}")
         if key not in self.values:
             raise ValueDomainError(f"no value for {key}; evaluated keys are e.g. {list(self.values)[:6]}")
         return self.values[key]
@@ -217,24 +224,30 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
         measures = ["MFE", "DME"] + (["IME"] if payload_mass is not None else [])
         if actuation.speed_limits is not None:
             measures.append("velocity")
-    values, per = {}, {}
+    values, per, unavailable = {}, {}, {}
     for meas in measures:
         reps = ["polytope"] if meas == "velocity" else list(representations)
         for rep in reps:
-            idx = ("w_v",) if rep == "mvie" else CAPABILITY_INDICES
-            pm = payload_mass if meas == "IME" else None
-            if rep == "ellipsoid":
-                res = ellipsoids_from_data(data, actuation, meas, c_comp=c_comp, payload_mass=pm)
-                arrs = {w: getattr(res, w) for w in idx}
-            else:
-                batch = polytopes_from_data(data, actuation, meas, payload_mass=pm)
-                if rep == "mvie":
-                    arrs = {"w_v": max_volume_inscribed_ellipsoid(batch).w_v}
-                else:
-                    ind = batch.indices()
-                    arrs = {"w_v": ind.w_v, "w_m": ind.w_m, "w_r": ind.w_r}
-            for w in idx:
-                per[(meas, rep, w)] = np.asarray(arrs[w])
+            try:
+                arrs = _index_arrays(data, actuation, meas, rep, c_comp, payload_mass if meas == "IME" else None)
+            except DesignError as e:  # this design has no such set: say why, and evaluate the others
+                unavailable[(meas, rep)] = " ".join(str(e).split())
+                continue
+            for w, arr in arrs.items():
+                per[(meas, rep, w)] = np.asarray(arr)
                 for a in aggregates:
-                    values[(meas, rep, w, a)] = aggregate_values(arrs[w], a)
-    return DesignEvaluation(MappingProxyType(values), MappingProxyType(per))
+                    values[(meas, rep, w, a)] = aggregate_values(arr, a)
+    return DesignEvaluation(MappingProxyType(values), MappingProxyType(per), MappingProxyType(unavailable))
+
+
+def _index_arrays(data: PostureData, actuation: Actuation, measure: str, rep: str, c_comp: float,
+                  payload_mass) -> dict[str, Any]:
+    """The per-posture indices of one measure and representation (``w_v`` only for the MVIE)."""
+    if rep == "ellipsoid":
+        res = ellipsoids_from_data(data, actuation, measure, c_comp=c_comp, payload_mass=payload_mass)
+        return {w: getattr(res, w) for w in CAPABILITY_INDICES}
+    batch = polytopes_from_data(data, actuation, measure, payload_mass=payload_mass)
+    if rep == "mvie":
+        return {"w_v": max_volume_inscribed_ellipsoid(batch).w_v}
+    ind = batch.indices()
+    return {"w_v": ind.w_v, "w_m": ind.w_m, "w_r": ind.w_r}

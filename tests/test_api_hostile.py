@@ -26,7 +26,7 @@ from manipulability import (
     max_volume_inscribed_ellipsoid,
     single_failures,
 )
-from manipulability.errors import DesignError
+from manipulability.errors import DesignError, ValueDomainError
 from manipulability.figures import fig_indices_vs_theta2, fig_output_regions, fig_shapes_along_arm, paper_cases
 from manipulability.paper import PAPER_C_COMP, case1, case2, paper_arm
 from optimize import DesignSpace, Objective, compare_topologies, evaluate_design, optimize_design, pareto_front
@@ -214,3 +214,26 @@ def test_figure_functions_name_their_bad_arguments():
         fig_shapes_along_arm(ARM, cases, theta1_deg=float("nan"))
     with pytest.raises(ArgumentTypeError, match="^cases must be"):
         fig_indices_vs_theta2(ARM, [], measure="MFE")
+
+
+def test_an_optimum_without_an_ellipsoid_still_gets_its_result_and_says_why():
+    """A redundant arm with asymmetric limits and no gravity: the worst-case exact force optimum has no paper
+    ellipsoid (its ball of actuator torques cannot reach zero joint torque about the box's centre). optimize_design
+    used to raise from the side evaluation after solving; now the evaluation marks that set unavailable, with the
+    reason, and keeps the others."""
+    arm = PlanarArm([0.6, 0.5, 0.3], [1.5, 1.0, 0.5], gravity=0.0)
+    A = np.array([[1.0, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 0.5]])
+    q = np.array([[0.3, 0.8, 0.6], [0.1, 1.2, -0.5], [0.7, 0.5, 0.9], [-0.2, 1.5, 0.4], [0.5, 0.9, -0.8]])
+    hi = np.full(4, 50 / 6)
+    space = DesignSpace(Actuation(A, (-0.2 * hi, hi)), budget=40.0, limit_bounds=(np.zeros(4), np.full(4, 40.0)))
+    objective = Objective("MFE", "w_m", representation="polytope", aggregate="min")
+    res = optimize_design(arm, space, q, objective)
+    assert res.value == pytest.approx(optimize_design(arm, space, q, objective, evaluate=False).value, rel=1e-12)
+    ev = res.evaluation
+    assert ("MFE", "ellipsoid") in ev.unavailable and "static force set is empty" in ev.unavailable[("MFE",
+                                                                                                      "ellipsoid")]
+    with pytest.raises(ValueDomainError, match="MFE ellipsoid of this design is not available"):
+        ev.get("MFE", "ellipsoid", "w_m")
+    assert ev.get("MFE", "polytope", "w_m", "min") == pytest.approx(res.value, rel=1e-9)
+    with pytest.raises(ValueDomainError, match="cannot hold"):
+        ellipsoid_indices(arm, res.actuation, q, measure="MFE")
