@@ -45,7 +45,7 @@ from optimize.study.errors import StudyError, printable
 from optimize.study.loader import load_study
 from optimize.study.output import check_out_dir, write_study_dir
 from optimize.study.report import render
-from optimize.study.runner import run_study
+from optimize.study.runner import run_study, unsolvable_problems
 from optimize.study.schema import NAME_PATTERN, json_schema
 from optimize.study.starter import starter_study
 
@@ -162,6 +162,11 @@ def _cmd_check(args) -> int:
             rs = load_study(path)
         except StudyError as e:
             _print_error(e)
+            bad += 1
+            continue
+        unsolvable = unsolvable_problems(rs)
+        if unsolvable:
+            print("\n".join(f"actdesign: {path}: {line}" for line in unsolvable), file=sys.stderr)
             bad += 1
             continue
         print(f"{path}: ok ({rs.name}: {len(rs.designs)} designs, {rs.q.shape[0]} postures, "

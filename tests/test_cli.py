@@ -106,6 +106,34 @@ def test_check_every_config(capsys):
     assert captured.out.count(": ok (") == len(paths)
 
 
+UNSOLVABLE = """\
+name: unsolvable
+arm: {type: planar, lengths: [0.4, 0.35, 0.15], masses: [3.0, 2.0, 0.8], gravity: 9.81}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 30, bounds: [1, 60]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 20, bounds: [1, 40]}}
+  - {name: wrist, joints: {joint3: 1}, limit: {value: 6, bounds: [1, 20]}}
+postures: {type: list, angles: [[0, 40, 20], [30, 60, 10]]}
+evaluate: {measures: [MFE]}
+optimize:
+  - {name: fine, objective: {measure: MFE, index: w_m, representation: polytope}}
+  - {name: no_solver, objective: {measure: MFE, index: w_m, representation: ellipsoid}}
+"""
+
+
+def test_check_names_a_problem_no_solver_can_take(tmp_path, capsys):
+    """The paper ellipsoid of a redundant arm under gravity is neither convex in the limits nor an IPOPT form:
+    ``check`` says so for that problem, before a run would fail on it, and exits 2."""
+    study = tmp_path / "unsolvable.yaml"
+    study.write_text(UNSOLVABLE)
+    rc = main(["check", str(study)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and err[0].startswith(f"actdesign: {study}: optimize[1] (no_solver): no back end solves "
+                                               "this problem: "), err
+    assert not (tmp_path / "results").exists()
+
+
 # ------------------------------------------------------------------------------------------------------------------
 # bad input: exit code 2, one line naming the key, nothing written
 # ------------------------------------------------------------------------------------------------------------------

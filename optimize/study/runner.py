@@ -33,10 +33,10 @@ import numpy as np
 
 from manipulability.actuation import Actuation
 from manipulability.ellipsoids import ellipsoid_indices
-from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError
+from manipulability.errors import DesignError, SingularPostureError, UnactuatedJointError, ValueDomainError
 from manipulability.holding import unheld_postures
 from manipulability.polytopes import capability_polytope
-from optimize import api, progress
+from optimize import api, progress, solvers
 from optimize.design_space import DesignSpace
 from optimize.evaluate import (
     SINGULAR_CONDITION,
@@ -47,6 +47,7 @@ from optimize.evaluate import (
     singular_postures,
 )
 from optimize.objectives import objective_terms
+from optimize.problem import design_problem
 from optimize.sizing import InfeasibleRequirement, compare_sizing
 
 from . import recommend
@@ -67,7 +68,7 @@ from .serialize import to_plain
 
 __all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
            "render_outputs", "execute", "RunFailure", "INDEX_NAMES", "skipped_postures", "as_built", "failure_hint",
-           "VANISHED_SHARE"]
+           "VANISHED_SHARE", "unsolvable_problems"]
 
 log = logging.getLogger(__name__)
 
@@ -389,6 +390,30 @@ _SOLVE_KIND: dict[str, Callable[[ResolvedStudy, ProblemPlan, dict], ProblemOutco
     "topologies": _solve_topologies,
     "sizing": _solve_sizing,
 }
+
+
+def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
+    """Why each design problem of a study that no solver of its ``solver`` can take would fail (``optimize[i]
+    (name): no back end solves this problem: ...``), found without solving: the solver registry's ``supports`` on the
+    problem as the run builds it (every topology's space, and a Pareto front's constraint alone). Sizing problems,
+    and errors the run reports in its own words (singular postures), are left to the run."""
+    out = []
+    for plan in rs.problems:
+        if plan.kind == "sizing":
+            continue
+        a, b = plan.objectives[0], (plan.objectives[1] if len(plan.objectives) > 1 else None)
+        for space in (plan.topology_spaces if plan.kind == "topologies" else (_space(plan),)):
+            try:
+                problem = design_problem(rs.arm, space, rs.q, a, constraint=b, singular=plan.api_singular)
+                solvers.select(problem, plan.solver)
+                if b is not None:
+                    solvers.select(problem.constraint_problem(), plan.solver)
+            except ValueDomainError as e:
+                out.append(f"{plan.key} ({plan.name}): {' '.join(str(e).split())}")
+                break
+            except DesignError:
+                break
+    return out
 
 
 def _posture_text(q: np.ndarray, index) -> str:
