@@ -71,7 +71,8 @@ tests/test_cli_docs.py fails when this page is stale. -->
 
 A study is one YAML file: an arm, its actuators, reference designs, postures, what to evaluate, design problems to
 solve and figures to draw. `actdesign init NAME` writes a commented starting study (the example below),
-`actdesign check FILE` validates one (and that a solver can take each of its design problems), `actdesign run FILE` runs it, and `actdesign schema` prints the JSON Schema of
+`actdesign check FILE` validates one (and that a solver can take each of its design problems),
+`actdesign run FILE` runs it, and `actdesign schema` prints the JSON Schema of
 the file for an editor. With the YAML extension of VS Code (or any editor using yaml-language-server), write
 `actdesign schema > study.schema.json` and put `# yaml-language-server: $schema=study.schema.json` on the first line
 of a study: unknown keys, wrong types and values out of range are then marked as you type.

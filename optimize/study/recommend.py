@@ -319,7 +319,8 @@ def pareto_points(p: dict) -> list[dict]:
     for k, ((a, b), act) in enumerate(zip(p.get("front") or [], p.get("front_designs") or [])):
         extra = points[k] if k < len(points) and isinstance(points[k], dict) else {}
         number = int(indices[k]) + 1 if k < len(indices) else k + 1  # among the requested points, from 1
-        out.append({"number": number, "a": a, "b": b, "actuation": act, "at_bounds": extra.get("at_bounds") or []})
+        out.append({"number": number, "a": a, "b": b, "actuation": act, "at_bounds": extra.get("at_bounds") or [],
+                    "certificate": extra.get("certificate")})
     return out
 
 
@@ -358,6 +359,13 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     if any(q["at_bounds"] for q in points):
         L.append("- A variable on a bound means the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
+    kinds = [(q.get("certificate") or {}).get("kind") for q in points]
+    if kinds and all(k == "global" for k in kinds):
+        L.append("- Every point is a certified global optimum (convex), so the front is the true trade-off.")
+    elif "local" in kinds:
+        L.append(f"- {kinds.count('local')} of {len(points)} points are best local optima (multi-start IPOPT, no "
+                 "certificate): a better design may exist at those bounds, and a point the next one dominates is a "
+                 "sign of it; more starts (solver.starts) make it less likely.")
     for f in failed_points(p):
         L.append(f"- Point {int(f.get('index', -1)) + 1} (bound {_num(f.get('epsilon'))}) did not solve: "
                  f"{f.get('reason')}; "

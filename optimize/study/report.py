@@ -711,12 +711,13 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
         measure, _, index, _ = label.split()[:4]
         unit = index_unit(measure, index, task)
         heads.append(f"{label}{f' [{unit}]' if unit else ''}")
-    L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound |",
-         "|---|---|---|---|---|---|"]
+    L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound "
+         "| certificate |", "|---|---|---|---|---|---|---|"]
     for q in pareto_points(p):
         split = _point_split_text(q["actuation"])
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
-                 f"{actuation_moment_arms(q['actuation'], joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} |")
+                 f"{actuation_moment_arms(q['actuation'], joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} | "
+                 f"{_certificate_text(q['certificate'])} |")
     failed = failed_points(p)
     if failed:
         L += ["", f"{len(failed)} point(s) did not solve (the front keeps the others):", ""]

@@ -307,16 +307,12 @@ def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuatio
                                representations=representations)
 
     both = ("ellipsoid", "polytope")
-    try:
-        return evaluate(both)
-    except DesignError:
-        pass
-    failed: dict[str, DesignError] = {}
-    for rep in both:
-        try:
-            evaluate((rep,))
-        except DesignError as error:
-            failed[rep] = error
+    ev = evaluate(both)
+    failed: dict[str, str] = {}
+    for (_, rep), why in ev.unavailable.items():  # a representation is kept whole or left out whole
+        failed.setdefault(rep, why)
+    if not failed:
+        return ev
     for rep, why in failed.items():
         warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json: {why}",
                       RuntimeWarning, stacklevel=2)
