@@ -554,3 +554,20 @@ def test_check_refuses_a_figure_that_cannot_be_made(tmp_path, change, key, words
     with pytest.raises(StudyError, match=words) as err:
         load_study(path)
     assert err.value.key == key
+
+
+def test_sizing_traces_name_torques_and_forces_and_keep_the_legend_inside_a_narrow_figure():
+    """A motor's axis is a torque [N m] and a cable's a force [N] (motors read "force [N m]" before); with one
+    candidate the figure is one narrow column, and its legend (two rows of two) must fit inside it."""
+    from optimize.study.plots import ActuatorTrace, fig_sizing_torques
+
+    t = np.linspace(0.0, 1.0, 20)
+    traces = {"coupled": {
+        "motor": ActuatorTrace(np.sin(3 * t), 3 * np.cos(3 * t), (-1.5, 1.5), rms_limit=0.8),
+        "cable": ActuatorTrace(40 + 30 * t, 0.01 + 0 * t, (0.0, 100.0), unit="N", speed_unit="m/s", rms_limit=60.0)}}
+    fig = fig_sizing_torques(t, "time [s]", traces, title="sizing")
+    FigureCanvasAgg(fig).draw()
+    assert [ax.get_ylabel() for ax in fig.axes] == ["motor\ntorque [N m]", "cable\nforce [N]"]
+    legend = fig.legends[0]
+    box, frame = legend.get_window_extent(), fig.bbox
+    assert box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1, (box, frame)

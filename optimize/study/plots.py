@@ -538,6 +538,12 @@ def _units(traces, attr: str) -> str:
     return " or ".join(found) if found else ""
 
 
+def _effort(unit: str) -> str:
+    """``torque [N m]``, ``force [N]`` or ``force or torque [N or N m]``: what an actuator axis shows."""
+    word = {"N m": "torque", "N": "force"}.get(unit, "force or torque")
+    return f"{word} [{unit}]"
+
+
 def _grid_axes(fig: Figure, rows: int, cols: int):
     axes = np.atleast_2d(fig.subplots(rows, cols, squeeze=False, sharex="col"))
     return axes
@@ -572,12 +578,12 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
                 span = max(hi - lo, 1e-12)
                 ax.set_ylim(lo - 0.12 * span, hi + 0.12 * span)
             if col == 0:
-                ax.set_ylabel(f"{a}\nforce [{_units([t[a] for t in traces.values() if a in t], 'unit')}]")
+                ax.set_ylabel(f"{a}\n{_effort(_units([t[a] for t in traces.values() if a in t], 'unit'))}")
             if row == 0:
                 ax.set_title(c, fontsize=9.0)
             if row == len(actuators) - 1:
                 ax.set_xlabel(xlabel)
-    _legend_of_panels(fig, axes, ncol=4)
+    _legend_of_panels(fig, axes, ncol=2 if len(candidates) == 1 else 4)  # one narrow column: two rows of entries
     set_title(fig, title)
     return fig
 
@@ -649,7 +655,7 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
                              fontsize=9.0)
             if col == 0:
                 ax.set_ylabel(f"{c}\nforce or torque" if mixed else
-                              f"{c}\nforce [{_units(traces[c].values(), 'unit')}]")
+                              f"{c}\n{_effort(_units(traces[c].values(), 'unit'))}")
             if row == len(candidates) - 1:
                 ax.set_xlabel(f"actuator speed [{_units([t[a] for t in traces.values() if a in t], 'speed_unit')}]")
     _legend_of_panels(fig, axes, ncol=3)
