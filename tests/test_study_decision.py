@@ -304,3 +304,44 @@ def test_pareto_front_over_free_moment_arms_reports_each_points_moment_arms(tmp_
         design = Actuation(np.array(act["alignment"]), np.array(act["upper"]))
         assert objective_value(plan.objectives[0], rs.arm, data, design) == pytest.approx(a, rel=1e-6)
         assert objective_value(plan.objectives[1], rs.arm, data, design) == pytest.approx(b, rel=1e-6)
+
+
+LEG = """\
+name: leg
+arm: {type: planar, lengths: [0.45, 0.42], masses: [6.0, 3.0], gravity: 9.81}
+actuators:
+  - {name: hip, joints: {joint1: 1}, limit: {value: 40, bounds: [0, 120]}}
+  - {name: knee, joints: {joint2: 1}, limit: {value: 40, bounds: [0, 120]}}
+  - {name: bi, joints: {joint1: 1, joint2: 1}, limit: {value: 40, bounds: [0, 80]}}
+designs:
+  - {name: motors, actuators: [hip, knee], limits: {hip: 60, knee: 60}, baseline: true}
+  - {name: all}
+postures: {type: grid, axes: {joint1: {start: -80, stop: -30, num: 3}, joint2: {start: 20, stop: 100, num: 3}}}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - {name: strongest, start: all, budget: 120, objective: {measure: MFE, index: w_m, representation: polytope,
+                                                           aggregate: min}}
+"""
+
+
+@pytest.mark.parametrize("bound", [0.2, 2, 80])
+def test_a_gain_of_a_few_percent_over_the_fair_reference_is_called_small_with_its_digits(tmp_path, bound):
+    """Where the extra actuator adds under 5 % over the baseline's actuators re-split on the same budget, the
+    recommendation says so (a user was told "build" for 1.002×, printed as "1×"); a bi-articular actuator bounded
+    at 0.2 and 2 N m adds 0.2 % and 2.4 %, one bounded at 80 N m 59 %."""
+    text = LEG.replace("limit: {value: 40, bounds: [0, 80]}", f"limit: {{value: {bound / 2}, bounds: [0, {bound}]}}")
+    proc, out = _run_cli(tmp_path, text, "leg")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    p = doc["problems"][0]
+    fair = p["result"]["value"] / p["reference"]["value"]
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    kept = [a["name"] for a in next(d for d in doc["designs"] if d["name"] == "optimum_strongest")["actuators"]
+            if a["half_range"] > VANISHED_SHARE * 120 and a["name"] not in ("hip", "knee")]
+    assert kept == ["bi"] and (fair < 1.05) == (bound < 80)
+    if bound < 80:
+        assert "**Small gain**: the extra actuator `bi` adds only" in rec and f"{100 * (fair - 1):.1f} %" in rec
+    else:
+        assert "**Small gain**" not in rec
+    shown = f"{fair:.4g}×" if abs(fair - 1) < 0.01 else f"{fair:.3g}×"
+    assert f"the optimum is **{shown}** of it" in rec

@@ -35,6 +35,9 @@ VANISHED_SHARE = SIZED_TO_ZERO_SHARE
 NEARLY_VANISHED_SHARE = 0.02
 #: Two designs whose means differ by less than this relative amount tie (their order does not count as a ranking).
 RANKING_RTOL = 0.01
+#: An optimum within this fraction above the fair reference gains too little to call its extra actuators worth it
+#: without a word: the recommendation says so.
+SMALL_GAIN = 0.05
 #: A design loses on a measure where its mean is below this ratio to the baseline's.
 LOSS_RATIO = 0.95
 
@@ -63,7 +66,10 @@ def _with_unit(x: Any, unit: str, digits: int = 4) -> str:
 
 
 def _times(x: Any) -> str:
-    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{float(x):.3g}×"
+    """``1.54×``; a ratio within 1 % of 1 keeps a fourth digit, so that 1.002× is not printed as 1×."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "n/a"
+    return f"{float(x):.4g}×" if abs(float(x) - 1.0) < 0.01 else f"{float(x):.3g}×"
 
 
 def _objective_parts(label: str) -> tuple[str, str, str, str]:
@@ -228,6 +234,14 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
                  f"the same budget and bounds: limits {split} {d.get('limit_unit', LIMIT_UNIT)}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
+        extra = [a["name"] for a in d["actuators"] if a["name"] not in ref["actuators"]
+                 and a["half_range"] > VANISHED_SHARE * max(d["total_output"], 1e-300)]
+        if fair is not None and 1 - RANKING_RTOL <= fair < 1 + SMALL_GAIN and extra:
+            L.append(f"- **Small gain**: the extra actuator{'s' if len(extra) > 1 else ''} "
+                     f"{', '.join(f'`{a}`' for a in extra)} add{'' if len(extra) > 1 else 's'} only "
+                     f"{100 * (fair - 1):.1f} % over the fair reference; unless "
+                     f"{'they cost' if len(extra) > 1 else 'it costs'} little to build, the baseline's actuators with "
+                     "the fair reference's limits do nearly as well.")
     elif ref.get("unavailable"):
         L.append(f"- No fair reference (the baseline's actuators optimised on the same budget): "
                  f"{ref['unavailable']}.")
