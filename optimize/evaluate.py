@@ -176,7 +176,8 @@ class DesignEvaluation:
 
     values: Mapping[tuple[str, str, str, str], float]
     per_posture: Mapping[tuple[str, str, str], np.ndarray] = field(repr=False)
-    unavailable: Mapping[tuple[str, str], str] = field(default_factory=lambda: MappingProxyType({}))
+    unavailable: Mapping[tuple[str, str], str] = field(default_factory=lambda: MappingProxyType({}),
+                                                       metadata={"omit_if_empty": True})
 
     def get(self, measure: str, representation: str, index: str, aggregate: str = "mean") -> float:
         """The value of one ``(measure, representation, index, aggregate)``; a :class:`ValueDomainError` saying why

@@ -75,9 +75,10 @@ def to_plain(obj: Any, *, skip: frozenset[str] = frozenset()) -> Any:
             "total_output": obj.total_output,
             "speed_limits": None if obj.speed_limits is None else obj.speed_limits.tolist(),
         }
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):  # a field marked omit_if_empty only where set
         return {f.name: to_plain(getattr(obj, f.name), skip=skip) for f in dataclasses.fields(obj)
-                if f.name not in skip and not f.name.startswith("_")}
+                if f.name not in skip and not f.name.startswith("_")
+                and not (f.metadata.get("omit_if_empty") and not getattr(obj, f.name))}
     if isinstance(obj, Mapping):
         return {_key(k): to_plain(v, skip=skip) for k, v in obj.items() if _key(k) not in skip}
     if isinstance(obj, (list, tuple)):
