@@ -345,3 +345,15 @@ def test_a_gain_of_a_few_percent_over_the_fair_reference_is_called_small_with_it
         assert "**Small gain**" not in rec
     shown = f"{fair:.4g}×" if abs(fair - 1) < 0.01 else f"{fair:.3g}×"
     assert f"the optimum is **{shown}** of it" in rec
+
+
+def test_a_removed_actuator_has_no_moment_arms_in_the_text():
+    """A Pareto point's actuation as the solver left it: the bi-articular limit at an optimiser's zero (1e-9 of the
+    total) is removed, so its coefficients are not listed as if it were built."""
+    from optimize.study.recommend import actuation_moment_arms
+
+    act = {"names": ["sh", "el", "bi", "tri"], "half_range": [1.0, 0.8, 1e-9, 0.3],
+           "alignment": [[1, 0, 1, 1], [0, 1, 1, 1], [0, 0, 0, 1]]}
+    assert actuation_moment_arms(act, ["j1", "j2", "j3"]) == "tri: 1·j1 + 1·j2 + 1·j3"
+    act["half_range"][2] = 0.2
+    assert actuation_moment_arms(act, ["j1", "j2", "j3"]) == "bi: 1·j1 + 1·j2; tri: 1·j1 + 1·j2 + 1·j3"

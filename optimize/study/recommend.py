@@ -298,8 +298,9 @@ def actuation_moment_arms(act: dict, joints: list[str]) -> str:
     A = act["alignment"]
     if A is None:  # A(q): the paths' moment arms, not coefficients of the design
         return ""
-    return _coefficients_text([(name, act["half_range"][j], [(joints[i], A[i][j]) for i in range(len(A))
-                                                             if A[i][j] != 0])
+    floor = VANISHED_SHARE * max(sum(act["half_range"]), 1e-300)  # an optimiser's zero: a removed actuator
+    return _coefficients_text([(name, act["half_range"][j] if act["half_range"][j] > floor else 0.0,
+                                [(joints[i], A[i][j]) for i in range(len(A)) if A[i][j] != 0])
                                for j, name in enumerate(act["names"])])
 
 

@@ -392,8 +392,11 @@ def _alignment_text(doc: dict) -> str:
     if doc.get("posture_dependent"):
         return (f"A(q) of {len(doc['actuators'])} actuator paths, evaluated at each posture (moment arms over the "
                 "postures in results.json)")
-    return "; ".join(
-        f"{a['name']}: " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in doc["actuators"])
+    floor = VANISHED_SHARE * max(doc["total_output"], 1e-300)
+    kept = [a for a in doc["actuators"] if a["half_range"] > floor]
+    removed = [a["name"] for a in doc["actuators"] if a["half_range"] <= floor]
+    return "; ".join(f"{a['name']}: " + " + ".join(f"{_g(c)}·{j}" for j, c in a["joints"].items()) for a in kept) + (
+        f" ({', '.join(removed)} removed)" if removed and kept else "")
 
 
 def render_report(doc: dict, figure_paths=()) -> str:
