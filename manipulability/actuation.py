@@ -369,6 +369,7 @@ def _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero) -> d
         lo, hi = -L, L.copy()
     if not np.any(hi > lo):
         raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
+    _check_magnitudes(lo, hi)
     names = _names(names, m)
     speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
     if fixed is not None:
@@ -382,6 +383,23 @@ def _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero) -> d
             "_fixed": fixed, "_varying": varying, "_shape": (n, m)}
 
 
+#: The largest magnitude of a limit or an alignment coefficient, and the smallest largest half-range, that the
+#: capability sets compute with in double precision (their squares and products stay representable; a study file
+#: caps every number at the same 1e12). Beyond them the indices overflow or underflow to inf, 0 or NaN.
+MAX_MAGNITUDE = 1e12
+MIN_RANGE = 1e-12
+
+
+def _check_magnitudes(lo: np.ndarray, hi: np.ndarray) -> None:
+    big = float(max(np.max(np.abs(lo)), np.max(np.abs(hi))))
+    if big > MAX_MAGNITUDE:
+        raise ValueDomainError(f"limits must have magnitudes at most {MAX_MAGNITUDE:g} (check the units), got {big:g}")
+    widest = float(np.max(hi - lo)) / 2
+    if widest < MIN_RANGE:
+        raise ValueDomainError(f"the largest half-range of the limits is {widest:g}; expected at least {MIN_RANGE:g} "
+                               "(check the units)")
+
+
 def _alignment(alignment) -> np.ndarray:
     """The alignment as a finite (n, m) or (N, n, m) float array (a 1-D row becomes one joint)."""
     A = real_array(alignment, "alignment", finite=False)
@@ -391,6 +409,9 @@ def _alignment(alignment) -> np.ndarray:
         raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators) or a 3-D array (N postures, "
                          f"n_joints, n_actuators), got shape {np.shape(alignment)}")
     _finite("alignment", A)
+    if A.size and float(np.max(np.abs(A))) > MAX_MAGNITUDE:
+        raise ValueDomainError(f"alignment coefficients must have magnitudes at most {MAX_MAGNITUDE:g} (check the "
+                               f"units), got {float(np.max(np.abs(A))):g}")
     return A
 
 

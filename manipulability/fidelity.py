@@ -152,6 +152,10 @@ def fidelity(ellipsoid: EllipsoidResult, polytope: Polytope | PolytopeBatch, *, 
     """
     check_instance(ellipsoid, EllipsoidResult, "ellipsoid", "an EllipsoidResult")
     tol = real_scalar(tol, "tol", nonnegative=True, what="a non-negative tolerance")
+    exact = str(getattr(polytope, "measure", "")).split(",")[0]  # "MFE, worst single failure" is an MFE set
+    if ellipsoid.measure != "MVIE" and exact and ellipsoid.measure != exact:
+        raise ValueDomainError(f"the ellipsoid is of the {ellipsoid.measure} and the polytope of the {exact}: "
+                               "expected the same measure (or an MVIE, which is of its polytope's)")
     if origin is not None:
         origin = real_array(origin, "origin", what="a task-space point")
     if isinstance(polytope, Polytope):

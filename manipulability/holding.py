@@ -25,7 +25,7 @@ from scipy.optimize import linprog
 
 from .actuation import Actuation
 from .arms.base import PostureData
-from .errors import SolverError
+from .errors import SolverError, ValueDomainError
 
 __all__ = ["holding_residuals", "unheld_postures", "HOLD_RTOL"]
 
@@ -47,6 +47,9 @@ def holding_residuals(data: PostureData, actuation: Actuation) -> np.ndarray:
     N, n = G.shape
     A = np.asarray(actuation.alignments(data, spanning=False), dtype=float)  # (N, n, m)
     m = A.shape[2]
+    if not np.all(np.isfinite(G)) or not np.all(np.isfinite(A)):
+        raise ValueDomainError("the gravity torques or the alignment are not finite at some posture: the holding "
+                               "test needs finite numbers (check the arm's masses)")
     if not np.any(G):
         return np.zeros(N)
     # variables per posture: u (m), s+ (n), s- (n); A u + s+ - s- = G

@@ -47,7 +47,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from ._per_posture import gathers, split_postures, varies, where_in_groups
-from ._validate import short_repr
+from ._validate import real_array, short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .errors import ShapeError, SingularPostureError, SolverError, ValueDomainError
@@ -168,9 +168,13 @@ class Polytope:
 
     def support(self, direction) -> np.ndarray:
         r"""Largest output along unit ``direction`` (k,) or (D, k): :math:`h_P(d) = \max_{v \in V} d\cdot v`."""
-        d = np.asarray(direction, dtype=float)
-        if d.shape[-1] != self.task_dim:
+        d = real_array(direction, "direction", finite=False, what="a task direction (k,) or (D, k)")
+        if d.ndim not in (1, 2) or d.shape[-1] != self.task_dim:
             raise ShapeError(f"direction must have {self.task_dim} entries (the task dimension), got shape {d.shape}")
+        big = np.max(np.abs(d), axis=-1, keepdims=True)
+        if not np.all(np.isfinite(d)) or np.any(big == 0):
+            raise ValueDomainError(f"direction must be finite and non-zero, got {short_repr(direction)}")
+        d = d / big  # to the unit box first, so that the norm neither overflows nor underflows
         d = d / np.linalg.norm(d, axis=-1, keepdims=True)
         return np.max(d @ self.vertices.T, axis=-1)
 

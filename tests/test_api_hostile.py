@@ -237,3 +237,40 @@ def test_an_optimum_without_an_ellipsoid_still_gets_its_result_and_says_why():
     assert ev.get("MFE", "polytope", "w_m", "min") == pytest.approx(res.value, rel=1e-9)
     with pytest.raises(ValueDomainError, match="cannot hold"):
         ellipsoid_indices(arm, res.actuation, q, measure="MFE")
+
+
+@pytest.mark.parametrize("direction", [[0.0, 0.0], [np.nan, 1.0], [np.inf, 1.0]])
+def test_a_polytope_support_refuses_a_direction_it_cannot_normalise(direction):
+    exact = capability_polytope(paper_arm(), case2(), np.radians([30.0, 60.0]), measure="MFE")
+    with pytest.raises(ValueDomainError, match="direction must be finite and non-zero"):
+        exact.support(direction)
+
+
+def test_a_polytope_support_of_a_huge_direction_is_that_of_its_unit_vector():
+    """[1e300, 1e300] overflowed the norm and gave 0; the support is the largest d . v over the vertices."""
+    exact = capability_polytope(paper_arm(), case2(), np.radians([30.0, 60.0]), measure="MFE")
+    unit = np.array([1.0, 1.0]) / np.sqrt(2)
+    assert exact.support([1e300, 1e300]) == pytest.approx(float(np.max(exact.vertices @ unit)), rel=1e-12)
+    assert exact.support([1e-300, 1e-300]) == pytest.approx(float(np.max(exact.vertices @ unit)), rel=1e-12)
+
+
+def test_fidelity_refuses_an_ellipsoid_and_a_polytope_of_different_measures():
+    q = np.radians([30.0, 60.0])
+    dme = ellipsoid_indices(paper_arm(), case2(), q, measure="DME", c_comp=PAPER_C_COMP, check_fidelity=False)
+    mfe = capability_polytope(paper_arm(), case2(), q, measure="MFE")
+    with pytest.raises(ValueDomainError, match="ellipsoid is of the DME and the polytope of the MFE"):
+        fidelity(dme, mfe)
+    mvie = max_volume_inscribed_ellipsoid(mfe)  # an inscribed ellipsoid is of its polytope's measure
+    assert fidelity(mvie, mfe).protrusion <= 1 + 1e-6  # inscribed: it touches the facets, no further
+
+
+@pytest.mark.parametrize("limits, alignment, match", [
+    (1e-100, 1.0, "largest half-range of the limits is 1e-100"),
+    (1e13, 1.0, "limits must have magnitudes at most 1e"),
+    (1.0, 1e200, "alignment coefficients must have magnitudes at most 1e"),
+])
+def test_an_actuation_refuses_magnitudes_its_indices_cannot_compute_with(limits, alignment, match):
+    """Limits of 1e-100 gave w_m = 0 and w_v = NaN, coefficients of 1e200 an infinite w_m: refused instead."""
+    A = alignment * np.array([[1.0, 0, 1], [0, 1, 1]])
+    with pytest.raises(ValueDomainError, match=match):
+        Actuation(A, np.full(3, limits))

@@ -531,7 +531,12 @@ def holding(rs: ResolvedStudy, designs) -> dict[str, tuple[int, ...]]:
         return {}
     out = {}
     for d in designs:
-        bad = unheld_postures(data, d.actuation)
+        try:
+            bad = unheld_postures(data, d.actuation)
+        except DesignError as e:  # the test itself failed: a note (run_study records warnings), no verdict
+            warnings.warn(f"could not test whether {d.name} holds the arm against gravity: {e}", RuntimeWarning,
+                          stacklevel=2)
+            continue
         if bad.size:
             out[d.name] = tuple(int(i) for i in bad)
     return out
