@@ -323,3 +323,24 @@ def test_solver_option_errors_exit_2_naming_the_key(tmp_path, capsys):
         assert main(["check", str(study)]) == 2, expected
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and expected in err, err
+
+
+def test_check_refuses_a_sizing_problem_of_velocity_task_sets_alone(tmp_path, capsys):
+    """Velocity task sets size speeds, no force limits: the sized design would have none. The run failed at the end
+    with 'all limits are zero'; check now names the problem."""
+    study = tmp_path / "v.yaml"
+    study.write_text("""\
+name: v
+arm: {type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5], gravity: 9.81}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 10, bounds: [0, 30]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 10, bounds: [0, 30]}}
+postures: {type: list, angles: [[30, 60], [30, 90]]}
+evaluate: {measures: [MFE]}
+optimize:
+  - {name: s, kind: sizing, candidates: [base], requirements: {task_sets: [{measure: velocity, box: [1, 1]}]}}
+""")
+    assert main(["check", str(study)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"actdesign: {study}: optimize[0] (s): velocity task sets alone size "
+                                               "no force limits"), err

@@ -353,6 +353,8 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     sp = plan.sizing
     if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
         raise RunFailure(f"problem {plan.name}: a sizing problem needs its requirements")
+    if _unsizable(plan):
+        raise RunFailure(str(_unsizable(plan)))
     requirements = [r.requirement for r in sp.requirements]
     options = {d.name: sp.size_options(d) for d in sp.candidates}
     keys = sorted(set().union(*options.values()))  # a bound a candidate does not have is None for it
@@ -391,11 +393,15 @@ _SOLVE_KIND: dict[str, Callable[[ResolvedStudy, ProblemPlan, dict], ProblemOutco
 def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
     """Why each design problem of a study that no solver of its ``solver`` can take would fail (``optimize[i]
     (name): no back end solves this problem: ...``), found without solving: the solver registry's ``supports`` on the
-    problem as the run builds it (every topology's space, and a Pareto front's constraint alone). Sizing problems,
-    and errors the run reports in its own words (singular postures), are left to the run."""
+    problem as the run builds it (every topology's space, and a Pareto front's constraint alone); a sizing problem's
+    velocity task sets alone (the sized design would have no force limits). Errors the run reports in its own words
+    (singular postures) are left to the run."""
     out = []
     for plan in rs.problems:
         if plan.kind == "sizing":
+            why = _unsizable(plan)
+            if why:
+                out.append(f"{plan.key} ({plan.name}): {why}")
             continue
         a, b = plan.objectives[0], (plan.objectives[1] if len(plan.objectives) > 1 else None)
         for space in (plan.topology_spaces if plan.kind == "topologies" else (_space(plan),)):
@@ -410,6 +416,15 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
             except DesignError:
                 break
     return out
+
+
+def _unsizable(plan: ProblemPlan) -> str | None:
+    """Why a sizing problem of a study cannot give a design to evaluate, or None."""
+    reqs = [r.requirement for r in plan.sizing.requirements] if plan.sizing else []
+    if reqs and all(getattr(r, "measure", None) == "velocity" for r in reqs):
+        return ("velocity task sets alone size no force limits, and the study evaluates the sized design (it would "
+                "have none): add a requirement that loads the actuators, an MFE, DME or IME task set or a trajectory")
+    return None
 
 
 def _posture_text(q: np.ndarray, index) -> str:
