@@ -117,6 +117,9 @@ def single_failures(
     """
     check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     check_instance(actuation, Actuation, "actuation", "an Actuation")
+    if actuation.n_actuators < 2:
+        raise ValueDomainError("single failures need at least 2 actuators (with one, its failure leaves no actuation), "
+                               f"got {actuation.n_actuators}")
     if varies(actuation):
         return split_arm_postures(single_failures, arm, actuation, q, measure=measure, payload_mass=payload_mass,
                                   qdot=qdot)

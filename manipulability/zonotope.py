@@ -173,7 +173,8 @@ def zonotope_facet_normals(generators, *, rtol: float = RTOL):
     k, m = g.shape[-2], g.shape[-1]
     if k < 1 or m < k - 1:
         raise ShapeError(f"generators must be (..., k, m) with m >= k - 1, got shape {g.shape}")
-    subsets = np.array(list(itertools.combinations(range(m), k - 1)), dtype=int).reshape(-1, k - 1)
+    combos = list(itertools.combinations(range(m), k - 1))
+    subsets = np.array(combos, dtype=int).reshape(len(combos), k - 1)  # (1, 0) for k = 1: the one empty subset
     cols = np.moveaxis(g[..., :, subsets], -3, -2)  # (..., F, k, k-1): the generators of each subset as columns
     raw = generalized_cross(np.swapaxes(cols, -1, -2))
     norm = np.linalg.norm(raw, axis=-1)

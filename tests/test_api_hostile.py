@@ -274,3 +274,15 @@ def test_an_actuation_refuses_magnitudes_its_indices_cannot_compute_with(limits,
     A = alignment * np.array([[1.0, 0, 1], [0, 1, 1]])
     with pytest.raises(ValueDomainError, match=match):
         Actuation(A, np.full(3, limits))
+
+
+def test_a_one_link_arm_gets_its_singular_sets_and_one_actuator_no_single_failures():
+    """A 1-link planar arm's 2-D task has a rank-1 Jacobian: its polytope is refused as flat or unbounded (it was a
+    numpy reshape error), its ellipsoids have condition inf; failing the only actuator leaves nothing."""
+    arm, act, q = PlanarArm([1.0], [1.0]), Actuation(np.eye(1), [1.0]), np.array([0.3])
+    from manipulability.errors import SingularPostureError
+    with pytest.raises(SingularPostureError):
+        capability_polytope(arm, act, q, measure="MFE")
+    assert ellipsoid_indices(arm, act, q, measure="MFE").condition == np.inf
+    with pytest.raises(ValueDomainError, match="single failures need at least 2 actuators"):
+        single_failures(arm, act, q, measure="MFE")
