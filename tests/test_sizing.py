@@ -238,3 +238,16 @@ def test_tendons_whose_pulls_cannot_combine_into_a_required_torque_are_refused_a
             tau = data.J[0].T @ f + data.gravity[0]
             res = linprog(np.ones(4), A_eq=four.alignment, b_eq=tau, bounds=list(zip(np.zeros(4), sized.limits)))
             assert res.status == 0
+
+
+def test_cost_weights_beyond_the_study_files_cap_are_refused():
+    """cost=[1e12, 1, 1] made Clarabel report a feasible LP infeasible ("the requirements may together exceed the
+    limit bounds", with no bounds); the weights are capped at a study file's 1e6 instead."""
+    from manipulability.paper import case1, paper_arm
+    from optimize.sizing import TaskSetRequirement, size_actuators
+
+    q = np.radians([[30.0, 60.0], [30.0, 90.0]])
+    req = TaskSetRequirement("MFE", q, np.array([[1, 1], [1, -1], [-1, 1], [-1, -1.0]]))
+    with pytest.raises(ValueDomainError, match="cost weights must be at most 1e"):
+        size_actuators(paper_arm(), case1(), [req], cost=[1e12, 1, 1])
+    assert size_actuators(paper_arm(), case1(), [req], cost=[1e6, 1, 1]).status == "optimal"

@@ -289,7 +289,14 @@ def _weights(value, m: int, name: str) -> np.ndarray:
     w = np.broadcast_to(w, (m,)).copy() if w.ndim == 0 else w
     if w.shape != (m,) or np.any(w < 0):
         raise ValueDomainError(f"{name} must be {m} non-negative weights (one per actuator), got {value!r}")
+    if np.any(w > MAX_COST_WEIGHT):  # as a study file's weights; at 1e12 Clarabel reported a feasible LP infeasible
+        raise ValueDomainError(f"{name} weights must be at most {MAX_COST_WEIGHT:g} (only their ratios matter: scale "
+                               f"them down), got {float(np.max(w)):g}")
     return w
+
+
+#: The largest cost weight (a study file's weights have the same cap).
+MAX_COST_WEIGHT = 1e6
 
 
 def _bounds(value, m: int, name: str, unit: str) -> tuple[np.ndarray, np.ndarray]:
