@@ -181,7 +181,7 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
     if points is not None:
         n = points
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_COUNT:
-        raise ValueDomainError(f"a Pareto front needs n >= 2 points, got {short_repr(n)}")
+        raise ValueDomainError(f"a Pareto front needs an integer n of 2 to {MAX_COUNT} points, got {short_repr(n)}")
     for o in (objective_a, objective_b):
         if not isinstance(o, Objective):
             raise ValueDomainError(f"pareto_front objectives (objective_a, objective_b) must be Objectives, got "

@@ -176,7 +176,7 @@ def _cmd_check(args) -> int:
 
 def _cmd_run(args) -> int:
     rs = load_study(args.study, reduced=_reduced(args))
-    shown = Path(args.out) if args.out else Path("results") / rs.name
+    shown = Path(args.out) if args.out is not None else Path("results") / rs.name  # "" is the current folder
     out = check_out_dir(shown, kind="study")
     t0 = time.perf_counter()
     with _run_progress(sys.stdout, quiet=args.quiet):

@@ -344,3 +344,22 @@ optimize:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"actdesign: {study}: optimize[0] (s): velocity task sets alone size "
                                                "no force limits"), err
+
+
+def test_debug_logs_the_traceback_of_a_failed_problem_and_an_empty_out_is_the_current_folder(tmp_path, caplog,
+                                                                                             capsys, monkeypatch):
+    """The hint of a failed problem says to run with --debug for the traceback: the traceback is logged at debug
+    level (which --debug shows). ``--out ""`` is the current folder (refused for a run), not the default."""
+    import logging
+
+    study = tmp_path / "heavy.yaml"
+    study.write_text(HEAVY_STUDY)
+    with caplog.at_level(logging.DEBUG, logger="optimize.study.runner"):
+        assert main(["run", str(study), "--out", str(tmp_path / "out"), "--no-figures", "--debug"]) == 1
+    failed = [r for r in caplog.records if r.getMessage() == "problem hold failed"]
+    assert failed and failed[0].exc_info is not None
+    capsys.readouterr()
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(study), "--out", ""]) == 2
+    assert "current folder" in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()

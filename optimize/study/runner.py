@@ -153,6 +153,7 @@ def _solve(rs: ResolvedStudy, plan: ProblemPlan) -> ProblemOutcome:
         return _solved(rs, plan)
     except RunFailure as e:
         text = str(e).removeprefix(f"problem {plan.name}: ")
+        log.debug("problem %s failed", plan.name, exc_info=True)  # the traceback that --debug shows
         return ProblemOutcome(plan.name, plan.kind, _labels(plan), error=text,
                               hint=failure_hint(text, plan.objectives))
 
