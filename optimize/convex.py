@@ -166,7 +166,8 @@ class ConvexSolution:
         combined one :math:`\sum\lambda_i\log f_i`).
     term_values : each term's aggregate value (f_i).
     primal_objective, dual_objective : Clarabel's primal and dual objective (its minimisation form).
-    duality_gap : :math:`|p - d|`; ``relative_gap`` divided by :math:`\max(1, |p|)`.
+    duality_gap : the gap in the objective's units (:func:`_value_gap`: Clarabel's :math:`|p - d|` scaled, plus the
+        design's shortfall from the primal objective); ``relative_gap`` divided by :math:`\max(1, |value|)`.
     iterations, solve_time, setup_time : from the solver and cvxpy [s].
     """
 
@@ -520,7 +521,6 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
     if status != "optimal":
         log.warning("Clarabel returned %s (%s)", status, sstat)
     p, d = float(raw.obj_val), float(raw.obj_val_dual)
-    gap = abs(p - d)
     r = np.maximum(np.asarray(problem.half_range.value, dtype=float), 0.0) * problem.r_scale
     b = float(problem.budget.value)
     miss = abs(float(problem.space.budget_weights @ r) - b)
@@ -529,8 +529,26 @@ def solve_convex_problem(problem: ConvexProblem, *, budget: float | None = None,
                           "problem is badly scaled; express limits in units near 1", status=sstat, solver="CLARABEL")
     tv = tuple(_term_value(t) for t in problem.terms)
     value = float(prob.value) if isinstance(problem.objective, CombinedObjective) else tv[0]
+    gap = _value_gap(problem, p, d, value, tol)
     return ConvexSolution(status, sstat, r, value, tv, p, d,
-                          gap, gap / max(1.0, abs(p)), int(raw.iterations), float(raw.solve_time), setup)
+                          gap, gap / max(1.0, abs(value)), int(raw.iterations), float(raw.solve_time), setup)
+
+
+#: Clarabel's answer is feasible and its dual objective a bound only to its tolerances: the certificate adds this
+#: many tolerances of the value (an independent optimum beat Clarabel's by 2.3e-11 relative at tol 1e-11, 4x the
+#: bare |p - d|).
+TOLERANCE_MARGIN = 10.0
+
+
+def _value_gap(problem: ConvexProblem, p: float, d: float, value: float, tol: float) -> float:
+    r"""The certificate's gap in the objective's own units: Clarabel's :math:`|p - d|` of the normalised problem in
+    those units (times the term's scale, where the problem maximises ``value / scale``; times the value, to first
+    order, where it maximises the log), plus :data:`TOLERANCE_MARGIN` tolerances of the value for the residuals
+    within which the dual bound holds. A combined objective is solved in its own units."""
+    gap = abs(p - d)
+    if not isinstance(problem.objective, CombinedObjective):
+        gap *= problem.terms[0].scale if problem.terms[0].value is not None else abs(value)
+    return gap + TOLERANCE_MARGIN * tol * max(1.0, abs(value))
 
 
 @dataclass(frozen=True)

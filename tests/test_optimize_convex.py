@@ -386,3 +386,20 @@ def test_one_build_resolved_for_another_budget(obj):
     ref3 = fresh(d60, DesignSpace(case1().with_limits([1.0, 1.0, 1.0]), budget=3.0))
     np.testing.assert_allclose(bigger.value, ref3.value, rtol=1e-8)
     np.testing.assert_allclose(bigger.half_range.sum(), 3.0, rtol=1e-9)
+
+
+@pytest.mark.parametrize("measure, aggregate", [("DME", "min"), ("MFE", "mean"), ("DME", "mean")])
+def test_clarabels_certificate_bounds_the_optimum_the_fast_path_certifies(measure, aggregate):
+    """Clarabel's global certificate must cover its distance to the optimum: an independent reference (and the fast
+    path, whose knapsack bound is rigorous) beat its value by 1.5e-11, 4x the bare |p - d| it reported, since its
+    dual bound holds only to its tolerances. The gap is in the objective's units and adds those tolerances."""
+    from manipulability.paper import case2
+
+    q = np.column_stack([np.full(10, np.radians(30)), np.radians(np.linspace(20, 160, 10))])
+    o = Objective(measure, "w_m", c_comp=np.sqrt(2), aggregate=aggregate)
+    space = DesignSpace(case2(), budget=2.0, limit_bounds=([0, 0, 0], [2, 2, 2]))
+    cv = optimize_design(paper_arm(), space, q, o, solver="cvxpy", evaluate=False)
+    fast = optimize_design(paper_arm(), space, q, o, evaluate=False)
+    assert cv.solver == "CLARABEL" and fast.solver != "CLARABEL" and fast.certificate.kind == "global"
+    assert fast.value <= cv.value + cv.certificate.duality_gap
+    assert cv.value <= fast.solver_value  # the fast path's upper bound covers Clarabel's design too
