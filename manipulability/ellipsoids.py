@@ -67,7 +67,7 @@ from ._validate import check_bool, real_array, short_repr
 from .actuation import Actuation
 from .arms.base import Arm, PostureData
 from .ellipsoid_result import EllipsoidResult, indices_from_semi_axes
-from .errors import ProtrusionWarning, ShapeError, ValueDomainError
+from .errors import ProtrusionWarning, ShapeError, SingularPostureError, ValueDomainError
 from .inscribed import max_volume_inscribed_ellipsoid
 from .output_maps import output_maps, posture_call
 from .polytopes import capability_halfspaces, polytopes_from_data
@@ -159,6 +159,11 @@ def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mas
     J = data.J
     N = data.n_postures
     cond = data.condition
+    if J.shape[1] > J.shape[2]:  # k > n: no posture spans the task (its semi-axes would be fewer than k)
+        raise SingularPostureError(
+            f"the task has {J.shape[1]} dimensions and the arm {J.shape[2]} joints: the {measure} ellipsoid is flat "
+            "or unbounded at every posture; choose a task of at most as many dimensions as joints (e.g. 'position' "
+            "or 'planar')")
     if measure == "velocity":
         v = actuation.speed_limits
         if v is None:

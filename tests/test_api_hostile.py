@@ -278,11 +278,28 @@ def test_an_actuation_refuses_magnitudes_its_indices_cannot_compute_with(limits,
 
 def test_a_one_link_arm_gets_its_singular_sets_and_one_actuator_no_single_failures():
     """A 1-link planar arm's 2-D task has a rank-1 Jacobian: its polytope is refused as flat or unbounded (it was a
-    numpy reshape error), its ellipsoids have condition inf; failing the only actuator leaves nothing."""
+    numpy reshape error), and so are its ellipsoids, which had one semi-axis of two; failing the only actuator leaves
+    nothing."""
     arm, act, q = PlanarArm([1.0], [1.0]), Actuation(np.eye(1), [1.0]), np.array([0.3])
     from manipulability.errors import SingularPostureError
     with pytest.raises(SingularPostureError):
         capability_polytope(arm, act, q, measure="MFE")
-    assert ellipsoid_indices(arm, act, q, measure="MFE").condition == np.inf
+    with pytest.raises(SingularPostureError, match="the task has 2 dimensions and the arm 1 joints"):
+        ellipsoid_indices(arm, act, q, measure="MFE")
     with pytest.raises(ValueDomainError, match="single failures need at least 2 actuators"):
         single_failures(arm, act, q, measure="MFE")
+
+
+def test_a_task_of_more_dimensions_than_joints_has_no_ellipsoid():
+    """A 3-joint URDF arm with the full 6-D task: the DME ellipsoid had 3 semi-axes of 6 and reported w_m = 1.7
+    m/s^2 along directions the arm cannot accelerate in at all; now every posture is singular (condition inf) and
+    the ellipsoid is refused, as the polytope is."""
+    from pathlib import Path
+
+    from manipulability.errors import SingularPostureError
+    arm = PinocchioArm.from_urdf(Path(__file__).resolve().parents[1] / "configs/urdf/arm3.urdf", "tool", task="full")
+    q = np.array([0.2, 0.5, 0.7])
+    assert arm.posture_data(q[None]).condition[0] == np.inf
+    for measure in ("DME", "MFE"):
+        with pytest.raises(SingularPostureError, match="the task has 6 dimensions and the arm 3 joints"):
+            ellipsoid_indices(arm, Actuation(np.eye(3), [1.0, 1.0, 1.0]), q, measure=measure)

@@ -50,6 +50,8 @@ class PostureData:
     def condition(self) -> np.ndarray:
         r"""Condition number :math:`\sigma_{max}(J)/\sigma_{min}(J)` per posture (N,), inf where J loses rank
         (computed once per data; closed form for 2-row Jacobians)."""
+        if self.J.shape[1] > self.J.shape[2]:  # more task dimensions than joints: J never has full row rank
+            return np.full(self.n_postures, np.inf)
         if self.J.shape[1] == 2:
             return condition_k2(self.J)
         with np.errstate(divide="ignore", invalid="ignore"):
