@@ -23,6 +23,8 @@ match the arm, a muscle that is not in its table or model.
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -36,9 +38,9 @@ from manipulability.errors import DesignError
 from manipulability.moment_arms import ConstantMomentArms, MomentArmModel, MomentArmTable, ViaPointActuators
 
 from .errors import StudyError
-from .schema import ActuatorSpec, LimitSpec, PointSpec, Study
+from .schema import RANGES, ActuatorSpec, LimitSpec, PointSpec, Study
 
-__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit"]
+__all__ = ["StudyMomentArms", "build_model", "with_model_limits", "actuation_of", "limit_unit", "study_file"]
 
 
 class StudyMomentArms(MomentArmModel):
@@ -144,11 +146,29 @@ def _path(arm: Arm, a: ActuatorSpec, key: str) -> list[tuple[Any, tuple[float, .
     return [_point(arm, p, f"{key}.via_points[{k}]") for k, p in enumerate(a.via_points or [])]
 
 
+def study_file(path: Path, key: str, what: str, *, hint: str = "", missing: str | None = None) -> os.stat_result:
+    """The ``stat`` of a file a study reads (``path``, at key ``key``): a regular file, else a :class:`StudyError`
+    naming the key; an operating-system error (a file name too long, a loop of links, no permission) is one line
+    naming the key too, never an ``OSError``."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise StudyError(key, missing or f"no such {what} file: {path}{hint}") from None
+    except ValueError:  # os.stat refuses a NUL character
+        raise StudyError(key, f"the {what} file name contains a NUL character (\\x00); expected a file name") from None
+    except OSError as e:
+        shown = path.name if len(path.name) <= 60 else f"{path.name[:40]}... ({len(path.name)} characters)"
+        raise StudyError(key, f"cannot read {what} file {shown}: {e.strerror or type(e).__name__}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise StudyError(key, f"{path} is a folder; expected a {what} file")
+    if not stat.S_ISREG(st.st_mode):
+        raise StudyError(key, f"{path} is not a regular file; expected a {what} file")
+    return st
+
+
 def _file(base_dir: Path | None, name: str, key: str, what: str) -> Path:
     path = Path(name) if base_dir is None or Path(name).is_absolute() else base_dir / name
-    if not path.is_file():
-        raise StudyError(key, f"no such {what} file: {path}" + (" (paths are relative to the study file)"
-                                                               if base_dir is not None else ""))
+    study_file(path, key, what, hint=" (paths are relative to the study file)" if base_dir is not None else "")
     return path
 
 
@@ -164,6 +184,9 @@ def _table(arm: Arm, path: Path, key: str) -> MomentArmTable:
         if isinstance(e, StudyError):
             raise
         raise StudyError(key, " ".join(str(e).split())) from None
+    except OSError as e:
+        raise StudyError(key, f"cannot read moment-arm table file {path.name}: {e.strerror or type(e).__name__}") \
+            from None
     if table.n_joints != arm.n_joints:
         raise StudyError(key, f"table {path.name} has postures of {table.n_joints} joints but the arm has "
                               f"{arm.n_joints} ({', '.join(arm.joint_names)})")
@@ -195,6 +218,23 @@ def _column_of(model, wanted: str, key: str, what: str, source: str) -> int:
     return names.index(wanted)
 
 
+def _check_table_column(arm: Arm, table: MomentArmTable, c: int, wanted: str, source: str, key: str) -> None:
+    """Column ``c`` of a moment-arm table holds moment arms a study can use: each of magnitude at most the
+    coefficient range's (:data:`~optimize.study.schema.RANGES`, as a constant actuator's), and not zero at every
+    posture (an actuator that moves no joint)."""
+    r = RANGES["coefficient"]
+    col = np.asarray(table.table[:, :, c], dtype=float)  # (N, n) [m]
+    big = np.argwhere(np.abs(col) > r.hi)
+    if big.size:
+        p, j = (int(v) for v in big[0])
+        raise StudyError(key, f"column {wanted} of {source}: moment arm {col[p, j]:g} {r.unit or 'm'} about joint "
+                              f"{arm.joint_names[j]} at table posture #{p} has a magnitude over {r.hi:g} m, the range "
+                              "of a study's moment arms")
+    if not np.any(col != 0):
+        raise StudyError(key, f"column {wanted} of {source}: every moment arm is zero (at all {col.shape[0]} table "
+                              "postures): the actuator moves no joint")
+
+
 def _constant_part(arm: Arm, specs: list[tuple[int, ActuatorSpec]]) -> MomentArmModel:
     names = list(arm.joint_names)
     A = np.zeros((arm.n_joints, len(specs)))
@@ -222,7 +262,9 @@ def _file_parts(arm: Arm, items: list[tuple[int, ActuatorSpec]], base_dir: Path 
         wanted = (ref.column if kind == "table" else ref.muscle) or a.name  # type: ignore[union-attr]
         sub = "column" if kind == "table" else "muscle"
         where = f"{key}.{sub}" if getattr(ref, sub) else f"actuators[{i}].name"
-        _column_of(models[path], wanted, where, "actuator" if kind == "table" else "muscle", path.name)
+        c = _column_of(models[path], wanted, where, "actuator" if kind == "table" else "muscle", path.name)
+        if kind == "table":
+            _check_table_column(arm, models[path], c, wanted, path.name, f"{key}.file")
         twice = next((b.name for _, b, w in groups.get(path, []) if w == wanted), None)
         if twice is not None:
             raise StudyError(where, f"{sub} {wanted!r} of {path.name} is already actuator {twice}; each {sub} of a "

@@ -28,6 +28,7 @@ from xml.parsers import expat
 import numpy as np
 import pinocchio as pin
 
+from manipulability._validate import MAX_ABS_ANGLE
 from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
 from manipulability.arms.pinocchio_arm import PinocchioArm
@@ -38,11 +39,12 @@ from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 from optimize.objectives import Objective
 
 from .errors import StudyError
-from .muscles import StudyMomentArms, actuation_of, build_model, with_model_limits
+from .muscles import StudyMomentArms, actuation_of, build_model, study_file, with_model_limits
 from .postures import PostureSet, build_postures, check_within_limits
 from .schema import (
     MAX_CAPACITY_SPREAD,
     NAME_PATTERN,
+    RANGES,
     DesignSpec,
     LimitSpec,
     PlanarArmSpec,
@@ -139,16 +141,11 @@ class ResolvedStudy:
 
 # ----------------------------------------------------------------------------------------------------------------
 def _read_urdf(path: Path) -> str:
-    if path.is_dir():
-        raise StudyError("arm.path", f"{path} is a folder; expected a URDF file")
-    if not path.exists():
-        raise StudyError("arm.path", f"URDF file not found: {path}")
-    if not path.is_file():
-        raise StudyError("arm.path", f"{path} is not a regular file; expected a URDF file")
+    size = study_file(path, "arm.path", "URDF", missing=f"URDF file not found: {path}").st_size
+    if size > MAX_URDF_BYTES:
+        raise StudyError("arm.path", f"URDF file {path.name} has {size} bytes, more than the limit of "
+                                     f"{MAX_URDF_BYTES} bytes")
     try:
-        if path.stat().st_size > MAX_URDF_BYTES:
-            raise StudyError("arm.path", f"URDF file {path.name} has {path.stat().st_size} bytes, more than the limit "
-                                         f"of {MAX_URDF_BYTES} bytes")
         with open(path, "rb") as fh:
             raw = fh.read(MAX_URDF_BYTES + 1)
     except OSError as e:
@@ -179,6 +176,21 @@ class _native_stderr:
         self.text = self._file.read(64 << 10).decode("utf-8", errors="replace")
         self._file.close()
         return False
+
+
+def _check_joint_limits(model, where: str) -> None:
+    """No joint of a URDF model has its lower position limit above its upper one (``arm.path`` names the joint)."""
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        if joint.nq != 1:
+            continue
+        lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+        if lo > hi:
+            prismatic = "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
+            shown = f"{lo:g} > upper {hi:g} m" if prismatic else \
+                f"{lo:g} rad > upper {hi:g} rad ({np.rad2deg(lo):g} > {np.rad2deg(hi):g} deg)"
+            raise StudyError("arm.path", f"{where}: joint {model.names[jid]} has crossed limits, <limit> lower "
+                                         f"{shown}; expected lower <= upper")
 
 
 def _lock_joints(model, locked: dict[str, float], where: str):
@@ -276,16 +288,95 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
     return counts["joint"]
 
 
+def _parser_errors(text: str) -> list[str]:
+    """The error lines urdfdom wrote (``Error:   <message>``, each followed by an ``at line ... in <source>`` line)."""
+    return [ln.strip().removeprefix("Error:").strip() for ln in text.splitlines()
+            if ln.strip().startswith("Error:") and ln.strip().removeprefix("Error:").strip()]
+
+
 def _urdf_model(urdf_xml: str, where: str):
-    """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off)."""
+    """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off).
+
+    urdfdom also reports some errors without failing (an inertial it cannot read leaves its link massless): those
+    are refused as well, with urdfdom's message."""
     check_urdf_size(urdf_xml, where)
+    check_urdf_inertials(urdf_xml, where)
     try:
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
-            return pin.buildModelFromXML(urdf_xml)
+            model = pin.buildModelFromXML(urdf_xml)
     except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
         detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
         first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
+    errors = _parser_errors(native.text)
+    if errors:
+        raise StudyError("arm.path", f"{where} does not parse: {'; '.join(errors)[:300]} (urdfdom)")
+    return model
+
+
+#: The components of a URDF ``<inertia>`` element [kg m^2].
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def check_urdf_inertials(urdf_xml: str, where: str) -> None:
+    r"""Every link's ``<inertial>`` of a URDF text holds a mass and an inertia a study can compute with.
+
+    A mass is 0 (a massless link) or within the schema's mass range (:data:`~optimize.study.schema.RANGES`,
+    :math:`10^{-6} \le m \le 10^{6}` kg); an inertia's components are finite, the diagonal ones non-negative, each of
+    magnitude at most :math:`m_{max} l_{max}^2` (the largest mass at the longest link length). Values that are not
+    numbers are left to urdfdom, whose message :func:`_urdf_model` reports.
+
+    Raises
+    ------
+    StudyError
+        (``arm.path``) naming the link and the value.
+    """
+    mass, length = RANGES["mass"], RANGES["length"]
+    inertia_max = mass.hi * length.hi ** 2
+    parser = expat.ParserCreate()
+    stack: list[str] = []
+    link = [""]
+
+    def number(attrs, name):
+        try:
+            return float(attrs.get(name, "0"))
+        except ValueError:
+            return None  # not a number: urdfdom reports it
+
+    def start(name, attrs):
+        stack.append(name)
+        if len(stack) == 2 and name == "link":
+            link[0] = str(attrs.get("name", "?"))
+        if len(stack) != 4 or stack[1] != "link" or stack[2] != "inertial":
+            return
+        if name == "mass":
+            m = number(attrs, "value")
+            if m is not None and not (m == 0 or mass.lo <= m <= mass.hi):
+                raise _UrdfTooLarge(f"{where}: link {link[0]} has mass {m:g} kg (line {parser.CurrentLineNumber}); "
+                                    f"expected 0 or a mass from {mass.lo:g} to {mass.hi:g} kg")
+        elif name == "inertia":
+            for k in _INERTIA_KEYS:
+                v = number(attrs, k)
+                if v is None:
+                    continue
+                diagonal = k[1] == k[2]
+                if not np.isfinite(v) or abs(v) > inertia_max or (diagonal and v < 0):
+                    want = "non-negative " if diagonal else ""
+                    raise _UrdfTooLarge(f"{where}: link {link[0]} has inertia {k} = {v:g} kg m^2 (line "
+                                        f"{parser.CurrentLineNumber}); expected a finite {want}value of magnitude at "
+                                        f"most {inertia_max:g} kg m^2")
+
+    def end(_name):
+        stack.pop()
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    try:
+        parser.Parse(urdf_xml, True)
+    except _UrdfTooLarge as e:
+        raise StudyError("arm.path", str(e)) from None
+    except expat.ExpatError:  # pragma: no cover - check_urdf_size parsed the same text first
+        return
 
 
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
@@ -299,6 +390,7 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
             urdf_xml = _read_urdf(p)
         where = f"URDF {Path(spec.path).name}"
         model = _urdf_model(urdf_xml, where)
+        _check_joint_limits(model, where)
     if spec.locked_joints:
         model = _lock_joints(model, spec.locked_joints, where)
     if model.nv == 0:
@@ -320,6 +412,10 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
 def _build_arm(study: Study, base_dir: Path | None, urdf_xml: str | None):
     spec = study.arm
     if isinstance(spec, PlanarArmSpec):
+        if len(spec.lengths) < 2:
+            raise StudyError("arm.lengths", f"a planar arm needs at least 2 links, got {len(spec.lengths)}: its task "
+                                            "is planar (2 rows, x and y), and one joint moves the tip along one "
+                                            "direction only, so every posture is singular")
         try:
             arm = PlanarArm(spec.lengths, spec.masses, gravity=spec.gravity)
         except DesignError as e:
@@ -451,8 +547,47 @@ def _conventional(arm: Arm, total: float) -> Design:
                   f"{total:.6g} as the base design, c_comp = 1 (added automatically)")
 
 
-def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str) -> str:
-    """sha256 of the validated study: what a result depends on (not comments, key order or number spelling)."""
+def study_files(study: Study, base_dir: Path | None) -> dict[str, Path]:
+    """Every file a study reads besides its URDF (whose text :func:`content_hash` takes as it was read), under its
+    key: moment-arm tables (``actuators[i].table.file``), OpenSim models (``actuators[i].osim.file``) and trajectory
+    files (``optimize[i].requirements.trajectories[j].file``); paths relative to ``base_dir`` (the study's folder)
+    or, without one, to the working folder."""
+    def place(name: str) -> Path:
+        p = Path(name)
+        return p if p.is_absolute() else (base_dir or Path.cwd()) / p
+
+    out: dict[str, Path] = {}
+    for i, a in enumerate(study.actuators):
+        for kind, ref in (("table", a.table), ("osim", a.osim)):
+            if ref is not None:
+                out[f"actuators[{i}].{kind}.file"] = place(ref.file)
+    for i, p in enumerate(study.optimize):
+        for j, t in enumerate(p.requirements.trajectories if p.requirements is not None else ()):
+            if t.file is not None:
+                out[f"optimize[{i}].requirements.trajectories[{j}].file"] = place(t.file)
+    return out
+
+
+def _file_digests(files: dict[str, Path]) -> dict[str, str]:
+    """sha256 of the bytes of each file, under its key."""
+    out = {}
+    for key, path in files.items():
+        digest = hashlib.sha256()
+        try:
+            with open(path, "rb") as fh:
+                while chunk := fh.read(1 << 20):
+                    digest.update(chunk)
+        except OSError as e:
+            raise StudyError(key, f"cannot read {path.name}: {e.strerror or type(e).__name__}") from None
+        out[key] = digest.hexdigest()
+    return out
+
+
+def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str,
+                 files: dict[str, str] | None = None) -> str:
+    """sha256 of the validated study: what a result depends on (not comments, key order or number spelling), with
+    the URDF text and the sha256 of every other file the study reads (``files``: key -> digest, see
+    :func:`study_files`; a study that reads none hashes as before there was this entry)."""
     try:
         pkg = version("actdesign")
     except PackageNotFoundError:  # not installed as a distribution
@@ -465,6 +600,8 @@ def content_hash(study: Study, urdf_xml: str | None, reduced: bool, name: str) -
         "study": study.model_dump(mode="json"),
         "urdf_sha256": hashlib.sha256(urdf_xml.encode()).hexdigest() if urdf_xml is not None else None,
     }
+    if files:
+        doc["files_sha256"] = dict(sorted(files.items()))
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -529,7 +666,8 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
 
     return ResolvedStudy(name=name, study=study, arm=arm, posture_sets=posture_sets, q=q, base=base,
                          designs=tuple(designs), reduced=reduced,
-                         content_hash=content_hash(study, urdf_xml, reduced, name),
+                         content_hash=content_hash(study, urdf_xml, reduced, name,
+                                                   _file_digests(study_files(study, base_dir))),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
 
@@ -564,11 +702,27 @@ def _with_baseline(arm: Arm, study: Study, base: Design, designs: list, *, force
     return base, designs
 
 
+def check_angle_range(arm: Arm, posture_sets) -> None:
+    """Every posture angle is within the representable range, :data:`~manipulability._validate.MAX_ABS_ANGLE` rad
+    (an angle beyond it has no precision left for its sine and cosine); else a :class:`StudyError` naming the posture
+    set's key and the angle in degrees, as written."""
+    bound = np.rad2deg(MAX_ABS_ANGLE)
+    for ps in posture_sets:
+        bad = np.argwhere(~(np.abs(ps.q) <= MAX_ABS_ANGLE))
+        if bad.size:
+            p, j = (int(v) for v in bad[0])
+            written = int(ps.kept[p]) if ps.kept is not None else p
+            key = f"{ps.key}.angles[{written}][{j}]" if ps.kind == "list" else f"{ps.key} (posture {written})"
+            raise StudyError(key, f"joint {arm.joint_names[j]} at {np.rad2deg(ps.q[p, j]):g} deg is beyond the "
+                                  f"representable range of angles, +-{bound:g} deg ({MAX_ABS_ANGLE:g} rad)")
+
+
 def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
     """The study's posture sets in radians (singular ones dropped under ``evaluate.singular: skip``), the dropped
     ones' places and angles, and every posture (N, n) [rad]."""
     posture_sets = tuple(build_postures(arm, study.postures, seed=study.seed, reduced=reduced,
                                         planar_limits=planar_limits))
+    check_angle_range(arm, posture_sets)
     skipped = np.zeros(0, dtype=int)
     skipped_q = np.zeros((0, arm.n_joints))
     if study.evaluate.singular == "skip":
@@ -718,7 +872,7 @@ class ProblemPlan:
         return "skip" if self.singular == "skip" else "raise"
 
 
-def _objective(study: Study, o, key: str, weights_index: np.ndarray, n_written: int):
+def _objective(arm: Arm, study: Study, o, key: str, weights_index: np.ndarray, n_written: int):
     """The objective of a problem; ``weights`` (one per posture as written, ``n_written``) are taken at
     ``weights_index``, the postures the run keeps (all of them, or fewer in reduced mode or when skipping)."""
     mp = o.payload_mass if o.payload_mass is not None else (study.evaluate.payload_mass if o.measure == "IME" else None)
@@ -728,6 +882,9 @@ def _objective(study: Study, o, key: str, weights_index: np.ndarray, n_written: 
             raise StudyError(f"{key}.weights", f"expected {n_written} weights (one per posture), got "
                                                f"{len(o.weights)}")
         w = np.array(o.weights)[weights_index]
+    if o.direction is not None and len(o.direction) != arm.task_dim:
+        raise StudyError(f"{key}.direction", f"expected {arm.task_dim} components (one per task row of the arm), got "
+                                             f"{len(o.direction)}")
     try:
         return Objective(o.measure, o.index, representation=o.representation, aggregate=o.aggregate,
                          c_comp=o.c_comp, payload_mass=mp, weights=w,
@@ -880,11 +1037,16 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
             continue
         start = by_name[p.start] if p.start is not None else base
         if p.objective is not None:
-            objs = (_objective(study, p.objective, f"{key}.objective", weights_index, n_written),)
+            objs = (_objective(arm, study, p.objective, f"{key}.objective", weights_index, n_written),)
         else:
-            objs = tuple(_objective(study, o, f"{key}.objectives[{j}]", weights_index, n_written)
+            objs = tuple(_objective(arm, study, o, f"{key}.objectives[{j}]", weights_index, n_written)
                          for j, o in enumerate(p.objectives or []))
         tops = tuple(by_name[t] for t in (p.topologies or []))
+        for j, t in enumerate(p.topologies or []):
+            first = list(p.topologies or []).index(t)
+            if first != j:
+                raise StudyError(f"{key}.topologies[{j}]", f"design {t} is already topologies[{first}]; each "
+                                                           "topology is compared once")
         top_spaces: tuple[DesignSpace, ...] = ()
         if p.kind == "topologies":
             space = None  # each topology gets its own design space on the common budget
@@ -1020,6 +1182,7 @@ def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: b
     sets = build_postures(arm, spec.postures if spec.postures is not None else study.postures,
                           key=f"{key}.postures" if spec.postures is not None else "postures", seed=study.seed,
                           reduced=reduced, planar_limits=planar_limits)
+    check_angle_range(arm, sets)
     q = np.concatenate([s.q for s in sets], axis=0)
     if spec.measure in ("DME", "IME", "velocity") and _affine_rank(vertices) == k:
         bad = singular_postures(arm.posture_data(q), SINGULAR_CONDITION)
@@ -1041,13 +1204,10 @@ def _read_trajectory(path: Path, n_joints: int, key: str, name: str):
     from optimize.sizing.trajectory import read_trajectory_csv
 
     where = f"{key}.file"
-    if not path.exists():
-        raise StudyError(where, f"trajectory file not found: {path}")
-    if not path.is_file():
-        raise StudyError(where, f"{path} is not a regular file; expected a CSV file of samples")
-    if path.stat().st_size > MAX_TRAJECTORY_BYTES:
-        raise StudyError(where, f"trajectory file {path.name} has {path.stat().st_size} bytes, more than the limit "
-                                f"of {MAX_TRAJECTORY_BYTES} bytes")
+    size = study_file(path, where, "trajectory", missing=f"trajectory file not found: {path}").st_size
+    if size > MAX_TRAJECTORY_BYTES:
+        raise StudyError(where, f"trajectory file {path.name} has {size} bytes, more than the limit of "
+                                f"{MAX_TRAJECTORY_BYTES} bytes")
     try:
         return read_trajectory_csv(path, n_joints)
     except (DesignError, ValueError, OSError, UnicodeDecodeError) as e:
@@ -1138,7 +1298,9 @@ def _solver_options(p: ProblemSpec, key: str) -> dict:
 def study_payload(rs: ResolvedStudy) -> dict:
     """Plain, picklable data from which a worker (another process or a Dask worker) rebuilds the study."""
     return {
-        "study": rs.study.model_dump(mode="json", exclude_none=True),
+        # only what the file set (defaults are filled in again): a validator that asks whether a key was given
+        # (a trajectory file's space) sees the file as written
+        "study": rs.study.model_dump(mode="json", exclude_none=True, exclude_unset=True),
         "source": rs.source,
         "name": rs.name,
         "reduced": rs.reduced,
