@@ -106,7 +106,8 @@ def check_choice(value, valid: tuple[str, ...], what: str) -> str:
     what : what the value names, for the message (e.g. ``"measure"``).
     """
     if not isinstance(value, str) or value not in valid:
-        raise ValueDomainError(f"unknown {what} {short_repr(value)}; valid {what}s are {list(valid)}")
+        plural = "indices" if what == "index" else f"{what}s"
+        raise ValueDomainError(f"unknown {what} {short_repr(value)}; valid {plural} are {list(valid)}")
     return value
 
 

@@ -64,7 +64,7 @@ def test_tied_bounds_without_common_value():
 
 @pytest.mark.parametrize("args, kwargs, match", [
     (("MFF", "w_v"), {}, r"unknown measure 'MFF'; valid measures are \['MFE', 'DME', 'IME', 'velocity'\]"),
-    (("MFE", "w_x"), {}, r"unknown index 'w_x'; valid indexs are \['w_v', 'w_m', 'w_r', 'support'\]"),
+    (("MFE", "w_x"), {}, r"unknown index 'w_x'; valid indices are \['w_v', 'w_m', 'w_r', 'support'\]"),
     (("MFE", "w_v"), dict(representation="box"), r"unknown representation 'box'; valid representations are"),
     (("MFE", "w_v"), dict(aggregate="median"), r"unknown aggregate 'median'; valid aggregates are"),
     (("MFE", "w_m"), dict(representation="mvie"), "representation 'mvie' supports index 'w_v' only"),
@@ -120,7 +120,7 @@ OBJ = Objective("MFE", "w_m", "polytope", "mean")
      "needs speed_limits"),
     (lambda: api.optimize_design(ARM, SPACE, Q, OBJ, singular="ignore"), ValueDomainError,
      "singular must be 'raise' or 'skip'"),
-    (lambda: api.pareto_front(ARM, SPACE, Q, OBJ, OBJ, n=1), ValueDomainError, "needs n >= 2"),
+    (lambda: api.pareto_front(ARM, SPACE, Q, OBJ, OBJ, n=1), ValueDomainError, "needs an integer n of 2 to"),
     (lambda: api.compare_topologies(ARM, {"a": case1()}, Q, OBJ, budget=2.0), ValueDomainError,
      "at least two candidates"),
     (lambda: api.compare_topologies(ARM, {"a": case1(), "b": conventional()}, Q, OBJ, c_comp={"c": 1.0}),
