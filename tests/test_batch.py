@@ -117,7 +117,9 @@ def test_bad_study_in_a_batch_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()  # every problem of the file: a summary, then one line each
     assert "zz_bad.yaml: 3 problems: actuators, postures, evaluate.payload_mass" in err[0]
     assert err[1:] == ["  - actuators: missing required key", "  - postures: missing required key",
-                       "  - evaluate.payload_mass: the IME needs a payload mass [kg]"]
+                       "  - evaluate.payload_mass: the IME needs a payload mass [kg] (the measures evaluated, by "
+                       "default MFE, DME and IME, include it: give evaluate.payload_mass or list evaluate.measures "
+                       "without IME)"]
     assert not out.exists()
 
 

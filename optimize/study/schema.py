@@ -1554,7 +1554,9 @@ def _reference_problems(refs: _Refs, designs: list[tuple[int, "DesignSpec"]],
         for i, d in designs:
             out += _check_design(d, f"designs[{i}]", refs.actuators)
     if refs.measures is not None and "IME" in refs.measures and refs.payload_mass is None:
-        out.append(_keyed("evaluate.payload_mass", "the IME needs a payload mass [kg]"))
+        out.append(_keyed("evaluate.payload_mass", "the IME needs a payload mass [kg] (the measures evaluated, by "
+                                                   "default MFE, DME and IME, include it: give evaluate.payload_mass "
+                                                   "or list evaluate.measures without IME)"))
     out += _unique([p[0] for p in refs.problems or []], "optimize", "problem")
     for i, p in problems:
         out += _check_problem(refs, p, f"optimize[{i}]")
