@@ -10,11 +10,11 @@
     actdesign --version
 
 Exit codes: 0 success, 1 a study (or one of its design problems) failed while running, 2 bad input (nothing is
-written), 130 Ctrl-C and 143 SIGTERM (all work stops within seconds; finished studies are kept, unfinished ones are
-not written). Errors go to stderr: one line each, and a study file with several problems gets a one-line summary
-followed by one line per problem; ``--debug`` adds the traceback. ``run`` and ``batch`` show their progress on a
-terminal (not when stdout is a file or a pipe, nor with ``--quiet``). ``ACTDESIGN_REDUCED=1`` in the environment is
-the same as ``--reduced`` (few postures and starts: for smoke tests).
+written), 130 Ctrl-C, 143 SIGTERM and 129 SIGHUP (all work stops within seconds; finished studies are kept,
+unfinished ones are not written). Errors go to stderr: one line each, and a study file with several problems gets a
+one-line summary followed by one line per problem; ``--debug`` adds the traceback. ``run`` and ``batch`` show their
+progress on a terminal (not when stdout is a file or a pipe, nor with ``--quiet``). ``ACTDESIGN_REDUCED=1`` in the
+environment is the same as ``--reduced`` (few postures and starts: for smoke tests).
 """
 
 from __future__ import annotations
@@ -312,7 +312,7 @@ def _cmd_batch(args) -> int:
 
 
 def _terminate(signum, frame):
-    raise Terminated()
+    raise Terminated(signum)
 
 
 def main(argv=None) -> int:
@@ -335,6 +335,8 @@ def main(argv=None) -> int:
                 "schema": _cmd_schema}
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)  # SIGTERM cleans up like Ctrl-C (workers stopped, staging removed)
+        if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:  # a hang-up too, unless ignored (nohup)
+            signal.signal(signal.SIGHUP, _terminate)
     try:
         return commands[args.command](args)
     except StudyError as e:
@@ -342,10 +344,11 @@ def main(argv=None) -> int:
             traceback.print_exception(e, file=sys.stderr)
         _print_error(e)
         return EXIT_BAD_INPUT
-    except Terminated:
-        print("actdesign: terminated (SIGTERM): finished studies are kept, unfinished ones were not written",
-              file=sys.stderr)
-        return EXIT_TERMINATED
+    except Terminated as e:
+        signum = e.args[0] if e.args else signal.SIGTERM
+        print(f"actdesign: terminated ({signal.Signals(signum).name}): finished studies are kept, unfinished ones "
+              "were not written", file=sys.stderr)
+        return 128 + int(signum)
     except KeyboardInterrupt:
         print("actdesign: interrupted (Ctrl-C): finished studies are kept, unfinished ones were not written",
               file=sys.stderr)

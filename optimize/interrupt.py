@@ -19,7 +19,8 @@ _pending: list[BaseException] = []
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C so that the same clean-up runs (the ``actdesign`` command exits with 143)."""
+    """SIGTERM (or SIGHUP), raised like Ctrl-C so that the same clean-up runs (the ``actdesign`` command exits with 143,
+    or 129 for a hang-up); ``args[0]`` is the signal."""
 
 
 def _recording(previous):
@@ -40,7 +41,7 @@ def watching() -> Iterator[None]:
         yield
         return
     saved = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         previous = signal.getsignal(sig)
         if callable(previous):
             saved[sig] = previous

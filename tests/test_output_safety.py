@@ -4,6 +4,7 @@ paths that cannot be written are refused before any work. CLI cases run the real
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -22,11 +23,11 @@ from optimize.study.output import (  # noqa: E402
     MARKER,
     PARTIAL_DIR,
     Staging,
+    _signals_held,
     check_out_dir,
     current_hash,
     write_study_dir,
 )
-
 
 
 def _study(folder: Path, name: str = "quick") -> Path:
@@ -254,7 +255,8 @@ def test_write_study_dir_refuses_a_destination_that_became_foreign(tmp_path):
 def test_check_out_dir_accepts_results_of_earlier_versions(tmp_path):
     old = tmp_path / "old"
     (old / "figures").mkdir(parents=True)
-    (old / "results.json").write_text(json.dumps({"study": {"content_hash": "cd" * 32}}))
+    # as every earlier version wrote it: results.json lists the figure paths (report.results_document)
+    (old / "results.json").write_text(json.dumps({"study": {"content_hash": "cd" * 32}, "figures": ["figures/f.png"]}))
     (old / "report.md").write_text("# old")
     (old / "figures" / "f.png").write_bytes(b"png")
     assert check_out_dir(old, kind="study") == old
@@ -280,3 +282,193 @@ def test_a_run_after_sigkill_removes_the_staging_left_beside_the_study_folder(tm
     write_study_dir(tmp_path / "res", {"results.json": json.dumps(doc).encode()})
     assert sorted(p.name for p in tmp_path.iterdir()) == [".actdesign-notes", "mine.txt", "res"]
     assert current_hash(tmp_path / "res") == "ef" * 32
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# results of earlier versions (no marker) are recognised strictly; a changed file of ours is never replaced
+# ----------------------------------------------------------------------------------------------------------------
+def _legacy_study(folder: Path, figures=()) -> Path:
+    """A study folder as versions before the marker wrote it: results.json (content hash, the figure paths it
+    lists), report.md, and the figures."""
+    (folder / "figures").mkdir(parents=True)
+    doc = {"study": {"content_hash": "cd" * 32}, "figures": [f"figures/{f}" for f in figures]}
+    (folder / "results.json").write_text(json.dumps(doc))
+    (folder / "report.md").write_text("# old")
+    for f in figures:
+        (folder / "figures" / f).write_bytes(b"png")
+    return folder
+
+
+@pytest.mark.parametrize("entries", [
+    {"summary.md": "my own notes\n"},
+    {"summary.csv": "a,b\n1,2\n"},
+    {"summary.md": "my own notes\n", ".partial/": None},
+    {"old/": "legacy", "summary.md": "# My summary\n"},
+    {"old/": "legacy", "summary.csv": "name,value\nx,1\n"},
+    {"old/": "legacy", "summary.md": "# Batch summary\n", "summary.csv": "name,status,x\n"},
+])
+def test_a_users_summaries_are_not_taken_for_an_earlier_batch(tmp_path, entries):
+    """A folder without a marker is an earlier batch's only when it holds a study folder of ours and its summaries
+    are ours by their first line; a user's summary.md or summary.csv is never overwritten."""
+    folder = tmp_path / "myres"
+    folder.mkdir()
+    for name, content in entries.items():
+        if content == "legacy":
+            _legacy_study(folder / name.rstrip("/"), ["f.png"])
+        elif name.endswith("/"):
+            (folder / name.rstrip("/")).mkdir()
+        else:
+            (folder / name).write_text(content)
+    before = _tree(folder)
+    with pytest.raises(StudyError, match="did not write"):
+        check_out_dir(folder, kind="batch")
+    assert _tree(folder) == before
+
+
+def test_batch_refuses_a_folder_holding_only_a_users_summary(tmp_path):
+    cfg = tmp_path / "cfg"
+    _study(cfg, "quick")
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "summary.md").write_text("# Meeting notes\n\nkeep these\n")
+    proc = _cli("batch", cfg, "--out", notes, "--jobs", "1")
+    _one_line_refusal(proc, "--out", str(notes), "did not write")
+    assert sorted(p.name for p in notes.iterdir()) == ["summary.md"]
+    assert (notes / "summary.md").read_text() == "# Meeting notes\n\nkeep these\n"
+
+
+def test_an_earlier_batch_with_its_own_summaries_is_accepted(tmp_path):
+    folder = tmp_path / "batch"
+    _legacy_study(folder / "old", ["f.png", "f.svg"])
+    (folder / "summary.md").write_text("# Batch summary\n\n1 studies: 1 run\n")
+    (folder / "summary.csv").write_text("study,status,problem,objective\nold,done,,\n")
+    (folder / PARTIAL_DIR).mkdir()
+    assert check_out_dir(folder, kind="batch") == folder
+
+
+def test_an_earlier_study_folder_keeps_a_figure_its_results_do_not_list(tmp_path):
+    """Without a marker, a file under figures/ is ours only when results.json lists it."""
+    old = _legacy_study(tmp_path / "leg", ["mfe.png"])
+    (old / "figures" / "my_photo.png").write_bytes(b"a user's photo")
+    with pytest.raises(StudyError, match="my_photo.png"):
+        check_out_dir(old, kind="study")
+    with pytest.raises(StudyError, match="no longer a folder actdesign may replace.*my_photo.png"):
+        write_study_dir(old, {"results.json": json.dumps({"study": {"content_hash": "ef" * 32}}).encode()})
+    assert (old / "figures" / "my_photo.png").read_bytes() == b"a user's photo"
+    (old / "figures" / "my_photo.png").unlink()
+    assert check_out_dir(old, kind="study") == old  # only what it lists: ours
+
+
+def test_run_refuses_to_replace_a_legacy_folder_holding_a_users_figure(tmp_path):
+    study = _study(tmp_path / "cfg")
+    leg = tmp_path / "leg"
+    assert _cli("run", study, "--out", leg).returncode == 0
+    (leg / MARKER).unlink()  # as an earlier version left it
+    (leg / "figures").mkdir(exist_ok=True)
+    (leg / "figures" / "my_photo.png").write_bytes(b"\x89PNG a user's photo")
+    proc = _cli("run", study, "--out", leg)
+    _one_line_refusal(proc, "figures/my_photo.png", "did not write")
+    assert (leg / "figures" / "my_photo.png").read_bytes() == b"\x89PNG a user's photo"
+
+
+def test_the_marker_records_the_sha256_of_every_file(tmp_path):
+    dest = tmp_path / "res"
+    files = {"results.json": json.dumps({"study": {"content_hash": "ab" * 32}}).encode(), "report.md": b"# r\n",
+             "figures/a.png": b"\x89PNG"}
+    write_study_dir(dest, files)
+    marker = json.loads((dest / MARKER).read_text())
+    assert sorted(marker["files"]) == sorted(files)  # the keys of earlier versions stay
+    assert marker["content_hash"] == "ab" * 32
+    assert marker["sha256"] == {f: hashlib.sha256((dest / f).read_bytes()).hexdigest() for f in files}
+
+
+def test_a_changed_file_of_ours_is_never_replaced(tmp_path):
+    dest = tmp_path / "res"
+    doc = json.dumps({"study": {"content_hash": "ab" * 32}}).encode()
+    write_study_dir(dest, {"results.json": doc, "report.md": b"# r\n"})
+    (dest / "report.md").write_text("# r\n\nmy annotations\n")
+    with pytest.raises(StudyError, match="report.md changed since actdesign wrote it; move it away"):
+        check_out_dir(dest, kind="study")
+    with pytest.raises(StudyError, match="report.md changed since actdesign wrote it"):
+        write_study_dir(dest, {"results.json": doc, "report.md": b"# new\n"})
+    assert (dest / "report.md").read_text() == "# r\n\nmy annotations\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_run_refuses_to_replace_an_edited_report(tmp_path):
+    study = _study(tmp_path / "cfg")
+    out = tmp_path / "res"
+    assert _cli("run", study, "--out", out).returncode == 0
+    edited = (out / "report.md").read_text() + "\nMy conclusions.\n"
+    (out / "report.md").write_text(edited)
+    proc = _cli("run", study, "--out", out)
+    _one_line_refusal(proc, "report.md", "changed since actdesign wrote it")
+    assert (out / "report.md").read_text() == edited
+
+
+def test_an_empty_folder_of_a_user_in_a_study_folder_is_not_removed(tmp_path):
+    dest = tmp_path / "res"
+    doc = json.dumps({"study": {"content_hash": "ab" * 32}}).encode()
+    write_study_dir(dest, {"results.json": doc})
+    (dest / "keep_me").mkdir()
+    with pytest.raises(StudyError, match="keep_me"):
+        check_out_dir(dest, kind="study")
+    with pytest.raises(StudyError, match="keep_me"):
+        write_study_dir(dest, {"results.json": doc})
+    assert (dest / "keep_me").is_dir()
+
+
+def test_a_marker_without_hashes_is_trusted_for_content(tmp_path):
+    """A marker of an earlier version (no sha256) keeps that version's rule: its listed files are replaced."""
+    dest = tmp_path / "res"
+    doc = json.dumps({"study": {"content_hash": "ab" * 32}}).encode()
+    write_study_dir(dest, {"results.json": doc, "report.md": b"# r\n"})
+    marker = json.loads((dest / MARKER).read_text())
+    del marker["sha256"]
+    (dest / MARKER).write_text(json.dumps(marker))
+    (dest / "report.md").write_text("# edited")
+    write_study_dir(dest, {"results.json": doc, "report.md": b"# new\n"})
+    assert (dest / "report.md").read_bytes() == b"# new\n"
+
+
+@pytest.mark.parametrize("name", ["summary.md", "summary.csv"])
+def test_batch_refuses_a_study_named_like_its_own_files(tmp_path, name):
+    cfg = tmp_path / "cfg"
+    _study(cfg, name)
+    out = tmp_path / "out"
+    proc = _cli("batch", cfg, "--out", out, "--jobs", "1")
+    _one_line_refusal(proc, f"'{name}'", "name")
+    assert not out.exists()
+
+
+def test_the_swap_into_place_holds_a_hangup_too():
+    with _signals_held():
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    assert {signal.SIGINT, signal.SIGTERM, signal.SIGHUP} <= held
+    assert signal.SIGHUP not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
+
+def test_a_batch_starts_its_helper_processes_with_hangups_held():
+    """A closing terminal sends SIGHUP to the whole job: the batch's forkserver and resource tracker (and so the
+    workers forked from the server) keep it blocked, so only the batch process acts on it and stops them in order."""
+    code = textwrap.dedent("""
+        import os
+        from optimize.study.batch import _LocalRunner
+        runner = _LocalRunner(1)
+        me = str(os.getpid())
+        for pid in os.listdir("/proc"):
+            try:
+                status = open(f"/proc/{pid}/status").read()
+            except OSError:
+                continue
+            fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
+            if pid.isdigit() and fields["PPid"].strip() == me:
+                print(pid, fields["SigBlk"].strip())
+        runner.close()
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=cli_env(), timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    helpers = [line.split() for line in proc.stdout.splitlines()]
+    assert len(helpers) >= 2, proc.stdout  # the forkserver and the resource tracker
+    for pid, blocked in helpers:
+        assert int(blocked, 16) & (1 << (signal.SIGHUP - 1)), (pid, blocked)

@@ -140,6 +140,7 @@ def _default_sigint() -> None:
     non-interactive shell (``make test-slow &``, nohup) has SIGINT ignored, and a child inherits that; Python then
     keeps it ignored, as it should, and a Ctrl-C test would wait for a signal that can never act."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)  # nohup ignores it the same way
 
 
 def _start(args, cwd):
@@ -147,7 +148,7 @@ def _start(args, cwd):
                             text=True, env=cli_env(), cwd=cwd, start_new_session=True, preexec_fn=_default_sigint)
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_run_stops_during_an_ipopt_multistart(tmp_path, sig, code):
     study = tmp_path / "long.yaml"
     study.write_text(LONG)
@@ -163,7 +164,7 @@ def test_run_stops_during_an_ipopt_multistart(tmp_path, sig, code):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml"]  # nothing written, no staging left
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_batch_stops_its_workers_and_keeps_finished_studies(tmp_path, sig, code):
     cfg = tmp_path / "cfg"
     cfg.mkdir()

@@ -26,6 +26,7 @@ import io
 import json
 import logging
 import multiprocessing
+import multiprocessing.forkserver as forkserver
 import platform
 import signal
 import sys
@@ -40,6 +41,7 @@ from ._forkserver_guard import die_with_parent
 from .errors import StudyError, printable
 from .loader import load_study
 from .output import (
+    BATCH_FILES,
     PARTIAL_DIR,
     Staging,
     check_out_dir,
@@ -173,11 +175,24 @@ def _previous_failures(folder: Path) -> str | None:
 
 
 def _worker_init() -> None:
-    """In each worker: Ctrl-C is the parent's to handle (it stops the workers), and a worker dies with its parent
-    (the forkserver, which dies with the batch process: :mod:`optimize.study._forkserver_guard`), so no study
-    computes on after the batch is gone, even after a SIGKILL."""
+    """In each worker: Ctrl-C and a hang-up (SIGHUP, which a closing terminal sends to the whole job) are the
+    parent's to handle (it stops the workers), and a worker dies with its parent (the forkserver, which dies with the
+    batch process: :mod:`optimize.study._forkserver_guard`), so no study computes on after the batch is gone, even
+    after a SIGKILL."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     die_with_parent()
+
+
+@contextlib.contextmanager
+def _hangup_held() -> Iterator[None]:
+    """SIGHUP blocked in this thread for the block (delivered right after): the processes started in it inherit the
+    block and keep it."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class _LocalRunner:
@@ -186,11 +201,15 @@ class _LocalRunner:
         # threads such as the progress bar's), with the heavy imports done once in the server.
         methods = multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        if ctx.get_start_method() == "forkserver":
-            ctx.set_forkserver_preload(["optimize.study._forkserver_guard", "optimize.study.runner",
-                                        "optimize.study.report", "optimize.api", "manipulability.figures",
-                                        "matplotlib.backends.backend_agg"])
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+        # the helper processes (the forkserver, the resource tracker) start with SIGHUP blocked, which they keep: a
+        # hang-up of the whole job (a closing terminal) is this process's to handle, as Ctrl-C is (it stops them)
+        with _hangup_held():
+            if ctx.get_start_method() == "forkserver":
+                ctx.set_forkserver_preload(["optimize.study._forkserver_guard", "optimize.study.runner",
+                                            "optimize.study.report", "optimize.api", "manipulability.figures",
+                                            "matplotlib.backends.backend_agg"])
+                forkserver.ensure_running()
+            self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
 
     def submit(self, payload):
         return self.pool.submit(execute, payload)
@@ -267,6 +286,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     """
     if studies is None:
         studies = load_batch(paths, reduced=reduced)
+    _refuse_reserved_names(studies)
     jobs = 1 if jobs is None else int(jobs)
     if jobs < 1:
         raise StudyError("--jobs", f"expected a positive number of worker processes, got {jobs}")
@@ -310,6 +330,15 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     write_file_atomic(out / "summary.csv", csv_text.encode())
     write_file_atomic(out / "summary.md", md_text.encode())
     return report
+
+
+def _refuse_reserved_names(studies: list[ResolvedStudy]) -> None:
+    """A study's folder ``OUT/<name>`` may not take the name of one of the batch's own entries beside it."""
+    for rs in studies:
+        if rs.name in BATCH_FILES:
+            raise StudyError("name", f"the study is named {rs.name!r}, the name of one of the batch's own files in "
+                                     f"its output folder ({', '.join(sorted(BATCH_FILES))}); expected another name",
+                             rs.source)
 
 
 def _run_studies(runner: _DaskRunner | _LocalRunner, todo: list[ResolvedStudy], out: Path,

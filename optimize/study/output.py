@@ -3,10 +3,12 @@
 Promises (docs/RELIABILITY.md lists the tests that check each):
 
 * **Only our own folders are replaced.** Every folder the project writes carries a marker, ``.actdesign.json``, with
-  its kind (``study`` or ``batch``) and, for a study, the list of its files. An output path must be new, empty, or a
-  folder with our marker (or a results folder of an earlier version, recognised by its files); a study folder is
-  replaced only when it holds nothing beyond the files its marker lists. Anything else is refused up front
-  (:func:`check_out_dir`, :func:`check_study_dirs`), before any work is done.
+  its kind (``study`` or ``batch``) and, for a study, the list of its files and the sha256 of each. An output path
+  must be new, empty, or a folder with our marker (or a results folder of an earlier version, recognised strictly
+  by its files: :func:`_legacy_kind`); a study folder is replaced only when it holds nothing beyond the files its
+  marker lists (no other file, folder or link), each unchanged since it was written. Anything else is refused up
+  front (:func:`check_out_dir`, :func:`check_study_dirs`), before any work is done, and again at the moment of
+  replacing.
 * **Atomic results.** A study's files are written into a staging folder of this writer's own (:class:`Staging`):
   created fresh with ``mkdir`` (never an existing path, never through a link), locked with ``flock`` for the
   writer's lifetime, flushed to disk, checked complete, and renamed into place with :func:`os.replace`. An older
@@ -24,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -38,16 +41,22 @@ from manipulability._validate import short_repr
 
 from .errors import StudyError
 
-__all__ = ["PARTIAL_DIR", "MARKER", "Staging", "write_study_dir", "current_hash", "existing_hash",
+__all__ = ["PARTIAL_DIR", "MARKER", "BATCH_FILES", "Staging", "write_study_dir", "current_hash", "existing_hash",
            "write_file_atomic", "check_out_dir", "check_study_dirs", "mark_folder", "publish_lock"]
 
 PARTIAL_DIR = ".partial"
 MARKER = ".actdesign.json"
 _STAGING_PREFIX = ".actdesign-"
 _LOCK = ".lock"
-#: the files of a study folder written before the marker existed (recognised as ours by these names alone)
+#: the files of a study folder written before the marker existed (its figures are those its results.json lists)
 _LEGACY_STUDY = frozenset({"results.json", "report.md", "indices.csv", "run.json", "figures"})
+#: the entries beside the study folders of a batch folder written before the marker existed
 _LEGACY_BATCH = frozenset({"summary.csv", "summary.md", PARTIAL_DIR})
+#: a batch folder's own entries beside its study folders (so no study may take one of these names)
+BATCH_FILES = frozenset({"summary.csv", "summary.md", PARTIAL_DIR, MARKER})
+#: how each summary of a batch folder of an earlier version begins (its first line): recognised as ours by content
+_LEGACY_SUMMARY = {"summary.md": lambda line: line == "# Batch summary",
+                   "summary.csv": lambda line: line.startswith("study,status,")}
 _NAME_MAX = 255
 _PATH_MAX = 4096
 
@@ -68,21 +77,84 @@ def _marker(folder: Path) -> dict | None:
 
 
 def _legacy_kind(folder: Path, names: set[str]) -> str | None:
-    """``study`` or ``batch`` for a results folder of an earlier version (no marker), recognised by its entries."""
+    """``study`` or ``batch`` for a results folder of an earlier version (no marker), recognised by its entries.
+
+    A study folder holds ``results.json`` (with the study's content hash) and only the other files of a study. A
+    batch folder holds at least one study folder recognised as ours, and beside them only its own summaries, each
+    ours by its first line (``# Batch summary``; a CSV header ``study,status,...``), and its staging folder. Anything
+    else is a user's folder.
+    """
     if "results.json" in names and names <= _LEGACY_STUDY and _legacy_hash(folder) is not None:
         return "study"
-    if names and all(n in _LEGACY_BATCH or _kind(folder / n) == "study" for n in names):
-        return "batch"
-    return None
+    studies = names - _LEGACY_BATCH
+    if not studies or not all(_kind(folder / n) == "study" for n in studies):
+        return None
+    if not all(_is_summary_of_ours(folder / n) for n in names & set(_LEGACY_SUMMARY)):
+        return None
+    if PARTIAL_DIR in names and not _is_real_dir(folder / PARTIAL_DIR):
+        return None
+    return "batch"
+
+
+def _is_real_dir(path: Path) -> bool:
+    try:
+        return stat.S_ISDIR(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _read_regular(path: Path, limit: int | None = None) -> bytes | None:
+    """The bytes of a regular file (at most ``limit``), never through a link; None for anything else."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return None
+    try:
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                return None
+            return fh.read() if limit is None else fh.read(limit)
+    except OSError:
+        return None
+
+
+def _is_summary_of_ours(path: Path) -> bool:
+    """Whether ``path`` is a summary a batch of an earlier version wrote (judged by its first line)."""
+    head = _read_regular(path, 4096)
+    if head is None:
+        return False
+    try:
+        line = head.decode("utf-8").split("\n", 1)[0].rstrip("\r")
+    except UnicodeDecodeError:
+        return False
+    return _LEGACY_SUMMARY[path.name](line)
 
 
 def _legacy_hash(folder: Path) -> str | None:
+    data = _read_regular(folder / "results.json")
     try:
-        doc = json.loads((folder / "results.json").read_bytes().decode("utf-8"))
+        doc = json.loads((data or b"").decode("utf-8"))
         h = doc["study"]["content_hash"]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError):
         return None
     return h if isinstance(h, str) else None
+
+
+def _legacy_files(folder: Path) -> set[str]:
+    """The files a study folder of an earlier version may hold: its four files and the figures its results.json
+    lists (``"figures": ["figures/<stem>.png", ...]``)."""
+    listed = {"results.json", "report.md", "indices.csv", "run.json"}
+    data = _read_regular(folder / "results.json")
+    try:
+        figures = json.loads((data or b"").decode("utf-8")).get("figures") or []
+    except (ValueError, AttributeError):
+        figures = []
+    for f in figures if isinstance(figures, list) else []:
+        if isinstance(f, str) and f.startswith("figures/") and ".." not in Path(f).parts:
+            listed.add(Path(f).as_posix())
+    return listed
 
 
 def _kind(folder: Path) -> str | None:
@@ -101,17 +173,76 @@ def _kind(folder: Path) -> str | None:
     return _legacy_kind(folder, names)
 
 
-def _foreign_files(folder: Path) -> list[str]:
-    """Files in a study folder of ours that its marker does not list (a user's additions)."""
-    doc = _marker(folder)
-    if doc is None:
-        return sorted(n for n in os.listdir(folder) if n not in _LEGACY_STUDY)
-    listed = set(doc.get("files", ())) | {MARKER}
+def _walk(folder: Path) -> list[tuple[str, int]]:
+    """Every entry below ``folder``, sorted: (path relative to it, its ``lstat`` mode); links are not followed and
+    an unreadable folder raises :class:`OSError` (nothing may hide in it)."""
     found = []
-    for base, dirs, files in os.walk(folder):
-        rel = Path(base).relative_to(folder)
-        found += [(rel / f).as_posix() for f in files + [d for d in dirs if os.path.islink(os.path.join(base, d))]]
-    return sorted(f for f in found if f not in listed)
+    todo = [""]
+    while todo:
+        rel = todo.pop()
+        with os.scandir(folder / rel) as entries:
+            for e in entries:
+                path = f"{rel}/{e.name}" if rel else e.name
+                mode = e.stat(follow_symlinks=False).st_mode
+                found.append((path, mode))
+                if stat.S_ISDIR(mode):
+                    todo.append(path)
+    return sorted(found)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _unreplaceable(folder: Path) -> tuple[str, str] | None:
+    """What replacing the study folder ``folder`` (of ours) would lose: ``(path, "foreign")`` for the first entry
+    actdesign did not write (a file, folder or link its marker does not list), ``(path, "changed")`` for the first
+    file of ours whose content differs from the sha256 its marker recorded (or that is no longer a file),
+    ``(".", "unreadable")`` when the folder cannot be read whole; None when replacing it loses nothing.
+
+    A marker without hashes (an earlier version's) is trusted for content; a folder of an earlier version without a
+    marker may hold its four files and the figures its results.json lists."""
+    doc = _marker(folder)
+    hashes: object = None
+    if doc is None:
+        listed = _legacy_files(folder)
+    else:
+        files = doc.get("files")
+        listed = {f for f in files if isinstance(f, str)} if isinstance(files, list) else set()
+        listed.add(MARKER)
+        hashes = doc.get("sha256")
+    parents = {p.as_posix() for f in listed for p in Path(f).parents if p != Path(".")}
+    try:
+        entries = _walk(folder)
+    except OSError:
+        return ".", "unreadable"
+    found: list[tuple[str, str]] = []
+    for rel, mode in entries:
+        if stat.S_ISDIR(mode):
+            if rel not in parents:
+                found.append((rel, "foreign"))
+        elif rel not in listed:
+            found.append((rel, "foreign"))
+        elif not stat.S_ISREG(mode):
+            found.append((rel, "changed"))
+        elif hashes is not None and rel != MARKER:
+            data = _read_regular(folder / rel)
+            recorded = hashes.get(rel) if isinstance(hashes, dict) else None
+            if data is None or recorded != _sha256(data):
+                found.append((rel, "changed"))
+    # a folder of a user's is named only when it is empty; else the first thing in it (the photo, not its folder)
+    return next((f for f in found if not any(g[0].startswith(f[0] + "/") for g in found)), None)
+
+
+def _unreplaceable_text(folder: Path, found: tuple[str, str]) -> str:
+    rel, why = found
+    if why == "changed":
+        return (f"{folder / rel} changed since actdesign wrote it; move it away to keep it (actdesign replaces only "
+                "its own unchanged results)")
+    if why == "unreadable":
+        return f"{folder} cannot be read whole, so actdesign cannot tell that replacing it loses nothing"
+    return (f"{folder} holds {short_repr(rel)}, which actdesign did not write; move it or choose another output "
+            "folder (actdesign replaces only its own results)")
 
 
 def _check_path(out: Path, key: str) -> None:
@@ -130,10 +261,9 @@ def _refuse_foreign(out: Path, key: str, kind: str) -> None:
     found = _kind(out)
     if found in ("empty", kind):
         if kind == "study" and found == "study":
-            extra = _foreign_files(out)
-            if extra:
-                raise StudyError(key, f"{out} holds {short_repr(extra[0])}, which actdesign did not write; move it "
-                                      "or choose another output folder (actdesign replaces only its own results)")
+            lost = _unreplaceable(out)
+            if lost:
+                raise StudyError(key, _unreplaceable_text(out, lost))
         return
     if found in ("study", "batch"):
         raise StudyError(key, f"{out} holds the results of a {found}, not of a {kind}; choose another output folder")
@@ -224,8 +354,11 @@ def _check_staging_root(out: Path, key: str) -> None:
 
 
 def mark_folder(folder: Path, kind: str, files=(), content_hash: str | None = None) -> None:
-    """Write ``folder``'s marker: the folder is actdesign's, of ``kind``, holding ``files``."""
-    doc = {"written_by": "actdesign", "kind": kind, "files": sorted(files), "content_hash": content_hash}
+    """Write ``folder``'s marker: the folder is actdesign's, of ``kind``, holding ``files`` (relative paths; given
+    as ``{path: bytes}``, the sha256 of each is recorded too, so that a later change to one is seen)."""
+    hashes = {rel: _sha256(data) for rel, data in sorted(files.items())} if isinstance(files, dict) else {}
+    doc = {"written_by": "actdesign", "kind": kind, "files": sorted(files), "content_hash": content_hash,
+           "sha256": hashes}
     write_file_atomic(folder / MARKER, (json.dumps(doc, indent=1) + "\n").encode())
 
 
@@ -333,9 +466,9 @@ def publish_lock(folder: Path) -> Iterator[None]:
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM for the few renames that swap a result into place (delivered right after), so an
-    interrupt never falls between moving the old result aside and moving the new one in."""
-    held = {signal.SIGINT, signal.SIGTERM}
+    """Hold SIGINT, SIGTERM and SIGHUP for the few renames that swap a result into place (delivered right after),
+    so an interrupt never falls between moving the old result aside and moving the new one in."""
+    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
     old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
     try:
         yield
@@ -411,8 +544,11 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
         raise OSError(f"staged study {dest.name} is incomplete: {missing[0]} is missing")
     with publish_lock(dest.parent), _signals_held():
         if os.path.lexists(dest):
-            if os.path.islink(dest) or _kind(dest) not in ("study", "empty") or _foreign_files(dest):
-                raise StudyError("--out", f"{dest} is no longer a folder actdesign may replace; its new result "
+            ours = not os.path.islink(dest) and _kind(dest) in ("study", "empty")
+            lost = _unreplaceable(dest) if ours else None
+            if not ours or lost:
+                why = f" ({_unreplaceable_text(dest, lost)})" if lost else ""
+                raise StudyError("--out", f"{dest} is no longer a folder actdesign may replace{why}; its new result "
                                           "was not written")
             os.replace(dest, staging.folder(dest.name + ".old"))
         os.replace(tmp, dest)
