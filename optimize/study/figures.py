@@ -517,7 +517,7 @@ def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     else:
         axis = (f"{o.objectives[0]} (first objective)", f"{o.objectives[1]} (second objective)")
     free = _free_text(plan).removeprefix("; ") if plan is not None else ""
-    title = f"Pareto front of problem {o.name}{f' ({free})' if free else ''}: {_study_title(run.study)}"
+    title = f"Pareto front{f' ({free})' if free else ''}: {_study_title(run.study)}"
     if getattr(o, "failed", False) or o.front is None:
         why = getattr(o, "error", "") or "the problem was not solved"
         return plots.fig_pareto(np.zeros((0, 2)), axis, title=f"{title}\n(failed: {why[:160]})")
