@@ -251,3 +251,12 @@ def test_cost_weights_beyond_the_study_files_cap_are_refused():
     with pytest.raises(ValueDomainError, match="cost weights must be at most 1e"):
         size_actuators(paper_arm(), case1(), [req], cost=[1e12, 1, 1])
     assert size_actuators(paper_arm(), case1(), [req], cost=[1e6, 1, 1]).status == "optimal"
+
+
+def test_a_box_of_more_dimensions_than_a_task_is_refused_before_allocating():
+    """box_vertices(24 half-widths) tried to allocate 2^24 vertices (3 GiB); a task has at most 6 dimensions."""
+    from optimize.sizing.requirements import box_vertices
+
+    assert box_vertices(np.ones(6)).shape == (64, 6)
+    with pytest.raises(ValueDomainError, match="at most 6 entries"):
+        box_vertices(np.ones(24))

@@ -185,11 +185,18 @@ class TrajectoryRequirement:
         return w / w.sum()
 
 
+#: The most dimensions of a required box (the full task of a spatial arm is 6-D).
+MAX_BOX_DIM = 6
+
+
 def box_vertices(half_widths, centre=None) -> np.ndarray:
     r"""The 2^k vertices of the box :math:`|y_i - c_i| \le h_i`, (2^k, k)."""
     h = real_array(half_widths, "half_widths", ndim=1, what="half-widths")
     if np.any(h < 0) or h.size == 0:
         raise ValueDomainError(f"half_widths must be k >= 1 non-negative numbers, got {half_widths!r}")
+    if h.size > MAX_BOX_DIM:  # 2^k vertices: a task has at most 6 dimensions
+        raise ValueDomainError(f"half_widths must have at most {MAX_BOX_DIM} entries (a task's dimensions; the box "
+                               f"has 2^k vertices), got {h.size}")
     c = np.zeros_like(h) if centre is None else real_array(centre, "centre", shape=h.shape)
     signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * h.size, indexing="ij")).reshape(h.size, -1).T
     return c + signs * h
