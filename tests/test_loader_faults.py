@@ -260,3 +260,26 @@ def test_posture_angle_beyond_the_representable_range(tmp_path, problem):
     text = ("name: base\n" + PLANAR + THREE + "postures: {type: list, angles: [[30, 60], [1e8, 90]]}\n"
             "evaluate: {measures: [MFE]}\n" + problem)
     _refused(_write(tmp_path, text), "postures[0].angles[1][0]", "1e+08 deg", "joint1")
+
+
+@pytest.mark.parametrize("posture, singular", [([30, 0], True), ([30, 180], True), ([30, 60], False)])
+def test_a_capability_figure_at_a_singular_posture_is_refused_at_load(tmp_path, posture, singular):
+    """A figure at theta2 = 0 failed the whole run after every design problem ('the MFE set is unbounded'); the
+    2-link arm's Jacobian has det = l1 l2 sin(theta2), zero there."""
+    text = f"""\
+name: fig
+arm: {{type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5]}}
+actuators:
+  - {{name: shoulder, joints: {{joint1: 1}}, limit: 1}}
+  - {{name: elbow, joints: {{joint2: 1}}, limit: 1}}
+postures: {{type: list, angles: [[30, 60]]}}
+evaluate: {{measures: [MFE]}}
+figures:
+  - {{kind: capability, measure: MFE, posture: {posture}}}
+"""
+    path = _write(tmp_path, text)
+    if singular:
+        with pytest.raises(StudyError, match=r"figures\[0\]\.posture: the posture .* deg is singular"):
+            load_study(path)
+    else:
+        assert load_study(path).study.figures[0].posture == posture

@@ -782,6 +782,17 @@ def _drop_singular(arm: Arm, posture_sets):
     return tuple(out), bad, skipped_q
 
 
+def _check_figure_posture(arm: Arm, posture, key: str) -> None:
+    """A figure's posture [deg] is not singular: its sets would be unbounded (MFE) or flat (DME, IME), and the
+    figure, drawn after every design problem, would fail the whole run."""
+    cond = float(arm.posture_data(np.deg2rad(np.array([posture], dtype=float))).condition[0])
+    if not cond <= SINGULAR_CONDITION:
+        shown = ", ".join(f"{v:g}" for v in posture)
+        raise StudyError(key, f"the posture ({shown}) deg is singular (Jacobian condition number "
+                              f"{'inf' if not np.isfinite(cond) else f'{cond:.3g}'} > {SINGULAR_CONDITION:g}): its "
+                              "force set is unbounded and its acceleration sets flat; choose another posture")
+
+
 def _check_polytope3d(arm: Arm, f, key: str, drawn: int, planar_limits) -> None:
     """A polytope3d figure draws a 3-D task at a posture of the arm, at most 6 designs."""
     if arm.task_dim != 3:
@@ -790,6 +801,7 @@ def _check_polytope3d(arm: Arm, f, key: str, drawn: int, planar_limits) -> None:
     if len(f.posture or []) != arm.n_joints:
         raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(f.posture or [])}")
     check_within_limits(arm, np.deg2rad([f.posture or []]), f"{key}.posture", planar_limits)
+    _check_figure_posture(arm, f.posture or [], f"{key}.posture")
     if drawn > 6:
         raise StudyError(f"{key}.designs", f"a polytope3d figure draws at most 6 designs side by side; the study has "
                                            f"{drawn - 1}: list the ones to draw in {key}.designs")
@@ -817,6 +829,7 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
             if len(posture) != arm.n_joints:
                 raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(posture)}")
             check_within_limits(arm, np.deg2rad([posture]), f"{key}.posture", planar_limits)
+            _check_figure_posture(arm, posture, f"{key}.posture")
         if f.kind == "polytope3d":
             _check_polytope3d(arm, f, key, drawn, planar_limits)
         if f.kind in ("capability", "postures") and drawn > 12:
