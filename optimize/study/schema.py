@@ -1358,9 +1358,11 @@ class FigureSpec(StrictModel):
     kind: Annotated[str, BeforeValidator(_choice(*FIGURE_KINDS))] = Field(
         description="capability (ellipsoids and exact sets at one posture, paper Figs. 3-5), polytope3d (the exact "
                     "3-D sets of a 3-D task at one posture, one panel per design, with the inradius ball and the "
-                    "arm with its actuator paths), postures (ellipsoid "
-                    "shapes over postures, Fig. 6), indices (w_v, w_m, w_r over the posture sweep, Figs. 7-9), "
-                    "pareto (a pareto front), split (optimal limits of each problem); of a sizing problem: "
+                    "arm with the paths of its line and via-point actuators), postures (ellipsoid "
+                    "shapes over postures, Fig. 6, a 2-link planar arm), indices (w_v, w_m, w_r over the posture "
+                    "sweep, Figs. 7-9), pareto (a pareto front), split (optimal limits of each optimize and "
+                    "topologies problem; of the first Pareto front where the study has only fronts); of a sizing "
+                    "problem: "
                     "torques (required against available force of each actuator over each trajectory's time), "
                     "torque_speed (operating points in the torque-speed plane with each actuator's limits), "
                     "binding (the binding postures in the workspace)")
