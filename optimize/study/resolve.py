@@ -246,26 +246,31 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
     Raises
     ------
     StudyError
-        (``arm.path``) when the text is not XML, declares entities, nests deeper than :data:`MAX_URDF_DEPTH`, or has
-        more than :data:`MAX_URDF_JOINTS` joints (or one link more).
+        (``arm.path``) when the text is not XML, declares entities, nests deeper than :data:`MAX_URDF_DEPTH`, has
+        more than :data:`MAX_URDF_JOINTS` joints (or one link more), or a link's mass or inertia a study cannot
+        compute with (:func:`_inertial_problem`).
     """
     parser = expat.ParserCreate()
     counts = {"joint": 0, "link": 0}
     caps = {"joint": MAX_URDF_JOINTS, "link": MAX_URDF_JOINTS + 1}
-    depth = 0
+    stack: list[str] = []
+    link = [""]
 
-    def start(name, _attrs):
-        nonlocal depth
-        depth += 1
-        if depth > MAX_URDF_DEPTH:
+    def start(name, attrs):
+        stack.append(name)
+        if len(stack) > MAX_URDF_DEPTH:
             raise _UrdfTooLarge(f"{where} nests XML elements deeper than {MAX_URDF_DEPTH} levels (line "
                                 f"{parser.CurrentLineNumber}); a URDF needs about 5")
-        if depth == 2 and name in counts:
+        if len(stack) == 2 and name in counts:
             counts[name] += 1
+            link[0] = str(attrs.get("name", "?"))
+        if len(stack) == 4 and stack[1] == "link" and stack[2] == "inertial":
+            problem = _inertial_problem(name, attrs)
+            if problem:
+                raise _UrdfTooLarge(f"{where}: link {link[0]} has {problem} (line {parser.CurrentLineNumber})")
 
     def end(_name):
-        nonlocal depth
-        depth -= 1
+        stack.pop()
 
     def entity(*_):
         raise _UrdfTooLarge(f"{where} declares XML entities (<!ENTITY>, line {parser.CurrentLineNumber}); a URDF "
@@ -300,7 +305,6 @@ def _urdf_model(urdf_xml: str, where: str):
     urdfdom also reports some errors without failing (an inertial it cannot read leaves its link massless): those
     are refused as well, with urdfdom's message."""
     check_urdf_size(urdf_xml, where)
-    check_urdf_inertials(urdf_xml, where)
     try:
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
             model = pin.buildModelFromXML(urdf_xml)
@@ -318,65 +322,34 @@ def _urdf_model(urdf_xml: str, where: str):
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
-def check_urdf_inertials(urdf_xml: str, where: str) -> None:
-    r"""Every link's ``<inertial>`` of a URDF text holds a mass and an inertia a study can compute with.
+def _inertial_problem(element: str, attrs) -> str | None:
+    r"""What a study cannot compute with in one element of a link's ``<inertial>`` (``mass`` or ``inertia``), or None.
 
     A mass is 0 (a massless link) or within the schema's mass range (:data:`~optimize.study.schema.RANGES`,
     :math:`10^{-6} \le m \le 10^{6}` kg); an inertia's components are finite, the diagonal ones non-negative, each of
     magnitude at most :math:`m_{max} l_{max}^2` (the largest mass at the longest link length). Values that are not
-    numbers are left to urdfdom, whose message :func:`_urdf_model` reports.
-
-    Raises
-    ------
-    StudyError
-        (``arm.path``) naming the link and the value.
-    """
+    numbers are left to urdfdom, whose message :func:`_urdf_model` reports."""
     mass, length = RANGES["mass"], RANGES["length"]
     inertia_max = mass.hi * length.hi ** 2
-    parser = expat.ParserCreate()
-    stack: list[str] = []
-    link = [""]
 
-    def number(attrs, name):
+    def number(name):
         try:
             return float(attrs.get(name, "0"))
         except ValueError:
             return None  # not a number: urdfdom reports it
 
-    def start(name, attrs):
-        stack.append(name)
-        if len(stack) == 2 and name == "link":
-            link[0] = str(attrs.get("name", "?"))
-        if len(stack) != 4 or stack[1] != "link" or stack[2] != "inertial":
-            return
-        if name == "mass":
-            m = number(attrs, "value")
-            if m is not None and not (m == 0 or mass.lo <= m <= mass.hi):
-                raise _UrdfTooLarge(f"{where}: link {link[0]} has mass {m:g} kg (line {parser.CurrentLineNumber}); "
-                                    f"expected 0 or a mass from {mass.lo:g} to {mass.hi:g} kg")
-        elif name == "inertia":
-            for k in _INERTIA_KEYS:
-                v = number(attrs, k)
-                if v is None:
-                    continue
-                diagonal = k[1] == k[2]
-                if not np.isfinite(v) or abs(v) > inertia_max or (diagonal and v < 0):
-                    want = "non-negative " if diagonal else ""
-                    raise _UrdfTooLarge(f"{where}: link {link[0]} has inertia {k} = {v:g} kg m^2 (line "
-                                        f"{parser.CurrentLineNumber}); expected a finite {want}value of magnitude at "
-                                        f"most {inertia_max:g} kg m^2")
-
-    def end(_name):
-        stack.pop()
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    try:
-        parser.Parse(urdf_xml, True)
-    except _UrdfTooLarge as e:
-        raise StudyError("arm.path", str(e)) from None
-    except expat.ExpatError:  # pragma: no cover - check_urdf_size parsed the same text first
-        return
+    if element == "mass":
+        m = number("value")
+        if m is not None and not (m == 0 or mass.lo <= m <= mass.hi):
+            return f"mass {m:g} kg; expected 0 or a mass from {mass.lo:g} to {mass.hi:g} kg"
+    elif element == "inertia":
+        for k in _INERTIA_KEYS:
+            v = number(k)
+            diagonal = k[1] == k[2]
+            if v is not None and (not np.isfinite(v) or abs(v) > inertia_max or (diagonal and v < 0)):
+                return (f"inertia {k} = {v:g} kg m^2; expected a finite {'non-negative ' if diagonal else ''}value of "
+                        f"magnitude at most {inertia_max:g} kg m^2")
+    return None
 
 
 def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | None):
