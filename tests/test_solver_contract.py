@@ -58,19 +58,21 @@ def test_every_supporting_solver_keeps_the_contract(name):
         sol = solver.solve(problem)
         assert sol is not None, f"{solver.NAME} gave up on {name}"  # allowed by the registry, not on these problems
         assert isinstance(sol, Solution) and sol.backend == solver.NAME and sol.is_optimal()
-        assert sol.certificate.kind == ("local" if solver.NAME == "ipopt" else "global")
+        local = not getattr(solver, "GLOBAL", True)  # a solver module says GLOBAL = False when its optima are local
+        assert sol.certificate.kind == ("local" if local else "global")
         np.testing.assert_allclose(SPACE.budget_weights @ sol.half_range, 2.0, rtol=1e-8)
         act = SPACE.actuation(sol.half_range, sol.alignment_values)
         evaluated = [objective_value(o, ARM, problem.data, act) for o in problem.terms]
         np.testing.assert_allclose(sol.term_values, evaluated, rtol=1e-9)
         if not problem.combined:  # a combined value is on each back end's own scale; its terms are checked above
-            rtol = LOCAL_RTOL if solver.NAME == "ipopt" else GLOBAL_RTOL
+            rtol = LOCAL_RTOL if local else GLOBAL_RTOL
             np.testing.assert_allclose(sol.value, evaluated[0], rtol=rtol)
-        answers[solver.NAME] = _score(problem, evaluated)
-    best = max(v for k, v in answers.items() if k != "ipopt") if len(answers) > 1 else answers["ipopt"]
-    for solver_name, value in answers.items():
-        rtol = LOCAL_RTOL if solver_name == "ipopt" else GLOBAL_RTOL
-        np.testing.assert_allclose(value, best, rtol=rtol, atol=1e-12, err_msg=f"{name}: {solver_name}")
+        answers[solver.NAME] = (_score(problem, evaluated), local)
+    certified = [v for v, local in answers.values() if not local]
+    best = max(certified) if certified else max(v for v, _ in answers.values())
+    for solver_name, (value, local) in answers.items():
+        np.testing.assert_allclose(value, best, rtol=LOCAL_RTOL if local else GLOBAL_RTOL, atol=1e-12,
+                                   err_msg=f"{name}: {solver_name}")
 
 
 def test_worst_case_over_many_postures_by_constraint_generation():

@@ -11,6 +11,8 @@ from ..solution import Certificate, Solution
 from .cutting_plane import enumeration_reason
 
 NAME = "ipopt"
+#: whether its answers carry a global certificate (multi-start IPOPT: a best local optimum)
+GLOBAL = False
 
 
 def supports(problem: DesignProblem) -> str | None:

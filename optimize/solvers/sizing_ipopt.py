@@ -26,6 +26,8 @@ from ..solution import Certificate, Solution
 from . import sizing_lp
 
 NAME = "sizing_ipopt"
+#: whether its answers carry a global certificate (multi-start IPOPT: a best local optimum)
+GLOBAL = False
 PROBLEM = SizingProblem
 
 #: the speed factor's search interval [1, KAPPA_MAX] x the largest required actuator speed, and its steps
