@@ -357,3 +357,20 @@ def test_a_removed_actuator_has_no_moment_arms_in_the_text():
     assert actuation_moment_arms(act, ["j1", "j2", "j3"]) == "tri: 1·j1 + 1·j2 + 1·j3"
     act["half_range"][2] = 0.2
     assert actuation_moment_arms(act, ["j1", "j2", "j3"]) == "bi: 1·j1 + 1·j2; tri: 1·j1 + 1·j2 + 1·j3"
+
+
+def test_an_optimum_that_cannot_hold_the_arm_is_not_simply_recommended(tmp_path):
+    """An upward-force objective (support) does not see that a 60 N m leg cannot hold itself: the headline must not
+    be a bare "build", and it names the postures (checked against the holding LP's list in results.json)."""
+    text = LEG.replace("budget: 120, objective: {measure: MFE, index: w_m, representation: polytope,\n"
+                       "                                                           aggregate: min}}",
+                       "budget: 60, objective: {measure: MFE, index: support, direction: [0, 1], "
+                       "representation: polytope, aggregate: mean}}")
+    proc, out = _run_cli(tmp_path, text, "weak_leg")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    best = next(d for d in doc["designs"] if d["name"] == "optimum_strongest")
+    assert best["cannot_hold"] and doc["problems"][0]["result"]["value"] > 0
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    assert "build `optimum_strongest`." not in rec
+    assert f"**it cannot hold the arm against gravity** at {len(best['cannot_hold'])} of" in rec

@@ -423,6 +423,11 @@ def test_motors_with_a_cable_weighted_budget_defaults_to_the_starts_own_weighted
     assert {a["name"]: a["unit"] for d in doc_out["designs"] for a in d["actuators"]} == \
         {"sh": "N m", "el": "N m", "cable": "N"}  # every design's, in a study that mixes them
     assert not [n for n in doc_out["notes"] if "budget adds forces" in n]  # weighted: no note
+    # the batch summary gives no ratio to an equal-split torque arm beside forces (it printed 0.007 for muscles)
+    (tmp_path / "out" / "mixed").mkdir(parents=True)
+    (tmp_path / "out" / "mixed" / "results.json").write_bytes(out.files["results.json"])
+    rows = summary_rows(BatchReport(tmp_path / "out", (BatchEntry("mixed", "m.yaml", "done", "0" * 16),)))
+    assert [r["problem"] for r in rows] == ["strongest"] and rows[0]["vs_conventional"] == ""
     # the same budget without weights adds newtons to newton-metres: the report says so
     doc["optimize"][0] = {**doc["optimize"][0], "budget": 48}
     del doc["optimize"][0]["budget_weights"]
@@ -469,8 +474,8 @@ def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
     assert best["name"] == "with_cable" and best["limits"]["cable"] > 10 * max(best["limits"]["sh"],
                                                                               best["limits"]["el"])
     torques = best["limits"]["sh"] + best["limits"]["el"]
-    assert re.search(rf"total output {re.escape(_fmt(torques))} N m \+ {re.escape(_fmt(best['limits']['cable']))} N",
-                     rec), rec
+    cable = re.escape(_fmt(best["limits"]["cable"]))
+    assert re.search(rf"total output {re.escape(_fmt(torques))} N m \+ {cable} N", rec), rec
     assert "total-output ratio" not in rec
     nearly = [x for x in rec.splitlines() if x.startswith("- Nearly not needed")]
     for x in nearly:  # a share, if any, is of its own unit's total

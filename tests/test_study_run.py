@@ -312,7 +312,8 @@ def test_an_optimum_the_ellipsoid_model_cannot_hold_is_reported_by_its_exact_set
     """Issue "Studies that end in a decision", case 1: the optimiser's worst-case exact force under gravity
     succeeded, then the study failed in the paper-ellipsoid evaluation of the optimum (results.json's
     ``evaluation``), which it never asked for. Now that evaluation keeps the polytope with a note; the study's own
-    numbers for the optimum equal the library's, and their worst case is the optimiser's value."""
+    numbers for the optimum equal the library's, and their worst case is the optimiser's value. The study asked for
+    the polytope alone, so the missing ellipsoid gets no note (the next test asks for both and gets one)."""
     p = tmp_path / "s.yaml"
     p.write_text(GRAVITY_POLYTOPE_ONLY)
     rs = load_study(p)
@@ -327,7 +328,8 @@ def test_an_optimum_the_ellipsoid_model_cannot_hold_is_reported_by_its_exact_set
     values = outcome.result.evaluation.values
     assert values and all(k[1] == "polytope" for k in values)
     np.testing.assert_allclose(values[("MFE", "polytope", "w_m", "min")], outcome.result.value, rtol=1e-6)
-    assert any("no ellipsoid evaluation" in n and "worst_case_force" in n for n in run.notes)
+    # the study asked for the polytope only: that the optimum has no ellipsoid is not worth a note
+    assert not any("no ellipsoid evaluation" in n for n in run.notes)
 
 
 def test_an_optimum_a_representation_cannot_evaluate_is_reported_as_not_available(tmp_path):

@@ -392,6 +392,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
             continue
         designs = {d["name"]: d for d in doc["designs"]}
         task_dim = int((doc.get("arm") or {}).get("task_dim", 2))
+        torques = doc.get("limit_unit", "N m") == "N m"  # beside forces an equal-split torque arm means nothing
         for p in problems:
             if p["kind"] == "sizing":
                 rows += [{**base, **r} for r in _sizing_rows(p, designs)]
@@ -410,7 +411,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
                              "objective": " vs ".join(p["objectives"]), "optimal_split": split,
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
                              "unit": index_unit(measure, index, task_dim) if p["kind"] != "pareto" else "",
-                             "vs_conventional": _ratio(res) if isinstance(res, dict) else ""})
+                             "vs_conventional": _ratio(res) if isinstance(res, dict) and torques else ""})
     return rows
 
 

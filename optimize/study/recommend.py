@@ -209,16 +209,21 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build the baseline `{ref['design']}`'s actuators "
              f"with the fair reference's limits (below): this problem's optimum `{d['name']}` reaches only "
              f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
+    elif unheld:  # the objective does not see it (a support, an acceleration): the verdict must
+        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): `{d['name']}` is the best by this objective, but "
+             f"**it cannot hold the arm against gravity** at {_postures_text(doc, unheld)}: build it only if those "
+             "postures need not be held, else add an objective or a requirement that holds them.", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]})
+    bound = at_bounds_text([b for b in res.get("at_bounds") or [] if not _removed_at_zero(b)],
+                           {a["name"]: a["lower"] for a in d["actuators"]})
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
     if unheld:
-        L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, unheld)}: its MFE w_m and w_r "
-                 "are 0 there.")
+        L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, unheld)}: the exact force "
+                 "set's w_m and w_r are 0 there (an ellipsoid of the paper's may still show a size).")
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
@@ -311,6 +316,12 @@ def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]
                      for name, r, col in actuators if len(col) > 1 and r > 0)
 
 
+def _removed_at_zero(b: dict) -> bool:
+    """A limit at its lower bound 0: the optimum removed the actuator (said where removed actuators are listed); no
+    bound to widen."""
+    return b.get("variable") == "limit" and b.get("side") == "lower" and b.get("bound") == 0
+
+
 def at_bounds_text(items: list, boxes: dict | None = None) -> str:
     """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
     bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
@@ -367,11 +378,11 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"
-        bound = at_bounds_text(q["at_bounds"])
+        bound = at_bounds_text([b for b in q["at_bounds"] if not _removed_at_zero(b)])
         if bound:
             line += f"; **on a bound**: {bound}"
         L.append(line + ".")
-    if any(q["at_bounds"] for q in points):
+    if any(not _removed_at_zero(b) for q in points for b in q["at_bounds"]):
         L.append("- A variable on a bound means the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
     kinds = [(q.get("certificate") or {}).get("kind") for q in points]
@@ -470,9 +481,11 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
          f"{sizing_limits_text(best)}.", ""]
     lu = best.get("limit_unit", LIMIT_UNIT)  # N m (joint torques), N (muscle forces), "N or N m" when mixed
     groups = _unit_totals(best)
+    one_sided = any(abs(lo + hi) > 1e-12 * max(abs(hi), 1.0) for lo, hi in zip(best["lower"], best["upper"]))
     total = ("total output " + " + ".join(f"{_num(t)} {u}" for u, t in groups.items())
              + f" (the sum{'s' if len(groups) > 1 else ''} of the peak limits"
-             + (", per unit: forces and torques have no common total)" if len(groups) > 1 else ")"))
+             + (", per unit: forces and torques have no common total" if len(groups) > 1 else "")
+             + ("; the designs table sums half-ranges, half the peak of a one-sided box" if one_sided else "") + ")")
     cost = f"cost {_num(best['cost'])} {unit}" if unit != lu else ""
     cert = _certificate(best.get("certificate"))
     gap = (best.get("certificate") or {}).get("duality_gap")

@@ -315,8 +315,9 @@ def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuatio
     if not failed:
         return ev
     for rep, why in failed.items():
-        warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json: {why}",
-                      RuntimeWarning, stacklevel=2)
+        if rep in rs.study.evaluate.representations:  # one the study did not ask for is not worth a note
+            warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json: {why}",
+                          RuntimeWarning, stacklevel=2)
     kept = tuple(rep for rep in both if rep not in failed)
     return evaluate(kept) if kept else None
 
@@ -561,8 +562,8 @@ def holding(rs: ResolvedStudy, designs) -> dict[str, tuple[int, ...]]:
 def _unheld_note(rs: ResolvedStudy, name: str, index: tuple[int, ...]) -> str:
     return (f"{name} cannot hold the arm against gravity at {len(index)} of {rs.q.shape[0]} postures "
             f"({_posture_text(rs.q[list(index)], index)}): its actuators cannot give the gravity torque there, so its "
-            "exact force set has no zero-force point (MFE w_m and w_r are 0 there, and so is a worst case over the "
-            "postures)")
+            "exact force set has no zero-force point (the polytope's MFE w_m and w_r are 0 there, and so is a worst "
+            "case over the postures; the paper's ellipsoid, which spreads the torques by A^+, may still show a size)")
 
 
 def render_outputs(run: StudyRun, *, figures: bool = True) -> StudyOutputs:
