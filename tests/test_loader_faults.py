@@ -283,3 +283,27 @@ figures:
             load_study(path)
     else:
         assert load_study(path).study.figures[0].posture == posture
+
+
+def test_a_muscle_path_on_one_body_is_refused_naming_its_key(tmp_path):
+    """Both points on body 1: the path's length never changes, its moment arm is 0 about every joint, and it was
+    counted as a quarter of the total output."""
+    text = """\
+name: idle_muscle
+arm: {type: planar, lengths: [0.3, 0.25], masses: [2.0, 1.5], gravity: 9.81}
+actuators:
+  - {name: m1, line: {origin: {body: 0, point: [-0.04, 0.05]}, insertion: {body: 1, point: [0.1, 0.012]}},
+     limit: {lower: 0, upper: 800}}
+  - {name: m2, line: {origin: {body: 0, point: [0.04, -0.05]}, insertion: {body: 1, point: [0.1, -0.012]}},
+     limit: {lower: 0, upper: 800}}
+  - {name: m3, line: {origin: {body: 1, point: [0.2, 0.015]}, insertion: {body: 2, point: [0.03, 0.008]}},
+     limit: {lower: 0, upper: 600}}
+  - {name: m4, line: {origin: {body: 1, point: [0.1, -0.015]}, insertion: {body: 2, point: [-0.02, -0.01]}},
+     limit: {lower: 0, upper: 600}}
+  - {name: idle, line: {origin: {body: 1, point: [0.0, 0.05]}, insertion: {body: 1, point: [0.1, 0.012]}},
+     limit: {lower: 0, upper: 600}}
+postures: {type: list, angles: [[30, 60], [10, 90]]}
+evaluate: {measures: [MFE], representations: [polytope]}
+"""
+    with pytest.raises(StudyError, match=r"actuators\[4\].*path of idle has a zero moment arm about every joint"):
+        load_study(_write(tmp_path, text))

@@ -100,10 +100,17 @@ class StudyMomentArms(MomentArmModel):
         for p in self._parts_used():
             model, cols = self.parts[p]
             try:
-                model.moment_arms(arm, q)
+                A = np.asarray(model.moment_arms(arm, q), dtype=float)
             except DesignError as e:
                 key = "postures" if isinstance(model, MomentArmTable) else self.keys[cols[0]]
                 raise StudyError(key, " ".join(str(e).split())) from None
+            if isinstance(model, ViaPointActuators):  # a path with both ends on one body moves no joint
+                scale = float(np.max(np.abs(A))) if A.size else 0.0
+                for c, name in enumerate(cols):
+                    if not np.max(np.abs(A[..., c])) > 1e-12 * scale:  # rounding zeros of a rigid segment too
+                        raise StudyError(self.keys[name], f"the path of {name} has a zero moment arm about every "
+                                                          "joint at every posture (its points lie on one body?): it "
+                                                          "moves no joint; attach it across a joint")
 
 
 # -- building -------------------------------------------------------------------------------------------------------
