@@ -487,3 +487,19 @@ def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
 def _fmt(x: float) -> str:
     from optimize.study.recommend import _num
     return _num(x)
+
+
+def test_moment_arms_that_change_sign_over_the_postures_get_a_note(tmp_path):
+    """arm7's anterior deltoid pitches the shoulder up at some postures and down at others; a biomechanics reader
+    must be told which muscle changes role. The note lists every actuator-joint pair whose range in results.json
+    (moment_arm_range) spans both signs beyond rounding, and only those."""
+    rs = load_study(CONFIGS / "arm7_muscles.yaml", reduced=True)
+    doc = json.loads(render(run_study(rs), figures=False).files["results.json"])
+    base = next(d for d in doc["designs"] if d["name"] == rs.base.name or d["kind"] == "reference")
+    ranges = [(a["name"], j, lo, hi) for a in base["actuators"] for j, (lo, hi) in a["moment_arm_range"].items()]
+    tol = 1e-3 * max(max(abs(lo), abs(hi)) for _, _, lo, hi in ranges)
+    both = [(n, j) for n, j, lo, hi in ranges if lo < -tol and hi > tol]
+    note = next(n for n in doc["notes"] if "change sign over the postures" in n)
+    assert note.startswith(f"{len(both)} moment arm(s) change sign") and len(both) > 5
+    for n, j in both[:5]:
+        assert f"{n} about {j} (" in note

@@ -497,6 +497,26 @@ def _singular_note(rs: ResolvedStudy) -> str | None:
             "over the postures (evaluate.singular: skip drops them)")
 
 
+def _sign_change_note(rs: ResolvedStudy) -> str | None:
+    """A note on the path actuators whose moment arm about a joint changes sign over the study's postures: such a
+    muscle turns the joint one way at some postures and the other way at others."""
+    act = rs.base.actuation
+    if not getattr(act, "posture_dependent", False):
+        return None
+    A = np.asarray(act.alignments(rs.q, spanning=False), dtype=float)  # (N, n, m)
+    lo, hi = A.min(axis=0), A.max(axis=0)  # (n, m)
+    tol = 1e-3 * max(float(np.max(np.abs(A))), 1e-300)  # a sign change of more than rounding
+    pairs = [(j, i) for j in range(A.shape[2]) for i in range(A.shape[1]) if lo[i, j] < -tol and hi[i, j] > tol]
+    if not pairs:
+        return None
+    joints = rs.arm.joint_names
+    shown = "; ".join(f"{act.names[j]} about {joints[i]} ({lo[i, j]:.3g} to {hi[i, j]:.3g} m)" for j, i in pairs[:5])
+    more = f" and {len(pairs) - 5} more" if len(pairs) > 5 else ""
+    return (f"{len(pairs)} moment arm(s) change sign over the postures: the actuator turns the joint one way at some "
+            f"postures and the other way at others (pull-only, never both at one): {shown}{more} (the ranges per "
+            "actuator are in results.json)")
+
+
 def _mixed_budget_notes(rs: ResolvedStudy) -> list[str]:
     """A note per design problem whose budget sums forces [N] and torques [N m] with weight 1 each (no
     ``budget_weights``): its total adds unlike quantities, so what the optimiser trades depends on the units."""
@@ -518,6 +538,9 @@ def _run_study(rs: ResolvedStudy, notes: list) -> StudyRun:
     if note:
         notes.append(note)
     notes += _mixed_budget_notes(rs)
+    note = _sign_change_note(rs)
+    if note:
+        notes.append(note)
     t0 = time.perf_counter()
     series = evaluate_designs(rs, rs.designs, notes)
     timings["evaluate_s"] = time.perf_counter() - t0
