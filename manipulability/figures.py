@@ -293,7 +293,8 @@ def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) 
 
 def _index_text(res: EllipsoidResult, measure: str, task_dim: int = 2) -> str:
     u = {w: unit_tex(index_unit(measure, w, task_dim)) for w in CAPABILITY_INDICES}
-    return f"$w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, $w_r$ = {res.w_r:.3g}"
+    return (f"ellipsoid $w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, "
+            f"$w_r$ = {res.w_r:.3g}")
 
 
 def _why_empty(error: Exception) -> str:
