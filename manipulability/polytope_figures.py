@@ -286,7 +286,8 @@ def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payl
         ax = fig.add_subplot(1, panels, first + j + 1, projection="3d")
         _draw_polytope_3d(ax, P, c.color, (mid, half), unit)
         ax.set_title(f"{c.label}\nworst-direction {qty} (inradius) {P.inradius:.3g} {unit[1:-1]}\n"
-                     f"volume {P.volume:.3g} {unit[1:-1]}³, {len(P.vertices)} vertices", fontsize=9)
+                     f"volume {P.volume:.3g} {unit[1:-1]}³ ($w_v$ = volume / (4π/3) = "
+                     f"{P.volume / (4 * np.pi / 3):.3g}), {len(P.vertices)} vertices", fontsize=9)
     set_title(fig, title or f"Exact {measure} polytopes in 3-D, ball: largest {qty} in every direction")
     return fig
 
