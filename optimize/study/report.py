@@ -497,8 +497,9 @@ def _indices_tables(doc: dict) -> list[str]:
     """The section "Indices": one table of means and ratios per measure and representation."""
     ev = doc["study"]["definition"]["evaluate"]
     L = ["## Indices", "",
-         f"Mean over the {doc['postures']['count']} postures of w_v (volume, eq. 19), w_m (smallest "
-         f"semi-axis, eq. 20) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
+         f"Mean over the {doc['postures']['count']} postures of w_v (volume over the unit ball's, eq. 19: the "
+         f"product of the semi-axes; the exact set's area over pi, volume over 4 pi/3), w_m (smallest semi-axis, "
+         f"eq. 20; the exact set's inradius) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
          f"`{doc['baseline']}`'s mean.", ""]
     for measure in ev["measures"]:
         for rep in ev["representations"]:
