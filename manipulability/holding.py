@@ -43,6 +43,19 @@ def holding_residuals(data: PostureData, actuation: Actuation) -> np.ndarray:
     data : the posture data (its ``gravity`` :math:`G(q)`, (N, n)).
     actuation : the design (a constant alignment or :math:`A(q)`).
     """
+    return _residuals(data, actuation)[0]
+
+
+def unheld_postures(data: PostureData, actuation: Actuation) -> np.ndarray:
+    """Indices of the postures where the actuators cannot hold the arm against gravity (with no tip force): its
+    missing torque (:func:`holding_residuals`) is above :data:`HOLD_RTOL` of the torques at that posture (the
+    gravity torque and the largest actuator torque)."""
+    missing, scale = _residuals(data, actuation)
+    return np.flatnonzero(missing > HOLD_RTOL * np.maximum(scale, 1e-300))
+
+
+def _residuals(data: PostureData, actuation: Actuation) -> tuple[np.ndarray, np.ndarray]:
+    """The missing torque per posture (N,) and the size of the torques there (N,), from one LP."""
     G = np.asarray(data.gravity, dtype=float)
     N, n = G.shape
     A = np.asarray(actuation.alignments(data, spanning=False), dtype=float)  # (N, n, m)
@@ -50,8 +63,10 @@ def holding_residuals(data: PostureData, actuation: Actuation) -> np.ndarray:
     if not np.all(np.isfinite(G)) or not np.all(np.isfinite(A)):
         raise ValueDomainError("the gravity torques or the alignment are not finite at some posture: the holding "
                                "test needs finite numbers (check the arm's masses)")
+    biggest = float(np.max(np.abs(np.concatenate([actuation.lower, actuation.upper]))))
+    scale = np.maximum(np.max(np.abs(G), axis=1), np.max(np.abs(A), axis=(1, 2)) * biggest)
     if not np.any(G):
-        return np.zeros(N)
+        return np.zeros(N), scale
     # variables per posture: u (m), s+ (n), s- (n); A u + s+ - s- = G
     block = [sp.hstack([sp.csr_matrix(A[p]), sp.identity(n), -sp.identity(n)]) for p in range(N)]
     a_eq = sp.block_diag(block, format="csr")
@@ -63,15 +78,4 @@ def holding_residuals(data: PostureData, actuation: Actuation) -> np.ndarray:
         raise SolverError(f"the holding LP did not solve (HiGHS status {res.status}: {res.message})",
                           status=str(res.status), solver="HIGHS")
     x = res.x.reshape(N, m + 2 * n)
-    return np.sum(x[:, m:], axis=1)
-
-
-def unheld_postures(data: PostureData, actuation: Actuation) -> np.ndarray:
-    """Indices of the postures where the actuators cannot hold the arm against gravity (with no tip force): its
-    missing torque (:func:`holding_residuals`) is above :data:`HOLD_RTOL` of the torques at that posture."""
-    missing = holding_residuals(data, actuation)
-    A = np.asarray(actuation.alignments(data, spanning=False), dtype=float)
-    reach = np.max(np.abs(A), axis=(1, 2)) * max(float(np.max(np.abs(np.concatenate(
-        [actuation.lower, actuation.upper])))), 0.0)
-    scale = np.maximum(np.max(np.abs(np.asarray(data.gravity, dtype=float)), axis=1), reach)
-    return np.flatnonzero(missing > HOLD_RTOL * np.maximum(scale, 1e-300))
+    return np.sum(x[:, m:], axis=1), scale
