@@ -355,8 +355,9 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     sp = plan.sizing
     if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
         raise RunFailure(f"problem {plan.name}: a sizing problem needs its requirements")
-    if _unsizable(plan):
-        raise RunFailure(str(_unsizable(plan)))
+    why = _unsizable(plan)
+    if why:
+        raise RunFailure(why)
     requirements = [r.requirement for r in sp.requirements]
     options = {d.name: sp.size_options(d) for d in sp.candidates}
     keys = sorted(set().union(*options.values()))  # a bound a candidate does not have is None for it
