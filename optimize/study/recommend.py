@@ -216,14 +216,12 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    bound = at_bounds_text([b for b in res.get("at_bounds") or [] if not _removed_at_zero(b)],
-                           {a["name"]: a["lower"] for a in d["actuators"]})
+    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]})
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
     if unheld:
-        L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, unheld)}: the exact force "
-                 "set's w_m and w_r are 0 there (an ellipsoid of the paper's may still show a size).")
+        L.append(_cannot_hold_line(doc, unheld))
     cert = _certificate(res.get("certificate"))
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
@@ -267,6 +265,11 @@ def _postures_text(doc: dict, index: list) -> str:
     return f"{len(index)} of {len(q)} postures ({shown}{more})"
 
 
+def _cannot_hold_line(doc: dict, index: list) -> str:
+    return (f"- **Cannot hold the arm** against gravity at {_postures_text(doc, index)}: the exact force set's w_m "
+            "and w_r are 0 there (an ellipsoid of the paper's may still show a size).")
+
+
 def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     ranking = res.get("ranking") or []
@@ -281,8 +284,7 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     if d:
         L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
         if d.get("cannot_hold"):
-            L.append(f"- **Cannot hold the arm** against gravity at {_postures_text(doc, d['cannot_hold'])}: its "
-                     "MFE w_m and w_r are 0 there.")
+            L.append(_cannot_hold_line(doc, d["cannot_hold"]))
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
         for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")
@@ -325,9 +327,12 @@ def _removed_at_zero(b: dict) -> bool:
 def at_bounds_text(items: list, boxes: dict | None = None) -> str:
     """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
     bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
-    limit that bound gives is said too."""
+    limit that bound gives is said too. A limit at its lower bound 0 is left out: the optimum removed that actuator,
+    which the texts of removed actuators say, and there is no bound to widen."""
     out = []
     for b in items or []:
+        if _removed_at_zero(b):
+            continue
         what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
         text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}"
         lower = (boxes or {}).get(b.get("actuator"))
@@ -378,11 +383,11 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"
-        bound = at_bounds_text([b for b in q["at_bounds"] if not _removed_at_zero(b)])
+        bound = at_bounds_text(q["at_bounds"])
         if bound:
             line += f"; **on a bound**: {bound}"
         L.append(line + ".")
-    if any(not _removed_at_zero(b) for q in points for b in q["at_bounds"]):
+    if any(at_bounds_text(q["at_bounds"]) for q in points):
         L.append("- A variable on a bound means the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
     kinds = [(q.get("certificate") or {}).get("kind") for q in points]
