@@ -51,7 +51,7 @@ from .output import (
     write_file_atomic,
     write_study_dir,
 )
-from .recommend import index_unit
+from .recommend import index_unit, unit_totals
 from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
@@ -418,12 +418,15 @@ def summary_rows(report: BatchReport) -> list[dict]:
 def _split(d: dict) -> str:
     """``shoulder 46.7%; elbow 10.9%`` of a design; where it mixes forces [N] and torques [N m], each share is of its
     own unit's total (a share of N plus N m would mix units)."""
-    units = [a.get("unit", d.get("limit_unit", "N m")) for a in d["actuators"]]
-    if len(set(units)) == 1:
+    units = {a["name"]: a.get("unit", d.get("limit_unit", "N m")) for a in d["actuators"]}
+    totals = unit_totals({a["name"]: a["half_range"] for a in d["actuators"]}, units, "N m")
+    if len(totals) == 1:
         return "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"])
-    totals = {u: sum(a["half_range"] for a, v in zip(d["actuators"], units) if v == u) for u in set(units)}
-    return "; ".join(f"{a['name']} {100 * a['half_range'] / totals[u] if totals[u] else 0:.1f}% of {u}"
-                     for a, u in zip(d["actuators"], units))
+    parts = []
+    for a in d["actuators"]:
+        u = units[a["name"]]
+        parts.append(f"{a['name']} {100 * a['half_range'] / totals[u] if totals[u] else 0:.1f}% of {u}")
+    return "; ".join(parts)
 
 
 def _sizing_rows(p: dict, designs: dict) -> list[dict]:

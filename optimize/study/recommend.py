@@ -539,14 +539,20 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     return L + [""]
 
 
-def _unit_totals(c: dict) -> dict[str, float]:
-    """A sized candidate's sum of peak limits per unit (``{"N m": 38.7, "N": 607.8}`` for motors and a cable; one
-    entry when the candidate has one unit): a share of a total that adds N and N m would mix units."""
-    units, lu = c.get("units") or {}, c.get("limit_unit", LIMIT_UNIT)
+def unit_totals(values: dict[str, float], units: dict[str, str], default: str) -> dict[str, float]:
+    """The sum of ``values`` (actuator -> a limit) per unit (``{"N m": 38.7, "N": 607.8}`` for motors and a cable;
+    one entry when every actuator has one unit, ``default`` where ``units`` has none): a share of a total that adds
+    N and N m would mix units."""
     out: dict[str, float] = {}
-    for a, L in c["limits"].items():
-        out[units.get(a, lu)] = out.get(units.get(a, lu), 0.0) + float(L)
-    return out or {lu: float(c.get("total_output", 0.0))}
+    for a, v in values.items():
+        out[units.get(a, default)] = out.get(units.get(a, default), 0.0) + float(v)
+    return out
+
+
+def _unit_totals(c: dict) -> dict[str, float]:
+    """A sized candidate's sum of peak limits per unit (:func:`unit_totals`)."""
+    lu = c.get("limit_unit", LIMIT_UNIT)
+    return unit_totals(c["limits"], c.get("units") or {}, lu) or {lu: float(c.get("total_output", 0.0))}
 
 
 def _disagreements(doc: dict) -> list[str]:
