@@ -166,8 +166,8 @@ class ConvexSolution:
         combined one :math:`\sum\lambda_i\log f_i`).
     term_values : each term's aggregate value (f_i).
     primal_objective, dual_objective : Clarabel's primal and dual objective (its minimisation form).
-    duality_gap : the gap in the objective's units (:func:`_value_gap`: Clarabel's :math:`|p - d|` scaled, plus the
-        design's shortfall from the primal objective); ``relative_gap`` divided by :math:`\max(1, |value|)`.
+    duality_gap : the gap in the objective's units (:func:`_value_gap`: Clarabel's :math:`|p - d|` scaled, plus its
+        tolerances); ``relative_gap`` divided by :math:`\max(1, |value|)`.
     iterations, solve_time, setup_time : from the solver and cvxpy [s].
     """
 

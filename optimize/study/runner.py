@@ -27,6 +27,7 @@ import platform
 import threading
 import time
 import warnings
+from types import MappingProxyType
 from typing import Callable
 
 import numpy as np
@@ -303,12 +304,8 @@ def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuatio
     payload = next((o.payload_mass for o in terms if o.payload_mass is not None), None)
     q = np.delete(rs.q, np.asarray(res.skipped_postures, dtype=int), axis=0)
 
-    def evaluate(representations: tuple[str, ...]) -> DesignEvaluation:
-        return evaluate_design(rs.arm, built, q, c_comp=terms[0].c_comp, payload_mass=payload,
-                               representations=representations)
-
     both = ("ellipsoid", "polytope")
-    ev = evaluate(both)
+    ev = evaluate_design(rs.arm, built, q, c_comp=terms[0].c_comp, payload_mass=payload, representations=both)
     failed: dict[str, str] = {}
     for (_, rep), why in ev.unavailable.items():  # a representation is kept whole or left out whole
         failed.setdefault(rep, why)
@@ -319,7 +316,11 @@ def _evaluate_optimum(rs: ResolvedStudy, plan: ProblemPlan, res, built: Actuatio
             warnings.warn(f"problem {plan.name}: its optimum has no {rep} evaluation in results.json: {why}",
                           RuntimeWarning, stacklevel=2)
     kept = tuple(rep for rep in both if rep not in failed)
-    return evaluate(kept) if kept else None
+    if not kept:
+        return None
+    # the kept representations' values, not evaluated again
+    return DesignEvaluation(MappingProxyType({k: v for k, v in ev.values.items() if k[1] in kept}),
+                            MappingProxyType({k: v for k, v in ev.per_posture.items() if k[1] in kept}))
 
 
 def _solve_pareto(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> ProblemOutcome:
