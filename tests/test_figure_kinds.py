@@ -486,6 +486,48 @@ def test_split_charts_name_actuators_and_problems_not_ids(tmp_path):
     assert "Figure test on the paper" in ax.get_title()
 
 
+def test_a_split_figure_of_one_problem_draws_that_problem_alone(tmp_path):
+    """``problem`` on a split figure selects the problem drawn (it was accepted and ignored): a Pareto front beside an
+    optimize problem, which the default figure leaves out, and the optimize problem alone."""
+    optimize = [
+        {"name": "p_wm", "start": "case1", "budget": 2, "objective": {"measure": "MFE", "index": "w_m"}},
+        {"name": "front", "kind": "pareto", "start": "case1", "budget": 2, "points": 3,
+         "objectives": [{"measure": "MFE", "index": "w_m"}, {"measure": "DME", "index": "w_m"}]},
+    ]
+    figures = [{"kind": "split", "name": "every"}, {"kind": "split", "name": "of_front", "problem": "front"},
+               {"kind": "split", "name": "of_wm", "problem": "p_wm"}]
+    run = _run(tmp_path, _paper_study(optimize=optimize, figures=figures))
+    front = next(o for o in run.outcomes if o.name == "front")
+    wm = next(o for o in run.outcomes if o.name == "p_wm")
+    drawn = {}
+    for stem, fig in _figures(run).items():
+        check_reviewer(fig)
+        ax = fig.axes[0]
+        drawn[stem] = [t.get_text().replace("\n", " ") for t in ax.get_xticklabels()]
+        heights = sorted(p.get_height() for p in ax.patches if p.get_height() > 0)
+        if stem == "of_front":  # one bar group per point, the shares of that point's limits
+            want = sorted(np.concatenate([100 * np.asarray(a.half_range) / np.sum(a.half_range)
+                                          for a in front.front_designs]))
+            np.testing.assert_allclose(heights, want, rtol=1e-3)
+    assert len(drawn["every"]) == 1 and drawn["of_wm"] == drawn["every"]
+    assert len(drawn["of_front"]) == len(front.front_designs) == 3
+    assert drawn["of_front"][0].startswith("point 1")
+    assert "Pareto front" in _figures(run)["of_front"].axes[0].get_title()
+    assert len(wm.optimum) == 1
+
+
+@pytest.mark.parametrize("kind, extra", [("indices", {"measure": "MFE"}),
+                                          ("capability", {"measure": "MFE", "posture": [30, 60]})])
+def test_a_figure_of_designs_refuses_a_problem_it_would_ignore(tmp_path, kind, extra):
+    optimize = [{"name": "p_wm", "start": "case1", "budget": 2, "objective": {"measure": "MFE", "index": "w_m"}}]
+    study = _paper_study(optimize=optimize, figures=[{"kind": kind, "problem": "p_wm", **extra}])
+    path = tmp_path / "refused.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    with pytest.raises(StudyError, match="figure draws designs") as err:
+        load_study(path)
+    assert err.value.key == "figures[0].problem"
+
+
 # -- capability regions, postures --------------------------------------------------------------------------------------
 
 def test_the_force_region_of_a_three_joint_arm_is_drawn(tmp_path):

@@ -380,22 +380,24 @@ def _solved(run: StudyRun) -> list[ProblemOutcome]:
     return [o for o in run.outcomes if not getattr(o, "failed", False)]
 
 
-def _split_rows(run: StudyRun) -> tuple[list[tuple], str, str]:
+def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple], str, str]:
     """The bars of a split figure and what they show: the optimum of every optimize and topologies problem, else
-    (a study of Pareto fronts only) the points of the first front; and the figure's title and x label."""
+    (a study of Pareto fronts only) the points of the first front; with ``problem``, that problem's alone (its
+    optimum, its topologies' optima, its front or its sized candidates); and the figure's title and x label."""
     rows: list[tuple] = []
     labels = _design_labels(run)
-    for o in _solved(run):
+    solved = [o for o in _solved(run) if problem is None or o.name == problem]
+    for o in solved:
         plan = _plan(run, o.name)
         for d in o.optimum:
             rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
                          _moment_arm_text(run, plan, d.actuation)))
-    if rows and all(o.kind == "sizing" for o in _solved(run)):
+    if rows and all(o.kind == "sizing" for o in solved):
         return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
     if rows:
         return rows, "Optimal split of the total output", "design problem (what the optimiser maximised)"
-    for o in _solved(run):
+    for o in solved:
         plan = _plan(run, o.name)
         n = len(o.front_designs)
         ends = [f"{ob.measure} ${ob.index}$" for ob in plan.objectives] if plan is not None else ["a", "b"]
@@ -421,15 +423,16 @@ def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) ->
 
 def _split_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     """The optimal limits of every design problem (or the points of the Pareto fronts of a study that has only
-    fronts); a run whose every problem failed gets a figure saying so."""
-    rows, what, xlabel = _split_rows(run)
+    fronts), or of the problem ``spec.problem`` names; a run whose problems failed gets a figure saying so."""
+    rows, what, xlabel = _split_rows(run, spec.problem)
     title = f"{what}: {_study_title(run.study)}"
     if rows:  # each group's total in the unit of its own actuators (N m for motors beside a study's cables)
         return plots.fig_split(rows, title=title, unit=lambda names: limit_unit(run.study.study, names),
                                xlabel=xlabel)
     fig = plots.fig_split([], title=title, unit=limit_unit(run.study.study), xlabel=xlabel)
-    fig.axes[0].text(0.5, 0.5, "no design problem was solved (see report.md)", transform=fig.axes[0].transAxes,
-                     ha="center", va="center")
+    failed = f"problem {spec.problem} was not solved" if spec.problem else "no design problem was solved"
+    fig.axes[0].text(0.5, 0.5, f"{failed} (see report.md)", transform=fig.axes[0].transAxes, ha="center",
+                     va="center")
     return fig
 
 

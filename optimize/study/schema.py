@@ -1361,7 +1361,8 @@ class FigureSpec(StrictModel):
                     "arm with the paths of its line and via-point actuators), postures (ellipsoid "
                     "shapes over postures, Fig. 6, a 2-link planar arm), indices (w_v, w_m, w_r over the posture "
                     "sweep, Figs. 7-9), pareto (a pareto front), split (optimal limits of each optimize and "
-                    "topologies problem; of the first Pareto front where the study has only fronts); of a sizing "
+                    "topologies problem, of the first Pareto front where the study has only fronts, or of the "
+                    "problem it names); of a sizing "
                     "problem: "
                     "torques (required against available force of each actuator over each trajectory's time), "
                     "torque_speed (operating points in the torque-speed plane with each actuator's limits), "
@@ -1377,8 +1378,9 @@ class FigureSpec(StrictModel):
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
                         BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
         None, description="postures [deg] of a postures figure (default: the paper's four)")
-    problem: Name | None = Field(None, description="problem of a pareto figure, or of a sizing figure (default: "
-                                                   "the first sizing problem)")
+    problem: Name | None = Field(None, description="problem of a pareto figure; of a split figure (default: every "
+                                                   "optimize and topologies problem); or of a sizing figure "
+                                                   "(default: the first sizing problem)")
     trajectory: Name | None = Field(None, description="torques or torque_speed figure: the trajectory requirement "
                                                       "drawn (default: the problem's first)")
     unextended: Flag = Field(False, description="capability MFE figure: also draw the classical (unextended) MFE "
@@ -1398,6 +1400,10 @@ class FigureSpec(StrictModel):
                                                  "only"))
         if self.kind == "pareto" and self.problem is None:
             problems.append(_keyed("problem", "a pareto figure needs the name of a pareto problem"))
+        if self.problem is not None and self.kind not in ("pareto", "split") + SIZING_FIGURES:
+            problems.append(_keyed("problem", f"{_article(self.kind)} {self.kind} figure draws designs (designs: "
+                                              "[...], optimum_<problem> for an optimum); problem names what a "
+                                              "pareto, split or sizing figure draws"))
         if self.trajectory is not None and self.kind not in ("torques", "torque_speed"):
             problems.append(_keyed("trajectory", "trajectory names the motion a torques or torque_speed figure "
                                                  f"draws; a {self.kind} figure has none"))
