@@ -172,6 +172,12 @@ def test_content_hash_ignores_spelling_but_not_values():
     (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto", "objective": {"measure": "MFE",
                                                                                  "index": "w_v"}}]),
      "optimize[0].objectives", "two objectives"),
+    # keys a problem or objective of this kind would ignore
+    (lambda d: d.update(optimize=[{"name": "p", "points": 5, "objective": {"measure": "MFE", "index": "w_v"}}]),
+     "optimize[0].points", "only used by problems of kind pareto"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_m", "c_comp": 2,
+                                                              "representation": "polytope"}}]),
+     "optimize[0].objective.c_comp", "the polytope representation does not use it"),
     (lambda d: d["evaluate"].update(singular="ignore"), "evaluate.singular",
      "expected one of error, skip, got 'ignore'"),
     (lambda d: d["evaluate"].update(singular=True), "evaluate.singular", "expected one of error, skip, got true"),

@@ -1067,6 +1067,13 @@ class ObjectiveSpec(StrictModel):
     failures: Flag = Field(False, description="judge each posture at its worst single-actuator failure: the "
                                               "objective is what remains when any one actuator fails (polytope)")
 
+    @model_validator(mode="after")
+    def _c_comp_of_the_ellipsoid(self) -> "ObjectiveSpec":
+        if "c_comp" in self.model_fields_set and self.representation != "ellipsoid":
+            raise _keyed("c_comp", f"c_comp scales the paper's ellipsoid (representation: ellipsoid); the "
+                                   f"{self.representation} representation does not use it")
+        return self
+
 
 # --------------------------------------------------------------------------------------------------------------------
 # Sizing (kind: sizing): requirements the actuators must meet, at least cost
@@ -1321,6 +1328,9 @@ class ProblemSpec(StrictModel):
             problems.append(_keyed("topologies", "a topologies problem needs the design names to compare"))
         if self.kind != "topologies" and self.topologies is not None:
             problems.append(_keyed("topologies", "topologies is only used by problems of kind topologies"))
+        if self.kind != "pareto" and "points" in self.model_fields_set:
+            problems.append(_keyed("points", "points is only used by problems of kind pareto (the points of its "
+                                             "front)"))
         _raise_all(problems, self)
         return self
 
