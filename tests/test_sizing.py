@@ -152,7 +152,7 @@ def test_the_registry_keeps_sizing_and_design_solvers_apart():
     ("dme_singular", "singular posture"),
     ("pull_only", "no actuator gives"),
     ("speed_bound", "above its largest allowed speed limit"),
-    ("limit_bound", "no design within limit_bounds"),
+    ("limit_bound", r"no design within the limit bounds \(limit_bounds\)"),
     ("velocity_singular", "singular posture"),
 ])
 def test_requirements_no_design_can_meet_are_refused_naming_where(case, match):

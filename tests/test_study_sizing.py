@@ -200,3 +200,93 @@ def test_muscles_are_sized_in_newtons_against_the_api(tmp_path):
     assert " N at ±" in rec and "m/s" in rec
     assert "N m at" not in rec and "rad/s" not in report
     assert all(out.files[f"figures/{f}.png"] for f in ("forces", "torque_speed"))
+
+
+BOUNDED_STUDY = """
+name: bounded_sizing
+arm: {type: planar, lengths: [1.0, 1.0], masses: [1.0, 0.5], gravity: 9.81}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: 10}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 5, bounds: [4, 6]}}
+  - {name: biarticular, joints: {joint1: 1, joint2: 1}, limit: {lower: -1, upper: 2, bounds: [1, 1.5]}}
+postures: {type: list, angles: [[30, 40], [30, 90], [60, 120], [0, 150]]}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - name: size
+    kind: sizing
+    candidates: [base]
+    requirements:
+      task_sets: [{name: push, measure: MFE, box: [2, 3]}]
+"""
+
+
+def _bounded_reference(q_deg, vertices, lower_shape, upper_shape, bounds) -> tuple[float, np.ndarray]:
+    """The cheapest peak limits L (sum) for which every (posture, vertex) torque J^T f + G(q) of the paper's arm
+    under gravity is A u with ``lower_shape * L <= u <= upper_shape * L`` and ``bounds`` on L: one dense linprog
+    over L and every sample's actuator forces, written from the definitions (no actdesign code)."""
+    from scipy.optimize import linprog
+
+    l1 = l2 = 1.0
+    m1, m2, g = 1.0, 0.5, 9.81
+    A = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    m = 3
+    samples = []
+    for t1, t2 in np.deg2rad(q_deg):
+        J = np.array([[-l1 * np.sin(t1) - l2 * np.sin(t1 + t2), -l2 * np.sin(t1 + t2)],
+                      [l1 * np.cos(t1) + l2 * np.cos(t1 + t2), l2 * np.cos(t1 + t2)]])
+        # gravity torques of uniform thin rods (y up): what the actuators must add to hold the arm
+        g2 = m2 * g * l2 / 2 * np.cos(t1 + t2)
+        G = np.array([(m1 * l1 / 2 + m2 * l1) * g * np.cos(t1) + g2, g2])
+        samples += [J.T @ f + G for f in vertices]
+    S = len(samples)
+    cols = m + S * m
+    A_eq = np.zeros((2 * S, cols))
+    b_eq = np.zeros(2 * S)
+    A_ub = np.zeros((2 * S * m, cols))
+    for s, tau in enumerate(samples):
+        A_eq[2 * s:2 * s + 2, m + s * m:m + (s + 1) * m] = A
+        b_eq[2 * s:2 * s + 2] = tau
+        for i in range(m):
+            row = 2 * (s * m + i)
+            A_ub[row, m + s * m + i], A_ub[row, i] = 1.0, -upper_shape[i]      # u <= beta L
+            A_ub[row + 1, m + s * m + i], A_ub[row + 1, i] = -1.0, lower_shape[i]  # -u <= -alpha L
+    c = np.zeros(cols)
+    c[:m] = 1.0
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(len(A_ub)), A_eq=A_eq, b_eq=b_eq,
+                  bounds=list(bounds) + [(None, None)] * (S * m), method="highs")
+    assert res.status == 0, res.message
+    return float(res.fun), res.x[:m]
+
+
+def test_sizing_keeps_the_actuators_limit_bounds_scaled_to_the_peak(tmp_path):
+    """actuators[].limit.bounds (of the half-range) bound a sizing problem's limits (they were ignored): the
+    biarticular box [-1, 2] has peak 2 and half-range 1.5, so its half-range bounds [1, 1.5] are peaks [4/3, 2]; the
+    optimum equals an independent LP with those bounds, and the report says which limits rest on a bound."""
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    path = tmp_path / "bounded.yaml"
+    path.write_text(BOUNDED_STUDY)
+    run = run_study(load_study(path))
+    out = render(run)
+    doc = json.loads(out.files["results.json"])
+    cand = _sizing(doc)["candidates"][0]
+    vertices = np.array([[2.0, 3.0], [2.0, -3.0], [-2.0, 3.0], [-2.0, -3.0]])
+    q_deg = np.array([[30, 40], [30, 90], [60, 120], [0, 150]], dtype=float)
+    shape_lo, shape_hi = np.array([-1.0, -1.0, -0.5]), np.array([1.0, 1.0, 1.0])
+    bounds = [(0.0, None), (4.0, 6.0), (4 / 3, 2.0)]
+    cost, L = _bounded_reference(q_deg, vertices, shape_lo, shape_hi, bounds)
+    free_cost, _ = _bounded_reference(q_deg, vertices, shape_lo, shape_hi, [(0.0, None)] * 3)
+    assert free_cost < cost * (1 - 1e-3)  # the bounds change the answer: this study tests them
+    np.testing.assert_allclose(cand["cost"], cost, rtol=1e-7)
+    limits = np.array([cand["limits"][a] for a in ("shoulder", "elbow", "biarticular")])
+    assert np.all(limits >= [0, 4 - 1e-9, 4 / 3 - 1e-9]) and np.all(limits <= [np.inf, 6 + 1e-9, 2 + 1e-9])
+    on_bound = {b["actuator"]: (b["side"], b["bound"]) for b in cand.get("at_bounds", [])}
+    for a, v, (lo, hi) in zip(("shoulder", "elbow", "biarticular"), limits, bounds):
+        at = "upper" if hi is not None and v >= hi * (1 - 1e-7) else ("lower" if lo > 0 and v <= lo * (1 + 1e-7)
+                                                                       else None)
+        assert (on_bound[a][0] if a in on_bound else None) == at, (a, v, lo, hi)
+    assert on_bound  # at least one bound holds here, and the recommendation names it
+    rec = _recommendation(out.files["report.md"].decode())
+    a, (side, bound) = next(iter(on_bound.items()))
+    assert f"{a} at its {side} bound {bound:.4g} N m" in rec

@@ -712,7 +712,7 @@ def _check_reachable(problem: SizingProblem) -> None:
         if np.any(short):
             j = int(np.argmax(short))
             raise InfeasibleRequirement(
-                f"{problem.names[rows.requirement]}: no design within limit_bounds can meet it: at "
+                f"{problem.names[rows.requirement]}: no design within the limit bounds (limit_bounds) can meet it: at "
                 f"{problem.where(rows.requirement, int(rows.sample[j]))} it needs {need[j]:.4g} along a facet where "
                 f"the largest allowed limits give {most[j]:.4g} ({LIMIT_UNIT} and the requirement's units)")
 

@@ -496,6 +496,9 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     gap = (best.get("certificate") or {}).get("duality_gap")
     L.append(f"- `{best['name']}`: {total}" + (f", {cost}" if cost else "") +
              (f"; {cert}" + (f" (duality gap {_num(gap, 2)})" if gap is not None else "") if cert else "") + ".")
+    bounded = _sizing_bounds_text(best)
+    if bounded:
+        L.append(f"- Limits of `{best['name']}` on a limit bound: {bounded}.")
     for name in ranking[1:]:
         c = by_name[name]
         ratio = _ratio(c["cost"], best["cost"])
@@ -537,6 +540,25 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     if prices:
         L.append(f"- Prices (what a stiffer requirement costs `{best['name']}`): " + "; ".join(prices) + ".")
     return L + [""]
+
+
+def _sizing_bounds_text(c: dict) -> str:
+    """The sized limits of candidate ``c`` held by a limit bound, and what that means: an upper bound costs (the
+    requirements want more there), a lower bound sets the limit instead of the requirements."""
+    units = c.get("units") or {}
+    lu = c.get("limit_unit", LIMIT_UNIT)
+    parts = []
+    for b in c.get("at_bounds") or []:
+        i = c["actuators"].index(b["actuator"])
+        lo, hi = c["lower"][i], c["upper"][i]
+        per_peak = (hi - lo) / 2 / max(abs(lo), abs(hi))  # half-range per peak: 1 for a symmetric limit
+        unit = units.get(b["actuator"], lu)
+        bound = f"{b['actuator']} at its {b['side']} bound {_num(b['bound'])} {unit}"
+        if abs(per_peak - 1) > 1e-9:  # limit.bounds bound a box's half-range: say the bound in those terms too
+            bound += f" peak ({_num(b['bound'] * per_peak)} {unit} half-range)"
+        parts.append(bound + (": a wider bound can lower the cost" if b["side"] == "upper"
+                              else ": the bound, not the requirements, sets it"))
+    return "; ".join(parts)
 
 
 def unit_totals(values: dict[str, float], units: dict[str, str], default: str) -> dict[str, float]:

@@ -168,6 +168,20 @@ def _binding_doc(rs: ResolvedStudy, plan, b, zero: frozenset = frozenset()) -> d
     return doc
 
 
+def _sizing_at_bounds(names: list[str], limits: np.ndarray, bounds) -> list[dict]:
+    """The sized limits that rest on a limit bound (a positive lower or a finite upper one), as
+    ``{actuator, side, bound}``."""
+    if bounds is None:
+        return []
+    out = []
+    for a, L, lo, hi in zip(names, limits, *bounds):
+        if np.isfinite(hi) and L >= hi * (1 - 1e-7):
+            out.append({"actuator": a, "side": "upper", "bound": float(hi)})
+        elif lo > 0 and L <= lo * (1 + 1e-7):
+            out.append({"actuator": a, "side": "lower", "bound": float(lo)})
+    return out
+
+
 def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
     """results.json's ``result`` of a sizing problem: the requirements, each candidate's limits, cost, certificate,
     binding requirements and prices, and the ranking."""
@@ -209,6 +223,9 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
             binding_count=len(res.binding), not_needed=sorted(zero, key=names.index),
             prices={k: {"per_scale": float(v.per_scale), "per_unit": float(v.per_unit), "unit": str(v.unit),
                         "one_percent": 0.01 * float(v.per_scale)} for k, v in res.prices.items()})
+        at = _sizing_at_bounds(names, L, opts.get("limit_bounds"))
+        if at:  # only where a bound holds a limit, so that the results of unbounded studies keep their bytes
+            entry["at_bounds"] = at
         candidates.append(entry)
     best = so.best
     costs = {n: float(so.results[n].cost) for n in so.ranking}

@@ -1091,6 +1091,8 @@ class SizingPlan:
     speed_bounds: dict = field(default_factory=dict)
     envelope: bool | tuple[str, ...] = False  # every actuator, or the names of those with an envelope
     sizes_speeds: bool = False
+    #: actuators[].limit.bounds (of the half-range) of the actuators that limit_bounds does not name
+    actuator_bounds: dict = field(default_factory=dict)
 
     def key_of(self, requirement: str) -> str | None:
         """The study key of the requirement called ``requirement`` (None if there is none)."""
@@ -1104,12 +1106,27 @@ class SizingPlan:
         opts: dict = {"cost": np.array([self.cost.get(a, 1.0) for a in names], dtype=float), "envelope": envelope}
         if self.sizes_speeds:
             opts["speed_cost"] = np.array([self.speed_cost.get(a, 1.0) for a in names], dtype=float)
-        for key, given in (("limit_bounds", self.limit_bounds), ("speed_bounds", self.speed_bounds)):
+        for key, given in (("limit_bounds", self.limit_bounds_of(design)), ("speed_bounds", self.speed_bounds)):
             if given and any(a in given for a in names):
                 lo = np.array([given.get(a, (0.0, np.inf))[0] for a in names], dtype=float)
                 hi = np.array([given.get(a, (0.0, np.inf))[1] for a in names], dtype=float)
                 opts[key] = (lo, hi)
         return opts
+
+    def limit_bounds_of(self, design: Design) -> dict:
+        """Actuator -> ``(lower, upper)`` bounds of its sized limit (the peak ``max(|lower|, |upper|)`` of its box):
+        the problem's ``limit_bounds``, else the actuator's ``limit.bounds``, which bound the half-range and are
+        scaled to the peak by the candidate's box (x2 for a pull-only box [0, F])."""
+        act = design.actuation
+        out = {}
+        for i, a in enumerate(act.names):
+            if a in self.limit_bounds:
+                out[a] = self.limit_bounds[a]
+            elif a in self.actuator_bounds:
+                peak = max(abs(float(act.lower[i])), abs(float(act.upper[i])))
+                per_half_range = peak / float(act.half_range[i])
+                out[a] = tuple(per_half_range * float(b) for b in self.actuator_bounds[a])
+        return out
 
 
 def _check_candidates(arm: Arm, study: Study) -> None:
@@ -1265,9 +1282,15 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
             if a not in used:
                 raise StudyError(f"{key}.{field_name}.{a}", f"actuator {a} is in none of the candidates "
                                                             f"({', '.join(p.candidates)})")
-    return SizingPlan(candidates, tuple(plans), dict(p.cost or {}), dict(p.speed_cost or {}),
-                      {a: tuple(b) for a, b in (p.limit_bounds or {}).items()},
-                      {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, envelope, spec.sizes_speeds)
+    given = {a: tuple(b) for a, b in (p.limit_bounds or {}).items()}
+    inherited = {}
+    for spec_a in study.actuators:
+        own = _own_limit(spec_a).bounds
+        if spec_a.name in used and spec_a.name not in given and own is not None:
+            inherited[spec_a.name] = tuple(own)
+    return SizingPlan(candidates, tuple(plans), dict(p.cost or {}), dict(p.speed_cost or {}), given,
+                      {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, envelope, spec.sizes_speeds,
+                      inherited)
 
 
 #: Solver options of a study passed to optimize.api by name when set (``solver.<option>``); every entry point

@@ -49,7 +49,7 @@ from optimize.evaluate import (
 )
 from optimize.objectives import objective_terms
 from optimize.problem import design_problem
-from optimize.sizing import InfeasibleRequirement, compare_sizing
+from optimize.sizing import InfeasibleRequirement, compare_sizing, sizing_problem
 
 from . import recommend
 from .errors import RunFailure, StudyError
@@ -366,11 +366,11 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     try:
         cmp = compare_sizing(rs.arm, {d.name: d.actuation for d in sp.candidates}, requirements, **per_candidate)
     except InfeasibleRequirement as e:  # no candidate's limits meet a requirement
-        why = " ".join(str(e).split())
+        why = _sizing_words(e)
         raise StudyError(_requirement_key(plan, why), why) from None
     sized = tuple(Design(f"sized_{plan.name}_{d.name}", as_built(cmp.results[d.name].actuation), d.c_comp, False, False,
                          f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in cmp.results)
-    outcome = SizingOutcome(dict(cmp.results), {n: " ".join(w.split()) for n, w in cmp.infeasible.items()},
+    outcome = SizingOutcome(dict(cmp.results), {n: _sizing_words(Exception(w)) for n, w in cmp.infeasible.items()},
                             cmp.ranking, {n: dict(c) for n, c in cmp.contributions.items()})
     return ProblemOutcome(plan.name, plan.kind, (), outcome, sized)
 
@@ -398,14 +398,18 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
     """Why each design problem of a study that no solver of its ``solver`` can take would fail (``optimize[i]
     (name): no back end solves this problem: ...``), found without solving: the solver registry's ``supports`` on the
     problem as the run builds it (every topology's space, and a Pareto front's constraint alone); a sizing problem's
-    velocity task sets alone (the sized design would have no force limits). Errors the run reports in its own words
-    (singular postures) are left to the run."""
+    velocity task sets alone (the sized design would have no force limits), or a requirement beyond what every
+    candidate's limit bounds allow (found building the problem, as the run would). Errors the run reports in its own
+    words (singular postures) are left to the run."""
     out = []
     for plan in rs.problems:
         if plan.kind == "sizing":
             why = _unsizable(plan)
             if why:
                 out.append(f"{plan.key} ({plan.name}): {why}")
+            unmet = None if why else _unreachable(rs, plan)
+            if unmet:  # in the words and with the key of the run's refusal
+                out.append(f"{_requirement_key(plan, unmet)}: {unmet}")
             continue
         a, b = plan.objectives[0], (plan.objectives[1] if len(plan.objectives) > 1 else None)
         for space in (plan.topology_spaces if plan.kind == "topologies" else (_space(plan),)):
@@ -420,6 +424,30 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
             except DesignError:
                 break
     return out
+
+
+def _sizing_words(e: Exception) -> str:
+    """A sizing error on one line, with the study's names for the API's bounds."""
+    return " ".join(str(e).split()).replace(
+        "(limit_bounds)", "(the problem's limit_bounds, else the actuators' limit.bounds)")
+
+
+def _unreachable(rs: ResolvedStudy, plan: ProblemPlan) -> str | None:
+    """``no candidate meets the requirements: ...`` where building the sizing problem of every candidate finds a
+    requirement its limit bounds cannot meet (the run refuses the study then), else None."""
+    sp = plan.sizing
+    if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
+        return None
+    requirements = [r.requirement for r in sp.requirements]
+    reasons = []
+    for d in sp.candidates:
+        try:
+            sizing_problem(rs.arm, d.actuation, requirements, **sp.size_options(d))
+        except InfeasibleRequirement as e:
+            reasons.append(_sizing_words(e))
+            continue
+        return None
+    return f"no candidate meets the requirements: {reasons[0]}" if reasons else None
 
 
 def _unsizable(plan: ProblemPlan) -> str | None:

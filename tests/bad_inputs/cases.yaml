@@ -122,7 +122,7 @@ cases:
   - {file: good_study.yaml, good: true}
   - {file: good_yaml_merge_keys.yaml, good: true}
   # ---- sizing problems (kind: sizing) --------------------------------------------------------------------------
-  - {file: sizing_infeasible.yaml, check: false, key: "optimize[0].requirements.task_sets[0]",
+  - {file: sizing_infeasible.yaml, key: "optimize[0].requirements.task_sets[0]",
      words: [no candidate meets, "posture 0 (30, 60 deg)", limit_bounds, N m]}
   - {file: sizing_nan.yaml, key: "optimize[0].requirements.trajectories[0].file", words: [line 3, q2, nan, rad]}
   - {file: sizing_ragged.yaml, key: "optimize[0].requirements.trajectories[0].file", words: [line 3, 7 cells, got 5]}
