@@ -127,7 +127,22 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     solvers.check_name(solver)
     problem = design_problem(arm, space, postures, objective, starts=starts, seed=seed, max_iter=max_iter, tol=tol,
                              singular=singular, conventional_c_comp=conventional_c_comp)
+    check_depends_on_design(problem)
     return _finish(problem, solvers.solve(problem, solver), t0=t0, evaluate=evaluate)
+
+
+def check_depends_on_design(problem: DesignProblem) -> None:
+    """Refuse an objective term that no design of the space can change: the velocity set depends on the alignment
+    and the speed limits, not on the torque limits, so with the alignment fixed every design scores the same (an
+    optimum would be any design, and IPOPT would call its start one)."""
+    constant = all(o.measure == "velocity" for o in problem.terms) or (
+        problem.constraint is not None and problem.constraint.measure == "velocity")
+    if not problem.space.alignment_free and constant:
+        raise ValueDomainError(
+            "measure 'velocity' does not depend on the torque limits this design space frees (the velocity set is "
+            "the alignment's and the speed limits'): every design scores the same; free alignment coefficients "
+            "(free_alignment), compare topologies (kind: topologies, compare_topologies), or evaluate the velocity "
+            "of the designs instead")
 
 
 def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_b=None, *, n: int = 11,
@@ -191,6 +206,7 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
     solvers.check_name(solver)
     pa = design_problem(arm, space, postures, objective_a, constraint=objective_b, starts=starts, seed=seed,
                         max_iter=max_iter, tol=tol, singular=singular, conventional_c_comp=conventional_c_comp)
+    check_depends_on_design(pa)
     pb = pa.constraint_problem()
     chain = solvers.select(pa, solver)
     sol_a, sol_b, chain = _front_ends(pa, pb, chain, n)

@@ -41,7 +41,7 @@ from . import plots
 from .muscles import limit_unit
 from .recommend import VANISHED_SHARE
 from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
-from .resolve import Design, ProblemPlan, ResolvedStudy
+from .resolve import Design, ProblemPlan, ResolvedStudy, weights_of
 from .schema import FigureSpec, SweepPostures
 
 __all__ = ["render_figures", "build_figure", "posture_layout", "objective_text"]
@@ -392,7 +392,7 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
         for d in o.optimum:
             rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
-                         _moment_arm_text(run, plan, d.actuation)))
+                         _moment_arm_text(run, plan, d.actuation), d.budget_weights))
     if rows and all(o.kind == "sizing" for o in solved):
         return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
     if rows:
@@ -404,7 +404,7 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
         for k, act in enumerate(o.front_designs):
             end = f"\n(max {ends[0]})" if k == 0 else (f"\n(max {ends[1]})" if k == n - 1 else "")
             rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range),
-                         _moment_arm_text(run, plan, act)))
+                         _moment_arm_text(run, plan, act), weights_of(plan.space if plan is not None else None)))
         if n:
             free = _free_text(plan).removeprefix("; ") if plan is not None else ""
             return (rows, f"Split of the total output along the Pareto front{f' ({free})' if free else ''}",

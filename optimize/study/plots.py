@@ -381,10 +381,13 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
     of each group's own actuators).
 
     ``problems`` is a list of ``(readable label, actuator names, half-ranges)``, or with a fourth element, a note
-    printed under the group (e.g. the optimal moment arms).
+    printed under the group (e.g. the optimal moment arms), and a fifth, the budget weights of its actuators (or
+    None): the shares are then of the weighted budget.
     """
     notes = [p[3] if len(p) > 3 else "" for p in problems]
-    problems = [tuple(p[:3]) for p in problems]
+    weights = [p[4] if len(p) > 4 and p[4] is not None else None for p in problems]
+    problems = [(label, acts, np.asarray(r, dtype=float) * (1.0 if w is None else np.asarray(w, dtype=float)))
+                for (label, acts, r, *_), w in zip(problems, weights)]
     names: list[str] = []
     for _, acts, _ in problems:
         for a in acts:
@@ -412,11 +415,14 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
         tops.extend(shares)
     chars = max(10, int(0.8 * fig.get_figwidth() * 72 / (0.56 * 8.0) / max(len(problems), 1)))
     units = [unit(acts) if callable(unit) else unit for _, acts, _ in problems]
-    ticks = [_wrap(f"{label}\n(half-range total {float(np.sum(r)):.3g} {u}" + (f"; {note})" if note else ")"), chars)
-             for (label, _, r), note, u in zip(problems, notes, units)]
+    ticks = [_wrap(f"{label}\n(" + (f"half-range total {float(np.sum(r)):.3g} {u}" if w is None else
+                                     f"weighted budget {float(np.sum(r)):.3g}")
+                   + (f"; {note})" if note else ")"), chars)
+             for (label, _, r), note, u, w in zip(problems, notes, units, weights)]
     ax.set_xticks(x, ticks, fontsize=8)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("share of the total output [%]")
+    ax.set_ylabel("share of the total output [%]" if all(w is None for w in weights) else
+                  "share of the total output or budget [%]")
     ax.set_ylim(0, min(105.0, max(10.0, 10.0 * np.ceil(1.15 * max(tops, default=0.0) / 10.0))))
     ax.grid(True, axis="y")
     ax.grid(False, axis="x")

@@ -83,12 +83,13 @@ def _objective_parts(label: str) -> tuple[str, str, str, str]:
 def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
     """(kept limits, removed actuators, nearly vanished actuators) of a design document."""
     kept, removed, small = [], [], []
+    of = " of the budget" if d.get("budget_weights") else ""  # weighted shares: of what the budget counts
     for a in d["actuators"]:
         if a["half_range"] <= 0:
             removed.append(a["name"])
             continue
         lim = f"±{_num(a['upper'])}" if a["lower"] == -a["upper"] else f"[{_num(a['lower'])}, {_num(a['upper'])}]"
-        kept.append(f"{a['name']} {lim} {a.get('unit', unit)} ({100 * a['share']:.1f} %)")  # own unit if mixed
+        kept.append(f"{a['name']} {lim} {a.get('unit', unit)} ({100 * a['share']:.1f} %{of})")  # own unit if mixed
         if a["share"] < NEARLY_VANISHED_SHARE:
             small.append(f"{a['name']} ({100 * a['share']:.1f} %)")
     return ", ".join(kept), removed, small
@@ -100,7 +101,8 @@ def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
     if small:
-        L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of the total output): "
+        what = "the weighted budget" if d.get("budget_weights") else "the total output"
+        L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of {what}): "
                  f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
                  "leaves them out) and compare.")
     if d.get("posture_dependent"):  # the muscles' geometry, not a design choice: over the postures in results.json
@@ -235,13 +237,19 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
                           for k, v in ref["actuators"].items())
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
-                 f"the same budget and bounds: limits {split} {d.get('limit_unit', LIMIT_UNIT)}, value "
+                 f"the same budget and bounds: limits {split} "
+                 f"{(designs.get(ref['design']) or d).get('limit_unit', LIMIT_UNIT)}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
         extra = [a["name"] for a in d["actuators"] if a["name"] not in ref["actuators"]
                  and a["half_range"] > VANISHED_SHARE * max(d["total_output"], 1e-300)]
-        if fair is not None and 1 - RANKING_RTOL <= fair < 1 + SMALL_GAIN and extra:
-            L.append(f"- **Small gain**: the extra actuator{'s' if len(extra) > 1 else ''} "
-                     f"{', '.join(f'`{a}`' for a in extra)} add{'' if len(extra) > 1 else 's'} only "
+        named = f"{'s' if len(extra) > 1 else ''} {', '.join(f'`{a}`' for a in extra)}"
+        if fair is not None and 1 - RANKING_RTOL <= fair < 1 and extra:
+            L.append(f"- **No gain**: with the extra actuator{named} the optimum is {100 * (1 - fair):.2g} % below "
+                     "the fair reference (within the ranking tolerance of "
+                     f"{100 * RANKING_RTOL:g} %): the baseline's actuators with the fair reference's limits do as "
+                     f"well, with fewer actuators to build.")
+        elif fair is not None and 1 <= fair < 1 + SMALL_GAIN and extra:
+            L.append(f"- **Small gain**: the extra actuator{named} add{'' if len(extra) > 1 else 's'} only "
                      f"{100 * (fair - 1):.1f} % over the fair reference; unless "
                      f"{'they cost' if len(extra) > 1 else 'it costs'} little to build, the baseline's actuators with "
                      "the fair reference's limits do nearly as well.")
@@ -278,8 +286,13 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     unit = index_unit(measure, index, int(doc["arm"]["task_dim"]))
     if not ranking:
         return []
-    best = ranking[0]
-    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): build topology `{best}`.", ""]
+    best = _fewest_of_the_tied(ranking, values, designs, p["name"])
+    tied = [t for t in ranking if t != best and (r := _ratio(values.get(best), values.get(t))) is not None
+            and abs(r - 1) <= RANKING_RTOL]
+    verdict = f"build topology `{best}`" + (
+        f": it ties with {', '.join(f'`{t}`' for t in tied)} (within {100 * RANKING_RTOL:g} %) and has the fewest "
+        "actuators to build" if tied else "")
+    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): {verdict}.", ""]
     d = designs.get(f"optimum_{p['name']}_{best}")
     if d:
         L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
@@ -287,8 +300,22 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
             L.append(_cannot_hold_line(doc, d["cannot_hold"]))
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
-        for other in ranking[1:]) + ", each topology with its own optimal split on the same budget and bounds.")
+        for other in ranking if other != best) + ", each topology with its own optimal split on the same budget "
+                                                 "and bounds.")
     return L + [""]
+
+
+def _fewest_of_the_tied(ranking: list, values: dict, designs: dict, problem: str) -> str:
+    """The topology to build: the first of the ranking, unless topologies within :data:`RANKING_RTOL` of it have
+    fewer actuators: then the one of those with the fewest (a topology whose extra actuator the optimiser removed
+    ties with the one without it, which is what is built)."""
+    top = values.get(ranking[0])
+
+    def size(name: str) -> int:
+        return len((designs.get(f"optimum_{problem}_{name}") or {}).get("actuators", [])) or 10 ** 6
+
+    tied = [t for t in ranking if (r := _ratio(top, values.get(t))) is not None and abs(r - 1) <= RANKING_RTOL]
+    return min(tied or ranking[:1], key=lambda t: (size(t), ranking.index(t)))
 
 
 def _balanced(front: list) -> int:

@@ -60,6 +60,8 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
     ``alignment`` is then ``None`` (there is no one matrix)."""
     act = d.actuation
     total = act.total_output
+    w = np.ones(act.n_actuators) if d.budget_weights is None else np.asarray(d.budget_weights, dtype=float)
+    spent = float(w @ act.half_range)  # the total output, or the weighted budget it spends
     joints = list(rs.arm.joint_names)
     varying = bool(getattr(act, "posture_dependent", False))
     A_q = np.asarray(act.alignments(rs.q)) if varying else None
@@ -74,7 +76,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
             "lower": float(act.lower[j]),
             "upper": float(act.upper[j]),
             "half_range": float(act.half_range[j]),
-            "share": float(act.half_range[j] / total) if total > 0 else 0.0,
+            "share": float(w[j] * act.half_range[j] / spent) if spent > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
         if mixed:
@@ -87,6 +89,9 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
            "total_output": float(total), "actuators": acts,
            "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
            "limit_unit": unit, "description": d.description}
+    if d.budget_weights is not None:  # the shares are of the weighted budget (only then, as for cannot_hold)
+        doc["budget_weights"] = dict(zip(act.names, w.tolist()))
+        doc["weighted_total"] = spent
     if unheld:  # only where it happens, so that the results of studies where every design holds stay as they were
         doc["cannot_hold"] = list(unheld)
     return doc

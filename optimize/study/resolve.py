@@ -80,6 +80,17 @@ class Design:
     baseline: bool = False
     auto: bool = False
     description: str = ""
+    #: the budget weight of each actuator where the design is the optimum of a problem with budget_weights: its
+    #: shares are then of that weighted budget
+    budget_weights: tuple[float, ...] | None = None
+
+
+def weights_of(space) -> tuple[float, ...] | None:
+    """The budget weights of a design space where they are not all 1 (None: shares of the plain total)."""
+    if space is None:
+        return None
+    w = np.asarray(space.budget_weights, dtype=float)
+    return tuple(w.tolist()) if np.any(w != 1.0) else None
 
 
 @dataclass(frozen=True)
@@ -920,24 +931,34 @@ def _topology_space(study: Study, p: ProblemSpec, d: Design, total: float, key: 
             bounds.append((own[0], own[1]))
         else:
             bounds.append((0.0, np.inf))
-    _check_reachable(total, np.ones(len(bounds)), bounds, key, f" by topology {d.name}")
+    weights = topology_weights(p, act.names)
+    _check_reachable(total, weights, bounds, key, f" by topology {d.name}")
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
-    r = act.half_range * total / act.total_output
-    start = act.with_limits(_into_bounds(r, lo, hi, total)) if act.symmetric else act
+    r = act.half_range * total / float(weights @ act.half_range)
+    start = act.with_limits(_into_bounds(r, lo, hi, total, weights)) if act.symmetric else act
     try:
-        return DesignSpace(start, budget=total, limit_bounds=dict(zip(act.names, bounds)))
+        return DesignSpace(start, budget=total, limit_bounds=dict(zip(act.names, bounds)),
+                           budget_weights=weights if p.budget_weights else None)
     except DesignError as e:
         raise StudyError(key, str(e)) from None
 
 
-def _into_bounds(r: np.ndarray, lo: np.ndarray, hi: np.ndarray, total: float) -> np.ndarray:
-    """The half-ranges ``clip(r + c, lo, hi)`` summing to ``total``: the start moved into its bounds by one common
-    shift ``c`` (the sum is continuous and non-decreasing in ``c``; bisection; the budget is reachable)."""
+def topology_weights(p: ProblemSpec, names) -> np.ndarray:
+    """The budget weight of each of ``names`` in problem ``p`` (``budget_weights``, default 1)."""
+    return np.array([(p.budget_weights or {}).get(a, 1.0) for a in names], dtype=float)
+
+
+def _into_bounds(r: np.ndarray, lo: np.ndarray, hi: np.ndarray, total: float,
+                 weights: np.ndarray | None = None) -> np.ndarray:
+    """The half-ranges ``clip(r + c, lo, hi)`` whose (weighted) sum is ``total``: the start moved into its bounds by
+    one common shift ``c`` (the sum is continuous and non-decreasing in ``c``; bisection; the budget is
+    reachable)."""
     if np.all((lo <= r) & (r <= hi)):
         return r
+    w = np.ones_like(r) if weights is None else weights
 
     def total_at(c: float) -> float:
-        return float(np.clip(r + c, lo, hi).sum())
+        return float(w @ np.clip(r + c, lo, hi))
 
     a, b = -float(r.max()) - 1.0, total + 1.0
     for _ in range(200):
@@ -998,8 +1019,6 @@ def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Desi
     budget and bounds (:func:`_topology_space`), or None and why it is not made."""
     if space is None or space.budget is None:
         return None, "the problem does not move the limits (no budget)"
-    if p.budget_weights:
-        return None, "the problem weights its budget per actuator"
     if set(baseline.actuation.names) == set(start.actuation.names) and not p.free_alignment:
         return None, f"the problem optimises the baseline {baseline.name}'s own actuators"
     try:
@@ -1036,11 +1055,19 @@ def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], 
         top_spaces: tuple[DesignSpace, ...] = ()
         if p.kind == "topologies":
             space = None  # each topology gets its own design space on the common budget
-            for field_name in ("free_alignment", "fixed_column_norms", "ties", "budget_weights"):
+            for field_name in ("free_alignment", "fixed_column_norms", "ties"):
                 if getattr(p, field_name) is not None:
-                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, limit_bounds, "
-                                                            "topologies, objective and solver")
-            total = p.budget if p.budget is not None else tops[0].actuation.total_output
+                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, "
+                                                            "budget_weights, limit_bounds, topologies, objective and "
+                                                            "solver")
+            named = {a for d in tops for a in d.actuation.names}
+            for a in p.budget_weights or {}:
+                if a not in named:
+                    raise StudyError(f"{key}.budget_weights.{a}", f"actuator {a} is in none of the topologies "
+                                                                  f"({', '.join(p.topologies or [])})")
+            first_act = tops[0].actuation
+            total = p.budget if p.budget is not None else float(topology_weights(p, first_act.names)
+                                                                @ first_act.half_range)
             top_spaces = tuple(_topology_space(study, p, d, total, f"{key}.topologies[{j}]")
                                for j, d in enumerate(tops))
         else:

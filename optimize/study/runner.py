@@ -64,7 +64,7 @@ from .records import (
     skipped_postures,
 )
 from .report import render
-from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload
+from .resolve import Design, ProblemPlan, ResolvedStudy, resolve_payload, weights_of
 from .serialize import to_plain
 
 __all__ = ["IndexSeries", "ProblemOutcome", "StudyRun", "StudyOutputs", "evaluate_designs", "run_study",
@@ -236,7 +236,8 @@ def _solve_optimize(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Prob
     res = api.optimize_design(rs.arm, _space(plan), rs.q, objective, **options, evaluate=False)
     built = as_built(res.actuation)
     res = dataclasses.replace(res, evaluation=_evaluate_optimum(rs, plan, res, built))
-    best = Design(f"optimum_{plan.name}", built, objective.c_comp, False, False, f"optimum of {plan.name}")
+    best = Design(f"optimum_{plan.name}", built, objective.c_comp, False, False, f"optimum of {plan.name}",
+                  weights_of(plan.space))
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,),
                           reference=_fair_reference(rs, plan, options, res), binding=_binding(rs, plan, res, built))
 
@@ -341,7 +342,8 @@ def _solve_topologies(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Pr
                                  **options)
     by_name = getattr(cmp, "by_name", None) or dict(zip(candidates, cmp.results))
     optima = tuple(Design(f"optimum_{plan.name}_{d.name}", as_built(by_name[d.name].actuation), c_over.get(d.name, 1.0),
-                          False, False, f"optimum of {plan.name} for topology {d.name}") for d in plan.topologies)
+                          False, False, f"optimum of {plan.name} for topology {d.name}", weights_of(space))
+                   for d, space in zip(plan.topologies, plan.topology_spaces))
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), cmp, optima)
 
 
@@ -415,6 +417,8 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
         for space in (plan.topology_spaces if plan.kind == "topologies" else (_space(plan),)):
             try:
                 problem = design_problem(rs.arm, space, rs.q, a, constraint=b, singular=plan.api_singular)
+                if plan.kind != "topologies":  # topologies differ in their alignments: a velocity set ranks them
+                    api.check_depends_on_design(problem)
                 solvers.select(problem, plan.solver)
                 if b is not None:
                     solvers.select(problem.constraint_problem(), plan.solver)

@@ -1,0 +1,117 @@
+"""Studies whose budget weights its actuators (a cable in N beside motors in N m), topologies that tie, and
+objectives no design can change: what the recommendation tells a designer to build.
+
+Values are recomputed here through the library API (``optimize_design`` on a DesignSpace with the same weights),
+shares from the limits the results give, and the texts checked for the decision they state."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from manipulability import Actuation, PlanarArm
+from manipulability.errors import ValueDomainError
+from optimize import DesignSpace, Objective, optimize_design, pareto_front
+from optimize.study.loader import load_study
+from optimize.study.report import render
+from optimize.study.runner import run_study
+
+EXO = {
+    "name": "exo", "seed": 1,
+    "arm": {"type": "planar", "lengths": [0.30, 0.28], "masses": [2.5, 1.8], "gravity": 9.81},
+    "actuators": [
+        {"name": "shoulder", "joints": {"joint1": 1}, "limit": {"value": 12, "bounds": [4, 25]}},
+        {"name": "elbow", "joints": {"joint2": 1}, "limit": {"value": 8, "bounds": [3, 20]}},
+        {"name": "cable", "joints": {"joint1": 0.04, "joint2": 0.04}, "unit": "N",
+         "limit": {"value": 250, "bounds": [0, 500]}},
+    ],
+    "designs": [{"name": "conventional", "actuators": ["shoulder", "elbow"], "limits": {"shoulder": 18, "elbow": 12},
+                 "baseline": True},
+                {"name": "with_cable"}],
+    "postures": {"type": "list", "angles": [[-20, 20], [0, 60], [40, 90], [80, 130]]},
+    "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+}
+OBJECTIVE = {"measure": "MFE", "index": "w_m", "representation": "polytope", "aggregate": "min"}
+WEIGHTS = {"cable": 0.04}
+
+
+def _run(tmp_path, study: dict):
+    path = tmp_path / f"{study['name']}.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    run = run_study(load_study(path))
+    out = render(run)
+    return json.loads(out.files["results.json"]), out.files["report.md"].decode()
+
+
+def _api_optimum(names, weights) -> float:
+    arm = PlanarArm([0.30, 0.28], [2.5, 1.8], gravity=9.81)
+    cols = {"shoulder": [1.0, 0.0], "elbow": [0.0, 1.0], "cable": [0.04, 0.04]}
+    bounds = {"shoulder": (4, 25), "elbow": (3, 20), "cable": (0, 500)}
+    start = {"shoulder": 12.0, "elbow": 8.0, "cable": 250.0}
+    w = [weights.get(a, 1.0) for a in names]
+    r = np.array([start[a] for a in names])
+    act = Actuation(np.array([cols[a] for a in names]).T, r, names=names)
+    space = DesignSpace(act, budget=30.0, budget_weights=w, limit_bounds={a: bounds[a] for a in names})
+    q = np.deg2rad(np.array(EXO["postures"]["angles"], dtype=float))
+    return optimize_design(arm, space, q, Objective(**OBJECTIVE), evaluate=False).value
+
+
+def test_a_topologies_problem_takes_budget_weights_and_shares_are_of_the_weighted_budget(tmp_path):
+    """A topologies problem with budget_weights was refused, while the report told the user to give them; the
+    optimum's shares were of the unweighted sum (N and N m added), so a 10 % elbow read 1.1 % and 'nearly
+    vanished'."""
+    study = {**EXO, "optimize": [
+        {"name": "worst", "start": "with_cable", "budget": 30, "budget_weights": WEIGHTS, "objective": OBJECTIVE},
+        {"name": "which", "kind": "topologies", "budget": 30, "budget_weights": WEIGHTS,
+         "topologies": ["conventional", "with_cable"], "objective": OBJECTIVE}]}
+    doc, report = _run(tmp_path, study)
+    which = next(p for p in doc["problems"] if p["name"] == "which")["result"]
+    with_cable = _api_optimum(["shoulder", "elbow", "cable"], WEIGHTS)
+    motors = _api_optimum(["shoulder", "elbow"], {})
+    np.testing.assert_allclose(which["values"]["with_cable"], with_cable, rtol=1e-6)
+    np.testing.assert_allclose(which["values"]["conventional"], motors, rtol=1e-6)
+    assert with_cable > 1.2 * motors and which["ranking"][0] == "with_cable"
+    designs = {d["name"]: d for d in doc["designs"]}
+    for name in ("optimum_worst", "optimum_which_with_cable"):
+        d = designs[name]
+        spent = {a["name"]: WEIGHTS.get(a["name"], 1.0) * a["half_range"] for a in d["actuators"]}
+        np.testing.assert_allclose(sum(spent.values()), 30.0, rtol=1e-7)
+        for a in d["actuators"]:
+            np.testing.assert_allclose(a["share"], spent[a["name"]] / 30.0, rtol=1e-9)
+    shares = {a["name"]: a["share"] for a in designs["optimum_worst"]["actuators"]}
+    assert min(shares.values()) > 0.02  # none is 'nearly vanished' once the cable's force is weighted
+    assert "Nearly vanished" not in report
+    assert f"elbow ±{designs['optimum_worst']['actuators'][1]['upper']:.4g} N m ({100 * shares['elbow']:.1f} % of " \
+           "the budget)" in report
+    # the fair reference is made with the same weights (the baseline's motors weigh 1): it equals the motors' optimum
+    ref = next(p for p in doc["problems"] if p["name"] == "worst")["reference"]
+    np.testing.assert_allclose(ref["value"], motors, rtol=1e-6)
+
+
+def test_a_tie_between_topologies_builds_the_one_with_fewer_actuators(tmp_path):
+    """Unweighted, the cable's 1 N counts as 1 N m of budget and the optimiser removes it: both topologies reach the
+    same value, and the recommendation named the three-actuator topology (first in the ranking)."""
+    study = {**EXO, "optimize": [{"name": "which", "kind": "topologies", "budget": 30,
+                                  "topologies": ["with_cable", "conventional"], "objective": OBJECTIVE}]}
+    doc, report = _run(tmp_path, study)
+    values = next(p for p in doc["problems"] if p["name"] == "which")["result"]["values"]
+    np.testing.assert_allclose(values["with_cable"], values["conventional"], rtol=1e-6)
+    rec = report.split("## Recommendation", 1)[1].split("\n## ", 1)[0]
+    assert "build topology `conventional`: it ties with `with_cable`" in rec
+
+
+def test_an_objective_no_design_of_the_space_changes_is_refused():
+    """The velocity set does not depend on the torque limits: with the alignment fixed every design scores the same,
+    and IPOPT called its start the optimum ('build optimum_speed', a 'small gain' of -0.4 %)."""
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    act = Actuation(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]), np.ones(3), speed_limits=np.ones(3))
+    space = DesignSpace(act, budget=3.0)
+    q = np.deg2rad([[30.0, 60.0], [30.0, 90.0]])
+    velocity = Objective("velocity", "w_m", "polytope", "min")
+    with pytest.raises(ValueDomainError, match="does not depend on the torque limits"):
+        optimize_design(arm, space, q, velocity)
+    with pytest.raises(ValueDomainError, match="does not depend on the torque limits"):
+        pareto_front(arm, space, q, Objective("MFE", "w_m", "polytope", "min"), velocity, n=3)
