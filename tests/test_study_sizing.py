@@ -290,3 +290,35 @@ def test_sizing_keeps_the_actuators_limit_bounds_scaled_to_the_peak(tmp_path):
     rec = _recommendation(out.files["report.md"].decode())
     a, (side, bound) = next(iter(on_bound.items()))
     assert f"{a} at its {side} bound {bound:.4g} N m" in rec
+
+
+def test_a_nearly_unneeded_actuator_points_to_the_candidate_that_leaves_it_out(tmp_path):
+    """The recommendation told the user to size a candidate without the nearly unneeded actuator and compare, when
+    that candidate was already sized beside it; it now names it and the extra cost, recomputed here by the API."""
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    study = {"name": "elbow_share", "arm": {"type": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 0.5]},
+             "actuators": [{"name": "shoulder", "joints": {"joint1": 1}, "limit": 1},
+                           {"name": "elbow", "joints": {"joint2": 1}, "limit": 1},
+                           {"name": "biarticular", "joints": {"joint1": 1, "joint2": 1}, "limit": 1}],
+             "designs": [{"name": "case1"}, {"name": "no_elbow", "actuators": ["shoulder", "biarticular"]}],
+             "postures": {"type": "sweep", "fixed": {"joint1": 60},
+                          "sweep": {"joint": "joint2", "start": 20, "stop": 160, "num": 8}},
+             "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+             "optimize": [{"name": "size", "kind": "sizing", "candidates": ["case1", "no_elbow"],
+                           "requirements": {"task_sets": [{"name": "push", "measure": "MFE", "box": [1, 0.5]}]}}]}
+    path = tmp_path / "elbow_share.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    report = render(run_study(load_study(path))).files["report.md"].decode()
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    q = np.deg2rad(np.column_stack([np.full(8, 60.0), np.linspace(20, 160, 8)]))
+    push = TaskSetRequirement("MFE", q, np.array([[1, 0.5], [1, -0.5], [-1, 0.5], [-1, -0.5]]))
+    three = size_actuators(arm, Actuation(np.array([[1.0, 0, 1], [0, 1, 1]]), np.ones(3)), [push])
+    two = size_actuators(arm, Actuation(np.array([[1.0, 1], [0, 1]]), np.ones(2)), [push])
+    share = three.limits[1] / three.limits.sum()
+    assert 1e-3 < share < 0.02 and two.cost > three.cost  # the case this test is about
+    rec = _recommendation(report)
+    assert f"Nearly not needed: elbow ({100 * share:.1f} % of the total output); `no_elbow`, which leaves it " \
+           f"out, costs {100 * (two.cost / three.cost - 1):.2g} % more" in rec
+    assert "size the candidate without it" not in rec

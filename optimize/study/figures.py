@@ -393,8 +393,12 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
             rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
                          _moment_arm_text(run, plan, d.actuation), d.budget_weights))
-    if rows and all(o.kind == "sizing" for o in solved):
+    kinds = {o.kind for o in solved if o.optimum}  # the problems that gave the bars
+    if rows and kinds == {"sizing"}:
         return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
+    if rows and "sizing" in kinds:
+        return (rows, "Optimal split and sized limits as shares of the total output",
+                "design problem (what the optimiser maximised) or sized candidate")
     if rows:
         return rows, "Optimal split of the total output", "design problem (what the optimiser maximised)"
     for o in solved:

@@ -548,13 +548,21 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
             L.append(f"- `{name}` cannot meet the requirements: {c['infeasible']}.")
     units = best.get("units") or {}
     of = {u: f"of the total in {u}" if len(groups) > 1 else "of the total output" for u in groups}
-    small = [f"{a} ({100 * L / groups[units.get(a, lu)]:.1f} % {of[units.get(a, lu)]})"
-             for a, L in best["limits"].items()
-             if VANISHED_SHARE * groups[units.get(a, lu)] < L < NEARLY_VANISHED_SHARE * groups[units.get(a, lu)]]
-    if small:
-        L.append(f"- Nearly not needed: {', '.join(small)}; size the candidate without "
-                 f"{'them' if len(small) > 1 else 'it'} (a design that leaves {'them' if len(small) > 1 else 'it'} "
-                 "out) and compare: one actuator fewer to build.")
+    few = [a for a, L in best["limits"].items()
+           if VANISHED_SHARE * groups[units.get(a, lu)] < L < NEARLY_VANISHED_SHARE * groups[units.get(a, lu)]]
+    small = [f"{a} ({100 * best['limits'][a] / groups[units.get(a, lu)]:.1f} % {of[units.get(a, lu)]})" for a in few]
+    without = next((n for n in ranking[1:] if set(by_name[n]["actuators"]) == set(best["actuators"]) - set(few)),
+                   None)  # a candidate of this problem already leaves them out
+    them = "them" if len(small) > 1 else "it"
+    more = _ratio(by_name[without]["cost"], best["cost"]) if without is not None else None
+    if small and more is not None:
+        L.append(f"- Nearly not needed: {', '.join(small)}; `{without}`, which leaves {them} out, costs "
+                 f"{_num(100 * (more - 1), 2)} % more (above): build `{without}` if "
+                 f"{'they cost' if len(small) > 1 else 'it costs'} more than that to build.")
+    elif small:
+        L.append(f"- Nearly not needed: {', '.join(small)}; size the candidate without {them} (a design that "
+                 f"leaves {them} out) and compare: {'actuators' if len(small) > 1 else 'one actuator'} fewer to "
+                 "build.")
     contrib = ", ".join(f"{a} {100 * s:.1f} %" for a, s in best.get("contributions", {}).items())
     if contrib:
         L.append(f"- What each actuator of `{best['name']}` contributes to its cost: {contrib}.")

@@ -1050,7 +1050,10 @@ class ObjectiveSpec(StrictModel):
         description="MFE, DME, IME, or velocity (tip velocity under the actuators' speed limits; polytope only)")
     index: Annotated[str, BeforeValidator(_choice(*INDICES))] = Field(
         description="w_v (volume), w_m (minimum output), w_r (isotropy), or support (largest output along "
-                    "direction; polytope only)")
+                    "direction; polytope only). On an arm with more joints than task rows (redundant) the exact force "
+                    "set is a section of the torque set, and of the MFE polytope only w_m is an objective; the "
+                    "velocity measure needs a square arm, and the MFE ellipsoid of a redundant arm under gravity is "
+                    "not an objective either (each can still be evaluated; check names what a problem cannot take)")
     representation: Annotated[str, BeforeValidator(_choice(*REPRESENTATIONS))] = Field(
         "ellipsoid", description="ellipsoid (the paper's eq. 18), mvie (largest ellipsoid inscribed in the exact set; "
                                  "w_v only), polytope (the exact capability set)")
