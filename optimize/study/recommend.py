@@ -218,7 +218,8 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]})
+    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]},
+                           {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]})
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
@@ -351,20 +352,22 @@ def _removed_at_zero(b: dict) -> bool:
     return b.get("variable") == "limit" and b.get("side") == "lower" and b.get("bound") == 0
 
 
-def at_bounds_text(items: list, boxes: dict | None = None) -> str:
+def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = None) -> str:
     """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
     bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
     limit that bound gives is said too. A limit at its lower bound 0 is left out: the optimum removed that actuator,
-    which the texts of removed actuators say, and there is no bound to widen."""
+    which the texts of removed actuators say, and there is no bound to widen. ``units`` (actuator -> unit) gives
+    each limit its unit."""
     out = []
     for b in items or []:
         if _removed_at_zero(b):
             continue
         what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
-        text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}"
+        unit = f" {units[b['actuator']]}" if what == "limit" and units and b.get("actuator") in units else ""
+        text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}{unit}"
         lower = (boxes or {}).get(b.get("actuator"))
         if what == "limit" and lower is not None and lower >= 0 and isinstance(b.get("bound"), (int, float)):
-            text += f" (half-range; upper limit {_num(lower + 2 * b['bound'])})"
+            text += f" (half-range; upper limit {_num(lower + 2 * b['bound'])}{unit})"
         out.append(text)
     return ", ".join(out)
 
