@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["top_eigenvalue", "sym2", "factor", "times", "condition_k2", "geometry_k2", "shape_k2"]
+__all__ = ["top_eigenvalue", "sym2", "gram_factor", "times", "condition_k2", "geometry_k2", "shape_k2"]
 
 
 def top_eigenvalue(mean: np.ndarray, half: np.ndarray, off: np.ndarray):
@@ -51,10 +51,12 @@ def sym2(X: np.ndarray):
     return a, b, d, lam_max, np.maximum(lam_min, 0.0), u
 
 
-def factor(W: np.ndarray) -> np.ndarray:
-    """A square factor ``R`` with ``W = R R^T`` of a symmetric positive semidefinite (n, n) matrix."""
-    w, V = np.linalg.eigh(0.5 * (W + W.T))
-    return V * np.sqrt(np.maximum(w, 0.0))
+def gram_factor(B: np.ndarray) -> np.ndarray:
+    """A factor ``R`` with ``R R^T = B^T B`` from the SVD of ``B`` itself, ``R = V diag(s)``: forming ``B^T B`` first
+    squares the condition number of ``B`` (limits 1e-6 and 1e6 side by side lost 5 digits of the ellipsoid, nearly
+    parallel columns all of them)."""
+    _, s, Vt = np.linalg.svd(B, full_matrices=False)
+    return Vt.T * s
 
 
 def times(X: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -87,7 +89,7 @@ def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: n
     """
     N = J.shape[0]
     if kind == "preimage":
-        R = factor(B1.T @ B1)
+        R = gram_factor(B1)
         X = times(J, R)  # J R: its Gram matrix is K^T K
         _, _, _, lam1, lam2, u = sym2(X)
         v = _perp(u)
@@ -109,7 +111,7 @@ def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: n
         axes = np.stack([u, v], axis=2)  # column 0: direction of the largest singular value
         return center, axes, base, r0
     Bp = np.linalg.pinv(B1)
-    X = times(G, factor(Bp @ Bp.T))  # G R: its Gram matrix is H H^T
+    X = times(G, gram_factor(Bp.T))  # G R: its Gram matrix is H H^T
     _, _, _, lam1, lam2, u = sym2(X)
     base = np.stack([np.sqrt(lam2), np.sqrt(lam1)], axis=1)  # ascending
     axes = np.stack([_perp(u), u], axis=2)

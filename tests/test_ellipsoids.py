@@ -476,6 +476,30 @@ def _svd_reference(kind, G, bias, J, B1, tau_c):
     return center, axes, base, r0
 
 
+@pytest.mark.parametrize("measure", ["MFE", "DME"])
+@pytest.mark.parametrize("limits, column", [((1e-6, 1.0, 1e6), (1.0, 1.0)), ((1.0, 1.0, 1.0), (1.0, 1.0 + 1e-8)),
+                                            ((1e-9, 1.0, 1e9), (1.0, 1.0))])
+def test_ellipsoid_indices_keep_their_digits_for_ill_conditioned_limits_and_columns(measure, limits, column):
+    """The 2-D closed form formed B^T B and factored it by an eigendecomposition, squaring the condition number:
+    limits 1e-9 and 1e9 gave w_v = inf and a DME of zeros, nearly parallel columns w_v 3x off, all without a word.
+    Reference: numpy's SVD of the definitions, B = L^-1 A^+ (MFE: 1 / sigma(B J^T); DME: sigma(J M^-1 B^+))."""
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    A = np.array([[1.0, column[0], 0.5], [0.0, column[1], 0.5]]) if column[1] != 1.0 else \
+        np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    L = np.array(limits)
+    q = np.array([[0.5, 1.0], [0.3, 2.0]])
+    res = ellipsoid_indices(arm, Actuation(A, L), q, measure=measure, check_fidelity=False)
+    B = np.linalg.pinv(A) / L[:, None]
+    for i, qi in enumerate(q):
+        J, M = arm.jacobian(qi), arm.mass_matrix(qi)
+        if measure == "MFE":
+            axes = 1.0 / np.linalg.svd(B @ J.T, compute_uv=False)
+        else:
+            axes = np.linalg.svd(J @ np.linalg.solve(M, np.linalg.pinv(B)), compute_uv=False)
+        np.testing.assert_allclose([res.w_v[i], res.w_m[i], res.w_r[i]],
+                                   [axes.prod(), axes.min(), axes.min() / axes.max()], rtol=1e-6)
+
+
 @pytest.mark.parametrize("measure", ["MFE", "DME", "IME"])
 @pytest.mark.parametrize("n", [2, 3])
 def test_closed_form_2d_geometry_matches_svd(measure, n):
