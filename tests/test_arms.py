@@ -227,3 +227,19 @@ def test_pinocchio_arm_does_not_change_the_callers_model():
     lo, hi = arm.joint_limits
     np.testing.assert_allclose(lo, [-3.2, -3.2])
     np.testing.assert_allclose(hi, [3.2, 3.2])
+
+
+@pytest.mark.parametrize("lengths, masses, gravity, words", [
+    ([1e-4, 1e4], [1.0, 0.5], 0.0, "at most 1000 times the smallest"),      # DME area 16.9 where it is 11.33
+    ([1e200, 1e200], [1.0, 0.5], 0.0, "lengths must lie within"),            # w_v nan
+    ([1e-300, 1e-300], [1.0, 0.5], 0.0, "lengths must lie within"),          # LinAlgError inside numpy
+    ([1.0, 1.0], [1e300, 1e300], 0.0, "masses must lie within"),             # w_v 0
+    ([1.0, 1.0], [1e-300, 1e-300], 0.0, "masses must lie within"),           # w_v nan
+    ([1.0, 1.0], [1.0, 1e-5], 0.0, "at most 10000 times the smallest"),
+    ([1.0, 1.0], [1.0, 0.5], 1e300, "gravity must be at most"),              # MFE w_v inf
+])
+def test_a_planar_arm_refuses_magnitudes_it_cannot_represent(lengths, masses, gravity, words):
+    """Only finiteness and sign were checked: these arms gave wrong areas, NaN, 0 or a numpy LinAlgError."""
+    with pytest.raises(ValueDomainError, match=words) as err:
+        PlanarArm(lengths, masses, gravity=gravity)
+    assert "\n" not in str(err.value)

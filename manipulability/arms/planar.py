@@ -9,7 +9,19 @@ from .._validate import real_array, real_scalar, short_repr
 from ..errors import ShapeError, ValueDomainError
 from .base import Arm, PostureData
 
-__all__ = ["PlanarArm"]
+__all__ = ["PlanarArm", "LENGTH_RANGE", "MASS_RANGE", "GRAVITY_MAX", "MAX_LENGTH_SPREAD", "MAX_MASS_SPREAD"]
+
+#: The link lengths and masses a planar arm may have, and the largest gravity, in any consistent units (a test
+#: gives the arm in mm): beyond them the mass matrix and the Jacobian lose their precision (a 1e-300 m link makes
+#: the mass matrix singular, 1e200 m overflows). A study file, in m, kg and m/s^2, has narrower ranges of its own.
+LENGTH_RANGE = (1e-6, 1e6)
+MASS_RANGE = (1e-6, 1e9)
+GRAVITY_MAX = 1e6
+#: Most the longest link may exceed the shortest (beyond it every posture is singular, the Jacobian's condition
+#: number over 1e8, and the mass matrix loses its precision), and the heaviest link the lightest (beyond it the
+#: exact DME sets lose their precision).
+MAX_LENGTH_SPREAD = 1e3
+MAX_MASS_SPREAD = 1e4
 
 
 class PlanarArm(Arm):
@@ -46,10 +58,22 @@ class PlanarArm(Arm):
             if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
                 i = int(np.argmax(~np.isfinite(arr) | (arr <= 0)))
                 raise ValueDomainError(f"{name} must be finite and positive, got {arr[i]} for link {i + 1}")
+            (lo, hi), spread, unit = ((LENGTH_RANGE, MAX_LENGTH_SPREAD, "m") if name == "lengths" else
+                                      (MASS_RANGE, MAX_MASS_SPREAD, "kg"))
+            if np.any((arr < lo) | (arr > hi)):
+                i = int(np.argmax((arr < lo) | (arr > hi)))
+                raise ValueDomainError(f"{name} must lie within [{lo:g}, {hi:g}] ({unit}), got {arr[i]:g} for link "
+                                       f"{i + 1}")
+            if arr.max() > spread * arr.min():
+                raise ValueDomainError(f"{name}: the largest ({arr.max():g} {unit}) may be at most {spread:g} times "
+                                       f"the smallest ({arr.min():g} {unit}); beyond it the arm's quantities lose "
+                                       "their precision")
         if isinstance(gravity, (list, tuple, np.ndarray)):
             raise ShapeError(f"gravity of a planar arm must be a scalar acceleration [m/s^2] along -y, got "
                              f"{type(gravity).__name__} {short_repr(gravity)}")
         gravity = real_scalar(gravity, "gravity", what="a scalar acceleration [m/s^2] along -y")
+        if abs(gravity) > GRAVITY_MAX:
+            raise ValueDomainError(f"gravity must be at most {GRAVITY_MAX:g} m/s^2 in magnitude, got {gravity:g}")
         self.lengths = lengths
         self.masses = masses
         self.gravity = float(gravity)

@@ -55,6 +55,7 @@ from pydantic import (
 from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from manipulability.arms.planar import MAX_LENGTH_SPREAD, MAX_MASS_SPREAD
 from manipulability.vocabulary import AGGREGATES, C_COMP_POLICIES, INDICES, MEASURES, REPRESENTATIONS, TORQUE_MEASURES
 
 from .errors import StudyError
@@ -140,11 +141,6 @@ RANGES: dict[str, Range] = {
 #: another's in one design: beyond it the paper's ellipsoid (whose factor holds the inverse limits) loses its
 #: precision, and at 1e8 its long axis becomes infinite.
 MAX_CAPACITY_SPREAD = 1e6
-#: Most the longest link of a planar arm may exceed the shortest (beyond it every posture is singular, the Jacobian's
-#: condition number over 1e8, and the mass matrix loses its precision).
-MAX_LENGTH_SPREAD = 1e3
-#: Most the heaviest link of a planar arm may exceed the lightest (beyond it the exact DME sets lose their precision).
-MAX_MASS_SPREAD = 1e4
 _SIGNED = ("gravity", "coefficient")  # quantities whose sign is free: their range bounds the magnitude
 #: Representations a design is evaluated with (the inscribed ellipsoid is an objective's representation only).
 EVALUATE_REPRESENTATIONS = tuple(r for r in REPRESENTATIONS if r != "mvie")
