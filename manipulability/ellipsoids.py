@@ -149,7 +149,28 @@ def ellipsoid_indices(
     return res
 
 
+#: A Jacobian condition number beyond which the arm is singular to rounding (its smallest singular value is at the
+#: level of rounding of the largest): the ellipsoid's semi-axis along the lost direction is then rounding noise
+#: (an MFE w_v of 4.5e15 at theta2 = 0, 1.8e16 at pi), and is set to what it tends to, inf (MFE) or 0 (DME, IME,
+#: velocity).
+NUMERICALLY_SINGULAR = 1.0 / (64 * np.finfo(float).eps)
+
+
 def _geometry(data: PostureData, actuation: Actuation, measure: str, payload_mass):
+    """The geometry of :func:`_raw_geometry`, with the semi-axis along a lost direction at a posture that is singular
+    to rounding set to its limit: inf for a preimage (the MFE's force along the stretched arm), 0 for an image."""
+    center, axes, base, r0, cond, maps = _raw_geometry(data, actuation, measure, payload_mass)
+    lost = ~(cond < NUMERICALLY_SINGULAR)
+    if np.any(lost):
+        base = base.copy()
+        if maps is not None and maps[0] == "preimage":
+            base[lost, -1] = np.inf  # ascending: the last is the direction the Jacobian lost
+        else:
+            base[lost, 0] = 0.0
+    return center, axes, base, r0, cond, maps
+
+
+def _raw_geometry(data: PostureData, actuation: Actuation, measure: str, payload_mass):
     r"""Ellipsoid at c_comp = 1 before any emptiness check.
 
     Returns ``center`` (N, k), ``axes`` (N, k, k), ``base`` (N, k) ascending semi-axes at c_comp = 1 ignoring the

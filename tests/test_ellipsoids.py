@@ -7,6 +7,7 @@ scipy's ConvexHull from the images of the actuator-box corners; sampling of the 
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from manipulability import (
     Actuation,
     PinocchioArm,
     PlanarArm,
+    ProtrusionWarning,
     ShapeError,
     ValueDomainError,
     ellipsoid_indices,
@@ -530,3 +532,28 @@ def test_closed_form_2d_geometry_matches_svd(measure, n):
     a2 = base**2
     np.testing.assert_allclose(_gram2.shape_k2(axes, a2), np.einsum("nij,nj,nkj->nik", axes, a2, axes), rtol=1e-12,
                                atol=1e-15 * a2.max())
+
+
+@pytest.mark.parametrize("theta2", [0.0, np.pi, 2 * np.pi])
+def test_at_a_posture_singular_to_rounding_the_lost_semi_axis_is_its_limit(theta2):
+    """At a stretched or folded arm the semi-axis along the lost direction was rounding noise (MFE w_v 4.5e15 at 0,
+    inf at 2 pi, 1.8e16 at pi, with a ProtrusionWarning for a straight 3-link arm); it is now its limit: the MFE
+    unbounded there (w_v = inf, w_r = 0), the DME flat (w_v = w_m = 0). The other semi-axis is the limit of nearby
+    postures (theta2 + 1e-7, condition about 1e7, computed as usual)."""
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    act = Actuation(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]), np.array([2, 2, 2]) / 3)
+    q = np.array([[0.5, theta2], [0.5, theta2 + 1e-7]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ProtrusionWarning)
+        mfe = ellipsoid_indices(arm, act, q, measure="MFE")
+        dme = ellipsoid_indices(arm, act, q, measure="DME")
+    assert mfe.w_v[0] == np.inf and mfe.w_r[0] == 0.0 and np.isfinite(mfe.w_v[1])
+    np.testing.assert_allclose(mfe.w_m[0], mfe.w_m[1], rtol=1e-5)
+    assert dme.w_v[0] == 0.0 and dme.w_m[0] == 0.0 and dme.w_r[0] == 0.0 and dme.w_v[1] > 0
+    np.testing.assert_allclose(dme.semi_axes[0, 1], dme.semi_axes[1, 1], rtol=1e-5)
+    three = PlanarArm([0.5, 0.4, 0.3], [2.0, 1.5, 0.8])
+    A3 = np.hstack([np.eye(3), [[1.0], [1.0], [0.0]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ProtrusionWarning)
+        straight = ellipsoid_indices(three, Actuation(A3, np.ones(4)), [0.3, theta2, 0.0], measure="MFE")
+    assert straight.w_v == np.inf
