@@ -216,6 +216,32 @@ def test_check_of_a_slow_ik_posture_set_ends_with_the_budget(tmp_path):
     assert "postures[0].points[" in line
 
 
+@pytest.mark.parametrize("point", [[2.0, 0.0], [0.0, 0.0], [0.0, -2.0]])
+def test_a_task_point_on_the_workspace_boundary_is_refused(tmp_path, point):
+    """The paper's arm reaches (2, 0) only stretched and (0, 0) only folded: IK met them to within its tolerance at
+    theta2 = 0.114 and 180.00002 deg, and the indices there (MFE w_v 501 and 2.6e6) were the tolerance's."""
+    from optimize.study.errors import StudyError
+    from optimize.study.loader import load_study
+
+    data = yaml.safe_load(BASE)
+    data["postures"] = {"type": "task_points", "points": [[1.0, 1.0], point]}
+    data["optimize"] = []
+    with pytest.raises(StudyError, match="on the boundary of the workspace") as err:
+        load_study(_study(tmp_path, yaml.safe_dump(data)))
+    assert err.value.key == "postures[0].points[1]"
+
+
+def test_a_task_point_just_inside_the_workspace_is_kept_at_its_exact_posture(tmp_path):
+    """0.5 % inside the reach: the posture is the one of the law of cosines, theta2 = 2 acos(r / 2)."""
+    from optimize.study.loader import load_study
+
+    data = yaml.safe_load(BASE)
+    data["postures"] = {"type": "task_points", "points": [[1.99, 0.0]], "initial": [-5, 10]}
+    data["optimize"] = []
+    rs = load_study(_study(tmp_path, yaml.safe_dump(data)))
+    assert math.isclose(abs(rs.q[0, 1]), 2 * math.acos(1.99 / 2), rel_tol=1e-5)
+
+
 # ---- 4. URDF size ---------------------------------------------------------------------------------------------------
 def _chain(n: int) -> str:
     parts = ['<?xml version="1.0"?>', '<robot name="chain">', '<link name="link0"/>']

@@ -261,6 +261,22 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
             raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
                                                  f"{res.error:.3g} m after {res.iterations} iterations); the point may "
                                                  "be out of reach")
+        _refuse_boundary_point(arm, res.q, point, spec.tolerance, f"{k}.points[{p}]")
         out[p] = res.q
         q = res.q
     return out
+
+
+def _refuse_boundary_point(arm: Arm, q: np.ndarray, point, tolerance: float, key: str) -> None:
+    """A point on the boundary of the workspace (an arm stretched or folded to reach it) is met only to within the
+    IK tolerance, by a posture singular to within it: the indices there are set by the tolerance, not by the arm.
+    Near a boundary the tip gap grows with the square of the distance from the singular posture and the smallest
+    singular value of J linearly, so a posture within the tolerance of it has :math:`\sigma_{min} \lesssim
+    \sqrt{tol\,\sigma_{max}}`; twice that is refused."""
+    s = np.linalg.svd(arm.posture_data(q[None, :]).J[0], compute_uv=False)
+    if s[-1] < 2.0 * np.sqrt(tolerance * s[0]):
+        raise StudyError(key, f"{list(point)} is on the boundary of the workspace to within the IK tolerance "
+                              f"({tolerance:g} m): the arm reaches it only stretched or folded, at a posture "
+                              f"singular to within that tolerance ({', '.join(f'{v:.4g}' for v in np.rad2deg(q))} "
+                              f"deg, Jacobian condition number {s[0] / s[-1]:.3g}), whose indices depend on the "
+                              "tolerance, not the arm; move the point inside the workspace")
