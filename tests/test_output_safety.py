@@ -121,6 +121,24 @@ def test_run_into_an_empty_folder_and_a_new_path(tmp_path):
         assert (out / "report.md").is_file() and (out / MARKER).is_file()
 
 
+def test_a_users_empty_folder_is_written_into_and_keeps_its_mode(tmp_path):
+    """An empty folder the user made (a private, setgid one) was moved away and replaced by a new folder with the
+    default mode: a private results folder became world-readable. It is now written into, the same inode; a rerun,
+    which replaces the result folder as a whole, keeps its mode."""
+    out = tmp_path / "private"
+    out.mkdir()
+    os.chmod(out, 0o2700)
+    inode = os.lstat(out).st_ino
+    files = {"report.md": b"# one\n", "results.json": b"{}\n"}
+    write_study_dir(out, files)
+    assert os.lstat(out).st_ino == inode and (os.lstat(out).st_mode & 0o7777) == 0o2700
+    assert (out / "report.md").read_bytes() == b"# one\n" and (out / MARKER).is_file()
+    assert sorted(os.listdir(tmp_path)) == ["private"]  # no staging left beside it
+    write_study_dir(out, {**files, "report.md": b"# two\n"})
+    assert (os.lstat(out).st_mode & 0o7777) == 0o2700 and (out / "report.md").read_bytes() == b"# two\n"
+    assert sorted(os.listdir(tmp_path)) == ["private"]
+
+
 @pytest.mark.parametrize("bad", [".", "long", "proc", "file", "link"])
 def test_unwritable_out_paths_are_refused_up_front(tmp_path, bad):
     study = _study(tmp_path / "cfg")

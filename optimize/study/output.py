@@ -294,7 +294,8 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
         _refuse_foreign(out, key, kind)
         if kind == "batch":
             _check_staging_root(out, key)
-        _probe(out if kind == "batch" else out.parent, key)
+        # a batch, or a user's empty folder, is written into; a study folder of ours is replaced from its parent
+        _probe(out if kind == "batch" or _kind(out) == "empty" else out.parent, key)
         return out
     created = _make_dirs(out, key)
     if kind == "study":
@@ -543,17 +544,32 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
     if missing:  # never publish an incomplete result
         raise OSError(f"staged study {dest.name} is incomplete: {missing[0]} is missing")
     with publish_lock(dest.parent), _signals_held():
+        if os.path.lexists(dest) and not os.path.islink(dest) and _kind(dest) == "empty":
+            _publish_into(tmp, dest)  # a user's empty folder keeps its inode, owner and mode
+            return dest
         if os.path.lexists(dest):
-            ours = not os.path.islink(dest) and _kind(dest) in ("study", "empty")
+            ours = not os.path.islink(dest) and _kind(dest) == "study"
             lost = _unreplaceable(dest) if ours else None
             if not ours or lost:
                 why = f" ({_unreplaceable_text(dest, lost)})" if lost else ""
                 raise StudyError("--out", f"{dest} is no longer a folder actdesign may replace{why}; its new result "
                                           "was not written")
+            os.chmod(tmp, stat.S_IMODE(os.lstat(dest).st_mode))  # the folder the user sees keeps its mode
             os.replace(dest, staging.folder(dest.name + ".old"))
         os.replace(tmp, dest)
         _fsync_dir(dest.parent)
     return dest
+
+
+def _publish_into(tmp: Path, dest: Path) -> None:
+    """Move the staged entries of ``tmp`` into the empty folder ``dest``, the marker last (a folder without it is
+    never taken for a complete result), and remove ``tmp``: an empty folder the user made (its mode, owner, a mount
+    point) is written into, not replaced."""
+    names = sorted(os.listdir(tmp), key=lambda n: (n == MARKER, n))
+    for name in names:
+        os.replace(tmp / name, dest / name)
+    _fsync_dir(dest)
+    os.rmdir(tmp)
 
 
 def _hash_of(results: bytes | None) -> str | None:

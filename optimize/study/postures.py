@@ -268,7 +268,7 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
 
 
 def _refuse_boundary_point(arm: Arm, q: np.ndarray, point, tolerance: float, key: str) -> None:
-    """A point on the boundary of the workspace (an arm stretched or folded to reach it) is met only to within the
+    r"""A point on the boundary of the workspace (an arm stretched or folded to reach it) is met only to within the
     IK tolerance, by a posture singular to within it: the indices there are set by the tolerance, not by the arm.
     Near a boundary the tip gap grows with the square of the distance from the singular posture and the smallest
     singular value of J linearly, so a posture within the tolerance of it has :math:`\sigma_{min} \lesssim
