@@ -10,7 +10,7 @@ from .ellipsoids import ellipsoid_indices
 from .vocabulary import CAPABILITY_INDICES, TORQUE_MEASURES
 
 __all__ = ["paper_arm", "BIARTICULAR_ALIGNMENT", "conventional", "case1", "case2", "PAPER_C_COMP",
-           "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep", "indices_table", "main"]
+           "PAPER_PAYLOAD_MASS", "PAPER_POSTURE", "paper_sweep", "indices_table"]
 
 #: Alignment of eq. (22): two mono-articular actuators and one bi-articular actuator spanning both joints.
 BIARTICULAR_ALIGNMENT = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])

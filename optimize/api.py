@@ -450,6 +450,9 @@ def _candidate_space(arm: Arm, name: str, cand, total: float, limit_bounds) -> D
     start = cand.with_limits(cand.half_range * total / cand.total_output) if cand.symmetric else cand
     lb = None
     if limit_bounds is not None:
+        if not isinstance(limit_bounds, (tuple, list)) or len(limit_bounds) != 2:
+            raise ValueDomainError(f"limit_bounds must be a (lower, upper) pair for every candidate's limits (None for "
+                                   f"no bound), got {short_repr(limit_bounds)}")
         lo, hi = limit_bounds
         lb = (0.0 if lo is None else lo, np.inf if hi is None else hi)
     return DesignSpace(start, budget=total, limit_bounds=lb)

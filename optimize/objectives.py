@@ -281,4 +281,8 @@ def objective_terms(objective, constraint: Objective | None = None) -> tuple[Obj
 
 def combine(*terms: tuple[Objective, float]) -> CombinedObjective:
     """``combine((obj_a, 1.0), (obj_b, 0.5))``: a :class:`CombinedObjective` of weighted log-ratios."""
-    return CombinedObjective(tuple((o, float(w)) for o, w in terms))
+    for k, t in enumerate(terms):
+        if not isinstance(t, tuple) or len(t) != 2 or not isinstance(t[0], Objective):
+            raise ValueDomainError("combine takes (Objective, weight) pairs, e.g. combine((obj_a, 1.0), "
+                                   f"(obj_b, 0.5)); term {k} is {short_repr(t)}")
+    return CombinedObjective(tuple((o, real_scalar(w, "combined objective weight", finite=False)) for o, w in terms))

@@ -154,3 +154,31 @@ def test_solver_failure_carries_status(monkeypatch):
         convex.solve_convex_problem(prob, max_iter=1)
     assert info.value.solver == "CLARABEL" and info.value.status == "MaxIterations"
     assert PAPER_C_COMP > 1
+
+
+@pytest.mark.parametrize("bounds", [5, (0, 1, 2), "0-1"])
+def test_compare_topologies_refuses_limit_bounds_that_are_not_a_pair(bounds):
+    """limit_bounds=5 gave 'TypeError: cannot unpack non-iterable int object', (0, 1, 2) 'too many values'."""
+    from manipulability.paper import case1, conventional, paper_arm
+    from optimize import compare_topologies
+
+    with pytest.raises(ValueDomainError, match=r"limit_bounds must be a \(lower, upper\) pair"):
+        compare_topologies(paper_arm(), [conventional(), case1()], [[0.5, 1.0]], Objective("MFE", "w_m"),
+                           limit_bounds=bounds)
+
+
+@pytest.mark.parametrize("terms", [([Objective("MFE", "w_m"), Objective("DME", "w_m")], [1, 1]),
+                                   (Objective("MFE", "w_m"),), ((Objective("MFE", "w_m"),),)])
+def test_combine_refuses_what_is_not_objective_weight_pairs(terms):
+    """combine([o1, o2], [1, 1]) gave 'TypeError: float() argument must be ...', combine((o,)) 'not enough values'."""
+    from optimize import combine
+
+    with pytest.raises(ValueDomainError, match=r"combine takes \(Objective, weight\) pairs"):
+        combine(*terms)
+
+
+def test_the_paper_module_exports_only_what_it_has():
+    """``from manipulability.paper import *`` failed: __all__ listed main, which lives in manipulability.figures."""
+    import manipulability.paper as paper
+
+    assert all(hasattr(paper, name) for name in paper.__all__)
