@@ -182,3 +182,20 @@ def test_the_paper_module_exports_only_what_it_has():
     import manipulability.paper as paper
 
     assert all(hasattr(paper, name) for name in paper.__all__)
+
+
+def test_a_design_problem_of_a_task_wider_than_the_arm_says_so():
+    """A 3-D position task on a 2-joint arm was reported as '3 singular posture(s) ... pass singular='skip'', and
+    with skip 'every posture is singular'; the cause is the task's dimension."""
+    from pathlib import Path
+
+    from manipulability import PinocchioArm
+    from optimize.problem import design_problem
+
+    urdf = Path(__file__).parent / "data" / "planar2.urdf"
+    arm = PinocchioArm.from_urdf(str(urdf), "tip", task="position", gravity=[0.0, 0.0, 0.0])
+    space = DesignSpace(conventional(), budget=2.0)
+    for singular in ("raise", "skip"):
+        with pytest.raises(ValueDomainError, match="the task has 3 dimensions and the arm 2 joints"):
+            design_problem(arm, space, [[0.3, 1.0], [0.2, 0.5]], Objective("MFE", "w_m", "polytope"),
+                           singular=singular)
