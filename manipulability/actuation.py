@@ -409,9 +409,13 @@ def _alignment(alignment) -> np.ndarray:
         raise ShapeError(f"alignment must be a 2-D array (n_joints, n_actuators) or a 3-D array (N postures, "
                          f"n_joints, n_actuators), got shape {np.shape(alignment)}")
     _finite("alignment", A)
-    if A.size and float(np.max(np.abs(A))) > MAX_MAGNITUDE:
+    biggest = float(np.max(np.abs(A))) if A.size else 0.0
+    if biggest > MAX_MAGNITUDE:
         raise ValueDomainError(f"alignment coefficients must have magnitudes at most {MAX_MAGNITUDE:g} (check the "
-                               f"units), got {float(np.max(np.abs(A))):g}")
+                               f"units), got {biggest:g}")
+    if 0 < biggest < MIN_RANGE:  # all zero is left to the spanning checks, which name the joints
+        raise ValueDomainError(f"the largest alignment coefficient is {biggest:g} in magnitude; expected at least "
+                               f"{MIN_RANGE:g} (check the units)")
     return A
 
 

@@ -196,3 +196,9 @@ def test_c_comp_must_be_positive():
     for bad in (0.0, -1.0, np.nan, np.inf):
         with pytest.raises(ValueDomainError, match="c_comp must be a positive number, got"):
             case1().torque_ellipsoid_factor(bad)
+
+
+def test_an_alignment_too_small_to_represent_is_refused():
+    """An alignment times 1e-300 was accepted, then overflowed in the ellipsoid ('the MFE set is flat')."""
+    with pytest.raises(ValueDomainError, match="largest alignment coefficient is 1e-300"):
+        Actuation(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]) * 1e-300, np.ones(3))
