@@ -456,3 +456,20 @@ def test_singular_skip_drops_postures_before_anything_runs():
     assert [p.api_singular for p in rs.problems] == ["skip", "raise"]
     assert [p.singular for p in keep.problems] == ["error", "error"]
     assert rs.content_hash != keep.content_hash
+
+
+def test_check_names_the_problems_of_every_design_problem_at_once(tmp_path):
+    """Problems found when the design problems are planned (a budget the bounds cannot meet, overlapping ties, a
+    topology listed twice) came one per run of check: four mistakes took four runs."""
+    o = {"measure": "MFE", "index": "w_m"}
+    data = copy.deepcopy(BASE)
+    data["optimize"] = [
+        {"name": "a", "budget": 1000, "objective": o},
+        {"name": "b", "ties": [["shoulder", "elbow"], ["elbow", "bi"]], "objective": o},
+        {"name": "c", "kind": "topologies", "topologies": ["conventional", "conventional"], "objective": o},
+    ]
+    path = tmp_path / "three_mistakes.yaml"  # named, not written: the errors come from planning the problems
+    with pytest.raises(StudyError) as err:
+        resolve_study(validate_study(data), source=path)
+    keys = [k for k, _ in err.value.problems]
+    assert keys == ["optimize[0].budget", "optimize[1]", "optimize[2].topologies[1]"], err.value.problems

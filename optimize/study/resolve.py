@@ -1029,60 +1029,72 @@ def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Desi
 
 def _plan_problems(arm: Arm, study: Study, base: Design, designs: list[Design], n_written: int,
                    weights_index: np.ndarray, reduced: bool, base_dir: Path | None = None) -> tuple[ProblemPlan, ...]:
+    """Every design problem's plan; the problems of every problem are reported together (one StudyError)."""
     by_name = {d.name: d for d in designs}
     baseline = next(d for d in designs if d.baseline)
-    plans = []
+    plans: list[ProblemPlan] = []
+    problems: list[tuple[str, str]] = []
     for i, p in enumerate(study.optimize):
-        key = f"optimize[{i}]"
-        if p.kind == "sizing":
-            sizing = _sizing_plan(arm, study, p, key, by_name, base_dir, reduced)
-            plans.append(ProblemPlan(p.name, p.kind, key, sizing.candidates[0], None, (), sizing.candidates,
-                                     p.solver.name, 1, study.seed, 1, None, "error", _solver_options(p, key),
-                                     sizing=sizing))
-            continue
-        start = by_name[p.start] if p.start is not None else base
-        if p.objective is not None:
-            objs = (_objective(arm, study, p.objective, f"{key}.objective", weights_index, n_written),)
-        else:
-            objs = tuple(_objective(arm, study, o, f"{key}.objectives[{j}]", weights_index, n_written)
-                         for j, o in enumerate(p.objectives or []))
-        tops = tuple(by_name[t] for t in (p.topologies or []))
-        for j, t in enumerate(p.topologies or []):
-            first = list(p.topologies or []).index(t)
-            if first != j:
-                raise StudyError(f"{key}.topologies[{j}]", f"design {t} is already topologies[{first}]; each "
-                                                           "topology is compared once")
-        top_spaces: tuple[DesignSpace, ...] = ()
-        if p.kind == "topologies":
-            space = None  # each topology gets its own design space on the common budget
-            for field_name in ("free_alignment", "fixed_column_norms", "ties"):
-                if getattr(p, field_name) is not None:
-                    raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, "
-                                                            "budget_weights, limit_bounds, topologies, objective and "
-                                                            "solver")
-            named = {a for d in tops for a in d.actuation.names}
-            for a in p.budget_weights or {}:
-                if a not in named:
-                    raise StudyError(f"{key}.budget_weights.{a}", f"actuator {a} is in none of the topologies "
-                                                                  f"({', '.join(p.topologies or [])})")
-            first_act = tops[0].actuation
-            total = p.budget if p.budget is not None else float(topology_weights(p, first_act.names)
-                                                                @ first_act.half_range)
-            top_spaces = tuple(_topology_space(study, p, d, total, f"{key}.topologies[{j}]")
-                               for j, d in enumerate(tops))
-        else:
-            space = _space(arm, study, p, start, key)
-        starts = min(p.solver.starts, REDUCED_STARTS) if reduced else p.solver.starts
-        points = min(p.points, REDUCED_PARETO_POINTS) if reduced else p.points
-        seed = p.solver.seed if p.solver.seed is not None else study.seed
-        budget = space.budget if space is not None else p.budget
-        options = _solver_options(p, key)
-        singular = p.singular if p.singular is not None else study.evaluate.singular
-        ref_space, ref_why = _reference_space(study, p, start, baseline, space, key) if p.kind == "optimize" else \
-            (None, "")
-        plans.append(ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
-                                 budget, singular, options, top_spaces, ref_space, ref_why))
+        try:
+            plans.append(_plan_problem(arm, study, p, f"optimize[{i}]", by_name, base, baseline, n_written,
+                                       weights_index, reduced, base_dir))
+        except StudyError as e:
+            problems += e.problems
+    if problems:
+        raise StudyError.of(problems)
     return tuple(plans)
+
+
+def _plan_problem(arm: Arm, study: Study, p: ProblemSpec, key: str, by_name: dict, base: Design, baseline: Design,
+                  n_written: int, weights_index: np.ndarray, reduced: bool, base_dir: Path | None) -> ProblemPlan:
+    """The plan of one design problem (``key`` its place in the file)."""
+    if p.kind == "sizing":
+        sizing = _sizing_plan(arm, study, p, key, by_name, base_dir, reduced)
+        return ProblemPlan(p.name, p.kind, key, sizing.candidates[0], None, (), sizing.candidates,
+                           p.solver.name, 1, study.seed, 1, None, "error", _solver_options(p, key),
+                           sizing=sizing)
+    start = by_name[p.start] if p.start is not None else base
+    if p.objective is not None:
+        objs = (_objective(arm, study, p.objective, f"{key}.objective", weights_index, n_written),)
+    else:
+        objs = tuple(_objective(arm, study, o, f"{key}.objectives[{j}]", weights_index, n_written)
+                     for j, o in enumerate(p.objectives or []))
+    tops = tuple(by_name[t] for t in (p.topologies or []))
+    for j, t in enumerate(p.topologies or []):
+        first = list(p.topologies or []).index(t)
+        if first != j:
+            raise StudyError(f"{key}.topologies[{j}]", f"design {t} is already topologies[{first}]; each "
+                                                       "topology is compared once")
+    top_spaces: tuple[DesignSpace, ...] = ()
+    if p.kind == "topologies":
+        space = None  # each topology gets its own design space on the common budget
+        for field_name in ("free_alignment", "fixed_column_norms", "ties"):
+            if getattr(p, field_name) is not None:
+                raise StudyError(f"{key}.{field_name}", "a topologies problem takes only budget, "
+                                                        "budget_weights, limit_bounds, topologies, objective and "
+                                                        "solver")
+        named = {a for d in tops for a in d.actuation.names}
+        for a in p.budget_weights or {}:
+            if a not in named:
+                raise StudyError(f"{key}.budget_weights.{a}", f"actuator {a} is in none of the topologies "
+                                                              f"({', '.join(p.topologies or [])})")
+        first_act = tops[0].actuation
+        total = p.budget if p.budget is not None else float(topology_weights(p, first_act.names)
+                                                            @ first_act.half_range)
+        top_spaces = tuple(_topology_space(study, p, d, total, f"{key}.topologies[{j}]")
+                           for j, d in enumerate(tops))
+    else:
+        space = _space(arm, study, p, start, key)
+    starts = min(p.solver.starts, REDUCED_STARTS) if reduced else p.solver.starts
+    points = min(p.points, REDUCED_PARETO_POINTS) if reduced else p.points
+    seed = p.solver.seed if p.solver.seed is not None else study.seed
+    budget = space.budget if space is not None else p.budget
+    options = _solver_options(p, key)
+    singular = p.singular if p.singular is not None else study.evaluate.singular
+    ref_space, ref_why = _reference_space(study, p, start, baseline, space, key) if p.kind == "optimize" else \
+        (None, "")
+    return ProblemPlan(p.name, p.kind, key, start, space, objs, tops, p.solver.name, starts, seed, points,
+                       budget, singular, options, top_spaces, ref_space, ref_why)
 
 
 # ----------------------------------------------------------------------------------------------------------------
