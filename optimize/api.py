@@ -14,6 +14,7 @@ takes the first that supports the problem and does not give up.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from typing import Mapping, Sequence
@@ -128,7 +129,30 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     problem = design_problem(arm, space, postures, objective, starts=starts, seed=seed, max_iter=max_iter, tol=tol,
                              singular=singular, conventional_c_comp=conventional_c_comp)
     check_depends_on_design(problem)
-    return _finish(problem, solvers.solve(problem, solver), t0=t0, evaluate=evaluate)
+    return _finish(problem, _solve(problem, solver), t0=t0, evaluate=evaluate)
+
+
+def _solve(problem: DesignProblem, solver: str) -> Solution:
+    """:func:`optimize.solvers.solve`, except that a geometric mean that is 0 for every design (whose log no solver
+    can maximise) is refused saying so: it is 0 exactly where the best worst case over the postures is 0."""
+    try:
+        return solvers.solve(problem, solver)
+    except SolverError:
+        o = problem.objective
+        if isinstance(o, Objective) and o.aggregate == "geomean":
+            worst = dataclasses.replace(problem, objective=dataclasses.replace(o, aggregate="min", weights=None),
+                                        cache={})
+            try:
+                best_worst = solvers.solve(worst, solver).value
+            except (SolverError, ValueDomainError):
+                best_worst = None
+            if best_worst is not None and best_worst <= 0:
+                raise ValueDomainError(
+                    f"the geometric mean of {o.measure} {o.representation} {o.index} is 0 for every design of this "
+                    "space: every design has a posture where it is 0 (the best worst case over the postures is 0); "
+                    "every design is as good by it, so choose aggregate mean, or an index that is positive at every "
+                    "posture (one-sided actuators without a load give force sets that touch zero)") from None
+        raise
 
 
 def check_depends_on_design(problem: DesignProblem) -> None:
@@ -432,7 +456,7 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
     results = []
     for problem in problems:
         t0 = time.perf_counter()
-        results.append(_finish(problem, solvers.solve(problem, solver), t0=t0, evaluate=False))
+        results.append(_finish(problem, _solve(problem, solver), t0=t0, evaluate=False))
     values = {name: res.value for name, res in zip(names, results)}
     ranking = tuple(sorted(names, key=lambda k: -values[k]))
     return TopologyComparison(ranking, values, tuple(results), objective, dict(zip(names, results)))

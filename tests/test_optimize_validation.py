@@ -7,7 +7,7 @@ import pytest
 
 from manipulability import Actuation
 from manipulability.errors import ArgumentTypeError, ShapeError, SingularPostureError, ValueDomainError
-from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
+from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize import api, convex, fast_convex, nlp
 from optimize.design_space import DesignSpace
 from optimize.objectives import AGGREGATES, INDICES, MEASURES, REPRESENTATIONS, Objective
@@ -199,3 +199,16 @@ def test_a_design_problem_of_a_task_wider_than_the_arm_says_so():
         with pytest.raises(ValueDomainError, match="the task has 3 dimensions and the arm 2 joints"):
             design_problem(arm, space, [[0.3, 1.0], [0.2, 0.5]], Objective("MFE", "w_m", "polytope"),
                            singular=singular)
+
+
+def test_a_geometric_mean_that_is_zero_for_every_design_says_so():
+    """Pull-only actuators and no load: the exact force set touches zero at every posture of every design (the
+    origin is the image of the box corner u = 0), so the geomean of w_m is log(0) for all of them; Clarabel ran out
+    of iterations ('MaxIterations (user_limit)', no limit set) and the user was told nothing useful."""
+    act = Actuation(BIARTICULAR_ALIGNMENT, (np.zeros(3), np.ones(3)))
+    space = DesignSpace(act, budget=1.5, limit_bounds=(0.1, 2))
+    q = np.deg2rad([[30.0, 60.0], [30.0, 90.0]])
+    worst = api.optimize_design(paper_arm(), space, q, Objective("MFE", "w_m", "polytope", "min"))
+    assert worst.value == 0.0  # the independent fact: 0 is in every design's set, on its boundary
+    with pytest.raises(ValueDomainError, match="the geometric mean of MFE polytope w_m is 0 for every design"):
+        api.optimize_design(paper_arm(), space, q, Objective("MFE", "w_m", "polytope", "geomean"))
