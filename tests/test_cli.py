@@ -293,6 +293,19 @@ def test_sweep_over_singular_postures_fails_naming_the_key_and_runs_with_skip(tm
     assert "#0 (30, 0 deg), #6 (30, 180 deg)" in (out / "report.md").read_text()
 
 
+def test_check_names_the_singular_postures_a_problem_would_fail_on(tmp_path, capsys):
+    """check said ok for the sweep over theta2 = 0 and 180 deg, and the run then failed the problem on them; check
+    now says so in the run's words, and passes with singular: skip."""
+    study = tmp_path / "s.yaml"
+    study.write_text(SINGULAR_SWEEP % ("", ""))
+    assert main(["check", str(study)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "optimize[0] (split): 2 singular posture(s)" in err
+    assert "#0 (30, 0 deg); #6 (30, 180 deg)" in err and "set optimize[0].singular: skip" in err
+    study.write_text(SINGULAR_SWEEP % (", singular: skip", ""))
+    assert main(["check", str(study)]) == 0
+
+
 @pytest.mark.parametrize("index, status", [("w_v", "Maximum_Iterations_Exceeded"), ("w_m", "MaxIterations")],
                          ids=["ipopt", "clarabel"])
 def test_tiny_max_iter_fails_with_the_solver_status(index, status, tmp_path, capsys):

@@ -401,8 +401,8 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
     (name): no back end solves this problem: ...``), found without solving: the solver registry's ``supports`` on the
     problem as the run builds it (every topology's space, and a Pareto front's constraint alone); a sizing problem's
     velocity task sets alone (the sized design would have no force limits), or a requirement beyond what every
-    candidate's limit bounds allow (found building the problem, as the run would). Errors the run reports in its own
-    words (singular postures) are left to the run."""
+    candidate's limit bounds allow (found building the problem, as the run would); singular postures a problem
+    keeps, in the words of the run's failure."""
     out = []
     for plan in rs.problems:
         if plan.kind == "sizing":
@@ -422,6 +422,9 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
                 solvers.select(problem, plan.solver)
                 if b is not None:
                     solvers.select(problem.constraint_problem(), plan.solver)
+            except SingularPostureError as e:  # the run would fail on them: say so now, in the run's words
+                out.append(f"{plan.key} ({plan.name}): {' '.join(_singular_failure(rs, plan, e).split())}")
+                break
             except ValueDomainError as e:
                 out.append(f"{plan.key} ({plan.name}): {' '.join(str(e).split())}")
                 break

@@ -354,11 +354,11 @@ def _int(lo: int, hi: int):
 
 def _name(value: Any) -> str:
     if not isinstance(value, str):
-        raise _err(f"expected a name (letters, digits, _ . -), got {show(value)}")
+        raise _err(f"expected a name (ASCII letters, digits, _ . -), got {show(value)}")
     if not NAME_PATTERN.match(value):
         hint = " (no leading or trailing spaces or newlines)" if value.strip() != value else ""
         raise _err(
-            f"expected a name of at most 64 letters, digits, _ . - starting with a letter or _{hint}, got "
+            f"expected a name of at most 64 ASCII letters, digits, _ . - starting with a letter or _{hint}, got "
             f"{show(value)}"
         )
     return value
@@ -1325,6 +1325,10 @@ class ProblemSpec(StrictModel):
             problems.append(_keyed("objectives", "a pareto problem needs two objectives"))
         if self.kind == "pareto" and self.objective is not None:
             problems.append(_keyed("objective", "a pareto problem takes objectives (two), not objective"))
+        if self.kind == "pareto" and self.objectives is not None and len(self.objectives) == 2 \
+                and self.objectives[0] == self.objectives[1]:
+            problems.append(_keyed("objectives", "the two objectives are the same: the front is one point, repeated; "
+                                                 "give two objectives to trade off"))
         if self.kind == "topologies" and self.topologies is None:
             problems.append(_keyed("topologies", "a topologies problem needs the design names to compare"))
         if self.kind != "topologies" and self.topologies is not None:
