@@ -278,6 +278,7 @@ def test_a_spatial_arm_is_drawn_in_the_plane_its_tip_moves_most_in(tmp_path):
     seen = check_reviewer(fig)
     assert set(seen["labels"]) == {"tip x [m]", "tip z [m]"}
     assert "projected on the x-z plane" in fig._suptitle.get_text()
+    assert "(y = 0 m at every posture)" in fig._suptitle.get_text()  # not "y from 0 to 0 m"
     bars = [ax.get_ylabel() for ax in fig.axes if getattr(ax, "_colorbar", None) is not None]
     assert any(f"[{unit_tex('N^3')}]" in b for b in bars)
     ax = next(a for a in fig.axes if a.collections)

@@ -107,7 +107,9 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
         except InfeasibleRequirement as e:  # this candidate's actuators cannot; the others are still ranked
             infeasible[str(name)] = str(e)
     if not results:
-        raise InfeasibleRequirement(f"no candidate meets the requirements: {next(iter(infeasible.values()))}")
+        raise InfeasibleRequirement("no candidate meets the requirements: " + (
+            next(iter(infeasible.values())) if len(infeasible) == 1 else
+            "; ".join(f"candidate {name}: {why}" for name, why in infeasible.items())))
     contributions = {}
     for name, res in results.items():
         share = res.problem.cost * res.limits

@@ -332,8 +332,13 @@ def _workspace_plane(arm: Arm, q: np.ndarray
         note = ""
     else:
         other = next(i for i in range(3) if i not in axes)
+        lo, hi = float(tip[:, other].min()), float(tip[:, other].max())
+        scale = 1e-9 * max(float(np.ptp(tip)), 1e-300)
+        flat = hi - lo <= scale  # a plane the tip never leaves
+        at = 0.0 if abs(lo) <= scale else lo  # not "1.2e-17 m" of rounding
         note = (f"tip positions projected on the {names[axes[0]]}-{names[axes[1]]} plane "
-                f"({names[other]} from {tip[:, other].min():.3g} to {tip[:, other].max():.3g} m)")
+                + (f"({names[other]} = {at:.3g} m at every posture)" if flat else
+                   f"({names[other]} from {lo:.3g} to {hi:.3g} m)"))
     labels = (f"tip {names[axes[0]]} {bracket(LENGTH_UNIT)}", f"tip {names[axes[1]]} {bracket(LENGTH_UNIT)}")
     return tip[:, list(axes)], base[list(axes)], labels, note, axes
 

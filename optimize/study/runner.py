@@ -446,15 +446,18 @@ def _unreachable(rs: ResolvedStudy, plan: ProblemPlan) -> str | None:
     if sp is None:  # pragma: no cover - resolve gives every sizing problem its plan
         return None
     requirements = [r.requirement for r in sp.requirements]
-    reasons = []
+    reasons = {}
     for d in sp.candidates:
         try:
             sizing_problem(rs.arm, d.actuation, requirements, **sp.size_options(d))
         except InfeasibleRequirement as e:
-            reasons.append(_sizing_words(e))
+            reasons[d.name] = _sizing_words(e)
             continue
         return None
-    return f"no candidate meets the requirements: {reasons[0]}" if reasons else None
+    if not reasons:  # pragma: no cover - a sizing problem has candidates
+        return None
+    return "no candidate meets the requirements: " + (next(iter(reasons.values())) if len(reasons) == 1 else
+                                                       "; ".join(f"candidate {n}: {w}" for n, w in reasons.items()))
 
 
 def _unsizable(plan: ProblemPlan) -> str | None:
