@@ -231,6 +231,11 @@ def test_tendons_whose_pulls_cannot_combine_into_a_required_torque_are_refused_a
     assert linprog(np.ones(3), A_eq=three.alignment, b_eq=tau, bounds=[(0, None)] * 3).status == 2  # infeasible
     both = compare_sizing(finger, {"three": three, "four": four}, req)
     assert both.ranking == ("four",) and "pinch: no design can meet it" in both.infeasible["three"]
+    # when no candidate can, each one's reason is given (only the first was)
+    other = Actuation(np.array([cols[a] for a in ("fds", "ext", "intr")]).T, (np.zeros(3), np.full(3, 50.0)))
+    with pytest.raises(ValueDomainError, match="no candidate meets the requirements: candidate three: pinch: .*; "
+                                               "candidate other: pinch: "):
+        compare_sizing(finger, {"three": three, "other": other}, req)
     sized = both.results["four"]
     for p in range(2):  # the sized four tendons give every required torque within their limits
         data = finger.posture_data(q[p:p + 1])
