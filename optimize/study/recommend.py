@@ -223,6 +223,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
+    free = _free_ranges_text(p, d)
+    if free:
+        L.append(f"- **Not the only optimum**: designs reach the same value (to 1e-6) with {free} (each range on its "
+                 "own, the other limits adjusting on the budget): choose among them by cost, mass or size.")
     if unheld:
         L.append(_cannot_hold_line(doc, unheld))
     cert = _certificate(res.get("certificate"))
@@ -264,6 +268,16 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     L += _exact_check(doc, d["name"], measure, rep, index)
     L.append(_losses_line(doc, d["name"]))
     return L + [""]
+
+
+def _free_ranges_text(p: dict, d: dict) -> str:
+    """``shoulder from 14.22 to 19.83 N m, ...``: the actuators of an optimum that may move at no loss
+    (``optimal_ranges`` of the problem, wider than a thousandth of the design's total), or ``""``."""
+    ranges = p.get("optimal_ranges") or {}
+    units = {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]}
+    wide = 1e-3 * max(d.get("total_output", 0.0), 1e-300)
+    return ", ".join(f"{a} from {_num(lo)} to {_num(hi)} {units.get(a, LIMIT_UNIT)}" for a, (lo, hi) in ranges.items()
+                     if hi - lo > wide)
 
 
 def _postures_text(doc: dict, index: list) -> str:

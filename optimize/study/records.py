@@ -60,6 +60,9 @@ class ProblemOutcome:
     #: kind optimize with a worst-case objective: the postures where the optimum attains it [{index, q_deg, tip,
     #: value}]
     binding: tuple[dict, ...] = ()
+    #: kind optimize with a worst case of the exact set: {actuator: [lo, hi]}, the half-ranges each actuator may take
+    #: at no loss (:func:`optimize.optimal_face.optimal_ranges`), where the optimum is not unique; else empty
+    optimal_ranges: dict = field(default_factory=dict)
 
     @property
     def failed(self) -> bool:

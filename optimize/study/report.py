@@ -267,6 +267,8 @@ def _problem_doc(run: StudyRun, outcome: ProblemOutcome) -> dict:
         "reference": outcome.reference,
         "binding": list(outcome.binding),
     }
+    if outcome.optimal_ranges:  # only where the optimum is not unique, so that other results keep their bytes
+        doc["optimal_ranges"] = outcome.optimal_ranges
     if outcome.front is not None:
         doc["front"] = np.asarray(outcome.front, dtype=float).tolist()
         doc["front_designs"] = [to_plain(a) for a in outcome.front_designs]

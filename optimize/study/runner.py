@@ -48,6 +48,7 @@ from optimize.evaluate import (
     singular_postures,
 )
 from optimize.objectives import objective_terms
+from optimize.optimal_face import optimal_ranges
 from optimize.problem import design_problem
 from optimize.sizing import InfeasibleRequirement, compare_sizing, sizing_problem
 
@@ -239,7 +240,25 @@ def _solve_optimize(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Prob
     best = Design(f"optimum_{plan.name}", built, objective.c_comp, False, False, f"optimum of {plan.name}",
                   weights_of(plan.space))
     return ProblemOutcome(plan.name, plan.kind, _labels(plan), res, (best,),
-                          reference=_fair_reference(rs, plan, options, res), binding=_binding(rs, plan, res, built))
+                          reference=_fair_reference(rs, plan, options, res), binding=_binding(rs, plan, res, built),
+                          optimal_ranges=_optimal_ranges(rs, plan, res))
+
+
+#: A limit whose range at no loss is wider than this share of the budget makes the optimum "not unique".
+FREE_RANGE_SHARE = 1e-3
+
+
+def _optimal_ranges(rs: ResolvedStudy, plan: ProblemPlan, res) -> dict:
+    """``{actuator: [lo, hi]}`` the half-ranges each actuator may take at the certified optimum's value of a worst
+    case of the exact set (:func:`optimize.optimal_face.optimal_ranges`), where some range is wider than
+    :data:`FREE_RANGE_SHARE` of the budget; ``{}`` otherwise (a unique optimum, another objective, a local one)."""
+    if res.certificate.kind != "global" or plan.space is None or plan.space.budget is None:
+        return {}
+    problem = design_problem(rs.arm, plan.space, rs.q, plan.objectives[0], singular=plan.api_singular)
+    ranges = optimal_ranges(problem, float(res.value))
+    if ranges is None or not np.any(ranges[:, 1] - ranges[:, 0] > FREE_RANGE_SHARE * plan.space.total):
+        return {}
+    return {a: [float(lo), float(hi)] for a, (lo, hi) in zip(plan.space.start.names, ranges)}
 
 
 def _fair_reference(rs: ResolvedStudy, plan: ProblemPlan, options: dict, res) -> dict:
