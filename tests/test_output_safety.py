@@ -139,6 +139,38 @@ def test_a_users_empty_folder_is_written_into_and_keeps_its_mode(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["private"]
 
 
+def test_a_mount_point_as_out_is_written_into_and_rewritten_in_place(tmp_path, monkeypatch):
+    """An empty mount point (a `docker -v host:/out` folder): the staged files were renamed across file systems
+    (EXDEV, 'Invalid cross-device link') after the whole study had run, and a rerun tried to rename the mount point
+    itself (EBUSY). Both are simulated here: renames into ``out`` cross a device, and ``out`` is a mount point."""
+    import errno
+
+    from optimize.study import output
+
+    out = tmp_path / "mnt"
+    out.mkdir()
+    real_replace = os.replace
+
+    def replace(src, dst):
+        if Path(src) == out:
+            raise OSError(errno.EBUSY, "simulated", str(src))
+        if out in Path(dst).parents and out not in Path(src).parents:
+            raise OSError(errno.EXDEV, "simulated", str(dst))
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(output.os, "replace", replace)
+    monkeypatch.setattr(output.os.path, "ismount", lambda p: Path(p) == out)
+    files = {"report.md": b"# one\n", "results.json": b"{}\n", "figures/a.png": b"png"}
+    for text in (b"# one\n", b"# two\n"):
+        write_study_dir(out, {**files, "report.md": text})
+        assert (out / "report.md").read_bytes() == text and (out / "figures" / "a.png").read_bytes() == b"png"
+        assert (out / MARKER).is_file() and sorted(os.listdir(tmp_path)) == ["mnt"]
+    (out / "mine.txt").write_text("a user's")
+    with pytest.raises(StudyError, match="mine.txt"):
+        write_study_dir(out, files)
+    assert (out / "mine.txt").read_text() == "a user's" and (out / "report.md").read_bytes() == b"# two\n"
+
+
 @pytest.mark.parametrize("bad", [".", "long", "proc", "file", "link"])
 def test_unwritable_out_paths_are_refused_up_front(tmp_path, bad):
     study = _study(tmp_path / "cfg")

@@ -322,3 +322,28 @@ def test_a_nearly_unneeded_actuator_points_to_the_candidate_that_leaves_it_out(t
     assert f"Nearly not needed: elbow ({100 * share:.1f} % of the total output); `no_elbow`, which leaves it " \
            f"out, costs {100 * (two.cost / three.cost - 1):.2g} % more" in rec
     assert "size the candidate without it" not in rec
+
+
+def test_a_candidate_whose_bounds_cannot_meet_the_requirements_together_is_ranked_out_not_the_problem(tmp_path):
+    """The shoulder's bounds (half-range 1 to 30 of the box [-40, 20]) leave the conventional arm no limits that
+    meet the peak and the RMS rating of the pick-and-place at once: the convex program is infeasible, and that
+    failed the whole problem ('Clarabel did not solve the sizing problem: PrimalInfeasible') though the two other
+    candidates can. It is now that candidate's 'cannot meet', and the others are ranked."""
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    study = yaml.safe_load((CONFIGS / "three_link_pick_and_place_sizing.yaml").read_text())
+    study["actuators"][0]["limit"] = {"lower": -40, "upper": 20, "bounds": [1, 30]}
+    study["actuators"][5]["limit"] = {"value": 10, "bounds": [8, 20]}
+    path = tmp_path / "bounded_pick.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    run = run_study(load_study(path))
+    outcome = next(o for o in run.outcomes if o.kind == "sizing")
+    assert not outcome.failed, outcome.error
+    res = outcome.sizing
+    assert "conventional" in res.infeasible and "infeasible" in res.infeasible["conventional"]
+    assert res.ranking and set(res.ranking) <= {"mono_bi", "mono_bi_tri"}
+    for name in res.ranking:  # the box [-40, 20] has peak 40 and half-range 30: bounds [1, 30] are peaks [4/3, 40]
+        assert 4 / 3 * (1 - 1e-9) <= res.results[name].limits[0] <= 40 * (1 + 1e-9)
+    rec = _recommendation(render(run).files["report.md"].decode())
+    assert "`conventional` cannot meet the requirements" in rec

@@ -106,6 +106,11 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
             results[str(name)] = size_actuators(arm, act, requirements, **kwargs)
         except InfeasibleRequirement as e:  # this candidate's actuators cannot; the others are still ranked
             infeasible[str(name)] = str(e)
+        except SolverError as e:  # a program with no feasible point: its bounds and requirements together
+            if "infeasible" not in str(getattr(e, "status", "") or "").lower():
+                raise
+            infeasible[str(name)] = (f"no limits within its bounds meet every requirement at once (the sizing "
+                                     f"program is infeasible: {e.status})")
     if not results:
         raise InfeasibleRequirement("no candidate meets the requirements: " + (
             next(iter(infeasible.values())) if len(infeasible) == 1 else
@@ -122,7 +127,7 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
 
 
 #: Two candidates whose costs differ by less than this relative amount tie: the one with fewer actuators to build
-#: (non-zero limits) ranks first, then the order given.
+#: (non-zero limits) ranks first, then the one with fewer actuators at all, then the order given.
 TIE_RTOL = 1e-6
 
 
@@ -132,7 +137,8 @@ def _rank(results: Mapping[str, SizingResult]) -> tuple[str, ...]:
     best = min(r.cost for r in results.values())
     scale = max(abs(best), 1e-300)
     return tuple(sorted(order, key=lambda n: (round(results[n].cost / scale / TIE_RTOL),
-                                              int(np.count_nonzero(results[n].limits)), order.index(n))))
+                                              int(np.count_nonzero(results[n].limits)), results[n].limits.size,
+                                              order.index(n))))
 
 
 def sizing_margin(arm: Arm, actuation: Actuation, requirements, *, envelope=False) -> float:

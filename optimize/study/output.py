@@ -554,7 +554,14 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
                 why = f" ({_unreplaceable_text(dest, lost)})" if lost else ""
                 raise StudyError("--out", f"{dest} is no longer a folder actdesign may replace{why}; its new result "
                                           "was not written")
-            os.chmod(tmp, stat.S_IMODE(os.lstat(dest).st_mode))  # the folder the user sees keeps its mode
+            if os.path.ismount(dest):  # a mount point cannot be renamed: its files of ours are replaced inside it
+                _clear_ours(dest)
+                _publish_into(tmp, dest)
+                return dest
+            st = os.lstat(dest)
+            os.chmod(tmp, stat.S_IMODE(st.st_mode))  # the folder the user sees keeps its mode and, where the
+            with contextlib.suppress(OSError):  # process may give them, its owner and group
+                os.chown(tmp, st.st_uid, st.st_gid)
             os.replace(dest, staging.folder(dest.name + ".old"))
         os.replace(tmp, dest)
         _fsync_dir(dest.parent)
@@ -567,9 +574,38 @@ def _publish_into(tmp: Path, dest: Path) -> None:
     point) is written into, not replaced."""
     names = sorted(os.listdir(tmp), key=lambda n: (n == MARKER, n))
     for name in names:
-        os.replace(tmp / name, dest / name)
+        try:
+            os.replace(tmp / name, dest / name)
+        except OSError as e:
+            if e.errno != errno.EXDEV:
+                raise
+            _copy_in(tmp / name, dest / name)  # dest is another file system (a mount point): copy, then drop
     _fsync_dir(dest)
     os.rmdir(tmp)
+
+
+def _clear_ours(folder: Path) -> None:
+    """Remove the files of a study folder of ours (:func:`_unreplaceable` found nothing else in it), the marker
+    first (a half-cleared folder is never taken for a complete result), then the folders they leave empty."""
+    for rel, mode in sorted(_walk(folder), key=lambda e: (e[0] != MARKER, -e[0].count("/"), e[0])):
+        path = folder / rel
+        if stat.S_ISDIR(mode):
+            os.rmdir(path)
+        else:
+            os.unlink(path)
+
+
+def _copy_in(src: Path, dst: Path) -> None:
+    """Copy the staged ``src`` (a file or a folder of files) to the new path ``dst`` of another file system, each
+    file through a temporary name renamed into place, and remove ``src``."""
+    if src.is_dir():
+        os.mkdir(dst)
+        for child in sorted(os.listdir(src)):
+            _copy_in(src / child, dst / child)
+        os.rmdir(src)
+        return
+    write_file_atomic(dst, src.read_bytes())
+    os.unlink(src)
 
 
 def _hash_of(results: bytes | None) -> str | None:

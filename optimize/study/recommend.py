@@ -544,13 +544,14 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     if bounded:
         L.append(f"- Limits of `{best['name']}` on a limit bound: {bounded}.")
     for name in ranking[1:]:
-        c = by_name[name]
+        c, c_best = by_name[name], best["name"]
         ratio = _ratio(c["cost"], best["cost"])
         if ratio is not None and ratio < 1 + 1e-6:
-            L.append(f"- `{name}` costs the same ({_num(c['cost'])} {unit}, {sizing_limits_text(c)}): it needs no "
-                     f"more than `{best['name']}`'s actuators"
-                     + (f" ({', '.join(c['not_needed'])} not needed)" if c.get("not_needed") else "")
-                     + f", so `{best['name']}`, with fewer to build, is preferred.")
+            built = {n: len(by_name[n]["actuators"]) - len(by_name[n].get("not_needed") or []) for n in (name, c_best)}
+            fewer = (built[c_best], len(best["actuators"])) < (built[name], len(c["actuators"]))
+            L.append(f"- `{name}` costs the same ({_num(c['cost'])} {unit}, {sizing_limits_text(c)})"
+                     + (f": `{best['name']}`, with fewer actuators to build, is preferred." if fewer else
+                        f": it builds as many actuators as `{best['name']}`, so either will do."))
             continue
         mixed = len(groups) > 1 or len(_unit_totals(c)) > 1
         L.append(f"- Against `{name}`: total output "
