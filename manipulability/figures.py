@@ -188,7 +188,8 @@ def coincident(series: Sequence[tuple[str, np.ndarray]]) -> list[list[str]]:
     for name, y in series:
         y = np.asarray(y, dtype=float)
         for ref, names in groups:
-            scale = max(float(np.nanmax(np.abs(np.concatenate([ref, y])), initial=0.0)), 1e-300)
+            both = np.abs(np.concatenate([ref, y]))
+            scale = max(float(np.max(both[np.isfinite(both)], initial=0.0)), 1e-300)  # an inf is no scale
             if ref.shape == y.shape and np.allclose(ref, y, rtol=1e-7, atol=1e-10 * scale, equal_nan=True):
                 names.append(name)
                 break

@@ -226,9 +226,29 @@ def test_a_task_point_on_the_workspace_boundary_is_refused(tmp_path, point):
     data = yaml.safe_load(BASE)
     data["postures"] = {"type": "task_points", "points": [[1.0, 1.0], point]}
     data["optimize"] = []
-    with pytest.raises(StudyError, match="on the boundary of the workspace") as err:
+    with pytest.raises(StudyError, match="the point is on the boundary of the workspace") as err:
         load_study(_study(tmp_path, yaml.safe_dump(data)))
     assert err.value.key == "postures[0].points[1]"
+
+
+def test_a_task_point_inside_the_workspace_met_first_at_a_folded_posture_is_solved_again(tmp_path):
+    """A 3-link arm started folded (0, 180, 0 deg) meets (-0.2, 0) at a collinear posture; the point is deep inside
+    the reach (1.2 m) and was refused as 'on the boundary'. IK is tried again from other starts."""
+    from optimize.study.loader import load_study
+
+    data = yaml.safe_load(BASE)
+    data["arm"] = {"type": "planar", "lengths": [0.5, 0.4, 0.3], "masses": [1.0, 0.8, 0.5]}
+    data["actuators"] = [{"name": f"m{j}", "joints": {f"joint{j}": 1}, "limit": 1} for j in (1, 2, 3)]
+    data["designs"] = []
+    data["postures"] = {"type": "task_points", "points": [[-0.2, 0.0]], "initial": [0, 180, 0]}
+    data["optimize"] = []
+    data["figures"] = []
+    rs = load_study(_study(tmp_path, yaml.safe_dump(data)))
+    q = rs.q[0]
+    tip = [sum(l * math.cos(sum(q[:i + 1])) for i, l in enumerate((0.5, 0.4, 0.3))),
+           sum(l * math.sin(sum(q[:i + 1])) for i, l in enumerate((0.5, 0.4, 0.3)))]
+    assert math.dist(tip, [-0.2, 0.0]) < 1e-5
+    assert rs.arm.posture_data(rs.q).condition[0] < 1e3  # a regular posture
 
 
 def test_a_task_point_just_inside_the_workspace_is_kept_at_its_exact_posture(tmp_path):

@@ -101,7 +101,8 @@ def _same(u: Mapping[str, np.ndarray], v: Mapping[str, np.ndarray]) -> bool:
     """Two series of indices that are equal at every posture (they would be drawn on top of each other)."""
     for w in CAPABILITY_INDICES:
         a, b = np.asarray(u[w], dtype=float), np.asarray(v[w], dtype=float)
-        scale = max(float(np.nanmax(np.abs(np.concatenate([a, b])), initial=0.0)), 1e-300)
+        both = np.abs(np.concatenate([a, b]))
+        scale = max(float(np.max(both[np.isfinite(both)], initial=0.0)), 1e-300)  # an inf is no scale
         if a.shape != b.shape or not np.allclose(a, b, rtol=1e-7, atol=1e-10 * scale, equal_nan=True):
             return False
     return True
@@ -362,7 +363,8 @@ def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[st
 
     legend = ([Line2D([], [], color="k", marker="s", mfc="none", mew=1.5, ls="none", ms=8),
                Line2D([], [], color="0.3", marker="o", ls="none", mfc="0.82", ms=6)],
-              ["arm base", "tip position of a posture (colour: the index; grey: 0 on a log scale)"])
+              ["arm base", "tip position of a posture (colour: the index; grey: no value on the scale, 0 on a log "
+                           "scale or unbounded at a singular posture)"])
     return _panel_matrix(values, measure=measure, task_dim=task_dim, title=title, baseline=baseline, draw=draw,
                          panel=(2.8, 2.6), labels=labels, notes=notes, legend=legend)
 

@@ -261,10 +261,32 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
             raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
                                                  f"{res.error:.3g} m after {res.iterations} iterations); the point may "
                                                  "be out of reach")
-        _refuse_boundary_point(arm, res.q, point, spec.tolerance, f"{k}.points[{p}]")
+        if _singular_to_tolerance(arm, res.q, spec.tolerance):
+            # a singular posture may be IK's choice, not the point's: other starts may find a regular one
+            for shift in _RESTARTS:
+                alt = solve_ik(arm, point, np.clip(q0 + shift[:n], lo, hi), tolerance=spec.tolerance,
+                               max_iterations=ik_budget.cap(spec.max_iterations), damping=spec.damping,
+                               limits=(lo, hi))
+                ik_budget.spend(alt, f"{k}.points[{p}]", p, len(spec.points))
+                if alt.converged and not _singular_to_tolerance(arm, alt.q, spec.tolerance):
+                    res = alt
+                    break
+            else:
+                _refuse_boundary_point(arm, res.q, point, spec.tolerance, f"{k}.points[{p}]")
         out[p] = res.q
         q = res.q
     return out
+
+
+#: Shifts [rad] of the initial guess from which IK is tried again when it met a point at a singular posture.
+_RESTARTS = tuple(np.array(v) for v in ([0.9, -1.3, 1.1, -0.7, 0.8, -1.2, 1.0], [-1.1, 1.4, -0.9, 1.2, -1.0, 0.7, -0.8],
+                                        [2.0, 0.8, -1.6, 0.5, -2.1, 1.3, 0.6]))
+
+
+def _singular_to_tolerance(arm: Arm, q: np.ndarray, tolerance: float) -> bool:
+    """Whether the Jacobian at ``q`` is singular to within the IK tolerance (see :func:`_refuse_boundary_point`)."""
+    s = np.linalg.svd(arm.posture_data(q[None, :]).J[0], compute_uv=False)
+    return bool(s[-1] < 2.0 * np.sqrt(tolerance * s[0]))
 
 
 def _refuse_boundary_point(arm: Arm, q: np.ndarray, point, tolerance: float, key: str) -> None:
@@ -274,9 +296,9 @@ def _refuse_boundary_point(arm: Arm, q: np.ndarray, point, tolerance: float, key
     singular value of J linearly, so a posture within the tolerance of it has :math:`\sigma_{min} \lesssim
     \sqrt{tol\,\sigma_{max}}`; twice that is refused."""
     s = np.linalg.svd(arm.posture_data(q[None, :]).J[0], compute_uv=False)
-    if s[-1] < 2.0 * np.sqrt(tolerance * s[0]):
-        raise StudyError(key, f"{list(point)} is on the boundary of the workspace to within the IK tolerance "
-                              f"({tolerance:g} m): the arm reaches it only stretched or folded, at a posture "
-                              f"singular to within that tolerance ({', '.join(f'{v:.4g}' for v in np.rad2deg(q))} "
-                              f"deg, Jacobian condition number {s[0] / s[-1]:.3g}), whose indices depend on the "
-                              "tolerance, not the arm; move the point inside the workspace")
+    raise StudyError(key, f"{list(point)} is met only at a posture singular to within the IK tolerance "
+                          f"({tolerance:g} m) from every start tried ({', '.join(f'{v:.4g}' for v in np.rad2deg(q))} "
+                          f"deg, Jacobian condition number {s[0] / s[-1]:.3g}), whose indices depend on the "
+                          "tolerance, not the arm: the point is on the boundary of the workspace (the arm stretched "
+                          "or folded) or on a singular line of it; move the point, or give postures.initial a "
+                          "posture near a regular solution")
