@@ -115,3 +115,26 @@ def test_an_objective_no_design_of_the_space_changes_is_refused():
         optimize_design(arm, space, q, velocity)
     with pytest.raises(ValueDomainError, match="does not depend on the torque limits"):
         pareto_front(arm, space, q, Objective("MFE", "w_m", "polytope", "min"), velocity, n=3)
+
+
+def test_a_velocity_problem_with_free_moment_arms_has_no_fair_reference_and_says_why(tmp_path):
+    """With free moment arms the velocity set is an objective; the fair reference (the baseline's actuators, whose
+    alignment is fixed) then has nothing to optimise, and the report said its optimisation 'failed', advising to
+    free the alignment the user had freed."""
+    act = {"limit": {"value": "2/3", "bounds": [0, 2]}, "speed_limit": 1}
+    study = {"name": "vel", "arm": {"type": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 0.5]},
+             "actuators": [{"name": "shoulder", "joints": {"joint1": 1}, **act},
+                           {"name": "elbow", "joints": {"joint2": 1}, **act},
+                           {"name": "biarticular", "joints": {"joint1": 1, "joint2": 1}, **act}],
+             "designs": [{"name": "conventional", "actuators": ["shoulder", "elbow"],
+                          "limits": {"shoulder": 1, "elbow": 1}, "baseline": True}, {"name": "case1"}],
+             "postures": {"type": "list", "angles": [[30, 60], [30, 90], [30, 120]]},
+             "evaluate": {"measures": ["velocity"], "representations": ["polytope"]},
+             "optimize": [{"name": "vel_free", "start": "case1",
+                           "free_alignment": {"biarticular": {"joint1": [0.2, 2], "joint2": [0.2, 2]}},
+                           "objective": {"measure": "velocity", "index": "w_m", "representation": "polytope",
+                                         "aggregate": "min"}}]}
+    doc, report = _run(tmp_path, study)
+    ref = doc["problems"][0]["reference"]
+    assert "value" not in ref and "does not depend on their limits" in ref["unavailable"]
+    assert "failed" not in ref["unavailable"] and "free_alignment" not in report.split("## What was asked")[0]

@@ -1019,6 +1019,9 @@ def _reference_space(study: Study, p: ProblemSpec, start: Design, baseline: Desi
     budget and bounds (:func:`_topology_space`), or None and why it is not made."""
     if space is None or space.budget is None:
         return None, "the problem does not move the limits (no budget)"
+    if p.objective is not None and p.objective.measure == "velocity":
+        return None, ("the velocity set of the baseline's actuators, whose alignment is fixed, does not depend on "
+                      "their limits: there is no split of them to optimise; the baseline as given is the reference")
     if set(baseline.actuation.names) == set(start.actuation.names) and not p.free_alignment:
         return None, f"the problem optimises the baseline {baseline.name}'s own actuators"
     try:
