@@ -258,15 +258,20 @@ def _bounded_reference(q_deg, vertices, lower_shape, upper_shape, bounds) -> tup
     return float(res.fun), res.x[:m]
 
 
-def test_sizing_keeps_the_actuators_limit_bounds_scaled_to_the_peak(tmp_path):
+@pytest.mark.parametrize("where", ["actuator", "problem"])
+def test_sizing_keeps_the_actuators_limit_bounds_scaled_to_the_peak(tmp_path, where):
     """actuators[].limit.bounds (of the half-range) bound a sizing problem's limits (they were ignored): the
     biarticular box [-1, 2] has peak 2 and half-range 1.5, so its half-range bounds [1, 1.5] are peaks [4/3, 2]; the
-    optimum equals an independent LP with those bounds, and the report says which limits rest on a bound."""
+    optimum equals an independent LP with those bounds, and the report says which limits rest on a bound. The same
+    bounds given as the problem's limit_bounds mean the same (they bounded the peak there)."""
     from optimize.cli import load_study, run_study
     from optimize.study.report import render
 
+    study = yaml.safe_load(BOUNDED_STUDY)
+    if where == "problem":
+        study["optimize"][0]["limit_bounds"] = {"biarticular": study["actuators"][2]["limit"].pop("bounds")}
     path = tmp_path / "bounded.yaml"
-    path.write_text(BOUNDED_STUDY)
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
     run = run_study(load_study(path))
     out = render(run)
     doc = json.loads(out.files["results.json"])

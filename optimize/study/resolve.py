@@ -1133,7 +1133,7 @@ class SizingPlan:
     speed_bounds: dict = field(default_factory=dict)
     envelope: bool | tuple[str, ...] = False  # every actuator, or the names of those with an envelope
     sizes_speeds: bool = False
-    #: actuators[].limit.bounds (of the half-range) of the actuators that limit_bounds does not name
+    #: actuators[].limit.bounds (of the half-range, like limit_bounds) of the actuators limit_bounds does not name
     actuator_bounds: dict = field(default_factory=dict)
 
     def key_of(self, requirement: str) -> str | None:
@@ -1157,17 +1157,16 @@ class SizingPlan:
 
     def limit_bounds_of(self, design: Design) -> dict:
         """Actuator -> ``(lower, upper)`` bounds of its sized limit (the peak ``max(|lower|, |upper|)`` of its box):
-        the problem's ``limit_bounds``, else the actuator's ``limit.bounds``, which bound the half-range and are
-        scaled to the peak by the candidate's box (x2 for a pull-only box [0, F])."""
+        the problem's ``limit_bounds``, else the actuator's ``limit.bounds``; both bound the half-range, as in every
+        other problem, and are scaled to the peak by the candidate's box (x2 for a pull-only box [0, F])."""
         act = design.actuation
         out = {}
         for i, a in enumerate(act.names):
-            if a in self.limit_bounds:
-                out[a] = self.limit_bounds[a]
-            elif a in self.actuator_bounds:
+            given = self.limit_bounds.get(a, self.actuator_bounds.get(a))
+            if given is not None:
                 peak = max(abs(float(act.lower[i])), abs(float(act.upper[i])))
                 per_half_range = peak / float(act.half_range[i])
-                out[a] = tuple(per_half_range * float(b) for b in self.actuator_bounds[a])
+                out[a] = tuple(per_half_range * float(b) for b in given)
         return out
 
 

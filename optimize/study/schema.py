@@ -1265,9 +1265,9 @@ class ProblemSpec(StrictModel):
         None, description="actuator -> cost weight in the budget (default 1 each)")
     limit_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
         None, description="actuator -> [min, max] of its limit in this problem, replacing actuators[].limit.bounds "
-                          "(default: those bounds); of the half-range like those, except in kind sizing, where "
-                          "they bound the sized limit, the peak max(|lower|, |upper|) of the box (F_max of a "
-                          "pull-only muscle), and actuators[].limit.bounds are scaled to it (x2 for [0, F_max])")
+                          "(default: those bounds); of the half-range, like those, also in kind sizing, where "
+                          "the sized limit is the peak max(|lower|, |upper|) of the box (F_max of a pull-only "
+                          "muscle) and the bounds are scaled to it (x2 for [0, F_max])")
     free_alignment: Annotated[dict[str, Annotated[dict[str, CoefficientPair],
                                                   BeforeValidator(_mapping(32, min_len=1))]],
                               BeforeValidator(_mapping(64, what="actuators"))] | None = Field(
