@@ -366,7 +366,8 @@ def test_a_torque_speed_figure_of_motors_and_a_cable_gives_each_column_its_unit(
 
 
 def test_a_split_figure_gives_each_groups_total_in_its_own_actuators_unit(tmp_path):
-    """Motors [N m] and a cable [N]: the motors-only candidate's total is in N m, the one with the cable in both."""
+    """Motors [N m] and a cable [N]: the motors-only candidate's total is in N m, the one with the cable gives one
+    total per unit (it gave their sum, 'N or N m'), and each bar is a share of its own unit's total."""
     study = {"arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.2], "gravity": 9.81},
              "actuators": [{"name": "sh", "joints": {"joint1": 1}, "limit": 10},
                            {"name": "el", "joints": {"joint2": 1}, "limit": 10},
@@ -382,7 +383,12 @@ def test_a_split_figure_gives_each_groups_total_in_its_own_actuators_unit(tmp_pa
     fig = _figures(_run(tmp_path, study))["split"]
     ticks = {t.get_text().split(" sized")[0]: t.get_text().replace("\n", " ") for t in fig.axes[0].get_xticklabels()}
     assert re.search(r"half-range total [\d.]+ N m\)", ticks["motors"]), ticks
-    assert re.search(r"half-range total [\d.]+ N or N m\)", ticks["with_cable"]), ticks
+    assert re.search(r"half-range totals [\d.]+ N m \+ [\d.]+ N\)", ticks["with_cable"]), ticks
+    ax = fig.axes[0]
+    cable = [p.get_height() for p in ax.containers[2]]  # one bar per candidate; the motors-only one has none
+    assert cable[1] == pytest.approx(100.0)  # the only actuator in N: all of the total in N
+    motors = [p.get_height() for c in ax.containers[:2] for p in c]
+    assert motors[1] + motors[3] == pytest.approx(100.0)  # the motors of with_cable: all of its N m
 
 
 # -- Pareto fronts, splits ---------------------------------------------------------------------------------------------

@@ -138,3 +138,15 @@ def test_a_velocity_problem_with_free_moment_arms_has_no_fair_reference_and_says
     ref = doc["problems"][0]["reference"]
     assert "value" not in ref and "does not depend on their limits" in ref["unavailable"]
     assert "failed" not in ref["unavailable"] and "free_alignment" not in report.split("## What was asked")[0]
+
+
+def test_without_budget_weights_shares_and_totals_are_per_unit(tmp_path):
+    """A cable in N beside motors in N m with no budget weights: a share of the sum of N and N m means nothing (the
+    cable read 92 % of '265.8 N or N m'); each share is now of its own unit's total, and the designs table gives a
+    total per unit."""
+    doc, report = _run(tmp_path, {**EXO, "optimize": []})
+    d = next(x for x in doc["designs"] if x["name"] == "with_cable")
+    shares = {a["name"]: a["share"] for a in d["actuators"]}
+    np.testing.assert_allclose([shares["shoulder"] + shares["elbow"], shares["cable"]], [1.0, 1.0], rtol=1e-12)
+    np.testing.assert_allclose(shares["shoulder"], 12 / 20, rtol=1e-12)
+    assert "| with_cable | 1 | 20 N m + 250 N |" in report

@@ -402,10 +402,18 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
     width = 0.8 / per_group
     x = np.arange(len(problems))
     tops = []
+    def own_unit(a: str) -> str:
+        return unit([a]) if callable(unit) else unit
+
+    # the total a share is of: the weighted budget, else the sum of the limits in the actuator's own unit
+    totals: list[dict[str, float]] = [{} for _ in problems]
+    for t, (_, acts, r), w in zip(totals, problems, weights):
+        for a, v in zip(acts, r):
+            t[own_unit(a) if w is None else ""] = t.get(own_unit(a) if w is None else "", 0.0) + float(v)
     for k, a in enumerate(names):
         shares = []
-        for _, acts, r in problems:
-            total = float(np.sum(r))
+        for (_, acts, r), t, w in zip(problems, totals, weights):
+            total = t[own_unit(a) if w is None else ""] if a in acts else 0.0
             shares.append(100.0 * float(r[list(acts).index(a)]) / total if a in acts and total > 0 else 0.0)
         st = series_style(k + 1)
         bars = ax.bar(x + (k - (per_group - 1) / 2) * width, shares, width, color=st["color"], label=a,
@@ -416,14 +424,16 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
                             fontsize=7)
         tops.extend(shares)
     chars = max(10, int(0.8 * fig.get_figwidth() * 72 / (0.56 * 8.0) / max(len(problems), 1)))
-    units = [unit(acts) if callable(unit) else unit for _, acts, _ in problems]
-    ticks = [_wrap(f"{label}\n(" + (f"half-range total {float(np.sum(r)):.3g} {u}" if w is None else
+    ticks = [_wrap(f"{label}\n(" + (("half-range total " if len(t) == 1 else "half-range totals ")
+                                     + " + ".join(f"{v:.3g} {u}" for u, v in t.items() if u) if w is None else
                                      f"weighted budget {float(np.sum(r)):.3g}")
                    + (f"; {note})" if note else ")"), chars)
-             for (label, _, r), note, u, w in zip(problems, notes, units, weights)]
+             for (label, _, r), note, t, w in zip(problems, notes, totals, weights)]
     ax.set_xticks(x, ticks, fontsize=8)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("share of the total output [%]" if all(w is None for w in weights) else
+    mixed = any(len(t) > 1 for t, w in zip(totals, weights) if w is None)
+    ax.set_ylabel("share of the total in each actuator's unit [%]" if mixed else
+                  "share of the total output [%]" if all(w is None for w in weights) else
                   "share of the total output or budget [%]")
     ax.set_ylim(0, min(105.0, max(10.0, 10.0 * np.ceil(1.15 * max(tops, default=0.0) / 10.0))))
     ax.grid(True, axis="y")

@@ -101,7 +101,9 @@ def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
     if small:
-        what = "the weighted budget" if d.get("budget_weights") else "the total output"
+        mixed = len({a.get("unit") for a in d["actuators"]} - {None}) > 1
+        what = ("the weighted budget" if d.get("budget_weights") else
+                "the total in its unit" if mixed else "the total output")
         L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of {what}): "
                  f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
                  "leaves them out) and compare.")

@@ -37,6 +37,7 @@ from .recommend import (
     pareto_points,
     recommendation,
     sizing_limits_text,
+    unit_totals,
 )
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
 from .resolve import RESULTS_SCHEMA, Design, ResolvedStudy
@@ -62,6 +63,12 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
     total = act.total_output
     w = np.ones(act.n_actuators) if d.budget_weights is None else np.asarray(d.budget_weights, dtype=float)
     spent = float(w @ act.half_range)  # the total output, or the weighted budget it spends
+    own = [limit_unit(rs.study, [a]) for a in act.names]
+    if d.budget_weights is None and len(set(own)) > 1:  # N beside N m: a share is of its own unit's total
+        per_unit = {u: sum(r for r, v in zip(act.half_range, own) if v == u) for u in set(own)}
+        of = np.array([per_unit[u] for u in own], dtype=float)
+    else:
+        of = np.full(act.n_actuators, spent)
     joints = list(rs.arm.joint_names)
     varying = bool(getattr(act, "posture_dependent", False))
     A_q = np.asarray(act.alignments(rs.q)) if varying else None
@@ -76,7 +83,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
             "lower": float(act.lower[j]),
             "upper": float(act.upper[j]),
             "half_range": float(act.half_range[j]),
-            "share": float(w[j] * act.half_range[j] / spent) if spent > 0 else 0.0,
+            "share": float(w[j] * act.half_range[j] / of[j]) if of[j] > 0 else 0.0,
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
         if mixed:
@@ -549,15 +556,18 @@ def _indices_tables(doc: dict) -> list[str]:
 
 def _designs_table(doc: dict) -> list[str]:
     L = ["## Designs", "",
-         "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget), and "
-         "the alignment (which joints each actuator drives, with its coefficient).", "",
+         "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget; per "
+         "unit where forces [N] and torques [N m] are both limits), and the alignment (which joints each actuator "
+         "drives, with its coefficient).", "",
          f"| design | c_comp | total output [{_unit(doc)}] | limits [{_unit(doc)}] (share of total) | alignment |",
          "|---|---|---|---|---|"]
     for d in doc["designs"]:
         mark = " (baseline)" if d["baseline"] else (" (optimum)" if d["kind"] == "optimum" else "")
         lim = ", ".join(f"{a['name']} {_limit_text(a)}" for a in d["actuators"])
-        L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {_g(d['total_output'])} | {lim} | "
-                 f"{_alignment_text(d)} |")
+        totals = unit_totals({a["name"]: a["half_range"] for a in d["actuators"]},
+                             {a["name"]: a["unit"] for a in d["actuators"] if "unit" in a}, d["limit_unit"])
+        total = _g(d["total_output"]) if len(totals) == 1 else " + ".join(f"{_g(t)} {u}" for u, t in totals.items())
+        L.append(f"| {d['name']}{mark} | {_g(d['c_comp'])} | {total} | {lim} | {_alignment_text(d)} |")
     L.append("")
     return L
 
@@ -699,8 +709,9 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
          "|---|---|---|---|---|---|---|---|"]
     for k, name in enumerate(res.get("ranking", []), 1):
         c = by_name[name]
-        L.append(f"| {k} | {name} | {sizing_limits_text(c)} | {_g(c['total_output'], 6)} "
-                 f"{c.get('limit_unit', 'N m')} | {_g(c['cost'], 6)} | "
+        totals = unit_totals(c["limits"], c.get("units") or {}, c.get("limit_unit", "N m"))
+        L.append(f"| {k} | {name} | {sizing_limits_text(c)} | "
+                 + " + ".join(f"{_g(t, 6)} {u}" for u, t in totals.items()) + f" | {_g(c['cost'], 6)} | "
                  f"{_g(res['ratios'].get(name), 4)} | {c.get('binding_count', 0)} | "
                  f"{_certificate_text(c.get('certificate'))} |")
     for name, c in by_name.items():
