@@ -352,3 +352,23 @@ def test_a_candidate_whose_bounds_cannot_meet_the_requirements_together_is_ranke
         assert 4 / 3 * (1 - 1e-9) <= res.results[name].limits[0] <= 40 * (1 + 1e-9)
     rec = _recommendation(render(run).files["report.md"].decode())
     assert "`conventional` cannot meet the requirements" in rec
+
+
+def test_a_requirement_that_does_not_bind_gets_no_price(tmp_path):
+    """A box inside another at the same postures never binds: its dual is the solver's rounding of 0, and the
+    report priced it ('1 % more of `payload` costs 4.458e-11')."""
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    study = yaml.safe_load((CONFIGS / "paper_sizing_force_box.yaml").read_text())
+    sets = study["optimize"][0]["requirements"]["task_sets"]
+    sets.append({"name": "inner_box", "measure": "MFE", "box": [0.5, 0.5]})
+    study["figures"] = []
+    path = tmp_path / "two_boxes.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    run = run_study(load_study(path))
+    res = next(o for o in run.outcomes if o.kind == "sizing").sizing.results["case1"]
+    price = res.prices.get("inner_box")
+    assert price is None or abs(price.per_scale) < 1e-6 * res.cost  # the independent fact: it cannot bind
+    rec = _recommendation(render(run).files["report.md"].decode())
+    assert "1 % more of `tip_force_box` costs" in rec and "of `inner_box` costs" not in rec

@@ -514,10 +514,14 @@ def binding_text(b: dict) -> str:
 
 
 def _price_lines(c: dict, unit: str) -> list[str]:
+    """What 1 % more of each requirement costs, dearest first; a price below a millionth of the cost is the solver's
+    rounding of 0 (the requirement does not bind) and is left out."""
+    floor = 1e-6 * abs(float(c.get("cost", 0.0)))
     return [f"1 % more of `{name}` costs {_num(p['one_percent'])} {unit}"
             + (f" ({_num(p['per_unit'])} {unit} per {p['unit']})" if p.get("unit") and p.get("per_unit") is not None
                else "")
-            for name, p in sorted(c.get("prices", {}).items(), key=lambda kv: -kv[1]["one_percent"])]
+            for name, p in sorted(c.get("prices", {}).items(), key=lambda kv: -kv[1]["one_percent"])
+            if abs(p["one_percent"]) > floor]
 
 
 def _sizing_block(doc: dict, p: dict) -> list[str]:

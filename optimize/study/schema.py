@@ -666,7 +666,8 @@ class LimitSpec(StrictModel):
             if hi <= 0:
                 raise _keyed("bounds", f"expected a positive upper bound, got [{lo:g}, {hi:g}]")
             if not lo <= size <= hi:
-                raise _keyed("bounds", f"the limit {size:g} lies outside its bounds [{lo:g}, {hi:g}]")
+                what = "limit" if self.value is not None else "half-range (upper - lower) / 2 of the box"
+                raise _keyed("bounds", f"the {what} {size:g} lies outside its bounds [{lo:g}, {hi:g}]")
         return self
 
     @property
