@@ -556,9 +556,9 @@ def _indices_tables(doc: dict) -> list[str]:
 
 def _designs_table(doc: dict) -> list[str]:
     L = ["## Designs", "",
-         "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget; per "
-         "unit where forces [N] and torques [N m] are both limits), and the alignment (which joints each actuator "
-         "drives, with its coefficient).", "",
+         "Limits with their share of the design's total output (the sum of the half-ranges, the paper's budget"
+         + ("; per unit where a design has forces [N] and torques [N m] both" if _unit(doc) == "N or N m" else "")
+         + "), and the alignment (which joints each actuator drives, with its coefficient).", "",
          f"| design | c_comp | total output [{_unit(doc)}] | limits [{_unit(doc)}] (share of total) | alignment |",
          "|---|---|---|---|---|"]
     for d in doc["designs"]:
