@@ -112,9 +112,7 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
             infeasible[str(name)] = (f"no limits within its bounds meet every requirement at once (the sizing "
                                      f"program is infeasible: {e.status})")
     if not results:
-        raise InfeasibleRequirement("no candidate meets the requirements: " + (
-            next(iter(infeasible.values())) if len(infeasible) == 1 else
-            "; ".join(f"candidate {name}: {why}" for name, why in infeasible.items())))
+        raise InfeasibleRequirement(no_candidate_text(infeasible))
     contributions = {}
     for name, res in results.items():
         share = res.problem.cost * res.limits
@@ -124,6 +122,13 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
         contributions[name] = {a: (float(v / total) if total > 0 else 0.0)
                                for a, v in zip(res.problem.start.names, share)}
     return SizingComparison(results, _rank(results), contributions, infeasible)
+
+
+def no_candidate_text(infeasible: Mapping[str, str]) -> str:
+    """``no candidate meets the requirements: ...`` with each candidate's reason (the reason alone for one)."""
+    return "no candidate meets the requirements: " + (
+        next(iter(infeasible.values())) if len(infeasible) == 1 else
+        "; ".join(f"candidate {name}: {why}" for name, why in infeasible.items()))
 
 
 #: Two candidates whose costs differ by less than this relative amount tie: the one with fewer actuators to build

@@ -51,6 +51,7 @@ from optimize.objectives import objective_terms
 from optimize.optimal_face import optimal_ranges
 from optimize.problem import design_problem
 from optimize.sizing import InfeasibleRequirement, compare_sizing, sizing_problem
+from optimize.sizing.api import no_candidate_text
 
 from . import recommend
 from .errors import RunFailure, StudyError
@@ -387,11 +388,11 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
     try:
         cmp = compare_sizing(rs.arm, {d.name: d.actuation for d in sp.candidates}, requirements, **per_candidate)
     except InfeasibleRequirement as e:  # no candidate's limits meet a requirement
-        why = _sizing_words(e)
+        why = _sizing_words(str(e))
         raise StudyError(_requirement_key(plan, why), why) from None
     sized = tuple(Design(f"sized_{plan.name}_{d.name}", as_built(cmp.results[d.name].actuation), d.c_comp, False, False,
                          f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in cmp.results)
-    outcome = SizingOutcome(dict(cmp.results), {n: _sizing_words(Exception(w)) for n, w in cmp.infeasible.items()},
+    outcome = SizingOutcome(dict(cmp.results), {n: _sizing_words(w) for n, w in cmp.infeasible.items()},
                             cmp.ranking, {n: dict(c) for n, c in cmp.contributions.items()})
     return ProblemOutcome(plan.name, plan.kind, (), outcome, sized)
 
@@ -452,9 +453,9 @@ def unsolvable_problems(rs: ResolvedStudy) -> list[str]:
     return out
 
 
-def _sizing_words(e: Exception) -> str:
-    """A sizing error on one line, with the study's names for the API's bounds."""
-    return " ".join(str(e).split()).replace(
+def _sizing_words(text: str) -> str:
+    """A sizing error's text on one line, with the study's names for the API's bounds."""
+    return " ".join(text.split()).replace(
         "(limit_bounds)", "(the problem's limit_bounds, else the actuators' limit.bounds)")
 
 
@@ -470,13 +471,10 @@ def _unreachable(rs: ResolvedStudy, plan: ProblemPlan) -> str | None:
         try:
             sizing_problem(rs.arm, d.actuation, requirements, **sp.size_options(d))
         except InfeasibleRequirement as e:
-            reasons[d.name] = _sizing_words(e)
+            reasons[d.name] = _sizing_words(str(e))
             continue
         return None
-    if not reasons:  # pragma: no cover - a sizing problem has candidates
-        return None
-    return "no candidate meets the requirements: " + (next(iter(reasons.values())) if len(reasons) == 1 else
-                                                       "; ".join(f"candidate {n}: {w}" for n, w in reasons.items()))
+    return no_candidate_text(reasons) if reasons else None
 
 
 def _unsizable(plan: ProblemPlan) -> str | None:
