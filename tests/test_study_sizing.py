@@ -372,3 +372,25 @@ def test_a_requirement_that_does_not_bind_gets_no_price(tmp_path):
     assert price is None or abs(price.per_scale) < 1e-6 * res.cost  # the independent fact: it cannot bind
     rec = _recommendation(render(run).files["report.md"].decode())
     assert "1 % more of `tip_force_box` costs" in rec and "of `inner_box` costs" not in rec
+
+
+@pytest.mark.parametrize("directions", [6, 16])
+def test_a_ball_requirement_says_what_its_inscribed_polygon_guarantees(tmp_path, directions):
+    """A ball is met as its inscribed polygon (documented), so a designer who asked for 20 N in every direction is
+    guaranteed only r cos(pi / n): 17.32 N for 6 directions. The report said 'MFE set of 6 vertices'."""
+    from optimize.cli import load_study, run_study
+    from optimize.study.report import render
+
+    study = yaml.safe_load((CONFIGS / "paper_sizing_force_box.yaml").read_text())
+    study["optimize"][0]["requirements"]["task_sets"] = [
+        {"name": "ball20", "measure": "MFE", "ball": {"radius": 20, "directions": directions}}]
+    study["figures"] = []
+    path = tmp_path / "ball.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    out = render(run_study(load_study(path)))
+    req = _sizing(json.loads(out.files["results.json"]))["requirements"][0]
+    guaranteed = 20 * np.cos(np.pi / directions)
+    np.testing.assert_allclose([req["ball_radius"], req["guaranteed_radius"]], [20, guaranteed], rtol=1e-10)
+    rec = _recommendation(out.files["report.md"].decode())
+    assert f"MFE ball of radius 20 N as its inscribed set of {directions} vertices, which guarantees " \
+           f"{guaranteed:.4g} N in every direction" in rec

@@ -1118,6 +1118,7 @@ class RequirementPlan:
     requirement: Any  # TaskSetRequirement or TrajectoryRequirement
     times: np.ndarray | None = None
     unit: str = ""
+    ball: float | None = None  # a ball task set's radius (met as its inscribed polygon or polyhedron)
 
 
 @dataclass(frozen=True)
@@ -1241,7 +1242,8 @@ def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: b
         req = TaskSetRequirement(spec.measure, q, vertices, payload_mass=spec.payload_mass, name=name)
     except DesignError as e:
         raise StudyError(key, f"requirement {name}: {' '.join(str(e).split())}") from None
-    return RequirementPlan(name, key, "task_set", req, None, unit)
+    return RequirementPlan(name, key, "task_set", req, None, unit,
+                           float(spec.ball.radius) if spec.ball is not None else None)
 
 
 def _read_trajectory(path: Path, n_joints: int, key: str, name: str):
