@@ -559,19 +559,25 @@ def _chebyshev(normals: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, fl
 
 
 def _dedupe(points: np.ndarray, tol: float) -> np.ndarray:
-    """Indices of the first representative of each cluster of points closer than ``tol``."""
+    """Indices of the first representative of each cluster of points closer than ``tol``.
+
+    The points are sorted by their first coordinate first, so a point closer than ``tol`` to point ``a`` lies in the
+    window whose first coordinate is within ``tol`` of ``a``'s: only that window is measured (the whole tail was,
+    0.24 s per 40-actuator polytope)."""
     keep: list[int] = []
     if len(points) == 0:
         return np.array(keep, dtype=int)
     order = np.lexsort(points.T[::-1])
     P = points[order]
+    ends = np.searchsorted(P[:, 0], P[:, 0] + tol, side="right")
     used = np.zeros(len(P), dtype=bool)
     for a in range(len(P)):
         if used[a]:
             continue
         keep.append(order[a])
-        close = np.linalg.norm(P[a:] - P[a], axis=1) <= tol
-        used[a:] |= close
+        end = max(int(ends[a]), a + 1)
+        close = np.sqrt(np.sum((P[a:end] - P[a]) ** 2, axis=1)) <= tol
+        used[a:end] |= close
     return np.sort(np.array(keep, dtype=int))
 
 
