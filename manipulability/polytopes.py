@@ -563,7 +563,7 @@ def _dedupe(points: np.ndarray, tol: float) -> np.ndarray:
 
     The points are sorted by their first coordinate first, so a point closer than ``tol`` to point ``a`` lies in the
     window whose first coordinate is within ``tol`` of ``a``'s: only that window is measured (the whole tail was,
-    0.24 s per 40-actuator polytope)."""
+    97 % of the time of a 40-actuator polytope)."""
     keep: list[int] = []
     if len(points) == 0:
         return np.array(keep, dtype=int)
