@@ -150,3 +150,62 @@ def test_without_budget_weights_shares_and_totals_are_per_unit(tmp_path):
     np.testing.assert_allclose([shares["shoulder"] + shares["elbow"], shares["cable"]], [1.0, 1.0], rtol=1e-12)
     np.testing.assert_allclose(shares["shoulder"], 12 / 20, rtol=1e-12)
     assert "| with_cable | 1 | 20 N m + 250 N |" in report
+
+
+S5 = """
+name: s5
+arm: {type: planar, lengths: [0.30, 0.28], masses: [2.5, 1.8]}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {value: 12, bounds: [4, 25]}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 8, bounds: [3, 20]}}
+  - {name: tendon, joints: {joint1: 0.03, joint2: 0.03}, unit: N, limit: {lower: 0, upper: 400, bounds: [0, 600]}}
+designs:
+  - {name: conventional, actuators: [shoulder, elbow], limits: {shoulder: 15, elbow: 15}, baseline: true}
+  - {name: start}
+postures:
+  type: grid
+  axes: {joint1: {start: -20, stop: 100, num: 7}, joint2: {start: 20, stop: 130, num: 6}}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - {name: opt, start: start, budget: 220, objective: {measure: MFE, index: w_m, representation: polytope,
+                                                      aggregate: min}}
+  - name: size
+    kind: sizing
+    candidates: [conventional, start]
+    requirements: {task_sets: [{name: tip_box, measure: MFE, box: [20, 20]}]}
+"""
+
+
+def test_free_ranges_read_as_limits_and_a_free_limit_is_not_called_held_by_its_bound(tmp_path):
+    """The no-loss ranges were half-ranges printed beside boxes ('tendon [0, 350] N' then 'tendon from 175 to
+    182.7 N'), and a limit on its bound but free at no loss was 'stopped by the design space: widening that bound
+    may pay'. A sizing cost that adds N and N m gets a note."""
+    doc, report = _run(tmp_path, yaml.safe_load(S5))
+    p = next(x for x in doc["problems"] if x["name"] == "opt")
+    d = next(x for x in doc["designs"] if x["name"] == "optimum_opt")
+    rng = p["optimal_ranges"]
+    tendon = next(a for a in d["actuators"] if a["name"] == "tendon")
+    upper = [tendon["upper"] / tendon["half_range"] * v for v in rng["tendon"]]  # the box keeps its shape
+    rec = report.split("## Recommendation", 1)[1].split("\n## ", 1)[0]
+    assert f"tendon from [0, {upper[0]:.4g}] to [0, {upper[1]:.4g}] N" in rec
+    assert tendon["lower"] == 0 and upper[0] - 1e-6 <= tendon["upper"] <= upper[1] + 1e-6
+    free = [a for a, (lo, hi) in rng.items() if hi - lo > 1e-3 * max(x["half_range"] for x in d["actuators"])]
+    held = p["result"]["at_bounds"]
+    assert any(b["actuator"] in free for b in held)  # the case this test is about: a free limit on its bound
+    on_bound = next((line for line in rec.splitlines() if "**On a bound**" in line), "")
+    assert not any(f"{a} limit at its" in on_bound for a in free)
+    notes = report.split("## Notes", 1)[1] if "## Notes" in report else ""
+    assert "problem size: its cost adds forces [N] and torques [N m] one to one for start" in notes
+
+
+def test_an_extra_actuator_that_adds_nothing_is_no_gain(tmp_path):
+    """On a budget of 40 the tendon adds nothing over the motors re-split (the fair reference): the report said
+    '**Small gain**: the extra actuator `tendon` adds only 0.0 %'."""
+    study = yaml.safe_load(S5)
+    study["optimize"] = [{**study["optimize"][0], "budget": 40}]
+    doc, report = _run(tmp_path, study)
+    p = doc["problems"][0]
+    fair = p["result"]["value"] / p["reference"]["value"]
+    assert abs(fair - 1) < 1e-3  # the case this test is about
+    rec = report.split("## Recommendation", 1)[1].split("\n## ", 1)[0]
+    assert "**No gain**: with the extra actuator `tendon`" in rec and "Small gain" not in rec

@@ -38,6 +38,8 @@ RANKING_RTOL = 0.01
 #: An optimum within this fraction above the fair reference gains too little to call its extra actuators worth it
 #: without a word: the recommendation says so.
 SMALL_GAIN = 0.05
+#: A gain over the fair reference below this is none at all ("no gain"), as is a loss within RANKING_RTOL.
+NO_GAIN = 1e-3
 #: A design loses on a measure where its mean is below this ratio to the baseline's.
 LOSS_RATIO = 0.95
 
@@ -220,15 +222,17 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    bound = at_bounds_text(res.get("at_bounds") or [], {a["name"]: a["lower"] for a in d["actuators"]},
+    free = _free_actuators(p, d)  # a limit free at no loss is not held by its bound, whatever the bound
+    held = [b for b in res.get("at_bounds") or [] if not (b.get("variable") == "limit" and b.get("actuator") in free)]
+    bound = at_bounds_text(held, {a["name"]: a["lower"] for a in d["actuators"]},
                            {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]})
     if bound:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
-    free = _free_ranges_text(p, d)
-    if free:
-        L.append(f"- **Not the only optimum**: designs reach the same value (to 1e-6) with {free} (each range on its "
-                 "own, the other limits adjusting on the budget): choose among them by cost, mass or size.")
+    free_text = _free_ranges_text(p, d)
+    if free_text:
+        L.append(f"- **Not the only optimum**: designs reach the same value (to 1e-6) with {free_text} (each range "
+                 "on its own, the other limits adjusting on the budget): choose among them by cost, mass or size.")
     if unheld:
         L.append(_cannot_hold_line(doc, unheld))
     cert = _certificate(res.get("certificate"))
@@ -250,12 +254,12 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         extra = [a["name"] for a in d["actuators"] if a["name"] not in ref["actuators"]
                  and a["half_range"] > VANISHED_SHARE * max(d["total_output"], 1e-300)]
         named = f"{'s' if len(extra) > 1 else ''} {', '.join(f'`{a}`' for a in extra)}"
-        if fair is not None and 1 - RANKING_RTOL <= fair < 1 and extra:
-            L.append(f"- **No gain**: with the extra actuator{named} the optimum is {100 * (1 - fair):.2g} % below "
-                     "the fair reference (within the ranking tolerance of "
-                     f"{100 * RANKING_RTOL:g} %): the baseline's actuators with the fair reference's limits do as "
-                     f"well, with fewer actuators to build.")
-        elif fair is not None and 1 <= fair < 1 + SMALL_GAIN and extra:
+        if fair is not None and 1 - RANKING_RTOL <= fair < 1 + NO_GAIN and extra:
+            L.append(f"- **No gain**: with the extra actuator{named} the optimum is "
+                     + (f"{100 * (1 - fair):.2g} % below" if fair < 1 else f"within {100 * NO_GAIN:g} % of")
+                     + " the fair reference: the baseline's actuators with the fair reference's limits do as well, "
+                       "with fewer actuators to build.")
+        elif fair is not None and 1 + NO_GAIN <= fair < 1 + SMALL_GAIN and extra:
             L.append(f"- **Small gain**: the extra actuator{named} add{'' if len(extra) > 1 else 's'} only "
                      f"{100 * (fair - 1):.1f} % over the fair reference; unless "
                      f"{'they cost' if len(extra) > 1 else 'it costs'} little to build, the baseline's actuators with "
@@ -272,14 +276,31 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     return L + [""]
 
 
-def _free_ranges_text(p: dict, d: dict) -> str:
-    """``shoulder from 14.22 to 19.83 N m, ...``: the actuators of an optimum that may move at no loss
-    (``optimal_ranges`` of the problem, wider than a thousandth of the design's total), or ``""``."""
+def _free_actuators(p: dict, d: dict) -> dict:
+    """The actuators of an optimum that may move at no loss: ``{name: (lo, hi)}`` half-ranges of the problem's
+    ``optimal_ranges`` wider than a thousandth of the largest half-range."""
     ranges = p.get("optimal_ranges") or {}
-    units = {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]}
-    wide = 1e-3 * max(d.get("total_output", 0.0), 1e-300)
-    return ", ".join(f"{a} from {_num(lo)} to {_num(hi)} {units.get(a, LIMIT_UNIT)}" for a, (lo, hi) in ranges.items()
-                     if hi - lo > wide)
+    wide = 1e-3 * max([a["half_range"] for a in d["actuators"]] + [1e-300])
+    return {a: (lo, hi) for a, (lo, hi) in ranges.items() if hi - lo > wide}
+
+
+def _free_ranges_text(p: dict, d: dict) -> str:
+    """``shoulder from ±14.22 to ±19.83 N m, tendon from [0, 350] to [0, 365.5] N``: the no-loss ranges of
+    :func:`_free_actuators` as limits (a box keeps its shape: its ends scale with its half-range), or ``""``."""
+    by_name = {a["name"]: a for a in d["actuators"]}
+    parts = []
+    for name, (lo, hi) in _free_actuators(p, d).items():
+        a = by_name.get(name)
+        if a is None or a["half_range"] <= 0:
+            continue
+        unit = a.get("unit", d.get("limit_unit", LIMIT_UNIT))
+        if a["lower"] == -a["upper"]:
+            parts.append(f"{name} from ±{_num(lo)} to ±{_num(hi)} {unit}")
+        else:
+            lo_end, up_end = a["lower"] / a["half_range"], a["upper"] / a["half_range"]
+            parts.append(f"{name} from [{_num(lo_end * lo)}, {_num(up_end * lo)}] to [{_num(lo_end * hi)}, "
+                         f"{_num(up_end * hi)}] {unit}")
+    return ", ".join(parts)
 
 
 def _postures_text(doc: dict, index: list) -> str:

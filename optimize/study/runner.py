@@ -580,6 +580,15 @@ def _mixed_budget_notes(rs: ResolvedStudy) -> list[str]:
     forces = {a.name: a.force for a in rs.study.actuators}
     out = []
     for spec, plan in zip(rs.study.optimize, rs.problems):
+        if plan.sizing is not None:
+            mixed = [d.name for d in plan.sizing.candidates
+                     if len({forces.get(a) for a in d.actuation.names} - {None}) == 2]
+            if mixed and not spec.cost:
+                out.append(f"problem {plan.name}: its cost adds forces [N] and torques [N m] one to one for "
+                           f"{', '.join(mixed)}, so the ranking of the candidates depends on the units; give cost "
+                           "per actuator (e.g. a cable's moment arm [m] as its cost, so that its force costs the "
+                           "torque it gives)")
+            continue
         spaces = [sp for sp in (plan.space, *plan.topology_spaces) if sp is not None and sp.budget is not None]
         if spec.budget_weights is None and any(len({forces.get(a) for a in sp.start.names} - {None}) == 2
                                                for sp in spaces):
