@@ -209,3 +209,19 @@ def test_an_extra_actuator_that_adds_nothing_is_no_gain(tmp_path):
     assert abs(fair - 1) < 1e-3  # the case this test is about
     rec = report.split("## Recommendation", 1)[1].split("\n## ", 1)[0]
     assert "**No gain**: with the extra actuator `tendon`" in rec and "Small gain" not in rec
+
+
+def test_pareto_points_give_shares_per_unit_like_their_figure(tmp_path):
+    """A Pareto front of motors and a tendon without budget weights: the points read 'shoulder 11.4 %, elbow 9.1 %,
+    tendon 79.5 %' (of N and N m added) while the split figure showed the per-unit 56 / 44 / 100."""
+    study = yaml.safe_load(S5)
+    study["optimize"] = [{"name": "front", "kind": "pareto", "start": "start", "budget": 220, "points": 3,
+                          "objectives": [{"measure": "MFE", "index": "w_m", "representation": "polytope",
+                                          "aggregate": "min"},
+                                         {"measure": "MFE", "index": "w_v", "representation": "ellipsoid"}]}]
+    doc, report = _run(tmp_path, study)
+    act = doc["problems"][0]["front_designs"][0]
+    r = dict(zip(act["names"], act["half_range"]))
+    motors = r["shoulder"] + r["elbow"]
+    shares = f"shoulder {100 * r['shoulder'] / motors:.1f} %, elbow {100 * r['elbow'] / motors:.1f} %, tendon 100.0 %"
+    assert shares in report

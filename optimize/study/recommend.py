@@ -443,10 +443,11 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         q = points[i]
         act = q["actuation"]
         total = sum(act["half_range"]) or 1.0
+        shares = unit_shares(act["names"], act["half_range"], actuator_units(doc))
         line = (f"- Point {q['number']} ({name}): {_with_unit(q['a'], units[0])}, {_with_unit(q['b'], units[1])}; "
                 "limits "
-                + ", ".join(f"{n} removed" if r <= VANISHED_SHARE * total else f"{n} {100 * r / total:.1f} %"
-                            for n, r in zip(act["names"], act["half_range"])))
+                + ", ".join(f"{n} removed" if r <= VANISHED_SHARE * total else f"{n} {100 * f:.1f} %"
+                            for n, r, f in zip(act["names"], act["half_range"], shares)))
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"
@@ -643,6 +644,18 @@ def _sizing_bounds_text(c: dict) -> str:
         parts.append(bound + (": a wider bound can lower the cost" if b["side"] == "upper"
                               else ": the bound, not the requirements, sets it"))
     return "; ".join(parts)
+
+
+def actuator_units(doc: dict) -> dict[str, str]:
+    """Actuator -> unit of its limit, where a study has forces [N] beside torques [N m] (the designs give them
+    then); empty otherwise."""
+    return {a["name"]: a["unit"] for d in doc.get("designs", []) for a in d["actuators"] if "unit" in a}
+
+
+def unit_shares(names: list, half_ranges: list, units: dict[str, str]) -> list[float]:
+    """Each half-range's share of the total of its own unit (of the whole total where every actuator has one)."""
+    totals = unit_totals(dict(zip(names, half_ranges)), units, "")
+    return [r / totals[units.get(n, "")] if totals[units.get(n, "")] > 0 else 0.0 for n, r in zip(names, half_ranges)]
 
 
 def unit_totals(values: dict[str, float], units: dict[str, str], default: str) -> dict[str, float]:

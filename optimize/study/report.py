@@ -32,12 +32,14 @@ from .muscles import limit_unit
 from .recommend import (
     VANISHED_SHARE,
     actuation_moment_arms,
+    actuator_units,
     at_bounds_text,
     failed_points,
     index_unit,
     pareto_points,
     recommendation,
     sizing_limits_text,
+    unit_shares,
     unit_totals,
 )
 from .records import INDEX_NAMES, ProblemOutcome, StudyOutputs, StudyRun, skipped_postures
@@ -740,15 +742,18 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     return L + [""]
 
 
-def _point_split_text(act: dict) -> str:
+def _point_split_text(act: dict, units: dict | None = None) -> str:
     """The limits of a front point's actuation as the designs table writes them (±u, a box [l, u], or removed where
-    the optimiser's limit is a numerical zero), each with its share of the total output (the half-ranges' sum)."""
+    the optimiser's limit is a numerical zero), each with its share of the total output (the half-ranges' sum; of
+    its own unit's where ``units`` gives forces beside torques)."""
     total = sum(act["half_range"]) or 1.0
+    shares = unit_shares(act["names"], act["half_range"], units or {})
     parts = []
-    for name, lower, upper, r in zip(act["names"], act["lower"], act["upper"], act["half_range"]):
+    for name, lower, upper, r, f in zip(act["names"], act["lower"], act["upper"], act["half_range"], shares):
         gone = r <= VANISHED_SHARE * total
         parts.append(f"{name} " + _limit_text({"lower": 0.0 if gone else lower, "upper": 0.0 if gone else upper,
-                                               "share": r / total}))
+                                               "share": f, **({"unit": units[name]} if units and name in units
+                                                              else {})}))
     return ", ".join(parts)
 
 
@@ -764,7 +769,7 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
     L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound "
          "| certificate |", "|---|---|---|---|---|---|---|"]
     for q in pareto_points(p):
-        split = _point_split_text(q["actuation"])
+        split = _point_split_text(q["actuation"], actuator_units(doc))
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
                  f"{actuation_moment_arms(q['actuation'], joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} | "
                  f"{_certificate_text(q['certificate'])} |")
