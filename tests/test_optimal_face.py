@@ -89,5 +89,5 @@ def test_the_recommendation_names_the_free_ranges(tmp_path):
     want = optimal_ranges(design_problem(ARM, space, Q, WORST), doc["problems"][0]["result"]["value"])
     np.testing.assert_allclose([got[a] for a in ("shoulder", "elbow", "cable")], want, rtol=1e-6, atol=1e-6)
     report = out.files["report.md"].decode()
-    assert f"shoulder from {got['shoulder'][0]:.4g} to {got['shoulder'][1]:.4g} N m" in report
+    assert f"shoulder from ±{got['shoulder'][0]:.4g} to ±{got['shoulder'][1]:.4g} N m" in report
     assert "Not the only optimum" in report and "elbow from" not in report  # the elbow is held on its bound
