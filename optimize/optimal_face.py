@@ -25,7 +25,7 @@ from . import fast_convex
 from .objectives import Objective
 from .problem import DesignProblem
 
-__all__ = ["optimal_ranges", "MAX_ROWS"]
+__all__ = ["optimal_ranges", "candidate_rows", "MAX_ROWS"]
 
 #: Most (posture, facet) rows the programs take (each is solved twice per tie group): a muscle arm's worst case
 #: has millions of candidate facets, which only the cutting-plane solver's lazy rows handle; its ranges are not
@@ -33,19 +33,30 @@ __all__ = ["optimal_ranges", "MAX_ROWS"]
 MAX_ROWS = 200_000
 
 
-def optimal_ranges(problem: DesignProblem, value: float, rtol: float = 1e-6) -> np.ndarray | None:
-    """``(m, 2)`` the smallest and largest half-range of each actuator over the designs whose objective is within
-    ``rtol`` of ``value`` (the certified optimum), for a worst case (aggregate ``min``) of the polytope's ``w_m`` or
-    support with the alignment fixed; ``None`` for any other problem, or if a program fails."""
+def candidate_rows(problem: DesignProblem) -> int | None:
+    """The number of (posture, facet) rows the programs of :func:`optimal_ranges` would take for ``problem``, counted
+    without building them; ``None`` where it computes no ranges (another objective, free moment arms, a Pareto
+    bound)."""
     o, space = problem.objective, problem.space
     if (not isinstance(o, Objective) or o.representation != "polytope" or o.index not in ("w_m", "support")
-            or o.aggregate != "min" or o.failures or space.alignment_free or problem.constraint is not None
-            or not np.isfinite(value) or value <= 0):
+            or o.aggregate != "min" or o.failures or space.alignment_free or problem.constraint is not None):
         return None
     J = problem.data.J
     spans = J.shape[2] - 1 if o.measure == "MFE" else J.shape[1] - 1  # facets: normals of (spans)-subsets
     per_posture = 1 if o.index == "support" else 2 * comb(space.n_actuators, spans)
-    if problem.data.n_postures * per_posture > MAX_ROWS:
+    return problem.data.n_postures * per_posture
+
+
+def optimal_ranges(problem: DesignProblem, value: float, rtol: float = 1e-6) -> np.ndarray | None:
+    """``(m, 2)`` the smallest and largest half-range of each actuator over the designs whose objective is within
+    ``rtol`` of ``value`` (the certified optimum), for a worst case (aggregate ``min``) of the polytope's ``w_m`` or
+    support with the alignment fixed; ``None`` for any other problem, beyond :data:`MAX_ROWS` rows
+    (:func:`candidate_rows`), or if a program fails."""
+    o, space = problem.objective, problem.space
+    rows_needed = candidate_rows(problem)
+    if rows_needed is None or not isinstance(o, Objective) or not np.isfinite(value) or value <= 0:
+        return None
+    if rows_needed > MAX_ROWS:
         return None  # before building any row: a muscle arm has millions
     if fast_convex.fast_support(space, o, problem.data) is not None:
         return None  # not a problem of the fixed-alignment facet rows

@@ -63,6 +63,41 @@ def test_other_objectives_have_no_ranges(objective):
     assert optimal_ranges(design_problem(ARM, space, Q, objective), 1.0) is None
 
 
+def _flat_study(tmp_path):
+    from optimize.study.loader import load_study
+
+    study = {"name": "flat", "arm": {"type": "planar", "lengths": [0.30, 0.28], "masses": [2.5, 1.8], "gravity": 9.81},
+             "actuators": [{"name": n, "joints": j, "limit": {"value": v, "bounds": list(BOUNDS[n])}} for n, j, v in
+                           (("shoulder", {"joint1": 1}, 12), ("elbow", {"joint2": 1}, 8),
+                            ("cable", {"joint1": 1, "joint2": 1}, 10))],
+             "postures": {"type": "grid", "axes": {"joint1": {"start": -20, "stop": 100, "num": 7},
+                                                   "joint2": {"start": 20, "stop": 130, "num": 6}}},
+             "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+             "optimize": [{"name": "worst", "budget": 30, "objective": {"measure": "MFE", "index": "w_m",
+                                                                       "representation": "polytope",
+                                                                       "aggregate": "min"}}]}
+    path = tmp_path / "flat.yaml"
+    path.write_text(yaml.safe_dump(study, sort_keys=False))
+    return load_study(path)
+
+
+def test_a_problem_too_large_to_check_says_so_instead_of_nothing(tmp_path, monkeypatch):
+    """A muscle arm's worst case has millions of candidate facet rows, beyond the check; no line read as 'unique'.
+    The cap is lowered here so that the paper-sized study stands for it: 42 postures x 2 x C(3, 1) = 252 rows."""
+    from optimize.study import runner
+    from optimize.study.report import render
+
+    monkeypatch.setattr(runner, "MAX_ROWS", 100)
+    out = render(runner.run_study(_flat_study(tmp_path)))
+    import json
+
+    doc = json.loads(out.files["results.json"])
+    assert "252 candidate facet rows" in doc["problems"][0]["optimal_ranges"]["unchecked"]
+    report = out.files["report.md"].decode()
+    assert "Other optima: whether other splits reach the same value was not checked" in report
+    assert "Not the only optimum" not in report
+
+
 def test_the_recommendation_names_the_free_ranges(tmp_path):
     from optimize.study.loader import load_study
     from optimize.study.report import render

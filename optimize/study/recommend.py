@@ -230,6 +230,9 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
                  "widening that bound may pay.")
     free_text = _free_ranges_text(p, d)
+    unchecked = (p.get("optimal_ranges") or {}).get("unchecked")
+    if unchecked:
+        L.append(f"- Other optima: {unchecked}.")
     if free_text:
         L.append(f"- **Not the only optimum**: designs reach the same value (to 1e-6) with {free_text} (each range "
                  "on its own, the other limits adjusting on the budget): choose among them by cost, mass or size.")
@@ -281,7 +284,7 @@ def _free_actuators(p: dict, d: dict) -> dict:
     ``optimal_ranges`` wider than a thousandth of the largest half-range."""
     ranges = p.get("optimal_ranges") or {}
     wide = 1e-3 * max([a["half_range"] for a in d["actuators"]] + [1e-300])
-    return {a: (lo, hi) for a, (lo, hi) in ranges.items() if hi - lo > wide}
+    return {a: (v[0], v[1]) for a, v in ranges.items() if a != "unchecked" and v[1] - v[0] > wide}
 
 
 def _free_ranges_text(p: dict, d: dict) -> str:

@@ -48,7 +48,7 @@ from optimize.evaluate import (
     singular_postures,
 )
 from optimize.objectives import objective_terms
-from optimize.optimal_face import optimal_ranges
+from optimize.optimal_face import MAX_ROWS, candidate_rows, optimal_ranges
 from optimize.problem import design_problem
 from optimize.sizing import InfeasibleRequirement, compare_sizing, sizing_problem
 from optimize.sizing.api import no_candidate_text
@@ -256,6 +256,11 @@ def _optimal_ranges(rs: ResolvedStudy, plan: ProblemPlan, res) -> dict:
     if res.certificate.kind != "global" or plan.space is None or plan.space.budget is None:
         return {}
     problem = design_problem(rs.arm, plan.space, rs.q, plan.objectives[0], singular=plan.api_singular)
+    rows = candidate_rows(problem)
+    if rows is not None and rows > MAX_ROWS:  # said, so that no ranges is not read as a unique optimum
+        return {"unchecked": f"whether other splits reach the same value was not checked: the exact sets have "
+                             f"{rows:.3g} candidate facet rows over the postures, more than the {MAX_ROWS:,} the "
+                             "check takes"}
     ranges = optimal_ranges(problem, float(res.value))
     if ranges is None or not np.any(ranges[:, 1] - ranges[:, 0] > FREE_RANGE_SHARE * plan.space.total):
         return {}
