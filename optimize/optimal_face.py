@@ -16,14 +16,13 @@ another needs).
 
 from __future__ import annotations
 
-from math import comb
-
 import numpy as np
 from scipy.optimize import linprog
 
 from . import fast_convex
 from .objectives import Objective
 from .problem import DesignProblem
+from .solvers.cutting_plane import candidate_count
 
 __all__ = ["optimal_ranges", "candidate_rows", "MAX_ROWS"]
 
@@ -41,9 +40,8 @@ def candidate_rows(problem: DesignProblem) -> int | None:
     if (not isinstance(o, Objective) or o.representation != "polytope" or o.index not in ("w_m", "support")
             or o.aggregate != "min" or o.failures or space.alignment_free or problem.constraint is not None):
         return None
-    J = problem.data.J
-    spans = J.shape[2] - 1 if o.measure == "MFE" else J.shape[1] - 1  # facets: normals of (spans)-subsets
-    per_posture = 1 if o.index == "support" else 2 * comb(space.n_actuators, spans)
+    k, n = problem.data.J.shape[1], problem.data.J.shape[2]
+    per_posture = 1 if o.index == "support" else 2 * candidate_count(o, n, k, space.n_actuators)
     return problem.data.n_postures * per_posture
 
 
