@@ -43,6 +43,8 @@ from manipulability.figures import (
 )
 from manipulability.vocabulary import CAPABILITY_INDICES, LIMIT_UNIT
 
+from .recommend import unit_totals
+
 __all__ = ["fig_indices_over_postures", "fig_indices_heatmap", "fig_indices_workspace", "fig_split", "fig_pareto",
            "ParetoTable", "ActuatorTrace", "BindingPanel", "fig_sizing_torques", "fig_torque_speed",
            "fig_binding_workspace", "COLORS", "STYLE", "REPRESENTATION_STYLES", "REPRESENTATION_WORDS", "design_style",
@@ -406,10 +408,8 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
         return unit([a]) if callable(unit) else unit
 
     # the total a share is of: the weighted budget, else the sum of the limits in the actuator's own unit
-    totals: list[dict[str, float]] = [{} for _ in problems]
-    for t, (_, acts, r), w in zip(totals, problems, weights):
-        for a, v in zip(acts, r):
-            t[own_unit(a) if w is None else ""] = t.get(own_unit(a) if w is None else "", 0.0) + float(v)
+    totals = [unit_totals(dict(zip(acts, r)), {a: own_unit(a) for a in acts} if w is None else {}, "")
+              for (_, acts, r), w in zip(problems, weights)]
     for k, a in enumerate(names):
         shares = []
         for (_, acts, r), t, w in zip(problems, totals, weights):

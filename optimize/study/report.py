@@ -66,12 +66,11 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
     total = act.total_output
     w = np.ones(act.n_actuators) if d.budget_weights is None else np.asarray(d.budget_weights, dtype=float)
     spent = float(w @ act.half_range)  # the total output, or the weighted budget it spends
-    own = [limit_unit(rs.study, [a]) for a in act.names]
-    if d.budget_weights is None and len(set(own)) > 1:  # N beside N m: a share is of its own unit's total
-        per_unit = {u: sum(r for r, v in zip(act.half_range, own) if v == u) for u in set(own)}
-        of = np.array([per_unit[u] for u in own], dtype=float)
-    else:
-        of = np.full(act.n_actuators, spent)
+    if d.budget_weights is not None:  # a share of the weighted budget
+        shares = list(w * act.half_range / spent) if spent > 0 else [0.0] * act.n_actuators
+    else:  # of the total in the actuator's own unit (N beside N m)
+        shares = unit_shares(list(act.names), [float(r) for r in act.half_range],
+                             {a: limit_unit(rs.study, [a]) for a in act.names})
     joints = list(rs.arm.joint_names)
     varying = bool(getattr(act, "posture_dependent", False))
     A_q = np.asarray(act.alignments(rs.q)) if varying else None
@@ -86,7 +85,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
             "lower": float(act.lower[j]),
             "upper": float(act.upper[j]),
             "half_range": float(act.half_range[j]),
-            "share": float(w[j] * act.half_range[j] / of[j]) if of[j] > 0 else 0.0,
+            "share": float(shares[j]),
             "joints": {joints[i]: float(col[i]) for i in range(len(col)) if spans[i]},
         })
         if mixed:
