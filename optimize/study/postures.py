@@ -261,18 +261,19 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
             raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
                                                  f"{res.error:.3g} m after {res.iterations} iterations); the point may "
                                                  "be out of reach")
-        if _singular_to_tolerance(arm, res.q, spec.tolerance):
+        sv = _singular_to_tolerance(arm, res.q, spec.tolerance)
+        if sv is not None:
             # a singular posture may be IK's choice, not the point's: other starts may find a regular one
             for shift in _RESTARTS:
                 alt = solve_ik(arm, point, np.clip(q0 + shift[:n], lo, hi), tolerance=spec.tolerance,
                                max_iterations=ik_budget.cap(spec.max_iterations), damping=spec.damping,
                                limits=(lo, hi))
                 ik_budget.spend(alt, f"{k}.points[{p}]", p, len(spec.points))
-                if alt.converged and not _singular_to_tolerance(arm, alt.q, spec.tolerance):
+                if alt.converged and _singular_to_tolerance(arm, alt.q, spec.tolerance) is None:
                     res = alt
                     break
             else:
-                _refuse_boundary_point(arm, res.q, point, spec.tolerance, f"{k}.points[{p}]")
+                _refuse_boundary_point(res.q, sv, point, spec.tolerance, f"{k}.points[{p}]")
         out[p] = res.q
         q = res.q
     return out
@@ -283,19 +284,19 @@ _RESTARTS = tuple(np.array(v) for v in ([0.9, -1.3, 1.1, -0.7, 0.8, -1.2, 1.0], 
                                         [2.0, 0.8, -1.6, 0.5, -2.1, 1.3, 0.6]))
 
 
-def _singular_to_tolerance(arm: Arm, q: np.ndarray, tolerance: float) -> bool:
-    """Whether the Jacobian at ``q`` is singular to within the IK tolerance (see :func:`_refuse_boundary_point`)."""
+def _singular_to_tolerance(arm: Arm, q: np.ndarray, tolerance: float) -> np.ndarray | None:
+    """The singular values of the Jacobian at ``q`` where it is singular to within the IK tolerance (see
+    :func:`_refuse_boundary_point`), else None."""
     s = np.linalg.svd(arm.posture_data(q[None, :]).J[0], compute_uv=False)
-    return bool(s[-1] < 2.0 * np.sqrt(tolerance * s[0]))
+    return s if s[-1] < 2.0 * np.sqrt(tolerance * s[0]) else None
 
 
-def _refuse_boundary_point(arm: Arm, q: np.ndarray, point, tolerance: float, key: str) -> None:
+def _refuse_boundary_point(q: np.ndarray, s: np.ndarray, point, tolerance: float, key: str) -> None:
     r"""A point on the boundary of the workspace (an arm stretched or folded to reach it) is met only to within the
     IK tolerance, by a posture singular to within it: the indices there are set by the tolerance, not by the arm.
     Near a boundary the tip gap grows with the square of the distance from the singular posture and the smallest
     singular value of J linearly, so a posture within the tolerance of it has :math:`\sigma_{min} \lesssim
-    \sqrt{tol\,\sigma_{max}}`; twice that is refused."""
-    s = np.linalg.svd(arm.posture_data(q[None, :]).J[0], compute_uv=False)
+    \sqrt{tol\,\sigma_{max}}`; twice that is refused. ``s`` are the Jacobian's singular values at ``q``."""
     raise StudyError(key, f"{list(point)} is met only at a posture singular to within the IK tolerance "
                           f"({tolerance:g} m) from every start tried ({', '.join(f'{v:.4g}' for v in np.rad2deg(q))} "
                           f"deg, Jacobian condition number {s[0] / s[-1]:.3g}), whose indices depend on the "
