@@ -180,11 +180,9 @@ def _raw_geometry(data: PostureData, actuation: Actuation, measure: str, payload
     J = data.J
     N = data.n_postures
     cond = data.condition
-    if J.shape[1] > J.shape[2]:  # k > n: no posture spans the task (its semi-axes would be fewer than k)
-        raise SingularPostureError(
-            f"the task has {J.shape[1]} dimensions and the arm {J.shape[2]} joints: the {measure} ellipsoid is flat "
-            "or unbounded at every posture; choose a task of at most as many dimensions as joints (e.g. 'position' "
-            "or 'planar')")
+    if data.task_too_wide:  # k > n: no posture spans the task (its semi-axes would be fewer than k)
+        raise SingularPostureError(f"the {measure} ellipsoid is flat or unbounded at every posture: "
+                                   f"{data.task_too_wide}")
     if measure == "velocity":
         v = actuation.speed_limits
         if v is None:

@@ -69,10 +69,8 @@ def check_singular(data: PostureData, singular: str = "raise", threshold: float 
     if ``singular='raise'``."""
     if singular not in SINGULAR_POLICIES:
         raise ValueDomainError(f"singular must be 'raise' or 'skip', got {singular!r}")
-    k, n = data.J.shape[1], data.J.shape[2]
-    if k > n:  # not a matter of postures: no posture of such an arm spans the task
-        raise ValueDomainError(f"the task has {k} dimensions and the arm {n} joints: every posture is singular; "
-                               "choose a task of at most as many dimensions as joints (e.g. 'position' or 'planar')")
+    if data.task_too_wide:  # not a matter of postures: no posture of such an arm spans the task
+        raise ValueDomainError(f"every posture is singular: {data.task_too_wide}")
     bad = singular_postures(data, threshold)
     keep = np.setdiff1d(np.arange(data.n_postures), bad) if bad.size else np.arange(data.n_postures)
     if bad.size and singular == "raise":

@@ -46,6 +46,16 @@ class PostureData:
         """Number of postures ``N``."""
         return self.q.shape[0]
 
+    @property
+    def task_too_wide(self) -> str | None:
+        """Why no posture of the arm spans its task, where the task has more dimensions than the arm has joints (a
+        clause for an error message), else None."""
+        k, n = self.J.shape[1], self.J.shape[2]
+        if k <= n:
+            return None
+        return (f"the task has {k} dimensions and the arm {n} joints; choose a task of at most as many dimensions as "
+                "joints (e.g. 'position' or 'planar')")
+
     @cached_property
     def condition(self) -> np.ndarray:
         r"""Condition number :math:`\sigma_{max}(J)/\sigma_{min}(J)` per posture (N,), inf where J loses rank
