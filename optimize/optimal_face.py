@@ -24,7 +24,7 @@ from .objectives import Objective
 from .problem import DesignProblem
 from .solvers.cutting_plane import candidate_count
 
-__all__ = ["optimal_ranges", "candidate_rows", "MAX_ROWS"]
+__all__ = ["optimal_ranges", "applies", "candidate_rows", "MAX_ROWS"]
 
 #: Most (posture, facet) rows the programs take (each is solved twice per tie group): a muscle arm's worst case
 #: has millions of candidate facets, which only the cutting-plane solver's lazy rows handle; its ranges are not
@@ -32,13 +32,19 @@ __all__ = ["optimal_ranges", "candidate_rows", "MAX_ROWS"]
 MAX_ROWS = 200_000
 
 
+def applies(objective, space, constraint=None) -> bool:
+    """Whether :func:`optimal_ranges` computes ranges for this objective and design space: a worst case of the
+    polytope's ``w_m`` or support, the alignment fixed, no Pareto bound (decided before any problem is built)."""
+    o = objective
+    return (isinstance(o, Objective) and o.representation == "polytope" and o.index in ("w_m", "support")
+            and o.aggregate == "min" and not o.failures and not space.alignment_free and constraint is None)
+
+
 def candidate_rows(problem: DesignProblem) -> int | None:
     """The number of (posture, facet) rows the programs of :func:`optimal_ranges` would take for ``problem``, counted
-    without building them; ``None`` where it computes no ranges (another objective, free moment arms, a Pareto
-    bound)."""
+    without building them; ``None`` where it computes no ranges (:func:`applies`)."""
     o, space = problem.objective, problem.space
-    if (not isinstance(o, Objective) or o.representation != "polytope" or o.index not in ("w_m", "support")
-            or o.aggregate != "min" or o.failures or space.alignment_free or problem.constraint is not None):
+    if not isinstance(o, Objective) or not applies(o, space, problem.constraint):
         return None
     k, n = problem.data.J.shape[1], problem.data.J.shape[2]
     per_posture = 1 if o.index == "support" else 2 * candidate_count(o, n, k, space.n_actuators)

@@ -48,7 +48,7 @@ from optimize.evaluate import (
     singular_postures,
 )
 from optimize.objectives import objective_terms
-from optimize.optimal_face import MAX_ROWS, candidate_rows, optimal_ranges
+from optimize.optimal_face import MAX_ROWS, applies, candidate_rows, optimal_ranges
 from optimize.problem import design_problem
 from optimize.sizing import InfeasibleRequirement, compare_sizing, sizing_problem
 from optimize.sizing.api import no_candidate_text
@@ -253,8 +253,9 @@ def _optimal_ranges(rs: ResolvedStudy, plan: ProblemPlan, res) -> dict:
     """``{actuator: [lo, hi]}`` the half-ranges each actuator may take at the certified optimum's value of a worst
     case of the exact set (:func:`optimize.optimal_face.optimal_ranges`), where some range is wider than
     :data:`FREE_RANGE_SHARE` of the budget; ``{}`` otherwise (a unique optimum, another objective, a local one)."""
-    if res.certificate.kind != "global" or plan.space is None or plan.space.budget is None:
-        return {}
+    if (res.certificate.kind != "global" or plan.space is None or plan.space.budget is None
+            or not applies(plan.objectives[0], plan.space)):
+        return {}  # before building the problem again: most objectives have no ranges
     problem = design_problem(rs.arm, plan.space, rs.q, plan.objectives[0], singular=plan.api_singular)
     rows = candidate_rows(problem)
     if rows is not None and rows > MAX_ROWS:  # said, so that no ranges is not read as a unique optimum
