@@ -99,23 +99,10 @@ def test_a_problem_too_large_to_check_says_so_instead_of_nothing(tmp_path, monke
 
 
 def test_the_recommendation_names_the_free_ranges(tmp_path):
-    from optimize.study.loader import load_study
     from optimize.study.report import render
     from optimize.study.runner import run_study
 
-    study = {"name": "flat", "arm": {"type": "planar", "lengths": [0.30, 0.28], "masses": [2.5, 1.8], "gravity": 9.81},
-             "actuators": [{"name": n, "joints": j, "limit": {"value": v, "bounds": list(BOUNDS[n])}} for n, j, v in
-                           (("shoulder", {"joint1": 1}, 12), ("elbow", {"joint2": 1}, 8),
-                            ("cable", {"joint1": 1, "joint2": 1}, 10))],
-             "postures": {"type": "grid", "axes": {"joint1": {"start": -20, "stop": 100, "num": 7},
-                                                   "joint2": {"start": 20, "stop": 130, "num": 6}}},
-             "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
-             "optimize": [{"name": "worst", "budget": 30, "objective": {"measure": "MFE", "index": "w_m",
-                                                                       "representation": "polytope",
-                                                                       "aggregate": "min"}}]}
-    path = tmp_path / "flat.yaml"
-    path.write_text(yaml.safe_dump(study, sort_keys=False))
-    out = render(run_study(load_study(path)))
+    out = render(run_study(_flat_study(tmp_path)))
     import json
 
     doc = json.loads(out.files["results.json"])
