@@ -225,3 +225,19 @@ def test_pareto_points_give_shares_per_unit_like_their_figure(tmp_path):
     motors = r["shoulder"] + r["elbow"]
     shares = f"shoulder {100 * r['shoulder'] / motors:.1f} %, elbow {100 * r['elbow'] / motors:.1f} %, tendon 100.0 %"
     assert shares in report
+
+
+def test_pareto_points_of_a_weighted_budget_give_shares_of_that_budget(tmp_path):
+    """With budget_weights the optimum's shares were of the weighted budget while its Pareto points' were per unit
+    (a cable 62.7 % of the newtons beside motors 81 % of the newton metres); they are of the budget now, as the
+    optimum's, and a limit on a bound says its unit."""
+    study = {**EXO, "optimize": [{"name": "front", "kind": "pareto", "start": "with_cable", "budget": 30,
+                                  "budget_weights": WEIGHTS, "points": 3,
+                                  "objectives": [OBJECTIVE, {"measure": "MFE", "index": "w_v",
+                                                             "representation": "ellipsoid"}]}]}
+    doc, report = _run(tmp_path, study)
+    act = doc["problems"][0]["front_designs"][0]
+    spent = {n: WEIGHTS.get(n, 1.0) * r for n, r in zip(act["names"], act["half_range"])}
+    np.testing.assert_allclose(sum(spent.values()), 30.0, rtol=1e-6)
+    shares = ", ".join(f"{n} {100 * v / 30.0:.1f} %" for n, v in spent.items())
+    assert f"limits {shares}" in report

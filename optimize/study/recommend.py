@@ -446,7 +446,7 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         q = points[i]
         act = q["actuation"]
         total = sum(act["half_range"]) or 1.0
-        shares = unit_shares(act["names"], act["half_range"], actuator_units(doc))
+        shares = point_shares(doc, p, act)
         line = (f"- Point {q['number']} ({name}): {_with_unit(q['a'], units[0])}, {_with_unit(q['b'], units[1])}; "
                 "limits "
                 + ", ".join(f"{n} removed" if r <= VANISHED_SHARE * total else f"{n} {100 * f:.1f} %"
@@ -454,7 +454,7 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"
-        bound = at_bounds_text(q["at_bounds"])
+        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
         if bound:
             line += f"; **on a bound**: {bound}"
         L.append(line + ".")
@@ -647,6 +647,24 @@ def _sizing_bounds_text(c: dict) -> str:
         parts.append(bound + (": a wider bound can lower the cost" if b["side"] == "upper"
                               else ": the bound, not the requirements, sets it"))
     return "; ".join(parts)
+
+
+def limit_units(doc: dict, names: list) -> dict[str, str]:
+    """Actuator -> unit of its limit for ``names`` (N for a force, N m for a torque)."""
+    own = actuator_units(doc)
+    return {n: own.get(n, doc.get("limit_unit", LIMIT_UNIT)) for n in names}
+
+
+def point_shares(doc: dict, p: dict, act: dict) -> list[float]:
+    """The shares of a Pareto point's limits: of the problem's weighted budget where it has ``budget_weights``
+    (as the optimum of an optimize problem), else of the total in each actuator's own unit."""
+    spec: dict = next((o for o in doc["study"]["definition"].get("optimize") or [] if o.get("name") == p["name"]), {})
+    weights = spec.get("budget_weights") or {}
+    if not weights:
+        return unit_shares(act["names"], act["half_range"], actuator_units(doc))
+    spent = [weights.get(n, 1.0) * r for n, r in zip(act["names"], act["half_range"])]
+    total = sum(spent)
+    return [v / total if total > 0 else 0.0 for v in spent]
 
 
 def actuator_units(doc: dict) -> dict[str, str]:

@@ -36,7 +36,9 @@ from .recommend import (
     at_bounds_text,
     failed_points,
     index_unit,
+    limit_units,
     pareto_points,
+    point_shares,
     recommendation,
     sizing_limits_text,
     unit_shares,
@@ -741,12 +743,11 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     return L + [""]
 
 
-def _point_split_text(act: dict, units: dict | None = None) -> str:
+def _point_split_text(act: dict, shares: list[float], units: dict | None = None) -> str:
     """The limits of a front point's actuation as the designs table writes them (±u, a box [l, u], or removed where
-    the optimiser's limit is a numerical zero), each with its share of the total output (the half-ranges' sum; of
-    its own unit's where ``units`` gives forces beside torques)."""
+    the optimiser's limit is a numerical zero), each with its share (:func:`~.recommend.point_shares`) and, where
+    ``units`` gives forces beside torques, its unit."""
     total = sum(act["half_range"]) or 1.0
-    shares = unit_shares(act["names"], act["half_range"], units or {})
     parts = []
     for name, lower, upper, r, f in zip(act["names"], act["lower"], act["upper"], act["half_range"], shares):
         gone = r <= VANISHED_SHARE * total
@@ -768,9 +769,11 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
     L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound "
          "| certificate |", "|---|---|---|---|---|---|---|"]
     for q in pareto_points(p):
-        split = _point_split_text(q["actuation"], actuator_units(doc))
+        act = q["actuation"]
+        split = _point_split_text(act, point_shares(doc, p, act), actuator_units(doc))
+        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
-                 f"{actuation_moment_arms(q['actuation'], joints) or '-'} | {at_bounds_text(q['at_bounds']) or '-'} | "
+                 f"{actuation_moment_arms(act, joints) or '-'} | {bound or '-'} | "
                  f"{_certificate_text(q['certificate'])} |")
     failed = failed_points(p)
     if failed:
