@@ -133,6 +133,21 @@ def test_velocity_task_set_sizes_speed_limits_exactly_for_a_square_arm():
     np.testing.assert_allclose(res.speed_limits, np.abs(qd).max(axis=(0, 1)), rtol=1e-7)
 
 
+@pytest.mark.parametrize("k, directions", [(2, 5), (2, 16), (3, 12), (3, 60)])
+def test_ball_vertices_contain_holds_the_ball(k, directions):
+    """contain=True: every direction's support of the vertices' hull is at least the radius (checked over random
+    directions by the support function, the largest projection of a vertex), and equal to it on the hull's facets;
+    the default points lie on the sphere."""
+    from scipy.spatial import ConvexHull
+
+    v = ball_vertices(2.5, k, directions, contain=True)
+    d = np.random.default_rng(k * directions).normal(size=(20000, k))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    assert (d @ v.T).max(axis=1).min() >= 2.5 * (1 - 1e-12)
+    np.testing.assert_allclose(-ConvexHull(v).equations[:, -1].max(), 2.5, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(ball_vertices(2.5, k, directions), axis=1), 2.5, rtol=1e-12)
+
+
 def test_compare_sizing_ranks_the_paper_topologies():
     cmp = compare_sizing(paper_arm(), {"conventional": conventional(), "case1": case1()}, BOX)
     assert cmp.ranking[0] == "case1"

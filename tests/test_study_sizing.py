@@ -375,9 +375,10 @@ def test_a_requirement_that_does_not_bind_gets_no_price(tmp_path):
 
 
 @pytest.mark.parametrize("directions", [6, 16])
-def test_a_ball_requirement_says_what_its_inscribed_polygon_guarantees(tmp_path, directions):
-    """A ball is met as its inscribed polygon (documented), so a designer who asked for 20 N in every direction is
-    guaranteed only r cos(pi / n): 17.32 N for 6 directions. The report said 'MFE set of 6 vertices'."""
+def test_a_ball_requirement_is_met_in_every_direction(tmp_path, directions):
+    """A designer who asks for a 20 N ball gets at least 20 N in every direction at every posture: the polygon met
+    holds the ball. It used to be the inscribed polygon, which gave only 20 cos(pi / n) (17.32 N for 6 directions).
+    Checked by the zonotope's support function, f = J^-T A tau, over 3,600 directions."""
     from optimize.cli import load_study, run_study
     from optimize.study.report import render
 
@@ -387,10 +388,23 @@ def test_a_ball_requirement_says_what_its_inscribed_polygon_guarantees(tmp_path,
     study["figures"] = []
     path = tmp_path / "ball.yaml"
     path.write_text(yaml.safe_dump(study, sort_keys=False))
-    out = render(run_study(load_study(path)))
+    run = run_study(load_study(path))
+    outcome = next(o for o in run.outcomes if o.kind == "sizing")
+    angles = np.linspace(0, 2 * np.pi, 3600, endpoint=False)
+    d = np.column_stack([np.cos(angles), np.sin(angles)])
+    for res in outcome.sizing.results.values():
+        act, arm = res.actuation, res.problem.arm
+        lo, hi = act.lower, act.upper
+        for q in res.problem.requirements[0].postures:
+            G = np.linalg.solve(arm.jacobian(q).T, act.alignment)  # the force of a unit actuator torque
+            proj = d @ G
+            support = np.where(proj > 0, proj * hi, proj * lo).sum(axis=1)
+            assert support.min() >= 20 * (1 - 1e-6)
+    out = render(run)
     req = _sizing(json.loads(out.files["results.json"]))["requirements"][0]
-    guaranteed = 20 * np.cos(np.pi / directions)
-    np.testing.assert_allclose([req["ball_radius"], req["guaranteed_radius"]], [20, guaranteed], rtol=1e-10)
+    corner = 20 / np.cos(np.pi / directions)
+    np.testing.assert_allclose([req["ball_radius"], req["guaranteed_radius"], req["corner_radius"]],
+                               [20, 20, corner], rtol=1e-10)
     rec = _recommendation(out.files["report.md"].decode())
-    assert f"MFE ball of radius 20 N as its inscribed set of {directions} vertices, which guarantees " \
-           f"{guaranteed:.4g} N in every direction" in rec
+    assert f"MFE ball of radius 20 N, met as a set of {directions} vertices around it, so at least 20 N in every " \
+           f"direction; its corners ask up to {corner:.4g} N" in rec

@@ -4,7 +4,7 @@ trajectories, with the distribution of forces among redundant actuators chosen t
 
 from .api import compare_sizing, size_actuators, sizing_margin
 from .problem import InfeasibleRequirement, SizingProblem, sizing_problem
-from .requirements import TaskSetRequirement, TrajectoryRequirement, ball_vertices, box_vertices
+from .requirements import TaskSetRequirement, TrajectoryRequirement, ball_vertices, box_vertices, hull_inradius
 from .result import Binding, Price, SizingComparison, SizingResult
 
 __all__ = [
@@ -12,6 +12,7 @@ __all__ = [
     "TrajectoryRequirement",
     "box_vertices",
     "ball_vertices",
+    "hull_inradius",
     "size_actuators",
     "compare_sizing",
     "sizing_margin",

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from manipulability._validate import check_bool, real_array, real_scalar
 from manipulability.errors import ShapeError, ValueDomainError
@@ -25,7 +26,19 @@ from manipulability.vocabulary import MEASURES, OUTPUT_UNITS, check_choice
 if TYPE_CHECKING:
     from .trajectory import Trajectory
 
-__all__ = ["TaskSetRequirement", "TrajectoryRequirement", "box_vertices", "ball_vertices", "requirement_unit"]
+__all__ = ["TaskSetRequirement", "TrajectoryRequirement", "box_vertices", "ball_vertices", "hull_inradius",
+           "requirement_unit"]
+
+
+def hull_inradius(vertices) -> float:
+    """The radius of the largest ball about 0 inside the convex hull of ``vertices`` (K, k), 0 where the hull does
+    not hold 0 inside: what meeting the vertices guarantees in every direction (the two ends for k = 1)."""
+    v = real_array(vertices, "vertices", ndim=2)
+    if v.shape[1] == 1:
+        return float(max(0.0, min(-v.min(), v.max())))
+    if np.linalg.matrix_rank(v - v.mean(axis=0)) < v.shape[1]:
+        return 0.0
+    return float(max(0.0, -ConvexHull(v).equations[:, -1].max()))
 
 
 def requirement_unit(measure: str) -> str:
@@ -202,13 +215,16 @@ def box_vertices(half_widths, centre=None) -> np.ndarray:
     return c + signs * h
 
 
-def ball_vertices(radius, k: int, directions: int) -> np.ndarray:
-    r"""A regular inner approximation of the ball :math:`\|y\| \le` ``radius`` in k dimensions, (directions, k).
+def ball_vertices(radius, k: int, directions: int, *, contain: bool = False) -> np.ndarray:
+    r"""A regular polygon (k = 2) or polyhedron (k = 3) for the ball :math:`\|y\| \le` ``radius``, (directions, k).
 
-    The points lie on the sphere, so their hull is inside the ball: for k = 2 a regular polygon, for k = 3 a
-    Fibonacci lattice (near-uniform), for k = 1 the two ends. Its inradius is ``radius cos(pi / directions)`` for
-    k = 2."""
+    By default the points lie on the sphere, so their hull is inside the ball (an inner approximation: its inradius
+    is ``radius cos(pi / directions)`` for k = 2). With ``contain=True`` they are pushed out until their hull holds
+    the ball (its inradius is ``radius``), so a design that meets the vertices gives at least ``radius`` in every
+    direction. For k = 3 the directions are a Fibonacci lattice (near-uniform); for k = 1 the two ends, exact either
+    way."""
     r = real_scalar(radius, "radius", positive=True, what="a ball radius")
+    check_bool(contain, "contain")
     if not isinstance(k, (int, np.integer)) or k < 1:
         raise ValueDomainError(f"k must be a positive integer (the task dimension), got {k!r}")
     if k == 1:
@@ -218,11 +234,13 @@ def ball_vertices(radius, k: int, directions: int) -> np.ndarray:
                                f"{directions!r}")
     if k == 2:
         a = 2 * np.pi * np.arange(directions) / directions
-        return r * np.column_stack([np.cos(a), np.sin(a)])
+        unit = np.column_stack([np.cos(a), np.sin(a)])
+        return (r / np.cos(np.pi / directions) if contain else r) * unit
     if k == 3:
         i = np.arange(directions) + 0.5
         z = 1 - 2 * i / directions
         phi = np.pi * (1 + 5**0.5) * i
         s = np.sqrt(1 - z**2)
-        return r * np.column_stack([s * np.cos(phi), s * np.sin(phi), z])
+        unit = np.column_stack([s * np.cos(phi), s * np.sin(phi), z])
+        return (r / hull_inradius(unit) if contain else r) * unit
     raise ValueDomainError(f"ball_vertices supports k = 1, 2 or 3 task rows, got {k}")

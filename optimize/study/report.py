@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull
+
+from optimize.sizing.requirements import hull_inradius
 
 from .figures import render_figures
 from .muscles import limit_unit
@@ -151,7 +152,9 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
         doc.update(measure=req.measure, count=int(req.postures.shape[0]), vertices=np.asarray(req.vertices).tolist(),
                    q_deg=np.rad2deg(req.postures).tolist())
         if r.ball is not None:  # only a ball's, so that the other requirements keep their bytes
-            doc.update(ball_radius=r.ball, guaranteed_radius=_inradius(np.asarray(req.vertices, dtype=float)))
+            v = np.asarray(req.vertices, dtype=float)
+            doc.update(ball_radius=r.ball, guaranteed_radius=hull_inradius(v),
+                       corner_radius=float(np.linalg.norm(v, axis=1).max()))
     else:
         rho = req.rms_ratio
         doc.update(count=int(req.q.shape[0]), speed=bool(req.speed),
@@ -160,14 +163,6 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
                    times=None if r.times is None else np.asarray(r.times, dtype=float).tolist(),
                    duration=None if r.times is None else float(r.times[-1] - r.times[0]))
     return doc
-
-
-def _inradius(vertices: np.ndarray) -> float:
-    """The radius of the largest ball about 0 inside the hull of ``vertices`` (k >= 2; the two ends for k = 1):
-    what meeting a ball's inscribed vertices guarantees in every direction."""
-    if vertices.shape[1] == 1:
-        return float(np.min(np.abs(vertices)))
-    return float(max(0.0, -ConvexHull(vertices).equations[:, -1].max()))
 
 
 def _binding_doc(rs: ResolvedStudy, plan, b, zero: frozenset = frozenset()) -> dict:

@@ -1118,7 +1118,7 @@ class RequirementPlan:
     requirement: Any  # TaskSetRequirement or TrajectoryRequirement
     times: np.ndarray | None = None
     unit: str = ""
-    ball: float | None = None  # a ball task set's radius (met as its inscribed polygon or polyhedron)
+    ball: float | None = None  # a ball task set's radius (met as a polygon or polyhedron that holds it)
 
 
 @dataclass(frozen=True)
@@ -1223,7 +1223,7 @@ def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: b
                                                 f"{rows}), got {len(spec.vertices[0])}")
         vertices = np.array(spec.vertices, dtype=float)
     else:
-        vertices = ball_vertices(float(spec.ball.radius), k, int(spec.ball.directions))
+        vertices = ball_vertices(float(spec.ball.radius), k, int(spec.ball.directions), contain=True)
     sets = build_postures(arm, spec.postures if spec.postures is not None else study.postures,
                           key=f"{key}.postures" if spec.postures is not None else "postures", seed=study.seed,
                           reduced=reduced, planar_limits=planar_limits)

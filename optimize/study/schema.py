@@ -1078,7 +1078,7 @@ class ObjectiveSpec(StrictModel):
 # --------------------------------------------------------------------------------------------------------------------
 # Sizing (kind: sizing): requirements the actuators must meet, at least cost
 # --------------------------------------------------------------------------------------------------------------------
-#: Largest number of directions of a ball's inner approximation.
+#: Largest number of directions of a ball's polygon or polyhedron.
 MAX_BALL_DIRECTIONS = 720
 #: Most samples of one trajectory (a file or waypoints).
 MAX_TRAJECTORY_SAMPLES = 100_000
@@ -1087,12 +1087,14 @@ REQUIREMENT_UNITS = {"MFE": "N", "DME": "m/s^2", "IME": "N", "velocity": "m/s"}
 
 
 class BallSpec(StrictModel):
-    """A ball of required outputs, as its regular inner approximation (a polygon in 2-D)."""
+    """A ball of required outputs, met as a regular polygon (2-D) or near-regular polyhedron (3-D) around it, so a
+    design that meets it gives at least the radius in every direction (its corners ask up to radius / cos(pi /
+    directions) in 2-D)."""
 
     radius: Annotated[float, BeforeValidator(_positive)] = Field(
         description="radius, in the unit of the measure (N for MFE and IME, m/s^2 for DME, m/s for velocity)")
     directions: Annotated[int, BeforeValidator(_int(3, MAX_BALL_DIRECTIONS))] = Field(
-        16, description="number of directions of the inner approximation (the vertices of a regular polygon in 2-D)")
+        16, description="number of vertices of the polygon or polyhedron around the ball (more come closer to it)")
 
 
 class TaskSetSpec(StrictModel):
