@@ -150,6 +150,8 @@ def test_without_budget_weights_shares_and_totals_are_per_unit(tmp_path):
     np.testing.assert_allclose([shares["shoulder"] + shares["elbow"], shares["cable"]], [1.0, 1.0], rtol=1e-12)
     np.testing.assert_allclose(shares["shoulder"], 12 / 20, rtol=1e-12)
     assert "| with_cable | 1 | 20 N m + 250 N |" in report
+    assert d["total_outputs_by_unit"] == {"N m": 20.0, "N": 250.0}  # the limits of EXO, added per unit
+    assert "total_outputs_by_unit" not in next(x for x in doc["designs"] if x["name"] == "conventional")
 
 
 S5 = """
@@ -196,6 +198,13 @@ def test_free_ranges_read_as_limits_and_a_free_limit_is_not_called_held_by_its_b
     assert not any(f"{a} limit at its" in on_bound for a in free)
     notes = report.split("## Notes", 1)[1] if "## Notes" in report else ""
     assert "problem size: its cost adds forces [N] and torques [N m] one to one for start" in notes
+    size = next(x for x in doc["problems"] if x["name"] == "size")["result"]
+    for c in size["candidates"]:  # per unit where the candidate mixes them, from its own limits
+        mixes = "tendon" in c["limits"]
+        assert ("total_outputs_by_unit" in c) == mixes
+        if mixes:
+            np.testing.assert_allclose([c["total_outputs_by_unit"]["N m"], c["total_outputs_by_unit"]["N"]],
+                                       [c["limits"]["shoulder"] + c["limits"]["elbow"], c["limits"]["tendon"]])
 
 
 def test_an_extra_actuator_that_adds_nothing_is_no_gain(tmp_path):

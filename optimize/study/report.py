@@ -10,8 +10,9 @@ Layout of ``results.json`` (schema ``actdesign.results/1``)::
     schema, study {name, title, description, content_hash, reduced, seed, file, definition},
     arm {type, joints, task_dim, ...}, postures {count, sets, q_deg, singular, skipped [{index, q_deg}]},
     designs [{name, kind, baseline, c_comp, total_output, actuators [{name, lower, upper, half_range, share,
-              joints}], alignment, cannot_hold [posture indices where its actuators cannot hold the arm against
-              gravity; only where there are any]}],
+              joints, unit (where forces are beside torques)}], total_outputs_by_unit (only then), alignment,
+              cannot_hold [posture indices where its actuators cannot hold the arm against gravity; only where
+              there are any]}],
     indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
     problems [{name, kind, objectives, start, solver, starts, seed, solver_options, singular,
                skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes,
@@ -101,6 +102,9 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
            "total_output": float(total), "actuators": acts,
            "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
            "limit_unit": unit, "description": d.description}
+    if mixed and len({a["unit"] for a in acts}) > 1:  # N beside N m: total_output mixes them, so each unit's too
+        doc["total_outputs_by_unit"] = unit_totals({a["name"]: a["half_range"] for a in acts},
+                                                   {a["name"]: a["unit"] for a in acts}, "")
     if d.budget_weights is not None:  # the shares are of the weighted budget (only then, as for cannot_hold)
         doc["budget_weights"] = dict(zip(act.names, w.tolist()))
         doc["weighted_total"] = spent
@@ -244,6 +248,8 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
             binding_count=len(res.binding), not_needed=sorted(zero, key=names.index),
             prices={k: {"per_scale": float(v.per_scale), "per_unit": float(v.per_unit), "unit": str(v.unit),
                         "one_percent": 0.01 * float(v.per_scale)} for k, v in res.prices.items()})
+        if len(set(entry["units"].values())) > 1:  # N beside N m: their plain sum mixes units
+            entry["total_outputs_by_unit"] = unit_totals(entry["limits"], entry["units"], "")
         at = _sizing_at_bounds(names, L, opts.get("limit_bounds"))
         if at:  # only where a bound holds a limit, so that the results of unbounded studies keep their bytes
             entry["at_bounds"] = at
