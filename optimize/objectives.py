@@ -160,6 +160,15 @@ class Objective:
             parts.append("worst-failure")
         return " ".join(parts)
 
+    def ranks_as(self, other: "Objective") -> bool:
+        """Whether ``other`` is this objective but for ``c_comp`` (a constant factor of the paper's ellipsoid's index):
+        the two rank every design alike, so a Pareto front between them is one point."""
+        def key(o: "Objective") -> tuple:
+            return (o.measure, o.index, o.representation, o.aggregate, o.payload_mass, o.failures,
+                    None if o.weights is None else tuple(np.asarray(o.weights, dtype=float).ravel()),
+                    None if o.direction is None else tuple(np.asarray(o.direction, dtype=float).ravel()))
+        return key(self) == key(other)
+
     def with_c_comp(self, c_comp: float) -> "Objective":
         """The same objective with another compensation factor."""
         return Objective(self.measure, self.index, self.representation, self.aggregate, c_comp, self.payload_mass,

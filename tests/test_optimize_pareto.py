@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from manipulability import Actuation
+from manipulability.errors import ValueDomainError
 from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize.api import compare_topologies, optimize_design, pareto_front
 from optimize.design_space import DesignSpace
@@ -188,3 +189,17 @@ def test_three_link_topologies_conventional_bi_and_tri_articular():
         np.testing.assert_allclose(res.half_range.sum(), 3.0, rtol=1e-9)
     # adding an actuator can only help: the richer topology contains the poorer one (its extra limits at 0)
     assert cmp.values["+bi+tri"] >= cmp.values["+bi"] * (1 - 1e-7) >= cmp.values["conventional"]
+
+
+@pytest.mark.parametrize("c_b", [C2, 1.0])
+def test_a_front_between_objectives_that_rank_alike_is_refused(c_b):
+    """w_v at c_comp = 1 and at sqrt(2) differ by the factor 2 at every design (c^k, k = 2): one ranking, so the front
+    is one point repeated. Refused by name, like two equal objectives."""
+    arm, q = paper_arm(), paper_sweep()[::20]
+    a = Objective("MFE", "w_v", c_comp=1.0)
+    b = Objective("MFE", "w_v", c_comp=c_b)
+    values = [objective_value(o, arm, arm.posture_data(q), case1()) for o in (a, b)]
+    np.testing.assert_allclose(values[1], values[0] * c_b**2, rtol=1e-12)  # the fact the refusal rests on
+    space = DesignSpace(case1(), budget=2.0)
+    with pytest.raises(ValueDomainError, match="pareto_front objectives are the same"):
+        pareto_front(arm, space, q, a, b, n=3)

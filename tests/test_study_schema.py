@@ -175,6 +175,10 @@ def test_content_hash_ignores_spelling_but_not_values():
     (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto", "objectives": [{"measure": "MFE", "index": "w_m"},
                                                                                   {"measure": "MFE", "index": "w_m"}]}]),
      "optimize[0].objectives", "the two objectives are the same"),
+    (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto",
+                                   "objectives": [{"measure": "MFE", "index": "w_v", "c_comp": 1.0},
+                                                  {"measure": "MFE", "index": "w_v", "c_comp": 1.5}]}]),
+     "optimize[0].objectives", "the two objectives are the same but for c_comp, which only scales the index"),
     # keys a problem or objective of this kind would ignore
     (lambda d: d.update(optimize=[{"name": "p", "points": 5, "objective": {"measure": "MFE", "index": "w_v"}}]),
      "optimize[0].points", "only used by problems of kind pareto"),

@@ -1040,6 +1040,12 @@ class EvaluateSpec(StrictModel):
                              "evaluation, design problems, figures; the report and results.json list them)")
 
 
+def _same_but_scale(a: "ObjectiveSpec", b: "ObjectiveSpec") -> bool:
+    """Whether two objectives differ at most in ``c_comp``, a constant factor of the paper's ellipsoid's index: they
+    rank every design alike."""
+    return a.model_copy(update={"c_comp": 1.0}) == b.model_copy(update={"c_comp": 1.0})
+
+
 class ObjectiveSpec(StrictModel):
     """What an optimiser maximises: one index of one capability set, aggregated over the postures."""
 
@@ -1329,9 +1335,11 @@ class ProblemSpec(StrictModel):
         if self.kind == "pareto" and self.objective is not None:
             problems.append(_keyed("objective", "a pareto problem takes objectives (two), not objective"))
         if self.kind == "pareto" and self.objectives is not None and len(self.objectives) == 2 \
-                and self.objectives[0] == self.objectives[1]:
-            problems.append(_keyed("objectives", "the two objectives are the same: the front is one point, repeated; "
-                                                 "give two objectives to trade off"))
+                and _same_but_scale(*self.objectives):
+            problems.append(_keyed("objectives", "the two objectives are the same"
+                                   + ("" if self.objectives[0] == self.objectives[1] else
+                                      " but for c_comp, which only scales the index")
+                                   + ": the front is one point, repeated; give two objectives to trade off"))
         if self.kind == "topologies" and self.topologies is None:
             problems.append(_keyed("topologies", "a topologies problem needs the design names to compare"))
         if self.kind != "topologies" and self.topologies is not None:
