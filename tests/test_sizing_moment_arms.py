@@ -146,7 +146,12 @@ def test_realising_forces_give_the_required_torques_at_every_sample(force_box, c
         assert np.all(u >= -1e-9 * res.limits.max()) and np.all(u <= res.limits * (1 + 1e-7) + 1e-9)
 
 
-def test_rms_rating_matches_a_plain_cvxpy_model(carry):
+@pytest.mark.parametrize("by_torques", [False, True])
+def test_rms_rating_matches_a_plain_cvxpy_model(carry, by_torques, monkeypatch):
+    if by_torques:  # per-sample forces held to each sample's torques (the form of a wide null space, 40 muscles)
+        from optimize.solvers import sizing_lp
+
+        monkeypatch.setattr(sizing_lp, "_by_torques", lambda *a: True)
     rated = TrajectoryRequirement(carry.q, carry.qdot, carry.qddot, payload_mass=1.0, rms_ratio=0.4, name="rated")
     res = size_actuators(ARM, START, [rated], cost=COST)
     np.testing.assert_allclose(res.cost, _rms_reference(rated, 0.4), rtol=1e-6)
@@ -196,6 +201,11 @@ def test_force_variable_path_matches_the_dense_reference(force_box, carry, monke
     monkeypatch.setattr(problem, "MAX_FACET_CANDIDATES", 0)
     built = problem.sizing_problem(ARM, START, [force_box, carry], cost=COST)
     assert not built.facets and len(built.forces) == 2 and all(b.alignment is not None for b in built.forces)
+    res = size_actuators(ARM, START, [force_box, carry], cost=COST)
+    np.testing.assert_allclose(res.cost, _dense_lp([force_box, carry], COST).fun, rtol=REL)
+    from optimize.solvers import sizing_lp
+
+    monkeypatch.setattr(sizing_lp, "_by_torques", lambda *a: True)  # per-sample forces held to the torques
     res = size_actuators(ARM, START, [force_box, carry], cost=COST)
     np.testing.assert_allclose(res.cost, _dense_lp([force_box, carry], COST).fun, rtol=REL)
 

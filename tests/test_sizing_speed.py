@@ -77,6 +77,36 @@ def test_constraint_generation_meets_the_dense_optimum(seed, rms, times):
     assert np.all(np.sqrt(req.weights() @ U**2) <= np.asarray(rms) * res.limits + tol)
 
 
+@pytest.mark.parametrize("seed, times", [(5, False), (6, True)])
+def test_many_actuators_meet_the_dense_optimum(seed, times):
+    """24 actuators on 3 joints (a null space of 21): the forces are variables held to the torques, not A^+ tau + N z
+    (whose 21 columns in every force made 4.2 million nonzeros for 40 muscles and took minutes)."""
+    rng = np.random.default_rng(seed)
+    A = rng.uniform(-1, 1, (3, 24)) * (rng.random((3, 24)) < 0.6)
+    A[:, :3] += np.eye(3)
+    act, req = Actuation(A, np.ones(24)), _trajectory(rng, 40, 0.6, times)
+    assert sizing_lp._by_torques(np.linalg.pinv(A), 24, 21)  # the case this test is about
+    cost = rng.uniform(0.5, 2.0, 24)
+    res = size_actuators(ARM, act, req, cost=cost)
+    assert res.cost == pytest.approx(_dense(ARM, act, req, cost), rel=1e-7)
+    U = res.solution.extras["block_forces"][0]
+    tau = ARM.inverse_dynamics(req.q, req.qdot, req.qddot, payload_mass=req.payload_mass)
+    tol = 1e-7 * res.limits.max()
+    assert np.allclose(U @ A.T, tau, atol=1e-7 * np.abs(tau).max())
+    assert np.all(np.abs(U) <= res.limits + tol)
+    assert np.all(np.sqrt(req.weights() @ U**2) <= 0.6 * res.limits + tol)
+
+
+@pytest.mark.parametrize("seed, rms, times", [(0, 0.5, False), (1, 0.7, True), (3, None, False)])
+def test_forces_held_to_the_torques_meet_the_dense_optimum_for_five_actuators(seed, rms, times, monkeypatch):
+    """The same model with forces held to the torques where the null-space form would be chosen: one optimum."""
+    monkeypatch.setattr(sizing_lp, "_by_torques", lambda *a: True)
+    rng = np.random.default_rng(seed)
+    act, req = _actuation(rng), _trajectory(rng, 60, rms, times)
+    cost = rng.uniform(0.5, 2.0, 5)
+    assert size_actuators(ARM, act, req, cost=cost).cost == pytest.approx(_dense(ARM, act, req, cost), rel=1e-7)
+
+
 def test_working_set_grows_until_the_box_holds_everywhere_and_the_dropped_rows_have_zero_duals():
     rng = np.random.default_rng(7)
     act, req = _actuation(rng), _trajectory(rng, 400, 0.6, False)

@@ -176,6 +176,7 @@ class _BlockModel:
         self.constraints: list = []
         self.U: Any = None
         self.rms = None
+        self._pinv = pinv
         if self.free.size:
             self._free_rows(x, u_total, u_demand, null, per_sample)
         self._determined(problem, blk, x, u_total, u_demand, margin)
@@ -185,7 +186,9 @@ class _BlockModel:
         f, S, blk = self.free, self.S, self.blk
         U = u_total[:, f] + u_demand[:, f] * self.sigma
         d = null.shape[-1]
-        if d and per_sample:
+        if d and _by_torques(self._pinv, f.size, d):
+            U = self._forces_by_torques(u_total, u_demand, per_sample)
+        elif d and per_sample:
             Z = cp.Variable((S, d), name="null")
             U = U + cp.reshape(_block_diagonal(null[:, f, :]) @ cp.reshape(Z, (S * d,), order="C"),
                                (S, f.size), order="C")
@@ -200,6 +203,33 @@ class _BlockModel:
                         <= cp.multiply(blk.rms[f], x[f]))
             self.constraints.append(self.rms)
         self.U = U
+
+    def _forces_by_torques(self, u_total, u_demand, per_sample: bool, samples=None) -> cp.Variable:
+        r"""The free actuators' forces at ``samples`` (default all) as variables held to the samples' torques:
+        :math:`B^T(u - A^+\tau) = 0` with B an orthonormal basis of the range of :math:`A^T` (its rows at the free
+        actuators; the determined actuators' rows of the null space vanish). Sparser than :math:`A^+\tau + N z` when
+        the null space is wide (40 muscles on 3 joints: 37 columns of N in every force)."""
+        f = self.free
+        W = np.arange(self.S) if samples is None else np.asarray(samples, dtype=int)
+        U = cp.Variable((W.size, f.size), name="forces")
+        base, slope = u_total[np.ix_(W, f)], u_demand[np.ix_(W, f)]
+        if not per_sample:
+            B = _range_basis(self._pinv)[f]
+            self.constraints.append(U @ B == base @ B + (slope @ B) * self.sigma)
+            return U
+        rows, cols, vals, at = [], [], [], 0
+        for k, s in enumerate(W):
+            B = _range_basis(self._pinv[s])[f]  # (nf, r_s)
+            r = B.shape[1]
+            rows.append(np.repeat(at + np.arange(r), f.size))
+            cols.append(np.tile(k * f.size + np.arange(f.size), r))
+            vals.append(B.T.ravel())
+            at += r
+        M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(at, W.size * f.size))
+        self.constraints.append(M @ cp.reshape(U, (W.size * f.size,), order="C")
+                                == M @ base.ravel() + (M @ slope.ravel()) * self.sigma)
+        return U
 
     def _determined(self, problem, blk, x, u_total, u_demand, margin: bool) -> None:
         d = self.det
@@ -300,16 +330,19 @@ class _CompressedBlock(_BlockModel):
         rest = np.ones(self.S, dtype=bool)
         rest[W] = False
         sw = np.sqrt(blk.weights)
-        R: np.ndarray = np.asarray(np.linalg.qr(sw[rest, None] * np.hstack([self._P[rest], self._D[rest]]), mode="r"))
-        coef = np.vstack([np.eye(nf), np.zeros((nf, nf))]) + np.vstack([np.zeros((nf, nf)), np.eye(nf)]) * self.sigma
+        R, self._to_K = _row_factor(sw[rest, None] * np.hstack([self._P[rest], self._D[rest]]))
+        rows = R @ (np.vstack([np.eye(nf), np.zeros((nf, nf))]) + np.vstack([np.zeros((nf, nf)), np.eye(nf)])
+                    * self.sigma)
         self.K = None
-        if d:
-            self.K = cp.Variable((2 * nf, d), name="span")
-            coef = coef + self.K @ self._N.T
-        parts = [R @ coef] if R.shape[0] else []
+        if d and R.shape[0]:  # R K, free because R has full row rank: d entries a row, not all of K's
+            self.K = cp.Variable((R.shape[0], d), name="span")
+            rows = rows + self.K @ self._N.T
+        parts = [rows] if R.shape[0] else []
         if W.size:
             UW = self._P[W] + self._D[W] * self.sigma
-            if d:
+            if d and _by_torques(self._pinv, nf, d):
+                UW = self._forces_by_torques(u_total, u_demand, False, W)
+            elif d:
                 UW = UW + cp.Variable((W.size, d), name="null") @ self._N.T
             xrow = np.ones((W.size, 1)) @ cp.reshape(x[f], (1, nf), order="C")
             self.hi = UW <= cp.multiply(blk.upper[W][:, f], xrow)
@@ -331,7 +364,8 @@ class _CompressedBlock(_BlockModel):
             s = float(np.asarray(self.sigma.value).reshape(-1)[0]) if self.sigma.value is not None else 0.0
             uf = self._P + self._D * s
             if self.K is not None and self.K.value is not None:  # None: every sample is in W
-                uf = uf + (np.hstack([self._P, self._D]) @ np.asarray(self.K.value, dtype=float)) @ self._N.T
+                K = self._to_K @ np.asarray(self.K.value, dtype=float)  # one K with R K = the variable
+                uf = uf + (np.hstack([self._P, self._D]) @ K) @ self._N.T
             if self.working.size:
                 uf[self.working] = np.asarray(self.U.value, dtype=float)
             u[:, self.free] = uf
@@ -363,6 +397,33 @@ class _CompressedBlock(_BlockModel):
             add = np.unique(np.clip(np.concatenate([add - 1, add, add + 1]), 0, self.S - 1))
             add = add[~np.isin(add, self.working)]
         return add
+
+
+def _by_torques(pinv: np.ndarray, nf: int, d: int) -> bool:
+    """Whether free forces held to the torques (:meth:`_BlockModel._forces_by_torques`) are at least 4 times
+    sparser than the null-space form: ``nf (r + 3)`` against ``3 nf d`` nonzeros a sample (the box above and below
+    and the RMS each read every force; r the rank of A). The null-space form, with fewer variables and no equality
+    rows, stays where the null space is narrow (every config's arm but the muscle ones)."""
+    r = pinv.shape[-1]
+    return 4 * (r + 3) < 3 * d
+
+
+def _range_basis(pinv: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (m, r) of the range of :math:`A^+` (that of :math:`A^T`), r its rank."""
+    U, sv, _ = np.linalg.svd(pinv, full_matrices=False)
+    return U[:, : int(np.sum(sv > 1e-12 * sv[0]))] if sv.size and sv[0] > 0 else U[:, :0]
+
+
+def _row_factor(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(R, R^+)`` with :math:`\|X c\| = \|R c\|` for every c and R of full row rank (the rank of X), from the
+    SVD :math:`R = \Sigma_r V_r^T`: the cone reads :math:`R\,(E + K N^T)` through the variable :math:`R K` alone,
+    d entries a row, where :math:`R K N^T` had every entry of K in every row (dense for many actuators: 4.2 million
+    nonzeros for 40 muscles)."""
+    if X.shape[0] == 0:
+        return np.zeros((0, X.shape[1])), np.zeros((X.shape[1], 0))
+    _, sv, Vt = np.linalg.svd(X, full_matrices=False)
+    r = int(np.sum(sv > 1e-13 * sv[0])) if sv.size and sv[0] > 0 else 0
+    return sv[:r, None] * Vt[:r], Vt[:r].T / sv[:r]
 
 
 def _force_blocks(problem: SizingProblem, x, sig, margin: bool, working: dict) -> list[_BlockModel]:

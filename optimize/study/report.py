@@ -102,7 +102,7 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
            "total_output": float(total), "actuators": acts,
            "alignment": None if varying else act.alignment.tolist(), "posture_dependent": varying,
            "limit_unit": unit, "description": d.description}
-    if mixed and len({limit_unit(rs.study, [a]) for a in act.names}) > 1:  # N beside N m: total_output mixes them, so each unit's too
+    if mixed and len({limit_unit(rs.study, [a]) for a in act.names}) > 1:  # total_output adds N and N m: per unit
         doc["total_outputs_by_unit"] = unit_totals(dict(zip(act.names, act.half_range.tolist())),
                                                    {a: limit_unit(rs.study, [a]) for a in act.names}, "")
     if d.budget_weights is not None:  # the shares are of the weighted budget (only then, as for cannot_hold)
