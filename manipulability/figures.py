@@ -271,7 +271,13 @@ def _payload(measure: str, payload_mass: float | None) -> float | None:
 
 
 def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass: float | None) -> np.ndarray:
-    r"""Vertices (V, 2), counter-clockwise, of the exact set of outputs the actuators can produce at one posture.
+    r"""Vertices (V, 2), counter-clockwise, of the exact set of outputs the actuators can produce at one posture
+    (:func:`_exact_set`)."""
+    return _exact_set(arm, actuation, q, measure, payload_mass).vertices
+
+
+def _exact_set(arm: Arm, actuation: Actuation, q, measure: str, payload_mass: float | None) -> Polytope:
+    r"""The exact set of outputs the actuators can produce at one posture of a planar task.
 
     The exact capability polytope of :func:`manipulability.polytopes.capability_polytope`:
     :math:`\{F : J^T F = A u - G\}` (MFE, square or redundant arms), :math:`\{G_y A u + b\}` (DME, IME; see
@@ -284,7 +290,7 @@ def _output_region(arm: Arm, actuation: Actuation, q, measure: str, payload_mass
         raise ShapeError(f"the output region is drawn for a planar task (2 rows), got task_dim={arm.task_dim}")
     polytope = capability_polytope(arm, actuation, Q[0], measure=measure, payload_mass=payload_mass)
     assert isinstance(polytope, Polytope)  # one posture
-    return polytope.vertices
+    return polytope
 
 
 def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) -> EllipsoidResult:
@@ -292,9 +298,10 @@ def _ellipse(arm: Arm, case: Case, q, measure: str, payload_mass: float | None) 
                              payload_mass=_payload(measure, payload_mass))
 
 
-def _index_text(res: EllipsoidResult, measure: str, task_dim: int = 2) -> str:
+def _index_text(res, measure: str, task_dim: int = 2, what: str = "ellipsoid") -> str:
+    """``what w_v = ..., w_m = ..., w_r = ...`` of an ellipsoid result or a polytope's indices."""
     u = {w: unit_tex(index_unit(measure, w, task_dim)) for w in CAPABILITY_INDICES}
-    return (f"ellipsoid $w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, "
+    return (f"{what} $w_v$ = {res.w_v:.3g} {u['w_v']}, $w_m$ = {res.w_m:.3g} {u['w_m']}, "
             f"$w_r$ = {res.w_r:.3g}")
 
 
@@ -319,14 +326,17 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
     pts = []
     missing: list[str] = []
     try:
-        region = _output_region(arm, case.actuation, q, measure, _payload(measure, payload_mass))
+        exact: Polytope | None = _exact_set(arm, case.actuation, q, measure, _payload(measure, payload_mass))
     except ValueDomainError as err:  # the set is empty: the actuators cannot hold the arm at this posture
-        region = None
+        exact = None
         missing.append(f"no exact set ({_why_empty(err)})")
-    if region is not None:
-        ax.add_patch(Polygon(region, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
+    region = None if exact is None else exact.vertices
+    if exact is not None:
+        ax.add_patch(Polygon(exact.vertices, closed=True, facecolor="0.85", edgecolor="0.3", lw=1.2,
                              label=f"exact region: every {qty} within the actuator limits"))
-        pts.append(region)
+        ax.plot(*exact.operating_point, "x", color="k", ms=7, mew=1.6, ls="none",
+                label="operating point (the exact set's $w_m$ is measured from it)")
+        pts.append(exact.vertices)
     try:
         res: EllipsoidResult | None = _ellipse(arm, case, q, measure, payload_mass)
     except ValueDomainError as err:  # as the exact set: the ellipsoid's torques cannot hold the arm
@@ -340,7 +350,7 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
             tip = res.center + res.semi_axes[i] * res.axes[:, i]
             ax.plot([res.center[0], tip[0]], [res.center[1], tip[1]], linestyle=style, color=case.color, lw=1.2,
                     label=f"{name} semi-axis")
-        ax.plot(*res.center, "+", color="k", ms=8)
+        ax.plot(*res.center, "+", color="k", ms=8, ls="none", label="ellipse centre")
         pts.append(b)
     for extra, dash in zip(unextended, ("-.", (0, (5, 1, 1, 1)))):
         try:
@@ -355,7 +365,11 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel(output_label(measure, "x", arm.task_dim))
     ax.set_ylabel(output_label(measure, "y", arm.task_dim))
-    head = case.label if res is None else f"{case.label}\n{_index_text(res, measure, arm.task_dim)}"
+    head = case.label
+    if exact is not None:  # the exact set's first: it is what the actuators can do, and may rank designs otherwise
+        head += "\n" + _index_text(exact.indices(), measure, arm.task_dim, "exact")
+    if res is not None:
+        head += "\n" + _index_text(res, measure, arm.task_dim)
     if missing:
         head += "\n" + "; ".join(dict.fromkeys(missing))
     ax.set_title(fit_title(head, width_in, 9.0), fontsize=9.0)

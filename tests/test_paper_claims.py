@@ -16,6 +16,7 @@ from manipulability import ellipsoid_indices
 from manipulability.paper import (
     PAPER_C_COMP,
     PAPER_PAYLOAD_MASS,
+    PAPER_POSTURE,
     case1,
     case2,
     conventional,
@@ -277,3 +278,22 @@ def test_figure_argument_validation():
     assert _output_region(arm3, mono3, [0.1, 0.2, 0.3], "DME", None).shape[1] == 2  # images work for n > k
     with pytest.raises(ShapeError, match="fig_shapes_along_arm draws a 2-link planar arm"):
         fig_shapes_along_arm(arm3, paper_cases())
+
+
+def test_capability_panels_give_the_exact_sets_indices_beside_the_ellipses():
+    """A designer read the ellipse's w_m from the panel title as the arm's (58.8 N against an exact 67.9 N, ranking
+    designs the other way): each panel now heads with the exact set's indices. The conventional paper arm's set at
+    (30, 60) deg is the parallelogram J^-T [-1, 1]^2: area 4 / |det J|, w_m its smallest half-width about 0."""
+    from manipulability.figures import fig_output_regions, paper_cases
+
+    arm = paper_arm()
+    Jt_inv = np.linalg.inv(arm.jacobian(PAPER_POSTURE).T)
+    area = 4.0 * abs(np.linalg.det(Jt_inv))
+    normals = np.linalg.inv(Jt_inv)  # facet normals: the rows of J^T, the half-widths 1 / |row|
+    w_m = float(np.min(1.0 / np.linalg.norm(normals, axis=1)))
+    fig = fig_output_regions(arm, paper_cases()[:1], PAPER_POSTURE, measure="MFE")
+    title = fig.axes[0].get_title()
+    assert f"exact $w_v$ = {area / np.pi:.3g}" in title and f"$w_m$ = {w_m:.3g} N" in title
+    assert title.index("exact") < title.index("ellipsoid")
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert any(lab.startswith("operating point") for lab in labels)
