@@ -398,6 +398,18 @@ PARETO = {"name": "force_vs_acc", "kind": "pareto", "start": "case1", "budget": 
                          {"measure": "DME", "index": "w_m", "c_comp": "sqrt(2)"}]}
 
 
+def test_a_reference_design_of_another_total_says_so_on_the_front(tmp_path):
+    """A reference that spends 3 N m sits above the front of a 2 N m budget for its total, not its split: its legend
+    entry gives both totals (a designer read it as beating the optimiser)."""
+    designs = PAPER_DESIGNS + [{"name": "strong", "actuators": ["shoulder", "elbow"],
+                                "limits": {"shoulder": 1.5, "elbow": 1.5}}]
+    study = _paper_study(designs=designs, optimize=[PARETO],
+                         figures=[{"kind": "pareto", "name": "pareto", "problem": "force_vs_acc"}])
+    legend = [t.get_text() for t in _figures(_run(tmp_path, study))["pareto"].legends[0].get_texts()]
+    assert "strong, total 3 N m, the front's 2 (reference design)" in legend
+    assert "conventional (reference design)" in legend
+
+
 def test_a_pareto_front_shows_the_reference_designs_units_and_each_points_design(tmp_path):
     study = _paper_study(optimize=[PARETO], figures=[{"kind": "pareto", "name": "pareto", "problem": "force_vs_acc"},
                                                      {"kind": "split", "name": "split"}])
@@ -421,6 +433,7 @@ def test_a_pareto_front_shows_the_reference_designs_units_and_each_points_design
     assert np.isclose(marks[0].get_xdata()[0], a)
     table = next(a for a in fig.axes if a.tables).tables[0]
     cells = table.get_celld()
+    assert not any("total" in label for label in legend)  # both reference designs spend the front's budget of 2
     assert [cells[0, j].get_text().get_text() for j in range(3)] == ["shoulder\n[N m]", "elbow\n[N m]",
                                                                      "biarticular\n[N m]"]
     # a Pareto-only study: the split figure shows the front's points, labelled with actuator names
@@ -483,7 +496,13 @@ def test_split_charts_name_actuators_and_problems_not_ids(tmp_path):
     fig = _figures(run)["split"]
     check_reviewer(fig)
     ax = fig.axes[0]
-    assert ax.get_ylabel() == "share of the total output [%]"
+    assert ax.get_ylabel().startswith("share of the total output [%]")
+    # above each bar its share and the limit to build: for symmetric limits that is the share of the total 2 N m
+    # (a muscle's share fell while its limit stayed, and read as weakened)
+    notes = [t.get_text().split("\n") for t in ax.texts if "\n" in t.get_text()]
+    assert len(notes) == 3 + 3 + 2 + 3  # the two optima, the conventional and the case1 topologies
+    for share, limit in notes:
+        assert float(limit) == pytest.approx(float(share) / 100 * 2, abs=0.011)
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["shoulder", "elbow", "biarticular"]
     ticks = [t.get_text().replace("\n", " ") for t in ax.get_xticklabels()]
     assert len(ticks) == 4 and all("total 2 N m" in t for t in ticks)

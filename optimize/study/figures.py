@@ -397,7 +397,7 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
         for d in o.optimum:
             rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
                          list(d.actuation.names), np.asarray(d.actuation.half_range),
-                         _moment_arm_text(run, plan, d.actuation), d.budget_weights))
+                         _moment_arm_text(run, plan, d.actuation), d.budget_weights, _peaks(d.actuation)))
     kinds = {o.kind for o in solved if o.optimum}  # the problems that gave the bars
     if rows and kinds == {"sizing"}:
         return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
@@ -413,12 +413,18 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
         for k, act in enumerate(o.front_designs):
             end = f"\n(max {ends[0]})" if k == 0 else (f"\n(max {ends[1]})" if k == n - 1 else "")
             rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range),
-                         _moment_arm_text(run, plan, act), weights_of(plan.space if plan is not None else None)))
+                         _moment_arm_text(run, plan, act), weights_of(plan.space if plan is not None else None),
+                         _peaks(act)))
         if n:
             free = _free_text(plan).removeprefix("; ") if plan is not None else ""
             return (rows, f"Split of the total output along the Pareto front{f' ({free})' if free else ''}",
                     f"point of the Pareto front of {' and '.join(ends)} (numbered as in its figure)")
     return rows, "Optimal split of the total output", "design problem"
+
+
+def _peaks(act: Actuation) -> np.ndarray:
+    """Each actuator's limit to build, ``max(|lower|, |upper|)`` (F_max of a pull-only box [0, F_max])."""
+    return np.maximum(np.abs(act.lower), np.abs(act.upper))
 
 
 def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) -> str:
@@ -472,8 +478,22 @@ def _references(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> list[tup
                 break
         if len(vals) == 2 and all(np.isfinite(vals)):
             c = f", c_comp = {d.c_comp:.3g}" if isinstance(d.c_comp, float) and d.c_comp != 1.0 else ""
-            out.append((f"{d.name}{c}", vals[0], vals[1]))
+            out.append((f"{d.name}{c}{_other_total(run, plan, d)}", vals[0], vals[1]))
     return out
+
+
+def _other_total(run: StudyRun, plan: ProblemPlan, d: Design) -> str:
+    """``", total 150 N m, the front's 140"`` where a reference design spends another total than the front's budget
+    (counted with its budget weights): it then sits above or below the front for its total, not its split."""
+    space = plan.space
+    if space is None or space.budget is None:
+        return ""
+    w = dict(zip(space.start.names, np.asarray(space.budget_weights, dtype=float)))
+    spent = float(sum(w.get(a, 1.0) * r for a, r in zip(d.actuation.names, d.actuation.half_range)))
+    if abs(spent - space.budget) <= 1e-3 * space.budget:
+        return ""
+    unit = "" if weights_of(space) is not None else " " + limit_unit(run.study.study, d.actuation.names)
+    return f", total {spent:.4g}{unit}, the front's {space.budget:.4g}"
 
 
 def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.ParetoTable:

@@ -385,11 +385,13 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
     of each group's own actuators).
 
     ``problems`` is a list of ``(readable label, actuator names, half-ranges)``, or with a fourth element, a note
-    printed under the group (e.g. the optimal moment arms), and a fifth, the budget weights of its actuators (or
-    None): the shares are then of the weighted budget.
+    printed under the group (e.g. the optimal moment arms), a fifth, the budget weights of its actuators (or
+    None): the shares are then of the weighted budget, and a sixth, each actuator's limit to build (its peak,
+    F_max of a pull-only box), printed under its share: a share can fall while the limit grows.
     """
     notes = [p[3] if len(p) > 3 else "" for p in problems]
     weights = [p[4] if len(p) > 4 and p[4] is not None else None for p in problems]
+    peaks = [np.asarray(p[5], dtype=float) if len(p) > 5 and p[5] is not None else None for p in problems]
     problems = [(label, acts, np.asarray(r, dtype=float) * (1.0 if w is None else np.asarray(w, dtype=float)))
                 for (label, acts, r, *_), w in zip(problems, weights)]
     names: list[str] = []
@@ -418,10 +420,12 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
         st = series_style(k + 1)
         bars = ax.bar(x + (k - (per_group - 1) / 2) * width, shares, width, color=st["color"], label=a,
                       hatch=None if k + 1 < len(PALETTE) else "//", edgecolor="white", linewidth=0.5)
-        for b, s, (_, acts, _) in zip(bars, shares, problems):
+        for b, s, (_, acts, _), pk in zip(bars, shares, problems, peaks):
             if a in acts:  # a zero share is shown: the optimiser removed that actuator
-                ax.annotate(f"{s:.0f}", (b.get_x() + b.get_width() / 2, b.get_height()), ha="center", va="bottom",
-                            fontsize=7)
+                v = float(pk[list(acts).index(a)]) if pk is not None else 0.0
+                text = f"{s:.0f}" if pk is None else f"{s:.0f}\n{v:.0f}" if v >= 100 else f"{s:.0f}\n{v:.3g}"
+                ax.annotate(text, (b.get_x() + b.get_width() / 2, b.get_height()), ha="center", va="bottom",
+                            fontsize=7, linespacing=1.0)
         tops.extend(shares)
     chars = max(10, int(0.8 * fig.get_figwidth() * 72 / (0.56 * 8.0) / max(len(problems), 1)))
     ticks = [_wrap(f"{label}\n(" + (("half-range total " if len(t) == 1 else "half-range totals ")
@@ -432,10 +436,13 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
     ax.set_xticks(x, ticks, fontsize=8)
     ax.set_xlabel(xlabel)
     mixed = any(len(t) > 1 for t, w in zip(totals, weights) if w is None)
-    ax.set_ylabel("share of the total in each actuator's unit [%]" if mixed else
-                  "share of the total output [%]" if all(w is None for w in weights) else
-                  "share of the total output or budget [%]")
-    ax.set_ylim(0, min(105.0, max(10.0, 10.0 * np.ceil(1.15 * max(tops, default=0.0) / 10.0))))
+    ylabel = ("share of the total in each actuator's unit [%]" if mixed else
+              "share of the total output [%]" if all(w is None for w in weights) else
+              "share of the total output or budget [%]")
+    if any(pk is not None for pk in peaks):
+        ylabel += "\n(above each bar: the share, then the limit to build in its unit)"
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(0, min(112.0, max(10.0, 10.0 * np.ceil(1.22 * max(tops, default=0.0) / 10.0))))
     ax.grid(True, axis="y")
     ax.grid(False, axis="x")
     figure_legend(fig, *ax.get_legend_handles_labels(), title="actuator", loc="outside right upper", ncol=1)
