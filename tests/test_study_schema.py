@@ -179,6 +179,17 @@ def test_content_hash_ignores_spelling_but_not_values():
                                    "objectives": [{"measure": "MFE", "index": "w_v", "c_comp": 1.0},
                                                   {"measure": "MFE", "index": "w_v", "c_comp": 1.5}]}]),
      "optimize[0].objectives", "the two objectives are the same but for c_comp, which only scales the index"),
+    # keys a figure or the evaluation would ignore
+    (lambda d: d.update(evaluate={"measures": ["MFE"], "payload_mass": 2.0}),
+     "evaluate.payload_mass", "nothing in the study uses the IME"),
+    (lambda d: d.update(figures=[{"kind": "capability", "measure": "MFE", "posture": [30, 90],
+                                  "postures": [[0, 10]]}]),
+     "figures[0].postures", "postures is used by postures figures, not by a capability figure"),
+    (lambda d: d.update(figures=[{"kind": "indices", "measure": "MFE", "posture": [30, 90]}]),
+     "figures[0].posture", "posture is used by capability and polytope3d figures, not by an indices figure"),
+    (lambda d: d.update(optimize=[{"name": "p", "objective": {"measure": "MFE", "index": "w_v"}}],
+                        figures=[{"kind": "split", "measure": "MFE", "designs": ["case1"]}]),
+     "figures[0].designs", "designs is used by capability, polytope3d, postures and indices figures"),
     # keys a problem or objective of this kind would ignore
     (lambda d: d.update(optimize=[{"name": "p", "points": 5, "objective": {"measure": "MFE", "index": "w_v"}}]),
      "optimize[0].points", "only used by problems of kind pareto"),

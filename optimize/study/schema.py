@@ -1378,6 +1378,12 @@ SIZING_FIGURES = ("torques", "torque_speed", "binding")
 FIGURE_KINDS = ("capability", "polytope3d", "postures", "indices", "pareto", "split") + SIZING_FIGURES
 
 
+#: The figure kinds that read each optional key (the others would ignore it).
+_FIGURE_KEYS = {"posture": ("capability", "polytope3d"), "postures": ("postures",),
+                "designs": ("capability", "polytope3d", "postures", "indices"),
+                "measure": ("capability", "polytope3d", "postures", "indices")}
+
+
 class FigureSpec(StrictModel):
     """A figure of the report."""
 
@@ -1430,6 +1436,11 @@ class FigureSpec(StrictModel):
             problems.append(_keyed("problem", f"{_article(self.kind)} {self.kind} figure draws designs (designs: "
                                               "[...], optimum_<problem> for an optimum); problem names what a "
                                               "pareto, split or sizing figure draws"))
+        for key, kinds in _FIGURE_KEYS.items():  # a key the figure would ignore
+            if getattr(self, key) is not None and self.kind not in kinds:
+                which = " and ".join(kinds) if len(kinds) < 3 else ", ".join(kinds[:-1]) + f" and {kinds[-1]}"
+                problems.append(_keyed(key, f"{key} is used by {which} figures, not by "
+                                            f"{_article(self.kind)} {self.kind} figure, which would ignore it"))
         if self.trajectory is not None and self.kind not in ("torques", "torque_speed"):
             problems.append(_keyed("trajectory", "trajectory names the motion a torques or torque_speed figure "
                                                  f"draws; a {self.kind} figure has none"))
@@ -1591,11 +1602,22 @@ def _reference_problems(refs: _Refs, designs: list[tuple[int, "DesignSpec"]],
         out.append(_keyed("evaluate.payload_mass", "the IME needs a payload mass [kg] (the measures evaluated, by "
                                                    "default MFE, DME and IME, include it: give evaluate.payload_mass "
                                                    "or list evaluate.measures without IME)"))
+    if refs.payload_mass is not None and refs.measures is not None and "IME" not in refs.measures \
+            and len(problems) == len(refs.problems or []) and not any(_uses_ime(p) for _, p in problems) \
+            and not any(f.measure == "IME" for _, f in figures):
+        out.append(_keyed("evaluate.payload_mass", "payload_mass is the IME's payload and nothing in the study uses "
+                                                   "the IME (evaluate.measures, objectives, figures), so it would be "
+                                                   "ignored; a sizing requirement takes its own payload_mass"))
     out += _unique([p[0] for p in refs.problems or []], "optimize", "problem")
     for i, p in problems:
         out += _check_problem(refs, p, f"optimize[{i}]")
     out += _check_figures(refs, figures)
     return out
+
+
+def _uses_ime(p: "ProblemSpec") -> bool:
+    """Whether a problem's objectives include the IME (whose payload defaults to evaluate.payload_mass)."""
+    return any(o.measure == "IME" for o in ([p.objective] if p.objective is not None else []) + (p.objectives or []))
 
 
 def _check_design(d: DesignSpec, key: str, names: list[str]) -> list[PydanticCustomError]:
