@@ -97,7 +97,9 @@ of a study: unknown keys, wrong types and values out of range are then marked as
   report names those postures. The acceleration sets (DME, IME) are measured about the drift, the tip
   acceleration with no actuator torque (the paper's centre: under gravity, free fall), so their `w_m` is the
   acceleration available in every direction relative to falling, not from rest; for what a vertical arm can do at
-  rest, read the MFE.
+  rest, read the MFE. A sizing requirement's DME vertices are accelerations from rest (the vertex 0 is holding
+  still), so a design sized for a small DME box holds its weight, and its evaluated DME `w_m` is still measured
+  from free fall.
 - **Errors**: `actdesign check` and `run` report every problem of a file at once, one line each naming the key
   path (`actuators[1].limit: expected a positive number, got -1`), and exit with code 2. Names that refer to
   other entries are checked against the file; joint names, joint counts and joint limits against the arm.

@@ -1110,8 +1110,10 @@ class TaskSetSpec(StrictModel):
                                                 "report's binding requirements and prices")
     measure: Annotated[str, BeforeValidator(_choice(*MEASURES))] = Field(
         description="MFE (tip forces [N] on the environment, while the arm holds its weight), DME (tip "
-                    "accelerations [m/s^2]), IME (forces [N] on a held payload; needs payload_mass), velocity (tip "
-                    "velocities [m/s] against the actuators' speed limits, which are then sized)")
+                    "accelerations [m/s^2] from rest, the arm holding its weight: the vertex 0 is holding still, "
+                    "unlike the evaluated DME's w_m, measured from free fall), IME (forces [N] on a held payload; "
+                    "needs payload_mass), velocity (tip velocities [m/s] against the actuators' speed limits, which "
+                    "are then sized)")
     postures: Annotated[list[PostureSpec], BeforeValidator(_postures_input)] | None = Field(
         None, description="where the set is required: one posture set or a list of them, angles in DEGREES "
                           "(default: the study's postures)")
