@@ -491,3 +491,24 @@ def test_check_names_the_problems_of_every_design_problem_at_once(tmp_path):
         resolve_study(validate_study(data), source=path)
     keys = [k for k, _ in err.value.problems]
     assert keys == ["optimize[0].budget", "optimize[1]", "optimize[2].topologies[1]"], err.value.problems
+
+
+def test_a_wrong_value_does_not_hide_a_key_of_the_wrong_kind():
+    """A problem with an invalid objective value and keys its kind would ignore, and a figure with an invalid measure
+    and a key its kind would ignore: every problem in one round of check. The kind checks ran only once every value
+    was valid, so such a file took two or three rounds."""
+    data = copy.deepcopy(BASE)
+    data["optimize"] = [{"name": "p1", "budget": 3, "points": 5, "topologies": ["case1"],
+                         "objective": {"measure": "MFE", "index": "w_m", "representation": "polytope",
+                                       "c_comp": 2}},
+                        {"name": "s", "kind": "sizing", "candidates": ["case1"], "budget": -1,
+                         "requirements": {"task_sets": [{"measure": "MFE", "box": [1, 1]}]}}]
+    data["figures"] = [{"kind": "indices", "measure": "XYZ", "posture": [30, 90]}]
+    with pytest.raises(StudyError) as err:
+        validate_study(data)
+    keys = {k for k, _ in err.value.problems}
+    assert {"optimize[0].objective.c_comp", "optimize[0].points", "optimize[0].topologies", "optimize[1].budget",
+            "figures[0].measure", "figures[0].posture"} <= keys, err.value.problems
+    messages = dict(err.value.problems)
+    assert "only used by problems of kind pareto" in messages["optimize[0].points"]
+    assert "posture is used by capability and polytope3d figures" in messages["figures[0].posture"]

@@ -40,7 +40,7 @@ from __future__ import annotations
 import copy
 import math
 import re
-from typing import Annotated, Any, Literal, NamedTuple, Sequence, Union
+from typing import Annotated, Any, Literal, NamedTuple, Sequence, Union, cast
 
 from pydantic import (
     BaseModel,
@@ -535,6 +535,29 @@ class StrictModel(BaseModel):
         """Problems the whole-model checks find in the parts of ``data`` that are valid, when other parts are not
         (the checks of a valid model run after its fields; without this a wrong number would hide a wrong name)."""
         return []
+
+
+class _RawView:
+    """A mapping's keys read as a model's attributes, before validation: a key not given is its field's default
+    (None for the optional keys), ``model_fields_set`` the keys given. The whole-model checks that look at which
+    keys are present run on it when some value is invalid; a check that needs a validated value tests its type."""
+
+    def __init__(self, model: type[BaseModel], data: dict, **defaults: Any):
+        self._data, self._defaults, self._fields = data, defaults, model.model_fields
+        self.model_fields_set = set(data)
+
+    def __getattr__(self, name: str) -> Any:
+        if name in self._data:
+            return self._data[name]
+        if name in self._defaults:
+            return self._defaults[name]
+        field = self._fields.get(name)
+        if field is None:
+            raise AttributeError(name)
+        return None if field.is_required() else field.get_default(call_default_factory=True)
+
+    def _sizing_fits(self) -> list[PydanticCustomError]:  # what ProblemSpec._kind_problems calls on its self
+        return ProblemSpec._sizing_fits(cast("ProblemSpec", self))
 
 
 def _raise_all(errors: list[PydanticCustomError], data: Any) -> None:
@@ -1320,6 +1343,19 @@ class ProblemSpec(StrictModel):
 
     @model_validator(mode="after")
     def _kind_fits(self) -> "ProblemSpec":
+        _raise_all(self._kind_problems(), self)
+        return self
+
+    @classmethod
+    def _problems_despite(cls, data: dict) -> list[PydanticCustomError]:
+        """The keys this kind of problem would ignore or lacks, when another key is invalid: each is a problem of
+        its own (a wrong number hid a key of the wrong kind, and the file took another round of check)."""
+        if data.get("kind", "optimize") not in PROBLEM_KINDS:
+            return []
+        return ProblemSpec._kind_problems(cast("ProblemSpec", _RawView(cls, data, kind="optimize")))
+
+    def _kind_problems(self) -> list[PydanticCustomError]:
+        """Every key this kind of problem lacks or would ignore (on a model, or on a :class:`_RawView`)."""
         problems = []
         if self.kind == "sizing":
             problems += self._sizing_fits()
@@ -1336,8 +1372,8 @@ class ProblemSpec(StrictModel):
             problems.append(_keyed("objectives", "a pareto problem needs two objectives"))
         if self.kind == "pareto" and self.objective is not None:
             problems.append(_keyed("objective", "a pareto problem takes objectives (two), not objective"))
-        if self.kind == "pareto" and self.objectives is not None and len(self.objectives) == 2 \
-                and _same_but_scale(*self.objectives):
+        if self.kind == "pareto" and isinstance(self.objectives, list) and len(self.objectives) == 2 \
+                and all(isinstance(o, ObjectiveSpec) for o in self.objectives) and _same_but_scale(*self.objectives):
             problems.append(_keyed("objectives", "the two objectives are the same"
                                    + ("" if self.objectives[0] == self.objectives[1] else
                                       " but for c_comp, which only scales the index")
@@ -1349,8 +1385,7 @@ class ProblemSpec(StrictModel):
         if self.kind != "pareto" and "points" in self.model_fields_set:
             problems.append(_keyed("points", "points is only used by problems of kind pareto (the points of its "
                                              "front)"))
-        _raise_all(problems, self)
-        return self
+        return problems
 
     def _sizing_fits(self) -> list[PydanticCustomError]:
         """A sizing problem has requirements and candidates, and none of the keys of a budget problem."""
@@ -1363,13 +1398,14 @@ class ProblemSpec(StrictModel):
                           "cost, speed_cost, limit_bounds, speed_bounds, envelope, solver)")
                 for k in ("budget", "budget_weights", "objective", "objectives", "topologies", "free_alignment",
                           "fixed_column_norms", "ties", "start") if getattr(self, k) is not None]
-        sizes_speeds = self.requirements is not None and self.requirements.sizes_speeds
-        if self.envelope and not (self.requirements is not None and any(t.speed for t in
-                                                                         self.requirements.trajectories)):
+        if not isinstance(self.requirements, RequirementsSpec):  # missing, or invalid (its own errors)
+            return out
+        sizes_speeds = self.requirements.sizes_speeds
+        if self.envelope is True and not any(t.speed for t in self.requirements.trajectories):
             out.append(_keyed("envelope", "a torque-speed envelope needs a trajectory with speed: true (the "
                                           "actuator speeds it bounds)"))
         for k in ("speed_cost", "speed_bounds"):
-            if getattr(self, k) is not None and self.requirements is not None and not sizes_speeds:
+            if getattr(self, k) is not None and not sizes_speeds:
                 out.append(_keyed(k, f"{k} needs sized speeds: a velocity task set or a trajectory with speed: "
                                      "true"))
         return out
@@ -1423,6 +1459,18 @@ class FigureSpec(StrictModel):
 
     @model_validator(mode="after")
     def _needs(self) -> "FigureSpec":
+        _raise_all(self._kind_problems(), self)
+        return self
+
+    @classmethod
+    def _problems_despite(cls, data: dict) -> list[PydanticCustomError]:
+        """The keys this kind of figure lacks or would ignore, when another key is invalid (as for problems)."""
+        if data.get("kind") not in FIGURE_KINDS:
+            return []
+        return FigureSpec._kind_problems(cast("FigureSpec", _RawView(cls, data)))
+
+    def _kind_problems(self) -> list[PydanticCustomError]:
+        """Every key this kind of figure lacks or would ignore (on a model, or on a :class:`_RawView`)."""
         problems = []
         if self.kind in ("capability", "polytope3d", "indices") and self.measure is None:
             problems.append(_keyed("measure", f"{_article(self.kind)} {self.kind} figure needs a measure (MFE, DME "
@@ -1446,8 +1494,7 @@ class FigureSpec(StrictModel):
         if self.trajectory is not None and self.kind not in ("torques", "torque_speed"):
             problems.append(_keyed("trajectory", "trajectory names the motion a torques or torque_speed figure "
                                                  f"draws; a {self.kind} figure has none"))
-        _raise_all(problems, self)
-        return self
+        return problems
 
     @property
     def stem(self) -> str:
