@@ -522,3 +522,51 @@ def test_a_batch_starts_its_helper_processes_with_hangups_held():
     assert len(helpers) >= 2, proc.stdout  # the forkserver and the resource tracker
     for pid, blocked in helpers:
         assert int(blocked, 16) & (1 << (signal.SIGHUP - 1)), (pid, blocked)
+
+
+def test_a_users_folder_named_like_a_staging_folder_is_never_removed(tmp_path):
+    """The sweep of crashed writers' staging removed any ``.actdesign-*`` folder with a free ``.lock``, whatever it
+    held: a user's folder of that name lost its files. Only a folder named as a writer names it and holding only
+    what it stages is removed."""
+    for name in (".actdesign-abc", ".actdesign-" + "0123456789ab"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / ".lock").write_text("p")
+        (tmp_path / name / "important").write_text("keep")
+    _crash_a_writer(tmp_path, ".actdesign-", "res")  # a crashed writer's staging: removed
+    write_study_dir(tmp_path / "res", {"results.json": json.dumps({"study": {"content_hash": "ab" * 32}}).encode()})
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".actdesign-0123456789ab", ".actdesign-abc", "res"]
+    for name in (".actdesign-abc", ".actdesign-0123456789ab"):
+        assert (tmp_path / name / "important").read_text() == "keep"
+
+
+def test_run_through_a_users_link_above_out_writes_into_the_links_target(tmp_path):
+    """``results -> /scratch/results``: run computed the whole study, then refused to stage in a link (exit 2,
+    nothing written), while batch wrote through the same link. The link above ``--out`` is the user's: its target
+    gets the study folder; the link itself is kept."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    work = tmp_path / "work"
+    study = _study(work)
+    os.symlink("../scratch", work / "results")
+    proc = _cli("run", study, cwd=work)
+    assert proc.returncode == 0, proc.stderr
+    assert (scratch / "quick" / "report.md").is_file() and os.path.islink(work / "results")
+    assert "wrote results/quick/report.md" in proc.stdout
+
+
+def test_a_batch_never_overwrites_a_summary_the_user_edited(tmp_path):
+    """A user's notes added to summary.md were overwritten by the next batch (its marker recorded no hashes for the
+    summaries). The marker now holds their sha256: an edited summary is refused before any work, and kept."""
+    cfg = tmp_path / "cfg"
+    _study(cfg, "quick")
+    out = tmp_path / "b"
+    assert _cli("batch", cfg, "--out", out, "--jobs", "1").returncode == 0
+    doc = json.loads((out / MARKER).read_text())
+    for name in ("summary.csv", "summary.md"):
+        assert doc["sha256"][name] == hashlib.sha256((out / name).read_bytes()).hexdigest()
+    assert _cli("batch", cfg, "--out", out, "--jobs", "1").returncode == 0  # unedited: rerun as before
+    edited = (out / "summary.md").read_text() + "\nMY NOTES\n"
+    (out / "summary.md").write_text(edited)
+    proc = _cli("batch", cfg, "--out", out, "--jobs", "1")
+    _one_line_refusal(proc, "summary.md was changed since actdesign wrote it")
+    assert (out / "summary.md").read_text() == edited

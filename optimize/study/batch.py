@@ -47,6 +47,7 @@ from .output import (
     check_out_dir,
     check_study_dirs,
     current_hash,
+    kept_summaries,
     mark_folder,
     write_file_atomic,
     write_study_dir,
@@ -298,7 +299,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
         with contextlib.suppress(OSError):
             out.rmdir()  # only if empty (created by the check)
         raise
-    mark_folder(out, "batch")
+    mark_folder(out, "batch", kept_summaries(out))  # their hashes kept: a batch stopped early still sees an edit
     entries: dict[str, BatchEntry] = {}
     todo = []
     total = len(studies)
@@ -327,8 +328,10 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
         dask.close()
     report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
     csv_text, md_text = render_summary(report)
-    write_file_atomic(out / "summary.csv", csv_text.encode())
-    write_file_atomic(out / "summary.md", md_text.encode())
+    summaries = {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()}
+    for name, data in summaries.items():
+        write_file_atomic(out / name, data)
+    mark_folder(out, "batch", summaries)  # their sha256, so that a user's later edit is never overwritten
     return report
 
 

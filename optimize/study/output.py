@@ -29,6 +29,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
 import stat
@@ -234,6 +235,38 @@ def _unreplaceable(folder: Path) -> tuple[str, str] | None:
     return next((f for f in found if not any(g[0].startswith(f[0] + "/") for g in found)), None)
 
 
+#: The files a batch folder's marker records the sha256 of (written at the end of each batch).
+SUMMARY_FILES = ("summary.csv", "summary.md")
+
+
+def edited_summaries(folder: Path) -> list[str]:
+    """The summaries of a batch folder of ours whose content differs from the sha256 its marker recorded (a user
+    edited them; a batch would overwrite them), or that are no longer regular files. A marker without their hashes
+    (an earlier version's, or a batch interrupted before its first summary) is trusted."""
+    doc = _marker(folder)
+    hashes = doc.get("sha256") if doc is not None else None
+    if not isinstance(hashes, dict):
+        return []
+    out = []
+    for name in SUMMARY_FILES:
+        if name in hashes and os.path.lexists(folder / name):
+            data = _read_regular(folder / name)
+            if data is None or _sha256(data) != hashes[name]:
+                out.append(name)
+    return out
+
+
+def kept_summaries(folder: Path) -> dict[str, bytes]:
+    """The summaries of a batch folder as they are (checked unedited by :func:`check_out_dir`), so that re-marking
+    the folder at the start of a batch keeps their hashes."""
+    kept = {}
+    for name in SUMMARY_FILES:
+        data = _read_regular(folder / name)
+        if data is not None:
+            kept[name] = data
+    return kept
+
+
 def _unreplaceable_text(folder: Path, found: tuple[str, str]) -> str:
     rel, why = found
     if why == "changed":
@@ -280,6 +313,7 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
     folder is then removed again). Too long names, paths under ``/proc`` and read-only places are refused here.
     """
     out = Path(os.path.abspath(out))
+    out = Path(os.path.realpath(out.parent)) / out.name  # a link the user made above it (results -> /scratch/...)
     _check_path(out, key)
     if kind == "study":
         cwd = Path(os.path.abspath(os.getcwd()))
@@ -294,6 +328,10 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
         _refuse_foreign(out, key, kind)
         if kind == "batch":
             _check_staging_root(out, key)
+            edited = edited_summaries(out)
+            if edited:
+                raise StudyError(key, f"{out / edited[0]} was changed since actdesign wrote it, and a batch would "
+                                      "overwrite it; move it away (or give another --out) to keep it")
         # a batch, or a user's empty folder, is written into; a study folder of ours is replaced from its parent
         _probe(out if kind == "batch" or _kind(out) == "empty" else out.parent, key)
         return out
@@ -420,14 +458,14 @@ class Staging:
         except OSError:
             return
         for name in names:
-            if not name.startswith(prefix) or (prefix and name.startswith(f"{prefix}probe-")):
+            if not re.fullmatch(re.escape(prefix) + r"[0-9a-f]{12}(\.new)?", name):  # the names __enter__ gives
                 continue
             p = parent / name
             try:
                 st = os.lstat(p)
             except OSError:
                 continue
-            if not stat.S_ISDIR(st.st_mode) or not os.path.lexists(p / _LOCK):
+            if not stat.S_ISDIR(st.st_mode) or not os.path.lexists(p / _LOCK) or not _only_staged(p):
                 continue
             if name.endswith(".new"):
                 if time.time() - st.st_mtime > 3600:
@@ -513,6 +551,17 @@ def write_file_atomic(path: Path, data: bytes) -> None:
             os.unlink(tmp)
         raise
     _fsync_dir(path.parent)
+
+
+def _only_staged(folder: Path) -> bool:
+    """Whether a folder holds only what a staging folder does: its lock and the folders :meth:`Staging.folder` made
+    (``NAME.<8 hex>``); a user's folder that happens to look like one is never removed."""
+    try:
+        with os.scandir(folder) as it:
+            return all(e.name == _LOCK or (e.is_dir(follow_symlinks=False)
+                                           and re.fullmatch(r".+\.[0-9a-f]{8}", e.name) is not None) for e in it)
+    except OSError:
+        return False
 
 
 def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
