@@ -13,6 +13,15 @@ polygon share it), add each support point lying beyond its facet by more than ``
 whose support is within ``tol`` is final (it is a face of P up to ``tol``). When no facet gains a point the inner hull
 is P: every facet inequality holds on P (it is a support up to ``tol``) and every vertex is in P (a support point).
 
+**Thin sets.** On a long thin set tilted off the axes every start direction can find one of the same two opposite
+vertices (a 5-link arm's force set near a stretched posture), so the start points lie on a line (or a plane for
+k = 3) and have no hull. Then :func:`_span_start` asks for the supports along both signs of an orthonormal basis of
+the complement of their span, and repeats until the points span the task space; only a set whose width along some
+complement direction, :math:`h_P(c) + h_P(-c)`, is at most ``tol`` times its size is flat (SingularPostureError):
+the supports cannot tell it from its projection. Start points that span are used as found. As everywhere, the
+facets are final to ``tol`` times the set's size, so a set only a few ``tol`` thick has its area right to that
+distance times its perimeter, not to ``tol`` relative (a 3-link arm's velocity set 4e-11 of its size thick: 16% low).
+
 **Joggled early rounds.** While many points are new in a round (more than an eighth, from :data:`JOGGLE_FROM` points
 on) the hull only has to say which directions to probe next, so it is built with qhull's ``QJ`` (joggled input, no
 facet merging: about half the time of an exact hull on these coplanar-rich sets) and each triangle's plane is
@@ -130,6 +139,32 @@ def _build(hull, pts, fresh, name, k, *, joggle: bool = False, was_joggled: bool
     return hull
 
 
+def _span_start(oracle: SupportOracle, pts, R, Ws, k: int, tol: float, name: str):
+    """The start points ``pts`` (rows ``R``, warm starts ``Ws``) with supports added along both signs of an
+    orthonormal basis of the complement of their span until they span the k-D task space (see the module docstring:
+    thin sets); SingularPostureError when the set's width along a complement direction is at most ``tol`` times
+    its size. Points that already span are returned unchanged. Returns ``pts, [R, ...], Ws, supports, fallbacks``."""
+    rows, supports, nfb = [R], 0, 0
+    for _ in range(k):  # a pass that does not raise adds the set's width along every thin axis
+        c = pts - pts.mean(axis=0)
+        axes = np.linalg.svd(c)[2]  # (k, k) orthonormal rows: the span's principal axes, then its complement
+        spread = np.ptp(c @ axes.T, axis=0)
+        scale = float(np.max(np.linalg.norm(c, axis=1)))
+        thin = spread <= tol * scale
+        if not np.any(thin):
+            break
+        C = axes[thin]
+        D = np.concatenate([C, -C])
+        pn, Rn, Wn, fb = oracle(D, Ws[np.argmax(D @ pts.T, axis=1)])  # warm: the start point furthest along d
+        supports, nfb = supports + len(D), nfb + fb
+        width = np.sum(C * (pn[: len(C)] - pn[len(C):]), axis=1)  # h(c) + h(-c)
+        if np.any(width <= tol * max(scale, float(np.max(width)))):  # exact supports: P is flat along that c
+            raise SingularPostureError(f"the {name} set is flat (its supports do not span the {k}-D task space)")
+        pts, Ws = np.concatenate([pts, pn]), np.concatenate([Ws, Wn])
+        rows.append(Rn)
+    return pts, rows, Ws, supports, nfb
+
+
 def _planes(hull, pts: np.ndarray, joggled: bool) -> tuple[np.ndarray, np.ndarray]:
     """Unit outward normals (F, k) and offsets (F,) of the hull's facets; of a joggled hull, recomputed from the
     exact points of each triangle (oriented as qhull's), so that the triangles of one exact polygon share a plane."""
@@ -165,8 +200,8 @@ def iterative_hull(oracle: SupportOracle, k: int, *, tol: float, max_rounds: int
     """
     dirs = start_directions(k, extra)
     pts, R, Ws, nfb = oracle(dirs, None)
-    rows = [R]  # the realisation rows of pts, gathered once at the end
-    supports, rounds = len(dirs), 0
+    pts, rows, Ws, more, fb = _span_start(oracle, pts, R, Ws, k, tol, name)  # rows: of pts, gathered at the end
+    supports, rounds, nfb = len(dirs) + more, 0, nfb + fb
     final = np.zeros(0, dtype=np.int64)  # the planes found final (a support in their normal is on them), by key
     hull, key_scale = None, 0.0
     fresh, joggled = pts, False
