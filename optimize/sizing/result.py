@@ -20,10 +20,16 @@ from ..solution import Certificate, Solution
 from .problem import SizingProblem, Targets
 from .requirements import TaskSetRequirement, TrajectoryRequirement
 
-__all__ = ["Binding", "Price", "SizingResult", "SizingComparison", "BINDING_RTOL", "MAX_BINDING"]
+__all__ = ["Binding", "Price", "SizingResult", "SizingComparison", "BINDING_RTOL", "PRICE_RTOL", "ACTIVE_RTOL",
+           "MAX_BINDING"]
 
-#: a constraint binds where its dual exceeds this fraction of the largest dual
+#: a constraint binds where its dual exceeds this fraction of the largest dual (of the requirements that bind)
 BINDING_RTOL = 1e-6
+#: A requirement's price (d cost / d scale) at most this fraction of the cost (or the duality gap, if larger) is the
+#: solver's rounding of 0: scaling the requirement does not move the cost (the report leaves such prices out too).
+PRICE_RTOL = 1e-6
+#: A constraint whose slack at the sized limits exceeds this fraction of its capacity is met with margin (inactive).
+ACTIVE_RTOL = 1e-6
 #: A limit below this share of the sum of the limits is an interior-point zero: the actuator is sized to zero, not
 #: built, and never "at its limit" (the study report's "not needed": ``optimize.study.recommend.VANISHED_SHARE``).
 SIZED_TO_ZERO_SHARE = 1e-6
@@ -156,8 +162,29 @@ class SizingResult:
 
     @cached_property
     def binding(self) -> tuple[Binding, ...]:
-        """The binding constraints, largest dual first (at most :data:`MAX_BINDING`)."""
-        return _bindings(self.problem, self.solution.extras, self.limits)
+        r"""The binding constraints, largest dual first (at most :data:`MAX_BINDING`); empty where no requirement
+        holds the cost up (every limit set by its limit bound, the requirements met with margin).
+
+        A constraint :math:`g_j \le 0` binds where its dual :math:`y_j` is a price of the optimum, not the
+        interior-point solver's residue: Clarabel ends with :math:`y_j s_j \approx \mu > 0` on every constraint
+        (:math:`s_j` its slack), so a constraint met with margin keeps a small positive dual. That residue is small
+        in absolute terms, against the cost, however large it is against the other duals; so a constraint binds
+        where
+
+        * its dual exceeds :data:`BINDING_RTOL` of the largest dual of the constraints that pass the next test, and
+        * its requirement is **priced**: :math:`|\partial\,\text{cost} / \partial s| > \max(\epsilon\,
+          |\text{cost}|, \text{gap})` with :math:`\epsilon` = :data:`PRICE_RTOL` and the duality gap of the
+          certificate (scaling the requirement's demand by :math:`s` moves the cost by more than the solver's
+          rounding), **or** the constraint is **active**: its slack at the sized limits is at most
+          :data:`ACTIVE_RTOL` of its capacity (a facet row's :math:`\sum_i |c_{ji}| L_i`, the largest limit for a
+          box, RMS or speed row), complementary slackness read from the primal side. The second covers what the
+          price cannot see: a requirement held by its fixed part alone (the arm's own weight on a hold with no
+          demand, a trajectory's own actuator speeds). Speed rows of required tip velocities with a null space
+          (their joint velocities are solver variables) are judged by the price alone.
+
+        When every price is ~0 and every constraint slack (the limits on their lower bounds, today's actuators
+        already stronger than asked), nothing binds: the bounds, not the requirements, set the limits."""
+        return _bindings(self.problem, self.solution, self.limits)
 
     @cached_property
     def forces(self) -> dict[str, np.ndarray]:
@@ -218,15 +245,18 @@ def _decode(problem: SizingProblem, i: int, sample: int) -> tuple[int, int | Non
     return p, k
 
 
-def _bindings(problem: SizingProblem, extras, L: np.ndarray) -> tuple[Binding, ...]:
-    """Every constraint with a positive dual, merged per (requirement, kind, sample), largest first."""
-    found = _positive_duals(problem, extras, L)
+def _bindings(problem: SizingProblem, solution: Solution, L: np.ndarray) -> tuple[Binding, ...]:
+    """Every constraint with a positive dual of a priced requirement or that is active, merged per (requirement,
+    kind, sample), largest first (:attr:`SizingResult.binding`)."""
+    extras = solution.extras
+    priced = _priced(solution, len(problem.requirements))
+    found = {key: v for key, v in _positive_duals(problem, extras, L).items() if priced[key[0]] or v[2]}
     if not found:
         return ()
     names = problem.start.names
     top = max(v[1] for v in found.values())
     out = []
-    for (i, kind, sample), (acts, dual) in sorted(found.items(), key=lambda kv: -kv[1][1]):
+    for (i, kind, sample), (acts, dual, _) in sorted(found.items(), key=lambda kv: -kv[1][1]):
         if dual <= BINDING_RTOL * top:
             continue
         where = "the whole trajectory" if sample is None else problem.where(i, sample)
@@ -238,38 +268,82 @@ def _bindings(problem: SizingProblem, extras, L: np.ndarray) -> tuple[Binding, .
     return tuple(out)
 
 
+def _priced(solution: Solution, G: int) -> np.ndarray:
+    """(G,) whether each requirement's price exceeds the solver's rounding of 0 (:data:`PRICE_RTOL` of the cost,
+    or the duality gap where larger)."""
+    per = np.abs(np.asarray(solution.extras.get("prices", np.zeros(G)), dtype=float).reshape(-1))
+    if per.size != G:
+        return np.ones(G, dtype=bool)  # no price per requirement (a margin model): every one may bind
+    gap = solution.certificate.duality_gap
+    floor = max(PRICE_RTOL * abs(float(solution.value)), float(gap) if gap is not None and np.isfinite(gap) else 0.0)
+    return per > floor
+
+
 def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple, list]:
+    """(requirement, kind, sample) -> [actuators at their limit, the sum of the positive duals, whether any of those
+    constraints is active at the limits ``L`` (:data:`ACTIVE_RTOL`)]."""
     names = problem.start.names
     found: dict[tuple, list] = {}
     built = L > SIZED_TO_ZERO_SHARE * float(np.sum(L))  # an actuator sized to 0 is not built
+    tol = ACTIVE_RTOL * float(np.max(L, initial=0.0))  # the solver works to the largest limit
 
-    def add(i: int, kind: str, sample: int | None, acts, dual: float) -> None:
-        entry = found.setdefault((i, kind, sample), [set(), 0.0])
+    def add(i: int, kind: str, sample: int | None, acts, dual: float, active: bool) -> None:
+        entry = found.setdefault((i, kind, sample), [set(), 0.0, False])
         entry[0].update(acts)
         entry[1] += dual
+        entry[2] = entry[2] or bool(active)
 
     for rows, y in zip(problem.facets, extras["facet_duals"]):
+        slack = rows.coeff @ L - (rows.fixed + rows.demand)
+        active = slack <= ACTIVE_RTOL * (np.abs(rows.coeff) @ L)
         for j in np.flatnonzero(y > 0):
             acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & built)}
-            add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]))
-    for blk, duals in zip(problem.forces, extras["block_duals"]):
+            add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]), active[j])
+    forces = extras.get("block_forces") or [None] * len(problem.forces)
+    for blk, duals, U in zip(problem.forces, extras["block_duals"], forces):
         hi, lo = duals[0], duals[1]
-        both = hi + lo * (problem.lower_shape != 0)  # resting at a zero lower bound is not being at a limit
+        at_hi = at_lo = np.zeros(hi.shape, dtype=bool)
+        at_rms = np.zeros(hi.shape[1], dtype=bool)
+        if U is not None:
+            U = np.asarray(U, dtype=float).reshape(hi.shape)
+            at_hi, at_lo = blk.upper * L - U <= tol, U - blk.lower * L <= tol
+            if blk.rms is not None:
+                at_rms = blk.rms * L - np.sqrt(blk.weights @ U ** 2) <= tol
+        lower = problem.lower_shape != 0  # resting at a zero lower bound is not being at a limit
+        both = hi + lo * lower
+        active = ((hi > 0) & at_hi) | ((lo > 0) & lower & at_lo)
         for t, a in np.argwhere((both > 0) & built[None, :]):
-            add(blk.requirement, "peak", int(t), {names[a]}, float(both[t, a]))
+            add(blk.requirement, "peak", int(t), {names[a]}, float(both[t, a]), active[t, a])
         if len(duals) > 2:
             for a in np.flatnonzero((duals[2] > 0) & built):
-                add(blk.requirement, "rms", None, {names[a]}, float(duals[2][a]))
+                add(blk.requirement, "rms", None, {names[a]}, float(duals[2][a]), at_rms[a])
+    V = extras.get("speed_limits")
+    v_tol = ACTIVE_RTOL * float(np.max(V, initial=0.0)) if V is not None else 0.0
     for sblk, duals in zip(problem.speeds, extras["speed_duals"]):
         both = duals[0] + duals[1]
+        at = _speeds_at_limit(problem, sblk, V, v_tol, both.shape)
         for s, a in np.argwhere(both > 0):
-            add(sblk.requirement, "speed", int(s), {names[a]}, float(both[s, a]))
+            add(sblk.requirement, "speed", int(s), {names[a]}, float(both[s, a]), at[s, a])
     floor = extras.get("floor_dual")
     if floor is not None and problem.speed_floor_sample is not None:
         for a in np.flatnonzero(floor > 0):
             i, t = problem.speed_floor_sample[a]
-            add(int(i), "speed", int(t), {names[a]}, float(floor[a]))
+            active = (V is not None and problem.speed_floor is not None
+                      and V[a] - problem.speed_floor[a] <= v_tol)
+            add(int(i), "speed", int(t), {names[a]}, float(floor[a]), active)
     return found
+
+
+def _speeds_at_limit(problem: SizingProblem, blk, V, tol: float, shape) -> np.ndarray:
+    r"""(S, m) where a speed block's actuator speeds :math:`|a_i^T\dot q_s|` reach the speed limits ``V``: known
+    only where the joint velocities are data (no null space); elsewhere ``False`` (the price decides)."""
+    if V is None or blk.null.shape[2]:
+        return np.zeros(shape, dtype=bool)
+    if blk.alignment is None:
+        speeds = blk.base @ problem.alignment
+    else:
+        speeds = np.einsum("sj,sjm->sm", blk.base, blk.alignment)
+    return np.asarray(V, dtype=float) - np.abs(speeds) <= tol
 
 
 def _forces(problem: SizingProblem, extras, L: np.ndarray) -> dict[str, np.ndarray]:

@@ -704,7 +704,10 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
             btips.append(np.atleast_1d(rs.arm.forward_kinematics(q))[list(axes)])
             if len(seen) >= MAX_BINDING_DRAWN:
                 break
-        panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2), keys=tuple(seen))
+        empty = ("no requirement binds: the limit bounds set the limits" if not res.binding else
+                 "no binding posture (RMS or speed only)")
+        panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2), keys=tuple(seen),
+                                          empty_text=empty)
     return plots.fig_binding_workspace(panels, xy_labels, title=f"{title} (problem {o.name}; arm drawn at the binding "
                                                                  "postures, largest price first)",
                                        notes=[note] if note else [])

@@ -700,6 +700,7 @@ class BindingPanel:
     labels: Sequence[str]
     binding_tips: np.ndarray
     keys: Sequence[Hashable] = ()
+    empty_text: str = "no binding posture (RMS or speed only)"  # what a panel without binding postures says
 
 
 @styled
@@ -733,7 +734,7 @@ def fig_binding_workspace(panels: Mapping[str, BindingPanel], labels_xy: tuple[s
         ax.set_ylabel(labels_xy[1])
         ax.set_title(name, fontsize=9.0)
         if not pn.labels:
-            ax.text(0.5, 0.05, "no binding posture (RMS or speed only)", transform=ax.transAxes, ha="center",
+            ax.text(0.5, 0.05, pn.empty_text, transform=ax.transAxes, ha="center",
                     fontsize=8, color="0.4")
         ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), fontsize=7, frameon=False)
     set_title(fig, title + ("\n" + "; ".join(notes) if notes else ""))

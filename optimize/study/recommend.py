@@ -6,7 +6,11 @@ Written from the results document alone (``results.json``), like the rest of the
   the multi-joint actuators), its value, its gain over the start design, over the baseline as given and over the
   *fair* reference (the baseline's actuators optimised for the same objective on the same budget and bounds), the
   postures that bind a worst-case objective, what it loses on the other evaluated measures;
-* **topologies**: the best topology with its split and its margin over the next;
+* **topologies**: the best topology with its split and its margin over the next; where it beats a topology with
+  fewer actuators by only a small gain (:data:`NO_GAIN` to :data:`SMALL_GAIN`, the rule of an optimum against its
+  fair reference), the headline and a "Small gain" line say that building the simpler one costs only that much;
+* **sizing**: the cheapest candidate, its limits, what binds (or that nothing does: the limit bounds set every
+  limit) and the prices of its requirements;
 * **pareto**: the front's two ends and its balanced point (the largest :math:`\min_i \hat f_i`, with
   :math:`\hat f_i` each objective scaled to [0, 1] over the front), with their moment arms;
 * a failed problem: its error and what to try.
@@ -22,7 +26,7 @@ from typing import Any
 
 from manipulability import vocabulary
 from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
-from optimize.sizing.result import SIZED_TO_ZERO_SHARE
+from optimize.sizing.result import PRICE_RTOL, SIZED_TO_ZERO_SHARE
 
 __all__ = ["recommendation", "index_unit", "actuation_moment_arms", "at_bounds_text", "pareto_points", "failed_points",
            "sizing_limits_text", "binding_text", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
@@ -219,6 +223,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): `{d['name']}` is the best by this objective, but "
              f"**it cannot hold the arm against gravity** at {_postures_text(doc, unheld)}: build it only if those "
              "postures need not be held, else add an objective or a requirement that holds them.", ""]
+    elif fair is not None and _small_gain(fair) and _extra_actuators(d, ref.get("actuators") or {}):
+        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`, a small gain: "
+             f"{100 * (fair - 1):.1f} % over the fair reference, the baseline `{ref['design']}`'s actuators with their "
+             "own best split (below).", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
@@ -254,15 +262,14 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
                  f"the same budget and bounds: limits {split} "
                  f"{(designs.get(ref['design']) or d).get('limit_unit', LIMIT_UNIT)}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
-        extra = [a["name"] for a in d["actuators"] if a["name"] not in ref["actuators"]
-                 and a["half_range"] > VANISHED_SHARE * max(d["total_output"], 1e-300)]
+        extra = _extra_actuators(d, ref["actuators"])
         named = f"{'s' if len(extra) > 1 else ''} {', '.join(f'`{a}`' for a in extra)}"
         if fair is not None and 1 - RANKING_RTOL <= fair < 1 + NO_GAIN and extra:
             L.append(f"- **No gain**: with the extra actuator{named} the optimum is "
                      + (f"{100 * (1 - fair):.2g} % below" if fair < 1 else f"within {100 * NO_GAIN:g} % of")
                      + " the fair reference: the baseline's actuators with the fair reference's limits do as well, "
                        "with fewer actuators to build.")
-        elif fair is not None and 1 + NO_GAIN <= fair < 1 + SMALL_GAIN and extra:
+        elif fair is not None and _small_gain(fair) and extra:
             L.append(f"- **Small gain**: the extra actuator{named} add{'' if len(extra) > 1 else 's'} only "
                      f"{100 * (fair - 1):.1f} % over the fair reference; unless "
                      f"{'they cost' if len(extra) > 1 else 'it costs'} little to build, the baseline's actuators with "
@@ -277,6 +284,20 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     L += _exact_check(doc, d["name"], measure, rep, index)
     L.append(_losses_line(doc, d["name"]))
     return L + [""]
+
+
+def _small_gain(ratio: float) -> bool:
+    """Whether ``ratio`` (a design's value over a simpler one's) is a small gain: at least :data:`NO_GAIN` and below
+    :data:`SMALL_GAIN` above 1, one rule for an optimum against its fair reference and a topology against a simpler
+    one."""
+    return 1 + NO_GAIN <= ratio < 1 + SMALL_GAIN
+
+
+def _extra_actuators(d: dict, others) -> list[str]:
+    """The actuators of design document ``d`` built (above :data:`VANISHED_SHARE` of its total output) and not among
+    ``others`` (names)."""
+    return [a["name"] for a in d["actuators"] if a["name"] not in others
+            and a["half_range"] > VANISHED_SHARE * max(d["total_output"], 1e-300)]
 
 
 def _free_actuators(p: dict, d: dict) -> dict:
@@ -330,11 +351,18 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     best = _fewest_of_the_tied(ranking, values, designs, p["name"])
     tied = [t for t in ranking if t != best and (r := _ratio(values.get(best), values.get(t))) is not None
             and abs(r - 1) <= RANKING_RTOL]
-    verdict = f"build topology `{best}`" + (
-        f": it ties with {', '.join(f'`{t}`' for t in tied)} (within {100 * RANKING_RTOL:g} %) and has the fewest "
-        "actuators to build" if tied else "")
-    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): {verdict}.", ""]
     d = designs.get(f"optimum_{p['name']}_{best}")
+    simpler, extra = _simpler_topology(ranking, values, designs, p["name"], best)
+    gain = _ratio(values.get(best), values.get(simpler)) if simpler else None
+    if tied:
+        verdict = (f"build topology `{best}`: it ties with {', '.join(f'`{t}`' for t in tied)} (within "
+                   f"{100 * RANKING_RTOL:g} %) and has the fewest actuators to build")
+    elif gain is not None:
+        verdict = (f"build topology `{best}`, a small gain: {100 * (gain - 1):.1f} % over topology `{simpler}`, "
+                   "which has fewer actuators (each topology with its own best split, below)")
+    else:
+        verdict = f"build topology `{best}`"
+    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): {verdict}.", ""]
     if d:
         L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
         if d.get("cannot_hold"):
@@ -343,7 +371,36 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
         f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
         for other in ranking if other != best) + ", each topology with its own optimal split on the same budget "
                                                  "and bounds.")
+    if gain is not None:
+        named = f"{'s' if len(extra) > 1 else ''} {', '.join(f'`{a}`' for a in extra)}"
+        pct = f"{100 * (gain - 1):.1f} %"
+        L.append(f"- **Small gain**: the extra actuator{named} add{'' if len(extra) > 1 else 's'} only {pct} over "
+                 f"topology `{simpler}` ({_with_unit(values.get(simpler), unit)}): building `{simpler}`, with fewer "
+                 f"actuators, costs only that {pct}; unless {'they cost' if len(extra) > 1 else 'it costs'} little to "
+                 f"build, `{simpler}` with its own best split does nearly as well.")
     return L + [""]
+
+
+def _simpler_topology(ranking: list, values: dict, designs: dict, problem: str, best: str) -> tuple[str | None, list]:
+    """The topology with the fewest actuators (the first of the ranking among equals) that has fewer actuators than
+    ``best`` and that ``best`` beats by only a small gain (:func:`_small_gain`, the rule of an optimum against its
+    fair reference), with the actuators ``best`` builds that it lacks; ``(None, [])`` where there is none."""
+    def doc(name: str) -> dict:
+        return designs.get(f"optimum_{problem}_{name}") or {}
+
+    def size(name: str) -> int:
+        return len(doc(name).get("actuators", [])) or 10 ** 6
+
+    d = doc(best)
+    if not d:
+        return None, []
+    near = [t for t in ranking if size(t) < size(best)
+            and (r := _ratio(values.get(best), values.get(t))) is not None and _small_gain(r)
+            and _extra_actuators(d, {a["name"] for a in doc(t).get("actuators", [])})]
+    if not near:
+        return None, []
+    simpler = min(near, key=lambda t: (size(t), ranking.index(t)))
+    return simpler, _extra_actuators(d, {a["name"] for a in doc(simpler)["actuators"]})
 
 
 def _fewest_of_the_tied(ranking: list, values: dict, designs: dict, problem: str) -> str:
@@ -509,6 +566,8 @@ def _requirement_text(r: dict) -> str:
                 "to come closer)"
                 if r.get("ball_radius") is not None else
                 f"{r['measure']} set of {len(r['vertices'])} vertices [{r['unit']}]")
+        if r["measure"] == "DME":  # not the evaluated DME's reference (free fall)
+            what += ", accelerations from rest"
         return f"`{r['name']}` ({what} at {r['count']} postures{payload})"
     extra = [f"{r['count']} samples" + (f" over {_num(r['duration'])} s" if r.get("duration") is not None else "")]
     if r.get("payload_mass"):
@@ -546,7 +605,7 @@ def binding_text(b: dict) -> str:
 def _price_lines(c: dict, unit: str) -> list[str]:
     """What 1 % more of each requirement costs, dearest first; a price below a millionth of the cost is the solver's
     rounding of 0 (the requirement does not bind) and is left out."""
-    floor = 1e-6 * abs(float(c.get("cost", 0.0)))
+    floor = PRICE_RTOL * abs(float(c.get("cost", 0.0)))
     return [f"1 % more of `{name}` costs {_num(p['one_percent'])} {unit}"
             + (f" ({_num(p['per_unit'])} {unit} per {p['unit']})" if p.get("unit") and p.get("per_unit") is not None
                else "")
@@ -625,10 +684,24 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
         more = best.get("binding_count", len(shown)) - len(shown)
         L.append(f"- Binding requirements of `{best['name']}` (largest price first): " + "; ".join(
             binding_text(b) for b in shown) + (f"; and {more} more" if more > 0 else "") + ".")
+    elif "binding" in best:
+        L.append(_none_binds_text(best))
     prices = _price_lines(best, unit)
     if prices:
         L.append(f"- Prices (what a stiffer requirement costs `{best['name']}`): " + "; ".join(prices) + ".")
     return L + [""]
+
+
+def _none_binds_text(c: dict) -> str:
+    """The line of a sized candidate no requirement binds (:attr:`optimize.sizing.SizingResult.binding` empty: every
+    price the solver's rounding of 0 and no constraint tight): what sets its limits then."""
+    on_bound = {b["actuator"] for b in c.get("at_bounds") or [] if b.get("side") == "lower"}
+    on_bound |= set(c.get("not_needed") or [])  # sized to 0: at the bound 0
+    prices = "each requirement's price is the solver's rounding of 0: a little more of any would not raise the cost"
+    if set(c["actuators"]) <= on_bound:
+        return (f"- No requirement binds `{c['name']}`: the limit bounds set every limit; the requirements hold with "
+                f"margin ({prices}).")
+    return f"- No requirement binds `{c['name']}` ({prices}, and no constraint with a dual is tight)."
 
 
 def _sizing_bounds_text(c: dict) -> str:
