@@ -426,6 +426,18 @@ def test_unreachable_task_point():
     assert e.key == "postures[0].points[0]" and "did not reach" in e.message
 
 
+def test_every_unreachable_task_point_is_named_at_once():
+    """Only the first unreachable point was named; the paper arm (l1 = l2 = 1 m) reaches radii from 0 to 2 m, so
+    points at 2.5, 3.2 and 5 m from the shoulder cannot be met and the others can."""
+    data = copy.deepcopy(BASE)
+    points = [[1.2, 0.8], [2.5, 0.0], [1.0, 1.0], [0.0, 3.2], [-4.0, 3.0]]
+    data["postures"] = {"type": "task_points", "points": points}
+    e = _error(lambda d: None, data)
+    far = [i for i, pt in enumerate(points) if np.hypot(*pt) > 2.0]
+    assert [k for k, _ in e.problems] == [f"postures[0].points[{i}]" for i in far]
+    assert all("did not reach" in m for _, m in e.problems)
+
+
 def test_reduced_mode_shrinks_postures_and_starts():
     data = copy.deepcopy(BASE)
     data["postures"]["sweep"]["num"] = 179

@@ -245,6 +245,7 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
         q0 = np.clip(q0, lo, hi)
     out = np.empty((len(spec.points), n))
     q = q0
+    unmet: list[tuple[str, str]] = []  # every point that cannot be met, not only the first
     for p, point in enumerate(spec.points):
         if len(point) != dim:
             raise StudyError(f"{k}.points[{p}]", f"expected {dim} coordinates [m] for a {task} task, got {len(point)}")
@@ -258,9 +259,10 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
             ik_budget.spend(res2, f"{k}.points[{p}]", p, len(spec.points))
             res = res2 if res2.error < res.error else res
         if not res.converged:
-            raise StudyError(f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
-                                                 f"{res.error:.3g} m after {res.iterations} iterations); the point may "
-                                                 "be out of reach")
+            unmet.append((f"{k}.points[{p}]", f"inverse kinematics did not reach {list(point)} (tip error "
+                                              f"{res.error:.3g} m after {res.iterations} iterations); the point may "
+                                              "be out of reach"))
+            continue
         sv = _singular_to_tolerance(arm, res.q, spec.tolerance)
         if sv is not None:
             # a singular posture may be IK's choice, not the point's: other starts may find a regular one
@@ -273,9 +275,15 @@ def _task_points(arm: Arm, spec: TaskPointPostures, k: str, planar_limits, ik_bu
                     res = alt
                     break
             else:
-                _refuse_boundary_point(res.q, sv, point, spec.tolerance, f"{k}.points[{p}]")
+                try:
+                    _refuse_boundary_point(res.q, sv, point, spec.tolerance, f"{k}.points[{p}]")
+                except StudyError as e:
+                    unmet.append((e.key, e.message))
+                    continue
         out[p] = res.q
         q = res.q
+    if unmet:
+        raise StudyError.of(unmet)
     return out
 
 
