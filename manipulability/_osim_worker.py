@@ -24,7 +24,10 @@ def _items(object_set) -> list:
 
 
 def _first_line(e: BaseException) -> str:
-    return (str(e).strip().splitlines() or [type(e).__name__])[0]
+    """An exception's text on one line, at most 300 characters: OpenSim's messages span lines, and the first
+    ("SimTK Exception thrown at Xml.cpp:817:") says only where it was thrown, the next ones why."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 class _Refused(Exception):

@@ -60,6 +60,7 @@ import threading
 import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 
@@ -90,6 +91,20 @@ def opensim_installed() -> bool:
         return False
 
 
+def _refuse_doctype(p: Path) -> None:
+    """A model file that declares a DTD or entities is refused by name: OpenSim cannot read one (it fails with
+    "The given Node was not an Element"), and a model needs none."""
+    parser = expat.ParserCreate()
+
+    def doctype(name, *_):
+        raise ModelError(f"OpenSim model file {p} declares a DTD (<!DOCTYPE {name}>, line {parser.CurrentLineNumber})"
+                         "; OpenSim cannot read one and a model needs none: remove it")
+
+    parser.StartDoctypeDeclHandler = doctype
+    with open(p, "rb") as fh:
+        parser.ParseFile(fh)
+
+
 def _check_file(path) -> Path:
     """``path`` as an existing, readable XML file whose root is an ``OpenSimDocument`` with a ``Model``."""
     if not isinstance(path, (str, Path)):
@@ -100,8 +115,9 @@ def _check_file(path) -> Path:
     if p.stat().st_size > MAX_OSIM_BYTES:
         raise ModelError(f"OpenSim model file {p} is larger than the limit of {MAX_OSIM_BYTES} bytes")
     try:
+        _refuse_doctype(p)
         root = ET.parse(p).getroot()
-    except (ET.ParseError, OSError, UnicodeDecodeError) as e:
+    except (ET.ParseError, expat.ExpatError, OSError, UnicodeDecodeError) as e:
         first = (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise ModelError(f"OpenSim model file {p} is not readable XML ({first})") from None
     if root.tag != "OpenSimDocument" or root.find("Model") is None:

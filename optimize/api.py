@@ -439,6 +439,10 @@ def compare_topologies(arm: Arm, candidates, postures, objective: Objective, *, 
     names = [n for n, _ in items]
     if len(set(names)) != len(names):
         raise ValueDomainError(f"candidate names must be unique, got {names}")
+    for name, cand in items:  # before the first is read for the common total
+        if not isinstance(cand, (Actuation, DesignSpace)):
+            raise ValueDomainError(f"candidates: {name!r} must be an Actuation or DesignSpace, got "
+                                   f"{type(cand).__name__}")
     first = items[0][1]
     total = budget if budget is not None else (first.total if isinstance(first, DesignSpace) else first.total_output)
     c_over = dict(c_comp or {})
@@ -470,8 +474,6 @@ def _candidate_space(arm: Arm, name: str, cand, total: float, limit_bounds) -> D
     """A candidate's design space: as given, or its Actuation scaled to the common total output."""
     if isinstance(cand, DesignSpace):
         return cand
-    if not isinstance(cand, Actuation):
-        raise ValueDomainError(f"candidates: {name!r} must be an Actuation or DesignSpace, got {type(cand).__name__}")
     if cand.n_joints != arm.n_joints:
         raise ShapeError(f"candidate {name!r} must have {arm.n_joints} alignment rows (one per joint of the arm), got "
                          f"{cand.n_joints}")

@@ -203,3 +203,11 @@ def test_a_front_between_objectives_that_rank_alike_is_refused(c_b):
     space = DesignSpace(case1(), budget=2.0)
     with pytest.raises(ValueDomainError, match="pareto_front objectives are the same"):
         pareto_front(arm, space, q, a, b, n=3)
+
+
+@pytest.mark.parametrize("candidates", [["a", "b"], {"x": "a", "y": case1()}, [None, None], [case1(), 3.0]])
+def test_compare_topologies_names_a_candidate_that_is_not_an_actuation(candidates):
+    """A list of names raised a bare AttributeError ('str' object has no attribute 'total_output') before the
+    per-candidate check: every candidate is checked first."""
+    with pytest.raises(ValueDomainError, match=r"candidates: '\w+' must be an Actuation or DesignSpace, got "):
+        compare_topologies(paper_arm(), candidates, paper_sweep()[::40], Objective("MFE", "w_m"))

@@ -249,7 +249,12 @@ def _bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     broken = tmp_path / "broken_model.osim"  # valid XML, an OpenSim document, but a joint to a body that is not there
     broken.write_text(PLANAR_OSIM.read_text(encoding="utf-8").replace("/bodyset/humerus", "/bodyset/femur"),
                       encoding="utf-8")
+    with_dtd = tmp_path / "with_dtd.osim"  # OpenSim fails on it with "The given Node was not an Element"
+    text = PLANAR_OSIM.read_text(encoding="utf-8")
+    head, _, rest = text.partition("?>")
+    with_dtd.write_text(head + '?>\n<!DOCTYPE OpenSimDocument [<!ENTITY f "5000">]>' + rest, encoding="utf-8")
     return {
+        "dtd": (with_dtd, r"declares a DTD \(<!DOCTYPE OpenSimDocument>, line 2\)"),
         "missing": (tmp_path / "nope.osim", "does not exist"),
         "folder": (tmp_path, "does not exist or is not a regular file"),
         "truncated": (truncated, "is not readable XML"),
@@ -260,7 +265,7 @@ def _bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     }
 
 
-@pytest.mark.parametrize("case", ["missing", "folder", "truncated", "binary", "empty", "urdf",
+@pytest.mark.parametrize("case", ["dtd", "missing", "folder", "truncated", "binary", "empty", "urdf",
                                   pytest.param("broken", marks=needs_opensim)])
 def test_bad_files_are_refused_in_one_line_naming_the_file(case, tmp_path):
     path, message = _bad_files(tmp_path)[case]
