@@ -388,16 +388,27 @@ def _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero) -> d
 #: caps every number at the same 1e12). Beyond them the indices overflow or underflow to inf, 0 or NaN.
 MAX_MAGNITUDE = 1e12
 MIN_RANGE = 1e-12
+#: The smallest positive half-range beside the largest: far below it the closed forms' squares overflow (a range
+#: 1e-100 of the largest gave MFE w_v NaN, 1e-160 w_v and w_m inf). Solvers' near-zeros (1e-16 of the largest) are
+#: far above it; an actuator to leave out has the range 0.
+MIN_RANGE_RATIO = 1e-60
 
 
 def _check_magnitudes(lo: np.ndarray, hi: np.ndarray) -> None:
     big = float(max(np.max(np.abs(lo)), np.max(np.abs(hi))))
     if big > MAX_MAGNITUDE:
         raise ValueDomainError(f"limits must have magnitudes at most {MAX_MAGNITUDE:g} (check the units), got {big:g}")
-    widest = float(np.max(hi - lo)) / 2
+    half = (hi - lo) / 2
+    widest = float(np.max(half))
     if widest < MIN_RANGE:
         raise ValueDomainError(f"the largest half-range of the limits is {widest:g}; expected at least {MIN_RANGE:g} "
                                "(check the units)")
+    tiny = (half > 0) & (half < MIN_RANGE_RATIO * widest)
+    if np.any(tiny):
+        j = int(np.argmax(tiny))
+        raise ValueDomainError(f"actuator {j + 1}'s half-range {half[j]:g} is below {MIN_RANGE_RATIO:g} of the largest "
+                               f"({widest:g}): double precision cannot compute with both; give it the range 0 "
+                               "(allow_zero=True) to leave it out, or a larger limit")
 
 
 def _alignment(alignment) -> np.ndarray:

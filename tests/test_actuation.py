@@ -202,3 +202,19 @@ def test_an_alignment_too_small_to_represent_is_refused():
     """An alignment times 1e-300 was accepted, then overflowed in the ellipsoid ('the MFE set is flat')."""
     with pytest.raises(ValueDomainError, match="largest alignment coefficient is 1e-300"):
         Actuation(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]) * 1e-300, np.ones(3))
+
+
+def test_a_range_far_below_the_largest_is_refused_not_computed_to_inf():
+    """A half-range 1e-160 of the largest gave MFE w_v and w_m inf (1e-100: NaN): the closed forms' squares overflow.
+    Below 1e-60 of the largest it is refused by name; 0 leaves the actuator out; solver near-zeros pass."""
+    from manipulability import ellipsoid_indices
+    from manipulability.paper import BIARTICULAR_ALIGNMENT, paper_arm
+
+    for s in (1e-100, 1e-160):
+        with pytest.raises(ValueDomainError, match=r"actuator 1's half-range 1e-\d+ is below 1e-60 of the largest"):
+            Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0]))
+    for s in (1e-16, 1e-50):
+        r = ellipsoid_indices(paper_arm(), Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0])),
+                              np.array([0.3, 1.0]), measure="MFE")
+        assert np.isfinite(r.w_v) and np.isfinite(r.w_m) and 0 < r.w_m < 1
+    assert Actuation(BIARTICULAR_ALIGNMENT, np.array([0.0, 1.0, 1.0]), allow_zero=True).half_range[0] == 0
