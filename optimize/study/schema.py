@@ -1320,9 +1320,9 @@ class ProblemSpec(StrictModel):
     requirements: RequirementsSpec | None = Field(
         None, description="what the sized actuators must do (kind: sizing): task sets and trajectories")
     candidates: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
-        None, description="designs whose actuators are sized (kind: sizing), each for the same requirements; their "
-                          "limits are ignored except the shape of each box (symmetric, pull-only); in a study "
-                          "without designs, base (the actuators as given)")
+        None, description="required by kind sizing: the names of the designs whose actuators are sized, each for "
+                          "the same requirements; their limits are ignored except the shape of each box "
+                          "(symmetric, pull-only); in a study without designs, name base (the actuators as given)")
     cost: Annotated[dict[str, Weight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost per unit of its limit [1/(N m)] (kind: sizing; default 1 each): the "
                           "total cost is the weighted sum of the limits")
