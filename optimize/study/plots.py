@@ -574,6 +574,11 @@ def _grid_axes(fig: Figure, rows: int, cols: int):
     return axes
 
 
+#: The legend of the force that realises a trajectory: with more actuators than joints the torques have many splits.
+FORCE_LABEL = ("actuator force realising the motion (with more actuators than joints: one of many feasible splits, "
+               "the solver's, not a smooth one)")
+
+
 @styled
 def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapping[str, ActuatorTrace]], *,
                        title: str) -> Figure:
@@ -595,7 +600,7 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
                 ax.axhspan(lo, hi, color=PALETTE[1], alpha=0.08, lw=0)
                 ax.axhline(hi, color=PALETTE[1], ls="--", lw=1.0, label="sized limit (available)")
                 ax.axhline(lo, color=PALETTE[1], ls="--", lw=1.0)
-                ax.plot(times, tr.force, color=PALETTE[2], lw=1.4, label="required actuator force")
+                ax.plot(times, tr.force, color=PALETTE[2], lw=1.4, label=FORCE_LABEL)
                 rms = float(np.sqrt(np.mean(np.square(tr.force))))
                 ax.axhline(rms, color=PALETTE[3], lw=0.8, label="RMS of the force")
                 if tr.rms_limit is not None:
