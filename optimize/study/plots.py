@@ -575,8 +575,7 @@ def _grid_axes(fig: Figure, rows: int, cols: int):
 
 
 #: The legend of the force that realises a trajectory: with more actuators than joints the torques have many splits.
-FORCE_LABEL = ("actuator force realising the motion (with more actuators than joints: one of many feasible splits, "
-               "the solver's, not a smooth one)")
+FORCE_LABEL = "actuator force realising the motion\n(more actuators than joints: one feasible split of many)"
 
 
 @styled
