@@ -26,7 +26,7 @@ demo: $(STAMP)
 	@echo "report: results/paper/report.md (figures in results/paper/figures/)"
 
 lint: $(STAMP)
-	$(BIN)/ruff check manipulability optimize
+	$(BIN)/ruff check manipulability optimize actdesign_cli.py
 	$(BIN)/mypy
 
 PYTEST := MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 --dist loadgroup
@@ -38,7 +38,7 @@ PYTEST := MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 # its cache (about 11 s the first time in a checkout) before the test workers start, so that they load it instead
 # of each compiling it
 test: $(STAMP)
-	$(BIN)/ruff check manipulability optimize
+	$(BIN)/ruff check manipulability optimize actdesign_cli.py
 	@typed_out=$$(mktemp); $(BIN)/mypy > $$typed_out 2>&1 & typed=$$!; \
 	$(BIN)/python -c "from manipulability.section import compile_kernel; compile_kernel()" && \
 	$(PYTEST) -m "not slow" tests; tested=$$?; \
@@ -56,7 +56,7 @@ test-latest:
 	$(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
 	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev,notebooks,osim]"
-	$(LATEST)/bin/ruff check manipulability optimize
+	$(LATEST)/bin/ruff check manipulability optimize actdesign_cli.py
 	$(LATEST)/bin/mypy
 	MPLBACKEND=Agg $(LATEST)/bin/python -m pytest -q -n 2 --dist loadgroup -m "not slow" tests
 

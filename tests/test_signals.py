@@ -212,3 +212,29 @@ def test_workers_die_when_the_batch_process_is_killed(tmp_path):
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_a_signal_while_the_command_starts_ends_it_in_one_line(sig, code):
+    """A Ctrl-C in the seconds the command takes to import printed a Python traceback and ended with the raw signal
+    status. The entry point catches the signals before it imports the command: the signal is sent by the import of
+    optimize.cli itself (a finder placed before the real one), so the moment is certain."""
+    script = f"""
+import importlib.abc, os, signal, sys, time
+class Finder(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == "optimize.cli":
+            os.kill(os.getpid(), {int(sig)})
+            time.sleep(5)
+        return None
+sys.meta_path.insert(0, Finder())
+import actdesign_cli
+sys.exit(actdesign_cli.main())
+"""
+    proc = subprocess.run([sys.executable, "-c", script, "--version"], capture_output=True, text=True, env=cli_env(),
+                          timeout=60)
+    assert proc.returncode == code, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"actdesign: {'interrupted (Ctrl-C)' if sig == signal.SIGINT else f'terminated ({sig.name})'} while "
+        "starting: nothing was written"]
+    assert proc.stdout == ""
