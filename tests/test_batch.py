@@ -198,3 +198,36 @@ def test_sigkill_mid_batch_then_rerun(tmp_path):
         assert f"skipped {n}" in rerun.stdout
     assert rerun.stdout.count(" done ") == len(names) - len(before)
     assert not (out / ".partial").exists()
+
+
+def test_a_stopped_dask_batch_ends_its_running_studies(monkeypatch):
+    """client.cancel cannot stop a running task: after Ctrl-C a Dask batch's studies computed on to their end (a
+    helper saw the workers busy 14 s on). abort() sets the batch's Event, and a running study ends at its next
+    progress step. The study here is a stand-in that reports a step every 10 ms for up to a minute."""
+    distributed = pytest.importorskip("dask.distributed")
+    import threading
+
+    from optimize import progress
+    from optimize.study import batch
+
+    started, steps = threading.Event(), []
+
+    def endless(payload):
+        started.set()
+        for k in range(6000):
+            steps.append(k)
+            progress.report("start", k, 6000)
+            time.sleep(0.01)
+        return "finished"
+
+    monkeypatch.setattr(batch, "execute", endless)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        with distributed.Client(cl) as client:
+            runner = batch._DaskRunner(client)
+            fut = runner.submit({"name": "endless", "content_hash": "ab" * 32})
+            assert started.wait(60)
+            distributed.Event(runner.stop, client=client).set()  # what abort() does first
+            with pytest.raises(batch.Stopped):
+                fut.result(timeout=60)
+            assert len(steps) < 6000
+            runner.abort()  # idempotent: cancels what is left

@@ -407,4 +407,4 @@ def test_a_ball_requirement_is_met_in_every_direction(tmp_path, directions):
                                [20, 20, corner], rtol=1e-10)
     rec = _recommendation(out.files["report.md"].decode())
     assert f"MFE ball of radius 20 N, met as a set of {directions} vertices around it, so at least 20 N in every " \
-           f"direction; its corners ask up to {corner:.4g} N" in rec
+           f"direction (its corners ask up to {corner:.4g} N" in rec

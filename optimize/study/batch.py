@@ -31,12 +31,14 @@ import platform
 import signal
 import sys
 import time
+import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Callable, Iterator
 
+from .. import progress
 from ._forkserver_guard import die_with_parent
 from .errors import StudyError, printable
 from .loader import load_study
@@ -229,6 +231,36 @@ class _LocalRunner:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+#: How often [s] at most a study on a Dask worker asks whether its batch was stopped (at its progress steps).
+STOP_POLL_S = 0.5
+
+
+class Stopped(Exception):
+    """A study on a Dask worker ended because its batch was stopped (Ctrl-C, SIGTERM): ``client.cancel`` cannot
+    stop a task that is running, so the task stops itself at its next progress step."""
+
+
+def execute_until_stopped(payload: dict, stop: str):
+    """:func:`~optimize.study.runner.execute` on a Dask worker, ending with :class:`Stopped` at the first progress
+    step (:mod:`optimize.progress`: a design evaluated, a problem, a Pareto point, a start) after the batch set its
+    Dask ``Event`` named ``stop``; at most every :data:`STOP_POLL_S` seconds it asks the scheduler."""
+    from distributed import Event
+
+    event = Event(stop)
+    asked = [-float("inf")]
+
+    def check(_step) -> None:
+        now = time.monotonic()
+        if now - asked[0] >= STOP_POLL_S:
+            asked[0] = now
+            if event.is_set():
+                raise Stopped(f"batch stopped ({stop})")
+
+    with progress.listening(check):
+        check(None)
+        return execute(payload)
+
+
 class _DaskRunner:
     def __init__(self, address):
         try:
@@ -241,10 +273,11 @@ class _DaskRunner:
             raise StudyError("--scheduler", f"cannot connect to the Dask scheduler {address}: {_one_line(e)}") from None
         self.own = not hasattr(address, "submit")
         self.futures: list = []
+        self.stop = f"actdesign-stop-{uuid.uuid4().hex}"  # the Event abort sets: running studies end themselves
 
     def submit(self, payload):
-        fut = self.client.submit(execute, payload, pure=False, key=f"actdesign-{payload['name']}-"
-                                                                   f"{payload['content_hash'][:12]}")
+        fut = self.client.submit(execute_until_stopped, payload, self.stop, pure=False,
+                                 key=f"actdesign-{payload['name']}-{payload['content_hash'][:12]}")
         self.futures.append(fut)
         return fut
 
@@ -258,7 +291,12 @@ class _DaskRunner:
             self.client.close()
 
     def abort(self):
-        """Stop now: cancel every task of this batch on the cluster."""
+        """Stop now: tell the running studies to end (:func:`execute_until_stopped`) and cancel every task of this
+        batch on the cluster."""
+        with contextlib.suppress(Exception):
+            from distributed import Event
+
+            Event(self.stop, client=self.client).set()
         with contextlib.suppress(Exception):
             self.client.cancel(self.futures)
         self.close()

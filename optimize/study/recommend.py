@@ -559,15 +559,15 @@ def sizing_limits_text(c: dict) -> str:
 def _requirement_text(r: dict) -> str:
     """A requirement in a reader's words: ``tip_force_box (MFE set of 4 vertices [N] at 141 postures)``."""
     if r["kind"] == "task_set":
-        payload = f", payload {_num(r['payload_mass'])} kg" if r.get("payload_mass") else ""
         what = (f"{r['measure']} ball of radius {_num(r['ball_radius'])} {r['unit']}, met as a set of "
                 f"{len(r['vertices'])} vertices around it, so at least {_num(r['guaranteed_radius'])} {r['unit']} in "
-                f"every direction; its corners ask up to {_num(r['corner_radius'])} {r['unit']} (raise its directions "
-                "to come closer)"
+                f"every direction (its corners ask up to {_num(r['corner_radius'])} {r['unit']}, less with more "
+                "directions)"
                 if r.get("ball_radius") is not None else
                 f"{r['measure']} set of {len(r['vertices'])} vertices [{r['unit']}]")
         if r["measure"] == "DME":  # not the evaluated DME's reference (free fall)
             what += ", accelerations from rest"
+        payload = f", payload {_num(r['payload_mass'])} kg" if r.get("payload_mass") else ""
         return f"`{r['name']}` ({what} at {r['count']} postures{payload})"
     extra = [f"{r['count']} samples" + (f" over {_num(r['duration'])} s" if r.get("duration") is not None else "")]
     if r.get("payload_mass"):
