@@ -375,36 +375,47 @@ def test_a_requirement_that_does_not_bind_gets_no_price(tmp_path):
 
 
 @pytest.mark.parametrize("directions", [6, 16])
-def test_a_ball_requirement_is_met_in_every_direction(tmp_path, directions):
-    """A designer who asks for a 20 N ball gets at least 20 N in every direction at every posture: the polygon met
-    holds the ball. It used to be the inscribed polygon, which gave only 20 cos(pi / n) (17.32 N for 6 directions).
-    Checked by the zonotope's support function, f = J^-T A tau, over 3,600 directions."""
+@pytest.mark.parametrize("fit", ["inner", "outer"])
+def test_a_ball_requirement_says_what_it_guarantees_in_every_direction(tmp_path, directions, fit):
+    """A ball is met as its inscribed polygon by default (the issue's regular inner approximation): the design gives
+    r cos(pi / n) in every direction, 17.32 N of a 20 N ball of 6 directions, and the report says so (it said 'MFE
+    set of 6 vertices'). ``fit: outer`` meets a polygon around the ball: at least 20 N in every direction. Both
+    checked at every posture by the zonotope's support function, f = J^-T A tau, over 3,600 directions."""
     from optimize.cli import load_study, run_study
     from optimize.study.report import render
 
     study = yaml.safe_load((CONFIGS / "paper_sizing_force_box.yaml").read_text())
-    study["optimize"][0]["requirements"]["task_sets"] = [
-        {"name": "ball20", "measure": "MFE", "ball": {"radius": 20, "directions": directions}}]
+    ball = {"radius": 20, "directions": directions} | ({"fit": "outer"} if fit == "outer" else {})
+    study["optimize"][0]["requirements"]["task_sets"] = [{"name": "ball20", "measure": "MFE", "ball": ball}]
     study["figures"] = []
     path = tmp_path / "ball.yaml"
     path.write_text(yaml.safe_dump(study, sort_keys=False))
     run = run_study(load_study(path))
     outcome = next(o for o in run.outcomes if o.kind == "sizing")
+    guaranteed = 20.0 if fit == "outer" else 20 * np.cos(np.pi / directions)
     angles = np.linspace(0, 2 * np.pi, 3600, endpoint=False)
     d = np.column_stack([np.cos(angles), np.sin(angles)])
     for res in outcome.sizing.results.values():
         act, arm = res.actuation, res.problem.arm
         lo, hi = act.lower, act.upper
+        worst = np.inf
         for q in res.problem.requirements[0].postures:
             G = np.linalg.solve(arm.jacobian(q).T, act.alignment)  # the force of a unit actuator torque
             proj = d @ G
-            support = np.where(proj > 0, proj * hi, proj * lo).sum(axis=1)
-            assert support.min() >= 20 * (1 - 1e-6)
+            worst = min(worst, np.where(proj > 0, proj * hi, proj * lo).sum(axis=1).min())
+        assert worst >= guaranteed * (1 - 1e-6)
+        if fit == "inner":  # a cost-optimal design meets no more than it must: some direction falls short of 20 N
+            assert worst < 20 * (1 - 1e-3)
     out = render(run)
     req = _sizing(json.loads(out.files["results.json"]))["requirements"][0]
-    corner = 20 / np.cos(np.pi / directions)
-    np.testing.assert_allclose([req["ball_radius"], req["guaranteed_radius"], req["corner_radius"]],
-                               [20, 20, corner], rtol=1e-10)
+    np.testing.assert_allclose([req["ball_radius"], req["guaranteed_radius"]], [20, guaranteed], rtol=1e-10)
     rec = _recommendation(out.files["report.md"].decode())
-    assert f"MFE ball of radius 20 N, met as a set of {directions} vertices around it, so at least 20 N in every " \
-           f"direction (its corners ask up to {corner:.4g} N" in rec
+    if fit == "outer":
+        corner = 20 / np.cos(np.pi / directions)
+        np.testing.assert_allclose(req["corner_radius"], corner, rtol=1e-10)
+        assert f"MFE ball of radius 20 N, met as a set of {directions} vertices around it, so at least 20 N in " \
+               f"every direction (its corners ask up to {corner:.4g} N" in rec
+    else:
+        assert "corner_radius" not in req and "ball_fit" not in req
+        assert f"MFE ball of radius 20 N as its inscribed set of {directions} vertices, which guarantees " \
+               f"{guaranteed:.4g} N in every direction" in rec

@@ -556,14 +556,22 @@ def sizing_limits_text(c: dict) -> str:
     return ", ".join(out)
 
 
+def _ball_text(r: dict) -> str:
+    """A ball requirement: met inside the ball (what that guarantees in every direction) or around it (what its
+    corners ask)."""
+    head = f"{r['measure']} ball of radius {_num(r['ball_radius'])} {r['unit']}"
+    n, g, u = len(r["vertices"]), _num(r["guaranteed_radius"]), r["unit"]
+    if r.get("ball_fit") == "outer":
+        return (f"{head}, met as a set of {n} vertices around it, so at least {g} {u} in every direction (its "
+                f"corners ask up to {_num(r['corner_radius'])} {u}, less with more directions)")
+    return (f"{head} as its inscribed set of {n} vertices, which guarantees {g} {u} in every direction (raise its "
+            "directions to come closer, or give it fit: outer to guarantee the radius)")
+
+
 def _requirement_text(r: dict) -> str:
     """A requirement in a reader's words: ``tip_force_box (MFE set of 4 vertices [N] at 141 postures)``."""
     if r["kind"] == "task_set":
-        what = (f"{r['measure']} ball of radius {_num(r['ball_radius'])} {r['unit']}, met as a set of "
-                f"{len(r['vertices'])} vertices around it, so at least {_num(r['guaranteed_radius'])} {r['unit']} in "
-                f"every direction (its corners ask up to {_num(r['corner_radius'])} {r['unit']}, less with more "
-                "directions)"
-                if r.get("ball_radius") is not None else
+        what = (_ball_text(r) if r.get("ball_radius") is not None else
                 f"{r['measure']} set of {len(r['vertices'])} vertices [{r['unit']}]")
         if r["measure"] == "DME":  # not the evaluated DME's reference (free fall)
             what += ", accelerations from rest"

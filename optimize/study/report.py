@@ -157,8 +157,9 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
                    q_deg=np.rad2deg(req.postures).tolist())
         if r.ball is not None:  # only a ball's, so that the other requirements keep their bytes
             v = np.asarray(req.vertices, dtype=float)
-            doc.update(ball_radius=r.ball, guaranteed_radius=hull_inradius(v),
-                       corner_radius=float(np.linalg.norm(v, axis=1).max()))
+            doc.update(ball_radius=r.ball, guaranteed_radius=hull_inradius(v))
+            if r.ball_fit == "outer":  # only then, so that an inner ball's requirement keeps its bytes
+                doc.update(ball_fit="outer", corner_radius=float(np.linalg.norm(v, axis=1).max()))
     else:
         rho = req.rms_ratio
         doc.update(count=int(req.q.shape[0]), speed=bool(req.speed),

@@ -1118,7 +1118,8 @@ class RequirementPlan:
     requirement: Any  # TaskSetRequirement or TrajectoryRequirement
     times: np.ndarray | None = None
     unit: str = ""
-    ball: float | None = None  # a ball task set's radius (met as a polygon or polyhedron that holds it)
+    ball: float | None = None  # a ball task set's radius (met as a polygon or polyhedron inside or around it)
+    ball_fit: str = "inner"  # inside the ball or around it (BallSpec.fit)
 
 
 @dataclass(frozen=True)
@@ -1223,7 +1224,8 @@ def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: b
                                                 f"{rows}), got {len(spec.vertices[0])}")
         vertices = np.array(spec.vertices, dtype=float)
     else:
-        vertices = ball_vertices(float(spec.ball.radius), k, int(spec.ball.directions), contain=True)
+        vertices = ball_vertices(float(spec.ball.radius), k, int(spec.ball.directions),
+                                 contain=spec.ball.fit == "outer")
     sets = build_postures(arm, spec.postures if spec.postures is not None else study.postures,
                           key=f"{key}.postures" if spec.postures is not None else "postures", seed=study.seed,
                           reduced=reduced, planar_limits=planar_limits)
@@ -1243,7 +1245,8 @@ def _task_set_plan(arm: Arm, study: Study, spec, key: str, name: str, reduced: b
     except DesignError as e:
         raise StudyError(key, f"requirement {name}: {' '.join(str(e).split())}") from None
     return RequirementPlan(name, key, "task_set", req, None, unit,
-                           float(spec.ball.radius) if spec.ball is not None else None)
+                           float(spec.ball.radius) if spec.ball is not None else None,
+                           spec.ball.fit if spec.ball is not None else "inner")
 
 
 def _read_trajectory(path: Path, n_joints: int, key: str, name: str):

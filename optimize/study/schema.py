@@ -1116,14 +1116,18 @@ REQUIREMENT_UNITS = {"MFE": "N", "DME": "m/s^2", "IME": "N", "velocity": "m/s"}
 
 
 class BallSpec(StrictModel):
-    """A ball of required outputs, met as a regular polygon (2-D) or near-regular polyhedron (3-D) around it, so a
-    design that meets it gives at least the radius in every direction (its corners ask up to radius / cos(pi /
-    directions) in 2-D)."""
+    """A ball of required outputs, met as a regular polygon (2-D) or near-regular polyhedron (3-D) of ``directions``
+    vertices: inside the ball (``fit: inner``, the default: the vertices on the sphere, a regular inner approximation,
+    which guarantees radius cos(pi / directions) in every direction in 2-D) or around it (``fit: outer``: at least
+    the radius in every direction; its corners ask up to radius / cos(pi / directions) in 2-D)."""
 
     radius: Annotated[float, BeforeValidator(_positive)] = Field(
         description="radius, in the unit of the measure (N for MFE and IME, m/s^2 for DME, m/s for velocity)")
     directions: Annotated[int, BeforeValidator(_int(3, MAX_BALL_DIRECTIONS))] = Field(
-        16, description="number of vertices of the polygon or polyhedron around the ball (more come closer to it)")
+        16, description="number of vertices of the polygon or polyhedron (more come closer to the ball)")
+    fit: Annotated[str, BeforeValidator(_choice("inner", "outer"))] = Field(
+        "inner", description="inner (the vertices on the sphere: their hull is inside the ball) or outer (the hull "
+                             "holds the ball: the radius is guaranteed in every direction)")
 
 
 class TaskSetSpec(StrictModel):
