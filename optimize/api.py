@@ -227,8 +227,9 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
                                    f"{type(o).__name__}")
     if objective_a.ranks_as(objective_b):
         raise ValueDomainError(f"pareto_front objectives are the same ({objective_a.label}"
-                               + ("" if objective_a.c_comp == objective_b.c_comp else ", but for c_comp, which only "
-                                  "scales the index") + "): the front is one point; give two objectives to trade off")
+                               + ("" if objective_a.c_comp == objective_b.c_comp else ", but for c_comp, which "
+                                  "does not change the order of their values") + "): the front is one point; give two "
+                               "objectives to trade off")
     n = int(n)
     t0 = time.perf_counter()
     solvers.check_name(solver)

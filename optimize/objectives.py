@@ -161,13 +161,19 @@ class Objective:
         return " ".join(parts)
 
     def ranks_as(self, other: "Objective") -> bool:
-        """Whether ``other`` is this objective but for ``c_comp`` (a constant factor of the paper's ellipsoid's index):
-        the two rank every design alike, so a Pareto front between them is one point."""
-        def key(o: "Objective") -> tuple:
+        r"""Whether ``other`` ranks every design as this objective does, so that a Pareto front between them is one
+        point: the same objective, or the same but for a ``c_comp`` that cannot change its values' order. That is
+        the isotropy ``w_r`` (``c_comp`` scales every semi-axis alike) and any set but the paper's ellipsoid (which
+        alone reads it); the ellipsoid's ``w_v`` and ``w_m`` scale by :math:`\sqrt{c^2 - r_0}` with a residual
+        :math:`r_0` of the design and posture (gravity or a box off zero on a redundant arm), and a support adds the
+        centre, which ``c_comp`` does not scale, so their order may change with ``c_comp``."""
+        def key(o: "Objective", c: bool) -> tuple:
             return (o.measure, o.index, o.representation, o.aggregate, o.payload_mass, o.failures,
                     None if o.weights is None else tuple(np.asarray(o.weights, dtype=float).ravel()),
-                    None if o.direction is None else tuple(np.asarray(o.direction, dtype=float).ravel()))
-        return key(self) == key(other)
+                    None if o.direction is None else tuple(np.asarray(o.direction, dtype=float).ravel()),
+                    o.c_comp if c else None)
+        reads_c = self.representation == "ellipsoid" and self.index != "w_r"
+        return key(self, reads_c) == key(other, reads_c)
 
     def with_c_comp(self, c_comp: float) -> "Objective":
         """The same objective with another compensation factor."""

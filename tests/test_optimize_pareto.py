@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from manipulability import Actuation
+from manipulability import Actuation, PlanarArm, ellipsoid_indices
 from manipulability.errors import ValueDomainError
 from manipulability.paper import BIARTICULAR_ALIGNMENT, PAPER_C_COMP, case1, case2, conventional, paper_arm, paper_sweep
 from optimize.api import compare_topologies, optimize_design, pareto_front
@@ -193,16 +193,31 @@ def test_three_link_topologies_conventional_bi_and_tri_articular():
 
 @pytest.mark.parametrize("c_b", [C2, 1.0])
 def test_a_front_between_objectives_that_rank_alike_is_refused(c_b):
-    """w_v at c_comp = 1 and at sqrt(2) differ by the factor 2 at every design (c^k, k = 2): one ranking, so the front
-    is one point repeated. Refused by name, like two equal objectives."""
+    """w_r at c_comp = 1 and at sqrt(2) are equal at every design (c_comp scales every semi-axis alike): one ranking,
+    so the front is one point repeated. Refused by name, like two equal objectives."""
     arm, q = paper_arm(), paper_sweep()[::20]
-    a = Objective("MFE", "w_v", c_comp=1.0)
-    b = Objective("MFE", "w_v", c_comp=c_b)
+    a = Objective("MFE", "w_r", c_comp=1.0)
+    b = Objective("MFE", "w_r", c_comp=c_b)
     values = [objective_value(o, arm, arm.posture_data(q), case1()) for o in (a, b)]
-    np.testing.assert_allclose(values[1], values[0] * c_b**2, rtol=1e-12)  # the fact the refusal rests on
+    np.testing.assert_allclose(values[1], values[0], rtol=1e-12)  # the fact the refusal rests on
     space = DesignSpace(case1(), budget=2.0)
     with pytest.raises(ValueDomainError, match="pareto_front objectives are the same"):
         pareto_front(arm, space, q, a, b, n=3)
+
+
+def test_c_comp_can_change_the_order_of_the_ellipsoids_w_m_so_such_a_front_is_accepted():
+    """On a redundant arm under gravity the semi-axes scale by sqrt(c^2 - r0) with r0 of the design: two designs'
+    w_m ratio moves with c_comp (a reviewer found their order flip), so objectives that differ only in c_comp are a
+    real trade-off and not refused."""
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.5, 0.5], gravity=9.81)
+    q = np.radians([[30, 60, 20]])
+    X = Actuation(np.eye(3), np.array([30.0, 12.0, 4.0]))
+    Y = Actuation(np.array([[1, 0, 0, 1.0], [0, 1, 0, 1], [0, 0, 1, 0]]), np.array([20.0, 6.0, 3.0, 15.0]))
+    ratio = [ellipsoid_indices(arm, X, q, measure="MFE", c_comp=c).w_m[0]
+             / ellipsoid_indices(arm, Y, q, measure="MFE", c_comp=c).w_m[0] for c in (1.0, 2.0)]
+    assert abs(ratio[0] - ratio[1]) > 1e-3 * ratio[0]  # not a constant factor
+    a, b = Objective("MFE", "w_m", c_comp=1.0), Objective("MFE", "w_m", c_comp=2.0)
+    assert not a.ranks_as(b) and Objective("MFE", "w_r").ranks_as(Objective("MFE", "w_r", c_comp=2.0))
 
 
 @pytest.mark.parametrize("candidates", [["a", "b"], {"x": "a", "y": case1()}, [None, None], [case1(), 3.0]])

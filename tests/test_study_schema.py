@@ -176,9 +176,9 @@ def test_content_hash_ignores_spelling_but_not_values():
                                                                                   {"measure": "MFE", "index": "w_m"}]}]),
      "optimize[0].objectives", "the two objectives are the same"),
     (lambda d: d.update(optimize=[{"name": "p", "kind": "pareto",
-                                   "objectives": [{"measure": "MFE", "index": "w_v", "c_comp": 1.0},
-                                                  {"measure": "MFE", "index": "w_v", "c_comp": 1.5}]}]),
-     "optimize[0].objectives", "the two objectives are the same but for c_comp, which only scales the index"),
+                                   "objectives": [{"measure": "MFE", "index": "w_r", "c_comp": 1.0},
+                                                  {"measure": "MFE", "index": "w_r", "c_comp": 1.5}]}]),
+     "optimize[0].objectives", "the two objectives are the same but for c_comp, which does not change the order"),
     # keys a figure or the evaluation would ignore
     (lambda d: d.update(evaluate={"measures": ["MFE"], "payload_mass": 2.0}),
      "evaluate.payload_mass", "nothing in the study uses the IME"),

@@ -1064,8 +1064,11 @@ class EvaluateSpec(StrictModel):
 
 
 def _same_but_scale(a: "ObjectiveSpec", b: "ObjectiveSpec") -> bool:
-    """Whether two objectives differ at most in ``c_comp``, a constant factor of the paper's ellipsoid's index: they
-    rank every design alike."""
+    """Whether two objectives rank every design alike: equal, or equal but for a ``c_comp`` that cannot change the
+    order of their values (:meth:`optimize.objectives.Objective.ranks_as`: the isotropy ``w_r``; the ellipsoid's
+    other indices scale by a factor of the design where gravity or a box off zero meets a redundant arm)."""
+    if a.representation == "ellipsoid" and a.index != "w_r":
+        return a == b
     return a.model_copy(update={"c_comp": 1.0}) == b.model_copy(update={"c_comp": 1.0})
 
 
@@ -1380,7 +1383,7 @@ class ProblemSpec(StrictModel):
                 and all(isinstance(o, ObjectiveSpec) for o in self.objectives) and _same_but_scale(*self.objectives):
             problems.append(_keyed("objectives", "the two objectives are the same"
                                    + ("" if self.objectives[0] == self.objectives[1] else
-                                      " but for c_comp, which only scales the index")
+                                      " but for c_comp, which does not change the order of their values")
                                    + ": the front is one point, repeated; give two objectives to trade off"))
         if self.kind == "topologies" and self.topologies is None:
             problems.append(_keyed("topologies", "a topologies problem needs the design names to compare"))
