@@ -280,3 +280,18 @@ def test_a_box_of_more_dimensions_than_a_task_is_refused_before_allocating():
     assert box_vertices(np.ones(6)).shape == (64, 6)
     with pytest.raises(ValueDomainError, match="at most 6 entries"):
         box_vertices(np.ones(24))
+
+
+def test_binding_names_only_the_actuators_at_their_limit():
+    """Every positive dual (an interior point's residue) named its actuator 'at its limit': sample 4 of this move
+    listed five actuators where the elbow's force was 1.2 % of its limit. A peak binding now names the actuators
+    whose force reaches their limit there (checked with the realising forces)."""
+    req = TrajectoryRequirement.from_trajectory(TRAJ, rms_ratio=0.6, name="move")
+    res = size_actuators(ARM3, ACT3, req)
+    U, L = res.forces["move"].reshape(-1, 5), res.limits
+    peaks = [b for b in res.binding if b.kind == "peak" and b.sample is not None]
+    assert peaks
+    for b in peaks:
+        for a in b.actuators:
+            j = ACT3.names.index(a)
+            assert abs(U[b.sample, j]) >= L[j] * (1 - 1e-5), (b.sample, a, abs(U[b.sample, j]) / L[j])

@@ -413,6 +413,10 @@ def test_a_ball_requirement_says_what_it_guarantees_in_every_direction(tmp_path,
     if fit == "outer":
         corner = 20 / np.cos(np.pi / directions)
         np.testing.assert_allclose(req["corner_radius"], corner, rtol=1e-10)
+        # no gravity: the cost is linear in the ball's radius, so one more N of it costs cost / 20 (it was priced per
+        # N of the corners, 1 / cos(pi / n) too little)
+        for c in _sizing(json.loads(out.files["results.json"]))["candidates"]:
+            np.testing.assert_allclose(c["prices"]["ball20"]["per_unit"], c["cost"] / 20, rtol=1e-6)
         assert f"MFE ball of radius 20 N, met as a set of {directions} vertices around it, so at least 20 N in " \
                f"every direction (its corners ask up to {corner:.4g} N" in rec
     else:

@@ -280,16 +280,17 @@ def _priced(solution: Solution, G: int) -> np.ndarray:
 
 
 def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple, list]:
-    """(requirement, kind, sample) -> [actuators at their limit, the sum of the positive duals, whether any of those
-    constraints is active at the limits ``L`` (:data:`ACTIVE_RTOL`)]."""
+    """(requirement, kind, sample) -> [actuators at their limit (those whose constraint is active at the limits ``L``,
+    :data:`ACTIVE_RTOL`, where any is; else every one with a positive dual), the sum of the positive duals, whether
+    any of those constraints is active]."""
     names = problem.start.names
     found: dict[tuple, list] = {}
     built = L > SIZED_TO_ZERO_SHARE * float(np.sum(L))  # an actuator sized to 0 is not built
     tol = ACTIVE_RTOL * float(np.max(L, initial=0.0))  # the solver works to the largest limit
 
     def add(i: int, kind: str, sample: int | None, acts, dual: float, active: bool) -> None:
-        entry = found.setdefault((i, kind, sample), [set(), 0.0, False])
-        entry[0].update(acts)
+        entry = found.setdefault((i, kind, sample), [set(), 0.0, False, set()])
+        entry[3 if active else 0].update(acts)  # the actuators at their limit there, and those only with a dual
         entry[1] += dual
         entry[2] = entry[2] or bool(active)
 
@@ -298,7 +299,7 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
         active = slack <= ACTIVE_RTOL * (np.abs(rows.coeff) @ L)
         for j in np.flatnonzero(y > 0):
             acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & built)}
-            add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]), active[j])
+            add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]), active[j])  # its limits, tight
     forces = extras.get("block_forces") or [None] * len(problem.forces)
     for blk, duals, U in zip(problem.forces, extras["block_duals"], forces):
         hi, lo = duals[0], duals[1]
@@ -331,6 +332,9 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
             active = (V is not None and problem.speed_floor is not None
                       and V[a] - problem.speed_floor[a] <= v_tol)
             add(int(i), "speed", int(t), {names[a]}, float(floor[a]), active)
+    for entry in found.values():  # where the forces are known, only the actuators at their limit are named
+        entry[0] = entry[3] or entry[0]
+        del entry[3]
     return found
 
 

@@ -170,6 +170,16 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
     return doc
 
 
+def _per_unit(sp, name: str, price) -> float:
+    """What one more unit of a requirement costs: per unit of its size, the largest required vertex (the radius of
+    a ball met inside it), except a ball met around it: per unit of the radius the study file gives (its corners are
+    1 / cos(pi / n) further out)."""
+    r = next((x for x in sp.requirements if x.name == name), None)
+    if r is not None and r.ball is not None and r.ball_fit == "outer":
+        return float(price.per_scale) / r.ball
+    return float(price.per_unit)
+
+
 def _binding_doc(rs: ResolvedStudy, plan, b, zero: frozenset = frozenset()) -> dict:
     """One binding requirement with where it binds: the posture [deg] and tip [m], the time [s] of a trajectory
     sample, the required vertex of a task set."""
@@ -247,7 +257,7 @@ def _sizing_result_doc(run: StudyRun, plan, outcome: ProblemOutcome) -> dict:
             binding=[_binding_doc(rs, plan, b, zero) for b in sorted(res.binding, key=lambda b: -abs(b.dual))
                      [:MAX_BINDING_WRITTEN]],
             binding_count=len(res.binding), not_needed=sorted(zero, key=names.index),
-            prices={k: {"per_scale": float(v.per_scale), "per_unit": float(v.per_unit), "unit": str(v.unit),
+            prices={k: {"per_scale": float(v.per_scale), "per_unit": _per_unit(sp, k, v), "unit": str(v.unit),
                         "one_percent": 0.01 * float(v.per_scale)} for k, v in res.prices.items()})
         if len(set(entry["units"].values())) > 1:  # N beside N m: their plain sum mixes units
             entry["total_outputs_by_unit"] = unit_totals(entry["limits"], entry["units"], "")
