@@ -524,3 +524,13 @@ def test_a_wrong_value_does_not_hide_a_key_of_the_wrong_kind():
     messages = dict(err.value.problems)
     assert "only used by problems of kind pareto" in messages["optimize[0].points"]
     assert "posture is used by capability and polytope3d figures" in messages["figures[0].posture"]
+
+
+def test_an_invalid_value_is_not_compared_by_the_kind_checks():
+    """`measure: mfe` with `unextended: true` on a capability figure: the kind check read the invalid 'mfe' and said
+    unextended ellipses need the MFE, an error that goes away once the measure is fixed. One problem only."""
+    data = copy.deepcopy(BASE)
+    data["figures"] = [{"kind": "capability", "measure": "mfe", "posture": [30, 60], "unextended": True}]
+    with pytest.raises(StudyError) as err:
+        validate_study(data)
+    assert [k for k, _ in err.value.problems] == ["figures[0].measure"], err.value.problems

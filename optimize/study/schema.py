@@ -48,6 +48,7 @@ from pydantic import (
     ConfigDict,
     Field,
     PlainValidator,
+    TypeAdapter,
     ValidationError,
     ValidatorFunctionWrapHandler,
     model_validator,
@@ -537,6 +538,21 @@ class StrictModel(BaseModel):
         return []
 
 
+class _Given:
+    """An invalid value seen by the whole-model checks of a :class:`_RawView`: present, and equal to anything."""
+
+    def __eq__(self, other: object) -> bool:
+        return True
+
+    def __ne__(self, other: object) -> bool:
+        return False
+
+    __hash__ = object.__hash__
+
+
+_GIVEN = _Given()
+
+
 class _RawView:
     """A mapping's keys read as a model's attributes, before validation: a key not given is its field's default
     (None for the optional keys), ``model_fields_set`` the keys given. The whole-model checks that look at which
@@ -548,13 +564,26 @@ class _RawView:
 
     def __getattr__(self, name: str) -> Any:
         if name in self._data:
-            return self._data[name]
+            return self._valid(name, self._data[name])
         if name in self._defaults:
             return self._defaults[name]
         field = self._fields.get(name)
         if field is None:
             raise AttributeError(name)
         return None if field.is_required() else field.get_default(call_default_factory=True)
+
+    def _valid(self, name: str, value: Any) -> Any:
+        """A given key's value where it is valid on its own; else :data:`_GIVEN` (its own error is reported: it is
+        given, so nothing says it is missing, and it equals anything, so no check compares with a value that is
+        wrong)."""
+        field = self._fields.get(name)
+        if field is None:
+            return value
+        kind: Any = Annotated[(field.annotation, *field.metadata)] if field.metadata else field.annotation
+        try:
+            return TypeAdapter(kind).validate_python(value)
+        except (ValidationError, TypeError, ValueError):
+            return _GIVEN
 
     def _sizing_fits(self) -> list[PydanticCustomError]:  # what ProblemSpec._kind_problems calls on its self
         return ProblemSpec._sizing_fits(cast("ProblemSpec", self))
