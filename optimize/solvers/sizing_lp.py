@@ -155,7 +155,8 @@ class _BlockModel:
     at the sample that needs most, and their RMS to one linear row (exact at the held scale; the margin keeps the
     cone). Same optimum, a third fewer rows on the issue's 7-joint, 9-actuator arm."""
 
-    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray, margin: bool):
+    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray, margin: bool,
+                 align: np.ndarray | None = None):
         tau_s, m = problem.scale, problem.n_actuators
         S = blk.fixed.shape[0]
         self.S, self.m, self.blk = S, m, blk
@@ -176,7 +177,7 @@ class _BlockModel:
         self.constraints: list = []
         self.U: Any = None
         self.rms = None
-        self._pinv = pinv
+        self._align = problem.alignment if align is None else align  # (n, m), or (S, n, m) per sample
         if self.free.size:
             self._free_rows(x, u_total, u_demand, null, per_sample)
         self._determined(problem, blk, x, u_total, u_demand, margin)
@@ -186,7 +187,7 @@ class _BlockModel:
         f, S, blk = self.free, self.S, self.blk
         U = u_total[:, f] + u_demand[:, f] * self.sigma
         d = null.shape[-1]
-        if d and _by_torques(self._pinv, f.size, d):
+        if d and _by_torques(self._align, f.size, d):
             U = self._forces_by_torques(u_total, u_demand, per_sample)
         elif d and per_sample:
             Z = cp.Variable((S, d), name="null")
@@ -214,12 +215,12 @@ class _BlockModel:
         U = cp.Variable((W.size, f.size), name="forces")
         base, slope = u_total[np.ix_(W, f)], u_demand[np.ix_(W, f)]
         if not per_sample:
-            B = _range_basis(self._pinv)[f]
+            B = _range_basis(self._align)[f]
             self.constraints.append(U @ B == base @ B + (slope @ B) * self.sigma)
             return U
         rows, cols, vals, at = [], [], [], 0
         for k, s in enumerate(W):
-            B = _range_basis(self._pinv[s])[f]  # (nf, r_s)
+            B = _range_basis(self._align[s])[f]  # (nf, r_s)
             r = B.shape[1]
             rows.append(np.repeat(at + np.arange(r), f.size))
             cols.append(np.tile(k * f.size + np.arange(f.size), r))
@@ -340,7 +341,7 @@ class _CompressedBlock(_BlockModel):
         parts = [rows] if R.shape[0] else []
         if W.size:
             UW = self._P[W] + self._D[W] * self.sigma
-            if d and _by_torques(self._pinv, nf, d):
+            if d and _by_torques(self._align, nf, d):
                 UW = self._forces_by_torques(u_total, u_demand, False, W)
             elif d:
                 UW = UW + cp.Variable((W.size, d), name="null") @ self._N.T
@@ -399,19 +400,21 @@ class _CompressedBlock(_BlockModel):
         return add
 
 
-def _by_torques(pinv: np.ndarray, nf: int, d: int) -> bool:
+def _by_torques(align: np.ndarray, nf: int, d: int) -> bool:
     """Whether free forces held to the torques (:meth:`_BlockModel._forces_by_torques`) are at least 4 times
     sparser than the null-space form: ``nf (r + 3)`` against ``3 nf d`` nonzeros a sample (the box above and below
     and the RMS each read every force; r the rank of A). The null-space form, with fewer variables and no equality
     rows, stays where the null space is narrow (every config's arm but the muscle ones)."""
-    r = pinv.shape[-1]
+    r = align.shape[-2]
     return 4 * (r + 3) < 3 * d
 
 
-def _range_basis(pinv: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (m, r) of the range of :math:`A^+` (that of :math:`A^T`), r its rank."""
-    U, sv, _ = np.linalg.svd(pinv, full_matrices=False)
-    return U[:, : int(np.sum(sv > 1e-12 * sv[0]))] if sv.size and sv[0] > 0 else U[:, :0]
+def _range_basis(A: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (m, r) of the range of :math:`A^T`, r the rank of ``A`` (n, m) at the threshold of
+    :func:`_null_basis`, so that it completes that null space (from :math:`A^+` the strongest direction of an
+    ill-conditioned A could be cut instead)."""
+    _, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    return Vt[: int(np.sum(sv > 1e-12 * sv[0]))].T if sv.size and sv[0] > 0 else Vt[:0].T
 
 
 def _row_factor(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -437,7 +440,7 @@ def _force_blocks(problem: SizingProblem, x, sig, margin: bool, working: dict) -
             out.append(_CompressedBlock(problem, blk, x, sig, pinv, null, working[k]))
         elif blk.alignment is not None:
             out.append(_BlockModel(problem, blk, x, sig, np.linalg.pinv(blk.alignment), _null_bases(blk.alignment),
-                                   margin))
+                                   margin, blk.alignment))
         else:
             out.append(_BlockModel(problem, blk, x, sig, pinv, null, margin))
     return out

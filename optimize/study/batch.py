@@ -51,8 +51,8 @@ from .output import (
     current_hash,
     kept_summaries,
     mark_folder,
-    write_file_atomic,
     write_study_dir,
+    write_summaries,
 )
 from .recommend import index_unit, unit_totals
 from .resolve import ResolvedStudy, study_payload
@@ -366,10 +366,8 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
         dask.close()
     report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
     csv_text, md_text = render_summary(report)
-    summaries = {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()}
-    for name, data in summaries.items():
-        write_file_atomic(out / name, data)
-    mark_folder(out, "batch", summaries)  # their sha256, so that a user's later edit is never overwritten
+    # with their sha256 in the marker, so that a user's later edit is never overwritten
+    write_summaries(out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
     return report
 
 

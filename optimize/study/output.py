@@ -256,6 +256,15 @@ def edited_summaries(folder: Path) -> list[str]:
     return out
 
 
+def write_summaries(folder: Path, summaries: dict[str, bytes]) -> None:
+    """Write a batch folder's summaries and then its marker with their sha256, the signals held between (an
+    interrupt there left new summaries beside old hashes, which the next batch took for a user's edit)."""
+    with _signals_held():
+        for name, data in summaries.items():
+            write_file_atomic(folder / name, data)
+        mark_folder(folder, "batch", summaries)
+
+
 def kept_summaries(folder: Path) -> dict[str, bytes]:
     """The summaries of a batch folder as they are (checked unedited by :func:`check_out_dir`), so that re-marking
     the folder at the start of a batch keeps their hashes."""
