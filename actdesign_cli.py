@@ -30,5 +30,5 @@ def main() -> int:
     from optimize.cli import main as run  # after the handlers (see the module docstring)
 
     for s, handler in previous.items():
-        signal.signal(s, handler)
+        signal.signal(s, signal.SIG_DFL if handler is None else handler)  # None: a handler set from C, not Python's
     return run()
