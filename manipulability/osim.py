@@ -50,6 +50,7 @@ calcStationJacobian``); ``M`` is ``calcM``; gravity and Coriolis torques come fr
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import pickle
 import struct
@@ -138,6 +139,10 @@ def _stop(proc: subprocess.Popen, log) -> None:
         except (OSError, ValueError, subprocess.TimeoutExpired):
             proc.kill()
             proc.wait()
+    for pipe in (proc.stdin, proc.stdout):  # closed here, not by the garbage collector (a ResourceWarning)
+        if pipe is not None:
+            with contextlib.suppress(OSError, ValueError):
+                pipe.close()
     log.close()
 
 

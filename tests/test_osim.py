@@ -374,3 +374,19 @@ def test_capability_polytopes_of_the_osim_actuation_are_those_of_its_moment_arms
         np.testing.assert_allclose(batch.volume[k], one.volume[0], rtol=1e-12)
         np.testing.assert_allclose(batch.inradius[k], one.inradius[0], rtol=1e-12)
     assert np.all(batch.volume > 0)
+
+
+@needs_opensim
+def test_a_model_closes_its_child_pipes_when_dropped():
+    """The OpenSim child's stdout pipe was left to the garbage collector: its ResourceWarning, raised while a later
+    study of the same batch worker ran, became a note of that study (a sizing study's report gained 'ResourceWarning:
+    unclosed file')."""
+    import gc
+    import warnings
+
+    model = OsimModel(PLANAR_OSIM)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        del model
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)]

@@ -540,9 +540,10 @@ def _run_recording(rs: ResolvedStudy) -> StudyRun:
 
 def _add_notes(notes: list[str], caught, label: str | None = None) -> None:
     """Append each recorded warning once, on one line, prefixed by ``label`` (default: the warning's class);
-    deprecation warnings of libraries are not notes about the study."""
+    deprecation warnings of libraries and resource warnings (a file or pipe that the garbage collector closes, maybe
+    of another study run before in the same worker) are not notes about the study."""
     for w in caught:
-        if issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
+        if issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning, ResourceWarning)):
             continue
         text = f"{label or w.category.__name__}: {' '.join(str(w.message).split())}"
         if text not in notes:
