@@ -29,6 +29,9 @@ def main() -> int:
     previous = {s: signal.signal(s, _starting) for s in STARTUP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     from optimize.cli import main as run  # after the handlers (see the module docstring)
 
-    for s, handler in previous.items():
-        signal.signal(s, signal.SIG_DFL if handler is None else handler)  # None: a handler set from C, not Python's
+    # Ctrl-C is Python's again (the command turns KeyboardInterrupt into its one line from here on); SIGTERM and
+    # SIGHUP keep the start-up handler until the command sets its own, before it does any work
+    if signal.SIGINT in previous:
+        handler = previous[signal.SIGINT]
+        signal.signal(signal.SIGINT, signal.SIG_DFL if handler is None else handler)  # None: a handler set from C
     return run()

@@ -311,6 +311,15 @@ def _cmd_batch(args) -> int:
     return EXIT_FAILED if n_fail or n_partial else EXIT_OK
 
 
+def _stopped_text(command: str) -> str:
+    """What a stopped command leaves: a run writes its study whole or not at all; a batch keeps finished ones."""
+    if command == "batch":
+        return "finished studies are kept, unfinished ones were not written"
+    if command == "run":
+        return "the study was not written (an earlier result of it is kept)"
+    return "nothing was written"
+
+
 def _terminate(signum, frame):
     raise Terminated(signum)
 
@@ -324,19 +333,23 @@ def main(argv=None) -> int:
     if not debug:
         logging.getLogger("py.warnings").setLevel(logging.ERROR)
     os.environ.setdefault("MPLBACKEND", "Agg")
-    try:
-        args = _parser().parse_args(argv)
-    except _UsageError as e:
-        print(f"actdesign: error: {e} (see actdesign --help)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except SystemExit as e:  # --help, --version
-        return int(e.code or 0)
+    try:  # a Ctrl-C here, before any work, ends in one line too
+        try:
+            args = _parser().parse_args(argv)
+        except _UsageError as e:
+            print(f"actdesign: error: {e} (see actdesign --help)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except SystemExit as e:  # --help, --version
+            return int(e.code or 0)
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _terminate)  # SIGTERM cleans up like Ctrl-C (workers stopped, staging gone)
+            if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:  # a hang-up too, unless ignored (nohup)
+                signal.signal(signal.SIGHUP, _terminate)
+    except KeyboardInterrupt:
+        print("actdesign: interrupted (Ctrl-C) while starting: nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     commands = {"init": _cmd_init, "run": _cmd_run, "check": _cmd_check, "batch": _cmd_batch,
                 "schema": _cmd_schema}
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)  # SIGTERM cleans up like Ctrl-C (workers stopped, staging removed)
-        if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:  # a hang-up too, unless ignored (nohup)
-            signal.signal(signal.SIGHUP, _terminate)
     try:
         return commands[args.command](args)
     except StudyError as e:
@@ -346,12 +359,11 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except Terminated as e:
         signum = e.args[0] if e.args else signal.SIGTERM
-        print(f"actdesign: terminated ({signal.Signals(signum).name}): finished studies are kept, unfinished ones "
-              "were not written", file=sys.stderr)
+        print(f"actdesign: terminated ({signal.Signals(signum).name}): {_stopped_text(args.command)}",
+              file=sys.stderr)
         return 128 + int(signum)
     except KeyboardInterrupt:
-        print("actdesign: interrupted (Ctrl-C): finished studies are kept, unfinished ones were not written",
-              file=sys.stderr)
+        print(f"actdesign: interrupted (Ctrl-C): {_stopped_text(args.command)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (actdesign schema | head): what it read is all it wanted
         with contextlib.suppress(OSError, ValueError):  # no "Exception ignored" at exit (Python docs, SIGPIPE)

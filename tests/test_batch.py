@@ -231,3 +231,25 @@ def test_a_stopped_dask_batch_ends_its_running_studies(monkeypatch):
                 fut.result(timeout=60)
             assert len(steps) < 6000
             runner.abort()  # idempotent: cancels what is left
+
+
+def test_a_worker_that_starts_while_the_batch_stops_ends_silently(capsys):
+    """A Ctrl-C while a batch starts its workers: a forked worker found the pool's semaphores gone and printed a
+    FileNotFoundError traceback after the batch's one-line message. The forkserver's excepthook ends such a worker
+    silently; any other error is printed as before."""
+    import sys
+    from multiprocessing import synchronize
+
+    from optimize.study._forkserver_guard import quiet_when_the_batch_stopped
+
+    lock = synchronize.Lock.__new__(synchronize.Lock)
+    try:
+        lock.__setstate__((0, 1, 1, "/actdesign-test-no-such-semaphore"))
+    except FileNotFoundError:
+        quiet_when_the_batch_stopped(*sys.exc_info())
+    assert capsys.readouterr().err == ""
+    try:
+        raise FileNotFoundError("another file")
+    except FileNotFoundError:
+        quiet_when_the_batch_stopped(*sys.exc_info())
+    assert "FileNotFoundError: another file" in capsys.readouterr().err

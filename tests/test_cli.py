@@ -376,3 +376,16 @@ def test_debug_logs_the_traceback_of_a_failed_problem_and_an_empty_out_is_the_cu
     assert main(["run", str(study), "--out", ""]) == 2
     assert "current folder" in capsys.readouterr().err
     assert not (tmp_path / "results").exists()
+
+
+def test_a_ctrl_c_while_the_command_reads_its_arguments_ends_in_one_line(monkeypatch, capsys):
+    """Between the entry point's start-up handlers and the command's own, a Ctrl-C (in argparse, reading the
+    version's metadata) ended in a traceback and the raw status: it is one line and 130."""
+    import optimize.cli as cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_parser", interrupted)
+    assert cli.main(["check", "x.yaml"]) == 130
+    assert capsys.readouterr().err == "actdesign: interrupted (Ctrl-C) while starting: nothing was written\n"

@@ -14,9 +14,10 @@ import ctypes
 import os
 import signal
 import sys
+import traceback
 from types import FrameType
 
-__all__ = ["die_with_parent"]
+__all__ = ["die_with_parent", "quiet_when_the_batch_stopped"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -42,5 +43,18 @@ def _importing_in_forkserver() -> bool:
     return False
 
 
+def quiet_when_the_batch_stopped(kind, value, tb) -> None:
+    """The forkserver's ``sys.excepthook`` (its children inherit it): a worker that starts while the batch stops
+    finds the pool's semaphores gone (FileNotFoundError unpickling them in ``multiprocessing.synchronize``) and would
+    print that traceback after the batch's one-line message; it ends silently, as the work is gone too. Anything
+    else is printed as usual."""
+    if issubclass(kind, FileNotFoundError) and any(
+            frame.f_code.co_name == "__setstate__" and frame.f_code.co_filename.endswith("synchronize.py")
+            for frame, _ in traceback.walk_tb(tb)):
+        return
+    sys.__excepthook__(kind, value, tb)
+
+
 if _importing_in_forkserver():
     die_with_parent()
+    sys.excepthook = quiet_when_the_batch_stopped
