@@ -532,11 +532,17 @@ def test_a_users_folder_named_like_a_staging_folder_is_never_removed(tmp_path):
         (tmp_path / name).mkdir()
         (tmp_path / name / ".lock").write_text("p")
         (tmp_path / name / "important").write_text("keep")
+    dated = tmp_path / ".actdesign-abcdefabcdef"  # named as a writer names it, holding a folder named as one stages
+    (dated / "mywork.20261218").mkdir(parents=True)
+    (dated / ".lock").write_text("")
+    (dated / "mywork.20261218" / "thesis.tex").write_text("keep")
     _crash_a_writer(tmp_path, ".actdesign-", "res")  # a crashed writer's staging: removed
     write_study_dir(tmp_path / "res", {"results.json": json.dumps({"study": {"content_hash": "ab" * 32}}).encode()})
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".actdesign-0123456789ab", ".actdesign-abc", "res"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".actdesign-0123456789ab", ".actdesign-abc",
+                                                          ".actdesign-abcdefabcdef", "res"]
     for name in (".actdesign-abc", ".actdesign-0123456789ab"):
         assert (tmp_path / name / "important").read_text() == "keep"
+    assert (dated / "mywork.20261218" / "thesis.tex").read_text() == "keep"
 
 
 def test_run_through_a_users_link_above_out_writes_into_the_links_target(tmp_path):
@@ -570,3 +576,16 @@ def test_a_batch_never_overwrites_a_summary_the_user_edited(tmp_path):
     proc = _cli("batch", cfg, "--out", out, "--jobs", "1")
     _one_line_refusal(proc, "summary.md was changed since actdesign wrote it")
     assert (out / "summary.md").read_text() == edited
+
+
+@pytest.mark.parametrize("kind", ["batch", "study"])
+def test_a_link_as_out_is_refused_naming_its_target(tmp_path, kind):
+    """A batch --out that is a link to an empty folder was refused as 'a folder actdesign did not write (it is not
+    empty ...)', which it is not: a link as the output folder is refused as a link, naming its target, for a run and
+    a batch alike (a link above it is followed)."""
+    target = tmp_path / "real"
+    target.mkdir()
+    os.symlink(target, tmp_path / "outlink")
+    with pytest.raises(StudyError, match=r"is a symbolic link; .* give its target, .*real") as err:
+        check_out_dir(tmp_path / "outlink", kind=kind)
+    assert "not empty" not in str(err.value) and list(target.iterdir()) == []

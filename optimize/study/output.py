@@ -49,6 +49,8 @@ PARTIAL_DIR = ".partial"
 MARKER = ".actdesign.json"
 _STAGING_PREFIX = ".actdesign-"
 _LOCK = ".lock"
+#: The contents of a staging folder's lock file: a folder whose lock does not hold it is never swept away.
+_LOCK_TOKEN = b"actdesign staging folder\n"
 #: the files of a study folder written before the marker existed (its figures are those its results.json lists)
 _LEGACY_STUDY = frozenset({"results.json", "report.md", "indices.csv", "run.json", "figures"})
 #: the entries beside the study folders of a batch folder written before the marker existed
@@ -330,8 +332,9 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
             raise StudyError(key, f"{out} is the current folder or holds it; expected a folder for this study's "
                                   "results, e.g. results/NAME")
     if os.path.lexists(out):
-        if os.path.islink(out) and kind == "study":
-            raise StudyError(key, f"{out} is a symbolic link; expected a folder (actdesign does not replace links)")
+        if os.path.islink(out):  # a link above it is followed (resolved above); the output folder itself is not
+            raise StudyError(key, f"{out} is a symbolic link; expected a folder (actdesign does not write through "
+                                  f"or replace links): give its target, {os.path.realpath(out)}")
         if not out.is_dir():
             raise StudyError(key, f"{out} exists and is not a folder; expected a folder for the outputs")
         _refuse_foreign(out, key, kind)
@@ -438,6 +441,7 @@ class Staging:
         tmp = self.parent / f"{self.prefix}{tag}.new"
         os.mkdir(tmp)
         self._fd = os.open(tmp / _LOCK, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
+        os.write(self._fd, _LOCK_TOKEN)  # what the sweep recognises a staging folder of ours by
         fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         self.path = self.parent / f"{self.prefix}{tag}"
         os.rename(tmp, self.path)
@@ -474,7 +478,8 @@ class Staging:
                 st = os.lstat(p)
             except OSError:
                 continue
-            if not stat.S_ISDIR(st.st_mode) or not os.path.lexists(p / _LOCK) or not _only_staged(p):
+            if not stat.S_ISDIR(st.st_mode) or _read_regular(p / _LOCK, len(_LOCK_TOKEN)) != _LOCK_TOKEN \
+                    or not _only_staged(p):
                 continue
             if name.endswith(".new"):
                 if time.time() - st.st_mtime > 3600:
