@@ -534,3 +534,14 @@ def test_an_invalid_value_is_not_compared_by_the_kind_checks():
     with pytest.raises(StudyError) as err:
         validate_study(data)
     assert [k for k, _ in err.value.problems] == ["figures[0].measure"], err.value.problems
+
+
+def test_unreachable_points_of_every_posture_set_are_named_at_once():
+    """The first posture set that failed stopped the others: unreachable points of a second set came a round of
+    check later. The paper arm reaches radii up to 2 m."""
+    data = copy.deepcopy(BASE)
+    data["postures"] = [{"type": "task_points", "points": [[1.2, 0.8], [2.5, 0.0]]},
+                        {"type": "list", "angles": [[30, 60]]},
+                        {"type": "task_points", "points": [[0.0, 3.2], [1.0, 1.0]]}]
+    e = _error(lambda d: None, data)
+    assert [k for k, _ in e.problems] == ["postures[0].points[1]", "postures[2].points[0]"]

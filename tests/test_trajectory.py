@@ -317,3 +317,15 @@ def test_csv_size_cap(tmp_path, monkeypatch):
     monkeypatch.setattr(trajectory_module, "MAX_CSV_BYTES", 200)
     with pytest.raises(ValueDomainError, match="larger than the limit of 200 bytes"):
         read_trajectory_csv(path, 2)
+
+
+def test_every_task_space_waypoint_out_of_reach_is_named_at_once():
+    """Only the first unreachable waypoint was named, so a file took a round of check per waypoint. The paper arm
+    reaches radii up to 2 m: waypoints 1 and 3 (5.1 m and 6 m out) cannot be met, 0 and 2 can."""
+    from manipulability.paper import paper_arm
+
+    X = np.array([[1.2, 0.8], [5.0, 1.0], [1.0, 1.0], [0.0, -6.0]])
+    with pytest.raises(ValueDomainError, match=r"waypoints 1 \[5\.0, 1\.0\] m .*; 3 \[0\.0, -6\.0\] m .* are not "
+                                                r"reached") as err:
+        minimum_jerk(X, [1.0, 1.0, 1.0], arm=paper_arm(), task_space=True, q0=np.radians([30, 60]))
+    assert "\n" not in str(err.value) and "waypoints 0" not in str(err.value) and "; 2 " not in str(err.value)

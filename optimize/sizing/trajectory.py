@@ -282,6 +282,7 @@ def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
                                    f"{start[j]:g} rad, limits [{lo[j]:g}, {hi[j]:g}] rad")
     out = np.empty((X.shape[0], n))
     guess = start
+    unmet = []  # every waypoint not reached, not only the first
     for w, x in enumerate(X):
         res = solve_ik(arm, x, guess, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS, limits=(lo, hi))
         if not res.converged and w > 0:
@@ -289,11 +290,15 @@ def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
                              limits=(lo, hi))
             res = retry if retry.error < res.error else res
         if not res.converged:
-            raise ValueDomainError(f"waypoint {w} {np.round(x, 6).tolist()} m is not reached by inverse kinematics: "
-                                   f"tip error {res.error:.3g} m (tolerance {IK_TOLERANCE:g} m); it may be out of "
-                                   "reach or beyond the joint limits")
+            unmet.append(f"{w} {np.round(x, 6).tolist()} m (tip error {res.error:.3g} m)")
+            continue
         out[w] = res.q
         guess = res.q
+    if unmet:
+        raise ValueDomainError(f"waypoint{'s' if len(unmet) > 1 else ''} {'; '.join(unmet)} "
+                               f"{'are' if len(unmet) > 1 else 'is'} not reached by inverse kinematics (tolerance "
+                               f"{IK_TOLERANCE:g} m); {'they' if len(unmet) > 1 else 'it'} may be out of reach or "
+                               "beyond the joint limits")
     return out
 
 

@@ -107,9 +107,14 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
     out: list[PostureSet] = []
     total = 0
     ik_budget = _IKBudget(MAX_IK_ITERATIONS)
+    failed: list[StudyError] = []  # every set's problems, not only the first set's
     for s_i, spec in enumerate(specs):
         k = f"{key}[{s_i}]"
-        q = _posture_set(arm, spec, k, seed, planar_limits, ik_budget)
+        try:
+            q = _posture_set(arm, spec, k, seed, planar_limits, ik_budget)
+        except StudyError as e:
+            failed.append(e)
+            continue
         full = q.shape[0]
         kept = _reduce(q, reduced)
         if kept is not None:
@@ -120,6 +125,8 @@ def build_postures(arm: Arm, specs, *, key: str = "postures", seed: int = 0, red
         q = np.ascontiguousarray(q)
         q.setflags(write=False)
         out.append(PostureSet(spec.type, q, k, kept, full))
+    if failed:
+        raise failed[0] if len(failed) == 1 else StudyError.of([p for e in failed for p in e.problems])
     return out
 
 
