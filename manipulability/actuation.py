@@ -369,8 +369,8 @@ def _fields(fixed, varying, shape, limits, names, speed_limits, allow_zero) -> d
         lo, hi = -L, L.copy()
     if not np.any(hi > lo):
         raise ValueDomainError("at least one actuator must have a positive range (all limits are zero)")
-    _check_magnitudes(lo, hi)
     names = _names(names, m)
+    _check_magnitudes(lo, hi, names)
     speed_limits = None if speed_limits is None else _speed_limits(speed_limits, m)
     if fixed is not None:
         _check_spans_joints(fixed[:, hi > lo], n)  # an actuator with zero range contributes nothing
@@ -394,7 +394,7 @@ MIN_RANGE = 1e-12
 MIN_RANGE_RATIO = 1e-60
 
 
-def _check_magnitudes(lo: np.ndarray, hi: np.ndarray) -> None:
+def _check_magnitudes(lo: np.ndarray, hi: np.ndarray, names: tuple[str, ...]) -> None:
     big = float(max(np.max(np.abs(lo)), np.max(np.abs(hi))))
     if big > MAX_MAGNITUDE:
         raise ValueDomainError(f"limits must have magnitudes at most {MAX_MAGNITUDE:g} (check the units), got {big:g}")
@@ -406,8 +406,8 @@ def _check_magnitudes(lo: np.ndarray, hi: np.ndarray) -> None:
     tiny = (half > 0) & (half < MIN_RANGE_RATIO * widest)
     if np.any(tiny):
         j = int(np.argmax(tiny))
-        raise ValueDomainError(f"actuator {j + 1}'s half-range {half[j]:g} is below {MIN_RANGE_RATIO:g} of the largest "
-                               f"({widest:g}): double precision cannot compute with both; give it the range 0 "
+        raise ValueDomainError(f"actuator {names[j]}'s half-range {half[j]:g} is below {MIN_RANGE_RATIO:g} of the "
+                               f"largest ({widest:g}): double precision cannot compute with both; give it the range 0 "
                                "(allow_zero=True) to leave it out, or a larger limit")
 
 

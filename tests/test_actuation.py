@@ -211,8 +211,8 @@ def test_a_range_far_below_the_largest_is_refused_not_computed_to_inf():
     from manipulability.paper import BIARTICULAR_ALIGNMENT, paper_arm
 
     for s in (1e-100, 1e-160):
-        with pytest.raises(ValueDomainError, match=r"actuator 1's half-range 1e-\d+ is below 1e-60 of the largest"):
-            Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0]))
+        with pytest.raises(ValueDomainError, match=r"actuator sh's half-range 1e-\d+ is below 1e-60 of the largest"):
+            Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0]), names=["sh", "el", "bi"])
     for s in (1e-16, 1e-50):
         r = ellipsoid_indices(paper_arm(), Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0])),
                               np.array([0.3, 1.0]), measure="MFE")
