@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["top_eigenvalue", "sym2", "gram_factor", "times", "condition_k2", "geometry_k2", "shape_k2"]
+__all__ = ["top_eigenvalue", "sym2", "gram_factor", "inverse_factor", "times", "condition_k2", "geometry_k2",
+           "shape_k2"]
 
 
 def top_eigenvalue(mean: np.ndarray, half: np.ndarray, off: np.ndarray):
@@ -57,6 +58,18 @@ def gram_factor(B: np.ndarray) -> np.ndarray:
     parallel columns all of them)."""
     _, s, Vt = np.linalg.svd(B, full_matrices=False)
     return Vt.T * s
+
+
+def inverse_factor(B: np.ndarray) -> np.ndarray:
+    r"""``F`` (n, n) with :math:`FF^T = (B^TB)^{-1}` for ``B`` (m, n) of full column rank: :math:`F = R^{-1}` from
+    the QR factorisation of B with its rows sorted by decreasing norm. The image ellipsoid
+    :math:`\{\tau : \|B\tau\| \le 1\}` is :math:`\{F z : \|z\| \le 1\}`. ``B = L^{-1} A^+`` has rows scaled by the
+    inverse limits; Householder QR of rows in decreasing order keeps every row's digits (row-wise backward stable),
+    where the SVD of ``B`` (``pinv``) loses the small singular values to the large rows: a limit 1e-20 of the
+    others gave a DME w_m of 1.2e-56 where it is 1.57e-20."""
+    order = np.argsort(-np.linalg.norm(B, axis=1), kind="stable")
+    R: np.ndarray = np.asarray(np.linalg.qr(B[order], mode="r"))
+    return np.linalg.solve(R, np.eye(R.shape[0]))
 
 
 def times(X: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -110,8 +123,7 @@ def geometry_k2(kind: str, G: np.ndarray, bias: np.ndarray, J: np.ndarray, B1: n
             base = np.stack([1.0 / np.sqrt(lam1), 1.0 / np.sqrt(lam2)], axis=1)  # ascending
         axes = np.stack([u, v], axis=2)  # column 0: direction of the largest singular value
         return center, axes, base, r0
-    Bp = np.linalg.pinv(B1)
-    X = times(G, gram_factor(Bp.T))  # G R: its Gram matrix is H H^T
+    X = times(G, inverse_factor(B1))  # G F: its Gram matrix is H H^T (F F^T = B1^+ B1^+T)
     _, _, _, lam1, lam2, u = sym2(X)
     base = np.stack([np.sqrt(lam2), np.sqrt(lam1)], axis=1)  # ascending
     axes = np.stack([_perp(u), u], axis=2)

@@ -61,7 +61,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ._gram2 import geometry_k2, shape_k2
+from ._gram2 import geometry_k2, inverse_factor, shape_k2
 from ._per_posture import split_postures, varies
 from ._validate import check_bool, real_array, short_repr
 from .actuation import Actuation
@@ -212,8 +212,8 @@ def _raw_geometry(data: PostureData, actuation: Actuation, measure: str, payload
             base = 1.0 / s  # ascending
         axes = np.swapaxes(Vh, 1, 2)  # columns = right singular vectors, matching s descending
         return center, axes, base, np.maximum(resid, 0.0), cond, (kind, G, bias)
-    Bp = np.linalg.pinv(B1)  # (n, m_a): W^-1 = Bp Bp^T for the unit-c ellipsoid
-    H = np.einsum("nki,ia->nka", G, Bp)  # (N, k, m_a)
+    F = inverse_factor(B1)  # (n, n): W^-1 = F F^T = B1^+ B1^+T for the unit-c ellipsoid (row-sorted QR)
+    H = np.einsum("nki,ia->nka", G, F)  # (N, k, n)
     U, s, _ = np.linalg.svd(H, full_matrices=False)  # s descending = semi-axes descending
     center = bias + np.einsum("nki,i->nk", G, tau_c)
     return center, U[:, :, ::-1], s[:, ::-1], np.zeros(N), cond, (kind, G, bias)

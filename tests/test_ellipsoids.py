@@ -557,3 +557,41 @@ def test_at_a_posture_singular_to_rounding_the_lost_semi_axis_is_its_limit(theta
         warnings.simplefilter("error", ProtrusionWarning)
         straight = ellipsoid_indices(three, Actuation(A3, np.ones(4)), [0.3, theta2, 0.0], measure="MFE")
     assert straight.w_v == np.inf
+
+
+@pytest.mark.parametrize("s", [1e-4, 1e-8, 1e-12, 1e-20])
+def test_dme_of_a_limit_far_below_the_others_keeps_its_digits(s):
+    """The image ellipsoids took B1^+ from the SVD of B1 = L^-1 A^+, whose huge row (a limit s of the others) ate the
+    small singular values: DME w_m was 7.4e-5 off at s = 1e-12 and 1.2e-56 for 1.57e-20 at s = 1e-20 (an independent
+    verifier). Reference here: the semi-axes 1 / sigma(L^-1 A^+ M J^-1) in 80-digit decimal arithmetic."""
+    from decimal import Decimal, getcontext
+
+    from manipulability.paper import BIARTICULAR_ALIGNMENT, paper_arm
+
+    getcontext().prec = 80
+    arm, q = paper_arm(), np.array([0.3, 1.0])
+    data = arm.posture_data(q[None, :])
+
+    def dec(a):
+        return [[Decimal(float(x)) for x in row] for row in np.atleast_2d(a)]
+
+    def mul(a, b):
+        return [[sum(a[i][k] * b[k][j] for k in range(len(b))) for j in range(len(b[0]))] for i in range(len(a))]
+
+    def tr(a):
+        return [list(r) for r in zip(*a)]
+
+    def inv2(a):
+        det = a[0][0] * a[1][1] - a[0][1] * a[1][0]
+        return [[a[1][1] / det, -a[0][1] / det], [-a[1][0] / det, a[0][0] / det]]
+
+    A = dec(BIARTICULAR_ALIGNMENT)
+    Linv = [[Decimal(1) / Decimal(x) if i == j else Decimal(0) for j, x in enumerate([s, 1.0, 1.0])]
+            for i in range(3)]
+    K = mul(mul(Linv, mul(tr(A), inv2(mul(A, tr(A))))), mul(dec(data.M[0]), inv2(dec(data.J[0]))))
+    G = mul(tr(K), K)
+    t, det = G[0][0] + G[1][1], G[0][0] * G[1][1] - G[0][1] * G[1][0]
+    big = (t + (t * t - 4 * det).sqrt()) / 2
+    semi = sorted([float(1 / big.sqrt()), float(1 / (det / big).sqrt())])
+    res = ellipsoid_indices(arm, Actuation(BIARTICULAR_ALIGNMENT, np.array([s, 1.0, 1.0])), q, measure="DME")
+    np.testing.assert_allclose([float(res.w_m), float(res.w_v)], [semi[0], semi[0] * semi[1]], rtol=1e-12)
