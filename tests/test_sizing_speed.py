@@ -85,7 +85,7 @@ def test_many_actuators_meet_the_dense_optimum(seed, times):
     A = rng.uniform(-1, 1, (3, 24)) * (rng.random((3, 24)) < 0.6)
     A[:, :3] += np.eye(3)
     act, req = Actuation(A, np.ones(24)), _trajectory(rng, 40, 0.6, times)
-    assert sizing_lp._by_torques(A, 24, 21)  # the case this test is about
+    assert sizing_lp._by_torques(np.linalg.matrix_rank(A), 24, 21)  # the case this test is about
     cost = rng.uniform(0.5, 2.0, 24)
     res = size_actuators(ARM, act, req, cost=cost)
     assert res.cost == pytest.approx(_dense(ARM, act, req, cost), rel=1e-7)
@@ -173,7 +173,7 @@ def test_the_torque_rows_complete_the_null_space_of_an_ill_conditioned_alignment
     U, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     V, _ = np.linalg.qr(rng.normal(size=(20, 20)))
     A = U @ np.diag([1.0, 1e-6, 1e-13]) @ V[:3]  # cond 1e13
-    B, N = sizing_lp._range_basis(A), sizing_lp._null_basis(A)
+    B, N = sizing_lp._split_basis(A)
     assert B.shape[1] + N.shape[1] == 20
     np.testing.assert_allclose(B.T @ N, 0, atol=1e-12)
     np.testing.assert_allclose(np.hstack([B, N]).T @ np.hstack([B, N]), np.eye(20), atol=1e-12)

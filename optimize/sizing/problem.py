@@ -131,6 +131,13 @@ class SpeedBlock:
     scalable: bool
     alignment: np.ndarray | None = None
 
+    def actuator_speeds(self, alignment: np.ndarray | None) -> np.ndarray:
+        r"""The actuator speeds :math:`A^T\dot q_s` (S, m) of the base joint velocities: with the block's own
+        alignment per sample, else the problem's constant ``alignment`` (n, m)."""
+        if self.alignment is None:
+            return self.base @ alignment
+        return np.einsum("sn,snm->sm", self.base, self.alignment)
+
 
 @dataclass(frozen=True, eq=False)
 class SizingProblem:

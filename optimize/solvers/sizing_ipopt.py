@@ -124,7 +124,7 @@ class _Nlp:
         v_s = float(floor.max()) if floor.size and floor.max() > 0 else 1.0
         self.tau_s, self.v_s, self.m = tau_s, v_s, m
         A = problem.alignment
-        pinv, null = np.linalg.pinv(A), sizing_lp._null_basis(A)
+        pinv, null = np.linalg.pinv(A), sizing_lp._split_basis(A)[1]
         self.null = null
         x, y, sig = ca.SX.sym("x", m), ca.SX.sym("y", m), ca.SX.sym("sigma", G)
         self.z_syms, self.layout = [], []

@@ -156,7 +156,7 @@ class _BlockModel:
     cone). Same optimum, a third fewer rows on the issue's 7-joint, 9-actuator arm."""
 
     def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray, margin: bool,
-                 align: np.ndarray | None = None):
+                 ranges):
         tau_s, m = problem.scale, problem.n_actuators
         S = blk.fixed.shape[0]
         self.S, self.m, self.blk = S, m, blk
@@ -177,7 +177,8 @@ class _BlockModel:
         self.constraints: list = []
         self.U: Any = None
         self.rms = None
-        self._align = problem.alignment if align is None else align  # (n, m), or (S, n, m) per sample
+        self._ranges = ranges  # bases of the range of A^T completing ``null``: (m, r), or one (m, r_s) per sample
+        self._rank = ranges.shape[1] if isinstance(ranges, np.ndarray) else max(b.shape[1] for b in ranges)
         if self.free.size:
             self._free_rows(x, u_total, u_demand, null, per_sample)
         self._determined(problem, blk, x, u_total, u_demand, margin)
@@ -187,7 +188,7 @@ class _BlockModel:
         f, S, blk = self.free, self.S, self.blk
         U = u_total[:, f] + u_demand[:, f] * self.sigma
         d = null.shape[-1]
-        if d and _by_torques(self._align, f.size, d):
+        if d and _by_torques(self._rank, f.size, d):
             U = self._forces_by_torques(u_total, u_demand, per_sample)
         elif d and per_sample:
             Z = cp.Variable((S, d), name="null")
@@ -215,12 +216,12 @@ class _BlockModel:
         U = cp.Variable((W.size, f.size), name="forces")
         base, slope = u_total[np.ix_(W, f)], u_demand[np.ix_(W, f)]
         if not per_sample:
-            B = _range_basis(self._align)[f]
+            B = self._ranges[f]
             self.constraints.append(U @ B == base @ B + (slope @ B) * self.sigma)
             return U
         rows, cols, vals, at = [], [], [], 0
         for k, s in enumerate(W):
-            B = _range_basis(self._align[s])[f]  # (nf, r_s)
+            B = self._ranges[s][f]  # (nf, r_s)
             r = B.shape[1]
             rows.append(np.repeat(at + np.arange(r), f.size))
             cols.append(np.tile(k * f.size + np.arange(f.size), r))
@@ -319,10 +320,10 @@ class _CompressedBlock(_BlockModel):
     :math:`W` only) is solved exactly; once its forces meet the box at every sample they are feasible for the full
     problem, hence optimal, and the dropped rows' duals are zero."""
 
-    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray,
+    def __init__(self, problem: SizingProblem, blk, x, sig, pinv: np.ndarray, null: np.ndarray, ranges: np.ndarray,
                  working: np.ndarray):
         self.working = np.asarray(working, dtype=int)
-        super().__init__(problem, blk, x, sig, pinv, null, False)
+        super().__init__(problem, blk, x, sig, pinv, null, False, ranges)
 
     def _free_rows(self, x, u_total, u_demand, null, per_sample: bool) -> None:
         f, blk, W = self.free, self.blk, self.working
@@ -341,7 +342,7 @@ class _CompressedBlock(_BlockModel):
         parts = [rows] if R.shape[0] else []
         if W.size:
             UW = self._P[W] + self._D[W] * self.sigma
-            if d and _by_torques(self._align, nf, d):
+            if d and _by_torques(self._rank, nf, d):
                 UW = self._forces_by_torques(u_total, u_demand, False, W)
             elif d:
                 UW = UW + cp.Variable((W.size, d), name="null") @ self._N.T
@@ -400,21 +401,12 @@ class _CompressedBlock(_BlockModel):
         return add
 
 
-def _by_torques(align: np.ndarray, nf: int, d: int) -> bool:
+def _by_torques(r: int, nf: int, d: int) -> bool:
     """Whether free forces held to the torques (:meth:`_BlockModel._forces_by_torques`) are at least 4 times
     sparser than the null-space form: ``nf (r + 3)`` against ``3 nf d`` nonzeros a sample (the box above and below
     and the RMS each read every force; r the rank of A). The null-space form, with fewer variables and no equality
     rows, stays where the null space is narrow (every config's arm but the muscle ones)."""
-    r = align.shape[-2]
     return 4 * (r + 3) < 3 * d
-
-
-def _range_basis(A: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (m, r) of the range of :math:`A^T`, r the rank of ``A`` (n, m) at the threshold of
-    :func:`_null_basis`, so that it completes that null space (from :math:`A^+` the strongest direction of an
-    ill-conditioned A could be cut instead)."""
-    _, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    return Vt[: int(np.sum(sv > 1e-12 * sv[0]))].T if sv.size and sv[0] > 0 else Vt[:0].T
 
 
 def _row_factor(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -433,16 +425,16 @@ def _force_blocks(problem: SizingProblem, x, sig, margin: bool, working: dict) -
     """The model of each force block (:class:`_BlockModel`); a block with its own alignment per sample (moment arms
     that change with the posture) gets per-sample pseudo-inverses and null spaces."""
     if problem.forces and not problem.posture_dependent:
-        pinv, null = np.linalg.pinv(problem.alignment), _null_basis(problem.alignment)
+        pinv, (ranges, null) = np.linalg.pinv(problem.alignment), _split_basis(problem.alignment)
     out: list[_BlockModel] = []
     for k, blk in enumerate(problem.forces):
         if k in working:
-            out.append(_CompressedBlock(problem, blk, x, sig, pinv, null, working[k]))
+            out.append(_CompressedBlock(problem, blk, x, sig, pinv, null, ranges, working[k]))
         elif blk.alignment is not None:
-            out.append(_BlockModel(problem, blk, x, sig, np.linalg.pinv(blk.alignment), _null_bases(blk.alignment),
-                                   margin, blk.alignment))
+            per_ranges, per_null = _split_bases(blk.alignment)
+            out.append(_BlockModel(problem, blk, x, sig, np.linalg.pinv(blk.alignment), per_null, margin, per_ranges))
         else:
-            out.append(_BlockModel(problem, blk, x, sig, pinv, null, margin))
+            out.append(_BlockModel(problem, blk, x, sig, pinv, null, margin, ranges))
     return out
 
 
@@ -605,39 +597,39 @@ def _dual(c) -> np.ndarray:
 
 
 def _speed_scale(problem: SizingProblem) -> float:
-    vals = [np.max(np.abs(_speeds(problem, b))) for b in problem.speeds if b.base.size]
+    vals = [np.max(np.abs(b.actuator_speeds(problem.alignment))) for b in problem.speeds if b.base.size]
     if problem.speed_floor is not None:
         vals.append(float(np.max(problem.speed_floor)))
     top = max(vals, default=0.0)
     return top if top > 0 else 1.0
 
 
-def _speeds(problem: SizingProblem, blk) -> np.ndarray:
-    """The actuator speeds (S, m) of a speed block's base joint velocities."""
-    if blk.alignment is None:
-        return blk.base @ problem.alignment
-    return np.einsum("sn,snm->sm", blk.base, blk.alignment)
+#: A singular value of an alignment below this fraction of its largest is 0: the rank of its null space and range.
+RANK_RTOL = 1e-12
 
 
-def _null_bases(A: np.ndarray) -> np.ndarray:
-    """Orthonormal bases (S, m, d) of the null spaces of per-sample alignments (S, n, m), d = m - the smallest rank
-    (columns beyond a sample's own null space are zero)."""
+def _split_bases(A: np.ndarray) -> tuple[list, np.ndarray]:
+    """Per-sample alignments (S, n, m), from one SVD at one rank threshold (:data:`RANK_RTOL`): orthonormal bases
+    (m, r_s) of the ranges of their transposes, one per sample, and of their null spaces (S, m, d), d = m - the
+    smallest rank (columns beyond a sample's own null space are zero). Each range completes its null space."""
     _, s, Vt = np.linalg.svd(A)  # Vt (S, m, m)
-    rank = np.sum(s > 1e-12 * s[:, :1], axis=1)
+    rank = np.sum(s > RANK_RTOL * s[:, :1], axis=1)
     S, m = A.shape[0], A.shape[2]
     d = m - int(rank.min())
-    out = np.zeros((S, m, d))
+    null = np.zeros((S, m, d))
     for r in np.unique(rank):
         at = rank == r
-        out[at, :, : m - r] = np.swapaxes(Vt[at][:, r:, :], 1, 2)
-    return out
+        null[at, :, : m - r] = np.swapaxes(Vt[at][:, r:, :], 1, 2)
+    return [Vt[i, : rank[i]].T for i in range(S)], null
 
 
-def _null_basis(A: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (m, m - rank) of the null space of A."""
+def _split_basis(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal bases (m, r) of the range of :math:`A^T` and (m, m - r) of the null space of A (n, m), from one
+    SVD at one rank threshold, so that they complete each other (a range taken from :math:`A^+` instead could lose
+    the strongest direction of an ill-conditioned A)."""
     _, s, Vt = np.linalg.svd(A)
-    r = int(np.sum(s > 1e-12 * s[0]))
-    return Vt[r:].T
+    r = int(np.sum(s > RANK_RTOL * s[0])) if s.size and s[0] > 0 else 0
+    return Vt[:r].T, Vt[r:].T
 
 
 def _block_diagonal(null: np.ndarray) -> sp.csr_matrix:
