@@ -131,11 +131,11 @@ class SpeedBlock:
     scalable: bool
     alignment: np.ndarray | None = None
 
-    def actuator_speeds(self, alignment: np.ndarray | None) -> np.ndarray:
+    def actuator_speeds(self, problem: "SizingProblem") -> np.ndarray:
         r"""The actuator speeds :math:`A^T\dot q_s` (S, m) of the base joint velocities: with the block's own
-        alignment per sample, else the problem's constant ``alignment`` (n, m)."""
+        alignment per sample, else the problem's constant one."""
         if self.alignment is None:
-            return self.base @ alignment
+            return self.base @ problem.alignment
         return np.einsum("sn,snm->sm", self.base, self.alignment)
 
 

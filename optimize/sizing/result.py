@@ -343,7 +343,7 @@ def _speeds_at_limit(problem: SizingProblem, blk, V, tol: float, shape) -> np.nd
     only where the joint velocities are data (no null space); elsewhere ``False`` (the price decides)."""
     if V is None or blk.null.shape[2]:
         return np.zeros(shape, dtype=bool)
-    return np.asarray(V, dtype=float) - np.abs(blk.actuator_speeds(problem.alignment)) <= tol
+    return np.asarray(V, dtype=float) - np.abs(blk.actuator_speeds(problem)) <= tol
 
 
 def _forces(problem: SizingProblem, extras, L: np.ndarray) -> dict[str, np.ndarray]:

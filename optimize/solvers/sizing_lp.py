@@ -597,7 +597,7 @@ def _dual(c) -> np.ndarray:
 
 
 def _speed_scale(problem: SizingProblem) -> float:
-    vals = [np.max(np.abs(b.actuator_speeds(problem.alignment))) for b in problem.speeds if b.base.size]
+    vals = [np.max(np.abs(b.actuator_speeds(problem))) for b in problem.speeds if b.base.size]
     if problem.speed_floor is not None:
         vals.append(float(np.max(problem.speed_floor)))
     top = max(vals, default=0.0)
