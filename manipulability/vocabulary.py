@@ -36,6 +36,7 @@ from ._validate import positive_in_range, short_repr
 from .errors import ValueDomainError
 
 __all__ = [
+    "c_comp_reorders",
     "Measure",
     "Index",
     "Representation",
@@ -221,3 +222,11 @@ def unit_tex(unit: str) -> str:
 def bracket(unit: str, *, tex: bool = True) -> str:
     """An axis label's unit: ``[N]``, ``[m/s$^{2}$]``, ``[-]`` (dimensionless)."""
     return f"[{unit_tex(unit) if tex else unit}]"
+
+
+def c_comp_reorders(representation: str, index: str) -> bool:
+    r"""Whether ``c_comp`` can change the order of designs by an index: only the paper's ellipsoid reads it, and
+    there it scales every semi-axis by :math:`\sqrt{c^2 - r_0}` with a residual :math:`r_0` of the design (gravity or
+    a box off zero on a redundant arm), so ``w_v``, ``w_m`` and supports may reorder; the isotropy ``w_r`` is a
+    ratio of semi-axes and does not move."""
+    return representation == "ellipsoid" and index != "w_r"

@@ -38,6 +38,7 @@ from manipulability.vocabulary import (
     INDICES,
     MEASURES,
     REPRESENTATIONS,
+    c_comp_reorders,
     check_choice,
     check_payload,
 )
@@ -172,7 +173,7 @@ class Objective:
                     None if o.weights is None else tuple(np.asarray(o.weights, dtype=float).ravel()),
                     None if o.direction is None else tuple(np.asarray(o.direction, dtype=float).ravel()),
                     o.c_comp if c else None)
-        reads_c = self.representation == "ellipsoid" and self.index != "w_r"
+        reads_c = c_comp_reorders(self.representation, self.index)
         return key(self, reads_c) == key(other, reads_c)
 
     def with_c_comp(self, c_comp: float) -> "Objective":

@@ -57,7 +57,15 @@ from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from manipulability.arms.planar import MAX_LENGTH_SPREAD, MAX_MASS_SPREAD
-from manipulability.vocabulary import AGGREGATES, C_COMP_POLICIES, INDICES, MEASURES, REPRESENTATIONS, TORQUE_MEASURES
+from manipulability.vocabulary import (
+    AGGREGATES,
+    C_COMP_POLICIES,
+    INDICES,
+    MEASURES,
+    REPRESENTATIONS,
+    TORQUE_MEASURES,
+    c_comp_reorders,
+)
 
 from .errors import StudyError
 
@@ -1096,7 +1104,7 @@ def _same_but_scale(a: "ObjectiveSpec", b: "ObjectiveSpec") -> bool:
     """Whether two objectives rank every design alike: equal, or equal but for a ``c_comp`` that cannot change the
     order of their values (:meth:`optimize.objectives.Objective.ranks_as`: the isotropy ``w_r``; the ellipsoid's
     other indices scale by a factor of the design where gravity or a box off zero meets a redundant arm)."""
-    if a.representation == "ellipsoid" and a.index != "w_r":
+    if c_comp_reorders(a.representation, a.index):
         return a == b
     return a.model_copy(update={"c_comp": 1.0}) == b.model_copy(update={"c_comp": 1.0})
 
