@@ -385,19 +385,18 @@ def _solved(run: StudyRun) -> list[ProblemOutcome]:
     return [o for o in run.outcomes if not getattr(o, "failed", False)]
 
 
-def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple], str, str]:
+def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[plots.SplitRow], str, str]:
     """The bars of a split figure and what they show: the optimum of every optimize and topologies problem, else
     (a study of Pareto fronts only) the points of the first front; with ``problem``, that problem's alone (its
     optimum, its topologies' optima, its front or its sized candidates); and the figure's title and x label."""
-    rows: list[tuple] = []
+    rows: list[plots.SplitRow] = []
     labels = _design_labels(run)
     solved = [o for o in _solved(run) if problem is None or o.name == problem]
     for o in solved:
         plan = _plan(run, o.name)
         for d in o.optimum:
-            rows.append((labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
-                         list(d.actuation.names), np.asarray(d.actuation.half_range),
-                         _moment_arm_text(run, plan, d.actuation), d.budget_weights, _peaks(d.actuation)))
+            rows.append(_split_row(labels[d.name].removeprefix("optimum: ").removeprefix("optimum of "),
+                                   d.actuation, _moment_arm_text(run, plan, d.actuation), d.budget_weights))
     kinds = {o.kind for o in solved if o.optimum}  # the problems that gave the bars
     if rows and kinds == {"sizing"}:
         return rows, "Sized limits of each candidate as shares of its total output", "candidate (sized design)"
@@ -412,9 +411,8 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
         ends = [f"{ob.measure} ${ob.index}$" for ob in plan.objectives] if plan is not None else ["a", "b"]
         for k, act in enumerate(o.front_designs):
             end = f"\n(max {ends[0]})" if k == 0 else (f"\n(max {ends[1]})" if k == n - 1 else "")
-            rows.append((f"point {k + 1}{end}", list(act.names), np.asarray(act.half_range),
-                         _moment_arm_text(run, plan, act), weights_of(plan.space if plan is not None else None),
-                         _peaks(act)))
+            rows.append(_split_row(f"point {k + 1}{end}", act, _moment_arm_text(run, plan, act),
+                                   weights_of(plan.space if plan is not None else None)))
         if n:
             free = _free_text(plan).removeprefix("; ") if plan is not None else ""
             return (rows, f"Split of the total output along the Pareto front{f' ({free})' if free else ''}",
@@ -422,9 +420,11 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[tuple],
     return rows, "Optimal split of the total output", "design problem"
 
 
-def _peaks(act: Actuation) -> np.ndarray:
-    """Each actuator's limit to build, ``max(|lower|, |upper|)`` (F_max of a pull-only box [0, F_max])."""
-    return np.maximum(np.abs(act.lower), np.abs(act.upper))
+def _split_row(label: str, act: Actuation, note: str, weights) -> plots.SplitRow:
+    """The bars of one design: its half-ranges and each actuator's limit to build, ``max(|lower|, |upper|)`` (F_max
+    of a pull-only box [0, F_max])."""
+    return plots.SplitRow(label, list(act.names), np.asarray(act.half_range), note, weights,
+                          np.maximum(np.abs(act.lower), np.abs(act.upper)))
 
 
 def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) -> str:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import textwrap
 from dataclasses import dataclass
-from typing import Callable, Hashable, Mapping, Sequence
+from typing import Callable, Hashable, Mapping, NamedTuple, Sequence
 
 import matplotlib
 import numpy as np
@@ -378,22 +378,35 @@ def _wrap(text: str, width: int) -> str:
 
 
 @styled
+class SplitRow(NamedTuple):
+    """One group of bars of :func:`fig_split`: a problem's (or candidate's, or front point's) readable ``label``,
+    its actuator ``names`` and ``half_ranges``; a ``note`` printed under the group (the optimal moment arms); the
+    budget ``weights`` of its actuators where the shares are of a weighted budget (else None); and each actuator's
+    limit to build, ``peaks`` (F_max of a pull-only box), printed under its share: a share can fall while the limit
+    grows."""
+
+    label: str
+    names: Sequence[str]
+    half_ranges: np.ndarray
+    note: str = ""
+    weights: Sequence[float] | None = None
+    peaks: np.ndarray | None = None
+
+
 def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Sequence[str]], str] = LIMIT_UNIT,
               xlabel: str = "design problem (what the optimiser maximised)") -> Figure:
     """Optimal limits of each problem as shares of its total output: one group of bars per problem, one colour per
     actuator (named in the legend), the total under each group in ``unit`` (or ``unit(actuator names)``, the unit
     of each group's own actuators).
 
-    ``problems`` is a list of ``(readable label, actuator names, half-ranges)``, or with a fourth element, a note
-    printed under the group (e.g. the optimal moment arms), a fifth, the budget weights of its actuators (or
-    None): the shares are then of the weighted budget, and a sixth, each actuator's limit to build (its peak,
-    F_max of a pull-only box), printed under its share: a share can fall while the limit grows.
+    ``problems`` is a list of :class:`SplitRow` (or tuples of its fields in order, the first three at least).
     """
-    notes = [p[3] if len(p) > 3 else "" for p in problems]
-    weights = [p[4] if len(p) > 4 and p[4] is not None else None for p in problems]
-    peaks = [np.asarray(p[5], dtype=float) if len(p) > 5 and p[5] is not None else None for p in problems]
-    problems = [(label, acts, np.asarray(r, dtype=float) * (1.0 if w is None else np.asarray(w, dtype=float)))
-                for (label, acts, r, *_), w in zip(problems, weights)]
+    rows = [SplitRow(*p) for p in problems]
+    notes = [r.note for r in rows]
+    weights = [r.weights for r in rows]
+    peaks = [None if r.peaks is None else np.asarray(r.peaks, dtype=float) for r in rows]
+    problems = [(r.label, r.names, np.asarray(r.half_ranges, dtype=float)
+                 * (1.0 if r.weights is None else np.asarray(r.weights, dtype=float))) for r in rows]
     names: list[str] = []
     for _, acts, _ in problems:
         for a in acts:
