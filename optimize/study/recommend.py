@@ -386,21 +386,30 @@ def _simpler_topology(ranking: list, values: dict, designs: dict, problem: str, 
     ``best`` and that ``best`` beats by only a small gain (:func:`_small_gain`, the rule of an optimum against its
     fair reference), with the actuators ``best`` builds that it lacks; ``(None, [])`` where there is none."""
     def doc(name: str) -> dict:
-        return designs.get(f"optimum_{problem}_{name}") or {}
-
-    def size(name: str) -> int:
-        return len(doc(name).get("actuators", [])) or 10 ** 6
+        return _topology_doc(designs, problem, name)
 
     d = doc(best)
     if not d:
         return None, []
-    near = [t for t in ranking if size(t) < size(best)
+    size = _topology_size(best, designs, problem)
+    near = [t for t in ranking if _topology_size(t, designs, problem) < size
             and (r := _ratio(values.get(best), values.get(t))) is not None and _small_gain(r)
             and _extra_actuators(d, {a["name"] for a in doc(t).get("actuators", [])})]
     if not near:
         return None, []
-    simpler = min(near, key=lambda t: (size(t), ranking.index(t)))
+    simpler = min(near, key=lambda t: (_topology_size(t, designs, problem), ranking.index(t)))
     return simpler, _extra_actuators(d, {a["name"] for a in doc(simpler)["actuators"]})
+
+
+def _topology_doc(designs: dict, problem: str, name: str) -> dict:
+    """The optimum document of topology ``name`` of a topologies problem (empty where it has none)."""
+    return designs.get(f"optimum_{problem}_{name}") or {}
+
+
+def _topology_size(name: str, designs: dict, problem: str) -> int:
+    """How many actuators topology ``name`` declares (a huge number where its optimum is missing: never chosen as
+    the one with fewer to build)."""
+    return len(_topology_doc(designs, problem, name).get("actuators", [])) or 10 ** 6
 
 
 def _fewest_of_the_tied(ranking: list, values: dict, designs: dict, problem: str) -> str:
@@ -408,12 +417,8 @@ def _fewest_of_the_tied(ranking: list, values: dict, designs: dict, problem: str
     fewer actuators: then the one of those with the fewest (a topology whose extra actuator the optimiser removed
     ties with the one without it, which is what is built)."""
     top = values.get(ranking[0])
-
-    def size(name: str) -> int:
-        return len((designs.get(f"optimum_{problem}_{name}") or {}).get("actuators", [])) or 10 ** 6
-
     tied = [t for t in ranking if (r := _ratio(top, values.get(t))) is not None and abs(r - 1) <= RANKING_RTOL]
-    return min(tied or ranking[:1], key=lambda t: (size(t), ranking.index(t)))
+    return min(tied or ranking[:1], key=lambda t: (_topology_size(t, designs, problem), ranking.index(t)))
 
 
 def _balanced(front: list) -> int:
