@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from manipulability.paper import case1, case2, conventional
 from optimize.study.errors import StudyError
@@ -302,7 +303,7 @@ def test_locked_joints_are_held_and_removed(locked):
     ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "elbow": 200}, "arm.locked_joints.elbow",
      "value 200 deg is outside the joint's limits [0, 150] deg"),
     ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "base_yaw": 0, "shoulder": 0, "elbow": 10},
-     "arm.locked_joints", "leaves the URDF arm3_gripper.urdf no movable joints"),
+     "arm.locked_joints", "arm3_gripper.urdf no movable joints"),
     ({"finger_left_joint": 0.0}, "actuators",
      "no actuator spans joint finger_right_joint; add an actuator on it, or lock it (arm.locked_joints)"),
     (None, "actuators", "no actuator spans joints finger_left_joint, finger_right_joint; add an actuator on them, or "
@@ -353,7 +354,20 @@ def test_urdf_that_does_not_parse(tmp_path):
     data = copy.deepcopy(URDF_BASE)
     data["arm"]["path"] = str(bad)
     e = _error(lambda d: None, data)
-    assert e.key == "arm.path" and "does not parse" in e.message
+    assert e.key == "arm.path" and f"URDF {bad} does not parse" in e.message
+
+
+def test_urdf_error_names_the_path_as_written(tmp_path):
+    """Two models of one file name in two folders: the message names the one the study file names."""
+    (tmp_path / "models" / "v2").mkdir(parents=True)
+    (tmp_path / "models" / "v2" / "arm.urdf").write_text("<robot name='x'><link name='a'/>")
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"]["path"] = "models/v2/arm.urdf"
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(data))
+    with pytest.raises(StudyError) as info:
+        load_study(study)
+    assert info.value.key == "arm.path" and "URDF models/v2/arm.urdf does not parse" in info.value.message
 
 
 def test_urdf_with_missing_meshes_loads(tmp_path):

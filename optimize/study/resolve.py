@@ -372,7 +372,7 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
             if not p.is_absolute():
                 p = (base_dir or Path.cwd()) / p
             urdf_xml = _read_urdf(p)
-        where = f"URDF {Path(spec.path).name}"
+        where = f"URDF {spec.path}"  # as the study file names it: two models of one name in two folders differ
         model = _urdf_model(urdf_xml, where)
         _check_joint_limits(model, where)
     if spec.locked_joints:
