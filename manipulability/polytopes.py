@@ -750,10 +750,9 @@ def _single_fast_2d(st: _Setup, i: int, verts, signs, edges, vol) -> Polytope:
     gen = st.zonotope[0][i]
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
-    flat = SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the 2-D "
-                                "task space)")
-    if not _full_dim(gen):
-        raise flat
+    _check_full_dim(st, i, gen)
+    flat = SingularPostureError(f"the {st.measure} set is flat at posture {i}: its edges turn at fewer than three "
+                                "corners")
     V, S, W = verts[i], signs[i], edges[i]
     wn = np.sqrt(np.sum(W**2, axis=1))
     live = wn > 1e-14 * np.max(wn)  # zero generators
@@ -771,18 +770,29 @@ def _single_fast_2d(st: _Setup, i: int, verts, signs, edges, vol) -> Polytope:
                    ordered=True)
 
 
-def _full_dim(gen: np.ndarray) -> bool:
+#: A zonotope whose generators' smallest singular value is at most this times their largest is flat to working
+#: precision: its exact hull and indices are not computed.
+FLAT_RTOL = 1e-10
+
+
+def _check_full_dim(st: _Setup, i: int, gen: np.ndarray) -> None:
+    """Refuse a zonotope that is flat to working precision, saying how thin it is and why it can be."""
     s = np.linalg.svd(gen, compute_uv=False)
-    return bool(s.size and s[-1] > 1e-10 * max(s[0], 1e-300)) if gen.shape[0] <= gen.shape[1] else False
+    if gen.shape[0] > gen.shape[1] or not s.size or s[0] == 0:
+        raise SingularPostureError(f"the {st.measure} set is flat at posture {i}: its {gen.shape[1]} generators do "
+                                   f"not span the {st.k}-D task space")
+    if s[-1] <= FLAT_RTOL * s[0]:
+        raise SingularPostureError(
+            f"the {st.measure} set is flat at posture {i} to working precision: it is {s[-1] / s[0]:.1e} times as "
+            f"wide as it is long (its generators' singular values; {FLAT_RTOL:g} or less is refused): the posture is "
+            "this near a singularity, or the actuators drive too few task directions")
 
 
 def _single_fast(st: _Setup, i: int, verts, signs, ok, vol) -> Polytope:
     gen, zc = (x[i] for x in st.zonotope)
     if not st.bounded[i]:
         raise SingularPostureError(f"the {st.measure} set is unbounded at posture {i}: the Jacobian loses rank")
-    if not _full_dim(gen):
-        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
-                                   f"{st.k}-D task space)")
+    _check_full_dim(st, i, gen)
     V, S = verts[i][ok[i]], signs[i][ok[i]]
     scale = float(np.max(np.linalg.norm(V - zc, axis=1)))
     keep = _dedupe(V, 1e-9 * scale)
@@ -806,9 +816,7 @@ def _single_general(st: _Setup, i: int) -> Polytope:
 def _single_zonotope(st: _Setup, i: int) -> Polytope:
     """A zonotope at posture ``i`` (any k) from both signs of its valid facet normals."""
     gen, zc = (x[i] for x in st.zonotope)
-    if not _full_dim(gen):
-        raise SingularPostureError(f"the {st.measure} set is flat at posture {i} (its generators do not span the "
-                                   f"{st.k}-D task space)")
+    _check_full_dim(st, i, gen)
     nu, valid, _ = zonotope_facet_normals(gen)
     nu = nu[valid]
     reach = np.sum(np.abs(nu @ gen), axis=1)

@@ -278,6 +278,16 @@ def test_facet_normals_and_halfspace_functions():
     assert match_rows(hp.at(0), P.halfspaces) < 1e-12
 
 
+def test_a_nearly_singular_force_set_is_refused_saying_how_thin_it_is():
+    """1e-10 rad from stretched the force set is finite but about 1e-11 as wide as long: it is refused as flat to
+    working precision, with its thinness (the singular values of its generators J^-T A L, computed here by numpy)."""
+    arm, act, q = paper_arm(), case2(), np.array([0.3, 1e-10])
+    J = arm.jacobian(q[None])[0]
+    s = np.linalg.svd(np.linalg.solve(J.T, act.alignment @ np.diag(act.half_range)), compute_uv=False)
+    with pytest.raises(SingularPostureError, match=rf"to working precision: it is {s[-1] / s[0]:.1e} times as wide"):
+        capability_polytope(arm, act, q, measure="MFE")[0]
+
+
 def test_singular_postures():
     """At theta2 = 0 the arm is stretched: the force set is unbounded, the acceleration set flat."""
     q = np.array([[0.5, 0.0], [0.5, 1.0]])
