@@ -198,6 +198,31 @@ def _gain(value: Any, other: Any, what: str, unit: str, why: str | None = None) 
     return f"no ratio to {what}, whose value is {_with_unit(other, unit)}"
 
 
+def _bound_lines(p: dict, d: dict, designs: dict) -> tuple[list[str], list[tuple[str, float]]]:
+    """The lines of an optimum ``d`` on a bound of its design space and geared up over its start design, and the
+    geared actuators (:func:`geared_up`)."""
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    free = _free_actuators(p, d)  # a limit free at no loss is not held by its bound, whatever the bound
+    held = [b for b in res.get("at_bounds") or [] if not (b.get("variable") == "limit" and b.get("actuator") in free)]
+    bound = at_bounds_text(held, {a["name"]: a["lower"] for a in d["actuators"]},
+                           {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]})
+    geared = geared_up({"alignment": d.get("alignment"), "names": [a["name"] for a in d["actuators"]],
+                        "half_range": [a["half_range"] for a in d["actuators"]]}, designs.get(p.get("start")))
+    L = []
+    if bound:
+        names = {n for n, _ in geared}
+        shown = [b for b in held if not _removed_at_zero(b)]
+        gearing = [b.get("variable") != "limit" and b.get("actuator") in names for b in shown]
+        why = ("widening that bound may pay" if not any(gearing) else
+               f"widening {'it' if len(shown) == 1 else 'them'} would add more of the unpaid gearing below"
+               if all(gearing) else "widening a limit's bound may pay, a geared coefficient's would add more of the "
+               "unpaid gearing below")
+        L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: {why}.")
+    if geared:
+        L.append(f"- **Gearing the budget does not count**: {geared_text(geared, p['start'])}.")
+    return L, geared
+
+
 def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     d = designs[p["optimum"][0]]
@@ -230,13 +255,8 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
-    free = _free_actuators(p, d)  # a limit free at no loss is not held by its bound, whatever the bound
-    held = [b for b in res.get("at_bounds") or [] if not (b.get("variable") == "limit" and b.get("actuator") in free)]
-    bound = at_bounds_text(held, {a["name"]: a["lower"] for a in d["actuators"]},
-                           {a["name"]: a.get("unit", d.get("limit_unit", LIMIT_UNIT)) for a in d["actuators"]})
-    if bound:
-        L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: "
-                 "widening that bound may pay.")
+    bound_lines, geared = _bound_lines(p, d, designs)
+    L += bound_lines
     free_text = _free_ranges_text(p, d)
     unchecked = (p.get("optimal_ranges") or {}).get("unchecked")
     if unchecked:
@@ -261,7 +281,8 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
                  f"the same budget and bounds: limits {split} "
                  f"{(designs.get(ref['design']) or d).get('limit_unit', LIMIT_UNIT)}, value "
-                 f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it.")
+                 f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it"
+                 + (", part of it from the gearing above." if geared else "."))
         extra = _extra_actuators(d, ref["actuators"])
         named = f"{'s' if len(extra) > 1 else ''} {', '.join(f'`{a}`' for a in extra)}"
         if fair is not None and 1 - RANKING_RTOL <= fair < 1 + NO_GAIN and extra:
@@ -448,6 +469,43 @@ def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]
                      for name, r, col in actuators if len(col) > 1 and r > 0)
 
 
+#: A kept actuator whose moment arms grew by more than this, relative, over its start design's is geared up.
+GEARED_RTOL = 1e-6
+
+
+def geared_up(act: dict, start: dict | None) -> list[tuple[str, float]]:
+    """The kept actuators of an actuation document (``to_plain(Actuation)``) whose moment arms (the norm of their
+    column of the alignment) grew over those of the start design ``start`` (a design document): ``[(name, ratio)]``.
+    A longer moment arm gives more joint torque for the same actuator output, which a budget on actuator outputs
+    does not count."""
+    A, A0 = act.get("alignment"), (start or {}).get("alignment")
+    names0 = [a["name"] for a in (start or {}).get("actuators") or []]
+    if A is None or A0 is None:  # A(q): the paths' moment arms, not design variables
+        return []
+    kept = VANISHED_SHARE * max(sum(act["half_range"]), 1e-300)  # an optimiser's zero: a removed actuator
+    out = []
+    for j, name in enumerate(act["names"]):
+        if name not in names0 or act["half_range"][j] <= kept:
+            continue
+        j0 = names0.index(name)
+        norm, norm0 = (math.sqrt(sum(row[c] ** 2 for row in M)) for M, c in ((A, j), (A0, j0)))
+        if norm0 > 0 and norm > norm0 * (1 + GEARED_RTOL):
+            out.append((name, norm / norm0))
+    return out
+
+
+def geared_text(geared: list, start: str) -> str:
+    """``biart's moment arms are 1.5× those of the start design `mono_bi``` (``geared``: ``(name, ratio)`` pairs, or
+    names for "longer than") and why that gain is not paid for."""
+    names = [g if isinstance(g, str) else g[0] for g in geared]
+    who = ", ".join(f"{g}'s moment arms are longer than" if isinstance(g, str) else
+                    f"{g[0]}'s moment arms are {_num(g[1])}×" for g in geared)
+    return (f"{who} those of the start design `{start}`: a longer moment arm gives more joint torque for the same "
+            "actuator output, which the budget (a sum of actuator outputs) does not count; it costs speed, which "
+            "this problem does not price. Part of the gain is this gearing: to compare designs at equal gearing, "
+            f"fix the column norms (`fixed_column_norms: [{', '.join(names)}]`)")
+
+
 def _removed_at_zero(b: dict) -> bool:
     """A limit at its lower bound 0: the optimum removed the actuator (said where removed actuators are listed); no
     bound to widen."""
@@ -502,6 +560,8 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     joints = list(doc["arm"]["joints"])
     units = [index_unit(_objective_parts(lab)[0], _objective_parts(lab)[2], task) for lab in (a_label, b_label)]
     k = _balanced([(q["a"], q["b"]) for q in points])
+    start = next((x for x in doc["designs"] if x["name"] == p.get("start")), None)
+    all_geared: set[str] = set()
     L = [f"**{a_label} against {b_label}** (problem `{p['name']}`, Pareto front of {len(points)} points): no single "
          "design; choose along the front.", ""]
     for name, i in (("best first objective", 0), ("balanced", k), ("best second objective", len(points) - 1)):
@@ -519,10 +579,18 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
         if bound:
             line += f"; **on a bound**: {bound}"
+        geared = geared_up(act, start)
+        if geared:
+            line += "; **geared up**: " + ", ".join(f"{name}'s moment arms {_num(r)}× `{p['start']}`'s"
+                                                    for name, r in geared)
+            all_geared.update(name for name, _ in geared)
         L.append(line + ".")
     if any(at_bounds_text(q["at_bounds"]) for q in points):
         L.append("- A variable on a bound means the design space, not the objective, stopped the optimum there: "
-                 "widening that bound may pay.")
+                 "widening that bound may pay" + (" (a coefficient's would add more of the gearing below)."
+                                                  if all_geared else "."))
+    if all_geared:
+        L.append(f"- **Gearing the budget does not count**: {geared_text(sorted(all_geared), p['start'])}.")
     kinds = [(q.get("certificate") or {}).get("kind") for q in points]
     if kinds and all(k == "global" for k in kinds):
         L.append("- Every point is a certified global optimum (convex), so the front is the true trade-off.")
