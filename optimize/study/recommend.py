@@ -267,7 +267,8 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     if unheld:
         L.append(_cannot_hold_line(doc, unheld))
     cert = _certificate(res.get("certificate"))
-    L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}, {over} over {n} postures)"
+    about = about_drift(doc, measure, index)
+    L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}{about}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
     gains = [_gain(res.get("value"), res.get("start_value"), f"the start design `{p['start']}`", unit)]
     if ref.get("design") and ref["design"] != p["start"]:
@@ -469,6 +470,14 @@ def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]
                      for name, r, col in actuators if len(col) > 1 and r > 0)
 
 
+def about_drift(doc: dict, measure: str, index: str) -> str:
+    """`` about free fall`` where an index of an acceleration set (DME, IME) is measured about the arm's drift under
+    gravity, not from rest (``w_m`` and ``w_r``; the volume ``w_v`` has no centre); else ``""``."""
+    g = doc["arm"].get("gravity")
+    moving = any(v != 0 for v in (g if isinstance(g, list) else [g or 0]))
+    return " about free fall" if moving and measure in ("DME", "IME") and index in ("w_m", "w_r") else ""
+
+
 #: A kept actuator whose moment arms grew by more than this, relative, over its start design's is geared up.
 GEARED_RTOL = 1e-6
 
@@ -558,7 +567,8 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     a_label, b_label = p["objectives"]
     task = int(doc["arm"]["task_dim"])
     joints = list(doc["arm"]["joints"])
-    units = [index_unit(_objective_parts(lab)[0], _objective_parts(lab)[2], task) for lab in (a_label, b_label)]
+    units = [index_unit(_objective_parts(lab)[0], _objective_parts(lab)[2], task)
+             + about_drift(doc, _objective_parts(lab)[0], _objective_parts(lab)[2]) for lab in (a_label, b_label)]
     k = _balanced([(q["a"], q["b"]) for q in points])
     start = next((x for x in doc["designs"] if x["name"] == p.get("start")), None)
     all_geared: set[str] = set()

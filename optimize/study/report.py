@@ -33,6 +33,7 @@ from .figures import render_figures
 from .muscles import limit_unit
 from .recommend import (
     VANISHED_SHARE,
+    about_drift,
     actuation_moment_arms,
     actuator_units,
     at_bounds_text,
@@ -532,7 +533,11 @@ def _asked(doc: dict) -> list[str]:
     ev = definition["evaluate"]
     pm = f", payload {_g(ev['payload_mass'])} kg (IME)" if ev.get("payload_mass") else ""
     L.append(f"- **Measures**: {', '.join(ev['measures'])}{pm}; capability as "
-             f"{' and '.join(ev['representations'])}.")
+             f"{' and '.join(ev['representations'])}"
+             + (f"; under gravity the {' and '.join(m for m in ev['measures'] if m in ('DME', 'IME'))} w_m and w_r "
+                "are measured about free fall (the tip acceleration with no actuator torque), not from rest: for what "
+                "the arm can do at rest, read the MFE" if about_drift(doc, "DME", "w_m")
+                and any(m in ("DME", "IME") for m in ev["measures"]) else "") + ".")
     if doc["problems"]:
         L.append("- **Design problems**: " + "; ".join(_problem_asked(p) for p in doc["problems"]) + ".")
     L.append("")
@@ -562,7 +567,8 @@ def _indices_tables(doc: dict) -> list[str]:
         for rep in ev["representations"]:
             k = int(doc["arm"]["task_dim"])
             head = " | ".join(f"{w}{f' [{u}]' if (u := index_unit(measure, w, k)) else ''} | ×" for w in INDEX_NAMES)
-            L += [f"**{measure}, {rep}**", "", f"| design | {head} |", "|---|---|---|---|---|---|---|"]
+            about = " (w_m and w_r about free fall)" if about_drift(doc, measure, "w_m") else ""
+            L += [f"**{measure}, {rep}**{about}", "", f"| design | {head} |", "|---|---|---|---|---|---|---|"]
             missing = []
             for d in doc["designs"]:
                 e = doc["indices"][d["name"]][measure][rep]
@@ -777,7 +783,7 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
     for label in p["objectives"]:
         measure, _, index, _ = label.split()[:4]
         unit = index_unit(measure, index, task)
-        heads.append(f"{label}{f' [{unit}]' if unit else ''}")
+        heads.append(f"{label}{f' [{unit}]' if unit else ''}{about_drift(doc, measure, index)}")
     L = [f"| point | {heads[0]} | {heads[1]} | limits [{_unit(doc)}] (share of total) | moment arms | on a bound "
          "| certificate |", "|---|---|---|---|---|---|---|"]
     for q in pareto_points(p):
