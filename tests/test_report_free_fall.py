@@ -36,3 +36,15 @@ def test_acceleration_indices_under_gravity_say_they_are_about_free_fall(tmp_pat
         assert "(DME polytope w_m about free fall, mean over 2 postures)" in rec
     else:
         assert "free fall" not in report
+
+
+@pytest.mark.parametrize("g, said", [(9.81, "gravity 9.81 m/s² along -y (vertical plane)"),
+                                     (-9.81, "gravity 9.81 m/s² along +y (vertical plane, pointing up: the file "
+                                             "gives a negative gravity)"),
+                                     (0, "gravity 0 (horizontal plane)")])
+def test_the_report_says_which_way_gravity_points(tmp_path, g, said):
+    """``gravity: -9.81`` (a sign slip for most users) read "gravity -9.81 m/s² (vertical plane)"."""
+    proc, out = _run_cli(tmp_path, STUDY.format(g=g).replace("MFE, DME", "MFE").replace(
+        "measure: DME", "measure: MFE"), "sign")
+    assert proc.returncode == 0, proc.stderr
+    assert said in _section((out / "report.md").read_text(), "What was asked")

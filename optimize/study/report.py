@@ -495,8 +495,11 @@ def _heading(doc: dict) -> list[str]:
 def _arm_text(arm: dict) -> str:
     if arm["type"] == "planar":
         return (f"- **Arm**: planar, {len(arm['joints'])} links of thin rods, lengths {arm['lengths']} m, masses "
-                f"{arm['masses']} kg, gravity {_g(arm['gravity'])} m/s² "
-                f"({'horizontal plane' if arm['gravity'] == 0 else 'vertical plane'}); joints "
+                f"{arm['masses']} kg, "
+                + ("gravity 0 (horizontal plane)" if arm["gravity"] == 0 else
+                   f"gravity {_g(abs(arm['gravity']))} m/s² along {'-' if arm['gravity'] > 0 else '+'}y (vertical "
+                   f"plane{', pointing up: the file gives a negative gravity' if arm['gravity'] < 0 else ''})")
+                + "; joints "
                 f"{', '.join(arm['joints'])}.")
     src = arm["file"] or f"example-robot-data {arm['robot']}"
     locked = arm.get("locked_joints") or {}
