@@ -327,6 +327,7 @@ def test_a_nearly_unneeded_actuator_points_to_the_candidate_that_leaves_it_out(t
     assert f"Nearly not needed: elbow ({100 * share:.1f} % of the total output); `no_elbow`, which leaves it " \
            f"out, costs {100 * (two.cost / three.cost - 1):.2g} % more" in rec
     assert "size the candidate without it" not in rec
+    assert "build `no_elbow` instead where elbow itself (drive, routing, mass) would cost more than that" in rec
 
 
 def test_a_candidate_whose_bounds_cannot_meet_the_requirements_together_is_ranked_out_not_the_problem(tmp_path):

@@ -761,8 +761,9 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     more = _ratio(by_name[without]["cost"], best["cost"]) if without is not None else None
     if small and more is not None:
         L.append(f"- Nearly not needed: {', '.join(small)}; `{without}`, which leaves {them} out, costs "
-                 f"{_num(100 * (more - 1), 2)} % more (above): build `{without}` if "
-                 f"{'they cost' if len(small) > 1 else 'it costs'} more than that to build.")
+                 f"{_num(100 * (more - 1), 2)} % more (above): build `{without}` instead where "
+                 f"{' and '.join(few)} {'themselves' if len(few) > 1 else 'itself'} (drive, routing, mass) would cost "
+                 "more than that.")
     elif small:
         L.append(f"- Nearly not needed: {', '.join(small)}; size the candidate without {them} (a design that "
                  f"leaves {them} out) and compare: {'actuators' if len(small) > 1 else 'one actuator'} fewer to "
