@@ -25,7 +25,9 @@ from optimize.study.output import (  # noqa: E402
     Staging,
     _signals_held,
     check_out_dir,
+    check_study_dirs,
     current_hash,
+    mark_folder,
     write_study_dir,
 )
 
@@ -576,6 +578,41 @@ def test_a_batch_never_overwrites_a_summary_the_user_edited(tmp_path):
     proc = _cli("batch", cfg, "--out", out, "--jobs", "1")
     _one_line_refusal(proc, "summary.md was changed since actdesign wrote it")
     assert (out / "summary.md").read_text() == edited
+
+
+def test_every_edited_file_of_a_batch_is_named_at_once(tmp_path):
+    """A designer edited three files of a batch's results; each run named only the first, so finding them all took
+    three runs. Every edited file, and every file of a user's, of every study folder is named in one refusal."""
+    out = tmp_path / "b"
+    out.mkdir()
+    doc = json.dumps({"study": {"content_hash": "ab" * 32}}).encode()
+    for name in ("one", "two"):
+        write_study_dir(out / name, {"results.json": doc, "report.md": b"# r\n", "indices.csv": b"a\n"})
+    (out / "one" / "report.md").write_text("# r\n\nmine\n")
+    (out / "one" / "results.json").write_text("{}")
+    (out / "two" / "indices.csv").write_text("b\n")
+    (out / "two" / "photo.png").write_bytes(b"x")
+    with pytest.raises(StudyError) as err:
+        check_study_dirs(out, ["one", "two"])
+    text = str(err.value)
+    for rel in ("one/report.md", "one/results.json", "two/indices.csv"):
+        assert f"{out / rel}" in text, rel
+    assert "'photo.png', which actdesign did not write" in text
+    assert all(len(m.splitlines()) == 1 for _, m in err.value.problems) and len(err.value.problems) == 2
+
+
+def test_both_edited_summaries_are_named_at_once(tmp_path):
+    out = tmp_path / "b"
+    out.mkdir()
+    summaries = {"summary.csv": b"study\n", "summary.md": b"# s\n"}
+    for name, data in summaries.items():
+        (out / name).write_bytes(data)
+    mark_folder(out, "batch", summaries)
+    (out / "summary.csv").write_text("study,mine\n")
+    (out / "summary.md").write_text("# s\nmine\n")
+    with pytest.raises(StudyError, match=rf"{out / 'summary.csv'} and {out / 'summary.md'} were changed since "
+                                         "actdesign wrote them"):
+        check_out_dir(out, kind="batch")
 
 
 @pytest.mark.parametrize("kind", ["batch", "study"])

@@ -197,11 +197,12 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _unreplaceable(folder: Path) -> tuple[str, str] | None:
-    """What replacing the study folder ``folder`` (of ours) would lose: ``(path, "foreign")`` for the first entry
-    actdesign did not write (a file, folder or link its marker does not list), ``(path, "changed")`` for the first
-    file of ours whose content differs from the sha256 its marker recorded (or that is no longer a file),
-    ``(".", "unreadable")`` when the folder cannot be read whole; None when replacing it loses nothing.
+def _unreplaceable(folder: Path) -> list[tuple[str, str]]:
+    """What replacing the study folder ``folder`` (of ours) would lose: ``(path, "foreign")`` for each entry
+    actdesign did not write (a file, folder or link its marker does not list), ``(path, "changed")`` for each file
+    of ours whose content differs from the sha256 its marker recorded (or that is no longer a file), in the order
+    of a walk; ``[(".", "unreadable")]`` when the folder cannot be read whole; ``[]`` when replacing it loses
+    nothing.
 
     A marker without hashes (an earlier version's) is trusted for content; a folder of an earlier version without a
     marker may hold its four files and the figures its results.json lists."""
@@ -218,7 +219,7 @@ def _unreplaceable(folder: Path) -> tuple[str, str] | None:
     try:
         entries = _walk(folder)
     except OSError:
-        return ".", "unreadable"
+        return [(".", "unreadable")]
     found: list[tuple[str, str]] = []
     for rel, mode in entries:
         if stat.S_ISDIR(mode):
@@ -233,8 +234,8 @@ def _unreplaceable(folder: Path) -> tuple[str, str] | None:
             recorded = hashes.get(rel) if isinstance(hashes, dict) else None
             if data is None or recorded != _sha256(data):
                 found.append((rel, "changed"))
-    # a folder of a user's is named only when it is empty; else the first thing in it (the photo, not its folder)
-    return next((f for f in found if not any(g[0].startswith(f[0] + "/") for g in found)), None)
+    # a folder of a user's is named only when it is empty; else the things in it (the photos, not their folder)
+    return [f for f in found if not any(g[0].startswith(f[0] + "/") for g in found)]
 
 
 #: The files a batch folder's marker records the sha256 of (written at the end of each batch).
@@ -278,15 +279,34 @@ def kept_summaries(folder: Path) -> dict[str, bytes]:
     return kept
 
 
-def _unreplaceable_text(folder: Path, found: tuple[str, str]) -> str:
-    rel, why = found
-    if why == "changed":
-        return (f"{folder / rel} changed since actdesign wrote it; move it away to keep it (actdesign replaces only "
-                "its own unchanged results)")
-    if why == "unreadable":
+#: Entries one message names at most (then "and N more").
+MAX_NAMED_ENTRIES = 6
+
+
+def _listed(names: list[str]) -> str:
+    """``a, b and c``, or the first :data:`MAX_NAMED_ENTRIES` ``and N more``."""
+    shown = names[:MAX_NAMED_ENTRIES]
+    rest = len(names) - len(shown)
+    if rest:
+        return f"{', '.join(shown)} and {rest} more"
+    return shown[0] if len(shown) == 1 else f"{', '.join(shown[:-1])} and {shown[-1]}"
+
+
+def _unreplaceable_text(folder: Path, found: list[tuple[str, str]]) -> str:
+    """What :func:`_unreplaceable` found, every entry named (edited files of ours, then the user's), in one line."""
+    if found[0][1] == "unreadable":
         return f"{folder} cannot be read whole, so actdesign cannot tell that replacing it loses nothing"
-    return (f"{folder} holds {short_repr(rel)}, which actdesign did not write; move it or choose another output "
-            "folder (actdesign replaces only its own results)")
+    changed = [rel for rel, why in found if why == "changed"]
+    foreign = [short_repr(rel) for rel, why in found if why == "foreign"]
+    parts = []
+    if changed:
+        parts.append(f"{_listed([str(folder / rel) for rel in changed])} changed since actdesign wrote "
+                     f"{'them' if len(changed) > 1 else 'it'}")
+    if foreign:
+        parts.append(f"{folder} holds {_listed(foreign)}, which actdesign did not write")
+    them = "them" if len(found) > 1 else "it"
+    return "; ".join(parts) + (f"; move {them} away to keep {them}, or choose another output folder (actdesign "
+                               "replaces only its own unchanged results)")
 
 
 def _check_path(out: Path, key: str) -> None:
@@ -342,8 +362,11 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
             _check_staging_root(out, key)
             edited = edited_summaries(out)
             if edited:
-                raise StudyError(key, f"{out / edited[0]} was changed since actdesign wrote it, and a batch would "
-                                      "overwrite it; move it away (or give another --out) to keep it")
+                them = "them" if len(edited) > 1 else "it"
+                raise StudyError(key, f"{_listed([str(out / e) for e in edited])} "
+                                      f"{'were' if len(edited) > 1 else 'was'} changed since actdesign wrote {them}, "
+                                      f"and a batch would overwrite {them}; move {them} away (or give another --out) "
+                                      f"to keep {them}")
         # a batch, or a user's empty folder, is written into; a study folder of ours is replaced from its parent
         _probe(out if kind == "batch" or _kind(out) == "empty" else out.parent, key)
         return out
@@ -356,14 +379,22 @@ def check_out_dir(out: Path, key: str = "--out", *, kind: str = "batch") -> Path
 
 
 def check_study_dirs(out: Path, names, key: str = "--out") -> None:
-    """Refuse a batch whose ``out/<study>`` folders include one this project may not replace."""
+    """Refuse a batch whose ``out/<study>`` folders include one this project may not replace: every such folder is
+    named at once, each in one line (a user who edited three files learnt of them one run at a time)."""
+    problems = []
     for name in names:
         dest = out / name
         if os.path.lexists(dest):
             if os.path.islink(dest) or not dest.is_dir():
-                raise StudyError(key, f"{dest} is not a folder of actdesign's (a link or a file); move it or choose "
-                                      "another output folder")
-            _refuse_foreign(dest, key, "study")
+                problems.append((key, f"{dest} is not a folder of actdesign's (a link or a file); move it or choose "
+                                      "another output folder"))
+                continue
+            try:
+                _refuse_foreign(dest, key, "study")
+            except StudyError as e:
+                problems.append((key, e.message))
+    if problems:
+        raise StudyError.of(problems)
 
 
 def _make_dirs(out: Path, key: str) -> list[Path]:
