@@ -26,14 +26,14 @@ from manipulability.errors import ArgumentTypeError, SolverError, ValueDomainErr
 from .. import solvers
 from ..convex import solve_with_clarabel
 from ..solvers import sizing_lp
-from .problem import InfeasibleRequirement, SizingProblem, chunk, facet_normals, projections, sizing_problem
+from .problem import InfeasibleRequirement, SizingProblem, demand_scales, sizing_problem
 from .result import SizingComparison, SizingResult
 
 __all__ = ["size_actuators", "compare_sizing", "sizing_margin"]
 
 
 def size_actuators(arm: Arm, start: Actuation, requirements, *, cost=None, speed_cost=None, limit_bounds=None,
-                   speed_bounds=None, envelope=False, solver="auto") -> SizingResult:
+                   speed_bounds=None, envelope=False, units=None, solver="auto") -> SizingResult:
     r"""The cheapest actuator limits (and speed limits) with which ``arm`` meets every requirement.
 
     .. math::
@@ -54,6 +54,8 @@ def size_actuators(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     limit_bounds, speed_bounds : ``(lower, upper)`` per actuator [N m], [rad/s]; upper may be inf.
     envelope : apply a linear torque-speed envelope on trajectories (see the module docstring): True for every
         actuator, or the names (or m flags) of the actuators whose type has one.
+    units : each actuator's unit of its limit for the messages, ``"N m"`` or ``"N"`` (m units or a mapping name ->
+        unit; default N where the moment arms change with the posture, else N m).
     solver : ``"auto"`` or a registered sizing solver's name (:mod:`optimize.solvers`).
 
     Returns
@@ -67,7 +69,7 @@ def size_actuators(arm: Arm, start: Actuation, requirements, *, cost=None, speed
         A requirement no design can meet, named with its posture or sample and units; no solver for the problem.
     """
     problem = sizing_problem(arm, start, requirements, cost=cost, speed_cost=speed_cost, limit_bounds=limit_bounds,
-                             speed_bounds=speed_bounds, envelope=envelope)
+                             speed_bounds=speed_bounds, envelope=envelope, units=units)
     return SizingResult(problem, solvers.solve(problem, solver))
 
 
@@ -185,27 +187,12 @@ def _facet_margin(problem: SizingProblem, L: np.ndarray) -> tuple[float, float]:
     r"""The interval of scales ``s`` with :math:`\nu\cdot f + s\,\nu\cdot d \le coeff\,L` at every row and point."""
     lo_s, hi_s = 0.0, np.inf
     for targets in problem.targets.values():
-        S = targets.fixed.shape[1]
-        for ns in facet_normals(targets, problem.lower_shape, problem.upper_shape):
-            cap = (ns.coeff @ L)[..., None]  # (P', F, 1)
-            step = chunk(ns)
-            for a in range(0, S, step):
-                pf = projections(ns, targets, "fixed", a, a + step)
-                pd = projections(ns, targets, "demand", a, a + step)
-                room = np.where(ns.valid[..., None], cap - pf, np.inf)
-                tol = 1e-9 * max(1.0, float(np.max(np.abs(cap))))
-                up = pd > tol * 1e-3
-                dn = pd < -tol * 1e-3
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    if np.any(up):
-                        hi_s = min(hi_s, float(np.min((room / pd)[up])))
-                    if np.any(dn):
-                        lo_s = max(lo_s, float(np.max((room / pd)[dn])))
-                flat = ~up & ~dn & (room < -tol)
-                if np.any(flat):
-                    raise ValueDomainError("the design does not meet the requirements at any scale of their demand "
-                                           "(it cannot hold the fixed part: its own weight, the payload's weight or "
-                                           "the velocity bias)")
+        for _, _, lo, hi, flat in demand_scales(problem, targets, lambda coeff: coeff @ L):
+            hi_s, lo_s = min(hi_s, float(np.min(hi))), max(lo_s, float(np.max(lo)))
+            if np.any(flat):
+                raise ValueDomainError("the design does not meet the requirements at any scale of their demand (it "
+                                       "cannot hold the fixed part: its own weight, the payload's weight or the "
+                                       "velocity bias)")
     return lo_s, hi_s
 
 

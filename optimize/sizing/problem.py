@@ -32,8 +32,9 @@ and speeds :math:`a_i(q_t)^T\dot q_t`. The limits stay posture-independent (a mu
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from math import comb
+from math import ceil, comb, floor, log10
 
 import numpy as np
 
@@ -158,6 +159,8 @@ class SizingProblem:
     speed_floor, speed_floor_sample : (m,) the largest actuator speed a trajectory requires and where
         (requirement, sample), -1 where none.
     scale : a torque scale [N m] (the largest required torque), for the solver's units.
+    limit_units : (m,) each actuator's unit of its limit, ``"N m"`` (a torque; speeds in rad/s) or ``"N"`` (a
+        force; speeds in m/s), for messages (empty: inferred as by :func:`sizing_problem`).
     """
 
     arm: Arm
@@ -180,6 +183,7 @@ class SizingProblem:
     speed_floor: np.ndarray | None = None
     speed_floor_sample: np.ndarray | None = None
     scale: float = 1.0
+    limit_units: tuple[str, ...] = ()
 
     @property
     def n_actuators(self) -> int:
@@ -212,8 +216,12 @@ class SizingProblem:
 # Building
 # ----------------------------------------------------------------------------------------------------------------
 def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed_cost=None, limit_bounds=None,
-                   speed_bounds=None, envelope=False) -> SizingProblem:
+                   speed_bounds=None, envelope=False, units=None) -> SizingProblem:
     """Validate the inputs and build the rows and blocks of every requirement (see the module docstring).
+
+    ``units``: each actuator's unit of its limit for the messages, ``"N m"`` (a joint torque) or ``"N"`` (a force:
+    a tendon over pulleys of fixed radius, a muscle), m names or a mapping name -> unit; default ``"N"`` where the
+    moment arms change with the posture (muscles, lines), else ``"N m"``.
 
     Raises
     ------
@@ -240,14 +248,15 @@ def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     fixed_speeds = _fixed_speeds(start, sized, sbounds, bool(mask.any()))
     if sized and fixed_speeds is not None:
         sized = False
-    builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, mask, fixed_speeds)
+    limit_units = _units(units, start)
+    builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, mask, fixed_speeds, limit_units)
     for i, req in enumerate(reqs):
         builder.add(i, req)
     floor, floor_at = builder.speed_floor()
     problem = SizingProblem(
         arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,
         mask, tuple(builder.facets), tuple(builder.force_blocks), tuple(builder.speed_blocks),
-        builder.targets, floor, floor_at, builder.scale())
+        builder.targets, floor, floor_at, builder.scale(), limit_units)
     _check_reachable(problem)
     return problem
 
@@ -321,6 +330,34 @@ def _bounds(value, m: int, name: str, unit: str) -> tuple[np.ndarray, np.ndarray
     return lo, hi
 
 
+#: an actuator's unit of speed by the unit of its limit: rad/s for a joint torque, m/s for a force along a path
+_SPEED_UNITS = {LIMIT_UNIT: SPEED_UNIT, "N": "m/s"}
+
+
+def _units(value, start: Actuation) -> tuple[str, ...]:
+    """Each actuator's unit of its limit, ``"N m"`` or ``"N"``: ``value`` (m units or a mapping name -> unit, the
+    actuators it leaves out by default), by default N where the moment arms change with the posture, else N m."""
+    names = start.names
+    default = "N" if start.posture_dependent else LIMIT_UNIT
+    if value is None:
+        return tuple(default for _ in names)
+    if isinstance(value, Mapping):
+        unknown = [a for a in value if a not in names]
+        if unknown:
+            raise ValueDomainError(f"units names unknown actuator {unknown[0]!r}; the actuators are {list(names)}")
+        given = [value.get(a, default) for a in names]
+    elif isinstance(value, (list, tuple)) and len(value) == len(names):
+        given = list(value)
+    else:
+        raise ArgumentTypeError(f"units must be {len(names)} units (one per actuator) or a mapping actuator -> "
+                                f"unit, got {value!r}")
+    bad = [u for u in given if u not in _SPEED_UNITS]
+    if bad:
+        raise ValueDomainError(f"units must be {LIMIT_UNIT!r} (a joint torque) or 'N' (a force) per actuator, got "
+                               f"{bad[0]!r}")
+    return tuple(given)
+
+
 def _envelope_mask(envelope, start: Actuation) -> np.ndarray:
     """``envelope`` as a mask of the actuators it applies to: True / False for all, or a list of actuator names or
     of m flags."""
@@ -366,8 +403,9 @@ def _fixed_speeds(start: Actuation, sized: bool, sbounds, envelope: bool) -> np.
 class _Builder:
     """Collects the rows and blocks of the requirements one at a time (``add``)."""
 
-    def __init__(self, arm, start, reqs, names, lo, hi, envelope_mask, fixed_speeds):
+    def __init__(self, arm, start, reqs, names, lo, hi, envelope_mask, fixed_speeds, limit_units):
         self.arm, self.start, self.reqs, self.names = arm, start, reqs, names
+        self.speed_units = tuple(_SPEED_UNITS[u] for u in limit_units)
         self.varies = start.posture_dependent
         self.lo, self.hi = lo, hi
         self.envelope_mask, self.fixed_speeds = envelope_mask, fixed_speeds
@@ -451,7 +489,7 @@ class _Builder:
         upper = np.broadcast_to(self.hi, (req.n_samples, m))
         if self.envelope:
             factor = _envelope_factor(self.names[i], req, self.start.names, np.abs(speeds) * self.envelope_mask,
-                                      self.fixed_speeds)
+                                      self.fixed_speeds, self.speed_units)
             lower, upper = lower * factor, upper * factor
         self._note(tau)
         if req.rms_ratio is not None or self.envelope or _too_many(m, n, req.n_samples if self.varies else 1):
@@ -602,7 +640,8 @@ def _collapse(ns: NormalSet, targets: Targets):
     return ns.coeff[keep], fixed[keep], demand[keep], sample[keep], ns.at_limit[keep]
 
 
-def _envelope_factor(name: str, req, actuators, speeds: np.ndarray, V: np.ndarray | None) -> np.ndarray:
+def _envelope_factor(name: str, req, actuators, speeds: np.ndarray, V: np.ndarray | None,
+                     speed_units: tuple[str, ...]) -> np.ndarray:
     """The torque left at each sample's actuator speeds (S, m) by the envelope ``|u|/L + |s|/V <= 1`` with given
     ``V`` (a fraction of the limit); ones where ``V`` is sized (bilinear: :mod:`optimize.solvers.sizing_ipopt`)."""
     if V is None:
@@ -611,9 +650,10 @@ def _envelope_factor(name: str, req, actuators, speeds: np.ndarray, V: np.ndarra
         factor = 1.0 - speeds / V
     if np.any(factor < 0):
         t, a = np.argwhere(factor < 0)[0]
+        unit = speed_units[a]
         raise InfeasibleRequirement(
             f"{name}: no design can meet it: at {_where(req, int(t))} actuator {actuators[a]} moves at "
-            f"{speeds[t, a]:.4g} {SPEED_UNIT}, beyond its no-load speed {V[a]:.4g} {SPEED_UNIT} (the torque-speed "
+            f"{speeds[t, a]:.4g} {unit}, beyond its no-load speed {V[a]:.4g} {unit} (the torque-speed "
             "envelope leaves no torque there)")
     return factor
 
@@ -698,28 +738,152 @@ def _too_many(m: int, k: int, maps: int = 1) -> bool:
 
 def _check_reachable(problem: SizingProblem) -> None:
     """Requirements beyond every bound: a speed above every speed limit allowed, a containment row above what the
-    limit bounds allow."""
+    limit bounds allow. The message names the actuators that hold it back, in their own units (see
+    :func:`_unreachable_text`)."""
     names = problem.start.names
+    units = _problem_units(problem)
     if problem.speed_floor is not None:
         cap = problem.speed_bounds[1] if problem.fixed_speeds is None else problem.fixed_speeds
         over = problem.speed_floor > cap * (1 + 1e-7)
         if np.any(over):
             a = int(np.argmax(over))
             i, t = problem.speed_floor_sample[a]  # type: ignore[index]
+            unit = _SPEED_UNITS[units[a]]  # rad/s for a joint torque, m/s for a force along a path or tendon
+            more = int(np.sum(over)) - 1
             raise InfeasibleRequirement(
                 f"{problem.names[i]}: no design can meet it: at {problem.where(int(i), int(t))} actuator {names[a]} "
-                f"must move at {problem.speed_floor[a]:.4g} {SPEED_UNIT}, above its largest allowed speed limit "
-                f"{cap[a]:.4g} {SPEED_UNIT}")
+                f"must move at {problem.speed_floor[a]:.4g} {unit}, above its largest allowed speed limit "
+                f"{cap[a]:.4g} {unit} (speed_bounds)" + (f"; so must {more} more actuator{'s' if more > 1 else ''}"
+                                                          if more else ""))
     lo, hi = problem.limit_bounds
     for rows in problem.facets:
-        with np.errstate(invalid="ignore"):
-            most = np.where(rows.coeff > 0, rows.coeff * hi, rows.coeff * lo).sum(axis=1)
+        most = _most(rows.coeff, lo, hi)
         need = rows.fixed + rows.demand
         short = most < need * (1 - 1e-9) - 1e-12 * problem.scale
         if np.any(short):
-            j = int(np.argmax(short))
-            raise InfeasibleRequirement(
-                f"{problem.names[rows.requirement]}: no design within the limit bounds (limit_bounds) can meet it: at "
-                f"{problem.where(rows.requirement, int(rows.sample[j]))} it needs {need[j]:.4g} along a facet where "
-                f"the largest allowed limits give {most[j]:.4g} ({LIMIT_UNIT} and the requirement's units)")
+            raise InfeasibleRequirement(_unreachable_text(problem, rows, short))
 
+
+def _problem_units(problem: SizingProblem) -> tuple[str, ...]:
+    return problem.limit_units or _units(None, problem.start)
+
+
+def _most(coeff: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The largest ``coeff . L`` of each row (..., m) over the limit bounds ``lo <= L <= hi``: each actuator at its
+    upper bound where its coefficient is positive, at its lower one where negative (``0 * inf`` counts 0)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(coeff > 0, coeff * hi, np.where(coeff < 0, coeff * lo, 0.0)).sum(axis=-1)
+
+
+def _single_fixes(problem: SizingProblem, rows: FacetRows, short: np.ndarray) -> list[tuple[int, float]]:
+    r"""The actuators whose upper limit bound alone closes every short row, with the upper bound each needs, the
+    cheapest raise (cost weight times the raise) first.
+
+    A row is linear in the limits, :math:`coeff\,L \ge need`; the largest allowed limits give
+    :math:`most = \sum_i coeff_i\,(hi_i \text{ if } coeff_i > 0 \text{ else } lo_i)`. Raising actuator ``j``'s
+    upper bound (``coeff_j > 0``, so it sits at it) to :math:`hi_j + (need - most)/coeff_j` closes the row and
+    opens no other (a raise never lowers ``most``), so the largest such value over the short rows is exactly the
+    bound that alone makes the rows of the requirement feasible (with coefficients of one sign, all limits at their
+    upper bounds meet every row at once)."""
+    lo, hi = problem.limit_bounds
+    coeff = rows.coeff[short]
+    gap = (rows.fixed + rows.demand)[short] - _most(coeff, lo, hi)
+    # a coefficient below 1e-9 of the row's largest is a rounding zero (as in _check_rows): it closes nothing
+    pushes = coeff > 1e-9 * np.max(np.abs(coeff), axis=1, keepdims=True)
+    fixes = []
+    for j in np.flatnonzero(pushes.all(axis=0) & np.isfinite(hi)):
+        fixes.append((int(j), float(hi[j] + np.max(gap / coeff[:, j]))))
+    return sorted(fixes, key=lambda f: (problem.cost[f[0]] * (f[1] - hi[f[0]]), f[1] - hi[f[0]]))
+
+
+def demand_scales(problem: SizingProblem, targets: Targets, capacity):
+    r"""The scales ``s`` of a requirement's demand that limits meet, sample by sample: for each normal set and chunk
+    of samples, ``(ns, start, lo, hi, flat)`` with :math:`\nu\cdot f + s\,\nu\cdot d \le cap_\nu` for every facet
+    normal :math:`\nu` exactly for ``lo <= s <= hi`` (each (P', points)), and ``flat`` where a normal the demand
+    does not move is beyond ``cap`` already (the fixed part alone fails: no scale helps). ``capacity(coeff)`` gives
+    ``cap`` (..., F) from a normal set's coefficients (``coeff @ L`` for limits ``L``)."""
+    S = targets.fixed.shape[1]
+    for ns in facet_normals(targets, problem.lower_shape, problem.upper_shape):
+        cap = capacity(ns.coeff)[..., None]  # (P', F, 1)
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(cap[np.isfinite(cap)]), initial=0.0)))
+        step = chunk(ns)
+        for a in range(0, S, step):
+            pf = projections(ns, targets, "fixed", a, a + step)
+            pd = projections(ns, targets, "demand", a, a + step)
+            room = np.where(ns.valid[..., None], cap - pf, np.inf)
+            up, dn = pd > tol * 1e-3, pd < -tol * 1e-3
+            with np.errstate(divide="ignore", invalid="ignore"):
+                hi = np.min(np.where(up, room / pd, np.inf), axis=1)
+                lo = np.max(np.where(dn, room / pd, -np.inf), axis=1)
+            yield ns, a, lo, hi, np.any(~up & ~dn & (room < -tol), axis=1)
+
+
+def _reach(problem: SizingProblem, requirement: int) -> tuple[int, float | None]:
+    r"""The sample of a rows-encoded requirement that the largest allowed limits meet least, and the largest share
+    ``t <= 1`` of its demand they meet there (:func:`demand_scales`, as :func:`optimize.sizing.sizing_margin`, per
+    sample); ``None`` where no share from 0 up is met (then not even the fixed part: the arm's weight, the
+    payload's, the velocity bias)."""
+    targets = problem.targets[requirement]
+    lo, hi = problem.limit_bounds
+    S = targets.fixed.shape[1]
+    best, where = np.inf, 0
+    for ns, a, t_lo, t_hi, flat in demand_scales(problem, targets, lambda coeff: _most(coeff, lo, hi)):
+        share = np.where(flat | (t_lo > np.minimum(t_hi, 1.0)) | (t_hi < 0), -np.inf, np.minimum(t_hi, 1.0))
+        p, k = np.unravel_index(int(np.argmin(share)), share.shape)
+        if share[p, k] < best:
+            best, where = float(share[p, k]), int(ns.maps[p]) * S + a + int(k)
+    return where, (None if best < 0 else best)
+
+
+def _limit_text(x: float) -> str:
+    """A required limit rounded up to 4 significant digits (so that it suffices), trailing zeros kept."""
+    if not np.isfinite(x) or x <= 0:
+        return f"{x:.4g}"
+    decimals = 3 - floor(log10(x))
+    step = 10.0 ** -decimals
+    return f"{ceil(x / step) * step:.{max(0, decimals)}f}"
+
+
+def _percent(t: float) -> str:
+    """A share as a percentage rounded down (the actuators reach *only* that much)."""
+    p = 100 * t
+    return f"{floor(p * 10) / 10:g}" if p >= 1 else f"{p:.2g}"
+
+
+def _unreachable_text(problem: SizingProblem, rows: FacetRows, short: np.ndarray) -> str:
+    """One line: the requirement, the sample the largest allowed limits meet least and what share of it, and the
+    one or two actuators whose upper bound alone would meet it (their peak limit and its half-range, in their own
+    units), or those that must rise together."""
+    i = rows.requirement
+    req = problem.requirements[i]
+    names, units = problem.start.names, _problem_units(problem)
+    lo, hi = problem.limit_bounds
+    sample, share = _reach(problem, i)
+    what = ("the vertex" if isinstance(req, TaskSetRequirement)
+            else "the joint torques it requires beyond the arm's own weight")
+    if share is None:
+        reached = ("the actuators cannot even hold the fixed part there (the arm's own weight, the payload's weight "
+                   "or the velocity bias)")
+    else:
+        reached = f"the actuators reach only {_percent(min(share, 0.99999))} % of {what}"
+    text = (f"{problem.names[i]}: no design within the limit bounds (limit_bounds) can meet it: at "
+            f"{problem.where(i, sample)} {reached} with every limit at its largest allowed value; ")
+    fixes = _single_fixes(problem, rows, short)
+    if not fixes:
+        coeff = rows.coeff[short]
+        held = np.flatnonzero(np.any(coeff > 1e-9 * np.max(np.abs(coeff), axis=1, keepdims=True), axis=0))
+        listed = ", ".join(names[j] for j in held)
+        return text + (f"no one actuator's upper bound alone meets it: raise those of {listed} together, or lower "
+                       "the requirement")
+    parts = []
+    for n, (j, need) in enumerate(fixes[:2]):
+        u = units[j]
+        half = (problem.upper_shape[j] - problem.lower_shape[j]) / 2  # half-range per unit peak limit
+        allow = f"it is pinned at {hi[j]:.4g} {u}" if lo[j] == hi[j] else f"its bounds allow {hi[j]:.4g} {u}"
+        part = f"{names[j]}'s peak limit at {_limit_text(need)} {u} where {allow}" if n == 0 else (
+            f"{names[j]}'s at {_limit_text(need)} {u} where {allow}")
+        if abs(half - 1) > 1e-12:
+            part += f" (half-range {_limit_text(need * half)} {u} where {hi[j] * half:.4g} {u})"
+        parts.append(part)
+    alone = " (either alone)" if len(parts) > 1 else ""
+    return text + "it needs " + ", or ".join(parts) + alone + ", or a lower requirement"

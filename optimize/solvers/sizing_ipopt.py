@@ -108,7 +108,7 @@ def _pinned(problem: SizingProblem, V: np.ndarray) -> SizingProblem:
     """The same problem with the speed limits pinned at ``V`` (an LP)."""
     return sizing_problem(problem.arm, problem.start, problem.requirements, cost=problem.cost,
                           speed_cost=problem.speed_cost, limit_bounds=problem.limit_bounds, speed_bounds=(V, V),
-                          envelope=problem.envelope_mask)
+                          envelope=problem.envelope_mask, units=problem.limit_units or None)
 
 
 class _Nlp:

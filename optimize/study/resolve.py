@@ -1137,6 +1137,8 @@ class SizingPlan:
     sizes_speeds: bool = False
     #: actuators[].limit.bounds (of the half-range, like limit_bounds) of the actuators limit_bounds does not name
     actuator_bounds: dict = field(default_factory=dict)
+    #: each actuator's unit of its limit, "N m" (a joint torque) or "N" (a force), for the sizing's messages
+    units: dict = field(default_factory=dict)
 
     def key_of(self, requirement: str) -> str | None:
         """The study key of the requirement called ``requirement`` (None if there is none)."""
@@ -1155,6 +1157,7 @@ class SizingPlan:
                 lo = np.array([given.get(a, (0.0, np.inf))[0] for a in names], dtype=float)
                 hi = np.array([given.get(a, (0.0, np.inf))[1] for a in names], dtype=float)
                 opts[key] = (lo, hi)
+        opts["units"] = {a: self.units[a] for a in names if a in self.units}
         return opts
 
     def limit_bounds_of(self, design: Design) -> dict:
@@ -1336,7 +1339,7 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
             inherited[spec_a.name] = tuple(own)
     return SizingPlan(candidates, tuple(plans), dict(p.cost or {}), dict(p.speed_cost or {}), given,
                       {a: tuple(b) for a, b in (p.speed_bounds or {}).items()}, envelope, spec.sizes_speeds,
-                      inherited)
+                      inherited, {a.name: "N" if a.force else "N m" for a in study.actuators})
 
 
 #: Solver options of a study passed to optimize.api by name when set (``solver.<option>``); every entry point
