@@ -71,7 +71,7 @@ figures:
   - {kind: capability, name: fig3_mfe_force_region, measure: MFE, posture: [30, 60], designs: [conventional, case2], unextended: true}
   - {kind: capability, name: fig4_dme_acceleration_region, measure: DME, posture: [30, 60], designs: [conventional, case2]}
   - {kind: capability, name: fig5_ime_payload_force_region, measure: IME, posture: [30, 60], designs: [conventional, case2]}
-  - {kind: postures, name: fig6_shapes_along_arm, measure: MFE, postures: [[30, 120], [30, 90], [30, 60], [30, 30]]}
+  - {kind: postures, name: fig6_shapes_along_arm, measure: MFE, postures: [[30, 120], [30, 90], [30, 60], [30, 30]], designs: [conventional, case1, case2]}
   - {kind: indices, name: fig7_mfe_indices, measure: MFE, designs: [conventional, case1, case2]}
   - {kind: indices, name: fig8_dme_indices, measure: DME, designs: [conventional, case1, case2]}
   - {kind: indices, name: fig9_ime_indices, measure: IME, designs: [conventional, case1, case2]}

@@ -12,6 +12,10 @@ The paper's own figures (Figs. 3-9) come from :mod:`manipulability.figures`, the
   points), labelled with actuator names and the problems' objectives;
 * ``pareto``: one front with the study's reference designs and the design of each point.
 
+A figure of designs (capability, polytope3d, postures, indices) draws the designs it lists, by default every design
+of the run: the reference designs, then the optima and sized candidates; one with a panel per design draws at most
+:data:`MAX_PANELS` and names the others in its title. An IME figure gives the payload mass it holds.
+
 Whether a requested figure can be drawn is checked when the study is resolved
 (``_check_figures`` in :mod:`optimize.study.resolve`), so ``actdesign check`` refuses one that cannot be made.
 """
@@ -20,6 +24,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import matplotlib
@@ -64,13 +69,19 @@ def objective_text(objective, task_dim: int = 2, *, unit: bool = False) -> str:
         text = " + ".join(f"{w:g} log({objective_text(o, task_dim)})" for o, w in terms)
         return text + (f" {bracket('-')}" if unit else "")
     rep = plots.REPRESENTATION_WORDS.get(objective.representation, objective.representation)
-    text = (f"{objective.measure} ${objective.index}$, {rep}, "
+    held = _payload_text(objective.measure, getattr(objective, "payload_mass", None))
+    text = (f"{objective.measure} ${objective.index}${held}, {rep}, "
             f"{_AGGREGATE_WORDS.get(objective.aggregate, objective.aggregate)}")
     if getattr(objective, "failures", False):
         text += ", worst single failure"
     if unit:
         text += f" {bracket(index_unit(objective.measure, objective.index, task_dim))}"
     return text
+
+
+def _payload_text(measure: str, payload_mass: float | None) -> str:
+    """`` (payload 1.5 kg)`` for the IME, whose sets are the forces on that held payload; ``""`` otherwise."""
+    return f" (payload {payload_mass:g} kg)" if measure == "IME" and payload_mass is not None else ""
 
 
 def _plan(run: StudyRun, name: str) -> ProblemPlan | None:
@@ -131,10 +142,41 @@ def _study_title(rs: ResolvedStudy) -> str:
 # ----------------------------------------------------------------------------------------------------------------
 # capability, postures
 # ----------------------------------------------------------------------------------------------------------------
+#: Designs drawn side by side at most by each kind of figure that has a panel per design (the cases that
+#: :func:`manipulability.figures.fig_output_regions` and ``fig_shapes_along_arm`` take, and
+#: :func:`manipulability.polytope_figures.fig_polytopes_3d`); the study's check refuses a longer ``designs`` list.
+MAX_PANELS = {"capability": 12, "postures": 12, "polytope3d": 6}
+
+
+def _drawn_designs(run: StudyRun, spec: FigureSpec) -> tuple[list[str], str]:
+    """The designs a figure draws, in the run's order where it lists none, and a note on those it leaves out.
+
+    ``spec.designs``, else every design of the run (the reference designs, then the optima and sized candidates:
+    "default: all" of ``figures[].designs``); an optimum whose problem failed is left out (the report says why); a
+    figure with a panel per design draws the first :data:`MAX_PANELS` and names the others in the note."""
+    have = [d.name for d in run.designs]
+    drawn = [n for n in (spec.designs or have) if n in have]
+    cap = MAX_PANELS.get(spec.kind)
+    if cap is None or len(drawn) <= cap:
+        return drawn, ""
+    at = next((i for i, f in enumerate(run.study.study.figures) if f is spec), None)
+    key = "the figure's designs" if at is None else f"figures[{at}].designs"
+    return drawn[:cap], (f"not drawn (at most {cap} designs side by side): {', '.join(drawn[cap:])}; list the "
+                         f"designs to draw in {key}")
+
+
+def _with_note(fig: Figure, note: str) -> Figure:
+    """``fig`` with ``note`` as a last line of its title."""
+    if note:
+        with matplotlib.rc_context(F.STYLE):
+            F.set_title(fig, f"{fig.get_suptitle()}\n{note}")
+    return fig
+
+
 def _cases(run: StudyRun, names) -> list[F.Case]:
+    """The designs ``names`` of the run (those it made) as the cases of a figure, each in its colour of the run."""
     designs = {d.name: d for d in run.designs}
-    chosen = [n for n in (names if names else [d.name for d in run.study.designs]) if n in designs]  # an optimum
-    # whose problem failed is not drawn (the report says why)
+    chosen = [n for n in names if n in designs]  # an optimum whose problem failed is not drawn (the report says why)
     order = [d.name for d in run.designs]
     labels = _design_labels(run)
     return [F.Case(labels[n], designs[n].actuation, designs[n].c_comp,
@@ -163,14 +205,15 @@ def _diag_text(values: np.ndarray) -> str:
 
 def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     """Ellipsoids and exact sets at one posture (paper Figs. 3-5), for any planar-task arm."""
-    cases = _cases(run, spec.designs)
+    names, note = _drawn_designs(run, spec)
+    cases = _cases(run, names)
     last = cases[-1]
     unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else []
     measure = str(spec.measure)
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
-    return F.fig_output_regions(run.study.arm, cases, posture, measure=measure,
-                                payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
-                                unextended=unext)
+    return _with_note(F.fig_output_regions(run.study.arm, cases, posture, measure=measure,
+                                           payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
+                                           unextended=unext), note)
 
 
 def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.ndarray | None, list[np.ndarray]]:
@@ -198,19 +241,19 @@ def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.nda
 
 def _polytope3d_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     """The exact 3-D sets of a 3-D task at one posture, one panel per design, with the arm and its actuator paths."""
-    have = {d.name for d in run.designs}
-    wanted = spec.designs or [d.name for d in run.study.designs]
-    drawn = [n for n in wanted if n in have]  # an optimum whose problem failed is not drawn
-    if not drawn:
-        return _failed_figure(f"{_study_title(run.study)}: exact {spec.measure} in 3-D",
-                              f"none of the designs {', '.join(wanted)} was made (their problems failed)")
+    drawn, left_out = _drawn_designs(run, spec)
     measure = str(spec.measure)
+    mp = ime_payload(measure, run.study.study.evaluate.payload_mass)
+    if not drawn:
+        return _failed_figure(f"{_study_title(run.study)}: exact {measure}{_payload_text(measure, mp)} in 3-D",
+                              f"none of the designs {', '.join(spec.designs or [])} was made (their problems "
+                              "failed)")
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
     shown = ", ".join(f"{v:g}" for v in (spec.posture or []))
-    title = f"{_study_title(run.study)}: exact {measure} at q = ({shown}) deg"
-    mp = ime_payload(measure, run.study.study.evaluate.payload_mass)
+    title = f"{_study_title(run.study)}: exact {measure}{_payload_text(measure, mp)} at q = ({shown}) deg"
     cases, polytopes, failed = [], [], []
     for c in _cases(run, drawn):
+        c = replace(c, label=F.fit_title(c.label, 4.6, 9.0))  # a panel's first title line, within its 5 in
         try:
             P = capability_polytope(run.study.arm, c.actuation, posture, measure=measure, payload_mass=mp)
             assert isinstance(P, Polytope)  # one posture
@@ -224,7 +267,8 @@ def _polytope3d_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     names = {n for c in cases for n in c.actuation.names}
     skeleton, paths = _skeleton_and_paths(run.study, posture, names)
     return PF.fig_polytopes_3d(run.study.arm, cases, posture, measure=measure, payload_mass=mp,
-                               title=title + "".join(f"\nnot drawn: {f}" for f in failed), polytopes=polytopes,
+                               title=title + "".join(f"\nnot drawn: {f}" for f in failed)
+                               + (f"\n{left_out}" if left_out else ""), polytopes=polytopes,
                                skeleton=skeleton if paths else None, paths=paths)
 
 
@@ -234,9 +278,10 @@ def _postures_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     mp = rs.study.evaluate.payload_mass
     posts = spec.postures or [[30, 120], [30, 90], [30, 60], [30, 30]]
     measures = [spec.measure] if spec.measure else [m for m in rs.study.evaluate.measures if m in TORQUE_MEASURES]
-    return F.fig_shapes_along_arm(rs.arm, _cases(run, spec.designs), theta2_deg=[p[1] for p in posts],
-                                  theta1_deg=posts[0][0], measures=measures,
-                                  payload_mass=mp if mp is not None else 0.5)
+    names, note = _drawn_designs(run, spec)
+    return _with_note(F.fig_shapes_along_arm(rs.arm, _cases(run, names), theta2_deg=[p[1] for p in posts],
+                                             theta1_deg=posts[0][0], measures=measures,
+                                             payload_mass=mp if mp is not None else 0.5), note)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -348,16 +393,17 @@ def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     rs = run.study
     arm = rs.arm
     measure = str(spec.measure)
-    names = spec.designs or [d.name for d in run.designs]
+    names, _ = _drawn_designs(run, spec)  # every design: the indices figures have no panel per design
+    mp = ime_payload(measure, rs.study.evaluate.payload_mass)
     layout, joints = posture_layout(rs)
     if (isinstance(arm, PlanarArm) and arm.n_joints == 2 and layout == "sweep" and joints == (1,)
-            and measure in TORQUE_MEASURES and rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs)):
-        return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=measure, q=rs.q,
-                                       payload_mass=ime_payload(measure, rs.study.evaluate.payload_mass))
+            and measure in TORQUE_MEASURES and rs.study.evaluate.representations == ["ellipsoid"] and _paper_like(rs)
+            and len(names) <= MAX_PANELS["capability"]):  # the paper's Figs. 7-9 take as many cases as Figs. 3-5
+        return F.fig_indices_vs_theta2(arm, _cases(run, names), measure=measure, q=rs.q, payload_mass=mp)
     values, missing = _index_values(run, names, measure)
     if not values:
-        return _failed_figure(f"{_study_title(rs)}: {measure} indices", "no design's indices are available: "
-                              + "; ".join(missing))
+        return _failed_figure(f"{_study_title(rs)}: {measure}{_payload_text(measure, mp)} indices",
+                              "no design's indices are available: " + "; ".join(missing))
     labels = _design_labels(run)
     baseline = next((d.name for d in run.designs if d.baseline and d.name in names), None)
     title = _study_title(rs)
@@ -365,17 +411,18 @@ def _indices_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     if layout == "sweep":
         j = joints[0]
         return plots.fig_indices_over_postures(np.rad2deg(rs.q[:, j]), _joint_label(rs, j), values, measure=measure,
-                                               title=title, task_dim=arm.task_dim, labels=labels, notes=notes)
+                                               title=title, task_dim=arm.task_dim, labels=labels, notes=notes,
+                                               payload_mass=mp)
     if layout == "grid":
         j, k = joints
         return plots.fig_indices_heatmap(np.rad2deg(rs.q[:, j]), np.rad2deg(rs.q[:, k]),
                                          (_joint_label(rs, j), _joint_label(rs, k)), values, measure=measure,
                                          title=title, task_dim=arm.task_dim, baseline=baseline, labels=labels,
-                                         notes=notes)
+                                         notes=notes, payload_mass=mp)
     tip, base, xy_labels, note, _ = _workspace_plane(arm, rs.q)
     return plots.fig_indices_workspace(tip, base, xy_labels, values, measure=measure, title=title,
                                        task_dim=arm.task_dim, baseline=baseline, labels=labels,
-                                       notes=([note] if note else []) + notes)
+                                       notes=([note] if note else []) + notes, payload_mass=mp)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -544,8 +591,11 @@ def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     plan = _plan(run, o.name)
     task_dim = run.study.arm.task_dim
     if plan is not None and len(plan.objectives) == 2:
-        axis = (objective_text(plan.objectives[0], task_dim, unit=True),
-                objective_text(plan.objectives[1], task_dim, unit=True))
+        falling = bool(np.any(run.study.arm.posture_data(run.study.q[:1]).g_task))  # under gravity
+        a, b = (objective_text(ob, task_dim, unit=True)
+                + (" about free fall" if falling and ob.measure in ("DME", "IME") and ob.index in ("w_m", "w_r")
+                   else "") for ob in plan.objectives)
+        axis = (a, b)
     else:
         axis = (f"{o.objectives[0]} (first objective)", f"{o.objectives[1]} (second objective)")
     free = _free_text(plan).removeprefix("; ") if plan is not None else ""
@@ -673,6 +723,48 @@ def _named_at_limit(actuators) -> str:
     return f"{', '.join(names[:MAX_BINDING_NAMED])} and {len(names) - MAX_BINDING_NAMED} more"
 
 
+def _angles_text(q: np.ndarray) -> str:
+    """Joint angles ``q`` [rad] in degrees as the report writes them: ``30, 60`` and ``1.05, 1.22, 0.7`` (4
+    significant digits: distinct small angles stay distinct)."""
+    return ", ".join(f"{v:.4g}" for v in np.rad2deg(np.asarray(q, dtype=float)))
+
+
+@dataclass
+class _BindingPosture:
+    """A posture drawn in a binding figure: its joint angles (n,) [rad], the requirements' samples that bind there
+    (``box10 #3``, ``lift t = 0.4 s``) and the actuators at their limit in any of them, in order of first appearance
+    (largest price first)."""
+
+    q: np.ndarray
+    where: list[str] = field(default_factory=list)
+    actuators: list[str] = field(default_factory=list)
+
+
+def _binding_postures(plan: ProblemPlan, binding) -> dict[tuple, _BindingPosture]:
+    """The postures where a candidate's requirements bind (``SizingResult.binding``), at most
+    :data:`MAX_BINDING_DRAWN`, largest price first, keyed by their rounded joint angles: the binding rows of every
+    vertex, facet and requirement at one posture merged into one."""
+    sp = plan.sizing
+    assert sp is not None
+    out: dict[tuple, _BindingPosture] = {}
+    for b in sorted(binding, key=lambda b: -abs(b.dual)):
+        r = next((x for x in sp.requirements if x.name == b.requirement), None)
+        if r is None or b.sample is None:  # an RMS rating binds over the whole trajectory, at no posture
+            continue
+        q = np.asarray((r.requirement.postures if r.kind == "task_set" else r.requirement.q)[b.sample], dtype=float)
+        key = tuple(np.round(q, 9))
+        if key not in out:
+            if len(out) >= MAX_BINDING_DRAWN:
+                continue  # a posture not drawn; the rows of those drawn are still merged
+            out[key] = _BindingPosture(q)
+        p = out[key]
+        where = (f"{b.requirement} t = {r.times[b.sample]:.3g} s" if r.kind == "trajectory" and r.times is not None
+                 else f"{b.requirement} #{b.sample}")
+        p.where += [where] if where not in p.where else []
+        p.actuators += [a for a in b.actuators if a not in p.actuators]
+    return out
+
+
 def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     """The binding postures of every sized candidate in the workspace."""
     o, plan = _sizing_outcome(run, spec)
@@ -688,25 +780,14 @@ def _binding_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     panels = {}
     for name in o.sizing.ranking:
         res = o.sizing.results[name]
-        seen: list[tuple[str, int]] = []
-        arms, labels, btips = [], [], []
-        for b in sorted(res.binding, key=lambda b: -abs(b.dual)):
-            r = next((x for x in sp.requirements if x.name == b.requirement), None)
-            if r is None or b.sample is None or (b.requirement, b.sample) in seen:
-                continue
-            seen.append((b.requirement, b.sample))
-            q = (r.requirement.postures if r.kind == "task_set" else r.requirement.q)[b.sample]
-            where = (f"t = {r.times[b.sample]:.3g} s" if r.kind == "trajectory" and r.times is not None
-                     else f"#{b.sample}")
-            labels.append(f"{b.requirement} {where} ({', '.join(f'{v:.0f}' for v in np.rad2deg(q))} deg): "
-                          f"{_named_at_limit(b.actuators)}")
-            arms.append(_arm_points(rs, q, axes))
-            btips.append(np.atleast_1d(rs.arm.forward_kinematics(q))[list(axes)])
-            if len(seen) >= MAX_BINDING_DRAWN:
-                break
+        postures = _binding_postures(plan, res.binding)
+        labels = [f"{', '.join(p.where)} ({_angles_text(p.q)} deg): {_named_at_limit(p.actuators)}"
+                  for p in postures.values()]
+        arms = [_arm_points(rs, p.q, axes) for p in postures.values()]
+        btips = [np.atleast_1d(rs.arm.forward_kinematics(p.q))[list(axes)] for p in postures.values()]
         empty = ("no requirement binds: the limit bounds set the limits" if not res.binding else
                  "no binding posture (RMS or speed only)")
-        panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2), keys=tuple(seen),
+        panels[name] = plots.BindingPanel(tips, arms, labels, np.array(btips).reshape(-1, 2), keys=tuple(postures),
                                           empty_text=empty)
     return plots.fig_binding_workspace(panels, xy_labels, title=f"{title} (problem {o.name}; arm drawn at the binding "
                                                                  "postures, largest price first)",

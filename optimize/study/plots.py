@@ -110,6 +110,13 @@ def _same(u: Mapping[str, np.ndarray], v: Mapping[str, np.ndarray]) -> bool:
     return True
 
 
+def _headline(measure: str, payload_mass: float | None) -> str:
+    """The first words of an indices figure's title: ``IME indices of each design (payload 1.5 kg held at the
+    tip)``."""
+    held = f" (payload {payload_mass:g} kg held at the tip)" if measure == "IME" and payload_mass is not None else ""
+    return f"{measure} indices of each design{held}"
+
+
 def angle_ticks(ax, axis: str = "x") -> None:
     """Ticks of a joint-angle axis [deg] at multiples of 15, 30, 45 or 90 deg (as a reader counts angles)."""
     from matplotlib.ticker import MaxNLocator
@@ -121,7 +128,7 @@ def angle_ticks(ax, axis: str = "x") -> None:
 @styled
 def fig_indices_over_postures(x: np.ndarray, xlabel: str, values: IndexValues, *, measure: str, title: str,
                               task_dim: int = 2, labels: Mapping[str, str] | None = None,
-                              notes: Sequence[str] = ()) -> Figure:
+                              notes: Sequence[str] = (), payload_mass: float | None = None) -> Figure:
     r"""The indices :math:`w_v, w_m, w_r` (eqs. 19-21) of each design against one swept joint angle.
 
     One colour per design (:func:`design_style`), one line style per representation
@@ -137,6 +144,7 @@ def fig_indices_over_postures(x: np.ndarray, xlabel: str, values: IndexValues, *
     title : the figure's title.
     labels : optional legend text per design.
     notes : lines added under the title (e.g. what could not be drawn).
+    payload_mass : the IME's held payload [kg], given in the title.
     """
     designs, reps = _designs_and_reps(values)
     groups: list[list[tuple[str, str]]] = []
@@ -200,7 +208,7 @@ def fig_indices_over_postures(x: np.ndarray, xlabel: str, values: IndexValues, *
         else:
             ax.set_ylim(bottom=0)
     figure_legend(fig, handles, texts, ncol=1 if max(map(len, texts), default=0) > 70 else None)
-    set_title(fig, "\n".join([f"{measure} indices of each design. {title}", *notes]))
+    set_title(fig, "\n".join([f"{_headline(measure, payload_mass)}. {title}", *notes]))
     return fig
 
 
@@ -228,7 +236,7 @@ def _row_norm(arrays: Sequence[np.ndarray], index: str):
 
 def _panel_matrix(values: IndexValues, *, measure: str, task_dim: int, title: str, baseline: str | None,
                   draw: Callable, panel: tuple[float, float], labels: Mapping[str, str] | None,
-                  notes: Sequence[str], legend: tuple = ()) -> Figure:
+                  notes: Sequence[str], legend: tuple = (), payload_mass: float | None = None) -> Figure:
     """Rows: (representation, index); columns: designs; one colour scale and bar (with units) per row.
 
     ``draw(ax, v, norm, cmap)`` draws one panel's values ``v`` (N,) and returns the mappable.
@@ -274,7 +282,7 @@ def _panel_matrix(values: IndexValues, *, measure: str, task_dim: int, title: st
                                    + (", log scale" if log else ""), panel[1] * 0.95, 8.5), fontsize=8.5)
     if legend:
         figure_legend(fig, *legend)
-    set_title(fig, "\n".join([f"{measure} indices of each design. {title}", *notes]))
+    set_title(fig, "\n".join([f"{_headline(measure, payload_mass)}. {title}", *notes]))
     return fig
 
 
@@ -290,7 +298,8 @@ def _cells(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 @styled
 def fig_indices_heatmap(u: np.ndarray, v: np.ndarray, labels_uv: tuple[str, str], values: IndexValues, *,
                         measure: str, title: str, task_dim: int = 2, baseline: str | None = None,
-                        labels: Mapping[str, str] | None = None, notes: Sequence[str] = ()) -> Figure:
+                        labels: Mapping[str, str] | None = None, notes: Sequence[str] = (),
+                        payload_mass: float | None = None) -> Figure:
     r"""Heatmaps of :math:`w_v, w_m, w_r` (eqs. 19-21) over a grid of two joint angles: one row per index (and
     representation), one column per design, one colour scale per row with its colour bar in the index's unit.
 
@@ -300,6 +309,7 @@ def fig_indices_heatmap(u: np.ndarray, v: np.ndarray, labels_uv: tuple[str, str]
     labels_uv : their axis labels, with units.
     values : ``{(design, representation): {"w_v": (N,), ...}}``.
     baseline : the design each panel's mean is compared with (``1.40x conventional``).
+    payload_mass : the IME's held payload [kg], given in the title.
     """
     u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
     cu, eu = _cells(u)
@@ -325,13 +335,14 @@ def fig_indices_heatmap(u: np.ndarray, v: np.ndarray, labels_uv: tuple[str, str]
         return m
 
     return _panel_matrix(values, measure=measure, task_dim=task_dim, title=title, baseline=baseline, draw=draw,
-                         panel=(2.7, 2.4), labels=labels, notes=notes)
+                         panel=(2.7, 2.4), labels=labels, notes=notes, payload_mass=payload_mass)
 
 
 @styled
 def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[str, str], values: IndexValues, *,
                           measure: str, title: str, task_dim: int = 2, baseline: str | None = None,
-                          labels: Mapping[str, str] | None = None, notes: Sequence[str] = ()) -> Figure:
+                          labels: Mapping[str, str] | None = None, notes: Sequence[str] = (),
+                          payload_mass: float | None = None) -> Figure:
     r"""The indices :math:`w_v, w_m, w_r` (eqs. 19-21) as colours at the tip position of each posture, the arm's
     base marked: one row per index (and representation), one column per design, one colour bar per row in the
     index's unit.
@@ -341,6 +352,7 @@ def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[st
     tip : (N, 2) the tip position of each posture in the drawn plane [m].
     base : (2,) the arm's base in that plane [m].
     labels_xy : the axis labels, with units.
+    payload_mass : the IME's held payload [kg], given in the title.
     """
     tip = np.asarray(tip, dtype=float)
     base = np.asarray(base, dtype=float)
@@ -368,7 +380,7 @@ def fig_indices_workspace(tip: np.ndarray, base: np.ndarray, labels_xy: tuple[st
               ["arm base", "tip position of a posture (colour: the index; grey: no value on the scale, 0 on a log "
                            "scale or unbounded at a singular posture)"])
     return _panel_matrix(values, measure=measure, task_dim=task_dim, title=title, baseline=baseline, draw=draw,
-                         panel=(2.8, 2.6), labels=labels, notes=notes, legend=legend)
+                         panel=(2.8, 2.6), labels=labels, notes=notes, legend=legend, payload_mass=payload_mass)
 
 
 # -- optimal splits ---------------------------------------------------------------------------------------------------
@@ -377,7 +389,6 @@ def _wrap(text: str, width: int) -> str:
     return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
 
 
-@styled
 class SplitRow(NamedTuple):
     """One group of bars of :func:`fig_split`: a problem's (or candidate's, or front point's) readable ``label``,
     its actuator ``names`` and ``half_ranges``; a ``note`` printed under the group (the optimal moment arms); the
@@ -393,6 +404,7 @@ class SplitRow(NamedTuple):
     peaks: np.ndarray | None = None
 
 
+@styled
 def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Sequence[str]], str] = LIMIT_UNIT,
               xlabel: str = "design problem (what the optimiser maximised)") -> Figure:
     """Optimal limits of each problem as shares of its total output: one group of bars per problem, one colour per
@@ -709,8 +721,8 @@ def fig_torque_speed(traces: Mapping[str, Mapping[str, ActuatorTrace]], *, title
 class BindingPanel:
     """One candidate's binding postures in the workspace: every required tip position (N, 2) [m], the arm's joint
     points at each binding posture ((J, 2) each, or None for a tip only), their labels, the tips at the binding
-    postures, and what identifies each binding posture across panels (``(requirement, sample)``: the same posture
-    has the same colour in every panel; default: its place in the panel)."""
+    postures, and what identifies each binding posture across panels (its joint angles: the same posture has the
+    same colour in every panel; default: its place in the panel)."""
 
     tips: np.ndarray
     arms: Sequence[np.ndarray | None]

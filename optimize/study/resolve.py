@@ -805,7 +805,9 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
         if f.kind == "capability":
             if arm.task_dim != 2:
                 raise StudyError(f"{key}.kind", f"a capability figure draws a planar task (2 rows), the arm has "
-                                                f"{arm.task_dim}")
+                                                f"{arm.task_dim}" + ("; for a 3-D task use kind: polytope3d (the exact "
+                                                                     "3-D sets at one posture, a panel per design)"
+                                                                     if arm.task_dim == 3 else ""))
             if f.measure not in TORQUE_MEASURES:
                 raise StudyError(f"{key}.measure", f"a capability figure draws the sets of {torque}, got "
                                                    f"{f.measure}")

@@ -1485,8 +1485,10 @@ class FigureSpec(StrictModel):
     measure: Measure | None = Field(None, description="the measure drawn (needed by capability, polytope3d and "
                                                       "indices figures; one of evaluate.measures)")
     designs: Annotated[list[Name], BeforeValidator(_list(64, min_len=1, what="design names"))] | None = Field(
-        None, description="designs to draw: reference designs, optima (optimum_<problem>) or conventional (default: "
-                          "all)")
+        None, description="designs to draw: reference designs, optima (optimum_<problem>), sized candidates "
+                          "(sized_<problem>_<candidate>) or conventional (default: all designs of the run; a "
+                          "capability or postures figure draws at most 12 side by side, a polytope3d figure 6, and "
+                          "names the others in its title)")
     posture: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
         None, description="posture [deg] of a capability or polytope3d figure")
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
