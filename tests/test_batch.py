@@ -253,3 +253,25 @@ def test_a_worker_that_starts_while_the_batch_stops_ends_silently(capsys):
     except FileNotFoundError:
         quiet_when_the_batch_stopped(*sys.exc_info())
     assert "FileNotFoundError: another file" in capsys.readouterr().err
+
+
+def test_a_long_error_cut_in_summary_md_says_where_its_whole_text_is(tmp_path):
+    """A batch's sizing error was cut at 500 characters in summary.md ("candidate four_tendo..."), with no word of
+    where the rest is: summary.csv keeps the whole text, and summary.md says so where it cuts."""
+    import csv
+    import io
+
+    from optimize.study.batch import MAX_SUMMARY_ERROR_CHARS, BatchEntry, BatchReport, render_summary
+
+    long_error = "InfeasibleRequirement: " + " ".join(f"candidate c{i} needs more" for i in range(60))
+    short_error = "ValueDomainError: a short one"
+    assert len(long_error) > MAX_SUMMARY_ERROR_CHARS
+    report = BatchReport(tmp_path, (BatchEntry("a", "a.yaml", "failed", "0" * 64, error=long_error),
+                                    BatchEntry("b", "b.yaml", "failed", "0" * 64, error=short_error)))
+    csv_text, md = render_summary(report)
+    rows = {r["study"]: r for r in csv.DictReader(io.StringIO(csv_text))}
+    assert rows["a"]["error"] == long_error
+    line_a = next(x for x in md.splitlines() if x.startswith("- `a`"))
+    line_b = next(x for x in md.splitlines() if x.startswith("- `b`"))
+    assert line_a.endswith("... (the whole text is in summary.csv)")
+    assert "summary.csv" not in line_b and line_b.endswith("a short one")

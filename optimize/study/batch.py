@@ -552,7 +552,9 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
                "Each failed study (nothing written) and each partial one (written without the design problems "
                "that failed), with its error.", ""]
         md += [f"- `{md_text(e.name)}` ({md_text(Path(e.source).name)}), {e.status}: "
-               f"{md_text(e.error or 'no error text', MAX_SUMMARY_ERROR_CHARS)}" for e in troubled]
+               f"{md_text(e.error or 'no error text', MAX_SUMMARY_ERROR_CHARS)}"
+               + (" (the whole text is in summary.csv)" if len(" ".join((e.error or "").split()))
+                  > MAX_SUMMARY_ERROR_CHARS else "") for e in troubled]
     return buf.getvalue(), "\n".join(md) + "\n"
 
 
