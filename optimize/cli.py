@@ -43,7 +43,7 @@ from optimize.interrupt import Terminated
 from optimize.study.batch import load_batch, run_batch, run_meta
 from optimize.study.errors import StudyError, printable
 from optimize.study.loader import load_study
-from optimize.study.output import check_out_dir, write_study_dir
+from optimize.study.output import check_out_dir, holds, write_study_dir
 from optimize.study.report import render
 from optimize.study.runner import run_study, unsolvable_problems
 from optimize.study.schema import NAME_PATTERN, json_schema
@@ -185,7 +185,12 @@ def _cmd_run(args) -> int:
         outputs = render(run, figures=not args.no_figures)
         progress.report("report", 1, 1)
     outputs.run["wall_time_s"] = time.perf_counter() - t0
-    write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
+    try:
+        write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
+    except (Terminated, KeyboardInterrupt) as e:  # after the swap, only the clean-up was stopped: say so
+        if holds(out, outputs.files):
+            e.written = str(shown)  # type: ignore[attr-defined]
+        raise
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
     failed = failed_problems(outputs.run)
     print(f"wrote {shown / 'report.md'} (with results.json, indices.csv and {n_fig} figures) in "
@@ -311,8 +316,12 @@ def _cmd_batch(args) -> int:
     return EXIT_FAILED if n_fail or n_partial else EXIT_OK
 
 
-def _stopped_text(command: str) -> str:
-    """What a stopped command leaves: a run writes its study whole or not at all; a batch keeps finished ones."""
+def _stopped_text(command: str, stop: BaseException | None = None) -> str:
+    """What a stopped command leaves: a run writes its study whole or not at all (``stop.written``: the folder it was
+    written to, where the signal came after that); a batch keeps finished ones."""
+    written = getattr(stop, "written", None)
+    if written:
+        return f"the study was written to {written} before it stopped; only its clean-up was cut short"
     if command == "batch":
         return "finished studies are kept, unfinished ones were not written"
     if command == "run":
@@ -359,11 +368,11 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except Terminated as e:
         signum = e.args[0] if e.args else signal.SIGTERM
-        print(f"actdesign: terminated ({signal.Signals(signum).name}): {_stopped_text(args.command)}",
+        print(f"actdesign: terminated ({signal.Signals(signum).name}): {_stopped_text(args.command, e)}",
               file=sys.stderr)
         return 128 + int(signum)
-    except KeyboardInterrupt:
-        print(f"actdesign: interrupted (Ctrl-C): {_stopped_text(args.command)}", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"actdesign: interrupted (Ctrl-C): {_stopped_text(args.command, e)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (actdesign schema | head): what it read is all it wanted
         with contextlib.suppress(OSError, ValueError):  # no "Exception ignored" at exit (Python docs, SIGPIPE)

@@ -626,3 +626,40 @@ def test_a_link_as_out_is_refused_naming_its_target(tmp_path, kind):
     with pytest.raises(StudyError, match=r"is a symbolic link; .* give its target, .*real") as err:
         check_out_dir(tmp_path / "outlink", kind=kind)
     assert "not empty" not in str(err.value) and list(target.iterdir()) == []
+
+
+def test_a_signal_during_the_clean_up_after_the_swap_is_said_and_leaves_nothing_for_good(tmp_path, monkeypatch,
+                                                                                        capsys):
+    """A SIGTERM while the old result moved aside was being removed printed "the study was not written" beside the
+    new result, and left the old one in a staging folder without its lock, which no later run removed. The lock is
+    now removed last (the next writer's sweep takes the rest) and the message says the study was written."""
+    import signal as _signal
+
+    from optimize import cli
+    from optimize.interrupt import Terminated
+    from optimize.study import output
+
+    study = _study(tmp_path / "cfg")
+    out = tmp_path / "K"
+    assert cli.main(["run", str(study), "--out", str(out), "--no-figures", "--quiet"]) == 0
+    study.write_text(study.read_text().replace("name: quick", "name: quick\ntitle: VERSION TWO"))
+    real = output.shutil.rmtree
+    cut = []
+
+    def rmtree(path, *a, **k):
+        if Path(path).name.startswith("K.old.") and not cut:
+            cut.append(path)
+            raise Terminated(_signal.SIGTERM)  # the signal lands here, after the swap
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(output.shutil, "rmtree", rmtree)
+    capsys.readouterr()
+    assert cli.main(["run", str(study), "--out", str(out), "--no-figures", "--quiet"]) == 128 + _signal.SIGTERM
+    err = capsys.readouterr().err
+    assert cut and f"the study was written to {out} before it stopped" in err and "not written" not in err
+    assert "VERSION TWO" in (out / "report.md").read_text()
+    left = [p for p in tmp_path.iterdir() if p.name.startswith(".actdesign-")]
+    assert len(left) == 1 and (left[0] / ".lock").is_file()  # recognisable by the next sweep
+    monkeypatch.setattr(output.shutil, "rmtree", real)
+    assert cli.main(["run", str(study), "--out", str(tmp_path / "K2"), "--no-figures", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["K", "K2", "cfg"]

@@ -486,13 +486,28 @@ class Staging:
         return p
 
     def __exit__(self, *exc) -> None:
-        if self.path is not None:
-            shutil.rmtree(self.path, ignore_errors=True)
-        if self._fd is not None:
-            os.close(self._fd)
+        try:
+            if self.path is not None:
+                self._remove()
+        finally:  # the lock is freed even when a signal cuts the removal short: the next sweep takes the rest
+            if self._fd is not None:
+                os.close(self._fd)
+                self._fd = None
         if self.prefix == "":  # OUT/.partial: remove it when no other writer uses it
             with contextlib.suppress(OSError):
                 self.parent.rmdir()
+
+    def _remove(self) -> None:
+        """Remove the staging folder, its lock last: a signal during the removal (an old result moved aside can be
+        large) leaves a folder the next writer's :meth:`sweep` recognises by its lock and removes; removing the lock
+        first left one that no sweep would touch."""
+        assert self.path is not None
+        with contextlib.suppress(OSError):
+            for name in os.listdir(self.path):
+                if name != _LOCK:
+                    shutil.rmtree(self.path / name, ignore_errors=True)
+            os.unlink(self.path / _LOCK)
+            os.rmdir(self.path)
 
     @staticmethod
     def sweep(parent: Path, prefix: str = "") -> None:
@@ -607,6 +622,12 @@ def _only_staged(folder: Path) -> bool:
                                            and re.fullmatch(r".+\.[0-9a-f]{8}", e.name) is not None) for e in it)
     except OSError:
         return False
+
+
+def holds(dest: Path, files: dict) -> bool:
+    """Whether the study folder ``dest`` holds the result ``files`` would write (its marker's content hash is that
+    of their results.json): a signal that came after the swap into place stopped only the clean-up."""
+    return os.path.isdir(dest) and current_hash(dest) == _hash_of(files.get("results.json"))
 
 
 def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
