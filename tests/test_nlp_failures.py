@@ -204,3 +204,10 @@ def test_unsolved_hint_does_not_suggest_what_the_problem_has():
     assert "representation: polytope" in failure_hint(text, ellipsoid)
     assert "representation: polytope" in failure_hint(text, ellipsoid + polytope)
     assert "representation: polytope" in failure_hint(text)
+
+
+def test_clarabel_primal_infeasible_hints_at_holding_not_at_the_bounds():
+    """A 32-link arm under gravity whose budget cannot hold it: Clarabel's PrimalInfeasible was read as infeasible
+    bounds ("widen the limit bounds"), which the design space had already checked; the hint is now the holding."""
+    hint = failure_hint("Clarabel did not solve the design problem: status PrimalInfeasible (solver CLARABEL)")
+    assert "admit no design" not in hint and "hold the arm at every posture" in hint and "budget" in hint

@@ -195,6 +195,11 @@ _HINTS: tuple[tuple[tuple[str, ...], str], ...] = (
      "IPOPT stopped as if no design met the objective's constraints, but the bounds, budget and ties do admit "
      "designs (the design space checks that): a failure of the solver from its starts, not infeasible bounds; give "
      "it more starts (solver.starts), bound the limits away from zero (limit_bounds), or use another objective"),
+    (("PrimalInfeasible",),
+     "the design space admits designs (its bounds, budget and ties are checked before any solve), so Clarabel found "
+     "none meeting the problem's further conditions: under gravity, that the actuators hold the arm at every posture "
+     "(on a redundant arm, along the joint motions that leave the tip still); raise the budget or the upper limit "
+     "bounds of the actuators that carry the weight, or leave out the postures it cannot hold"),
     (("cannot be met", "infeasible", "Infeasible"),
      "the bounds, budget and ties admit no design: widen the limit bounds or change the budget"),
     (("IPOPT", "Maximum_Iterations", "Restoration", "starts"),
