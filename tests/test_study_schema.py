@@ -370,6 +370,27 @@ def test_urdf_error_names_the_path_as_written(tmp_path):
     assert info.value.key == "arm.path" and "URDF models/v2/arm.urdf does not parse" in info.value.message
 
 
+@pytest.mark.parametrize("locked", [False, True])
+def test_a_mimic_joint_is_refused_unless_it_is_locked(tmp_path, locked):
+    """pinocchio's URDF reader drops <mimic>: the elbow that follows the shoulder moved on its own, silently."""
+    text = URDF.read_text()
+    joint = text.index('<joint name="elbow"')
+    end = text.index("</joint>", joint)
+    p = tmp_path / "mimic.urdf"
+    p.write_text(text[:end] + '<mimic joint="shoulder" multiplier="1"/>' + text[end:])
+    data = copy.deepcopy(URDF_BASE)
+    data["arm"]["path"] = str(p)
+    if locked:  # held still, the coupling does not matter
+        data["arm"]["locked_joints"] = {"elbow": 30}
+        data["actuators"] = data["actuators"][:2]
+        data["postures"] = {"type": "list", "angles": [[0, 30]]}
+        assert _resolve(data).arm.n_joints == 2
+        return
+    e = _error(lambda d: None, data)
+    assert e.key == "arm.path" and "joint elbow mimics joint shoulder (<mimic>)" in e.message
+    assert "arm.locked_joints" in e.message
+
+
 def test_urdf_with_missing_meshes_loads(tmp_path):
     text = URDF.read_text().replace('<link name="tool"/>',
                                     '<link name="tool"><visual><geometry><mesh filename="package://nowhere/x.stl"/>'

@@ -304,6 +304,23 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
     return counts["joint"]
 
 
+def _mimic_joints(urdf_xml: str) -> dict[str, str]:
+    """The joints of a URDF (checked by :func:`check_urdf_size`) that ``<mimic>`` another: ``{joint: leader}``."""
+    parser = expat.ParserCreate()
+    out: dict[str, str] = {}
+    stack: list[tuple[str, str]] = []
+
+    def start(name, attrs):
+        stack.append((name, str(attrs.get("name", ""))))
+        if name == "mimic" and len(stack) == 3 and stack[1][0] == "joint":
+            out[stack[1][1]] = str(attrs.get("joint", "?"))
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda _name: stack.pop()
+    parser.Parse(urdf_xml, True)
+    return out
+
+
 def _parser_errors(text: str) -> list[str]:
     """The error lines urdfdom wrote (``Error:   <message>``, each followed by an ``at line ... in <source>`` line)."""
     return [ln.strip().removeprefix("Error:").strip() for ln in text.splitlines()
@@ -375,6 +392,13 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
         where = f"URDF {spec.path}"  # as the study file names it: two models of one name in two folders differ
         model = _urdf_model(urdf_xml, where)
         _check_joint_limits(model, where)
+        free = {j: leader for j, leader in _mimic_joints(urdf_xml).items() if j not in (spec.locked_joints or {})}
+        if free:  # pinocchio's URDF reader drops the coupling: the joint would move on its own
+            j, leader = next(iter(free.items()))
+            raise StudyError("arm.path", f"{where}: joint {j} mimics joint {leader} (<mimic>), a coupling actdesign "
+                                         "does not model (each joint would move on its own); lock it "
+                                         "(arm.locked_joints), or remove the <mimic> and couple the joints by an "
+                                         "actuator that spans both")
     if spec.locked_joints:
         model = _lock_joints(model, spec.locked_joints, where)
     if model.nv == 0:
