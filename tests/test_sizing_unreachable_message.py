@@ -326,3 +326,27 @@ def test_the_study_file_the_designer_wrote_names_the_edc_and_its_half_range_boun
     with pytest.raises(InfeasibleRequirement, match="box10: .*EDC's peak limit at"):
         sizing_problem(rs.arm, sp.candidates[0].actuation, [r.requirement for r in sp.requirements],
                        **sp.size_options(sp.candidates[0]))
+
+
+@pytest.mark.parametrize("gravity", [0.0, 9.81])
+def test_a_requirement_of_no_output_is_refused_unless_the_arm_must_hold_its_weight(gravity):
+    """``vertices: [[0, 0]]`` on a horizontal arm passed check and failed the run with "the largest half-range of
+    the limits is 1.2e-25"; under gravity the same vertex asks the design to hold the arm, which is sized."""
+    arm = PlanarArm([0.4, 0.3], [2.0, 1.0], gravity=gravity)
+    start = Actuation(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]), np.ones(3))
+    still = TaskSetRequirement("MFE", np.radians([[30, 60], [60, 30]]), np.zeros((1, 2)), name="still")
+    if gravity == 0:
+        with pytest.raises(InfeasibleRequirement, match="the requirements ask for no joint torque at any posture"):
+            size_actuators(arm, start, [still])
+        return
+    problem = sizing_problem(arm, start, [still])  # holding the arm is a requirement: it is built
+    assert problem.scale == pytest.approx(float(np.max(np.abs(arm.gravity_torque(still.postures)))), rel=1e-9)
+
+
+def test_a_required_output_beyond_the_studys_range_is_refused_at_load(tmp_path):
+    """``box: [1e12, 1]`` passed check and failed the run with "limits must have magnitudes at most 1e+12"."""
+    path = tmp_path / "big.yaml"
+    path.write_text(STUDY.replace("EDC_BOUND", "200").replace("box: [10, 10]", "box: [1e12, 1]"))
+    with pytest.raises(Exception) as err:
+        load_study(path)
+    assert "task_sets[0].box[0]" in str(err.value) and "from 1e-06 to 1e+06" in str(err.value)

@@ -145,6 +145,7 @@ RANGES: dict[str, Range] = {
     "budget_weight": Range(1e-3, 1e3, "", "a budget weight"),
     "c_comp": Range(1e-3, 1e3, "", "c_comp"),
     "weight": Range(0.0, 1e6, "", "a posture weight"),
+    "requirement": Range(1e-6, 1e6, "", "a required output (N, m/s^2 or m/s)"),
 }
 #: Most an actuator's capacity (its limit's half-range times the length of its coefficient column) may differ from
 #: another's in one design: beyond it the paper's ellipsoid (whose factor holds the inverse limits) loses its
@@ -1161,7 +1162,7 @@ class BallSpec(StrictModel):
     which guarantees radius cos(pi / directions) in every direction in 2-D) or around it (``fit: outer``: at least
     the radius in every direction; its corners ask up to radius / cos(pi / directions) in 2-D)."""
 
-    radius: Annotated[float, BeforeValidator(_positive)] = Field(
+    radius: Annotated[float, BeforeValidator(_positive_in("requirement"))] = Field(
         description="radius, in the unit of the measure (N for MFE and IME, m/s^2 for DME, m/s for velocity)")
     directions: Annotated[int, BeforeValidator(_int(3, MAX_BALL_DIRECTIONS))] = Field(
         16, description="number of vertices of the polygon or polyhedron (more come closer to the ball)")
@@ -1184,10 +1185,11 @@ class TaskSetSpec(StrictModel):
     postures: Annotated[list[PostureSpec], BeforeValidator(_postures_input)] | None = Field(
         None, description="where the set is required: one posture set or a list of them, angles in DEGREES "
                           "(default: the study's postures)")
-    box: Annotated[list[Annotated[float, BeforeValidator(_positive)]],
+    box: Annotated[list[Annotated[float, BeforeValidator(_positive_in("requirement"))]],
                    BeforeValidator(_list(6, min_len=1, what="half-widths"))] | None = Field(
         None, description="the box |y_i| <= h_i: one half-width per task row, in the unit of the measure")
-    vertices: Annotated[list[Annotated[list[Real], BeforeValidator(_list(6, min_len=1, what="coordinates"))]],
+    vertices: Annotated[list[Annotated[list[Annotated[float, BeforeValidator(_bounded(-1e6, 1e6, ""))]],
+                                       BeforeValidator(_list(6, min_len=1, what="coordinates"))]],
                         BeforeValidator(_list(4096, min_len=1, what="vertices"))] | None = Field(
         None, description="vertices of the required set (their convex hull), one per row, in the unit of the "
                           "measure")
