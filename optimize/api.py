@@ -26,7 +26,7 @@ from manipulability.actuation import Actuation
 from manipulability.arms.base import Arm
 from manipulability.errors import ShapeError, SolverError, ValueDomainError
 
-from . import progress, solvers
+from . import progress, solvers, unheld
 from .design_space import DesignSpace, check_budget
 from .evaluate import evaluate_design, objective_value
 from .objectives import CombinedObjective, Objective
@@ -134,9 +134,12 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
 
 def _solve(problem: DesignProblem, solver: str) -> Solution:
     """:func:`optimize.solvers.solve`, except that a geometric mean that is 0 for every design (whose log no solver
-    can maximise) is refused saying so: it is 0 exactly where the best worst case over the postures is 0."""
+    can maximise) is refused saying so: it is 0 exactly where the best worst case over the postures is 0; and a mean
+    of exact-set ``w_m`` over postures some designs cannot hold is certified by a subset search
+    (:func:`optimize.unheld.certify_mean`: the solvers maximise the signed inradius, which counts a posture given up
+    below 0, the library at 0)."""
     try:
-        return solvers.solve(problem, solver)
+        sol = solvers.solve(problem, solver)
     except SolverError:
         o = problem.objective
         if isinstance(o, Objective) and o.aggregate == "geomean":
@@ -153,6 +156,9 @@ def _solve(problem: DesignProblem, solver: str) -> Solution:
                     "every design is as good by it, so choose aggregate mean, or an index that is positive at every "
                     "posture (one-sided actuators without a load give force sets that touch zero)") from None
         raise
+    if unheld.needs_subset_search(problem):
+        return unheld.certify_mean(problem, sol, lambda sub: solvers.solve(sub, solver))
+    return sol
 
 
 def check_depends_on_design(problem: DesignProblem) -> None:

@@ -24,6 +24,8 @@ class Certificate:
     starts : number of IPOPT starts (``local`` only); ``starts_at_best`` how many successful starts reached the best
         value to 1e-6 relative; ``failed_starts`` the statuses of the starts that did not succeed.
 
+    note : how the certificate was reached where it is not the solver's own: a mean of exact-set ``w_m`` over
+        postures some designs cannot hold, certified by a subset search or not (:mod:`optimize.unheld`).
     ``str(certificate)`` reads as a sentence: ``"global (optimality gap 1.2e-11)"`` or ``"local (5 of 8 starts
     reached the best value)"``; test the kind with ``certificate.kind == "global"``.
     """
@@ -34,10 +36,14 @@ class Certificate:
     starts: int | None = None
     starts_at_best: int | None = None
     failed_starts: tuple[str, ...] = ()
+    #: how the certificate was reached where it is not the solver's own (:mod:`optimize.unheld`), else ""
+    note: str = field(default="", metadata={"omit_if_empty": True})
 
     def __str__(self) -> str:
         if self.kind == "global":
-            return f"global (optimality gap {self.duality_gap:.2e})"
+            return f"global (optimality gap {self.duality_gap:.2e}" + (f"; {self.note})" if self.note else ")")
+        if self.note:
+            return f"local ({self.note})"
         return f"local ({self.starts_at_best} of {self.starts} starts reached the best value)"
 
 

@@ -638,7 +638,10 @@ def _certificate_text(c) -> str:
     if not isinstance(c, dict):
         return "-"
     if c.get("kind") == "global":
-        return f"global optimum (convex; optimality gap {_g(c.get('duality_gap'), 2)})"
+        how = c["note"] if c.get("note") else "convex"
+        return f"global optimum ({how}; optimality gap {_g(c.get('duality_gap'), 2)})"
+    if c.get("kind") == "local" and c.get("note"):
+        return f"best found, not certified ({c['note']})"
     if c.get("kind") == "local":
         failed = len(c.get("failed_starts") or [])
         extra = f", {failed} start{'s' if failed > 1 else ''} failed" if failed else ""

@@ -1,0 +1,83 @@
+"""A mean over postures of the exact force set's w_m, where some designs cannot hold the arm, is the mean the library
+reports (0 where a design cannot hold) and its certificate is for that mean.
+
+A verifier found a "certified global" optimum of 3.7118 on a vertical arm where a design of the same space gives
+4.9460: the solvers maximised the signed inradius, which counts a posture no design can hold below 0, and traded
+real force at the other posture for it. The reference here is independent of the optimiser: each force polygon is
+the hull of the torque box's corners mapped by J^-T (scipy ConvexHull), its inradius about zero force clamped at 0
+as the library does, searched over a grid of the budget simplex and polished by Nelder-Mead."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+from scipy.spatial import ConvexHull, QhullError
+
+from manipulability import Actuation, PlanarArm
+from optimize import DesignSpace, Objective, optimize_design
+
+A = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+CORNERS = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T  # the unit box's 8 corners
+MEAN_W_M = Objective("MFE", "w_m", representation="polytope", aggregate="mean")
+
+
+def _clamped_mean(arm: PlanarArm, q: np.ndarray, r: np.ndarray) -> float:
+    total = 0.0
+    for qi in q:
+        J = arm.jacobian(qi[None])[0]
+        g = arm.gravity_torque(qi[None])[0]
+        forces = np.linalg.solve(J.T, ((CORNERS * r) @ A.T - g).T).T  # J^T f = A u - G
+        try:
+            hull = ConvexHull(forces)
+        except QhullError:  # a flat set (an actuator at 0 on the grid's edge): no inradius
+            continue
+        total += max(0.0, float(np.min(-hull.equations[:, 2])))  # distance from f = 0 to the nearest edge
+    return total / len(q)
+
+
+def _reference(arm: PlanarArm, q: np.ndarray, budget: float) -> float:
+    def value(xy):
+        r = np.array([xy[0], xy[1], budget - xy[0] - xy[1]])
+        return _clamped_mean(arm, q, r) if np.all(r >= 0) else -1.0
+
+    grid = np.linspace(0.0, budget, 61)
+    points = sorted(((value((x, y)), (x, y)) for x in grid for y in grid if x + y <= budget), reverse=True)[:4]
+    best = points[0][0]
+    for _, xy in points:
+        out = minimize(lambda v: -value(v), xy, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12})
+        best = max(best, -out.fun)
+    return best
+
+
+CASES = [  # (lengths, masses, budget, postures in deg): the verifier's arm, and three that give up a posture
+    ([0.4, 0.3], [2.0, 1.2], 8.0, [[0, 30], [90, 60]]),
+    ([0.35, 0.5], [1.5, 2.5], 12.0, [[-60, 40], [20, 120], [150, 80]]),
+    ([0.5, 0.3], [2.5, 0.8], 9.0, [[0, 90], [45, 45], [-120, 150]]),
+    ([0.3, 0.3], [1.0, 1.0], 4.0, [[-90, 20], [10, 100], [60, 60]]),
+]
+
+
+@pytest.mark.parametrize("lengths, masses, budget, angles", CASES)
+def test_the_mean_of_w_m_where_postures_can_be_given_up_is_the_best_design_and_certified(lengths, masses, budget,
+                                                                                          angles):
+    arm = PlanarArm(lengths, masses, gravity=9.81)
+    q = np.radians(angles)
+    space = DesignSpace(Actuation(A, np.full(3, budget / 3)), budget=budget,
+                        limit_bounds=([0.0] * 3, [budget] * 3))
+    reference = _reference(arm, q, budget)
+    for solver in ("auto", "cvxpy"):
+        res = optimize_design(arm, space, q, MEAN_W_M, solver=solver, evaluate=False)
+        assert _clamped_mean(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9, abs=1e-9)
+        assert res.value >= reference * (1 - 1e-6) - 1e-9, solver  # no design of the search beats it
+        assert res.certificate.kind == "global" and res.certificate.duality_gap <= 1e-6 * max(res.value, 1.0)
+
+
+def test_a_mean_whose_postures_every_design_holds_keeps_the_solvers_own_certificate():
+    """Without gravity zero force is inside every design's set: no subset search, no note."""
+    arm = PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=0.0)
+    q = np.radians([[0, 30], [90, 60]])
+    space = DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0, limit_bounds=([0.0] * 3, [8.0] * 3))
+    res = optimize_design(arm, space, q, MEAN_W_M, evaluate=False)
+    assert res.certificate.kind == "global" and res.certificate.note == ""
+    assert res.value >= _reference(arm, q, 8.0) * (1 - 1e-6)
