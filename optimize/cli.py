@@ -146,7 +146,7 @@ def _cmd_init(args) -> int:
         with contextlib.suppress(OSError):
             path.unlink()
         raise StudyError("", f"cannot write {path}: {e.strerror or e}") from None
-    print(f"wrote {path}: a starting study; run it with: actdesign run {path}")
+    print(f"wrote {printable(str(path))}: a starting study; run it with: actdesign run {printable(str(path))}")
     return EXIT_OK
 
 
@@ -169,7 +169,7 @@ def _cmd_check(args) -> int:
             print("\n".join(f"actdesign: {path}: {line}" for line in unsolvable), file=sys.stderr)
             bad += 1
             continue
-        print(f"{path}: ok ({rs.name}: {len(rs.designs)} designs, {rs.q.shape[0]} postures, "
+        print(f"{printable(path)}: ok ({rs.name}: {len(rs.designs)} designs, {rs.q.shape[0]} postures, "
               f"{len(rs.problems)} problems, {len(rs.study.figures)} figures)")
     return EXIT_BAD_INPUT if bad else EXIT_OK
 
@@ -193,7 +193,7 @@ def _cmd_run(args) -> int:
         raise
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
     failed = failed_problems(outputs.run)
-    print(f"wrote {shown / 'report.md'} (with results.json, indices.csv and {n_fig} figures) in "
+    print(f"wrote {printable(str(shown / 'report.md'))} (with results.json, indices.csv and {n_fig} figures) in "
           f"{outputs.run['wall_time_s']:.1f} s" + (f"; {len(failed)} of {len(rs.problems)} problems failed"
                                                     if failed else ""))
     for f in failed:
@@ -307,7 +307,8 @@ def _cmd_batch(args) -> int:
     finally:
         stop()
     n_fail, n_partial = len(report.failed), len(report.partial)
-    print(f"wrote {Path(args.out) / 'summary.md'} and summary.csv: {len(report.entries)} studies, {n_fail} failed"
+    print(f"wrote {printable(str(Path(args.out) / 'summary.md'))} and summary.csv: {len(report.entries)} studies, "
+          f"{n_fail} failed"
           + (f", {n_partial} partial (some design problems failed)" if n_partial else ""))
     for e in report.failed:
         print(f"actdesign: study {e.name} failed: {e.error}", file=sys.stderr)

@@ -663,3 +663,20 @@ def test_a_signal_during_the_clean_up_after_the_swap_is_said_and_leaves_nothing_
     monkeypatch.setattr(output.shutil, "rmtree", real)
     assert cli.main(["run", str(study), "--out", str(tmp_path / "K2"), "--no-figures", "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["K", "K2", "cfg"]
+
+
+def test_a_file_name_with_control_characters_is_printed_escaped_on_success_too(tmp_path, capsys):
+    """Errors escaped a file name's control characters; the "ok" and "wrote" lines and report.md did not: a name
+    with an ESC sequence recoloured the terminal, one with a newline split the line."""
+    from optimize import cli
+
+    name = "esc\x1b[31mred\nline"
+    study = _study(tmp_path / "cfg", "quick")
+    odd = study.with_name(f"{name}.yaml")
+    study.rename(odd)
+    assert cli.main(["check", str(odd)]) == 0
+    assert cli.main(["run", str(odd), "--out", str(tmp_path / "res"), "--no-figures", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "esc\\x1b[31mred\\nline.yaml: ok" in out and len(out.splitlines()) == 2
+    report = (tmp_path / "res" / "report.md").read_text()
+    assert "\x1b" not in report and "esc\\x1b[31mred\\nline.yaml" in report

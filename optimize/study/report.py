@@ -29,6 +29,7 @@ import numpy as np
 
 from optimize.sizing.requirements import hull_inradius
 
+from .errors import printable
 from .figures import render_figures
 from .muscles import limit_unit
 from .recommend import (
@@ -484,7 +485,7 @@ def _heading(doc: dict) -> list[str]:
     L = [f"# {st['title'] or st['name']}", ""]
     if st["description"]:
         L += [st["description"].strip(), ""]
-    L.append(f"Study `{st['name']}`" + (f" from `{st['file']}`" if st["file"] else "") +
+    L.append(f"Study `{st['name']}`" + (f" from `{printable(st['file'])}`" if st["file"] else "") +
              f", content hash `{st['content_hash'][:16]}`, seed {st['seed']}" +
              (", **reduced run** (few postures and starts; numbers are indicative only)" if st["reduced"] else "") +
              ". Angles in degrees.")
