@@ -32,7 +32,7 @@ from .evaluate import evaluate_design, objective_value
 from .objectives import CombinedObjective, Objective
 from .problem import MAX_COUNT, DesignProblem, check_options, design_problem
 from .result import DesignResult, FailedPoint, ParetoFront, TopologyComparison, at_bounds
-from .solution import Solution
+from .solution import Certificate, Solution
 from .solvers import SOLVERS
 
 __all__ = ["SOLVERS", "optimize_design", "pareto_front", "compare_topologies"]
@@ -252,6 +252,14 @@ def pareto_front(arm: Arm, space: DesignSpace, postures, objective_a, objective_
     sweep.forward()
     if sol_a.certificate.kind == "local":  # a global solver's failure or optimum does not change with its start
         sweep.backward()
+    note = unheld.front_note(pa) or unheld.front_note(pb)
+    if note:  # the ends and points are of the signed mean: say so rather than certify them
+        def uncertified(s: Solution) -> Solution:
+            c = s.certificate
+            return dataclasses.replace(s, certificate=Certificate("local", starts=c.starts,
+                                                                  starts_at_best=c.starts_at_best, note=note))
+        opt_a, opt_b = (_finish(p, uncertified(s), t0=t0, evaluate=evaluate) for p, s in ((pa, sol_a), (pb, sol_b)))
+        sweep.solved = {i: uncertified(s) for i, s in sweep.solved.items()}
     results, kept = [opt_a], [0]
     for i in range(1, n):
         if i in sweep.solved:

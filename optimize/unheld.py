@@ -41,7 +41,7 @@ from .objectives import Objective
 from .problem import DesignProblem
 from .solution import Certificate, Solution
 
-__all__ = ["MAX_NODES", "needs_subset_search", "certify_mean"]
+__all__ = ["MAX_NODES", "needs_subset_search", "certify_mean", "front_note"]
 
 log = logging.getLogger(__name__)
 
@@ -186,6 +186,21 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
             "the postures given up")
     return dataclasses.replace(sol, value=upper, term_values=(value,), certificate=Certificate(
         "global", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300), note=note))
+
+
+def front_note(problem: DesignProblem) -> str | None:
+    """Why a Pareto front's points are not certified for an objective of ``problem`` (its mean of ``w_m`` counts a
+    posture a design cannot hold as 0, and some designs of the space give one up; the front's epsilon loop keeps the
+    solvers' signed mean), or ``None``."""
+    if not needs_subset_search(problem):
+        return None
+    rows = _rows(problem)
+    if rows is not None:
+        lo, _ = _ranges(problem, *rows)
+        if np.all(lo >= 0):
+            return None  # every design holds every posture: the signed mean is the reported one
+    return (f"{problem.objective.label}: the mean counts a posture a design cannot hold as 0, which is not concave "
+            "in the limits; the front's points maximise the signed mean, not certified for it")
 
 
 def _uncertified(problem: DesignProblem, first: Solution, solve, W: np.ndarray, why: str) -> Solution:

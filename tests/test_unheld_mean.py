@@ -81,3 +81,21 @@ def test_a_mean_whose_postures_every_design_holds_keeps_the_solvers_own_certific
     res = optimize_design(arm, space, q, MEAN_W_M, evaluate=False)
     assert res.certificate.kind == "global" and res.certificate.note == ""
     assert res.value >= _reference(arm, q, 8.0) * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("gravity", [9.81, 0.0])
+def test_a_pareto_front_of_such_a_mean_is_not_called_certified(gravity):
+    """The front's epsilon loop keeps the signed mean: under gravity, where designs give up postures, its points
+    are reported as not certified (saying why); without gravity every design holds and they stay global."""
+    from optimize import pareto_front
+
+    arm = PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=gravity)
+    q = np.radians([[0, 30], [90, 60]])
+    space = DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0, limit_bounds=([0.0] * 3, [8.0] * 3))
+    front = pareto_front(arm, space, q, MEAN_W_M, Objective("DME", "w_m", representation="polytope",
+                                                            aggregate="min"), n=3)
+    kinds = {p.certificate.kind for p in front.points}
+    if gravity:
+        assert kinds == {"local"} and all("signed mean" in p.certificate.note for p in front.points)
+    else:
+        assert kinds == {"global"} and all(p.certificate.note == "" for p in front.points)

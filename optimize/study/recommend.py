@@ -604,7 +604,10 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     if all_geared:
         L.append(f"- **Gearing the budget does not count**: {geared_text(sorted(all_geared), p['start'])}.")
     kinds = [(q.get("certificate") or {}).get("kind") for q in points]
-    if kinds and all(k == "global" for k in kinds):
+    notes = [(q.get("certificate") or {}).get("note") for q in points if (q.get("certificate") or {}).get("note")]
+    if notes and "local" in kinds:
+        L.append(f"- The points are not certified: {notes[0]}.")
+    elif kinds and all(k == "global" for k in kinds):
         L.append("- Every point is a certified global optimum (convex), so the front is the true trade-off.")
     elif "local" in kinds:
         L.append(f"- {kinds.count('local')} of {len(points)} points are best local optima (multi-start IPOPT, no "
