@@ -43,7 +43,8 @@ class Certificate:
         if self.kind == "global":
             return f"global (optimality gap {self.duality_gap:.2e}" + (f"; {self.note})" if self.note else ")")
         if self.note:
-            return f"local ({self.note})"
+            return f"local ({self.note})" if not self.starts else \
+                f"local ({self.starts_at_best} of {self.starts} starts reached the best value; {self.note})"
         return f"local ({self.starts_at_best} of {self.starts} starts reached the best value)"
 
 

@@ -178,8 +178,7 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
         note = (f"the mean counts a posture a design cannot hold as 0, which is not concave in the limits: best of "
                 f"{solved[0]} searched subsets of the postures given up, search stopped with a bound "
                 f"{open_bound:.6g} open")
-        return dataclasses.replace(sol, value=value, term_values=(value,),
-                                   certificate=Certificate("local", starts=solved[0], starts_at_best=1, note=note))
+        return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate("local", note=note))
     upper = max(closed_bound, value)
     gap = upper - value
     note = (f"the mean counts a posture a design cannot hold as 0; certified by a search of {solved[0]} subsets of "
@@ -233,5 +232,9 @@ def _uncertified(problem: DesignProblem, first: Solution, solve, W: np.ndarray, 
         act = problem.space.actuation(first.half_range, first.alignment_values)
         if np.all(posture_values(o, problem.arm, problem.data, act) > 0):
             why += "; the optimum holds every posture"
+    c = first.certificate
+    local = c.kind == "local"  # IPOPT's starts still say how its optimum was found
     return dataclasses.replace(best, value=value, term_values=(value,), certificate=Certificate(
-        "local", starts=tried, starts_at_best=1, note=f"{why}: not certified"))
+        "local", starts=c.starts if local else None, starts_at_best=c.starts_at_best if local else None,
+        failed_starts=c.failed_starts if local else (),
+        note=why + (f"; best of {tried} subsets of the postures given up" if tried > 1 else "")))

@@ -99,3 +99,20 @@ def test_a_pareto_front_of_such_a_mean_is_not_called_certified(gravity):
         assert kinds == {"local"} and all("signed mean" in p.certificate.note for p in front.points)
     else:
         assert kinds == {"global"} and all(p.certificate.note == "" for p in front.points)
+
+
+def test_where_the_rows_are_not_at_hand_the_best_design_found_is_not_called_certified():
+    """Free alignment (IPOPT): no subset search over listed rows; the best design of the postures given up in turn
+    is reported, its value the library's, its certificate local, saying why."""
+    from optimize.evaluate import objective_value
+
+    arm = PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=9.81)
+    q = np.radians([[0, 30], [90, 60]])
+    space = DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0, limit_bounds=([0.0] * 3, [8.0] * 3),
+                        free_alignment={(0, 2): (0.5, 1.5)})
+    res = optimize_design(arm, space, q, MEAN_W_M, starts=4, evaluate=False)
+    assert res.certificate.kind == "local" and "not concave in the limits" in res.certificate.note
+    assert res.value == pytest.approx(objective_value(MEAN_W_M, arm, arm.posture_data(q), res.actuation), rel=1e-12)
+    fixed = optimize_design(arm, DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0,
+                                             limit_bounds=([0.0] * 3, [8.0] * 3)), q, MEAN_W_M, evaluate=False)
+    assert res.value >= fixed.value * (1 - 1e-6)  # the coefficient's range holds the fixed design's 1

@@ -184,6 +184,8 @@ def _certificate(c: Any) -> str:
     if c.get("kind") == "global":
         return "certified global optimum" + (f" ({c['note']})" if c.get("note") else "")
     if c.get("kind") == "local" and c.get("note"):
+        if c.get("starts"):
+            return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it; {c['note']})"
         return f"best found, not certified ({c['note']})"
     if c.get("kind") == "local":
         return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it)"

@@ -642,6 +642,8 @@ def _certificate_text(c) -> str:
         how = c["note"] if c.get("note") else "convex"
         return f"global optimum ({how}; optimality gap {_g(c.get('duality_gap'), 2)})"
     if c.get("kind") == "local" and c.get("note"):
+        if c.get("starts"):
+            return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it; {c['note']})"
         return f"best found, not certified ({c['note']})"
     if c.get("kind") == "local":
         failed = len(c.get("failed_starts") or [])
