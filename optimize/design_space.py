@@ -145,9 +145,12 @@ def _tie_groups(start: Actuation, ties) -> tuple[tuple[tuple[int, ...], ...], tu
         idx = tuple(_actuator_index(start, k, "ties") for k in g)
         if len(idx) < 2:
             raise ValueDomainError(f"a tie needs at least two actuators, got {list(g)}")
-        if len(set(idx)) != len(idx) or seen & set(idx):
-            dup = sorted((seen & set(idx)) | {i for i in idx if idx.count(i) > 1})
-            raise ValueDomainError(f"actuator {start.names[dup[0]]!r} appears in more than one tie")
+        twice = sorted({i for i in idx if idx.count(i) > 1})
+        if twice:
+            raise ValueDomainError(f"a tie lists actuator {start.names[twice[0]]!r} twice, {list(g)}; expected each "
+                                   "actuator once")
+        if seen & set(idx):
+            raise ValueDomainError(f"actuator {start.names[min(seen & set(idx))]!r} appears in more than one tie")
         seen |= set(idx)
         groups.append(idx)
     every = sorted(groups + [(j,) for j in range(start.n_actuators) if j not in seen], key=min)
@@ -204,8 +207,9 @@ def _group_bounds(start: Actuation, groups, lo: np.ndarray, hi: np.ndarray, w: n
     gw = np.array([w[list(g)].sum() for g in groups])
     for gi, g in enumerate(groups):
         if glo[gi] > ghi[gi]:
-            raise ValueDomainError(f"tied actuators {[names[j] for j in g]} have no common half-range: bounds "
-                                   f"[{glo[gi]:.6g}, {ghi[gi]:.6g}]")
+            raise ValueDomainError(f"tied actuators {', '.join(names[j] for j in g)} have no common half-range: the "
+                                   f"largest lower bound {glo[gi]:.6g} is above the smallest upper bound "
+                                   f"{ghi[gi]:.6g}; expected bounds that overlap")
     lo_total, hi_total = float(gw @ glo), float(gw @ ghi)
     if lo_total > b * (1 + 1e-12):
         raise ValueDomainError(f"budget {b:.6g} is infeasible: the lower limit bounds already sum to "

@@ -42,6 +42,7 @@ def no_solver(monkeypatch):
                                                        r"\['shoulder', 'elbow', 'biarticular'\]"),
     (dict(budget=2.0, ties=[("shoulder",)]), "a tie needs at least two actuators"),
     (dict(budget=2.0, ties=[("shoulder", "elbow"), ("elbow", "biarticular")]), "appears in more than one tie"),
+    (dict(budget=2.0, ties=[("shoulder", "shoulder")]), "a tie lists actuator 'shoulder' twice"),
     (dict(limit_bounds=([0, 0, 0], [1, 1, 1])), "limit_bounds need a budget"),
     (dict(), "nothing to optimise"),
     (dict(free_alignment={(0, "biarticular"): (0.0, 0.5)}), r"alignment bounds exclude the start: entry \(joint 0, "
@@ -56,7 +57,8 @@ def test_design_space_errors(kwargs, match):
 
 
 def test_tied_bounds_without_common_value():
-    with pytest.raises(ValueDomainError, match="no common half-range"):
+    with pytest.raises(ValueDomainError, match="no common half-range: the largest lower bound 0.4 is above the "
+                                               "smallest upper bound 0.3"):
         DesignSpace(case2(), budget=2.0, limit_bounds=([0.4, 0.0, 0.0], [0.6, 0.3, 2.0]), ties=[("shoulder", "elbow")])
 
 

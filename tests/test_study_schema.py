@@ -348,6 +348,14 @@ def test_example_robot_data_missing_is_clear():
     assert e.key == "arm.robot" and "example-robot-data" in e.message and "not installed" in e.message
 
 
+def test_a_design_with_an_actuator_that_drives_no_joint_is_refused_saying_so():
+    """A zero column read "capacity ... 0 is inf times smaller than shoulder's"."""
+    data = copy.deepcopy(BASE)
+    data["designs"][0]["alignment"] = [[1, 0], [1, 0]]  # conventional: shoulder, elbow; the elbow drives nothing
+    e = _error(lambda d: None, data)
+    assert e.key == "designs[0]" and "actuator elbow drives no joint in this design" in e.message
+
+
 def test_urdf_that_does_not_parse(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'></robot>")

@@ -485,6 +485,10 @@ def _check_capacity_spread(A: np.ndarray, limit_specs, names, key: str) -> None:
     inverse limits, loses its precision beyond (at 1e8 its long axis is infinite)."""
     capacity = np.array([s.half_range for s in limit_specs]) * np.linalg.norm(A, axis=0)
     big, small = int(np.argmax(capacity)), int(np.argmin(capacity))
+    idle = np.flatnonzero(np.linalg.norm(A, axis=0) == 0)
+    if idle.size:  # a zero column: the actuator drives no joint
+        raise StudyError(key, f"actuator {names[int(idle[0])]} drives no joint in this design (its column of moment "
+                              "arms is 0); expected at least one non-zero moment arm, or leave it out of the design")
     if capacity[big] > MAX_CAPACITY_SPREAD * capacity[small]:
         raise StudyError(key, f"actuator {names[small]}'s capacity (limit times moment arm, {capacity[small]:.3g}) is "
                               f"{capacity[big] / capacity[small]:.3g} times smaller than {names[big]}'s "
