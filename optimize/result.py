@@ -31,7 +31,7 @@ class AtBound:
     actuator : the actuator's name.
     joint : the alignment row (joint index) of a coefficient, ``None`` for a limit; ``joint_name`` its name (the arm's
         ``joint_names``, or ``"joint <i>"`` where the arm was not known).
-    side : ``"lower"`` or ``"upper"``.
+    side : ``"lower"`` or ``"upper"``, or ``"fixed"`` for a limit the space pins (equal bounds: no bounds of its own).
     value : the variable's value; ``bound`` the bound it sits on.
 
     ``str()`` reads as a sentence: ``"biarticular joint2 coefficient at its upper bound 1.4"``, ``"elbow limit at
@@ -58,7 +58,8 @@ def at_bounds(space, half_range, alignment_values, joint_names=None) -> tuple[At
         |r_j - r_j^{lo|hi}| \le \delta\,b,\qquad |a_{ij} - a_{ij}^{lo|hi}| \le \delta\max(1, |a^{lo}|, |a^{hi}|)
 
     Limits count only where they are free (a design space with a budget); an upper bound of ``inf`` is never reached.
-    A limit at its lower bound 0 is an actuator the optimum switches off.
+    A limit at its lower bound 0 is an actuator the optimum switches off; a limit whose bounds are equal (pinned: no
+    bounds of its own) is on side ``"fixed"``.
 
     Parameters
     ----------
@@ -79,6 +80,9 @@ def at_bounds(space, half_range, alignment_values, joint_names=None) -> tuple[At
     if space.limits_free:
         r, tol = np.asarray(half_range, dtype=float), AT_BOUND_RTOL * float(space.total)
         for j in range(space.n_actuators):
+            if space.lower[j] == space.upper[j]:  # pinned: no bounds of its own, not a design variable to widen
+                out.append(AtBound("limit", names[j], None, None, "fixed", float(r[j]), float(space.lower[j])))
+                continue
             for side, bound in (("lower", space.lower[j]), ("upper", space.upper[j])):
                 if np.isfinite(bound) and abs(r[j] - bound) <= tol:
                     out.append(AtBound("limit", names[j], None, None, side, float(r[j]), float(bound)))

@@ -62,3 +62,30 @@ def test_a_gain_from_free_gearing_is_said_and_fixed_norms_take_it_away(tmp_path)
     assert _column_norm_ratio(doc, "optimum_split_and_ratio", "biart", "mono_bi") == pytest.approx(1, abs=1e-6)
     rec = _section((out / "report.md").read_text(), "Recommendation")
     assert "Gearing" not in rec and "gearing" not in rec
+
+
+PINNED = """
+name: pinned
+arm: {type: planar, lengths: [0.4, 0.3], masses: [2.0, 1.2], gravity: 9.81}
+actuators:
+  - {name: shoulder, joints: {joint1: 1}, limit: {lower: 1, upper: 10}}
+  - {name: elbow, joints: {joint2: 1}, limit: {value: 10, bounds: [2, 30]}}
+  - {name: biarticular, joints: {joint1: 1, joint2: 1}, limit: {value: 15, bounds: [0, 30]}}
+postures: {type: list, angles: [[30, 40], [30, 90], [30, 140]]}
+evaluate: {measures: [MFE], representations: [polytope]}
+optimize:
+  - {name: split, budget: 29.5, objective: {measure: MFE, index: w_m, representation: polytope, aggregate: min}}
+"""
+
+
+def test_a_limit_without_bounds_is_said_to_be_held_fixed_not_on_a_bound(tmp_path):
+    """An actuator with no bounds is pinned by the design space; the report said "shoulder limit at its lower bound
+    4.5 N m ... widening that bound may pay", a bound the file never gave."""
+    proc, out = _run_cli(tmp_path, PINNED, "pinned")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    held = [b for b in doc["problems"][0]["result"]["at_bounds"] if b["actuator"] == "shoulder"]
+    assert [b["side"] for b in held] == ["fixed"] and held[0]["bound"] == pytest.approx(4.5)  # (10 - 1) / 2
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    assert "shoulder limit fixed at 4.5 N m (half-range; no bounds of its own)" in rec
+    assert "at its lower bound 4.5" not in rec

@@ -217,11 +217,14 @@ def _bound_lines(p: dict, d: dict, designs: dict) -> tuple[list[str], list[tuple
         names = {n for n, _ in geared}
         shown = [b for b in held if not _removed_at_zero(b)]
         gearing = [b.get("variable") != "limit" and b.get("actuator") in names for b in shown]
-        why = ("widening that bound may pay" if not any(gearing) else
+        fixed = all(b.get("side") == "fixed" for b in shown)
+        why = ("giving it bounds (limit.bounds or the problem's limit_bounds) may pay" if fixed else
+               "widening that bound may pay" if not any(gearing) else
                f"widening {'it' if len(shown) == 1 else 'them'} would add more of the unpaid gearing below"
                if all(gearing) else "widening a limit's bound may pay, a geared coefficient's would add more of the "
                "unpaid gearing below")
-        L.append(f"- **On a bound**: {bound}; the design space, not the objective, stopped the optimum there: {why}.")
+        L.append(f"- **{'Held fixed' if fixed else 'On a bound'}**: {bound}; the design space, not the objective, "
+                 f"stopped the optimum there: {why}.")
     if geared:
         L.append(f"- **Gearing the budget does not count**: {geared_text(geared, p['start'])}.")
     return L, geared
@@ -537,6 +540,10 @@ def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = 
             continue
         what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
         unit = f" {units[b['actuator']]}" if what == "limit" and units and b.get("actuator") in units else ""
+        if b.get("side") == "fixed":  # pinned: it has no bounds to be on
+            out.append(f"{b.get('actuator')} limit fixed at {_num(b.get('bound'))}{unit} (half-range; no bounds of its "
+                       "own)")
+            continue
         text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}{unit}"
         lower = (boxes or {}).get(b.get("actuator"))
         if what == "limit" and lower is not None and lower >= 0 and isinstance(b.get("bound"), (int, float)):
