@@ -197,8 +197,9 @@ class ParetoFront:
     epsilons : (p,) the lower bound on objective b each solved point was solved for (point 0, the end maximising a
         alone, has ``f_b`` of that end), so ``values_b >= epsilons`` to the solver tolerance.
     points : the :class:`DesignResult` of each solved point (point 0 maximises a alone, the last requested one
-        maximises a among the maximisers of b). ``values_a``, ``values_b``, ``epsilons``, ``points`` and ``indices``
-        have one entry per solved point, in the same order.
+        maximises a among the designs within 1e-7 relative of b's optimum: its bound keeps that margin so that it
+        stays feasible within the solver's tolerance; ``optimum_b`` is b's optimum itself). ``values_a``,
+        ``values_b``, ``epsilons``, ``points`` and ``indices`` have one entry per solved point, in the same order.
     optimum_a, optimum_b : the single-objective optima of a and b (the ends; when either fails there is no front and
         :func:`~optimize.api.pareto_front` raises).
     objective_a, objective_b : the objectives.
