@@ -89,3 +89,42 @@ def test_a_limit_without_bounds_is_said_to_be_held_fixed_not_on_a_bound(tmp_path
     rec = _section((out / "report.md").read_text(), "Recommendation")
     assert "shoulder limit fixed at 4.5 N m (half-range; no bounds of its own)" in rec
     assert "at its lower bound 4.5" not in rec
+
+
+FINGER = """
+name: finger_sizing
+arm: {type: planar, lengths: [0.045, 0.028, 0.022], masses: [0.025, 0.012, 0.008], gravity: 9.81}
+actuators:
+  - {name: FDP, joints: {joint1: 0.010, joint2: 0.008, joint3: 0.006}, unit: N, limit: {lower: 0, upper: 200}}
+  - {name: FDS, joints: {joint1: 0.010, joint2: 0.008}, unit: N, limit: {lower: 0, upper: 200}}
+  - {name: EDC, joints: {joint1: -0.009, joint2: -0.006, joint3: -0.004}, unit: N, limit: {lower: 0, upper: 200}}
+  - {name: intrinsic, joints: {joint1: 0.007, joint2: -0.005, joint3: -0.004}, unit: N, limit: {lower: 0, upper: 200}}
+  - {name: ORL, joints: {joint1: -0.004, joint2: 0.004, joint3: -0.003}, unit: N, limit: {lower: 0, upper: 200}}
+designs:
+  - {name: five_tendons, baseline: true}
+  - {name: four_tendons, actuators: [FDP, EDC, intrinsic, ORL]}
+postures: {type: list, angles: [[20, 30, 20], [40, 50, 30], [10, 20, 10], [60, 70, 40]]}
+evaluate: {measures: [MFE], representations: [ellipsoid, polytope]}
+optimize:
+  - name: fingertip
+    kind: sizing
+    candidates: [five_tendons, four_tendons]
+    requirements:
+      task_sets:
+        - {name: box10, measure: MFE, box: [10, 10]}
+        - {name: ball8, measure: MFE, ball: {radius: 8, directions: 24, fit: outer}}
+"""
+
+
+def test_a_sizing_study_compares_ellipsoid_and_exact_set_only_among_its_sized_candidates(tmp_path):
+    """A sizing ignores the reference designs' limits: "Ellipsoid and exact set disagree" listed sized designs
+    against the unsized references (a designer's finger), which bears on nothing the designer decides."""
+    proc, out = _run_cli(tmp_path, FINGER, "finger")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    references = [d["name"] for d in doc["designs"] if d["kind"] == "reference"]
+    sized = [d["name"] for d in doc["designs"] if d["kind"] == "optimum"]
+    report = (out / "report.md").read_text()
+    assert "**Ellipsoid and exact set disagree.**" in report  # the sized candidates' w_r ranks differ (the premise)
+    listed = report.split("**Ellipsoid and exact set disagree.**", 1)[1].split("## ", 1)[0]
+    assert not any(f"`{r}`" in listed for r in references) and all(f"`{n}`" in listed for n in sized)

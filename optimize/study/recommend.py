@@ -881,6 +881,9 @@ def _disagreements(doc: dict) -> list[str]:
     if not {"ellipsoid", "polytope"} <= set(ev["representations"]):
         return []
     names = [d["name"] for d in doc["designs"]]
+    sized = [d["name"] for d in doc["designs"] if d["kind"] == "optimum"]
+    if doc["problems"] and all(p["kind"] == "sizing" for p in doc["problems"]):  # the references' limits are not
+        names = sized  # the decision's: a sizing ignores them, so only the sized candidates are compared
     out = []
     for measure in ev["measures"]:
         for index in ("w_v", "w_m", "w_r"):
