@@ -1495,7 +1495,8 @@ class FigureSpec(StrictModel):
         None, description="posture [deg] of a capability or polytope3d figure")
     postures: Annotated[list[Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1))]],
                         BeforeValidator(_list(16, min_len=1, what="postures"))] | None = Field(
-        None, description="postures [deg] of a postures figure (default: the paper's four)")
+        None, description="postures [deg] of a postures figure (default: the paper's four): a planar 2-link arm "
+                          "drawn along its elbow angle, so they share the first joint's angle (theta1)")
     problem: Name | None = Field(None, description="problem of a pareto figure; of a split figure (default: every "
                                                    "optimize and topologies problem); or of a sizing figure "
                                                    "(default: the first sizing problem)")
