@@ -43,7 +43,7 @@ from optimize.interrupt import Terminated
 from optimize.study.batch import load_batch, run_batch, run_meta
 from optimize.study.errors import StudyError, printable
 from optimize.study.loader import load_study
-from optimize.study.output import check_out_dir, holds, write_study_dir
+from optimize.study.output import check_out_dir, write_study_dir
 from optimize.study.report import render
 from optimize.study.runner import run_study, unsolvable_problems
 from optimize.study.schema import NAME_PATTERN, json_schema
@@ -185,11 +185,12 @@ def _cmd_run(args) -> int:
         outputs = render(run, figures=not args.no_figures)
         progress.report("report", 1, 1)
     outputs.run["wall_time_s"] = time.perf_counter() - t0
+    published: list = []
     try:
-        write_study_dir(out, outputs.files, run_meta(rs, outputs.run))
+        write_study_dir(out, outputs.files, run_meta(rs, outputs.run), published=published)
     except (Terminated, KeyboardInterrupt) as e:  # after the swap, only the clean-up was stopped: say so
-        if holds(out, outputs.files):
-            e.written = str(shown)  # type: ignore[attr-defined]
+        if published:
+            e.written = printable(str(shown))  # type: ignore[attr-defined]
         raise
     n_fig = sum(1 for f in outputs.files if f.startswith("figures/") and f.endswith(".png"))
     failed = failed_problems(outputs.run)

@@ -135,18 +135,25 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
                                   cache={})
         try:
             sol = solve(sub)
-        except (SolverError, ValueDomainError) as err:
-            log.info("a subset of the postures did not solve (%s)", err)
+        except (SolverError, ValueDomainError) as err:  # its designs unbounded: no certificate (e.g. a redundant
+            log.info("a subset of the postures did not solve (%s)", err)  # arm's design whose force set is empty)
+            certified[0] = False
             return None
         solved[0] += 1
         certified[0] = certified[0] and sol.certificate.kind == "global"
         gap = sol.certificate.duality_gap or 0.0
         upper = (float(sol.value) + max(gap, 0.0)) * float(weights.sum()) + constant
-        value = problem.evaluate(sol.half_range, sol.alignment_values)[0]
+        try:
+            value = problem.evaluate(sol.half_range, sol.alignment_values)[0]
+        except ValueDomainError:  # the library does not evaluate this design (an empty set): no incumbent from it
+            return _Node(-upper, inside, outside, sol)
         if value > best[1]:
             best[:] = [dataclasses.replace(sol, extras={k: v for k, v in sol.extras.items() if k != "references"}),
                        value]
         return _Node(-upper, inside, outside, sol)
+
+    def closed(upper: float) -> bool:
+        return upper <= best[1] + SEARCH_RTOL * max(abs(best[1]), 1e-12)
 
     root = bound(frozenset(), never)
     heap = [root] if root is not None else []
@@ -154,7 +161,7 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
     while heap and solved[0] < MAX_NODES:
         node = heapq.heappop(heap)
         upper = -node.bound
-        if upper <= best[1] + SEARCH_RTOL * max(abs(best[1]), 1e-12):
+        if closed(upper):
             closed_bound = max(closed_bound, upper)
             continue
         free = [p for p in fragile if p not in node.inside and p not in node.outside]
@@ -166,23 +173,29 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
         for child in (bound(node.inside | {p}, node.outside), bound(node.inside, node.outside | {p})):
             if child is not None:
                 heapq.heappush(heap, child)
-    sol, value = best
-    if not certified[0]:  # local solvers (IPOPT): the search's bounds are not bounds
+    heap = [n for n in heap if not closed(-n.bound)]  # nodes left when the search stopped that the best closes
+    open_bound = max((-n.bound for n in heap), default=None)
+    return _searched(first, best[0], best[1], certified[0], open_bound, closed_bound, solved[0])
+
+
+def _searched(first: Solution, sol: Solution, value: float, certified: bool, open_bound: float | None,
+              closed_bound: float, solved: int) -> Solution:
+    """The best design of the subset search, ``value`` its mean, with its certificate: global where every node
+    solved to a certificate and none is left open, else not certified, saying why."""
+    why = "the mean counts a posture a design cannot hold as 0, which is not concave in the limits"
+    if not certified:  # local solvers (IPOPT), or a subset that did not solve: the search's bounds are not bounds
         c = first.certificate
-        note = (f"the mean counts a posture a design cannot hold as 0, which is not concave in the limits: best of "
-                f"{solved[0]} searched subsets of the postures given up, each a local optimum")
+        note = f"{why}: best of {solved} searched subsets of the postures given up, not all solved to a certificate"
         return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate(
             "local", starts=c.starts, starts_at_best=c.starts_at_best, failed_starts=c.failed_starts, note=note))
-    if heap:
-        open_bound = max(-n.bound for n in heap)
-        note = (f"the mean counts a posture a design cannot hold as 0, which is not concave in the limits: best of "
-                f"{solved[0]} searched subsets of the postures given up, search stopped with a bound "
+    if open_bound is not None:
+        note = (f"{why}: best of {solved} searched subsets of the postures given up, search stopped with a bound "
                 f"{open_bound:.6g} open")
         return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate("local", note=note))
     upper = max(closed_bound, value)
     gap = upper - value
-    note = (f"the mean counts a posture a design cannot hold as 0; certified by a search of {solved[0]} subsets of "
-            "the postures given up")
+    note = f"the mean counts a posture a design cannot hold as 0; certified by a search of {solved} subsets of the " \
+        "postures given up"
     return dataclasses.replace(sol, value=upper, term_values=(value,), certificate=Certificate(
         "global", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300), note=note))
 

@@ -680,3 +680,34 @@ def test_a_file_name_with_control_characters_is_printed_escaped_on_success_too(t
     assert "\x1b" not in out and "esc\\x1b[31mred\\nline.yaml: ok" in out and len(out.splitlines()) == 2
     report = (tmp_path / "res" / "report.md").read_text()
     assert "\x1b" not in report and "esc\\x1b[31mred\\nline.yaml" in report
+
+
+def test_a_signal_before_the_swap_of_a_rerun_says_the_study_was_not_written(tmp_path, monkeypatch, capsys):
+    """A re-run of the same study writes the same results.json: a check by its hash said "written" for a stop
+    while the new files were still being staged, beside the old result (a reviewer). The writer now says
+    "written" only when the swap itself happened."""
+    import signal as _signal
+
+    from optimize import cli
+    from optimize.interrupt import Terminated
+    from optimize.study import output
+
+    study = _study(tmp_path / "cfg")
+    out = tmp_path / "K"
+    assert cli.main(["run", str(study), "--out", str(out), "--no-figures", "--quiet"]) == 0
+    before = (out / "run.json").read_bytes()
+    real = output._write_new
+    calls = []
+
+    def write_new(path, data):
+        calls.append(path)
+        if len(calls) == 2:
+            raise Terminated(_signal.SIGTERM)  # while the second staged file is written
+        return real(path, data)
+
+    monkeypatch.setattr(output, "_write_new", write_new)
+    capsys.readouterr()
+    assert cli.main(["run", str(study), "--out", str(out), "--no-figures", "--quiet"]) == 128 + _signal.SIGTERM
+    err = capsys.readouterr().err
+    assert "the study was not written (an earlier result of it is kept)" in err and "written to" not in err
+    assert (out / "run.json").read_bytes() == before

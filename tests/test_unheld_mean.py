@@ -116,3 +116,25 @@ def test_where_the_rows_are_not_at_hand_the_best_design_found_is_not_called_cert
     fixed = optimize_design(arm, DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0,
                                              limit_bounds=([0.0] * 3, [8.0] * 3)), q, MEAN_W_M, evaluate=False)
     assert res.value >= fixed.value * (1 - 1e-6)  # the coefficient's range holds the fixed design's 1
+
+
+def test_a_subset_that_does_not_solve_leaves_the_search_uncertified():
+    """A reviewer's case: a node whose solve failed was dropped and the certificate stayed global ("gap 0, a
+    search of 0 subsets" where the root itself failed)."""
+    from manipulability.errors import SolverError
+    from optimize import solvers
+    from optimize.problem import design_problem
+    from optimize.unheld import certify_mean
+
+    arm = PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=9.81)
+    q = np.radians([[0, 30], [90, 60]])
+    space = DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0, limit_bounds=([0.0] * 3, [8.0] * 3))
+    problem = design_problem(arm, space, q, MEAN_W_M)
+    first = solvers.solve(problem, "auto")
+
+    def failing(_sub):
+        raise SolverError("made to fail", status="GaveUp")
+
+    res = certify_mean(problem, first, failing)
+    assert res.certificate.kind == "local" and "not all solved to a certificate" in res.certificate.note
+    assert res.term_values[0] == pytest.approx(problem.evaluate(first.half_range)[0])

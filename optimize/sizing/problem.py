@@ -252,11 +252,10 @@ def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     builder = _Builder(arm, start, reqs, names, lo_shape, hi_shape, mask, fixed_speeds, limit_units)
     for i, req in enumerate(reqs):
         builder.add(i, req)
-    if builder._torque == 0 and not sized:  # no torque noted by any requirement
+    if builder._torque == 0 and not any(_needs_speeds(r) for r in reqs):  # no torque noted by any requirement
         raise InfeasibleRequirement(
             "the requirements ask for no joint torque at any posture (every required output is 0 and nothing "
-            "weighs on the arm): every limit could be 0, so nothing is sized; give the outputs the design must "
-            "reach")
+            "weighs on the arm), so they size nothing; give the outputs the design must reach")
     floor, floor_at = builder.speed_floor()
     problem = SizingProblem(
         arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,

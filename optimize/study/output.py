@@ -624,24 +624,21 @@ def _only_staged(folder: Path) -> bool:
         return False
 
 
-def holds(dest: Path, files: dict) -> bool:
-    """Whether the study folder ``dest`` holds the result ``files`` would write (its marker's content hash is that
-    of their results.json): a signal that came after the swap into place stopped only the clean-up."""
-    return os.path.isdir(dest) and current_hash(dest) == _hash_of(files.get("results.json"))
-
-
 def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
-                    staging: Staging | None = None) -> Path:
+                    staging: Staging | None = None, published: list | None = None) -> Path:
     """Write ``files`` ({relative path: bytes}) as the folder ``dest``, atomically (see the module docstring).
 
     ``results.json`` is written last, then the marker. ``run_meta`` goes to ``run.json`` (time, host, versions:
     everything that differs between runs of the same study). ``staging`` is the writer's staging folder; without
-    one, a staging folder beside ``dest`` is used for this write only.
+    one, a staging folder beside ``dest`` is used for this write only. ``published`` (a list) gets ``dest`` the
+    moment the new result is in place, before any signal held during the swap is delivered: a signal in the
+    clean-up after it stopped only the clean-up.
     """
     dest = Path(os.path.abspath(dest))
     if staging is None:
         with Staging(dest.parent, _STAGING_PREFIX) as own:
-            return write_study_dir(dest, files, run_meta, staging=own)
+            return write_study_dir(dest, files, run_meta, staging=own, published=published)
+    receipt = published if published is not None else []
     files = dict(files)
     if run_meta is not None:
         files["run.json"] = (json.dumps(run_meta, indent=1, sort_keys=True, default=str) + "\n").encode()
@@ -661,6 +658,7 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
     with publish_lock(dest.parent), _signals_held():
         if os.path.lexists(dest) and not os.path.islink(dest) and _kind(dest) == "empty":
             _publish_into(tmp, dest)  # a user's empty folder keeps its inode, owner and mode
+            receipt.append(dest)
             return dest
         if os.path.lexists(dest):
             ours = not os.path.islink(dest) and _kind(dest) == "study"
@@ -672,6 +670,7 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
             if os.path.ismount(dest):  # a mount point cannot be renamed: its files of ours are replaced inside it
                 _clear_ours(dest)
                 _publish_into(tmp, dest)
+                receipt.append(dest)
                 return dest
             st = os.lstat(dest)
             os.chmod(tmp, stat.S_IMODE(st.st_mode))  # the folder the user sees keeps its mode and, where the
@@ -679,6 +678,7 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
                 os.chown(tmp, st.st_uid, st.st_gid)
             os.replace(dest, staging.folder(dest.name + ".old"))
         os.replace(tmp, dest)
+        receipt.append(dest)
         _fsync_dir(dest.parent)
     return dest
 
