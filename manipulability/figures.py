@@ -341,7 +341,9 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
         res: EllipsoidResult | None = _ellipse(arm, case, q, measure, payload_mass)
     except ValueDomainError as err:  # as the exact set: the ellipsoid's torques cannot hold the arm
         res = None
-        missing.append(f"no ellipse ({_why_empty(err)})")
+        held = exact is not None and exact.indices().w_m > 0  # the exact set holds the operating point
+        missing.append("no ellipse (its pseudo-inverse torques cannot hold the arm; the exact set can)"
+                       if held and "gravity" in str(err) else f"no ellipse ({_why_empty(err)})")
     if res is not None:
         b = res.boundary(400)
         ax.plot(b[:, 0], b[:, 1], color=case.color, lw=2.2,
@@ -378,6 +380,10 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
     if labels:
         lax.legend(handles, labels, loc="upper center")
     return np.vstack(pts) if pts else np.zeros((0, 2))
+
+
+#: Panels side by side at most in :func:`fig_output_regions`; more cases continue on the next row.
+MAX_REGION_COLUMNS = 4
 
 
 @styled
@@ -425,12 +431,17 @@ def fig_output_regions(
         check_payload(measure, payload_mass)
     cases = _cases(cases)
     width = 5.6
-    fig = Figure(figsize=(width * max(len(cases), 1.6), 7.6), layout="constrained")
-    grid = fig.subplots(2, len(cases), squeeze=False, gridspec_kw={"height_ratios": [5.0, 1.3]})
-    axes = grid[0]
-    drawn = [_draw_region_panel(ax, lax, arm, case, q, measure, payload_mass,
+    cols = min(len(cases), MAX_REGION_COLUMNS)  # more cases wrap into rows: a figure stays readable on a page
+    rows = -(-len(cases) // cols)
+    fig = Figure(figsize=(width * max(cols, 1.6), 7.6 * rows), layout="constrained")
+    grid = fig.subplots(2 * rows, cols, squeeze=False, gridspec_kw={"height_ratios": [5.0, 1.3] * rows})
+    axes = [grid[2 * (j // cols), j % cols] for j in range(len(cases))]
+    for j in range(len(cases), rows * cols):  # the last row's empty places
+        grid[2 * (j // cols), j % cols].set_visible(False)
+        grid[2 * (j // cols) + 1, j % cols].set_visible(False)
+    drawn = [_draw_region_panel(ax, grid[2 * (j // cols) + 1, j % cols], arm, case, q, measure, payload_mass,
                                 unextended if j == len(cases) - 1 else (), width)
-             for j, (ax, lax, case) in enumerate(zip(axes, grid[1], cases))]
+             for j, (ax, case) in enumerate(zip(axes, cases))]
     allpts = np.vstack(drawn)  # one scale for every panel, so the cases compare at a glance
     if allpts.size:
         lo, hi = allpts.min(axis=0), allpts.max(axis=0)

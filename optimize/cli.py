@@ -323,7 +323,8 @@ def _stopped_text(command: str, stop: BaseException | None = None) -> str:
     written to, where the signal came after that); a batch keeps finished ones."""
     written = getattr(stop, "written", None)
     if written:
-        return f"the study was written to {written} before it stopped; only its clean-up was cut short"
+        return (f"the study was written to {written} before it stopped; only its clean-up was cut short (the next "
+                "run beside it removes what is left)")
     if command == "batch":
         return "finished studies are kept, unfinished ones were not written"
     if command == "run":

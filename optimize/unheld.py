@@ -113,7 +113,8 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
     if rows is None:
         return _uncertified(problem, first, solve, W,
                             "the mean counts a posture a design cannot hold as 0, which is not concave in the limits, "
-                            "and this problem's facets are not listed to search the postures given up")
+                            "and with free alignment, actuator failures or many actuators the designs that give a "
+                            "posture up are not searched")
     e, C = rows
     lo, hi = _ranges(problem, e, C)
     fragile = [p for p in range(N) if W[p] > 0 and lo[p] < 0 < hi[p]]  # held by some designs, not all

@@ -294,3 +294,19 @@ def test_a_capability_figure_of_a_3d_task_is_refused_naming_the_kind_that_draws_
         load_study(path)
     assert err.value.key == "figures[0].kind"
     assert "the arm has 3; for a 3-D task use kind: polytope3d" in err.value.message
+
+
+def test_a_capability_figure_of_many_designs_wraps_into_rows():
+    """Five designs side by side made a 3080 px wide figure whose last title ran off the edge: at most
+    MAX_REGION_COLUMNS panels a row, the same axes in each."""
+    from manipulability import figures as F
+    from manipulability.paper import case1, case2, conventional, paper_arm
+
+    cases = [F.Case(f"design {i}", act, 1.0, "C0") for i, act in enumerate([conventional(), case1(), case2()] * 2)]
+    fig = F.fig_output_regions(paper_arm(), cases[:5], np.radians([30.0, 60.0]), measure="MFE")
+    panels = [ax for ax in fig.axes if ax.get_visible() and ax.get_xlabel()]
+    assert len(panels) == 5
+    rows = sorted({round(ax.get_position().y0, 3) for ax in panels})
+    assert len(rows) == 2 and max(sum(round(a.get_position().y0, 3) == y for a in panels) for y in rows) \
+        == F.MAX_REGION_COLUMNS
+    assert len({ax.get_xlim() for ax in panels}) == 1  # one scale for every panel

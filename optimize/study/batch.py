@@ -150,9 +150,13 @@ def load_batch(paths, *, reduced: bool = False) -> list[ResolvedStudy]:
     return studies
 
 
+#: Longest error text one study's entry keeps (summary.csv holds it whole up to this; summary.md cuts it shorter).
+MAX_ERROR_CHARS = 8000
+
+
 def _one_line(e: BaseException) -> str:
     text = " ".join(str(e).split()) or type(e).__name__
-    return text if len(text) <= 400 else text[:397] + "..."
+    return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 3] + "..."
 
 
 def failed_problems_text(run: dict) -> str | None:

@@ -718,7 +718,7 @@ MAX_BINDING_NAMED = 4
 def _named_at_limit(actuators) -> str:
     """``a, b, c, d and 14 more`` for a legend line: the first :data:`MAX_BINDING_NAMED` actuators at their limit."""
     names = list(actuators)
-    if len(names) <= MAX_BINDING_NAMED:
+    if len(names) <= MAX_BINDING_NAMED + 1:  # "and 1 more" would be longer than the name it hides
         return ", ".join(names)
     return f"{', '.join(names[:MAX_BINDING_NAMED])} and {len(names) - MAX_BINDING_NAMED} more"
 

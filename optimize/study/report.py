@@ -635,6 +635,14 @@ def _skipped_text(doc: dict) -> str:
     return ", ".join(f"#{s['index']} ({', '.join(_g(v) for v in s['q_deg'])} deg)" for s in items)
 
 
+def _point_certificate(c) -> str:
+    """A Pareto point's certificate in its table cell: a note shared by every point (why the front is not certified)
+    is said once, in the recommendation, not in every row."""
+    if isinstance(c, dict) and c.get("kind") == "local" and c.get("note") and not c.get("starts"):
+        return "not certified (see the recommendation)"
+    return _certificate_text(c)
+
+
 def _certificate_text(c) -> str:
     if not isinstance(c, dict):
         return "-"
@@ -801,7 +809,7 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
         bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
                  f"{actuation_moment_arms(act, joints) or '-'} | {bound or '-'} | "
-                 f"{_certificate_text(q['certificate'])} |")
+                 f"{_point_certificate(q['certificate'])} |")
     failed = failed_points(p)
     if failed:
         L += ["", f"{len(failed)} point(s) did not solve (the front keeps the others):", ""]
