@@ -275,3 +275,13 @@ def test_a_long_error_cut_in_summary_md_says_where_its_whole_text_is(tmp_path):
     line_b = next(x for x in md.splitlines() if x.startswith("- `b`"))
     assert line_a.endswith("... (the whole text is in summary.csv)")
     assert "summary.csv" not in line_b and line_b.endswith("a short one")
+
+
+def test_a_failed_studys_error_is_kept_whole_for_summary_csv():
+    """A regression pass: the entry's error was cut at 400 characters, so summary.csv had no more than summary.md
+    and the note "the whole text is in summary.csv" was never true."""
+    from optimize.study.batch import MAX_SUMMARY_ERROR_CHARS, _one_line
+
+    text = "InfeasibleRequirement: " + " ".join(f"candidate c{i} needs EDC at {i}.5 N" for i in range(60))
+    assert len(text) > 2 * MAX_SUMMARY_ERROR_CHARS
+    assert _one_line(ValueError(text)) == text
