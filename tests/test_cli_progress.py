@@ -240,7 +240,8 @@ def test_batch_marks_a_study_with_failed_problems_partial(tmp_path, monkeypatch,
     error_line = next(ln for ln in md.splitlines() if ln.startswith("- `bb`"))
     assert error_line.startswith("- `bb` (bb.yaml), partial: problem split failed: a \\| b \\*bold\\* \\[link\\](x) "
                                  "\\<b\\> next line xxx")
-    assert error_line.endswith("...") and len(error_line) < 600  # one line, capped
+    assert error_line.endswith("... (the whole text is in summary.csv)") and len(error_line) < 650  # capped
+    assert LONG in rows["bb"]["error"]  # the whole text is there
     assert "\n" not in error_line and md.count("next line") == 1
     # a rerun skips both (results current) and keeps bb partial: the batch still exits 1
     monkeypatch.setattr(_InProcessRunner, "failures", {})
