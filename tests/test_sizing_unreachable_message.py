@@ -350,3 +350,34 @@ def test_a_required_output_beyond_the_studys_range_is_refused_at_load(tmp_path):
     with pytest.raises(Exception) as err:
         load_study(path)
     assert "task_sets[0].box[0]" in str(err.value) and "from 1e-06 to 1e+06" in str(err.value)
+
+
+def test_run_names_the_study_file_in_its_refusal_as_check_does(tmp_path, capsys):
+    """``check`` printed "actdesign: finger.yaml: optimize[0]...", ``run`` the same line without the file."""
+    from optimize import cli
+
+    path = tmp_path / "finger.yaml"
+    path.write_text(STUDY.replace("EDC_BOUND", "200"))
+    assert cli.main(["check", str(path)]) == 2
+    checked = capsys.readouterr().err
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out"), "--no-figures", "--quiet"]) == 2
+    ran = capsys.readouterr().err
+    assert checked.startswith(f"actdesign: {path}: optimize[0]") and ran.startswith(f"actdesign: {path}: optimize[0]")
+    assert not (tmp_path / "out").exists()
+
+
+def test_requirements_of_no_output_are_said_once_not_as_candidates_that_fail(tmp_path, capsys):
+    """The zero-vertex refusal opened "no candidate meets the requirements: candidate a: ...; candidate b: ..."
+    though every candidate meets a requirement of nothing."""
+    from optimize import cli
+
+    path = tmp_path / "nothing.yaml"
+    text = STUDY.replace("EDC_BOUND", "200").replace("gravity: 9.81", "gravity: 0")
+    text = text.replace("  - {name: five_tendons, baseline: true}",
+                        "  - {name: five_tendons, baseline: true}\n  - {name: four, actuators: [FDP, EDC, intrinsic, ORL]}")
+    text = text.replace("candidates: [five_tendons]", "candidates: [five_tendons, four]")
+    path.write_text(text.replace("box: [10, 10]", "vertices: [[0, 0]]"))
+    assert cli.main(["check", str(path)]) == 2
+    message = capsys.readouterr().err
+    assert "the requirements ask for no joint torque at any posture" in message
+    assert "no candidate meets" not in message and message.count("ask for no joint torque") == 1

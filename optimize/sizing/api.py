@@ -26,7 +26,7 @@ from manipulability.errors import ArgumentTypeError, SolverError, ValueDomainErr
 from .. import solvers
 from ..convex import solve_with_clarabel
 from ..solvers import sizing_lp
-from .problem import InfeasibleRequirement, SizingProblem, demand_scales, sizing_problem
+from .problem import NOTHING_REQUIRED, InfeasibleRequirement, SizingProblem, demand_scales, sizing_problem
 from .result import SizingComparison, SizingResult
 
 __all__ = ["size_actuators", "compare_sizing", "sizing_margin"]
@@ -127,9 +127,13 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
 
 
 def no_candidate_text(infeasible: Mapping[str, str]) -> str:
-    """``no candidate meets the requirements: ...`` with each candidate's reason (the reason alone for one)."""
+    """``no candidate meets the requirements: ...`` with each candidate's reason (the reason alone for one, or for
+    several that share it); requirements that ask for nothing are said as such (every candidate meets them)."""
+    reasons = set(infeasible.values())
+    if reasons and all(r.startswith(NOTHING_REQUIRED) for r in reasons):
+        return next(iter(reasons))
     return "no candidate meets the requirements: " + (
-        next(iter(infeasible.values())) if len(infeasible) == 1 else
+        next(iter(reasons)) if len(reasons) == 1 else
         "; ".join(f"candidate {name}: {why}" for name, why in infeasible.items()))
 
 

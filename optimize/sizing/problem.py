@@ -60,6 +60,10 @@ _CHUNK = 4_000_000
 SPEED_UNIT = "rad/s"
 
 
+#: How the refusal of requirements that ask for no torque at all begins (:func:`sizing_problem`).
+NOTHING_REQUIRED = "the requirements ask for no joint torque at any posture"
+
+
 class InfeasibleRequirement(ValueDomainError):
     """A requirement no design of the candidate's actuators can meet (a direction they cannot push, a singular
     posture, a speed or torque beyond every bound); the message names the requirement, where and why."""
@@ -253,9 +257,8 @@ def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     for i, req in enumerate(reqs):
         builder.add(i, req)
     if builder._torque == 0 and not any(_needs_speeds(r) for r in reqs):  # no torque noted by any requirement
-        raise InfeasibleRequirement(
-            "the requirements ask for no joint torque at any posture (every required output is 0 and nothing "
-            "weighs on the arm), so they size nothing; give the outputs the design must reach")
+        raise InfeasibleRequirement(f"{NOTHING_REQUIRED} (every required output is 0 and nothing weighs on the arm), "
+                                    "so they size nothing; give the outputs the design must reach")
     floor, floor_at = builder.speed_floor()
     problem = SizingProblem(
         arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,

@@ -400,7 +400,7 @@ def _solve_sizing(rs: ResolvedStudy, plan: ProblemPlan, options: dict) -> Proble
         cmp = compare_sizing(rs.arm, {d.name: d.actuation for d in sp.candidates}, requirements, **per_candidate)
     except InfeasibleRequirement as e:  # no candidate's limits meet a requirement
         why = _sizing_words(str(e))
-        raise StudyError(_requirement_key(plan, why), why) from None
+        raise StudyError(_requirement_key(plan, why), why, rs.source) from None  # named as check names it
     sized = tuple(Design(f"sized_{plan.name}_{d.name}", as_built(cmp.results[d.name].actuation), d.c_comp, False, False,
                          f"{d.name} sized for {plan.name}") for d in sp.candidates if d.name in cmp.results)
     outcome = SizingOutcome(dict(cmp.results), {n: _sizing_words(w) for n, w in cmp.infeasible.items()},
