@@ -381,3 +381,15 @@ def test_requirements_of_no_output_are_said_once_not_as_candidates_that_fail(tmp
     message = capsys.readouterr().err
     assert "the requirements ask for no joint torque at any posture" in message
     assert "no candidate meets" not in message and message.count("ask for no joint torque") == 1
+
+
+def test_a_candidate_whose_every_cost_weight_is_zero_is_refused(tmp_path):
+    """Every cost 0 was accepted: "cost 0 cost units", ratios "n/a" and an arbitrary winner."""
+    path = tmp_path / "free.yaml"
+    zero = ", ".join(f"{a}: 0" for a in NAMES)
+    path.write_text(STUDY.replace("EDC_BOUND", "400").replace("    kind: sizing\n", f"    kind: sizing\n    cost: {{{zero}}}\n"))
+    with pytest.raises(Exception) as err:
+        load_study(path)
+    assert "optimize[0].cost" in str(err.value) and "has cost weight 0" in str(err.value)
+    path.write_text(STUDY.replace("EDC_BOUND", "400").replace("    kind: sizing\n", "    kind: sizing\n    cost: {FDS: 0}\n"))
+    load_study(path)  # one free actuator is a choice, not a refusal

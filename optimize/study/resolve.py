@@ -1361,6 +1361,12 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
             if a not in used:
                 raise StudyError(f"{key}.{field_name}.{a}", f"actuator {a} is in none of the candidates "
                                                             f"({', '.join(p.candidates)})")
+    cost = dict(p.cost or {})
+    for d in candidates:  # a candidate that costs 0 whatever its limits: every design of it is optimal
+        if all(cost.get(a, 1.0) == 0 for a in d.actuation.names):
+            raise StudyError(f"{key}.cost", f"every actuator of candidate {d.name} has cost weight 0, so any limits "
+                                            "cost it nothing and none can be chosen; expected a positive weight for "
+                                            "at least one of them")
     given = {a: tuple(b) for a, b in (p.limit_bounds or {}).items()}
     inherited = {}
     for spec_a in study.actuators:
