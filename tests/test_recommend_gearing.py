@@ -128,3 +128,18 @@ def test_a_sizing_study_compares_ellipsoid_and_exact_set_only_among_its_sized_ca
     assert "**Ellipsoid and exact set disagree.**" in report  # the sized candidates' w_r ranks differ (the premise)
     listed = report.split("**Ellipsoid and exact set disagree.**", 1)[1].split("## ", 1)[0]
     assert not any(f"`{r}`" in listed for r in references) and all(f"`{n}`" in listed for n in sized)
+
+
+def test_a_fair_reference_of_the_automatic_conventional_arm_does_not_claim_the_bounds(tmp_path):
+    """The automatic conventional arm's actuators (mono_joint1, ...) are made for the comparison and have no bounds:
+    the report said "on the same budget and bounds" beside a limit above every bound of the study (a 12-link arm)."""
+    study = STUDY.format(name="auto", extra="").replace("designs:\n  - {name: conventional, actuators: [hip, knee], "
+                                                        "baseline: true}\n  - {name: mono_bi}\n", "")
+    study = study.replace("    start: mono_bi\n", "")
+    proc, out = _run_cli(tmp_path, study, "auto")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    base = next(d for d in doc["designs"] if d["baseline"])
+    assert base["auto"]  # the premise: the baseline is the automatic conventional arm
+    rec = _section((out / "report.md").read_text(), "Recommendation")
+    assert "on the same budget (made for the comparison, they have no bounds of their own)" in rec

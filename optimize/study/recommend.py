@@ -286,8 +286,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
         total = sum(ref["actuators"].values()) or 1.0
         split = ", ".join(f"{k} {_num(v) if v > VANISHED_SHARE * total else '0 (vanishes)'}"
                           for k, v in ref["actuators"].items())
+        auto = bool((designs.get(ref["design"]) or {}).get("auto"))  # the conventional arm made for the study
         L.append(f"- Fair reference, the baseline `{ref['design']}`'s actuators optimised for the same objective on "
-                 f"the same budget and bounds: limits {split} "
+                 + ("the same budget (made for the comparison, they have no bounds of their own)" if auto else
+                    "the same budget and bounds") + f": limits {split} "
                  f"{(designs.get(ref['design']) or d).get('limit_unit', LIMIT_UNIT)}, value "
                  f"{_with_unit(ref['value'], unit)}; the optimum is **{_times(fair)}** of it"
                  + (", part of it from the gearing above." if geared else "."))
