@@ -356,6 +356,14 @@ def test_a_design_with_an_actuator_that_drives_no_joint_is_refused_saying_so():
     assert e.key == "designs[0]" and "actuator elbow drives no joint in this design" in e.message
 
 
+def test_a_figure_posture_beyond_the_range_of_angles_is_named_with_its_key_in_degrees():
+    """It read "q must be joint angles within +-1e+06 rad ..., got 1.74533e+10": no key, and in radians."""
+    data = copy.deepcopy(BASE)
+    data["figures"] = [{"kind": "capability", "name": "f", "measure": "MFE", "posture": [1e12, 60]}]
+    e = _error(lambda d: None, data)
+    assert e.key == "figures[0].posture[0]" and "joint1 at 1e+12 deg is beyond the representable range" in e.message
+
+
 def test_urdf_that_does_not_parse(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'></robot>")

@@ -794,6 +794,15 @@ def _drop_singular(arm: Arm, posture_sets):
     return tuple(out), bad, skipped_q
 
 
+def _check_figure_angles(arm: Arm, posture, key: str) -> None:
+    """A figure's posture [deg] is within the representable range of angles (named in degrees, with its key)."""
+    bound = np.rad2deg(MAX_ABS_ANGLE)
+    for j, v in enumerate(posture):
+        if not abs(v) <= bound:
+            raise StudyError(f"{key}[{j}]", f"joint {arm.joint_names[j]} at {v:g} deg is beyond the representable "
+                                            f"range of angles, +-{bound:g} deg ({MAX_ABS_ANGLE:g} rad)")
+
+
 def _check_figure_posture(arm: Arm, posture, key: str) -> None:
     """A figure's posture [deg] is not singular: its sets would be unbounded (MFE) or flat (DME, IME), and the
     figure, drawn after every design problem, would fail the whole run."""
@@ -812,6 +821,7 @@ def _check_polytope3d(arm: Arm, f, key: str, drawn: int, planar_limits) -> None:
                                         f"{arm.task_dim} task rows")
     if len(f.posture or []) != arm.n_joints:
         raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(f.posture or [])}")
+    _check_figure_angles(arm, f.posture or [], f"{key}.posture")
     check_within_limits(arm, np.deg2rad([f.posture or []]), f"{key}.posture", planar_limits)
     _check_figure_posture(arm, f.posture or [], f"{key}.posture")
     if drawn > 6:
@@ -842,6 +852,7 @@ def _check_figures(arm: Arm, study: Study, planar_limits) -> None:
             posture = f.posture or []
             if len(posture) != arm.n_joints:
                 raise StudyError(f"{key}.posture", f"expected {arm.n_joints} joint angles [deg], got {len(posture)}")
+            _check_figure_angles(arm, posture, f"{key}.posture")
             check_within_limits(arm, np.deg2rad([posture]), f"{key}.posture", planar_limits)
             _check_figure_posture(arm, posture, f"{key}.posture")
         if f.kind == "polytope3d":
