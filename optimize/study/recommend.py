@@ -183,13 +183,21 @@ def _certificate(c: Any) -> str:
         return ""
     if c.get("kind") == "global":
         return "certified global optimum" + (f" ({c['note']})" if c.get("note") else "")
-    if c.get("kind") == "local" and c.get("note"):
-        if c.get("starts"):
-            return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it; {c['note']})"
-        return f"best found, not certified ({c['note']})"
     if c.get("kind") == "local":
-        return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it)"
+        return local_certificate_text(c)
     return str(c.get("kind", ""))
+
+
+def local_certificate_text(c: dict, *, failed: bool = False) -> str:
+    """A local certificate document in words: IPOPT's starts (``failed``: and how many failed), its note where it has
+    one; a certificate of no starts with a note (a search that could not certify) is "best found, not certified"."""
+    note = c.get("note")
+    if note and not c.get("starts"):
+        return f"best found, not certified ({note})"
+    n_failed = len(c.get("failed_starts") or []) if failed else 0
+    extra = f", {n_failed} start{'s' if n_failed > 1 else ''} failed" if n_failed else ""
+    return (f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it{extra}"
+            + (f"; {note})" if note else ")"))
 
 
 def _gain(value: Any, other: Any, what: str, unit: str, why: str | None = None) -> str:
@@ -480,11 +488,16 @@ def _coefficients_text(actuators: list[tuple[str, float, list[tuple[str, float]]
 
 
 def about_drift(doc: dict, measure: str, index: str) -> str:
-    """`` about free fall`` where an index of an acceleration set (DME, IME) is measured about the arm's drift under
-    gravity, not from rest (``w_m`` and ``w_r``; the volume ``w_v`` has no centre); else ``""``."""
+    """`` about free fall`` where an index of an acceleration set is measured about the arm's drift under gravity
+    (:func:`drift_words` of the results document's arm), else ``""``."""
     g = doc["arm"].get("gravity")
-    moving = any(v != 0 for v in (g if isinstance(g, list) else [g or 0]))
-    return " about free fall" if moving and measure in ("DME", "IME") and index in ("w_m", "w_r") else ""
+    return drift_words(any(v != 0 for v in (g if isinstance(g, list) else [g or 0])), measure, index)
+
+
+def drift_words(gravity: bool, measure: str, index: str) -> str:
+    """`` about free fall`` where an index of an acceleration set (DME, IME) is measured about the arm's drift under
+    ``gravity``, not from rest (``w_m`` and ``w_r``; the volume ``w_v`` has no centre); else ``""``."""
+    return " about free fall" if gravity and measure in ("DME", "IME") and index in ("w_m", "w_r") else ""
 
 
 #: A kept actuator whose moment arms grew by more than this, relative, over its start design's is geared up.

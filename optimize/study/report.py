@@ -41,6 +41,7 @@ from .recommend import (
     failed_points,
     index_unit,
     limit_units,
+    local_certificate_text,
     pareto_points,
     point_shares,
     recommendation,
@@ -649,14 +650,8 @@ def _certificate_text(c) -> str:
     if c.get("kind") == "global":
         how = c["note"] if c.get("note") else "convex"
         return f"global optimum ({how}; optimality gap {_g(c.get('duality_gap'), 2)})"
-    if c.get("kind") == "local" and c.get("note"):
-        if c.get("starts"):
-            return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it; {c['note']})"
-        return f"best found, not certified ({c['note']})"
     if c.get("kind") == "local":
-        failed = len(c.get("failed_starts") or [])
-        extra = f", {failed} start{'s' if failed > 1 else ''} failed" if failed else ""
-        return f"best local optimum ({c.get('starts_at_best')} of {c.get('starts')} starts reached it{extra})"
+        return local_certificate_text(c, failed=True)
     return str(c.get("kind"))
 
 
