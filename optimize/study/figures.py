@@ -44,7 +44,7 @@ from optimize.evaluate import objective_value
 
 from . import plots
 from .muscles import limit_unit
-from .recommend import VANISHED_SHARE
+from .recommend import VANISHED_SHARE, drift_words
 from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
 from .resolve import Design, ProblemPlan, ResolvedStudy, weights_of
 from .schema import FigureSpec, SweepPostures
@@ -592,9 +592,8 @@ def _pareto_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     task_dim = run.study.arm.task_dim
     if plan is not None and len(plan.objectives) == 2:
         falling = bool(np.any(run.study.arm.posture_data(run.study.q[:1]).g_task))  # under gravity
-        a, b = (objective_text(ob, task_dim, unit=True)
-                + (" about free fall" if falling and ob.measure in ("DME", "IME") and ob.index in ("w_m", "w_r")
-                   else "") for ob in plan.objectives)
+        a, b = (objective_text(ob, task_dim, unit=True) + drift_words(falling, ob.measure, ob.index)
+                for ob in plan.objectives)
         axis = (a, b)
     else:
         axis = (f"{o.objectives[0]} (first objective)", f"{o.objectives[1]} (second objective)")
