@@ -718,15 +718,19 @@ def check_angle_range(arm: Arm, posture_sets) -> None:
     """Every posture angle is within the representable range, :data:`~manipulability._validate.MAX_ABS_ANGLE` rad
     (an angle beyond it has no precision left for its sine and cosine); else a :class:`StudyError` naming the posture
     set's key and the angle in degrees, as written."""
-    bound = np.rad2deg(MAX_ABS_ANGLE)
     for ps in posture_sets:
         bad = np.argwhere(~(np.abs(ps.q) <= MAX_ABS_ANGLE))
         if bad.size:
             p, j = (int(v) for v in bad[0])
             written = int(ps.kept[p]) if ps.kept is not None else p
             key = f"{ps.key}.angles[{written}][{j}]" if ps.kind == "list" else f"{ps.key} (posture {written})"
-            raise StudyError(key, f"joint {arm.joint_names[j]} at {np.rad2deg(ps.q[p, j]):g} deg is beyond the "
-                                  f"representable range of angles, +-{bound:g} deg ({MAX_ABS_ANGLE:g} rad)")
+            raise StudyError(key, _beyond_angle_range(arm, j, float(np.rad2deg(ps.q[p, j]))))
+
+
+def _beyond_angle_range(arm: Arm, j: int, degrees: float) -> str:
+    """The refusal of joint ``j`` at an angle beyond :data:`~manipulability._validate.MAX_ABS_ANGLE`, in degrees."""
+    return (f"joint {arm.joint_names[j]} at {degrees:g} deg is beyond the representable range of angles, "
+            f"+-{np.rad2deg(MAX_ABS_ANGLE):g} deg ({MAX_ABS_ANGLE:g} rad)")
 
 
 def _postures(arm: Arm, study: Study, reduced: bool, planar_limits):
@@ -796,11 +800,9 @@ def _drop_singular(arm: Arm, posture_sets):
 
 def _check_figure_angles(arm: Arm, posture, key: str) -> None:
     """A figure's posture [deg] is within the representable range of angles (named in degrees, with its key)."""
-    bound = np.rad2deg(MAX_ABS_ANGLE)
     for j, v in enumerate(posture):
-        if not abs(v) <= bound:
-            raise StudyError(f"{key}[{j}]", f"joint {arm.joint_names[j]} at {v:g} deg is beyond the representable "
-                                            f"range of angles, +-{bound:g} deg ({MAX_ABS_ANGLE:g} rad)")
+        if not abs(v) <= np.rad2deg(MAX_ABS_ANGLE):
+            raise StudyError(f"{key}[{j}]", _beyond_angle_range(arm, j, v))
 
 
 def _check_figure_posture(arm: Arm, posture, key: str) -> None:
