@@ -45,6 +45,8 @@ __all__ = ["MAX_NODES", "needs_subset_search", "certify_mean", "front_note"]
 
 log = logging.getLogger(__name__)
 
+#: Why a mean of w_m over postures some designs cannot hold needs more than one concave solve (said in notes).
+NOT_CONCAVE = "the mean counts a posture a design cannot hold as 0, which is not concave in the limits"
 #: Most weighted-mean solves of one subset search; beyond, the best design found is reported, not certified.
 MAX_NODES = 64
 #: Relative tolerance of the search: a node whose bound is within it of the best value is closed.
@@ -64,8 +66,9 @@ def needs_subset_search(problem: DesignProblem) -> bool:
     return bool(np.any(problem.data.gravity) or np.any(np.abs(rho) > 1 + 1e-12))
 
 
-def _rows(problem: DesignProblem):
-    """The signed inradius rows of every posture, ``(e (N, F), C (N, F, m))``, or ``None`` where they are not at hand
+def _rows(problem: DesignProblem) -> "fast_convex._PiecewiseLinear | None":
+    """The signed inradius of every posture by its rows (``e`` (N, F), ``C`` (N, F, m); ``values(r)``), or ``None``
+    where they are not at hand
     (free alignment, failures, a space without a design set, candidate facets too many, rows the design must meet)."""
     space, o = problem.space, problem.objective
     assert isinstance(o, Objective)  # needs_subset_search
@@ -76,7 +79,7 @@ def _rows(problem: DesignProblem):
     fobj = fast_convex.concave_objective(o, problem.data, space.fixed_alignment(problem.data), space.centre_ratio)
     if not isinstance(fobj.quantity, fast_convex._PiecewiseLinear):
         return None  # rows a design must meet to have a set at all (fobj.hold) the solvers keep as constraints
-    return fobj.quantity.e, fobj.quantity.C
+    return fobj.quantity
 
 
 def _ranges(problem: DesignProblem, e: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -112,11 +115,9 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
     W = o.posture_weights(N)
     if rows is None:
         return _uncertified(problem, first, solve, W,
-                            "the mean counts a posture a design cannot hold as 0, which is not concave in the limits, "
-                            "and with free alignment, actuator failures or many actuators the designs that give a "
-                            "posture up are not searched")
-    e, C = rows
-    lo, hi = _ranges(problem, e, C)
+                            f"{NOT_CONCAVE}, and with free alignment, actuator failures or many actuators the "
+                            "designs that give a posture up are not searched")
+    lo, hi = _ranges(problem, rows.e, rows.C)
     fragile = [p for p in range(N) if W[p] > 0 and lo[p] < 0 < hi[p]]  # held by some designs, not all
     never = frozenset(p for p in range(N) if hi[p] <= 0)  # held by no design (or only at r_p = 0): 0 for all
     if not fragile and not never:
@@ -169,7 +170,7 @@ def certify_mean(problem: DesignProblem, first: Solution, solve: Callable[[Desig
         if not free or node.solution is None:  # a leaf: its bound is the inner problem's, exact
             closed_bound = max(closed_bound, upper)
             continue
-        r = fast_convex._PiecewiseLinear(e, C).values(node.solution.half_range)
+        r = rows.values(node.solution.half_range)  # each posture's signed inradius there
         p = max(free, key=lambda q: W[q] * (slope[q] * (r[q] - lo[q]) - max(r[q], 0.0)))  # the loosest chord
         for child in (bound(node.inside | {p}, node.outside), bound(node.inside, node.outside | {p})):
             if child is not None:
@@ -183,15 +184,15 @@ def _searched(first: Solution, sol: Solution, value: float, certified: bool, ope
               closed_bound: float, solved: int) -> Solution:
     """The best design of the subset search, ``value`` its mean, with its certificate: global where every node
     solved to a certificate and none is left open, else not certified, saying why."""
-    why = "the mean counts a posture a design cannot hold as 0, which is not concave in the limits"
     if not certified:  # local solvers (IPOPT), or a subset that did not solve: the search's bounds are not bounds
         c = first.certificate
-        note = f"{why}: best of {solved} searched subsets of the postures given up, not all solved to a certificate"
+        note = (f"{NOT_CONCAVE}: best of {solved} searched subsets of the postures given up, not all solved to a "
+                "certificate")
         return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate(
             "local", starts=c.starts, starts_at_best=c.starts_at_best, failed_starts=c.failed_starts, note=note))
     if open_bound is not None:
-        note = (f"{why}: best of {solved} searched subsets of the postures given up, search stopped with a bound "
-                f"{open_bound:.6g} open")
+        note = (f"{NOT_CONCAVE}: best of {solved} searched subsets of the postures given up, search stopped with a "
+                f"bound {open_bound:.6g} open")
         return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate("local", note=note))
     upper = max(closed_bound, value)
     gap = upper - value
@@ -209,11 +210,11 @@ def front_note(problem: DesignProblem) -> str | None:
         return None
     rows = _rows(problem)
     if rows is not None:
-        lo, _ = _ranges(problem, *rows)
+        lo, _ = _ranges(problem, rows.e, rows.C)
         if np.all(lo >= 0):
             return None  # every design holds every posture: the signed mean is the reported one
-    return (f"{problem.objective.label}: the mean counts a posture a design cannot hold as 0, which is not concave "
-            "in the limits; the front's points maximise the signed mean, not certified for it")
+    return (f"{problem.objective.label}: {NOT_CONCAVE}; the front's points maximise the signed mean, not certified "
+            "for it")
 
 
 def _uncertified(problem: DesignProblem, first: Solution, solve, W: np.ndarray, why: str) -> Solution:
