@@ -58,6 +58,10 @@ def test_catalogue_batch_writes_every_study_and_the_summary(catalogue):
     # the shares add up to 100 %
     shares = [float(part.rsplit(" ", 1)[1].rstrip("%")) for part in split[0]["optimal_split"].split("; ")]
     assert sum(shares) == pytest.approx(100.0, abs=0.2)
+    # a topologies problem lists its candidates best first (the largest value), the best marked
+    topo = [r for r in rows if r["study"] == "paper_pareto_topologies" and r["problem"].startswith("topology [")]
+    assert len(topo) == 2 and float(topo[0]["value"]) > float(topo[1]["value"])
+    assert topo[0]["objective"].endswith("(best)") and not topo[1]["objective"].endswith("(best)")
     md = (out / "summary.md").read_text()
     assert f"{len(names)} studies: {len(names)} run" in md
     for n in names:

@@ -421,8 +421,8 @@ def run_meta(rs: ResolvedStudy, run: dict) -> dict:
 # summary
 # ----------------------------------------------------------------------------------------------------------------
 def summary_rows(report: BatchReport) -> list[dict]:
-    """One row per (study, design problem) with the optimal split (per topology of a topologies problem, per
-    candidate of a sizing problem, cheapest first); one row per study without problems or failed."""
+    """One row per (study, design problem) with the optimal split (per topology of a topologies problem, best first
+    and marked, per candidate of a sizing problem, cheapest first); one row per study without problems or failed."""
     rows = []
     for e in report.entries:
         base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
@@ -440,7 +440,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
             if p["kind"] == "sizing":
                 rows += [{**base, **r} for r in _sizing_rows(p, designs)]
                 continue
-            for k, name in enumerate(p["optimum"] or [""]):
+            for k, name in _best_first(p):
                 d = designs.get(name)
                 split = _split(d) if d else ""
                 if p["kind"] == "pareto":
@@ -449,13 +449,25 @@ def summary_rows(report: BatchReport) -> list[dict]:
                 if p["kind"] == "topologies" and isinstance(res, dict):
                     res = (res.get("results") or [{}] * (k + 1))[k]
                 measure, _, index = (p["objectives"][0].split() + ["", "", ""])[:3]
-                rows.append({**base, "problem": p["name"] + (f" [{name.replace('optimum_' + p['name'] + '_', '')}]"
-                                                             if p["kind"] == "topologies" else ""),
-                             "objective": " vs ".join(p["objectives"]), "optimal_split": split,
+                candidate = name.replace('optimum_' + p['name'] + '_', '')
+                best = p["kind"] == "topologies" and candidate == ((p.get("result") or {}).get("ranking") or [""])[0]
+                rows.append({**base, "problem": p["name"] + (f" [{candidate}]" if p["kind"] == "topologies" else ""),
+                             "objective": " vs ".join(p["objectives"]) + (" (best)" if best else ""),
+                             "optimal_split": split,
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
                              "unit": index_unit(measure, index, task_dim) if p["kind"] != "pareto" else "",
                              "vs_conventional": _ratio(res) if isinstance(res, dict) and torques else ""})
     return rows
+
+
+def _best_first(p: dict) -> list[tuple[int, str]]:
+    """(index, optimum design name) of a problem's optima; a topologies problem's in its ranking, best first."""
+    optima = list(enumerate(p["optimum"] or [""]))
+    ranking = (p.get("result") or {}).get("ranking") if p["kind"] == "topologies" else None
+    if not ranking:
+        return optima
+    place = {f"optimum_{p['name']}_{n}": i for i, n in enumerate(ranking)}
+    return sorted(optima, key=lambda o: place.get(o[1], len(place)))
 
 
 def _split(d: dict) -> str:
