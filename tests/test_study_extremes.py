@@ -378,3 +378,17 @@ def test_an_unknown_300_kb_key_gives_a_short_line(tmp_path):
     text = "? " + "k" * 300_000 + "\n: 1\n" + BASE  # an explicit key: YAML's implicit keys stop at 1024
     line = _refused(_actdesign(["check", str(_study(tmp_path, text))], tmp_path), None, "unknown key", "...")
     assert len(line) < 2000
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', "joint joint1 has axis xyz 0 0 0; expected a non-zero axis"),
+    ('<origin xyz="0.1 0 0"/>', '<origin xyz="1e300 0 0"/>', "joint joint1 has origin xyz 1e300 0 0; expected an "
+                                                             "offset of at most 1000 m"),
+    ('<origin xyz="0.05 0 0"/>', '<origin xyz="0 -5e4 0"/>', "link link1 has origin xyz 0 -5e4 0"),
+])
+def test_a_urdf_joint_about_no_axis_or_placed_beyond_range_is_refused(tmp_path, old, new, expected):
+    # pinocchio keeps a zero axis as a joint whose Jacobian column is zero (it moves nothing), and a 1e300 m offset
+    # as it is: both used to reach the analysis, which refused every posture as flat without naming the cause
+    (tmp_path / "chain.urdf").write_text(_chain(2).replace(old, new, 1))
+    _refused(_actdesign(["check", str(_study(tmp_path, URDF_STUDY.format(path="chain.urdf")))], tmp_path),
+             "arm.path", "chain.urdf", expected)

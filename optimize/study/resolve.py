@@ -258,8 +258,8 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
     ------
     StudyError
         (``arm.path``) when the text is not XML, declares entities, nests deeper than :data:`MAX_URDF_DEPTH`, has
-        more than :data:`MAX_URDF_JOINTS` joints (or one link more), or a link's mass or inertia a study cannot
-        compute with (:func:`_inertial_problem`).
+        more than :data:`MAX_URDF_JOINTS` joints (or one link more), a link's mass or inertia a study cannot
+        compute with (:func:`_inertial_problem`), or a joint's origin or axis (:func:`_placement_problem`).
     """
     parser = expat.ParserCreate()
     counts = {"joint": 0, "link": 0}
@@ -276,9 +276,13 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
             counts[name] += 1
             link[0] = str(attrs.get("name", "?"))
         if len(stack) == 4 and stack[1] == "link" and stack[2] == "inertial":
-            problem = _inertial_problem(name, attrs)
+            problem = _inertial_problem(name, attrs) or _placement_problem(name, attrs)
             if problem:
                 raise _UrdfTooLarge(f"{where}: link {link[0]} has {problem} (line {parser.CurrentLineNumber})")
+        if len(stack) == 3 and stack[1] == "joint":
+            problem = _placement_problem(name, attrs)
+            if problem:
+                raise _UrdfTooLarge(f"{where}: joint {link[0]} has {problem} (line {parser.CurrentLineNumber})")
 
     def end(_name):
         stack.pop()
@@ -377,6 +381,27 @@ def _inertial_problem(element: str, attrs) -> str | None:
             if v is not None and (not np.isfinite(v) or abs(v) > inertia_max or (diagonal and v < 0)):
                 return (f"inertia {k} = {v:g} kg m^2; expected a finite {'non-negative ' if diagonal else ''}value of "
                         f"magnitude at most {inertia_max:g} kg m^2")
+    return None
+
+
+def _placement_problem(element: str, attrs) -> str | None:
+    """What a study cannot compute with in a joint's (or a link's centre of mass') ``<origin xyz>`` (an offset longer
+    than the schema's longest link length, :data:`~optimize.study.schema.RANGES`) or a joint's ``<axis xyz>`` (zero:
+    pinocchio keeps such a joint, which then moves nothing), or None. Values that are not three numbers are left to
+    urdfdom."""
+    if element not in ("origin", "axis") or "xyz" not in attrs:
+        return None
+    try:
+        xyz = np.array([float(v) for v in str(attrs["xyz"]).split()])
+    except ValueError:
+        return None
+    if xyz.shape != (3,) or not np.all(np.isfinite(xyz)):
+        return None
+    longest = RANGES["length"].hi
+    if element == "origin" and np.abs(xyz).max() > longest:
+        return f"origin xyz {attrs['xyz']}; expected an offset of at most {longest:g} m along each axis"
+    if element == "axis" and not np.any(xyz):
+        return "axis xyz 0 0 0; expected a non-zero axis (a joint about no axis moves nothing)"
     return None
 
 
