@@ -69,17 +69,53 @@ def _hold_rows(degenerate: np.ndarray, e: np.ndarray, C: np.ndarray):
     return rows[:, 0], rows[:, 1:]
 
 
-def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, with_hold: bool = False) -> FacetData:
+def _null_space_rows(data: PostureData, A: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""The rows (N, H) and (N, H, m) of a redundant arm's force set existing at all, or ``None`` (no redundancy, or
+    no gravity: every design has a set).
+
+    With :math:`d = n - k > 0` joint directions :math:`\nu` that do not move the tip (:math:`J\nu = 0`), the set
+    :math:`\{f : J^T f + G \in Z\}` is empty unless the actuators give the gravity torque's part along them: the
+    projection of :math:`G` onto the null space of :math:`J` lies in the projection of :math:`Z`, a zonotope of
+    :math:`d` dimensions whose facet normals are orthogonal to :math:`J`'s rows and to :math:`d - 1` actuator columns
+    (generalised cross products of :math:`n - 1` vectors). Each gives the row :math:`-\nu\cdot G + h_Z(\nu) \ge 0`,
+    linear in :math:`r`; a design meets them all exactly when its set is not empty, so a design the solvers return
+    is one the library evaluates (a design may still give up a posture by leaving zero force outside its set)."""
+    N, k, n = data.J.shape
+    if k >= n or not np.any(data.gravity):
+        return None
+    AA = np.broadcast_to(A, (N,) + A.shape[-2:])
+    m = AA.shape[2]
+    nus = []
+    for s in itertools.combinations(range(m), n - k - 1):
+        V = np.concatenate([data.J, np.swapaxes(AA[:, :, list(s)], 1, 2)], axis=1)  # (N, n-1, n)
+        nus.append(generalized_cross(V))
+    nu = np.stack(nus, axis=1)  # (N, S, n)
+    nn = np.linalg.norm(nu, axis=2, keepdims=True)
+    live = nn > _TINY * np.maximum(nn.max(axis=1, keepdims=True), 1e-300)
+    nu = np.where(live, nu / np.where(live, nn, 1.0), 0.0)
+    nu = np.concatenate([nu, -nu], axis=1)
+    C = support_coefficient(np.einsum("pfn,pnm->pfm", nu, AA), rho[None, None, :])
+    return -np.einsum("pfn,pn->pf", nu, data.gravity), C
+
+
+def _normalise(nu_task: np.ndarray, e: np.ndarray, C: np.ndarray, with_hold: bool = False,
+               null_rows: tuple[np.ndarray, np.ndarray] | None = None) -> FacetData:
     """Divide rows by the task normal's length. A row whose task normal vanishes bounds no output (a dependent subset
     of generators, or for the MFE a joint direction that does not move the tip, :math:`J\nu = 0`); it is replaced by a
     copy of the posture's first proper row, so that it changes no minimum, as
     :func:`manipulability.polytopes.preimage_halfspaces` drops it. (It was once ``0 <= 1``, which capped every
     inradius at 1 in the objective's units.) With ``with_hold`` (the MFE) such a row is a condition on the design:
-    :attr:`FacetData.hold`."""
+    :attr:`FacetData.hold`, with the rows ``null_rows`` of :func:`_null_space_rows`."""
     nn = np.linalg.norm(nu_task, axis=-1)
     scale = np.max(nn, axis=1, keepdims=True)
     ok = nn > _TINY * np.maximum(scale, 1.0)
-    hold = _hold_rows(~ok, e, C) if with_hold else None
+    hold = None
+    if with_hold:
+        he, hC, bad = e, C, ~ok
+        if null_rows is not None:
+            he, hC = np.concatenate([e, null_rows[0]], axis=1), np.concatenate([C, null_rows[1]], axis=1)
+            bad = np.concatenate([bad, np.ones(null_rows[0].shape, dtype=bool)], axis=1)
+        hold = _hold_rows(bad, he, hC)
     safe = np.where(ok, nn, 1.0)
     normals = nu_task / safe[..., None]
     e = e / safe
@@ -110,7 +146,7 @@ def facets(data: PostureData, A: np.ndarray, rho: np.ndarray, measure: str, payl
         task = np.einsum("pkn,fn->pfk", data.J, nus)  # J nu, (N, F, k)
         e = -np.einsum("fn,pn->pf", nus, data.gravity)
         C = np.broadcast_to(Cj, (data.n_postures,) + Cj.shape)
-        return _normalise(task, e, C, with_hold=True)
+        return _normalise(task, e, C, with_hold=True, null_rows=_null_space_rows(data, A, rho))
     if measure not in ("DME", "IME"):
         raise ValueDomainError(f"facets are defined for MFE, DME, IME, got {measure!r}")
     g, b = image_generators(data, A, measure, payload_mass)  # (N, m, k)
@@ -138,7 +174,7 @@ def _posture_facets(data: PostureData, A: np.ndarray, rho: np.ndarray) -> FacetD
     C = support_coefficient(np.einsum("pfn,pnm->pfm", nus, A), rho[None, None, :])  # (N, F, m)
     task = np.einsum("pkn,pfn->pfk", data.J, nus)  # J nu, (N, F, k)
     e = -np.einsum("pfn,pn->pf", nus, data.gravity)
-    return _normalise(task, e, C, with_hold=True)
+    return _normalise(task, e, C, with_hold=True, null_rows=_null_space_rows(data, A, rho))
 
 
 def implied_rows(e: np.ndarray, C: np.ndarray) -> np.ndarray:

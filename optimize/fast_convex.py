@@ -1107,6 +1107,13 @@ def _holds_everywhere(design_set: DesignSet, hold) -> bool:
     return all(ei + c @ design_set.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
 
 
+def _meets(hold, r: np.ndarray) -> bool:
+    """Whether half-ranges ``r`` meet the rows ``(e, C)`` of ``hold``: an optimum over the design set that does is
+    the optimum over its designs that meet them, with the same bounds."""
+    e, C = hold
+    return bool(np.all(e + C @ r >= -1e-12))
+
+
 def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, fobj: ConcaveObjective | None = None,
                tol: float = GAP_RTOL, max_iter: int = 200) -> FastSolution | None:
     r"""Maximise a concave split objective over the design set with a certified gap, or ``None`` (see the module).
@@ -1126,9 +1133,8 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
         return None
     fobj = fobj or concave_objective(objective, data, space.fixed_alignment(data), space.centre_ratio)
     design_set = space.design_set
-    if not _holds_everywhere(design_set, fobj.hold):
-        return None  # conditions beyond the design set's: the cvxpy formulation takes them as constraints
-    y0 = design_set.start.copy()
+    held = _holds_everywhere(design_set, fobj.hold)  # else conditions beyond the design set's, met by the optimum
+    y0 = design_set.start.copy()  # or taken as constraints by the cvxpy formulation
     out, method = None, "newton"
     q = fobj.quantity
     if q.smooth and fobj.aggregate != "min" and np.all(q.live):
@@ -1140,6 +1146,8 @@ def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, f
         return None
     y, phi, gap, it, t = out
     r = design_set.r(y)
+    if not held and not _meets(fobj.hold, r):
+        return None
     if t is None:
         t = fobj.values(r)
     value = fobj.value(r, t)

@@ -19,7 +19,10 @@ branch and bound: a node fixes some postures in (counted signed) and some out (c
 by the chord of :math:`\max(0, r)` over :math:`[lo_p, hi_p] \ni r_p(L)` (an affine over-estimate, so the node's bound
 is again a weighted mean plus a constant); :math:`lo_p = \min_{\mathcal D} r_p` and an upper bound :math:`hi_p` come
 from the facet rows, each linear in the limits, by knapsacks over the design set. A posture with :math:`hi_p \le 0`
-is never held and counts 0 for every design. The certificate stays global, with the search's gap; where the rows
+is never held and counts 0 for every design. A redundant arm's design that gives a posture up may also leave its
+force set empty there, which the library does not evaluate: every node keeps the rows of the sets' existence
+(:attr:`optimize._prepare.FacetData.hold`) at every posture, weighted or not, so the search is over the designs the
+library evaluates. The certificate stays global, with the search's gap; where the rows
 are not available (free alignment, failures, facets too many to list), or the search exceeds
 :data:`MAX_NODES`, the optimum is reported as the best found and the certificate says why it is not certified.
 """

@@ -9,6 +9,8 @@ as the library does, searched over a grid of the budget simplex and polished by 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.optimize import minimize
@@ -138,3 +140,63 @@ def test_a_subset_that_does_not_solve_leaves_the_search_uncertified():
     res = certify_mean(problem, first, failing)
     assert res.certificate.kind == "local" and "not all solved to a certificate" in res.certificate.note
     assert res.term_values[0] == pytest.approx(problem.evaluate(first.half_range)[0])
+
+
+# -- a redundant arm: a design that gives up a posture may leave its force set empty ---------------------------------
+A3 = np.array([[1.0, 0.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 1.0, 0.0]])  # 3 joints, a bi-articular
+
+
+def _section_mean(arm: PlanarArm, q: np.ndarray, r: np.ndarray) -> float | None:
+    """The mean clamped inradius of the force polygons {f : J^T f + G = A u, |u| <= r} of a 3-joint arm, from the
+    torque box's edges that cross the plane nu . (A u - G) = 0 (nu spans J's null space), mapped to forces; ``None``
+    where a polygon is empty (the library does not evaluate that design)."""
+    total = 0.0
+    for qi in q:
+        J, G = arm.jacobian(qi[None])[0], arm.gravity_torque(qi[None])[0]
+        nu = np.linalg.svd(J)[2][-1]
+        w, c = nu @ A3, nu @ G
+        points = []
+        for free in range(4):
+            others = [i for i in range(4) if i != free]
+            for signs in CORNERS:
+                u = np.zeros(4)
+                u[others] = signs * r[others]
+                if abs(w[free]) > 1e-14 and abs(t := (c - w[others] @ u[others]) / w[free]) <= r[free] + 1e-12:
+                    u[free] = t
+                    points.append(np.linalg.lstsq(J.T, A3 @ u - G, rcond=None)[0])
+        if not points:
+            return None
+        try:
+            total += max(0.0, float(np.min(-ConvexHull(np.array(points)).equations[:, 2])))
+        except QhullError:
+            continue
+    return total / len(q)
+
+
+def test_a_redundant_arm_gives_up_postures_without_leaving_a_force_set_empty():
+    """A reviewer's case, a 3-link vertical arm: the best designs give up three of four postures, and a subset solve
+    that gave one up left its force set empty there (the library does not evaluate that design), so the search
+    failed and reported 1.855 N, not certified, where random designs give 2.14 N. The sets' existence is now a row
+    of each posture (the null-space part of the gravity torque): the optimum, 2.286 N, is certified and matches a
+    search of the section polygons (grid of the budget simplex, Nelder-Mead)."""
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.2, 0.5], gravity=9.81)
+    q = np.radians([[0, 30, 20], [90, 60, -30], [-45, 90, 45], [30, -60, 60]])
+    budget = 14.0
+    space = DesignSpace(Actuation(A3, np.full(4, budget / 4)), budget=budget, limit_bounds=([0.0] * 4, [budget] * 4))
+
+    def value(x):
+        r = np.array([*x, budget - sum(x)])
+        v = _section_mean(arm, q, r) if np.all(r >= 0) else None
+        return -1.0 if v is None else v
+
+    grid = np.linspace(0.0, budget, 15)
+    points = sorted(((value(x), x) for x in itertools.product(grid, repeat=3) if sum(x) <= budget),
+                    key=lambda t: -t[0])[:4]
+    reference = max([points[0][0]] + [-minimize(lambda v: -value(v), x, method="Nelder-Mead",
+                                                options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 3000}).fun
+                                      for _, x in points])
+    for solver in ("auto", "cvxpy"):
+        res = optimize_design(arm, space, q, MEAN_W_M, solver=solver, evaluate=False)
+        assert _section_mean(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9), solver
+        assert res.value >= reference * (1 - 1e-7), solver
+        assert res.certificate.kind == "global", (solver, res.certificate)
