@@ -230,9 +230,17 @@ class _Context:
         return kappa if np.isfinite(kappa) and kappa > 0 else 1.0
 
     def hold(self, hold) -> None:
-        """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none)."""
-        if hold is not None:
-            self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
+        """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none). A row no design of the
+        space meets (its largest value, a knapsack, is negative) is refused here, in words, before Clarabel would
+        call the whole problem infeasible."""
+        if hold is None:
+            return
+        ds = self.space.design_set
+        if ds is not None:
+            Cg = hold[1] @ ds.E
+            if any(e + c @ ds.knapsack_max(c) < -1e-12 for e, c in zip(hold[0], Cg)):
+                raise ValueDomainError(HOLD_REFUSAL)
+        self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
 
     def design_constraints(self, budget: cp.Parameter) -> list:
         """Budget, bounds and ties on the scaled half-ranges ``rs = r / r_scale``."""
@@ -453,6 +461,12 @@ def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | N
         problem.epsilon.value = float(np.log(epsilon) - np.log(sc))
     else:
         problem.epsilon.value = float(epsilon / sc)
+
+
+#: Why no design of a space has a force set at some posture (a row of :attr:`optimize._prepare.FacetData.hold`).
+HOLD_REFUSAL = ("with any design of the space the actuators cannot hold the arm against gravity at every posture: "
+                "along a joint direction that does not move the tip, their largest torque is less than the gravity "
+                "torque there, so the force set would be empty")
 
 
 def solve_with_clarabel(prob: cp.Problem, tol: float, max_iter: int, *, refine_first: bool | None = None):
