@@ -467,11 +467,30 @@ class _Builder:
             else:
                 targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
         else:
+            at_rest = req.qdot is None or not np.any(req.qdot)
+            if req.measure == "DME" and n > k and at_rest and np.any(data.gravity):
+                self._hold_still(i, req, data, A, K)
             _, G, bias = output_maps(data, None, req.measure, req.payload_mass)
             demand = np.broadcast_to(req.vertices[None], (N, K, k))
             fixed = np.broadcast_to(-bias[:, None, :], (N, K, k))
             targets = Targets(G @ A, np.ascontiguousarray(fixed), np.ascontiguousarray(demand))
         self._rows(i, targets, torque_space=req.measure == "MFE")
+
+    def _hold_still(self, i: int, req: TaskSetRequirement, data, A: np.ndarray, K: int) -> None:
+        """A DME task set's vertices at rest (no ``qdot``) are accelerations from rest, the arm holding its weight.
+        On a redundant arm zero tip acceleration does not hold the joints still (they may fall in the null space of
+        J), so the actuators must also give the gravity torque at each posture: the rows of ``A u = G(q)`` (payload
+        included), with the set's sample layout (each posture's row repeated per vertex), before the set's own rows.
+        (With ``qdot`` the arm is moving: its vertex 0 is zero tip acceleration at that speed, as before.)"""
+        N, n = data.n_postures, self.arm.n_joints
+        hold = data.gravity - (req.payload_mass or 0.0) * (np.swapaxes(data.J, 1, 2) @ data.g_task)  # (N, n)
+        fixed = np.ascontiguousarray(np.broadcast_to(hold[:, None, :], (N, K, n)))
+        demand = np.zeros((N, K, n))
+        if self.varies:
+            targets = Targets(A, fixed, demand)
+        else:
+            targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
+        self._rows(i, targets, torque_space=True)
 
     # -- trajectories ---------------------------------------------------------------------------------------------
     def _trajectory(self, i: int, req: TrajectoryRequirement) -> None:
