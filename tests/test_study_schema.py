@@ -304,10 +304,12 @@ def test_locked_joints_are_held_and_removed(locked):
      "value 200 deg is outside the joint's limits [0, 150] deg"),
     ({"finger_left_joint": 0.0, "finger_right_joint": 0.0, "base_yaw": 0, "shoulder": 0, "elbow": 10},
      "arm.locked_joints", "arm3_gripper.urdf no movable joints"),
-    ({"finger_left_joint": 0.0}, "actuators",
-     "no actuator spans joint finger_right_joint; add an actuator on it, or lock it (arm.locked_joints)"),
-    (None, "actuators", "no actuator spans joints finger_left_joint, finger_right_joint; add an actuator on them, or "
-                        "lock them (arm.locked_joints)"),
+    # a finger left free is prismatic: its posture values would be read as degrees (a hostile tester's 0.5 m became
+    # 0.0087 m), so it must be locked, in metres, before any actuator is asked for
+    ({"finger_left_joint": 0.0}, "arm.path", "joint finger_right_joint is prismatic; a study's postures, joint ranges "
+                                             "and waypoints are angles in degrees, so a prismatic joint must be "
+                                             "locked at a length (arm.locked_joints: {finger_right_joint: <metres>})"),
+    (None, "arm.path", "joint finger_left_joint is prismatic"),
 ])
 def test_locked_joint_errors(locked, key, match):
     data = _gripper_study(locked)

@@ -22,11 +22,12 @@ import numpy as np
 from manipulability._csv import checked_path, read_rows, read_text
 from manipulability._validate import MAX_ABS_ANGLE, MAX_ABS_RATE, check_bool, real_array, short_repr
 from manipulability.arms.base import Arm
+from manipulability.arms.planar import PlanarArm
 from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
 from manipulability.ik import solve_ik
 
 __all__ = ["Trajectory", "minimum_jerk", "read_trajectory_csv", "write_trajectory_csv", "MAX_TRAJECTORY_SAMPLES",
-           "MAX_CSV_BYTES", "IK_TOLERANCE"]
+           "MAX_CSV_BYTES", "IK_TOLERANCE", "UnreachedWaypoints", "planar_branches"]
 
 #: Most samples one trajectory may hold (generated or read).
 MAX_TRAJECTORY_SAMPLES = 1_000_000
@@ -36,6 +37,27 @@ MAX_CSV_BYTES = 64 * 2**20
 IK_TOLERANCE = 1e-9
 #: Inverse-kinematics iterations per waypoint and start (warm start, then ``q0``).
 IK_MAX_ITERATIONS = 500
+
+#: Shifts [rad] of the start from which a waypoint the warm start and the start miss is tried again within the joint
+#: limits (clipped to them), for an arm that is not a two-link planar one (whose two branches are tried instead).
+_RESTARTS = tuple(np.array(v) for v in ([0.9, -1.3, 1.1, -0.7, 0.8, -1.2, 1.0], [-1.1, 1.4, -0.9, 1.2, -1.0, 0.7, -0.8],
+                                        [2.0, 0.8, -1.6, 0.5, -2.1, 1.3, 0.6]))
+#: Slack [rad] (1e-9 deg, as the study's check of postures against the joint limits) within which a posture counts as
+#: within its limits.
+_LIMIT_SLACK = float(np.deg2rad(1e-9))
+
+
+class UnreachedWaypoints(ValueDomainError):
+    """Tip waypoints that inverse kinematics does not reach within the joint limits; ``unmet`` holds ``(waypoint
+    index, tip error [m])`` of each, in order."""
+
+    def __init__(self, message: str, unmet: tuple[tuple[int, float], ...]):
+        super().__init__(message)
+        self.unmet = unmet
+
+    def __reduce__(self):
+        return type(self), (str(self), self.unmet)
+
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _NON_FINITE = re.compile(r"[+-]?(nan|inf|infinity)", re.IGNORECASE)
@@ -162,7 +184,7 @@ def _quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = None, task_space: bool = False,
-                 q0=None) -> Trajectory:
+                 q0=None, limits=None) -> Trajectory:
     r"""A trajectory of quintic minimum-jerk segments between waypoints, at rest at every waypoint.
 
     Segment ``s`` goes from posture :math:`q_s` to :math:`q_{s+1}` in :math:`D_s` seconds,
@@ -175,9 +197,14 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
 
     With ``task_space=True`` the waypoints are tip positions [m]: each is first solved by damped least-squares inverse
     kinematics (:func:`manipulability.ik.solve_ik`, tip error within :data:`IK_TOLERANCE`), warm-started from the
-    previous waypoint's posture (the first from ``q0``) and restarted once from ``q0`` if that fails; a waypoint the
-    IK cannot reach is refused naming it and the tip error [m]. The path then passes through the tip waypoints; between
-    them it is straight in joint space (not in the task space).
+    previous waypoint's posture (the first from ``q0``) and restarted once from ``q0`` if that fails, every step
+    clipped to the joint limits (``limits``, default the arm's), so that each posture solved lies within them. Without
+    ``q0``, when the default start leads to a posture beyond ``limits`` (given tighter than the arm's) or misses a
+    waypoint, the IK is solved again from the middle of ``limits``; a waypoint still missed is tried from each
+    elbow branch of a two-link planar arm (:func:`planar_branches`, those within the limits) or from a few shifted
+    starts within the limits. A waypoint the IK cannot reach within the limits is refused naming it and the tip
+    error [m] (:class:`UnreachedWaypoints`). The path then passes through the tip waypoints; between them it is
+    straight in joint space (not in the task space), so within box limits everywhere.
 
     Parameters
     ----------
@@ -189,8 +216,12 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
         ``T = samples (W - 1) + 1`` samples.
     arm : the arm (needed with ``task_space``; otherwise only checks the number of joints).
     task_space : whether the waypoints are tip positions.
-    q0 : (n,) initial guess [rad] of the first tip waypoint's IK (default: the middle of each bounded joint range, 0
-        for unbounded joints, plus 0.1 rad, off the symmetric singularities); ignored in joint space.
+    q0 : (n,) initial guess [rad] of the first tip waypoint's IK, within ``limits`` (default: the middle of each
+        bounded joint range of the arm, 0 for unbounded joints, plus 0.1 rad, off the symmetric singularities);
+        ignored in joint space.
+    limits : ``(lower, upper)``, each (n,) [rad], the joint limits within which the tip waypoints' IK solves (default:
+        the arm's ``joint_limits``; e.g. a study's planar joint ranges); intersected with the arm's. Ignored in joint
+        space.
 
     Returns
     -------
@@ -217,7 +248,7 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
     if task_space:
         if arm is None:
             raise ValueDomainError("task_space=True needs arm (the arm whose tip the waypoints [m] are)")
-        Q = _solve_waypoints(arm, P, q0)
+        Q = _solve_waypoints(arm, P, q0, limits)
     else:
         if arm is not None and P.shape[1] != arm.n_joints:
             raise ShapeError(f"waypoints must have {arm.n_joints} columns (joint positions [rad], one per joint of "
@@ -259,8 +290,9 @@ def _durations(durations, W: int) -> np.ndarray:
     return arr
 
 
-def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
-    """Postures (W, n) [rad] whose tips are the waypoints ``X`` (W, k) [m], by inverse kinematics."""
+def _solve_waypoints(arm: Arm, X: np.ndarray, q0, limits=None) -> np.ndarray:
+    """Postures (W, n) [rad] within the joint limits whose tips are the waypoints ``X`` (W, k) [m], by inverse
+    kinematics (see :func:`minimum_jerk`)."""
     if getattr(arm, "task", "planar") == "full":
         raise ValueDomainError("task-space waypoints need a translational task (arm.task 'planar' or 'position'), "
                                "got 'full'")
@@ -268,19 +300,56 @@ def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
     if X.shape[1] != k:
         raise ShapeError(f"waypoints must have {k} columns (tip positions [m] in the arm's {k}-D task) with "
                          f"task_space=True, got {X.shape[1]}")
-    lo, hi = (np.array(v, dtype=float) for v in arm.joint_limits)
-    if q0 is None:
-        bounded = np.isfinite(lo) & np.isfinite(hi)
-        start = np.zeros(n)
-        start[bounded] = 0.5 * (lo[bounded] + hi[bounded])
-        start = np.clip(start + 0.1, lo, hi)
-    else:
+    arm_lo, arm_hi = (np.array(v, dtype=float) for v in arm.joint_limits)
+    lo, hi = arm_lo, arm_hi
+    if limits is not None:
+        if not isinstance(limits, (tuple, list)) or len(limits) != 2:
+            raise ShapeError(f"limits must be a pair (lower, upper) of (n,) joint positions [rad], got "
+                             f"{short_repr(limits)}")
+        lo = np.maximum(arm_lo, real_array(limits[0], "limits[0]", shape=(n,), finite=False,
+                                           what="lower joint limits [rad]"))
+        hi = np.minimum(arm_hi, real_array(limits[1], "limits[1]", shape=(n,), finite=False,
+                                           what="upper joint limits [rad]"))
+        if np.any(np.isnan(lo) | np.isnan(hi)) or np.any(lo > hi):
+            j = int(np.argmax(np.isnan(lo) | np.isnan(hi) | (lo > hi)))
+            raise ValueDomainError(f"limits must have lower <= upper [rad] within the arm's joint limits: joint "
+                                   f"{arm.joint_names[j]} has [{lo[j]:g}, {hi[j]:g}] rad")
+    if q0 is not None:
         start = real_array(q0, "q0", shape=(n,), what="joint positions [rad]")
         if np.any(start < lo) or np.any(start > hi):
             j = int(np.argmax((start < lo) | (start > hi)))
             raise ValueDomainError(f"q0 must be within the joint limits: joint {arm.joint_names[j]} is at "
                                    f"{start[j]:g} rad, limits [{lo[j]:g}, {hi[j]:g}] rad")
-    out = np.empty((X.shape[0], n))
+        out, unmet = _ik_path(arm, X, start, lo, hi, restarts=True)
+    else:
+        # from the start within the arm's own limits first, as always: a path within ``limits`` keeps its postures
+        out, unmet = _ik_path(arm, X, _default_start(arm_lo, arm_hi), arm_lo, arm_hi, restarts=False)
+        if unmet or np.any(out < lo - _LIMIT_SLACK) or np.any(out > hi + _LIMIT_SLACK):
+            out, unmet = _ik_path(arm, X, _default_start(lo, hi), lo, hi, restarts=True)
+    if unmet:
+        shown = [f"{w} {np.round(X[w], 6).tolist()} m (tip error {e:.3g} m)" for w, e in unmet]
+        many = len(unmet) > 1
+        raise UnreachedWaypoints(f"waypoint{'s' if many else ''} {'; '.join(shown)} {'are' if many else 'is'} not "
+                                 f"reached by inverse kinematics within the joint limits (tolerance "
+                                 f"{IK_TOLERANCE:g} m); {'they' if many else 'it'} may be out of reach or reached "
+                                 "only beyond the joint limits", tuple(unmet))
+    return out
+
+
+def _default_start(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The middle of each bounded joint range (0 for unbounded joints) plus 0.1 rad, clipped to the limits [rad]."""
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    start = np.zeros(lo.size)
+    start[bounded] = 0.5 * (lo[bounded] + hi[bounded])
+    return np.clip(start + 0.1, lo, hi)
+
+
+def _ik_path(arm: Arm, X: np.ndarray, start: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+             restarts: bool) -> tuple[np.ndarray, list[tuple[int, float]]]:
+    """Each waypoint's posture (W, n) [rad] within ``[lo, hi]``, warm-started from the previous one (the first from
+    ``start``), restarted from ``start``, then (with ``restarts``) from :func:`_restarts`; and ``(index, tip error
+    [m])`` of each waypoint missed."""
+    out = np.empty((X.shape[0], arm.n_joints))
     guess = start
     unmet = []  # every waypoint not reached, not only the first
     for w, x in enumerate(X):
@@ -289,16 +358,71 @@ def _solve_waypoints(arm: Arm, X: np.ndarray, q0) -> np.ndarray:
             retry = solve_ik(arm, x, start, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS,
                              limits=(lo, hi))
             res = retry if retry.error < res.error else res
+        for seed in _restarts(arm, x, start, guess, lo, hi) if restarts and not res.converged else ():
+            alt = solve_ik(arm, x, seed, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS, limits=(lo, hi))
+            res = alt if alt.error < res.error else res
+            if res.converged:
+                break
         if not res.converged:
-            unmet.append(f"{w} {np.round(x, 6).tolist()} m (tip error {res.error:.3g} m)")
+            unmet.append((w, float(res.error)))
             continue
         out[w] = res.q
         guess = res.q
-    if unmet:
-        raise ValueDomainError(f"waypoint{'s' if len(unmet) > 1 else ''} {'; '.join(unmet)} "
-                               f"{'are' if len(unmet) > 1 else 'is'} not reached by inverse kinematics (tolerance "
-                               f"{IK_TOLERANCE:g} m); {'they' if len(unmet) > 1 else 'it'} may be out of reach or "
-                               "beyond the joint limits")
+    return out, unmet
+
+
+def _restarts(arm: Arm, x: np.ndarray, start: np.ndarray, guess: np.ndarray, lo: np.ndarray,
+              hi: np.ndarray) -> list[np.ndarray]:
+    """Further starts [rad] within ``[lo, hi]`` for waypoint ``x``: a two-link planar arm's elbow branches within the
+    limits (nearest ``guess`` first), else ``start`` shifted by :data:`_RESTARTS` and clipped."""
+    if isinstance(arm, PlanarArm) and arm.n_joints == 2:
+        within = [q for q in planar_branches(arm, x, lo, hi) if q is not None]
+        return sorted(within, key=lambda q: float(np.linalg.norm(q - guess)))
+    n = arm.n_joints
+    return [np.clip(start + np.resize(shift, n), lo, hi) for shift in _RESTARTS]
+
+
+def planar_branches(arm: PlanarArm, x, lo=None, hi=None) -> list[np.ndarray | None]:
+    r"""The two postures [rad] of a two-link planar arm whose tip is at ``x`` (2,) [m]: elbow angle
+    :math:`q_2 = \pm\arccos c_2`, positive first, with
+
+    .. math::
+        c_2 = \frac{x^2 + y^2 - l_1^2 - l_2^2}{2 l_1 l_2},\qquad
+        q_1 = \operatorname{atan2}(y, x) - \operatorname{atan2}(l_2 \sin q_2,\ l_1 + l_2 \cos q_2)
+
+    (the law of cosines), each angle moved by a multiple of :math:`2\pi` into ``[lo, hi]`` [rad] when given (the
+    one nearest the principal angle); a branch no such multiple puts within the limits is ``None``. An ``x`` out
+    of reach (:math:`|c_2| > 1`) has none: ``[]``.
+    """
+    lengths = np.asarray(arm.lengths, dtype=float)
+    if lengths.size != 2:
+        raise ShapeError(f"planar_branches needs a two-link planar arm, got {lengths.size} links")
+    l1, l2 = (float(v) for v in lengths)
+    px, py = (float(v) for v in np.asarray(x, dtype=float)[:2])
+    c2 = (px * px + py * py - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if abs(c2) > 1.0 + 1e-12:
+        return []
+    c2 = min(1.0, max(-1.0, c2))
+    out: list[np.ndarray | None] = []
+    for sign in (1.0, -1.0):
+        q2 = sign * float(np.arccos(c2))
+        q1 = float(np.arctan2(py, px) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2)))
+        q = np.array([q1, q2])
+        out.append(q if lo is None or hi is None else
+                   _wrapped_into(q, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)))
+    return out
+
+
+def _wrapped_into(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """``q`` [rad] with each angle moved by the multiple of 2 pi nearest 0 that puts it within ``[lo, hi]``; None
+    when none does."""
+    out = np.array(q, dtype=float)
+    for j, v in enumerate(out):
+        fits = [v + 2.0 * np.pi * m for m in sorted(range(-3, 4), key=abs)
+                if lo[j] - _LIMIT_SLACK <= v + 2.0 * np.pi * m <= hi[j] + _LIMIT_SLACK]
+        if not fits:
+            return None
+        out[j] = min(max(fits[0], lo[j]), hi[j])
     return out
 
 

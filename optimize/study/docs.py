@@ -82,6 +82,11 @@ of a study: unknown keys, wrong types and values out of range are then marked as
 - **Angles are in degrees** everywhere in a file (postures, joint ranges, locked joints); the loader converts them
   to radians once. Lengths are in m, masses in kg, gravity in m/s^2, actuator limits in the actuator's own unit
   (N m for a joint torque, N for a muscle or linear actuator along a path: `line`, `via_points`, `table`, `osim`).
+- **Joint angles of a planar arm**: `joint1` is link 1's angle from the +x axis, `jointk` link k's angle from
+  link k-1, counter-clockwise positive; gravity pulls along -y (`gravity: 9.81`), so a posture `[-90, 0]` hangs
+  straight down. A URDF arm's angles follow each joint's `<axis>` (right-handed). An actuator's `joints`
+  coefficients are its moment arms: a positive actuator output gives `coefficient x output` of joint torque,
+  in the joint's positive sense.
 - **Numbers** may be written as text: a fraction or a square root, `2/3`, `sqrt(2)`, `-sqrt(3)/2`, `1e-3`. Every
   number has a magnitude of at most 1e12, and each physical quantity its own range (below).
 - **Names** (of the study, actuators, designs, problems, figures) have at most 64 letters, digits, `_`, `.` and
@@ -100,13 +105,16 @@ of a study: unknown keys, wrong types and values out of range are then marked as
   rest, read the MFE. A sizing requirement's DME vertices are accelerations from rest (the vertex 0 is holding
   still), so a design sized for a small DME box holds its weight, and its evaluated DME `w_m` is still measured
   from free fall.
-- **Errors**: `actdesign check` and `run` report every problem of a file at once, one line each naming the key
-  path (`actuators[1].limit: expected a positive number, got -1`), and exit with code 2. Names that refer to
-  other entries are checked against the file; joint names, joint counts and joint limits against the arm.
+- **Errors**: `actdesign check` and `run` report the problems of a file one line each, naming the key path
+  (`actuators[1].limit: expected a positive number, got -1`), and exit with code 2. They check in three rounds:
+  the file's keys, types and ranges, every problem at once; then, once those are right, the file against the arm
+  (joint names, counts and limits, the names that refer to other entries, what each figure needs), which stops at
+  its first problem; then whether a solver takes each design problem, every one at once. A file with mistakes of
+  two rounds shows the later round's after the earlier's are mended.
 
 ## A complete example
 
-The study `actdesign init my_study` writes; it runs as it is (`actdesign run my_study.yaml`, about 15 s).
+The study `actdesign init my_study` writes; it runs as it is (`actdesign run my_study.yaml`, a few seconds).
 
 ```yaml
 {example}```

@@ -189,6 +189,26 @@ class _native_stderr:
         return False
 
 
+def _prismatic(joint) -> bool:
+    """Whether a pinocchio joint model is prismatic (its coordinate is a length [m], not an angle)."""
+    return "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
+
+
+def _check_moving_joints(model, tip_frame: str, where: str) -> None:
+    """Every joint left movable is revolute (a study's postures are angles in degrees; a prismatic joint is locked,
+    in metres) and the tip frame moves with at least one of them (``arm.path`` or ``arm.tip_frame`` names the fault)."""
+    for jid in range(1, model.njoints):
+        if _prismatic(model.joints[jid]):
+            j = model.names[jid]
+            raise StudyError("arm.path", f"{where}: joint {j} is prismatic; a study's postures, joint ranges and "
+                                         f"waypoints are angles in degrees, so a prismatic joint must be locked at a "
+                                         f"length (arm.locked_joints: {{{j}: <metres>}}); the Python API "
+                                         "(PinocchioArm) takes it in metres")
+    if model.frames[model.getFrameId(tip_frame)].parentJoint == 0:
+        raise StudyError("arm.tip_frame", f"frame {tip_frame!r} of the {where} is not moved by any joint (it is "
+                                          "fixed to the base); expected a frame on a link the joints move")
+
+
 def _check_joint_limits(model, where: str) -> None:
     """No joint of a URDF model has its lower position limit above its upper one (``arm.path`` names the joint)."""
     for jid in range(1, model.njoints):
@@ -197,8 +217,7 @@ def _check_joint_limits(model, where: str) -> None:
             continue
         lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
         if lo > hi:
-            prismatic = "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
-            shown = f"{lo:g} > upper {hi:g} m" if prismatic else \
+            shown = f"{lo:g} > upper {hi:g} m" if _prismatic(joint) else \
                 f"{lo:g} rad > upper {hi:g} rad ({np.rad2deg(lo):g} > {np.rad2deg(hi):g} deg)"
             raise StudyError("arm.path", f"{where}: joint {model.names[jid]} has crossed limits, <limit> lower "
                                          f"{shown}; expected lower <= upper")
@@ -219,7 +238,7 @@ def _lock_joints(model, locked: dict[str, float], where: str):
         if joint.nq != 1:
             raise StudyError(f"arm.locked_joints.{j}", f"joint {j!r} has {joint.nq} coordinates; only one-coordinate "
                                                        "(revolute or prismatic) joints can be locked")
-        prismatic = "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
+        prismatic = _prismatic(joint)
         value = float(v) if prismatic else float(np.deg2rad(v))
         lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
         if not lo <= value <= hi:
@@ -435,6 +454,7 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
         frames = [f.name for f in model.frames if f.name != "universe"]
         shown = ", ".join(frames[:25]) + (", ..." if len(frames) > 25 else "")
         raise StudyError("arm.tip_frame", f"frame {spec.tip_frame!r} is not in the {where}; frames are {shown}")
+    _check_moving_joints(model, spec.tip_frame, where)
     try:
         arm = PinocchioArm(model, spec.tip_frame, task=spec.task, gravity=np.array(spec.gravity))
     except DesignError as e:
@@ -556,7 +576,7 @@ def _design(arm: Arm, study: Study, i: int, d: DesignSpec, model: StudyMomentArm
             raise StudyError(f"{key}.alignment", f"design {d.name} has actuators whose moment arms change with "
                                                  f"posture ({', '.join(varying)}): their alignment comes from their "
                                                  "paths, tables or models and cannot be overridden")
-        limits = [(d.limits or {}).get(a, _own_limit(by_name[a])) for a in names]
+        limits = _design_limits(study, d, names, key)
         return Design(d.name, _model_design(arm, study, model, names, limits, key), d.c_comp, d.baseline, False,
                       d.description)
     cols = [_column(arm, by_name[a].joints or {}, f"actuators[{[x.name for x in study.actuators].index(a)}].joints")
@@ -570,9 +590,30 @@ def _design(arm: Arm, study: Study, i: int, d: DesignSpec, model: StudyMomentArm
     elif isinstance(d.alignment, dict):
         for a, joints in d.alignment.items():
             cols[names.index(a)] = _column(arm, joints, f"{key}.alignment.{a}")
-    limits = [(d.limits or {}).get(a, _own_limit(by_name[a])) for a in names]
+    limits = _design_limits(study, d, names, key)
     act = _actuation(arm, cols, limits, names, key, [by_name[a].speed_limit for a in names])
     return Design(d.name, act, d.c_comp, d.baseline, False, d.description)
+
+
+def _design_limits(study: Study, d: DesignSpec, names, key: str) -> list[LimitSpec]:
+    """The limit of each of a design's actuators ``names``: the design's, else the actuator's own. A number (a
+    symmetric limit) for an actuator whose own limit is one-sided (a pull-only cable or muscle, lower >= 0, or a
+    push-only one, upper <= 0) is refused: it would silently let it push (pull) too."""
+    by_name = {a.name: a for a in study.actuators}
+    for a, given in (d.limits or {}).items():
+        own = _own_limit(by_name[a])
+        if given.value is None or own.value is not None or own.lower is None or own.upper is None:
+            continue
+        if own.lower >= 0 or own.upper <= 0:
+            unit = "N" if by_name[a].force else "N m"
+            v = f"{given.value:g}"
+            one_sided = f"{{lower: 0, upper: {v}}}" if own.lower >= 0 else f"{{lower: -{v}, upper: 0}}"
+            raise StudyError(f"{key}.limits.{a}", f"{a} is {'pull' if own.lower >= 0 else 'push'}-only (its limit is "
+                                                  f"lower {own.lower:g}, upper {own.upper:g} {unit}), but the number "
+                                                  f"{v} is a symmetric limit [-{v}, {v}] {unit} that would make it "
+                                                  f"push and pull; expected a box: {one_sided} for this design, or "
+                                                  f"{{lower: -{v}, upper: {v}}} if it really is two-sided here")
+    return [(d.limits or {}).get(a, _own_limit(by_name[a])) for a in names]
 
 
 def _conventional(arm: Arm, total: float) -> Design:
@@ -1011,6 +1052,23 @@ def _topology_space(study: Study, p: ProblemSpec, d: Design, total: float, key: 
         raise StudyError(key, str(e)) from None
 
 
+#: Relative difference below which the topologies' weighted totals count as one (the default budget).
+TOTALS_RTOL = 1e-9
+
+
+def _topologies_total(p: ProblemSpec, tops: tuple[Design, ...], key: str) -> float:
+    """The default budget of a topologies problem: the topologies' common total output (each half-range times its
+    budget weight), whatever their order; refused when the totals differ (which budget is fair is the user's call)."""
+    totals = [float(topology_weights(p, d.actuation.names) @ d.actuation.half_range) for d in tops]
+    low, high = min(totals), max(totals)
+    if high - low > TOTALS_RTOL * high:
+        shown = ", ".join(f"{d.name} {t:.6g}" for d, t in zip(tops, totals))
+        raise StudyError(f"{key}.budget", f"no budget is given and the topologies' total outputs (the sum of their "
+                                          f"half-ranges, each times its budget weight) differ: {shown}; expected a "
+                                          "budget, the total output every topology gets")
+    return low
+
+
 def topology_weights(p: ProblemSpec, names) -> np.ndarray:
     """The budget weight of each of ``names`` in problem ``p`` (``budget_weights``, default 1)."""
     return np.array([(p.budget_weights or {}).get(a, 1.0) for a in names], dtype=float)
@@ -1149,9 +1207,7 @@ def _plan_problem(arm: Arm, study: Study, p: ProblemSpec, key: str, by_name: dic
             if a not in named:
                 raise StudyError(f"{key}.budget_weights.{a}", f"actuator {a} is in none of the topologies "
                                                               f"({', '.join(p.topologies or [])})")
-        first_act = tops[0].actuation
-        total = p.budget if p.budget is not None else float(topology_weights(p, first_act.names)
-                                                            @ first_act.half_range)
+        total = p.budget if p.budget is not None else _topologies_total(p, tops, key)
         top_spaces = tuple(_topology_space(study, p, d, total, f"{key}.topologies[{j}]")
                            for j, d in enumerate(tops))
     else:
@@ -1188,6 +1244,11 @@ class RequirementPlan:
     unit: str = ""
     ball: float | None = None  # a ball task set's radius (met as a polygon or polyhedron inside or around it)
     ball_fit: str = "inner"  # inside the ball or around it (BallSpec.fit)
+    # a task-space waypoint path's postures solved at its tip waypoints (W, n) [rad], the initial guess of the IK
+    # (n,) [rad] (None: minimum_jerk's default) and where it came from ("initial", "postures" or "default")
+    joint_waypoints: np.ndarray | None = None
+    ik_initial: np.ndarray | None = None
+    ik_initial_from: str | None = None
 
 
 @dataclass(frozen=True)
@@ -1335,11 +1396,12 @@ def _read_trajectory(path: Path, n_joints: int, key: str, name: str):
 
 
 def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
-                     planar_limits) -> RequirementPlan:
+                     planar_limits, postures_initial: list[float] | None = None) -> RequirementPlan:
     from optimize.sizing import TrajectoryRequirement
-    from optimize.sizing.trajectory import minimum_jerk
+    from optimize.sizing.trajectory import UnreachedWaypoints, minimum_jerk
 
     n, k = arm.n_joints, arm.task_dim
+    solved = None  # a task-space path's (joint waypoints, initial guess, where the guess came from)
     if spec.file is not None:
         p = Path(spec.file)
         traj = _read_trajectory(p if p.is_absolute() else (base_dir or Path.cwd()) / p, n, key, name)
@@ -1354,11 +1416,19 @@ def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
             raise StudyError(f"{key}.space", "task-space waypoints need a translational task (arm.task planar or "
                                              "position), got full")
         points = np.array(spec.waypoints, dtype=float)
+        q0, limits, initial_from = (_ik_start(arm, spec, key, planar_limits, postures_initial) if task
+                                    else (None, None, None))
         try:
             traj = minimum_jerk(points if task else np.deg2rad(points), np.array(spec.durations, dtype=float),
-                                samples=spec.samples, arm=arm if task else None, task_space=task)
+                                samples=spec.samples, arm=arm if task else None, task_space=task, q0=q0,
+                                limits=limits)
+        except UnreachedWaypoints as e:
+            raise StudyError(_unreached_key(key, e), _unreached(arm, name, points, e, planar_limits)) from None
         except DesignError as e:
             raise StudyError(f"{key}.waypoints", f"requirement {name}: {' '.join(str(e).split())}") from None
+        if task:
+            at = np.arange(points.shape[0]) * spec.samples  # the waypoints' samples (segments share their ends)
+            solved = (np.array(traj.q[at], dtype=float), q0, initial_from)
     times = None if traj.times is None else np.asarray(traj.times, dtype=float)
     source = "file" if spec.file is not None else "waypoints"
     check_within_limits(arm, np.asarray(traj.q), key, planar_limits,
@@ -1373,7 +1443,79 @@ def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
             rms_ratio=spec.rms_ratio, speed=spec.speed, name=name)
     except DesignError as e:
         raise StudyError(key, f"requirement {name}: {' '.join(str(e).split())}") from None
-    return RequirementPlan(name, key, "trajectory", req, times, "N m")
+    if solved is None:
+        return RequirementPlan(name, key, "trajectory", req, times, "N m")
+    return RequirementPlan(name, key, "trajectory", req, times, "N m", joint_waypoints=solved[0],
+                           ik_initial=solved[1], ik_initial_from=solved[2])
+
+
+def _ik_start(arm: Arm, spec, key: str, planar_limits,
+              postures_initial: list[float] | None) -> tuple[np.ndarray | None, tuple | None, str]:
+    """The initial guess [rad] of a task-space path's IK (None: the default of
+    :func:`~optimize.sizing.trajectory.minimum_jerk`), the joint limits [rad] it solves within (None: the arm's) and
+    where the guess came from: the trajectory's ``initial``, the study's task_points ``initial``, or the default."""
+    from .postures import _limits_deg
+
+    lo, hi = _limits_deg(arm, planar_limits)
+    limits = (np.deg2rad(lo), np.deg2rad(hi)) if planar_limits else None
+    if spec.initial is not None:
+        given, where, source = spec.initial, f"{key}.initial", "initial"
+    elif postures_initial is not None:
+        given, where, source = postures_initial, "postures", "postures"
+    else:
+        return None, limits, "default"
+    if len(given) != arm.n_joints:
+        raise StudyError(where, f"expected {arm.n_joints} joint angles [deg] (one per joint: "
+                                f"{', '.join(arm.joint_names)}), got {len(given)}")
+    deg = np.array(given, dtype=float)
+    bad = (deg < lo) | (deg > hi)
+    if np.any(bad):
+        j = int(np.argmax(bad))
+        raise StudyError(where, f"the initial guess puts joint {arm.joint_names[j]} at {deg[j]:g} deg, outside its "
+                                f"limits [{lo[j]:g}, {hi[j]:g}] deg; expected angles within the joint limits")
+    return np.deg2rad(deg), limits, source
+
+
+def _postures_initial(study: Study) -> list[float] | None:
+    """The ``initial`` [deg] the task_points sets of the study's postures give, when those that give one give the
+    same (the default initial guess of a task-space trajectory's IK), else None."""
+    from .schema import TaskPointPostures
+
+    given = {tuple(s.initial) for s in study.postures if isinstance(s, TaskPointPostures) and s.initial is not None}
+    return list(given.pop()) if len(given) == 1 else None
+
+
+def _unreached_key(key: str, e) -> str:
+    """The key of the waypoints a task-space path's IK missed: the one waypoint, or all of them."""
+    return f"{key}.waypoints[{e.unmet[0][0]}]" if len(e.unmet) == 1 else f"{key}.waypoints"
+
+
+def _unreached(arm: Arm, name: str, points: np.ndarray, e, planar_limits) -> str:
+    """One line on the tip waypoints no posture within the joint limits reaches, with the limits [deg] and, for a
+    two-link planar arm, where its two elbow branches put the joints."""
+    from optimize.sizing.trajectory import planar_branches
+
+    from .postures import _limits_deg
+
+    lo, hi = _limits_deg(arm, planar_limits)
+    bounded = [j for j in range(arm.n_joints) if np.isfinite(lo[j]) or np.isfinite(hi[j])]
+    shown = "; ".join(f"{arm.joint_names[j]} [{lo[j]:g}, {hi[j]:g}] deg" for j in bounded)
+    limits = f" within the joint limits ({shown})" if bounded else ""
+    parts = []
+    for w, error in e.unmet:
+        text = f"waypoint {w} {np.round(points[w], 6).tolist()} m"
+        branches = planar_branches(arm, points[w]) if isinstance(arm, PlanarArm) and arm.n_joints == 2 else None
+        if branches == []:
+            text += " is out of reach"
+        elif branches:
+            both = " and ".join("(" + ", ".join(f"{v:.4g}" for v in np.rad2deg(q)) + ") deg" for q in branches
+                                if q is not None)
+            text += f" is reached only at {both}, outside the limits"
+        else:
+            text += f" is not reached (tip error {error:.3g} m)"
+        parts.append(text)
+    return (f"requirement {name}: no posture{limits} puts the tip on the waypoints: {'; '.join(parts)}; expected "
+            "tip waypoints within the arm's reach" + (" and joint limits" if bounded else ""))
 
 
 def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict, base_dir: Path | None,
@@ -1385,8 +1527,9 @@ def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict
     names = dict(spec.names())
     plans = [_task_set_plan(arm, study, t, f"{key}.requirements.task_sets[{j}]", names[f"task_sets[{j}].name"],
                             reduced, planar_limits) for j, t in enumerate(spec.task_sets)]
+    postures_initial = _postures_initial(study)
     plans += [_trajectory_plan(arm, t, f"{key}.requirements.trajectories[{j}]", names[f"trajectories[{j}].name"],
-                               base_dir, planar_limits) for j, t in enumerate(spec.trajectories)]
+                               base_dir, planar_limits, postures_initial) for j, t in enumerate(spec.trajectories)]
     candidates = tuple(designs[c] for c in p.candidates)
     used = {a for d in candidates for a in d.actuation.names}
     envelope: bool | tuple[str, ...] = p.envelope if isinstance(p.envelope, bool) else tuple(p.envelope)

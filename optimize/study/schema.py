@@ -950,7 +950,9 @@ class DesignSpec(StrictModel):
         None, description="actuators this design has (default: all of the study's actuators)")
     limits: Annotated[dict[str, Annotated[LimitSpec, BeforeValidator(_design_limit_input)]],
                       BeforeValidator(_mapping(64, what="limits"))] | None = Field(
-        None, description="limits of this design, actuator name -> limit (default: the actuators' limits)")
+        None, description="limits of this design, actuator name -> limit (default: the actuators' limits); a number "
+                          "is symmetric, [-number, number], so an actuator whose own limit is one-sided (a pull-only "
+                          "box with lower >= 0, or push-only with upper <= 0) takes a box {lower, upper} here")
     alignment: AlignmentOverride | None = Field(
         None, description="other coefficients: a full matrix (one row per joint, one column per actuator of this "
                           "design) or actuator -> {joint: coefficient}")
@@ -1229,6 +1231,16 @@ class TrajectorySpec(StrictModel):
                           "positions in metres (space: task, reached by inverse kinematics)")
     space: Annotated[str, BeforeValidator(_choice("joint", "task"))] = Field(
         "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m]")
+    initial: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
+        None, description="space: task only: initial guess [deg] of the inverse kinematics of the first waypoint, one "
+                          "angle per joint within the joint limits (each next waypoint starts from the last "
+                          "solution), which picks the branch, e.g. the knee bent forward or backward; default: the "
+                          "initial of the task_points sets of the study's postures, when those that give one give the "
+                          "same, else 0.1 rad on every joint (past the middle of a URDF joint's limits) and, where "
+                          "that leaves arm.joint_limits, 0.1 rad past the middle of them. Every waypoint is solved "
+                          "within the joint limits (arm.joint_limits, a URDF's limits); one with no posture there is "
+                          "refused",
+        exclude_if=lambda v: v is None)  # left out of the dump when not given: the content hash of a study without it
     durations: Annotated[list[Annotated[float, BeforeValidator(_bounded(1e-3, 1e4, "s"))]],
                          BeforeValidator(_list(999, min_len=1, what="durations"))] | None = Field(
         None, description="duration of each segment between waypoints [s], one fewer than the waypoints")
@@ -1263,9 +1275,12 @@ class TrajectorySpec(StrictModel):
                 problems.append(_keyed("samples", f"{len(self.durations)} segments of {self.samples} samples are "
                                                   f"more than the limit of {MAX_TRAJECTORY_SAMPLES} samples"))
         if self.file is not None:
-            for key in ("durations", "space"):
+            for key in ("durations", "space", "initial"):
                 if key in self.model_fields_set:
                     problems.append(_keyed(key, f"{key} belongs to a waypoint path, not to a trajectory file"))
+        if self.initial is not None and self.file is None and self.space != "task":
+            problems.append(_keyed("initial", "initial is the inverse kinematics' initial guess of tip waypoints "
+                                              "(space: task); joint-space waypoints are the joint angles themselves"))
         _raise_all(problems, self)
         return self
 
@@ -1340,7 +1355,8 @@ class ProblemSpec(StrictModel):
     budget: Budget | None = Field(
         None, description="total output, the sum of the actuators' half-ranges (each times its budget weight), "
                           "held fixed while the limits move (default: the start design's total, weighted the same "
-                          "way, when any limit is free)")
+                          "way, when any limit is free; in kind topologies the total the topologies share, and a "
+                          "problem whose topologies' totals differ must give its budget)")
     budget_weights: Annotated[dict[str, BudgetWeight], BeforeValidator(_mapping(64, what="weights"))] | None = Field(
         None, description="actuator -> cost weight in the budget (default 1 each)")
     limit_bounds: Annotated[dict[str, BoundPair], BeforeValidator(_mapping(64, what="bounds"))] | None = Field(
