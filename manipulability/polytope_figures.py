@@ -3,8 +3,8 @@ r"""Figures of issue 3: exact capability polytopes against the paper's ellipsoid
 * :func:`fig_polytope_ellipses`: the exact 2-D polygon with the paper's ellipse (fixed ``c_comp``), the largest
   scaling of it that fits (``c_comp="inscribed"``) and the maximum-volume inscribed ellipse (MVIE).
 * :func:`fig_polytope_3d`: a 3-D view of an exact polytope (k = 3) with its MVIE and the paper's ellipsoid.
-* :func:`fig_polytopes_3d`: the exact 3-D polytopes of several designs at one posture side by side, each with its
-  inradius ball about the operating point (the worst-direction output ``w_m``), on common axes.
+* :func:`fig_polytopes_3d`: the exact 3-D polytopes of several designs at one posture side by side, each with the
+  largest ball about its operating point inside it (its radius the worst-direction output ``w_m``), on common axes.
 * :func:`fig_protrusion_simplex`: the protrusion of the paper's ellipse over the simplex of limit splits of the
   paper's arm (:math:`L_1 + L_2 + L_3 = 2`): where its indices can be trusted (protrusion :math:`\le 1`).
 * :func:`polytope_figures`: all of them for the paper's arm and pinocchio's 6-dof sample arm, as PNG and SVG.
@@ -38,7 +38,7 @@ from .figures import _payload, fit_title, save_figure, set_title, styled
 from .inscribed import max_volume_inscribed_ellipsoid
 from .paper import BIARTICULAR_ALIGNMENT, PAPER_POSTURE, case1, case2, paper_arm
 from .polytopes import Polytope, capability_polytope
-from .vocabulary import MEASURES, OUTPUT_QUANTITIES, TORQUE_MEASURES, bracket, output_unit
+from .vocabulary import MEASURES, OUTPUT_QUANTITIES, TORQUE_MEASURES, bracket, index_unit, output_unit, unit_tex
 
 __all__ = ["fig_polytope_ellipses", "fig_polytope_3d", "fig_polytopes_3d", "fig_protrusion_simplex", "polytope_figures",
            "protrusion_over_splits"]
@@ -201,7 +201,8 @@ def _sphere_mesh(center: np.ndarray, radius: float, n: int = 24):
 
 
 def _draw_polytope_3d(ax, P: Polytope, color: str, limits: tuple[np.ndarray, float], unit: str) -> None:
-    """One panel: the hull faces of ``P``, its inradius ball about the operating point, common axis limits."""
+    """One panel: the hull faces of ``P``, the largest ball about its operating point inside it (radius
+    ``P.inradius``), common axis limits."""
     faces = [f for f in P.facets() if len(f) >= 3]
     rgb = matplotlib.colors.to_rgb(color)
     ax.add_collection3d(Poly3DCollection(faces, facecolor=(*rgb, 0.16), edgecolor=(*rgb, 0.75), lw=0.4))
@@ -234,10 +235,20 @@ def _draw_arm_3d(ax, skeleton: np.ndarray, paths: Sequence[np.ndarray]) -> None:
     ax.set_title(f"the arm at this posture, {len(paths)} actuator paths", fontsize=9)
 
 
+def _about_words(P: Polytope, quantity: str) -> str:
+    """`` about zero tip force``: where the ball of ``P.inradius`` is centred, in words, where the operating point
+    is zero; `` about the output at zero actuator torque`` elsewhere (the drift under gravity of the DME and IME)."""
+    scale = max(float(np.max(np.abs(P.vertices))), 1e-300)
+    if np.all(np.abs(P.operating_point) <= 1e-12 * scale):
+        return f" about zero {quantity}"
+    return " about the output at zero actuator torque"
+
+
 @styled
 def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payload_mass: float | None = None,
                      title: str | None = None, polytopes: Sequence[Polytope] | None = None,
-                     skeleton: np.ndarray | None = None, paths: Sequence[np.ndarray] = ()) -> Figure:
+                     skeleton: np.ndarray | None = None, paths: Sequence[np.ndarray] = (),
+                     about: str | None = None) -> Figure:
     r"""The exact 3-D capability polytopes of several designs at one posture, side by side on common axes.
 
     Each panel draws the hull of :math:`P = \{y(u) : \underline u \le u \le \overline u\}` (eqs. 12-14 with the
@@ -259,6 +270,10 @@ def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payl
     polytopes : the polytopes already computed, one per case (else computed here).
     skeleton, paths : optionally the arm drawn in a first panel: (K, 3) points [m] joined by a line (base, joints,
         tip) and each actuator's path, a (P, 3) array [m] of its points (origin, via points, insertion).
+    about : where the ball is centred, in words after "radius" (`` about free fall``, the caller's words for the
+        drift under gravity); default `` about zero <quantity>`` where the operating point is zero, else `` about the
+        output at zero actuator torque``. The ball is not the polytope's inscribed ball (its centre is fixed), so its
+        radius is called the radius about that point, not the inradius.
     """
     qv = np.asarray(q, dtype=float)
     if arm.task_dim != 3:
@@ -276,6 +291,8 @@ def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payl
     mid = 0.5 * (allv.min(axis=0) + allv.max(axis=0))
     half = 0.5 * float(np.max(allv.max(axis=0) - allv.min(axis=0)))
     qty, unit = UNITS[measure]
+    size_unit = unit_tex(output_unit(measure, arm.task_dim))
+    volume_unit = unit_tex(index_unit(measure, "w_v", arm.task_dim))  # the cube of the output's unit: (m/s^2)^3
     first = 1 if skeleton is not None else 0
     panels = len(cases) + first
     fig = Figure(figsize=(5.0 * panels, 6.2))  # 3-D panels' titles sit high: the layout is set by hand, below
@@ -285,10 +302,12 @@ def fig_polytopes_3d(arm: Arm, cases: Sequence, q, *, measure: str = "MFE", payl
     for j, (c, P) in enumerate(zip(cases, polytopes)):
         ax = fig.add_subplot(1, panels, first + j + 1, projection="3d")
         _draw_polytope_3d(ax, P, c.color, (mid, half), unit)
-        ax.set_title(f"{c.label}\nworst-direction {qty} (inradius) {P.inradius:.3g} {unit[1:-1]}\n"
-                     f"volume {P.volume:.3g} {unit[1:-1]}³ ($w_v$ = volume / (4π/3) = "
+        words = about if about is not None else _about_words(P, qty)
+        ax.set_title(f"{c.label}\nworst-direction {qty} (radius{words}) {P.inradius:.3g} {size_unit}\n"
+                     f"volume {P.volume:.3g} {volume_unit} ($w_v$ = volume / (4π/3) = "
                      f"{P.volume / (4 * np.pi / 3):.3g}), {len(P.vertices)} vertices", fontsize=9)
-    set_title(fig, title or f"Exact {measure} polytopes in 3-D, ball: largest {qty} in every direction")
+    set_title(fig, title or f"Exact {measure} polytopes in 3-D, ball: largest {qty} in every direction about the "
+                            "operating point")
     return fig
 
 
@@ -297,7 +316,8 @@ def protrusion_over_splits(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     r"""Protrusion of the paper's ellipse for every limit split :math:`L_1 + L_2 + L_3 = total` on a grid.
 
     Returns ``(L, protrusion, w_m_ratio)``: the splits (S, 3) (interior grid points of the simplex with ``steps``
-    divisions), the protrusion (S,) and the paper's :math:`w_m` over the exact inradius (S,).
+    divisions), the protrusion (S,) and the paper's :math:`w_m` over the exact set's (S,): the radius of the largest
+    ball about the operating point inside the set (``Polytope.inradius``).
     """
     A = BIARTICULAR_ALIGNMENT if alignment is None else np.asarray(alignment, dtype=float)
     if A.shape[1] != 3:
@@ -326,8 +346,9 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     .. math::
         \rho(L) = \max_{\|d\| = 1} \frac{h_{\mathcal E_c(L)}(d)}{h_{P(L)}(d)},\qquad L_1 + L_2 + L_3 = total,
 
-    left; right, the paper's :math:`w_m` (shortest semi-axis) over the exact inradius (> 1: the index overstates
-    the smallest output available in every direction).
+    left; right, the paper's :math:`w_m` (shortest semi-axis) over the exact set's (the radius of the largest ball
+    about the operating point inside it; > 1: the index overstates the smallest output available in every
+    direction).
     """
 
     if measure not in UNITS or measure == "velocity":
@@ -344,7 +365,7 @@ def fig_protrusion_simplex(arm: Arm, q, *, measure: str = "MFE", c_comp: float =
     panels = ((axes[0], prot, "protrusion of the paper's ellipse over the exact polygon",
                "protrusion [-] (< 1 inside, 1 touches, > 1 pokes out)",
                "inside the black line the ellipse stays in the exact set: its indices can be trusted"),
-              (axes[1], wm, "paper's $w_m$ (shortest semi-axis) / exact inradius",
+              (axes[1], wm, "paper's $w_m$ (shortest semi-axis) / exact $w_m$ (radius about the operating point)",
                "$w_m$ ratio [-] (> 1: overstates the weakest direction)",
                "inside the black lines $w_m$ overstates the force available in every direction"))
     # Splits with two equal limits lie on the medians of the triangle; there the ellipse exactly touches (a ridge

@@ -19,7 +19,8 @@ class Certificate:
     kind : ``"global"`` (solved as a convex program: the gap bounds the distance to the optimum) or
         ``"local"`` (multi-start IPOPT: a best local optimum).
     duality_gap : absolute gap between Clarabel's primal and dual objectives, or between the upper bound and the value
-        of :mod:`optimize.fast_convex` (``global`` only).
+        of :mod:`optimize.fast_convex` (``global``); for a ``local`` subset search of :mod:`optimize.unheld` stopped
+        with a bound open, that bound less the value (no design of the space does better than value + gap).
     relative_gap : ``duality_gap / max(1, |primal|)`` for Clarabel, ``duality_gap / |value|`` for the fast path.
     starts : number of IPOPT starts (``local`` only); ``starts_at_best`` how many successful starts reached the best
         value to 1e-6 relative; ``failed_starts`` the statuses of the starts that did not succeed.

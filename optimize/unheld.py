@@ -196,7 +196,9 @@ def _searched(first: Solution, sol: Solution, value: float, certified: bool, ope
     if open_bound is not None:
         note = (f"{NOT_CONCAVE}: best of {solved} searched subsets of the postures given up, search stopped with a "
                 f"bound {open_bound:.6g} open")
-        return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate("local", note=note))
+        gap = max(open_bound, value) - value  # no design of the space exceeds the open bound
+        return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate(
+            "local", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300), note=note))
     upper = max(closed_bound, value)
     gap = upper - value
     note = f"the mean counts a posture a design cannot hold as 0; certified by a search of {solved} subsets of the " \

@@ -253,7 +253,7 @@ def test_a_polytope3d_figure_draws_every_design_of_the_run_by_default(urdf_run, 
     q = np.deg2rad([0.0, 30.0, 60.0])
     fig = _figure(run, stem)
     panels = [ax for ax in fig.axes if hasattr(ax, "get_zlabel")]
-    shown = sorted(float(re.search(r"\(inradius\) ([0-9.e+-]+)", ax.get_title())[1]) for ax in panels)
+    shown = sorted(float(re.search(r"\(radius about [^)]*\) ([0-9.e+-]+)", ax.get_title())[1]) for ax in panels)
     exact = sorted(capability_polytope(run.study.arm, d.actuation, q, measure=measure, payload_mass=mp).inradius
                    for d in run.designs)
     np.testing.assert_allclose(shown, exact, rtol=5e-3)  # printed with 3 significant digits

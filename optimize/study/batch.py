@@ -54,7 +54,7 @@ from .output import (
     write_study_dir,
     write_summaries,
 )
-from .recommend import index_unit, unit_totals
+from .recommend import certificate_word, index_unit, share_basis, unit_shares
 from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
@@ -431,7 +431,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
         problems = doc["problems"] if doc else []
         if not problems:
             rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "", "unit": "",
-                         "vs_conventional": ""})
+                         "vs_conventional": "", "certificate": ""})
             continue
         designs = {d["name"]: d for d in doc["designs"]}
         task_dim = int((doc.get("arm") or {}).get("task_dim", 2))
@@ -456,8 +456,22 @@ def summary_rows(report: BatchReport) -> list[dict]:
                              "optimal_split": split,
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
                              "unit": index_unit(measure, index, task_dim) if p["kind"] != "pareto" else "",
-                             "vs_conventional": _ratio(res) if isinstance(res, dict) and torques else ""})
+                             "vs_conventional": _ratio(res) if isinstance(res, dict) and torques else "",
+                             "certificate": _front_certificate(p) if p["kind"] == "pareto" else
+                             certificate_word(res.get("certificate")) if isinstance(res, dict) else ""})
     return rows
+
+
+def _front_certificate(p: dict) -> str:
+    """The certificates of a Pareto front's points in the report's words (:func:`~.recommend.certificate_word`):
+    one word where every point has it, else each word with its count (``5 global, 2 local``)."""
+    points = (p.get("result") or {}).get("points") if isinstance(p.get("result"), dict) else None
+    words = [certificate_word(q.get("certificate")) for q in points or [] if isinstance(q, dict)]
+    words = [w for w in words if w]
+    kinds = list(dict.fromkeys(words))
+    if len(kinds) <= 1:
+        return kinds[0] if kinds else ""
+    return ", ".join(f"{words.count(k)} {k}" for k in kinds)
 
 
 def _best_first(p: dict) -> list[tuple[int, str]]:
@@ -471,17 +485,17 @@ def _best_first(p: dict) -> list[tuple[int, str]]:
 
 
 def _split(d: dict) -> str:
-    """``shoulder 46.7%; elbow 10.9%`` of a design; where it mixes forces [N] and torques [N m], each share is of its
-    own unit's total (a share of N plus N m would mix units)."""
+    """``shoulder 46.7%; elbow 10.9%`` of a design: each actuator's share as the report gives it, of what
+    :func:`~optimize.study.recommend.share_basis` says: of the weighted budget where the design has budget weights
+    (``of the budget``, results.json's ``share``), of its own unit's total where it mixes forces [N] and torques
+    [N m] (``of N``; a share of N plus N m would mix units), else of the total output."""
+    basis = share_basis(d)
+    if basis != "unit":
+        of = " of the budget" if basis == "budget" else ""
+        return "; ".join(f"{a['name']} {100 * a['share']:.1f}%{of}" for a in d["actuators"])
     units = {a["name"]: a.get("unit", d.get("limit_unit", "N m")) for a in d["actuators"]}
-    totals = unit_totals({a["name"]: a["half_range"] for a in d["actuators"]}, units, "N m")
-    if len(totals) == 1:
-        return "; ".join(f"{a['name']} {100 * a['share']:.1f}%" for a in d["actuators"])
-    parts = []
-    for a in d["actuators"]:
-        u = units[a["name"]]
-        parts.append(f"{a['name']} {100 * a['half_range'] / totals[u] if totals[u] else 0:.1f}% of {u}")
-    return "; ".join(parts)
+    shares = unit_shares(list(units), [a["half_range"] for a in d["actuators"]], units)  # as results.json's
+    return "; ".join(f"{a['name']} {100 * f:.1f}% of {units[a['name']]}" for a, f in zip(d["actuators"], shares))
 
 
 def _sizing_rows(p: dict, designs: dict) -> list[dict]:
@@ -496,7 +510,7 @@ def _sizing_rows(p: dict, designs: dict) -> list[dict]:
         rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost" + (" (cheapest)" if k == 0 else ""),
                      "optimal_split": _split(d) if d else "", "value": _num(c.get("cost")),
                      "unit": (res or {}).get("cost_unit", ""),
-                     "vs_conventional": ""})
+                     "vs_conventional": "", "certificate": certificate_word(c.get("certificate"))})
     for name in cands:
         if name not in ranking:
             rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost",
@@ -532,8 +546,10 @@ def _ratio(res: dict) -> str:
     return ""
 
 
+#: The columns of summary.csv; ``certificate`` (global, local or not certified, as the report words it) came last,
+#: after the columns of earlier versions.
 _COLUMNS = ("study", "status", "problem", "objective", "optimal_split", "value", "unit", "vs_conventional", "file",
-            "content_hash", "error")
+            "content_hash", "error", "certificate")
 
 
 def render_summary(report: BatchReport) -> tuple[str, str]:
@@ -551,17 +567,20 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
     md = ["# Batch summary", "",
           f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_partial} partial "
           f"(written, some design problems failed), {n_fail} failed.", "",
-          "| study | status | problem | objective | optimal split (share of total output) | value | × equal split |",
-          "|---|---|---|---|---|---|---|"]
+          "| study | status | problem | objective | optimal split (share of total output) | value | × equal split | "
+          "certificate |",
+          "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         has_report = r["status"] != "failed" and (report.out / r["study"] / "report.md").is_file()
         link = f"[{md_text(r['study'])}]({r['study']}/report.md)" if has_report else md_text(r["study"])
         value = f"{r['value']} {r['unit']}" if r["value"] and r["unit"] else r["value"]
         md.append(f"| {link} | {r['status']} | {md_text(r['problem'])} | {md_text(r['objective'])} | "
-                  f"{md_text(r['optimal_split'])} | {value} | {r['vs_conventional']} |")
+                  f"{md_text(r['optimal_split'])} | {value} | {r['vs_conventional']} | {r.get('certificate', '')} |")
     md += ["", "Values are in the unit after them (a sizing candidate's value is its cost). × equal split: against "
            "the equal-split conventional arm, one joint-torque actuator per joint with the same total output split "
-           "equally between the joints (not a design of the study's own)."]
+           "equally between the joints (not a design of the study's own). Certificate: global (a certified global "
+           "optimum), local (the best local optimum of several starts) or not certified (the best design found, not "
+           "proven the best; the report says why)."]
     troubled = [e for e in report.entries if e.status in ("failed", "partial")]
     if troubled:
         md += ["", "## Errors", "",

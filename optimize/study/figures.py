@@ -44,7 +44,7 @@ from optimize.evaluate import objective_value
 
 from . import plots
 from .muscles import limit_unit
-from .recommend import VANISHED_SHARE, drift_words
+from .recommend import VANISHED_SHARE, drift_words, removed_mask
 from .records import INDEX_NAMES, ProblemOutcome, StudyRun, ime_payload, skipped_postures
 from .resolve import Design, ProblemPlan, ResolvedStudy, weights_of
 from .schema import FigureSpec, SweepPostures
@@ -266,10 +266,12 @@ def _polytope3d_figure(run: StudyRun, spec: FigureSpec) -> Figure:
         return _failed_figure(title, "no set could be drawn: " + "; ".join(failed))
     names = {n for c in cases for n in c.actuation.names}
     skeleton, paths = _skeleton_and_paths(run.study, posture, names)
+    falling = bool(np.any(run.study.arm.posture_data(posture[None, :]).g_task))  # under gravity: about free fall
     return PF.fig_polytopes_3d(run.study.arm, cases, posture, measure=measure, payload_mass=mp,
                                title=title + "".join(f"\nnot drawn: {f}" for f in failed)
                                + (f"\n{left_out}" if left_out else ""), polytopes=polytopes,
-                               skeleton=skeleton if paths else None, paths=paths)
+                               skeleton=skeleton if paths else None, paths=paths,
+                               about=drift_words(falling, measure, "w_m") or None)
 
 
 def _postures_figure(run: StudyRun, spec: FigureSpec) -> Figure:
@@ -468,10 +470,10 @@ def _split_rows(run: StudyRun, problem: str | None = None) -> tuple[list[plots.S
 
 
 def _split_row(label: str, act: Actuation, note: str, weights) -> plots.SplitRow:
-    """The bars of one design: its half-ranges and each actuator's limit to build, ``max(|lower|, |upper|)`` (F_max
-    of a pull-only box [0, F_max])."""
+    """The bars of one design: its half-ranges, each actuator's limit to build, ``max(|lower|, |upper|)`` (F_max
+    of a pull-only box [0, F_max]), and the actuators the optimiser removed, as the report says."""
     return plots.SplitRow(label, list(act.names), np.asarray(act.half_range), note, weights,
-                          np.maximum(np.abs(act.lower), np.abs(act.upper)))
+                          np.maximum(np.abs(act.lower), np.abs(act.upper)), removed_mask(act.half_range))
 
 
 def _moment_arm_text(run: StudyRun, plan: ProblemPlan | None, act: Actuation) -> str:
@@ -557,9 +559,8 @@ def _front_table(run: StudyRun, plan: ProblemPlan, o: ProblemOutcome) -> plots.P
     cols += [f"a({joints[e.joint]}, {names[e.actuator]}) [-]" for e in entries]
     rows, starred = [], False
     for act in designs:
-        total = float(np.sum(act.half_range))
-        cells = ["0" if r <= VANISHED_SHARE * total else f"±{up:.4g}" if lo == -up else f"[{lo:.4g}, {up:.4g}]"
-                 for lo, up, r in zip(act.lower, act.upper, act.half_range)]
+        cells = ["0" if gone else f"±{up:.4g}" if lo == -up else f"[{lo:.4g}, {up:.4g}]"
+                 for lo, up, gone in zip(act.lower, act.upper, removed_mask(act.half_range))]
         for e in entries:
             v = float(act.alignment[e.joint, e.actuator])
             at = min(abs(v - e.low), abs(v - e.high)) <= 1e-5 * max(1.0, abs(e.low), abs(e.high))
@@ -653,14 +654,23 @@ def _traces(run: StudyRun, o: ProblemOutcome, plan: ProblemPlan, r) -> dict:
         ratio = None if rho is None else np.broadcast_to(np.asarray(rho, dtype=float), limits.shape)
         unit = {a: limit_unit(run.study.study, [a]) for a in act.names}
         gone = limits <= VANISHED_SHARE * max(float(limits.sum()), 1e-300)  # "not needed", as the report says
+        many = _one_of_many(act, r.requirement.q, ~gone)
         out[name] = {a: plots.ActuatorTrace(forces[:, j], speeds[:, j],
                                             (0.0, 0.0) if gone[j] else (float(act.lower[j]), float(act.upper[j])),
                                             None if V is None or not r.requirement.speed else float(V[j]),
                                             None if ratio is None else float(ratio[j] * limits[j]),
                                             bool(res.problem.envelope_mask[j]), unit[a],
-                                            "m/s" if unit[a] == "N" else "rad/s")
+                                            "m/s" if unit[a] == "N" else "rad/s", many)
                      for j, a in enumerate(act.names) if a in used}  # an actuator sized to 0 everywhere: none
     return out
+
+
+def _one_of_many(act: Actuation, q: np.ndarray, kept: np.ndarray) -> bool:
+    """Whether the forces of the ``kept`` actuators that realise a motion through the postures ``q`` (T, n) are one
+    split of many: their alignment :math:`A(q)` has a null space at some sample (rank below the number of kept
+    actuators, as with more actuators than joints), so other forces give the same joint torques."""
+    A = np.asarray(act.alignments(q), dtype=float)[:, :, np.asarray(kept, dtype=bool)]  # (T, n, kept)
+    return bool(A.shape[2]) and bool(np.any(np.linalg.matrix_rank(A) < A.shape[2]))
 
 
 def _trajectories(plan: ProblemPlan, spec: FigureSpec) -> list:

@@ -394,7 +394,8 @@ class SplitRow(NamedTuple):
     its actuator ``names`` and ``half_ranges``; a ``note`` printed under the group (the optimal moment arms); the
     budget ``weights`` of its actuators where the shares are of a weighted budget (else None); and each actuator's
     limit to build, ``peaks`` (F_max of a pull-only box), printed under its share: a share can fall while the limit
-    grows."""
+    grows; ``removed`` marks the actuators the optimiser removed (:func:`~.recommend.removed_mask`), printed as
+    "removed" as the report says it, not as the solver's numerical zero."""
 
     label: str
     names: Sequence[str]
@@ -402,6 +403,7 @@ class SplitRow(NamedTuple):
     note: str = ""
     weights: Sequence[float] | None = None
     peaks: np.ndarray | None = None
+    removed: Sequence[bool] | None = None
 
 
 @styled
@@ -417,6 +419,7 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
     notes = [r.note for r in rows]
     weights = [r.weights for r in rows]
     peaks = [None if r.peaks is None else np.asarray(r.peaks, dtype=float) for r in rows]
+    gone = [list(r.removed) if r.removed is not None else [False] * len(r.names) for r in rows]
     problems = [(r.label, r.names, np.asarray(r.half_ranges, dtype=float)
                  * (1.0 if r.weights is None else np.asarray(r.weights, dtype=float))) for r in rows]
     names: list[str] = []
@@ -445,10 +448,12 @@ def fig_split(problems: Sequence[tuple], *, title: str, unit: str | Callable[[Se
         st = series_style(k + 1)
         bars = ax.bar(x + (k - (per_group - 1) / 2) * width, shares, width, color=st["color"], label=a,
                       hatch=None if k + 1 < len(PALETTE) else "//", edgecolor="white", linewidth=0.5)
-        for b, s, (_, acts, _), pk in zip(bars, shares, problems, peaks):
+        for b, s, (_, acts, _), pk, out in zip(bars, shares, problems, peaks, gone):
             if a in acts:  # a zero share is shown: the optimiser removed that actuator
-                v = float(pk[list(acts).index(a)]) if pk is not None else 0.0
-                text = f"{s:.0f}" if pk is None else f"{s:.0f}\n{v:.0f}" if v >= 100 else f"{s:.0f}\n{v:.3g}"
+                i = list(acts).index(a)
+                v = float(pk[i]) if pk is not None else 0.0
+                text = ("0\nremoved" if out[i] else f"{s:.0f}" if pk is None else
+                        f"{s:.0f}\n{v:.0f}" if v >= 100 else f"{s:.0f}\n{v:.3g}")
                 ax.annotate(text, (b.get_x() + b.get_width() / 2, b.get_height()), ha="center", va="bottom",
                             fontsize=7, linespacing=1.0)
         tops.extend(shares)
@@ -570,7 +575,9 @@ def fig_pareto(points: np.ndarray, labels: tuple[str, str], *, references: Seque
 class ActuatorTrace:
     """One actuator of one sized candidate along a trajectory: its force (T,) [``unit``] and speed (T,)
     [``speed_unit``], its box ``(lower, upper)``, its speed limit (None when not sized) and its RMS limit (None).
-    Units: N m and rad/s for a joint-torque actuator, N and m/s for a muscle along a path."""
+    Units: N m and rad/s for a joint-torque actuator, N and m/s for a muscle along a path. ``one_of_many``: the
+    force is one feasible split of many (the candidate's alignment has a null space: more actuators than
+    independent joint torques), else the only one."""
 
     force: np.ndarray
     speed: np.ndarray
@@ -580,6 +587,7 @@ class ActuatorTrace:
     envelope: bool = False
     unit: str = LIMIT_UNIT
     speed_unit: str = "rad/s"
+    one_of_many: bool = False
 
 
 def _units(traces, attr: str) -> str:
@@ -599,8 +607,20 @@ def _grid_axes(fig: Figure, rows: int, cols: int):
     return axes
 
 
-#: The legend of the force that realises a trajectory: with more actuators than joints the torques have many splits.
-FORCE_LABEL = "actuator force realising the motion\n(more actuators than joints: one feasible split of many)"
+#: The legend of the force that realises a trajectory.
+FORCE_LABEL = "actuator force realising the motion"
+#: Added to it where the alignment has a null space (more actuators than joints): the force has many splits.
+ONE_OF_MANY = "more actuators than joints: one feasible split of many"
+
+
+def _force_label(traces: Mapping[str, Mapping[str, ActuatorTrace]]) -> str:
+    """:data:`FORCE_LABEL`, with :data:`ONE_OF_MANY` where a candidate's force is one split of many (naming those
+    candidates where not every one is)."""
+    many = [c for c, row in traces.items() if any(t.one_of_many for t in row.values())]
+    if not many:
+        return FORCE_LABEL
+    who = "" if len(many) == len(traces) else f"{', '.join(many)}: "
+    return f"{FORCE_LABEL}\n({who}{ONE_OF_MANY})"
 
 
 @styled
@@ -611,6 +631,7 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
     the RMS rating where asked (dotted) and the force's own RMS (thin)."""
     candidates = list(traces)
     actuators = _actuators_of(traces)
+    force_label = _force_label(traces)
     fig = Figure(figsize=(min(4.2 * len(candidates) + 1.0, 20.0), 1.7 * len(actuators) + 1.6), layout="constrained")
     axes = _grid_axes(fig, len(actuators), len(candidates))
     for col, c in enumerate(candidates):
@@ -624,7 +645,7 @@ def fig_sizing_torques(times: np.ndarray, xlabel: str, traces: Mapping[str, Mapp
                 ax.axhspan(lo, hi, color=PALETTE[1], alpha=0.08, lw=0)
                 ax.axhline(hi, color=PALETTE[1], ls="--", lw=1.0, label="sized limit (available)")
                 ax.axhline(lo, color=PALETTE[1], ls="--", lw=1.0)
-                ax.plot(times, tr.force, color=PALETTE[2], lw=1.4, label=FORCE_LABEL)
+                ax.plot(times, tr.force, color=PALETTE[2], lw=1.4, label=force_label)
                 rms = float(np.sqrt(np.mean(np.square(tr.force))))
                 ax.axhline(rms, color=PALETTE[3], lw=0.8, label="RMS of the force")
                 if tr.rms_limit is not None:

@@ -29,7 +29,8 @@ from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASUR
 from optimize.sizing.result import PRICE_RTOL, SIZED_TO_ZERO_SHARE
 
 __all__ = ["recommendation", "index_unit", "actuation_moment_arms", "at_bounds_text", "pareto_points", "failed_points",
-           "sizing_limits_text", "binding_text", "NEARLY_VANISHED_SHARE", "RANKING_RTOL"]
+           "sizing_limits_text", "binding_text", "NEARLY_VANISHED_SHARE", "RANKING_RTOL", "removed_mask", "share_basis",
+           "certificate_word", "uncertified_text"]
 
 #: Limits below this share of the total output are an optimiser's zero: the actuator has vanished (the share below
 #: which sizing calls an actuator sized to zero, one value for both).
@@ -46,6 +47,24 @@ SMALL_GAIN = 0.05
 NO_GAIN = 1e-3
 #: A design loses on a measure where its mean is below this ratio to the baseline's.
 LOSS_RATIO = 0.95
+
+
+def removed_mask(half_ranges) -> list[bool]:
+    """Which actuators of a design the optimiser removed: a half-range at most :data:`VANISHED_SHARE` of the sum of
+    the half-ranges is an optimiser's zero (the rule of the report's "removed", for its tables and figures)."""
+    values = [float(r) for r in half_ranges]
+    floor = VANISHED_SHARE * max(sum(values), 1e-300)
+    return [r <= floor for r in values]
+
+
+def share_basis(d: dict) -> str:
+    """What the ``share`` of each actuator of design document ``d`` is of: ``"budget"`` (the weighted budget, where
+    the design has ``budget_weights``), ``"unit"`` (the total in each actuator's own unit, where forces [N] are
+    beside torques [N m]) or ``"total"`` (the total output)."""
+    if d.get("budget_weights"):
+        return "budget"
+    return "unit" if len({a.get("unit") for a in d["actuators"]} - {None}) > 1 else "total"
+
 
 _TRUST = ("trust the exact set: it holds every output the actuator limits allow, while the ellipsoid of eq. (18) "
           "distributes the torques by the pseudo-inverse (and is scaled by c_comp), so with more actuators than joints "
@@ -89,7 +108,7 @@ def _objective_parts(label: str) -> tuple[str, str, str, str]:
 def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
     """(kept limits, removed actuators, nearly vanished actuators) of a design document."""
     kept, removed, small = [], [], []
-    of = " of the budget" if d.get("budget_weights") else ""  # weighted shares: of what the budget counts
+    of = " of the budget" if share_basis(d) == "budget" else ""  # weighted shares: of what the budget counts
     for a in d["actuators"]:
         if a["half_range"] <= 0:
             removed.append(a["name"])
@@ -101,18 +120,27 @@ def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
     return ", ".join(kept), removed, small
 
 
-def _design_lines(d: dict, unit: str, label: str = "Limits") -> list[str]:
+def _design_lines(d: dict, unit: str, label: str = "Limits", without: dict[str, Any] | None = None) -> list[str]:
+    """The limits of design document ``d`` and what to do with its removed and nearly vanished actuators.
+
+    ``without``: the designs compared further down, their words -> the names of the actuators each builds (a fair
+    reference, a topology); where one of them is ``d`` without its nearly vanished actuators, the advice points to
+    that comparison instead of asking for one."""
     limits, removed, small = _limits_text(d, unit)
     L = [f"- {label}: {limits}."]
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
     if small:
-        mixed = len({a.get("unit") for a in d["actuators"]} - {None}) > 1
-        what = ("the weighted budget" if d.get("budget_weights") else
-                "the total in its unit" if mixed else "the total output")
+        what = {"budget": "the weighted budget", "unit": "the total in its unit",
+                "total": "the total output"}[share_basis(d)]
+        faint = {a["name"] for a in d["actuators"] if 0 < a["half_range"] and a["share"] < NEARLY_VANISHED_SHARE}
+        rest = {a["name"] for a in d["actuators"]} - set(removed) - faint
+        compared = next((name for name, acts in (without or {}).items() if set(acts) == rest), None)
+        advice = (f"{compared}, below, is the design without {'them' if len(small) > 1 else 'it'}: compare there"
+                  if compared else "consider a design without them (an optimize problem whose start design leaves "
+                  "them out) and compare")
         L.append(f"- Nearly vanished (below {100 * NEARLY_VANISHED_SHARE:g} % of {what}): "
-                 f"{', '.join(small)}; consider a design without them (an optimize problem whose start design "
-                 "leaves them out) and compare.")
+                 f"{', '.join(small)}; {advice}.")
     if d.get("posture_dependent"):  # the muscles' geometry, not a design choice: over the postures in results.json
         L.append("- Moment arms: A(q) of each actuator's path at every posture (their range over the postures is in "
                  "results.json).")
@@ -188,11 +216,36 @@ def _certificate(c: Any) -> str:
     return str(c.get("kind", ""))
 
 
+def certificate_word(c: Any) -> str:
+    """How sure a certificate document is, in one word as the report says it: ``"global"`` (a certified global
+    optimum), ``"local"`` (a best local optimum of IPOPT's starts), ``"not certified"`` (no starts, a note: a search
+    that could not certify, "best found, not certified"), or ``""`` where there is none."""
+    if not isinstance(c, dict) or not c.get("kind"):
+        return ""
+    if c["kind"] == "local" and c.get("note") and not c.get("starts"):
+        return "not certified"
+    return str(c["kind"])
+
+
+def uncertified_text(c: Any, value: Any) -> str:
+    """A plain sentence for a "best found, not certified" certificate document (:func:`certificate_word`), or ``""``:
+    that a better design may exist and, where the certificate gives the gap to the search's upper bound as data
+    (``duality_gap``, the bound minus ``value``), within how many percent of the best possible the design is."""
+    if certificate_word(c) != "not certified":
+        return ""
+    gap = c.get("duality_gap")
+    if isinstance(gap, (int, float)) and math.isfinite(gap) and isinstance(value, (int, float)) and value > 0:
+        return (f"the design found is within {_num(100 * max(gap, 0.0) / value, 3)} % of the best possible (the "
+                "search's upper bound), but not proven the best")
+    return ("a better design may exist: the optimiser could not prove this one the best (where the note names a bound "
+            "the search left open, no design of this problem exceeds that bound)")
+
+
 def local_certificate_text(c: dict, *, failed: bool = False) -> str:
     """A local certificate document in words: IPOPT's starts (``failed``: and how many failed), its note where it has
     one; a certificate of no starts with a note (a search that could not certify) is "best found, not certified"."""
     note = c.get("note")
-    if note and not c.get("starts"):
+    if certificate_word(c) == "not certified":
         return f"best found, not certified ({note})"
     n_failed = len(c.get("failed_starts") or []) if failed else 0
     extra = f", {n_failed} start{'s' if n_failed > 1 else ''} failed" if n_failed else ""
@@ -269,7 +322,8 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
              "own best split (below).", ""]
     else:
         L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
-    L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`")
+    L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`",
+                       {"the fair reference": ref["actuators"]} if "value" in ref else None)
     bound_lines, geared = _bound_lines(p, d, designs)
     L += bound_lines
     free_text = _free_ranges_text(p, d)
@@ -285,6 +339,9 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     about = about_drift(doc, measure, index)
     L.append(f"- Value: {_with_unit(res.get('value'), unit)} ({measure} {rep} {index}{about}, {over} over {n} postures)"
              + (f"; {cert}" if cert else "") + ".")
+    plain = uncertified_text(res.get("certificate"), res.get("value"))
+    if plain:
+        L.append(f"- **Not certified**: {plain}.")
     gains = [_gain(res.get("value"), res.get("start_value"), f"the start design `{p['start']}`", unit)]
     if ref.get("design") and ref["design"] != p["start"]:
         gains.append(_gain(res.get("value"), ref.get("baseline_value"), f"the baseline `{ref['design']}` as given",
@@ -403,7 +460,9 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
         verdict = f"build topology `{best}`"
     L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): {verdict}.", ""]
     if d:
-        L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT))
+        others = {f"topology `{t}`": [a["name"] for a in _topology_doc(designs, p["name"], t).get("actuators", [])]
+                  for t in ranking if t != best}
+        L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), without=others)
         if d.get("cannot_hold"):
             L.append(_cannot_hold_line(doc, d["cannot_hold"]))
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
@@ -474,8 +533,8 @@ def actuation_moment_arms(act: dict, joints: list[str]) -> str:
     A = act["alignment"]
     if A is None:  # A(q): the paths' moment arms, not coefficients of the design
         return ""
-    floor = VANISHED_SHARE * max(sum(act["half_range"]), 1e-300)  # an optimiser's zero: a removed actuator
-    return _coefficients_text([(name, act["half_range"][j] if act["half_range"][j] > floor else 0.0,
+    gone = removed_mask(act["half_range"])  # an optimiser's zero: a removed actuator
+    return _coefficients_text([(name, 0.0 if gone[j] else act["half_range"][j],
                                 [(joints[i], A[i][j]) for i in range(len(A)) if A[i][j] != 0])
                                for j, name in enumerate(act["names"])])
 
@@ -513,10 +572,10 @@ def geared_up(act: dict, start: dict | None) -> list[tuple[str, float]]:
     names0 = [a["name"] for a in (start or {}).get("actuators") or []]
     if A is None or A0 is None:  # A(q): the paths' moment arms, not design variables
         return []
-    kept = VANISHED_SHARE * max(sum(act["half_range"]), 1e-300)  # an optimiser's zero: a removed actuator
+    gone = removed_mask(act["half_range"])  # an optimiser's zero: a removed actuator
     out = []
     for j, name in enumerate(act["names"]):
-        if name not in names0 or act["half_range"][j] <= kept:
+        if name not in names0 or gone[j]:
             continue
         j0 = names0.index(name)
         norm, norm0 = (math.sqrt(sum(row[c] ** 2 for row in M)) for M, c in ((A, j), (A0, j0)))
@@ -543,15 +602,20 @@ def _removed_at_zero(b: dict) -> bool:
     return b.get("variable") == "limit" and b.get("side") == "lower" and b.get("bound") == 0
 
 
-def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = None) -> str:
+def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = None, *,
+                   removed: bool = False) -> str:
     """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
     bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
-    limit that bound gives is said too. A limit at its lower bound 0 is left out: the optimum removed that actuator,
-    which the texts of removed actuators say, and there is no bound to widen. ``units`` (actuator -> unit) gives
-    each limit its unit."""
+    limit that bound gives is said too. A limit at its lower bound 0 is left out (the optimum removed that actuator,
+    which the texts of removed actuators say, and there is no bound to widen), unless ``removed``: then it is said
+    as ``hamstring limit at its lower bound 0 (removed)``, for a table with a column of the bounds. ``units``
+    (actuator -> unit) gives each limit its unit."""
     out = []
     for b in items or []:
         if _removed_at_zero(b):
+            if removed:
+                unit = f" {units[b['actuator']]}" if units and b.get("actuator") in units else ""
+                out.append(f"{b.get('actuator')} limit at its lower bound 0{unit} (removed)")
             continue
         what = "limit" if b.get("variable") == "limit" else f"{b.get('joint_name')} coefficient"
         unit = f" {units[b['actuator']]}" if what == "limit" and units and b.get("actuator") in units else ""
@@ -603,12 +667,11 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
     for name, i in (("best first objective", 0), ("balanced", k), ("best second objective", len(points) - 1)):
         q = points[i]
         act = q["actuation"]
-        total = sum(act["half_range"]) or 1.0
         shares = point_shares(doc, p, act)
         line = (f"- Point {q['number']} ({name}): {_with_unit(q['a'], units[0])}, {_with_unit(q['b'], units[1])}; "
                 "limits "
-                + ", ".join(f"{n} removed" if r <= VANISHED_SHARE * total else f"{n} {100 * f:.1f} %"
-                            for n, r, f in zip(act["names"], act["half_range"], shares)))
+                + ", ".join(f"{n} removed" if gone else f"{n} {100 * f:.1f} %"
+                            for n, gone, f in zip(act["names"], removed_mask(act["half_range"]), shares)))
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"

@@ -45,6 +45,7 @@ from .recommend import (
     pareto_points,
     point_shares,
     recommendation,
+    removed_mask,
     sizing_limits_text,
     unit_shares,
     unit_totals,
@@ -170,6 +171,9 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
                    wrench=None if req.wrench is None else np.asarray(req.wrench, dtype=float).tolist(),
                    times=None if r.times is None else np.asarray(r.times, dtype=float).tolist(),
                    duration=None if r.times is None else float(r.times[-1] - r.times[0]))
+        if r.joint_waypoints is not None:  # a task-space path only, so that the other requirements keep their bytes
+            doc.update(waypoints_q_deg=np.rad2deg(r.joint_waypoints).tolist(), ik_initial=r.ik_initial_from,
+                       ik_initial_q_deg=None if r.ik_initial is None else np.rad2deg(r.ik_initial).tolist())
     return doc
 
 
@@ -372,8 +376,9 @@ def finite_document(doc: dict) -> dict:
     """``doc`` with every NaN and infinity written as ``null`` on purpose: their paths in ``undefined`` and a note
     that says how many there are and why (results.json never holds a NaN or Infinity token, and never one silently).
 
-    A value is undefined where it is not a number: a ratio against a baseline whose mean is 0 (a polytope with no
-    inradius), an index at a singular posture kept by ``evaluate.singular: error``.
+    A value is undefined where it is not a number: a ratio against a baseline whose mean is 0 (an exact set with no
+    ball about its operating point inside it: w_m 0), an index at a singular posture kept by
+    ``evaluate.singular: error``.
     """
     out, undefined = null_non_finite(doc)
     out["undefined"] = undefined
@@ -563,10 +568,13 @@ def _problem_asked(p: dict) -> str:
 def _indices_tables(doc: dict) -> list[str]:
     """The section "Indices": one table of means and ratios per measure and representation."""
     ev = doc["study"]["definition"]["evaluate"]
+    falls = any(about_drift(doc, m, "w_m") for m in ev["measures"])  # some table is about free fall
     L = ["## Indices", "",
          f"Mean over the {doc['postures']['count']} postures of w_v (volume over the unit ball's, eq. 19: the "
          f"product of the semi-axes; the exact set's area over pi, volume over 4 pi/3), w_m (smallest semi-axis, "
-         f"eq. 20; the exact set's inradius) and w_r (isotropy, eq. 21); × is the ratio to the baseline "
+         f"eq. 20; for the exact set, the radius of the largest ball about zero output inside it"
+         f"{', or about free fall where a table says so' if falls else ''}) and w_r (isotropy, eq. 21); × is the "
+         f"ratio to the baseline "
          f"`{doc['baseline']}`'s mean.", ""]
     for measure in ev["measures"]:
         for rep in ev["representations"]:
@@ -777,10 +785,9 @@ def _point_split_text(act: dict, shares: list[float], units: dict | None = None)
     """The limits of a front point's actuation as the designs table writes them (±u, a box [l, u], or removed where
     the optimiser's limit is a numerical zero), each with its share (:func:`~.recommend.point_shares`) and, where
     ``units`` gives forces beside torques, its unit."""
-    total = sum(act["half_range"]) or 1.0
     parts = []
-    for name, lower, upper, r, f in zip(act["names"], act["lower"], act["upper"], act["half_range"], shares):
-        gone = r <= VANISHED_SHARE * total
+    for name, lower, upper, gone, f in zip(act["names"], act["lower"], act["upper"], removed_mask(act["half_range"]),
+                                           shares):
         parts.append(f"{name} " + _limit_text({"lower": 0.0 if gone else lower, "upper": 0.0 if gone else upper,
                                                "share": f, **({"unit": units[name]} if units and name in units
                                                               else {})}))
@@ -801,7 +808,7 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
     for q in pareto_points(p):
         act = q["actuation"]
         split = _point_split_text(act, point_shares(doc, p, act), actuator_units(doc))
-        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
+        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]), removed=True)
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
                  f"{actuation_moment_arms(act, joints) or '-'} | {bound or '-'} | "
                  f"{_point_certificate(q['certificate'])} |")
