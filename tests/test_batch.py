@@ -289,3 +289,31 @@ def test_a_failed_studys_error_is_kept_whole_for_summary_csv():
     text = "InfeasibleRequirement: " + " ".join(f"candidate c{i} needs EDC at {i}.5 N" for i in range(60))
     assert len(text) > 2 * MAX_SUMMARY_ERROR_CHARS
     assert _one_line(ValueError(text)) == text
+
+
+def test_a_stopped_batch_leaves_no_summary_of_the_folders_it_replaced(tmp_path, monkeypatch):
+    """A hostile tester's SIGTERM after a study's folder was replaced left the earlier batch's summary in place, its
+    values those of the old result. A stopped batch now rewrites the summaries: what finished, and every study it
+    did not finish marked stopped, with no value read from a folder that may hold an earlier result."""
+    import optimize.study.batch as batch
+
+    src = _copy_configs(tmp_path / "cfg", ["optimal_split_ime"])
+    out = tmp_path / "out"
+    run_batch([src], out, jobs=1, reduced=True)
+    before = {r["problem"]: r for r in csv.DictReader((out / "summary.csv").open())}
+    assert before and all(r["status"] == "done" and r["value"] for r in before.values())
+    study = src / "optimal_split_ime.yaml"
+    study.write_text(study.read_text().replace("\nseed: 0\n", "\nseed: 3\n", 1))  # a new content hash
+
+    def stopped(*_args, **_kwargs):
+        raise KeyboardInterrupt
+        yield  # a generator, as the real one
+
+    monkeypatch.setattr(batch, "_run_studies", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        run_batch([src], out, jobs=1, reduced=True)
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert [r["status"] for r in rows] == ["stopped"] and rows[0]["value"] == ""
+    assert "did not finish" in rows[0]["error"] or "stopped before" in rows[0]["error"]
+    md = (out / "summary.md").read_text()
+    assert "1 not finished (the batch was stopped)" in md and "(optimal_split_ime/report.md)" not in md

@@ -67,7 +67,8 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class BatchEntry:
     """What happened to one study of a batch: ``status`` is ``done``, ``partial`` (written, but some of its design
-    problems failed: ``error`` says which and why), ``skipped`` (results current) or ``failed`` (nothing written)."""
+    problems failed: ``error`` says which and why), ``skipped`` (results current), ``failed`` (nothing written) or,
+    in the summary of a batch that was stopped, ``stopped`` (not finished)."""
 
     name: str
     source: str
@@ -364,6 +365,7 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
                         progress(entry, len(entries), total)
         except BaseException:  # Ctrl-C, SIGTERM or a bug here: stop all work now, keep what is finished
             runner.abort()
+            _summarise_stopped(out, studies, entries)
             raise
         runner.close()
     elif dask is not None:
@@ -373,6 +375,23 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     # with their sha256 in the marker, so that a user's later edit is never overwritten
     write_summaries(out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
     return report
+
+
+#: What a stopped batch's summary says of a study it did not finish.
+STOPPED_TEXT = ("the batch stopped before this study finished: its folder, if it has one, holds an earlier result, "
+                "not this file's")
+
+
+def _summarise_stopped(out: Path, studies: list[ResolvedStudy], entries: dict[str, BatchEntry]) -> None:
+    """The summaries of a batch that stopped: what finished, and each study it did not finish marked ``stopped``
+    (so that no summary left from an earlier batch describes folders this one replaced). Best effort: a failure
+    here (a summary the user edited, a full disk) leaves the summaries as they were and the stop goes on."""
+    done = {**{rs.name: BatchEntry(rs.name, rs.source or "", "stopped", rs.content_hash, error=STOPPED_TEXT)
+               for rs in studies}, **entries}
+    report = BatchReport(out, tuple(done[rs.name] for rs in studies))
+    with contextlib.suppress(Exception):
+        csv_text, md_text = render_summary(report)
+        write_summaries(out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
 
 
 def _refuse_reserved_names(studies: list[ResolvedStudy]) -> None:
@@ -427,7 +446,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
     for e in report.entries:
         base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
                 "content_hash": e.content_hash[:16], "error": e.error or ""}
-        doc = _results_of(report.out / e.name) if e.status != "failed" else {}
+        doc = _results_of(report.out / e.name) if e.status not in ("failed", "stopped") else {}
         problems = doc["problems"] if doc else []
         if not problems:
             rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "", "unit": "",
@@ -564,14 +583,16 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
     n_skip = sum(e.status == "skipped" for e in report.entries)
     n_fail = len(report.failed)
     n_partial = len(report.partial)
+    n_stopped = sum(e.status == "stopped" for e in report.entries)
     md = ["# Batch summary", "",
           f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_partial} partial "
-          f"(written, some design problems failed), {n_fail} failed.", "",
+          f"(written, some design problems failed), {n_fail} failed"
+          + (f", {n_stopped} not finished (the batch was stopped)." if n_stopped else "."), "",
           "| study | status | problem | objective | optimal split (share of total output) | value | × equal split | "
           "certificate |",
           "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        has_report = r["status"] != "failed" and (report.out / r["study"] / "report.md").is_file()
+        has_report = r["status"] not in ("failed", "stopped") and (report.out / r["study"] / "report.md").is_file()
         link = f"[{md_text(r['study'])}]({r['study']}/report.md)" if has_report else md_text(r["study"])
         value = f"{r['value']} {r['unit']}" if r["value"] and r["unit"] else r["value"]
         md.append(f"| {link} | {r['status']} | {md_text(r['problem'])} | {md_text(r['objective'])} | "
@@ -581,11 +602,11 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
            "equally between the joints (not a design of the study's own). Certificate: global (a certified global "
            "optimum), local (the best local optimum of several starts) or not certified (the best design found, not "
            "proven the best; the report says why)."]
-    troubled = [e for e in report.entries if e.status in ("failed", "partial")]
+    troubled = [e for e in report.entries if e.status in ("failed", "partial", "stopped")]
     if troubled:
         md += ["", "## Errors", "",
-               "Each failed study (nothing written) and each partial one (written without the design problems "
-               "that failed), with its error.", ""]
+               "Each failed study (nothing written), each partial one (written without the design problems "
+               "that failed) and each the stopped batch did not finish, with its error.", ""]
         md += [f"- `{md_text(e.name)}` ({md_text(Path(e.source).name)}), {e.status}: "
                f"{md_text(e.error or 'no error text', MAX_SUMMARY_ERROR_CHARS)}"
                + (" (the whole text is in summary.csv)" if len(" ".join((e.error or "").split()))
