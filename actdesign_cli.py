@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 
 __all__ = ["main"]
 
@@ -34,4 +35,23 @@ def main() -> int:
     if signal.SIGINT in previous:
         handler = previous[signal.SIGINT]
         signal.signal(signal.SIGINT, signal.SIG_DFL if handler is None else handler)  # None: a handler set from C
-    return run()
+    code = run()
+    # the command has done its work and said so: a signal while the interpreter shuts down (a few tenths of a
+    # second of workers and atexit hooks) ends it with the command's own exit code, not the signal's without a word
+    finished = _finished(code)
+    for s in STARTUP_SIGNALS:
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, finished)
+    return code
+
+
+def _finished(code: int):
+    """A handler that flushes the standard streams and ends the process with ``code``."""
+    def handler(_signum: int, _frame) -> None:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # closed or broken: nothing more can be said on it
+                pass
+        os._exit(code)
+    return handler

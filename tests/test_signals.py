@@ -238,3 +238,21 @@ sys.exit(actdesign_cli.main())
         f"actdesign: {'interrupted (Ctrl-C)' if sig == signal.SIGINT else f'terminated ({sig.name})'} while "
         "starting: nothing was written"]
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_after_the_command_finished_keeps_its_exit_code(sig):
+    """A hostile tester's SIGTERM that landed after `run` had written its result and said so, while the interpreter
+    shut down, ended it with 143 and no word. The signal is sent here right after the command returns."""
+    script = f"""
+import os, signal, sys, time
+import actdesign_cli
+code = actdesign_cli.main()
+os.kill(os.getpid(), {int(sig)})
+time.sleep(5)
+sys.exit(99)
+"""
+    proc = subprocess.run([sys.executable, "-c", script, "--version"], capture_output=True, text=True, env=cli_env(),
+                          timeout=60)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert proc.stdout.startswith("actdesign ") and proc.stderr == ""
