@@ -243,3 +243,16 @@ def test_a_planar_arm_refuses_magnitudes_it_cannot_represent(lengths, masses, gr
     with pytest.raises(ValueDomainError, match=words) as err:
         PlanarArm(lengths, masses, gravity=gravity)
     assert "\n" not in str(err.value)
+
+
+def test_a_planar_arm_of_more_links_than_its_dynamics_can_hold_is_refused():
+    """A hostile tester's 200-link PlanarArm grew to 12.7 GB in its n^4 dynamics tensors; the cap is refused in one
+    line, and an arm at the cap still has a symmetric positive definite mass matrix."""
+    from manipulability.arms.planar import MAX_LINKS
+    from manipulability.errors import ValueDomainError
+
+    with pytest.raises(ValueDomainError, match=f"at most {MAX_LINKS} links .* got {MAX_LINKS + 1}"):
+        PlanarArm(np.ones(MAX_LINKS + 1), np.ones(MAX_LINKS + 1))
+    M = PlanarArm(np.ones(MAX_LINKS), np.ones(MAX_LINKS)).posture_data(np.full((1, MAX_LINKS), 0.05)).M[0]
+    np.testing.assert_allclose(M, M.T, atol=1e-9 * np.abs(M).max())
+    assert np.linalg.eigvalsh(M).min() > 0

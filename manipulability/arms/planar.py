@@ -9,7 +9,8 @@ from .._validate import real_array, real_scalar, short_repr
 from ..errors import ShapeError, ValueDomainError
 from .base import Arm, PostureData
 
-__all__ = ["PlanarArm", "LENGTH_RANGE", "MASS_RANGE", "GRAVITY_MAX", "MAX_LENGTH_SPREAD", "MAX_MASS_SPREAD"]
+__all__ = ["PlanarArm", "LENGTH_RANGE", "MASS_RANGE", "GRAVITY_MAX", "MAX_LENGTH_SPREAD", "MAX_MASS_SPREAD",
+           "MAX_LINKS"]
 
 #: The link lengths and masses a planar arm may have, and the largest gravity, in any consistent units (a test
 #: gives the arm in mm): beyond them the mass matrix and the Jacobian lose their precision (a 1e-300 m link makes
@@ -22,6 +23,9 @@ GRAVITY_MAX = 1e6
 #: exact DME sets lose their precision).
 MAX_LENGTH_SPREAD = 1e3
 MAX_MASS_SPREAD = 1e4
+#: Most links a planar arm may have: its dynamics tensors (``_tensors``) hold n^4 numbers (134 MB at 64 links; 200
+#: links had taken 12.7 GB and minutes). A study file allows fewer (``MAX_URDF_JOINTS``, 32 links of a planar arm).
+MAX_LINKS = 64
 
 
 class PlanarArm(Arm):
@@ -51,6 +55,9 @@ class PlanarArm(Arm):
         masses = np.atleast_1d(real_array(masses, "masses", finite=False, what="link masses [kg]"))
         if lengths.ndim != 1 or lengths.size == 0:
             raise ShapeError(f"lengths must be a non-empty 1-D array (one per link), got shape {lengths.shape}")
+        if lengths.size > MAX_LINKS:
+            raise ValueDomainError(f"a PlanarArm has at most {MAX_LINKS} links (its dynamics grow as the fourth power "
+                                   f"of their number), got {lengths.size}; for a longer chain build a PinocchioArm")
         for name, arr in (("lengths", lengths), ("masses", masses)):
             if name == "masses" and masses.shape != lengths.shape:
                 raise ShapeError(f"masses must have {lengths.size} entries (one per link, as many as lengths), got "
