@@ -435,7 +435,8 @@ class DesignSpace:
         i = int(np.searchsorted(-tot, -self.budget, side="left"))  # first breakpoint with total <= budget
         if i == 0:
             # left of the first break the components with an upper bound sit on it and the others are free
-            lam = bps[0] - (self.budget - tot[0]) / float(w[~fin] @ w[~fin])
+            free = float(w[~fin] @ w[~fin])  # 0 where every group has an upper bound: it sits on them all
+            lam = bps[0] - (self.budget - tot[0]) / free if free > 0 else bps[0]
         elif i == bps.size:
             lam = bps[-1]  # cannot happen for a feasible budget: the totals reach the lower bounds' sum
         else:

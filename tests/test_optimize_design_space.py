@@ -119,3 +119,21 @@ def test_projection_is_the_euclidean_projection():
         np.testing.assert_allclose(space.project_limits(x), want, atol=1e-7)
         checked += 1
     assert checked == 120
+
+
+def test_a_space_whose_every_limit_is_pinned_solves_without_a_numpy_warning():
+    """Every limit held at one value by its bounds (lower == upper, on the budget): the projection divided 0 by 0
+    (a RuntimeWarning a hostile tester saw printed), though the answer was right: the pinned design itself."""
+    import warnings
+
+    from manipulability import PlanarArm
+    from optimize import Objective, optimize_design
+
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    space = DesignSpace(Actuation(np.array([[1.0, 0, 1], [0, 1, 1]]), [1.0, 1.0, 1.0]), budget=3.0,
+                        limit_bounds=([1.0] * 3, [1.0] * 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = optimize_design(arm, space, np.radians([[30, 60], [30, 90]]),
+                              Objective("MFE", "w_m", "polytope", "mean"), evaluate=False)
+    np.testing.assert_allclose(res.half_range, [1.0, 1.0, 1.0], rtol=1e-12)
