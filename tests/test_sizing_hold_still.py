@@ -59,3 +59,19 @@ def test_a_dme_box_of_a_redundant_arm_is_sized_to_hold_the_arm_still():
     for p in range(len(Q)):  # an effort within the sized limits holds the arm still at every posture
         held = linprog(np.zeros(5), A_eq=A, b_eq=data.gravity[p], bounds=[(-x, x) for x in L], method="highs")
         assert held.status == 0, p
+
+
+def test_a_force_the_stretched_arm_takes_on_its_structure_is_not_called_zero():
+    """A hostile tester's 2 N along a stretched, weightless arm (q = 0) needs no joint torque: the refusal said
+    "every required output is 0". It now says what is so: the outputs need no joint torque there."""
+    from optimize.sizing.problem import InfeasibleRequirement
+
+    arm = PlanarArm([1.0, 1.0], [1.0, 0.5])
+    assert np.allclose(arm.posture_data(np.zeros((1, 2))).J[0].T @ [2.0, 0.0], 0.0)  # J^T f = 0 along the arm
+    with pytest.raises(InfeasibleRequirement, match="need no joint torque at these postures") as e:
+        size_actuators(arm, Actuation(np.eye(2), np.ones(2)),
+                       TaskSetRequirement("MFE", np.zeros((1, 2)), np.array([[2.0, 0.0]])))
+    assert "every required output is 0" not in str(e.value)
+    with pytest.raises(InfeasibleRequirement, match="every required output is 0"):
+        size_actuators(arm, Actuation(np.eye(2), np.ones(2)),
+                       TaskSetRequirement("MFE", np.radians([[30, 60]]), np.zeros((1, 2))))

@@ -257,8 +257,12 @@ def sizing_problem(arm: Arm, start: Actuation, requirements, *, cost=None, speed
     for i, req in enumerate(reqs):
         builder.add(i, req)
     if builder._torque == 0 and not any(_needs_speeds(r) for r in reqs):  # no torque noted by any requirement
-        raise InfeasibleRequirement(f"{NOTHING_REQUIRED} (every required output is 0 and nothing weighs on the arm), "
-                                    "so they size nothing; give the outputs the design must reach")
+        asked = any(np.any(r.vertices != 0) for r in reqs if isinstance(r, TaskSetRequirement))
+        why = ("the outputs required need no joint torque at these postures (the arm's structure takes them, as a "
+               "force along a stretched arm) and nothing weighs on the arm" if asked else
+               "every required output is 0 and nothing weighs on the arm")
+        raise InfeasibleRequirement(f"{NOTHING_REQUIRED} ({why}), so they size nothing; give the outputs the design "
+                                    "must reach" + (" at postures where they load the joints" if asked else ""))
     floor, floor_at = builder.speed_floor()
     problem = SizingProblem(
         arm, start, reqs, names, lo_shape, hi_shape, cost_v, speed_cost_v, lbounds, sbounds, sized, fixed_speeds,
