@@ -192,3 +192,11 @@ def test_non_string_key_refused_by_schema(tmp_path):
 
 def test_complex_key_refused(tmp_path):
     _refused("? [a, b]\n: 1\n", tmp_path, "key must be a plain name")
+
+
+def test_a_document_too_large_without_aliases_is_not_called_an_alias_bomb(tmp_path):
+    """A hostile tester's 100000 postures written out (no alias) were refused as "through aliases; (alias bomb?)"."""
+    e = _refused("name: big\npostures: {type: list, angles: [" + ", ".join(["[30, 60]"] * 70000) + "]}\n", tmp_path,
+                 "more than")
+    assert "alias" not in str(e) and "more than 200000 values (at postures.angles)" in str(e)
+    assert "at most 20000 postures" in str(e)

@@ -103,6 +103,7 @@ def _check_nodes(root: yaml.Node) -> None:
     """Walk the composed node graph once: tags, keys, duplicates, recursion and the alias-expanded size."""
     size: dict[int, int] = {}
     active: set[int] = set()
+    shared = [False]
     # iterative post-order walk: (node, path, children_done)
     stack: list[tuple[yaml.Node, list, bool]] = [(root, [], False)]
     while stack:
@@ -112,10 +113,15 @@ def _check_nodes(root: yaml.Node) -> None:
             active.discard(nid)
             size[nid] = 1 + sum(size[id(k)] for k in _children(node))
             if size[nid] > MAX_NODES:
+                where = _key_text(path)
                 raise StudyError("", f"the document expands to more than {MAX_NODES} values through aliases; "
-                                     "refused (alias bomb?)")
+                                     "refused (alias bomb?)" if shared[0] else
+                                 f"the document holds more than {MAX_NODES} values (at {where}); a study needs far "
+                                 "fewer: a posture list holds at most 20000 postures, and a sweep, grid or random "
+                                 "set describes many in a few lines")
             continue
         if nid in size:
+            shared[0] = True  # a node reached twice: an alias
             continue
         if nid in active:
             raise StudyError(_key_text(path), "a recursive alias (a structure that contains itself) is not allowed")
