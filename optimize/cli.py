@@ -385,7 +385,12 @@ def main(argv=None) -> int:
         _report(e, debug, prefix="study failed: ")
         return EXIT_FAILED
     except Exception as e:  # noqa: BLE001 - a run failed in an unforeseen way: one line, exit 1
-        _report(e, debug, prefix=f"study failed ({type(e).__name__}): ")
+        if isinstance(e, OSError):  # a full disk, a quota, a folder that went away: which file, what was kept
+            where = f" ({printable(os.fsdecode(e.filename))})" if e.filename else ""
+            _report(e, debug, prefix="study failed: ", text=f"{e.strerror or type(e).__name__}{where}; "
+                                                            f"{_stopped_text(args.command, e)}")
+        else:
+            _report(e, debug, prefix=f"study failed ({type(e).__name__}): ")
         return EXIT_FAILED
 
 
@@ -395,10 +400,10 @@ def _print_error(e: StudyError) -> None:
     print("\n".join([f"actdesign: {lines[0]}", *lines[1:]]), file=sys.stderr)
 
 
-def _report(e: BaseException, debug: bool, prefix: str = "") -> None:
+def _report(e: BaseException, debug: bool, prefix: str = "", text: str | None = None) -> None:
     if debug:
         traceback.print_exception(e, file=sys.stderr)
-    text = " ".join(str(e).split()) or type(e).__name__
+    text = text or " ".join(str(e).split()) or type(e).__name__
     print(f"actdesign: {prefix}{text}", file=sys.stderr)
 
 

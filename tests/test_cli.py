@@ -389,3 +389,33 @@ def test_a_ctrl_c_while_the_command_reads_its_arguments_ends_in_one_line(monkeyp
     monkeypatch.setattr(cli, "_parser", interrupted)
     assert cli.main(["check", "x.yaml"]) == 130
     assert capsys.readouterr().err == "actdesign: interrupted (Ctrl-C) while starting: nothing was written\n"
+
+
+def _file_size_cap(limit: int):
+    def cap():
+        import resource
+        import signal
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the cap then fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return cap
+
+
+def test_a_write_that_fails_says_so_and_keeps_the_earlier_result(tmp_path, monkeypatch):
+    """A hostile tester's full disk (a file-size cap here): "study failed (OSError): [Errno 27] File too large", no
+    word of what was kept. Now one line names the failure and says the earlier result is kept, which it is."""
+    study = tmp_path / "s.yaml"
+    monkeypatch.chdir(tmp_path)
+    assert main(["init", "s"]) == 0
+    out = tmp_path / "out"
+    first = subprocess.run(ACTDESIGN + ["run", str(study), "--out", str(out), "--no-figures"], capture_output=True,
+                           text=True, env=_env(), timeout=300)
+    assert first.returncode == 0, first.stderr
+    before = (out / "results.json").read_bytes()
+    study.write_text(study.read_text().replace("seed: 0", "seed: 1", 1))
+    proc = subprocess.run(ACTDESIGN + ["run", str(study), "--out", str(out), "--no-figures"], capture_output=True,
+                          text=True, env=_env(), timeout=300, preexec_fn=_file_size_cap(4096))
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("actdesign: study failed: File too large") and "Traceback" not in proc.stderr
+    assert "an earlier result of it is kept" in proc.stderr
+    assert (out / "results.json").read_bytes() == before
