@@ -392,3 +392,21 @@ def test_a_urdf_joint_about_no_axis_or_placed_beyond_range_is_refused(tmp_path, 
     (tmp_path / "chain.urdf").write_text(_chain(2).replace(old, new, 1))
     _refused(_actdesign(["check", str(_study(tmp_path, URDF_STUDY.format(path="chain.urdf")))], tmp_path),
              "arm.path", "chain.urdf", expected)
+
+
+def test_a_xacro_file_is_refused_with_how_to_expand_it(tmp_path):
+    """A hostile tester's xacro read "Unable to parse component [${L}] to a double", no word of xacro."""
+    xacro = _chain(2).replace('<origin xyz="0.1 0 0"/>', '<origin xyz="${L} 0 0"/>', 1).replace(
+        '<robot name="chain">', '<robot name="chain" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                                '<xacro:property name="L" value="0.1"/>')
+    (tmp_path / "chain.urdf").write_text(xacro)
+    _refused(_actdesign(["check", str(_study(tmp_path, URDF_STUDY.format(path="chain.urdf")))], tmp_path),
+             "arm.path", "chain.urdf is a xacro file", "expand it first (xacro model.urdf.xacro > model.urdf)")
+
+
+def test_a_tip_frame_no_joint_moves_is_refused(tmp_path):
+    """A hostile tester's tip_frame on the base ran with every index 0 or n/a, exit 0."""
+    (tmp_path / "chain.urdf").write_text(_chain(2))
+    study = URDF_STUDY.format(path="chain.urdf").replace("tip_frame: link2", "tip_frame: link0")
+    _refused(_actdesign(["check", str(_study(tmp_path, study))], tmp_path), "arm.tip_frame",
+             "frame 'link0'", "is not moved by any joint")

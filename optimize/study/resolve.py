@@ -354,8 +354,13 @@ def _urdf_model(urdf_xml: str, where: str):
     """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off).
 
     urdfdom also reports some errors without failing (an inertial it cannot read leaves its link massless): those
-    are refused as well, with urdfdom's message."""
+    are refused as well, with urdfdom's message. A xacro file (``${...}`` or ``xacro:`` elements) is refused before
+    it is parsed, saying to expand it."""
     check_urdf_size(urdf_xml, where)
+    if "${" in urdf_xml or "<xacro:" in urdf_xml:
+        raise StudyError("arm.path", f"{where} is a xacro file (it has ${{...}} expressions or <xacro:...> elements), "
+                                     "not a URDF; expand it first (xacro model.urdf.xacro > model.urdf) and give "
+                                     "the expanded file")
     try:
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
             model = pin.buildModelFromXML(urdf_xml)
