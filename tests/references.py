@@ -6,8 +6,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull
+from scipy.optimize import linprog, minimize
+from scipy.spatial import ConvexHull, QhullError
 
 from manipulability import Actuation, PinocchioArm, PlanarArm
 
@@ -143,3 +143,42 @@ def match_rows(H1, H2) -> float:
 
 
 # -- the references agree with each other ------------------------------------------------------------------------
+
+
+# -- a mean of the exact force set's w_m clamped at 0 (postures a design cannot hold count 0) ------------------------
+#: The paper's bi-articular alignment (shoulder, elbow, bi-articular) and the unit torque box's 8 corners.
+BIART_2 = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+BOX_CORNERS_3 = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
+
+
+def clamped_mean_wm(arm: PlanarArm, q: np.ndarray, r: np.ndarray) -> float:
+    """The mean over postures ``q`` of a 2-link arm's exact force set's w_m for half-ranges ``r`` of
+    :data:`BIART_2`, clamped at 0 as the library reports it: each polygon the hull of the torque box's corners mapped
+    by J^-T (scipy ConvexHull), its distance from zero force to the nearest edge."""
+    total = 0.0
+    for qi in q:
+        J = arm.jacobian(qi[None])[0]
+        g = arm.gravity_torque(qi[None])[0]
+        forces = np.linalg.solve(J.T, ((BOX_CORNERS_3 * r) @ BIART_2.T - g).T).T  # J^T f = A u - G
+        try:
+            hull = ConvexHull(forces)
+        except QhullError:  # a flat set (an actuator at 0 on the grid's edge): no inradius
+            continue
+        total += max(0.0, float(np.min(-hull.equations[:, 2])))  # distance from f = 0 to the nearest edge
+    return total / len(q)
+
+
+def best_clamped_mean_wm(arm: PlanarArm, q: np.ndarray, budget: float) -> float:
+    """The best :func:`clamped_mean_wm` on the budget simplex: a 61-point grid, its best 4 polished by
+    Nelder-Mead."""
+    def value(xy):
+        r = np.array([xy[0], xy[1], budget - xy[0] - xy[1]])
+        return clamped_mean_wm(arm, q, r) if np.all(r >= 0) else -1.0
+
+    grid = np.linspace(0.0, budget, 61)
+    points = sorted(((value((x, y)), (x, y)) for x in grid for y in grid if x + y <= budget), reverse=True)[:4]
+    best = points[0][0]
+    for _, xy in points:
+        out = minimize(lambda v: -value(v), xy, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12})
+        best = max(best, -out.fun)
+    return best

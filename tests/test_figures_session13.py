@@ -20,14 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from cli_support import run_yaml_study, study_figure  # noqa: E402
 from matplotlib.patches import Polygon
 
 from manipulability.polytopes import capability_polytope
-from optimize.study.figures import MAX_BINDING_NAMED, build_figure
+from optimize.study.figures import MAX_BINDING_NAMED
 from optimize.study.loader import load_study
 from optimize.study.plots import STYLE, SplitRow, fig_split
-from optimize.study.runner import run_study
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -97,18 +96,6 @@ URDF = {
 }
 
 
-def _run(tmp_path, study: dict, name: str = "figure_study"):
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump({"name": name, **study}, sort_keys=False))
-    return run_study(load_study(path))
-
-
-def _figure(run, stem: str):
-    spec = next(s for s in run.study.study.figures if s.stem == stem)
-    fig = build_figure(run, spec)
-    FigureCanvasAgg(fig)
-    fig.canvas.draw()
-    return fig
 
 
 # -- the binding figure ------------------------------------------------------------------------------------------------
@@ -132,10 +119,10 @@ _BINDING_LINE = re.compile(r"\((?P<angles>[^()]*) deg\): (?P<actuators>.*)$")
 def test_a_binding_posture_names_every_actuator_at_its_limit_there(tmp_path, angles):
     """Several vertices (of one or two requirements) bind at one posture, each with other actuators at their limit:
     the posture's legend line names all of them, and its angles read back as the study file's."""
-    run = _run(tmp_path, {**FINGER, "postures": {"type": "list", "angles": angles},
+    run = run_yaml_study(tmp_path, {**FINGER, "postures": {"type": "list", "angles": angles},
                           "figures": [{"kind": "binding", "name": "binding"}]})
     sizing = next(o for o in run.outcomes if o.kind == "sizing").sizing
-    fig = _figure(run, "binding")
+    fig = study_figure(run, "binding")
     merged = 0
     for ax in fig.axes:
         res = sizing.results[ax.get_title()]
@@ -180,18 +167,18 @@ def _same_vertices(a: np.ndarray, b: np.ndarray) -> bool:
 
 def test_a_capability_figure_draws_every_design_of_the_run_by_default(tmp_path):
     """No ``designs``: the exact force set of each design of the run (references and the optimum) is drawn once."""
-    run = _run(tmp_path, {**PAPER, "figures": [{"kind": "capability", "name": "force", "measure": "MFE",
+    run = run_yaml_study(tmp_path, {**PAPER, "figures": [{"kind": "capability", "name": "force", "measure": "MFE",
                                                 "posture": [30, 90]},
                                                {"kind": "postures", "name": "shapes", "measure": "MFE",
                                                 "postures": [[30, 120], [30, 60]]}]})
     assert any(d.name.startswith("optimum_") for d in run.designs)
     q = np.deg2rad([30.0, 90.0])
-    polygons = _polygons(_figure(run, "force"))
+    polygons = _polygons(study_figure(run, "force"))
     assert len(polygons) == len(run.designs)
     for d in run.designs:
         exact = capability_polytope(run.study.arm, d.actuation, q, measure="MFE").vertices
         assert sum(_same_vertices(exact, p) for p in polygons) == 1, d.name
-    shapes = _figure(run, "shapes")
+    shapes = study_figure(run, "shapes")
     assert len([ax for ax in shapes.axes if ax.get_title()]) == len(run.designs)  # one panel per design (one row)
 
 
@@ -202,7 +189,7 @@ def many_designs_run(tmp_path_factory):
                for k in range(10)]
     problems = [{**PAPER["optimize"][0], "start": "d0"},
                 {"name": "best_w_v", "start": "d1", "budget": 2, "objective": {"measure": "MFE", "index": "w_v"}}]
-    return _run(tmp_path_factory.mktemp("many"), {
+    return run_yaml_study(tmp_path_factory.mktemp("many"), {
         **PAPER, "designs": [PAPER["designs"][0], *designs], "optimize": problems,
         "figures": [{"kind": "capability", "name": "force", "measure": "MFE", "posture": [30, 90]},
                     {"kind": "indices", "name": "indices", "measure": "MFE"}]})
@@ -212,7 +199,7 @@ def test_a_capability_figure_with_more_designs_than_panels_names_those_left_out(
     """Twelve panels are drawn, and the title names the rest."""
     run = many_designs_run
     assert len(run.designs) > 12
-    fig = _figure(run, "force")
+    fig = study_figure(run, "force")
     polygons = _polygons(fig)
     assert len(polygons) == 12
     q = np.deg2rad([30.0, 90.0])
@@ -228,7 +215,7 @@ def test_a_capability_figure_with_more_designs_than_panels_names_those_left_out(
 def test_an_indices_figure_of_more_designs_than_the_papers_figures_draws_every_one(many_designs_run):
     """The paper's Figs. 7-9 take 12 designs; with more, the sweep is drawn with a line of w_m per design."""
     run = many_designs_run
-    fig = _figure(run, "indices")
+    fig = study_figure(run, "indices")
     drawn = [np.asarray(line.get_ydata(), dtype=float) for ax in fig.axes for line in ax.get_lines()]
     x = np.rad2deg(run.study.q[:, 1])
     for d in run.designs:
@@ -238,7 +225,7 @@ def test_an_indices_figure_of_more_designs_than_the_papers_figures_draws_every_o
 
 @pytest.fixture(scope="module")
 def urdf_run(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("urdf"), {**URDF, "figures": [
+    return run_yaml_study(tmp_path_factory.mktemp("urdf"), {**URDF, "figures": [
         {"kind": "polytope3d", "name": "force3d", "measure": "MFE", "posture": [0, 30, 60]},
         {"kind": "polytope3d", "name": "payload3d", "measure": "IME", "posture": [0, 30, 60]},
         {"kind": "indices", "name": "indices_ime", "measure": "IME"}]})
@@ -251,7 +238,7 @@ def test_a_polytope3d_figure_draws_every_design_of_the_run_by_default(urdf_run, 
     run = urdf_run
     assert any(d.name.startswith("optimum_") for d in run.designs)
     q = np.deg2rad([0.0, 30.0, 60.0])
-    fig = _figure(run, stem)
+    fig = study_figure(run, stem)
     panels = [ax for ax in fig.axes if hasattr(ax, "get_zlabel")]
     shown = sorted(float(re.search(r"\(radius about [^)]*\) ([0-9.e+-]+)", ax.get_title())[1]) for ax in panels)
     exact = sorted(capability_polytope(run.study.arm, d.actuation, q, measure=measure, payload_mass=mp).inradius
@@ -265,7 +252,7 @@ def test_a_polytope3d_figure_draws_every_design_of_the_run_by_default(urdf_run, 
 
 @pytest.mark.parametrize("stem", ["payload3d", "indices_ime"])
 def test_an_ime_figure_gives_the_payload_mass_of_the_study(urdf_run, stem):
-    title = _figure(urdf_run, stem).get_suptitle().replace("\n", " ")
+    title = study_figure(urdf_run, stem).get_suptitle().replace("\n", " ")
     masses = [float(v) for v in re.findall(r"payload ([0-9.]+) kg", title)]
     assert masses == [URDF["evaluate"]["payload_mass"]], title
 

@@ -10,7 +10,8 @@ import json
 
 import numpy as np
 import pytest
-from test_study_decision import _run_cli, _section
+from cli_support import report_section as _section  # noqa: E402
+from cli_support import run_cli as _run_cli  # noqa: E402
 
 STUDY = """
 name: {name}

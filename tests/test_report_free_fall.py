@@ -6,7 +6,8 @@ worst posture 51.7. The docs said so, the report's tables, Pareto lines and valu
 from __future__ import annotations
 
 import pytest
-from test_study_decision import _run_cli, _section
+from cli_support import report_section as _section  # noqa: E402
+from cli_support import run_cli as _run_cli  # noqa: E402
 
 STUDY = """
 name: leg

@@ -23,35 +23,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
+from cli_support import run_yaml_study, study_figure  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from test_study_decision import _run_cli, _section
-from test_unheld_mean import _reference
+from cli_support import report_section as _section  # noqa: E402
+from cli_support import run_cli as _run_cli  # noqa: E402
+from references import best_clamped_mean_wm  # noqa: E402
 
 from manipulability import Actuation, PlanarArm
 from manipulability.figures import Case
 from manipulability.polytope_figures import fig_polytopes_3d
 from manipulability.polytopes import capability_polytope
-from optimize.study.figures import build_figure
-from optimize.study.loader import load_study
-from optimize.study.runner import run_study
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ARM3 = CONFIGS / "urdf" / "arm3.urdf"
 
 
-def _run(tmp_path: Path, study: dict, name: str):
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump({"name": name, **study}, sort_keys=False))
-    return run_study(load_study(path))
-
-
-def _figure(run, stem: str):
-    spec = next(s for s in run.study.study.figures if s.stem == stem)
-    fig = build_figure(run, spec)
-    FigureCanvasAgg(fig)
-    fig.canvas.draw()
-    return fig
 
 
 # -- A: w_m of an exact set under gravity is a radius about zero force, not the inradius --------------------------
@@ -115,7 +101,7 @@ ARM3_STUDY = {
 
 @pytest.fixture(scope="module")
 def arm3_run(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("arm3"), ARM3_STUDY, "arm3_words")
+    return run_yaml_study(tmp_path_factory.mktemp("arm3"), ARM3_STUDY, "arm3_words")
 
 
 def _panel_titles(fig) -> list[str]:
@@ -143,11 +129,11 @@ def test_a_3d_acceleration_figure_says_its_ball_is_about_free_fall(arm3_run):
     for d in arm3_run.designs:
         P = capability_polytope(arm3_run.study.arm, d.actuation, q, measure="DME")
         np.testing.assert_allclose(P.operating_point, drift, rtol=1e-6, atol=1e-9)
-    titles = _panel_titles(_figure(arm3_run, "accel3d"))
+    titles = _panel_titles(study_figure(arm3_run, "accel3d"))
     assert len(titles) == len(arm3_run.designs)
     for t in titles:
         assert "(radius about free fall)" in t and "inradius" not in t, t
-    for t in _panel_titles(_figure(arm3_run, "force3d")):  # the force set's ball is about zero force
+    for t in _panel_titles(study_figure(arm3_run, "force3d")):  # the force set's ball is about zero force
         assert "(radius about zero tip force)" in t and "inradius" not in t and "free fall" not in t, t
 
 
@@ -199,9 +185,9 @@ def _legend_text(fig) -> str:
 def test_the_torques_figure_says_one_split_of_many_only_for_a_candidate_with_a_null_space(tmp_path, candidates):
     study = json.loads(json.dumps(TRAJ))
     study["optimize"][0]["candidates"] = candidates
-    run = _run(tmp_path, study, "kick_" + "_".join(candidates))
+    run = run_yaml_study(tmp_path, study, "kick_" + "_".join(candidates))
     o = next(o for o in run.outcomes if o.name == "size")
-    legend = _legend_text(_figure(run, "kick_torques"))
+    legend = _legend_text(study_figure(run, "kick_torques"))
     many = []
     for c in candidates:
         limits = np.asarray(o.sizing.results[c].limits, dtype=float)
@@ -329,7 +315,7 @@ def test_a_search_stopped_with_a_bound_open_is_said_in_plain_words(stopped_searc
     note = res["certificate"]["note"]
     assert res["certificate"]["kind"] == "local" and not res["certificate"]["starts"]
     bound = float(re.search(r"bound ([0-9.e+-]+) open", note)[1])
-    best = _reference(PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=9.81), np.radians([[0, 30], [90, 60]]), 8.0)
+    best = best_clamped_mean_wm(PlanarArm([0.4, 0.3], [2.0, 1.2], gravity=9.81), np.radians([[0, 30], [90, 60]]), 8.0)
     assert res["value"] <= best * (1 + 1e-6) and best <= bound * (1 + 1e-9)  # what the plain sentence claims
     rec = _section((stopped_search / "report.md").read_text(), "Recommendation")
     line = next(line for line in rec.splitlines() if line.startswith("- **Not certified**"))

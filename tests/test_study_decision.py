@@ -12,50 +12,24 @@ numerical zero is a removed actuator; the three-link config flags the ellipsoid 
 
 from __future__ import annotations
 
-import contextlib
-import io
 import itertools
 import json
 import re
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from cli_support import ACTDESIGN, CONFIGS, cli_env  # noqa: E402
-from test_study_run import GRAVITY_POLYTOPE_ONLY  # noqa: E402
+from cli_support import CONFIGS, GRAVITY_POLYTOPE_ONLY  # noqa: E402
+from cli_support import report_section as _section  # noqa: E402
+from cli_support import run_cli as _run_cli  # noqa: E402
 
 from manipulability.actuation import Actuation
 from manipulability.polytopes import capability_polytope
-from optimize.cli import main
 from optimize.evaluate import objective_value
 from optimize.study.loader import load_study
 from optimize.study.report import render
 from optimize.study.runner import VANISHED_SHARE, as_built, failure_hint, run_study
-
-
-def _section(report: str, heading: str) -> str:
-    """The text of one ``## heading`` section of a report."""
-    m = re.search(rf"^## {re.escape(heading)}\n(.*?)(?=^## |\Z)", report, re.S | re.M)
-    assert m, f"no section {heading!r}"
-    return m.group(1)
-
-
-def _run_cli(tmp_path: Path, text: str, name: str, *, process: bool = False
-             ) -> tuple[subprocess.CompletedProcess, Path]:
-    """``actdesign run`` of the study ``text``: through a real process, or (``process=False``) the command's
-    ``main`` in this process, which spares the 5 s start-up of a child and runs the same code after it."""
-    study = tmp_path / f"{name}.yaml"
-    study.write_text(text)
-    out = tmp_path / f"out-{name}"
-    argv = ["run", str(study), "--out", str(out), "--no-figures"]
-    if process:
-        return subprocess.run(ACTDESIGN + argv, capture_output=True, text=True, env=cli_env(), timeout=300), out
-    stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        rc = main(argv)
-    return subprocess.CompletedProcess(argv, rc, stdout.getvalue(), stderr.getvalue()), out
 
 
 def _recommends_the_split(tmp_path: Path, text: str, name: str, design: str, verdict: str, *,

@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from cli_support import GRAVITY_POLYTOPE_ONLY  # noqa: E402
 
 from manipulability.ellipsoids import ellipsoid_indices
 from manipulability.paper import PAPER_C_COMP, case1, case2, conventional, paper_arm
@@ -287,25 +288,6 @@ def test_capability_figure_of_a_design_with_a_c_comp_policy(tmp_path):
     assert out.files["figures/fig3.svg"].lstrip().startswith(b"<?xml")
 
 
-GRAVITY_POLYTOPE_ONLY = """\
-name: three_link_gravity
-arm: {type: planar, lengths: [0.4, 0.35, 0.25], masses: [2.0, 1.5, 0.8], gravity: 9.81}
-actuators:
-  - {name: shoulder, joints: {joint1: 1}, limit: {value: 10, bounds: [0, 60]}}
-  - {name: elbow, joints: {joint2: 1}, limit: {value: 10, bounds: [0, 60]}}
-  - {name: wrist, joints: {joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
-  - {name: bi12, joints: {joint1: 1, joint2: 1}, limit: {value: 10, bounds: [0, 60]}}
-  - {name: bi23, joints: {joint2: 1, joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
-  - {name: tri, joints: {joint1: 1, joint2: 1, joint3: 1}, limit: {value: 10, bounds: [0, 60]}}
-designs:
-  - {name: all_six}
-postures: {type: grid, axes: {joint1: {start: -30, stop: 60, num: 4}, joint2: {start: 20, stop: 120, num: 4},
-                              joint3: {start: 10, stop: 90, num: 3}}}
-evaluate: {measures: [MFE], representations: [polytope]}
-optimize:
-  - {name: worst_case_force, start: all_six, budget: 60,
-     objective: {measure: MFE, index: w_m, aggregate: min, representation: polytope}}
-"""
 
 
 def test_an_optimum_the_ellipsoid_model_cannot_hold_is_reported_by_its_exact_sets(tmp_path):

@@ -16,40 +16,14 @@ import pytest
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
+from references import best_clamped_mean_wm, clamped_mean_wm  # noqa: E402
+
 from manipulability import Actuation, PlanarArm
 from optimize import DesignSpace, Objective, optimize_design
 
 A = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
 CORNERS = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T  # the unit box's 8 corners
 MEAN_W_M = Objective("MFE", "w_m", representation="polytope", aggregate="mean")
-
-
-def _clamped_mean(arm: PlanarArm, q: np.ndarray, r: np.ndarray) -> float:
-    total = 0.0
-    for qi in q:
-        J = arm.jacobian(qi[None])[0]
-        g = arm.gravity_torque(qi[None])[0]
-        forces = np.linalg.solve(J.T, ((CORNERS * r) @ A.T - g).T).T  # J^T f = A u - G
-        try:
-            hull = ConvexHull(forces)
-        except QhullError:  # a flat set (an actuator at 0 on the grid's edge): no inradius
-            continue
-        total += max(0.0, float(np.min(-hull.equations[:, 2])))  # distance from f = 0 to the nearest edge
-    return total / len(q)
-
-
-def _reference(arm: PlanarArm, q: np.ndarray, budget: float) -> float:
-    def value(xy):
-        r = np.array([xy[0], xy[1], budget - xy[0] - xy[1]])
-        return _clamped_mean(arm, q, r) if np.all(r >= 0) else -1.0
-
-    grid = np.linspace(0.0, budget, 61)
-    points = sorted(((value((x, y)), (x, y)) for x in grid for y in grid if x + y <= budget), reverse=True)[:4]
-    best = points[0][0]
-    for _, xy in points:
-        out = minimize(lambda v: -value(v), xy, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12})
-        best = max(best, -out.fun)
-    return best
 
 
 CASES = [  # (lengths, masses, budget, postures in deg): the verifier's arm, and three that give up a posture
@@ -67,10 +41,10 @@ def test_the_mean_of_w_m_where_postures_can_be_given_up_is_the_best_design_and_c
     q = np.radians(angles)
     space = DesignSpace(Actuation(A, np.full(3, budget / 3)), budget=budget,
                         limit_bounds=([0.0] * 3, [budget] * 3))
-    reference = _reference(arm, q, budget)
+    reference = best_clamped_mean_wm(arm, q, budget)
     for solver in ("auto", "cvxpy"):
         res = optimize_design(arm, space, q, MEAN_W_M, solver=solver, evaluate=False)
-        assert _clamped_mean(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9, abs=1e-9)
+        assert clamped_mean_wm(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9, abs=1e-9)
         assert res.value >= reference * (1 - 1e-6) - 1e-9, solver  # no design of the search beats it
         assert res.certificate.kind == "global" and res.certificate.duality_gap <= 1e-6 * max(res.value, 1.0)
 
@@ -82,7 +56,7 @@ def test_a_mean_whose_postures_every_design_holds_keeps_the_solvers_own_certific
     space = DesignSpace(Actuation(A, np.full(3, 8 / 3)), budget=8.0, limit_bounds=([0.0] * 3, [8.0] * 3))
     res = optimize_design(arm, space, q, MEAN_W_M, evaluate=False)
     assert res.certificate.kind == "global" and res.certificate.note == ""
-    assert res.value >= _reference(arm, q, 8.0) * (1 - 1e-6)
+    assert res.value >= best_clamped_mean_wm(arm, q, 8.0) * (1 - 1e-6)
 
 
 @pytest.mark.parametrize("gravity", [9.81, 0.0])
