@@ -144,3 +144,18 @@ def test_the_library_never_imports_the_optimiser():
     bad = {m: sorted(t for t in ts if t.startswith("optimize")) for m, ts in graph.items()
            if m.startswith("manipulability")}
     assert not {m: t for m, t in bad.items() if t}
+
+
+def test_no_test_module_imports_another():
+    """Issue 10: tests that import helpers from other test modules break when those are renamed or moved; shared
+    helpers live in the support modules (cli_support, references, random_spaces, conftest)."""
+    import ast
+    from pathlib import Path
+
+    offenders = []
+    for path in sorted(Path(__file__).parent.glob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else []
+            offenders += [f"{path.name}: {n}" for n in names if n.split(".")[0].startswith("test_")]
+    assert offenders == []
