@@ -79,7 +79,7 @@ def pytest_configure(config):
 def pytest_collection_modifyitems(config, items):
     """Mark the slow tier (:data:`SLOW`). Tests that share work run on one xdist worker (``--dist loadgroup``), so
     the work is done once: the tests of one problem on several solvers (a ``solver`` parameter; their brute-force
-    reference, test_optimize_convex.grid_then_refine), and the tests of a module-scoped fixture (a study run once
+    reference, grid_reference.grid_then_refine), and the tests of a module-scoped fixture (a study run once
     for several tests)."""
     for item in items:
         if any(fnmatch.fnmatchcase(item.nodeid, pattern) for pattern in SLOW):

@@ -7,19 +7,16 @@ library (``optimize.evaluate``: ellipsoids_from_data, polytopes_from_data, the M
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import itertools
-import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
+
+from grid_reference import ARM3_URDF, _MVIEObjective, grid_then_refine, spatial_postures  # noqa: E402
 
 from manipulability import Actuation, PlanarArm
 from manipulability.arms.pinocchio_arm import PinocchioArm
-from manipulability.errors import DesignError, ValueDomainError
+from manipulability.errors import ValueDomainError
 from manipulability.paper import PAPER_C_COMP, case1, paper_arm, paper_sweep
 from optimize.api import optimize_design
 from optimize.design_space import DesignSpace
@@ -27,90 +24,6 @@ from optimize.evaluate import objective_value, posture_values
 from optimize.objectives import Objective, combine
 
 C2 = PAPER_C_COMP
-
-
-def _uses_ellipsoid(obj) -> bool:
-    if isinstance(obj, _MVIEObjective):
-        return False
-    terms = obj.objectives if hasattr(obj, "objectives") else (obj,)
-    return any(o.representation == "ellipsoid" for o in terms)
-
-
-def _value(obj, arm, data, space, y):
-    """Objective at group half-ranges y (design invalid or set empty -> -inf).
-
-    The paper's ellipsoid of a design with a vanished actuator is that of a different arm (its A^+ drops the column,
-    with the same c_comp), not the limit of shrinking the actuator, so ellipsoid objectives are compared on the open
-    simplex (every half-range > 0), where the optimiser works."""
-    if np.any(y < 0) or (_uses_ellipsoid(obj) and np.any(y <= 0)):
-        return -np.inf
-    r = np.asarray(y)[space._group_of]
-    try:
-        act = space.actuation(r)
-        if isinstance(obj, _MVIEObjective):
-            return obj(arm, data, act)
-        if obj.__class__.__name__ == "CombinedObjective":
-            ref = [objective_value(o, arm, data, space.start) for o in obj.objectives]
-            return objective_value(obj, arm, data, act, reference=ref)
-        v = objective_value(obj, arm, data, act)
-    except (DesignError, ValueError, FloatingPointError, RuntimeError):  # RuntimeError: qhull on a near-flat set
-        return -np.inf
-    return v if np.isfinite(v) else -np.inf
-
-
-#: references already computed in this process, by the digest of their inputs: the tests of one problem on several
-#: solvers share one (conftest.py puts them on one xdist worker)
-_REFERENCES: dict[str, tuple] = {}
-
-
-def grid_then_refine(obj, arm, data, space, steps, restarts=4, maxiter=4000):
-    """Best value over a grid of the (group) simplex sum W_g y_g = budget, and Nelder-Mead from the best point (the
-    same inputs give the reference computed before, not a second computation)."""
-    key = hashlib.sha256(pickle.dumps((_state(obj), _state(space), data, steps, restarts, maxiter))).hexdigest()
-    if key not in _REFERENCES:
-        _REFERENCES[key] = _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter)
-    vals, best = _REFERENCES[key]
-    return vals.copy(), best
-
-
-def _state(obj):
-    """What an object is, without what it cached (a solver may have computed a cached property, another not)."""
-    if not hasattr(obj, "__dict__"):
-        return obj
-    return type(obj).__name__, {k: v for k, v in vars(obj).items()
-                                if not isinstance(getattr(type(obj), k, None), functools.cached_property)}
-
-
-def _grid_then_refine(obj, arm, data, space, steps, restarts, maxiter):
-    W = np.array([space.budget_weights[list(g)].sum() for g in space.groups])
-    G = len(W)
-    vals, pts = [], []
-    for c in itertools.product(range(steps + 1), repeat=G - 1):
-        if sum(c) > steps:
-            continue
-        frac = np.array(list(c) + [steps - sum(c)]) / steps
-        y = space.budget * frac / W
-        pts.append(y)
-        vals.append(_value(obj, arm, data, space, y))
-    vals = np.array(vals)
-    y0 = pts[int(np.argmax(vals))]
-
-    def f(z):  # free coordinates: the first G-1 groups; the last closes the budget
-        y = np.append(z, (space.budget - W[:-1] @ z) / W[-1])
-        v = _value(obj, arm, data, space, y)
-        return -v if np.isfinite(v) else 1e9
-
-    z = y0[:-1]
-    best = -f(z)
-    step = space.budget / steps / W.max()
-    for _ in range(restarts):  # restarts shake Nelder-Mead off kinks of min-aggregates
-        simplex = np.vstack([z] + [z + step * e for e in np.eye(G - 1)])
-        res = minimize(f, z, method="Nelder-Mead",
-                       options=dict(xatol=1e-11, fatol=1e-13, maxiter=maxiter, initial_simplex=simplex))
-        if -res.fun >= best:
-            best, z = -res.fun, res.x
-        step *= 0.1
-    return vals, best
 
 
 def _paper():
@@ -166,34 +79,6 @@ def test_convex_optimum_matches_refined_grid(obj, solver):
     _check(res, vals, refined, solver)
 
 
-class _MVIEObjective:
-    """The MVIE-volume objective evaluated with manipulability.inscribed (one compiled problem per facet count,
-    re-solved with Parameters), so a grid and a local search stay cheap. Same numbers as
-    ``objective_value(Objective(measure, "w_v", "mvie", aggregate), ...)`` (checked at the optimum)."""
-
-    def __init__(self, measure, aggregate):
-        self.objective = Objective(measure, "w_v", "mvie", aggregate)
-        self.cache = {}
-
-    def __call__(self, arm, data, act):
-        from manipulability.inscribed import build_mvie_problem, solve_mvie
-        from manipulability.polytopes import polytopes_from_data
-
-        batch = polytopes_from_data(data, act, self.objective.measure)
-        vals = []
-        for p in batch:
-            H = p.halfspaces
-            p0 = p.vertices.mean(axis=0)
-            sc = float(np.max(np.linalg.norm(p.vertices - p0, axis=1)))
-            Hs = np.column_stack([H[:, :-1], (H[:, -1] - H[:, :-1] @ p0) / sc])
-            key = H.shape
-            if key not in self.cache:
-                self.cache[key] = build_mvie_problem(*key[:1], H.shape[1] - 1)
-            B, _ = solve_mvie(self.cache[key], Hs)
-            vals.append(np.linalg.det(B) * sc ** (H.shape[1] - 1))
-        return self.objective.aggregate_values(np.array(vals))
-
-
 def test_mvie_volume_matches_refined_grid():
     arm = paper_arm()
     data = arm.posture_data(paper_sweep(3))
@@ -234,7 +119,7 @@ def test_combined_objective_of_a_spatial_arm_matches_ipopt():
     """A 3-D task with two paper-ellipsoid terms (where the cvxpy formulation's 3 x 3 LMIs are not reliable): the fast
     path's certified optimum is reached by IPOPT from several starts, and no random design beats it."""
     arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
-    data = arm.posture_data(_spatial_postures(3, seed=4))
+    data = arm.posture_data(spatial_postures(3, seed=4))
     space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0.0, 0.8, 0.6], [0.5, 0.5, 0.0]]),
                                   [6.0, 10.0, 6.0, 4.0, 4.0]), budget=30.0)
     obj = combine((Objective("DME", "w_m", "ellipsoid", "min", c_comp=C2), 1.0),
@@ -284,21 +169,12 @@ def test_redundant_arm_preimage(solver):
 
 
 DATA_DIR = Path(__file__).parent / "data"
-ARM3_URDF = Path(__file__).resolve().parents[1] / "configs" / "urdf" / "arm3.urdf"
-
-
-def _spatial_postures(n_joints, seed=0):
-    rng = np.random.default_rng(seed)
-    cols = [rng.uniform(-1, 1, 6), rng.uniform(-0.5, 1.2, 6), rng.uniform(0.4, 2.2, 6), rng.uniform(-2, 2, 6)]
-    return np.column_stack(cols[:n_joints])
-
-
 @pytest.mark.parametrize("solver", ["convex", "cvxpy", "nlp"])
 def test_parallel_generators_in_3d(solver):
     """A spatial arm with two actuators on the elbow: their cross product vanishes, a candidate facet without a
     normal. It bounds nothing; inradii are well above 1 (it once capped them at 1, in every back end)."""
     arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
-    data = arm.posture_data(_spatial_postures(3))
+    data = arm.posture_data(spatial_postures(3))
     space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0, 0, 1.0]]), [8.0, 10.0, 6.0, 6.0]), budget=30.0)
     obj = Objective("DME", "w_m", "polytope", "min")
     res = optimize_design(arm, space, data, obj, evaluate=False, solver=solver)
@@ -314,7 +190,7 @@ def test_joint_that_does_not_move_the_tip_must_be_held(solver):
     optimum gives it exactly the largest gravity torque over the postures; the library calls a design that gives it
     less empty."""
     arm = PinocchioArm.from_urdf(DATA_DIR / "arm4_roll.urdf", "tool", task="position")
-    data = arm.posture_data(_spatial_postures(4))
+    data = arm.posture_data(spatial_postures(4))
     assert np.abs(data.J[:, :, 3]).max() < 1e-12 and np.abs(data.gravity[:, 3]).max() > 0.05
     space = DesignSpace(Actuation(np.eye(4), [10.0, 12.0, 8.0, 2.0]), budget=32.0)
     obj = Objective("MFE", "w_m", "polytope", "mean")

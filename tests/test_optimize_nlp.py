@@ -99,7 +99,7 @@ def test_failure_polytope_wv_matches_a_refined_grid(aggregate):
     """The polytope volume under single-actuator failures (non-convex: IPOPT, an epigraph over the failure variants)
     on a weighted budget equals the best point of a 40-step grid over the splits refined by Nelder-Mead, every value
     from the analysis library's failure sets."""
-    from test_optimize_convex import grid_then_refine
+    from grid_reference import grid_then_refine
 
     space = DesignSpace(case2(), budget=2.0, budget_weights=[1.0, 1.0, 1.5])
     obj = Objective("MFE", "w_v", "polytope", aggregate, failures=True)

@@ -83,12 +83,12 @@ def test_fast_front_equals_the_cvxpy_front(oa, ob):
 def test_spatial_front_with_a_paper_ellipsoid_term_matches_ipopt():
     """A 3-D task (where the cvxpy formulation's ellipsoid LMIs are not reliable): the fast path's front against
     multi-start IPOPT's."""
-    from test_optimize_convex import ARM3_URDF, _spatial_postures
+    from grid_reference import ARM3_URDF, spatial_postures
 
     from manipulability.arms.pinocchio_arm import PinocchioArm
 
     arm = PinocchioArm.from_urdf(ARM3_URDF, "tool", task="position")
-    q = _spatial_postures(3, seed=4)
+    q = spatial_postures(3, seed=4)
     space = DesignSpace(Actuation(np.column_stack([np.eye(3), [0.0, 0.8, 0.6], [0.5, 0.5, 0.0]]),
                                   [6.0, 10.0, 6.0, 4.0, 4.0]), budget=30.0)
     oa = Objective("MFE", "w_m", "ellipsoid", "mean", c_comp=C2)
