@@ -410,3 +410,14 @@ def test_a_tip_frame_no_joint_moves_is_refused(tmp_path):
     study = URDF_STUDY.format(path="chain.urdf").replace("tip_frame: link2", "tip_frame: link0")
     _refused(_actdesign(["check", str(_study(tmp_path, study))], tmp_path), "arm.tip_frame",
              "frame 'link0'", "is not moved by any joint")
+
+
+def test_a_fixed_joint_with_a_zero_axis_and_a_dollar_in_a_comment_are_accepted(tmp_path):
+    """A reviewer's false refusals: URDF exporters write <axis xyz="0 0 0"/> on fixed joints (which move nothing
+    anyway), and "${" in a comment is no xacro."""
+    urdf = _chain(2).replace("</robot>", '<link name="tool"/><joint name="tool_joint" type="fixed"><parent '
+                                         'link="link2"/><child link="tool"/><origin xyz="0.1 0 0"/>'
+                                         '<axis xyz="0 0 0"/></joint>\n<!-- cost ${price} -->\n</robot>')
+    (tmp_path / "chain.urdf").write_text(urdf)
+    proc = _actdesign(["check", str(_study(tmp_path, URDF_STUDY.format(path="chain.urdf")))], tmp_path)
+    assert proc.returncode == 0, proc.stderr

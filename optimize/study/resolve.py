@@ -191,7 +191,7 @@ class _native_stderr:
 
 def _prismatic(joint) -> bool:
     """Whether a pinocchio joint model is prismatic (its coordinate is a length [m], not an angle)."""
-    return "Prismatic" in joint.shortname() or joint.shortname().startswith("JointModelP")
+    return "Prismatic" in joint.shortname() or joint.shortname() in ("JointModelPX", "JointModelPY", "JointModelPZ")
 
 
 def _check_moving_joints(model, tip_frame: str, where: str) -> None:
@@ -278,28 +278,35 @@ def check_urdf_size(urdf_xml: str, where: str) -> int:
     StudyError
         (``arm.path``) when the text is not XML, declares entities, nests deeper than :data:`MAX_URDF_DEPTH`, has
         more than :data:`MAX_URDF_JOINTS` joints (or one link more), a link's mass or inertia a study cannot
-        compute with (:func:`_inertial_problem`), or a joint's origin or axis (:func:`_placement_problem`).
+        compute with (:func:`_inertial_problem`), a joint's origin or a moving joint's axis
+        (:func:`_placement_problem`), or xacro (``<xacro:...>`` elements, ``${...}`` in attributes; comments aside).
     """
     parser = expat.ParserCreate()
     counts = {"joint": 0, "link": 0}
     caps = {"joint": MAX_URDF_JOINTS, "link": MAX_URDF_JOINTS + 1}
     stack: list[str] = []
     link = [""]
+    kind = [""]  # the type of the joint being read
 
     def start(name, attrs):
         stack.append(name)
+        if name.startswith("xacro:") or any("${" in str(v) for v in attrs.values()):
+            raise _UrdfTooLarge(f"{where} is a xacro file (it has <xacro:...> elements or ${{...}} expressions, line "
+                                f"{parser.CurrentLineNumber}), not a URDF; expand it first (xacro model.urdf.xacro "
+                                "> model.urdf) and give the expanded file")
         if len(stack) > MAX_URDF_DEPTH:
             raise _UrdfTooLarge(f"{where} nests XML elements deeper than {MAX_URDF_DEPTH} levels (line "
                                 f"{parser.CurrentLineNumber}); a URDF needs about 5")
         if len(stack) == 2 and name in counts:
             counts[name] += 1
             link[0] = str(attrs.get("name", "?"))
+            kind[0] = str(attrs.get("type", ""))
         if len(stack) == 4 and stack[1] == "link" and stack[2] == "inertial":
             problem = _inertial_problem(name, attrs) or _placement_problem(name, attrs)
             if problem:
                 raise _UrdfTooLarge(f"{where}: link {link[0]} has {problem} (line {parser.CurrentLineNumber})")
         if len(stack) == 3 and stack[1] == "joint":
-            problem = _placement_problem(name, attrs)
+            problem = _placement_problem(name, attrs) if name == "origin" or kind[0] != "fixed" else None
             if problem:
                 raise _UrdfTooLarge(f"{where}: joint {link[0]} has {problem} (line {parser.CurrentLineNumber})")
 
@@ -354,13 +361,8 @@ def _urdf_model(urdf_xml: str, where: str):
     """The pinocchio model of a URDF text; a parse error is one line (urdfdom's own text on fd 2 is kept off).
 
     urdfdom also reports some errors without failing (an inertial it cannot read leaves its link massless): those
-    are refused as well, with urdfdom's message. A xacro file (``${...}`` or ``xacro:`` elements) is refused before
-    it is parsed, saying to expand it."""
+    are refused as well, with urdfdom's message."""
     check_urdf_size(urdf_xml, where)
-    if "${" in urdf_xml or "<xacro:" in urdf_xml:
-        raise StudyError("arm.path", f"{where} is a xacro file (it has ${{...}} expressions or <xacro:...> elements), "
-                                     "not a URDF; expand it first (xacro model.urdf.xacro > model.urdf) and give "
-                                     "the expanded file")
     try:
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
             model = pin.buildModelFromXML(urdf_xml)
