@@ -36,22 +36,14 @@ def main() -> int:
         handler = previous[signal.SIGINT]
         signal.signal(signal.SIGINT, signal.SIG_DFL if handler is None else handler)  # None: a handler set from C
     code = run()
-    # the command has done its work and said so: a signal while the interpreter shuts down (a few tenths of a
-    # second of workers and atexit hooks) ends it with the command's own exit code, not the signal's without a word
-    finished = _finished(code)
+    # the command has done its work and said so: a signal while the interpreter shuts down (a few tenths of a second
+    # of workers, atexit hooks and extension modules) is ignored, so the exit code stays the command's. Ignored, not
+    # handled: CPython resets the signals it handles to their default late in its shutdown, but leaves ignored ones.
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed or broken: nothing more can be said on it
+            pass
     for s in STARTUP_SIGNALS:
-        if signal.getsignal(s) is not signal.SIG_IGN:
-            signal.signal(s, finished)
+        signal.signal(s, signal.SIG_IGN)
     return code
-
-
-def _finished(code: int):
-    """A handler that flushes the standard streams and ends the process with ``code``."""
-    def handler(_signum: int, _frame) -> None:
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (OSError, ValueError):  # closed or broken: nothing more can be said on it
-                pass
-        os._exit(code)
-    return handler

@@ -196,7 +196,7 @@ def _searched(first: Solution, sol: Solution, value: float, certified: bool, ope
     if open_bound is not None:
         note = (f"{NOT_CONCAVE}: best of {solved} searched subsets of the postures given up, search stopped with a "
                 f"bound {open_bound:.6g} open")
-        gap = max(open_bound, value) - value  # no design of the space exceeds the open bound
+        gap = max(open_bound, closed_bound, value) - value  # no design of the space exceeds the larger bound
         return dataclasses.replace(sol, value=value, term_values=(value,), certificate=Certificate(
             "local", duality_gap=gap, relative_gap=gap / max(abs(value), 1e-300), note=note))
     upper = max(closed_bound, value)

@@ -243,14 +243,16 @@ sys.exit(actdesign_cli.main())
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_a_signal_after_the_command_finished_keeps_its_exit_code(sig):
     """A hostile tester's SIGTERM that landed after `run` had written its result and said so, while the interpreter
-    shut down, ended it with 143 and no word. The signal is sent here right after the command returns."""
+    shut down, ended it with 143 and no word. The signal is sent here right after the command returns: it is ignored
+    (a handler would not do: CPython resets handled signals to their default late in its shutdown, where a
+    regression tester's signals still killed the process, but keeps ignored ones)."""
     script = f"""
 import os, signal, sys, time
 import actdesign_cli
 code = actdesign_cli.main()
 os.kill(os.getpid(), {int(sig)})
-time.sleep(5)
-sys.exit(99)
+time.sleep(0.3)
+sys.exit(code)
 """
     proc = subprocess.run([sys.executable, "-c", script, "--version"], capture_output=True, text=True, env=cli_env(),
                           timeout=60)

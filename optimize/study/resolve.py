@@ -1521,8 +1521,12 @@ def _unreached(arm: Arm, name: str, points: np.ndarray, e, planar_limits) -> str
         else:
             text += f" is not reached (tip error {error:.3g} m)"
         parts.append(text)
-    return (f"requirement {name}: no posture{limits} puts the tip on the waypoints: {'; '.join(parts)}; expected "
-            "tip waypoints within the arm's reach" + (" and joint limits" if bounded else ""))
+    planar2 = isinstance(arm, PlanarArm) and arm.n_joints == 2  # its branches are exact: nothing else is missed
+    found = "no posture" if planar2 else "inverse kinematics found no posture"
+    hint = "" if planar2 else ("; if it is within reach, give the trajectory an initial guess near the path "
+                               "(initial: [deg, ...])")
+    return (f"requirement {name}: {found}{limits} puts the tip on the waypoints: {'; '.join(parts)}; expected tip "
+            "waypoints within the arm's reach" + (" and joint limits" if bounded else "") + hint)
 
 
 def _sizing_plan(arm: Arm, study: Study, p: ProblemSpec, key: str, designs: dict, base_dir: Path | None,
