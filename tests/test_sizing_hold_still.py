@@ -75,3 +75,20 @@ def test_a_force_the_stretched_arm_takes_on_its_structure_is_not_called_zero():
     with pytest.raises(InfeasibleRequirement, match="every required output is 0"):
         size_actuators(arm, Actuation(np.eye(2), np.ones(2)),
                        TaskSetRequirement("MFE", np.radians([[30, 60]]), np.zeros((1, 2))))
+
+
+def test_a_binding_hold_still_row_is_named_as_holding_not_as_a_vertex():
+    """Two testers' case: a small DME box sized by holding the arm still alone was reported as binding at "vertex 0
+    (-0.01, -0.01) m/s^2". The binding rows are the holding ones: named so, with no vertex, one per posture."""
+    small = box_vertices([0.01, 0.01])
+    res = size_actuators(ARM, Actuation(A, np.ones(5)), TaskSetRequirement("DME", Q, small, name="box"))
+    assert res.binding and all(b.kind == "hold" and b.vertex is None for b in res.binding), res.binding
+    assert all("holding the arm still" in b.where and "vertex" not in b.where for b in res.binding)
+    assert len({b.sample for b in res.binding}) == len(res.binding)
+    data = ARM.posture_data(Q)
+    for b in res.binding:  # each named actuator is at its limit holding the arm there
+        L = dict(zip(res.actuation.names, np.asarray(res.limits)))
+        held = linprog(np.zeros(5), A_eq=A, b_eq=data.gravity[b.sample],
+                       bounds=[(-L[a] * (1 - 1e-6), L[a] * (1 - 1e-6)) if a in b.actuators else (-L[a], L[a])
+                               for a in res.actuation.names], method="highs")
+        assert held.status != 0, b  # a little less of those limits and the arm cannot be held at that posture

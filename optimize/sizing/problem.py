@@ -90,6 +90,8 @@ class FacetRows:
     fixed, demand : (R,) the row's normal times the fixed part and the demand of its furthest sample.
     sample : (R,) that sample, ``map * S + point`` in the requirement's :class:`Targets`.
     at_limit : (R, m) the actuators at a non-zero limit wherever the row binds.
+    kind : ``"peak"`` (the requirement's outputs), or ``"hold"`` for the rows that hold a redundant arm still at
+        a DME task set's postures (:meth:`_Builder._hold_still`; their samples name a posture, not a vertex).
     """
 
     requirement: int
@@ -98,6 +100,7 @@ class FacetRows:
     demand: np.ndarray
     sample: np.ndarray
     at_limit: np.ndarray
+    kind: str = "peak"
 
 
 @dataclass(frozen=True, eq=False)
@@ -494,7 +497,7 @@ class _Builder:
             targets = Targets(A, fixed, demand)
         else:
             targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
-        self._rows(i, targets, torque_space=True)
+        self._rows(i, targets, torque_space=True, kind="hold")
 
     # -- trajectories ---------------------------------------------------------------------------------------------
     def _trajectory(self, i: int, req: TrajectoryRequirement) -> None:
@@ -556,7 +559,7 @@ class _Builder:
         return floor, at
 
     # -- rows -----------------------------------------------------------------------------------------------------
-    def _rows(self, i: int, targets: Targets, *, torque_space: bool) -> None:
+    def _rows(self, i: int, targets: Targets, *, torque_space: bool, kind: str = "peak") -> None:
         gens = targets.generators
         P, k, m = gens.shape
         self._note(targets.fixed + targets.demand)
@@ -574,7 +577,7 @@ class _Builder:
         _check_in_span(self.names[i], self.reqs[i], gens, targets.fixed + targets.demand)
         rows = [_collapse(ns, targets) for ns in facet_normals(targets, self.lo, self.hi)]
         coeff, fixed, demand, sample, at_limit = (np.concatenate(x) for x in zip(*rows))
-        self.facets.append(FacetRows(i, coeff, fixed, demand, sample, at_limit))
+        self.facets.append(FacetRows(i, coeff, fixed, demand, sample, at_limit, kind))
         _check_rows(self.names[i], self.reqs[i], self.facets[-1])
 
 

@@ -44,8 +44,9 @@ class Binding:
     Attributes
     ----------
     requirement : the requirement's name.
-    kind : ``"peak"`` (an actuator's torque limit), ``"rms"`` (its continuous rating, over the whole trajectory) or
-        ``"speed"`` (its speed limit).
+    kind : ``"peak"`` (an actuator's torque limit), ``"rms"`` (its continuous rating, over the whole trajectory),
+        ``"speed"`` (its speed limit) or ``"hold"`` (its torque limit, holding a redundant arm still at a DME task
+        set's posture: no vertex).
     sample : the posture (task sets) or time sample (trajectories); ``None`` for an RMS rating.
     vertex : the required vertex (task sets), else ``None``.
     actuators : the actuators at their limit there.
@@ -261,6 +262,8 @@ def _bindings(problem: SizingProblem, solution: Solution, L: np.ndarray) -> tupl
             continue
         where = "the whole trajectory" if sample is None else problem.where(i, sample)
         pos, vertex = (None, None) if sample is None else _decode(problem, i, sample)
+        if kind == "hold":  # a posture's row of holding the arm still: no vertex
+            where, vertex = where.split(", vertex ")[0] + ", holding the arm still", None
         ordered = tuple(a for a in names if a in acts)
         out.append(Binding(problem.names[i], kind, pos, vertex, ordered, dual, where))
         if len(out) == MAX_BINDING:
@@ -277,6 +280,15 @@ def _priced(solution: Solution, G: int) -> np.ndarray:
     gap = solution.certificate.duality_gap
     floor = max(PRICE_RTOL * abs(float(solution.value)), float(gap) if gap is not None and np.isfinite(gap) else 0.0)
     return per > floor
+
+
+def _row_sample(problem: SizingProblem, rows, j: int) -> int:
+    """The sample of row ``j``: a holding row's is its posture's first (its rows repeat per vertex), one entry per
+    posture."""
+    sample = int(rows.sample[j])
+    if rows.kind == "hold":
+        sample -= sample % problem.requirements[rows.requirement].vertices.shape[0]
+    return sample
 
 
 def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple, list]:
@@ -299,7 +311,7 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
         active = slack <= ACTIVE_RTOL * (np.abs(rows.coeff) @ L)
         for j in np.flatnonzero(y > 0):
             acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & built)}
-            add(rows.requirement, "peak", int(rows.sample[j]), acts, float(y[j]), active[j])  # its limits, tight
+            add(rows.requirement, rows.kind, _row_sample(problem, rows, j), acts, float(y[j]), active[j])  # tight
     forces = extras.get("block_forces") or [None] * len(problem.forces)
     for blk, duals, U in zip(problem.forces, extras["block_duals"], forces):
         hi, lo = duals[0], duals[1]

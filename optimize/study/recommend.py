@@ -778,8 +778,8 @@ def binding_text(b: dict) -> str:
         out = (f" ({', '.join(_num(v, 3) for v in b['output'])}) {b.get('unit', '')}".rstrip()
                if b.get("output") is not None else "")
         where.append(f"vertex #{b['vertex']}{out}")
-    kind = {"peak": "peak force", "rms": "RMS rating over the whole trajectory", "speed": "speed"}.get(b["kind"],
-                                                                                                     b["kind"])
+    kind = {"peak": "peak force", "rms": "RMS rating over the whole trajectory", "speed": "speed",
+            "hold": "holding the arm still, its weight at rest"}.get(b["kind"], b["kind"])
     acts = b.get("actuators") or []
     at = f"{', '.join(acts)} at {'its' if len(acts) == 1 else 'their'} limit" if acts else "no actuator named"
     return f"{b['requirement']} ({kind})" + (f" {' '.join(where)}" if where else "") + f": {at}"
