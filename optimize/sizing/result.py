@@ -311,7 +311,7 @@ def _positive_duals(problem: SizingProblem, extras, L: np.ndarray) -> dict[tuple
         active = slack <= ACTIVE_RTOL * (np.abs(rows.coeff) @ L)
         for j in np.flatnonzero(y > 0):
             acts = {names[a] for a in np.flatnonzero(rows.at_limit[j] & built)}
-            add(rows.requirement, rows.kind, _row_sample(problem, rows, j), acts, float(y[j]), active[j])  # tight
+            add(rows.requirement, rows.kind, _row_sample(problem, rows, int(j)), acts, float(y[j]), active[j])
     forces = extras.get("block_forces") or [None] * len(problem.forces)
     for blk, duals, U in zip(problem.forces, extras["block_duals"], forces):
         hi, lo = duals[0], duals[1]
