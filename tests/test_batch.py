@@ -317,3 +317,24 @@ def test_a_stopped_batch_leaves_no_summary_of_the_folders_it_replaced(tmp_path, 
     assert "did not finish" in rows[0]["error"] or "stopped before" in rows[0]["error"]
     md = (out / "summary.md").read_text()
     assert "1 not finished (the batch was stopped)" in md and "(optimal_split_ime/report.md)" not in md
+
+
+def test_a_sizing_rows_split_is_each_actuators_share_of_the_cost(tmp_path):
+    """A regression tester's sizing row gave "hamstring 100.0% of N" beside the report's cost shares (58.4 / 33.8 /
+    7.7 %): the summary gives the candidate's share of the cost, in the design's actuator order."""
+    import json
+
+    from optimize.study.batch import BatchEntry, BatchReport, summary_rows
+
+    design = {"name": "sized_fit_leg", "limit_unit": "N m",
+              "actuators": [{"name": n, "half_range": h, "share": 0.0, "unit": u}
+                            for n, h, u in (("hip", 60.0, "N m"), ("knee", 35.0, "N m"), ("hamstring", 400.0, "N"))]}
+    cand = {"name": "leg", "design": "sized_fit_leg", "cost": 102.7, "certificate": {"kind": "global"},
+            "contributions": {"hamstring": 0.077, "hip": 0.584, "knee": 0.339}}  # sorted, as results.json is
+    doc = {"designs": [design], "problems": [{"name": "fit", "kind": "sizing", "objectives": ["cost"],
+                                              "result": {"candidates": [cand], "ranking": ["leg"],
+                                                         "cost_unit": "cost units"}}]}
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "results.json").write_text(json.dumps(doc))
+    rows = summary_rows(BatchReport(tmp_path, (BatchEntry("s", "s.yaml", "done", "0" * 64),)))
+    assert rows[0]["optimal_split"] == "hip 58.4% of the cost; knee 33.9% of the cost; hamstring 7.7% of the cost"

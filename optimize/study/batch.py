@@ -518,7 +518,8 @@ def _split(d: dict) -> str:
 
 
 def _sizing_rows(p: dict, designs: dict) -> list[dict]:
-    """A sizing problem's candidates, cheapest first, then those that cannot meet the requirements."""
+    """A sizing problem's candidates, cheapest first (their split each actuator's share of the cost), then those that
+    cannot meet the requirements."""
     res = p.get("result") if isinstance(p.get("result"), dict) else {}
     cands = {c["name"]: c for c in (res or {}).get("candidates", [])}
     ranking = (res or {}).get("ranking") or []
@@ -526,8 +527,12 @@ def _sizing_rows(p: dict, designs: dict) -> list[dict]:
     for k, name in enumerate(ranking):
         c = cands[name]
         d = designs.get(c.get("design", f"sized_{p['name']}_{name}"))
+        shares = c.get("contributions") or {}  # each actuator's share of the cost, as the report gives it
+        order = [a["name"] for a in d["actuators"]] if d else []
+        split = "; ".join(f"{a} {100 * shares[a]:.1f}% of the cost" for a in sorted(
+            shares, key=lambda a: order.index(a) if a in order else len(order))) if shares else (_split(d) if d else "")
         rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost" + (" (cheapest)" if k == 0 else ""),
-                     "optimal_split": _split(d) if d else "", "value": _num(c.get("cost")),
+                     "optimal_split": split, "value": _num(c.get("cost")),
                      "unit": (res or {}).get("cost_unit", ""),
                      "vs_conventional": "", "certificate": certificate_word(c.get("certificate"))})
     for name in cands:
