@@ -90,20 +90,22 @@ class DesignProblem:
         return replace(self, objective=self.constraint, constraint=None, cache={})
 
     @cached_property
-    def references(self) -> tuple[tuple[float, ...], tuple[float | None, ...]]:
+    def references(self) -> tuple[tuple[float | None, ...], tuple[float | None, ...]]:
         """Each term's value at the start and at the conventional arm with the same total (``None`` where it cannot
-        be evaluated, e.g. the velocity measure without speed limits)."""
-        start = tuple(objective_value(o, self.arm, self.data, self.space.start) for o in self.terms)
+        be evaluated: the velocity measure without speed limits, or a start whose force set of a redundant arm is
+        empty at a posture, which the space's other designs need not share)."""
         conv = self.space.conventional()
+        start_terms: list[float | None] = []
         conv_terms: list[float | None] = []
         for o in self.terms:
             oc = o.with_c_comp(self.conventional_c_comp) if self.conventional_c_comp is not None else o
-            try:
-                conv_terms.append(objective_value(oc, self.arm, self.data, conv))
-            except DesignError as e:  # e.g. the velocity measure: the conventional arm has no speed limits
-                log.info("conventional arm not evaluated for %s: %s", o.label, e)
-                conv_terms.append(None)
-        return start, tuple(conv_terms)
+            for design, terms, what in ((self.space.start, start_terms, "start"), (conv, conv_terms, "conventional")):
+                try:
+                    terms.append(objective_value(oc if what == "conventional" else o, self.arm, self.data, design))
+                except DesignError as e:
+                    log.info("%s design not evaluated for %s: %s", what, o.label, e)
+                    terms.append(None)
+        return tuple(start_terms), tuple(conv_terms)
 
 
 #: The largest count of starts (or Pareto points) accepted: each costs a solve.

@@ -460,7 +460,7 @@ def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
     out = render(run_study(load_study(_study(tmp_path, doc))), figures=False)
     res = json.loads(out.files["results.json"])["problems"][0]["result"]
     cands = {c["name"]: c for c in res["candidates"]}
-    # the batch summary: a row per candidate, cheapest first, its cost with its unit, shares per unit
+    # the batch summary: a row per candidate, cheapest first, its cost with its unit, its shares of the cost
     (tmp_path / "out" / "mixed_sizing").mkdir(parents=True)
     (tmp_path / "out" / "mixed_sizing" / "results.json").write_bytes(out.files["results.json"])
     rows = summary_rows(BatchReport(tmp_path / "out", (BatchEntry("mixed_sizing", "m.yaml", "done", "0" * 16),)))
@@ -468,7 +468,11 @@ def test_sizing_motors_with_a_cable_gives_totals_and_shares_per_unit(tmp_path):
         (f"size [{n}]", "cost (cheapest)" if k == 0 else "cost") for k, n in enumerate(res["ranking"])]
     assert [float(r["value"]) for r in rows] == pytest.approx([cands[n]["cost"] for n in res["ranking"]], rel=1e-5)
     assert rows[0]["unit"] == res["cost_unit"]
-    assert "% of N m" in rows[0]["optimal_split"] and "cable 100.0% of N" in rows[0]["optimal_split"]
+    # each actuator's share of the cost, as the report gives it (per-unit shares had read "cable 100.0% of N")
+    first = cands[res["ranking"][0]]
+    assert rows[0]["optimal_split"] == "; ".join(f"{a} {100 * first['contributions'][a]:.1f}% of the cost"
+                                                 for a in ("sh", "el", "cable") if a in first["contributions"])
+    assert sum(first["contributions"].values()) == pytest.approx(1.0, abs=1e-9)
     rec = out.files["report.md"].decode().split("## Recommendation", 1)[1].split("\n## ", 1)[0]
     best = cands[res["ranking"][0]]
     assert best["name"] == "with_cable" and best["limits"]["cable"] > 10 * max(best["limits"]["sh"],

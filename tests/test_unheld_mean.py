@@ -174,3 +174,18 @@ def test_a_redundant_arm_gives_up_postures_without_leaving_a_force_set_empty():
         assert _section_mean(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9), solver
         assert res.value >= reference * (1 - 1e-7), solver
         assert res.certificate.kind == "global", (solver, res.certificate)
+
+
+def test_a_start_design_the_library_cannot_evaluate_does_not_stop_the_optimiser():
+    """A reviewer's case: a feasible space was refused ("the MFE set is empty at posture 1") because its start
+    design's set was empty there; the start is only where the solvers begin. Here the start [1, 1, 1, 11] leaves
+    posture 3's set empty; the optimum is the one found from an equal split, and the start's value is not a number."""
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.2, 0.5], gravity=9.81)
+    q = np.radians([[0, 30, 20], [90, 60, -30], [-45, 90, 45], [30, -60, 60]])
+    bounds = ([0.0] * 4, [14.0] * 4)
+    weak = DesignSpace(Actuation(A3, [1.0, 1.0, 1.0, 11.0]), budget=14.0, limit_bounds=bounds)
+    equal = DesignSpace(Actuation(A3, np.full(4, 3.5)), budget=14.0, limit_bounds=bounds)
+    res = optimize_design(arm, weak, q, MEAN_W_M, evaluate=False)
+    ref = optimize_design(arm, equal, q, MEAN_W_M, evaluate=False)
+    assert res.value == pytest.approx(ref.value, rel=1e-8) and res.certificate.kind == "global"
+    assert np.isnan(res.start_value) and res.improvement_over_start is None
