@@ -853,6 +853,8 @@ def _single_preimage(st: _Setup, i: int) -> Polytope:
                                        "cannot hold it in every direction with room to spare")
     verts = _hsi(nrm, off, interior)
     H = _irredundant(nrm, off, verts)
+    if H.shape[0] <= H0.shape[1] - 1:  # fewer rows than bound a k-D set: vertices closer than the offsets' rounding
+        H = H0  # every valid row contains the set (some redundant): the inradius and containment stay exact
     lower = st.u_c - st.r
     upper = st.u_c + st.r
     return _finish(st.measure, verts, H, st.op[i], st.center[i],

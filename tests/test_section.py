@@ -286,3 +286,23 @@ def test_a_nearly_coplanar_support_set_is_hulled_not_called_flat():
     ref = np.array([_lp_support(J, A, lo, hi, g, d) for d in D])
     np.testing.assert_allclose(P.support(D), ref, rtol=1e-8, atol=1e-8 * np.max(np.abs(ref)))
     assert all(_feasible(J, A, lo, hi, g, v) for v in P.vertices[:: max(1, len(P.vertices) // 40)])
+
+
+def test_a_near_point_force_set_far_from_zero_force_does_not_contain_it():
+    """A reviewer's redundant 4-link arm under gravity whose force set is a near-point (three vertices 1e-7 N apart)
+    at f = (1.43, -29.26) N: its facets were cut to one row (the vertices closer than the offsets' rounding), and
+    the library said w_m = 10.71 N with zero force inside. An LP of our own (A u = G within the box) says zero force
+    is outside: w_m is 0."""
+    from manipulability import PlanarArm
+
+    arm = PlanarArm([0.4, 0.35, 0.25, 0.2], [2.0, 1.2, 0.8, 0.5], gravity=9.81)
+    A = np.array([[1, 0, 0, 0, 1, 0], [0, 1, 0, 0, 1, 1], [0, 0, 1, 0, 0, 1], [0, 0, 0, 1, 0, 0.0]])
+    q = np.array([[0.1827359369342532, 1.8224271071348774, 1.3230442736512422, -2.082924099704673]])
+    r = np.array([0.2705679052815646, 2.810557038496808, 1.9105706792094281, 1.9854621277656055, 5.83265703278607,
+                  1.190185216460525])
+    data = arm.posture_data(q)
+    poly = polytopes_from_data(data, Actuation(A, r), "MFE")[0]
+    held = linprog(np.zeros(6), A_eq=A, b_eq=data.gravity[0], bounds=[(-x, x) for x in r], method="highs")
+    assert held.status == 2  # infeasible: zero tip force cannot be held
+    assert not poly.contains(np.zeros(2))[0] and poly.inradius == 0.0
+    assert np.ptp(poly.vertices, axis=0).max() < 1e-5  # the near-point itself is kept
