@@ -322,7 +322,7 @@ def test_a_search_stopped_with_a_bound_open_is_said_in_plain_words(stopped_searc
     # the open bound is data now (the certificate's duality_gap, bound less value): the sentence gives the percentage
     gap = res["certificate"]["duality_gap"]
     assert gap == pytest.approx(bound - res["value"], abs=1e-5 * bound)  # the note prints the bound to 6 digits
-    assert f"within {100 * gap / res['value']:.3g} % of the best possible" in line, line
+    assert f"no design of the space is more than {100 * gap / res['value']:.3g} % better than this one" in line, line
 
 
 def test_where_the_certificate_gives_the_gap_as_data_the_sentence_gives_the_percentage():
@@ -332,7 +332,7 @@ def test_where_the_certificate_gives_the_gap_as_data_the_sentence_gives_the_perc
 
     c = {"kind": "local", "note": "search stopped with a bound open", "starts": None, "duality_gap": 99.3201 - 88.1668}
     text = uncertified_text(c, 88.1668)
-    assert f"within {100 * (99.3201 - 88.1668) / 88.1668:.3g} % of the best possible" in text  # 12.7 %
+    assert f"no design of the space is more than {100 * (99.3201 - 88.1668) / 88.1668:.3g} % better" in text  # 12.7 %
     assert uncertified_text({"kind": "global", "duality_gap": 1e-9}, 1.0) == ""
     assert uncertified_text({"kind": "local", "starts": 8, "starts_at_best": 3, "note": "x"}, 1.0) == ""
 

@@ -230,13 +230,13 @@ def certificate_word(c: Any) -> str:
 def uncertified_text(c: Any, value: Any) -> str:
     """A plain sentence for a "best found, not certified" certificate document (:func:`certificate_word`), or ``""``:
     that a better design may exist and, where the certificate gives the gap to the search's upper bound as data
-    (``duality_gap``, the bound minus ``value``), within how many percent of the best possible the design is."""
+    (``duality_gap``, the bound minus ``value``), by how many percent at most a design of the space beats it."""
     if certificate_word(c) != "not certified":
         return ""
     gap = c.get("duality_gap")
     if isinstance(gap, (int, float)) and math.isfinite(gap) and isinstance(value, (int, float)) and value > 0:
-        return (f"the design found is within {_num(100 * max(gap, 0.0) / value, 3)} % of the best possible (the "
-                "search's upper bound), but not proven the best")
+        return (f"no design of the space is more than {_num(100 * max(gap, 0.0) / value, 3)} % better than this one "
+                "(the search's upper bound), but it is not proven the best")
     return ("a better design may exist: the optimiser could not prove this one the best (where the note names a bound "
             "the search left open, no design of this problem exceeds that bound)")
 
