@@ -1474,13 +1474,9 @@ def _ik_start(arm: Arm, spec, key: str, planar_limits,
     if len(given) != arm.n_joints:
         raise StudyError(where, f"expected {arm.n_joints} joint angles [deg] (one per joint: "
                                 f"{', '.join(arm.joint_names)}), got {len(given)}")
-    deg = np.array(given, dtype=float)
-    bad = (deg < lo) | (deg > hi)
-    if np.any(bad):
-        j = int(np.argmax(bad))
-        raise StudyError(where, f"the initial guess puts joint {arm.joint_names[j]} at {deg[j]:g} deg, outside its "
-                                f"limits [{lo[j]:g}, {hi[j]:g}] deg; expected angles within the joint limits")
-    return np.deg2rad(deg), limits, source
+    q0 = np.deg2rad(np.array(given, dtype=float))
+    check_within_limits(arm, q0[None], where, planar_limits, labels=lambda _p, _j: where)
+    return q0, limits, source
 
 
 def _postures_initial(study: Study) -> list[float] | None:
