@@ -236,10 +236,8 @@ class _Context:
         if hold is None:
             return
         ds = self.space.design_set
-        if ds is not None:
-            Cg = hold[1] @ ds.E
-            if any(e + c @ ds.knapsack_max(c) < -1e-12 for e, c in zip(hold[0], Cg)):
-                raise ValueDomainError(HOLD_REFUSAL)
+        if ds is not None and np.any(ds.row_max(*hold) < -1e-12):
+            raise ValueDomainError(HOLD_REFUSAL)
         self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
 
     def design_constraints(self, budget: cp.Parameter) -> list:

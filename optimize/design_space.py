@@ -541,6 +541,17 @@ class DesignSet:
             rest -= add * self.w[i]
         return y
 
+    def row_max(self, e, C) -> np.ndarray:
+        r"""The largest value over the design set of each row :math:`e_i + C_i\cdot r`, ``e`` (..., F) and ``C``
+        (..., F, m): a knapsack in the group variables per row (:meth:`knapsack_max`)."""
+        Cg = np.asarray(C, dtype=float) @ self.E
+        best = np.array([c @ self.knapsack_max(c) for c in Cg.reshape(-1, Cg.shape[-1])])
+        return np.asarray(e, dtype=float) + best.reshape(Cg.shape[:-1])
+
+    def row_min(self, e, C) -> np.ndarray:
+        r"""The smallest value over the design set of each row :math:`e_i + C_i\cdot r` (see :meth:`row_max`)."""
+        return -self.row_max(-np.asarray(e, dtype=float), -np.asarray(C, dtype=float))
+
     def frank_wolfe_gap(self, y: np.ndarray, grad_r: np.ndarray) -> tuple[np.ndarray, float]:
         r"""The gradient in the group variables of a gradient ``grad_r`` (m,) in the half-ranges, and the
         Frank-Wolfe gap :math:`\max_{y' \in \mathcal D} g\cdot(y' - y)`: for a concave function with that

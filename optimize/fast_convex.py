@@ -1102,9 +1102,7 @@ def _holds_everywhere(design_set: DesignSet, hold) -> bool:
     rows): their minimum over the design set is a knapsack in the group variables."""
     if hold is None:
         return True
-    e, C = hold
-    Cg = C @ design_set.E
-    return all(ei + c @ design_set.knapsack_max(-c) >= -1e-12 for ei, c in zip(e, Cg))
+    return bool(np.all(design_set.row_min(*hold) >= -1e-12))
 
 
 def _meets(hold, r: np.ndarray) -> bool:

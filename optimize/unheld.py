@@ -91,13 +91,7 @@ def _ranges(problem: DesignProblem, e: np.ndarray, C: np.ndarray) -> tuple[np.nd
     design set alone: where the design must also meet holding rows, the designs that do are fewer, so the range is
     wider than needed, never too narrow (the chords stay over-estimates)."""
     ds = problem.space.design_set
-    Cg = C @ ds.E  # rows in the design set's group variables
-    lo = np.empty(e.shape[0])
-    hi = np.empty(e.shape[0])
-    for p in range(e.shape[0]):
-        lo[p] = min(ei + c @ ds.knapsack_max(-c) for ei, c in zip(e[p], Cg[p]))
-        hi[p] = min(ei + c @ ds.knapsack_max(c) for ei, c in zip(e[p], Cg[p]))
-    return lo, hi
+    return ds.row_min(e, C).min(axis=1), ds.row_max(e, C).min(axis=1)
 
 
 @dataclasses.dataclass(order=True)
