@@ -465,14 +465,8 @@ class _Builder:
         N, K = data.n_postures, req.vertices.shape[0]
         A = self.start.alignments(data.q) if self.varies else self.start.alignment
         if req.measure == "MFE":
-            JT = np.swapaxes(data.J, 1, 2)  # (N, n, k)
-            hold = data.gravity - (req.payload_mass or 0.0) * (JT @ data.g_task)
-            demand = np.einsum("pjk,vk->pvj", JT, req.vertices)  # (N, K, n)
-            fixed = np.broadcast_to(hold[:, None, :], demand.shape)
-            if self.varies:  # one map per posture
-                targets = Targets(A, np.ascontiguousarray(fixed), demand)
-            else:
-                targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
+            demand = np.einsum("pjk,vk->pvj", np.swapaxes(data.J, 1, 2), req.vertices)  # (N, K, n)
+            targets = self._torque_targets(A, _holding_torque(data, req.payload_mass), demand)
         else:
             at_rest = req.qdot is None or not np.any(req.qdot)
             if req.measure == "DME" and n > k and at_rest and np.any(data.gravity):
@@ -489,15 +483,18 @@ class _Builder:
         J), so the actuators must also give the gravity torque at each posture: the rows of ``A u = G(q)`` (payload
         included), with the set's sample layout (each posture's row repeated per vertex), before the set's own rows.
         (With ``qdot`` the arm is moving: its vertex 0 is zero tip acceleration at that speed, as before.)"""
-        N, n = data.n_postures, self.arm.n_joints
-        hold = data.gravity - (req.payload_mass or 0.0) * (np.swapaxes(data.J, 1, 2) @ data.g_task)  # (N, n)
-        fixed = np.ascontiguousarray(np.broadcast_to(hold[:, None, :], (N, K, n)))
-        demand = np.zeros((N, K, n))
+        demand = np.zeros((data.n_postures, K, self.arm.n_joints))
+        self._rows(i, self._torque_targets(A, _holding_torque(data, req.payload_mass), demand), torque_space=True,
+                   kind="hold")
+
+    def _torque_targets(self, A: np.ndarray, hold: np.ndarray, demand: np.ndarray) -> Targets:
+        """Joint-torque targets ``A u = hold_p + demand_pv``: ``hold`` (N, n) per posture, ``demand`` (N, K, n) per
+        posture and vertex; one map per posture where the alignment varies with it, else one map for all."""
+        N, K, n = demand.shape
+        fixed = np.broadcast_to(hold[:, None, :], demand.shape)
         if self.varies:
-            targets = Targets(A, fixed, demand)
-        else:
-            targets = Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
-        self._rows(i, targets, torque_space=True, kind="hold")
+            return Targets(A, np.ascontiguousarray(fixed), demand)
+        return Targets(A[None], fixed.reshape(1, N * K, n), demand.reshape(1, N * K, n))
 
     # -- trajectories ---------------------------------------------------------------------------------------------
     def _trajectory(self, i: int, req: TrajectoryRequirement) -> None:
@@ -591,6 +588,11 @@ class NormalSet:
     valid: np.ndarray
     coeff: np.ndarray
     at_limit: np.ndarray
+
+
+def _holding_torque(data, payload_mass) -> np.ndarray:
+    """The joint torque (N, n) that holds the arm (and a payload, if any) still at each posture."""
+    return data.gravity - (payload_mass or 0.0) * (np.swapaxes(data.J, 1, 2) @ data.g_task)
 
 
 def _reduced_maps(generators: np.ndarray):
