@@ -371,10 +371,15 @@ def run_batch(paths, out, *, jobs: int | None = None, scheduler=None, reduced: b
     elif dask is not None:
         dask.close()
     report = BatchReport(out, tuple(entries[rs.name] for rs in studies))
-    csv_text, md_text = render_summary(report)
-    # with their sha256 in the marker, so that a user's later edit is never overwritten
-    write_summaries(out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
+    _write_summary(report)
     return report
+
+
+def _write_summary(report: BatchReport) -> None:
+    """summary.csv and summary.md of ``report`` in its folder, with their sha256 in the marker, so that a user's
+    later edit is never overwritten."""
+    csv_text, md_text = render_summary(report)
+    write_summaries(report.out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
 
 
 #: What a stopped batch's summary says of a study it did not finish.
@@ -388,10 +393,8 @@ def _summarise_stopped(out: Path, studies: list[ResolvedStudy], entries: dict[st
     here (a summary the user edited, a full disk) leaves the summaries as they were and the stop goes on."""
     done = {**{rs.name: BatchEntry(rs.name, rs.source or "", "stopped", rs.content_hash, error=STOPPED_TEXT)
                for rs in studies}, **entries}
-    report = BatchReport(out, tuple(done[rs.name] for rs in studies))
     with contextlib.suppress(Exception):
-        csv_text, md_text = render_summary(report)
-        write_summaries(out, {"summary.csv": csv_text.encode(), "summary.md": md_text.encode()})
+        _write_summary(BatchReport(out, tuple(done[rs.name] for rs in studies)))
 
 
 def _refuse_reserved_names(studies: list[ResolvedStudy]) -> None:
