@@ -462,3 +462,15 @@ def test_the_batch_summary_has_a_certificate_column(cable_run, stopped_search, t
     assert "best found, not certified" in (stopped_search / "report.md").read_text()
     assert "| optimal split (share of total output) | value | × equal split | certificate |" in md
     assert re.search(r"\| mean \| .* \| not certified \|$", md, re.M), md
+
+
+def test_a_binding_vertex_coordinate_at_rounding_level_prints_as_zero():
+    """A ball's vertex on the y axis, r (cos(pi/2), 1), read "vertex #4 (3.75e-15, 61.2) N" in a report."""
+    from optimize.study.recommend import binding_text
+
+    r = 61.2
+    b = {"requirement": "push", "kind": "peak", "sample": 2, "q_deg": [-130, -50], "vertex": 4,
+         "output": [r * np.cos(np.pi / 2), r * np.sin(np.pi / 2)], "unit": "N", "actuators": ["knee"]}
+    assert "vertex #4 (0, 61.2) N" in binding_text(b) and "e-15" not in binding_text(b)
+    b["output"] = [1e-3, 61.2]  # a small coordinate that is not rounding stays
+    assert "(0.001, 61.2) N" in binding_text(b)

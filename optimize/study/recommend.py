@@ -775,8 +775,9 @@ def binding_text(b: dict) -> str:
     if b.get("q_deg") is not None:
         where.append(f"({', '.join(_num(v, 3) for v in b['q_deg'])} deg)")
     if b.get("vertex") is not None:
-        out = (f" ({', '.join(_num(v, 3) for v in b['output'])}) {b.get('unit', '')}".rstrip()
-               if b.get("output") is not None else "")
+        size = max((abs(v) for v in b.get("output") or []), default=0.0)
+        shown = [0.0 if abs(v) <= 1e-12 * size else v for v in b.get("output") or []]  # cos(pi/2) r is 0
+        out = f" ({', '.join(_num(v, 3) for v in shown)}) {b.get('unit', '')}".rstrip() if shown else ""
         where.append(f"vertex #{b['vertex']}{out}")
     kind = {"peak": "peak force", "rms": "RMS rating over the whole trajectory", "speed": "speed",
             "hold": "holding the arm still, its weight at rest"}.get(b["kind"], b["kind"])
