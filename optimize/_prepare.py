@@ -34,9 +34,15 @@ from manipulability.errors import ValueDomainError
 from manipulability.output_maps import image_generators, output_maps
 from manipulability.zonotope import generalized_cross, support_coefficient
 
-__all__ = ["FacetData", "facets", "implied_rows", "failure_variants", "support_rows", "ellipsoid_factor", "s_form"]
+__all__ = ["HOLD_MARGIN", "FacetData", "facets", "implied_rows", "failure_variants", "support_rows", "ellipsoid_factor",
+           "s_form"]
 
 _TINY = 1e-12
+
+#: The slack every design the solvers return keeps on each row of :attr:`FacetData.hold` (rows of unit size): at zero
+#: slack the force set is flat, at -1e-14 (rounding) the library finds it empty, and either way it cannot evaluate
+#: the design (a verifier's budget sweep of a redundant arm was refused at 6 N m and certified at 5.5 and 7.5).
+HOLD_MARGIN = 1e-9
 
 
 @dataclass(frozen=True)

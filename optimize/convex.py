@@ -152,6 +152,7 @@ class ConvexProblem:
     constraint_term: _Term | None
     build_time: float = 0.0
     r_scale: float = 1.0
+    holds: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -199,6 +200,7 @@ class _Context:
         self.r0 = np.maximum(r0, 1e-3 * space.total)
         self.alignment, self.centre_ratio = space.fixed_alignment(data), space.centre_ratio  # (n, m) or A(q)
         self.constraints: list = []
+        self.holds: list = []  # the holding rows among them (their duals price the margin, _value_gap)
         self._count = 0
 
     def name(self, base: str) -> str:
@@ -230,15 +232,18 @@ class _Context:
         return kappa if np.isfinite(kappa) and kappa > 0 else 1.0
 
     def hold(self, hold) -> None:
-        """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none). A row no design of the
-        space meets (its largest value, a knapsack, is negative) is refused here, in words, before Clarabel would
-        call the whole problem infeasible."""
+        """The design holds the arm: the rows ``e + C r >= 0`` of ``hold`` (``None``: none), each kept
+        :data:`optimize._prepare.HOLD_MARGIN` clear. A row no design of the space meets (its largest value, a
+        knapsack, is below that) is refused here, in words, before Clarabel would call the whole problem
+        infeasible."""
         if hold is None:
             return
         ds = self.space.design_set
-        if ds is not None and np.any(ds.row_max(*hold) < -1e-12):
+        if ds is not None and np.any(ds.row_max(*hold) < _prepare.HOLD_MARGIN):
             raise ValueDomainError(HOLD_REFUSAL)
-        self.constraints.append(hold[1] @ self.r + hold[0] >= 0)
+        row = hold[1] @ self.r + hold[0] >= _prepare.HOLD_MARGIN
+        self.holds.append(row)
+        self.constraints.append(row)
 
     def design_constraints(self, budget: cp.Parameter) -> list:
         """Budget, bounds and ties on the scaled half-ranges ``rs = r / r_scale``."""
@@ -434,7 +439,7 @@ def _build(space: DesignSpace, objective, data: PostureData, *, constraint_objec
     if not prob.is_dcp():
         raise ValueDomainError("internal error: the built problem is not DCP")
     return ConvexProblem(prob, ctx.rs, budget, eps, eps_log, space, objective, constraint_objective, terms, cterm,
-                         time.perf_counter() - t0, ctx.r_scale)
+                         time.perf_counter() - t0, ctx.r_scale, tuple(ctx.holds))
 
 
 def _term_value(t: _Term) -> float:
@@ -464,7 +469,42 @@ def _set_bounds(problem: ConvexProblem, budget: float | None, epsilon: float | N
 #: Why no design of a space has a force set at some posture (a row of :attr:`optimize._prepare.FacetData.hold`).
 HOLD_REFUSAL = ("with any design of the space the actuators cannot hold the arm against gravity at every posture: "
                 "along a joint direction that does not move the tip, their largest torque is less than the gravity "
-                "torque there, so the force set would be empty")
+                "torque there (with room to spare), so the force set would be empty")
+
+
+#: Why no design of a space has a force set at every posture, where each posture alone could have one.
+HOLD_REFUSAL_JOINT = ("no design of the space holds the arm against gravity at every posture at once: each posture "
+                      "alone can be held by some split of the budget, but no one split holds them all (along a joint "
+                      "direction that does not move the tip the actuators' largest torque falls short of the "
+                      "gravity torque somewhere, so the force set would be empty there)")
+
+
+def holding_refusal(space: DesignSpace, terms, data: PostureData) -> str | None:
+    """Why no design of ``space`` meets the holding rows (:attr:`optimize._prepare.FacetData.hold`) of the exact-set
+    MFE ``terms`` at the postures of ``data`` (:data:`HOLD_REFUSAL`: one row alone; :data:`HOLD_REFUSAL_JOINT`: all
+    at once, by an LP), or ``None`` if some design does (or the rows depend on a free alignment). Asked only once a
+    solver has failed (:func:`optimize.solvers.solve`), so that an infeasible solve is said in words."""
+    ds = space.design_set
+    if ds is None or space.alignment_free:
+        return None
+    holds = [_prepare.facets(data, space.fixed_alignment(data), space.centre_ratio, o.measure, o.payload_mass).hold
+             for o in terms if o.measure == "MFE" and o.representation != "ellipsoid"]
+    rows = [h for h in holds if h is not None]
+    if not rows:
+        return None
+    e, C = np.concatenate([h[0] for h in rows]), np.concatenate([h[1] for h in rows])
+    if np.any(ds.row_max(e, C) < _prepare.HOLD_MARGIN):
+        return HOLD_REFUSAL
+    y = cp.Variable(ds.n_groups)
+    cons = [ds.w @ y == ds.b, y >= ds.lo, (C @ ds.E) @ y + e >= _prepare.HOLD_MARGIN]
+    if ds.finite_hi:
+        fin = np.flatnonzero(np.isfinite(ds.hi))
+        cons.append(y[fin] <= ds.hi[fin])
+    prob = cp.Problem(cp.Minimize(0), cons)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prob.solve(solver=cp.CLARABEL)
+    return HOLD_REFUSAL_JOINT if prob.status in ("infeasible", "infeasible_inaccurate") else None
 
 
 def solve_with_clarabel(prob: cp.Problem, tol: float, max_iter: int, *, refine_first: bool | None = None):
@@ -556,8 +596,13 @@ def _value_gap(problem: ConvexProblem, p: float, d: float, value: float, tol: fl
     r"""The certificate's gap in the objective's own units: Clarabel's :math:`|p - d|` of the normalised problem in
     those units (times the term's scale, where the problem maximises ``value / scale``; times the value, to first
     order, where it maximises the log), plus :data:`TOLERANCE_MARGIN` tolerances of the value for the residuals
-    within which the dual bound holds. A combined objective is solved in its own units."""
-    gap = abs(p - d)
+    within which the dual bound holds. A combined objective is solved in its own units.
+
+    The holding rows are kept :data:`optimize._prepare.HOLD_MARGIN` clear; what the designs closer to them could
+    gain is at most that margin times the rows' duals (the optimal value is concave in the rows' offsets), and is
+    added."""
+    gap = abs(p - d) + _prepare.HOLD_MARGIN * sum(float(np.sum(np.abs(c.dual_value))) for c in problem.holds
+                                                  if c.dual_value is not None)
     if not isinstance(problem.objective, CombinedObjective):
         gap *= problem.terms[0].scale if problem.terms[0].value is not None else abs(value)
     return gap + TOLERANCE_MARGIN * tol * max(1.0, abs(value))

@@ -1099,17 +1099,19 @@ def solve_fast_constrained(space: DesignSpace, objective: Objective, constraint:
 
 def _holds_everywhere(design_set: DesignSet, hold) -> bool:
     """Whether every design of ``design_set`` meets the rows ``(e, C)`` of ``hold``, ``e + C r >= 0`` (``None``: no
-    rows): their minimum over the design set is a knapsack in the group variables."""
+    rows), :data:`optimize._prepare.HOLD_MARGIN` clear: their minimum over the design set is a knapsack in the group
+    variables."""
     if hold is None:
         return True
-    return bool(np.all(design_set.row_min(*hold) >= -1e-12))
+    return bool(np.all(design_set.row_min(*hold) >= _prepare.HOLD_MARGIN))
 
 
 def _meets(hold, r: np.ndarray) -> bool:
-    """Whether half-ranges ``r`` meet the rows ``(e, C)`` of ``hold``: an optimum over the design set that does is
-    the optimum over its designs that meet them, with the same bounds."""
+    """Whether half-ranges ``r`` meet the rows ``(e, C)`` of ``hold`` (:data:`optimize._prepare.HOLD_MARGIN`
+    clear): an optimum over the design set that does is the optimum over its designs that meet them, with the same
+    bounds."""
     e, C = hold
-    return bool(np.all(e + C @ r >= -1e-12))
+    return bool(np.all(e + C @ r >= _prepare.HOLD_MARGIN))
 
 
 def solve_fast(space: DesignSpace, objective: Objective, data: PostureData, *, fobj: ConcaveObjective | None = None,

@@ -13,7 +13,7 @@ import itertools
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
+from scipy.optimize import linprog, minimize
 from scipy.spatial import ConvexHull, QhullError
 
 from references import best_clamped_mean_wm, clamped_mean_wm  # noqa: E402
@@ -189,3 +189,65 @@ def test_a_start_design_the_library_cannot_evaluate_does_not_stop_the_optimiser(
     ref = optimize_design(arm, equal, q, MEAN_W_M, evaluate=False)
     assert res.value == pytest.approx(ref.value, rel=1e-8) and res.certificate.kind == "global"
     assert np.isnan(res.start_value) and res.improvement_over_start is None
+
+
+def _holds_all(arm: PlanarArm, q: np.ndarray, budget: float) -> bool:
+    """Whether some split of ``budget`` over the four actuators of :data:`A3` (limits from 0) holds the arm at every
+    posture of ``q`` with some tip force: an LP (HiGHS) in the limits r, and per posture the actuator torques u and a
+    force f with A u - G = J^T f, |u| <= r."""
+    N, m = len(q), A3.shape[1]
+    nv = m + N * (m + 2)  # r, then (u, f) per posture
+    a_eq, b_eq, a_ub = [np.r_[np.ones(m), np.zeros(nv - m)]], [budget], []
+    for p, qi in enumerate(q):
+        J, G = arm.jacobian(qi[None])[0], arm.gravity_torque(qi[None])[0]
+        u, f = m + p * (m + 2), m + p * (m + 2) + m
+        for j in range(3):
+            row = np.zeros(nv)
+            row[u: u + m], row[f: f + 2] = A3[j], -J[:, j]
+            a_eq.append(row)
+            b_eq.append(G[j])
+        for i in range(m):
+            for s in (1.0, -1.0):  # s u_i - r_i <= 0
+                row = np.zeros(nv)
+                row[u + i], row[i] = s, -1.0
+                a_ub.append(row)
+    res = linprog(np.zeros(nv), A_ub=np.array(a_ub), b_ub=np.zeros(len(a_ub)), A_eq=np.array(a_eq), b_eq=b_eq,
+                  bounds=[(0, None)] * m + [(None, None)] * (nv - m), method="highs")
+    return res.status == 0
+
+
+def test_a_budget_at_which_each_posture_but_not_every_one_can_be_held_is_refused_in_words():
+    """A budget of 2.8 N m holds either posture alone but not both with one split (an LP of the limits, torques and
+    forces); every solver said "PrimalInfeasible" or "IPOPT failed from all 16 starts" instead of why."""
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.2, 0.5], gravity=9.81)
+    q = np.radians([[41.5, -41.9, 179.0], [173.1, 66.8, 54.2]])
+    assert not _holds_all(arm, q, 2.8) and _holds_all(arm, q[:1], 2.8) and _holds_all(arm, q[1:], 2.8)
+    assert _holds_all(arm, q, 3.0)
+    space = DesignSpace(Actuation(A3, np.full(4, 0.7)), budget=2.8, limit_bounds=([0.0] * 4, [2.8] * 4))
+    mvie = Objective("MFE", "w_v", representation="mvie", aggregate="mean")
+    for objective, solver in ((MEAN_W_M, "auto"), (MEAN_W_M, "cvxpy"), (MEAN_W_M, "ipopt"), (mvie, "auto")):
+        with pytest.raises(ValueError, match="at every posture at once") as err:
+            optimize_design(arm, space, q, objective, solver=solver, evaluate=False)
+        assert "\n" not in str(err.value)
+    held = DesignSpace(Actuation(A3, np.full(4, 0.75)), budget=3.0, limit_bounds=([0.0] * 4, [3.0] * 4))
+    assert optimize_design(arm, held, q, mvie, solver="auto", evaluate=False).value > 0  # was "the set is empty"
+
+
+@pytest.mark.parametrize("budget", [6.0, 9.0])
+def test_an_optimum_against_a_holding_row_is_a_design_the_library_evaluates(budget):
+    """The verifier's budget sweep of the 2.286 N arm: at 6 N m the optimum pressed on a holding row (-2e-14 by
+    rounding) and the library then found its set empty; at 9 N m every subset solve failed the same way and 0 N was
+    reported, "local", where a design of 8 N m scaled up gives 0.12 N (larger limits only grow each force set). The
+    solvers keep the rows 1e-9 clear and price that in the gap."""
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.2, 0.5], gravity=9.81)
+    q = np.radians([[0, 30, 20], [90, 60, -30], [-45, 90, 45], [30, -60, 60]])
+    space = DesignSpace(Actuation(A3, np.full(4, budget / 4)), budget=budget, limit_bounds=([0.0] * 4, [budget] * 4))
+    smaller = DesignSpace(Actuation(A3, np.full(4, 2.0)), budget=8.0, limit_bounds=([0.0] * 4, [8.0] * 4))
+    for solver in ("auto", "cvxpy"):
+        res = optimize_design(arm, space, q, MEAN_W_M, solver=solver, evaluate=False)
+        assert res.certificate.kind == "global", (solver, res.certificate)
+        assert _section_mean(arm, q, res.actuation.half_range) == pytest.approx(res.value, rel=1e-9, abs=1e-12)
+        if budget > 8.0:
+            r8 = optimize_design(arm, smaller, q, MEAN_W_M, solver=solver, evaluate=False).actuation.half_range
+            scaled = _section_mean(arm, q, r8 * budget / 8.0)
+            assert scaled is not None and scaled > 0.1 and res.value >= scaled * (1 - 1e-7), solver

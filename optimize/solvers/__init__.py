@@ -15,6 +15,7 @@ import logging
 
 from manipulability.errors import SolverError, ValueDomainError
 
+from .. import convex
 from ..problem import DesignProblem
 from ..solution import Solution
 from . import cutting_plane, cvxpy_clarabel, fast, ipopt, sizing_ipopt, sizing_lp
@@ -72,7 +73,14 @@ def solve(problem, solver="auto", **options) -> Solution:
     :class:`~manipulability.errors.SolverError` where a solver fails or every one gives up."""
     chain = select(problem, solver) if isinstance(solver, str) else tuple(solver)
     for s in chain:
-        sol = s.solve(problem, **options)
+        try:
+            sol = s.solve(problem, **options)
+        except SolverError as e:  # an infeasible solve where no design holds the arm is said in words
+            why = None if not isinstance(problem, DesignProblem) else convex.holding_refusal(
+                problem.space, problem.terms + ((problem.constraint,) if problem.constraint else ()), problem.data)
+            if why is not None:
+                raise ValueDomainError(why) from e
+            raise
         if sol is not None:
             return sol
         log.info("solver %s gave up on this problem; trying the next one", s.NAME)
