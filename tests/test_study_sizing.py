@@ -200,6 +200,9 @@ def test_muscles_are_sized_in_newtons_against_the_api(tmp_path):
     assert " N at ±" in rec and "m/s" in rec
     assert "N m at" not in rec and "rad/s" not in report
     assert all(out.files[f"figures/{f}.png"] for f in ("forces", "torque_speed"))
+    # a designer read the tip waypoints as a straight reach: the report says the path is straight in joint angles
+    carry = next(line for line in report.splitlines() if line.startswith("- `carry`"))
+    assert "2 tip waypoints" in carry and "minimum-jerk in joint angles" in carry and "curved" in carry
 
 
 BOUNDED_STUDY = """

@@ -775,6 +775,9 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
             f"{r['measure']}, {r['count']} postures, required set of {len(r['vertices'])} vertices [{r['unit']}]"
             if r["kind"] == "task_set" else
             f"trajectory of {r['count']} samples" + (f" over {_g(r['duration'])} s" if r.get("duration") else "")
+            + (f", through {len(r['waypoints_q_deg'])} tip waypoints solved by inverse kinematics and minimum-jerk "
+               "in joint angles between them (so the tip's path between waypoints is curved, not the straight hand "
+               "path of a minimum-jerk reach in task space)" if r.get("waypoints_q_deg") else "")
             + (f", payload {_g(r['payload_mass'])} kg" if r.get("payload_mass") else "")
             + (f", RMS ratio {_g(r['rms_ratio'])}" if r.get("rms_ratio") is not None else "")
             + (", speeds sized" if r.get("speed") else "")) + ".")

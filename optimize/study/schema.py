@@ -1230,7 +1230,10 @@ class TrajectorySpec(StrictModel):
         None, description="waypoints of a minimum-jerk path: joint angles in DEGREES (space: joint) or tip "
                           "positions in metres (space: task, reached by inverse kinematics)")
     space: Annotated[str, BeforeValidator(_choice("joint", "task"))] = Field(
-        "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m]")
+        "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m], each solved by "
+                             "inverse kinematics, and the path between them minimum-jerk in the joint angles (a "
+                             "straight line in joint space: the tip's path is curved, not the straight hand path of "
+                             "a minimum-jerk reach in task space; add waypoints along the line to follow it closer)")
     initial: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
         None, description="space: task only: initial guess [deg] of the inverse kinematics of the first waypoint, one "
                           "angle per joint within the joint limits (each next waypoint starts from the last "
