@@ -295,3 +295,33 @@ def test_binding_names_only_the_actuators_at_their_limit():
         for a in b.actuators:
             j = ACT3.names.index(a)
             assert abs(U[b.sample, j]) >= L[j] * (1 - 1e-5), (b.sample, a, abs(U[b.sample, j]) / L[j])
+
+
+def test_a_program_infeasible_within_the_bounds_names_the_requirement_that_alone_cannot_be_met():
+    """A designer's 1500 kg payload read "no limits within its bounds meet every requirement at once
+    (PrimalInfeasible)", naming neither requirement (an RMS rating: no check before the program). Here a heavy
+    trajectory needs, at some sample, more than 15 N m of some actuator whatever the split (an LP of the smallest
+    largest |u| with A u = tau per sample), and a small force box does not: the reason names the trajectory, not
+    the box."""
+    from scipy.optimize import linprog
+
+    heavy = TrajectoryRequirement(TRAJ.q, TRAJ.qdot, TRAJ.qddot, times=TRAJ.times, payload_mass=30.0,
+                                  rms_ratio=0.6, name="heavy_carry")
+    light = TaskSetRequirement("MFE", TRAJ.q[::20], box_vertices([0.5, 0.5]), name="light_press")
+    tau = ARM3.inverse_dynamics(TRAJ.q, TRAJ.qdot, TRAJ.qddot, payload_mass=30.0)
+    m = A3.shape[1]
+
+    def smallest_peak(t: np.ndarray) -> float:  # min s s.t. A u = t, |u_i| <= s
+        c = np.r_[np.zeros(m), 1.0]
+        a_ub = np.block([[np.eye(m), -np.ones((m, 1))], [-np.eye(m), -np.ones((m, 1))]])
+        res = linprog(c, A_ub=a_ub, b_ub=np.zeros(2 * m), A_eq=np.c_[A3, np.zeros(3)], b_eq=t,
+                      bounds=[(None, None)] * (m + 1), method="highs")
+        return float(res.fun)
+
+    assert max(smallest_peak(t) for t in tau) > 15.0
+    bounds = (np.zeros(m), np.full(m, 15.0))
+    assert size_actuators(ARM3, ACT3, [light], limit_bounds=bounds).cost > 0
+    with pytest.raises(ValueDomainError) as err:
+        compare_sizing(ARM3, {"five": ACT3}, [light, heavy], limit_bounds=bounds)
+    text = str(err.value)
+    assert "heavy_carry" in text and "light_press" not in text and "\n" not in text

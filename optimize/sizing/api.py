@@ -111,8 +111,7 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
         except SolverError as e:  # a program with no feasible point: its bounds and requirements together
             if "infeasible" not in str(getattr(e, "status", "") or "").lower():
                 raise
-            infeasible[str(name)] = (f"no limits within its bounds meet every requirement at once (the sizing "
-                                     f"program is infeasible: {e.status})")
+            infeasible[str(name)] = _jointly_infeasible_text(arm, act, requirements, kwargs, str(e.status))
     if not results:
         raise InfeasibleRequirement(no_candidate_text(infeasible))
     contributions = {}
@@ -124,6 +123,26 @@ def compare_sizing(arm: Arm, candidates: Mapping[str, Actuation], requirements, 
         contributions[name] = {a: (float(v / total) if total > 0 else 0.0)
                                for a, v in zip(res.problem.start.names, share)}
     return SizingComparison(results, _rank(results), contributions, infeasible)
+
+
+def _jointly_infeasible_text(arm: Arm, start: Actuation, requirements, kwargs: dict, status: str) -> str:
+    """Why a candidate's sizing program has no feasible point: the requirements that alone cannot be met within the
+    limit bounds (each sized alone; its own reason where it gives one), or that each alone can but not all with one
+    set of limits."""
+    reqs = list(requirements) if isinstance(requirements, (list, tuple)) else [requirements]
+    names = sizing_problem(arm, start, reqs, **{k: v for k, v in kwargs.items() if k != "solver"}).names
+    alone = []
+    for name, req in zip(names, reqs):
+        try:
+            size_actuators(arm, start, [req], **kwargs)
+        except InfeasibleRequirement as e:
+            alone.append(str(e))
+        except SolverError:
+            alone.append(f"{name} alone cannot be met within the limit bounds")
+    text = f"no limits within its bounds meet every requirement at once (the sizing program is infeasible: {status})"
+    if alone:
+        return f"{text}: {'; '.join(alone)}; raise the upper limit bounds of the actuators that carry it, or lighten it"
+    return f"{text}: each requirement alone can be met, but not all with one set of limits; widen the limit bounds"
 
 
 def no_candidate_text(infeasible: Mapping[str, str]) -> str:
