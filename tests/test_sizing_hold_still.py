@@ -92,3 +92,19 @@ def test_a_binding_hold_still_row_is_named_as_holding_not_as_a_vertex():
                        bounds=[(-L[a] * (1 - 1e-6), L[a] * (1 - 1e-6)) if a in b.actuators else (-L[a], L[a])
                                for a in res.actuation.names], method="highs")
         assert held.status != 0, b  # a little less of those limits and the arm cannot be held at that posture
+
+
+def test_the_postures_at_rest_of_a_set_that_also_moves_are_held_still():
+    """A set with a joint velocity at one posture (the arm moving there) and none at the others: its postures at rest
+    are held still (an LP of the sized limits), where all or nothing was decided per set and none were."""
+    qdot = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, -0.5, 0.8]])
+    res = size_actuators(ARM, Actuation(A, np.ones(5)), TaskSetRequirement("DME", Q, V, qdot=qdot))
+    L = np.asarray(res.limits)
+    data = ARM.posture_data(Q)
+    for p in (0, 1):
+        held = linprog(np.zeros(5), A_eq=A, b_eq=data.gravity[p], bounds=[(-x, x) for x in L], method="highs")
+        assert held.status == 0, p
+    assert any(b.kind == "hold" for b in res.binding)
+    assert all(b.sample in (0, 1) for b in res.binding if b.kind == "hold")  # the moving posture has none
+    at_rest = size_actuators(ARM, Actuation(A, np.ones(5)), TaskSetRequirement("DME", Q[:2], V))
+    assert res.cost >= at_rest.cost * (1 - 1e-7)

@@ -468,8 +468,7 @@ class _Builder:
             demand = np.einsum("pjk,vk->pvj", np.swapaxes(data.J, 1, 2), req.vertices)  # (N, K, n)
             targets = self._torque_targets(A, _holding_torque(data, req.payload_mass), demand)
         else:
-            at_rest = req.qdot is None or not np.any(req.qdot)
-            if req.measure == "DME" and n > k and at_rest and np.any(data.gravity):
+            if req.measure == "DME" and n > k and np.any(data.gravity):
                 self._hold_still(i, req, data, A, K)
             _, G, bias = output_maps(data, None, req.measure, req.payload_mass)
             demand = np.broadcast_to(req.vertices[None], (N, K, k))
@@ -482,10 +481,16 @@ class _Builder:
         On a redundant arm zero tip acceleration does not hold the joints still (they may fall in the null space of
         J), so the actuators must also give the gravity torque at each posture: the rows of ``A u = G(q)`` (payload
         included), with the set's sample layout (each posture's row repeated per vertex), before the set's own rows.
-        (With ``qdot`` the arm is moving: its vertex 0 is zero tip acceleration at that speed, as before.)"""
+        (At a posture with ``qdot`` the arm is moving: its vertex 0 is zero tip acceleration at that speed, and it
+        gets no row: its target is zero torque, met by zero forces where every actuator's box holds zero; a set that
+        mixes moving postures with postures at rest and an actuator whose box excludes zero keeps no rows.)"""
+        rest = np.ones(data.n_postures, dtype=bool) if req.qdot is None else ~np.any(
+            np.broadcast_to(req.qdot, data.q.shape) != 0, axis=1)
+        if not rest.any() or (not rest.all() and np.any((self.lo > 0) | (self.hi < 0))):
+            return
         demand = np.zeros((data.n_postures, K, self.arm.n_joints))
-        self._rows(i, self._torque_targets(A, _holding_torque(data, req.payload_mass), demand), torque_space=True,
-                   kind="hold")
+        hold = np.where(rest[:, None], _holding_torque(data, req.payload_mass), 0.0)
+        self._rows(i, self._torque_targets(A, hold, demand), torque_space=True, kind="hold")
 
     def _torque_targets(self, A: np.ndarray, hold: np.ndarray, demand: np.ndarray) -> Targets:
         """Joint-torque targets ``A u = hold_p + demand_pv``: ``hold`` (N, n) per posture, ``demand`` (N, K, n) per
