@@ -450,8 +450,8 @@ def test_the_batch_summary_gives_shares_of_the_weighted_budget(cable_run, tmp_pa
 
 def test_the_batch_summary_has_a_certificate_column(cable_run, stopped_search, tmp_path):
     rows, md, header = _summary({"cable_words": cable_run, "mean_words": stopped_search}, tmp_path)
-    assert header.split(",") == ["study", "status", "problem", "objective", "optimal_split", "value", "unit",
-                                 "vs_conventional", "file", "content_hash", "error", "certificate"]
+    assert header.split(",")[:12] == ["study", "status", "problem", "objective", "optimal_split", "value", "unit",
+                                      "vs_conventional", "file", "content_hash", "error", "certificate"]
     topo = json.loads((cable_run / "results.json").read_text())["problems"][0]
     kinds = {c: r["certificate"]["kind"] for c, r in zip(topo["candidates"], topo["result"]["results"])}
     for r in rows:
@@ -460,7 +460,7 @@ def test_the_batch_summary_has_a_certificate_column(cable_run, stopped_search, t
     (mean,) = [r for r in rows if r["study"] == "mean_words"]
     assert mean["certificate"] == "not certified"  # the report: "best found, not certified"
     assert "best found, not certified" in (stopped_search / "report.md").read_text()
-    assert "| optimal split (share of total output) | value | × equal split | certificate |" in md
+    assert "| optimal split (share of total output) | value | × fair reference | × equal split | certificate |" in md
     assert re.search(r"\| mean \| .* \| not certified \|$", md, re.M), md
 
 

@@ -25,6 +25,7 @@ import csv
 import io
 import json
 import logging
+import math
 import multiprocessing
 import multiprocessing.forkserver as forkserver
 import platform
@@ -54,7 +55,7 @@ from .output import (
     write_study_dir,
     write_summaries,
 )
-from .recommend import certificate_word, index_unit, share_basis, unit_shares
+from .recommend import certificate_word, index_unit, share_basis, sizing_limits_text, unit_shares
 from .resolve import ResolvedStudy, study_payload
 from .runner import execute
 
@@ -444,7 +445,14 @@ def run_meta(rs: ResolvedStudy, run: dict) -> dict:
 # ----------------------------------------------------------------------------------------------------------------
 def summary_rows(report: BatchReport) -> list[dict]:
     """One row per (study, design problem) with the optimal split (per topology of a topologies problem, best first
-    and marked, per candidate of a sizing problem, cheapest first); one row per study without problems or failed."""
+    and marked, per candidate of a sizing problem, cheapest first); one row per study without problems or failed.
+
+    ``vs_fair_reference`` is the optimum's value over its fair reference's (results.json's ``reference``: the
+    baseline's actuators optimised for the same objective on the same budget and bounds, the ratio the report's
+    recommendation gives), empty where the problem has none; ``vs_conventional`` is the ratio to the automatic
+    equal-split conventional arm (not a design of the study). A sizing row's ``sized_limits`` gives each actuator's
+    sized limit with its unit as the report does, and ``split_shown`` (summary.md's split) each limit with its share
+    of the cost."""
     rows = []
     for e in report.entries:
         base = {"study": e.name, "status": e.status, "file": Path(e.source).name if e.source else "",
@@ -453,7 +461,7 @@ def summary_rows(report: BatchReport) -> list[dict]:
         problems = doc["problems"] if doc else []
         if not problems:
             rows.append({**base, "problem": "", "objective": "", "optimal_split": "", "value": "", "unit": "",
-                         "vs_conventional": "", "certificate": ""})
+                         "vs_conventional": "", "certificate": "", "vs_fair_reference": "", "sized_limits": ""})
             continue
         designs = {d["name"]: d for d in doc["designs"]}
         task_dim = int((doc.get("arm") or {}).get("task_dim", 2))
@@ -479,6 +487,8 @@ def summary_rows(report: BatchReport) -> list[dict]:
                              "value": _num(res.get("value")) if isinstance(res, dict) else "",
                              "unit": index_unit(measure, index, task_dim) if p["kind"] != "pareto" else "",
                              "vs_conventional": _ratio(res) if isinstance(res, dict) and torques else "",
+                             "vs_fair_reference": _fair_ratio(p, res) if p["kind"] == "optimize" else "",
+                             "sized_limits": "",
                              "certificate": _front_certificate(p) if p["kind"] == "pareto" else
                              certificate_word(res.get("certificate")) if isinstance(res, dict) else ""})
     return rows
@@ -521,8 +531,8 @@ def _split(d: dict) -> str:
 
 
 def _sizing_rows(p: dict, designs: dict) -> list[dict]:
-    """A sizing problem's candidates, cheapest first (their split each actuator's share of the cost), then those that
-    cannot meet the requirements."""
+    """A sizing problem's candidates, cheapest first (their split each actuator's share of the cost; summary.md's
+    also each sized limit, :func:`_sized_limits`), then those that cannot meet the requirements."""
     res = p.get("result") if isinstance(p.get("result"), dict) else {}
     cands = {c["name"]: c for c in (res or {}).get("candidates", [])}
     ranking = (res or {}).get("ranking") or []
@@ -534,10 +544,15 @@ def _sizing_rows(p: dict, designs: dict) -> list[dict]:
         order = [a["name"] for a in d["actuators"]] if d else []
         split = "; ".join(f"{a} {100 * shares[a]:.1f}% of the cost" for a in sorted(
             shares, key=lambda a: order.index(a) if a in order else len(order))) if shares else (_split(d) if d else "")
+        limits = _sized_limits(c)
+        shown = "; ".join(text + (f" ({100 * shares[a]:.1f}% of the cost)" if a in shares and "not needed" not in text
+                                  else "") for a, text in limits) if limits else split
         rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost" + (" (cheapest)" if k == 0 else ""),
                      "optimal_split": split, "value": _num(c.get("cost")),
                      "unit": (res or {}).get("cost_unit", ""),
-                     "vs_conventional": "", "certificate": certificate_word(c.get("certificate"))})
+                     "vs_conventional": "", "certificate": certificate_word(c.get("certificate")),
+                     "vs_fair_reference": "", "sized_limits": "; ".join(text for _, text in limits),
+                     "split_shown": shown})
     for name in cands:
         if name not in ranking:
             rows.append({"problem": f"{p['name']} [{name}]", "objective": "cost",
@@ -547,6 +562,19 @@ def _sizing_rows(p: dict, designs: dict) -> list[dict]:
         rows.append({"problem": p["name"], "objective": "cost", "optimal_split": "", "value": "", "unit": "",
                      "vs_conventional": ""})
     return rows
+
+
+def _sized_limits(c: dict) -> list[tuple[str, str]]:
+    """``[(actuator, "shoulder ±12.3 N m"), ...]`` of a sized candidate of results.json, in its actuator order: each
+    sized limit with its unit (and its speed limit where sized) as the report gives it
+    (:func:`~optimize.study.recommend.sizing_limits_text`); ``[]`` where the candidate records no limits."""
+    names, limits = c.get("actuators"), c.get("limits")
+    lower, upper = c.get("lower"), c.get("upper")
+    if not (isinstance(names, list) and isinstance(limits, dict) and isinstance(lower, list)
+            and isinstance(upper, list) and len(names) == len(lower) == len(upper) and set(names) <= set(limits)):
+        return []
+    return [(a, sizing_limits_text({**c, "actuators": [a], "lower": [lo], "upper": [hi]}))
+            for a, lo, hi in zip(names, lower, upper)]
 
 
 def _results_of(folder: Path) -> dict:
@@ -563,6 +591,18 @@ def _num(x) -> str:
     return "" if x is None else str(x)
 
 
+def _fair_ratio(p: dict, res) -> str:
+    """An optimize problem's optimum value over its fair reference's (results.json's ``reference``, as the report's
+    recommendation reads it), or ``""`` where the problem has no fair reference or either value is missing."""
+    ref = p.get("reference")
+    v = res.get("value") if isinstance(res, dict) else None
+    r = ref.get("value") if isinstance(ref, dict) else None
+    if not isinstance(v, (int, float)) or not isinstance(r, (int, float)) or not r or not math.isfinite(v) \
+            or not math.isfinite(r):
+        return ""
+    return f"{v / r:.4g}"
+
+
 def _ratio(res: dict) -> str:
     for key in ("improvement_over_conventional", "ratio_to_conventional", "vs_conventional"):
         if isinstance(res.get(key), (int, float)):
@@ -573,10 +613,10 @@ def _ratio(res: dict) -> str:
     return ""
 
 
-#: The columns of summary.csv; ``certificate`` (global, local or not certified, as the report words it) came last,
-#: after the columns of earlier versions.
+#: The columns of summary.csv; ``certificate`` (global, local or not certified, as the report words it), then
+#: ``vs_fair_reference`` and ``sized_limits`` (:func:`summary_rows`) came last, after the columns of earlier versions.
 _COLUMNS = ("study", "status", "problem", "objective", "optimal_split", "value", "unit", "vs_conventional", "file",
-            "content_hash", "error", "certificate")
+            "content_hash", "error", "certificate", "vs_fair_reference", "sized_limits")
 
 
 def render_summary(report: BatchReport) -> tuple[str, str]:
@@ -596,18 +636,25 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
           f"{len(report.entries)} studies: {n_done} run, {n_skip} already current (skipped), {n_partial} partial "
           f"(written, some design problems failed), {n_fail} failed"
           + (f", {n_stopped} not finished (the batch was stopped)." if n_stopped else "."), "",
-          "| study | status | problem | objective | optimal split (share of total output) | value | × equal split | "
-          "certificate |",
-          "|---|---|---|---|---|---|---|---|"]
+          "| study | status | problem | objective | optimal split (share of total output) | value | × fair reference | "
+          "× equal split | certificate |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         has_report = r["status"] not in ("failed", "stopped") and (report.out / r["study"] / "report.md").is_file()
         link = f"[{md_text(r['study'])}]({r['study']}/report.md)" if has_report else md_text(r["study"])
         value = f"{r['value']} {r['unit']}" if r["value"] and r["unit"] else r["value"]
+        fair = r.get("vs_fair_reference") or ("—" if r["problem"] else "")
         md.append(f"| {link} | {r['status']} | {md_text(r['problem'])} | {md_text(r['objective'])} | "
-                  f"{md_text(r['optimal_split'])} | {value} | {r['vs_conventional']} | {r.get('certificate', '')} |")
-    md += ["", "Values are in the unit after them (a sizing candidate's value is its cost). × equal split: against "
-           "the equal-split conventional arm, one joint-torque actuator per joint with the same total output split "
-           "equally between the joints (not a design of the study's own). Certificate: global (a certified global "
+                  f"{md_text(r.get('split_shown') or r['optimal_split'])} | {value} | {fair} | {r['vs_conventional']} "
+                  f"| {r.get('certificate', '')} |")
+    md += ["", "Values are in the unit after them (a sizing candidate's value is its cost; its split gives each "
+           "actuator's sized limit, as its report does, with its share of the cost). × fair reference: the optimum's "
+           "value over its fair reference's, the baseline's actuators optimised for the same objective on the same "
+           "budget and bounds: the gain the report's recommendation gives (— where the problem has none: a "
+           "topologies problem compares its topologies in its rows, a sizing problem its candidates' costs). "
+           "× equal split: against the equal-split conventional arm, one joint-torque actuator per joint with the "
+           "same total output split equally between the joints (not a design of the study's own, so not the gain "
+           "over anything the study built: read the fair reference first). Certificate: global (a certified global "
            "optimum), local (the best local optimum of several starts) or not certified (the best design found, not "
            "proven the best; the report says why)."]
     troubled = [e for e in report.entries if e.status in ("failed", "partial", "stopped")]
