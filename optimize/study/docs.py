@@ -108,8 +108,9 @@ of a study: unknown keys, wrong types and values out of range are then marked as
 - **Errors**: `actdesign check` and `run` report the problems of a file one line each, naming the key path
   (`actuators[1].limit: expected a positive number, got -1`), and exit with code 2. They check in three rounds:
   the file's keys, types and ranges, every problem at once; then, once those are right, the file against the arm
-  (joint names, counts and limits, the names that refer to other entries, what each figure needs), which stops at
-  its first problem; then whether a solver takes each design problem, every one at once. A file with mistakes of
+  (joint names, counts and limits, the names that refer to other entries, what each figure needs), every problem of
+  the actuators, designs, postures and figures at once (a check that builds on one of those waits until they pass);
+  then whether a solver takes each design problem, every one at once. A file with mistakes of
   two rounds shows the later round's after the earlier's are mended.
 
 ## A complete example

@@ -17,7 +17,7 @@ YAML written by others is hostile until proven otherwise. :func:`read_yaml` ther
 :func:`load_study` then validates the mapping with :class:`~optimize.study.schema.Study` and resolves it against the
 arm (:func:`optimize.study.resolve.resolve_study`). Every failure is a :class:`~optimize.study.errors.StudyError`
 naming the key path, one line per problem; validation reports every problem of the file at once (resolution, which
-needs a valid file, the first it meets).
+needs a valid file, every problem of the checks that do not build on each other).
 """
 
 from __future__ import annotations

@@ -715,31 +715,34 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
     names = [a.name for a in study.actuators]
     model = build_model(arm, study, base_dir)
     study = with_model_limits(study, model)
+    found = _Problems()  # the checks that do not build on each other all run: a file's problems come together
     if model is None:
-        cols = [_column(arm, a.joints or {}, f"actuators[{i}].joints") for i, a in enumerate(study.actuators)]
-        base_act = _actuation(arm, cols, [_own_limit(a) for a in study.actuators], names, "actuators",
-                              [a.speed_limit for a in study.actuators])
+        cols = [found.run(_column, arm, a.joints or {}, f"actuators[{i}].joints")
+                for i, a in enumerate(study.actuators)]
+        base_act = found.after(_actuation, arm, cols, [_own_limit(a) for a in study.actuators], names, "actuators",
+                               [a.speed_limit for a in study.actuators])
     else:
         base_act = _model_design(arm, study, model, names, [_own_limit(a) for a in study.actuators], "actuators")
+    found.run(_check_candidates, arm, study)
+    built = not found.problems  # the designs build on the actuators (and a candidate's fault is named as its own)
+    designs = [found.run(_design, arm, study, i, d, model) if built else None for i, d in enumerate(study.designs)]
+    postures = found.run(_postures, arm, study, reduced, planar_limits)
+    found.run(_check_figures, arm, study, planar_limits)
+    found.check()
     base = Design("base", base_act, 1.0, False, False, "the actuators with their own limits")
-
-    _check_candidates(arm, study)
     forces = any(a.force for a in study.actuators)  # muscles or tendons: no automatic conventional arm of torques
-    base, designs = _with_baseline(arm, study, base, [_design(arm, study, i, d, model)
-                                                      for i, d in enumerate(study.designs)], forces=forces)
+    base, designs = _with_baseline(arm, study, base, designs, forces=forces)
 
     if "velocity" in study.evaluate.measures:
         for d in designs:
             if d.actuation.speed_limits is None:
                 raise StudyError("evaluate.measures", f"the velocity measure needs a speed_limit on every actuator; "
                                                       f"design {d.name} has none")
-    posture_sets, skipped, skipped_q, q = _postures(arm, study, reduced, planar_limits)
+    posture_sets, skipped, skipped_q, q = postures
     if model is not None:
         model.check(arm, q)
     if forces:
         _check_figure_designs(study, designs)
-
-    _check_figures(arm, study, planar_limits)
     # where each posture of the run sits among the postures as written (objective weights are given per those)
     offset, parts = 0, []
     for ps in posture_sets:
@@ -755,6 +758,33 @@ def resolve_study(study: Study, *, source: Path | str | None = None, reduced: bo
                                                    _file_digests(study_files(study, base_dir))),
                          source=str(source) if source is not None else None, urdf_xml=urdf_xml,
                          problems=plans, skipped_index=skipped, skipped_q=skipped_q)
+
+
+class _Problems:
+    """The problems of checks that do not build on each other, gathered so that one :class:`StudyError` names them
+    all (a check's refusal of the arm's or the library's, a :class:`DesignError`, keeps its message, with no key)."""
+
+    def __init__(self):
+        self.problems: list[tuple[str, str]] = []
+
+    def run(self, check, *args):
+        """``check(*args)``, or ``None`` with its problems kept."""
+        try:
+            return check(*args)
+        except StudyError as e:
+            self.problems.extend(e.problems)
+        except DesignError as e:
+            self.problems.append(("", " ".join(str(e).split())))
+        return None
+
+    def after(self, check, *args):
+        """``check(*args)`` where every check so far passed (else ``None``: it builds on them)."""
+        return None if self.problems else self.run(check, *args)
+
+    def check(self) -> None:
+        """Raise the problems gathered, if any."""
+        if self.problems:
+            raise StudyError.of(self.problems)
 
 
 def _with_baseline(arm: Arm, study: Study, base: Design, designs: list, *, forces: bool):
