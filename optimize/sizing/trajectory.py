@@ -184,7 +184,7 @@ def _quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = None, task_space: bool = False,
-                 q0=None, limits=None) -> Trajectory:
+                 q0=None, limits=None, path: str = "joint") -> Trajectory:
     r"""A trajectory of quintic minimum-jerk segments between waypoints, at rest at every waypoint.
 
     Segment ``s`` goes from posture :math:`q_s` to :math:`q_{s+1}` in :math:`D_s` seconds,
@@ -206,6 +206,12 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
     error [m] (:class:`UnreachedWaypoints`). The path then passes through the tip waypoints; between them it is
     straight in joint space (not in the task space), so within box limits everywhere.
 
+    With ``path="straight"`` (task space only) the tip itself moves on the straight line between waypoints with the
+    minimum-jerk profile, :math:`x(t) = x_s + (x_{s+1} - x_s)\,s(\tau)` (the hand path of Flash and Hogan's
+    reaching model): each sample's posture is solved by the inverse kinematics warm-started from the previous
+    sample's (:func:`straight_path`), and :math:`\dot q = J^+\dot x`, :math:`\ddot q = J^+(\ddot x - \dot J\dot
+    q)`. A line that passes a singularity or leaves the joint limits is refused, naming the segment and time.
+
     Parameters
     ----------
     waypoints : (W, n) joint positions [rad], or with ``task_space`` (W, k) tip positions [m] (``k = arm.task_dim``);
@@ -222,6 +228,8 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
     limits : ``(lower, upper)``, each (n,) [rad], the joint limits within which the tip waypoints' IK solves (default:
         the arm's ``joint_limits``; e.g. a study's planar joint ranges); intersected with the arm's. Ignored in joint
         space.
+    path : ``"joint"`` (straight in joint angles between the waypoints' postures) or ``"straight"`` (straight tip
+        path; task space only).
 
     Returns
     -------
@@ -245,10 +253,16 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
     if T > MAX_TRAJECTORY_SAMPLES:
         raise ValueDomainError(f"samples={samples} over {W - 1} segments gives {T} samples, more than the limit of "
                                f"{MAX_TRAJECTORY_SAMPLES}")
+    if path not in ("joint", "straight"):
+        raise ValueDomainError(f"path must be 'joint' or 'straight', got {short_repr(path)}")
+    if path == "straight" and not task_space:
+        raise ValueDomainError("path='straight' needs task_space=True (a straight tip path between tip waypoints)")
     if task_space:
         if arm is None:
             raise ValueDomainError("task_space=True needs arm (the arm whose tip the waypoints [m] are)")
         Q = _solve_waypoints(arm, P, q0, limits)
+        if path == "straight":
+            return straight_path(arm, P, Q, D, samples, _joint_range(arm, limits))
     else:
         if arm is not None and P.shape[1] != arm.n_joints:
             raise ShapeError(f"waypoints must have {arm.n_joints} columns (joint positions [rad], one per joint of "
@@ -272,6 +286,75 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
         np.vstack([qdd.reshape(-1, n), np.zeros((1, n))]),
         np.concatenate([t.ravel(), starts[-1:]]),
     )
+
+
+#: The largest joint step [rad] between consecutive samples of a straight tip path, and the largest condition number
+#: of J along it: beyond either, the inverse kinematics jumped (a branch change, a joint limit) or the line passes a
+#: singularity, where the joint speeds of a straight tip path grow without bound.
+STRAIGHT_MAX_STEP = 0.5
+STRAIGHT_MAX_CONDITION = 1e4
+
+
+def straight_path(arm: Arm, X: np.ndarray, Q: np.ndarray, D: np.ndarray, samples: int,
+                  limits: tuple[np.ndarray, np.ndarray]) -> Trajectory:
+    r"""The trajectory whose tip moves on the straight lines between tip waypoints ``X`` (W, k) [m] with the
+    minimum-jerk profile in ``D`` (W - 1,) [s] per segment, ``samples`` intervals each: from the first waypoint's
+    posture ``Q[0]`` [rad] (``Q`` (W, n) the waypoints' postures), every other sample's posture is solved by the
+    inverse kinematics warm-started from the previous sample's within ``limits`` (so the path keeps the first
+    waypoint's branch), and
+
+    .. math::
+        \dot q = J^+ \dot x,\qquad \ddot q = J^+ (\ddot x - \dot J \dot q)
+
+    (the minimum-norm joint motion of a redundant arm). Refused in one line where a sample is not reached, a joint
+    steps more than :data:`STRAIGHT_MAX_STEP` between samples, or :math:`J` is worse conditioned than
+    :data:`STRAIGHT_MAX_CONDITION`, naming the segment and the time."""
+    lo, hi = limits
+    tau = np.arange(samples + 1) / samples
+    s, ds, dds = _quintic(tau)
+    qs, xd, xdd, ts = [Q[:1]], [np.zeros((1, X.shape[1]))], [np.zeros((1, X.shape[1]))], [np.zeros(1)]
+    start, q = 0.0, Q[0].copy()
+    for seg in range(X.shape[0] - 1):  # each segment from the last sample's posture (a waypoint's, on its branch)
+        delta = X[seg + 1] - X[seg]
+        for j in range(1, samples + 1):
+            t = start + tau[j] * D[seg]
+            res = solve_ik(arm, X[seg] + delta * s[j], q, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS,
+                           limits=(lo, hi))
+            step = float(np.max(np.abs(res.q - q)))
+            if not res.converged or step > STRAIGHT_MAX_STEP:
+                why = (f"is not reached within the joint limits (tip error {res.error:.3g} m)" if not res.converged
+                       else f"needs a joint step of {step:.3g} rad from the sample before (near a singularity, a joint "
+                            "limit or a change of branch)")
+                raise ValueDomainError(f"the straight tip path from waypoint {seg} to {seg + 1} at t = {t:.4g} s "
+                                       f"{why}; add waypoints around it, or use path: joint")
+            q = res.q
+            qs.append(q[None])
+            xd.append((delta * ds[j] / D[seg])[None])
+            xdd.append((delta * dds[j] / D[seg] ** 2)[None])
+            ts.append(np.array([t]))
+        start += D[seg]
+    q_all, xd_all, xdd_all, t_all = (np.vstack(qs), np.vstack(xd), np.vstack(xdd), np.concatenate(ts))
+    J = arm.jacobian(q_all)
+    cond = np.linalg.cond(J)
+    if np.any(~(cond <= STRAIGHT_MAX_CONDITION)):
+        i = int(np.argmax(~(cond <= STRAIGHT_MAX_CONDITION)))
+        raise ValueDomainError(f"the straight tip path passes near a singularity at t = {t_all[i]:.4g} s (condition "
+                               f"number of J {cond[i]:.3g}): its joint speeds grow without bound there; move the "
+                               "waypoints, or use path: joint")
+    pinv = np.linalg.pinv(J)
+    qdot = np.einsum("tnk,tk->tn", pinv, xd_all)
+    bias = arm.posture_data(q_all, qdot).jdot_qdot
+    qddot = np.einsum("tnk,tk->tn", pinv, xdd_all - bias)
+    return Trajectory(q_all, qdot, qddot, t_all)
+
+
+def _joint_range(arm: Arm, limits) -> tuple[np.ndarray, np.ndarray]:
+    """The arm's joint limits [rad], intersected with ``limits`` where given (checked by :func:`_solve_waypoints`)."""
+    lo, hi = (np.array(v, dtype=float) for v in arm.joint_limits)
+    if limits is not None:
+        lo = np.maximum(lo, np.asarray(limits[0], dtype=float))
+        hi = np.minimum(hi, np.asarray(limits[1], dtype=float))
+    return lo, hi
 
 
 def _durations(durations, W: int) -> np.ndarray:

@@ -174,6 +174,8 @@ def _requirement_doc(rs: ResolvedStudy, r) -> dict:
         if r.joint_waypoints is not None:  # a task-space path only, so that the other requirements keep their bytes
             doc.update(waypoints_q_deg=np.rad2deg(r.joint_waypoints).tolist(), ik_initial=r.ik_initial_from,
                        ik_initial_q_deg=None if r.ik_initial is None else np.rad2deg(r.ik_initial).tolist())
+            if r.path == "straight":  # only then, so that a path straight in the joint angles keeps its bytes
+                doc.update(path="straight")
     return doc
 
 
@@ -775,9 +777,11 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
             f"{r['measure']}, {r['count']} postures, required set of {len(r['vertices'])} vertices [{r['unit']}]"
             if r["kind"] == "task_set" else
             f"trajectory of {r['count']} samples" + (f" over {_g(r['duration'])} s" if r.get("duration") else "")
-            + (f", through {len(r['waypoints_q_deg'])} tip waypoints solved by inverse kinematics and minimum-jerk "
-               "in joint angles between them (so the tip's path between waypoints is curved, not the straight hand "
-               "path of a minimum-jerk reach in task space)" if r.get("waypoints_q_deg") else "")
+            + ((f", through {len(r['waypoints_q_deg'])} tip waypoints on straight lines (a minimum-jerk reach in "
+                "task space)" if r.get("path") == "straight" else
+                f", through {len(r['waypoints_q_deg'])} tip waypoints solved by inverse kinematics and minimum-jerk "
+                "in joint angles between them (so the tip's path between waypoints is curved, not the straight hand "
+                "path of a minimum-jerk reach in task space: path: straight)") if r.get("waypoints_q_deg") else "")
             + (f", payload {_g(r['payload_mass'])} kg" if r.get("payload_mass") else "")
             + (f", RMS ratio {_g(r['rms_ratio'])}" if r.get("rms_ratio") is not None else "")
             + (", speeds sized" if r.get("speed") else "")) + ".")

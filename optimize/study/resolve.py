@@ -1286,6 +1286,7 @@ class RequirementPlan:
     joint_waypoints: np.ndarray | None = None
     ik_initial: np.ndarray | None = None
     ik_initial_from: str | None = None
+    path: str = "joint"  # a task-space path: straight in the joint angles, or a straight tip path (TrajectorySpec)
 
 
 @dataclass(frozen=True)
@@ -1458,7 +1459,7 @@ def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
         try:
             traj = minimum_jerk(points if task else np.deg2rad(points), np.array(spec.durations, dtype=float),
                                 samples=spec.samples, arm=arm if task else None, task_space=task, q0=q0,
-                                limits=limits)
+                                limits=limits, path=spec.path)
         except UnreachedWaypoints as e:
             raise StudyError(_unreached_key(key, e), _unreached(arm, name, points, e, planar_limits)) from None
         except DesignError as e:
@@ -1483,7 +1484,7 @@ def _trajectory_plan(arm: Arm, spec, key: str, name: str, base_dir: Path | None,
     if solved is None:
         return RequirementPlan(name, key, "trajectory", req, times, "N m")
     return RequirementPlan(name, key, "trajectory", req, times, "N m", joint_waypoints=solved[0],
-                           ik_initial=solved[1], ik_initial_from=solved[2])
+                           ik_initial=solved[1], ik_initial_from=solved[2], path=spec.path)
 
 
 def _ik_start(arm: Arm, spec, key: str, planar_limits,

@@ -1233,7 +1233,14 @@ class TrajectorySpec(StrictModel):
         "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m], each solved by "
                              "inverse kinematics, and the path between them minimum-jerk in the joint angles (a "
                              "straight line in joint space: the tip's path is curved, not the straight hand path of "
-                             "a minimum-jerk reach in task space; add waypoints along the line to follow it closer)")
+                             "a minimum-jerk reach in task space, which path: straight gives)")
+    path: Annotated[str, BeforeValidator(_choice("joint", "straight"))] = Field(
+        "joint", description="space: task only: joint (minimum-jerk in the joint angles between the waypoints' "
+                             "postures) or straight (the tip moves on the straight line between waypoints with the "
+                             "minimum-jerk profile, Flash and Hogan's reach: each sample solved by inverse kinematics "
+                             "from the sample before, joint velocities and accelerations from J^+; a line that passes "
+                             "near a singularity or leaves the joint limits is refused, naming the time)",
+        exclude_if=lambda v: v == "joint")  # left out of the dump by default: the content hash of a study without it
     initial: Annotated[list[Degrees], BeforeValidator(_list(32, min_len=1, what="joint angles"))] | None = Field(
         None, description="space: task only: initial guess [deg] of the inverse kinematics of the first waypoint, one "
                           "angle per joint within the joint limits (each next waypoint starts from the last "
@@ -1278,9 +1285,12 @@ class TrajectorySpec(StrictModel):
                 problems.append(_keyed("samples", f"{len(self.durations)} segments of {self.samples} samples are "
                                                   f"more than the limit of {MAX_TRAJECTORY_SAMPLES} samples"))
         if self.file is not None:
-            for key in ("durations", "space", "initial"):
+            for key in ("durations", "space", "initial", "path"):
                 if key in self.model_fields_set:
                     problems.append(_keyed(key, f"{key} belongs to a waypoint path, not to a trajectory file"))
+        if self.path == "straight" and self.file is None and self.space != "task":
+            problems.append(_keyed("path", "path: straight is a straight tip path between tip waypoints (space: "
+                                           "task); joint-space waypoints are joined in the joint angles"))
         if self.initial is not None and self.file is None and self.space != "task":
             problems.append(_keyed("initial", "initial is the inverse kinematics' initial guess of tip waypoints "
                                               "(space: task); joint-space waypoints are the joint angles themselves"))
