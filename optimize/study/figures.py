@@ -211,9 +211,24 @@ def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     unext = _unextended(next(d for d in run.designs if d.actuation is last.actuation)) if spec.unextended else []
     measure = str(spec.measure)
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
-    return _with_note(F.fig_output_regions(run.study.arm, cases, posture, measure=measure,
-                                           payload_mass=ime_payload(measure, run.study.study.evaluate.payload_mass),
-                                           unextended=unext), note)
+    payload = ime_payload(measure, run.study.study.evaluate.payload_mass)
+    required = [_required_set(run, c.actuation, measure, posture, payload) for c in cases]
+    return _with_note(F.fig_output_regions(run.study.arm, cases, posture, measure=measure, payload_mass=payload,
+                                           unextended=unext, required=required), note)
+
+
+def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray, payload) -> np.ndarray | None:
+    """The vertices (V, 2) the design of ``actuation`` was sized to reach at ``posture`` [rad]: the union of the task
+    sets of its sizing problem of this measure (and payload: an MFE set sized while holding a payload is not the
+    figure's set without it) that include the posture, or ``None``."""
+    sized = {id(d.actuation): o.name for o in run.outcomes if o.kind == "sizing" for d in o.optimum}
+    plan = next((p for p in run.study.problems if p.name == sized.get(id(actuation))), None)
+    if plan is None or plan.sizing is None:
+        return None
+    found = [r.requirement.vertices for r in plan.sizing.requirements if r.kind == "task_set"
+             and r.requirement.measure == measure and (r.requirement.payload_mass or 0.0) == (payload or 0.0)
+             and np.any(np.all(np.abs(r.requirement.postures - posture) < 1e-9, axis=1))]
+    return np.vstack(found) if found else None
 
 
 def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.ndarray | None, list[np.ndarray]]:
