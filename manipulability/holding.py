@@ -27,7 +27,7 @@ from .actuation import Actuation
 from .arms.base import PostureData
 from .errors import SolverError, ValueDomainError
 
-__all__ = ["holding_residuals", "unheld_postures", "HOLD_RTOL"]
+__all__ = ["holding_residuals", "unheld_postures", "HOLD_RTOL", "cone_residuals", "unholdable_postures"]
 
 #: A posture is held when its missing torque is at most this fraction of the torques involved there (the gravity
 #: torque and the largest actuator torque): the LP's own feasibility tolerance is about 1e-7 of its data.
@@ -79,3 +79,80 @@ def _residuals(data: PostureData, actuation: Actuation) -> tuple[np.ndarray, np.
                           status=str(res.status), solver="HIGHS")
     x = res.x.reshape(N, m + 2 * n)
     return np.sum(x[:, m:], axis=1), scale
+
+
+def cone_residuals(torques, alignments, lower, upper) -> np.ndarray:
+    r"""The joint torque no limits of these actuators can give: per row :math:`p`,
+    :math:`\min_u \|A_p u - \tau_p\|_1` over the actuators' directions alone, (N,) [N m].
+
+    Each actuator keeps the kind its box gives it and nothing else of its limits: pull-only where its lower limit
+    is at least 0 (a tendon, a muscle), push-only where its upper limit is at most 0 (and its lower below 0),
+    two-sided otherwise,
+
+    .. math::
+        \min_{u}\ \|A_p u - \tau_p\|_1\quad\text{s.t.}\quad u_j \ge 0\ (\text{lower}_j \ge 0),\quad
+        u_j \le 0\ (\text{upper}_j \le 0),\quad u_j \in \mathbb{R}\ \text{otherwise},
+
+    so 0 where :math:`\tau_p` lies in the cone of the (signed) columns of :math:`A_p`: some limits of the same kinds
+    give it, however large they must be. Above 0, no budget and no bounds can: only other moment arms (routing) or
+    actuators can. One linear program (HiGHS) for all rows, as :func:`holding_residuals`.
+
+    Parameters
+    ----------
+    torques : the joint torques to give, (N, n) [N m] (the gravity torques :math:`G(q)` of the postures).
+    alignments : the alignment, (n, m) for all rows or (N, n, m) one per row.
+    lower, upper : the actuators' limits, (m,) (only their signs count).
+    """
+    T = np.atleast_2d(np.asarray(torques, dtype=float))
+    N, n = T.shape
+    A = np.asarray(alignments, dtype=float)
+    A = np.broadcast_to(A, (N,) + A.shape) if A.ndim == 2 else A
+    if A.shape[:2] != (N, n):
+        raise ValueDomainError(f"the alignments must have shape ({n}, m) or ({N}, {n}, m) for {N} torques of {n} "
+                               f"joints, got {np.asarray(alignments).shape}")
+    m = A.shape[2]
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    lo_u = np.where(lower >= 0, 0.0, -np.inf)  # pull-only (a box [0, 0] counts as one: "lower limit 0")
+    hi_u = np.where((upper <= 0) & (lower < 0), 0.0, np.inf)  # push-only
+    if lo_u.shape != (m,) or hi_u.shape != (m,):
+        raise ValueDomainError(f"lower and upper must have one limit per actuator ({m}), got {np.shape(lower)} and "
+                               f"{np.shape(upper)}")
+    if not np.all(np.isfinite(T)) or not np.all(np.isfinite(A)):
+        raise ValueDomainError("the torques or the alignments are not finite: the cone test needs finite numbers")
+    if not np.any(T):
+        return np.zeros(N)
+    # the cone does not change when a column of A_p or the row tau_p is scaled by a positive number (u is unbounded
+    # in its sign's direction), so both are scaled to 1 for the LP (exact) and the residual is scaled back
+    size = np.max(np.abs(T), axis=1)
+    size = np.where(size > 0, size, 1.0)
+    col = np.max(np.abs(A), axis=1, keepdims=True)
+    A = A / np.where(col > 0, col, 1.0)
+    block = [sp.hstack([sp.csr_matrix(A[p]), sp.identity(n), -sp.identity(n)]) for p in range(N)]
+    a_eq = sp.block_diag(block, format="csr")
+    cost = np.tile(np.concatenate([np.zeros(m), np.ones(2 * n)]), N)
+    lo = np.tile(np.concatenate([lo_u, np.zeros(2 * n)]), N)
+    hi = np.tile(np.concatenate([hi_u, np.full(2 * n, np.inf)]), N)
+    res = linprog(cost, A_eq=a_eq, b_eq=(T / size[:, None]).reshape(-1), bounds=np.column_stack([lo, hi]),
+                  method="highs")
+    if res.status != 0:
+        raise SolverError(f"the cone LP did not solve (HiGHS status {res.status}: {res.message})",
+                          status=str(res.status), solver="HIGHS")
+    return np.sum(res.x.reshape(N, m + 2 * n)[:, m:], axis=1) * size
+
+
+def unholdable_postures(data: PostureData, actuation: Actuation) -> np.ndarray:
+    r"""Indices of the postures where no limits of these actuators can hold the arm against gravity (with no tip
+    force): the gravity torque :math:`G(q)` is outside the cone of the actuators' signed moment arms
+    (:func:`cone_residuals` above :data:`HOLD_RTOL` of :math:`\max_i |G_i(q)|`),
+
+    .. math::
+        \nexists\, u:\quad A(q)\,u = G(q),\qquad u_j \ge 0\ \text{for a pull-only actuator}\ (u_{lo,j} \ge 0),
+
+    (:math:`u_j \le 0` for a push-only one, free for a two-sided one). These postures are among
+    :func:`unheld_postures` whatever the design's limits: a larger budget or wider bounds cannot hold them, other
+    moment arms (routing) or other actuators can.
+    """
+    G = np.asarray(data.gravity, dtype=float)
+    A = np.asarray(actuation.alignments(data, spanning=False), dtype=float)  # (N, n, m)
+    missing = cone_residuals(G, A, actuation.lower, actuation.upper)
+    return np.flatnonzero(missing > HOLD_RTOL * np.maximum(np.max(np.abs(G), axis=1), 1e-300))

@@ -5,10 +5,14 @@ Written from the results document alone (``results.json``), like the rest of the
 * **optimize**: the optimum as built (limits with units, removed and nearly vanished actuators, the moment arms of
   the multi-joint actuators), its value, its gain over the start design, over the baseline as given and over the
   *fair* reference (the baseline's actuators optimised for the same objective on the same budget and bounds), the
-  postures that bind a worst-case objective, what it loses on the other evaluated measures;
+  postures that bind a worst-case objective, what it loses on the other evaluated measures. A nearly vanished
+  actuator that alone drives a joint stays (leaving it out leaves the joint without torque); an optimum of value 0
+  is not a design to build (the objective chooses none); where the optimum cannot hold the arm, the budget is
+  named only where larger limits can hold it, else the moment arms (the routing);
 * **topologies**: the best topology with its split and its margin over the next; where it beats a topology with
   fewer actuators by only a small gain (:data:`NO_GAIN` to :data:`SMALL_GAIN`, the rule of an optimum against its
   fair reference), the headline and a "Small gain" line say that building the simpler one costs only that much;
+  where every topology scores 0 none is ranked (a ratio 0 / 0 is no ranking);
 * **sizing**: the cheapest candidate, its limits, what binds (or that nothing does: the limit bounds set every
   limit) and the prices of its requirements;
 * **pareto**: the front's two ends and its balanced point (the largest :math:`\min_i \hat f_i`, with
@@ -24,7 +28,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from manipulability import vocabulary
+from manipulability.holding import HOLD_RTOL, cone_residuals
 from manipulability.vocabulary import DIMENSIONLESS, INDICES, LIMIT_UNIT, MEASURES
 from optimize.sizing.result import PRICE_RTOL, SIZED_TO_ZERO_SHARE
 
@@ -113,28 +120,75 @@ def _limits_text(d: dict, unit: str) -> tuple[str, list[str], list[str]]:
         if a["half_range"] <= 0:
             removed.append(a["name"])
             continue
-        lim = f"±{_num(a['upper'])}" if a["lower"] == -a["upper"] else f"[{_num(a['lower'])}, {_num(a['upper'])}]"
-        kept.append(f"{a['name']} {lim} {a.get('unit', unit)} ({100 * a['share']:.1f} %{of})")  # own unit if mixed
+        kept.append(f"{a['name']} {_limit_text(a, unit)} ({100 * a['share']:.1f} %{of})")
         if a["share"] < NEARLY_VANISHED_SHARE:
             small.append(f"{a['name']} ({100 * a['share']:.1f} %)")
     return ", ".join(kept), removed, small
 
 
-def _design_lines(d: dict, unit: str, label: str = "Limits", without: dict[str, Any] | None = None) -> list[str]:
+def _limit_text(a: dict, unit: str) -> str:
+    """``±0.06025 N m`` or ``[0, 60] N`` of an actuator document (its own unit where forces are beside torques)."""
+    lim = f"±{_num(a['upper'])}" if a["lower"] == -a["upper"] else f"[{_num(a['lower'])}, {_num(a['upper'])}]"
+    return f"{lim} {a.get('unit', unit)}"
+
+
+def _sole_drivers(d: dict, faint: set[str]) -> dict[str, list[str]]:
+    """The joints that only nearly vanished actuators (``faint``) drive among the actuators design document ``d``
+    builds (a half-range above 0), joint -> those actuators: leaving them out leaves the joint with no actuator, so
+    they are not to be dropped, however small."""
+    built = [a for a in d["actuators"] if a["half_range"] > 0]
+    out: dict[str, list[str]] = {}
+    for joint in dict.fromkeys(j for a in built for j, c in a["joints"].items() if c != 0):
+        drivers = [a["name"] for a in built if a["joints"].get(joint, 0) != 0]
+        if drivers and set(drivers) <= faint:
+            out[joint] = drivers
+    return out
+
+
+def _sole_text(d: dict, unit: str, sole: dict[str, list[str]], gravity: bool) -> str:
+    """The line of :func:`_sole_drivers`: each such actuator stays, and what its small limit means."""
+    parts = []
+    for joint, names in sole.items():
+        who = ", ".join(names)
+        parts.append(f"{who} {'is the only actuator' if len(names) == 1 else 'are the only actuators'} of joint "
+                     f"{joint}, so {'it stays' if len(names) == 1 else 'they stay (at least one of them)'}")
+    by_name = {a["name"]: a for a in d["actuators"]}
+    names = list(dict.fromkeys(n for v in sole.values() for n in v))
+    one = len(names) == 1
+    limits = ", ".join(("" if one else f"{n} ") + f"{_limit_text(by_name[n], unit)} ({100 * by_name[n]['share']:.1f} %)"
+                       for n in names)
+    return (f"- **Small but needed**: {'; '.join(parts)}: without {'it' if one else 'them'} the joint has no "
+            f"actuator. {'Its' if one else 'Their'} small limit{'' if one else 's'}, {limits}, "
+            f"{'is' if one else 'are'} what the objective"
+            + (", and holding the arm against gravity," if gravity else "")
+            + " needs at the sampled postures; postures not sampled may need more (sample the joint's range, or "
+              "give the limit a lower bound).")
+
+
+def _design_lines(d: dict, unit: str, label: str = "Limits", without: dict[str, Any] | None = None,
+                  gravity: bool = False) -> list[str]:
     """The limits of design document ``d`` and what to do with its removed and nearly vanished actuators.
 
     ``without``: the designs compared further down, their words -> the names of the actuators each builds (a fair
     reference, a topology); where one of them is ``d`` without its nearly vanished actuators, the advice points to
-    that comparison instead of asking for one."""
+    that comparison instead of asking for one. A nearly vanished actuator that is the only one of a joint
+    (:func:`_sole_drivers`) is never advised away: it stays, and its line says why its limit is small (``gravity``:
+    the arm has gravity, so the limit also holds it)."""
     limits, removed, small = _limits_text(d, unit)
     L = [f"- {label}: {limits}."]
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
+    faint = {a["name"] for a in d["actuators"] if 0 < a["half_range"] and a["share"] < NEARLY_VANISHED_SHARE}
+    sole = _sole_drivers(d, faint) if small else {}
+    needed = {n for v in sole.values() for n in v}
+    small = [text for text, a in zip(small, [a for a in d["actuators"] if a["name"] in faint])
+             if a["name"] not in needed]
+    if sole:
+        L.append(_sole_text(d, unit, sole, gravity))
     if small:
         what = {"budget": "the weighted budget", "unit": "the total in its unit",
                 "total": "the total output"}[share_basis(d)]
-        faint = {a["name"] for a in d["actuators"] if 0 < a["half_range"] and a["share"] < NEARLY_VANISHED_SHARE}
-        rest = {a["name"] for a in d["actuators"]} - set(removed) - faint
+        rest = {a["name"] for a in d["actuators"]} - set(removed) - (faint - needed)
         compared = next((name for name, acts in (without or {}).items() if set(acts) == rest), None)
         advice = (f"{compared}, below, is the design without {'them' if len(small) > 1 else 'it'}: compare there"
                   if compared else "consider a design without them (an optimize problem whose start design leaves "
@@ -291,6 +345,41 @@ def _bound_lines(p: dict, d: dict, designs: dict) -> tuple[list[str], list[tuple
     return L, geared
 
 
+def _zero(value: Any) -> bool:
+    """Whether an objective value is 0 or less: no design scores above 0 (a number, not a missing value)."""
+    return isinstance(value, (int, float)) and math.isfinite(value) and value <= 0
+
+
+def _optimize_headline(doc: dict, p: dict, d: dict, over: str, unit: str, fair: float | None) -> str:
+    """The verdict of an optimize problem whose optimum is design document ``d``: what to build, or why nothing is
+    to be built on the objective's word (a value of 0, postures the optimum cannot hold)."""
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    ref = p.get("reference") or {}
+    unheld = d.get("cannot_hold") or []
+    zero = _zero(res.get("value"))
+    head = f"**{p['objectives'][0]}** (problem `{p['name']}`)"
+    if unheld and zero:
+        return (f"{head}: **no design of this problem holds the arm at every posture.** The best {over} is 0 {unit}: "
+                f"even the optimum `{d['name']}` cannot hold the arm against gravity at {_postures_text(doc, unheld)}. "
+                f"{_hold_advice(doc, d, unheld)}; the split below is only the best of designs that each fail "
+                "somewhere, not a design to build.")
+    if fair is not None and fair < 1 - RANKING_RTOL:
+        return (f"{head}: build the baseline `{ref['design']}`'s actuators with the fair reference's limits (below): "
+                f"this problem's optimum `{d['name']}` reaches only {_times(fair)} of its value, so the extra "
+                "actuators do not pay by this objective.")
+    if zero:
+        return _zero_value_text(doc, p, d, over, unit)
+    if unheld:  # the objective does not see it (a support, an acceleration): the verdict must
+        return (f"{head}: `{d['name']}` is the best by this objective, but **it cannot hold the arm against gravity** "
+                f"at {_postures_text(doc, unheld)}: build it only if those postures need not be held"
+                + (", else add an objective or a requirement that holds them." if _never_held(doc, d, unheld) == []
+                   else ". " + _hold_advice(doc, d, unheld, "add an objective or a requirement that holds them") + "."))
+    if fair is not None and _small_gain(fair) and _extra_actuators(d, ref.get("actuators") or {}):
+        return (f"{head}: build `{d['name']}`, a small gain: {100 * (fair - 1):.1f} % over the fair reference, the "
+                f"baseline `{ref['design']}`'s actuators with their own best split (below).")
+    return f"{head}: build `{d['name']}`."
+
+
 def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     d = designs[p["optimum"][0]]
@@ -300,30 +389,10 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     over = "worst case" if aggregate == "min" else aggregate
     ref = p.get("reference") or {}
     fair = _ratio(res.get("value"), ref.get("value"))
-    unheld = d.get("cannot_hold") or []
-    if unheld and isinstance(res.get("value"), (int, float)) and res["value"] <= 0:
-        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): **no design of this problem holds the arm at every "
-             f"posture.** The best {over} is 0 {unit}: even the optimum `{d['name']}` cannot hold the arm against "
-             f"gravity at {_postures_text(doc, unheld)}. Raise the budget or the bounds of the actuators that carry "
-             "the weight, or leave those postures out; the split below is only the best of designs that each fail "
-             "somewhere.", ""]
-        unheld = []  # said above
-    elif fair is not None and fair < 1 - RANKING_RTOL:
-        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build the baseline `{ref['design']}`'s actuators "
-             f"with the fair reference's limits (below): this problem's optimum `{d['name']}` reaches only "
-             f"{_times(fair)} of its value, so the extra actuators do not pay by this objective.", ""]
-    elif unheld:  # the objective does not see it (a support, an acceleration): the verdict must
-        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): `{d['name']}` is the best by this objective, but "
-             f"**it cannot hold the arm against gravity** at {_postures_text(doc, unheld)}: build it only if those "
-             "postures need not be held, else add an objective or a requirement that holds them.", ""]
-    elif fair is not None and _small_gain(fair) and _extra_actuators(d, ref.get("actuators") or {}):
-        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`, a small gain: "
-             f"{100 * (fair - 1):.1f} % over the fair reference, the baseline `{ref['design']}`'s actuators with their "
-             "own best split (below).", ""]
-    else:
-        L = [f"**{p['objectives'][0]}** (problem `{p['name']}`): build `{d['name']}`.", ""]
+    L = [_optimize_headline(doc, p, d, over, unit, fair), ""]
+    unheld = [] if _zero(res.get("value")) else d.get("cannot_hold") or []  # a headline of a 0 says the postures
     L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), f"Limits of `{d['name']}`",
-                       {"the fair reference": ref["actuators"]} if "value" in ref else None)
+                       {"the fair reference": ref["actuators"]} if "value" in ref else None, _has_gravity(doc))
     bound_lines, geared = _bound_lines(p, d, designs)
     L += bound_lines
     free_text = _free_ranges_text(p, d)
@@ -380,6 +449,100 @@ def _optimize_block(doc: dict, p: dict, designs: dict) -> list[str]:
     L += _exact_check(doc, d["name"], measure, rep, index)
     L.append(_losses_line(doc, d["name"]))
     return L + [""]
+
+
+def _has_gravity(doc: dict) -> bool:
+    """Whether the arm of a results document has gravity."""
+    g = doc["arm"].get("gravity")
+    return any(v != 0 for v in (g if isinstance(g, list) else [g or 0]))
+
+
+def _failures(doc: dict, p: dict) -> bool:
+    """Whether problem ``p``'s objective is the worst over single actuator failures (``failures: true``)."""
+    spec: dict = next((o for o in doc["study"]["definition"].get("optimize") or [] if o.get("name") == p["name"]),
+                      {})
+    objective = spec.get("objective")
+    if isinstance(objective, dict) and objective.get("failures"):
+        return True
+    return "worst-failure" in str((p.get("objectives") or [""])[0]).split()  # the label says it too
+
+
+def _zero_value_text(doc: dict, p: dict, d: dict, over: str, unit: str) -> str:
+    """The headline of an optimize problem whose optimum scores 0 (or less) by its objective: every design of the
+    space does as badly as far as the search knows, so the objective chooses none and there is nothing to build on
+    its word."""
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    certified = certificate_word(res.get("certificate")) == "global"
+    what = ("no design of this problem's space gets a value above 0 by this objective" if certified else
+            "no design the optimiser found in this problem's space gets a value above 0 by this objective")
+    measure, _, index, _ = _objective_parts(p["objectives"][0])
+    if _failures(doc, p):
+        why = (f": no split{'' if certified else ' it found'} keeps a non-zero {measure} {index} after every single "
+               "actuator failure (the objective is the worst failure's)")
+        todo = ("to tolerate the loss of any one actuator, add actuators so that the others can take over each "
+                "one's torques, or leave failures out of the objective to choose the split")
+    else:
+        why = ""
+        todo = ("check that the actuators can give what the objective measures (their moment arms, the routing, and "
+                "for pull-only actuators whether they can pull each joint both ways), or choose another objective")
+    return (f"**{p['objectives'][0]}** (problem `{p['name']}`): **{what}**{why}. The best {over} is 0 {unit}, so "
+            f"the objective does not choose a design: `{d['name']}` below is one of the designs that all score 0, "
+            f"not one to build. What to try: {todo}.")
+
+
+def _never_held(doc: dict, d: dict, unheld: list) -> list | None:
+    """The postures of ``unheld`` that no limits of design document ``d``'s actuators can hold
+    (:func:`manipulability.holding.unholdable_postures`, where the design records them as
+    ``cannot_hold_any_limits``); ``[]`` where some limits hold each of them (recorded so, or the actuators' signed
+    moment arms reach every joint torque, :func:`_unreached_directions`, so that large enough limits give any
+    gravity torque); ``None`` where it is not known (not recorded, and the moment arms miss some joint torques or
+    vary with the posture: whether they reach the gravity torque depends on it, which results.json does not
+    hold)."""
+    if isinstance(d.get("cannot_hold_any_limits"), list):
+        return [i for i in unheld if i in set(d["cannot_hold_any_limits"])]
+    return [] if _unreached_directions(doc, d) == [] else None
+
+
+def _unreached_directions(doc: dict, d: dict) -> list[str] | None:
+    """The pure joint torques (``+joint1``, ``-joint3``) that no limits of design document ``d``'s actuators give:
+    outside the cone of their moment arms, each pull-only actuator (lower limit at least 0) pulling one way
+    (:func:`manipulability.holding.cone_residuals`); ``[]`` where they give every joint torque; ``None`` for moment
+    arms that vary with the posture (the document has them only as ranges)."""
+    A = d.get("alignment")
+    joints = list(doc["arm"]["joints"])  # the rows of the alignment
+    if A is None or d.get("posture_dependent") or len(A) != len(joints):
+        return None
+    n = len(joints)
+    lower, upper = [a["lower"] for a in d["actuators"]], [a["upper"] for a in d["actuators"]]
+    missing = cone_residuals(np.vstack([np.eye(n), -np.eye(n)]), np.asarray(A, dtype=float), lower, upper)
+    return [f"{'+' if k < n else '-'}{joints[k % n]}" for k in range(2 * n) if missing[k] > HOLD_RTOL]
+
+
+def _hold_advice(doc: dict, d: dict, unheld: list,
+                 fix: str = "raise the budget or the bounds of the actuators that carry the weight") -> str:
+    """What to do about the postures ``unheld`` where design document ``d`` cannot hold the arm: ``fix`` (more
+    limits, a requirement) only where some limits of its actuators hold them (:func:`_never_held`); where none can,
+    the moment arms (the routing) are what to change, not the budget. A sentence without its full stop."""
+    never = _never_held(doc, d, unheld)
+    if never == []:
+        return (f"{fix[0].upper()}{fix[1:]}, or leave those postures out (some limits of these actuators hold each "
+                "of them: their moment arms reach every joint torque)")
+    if never:
+        held = [i for i in unheld if i not in set(never)]
+        shown = ", ".join(f"#{i}" for i in never[:5]) + (f" and {len(never) - 5} more" if len(never) > 5 else "")
+        return (f"No limits of these actuators can hold the arm at {len(never)} of those postures ({shown}): the "
+                "gravity torque there is out of their moment arms' reach with any limits (each pull-only actuator "
+                "pulls one way), so no budget or bounds can; check the moment arms (the routing) or add an actuator "
+                "that gives that torque" + (f"; at the other {len(held)}, {fix}" if held else ""))
+    dirs = _unreached_directions(doc, d)
+    if not dirs:  # moment arms A(q): their reach is not known from results.json
+        return (f"{fix[0].upper()}{fix[1:]}, or leave those postures out; where larger limits do not hold them "
+                "either, the moment arms do not reach the gravity torque there with any limits: check the routing")
+    listed = ", ".join(dirs[:-1]) + " or " + dirs[-1] if len(dirs) > 1 else dirs[0]
+    return ("Check the moment arms (the routing) before raising the budget: with any limits these actuators give no "
+            f"pure {listed} torque (each pull-only actuator pulls one way), so the gravity torque at those postures "
+            f"may be out of their reach, and then no budget or bounds can hold them; {fix} only where it is within "
+            "their reach (or leave those postures out)")
 
 
 def _small_gain(ratio: float) -> bool:
@@ -444,6 +607,8 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     unit = index_unit(measure, index, int(doc["arm"]["task_dim"]))
     if not ranking:
         return []
+    if not any(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values.values()):
+        return _zero_topologies_block(doc, p, designs, unit)
     best = _fewest_of_the_tied(ranking, values, designs, p["name"])
     tied = [t for t in ranking if t != best and (r := _ratio(values.get(best), values.get(t))) is not None
             and abs(r - 1) <= RANKING_RTOL]
@@ -462,11 +627,13 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
     if d:
         others = {f"topology `{t}`": [a["name"] for a in _topology_doc(designs, p["name"], t).get("actuators", [])]
                   for t in ranking if t != best}
-        L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), without=others)
+        L += _design_lines(d, d.get("limit_unit", LIMIT_UNIT), without=others, gravity=_has_gravity(doc))
         if d.get("cannot_hold"):
             L.append(_cannot_hold_line(doc, d["cannot_hold"]))
     L.append(f"- Value: {_with_unit(values.get(best), unit)}" + "".join(
-        f"; {_times(_ratio(values.get(best), values.get(other)))} `{other}` ({_with_unit(values.get(other), unit)})"
+        f"; {_times(r)} `{other}` ({_with_unit(values.get(other), unit)})"
+        if (r := _ratio(values.get(best), values.get(other))) is not None else
+        f"; `{other}` {_with_unit(values.get(other), unit)} (no ratio)"
         for other in ranking if other != best) + ", each topology with its own optimal split on the same budget "
                                                  "and bounds.")
     if gain is not None:
@@ -476,6 +643,32 @@ def _topologies_block(doc: dict, p: dict, designs: dict) -> list[str]:
                  f"topology `{simpler}` ({_with_unit(values.get(simpler), unit)}): building `{simpler}`, with fewer "
                  f"actuators, costs only that {pct}; unless {'they cost' if len(extra) > 1 else 'it costs'} little to "
                  f"build, `{simpler}` with its own best split does nearly as well.")
+    return L + [""]
+
+
+def _zero_topologies_block(doc: dict, p: dict, designs: dict, unit: str) -> list[str]:
+    """A topologies problem where no topology scores above 0: the objective ranks none above another (a ratio
+    0 / 0 is no ranking), so there is nothing to build on its word; where a topology cannot hold the arm, what to
+    change (:func:`_hold_advice`)."""
+    res = p["result"] if isinstance(p["result"], dict) else {}
+    ranking, values = res.get("ranking") or [], res.get("values") or {}
+    L = [f"**{p['objectives'][0]}** (problem `{p['name']}`, topologies): **no topology gets a value above 0 by "
+         f"this objective** (each with its own best split on the same budget and bounds), so the objective does not "
+         "choose among them: none is to be built on its word.", "",
+         "- Values: " + ", ".join(f"`{t}` {_with_unit(values.get(t), unit)}" for t in ranking) + "."]
+    advice: dict[str, list[str]] = {}  # one line per advice, with the topologies it is for
+    for t in ranking:
+        d = _topology_doc(designs, p["name"], t)
+        if d.get("cannot_hold"):
+            L.append(f"- Topology `{t}` cannot hold the arm against gravity at {_postures_text(doc, d['cannot_hold'])}"
+                     ".")
+            advice.setdefault(_hold_advice(doc, d, d["cannot_hold"]), []).append(f"`{t}`")
+    for text, names in advice.items():
+        L.append(f"- What to do{' for ' + ', '.join(names) if len(advice) > 1 else ''}: {text[0].lower()}{text[1:]}.")
+    if not advice:
+        L.append("- What to try: check that the actuators can give what the objective measures (their moment arms, "
+                 "the routing, and for pull-only actuators whether they can pull each joint both ways), or choose "
+                 "another objective.")
     return L + [""]
 
 
@@ -605,8 +798,9 @@ def _removed_at_zero(b: dict) -> bool:
 def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = None, *,
                    removed: bool = False) -> str:
     """The design variables on a bound of the design space (``DesignResult.at_bounds`` as plain data). A limit's
-    bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) the upper
-    limit that bound gives is said too. A limit at its lower bound 0 is left out (the optimum removed that actuator,
+    bound is on its half-range; for a one-sided box ``[lower, upper]`` of ``boxes`` (a pull-only muscle) it is said
+    as one, ``brachialis limit at its lower bound (50 N half-range; upper limit 100 N)``, with the upper limit that
+    bound gives. A limit at its lower bound 0 is left out (the optimum removed that actuator,
     which the texts of removed actuators say, and there is no bound to widen), unless ``removed``: then it is said
     as ``hamstring limit at its lower bound 0 (removed)``, for a table with a column of the bounds. ``units``
     (actuator -> unit) gives each limit its unit."""
@@ -623,11 +817,13 @@ def at_bounds_text(items: list, boxes: dict | None = None, units: dict | None = 
             out.append(f"{b.get('actuator')} limit fixed at {_num(b.get('bound'))}{unit} (half-range; no bounds of its "
                        "own)")
             continue
-        text = f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}{unit}"
         lower = (boxes or {}).get(b.get("actuator"))
         if what == "limit" and lower is not None and lower >= 0 and isinstance(b.get("bound"), (int, float)):
-            text += f" (half-range; upper limit {_num(lower + 2 * b['bound'])}{unit})"
-        out.append(text)
+            # a one-sided box [lower, upper]: the bound is on its half-range, not on a limit the tables show
+            out.append(f"{b.get('actuator')} limit at its {b.get('side')} bound ({_num(b['bound'])}{unit} half-range; "
+                       f"upper limit {_num(lower + 2 * b['bound'])}{unit})")
+            continue
+        out.append(f"{b.get('actuator')} {what} at its {b.get('side')} bound {_num(b.get('bound'))}{unit}")
     return ", ".join(out)
 
 
@@ -675,7 +871,8 @@ def _pareto_block(doc: dict, p: dict) -> list[str]:
         arms = actuation_moment_arms(act, joints)
         if arms:
             line += f"; moment arms {arms}"
-        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]))
+        bound = at_bounds_text(q["at_bounds"], dict(zip(act["names"], act.get("lower") or [])),
+                               limit_units(doc, act["names"]))
         if bound:
             line += f"; **on a bound**: {bound}"
         geared = geared_up(act, start)
@@ -847,6 +1044,15 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     of = {u: f"of the total in {u}" if len(groups) > 1 else "of the total output" for u in groups}
     few = [a for a, L in best["limits"].items()
            if VANISHED_SHARE * groups[units.get(a, lu)] < L < NEARLY_VANISHED_SHARE * groups[units.get(a, lu)]]
+    sized = next((d for d in doc.get("designs", []) if d.get("name") == f"sized_{p['name']}_{best['name']}"), None)
+    sole = _sole_drivers(sized, set(few)) if sized and few else {}  # the only actuators of a joint stay
+    if sole:
+        needed = {n for v in sole.values() for n in v}
+        few = [a for a in few if a not in needed]
+        L.append("- Small but needed: " + "; ".join(
+            f"{', '.join(names)} {'is the only actuator' if len(names) == 1 else 'are the only actuators'} of joint "
+            f"{joint}" for joint, names in sole.items()) + ": a candidate without "
+            + ("it" if len(needed) == 1 else "them") + " could not move or hold that joint, whatever its limits.")
     small = [f"{a} ({100 * best['limits'][a] / groups[units.get(a, lu)]:.1f} % {of[units.get(a, lu)]})" for a in few]
     without = next((n for n in ranking[1:] if set(by_name[n]["actuators"]) == set(best["actuators"]) - set(few)),
                    None)  # a candidate of this problem already leaves them out

@@ -12,7 +12,8 @@ Layout of ``results.json`` (schema ``actdesign.results/1``)::
     designs [{name, kind, baseline, c_comp, total_output, actuators [{name, lower, upper, half_range, share,
               joints, unit (where forces are beside torques)}], total_outputs_by_unit (only then), alignment,
               cannot_hold [posture indices where its actuators cannot hold the arm against gravity; only where
-              there are any]}],
+              there are any], cannot_hold_any_limits [those of them where no limits of its actuators can: the
+              gravity torque is out of their moment arms' reach; with cannot_hold]}],
     indices {design: {measure: {representation: {w_v|w_m|w_r: {mean, min, max, ratio, values}}}}},
     problems [{name, kind, objectives, start, solver, starts, seed, solver_options, singular,
                skipped_postures [{index, q_deg}], budget, optimum, candidates, result}], figures [paths], notes,
@@ -27,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from manipulability.errors import DesignError
+from manipulability.holding import unholdable_postures
 from optimize.sizing.requirements import hull_inradius
 
 from .errors import printable
@@ -114,6 +117,12 @@ def _design_doc(rs: ResolvedStudy, d: Design, kind: str, unheld: tuple[int, ...]
         doc["weighted_total"] = spent
     if unheld:  # only where it happens, so that the results of studies where every design holds stay as they were
         doc["cannot_hold"] = list(unheld)
+        idx = np.asarray(unheld, dtype=int)
+        try:  # of those, where no limits of these actuators hold the arm: the moment arms, not the budget, are at fault
+            never = unholdable_postures(rs.arm.posture_data(rs.q[idx]), act)
+            doc["cannot_hold_any_limits"] = [int(idx[i]) for i in never]
+        except DesignError:  # the cone LP failed: the report then judges from the moment arms alone
+            pass
     return doc
 
 
@@ -775,6 +784,9 @@ def _sizing_section(doc: dict, p: dict) -> list[str]:
     for r in res.get("requirements", []):
         L.append(f"- `{r['name']}` (`{r['key']}`): " + (
             f"{r['measure']}, {r['count']} postures, required set of {len(r['vertices'])} vertices [{r['unit']}]"
+            + (f", holding a payload of {_g(r['payload_mass'])} kg (the evaluated {r['measure']} sets of this report "
+               "are without it)" if r.get("payload_mass") and r["measure"] == "MFE" else
+               f", payload {_g(r['payload_mass'])} kg" if r.get("payload_mass") else "")
             if r["kind"] == "task_set" else
             f"trajectory of {r['count']} samples" + (f" over {_g(r['duration'])} s" if r.get("duration") else "")
             + ((f", through {len(r['waypoints_q_deg'])} tip waypoints on straight lines (a minimum-jerk reach in "
@@ -815,7 +827,8 @@ def _pareto_table(doc: dict, p: dict) -> list[str]:
     for q in pareto_points(p):
         act = q["actuation"]
         split = _point_split_text(act, point_shares(doc, p, act), actuator_units(doc))
-        bound = at_bounds_text(q["at_bounds"], units=limit_units(doc, act["names"]), removed=True)
+        bound = at_bounds_text(q["at_bounds"], dict(zip(act["names"], act.get("lower") or [])),
+                               limit_units(doc, act["names"]), removed=True)
         L.append(f"| {q['number']} | {_g(q['a'], 6)} | {_g(q['b'], 6)} | {split} | "
                  f"{actuation_moment_arms(act, joints) or '-'} | {bound or '-'} | "
                  f"{_point_certificate(q['certificate'])} |")
