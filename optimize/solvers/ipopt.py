@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from manipulability.errors import DesignError
+
 from .. import nlp
 from ..problem import DesignProblem
 from ..solution import Certificate, Solution
@@ -52,6 +54,37 @@ def solve(problem: DesignProblem, *, epsilon: float | None = None, ends=None, pr
                                 epsilon=epsilon, initial=warm[:n], label=label)
     failed = tuple(s.status for s in sol.starts if not s.success)
     cert = Certificate("local", starts=len(sol.starts), starts_at_best=sol.n_at_best, failed_starts=failed)
-    return Solution(sol.half_range, sol.alignment_values, sol.value,
-                    problem.evaluate(sol.half_range, sol.alignment_values), sol.status, "IPOPT", NAME, sol.iterations,
-                    cert, {"starts": sol.starts})
+    terms = problem.evaluate(sol.half_range, sol.alignment_values)
+    rescued = _unconverged_best(problem, sol, terms[0]) if epsilon is None else None
+    if rescued is not None:
+        (r, a, values), run = rescued
+        note = (f"best design found, where an IPOPT start stopped before converging ({run.status}): the library's "
+                f"value there beats every converged start's ({sol.value:.6g}, reached by {sol.n_at_best} of "
+                f"{len(sol.starts)} starts); the objective may keep growing towards the edge of the design space "
+                "(limits towards 0), where no optimum is attained")
+        return Solution(r, a, values[0], values, run.status, "IPOPT", NAME, sol.iterations,
+                        Certificate("local", failed_starts=failed, note=note), {"starts": sol.starts})
+    return Solution(sol.half_range, sol.alignment_values, sol.value, terms, sol.status, "IPOPT", NAME,
+                    sol.iterations, cert, {"starts": sol.starts})
+
+
+def _unconverged_best(problem: DesignProblem, sol, best: float):
+    """The design (half-ranges, alignment values, term values) and run of the best start that IPOPT stopped before
+    converging, where its last iterate, projected onto the design space's limits, is a design the library evaluates
+    to more than ``best`` (the best converged start's value) by 1e-6 relative; else ``None``. A single objective of
+    the limits only (a free alignment's iterate may be off its norm rows; a combined objective's value needs its
+    reference; a Pareto point's bound is not re-checked here)."""
+    space = problem.space
+    if problem.combined or problem.constraint is not None or space.alignment_free or not space.limits_free:
+        return None
+    found = None
+    for run in sorted((s for s in sol.starts if not s.success and np.isfinite(s.goal)), key=lambda s: -s.goal):
+        r = space.project_limits(np.asarray(run.half_range, dtype=float))
+        try:
+            values = problem.evaluate(r, run.alignment_values)
+        except DesignError:  # the iterate's set is empty or flat: not a design to report
+            continue
+        top = found[0][2][0] if found else best
+        if np.isfinite(values[0]) and values[0] > top + 1e-6 * max(abs(top), 1e-300):
+            found = ((r, np.asarray(run.alignment_values, dtype=float), values), run)
+    return found
