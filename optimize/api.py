@@ -129,7 +129,24 @@ def optimize_design(arm: Arm, space: DesignSpace, postures, objective, *, solver
     problem = design_problem(arm, space, postures, objective, starts=starts, seed=seed, max_iter=max_iter, tol=tol,
                              singular=singular, conventional_c_comp=conventional_c_comp)
     check_depends_on_design(problem)
+    check_combined_reference(problem)
     return _finish(problem, _solve(problem, solver), t0=t0, evaluate=evaluate)
+
+
+def check_combined_reference(problem: DesignProblem) -> None:
+    """Refuse a combined objective whose reference, the start design, scores 0 (or cannot be evaluated) on a term:
+    its value, the sum of the terms' weighted log-ratios to the start's, would be -inf for every design, reported
+    as a certified optimum (a verifier's case). The optimum itself does not depend on the reference."""
+    if not problem.combined:
+        return
+    start_terms, _ = problem.references
+    for o, v in zip(problem.terms, start_terms):
+        if v is None or not v > 0:
+            raise ValueDomainError(
+                f"the combined objective compares each term with the start design's value, and the start's "
+                f"{o.label} is {'not available' if v is None else f'{v:.4g}'}: every design's log-ratio would be "
+                "-inf; start from a design that scores above 0 on every term (e.g. one that holds the arm at every "
+                "posture), or optimise the terms one at a time")
 
 
 def _solve(problem: DesignProblem, solver: str) -> Solution:

@@ -280,8 +280,8 @@ def _design_rows(g: _Stack, space: DesignSpace, rs, a, r_scale: float, terms) ->
         for j, norm in zip(space.fixed_column_norms, space.column_norms):
             g.add(ca.sumsqr(A[:, j]) / norm**2 - 1.0, 0.0, 0.0)
     for term in terms:  # the design holds the arm along joint directions that do not move the tip, with room
-        for e, C in term.holds:  # (IPOPT meets constraints to its tolerance, 1e-8: 100 of the solvers' margins)
-            g.add(ca.mtimes(ca.DM(C), r_scale * rs) + ca.DM(e), 100 * _prepare.HOLD_MARGIN, np.inf)
+        for e, C in term.holds:  # (IPOPT meets constraints to its tolerance: 10 of the convex solvers' margins)
+            g.add(ca.mtimes(ca.DM(C), r_scale * rs) + ca.DM(e), 10 * _prepare.HOLD_MARGIN, np.inf)
     return budget_row
 
 

@@ -8,6 +8,7 @@ of diag(1/r) A^+ J^T (its scale, c_comp, does not change a ratio)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from manipulability import Actuation, PlanarArm
 from optimize import DesignSpace, Objective, optimize_design
@@ -36,3 +37,20 @@ def test_a_start_stopped_short_of_the_edge_gives_the_best_design_said_as_not_cer
     assert res.value >= reference * (1 - 1e-6), (res.value, reference)
     assert res.certificate.kind == "local" and not res.certificate.starts  # "best found, not certified"
     assert "stopped before converging" in res.certificate.note
+
+
+def test_a_combined_objective_against_a_start_that_scores_0_is_refused():
+    """A verifier's case: the equal split cannot hold the arm at a posture, so its worst-case force w_m is 0 and the
+    combined objective (log-ratios to the start's values) was -inf for every design, reported "global"."""
+    from manipulability.holding import unheld_postures
+    from optimize import combine
+
+    arm = PlanarArm([0.6, 0.5], [1.2, 0.8], gravity=9.81)
+    q = np.array([[0.0, 0.3], [1.0, 1.5], [-0.4, 2.0], [0.8, 0.6], [0.2, 1.0]])
+    start = Actuation(A, np.full(3, 14.0 / 3))
+    assert unheld_postures(arm.posture_data(q), start).size  # the start cannot hold the arm somewhere
+    objective = combine((Objective("MFE", "w_m", representation="polytope", aggregate="min"), 1.0),
+                        (Objective("DME", "w_m", representation="polytope", aggregate="mean"), 1.0))
+    with pytest.raises(ValueError, match="start's MFE polytope w_m min is 0") as err:
+        optimize_design(arm, DesignSpace(start, budget=14.0), q, objective)
+    assert "\n" not in str(err.value)
