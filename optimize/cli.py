@@ -178,6 +178,7 @@ def _cmd_run(args) -> int:
     rs = load_study(args.study, reduced=_reduced(args))
     shown = Path(args.out) if args.out is not None else Path("results") / rs.name  # "" is the current folder
     out = check_out_dir(shown, kind="study")
+    args.earlier = any(out.iterdir()) if out.is_dir() else False  # an earlier result to keep (check_out_dir: ours)
     t0 = time.perf_counter()
     with _run_progress(sys.stdout, quiet=args.quiet):
         run = run_study(rs)
@@ -318,9 +319,10 @@ def _cmd_batch(args) -> int:
     return EXIT_FAILED if n_fail or n_partial else EXIT_OK
 
 
-def _stopped_text(command: str, stop: BaseException | None = None) -> str:
+def _stopped_text(command: str, stop: BaseException | None = None, args=None) -> str:
     """What a stopped command leaves: a run writes its study whole or not at all (``stop.written``: the folder it was
-    written to, where the signal came after that); a batch keeps finished ones."""
+    written to, where the signal came after that; ``args.earlier``: whether its folder held an earlier result, which
+    is then kept); a batch keeps finished ones."""
     written = getattr(stop, "written", None)
     if written:
         return (f"the study was written to {written} before it stopped; only its clean-up was cut short (the next "
@@ -328,7 +330,8 @@ def _stopped_text(command: str, stop: BaseException | None = None) -> str:
     if command == "batch":
         return "finished studies are kept, unfinished ones were not written"
     if command == "run":
-        return "the study was not written (an earlier result of it is kept)"
+        kept = getattr(args, "earlier", True)  # not known yet (stopped before the folder was checked): as before
+        return "the study was not written" + (" (an earlier result of it is kept)" if kept else "")
     return "nothing was written"
 
 
@@ -371,11 +374,11 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except Terminated as e:
         signum = e.args[0] if e.args else signal.SIGTERM
-        print(f"actdesign: terminated ({signal.Signals(signum).name}): {_stopped_text(args.command, e)}",
+        print(f"actdesign: terminated ({signal.Signals(signum).name}): {_stopped_text(args.command, e, args)}",
               file=sys.stderr)
         return 128 + int(signum)
     except KeyboardInterrupt as e:
-        print(f"actdesign: interrupted (Ctrl-C): {_stopped_text(args.command, e)}", file=sys.stderr)
+        print(f"actdesign: interrupted (Ctrl-C): {_stopped_text(args.command, e, args)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (actdesign schema | head): what it read is all it wanted
         with contextlib.suppress(OSError, ValueError):  # no "Exception ignored" at exit (Python docs, SIGPIPE)
@@ -388,7 +391,7 @@ def main(argv=None) -> int:
         if isinstance(e, OSError):  # a full disk, a quota, a folder that went away: which file, what was kept
             where = f" ({printable(os.fsdecode(e.filename))})" if e.filename else ""
             _report(e, debug, prefix="study failed: ", text=f"{e.strerror or type(e).__name__}{where}; "
-                                                            f"{_stopped_text(args.command, e)}")
+                                                            f"{_stopped_text(args.command, e, args)}")
         else:
             _report(e, debug, prefix=f"study failed ({type(e).__name__}): ")
         return EXIT_FAILED

@@ -33,6 +33,7 @@ import re
 import shutil
 import signal
 import stat
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -566,13 +567,27 @@ def publish_lock(folder: Path) -> Iterator[None]:
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
     """Hold SIGINT, SIGTERM and SIGHUP for the few renames that swap a result into place (delivered right after),
-    so an interrupt never falls between moving the old result aside and moving the new one in."""
-    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    so an interrupt never falls between moving the old result aside and moving the new one in.
+
+    Blocking them in this thread is not enough: the kernel hands a process-directed signal to any thread that does
+    not block it (OpenBLAS starts two), and Python then runs the handler in the main thread, inside the swap. So in
+    the main thread the handlers are also replaced by one that records the signal, and each recorded signal is
+    raised again once the old handlers are back."""
+    held = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    pending: list[int] = []
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in held:
+            previous[sig] = signal.signal(sig, lambda signum, _frame: pending.append(signum))
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # one pending in this thread reaches the recorder now
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for signum in dict.fromkeys(pending):
+            signal.raise_signal(signum)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -668,8 +683,7 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
                 raise StudyError("--out", f"{dest} is no longer a folder actdesign may replace{why}; its new result "
                                           "was not written")
             if os.path.ismount(dest):  # a mount point cannot be renamed: its files of ours are replaced inside it
-                _clear_ours(dest)
-                _publish_into(tmp, dest)
+                _publish_into(tmp, dest, clear=True)
                 receipt.append(dest)
                 return dest
             st = os.lstat(dest)
@@ -683,26 +697,41 @@ def write_study_dir(dest: Path, files: dict, run_meta: dict | None = None, *,
     return dest
 
 
-def _publish_into(tmp: Path, dest: Path) -> None:
-    """Move the staged entries of ``tmp`` into the empty folder ``dest``, the marker last (a folder without it is
-    never taken for a complete result), and remove ``tmp``: an empty folder the user made (its mode, owner, a mount
-    point) is written into, not replaced."""
-    names = sorted(os.listdir(tmp), key=lambda n: (n == MARKER, n))
-    for name in names:
+def _publish_into(tmp: Path, dest: Path, *, clear: bool = False) -> None:
+    """Move the staged entries of ``tmp`` into the folder ``dest``, the marker last (a folder without it is never
+    taken for a complete result), and remove ``tmp``: an empty folder the user made (its mode, owner, a mount point)
+    is written into, not replaced; with ``clear``, the files of ours in ``dest`` (a mount point holding an earlier
+    result) are removed first.
+
+    The staged folder first becomes a hidden folder inside ``dest`` (renamed, or on another file system, a mount
+    point, copied whole: a full disk fails there, removing that copy and touching nothing else; it once failed
+    part-way, after the earlier result had been removed); its entries are then renamed into place, which needs no
+    room."""
+    inner = dest / f".{tmp.name[:64]}.incoming"
+    try:
+        os.replace(tmp, inner)  # one rename where both are on one file system
+    except OSError as e:
+        if e.errno != errno.EXDEV:
+            raise
         try:
-            os.replace(tmp / name, dest / name)
-        except OSError as e:
-            if e.errno != errno.EXDEV:
-                raise
-            _copy_in(tmp / name, dest / name)  # dest is another file system (a mount point): copy, then drop
+            _copy_in(tmp, inner)
+        except BaseException:
+            shutil.rmtree(inner, ignore_errors=True)  # the copy is ours, made just now
+            raise
+    if clear:
+        _clear_ours(dest, keep=inner.name)
+    for name in sorted(os.listdir(inner), key=lambda n: (n == MARKER, n)):
+        os.replace(inner / name, dest / name)
     _fsync_dir(dest)
-    os.rmdir(tmp)
+    os.rmdir(inner)
 
 
-def _clear_ours(folder: Path) -> None:
+def _clear_ours(folder: Path, keep: str | None = None) -> None:
     """Remove the files of a study folder of ours (:func:`_unreplaceable` found nothing else in it), the marker
-    first (a half-cleared folder is never taken for a complete result), then the folders they leave empty."""
-    for rel, mode in sorted(_walk(folder), key=lambda e: (e[0] != MARKER, -e[0].count("/"), e[0])):
+    first (a half-cleared folder is never taken for a complete result), then the folders they leave empty; the
+    entry ``keep`` (the new result's copy, :func:`_publish_into`) and what it holds stay."""
+    entries = [e for e in _walk(folder) if keep is None or (e[0] != keep and not e[0].startswith(keep + "/"))]
+    for rel, mode in sorted(entries, key=lambda e: (e[0] != MARKER, -e[0].count("/"), e[0])):
         path = folder / rel
         if stat.S_ISDIR(mode):
             os.rmdir(path)
