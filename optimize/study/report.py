@@ -22,6 +22,8 @@ Layout of ``results.json`` (schema ``actdesign.results/1``)::
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from pathlib import Path
 from typing import Any
@@ -420,13 +422,15 @@ def render_csv(run: StudyRun) -> str:
     deg = np.rad2deg(rs.q)
     head = ["posture", "posture_set"] + [f"{j}_deg" for j in joints] + ["design", "measure", "representation",
                                                                          "w_v", "w_m", "w_r"]
-    lines = [",".join(head)]
+    buf = io.StringIO()
+    out = csv.writer(buf, lineterminator="\n")  # a joint name with a comma or a quote is quoted, not a new column
+    out.writerow(head)
     for s in run.series:
         for p in range(rs.q.shape[0]):
             row = [str(p), sets[p]] + [_csv_num(v) for v in deg[p]] + [s.design, s.measure, s.representation]
             row += [_csv_num(s.values(w)[p]) for w in INDEX_NAMES]
-            lines.append(",".join(row))
-    return "\n".join(lines) + "\n"
+            out.writerow(row)
+    return buf.getvalue()
 
 
 # ----------------------------------------------------------------------------------------------------------------

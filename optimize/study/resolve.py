@@ -38,7 +38,7 @@ from optimize.design_space import DesignSpace
 from optimize.evaluate import SINGULAR_CONDITION, singular_postures
 from optimize.objectives import Objective
 
-from .errors import StudyError
+from .errors import StudyError, printable
 from .muscles import StudyMomentArms, actuation_of, build_model, study_file, with_model_limits
 from .postures import PostureSet, build_postures, check_within_limits
 from .schema import (
@@ -462,6 +462,11 @@ def _build_urdf_arm(spec: UrdfArmSpec, base_dir: Path | None, urdf_xml: str | No
         shown = ", ".join(frames[:25]) + (", ..." if len(frames) > 25 else "")
         raise StudyError("arm.tip_frame", f"frame {spec.tip_frame!r} is not in the {where}; frames are {shown}")
     _check_moving_joints(model, spec.tip_frame, where)
+    for name in model.names[1:]:  # reports and indices.csv name the joints: one line each
+        if printable(name) != name:
+            raise StudyError("arm.path" if spec.path is not None else "arm.robot",
+                             f"{where}: joint name {printable(name, 80)} holds a control character (a newline, a tab, "
+                             "...); rename the joint in the URDF")
     try:
         arm = PinocchioArm(model, spec.tip_frame, task=spec.task, gravity=np.array(spec.gravity))
     except DesignError as e:
