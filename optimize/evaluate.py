@@ -217,6 +217,9 @@ def evaluate_design(arm: Arm, actuation: Actuation, postures, *, c_comp: float =
     """
     check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     check_instance(actuation, Actuation, "actuation", "an Actuation")
+    if actuation.n_joints != arm.n_joints:
+        raise ShapeError(f"alignment must have {arm.n_joints} rows (one per joint of the arm), got "
+                         f"{actuation.n_joints}")
     if data is None:
         data = arm.posture_data(as_postures(postures, arm.n_joints, "postures")[0])
     for a in aggregates:

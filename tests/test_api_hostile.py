@@ -303,3 +303,15 @@ def test_a_task_of_more_dimensions_than_joints_has_no_ellipsoid():
     for measure in ("DME", "MFE"):
         with pytest.raises(SingularPostureError, match="the task has 6 dimensions and the arm 3 joints"):
             ellipsoid_indices(arm, Actuation(np.eye(3), [1.0, 1.0, 1.0]), q, measure=measure)
+
+
+def test_evaluate_design_with_an_alignment_of_the_wrong_rows_says_so_in_one_line():
+    """A hostile tester's 3-row alignment on the 2-joint paper arm: evaluate_design raised numpy's "matmul: Input
+    operand 1 has a mismatch in its core dimension" where optimize_design says what is wrong."""
+    from manipulability.errors import ShapeError
+    from manipulability.paper import paper_arm
+    from optimize import evaluate_design
+
+    with pytest.raises(ShapeError, match="alignment must have 2 rows") as err:
+        evaluate_design(paper_arm(), Actuation(np.eye(3), [1.0, 1.0, 1.0]), np.radians([[30.0, 60.0]]))
+    assert "\n" not in str(err.value)
