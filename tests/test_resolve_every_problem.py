@@ -38,3 +38,16 @@ def test_a_check_that_builds_on_a_failed_one_waits():
     with pytest.raises(StudyError) as err:
         resolve_study(validate_study(fixed))
     assert [k for k, _ in err.value.problems] == ["actuators[1].joints.joint3"]
+
+
+def test_a_sweep_from_an_angle_to_itself_of_many_angles_is_refused():
+    """A hostile tester's sweep from 90 to 90 deg, num 33: 33 equal postures, each counted 33 times in every mean."""
+    study = {**STUDY, "actuators": STUDY["actuators"][:1] + [{"name": "elbow", "joints": {"joint2": 1}, "limit": 1}]
+             + STUDY["actuators"][2:],
+             "postures": {"type": "sweep", "fixed": {"joint1": 30}, "sweep": {"joint": "joint2", "start": 90,
+                                                                              "stop": 90, "num": 33}}}
+    with pytest.raises(StudyError) as err:
+        validate_study(study)
+    assert err.value.key == "postures[0].sweep.num" and "one angle 33 times" in err.value.message
+    one = {**study, "postures": {**study["postures"], "sweep": {**study["postures"]["sweep"], "num": 1}}}
+    assert resolve_study(validate_study(one)).q.shape[0] == 1

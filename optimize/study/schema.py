@@ -977,6 +977,13 @@ class AxisSpec(StrictModel):
     stop: Degrees = Field(description="last angle [deg]")
     num: Annotated[int, BeforeValidator(_int(1, MAX_POSTURES))] = Field(description="number of angles")
 
+    @model_validator(mode="after")
+    def _distinct(self) -> "AxisSpec":
+        if self.num > 1 and self.start == self.stop:  # num copies of one angle: every posture counted num times
+            _raise_all([_keyed("num", f"{self.num} angles from {self.start:g} to {self.stop:g} deg are one angle "
+                                      f"{self.num} times; give num: 1, or a stop other than the start")], self)
+        return self
+
 
 Fixed = Annotated[dict[str, Degrees], BeforeValidator(_mapping(32, what="joint angles"))]
 
