@@ -46,3 +46,17 @@ def test_a_joint_name_with_a_newline_is_refused_in_one_line(tmp_path):
     with pytest.raises(StudyError, match="holds a control character") as err:
         load_study(path)
     assert "\n" not in str(err.value)
+
+
+def test_a_urdf_with_a_closed_loop_names_the_link_with_two_parents(tmp_path):
+    """A hostile tester's loop (a joint made a link the child of a second joint): urdfdom's message said a body that
+    the URDF has was missing."""
+    text = (DATA / "planar2.urdf").read_text().replace(
+        "</robot>", '<joint name="loop" type="revolute"><parent link="link2"/><child link="link1"/>'
+                    '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    (tmp_path / "arm.urdf").write_text(text)
+    path = tmp_path / "s.yaml"
+    path.write_text(STUDY.replace("NAME", "joint2"))
+    with pytest.raises(StudyError, match=r"link link1 is the child of 2 joints \(joint1, loop\)") as err:
+        load_study(path)
+    assert err.value.key == "arm.path" and "\n" not in str(err.value)

@@ -351,6 +351,30 @@ def _mimic_joints(urdf_xml: str) -> dict[str, str]:
     return out
 
 
+def _tree_problem(urdf_xml: str) -> str | None:
+    """Why the joints of a URDF (checked by :func:`check_urdf_size`) do not form a tree, or ``None``: a link that is
+    the child of two joints (a closed loop, which a URDF cannot hold)."""
+    parser = expat.ParserCreate()
+    parents: dict[str, list[str]] = {}
+    stack: list[tuple[str, str]] = []
+
+    def start(name, attrs):
+        stack.append((name, str(attrs.get("name", ""))))
+        if name == "child" and len(stack) == 3 and stack[1][0] == "joint":
+            parents.setdefault(str(attrs.get("link", "")), []).append(stack[1][1])
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda _name: stack.pop()
+    parser.Parse(urdf_xml, True)
+    for link, joints in parents.items():
+        if len(joints) > 1:
+            named = ", ".join(printable(j, 80) for j in joints[:4])
+            return (f"link {printable(link, 80)} is the child of {len(joints)} joints ({named}): "
+                    "the links and joints of a URDF form a tree, each link with one parent joint (a closed loop "
+                    "cannot be modelled; model its actuators as one that spans the loop's joints)")
+    return None
+
+
 def _parser_errors(text: str) -> list[str]:
     """The error lines urdfdom wrote (``Error:   <message>``, each followed by an ``at line ... in <source>`` line)."""
     return [ln.strip().removeprefix("Error:").strip() for ln in text.splitlines()
@@ -367,6 +391,9 @@ def _urdf_model(urdf_xml: str, where: str):
         with _native_stderr() as native:  # urdfdom prints its parse errors on fd 2: keep stderr one line
             model = pin.buildModelFromXML(urdf_xml)
     except Exception as e:  # noqa: BLE001 - pinocchio raises ValueError/RuntimeError with long texts
+        tree = _tree_problem(urdf_xml)  # urdfdom's text for a loop names a body it has, as missing
+        if tree:
+            raise StudyError("arm.path", f"{where}: {tree}") from None
         detail = [ln.strip().removeprefix("Error:").strip() for ln in native.text.splitlines() if ln.strip()]
         first = detail[0] if detail else (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise StudyError("arm.path", f"{where} does not parse: {first[:200]}") from None
