@@ -1,6 +1,8 @@
 """A capability figure of a sized design draws the set it was sized for (a designer could not see the required
 pinch box on the sized tendons' force sets). The overlay is the task set's vertices where the figure's posture is
-one of the set's, of the figure's measure and payload; the sized set contains them (an LP of the tensions)."""
+one of the set's (to 0.01 deg: a posture typed from results.json), of the figure's measure, moved by a payload's
+weight the set was sized holding (the figure's force set is without it); the sized set contains them (an LP of the
+tensions), and a figure at another posture says where the sets are."""
 
 from __future__ import annotations
 
@@ -38,11 +40,16 @@ def test_the_sized_designs_capability_figure_draws_the_box_it_was_sized_for(tmp_
     run = run_study(load_study(path))
     sized = next(d for d in run.designs if d.name == "sized_size_base")
     q = np.radians([-30.0, -50.0])
-    V = _required_set(run, sized.actuation, "MFE", q, None)
+    V, note = _required_set(run, sized.actuation, "MFE", q, None)
     box = np.array([[x, y] for x in (-3, 3) for y in (-4, 4)], dtype=float)
-    assert V is not None and sorted(map(tuple, V)) == sorted(map(tuple, box))  # not the held box: its payload
-    assert _required_set(run, sized.actuation, "MFE", np.radians([-10.0, -50.0]), None) is None  # not a posture
-    assert _required_set(run, sized.actuation, "DME", q, None) is None
+    held = np.array([[x, y + 0.05 * 9.81] for x in (-1, 1) for y in (-1, 1)], dtype=float)  # + the payload's weight
+    assert V is not None and np.allclose(sorted(map(tuple, V)), sorted(map(tuple, np.vstack([box, held]))))
+    assert "0.05 kg payload's weight added" in note
+    typed = np.radians([-30.004, -49.996])  # a posture typed with a few digits is the same posture
+    assert np.allclose(_required_set(run, sized.actuation, "MFE", typed, None)[0], V)
+    V_far, note_far = _required_set(run, sized.actuation, "MFE", np.radians([-10.0, -50.0]), None)
+    assert V_far is None and "at other postures" in note_far
+    assert _required_set(run, sized.actuation, "DME", q, None)[0] is None
     # each drawn vertex is a force the sized tensions give: A u - G = J^T f with 0 <= u <= their limits
     data = run.study.arm.posture_data(q[None])
     A, lo, hi = sized.actuation.alignment, sized.actuation.lower, sized.actuation.upper

@@ -201,6 +201,10 @@ def test_muscles_are_sized_in_newtons_against_the_api(tmp_path):
     assert "N m at" not in rec and "rad/s" not in report
     assert all(out.files[f"figures/{f}.png"] for f in ("forces", "torque_speed"))
     # a designer read the tip waypoints as a straight reach: the report says the path is straight in joint angles
+    prices = next(line for line in report.splitlines() if line.startswith("- Prices"))
+    push, carry_price = (part for part in prices.split("; ") if "`push`" in part or "`carry`" in part)
+    assert "per N of its largest required vertex" in push  # what each price scales: the trajectory's not its weight
+    assert "per N m of its largest joint torque beyond the arm's own weight" in carry_price
     carry = next(line for line in report.splitlines() if line.startswith("- `carry`"))
     assert "2 tip waypoints" in carry and "minimum-jerk in joint angles" in carry and "curved" in carry
 

@@ -212,23 +212,49 @@ def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     measure = str(spec.measure)
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
     payload = ime_payload(measure, run.study.study.evaluate.payload_mass)
-    required = [_required_set(run, c.actuation, measure, posture, payload) for c in cases]
+    found = [_required_set(run, c.actuation, measure, posture, payload) for c in cases]
+    notes = [n for _, n in found if n]
     return _with_note(F.fig_output_regions(run.study.arm, cases, posture, measure=measure, payload_mass=payload,
-                                           unextended=unext, required=required), note)
+                                           unextended=unext, required=[v for v, _ in found]),
+                      "; ".join([note] * bool(note) + list(dict.fromkeys(notes))))
 
 
-def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray, payload) -> np.ndarray | None:
-    """The vertices (V, 2) the design of ``actuation`` was sized to reach at ``posture`` [rad]: the union of the task
-    sets of its sizing problem of this measure (and payload: an MFE set sized while holding a payload is not the
-    figure's set without it) that include the posture, or ``None``."""
+#: How near [deg] a figure's posture must be to a task set's posture for the set to be drawn there: a posture found
+#: by inverse kinematics (task_points) is typed from results.json with a few digits.
+REQUIRED_POSTURE_DEG = 0.01
+
+
+def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray,
+                  payload) -> tuple[np.ndarray | None, str]:
+    """The vertices (V, 2) the design of ``actuation`` was sized to reach at ``posture`` [rad] (within
+    :data:`REQUIRED_POSTURE_DEG`), the union of the task sets of its sizing problem of this measure, or ``None``; and
+    what the figure should say about them (``""``: nothing). An MFE set sized while holding a payload is drawn
+    moved by the payload's weight (the figure's set is without it: holding the payload takes that force)."""
     sized = {id(d.actuation): o.name for o in run.outcomes if o.kind == "sizing" for d in o.optimum}
     plan = next((p for p in run.study.problems if p.name == sized.get(id(actuation))), None)
     if plan is None or plan.sizing is None:
-        return None
-    found = [r.requirement.vertices for r in plan.sizing.requirements if r.kind == "task_set"
-             and r.requirement.measure == measure and (r.requirement.payload_mass or 0.0) == (payload or 0.0)
-             and np.any(np.all(np.abs(r.requirement.postures - posture) < 1e-9, axis=1))]
-    return np.vstack(found) if found else None
+        return None, ""
+    g_task = run.study.arm.posture_data(posture[None, :]).g_task
+    found, notes, elsewhere = [], [], []
+    for r in plan.sizing.requirements:
+        req = r.requirement
+        if r.kind != "task_set" or req.measure != measure:
+            continue
+        if not np.any(np.all(np.abs(np.rad2deg(req.postures - posture)) <= REQUIRED_POSTURE_DEG, axis=1)):
+            elsewhere.append(r.name)
+            continue
+        extra = (req.payload_mass or 0.0) - (payload or 0.0)
+        if extra and measure != "MFE":
+            notes.append(f"{r.name} is not drawn (sized with another payload than this figure's)")
+            continue
+        found.append(np.asarray(req.vertices, dtype=float) - extra * g_task)
+        if extra:
+            notes.append(f"the required set of {r.name} is drawn with its {extra:g} kg payload's weight added (the "
+                         "sets drawn are without the payload)")
+    if not found and elsewhere:
+        notes.append(f"the task sets {', '.join(elsewhere)} it was sized for are at other postures (none within "
+                     f"{REQUIRED_POSTURE_DEG:g} deg of this one)")
+    return (np.vstack(found) if found else None), "; ".join(notes)
 
 
 def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.ndarray | None, list[np.ndarray]]:

@@ -983,15 +983,23 @@ def binding_text(b: dict) -> str:
     return f"{b['requirement']} ({kind})" + (f" {' '.join(where)}" if where else "") + f": {at}"
 
 
-def _price_lines(c: dict, unit: str) -> list[str]:
+def _price_lines(c: dict, unit: str, kinds: dict | None = None) -> list[str]:
     """What 1 % more of each requirement costs, dearest first; a price below a millionth of the cost is the solver's
-    rounding of 0 (the requirement does not bind) and is left out."""
+    rounding of 0 (the requirement does not bind) and is left out. What is scaled is said (``kinds``: requirement
+    name -> "task_set" or "trajectory"): a task set's vertices, a trajectory's torques beyond the arm's own weight
+    (the weight is not scaled, so a heavier arm costs more than the price says)."""
     floor = PRICE_RTOL * abs(float(c.get("cost", 0.0)))
-    return [f"1 % more of `{name}` costs {_num(p['one_percent'])} {unit}"
-            + (f" ({_num(p['per_unit'])} {unit} per {p['unit']})" if p.get("unit") and p.get("per_unit") is not None
-               else "")
-            for name, p in sorted(c.get("prices", {}).items(), key=lambda kv: -kv[1]["one_percent"])
-            if abs(p["one_percent"]) > floor]
+    out = []
+    for name, p in sorted(c.get("prices", {}).items(), key=lambda kv: -kv[1]["one_percent"]):
+        if abs(p["one_percent"]) <= floor:
+            continue
+        what = (kinds or {}).get(name)
+        of = {"task_set": " of its largest required vertex", "trajectory": " of its largest joint torque beyond the "
+              "arm's own weight: its motion, payload and wrench are scaled, the arm's weight is not"}.get(str(what), "")
+        out.append(f"1 % more of `{name}` costs {_num(p['one_percent'])} {unit}"
+                   + (f" ({_num(p['per_unit'])} {unit} per {p['unit']}{of})" if p.get("unit")
+                      and p.get("per_unit") is not None else ""))
+    return out
 
 
 def _sizing_block(doc: dict, p: dict) -> list[str]:
@@ -1077,7 +1085,7 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
             binding_text(b) for b in shown) + (f"; and {more} more" if more > 0 else "") + ".")
     elif "binding" in best:
         L.append(_none_binds_text(best))
-    prices = _price_lines(best, unit)
+    prices = _price_lines(best, unit, {r.get("name"): r.get("kind") for r in res.get("requirements", [])})
     if prices:
         L.append(f"- Prices (what a stiffer requirement costs `{best['name']}`): " + "; ".join(prices) + ".")
     return L + [""]
