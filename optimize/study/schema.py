@@ -1235,7 +1235,8 @@ class TrajectorySpec(StrictModel):
     waypoints: Annotated[list[Annotated[list[Real], BeforeValidator(_list(32, min_len=1, what="coordinates"))]],
                          BeforeValidator(_list(1000, min_len=2, what="waypoints"))] | None = Field(
         None, description="waypoints of a minimum-jerk path: joint angles in DEGREES (space: joint) or tip "
-                          "positions in metres (space: task, reached by inverse kinematics)")
+                          "positions in metres (space: task, reached by inverse kinematics); the arm is at rest at "
+                          "every waypoint (each segment goes rest to rest), so a via point stops the motion there")
     space: Annotated[str, BeforeValidator(_choice("joint", "task"))] = Field(
         "joint", description="joint: waypoints are joint angles [deg]; task: tip positions [m], each solved by "
                              "inverse kinematics, and the path between them minimum-jerk in the joint angles (a "
