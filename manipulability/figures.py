@@ -318,7 +318,8 @@ def _why_empty(error: Exception) -> str:
 def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_mass,
                        unextended: Sequence[Case] = (), width_in: float = 5.6, required=None):
     """Draw one panel of Figs. 3-5; returns all drawn points (for common axis limits). ``required``: the vertices
-    (V, 2) of a required set the design was sized for at this posture (its hull is drawn dashed), or ``None``.
+    (V, 2) of a required set the design was sized for at this posture, or a list of such sets (each drawn dashed,
+    a convex polygon), or ``None``.
 
     Where the design has no such set at this posture (a redundant arm whose actuators cannot hold it against gravity:
     the static force set is empty) the panel says so instead of failing the figure.
@@ -363,11 +364,11 @@ def _draw_region_panel(ax, lax, arm: Arm, case: Case, q, measure: str, payload_m
             continue
         ax.plot(e[:, 0], e[:, 1], linestyle=dash, color=extra.color, lw=1.6, label=extra.label)
         pts.append(e)
-    if required is not None and len(required):
-        V = np.asarray(required, dtype=float)
+    sets = [] if required is None else [required] if np.ndim(required) == 2 else list(required)
+    for k, V in enumerate(np.asarray(v, dtype=float) for v in sets):  # each required set's hull, dashed
         order = np.argsort(np.arctan2(*(V - V.mean(axis=0)).T[::-1]))  # a convex set's vertices around its centre
         ax.add_patch(Polygon(V[order], closed=True, fill=False, edgecolor="C3", ls="--", lw=1.6,
-                             label=f"required set (every {qty} the sizing requires here)"))
+                             label=f"required set (every {qty} the sizing requires here)" if k == 0 else None))
         pts.append(V)
     if region is None and res is None:
         ax.text(0.5, 0.5, f"no {qty} set at this posture", transform=ax.transAxes, ha="center", va="center")
@@ -403,7 +404,7 @@ def fig_output_regions(
     payload_mass: float | None = None,
     unextended: Sequence[Case] = (),
     title: str | None = None,
-    required: Sequence[np.ndarray | None] = (),
+    required: Sequence = (),
 ) -> Figure:
     r"""Figs. 3-5: the extended ellipsoid of each case over its exact output region, side by side.
 
@@ -426,8 +427,8 @@ def fig_output_regions(
     unextended : optional cases (conventional actuations) whose classical ellipsoids are drawn on the last panel,
         e.g. the inner and outer MFE of Fig. 3.
     title : the figure's title (default: what is drawn, the measure and the posture).
-    required : per case, the vertices (V, 2) of a set it was sized to contain at this posture (drawn dashed over its
-        exact region), or ``None``; shorter than ``cases``: none for the rest.
+    required : per case, the vertices (V, 2) of a set it was sized to contain at this posture, or a list of such
+        sets (each drawn dashed over its exact region), or ``None``; shorter than ``cases``: none for the rest.
     """
     check_instance(arm, Arm, "arm", "an Arm (PlanarArm, PinocchioArm, ...)")
     if not isinstance(measure, str) or measure not in OUTPUT_UNITS:

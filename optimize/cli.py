@@ -330,6 +330,9 @@ def _stopped_text(command: str, stop: BaseException | None = None, args=None) ->
     if command == "batch":
         return "finished studies are kept, unfinished ones were not written"
     if command == "run":
+        if getattr(stop, "earlier_removed", False):
+            return ("the study was not written, and its earlier result was removed to make room for it (the disk had "
+                    "room for one result, not both); free some space and run it again")
         kept = getattr(args, "earlier", True)  # not known yet (stopped before the folder was checked): as before
         return "the study was not written" + (" (an earlier result of it is kept)" if kept else "")
     return "nothing was written"

@@ -484,8 +484,10 @@ def holding_refusal(space: DesignSpace, terms, data: PostureData) -> str | None:
     MFE ``terms`` at the postures of ``data`` (:data:`HOLD_REFUSAL`: one row alone; :data:`HOLD_REFUSAL_JOINT`: all
     at once, by an LP), or ``None`` if some design does (or the rows depend on a free alignment). Asked only once a
     solver has failed (:func:`optimize.solvers.solve`), so that an infeasible solve is said in words."""
+    if space.alignment_free or not space.limits_free:  # rows of a free alignment; no design set without a budget
+        return None
     ds = space.design_set
-    if ds is None or space.alignment_free:
+    if ds is None:
         return None
     holds = [_prepare.facets(data, space.fixed_alignment(data), space.centre_ratio, o.measure, o.payload_mass).hold
              for o in terms if o.measure == "MFE" and o.representation != "ellipsoid"]

@@ -43,17 +43,19 @@ def test_the_sized_designs_capability_figure_draws_the_box_it_was_sized_for(tmp_
     V, note = _required_set(run, sized.actuation, "MFE", q, None)
     box = np.array([[x, y] for x in (-3, 3) for y in (-4, 4)], dtype=float)
     held = np.array([[x, y + 0.05 * 9.81] for x in (-1, 1) for y in (-1, 1)], dtype=float)  # + the payload's weight
-    assert V is not None and np.allclose(sorted(map(tuple, V)), sorted(map(tuple, np.vstack([box, held]))))
+    assert V is not None and len(V) == 2  # each set its own polygon, not one of their stacked vertices
+    assert np.allclose(sorted(map(tuple, V[0])), sorted(map(tuple, box)))
+    assert np.allclose(sorted(map(tuple, V[1])), sorted(map(tuple, held)))
     assert "0.05 kg payload's weight added" in note
     typed = np.radians([-30.004, -49.996])  # a posture typed with a few digits is the same posture
-    assert np.allclose(_required_set(run, sized.actuation, "MFE", typed, None)[0], V)
+    assert all(np.allclose(a, b) for a, b in zip(_required_set(run, sized.actuation, "MFE", typed, None)[0], V))
     V_far, note_far = _required_set(run, sized.actuation, "MFE", np.radians([-10.0, -50.0]), None)
     assert V_far is None and "at other postures" in note_far
     assert _required_set(run, sized.actuation, "DME", q, None)[0] is None
     # each drawn vertex is a force the sized tensions give: A u - G = J^T f with 0 <= u <= their limits
     data = run.study.arm.posture_data(q[None])
     A, lo, hi = sized.actuation.alignment, sized.actuation.lower, sized.actuation.upper
-    for f in V:
+    for f in np.vstack(V):
         res = linprog(np.zeros(3), A_eq=A, b_eq=data.gravity[0] + data.J[0].T @ f, bounds=list(zip(lo, hi)),
                       method="highs")
         assert res.status == 0, f

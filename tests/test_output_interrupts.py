@@ -72,6 +72,7 @@ def test_a_full_mount_point_keeps_its_earlier_result(tmp_path, monkeypatch):
     monkeypatch.setattr(output.os, "replace", replace)
     monkeypatch.setattr(output.os.path, "ismount", lambda p: Path(p) == dest)
     monkeypatch.setattr(output, "write_file_atomic", write_until_full)
+    monkeypatch.setattr(output, "_fits_alone", lambda staged, d: False)  # not even in place of the earlier one
     with pytest.raises(OSError, match="No space left"):
         output.write_study_dir(dest, NEW)
     after = {p.relative_to(dest).as_posix(): p.read_bytes() for p in dest.rglob("*") if p.is_file()}
@@ -106,3 +107,70 @@ def test_a_failed_write_says_an_earlier_result_is_kept_only_where_there_was_one(
     capsys.readouterr()
     assert cli.main(["run", str(study), "--out", str(out), "--no-figures", "--quiet"]) == 1
     assert "an earlier result of it is kept" in capsys.readouterr().err and (out / "report.md").is_file()
+
+
+def test_a_mount_point_with_room_for_one_result_is_rewritten(tmp_path, monkeypatch):
+    """The reviewer's tmpfs with room for one result, not two: the copy beside the earlier result fails, so the
+    earlier one gives way and the new one is written (the old code's behaviour there); where the new one then does
+    not fit either, the error says the earlier result was removed."""
+    dest = tmp_path / "mnt"
+    output.write_study_dir(dest, OLD)
+    real_replace, real_write = output.os.replace, output.write_file_atomic
+    full = {"left": 1}
+
+    def replace(src, dst):
+        if dest in Path(dst).parents and dest not in Path(src).parents:
+            raise OSError(errno.EXDEV, "simulated", str(dst))
+        return real_replace(src, dst)
+
+    def write(path, data):  # the disk holds one result: a copy beside the earlier one fails
+        if dest in Path(path).parents and (dest / "report.md").exists() and full["left"]:
+            full["left"] -= 1
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_write(path, data)
+
+    monkeypatch.setattr(output.os, "replace", replace)
+    monkeypatch.setattr(output.os.path, "ismount", lambda p: Path(p) == dest)
+    monkeypatch.setattr(output, "write_file_atomic", write)
+    monkeypatch.setattr(output, "_fits_alone", lambda staged, d: True)
+    output.write_study_dir(dest, NEW)
+    assert (dest / "report.md").read_bytes() == b"NEW\n" and not [p for p in dest.iterdir() if "incoming" in p.name]
+
+    def never(path, data):  # nothing fits in the mount point at all
+        if dest in Path(path).parents:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_write(path, data)
+
+    monkeypatch.setattr(output, "write_file_atomic", never)
+    with pytest.raises(OSError) as err:
+        output.write_study_dir(dest, OLD)
+    assert getattr(err.value, "earlier_removed", False) and not (dest / "report.md").exists()
+
+
+def test_a_handler_installed_from_c_is_left_in_place(monkeypatch):
+    """A reviewer's embedding program with a SIGHUP handler installed from C (Python's getsignal gives None): the
+    swap replaced it by its recorder and then restored SIG_DFL. Such a handler is left alone (the mask holds it)."""
+    import signal
+
+    real = signal.getsignal
+    before = real(signal.SIGHUP)
+    monkeypatch.setattr(output.signal, "getsignal", lambda s: None if s == signal.SIGHUP else real(s))
+    with output._signals_held():
+        inside = real(signal.SIGHUP)
+    assert inside is before and real(signal.SIGHUP) is before
+
+
+def test_the_holding_refusal_of_a_space_without_a_budget_is_none():
+    """A reviewer's free-alignment space without a budget: asking why no design holds the arm raised "the design
+    space has no budget", which replaced the solver's own error."""
+    import numpy as np
+
+    from manipulability import Actuation, PlanarArm
+    from optimize import DesignSpace, Objective
+    from optimize.convex import holding_refusal
+
+    arm = PlanarArm([0.4, 0.35, 0.2], [2.0, 1.2, 0.5], gravity=9.81)
+    A = np.array([[1.0, 0, 0, 1], [0, 1.0, 0, 1], [0, 0, 1.0, 0]])
+    space = DesignSpace(Actuation(A, np.full(4, 2.0)), free_alignment={(0, 3): (0.5, 1.5)})
+    terms = (Objective("MFE", "w_m", representation="polytope", aggregate="mean"),)
+    assert holding_refusal(space, terms, arm.posture_data(np.radians([[0.0, 30, 20]]))) is None

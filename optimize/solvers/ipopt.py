@@ -58,10 +58,14 @@ def solve(problem: DesignProblem, *, epsilon: float | None = None, ends=None, pr
     rescued = _unconverged_best(problem, sol, terms[0]) if epsilon is None else None
     if rescued is not None:
         (r, a, values), run = rescued
+        space = problem.space
+        edge = [name for name, v, lo in zip(space.start.names, r, space.lower) if v - lo < 1e-2 * space.total]
         note = (f"best design found, where an IPOPT start stopped before converging ({run.status}): the library's "
-                f"value there beats every converged start's ({sol.value:.6g}, reached by {sol.n_at_best} of "
-                f"{len(sol.starts)} starts); the objective may keep growing towards the edge of the design space "
-                "(limits towards 0), where no optimum is attained")
+                f"value there, {values[0]:.8g}, beats every converged start's ({sol.value:.8g}, reached by "
+                f"{sol.n_at_best} of {len(sol.starts)} starts)"
+                + (f"; it lies at the edge of the design space ({', '.join(edge)} within 1 % of the budget of "
+                   f"{'its lower bound' if len(edge) == 1 else 'their lower bounds'}), towards which the objective "
+                   "may keep growing without an optimum" if edge else ""))
         return Solution(r, a, values[0], values, run.status, "IPOPT", NAME, sol.iterations,
                         Certificate("local", failed_starts=failed, note=note), {"starts": sol.starts})
     return Solution(sol.half_range, sol.alignment_values, sol.value, terms, sol.status, "IPOPT", NAME,

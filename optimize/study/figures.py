@@ -225,9 +225,9 @@ REQUIRED_POSTURE_DEG = 0.01
 
 
 def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray,
-                  payload) -> tuple[np.ndarray | None, str]:
-    """The vertices (V, 2) the design of ``actuation`` was sized to reach at ``posture`` [rad] (within
-    :data:`REQUIRED_POSTURE_DEG`), the union of the task sets of its sizing problem of this measure, or ``None``; and
+                  payload) -> tuple[list[np.ndarray] | None, str]:
+    """The vertices (V, 2) of each task set of this measure that the design of ``actuation`` was sized to reach at
+    ``posture`` [rad] (within :data:`REQUIRED_POSTURE_DEG`), one array per set, or ``None``; and
     what the figure should say about them (``""``: nothing). An MFE set sized while holding a payload is drawn
     moved by the payload's weight (the figure's set is without it: holding the payload takes that force)."""
     sized = {id(d.actuation): o.name for o in run.outcomes if o.kind == "sizing" for d in o.optimum}
@@ -247,14 +247,14 @@ def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray,
         if extra and measure != "MFE":
             notes.append(f"{r.name} is not drawn (sized with another payload than this figure's)")
             continue
-        found.append(np.asarray(req.vertices, dtype=float) - extra * g_task)
+        found.append(np.asarray(req.vertices, dtype=float) - extra * g_task)  # each set its own polygon
         if extra:
             notes.append(f"the required set of {r.name} is drawn with its {extra:g} kg payload's weight added (the "
                          "sets drawn are without the payload)")
     if not found and elsewhere:
         notes.append(f"the task sets {', '.join(elsewhere)} it was sized for are at other postures (none within "
                      f"{REQUIRED_POSTURE_DEG:g} deg of this one)")
-    return (np.vstack(found) if found else None), "; ".join(notes)
+    return (found or None), "; ".join(notes)
 
 
 def _skeleton_and_paths(rs: ResolvedStudy, q: np.ndarray, names) -> tuple[np.ndarray | None, list[np.ndarray]]:

@@ -577,8 +577,9 @@ def _signals_held() -> Iterator[None]:
     pending: list[int] = []
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        for sig in held:
-            previous[sig] = signal.signal(sig, lambda signum, _frame: pending.append(signum))
+        for sig in held:  # a handler installed from C (getsignal None) or an ignored signal keeps the mask alone
+            if signal.getsignal(sig) not in (None, signal.SIG_IGN):
+                previous[sig] = signal.signal(sig, lambda signum, _frame: pending.append(signum))
     old = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
     try:
         yield
@@ -715,8 +716,22 @@ def _publish_into(tmp: Path, dest: Path, *, clear: bool = False) -> None:
             raise
         try:
             _copy_in(tmp, inner)
-        except BaseException:
+        except OSError as full:
             shutil.rmtree(inner, ignore_errors=True)  # the copy is ours, made just now
+            if not (clear and full.errno in (errno.ENOSPC, errno.EDQUOT) and _fits_alone(tmp, dest)):
+                raise
+            # room for the new result alone, not beside the earlier one: the earlier one gives way (said if the
+            # copy then fails all the same)
+            _clear_ours(dest)
+            clear = False
+            try:
+                _copy_in(tmp, inner)
+            except OSError as again:
+                shutil.rmtree(inner, ignore_errors=True)
+                again.earlier_removed = True  # type: ignore[attr-defined]
+                raise
+        except BaseException:
+            shutil.rmtree(inner, ignore_errors=True)
             raise
     if clear:
         _clear_ours(dest, keep=inner.name)
@@ -724,6 +739,21 @@ def _publish_into(tmp: Path, dest: Path, *, clear: bool = False) -> None:
         os.replace(inner / name, dest / name)
     _fsync_dir(dest)
     os.rmdir(inner)
+
+
+def _fits_alone(staged: Path, dest: Path) -> bool:
+    """Whether the staged result fits in ``dest``'s file system once the files of ours there are removed: its files
+    and folders, each rounded up to whole blocks of that file system, within the free space plus the blocks those
+    files of ours take."""
+    try:
+        st = os.statvfs(dest)
+        block = st.f_frsize or 4096
+        need = sum(-(-os.lstat(staged / rel).st_size // block) * block if stat.S_ISREG(mode) else block
+                   for rel, mode in _walk(staged))
+        have = sum(os.lstat(dest / rel).st_blocks * 512 for rel, _ in _walk(dest))
+    except OSError:
+        return False
+    return need <= st.f_bavail * block + have
 
 
 def _clear_ours(folder: Path, keep: str | None = None) -> None:
@@ -741,15 +771,21 @@ def _clear_ours(folder: Path, keep: str | None = None) -> None:
 
 def _copy_in(src: Path, dst: Path) -> None:
     """Copy the staged ``src`` (a file or a folder of files) to the new path ``dst`` of another file system, each
-    file through a temporary name renamed into place, and remove ``src``."""
+    file through a temporary name renamed into place; ``src`` is removed only once all of it is copied (a copy
+    that fails part-way leaves it whole, to be copied again)."""
+    def copy(a: Path, b: Path) -> None:
+        if a.is_dir():
+            os.mkdir(b)
+            for child in sorted(os.listdir(a)):
+                copy(a / child, b / child)
+            return
+        write_file_atomic(b, a.read_bytes())
+
+    copy(src, dst)
     if src.is_dir():
-        os.mkdir(dst)
-        for child in sorted(os.listdir(src)):
-            _copy_in(src / child, dst / child)
-        os.rmdir(src)
-        return
-    write_file_atomic(dst, src.read_bytes())
-    os.unlink(src)
+        shutil.rmtree(src)
+    else:
+        os.unlink(src)
 
 
 def _hash_of(results: bytes | None) -> str | None:
