@@ -57,9 +57,10 @@ def test_the_tip_moves_on_the_straight_lines_with_the_minimum_jerk_profile():
 
 
 def test_a_straight_line_through_a_singularity_is_refused_naming_the_time():
+    """The line through the base of an arm of equal links passes the folded posture (q2 = 180 deg, J singular)."""
     arm = PlanarArm([0.3, 0.3], [1.0, 1.0])
     with pytest.raises(ValueError, match=r"straight tip path .* t = ") as err:
-        minimum_jerk(np.array([[0.3, 0.05], [-0.3, 0.05]]), [1.0], samples=40, arm=arm, task_space=True,
+        minimum_jerk(np.array([[0.3, 0.0], [-0.3, 0.0]]), [1.0], samples=40, arm=arm, task_space=True,
                      path="straight", q0=np.radians([30.0, 120.0]))
     assert "\n" not in str(err.value)
     with pytest.raises(ValueError, match="needs task_space=True"):
@@ -89,3 +90,22 @@ def test_a_study_sizes_the_straight_reach_and_a_joint_space_path_cannot_be_strai
     with pytest.raises(StudyError) as err:
         validate_study(bad)
     assert err.value.key == "optimize[0].requirements.trajectories[0].path"
+
+
+def test_a_coarse_sampling_follows_the_line_and_a_redundant_arms_accelerations_are_its_rates_derivative():
+    """A reviewer's cases: 8 samples of a well-conditioned reach were refused ("a joint step of 0.849 rad ... near a
+    singularity"), the IK jumping sample to sample; and on a 3-link arm q'' was the minimum-norm acceleration, 2 %
+    off the derivative of q' = J^+ x' (its null-space part). The references: the law of cosines, and central
+    differences of the trajectory's own q' (rates of an exact J^+ x', independent of how q'' is formed)."""
+    coarse = minimum_jerk(X[:2], [0.8], samples=8, arm=ARM, task_space=True, path="straight",
+                          q0=np.radians([-20.0, 60.0]))
+    for q, t in zip(coarse.q, coarse.times):
+        tau = t / 0.8
+        np.testing.assert_allclose(q, _elbow_up(X[0] + (X[1] - X[0]) * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)),
+                                   atol=1e-6)
+    arm3 = PlanarArm([0.3, 0.25, 0.15], [2.0, 1.5, 0.5], gravity=9.81)
+    tr = minimum_jerk(np.array([[0.5, 0.1], [0.25, 0.35]]), [1.0], samples=400, arm=arm3, task_space=True,
+                      path="straight", q0=np.radians([-20.0, 50.0, 30.0]))
+    t, qd, qdd = np.asarray(tr.times), np.asarray(tr.qdot), np.asarray(tr.qddot)
+    central = (qd[2:] - qd[:-2]) / (t[2:] - t[:-2])[:, None]
+    assert np.max(np.abs(central - qdd[1:-1])) < 1e-3 * np.max(np.abs(qdd))

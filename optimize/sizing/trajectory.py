@@ -24,7 +24,7 @@ from manipulability._validate import MAX_ABS_ANGLE, MAX_ABS_RATE, check_bool, re
 from manipulability.arms.base import Arm
 from manipulability.arms.planar import PlanarArm
 from manipulability.errors import ArgumentTypeError, ShapeError, ValueDomainError
-from manipulability.ik import solve_ik
+from manipulability.ik import solve_ik, task_position
 
 __all__ = ["Trajectory", "minimum_jerk", "read_trajectory_csv", "write_trajectory_csv", "MAX_TRAJECTORY_SAMPLES",
            "MAX_CSV_BYTES", "IK_TOLERANCE", "UnreachedWaypoints", "planar_branches"]
@@ -288,10 +288,11 @@ def minimum_jerk(waypoints, durations, *, samples: int = 50, arm: Arm | None = N
     )
 
 
-#: The largest joint step [rad] between consecutive samples of a straight tip path, and the largest condition number
-#: of J along it: beyond either, the inverse kinematics jumped (a branch change, a joint limit) or the line passes a
-#: singularity, where the joint speeds of a straight tip path grow without bound.
-STRAIGHT_MAX_STEP = 0.5
+#: A straight tip path's inverse kinematics: its largest joint step [rad] along the line, the most steps between two
+#: samples, and the largest condition number of J along it (beyond, a singularity: the joint speeds of a straight
+#: tip path grow without bound there).
+STRAIGHT_SUBSTEP = 0.05
+STRAIGHT_MAX_SUBSTEPS = 400
 STRAIGHT_MAX_CONDITION = 1e4
 
 
@@ -299,16 +300,20 @@ def straight_path(arm: Arm, X: np.ndarray, Q: np.ndarray, D: np.ndarray, samples
                   limits: tuple[np.ndarray, np.ndarray]) -> Trajectory:
     r"""The trajectory whose tip moves on the straight lines between tip waypoints ``X`` (W, k) [m] with the
     minimum-jerk profile in ``D`` (W - 1,) [s] per segment, ``samples`` intervals each: from the first waypoint's
-    posture ``Q[0]`` [rad] (``Q`` (W, n) the waypoints' postures), every other sample's posture is solved by the
-    inverse kinematics warm-started from the previous sample's within ``limits`` (so the path keeps the first
-    waypoint's branch), and
+    posture ``Q[0]`` [rad] (``Q`` (W, n) the waypoints' postures), the inverse kinematics follows the line within
+    ``limits`` in steps of at most :data:`STRAIGHT_SUBSTEP` rad (the linear prediction :math:`J^+\Delta x`), each
+    warm-started from the one before, so the path keeps the first waypoint's branch whatever the sampling, and
 
     .. math::
-        \dot q = J^+ \dot x,\qquad \ddot q = J^+ (\ddot x - \dot J \dot q)
+        \dot q = J^+ \dot x,\qquad
+        \ddot q = rac{d\dot q}{dt} = J^+ (\ddot x - \dot J \dot q) + (I - J^+ J)\,\dot J^T (J J^T)^{-1} \dot x
 
-    (the minimum-norm joint motion of a redundant arm). Refused in one line where a sample is not reached, a joint
-    steps more than :data:`STRAIGHT_MAX_STEP` between samples, or :math:`J` is worse conditioned than
-    :data:`STRAIGHT_MAX_CONDITION`, naming the segment and the time."""
+    (the minimum-norm joint motion of a redundant arm; the last term, its null-space part, vanishes for a square
+    J; :math:`\dot J` by a central difference along :math:`\dot q`). Refused in one line, naming the segment and the
+    time, where a step is not reached within the joint limits, lands off its prediction (a change of branch), needs
+    more than :data:`STRAIGHT_MAX_SUBSTEPS` steps, or :math:`J` is worse conditioned than
+    :data:`STRAIGHT_MAX_CONDITION` (a singularity, where the joint speeds of a straight tip path grow without
+    bound)."""
     lo, hi = limits
     tau = np.arange(samples + 1) / samples
     s, ds, dds = _quintic(tau)
@@ -318,16 +323,8 @@ def straight_path(arm: Arm, X: np.ndarray, Q: np.ndarray, D: np.ndarray, samples
         delta = X[seg + 1] - X[seg]
         for j in range(1, samples + 1):
             t = start + tau[j] * D[seg]
-            res = solve_ik(arm, X[seg] + delta * s[j], q, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS,
-                           limits=(lo, hi))
-            step = float(np.max(np.abs(res.q - q)))
-            if not res.converged or step > STRAIGHT_MAX_STEP:
-                why = (f"is not reached within the joint limits (tip error {res.error:.3g} m)" if not res.converged
-                       else f"needs a joint step of {step:.3g} rad from the sample before (near a singularity, a joint "
-                            "limit or a change of branch)")
-                raise ValueDomainError(f"the straight tip path from waypoint {seg} to {seg + 1} at t = {t:.4g} s "
-                                       f"{why}; add waypoints around it, or use path: joint")
-            q = res.q
+            q = _follow_line(arm, q, X[seg] + delta * s[j - 1], X[seg] + delta * s[j], (lo, hi),
+                             f"the straight tip path from waypoint {seg} to {seg + 1} at t = {t:.4g} s")
             qs.append(q[None])
             xd.append((delta * ds[j] / D[seg])[None])
             xdd.append((delta * dds[j] / D[seg] ** 2)[None])
@@ -343,9 +340,36 @@ def straight_path(arm: Arm, X: np.ndarray, Q: np.ndarray, D: np.ndarray, samples
                                "waypoints, or use path: joint")
     pinv = np.linalg.pinv(J)
     qdot = np.einsum("tnk,tk->tn", pinv, xd_all)
-    bias = arm.posture_data(q_all, qdot).jdot_qdot
-    qddot = np.einsum("tnk,tk->tn", pinv, xdd_all - bias)
+    qddot = np.einsum("tnk,tk->tn", pinv, xdd_all - arm.posture_data(q_all, qdot).jdot_qdot)
+    if J.shape[2] > J.shape[1]:  # the null-space part of d/dt (J^+ x'): q'' is then the derivative of q'
+        h = 1e-6 / np.maximum(np.max(np.abs(qdot), axis=1, keepdims=True), 1.0)
+        Jdot = (arm.jacobian(q_all + h * qdot) - arm.jacobian(q_all - h * qdot)) / (2 * h[:, :, None])
+        null = np.eye(J.shape[2])[None] - pinv @ J
+        w = np.linalg.solve(J @ np.swapaxes(J, 1, 2), xd_all[:, :, None])[:, :, 0]
+        qddot = qddot + np.einsum("tnm,tm->tn", null, np.einsum("tkm,tk->tm", Jdot, w))
     return Trajectory(q_all, qdot, qddot, t_all)
+
+
+def _follow_line(arm: Arm, q: np.ndarray, x0: np.ndarray, x1: np.ndarray, limits, where: str) -> np.ndarray:
+    """The posture [rad] at tip ``x1`` reached from posture ``q`` at ``x0`` along the line between them by the
+    inverse kinematics in steps of at most :data:`STRAIGHT_SUBSTEP` rad each (see :func:`straight_path`)."""
+    predicted = np.linalg.pinv(arm.jacobian(q[None])[0]) @ (x1 - x0)
+    steps = int(np.ceil(np.max(np.abs(predicted)) / STRAIGHT_SUBSTEP)) if np.any(predicted) else 1
+    if not 1 <= steps <= STRAIGHT_MAX_SUBSTEPS:
+        raise ValueDomainError(f"{where} needs joint steps of {np.max(np.abs(predicted)):.3g} rad for a tip step of "
+                               f"{np.linalg.norm(x1 - x0):.3g} m (near a singularity); move the waypoints, or use "
+                               "path: joint")
+    for k in range(1, steps + 1):
+        x = x0 + (x1 - x0) * (k / steps)
+        guess = q + np.linalg.pinv(arm.jacobian(q[None])[0]) @ (x - task_position(arm, q[None])[0])
+        res = solve_ik(arm, x, q, tolerance=IK_TOLERANCE, max_iterations=IK_MAX_ITERATIONS, limits=limits)
+        off = float(np.max(np.abs(res.q - guess)))
+        if not res.converged or off > max(4 * STRAIGHT_SUBSTEP, 2 * float(np.max(np.abs(guess - q)))):
+            why = (f"is not reached within the joint limits (tip error {res.error:.3g} m)" if not res.converged
+                   else f"lands {off:.3g} rad off the posture the line predicts (a joint limit or a change of branch)")
+            raise ValueDomainError(f"{where} {why}; add waypoints around it, or use path: joint")
+        q = res.q
+    return q
 
 
 def _joint_range(arm: Arm, limits) -> tuple[np.ndarray, np.ndarray]:
