@@ -350,3 +350,30 @@ def test_a_sized_actuator_that_alone_drives_a_joint_is_not_called_nearly_not_nee
     assert 0 < cand["limits"]["roll_motor"] < NEARLY_VANISHED_SHARE * total  # the edge case
     assert not any(line.startswith("- Nearly not needed") and "roll_motor" in line for line in rec.splitlines())
     assert "roll_motor is the only actuator of joint tool_roll" in rec
+
+
+def test_a_sizing_that_saves_little_over_a_candidate_with_fewer_actuators_says_so(tmp_path):
+    """A leg sized with and without a gastrocnemius cable: the cable saves 0.6 % of the cost, and the report said
+    only "build with_gastroc", as if the extra actuator were worth it. The saving is now said with the simpler
+    candidate, computed here from results.json's costs."""
+    study = {
+        "arm": {"type": "planar", "lengths": [0.42, 0.40, 0.15], "masses": [6.0, 3.0, 1.0], "gravity": 9.81},
+        "actuators": [{"name": "hip", "joints": {"joint1": 1}, "limit": {"value": 80, "bounds": [0, 400]}},
+                      {"name": "knee", "joints": {"joint2": 1}, "limit": {"value": 60, "bounds": [0, 400]}},
+                      {"name": "ankle", "joints": {"joint3": 1}, "limit": {"value": 40, "bounds": [0, 400]}},
+                      {"name": "gastroc", "unit": "N", "joints": {"joint2": -0.04, "joint3": -0.05},
+                       "limit": {"lower": 0, "upper": 1500, "bounds": [0, 2000]}}],
+        "designs": [{"name": "mono", "actuators": ["hip", "knee", "ankle"], "baseline": True},
+                    {"name": "with_gastroc"}],
+        "postures": {"type": "list", "angles": [[-100, 40, -80], [-110, 60, -70], [-90, 20, -90]]},
+        "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+        "optimize": [{"name": "pushoff", "kind": "sizing", "candidates": ["mono", "with_gastroc"],
+                      "cost": {"hip": 1, "knee": 1, "ankle": 1, "gastroc": 0.02},
+                      "requirements": {"task_sets": [{"name": "push", "measure": "MFE", "box": [60, 150]}]}}]}
+    _, doc, rec = _run(tmp_path, study, "leg")
+    res = doc["problems"][0]["result"]
+    cost = {c["name"]: c["cost"] for c in res["candidates"]}
+    assert res["ranking"][0] == "with_gastroc" and 1 < cost["mono"] / cost["with_gastroc"] < 1.05
+    head = rec.strip().splitlines()[0]
+    assert "build `with_gastroc`" in head and "a small saving" in head
+    assert f"{100 * (1 - cost['with_gastroc'] / cost['mono']):.3g} % less than `mono`" in head

@@ -1002,6 +1002,23 @@ def _price_lines(c: dict, unit: str, kinds: dict | None = None) -> list[str]:
     return out
 
 
+def _built(c: dict) -> int:
+    """How many actuators a sized candidate document builds (those sized to 0 are not needed)."""
+    return len(c["actuators"]) - len(c.get("not_needed") or [])
+
+
+def _simpler_candidate(by_name: dict, ranking: list) -> str | None:
+    """The cheapest candidate that builds fewer actuators than the cheapest one and costs less than
+    :data:`SMALL_GAIN` more (from 1e-6: a tie goes to fewer actuators already), or ``None``: the cheapest one's
+    saving over it is small, the rule of an optimum against its fair reference."""
+    best = by_name[ranking[0]]
+    for name in ranking[1:]:
+        ratio = _ratio(by_name[name]["cost"], best["cost"])
+        if ratio is not None and 1 + 1e-6 <= ratio < 1 + SMALL_GAIN and _built(by_name[name]) < _built(best):
+            return name
+    return None
+
+
 def _sizing_block(doc: dict, p: dict) -> list[str]:
     res = p["result"] if isinstance(p["result"], dict) else {}
     by_name = {c["name"]: c for c in res.get("candidates", [])}
@@ -1010,8 +1027,14 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
     if not ranking:
         return [f"**Sizing** (problem `{p['name']}`): no candidate meets the requirements.", ""]
     best = by_name[ranking[0]]
+    simpler = _simpler_candidate(by_name, ranking)
+    saving = "" if simpler is None else (
+        f", a small saving: {_num(100 * (1 - best['cost'] / by_name[simpler]['cost']), 3)} % less than `{simpler}`, "
+        f"which builds fewer actuators (build `{simpler}` where the extra "
+        f"{'actuator costs' if _built(by_name[simpler]) == _built(best) - 1 else 'actuators cost'} more than that "
+        "to make and fit)")
     L = [f"**Sizing** (problem `{p['name']}`, the cheapest actuators that meet {reqs}): build `{best['name']}` with "
-         f"{sizing_limits_text(best)}.", ""]
+         f"{sizing_limits_text(best)}{saving}.", ""]
     lu = best.get("limit_unit", LIMIT_UNIT)  # N m (joint torques), N (muscle forces), "N or N m" when mixed
     groups = _unit_totals(best)
     one_sided = any(abs(lo + hi) > 1e-12 * max(abs(hi), 1.0) for lo, hi in zip(best["lower"], best["upper"]))
