@@ -377,3 +377,22 @@ def test_a_sizing_that_saves_little_over_a_candidate_with_fewer_actuators_says_s
     head = rec.strip().splitlines()[0]
     assert "build `with_gastroc`" in head and "a small saving" in head
     assert f"{100 * (1 - cost['with_gastroc'] / cost['mono']):.3g} % less than `mono`" in head
+
+
+def test_a_budget_that_adds_newtons_to_newton_metres_is_said_beside_the_recommendation(tmp_path):
+    """A designer's leg with a cable [N] beside motors [N m] in one budget: the only caveat was a note at the end of
+    the report. It is now said with the optimum's limits, unless budget_weights make the total mean something."""
+    study = {"arm": {"type": "planar", "lengths": [0.4, 0.3], "masses": [2.0, 1.0], "gravity": 9.81},
+             "actuators": [{"name": "shoulder", "joints": {"joint1": 1}, "limit": {"value": 20, "bounds": [0, 60]}},
+                           {"name": "elbow", "joints": {"joint2": 1}, "limit": {"value": 10, "bounds": [0, 60]}},
+                           {"name": "cable", "unit": "N", "joints": {"joint1": 0.03, "joint2": 0.03},
+                            "limit": {"lower": 0, "upper": 200, "bounds": [0, 300]}}],
+             "postures": {"type": "list", "angles": [[0, 40], [30, 90]]},
+             "evaluate": {"measures": ["MFE"], "representations": ["polytope"]},
+             "optimize": [{"name": "split", "budget": 130,
+                           "objective": {"measure": "MFE", "index": "w_m", "representation": "polytope"}}]}
+    _, _, rec = _run(tmp_path, study, "mixed")
+    assert "Its budget adds forces [N] and torques [N m] one to one" in rec
+    weighted = {**study, "optimize": [{**study["optimize"][0], "budget": 40, "budget_weights": {"cable": 0.03}}]}
+    _, _, rec_w = _run(tmp_path, weighted, "mixed_w")
+    assert "one to one" not in rec_w

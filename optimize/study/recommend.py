@@ -176,6 +176,11 @@ def _design_lines(d: dict, unit: str, label: str = "Limits", without: dict[str, 
     the arm has gravity, so the limit also holds it)."""
     limits, removed, small = _limits_text(d, unit)
     L = [f"- {label}: {limits}."]
+    if d.get("total_outputs_by_unit") and not d.get("budget_weights"):  # the split trades N for N m one to one
+        L.append("- **Its budget adds forces [N] and torques [N m] one to one** (no budget_weights): the split "
+                 "trades 1 N of a cable or muscle for 1 N m of a motor; give budget_weights (e.g. a cable's moment "
+                 "arm [m] as its weight, so that its force counts as the torque it gives) for a split that means "
+                 "something.")
     if removed:
         L.append(f"- Removed by the optimiser (zero limit): {', '.join(removed)}: build the design without them.")
     faint = {a["name"] for a in d["actuators"] if 0 < a["half_range"] and a["share"] < NEARLY_VANISHED_SHARE}
