@@ -338,3 +338,25 @@ def test_a_sizing_rows_split_is_each_actuators_share_of_the_cost(tmp_path):
     (tmp_path / "s" / "results.json").write_text(json.dumps(doc))
     rows = summary_rows(BatchReport(tmp_path, (BatchEntry("s", "s.yaml", "done", "0" * 64),)))
     assert rows[0]["optimal_split"] == "hip 58.4% of the cost; knee 33.9% of the cost; hamstring 7.7% of the cost"
+
+
+def test_a_failed_study_whose_folder_keeps_an_earlier_result_says_so(tmp_path):
+    """A hostile tester's batch: a study that ran, was changed and then failed (its disk full) kept its earlier
+    result, and the summary said only "failed (nothing written)" beside a folder with a report of other content."""
+    from cli_support import QUICK_STUDY
+
+    from optimize.study.batch import BatchEntry, BatchReport, render_summary
+
+    src = tmp_path / "studies"
+    src.mkdir()
+    (src / "quick.yaml").write_text(QUICK_STUDY.format(name="quick"))
+    (src / "other.yaml").write_text(QUICK_STUDY.format(name="other"))
+    out = tmp_path / "out"
+    run_batch([src / "quick.yaml"], out, jobs=1)
+    assert (out / "quick" / "report.md").is_file()
+    failed = BatchReport(out, (BatchEntry("quick", str(src / "quick.yaml"), "failed", "h", "OSError: No space left"),
+                               BatchEntry("other", str(src / "other.yaml"), "failed", "h", "OSError: No space left")))
+    md = render_summary(failed)[1]
+    lines = {name: next(x for x in md.splitlines() if x.startswith(f"- `{name}`")) for name in ("quick", "other")}
+    assert "keeps an earlier result of it, not this run's" in lines["quick"]
+    assert "earlier result" not in lines["other"]  # no folder of its own: nothing to say

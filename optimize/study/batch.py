@@ -665,7 +665,10 @@ def render_summary(report: BatchReport) -> tuple[str, str]:
         md += [f"- `{md_text(e.name)}` ({md_text(Path(e.source).name)}), {e.status}: "
                f"{md_text(e.error or 'no error text', MAX_SUMMARY_ERROR_CHARS)}"
                + (" (the whole text is in summary.csv)" if len(" ".join((e.error or "").split()))
-                  > MAX_SUMMARY_ERROR_CHARS else "") for e in troubled]
+                  > MAX_SUMMARY_ERROR_CHARS else "")
+               + (f"; its folder keeps an earlier result of it, not this run's ({md_text(e.name)}/report.md)"
+                  if e.status == "failed" and (report.out / e.name / "report.md").is_file() else "")
+               for e in troubled]
     return buf.getvalue(), "\n".join(md) + "\n"
 
 
