@@ -239,7 +239,7 @@ class _Context:
         if hold is None:
             return
         ds = self.space.design_set
-        if ds is not None and np.any(ds.row_max(*hold) < _prepare.HOLD_MARGIN):
+        if ds is not None and _unmet_alone(ds, *hold):
             raise ValueDomainError(HOLD_REFUSAL)
         row = hold[1] @ self.r + hold[0] >= _prepare.HOLD_MARGIN
         self.holds.append(row)
@@ -479,6 +479,12 @@ HOLD_REFUSAL_JOINT = ("no design of the space holds the arm against gravity at e
                       "gravity torque somewhere, so the force set would be empty there)")
 
 
+def _unmet_alone(design_set, e: np.ndarray, C: np.ndarray) -> bool:
+    """Whether some holding row ``e + C r`` no design of the set keeps :data:`optimize._prepare.HOLD_MARGIN` clear
+    (its largest value, a knapsack, is below the margin)."""
+    return bool(np.any(design_set.row_max(e, C) < _prepare.HOLD_MARGIN))
+
+
 def holding_refusal(space: DesignSpace, terms, data: PostureData) -> str | None:
     """Why no design of ``space`` meets the holding rows (:attr:`optimize._prepare.FacetData.hold`) of the exact-set
     MFE ``terms`` at the postures of ``data`` (:data:`HOLD_REFUSAL`: one row alone; :data:`HOLD_REFUSAL_JOINT`: all
@@ -495,7 +501,7 @@ def holding_refusal(space: DesignSpace, terms, data: PostureData) -> str | None:
     if not rows:
         return None
     e, C = np.concatenate([h[0] for h in rows]), np.concatenate([h[1] for h in rows])
-    if np.any(ds.row_max(e, C) < _prepare.HOLD_MARGIN):
+    if _unmet_alone(ds, e, C):
         return HOLD_REFUSAL
     y = cp.Variable(ds.n_groups)
     cons = [ds.w @ y == ds.b, y >= ds.lo, (C @ ds.E) @ y + e >= _prepare.HOLD_MARGIN]

@@ -40,7 +40,8 @@ def test_the_sized_designs_capability_figure_draws_the_box_it_was_sized_for(tmp_
     run = run_study(load_study(path))
     sized = next(d for d in run.designs if d.name == "sized_size_base")
     q = np.radians([-30.0, -50.0])
-    V, note = _required_set(run, sized.actuation, "MFE", q, None)
+    G = run.study.arm.posture_data(q[None]).g_task
+    V, note = _required_set(run, "size", "MFE", q, None, G)
     box = np.array([[x, y] for x in (-3, 3) for y in (-4, 4)], dtype=float)
     held = np.array([[x, y + 0.05 * 9.81] for x in (-1, 1) for y in (-1, 1)], dtype=float)  # + the payload's weight
     assert V is not None and len(V) == 2  # each set its own polygon, not one of their stacked vertices
@@ -48,10 +49,10 @@ def test_the_sized_designs_capability_figure_draws_the_box_it_was_sized_for(tmp_
     assert np.allclose(sorted(map(tuple, V[1])), sorted(map(tuple, held)))
     assert "0.05 kg payload's weight added" in note
     typed = np.radians([-30.004, -49.996])  # a posture typed with a few digits is the same posture
-    assert all(np.allclose(a, b) for a, b in zip(_required_set(run, sized.actuation, "MFE", typed, None)[0], V))
-    V_far, note_far = _required_set(run, sized.actuation, "MFE", np.radians([-10.0, -50.0]), None)
+    assert all(np.allclose(a, b) for a, b in zip(_required_set(run, "size", "MFE", typed, None, G)[0], V))
+    V_far, note_far = _required_set(run, "size", "MFE", np.radians([-10.0, -50.0]), None, G)
     assert V_far is None and "at other postures" in note_far
-    assert _required_set(run, sized.actuation, "DME", q, None)[0] is None
+    assert _required_set(run, "size", "DME", q, None, G)[0] is None
     # each drawn vertex is a force the sized tensions give: A u - G = J^T f with 0 <= u <= their limits
     data = run.study.arm.posture_data(q[None])
     A, lo, hi = sized.actuation.alignment, sized.actuation.lower, sized.actuation.upper

@@ -26,7 +26,15 @@ from manipulability.errors import ArgumentTypeError, SolverError, ValueDomainErr
 from .. import solvers
 from ..convex import solve_with_clarabel
 from ..solvers import sizing_lp
-from .problem import NOTHING_REQUIRED, InfeasibleRequirement, SizingProblem, demand_scales, sizing_problem
+from .problem import (
+    NOTHING_REQUIRED,
+    InfeasibleRequirement,
+    SizingProblem,
+    _names,
+    _requirements,
+    demand_scales,
+    sizing_problem,
+)
 from .result import SizingComparison, SizingResult
 
 __all__ = ["size_actuators", "compare_sizing", "sizing_margin"]
@@ -129,10 +137,9 @@ def _jointly_infeasible_text(arm: Arm, start: Actuation, requirements, kwargs: d
     """Why a candidate's sizing program has no feasible point: the requirements that alone cannot be met within the
     limit bounds (each sized alone; its own reason where it gives one), or that each alone can but not all with one
     set of limits."""
-    reqs = list(requirements) if isinstance(requirements, (list, tuple)) else [requirements]
-    names = sizing_problem(arm, start, reqs, **{k: v for k, v in kwargs.items() if k != "solver"}).names
+    reqs = _requirements(requirements)  # already checked: the program was built once
     alone = []
-    for name, req in zip(names, reqs):
+    for name, req in zip(_names(reqs), reqs):
         try:
             size_actuators(arm, start, [req], **kwargs)
         except InfeasibleRequirement as e:

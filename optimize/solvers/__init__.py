@@ -66,6 +66,15 @@ def select(problem, solver: str = "auto") -> tuple:
     raise ValueDomainError(f"solver {solver!r} cannot solve this problem: {reasons[last.NAME]}")
 
 
+def _holding_refusal(problem: DesignProblem) -> str | None:
+    """:func:`optimize.convex.holding_refusal` of the problem's terms, asked once per problem (the points of a Pareto
+    front that fail share it)."""
+    if "holding_refusal" not in problem.cache:
+        terms = problem.terms + ((problem.constraint,) if problem.constraint else ())
+        problem.cache["holding_refusal"] = convex.holding_refusal(problem.space, terms, problem.data)
+    return problem.cache["holding_refusal"]
+
+
 def solve(problem, solver="auto", **options) -> Solution:
     """Solve ``problem`` by the first solver of ``solver`` (a name, or a chain from :func:`select`) that does not give
     up; ``options`` (a Pareto bound ``epsilon``, warm starts) go to each solver's ``solve``. Raises
@@ -76,8 +85,7 @@ def solve(problem, solver="auto", **options) -> Solution:
         try:
             sol = s.solve(problem, **options)
         except SolverError as e:  # an infeasible solve where no design holds the arm is said in words
-            why = None if not isinstance(problem, DesignProblem) else convex.holding_refusal(
-                problem.space, problem.terms + ((problem.constraint,) if problem.constraint else ()), problem.data)
+            why = _holding_refusal(problem) if isinstance(problem, DesignProblem) else None
             if why is not None:
                 raise ValueDomainError(why) from e
             raise

@@ -212,7 +212,9 @@ def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
     measure = str(spec.measure)
     posture = np.deg2rad(np.array(spec.posture or [], dtype=float))
     payload = ime_payload(measure, run.study.study.evaluate.payload_mass)
-    found = [_required_set(run, c.actuation, measure, posture, payload) for c in cases]
+    sized = {id(d.actuation): o.name for o in run.outcomes if o.kind == "sizing" for d in o.optimum}
+    g_task = run.study.arm.posture_data(posture[None, :]).g_task if sized else None
+    found = [_required_set(run, sized.get(id(c.actuation)), measure, posture, payload, g_task) for c in cases]
     notes = [n for _, n in found if n]
     return _with_note(F.fig_output_regions(run.study.arm, cases, posture, measure=measure, payload_mass=payload,
                                            unextended=unext, required=[v for v, _ in found]),
@@ -224,17 +226,17 @@ def _capability_figure(run: StudyRun, spec: FigureSpec) -> Figure:
 REQUIRED_POSTURE_DEG = 0.01
 
 
-def _required_set(run: StudyRun, actuation, measure: str, posture: np.ndarray,
-                  payload) -> tuple[list[np.ndarray] | None, str]:
-    """The vertices (V, 2) of each task set of this measure that the design of ``actuation`` was sized to reach at
-    ``posture`` [rad] (within :data:`REQUIRED_POSTURE_DEG`), one array per set, or ``None``; and
+def _required_set(run: StudyRun, problem: str | None, measure: str, posture: np.ndarray, payload,
+                  g_task) -> tuple[list[np.ndarray] | None, str]:
+    """The vertices (V, 2) of each task set of this measure that a design of the sizing problem named ``problem``
+    (``None``: a design not sized) was sized to reach at ``posture`` [rad] (within :data:`REQUIRED_POSTURE_DEG`),
+    one array per set, or ``None``; and
     what the figure should say about them (``""``: nothing). An MFE set sized while holding a payload is drawn
-    moved by the payload's weight (the figure's set is without it: holding the payload takes that force)."""
-    sized = {id(d.actuation): o.name for o in run.outcomes if o.kind == "sizing" for d in o.optimum}
-    plan = next((p for p in run.study.problems if p.name == sized.get(id(actuation))), None)
+    moved by the payload's weight ``g_task`` (k,) [m/s^2] at the posture (the figure's set is without it: holding
+    the payload takes that force)."""
+    plan = next((p for p in run.study.problems if p.name == problem), None) if problem else None
     if plan is None or plan.sizing is None:
         return None, ""
-    g_task = run.study.arm.posture_data(posture[None, :]).g_task
     found, notes, elsewhere = [], [], []
     for r in plan.sizing.requirements:
         req = r.requirement

@@ -1059,7 +1059,7 @@ def _sizing_block(doc: dict, p: dict) -> list[str]:
         c, c_best = by_name[name], best["name"]
         ratio = _ratio(c["cost"], best["cost"])
         if ratio is not None and ratio < 1 + 1e-6:
-            built = {n: len(by_name[n]["actuators"]) - len(by_name[n].get("not_needed") or []) for n in (name, c_best)}
+            built = {n: _built(by_name[n]) for n in (name, c_best)}
             fewer = (built[c_best], len(best["actuators"])) < (built[name], len(c["actuators"]))
             L.append(f"- `{name}` costs the same ({_num(c['cost'])} {unit}, {sizing_limits_text(c)})"
                      + (f": `{best['name']}`, with fewer actuators to build, is preferred." if fewer else
