@@ -59,7 +59,6 @@ def _residuals(data: PostureData, actuation: Actuation) -> tuple[np.ndarray, np.
     G = np.asarray(data.gravity, dtype=float)
     N, n = G.shape
     A = np.asarray(actuation.alignments(data, spanning=False), dtype=float)  # (N, n, m)
-    m = A.shape[2]
     if not np.all(np.isfinite(G)) or not np.all(np.isfinite(A)):
         raise ValueDomainError("the gravity torques or the alignment are not finite at some posture: the holding "
                                "test needs finite numbers (check the arm's masses)")
@@ -67,18 +66,23 @@ def _residuals(data: PostureData, actuation: Actuation) -> tuple[np.ndarray, np.
     scale = np.maximum(np.max(np.abs(G), axis=1), np.max(np.abs(A), axis=(1, 2)) * biggest)
     if not np.any(G):
         return np.zeros(N), scale
-    # variables per posture: u (m), s+ (n), s- (n); A u + s+ - s- = G
+    return _l1_misses(A, G, actuation.lower, actuation.upper, "holding"), scale
+
+
+def _l1_misses(A: np.ndarray, T: np.ndarray, lo_u: np.ndarray, hi_u: np.ndarray, what: str) -> np.ndarray:
+    r"""Per row p, :math:`\min_u \|A_p u - T_p\|_1` with ``lo_u <= u <= hi_u`` (A (N, n, m), T (N, n)), one LP
+    (HiGHS); variables per row: u (m), s+ (n), s- (n) with A u + s+ - s- = T."""
+    N, n, m = A.shape
     block = [sp.hstack([sp.csr_matrix(A[p]), sp.identity(n), -sp.identity(n)]) for p in range(N)]
     a_eq = sp.block_diag(block, format="csr")
     cost = np.tile(np.concatenate([np.zeros(m), np.ones(2 * n)]), N)
-    lo = np.tile(np.concatenate([actuation.lower, np.zeros(2 * n)]), N)
-    hi = np.tile(np.concatenate([actuation.upper, np.full(2 * n, np.inf)]), N)
-    res = linprog(cost, A_eq=a_eq, b_eq=G.reshape(-1), bounds=np.column_stack([lo, hi]), method="highs")
+    lo = np.tile(np.concatenate([lo_u, np.zeros(2 * n)]), N)
+    hi = np.tile(np.concatenate([hi_u, np.full(2 * n, np.inf)]), N)
+    res = linprog(cost, A_eq=a_eq, b_eq=T.reshape(-1), bounds=np.column_stack([lo, hi]), method="highs")
     if res.status != 0:
-        raise SolverError(f"the holding LP did not solve (HiGHS status {res.status}: {res.message})",
+        raise SolverError(f"the {what} LP did not solve (HiGHS status {res.status}: {res.message})",
                           status=str(res.status), solver="HIGHS")
-    x = res.x.reshape(N, m + 2 * n)
-    return np.sum(x[:, m:], axis=1), scale
+    return np.sum(res.x.reshape(N, m + 2 * n)[:, m:], axis=1)
 
 
 def cone_residuals(torques, alignments, lower, upper) -> np.ndarray:
@@ -127,17 +131,7 @@ def cone_residuals(torques, alignments, lower, upper) -> np.ndarray:
     size = np.where(size > 0, size, 1.0)
     col = np.max(np.abs(A), axis=1, keepdims=True)
     A = A / np.where(col > 0, col, 1.0)
-    block = [sp.hstack([sp.csr_matrix(A[p]), sp.identity(n), -sp.identity(n)]) for p in range(N)]
-    a_eq = sp.block_diag(block, format="csr")
-    cost = np.tile(np.concatenate([np.zeros(m), np.ones(2 * n)]), N)
-    lo = np.tile(np.concatenate([lo_u, np.zeros(2 * n)]), N)
-    hi = np.tile(np.concatenate([hi_u, np.full(2 * n, np.inf)]), N)
-    res = linprog(cost, A_eq=a_eq, b_eq=(T / size[:, None]).reshape(-1), bounds=np.column_stack([lo, hi]),
-                  method="highs")
-    if res.status != 0:
-        raise SolverError(f"the cone LP did not solve (HiGHS status {res.status}: {res.message})",
-                          status=str(res.status), solver="HIGHS")
-    return np.sum(res.x.reshape(N, m + 2 * n)[:, m:], axis=1) * size
+    return _l1_misses(A, T / size[:, None], lo_u, hi_u, "cone") * size
 
 
 def unholdable_postures(data: PostureData, actuation: Actuation) -> np.ndarray:
