@@ -373,11 +373,21 @@ def _follow_line(arm: Arm, q: np.ndarray, x0: np.ndarray, x1: np.ndarray, limits
 
 
 def _joint_range(arm: Arm, limits) -> tuple[np.ndarray, np.ndarray]:
-    """The arm's joint limits [rad], intersected with ``limits`` where given (checked by :func:`_solve_waypoints`)."""
+    """The arm's joint limits [rad], intersected with ``limits`` (a pair (lower, upper) of (n,) [rad]) where given;
+    a one-line error for a pair of the wrong form or a range it leaves empty."""
     lo, hi = (np.array(v, dtype=float) for v in arm.joint_limits)
-    if limits is not None:
-        lo = np.maximum(lo, np.asarray(limits[0], dtype=float))
-        hi = np.minimum(hi, np.asarray(limits[1], dtype=float))
+    if limits is None:
+        return lo, hi
+    n = arm.n_joints
+    if not isinstance(limits, (tuple, list)) or len(limits) != 2:
+        raise ShapeError(f"limits must be a pair (lower, upper) of (n,) joint positions [rad], got "
+                         f"{short_repr(limits)}")
+    lo = np.maximum(lo, real_array(limits[0], "limits[0]", shape=(n,), finite=False, what="lower joint limits [rad]"))
+    hi = np.minimum(hi, real_array(limits[1], "limits[1]", shape=(n,), finite=False, what="upper joint limits [rad]"))
+    if np.any(np.isnan(lo) | np.isnan(hi)) or np.any(lo > hi):
+        j = int(np.argmax(np.isnan(lo) | np.isnan(hi) | (lo > hi)))
+        raise ValueDomainError(f"limits must have lower <= upper [rad] within the arm's joint limits: joint "
+                               f"{arm.joint_names[j]} has [{lo[j]:g}, {hi[j]:g}] rad")
     return lo, hi
 
 
@@ -408,19 +418,7 @@ def _solve_waypoints(arm: Arm, X: np.ndarray, q0, limits=None) -> np.ndarray:
         raise ShapeError(f"waypoints must have {k} columns (tip positions [m] in the arm's {k}-D task) with "
                          f"task_space=True, got {X.shape[1]}")
     arm_lo, arm_hi = (np.array(v, dtype=float) for v in arm.joint_limits)
-    lo, hi = arm_lo, arm_hi
-    if limits is not None:
-        if not isinstance(limits, (tuple, list)) or len(limits) != 2:
-            raise ShapeError(f"limits must be a pair (lower, upper) of (n,) joint positions [rad], got "
-                             f"{short_repr(limits)}")
-        lo = np.maximum(arm_lo, real_array(limits[0], "limits[0]", shape=(n,), finite=False,
-                                           what="lower joint limits [rad]"))
-        hi = np.minimum(arm_hi, real_array(limits[1], "limits[1]", shape=(n,), finite=False,
-                                           what="upper joint limits [rad]"))
-        if np.any(np.isnan(lo) | np.isnan(hi)) or np.any(lo > hi):
-            j = int(np.argmax(np.isnan(lo) | np.isnan(hi) | (lo > hi)))
-            raise ValueDomainError(f"limits must have lower <= upper [rad] within the arm's joint limits: joint "
-                                   f"{arm.joint_names[j]} has [{lo[j]:g}, {hi[j]:g}] rad")
+    lo, hi = _joint_range(arm, limits)
     if q0 is not None:
         start = real_array(q0, "q0", shape=(n,), what="joint positions [rad]")
         if np.any(start < lo) or np.any(start > hi):
